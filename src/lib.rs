@@ -4,5 +4,7 @@
 
 pub mod error;
 pub mod data;
+pub mod loss_config;
+pub mod cpu;
 
 pub use error::{Error, Result};

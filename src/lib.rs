@@ -6,3 +6,4 @@ pub mod error;
 pub mod data;
 
 pub use error::{Error, Result};
+pub mod gpu;

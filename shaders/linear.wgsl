@@ -1,0 +1,108 @@
+// Linear layers: Y = X W^T + b and its gradients, as one register-blocked product
+//   C (M, N) = sum_k A(m, k) B(k, n)
+// whose operands are read through strides, so forward, input gradient and weight gradient share
+// one tile loop. Each invocation computes a 4 x 4 block of C; a workgroup of 8 x 8 covers 32 x 32.
+// Out-of-range rows and columns are clamped on load (always valid memory) and skipped on store,
+// so no size has to be a multiple of the tile.
+//
+// Shapes (row-major):
+//   X (B, in), W (out, in), b (out), Y (B, out), dY (B, out), dX (B, in), dW (out, in), db (out)
+
+struct Dims {
+    rows: u32,     // B
+    in_dim: u32,   // in
+    out_dim: u32,  // out
+    _pad: u32,
+}
+
+@group(0) @binding(0) var<uniform> dims: Dims;
+@group(0) @binding(1) var<storage, read> lhs: array<f32>;
+@group(0) @binding(2) var<storage, read> rhs: array<f32>;
+@group(0) @binding(3) var<storage, read> bias: array<f32>;
+@group(0) @binding(4) var<storage, read_write> result: array<f32>;
+
+const TILE: u32 = 4u;
+
+// The 4 x 4 block of C starting at (m0, n0); A(m, k) = lhs[m * a_sm + k * a_sk],
+// B(k, n) = rhs[k * b_sk + n * b_sn].
+fn product_tile(m0: u32, n0: u32, m: u32, n: u32, k: u32,
+                a_sm: u32, a_sk: u32, b_sk: u32, b_sn: u32) -> array<vec4<f32>, 4> {
+    var acc: array<vec4<f32>, 4>;
+    var a_base: array<u32, 4>;
+    for (var r = 0u; r < TILE; r++) {
+        a_base[r] = min(m0 + r, m - 1u) * a_sm;
+    }
+    let b_base = vec4<u32>(min(n0, n - 1u), min(n0 + 1u, n - 1u), min(n0 + 2u, n - 1u),
+                           min(n0 + 3u, n - 1u)) * b_sn;
+    for (var kk = 0u; kk < k; kk++) {
+        let bo = kk * b_sk;
+        let bv = vec4<f32>(rhs[bo + b_base.x], rhs[bo + b_base.y], rhs[bo + b_base.z], rhs[bo + b_base.w]);
+        let ao = kk * a_sk;
+        for (var r = 0u; r < TILE; r++) {
+            acc[r] = fma(vec4<f32>(lhs[a_base[r] + ao]), bv, acc[r]);
+        }
+    }
+    return acc;
+}
+
+fn store_tile(m0: u32, n0: u32, m: u32, n: u32, acc: array<vec4<f32>, 4>, add: vec4<f32>) {
+    for (var r = 0u; r < TILE; r++) {
+        let row = m0 + r;
+        if (row >= m) { break; }
+        let v = acc[r] + add;
+        for (var c = 0u; c < TILE; c++) {
+            let col = n0 + c;
+            if (col < n) { result[row * n + col] = v[c]; }
+        }
+    }
+}
+
+// Y (B, out) = X (B, in) W^T + b.   lhs = X, rhs = W, bias = b, result = Y
+@compute @workgroup_size(8, 8)
+fn linear_forward(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let m = dims.rows;
+    let n = dims.out_dim;
+    let m0 = gid.y * TILE;
+    let n0 = gid.x * TILE;
+    if (m0 >= m || n0 >= n) { return; }
+    let acc = product_tile(m0, n0, m, n, dims.in_dim, dims.in_dim, 1u, 1u, dims.in_dim);
+    var bv: vec4<f32>;
+    for (var c = 0u; c < TILE; c++) { bv[c] = bias[min(n0 + c, n - 1u)]; }
+    store_tile(m0, n0, m, n, acc, bv);
+}
+
+// dX (B, in) = dY (B, out) W (out, in).   lhs = dY, rhs = W, result = dX
+@compute @workgroup_size(8, 8)
+fn linear_backward_input(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let m = dims.rows;
+    let n = dims.in_dim;
+    let m0 = gid.y * TILE;
+    let n0 = gid.x * TILE;
+    if (m0 >= m || n0 >= n) { return; }
+    let acc = product_tile(m0, n0, m, n, dims.out_dim, dims.out_dim, 1u, dims.in_dim, 1u);
+    store_tile(m0, n0, m, n, acc, vec4<f32>(0.0));
+}
+
+// dW (out, in) = dY^T (out, B) X (B, in).   lhs = dY, rhs = X, result = dW
+@compute @workgroup_size(8, 8)
+fn linear_backward_weight(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let m = dims.out_dim;
+    let n = dims.in_dim;
+    let m0 = gid.y * TILE;
+    let n0 = gid.x * TILE;
+    if (m0 >= m || n0 >= n) { return; }
+    let acc = product_tile(m0, n0, m, n, dims.rows, 1u, dims.out_dim, dims.in_dim, 1u);
+    store_tile(m0, n0, m, n, acc, vec4<f32>(0.0));
+}
+
+// db (out) = sum over rows of dY (B, out).   lhs = dY, result = db; one invocation per output.
+@compute @workgroup_size(64)
+fn linear_backward_bias(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let o = gid.x;
+    if (o >= dims.out_dim) { return; }
+    var s = 0.0;
+    for (var b = 0u; b < dims.rows; b++) {
+        s += lhs[b * dims.out_dim + o];
+    }
+    result[o] = s;
+}

@@ -1,0 +1,37 @@
+// Residual connections: forward  out = branch + skip;  backward  dskip = dbranch_in + dout,
+// the gradient reaching a block's input through its branch plus the one through the skip.
+// Both are the same elementwise sum, kept as two entry points named like their CPU twins.
+//
+// Shapes: a, b, out (n) = (B, H) flattened.
+
+struct Params {
+    n: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> a: array<f32>;
+@group(0) @binding(2) var<storage, read> b: array<f32>;
+@group(0) @binding(3) var<storage, read_write> out: array<f32>;
+
+fn element_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
+    return gid.x + gid.y * nwg.x * 256u;
+}
+
+@compute @workgroup_size(256)
+fn residual_forward(@builtin(global_invocation_id) gid: vec3<u32>,
+                    @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = element_index(gid, nwg);
+    if (i >= params.n) { return; }
+    out[i] = a[i] + b[i];
+}
+
+@compute @workgroup_size(256)
+fn residual_backward(@builtin(global_invocation_id) gid: vec3<u32>,
+                     @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = element_index(gid, nwg);
+    if (i >= params.n) { return; }
+    out[i] = a[i] + b[i];
+}

@@ -1,0 +1,172 @@
+//! The headless wgpu runtime: instance, adapter choice, device, and error capture.
+//!
+//! Adapter choice: the adapter whose name contains `MVLIFT_ADAPTER` (or `--adapter NAME`) when one
+//! is given, otherwise the most capable one (discrete GPU > integrated > virtual > CPU). The chosen
+//! adapter is printed once. Validation and out-of-memory errors are captured with error scopes
+//! (and, as a fallback, the uncaptured-error hook) and returned as [`Error::Gpu`].
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use crate::error::{Error, Result};
+use crate::gpu::shaders::Shader;
+
+/// The limits mvlift asks of an adapter; a missing one is reported by name.
+pub const NEEDED_STORAGE_BUFFERS: u32 = 8;
+pub const NEEDED_INVOCATIONS: u32 = 256;
+
+pub struct Context {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub adapter: wgpu::Adapter,
+    pub info: wgpu::AdapterInfo,
+    pub limits: wgpu::Limits,
+    /// Errors that escaped every error scope (the device's uncaptured-error hook).
+    uncaptured: Arc<Mutex<Vec<String>>>,
+    /// Shader modules compiled so far, one per shader file.
+    modules: Mutex<HashMap<Shader, wgpu::ShaderModule>>,
+}
+
+/// Ranks adapter types: higher is preferred.
+fn rank(ty: wgpu::DeviceType) -> u32 {
+    match ty {
+        wgpu::DeviceType::DiscreteGpu => 4,
+        wgpu::DeviceType::IntegratedGpu => 3,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Other => 1,
+        wgpu::DeviceType::Cpu => 0,
+    }
+}
+
+impl Context {
+    /// Creates a context on the adapter whose name contains `filter` (case-insensitive), or the
+    /// `MVLIFT_ADAPTER` environment variable when `filter` is `None`, or the most capable adapter.
+    pub fn new(filter: Option<&str>) -> Result<Context> {
+        let env_filter = std::env::var("MVLIFT_ADAPTER").ok().filter(|s| !s.is_empty());
+        let filter = filter.map(str::to_string).or(env_filter);
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+        if adapters.is_empty() {
+            return Err(Error::NoAdapter(
+                "wgpu found no adapter (install a Vulkan driver; for a CPU-only machine Mesa's lavapipe: \
+                 apt-get install mesa-vulkan-drivers)"
+                    .into(),
+            ));
+        }
+        let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+        let adapter = match &filter {
+            Some(f) => {
+                let f_low = f.to_lowercase();
+                adapters
+                    .into_iter()
+                    .find(|a| a.get_info().name.to_lowercase().contains(&f_low))
+                    .ok_or_else(|| {
+                        Error::NoAdapter(format!("no adapter name contains `{f}`; available: {}", names.join(", ")))
+                    })?
+            }
+            None => adapters
+                .into_iter()
+                .max_by_key(|a| rank(a.get_info().device_type))
+                .expect("adapters is not empty"),
+        };
+        Self::from_adapter(adapter)
+    }
+
+    fn from_adapter(adapter: wgpu::Adapter) -> Result<Context> {
+        let info = adapter.get_info();
+        let have = adapter.limits();
+        let need = [
+            ("max_storage_buffers_per_shader_stage", have.max_storage_buffers_per_shader_stage, NEEDED_STORAGE_BUFFERS),
+            ("max_compute_invocations_per_workgroup", have.max_compute_invocations_per_workgroup, NEEDED_INVOCATIONS),
+            ("max_compute_workgroup_size_x", have.max_compute_workgroup_size_x, NEEDED_INVOCATIONS),
+        ];
+        for (limit, have_v, need_v) in need {
+            if have_v < need_v {
+                return Err(Error::Limit {
+                    adapter: info.name.clone(),
+                    limit: limit.into(),
+                    have: have_v as u64,
+                    need: need_v as u64,
+                });
+            }
+        }
+        // Ask for the adapter's own buffer sizes so the paper-sized model fits; everything else at
+        // the portable defaults.
+        let limits = wgpu::Limits {
+            max_storage_buffer_binding_size: have.max_storage_buffer_binding_size,
+            max_buffer_size: have.max_buffer_size,
+            max_compute_workgroups_per_dimension: have.max_compute_workgroups_per_dimension,
+            ..wgpu::Limits::default()
+        };
+        let features = adapter.features() & (wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS);
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("mvlift"),
+            required_features: features,
+            required_limits: limits.clone(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| Error::NoAdapter(format!("adapter `{}`: device request failed: {e}", info.name)))?;
+        let uncaptured = Arc::new(Mutex::new(Vec::new()));
+        let sink = uncaptured.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            sink.lock().unwrap_or_else(|p| p.into_inner()).push(e.to_string());
+        }));
+        Ok(Context { device, queue, adapter, info, limits, uncaptured, modules: Mutex::new(HashMap::new()) })
+    }
+
+    /// The compiled module of `shader`, compiled on first use.
+    pub fn module(&self, shader: Shader) -> wgpu::ShaderModule {
+        let mut modules = self.modules.lock().unwrap_or_else(|p| p.into_inner());
+        modules
+            .entry(shader)
+            .or_insert_with(|| {
+                self.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(shader.file_name()),
+                    source: wgpu::ShaderSource::Wgsl(shader.source().into()),
+                })
+            })
+            .clone()
+    }
+
+    /// One line naming the adapter: name, backend, type, driver.
+    pub fn describe(&self) -> String {
+        let i = &self.info;
+        format!("{} ({:?}, {:?}, driver {} {})", i.name, i.backend, i.device_type, i.driver, i.driver_info)
+    }
+
+    /// Runs `f` inside validation and out-of-memory error scopes and returns the first error
+    /// captured, naming `during`.
+    pub fn scoped<T>(&self, during: &str, f: impl FnOnce() -> T) -> Result<T> {
+        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let out = f();
+        let v = pollster::block_on(validation.pop());
+        let o = pollster::block_on(oom.pop());
+        if let Some(e) = v.or(o) {
+            return Err(Error::Gpu { during: during.into(), msg: e.to_string() });
+        }
+        self.check(during)?;
+        Ok(out)
+    }
+
+    /// Returns any error that escaped the error scopes since the last check.
+    pub fn check(&self, during: &str) -> Result<()> {
+        let mut errs = self.uncaptured.lock().unwrap_or_else(|p| p.into_inner());
+        if errs.is_empty() {
+            return Ok(());
+        }
+        let msg = errs.join("; ");
+        errs.clear();
+        Err(Error::Gpu { during: during.into(), msg })
+    }
+
+    /// Blocks until every submitted command has finished.
+    pub fn wait(&self, during: &str) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::Gpu { during: during.into(), msg: e.to_string() })?;
+        Ok(())
+    }
+}

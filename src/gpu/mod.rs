@@ -1,0 +1,32 @@
+//! The GPU backend: a wgpu runtime and WGSL kernels for every op of the training step.
+
+pub mod buffers;
+pub mod context;
+pub mod kernel;
+pub mod shaders;
+
+pub use context::Context;
+
+use std::sync::OnceLock;
+
+/// A context shared by the tests of one test binary.
+///
+/// Outside CI a machine without a usable adapter returns `None` and prints why, so GPU tests can
+/// say that they did not run; with `CI=true` a missing adapter panics: a test failure, not a skip.
+pub fn test_context() -> Option<&'static Context> {
+    static CTX: OnceLock<Option<Context>> = OnceLock::new();
+    CTX.get_or_init(|| match Context::new(None) {
+        Ok(ctx) => {
+            eprintln!("mvlift tests: GPU adapter {}", ctx.describe());
+            Some(ctx)
+        }
+        Err(e) => {
+            if std::env::var("CI").map(|v| v == "true" || v == "1").unwrap_or(false) {
+                panic!("CI=true and no usable GPU adapter: {e}");
+            }
+            eprintln!("mvlift tests: GPU tests NOT RUN: {e}");
+            None
+        }
+    })
+    .as_ref()
+}

@@ -1,0 +1,50 @@
+//! The shader registry: every WGSL file in `shaders/` is compiled into the binary here and named by
+//! one enum, so pipelines and the naga validation test load shaders from one place.
+
+use crate::error::{Error, Result};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Shader {
+    Linear,
+    BatchNorm,
+    Activation,
+    Residual,
+    Adam,
+}
+
+impl Shader {
+    /// Every shader; the validation test walks this list and checks it covers `shaders/`.
+    pub const ALL: &'static [Shader] =
+        &[Shader::Linear, Shader::BatchNorm, Shader::Activation, Shader::Residual, Shader::Adam];
+
+    pub fn file_name(self) -> &'static str {
+        match self {
+            Shader::Linear => "linear.wgsl",
+            Shader::BatchNorm => "batchnorm.wgsl",
+            Shader::Activation => "activation.wgsl",
+            Shader::Residual => "residual.wgsl",
+            Shader::Adam => "adam.wgsl",
+        }
+    }
+
+    pub fn source(self) -> &'static str {
+        match self {
+            Shader::Linear => include_str!("../../shaders/linear.wgsl"),
+            Shader::BatchNorm => include_str!("../../shaders/batchnorm.wgsl"),
+            Shader::Activation => include_str!("../../shaders/activation.wgsl"),
+            Shader::Residual => include_str!("../../shaders/residual.wgsl"),
+            Shader::Adam => include_str!("../../shaders/adam.wgsl"),
+        }
+    }
+}
+
+/// Parses and validates a shader with naga, without a GPU.
+pub fn validate(shader: Shader) -> Result<naga::Module> {
+    let name = shader.file_name();
+    let module = naga::front::wgsl::parse_str(shader.source())
+        .map_err(|e| Error::Shader { name: name.into(), msg: e.emit_to_string(shader.source()) })?;
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
+        .validate(&module)
+        .map_err(|e| Error::Shader { name: name.into(), msg: e.emit_to_string(shader.source()) })?;
+    Ok(module)
+}

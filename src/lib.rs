@@ -8,3 +8,4 @@ pub mod loss_config;
 pub mod cpu;
 
 pub use error::{Error, Result};
+pub mod gpu;

@@ -3,6 +3,7 @@
 pub mod buffers;
 pub mod context;
 pub mod kernel;
+pub mod loss;
 pub mod shaders;
 
 pub use context::Context;

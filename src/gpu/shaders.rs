@@ -10,12 +10,14 @@ pub enum Shader {
     Activation,
     Residual,
     Adam,
+    Geometry,
+    Loss,
 }
 
 impl Shader {
     /// Every shader; the validation test walks this list and checks it covers `shaders/`.
     pub const ALL: &'static [Shader] =
-        &[Shader::Linear, Shader::BatchNorm, Shader::Activation, Shader::Residual, Shader::Adam];
+        &[Shader::Linear, Shader::BatchNorm, Shader::Activation, Shader::Residual, Shader::Adam, Shader::Geometry, Shader::Loss];
 
     pub fn file_name(self) -> &'static str {
         match self {
@@ -24,6 +26,8 @@ impl Shader {
             Shader::Activation => "activation.wgsl",
             Shader::Residual => "residual.wgsl",
             Shader::Adam => "adam.wgsl",
+            Shader::Geometry => "geometry.wgsl",
+            Shader::Loss => "loss.wgsl",
         }
     }
 
@@ -34,6 +38,8 @@ impl Shader {
             Shader::Activation => include_str!("../../shaders/activation.wgsl"),
             Shader::Residual => include_str!("../../shaders/residual.wgsl"),
             Shader::Adam => include_str!("../../shaders/adam.wgsl"),
+            Shader::Geometry => include_str!("../../shaders/geometry.wgsl"),
+            Shader::Loss => include_str!("../../shaders/loss.wgsl"),
         }
     }
 }

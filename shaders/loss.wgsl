@@ -1,0 +1,228 @@
+// The losses that replace 3D ground truth: Huber, the multi-view consistency loss L_M, the
+// re-projection loss L_R, the strong baseline L_S, and the deterministic reduction of their terms.
+// Forward and backward side by side; CPU twins in src/cpu/loss.rs with the same names. A forward
+// writes one weighted term per (sample, joint) into a row of `partial`; `reduce_terms` sums each row
+// in a fixed order (no float atomics) and divides by its count:
+//   L_M = sum m H(Wbar - W) / N_M,  L_R = sum m v H(xbar - x) / N_R,  L_S = sum m v3 H(X - Xgt) / N_S
+//   L = lambda L_M + (1 - lambda) L_R (weak) or L_S (strong)
+// Backwards accumulate (+=) into the gradient of their input.
+//
+// Shapes (F frames, V views, S = F*V samples frame-major, J joints, n = S*J):
+//   view_mask (F, V);  vis, target_w (S, J);  w, dw, x, dx, target3d (S, J, 3);  wbar, dwbar (F, J, 3)
+//   xbar, dxbar, x2d (S, J, 2);  partial (3, n): rows L_M, L_R, L_S;  terms (4): l_m, l_r, l, l_s
+//   Huber kernels: r, dy, y, dr (count)
+
+// Identical in geometry.wgsl and loss.wgsl (a test checks); mirrors `LossParams` in src/gpu/loss.rs.
+struct Params {
+    frames: u32,
+    views: u32,
+    joints: u32,
+    projection: u32,    // 0 = scaled orthographic, 1 = perspective
+    delta: f32,         // Huber threshold
+    min_depth: f32,     // depth guard, mm: depths below it (or behind the camera) are clamped to it
+    detach_mean: u32,   // 1 = the mean pose is a constant target in L_M
+    supervision: u32,   // 0 = weak (L = lambda L_M + (1 - lambda) L_R), 1 = strong (L = L_S)
+    lambda: f32,
+    inv_n_m: f32,       // 1 / N_M, or 0 when N_M = 0
+    inv_n_r: f32,       // 1 / N_R, or 0
+    inv_n_s: f32,       // 1 / N_S, or 0
+    dl_m: f32,          // upstream dL/dL_M used by consistency_backward
+    dl_r: f32,          // upstream dL/dL_R used by reprojection_loss_backward
+    dl_s: f32,          // upstream dL/dL_S used by strong_loss_backward
+    count: u32,         // element count of the elementwise Huber kernels
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> view_mask: array<f32>;
+@group(0) @binding(2) var<storage, read> vis: array<f32>;
+@group(0) @binding(3) var<storage, read> target_w: array<f32>;
+@group(0) @binding(4) var<storage, read> w_in: array<f32>;
+@group(0) @binding(5) var<storage, read> wbar_in: array<f32>;
+@group(0) @binding(6) var<storage, read> xbar_in: array<f32>;
+@group(0) @binding(7) var<storage, read> x2d: array<f32>;
+@group(0) @binding(8) var<storage, read> x_in: array<f32>;
+@group(0) @binding(9) var<storage, read> target3d: array<f32>;
+@group(0) @binding(10) var<storage, read> partial_in: array<f32>;
+@group(0) @binding(11) var<storage, read_write> partial: array<f32>;
+@group(0) @binding(12) var<storage, read_write> terms: array<f32>;
+@group(0) @binding(13) var<storage, read_write> dw_acc: array<f32>;
+@group(0) @binding(14) var<storage, read_write> dwbar_acc: array<f32>;
+@group(0) @binding(15) var<storage, read_write> dxbar_acc: array<f32>;
+@group(0) @binding(16) var<storage, read_write> dx_acc: array<f32>;
+@group(0) @binding(17) var<storage, read> r_in: array<f32>;
+@group(0) @binding(18) var<storage, read> dy_in: array<f32>;
+@group(0) @binding(19) var<storage, read_write> y_out: array<f32>;
+@group(0) @binding(20) var<storage, read_write> dr_acc: array<f32>;
+
+const WG: u32 = 64u;
+const REDUCE_WG: u32 = 256u;
+
+fn element_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
+    return gid.x + gid.y * nwg.x * WG;
+}
+
+fn pairs() -> u32 {
+    return params.frames * params.views * params.joints;
+}
+
+// H(r) = r^2 / 2 for |r| <= delta, else delta (|r| - delta / 2)
+fn huber(r: f32) -> f32 {
+    let a = abs(r);
+    if (a <= params.delta) {
+        return 0.5 * r * r;
+    }
+    return params.delta * (a - 0.5 * params.delta);
+}
+
+// H'(r): the residual clipped to [-delta, delta]
+fn huber_derivative(r: f32) -> f32 {
+    return min(max(r, -params.delta), params.delta);
+}
+
+// y = H(r) elementwise
+@compute @workgroup_size(64)
+fn huber_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = element_index(gid, nwg);
+    if (i >= params.count) { return; }
+    y_out[i] = huber(r_in[i]);
+}
+
+// dr += dy H'(r) elementwise
+@compute @workgroup_size(64)
+fn huber_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = element_index(gid, nwg);
+    if (i >= params.count) { return; }
+    dr_acc[i] += dy_in[i] * huber_derivative(r_in[i]);
+}
+
+// partial[0][s, j] = m_s sum_c H(Wbar_fjc - W_sjc), one thread per (sample, joint).
+@compute @workgroup_size(64)
+fn consistency_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = element_index(gid, nwg);
+    if (i >= pairs()) { return; }
+    let s = i / params.joints;
+    let m = view_mask[s];
+    var term = 0.0;
+    if (m != 0.0) {
+        let eb = ((s / params.views) * params.joints + i % params.joints) * 3u;
+        for (var c = 0u; c < 3u; c++) {
+            term += huber(wbar_in[eb + c] - w_in[i * 3u + c]);
+        }
+        term *= m;
+    }
+    partial[i] = term;
+}
+
+// With g = H'(Wbar - W) and q = dl_m / N_M: dW_ij += -q m_i g_ij, and unless detach_mean
+// dWbar_j += q sum_i m_i g_ij (mean_pose_backward carries it to the views). One thread per
+// (frame, joint): the sum over views needs no atomics.
+@compute @workgroup_size(64)
+fn consistency_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = element_index(gid, nwg);
+    if (i >= params.frames * params.joints) { return; }
+    let f = i / params.joints;
+    let j = i % params.joints;
+    let q = params.dl_m * params.inv_n_m;
+    var acc = vec3<f32>(0.0);
+    for (var v = 0u; v < params.views; v++) {
+        let s = f * params.views + v;
+        let m = view_mask[s];
+        if (m == 0.0) { continue; }
+        let e = (s * params.joints + j) * 3u;
+        for (var c = 0u; c < 3u; c++) {
+            let g = q * m * huber_derivative(wbar_in[i * 3u + c] - w_in[e + c]);
+            dw_acc[e + c] -= g;
+            acc[c] += g;
+        }
+    }
+    if (params.detach_mean == 0u) {
+        dwbar_acc[i * 3u] += acc.x;
+        dwbar_acc[i * 3u + 1u] += acc.y;
+        dwbar_acc[i * 3u + 2u] += acc.z;
+    }
+}
+
+// partial[1][s, j] = m_s v_sj sum_c H(xbar_sjc - x_sjc), one thread per (sample, joint).
+@compute @workgroup_size(64)
+fn reprojection_loss_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = element_index(gid, nwg);
+    if (i >= pairs()) { return; }
+    let wt = view_mask[i / params.joints] * vis[i];
+    var term = 0.0;
+    if (wt != 0.0) {
+        term = wt * (huber(xbar_in[i * 2u] - x2d[i * 2u]) + huber(xbar_in[i * 2u + 1u] - x2d[i * 2u + 1u]));
+    }
+    partial[pairs() + i] = term;
+}
+
+// dxbar += (dl_r / N_R) m v H'(xbar - x)
+@compute @workgroup_size(64)
+fn reprojection_loss_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = element_index(gid, nwg);
+    if (i >= pairs()) { return; }
+    let wt = view_mask[i / params.joints] * vis[i];
+    if (wt == 0.0) { return; }
+    let q = params.dl_r * params.inv_n_r * wt;
+    for (var c = 0u; c < 2u; c++) {
+        dxbar_acc[i * 2u + c] += q * huber_derivative(xbar_in[i * 2u + c] - x2d[i * 2u + c]);
+    }
+}
+
+// partial[2][s, j] = m_s v3_sj sum_c H(X_sjc - Xgt_sjc)
+@compute @workgroup_size(64)
+fn strong_loss_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = element_index(gid, nwg);
+    if (i >= pairs()) { return; }
+    let wt = view_mask[i / params.joints] * target_w[i];
+    var term = 0.0;
+    if (wt != 0.0) {
+        for (var c = 0u; c < 3u; c++) {
+            term += huber(x_in[i * 3u + c] - target3d[i * 3u + c]);
+        }
+        term *= wt;
+    }
+    partial[2u * pairs() + i] = term;
+}
+
+// dX += (dl_s / N_S) m v3 H'(X - Xgt)
+@compute @workgroup_size(64)
+fn strong_loss_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = element_index(gid, nwg);
+    if (i >= pairs()) { return; }
+    let wt = view_mask[i / params.joints] * target_w[i];
+    if (wt == 0.0) { return; }
+    let q = params.dl_s * params.inv_n_s * wt;
+    for (var c = 0u; c < 3u; c++) {
+        dx_acc[i * 3u + c] += q * huber_derivative(x_in[i * 3u + c] - target3d[i * 3u + c]);
+    }
+}
+
+var<workgroup> sums: array<vec3<f32>, REDUCE_WG>;
+
+// terms = (l_m, l_r, l, l_s): one workgroup; each invocation sums a fixed strided subset of each
+// row of `partial`, then a fixed-shape tree adds the 256 partial sums. Same order every run.
+@compute @workgroup_size(256)
+fn reduce_terms(@builtin(local_invocation_index) t: u32) {
+    let n = pairs();
+    var acc = vec3<f32>(0.0);
+    for (var k = t; k < n; k += REDUCE_WG) {
+        acc += vec3<f32>(partial_in[k], partial_in[n + k], partial_in[2u * n + k]);
+    }
+    sums[t] = acc;
+    workgroupBarrier();
+    for (var stride = REDUCE_WG / 2u; stride > 0u; stride /= 2u) {
+        if (t < stride) {
+            sums[t] += sums[t + stride];
+        }
+        workgroupBarrier();
+    }
+    if (t == 0u) {
+        let l_m = sums[0].x * params.inv_n_m;
+        let l_r = sums[0].y * params.inv_n_r;
+        let l_s = sums[0].z * params.inv_n_s;
+        terms[0] = l_m;
+        terms[1] = l_r;
+        terms[2] = select(params.lambda * l_m + (1.0 - params.lambda) * l_r, l_s, params.supervision == 1u);
+        terms[3] = l_s;
+    }
+}

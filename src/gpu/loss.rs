@@ -1,0 +1,598 @@
+//! The GPU side of the losses: the kernels of `shaders/geometry.wgsl` and `shaders/loss.wgsl`, their
+//! buffers and bind groups, built once. A training step calls [`LossKernels::write_batch`] (queue
+//! writes only), then [`LossKernels::encode`] into its own command encoder, which records the loss
+//! forward, the deterministic reduction of the loss terms into a 4-float buffer, and the backward
+//! down to `dL/dX_N`. [`LossKernels::read_terms`] reads the terms back only when asked.
+//!
+//! The maths, op by op, is the CPU twin's (`cpu::geometry`, `cpu::loss`); each kernel has the name
+//! of its twin. Backward kernels accumulate (`+=`), so `encode` clears every gradient buffer first.
+
+use std::sync::Mutex;
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::data::batch::Batch;
+use crate::error::{Error, Result};
+use crate::gpu::buffers::{self, whole};
+use crate::gpu::context::Context;
+use crate::gpu::kernel::{groups_1d, Binding, Kernel};
+use crate::gpu::shaders::Shader;
+use crate::loss_config::{check_loss_inputs, LossConfig, LossTerms, Projection, Supervision};
+
+/// Invocations per workgroup of every loss kernel except `reduce_terms` (one workgroup).
+const WG: u32 = 64;
+
+/// The uniform of both loss shaders; the WGSL `struct Params` has the same fields in this order.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct LossParams {
+    pub frames: u32,
+    pub views: u32,
+    pub joints: u32,
+    /// 0 = scaled orthographic, 1 = perspective.
+    pub projection: u32,
+    pub delta: f32,
+    pub min_depth: f32,
+    pub detach_mean: u32,
+    /// 0 = weak, 1 = strong.
+    pub supervision: u32,
+    pub lambda: f32,
+    /// `1 / N_M`, `1 / N_R`, `1 / N_S`, each 0 when its count is 0.
+    pub inv_n_m: f32,
+    pub inv_n_r: f32,
+    pub inv_n_s: f32,
+    /// Upstream gradients of the three losses used by their backward kernels.
+    pub dl_m: f32,
+    pub dl_r: f32,
+    pub dl_s: f32,
+    /// Element count of the elementwise Huber kernels.
+    pub count: u32,
+}
+
+/// Every buffer the loss kernels own, sized for `max_frames x max_views` at construction; only the
+/// leading part that the current batch needs is used.
+///
+/// # Shapes (F frames, V views, S = F*V, J joints)
+pub struct LossBuffers {
+    pub params: wgpu::Buffer,    // LossParams (uniform)
+    pub mu: wgpu::Buffer,        // (3J)
+    pub sigma: wgpu::Buffer,     // (3J)
+    pub view_mask: wgpu::Buffer, // (F, V)
+    pub x2d: wgpu::Buffer,       // (S, J, 2) px
+    pub vis: wgpu::Buffer,       // (S, J)
+    pub rot: wgpu::Buffer,       // (S, 3, 3)
+    pub trans: wgpu::Buffer,     // (S, 3)
+    pub intr: wgpu::Buffer,      // (S, 3, 3)
+    pub root: wgpu::Buffer,      // (F, 3)
+    pub target3d: wgpu::Buffer,  // (S, J, 3)
+    pub target_w: wgpu::Buffer,  // (S, J)
+    pub x: wgpu::Buffer,         // (S, J, 3) un-normalised prediction, camera frame
+    pub w: wgpu::Buffer,         // (S, J, 3) world frame
+    pub wbar: wgpu::Buffer,      // (F, J, 3) mean pose
+    pub xbar: wgpu::Buffer,      // (S, J, 2) re-projection
+    pub partial: wgpu::Buffer,   // (3, S*J) weighted terms of L_M, L_R, L_S
+    pub terms: wgpu::Buffer,     // (4) l_m, l_r, l, l_s
+    pub dx: wgpu::Buffer,        // (S, J, 3)
+    pub dw: wgpu::Buffer,        // (S, J, 3)
+    pub dwbar: wgpu::Buffer,     // (F, J, 3)
+    pub dxbar: wgpu::Buffer,     // (S, J, 2)
+}
+
+/// One kernel of the loss; `encode_ops` runs any sequence of them (tests run them one at a time).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LossOp {
+    UnnormalizeForward,
+    UnnormalizeBackward,
+    RotateToWorldForward,
+    RotateToWorldBackward,
+    MeanPoseForward,
+    MeanPoseBackward,
+    ReprojectForward,
+    ReprojectBackward,
+    ConsistencyForward,
+    ConsistencyBackward,
+    ReprojectionLossForward,
+    ReprojectionLossBackward,
+    StrongLossForward,
+    StrongLossBackward,
+    ReduceTerms,
+}
+
+/// The forward of either supervision: all four terms are computed, for monitoring.
+const FORWARD: &[LossOp] = &[
+    LossOp::UnnormalizeForward,
+    LossOp::RotateToWorldForward,
+    LossOp::MeanPoseForward,
+    LossOp::ConsistencyForward,
+    LossOp::ReprojectForward,
+    LossOp::ReprojectionLossForward,
+    LossOp::StrongLossForward,
+    LossOp::ReduceTerms,
+];
+const WEAK_BACKWARD: &[LossOp] = &[
+    LossOp::ReprojectionLossBackward,
+    LossOp::ReprojectBackward,
+    LossOp::ConsistencyBackward,
+    LossOp::MeanPoseBackward,
+    LossOp::RotateToWorldBackward,
+    LossOp::UnnormalizeBackward,
+];
+const STRONG_BACKWARD: &[LossOp] = &[LossOp::StrongLossBackward, LossOp::UnnormalizeBackward];
+
+/// Which buffer a binding slot takes.
+#[derive(Debug, Clone, Copy)]
+enum Res {
+    Params, Mu, Sigma, ViewMask, X2d, Vis, Rot, Trans, Intr, Root, Target3d, TargetW,
+    X, W, Wbar, Xbar, Partial, Terms, Dx, Dw, Dwbar, Dxbar,
+    /// The caller's network output (S, 3J) and its gradient (S, 3J).
+    XN, DxN,
+}
+
+/// Over how many elements an op's threads run.
+#[derive(Debug, Clone, Copy)]
+enum Grid {
+    /// (S, 3J) coordinates
+    Coords,
+    /// (S, J) sample-joint pairs
+    Pairs,
+    /// (F, J) frame-joint pairs: the ops that sum over views
+    FrameJoints,
+    /// one workgroup
+    Single,
+}
+
+use Binding::{Read as R, ReadWrite as RW, Uniform as U};
+
+/// Shader, entry point, thread grid and bindings (WGSL binding number, use, buffer) of each op.
+fn spec(op: LossOp) -> (Shader, &'static str, Grid, &'static [(u32, Binding, Res)]) {
+    use Res::*;
+    use Shader::{Geometry as G, Loss as L};
+    match op {
+        LossOp::UnnormalizeForward => {
+            (G, "unnormalize_forward", Grid::Coords, &[(0, U, Params), (1, R, XN), (2, R, Mu), (3, R, Sigma), (16, RW, X)])
+        }
+        LossOp::UnnormalizeBackward => {
+            (G, "unnormalize_backward", Grid::Coords, &[(0, U, Params), (3, R, Sigma), (12, R, Dx), (20, RW, DxN)])
+        }
+        LossOp::RotateToWorldForward => {
+            (G, "rotate_to_world_forward", Grid::Pairs, &[(0, U, Params), (5, R, Rot), (9, R, X), (17, RW, W)])
+        }
+        LossOp::RotateToWorldBackward => {
+            (G, "rotate_to_world_backward", Grid::Pairs, &[(0, U, Params), (5, R, Rot), (13, R, Dw), (21, RW, Dx)])
+        }
+        LossOp::MeanPoseForward => {
+            (G, "mean_pose_forward", Grid::FrameJoints, &[(0, U, Params), (4, R, ViewMask), (10, R, W), (18, RW, Wbar)])
+        }
+        LossOp::MeanPoseBackward => {
+            (G, "mean_pose_backward", Grid::Pairs, &[(0, U, Params), (4, R, ViewMask), (14, R, Dwbar), (22, RW, Dw)])
+        }
+        LossOp::ReprojectForward => (
+            G,
+            "reproject_forward",
+            Grid::Pairs,
+            &[(0, U, Params), (4, R, ViewMask), (5, R, Rot), (6, R, Trans), (7, R, Intr), (8, R, Root), (11, R, Wbar), (19, RW, Xbar)],
+        ),
+        LossOp::ReprojectBackward => (
+            G,
+            "reproject_backward",
+            Grid::FrameJoints,
+            &[
+                (0, U, Params), (4, R, ViewMask), (5, R, Rot), (6, R, Trans), (7, R, Intr), (8, R, Root),
+                (11, R, Wbar), (15, R, Dxbar), (23, RW, Dwbar),
+            ],
+        ),
+        LossOp::ConsistencyForward => {
+            (L, "consistency_forward", Grid::Pairs, &[(0, U, Params), (1, R, ViewMask), (4, R, W), (5, R, Wbar), (11, RW, Partial)])
+        }
+        LossOp::ConsistencyBackward => (
+            L,
+            "consistency_backward",
+            Grid::FrameJoints,
+            &[(0, U, Params), (1, R, ViewMask), (4, R, W), (5, R, Wbar), (13, RW, Dw), (14, RW, Dwbar)],
+        ),
+        LossOp::ReprojectionLossForward => (
+            L,
+            "reprojection_loss_forward",
+            Grid::Pairs,
+            &[(0, U, Params), (1, R, ViewMask), (2, R, Vis), (6, R, Xbar), (7, R, X2d), (11, RW, Partial)],
+        ),
+        LossOp::ReprojectionLossBackward => (
+            L,
+            "reprojection_loss_backward",
+            Grid::Pairs,
+            &[(0, U, Params), (1, R, ViewMask), (2, R, Vis), (6, R, Xbar), (7, R, X2d), (15, RW, Dxbar)],
+        ),
+        LossOp::StrongLossForward => (
+            L,
+            "strong_loss_forward",
+            Grid::Pairs,
+            &[(0, U, Params), (1, R, ViewMask), (3, R, TargetW), (8, R, X), (9, R, Target3d), (11, RW, Partial)],
+        ),
+        LossOp::StrongLossBackward => (
+            L,
+            "strong_loss_backward",
+            Grid::Pairs,
+            &[(0, U, Params), (1, R, ViewMask), (3, R, TargetW), (8, R, X), (9, R, Target3d), (16, RW, Dx)],
+        ),
+        LossOp::ReduceTerms => (L, "reduce_terms", Grid::Single, &[(0, U, Params), (10, R, Partial), (12, RW, Terms)]),
+    }
+}
+
+const ALL_OPS: &[LossOp] = &[
+    LossOp::UnnormalizeForward,
+    LossOp::UnnormalizeBackward,
+    LossOp::RotateToWorldForward,
+    LossOp::RotateToWorldBackward,
+    LossOp::MeanPoseForward,
+    LossOp::MeanPoseBackward,
+    LossOp::ReprojectForward,
+    LossOp::ReprojectBackward,
+    LossOp::ConsistencyForward,
+    LossOp::ConsistencyBackward,
+    LossOp::ReprojectionLossForward,
+    LossOp::ReprojectionLossBackward,
+    LossOp::StrongLossForward,
+    LossOp::StrongLossBackward,
+    LossOp::ReduceTerms,
+];
+
+/// A built op: its kernel and, unless it takes the caller's `x_n` / `dx_n`, its bind group.
+struct BuiltOp {
+    op: LossOp,
+    grid: Grid,
+    kernel: Kernel,
+    group: Option<wgpu::BindGroup>,
+}
+
+/// Bind groups of the two ops that take the caller's buffers, for one `(x_n, dx_n)` pair.
+struct IoGroups {
+    x_n: wgpu::Buffer,
+    dx_n: wgpu::Buffer,
+    unnormalize_forward: wgpu::BindGroup,
+    unnormalize_backward: wgpu::BindGroup,
+}
+
+/// The loss pipelines, buffers and bind groups for batches of up to `max_frames x max_views`.
+pub struct LossKernels {
+    max_frames: usize,
+    max_views: usize,
+    joints: usize,
+    bufs: LossBuffers,
+    params: LossParams,
+    ops: Vec<BuiltOp>,
+    /// Made on first use of each `(x_n, dx_n)` pair, then reused (a step passes the same buffers).
+    io_groups: Mutex<Vec<IoGroups>>,
+}
+
+impl LossKernels {
+    /// Builds every pipeline and buffer. Errors name the size that is unusable or the GPU failure.
+    pub fn new(ctx: &Context, max_frames: usize, max_views: usize, joints: usize) -> Result<Self> {
+        if max_frames == 0 || max_views == 0 || joints == 0 {
+            return Err(Error::size(
+                "loss kernels",
+                format!("max_frames, max_views and joints must be > 0, got {max_frames}, {max_views}, {joints}"),
+            ));
+        }
+        let s = max_frames * max_views;
+        let pairs = s * joints;
+        let bytes = (3 * pairs * 4) as u64;
+        if bytes > ctx.limits.max_storage_buffer_binding_size as u64 {
+            return Err(Error::size(
+                "loss kernels",
+                format!("{max_frames} frames x {max_views} views x {joints} joints need {bytes} bytes in one binding, the adapter allows {}",
+                    ctx.limits.max_storage_buffer_binding_size),
+            ));
+        }
+        let st = |label: &str, n: usize| buffers::storage(ctx, label, n);
+        let bufs = LossBuffers {
+            params: buffers::uniform(ctx, "loss params", &LossParams::zeroed()),
+            mu: st("loss mu", 3 * joints),
+            sigma: st("loss sigma", 3 * joints),
+            view_mask: st("loss view_mask", s),
+            x2d: st("loss x2d", pairs * 2),
+            vis: st("loss vis", pairs),
+            rot: st("loss rot", s * 9),
+            trans: st("loss trans", s * 3),
+            intr: st("loss intr", s * 9),
+            root: st("loss root", max_frames * 3),
+            target3d: st("loss target3d", pairs * 3),
+            target_w: st("loss target_w", pairs),
+            x: st("loss x", pairs * 3),
+            w: st("loss w", pairs * 3),
+            wbar: st("loss wbar", max_frames * joints * 3),
+            xbar: st("loss xbar", pairs * 2),
+            partial: st("loss partial", pairs * 3),
+            terms: st("loss terms", 4),
+            dx: st("loss dx", pairs * 3),
+            dw: st("loss dw", pairs * 3),
+            dwbar: st("loss dwbar", max_frames * joints * 3),
+            dxbar: st("loss dxbar", pairs * 2),
+        };
+        let mut ops = Vec::with_capacity(ALL_OPS.len());
+        for &op in ALL_OPS {
+            let (shader, entry, grid, slots) = spec(op);
+            let layout: Vec<(u32, Binding)> = slots.iter().map(|&(b, kind, _)| (b, kind)).collect();
+            let kernel = Kernel::with_slots(ctx, shader, entry, &layout, &[])?;
+            let takes_io = slots.iter().any(|&(_, _, r)| matches!(r, Res::XN | Res::DxN));
+            let group = if takes_io {
+                None
+            } else {
+                let resources: Vec<wgpu::BufferBinding> = slots.iter().map(|&(_, _, r)| whole(bufs.get(r))).collect();
+                Some(ctx.scoped(&format!("binding {entry}"), || kernel.bind(ctx, &resources))?)
+            };
+            ops.push(BuiltOp { op, grid, kernel, group });
+        }
+        Ok(LossKernels { max_frames, max_views, joints, bufs, params: LossParams::zeroed(), ops, io_groups: Mutex::new(Vec::new()) })
+    }
+
+    /// The buffers, for tests that feed one op and read its output.
+    pub fn buffers(&self) -> &LossBuffers {
+        &self.bufs
+    }
+
+    /// The parameters written by the last `write_batch` / `write_params`.
+    pub fn params(&self) -> LossParams {
+        self.params
+    }
+
+    /// Replaces the uniform (tests use it to set a random upstream gradient).
+    pub fn write_params(&mut self, ctx: &Context, params: LossParams) {
+        self.params = params;
+        ctx.queue.write_buffer(&self.bufs.params, 0, bytemuck::bytes_of(&params));
+    }
+
+    /// Queues the writes of a batch, the normalisation statistics and the loss settings; submits
+    /// nothing. Checks every size first (the same checks as the CPU twin, plus the capacity).
+    pub fn write_batch(&mut self, ctx: &Context, batch: &Batch, mu: &[f32], sigma: &[f32], cfg: &LossConfig) -> Result<()> {
+        check_loss_inputs(cfg, batch, batch.samples() * 3 * batch.joints, mu, sigma)?;
+        if batch.frames > self.max_frames || batch.views > self.max_views || batch.joints != self.joints {
+            return Err(Error::size(
+                "loss batch",
+                format!(
+                    "F={} V={} J={} does not fit loss kernels built for F<={} V<={} J={}",
+                    batch.frames, batch.views, batch.joints, self.max_frames, self.max_views, self.joints
+                ),
+            ));
+        }
+        let b = &self.bufs;
+        for (buf, data) in [
+            (&b.mu, mu),
+            (&b.sigma, sigma),
+            (&b.view_mask, &batch.view_mask[..]),
+            (&b.x2d, &batch.x2d[..]),
+            (&b.vis, &batch.vis[..]),
+            (&b.rot, &batch.rot[..]),
+            (&b.trans, &batch.trans[..]),
+            (&b.intr, &batch.intr[..]),
+            (&b.root, &batch.root[..]),
+        ] {
+            buffers::upload(ctx, buf, data);
+        }
+        let pairs = batch.samples() * batch.joints;
+        if batch.target_w.is_empty() {
+            // No 3D targets: zero weights make L_S = 0; the stale target3d is never read.
+            buffers::upload(ctx, &b.target_w, &vec![0.0; pairs]);
+        } else {
+            buffers::upload(ctx, &b.target3d, &batch.target3d);
+            buffers::upload(ctx, &b.target_w, &batch.target_w);
+        }
+        // The counts are sums of batch weights, known here; f64 so that a large batch's count is exact.
+        let mut n_views = 0.0f64;
+        let (mut n_vis, mut n_tw) = (0.0f64, 0.0f64);
+        for s in 0..batch.samples() {
+            let m = batch.view_mask[s] as f64;
+            n_views += m;
+            for j in 0..batch.joints {
+                n_vis += m * batch.vis[s * batch.joints + j] as f64;
+                if !batch.target_w.is_empty() {
+                    n_tw += m * batch.target_w[s * batch.joints + j] as f64;
+                }
+            }
+        }
+        let inv = |n: f64| if n > 0.0 { (1.0 / n) as f32 } else { 0.0 };
+        let (dl_m, dl_r, dl_s) = match cfg.supervision {
+            Supervision::Weak => (cfg.lambda, 1.0 - cfg.lambda, 0.0),
+            Supervision::Strong => (0.0, 0.0, 1.0),
+        };
+        let params = LossParams {
+            frames: batch.frames as u32,
+            views: batch.views as u32,
+            joints: batch.joints as u32,
+            projection: match cfg.projection {
+                Projection::Orthographic => 0,
+                Projection::Perspective => 1,
+            },
+            delta: cfg.delta,
+            min_depth: cfg.min_depth_mm,
+            detach_mean: cfg.detach_mean as u32,
+            supervision: match cfg.supervision {
+                Supervision::Weak => 0,
+                Supervision::Strong => 1,
+            },
+            lambda: cfg.lambda,
+            inv_n_m: inv(3.0 * batch.joints as f64 * n_views),
+            inv_n_r: inv(2.0 * n_vis),
+            inv_n_s: inv(3.0 * n_tw),
+            dl_m,
+            dl_r,
+            dl_s,
+            count: 0,
+        };
+        self.write_params(ctx, params);
+        Ok(())
+    }
+
+    /// Records the loss forward, the reduction of the terms, and the backward writing `dL/dX_N`
+    /// (S, 3J) into `dx_n`, for the batch of the last `write_batch`. `x_n` (S, 3J) needs STORAGE
+    /// usage; `dx_n` STORAGE and COPY_DST (it is cleared first). `ctx` is used only the first time
+    /// a `(x_n, dx_n)` pair is seen, to make its two bind groups; later steps reuse them.
+    pub fn encode(&self, ctx: &Context, encoder: &mut wgpu::CommandEncoder, x_n: &wgpu::Buffer, dx_n: &wgpu::Buffer) -> Result<()> {
+        let p = &self.params;
+        let (s, j) = ((p.frames * p.views) as u64, p.joints as u64);
+        let b = &self.bufs;
+        // Backwards accumulate: start every gradient at 0.
+        for (buf, floats) in [(&b.dxbar, s * j * 2), (&b.dwbar, p.frames as u64 * j * 3), (&b.dw, s * j * 3), (&b.dx, s * j * 3)] {
+            encoder.clear_buffer(buf, 0, Some(floats.max(1) * 4));
+        }
+        self.check_io(x_n, dx_n)?;
+        encoder.clear_buffer(dx_n, 0, Some((s * j * 3).max(1) * 4));
+        let backward = match p.supervision {
+            0 => WEAK_BACKWARD,
+            _ => STRONG_BACKWARD,
+        };
+        let ops: Vec<LossOp> = FORWARD.iter().chain(backward).copied().collect();
+        self.encode_ops(ctx, encoder, &ops, x_n, dx_n)
+    }
+
+    /// Records `ops` in order in one compute pass, without clearing anything.
+    pub fn encode_ops(
+        &self,
+        ctx: &Context,
+        encoder: &mut wgpu::CommandEncoder,
+        ops: &[LossOp],
+        x_n: &wgpu::Buffer,
+        dx_n: &wgpu::Buffer,
+    ) -> Result<()> {
+        self.check_io(x_n, dx_n)?;
+        let mut cache = self.io_groups.lock().unwrap_or_else(|e| e.into_inner());
+        let io = match cache.iter().position(|g| &g.x_n == x_n && &g.dx_n == dx_n) {
+            Some(k) => k,
+            None => {
+                let bind = |op: LossOp| {
+                    let (_, _, _, slots) = spec(op);
+                    let resources: Vec<wgpu::BufferBinding> = slots
+                        .iter()
+                        .map(|&(_, _, r)| match r {
+                            Res::XN => whole(x_n),
+                            Res::DxN => whole(dx_n),
+                            r => whole(self.bufs.get(r)),
+                        })
+                        .collect();
+                    self.built(op).kernel.bind(ctx, &resources)
+                };
+                cache.push(IoGroups {
+                    x_n: x_n.clone(),
+                    dx_n: dx_n.clone(),
+                    unnormalize_forward: bind(LossOp::UnnormalizeForward),
+                    unnormalize_backward: bind(LossOp::UnnormalizeBackward),
+                });
+                cache.len() - 1
+            }
+        };
+        let p = &self.params;
+        let (f, s, j) = (p.frames as usize, (p.frames * p.views) as usize, p.joints as usize);
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("loss"), timestamp_writes: None });
+        for &op in ops {
+            let built = self.built(op);
+            let group = match op {
+                LossOp::UnnormalizeForward => &cache[io].unnormalize_forward,
+                LossOp::UnnormalizeBackward => &cache[io].unnormalize_backward,
+                _ => built.group.as_ref().expect("every op but the two unnormalize ones is bound at construction"),
+            };
+            let groups = match built.grid {
+                Grid::Coords => groups_1d(s * j * 3, WG),
+                Grid::Pairs => groups_1d(s * j, WG),
+                Grid::FrameJoints => groups_1d(f * j, WG),
+                Grid::Single => [1, 1, 1],
+            };
+            built.kernel.dispatch(&mut pass, group, groups);
+        }
+        Ok(())
+    }
+
+    /// Reads `(l_m, l_r, l, l_s)` of the last submitted `encode` (waits for the GPU).
+    pub fn read_terms(&self, ctx: &Context) -> Result<LossTerms> {
+        let t = buffers::read(ctx, &self.bufs.terms, 4)?;
+        Ok(LossTerms { l_m: t[0], l_r: t[1], l: t[2], l_s: t[3] })
+    }
+
+    fn built(&self, op: LossOp) -> &BuiltOp {
+        self.ops.iter().find(|b| b.op == op).expect("every LossOp is built in new()")
+    }
+
+    /// The caller's buffers must hold the current batch's (S, 3J) floats.
+    fn check_io(&self, x_n: &wgpu::Buffer, dx_n: &wgpu::Buffer) -> Result<()> {
+        let need = (self.params.frames * self.params.views * self.params.joints * 3) as u64 * 4;
+        for (name, buf) in [("x_n", x_n), ("dx_n", dx_n)] {
+            if buf.size() < need {
+                return Err(Error::shape(
+                    format!("loss input buffer `{name}` (bytes)"),
+                    &[need as usize],
+                    &[buf.size() as usize],
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl LossBuffers {
+    fn get(&self, r: Res) -> &wgpu::Buffer {
+        match r {
+            Res::Params => &self.params,
+            Res::Mu => &self.mu,
+            Res::Sigma => &self.sigma,
+            Res::ViewMask => &self.view_mask,
+            Res::X2d => &self.x2d,
+            Res::Vis => &self.vis,
+            Res::Rot => &self.rot,
+            Res::Trans => &self.trans,
+            Res::Intr => &self.intr,
+            Res::Root => &self.root,
+            Res::Target3d => &self.target3d,
+            Res::TargetW => &self.target_w,
+            Res::X => &self.x,
+            Res::W => &self.w,
+            Res::Wbar => &self.wbar,
+            Res::Xbar => &self.xbar,
+            Res::Partial => &self.partial,
+            Res::Terms => &self.terms,
+            Res::Dx => &self.dx,
+            Res::Dw => &self.dw,
+            Res::Dwbar => &self.dwbar,
+            Res::Dxbar => &self.dxbar,
+            Res::XN | Res::DxN => unreachable!("the caller's buffers are bound per (x_n, dx_n) pair"),
+        }
+    }
+}
+
+/// The elementwise Huber kernels (`huber_forward`, `huber_backward`) over `n` values, with their
+/// own buffers; the loss kernels inline the same WGSL functions.
+///
+/// # Shapes
+/// `r`, `dy`, `y`, `dr`: (n)
+pub struct HuberKernels {
+    pub params: wgpu::Buffer,
+    pub r: wgpu::Buffer,
+    pub dy: wgpu::Buffer,
+    pub y: wgpu::Buffer,
+    pub dr: wgpu::Buffer,
+    n: usize,
+    forward: (Kernel, wgpu::BindGroup),
+    backward: (Kernel, wgpu::BindGroup),
+}
+
+impl HuberKernels {
+    pub fn new(ctx: &Context, n: usize, delta: f32) -> Result<Self> {
+        let params = LossParams { delta, count: n as u32, ..LossParams::zeroed() };
+        let params_buf = buffers::uniform(ctx, "huber params", &params);
+        let (r, dy, y, dr) = (
+            buffers::storage(ctx, "huber r", n),
+            buffers::storage(ctx, "huber dy", n),
+            buffers::storage(ctx, "huber y", n),
+            buffers::storage(ctx, "huber dr", n),
+        );
+        let fk = Kernel::with_slots(ctx, Shader::Loss, "huber_forward", &[(0, U), (17, R), (19, RW)], &[])?;
+        let bk = Kernel::with_slots(ctx, Shader::Loss, "huber_backward", &[(0, U), (17, R), (18, R), (20, RW)], &[])?;
+        let fg = ctx.scoped("binding huber_forward", || fk.bind(ctx, &[whole(&params_buf), whole(&r), whole(&y)]))?;
+        let bg = ctx.scoped("binding huber_backward", || bk.bind(ctx, &[whole(&params_buf), whole(&r), whole(&dy), whole(&dr)]))?;
+        Ok(HuberKernels { params: params_buf, r, dy, y, dr, n, forward: (fk, fg), backward: (bk, bg) })
+    }
+
+    /// Records `y = H(r)` and then `dr += dy H'(r)`.
+    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder) {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("huber"), timestamp_writes: None });
+        self.forward.0.dispatch(&mut pass, &self.forward.1, groups_1d(self.n, WG));
+        self.backward.0.dispatch(&mut pass, &self.backward.1, groups_1d(self.n, WG));
+    }
+}

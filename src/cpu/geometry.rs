@@ -15,6 +15,10 @@ pub trait Real: num_traits::Float + std::iter::Sum + std::fmt::Debug + Send + Sy
     fn from_f32(x: f32) -> Self;
     /// Rounding to `f32` (identity for `f32`).
     fn to_f32(self) -> f32;
+    /// Rounding from `f64` (identity for `f64`): golden values and test data.
+    fn from_f64(x: f64) -> Self;
+    /// Exact widening to `f64`.
+    fn as_f64(self) -> f64;
 }
 
 impl Real for f32 {
@@ -24,6 +28,12 @@ impl Real for f32 {
     fn to_f32(self) -> f32 {
         self
     }
+    fn from_f64(x: f64) -> Self {
+        x as f32
+    }
+    fn as_f64(self) -> f64 {
+        self as f64
+    }
 }
 
 impl Real for f64 {
@@ -32,6 +42,12 @@ impl Real for f64 {
     }
     fn to_f32(self) -> f32 {
         self as f32
+    }
+    fn from_f64(x: f64) -> Self {
+        x
+    }
+    fn as_f64(self) -> f64 {
+        self
     }
 }
 

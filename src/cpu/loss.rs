@@ -302,13 +302,38 @@ pub struct LossForward<T> {
     pub terms: LossTerms<T>,
 }
 
+/// The loss settings in the scalar type of the computation (the config holds f32; the f64 golden
+/// check needs `lambda = 0.8` exactly, which f32 cannot hold).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings<T> {
+    pub supervision: Supervision,
+    pub projection: Projection,
+    pub lambda: T,
+    pub delta: T,
+    pub detach_mean: bool,
+    pub min_depth: T,
+}
+
+impl<T: Real> Settings<T> {
+    pub fn from_config(cfg: &LossConfig) -> Self {
+        Settings {
+            supervision: cfg.supervision,
+            projection: cfg.projection,
+            lambda: T::from_f32(cfg.lambda),
+            delta: T::from_f32(cfg.delta),
+            detach_mean: cfg.detach_mean,
+            min_depth: T::from_f32(cfg.min_depth_mm),
+        }
+    }
+}
+
 /// The forward pass: un-normalise, rotate to the world frame, mean, `L_M`, re-project, `L_R`,
 /// `L_S`, `L`. All four terms are computed whichever supervision is chosen (for monitoring); `l`
 /// is the optimised one.  Shapes: `x_n`: (F*V, 3J);  `mu`, `sigma`: (3J).
-pub fn losses_forward<T: Real>(cfg: &LossConfig, b: &LossBatch<T>, x_n: &[T], mu: &[T], sigma: &[T]) -> LossForward<T> {
+pub fn losses_forward<T: Real>(cfg: &Settings<T>, b: &LossBatch<T>, x_n: &[T], mu: &[T], sigma: &[T]) -> LossForward<T> {
     let dims = b.dims;
     let n3 = dims.samples() * dims.joints * 3;
-    let delta = T::from_f32(cfg.delta);
+    let delta = cfg.delta;
     let mut x = vec![T::zero(); n3]; // (F, V, J, 3)
     let mut w = vec![T::zero(); n3]; // (F, V, J, 3)
     let mut wbar = vec![T::zero(); dims.frames * dims.joints * 3]; // (F, J, 3)
@@ -317,7 +342,7 @@ pub fn losses_forward<T: Real>(cfg: &LossConfig, b: &LossBatch<T>, x_n: &[T], mu
     geometry::rotate_to_world_forward(b.cams.rot, &x, dims.joints, &mut w);
     geometry::mean_pose_forward(&w, b.view_mask, dims, &mut wbar);
     let l_m = consistency_forward(&w, &wbar, b.view_mask, dims, delta);
-    let min_depth = T::from_f32(cfg.min_depth_mm);
+    let min_depth = cfg.min_depth;
     geometry::reproject_forward(&wbar, b.root, &b.cams, b.view_mask, dims, cfg.projection, min_depth, &mut xbar);
     let l_r = reprojection_loss_forward(&xbar, b.x2d, b.view_mask, b.vis, dims, delta);
     let l_s = if b.target3d.is_empty() {
@@ -326,26 +351,26 @@ pub fn losses_forward<T: Real>(cfg: &LossConfig, b: &LossBatch<T>, x_n: &[T], mu
         strong_loss_forward(&x, b.target3d, b.view_mask, b.target_w, dims, delta)
     };
     let l = match cfg.supervision {
-        Supervision::Weak => total_forward(T::from_f32(cfg.lambda), l_m, l_r),
+        Supervision::Weak => total_forward(cfg.lambda, l_m, l_r),
         Supervision::Strong => l_s,
     };
     LossForward { x, w, wbar, xbar, terms: LossTerms { l_m, l_r, l, l_s } }
 }
 
 /// The backward pass from `dL/dL = 1` to `dL/dX_N`, shape (F*V, 3J), for the chosen supervision.
-pub fn losses_backward<T: Real>(cfg: &LossConfig, b: &LossBatch<T>, fwd: &LossForward<T>, sigma: &[T]) -> Vec<T> {
+pub fn losses_backward<T: Real>(cfg: &Settings<T>, b: &LossBatch<T>, fwd: &LossForward<T>, sigma: &[T]) -> Vec<T> {
     let dims = b.dims;
     let n3 = dims.samples() * dims.joints * 3;
-    let delta = T::from_f32(cfg.delta);
+    let delta = cfg.delta;
     let mut dx = vec![T::zero(); n3]; // (F, V, J, 3)
     match cfg.supervision {
         Supervision::Weak => {
-            let (dl_m, dl_r) = total_backward(T::from_f32(cfg.lambda), T::one());
+            let (dl_m, dl_r) = total_backward(cfg.lambda, T::one());
             let mut dxbar = vec![T::zero(); dims.samples() * dims.joints * 2]; // (F, V, J, 2)
             let mut dwbar = vec![T::zero(); dims.frames * dims.joints * 3]; // (F, J, 3)
             let mut dw = vec![T::zero(); n3]; // (F, V, J, 3)
             reprojection_loss_backward(dl_r, &fwd.xbar, b.x2d, b.view_mask, b.vis, dims, delta, &mut dxbar);
-            let min_depth = T::from_f32(cfg.min_depth_mm);
+            let min_depth = cfg.min_depth;
             geometry::reproject_backward(
                 &dxbar, &fwd.wbar, b.root, &b.cams, b.view_mask, dims, cfg.projection, min_depth, &mut dwbar,
             );
@@ -372,7 +397,8 @@ pub fn loss_forward_backward(
 ) -> Result<(LossTerms, Vec<f32>)> {
     check_loss_inputs(cfg, batch, x_n.len(), mu, sigma)?;
     let b = LossBatch::from_batch(batch);
-    let fwd = losses_forward(cfg, &b, x_n, mu, sigma);
-    let dx_n = losses_backward(cfg, &b, &fwd, sigma);
+    let settings = Settings::from_config(cfg);
+    let fwd = losses_forward(&settings, &b, x_n, mu, sigma);
+    let dx_n = losses_backward(&settings, &b, &fwd, sigma);
     Ok((fwd.terms, dx_n))
 }

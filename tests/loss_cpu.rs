@@ -3,57 +3,13 @@
 
 mod loss_common;
 
-use loss_common::{assert_close, assert_close_f32, dot, numeric_grad, randn, Rig, Tol};
+use loss_common::{assert_close, assert_close_f32, dot, flat, golden, numeric_grad, randn, Golden, Rig, Tol};
 use mvlift::cpu::geometry::{self, Cameras, Dims, Real};
 use mvlift::cpu::loss::*;
 
 // Central differences in f64 (see geometry_cpu.rs for the reasoning behind these numbers).
 const FD: Tol = Tol { atol: 1e-8, rtol: 1e-6 };
 const H: f64 = 1e-4;
-
-/// The golden file's inputs and cases.
-struct Golden {
-    rig: Rig,
-    delta: f64,
-    lambda: f64,
-    cases: Vec<serde_json::Value>,
-}
-
-fn flat(v: &serde_json::Value) -> Vec<f64> {
-    match v {
-        serde_json::Value::Array(items) => items.iter().flat_map(flat).collect(),
-        serde_json::Value::Number(n) => vec![n.as_f64().expect("a number")],
-        other => panic!("unexpected JSON value in the golden file: {other}"),
-    }
-}
-
-fn golden() -> Golden {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/golden/losses.json");
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    let doc: serde_json::Value = serde_json::from_str(&text).expect("golden JSON");
-    let n = |k: &str| doc[k].as_u64().unwrap() as usize;
-    let dims = Dims { frames: n("F"), views: n("V"), joints: n("J") };
-    let inp = &doc["inputs"];
-    let x = flat(&inp["X"]);
-    let d3 = 3 * dims.joints;
-    let rig = Rig {
-        dims,
-        view_mask: flat(&inp["m"]),
-        x2d: flat(&inp["x"]),
-        vis: flat(&inp["v"]),
-        rot: flat(&inp["R"]),
-        trans: flat(&inp["t"]),
-        intr: flat(&inp["K"]),
-        root: flat(&inp["r"]),
-        target3d: flat(&inp["Xgt"]),
-        target_w: flat(&inp["v3"]),
-        // The golden differentiates with respect to X: mu = 0, sigma = 1 makes X_N = X.
-        x_n: x,
-        mu: vec![0.0; d3],
-        sigma: vec![1.0; d3],
-    };
-    Golden { rig, delta: doc["delta"].as_f64().unwrap(), lambda: doc["lambda"].as_f64().unwrap(), cases: doc["cases"].as_array().unwrap().clone() }
-}
 
 fn case_settings<T: Real>(g: &Golden, case: &serde_json::Value, supervision: Supervision) -> Settings<T> {
     let projection = match case["projection"].as_str().unwrap() {

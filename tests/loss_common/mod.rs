@@ -241,3 +241,48 @@ pub fn randn(seed: u64, n: usize, scale: f64) -> Vec<f64> {
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
+
+/// The golden file's inputs and cases.
+pub struct Golden {
+    pub rig: Rig,
+    pub delta: f64,
+    pub lambda: f64,
+    pub cases: Vec<serde_json::Value>,
+}
+
+pub fn flat(v: &serde_json::Value) -> Vec<f64> {
+    match v {
+        serde_json::Value::Array(items) => items.iter().flat_map(flat).collect(),
+        serde_json::Value::Number(n) => vec![n.as_f64().expect("a number")],
+        other => panic!("unexpected JSON value in the golden file: {other}"),
+    }
+}
+
+pub fn golden() -> Golden {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/golden/losses.json");
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let doc: serde_json::Value = serde_json::from_str(&text).expect("golden JSON");
+    let n = |k: &str| doc[k].as_u64().unwrap() as usize;
+    let dims = Dims { frames: n("F"), views: n("V"), joints: n("J") };
+    let inp = &doc["inputs"];
+    let x = flat(&inp["X"]);
+    let d3 = 3 * dims.joints;
+    let rig = Rig {
+        dims,
+        view_mask: flat(&inp["m"]),
+        x2d: flat(&inp["x"]),
+        vis: flat(&inp["v"]),
+        rot: flat(&inp["R"]),
+        trans: flat(&inp["t"]),
+        intr: flat(&inp["K"]),
+        root: flat(&inp["r"]),
+        target3d: flat(&inp["Xgt"]),
+        target_w: flat(&inp["v3"]),
+        // The golden differentiates with respect to X: mu = 0, sigma = 1 makes X_N = X.
+        x_n: x,
+        mu: vec![0.0; d3],
+        sigma: vec![1.0; d3],
+    };
+    Golden { rig, delta: doc["delta"].as_f64().unwrap(), lambda: doc["lambda"].as_f64().unwrap(), cases: doc["cases"].as_array().unwrap().clone() }
+}
+

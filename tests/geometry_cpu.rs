@@ -1,6 +1,8 @@
 //! The CPU geometry ops: every backward against central differences in f64 (a random upstream
 //! gradient `u` turns each op into the scalar `<u, op(input)>`), and the depth guard.
 
+#![allow(clippy::needless_range_loop)]
+
 mod loss_common;
 
 use loss_common::{assert_close, dot, numeric_grad, randn, Rig, Tol};

@@ -1,10 +1,12 @@
 //! The CPU losses: the golden values of `../shared/golden/losses.json` (f64 and f32), every
 //! backward against central differences in f64, and the properties the issue asks for.
 
+#![allow(clippy::needless_range_loop)]
+
 mod loss_common;
 
 use loss_common::{assert_close, assert_close_f32, dot, flat, golden, numeric_grad, randn, Golden, Rig, Tol};
-use mvlift::cpu::geometry::{self, Cameras, Dims, Real};
+use mvlift::cpu::geometry::{self, Cameras, Real};
 use mvlift::cpu::loss::*;
 
 // Central differences in f64 (see geometry_cpu.rs for the reasoning behind these numbers).

@@ -3,6 +3,8 @@
 //! Sizes F = 5, V = 7, J = 18 are not multiples of the 64-wide workgroups. GPU tests need an
 //! adapter (`gpu::test_context`; with CI=true a missing one is a failure).
 
+#![allow(clippy::needless_range_loop)]
+
 mod loss_common;
 
 use loss_common::{assert_close_f32, golden, randn, Rig, Tol};

@@ -241,6 +241,7 @@ fn to_camera<T: Real>(cams: &Cameras<T>, s: usize, a: [T; 3]) -> [T; 3] {
 ///
 /// # Shapes
 /// - `wbar`: (F, J, 3);  `root`: (F, 3) world, mm;  `view_mask`: (F, V);  `xbar`: (F, V, J, 2) px
+#[allow(clippy::too_many_arguments)]
 pub fn reproject_forward<T: Real>(
     wbar: &[T],
     root: &[T],
@@ -290,6 +291,7 @@ pub fn reproject_forward<T: Real>(
 ///
 /// # Shapes
 /// - `dxbar`: (F, V, J, 2);  `wbar`: (F, J, 3);  `root`: (F, 3);  `dwbar`: (F, J, 3), accumulated
+#[allow(clippy::too_many_arguments)]
 pub fn reproject_backward<T: Real>(
     dxbar: &[T],
     wbar: &[T],

@@ -276,7 +276,7 @@ impl LossKernels {
         let s = max_frames * max_views;
         let pairs = s * joints;
         let bytes = (3 * pairs * 4) as u64;
-        if bytes > ctx.limits.max_storage_buffer_binding_size as u64 {
+        if bytes > ctx.limits.max_storage_buffer_binding_size {
             return Err(Error::size(
                 "loss kernels",
                 format!("{max_frames} frames x {max_views} views x {joints} joints need {bytes} bytes in one binding, the adapter allows {}",

@@ -1,6 +1,6 @@
 //! Shared by the loss and geometry tests: a seeded random multi-view rig (f64, converted to the f32
 //! `Batch` when needed), a tolerance type, and central finite differences.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use mvlift::cpu::geometry::{Cameras, Dims};
 use mvlift::cpu::loss::LossBatch;
@@ -188,9 +188,11 @@ pub fn assert_close(name: &str, got: &[f64], want: &[f64], tol: Tol) {
     let mut worst: Option<(usize, f64)> = None;
     for (k, (&g, &w)) in got.iter().zip(want).enumerate() {
         let excess = (g - w).abs() - (tol.atol + tol.rtol * w.abs());
+        // Negated on purpose: a NaN value or tolerance fails.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(excess <= 0.0) {
             bad.push(k);
-            if worst.map_or(true, |(_, e)| excess > e || excess.is_nan()) {
+            if worst.is_none_or(|(_, e)| excess > e || excess.is_nan()) {
                 worst = Some((k, excess));
             }
         }

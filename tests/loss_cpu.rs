@@ -77,9 +77,10 @@ fn golden_losses_match_in_f64() {
 #[test]
 fn golden_losses_match_in_f32() {
     // f32 inputs round to ~6e-8 relative; pixels ~1000 carry ~6e-5 px of rounding against
-    // residuals of ~1.5 px, so L_R and its gradient lose ~1e-5 relative. Gradients get an absolute
-    // floor of 1e-5 of the largest entry (~1e-2).
-    check_golden::<f32>(Tol { atol: 0.0, rtol: 2e-5 }, Tol { atol: 1e-7, rtol: 1e-4 });
+    // residuals of ~1.5 px, so the values lose ~2e-6 relative (measured). A gradient entry is a
+    // Huber derivative, i.e. a residual known to ~ulp(1000 px): its error scales with the largest
+    // entry (~1.6e-2), measured up to 1.03e-5 of it; the floor 3e-5 x 1.6e-2 = 5e-7 allows 3x that.
+    check_golden::<f32>(Tol { atol: 0.0, rtol: 2e-5 }, Tol { atol: 5e-7, rtol: 1e-4 });
 }
 
 #[test]

@@ -460,7 +460,9 @@ fn golden_losses_match_on_the_gpu() {
             let key = if supervision == Supervision::Weak { "dL_dX" } else { "dL_S_dX" };
             let g_want = f32s(&loss_common::flat(&case[key]));
             let got = buffers::read(ctx, &dx_n, n).unwrap();
-            assert_close_f32(&format!("{name}: {key}"), &got, &g_want, Tol { atol: 1e-5 * max_abs(&g_want) as f64, rtol: 1e-4 });
+            // The CPU f32 path is off the f64 golden by up to 1.03e-5 of the largest gradient entry
+            // (pixel rounding in the Huber derivatives); allow 3x that on the GPU.
+            assert_close_f32(&format!("{name}: {key}"), &got, &g_want, Tol { atol: 3e-5 * max_abs(&g_want) as f64, rtol: 1e-4 });
         }
     }
 }
@@ -488,6 +490,10 @@ fn nan_padding_and_points_behind_cameras_stay_out_of_the_gpu_loss() {
 fn oversized_batches_and_small_buffers_are_errors() {
     let Some(ctx) = mvlift::gpu::test_context() else { return };
     let mut k = LossKernels::new(ctx, 2, 3, J).unwrap();
+    let buf = buffers::storage(ctx, "buf", 2 * 3 * J * 3);
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    let err = k.encode(ctx, &mut enc, &buf, &buf).unwrap_err();
+    assert!(err.to_string().contains("before write_batch"), "{err}");
     let rig = Rig::random(38, 3, 3, J);
     let err = k.write_batch(ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), &LossConfig::default()).unwrap_err();
     assert!(err.to_string().contains("F=3"), "{err}");

@@ -428,6 +428,9 @@ impl LossKernels {
     /// a `(x_n, dx_n)` pair is seen, to make its two bind groups; later steps reuse them.
     pub fn encode(&self, ctx: &Context, encoder: &mut wgpu::CommandEncoder, x_n: &wgpu::Buffer, dx_n: &wgpu::Buffer) -> Result<()> {
         let p = &self.params;
+        if p.frames == 0 {
+            return Err(Error::size("loss kernels", "encode called before write_batch: there is no batch to take the loss of"));
+        }
         let (s, j) = ((p.frames * p.views) as u64, p.joints as u64);
         let b = &self.bufs;
         // Backwards accumulate: start every gradient at 0.

@@ -7,3 +7,7 @@ pub mod data;
 
 pub use error::{Error, Result};
 pub mod gpu;
+pub mod backend;
+pub mod cpu;
+pub mod model;
+pub mod tolerance;

@@ -1,24 +1,29 @@
 //! The GPU backend: a wgpu runtime and WGSL kernels for every op of the training step.
 
+pub mod backend;
 pub mod buffers;
 pub mod context;
 pub mod kernel;
+pub mod mlp;
+pub mod mlp_kernels;
+pub mod ops;
 pub mod shaders;
 
+pub use backend::GpuBackend;
 pub use context::Context;
 
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 /// A context shared by the tests of one test binary.
 ///
 /// Outside CI a machine without a usable adapter returns `None` and prints why, so GPU tests can
 /// say that they did not run; with `CI=true` a missing adapter panics: a test failure, not a skip.
-pub fn test_context() -> Option<&'static Context> {
-    static CTX: OnceLock<Option<Context>> = OnceLock::new();
+pub fn test_context() -> Option<Arc<Context>> {
+    static CTX: OnceLock<Option<Arc<Context>>> = OnceLock::new();
     CTX.get_or_init(|| match Context::new(None) {
         Ok(ctx) => {
             eprintln!("mvlift tests: GPU adapter {}", ctx.describe());
-            Some(ctx)
+            Some(Arc::new(ctx))
         }
         Err(e) => {
             if std::env::var("CI").map(|v| v == "true" || v == "1").unwrap_or(false) {
@@ -28,5 +33,5 @@ pub fn test_context() -> Option<&'static Context> {
             None
         }
     })
-    .as_ref()
+    .clone()
 }

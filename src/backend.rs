@@ -1,0 +1,88 @@
+//! The `Backend` trait: what the training loop asks of a compute backend. `cpu::CpuBackend` (the
+//! reference) and `gpu::GpuBackend` (wgpu) implement it with the same parameters in the same flat
+//! layout (`model::MlpSpec::param_layout`), so a test can run N steps on both and compare every
+//! tensor. Nothing here names a wgpu type.
+
+use crate::error::Result;
+use crate::model::MlpSpec;
+
+/// Training (batch statistics, dropout with the mask of this seed and step) or evaluation
+/// (running statistics, no dropout).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    Train { seed: u32, step: u32 },
+    Eval,
+}
+
+/// Adam's hyper-parameters for one step (the learning rate already decayed for the epoch).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdamHyper {
+    pub lr: f32,
+    pub beta1: f32,
+    pub beta2: f32,
+    pub eps: f32,
+    pub weight_decay: f32,
+}
+
+impl AdamHyper {
+    /// `(1 - beta1^t, 1 - beta2^t)`, computed once on the host in f64 for both backends.
+    pub fn bias_corrections(&self, t: u32) -> (f32, f32) {
+        let t = t as i32;
+        ((1.0 - (self.beta1 as f64).powi(t)) as f32, (1.0 - (self.beta2 as f64).powi(t)) as f32)
+    }
+}
+
+impl Default for AdamHyper {
+    fn default() -> Self {
+        AdamHyper { lr: 5e-4, beta1: 0.9, beta2: 0.999, eps: 1e-8, weight_decay: 0.0 }
+    }
+}
+
+/// A compute backend for the lifting network.
+///
+/// # Shapes
+/// - parameters, gradients, Adam moments: flat, `spec().param_layout().layout.total`
+/// - batch-norm state: flat, `spec().state_layout().total`
+/// - input: (rows, in_dim); output and its gradient: (rows, 3J)
+pub trait Backend {
+    /// A short name for logs: `cpu`, or `gpu (<adapter>)`.
+    fn name(&self) -> String;
+    fn spec(&self) -> &MlpSpec;
+    /// The largest batch (rows) this backend was built for.
+    fn max_rows(&self) -> usize;
+
+    fn set_params(&mut self, params: &[f32]) -> Result<()>;
+    fn params(&self) -> Result<Vec<f32>>;
+    /// Gradients of the last `backward`.
+    fn grads(&self) -> Result<Vec<f32>>;
+    fn set_bn_state(&mut self, state: &[f32]) -> Result<()>;
+    fn bn_state(&self) -> Result<Vec<f32>>;
+    /// Adam's first and second moments and its step count.
+    fn set_adam_state(&mut self, m: &[f32], v: &[f32], t: u32) -> Result<()>;
+    fn adam_state(&self) -> Result<(Vec<f32>, Vec<f32>, u32)>;
+
+    /// Runs the network on `rows` samples; keeps what `backward` needs in training mode.
+    fn forward(&mut self, input: &[f32], rows: usize, mode: Mode) -> Result<()>;
+    /// The output of the last `forward`, (rows, 3J).
+    fn output(&self) -> Result<Vec<f32>>;
+    /// Back-propagates `dout` (rows, 3J) through the last training `forward`, writing every
+    /// parameter gradient.
+    fn backward(&mut self, dout: &[f32]) -> Result<()>;
+    /// One Adam step over every parameter with the current gradients.
+    fn adam_step(&mut self, hp: &AdamHyper) -> Result<()>;
+}
+
+/// Checks a batch's input against the spec and the backend's capacity.
+pub fn check_input(spec: &MlpSpec, max_rows: usize, input: &[f32], rows: usize) -> Result<()> {
+    use crate::error::Error;
+    if rows == 0 {
+        return Err(Error::size("batch", "zero rows: a batch needs at least one sample"));
+    }
+    if rows > max_rows {
+        return Err(Error::size("batch", format!("{rows} rows exceed the backend's capacity of {max_rows}")));
+    }
+    if input.len() != rows * spec.in_dim() {
+        return Err(Error::shape("input", &[rows, spec.in_dim()], &[input.len()]));
+    }
+    Ok(())
+}

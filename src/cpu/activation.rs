@@ -1,0 +1,41 @@
+//! ReLU fused with inverted dropout: `y = relu(x) keep / (1 - p)`, where `keep` comes from
+//! [`crate::model::dropout_hash`] of (seed, step, layer, element), the same hash the GPU computes.
+//! Backward: `dx = dy [x > 0] keep / (1 - p)`. `mask = None` is evaluation: no dropout.
+//!
+//! # Shapes
+//! x, y, dy, dx (n) = (B, H) flattened.
+
+use crate::model::dropout_hash;
+
+/// Which elements dropout keeps, and the scale of kept ones.
+#[derive(Debug, Clone, Copy)]
+pub struct DropoutMask {
+    pub seed: u32,
+    pub step: u32,
+    pub layer: u32,
+    /// Dropped when hash < threshold (`model::dropout_threshold(p)`).
+    pub threshold: u32,
+    /// `model::dropout_scale(p)`.
+    pub scale: f32,
+}
+
+impl DropoutMask {
+    /// The multiplier of element `i`: `scale` if kept, 0 if dropped.
+    pub fn factor(&self, i: usize) -> f32 {
+        if dropout_hash(self.seed, self.step, self.layer, i as u32) < self.threshold { 0.0 } else { self.scale }
+    }
+}
+
+pub fn relu_dropout_forward(x: &[f32], mask: Option<&DropoutMask>, y: &mut [f32]) {
+    for i in 0..x.len() {
+        let k = mask.map_or(1.0, |m| m.factor(i));
+        y[i] = x[i].max(0.0) * k;
+    }
+}
+
+pub fn relu_dropout_backward(x: &[f32], dy: &[f32], mask: Option<&DropoutMask>, dx: &mut [f32]) {
+    for i in 0..x.len() {
+        let k = mask.map_or(1.0, |m| m.factor(i));
+        dx[i] = if x[i] > 0.0 { dy[i] * k } else { 0.0 };
+    }
+}

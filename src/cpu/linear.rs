@@ -1,0 +1,69 @@
+//! Linear layer `Y = X W^T + b`.
+//!
+//! # Shapes
+//! x (B, in), w (out, in) row-major, b (out), y (B, out); gradients the same as their tensors.
+//! The products go through `matrixmultiply::sgemm`, a real CPU GEMM, so the CPU backend is a usable
+//! fallback and an honest yardstick for the GPU kernels; the strides below spell out each product.
+
+/// `C (m, n) = A (m, k) B (k, n)` with arbitrary row / column strides (in elements).
+#[allow(clippy::too_many_arguments)]
+fn gemm(m: usize, k: usize, n: usize, a: &[f32], a_rs: usize, a_cs: usize, b: &[f32], b_rs: usize, b_cs: usize, c: &mut [f32]) {
+    if m == 0 || n == 0 {
+        return;
+    }
+    if k == 0 {
+        c[..m * n].fill(0.0);
+        return;
+    }
+    // SAFETY: the strides and sizes describe sub-slices of `a`, `b` and `c`, checked by the
+    // callers' assertions on the slice lengths.
+    unsafe {
+        matrixmultiply::sgemm(
+            m, k, n, 1.0,
+            a.as_ptr(), a_rs as isize, a_cs as isize,
+            b.as_ptr(), b_rs as isize, b_cs as isize,
+            0.0,
+            c.as_mut_ptr(), n as isize, 1,
+        );
+    }
+}
+
+/// y = x w^T + b
+pub fn linear_forward(x: &[f32], w: &[f32], b: &[f32], rows: usize, in_dim: usize, out_dim: usize, y: &mut [f32]) {
+    assert!(x.len() >= rows * in_dim && w.len() == out_dim * in_dim && b.len() == out_dim && y.len() >= rows * out_dim);
+    // A = x (rows, in): strides (in, 1); B(i, o) = w[o, i]: strides (1, in)
+    gemm(rows, in_dim, out_dim, x, in_dim, 1, w, 1, in_dim, y);
+    for r in 0..rows {
+        for o in 0..out_dim {
+            y[r * out_dim + o] += b[o];
+        }
+    }
+}
+
+/// dx = dy w
+pub fn linear_backward_input(dy: &[f32], w: &[f32], rows: usize, in_dim: usize, out_dim: usize, dx: &mut [f32]) {
+    assert!(dy.len() >= rows * out_dim && w.len() == out_dim * in_dim && dx.len() >= rows * in_dim);
+    gemm(rows, out_dim, in_dim, dy, out_dim, 1, w, in_dim, 1, dx);
+}
+
+/// dw = dy^T x,  db = sum over rows of dy
+#[allow(clippy::too_many_arguments)]
+pub fn linear_backward_params(
+    dy: &[f32],
+    x: &[f32],
+    rows: usize,
+    in_dim: usize,
+    out_dim: usize,
+    dw: &mut [f32],
+    db: &mut [f32],
+) {
+    assert!(dy.len() >= rows * out_dim && x.len() >= rows * in_dim && dw.len() == out_dim * in_dim && db.len() == out_dim);
+    // A(o, r) = dy[r, o]: strides (1, out); B = x (rows, in): strides (in, 1)
+    gemm(out_dim, rows, in_dim, dy, 1, out_dim, x, in_dim, 1, dw);
+    db.fill(0.0);
+    for r in 0..rows {
+        for o in 0..out_dim {
+            db[o] += dy[r * out_dim + o];
+        }
+    }
+}

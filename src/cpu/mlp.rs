@@ -1,0 +1,258 @@
+//! The whole network on the CPU: forward and backward composed from the per-op functions, and the
+//! [`Backend`] implementation. This is the specification the GPU backend is tested against.
+
+use crate::backend::{check_input, AdamHyper, Backend, Mode};
+use crate::cpu::activation::{relu_dropout_backward, relu_dropout_forward, DropoutMask};
+use crate::cpu::adam::adam_step;
+use crate::cpu::batchnorm::{batchnorm_backward, batchnorm_forward_eval, batchnorm_forward_train};
+use crate::cpu::linear::{linear_backward_input, linear_backward_params, linear_forward};
+use crate::cpu::residual::{residual_backward, residual_forward};
+use crate::error::{Error, Result};
+use crate::model::{check_len, dropout_scale, dropout_threshold, Layout, MlpSpec, ParamLayout, BN_EPS, BN_MOMENTUM};
+
+/// What the training forward keeps for the backward pass, per layer `l` with a batch norm.
+///
+/// # Shapes
+/// input (B, in); z[l] (B, out_l) linear outputs (z[last] is the network output); xhat[l], y[l],
+/// a[l] (B, H) normalised, batch-norm output, ReLU + dropout output; stats[l] (2, H);
+/// hsum[k] (B, H) the output of residual block k.
+#[derive(Default)]
+struct Activations {
+    rows: usize,
+    train: Option<(u32, u32)>,
+    input: Vec<f32>,
+    z: Vec<Vec<f32>>,
+    xhat: Vec<Vec<f32>>,
+    y: Vec<Vec<f32>>,
+    a: Vec<Vec<f32>>,
+    stats: Vec<Vec<f32>>,
+    hsum: Vec<Vec<f32>>,
+}
+
+pub struct CpuBackend {
+    spec: MlpSpec,
+    pl: ParamLayout,
+    sl: Layout,
+    max_rows: usize,
+    params: Vec<f32>,
+    grads: Vec<f32>,
+    state: Vec<f32>,
+    m: Vec<f32>,
+    v: Vec<f32>,
+    t: u32,
+    acts: Activations,
+}
+
+impl CpuBackend {
+    /// A backend for batches of up to `max_rows` samples, parameters from `seed`.
+    pub fn new(spec: &MlpSpec, max_rows: usize, seed: u64) -> Result<Self> {
+        spec.validate()?;
+        if max_rows == 0 {
+            return Err(Error::size("max_rows", "a backend needs room for at least one sample"));
+        }
+        let pl = spec.param_layout();
+        let n = pl.layout.total;
+        Ok(CpuBackend {
+            spec: spec.clone(),
+            sl: spec.state_layout(),
+            max_rows,
+            params: spec.init_params(seed),
+            grads: vec![0.0; n],
+            state: spec.init_state(),
+            m: vec![0.0; n],
+            v: vec![0.0; n],
+            t: 0,
+            pl,
+            acts: Activations::default(),
+        })
+    }
+
+    fn mask(&self, l: usize) -> Option<DropoutMask> {
+        let (seed, step) = self.acts.train?;
+        Some(DropoutMask {
+            seed,
+            step,
+            layer: l as u32,
+            threshold: dropout_threshold(self.spec.dropout),
+            scale: dropout_scale(self.spec.dropout),
+        })
+    }
+
+    /// The input of linear layer `l`: the network input, a block's input `h_k`, the first half
+    /// of a block, or the last block's output.
+    fn linear_input(&self, l: usize) -> &[f32] {
+        let a = &self.acts;
+        let h = |k: usize| if k == 0 { &a.a[0] } else { &a.hsum[k - 1] };
+        if l == 0 {
+            &a.input
+        } else if l + 1 == self.spec.num_linear() {
+            h(self.spec.blocks)
+        } else if l % 2 == 1 {
+            h((l - 1) / 2)
+        } else {
+            &a.a[l - 1]
+        }
+    }
+}
+
+impl Backend for CpuBackend {
+    fn name(&self) -> String {
+        "cpu".into()
+    }
+    fn spec(&self) -> &MlpSpec {
+        &self.spec
+    }
+    fn max_rows(&self) -> usize {
+        self.max_rows
+    }
+
+    fn set_params(&mut self, params: &[f32]) -> Result<()> {
+        check_len("params", params.len(), self.pl.layout.total)?;
+        self.params.copy_from_slice(params);
+        Ok(())
+    }
+    fn params(&self) -> Result<Vec<f32>> {
+        Ok(self.params.clone())
+    }
+    fn grads(&self) -> Result<Vec<f32>> {
+        Ok(self.grads.clone())
+    }
+    fn set_bn_state(&mut self, state: &[f32]) -> Result<()> {
+        check_len("bn_state", state.len(), self.sl.total)?;
+        self.state.copy_from_slice(state);
+        Ok(())
+    }
+    fn bn_state(&self) -> Result<Vec<f32>> {
+        Ok(self.state.clone())
+    }
+    fn set_adam_state(&mut self, m: &[f32], v: &[f32], t: u32) -> Result<()> {
+        check_len("adam.m", m.len(), self.pl.layout.total)?;
+        check_len("adam.v", v.len(), self.pl.layout.total)?;
+        self.m.copy_from_slice(m);
+        self.v.copy_from_slice(v);
+        self.t = t;
+        Ok(())
+    }
+    fn adam_state(&self) -> Result<(Vec<f32>, Vec<f32>, u32)> {
+        Ok((self.m.clone(), self.v.clone(), self.t))
+    }
+
+    fn forward(&mut self, input: &[f32], rows: usize, mode: Mode) -> Result<()> {
+        check_input(&self.spec, self.max_rows, input, rows)?;
+        let spec = self.spec.clone();
+        let (nl, nb, hd) = (spec.num_linear(), spec.num_batchnorm(), spec.hidden);
+        let p = &self.params;
+        let t = &self.pl.layout.tensors;
+        self.acts = Activations {
+            rows,
+            train: match mode {
+                Mode::Train { seed, step } => Some((seed, step)),
+                Mode::Eval => None,
+            },
+            input: input.to_vec(),
+            ..Default::default()
+        };
+        for l in 0..nl {
+            let lin = self.pl.linears[l];
+            let mut z = vec![0.0; rows * lin.out_dim];
+            linear_forward(self.linear_input(l), &p[t[lin.weight].range()], &p[t[lin.bias].range()], rows, lin.in_dim, lin.out_dim, &mut z);
+            self.acts.z.push(z);
+            if l >= nb {
+                continue;
+            }
+            let bn = self.pl.batchnorms[l];
+            let (gamma, beta) = (&p[t[bn.gamma].range()], &p[t[bn.beta].range()]);
+            let running = &mut self.state[self.sl.tensors[l].range()];
+            let (mut y, mut xhat, mut stats) = (vec![0.0; rows * hd], vec![0.0; rows * hd], vec![0.0; 2 * hd]);
+            let z = &self.acts.z[l];
+            match mode {
+                Mode::Train { .. } => batchnorm_forward_train(z, gamma, beta, rows, hd, BN_EPS, BN_MOMENTUM, &mut y, &mut xhat, &mut stats, running),
+                Mode::Eval => batchnorm_forward_eval(z, gamma, beta, running, rows, hd, BN_EPS, &mut y),
+            }
+            let mut a = vec![0.0; rows * hd];
+            relu_dropout_forward(&y, self.mask(l).as_ref(), &mut a);
+            self.acts.y.push(y);
+            self.acts.xhat.push(xhat);
+            self.acts.stats.push(stats);
+            self.acts.a.push(a);
+            if l >= 2 && l % 2 == 0 {
+                // end of block k = (l - 2) / 2: h_{k+1} = a_l + h_k
+                let k = (l - 2) / 2;
+                let skip = if k == 0 { &self.acts.a[0] } else { &self.acts.hsum[k - 1] };
+                let mut out = vec![0.0; rows * hd];
+                residual_forward(&self.acts.a[l], skip, &mut out);
+                self.acts.hsum.push(out);
+            }
+        }
+        Ok(())
+    }
+
+    fn output(&self) -> Result<Vec<f32>> {
+        self.acts.z.last().cloned().ok_or_else(|| Error::size("output", "no forward pass has run yet"))
+    }
+
+    fn backward(&mut self, dout: &[f32]) -> Result<()> {
+        let rows = self.acts.rows;
+        if self.acts.train.is_none() || self.acts.z.is_empty() {
+            return Err(Error::size("backward", "needs a training-mode forward pass first"));
+        }
+        let spec = self.spec.clone();
+        check_len("dout", dout.len(), rows * spec.out_dim())?;
+        let (nl, hd) = (spec.num_linear(), spec.hidden);
+        let t = self.pl.layout.tensors.clone();
+        let mut grads = std::mem::take(&mut self.grads);
+        grads.fill(0.0);
+
+        // Linear layer l: parameter gradients from dz, and (unless l = 0) the gradient of its input.
+        let linear_back = |this: &Self, grads: &mut [f32], l: usize, dz: &[f32]| -> Vec<f32> {
+            let lin = this.pl.linears[l];
+            let (wr, br) = (t[lin.weight].range(), t[lin.bias].range());
+            let (dw, db) = split_two(grads, wr, br);
+            linear_backward_params(dz, this.linear_input(l), rows, lin.in_dim, lin.out_dim, dw, db);
+            let mut dx = vec![0.0; rows * lin.in_dim];
+            if l > 0 {
+                linear_backward_input(dz, &this.params[t[lin.weight].range()], rows, lin.in_dim, lin.out_dim, &mut dx);
+            }
+            dx
+        };
+        // ReLU + dropout, then batch norm, of layer l: from the gradient of a[l] to that of z[l].
+        let act_bn_back = |this: &Self, grads: &mut [f32], l: usize, da: &[f32]| -> Vec<f32> {
+            let mut dy = vec![0.0; rows * hd];
+            relu_dropout_backward(&this.acts.y[l], da, this.mask(l).as_ref(), &mut dy);
+            let bn = this.pl.batchnorms[l];
+            let (dgamma, dbeta) = split_two(grads, t[bn.gamma].range(), t[bn.beta].range());
+            let mut dz = vec![0.0; rows * hd];
+            batchnorm_backward(&dy, &this.acts.xhat[l], &this.params[t[bn.gamma].range()], &this.acts.stats[l], rows, hd, &mut dz, dgamma, dbeta);
+            dz
+        };
+
+        let mut dh = linear_back(self, &mut grads, nl - 1, dout);
+        for k in (0..spec.blocks).rev() {
+            let (l1, l2) = (1 + 2 * k, 2 + 2 * k);
+            let dz2 = act_bn_back(self, &mut grads, l2, &dh);
+            let da1 = linear_back(self, &mut grads, l2, &dz2);
+            let dz1 = act_bn_back(self, &mut grads, l1, &da1);
+            let dbranch = linear_back(self, &mut grads, l1, &dz1);
+            let mut dskip = vec![0.0; rows * hd];
+            residual_backward(&dbranch, &dh, &mut dskip);
+            dh = dskip;
+        }
+        let dz0 = act_bn_back(self, &mut grads, 0, &dh);
+        linear_back(self, &mut grads, 0, &dz0);
+        self.grads = grads;
+        Ok(())
+    }
+
+    fn adam_step(&mut self, hp: &AdamHyper) -> Result<()> {
+        self.t += 1;
+        adam_step(hp, self.t, &mut self.params, &self.grads, &mut self.m, &mut self.v);
+        Ok(())
+    }
+}
+
+/// Two disjoint mutable sub-slices of one buffer (`a` before `b`, as every layout orders them).
+fn split_two(buf: &mut [f32], a: std::ops::Range<usize>, b: std::ops::Range<usize>) -> (&mut [f32], &mut [f32]) {
+    assert!(a.end <= b.start, "ranges must be ordered and disjoint");
+    let (lo, hi) = buf.split_at_mut(b.start);
+    (&mut lo[a], &mut hi[..b.end - b.start])
+}

@@ -1,0 +1,11 @@
+//! The CPU reference: one plain function per op and pass (`<op>_forward` / `<op>_backward`),
+//! composed into the whole network. It is the specification the GPU kernels are tested against.
+
+pub mod activation;
+pub mod adam;
+pub mod batchnorm;
+pub mod linear;
+pub mod mlp;
+pub mod residual;
+
+pub use mlp::CpuBackend;

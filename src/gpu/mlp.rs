@@ -1,0 +1,423 @@
+//! The whole network on the GPU: buffers, kernels and the dispatch plans of the training forward,
+//! the evaluation forward, the backward pass and Adam. Everything is made once: kernels at
+//! construction, buffers for `max_rows` samples, and one plan (bind groups, uniforms, workgroup
+//! counts) per batch size, cached. A step writes its inputs, records dispatches and submits.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::gpu::mlp_kernels::{ActParams, AdamUniform, BnDims, CountParams, LinearDims, StepUniform};
+
+use crate::backend::{AdamHyper, Mode};
+use crate::error::Result;
+use crate::gpu::buffers::{self, range, whole};
+use crate::gpu::context::Context;
+use crate::gpu::kernel::{groups_1d, groups_2d, Kernel};
+use crate::gpu::mlp_kernels::MlpKernel as K;
+use crate::model::{dropout_scale, dropout_threshold, Layout, MlpSpec, ParamLayout, BN_EPS, BN_MOMENTUM};
+
+fn build_kernels(ctx: &Context) -> Result<Vec<Kernel>> {
+    K::ALL.iter().map(|k| k.build(ctx)).collect()
+}
+
+/// One recorded dispatch: kernel, bind group, workgroup counts.
+pub(crate) struct Dispatch {
+    kernel: K,
+    bind_group: wgpu::BindGroup,
+    groups: [u32; 3],
+}
+
+/// Every dispatch for one batch size; the uniforms are kept alive with their bind groups.
+struct Plan {
+    train_forward: Vec<Dispatch>,
+    eval_forward: Vec<Dispatch>,
+    backward: Vec<Dispatch>,
+    _uniforms: Vec<wgpu::Buffer>,
+}
+
+/// The network's device buffers.
+///
+/// # Shapes
+/// params, grads, adam_m, adam_v (P = layout total); state (S = state layout total);
+/// input (R, in); per layer l with a batch norm: xhat[l], y[l], a[l], dy[l], dz[l], da[l] (R, H),
+/// stats[l] (2, H); z[l] (R, out_l) for every linear layer (z[last] = output (R, 3J));
+/// hsum[k], dbranch[k] (R, H) per block; dh[k] (R, H) for k = 0..=blocks; dout (R, 3J).
+/// R = max_rows.
+pub struct GpuMlp {
+    pub(crate) ctx: Arc<Context>,
+    pub(crate) spec: MlpSpec,
+    pub(crate) pl: ParamLayout,
+    pub(crate) sl: Layout,
+    pub(crate) max_rows: usize,
+    kernels: Vec<Kernel>,
+    pub(crate) params: wgpu::Buffer,
+    pub(crate) grads: wgpu::Buffer,
+    pub(crate) adam_m: wgpu::Buffer,
+    pub(crate) adam_v: wgpu::Buffer,
+    pub(crate) state: wgpu::Buffer,
+    pub(crate) input: wgpu::Buffer,
+    z: Vec<wgpu::Buffer>,
+    xhat: Vec<wgpu::Buffer>,
+    y: Vec<wgpu::Buffer>,
+    a: Vec<wgpu::Buffer>,
+    stats: Vec<wgpu::Buffer>,
+    hsum: Vec<wgpu::Buffer>,
+    dy: Vec<wgpu::Buffer>,
+    dz: Vec<wgpu::Buffer>,
+    da: Vec<wgpu::Buffer>,
+    dbranch: Vec<wgpu::Buffer>,
+    dh: Vec<wgpu::Buffer>,
+    pub(crate) dout: wgpu::Buffer,
+    step_uniform: wgpu::Buffer,
+    adam_uniform: wgpu::Buffer,
+    adam_dispatch: Dispatch,
+    plans: HashMap<usize, Plan>,
+    /// Rows of the last forward pass.
+    pub(crate) rows: usize,
+    pub(crate) t: u32,
+}
+
+impl GpuMlp {
+    pub fn new(ctx: Arc<Context>, spec: &MlpSpec, max_rows: usize) -> Result<GpuMlp> {
+        let pl = spec.param_layout();
+        let sl = spec.state_layout();
+        let kernels = build_kernels(&ctx)?;
+        let (h, r, p) = (spec.hidden, max_rows, pl.layout.total);
+        let nb = spec.num_batchnorm();
+        let c = &ctx;
+        let many = |name: &str, count: usize, len: usize| -> Vec<wgpu::Buffer> {
+            (0..count).map(|i| buffers::storage(c, &format!("{name}{i}"), len)).collect()
+        };
+        let z = pl.linears.iter().enumerate().map(|(l, lin)| buffers::storage(c, &format!("z{l}"), r * lin.out_dim)).collect();
+        let adam_uniform = buffers::uniform(c, "adam", &AdamUniform::zeroed());
+        let (params, grads) = (buffers::storage(c, "params", p), buffers::storage(c, "grads", p));
+        let (adam_m, adam_v) = (buffers::storage(c, "adam_m", p), buffers::storage(c, "adam_v", p));
+        let adam_dispatch = Dispatch {
+            kernel: K::Adam,
+            bind_group: kernels[K::Adam as usize].bind(c, &[whole(&adam_uniform), whole(&params), whole(&grads), whole(&adam_m), whole(&adam_v)]),
+            groups: groups_1d(p, 256),
+        };
+        let mlp = GpuMlp {
+            spec: spec.clone(),
+            max_rows,
+            params,
+            grads,
+            adam_m,
+            adam_v,
+            state: buffers::storage(c, "bn_state", sl.total),
+            input: buffers::storage(c, "input", r * spec.in_dim()),
+            z,
+            xhat: many("xhat", nb, r * h),
+            y: many("y", nb, r * h),
+            a: many("a", nb, r * h),
+            stats: many("stats", nb, 2 * h),
+            hsum: many("hsum", spec.blocks, r * h),
+            dy: many("dy", nb, r * h),
+            dz: many("dz", nb, r * h),
+            da: many("da", nb, r * h),
+            dbranch: many("dbranch", spec.blocks, r * h),
+            dh: many("dh", spec.blocks + 1, r * h),
+            dout: buffers::storage(c, "dout", r * spec.out_dim()),
+            step_uniform: buffers::uniform(c, "step", &StepUniform::zeroed()),
+            adam_uniform,
+            adam_dispatch,
+            kernels,
+            plans: HashMap::new(),
+            rows: 0,
+            t: 0,
+            pl,
+            sl,
+            ctx,
+        };
+        mlp.ctx.check("allocating the network's buffers")?;
+        Ok(mlp)
+    }
+
+    /// The output buffer, (R, 3J).
+    pub(crate) fn output_buffer(&self) -> &wgpu::Buffer {
+        self.z.last().expect("a network has linear layers")
+    }
+
+    /// The input buffer of linear layer `l` (see `cpu::mlp` for the same rule).
+    fn linear_input(&self, l: usize) -> &wgpu::Buffer {
+        let h = |k: usize| if k == 0 { &self.a[0] } else { &self.hsum[k - 1] };
+        if l == 0 {
+            &self.input
+        } else if l + 1 == self.spec.num_linear() {
+            h(self.spec.blocks)
+        } else if l % 2 == 1 {
+            h((l - 1) / 2)
+        } else {
+            &self.a[l - 1]
+        }
+    }
+
+    fn build_plan(&self, rows: usize) -> Plan {
+        let mut b = PlanBuilder { mlp: self, rows, uniforms: Vec::new(), pending: Vec::new() };
+        b.forward(true);
+        let train_forward = b.realise();
+        b.forward(false);
+        let eval_forward = b.realise();
+        b.backward();
+        let backward = b.realise();
+        Plan { train_forward, eval_forward, backward, _uniforms: b.uniforms }
+    }
+
+    /// Makes sure a plan for `rows` exists.
+    pub(crate) fn prepare(&mut self, rows: usize) -> Result<()> {
+        if !self.plans.contains_key(&rows) {
+            let plan = self.ctx.scoped(&format!("building the dispatch plan for {rows} rows"), || self.build_plan(rows))?;
+            self.plans.insert(rows, plan);
+        }
+        Ok(())
+    }
+
+    /// Writes the dropout seed and step for the next training forward and backward.
+    pub(crate) fn write_step(&self, seed: u32, step: u32) {
+        self.ctx.queue.write_buffer(&self.step_uniform, 0, bytemuck::bytes_of(&StepUniform { seed, step, _pad: [0; 2] }));
+    }
+
+    /// Writes Adam's hyper-parameters for step `t` (1-based).
+    pub(crate) fn write_adam(&self, hp: &AdamHyper, t: u32) {
+        let (bc1, bc2) = hp.bias_corrections(t);
+        let u = AdamUniform {
+            n: self.pl.layout.total as u32,
+            _pad: [0; 3],
+            lr: hp.lr,
+            beta1: hp.beta1,
+            beta2: hp.beta2,
+            eps: hp.eps,
+            weight_decay: hp.weight_decay,
+            bc1,
+            bc2,
+            _pad1: 0.0,
+        };
+        self.ctx.queue.write_buffer(&self.adam_uniform, 0, bytemuck::bytes_of(&u));
+    }
+
+    fn record(&self, pass: &mut wgpu::ComputePass<'_>, dispatches: &[Dispatch]) {
+        for d in dispatches {
+            self.kernels[d.kernel as usize].dispatch(pass, &d.bind_group, d.groups);
+        }
+    }
+
+    /// Records the forward pass for `rows` (prepared) in `mode`.
+    pub(crate) fn record_forward(&self, pass: &mut wgpu::ComputePass<'_>, rows: usize, mode: Mode) {
+        let plan = &self.plans[&rows];
+        match mode {
+            Mode::Train { .. } => self.record(pass, &plan.train_forward),
+            Mode::Eval => self.record(pass, &plan.eval_forward),
+        }
+    }
+
+    /// Records the backward pass for `rows` (prepared), reading `dout`.
+    pub(crate) fn record_backward(&self, pass: &mut wgpu::ComputePass<'_>, rows: usize) {
+        self.record(pass, &self.plans[&rows].backward);
+    }
+
+    /// Records one Adam step (its uniform written with `write_adam`).
+    pub(crate) fn record_adam(&self, pass: &mut wgpu::ComputePass<'_>) {
+        self.record(pass, std::slice::from_ref(&self.adam_dispatch));
+    }
+
+    /// Records with `f` into one compute pass of one encoder and submits it.
+    pub(crate) fn submit(&self, during: &str, f: impl FnOnce(&mut wgpu::ComputePass<'_>)) -> Result<()> {
+        self.ctx.scoped(during, || {
+            let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(during) });
+            {
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(during), timestamp_writes: None });
+                f(&mut pass);
+            }
+            self.ctx.queue.submit([enc.finish()]);
+        })
+    }
+}
+
+/// A buffer a dispatch binds: one of the network's, or the shared dropout step uniform.
+#[derive(Clone, Copy)]
+enum Buf<'a> {
+    Storage(&'a wgpu::Buffer),
+    Step,
+}
+
+/// `len` floats from `offset` of a buffer; `len = 0` binds the whole buffer.
+#[derive(Clone, Copy)]
+struct Bind<'a> {
+    buf: Buf<'a>,
+    offset: usize,
+    len: usize,
+}
+
+struct Pending<'a> {
+    kernel: K,
+    uniform: usize,
+    bindings: Vec<Bind<'a>>,
+    groups: [u32; 3],
+}
+
+/// Builds the dispatches of one batch size: each gets its own small uniform, made here once.
+struct PlanBuilder<'a> {
+    mlp: &'a GpuMlp,
+    rows: usize,
+    uniforms: Vec<wgpu::Buffer>,
+    pending: Vec<Pending<'a>>,
+}
+
+impl<'a> PlanBuilder<'a> {
+    fn push<T: Pod>(&mut self, kernel: K, uniform: &T, bindings: Vec<Bind<'a>>, groups: [u32; 3]) {
+        let u = buffers::uniform(&self.mlp.ctx, "plan uniform", uniform);
+        self.uniforms.push(u);
+        self.pending.push(Pending { kernel, uniform: self.uniforms.len() - 1, bindings, groups });
+    }
+
+    /// The first `rows x cols` floats of `buf`.
+    fn rows(&self, buf: &'a wgpu::Buffer, cols: usize) -> Bind<'a> {
+        Bind { buf: Buf::Storage(buf), offset: 0, len: self.rows * cols }
+    }
+
+    fn whole(buf: &'a wgpu::Buffer) -> Bind<'a> {
+        Bind { buf: Buf::Storage(buf), offset: 0, len: 0 }
+    }
+
+    /// Parameter tensor `i` of a buffer in the parameter layout (params or grads).
+    fn param(&self, buf: &'a wgpu::Buffer, i: usize) -> Bind<'a> {
+        let t = &self.mlp.pl.layout.tensors[i];
+        Bind { buf: Buf::Storage(buf), offset: t.offset, len: t.len() }
+    }
+
+    fn lin_dims(&self, l: usize) -> LinearDims {
+        let lin = self.mlp.pl.linears[l];
+        LinearDims { rows: self.rows as u32, in_dim: lin.in_dim as u32, out_dim: lin.out_dim as u32, _pad: 0 }
+    }
+
+    fn bn_dims(&self) -> BnDims {
+        BnDims { rows: self.rows as u32, features: self.mlp.spec.hidden as u32, eps: BN_EPS, momentum: BN_MOMENTUM }
+    }
+
+    fn act_params(&self, l: usize, train: bool) -> ActParams {
+        let p = self.mlp.spec.dropout;
+        ActParams {
+            n: (self.rows * self.mlp.spec.hidden) as u32,
+            layer: l as u32,
+            threshold: dropout_threshold(p),
+            train: train as u32,
+            scale: dropout_scale(p),
+            _pad: [0; 3],
+        }
+    }
+
+    fn count(&self) -> CountParams {
+        CountParams { n: (self.rows * self.mlp.spec.hidden) as u32, _pad: [0; 3] }
+    }
+
+    fn forward(&mut self, train: bool) {
+        let m = self.mlp;
+        let (rows, hd) = (self.rows, m.spec.hidden);
+        let elems = groups_1d(rows * hd, 256);
+        for l in 0..m.spec.num_linear() {
+            let lin = m.pl.linears[l];
+            let bind = vec![
+                self.rows(m.linear_input(l), lin.in_dim),
+                self.param(&m.params, lin.weight),
+                self.param(&m.params, lin.bias),
+                self.rows(&m.z[l], lin.out_dim),
+            ];
+            self.push(K::LinearForward, &self.lin_dims(l), bind, groups_2d(rows, lin.out_dim, 32, 32));
+            if l >= m.spec.num_batchnorm() {
+                continue;
+            }
+            let bn = m.pl.batchnorms[l];
+            let state = Bind { buf: Buf::Storage(&m.state), offset: m.sl.tensors[l].offset, len: m.sl.tensors[l].len() };
+            let (z, gamma, beta, y) = (self.rows(&m.z[l], hd), self.param(&m.params, bn.gamma), self.param(&m.params, bn.beta), self.rows(&m.y[l], hd));
+            if train {
+                let bind = vec![z, gamma, beta, y, self.rows(&m.xhat[l], hd), Self::whole(&m.stats[l]), state];
+                self.push(K::BnTrain, &self.bn_dims(), bind, groups_1d(hd, 64));
+            } else {
+                self.push(K::BnEval, &self.bn_dims(), vec![z, gamma, beta, y, state], groups_1d(hd, 64));
+            }
+            let step = Bind { buf: Buf::Step, offset: 0, len: 0 };
+            let bind = vec![step, self.rows(&m.y[l], hd), self.rows(&m.a[l], hd)];
+            self.push(K::ActForward, &self.act_params(l, train), bind, elems);
+            if l >= 2 && l % 2 == 0 {
+                // end of block k: h_{k+1} = a_l + h_k
+                let k = (l - 2) / 2;
+                let skip = if k == 0 { &m.a[0] } else { &m.hsum[k - 1] };
+                let bind = vec![self.rows(&m.a[l], hd), self.rows(skip, hd), self.rows(&m.hsum[k], hd)];
+                self.push(K::ResidualForward, &self.count(), bind, elems);
+            }
+        }
+    }
+
+    /// Linear layer `l`: weight and bias gradients from `dz`, and the input gradient into `dx`.
+    fn linear_back(&mut self, l: usize, dz: &'a wgpu::Buffer, dx: Option<&'a wgpu::Buffer>) {
+        let m = self.mlp;
+        let lin = m.pl.linears[l];
+        let dims = self.lin_dims(l);
+        let bind = vec![self.rows(dz, lin.out_dim), self.rows(m.linear_input(l), lin.in_dim), self.param(&m.grads, lin.weight)];
+        self.push(K::LinearBackwardWeight, &dims, bind, groups_2d(lin.out_dim, lin.in_dim, 32, 32));
+        let bind = vec![self.rows(dz, lin.out_dim), self.param(&m.grads, lin.bias)];
+        self.push(K::LinearBackwardBias, &dims, bind, groups_1d(lin.out_dim, 64));
+        if let Some(dx) = dx {
+            let bind = vec![self.rows(dz, lin.out_dim), self.param(&m.params, lin.weight), self.rows(dx, lin.in_dim)];
+            self.push(K::LinearBackwardInput, &dims, bind, groups_2d(self.rows, lin.in_dim, 32, 32));
+        }
+    }
+
+    /// ReLU + dropout then batch norm of layer `l`: from the gradient of a[l] (`da`) to dz[l].
+    fn act_bn_back(&mut self, l: usize, da: &'a wgpu::Buffer) {
+        let m = self.mlp;
+        let hd = m.spec.hidden;
+        let bn = m.pl.batchnorms[l];
+        let step = Bind { buf: Buf::Step, offset: 0, len: 0 };
+        let bind = vec![step, self.rows(&m.y[l], hd), self.rows(da, hd), self.rows(&m.dy[l], hd)];
+        self.push(K::ActBackward, &self.act_params(l, true), bind, groups_1d(self.rows * hd, 256));
+        let bind = vec![
+            self.param(&m.params, bn.gamma),
+            self.rows(&m.dy[l], hd),
+            self.rows(&m.xhat[l], hd),
+            Self::whole(&m.stats[l]),
+            self.rows(&m.dz[l], hd),
+            self.param(&m.grads, bn.gamma),
+            self.param(&m.grads, bn.beta),
+        ];
+        self.push(K::BnBackward, &self.bn_dims(), bind, groups_1d(hd, 64));
+    }
+
+    fn backward(&mut self) {
+        let m = self.mlp;
+        let (hd, blocks) = (m.spec.hidden, m.spec.blocks);
+        self.linear_back(m.spec.num_linear() - 1, &m.dout, Some(&m.dh[blocks]));
+        for k in (0..blocks).rev() {
+            let (l1, l2) = (1 + 2 * k, 2 + 2 * k);
+            self.act_bn_back(l2, &m.dh[k + 1]);
+            self.linear_back(l2, &m.dz[l2], Some(&m.da[l1]));
+            self.act_bn_back(l1, &m.da[l1]);
+            self.linear_back(l1, &m.dz[l1], Some(&m.dbranch[k]));
+            let bind = vec![self.rows(&m.dbranch[k], hd), self.rows(&m.dh[k + 1], hd), self.rows(&m.dh[k], hd)];
+            self.push(K::ResidualBackward, &self.count(), bind, groups_1d(self.rows * hd, 256));
+        }
+        self.act_bn_back(0, &m.dh[0]);
+        self.linear_back(0, &m.dz[0], None);
+    }
+
+    /// Turns the pending dispatches into bind groups.
+    fn realise(&mut self) -> Vec<Dispatch> {
+        let m = self.mlp;
+        std::mem::take(&mut self.pending)
+            .into_iter()
+            .map(|p| {
+                let mut res = vec![whole(&self.uniforms[p.uniform])];
+                for b in &p.bindings {
+                    let buf = match b.buf {
+                        Buf::Storage(buf) => buf,
+                        Buf::Step => &m.step_uniform,
+                    };
+                    res.push(if b.len == 0 { whole(buf) } else { range(buf, b.offset, b.len) });
+                }
+                Dispatch { kernel: p.kernel, bind_group: m.kernels[p.kernel as usize].bind(&m.ctx, &res), groups: p.groups }
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,143 @@
+//! The network's kernels: which shader entry point each op and pass is, and how it binds its
+//! buffers. The network (`gpu::mlp`) and the one-off runner of the tests (`gpu::ops`) both build
+//! kernels from this one table.
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::error::Result;
+use crate::gpu::context::Context;
+use crate::gpu::kernel::{Binding, Kernel};
+use crate::gpu::shaders::Shader;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MlpKernel {
+    LinearForward,
+    LinearBackwardInput,
+    LinearBackwardWeight,
+    LinearBackwardBias,
+    BnTrain,
+    BnEval,
+    BnBackward,
+    ActForward,
+    ActBackward,
+    ResidualForward,
+    ResidualBackward,
+    Adam,
+}
+
+use Binding::{Read as R, ReadWrite as W, Uniform as U};
+
+impl MlpKernel {
+    /// In discriminant order, so `ALL[k as usize] == k`.
+    pub const ALL: &'static [MlpKernel] = &[
+        MlpKernel::LinearForward,
+        MlpKernel::LinearBackwardInput,
+        MlpKernel::LinearBackwardWeight,
+        MlpKernel::LinearBackwardBias,
+        MlpKernel::BnTrain,
+        MlpKernel::BnEval,
+        MlpKernel::BnBackward,
+        MlpKernel::ActForward,
+        MlpKernel::ActBackward,
+        MlpKernel::ResidualForward,
+        MlpKernel::ResidualBackward,
+        MlpKernel::Adam,
+    ];
+
+    /// Shader, entry point, and (binding number, use) of each binding in bind order.
+    pub fn spec(self) -> (Shader, &'static str, &'static [(u32, Binding)]) {
+        match self {
+            // uniform dims, lhs, rhs, bias, result
+            MlpKernel::LinearForward => (Shader::Linear, "linear_forward", &[(0, U), (1, R), (2, R), (3, R), (4, W)]),
+            MlpKernel::LinearBackwardInput => (Shader::Linear, "linear_backward_input", &[(0, U), (1, R), (2, R), (4, W)]),
+            MlpKernel::LinearBackwardWeight => (Shader::Linear, "linear_backward_weight", &[(0, U), (1, R), (2, R), (4, W)]),
+            MlpKernel::LinearBackwardBias => (Shader::Linear, "linear_backward_bias", &[(0, U), (1, R), (4, W)]),
+            // uniform, x, gamma, beta, y, xhat, stats, running
+            MlpKernel::BnTrain => {
+                (Shader::BatchNorm, "batchnorm_forward_train", &[(0, U), (1, R), (2, R), (3, R), (4, W), (5, W), (6, W), (7, W)])
+            }
+            // uniform, x, gamma, beta, y, running
+            MlpKernel::BnEval => (Shader::BatchNorm, "batchnorm_forward_eval", &[(0, U), (1, R), (2, R), (3, R), (4, W), (8, R)]),
+            // uniform, gamma, dy, xhat, stats, dx, dgamma, dbeta
+            MlpKernel::BnBackward => {
+                (Shader::BatchNorm, "batchnorm_backward", &[(0, U), (2, R), (9, R), (10, R), (11, R), (12, W), (13, W), (14, W)])
+            }
+            // params, step, x, y
+            MlpKernel::ActForward => (Shader::Activation, "relu_dropout_forward", &[(0, U), (1, U), (2, R), (3, W)]),
+            // params, step, x, dy, dx
+            MlpKernel::ActBackward => (Shader::Activation, "relu_dropout_backward", &[(0, U), (1, U), (2, R), (4, R), (5, W)]),
+            // count, a, b, out
+            MlpKernel::ResidualForward => (Shader::Residual, "residual_forward", &[(0, U), (1, R), (2, R), (3, W)]),
+            MlpKernel::ResidualBackward => (Shader::Residual, "residual_backward", &[(0, U), (1, R), (2, R), (3, W)]),
+            // hyper, params, grads, m, v
+            MlpKernel::Adam => (Shader::Adam, "adam_step", &[(0, U), (1, W), (2, R), (3, W), (4, W)]),
+        }
+    }
+
+    pub fn build(self, ctx: &Context) -> Result<Kernel> {
+        let (shader, entry, slots) = self.spec();
+        Kernel::with_slots(ctx, shader, entry, slots, &[])
+    }
+}
+
+// The uniforms of the kernels above, laid out as the WGSL structs of the same names.
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct LinearDims {
+    pub rows: u32,
+    pub in_dim: u32,
+    pub out_dim: u32,
+    pub _pad: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct BnDims {
+    pub rows: u32,
+    pub features: u32,
+    pub eps: f32,
+    pub momentum: f32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct ActParams {
+    pub n: u32,
+    pub layer: u32,
+    pub threshold: u32,
+    pub train: u32,
+    pub scale: f32,
+    pub _pad: [u32; 3],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct StepUniform {
+    pub seed: u32,
+    pub step: u32,
+    pub _pad: [u32; 2],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct CountParams {
+    pub n: u32,
+    pub _pad: [u32; 3],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct AdamUniform {
+    pub n: u32,
+    pub _pad: [u32; 3],
+    pub lr: f32,
+    pub beta1: f32,
+    pub beta2: f32,
+    pub eps: f32,
+    pub weight_decay: f32,
+    pub bc1: f32,
+    pub bc2: f32,
+    pub _pad1: f32,
+}
+

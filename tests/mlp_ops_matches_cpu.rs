@@ -1,0 +1,248 @@
+//! Each network kernel against its CPU twin on seeded random inputs whose sizes are not multiples
+//! of any workgroup or tile size (batch 37, input 41, width 67).
+
+mod common;
+
+use common::{gpu, uniform};
+use mvlift::backend::AdamHyper;
+use mvlift::cpu;
+use mvlift::cpu::activation::DropoutMask;
+use mvlift::gpu::kernel::{groups_1d, groups_2d};
+use mvlift::gpu::mlp_kernels::{ActParams, AdamUniform, BnDims, CountParams, LinearDims, MlpKernel, StepUniform};
+use mvlift::gpu::ops::{run_once, Arg};
+use mvlift::model::{dropout_scale, dropout_threshold, BN_EPS, BN_MOMENTUM};
+use mvlift::tolerance::{assert_close, Tolerance};
+
+const B: usize = 37;
+const IN: usize = 41;
+const H: usize = 67;
+
+/// Sums of up to ~70 products of O(1) values in a different order than the CPU GEMM (which also
+/// blocks and may use FMA): a few ulps of the running sum, so 1e-5 absolute + 1e-5 relative.
+const PRODUCT: Tolerance = Tolerance::new(1e-5, 1e-5);
+/// Element-wise ops with the same operation order on both sides: only FMA contraction and sqrt
+/// rounding differ, a couple of ulps.
+const ELEMENTWISE: Tolerance = Tolerance::new(1e-6, 1e-6);
+/// Batch-norm reductions run in the same sequential order on both backends, but 1/sqrt and FMA
+/// differ by an ulp or two and are amplified by the 1/B-scaled sums of the backward pass.
+const BN: Tolerance = Tolerance::new(1e-5, 1e-5);
+
+fn run(k: MlpKernel, mut args: Vec<Arg>, groups: [u32; 3]) -> Option<Vec<Arg>> {
+    let ctx = gpu()?;
+    let kernel = k.build(&ctx).expect("kernel builds");
+    run_once(&ctx, &kernel, &mut args, groups).expect("kernel runs");
+    Some(args)
+}
+
+fn lin_dims() -> LinearDims {
+    LinearDims { rows: B as u32, in_dim: IN as u32, out_dim: H as u32, _pad: 0 }
+}
+
+#[test]
+fn linear_forward_matches_cpu() {
+    let (x, w, b) = (uniform(1, B * IN, -1.0, 1.0), uniform(2, H * IN, -1.0, 1.0), uniform(3, H, -1.0, 1.0));
+    let mut want = vec![0.0; B * H];
+    cpu::linear::linear_forward(&x, &w, &b, B, IN, H, &mut want);
+    let args = vec![Arg::uniform(&lin_dims()), Arg::Read(x), Arg::Read(w), Arg::Read(b), Arg::ReadWrite(vec![0.0; B * H])];
+    let Some(out) = run(MlpKernel::LinearForward, args, groups_2d(B, H, 32, 32)) else { return };
+    assert_close("linear_forward y", out[4].data(), &want, PRODUCT);
+}
+
+#[test]
+fn linear_backward_input_matches_cpu() {
+    let (dy, w) = (uniform(4, B * H, -1.0, 1.0), uniform(5, H * IN, -1.0, 1.0));
+    let mut want = vec![0.0; B * IN];
+    cpu::linear::linear_backward_input(&dy, &w, B, IN, H, &mut want);
+    let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy), Arg::Read(w), Arg::ReadWrite(vec![0.0; B * IN])];
+    let Some(out) = run(MlpKernel::LinearBackwardInput, args, groups_2d(B, IN, 32, 32)) else { return };
+    assert_close("linear_backward dx", out[3].data(), &want, PRODUCT);
+}
+
+#[test]
+fn linear_backward_params_matches_cpu() {
+    let (dy, x) = (uniform(6, B * H, -1.0, 1.0), uniform(7, B * IN, -1.0, 1.0));
+    let (mut dw, mut db) = (vec![0.0; H * IN], vec![0.0; H]);
+    cpu::linear::linear_backward_params(&dy, &x, B, IN, H, &mut dw, &mut db);
+    let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy.clone()), Arg::Read(x), Arg::ReadWrite(vec![0.0; H * IN])];
+    let Some(out) = run(MlpKernel::LinearBackwardWeight, args, groups_2d(H, IN, 32, 32)) else { return };
+    assert_close("linear_backward dw", out[3].data(), &dw, PRODUCT);
+    let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy), Arg::ReadWrite(vec![0.0; H])];
+    let out = run(MlpKernel::LinearBackwardBias, args, groups_1d(H, 64)).unwrap();
+    // The bias sum runs in the same order on both sides.
+    assert_close("linear_backward db", out[2].data(), &db, ELEMENTWISE);
+}
+
+fn bn_dims() -> BnDims {
+    BnDims { rows: B as u32, features: H as u32, eps: BN_EPS, momentum: BN_MOMENTUM }
+}
+
+/// Pre-activations with a per-feature offset and scale, as real layers have.
+fn bn_input() -> Vec<f32> {
+    let raw = uniform(8, B * H, -1.0, 1.0);
+    let (off, sc) = (uniform(9, H, -2.0, 2.0), uniform(10, H, 0.5, 3.0));
+    (0..B * H).map(|i| raw[i] * sc[i % H] + off[i % H]).collect()
+}
+
+fn running_init() -> Vec<f32> {
+    let mut r = uniform(11, 2 * H, -0.5, 0.5);
+    for v in &mut r[H..] {
+        *v = v.abs() + 0.5;
+    }
+    r
+}
+
+#[test]
+fn batchnorm_forward_train_matches_cpu() {
+    let (x, gamma, beta) = (bn_input(), uniform(12, H, 0.5, 1.5), uniform(13, H, -0.5, 0.5));
+    let mut running = running_init();
+    let (mut y, mut xhat, mut stats) = (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; 2 * H]);
+    let args = vec![
+        Arg::uniform(&bn_dims()),
+        Arg::Read(x.clone()),
+        Arg::Read(gamma.clone()),
+        Arg::Read(beta.clone()),
+        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::ReadWrite(vec![0.0; 2 * H]),
+        Arg::ReadWrite(running.clone()),
+    ];
+    cpu::batchnorm::batchnorm_forward_train(&x, &gamma, &beta, B, H, BN_EPS, BN_MOMENTUM, &mut y, &mut xhat, &mut stats, &mut running);
+    let Some(out) = run(MlpKernel::BnTrain, args, groups_1d(H, 64)) else { return };
+    assert_close("batchnorm_forward_train y", out[4].data(), &y, BN);
+    assert_close("batchnorm_forward_train xhat", out[5].data(), &xhat, BN);
+    assert_close("batchnorm_forward_train stats", out[6].data(), &stats, BN);
+    assert_close("batchnorm_forward_train running", out[7].data(), &running, BN);
+}
+
+#[test]
+fn batchnorm_forward_eval_matches_cpu() {
+    let (x, gamma, beta, running) = (bn_input(), uniform(14, H, 0.5, 1.5), uniform(15, H, -0.5, 0.5), running_init());
+    let mut y = vec![0.0; B * H];
+    cpu::batchnorm::batchnorm_forward_eval(&x, &gamma, &beta, &running, B, H, BN_EPS, &mut y);
+    let args = vec![
+        Arg::uniform(&bn_dims()),
+        Arg::Read(x),
+        Arg::Read(gamma),
+        Arg::Read(beta),
+        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::Read(running),
+    ];
+    let Some(out) = run(MlpKernel::BnEval, args, groups_1d(H, 64)) else { return };
+    assert_close("batchnorm_forward_eval y", out[4].data(), &y, BN);
+}
+
+#[test]
+fn batchnorm_backward_matches_cpu() {
+    // xhat and stats from a real training forward, so the backward sees consistent inputs.
+    let (x, gamma, beta) = (bn_input(), uniform(16, H, 0.5, 1.5), uniform(17, H, -0.5, 0.5));
+    let (mut y, mut xhat, mut stats, mut running) = (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; 2 * H], running_init());
+    cpu::batchnorm::batchnorm_forward_train(&x, &gamma, &beta, B, H, BN_EPS, BN_MOMENTUM, &mut y, &mut xhat, &mut stats, &mut running);
+    let dy = uniform(18, B * H, -1.0, 1.0);
+    let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; B * H], vec![0.0; H], vec![0.0; H]);
+    cpu::batchnorm::batchnorm_backward(&dy, &xhat, &gamma, &stats, B, H, &mut dx, &mut dgamma, &mut dbeta);
+    let args = vec![
+        Arg::uniform(&bn_dims()),
+        Arg::Read(gamma),
+        Arg::Read(dy),
+        Arg::Read(xhat),
+        Arg::Read(stats),
+        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::ReadWrite(vec![0.0; H]),
+        Arg::ReadWrite(vec![0.0; H]),
+    ];
+    let Some(out) = run(MlpKernel::BnBackward, args, groups_1d(H, 64)) else { return };
+    assert_close("batchnorm_backward dx", out[5].data(), &dx, BN);
+    assert_close("batchnorm_backward dgamma", out[6].data(), &dgamma, BN);
+    assert_close("batchnorm_backward dbeta", out[7].data(), &dbeta, BN);
+}
+
+const P: f32 = 0.3;
+
+fn act(train: bool) -> ActParams {
+    ActParams {
+        n: (B * H) as u32,
+        layer: 3,
+        threshold: dropout_threshold(P),
+        train: train as u32,
+        scale: dropout_scale(P),
+        _pad: [0; 3],
+    }
+}
+
+const STEP: StepUniform = StepUniform { seed: 1234, step: 77, _pad: [0; 2] };
+
+fn mask() -> DropoutMask {
+    DropoutMask { seed: STEP.seed, step: STEP.step, layer: 3, threshold: dropout_threshold(P), scale: dropout_scale(P) }
+}
+
+#[test]
+fn relu_dropout_forward_matches_cpu() {
+    let x = uniform(19, B * H, -1.0, 1.0);
+    for train in [true, false] {
+        let mut want = vec![0.0; B * H];
+        cpu::activation::relu_dropout_forward(&x, train.then(mask).as_ref(), &mut want);
+        let args = vec![Arg::uniform(&act(train)), Arg::uniform(&STEP), Arg::Read(x.clone()), Arg::ReadWrite(vec![0.0; B * H])];
+        let Some(out) = run(MlpKernel::ActForward, args, groups_1d(B * H, 256)) else { return };
+        // Same mask bit for bit, same single multiply: exact.
+        assert_close(&format!("relu_dropout_forward (train {train}) y"), out[3].data(), &want, Tolerance::new(0.0, 0.0));
+    }
+    // The mask drops about p of the elements.
+    let m = mask();
+    let dropped = (0..B * H).filter(|&i| m.factor(i) == 0.0).count() as f64 / (B * H) as f64;
+    assert!((dropped - P as f64).abs() < 0.03, "dropped fraction {dropped}, expected about {P}");
+}
+
+#[test]
+fn relu_dropout_backward_matches_cpu() {
+    let (x, dy) = (uniform(20, B * H, -1.0, 1.0), uniform(21, B * H, -1.0, 1.0));
+    let mut want = vec![0.0; B * H];
+    cpu::activation::relu_dropout_backward(&x, &dy, Some(&mask()), &mut want);
+    let args = vec![Arg::uniform(&act(true)), Arg::uniform(&STEP), Arg::Read(x), Arg::Read(dy), Arg::ReadWrite(vec![0.0; B * H])];
+    let Some(out) = run(MlpKernel::ActBackward, args, groups_1d(B * H, 256)) else { return };
+    assert_close("relu_dropout_backward dx", out[4].data(), &want, Tolerance::new(0.0, 0.0));
+}
+
+#[test]
+fn residual_forward_and_backward_match_cpu() {
+    let (a, b) = (uniform(22, B * H, -1.0, 1.0), uniform(23, B * H, -1.0, 1.0));
+    let count = CountParams { n: (B * H) as u32, _pad: [0; 3] };
+    let mut want = vec![0.0; B * H];
+    cpu::residual::residual_forward(&a, &b, &mut want);
+    let args = vec![Arg::uniform(&count), Arg::Read(a.clone()), Arg::Read(b.clone()), Arg::ReadWrite(vec![0.0; B * H])];
+    let Some(out) = run(MlpKernel::ResidualForward, args.clone(), groups_1d(B * H, 256)) else { return };
+    assert_close("residual_forward out", out[3].data(), &want, Tolerance::new(0.0, 0.0));
+    cpu::residual::residual_backward(&a, &b, &mut want);
+    let out = run(MlpKernel::ResidualBackward, args, groups_1d(B * H, 256)).unwrap();
+    assert_close("residual_backward dskip", out[3].data(), &want, Tolerance::new(0.0, 0.0));
+}
+
+#[test]
+fn adam_step_matches_cpu() {
+    let n = 1000;
+    let hp = AdamHyper { lr: 1e-2, beta1: 0.9, beta2: 0.999, eps: 1e-8, weight_decay: 1e-3 };
+    let mut p = uniform(24, n, -1.0, 1.0);
+    let g = uniform(25, n, -1.0, 1.0);
+    let mut m = uniform(26, n, -0.1, 0.1);
+    let mut v: Vec<f32> = uniform(27, n, 0.0, 0.01);
+    let t = 3;
+    let (bc1, bc2) = hp.bias_corrections(t);
+    let u = AdamUniform {
+        n: n as u32,
+        _pad: [0; 3],
+        lr: hp.lr,
+        beta1: hp.beta1,
+        beta2: hp.beta2,
+        eps: hp.eps,
+        weight_decay: hp.weight_decay,
+        bc1,
+        bc2,
+        _pad1: 0.0,
+    };
+    let args = vec![Arg::uniform(&u), Arg::ReadWrite(p.clone()), Arg::Read(g.clone()), Arg::ReadWrite(m.clone()), Arg::ReadWrite(v.clone())];
+    cpu::adam::adam_step(&hp, t, &mut p, &g, &mut m, &mut v);
+    let Some(out) = run(MlpKernel::Adam, args, groups_1d(n, 256)) else { return };
+    // Same formula, same order: FMA contraction and sqrt rounding only.
+    assert_close("adam params", out[1].data(), &p, ELEMENTWISE);
+    assert_close("adam m", out[3].data(), &m, ELEMENTWISE);
+    assert_close("adam v", out[4].data(), &v, ELEMENTWISE);
+}

@@ -85,12 +85,16 @@ impl Layout {
 }
 
 /// Indices into [`Layout::tensors`] of one linear layer's parameters.
+///
+/// Only the output layer has a bias: every other linear layer feeds a batch norm, which removes
+/// any constant shift (its `beta` is the bias). A bias there would have a gradient of exactly
+/// zero, which Adam would turn into steps of +-lr driven by rounding noise.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LinearIdx {
     /// weight: (out, in) row-major
     pub weight: usize,
-    /// bias: (out)
-    pub bias: usize,
+    /// bias: (out), output layer only
+    pub bias: Option<usize>,
     pub in_dim: usize,
     pub out_dim: usize,
 }
@@ -146,8 +150,9 @@ impl MlpSpec {
         Ok(())
     }
 
-    /// The flat parameter layout. Tensor names: `linear{l}.weight` (out, in), `linear{l}.bias`
-    /// (out), `bn{l}.gamma` (H), `bn{l}.beta` (H), with `bn{l}` following `linear{l}`.
+    /// The flat parameter layout. Tensor names: `linear{l}.weight` (out, in), `bn{l}.gamma` (H),
+    /// `bn{l}.beta` (H), with `bn{l}` following `linear{l}`, and the output layer's
+    /// `linear{last}.bias` (3J).
     pub fn param_layout(&self) -> ParamLayout {
         let mut layout = Layout { tensors: Vec::new(), total: 0 };
         let (mut linears, mut batchnorms) = (Vec::new(), Vec::new());
@@ -156,9 +161,10 @@ impl MlpSpec {
             let in_dim = if l == 0 { self.in_dim() } else { h };
             let out_dim = if l + 1 == self.num_linear() { self.out_dim() } else { h };
             let weight = layout.push(format!("linear{l}.weight"), vec![out_dim, in_dim]);
-            let bias = layout.push(format!("linear{l}.bias"), vec![out_dim]);
+            let has_bn = l < self.num_batchnorm();
+            let bias = (!has_bn).then(|| layout.push(format!("linear{l}.bias"), vec![out_dim]));
             linears.push(LinearIdx { weight, bias, in_dim, out_dim });
-            if l < self.num_batchnorm() {
+            if has_bn {
                 let gamma = layout.push(format!("bn{l}.gamma"), vec![h]);
                 let beta = layout.push(format!("bn{l}.beta"), vec![h]);
                 batchnorms.push(BatchNormIdx { gamma, beta });

@@ -42,7 +42,7 @@ fn lin_dims() -> LinearDims {
 fn linear_forward_matches_cpu() {
     let (x, w, b) = (uniform(1, B * IN, -1.0, 1.0), uniform(2, H * IN, -1.0, 1.0), uniform(3, H, -1.0, 1.0));
     let mut want = vec![0.0; B * H];
-    cpu::linear::linear_forward(&x, &w, &b, B, IN, H, &mut want);
+    cpu::linear::linear_forward(&x, &w, Some(&b), B, IN, H, &mut want);
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(x), Arg::Read(w), Arg::Read(b), Arg::ReadWrite(vec![0.0; B * H])];
     let Some(out) = run(MlpKernel::LinearForward, args, groups_2d(B, H, 32, 32)) else { return };
     assert_close("linear_forward y", out[4].data(), &want, PRODUCT);
@@ -62,7 +62,7 @@ fn linear_backward_input_matches_cpu() {
 fn linear_backward_params_matches_cpu() {
     let (dy, x) = (uniform(6, B * H, -1.0, 1.0), uniform(7, B * IN, -1.0, 1.0));
     let (mut dw, mut db) = (vec![0.0; H * IN], vec![0.0; H]);
-    cpu::linear::linear_backward_params(&dy, &x, B, IN, H, &mut dw, &mut db);
+    cpu::linear::linear_backward_params(&dy, &x, B, IN, H, &mut dw, Some(&mut db));
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy.clone()), Arg::Read(x), Arg::ReadWrite(vec![0.0; H * IN])];
     let Some(out) = run(MlpKernel::LinearBackwardWeight, args, groups_2d(H, IN, 32, 32)) else { return };
     assert_close("linear_backward dw", out[3].data(), &dw, PRODUCT);

@@ -28,11 +28,13 @@ fn gemm(m: usize, k: usize, n: usize, a: &[f32], a_rs: usize, a_cs: usize, b: &[
     }
 }
 
-/// y = x w^T + b
-pub fn linear_forward(x: &[f32], w: &[f32], b: &[f32], rows: usize, in_dim: usize, out_dim: usize, y: &mut [f32]) {
-    assert!(x.len() >= rows * in_dim && w.len() == out_dim * in_dim && b.len() == out_dim && y.len() >= rows * out_dim);
+/// y = x w^T + b  (no bias: `b = None`)
+pub fn linear_forward(x: &[f32], w: &[f32], b: Option<&[f32]>, rows: usize, in_dim: usize, out_dim: usize, y: &mut [f32]) {
+    assert!(x.len() >= rows * in_dim && w.len() == out_dim * in_dim && y.len() >= rows * out_dim);
     // A = x (rows, in): strides (in, 1); B(i, o) = w[o, i]: strides (1, in)
     gemm(rows, in_dim, out_dim, x, in_dim, 1, w, 1, in_dim, y);
+    let Some(b) = b else { return };
+    assert_eq!(b.len(), out_dim);
     for r in 0..rows {
         for o in 0..out_dim {
             y[r * out_dim + o] += b[o];
@@ -46,7 +48,7 @@ pub fn linear_backward_input(dy: &[f32], w: &[f32], rows: usize, in_dim: usize, 
     gemm(rows, out_dim, in_dim, dy, out_dim, 1, w, in_dim, 1, dx);
 }
 
-/// dw = dy^T x,  db = sum over rows of dy
+/// dw = dy^T x,  db = sum over rows of dy  (no bias: `db = None`)
 #[allow(clippy::too_many_arguments)]
 pub fn linear_backward_params(
     dy: &[f32],
@@ -55,11 +57,13 @@ pub fn linear_backward_params(
     in_dim: usize,
     out_dim: usize,
     dw: &mut [f32],
-    db: &mut [f32],
+    db: Option<&mut [f32]>,
 ) {
-    assert!(dy.len() >= rows * out_dim && x.len() >= rows * in_dim && dw.len() == out_dim * in_dim && db.len() == out_dim);
+    assert!(dy.len() >= rows * out_dim && x.len() >= rows * in_dim && dw.len() == out_dim * in_dim);
     // A(o, r) = dy[r, o]: strides (1, out); B = x (rows, in): strides (in, 1)
     gemm(out_dim, rows, in_dim, dy, 1, out_dim, x, in_dim, 1, dw);
+    let Some(db) = db else { return };
+    assert_eq!(db.len(), out_dim);
     db.fill(0.0);
     for r in 0..rows {
         for o in 0..out_dim {

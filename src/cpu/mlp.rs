@@ -155,7 +155,8 @@ impl Backend for CpuBackend {
         for l in 0..nl {
             let lin = self.pl.linears[l];
             let mut z = vec![0.0; rows * lin.out_dim];
-            linear_forward(self.linear_input(l), &p[t[lin.weight].range()], &p[t[lin.bias].range()], rows, lin.in_dim, lin.out_dim, &mut z);
+            let bias = lin.bias.map(|b| &p[t[b].range()]);
+            linear_forward(self.linear_input(l), &p[t[lin.weight].range()], bias, rows, lin.in_dim, lin.out_dim, &mut z);
             self.acts.z.push(z);
             if l >= nb {
                 continue;
@@ -206,8 +207,14 @@ impl Backend for CpuBackend {
         // Linear layer l: parameter gradients from dz, and (unless l = 0) the gradient of its input.
         let linear_back = |this: &Self, grads: &mut [f32], l: usize, dz: &[f32]| -> Vec<f32> {
             let lin = this.pl.linears[l];
-            let (wr, br) = (t[lin.weight].range(), t[lin.bias].range());
-            let (dw, db) = split_two(grads, wr, br);
+            let wr = t[lin.weight].range();
+            let (dw, db) = match lin.bias {
+                Some(b) => {
+                    let (dw, db) = split_two(grads, wr, t[b].range());
+                    (dw, Some(db))
+                }
+                None => (&mut grads[wr], None),
+            };
             linear_backward_params(dz, this.linear_input(l), rows, lin.in_dim, lin.out_dim, dw, db);
             let mut dx = vec![0.0; rows * lin.in_dim];
             if l > 0 {

@@ -70,6 +70,8 @@ pub struct GpuMlp {
     dbranch: Vec<wgpu::Buffer>,
     dh: Vec<wgpu::Buffer>,
     pub(crate) dout: wgpu::Buffer,
+    /// Zeros standing in for the bias of linear layers that have none, (H).
+    zeros: wgpu::Buffer,
     step_uniform: wgpu::Buffer,
     adam_uniform: wgpu::Buffer,
     adam_dispatch: Dispatch,
@@ -120,6 +122,7 @@ impl GpuMlp {
             dbranch: many("dbranch", spec.blocks, r * h),
             dh: many("dh", spec.blocks + 1, r * h),
             dout: buffers::storage(c, "dout", r * spec.out_dim()),
+            zeros: buffers::storage(c, "zeros", h.max(spec.out_dim())),
             step_uniform: buffers::uniform(c, "step", &StepUniform::zeroed()),
             adam_uniform,
             adam_dispatch,
@@ -318,12 +321,11 @@ impl<'a> PlanBuilder<'a> {
         let elems = groups_1d(rows * hd, 256);
         for l in 0..m.spec.num_linear() {
             let lin = m.pl.linears[l];
-            let bind = vec![
-                self.rows(m.linear_input(l), lin.in_dim),
-                self.param(&m.params, lin.weight),
-                self.param(&m.params, lin.bias),
-                self.rows(&m.z[l], lin.out_dim),
-            ];
+            let bias = match lin.bias {
+                Some(b) => self.param(&m.params, b),
+                None => Bind { buf: Buf::Storage(&m.zeros), offset: 0, len: lin.out_dim },
+            };
+            let bind = vec![self.rows(m.linear_input(l), lin.in_dim), self.param(&m.params, lin.weight), bias, self.rows(&m.z[l], lin.out_dim)];
             self.push(K::LinearForward, &self.lin_dims(l), bind, groups_2d(rows, lin.out_dim, 32, 32));
             if l >= m.spec.num_batchnorm() {
                 continue;
@@ -357,8 +359,10 @@ impl<'a> PlanBuilder<'a> {
         let dims = self.lin_dims(l);
         let bind = vec![self.rows(dz, lin.out_dim), self.rows(m.linear_input(l), lin.in_dim), self.param(&m.grads, lin.weight)];
         self.push(K::LinearBackwardWeight, &dims, bind, groups_2d(lin.out_dim, lin.in_dim, 32, 32));
-        let bind = vec![self.rows(dz, lin.out_dim), self.param(&m.grads, lin.bias)];
-        self.push(K::LinearBackwardBias, &dims, bind, groups_1d(lin.out_dim, 64));
+        if let Some(b) = lin.bias {
+            let bind = vec![self.rows(dz, lin.out_dim), self.param(&m.grads, b)];
+            self.push(K::LinearBackwardBias, &dims, bind, groups_1d(lin.out_dim, 64));
+        }
         if let Some(dx) = dx {
             let bind = vec![self.rows(dz, lin.out_dim), self.param(&m.params, lin.weight), self.rows(dx, lin.in_dim)];
             self.push(K::LinearBackwardInput, &dims, bind, groups_2d(self.rows, lin.in_dim, 32, 32));

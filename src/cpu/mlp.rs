@@ -67,6 +67,12 @@ impl CpuBackend {
         })
     }
 
+    /// Which ReLU inputs of the last forward were positive, every layer in order: the piece of
+    /// the piecewise-smooth network a finite-difference check is on.
+    pub fn relu_pattern(&self) -> Vec<bool> {
+        self.acts.y.iter().flat_map(|y| y.iter().map(|v| *v > 0.0)).collect()
+    }
+
     fn mask(&self, l: usize) -> Option<DropoutMask> {
         let (seed, step) = self.acts.train?;
         Some(DropoutMask {

@@ -27,6 +27,21 @@ pub struct Context {
     modules: Mutex<HashMap<Shader, wgpu::ShaderModule>>,
 }
 
+/// Checks that an adapter offers what mvlift's kernels need; the error names the limit.
+pub fn check_limits(adapter: &str, have: &wgpu::Limits) -> Result<()> {
+    let need = [
+        ("max_storage_buffers_per_shader_stage", have.max_storage_buffers_per_shader_stage, NEEDED_STORAGE_BUFFERS),
+        ("max_compute_invocations_per_workgroup", have.max_compute_invocations_per_workgroup, NEEDED_INVOCATIONS),
+        ("max_compute_workgroup_size_x", have.max_compute_workgroup_size_x, NEEDED_INVOCATIONS),
+    ];
+    for (limit, have_v, need_v) in need {
+        if have_v < need_v {
+            return Err(Error::Limit { adapter: adapter.into(), limit: limit.into(), have: have_v as u64, need: need_v as u64 });
+        }
+    }
+    Ok(())
+}
+
 /// Ranks adapter types: higher is preferred.
 fn rank(ty: wgpu::DeviceType) -> u32 {
     match ty {
@@ -75,21 +90,7 @@ impl Context {
     fn from_adapter(adapter: wgpu::Adapter) -> Result<Context> {
         let info = adapter.get_info();
         let have = adapter.limits();
-        let need = [
-            ("max_storage_buffers_per_shader_stage", have.max_storage_buffers_per_shader_stage, NEEDED_STORAGE_BUFFERS),
-            ("max_compute_invocations_per_workgroup", have.max_compute_invocations_per_workgroup, NEEDED_INVOCATIONS),
-            ("max_compute_workgroup_size_x", have.max_compute_workgroup_size_x, NEEDED_INVOCATIONS),
-        ];
-        for (limit, have_v, need_v) in need {
-            if have_v < need_v {
-                return Err(Error::Limit {
-                    adapter: info.name.clone(),
-                    limit: limit.into(),
-                    have: have_v as u64,
-                    need: need_v as u64,
-                });
-            }
-        }
+        check_limits(&info.name, &have)?;
         // Ask for the adapter's own buffer sizes so the paper-sized model fits; everything else at
         // the portable defaults.
         let limits = wgpu::Limits {

@@ -5,7 +5,10 @@
 pub mod error;
 pub mod data;
 pub mod loss_config;
-pub mod cpu;
 
 pub use error::{Error, Result};
 pub mod gpu;
+pub mod backend;
+pub mod cpu;
+pub mod model;
+pub mod tolerance;

@@ -174,49 +174,9 @@ impl Rig {
     }
 }
 
-/// `|got - want| <= atol + rtol * |want|`, elementwise.
-#[derive(Debug, Clone, Copy)]
-pub struct Tol {
-    pub atol: f64,
-    pub rtol: f64,
-}
-
-/// Fails naming the tensor, the worst index, both values, and the first few mismatches.
-pub fn assert_close(name: &str, got: &[f64], want: &[f64], tol: Tol) {
-    assert_eq!(got.len(), want.len(), "{name}: length {} vs expected {}", got.len(), want.len());
-    let mut bad = Vec::new();
-    let mut worst: Option<(usize, f64)> = None;
-    for (k, (&g, &w)) in got.iter().zip(want).enumerate() {
-        let excess = (g - w).abs() - (tol.atol + tol.rtol * w.abs());
-        // Negated on purpose: a NaN value or tolerance fails.
-        #[allow(clippy::neg_cmp_op_on_partial_ord)]
-        if !(excess <= 0.0) {
-            bad.push(k);
-            if worst.is_none_or(|(_, e)| excess > e || excess.is_nan()) {
-                worst = Some((k, excess));
-            }
-        }
-    }
-    if let Some((k, _)) = worst {
-        let first: Vec<String> = bad.iter().take(5).map(|&i| format!("[{i}] {} vs {}", got[i], want[i])).collect();
-        panic!(
-            "{name}: {} of {} values outside atol {:e} + rtol {:e}; worst [{k}]: got {} want {}; first: {}",
-            bad.len(),
-            got.len(),
-            tol.atol,
-            tol.rtol,
-            got[k],
-            want[k],
-            first.join(", ")
-        );
-    }
-}
-
-pub fn assert_close_f32(name: &str, got: &[f32], want: &[f32], tol: Tol) {
-    let g: Vec<f64> = got.iter().map(|&x| x as f64).collect();
-    let w: Vec<f64> = want.iter().map(|&x| x as f64).collect();
-    assert_close(name, &g, &w, tol)
-}
+/// The crate's tolerance type (`|got - want| <= atol + rtol |want|`) and its asserting comparison.
+#[allow(unused_imports)]
+pub use mvlift::tolerance::{assert_close, assert_close as assert_close_f32, Tolerance as Tol};
 
 /// Central differences `(f(x + h e_k) - f(x - h e_k)) / 2h` for every k.
 pub fn numeric_grad(x: &[f64], h: f64, f: impl Fn(&[f64]) -> f64) -> Vec<f64> {

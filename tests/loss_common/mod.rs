@@ -64,10 +64,10 @@ pub fn project(rig: &Rig, s: usize, p: [f64; 3]) -> [f64; 2] {
 }
 
 impl Rig {
-    /// A plausible rig: cameras about 3.2 m from the subject, `K` with skew, a random pose
-    /// (~250 mm per joint, root at the origin) seen by each camera with ~4 mm of disagreement,
-    /// 2D detections with ~1.5 px of noise, ~20 % invisible joints and some of weight 0.5, the
-    /// last view of every odd frame masked, 3D targets with ~15 % missing.
+    /// A plausible rig: cameras about 3.2 m from the subject, `K` with skew (and a small
+    /// `K[1][0]`), a random pose (~250 mm per joint, root at the origin) seen by each camera with
+    /// ~4 mm of disagreement, 2D detections with ~1.5 px of noise, ~20 % invisible joints and some
+    /// of weight 0.5, the last view of every odd frame masked, 3D targets with ~15 % missing.
     pub fn random(seed: u64, frames: usize, views: usize, joints: usize) -> Rig {
         let mut rng = StdRng::seed_from_u64(seed);
         let dims = Dims { frames, views, joints };
@@ -98,7 +98,9 @@ impl Rig {
                 let fx = 1400.0 + 200.0 * rng.gen::<f64>();
                 rig.intr.extend_from_slice(&[
                     fx, 0.7, 960.0 + 10.0 * normal(&mut rng),
-                    0.0, fx - 5.0, 540.0 + 10.0 * normal(&mut rng),
+                    // K[1][0] is 0 in a real camera; 0.3 here makes the tests see every term of
+                    // the affine map the ops implement (a dropped K[1][0] term would pass otherwise).
+                    0.3, fx - 5.0, 540.0 + 10.0 * normal(&mut rng),
                     0.0, 0.0, 1.0,
                 ]);
             }

@@ -101,7 +101,10 @@ pub fn check_loss_inputs(cfg: &LossConfig, batch: &Batch, x_n_len: usize, mu: &[
     cfg.validate()?;
     let (f, v, j) = (batch.frames, batch.views, batch.joints);
     if f == 0 || v == 0 || j == 0 {
-        return Err(Error::size("loss batch", format!("frames, views and joints must be > 0, got F={f}, V={v}, J={j}")));
+        return Err(Error::size(
+            "loss batch",
+            format!("frames, views and joints must be > 0, got F={f}, V={v}, J={j}"),
+        ));
     }
     let want = |tensor: &str, got: usize, shape: &[usize]| -> Result<()> {
         if got == shape.iter().product::<usize>() {

@@ -59,7 +59,8 @@ fn rotate_to_world_inverts_the_camera_rotation() {
     for s in 0..rig.dims.samples() {
         for j in 0..rig.dims.joints {
             let e = (s * rig.dims.joints + j) * 3;
-            x[e..e + 3].copy_from_slice(&loss_common::mat_vec(&rig.rot[s * 9..], [world[e], world[e + 1], world[e + 2]]));
+            x[e..e + 3]
+                .copy_from_slice(&loss_common::mat_vec(&rig.rot[s * 9..], [world[e], world[e + 1], world[e + 2]]));
         }
     }
     let mut w = vec![0.0; x.len()];

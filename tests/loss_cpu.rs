@@ -34,8 +34,17 @@ fn check_golden<T: Real>(value_tol: Tol, grad_tol: Tol) {
     let g = golden();
     let cast = |v: &[f64]| v.iter().map(|&x| T::from_f64(x)).collect::<Vec<T>>();
     let r = &g.rig;
-    let (mask, x2d, vis, rot, trans, intr, root, tgt, tw) =
-        (cast(&r.view_mask), cast(&r.x2d), cast(&r.vis), cast(&r.rot), cast(&r.trans), cast(&r.intr), cast(&r.root), cast(&r.target3d), cast(&r.target_w));
+    let (mask, x2d, vis, rot, trans, intr, root, tgt, tw) = (
+        cast(&r.view_mask),
+        cast(&r.x2d),
+        cast(&r.vis),
+        cast(&r.rot),
+        cast(&r.trans),
+        cast(&r.intr),
+        cast(&r.root),
+        cast(&r.target3d),
+        cast(&r.target_w),
+    );
     let b = LossBatch {
         dims: r.dims,
         view_mask: &mask,
@@ -60,7 +69,12 @@ fn check_golden<T: Real>(value_tol: Tol, grad_tol: Tol) {
         assert_close(&format!("{name}: dL/dX"), &back(&dx), &flat(&case["dL_dX"]), grad_tol);
         let strong = case_settings::<T>(&g, case, Supervision::Strong);
         let fwd = losses_forward(&strong, &b, &x_n, &mu, &sigma);
-        assert_close(&format!("{name}: strong L"), &[fwd.terms.l.as_f64()], &[case["L_S"].as_f64().unwrap()], value_tol);
+        assert_close(
+            &format!("{name}: strong L"),
+            &[fwd.terms.l.as_f64()],
+            &[case["L_S"].as_f64().unwrap()],
+            value_tol,
+        );
         let dx = losses_backward(&strong, &b, &fwd, &sigma);
         assert_close(&format!("{name}: dL_S/dX"), &back(&dx), &flat(&case["dL_S_dX"]), grad_tol);
     }
@@ -172,7 +186,12 @@ fn loss_backward_matches_finite_differences_every_setting() {
     for supervision in [Supervision::Weak, Supervision::Strong] {
         for projection in [Projection::Perspective, Projection::Orthographic] {
             for detach_mean in [false, true] {
-                let cfg = Settings::<f64>::from_config(&LossConfig { supervision, projection, detach_mean, ..LossConfig::default() });
+                let cfg = Settings::<f64>::from_config(&LossConfig {
+                    supervision,
+                    projection,
+                    detach_mean,
+                    ..LossConfig::default()
+                });
                 let fwd = losses_forward(&cfg, &b, &rig.x_n, &rig.mu, &rig.sigma);
                 let dx_n = losses_backward(&cfg, &b, &fwd, &rig.sigma);
                 // x_n is normalised (~1): a smaller step keeps the X it implies within ~1e-2 mm.
@@ -247,7 +266,12 @@ fn masked_views_and_invisible_joints_get_zero_gradient() {
     }
     for supervision in [Supervision::Weak, Supervision::Strong] {
         for projection in [Projection::Perspective, Projection::Orthographic] {
-            let cfg = Settings::<f64>::from_config(&LossConfig { supervision, projection, lambda: 0.0, ..LossConfig::default() });
+            let cfg = Settings::<f64>::from_config(&LossConfig {
+                supervision,
+                projection,
+                lambda: 0.0,
+                ..LossConfig::default()
+            });
             let fwd = losses_forward(&cfg, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
             let dx_n = losses_backward(&cfg, &rig.view(), &fwd, &rig.sigma);
             let row = 3 * d.joints;
@@ -371,12 +395,19 @@ fn behind_the_camera_the_loss_stays_finite() {
 fn f32_api_agrees_with_f64_core() {
     let rig = Rig::random(45, 3, 4, 6);
     let cfg = LossConfig::default();
-    let (t, g) = loss_forward_backward(&cfg, &rig.batch(), &Rig::f32s(&rig.x_n), &Rig::f32s(&rig.mu), &Rig::f32s(&rig.sigma)).unwrap();
+    let (t, g) =
+        loss_forward_backward(&cfg, &rig.batch(), &Rig::f32s(&rig.x_n), &Rig::f32s(&rig.mu), &Rig::f32s(&rig.sigma))
+            .unwrap();
     let settings = Settings::<f64>::from_config(&cfg);
     let fwd = losses_forward(&settings, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
     let g64 = losses_backward(&settings, &rig.view(), &fwd, &rig.sigma);
     // f32 rounding of pixel-scale inputs, as for the golden f32 check.
-    assert_close("terms f32 vs f64", &[t.l_m, t.l_r, t.l, t.l_s].map(|v| v as f64), &[fwd.terms.l_m, fwd.terms.l_r, fwd.terms.l, fwd.terms.l_s], Tol { atol: 0.0, rtol: 2e-5 });
+    assert_close(
+        "terms f32 vs f64",
+        &[t.l_m, t.l_r, t.l, t.l_s].map(|v| v as f64),
+        &[fwd.terms.l_m, fwd.terms.l_r, fwd.terms.l, fwd.terms.l_s],
+        Tol { atol: 0.0, rtol: 2e-5 },
+    );
     let gmax = g64.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     // A gradient entry is a Huber derivative, i.e. a residual (mm or px) that f32 knows to ~ulp(250 mm)
     // ~ 3e-5 mm, scaled by sigma (~200): errors scale with the largest entry, not with each entry.
@@ -400,7 +431,10 @@ fn bad_sizes_are_errors_that_name_the_tensor() {
     let mut no_targets = rig.batch();
     no_targets.target3d.clear();
     no_targets.target_w.clear();
-    assert!(loss_forward_backward(&cfg, &no_targets, &x_n, &mu, &sigma).is_ok(), "weak supervision needs no 3D targets");
+    assert!(
+        loss_forward_backward(&cfg, &no_targets, &x_n, &mu, &sigma).is_ok(),
+        "weak supervision needs no 3D targets"
+    );
     let strong = LossConfig { supervision: Supervision::Strong, ..cfg };
     let msg = loss_forward_backward(&strong, &no_targets, &x_n, &mu, &sigma).unwrap_err().to_string();
     assert!(msg.contains("target3d"), "{msg}");

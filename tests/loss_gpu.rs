@@ -105,7 +105,12 @@ fn loss_shaders_validate_and_share_one_params_struct() {
             naga::TypeInner::Struct { span, .. } => *span,
             other => panic!("Params is {other:?}"),
         };
-        assert_eq!(span as usize, std::mem::size_of::<LossParams>(), "{}: Params size differs from LossParams", shader.file_name());
+        assert_eq!(
+            span as usize,
+            std::mem::size_of::<LossParams>(),
+            "{}: Params size differs from LossParams",
+            shader.file_name()
+        );
     }
     let text = |s: Shader| {
         let src = s.source();
@@ -217,7 +222,17 @@ fn reproject_case(projection: Projection, guard: bool, backward: bool) {
         t.put(&t.k.buffers().dxbar, &dxbar);
         t.put(&t.k.buffers().dwbar, &dwbar);
         t.run(&[LossOp::ReprojectBackward]);
-        geometry::reproject_backward(&dxbar, &wbar, &c.root, &c.cams(), &t.mask(), t.dims(), projection, 100.0, &mut dwbar);
+        geometry::reproject_backward(
+            &dxbar,
+            &wbar,
+            &c.root,
+            &c.cams(),
+            &t.mask(),
+            t.dims(),
+            projection,
+            100.0,
+            &mut dwbar,
+        );
         let got = t.read(&t.k.buffers().dwbar, FJ3);
         assert!(got.iter().all(|v| v.is_finite()), "{name}: dWbar not finite");
         assert_close_f32(&format!("dWbar ({name})"), &got, &dwbar, grads(max_abs(&dwbar)));
@@ -342,7 +357,12 @@ fn consistency_backward_matches_cpu() {
         cpu::consistency_backward(0.37, &fwd.w, &fwd.wbar, &t.mask(), t.dims(), 1.0, detach_mean, &mut dw, &mut dwbar);
         let name = format!("detach_mean {detach_mean}");
         assert_close_f32(&format!("dW ({name})"), &t.read(&t.k.buffers().dw, PAIRS * 3), &dw, grads(max_abs(&dw)));
-        assert_close_f32(&format!("dWbar ({name})"), &t.read(&t.k.buffers().dwbar, FJ3), &dwbar, grads(max_abs(&dwbar)));
+        assert_close_f32(
+            &format!("dWbar ({name})"),
+            &t.read(&t.k.buffers().dwbar, FJ3),
+            &dwbar,
+            grads(max_abs(&dwbar)),
+        );
     }
 }
 
@@ -355,7 +375,16 @@ fn reprojection_loss_backward_matches_cpu() {
     t.put(&t.k.buffers().xbar, &fwd.xbar);
     t.put(&t.k.buffers().dxbar, &dxbar);
     t.run(&[LossOp::ReprojectionLossBackward]);
-    cpu::reprojection_loss_backward(0.61, &fwd.xbar, &f32s(&t.rig.x2d), &t.mask(), &f32s(&t.rig.vis), t.dims(), 1.0, &mut dxbar);
+    cpu::reprojection_loss_backward(
+        0.61,
+        &fwd.xbar,
+        &f32s(&t.rig.x2d),
+        &t.mask(),
+        &f32s(&t.rig.vis),
+        t.dims(),
+        1.0,
+        &mut dxbar,
+    );
     assert_close_f32("dxbar", &t.read(&t.k.buffers().dxbar, PAIRS * 2), &dxbar, grads(max_abs(&dxbar)));
 }
 
@@ -368,7 +397,16 @@ fn strong_loss_backward_matches_cpu() {
     t.put(&t.k.buffers().x, &fwd.x);
     t.put(&t.k.buffers().dx, &dx);
     t.run(&[LossOp::StrongLossBackward]);
-    cpu::strong_loss_backward(1.7, &fwd.x, &f32s(&t.rig.target3d), &t.mask(), &f32s(&t.rig.target_w), t.dims(), 1.0, &mut dx);
+    cpu::strong_loss_backward(
+        1.7,
+        &fwd.x,
+        &f32s(&t.rig.target3d),
+        &t.mask(),
+        &f32s(&t.rig.target_w),
+        t.dims(),
+        1.0,
+        &mut dx,
+    );
     assert_close_f32("dX", &t.read(&t.k.buffers().dx, PAIRS * 3), &dx, grads(max_abs(&dx)));
 }
 
@@ -390,7 +428,11 @@ fn loss_step_matches_cpu_every_setting() {
                 t.put(&t.dx_n, &f32s(&randn(35, PAIRS * 3, 10.0)));
                 let (terms, dx_n) = encode_and_read(&t);
                 let (t_cpu, g_cpu) = mvlift::cpu::loss::loss_forward_backward(
-                    &cfg, &t.rig.batch(), &f32s(&t.rig.x_n), &f32s(&t.rig.mu), &f32s(&t.rig.sigma),
+                    &cfg,
+                    &t.rig.batch(),
+                    &f32s(&t.rig.x_n),
+                    &f32s(&t.rig.mu),
+                    &f32s(&t.rig.sigma),
                 )
                 .unwrap();
                 let name = format!("{supervision:?} {projection:?} detach_mean {detach_mean}");
@@ -398,11 +440,19 @@ fn loss_step_matches_cpu_every_setting() {
                 assert_close_f32(&format!("terms ({name})"), &tv(terms), &tv(t_cpu), LOSS);
                 // The whole chain (un-normalise, rotate, mean, project, back) in f32 on both sides;
                 // sigma ~200 multiplies the Huber derivatives: errors scale with the largest entry.
-                assert_close_f32(&format!("dX_N ({name})"), &dx_n, &g_cpu, Tol { atol: 1e-4 * max_abs(&g_cpu) as f64, rtol: 1e-4 });
+                assert_close_f32(
+                    &format!("dX_N ({name})"),
+                    &dx_n,
+                    &g_cpu,
+                    Tol { atol: 1e-4 * max_abs(&g_cpu) as f64, rtol: 1e-4 },
+                );
                 let row = 3 * J;
                 for s in 0..F * V {
                     if t.rig.view_mask[s] == 0.0 {
-                        assert!(dx_n[s * row..(s + 1) * row].iter().all(|&g| g == 0.0), "{name}: masked view {s} has a gradient");
+                        assert!(
+                            dx_n[s * row..(s + 1) * row].iter().all(|&g| g == 0.0),
+                            "{name}: masked view {s} has a gradient"
+                        );
                     }
                 }
             }
@@ -438,7 +488,8 @@ fn golden_losses_match_on_the_gpu() {
     buffers::upload(&ctx, &x_n, &f32s(&g.rig.x_n));
     for case in &g.cases {
         for supervision in [Supervision::Weak, Supervision::Strong] {
-            let projection = if case["projection"] == "perspective" { Projection::Perspective } else { Projection::Orthographic };
+            let projection =
+                if case["projection"] == "perspective" { Projection::Perspective } else { Projection::Orthographic };
             let cfg = LossConfig {
                 supervision,
                 projection,
@@ -456,13 +507,23 @@ fn golden_losses_match_on_the_gpu() {
             let want = |key: &str| case[key].as_f64().unwrap() as f32;
             let l = if supervision == Supervision::Weak { want("L") } else { want("L_S") };
             // As the CPU f32 golden check: pixel rounding dominates, ~1e-5 relative.
-            assert_close_f32(&format!("{name}: terms"), &[t.l_m, t.l_r, t.l, t.l_s], &[want("L_M"), want("L_R"), l, want("L_S")], Tol { atol: 0.0, rtol: 2e-5 });
+            assert_close_f32(
+                &format!("{name}: terms"),
+                &[t.l_m, t.l_r, t.l, t.l_s],
+                &[want("L_M"), want("L_R"), l, want("L_S")],
+                Tol { atol: 0.0, rtol: 2e-5 },
+            );
             let key = if supervision == Supervision::Weak { "dL_dX" } else { "dL_S_dX" };
             let g_want = f32s(&loss_common::flat(&case[key]));
             let got = buffers::read(&ctx, &dx_n, n).unwrap();
             // The CPU f32 path is off the f64 golden by up to 1.03e-5 of the largest gradient entry
             // (pixel rounding in the Huber derivatives); allow 3x that on the GPU.
-            assert_close_f32(&format!("{name}: {key}"), &got, &g_want, Tol { atol: 3e-5 * max_abs(&g_want) as f64, rtol: 1e-4 });
+            assert_close_f32(
+                &format!("{name}: {key}"),
+                &got,
+                &g_want,
+                Tol { atol: 3e-5 * max_abs(&g_want) as f64, rtol: 1e-4 },
+            );
         }
     }
 }
@@ -482,7 +543,8 @@ fn nan_padding_and_points_behind_cameras_stay_out_of_the_gpu_loss() {
     let (terms, dx_n) = encode_and_read(&t);
     assert!([terms.l_m, terms.l_r, terms.l, terms.l_s].iter().all(|v| v.is_finite()), "{terms:?}");
     assert!(dx_n.iter().all(|v| v.is_finite()), "non-finite gradient");
-    let (t_cpu, _) = mvlift::cpu::loss::loss_forward_backward(&cfg, &batch, &x_n, &f32s(&t.rig.mu), &f32s(&t.rig.sigma)).unwrap();
+    let (t_cpu, _) =
+        mvlift::cpu::loss::loss_forward_backward(&cfg, &batch, &x_n, &f32s(&t.rig.mu), &f32s(&t.rig.sigma)).unwrap();
     assert_close_f32("terms", &[terms.l_m, terms.l_r, terms.l], &[t_cpu.l_m, t_cpu.l_r, t_cpu.l], LOSS);
 }
 

@@ -147,7 +147,14 @@ fn weighted_count<T: Real>(view_mask: &[T], weight: &[T], dims: Dims) -> T {
 ///
 /// # Shapes
 /// - `xbar`, `x2d`: (F, V, J, 2) px;  `view_mask`: (F, V);  `vis`: (F, V, J)
-pub fn reprojection_loss_forward<T: Real>(xbar: &[T], x2d: &[T], view_mask: &[T], vis: &[T], dims: Dims, delta: T) -> T {
+pub fn reprojection_loss_forward<T: Real>(
+    xbar: &[T],
+    x2d: &[T],
+    view_mask: &[T],
+    vis: &[T],
+    dims: Dims,
+    delta: T,
+) -> T {
     let mut sum = T::zero();
     for s in 0..dims.samples() {
         for j in 0..dims.joints {
@@ -203,7 +210,14 @@ pub fn strong_count<T: Real>(view_mask: &[T], target_w: &[T], dims: Dims) -> T {
 ///
 /// # Shapes
 /// - `x`, `target3d`: (F, V, J, 3) mm;  `view_mask`: (F, V);  `target_w`: (F, V, J)
-pub fn strong_loss_forward<T: Real>(x: &[T], target3d: &[T], view_mask: &[T], target_w: &[T], dims: Dims, delta: T) -> T {
+pub fn strong_loss_forward<T: Real>(
+    x: &[T],
+    target3d: &[T],
+    view_mask: &[T],
+    target_w: &[T],
+    dims: Dims,
+    delta: T,
+) -> T {
     let mut sum = T::zero();
     for s in 0..dims.samples() {
         for j in 0..dims.joints {
@@ -330,7 +344,13 @@ impl<T: Real> Settings<T> {
 /// The forward pass: un-normalise, rotate to the world frame, mean, `L_M`, re-project, `L_R`,
 /// `L_S`, `L`. All four terms are computed whichever supervision is chosen (for monitoring); `l`
 /// is the optimised one.  Shapes: `x_n`: (F*V, 3J);  `mu`, `sigma`: (3J).
-pub fn losses_forward<T: Real>(cfg: &Settings<T>, b: &LossBatch<T>, x_n: &[T], mu: &[T], sigma: &[T]) -> LossForward<T> {
+pub fn losses_forward<T: Real>(
+    cfg: &Settings<T>,
+    b: &LossBatch<T>,
+    x_n: &[T],
+    mu: &[T],
+    sigma: &[T],
+) -> LossForward<T> {
     let dims = b.dims;
     let n3 = dims.samples() * dims.joints * 3;
     let delta = cfg.delta;
@@ -372,9 +392,27 @@ pub fn losses_backward<T: Real>(cfg: &Settings<T>, b: &LossBatch<T>, fwd: &LossF
             reprojection_loss_backward(dl_r, &fwd.xbar, b.x2d, b.view_mask, b.vis, dims, delta, &mut dxbar);
             let min_depth = cfg.min_depth;
             geometry::reproject_backward(
-                &dxbar, &fwd.wbar, b.root, &b.cams, b.view_mask, dims, cfg.projection, min_depth, &mut dwbar,
+                &dxbar,
+                &fwd.wbar,
+                b.root,
+                &b.cams,
+                b.view_mask,
+                dims,
+                cfg.projection,
+                min_depth,
+                &mut dwbar,
             );
-            consistency_backward(dl_m, &fwd.w, &fwd.wbar, b.view_mask, dims, delta, cfg.detach_mean, &mut dw, &mut dwbar);
+            consistency_backward(
+                dl_m,
+                &fwd.w,
+                &fwd.wbar,
+                b.view_mask,
+                dims,
+                delta,
+                cfg.detach_mean,
+                &mut dw,
+                &mut dwbar,
+            );
             geometry::mean_pose_backward(&dwbar, b.view_mask, dims, &mut dw);
             geometry::rotate_to_world_backward(b.cams.rot, &dw, dims.joints, &mut dx);
         }

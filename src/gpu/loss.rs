@@ -122,10 +122,31 @@ const STRONG_BACKWARD: &[LossOp] = &[LossOp::StrongLossBackward, LossOp::Unnorma
 /// Which buffer a binding slot takes.
 #[derive(Debug, Clone, Copy)]
 enum Res {
-    Params, Mu, Sigma, ViewMask, X2d, Vis, Rot, Trans, Intr, Root, Target3d, TargetW,
-    X, W, Wbar, Xbar, Partial, Terms, Dx, Dw, Dwbar, Dxbar,
+    Params,
+    Mu,
+    Sigma,
+    ViewMask,
+    X2d,
+    Vis,
+    Rot,
+    Trans,
+    Intr,
+    Root,
+    Target3d,
+    TargetW,
+    X,
+    W,
+    Wbar,
+    Xbar,
+    Partial,
+    Terms,
+    Dx,
+    Dw,
+    Dwbar,
+    Dxbar,
     /// The caller's network output (S, 3J) and its gradient (S, 3J).
-    XN, DxN,
+    XN,
+    DxN,
 }
 
 /// Over how many elements an op's threads run.
@@ -148,9 +169,12 @@ fn spec(op: LossOp) -> (Shader, &'static str, Grid, &'static [(u32, Binding, Res
     use Res::*;
     use Shader::{Geometry as G, Loss as L};
     match op {
-        LossOp::UnnormalizeForward => {
-            (G, "unnormalize_forward", Grid::Coords, &[(0, U, Params), (1, R, XN), (2, R, Mu), (3, R, Sigma), (16, RW, X)])
-        }
+        LossOp::UnnormalizeForward => (
+            G,
+            "unnormalize_forward",
+            Grid::Coords,
+            &[(0, U, Params), (1, R, XN), (2, R, Mu), (3, R, Sigma), (16, RW, X)],
+        ),
         LossOp::UnnormalizeBackward => {
             (G, "unnormalize_backward", Grid::Coords, &[(0, U, Params), (3, R, Sigma), (12, R, Dx), (20, RW, DxN)])
         }
@@ -170,20 +194,39 @@ fn spec(op: LossOp) -> (Shader, &'static str, Grid, &'static [(u32, Binding, Res
             G,
             "reproject_forward",
             Grid::Pairs,
-            &[(0, U, Params), (4, R, ViewMask), (5, R, Rot), (6, R, Trans), (7, R, Intr), (8, R, Root), (11, R, Wbar), (19, RW, Xbar)],
+            &[
+                (0, U, Params),
+                (4, R, ViewMask),
+                (5, R, Rot),
+                (6, R, Trans),
+                (7, R, Intr),
+                (8, R, Root),
+                (11, R, Wbar),
+                (19, RW, Xbar),
+            ],
         ),
         LossOp::ReprojectBackward => (
             G,
             "reproject_backward",
             Grid::FrameJoints,
             &[
-                (0, U, Params), (4, R, ViewMask), (5, R, Rot), (6, R, Trans), (7, R, Intr), (8, R, Root),
-                (11, R, Wbar), (15, R, Dxbar), (23, RW, Dwbar),
+                (0, U, Params),
+                (4, R, ViewMask),
+                (5, R, Rot),
+                (6, R, Trans),
+                (7, R, Intr),
+                (8, R, Root),
+                (11, R, Wbar),
+                (15, R, Dxbar),
+                (23, RW, Dwbar),
             ],
         ),
-        LossOp::ConsistencyForward => {
-            (L, "consistency_forward", Grid::Pairs, &[(0, U, Params), (1, R, ViewMask), (4, R, W), (5, R, Wbar), (11, RW, Partial)])
-        }
+        LossOp::ConsistencyForward => (
+            L,
+            "consistency_forward",
+            Grid::Pairs,
+            &[(0, U, Params), (1, R, ViewMask), (4, R, W), (5, R, Wbar), (11, RW, Partial)],
+        ),
         LossOp::ConsistencyBackward => (
             L,
             "consistency_backward",
@@ -322,7 +365,15 @@ impl LossKernels {
             };
             ops.push(BuiltOp { op, grid, kernel, group });
         }
-        Ok(LossKernels { max_frames, max_views, joints, bufs, params: LossParams::zeroed(), ops, io_groups: Mutex::new(Vec::new()) })
+        Ok(LossKernels {
+            max_frames,
+            max_views,
+            joints,
+            bufs,
+            params: LossParams::zeroed(),
+            ops,
+            io_groups: Mutex::new(Vec::new()),
+        })
     }
 
     /// The buffers, for tests that feed one op and read its output.
@@ -343,7 +394,14 @@ impl LossKernels {
 
     /// Queues the writes of a batch, the normalisation statistics and the loss settings; submits
     /// nothing. Checks every size first (the same checks as the CPU twin, plus the capacity).
-    pub fn write_batch(&mut self, ctx: &Context, batch: &Batch, mu: &[f32], sigma: &[f32], cfg: &LossConfig) -> Result<()> {
+    pub fn write_batch(
+        &mut self,
+        ctx: &Context,
+        batch: &Batch,
+        mu: &[f32],
+        sigma: &[f32],
+        cfg: &LossConfig,
+    ) -> Result<()> {
         check_loss_inputs(cfg, batch, batch.samples() * 3 * batch.joints, mu, sigma)?;
         if batch.frames > self.max_frames || batch.views > self.max_views || batch.joints != self.joints {
             return Err(Error::size(
@@ -426,15 +484,26 @@ impl LossKernels {
     /// (S, 3J) into `dx_n`, for the batch of the last `write_batch`. `x_n` (S, 3J) needs STORAGE
     /// usage; `dx_n` STORAGE and COPY_DST (it is cleared first). `ctx` is used only the first time
     /// a `(x_n, dx_n)` pair is seen, to make its two bind groups; later steps reuse them.
-    pub fn encode(&self, ctx: &Context, encoder: &mut wgpu::CommandEncoder, x_n: &wgpu::Buffer, dx_n: &wgpu::Buffer) -> Result<()> {
+    pub fn encode(
+        &self,
+        ctx: &Context,
+        encoder: &mut wgpu::CommandEncoder,
+        x_n: &wgpu::Buffer,
+        dx_n: &wgpu::Buffer,
+    ) -> Result<()> {
         let p = &self.params;
         if p.frames == 0 {
-            return Err(Error::size("loss kernels", "encode called before write_batch: there is no batch to take the loss of"));
+            return Err(Error::size(
+                "loss kernels",
+                "encode called before write_batch: there is no batch to take the loss of",
+            ));
         }
         let (s, j) = ((p.frames * p.views) as u64, p.joints as u64);
         let b = &self.bufs;
         // Backwards accumulate: start every gradient at 0.
-        for (buf, floats) in [(&b.dxbar, s * j * 2), (&b.dwbar, p.frames as u64 * j * 3), (&b.dw, s * j * 3), (&b.dx, s * j * 3)] {
+        for (buf, floats) in
+            [(&b.dxbar, s * j * 2), (&b.dwbar, p.frames as u64 * j * 3), (&b.dw, s * j * 3), (&b.dx, s * j * 3)]
+        {
             encoder.clear_buffer(buf, 0, Some(floats.max(1) * 4));
         }
         self.check_io(x_n, dx_n)?;
@@ -484,7 +553,8 @@ impl LossKernels {
         };
         let p = &self.params;
         let (f, s, j) = (p.frames as usize, (p.frames * p.views) as usize, p.joints as usize);
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("loss"), timestamp_writes: None });
+        let mut pass =
+            encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("loss"), timestamp_writes: None });
         for &op in ops {
             let built = self.built(op);
             let group = match op {
@@ -588,13 +658,16 @@ impl HuberKernels {
         let fk = Kernel::with_slots(ctx, Shader::Loss, "huber_forward", &[(0, U), (17, R), (19, RW)], &[])?;
         let bk = Kernel::with_slots(ctx, Shader::Loss, "huber_backward", &[(0, U), (17, R), (18, R), (20, RW)], &[])?;
         let fg = ctx.scoped("binding huber_forward", || fk.bind(ctx, &[whole(&params_buf), whole(&r), whole(&y)]))?;
-        let bg = ctx.scoped("binding huber_backward", || bk.bind(ctx, &[whole(&params_buf), whole(&r), whole(&dy), whole(&dr)]))?;
+        let bg = ctx.scoped("binding huber_backward", || {
+            bk.bind(ctx, &[whole(&params_buf), whole(&r), whole(&dy), whole(&dr)])
+        })?;
         Ok(HuberKernels { params: params_buf, r, dy, y, dr, n, forward: (fk, fg), backward: (bk, bg) })
     }
 
     /// Records `y = H(r)` and then `dr += dy H'(r)`.
     pub fn encode(&self, encoder: &mut wgpu::CommandEncoder) {
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("huber"), timestamp_writes: None });
+        let mut pass =
+            encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("huber"), timestamp_writes: None });
         self.forward.0.dispatch(&mut pass, &self.forward.1, groups_1d(self.n, WG));
         self.backward.0.dispatch(&mut pass, &self.backward.1, groups_1d(self.n, WG));
     }

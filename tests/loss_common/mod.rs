@@ -94,14 +94,24 @@ impl Rig {
             for i in 0..views {
                 let r = rotation(2.1 * f as f64 + 1.3 * i as f64 + 0.3 * normal(&mut rng), 0.2 * i as f64 - 0.1);
                 rig.rot.extend_from_slice(&r);
-                rig.trans.extend_from_slice(&[normal(&mut rng) * 50.0, normal(&mut rng) * 50.0, 3200.0 + normal(&mut rng) * 50.0]);
+                rig.trans.extend_from_slice(&[
+                    normal(&mut rng) * 50.0,
+                    normal(&mut rng) * 50.0,
+                    3200.0 + normal(&mut rng) * 50.0,
+                ]);
                 let fx = 1400.0 + 200.0 * rng.gen::<f64>();
                 rig.intr.extend_from_slice(&[
-                    fx, 0.7, 960.0 + 10.0 * normal(&mut rng),
+                    fx,
+                    0.7,
+                    960.0 + 10.0 * normal(&mut rng),
                     // K[1][0] is 0 in a real camera; 0.3 here makes the tests see every term of
                     // the affine map the ops implement (a dropped K[1][0] term would pass otherwise).
-                    0.3, fx - 5.0, 540.0 + 10.0 * normal(&mut rng),
-                    0.0, 0.0, 1.0,
+                    0.3,
+                    fx - 5.0,
+                    540.0 + 10.0 * normal(&mut rng),
+                    0.0,
+                    0.0,
+                    1.0,
                 ]);
             }
         }
@@ -118,14 +128,21 @@ impl Rig {
                     for c in 0..3 {
                         let x = if j == 0 { 0.0 } else { cam[c] + normal(&mut rng) * 4.0 };
                         let k = j * 3 + c;
-                        rig.x_n[e + c] = if rig.sigma[k] > 0.0 { (x - rig.mu[k]) / rig.sigma[k] } else { normal(&mut rng) };
+                        rig.x_n[e + c] =
+                            if rig.sigma[k] > 0.0 { (x - rig.mu[k]) / rig.sigma[k] } else { normal(&mut rng) };
                         rig.target3d[e + c] = cam[c] + normal(&mut rng) * 2.0;
                     }
                     let px = project(&rig, s, [pose[j][0] + r[0], pose[j][1] + r[1], pose[j][2] + r[2]]);
                     rig.x2d[(s * joints + j) * 2] = px[0] + normal(&mut rng) * 1.5;
                     rig.x2d[(s * joints + j) * 2 + 1] = px[1] + normal(&mut rng) * 1.5;
                     let u: f64 = rng.gen();
-                    rig.vis[s * joints + j] = if u < 0.2 { 0.0 } else if u < 0.3 { 0.5 } else { 1.0 };
+                    rig.vis[s * joints + j] = if u < 0.2 {
+                        0.0
+                    } else if u < 0.3 {
+                        0.5
+                    } else {
+                        1.0
+                    };
                     rig.target_w[s * joints + j] = if rng.gen::<f64>() < 0.15 { 0.0 } else { 1.0 };
                 }
             }
@@ -247,6 +264,10 @@ pub fn golden() -> Golden {
         mu: vec![0.0; d3],
         sigma: vec![1.0; d3],
     };
-    Golden { rig, delta: doc["delta"].as_f64().unwrap(), lambda: doc["lambda"].as_f64().unwrap(), cases: doc["cases"].as_array().unwrap().clone() }
+    Golden {
+        rig,
+        delta: doc["delta"].as_f64().unwrap(),
+        lambda: doc["lambda"].as_f64().unwrap(),
+        cases: doc["cases"].as_array().unwrap().clone(),
+    }
 }
-

@@ -7,47 +7,23 @@
 //! The maths, op by op, is the CPU twin's (`cpu::geometry`, `cpu::loss`); each kernel has the name
 //! of its twin. Backward kernels accumulate (`+=`), so `encode` clears every gradient buffer first.
 
+mod huber;
+mod ops;
+
+pub use huber::HuberKernels;
+pub use ops::{LossOp, LossParams};
+
 use std::sync::Mutex;
 
-use bytemuck::{Pod, Zeroable};
+use bytemuck::Zeroable;
 
 use crate::data::batch::Batch;
 use crate::error::{Error, Result};
 use crate::gpu::buffers::{self, whole};
 use crate::gpu::context::Context;
 use crate::gpu::kernel::{groups_1d, Binding, Kernel};
-use crate::gpu::shaders::Shader;
 use crate::loss_config::{check_loss_inputs, LossConfig, LossTerms, Projection, Supervision};
-
-/// Invocations per workgroup of every loss kernel except `reduce_terms` (one workgroup).
-const WG: u32 = 64;
-
-/// The uniform of both loss shaders; the WGSL `struct Params` has the same fields in this order.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct LossParams {
-    pub frames: u32,
-    pub views: u32,
-    pub joints: u32,
-    /// 0 = scaled orthographic, 1 = perspective.
-    pub projection: u32,
-    pub delta: f32,
-    pub min_depth: f32,
-    pub detach_mean: u32,
-    /// 0 = weak, 1 = strong.
-    pub supervision: u32,
-    pub lambda: f32,
-    /// `1 / N_M`, `1 / N_R`, `1 / N_S`, each 0 when its count is 0.
-    pub inv_n_m: f32,
-    pub inv_n_r: f32,
-    pub inv_n_s: f32,
-    /// Upstream gradients of the three losses used by their backward kernels.
-    pub dl_m: f32,
-    pub dl_r: f32,
-    pub dl_s: f32,
-    /// Element count of the elementwise Huber kernels.
-    pub count: u32,
-}
+use ops::{spec, Grid, Res, ALL_OPS, FORWARD, STRONG_BACKWARD, WEAK_BACKWARD, WG};
 
 /// Every buffer the loss kernels own, sized for `max_frames x max_views` at construction; only the
 /// leading part that the current batch needs is used.
@@ -77,207 +53,6 @@ pub struct LossBuffers {
     pub dwbar: wgpu::Buffer,     // (F, J, 3)
     pub dxbar: wgpu::Buffer,     // (S, J, 2)
 }
-
-/// One kernel of the loss; `encode_ops` runs any sequence of them (tests run them one at a time).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LossOp {
-    UnnormalizeForward,
-    UnnormalizeBackward,
-    RotateToWorldForward,
-    RotateToWorldBackward,
-    MeanPoseForward,
-    MeanPoseBackward,
-    ReprojectForward,
-    ReprojectBackward,
-    ConsistencyForward,
-    ConsistencyBackward,
-    ReprojectionLossForward,
-    ReprojectionLossBackward,
-    StrongLossForward,
-    StrongLossBackward,
-    ReduceTerms,
-}
-
-/// The forward of either supervision: all four terms are computed, for monitoring.
-const FORWARD: &[LossOp] = &[
-    LossOp::UnnormalizeForward,
-    LossOp::RotateToWorldForward,
-    LossOp::MeanPoseForward,
-    LossOp::ConsistencyForward,
-    LossOp::ReprojectForward,
-    LossOp::ReprojectionLossForward,
-    LossOp::StrongLossForward,
-    LossOp::ReduceTerms,
-];
-const WEAK_BACKWARD: &[LossOp] = &[
-    LossOp::ReprojectionLossBackward,
-    LossOp::ReprojectBackward,
-    LossOp::ConsistencyBackward,
-    LossOp::MeanPoseBackward,
-    LossOp::RotateToWorldBackward,
-    LossOp::UnnormalizeBackward,
-];
-const STRONG_BACKWARD: &[LossOp] = &[LossOp::StrongLossBackward, LossOp::UnnormalizeBackward];
-
-/// Which buffer a binding slot takes.
-#[derive(Debug, Clone, Copy)]
-enum Res {
-    Params,
-    Mu,
-    Sigma,
-    ViewMask,
-    X2d,
-    Vis,
-    Rot,
-    Trans,
-    Intr,
-    Root,
-    Target3d,
-    TargetW,
-    X,
-    W,
-    Wbar,
-    Xbar,
-    Partial,
-    Terms,
-    Dx,
-    Dw,
-    Dwbar,
-    Dxbar,
-    /// The caller's network output (S, 3J) and its gradient (S, 3J).
-    XN,
-    DxN,
-}
-
-/// Over how many elements an op's threads run.
-#[derive(Debug, Clone, Copy)]
-enum Grid {
-    /// (S, 3J) coordinates
-    Coords,
-    /// (S, J) sample-joint pairs
-    Pairs,
-    /// (F, J) frame-joint pairs: the ops that sum over views
-    FrameJoints,
-    /// one workgroup
-    Single,
-}
-
-use Binding::{Read as R, ReadWrite as RW, Uniform as U};
-
-/// Shader, entry point, thread grid and bindings (WGSL binding number, use, buffer) of each op.
-fn spec(op: LossOp) -> (Shader, &'static str, Grid, &'static [(u32, Binding, Res)]) {
-    use Res::*;
-    use Shader::{Geometry as G, Loss as L};
-    match op {
-        LossOp::UnnormalizeForward => (
-            G,
-            "unnormalize_forward",
-            Grid::Coords,
-            &[(0, U, Params), (1, R, XN), (2, R, Mu), (3, R, Sigma), (16, RW, X)],
-        ),
-        LossOp::UnnormalizeBackward => {
-            (G, "unnormalize_backward", Grid::Coords, &[(0, U, Params), (3, R, Sigma), (12, R, Dx), (20, RW, DxN)])
-        }
-        LossOp::RotateToWorldForward => {
-            (G, "rotate_to_world_forward", Grid::Pairs, &[(0, U, Params), (5, R, Rot), (9, R, X), (17, RW, W)])
-        }
-        LossOp::RotateToWorldBackward => {
-            (G, "rotate_to_world_backward", Grid::Pairs, &[(0, U, Params), (5, R, Rot), (13, R, Dw), (21, RW, Dx)])
-        }
-        LossOp::MeanPoseForward => {
-            (G, "mean_pose_forward", Grid::FrameJoints, &[(0, U, Params), (4, R, ViewMask), (10, R, W), (18, RW, Wbar)])
-        }
-        LossOp::MeanPoseBackward => {
-            (G, "mean_pose_backward", Grid::Pairs, &[(0, U, Params), (4, R, ViewMask), (14, R, Dwbar), (22, RW, Dw)])
-        }
-        LossOp::ReprojectForward => (
-            G,
-            "reproject_forward",
-            Grid::Pairs,
-            &[
-                (0, U, Params),
-                (4, R, ViewMask),
-                (5, R, Rot),
-                (6, R, Trans),
-                (7, R, Intr),
-                (8, R, Root),
-                (11, R, Wbar),
-                (19, RW, Xbar),
-            ],
-        ),
-        LossOp::ReprojectBackward => (
-            G,
-            "reproject_backward",
-            Grid::FrameJoints,
-            &[
-                (0, U, Params),
-                (4, R, ViewMask),
-                (5, R, Rot),
-                (6, R, Trans),
-                (7, R, Intr),
-                (8, R, Root),
-                (11, R, Wbar),
-                (15, R, Dxbar),
-                (23, RW, Dwbar),
-            ],
-        ),
-        LossOp::ConsistencyForward => (
-            L,
-            "consistency_forward",
-            Grid::Pairs,
-            &[(0, U, Params), (1, R, ViewMask), (4, R, W), (5, R, Wbar), (11, RW, Partial)],
-        ),
-        LossOp::ConsistencyBackward => (
-            L,
-            "consistency_backward",
-            Grid::FrameJoints,
-            &[(0, U, Params), (1, R, ViewMask), (4, R, W), (5, R, Wbar), (13, RW, Dw), (14, RW, Dwbar)],
-        ),
-        LossOp::ReprojectionLossForward => (
-            L,
-            "reprojection_loss_forward",
-            Grid::Pairs,
-            &[(0, U, Params), (1, R, ViewMask), (2, R, Vis), (6, R, Xbar), (7, R, X2d), (11, RW, Partial)],
-        ),
-        LossOp::ReprojectionLossBackward => (
-            L,
-            "reprojection_loss_backward",
-            Grid::Pairs,
-            &[(0, U, Params), (1, R, ViewMask), (2, R, Vis), (6, R, Xbar), (7, R, X2d), (15, RW, Dxbar)],
-        ),
-        LossOp::StrongLossForward => (
-            L,
-            "strong_loss_forward",
-            Grid::Pairs,
-            &[(0, U, Params), (1, R, ViewMask), (3, R, TargetW), (8, R, X), (9, R, Target3d), (11, RW, Partial)],
-        ),
-        LossOp::StrongLossBackward => (
-            L,
-            "strong_loss_backward",
-            Grid::Pairs,
-            &[(0, U, Params), (1, R, ViewMask), (3, R, TargetW), (8, R, X), (9, R, Target3d), (16, RW, Dx)],
-        ),
-        LossOp::ReduceTerms => (L, "reduce_terms", Grid::Single, &[(0, U, Params), (10, R, Partial), (12, RW, Terms)]),
-    }
-}
-
-const ALL_OPS: &[LossOp] = &[
-    LossOp::UnnormalizeForward,
-    LossOp::UnnormalizeBackward,
-    LossOp::RotateToWorldForward,
-    LossOp::RotateToWorldBackward,
-    LossOp::MeanPoseForward,
-    LossOp::MeanPoseBackward,
-    LossOp::ReprojectForward,
-    LossOp::ReprojectBackward,
-    LossOp::ConsistencyForward,
-    LossOp::ConsistencyBackward,
-    LossOp::ReprojectionLossForward,
-    LossOp::ReprojectionLossBackward,
-    LossOp::StrongLossForward,
-    LossOp::StrongLossBackward,
-    LossOp::ReduceTerms,
-];
 
 /// A built op: its kernel and, unless it takes the caller's `x_n` / `dx_n`, its bind group.
 struct BuiltOp {
@@ -629,46 +404,3 @@ impl LossBuffers {
     }
 }
 
-/// The elementwise Huber kernels (`huber_forward`, `huber_backward`) over `n` values, with their
-/// own buffers; the loss kernels inline the same WGSL functions.
-///
-/// # Shapes
-/// `r`, `dy`, `y`, `dr`: (n)
-pub struct HuberKernels {
-    pub params: wgpu::Buffer,
-    pub r: wgpu::Buffer,
-    pub dy: wgpu::Buffer,
-    pub y: wgpu::Buffer,
-    pub dr: wgpu::Buffer,
-    n: usize,
-    forward: (Kernel, wgpu::BindGroup),
-    backward: (Kernel, wgpu::BindGroup),
-}
-
-impl HuberKernels {
-    pub fn new(ctx: &Context, n: usize, delta: f32) -> Result<Self> {
-        let params = LossParams { delta, count: n as u32, ..LossParams::zeroed() };
-        let params_buf = buffers::uniform(ctx, "huber params", &params);
-        let (r, dy, y, dr) = (
-            buffers::storage(ctx, "huber r", n),
-            buffers::storage(ctx, "huber dy", n),
-            buffers::storage(ctx, "huber y", n),
-            buffers::storage(ctx, "huber dr", n),
-        );
-        let fk = Kernel::with_slots(ctx, Shader::Loss, "huber_forward", &[(0, U), (17, R), (19, RW)], &[])?;
-        let bk = Kernel::with_slots(ctx, Shader::Loss, "huber_backward", &[(0, U), (17, R), (18, R), (20, RW)], &[])?;
-        let fg = ctx.scoped("binding huber_forward", || fk.bind(ctx, &[whole(&params_buf), whole(&r), whole(&y)]))?;
-        let bg = ctx.scoped("binding huber_backward", || {
-            bk.bind(ctx, &[whole(&params_buf), whole(&r), whole(&dy), whole(&dr)])
-        })?;
-        Ok(HuberKernels { params: params_buf, r, dy, y, dr, n, forward: (fk, fg), backward: (bk, bg) })
-    }
-
-    /// Records `y = H(r)` and then `dr += dy H'(r)`.
-    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder) {
-        let mut pass =
-            encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("huber"), timestamp_writes: None });
-        self.forward.0.dispatch(&mut pass, &self.forward.1, groups_1d(self.n, WG));
-        self.backward.0.dispatch(&mut pass, &self.backward.1, groups_1d(self.n, WG));
-    }
-}

@@ -567,3 +567,21 @@ fn oversized_batches_and_small_buffers_are_errors() {
     assert!(err.to_string().contains("x_n"), "{err}");
     assert!(LossKernels::new(&ctx, 0, 3, J).is_err());
 }
+
+#[test]
+fn weak_batch_without_3d_targets_matches_cpu() {
+    let cfg = LossConfig::default();
+    let Some(mut t) = setup(40, &cfg) else { return };
+    let mut batch = t.rig.batch();
+    batch.target3d.clear();
+    batch.target_w.clear();
+    t.k.write_batch(&t.ctx, &batch, &f32s(&t.rig.mu), &f32s(&t.rig.sigma), &cfg).unwrap();
+    let (terms, dx_n) = encode_and_read(&t);
+    let (t_cpu, g_cpu) =
+        mvlift::cpu::loss::loss_forward_backward(&cfg, &batch, &f32s(&t.rig.x_n), &f32s(&t.rig.mu), &f32s(&t.rig.sigma))
+            .unwrap();
+    assert_eq!(terms.l_s, 0.0, "no targets: L_S is 0");
+    assert_close_f32("terms", &[terms.l_m, terms.l_r, terms.l], &[t_cpu.l_m, t_cpu.l_r, t_cpu.l], LOSS);
+    // As in loss_step_matches_cpu_every_setting.
+    assert_close_f32("dX_N", &dx_n, &g_cpu, Tol { atol: 1e-4 * max_abs(&g_cpu) as f64, rtol: 1e-4 });
+}

@@ -2,12 +2,13 @@
 //! (Rochette, Russell, Bowden, BMVC 2019), trained on the GPU through wgpu compute pipelines, with
 //! a plain-Rust CPU reference of the same maths.
 
-pub mod error;
-pub mod data;
-
-pub use error::{Error, Result};
-pub mod gpu;
 pub mod backend;
 pub mod cpu;
+pub mod data;
+pub mod error;
+pub mod gpu;
+pub mod loss_config;
 pub mod model;
 pub mod tolerance;
+
+pub use error::{Error, Result};

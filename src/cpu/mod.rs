@@ -1,10 +1,13 @@
 //! The CPU reference: one plain function per op and pass (`<op>_forward` / `<op>_backward`),
-//! composed into the whole network. It is the specification the GPU kernels are tested against.
+//! composed into the whole network and the losses. It is the specification the GPU kernels are
+//! tested against.
 
 pub mod activation;
 pub mod adam;
 pub mod batchnorm;
+pub mod geometry;
 pub mod linear;
+pub mod loss;
 pub mod mlp;
 pub mod residual;
 

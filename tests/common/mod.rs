@@ -14,7 +14,7 @@ pub fn uniform(seed: u64, n: usize, lo: f32, hi: f32) -> Vec<f32> {
 /// The shared GPU context, or `None` (with the reason printed) outside CI on a machine without a
 /// usable adapter. In CI a missing adapter fails the test.
 pub fn gpu() -> Option<Arc<mvlift::gpu::Context>> {
-    let ctx = mvlift::gpu::test_context();
+    let ctx = mvlift::gpu::test_context_arc();
     if ctx.is_none() {
         eprintln!("GPU test skipped: no adapter (see the message above); set CI=true to make this a failure");
     }

@@ -3,7 +3,9 @@
 //! layout (`model::MlpSpec::param_layout`), so a test can run N steps on both and compare every
 //! tensor. Nothing here names a wgpu type.
 
+use crate::data::batch::Batch;
 use crate::error::Result;
+use crate::loss_config::{LossConfig, LossTerms};
 use crate::model::MlpSpec;
 
 /// Training (batch statistics, dropout with the mask of this seed and step) or evaluation
@@ -70,6 +72,40 @@ pub trait Backend {
     fn backward(&mut self, dout: &[f32]) -> Result<()>;
     /// One Adam step over every parameter with the current gradients.
     fn adam_step(&mut self, hp: &AdamHyper) -> Result<()>;
+
+    /// Sets the training set's statistics of the network output, `mu_X` and `sigma_X` (3J), that
+    /// un-normalise it before the losses (`X = X_N sigma_X + mu_X`).
+    fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()>;
+
+    /// One whole training step on `batch`: forward (training mode, dropout of `seed`, `step`),
+    /// the losses of `loss`, backward, and Adam with `hp`. On the GPU this is one submission with
+    /// no read-back.
+    fn train_step(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()>;
+
+    /// The loss terms of the last `train_step` (on the GPU this reads them back).
+    fn last_losses(&self) -> Result<LossTerms>;
+
+    /// The network's evaluation-mode output (rows, 3J) for `input` (rows, in_dim).
+    fn predict(&mut self, input: &[f32], rows: usize) -> Result<Vec<f32>> {
+        self.forward(input, rows, Mode::Eval)?;
+        self.output()
+    }
+}
+
+/// Checks a pair of output statistics against the spec; the error names the tensor.
+pub fn check_output_stats(spec: &MlpSpec, mu: &[f32], sigma: &[f32]) -> Result<()> {
+    use crate::error::Error;
+    let n = spec.out_dim();
+    if mu.len() != n {
+        return Err(Error::shape("mu_X", &[n], &[mu.len()]));
+    }
+    if sigma.len() != n {
+        return Err(Error::shape("sigma_X", &[n], &[sigma.len()]));
+    }
+    if let Some(i) = mu.iter().chain(sigma).position(|v| !v.is_finite()) {
+        return Err(Error::NonFinite { what: "output statistics".into(), msg: format!("element {i} of mu_X ++ sigma_X is not finite") });
+    }
+    Ok(())
 }
 
 /// Checks a batch's input against the spec and the backend's capacity.

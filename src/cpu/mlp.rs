@@ -1,7 +1,10 @@
 //! The whole network on the CPU: forward and backward composed from the per-op functions, and the
 //! [`Backend`] implementation. This is the specification the GPU backend is tested against.
 
-use crate::backend::{check_input, AdamHyper, Backend, Mode};
+use crate::backend::{check_input, check_output_stats, AdamHyper, Backend, Mode};
+use crate::cpu::loss::loss_forward_backward;
+use crate::data::batch::Batch;
+use crate::loss_config::{LossConfig, LossTerms};
 use crate::cpu::activation::{relu_dropout_backward, relu_dropout_forward, DropoutMask};
 use crate::cpu::adam::adam_step;
 use crate::cpu::batchnorm::{batchnorm_backward, batchnorm_forward_eval, batchnorm_forward_train};
@@ -41,6 +44,9 @@ pub struct CpuBackend {
     v: Vec<f32>,
     t: u32,
     acts: Activations,
+    /// Output statistics `mu_X`, `sigma_X` (3J).
+    out_stats: Option<(Vec<f32>, Vec<f32>)>,
+    last_losses: Option<LossTerms>,
 }
 
 impl CpuBackend {
@@ -64,6 +70,8 @@ impl CpuBackend {
             t: 0,
             pl,
             acts: Activations::default(),
+            out_stats: None,
+            last_losses: None,
         })
     }
 
@@ -260,6 +268,27 @@ impl Backend for CpuBackend {
         self.t += 1;
         adam_step(hp, self.t, &mut self.params, &self.grads, &mut self.m, &mut self.v);
         Ok(())
+    }
+
+    fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()> {
+        check_output_stats(&self.spec, mu, sigma)?;
+        self.out_stats = Some((mu.to_vec(), sigma.to_vec()));
+        Ok(())
+    }
+
+    fn train_step(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()> {
+        let (mu, sigma) = self.out_stats.clone().ok_or_else(|| Error::size("train_step", "set_output_stats was never called"))?;
+        self.forward(&batch.input, batch.samples(), Mode::Train { seed, step })?;
+        let x_n = self.output()?;
+        let (terms, dx_n) = loss_forward_backward(loss, batch, &x_n, &mu, &sigma)?;
+        self.backward(&dx_n)?;
+        self.adam_step(hp)?;
+        self.last_losses = Some(terms);
+        Ok(())
+    }
+
+    fn last_losses(&self) -> Result<LossTerms> {
+        self.last_losses.ok_or_else(|| Error::size("losses", "no training step has run yet"))
     }
 }
 

@@ -3,7 +3,10 @@
 
 use std::sync::Arc;
 
-use crate::backend::{check_input, AdamHyper, Backend, Mode};
+use crate::backend::{check_input, check_output_stats, AdamHyper, Backend, Mode};
+use crate::data::batch::Batch;
+use crate::gpu::loss::LossKernels;
+use crate::loss_config::{LossConfig, LossTerms};
 use crate::error::{Error, Result};
 use crate::gpu::buffers;
 use crate::gpu::context::Context;
@@ -14,6 +17,12 @@ pub struct GpuBackend {
     pub(crate) mlp: GpuMlp,
     /// Whether the last forward ran in training mode (the backward pass needs one).
     trained_forward: bool,
+    /// Output statistics `mu_X`, `sigma_X` (3J).
+    out_stats: Option<(Vec<f32>, Vec<f32>)>,
+    /// The loss pipelines, made on the first training step for its number of views, with room
+    /// for `max_rows / views` frames.
+    losses: Option<LossKernels>,
+    stepped: bool,
 }
 
 impl GpuBackend {
@@ -27,7 +36,7 @@ impl GpuBackend {
         let mlp = GpuMlp::new(ctx, spec, max_rows)?;
         buffers::upload(&mlp.ctx, &mlp.params, &spec.init_params(seed));
         buffers::upload(&mlp.ctx, &mlp.state, &spec.init_state());
-        Ok(GpuBackend { mlp, trained_forward: false })
+        Ok(GpuBackend { mlp, trained_forward: false, out_stats: None, losses: None, stepped: false })
     }
 
     pub fn context(&self) -> &Arc<Context> {
@@ -115,5 +124,58 @@ impl Backend for GpuBackend {
         self.mlp.write_adam(hp, self.mlp.t);
         let mlp = &self.mlp;
         mlp.submit("Adam step", |pass| mlp.record_adam(pass))
+    }
+
+    fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()> {
+        check_output_stats(&self.mlp.spec, mu, sigma)?;
+        self.out_stats = Some((mu.to_vec(), sigma.to_vec()));
+        Ok(())
+    }
+
+    fn train_step(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()> {
+        let rows = batch.samples();
+        check_input(&self.mlp.spec, self.mlp.max_rows, &batch.input, rows)?;
+        let (mu, sigma) = self.out_stats.as_ref().ok_or_else(|| Error::size("train_step", "set_output_stats was never called"))?;
+        let ctx = self.mlp.ctx.clone();
+        let fits = |k: &LossKernels| k.capacity() == (self.mlp.max_rows / batch.views, batch.views);
+        if !self.losses.as_ref().is_some_and(fits) {
+            let frames = self.mlp.max_rows / batch.views.max(1);
+            self.losses = Some(LossKernels::new(&ctx, frames, batch.views, self.mlp.spec.joints)?);
+        }
+        let losses = self.losses.as_mut().expect("made above");
+        losses.write_batch(&ctx, batch, mu, sigma, loss)?;
+        self.mlp.prepare(rows)?;
+        buffers::upload(&ctx, &self.mlp.input, &batch.input);
+        self.mlp.write_step(seed, step);
+        self.mlp.t += 1;
+        self.mlp.write_adam(hp, self.mlp.t);
+        self.mlp.rows = rows;
+        let (mlp, losses) = (&self.mlp, self.losses.as_ref().expect("made above"));
+        // Forward, losses, backward, Adam: one encoder, one submission, nothing read back.
+        ctx.scoped("training step", || -> Result<()> {
+            let mut enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("training step") });
+            {
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("forward"), timestamp_writes: None });
+                mlp.record_forward(&mut pass, rows, Mode::Train { seed, step });
+            }
+            losses.encode(&ctx, &mut enc, mlp.output_buffer(), &mlp.dout)?;
+            {
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("backward"), timestamp_writes: None });
+                mlp.record_backward(&mut pass, rows);
+                mlp.record_adam(&mut pass);
+            }
+            ctx.queue.submit([enc.finish()]);
+            Ok(())
+        })??;
+        self.trained_forward = true;
+        self.stepped = true;
+        Ok(())
+    }
+
+    fn last_losses(&self) -> Result<LossTerms> {
+        match (&self.losses, self.stepped) {
+            (Some(l), true) => l.read_terms(&self.mlp.ctx),
+            _ => Err(Error::size("losses", "no training step has run yet")),
+        }
     }
 }

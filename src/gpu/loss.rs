@@ -325,6 +325,11 @@ impl LossKernels {
         Ok(LossKernels { max_frames, max_views, joints, bufs, params: LossParams::zeroed(), ops, io_groups: Mutex::new(Vec::new()) })
     }
 
+    /// `(max_frames, max_views)` this was built for.
+    pub fn capacity(&self) -> (usize, usize) {
+        (self.max_frames, self.max_views)
+    }
+
     /// The buffers, for tests that feed one op and read its output.
     pub fn buffers(&self) -> &LossBuffers {
         &self.bufs

@@ -4,5 +4,7 @@
 
 pub mod error;
 pub mod data;
+pub mod skeleton;
+pub mod camera;
 
 pub use error::{Error, Result};

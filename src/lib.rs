@@ -6,5 +6,6 @@ pub mod error;
 pub mod data;
 pub mod skeleton;
 pub mod camera;
+pub mod triangulate;
 
 pub use error::{Error, Result};

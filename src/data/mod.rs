@@ -2,3 +2,6 @@
 
 pub mod batch;
 pub mod frame;
+pub mod openpose;
+pub mod panoptic;
+pub mod subject;

@@ -1,0 +1,210 @@
+//! OpenPose JSON output: one folder per camera, one file per frame.
+//!
+//! Layout: `openpose/hd_<panel>_<node>/<anything>_%012d_keypoints.json`, each holding
+//! `{"people": [{"pose_keypoints_2d": [x, y, c, ...], "hand_left_keypoints_2d": [...],
+//! "hand_right_keypoints_2d": [...]}]}` in raw (distorted) image pixels. The body is COCO-18
+//! (54 numbers) or BODY_25 (75 numbers), told apart by the length; each hand is 63 numbers or
+//! absent/empty. A keypoint at (0, 0, 0) is missing.
+//!
+//! [`read_keypoints`] maps each person to the run's skeleton (COCO-18 body, then the hands) and
+//! removes lens distortion with the camera, so what comes out is pinhole pixels.
+
+use glam::Vec2;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::skeleton::{body25_to_coco18, SkeletonKind, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
+
+/// One detected person in the run's joint order, undistorted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection {
+    /// Undistorted pixels, (J); (0, 0) where missing.
+    pub joints: Vec<Vec2>,
+    /// Confidence clamped to (0, 1], 0 where missing, (J).
+    pub vis: Vec<f32>,
+}
+
+impl Detection {
+    pub fn visible(&self) -> usize {
+        self.vis.iter().filter(|&&v| v > 0.0).count()
+    }
+}
+
+/// Which body layout a file used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodyFormat {
+    Coco18,
+    Body25,
+}
+
+#[derive(Deserialize)]
+struct RawFile {
+    people: Vec<RawPerson>,
+}
+
+#[derive(Deserialize)]
+struct RawPerson {
+    #[serde(default)]
+    pose_keypoints_2d: Vec<f64>,
+    #[serde(default)]
+    hand_left_keypoints_2d: Option<Vec<f64>>,
+    #[serde(default)]
+    hand_right_keypoints_2d: Option<Vec<f64>>,
+}
+
+/// The name of a camera's OpenPose folder: `hd_00_03` for camera `00_03`.
+pub fn folder_name(camera: &str) -> String {
+    format!("hd_{camera}")
+}
+
+/// Frame number of an OpenPose file name `<anything>_%012d_keypoints.json`, if it is one.
+pub fn frame_number(file_name: &str) -> Option<u32> {
+    let stem = file_name.strip_suffix("_keypoints.json")?;
+    let digits = stem.rsplit('_').next()?;
+    if digits.len() != 12 || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    digits.parse().ok()
+}
+
+/// The keypoint files of one camera folder, by frame number. Errors if the folder is missing,
+/// or if two files claim the same frame.
+pub fn list_frames(dir: &Path) -> Result<BTreeMap<u32, PathBuf>> {
+    let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+    let mut out = BTreeMap::new();
+    for entry in entries {
+        let entry = entry.map_err(|e| Error::io(dir, e))?;
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        if let Some(n) = frame_number(name) {
+            if let Some(prev) = out.insert(n, entry.path()) {
+                return Err(Error::data(
+                    dir,
+                    "<file name>",
+                    format!("two files for frame {n}: {} and {name}", prev.display()),
+                ));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Reads one keypoints file: every person, mapped to `skeleton` and undistorted with `camera`.
+pub fn read_keypoints(path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<Vec<Detection>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    parse_keypoints(&text, path, skeleton, camera)
+}
+
+/// Parses the text of a keypoints file (see [`read_keypoints`]); `path` is for messages.
+pub fn parse_keypoints(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<Vec<Detection>> {
+    let raw: RawFile = serde_json::from_str(text).map_err(|e| crate::data::panoptic::json_error(path, text, &e, "people"))?;
+    let body_map = body25_to_coco18();
+    let j = skeleton.joints();
+    let mut out = Vec::with_capacity(raw.people.len());
+    for (pi, person) in raw.people.iter().enumerate() {
+        let field = |name: &str| format!("people[{pi}].{name}");
+        let format = match person.pose_keypoints_2d.len() {
+            54 => BodyFormat::Coco18,
+            75 => BodyFormat::Body25,
+            0 => continue, // a person with hands only: no body to anchor it, skip
+            n => {
+                return Err(Error::data(
+                    path,
+                    field("pose_keypoints_2d"),
+                    format!("{n} numbers; expected 54 (COCO-18 x 3) or 75 (BODY_25 x 3)"),
+                ))
+            }
+        };
+        let body = triples(&person.pose_keypoints_2d, path, &field("pose_keypoints_2d"))?;
+        let mut det = Detection { joints: vec![Vec2::ZERO; j], vis: vec![0.0; j] };
+        for k in 0..18 {
+            let src = match format {
+                BodyFormat::Coco18 => k,
+                BodyFormat::Body25 => body_map[k],
+            };
+            set_joint(&mut det, k, body[src], camera);
+        }
+        if skeleton.has_hands() {
+            for (raw_hand, offset, name) in [
+                (&person.hand_left_keypoints_2d, LEFT_HAND_OFFSET, "hand_left_keypoints_2d"),
+                (&person.hand_right_keypoints_2d, RIGHT_HAND_OFFSET, "hand_right_keypoints_2d"),
+            ] {
+                let Some(hand) = raw_hand.as_ref().filter(|h| !h.is_empty()) else { continue };
+                if hand.len() != 3 * HAND_JOINTS {
+                    return Err(Error::data(path, field(name), format!("{} numbers; expected 63 (21 x 3) or none", hand.len())));
+                }
+                let t = triples(hand, path, &field(name))?;
+                for (k, &tr) in t.iter().enumerate() {
+                    set_joint(&mut det, offset + k, tr, camera);
+                }
+            }
+        }
+        if det.visible() > 0 {
+            out.push(det);
+        }
+    }
+    Ok(out)
+}
+
+/// Splits a flat `[x, y, c, ...]` list into triples, rejecting non-finite values.
+fn triples(v: &[f64], path: &Path, field: &str) -> Result<Vec<[f64; 3]>> {
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(Error::data(path, field, format!("value {} at position {i} is not finite", v[i])));
+    }
+    Ok(v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+}
+
+/// Stores one keypoint: missing when all three are 0 or the confidence is not positive;
+/// otherwise undistorted, confidence clamped to (0, 1].
+fn set_joint(det: &mut Detection, k: usize, [x, y, c]: [f64; 3], camera: &Camera) {
+    if c <= 0.0 || (x == 0.0 && y == 0.0) {
+        return;
+    }
+    let Some(p) = camera.undistort_pixel(Vec2::new(x as f32, y as f32)) else { return };
+    det.joints[k] = p;
+    det.vis[k] = (c as f32).min(1.0);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam() -> Camera {
+        Camera::from_rows("00_00", [[1000.0, 0.0, 960.0], [0.0, 1000.0, 540.0], [0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [0.0; 3], [0.0; 5], [1920, 1080])
+    }
+
+    #[test]
+    fn frame_numbers_from_names() {
+        assert_eq!(frame_number("171204_pose1_000000001234_keypoints.json"), Some(1234));
+        assert_eq!(frame_number("000000000007_keypoints.json"), Some(7)); // OpenPose on an image folder
+        assert_eq!(frame_number("x_00000007_keypoints.json"), None);
+        assert_eq!(frame_number("x_000000000007.json"), None);
+    }
+
+    #[test]
+    fn body25_is_mapped_and_hands_optional() {
+        let mut pose = vec![0.0; 75];
+        for k in 0..25 {
+            pose[3 * k] = 100.0 + k as f64;
+            pose[3 * k + 1] = 200.0;
+            pose[3 * k + 2] = 0.5;
+        }
+        let text = serde_json::json!({"people": [{"pose_keypoints_2d": pose, "hand_right_keypoints_2d": []}]}).to_string();
+        let d = parse_keypoints(&text, Path::new("f.json"), SkeletonKind::BodyHands, &cam()).unwrap();
+        assert_eq!(d.len(), 1);
+        // COCO-18 RHip (8) is BODY_25 9
+        assert_eq!(d[0].joints[8].x, 109.0);
+        assert_eq!(d[0].vis[LEFT_HAND_OFFSET], 0.0);
+        assert_eq!(d[0].visible(), 18);
+    }
+
+    #[test]
+    fn wrong_length_names_the_field() {
+        let text = r#"{"people": [{"pose_keypoints_2d": [1, 2, 3]}]}"#;
+        let e = parse_keypoints(text, Path::new("a.json"), SkeletonKind::Body, &cam()).unwrap_err().to_string();
+        assert!(e.contains("a.json") && e.contains("people[0].pose_keypoints_2d") && e.contains("54"), "{e}");
+    }
+}

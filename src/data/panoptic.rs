@@ -1,0 +1,617 @@
+//! Loader of a Panoptic Studio sequence folder (and of a dataset root holding several).
+//!
+//! A sequence folder `<root>/<seq>/` holds:
+//! - `calibration_<seq>.json`: `cameras[]` with `name`, `type`, `resolution`, `panel`, `node`,
+//!   `K` (3 x 3), `distCoef` (`k1, k2, p1, p2, k3`), `R` (3 x 3), `t` (3 x 1); world units cm,
+//!   `x_cam = R X + t`;
+//! - `openpose/hd_<name>/<anything>_%012d_keypoints.json`: the 2D detections (see
+//!   [`crate::data::openpose`]), one folder per selected camera;
+//! - optionally `hdPose3d_stage1_coco19/body3DScene_%08d.json` (`bodies[].joints19`: 19 x
+//!   (x, y, z, c) in cm; `c <= 0.1` or an all-zero joint is missing) and
+//!   `hdHand3d/handRecon3D_hd%08d.json` (`people[]` with `left_hand`/`right_hand` `landmarks`,
+//!   63 numbers in cm, either hand may be absent).
+//!
+//! Frames are matched by number across cameras and the 3D files; centimetres become millimetres;
+//! 2D is undistorted once here. A frame needs `min_views` cameras with a detection of the subject;
+//! when a file holds several people the subject is chosen by agreement between views
+//! ([`crate::data::subject`]), and the 3D body nearest to that choice is its truth.
+
+use glam::Vec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use crate::camera::Camera;
+use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
+use crate::data::openpose::{self, Detection};
+use crate::data::subject::{choose_subject, SubjectOptions};
+use crate::error::{Error, Result};
+use crate::skeleton::{coco19_to_coco18, SkeletonKind, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
+
+/// Panoptic stores centimetres; mvlift works in millimetres.
+pub const CM_TO_MM: f32 = 10.0;
+/// A Panoptic 3D joint with confidence at or below this is missing.
+pub const MIN_CONFIDENCE_3D: f64 = 0.1;
+/// A 3D body farther than this (median joint distance, mm) from the chosen subject is another
+/// person, not the subject's truth.
+pub const TRUTH_MATCH_MM: f32 = 500.0;
+
+/// Which cameras to use.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum CameraSelection {
+    /// Every camera of a type (`"hd"`).
+    Kind(CameraKind),
+    /// These HD cameras by name (`["00_03", "00_07"]`).
+    Names(Vec<String>),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CameraKind {
+    Hd,
+}
+
+impl Default for CameraSelection {
+    fn default() -> Self {
+        CameraSelection::Kind(CameraKind::Hd)
+    }
+}
+
+impl std::str::FromStr for CameraSelection {
+    type Err = Error;
+    /// `"hd"`, or a comma-separated list of camera names.
+    fn from_str(s: &str) -> Result<Self> {
+        if s == "hd" {
+            return Ok(CameraSelection::default());
+        }
+        let names: Vec<String> = s.split(',').map(|n| n.trim().to_string()).filter(|n| !n.is_empty()).collect();
+        if names.is_empty() {
+            return Err(Error::Config { key: "cameras".into(), msg: format!("`{s}`: expected \"hd\" or camera names like \"00_03,00_07\"") });
+        }
+        Ok(CameraSelection::Names(names))
+    }
+}
+
+/// Settings of the loader.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoadOptions {
+    pub skeleton: SkeletonKind,
+    pub cameras: CameraSelection,
+    /// Fewest cameras with a detection of the subject for a frame to be kept.
+    pub min_views: usize,
+    /// Skip a frame whose files are bad (counted and reported) instead of failing.
+    pub skip_bad_frames: bool,
+    /// Read the 3D truth when the sequence has it.
+    pub truth: bool,
+    pub subject: SubjectOptions,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        LoadOptions {
+            skeleton: SkeletonKind::Body,
+            cameras: CameraSelection::default(),
+            min_views: 2,
+            skip_bad_frames: false,
+            truth: true,
+            subject: SubjectOptions::default(),
+        }
+    }
+}
+
+/// A frame that was skipped because one of its files was bad.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Skipped {
+    pub sequence: String,
+    pub frame: u32,
+    pub reason: String,
+}
+
+/// What the loader did, for the user.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LoadReport {
+    pub sequences: usize,
+    /// Frames kept.
+    pub frames: usize,
+    /// Views kept over all frames.
+    pub views: usize,
+    /// Frames skipped for bad files (only with `skip_bad_frames`).
+    pub skipped: Vec<Skipped>,
+    /// Frames dropped for having fewer than `min_views` views of the subject.
+    pub too_few_views: usize,
+    /// Frames in which some camera held more than one person.
+    pub multi_person_frames: usize,
+    /// Views left out because none of their people agreed with the subject.
+    pub rejected_views: usize,
+    /// Kept frames of sequences with 3D truth whose truth file is missing.
+    pub truth_missing: usize,
+    /// Kept frames whose 3D bodies were all too far from the chosen subject.
+    pub truth_unmatched: usize,
+}
+
+impl LoadReport {
+    fn absorb(&mut self, o: LoadReport) {
+        self.sequences += o.sequences;
+        self.frames += o.frames;
+        self.views += o.views;
+        self.skipped.extend(o.skipped);
+        self.too_few_views += o.too_few_views;
+        self.multi_person_frames += o.multi_person_frames;
+        self.rejected_views += o.rejected_views;
+        self.truth_missing += o.truth_missing;
+        self.truth_unmatched += o.truth_unmatched;
+    }
+}
+
+impl fmt::Display for LoadReport {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        writeln!(
+            f,
+            "loaded {} sequences, {} frames, {} views ({:.1} views/frame)",
+            self.sequences,
+            self.frames,
+            self.views,
+            self.views as f64 / self.frames.max(1) as f64
+        )?;
+        writeln!(
+            f,
+            "  dropped {} frames with < min_views views; {} multi-person frames, {} views rejected as another person",
+            self.too_few_views, self.multi_person_frames, self.rejected_views
+        )?;
+        write!(f, "  truth: {} frames without a 3D file, {} unmatched", self.truth_missing, self.truth_unmatched)?;
+        if !self.skipped.is_empty() {
+            write!(f, "\n  skipped {} bad frames:", self.skipped.len())?;
+            for s in &self.skipped {
+                write!(f, "\n    {} frame {}: {}", s.sequence, s.frame, s.reason)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Loads every sequence folder under `root` (a folder holding `calibration_<name>.json`), in name
+/// order. If `root` is itself a sequence folder, loads just it.
+pub fn load_dataset(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadReport)> {
+    let dirs = sequence_dirs(root)?;
+    let mut data = Dataset { skeleton: opts.skeleton, sequences: Vec::new() };
+    let mut report = LoadReport::default();
+    for dir in dirs {
+        let (seq, rep) = load_sequence(&dir, opts)?;
+        data.sequences.push(seq);
+        report.absorb(rep);
+    }
+    data.check()?;
+    Ok((data, report))
+}
+
+/// The sequence folders of a dataset root, sorted; `root` alone if it is a sequence folder.
+pub fn sequence_dirs(root: &Path) -> Result<Vec<PathBuf>> {
+    if is_sequence_dir(root) {
+        return Ok(vec![root.to_path_buf()]);
+    }
+    let mut dirs = Vec::new();
+    for entry in std::fs::read_dir(root).map_err(|e| Error::io(root, e))? {
+        let path = entry.map_err(|e| Error::io(root, e))?.path();
+        if path.is_dir() && is_sequence_dir(&path) {
+            dirs.push(path);
+        }
+    }
+    dirs.sort();
+    if dirs.is_empty() {
+        return Err(Error::data(root, "calibration_<seq>.json", "no sequence folder here: expected <root>/<seq>/calibration_<seq>.json"));
+    }
+    Ok(dirs)
+}
+
+fn is_sequence_dir(dir: &Path) -> bool {
+    seq_name(dir).is_some_and(|n| dir.join(format!("calibration_{n}.json")).is_file())
+}
+
+fn seq_name(dir: &Path) -> Option<String> {
+    dir.file_name().and_then(|n| n.to_str()).map(str::to_string)
+}
+
+/// Loads one sequence folder (see the module docs).
+pub fn load_sequence(dir: &Path, opts: &LoadOptions) -> Result<(Sequence, LoadReport)> {
+    let name = seq_name(dir).ok_or_else(|| Error::data(dir, "<folder>", "not a folder name"))?;
+    let calib_path = dir.join(format!("calibration_{name}.json"));
+    if !calib_path.is_file() {
+        return Err(Error::data(&calib_path, "cameras", "calibration file is missing"));
+    }
+    let cameras = read_calibration(&calib_path, &opts.cameras)?;
+
+    // per camera: frame number -> keypoints file
+    let mut per_camera: Vec<BTreeMap<u32, PathBuf>> = Vec::with_capacity(cameras.len());
+    for cam in &cameras {
+        let folder = dir.join("openpose").join(openpose::folder_name(&cam.name));
+        if !folder.is_dir() {
+            return Err(Error::data(
+                &folder,
+                format!("cameras[name = {}]", cam.name),
+                "camera has no detections folder; run OpenPose on its HD video into it, or select cameras by name",
+            ));
+        }
+        per_camera.push(openpose::list_frames(&folder)?);
+    }
+    let frame_numbers: BTreeSet<u32> = per_camera.iter().flat_map(|m| m.keys().copied()).collect();
+    let body_dir = dir.join("hdPose3d_stage1_coco19");
+    let hand_dir = dir.join("hdHand3d");
+    let has_truth = opts.truth && body_dir.is_dir();
+
+    let results: Vec<FrameOutcome> = frame_numbers
+        .par_iter()
+        .map(|&n| {
+            let files: Vec<Option<&PathBuf>> = per_camera.iter().map(|m| m.get(&n)).collect();
+            let truth_files = has_truth.then(|| {
+                (body_dir.join(format!("body3DScene_{n:08}.json")), hand_dir.join(format!("handRecon3D_hd{n:08}.json")))
+            });
+            load_frame(n, &cameras, &files, truth_files.as_ref(), opts)
+        })
+        .collect();
+
+    let mut report = LoadReport { sequences: 1, ..LoadReport::default() };
+    let mut frames = Vec::new();
+    for (n, outcome) in frame_numbers.iter().zip(results) {
+        match outcome {
+            Err(e) if opts.skip_bad_frames => report.skipped.push(Skipped { sequence: name.clone(), frame: *n, reason: e.to_string() }),
+            Err(e) => return Err(e),
+            Ok(f) => {
+                report.multi_person_frames += f.multi_person as usize;
+                report.rejected_views += f.rejected;
+                match f.frame {
+                    None => report.too_few_views += 1,
+                    Some(frame) => {
+                        report.truth_missing += f.truth_missing as usize;
+                        report.truth_unmatched += f.truth_unmatched as usize;
+                        report.views += frame.views.len();
+                        frames.push(frame);
+                    }
+                }
+            }
+        }
+    }
+    report.frames = frames.len();
+    Ok((Sequence { name, cameras, frames }, report))
+}
+
+struct FrameResult {
+    frame: Option<MultiViewFrame>,
+    multi_person: bool,
+    rejected: usize,
+    truth_missing: bool,
+    truth_unmatched: bool,
+}
+
+type FrameOutcome = Result<FrameResult>;
+
+fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Option<&(PathBuf, PathBuf)>, opts: &LoadOptions) -> FrameOutcome {
+    let mut people: Vec<Vec<Detection>> = Vec::with_capacity(cameras.len());
+    for (cam, file) in cameras.iter().zip(files) {
+        people.push(match file {
+            Some(p) => openpose::read_keypoints(p, opts.skeleton, cam)?,
+            None => Vec::new(),
+        });
+    }
+    let multi_person = people.iter().any(|p| p.len() > 1);
+    let cams: Vec<&Camera> = cameras.iter().collect();
+    let mut out = FrameResult { frame: None, multi_person, rejected: 0, truth_missing: false, truth_unmatched: false };
+    let Some(choice) = choose_subject(&cams, &people, &opts.subject) else { return Ok(out) };
+    out.rejected = choice.rejected;
+    let views: Vec<View> = choice
+        .chosen
+        .iter()
+        .enumerate()
+        .filter_map(|(c, q)| q.map(|q| (c, q)))
+        .map(|(c, q)| {
+            let d = std::mem::replace(&mut people[c][q], Detection { joints: Vec::new(), vis: Vec::new() });
+            View { camera: c, joints: d.joints, vis: d.vis }
+        })
+        .collect();
+    if views.len() < opts.min_views.max(2) {
+        return Ok(out);
+    }
+    let mut frame = MultiViewFrame { frame: n, views, truth: None, triangulated: None };
+    if let Some((body_file, hand_file)) = truth {
+        if body_file.is_file() {
+            let bodies = read_bodies(body_file)?;
+            match nearest_body(&bodies, &choice.body) {
+                Some(b) => {
+                    let mut pose = Pose3d::missing(opts.skeleton.joints());
+                    pose.joints[..18].copy_from_slice(&b.pose.joints);
+                    pose.weight[..18].copy_from_slice(&b.pose.weight);
+                    if opts.skeleton.has_hands() && hand_file.is_file() {
+                        let hands = read_hands(hand_file)?;
+                        if let Some(h) = hands.iter().find(|h| h.id.is_some() && h.id == b.id) {
+                            for (offset, hand) in [(LEFT_HAND_OFFSET, &h.left), (RIGHT_HAND_OFFSET, &h.right)] {
+                                if let Some(hand) = hand {
+                                    pose.joints[offset..offset + HAND_JOINTS].copy_from_slice(&hand.joints);
+                                    pose.weight[offset..offset + HAND_JOINTS].copy_from_slice(&hand.weight);
+                                }
+                            }
+                        }
+                    }
+                    frame.truth = Some(pose);
+                }
+                None => out.truth_unmatched = !bodies.is_empty(),
+            }
+            out.truth_missing = bodies.is_empty();
+        } else {
+            out.truth_missing = true;
+        }
+    }
+    out.frame = Some(frame);
+    Ok(out)
+}
+
+/// One Panoptic 3D body in COCO-18 order, world mm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body3d {
+    pub id: Option<i64>,
+    /// (18) joints and weights (1 present, 0 missing).
+    pub pose: Pose3d,
+}
+
+/// One Panoptic 3D hand reconstruction, world mm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hands3d {
+    pub id: Option<i64>,
+    /// (21) each, OpenPose hand order.
+    pub left: Option<Pose3d>,
+    pub right: Option<Pose3d>,
+}
+
+/// The body whose median joint distance to `subject` is smallest and below [`TRUTH_MATCH_MM`].
+fn nearest_body<'a>(bodies: &'a [Body3d], subject: &[Option<Vec3>]) -> Option<&'a Body3d> {
+    bodies
+        .iter()
+        .filter_map(|b| {
+            let mut d: Vec<f32> = (0..18)
+                .filter(|&j| b.pose.has(j))
+                .filter_map(|j| subject[j].map(|s| (s - b.pose.joints[j]).length()))
+                .collect();
+            if d.is_empty() {
+                return None;
+            }
+            d.sort_by(|a, b| a.total_cmp(b));
+            Some((b, d[d.len() / 2]))
+        })
+        .filter(|(_, d)| *d < TRUTH_MATCH_MM)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(b, _)| b)
+}
+
+#[derive(Deserialize)]
+struct RawBodies {
+    bodies: Vec<RawBody>,
+}
+
+#[derive(Deserialize)]
+struct RawBody {
+    #[serde(default)]
+    id: Option<i64>,
+    joints19: Vec<f64>,
+}
+
+/// Reads `body3DScene_%08d.json`: every body, mapped from coco19 to COCO-18, mm.
+pub fn read_bodies(path: &Path) -> Result<Vec<Body3d>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let raw: RawBodies = serde_json::from_str(&text).map_err(|e| json_error(path, &text, &e, "bodies"))?;
+    let map = coco19_to_coco18();
+    raw.bodies
+        .iter()
+        .enumerate()
+        .map(|(bi, b)| {
+            let field = format!("bodies[{bi}].joints19");
+            if b.joints19.len() != 76 {
+                return Err(Error::data(path, &field, format!("{} numbers; expected 76 (19 joints x (x, y, z, confidence))", b.joints19.len())));
+            }
+            if let Some(i) = b.joints19.iter().position(|v| !v.is_finite()) {
+                return Err(Error::data(path, &field, format!("value at position {i} is not finite")));
+            }
+            let mut pose = Pose3d::missing(18);
+            for (k, &src) in map.iter().enumerate() {
+                let q = &b.joints19[4 * src..4 * src + 4];
+                let zero = q[0] == 0.0 && q[1] == 0.0 && q[2] == 0.0;
+                if q[3] > MIN_CONFIDENCE_3D && !zero {
+                    pose.joints[k] = Vec3::new(q[0] as f32, q[1] as f32, q[2] as f32) * CM_TO_MM;
+                    pose.weight[k] = 1.0;
+                }
+            }
+            Ok(Body3d { id: b.id, pose })
+        })
+        .collect()
+}
+
+#[derive(Deserialize)]
+struct RawHands {
+    people: Vec<RawHandPerson>,
+}
+
+#[derive(Deserialize)]
+struct RawHandPerson {
+    #[serde(default)]
+    id: Option<i64>,
+    #[serde(default)]
+    left_hand: Option<RawHand>,
+    #[serde(default)]
+    right_hand: Option<RawHand>,
+}
+
+#[derive(Deserialize)]
+struct RawHand {
+    landmarks: Vec<f64>,
+}
+
+/// Reads `handRecon3D_hd%08d.json`: per person, the hands present, mm. An all-zero landmark is
+/// missing.
+pub fn read_hands(path: &Path) -> Result<Vec<Hands3d>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let raw: RawHands = serde_json::from_str(&text).map_err(|e| json_error(path, &text, &e, "people"))?;
+    raw.people
+        .iter()
+        .enumerate()
+        .map(|(pi, p)| {
+            let hand = |h: &Option<RawHand>, side: &str| -> Result<Option<Pose3d>> {
+                let Some(h) = h else { return Ok(None) };
+                let field = format!("people[{pi}].{side}.landmarks");
+                if h.landmarks.len() != 3 * HAND_JOINTS {
+                    return Err(Error::data(path, &field, format!("{} numbers; expected 63 (21 x 3)", h.landmarks.len())));
+                }
+                if h.landmarks.iter().any(|v| !v.is_finite()) {
+                    return Err(Error::data(path, &field, "non-finite value"));
+                }
+                let mut pose = Pose3d::missing(HAND_JOINTS);
+                for (k, q) in h.landmarks.chunks_exact(3).enumerate() {
+                    if q.iter().any(|&v| v != 0.0) {
+                        pose.joints[k] = Vec3::new(q[0] as f32, q[1] as f32, q[2] as f32) * CM_TO_MM;
+                        pose.weight[k] = 1.0;
+                    }
+                }
+                Ok(Some(pose))
+            };
+            Ok(Hands3d { id: p.id, left: hand(&p.left_hand, "left_hand")?, right: hand(&p.right_hand, "right_hand")? })
+        })
+        .collect()
+}
+
+/// Reads a Panoptic calibration file, keeps the selected cameras (in file order), converts `t`
+/// to mm and validates each camera.
+pub fn read_calibration(path: &Path, select: &CameraSelection) -> Result<Vec<Camera>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let root: serde_json::Value = serde_json::from_str(&text).map_err(|e| json_error(path, &text, &e, "cameras"))?;
+    let list = root
+        .get("cameras")
+        .and_then(|c| c.as_array())
+        .ok_or_else(|| Error::data(path, "cameras", "missing or not a list"))?;
+    let mut cameras = Vec::new();
+    for (i, c) in list.iter().enumerate() {
+        let field = |f: &str| format!("cameras[{i}].{f}");
+        let name = c.get("name").and_then(|v| v.as_str()).ok_or_else(|| Error::data(path, field("name"), "missing or not a string"))?;
+        let kind = c.get("type").and_then(|v| v.as_str()).ok_or_else(|| Error::data(path, field("type"), "missing or not a string"))?;
+        let wanted = match select {
+            CameraSelection::Kind(CameraKind::Hd) => kind == "hd",
+            CameraSelection::Names(names) => kind == "hd" && names.iter().any(|n| n == name),
+        };
+        if !wanted {
+            continue;
+        }
+        let k = numbers(c, "K", 9, path, &field("K"))?;
+        let r = numbers(c, "R", 9, path, &field("R"))?;
+        let t = numbers(c, "t", 3, path, &field("t"))?;
+        let d = numbers(c, "distCoef", 0, path, &field("distCoef"))?;
+        if d.len() != 5 && d.len() != 4 {
+            return Err(Error::data(path, field("distCoef"), format!("{} numbers; expected 5 (k1, k2, p1, p2, k3)", d.len())));
+        }
+        let res = numbers(c, "resolution", 2, path, &field("resolution"))?;
+        let rows = |m: &[f64]| [[m[0], m[1], m[2]], [m[3], m[4], m[5]], [m[6], m[7], m[8]]].map(|r| r.map(|v| v as f32));
+        let mut dist = [0.0f32; 5];
+        for (o, v) in dist.iter_mut().zip(&d) {
+            *o = *v as f32;
+        }
+        let cam = Camera::from_rows(
+            name,
+            rows(&k),
+            rows(&r),
+            [t[0] as f32 * CM_TO_MM, t[1] as f32 * CM_TO_MM, t[2] as f32 * CM_TO_MM],
+            dist,
+            [res[0].max(0.0) as u32, res[1].max(0.0) as u32],
+        );
+        cam.validate(path, &format!("cameras[{i}]"))?;
+        cameras.push(cam);
+    }
+    if let CameraSelection::Names(names) = select {
+        for n in names {
+            if !cameras.iter().any(|c| &c.name == n) {
+                return Err(Error::data(path, "cameras", format!("no HD camera named `{n}`")));
+            }
+        }
+    }
+    if cameras.is_empty() {
+        return Err(Error::data(path, "cameras", "no HD camera (type \"hd\") in the calibration"));
+    }
+    Ok(cameras)
+}
+
+/// The numbers of `obj[key]`, flattening nested lists (`t` is written `[[x], [y], [z]]`);
+/// `expect` = 0 accepts any count.
+fn numbers(obj: &serde_json::Value, key: &str, expect: usize, path: &Path, field: &str) -> Result<Vec<f64>> {
+    fn flatten(v: &serde_json::Value, out: &mut Vec<f64>) -> bool {
+        match v {
+            serde_json::Value::Array(a) => a.iter().all(|x| flatten(x, out)),
+            serde_json::Value::Number(n) => n.as_f64().map(|x| out.push(x)).is_some(),
+            _ => false,
+        }
+    }
+    let v = obj.get(key).ok_or_else(|| Error::data(path, field, "missing"))?;
+    let mut out = Vec::new();
+    if !flatten(v, &mut out) {
+        return Err(Error::data(path, field, "expected numbers (a list, possibly nested)"));
+    }
+    if expect != 0 && out.len() != expect {
+        return Err(Error::data(path, field, format!("{} numbers; expected {expect}", out.len())));
+    }
+    if out.iter().any(|x| !x.is_finite()) {
+        return Err(Error::data(path, field, "non-finite value"));
+    }
+    Ok(out)
+}
+
+/// A JSON parse error with the file, the nearest field name before the error position (so a
+/// `NaN` written by Python names its field), and the line and column.
+pub(crate) fn json_error(path: &Path, text: &str, e: &serde_json::Error, default_field: &str) -> Error {
+    let offset = text
+        .split_inclusive('\n')
+        .take(e.line().saturating_sub(1))
+        .map(str::len)
+        .sum::<usize>()
+        + e.column().saturating_sub(1);
+    let field = nearest_key(&text[..offset.min(text.len())]).unwrap_or_else(|| default_field.to_string());
+    let hint = if text.contains("NaN") || text.contains("Infinity") { " (NaN and Infinity are not valid JSON numbers)" } else { "" };
+    Error::data(path, field, format!("malformed JSON: {e}{hint}"))
+}
+
+/// The last `"key":` in `before`.
+fn nearest_key(before: &str) -> Option<String> {
+    let bytes = before.as_bytes();
+    let mut i = bytes.len();
+    while i > 0 {
+        i -= 1;
+        if bytes[i] != b':' {
+            continue;
+        }
+        let head = before[..i].trim_end();
+        if let Some(stripped) = head.strip_suffix('"') {
+            if let Some(start) = stripped.rfind('"') {
+                return Some(stripped[start + 1..].to_string());
+            }
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn json_error_names_the_nearest_field() {
+        let text = "{\"bodies\": [{\"id\": 0, \"joints19\": [1.0, NaN, 2.0]}]}";
+        let e = serde_json::from_str::<serde_json::Value>(text).unwrap_err();
+        let err = json_error(Path::new("b.json"), text, &e, "bodies").to_string();
+        assert!(err.contains("b.json") && err.contains("`joints19`") && err.contains("NaN"), "{err}");
+    }
+
+    #[test]
+    fn camera_selection_parses() {
+        assert_eq!("hd".parse::<CameraSelection>().unwrap(), CameraSelection::default());
+        assert_eq!("00_01, 00_02".parse::<CameraSelection>().unwrap(), CameraSelection::Names(vec!["00_01".into(), "00_02".into()]));
+        let toml_hd: LoadOptions = serde_json::from_str(r#"{"cameras": "hd"}"#).unwrap();
+        assert_eq!(toml_hd.cameras, CameraSelection::default());
+        let named: LoadOptions = serde_json::from_str(r#"{"cameras": ["00_03"]}"#).unwrap();
+        assert_eq!(named.cameras, CameraSelection::Names(vec!["00_03".into()]));
+    }
+}

@@ -5,3 +5,6 @@ pub mod frame;
 pub mod openpose;
 pub mod panoptic;
 pub mod subject;
+pub mod split;
+pub mod normalize;
+pub mod batcher;

@@ -1,0 +1,260 @@
+//! Batches of `F` frames x `V` views for training and evaluation.
+//!
+//! A frame is usable when it has a triangulated root (the weak loss's anchor) and at least two
+//! usable views (root visible in 2D, see [`usable_view`]); other frames are dropped at
+//! construction and counted in [`Batcher::dropped`].
+//!
+//! Training ([`Batcher::epoch`]): each epoch shuffles the usable frames with a generator seeded by
+//! `seed + epoch`, and for each frame picks a random subset of up to `V` of its usable views
+//! (kept in camera order). A frame with fewer than `V` views has the rest masked (`view_mask`
+//! 0, every weight 0, identity `R` and `K`, zero `t`: finite values a loss can multiply by 0),
+//! never filled with copies. The last batch of an epoch holds the remaining frames (`F` smaller),
+//! not padded.
+//!
+//! Evaluation ([`Batcher::eval`]): every usable view of every usable frame, frames in order, with
+//! `V` = the largest number of usable views of any frame, deterministic.
+
+use rand::rngs::StdRng;
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+
+use crate::data::batch::Batch;
+use crate::data::frame::{Dataset, FrameRef};
+use crate::data::normalize::{usable_view, Normalizer};
+use crate::error::{Error, Result};
+
+/// A usable frame: its position in the caller's list, its address, its usable views.
+#[derive(Debug, Clone)]
+struct Usable {
+    id: usize,
+    at: FrameRef,
+    /// Indices into `frame.views`, (>= 2).
+    views: Vec<usize>,
+}
+
+/// Yields [`Batch`]es from a split of a dataset.
+pub struct Batcher<'a> {
+    data: &'a Dataset,
+    norm: &'a Normalizer,
+    usable: Vec<Usable>,
+    /// Views per frame `V`.
+    pub views: usize,
+    /// Frames per batch `F`.
+    pub frames_per_batch: usize,
+    pub seed: u64,
+    /// Whether inputs carry J visibility flags after the 2J coordinates.
+    pub visibility_flags: bool,
+    /// Frames of the caller's list dropped as unusable.
+    pub dropped: usize,
+}
+
+impl<'a> Batcher<'a> {
+    /// `frames`: the split (e.g. `data.frames_of(&split.train)`); `Batch::frame_ids` index it.
+    pub fn new(
+        data: &'a Dataset,
+        frames: &[FrameRef],
+        views: usize,
+        frames_per_batch: usize,
+        seed: u64,
+        norm: &'a Normalizer,
+        visibility_flags: bool,
+    ) -> Result<Self> {
+        if views == 0 || frames_per_batch == 0 {
+            return Err(Error::size("batch", format!("views per frame ({views}) and frames per batch ({frames_per_batch}) must be positive")));
+        }
+        // every pose has J joints and every view a valid camera from here on
+        data.check()?;
+        if norm.joints != data.joints() {
+            return Err(Error::shape("normaliser joints", &[data.joints()], &[norm.joints]));
+        }
+        let root = norm.root;
+        let mut usable = Vec::with_capacity(frames.len());
+        for (id, &at) in frames.iter().enumerate() {
+            if at.seq >= data.sequences.len() || at.frame >= data.sequences[at.seq].frames.len() {
+                return Err(Error::size("batcher frames", format!("frame {at:?} is not in the dataset")));
+            }
+            let (f, _) = data.get(at);
+            let rooted = f.triangulated.as_ref().is_some_and(|t| t.has(root));
+            let views: Vec<usize> = (0..f.views.len()).filter(|&i| usable_view(&f.views[i], root)).collect();
+            if rooted && views.len() >= 2 {
+                usable.push(Usable { id, at, views });
+            }
+        }
+        let dropped = frames.len() - usable.len();
+        Ok(Batcher { data, norm, usable, views, frames_per_batch, seed, visibility_flags, dropped })
+    }
+
+    /// Number of usable frames.
+    pub fn len(&self) -> usize {
+        self.usable.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.usable.is_empty()
+    }
+
+    /// Batches in one epoch (the last may be partial).
+    pub fn batches_per_epoch(&self) -> usize {
+        self.usable.len().div_ceil(self.frames_per_batch)
+    }
+
+    /// Network input width.
+    pub fn in_dim(&self) -> usize {
+        self.norm.in_dim(self.visibility_flags)
+    }
+
+    /// The training batches of one epoch (see the module docs).
+    pub fn epoch(&self, epoch: u64) -> EpochBatches<'_, 'a> {
+        let mut rng = StdRng::seed_from_u64(self.seed.wrapping_add(epoch));
+        let mut order: Vec<usize> = (0..self.usable.len()).collect();
+        order.shuffle(&mut rng);
+        EpochBatches { batcher: self, order, next: 0, rng }
+    }
+
+    /// Every usable view of every usable frame, in order (see the module docs).
+    pub fn eval(&self) -> EvalBatches<'_, 'a> {
+        let views = self.usable.iter().map(|u| u.views.len()).max().unwrap_or(1);
+        EvalBatches { batcher: self, views, next: 0 }
+    }
+
+    /// Assembles one batch of `chosen` (usable index, views to use) with `v` view slots.
+    fn build(&self, chosen: &[(usize, Vec<usize>)], v: usize) -> Batch {
+        let j = self.norm.joints;
+        let f = chosen.len();
+        let in_dim = self.in_dim();
+        let root = self.norm.root;
+        let has_truth = chosen.iter().any(|(u, _)| self.data.get(self.usable[*u].at).0.truth.is_some());
+        let t_len = if has_truth { f * v * j } else { 0 };
+        let mut b = Batch {
+            frames: f,
+            views: v,
+            joints: j,
+            in_dim,
+            input: vec![0.0; f * v * in_dim],    // (F*V, in_dim)
+            view_mask: vec![0.0; f * v],         // (F, V)
+            x2d: vec![0.0; f * v * j * 2],       // (F, V, J, 2)
+            vis: vec![0.0; f * v * j],           // (F, V, J)
+            rot: vec![0.0; f * v * 9],           // (F, V, 3, 3)
+            trans: vec![0.0; f * v * 3],         // (F, V, 3)
+            intr: vec![0.0; f * v * 9],          // (F, V, 3, 3)
+            root: vec![0.0; f * 3],              // (F, 3)
+            target3d: vec![0.0; f * v * j * 3],  // (F, V, J, 3)
+            target_w: vec![0.0; f * v * j],      // (F, V, J)
+            truth3d: vec![0.0; t_len * 3],       // (F, V, J, 3) or empty
+            truth_w: vec![0.0; t_len],           // (F, V, J) or empty
+            frame_ids: Vec::with_capacity(f),
+        };
+        const IDENTITY: [f32; 9] = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        for (fi, (u, view_ids)) in chosen.iter().enumerate() {
+            let usable = &self.usable[*u];
+            let (frame, cameras) = self.data.get(usable.at);
+            b.frame_ids.push(usable.id);
+            let tri = frame.triangulated.as_ref().expect("usable frames are triangulated");
+            let r_world = tri.joints[root];
+            b.root[3 * fi..3 * fi + 3].copy_from_slice(&r_world.to_array());
+            for s in 0..v {
+                let n = fi * v + s; // sample index
+                let Some(&vi) = view_ids.get(s) else {
+                    b.rot[9 * n..9 * n + 9].copy_from_slice(&IDENTITY);
+                    b.intr[9 * n..9 * n + 9].copy_from_slice(&IDENTITY);
+                    continue;
+                };
+                let view = &frame.views[vi];
+                let cam = &cameras[view.camera];
+                self.norm
+                    .to_input(&view.joints, &view.vis, self.visibility_flags, &mut b.input[n * in_dim..(n + 1) * in_dim])
+                    .expect("dataset checked: J joints per view");
+                b.view_mask[n] = 1.0;
+                for k in 0..j {
+                    b.x2d[2 * (n * j + k)] = view.joints[k].x;
+                    b.x2d[2 * (n * j + k) + 1] = view.joints[k].y;
+                    b.vis[n * j + k] = view.vis[k];
+                }
+                b.rot[9 * n..9 * n + 9].copy_from_slice(&cam.r_rows());
+                b.trans[3 * n..3 * n + 3].copy_from_slice(&cam.t.to_array());
+                b.intr[9 * n..9 * n + 9].copy_from_slice(&cam.k_rows());
+                // strong targets: triangulated, root-relative, in this camera's frame
+                for k in 0..j {
+                    if tri.has(k) {
+                        let x = cam.r * (tri.joints[k] - r_world);
+                        b.target3d[3 * (n * j + k)..3 * (n * j + k) + 3].copy_from_slice(&x.to_array());
+                        b.target_w[n * j + k] = tri.weight[k];
+                    }
+                }
+                if let Some(t) = frame.truth.as_ref().filter(|t| has_truth && t.has(root)) {
+                    for k in 0..j {
+                        if t.has(k) {
+                            let x = cam.r * (t.joints[k] - t.joints[root]);
+                            b.truth3d[3 * (n * j + k)..3 * (n * j + k) + 3].copy_from_slice(&x.to_array());
+                            b.truth_w[n * j + k] = t.weight[k];
+                        }
+                    }
+                }
+            }
+        }
+        b
+    }
+}
+
+/// The training batches of one epoch.
+pub struct EpochBatches<'b, 'a> {
+    batcher: &'b Batcher<'a>,
+    order: Vec<usize>,
+    next: usize,
+    rng: StdRng,
+}
+
+impl Iterator for EpochBatches<'_, '_> {
+    type Item = Batch;
+    fn next(&mut self) -> Option<Batch> {
+        let b = self.batcher;
+        if self.next >= self.order.len() {
+            return None;
+        }
+        let end = (self.next + b.frames_per_batch).min(self.order.len());
+        let chosen: Vec<(usize, Vec<usize>)> = self.order[self.next..end]
+            .iter()
+            .map(|&u| {
+                let all = &b.usable[u].views;
+                let mut pick: Vec<usize> = all.choose_multiple(&mut self.rng, b.views.min(all.len())).copied().collect();
+                pick.sort_unstable();
+                (u, pick)
+            })
+            .collect();
+        self.next = end;
+        Some(b.build(&chosen, b.views))
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let n = (self.order.len() - self.next).div_ceil(self.batcher.frames_per_batch);
+        (n, Some(n))
+    }
+}
+
+/// Every usable view of every usable frame, in order.
+pub struct EvalBatches<'b, 'a> {
+    batcher: &'b Batcher<'a>,
+    views: usize,
+    next: usize,
+}
+
+impl EvalBatches<'_, '_> {
+    /// View slots per frame in these batches: the most usable views of any frame.
+    pub fn views(&self) -> usize {
+        self.views
+    }
+}
+
+impl Iterator for EvalBatches<'_, '_> {
+    type Item = Batch;
+    fn next(&mut self) -> Option<Batch> {
+        let b = self.batcher;
+        if self.next >= b.usable.len() {
+            return None;
+        }
+        let end = (self.next + b.frames_per_batch).min(b.usable.len());
+        let chosen: Vec<(usize, Vec<usize>)> = (self.next..end).map(|u| (u, b.usable[u].views.clone())).collect();
+        self.next = end;
+        Some(b.build(&chosen, self.views))
+    }
+}

@@ -1,0 +1,179 @@
+//! Normalisation of the network's input and output, with statistics over the training split.
+//!
+//! Input (one view): the 2D pose made root-relative, `d_j = x_j - x_root` (root = Neck), then
+//! `x_N[2j + c] = (d_jc - mu[2j + c]) / sigma[2j + c]`; a missing joint's input is 0. When the
+//! model takes visibility flags, J flags (1 where `vis > 0`, else 0) follow the 2J coordinates.
+//!
+//! Output: the network predicts `X_N` (3J) and `X = X_N * sigma_X + mu_X` is the root-relative
+//! 3D in the camera's frame, mm. `mu_X`, `sigma_X` are over the **triangulated** root-relative
+//! pose in each view's camera frame, `R_i (T_j - T_root)`, for the training split: no ground
+//! truth is used. The root's three entries of both are exactly 0, so the un-normalised root is
+//! exactly 0 whatever the network outputs. Any other `sigma` below 1e-6 is set to 1 (a joint
+//! that never varies, or never appears).
+
+use glam::Vec2;
+use serde::{Deserialize, Serialize};
+
+use crate::data::frame::{Dataset, FrameRef, View};
+use crate::error::{Error, Result};
+
+/// Smallest standard deviation used as is; below it the scale is 1.
+const MIN_SIGMA: f64 = 1e-6;
+
+/// Normalisation statistics (serialised into checkpoints).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Normalizer {
+    /// Number of joints `J`.
+    pub joints: usize,
+    /// Root joint index.
+    pub root: usize,
+    /// Mean of root-relative 2D, px, (2J).
+    pub mu_2d: Vec<f32>,
+    /// Standard deviation of root-relative 2D, px, (2J); never 0.
+    pub sigma_2d: Vec<f32>,
+    /// Mean of root-relative 3D in camera frames, mm, (3J); root entries 0.
+    pub mu_3d: Vec<f32>,
+    /// Standard deviation of the same, mm, (3J); root entries 0, others never 0.
+    pub sigma_3d: Vec<f32>,
+}
+
+/// Whether a view can be fed to the network: its root is visible (the input is root-relative).
+pub fn usable_view(view: &View, root: usize) -> bool {
+    view.vis.get(root).is_some_and(|&w| w > 0.0)
+}
+
+impl Normalizer {
+    /// Statistics over the usable views of `frames` (2D) and over their triangulated poses seen
+    /// from each view's camera (3D). Errors if no view has a visible root or no frame has a
+    /// triangulated root.
+    pub fn fit(data: &Dataset, frames: &[FrameRef]) -> Result<Self> {
+        let j = data.joints();
+        let root = data.skeleton.skeleton().root;
+        let mut s2 = Moments::new(2 * j);
+        let mut s3 = Moments::new(3 * j);
+        for &r in frames {
+            let (frame, cameras) = data.get(r);
+            for v in frame.views.iter().filter(|v| usable_view(v, root)) {
+                let o = v.joints[root];
+                for k in 0..j {
+                    if v.vis[k] > 0.0 {
+                        let d = v.joints[k] - o;
+                        s2.add(2 * k, d.x as f64);
+                        s2.add(2 * k + 1, d.y as f64);
+                    }
+                }
+            }
+            let Some(tri) = frame.triangulated.as_ref().filter(|t| t.has(root)) else { continue };
+            for v in &frame.views {
+                let r = cameras[v.camera].r;
+                for k in 0..j {
+                    if tri.has(k) {
+                        let x = r * (tri.joints[k] - tri.joints[root]);
+                        for c in 0..3 {
+                            s3.add(3 * k + c, x[c] as f64);
+                        }
+                    }
+                }
+            }
+        }
+        if s2.total() == 0 {
+            return Err(Error::size("normalisation statistics", "no training view has a visible root (Neck)"));
+        }
+        if s3.total() == 0 {
+            return Err(Error::size("normalisation statistics", "no training frame has a triangulated root; triangulate first"));
+        }
+        // the root's 2D entries are 0 by construction: mean 0, scale 1
+        let (mu_2d, sigma_2d) = s2.finish();
+        let (mut mu_3d, mut sigma_3d) = s3.finish();
+        for c in 0..3 {
+            mu_3d[3 * root + c] = 0.0;
+            sigma_3d[3 * root + c] = 0.0;
+        }
+        Ok(Normalizer { joints: j, root, mu_2d, sigma_2d, mu_3d, sigma_3d })
+    }
+
+    /// Network input width: 2J, plus J with visibility flags.
+    pub fn in_dim(&self, visibility_flags: bool) -> usize {
+        self.joints * if visibility_flags { 3 } else { 2 }
+    }
+
+    /// Writes one view's network input into `out` (`in_dim` values). `joints` (J) in pixels,
+    /// `vis` (J). A missing joint, or every joint when the root is missing, gives 0.
+    pub fn to_input(&self, joints: &[Vec2], vis: &[f32], visibility_flags: bool, out: &mut [f32]) -> Result<()> {
+        let j = self.joints;
+        if joints.len() != j || vis.len() != j || out.len() != self.in_dim(visibility_flags) {
+            return Err(Error::shape("to_input (joints, vis, out)", &[j, j, self.in_dim(visibility_flags)], &[joints.len(), vis.len(), out.len()]));
+        }
+        out.fill(0.0);
+        if vis[self.root] <= 0.0 {
+            return Ok(());
+        }
+        let o = joints[self.root];
+        for k in 0..j {
+            if vis[k] > 0.0 {
+                let d = joints[k] - o;
+                out[2 * k] = (d.x - self.mu_2d[2 * k]) / self.sigma_2d[2 * k];
+                out[2 * k + 1] = (d.y - self.mu_2d[2 * k + 1]) / self.sigma_2d[2 * k + 1];
+            }
+            if visibility_flags {
+                out[2 * j + k] = if vis[k] > 0.0 { 1.0 } else { 0.0 };
+            }
+        }
+        Ok(())
+    }
+
+    /// `X = X_N * sigma_X + mu_X`, (3J) in and out; the root comes out exactly 0.
+    pub fn unnormalize_3d(&self, xn: &[f32], out: &mut [f32]) {
+        for ((o, x), (m, s)) in out.iter_mut().zip(xn).zip(self.mu_3d.iter().zip(&self.sigma_3d)) {
+            *o = x * s + m;
+        }
+    }
+
+    /// `X_N = (X - mu_X) / sigma_X`, (3J) in and out; the root's entries are 0.
+    pub fn normalize_3d(&self, x: &[f32], out: &mut [f32]) {
+        for ((o, v), (m, s)) in out.iter_mut().zip(x).zip(self.mu_3d.iter().zip(&self.sigma_3d)) {
+            *o = if *s == 0.0 { 0.0 } else { (v - m) / s };
+        }
+    }
+}
+
+/// Per-entry running sums for mean and standard deviation (f64: millions of samples).
+struct Moments {
+    n: Vec<u64>,
+    sum: Vec<f64>,
+    sq: Vec<f64>,
+}
+
+impl Moments {
+    fn new(len: usize) -> Self {
+        Moments { n: vec![0; len], sum: vec![0.0; len], sq: vec![0.0; len] }
+    }
+
+    fn add(&mut self, i: usize, x: f64) {
+        self.n[i] += 1;
+        self.sum[i] += x;
+        self.sq[i] += x * x;
+    }
+
+    fn total(&self) -> u64 {
+        self.n.iter().sum()
+    }
+
+    /// Means and standard deviations; entries never seen get mean 0, scale 1.
+    fn finish(&self) -> (Vec<f32>, Vec<f32>) {
+        let mut mu = vec![0.0f32; self.n.len()];
+        let mut sigma = vec![1.0f32; self.n.len()];
+        for i in 0..self.n.len() {
+            if self.n[i] == 0 {
+                continue;
+            }
+            let n = self.n[i] as f64;
+            let m = self.sum[i] / n;
+            let var = (self.sq[i] / n - m * m).max(0.0);
+            mu[i] = m as f32;
+            let s = var.sqrt();
+            sigma[i] = if s < MIN_SIGMA { 1.0 } else { s as f32 };
+        }
+        (mu, sigma)
+    }
+}

@@ -8,3 +8,4 @@ pub mod subject;
 pub mod split;
 pub mod normalize;
 pub mod batcher;
+pub mod cache;

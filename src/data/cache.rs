@@ -1,0 +1,257 @@
+//! Binary cache of a parsed (and triangulated) dataset, so a second run does not re-parse
+//! thousands of JSON files.
+//!
+//! The cache file `<cache_dir>/dataset-<id>.mvds` is named by a hash of the dataset root's path
+//! and of the load and triangulation options; inside, a **key** hashes the sorted list of every
+//! file under the sequence folders with its size and modification time. A file added, removed,
+//! or rewritten changes the key and the cache is rebuilt; so does a change of options, the cache
+//! format, or the mvlift version.
+//!
+//! Format (little-endian): magic `MVLDSET1`, u32 format version, u64 key, the load report as a
+//! length-prefixed JSON string, u8 skeleton, then sequences: name, cameras (name, K and R
+//! row-major, t, dist, resolution), frames (number, views (camera, J x 2 joints, J vis), optional
+//! truth and triangulated poses (J x 3, J weights)), and the trailer `END!`. A file that is
+//! truncated or otherwise unreadable is rebuilt, never trusted. Writes go to a temp file that is
+//! renamed into place, so a crash never leaves a half-written cache.
+
+use glam::{Vec2, Vec3};
+use std::path::{Path, PathBuf};
+
+use crate::camera::Camera;
+use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
+use crate::data::panoptic::{load_dataset, sequence_dirs, LoadOptions, LoadReport};
+use crate::data::split::fnv1a;
+use crate::error::{Error, Result};
+use crate::skeleton::SkeletonKind;
+use crate::triangulate::{triangulate_dataset, TriangulateOptions};
+
+const MAGIC: &[u8; 8] = b"MVLDSET1";
+const TRAILER: &[u8; 4] = b"END!";
+const FORMAT_VERSION: u32 = 1;
+
+/// Whether the dataset came from the cache.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum CacheStatus {
+    /// Read from this cache file.
+    Hit(PathBuf),
+    /// Parsed from the source and written to this cache file.
+    Built(PathBuf),
+}
+
+/// Loads the dataset under `root` (see [`load_dataset`]), triangulated with `tri` when given,
+/// through the cache in `cache_dir`.
+pub fn load_cached(root: &Path, opts: &LoadOptions, tri: Option<&TriangulateOptions>, cache_dir: &Path) -> Result<(Dataset, LoadReport, CacheStatus)> {
+    let settings = format!(
+        "{}|{}|{}",
+        serde_json::to_string(opts).unwrap_or_default(),
+        serde_json::to_string(&tri).unwrap_or_default(),
+        env!("CARGO_PKG_VERSION")
+    );
+    let canonical = root.canonicalize().map_err(|e| Error::io(root, e))?;
+    let id = fnv1a(format!("{}|{settings}", canonical.display()).as_bytes());
+    let path = cache_dir.join(format!("dataset-{id:016x}.mvds"));
+    let key = source_key(root)? ^ fnv1a(settings.as_bytes()).rotate_left(17);
+    if let Some((data, report)) = read(&path, key) {
+        return Ok((data, report, CacheStatus::Hit(path)));
+    }
+    let (mut data, report) = load_dataset(root, opts)?;
+    if let Some(t) = tri {
+        triangulate_dataset(&mut data, t);
+    }
+    std::fs::create_dir_all(cache_dir).map_err(|e| Error::io(cache_dir, e))?;
+    write(&path, key, &data, &report)?;
+    Ok((data, report, CacheStatus::Built(path)))
+}
+
+/// Hash of every file under the sequence folders of `root`: relative path, size, mtime.
+pub fn source_key(root: &Path) -> Result<u64> {
+    let mut entries = Vec::new();
+    for dir in sequence_dirs(root)? {
+        walk(&dir, &mut entries)?;
+    }
+    entries.sort();
+    let mut text = String::new();
+    for (p, size, mtime) in entries {
+        let rel = p.strip_prefix(root).unwrap_or(&p);
+        text.push_str(&format!("{}\t{size}\t{mtime}\n", rel.display()));
+    }
+    Ok(fnv1a(text.as_bytes()))
+}
+
+fn walk(dir: &Path, out: &mut Vec<(PathBuf, u64, u128)>) -> Result<()> {
+    for e in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let e = e.map_err(|e| Error::io(dir, e))?;
+        let path = e.path();
+        let meta = e.metadata().map_err(|err| Error::io(&path, err))?;
+        if meta.is_dir() {
+            walk(&path, out)?;
+        } else {
+            let mtime = meta.modified().ok().and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok()).map_or(0, |d| d.as_nanos());
+            out.push((path, meta.len(), mtime));
+        }
+    }
+    Ok(())
+}
+
+/// Writes the cache file (temp file, then rename).
+pub fn write(path: &Path, key: u64, data: &Dataset, report: &LoadReport) -> Result<()> {
+    let mut w = Writer(Vec::with_capacity(1 << 20));
+    w.0.extend_from_slice(MAGIC);
+    w.u32(FORMAT_VERSION);
+    w.u64(key);
+    w.str(&serde_json::to_string(report).unwrap_or_default());
+    w.0.push(match data.skeleton {
+        SkeletonKind::Body => 0,
+        SkeletonKind::BodyHands => 1,
+    });
+    w.u32(data.sequences.len() as u32);
+    for s in &data.sequences {
+        w.str(&s.name);
+        w.u32(s.cameras.len() as u32);
+        for c in &s.cameras {
+            w.str(&c.name);
+            w.f32s(&c.k_rows());
+            w.f32s(&c.r_rows());
+            w.f32s(&c.t.to_array());
+            w.f32s(&c.dist);
+            w.u32(c.resolution[0]);
+            w.u32(c.resolution[1]);
+        }
+        w.u32(s.frames.len() as u32);
+        for f in &s.frames {
+            w.u32(f.frame);
+            w.u32(f.views.len() as u32);
+            for v in &f.views {
+                w.u32(v.camera as u32);
+                for p in &v.joints {
+                    w.f32s(&p.to_array());
+                }
+                w.f32s(&v.vis);
+            }
+            for pose in [&f.truth, &f.triangulated] {
+                match pose {
+                    None => w.0.push(0),
+                    Some(p) => {
+                        w.0.push(1);
+                        for x in &p.joints {
+                            w.f32s(&x.to_array());
+                        }
+                        w.f32s(&p.weight);
+                    }
+                }
+            }
+        }
+    }
+    w.0.extend_from_slice(TRAILER);
+    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+    std::fs::write(&tmp, &w.0).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
+/// Reads a cache file; `None` if it is missing, of another key or format, or unreadable.
+pub fn read(path: &Path, key: u64) -> Option<(Dataset, LoadReport)> {
+    let bytes = std::fs::read(path).ok()?;
+    let mut r = Reader { b: &bytes, at: 0 };
+    if r.take(8)? != MAGIC || r.u32()? != FORMAT_VERSION || r.u64()? != key {
+        return None;
+    }
+    let report: LoadReport = serde_json::from_str(&r.str()?).ok()?;
+    let skeleton = match r.take(1)?[0] {
+        0 => SkeletonKind::Body,
+        1 => SkeletonKind::BodyHands,
+        _ => return None,
+    };
+    let j = skeleton.joints();
+    let mut sequences = Vec::new();
+    for _ in 0..r.u32()? {
+        let name = r.str()?;
+        let mut cameras = Vec::new();
+        for _ in 0..r.u32()? {
+            let cname = r.str()?;
+            let k = r.f32s(9)?;
+            let rr = r.f32s(9)?;
+            let t = r.f32s(3)?;
+            let d = r.f32s(5)?;
+            let res = [r.u32()?, r.u32()?];
+            let rows = |m: &[f32]| [[m[0], m[1], m[2]], [m[3], m[4], m[5]], [m[6], m[7], m[8]]];
+            cameras.push(Camera::from_rows(cname, rows(&k), rows(&rr), [t[0], t[1], t[2]], [d[0], d[1], d[2], d[3], d[4]], res));
+        }
+        let n_frames = r.u32()? as usize;
+        let mut frames = Vec::with_capacity(n_frames.min(1 << 24));
+        for _ in 0..n_frames {
+            let frame = r.u32()?;
+            let n_views = r.u32()? as usize;
+            let mut views = Vec::with_capacity(n_views.min(1024));
+            for _ in 0..n_views {
+                let camera = r.u32()? as usize;
+                let joints = r.f32s(2 * j)?.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])).collect();
+                let vis = r.f32s(j)?;
+                views.push(View { camera, joints, vis });
+            }
+            let mut poses = [None, None];
+            for p in &mut poses {
+                if r.take(1)?[0] == 1 {
+                    let joints = r.f32s(3 * j)?.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
+                    *p = Some(Pose3d { joints, weight: r.f32s(j)? });
+                }
+            }
+            let [truth, triangulated] = poses;
+            frames.push(MultiViewFrame { frame, views, truth, triangulated });
+        }
+        sequences.push(Sequence { name, cameras, frames });
+    }
+    if r.take(4)? != TRAILER || r.at != bytes.len() {
+        return None;
+    }
+    let data = Dataset { skeleton, sequences };
+    // a cache that decodes to an inconsistent dataset is not trusted
+    data.check().ok()?;
+    Some((data, report))
+}
+
+struct Writer(Vec<u8>);
+
+impl Writer {
+    fn u32(&mut self, v: u32) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn u64(&mut self, v: u64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f32s(&mut self, v: &[f32]) {
+        for x in v {
+            self.0.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    fn str(&mut self, s: &str) {
+        self.u32(s.len() as u32);
+        self.0.extend_from_slice(s.as_bytes());
+    }
+}
+
+struct Reader<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let s = self.b.get(self.at..self.at.checked_add(n)?)?;
+        self.at += n;
+        Some(s)
+    }
+    fn u32(&mut self) -> Option<u32> {
+        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
+    }
+    fn u64(&mut self) -> Option<u64> {
+        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
+    }
+    fn f32s(&mut self, n: usize) -> Option<Vec<f32>> {
+        let s = self.take(n.checked_mul(4)?)?;
+        Some(s.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+    }
+    fn str(&mut self) -> Option<String> {
+        let n = self.u32()? as usize;
+        String::from_utf8(self.take(n)?.to_vec()).ok()
+    }
+}

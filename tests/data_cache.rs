@@ -1,0 +1,89 @@
+//! The binary dataset cache: a second load reads the cache, a change of the source or of the
+//! options rebuilds it, a damaged cache file is rebuilt rather than trusted.
+
+use mvlift::data::cache::{load_cached, CacheStatus};
+use mvlift::data::panoptic::{load_dataset, LoadOptions};
+use mvlift::skeleton::SkeletonKind;
+use mvlift::triangulate::TriangulateOptions;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+fn copy_dir(src: &Path, dst: &Path) {
+    fs::create_dir_all(dst).unwrap();
+    for e in fs::read_dir(src).unwrap() {
+        let e = e.unwrap();
+        let to = dst.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &to);
+        } else {
+            fs::copy(e.path(), to).unwrap();
+        }
+    }
+}
+
+/// `<tmp>/mvlift-cache-<pid>-<name>/{data/fx_seq, cache}`.
+fn scratch(name: &str) -> (PathBuf, PathBuf) {
+    let root = std::env::temp_dir().join(format!("mvlift-cache-{}-{name}", std::process::id()));
+    let _ = fs::remove_dir_all(&root);
+    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/panoptic/fx_seq");
+    copy_dir(&src, &root.join("data/fx_seq"));
+    (root.join("data"), root.join("cache"))
+}
+
+fn built(s: &CacheStatus) -> bool {
+    matches!(s, CacheStatus::Built(_))
+}
+
+#[test]
+fn second_load_hits_and_changes_rebuild() {
+    let (data, cache) = scratch("hit");
+    let opts = LoadOptions { skeleton: SkeletonKind::BodyHands, ..LoadOptions::default() };
+    let tri = TriangulateOptions::default();
+    let (d1, r1, s1) = load_cached(&data, &opts, Some(&tri), &cache).unwrap();
+    assert!(built(&s1));
+    let (d2, r2, s2) = load_cached(&data, &opts, Some(&tri), &cache).unwrap();
+    assert!(matches!(s2, CacheStatus::Hit(_)), "{s2:?}");
+    assert_eq!(d1, d2, "the cache round-trips the dataset exactly");
+    assert_eq!(r1, r2);
+    assert!(d2.sequences[0].frames[0].triangulated.is_some());
+    // the uncached loader agrees (before triangulation)
+    let (plain, _) = load_dataset(&data, &opts).unwrap();
+    assert_eq!(plain.sequences[0].frames[0].views, d2.sequences[0].frames[0].views);
+
+    // rewriting a detection file invalidates
+    let kp = data.join("fx_seq/openpose/hd_00_01/fx_seq_000000000001_keypoints.json");
+    let mut text = fs::read_to_string(&kp).unwrap();
+    text.push_str("\n\n");
+    fs::write(&kp, text).unwrap();
+    assert!(built(&load_cached(&data, &opts, Some(&tri), &cache).unwrap().2));
+    assert!(!built(&load_cached(&data, &opts, Some(&tri), &cache).unwrap().2));
+
+    // removing a file invalidates, and the content follows the source
+    fs::remove_file(data.join("fx_seq/hdPose3d_stage1_coco19/body3DScene_00000002.json")).unwrap();
+    let (d3, r3, s3) = load_cached(&data, &opts, Some(&tri), &cache).unwrap();
+    assert!(built(&s3));
+    assert!(d3.sequences[0].frames[2].truth.is_none());
+    assert_eq!(r3.truth_missing, 2);
+
+    // other options use another cache file
+    let body = LoadOptions::default();
+    let (d4, _, s4) = load_cached(&data, &body, Some(&tri), &cache).unwrap();
+    assert!(built(&s4));
+    assert_eq!(d4.joints(), 18);
+    let _ = fs::remove_dir_all(data.parent().unwrap());
+}
+
+#[test]
+fn damaged_cache_is_rebuilt() {
+    let (data, cache) = scratch("damaged");
+    let opts = LoadOptions::default();
+    let (d1, _, s1) = load_cached(&data, &opts, None, &cache).unwrap();
+    let CacheStatus::Built(path) = s1 else { panic!("first load must build") };
+    let bytes = fs::read(&path).unwrap();
+    fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+    let (d2, _, s2) = load_cached(&data, &opts, None, &cache).unwrap();
+    assert!(built(&s2), "a truncated cache must not be trusted");
+    assert_eq!(d1, d2);
+    assert!(!built(&load_cached(&data, &opts, None, &cache).unwrap().2));
+    let _ = fs::remove_dir_all(data.parent().unwrap());
+}

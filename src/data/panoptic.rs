@@ -478,6 +478,74 @@ pub fn read_hands(path: &Path) -> Result<Vec<Hands3d>> {
         .collect()
 }
 
+/// Writes one body as Panoptic `body3DScene_%08d.json` (coco19 order, cm, `id` 0): a drop-in
+/// replacement for the dataset's 3D truth. `pose` is COCO-18 first (18 or 60 joints, world mm).
+/// BodyCenter, which COCO-18 lacks, is the midpoint of the hips when both are present. A
+/// missing joint is written `0, 0, 0, -1` (the loader reads `c <= 0.1` as missing); a present
+/// one has its weight as confidence, raised to 0.2 so that it stays above the 0.1 threshold.
+pub fn write_body3d(path: &Path, pose: &Pose3d) -> Result<()> {
+    if pose.len() < 18 {
+        return Err(Error::shape("body pose", &[18], &[pose.len()]));
+    }
+    let map = coco19_to_coco18();
+    let mut joints19 = vec![0.0f64; 76];
+    for q in 0..19 {
+        joints19[4 * q + 3] = -1.0;
+    }
+    let mut put = |q: usize, x: Vec3, w: f32| {
+        let c = x / CM_TO_MM;
+        joints19[4 * q..4 * q + 4].copy_from_slice(&[c.x as f64, c.y as f64, c.z as f64, w.clamp(0.2, 1.0) as f64]);
+    };
+    for (k, &q) in map.iter().enumerate() {
+        if pose.has(k) {
+            put(q, pose.joints[k], pose.weight[k]);
+        }
+    }
+    let (lhip, rhip) = (11, 8); // COCO-18
+    if pose.has(lhip) && pose.has(rhip) {
+        put(2, (pose.joints[lhip] + pose.joints[rhip]) * 0.5, pose.weight[lhip].min(pose.weight[rhip]));
+    }
+    let json = serde_json::json!({
+        "version": 0.7,
+        "univTime": -1.0,
+        "fpsType": "hd_29_97",
+        "source": "mvlift triangulate",
+        "bodies": [{"id": 0, "joints19": joints19}],
+    });
+    write_json(path, &json)
+}
+
+/// Writes the hands of a 60-joint pose as Panoptic `handRecon3D_hd%08d.json` (`id` 0, cm); a
+/// hand with no joint present is left out, a missing landmark is written `0, 0, 0`.
+pub fn write_hands3d(path: &Path, pose: &Pose3d) -> Result<()> {
+    if pose.len() != 18 + 2 * HAND_JOINTS {
+        return Err(Error::shape("body-and-hands pose", &[18 + 2 * HAND_JOINTS], &[pose.len()]));
+    }
+    let mut person = serde_json::Map::new();
+    person.insert("id".into(), 0.into());
+    for (offset, key) in [(LEFT_HAND_OFFSET, "left_hand"), (RIGHT_HAND_OFFSET, "right_hand")] {
+        if !(offset..offset + HAND_JOINTS).any(|k| pose.has(k)) {
+            continue;
+        }
+        let landmarks: Vec<f64> = (offset..offset + HAND_JOINTS)
+            .flat_map(|k| {
+                let c = if pose.has(k) { pose.joints[k] / CM_TO_MM } else { Vec3::ZERO };
+                [c.x as f64, c.y as f64, c.z as f64]
+            })
+            .collect();
+        person.insert(key.into(), serde_json::json!({ "landmarks": landmarks }));
+    }
+    write_json(path, &serde_json::json!({"version": 0.5, "people": [person]}))
+}
+
+fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    }
+    let text = serde_json::to_string(v).map_err(|e| Error::data(path, "<json>", e.to_string()))?;
+    std::fs::write(path, text).map_err(|e| Error::io(path, e))
+}
+
 /// Reads a Panoptic calibration file, keeps the selected cameras (in file order), converts `t`
 /// to mm and validates each camera.
 pub fn read_calibration(path: &Path, select: &CameraSelection) -> Result<Vec<Camera>> {

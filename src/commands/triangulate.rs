@@ -1,0 +1,157 @@
+//! `mvlift triangulate --data DIR --out DIR`: triangulates every frame of a dataset from its 2D
+//! detections and writes the result in the Panoptic 3D format (cm), one folder per sequence:
+//! `<out>/<seq>/hdPose3d_stage1_coco19/body3DScene_%08d.json` (and `hdHand3d/` with hands), a
+//! drop-in ground truth. Prints the error against the dataset's own 3D truth when it has one.
+//!
+//! Output is written to `<out>.tmp-<pid>` and renamed to `<out>` at the end, so an interrupted
+//! run never leaves a folder that looks complete.
+
+use anyhow::{bail, Context};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::data::cache::{load_cached, CacheStatus};
+use crate::data::panoptic::{load_dataset, write_body3d, write_hands3d, CameraSelection, LoadOptions, LoadReport};
+use crate::skeleton::SkeletonKind;
+use crate::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions, TruthError};
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// Dataset root (folders `<seq>/` with `calibration_<seq>.json`) or one sequence folder.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Output folder (must not exist, or be empty).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Joint set: `body` (COCO-18) or `body-hands` (60 joints).
+    #[arg(long, default_value = "body")]
+    pub skeleton: SkeletonKind,
+    /// `hd`, or a comma-separated list of HD camera names.
+    #[arg(long, default_value = "hd")]
+    pub cameras: CameraSelection,
+    /// Fewest views per joint (and per frame).
+    #[arg(long, default_value_t = 2)]
+    pub min_views: usize,
+    /// Skip frames with bad files (each is reported) instead of failing.
+    #[arg(long)]
+    pub skip_bad_frames: bool,
+    /// A view whose re-projection error exceeds this is dropped from a joint, px.
+    #[arg(long, default_value_t = TriangulateOptions::default().outlier_px)]
+    pub outlier_px: f64,
+    /// Cache folder for the parsed dataset (none: parse every time).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+}
+
+/// What a run did.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    pub report: LoadReport,
+    pub frames_written: usize,
+    pub joints_triangulated: usize,
+    pub joints_total: usize,
+    pub seconds_triangulating: f64,
+    pub error: Option<TruthError>,
+    pub joint_names: Vec<String>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let s = execute(&args)?;
+    println!("{}", s.report);
+    println!(
+        "triangulated {} of {} joints in {} frames in {:.2} s; wrote {}",
+        s.joints_triangulated,
+        s.joints_total,
+        s.frames_written,
+        s.seconds_triangulating,
+        args.out.display()
+    );
+    match &s.error {
+        None => println!("no 3D truth in the dataset: no error to report"),
+        Some(e) => {
+            println!("error vs the dataset's 3D truth over {} frames ({} joints): mean {:.2} mm, median {:.2} mm", e.frames, e.count, e.mean_mm, e.median_mm);
+            for (name, err) in s.joint_names.iter().zip(&e.per_joint_mm) {
+                match err {
+                    Some(mm) => println!("  {name:<12} {mm:8.2} mm"),
+                    None => println!("  {name:<12}        -"),
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Loads, triangulates, writes; returns the numbers [`run`] prints.
+pub fn execute(args: &Args) -> anyhow::Result<Summary> {
+    check_out(&args.out)?;
+    let opts = LoadOptions {
+        skeleton: args.skeleton,
+        cameras: args.cameras.clone(),
+        min_views: args.min_views,
+        skip_bad_frames: args.skip_bad_frames,
+        ..LoadOptions::default()
+    };
+    let tri = TriangulateOptions { min_views: args.min_views, outlier_px: args.outlier_px, ..TriangulateOptions::default() };
+    let (mut data, report) = match &args.cache {
+        // the cache stores the parsed dataset only: triangulation is what this command measures
+        Some(dir) => {
+            let (d, r, status) = load_cached(&args.data, &opts, None, dir)?;
+            if let CacheStatus::Hit(p) = status {
+                eprintln!("read the parsed dataset from the cache {}", p.display());
+            }
+            (d, r)
+        }
+        None => load_dataset(&args.data, &opts).with_context(|| format!("loading {}", args.data.display()))?,
+    };
+    if data.num_frames() == 0 {
+        bail!("{}: no frame has {} or more views of the subject", args.data.display(), args.min_views);
+    }
+    let t0 = Instant::now();
+    triangulate_dataset(&mut data, &tri);
+    let seconds = t0.elapsed().as_secs_f64();
+
+    let tmp = tmp_dir(&args.out);
+    let _ = std::fs::remove_dir_all(&tmp);
+    let (mut frames_written, mut done, mut total) = (0, 0, 0);
+    for seq in &data.sequences {
+        let dir = tmp.join(&seq.name);
+        for f in &seq.frames {
+            let pose = f.triangulated.as_ref().expect("triangulated above");
+            done += pose.weight.iter().filter(|&&w| w > 0.0).count();
+            total += pose.len();
+            write_body3d(&dir.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{:08}.json", f.frame)), pose)?;
+            if data.skeleton.has_hands() {
+                write_hands3d(&dir.join("hdHand3d").join(format!("handRecon3D_hd{:08}.json", f.frame)), pose)?;
+            }
+            frames_written += 1;
+        }
+    }
+    if args.out.exists() {
+        std::fs::remove_dir(&args.out).with_context(|| format!("replacing the empty folder {}", args.out.display()))?;
+    }
+    std::fs::rename(&tmp, &args.out).with_context(|| format!("moving {} to {}", tmp.display(), args.out.display()))?;
+    Ok(Summary {
+        report,
+        frames_written,
+        joints_triangulated: done,
+        joints_total: total,
+        seconds_triangulating: seconds,
+        error: error_vs_truth(&data),
+        joint_names: data.skeleton.skeleton().joints,
+    })
+}
+
+fn check_out(out: &Path) -> anyhow::Result<()> {
+    if out.exists() {
+        let empty = std::fs::read_dir(out).with_context(|| format!("reading {}", out.display()))?.next().is_none();
+        if !empty {
+            bail!("{}: output folder exists and is not empty; remove it or choose another", out.display());
+        }
+    }
+    Ok(())
+}
+
+fn tmp_dir(out: &Path) -> PathBuf {
+    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    out.with_file_name(format!("{name}.tmp-{}", std::process::id()))
+}

@@ -9,10 +9,13 @@
 //! with no agreeing person is left out of the frame (counted), so two people are never mixed.
 //!
 //! Hypotheses are drawn from a few *anchor* cameras (those with the fewest people first) paired
-//! with every other camera, and the search stops as soon as one hypothesis is supported by every
-//! camera, so the common single-person case costs one hypothesis.
+//! with every other camera. The search stops as soon as the best hypothesis has at least as much
+//! support as any other could get: a rival needs cameras holding a person the best did not
+//! take, so when `support >= #cameras with such a person` nothing can beat it. The common cases
+//! (one person everywhere, or another person in a few views) cost one hypothesis or a handful.
+//! Hypotheses are triangulated by the two-ray midpoint (closed form, no SVD) for speed.
 
-use glam::Vec3;
+use glam::{Mat3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
@@ -59,7 +62,7 @@ pub fn choose_subject(cameras: &[&Camera], people: &[Vec<Detection>], opts: &Sub
     }
     let mut order = with_people.clone();
     order.sort_by_key(|&c| (people[c].len(), c));
-    let tri_opts = TriangulateOptions { max_iters: 0, ..TriangulateOptions::default() };
+    let rays: Vec<RayCamera> = cameras.iter().map(|c| RayCamera::new(c)).collect();
 
     struct Best {
         support: usize,
@@ -75,7 +78,7 @@ pub fn choose_subject(cameras: &[&Camera], people: &[Vec<Detection>], opts: &Sub
             }
             for pa in &people[a] {
                 for pb in &people[b] {
-                    let Some(body) = hypothesis(cameras[a], pa, cameras[b], pb, opts.min_joints, &tri_opts) else { continue };
+                    let Some(body) = hypothesis(&rays[a], pa, &rays[b], pb, opts.min_joints) else { continue };
                     let mut support = 0;
                     let mut err = 0.0;
                     let mut chosen = vec![None; people.len()];
@@ -99,8 +102,10 @@ pub fn choose_subject(cameras: &[&Camera], people: &[Vec<Detection>], opts: &Sub
                         Some(bst) => support > bst.support || (support == bst.support && err < bst.err),
                     };
                     if better {
+                        // cameras holding a person this hypothesis did not take
+                        let rivals = with_people.iter().filter(|&&c| people[c].len() > chosen[c].is_some() as usize).count();
                         best = Some(Best { support, err, chosen, body });
-                        if support == with_people.len() {
+                        if support >= rivals.max(2) {
                             break 'search;
                         }
                     }
@@ -112,19 +117,99 @@ pub fn choose_subject(cameras: &[&Camera], people: &[Vec<Detection>], opts: &Sub
     if best.support < 2 {
         return None;
     }
-    Some(Choice { rejected: with_people.len() - best.support, chosen: best.chosen, body: best.body })
+    // A two-view hypothesis from a short baseline is uncertain in depth, so a far camera may
+    // have rejected the subject. Re-triangulate from every supporting view and score again;
+    // keep the refined choice when it has at least the support of the first.
+    let (mut chosen, mut body, mut support) = (best.chosen, best.body, best.support);
+    let refined_body = refine(cameras, people, &chosen);
+    let (refined, refined_support) = score(cameras, people, &with_people, &refined_body, opts);
+    if refined_support >= support {
+        (chosen, body, support) = (refined, refined_body, refined_support);
+    }
+    Some(Choice { rejected: with_people.len() - support, chosen, body })
 }
 
-/// Body joints (COCO-18) triangulated linearly from two detections; `None` if they share fewer
-/// than `min_joints` body joints.
-fn hypothesis(ca: &Camera, pa: &Detection, cb: &Camera, pb: &Detection, min_joints: usize, opts: &TriangulateOptions) -> Option<Vec<Option<Vec3>>> {
+/// For each camera, the person agreeing best with `body` if within `agree_px`; and how many.
+fn score(cameras: &[&Camera], people: &[Vec<Detection>], with_people: &[usize], body: &[Option<Vec3>], opts: &SubjectOptions) -> (Vec<Option<usize>>, usize) {
+    let mut chosen = vec![None; people.len()];
+    let mut support = 0;
+    for &c in with_people {
+        let scored = people[c]
+            .iter()
+            .enumerate()
+            .filter_map(|(q, d)| median_error(cameras[c], body, d, opts.min_joints).map(|e| (q, e)))
+            .min_by(|x, y| x.1.total_cmp(&y.1));
+        if let Some((q, e)) = scored {
+            if e < opts.agree_px {
+                chosen[c] = Some(q);
+                support += 1;
+            }
+        }
+    }
+    (chosen, support)
+}
+
+/// Body joints triangulated (linear, with outlier rejection) from the chosen detections.
+fn refine(cameras: &[&Camera], people: &[Vec<Detection>], chosen: &[Option<usize>]) -> Vec<Option<Vec3>> {
+    let opts = TriangulateOptions { max_iters: 0, ..TriangulateOptions::default() };
+    let mut obs = Vec::with_capacity(people.len());
+    (0..18)
+        .map(|j| {
+            obs.clear();
+            for (c, q) in chosen.iter().enumerate() {
+                if let Some(q) = *q {
+                    let d = &people[c][q];
+                    if d.vis[j] > 0.0 {
+                        obs.push((cameras[c], d.joints[j], d.vis[j]));
+                    }
+                }
+            }
+            triangulate_joint_with(&obs, &opts).map(|t| t.point)
+        })
+        .collect()
+}
+
+/// A camera as rays: centre and the world direction of a pixel.
+struct RayCamera {
+    center: Vec3,
+    /// `R^T K^-1`: pixel (u, v, 1) to world ray direction.
+    back: Mat3,
+}
+
+impl RayCamera {
+    fn new(c: &Camera) -> Self {
+        RayCamera { center: c.center(), back: c.r.transpose() * c.k.inverse() }
+    }
+
+    fn ray(&self, p: Vec2) -> Vec3 {
+        self.back * p.extend(1.0)
+    }
+}
+
+/// Midpoint of the shortest segment between two rays `o1 + s d1`, `o2 + t d2`; `None` for
+/// (nearly) parallel rays or a point behind either camera.
+fn midpoint(o1: Vec3, d1: Vec3, o2: Vec3, d2: Vec3) -> Option<Vec3> {
+    let w = o1 - o2;
+    let (a, b, c) = (d1.dot(d1), d1.dot(d2), d2.dot(d2));
+    let (d, e) = (d1.dot(w), d2.dot(w));
+    let den = a * c - b * b;
+    if den <= 1e-9 * a * c {
+        return None;
+    }
+    let s = (b * e - c * d) / den;
+    let t = (a * e - b * d) / den;
+    (s > 0.0 && t > 0.0).then(|| 0.5 * ((o1 + s * d1) + (o2 + t * d2)))
+}
+
+/// Body joints (COCO-18) triangulated from two detections; `None` if they share fewer than
+/// `min_joints` body joints.
+fn hypothesis(ca: &RayCamera, pa: &Detection, cb: &RayCamera, pb: &Detection, min_joints: usize) -> Option<Vec<Option<Vec3>>> {
     let mut body = vec![None; 18];
     let mut n = 0;
     for j in 0..18 {
         if pa.vis[j] > 0.0 && pb.vis[j] > 0.0 {
-            let obs = [(ca, pa.joints[j], pa.vis[j]), (cb, pb.joints[j], pb.vis[j])];
-            if let Some(t) = triangulate_joint_with(&obs, opts) {
-                body[j] = Some(t.point);
+            if let Some(x) = midpoint(ca.center, ca.ray(pa.joints[j]), cb.center, cb.ray(pb.joints[j])) {
+                body[j] = Some(x);
                 n += 1;
             }
         }

@@ -3,12 +3,16 @@
 //! a plain-Rust CPU reference of the same maths.
 
 pub mod backend;
+pub mod camera;
+pub mod commands;
 pub mod cpu;
 pub mod data;
 pub mod error;
 pub mod gpu;
 pub mod loss_config;
 pub mod model;
+pub mod skeleton;
 pub mod tolerance;
+pub mod triangulate;
 
 pub use error::{Error, Result};

@@ -6,3 +6,7 @@ pub mod error;
 pub mod data;
 
 pub use error::{Error, Result};
+pub mod config;
+pub mod checkpoint;
+pub mod eval;
+pub mod report;

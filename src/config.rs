@@ -1,0 +1,516 @@
+//! Typed run configuration: `configs/*.toml` deserialised into nested sections.
+//!
+//! Every section has defaults (those of `configs/quick.toml`, the default run), unknown keys are
+//! rejected (`deny_unknown_fields` on every struct, so a typo never silently falls back to a
+//! default), and [`Config::validate`] checks every value, naming the dotted key on failure. The
+//! resolved config ([`Config::to_toml_string`]) is printed at the start of a run and saved with it.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// The whole configuration of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// Seed of everything random in training: initialisation, batch order, dropout masks.
+    pub seed: u64,
+    pub model: ModelConfig,
+    pub data: DataConfig,
+    pub loss: LossSection,
+    pub optim: OptimConfig,
+    pub train: TrainConfig,
+}
+
+/// `[model]`: the Martinez-style lifting MLP (six linear layers with two residual blocks).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelConfig {
+    /// Width of every hidden layer (1024 in the paper).
+    pub hidden: usize,
+    /// Residual blocks of [Linear -> BN -> ReLU -> Dropout] x 2 (2 in the paper: six linear layers).
+    pub blocks: usize,
+    /// Dropout probability after every hidden activation (Martinez uses 0.5).
+    pub dropout: f64,
+    /// Append the J visibility flags to the 2J normalised 2D input (input width 3J instead of 2J).
+    pub visibility_input: bool,
+}
+
+/// Where the frames come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Source {
+    /// The built-in synthetic rig, generated into `data.path` on first use.
+    Synthetic,
+    /// A Panoptic Studio dataset root with OpenPose detections.
+    Panoptic,
+}
+
+/// Which joint set the network lifts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SkeletonKind {
+    /// OpenPose COCO-18 body, root Neck.
+    Body,
+    /// COCO-18 body + 2 x 21 hand keypoints (60 joints), root Neck.
+    BodyHands,
+}
+
+impl SkeletonKind {
+    /// The name used in config files, checkpoints and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            SkeletonKind::Body => "body",
+            SkeletonKind::BodyHands => "body-hands",
+        }
+    }
+}
+
+/// Which of the rig's cameras are used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Cameras {
+    /// Panoptic's 31 HD cameras (VGA and Kinect cameras are ignored).
+    Hd,
+}
+
+/// `[data]`: dataset, skeleton, batch shape, split.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DataConfig {
+    pub source: Source,
+    /// Dataset root; for `synthetic` the cache folder the rig is generated into.
+    pub path: PathBuf,
+    pub skeleton: SkeletonKind,
+    pub cameras: Cameras,
+    /// V: views per frame in a batch (16 in the paper); a frame with fewer views is masked.
+    pub views_per_frame: usize,
+    /// F: frames per batch (8 in the paper).
+    pub frames_per_batch: usize,
+    pub split: SplitConfig,
+    pub synth: SynthSection,
+}
+
+/// `[data.split]`: whole sequences go to one set. Ratios apply unless sequence lists are given.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SplitConfig {
+    pub train: f64,
+    pub val: f64,
+    pub test: f64,
+    /// Explicit sequence names; when any of the three lists is non-empty, the lists decide and the
+    /// ratios are ignored.
+    pub train_sequences: Vec<String>,
+    pub val_sequences: Vec<String>,
+    pub test_sequences: Vec<String>,
+}
+
+impl SplitConfig {
+    /// True when the split is given by sequence names rather than ratios.
+    pub fn is_explicit(&self) -> bool {
+        !(self.train_sequences.is_empty()
+            && self.val_sequences.is_empty()
+            && self.test_sequences.is_empty())
+    }
+}
+
+/// `[data.synth]`: size and character of the generated dataset (used when `source = "synthetic"`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SynthSection {
+    /// Number of distinct subjects (anthropometry).
+    pub subjects: usize,
+    /// Sequences per subject.
+    pub sequences: usize,
+    /// Frames per sequence.
+    pub frames: usize,
+    /// HD cameras on the dome (Panoptic has 31).
+    pub cameras: usize,
+    /// Seed of the generator (separate from the training seed so data stays fixed across runs).
+    pub seed: u64,
+    /// Fraction of sequences driven by motion capture; the rest is procedural motion.
+    pub mocap_fraction: f64,
+    /// Multiplier of the default OpenPose-like detector noise (0 = noise-free detections).
+    pub noise_scale: f64,
+}
+
+/// Which loss trains the network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Supervision {
+    /// Multi-view consistency + re-projection: `L = lambda L_M + (1 - lambda) L_R`.
+    Weak,
+    /// Baseline: Huber to triangulated 3D targets, `L_S`.
+    Strong,
+}
+
+impl Supervision {
+    pub fn name(self) -> &'static str {
+        match self {
+            Supervision::Weak => "weak",
+            Supervision::Strong => "strong",
+        }
+    }
+}
+
+/// `[loss]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LossSection {
+    pub supervision: Supervision,
+    /// Epochs `0..ortho_epochs` use the scaled orthographic projection in `L_R`, later ones the
+    /// perspective projection (the paper starts orthographic because it is convex).
+    pub ortho_epochs: usize,
+    /// Balance `lambda` in `L = lambda L_M + (1 - lambda) L_R` (0.8 in the paper).
+    pub lambda: f64,
+    /// Huber threshold `delta` of every loss term (1 in the paper: smooth L1).
+    pub huber_delta: f64,
+    /// Treat the mean pose as a constant target in `L_M` (no gradient through the mean).
+    pub detach_mean: bool,
+    /// Depth below which a projected joint is clamped, in mm (keeps `1/z` finite).
+    pub min_depth_mm: f64,
+}
+
+impl LossSection {
+    /// Whether epoch `epoch` (0-based) uses the orthographic projection.
+    pub fn orthographic_at(&self, epoch: usize) -> bool {
+        epoch < self.ortho_epochs
+    }
+}
+
+/// `[optim]`: Adam with L2 weight decay and exponential learning-rate decay per epoch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OptimConfig {
+    pub lr: f64,
+    pub beta1: f64,
+    pub beta2: f64,
+    pub eps: f64,
+    /// L2 penalty added to the gradient (PyTorch `Adam(weight_decay=...)`).
+    pub weight_decay: f64,
+    /// Learning rate multiplier per epoch: `lr_e = lr * gamma^e`.
+    pub gamma: f64,
+}
+
+impl OptimConfig {
+    /// Learning rate during epoch `epoch` (0-based): `lr * gamma^epoch`.
+    pub fn lr_at(&self, epoch: usize) -> f64 {
+        self.lr * self.gamma.powi(epoch as i32)
+    }
+}
+
+/// Which implementation runs the training step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BackendKind {
+    /// wgpu compute pipelines.
+    Gpu,
+    /// The plain-Rust reference.
+    Cpu,
+}
+
+/// `[train]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    pub epochs: usize,
+    /// Stop after this many epochs without a better validation MPJPE; 0 never stops early.
+    pub patience: usize,
+    /// Log (terminal line + `metrics.jsonl`) every this many steps.
+    pub log_every: usize,
+    /// Frames per batch in evaluation (all views of each frame are evaluated).
+    pub eval_batch_frames: usize,
+    pub backend: BackendKind,
+    /// Use the first GPU adapter whose name contains this (case-insensitive); any adapter if unset.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub adapter: Option<String>,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            seed: 42,
+            model: ModelConfig::default(),
+            data: DataConfig::default(),
+            loss: LossSection::default(),
+            optim: OptimConfig::default(),
+            train: TrainConfig::default(),
+        }
+    }
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig { hidden: 128, blocks: 2, dropout: 0.5, visibility_input: true }
+    }
+}
+
+impl Default for DataConfig {
+    fn default() -> Self {
+        DataConfig {
+            source: Source::Synthetic,
+            path: PathBuf::from(".mvlift-cache/synth-quick"),
+            skeleton: SkeletonKind::Body,
+            cameras: Cameras::Hd,
+            views_per_frame: 8,
+            frames_per_batch: 8,
+            split: SplitConfig::default(),
+            synth: SynthSection::default(),
+        }
+    }
+}
+
+impl Default for SplitConfig {
+    fn default() -> Self {
+        SplitConfig {
+            train: 0.8,
+            val: 0.1,
+            test: 0.1,
+            train_sequences: Vec::new(),
+            val_sequences: Vec::new(),
+            test_sequences: Vec::new(),
+        }
+    }
+}
+
+impl Default for SynthSection {
+    fn default() -> Self {
+        SynthSection {
+            subjects: 10,
+            sequences: 1,
+            frames: 150,
+            cameras: 12,
+            seed: 7,
+            mocap_fraction: 0.5,
+            noise_scale: 1.0,
+        }
+    }
+}
+
+impl Default for LossSection {
+    fn default() -> Self {
+        LossSection {
+            supervision: Supervision::Weak,
+            ortho_epochs: 1,
+            lambda: 0.8,
+            huber_delta: 1.0,
+            detach_mean: false,
+            min_depth_mm: 100.0,
+        }
+    }
+}
+
+impl Default for OptimConfig {
+    fn default() -> Self {
+        OptimConfig { lr: 5e-4, beta1: 0.9, beta2: 0.999, eps: 1e-8, weight_decay: 1e-5, gamma: 0.96 }
+    }
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            epochs: 5,
+            patience: 0,
+            log_every: 20,
+            eval_batch_frames: 64,
+            backend: BackendKind::Gpu,
+            adapter: None,
+        }
+    }
+}
+
+impl Config {
+    /// Reads, parses and validates a TOML config. Errors name the file and the key.
+    pub fn load(path: impl AsRef<Path>) -> Result<Config> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let config = Config::from_toml_str(&text).map_err(|e| match e {
+            // Re-attach the file: a user with several configs needs to know which one is wrong.
+            Error::Config { key, msg } => Error::data(path, key, msg),
+            other => other,
+        })?;
+        Ok(config)
+    }
+
+    /// Parses and validates TOML text. A syntax error, an unknown key or a wrong type gives
+    /// `Error::Config` with the toml parser's message (line, column and the offending key).
+    pub fn from_toml_str(text: &str) -> Result<Config> {
+        let config: Config = toml::from_str(text).map_err(|e| Error::Config {
+            key: parse_error_key(&e, text),
+            msg: e.to_string(),
+        })?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// The resolved config as TOML (every key, defaults filled in); `from_toml_str` reads it back.
+    pub fn to_toml_string(&self) -> String {
+        // Serialising plain structs of numbers, strings and tables cannot fail.
+        toml::to_string_pretty(self).expect("config serialises to TOML")
+    }
+
+    /// Checks every value; the error names the dotted key and what was expected.
+    pub fn validate(&self) -> Result<()> {
+        let m = &self.model;
+        at_least("model.hidden", m.hidden, 1)?;
+        // model.blocks may be 0 (a two-layer net); the paper's six linear layers are 2 blocks.
+        in_range("model.dropout", m.dropout, 0.0, false, 1.0, false)?;
+
+        let d = &self.data;
+        if d.path.as_os_str().is_empty() {
+            return Err(bad("data.path", "must name a folder"));
+        }
+        at_least("data.views_per_frame", d.views_per_frame, 2)?;
+        at_least("data.frames_per_batch", d.frames_per_batch, 1)?;
+        self.validate_split()?;
+        let s = &d.synth;
+        at_least("data.synth.subjects", s.subjects, 1)?;
+        at_least("data.synth.sequences", s.sequences, 1)?;
+        at_least("data.synth.frames", s.frames, 1)?;
+        at_least("data.synth.cameras", s.cameras, 2)?;
+        in_range("data.synth.mocap_fraction", s.mocap_fraction, 0.0, true, 1.0, true)?;
+        in_range("data.synth.noise_scale", s.noise_scale, 0.0, true, 100.0, true)?;
+        if d.source == Source::Synthetic && d.views_per_frame > s.cameras {
+            return Err(bad(
+                "data.views_per_frame",
+                format!(
+                    "is {} but the synthetic rig has data.synth.cameras = {}: every batch would be \
+                     mostly padding; lower views_per_frame or add cameras",
+                    d.views_per_frame, s.cameras
+                ),
+            ));
+        }
+
+        let l = &self.loss;
+        in_range("loss.lambda", l.lambda, 0.0, true, 1.0, true)?;
+        positive("loss.huber_delta", l.huber_delta)?;
+        positive("loss.min_depth_mm", l.min_depth_mm)?;
+
+        let o = &self.optim;
+        positive("optim.lr", o.lr)?;
+        in_range("optim.beta1", o.beta1, 0.0, true, 1.0, false)?;
+        in_range("optim.beta2", o.beta2, 0.0, true, 1.0, false)?;
+        positive("optim.eps", o.eps)?;
+        in_range("optim.weight_decay", o.weight_decay, 0.0, true, 1.0, true)?;
+        in_range("optim.gamma", o.gamma, 0.0, false, 1.0, true)?;
+
+        let t = &self.train;
+        at_least("train.epochs", t.epochs, 1)?;
+        at_least("train.log_every", t.log_every, 1)?;
+        at_least("train.eval_batch_frames", t.eval_batch_frames, 1)?;
+        if let Some(a) = &t.adapter {
+            if a.trim().is_empty() {
+                return Err(bad("train.adapter", "is empty; leave the key out to accept any adapter"));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_split(&self) -> Result<()> {
+        let s = &self.data.split;
+        if s.is_explicit() {
+            if s.train_sequences.is_empty() {
+                return Err(bad("data.split.train_sequences", "is empty but other lists are given"));
+            }
+            if s.val_sequences.is_empty() {
+                return Err(bad(
+                    "data.split.val_sequences",
+                    "is empty: early stopping needs a validation set",
+                ));
+            }
+            let mut seen = BTreeSet::new();
+            let lists = [
+                ("data.split.train_sequences", &s.train_sequences),
+                ("data.split.val_sequences", &s.val_sequences),
+                ("data.split.test_sequences", &s.test_sequences),
+            ];
+            for (key, list) in lists {
+                for name in list {
+                    if name.trim().is_empty() {
+                        return Err(bad(key, "holds an empty sequence name"));
+                    }
+                    if !seen.insert(name.as_str()) {
+                        return Err(bad(key, format!("sequence `{name}` is listed twice")));
+                    }
+                }
+            }
+            return Ok(());
+        }
+        in_range("data.split.train", s.train, 0.0, false, 1.0, true)?;
+        in_range("data.split.val", s.val, 0.0, false, 1.0, true)?;
+        in_range("data.split.test", s.test, 0.0, true, 1.0, true)?;
+        let sum = s.train + s.val + s.test;
+        if (sum - 1.0).abs() > 1e-6 {
+            return Err(bad(
+                "data.split",
+                format!("train + val + test must be 1, got {} + {} + {} = {sum}", s.train, s.val, s.test),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The dotted key a toml/serde error is about (`model.hiden`), found from the error's position:
+/// the key on that line, prefixed by the `[table]` header above it. Falls back to the name in the
+/// message (`unknown field `x``), so the key is never blank.
+fn parse_error_key(e: &toml::de::Error, text: &str) -> String {
+    if let Some(span) = e.span() {
+        let start = span.start.min(text.len());
+        let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+        let line = text[line_start..].lines().next().unwrap_or("").trim();
+        let header = |l: &str| l.trim().strip_prefix('[').and_then(|l| l.split(']').next()).map(|h| h.trim().trim_matches('[').trim().to_string());
+        if let Some((key, _)) = line.split_once('=') {
+            let key = key.trim().trim_matches('"');
+            let table = text[..line_start].lines().rev().find_map(header);
+            return match table {
+                Some(t) if !t.is_empty() => format!("{t}.{key}"),
+                _ => key.to_string(),
+            };
+        }
+        if let Some(h) = header(line) {
+            return h;
+        }
+    }
+    let msg = e.message();
+    for marker in ["unknown field `", "unknown variant `", "missing field `"] {
+        if let Some(start) = msg.find(marker) {
+            let rest = &msg[start + marker.len()..];
+            if let Some(end) = rest.find('`') {
+                return rest[..end].to_string();
+            }
+        }
+    }
+    "toml".to_string()
+}
+
+fn bad(key: &str, msg: impl Into<String>) -> Error {
+    Error::Config { key: key.to_string(), msg: msg.into() }
+}
+
+fn at_least(key: &str, value: usize, min: usize) -> Result<()> {
+    if value < min {
+        return Err(bad(key, format!("is {value}, must be at least {min}")));
+    }
+    Ok(())
+}
+
+fn positive(key: &str, value: f64) -> Result<()> {
+    if !(value.is_finite() && value > 0.0) {
+        return Err(bad(key, format!("is {value}, must be a finite number > 0")));
+    }
+    Ok(())
+}
+
+/// `lo <(=) value <(=) hi`, with each end open or closed.
+fn in_range(key: &str, value: f64, lo: f64, lo_closed: bool, hi: f64, hi_closed: bool) -> Result<()> {
+    let above = if lo_closed { value >= lo } else { value > lo };
+    let below = if hi_closed { value <= hi } else { value < hi };
+    if !(value.is_finite() && above && below) {
+        let (l, r) = (if lo_closed { "[" } else { "(" }, if hi_closed { "]" } else { ")" });
+        return Err(bad(key, format!("is {value}, must be in {l}{lo}, {hi}{r}")));
+    }
+    Ok(())
+}

@@ -1,0 +1,165 @@
+//! Config files load and validate; unknown keys and bad values are rejected naming the key.
+
+use std::path::PathBuf;
+
+use mvlift::config::{Config, SkeletonKind, Source, Supervision};
+use mvlift::Error;
+
+fn configs_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs")
+}
+
+fn load(name: &str) -> Config {
+    let path = configs_dir().join(name);
+    Config::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn every_config_file_loads_and_validates() {
+    let mut names: Vec<_> = std::fs::read_dir(configs_dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    names.sort();
+    let expected = ["panoptic-body-hands.toml", "panoptic-body.toml", "quick.toml", "synthetic-bench.toml"];
+    for want in expected {
+        assert!(names.iter().any(|p| p.ends_with(want)), "configs/{want} is missing");
+    }
+    for path in &names {
+        let config = Config::load(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        // The resolved form reads back to the same config (it is what a run saves).
+        let again = Config::from_toml_str(&config.to_toml_string()).unwrap();
+        assert_eq!(config, again, "{} does not round-trip", path.display());
+    }
+}
+
+#[test]
+fn config_files_spell_out_every_key() {
+    // A complete file parses to the same values with or without the defaults' help: check that
+    // each file mentions every key of the resolved config (adapter is optional and commented).
+    let resolved = Config::default().to_toml_string();
+    for name in ["quick.toml", "synthetic-bench.toml", "panoptic-body.toml", "panoptic-body-hands.toml"] {
+        let text = std::fs::read_to_string(configs_dir().join(name)).unwrap();
+        for line in resolved.lines() {
+            if let Some((key, _)) = line.split_once(" = ") {
+                let present = text.lines().any(|l| l.trim_start().starts_with(&format!("{key} = ")));
+                assert!(present, "configs/{name} lacks key `{key}`");
+            }
+        }
+        assert!(text.contains("adapter"), "configs/{name} does not mention train.adapter");
+    }
+}
+
+#[test]
+fn quick_is_the_default() {
+    assert_eq!(load("quick.toml"), Config::default());
+}
+
+#[test]
+fn panoptic_configs_have_the_papers_settings() {
+    for (name, skeleton) in [("panoptic-body.toml", SkeletonKind::Body), ("panoptic-body-hands.toml", SkeletonKind::BodyHands)] {
+        let c = load(name);
+        assert_eq!(c.data.source, Source::Panoptic, "{name}");
+        assert_eq!(c.data.skeleton, skeleton, "{name}");
+        assert_eq!(c.model.hidden, 1024, "{name}");
+        assert_eq!(c.model.blocks, 2, "{name}");
+        assert!(c.model.dropout > 0.0, "{name}");
+        assert_eq!((c.data.frames_per_batch, c.data.views_per_frame), (8, 16), "{name}");
+        assert_eq!(c.optim.lr, 5e-4, "{name}");
+        assert_eq!(c.optim.gamma, 0.96, "{name}");
+        assert!(c.optim.weight_decay > 0.0, "{name}");
+        assert_eq!(c.train.epochs, 100, "{name}");
+        assert_eq!(c.loss.lambda, 0.8, "{name}");
+        assert_eq!(c.loss.huber_delta, 1.0, "{name}");
+        assert_eq!(c.loss.supervision, Supervision::Weak, "{name}");
+    }
+}
+
+#[test]
+fn missing_keys_take_defaults() {
+    let c = Config::from_toml_str("seed = 3\n[model]\nhidden = 32\n").unwrap();
+    assert_eq!(c.seed, 3);
+    assert_eq!(c.model.hidden, 32);
+    assert_eq!(c.loss, Config::default().loss);
+}
+
+fn config_error(text: &str) -> (String, String) {
+    match Config::from_toml_str(text) {
+        Err(Error::Config { key, msg }) => (key, msg),
+        Err(other) => panic!("expected Error::Config, got {other}"),
+        Ok(_) => panic!("config was accepted:\n{text}"),
+    }
+}
+
+#[test]
+fn unknown_key_is_rejected_with_its_name() {
+    let (key, msg) = config_error("[model]\nhiden = 64\n");
+    assert_eq!(key, "model.hiden");
+    assert!(msg.contains("hiden") && msg.contains("hidden"), "{msg}");
+    let (key, _) = config_error("[data.synth]\nsubject = 3\n");
+    assert_eq!(key, "data.synth.subject");
+    let (key, _) = config_error("[modle]\nhidden = 3\n");
+    assert!(key.contains("modle"), "{key}");
+    let (key, _) = config_error("learning_rate = 0.1\n");
+    assert_eq!(key, "learning_rate");
+}
+
+#[test]
+fn unknown_key_in_a_file_names_the_file() {
+    let dir = std::env::temp_dir().join(format!("mvlift-config-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("typo.toml");
+    std::fs::write(&path, "[optim]\nbeta3 = 0.5\n").unwrap();
+    let err = Config::load(&path).unwrap_err().to_string();
+    assert!(err.contains("typo.toml") && err.contains("beta3"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_values_are_rejected_naming_the_key() {
+    let cases = [
+        ("[loss]\nlambda = 1.5\n", "loss.lambda"),
+        ("[model]\nhidden = 0\n", "model.hidden"),
+        ("[model]\ndropout = 1.0\n", "model.dropout"),
+        ("[optim]\nlr = -1.0\n", "optim.lr"),
+        ("[optim]\ngamma = 0.0\n", "optim.gamma"),
+        ("[optim]\nbeta2 = 1.0\n", "optim.beta2"),
+        ("[loss]\nhuber_delta = 0.0\n", "loss.huber_delta"),
+        ("[train]\nepochs = 0\n", "train.epochs"),
+        ("[train]\nlog_every = 0\n", "train.log_every"),
+        ("[data]\nframes_per_batch = 0\n", "data.frames_per_batch"),
+        ("[data]\nviews_per_frame = 40\n", "data.views_per_frame"),
+        ("[data.split]\ntrain = 0.9\n", "data.split"),
+        ("[data.split]\ntrain_sequences = [\"a\"]\nval_sequences = [\"a\"]\n", "data.split.val_sequences"),
+        ("[data.split]\ntrain_sequences = [\"a\"]\n", "data.split.val_sequences"),
+        ("[data.synth]\nmocap_fraction = 2.0\n", "data.synth.mocap_fraction"),
+        ("[train]\nadapter = \"\"\n", "train.adapter"),
+    ];
+    for (text, want) in cases {
+        let (key, msg) = config_error(text);
+        assert_eq!(key, want, "for {text:?}: {msg}");
+        assert!(Error::Config { key: key.clone(), msg }.to_string().contains(want));
+    }
+}
+
+#[test]
+fn wrong_types_and_variants_are_rejected() {
+    let (key, msg) = config_error("[loss]\nsupervision = \"semi\"\n");
+    assert_eq!(key, "loss.supervision");
+    assert!(msg.contains("weak") && msg.contains("strong"), "{msg}");
+    let (key, msg) = config_error("[model]\nhidden = \"big\"\n");
+    assert_eq!(key, "model.hidden", "{msg}");
+}
+
+#[test]
+fn explicit_split_and_schedules() {
+    let c = Config::from_toml_str(
+        "[data.split]\ntrain_sequences = [\"a\", \"b\"]\nval_sequences = [\"c\"]\ntest_sequences = [\"d\"]\n",
+    )
+    .unwrap();
+    assert!(c.data.split.is_explicit());
+    assert!(c.loss.orthographic_at(0) && !c.loss.orthographic_at(1));
+    let lr2 = c.optim.lr_at(2);
+    assert!((lr2 - 5e-4 * 0.96 * 0.96).abs() < 1e-15, "{lr2}");
+}

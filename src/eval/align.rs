@@ -18,15 +18,17 @@ use nalgebra::{Matrix3, Vector3};
 ///
 /// Returns the aligned prediction `s R p_j + b` for every joint.
 pub fn procrustes_align(pred: &[Vector3<f64>], truth: &[Vector3<f64>], w: &[f64]) -> Vec<Vector3<f64>> {
-    let wsum: f64 = w.iter().sum();
+    // Joints of weight 0 are skipped, not multiplied by 0: their truth may be anything (NaN).
+    let used = || pred.iter().zip(truth).zip(w).filter(|(_, &wj)| wj > 0.0);
+    let wsum: f64 = used().map(|(_, &wj)| wj).sum();
     if wsum <= 0.0 {
         return pred.to_vec();
     }
-    let mean = |x: &[Vector3<f64>]| x.iter().zip(w).map(|(p, &wj)| p * wj).sum::<Vector3<f64>>() / wsum;
-    let (mu_p, mu_t) = (mean(pred), mean(truth));
+    let mu_p = used().map(|((p, _), &wj)| p * wj).sum::<Vector3<f64>>() / wsum;
+    let mu_t = used().map(|((_, t), &wj)| t * wj).sum::<Vector3<f64>>() / wsum;
     let mut m = Matrix3::zeros();
     let mut var_p = 0.0;
-    for ((p, t), &wj) in pred.iter().zip(truth).zip(w) {
+    for ((p, t), &wj) in used() {
         let (pc, tc) = (p - mu_p, t - mu_t);
         m += (tc * pc.transpose()) * wj;
         var_p += wj * pc.norm_squared();
@@ -57,7 +59,7 @@ pub fn procrustes_align(pred: &[Vector3<f64>], truth: &[Vector3<f64>], w: &[f64]
 /// minimises `sum_j w_j |s p_j - t_j|^2`; poses are root-relative, so no translation. Returns `s`.
 pub fn optimal_scale(pred: &[Vector3<f64>], truth: &[Vector3<f64>], w: &[f64]) -> f64 {
     let (mut num, mut den) = (0.0, 0.0);
-    for ((p, t), &wj) in pred.iter().zip(truth).zip(w) {
+    for ((p, t), &wj) in pred.iter().zip(truth).zip(w).filter(|(_, &wj)| wj > 0.0) {
         num += wj * p.dot(t);
         den += wj * p.norm_squared();
     }

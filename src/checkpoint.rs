@@ -75,7 +75,11 @@ impl View for &F32View<'_> {
 /// Writes `tensors` and `metadata` to `path` atomically (temp file in the same folder, then
 /// rename). Tensors must have distinct names, data matching their shape, and finite values: a
 /// checkpoint of NaN parameters is refused rather than saved as if it were a model.
-pub fn save(path: impl AsRef<Path>, tensors: &[NamedTensor], metadata: &BTreeMap<String, String>) -> Result<()> {
+pub fn save(
+    path: impl AsRef<Path>,
+    tensors: &[NamedTensor],
+    metadata: &BTreeMap<String, String>,
+) -> Result<()> {
     let path = path.as_ref();
     let mut seen = std::collections::BTreeSet::new();
     let mut views = Vec::with_capacity(tensors.len());
@@ -169,8 +173,11 @@ pub fn load(path: impl AsRef<Path>) -> Result<Checkpoint> {
     };
     let (_, header) = SafeTensors::read_metadata(&bytes).map_err(corrupt)?;
     let st = SafeTensors::deserialize(&bytes).map_err(corrupt)?;
-    let metadata: BTreeMap<String, String> =
-        header.metadata().as_ref().map(|m| m.iter().map(|(k, v)| (k.clone(), v.clone())).collect()).unwrap_or_default();
+    let metadata: BTreeMap<String, String> = header
+        .metadata()
+        .as_ref()
+        .map(|m| m.iter().map(|(k, v)| (k.clone(), v.clone())).collect())
+        .unwrap_or_default();
     let mut names: Vec<String> = st.names().into_iter().cloned().collect();
     names.sort();
     let mut tensors = Vec::with_capacity(names.len());
@@ -182,7 +189,11 @@ pub fn load(path: impl AsRef<Path>) -> Result<Checkpoint> {
         let data: Vec<f32> =
             view.data().chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
         if let Some(i) = data.iter().position(|v| !v.is_finite()) {
-            return Err(Error::data(path, &name, format!("element {i} is {}, expected a finite value", data[i])));
+            return Err(Error::data(
+                path,
+                &name,
+                format!("element {i} is {}, expected a finite value", data[i]),
+            ));
         }
         tensors.push(NamedTensor { name, shape: view.shape().to_vec(), data });
     }
@@ -194,7 +205,11 @@ impl Checkpoint {
     pub fn tensor(&self, name: &str) -> Result<&NamedTensor> {
         self.tensors.iter().find(|t| t.name == name).ok_or_else(|| {
             let have: Vec<&str> = self.tensors.iter().map(|t| t.name.as_str()).collect();
-            Error::data(&self.path, name, format!("no such tensor; the checkpoint holds [{}]", have.join(", ")))
+            Error::data(
+                &self.path,
+                name,
+                format!("no such tensor; the checkpoint holds [{}]", have.join(", ")),
+            )
         })
     }
 
@@ -209,10 +224,9 @@ impl Checkpoint {
 
     /// The metadata value under `key`; the error names the file and the key.
     pub fn meta(&self, key: &str) -> Result<&str> {
-        self.metadata
-            .get(key)
-            .map(String::as_str)
-            .ok_or_else(|| Error::data(&self.path, format!("__metadata__.{key}"), "missing from the checkpoint"))
+        self.metadata.get(key).map(String::as_str).ok_or_else(|| {
+            Error::data(&self.path, format!("__metadata__.{key}"), "missing from the checkpoint")
+        })
     }
 
     /// The metadata value under `key`, parsed (e.g. the epoch as `usize`).

@@ -111,9 +111,7 @@ pub struct SplitConfig {
 impl SplitConfig {
     /// True when the split is given by sequence names rather than ratios.
     pub fn is_explicit(&self) -> bool {
-        !(self.train_sequences.is_empty()
-            && self.val_sequences.is_empty()
-            && self.test_sequences.is_empty())
+        !(self.train_sequences.is_empty() && self.val_sequences.is_empty() && self.test_sequences.is_empty())
     }
 }
 
@@ -338,10 +336,8 @@ impl Config {
     /// Parses and validates TOML text. A syntax error, an unknown key or a wrong type gives
     /// `Error::Config` with the toml parser's message (line, column and the offending key).
     pub fn from_toml_str(text: &str) -> Result<Config> {
-        let config: Config = toml::from_str(text).map_err(|e| Error::Config {
-            key: parse_error_key(&e, text),
-            msg: e.to_string(),
-        })?;
+        let config: Config = toml::from_str(text)
+            .map_err(|e| Error::Config { key: parse_error_key(&e, text), msg: e.to_string() })?;
         config.validate()?;
         Ok(config)
     }
@@ -461,7 +457,12 @@ fn parse_error_key(e: &toml::de::Error, text: &str) -> String {
         let start = span.start.min(text.len());
         let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
         let line = text[line_start..].lines().next().unwrap_or("").trim();
-        let header = |l: &str| l.trim().strip_prefix('[').and_then(|l| l.split(']').next()).map(|h| h.trim().trim_matches('[').trim().to_string());
+        let header = |l: &str| {
+            l.trim()
+                .strip_prefix('[')
+                .and_then(|l| l.split(']').next())
+                .map(|h| h.trim().trim_matches('[').trim().to_string())
+        };
         if let Some((key, _)) = line.split_once('=') {
             let key = key.trim().trim_matches('"');
             let table = text[..line_start].lines().rev().find_map(header);

@@ -15,8 +15,10 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn files_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> =
-        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     v.sort();
     v
 }
@@ -24,7 +26,7 @@ fn files_in(dir: &Path) -> Vec<String> {
 fn sample() -> (Vec<NamedTensor>, BTreeMap<String, String>) {
     let w: Vec<f32> = (0..12).map(|i| i as f32 * 0.25 - 1.0).collect();
     let tensors = vec![
-        NamedTensor::new("layer0.weight", &[3, 4], w),               // (H, in)
+        NamedTensor::new("layer0.weight", &[3, 4], w), // (H, in)
         NamedTensor::new("layer0.bias", &[3], vec![0.5, -0.0, 1e-30]), // (H)
         NamedTensor::new("scalar", &[], vec![7.0]),
     ];
@@ -66,7 +68,10 @@ fn missing_tensor_and_wrong_shape_are_named() {
     checkpoint::save(&path, &tensors, &meta).unwrap();
     let ck = checkpoint::load(&path).unwrap();
     let err = ck.tensor("layer9.weight").unwrap_err().to_string();
-    assert!(err.contains("layer9.weight") && err.contains("last.safetensors") && err.contains("layer0.bias"), "{err}");
+    assert!(
+        err.contains("layer9.weight") && err.contains("last.safetensors") && err.contains("layer0.bias"),
+        "{err}"
+    );
     match ck.tensor_with_shape("layer0.weight", &[4, 3]) {
         Err(Error::Shape { tensor, expected, got }) => {
             assert!(tensor.contains("layer0.weight") && tensor.contains("last.safetensors"), "{tensor}");
@@ -120,7 +125,6 @@ fn failed_write_leaves_the_old_file_and_no_temp_file() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-
 #[test]
 fn truncated_or_corrupt_file_gives_a_clear_error() {
     let dir = scratch("corrupt");
@@ -146,7 +150,10 @@ fn truncated_or_corrupt_file_gives_a_clear_error() {
         match checkpoint::load(&bad) {
             Err(e @ Error::Data { .. }) => {
                 let msg = e.to_string();
-                assert!(msg.contains("bad.safetensors") && msg.contains("not a valid safetensors file"), "{what}: {msg}");
+                assert!(
+                    msg.contains("bad.safetensors") && msg.contains("not a valid safetensors file"),
+                    "{what}: {msg}"
+                );
             }
             other => panic!("{what}: expected Error::Data, got {other:?}"),
         }

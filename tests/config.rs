@@ -58,7 +58,9 @@ fn quick_is_the_default() {
 
 #[test]
 fn panoptic_configs_have_the_papers_settings() {
-    for (name, skeleton) in [("panoptic-body.toml", SkeletonKind::Body), ("panoptic-body-hands.toml", SkeletonKind::BodyHands)] {
+    for (name, skeleton) in
+        [("panoptic-body.toml", SkeletonKind::Body), ("panoptic-body-hands.toml", SkeletonKind::BodyHands)]
+    {
         let c = load(name);
         assert_eq!(c.data.source, Source::Panoptic, "{name}");
         assert_eq!(c.data.skeleton, skeleton, "{name}");

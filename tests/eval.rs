@@ -9,7 +9,8 @@ fn pose(j: usize, root: usize) -> Vec<[f64; 3]> {
     let mut p: Vec<[f64; 3]> = (0..j)
         .map(|k| {
             let k = k as f64;
-            let q: [f64; 3] = [300.0 * (0.7 * k).sin() + 20.0 * k, -400.0 + 45.0 * k, 150.0 * (1.3 * k).cos() - 10.0 * k];
+            let q: [f64; 3] =
+                [300.0 * (0.7 * k).sin() + 20.0 * k, -400.0 + 45.0 * k, 150.0 * (1.3 * k).cos() - 10.0 * k];
             q.map(f64::round)
         })
         .collect();
@@ -89,7 +90,8 @@ fn scaled_copy_has_zero_n_mpjpe_and_known_mpjpe() {
     let m = ev.summary().overall;
     assert!(m.n_mpjpe.unwrap() < 1e-3, "N-MPJPE {:?}", m.n_mpjpe);
     // Each joint's error is half its distance from the root.
-    let want: f64 = truth.iter().map(|q| 0.5 * (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt()).sum::<f64>() / 17.0;
+    let want: f64 =
+        truth.iter().map(|q| 0.5 * (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt()).sum::<f64>() / 17.0;
     assert!((m.mpjpe.unwrap() - want).abs() < 1e-3, "{:?} vs {want}", m.mpjpe);
 }
 
@@ -147,7 +149,8 @@ fn missing_truth_joints_are_excluded_and_weights_count() {
 #[test]
 fn per_sequence_and_overall_pool_frames() {
     let truth = pose(J, 1);
-    let off = |d: f64| -> Vec<f32> { flat(&truth.iter().map(|q| [q[0], q[1] + d, q[2]]).collect::<Vec<_>>()) };
+    let off =
+        |d: f64| -> Vec<f32> { flat(&truth.iter().map(|q| [q[0], q[1] + d, q[2]]).collect::<Vec<_>>()) };
     // Offsets move the root too: root-relative errors are 0 except for the joint moved alone.
     let mut far = truth.clone();
     far[0][2] += 80.0;
@@ -203,8 +206,25 @@ fn per_joint_table_follows_the_papers_order() {
     assert_eq!(paper_joint_order(&COCO18_NAMES), (0..18).collect::<Vec<_>>());
     // Panoptic coco19 order maps by name; BodyCenter (not in the paper) comes last.
     let coco19 = [
-        "Neck", "Nose", "BodyCenter", "lShoulder", "lElbow", "lWrist", "lHip", "lKnee", "lAnkle", "rShoulder",
-        "rElbow", "rWrist", "rHip", "rKnee", "rAnkle", "lEye", "lEar", "rEye", "rEar",
+        "Neck",
+        "Nose",
+        "BodyCenter",
+        "lShoulder",
+        "lElbow",
+        "lWrist",
+        "lHip",
+        "lKnee",
+        "lAnkle",
+        "rShoulder",
+        "rElbow",
+        "rWrist",
+        "rHip",
+        "rKnee",
+        "rAnkle",
+        "lEye",
+        "lEar",
+        "rEye",
+        "rEar",
     ];
     let order = paper_joint_order(&coco19);
     assert_eq!(order, vec![1, 0, 9, 10, 11, 3, 4, 5, 12, 13, 14, 6, 7, 8, 17, 15, 18, 16, 2]);
@@ -230,7 +250,10 @@ fn summary_serialises_to_json() {
     assert!(json.contains("\"seq_1\"") && json.contains("\"mpjpe\""));
     let back: mvlift::eval::EvalSummary = serde_json::from_str(&json).unwrap();
     // serde_json parses floats to within an ulp (no float_roundtrip feature): compare with that.
-    assert_eq!((&back.joint_names, back.root, &back.pck_thresholds_mm), (&s.joint_names, s.root, &s.pck_thresholds_mm));
+    assert_eq!(
+        (&back.joint_names, back.root, &back.pck_thresholds_mm),
+        (&s.joint_names, s.root, &s.pck_thresholds_mm)
+    );
     assert_eq!(back.overall.per_joint.len(), 18);
     assert_eq!(back.overall.per_joint[1], None);
     let (a, b) = (back.sequences["seq_1"].p_mpjpe.unwrap(), s.sequences["seq_1"].p_mpjpe.unwrap());

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use mvlift::config::Supervision;
 use mvlift::eval::{EvalSummary, Evaluator, COCO18_NAMES};
 use mvlift::report::{
-    self, per_joint_size, read_metrics_jsonl, skeleton_figure_size, MetricRecord, Plotter, ReportInput, RunResult,
-    SkeletonFrame, Split, LOSS_CURVES_SIZE,
+    self, per_joint_size, read_metrics_jsonl, skeleton_figure_size, MetricRecord, Plotter, ReportInput,
+    RunResult, SkeletonFrame, Split, LOSS_CURVES_SIZE,
 };
 
 fn scratch(name: &str) -> PathBuf {
@@ -21,11 +21,12 @@ fn scratch(name: &str) -> PathBuf {
 /// (1) at the origin, whole mm (f32-exact).  // (18, 3)
 fn truth_pose() -> Vec<f32> {
     vec![
-        0.0, -180.0, -60.0, /* Nose */ 0.0, 0.0, 0.0, /* Neck */ -180.0, 20.0, 0.0, -230.0, 290.0, 30.0,
-        -250.0, 540.0, -20.0, /* right arm */ 180.0, 20.0, 0.0, 300.0, 250.0, -80.0, 420.0, 60.0, -200.0,
-        /* left arm */ -100.0, 520.0, 20.0, -120.0, 950.0, -10.0, -130.0, 1380.0, 40.0, /* right leg */
-        100.0, 520.0, 20.0, 140.0, 930.0, -120.0, 150.0, 1350.0, 20.0, /* left leg */ -35.0, -220.0, -40.0,
-        35.0, -220.0, -40.0, -75.0, -200.0, 40.0, 75.0, -200.0, 40.0, /* eyes, ears */
+        0.0, -180.0, -60.0, /* Nose */ 0.0, 0.0, 0.0, /* Neck */ -180.0, 20.0, 0.0, -230.0, 290.0,
+        30.0, -250.0, 540.0, -20.0, /* right arm */ 180.0, 20.0, 0.0, 300.0, 250.0, -80.0, 420.0, 60.0,
+        -200.0, /* left arm */ -100.0, 520.0, 20.0, -120.0, 950.0, -10.0, -130.0, 1380.0,
+        40.0, /* right leg */
+        100.0, 520.0, 20.0, 140.0, 930.0, -120.0, 150.0, 1350.0, 20.0, /* left leg */ -35.0, -220.0,
+        -40.0, 35.0, -220.0, -40.0, -75.0, -200.0, 40.0, 75.0, -200.0, 40.0, /* eyes, ears */
     ]
 }
 
@@ -46,8 +47,18 @@ fn summary(base: f32) -> EvalSummary {
 
 fn runs() -> Vec<RunResult> {
     vec![
-        RunResult { label: "Strongly-supervised".into(), supervision: Supervision::Strong, summary: summary(20.0), best_epoch: Some(2) },
-        RunResult { label: "Weakly-supervised".into(), supervision: Supervision::Weak, summary: summary(21.0), best_epoch: Some(1) },
+        RunResult {
+            label: "Strongly-supervised".into(),
+            supervision: Supervision::Strong,
+            summary: summary(20.0),
+            best_epoch: Some(2),
+        },
+        RunResult {
+            label: "Weakly-supervised".into(),
+            supervision: Supervision::Weak,
+            summary: summary(21.0),
+            best_epoch: Some(1),
+        },
     ]
 }
 
@@ -58,7 +69,14 @@ fn records(weak: bool) -> Vec<MetricRecord> {
         for i in 0..5 {
             step += 10;
             let t = (epoch * 5 + i) as f64;
-            let mut r = MetricRecord { epoch, step, split: Split::Train, lr: Some(5e-4 * 0.96f64.powi(epoch as i32)), samples_per_s: Some(9000.0), ..Default::default() };
+            let mut r = MetricRecord {
+                epoch,
+                step,
+                split: Split::Train,
+                lr: Some(5e-4 * 0.96f64.powi(epoch as i32)),
+                samples_per_s: Some(9000.0),
+                ..Default::default()
+            };
             if weak {
                 r.l_m = Some(40.0 * (-0.15 * t).exp() + 2.0);
                 r.l_r = Some(300.0 * (-0.2 * t).exp() + 8.0);
@@ -68,7 +86,13 @@ fn records(weak: bool) -> Vec<MetricRecord> {
             }
             out.push(r);
         }
-        out.push(MetricRecord { epoch, step, split: Split::Val, val_mpjpe: Some(150.0 / (epoch as f64 + 1.0) + if weak { 30.0 } else { 25.0 }), ..Default::default() });
+        out.push(MetricRecord {
+            epoch,
+            step,
+            split: Split::Val,
+            val_mpjpe: Some(150.0 / (epoch as f64 + 1.0) + if weak { 30.0 } else { 25.0 }),
+            ..Default::default()
+        });
     }
     out
 }
@@ -79,8 +103,19 @@ fn frames(n: usize) -> Vec<SkeletonFrame> {
         .map(|i| {
             let truth = truth_pose();
             // Depth off by 60 mm on the legs, x by 20 mm per frame index on everything.
-            let pred: Vec<f32> =
-                truth.iter().enumerate().map(|(k, v)| v + if k % 3 == 2 && k > 24 { 60.0 } else if k % 3 == 0 { 20.0 * i as f32 } else { 0.0 }).collect();
+            let pred: Vec<f32> = truth
+                .iter()
+                .enumerate()
+                .map(|(k, v)| {
+                    v + if k % 3 == 2 && k > 24 {
+                        60.0
+                    } else if k % 3 == 0 {
+                        20.0 * i as f32
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
             let mut w = vec![1.0; 18];
             w[17] = 0.0;
             SkeletonFrame { title: format!("seq_a frame {i}"), pred, truth, truth_w: w }
@@ -89,8 +124,23 @@ fn frames(n: usize) -> Vec<SkeletonFrame> {
 }
 
 const BONES: [(usize, usize); 17] = [
-    (1, 0), (1, 2), (2, 3), (3, 4), (1, 5), (5, 6), (6, 7), (1, 8), (8, 9), (9, 10), (1, 11), (11, 12), (12, 13),
-    (0, 14), (14, 16), (0, 15), (15, 17),
+    (1, 0),
+    (1, 2),
+    (2, 3),
+    (3, 4),
+    (1, 5),
+    (5, 6),
+    (6, 7),
+    (1, 8),
+    (8, 9),
+    (9, 10),
+    (1, 11),
+    (11, 12),
+    (12, 13),
+    (0, 14),
+    (14, 16),
+    (0, 15),
+    (15, 17),
 ];
 
 /// Decodes a PNG fully (every row), returning its size.
@@ -107,7 +157,8 @@ fn png_size(path: &Path) -> (u32, u32) {
 
 #[test]
 fn results_md_has_the_tables_with_the_given_numbers() {
-    let text = report::results_markdown("Body, synthetic", "Body", &runs(), &[("loss", "loss_curves.png")]).unwrap();
+    let text =
+        report::results_markdown("Body, synthetic", "Body", &runs(), &[("loss", "loss_curves.png")]).unwrap();
     // Overall MPJPE: mean over 17 joints of base + k (k != 1) = base + 152/17.
     let strong = 20.0 + 152.0 / 17.0;
     let weak = 21.0 + 152.0 / 17.0;
@@ -169,7 +220,10 @@ fn write_report_writes_results_and_png_plots_of_the_expected_size() {
     // 17 joints with a value (the root has none), 2 runs.
     assert_eq!(png_size(&dir.join("per_joint.png")), per_joint_size(17, 2));
     assert_eq!(png_size(&dir.join("skeletons.png")), skeleton_figure_size(3));
-    let mut names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     names.sort();
     assert_eq!(names, ["loss_curves.png", "per_joint.png", "results.md", "skeletons.png"], "stray files");
     std::fs::remove_dir_all(&dir).unwrap();
@@ -200,7 +254,10 @@ fn metrics_jsonl_round_trips_and_names_bad_lines() {
         r.append_to(&path).unwrap();
     }
     let first = std::fs::read_to_string(&path).unwrap().lines().next().unwrap().to_string();
-    assert!(first.contains("\"split\":\"train\"") && first.contains("\"l_m\"") && !first.contains("l_s"), "{first}");
+    assert!(
+        first.contains("\"split\":\"train\"") && first.contains("\"l_m\"") && !first.contains("l_s"),
+        "{first}"
+    );
     assert_eq!(read_metrics_jsonl(&path).unwrap(), recs);
     let curve = report::train_curve(&recs, |r| r.l_m);
     assert_eq!(curve.len(), 20);

@@ -1,13 +1,20 @@
 //! Plots without a font: a separate test binary, so that no test in this process has registered
 //! a font (fonts are process-wide), and any text drawn by mistake fails here.
 
-use mvlift::report::{per_joint_size, skeleton_figure_size, MetricRecord, Plotter, SkeletonFrame, Split, LOSS_CURVES_SIZE};
+use mvlift::report::{
+    per_joint_size, skeleton_figure_size, MetricRecord, Plotter, SkeletonFrame, Split, LOSS_CURVES_SIZE,
+};
 
 fn png_size(path: &std::path::Path) -> (u32, u32) {
-    let mut reader = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap())).read_info().unwrap();
+    let mut reader =
+        png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap())).read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
-    assert!(buf.chunks(3).filter(|p| p.iter().all(|&c| c < 128)).count() > 100, "{} is blank", path.display());
+    assert!(
+        buf.chunks(3).filter(|p| p.iter().all(|&c| c < 128)).count() > 100,
+        "{} is blank",
+        path.display()
+    );
     (info.width, info.height)
 }
 
@@ -21,7 +28,15 @@ fn plots_without_a_font_still_draw() {
     let recs: Vec<MetricRecord> = (0..12)
         .map(|i| {
             let (epoch, split) = (i / 4, if i % 4 == 3 { Split::Val } else { Split::Train });
-            MetricRecord { epoch, step: i as u64, split, l: Some(100.0 / (i + 1) as f64), l_m: Some(10.0 / (i + 1) as f64), val_mpjpe: Some(200.0 - 10.0 * i as f64), ..Default::default() }
+            MetricRecord {
+                epoch,
+                step: i as u64,
+                split,
+                l: Some(100.0 / (i + 1) as f64),
+                l_m: Some(10.0 / (i + 1) as f64),
+                val_mpjpe: Some(200.0 - 10.0 * i as f64),
+                ..Default::default()
+            }
         })
         .collect();
     p.loss_curves(dir.join("l.png"), &[("weak", &recs)]).unwrap();

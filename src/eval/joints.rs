@@ -7,6 +7,7 @@
 //! OpenPose COCO-18 order; other skeletons (Panoptic coco19, body + hands) are mapped by name.
 
 /// The paper's Table 3 rows, in order, with the paper's labels.
+#[rustfmt::skip]
 pub const PAPER_TABLE3_LABELS: [&str; 18] = [
     "Nose", "Neck", "R. Shoulder", "R. Elbow", "R. Wrist", "L. Shoulder",
     "L. Elbow", "L. Wrist", "R. Hip", "R. Knee", "R. Ankle", "L. Hip",
@@ -61,6 +62,7 @@ pub fn display_name(name: &str) -> String {
 
 /// OpenPose COCO-18 joint names, the paper's body model (root: Neck, index 1). The skeleton
 /// module owns the real joint sets; this copy lets eval and report tests run without it.
+#[rustfmt::skip]
 pub const COCO18_NAMES: [&str; 18] = [
     "Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "RHip",
     "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar",

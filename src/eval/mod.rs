@@ -148,7 +148,7 @@ impl EvalSummary {
         let names: Vec<&str> = self.joint_names.iter().map(String::as_str).collect();
         paper_joint_order(&names)
             .into_iter()
-            .map(|j| (display_name(&names[j]), self.overall.per_joint.get(j).copied().flatten()))
+            .map(|j| (display_name(names[j]), self.overall.per_joint.get(j).copied().flatten()))
             .collect()
     }
 }
@@ -165,10 +165,16 @@ impl Evaluator {
     /// `joint_names` in the skeleton's order; `root` indexes the root joint (Neck for the body).
     pub fn new(joint_names: &[&str], root: usize) -> Result<Self> {
         if joint_names.len() < 2 {
-            return Err(Error::size("evaluator joints", format!("need at least 2 joints, got {}", joint_names.len())));
+            return Err(Error::size(
+                "evaluator joints",
+                format!("need at least 2 joints, got {}", joint_names.len()),
+            ));
         }
         if root >= joint_names.len() {
-            return Err(Error::size("evaluator root", format!("root index {root} but only {} joints", joint_names.len())));
+            return Err(Error::size(
+                "evaluator root",
+                format!("root index {root} but only {} joints", joint_names.len()),
+            ));
         }
         Ok(Evaluator {
             joint_names: joint_names.iter().map(|s| s.to_string()).collect(),
@@ -192,8 +198,11 @@ impl Evaluator {
     /// counted in `frames_without_root`.
     pub fn add(&mut self, sequence: &str, pred: &[f32], truth: &[f32], weights: &[f32]) -> Result<()> {
         let j = self.joints();
-        if weights.len() % j != 0 {
-            return Err(Error::size("eval weights", format!("length {} is not a multiple of J = {j}", weights.len())));
+        if !weights.len().is_multiple_of(j) {
+            return Err(Error::size(
+                "eval weights",
+                format!("length {} is not a multiple of J = {j}", weights.len()),
+            ));
         }
         let n = weights.len() / j;
         if pred.len() != n * j * 3 {
@@ -204,14 +213,29 @@ impl Evaluator {
         }
         let mut acc = Accum::new(j);
         for f in 0..n {
-            self.add_frame(&mut acc, sequence, f, &pred[f * j * 3..][..j * 3], &truth[f * j * 3..][..j * 3], &weights[f * j..][..j])?;
+            self.add_frame(
+                &mut acc,
+                sequence,
+                f,
+                &pred[f * j * 3..][..j * 3],
+                &truth[f * j * 3..][..j * 3],
+                &weights[f * j..][..j],
+            )?;
         }
         let joints = self.joints();
         self.sequences.entry(sequence.to_string()).or_insert_with(|| Accum::new(joints)).merge(&acc);
         Ok(())
     }
 
-    fn add_frame(&self, acc: &mut Accum, seq: &str, f: usize, pred: &[f32], truth: &[f32], w: &[f32]) -> Result<()> {
+    fn add_frame(
+        &self,
+        acc: &mut Accum,
+        seq: &str,
+        f: usize,
+        pred: &[f32],
+        truth: &[f32],
+        w: &[f32],
+    ) -> Result<()> {
         let j = self.joints();
         for (k, &wk) in w.iter().enumerate() {
             if !(wk.is_finite() && wk >= 0.0) {
@@ -236,11 +260,12 @@ impl Evaluator {
             acc.frames_without_root += 1;
             return Ok(());
         }
-        let at = |x: &[f32], k: usize| Vector3::new(x[k * 3] as f64, x[k * 3 + 1] as f64, x[k * 3 + 2] as f64);
+        let at =
+            |x: &[f32], k: usize| Vector3::new(x[k * 3] as f64, x[k * 3 + 1] as f64, x[k * 3 + 2] as f64);
         let (p_root, t_root) = (at(pred, self.root), at(truth, self.root));
         let p: Vec<Vector3<f64>> = (0..j).map(|k| at(pred, k) - p_root).collect(); // (J, 3)
         let t: Vec<Vector3<f64>> = (0..j).map(|k| at(truth, k) - t_root).collect(); // (J, 3)
-        // Error weights: the root is left out (its error is 0 by construction).
+                                                                                    // Error weights: the root is left out (its error is 0 by construction).
         let we: Vec<f64> = (0..j).map(|k| if k == self.root { 0.0 } else { w[k] as f64 }).collect();
         // Alignment weights: the root takes part, as in the usual P-MPJPE code (all joints).
         let wa: Vec<f64> = (0..j).map(|k| if k == self.root { 1.0 } else { w[k] as f64 }).collect();

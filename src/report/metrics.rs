@@ -75,7 +75,11 @@ impl MetricRecord {
     /// written as `null` by serde_json, so a diverged step still leaves a readable file.
     pub fn append_to(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
-        let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(|e| Error::io(path, e))?;
+        let mut f = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(|e| Error::io(path, e))?;
         writeln!(f, "{}", self.to_json_line()).map_err(|e| Error::io(path, e))
     }
 }

@@ -57,19 +57,24 @@ pub fn write_report(dir: impl AsRef<Path>, input: &ReportInput, plotter: &Plotte
     let mut images: Vec<(&str, &str)> = Vec::new();
 
     if !input.curves.is_empty() {
-        let runs: Vec<(&str, &[MetricRecord])> = input.curves.iter().map(|(l, r)| (l.as_str(), r.as_slice())).collect();
+        let runs: Vec<(&str, &[MetricRecord])> =
+            input.curves.iter().map(|(l, r)| (l.as_str(), r.as_slice())).collect();
         let path = dir.join(LOSS_CURVES_PNG);
         plotter.loss_curves(&path, &runs)?;
         plots.push(path);
         images.push(("Loss terms and validation MPJPE per epoch", LOSS_CURVES_PNG));
     }
     if !input.runs.is_empty() {
-        let tables: Vec<Vec<(String, Option<f64>)>> = input.runs.iter().map(|r| r.summary.per_joint_table()).collect();
+        let tables: Vec<Vec<(String, Option<f64>)>> =
+            input.runs.iter().map(|r| r.summary.per_joint_table()).collect();
         // Rows with a value in some run: the root and unmeasured joints have no bar to draw.
-        let keep: Vec<usize> = (0..tables[0].len()).filter(|&i| tables.iter().any(|t| t.get(i).is_some_and(|x| x.1.is_some()))).collect();
+        let keep: Vec<usize> = (0..tables[0].len())
+            .filter(|&i| tables.iter().any(|t| t.get(i).is_some_and(|x| x.1.is_some())))
+            .collect();
         if !keep.is_empty() {
             let joints: Vec<String> = keep.iter().map(|&i| tables[0][i].0.clone()).collect();
-            let errs: Vec<Vec<Option<f64>>> = tables.iter().map(|t| keep.iter().map(|&i| t.get(i).and_then(|x| x.1)).collect()).collect();
+            let errs: Vec<Vec<Option<f64>>> =
+                tables.iter().map(|t| keep.iter().map(|&i| t.get(i).and_then(|x| x.1)).collect()).collect();
             let runs: Vec<(&str, &[Option<f64>])> =
                 input.runs.iter().zip(&errs).map(|(r, e)| (r.label.as_str(), e.as_slice())).collect();
             let path = dir.join(PER_JOINT_PNG);

@@ -25,12 +25,8 @@ pub fn per_joint_size(joints: usize, runs: usize) -> (u32, u32) {
 }
 
 /// The loss terms a run may log, with their legend names.
-const TERMS: [(&str, fn(&MetricRecord) -> Option<f64>); 4] = [
-    ("L", |r| r.l),
-    ("L_M", |r| r.l_m),
-    ("L_R", |r| r.l_r),
-    ("L_S", |r| r.l_s),
-];
+type Term = fn(&MetricRecord) -> Option<f64>;
+const TERMS: [(&str, Term); 4] = [("L", |r| r.l), ("L_M", |r| r.l_m), ("L_R", |r| r.l_r), ("L_S", |r| r.l_s)];
 
 /// Axis labels and descriptions when there is a font, no text at all otherwise.
 fn style_mesh<X, Y, DB>(p: &Plotter, mesh: &mut plotters::chart::MeshStyle<'_, '_, X, Y, DB>, x_desc: &str)
@@ -90,7 +86,15 @@ impl Plotter {
         let x_max = train.iter().chain(&val).flat_map(|(_, c)| c.iter().map(|p| p.0)).fold(1.0, f64::max);
         render_png(path, LOSS_CURVES_SIZE, |root| {
             let (top, bottom) = root.split_vertically(LOSS_CURVES_SIZE.1 * 55 / 100);
-            self.curve_panel(path, &top, "Training loss terms (log scale; Huber: L_M, L_S in mm, L_R in px)", &train, x_max, true, 0)?;
+            self.curve_panel(
+                path,
+                &top,
+                "Training loss terms (log scale; Huber: L_M, L_S in mm, L_R in px)",
+                &train,
+                x_max,
+                true,
+                0,
+            )?;
             self.curve_panel(path, &bottom, "Validation MPJPE (mm)", &val, x_max, false, train.len())
         })
     }
@@ -111,7 +115,11 @@ impl Plotter {
         let ys = curves.iter().flat_map(|(_, c)| c.iter().map(|p| p.1));
         let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| (lo.min(y), hi.max(y)));
         let mut b = ChartBuilder::on(area);
-        b.margin(20).x_label_area_size(if self.text { 45 } else { 10 }).y_label_area_size(if self.text { 80 } else { 10 });
+        b.margin(20).x_label_area_size(if self.text { 45 } else { 10 }).y_label_area_size(if self.text {
+            80
+        } else {
+            10
+        });
         if self.text {
             b.caption(title, font(self, 24));
         }
@@ -135,11 +143,19 @@ impl Plotter {
             mesh.y_label_formatter(&|v| short_number(*v)).draw().map_err(e)?;
             for (i, (label, c)) in curves.iter().enumerate() {
                 let col = color(color_offset + i);
-                let s = chart.draw_series(LineSeries::new(c.iter().copied(), col.stroke_width(2))).map_err(e)?;
-                s.label(label.clone()).legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3)));
+                let s =
+                    chart.draw_series(LineSeries::new(c.iter().copied(), col.stroke_width(2))).map_err(e)?;
+                s.label(label.clone())
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3)));
             }
             if self.text {
-                chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).label_font(font(self, 16)).draw().map_err(e)?;
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .label_font(font(self, 16))
+                    .draw()
+                    .map_err(e)?;
             }
         } else {
             let pad = ((hi - lo) * 0.1).max(1.0);
@@ -149,12 +165,20 @@ impl Plotter {
             mesh.y_label_formatter(&|v| format!("{v:.0}")).draw().map_err(e)?;
             for (i, (label, c)) in curves.iter().enumerate() {
                 let col = color(color_offset + i);
-                let s = chart.draw_series(LineSeries::new(c.iter().copied(), col.stroke_width(2))).map_err(e)?;
-                s.label(label.clone()).legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3)));
+                let s =
+                    chart.draw_series(LineSeries::new(c.iter().copied(), col.stroke_width(2))).map_err(e)?;
+                s.label(label.clone())
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3)));
                 chart.draw_series(c.iter().map(|&p| Circle::new(p, 4, col.filled()))).map_err(e)?;
             }
             if self.text {
-                chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).label_font(font(self, 16)).draw().map_err(e)?;
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .label_font(font(self, 16))
+                    .draw()
+                    .map_err(e)?;
             }
         }
         Ok(())
@@ -163,17 +187,30 @@ impl Plotter {
     /// `per_joint.png`: horizontal bars of each joint's mean error, one bar per run, joints top to
     /// bottom in the given order (the paper's Table 3 order). `joints` are display names; each run
     /// is (label, errors in the same order, `None` = not measured: the row is still drawn).
-    pub fn per_joint_errors(&self, path: impl AsRef<Path>, joints: &[String], runs: &[(&str, &[Option<f64>])]) -> Result<()> {
+    pub fn per_joint_errors(
+        &self,
+        path: impl AsRef<Path>,
+        joints: &[String],
+        runs: &[(&str, &[Option<f64>])],
+    ) -> Result<()> {
         let path = path.as_ref();
         for (label, errs) in runs {
             if errs.len() != joints.len() {
-                return Err(Error::shape(format!("per-joint errors of run `{label}`"), &[joints.len()], &[errs.len()]));
+                return Err(Error::shape(
+                    format!("per-joint errors of run `{label}`"),
+                    &[joints.len()],
+                    &[errs.len()],
+                ));
             }
         }
         if joints.is_empty() || runs.is_empty() {
             return Err(Error::size("per-joint plot", "needs at least one joint and one run"));
         }
-        let max = runs.iter().flat_map(|(_, e)| e.iter().flatten().copied()).filter(|v| v.is_finite()).fold(1.0, f64::max);
+        let max = runs
+            .iter()
+            .flat_map(|(_, e)| e.iter().flatten().copied())
+            .filter(|v| v.is_finite())
+            .fold(1.0, f64::max);
         let size = per_joint_size(joints.len(), runs.len());
         let n = joints.len() as f64;
         render_png(path, size, |root| {
@@ -190,7 +227,10 @@ impl Plotter {
                 }
             }
             let mut b = ChartBuilder::on(&body);
-            b.margin(20).margin_top(5).x_label_area_size(if self.text { 45 } else { 10 }).y_label_area_size(if self.text { 130 } else { 10 });
+            b.margin(20)
+                .margin_top(5)
+                .x_label_area_size(if self.text { 45 } else { 10 })
+                .y_label_area_size(if self.text { 130 } else { 10 });
             let mut chart = b.build_cartesian_2d(0.0..max * 1.15, 0.0..n).map_err(e)?;
             let mut mesh = chart.configure_mesh();
             mesh.disable_y_mesh().y_labels(0);
@@ -207,10 +247,13 @@ impl Plotter {
                     let Some(v) = v.filter(|v| v.is_finite()) else { continue };
                     // Row i is drawn from the top: its band is [n - i - 1, n - i].
                     let top = n - i as f64 - 0.1 - r as f64 * bar;
-                    chart.draw_series([Rectangle::new([(0.0, top - bar), (v, top)], col.filled())]).map_err(e)?;
+                    chart
+                        .draw_series([Rectangle::new([(0.0, top - bar), (v, top)], col.filled())])
+                        .map_err(e)?;
                     if self.text {
                         let at = chart.backend_coord(&(v, top - bar / 2.0));
-                        root.draw(&Text::new(format!("{v:.1}"), (at.0 + 4, at.1 - 7), font(self, 13))).map_err(e)?;
+                        root.draw(&Text::new(format!("{v:.1}"), (at.0 + 4, at.1 - 7), font(self, 13)))
+                            .map_err(e)?;
                     }
                 }
             }

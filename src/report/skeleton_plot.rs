@@ -42,7 +42,12 @@ const PRED: RGBColor = RGBColor(214, 39, 40);
 impl Plotter {
     /// `skeletons.png`: each frame as a row of two views, truth (grey, thick) under the
     /// prediction (red). `bones` are joint index pairs, e.g. from the skeleton's bone list.
-    pub fn skeletons(&self, path: impl AsRef<Path>, frames: &[SkeletonFrame], bones: &[(usize, usize)]) -> Result<()> {
+    pub fn skeletons(
+        &self,
+        path: impl AsRef<Path>,
+        frames: &[SkeletonFrame],
+        bones: &[(usize, usize)],
+    ) -> Result<()> {
         let path = path.as_ref();
         if frames.is_empty() {
             return Err(Error::size("skeleton plot", "needs at least one frame"));
@@ -57,7 +62,10 @@ impl Plotter {
                 ));
             }
             if f.pred.iter().any(|v| !v.is_finite()) {
-                return Err(Error::NonFinite { what: format!("skeleton frame {i} ({}) prediction", f.title), msg: "NaN or infinity".into() });
+                return Err(Error::NonFinite {
+                    what: format!("skeleton frame {i} ({}) prediction", f.title),
+                    msg: "NaN or infinity".into(),
+                });
             }
         }
         if let Some(&(a, b)) = bones.iter().find(|&&(a, b)| a >= j || b >= j) {
@@ -93,7 +101,9 @@ impl Plotter {
                 let centre: Vec<f64> = (0..3).map(|c| 0.5 * (lo[c] + hi[c])).collect();
                 let half = (0..3).map(|c| 0.5 * (hi[c] - lo[c])).fold(100.0, f64::max) * 1.1;
                 // (horizontal axis, label): x across in the camera view, z across in the side view.
-                for (v, (axis, name)) in [(0usize, "camera view (x, -y)"), (2usize, "side view (z, -y)")].into_iter().enumerate() {
+                for (v, (axis, name)) in
+                    [(0usize, "camera view (x, -y)"), (2usize, "side view (z, -y)")].into_iter().enumerate()
+                {
                     let area = &rows[k * 2 + v];
                     let mut b = ChartBuilder::on(area);
                     b.margin(12);
@@ -101,17 +111,36 @@ impl Plotter {
                         b.caption(format!("{} - {name}", frame.title), ("sans-serif", 15));
                     }
                     let (cx, cy) = (centre[axis], -centre[1]);
-                    let mut chart = b.build_cartesian_2d((cx - half)..(cx + half), (cy - half)..(cy + half)).map_err(e)?;
-                    chart.configure_mesh().x_labels(0).y_labels(0).light_line_style(WHITE).bold_line_style(RGBColor(235, 235, 235)).draw().map_err(e)?;
+                    let mut chart = b
+                        .build_cartesian_2d((cx - half)..(cx + half), (cy - half)..(cy + half))
+                        .map_err(e)?;
+                    chart
+                        .configure_mesh()
+                        .x_labels(0)
+                        .y_labels(0)
+                        .light_line_style(WHITE)
+                        .bold_line_style(RGBColor(235, 235, 235))
+                        .draw()
+                        .map_err(e)?;
                     let at = |pose: &[f32], i: usize| (pose[i * 3 + axis] as f64, -(pose[i * 3 + 1] as f64));
-                    let truth_bones = bones.iter().filter(|&&(a, b)| frame.truth_w[a] > 0.0 && frame.truth_w[b] > 0.0);
+                    let truth_bones =
+                        bones.iter().filter(|&&(a, b)| frame.truth_w[a] > 0.0 && frame.truth_w[b] > 0.0);
                     chart
-                        .draw_series(truth_bones.map(|&(a, b)| PathElement::new([at(&frame.truth, a), at(&frame.truth, b)], TRUTH.stroke_width(6))))
+                        .draw_series(truth_bones.map(|&(a, b)| {
+                            PathElement::new(
+                                [at(&frame.truth, a), at(&frame.truth, b)],
+                                TRUTH.stroke_width(6),
+                            )
+                        }))
                         .map_err(e)?;
                     chart
-                        .draw_series(bones.iter().map(|&(a, b)| PathElement::new([at(&frame.pred, a), at(&frame.pred, b)], PRED.stroke_width(2))))
+                        .draw_series(bones.iter().map(|&(a, b)| {
+                            PathElement::new([at(&frame.pred, a), at(&frame.pred, b)], PRED.stroke_width(2))
+                        }))
                         .map_err(e)?;
-                    chart.draw_series((0..j).map(|i| Circle::new(at(&frame.pred, i), 3, PRED.filled()))).map_err(e)?;
+                    chart
+                        .draw_series((0..j).map(|i| Circle::new(at(&frame.pred, i), 3, PRED.filled())))
+                        .map_err(e)?;
                 }
             }
             Ok(())

@@ -42,17 +42,17 @@ fn row_with_best(values: &[Option<f64>]) -> Vec<String> {
         return cells;
     }
     let best = present.iter().copied().fold(f64::INFINITY, f64::min);
-    values
-        .iter()
-        .zip(cells)
-        .map(|(v, c)| if *v == Some(best) { format!("**{c}**") } else { c })
-        .collect()
+    values.iter().zip(cells).map(|(v, c)| if *v == Some(best) { format!("**{c}**") } else { c }).collect()
 }
 
 /// A Markdown table: the first `left` columns (names) left-aligned, the numbers right-aligned.
 fn table(out: &mut String, left: usize, header: &[String], rows: &[Vec<String>]) {
     let _ = writeln!(out, "| {} |", header.join(" | "));
-    let _ = writeln!(out, "|{}", (0..header.len()).map(|i| if i < left { " --- |" } else { " ---: |" }).collect::<String>());
+    let _ = writeln!(
+        out,
+        "|{}",
+        (0..header.len()).map(|i| if i < left { " --- |" } else { " ---: |" }).collect::<String>()
+    );
     for r in rows {
         let _ = writeln!(out, "| {} |", r.join(" | "));
     }
@@ -61,7 +61,12 @@ fn table(out: &mut String, left: usize, header: &[String], rows: &[Vec<String>])
 
 /// Renders `results.md`. `skeleton_label` names the Table 2 row ("Body", "Body and Hands"); the
 /// runs must share one skeleton. `images` are (caption, file name) pairs linked at the end.
-pub fn results_markdown(title: &str, skeleton_label: &str, runs: &[RunResult], images: &[(&str, &str)]) -> Result<String> {
+pub fn results_markdown(
+    title: &str,
+    skeleton_label: &str,
+    runs: &[RunResult],
+    images: &[(&str, &str)],
+) -> Result<String> {
     let first = runs.first().ok_or_else(|| Error::size("report runs", "needs at least one evaluated run"))?;
     for r in runs {
         if r.summary.joint_names != first.summary.joint_names || r.summary.root != first.summary.root {
@@ -85,7 +90,9 @@ pub fn results_markdown(title: &str, skeleton_label: &str, runs: &[RunResult], i
 
     let _ = writeln!(out, "## Overall\n");
     let header: Vec<String> =
-        ["Run", "Supervision", "MPJPE", "P-MPJPE", "N-MPJPE", "PCK@150", "AUC", "Frames", "Best epoch"].map(String::from).to_vec();
+        ["Run", "Supervision", "MPJPE", "P-MPJPE", "N-MPJPE", "PCK@150", "AUC", "Frames", "Best epoch"]
+            .map(String::from)
+            .to_vec();
     let rows: Vec<Vec<String>> = runs
         .iter()
         .map(|r| {

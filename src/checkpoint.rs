@@ -29,6 +29,41 @@ pub const META_STEP: &str = "step";
 pub const META_RNG: &str = "rng_state";
 pub const META_VERSION: &str = "mvlift_version";
 
+/// The standard metadata of a training checkpoint, as the `META_*` keys of the file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainingMeta {
+    /// The resolved config (`Config::to_toml_string`).
+    pub config_toml: String,
+    /// Normalisation statistics (mu, sigma of input and output), JSON.
+    pub normalization_json: String,
+    /// Skeleton name, e.g. "body".
+    pub skeleton: String,
+    /// Epochs completed (0-based epoch of the weights).
+    pub epoch: usize,
+    /// Optimiser steps taken.
+    pub step: u64,
+    /// The training RNG's state, so a resumed run draws the same batches.
+    pub rng_state: String,
+}
+
+impl TrainingMeta {
+    /// The metadata map to `save`, with the mvlift version added.
+    pub fn to_map(&self) -> BTreeMap<String, String> {
+        [
+            (META_CONFIG, self.config_toml.clone()),
+            (META_NORM, self.normalization_json.clone()),
+            (META_SKELETON, self.skeleton.clone()),
+            (META_EPOCH, self.epoch.to_string()),
+            (META_STEP, self.step.to_string()),
+            (META_RNG, self.rng_state.clone()),
+            (META_VERSION, VERSION.to_string()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
+    }
+}
+
 /// One named tensor.
 ///
 /// # Shapes
@@ -226,6 +261,18 @@ impl Checkpoint {
     pub fn meta(&self, key: &str) -> Result<&str> {
         self.metadata.get(key).map(String::as_str).ok_or_else(|| {
             Error::data(&self.path, format!("__metadata__.{key}"), "missing from the checkpoint")
+        })
+    }
+
+    /// The standard training metadata; the error names the first missing or unparsable key.
+    pub fn training_meta(&self) -> Result<TrainingMeta> {
+        Ok(TrainingMeta {
+            config_toml: self.meta(META_CONFIG)?.to_string(),
+            normalization_json: self.meta(META_NORM)?.to_string(),
+            skeleton: self.meta(META_SKELETON)?.to_string(),
+            epoch: self.meta_parse(META_EPOCH)?,
+            step: self.meta_parse(META_STEP)?,
+            rng_state: self.meta(META_RNG)?.to_string(),
         })
     }
 

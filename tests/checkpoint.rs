@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use mvlift::checkpoint::{self, NamedTensor, META_EPOCH, META_VERSION};
+use mvlift::checkpoint::{self, NamedTensor, TrainingMeta, META_EPOCH, META_VERSION};
 use mvlift::Error;
 
 /// A fresh, empty folder per test (tests run in parallel).
@@ -160,5 +160,29 @@ fn truncated_or_corrupt_file_gives_a_clear_error() {
     }
     let err = checkpoint::load(dir.join("absent.safetensors")).unwrap_err();
     assert!(matches!(err, Error::Io { .. }) && err.to_string().contains("absent.safetensors"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn training_metadata_round_trips() {
+    let dir = scratch("meta");
+    let path = dir.join("last.safetensors");
+    let meta = TrainingMeta {
+        config_toml: "seed = 1\n".into(),
+        normalization_json: "{\"mu_x\": [0.0]}".into(),
+        skeleton: "body".into(),
+        epoch: 7,
+        step: 12345,
+        rng_state: "0123456789abcdef".into(),
+    };
+    let map = meta.to_map();
+    assert_eq!(map[META_VERSION], checkpoint::VERSION);
+    checkpoint::save(&path, &sample().0, &map).unwrap();
+    let ck = checkpoint::load(&path).unwrap();
+    assert_eq!(ck.training_meta().unwrap(), meta);
+    // A checkpoint without it names the first missing key.
+    checkpoint::save(&path, &sample().0, &sample().1).unwrap();
+    let err = checkpoint::load(&path).unwrap().training_meta().unwrap_err().to_string();
+    assert!(err.contains("normalization_json") && err.contains("last.safetensors"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

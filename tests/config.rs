@@ -34,20 +34,38 @@ fn every_config_file_loads_and_validates() {
     }
 }
 
+/// (table, key) of every `key = value` line, e.g. ("data.synth", "frames").
+fn keys(text: &str) -> Vec<(String, String)> {
+    let mut table = String::new();
+    let mut out = Vec::new();
+    for line in text.lines().map(str::trim) {
+        if let Some(t) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
+            table = t.to_string();
+        } else if let Some((key, _)) = line.split_once(" = ").filter(|_| !line.starts_with('#')) {
+            out.push((table.clone(), key.to_string()));
+        }
+    }
+    out
+}
+
 #[test]
-fn config_files_spell_out_every_key() {
-    // A complete file parses to the same values with or without the defaults' help: check that
-    // each file mentions every key of the resolved config (adapter is optional and commented).
-    let resolved = Config::default().to_toml_string();
+fn config_files_spell_out_and_comment_every_key() {
+    let resolved = keys(&Config::default().to_toml_string());
     for name in ["quick.toml", "synthetic-bench.toml", "panoptic-body.toml", "panoptic-body-hands.toml"] {
         let text = std::fs::read_to_string(configs_dir().join(name)).unwrap();
-        for line in resolved.lines() {
-            if let Some((key, _)) = line.split_once(" = ") {
-                let present = text.lines().any(|l| l.trim_start().starts_with(&format!("{key} = ")));
-                assert!(present, "configs/{name} lacks key `{key}`");
+        let have = keys(&text);
+        for k in &resolved {
+            assert!(have.contains(k), "configs/{name} lacks key `{}.{}`", k.0, k.1);
+        }
+        // Every key line directly follows a comment saying what it is.
+        let lines: Vec<&str> = text.lines().collect();
+        for (i, line) in lines.iter().enumerate() {
+            if line.contains(" = ") && !line.starts_with('#') {
+                assert!(i > 0 && lines[i - 1].starts_with('#'), "configs/{name}:{}: `{line}` has no comment", i + 1);
             }
         }
-        assert!(text.contains("adapter"), "configs/{name} does not mention train.adapter");
+        // The optional key is shown, commented out.
+        assert!(text.contains("# adapter = "), "configs/{name} does not show train.adapter");
     }
 }
 
@@ -116,6 +134,12 @@ fn unknown_key_in_a_file_names_the_file() {
     let err = Config::load(&path).unwrap_err().to_string();
     assert!(err.contains("typo.toml") && err.contains("beta3"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn missing_file_is_an_io_error_naming_it() {
+    let err = Config::load("configs/no-such-config.toml").unwrap_err();
+    assert!(matches!(err, Error::Io { .. }) && err.to_string().contains("no-such-config.toml"), "{err}");
 }
 
 #[test]

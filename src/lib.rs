@@ -4,13 +4,17 @@
 
 pub mod backend;
 pub mod camera;
+pub mod checkpoint;
 pub mod commands;
+pub mod config;
 pub mod cpu;
 pub mod data;
 pub mod error;
+pub mod eval;
 pub mod gpu;
 pub mod loss_config;
 pub mod model;
+pub mod report;
 pub mod skeleton;
 pub mod tolerance;
 pub mod triangulate;

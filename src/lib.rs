@@ -2,13 +2,21 @@
 //! (Rochette, Russell, Bowden, BMVC 2019), trained on the GPU through wgpu compute pipelines, with
 //! a plain-Rust CPU reference of the same maths.
 
-pub mod error;
+pub mod backend;
+pub mod camera;
+pub mod checkpoint;
+pub mod commands;
+pub mod config;
+pub mod cpu;
 pub mod data;
+pub mod error;
+pub mod eval;
+pub mod gpu;
 pub mod loss_config;
+pub mod model;
+pub mod report;
+pub mod skeleton;
+pub mod tolerance;
+pub mod triangulate;
 
 pub use error::{Error, Result};
-pub mod gpu;
-pub mod backend;
-pub mod cpu;
-pub mod model;
-pub mod tolerance;

@@ -38,7 +38,7 @@ fn f32s(v: &[f64]) -> Vec<f32> {
 }
 
 struct Setup {
-    ctx: std::sync::Arc<Context>,
+    ctx: &'static Context,
     rig: Rig,
     k: LossKernels,
     x_n: wgpu::Buffer,

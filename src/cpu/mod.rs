@@ -1,5 +1,6 @@
 //! The CPU reference: one plain function per op and pass (`<op>_forward` / `<op>_backward`),
-//! composed into the whole network. It is the specification the GPU kernels are tested against.
+//! composed into the whole network and the losses. It is the specification the GPU kernels are
+//! tested against.
 
 pub mod activation;
 pub mod adam;

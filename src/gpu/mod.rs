@@ -15,11 +15,20 @@ pub use context::Context;
 
 use std::sync::{Arc, OnceLock};
 
-/// A context shared by the tests of one test binary.
+/// The context shared by the tests of one test binary, as a plain reference.
 ///
 /// Outside CI a machine without a usable adapter returns `None` and prints why, so GPU tests can
 /// say that they did not run; with `CI=true` a missing adapter panics: a test failure, not a skip.
-pub fn test_context() -> Option<Arc<Context>> {
+pub fn test_context() -> Option<&'static Context> {
+    shared_test_context().as_deref()
+}
+
+/// The same shared test context, for what keeps a context alive (`GpuBackend`).
+pub fn test_context_arc() -> Option<Arc<Context>> {
+    shared_test_context().clone()
+}
+
+fn shared_test_context() -> &'static Option<Arc<Context>> {
     static CTX: OnceLock<Option<Arc<Context>>> = OnceLock::new();
     CTX.get_or_init(|| match Context::new(None) {
         Ok(ctx) => {
@@ -34,5 +43,4 @@ pub fn test_context() -> Option<Arc<Context>> {
             None
         }
     })
-    .clone()
 }

@@ -151,6 +151,11 @@ impl LossKernels {
         })
     }
 
+    /// `(max_frames, max_views)` this was built for.
+    pub fn capacity(&self) -> (usize, usize) {
+        (self.max_frames, self.max_views)
+    }
+
     /// The buffers, for tests that feed one op and read its output.
     pub fn buffers(&self) -> &LossBuffers {
         &self.bufs

@@ -1,4 +1,4 @@
-//! The CPU losses: the golden values of `../shared/golden/losses.json` (f64 and f32), every
+//! The CPU losses: the golden values of `tests/golden/losses.json` (f64 and f32), every
 //! backward against central differences in f64, and the properties the issue asks for.
 
 #![allow(clippy::needless_range_loop)]

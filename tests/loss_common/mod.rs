@@ -240,7 +240,7 @@ pub fn flat(v: &serde_json::Value) -> Vec<f64> {
 }
 
 pub fn golden() -> Golden {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/golden/losses.json");
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/losses.json");
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let doc: serde_json::Value = serde_json::from_str(&text).expect("golden JSON");
     let n = |k: &str| doc[k].as_u64().unwrap() as usize;

@@ -62,6 +62,9 @@ struct BuiltOp {
     group: Option<wgpu::BindGroup>,
 }
 
+/// How many `(x_n, dx_n)` pairs keep their bind groups.
+const MAX_IO_PAIRS: usize = 4;
+
 /// Bind groups of the two ops that take the caller's buffers, for one `(x_n, dx_n)` pair.
 struct IoGroups {
     x_n: wgpu::Buffer,
@@ -322,6 +325,11 @@ impl LossKernels {
                         .collect();
                     self.built(op).kernel.bind(ctx, &resources)
                 };
+                // A step passes the same pair every time; a few pairs (train, eval) are normal. Past
+                // that, drop the oldest so stale buffers are not kept alive by the cache.
+                if cache.len() == MAX_IO_PAIRS {
+                    cache.remove(0);
+                }
                 cache.push(IoGroups {
                     x_n: x_n.clone(),
                     dx_n: dx_n.clone(),

@@ -467,12 +467,15 @@ fn loss_step_is_deterministic_and_reuses_its_bind_groups() {
     let (b, gb) = encode_and_read(&t);
     assert_eq!(a, b, "two runs of the same step must give the same bits (no float atomics)");
     assert_eq!(ga, gb);
-    // A second output buffer gets its own bind groups and the same result.
-    let other = buffers::storage(&t.ctx, "other dx_n", PAIRS * 3);
-    let mut enc = t.ctx.device.create_command_encoder(&Default::default());
-    t.k.encode(&t.ctx, &mut enc, &t.x_n, &other).unwrap();
-    t.ctx.queue.submit([enc.finish()]);
-    assert_eq!(buffers::read(&t.ctx, &other, PAIRS * 3).unwrap(), ga);
+    // Other output buffers get their own bind groups and the same result, also past the cache's
+    // capacity (older pairs are evicted and rebuilt when they come back).
+    let others: Vec<wgpu::Buffer> = (0..6).map(|_| buffers::storage(&t.ctx, "other dx_n", PAIRS * 3)).collect();
+    for other in others.iter().chain(&others[..1]).chain([&t.dx_n]) {
+        let mut enc = t.ctx.device.create_command_encoder(&Default::default());
+        t.k.encode(&t.ctx, &mut enc, &t.x_n, other).unwrap();
+        t.ctx.queue.submit([enc.finish()]);
+        assert_eq!(buffers::read(&t.ctx, other, PAIRS * 3).unwrap(), ga);
+    }
 }
 
 #[test]

@@ -292,7 +292,7 @@ impl Default for LossSection {
     fn default() -> Self {
         LossSection {
             supervision: Supervision::Weak,
-            ortho_epochs: 1,
+            ortho_epochs: 2,
             lambda: 0.8,
             huber_delta: 1.0,
             detach_mean: false,
@@ -310,7 +310,7 @@ impl Default for OptimConfig {
 impl Default for TrainConfig {
     fn default() -> Self {
         TrainConfig {
-            epochs: 5,
+            epochs: 10,
             patience: 0,
             log_every: 20,
             eval_batch_frames: 64,

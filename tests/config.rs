@@ -185,7 +185,7 @@ fn explicit_split_and_schedules() {
     )
     .unwrap();
     assert!(c.data.split.is_explicit());
-    assert!(c.loss.orthographic_at(0) && !c.loss.orthographic_at(1));
+    assert!(c.loss.orthographic_at(0) && c.loss.orthographic_at(1) && !c.loss.orthographic_at(2));
     let lr2 = c.optim.lr_at(2);
     assert!((lr2 - 5e-4 * 0.96 * 0.96).abs() < 1e-15, "{lr2}");
 }

@@ -85,6 +85,7 @@ fn panoptic_configs_have_the_papers_settings() {
         assert_eq!(c.model.hidden, 1024, "{name}");
         assert_eq!(c.model.blocks, 2, "{name}");
         assert!(c.model.dropout > 0.0, "{name}");
+        assert!(!c.model.visibility_input, "{name}: the paper's input is the 2D pose alone");
         assert_eq!((c.data.frames_per_batch, c.data.views_per_frame), (8, 16), "{name}");
         assert_eq!(c.optim.lr, 5e-4, "{name}");
         assert_eq!(c.optim.gamma, 0.96, "{name}");

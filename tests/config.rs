@@ -85,6 +85,7 @@ fn panoptic_configs_have_the_papers_settings() {
         assert_eq!(c.model.hidden, 1024, "{name}");
         assert_eq!(c.model.blocks, 2, "{name}");
         assert!(c.model.dropout > 0.0, "{name}");
+        assert!(!c.model.visibility_input, "{name}: the paper's input is the 2D pose alone");
         assert_eq!((c.data.frames_per_batch, c.data.views_per_frame), (8, 16), "{name}");
         assert_eq!(c.optim.lr, 5e-4, "{name}");
         assert_eq!(c.optim.gamma, 0.96, "{name}");
@@ -185,7 +186,7 @@ fn explicit_split_and_schedules() {
     )
     .unwrap();
     assert!(c.data.split.is_explicit());
-    assert!(c.loss.orthographic_at(0) && !c.loss.orthographic_at(1));
+    assert!(c.loss.orthographic_at(0) && c.loss.orthographic_at(1) && !c.loss.orthographic_at(2));
     let lr2 = c.optim.lr_at(2);
     assert!((lr2 - 5e-4 * 0.96 * 0.96).abs() < 1e-15, "{lr2}");
 }

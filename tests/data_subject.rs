@@ -3,7 +3,7 @@
 use glam::{Mat3, Vec2, Vec3};
 use mvlift::camera::Camera;
 use mvlift::data::openpose::Detection;
-use mvlift::data::subject::{choose_subject, SubjectOptions};
+use mvlift::data::subject::{assemble, choose_subject, SubjectOptions};
 
 const J: usize = 18;
 
@@ -124,4 +124,36 @@ fn noisy_views_from_a_short_baseline_anchor_are_all_kept() {
     for (i, q) in ch.chosen.iter().enumerate() {
         assert_eq!(*q, Some(if i % 5 == 0 { 1 } else { 0 }), "camera {i}");
     }
+}
+
+#[test]
+fn a_split_detection_is_merged_back_and_a_bystander_is_not() {
+    // camera 2 splits the subject into upper body (joints 0..9) and lower body (9..18), listed
+    // lower first; camera 4 also holds a bystander, whose joints must not be merged
+    let cams = ring(5);
+    let (s, o) = (person(0.0, 0.0), person(900.0, -600.0));
+    let mut people: Vec<Vec<Detection>> = cams.iter().enumerate().map(|(i, c)| vec![detect(c, &s, 3.0, i)]).collect();
+    let whole = people[2].pop().unwrap();
+    let part = |lo: usize, hi: usize| {
+        let mut d = whole.clone();
+        for j in (0..J).filter(|j| !(lo..hi).contains(j)) {
+            d.vis[j] = 0.0;
+            d.joints[j] = Vec2::ZERO;
+        }
+        d
+    };
+    people[2] = vec![part(9, 18), part(0, 9)];
+    let mut partial = detect(&cams[4], &s, 3.0, 4);
+    partial.vis[12] = 0.0;
+    people[4] = vec![partial, detect(&cams[4], &o, 3.0, 40)];
+    let refs: Vec<&Camera> = cams.iter().collect();
+    let opts = SubjectOptions::default();
+    let ch = choose_subject(&refs, &people, &opts).unwrap();
+    let (views, merged) = assemble(&refs, &people, &ch, &opts);
+    assert_eq!(views.len(), 5);
+    assert_eq!(merged, 9, "the other half of camera 2's subject");
+    let (_, d2) = views.iter().find(|(c, _)| *c == 2).unwrap();
+    assert_eq!(d2, &whole, "camera 2 reassembled");
+    let (_, d4) = views.iter().find(|(c, _)| *c == 4).unwrap();
+    assert_eq!(d4.vis[12], 0.0, "nothing taken from the bystander");
 }

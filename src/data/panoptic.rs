@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 use crate::camera::Camera;
 use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
 use crate::data::openpose::{self, Detection};
-use crate::data::subject::{choose_subject, SubjectOptions};
+use crate::data::subject::{assemble, choose_subject, SubjectOptions};
 use crate::error::{Error, Result};
 use crate::skeleton::{coco19_to_coco18, SkeletonKind, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 
@@ -127,6 +127,8 @@ pub struct LoadReport {
     pub multi_person_frames: usize,
     /// Views left out because none of their people agreed with the subject.
     pub rejected_views: usize,
+    /// Body joints taken from a split-off fragment of the subject's detection.
+    pub merged_joints: usize,
     /// Kept frames of sequences with 3D truth whose truth file is missing.
     pub truth_missing: usize,
     /// Kept frames whose 3D bodies were all too far from the chosen subject.
@@ -142,6 +144,7 @@ impl LoadReport {
         self.too_few_views += o.too_few_views;
         self.multi_person_frames += o.multi_person_frames;
         self.rejected_views += o.rejected_views;
+        self.merged_joints += o.merged_joints;
         self.truth_missing += o.truth_missing;
         self.truth_unmatched += o.truth_unmatched;
     }
@@ -159,8 +162,8 @@ impl fmt::Display for LoadReport {
         )?;
         writeln!(
             f,
-            "  dropped {} frames with < min_views views; {} multi-person frames, {} views rejected as another person",
-            self.too_few_views, self.multi_person_frames, self.rejected_views
+            "  dropped {} frames with < min_views views; {} multi-person frames, {} views rejected as another person, {} joints merged from split detections",
+            self.too_few_views, self.multi_person_frames, self.rejected_views, self.merged_joints
         )?;
         write!(f, "  truth: {} frames without a 3D file, {} unmatched", self.truth_missing, self.truth_unmatched)?;
         if !self.skipped.is_empty() {
@@ -262,6 +265,7 @@ pub fn load_sequence(dir: &Path, opts: &LoadOptions) -> Result<(Sequence, LoadRe
             Ok(f) => {
                 report.multi_person_frames += f.multi_person as usize;
                 report.rejected_views += f.rejected;
+                report.merged_joints += f.merged;
                 match f.frame {
                     None => report.too_few_views += 1,
                     Some(frame) => {
@@ -282,6 +286,7 @@ struct FrameResult {
     frame: Option<MultiViewFrame>,
     multi_person: bool,
     rejected: usize,
+    merged: usize,
     truth_missing: bool,
     truth_unmatched: bool,
 }
@@ -298,19 +303,12 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
     }
     let multi_person = people.iter().any(|p| p.len() > 1);
     let cams: Vec<&Camera> = cameras.iter().collect();
-    let mut out = FrameResult { frame: None, multi_person, rejected: 0, truth_missing: false, truth_unmatched: false };
+    let mut out = FrameResult { frame: None, multi_person, rejected: 0, merged: 0, truth_missing: false, truth_unmatched: false };
     let Some(choice) = choose_subject(&cams, &people, &opts.subject) else { return Ok(out) };
     out.rejected = choice.rejected;
-    let views: Vec<View> = choice
-        .chosen
-        .iter()
-        .enumerate()
-        .filter_map(|(c, q)| q.map(|q| (c, q)))
-        .map(|(c, q)| {
-            let d = std::mem::replace(&mut people[c][q], Detection { joints: Vec::new(), vis: Vec::new() });
-            View { camera: c, joints: d.joints, vis: d.vis }
-        })
-        .collect();
+    let (chosen, merged) = assemble(&cams, &people, &choice, &opts.subject);
+    out.merged = merged;
+    let views: Vec<View> = chosen.into_iter().map(|(c, d)| View { camera: c, joints: d.joints, vis: d.vis }).collect();
     if views.len() < opts.min_views.max(2) {
         return Ok(out);
     }

@@ -7,6 +7,8 @@
 //! joints both have). The hypothesis with the most supporting cameras wins (ties: the smaller
 //! total error), and each supporting camera contributes the person that agreed with it; a camera
 //! with no agreeing person is left out of the frame (counted), so two people are never mixed.
+//! [`assemble`] then merges back fragments of the subject that OpenPose split into a second
+//! partial detection in the same camera.
 //!
 //! Hypotheses are drawn from a few *anchor* cameras (those with the fewest people first) paired
 //! with every other camera. The search stops as soon as the best hypothesis has at least as much
@@ -230,4 +232,37 @@ fn median_error(cam: &Camera, body: &[Option<Vec3>], det: &Detection, min_joints
     }
     errs.sort_by(|a, b| a.total_cmp(b));
     Some(errs[errs.len() / 2])
+}
+
+/// The chosen detection of each supporting camera, `(camera slot, detection)`, with the
+/// subject's split-off fragments merged back: OpenPose sometimes splits one person into two
+/// partial detections. Another person of the same camera whose median error to the subject is
+/// within `agree_px` is such a fragment; each body joint the chosen detection lacks is taken
+/// from it when that joint too re-projects within `agree_px`. Returns the views and how many
+/// joints were merged.
+pub fn assemble(cameras: &[&Camera], people: &[Vec<Detection>], choice: &Choice, opts: &SubjectOptions) -> (Vec<(usize, Detection)>, usize) {
+    let mut merged = 0;
+    let mut views = Vec::new();
+    for (c, q) in choice.chosen.iter().enumerate() {
+        let Some(q) = *q else { continue };
+        let mut det = people[c][q].clone();
+        for (q2, other) in people[c].iter().enumerate() {
+            if q2 == q || !median_error(cameras[c], &choice.body, other, opts.min_joints).is_some_and(|e| e < opts.agree_px) {
+                continue;
+            }
+            for j in 0..18 {
+                if det.vis[j] > 0.0 || other.vis[j] <= 0.0 {
+                    continue;
+                }
+                let close = choice.body[j].and_then(|x| cameras[c].project_pinhole(x)).is_some_and(|p| (p - other.joints[j]).length() < opts.agree_px);
+                if close {
+                    det.joints[j] = other.joints[j];
+                    det.vis[j] = other.vis[j];
+                    merged += 1;
+                }
+            }
+        }
+        views.push((c, det));
+    }
+    (views, merged)
 }

@@ -117,7 +117,7 @@ impl Camera {
         }
         let det_k = self.k.determinant();
         let (fx, fy) = (self.k.x_axis.x, self.k.y_axis.y);
-        if !(det_k.abs() > 1e-6) || fx <= 0.0 || fy <= 0.0 {
+        if det_k.is_nan() || det_k.abs() <= 1e-6 || fx <= 0.0 || fy <= 0.0 {
             return Err(Error::data(
                 path,
                 format!("{field}.K"),
@@ -230,7 +230,7 @@ pub fn undistort_normalized(nd: DVec2, dist: &[f32; 5]) -> Option<DVec2> {
         let j10 = 2.0 * x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y;
         let j11 = radial + 2.0 * y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x;
         let det = j00 * j11 - j01 * j10;
-        if !(det.abs() > 1e-12) {
+        if det.is_nan() || det.abs() <= 1e-12 {
             return None;
         }
         let step = DVec2::new((j11 * f.x - j01 * f.y) / det, (-j10 * f.x + j00 * f.y) / det);
@@ -280,7 +280,7 @@ mod tests {
         // X = (100, 200, 0) -> cam (110, 180, 3000) -> n = (0.0366667, 0.06)
         // u = 1400 * 0.0366667 + 1 * 0.06 + 950 = 1001.39333; v = 1395 * 0.06 + 545 = 628.7
         let p = cam.project_pinhole(Vec3::new(100.0, 200.0, 0.0)).unwrap();
-        assert!((p.x - 1001.393_33).abs() < 1e-3, "{p}");
+        assert!((p.x - 1_001.393_3).abs() < 1e-3, "{p}");
         assert!((p.y - 628.7).abs() < 1e-3, "{p}");
         assert!(cam.project_pinhole(Vec3::new(0.0, 0.0, -3000.0)).is_none());
     }

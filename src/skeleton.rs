@@ -336,7 +336,7 @@ mod tests {
     #[test]
     fn coco18_is_a_tree_rooted_at_neck() {
         let s = Skeleton::coco18();
-        let mut is_child = vec![0; 18];
+        let mut is_child = [0; 18];
         for &(_, c) in &s.bones {
             is_child[c] += 1;
         }

@@ -635,7 +635,12 @@ pub(crate) fn json_error(path: &Path, text: &str, e: &serde_json::Error, default
         .map(str::len)
         .sum::<usize>()
         + e.column().saturating_sub(1);
-    let field = nearest_key(&text[..offset.min(text.len())]).unwrap_or_else(|| default_field.to_string());
+    // serde_json counts columns in bytes: step back to a character boundary before slicing
+    let mut end = offset.min(text.len());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    let field = nearest_key(&text[..end]).unwrap_or_else(|| default_field.to_string());
     let hint = if text.contains("NaN") || text.contains("Infinity") { " (NaN and Infinity are not valid JSON numbers)" } else { "" };
     Error::data(path, field, format!("malformed JSON: {e}{hint}"))
 }
@@ -669,6 +674,14 @@ mod tests {
         let e = serde_json::from_str::<serde_json::Value>(text).unwrap_err();
         let err = json_error(Path::new("b.json"), text, &e, "bodies").to_string();
         assert!(err.contains("b.json") && err.contains("`joints19`") && err.contains("NaN"), "{err}");
+    }
+
+    #[test]
+    fn json_error_survives_multibyte_text() {
+        let text = "{\"name\": \"caméra\", \"K\": [1, é]}";
+        let e = serde_json::from_str::<serde_json::Value>(text).unwrap_err();
+        let err = json_error(Path::new("c.json"), text, &e, "cameras").to_string();
+        assert!(err.contains("`K`"), "{err}");
     }
 
     #[test]

@@ -173,3 +173,20 @@ fn command_writes_a_drop_in_panoptic_ground_truth() {
     assert!(again.contains("not empty"), "{again}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn command_line_parses() {
+    use clap::Parser;
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+    let cli = Cli::try_parse_from(["mvlift", "--data", "d", "--out", "o", "--skeleton", "body-hands", "--cameras", "00_01,00_02"]).unwrap();
+    assert_eq!(cli.args.skeleton, SkeletonKind::BodyHands);
+    assert_eq!(cli.args.cameras, CameraSelection::Names(vec!["00_01".into(), "00_02".into()]));
+    assert_eq!(cli.args.min_views, 2);
+    let defaults = Cli::try_parse_from(["mvlift", "--data", "d", "--out", "o"]).unwrap();
+    assert_eq!(defaults.args.cameras, CameraSelection::default());
+    assert!(Cli::try_parse_from(["mvlift", "--data", "d", "--out", "o", "--skeleton", "hands"]).is_err());
+}

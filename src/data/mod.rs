@@ -9,3 +9,4 @@ pub mod split;
 pub mod normalize;
 pub mod batcher;
 pub mod cache;
+pub mod panoptic3d;

@@ -49,25 +49,9 @@ pub enum Source {
     Panoptic,
 }
 
-/// Which joint set the network lifts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SkeletonKind {
-    /// OpenPose COCO-18 body, root Neck.
-    Body,
-    /// COCO-18 body + 2 x 21 hand keypoints (60 joints), root Neck.
-    BodyHands,
-}
-
-impl SkeletonKind {
-    /// The name used in config files, checkpoints and reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            SkeletonKind::Body => "body",
-            SkeletonKind::BodyHands => "body-hands",
-        }
-    }
-}
+/// Which joint set the network lifts: `"body"` (OpenPose COCO-18, root Neck) or `"body-hands"`
+/// (COCO-18 + 2 x 21 hand keypoints). One type for the config, the loaders and checkpoints.
+pub use crate::skeleton::SkeletonKind;
 
 /// Which of the rig's cameras are used.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -135,24 +119,9 @@ pub struct SynthSection {
     pub noise_scale: f64,
 }
 
-/// Which loss trains the network.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Supervision {
-    /// Multi-view consistency + re-projection: `L = lambda L_M + (1 - lambda) L_R`.
-    Weak,
-    /// Baseline: Huber to triangulated 3D targets, `L_S`.
-    Strong,
-}
-
-impl Supervision {
-    pub fn name(self) -> &'static str {
-        match self {
-            Supervision::Weak => "weak",
-            Supervision::Strong => "strong",
-        }
-    }
-}
+/// Which loss trains the network: `"weak"` (the paper's method) or `"strong"` (the baseline).
+/// One type for the config and both backends' losses.
+pub use crate::loss_config::Supervision;
 
 /// `[loss]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -19,6 +19,16 @@ pub enum Supervision {
     Strong,
 }
 
+impl Supervision {
+    /// The config spelling: `"weak"` or `"strong"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Supervision::Weak => "weak",
+            Supervision::Strong => "strong",
+        }
+    }
+}
+
 /// How the mean pose plus root is re-projected into each view for `L_R`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

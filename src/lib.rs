@@ -20,3 +20,4 @@ pub mod tolerance;
 pub mod triangulate;
 
 pub use error::{Error, Result};
+pub mod train;

@@ -1,0 +1,83 @@
+//! Evaluation of a network on a split: every usable view of every frame is lifted, un-normalised
+//! and compared with the 3D truth in that camera's frame (root-relative, mm). Datasets without
+//! truth are evaluated against the triangulated 3D instead, and say so.
+
+use crate::backend::Backend;
+use crate::data::batch::Batch;
+use crate::data::batcher::Batcher;
+use crate::data::frame::{Dataset, FrameRef};
+use crate::data::normalize::Normalizer;
+use crate::error::Result;
+use crate::eval::{EvalSummary, Evaluator};
+use crate::report::SkeletonFrame;
+use crate::skeleton::Skeleton;
+
+/// What predictions were compared with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reference {
+    Truth,
+    Triangulated,
+}
+
+pub struct Evaluation {
+    pub summary: EvalSummary,
+    pub reference: Reference,
+    /// A few views drawn as skeletons for the report (prediction over reference).
+    pub samples: Vec<SkeletonFrame>,
+}
+
+/// Lifts every usable view of `frames` in evaluation mode, `batch_frames` frames per batch.
+pub fn evaluate(
+    backend: &mut dyn Backend,
+    data: &Dataset,
+    frames: &[FrameRef],
+    norm: &Normalizer,
+    skeleton: &Skeleton,
+    visibility_flags: bool,
+    batch_frames: usize,
+    samples_wanted: usize,
+) -> Result<Evaluation> {
+    let names: Vec<&str> = skeleton.joints.iter().map(|s| s.as_str()).collect();
+    let mut ev = Evaluator::new(&names, skeleton.root)?;
+    let batcher = Batcher::new(data, frames, 1, batch_frames, 0, norm, visibility_flags)?;
+    let has_truth = frames.iter().any(|&f| data.get(f).0.truth.is_some());
+    let reference = if has_truth { Reference::Truth } else { Reference::Triangulated };
+    let j = norm.joints;
+    let mut samples = Vec::new();
+    let stride = (frames.len() / samples_wanted.max(1)).max(1);
+    for batch in batcher.eval() {
+        let pred_n = backend.predict(&batch.input, batch.samples())?;
+        let mut pred = vec![0.0; pred_n.len()];
+        for (p, x) in pred.chunks_mut(3 * j).zip(pred_n.chunks(3 * j)) {
+            norm.unnormalize_3d(x, p);
+        }
+        let (truth, w) = reference_of(&batch, reference);
+        for f in 0..batch.frames {
+            let seq = &data.sequences[frames[batch.frame_ids[f]].seq].name;
+            for v in 0..batch.views {
+                let s = f * batch.views + v;
+                if batch.view_mask[s] == 0.0 {
+                    continue;
+                }
+                let (p, t, ww) = (&pred[s * 3 * j..(s + 1) * 3 * j], &truth[s * 3 * j..(s + 1) * 3 * j], &w[s * j..(s + 1) * j]);
+                ev.add(seq, p, t, ww)?;
+                if v == 0 && batch.frame_ids[f] % stride == 0 && samples.len() < samples_wanted {
+                    samples.push(SkeletonFrame {
+                        title: format!("{seq} frame {}", data.get(frames[batch.frame_ids[f]]).0.frame),
+                        pred: p.to_vec(),
+                        truth: t.to_vec(),
+                        truth_w: ww.to_vec(),
+                    });
+                }
+            }
+        }
+    }
+    Ok(Evaluation { summary: ev.summary(), reference, samples })
+}
+
+fn reference_of(batch: &Batch, reference: Reference) -> (&[f32], &[f32]) {
+    match reference {
+        Reference::Truth if !batch.truth3d.is_empty() => (&batch.truth3d, &batch.truth_w),
+        _ => (&batch.target3d, &batch.target_w),
+    }
+}

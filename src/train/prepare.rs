@@ -1,0 +1,125 @@
+//! From a config to a triangulated dataset, its split and its normalisation statistics: the
+//! synthetic rig is generated into `data.path` on first use; a Panoptic root is parsed (through
+//! the binary cache) and triangulated. Nothing here uses 3D ground truth for training: the
+//! statistics and the strong baseline's targets come from triangulated detections.
+
+use std::path::{Path, PathBuf};
+
+use crate::config::{Config, Source};
+use crate::data::cache::{load_cached, CacheStatus};
+use crate::data::frame::{Dataset, FrameRef};
+use crate::data::normalize::Normalizer;
+use crate::data::panoptic::LoadOptions;
+use crate::data::split::{split_sequences, Split, SplitSpec};
+use crate::data::synth::{self, SynthConfig};
+use crate::data::synth::detector::NoiseConfig;
+use crate::error::{Error, Result};
+use crate::triangulate::TriangulateOptions;
+
+/// A dataset ready for training: frames of each split, and the training split's statistics.
+pub struct Prepared {
+    pub data: Dataset,
+    pub split: Split,
+    pub train: Vec<FrameRef>,
+    pub val: Vec<FrameRef>,
+    pub test: Vec<FrameRef>,
+    pub norm: Normalizer,
+    /// One line per thing worth telling the user (generated, cached, skipped frames, ...).
+    pub notes: Vec<String>,
+}
+
+/// The synthetic rig's settings for a config's `[data.synth]`.
+pub fn synth_config(cfg: &Config) -> SynthConfig {
+    let s = &cfg.data.synth;
+    let mut noise = NoiseConfig::default();
+    if s.noise_scale == 0.0 {
+        noise = NoiseConfig::none();
+    } else {
+        noise.pixel_scale *= s.noise_scale as f32;
+    }
+    let mut out = SynthConfig {
+        seed: s.seed,
+        subjects: s.subjects,
+        sequences_per_subject: s.sequences,
+        frames_per_sequence: s.frames,
+        cameras: s.cameras,
+        hands: cfg.data.skeleton.has_hands(),
+        noise,
+        ..SynthConfig::quick()
+    };
+    out.motion.mocap = s.mocap_fraction as f32;
+    out.motion.procedural = 1.0 - s.mocap_fraction as f32;
+    out
+}
+
+/// The folder a synthetic config is generated into: `data.path/<hash of the rig's settings>`, so a
+/// change of `[data.synth]` never reuses a dataset generated with other settings.
+pub fn synth_dir(cfg: &Config) -> PathBuf {
+    let text = serde_json::to_string(&synth_config(cfg)).expect("synth config serialises");
+    let id = crate::data::split::fnv1a(format!("{}|{text}", env!("CARGO_PKG_VERSION")).as_bytes());
+    cfg.data.path.join(format!("synth-{id:016x}"))
+}
+
+/// Generates (if needed), loads, triangulates, splits and normalises.
+pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
+    let mut notes = Vec::new();
+    let (root, cache_dir) = match cfg.data.source {
+        Source::Synthetic => {
+            let dir = synth_dir(cfg);
+            if !dir.join("synth_manifest.json").exists() {
+                let scfg = synth_config(cfg);
+                notes.push(format!("generating the synthetic dataset into {} ({} frames)", dir.display(), scfg.total_frames()));
+                if progress {
+                    eprintln!("{}", notes.last().expect("just pushed"));
+                }
+                if dir.exists() {
+                    // A folder without a manifest is an interrupted generation: never read it.
+                    std::fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+                }
+                let summary = synth::generate(&scfg, &dir, progress)?;
+                notes.push(format!("generated {} frames, {} views in {:.1} s", summary.frames, summary.views, summary.seconds));
+            }
+            (dir.clone(), dir.join(".cache"))
+        }
+        Source::Panoptic => (cfg.data.path.clone(), cache_dir_for(&cfg.data.path)),
+    };
+    let opts = LoadOptions { skeleton: cfg.data.skeleton, ..LoadOptions::default() };
+    let tri = TriangulateOptions::default();
+    let (data, report, status) = load_cached(&root, &opts, Some(&tri), &cache_dir)?;
+    notes.push(match status {
+        CacheStatus::Hit(p) => format!("read the parsed dataset from the cache {}", p.display()),
+        CacheStatus::Built(p) => format!("parsed {} ({} frames, {} views) and cached it in {}", root.display(), report.frames, report.views, p.display()),
+    });
+    if !report.skipped.is_empty() || report.too_few_views > 0 {
+        notes.push(format!("skipped {} bad frames and {} frames with too few views", report.skipped.len(), report.too_few_views));
+    }
+    let names: Vec<String> = data.sequences.iter().map(|s| s.name.clone()).collect();
+    let sp = &cfg.data.split;
+    let spec = SplitSpec {
+        ratios: [sp.train, sp.val, sp.test],
+        train: sp.train_sequences.clone(),
+        val: sp.val_sequences.clone(),
+        test: sp.test_sequences.clone(),
+    };
+    let split = split_sequences(&names, &spec)?;
+    let (train, val, test) = (data.frames_of(&split.train), data.frames_of(&split.val), data.frames_of(&split.test));
+    if val.is_empty() || test.is_empty() {
+        return Err(Error::Config {
+            key: "data.split".into(),
+            msg: format!(
+                "{} sequences give {} validation and {} test frames: both must be non-empty (add sequences or change the ratios)",
+                names.len(),
+                val.len(),
+                test.len()
+            ),
+        });
+    }
+    let norm = Normalizer::fit(&data, &train)?;
+    Ok(Prepared { data, split, train, val, test, norm, notes })
+}
+
+/// Beside a Panoptic root, never inside it (the root may be read-only).
+fn cache_dir_for(root: &Path) -> PathBuf {
+    let name = root.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "dataset".into());
+    PathBuf::from(".mvlift-cache").join(format!("panoptic-{name}"))
+}

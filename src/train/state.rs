@@ -1,0 +1,147 @@
+//! A training checkpoint: the backend's whole state (parameters, Adam moments, batch-norm running
+//! statistics) as named tensors, plus what is needed to use or resume it (the resolved config,
+//! normalisation statistics, skeleton, epoch, step, early-stopping state).
+//!
+//! Tensor names: each parameter tensor under its layout name (`linear0.weight`, `bn0.gamma`, ...),
+//! its Adam moments as `adam.m.<name>` / `adam.v.<name>`, and `bn{l}.running` (2, H).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use crate::backend::Backend;
+use crate::checkpoint::{self, Checkpoint, NamedTensor, TrainingMeta};
+use crate::config::Config;
+use crate::data::normalize::Normalizer;
+use crate::error::{Error, Result};
+use crate::model::MlpSpec;
+use crate::skeleton::SkeletonKind;
+
+pub const META_ADAM_T: &str = "adam_t";
+pub const META_SPEC: &str = "model_spec_json";
+pub const META_BEST: &str = "best_val_mpjpe";
+pub const META_BEST_EPOCH: &str = "best_epoch";
+pub const META_STALE: &str = "epochs_without_improvement";
+
+/// Where training stands, saved with every checkpoint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Progress {
+    /// Epochs completed.
+    pub epochs_done: usize,
+    /// Optimiser steps taken.
+    pub step: u64,
+    pub best_val: Option<f64>,
+    pub best_epoch: Option<usize>,
+    pub stale_epochs: usize,
+}
+
+/// A checkpoint read back: everything needed to rebuild the network and continue.
+pub struct Saved {
+    pub config: Config,
+    pub spec: MlpSpec,
+    pub skeleton: SkeletonKind,
+    pub norm: Normalizer,
+    pub params: Vec<f32>,
+    pub bn_state: Vec<f32>,
+    pub adam: (Vec<f32>, Vec<f32>, u32),
+    pub progress: Progress,
+}
+
+/// Writes the backend's state and `progress` to `path` (atomically).
+pub fn save(path: &Path, backend: &dyn Backend, cfg: &Config, skeleton: SkeletonKind, norm: &Normalizer, progress: &Progress) -> Result<()> {
+    let spec = backend.spec().clone();
+    let pl = spec.param_layout();
+    let sl = spec.state_layout();
+    let params = backend.params()?;
+    let (m, v, t) = backend.adam_state()?;
+    let bn = backend.bn_state()?;
+    let mut tensors = Vec::new();
+    for info in &pl.layout.tensors {
+        let r = info.range();
+        tensors.push(NamedTensor::new(info.name.clone(), &info.shape, params[r.clone()].to_vec()));
+        tensors.push(NamedTensor::new(format!("adam.m.{}", info.name), &info.shape, m[r.clone()].to_vec()));
+        tensors.push(NamedTensor::new(format!("adam.v.{}", info.name), &info.shape, v[r].to_vec()));
+    }
+    for info in &sl.tensors {
+        tensors.push(NamedTensor::new(info.name.clone(), &info.shape, bn[info.range()].to_vec()));
+    }
+    let meta = TrainingMeta {
+        config_toml: cfg.to_toml_string(),
+        normalization_json: serde_json::to_string(norm).expect("normaliser serialises"),
+        skeleton: skeleton.as_str().to_string(),
+        epoch: progress.epochs_done,
+        step: progress.step,
+        // Batches depend on (seed, epoch) and dropout masks on (seed, step): the epoch and step
+        // are the whole random state.
+        rng_state: format!("seed={};epoch={};step={}", cfg.seed, progress.epochs_done, progress.step),
+    };
+    let mut map: BTreeMap<String, String> = meta.to_map();
+    map.insert(META_ADAM_T.into(), t.to_string());
+    map.insert(META_SPEC.into(), serde_json::to_string(&spec).expect("spec serialises"));
+    if let Some(b) = progress.best_val {
+        map.insert(META_BEST.into(), format!("{b:.17e}"));
+    }
+    if let Some(e) = progress.best_epoch {
+        map.insert(META_BEST_EPOCH.into(), e.to_string());
+    }
+    map.insert(META_STALE.into(), progress.stale_epochs.to_string());
+    checkpoint::save(path, &tensors, &map)
+}
+
+/// Reads a checkpoint written by [`save`]. Errors name the file and the missing or bad entry.
+pub fn load(path: &Path) -> Result<Saved> {
+    let ck = checkpoint::load(path)?;
+    let meta = ck.training_meta()?;
+    let bad = |field: &str, msg: String| Error::data(path, field, msg);
+    let config = Config::from_toml_str(&meta.config_toml).map_err(|e| bad("config_toml", e.to_string()))?;
+    let spec: MlpSpec = serde_json::from_str(ck.meta(META_SPEC)?).map_err(|e| bad(META_SPEC, e.to_string()))?;
+    let norm: Normalizer = serde_json::from_str(&meta.normalization_json).map_err(|e| bad("normalization_json", e.to_string()))?;
+    let skeleton: SkeletonKind = serde_json::from_value(serde_json::Value::String(meta.skeleton.clone()))
+        .map_err(|_| bad("skeleton", format!("unknown skeleton `{}`", meta.skeleton)))?;
+    if skeleton.joints() != spec.joints || norm.joints != spec.joints {
+        return Err(bad("skeleton", format!("skeleton `{}` has {} joints but the network has {}", meta.skeleton, skeleton.joints(), spec.joints)));
+    }
+    let pl = spec.param_layout();
+    let sl = spec.state_layout();
+    let n = pl.layout.total;
+    let (mut params, mut m, mut v) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    for info in &pl.layout.tensors {
+        let r = info.range();
+        params[r.clone()].copy_from_slice(&ck.tensor_with_shape(&info.name, &info.shape)?.data);
+        m[r.clone()].copy_from_slice(&ck.tensor_with_shape(&format!("adam.m.{}", info.name), &info.shape)?.data);
+        v[r].copy_from_slice(&ck.tensor_with_shape(&format!("adam.v.{}", info.name), &info.shape)?.data);
+    }
+    let mut bn = vec![0.0; sl.total];
+    for info in &sl.tensors {
+        bn[info.range()].copy_from_slice(&ck.tensor_with_shape(&info.name, &info.shape)?.data);
+    }
+    let t: u32 = ck.meta_parse(META_ADAM_T)?;
+    let progress = Progress {
+        epochs_done: meta.epoch,
+        step: meta.step,
+        best_val: opt_parse(&ck, META_BEST)?,
+        best_epoch: opt_parse(&ck, META_BEST_EPOCH)?,
+        stale_epochs: opt_parse(&ck, META_STALE)?.unwrap_or(0),
+    };
+    Ok(Saved { config, spec, skeleton, norm, params, bn_state: bn, adam: (m, v, t), progress })
+}
+
+fn opt_parse<T: std::str::FromStr>(ck: &Checkpoint, key: &str) -> Result<Option<T>> {
+    match ck.metadata.get(key) {
+        None => Ok(None),
+        Some(s) => s.parse().map(Some).map_err(|_| Error::data(&ck.path, key, format!("cannot parse `{s}`"))),
+    }
+}
+
+/// Puts a saved state into a backend built for the same spec.
+pub fn restore(backend: &mut dyn Backend, saved: &Saved) -> Result<()> {
+    if backend.spec() != &saved.spec {
+        return Err(Error::Config {
+            key: "model".into(),
+            msg: format!("the checkpoint's network {:?} differs from this backend's {:?}", saved.spec, backend.spec()),
+        });
+    }
+    backend.set_params(&saved.params)?;
+    backend.set_bn_state(&saved.bn_state)?;
+    backend.set_adam_state(&saved.adam.0, &saved.adam.1, saved.adam.2)?;
+    backend.set_output_stats(&saved.norm.mu_3d, &saved.norm.sigma_3d)
+}

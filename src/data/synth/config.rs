@@ -1,0 +1,209 @@
+//! What to generate: [`SynthConfig`] (serde, TOML/JSON friendly, unknown keys rejected) and the
+//! named presets `tiny`, `quick` (the default) and `paper`.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::detector::NoiseConfig;
+use super::rig::DomeConfig;
+use crate::error::{Error, Result};
+
+/// Relative weights of the two motion sources and the augmentation of the clips.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionMix {
+    /// Weight of retargeted motion-capture shots.
+    pub mocap: f32,
+    /// Weight of procedural shots.
+    pub procedural: f32,
+    /// Probability that a clip is played mirrored (left and right exchanged).
+    pub mirror: f32,
+    /// Playback speed range of the clips.
+    pub speed_min: f32,
+    pub speed_max: f32,
+    /// Length range of one shot (a stretch of one motion), seconds.
+    pub shot_min_s: f32,
+    pub shot_max_s: f32,
+}
+
+impl Default for MotionMix {
+    fn default() -> Self {
+        MotionMix { mocap: 0.6, procedural: 0.4, mirror: 0.5, speed_min: 0.8, speed_max: 1.25, shot_min_s: 2.0, shot_max_s: 6.0 }
+    }
+}
+
+/// Everything that decides a synthetic dataset. Same config (and mvlift version), same bytes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SynthConfig {
+    pub seed: u64,
+    /// Number of distinct people.
+    pub subjects: usize,
+    pub sequences_per_subject: usize,
+    pub frames_per_sequence: usize,
+    /// HD cameras in the dome (1 to 31, named `00_00`..).
+    pub cameras: usize,
+    /// VGA cameras listed in the calibration only (no detections), to exercise camera filters.
+    pub vga_cameras: usize,
+    /// Frame rate of the HD cameras (Panoptic: 29.97).
+    pub fps: f32,
+    /// Write hand keypoints (3D and 2D); without, the hand arrays are empty as in OpenPose
+    /// without `--hand`.
+    pub hands: bool,
+    /// Radius of the floor area the subject moves in, mm.
+    pub area_radius_mm: f32,
+    pub motion: MotionMix,
+    /// Folder of the motion-capture clips; a relative path is taken from the working directory,
+    /// then from the crate's folder.
+    pub mocap_dir: PathBuf,
+    pub noise: NoiseConfig,
+    pub dome: DomeConfig,
+}
+
+impl Default for SynthConfig {
+    fn default() -> Self {
+        SynthConfig::quick()
+    }
+}
+
+impl SynthConfig {
+    /// A handful of frames for tests: 2 subjects, 1 sequence each, 4 frames, 6 cameras.
+    pub fn tiny() -> Self {
+        SynthConfig { subjects: 2, sequences_per_subject: 1, frames_per_sequence: 4, cameras: 6, ..SynthConfig::quick() }
+    }
+
+    /// The default training set, generated on the first `mvlift train`: 10 subjects x 2
+    /// sequences x 90 frames (1 800 frames, 55 800 views) on the full 31-camera dome.
+    pub fn quick() -> Self {
+        SynthConfig {
+            seed: 0,
+            subjects: 10,
+            sequences_per_subject: 2,
+            frames_per_sequence: 90,
+            cameras: 31,
+            vga_cameras: 2,
+            fps: 29.97,
+            hands: true,
+            area_radius_mm: 1000.0,
+            motion: MotionMix::default(),
+            mocap_dir: PathBuf::from("../shared/data/mocap"),
+            noise: NoiseConfig::default(),
+            dome: DomeConfig::default(),
+        }
+    }
+
+    /// The paper's scale (Table 1: 273 494 frames, 52 people): 50 subjects x 2 sequences x
+    /// 2 700 frames = 270 000 frames on 31 cameras. Tens of GB of JSON, like the real thing.
+    pub fn paper() -> Self {
+        SynthConfig { subjects: 50, sequences_per_subject: 2, frames_per_sequence: 2700, ..SynthConfig::quick() }
+    }
+
+    /// A preset by name.
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "tiny" => Ok(Self::tiny()),
+            "quick" => Ok(Self::quick()),
+            "paper" => Ok(Self::paper()),
+            other => Err(Error::Config { key: "preset".into(), msg: format!("unknown preset {other:?}; expected tiny, quick or paper") }),
+        }
+    }
+
+    /// Total frames (multi-view frames) the config asks for.
+    pub fn total_frames(&self) -> usize {
+        self.subjects * self.sequences_per_subject * self.frames_per_sequence
+    }
+
+    /// Checks every field; errors name the key.
+    pub fn validate(&self) -> Result<()> {
+        let cfg = |key: &str, msg: String| Err(Error::Config { key: key.into(), msg });
+        if self.subjects == 0 {
+            return cfg("subjects", "must be at least 1".into());
+        }
+        if self.subjects > 9999 {
+            return cfg("subjects", format!("{} is more than the 9999 that sequence names allow", self.subjects));
+        }
+        if self.sequences_per_subject == 0 || self.sequences_per_subject > 99 {
+            return cfg("sequences_per_subject", format!("{} must be in 1..=99", self.sequences_per_subject));
+        }
+        if self.frames_per_sequence == 0 || self.frames_per_sequence > 99_999_999 {
+            return cfg("frames_per_sequence", format!("{} must be in 1..=99999999", self.frames_per_sequence));
+        }
+        if self.cameras == 0 || self.cameras > 31 {
+            return cfg("cameras", format!("{} HD cameras asked for; the dome has 1 to 31", self.cameras));
+        }
+        if self.vga_cameras > 20 {
+            return cfg("vga_cameras", format!("{} must be at most 20", self.vga_cameras));
+        }
+        if !(self.fps.is_finite() && self.fps >= 1.0 && self.fps <= 240.0) {
+            return cfg("fps", format!("{} must be in [1, 240]", self.fps));
+        }
+        if !(self.area_radius_mm.is_finite() && self.area_radius_mm >= 0.0 && self.area_radius_mm <= 2500.0) {
+            return cfg("area_radius_mm", format!("{} must be in [0, 2500] (inside the dome)", self.area_radius_mm));
+        }
+        let m = &self.motion;
+        if !(m.mocap >= 0.0 && m.procedural >= 0.0 && m.mocap.is_finite() && m.procedural.is_finite()) || m.mocap + m.procedural <= 0.0 {
+            return cfg("motion", format!("weights mocap = {}, procedural = {} must be >= 0 and not both 0", m.mocap, m.procedural));
+        }
+        if !(0.0..=1.0).contains(&m.mirror) {
+            return cfg("motion.mirror", format!("{} is not a probability", m.mirror));
+        }
+        if !(m.speed_min > 0.0 && m.speed_min <= m.speed_max && m.speed_max <= 4.0) {
+            return cfg("motion.speed_min/speed_max", format!("need 0 < {} <= {} <= 4", m.speed_min, m.speed_max));
+        }
+        if !(m.shot_min_s > 0.0 && m.shot_min_s <= m.shot_max_s && m.shot_max_s.is_finite()) {
+            return cfg("motion.shot_min_s/shot_max_s", format!("need 0 < {} <= {}", m.shot_min_s, m.shot_max_s));
+        }
+        let d = &self.dome;
+        if !(d.radius_mm > 1000.0 && d.min_height_mm <= d.max_height_mm && d.focal_min_px > 0.0 && d.focal_min_px <= d.focal_max_px) {
+            return cfg("dome", format!("{d:?} is not a usable dome"));
+        }
+        if (d.max_height_mm - d.centre_height_mm).abs() > d.radius_mm || (d.min_height_mm - d.centre_height_mm).abs() > d.radius_mm {
+            return cfg("dome", "camera heights must lie on the sphere (|height - centre| <= radius)".into());
+        }
+        self.noise.validate()
+    }
+
+    /// The clip folder as found: as given, else (when relative) from the crate's own folder.
+    pub fn resolved_mocap_dir(&self) -> PathBuf {
+        resolve(&self.mocap_dir)
+    }
+}
+
+fn resolve(p: &Path) -> PathBuf {
+    if p.is_absolute() || p.exists() {
+        return p.to_path_buf();
+    }
+    let from_crate = Path::new(env!("CARGO_MANIFEST_DIR")).join(p);
+    if from_crate.exists() {
+        from_crate
+    } else {
+        p.to_path_buf()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_validate_and_unknown_keys_are_rejected() {
+        for name in ["tiny", "quick", "paper"] {
+            SynthConfig::preset(name).unwrap().validate().unwrap();
+        }
+        assert_eq!(SynthConfig::paper().total_frames(), 270_000);
+        assert!(SynthConfig::preset("huge").is_err());
+        let err = serde_json::from_str::<SynthConfig>(r#"{"subjectz": 3}"#).unwrap_err().to_string();
+        assert!(err.contains("subjectz"), "{err}");
+        let partial: SynthConfig = serde_json::from_str(r#"{"subjects": 3, "noise": {"gross_rate": 0.1}}"#).unwrap();
+        assert_eq!(partial.subjects, 3);
+        assert_eq!(partial.noise.gross_rate, 0.1);
+        assert_eq!(partial.noise.tail, NoiseConfig::default().tail);
+        let mut bad = SynthConfig::tiny();
+        bad.cameras = 40;
+        assert!(bad.validate().unwrap_err().to_string().contains("cameras"));
+        bad = SynthConfig::tiny();
+        bad.noise.swap_rate = 1.5;
+        assert!(bad.validate().unwrap_err().to_string().contains("noise.swap_rate"));
+    }
+}

@@ -1,0 +1,616 @@
+//! The 2D detector model: what an OpenPose-like detector reports for one person in one view.
+//!
+//! Starting from the exact distorted projection of each keypoint:
+//! 1. **visibility**: a keypoint behind the camera, beyond the lens's one-to-one range or outside
+//!    the image is missing; one hidden behind a body part (depth-ordered capsules,
+//!    [`super::occlusion`]) is missing with probability `occluded_missing`, else reported with
+//!    `occluded_noise` times the error and about half the confidence; any keypoint is dropped
+//!    with probability `drop_rate` (`hand_drop_rate` for hands; a whole hand with
+//!    `hand_miss_rate`, and always when its wrist is missing);
+//! 2. **error**: `e = sigma_j * g * s * n`, `n ~ N(0, I_2)`, `s = exp(tail * N(0, 1))` (a
+//!    log-normal scale, for heavy tails), `sigma_j = median_j / 1.119` (1.119 is the median of
+//!    `|n| s` at `tail = 0.6`, so `median_j` is the median error in px), and `g = 0.5 + 0.5 (f/z) /
+//!    (f/z)_ref` grows with the person's size in the image (`(f/z)_ref` = 1525 px / 3.2 m, the dome's
+//!    mean: detectors have a floor from their heatmap resolution, so error is only half
+//!    proportional to size);
+//! 3. **gross errors**: with probability `gross_rate` a keypoint jumps to another body part's
+//!    position or by 25 to 120 px (times `g`) in a random direction; with probability
+//!    `swap_rate` per view (three times that when the person faces away from the camera) left and
+//!    right are swapped for one limb, both arms, both legs or the whole body;
+//! 4. **confidence**: `c = sigmoid(c0_j - 0.55 |e| / sigma_j + confidence_noise * N(0, 1))`, so
+//!    it falls with the error (gross errors get 0.05 to 0.55); clamped to [0.02, 0.98].
+//!
+//! A keypoint that ends up outside the image is missing; a missing keypoint is written `0, 0, 0`.
+
+use glam::{DVec2, Vec3};
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use super::hands::N_HAND;
+use super::keypoints::{c19, Keypoints};
+use super::occlusion::{occluded, Capsule, JOINT_RADIUS};
+use super::rig::RigCamera;
+
+/// OpenPose COCO-18 order, as indices into Panoptic coco19.
+pub const COCO18_FROM_COCO19: [usize; 18] = [
+    c19::NOSE, c19::NECK, c19::R_SHOULDER, c19::R_ELBOW, c19::R_WRIST, c19::L_SHOULDER, c19::L_ELBOW,
+    c19::L_WRIST, c19::R_HIP, c19::R_KNEE, c19::R_ANKLE, c19::L_HIP, c19::L_KNEE, c19::L_ANKLE,
+    c19::R_EYE, c19::L_EYE, c19::R_EAR, c19::L_EAR,
+];
+
+/// Joint families with their own error level.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum Family {
+    Nose,
+    Eyes,
+    Ears,
+    Neck,
+    Shoulders,
+    Elbows,
+    Wrists,
+    Hips,
+    Knees,
+    Ankles,
+    HandWrist,
+    Fingers,
+}
+
+pub const FAMILIES: [Family; 12] = [
+    Family::Nose, Family::Eyes, Family::Ears, Family::Neck, Family::Shoulders, Family::Elbows,
+    Family::Wrists, Family::Hips, Family::Knees, Family::Ankles, Family::HandWrist, Family::Fingers,
+];
+
+impl Family {
+    /// Family of COCO-18 joint `k`.
+    pub fn of_coco18(k: usize) -> Family {
+        match k {
+            0 => Family::Nose,
+            1 => Family::Neck,
+            2 | 5 => Family::Shoulders,
+            3 | 6 => Family::Elbows,
+            4 | 7 => Family::Wrists,
+            8 | 11 => Family::Hips,
+            9 | 12 => Family::Knees,
+            10 | 13 => Family::Ankles,
+            14 | 15 => Family::Eyes,
+            _ => Family::Ears,
+        }
+    }
+
+    pub fn index(self) -> usize {
+        FAMILIES.iter().position(|&f| f == self).expect("every family is listed")
+    }
+
+    /// Median error at the reference image scale, px: DESIGN.md's measured OpenPose figures
+    /// (nose 6, shoulders 9-11, elbows 10-14, wrists 10-13, hips 10, knees 10-12, ankles 11-13),
+    /// eyes like the nose, ears and fingers worse.
+    pub fn median_px(self) -> f32 {
+        match self {
+            Family::Nose => 6.0,
+            Family::Eyes => 6.5,
+            Family::Ears => 9.5,
+            Family::Neck => 9.5,
+            Family::Shoulders => 10.0,
+            Family::Elbows => 12.0,
+            Family::Wrists => 11.5,
+            Family::Hips => 10.0,
+            Family::Knees => 11.0,
+            Family::Ankles => 12.0,
+            Family::HandWrist => 11.5,
+            Family::Fingers => 13.0,
+        }
+    }
+
+    /// Confidence offset `c0`: faces are found confidently, hands less so (OpenPose body
+    /// confidences have medians of 0.5-0.66).
+    fn c0(self) -> f32 {
+        match self {
+            Family::Nose | Family::Eyes => 1.5,
+            Family::Ears => 0.9,
+            Family::HandWrist | Family::Fingers => 0.45,
+            _ => 1.0,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Family::Nose => "nose",
+            Family::Eyes => "eyes",
+            Family::Ears => "ears",
+            Family::Neck => "neck",
+            Family::Shoulders => "shoulders",
+            Family::Elbows => "elbows",
+            Family::Wrists => "wrists",
+            Family::Hips => "hips",
+            Family::Knees => "knees",
+            Family::Ankles => "ankles",
+            Family::HandWrist => "hand_wrist",
+            Family::Fingers => "fingers",
+        }
+    }
+}
+
+/// Median of `|n| exp(0.6 z)` for `n ~ N(0, I_2)`, `z ~ N(0, 1)` (by simulation, 4e5 draws).
+const MEDIAN_OF_UNIT_ERROR: f32 = 1.119;
+/// Reference image scale of the error table: the dome's mean focal length over its radius.
+pub const REF_PX_PER_MM: f64 = 1525.0 / 3200.0;
+
+/// Detector noise settings (see the module doc for the model).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NoiseConfig {
+    /// Multiplies every family's median error; 0 gives exact projections.
+    pub pixel_scale: f32,
+    /// Spread of the log-normal error scale (heavy tails).
+    pub tail: f32,
+    pub gross_rate: f32,
+    pub hand_gross_rate: f32,
+    pub swap_rate: f32,
+    pub drop_rate: f32,
+    pub hand_drop_rate: f32,
+    pub hand_miss_rate: f32,
+    pub occluded_missing: f32,
+    pub occluded_noise: f32,
+    pub confidence_noise: f32,
+    /// Probability that a sequence has a bystander outside the dome, seen by the cameras that
+    /// face it.
+    pub second_person: f32,
+    /// Probability per view that the subject is split into two partial detections.
+    pub split_rate: f32,
+}
+
+impl Default for NoiseConfig {
+    fn default() -> Self {
+        NoiseConfig {
+            pixel_scale: 1.0,
+            tail: 0.6,
+            gross_rate: 0.03,
+            hand_gross_rate: 0.05,
+            swap_rate: 0.02,
+            drop_rate: 0.015,
+            hand_drop_rate: 0.05,
+            hand_miss_rate: 0.12,
+            occluded_missing: 0.35,
+            occluded_noise: 2.2,
+            confidence_noise: 0.4,
+            second_person: 0.5,
+            split_rate: 0.002,
+        }
+    }
+}
+
+impl NoiseConfig {
+    /// Exact projections: no error, no gross errors, swaps, drops, bystanders or splits. Joints
+    /// outside the image are still missing (that is geometry, not noise).
+    pub fn none() -> NoiseConfig {
+        NoiseConfig {
+            pixel_scale: 0.0,
+            tail: 0.0,
+            gross_rate: 0.0,
+            hand_gross_rate: 0.0,
+            swap_rate: 0.0,
+            drop_rate: 0.0,
+            hand_drop_rate: 0.0,
+            hand_miss_rate: 0.0,
+            occluded_missing: 0.0,
+            occluded_noise: 1.0,
+            confidence_noise: 0.0,
+            second_person: 0.0,
+            split_rate: 0.0,
+        }
+    }
+
+    /// Checks every field; `Error::Config` names the field.
+    pub fn validate(&self) -> crate::Result<()> {
+        let probs = [
+            ("gross_rate", self.gross_rate),
+            ("hand_gross_rate", self.hand_gross_rate),
+            ("swap_rate", self.swap_rate),
+            ("drop_rate", self.drop_rate),
+            ("hand_drop_rate", self.hand_drop_rate),
+            ("hand_miss_rate", self.hand_miss_rate),
+            ("occluded_missing", self.occluded_missing),
+            ("second_person", self.second_person),
+            ("split_rate", self.split_rate),
+        ];
+        for (k, v) in probs {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(crate::Error::Config { key: format!("noise.{k}"), msg: format!("{v} is not a probability in [0, 1]") });
+            }
+        }
+        let scales = [
+            ("pixel_scale", self.pixel_scale),
+            ("tail", self.tail),
+            ("occluded_noise", self.occluded_noise),
+            ("confidence_noise", self.confidence_noise),
+        ];
+        for (k, v) in scales {
+            if !v.is_finite() || v < 0.0 || v > 100.0 {
+                return Err(crate::Error::Config { key: format!("noise.{k}"), msg: format!("{v} must be finite and in [0, 100]") });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One detected person: `(x, y, confidence)` per keypoint, distorted px; `(0, 0, 0)` = missing.
+///
+/// # Shapes
+/// - `body`:  (18, 3) COCO-18 order
+/// - `hands`: (2, 21, 3) left, right
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection {
+    pub body: [[f32; 3]; 18],
+    pub hands: [[[f32; 3]; N_HAND]; 2],
+}
+
+impl Detection {
+    fn empty() -> Detection {
+        Detection { body: [[0.0; 3]; 18], hands: [[[0.0; 3]; N_HAND]; 2] }
+    }
+
+    pub fn body_count(&self) -> usize {
+        self.body.iter().filter(|k| k[2] > 0.0).count()
+    }
+}
+
+/// Error histogram per family: 0.25 px bins up to 500 px, plus confidence bins, so statistics of
+/// a paper-scale dataset need no list of every keypoint.
+#[derive(Debug, Clone)]
+pub struct DetectorStats {
+    /// (12, 2000) counts of |error| in 0.25 px bins (the last bin holds everything beyond)
+    pub err_hist: Vec<Vec<u64>>,
+    /// (12, 50) counts of confidence in 0.02 bins
+    pub conf_hist: Vec<Vec<u64>>,
+    /// (12, 10) sum of |error| and count per confidence decile: how error falls with confidence
+    pub err_by_conf: Vec<[(f64, u64); 10]>,
+    /// keypoints the subject had inside the image and those reported, per family
+    pub in_image: Vec<u64>,
+    pub reported: Vec<u64>,
+    pub gross: u64,
+    pub swaps: u64,
+    pub splits: u64,
+    pub bystander_views: u64,
+    pub views: u64,
+}
+
+const ERR_BINS: usize = 2000;
+const ERR_BIN_PX: f64 = 0.25;
+
+impl Default for DetectorStats {
+    fn default() -> Self {
+        DetectorStats {
+            err_hist: vec![vec![0; ERR_BINS]; FAMILIES.len()],
+            conf_hist: vec![vec![0; 50]; FAMILIES.len()],
+            err_by_conf: vec![[(0.0, 0); 10]; FAMILIES.len()],
+            in_image: vec![0; FAMILIES.len()],
+            reported: vec![0; FAMILIES.len()],
+            gross: 0,
+            swaps: 0,
+            splits: 0,
+            bystander_views: 0,
+            views: 0,
+        }
+    }
+}
+
+impl DetectorStats {
+    fn add(&mut self, fam: Family, err: f64, conf: f32) {
+        let f = fam.index();
+        self.err_hist[f][((err / ERR_BIN_PX) as usize).min(ERR_BINS - 1)] += 1;
+        self.conf_hist[f][((conf * 50.0) as usize).min(49)] += 1;
+        let d = ((conf * 10.0) as usize).min(9);
+        self.err_by_conf[f][d].0 += err;
+        self.err_by_conf[f][d].1 += 1;
+        self.reported[f] += 1;
+    }
+
+    pub fn merge(&mut self, o: &DetectorStats) {
+        for f in 0..FAMILIES.len() {
+            for (a, b) in self.err_hist[f].iter_mut().zip(&o.err_hist[f]) {
+                *a += b;
+            }
+            for (a, b) in self.conf_hist[f].iter_mut().zip(&o.conf_hist[f]) {
+                *a += b;
+            }
+            for (a, b) in self.err_by_conf[f].iter_mut().zip(&o.err_by_conf[f]) {
+                a.0 += b.0;
+                a.1 += b.1;
+            }
+            self.in_image[f] += o.in_image[f];
+            self.reported[f] += o.reported[f];
+        }
+        self.gross += o.gross;
+        self.swaps += o.swaps;
+        self.splits += o.splits;
+        self.bystander_views += o.bystander_views;
+        self.views += o.views;
+    }
+
+    /// Quantile `q` of the error of family `fam`, px (bin centre), or `None` with no data.
+    pub fn error_quantile(&self, fam: Family, q: f64) -> Option<f64> {
+        quantile(&self.err_hist[fam.index()], q).map(|b| (b as f64 + 0.5) * ERR_BIN_PX)
+    }
+
+    /// Median confidence of family `fam`.
+    pub fn confidence_median(&self, fam: Family) -> Option<f64> {
+        quantile(&self.conf_hist[fam.index()], 0.5).map(|b| (b as f64 + 0.5) / 50.0)
+    }
+
+    /// Fraction of keypoints inside the image that were reported.
+    pub fn reported_fraction(&self, fam: Family) -> f64 {
+        let f = fam.index();
+        self.reported[f] as f64 / self.in_image[f].max(1) as f64
+    }
+
+    /// Mean error per confidence decile (None where empty).
+    pub fn error_by_confidence(&self, fam: Family) -> [Option<f64>; 10] {
+        let mut out = [None; 10];
+        for (d, &(s, n)) in self.err_by_conf[fam.index()].iter().enumerate() {
+            if n > 0 {
+                out[d] = Some(s / n as f64);
+            }
+        }
+        out
+    }
+}
+
+fn quantile(hist: &[u64], q: f64) -> Option<usize> {
+    let total: u64 = hist.iter().sum();
+    if total == 0 {
+        return None;
+    }
+    let want = (q * total as f64).ceil().max(1.0) as u64;
+    let mut acc = 0;
+    for (b, &n) in hist.iter().enumerate() {
+        acc += n;
+        if acc >= want {
+            return Some(b);
+        }
+    }
+    Some(hist.len() - 1)
+}
+
+/// A person in the scene as the detector sees it: keypoints, capsules and size.
+pub struct Person<'a> {
+    pub kp: &'a Keypoints,
+    pub scale: f32,
+    /// 0 = the subject (counted in the statistics), 1 = a bystander.
+    pub id: u8,
+}
+
+fn normal(rng: &mut impl Rng) -> f64 {
+    StandardNormal.sample(rng)
+}
+
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+/// Left/right pairs in COCO-18: shoulders, elbows, wrists, hips, knees, ankles, eyes, ears.
+const LR_PAIRS: [(usize, usize); 8] = [(2, 5), (3, 6), (4, 7), (8, 11), (9, 12), (10, 13), (14, 15), (16, 17)];
+
+/// Detections of every person in one view (the subject first; the caller shuffles), updating
+/// `stats` for the subject.
+pub fn detect_view(
+    cam: &RigCamera,
+    people: &[Person],
+    caps: &[Capsule],
+    noise: &NoiseConfig,
+    rng: &mut impl Rng,
+    stats: &mut DetectorStats,
+) -> Vec<Detection> {
+    let eye = cam.centre().as_vec3();
+    let mut out = Vec::new();
+    for person in people {
+        let det = detect_person(cam, eye, person, caps, noise, rng, if person.id == 0 { Some(&mut *stats) } else { None });
+        if let Some(det) = det {
+            if person.id == 0 {
+                stats.views += 1;
+            } else {
+                stats.bystander_views += 1;
+            }
+            if person.id == 0 && rng.gen::<f32>() < noise.split_rate {
+                stats.splits += 1;
+                out.extend(split(&det));
+            } else {
+                out.push(det);
+            }
+        }
+    }
+    out
+}
+
+/// Splits a detection into an upper-body part (face, neck, arms, hands) and a legs part.
+fn split(det: &Detection) -> Vec<Detection> {
+    let mut upper = det.clone();
+    let mut lower = Detection::empty();
+    for k in [8, 9, 10, 11, 12, 13] {
+        lower.body[k] = det.body[k];
+        upper.body[k] = [0.0; 3];
+    }
+    [upper, lower].into_iter().filter(|d| d.body_count() > 0).collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn detect_person(
+    cam: &RigCamera,
+    eye: Vec3,
+    person: &Person,
+    caps: &[Capsule],
+    noise: &NoiseConfig,
+    rng: &mut impl Rng,
+    mut stats: Option<&mut DetectorStats>,
+) -> Option<Detection> {
+    let kp = person.kp;
+    // exact projections of the body keypoints (COCO-18 order)
+    let mut truth: [Option<(DVec2, f64)>; 18] = [None; 18];
+    for (k, &c) in COCO18_FROM_COCO19.iter().enumerate() {
+        truth[k] = cam.project(kp.body[c].as_dvec3()).filter(|(u, _)| cam.in_image(*u));
+    }
+    let neck_depth = cam.to_camera(kp.body[c19::NECK].as_dvec3()).z;
+    if neck_depth < 100.0 && truth.iter().all(|t| t.is_none()) {
+        return None;
+    }
+    let depth = neck_depth.max(100.0);
+    let g = 0.5 + 0.5 * cam.px_per_mm(depth) / REF_PX_PER_MM;
+    // facing away: the body's forward direction (from the hip line, world -Y up) along the
+    // camera's line of sight
+    let b = &kp.body;
+    let right = (b[c19::R_HIP] - b[c19::L_HIP]) + (b[c19::R_SHOULDER] - b[c19::L_SHOULDER]);
+    let forward = Vec3::NEG_Y.cross(right).normalize_or_zero();
+    let away = forward.dot((b[c19::NECK] - eye).normalize_or_zero()) > 0.3;
+
+    let size = DVec2::new(cam.width as f64, cam.height as f64);
+    let mut det = Detection::empty();
+    let all_px: Vec<DVec2> = truth.iter().flatten().map(|t| t.0).collect();
+    let mut hidden = [false; 18];
+    for (k, &c) in COCO18_FROM_COCO19.iter().enumerate() {
+        let Some((u, _)) = truth[k] else { continue };
+        let fam = Family::of_coco18(k);
+        if let Some(s) = stats.as_deref_mut() {
+            s.in_image[fam.index()] += 1;
+        }
+        hidden[k] = occluded(eye, kp.body[c], c, person.id, JOINT_RADIUS[c] * person.scale, caps);
+        if hidden[k] && rng.gen::<f32>() < noise.occluded_missing {
+            continue;
+        }
+        if rng.gen::<f32>() < noise.drop_rate {
+            continue;
+        }
+        det.body[k] = noisy_point(u, size, fam, g, hidden[k], noise.gross_rate, &all_px, noise, rng, &mut stats);
+    }
+    // left/right swaps
+    let swap_p = noise.swap_rate * if away { 3.0 } else { 1.0 };
+    let mut swapped_arms = false;
+    if rng.gen::<f32>() < swap_p {
+        if let Some(s) = stats.as_deref_mut() {
+            s.swaps += 1;
+        }
+        let kind = rng.gen_range(0..10);
+        let pairs: &[(usize, usize)] = match kind {
+            0..=2 => &LR_PAIRS[..3], // both arms
+            3..=5 => &LR_PAIRS[3..6], // both legs
+            6 | 7 => &LR_PAIRS[rng.gen_range(0..6)..][..1], // one pair
+            _ => &LR_PAIRS[..],      // the whole body (front/back confusion)
+        };
+        swapped_arms = pairs.iter().any(|p| p.0 == 4);
+        for &(r, l) in pairs {
+            det.body.swap(r, l);
+        }
+    }
+    // hands follow their wrists: OpenPose crops the hand from the wrist and elbow
+    let wrists = [7usize, 4]; // COCO-18 LWrist, RWrist for hands [left, right]
+    for h in 0..2 {
+        if det.body[wrists[h]][2] <= 0.0 {
+            if let Some(s) = stats.as_deref_mut() {
+                count_hand_in_image(cam, &kp.hands[h], s);
+            }
+            continue;
+        }
+        let hand = &kp.hands[h];
+        let palm_hidden = occluded(eye, hand[9], c19_wrist(h), person.id, 15.0 * person.scale, caps);
+        let miss = rng.gen::<f32>() < noise.hand_miss_rate || (palm_hidden && rng.gen::<f32>() < noise.occluded_missing);
+        let px: Vec<Option<DVec2>> =
+            hand.iter().map(|p| cam.project(p.as_dvec3()).filter(|(u, _)| cam.in_image(*u)).map(|t| t.0)).collect();
+        let all: Vec<DVec2> = px.iter().flatten().copied().collect();
+        for (k, u) in px.iter().enumerate() {
+            let Some(u) = *u else { continue };
+            let fam = if k == 0 { Family::HandWrist } else { Family::Fingers };
+            if let Some(s) = stats.as_deref_mut() {
+                s.in_image[fam.index()] += 1;
+            }
+            if miss || rng.gen::<f32>() < noise.hand_drop_rate {
+                continue;
+            }
+            det.hands[h][k] = noisy_point(u, size, fam, g, palm_hidden, noise.hand_gross_rate, &all, noise, rng, &mut stats);
+        }
+    }
+    if swapped_arms {
+        det.hands.swap(0, 1);
+    }
+    // statistics of the subject's final output against the truth of each slot
+    if let Some(s) = stats {
+        for (k, t) in truth.iter().enumerate() {
+            if let (Some((u, _)), [x, y, c]) = (t, det.body[k]) {
+                if c > 0.0 {
+                    s.add(Family::of_coco18(k), (DVec2::new(x as f64, y as f64) - *u).length(), c);
+                }
+            }
+        }
+        for h in 0..2 {
+            for k in 0..N_HAND {
+                let [x, y, c] = det.hands[h][k];
+                if c <= 0.0 {
+                    continue;
+                }
+                if let Some((u, _)) = cam.project(kp.hands[h][k].as_dvec3()) {
+                    let fam = if k == 0 { Family::HandWrist } else { Family::Fingers };
+                    s.add(fam, (DVec2::new(x as f64, y as f64) - u).length(), c);
+                }
+            }
+        }
+    }
+    (det.body_count() >= 2).then_some(det)
+}
+
+fn c19_wrist(hand: usize) -> usize {
+    if hand == 0 {
+        c19::L_WRIST
+    } else {
+        c19::R_WRIST
+    }
+}
+
+fn count_hand_in_image(cam: &RigCamera, hand: &[Vec3; N_HAND], s: &mut DetectorStats) {
+    for (k, p) in hand.iter().enumerate() {
+        if cam.project(p.as_dvec3()).is_some_and(|(u, _)| cam.in_image(u)) {
+            let fam = if k == 0 { Family::HandWrist } else { Family::Fingers };
+            s.in_image[fam.index()] += 1;
+        }
+    }
+}
+
+/// One reported keypoint `[x, y, c]` for the exact pixel `u`, or missing when the noise pushes
+/// it out of the image.
+#[allow(clippy::too_many_arguments)]
+fn noisy_point(
+    u: DVec2,
+    size: DVec2,
+    fam: Family,
+    g: f64,
+    hidden: bool,
+    gross_rate: f32,
+    others: &[DVec2],
+    noise: &NoiseConfig,
+    rng: &mut impl Rng,
+    stats: &mut Option<&mut DetectorStats>,
+) -> [f32; 3] {
+    let sigma = (fam.median_px() * noise.pixel_scale / MEDIAN_OF_UNIT_ERROR) as f64 * g;
+    let (p, c) = if rng.gen::<f32>() < gross_rate {
+        if let Some(s) = stats.as_deref_mut() {
+            s.gross += 1;
+        }
+        let jump = if !others.is_empty() && rng.gen::<bool>() {
+            // confused with another part of the body
+            others[rng.gen_range(0..others.len())] - u + DVec2::new(normal(rng), normal(rng)) * sigma
+        } else {
+            let a = rng.gen_range(0.0..std::f64::consts::TAU);
+            DVec2::new(a.cos(), a.sin()) * rng.gen_range(25.0..120.0) * g
+        };
+        (u + jump, rng.gen_range(0.05f32..0.55))
+    } else {
+        let s = (noise.tail as f64 * normal(rng)).exp() * if hidden { noise.occluded_noise as f64 } else { 1.0 };
+        let e = DVec2::new(normal(rng), normal(rng)) * sigma * s;
+        let ratio = if sigma > 0.0 { (e.length() / sigma) as f32 } else { 0.0 };
+        let mut c = sigmoid(fam.c0() - 0.55 * ratio + noise.confidence_noise * normal(rng) as f32);
+        if hidden {
+            c *= 0.55;
+        }
+        (u + e, c)
+    };
+    if !(p.x >= 0.0 && p.y >= 0.0 && p.x < size.x && p.y < size.y) {
+        return [0.0; 3];
+    }
+    [p.x as f32, p.y as f32, c.clamp(0.02, 0.98)]
+}

@@ -1,0 +1,282 @@
+//! Generation of a whole dataset: sequences in parallel (rayon), streamed to a hidden temporary
+//! folder beside the output, which is renamed into place only when everything (the manifest
+//! last) is written. A failed or interrupted run never leaves a folder that looks complete.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rand::rngs::StdRng;
+use rand::{seq::SliceRandom, SeedableRng};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::config::SynthConfig;
+use super::detector::{detect_view, DetectorStats, Person, FAMILIES};
+use super::mocap::{load_library, Clip};
+use super::occlusion::capsules;
+use super::rig::{hd_dome, vga_cameras, RigCamera};
+use super::sequence::{build_sequence, sequence_name, Source};
+use super::smooth::mix_seed;
+use super::subjects::Subject;
+use super::writer::{body3d_json, calibration_json, create_dir, hands3d_json, openpose_json, write_file};
+use crate::error::{Error, Result};
+
+/// Name of the manifest at the dataset root.
+pub const MANIFEST: &str = "synth_manifest.json";
+
+/// What one sequence holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct SequenceSummary {
+    pub name: String,
+    pub subject: usize,
+    pub frames: usize,
+    pub mocap_frames: usize,
+    pub procedural_frames: usize,
+    pub mirrored_frames: usize,
+    pub bystander: bool,
+}
+
+/// What [`generate`] made.
+#[derive(Debug, Clone)]
+pub struct SynthSummary {
+    pub out_dir: PathBuf,
+    pub sequences: Vec<SequenceSummary>,
+    pub subjects: Vec<Subject>,
+    /// Multi-view frames.
+    pub frames: usize,
+    /// OpenPose files (one per camera per frame).
+    pub views: usize,
+    pub files: usize,
+    /// The detector's error statistics against the exact projections (subject only).
+    pub stats: DetectorStats,
+    pub seconds: f64,
+}
+
+/// The HD dome (and VGA extras) of a config: the same cameras for every sequence.
+pub fn dome_for(cfg: &SynthConfig) -> (Vec<RigCamera>, Vec<RigCamera>) {
+    let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0xD0_3E]));
+    let hd = hd_dome(cfg.cameras, &cfg.dome, &mut rng);
+    let vga = vga_cameras(cfg.vga_cameras, &cfg.dome, &mut rng);
+    (hd, vga)
+}
+
+/// The clips a config needs (none when its mocap weight is 0).
+pub fn clips_for(cfg: &SynthConfig) -> Result<Vec<Clip>> {
+    if cfg.motion.mocap <= 0.0 {
+        return Ok(Vec::new());
+    }
+    let dir = cfg.resolved_mocap_dir();
+    if !dir.is_dir() {
+        return Err(Error::Config {
+            key: "mocap_dir".into(),
+            msg: format!(
+                "motion-capture folder {} not found; point mocap_dir at the clips, or set motion.mocap = 0 for procedural motion only",
+                dir.display()
+            ),
+        });
+    }
+    load_library(&dir)
+}
+
+/// Generates the dataset of `cfg` into `out_dir` (which must not exist, or be empty), with a
+/// progress bar on stderr when `progress` is set.
+pub fn generate(cfg: &SynthConfig, out_dir: &Path, progress: bool) -> Result<SynthSummary> {
+    let t0 = Instant::now();
+    cfg.validate()?;
+    if out_dir.exists() {
+        let empty = std::fs::read_dir(out_dir).map_err(|e| Error::io(out_dir, e))?.next().is_none();
+        if !empty {
+            return Err(Error::Config {
+                key: "out".into(),
+                msg: format!("{} already exists and is not empty; remove it or choose another folder", out_dir.display()),
+            });
+        }
+    }
+    let clips = clips_for(cfg)?;
+    let (hd, vga) = dome_for(cfg);
+    let all_cams: Vec<RigCamera> = hd.iter().chain(vga.iter()).cloned().collect();
+
+    let parent = match out_dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let leaf = out_dir.file_name().and_then(|s| s.to_str()).unwrap_or("synth");
+    create_dir(&parent)?;
+    let tmp = parent.join(format!(".{leaf}.partial-{}", std::process::id()));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    }
+    create_dir(&tmp)?;
+
+    let bar = if progress { ProgressBar::new(cfg.total_frames() as u64) } else { ProgressBar::hidden() };
+    if progress {
+        bar.set_draw_target(ProgressDrawTarget::stderr());
+        bar.set_style(
+            ProgressStyle::with_template("synth {bar:40} {pos}/{len} frames  {per_sec}  eta {eta}")
+                .expect("the template is valid"),
+        );
+    }
+    let jobs: Vec<(usize, usize)> =
+        (0..cfg.subjects).flat_map(|s| (0..cfg.sequences_per_subject).map(move |m| (s, m))).collect();
+    let result: Result<Vec<(SequenceSummary, DetectorStats)>> = jobs
+        .par_iter()
+        .map(|&(s, m)| write_sequence(cfg, &clips, &hd, &all_cams, s, m, &tmp, &bar))
+        .collect();
+    bar.finish_and_clear();
+    let per_seq = match result {
+        Ok(v) => v,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&tmp);
+            return Err(e);
+        }
+    };
+    let mut stats = DetectorStats::default();
+    let mut sequences = Vec::new();
+    for (summary, st) in per_seq {
+        stats.merge(&st);
+        sequences.push(summary);
+    }
+    let frames: usize = sequences.iter().map(|s| s.frames).sum();
+    let views = frames * hd.len();
+    let files = views + frames * (1 + cfg.hands as usize) + sequences.len() + 1;
+    let subjects: Vec<Subject> = (0..cfg.subjects).map(|i| Subject::sample(cfg.seed, i)).collect();
+    let summary = SynthSummary {
+        out_dir: out_dir.to_path_buf(),
+        sequences,
+        subjects,
+        frames,
+        views,
+        files,
+        stats,
+        seconds: t0.elapsed().as_secs_f64(),
+    };
+    let finish = || -> Result<()> {
+        write_file(&tmp.join(MANIFEST), &manifest_json(cfg, &summary, &clips))?;
+        if out_dir.exists() {
+            std::fs::remove_dir(out_dir).map_err(|e| Error::io(out_dir, e))?;
+        }
+        std::fs::rename(&tmp, out_dir).map_err(|e| Error::io(out_dir, e))
+    };
+    if let Err(e) = finish() {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    Ok(summary)
+}
+
+/// Builds and writes one sequence folder; returns its summary and detector statistics.
+#[allow(clippy::too_many_arguments)]
+fn write_sequence(
+    cfg: &SynthConfig,
+    clips: &[Clip],
+    hd: &[RigCamera],
+    all_cams: &[RigCamera],
+    s: usize,
+    m: usize,
+    root: &Path,
+    bar: &ProgressBar,
+) -> Result<(SequenceSummary, DetectorStats)> {
+    let truth = build_sequence(cfg, clips, s, m);
+    let name = sequence_name(s, m);
+    let dir = root.join(&name);
+    let dir3d = dir.join("hdPose3d_stage1_coco19");
+    let dirhands = dir.join("hdHand3d");
+    create_dir(&dir3d)?;
+    if cfg.hands {
+        create_dir(&dirhands)?;
+    }
+    let cam_dirs: Vec<PathBuf> = hd.iter().map(|c| dir.join("openpose").join(format!("hd_{}", c.name))).collect();
+    for d in &cam_dirs {
+        create_dir(d)?;
+    }
+    let source = format!("mvlift {} synth, seed {}", env!("CARGO_PKG_VERSION"), cfg.seed);
+    write_file(&dir.join(format!("calibration_{name}.json")), &calibration_json(&source, all_cams))?;
+
+    let mut stats = DetectorStats::default();
+    for (f, kp) in truth.subject_kp.iter().enumerate() {
+        if !kp.is_finite() {
+            return Err(Error::NonFinite { what: format!("{name} frame {f}"), msg: "a synthetic keypoint is not finite".into() });
+        }
+        let univ = 10_000.0 + f as f64 * 1000.0 / cfg.fps as f64;
+        write_file(&dir3d.join(format!("body3DScene_{f:08}.json")), &body3d_json(kp, univ))?;
+        if cfg.hands {
+            write_file(&dirhands.join(format!("handRecon3D_hd{f:08}.json")), &hands3d_json(kp))?;
+        }
+        let mut people = vec![Person { kp, scale: truth.subject.scale, id: 0 }];
+        if let (Some(b), Some(bkp)) = (&truth.bystander, truth.bystander_kp.get(f)) {
+            people.push(Person { kp: bkp, scale: b.scale, id: 1 });
+        }
+        let caps: Vec<_> = people.iter().flat_map(|p| capsules(p.kp, p.scale, p.id)).collect();
+        let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0xDE7, s as u64, m as u64, f as u64]));
+        for (cam, cdir) in hd.iter().zip(&cam_dirs) {
+            let mut dets = detect_view(cam, &people, &caps, &cfg.noise, &mut rng, &mut stats);
+            dets.shuffle(&mut rng);
+            write_file(&cdir.join(format!("{name}_{f:012}_keypoints.json")), &openpose_json(&dets, cfg.hands))?;
+        }
+        bar.inc(1);
+    }
+    let count = |p: fn(&Source) -> bool| truth.sources.iter().filter(|s| p(s)).count();
+    let summary = SequenceSummary {
+        name,
+        subject: s,
+        frames: truth.subject_kp.len(),
+        mocap_frames: count(|s| matches!(s, Source::Mocap { .. })),
+        procedural_frames: count(|s| matches!(s, Source::Procedural(_))),
+        mirrored_frames: count(|s| matches!(s, Source::Mocap { mirrored: true, .. })),
+        bystander: truth.bystander.is_some(),
+    };
+    Ok((summary, stats))
+}
+
+/// Per-family detector statistics as JSON: median and 90th percentile error (px), median
+/// confidence, fraction of in-image keypoints reported.
+pub fn stats_json(stats: &DetectorStats) -> serde_json::Value {
+    let mut fams = serde_json::Map::new();
+    for fam in FAMILIES {
+        fams.insert(
+            fam.name().into(),
+            serde_json::json!({
+                "median_px": stats.error_quantile(fam, 0.5),
+                "p90_px": stats.error_quantile(fam, 0.9),
+                "confidence_median": stats.confidence_median(fam),
+                "reported_fraction": stats.reported_fraction(fam),
+            }),
+        );
+    }
+    serde_json::json!({
+        "families": fams,
+        "gross_errors": stats.gross,
+        "swaps": stats.swaps,
+        "splits": stats.splits,
+        "subject_views": stats.views,
+        "bystander_views": stats.bystander_views,
+    })
+}
+
+fn manifest_json(cfg: &SynthConfig, s: &SynthSummary, clips: &[Clip]) -> String {
+    let config = serde_json::to_value(cfg).expect("the config serialises");
+    let key = mix_seed(&config.to_string().bytes().map(u64::from).chain(env!("CARGO_PKG_VERSION").bytes().map(u64::from)).collect::<Vec<_>>());
+    let v = serde_json::json!({
+        "generator": "mvlift synth",
+        "mvlift_version": env!("CARGO_PKG_VERSION"),
+        "seed": cfg.seed,
+        "config_key": format!("{key:016x}"),
+        "world": "Panoptic-like: -y up, floor y = 0, centimetres in files; x_cam = R X + t",
+        "config": config,
+        "counts": {
+            "subjects": cfg.subjects,
+            "sequences": s.sequences.len(),
+            "frames": s.frames,
+            "hd_cameras": cfg.cameras,
+            "vga_cameras": cfg.vga_cameras,
+            "openpose_files": s.views,
+            "files": s.files,
+        },
+        "clips": clips.iter().map(|c| c.name.clone()).collect::<Vec<_>>(),
+        "sequences": s.sequences,
+        "subjects": s.subjects,
+        "detector": stats_json(&s.stats),
+    });
+    serde_json::to_string_pretty(&v).expect("the manifest serialises") + "\n"
+}

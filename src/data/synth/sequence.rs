@@ -1,0 +1,195 @@
+//! One sequence: one subject doing a run of motion, built from shots (stretches of one motion
+//! source: a retargeted clip or a procedural program), plus an optional bystander.
+//!
+//! Shots are independent: a new shot may start anywhere in the area with any heading. The
+//! learning problem uses single frames (no temporal cue), so the cut between shots costs nothing,
+//! and short shots give many more distinct placements than one long take.
+
+use glam::{Quat, Vec2, Vec3};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+use super::body::{j, BodyPose};
+use super::config::SynthConfig;
+use super::hands::HandMotion;
+use super::keypoints::{keypoints, Keypoints};
+use super::mocap::{clip_leg_length, retarget, Clip};
+use super::procedural::{forward_kinematics, Motion, Program, PROGRAMS};
+use super::smooth::mix_seed;
+use super::subjects::Subject;
+
+/// Where a frame's motion came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    Mocap { clip: usize, mirrored: bool },
+    Procedural(Program),
+}
+
+/// The truth of one sequence.
+///
+/// # Shapes
+/// - `poses`, `sources`, `subject_kp`: (F,) one per frame
+/// - `bystander_kp`: (F,) when there is a bystander, else empty
+pub struct SequenceTruth {
+    pub name: String,
+    pub subject: Subject,
+    pub poses: Vec<BodyPose>,
+    pub sources: Vec<Source>,
+    pub subject_kp: Vec<Keypoints>,
+    pub bystander: Option<Subject>,
+    pub bystander_kp: Vec<Keypoints>,
+}
+
+/// Name of sequence `m` of subject `s`: `synth_s03_m1`.
+pub fn sequence_name(subject: usize, m: usize) -> String {
+    format!("synth_s{subject:02}_m{m}")
+}
+
+/// Builds the truth of sequence `m` of subject `subject_id`, deterministic from the config's
+/// seed alone (each sequence has its own RNG stream, so sequences can be built in parallel).
+pub fn build_sequence(cfg: &SynthConfig, clips: &[Clip], subject_id: usize, m: usize) -> SequenceTruth {
+    let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0x5E9, subject_id as u64, m as u64]));
+    let subject = Subject::sample(cfg.seed, subject_id);
+    let n = cfg.frames_per_sequence;
+    let mut poses = Vec::with_capacity(n);
+    let mut sources = Vec::with_capacity(n);
+    let mix = &cfg.motion;
+    let p_mocap = if clips.is_empty() { 0.0 } else { mix.mocap / (mix.mocap + mix.procedural) };
+    while poses.len() < n {
+        let left = n - poses.len();
+        let want = ((rng.gen_range(mix.shot_min_s..=mix.shot_max_s) * cfg.fps).ceil() as usize).clamp(1, left);
+        let (shot, src) = if rng.gen::<f32>() < p_mocap {
+            let c = rng.gen_range(0..clips.len());
+            let mirrored = rng.gen::<f32>() < mix.mirror;
+            (mocap_shot(&clips[c], &subject, mirrored, want, cfg, &mut rng), Source::Mocap { clip: c, mirrored })
+        } else {
+            let prog = PROGRAMS[rng.gen_range(0..PROGRAMS.len())];
+            (procedural_shot(prog, &subject, want, cfg, &mut rng), Source::Procedural(prog))
+        };
+        sources.extend(std::iter::repeat(src).take(shot.len()));
+        poses.extend(shot);
+    }
+    let hands = [HandMotion::new(&mut rng), HandMotion::new(&mut rng)];
+    let subject_kp = poses
+        .iter()
+        .enumerate()
+        .map(|(f, p)| {
+            let t = f as f32 / cfg.fps;
+            keypoints(p, &subject, &[hands[0].state(t), hands[1].state(t)])
+        })
+        .collect();
+    let (bystander, bystander_kp) = if rng.gen::<f32>() < cfg.noise.second_person {
+        let b = Subject::sample(cfg.seed ^ 0xB757_A4DE, subject_id * 100 + m);
+        let kp = bystander_track(&b, n, cfg, &mut rng);
+        (Some(b), kp)
+    } else {
+        (None, Vec::new())
+    };
+    SequenceTruth { name: sequence_name(subject_id, m), subject, poses, sources, subject_kp, bystander, bystander_kp }
+}
+
+/// A stretch of one clip: random start, speed, heading and position, optionally mirrored,
+/// retargeted onto `subject`, grounded, and cut where it would leave the area.
+fn mocap_shot(clip: &Clip, subject: &Subject, mirrored: bool, want: usize, cfg: &SynthConfig, rng: &mut impl Rng) -> Vec<BodyPose> {
+    let speed = rng.gen_range(cfg.motion.speed_min..=cfg.motion.speed_max);
+    let step = speed / cfg.fps;
+    let span = step * want as f32;
+    let start = if clip.looped {
+        rng.gen_range(0.0..clip.duration())
+    } else {
+        rng.gen_range(0.0..=(clip.duration() - span).max(0.0))
+    };
+    let leg = clip_leg_length();
+    let mut shot: Vec<BodyPose> = (0..want)
+        .map_while(|k| {
+            let t = start + k as f32 * step;
+            // a clip that does not loop ends the shot at its end
+            if !clip.looped && t > clip.duration() + 1e-4 {
+                return None;
+            }
+            let pose = clip.sample(t);
+            let pose = if mirrored { pose.mirrored() } else { pose };
+            Some(retarget(&pose, subject, leg))
+        })
+        .collect();
+    // ground the shot: the median over frames of the lowest point goes to the floor (per clip,
+    // not per frame, so jumps stay jumps)
+    let mut lows: Vec<f32> = shot.iter().map(|p| p.lowest()).collect();
+    lows.sort_by(f32::total_cmp);
+    let ground = lows[lows.len() / 2];
+    // centre the pelvis path, turn it to a random heading, put it somewhere in the middle
+    let (lo, hi) = shot.iter().fold((Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)), |(lo, hi), p| {
+        let q = Vec2::new(p.joints[j::PELVIS].x, p.joints[j::PELVIS].z);
+        (lo.min(q), hi.max(q))
+    });
+    let mid = 0.5 * (lo + hi);
+    let heading = Quat::from_rotation_y(rng.gen_range(0.0..std::f32::consts::TAU));
+    let r = 0.4 * cfg.area_radius_mm * rng.gen::<f32>().sqrt();
+    let a = rng.gen_range(0.0..std::f32::consts::TAU);
+    let target = Vec3::new(r * a.cos(), 0.0, r * a.sin());
+    let shift = target - heading * Vec3::new(mid.x, ground, mid.y);
+    for p in shot.iter_mut() {
+        *p = p.transformed(heading, shift);
+    }
+    keep_inside(shot, 1.1 * cfg.area_radius_mm.max(1.0))
+}
+
+/// The longest run of frames whose pelvis stays within `radius` of the centre (never empty).
+fn keep_inside(shot: Vec<BodyPose>, radius: f32) -> Vec<BodyPose> {
+    let inside = |p: &BodyPose| Vec2::new(p.joints[j::PELVIS].x, p.joints[j::PELVIS].z).length() <= radius;
+    let (mut best, mut cur_start) = ((0usize, 0usize), None::<usize>);
+    for (i, p) in shot.iter().enumerate() {
+        match (inside(p), cur_start) {
+            (true, None) => cur_start = Some(i),
+            (false, Some(s)) => {
+                if i - s > best.1 - best.0 {
+                    best = (s, i);
+                }
+                cur_start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s) = cur_start {
+        if shot.len() - s > best.1 - best.0 {
+            best = (s, shot.len());
+        }
+    }
+    if best.1 == best.0 {
+        // nothing inside (a very wide clip path): keep the frame nearest the centre
+        let i = (0..shot.len())
+            .min_by(|&a, &b| {
+                let d = |p: &BodyPose| Vec2::new(p.joints[j::PELVIS].x, p.joints[j::PELVIS].z).length();
+                d(&shot[a]).total_cmp(&d(&shot[b]))
+            })
+            .unwrap_or(0);
+        best = (i, i + 1);
+    }
+    shot[best.0..best.1].to_vec()
+}
+
+fn procedural_shot(prog: Program, subject: &Subject, want: usize, cfg: &SynthConfig, rng: &mut impl Rng) -> Vec<BodyPose> {
+    let motion = Motion::new(prog, rng, 0.8 * cfg.area_radius_mm);
+    motion.dofs(want, cfg.fps).iter().map(|d| forward_kinematics(d, subject)).collect()
+}
+
+/// A bystander standing 3.7 to 5 m from the centre (outside the camera ring), moving on the spot;
+/// only the cameras facing that way see them.
+fn bystander_track(b: &Subject, n: usize, cfg: &SynthConfig, rng: &mut impl Rng) -> Vec<Keypoints> {
+    let prog = [Program::Reach, Program::ArmRaise, Program::RandomSmooth, Program::Turn][rng.gen_range(0..4)];
+    let motion = Motion::new(prog, rng, 300.0);
+    let r = rng.gen_range(3700.0f32..5000.0);
+    let a = rng.gen_range(0.0..std::f32::consts::TAU);
+    let at = Vec3::new(r * a.cos(), 0.0, r * a.sin());
+    let hands = [HandMotion::new(rng), HandMotion::new(rng)];
+    motion
+        .dofs(n, cfg.fps)
+        .iter()
+        .enumerate()
+        .map(|(f, d)| {
+            let pose = forward_kinematics(d, b).transformed(Quat::IDENTITY, at);
+            let t = f as f32 / cfg.fps;
+            keypoints(&pose, b, &[hands[0].state(t), hands[1].state(t)])
+        })
+        .collect()
+}

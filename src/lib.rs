@@ -4,5 +4,8 @@
 
 pub mod error;
 pub mod data;
+pub mod skeleton;
+pub mod camera;
+pub mod triangulate;
 
 pub use error::{Error, Result};

@@ -7,5 +7,6 @@ pub mod data;
 pub mod skeleton;
 pub mod camera;
 pub mod triangulate;
+pub mod commands;
 
 pub use error::{Error, Result};

@@ -27,16 +27,11 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::hands::N_HAND;
+use crate::skeleton::{coco19_to_coco18, COCO18_NAMES};
 use super::keypoints::{c19, Keypoints};
 use super::occlusion::{occluded, Capsule, JOINT_RADIUS};
 use super::rig::RigCamera;
 
-/// OpenPose COCO-18 order, as indices into Panoptic coco19.
-pub const COCO18_FROM_COCO19: [usize; 18] = [
-    c19::NOSE, c19::NECK, c19::R_SHOULDER, c19::R_ELBOW, c19::R_WRIST, c19::L_SHOULDER, c19::L_ELBOW,
-    c19::L_WRIST, c19::R_HIP, c19::R_KNEE, c19::R_ANKLE, c19::L_HIP, c19::L_KNEE, c19::L_ANKLE,
-    c19::R_EYE, c19::L_EYE, c19::R_EAR, c19::L_EAR,
-];
 
 /// Joint families with their own error level.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
@@ -61,8 +56,9 @@ pub const FAMILIES: [Family; 12] = [
 ];
 
 impl Family {
-    /// Family of COCO-18 joint `k`.
+    /// Family of COCO-18 joint `k` (names in [`COCO18_NAMES`]).
     pub fn of_coco18(k: usize) -> Family {
+        debug_assert!(k < COCO18_NAMES.len());
         match k {
             0 => Family::Nose,
             1 => Family::Neck,
@@ -81,23 +77,25 @@ impl Family {
         FAMILIES.iter().position(|&f| f == self).expect("every family is listed")
     }
 
-    /// Median error at the reference image scale, px: DESIGN.md's measured OpenPose figures
-    /// (nose 6, shoulders 9-11, elbows 10-14, wrists 10-13, hips 10, knees 10-12, ankles 11-13),
-    /// eyes like the nose, ears and fingers worse.
+    /// Median of the *clean* error at the reference image scale, px (`median_j` in the module
+    /// doc). Occlusion and gross errors add to it, so these are tuned (on the quick preset) so that
+    /// the reported errors match DESIGN.md's measured OpenPose medians: nose 6, shoulders 9-11,
+    /// elbows 10-14, wrists 10-13, hips 10, knees 10-12, ankles 11-13; eyes like the nose, ears
+    /// and fingers worse.
     pub fn median_px(self) -> f32 {
         match self {
-            Family::Nose => 6.0,
-            Family::Eyes => 6.5,
-            Family::Ears => 9.5,
-            Family::Neck => 9.5,
-            Family::Shoulders => 10.0,
-            Family::Elbows => 12.0,
-            Family::Wrists => 11.5,
-            Family::Hips => 10.0,
-            Family::Knees => 11.0,
-            Family::Ankles => 12.0,
-            Family::HandWrist => 11.5,
-            Family::Fingers => 13.0,
+            Family::Nose => 4.6,
+            Family::Eyes => 4.9,
+            Family::Ears => 6.5,
+            Family::Neck => 8.1,
+            Family::Shoulders => 9.0,
+            Family::Elbows => 10.4,
+            Family::Wrists => 9.9,
+            Family::Hips => 7.6,
+            Family::Knees => 9.8,
+            Family::Ankles => 11.2,
+            Family::HandWrist => 10.1,
+            Family::Fingers => 11.3,
         }
     }
 
@@ -105,10 +103,10 @@ impl Family {
     /// confidences have medians of 0.5-0.66).
     fn c0(self) -> f32 {
         match self {
-            Family::Nose | Family::Eyes => 1.5,
-            Family::Ears => 0.9,
-            Family::HandWrist | Family::Fingers => 0.45,
-            _ => 1.0,
+            Family::Nose | Family::Eyes => 1.6,
+            Family::Ears => 1.35,
+            Family::HandWrist | Family::Fingers => 0.5,
+            _ => 1.25,
         }
     }
 
@@ -387,7 +385,8 @@ fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + (-x).exp())
 }
 
-/// Left/right pairs in COCO-18: shoulders, elbows, wrists, hips, knees, ankles, eyes, ears.
+/// Left/right pairs in COCO-18 (right, left): shoulders, elbows, wrists, hips, knees, ankles,
+/// eyes, ears.
 const LR_PAIRS: [(usize, usize); 8] = [(2, 5), (3, 6), (4, 7), (8, 11), (9, 12), (10, 13), (14, 15), (16, 17)];
 
 /// Detections of every person in one view (the subject first; the caller shuffles), updating
@@ -444,11 +443,12 @@ fn detect_person(
 ) -> Option<Detection> {
     let kp = person.kp;
     // exact projections of the body keypoints (COCO-18 order)
+    let coco18_from_coco19 = coco19_to_coco18();
     let mut truth: [Option<(DVec2, f64)>; 18] = [None; 18];
-    for (k, &c) in COCO18_FROM_COCO19.iter().enumerate() {
+    for (k, &c) in coco18_from_coco19.iter().enumerate() {
         truth[k] = cam.project(kp.body[c].as_dvec3()).filter(|(u, _)| cam.in_image(*u));
     }
-    let neck_depth = cam.to_camera(kp.body[c19::NECK].as_dvec3()).z;
+    let neck_depth = cam.world_to_camera(kp.body[c19::NECK].as_dvec3()).z;
     if neck_depth < 100.0 && truth.iter().all(|t| t.is_none()) {
         return None;
     }
@@ -465,7 +465,7 @@ fn detect_person(
     let mut det = Detection::empty();
     let all_px: Vec<DVec2> = truth.iter().flatten().map(|t| t.0).collect();
     let mut hidden = [false; 18];
-    for (k, &c) in COCO18_FROM_COCO19.iter().enumerate() {
+    for (k, &c) in coco18_from_coco19.iter().enumerate() {
         let Some((u, _)) = truth[k] else { continue };
         let fam = Family::of_coco18(k);
         if let Some(s) = stats.as_deref_mut() {
@@ -613,4 +613,22 @@ fn noisy_point(
         return [0.0; 3];
     }
     [p.x as f32, p.y as f32, c.clamp(0.02, 0.98)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn families_and_pairs_follow_the_coco18_names() {
+        for k in 0..18 {
+            let name = COCO18_NAMES[k].to_lowercase();
+            let fam = Family::of_coco18(k).name();
+            let stem = fam.trim_end_matches('s');
+            assert!(name.contains(stem), "{name} is not in family {fam}");
+        }
+        for (r, l) in LR_PAIRS {
+            assert_eq!(COCO18_NAMES[r].strip_prefix('R'), COCO18_NAMES[l].strip_prefix('L'));
+        }
+    }
 }

@@ -12,11 +12,11 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::config::SynthConfig;
-use super::detector::{detect_view, DetectorStats, Person, FAMILIES};
+use super::detector::{detect_view, Detection, DetectorStats, Person, FAMILIES};
 use super::mocap::{load_library, Clip};
 use super::occlusion::capsules;
 use super::rig::{hd_dome, vga_cameras, RigCamera};
-use super::sequence::{build_sequence, sequence_name, Source};
+use super::sequence::{build_sequence, sequence_name, SequenceTruth, Source};
 use super::smooth::mix_seed;
 use super::subjects::Subject;
 use super::writer::{body3d_json, calibration_json, create_dir, hands3d_json, openpose_json, write_file};
@@ -203,16 +203,9 @@ fn write_sequence(
         if cfg.hands {
             write_file(&dirhands.join(format!("handRecon3D_hd{f:08}.json")), &hands3d_json(kp))?;
         }
-        let mut people = vec![Person { kp, scale: truth.subject.scale, id: 0 }];
-        if let (Some(b), Some(bkp)) = (&truth.bystander, truth.bystander_kp.get(f)) {
-            people.push(Person { kp: bkp, scale: b.scale, id: 1 });
-        }
-        let caps: Vec<_> = people.iter().flat_map(|p| capsules(p.kp, p.scale, p.id)).collect();
-        let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0xDE7, s as u64, m as u64, f as u64]));
-        for (cam, cdir) in hd.iter().zip(&cam_dirs) {
-            let mut dets = detect_view(cam, &people, &caps, &cfg.noise, &mut rng, &mut stats);
-            dets.shuffle(&mut rng);
-            write_file(&cdir.join(format!("{name}_{f:012}_keypoints.json")), &openpose_json(&dets, cfg.hands))?;
+        let views = frame_detections(cfg, hd, &truth, s, m, f, &mut stats);
+        for (dets, cdir) in views.iter().zip(&cam_dirs) {
+            write_file(&cdir.join(format!("{name}_{f:012}_keypoints.json")), &openpose_json(dets, cfg.hands))?;
         }
         bar.inc(1);
     }
@@ -227,6 +220,37 @@ fn write_sequence(
         bystander: truth.bystander.is_some(),
     };
     Ok((summary, stats))
+}
+
+/// The detections of frame `f` of a sequence in every HD camera (people in random order, as
+/// OpenPose lists them), updating `stats` with the subject's errors.
+///
+/// # Shapes
+/// - returns (cameras, people) detections
+pub fn frame_detections(
+    cfg: &SynthConfig,
+    hd: &[RigCamera],
+    truth: &SequenceTruth,
+    s: usize,
+    m: usize,
+    f: usize,
+    stats: &mut DetectorStats,
+) -> Vec<Vec<Detection>> {
+    let kp = &truth.subject_kp[f];
+    let mut people = vec![Person { kp, scale: truth.subject.scale, id: 0 }];
+    if let (Some(b), Some(bkp)) = (&truth.bystander, truth.bystander_kp.get(f)) {
+        people.push(Person { kp: bkp, scale: b.scale, id: 1 });
+    }
+    let caps: Vec<_> = people.iter().flat_map(|p| capsules(p.kp, p.scale, p.id)).collect();
+    // one stream per frame: the same frame gets the same noise however the work is split
+    let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0xDE7, s as u64, m as u64, f as u64]));
+    hd.iter()
+        .map(|cam| {
+            let mut dets = detect_view(cam, &people, &caps, &cfg.noise, &mut rng, stats);
+            dets.shuffle(&mut rng);
+            dets
+        })
+        .collect()
 }
 
 /// Per-family detector statistics as JSON: median and 90th percentile error (px), median

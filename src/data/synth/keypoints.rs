@@ -122,6 +122,23 @@ mod tests {
     use crate::data::synth::procedural::{forward_kinematics, Dofs};
 
     #[test]
+    fn coco19_indices_match_the_skeleton_names() {
+        use crate::skeleton::PANOPTIC_COCO19_NAMES as N;
+        let pairs = [
+            (c19::NECK, "Neck"), (c19::NOSE, "Nose"), (c19::BODY_CENTER, "BodyCenter"),
+            (c19::L_SHOULDER, "lShoulder"), (c19::L_ELBOW, "lElbow"), (c19::L_WRIST, "lWrist"),
+            (c19::L_HIP, "lHip"), (c19::L_KNEE, "lKnee"), (c19::L_ANKLE, "lAnkle"),
+            (c19::R_SHOULDER, "rShoulder"), (c19::R_ELBOW, "rElbow"), (c19::R_WRIST, "rWrist"),
+            (c19::R_HIP, "rHip"), (c19::R_KNEE, "rKnee"), (c19::R_ANKLE, "rAnkle"),
+            (c19::L_EYE, "lEye"), (c19::L_EAR, "lEar"), (c19::R_EYE, "rEye"), (c19::R_EAR, "rEar"),
+        ];
+        for (i, name) in pairs {
+            assert_eq!(N[i], name);
+        }
+        assert_eq!(N_HAND, crate::skeleton::HAND_JOINTS);
+    }
+
+    #[test]
     fn face_points_sit_in_front_of_the_head_and_sides_are_right() {
         let s = Subject::sample(2, 0);
         let pose = forward_kinematics(&Dofs::default(), &s);

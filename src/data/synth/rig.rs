@@ -84,7 +84,7 @@ impl RigCamera {
     }
 
     /// World point to camera coordinates, mm.
-    pub fn to_camera(&self, x: DVec3) -> DVec3 {
+    pub fn world_to_camera(&self, x: DVec3) -> DVec3 {
         self.rot() * x + DVec3::from_array(self.t)
     }
 
@@ -108,7 +108,7 @@ impl RigCamera {
     /// Projects a world point to distorted pixels with its depth (camera z, mm), or `None` when
     /// it is behind the camera (closer than 10 cm) or outside the lens's one-to-one range.
     pub fn project(&self, x: DVec3) -> Option<(DVec2, f64)> {
-        let c = self.to_camera(x);
+        let c = self.world_to_camera(x);
         if c.z < 100.0 {
             return None;
         }
@@ -122,6 +122,20 @@ impl RigCamera {
     /// True when a pixel lies inside the image.
     pub fn in_image(&self, u: DVec2) -> bool {
         u.x >= 0.0 && u.y >= 0.0 && u.x < self.width as f64 && u.y < self.height as f64
+    }
+
+    /// The same camera as mvlift's loader type ([`crate::camera::Camera`], f32, mm), for
+    /// triangulating or checking synthetic data without a round trip through the files.
+    pub fn to_camera(&self) -> crate::camera::Camera {
+        let f = |m: &[[f64; 3]; 3]| m.map(|row| row.map(|v| v as f32));
+        crate::camera::Camera::from_rows(
+            self.name.clone(),
+            f(&self.k),
+            f(&self.r),
+            self.t.map(|v| v as f32),
+            self.dist.map(|v| v as f32),
+            [self.width, self.height],
+        )
     }
 
     /// Pixels per mm of a body at depth `z` (mean focal length over z).
@@ -274,6 +288,13 @@ mod tests {
             let (u2, _) = c.project(DVec3::new(0.0, -500.0, 0.0)).unwrap();
             assert!(u2.y > u.y + 100.0);
             assert!(c.r_max > 0.7, "{} r_max {}", c.name, c.r_max);
+            // mvlift's own camera type projects (with distortion) to the same pixel
+            let cam = c.to_camera();
+            cam.validate(std::path::Path::new("synthetic"), "camera").unwrap();
+            let x = DVec3::new(230.0, -1350.0, -410.0);
+            let (u, _) = c.project(x).unwrap();
+            let v = cam.project(x.as_vec3()).unwrap();
+            assert!((u.as_vec2() - v).length() < 1e-2, "{} {u:?} vs {v:?}", c.name);
         }
     }
 }

@@ -117,12 +117,10 @@ fn mocap_shot(clip: &Clip, subject: &Subject, mirrored: bool, want: usize, cfg: 
     let mut lows: Vec<f32> = shot.iter().map(|p| p.lowest()).collect();
     lows.sort_by(f32::total_cmp);
     let ground = lows[lows.len() / 2];
-    // centre the pelvis path, turn it to a random heading, put it somewhere in the middle
-    let (lo, hi) = shot.iter().fold((Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)), |(lo, hi), p| {
-        let q = Vec2::new(p.joints[j::PELVIS].x, p.joints[j::PELVIS].z);
-        (lo.min(q), hi.max(q))
-    });
-    let mid = 0.5 * (lo + hi);
+    // anchor the path at its middle frame's pelvis (for curved paths the bounding box's centre
+    // may be far from the path), turn it to a random heading, put it somewhere in the middle
+    let anchor = shot[shot.len() / 2].joints[j::PELVIS];
+    let mid = Vec2::new(anchor.x, anchor.z);
     let heading = Quat::from_rotation_y(rng.gen_range(0.0..std::f32::consts::TAU));
     let r = 0.4 * cfg.area_radius_mm * rng.gen::<f32>().sqrt();
     let a = rng.gen_range(0.0..std::f32::consts::TAU);

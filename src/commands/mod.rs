@@ -1,0 +1,3 @@
+//! CLI subcommands.
+
+pub mod synth;

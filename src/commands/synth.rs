@@ -1,0 +1,144 @@
+//! `mvlift synth`: writes a synthetic Panoptic-like dataset (see [`crate::data::synth`]).
+//!
+//! ```text
+//! mvlift synth --out data/synth --preset quick --seed 3
+//! mvlift synth --out /tmp/t --preset tiny --noise-free
+//! mvlift synth --out big --config synth.toml      # a full SynthConfig in TOML
+//! ```
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context};
+
+use crate::data::synth::{generate, SynthConfig, SynthSummary, FAMILIES, MANIFEST};
+use crate::data::synth::detector::NoiseConfig;
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// Dataset folder to create (must not exist, or be empty; see --force).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Size preset: tiny (tests), quick (default training set), paper (270 000 frames).
+    #[arg(long, default_value = "quick", value_parser = ["tiny", "quick", "paper"])]
+    pub preset: String,
+    /// A TOML file holding a SynthConfig (unknown keys rejected); replaces the preset.
+    #[arg(long, conflicts_with = "preset")]
+    pub config: Option<PathBuf>,
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Number of subjects.
+    #[arg(long)]
+    pub subjects: Option<usize>,
+    /// Frames per sequence.
+    #[arg(long)]
+    pub frames: Option<usize>,
+    /// Sequences per subject.
+    #[arg(long)]
+    pub sequences: Option<usize>,
+    /// HD cameras (1 to 31).
+    #[arg(long)]
+    pub cameras: Option<usize>,
+    /// Folder of the motion-capture clips.
+    #[arg(long)]
+    pub mocap_dir: Option<PathBuf>,
+    /// Exact 2D projections: no detector noise, drops, swaps or bystanders.
+    #[arg(long)]
+    pub noise_free: bool,
+    /// Leave the hands out.
+    #[arg(long)]
+    pub no_hands: bool,
+    /// Replace an existing synthetic dataset at --out (only one that has a synth_manifest.json).
+    #[arg(long)]
+    pub force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// The config the arguments ask for: preset or file, then the individual overrides.
+pub fn config_from_args(args: &Args) -> anyhow::Result<SynthConfig> {
+    let mut cfg = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            toml::from_str::<SynthConfig>(&text).with_context(|| format!("{}: not a synth config", path.display()))?
+        }
+        None => SynthConfig::preset(&args.preset)?,
+    };
+    if let Some(v) = args.seed {
+        cfg.seed = v;
+    }
+    if let Some(v) = args.subjects {
+        cfg.subjects = v;
+    }
+    if let Some(v) = args.frames {
+        cfg.frames_per_sequence = v;
+    }
+    if let Some(v) = args.sequences {
+        cfg.sequences_per_subject = v;
+    }
+    if let Some(v) = args.cameras {
+        cfg.cameras = v;
+    }
+    if let Some(v) = &args.mocap_dir {
+        cfg.mocap_dir = v.clone();
+    }
+    if args.noise_free {
+        cfg.noise = NoiseConfig::none();
+    }
+    if args.no_hands {
+        cfg.hands = false;
+    }
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let cfg = config_from_args(&args)?;
+    if args.force && args.out.exists() {
+        if !args.out.join(MANIFEST).is_file() {
+            bail!("{} has no {MANIFEST}: not a synthetic dataset, so --force will not delete it", args.out.display());
+        }
+        std::fs::remove_dir_all(&args.out).with_context(|| format!("removing {}", args.out.display()))?;
+    }
+    eprintln!("{}", toml::to_string(&cfg).context("printing the config")?);
+    eprintln!(
+        "synth: {} subjects x {} sequences x {} frames = {} frames on {} HD cameras -> {}",
+        cfg.subjects,
+        cfg.sequences_per_subject,
+        cfg.frames_per_sequence,
+        cfg.total_frames(),
+        cfg.cameras,
+        args.out.display()
+    );
+    let summary = generate(&cfg, &args.out, !args.quiet).with_context(|| format!("generating {}", args.out.display()))?;
+    print!("{}", summary_table(&summary));
+    Ok(())
+}
+
+/// The summary as a few fixed-width lines: counts, time, the detector's error per family.
+pub fn summary_table(s: &SynthSummary) -> String {
+    let mut out = format!(
+        "wrote {} sequences, {} frames, {} OpenPose files ({} files) in {:.1} s to {}\n",
+        s.sequences.len(),
+        s.frames,
+        s.views,
+        s.files,
+        s.seconds,
+        s.out_dir.display()
+    );
+    let mocap: usize = s.sequences.iter().map(|q| q.mocap_frames).sum();
+    out += &format!(
+        "motion: {mocap} mocap frames, {} procedural; {} of {} sequences with a bystander\n",
+        s.frames - mocap,
+        s.sequences.iter().filter(|q| q.bystander).count(),
+        s.sequences.len()
+    );
+    out += "detector vs exact projection   median px   p90 px   conf   reported\n";
+    for fam in FAMILIES {
+        let q = |p| s.stats.error_quantile(fam, p).map_or("-".to_string(), |v| format!("{v:.1}"));
+        let c = s.stats.confidence_median(fam).map_or("-".to_string(), |v| format!("{v:.2}"));
+        out += &format!("  {:28} {:>9} {:>8} {:>6} {:>9.1}%\n", fam.name(), q(0.5), q(0.9), c, 100.0 * s.stats.reported_fraction(fam));
+    }
+    out += &format!("  gross errors {}, left/right swaps {}, split detections {}\n", s.stats.gross, s.stats.swaps, s.stats.splits);
+    out
+}

@@ -1,0 +1,281 @@
+//! The synthetic rig end to end: determinism, dome geometry, detector statistics against
+//! DESIGN.md's measured OpenPose figures, retargeting, and round trips through the Panoptic
+//! loader and the triangulation. Datasets here are tiny (a few frames, a few cameras).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
+use mvlift::data::panoptic::{load_dataset, LoadOptions};
+use mvlift::data::synth::body::{N_JOINTS, PARENTS};
+use mvlift::data::synth::generate::{clips_for, frame_detections};
+use mvlift::data::synth::sequence::{build_sequence, Source};
+use mvlift::data::synth::*;
+use mvlift::skeleton::SkeletonKind;
+use mvlift::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions};
+
+/// A fresh, empty scratch folder for one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("mvlift_synth_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn all_files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(p.strip_prefix(root).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn synth_is_deterministic_from_the_seed() {
+    let dir = scratch("determinism");
+    let cfg = SynthConfig { seed: 7, ..SynthConfig::tiny() };
+    let a = generate(&cfg, &dir.join("a"), false).unwrap();
+    generate(&cfg, &dir.join("b"), false).unwrap();
+    generate(&SynthConfig { seed: 8, ..cfg.clone() }, &dir.join("c"), false).unwrap();
+    let (fa, fb, fc) = (all_files(&dir.join("a")), all_files(&dir.join("b")), all_files(&dir.join("c")));
+    // 2 sequences x (calibration + 4 x (body + hands + 6 cameras)) + manifest
+    assert_eq!(fa.len(), 2 * (1 + 4 * (2 + 6)) + 1);
+    assert_eq!(a.files, fa.len());
+    assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>());
+    for (k, v) in &fa {
+        assert!(v == &fb[k], "{} differs between two runs with the same seed", k.display());
+    }
+    let differ = fa.iter().filter(|(k, v)| fc.get(*k).is_some_and(|w| w != *v)).count();
+    assert!(differ > fa.len() / 2, "only {differ} of {} files changed with the seed", fa.len());
+    // the temporary folder is gone and the manifest says what was made
+    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(leftovers.len(), 3, "{leftovers:?}");
+    let manifest: serde_json::Value = serde_json::from_slice(&fa[Path::new(MANIFEST)]).unwrap();
+    assert_eq!(manifest["seed"], 7);
+    assert_eq!(manifest["counts"]["frames"], 8);
+    assert_eq!(manifest["mvlift_version"], env!("CARGO_PKG_VERSION"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn synth_dome_geometry_matches_panoptic() {
+    let (hd, vga) = dome_for(&SynthConfig::quick());
+    assert_eq!(hd.len(), 31);
+    assert_eq!(vga.len(), 2);
+    assert!(vga.iter().all(|c| c.kind == "vga" && c.width == 640));
+    let centre = DVec3::new(0.0, -1000.0, 0.0); // 1 m above the floor, world -y up
+    let (mut hmin, mut hmax) = (f64::INFINITY, 0.0f64);
+    let mut octants = [0; 8];
+    for (i, c) in hd.iter().enumerate() {
+        assert_eq!(c.name, format!("00_{i:02}"));
+        assert_eq!((c.width, c.height, c.kind), (1920, 1080, "hd"));
+        let p = c.centre();
+        let r = (p - centre).length();
+        assert!((3100.0..=3300.0).contains(&r), "{} at {r} mm from the dome centre", c.name);
+        let h = -p.y;
+        assert!((1000.0..=3200.0).contains(&h), "{} at height {h}", c.name);
+        hmin = hmin.min(h);
+        hmax = hmax.max(h);
+        // aimed near the centre: the optical axis passes within 20 cm of it
+        let to = centre - p;
+        let miss = (to - c.axis() * to.dot(c.axis())).length();
+        assert!(miss < 200.0, "{} misses the centre by {miss} mm", c.name);
+        let az = p.z.atan2(p.x);
+        octants[(((az + std::f64::consts::PI) / (std::f64::consts::PI / 4.0)) as usize).min(7)] += 1;
+        let k = c.k;
+        assert!((1400.0..=1650.0).contains(&k[0][0]) && (1400.0..=1655.0).contains(&k[1][1]), "{} focal {k:?}", c.name);
+        assert!((k[0][2] - 960.0).abs() < 20.0 && (k[1][2] - 540.0).abs() < 20.0, "{} principal point", c.name);
+        assert!((0.5..=1.5).contains(&k[0][1].abs()), "{} skew {}", c.name, k[0][1]);
+        let [k1, k2, p1, p2, k3] = c.dist;
+        assert!((-0.29..=-0.22).contains(&k1) && (0.16..=0.22).contains(&k2) && k3.abs() <= 0.06, "{} {:?}", c.name, c.dist);
+        assert!(p1.abs() <= 2e-4 && p2.abs() <= 2e-4);
+    }
+    assert!(hmin < 1200.0 && hmax > 3000.0, "heights span {hmin}..{hmax}");
+    assert!(octants.iter().all(|&n| n >= 2), "cameras all round: {octants:?}");
+}
+
+#[test]
+fn synth_detector_noise_matches_design_figures() {
+    let cfg = SynthConfig { subjects: 6, frames_per_sequence: 30, ..SynthConfig::quick() };
+    let clips = clips_for(&cfg).unwrap();
+    let (hd, _) = dome_for(&cfg);
+    let mut stats = DetectorStats::default();
+    for s in 0..cfg.subjects {
+        let truth = build_sequence(&cfg, &clips, s, 0);
+        for f in 0..truth.subject_kp.len() {
+            frame_detections(&cfg, &hd, &truth, s, 0, f, &mut stats);
+        }
+    }
+    // DESIGN.md: medians nose 6, shoulders 9-11, elbows 10-14, wrists 10-13, hips 10, knees
+    // 10-12, ankles 11-13 px; 90th percentiles 20-60 px; confidence medians 0.5-0.66. Each range
+    // is widened by about 1 px for the sampling spread of 7 000 views.
+    let want = [
+        (Family::Nose, 5.0, 7.5),
+        (Family::Shoulders, 8.5, 11.5),
+        (Family::Elbows, 10.0, 14.0),
+        (Family::Wrists, 10.0, 13.0),
+        (Family::Hips, 9.0, 11.0),
+        (Family::Knees, 10.0, 12.5),
+        (Family::Ankles, 11.0, 13.5),
+        (Family::Eyes, 5.0, 8.0),
+        (Family::Ears, 8.0, 12.0),
+        (Family::Fingers, 10.0, 16.0),
+    ];
+    for (fam, lo, hi) in want {
+        let med = stats.error_quantile(fam, 0.5).unwrap();
+        let p90 = stats.error_quantile(fam, 0.9).unwrap();
+        println!("{:10} median {med:5.2} px  p90 {p90:5.1} px  conf {:.2}  reported {:.2}", fam.name(), stats.confidence_median(fam).unwrap(), stats.reported_fraction(fam));
+        assert!((lo..=hi).contains(&med), "{} median {med} px not in [{lo}, {hi}]", fam.name());
+        assert!((18.0..=60.0).contains(&p90), "{} p90 {p90} px: tails should be heavy, not wild", fam.name());
+        assert!(p90 > 2.5 * med, "{} p90 {p90} vs median {med}: not heavy-tailed", fam.name());
+    }
+    for fam in [Family::Shoulders, Family::Elbows, Family::Wrists, Family::Hips, Family::Knees, Family::Ankles] {
+        let c = stats.confidence_median(fam).unwrap();
+        assert!((0.48..=0.68).contains(&c), "{} confidence median {c}", fam.name());
+        // confidence correlates with the error: low-confidence keypoints are much worse
+        let by = stats.error_by_confidence(fam);
+        let low = by[1].unwrap();
+        let high = by[7].unwrap();
+        assert!(low > 2.0 * high, "{}: error {low} px at confidence 0.1-0.2 vs {high} px at 0.7-0.8", fam.name());
+        let rep = stats.reported_fraction(fam);
+        assert!((0.75..0.99).contains(&rep), "{} reported fraction {rep}", fam.name());
+    }
+    assert!(stats.gross > 0 && stats.swaps > 0 && stats.bystander_views > 0);
+}
+
+fn bone_errors(cfg: &SynthConfig, subjects: usize) -> (f32, usize) {
+    let clips = clips_for(cfg).unwrap();
+    let mut worst = 0.0f32;
+    let mut frames = 0;
+    for s in 0..subjects {
+        let truth = build_sequence(cfg, &clips, s, 0);
+        for (pose, src) in truth.poses.iter().zip(&truth.sources) {
+            if cfg.motion.procedural == 0.0 {
+                assert!(matches!(src, Source::Mocap { .. }));
+            }
+            assert!(pose.is_finite());
+            for i in 1..N_JOINTS {
+                let len = (pose.joints[i] - pose.joints[PARENTS[i] as usize]).length();
+                worst = worst.max((len - truth.subject.bones[i]).abs());
+            }
+            // moving within about a metre of the centre
+            let p = pose.joints[0];
+            assert!((p.x * p.x + p.z * p.z).sqrt() < 1400.0, "pelvis at {p}");
+            frames += 1;
+        }
+        assert!(truth.subject_kp.iter().all(|k| k.is_finite()));
+    }
+    (worst, frames)
+}
+
+#[test]
+fn retargeted_mocap_has_the_subjects_bone_lengths() {
+    let mut cfg = SynthConfig { frames_per_sequence: 200, ..SynthConfig::quick() };
+    cfg.motion.mocap = 1.0;
+    cfg.motion.procedural = 0.0;
+    let (worst, frames) = bone_errors(&cfg, 8);
+    assert_eq!(frames, 8 * 200);
+    // f32 arithmetic on coordinates of ~1000 mm: 1e-4 mm resolution
+    assert!(worst < 0.01, "a retargeted bone is off by {worst} mm");
+    cfg.motion.mocap = 0.0;
+    cfg.motion.procedural = 1.0;
+    let (worst, _) = bone_errors(&cfg, 4);
+    assert!(worst < 0.01, "a procedural bone is off by {worst} mm");
+}
+
+#[test]
+fn loader_reads_synth_output_with_hands_and_camera_filter() {
+    let dir = scratch("loader");
+    let out = dir.join("data");
+    let cfg = SynthConfig::tiny();
+    let summary = generate(&cfg, &out, false).unwrap();
+    let opts = LoadOptions { skeleton: SkeletonKind::BodyHands, ..LoadOptions::default() };
+    let (data, report) = load_dataset(&out, &opts).unwrap();
+    assert_eq!(data.sequences.len(), 2);
+    assert_eq!(data.sequences[0].name, "synth_s00_m0");
+    for s in &data.sequences {
+        // the VGA entries are in the calibration but filtered out by cameras = "hd"
+        assert_eq!(s.cameras.len(), cfg.cameras);
+        assert!(s.cameras.iter().all(|c| c.name.starts_with("00_")));
+    }
+    assert_eq!(report.frames + report.too_few_views, summary.frames);
+    assert!(report.frames >= summary.frames - 1, "{report}");
+    for f in data.sequences.iter().flat_map(|s| &s.frames) {
+        let truth = f.truth.as_ref().expect("synthetic frames have 3D truth");
+        assert_eq!(truth.weight.iter().filter(|&&w| w > 0.0).count(), 60, "body and both hands");
+        assert!(truth.joints.iter().all(|p| p.is_finite()));
+        for v in &f.views {
+            assert!(v.joints.iter().all(|p| p.is_finite()) && v.vis.iter().all(|w| (0.0..=1.0).contains(w)));
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn noise_free_synth_triangulates_within_0_1_mm() {
+    let dir = scratch("noisefree");
+    let out = dir.join("data");
+    let cfg = SynthConfig { noise: NoiseConfig::none(), frames_per_sequence: 6, ..SynthConfig::tiny() };
+    generate(&cfg, &out, false).unwrap();
+    let opts = LoadOptions { skeleton: SkeletonKind::BodyHands, ..LoadOptions::default() };
+    let (mut data, _) = load_dataset(&out, &opts).unwrap();
+    assert_eq!(data.num_frames(), 12);
+    triangulate_dataset(&mut data, &TriangulateOptions::default());
+    let err = error_vs_truth(&data).unwrap();
+    let worst = err.per_joint_mm.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
+    println!("noise-free: mean {:.5} mm, median {:.5} mm, worst joint mean {worst:.5} mm over {} joints", err.mean_mm, err.median_mm, err.count);
+    assert!(err.count > 12 * 50, "only {} joints triangulated", err.count);
+    assert!(err.mean_mm < 0.1 && worst < 0.1, "noise-free triangulation error {} mm (worst joint {worst})", err.mean_mm);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn default_noise_triangulation_error_is_reported() {
+    let dir = scratch("noisy");
+    let out = dir.join("data");
+    let cfg = SynthConfig { subjects: 3, frames_per_sequence: 8, cameras: 31, hands: false, ..SynthConfig::tiny() };
+    generate(&cfg, &out, false).unwrap();
+    let (mut data, report) = load_dataset(&out, &LoadOptions::default()).unwrap();
+    triangulate_dataset(&mut data, &TriangulateOptions::default());
+    let err = error_vs_truth(&data).unwrap();
+    println!("default noise, 31 cameras: {report}");
+    println!("triangulation vs truth: mean {:.1} mm, median {:.1} mm", err.mean_mm, err.median_mm);
+    for (k, e) in err.per_joint_mm.iter().enumerate() {
+        println!("  {:10} {}", mvlift::skeleton::COCO18_NAMES[k], e.map_or("-".into(), |e| format!("{e:.1} mm")));
+    }
+    // noisy detections give a real error, but 31 robustly combined views keep it small
+    assert!(err.mean_mm > 1.0 && err.mean_mm < 40.0, "mean {} mm", err.mean_mm);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_requests_fail_clearly_and_leave_nothing() {
+    let dir = scratch("bad");
+    let out = dir.join("data");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("keep.txt"), "user data").unwrap();
+    let err = generate(&SynthConfig::tiny(), &out, false).unwrap_err().to_string();
+    assert!(err.contains("already exists"), "{err}");
+    assert_eq!(std::fs::read_to_string(out.join("keep.txt")).unwrap(), "user data");
+
+    let cfg = SynthConfig { mocap_dir: dir.join("no_such_clips"), ..SynthConfig::tiny() };
+    let err = generate(&cfg, &dir.join("other"), false).unwrap_err().to_string();
+    assert!(err.contains("mocap_dir") && err.contains("no_such_clips"), "{err}");
+    assert!(!dir.join("other").exists());
+
+    let cfg = SynthConfig { frames_per_sequence: 0, ..SynthConfig::tiny() };
+    let err = generate(&cfg, &dir.join("other"), false).unwrap_err().to_string();
+    assert!(err.contains("frames_per_sequence"), "{err}");
+    // nothing half-written was left beside the outputs
+    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    assert_eq!(names, ["data"]);
+    std::fs::remove_dir_all(&dir).ok();
+}

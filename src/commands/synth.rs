@@ -133,7 +133,7 @@ pub fn summary_table(s: &SynthSummary) -> String {
         s.sequences.iter().filter(|q| q.bystander).count(),
         s.sequences.len()
     );
-    out += "detector vs exact projection   median px   p90 px   conf   reported\n";
+    out += "detector vs its target       median px   p90 px   conf   reported\n";
     for fam in FAMILIES {
         let q = |p| s.stats.error_quantile(fam, p).map_or("-".to_string(), |v| format!("{v:.1}"));
         let c = s.stats.confidence_median(fam).map_or("-".to_string(), |v| format!("{v:.2}"));

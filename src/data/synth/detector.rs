@@ -150,6 +150,11 @@ pub struct NoiseConfig {
     pub occluded_missing: f32,
     pub occluded_noise: f32,
     pub confidence_noise: f32,
+    /// Spread (mm, per axis) of the detector's own definition of each body joint: a fixed 3D
+    /// offset per joint (in the body's frame, left/right symmetric) plus a smaller one per person,
+    /// the same in every view. Triangulating detections then lands off the truth by about this
+    /// much, as OpenPose's hips and shoulders sit off a skeleton's joint centres.
+    pub definition_bias_mm: f32,
     /// Probability that a sequence has a bystander outside the dome, seen by the cameras that
     /// face it.
     pub second_person: f32,
@@ -171,6 +176,7 @@ impl Default for NoiseConfig {
             occluded_missing: 0.35,
             occluded_noise: 2.2,
             confidence_noise: 0.4,
+            definition_bias_mm: 10.0,
             second_person: 0.5,
             split_rate: 0.002,
         }
@@ -193,6 +199,7 @@ impl NoiseConfig {
             occluded_missing: 0.0,
             occluded_noise: 1.0,
             confidence_noise: 0.0,
+            definition_bias_mm: 0.0,
             second_person: 0.0,
             split_rate: 0.0,
         }
@@ -221,9 +228,10 @@ impl NoiseConfig {
             ("tail", self.tail),
             ("occluded_noise", self.occluded_noise),
             ("confidence_noise", self.confidence_noise),
+            ("definition_bias_mm", self.definition_bias_mm),
         ];
         for (k, v) in scales {
-            if !v.is_finite() || v < 0.0 || v > 100.0 {
+            if !(v.is_finite() && (0.0..=100.0).contains(&v)) {
                 return Err(crate::Error::Config { key: format!("noise.{k}"), msg: format!("{v} must be finite and in [0, 100]") });
             }
         }
@@ -375,6 +383,48 @@ pub struct Person<'a> {
     pub scale: f32,
     /// 0 = the subject (counted in the statistics), 1 = a bystander.
     pub id: u8,
+    /// The detector's offset of each coco19 joint in the body's frame (forward, up, right), mm.
+    pub bias: [Vec3; 19],
+}
+
+/// The detector's definition offsets for person `person` of a dataset seeded `seed` (see
+/// `NoiseConfig::definition_bias_mm`): a per-joint part shared by everybody (mirrored between
+/// left and right: a detector has no side preference) plus a per-person part of half the size.
+/// Hips are the least well defined joints (x 1.5), the face points the best (x 0.5).
+///
+/// # Shapes
+/// - returns (19,) offsets (forward, up, right), mm
+pub fn definition_bias(seed: u64, person: u64, sd_mm: f32) -> [Vec3; 19] {
+    use rand::SeedableRng;
+    let mut shared = rand::rngs::StdRng::seed_from_u64(super::smooth::mix_seed(&[seed, 0xB1A5]));
+    let mut own = rand::rngs::StdRng::seed_from_u64(super::smooth::mix_seed(&[seed, 0xB1A5, person]));
+    let draw = |rng: &mut rand::rngs::StdRng, sd: f32| {
+        Vec3::new(normal(rng) as f32, normal(rng) as f32, normal(rng) as f32) * sd
+    };
+    // (left, right) pairs of coco19 share their offset with the lateral part mirrored
+    let pairs = [
+        (c19::L_SHOULDER, c19::R_SHOULDER), (c19::L_ELBOW, c19::R_ELBOW), (c19::L_WRIST, c19::R_WRIST),
+        (c19::L_HIP, c19::R_HIP), (c19::L_KNEE, c19::R_KNEE), (c19::L_ANKLE, c19::R_ANKLE),
+        (c19::L_EYE, c19::R_EYE), (c19::L_EAR, c19::R_EAR),
+    ];
+    let weight = |c: usize| match c {
+        c19::L_HIP | c19::R_HIP | c19::BODY_CENTER => 1.5,
+        c19::NOSE | c19::L_EYE | c19::R_EYE | c19::L_EAR | c19::R_EAR => 0.5,
+        _ => 1.0,
+    };
+    let mut out = [Vec3::ZERO; 19];
+    for c in [c19::NECK, c19::NOSE, c19::BODY_CENTER] {
+        out[c] = draw(&mut shared, sd_mm * weight(c));
+    }
+    for (l, r) in pairs {
+        let o = draw(&mut shared, sd_mm * weight(l));
+        out[r] = o;
+        out[l] = Vec3::new(o.x, o.y, -o.z);
+    }
+    for (c, o) in out.iter_mut().enumerate() {
+        *o += draw(&mut own, 0.5 * sd_mm * weight(c));
+    }
+    out
 }
 
 fn normal(rng: &mut impl Rng) -> f64 {
@@ -443,10 +493,21 @@ fn detect_person(
 ) -> Option<Detection> {
     let kp = person.kp;
     // exact projections of the body keypoints (COCO-18 order)
+    // where the detector puts each joint: the truth moved by its definition offset, in the
+    // body's frame (spine up, hip-and-shoulder line right)
+    let b = &kp.body;
+    let up = (b[c19::NECK] - b[c19::BODY_CENTER]).normalize_or(Vec3::NEG_Y);
+    let side = (b[c19::R_HIP] - b[c19::L_HIP]) + (b[c19::R_SHOULDER] - b[c19::L_SHOULDER]);
+    let right = (side - up * up.dot(side)).normalize_or(up.any_orthonormal_vector());
+    let fwd = up.cross(right);
+    let target: Vec<Vec3> = (0..19).map(|c| {
+        let o = person.bias[c];
+        b[c] + fwd * o.x + up * o.y + right * o.z
+    }).collect();
     let coco18_from_coco19 = coco19_to_coco18();
     let mut truth: [Option<(DVec2, f64)>; 18] = [None; 18];
     for (k, &c) in coco18_from_coco19.iter().enumerate() {
-        truth[k] = cam.project(kp.body[c].as_dvec3()).filter(|(u, _)| cam.in_image(*u));
+        truth[k] = cam.project(target[c].as_dvec3()).filter(|(u, _)| cam.in_image(*u));
     }
     let neck_depth = cam.world_to_camera(kp.body[c19::NECK].as_dvec3()).z;
     if neck_depth < 100.0 && truth.iter().all(|t| t.is_none()) {
@@ -454,12 +515,8 @@ fn detect_person(
     }
     let depth = neck_depth.max(100.0);
     let g = 0.5 + 0.5 * cam.px_per_mm(depth) / REF_PX_PER_MM;
-    // facing away: the body's forward direction (from the hip line, world -Y up) along the
-    // camera's line of sight
-    let b = &kp.body;
-    let right = (b[c19::R_HIP] - b[c19::L_HIP]) + (b[c19::R_SHOULDER] - b[c19::L_SHOULDER]);
-    let forward = Vec3::NEG_Y.cross(right).normalize_or_zero();
-    let away = forward.dot((b[c19::NECK] - eye).normalize_or_zero()) > 0.3;
+    // facing away: the body's forward direction along the camera's line of sight
+    let away = fwd.dot((b[c19::NECK] - eye).normalize_or_zero()) > 0.3;
 
     let size = DVec2::new(cam.width as f64, cam.height as f64);
     let mut det = Detection::empty();
@@ -529,7 +586,8 @@ fn detect_person(
     if swapped_arms {
         det.hands.swap(0, 1);
     }
-    // statistics of the subject's final output against the truth of each slot
+    // statistics of the subject's final output against where the detector puts each slot (as
+    // DESIGN.md's figures were measured against a triangulation of the detections themselves)
     if let Some(s) = stats {
         for (k, t) in truth.iter().enumerate() {
             if let (Some((u, _)), [x, y, c]) = (t, det.body[k]) {

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::config::SynthConfig;
-use super::detector::{detect_view, Detection, DetectorStats, Person, FAMILIES};
+use super::detector::{definition_bias, detect_view, Detection, DetectorStats, Person, FAMILIES};
 use super::mocap::{load_library, Clip};
 use super::occlusion::capsules;
 use super::rig::{hd_dome, vga_cameras, RigCamera};
@@ -237,9 +237,11 @@ pub fn frame_detections(
     stats: &mut DetectorStats,
 ) -> Vec<Vec<Detection>> {
     let kp = &truth.subject_kp[f];
-    let mut people = vec![Person { kp, scale: truth.subject.scale, id: 0 }];
+    let sd = cfg.noise.definition_bias_mm;
+    let mut people = vec![Person { kp, scale: truth.subject.scale, id: 0, bias: definition_bias(cfg.seed, s as u64, sd) }];
     if let (Some(b), Some(bkp)) = (&truth.bystander, truth.bystander_kp.get(f)) {
-        people.push(Person { kp: bkp, scale: b.scale, id: 1 });
+        let bias = definition_bias(cfg.seed, 1_000_000 + (s * 100 + m) as u64, sd);
+        people.push(Person { kp: bkp, scale: b.scale, id: 1, bias });
     }
     let caps: Vec<_> = people.iter().flat_map(|p| capsules(p.kp, p.scale, p.id)).collect();
     // one stream per frame: the same frame gets the same noise however the work is split

@@ -79,7 +79,7 @@ impl Clip {
                 format!("{} frames but {} times and {} head quaternions", n, raw.t.len(), raw.head_quat.len()),
             ));
         }
-        if raw.t[0].abs() > 1e-9 || raw.t.windows(2).any(|w| !(w[1] >= w[0])) || !raw.t[n - 1].is_finite() {
+        if raw.t[0].abs() > 1e-9 || raw.t.windows(2).any(|w| w[1].partial_cmp(&w[0]).is_none_or(|o| o.is_lt())) || !raw.t[n - 1].is_finite() {
             return Err(bad("t", "times must start at 0, be finite and never decrease".into()));
         }
         if raw.t[n - 1] <= 0.0 {

@@ -268,7 +268,7 @@ impl Motion {
                         // targets cycle through 8 drawn poses; the previous one is eased out
                         let i = (k as usize * 2 + s) % 8;
                         let prev = ((k as usize + 3) * 2 + s) % 8;
-                        let active = both || ((k as usize + s) % 2 == 0);
+                        let active = both || (k as usize + s).is_multiple_of(2);
                         let target = |i: usize| -> [f32; 4] {
                             let u = self.signals[14 + i].eval01(1.7 * i as f32);
                             let v = self.signals[(15 + i) % 24].eval01(2.3 * i as f32);
@@ -292,7 +292,7 @@ impl Motion {
                         d.hip[s] = [deg(105.0) * x, deg(8.0) + deg(12.0) * x * self.params[2], deg(10.0) * x];
                         d.knee[s] = deg(125.0) * x;
                         d.ankle[s] = deg(25.0) * x;
-                        d.shoulder[s][0] = deg(80.0) * x * self.params[3] + d.shoulder[s][0];
+                        d.shoulder[s][0] += deg(80.0) * x * self.params[3];
                         d.elbow[s] = deg(10.0) + deg(30.0) * x * (1.0 - self.params[3]);
                     }
                     d.pelvis_pitch = deg(35.0) * x;

@@ -66,7 +66,7 @@ pub fn build_sequence(cfg: &SynthConfig, clips: &[Clip], subject_id: usize, m: u
             let prog = PROGRAMS[rng.gen_range(0..PROGRAMS.len())];
             (procedural_shot(prog, &subject, want, cfg, &mut rng), Source::Procedural(prog))
         };
-        sources.extend(std::iter::repeat(src).take(shot.len()));
+        sources.extend(std::iter::repeat_n(src, shot.len()));
         poses.extend(shot);
     }
     let hands = [HandMotion::new(&mut rng), HandMotion::new(&mut rng)];

@@ -17,7 +17,7 @@ pub mod model;
 pub mod report;
 pub mod skeleton;
 pub mod tolerance;
+pub mod train;
 pub mod triangulate;
 
 pub use error::{Error, Result};
-pub mod train;

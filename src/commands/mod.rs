@@ -1,3 +1,4 @@
-//! CLI subcommands.
+//! CLI subcommands: each a `clap::Args` struct and a `run` function, wired in `main.rs`.
 
+pub mod synth;
 pub mod triangulate;

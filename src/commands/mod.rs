@@ -1,3 +1,4 @@
 //! CLI subcommands.
 
 pub mod synth;
+pub mod triangulate;

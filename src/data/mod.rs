@@ -9,4 +9,5 @@ pub mod split;
 pub mod normalize;
 pub mod batcher;
 pub mod cache;
+pub mod panoptic3d;
 pub mod synth;

@@ -26,9 +26,11 @@ use std::path::{Path, PathBuf};
 use crate::camera::Camera;
 use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
 use crate::data::openpose::{self, Detection};
-use crate::data::subject::{choose_subject, SubjectOptions};
+use crate::data::subject::{assemble, choose_subject, SubjectOptions};
 use crate::error::{Error, Result};
-use crate::skeleton::{coco19_to_coco18, SkeletonKind, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
+use crate::skeleton::{SkeletonKind, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
+
+pub use crate::data::panoptic3d::{read_bodies, read_hands, write_body3d, write_hands3d, Body3d, Hands3d};
 
 /// Panoptic stores centimetres; mvlift works in millimetres.
 pub const CM_TO_MM: f32 = 10.0;
@@ -127,6 +129,8 @@ pub struct LoadReport {
     pub multi_person_frames: usize,
     /// Views left out because none of their people agreed with the subject.
     pub rejected_views: usize,
+    /// Body joints taken from a split-off fragment of the subject's detection.
+    pub merged_joints: usize,
     /// Kept frames of sequences with 3D truth whose truth file is missing.
     pub truth_missing: usize,
     /// Kept frames whose 3D bodies were all too far from the chosen subject.
@@ -142,6 +146,7 @@ impl LoadReport {
         self.too_few_views += o.too_few_views;
         self.multi_person_frames += o.multi_person_frames;
         self.rejected_views += o.rejected_views;
+        self.merged_joints += o.merged_joints;
         self.truth_missing += o.truth_missing;
         self.truth_unmatched += o.truth_unmatched;
     }
@@ -159,8 +164,8 @@ impl fmt::Display for LoadReport {
         )?;
         writeln!(
             f,
-            "  dropped {} frames with < min_views views; {} multi-person frames, {} views rejected as another person",
-            self.too_few_views, self.multi_person_frames, self.rejected_views
+            "  dropped {} frames with < min_views views; {} multi-person frames, {} views rejected as another person, {} joints merged from split detections",
+            self.too_few_views, self.multi_person_frames, self.rejected_views, self.merged_joints
         )?;
         write!(f, "  truth: {} frames without a 3D file, {} unmatched", self.truth_missing, self.truth_unmatched)?;
         if !self.skipped.is_empty() {
@@ -262,6 +267,7 @@ pub fn load_sequence(dir: &Path, opts: &LoadOptions) -> Result<(Sequence, LoadRe
             Ok(f) => {
                 report.multi_person_frames += f.multi_person as usize;
                 report.rejected_views += f.rejected;
+                report.merged_joints += f.merged;
                 match f.frame {
                     None => report.too_few_views += 1,
                     Some(frame) => {
@@ -282,6 +288,7 @@ struct FrameResult {
     frame: Option<MultiViewFrame>,
     multi_person: bool,
     rejected: usize,
+    merged: usize,
     truth_missing: bool,
     truth_unmatched: bool,
 }
@@ -298,19 +305,12 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
     }
     let multi_person = people.iter().any(|p| p.len() > 1);
     let cams: Vec<&Camera> = cameras.iter().collect();
-    let mut out = FrameResult { frame: None, multi_person, rejected: 0, truth_missing: false, truth_unmatched: false };
+    let mut out = FrameResult { frame: None, multi_person, rejected: 0, merged: 0, truth_missing: false, truth_unmatched: false };
     let Some(choice) = choose_subject(&cams, &people, &opts.subject) else { return Ok(out) };
     out.rejected = choice.rejected;
-    let views: Vec<View> = choice
-        .chosen
-        .iter()
-        .enumerate()
-        .filter_map(|(c, q)| q.map(|q| (c, q)))
-        .map(|(c, q)| {
-            let d = std::mem::replace(&mut people[c][q], Detection { joints: Vec::new(), vis: Vec::new() });
-            View { camera: c, joints: d.joints, vis: d.vis }
-        })
-        .collect();
+    let (chosen, merged) = assemble(&cams, &people, &choice, &opts.subject);
+    out.merged = merged;
+    let views: Vec<View> = chosen.into_iter().map(|(c, d)| View { camera: c, joints: d.joints, vis: d.vis }).collect();
     if views.len() < opts.min_views.max(2) {
         return Ok(out);
     }
@@ -347,23 +347,6 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
     Ok(out)
 }
 
-/// One Panoptic 3D body in COCO-18 order, world mm.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Body3d {
-    pub id: Option<i64>,
-    /// (18) joints and weights (1 present, 0 missing).
-    pub pose: Pose3d,
-}
-
-/// One Panoptic 3D hand reconstruction, world mm.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Hands3d {
-    pub id: Option<i64>,
-    /// (21) each, OpenPose hand order.
-    pub left: Option<Pose3d>,
-    pub right: Option<Pose3d>,
-}
-
 /// The body whose median joint distance to `subject` is smallest and below [`TRUTH_MATCH_MM`].
 fn nearest_body<'a>(bodies: &'a [Body3d], subject: &[Option<Vec3>]) -> Option<&'a Body3d> {
     bodies
@@ -382,100 +365,6 @@ fn nearest_body<'a>(bodies: &'a [Body3d], subject: &[Option<Vec3>]) -> Option<&'
         .filter(|(_, d)| *d < TRUTH_MATCH_MM)
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(b, _)| b)
-}
-
-#[derive(Deserialize)]
-struct RawBodies {
-    bodies: Vec<RawBody>,
-}
-
-#[derive(Deserialize)]
-struct RawBody {
-    #[serde(default)]
-    id: Option<i64>,
-    joints19: Vec<f64>,
-}
-
-/// Reads `body3DScene_%08d.json`: every body, mapped from coco19 to COCO-18, mm.
-pub fn read_bodies(path: &Path) -> Result<Vec<Body3d>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let raw: RawBodies = serde_json::from_str(&text).map_err(|e| json_error(path, &text, &e, "bodies"))?;
-    let map = coco19_to_coco18();
-    raw.bodies
-        .iter()
-        .enumerate()
-        .map(|(bi, b)| {
-            let field = format!("bodies[{bi}].joints19");
-            if b.joints19.len() != 76 {
-                return Err(Error::data(path, &field, format!("{} numbers; expected 76 (19 joints x (x, y, z, confidence))", b.joints19.len())));
-            }
-            if let Some(i) = b.joints19.iter().position(|v| !v.is_finite()) {
-                return Err(Error::data(path, &field, format!("value at position {i} is not finite")));
-            }
-            let mut pose = Pose3d::missing(18);
-            for (k, &src) in map.iter().enumerate() {
-                let q = &b.joints19[4 * src..4 * src + 4];
-                let zero = q[0] == 0.0 && q[1] == 0.0 && q[2] == 0.0;
-                if q[3] > MIN_CONFIDENCE_3D && !zero {
-                    pose.joints[k] = Vec3::new(q[0] as f32, q[1] as f32, q[2] as f32) * CM_TO_MM;
-                    pose.weight[k] = 1.0;
-                }
-            }
-            Ok(Body3d { id: b.id, pose })
-        })
-        .collect()
-}
-
-#[derive(Deserialize)]
-struct RawHands {
-    people: Vec<RawHandPerson>,
-}
-
-#[derive(Deserialize)]
-struct RawHandPerson {
-    #[serde(default)]
-    id: Option<i64>,
-    #[serde(default)]
-    left_hand: Option<RawHand>,
-    #[serde(default)]
-    right_hand: Option<RawHand>,
-}
-
-#[derive(Deserialize)]
-struct RawHand {
-    landmarks: Vec<f64>,
-}
-
-/// Reads `handRecon3D_hd%08d.json`: per person, the hands present, mm. An all-zero landmark is
-/// missing.
-pub fn read_hands(path: &Path) -> Result<Vec<Hands3d>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let raw: RawHands = serde_json::from_str(&text).map_err(|e| json_error(path, &text, &e, "people"))?;
-    raw.people
-        .iter()
-        .enumerate()
-        .map(|(pi, p)| {
-            let hand = |h: &Option<RawHand>, side: &str| -> Result<Option<Pose3d>> {
-                let Some(h) = h else { return Ok(None) };
-                let field = format!("people[{pi}].{side}.landmarks");
-                if h.landmarks.len() != 3 * HAND_JOINTS {
-                    return Err(Error::data(path, &field, format!("{} numbers; expected 63 (21 x 3)", h.landmarks.len())));
-                }
-                if h.landmarks.iter().any(|v| !v.is_finite()) {
-                    return Err(Error::data(path, &field, "non-finite value"));
-                }
-                let mut pose = Pose3d::missing(HAND_JOINTS);
-                for (k, q) in h.landmarks.chunks_exact(3).enumerate() {
-                    if q.iter().any(|&v| v != 0.0) {
-                        pose.joints[k] = Vec3::new(q[0] as f32, q[1] as f32, q[2] as f32) * CM_TO_MM;
-                        pose.weight[k] = 1.0;
-                    }
-                }
-                Ok(Some(pose))
-            };
-            Ok(Hands3d { id: p.id, left: hand(&p.left_hand, "left_hand")?, right: hand(&p.right_hand, "right_hand")? })
-        })
-        .collect()
 }
 
 /// Reads a Panoptic calibration file, keeps the selected cameras (in file order), converts `t`
@@ -569,7 +458,12 @@ pub(crate) fn json_error(path: &Path, text: &str, e: &serde_json::Error, default
         .map(str::len)
         .sum::<usize>()
         + e.column().saturating_sub(1);
-    let field = nearest_key(&text[..offset.min(text.len())]).unwrap_or_else(|| default_field.to_string());
+    // serde_json counts columns in bytes: step back to a character boundary before slicing
+    let mut end = offset.min(text.len());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    let field = nearest_key(&text[..end]).unwrap_or_else(|| default_field.to_string());
     let hint = if text.contains("NaN") || text.contains("Infinity") { " (NaN and Infinity are not valid JSON numbers)" } else { "" };
     Error::data(path, field, format!("malformed JSON: {e}{hint}"))
 }
@@ -603,6 +497,14 @@ mod tests {
         let e = serde_json::from_str::<serde_json::Value>(text).unwrap_err();
         let err = json_error(Path::new("b.json"), text, &e, "bodies").to_string();
         assert!(err.contains("b.json") && err.contains("`joints19`") && err.contains("NaN"), "{err}");
+    }
+
+    #[test]
+    fn json_error_survives_multibyte_text() {
+        let text = "{\"name\": \"caméra\", \"K\": [1, é]}";
+        let e = serde_json::from_str::<serde_json::Value>(text).unwrap_err();
+        let err = json_error(Path::new("c.json"), text, &e, "cameras").to_string();
+        assert!(err.contains("`K`"), "{err}");
     }
 
     #[test]

@@ -19,11 +19,13 @@ pub mod generate;
 pub mod hands;
 pub mod keypoints;
 pub mod mocap;
+pub mod noise;
 pub mod occlusion;
 pub mod procedural;
 pub mod rig;
 pub mod sequence;
 pub mod smooth;
+pub mod stats;
 pub mod subjects;
 pub mod writer;
 

@@ -126,8 +126,9 @@ impl SynthConfig {
         if self.sequences_per_subject == 0 || self.sequences_per_subject > 99 {
             return cfg("sequences_per_subject", format!("{} must be in 1..=99", self.sequences_per_subject));
         }
-        if self.frames_per_sequence == 0 || self.frames_per_sequence > 99_999_999 {
-            return cfg("frames_per_sequence", format!("{} must be in 1..=99999999", self.frames_per_sequence));
+        // a sequence's truth is held in memory while it streams out (~1 KB a frame)
+        if self.frames_per_sequence == 0 || self.frames_per_sequence > 200_000 {
+            return cfg("frames_per_sequence", format!("{} must be in 1..=200000 (use more sequences)", self.frames_per_sequence));
         }
         if self.cameras == 0 || self.cameras > 31 {
             return cfg("cameras", format!("{} HD cameras asked for; the dome has 1 to 31", self.cameras));
@@ -155,6 +156,10 @@ impl SynthConfig {
             return cfg("motion.shot_min_s/shot_max_s", format!("need 0 < {} <= {}", m.shot_min_s, m.shot_max_s));
         }
         let d = &self.dome;
+        let dome_values = [d.radius_mm, d.centre_height_mm, d.min_height_mm, d.max_height_mm, d.aim_height_mm, d.focal_min_px, d.focal_max_px];
+        if dome_values.iter().any(|v| !v.is_finite()) {
+            return cfg("dome", format!("every value must be finite: {d:?}"));
+        }
         if !(d.radius_mm > 1000.0 && d.min_height_mm <= d.max_height_mm && d.focal_min_px > 0.0 && d.focal_min_px <= d.focal_max_px) {
             return cfg("dome", format!("{d:?} is not a usable dome"));
         }
@@ -202,6 +207,12 @@ mod tests {
         let mut bad = SynthConfig::tiny();
         bad.cameras = 40;
         assert!(bad.validate().unwrap_err().to_string().contains("cameras"));
+        bad = SynthConfig::tiny();
+        bad.dome.centre_height_mm = f64::NAN;
+        assert!(bad.validate().unwrap_err().to_string().contains("dome"));
+        bad = SynthConfig::tiny();
+        bad.motion.speed_min = f32::NAN;
+        assert!(bad.validate().unwrap_err().to_string().contains("speed"));
         bad = SynthConfig::tiny();
         bad.noise.swap_rate = 1.5;
         assert!(bad.validate().unwrap_err().to_string().contains("noise.swap_rate"));

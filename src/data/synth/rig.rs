@@ -228,7 +228,7 @@ pub fn vga_cameras(n: usize, cfg: &DomeConfig, rng: &mut impl Rng) -> Vec<RigCam
     (0..n)
         .map(|i| {
             let az = rng.gen_range(0.0..std::f64::consts::TAU);
-            let h = rng.gen_range(cfg.min_height_mm..cfg.max_height_mm);
+            let h = rng.gen_range(cfg.min_height_mm..=cfg.max_height_mm);
             let dy = h - cfg.centre_height_mm;
             let horiz = (cfg.radius_mm.powi(2) - dy * dy).max(0.0).sqrt();
             let centre = DVec3::new(horiz * az.cos(), -h, horiz * az.sin());

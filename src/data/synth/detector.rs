@@ -1,6 +1,8 @@
 //! The 2D detector model: what an OpenPose-like detector reports for one person in one view.
 //!
-//! Starting from the exact distorted projection of each keypoint:
+//! 0. **definition**: the detector aims at each joint moved by a fixed offset in the body's frame
+//!    ([`definition_bias`]; a detector's "hip" is not a skeleton's hip centre), the same in every
+//!    view, so triangulated detections differ from the truth as OpenPose's do from Panoptic's;
 //! 1. **visibility**: a keypoint behind the camera, beyond the lens's one-to-one range or outside
 //!    the image is missing; one hidden behind a body part (depth-ordered capsules,
 //!    [`super::occlusion`]) is missing with probability `occluded_missing`, else reported with
@@ -9,10 +11,10 @@
 //!    `hand_miss_rate`, and always when its wrist is missing);
 //! 2. **error**: `e = sigma_j * g * s * n`, `n ~ N(0, I_2)`, `s = exp(tail * N(0, 1))` (a
 //!    log-normal scale, for heavy tails), `sigma_j = median_j / 1.119` (1.119 is the median of
-//!    `|n| s` at `tail = 0.6`, so `median_j` is the median error in px), and `g = 0.5 + 0.5 (f/z) /
-//!    (f/z)_ref` grows with the person's size in the image (`(f/z)_ref` = 1525 px / 3.2 m, the dome's
-//!    mean: detectors have a floor from their heatmap resolution, so error is only half
-//!    proportional to size);
+//!    `|n| s` at `tail = 0.6`, so `median_j` is the median of this clean error in px), and
+//!    `g = 0.5 + 0.5 (f/z) / (f/z)_ref` grows with the person's size in the image (`(f/z)_ref` =
+//!    1525 px / 3.2 m, the dome's mean: detectors have a floor from their heatmap resolution, so
+//!    error is only half proportional to size);
 //! 3. **gross errors**: with probability `gross_rate` a keypoint jumps to another body part's
 //!    position or by 25 to 120 px (times `g`) in a random direction; with probability
 //!    `swap_rate` per view (three times that when the person faces away from the camera) left and
@@ -21,19 +23,21 @@
 //!    it falls with the error (gross errors get 0.05 to 0.55); clamped to [0.02, 0.98].
 //!
 //! A keypoint that ends up outside the image is missing; a missing keypoint is written `0, 0, 0`.
+//! Occlusion, gross errors and swaps add to the clean error, so the `median_j` table is tuned for
+//! the *reported* medians to match DESIGN.md (see docs/synthetic.md for the measured figures).
 
 use glam::{DVec2, Vec3};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::hands::N_HAND;
-use crate::skeleton::{coco19_to_coco18, COCO18_NAMES};
 use super::keypoints::{c19, Keypoints};
 use super::occlusion::{occluded, Capsule, JOINT_RADIUS};
 use super::rig::RigCamera;
+use crate::skeleton::{coco19_to_coco18, COCO18_NAMES};
+
 pub use super::noise::NoiseConfig;
 pub use super::stats::DetectorStats;
-
 
 /// Joint families with their own error level.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]

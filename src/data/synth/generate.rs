@@ -19,7 +19,7 @@ use super::rig::{hd_dome, vga_cameras, RigCamera};
 use super::sequence::{build_sequence, sequence_name, SequenceTruth, Source};
 use super::smooth::mix_seed;
 use super::subjects::Subject;
-use super::writer::{body3d_json, calibration_json, create_dir, hands3d_json, openpose_json, write_file};
+use super::writer::{body3d_json, calibration_json, create_dir, fps_type, hands3d_json, openpose_json, write_file};
 use crate::error::{Error, Result};
 
 /// Name of the manifest at the dataset root.
@@ -193,13 +193,14 @@ fn write_sequence(
     let source = format!("mvlift {} synth, seed {}", env!("CARGO_PKG_VERSION"), cfg.seed);
     write_file(&dir.join(format!("calibration_{name}.json")), &calibration_json(&source, all_cams))?;
 
+    let fps_type = fps_type(cfg.fps);
     let mut stats = DetectorStats::default();
     for (f, kp) in truth.subject_kp.iter().enumerate() {
         if !kp.is_finite() {
             return Err(Error::NonFinite { what: format!("{name} frame {f}"), msg: "a synthetic keypoint is not finite".into() });
         }
         let univ = 10_000.0 + f as f64 * 1000.0 / cfg.fps as f64;
-        write_file(&dir3d.join(format!("body3DScene_{f:08}.json")), &body3d_json(kp, univ))?;
+        write_file(&dir3d.join(format!("body3DScene_{f:08}.json")), &body3d_json(kp, univ, &fps_type))?;
         if cfg.hands {
             write_file(&dirhands.join(format!("handRecon3D_hd{f:08}.json")), &hands3d_json(kp))?;
         }

@@ -110,12 +110,21 @@ fn points_cm(out: &mut String, pts: &[Vec3], conf: Option<f64>) {
     out.push(']');
 }
 
+/// Panoptic's `fpsType` for a frame rate (`hd_29_97` for its HD cameras).
+pub fn fps_type(fps: f32) -> String {
+    if (fps - 29.97).abs() < 0.01 {
+        "hd_29_97".into()
+    } else {
+        format!("hd_{}", format!("{fps:.2}").trim_end_matches('0').trim_end_matches('.').replace('.', "_"))
+    }
+}
+
 /// `hdPose3d_stage1_coco19/body3DScene_%08d.json`: the subject as body 0, truth confidence 1.
-pub fn body3d_json(kp: &Keypoints, univ_time: f64) -> String {
+pub fn body3d_json(kp: &Keypoints, univ_time: f64, fps_type: &str) -> String {
     let mut s = String::with_capacity(1200);
     s.push_str("{\"version\":0.7,\"univTime\":");
     num(&mut s, univ_time, 3);
-    s.push_str(",\"fpsType\":\"hd_29_97\",\"bodies\":[{\"id\":0,\"joints19\":");
+    let _ = write!(s, ",\"fpsType\":\"{fps_type}\",\"bodies\":[{{\"id\":0,\"joints19\":");
     points_cm(&mut s, &kp.body, Some(1.0));
     s.push_str("}]}\n");
     s
@@ -175,6 +184,13 @@ pub fn openpose_json(people: &[Detection], hands: bool) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fps_types_read_like_panoptic() {
+        assert_eq!(fps_type(29.97), "hd_29_97");
+        assert_eq!(fps_type(60.0), "hd_60");
+        assert_eq!(fps_type(25.5), "hd_25_5");
+    }
 
     #[test]
     fn numbers_are_short_and_valid_json() {

@@ -148,7 +148,9 @@ fn synth_detector_noise_matches_design_figures() {
         let rep = stats.reported_fraction(fam);
         assert!((0.75..0.99).contains(&rep), "{} reported fraction {rep}", fam.name());
     }
-    assert!(stats.gross > 0 && stats.swaps > 0 && stats.bystander_views > 0);
+    assert!(stats.gross > 0 && stats.swaps > 0);
+    // a second person in some views, not all: the bystander stands outside the camera ring
+    assert!(stats.bystander_views > 0 && stats.bystander_views < stats.views / 2, "{} bystander views", stats.bystander_views);
 }
 
 fn bone_errors(cfg: &SynthConfig, subjects: usize) -> (f32, usize) {

@@ -6,7 +6,7 @@
 //! clips) or [`procedural`] (joint angles within limits) on the shared [`body`] tree ->
 //! [`keypoints`] (coco19 body with face points from the head orientation, [`hands`] from the
 //! wrists and forearms) -> per camera of the [`rig`], [`detector`] (projection with distortion,
-//! [`occlusion`], noise, gross errors, swaps, bystanders) -> [`writer`]. [`generate`] runs the
+//! [`occlusion`], noise, gross errors, swaps, bystanders) -> [`writer`]. [`generate()`] runs the
 //! sequences in parallel into a temporary folder and renames it when complete.
 //!
 //! Deterministic from `SynthConfig::seed`: every subject, sequence and frame draws from its own

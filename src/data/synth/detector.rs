@@ -88,7 +88,7 @@ impl Family {
     /// the reported errors match DESIGN.md's measured OpenPose medians: nose 6, shoulders 9-11,
     /// elbows 10-14, wrists 10-13, hips 10, knees 10-12, ankles 11-13; eyes like the nose, ears
     /// and fingers worse.
-    pub fn median_px(self) -> f32 {
+    pub fn clean_median_px(self) -> f32 {
         match self {
             Family::Nose => 4.6,
             Family::Eyes => 4.9,
@@ -427,7 +427,7 @@ fn noisy_point(
     rng: &mut impl Rng,
     stats: &mut Option<&mut DetectorStats>,
 ) -> [f32; 3] {
-    let sigma = (fam.median_px() * noise.pixel_scale / MEDIAN_OF_UNIT_ERROR) as f64 * g;
+    let sigma = (fam.clean_median_px() * noise.pixel_scale / MEDIAN_OF_UNIT_ERROR) as f64 * g;
     let (p, c) = if rng.gen::<f32>() < gross_rate {
         if let Some(s) = stats.as_deref_mut() {
             s.gross += 1;
@@ -471,5 +471,31 @@ mod tests {
         for (r, l) in LR_PAIRS {
             assert_eq!(COCO18_NAMES[r].strip_prefix('R'), COCO18_NAMES[l].strip_prefix('L'));
         }
+    }
+
+    #[test]
+    fn definition_offsets_are_shared_mirrored_and_personal() {
+        let a = definition_bias(1, 0, 10.0);
+        let b = definition_bias(1, 1, 10.0);
+        let z = definition_bias(1, 0, 0.0);
+        assert!(z.iter().all(|v| *v == Vec3::ZERO));
+        // the shared part dominates: two people's offsets agree far better than chance
+        let mut same = 0.0;
+        let mut size = 0.0;
+        for c in 0..19 {
+            same += (a[c] - b[c]).length();
+            size += a[c].length();
+        }
+        assert!(same < size, "offsets of two people differ by {same} against a size of {size}");
+        // averaged over many people (the personal parts cancel) left and right mirror each other:
+        // same forward and up offsets, opposite lateral ones
+        let n = 400;
+        let mean = |c: usize| (0..n).map(|p| definition_bias(1, p, 10.0)[c]).sum::<Vec3>() / n as f32;
+        for (l, r) in [(c19::L_HIP, c19::R_HIP), (c19::L_SHOULDER, c19::R_SHOULDER), (c19::L_ANKLE, c19::R_ANKLE)] {
+            let (ml, mr) = (mean(l), mean(r));
+            // personal sd 5 mm (x 1.5 for hips) over 400 people: the mean is good to ~0.4 mm
+            assert!((ml - Vec3::new(mr.x, mr.y, -mr.z)).length() < 2.0, "{ml} vs {mr}");
+        }
+        assert_eq!(definition_bias(1, 0, 10.0), a);
     }
 }

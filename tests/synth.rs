@@ -281,3 +281,45 @@ fn bad_requests_fail_clearly_and_leave_nothing() {
     assert_eq!(names, ["data"]);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn occlusion_is_depth_ordered_the_head_hides_the_nose_from_behind() {
+    use mvlift::data::synth::keypoints::c19;
+    let mut cfg = SynthConfig { subjects: 4, frames_per_sequence: 20, ..SynthConfig::quick() };
+    cfg.noise.second_person = 0.0;
+    cfg.noise.split_rate = 0.0;
+    cfg.noise.drop_rate = 0.0;
+    let clips = clips_for(&cfg).unwrap();
+    let (hd, _) = dome_for(&cfg);
+    let mut stats = DetectorStats::default();
+    // (reported, seen) of the nose, from in front and from behind
+    let (mut front, mut back) = ((0, 0), (0, 0));
+    for s in 0..cfg.subjects {
+        let truth = build_sequence(&cfg, &clips, s, 0);
+        for f in 0..truth.subject_kp.len() {
+            let dets = frame_detections(&cfg, &hd, &truth, s, 0, f, &mut stats);
+            let b = &truth.subject_kp[f].body;
+            let up = (b[c19::NECK] - b[c19::BODY_CENTER]).normalize();
+            let right = (b[c19::R_SHOULDER] - b[c19::L_SHOULDER]).normalize();
+            let fwd = up.cross(right);
+            for (cam, people) in hd.iter().zip(&dets) {
+                let Some(p) = people.first() else { continue };
+                if up.dot(glam::Vec3::NEG_Y) < 0.8 {
+                    continue; // upright poses only, so that "behind" means behind
+                }
+                let facing = fwd.dot((cam.centre().as_vec3() - b[c19::NECK]).normalize());
+                let got = (p.body[0][2] > 0.0) as usize; // COCO-18 0 = Nose
+                if facing > 0.7 {
+                    front = (front.0 + got, front.1 + 1);
+                } else if facing < -0.7 {
+                    back = (back.0 + got, back.1 + 1);
+                }
+            }
+        }
+    }
+    let (fr, br) = (front.0 as f64 / front.1 as f64, back.0 as f64 / back.1 as f64);
+    println!("nose reported from the front {fr:.2} ({} views), from behind {br:.2} ({} views)", front.1, back.1);
+    assert!(front.1 > 50 && back.1 > 50);
+    // from behind it is hidden (missing with p = 0.35, else reported as a guess)
+    assert!(fr > 0.9 && br < 0.8 && fr - br > 0.2, "front {fr}, behind {br}");
+}

@@ -3,6 +3,8 @@
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
+use mvlift::commands;
+
 #[derive(Parser, Debug)]
 #[command(name = "mvlift", version, about = "Weakly-supervised 3D human pose lifting from multi-view consistency, trained on the GPU")]
 struct Cli {
@@ -12,7 +14,13 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// List the GPU adapters wgpu sees and the one mvlift would choose.
+    /// Train a lifting network (default: weak supervision on the built-in synthetic rig).
+    Train(commands::train::Args),
+    /// Write a synthetic multi-camera dataset in the Panoptic layout.
+    Synth(commands::synth::Args),
+    /// Triangulate a dataset's 2D detections into Panoptic 3D files.
+    Triangulate(commands::triangulate::Args),
+    /// List the GPU adapter mvlift would use.
     Info(InfoArgs),
 }
 
@@ -34,6 +42,9 @@ fn info(args: InfoArgs) -> Result<()> {
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Train(a) => commands::train::run(a),
+        Command::Synth(a) => commands::synth::run(a),
+        Command::Triangulate(a) => commands::triangulate::run(a),
         Command::Info(a) => info(a),
     }
 }

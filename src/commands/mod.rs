@@ -1,4 +1,5 @@
 //! CLI subcommands: each a `clap::Args` struct and a `run` function, wired in `main.rs`.
 
 pub mod synth;
+pub mod train;
 pub mod triangulate;

@@ -1,6 +1,8 @@
 //! The 2D detector model: what an OpenPose-like detector reports for one person in one view.
 //!
-//! Starting from the exact distorted projection of each keypoint:
+//! 0. **definition**: the detector aims at each joint moved by a fixed offset in the body's frame
+//!    ([`definition_bias`]; a detector's "hip" is not a skeleton's hip centre), the same in every
+//!    view, so triangulated detections differ from the truth as OpenPose's do from Panoptic's;
 //! 1. **visibility**: a keypoint behind the camera, beyond the lens's one-to-one range or outside
 //!    the image is missing; one hidden behind a body part (depth-ordered capsules,
 //!    [`super::occlusion`]) is missing with probability `occluded_missing`, else reported with
@@ -9,10 +11,10 @@
 //!    `hand_miss_rate`, and always when its wrist is missing);
 //! 2. **error**: `e = sigma_j * g * s * n`, `n ~ N(0, I_2)`, `s = exp(tail * N(0, 1))` (a
 //!    log-normal scale, for heavy tails), `sigma_j = median_j / 1.119` (1.119 is the median of
-//!    `|n| s` at `tail = 0.6`, so `median_j` is the median error in px), and `g = 0.5 + 0.5 (f/z) /
-//!    (f/z)_ref` grows with the person's size in the image (`(f/z)_ref` = 1525 px / 3.2 m, the dome's
-//!    mean: detectors have a floor from their heatmap resolution, so error is only half
-//!    proportional to size);
+//!    `|n| s` at `tail = 0.6`, so `median_j` is the median of this clean error in px), and
+//!    `g = 0.5 + 0.5 (f/z) / (f/z)_ref` grows with the person's size in the image (`(f/z)_ref` =
+//!    1525 px / 3.2 m, the dome's mean: detectors have a floor from their heatmap resolution, so
+//!    error is only half proportional to size);
 //! 3. **gross errors**: with probability `gross_rate` a keypoint jumps to another body part's
 //!    position or by 25 to 120 px (times `g`) in a random direction; with probability
 //!    `swap_rate` per view (three times that when the person faces away from the camera) left and
@@ -21,17 +23,21 @@
 //!    it falls with the error (gross errors get 0.05 to 0.55); clamped to [0.02, 0.98].
 //!
 //! A keypoint that ends up outside the image is missing; a missing keypoint is written `0, 0, 0`.
+//! Occlusion, gross errors and swaps add to the clean error, so the `median_j` table is tuned for
+//! the *reported* medians to match DESIGN.md (see docs/synthetic.md for the measured figures).
 
 use glam::{DVec2, Vec3};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::hands::N_HAND;
-use crate::skeleton::{coco19_to_coco18, COCO18_NAMES};
 use super::keypoints::{c19, Keypoints};
 use super::occlusion::{occluded, Capsule, JOINT_RADIUS};
 use super::rig::RigCamera;
+use crate::skeleton::{coco19_to_coco18, COCO18_NAMES};
 
+pub use super::noise::NoiseConfig;
+pub use super::stats::DetectorStats;
 
 /// Joint families with their own error level.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
@@ -82,7 +88,7 @@ impl Family {
     /// the reported errors match DESIGN.md's measured OpenPose medians: nose 6, shoulders 9-11,
     /// elbows 10-14, wrists 10-13, hips 10, knees 10-12, ankles 11-13; eyes like the nose, ears
     /// and fingers worse.
-    pub fn median_px(self) -> f32 {
+    pub fn clean_median_px(self) -> f32 {
         match self {
             Family::Nose => 4.6,
             Family::Eyes => 4.9,
@@ -133,112 +139,6 @@ const MEDIAN_OF_UNIT_ERROR: f32 = 1.119;
 /// Reference image scale of the error table: the dome's mean focal length over its radius.
 pub const REF_PX_PER_MM: f64 = 1525.0 / 3200.0;
 
-/// Detector noise settings (see the module doc for the model).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct NoiseConfig {
-    /// Multiplies every family's median error; 0 gives exact projections.
-    pub pixel_scale: f32,
-    /// Spread of the log-normal error scale (heavy tails).
-    pub tail: f32,
-    pub gross_rate: f32,
-    pub hand_gross_rate: f32,
-    pub swap_rate: f32,
-    pub drop_rate: f32,
-    pub hand_drop_rate: f32,
-    pub hand_miss_rate: f32,
-    pub occluded_missing: f32,
-    pub occluded_noise: f32,
-    pub confidence_noise: f32,
-    /// Spread (mm, per axis) of the detector's own definition of each body joint: a fixed 3D
-    /// offset per joint (in the body's frame, left/right symmetric) plus a smaller one per person,
-    /// the same in every view. Triangulating detections then lands off the truth by about this
-    /// much, as OpenPose's hips and shoulders sit off a skeleton's joint centres.
-    pub definition_bias_mm: f32,
-    /// Probability that a sequence has a bystander outside the dome, seen by the cameras that
-    /// face it.
-    pub second_person: f32,
-    /// Probability per view that the subject is split into two partial detections.
-    pub split_rate: f32,
-}
-
-impl Default for NoiseConfig {
-    fn default() -> Self {
-        NoiseConfig {
-            pixel_scale: 1.0,
-            tail: 0.6,
-            gross_rate: 0.03,
-            hand_gross_rate: 0.05,
-            swap_rate: 0.02,
-            drop_rate: 0.015,
-            hand_drop_rate: 0.05,
-            hand_miss_rate: 0.12,
-            occluded_missing: 0.35,
-            occluded_noise: 2.2,
-            confidence_noise: 0.4,
-            definition_bias_mm: 10.0,
-            second_person: 0.5,
-            split_rate: 0.002,
-        }
-    }
-}
-
-impl NoiseConfig {
-    /// Exact projections: no error, no gross errors, swaps, drops, bystanders or splits. Joints
-    /// outside the image are still missing (that is geometry, not noise).
-    pub fn none() -> NoiseConfig {
-        NoiseConfig {
-            pixel_scale: 0.0,
-            tail: 0.0,
-            gross_rate: 0.0,
-            hand_gross_rate: 0.0,
-            swap_rate: 0.0,
-            drop_rate: 0.0,
-            hand_drop_rate: 0.0,
-            hand_miss_rate: 0.0,
-            occluded_missing: 0.0,
-            occluded_noise: 1.0,
-            confidence_noise: 0.0,
-            definition_bias_mm: 0.0,
-            second_person: 0.0,
-            split_rate: 0.0,
-        }
-    }
-
-    /// Checks every field; `Error::Config` names the field.
-    pub fn validate(&self) -> crate::Result<()> {
-        let probs = [
-            ("gross_rate", self.gross_rate),
-            ("hand_gross_rate", self.hand_gross_rate),
-            ("swap_rate", self.swap_rate),
-            ("drop_rate", self.drop_rate),
-            ("hand_drop_rate", self.hand_drop_rate),
-            ("hand_miss_rate", self.hand_miss_rate),
-            ("occluded_missing", self.occluded_missing),
-            ("second_person", self.second_person),
-            ("split_rate", self.split_rate),
-        ];
-        for (k, v) in probs {
-            if !(0.0..=1.0).contains(&v) {
-                return Err(crate::Error::Config { key: format!("noise.{k}"), msg: format!("{v} is not a probability in [0, 1]") });
-            }
-        }
-        let scales = [
-            ("pixel_scale", self.pixel_scale),
-            ("tail", self.tail),
-            ("occluded_noise", self.occluded_noise),
-            ("confidence_noise", self.confidence_noise),
-            ("definition_bias_mm", self.definition_bias_mm),
-        ];
-        for (k, v) in scales {
-            if !(v.is_finite() && (0.0..=100.0).contains(&v)) {
-                return Err(crate::Error::Config { key: format!("noise.{k}"), msg: format!("{v} must be finite and in [0, 100]") });
-            }
-        }
-        Ok(())
-    }
-}
-
 /// One detected person: `(x, y, confidence)` per keypoint, distorted px; `(0, 0, 0)` = missing.
 ///
 /// # Shapes
@@ -258,123 +158,6 @@ impl Detection {
     pub fn body_count(&self) -> usize {
         self.body.iter().filter(|k| k[2] > 0.0).count()
     }
-}
-
-/// Error histogram per family: 0.25 px bins up to 500 px, plus confidence bins, so statistics of
-/// a paper-scale dataset need no list of every keypoint.
-#[derive(Debug, Clone)]
-pub struct DetectorStats {
-    /// (12, 2000) counts of |error| in 0.25 px bins (the last bin holds everything beyond)
-    pub err_hist: Vec<Vec<u64>>,
-    /// (12, 50) counts of confidence in 0.02 bins
-    pub conf_hist: Vec<Vec<u64>>,
-    /// (12, 10) sum of |error| and count per confidence decile: how error falls with confidence
-    pub err_by_conf: Vec<[(f64, u64); 10]>,
-    /// keypoints the subject had inside the image and those reported, per family
-    pub in_image: Vec<u64>,
-    pub reported: Vec<u64>,
-    pub gross: u64,
-    pub swaps: u64,
-    pub splits: u64,
-    pub bystander_views: u64,
-    pub views: u64,
-}
-
-const ERR_BINS: usize = 2000;
-const ERR_BIN_PX: f64 = 0.25;
-
-impl Default for DetectorStats {
-    fn default() -> Self {
-        DetectorStats {
-            err_hist: vec![vec![0; ERR_BINS]; FAMILIES.len()],
-            conf_hist: vec![vec![0; 50]; FAMILIES.len()],
-            err_by_conf: vec![[(0.0, 0); 10]; FAMILIES.len()],
-            in_image: vec![0; FAMILIES.len()],
-            reported: vec![0; FAMILIES.len()],
-            gross: 0,
-            swaps: 0,
-            splits: 0,
-            bystander_views: 0,
-            views: 0,
-        }
-    }
-}
-
-impl DetectorStats {
-    fn add(&mut self, fam: Family, err: f64, conf: f32) {
-        let f = fam.index();
-        self.err_hist[f][((err / ERR_BIN_PX) as usize).min(ERR_BINS - 1)] += 1;
-        self.conf_hist[f][((conf * 50.0) as usize).min(49)] += 1;
-        let d = ((conf * 10.0) as usize).min(9);
-        self.err_by_conf[f][d].0 += err;
-        self.err_by_conf[f][d].1 += 1;
-        self.reported[f] += 1;
-    }
-
-    pub fn merge(&mut self, o: &DetectorStats) {
-        for f in 0..FAMILIES.len() {
-            for (a, b) in self.err_hist[f].iter_mut().zip(&o.err_hist[f]) {
-                *a += b;
-            }
-            for (a, b) in self.conf_hist[f].iter_mut().zip(&o.conf_hist[f]) {
-                *a += b;
-            }
-            for (a, b) in self.err_by_conf[f].iter_mut().zip(&o.err_by_conf[f]) {
-                a.0 += b.0;
-                a.1 += b.1;
-            }
-            self.in_image[f] += o.in_image[f];
-            self.reported[f] += o.reported[f];
-        }
-        self.gross += o.gross;
-        self.swaps += o.swaps;
-        self.splits += o.splits;
-        self.bystander_views += o.bystander_views;
-        self.views += o.views;
-    }
-
-    /// Quantile `q` of the error of family `fam`, px (bin centre), or `None` with no data.
-    pub fn error_quantile(&self, fam: Family, q: f64) -> Option<f64> {
-        quantile(&self.err_hist[fam.index()], q).map(|b| (b as f64 + 0.5) * ERR_BIN_PX)
-    }
-
-    /// Median confidence of family `fam`.
-    pub fn confidence_median(&self, fam: Family) -> Option<f64> {
-        quantile(&self.conf_hist[fam.index()], 0.5).map(|b| (b as f64 + 0.5) / 50.0)
-    }
-
-    /// Fraction of keypoints inside the image that were reported.
-    pub fn reported_fraction(&self, fam: Family) -> f64 {
-        let f = fam.index();
-        self.reported[f] as f64 / self.in_image[f].max(1) as f64
-    }
-
-    /// Mean error per confidence decile (None where empty).
-    pub fn error_by_confidence(&self, fam: Family) -> [Option<f64>; 10] {
-        let mut out = [None; 10];
-        for (d, &(s, n)) in self.err_by_conf[fam.index()].iter().enumerate() {
-            if n > 0 {
-                out[d] = Some(s / n as f64);
-            }
-        }
-        out
-    }
-}
-
-fn quantile(hist: &[u64], q: f64) -> Option<usize> {
-    let total: u64 = hist.iter().sum();
-    if total == 0 {
-        return None;
-    }
-    let want = (q * total as f64).ceil().max(1.0) as u64;
-    let mut acc = 0;
-    for (b, &n) in hist.iter().enumerate() {
-        acc += n;
-        if acc >= want {
-            return Some(b);
-        }
-    }
-    Some(hist.len() - 1)
 }
 
 /// A person in the scene as the detector sees it: keypoints, capsules and size.
@@ -644,7 +427,7 @@ fn noisy_point(
     rng: &mut impl Rng,
     stats: &mut Option<&mut DetectorStats>,
 ) -> [f32; 3] {
-    let sigma = (fam.median_px() * noise.pixel_scale / MEDIAN_OF_UNIT_ERROR) as f64 * g;
+    let sigma = (fam.clean_median_px() * noise.pixel_scale / MEDIAN_OF_UNIT_ERROR) as f64 * g;
     let (p, c) = if rng.gen::<f32>() < gross_rate {
         if let Some(s) = stats.as_deref_mut() {
             s.gross += 1;
@@ -688,5 +471,31 @@ mod tests {
         for (r, l) in LR_PAIRS {
             assert_eq!(COCO18_NAMES[r].strip_prefix('R'), COCO18_NAMES[l].strip_prefix('L'));
         }
+    }
+
+    #[test]
+    fn definition_offsets_are_shared_mirrored_and_personal() {
+        let a = definition_bias(1, 0, 10.0);
+        let b = definition_bias(1, 1, 10.0);
+        let z = definition_bias(1, 0, 0.0);
+        assert!(z.iter().all(|v| *v == Vec3::ZERO));
+        // the shared part dominates: two people's offsets agree far better than chance
+        let mut same = 0.0;
+        let mut size = 0.0;
+        for c in 0..19 {
+            same += (a[c] - b[c]).length();
+            size += a[c].length();
+        }
+        assert!(same < size, "offsets of two people differ by {same} against a size of {size}");
+        // averaged over many people (the personal parts cancel) left and right mirror each other:
+        // same forward and up offsets, opposite lateral ones
+        let n = 400;
+        let mean = |c: usize| (0..n).map(|p| definition_bias(1, p, 10.0)[c]).sum::<Vec3>() / n as f32;
+        for (l, r) in [(c19::L_HIP, c19::R_HIP), (c19::L_SHOULDER, c19::R_SHOULDER), (c19::L_ANKLE, c19::R_ANKLE)] {
+            let (ml, mr) = (mean(l), mean(r));
+            // personal sd 5 mm (x 1.5 for hips) over 400 people: the mean is good to ~0.4 mm
+            assert!((ml - Vec3::new(mr.x, mr.y, -mr.z)).length() < 2.0, "{ml} vs {mr}");
+        }
+        assert_eq!(definition_bias(1, 0, 10.0), a);
     }
 }

@@ -1,0 +1,96 @@
+//! `mvlift train`: trains one model (weak or strong) and prints the test results.
+
+use std::path::PathBuf;
+
+use anyhow::{Context as _, Result};
+
+use crate::config::{BackendKind, Config};
+use crate::loss_config::Supervision;
+use crate::train::{train, TrainOptions, TrainOutcome};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Config file (default: configs/quick.toml's settings, built in).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override the config's loss.supervision.
+    #[arg(long, value_parser = ["weak", "strong"])]
+    pub supervision: Option<String>,
+    /// Override the config's train.backend.
+    #[arg(long, value_parser = ["gpu", "cpu"])]
+    pub backend: Option<String>,
+    /// Use the GPU adapter whose name contains this.
+    #[arg(long)]
+    pub adapter: Option<String>,
+    /// Run folder (default: runs/<supervision>-<time>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Continue the run in this folder where it stopped (its saved config is used).
+    #[arg(long, conflicts_with_all = ["config", "out", "supervision"])]
+    pub resume: Option<PathBuf>,
+    /// Only log lines, no progress bars.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// The config of `args`, with the command-line overrides applied.
+pub fn load_config(path: Option<&PathBuf>, supervision: Option<&str>, backend: Option<&str>, adapter: Option<&str>) -> Result<Config> {
+    let mut cfg = match path {
+        Some(p) => Config::load(p).with_context(|| format!("loading config {}", p.display()))?,
+        None => Config::default(),
+    };
+    if let Some(s) = supervision {
+        cfg.loss.supervision = if s == "strong" { Supervision::Strong } else { Supervision::Weak };
+    }
+    if let Some(b) = backend {
+        cfg.train.backend = if b == "cpu" { BackendKind::Cpu } else { BackendKind::Gpu };
+    }
+    if let Some(a) = adapter {
+        cfg.train.adapter = Some(a.to_string());
+    }
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+/// A fresh run folder name under `runs/`.
+pub fn default_run_dir(tag: &str) -> PathBuf {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    PathBuf::from("runs").join(format!("{tag}-{secs}"))
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let (cfg, opts) = match &args.resume {
+        Some(dir) => {
+            let saved = crate::train::state::load(&dir.join("checkpoints/last.safetensors"))
+                .with_context(|| format!("reading the run to resume in {}", dir.display()))?;
+            (saved.config, TrainOptions { out: dir.clone(), resume: true, progress: true, stop_after_steps: None })
+        }
+        None => {
+            let cfg = load_config(args.config.as_ref(), args.supervision.as_deref(), args.backend.as_deref(), args.adapter.as_deref())?;
+            let out = args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
+            (cfg, TrainOptions { out, resume: false, progress: true, stop_after_steps: None })
+        }
+    };
+    let opts = TrainOptions { progress: !args.quiet || opts.progress, ..opts };
+    let outcome = train(&cfg, &opts).with_context(|| format!("training into {}", opts.out.display()))?;
+    print_outcome(&outcome);
+    Ok(())
+}
+
+/// The result table a user sees at the end of a run.
+pub fn print_outcome(o: &TrainOutcome) {
+    let m = &o.test.summary.overall;
+    let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
+    println!();
+    println!("test split ({:?} reference), best epoch {}, backend {}", o.test.reference, o.best_epoch.map_or(0, |e| e + 1), o.backend);
+    println!("  MPJPE    {:>8} mm", mm(m.mpjpe));
+    println!("  P-MPJPE  {:>8} mm", mm(m.p_mpjpe));
+    println!("  N-MPJPE  {:>8} mm", mm(m.n_mpjpe));
+    println!("  PCK@150  {:>8} %", m.pck150.map_or("-".into(), |v| format!("{:.1}", 100.0 * v)));
+    println!("  AUC      {:>8}", m.auc.map_or("-".into(), |v| format!("{v:.3}")));
+    println!("per joint (mm):");
+    for (name, e) in o.test.summary.per_joint_table() {
+        println!("  {:<12} {:>8}", name, mm(e));
+    }
+    println!("run folder: {} (report/results.md, metrics.jsonl, checkpoints/)", o.run.display());
+}

@@ -1,5 +1,5 @@
 //! The rig's internal body: the 21-joint tree of the motion-capture clips
-//! (`../shared/data/mocap/README.md`), shared by both motion sources so that retargeting, face
+//! (`data/mocap/README.md`), shared by both motion sources so that retargeting, face
 //! points, hands, occlusion and detection are written once.
 //!
 //! # Frames

@@ -87,7 +87,7 @@ impl SynthConfig {
             hands: true,
             area_radius_mm: 1000.0,
             motion: MotionMix::default(),
-            mocap_dir: PathBuf::from("../shared/data/mocap"),
+            mocap_dir: PathBuf::from("data/mocap"),
             noise: NoiseConfig::default(),
             dome: DomeConfig::default(),
         }

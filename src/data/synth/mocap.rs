@@ -1,4 +1,4 @@
-//! Motion capture clips (`../shared/data/mocap/*.json`, see its README): reading, playback at any
+//! Motion capture clips (`data/mocap/*.json`, see its README): reading, playback at any
 //! time and speed, and retargeting onto a subject's bones.
 //!
 //! A clip holds 21 joint positions per frame in metres (Y up) and the head orientation. Playback
@@ -221,7 +221,7 @@ mod tests {
     use super::*;
 
     fn mocap_dir() -> PathBuf {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/mocap")
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/mocap")
     }
 
     #[test]

@@ -16,6 +16,8 @@ struct Cli {
 enum Command {
     /// Train a lifting network (default: weak supervision on the built-in synthetic rig).
     Train(commands::train::Args),
+    /// Train the weakly- and the strongly-supervised model and compare them (Tables 2 and 3).
+    Compare(commands::compare::Args),
     /// Write a synthetic multi-camera dataset in the Panoptic layout.
     Synth(commands::synth::Args),
     /// Triangulate a dataset's 2D detections into Panoptic 3D files.
@@ -43,6 +45,7 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Train(a) => commands::train::run(a),
+        Command::Compare(a) => commands::compare::run(a),
         Command::Synth(a) => commands::synth::run(a),
         Command::Triangulate(a) => commands::triangulate::run(a),
         Command::Info(a) => info(a),

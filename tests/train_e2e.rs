@@ -1,0 +1,88 @@
+//! Training end to end on a tiny synthetic rig: on the GPU (lavapipe) and on the CPU the validation
+//! error falls well below the untrained network's, the two backends' losses agree step by step,
+//! and the run folder holds what a finished run should.
+
+mod common;
+
+use std::path::PathBuf;
+
+use mvlift::config::{BackendKind, Config};
+use mvlift::report::{read_metrics_jsonl, Split};
+use mvlift::train::evaluate::evaluate;
+use mvlift::train::prepare::prepare;
+use mvlift::train::settings::mlp_spec;
+use mvlift::train::{make_backend, train, TrainOptions};
+
+/// A fresh folder under the system's temp dir.
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mvlift-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// 10 subjects x 1 sequence x 24 frames on 6 cameras: 8 / 1 / 1 sequences for train / val / test.
+fn tiny(data: &std::path::Path, backend: BackendKind) -> Config {
+    let mut c = Config::default();
+    c.data.path = data.to_path_buf();
+    c.data.synth.subjects = 10;
+    c.data.synth.sequences = 1;
+    c.data.synth.frames = 24;
+    c.data.synth.cameras = 6;
+    c.data.views_per_frame = 6;
+    c.data.frames_per_batch = 8;
+    c.model.hidden = 32;
+    c.model.dropout = 0.1;
+    c.optim.lr = 2e-3;
+    c.loss.lambda = 0.3;
+    c.train.epochs = 4;
+    c.train.log_every = 1;
+    c.train.eval_batch_frames = 16;
+    c.train.backend = backend;
+    c
+}
+
+fn untrained_val_mpjpe(cfg: &Config) -> f64 {
+    let prep = prepare(cfg, false).unwrap();
+    let spec = mlp_spec(cfg, prep.data.joints());
+    let (mut b, _) = make_backend(BackendKind::Cpu, None, &spec, 16 * 6, cfg.seed).unwrap();
+    b.set_output_stats(&prep.norm.mu_3d, &prep.norm.sigma_3d).unwrap();
+    let skeleton = cfg.data.skeleton.skeleton();
+    let ev = evaluate(b.as_mut(), &prep.data, &prep.val, &prep.norm, &skeleton, cfg.model.visibility_input, 16, 0).unwrap();
+    ev.summary.overall.mpjpe.unwrap()
+}
+
+#[test]
+fn weak_training_learns_on_both_backends_and_their_losses_agree() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let data = scratch("e2e-data");
+    let mut losses = Vec::new();
+    for backend in [BackendKind::Gpu, BackendKind::Cpu] {
+        let cfg = tiny(&data, backend);
+        let out = scratch(&format!("e2e-run-{backend:?}"));
+        let o = train(&cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, stop_after_steps: None }).unwrap();
+        assert!(o.backend.starts_with(if backend == BackendKind::Gpu { "gpu" } else { "cpu" }), "{}", o.backend);
+        let before = untrained_val_mpjpe(&cfg);
+        let records = read_metrics_jsonl(out.join("metrics.jsonl")).unwrap();
+        let best = records.iter().filter_map(|r| r.val_mpjpe).fold(f64::INFINITY, f64::min);
+        assert!(best < 0.8 * before, "{backend:?}: validation MPJPE {best:.1} mm after training vs {before:.1} mm untrained");
+        for f in ["config.toml", "status.json", "results.json", "report/results.md", "checkpoints/best.safetensors", "checkpoints/last.safetensors"] {
+            assert!(out.join(f).exists(), "{backend:?}: {f} missing");
+        }
+        let status = std::fs::read_to_string(out.join("status.json")).unwrap();
+        assert!(status.contains("\"complete\""), "{status}");
+        losses.push(records.into_iter().filter(|r| r.split == Split::Train).map(|r| (r.step, r.l.unwrap())).collect::<Vec<_>>());
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    let (gpu, cpu) = (&losses[0], &losses[1]);
+    assert_eq!(gpu.len(), cpu.len());
+    assert!(gpu.len() > 20, "too few logged steps: {}", gpu.len());
+    for ((s, g), (_, c)) in gpu.iter().zip(cpu) {
+        // Step by step the backends start from the same parameters and see the same batches and
+        // dropout masks; f32 differences (~1e-5 relative per step) compound over a few dozen
+        // Adam steps, so 1e-2 relative bounds the drift while a wrong kernel is off by O(1).
+        assert!((g - c).abs() <= 1e-2 * c.abs() + 1e-3, "step {s}: loss {g} on the GPU vs {c} on the CPU");
+    }
+    let _ = std::fs::remove_dir_all(&data);
+}

@@ -1,0 +1,70 @@
+//! A run stopped part-way (after its checkpoint of epoch 1, in the middle of epoch 2) and resumed
+//! ends with exactly the parameters of an uninterrupted run of the same length; a stopped run's
+//! folder does not look finished.
+
+use std::path::PathBuf;
+
+use mvlift::config::{BackendKind, Config};
+use mvlift::train::{state, train, TrainOptions};
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mvlift-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn tiny(data: &std::path::Path) -> Config {
+    let mut c = Config::default();
+    c.data.path = data.to_path_buf();
+    c.data.synth.subjects = 10;
+    c.data.synth.sequences = 1;
+    c.data.synth.frames = 16;
+    c.data.synth.cameras = 5;
+    c.data.views_per_frame = 4;
+    c.data.frames_per_batch = 8;
+    c.model.hidden = 24;
+    c.train.epochs = 3;
+    c.train.log_every = 3;
+    c.train.eval_batch_frames = 8;
+    // The CPU reference is bit-for-bit deterministic, so the comparison can be exact.
+    c.train.backend = BackendKind::Cpu;
+    c
+}
+
+#[test]
+fn resuming_a_stopped_run_matches_an_uninterrupted_one() {
+    let data = scratch("resume-data");
+    let cfg = tiny(&data);
+    let (full, cut) = (scratch("resume-full"), scratch("resume-cut"));
+    train(&cfg, &TrainOptions { out: full.clone(), resume: false, progress: false, stop_after_steps: None }).unwrap();
+    let steps_per_epoch = state::load(&full.join("checkpoints/last.safetensors")).unwrap().progress.step / 3;
+    assert!(steps_per_epoch >= 2, "need several steps per epoch, got {steps_per_epoch}");
+
+    // Stop in the middle of the second epoch, as a kill would.
+    let stop = steps_per_epoch + steps_per_epoch / 2;
+    let err = train(&cfg, &TrainOptions { out: cut.clone(), resume: false, progress: false, stop_after_steps: Some(stop) }).err().expect("training should have stopped with an error");
+    assert!(err.to_string().contains("stopped after step"), "{err}");
+    let status = std::fs::read_to_string(cut.join("status.json")).unwrap();
+    assert!(status.contains("\"failed\""), "a stopped run must not look finished: {status}");
+    assert!(!cut.join("report/results.md").exists(), "a stopped run has no report");
+    assert_eq!(state::load(&cut.join("checkpoints/last.safetensors")).unwrap().progress.epochs_done, 1);
+
+    // A new run into the same folder is refused; resuming continues it.
+    let again = train(&cfg, &TrainOptions { out: cut.clone(), resume: false, progress: false, stop_after_steps: None }).err().expect("training should have stopped with an error");
+    assert!(again.to_string().contains("already holds a run"), "{again}");
+    train(&cfg, &TrainOptions { out: cut.clone(), resume: true, progress: false, stop_after_steps: None }).unwrap();
+
+    let a = state::load(&full.join("checkpoints/last.safetensors")).unwrap();
+    let b = state::load(&cut.join("checkpoints/last.safetensors")).unwrap();
+    assert_eq!(a.progress, b.progress);
+    assert!(a.params == b.params, "parameters differ after resuming");
+    assert!(a.adam.0 == b.adam.0 && a.adam.1 == b.adam.1 && a.adam.2 == b.adam.2, "Adam state differs after resuming");
+    assert!(a.bn_state == b.bn_state, "batch-norm state differs after resuming");
+    // The resumed run's metrics hold each epoch once.
+    let m = mvlift::report::read_metrics_jsonl(cut.join("metrics.jsonl")).unwrap();
+    let vals: Vec<usize> = m.iter().filter(|r| r.val_mpjpe.is_some()).map(|r| r.epoch).collect();
+    assert_eq!(vals, vec![0, 1, 2]);
+    for d in [full, cut, data] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

@@ -68,9 +68,9 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
             let dir = synth_dir(cfg);
             if !dir.join("synth_manifest.json").exists() {
                 let scfg = synth_config(cfg);
-                notes.push(format!("generating the synthetic dataset into {} ({} frames)", dir.display(), scfg.total_frames()));
                 if progress {
-                    eprintln!("{}", notes.last().expect("just pushed"));
+                    // Said now, not with the other notes: generation takes a while.
+                    eprintln!("generating the synthetic dataset into {} ({} frames)", dir.display(), scfg.total_frames());
                 }
                 if dir.exists() {
                     // A folder without a manifest is an interrupted generation: never read it.

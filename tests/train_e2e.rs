@@ -61,7 +61,7 @@ fn weak_training_learns_on_both_backends_and_their_losses_agree() {
     for backend in [BackendKind::Gpu, BackendKind::Cpu] {
         let cfg = tiny(&data, backend);
         let out = scratch(&format!("e2e-run-{backend:?}"));
-        let o = train(&cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, stop_after_steps: None }).unwrap();
+        let o = train(&cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
         assert!(o.backend.starts_with(if backend == BackendKind::Gpu { "gpu" } else { "cpu" }), "{}", o.backend);
         let before = untrained_val_mpjpe(&cfg);
         let records = read_metrics_jsonl(out.join("metrics.jsonl")).unwrap();

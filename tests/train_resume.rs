@@ -36,13 +36,13 @@ fn resuming_a_stopped_run_matches_an_uninterrupted_one() {
     let data = scratch("resume-data");
     let cfg = tiny(&data);
     let (full, cut) = (scratch("resume-full"), scratch("resume-cut"));
-    train(&cfg, &TrainOptions { out: full.clone(), resume: false, progress: false, stop_after_steps: None }).unwrap();
+    train(&cfg, &TrainOptions { out: full.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
     let steps_per_epoch = state::load(&full.join("checkpoints/last.safetensors")).unwrap().progress.step / 3;
     assert!(steps_per_epoch >= 2, "need several steps per epoch, got {steps_per_epoch}");
 
     // Stop in the middle of the second epoch, as a kill would.
     let stop = steps_per_epoch + steps_per_epoch / 2;
-    let err = train(&cfg, &TrainOptions { out: cut.clone(), resume: false, progress: false, stop_after_steps: Some(stop) }).err().expect("training should have stopped with an error");
+    let err = train(&cfg, &TrainOptions { out: cut.clone(), resume: false, progress: false, bars: false, stop_after_steps: Some(stop) }).err().expect("training should have stopped with an error");
     assert!(err.to_string().contains("stopped after step"), "{err}");
     let status = std::fs::read_to_string(cut.join("status.json")).unwrap();
     assert!(status.contains("\"failed\""), "a stopped run must not look finished: {status}");
@@ -50,9 +50,9 @@ fn resuming_a_stopped_run_matches_an_uninterrupted_one() {
     assert_eq!(state::load(&cut.join("checkpoints/last.safetensors")).unwrap().progress.epochs_done, 1);
 
     // A new run into the same folder is refused; resuming continues it.
-    let again = train(&cfg, &TrainOptions { out: cut.clone(), resume: false, progress: false, stop_after_steps: None }).err().expect("training should have stopped with an error");
+    let again = train(&cfg, &TrainOptions { out: cut.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).err().expect("training should have stopped with an error");
     assert!(again.to_string().contains("already holds a run"), "{again}");
-    train(&cfg, &TrainOptions { out: cut.clone(), resume: true, progress: false, stop_after_steps: None }).unwrap();
+    train(&cfg, &TrainOptions { out: cut.clone(), resume: true, progress: false, bars: false, stop_after_steps: None }).unwrap();
 
     let a = state::load(&full.join("checkpoints/last.safetensors")).unwrap();
     let b = state::load(&cut.join("checkpoints/last.safetensors")).unwrap();

@@ -30,12 +30,12 @@ pub struct Args {
 }
 
 /// Trains both models and writes `out/report/`; returns (weak, strong).
-pub fn compare(cfg: &Config, out: &std::path::Path, progress: bool) -> crate::Result<(TrainOutcome, TrainOutcome)> {
+pub fn compare(cfg: &Config, out: &std::path::Path, bars: bool) -> crate::Result<(TrainOutcome, TrainOutcome)> {
     let mut outcomes = Vec::new();
     for sup in [Supervision::Weak, Supervision::Strong] {
         let mut c = cfg.clone();
         c.loss.supervision = sup;
-        let opts = TrainOptions { out: out.join(sup.name()), resume: false, progress, stop_after_steps: None };
+        let opts = TrainOptions { out: out.join(sup.name()), resume: false, progress: true, bars, stop_after_steps: None };
         outcomes.push(train(&c, &opts)?);
     }
     let strong = outcomes.pop().expect("two runs");

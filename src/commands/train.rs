@@ -63,15 +63,15 @@ pub fn run(args: Args) -> Result<()> {
         Some(dir) => {
             let saved = crate::train::state::load(&dir.join("checkpoints/last.safetensors"))
                 .with_context(|| format!("reading the run to resume in {}", dir.display()))?;
-            (saved.config, TrainOptions { out: dir.clone(), resume: true, progress: true, stop_after_steps: None })
+            (saved.config, TrainOptions { out: dir.clone(), resume: true, progress: true, bars: true, stop_after_steps: None })
         }
         None => {
             let cfg = load_config(args.config.as_ref(), args.supervision.as_deref(), args.backend.as_deref(), args.adapter.as_deref())?;
             let out = args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
-            (cfg, TrainOptions { out, resume: false, progress: true, stop_after_steps: None })
+            (cfg, TrainOptions { out, resume: false, progress: true, bars: true, stop_after_steps: None })
         }
     };
-    let opts = TrainOptions { progress: !args.quiet || opts.progress, ..opts };
+    let opts = TrainOptions { bars: !args.quiet, ..opts };
     let outcome = train(&cfg, &opts).with_context(|| format!("training into {}", opts.out.display()))?;
     print_outcome(&outcome);
     Ok(())

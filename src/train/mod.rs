@@ -37,8 +37,10 @@ pub struct TrainOptions {
     /// The run folder (new), or the run to continue when `resume` is set.
     pub out: PathBuf,
     pub resume: bool,
-    /// Show progress bars and log lines on the terminal.
+    /// Print log lines (config, one line per log step and epoch) on the terminal.
     pub progress: bool,
+    /// Also draw a progress bar per epoch.
+    pub bars: bool,
     /// For tests of resuming: stop (as if killed) after this many optimiser steps in total.
     pub stop_after_steps: Option<u64>,
 }
@@ -168,7 +170,7 @@ fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir) -> Result<TrainOutc
             Projection::Perspective => "perspective",
         };
         run.set_status(State::Running, &format!("epoch {} of {}", epoch + 1, cfg.train.epochs), progress.epochs_done, progress.step)?;
-        let bar = opts.progress.then(|| {
+        let bar = (opts.progress && opts.bars).then(|| {
             let b = ProgressBar::new(batcher.batches_per_epoch() as u64);
             b.set_style(
                 ProgressStyle::with_template("epoch {prefix:>3} [{bar:30}] {pos}/{len} {msg}")

@@ -4,8 +4,6 @@
 
 mod common;
 
-use std::path::PathBuf;
-
 use mvlift::config::{BackendKind, Config};
 use mvlift::report::{read_metrics_jsonl, Split};
 use mvlift::train::evaluate::evaluate;
@@ -13,30 +11,12 @@ use mvlift::train::prepare::prepare;
 use mvlift::train::settings::mlp_spec;
 use mvlift::train::{make_backend, train, TrainOptions};
 
-/// A fresh folder under the system's temp dir.
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mvlift-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-/// 10 subjects x 1 sequence x 24 frames on 6 cameras: 8 / 1 / 1 sequences for train / val / test.
 fn tiny(data: &std::path::Path, backend: BackendKind) -> Config {
-    let mut c = Config::default();
-    c.data.path = data.to_path_buf();
-    c.data.synth.subjects = 10;
-    c.data.synth.sequences = 1;
-    c.data.synth.frames = 24;
-    c.data.synth.cameras = 6;
-    c.data.views_per_frame = 6;
-    c.data.frames_per_batch = 8;
-    c.model.hidden = 32;
+    let mut c = common::tiny_config(data, 24, 6, 32);
     c.model.dropout = 0.1;
     c.optim.lr = 2e-3;
     c.loss.lambda = 0.3;
     c.train.epochs = 4;
-    c.train.log_every = 1;
-    c.train.eval_batch_frames = 16;
     c.train.backend = backend;
     c
 }
@@ -44,10 +24,11 @@ fn tiny(data: &std::path::Path, backend: BackendKind) -> Config {
 fn untrained_val_mpjpe(cfg: &Config) -> f64 {
     let prep = prepare(cfg, false).unwrap();
     let spec = mlp_spec(cfg, prep.data.joints());
-    let (mut b, _) = make_backend(BackendKind::Cpu, None, &spec, 16 * 6, cfg.seed).unwrap();
+    let frames = cfg.train.eval_batch_frames;
+    let (mut b, _) = make_backend(BackendKind::Cpu, None, &spec, frames * cfg.data.synth.cameras, cfg.seed).unwrap();
     b.set_output_stats(&prep.norm.mu_3d, &prep.norm.sigma_3d).unwrap();
     let skeleton = cfg.data.skeleton.skeleton();
-    let ev = evaluate(b.as_mut(), &prep.data, &prep.val, &prep.norm, &skeleton, cfg.model.visibility_input, 16, 0).unwrap();
+    let ev = evaluate(b.as_mut(), &prep.data, &prep.val, &prep.norm, &skeleton, cfg.model.visibility_input, frames, 0).unwrap();
     ev.summary.overall.mpjpe.unwrap()
 }
 
@@ -56,11 +37,11 @@ fn weak_training_learns_on_both_backends_and_their_losses_agree() {
     if common::gpu().is_none() {
         return;
     }
-    let data = scratch("e2e-data");
+    let data = common::scratch("e2e-data");
     let mut losses = Vec::new();
     for backend in [BackendKind::Gpu, BackendKind::Cpu] {
         let cfg = tiny(&data, backend);
-        let out = scratch(&format!("e2e-run-{backend:?}"));
+        let out = common::scratch(&format!("e2e-run-{backend:?}"));
         let o = train(&cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
         assert!(o.backend.starts_with(if backend == BackendKind::Gpu { "gpu" } else { "cpu" }), "{}", o.backend);
         let before = untrained_val_mpjpe(&cfg);

@@ -2,30 +2,16 @@
 //! ends with exactly the parameters of an uninterrupted run of the same length; a stopped run's
 //! folder does not look finished.
 
-use std::path::PathBuf;
+mod common;
 
 use mvlift::config::{BackendKind, Config};
 use mvlift::train::{state, train, TrainOptions};
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mvlift-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
 fn tiny(data: &std::path::Path) -> Config {
-    let mut c = Config::default();
-    c.data.path = data.to_path_buf();
-    c.data.synth.subjects = 10;
-    c.data.synth.sequences = 1;
-    c.data.synth.frames = 16;
-    c.data.synth.cameras = 5;
+    let mut c = common::tiny_config(data, 16, 5, 24);
     c.data.views_per_frame = 4;
-    c.data.frames_per_batch = 8;
-    c.model.hidden = 24;
     c.train.epochs = 3;
     c.train.log_every = 3;
-    c.train.eval_batch_frames = 8;
     // The CPU reference is bit-for-bit deterministic, so the comparison can be exact.
     c.train.backend = BackendKind::Cpu;
     c
@@ -33,9 +19,9 @@ fn tiny(data: &std::path::Path) -> Config {
 
 #[test]
 fn resuming_a_stopped_run_matches_an_uninterrupted_one() {
-    let data = scratch("resume-data");
+    let data = common::scratch("resume-data");
     let cfg = tiny(&data);
-    let (full, cut) = (scratch("resume-full"), scratch("resume-cut"));
+    let (full, cut) = (common::scratch("resume-full"), common::scratch("resume-cut"));
     train(&cfg, &TrainOptions { out: full.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
     let steps_per_epoch = state::load(&full.join("checkpoints/last.safetensors")).unwrap().progress.step / 3;
     assert!(steps_per_epoch >= 2, "need several steps per epoch, got {steps_per_epoch}");

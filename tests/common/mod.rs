@@ -20,3 +20,28 @@ pub fn gpu() -> Option<Arc<mvlift::gpu::Context>> {
     }
     ctx
 }
+
+/// A fresh, empty folder under the system's temp dir, unique to this test process.
+pub fn scratch(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("mvlift-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A tiny synthetic training setup generated into `data`: 10 subjects x 1 sequence x `frames`
+/// frames on `cameras` cameras (8 / 1 / 1 sequences for train / validation / test), a narrow
+/// network, every step logged.
+pub fn tiny_config(data: &std::path::Path, frames: usize, cameras: usize, hidden: usize) -> mvlift::config::Config {
+    let mut c = mvlift::config::Config::default();
+    c.data.path = data.to_path_buf();
+    c.data.synth.subjects = 10;
+    c.data.synth.sequences = 1;
+    c.data.synth.frames = frames;
+    c.data.synth.cameras = cameras;
+    c.data.views_per_frame = cameras.min(6);
+    c.data.frames_per_batch = 8;
+    c.model.hidden = hidden;
+    c.train.log_every = 1;
+    c.train.eval_batch_frames = 8;
+    c
+}

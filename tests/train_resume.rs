@@ -54,3 +54,24 @@ fn resuming_a_stopped_run_matches_an_uninterrupted_one() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+#[test]
+fn a_diverging_run_stops_with_a_clear_error_and_saves_nothing_bad() {
+    let data = common::scratch("diverge-data");
+    let mut cfg = tiny(&data);
+    // Adam moves every weight by about lr per step: 1e30 overflows f32 within a step or two.
+    cfg.optim.lr = 1e30;
+    let out = common::scratch("diverge-run");
+    let err = train(&cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None })
+        .err()
+        .expect("a run with lr = 1e30 must diverge");
+    let msg = err.to_string();
+    assert!(msg.contains("diverged") && msg.contains("step"), "{msg}");
+    let status = std::fs::read_to_string(out.join("status.json")).unwrap();
+    assert!(status.contains("\"failed\"") && status.contains("diverged"), "{status}");
+    assert!(!out.join("checkpoints/last.safetensors").exists(), "no checkpoint of a diverged network");
+    assert!(!out.join("report/results.md").exists());
+    for d in [out, data] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

@@ -211,7 +211,7 @@ impl Default for Config {
 
 impl Default for ModelConfig {
     fn default() -> Self {
-        ModelConfig { hidden: 128, blocks: 2, dropout: 0.5, visibility_input: true }
+        ModelConfig { hidden: 128, blocks: 2, dropout: 0.2, visibility_input: true }
     }
 }
 
@@ -262,7 +262,7 @@ impl Default for LossSection {
         LossSection {
             supervision: Supervision::Weak,
             ortho_epochs: 2,
-            lambda: 0.8,
+            lambda: 0.2,
             huber_delta: 1.0,
             detach_mean: false,
             min_depth_mm: 100.0,

@@ -14,6 +14,7 @@ pub mod eval;
 pub mod gpu;
 pub mod loss_config;
 pub mod model;
+pub mod predict;
 pub mod report;
 pub mod skeleton;
 pub mod tolerance;

@@ -1,5 +1,7 @@
 //! CLI subcommands: each a `clap::Args` struct and a `run` function, wired in `main.rs`.
 
+pub mod eval;
+pub mod predict;
 pub mod synth;
 pub mod train;
 pub mod triangulate;

@@ -1,0 +1,242 @@
+//! `mvlift eval`: a checkpoint's metrics (MPJPE, per joint in the paper's order, P-MPJPE,
+//! N-MPJPE, PCK@150 and AUC; per sequence and overall) on one split of a dataset, against its 3D
+//! truth (or the triangulated 3D where it has none, and then says so).
+//!
+//! The checkpoint's saved config decides the dataset and the split; `--data DIR` points it
+//! elsewhere. The network's input and output statistics are always the checkpoint's.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, Result};
+
+use crate::checkpoint::write_atomically;
+use crate::config::{BackendKind, Config, Source};
+use crate::data::frame::{Dataset, FrameRef};
+use crate::error::Error;
+use crate::predict::lifter::Lifter;
+use crate::skeleton::LEFT_HAND_OFFSET;
+use crate::train::evaluate::{evaluate, Evaluation, Reference};
+use crate::train::prepare::prepare;
+use crate::train::state;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Checkpoint to evaluate (a run's checkpoints/best.safetensors).
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    /// Which split of the checkpoint's dataset to evaluate.
+    #[arg(long, default_value = "test", value_parser = ["train", "val", "test"])]
+    pub split: String,
+    /// Dataset to evaluate on instead of the checkpoint's data.path: a Panoptic root (or one
+    /// written by `mvlift synth`) sets source = panoptic; the split follows the checkpoint's
+    /// data.split.
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Override the checkpoint's train.backend.
+    #[arg(long, value_parser = ["gpu", "cpu"])]
+    pub backend: Option<String>,
+    /// Use the GPU adapter whose name contains this.
+    #[arg(long)]
+    pub adapter: Option<String>,
+    /// Also write the metrics (the EvalSummary) to this JSON file.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// No progress messages while the dataset is prepared.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// A split of the dataset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SplitName {
+    Train,
+    Val,
+    Test,
+}
+
+impl std::str::FromStr for SplitName {
+    type Err = Error;
+    fn from_str(s: &str) -> crate::Result<Self> {
+        match s {
+            "train" => Ok(SplitName::Train),
+            "val" => Ok(SplitName::Val),
+            "test" => Ok(SplitName::Test),
+            other => Err(Error::Config { key: "split".into(), msg: format!("`{other}`: expected train, val or test") }),
+        }
+    }
+}
+
+impl SplitName {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SplitName::Train => "train",
+            SplitName::Val => "val",
+            SplitName::Test => "test",
+        }
+    }
+}
+
+/// What to evaluate.
+#[derive(Debug, Clone)]
+pub struct EvalRequest {
+    pub checkpoint: PathBuf,
+    pub split: SplitName,
+    pub data: Option<PathBuf>,
+    /// `None`: the checkpoint's train.backend.
+    pub backend: Option<BackendKind>,
+    pub adapter: Option<String>,
+    pub progress: bool,
+}
+
+impl EvalRequest {
+    pub fn new(checkpoint: impl Into<PathBuf>) -> Self {
+        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, backend: None, adapter: None, progress: false }
+    }
+}
+
+/// The result of [`evaluate_checkpoint`].
+pub struct EvalOutcome {
+    pub evaluation: Evaluation,
+    pub split: SplitName,
+    /// Frames of the split (before dropping frames without a usable view).
+    pub frames: usize,
+    pub backend: String,
+    /// The dataset root evaluated.
+    pub dataset: PathBuf,
+    pub notes: Vec<String>,
+}
+
+/// Whether any view of the dataset has a hand keypoint.
+fn has_hand_keypoints(data: &Dataset) -> bool {
+    data.sequences.iter().flat_map(|s| &s.frames).flat_map(|f| &f.views).any(|v| v.vis.iter().skip(LEFT_HAND_OFFSET).any(|&w| w > 0.0))
+}
+
+/// The checkpoint's config with `--data` applied.
+fn config_for(saved: &Config, data: Option<&Path>) -> Config {
+    let mut cfg = saved.clone();
+    if let Some(dir) = data {
+        cfg.data.path = dir.to_path_buf();
+        if crate::data::panoptic::sequence_dirs(dir).is_ok() {
+            cfg.data.source = Source::Panoptic;
+        }
+    }
+    cfg
+}
+
+/// Loads the checkpoint, prepares its (or `--data`'s) dataset and evaluates one split.
+pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
+    let saved = state::load(&req.checkpoint)?;
+    let cfg = config_for(&saved.config, req.data.as_deref());
+    let mut notes = Vec::new();
+    if cfg.data.skeleton != saved.skeleton {
+        return Err(Error::data(&req.checkpoint, "skeleton", format!("the saved config says `{}` but the network was trained on `{}`", cfg.data.skeleton.as_str(), saved.skeleton.as_str())));
+    }
+    let prep = prepare(&cfg, req.progress)?;
+    notes.extend(prep.notes.iter().cloned());
+    let dataset = match cfg.data.source {
+        Source::Panoptic => cfg.data.path.clone(),
+        Source::Synthetic => crate::train::prepare::synth_dir(&cfg),
+    };
+    if saved.skeleton.has_hands() && !has_hand_keypoints(&prep.data) {
+        return Err(Error::data(
+            &dataset,
+            "skeleton",
+            format!(
+                "the dataset is skeleton `body` (no hand keypoints in any view) but the checkpoint {} was trained on `{}`",
+                req.checkpoint.display(),
+                saved.skeleton.as_str()
+            ),
+        ));
+    }
+    if req.data.is_none() && prep.norm != saved.norm {
+        notes.push("the dataset's training statistics differ from the checkpoint's: it changed since training".into());
+    }
+    let frames: &[FrameRef] = match req.split {
+        SplitName::Train => &prep.train,
+        SplitName::Val => &prep.val,
+        SplitName::Test => &prep.test,
+    };
+    if frames.is_empty() {
+        return Err(Error::size(format!("{} split of {}", req.split.as_str(), dataset.display()), "holds no frame"));
+    }
+    let max_views = prep.data.sequences.iter().flat_map(|s| s.frames.iter().map(|f| f.views.len())).max().unwrap_or(1).max(1);
+    let batch_frames = cfg.train.eval_batch_frames;
+    let mut lifter = Lifter::from_saved(&req.checkpoint, saved, req.backend, req.adapter.as_deref(), batch_frames * max_views)?;
+    notes.extend(lifter.notes.iter().cloned());
+    let skeleton = lifter.saved.skeleton.skeleton();
+    let norm = lifter.saved.norm.clone();
+    let flags = lifter.saved.spec.visibility_input;
+    let evaluation = evaluate(lifter.backend_mut(), &prep.data, frames, &norm, &skeleton, flags, batch_frames, 0)?;
+    if evaluation.reference == Reference::Triangulated {
+        notes.push("this split has no 3D truth: the predictions were compared with the triangulated 3D".into());
+    }
+    if evaluation.summary.overall.mpjpe.is_none() {
+        return Err(Error::size(format!("{} split of {}", req.split.as_str(), dataset.display()), "no view had a reference joint to compare with"));
+    }
+    Ok(EvalOutcome { evaluation, split: req.split, frames: frames.len(), backend: lifter.backend_name(), dataset, notes })
+}
+
+/// The result table a user sees: overall metrics, the per-joint table in the paper's order, and
+/// MPJPE per sequence.
+pub fn print_evaluation(o: &EvalOutcome) {
+    let s = &o.evaluation.summary;
+    let m = &s.overall;
+    let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
+    println!();
+    println!(
+        "{} split of {} ({:?} reference): {} frames, {} views, backend {}",
+        o.split.as_str(),
+        o.dataset.display(),
+        o.evaluation.reference,
+        o.frames,
+        m.frames,
+        o.backend
+    );
+    println!("  MPJPE    {:>8} mm", mm(m.mpjpe));
+    println!("  P-MPJPE  {:>8} mm", mm(m.p_mpjpe));
+    println!("  N-MPJPE  {:>8} mm", mm(m.n_mpjpe));
+    println!("  PCK@150  {:>8} %", m.pck150.map_or("-".into(), |v| format!("{:.1}", 100.0 * v)));
+    println!("  AUC      {:>8}", m.auc.map_or("-".into(), |v| format!("{v:.3}")));
+    println!("per joint (mm):");
+    for (name, e) in s.per_joint_table() {
+        println!("  {:<12} {:>8}", name, mm(e));
+    }
+    println!("per sequence:   MPJPE  P-MPJPE  N-MPJPE  PCK@150");
+    for (name, q) in &s.sequences {
+        println!(
+            "  {:<12} {:>7} {:>8} {:>8} {:>7}%",
+            name,
+            mm(q.mpjpe),
+            mm(q.p_mpjpe),
+            mm(q.n_mpjpe),
+            q.pck150.map_or("-".into(), |v| format!("{:.1}", 100.0 * v))
+        );
+    }
+}
+
+/// Writes the summary as pretty JSON, atomically.
+pub fn write_summary(path: &Path, o: &EvalOutcome) -> crate::Result<()> {
+    let text = serde_json::to_string_pretty(&o.evaluation.summary).map_err(|e| Error::data(path, "summary", e.to_string()))? + "\n";
+    write_atomically(path, |w| w.write_all(text.as_bytes()).map_err(|e| Error::io(path, e)))
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let req = EvalRequest {
+        checkpoint: args.checkpoint.clone(),
+        split: args.split.parse()?,
+        data: args.data.clone(),
+        backend: args.backend.as_deref().map(|b| if b == "cpu" { BackendKind::Cpu } else { BackendKind::Gpu }),
+        adapter: args.adapter.clone(),
+        progress: !args.quiet,
+    };
+    let outcome = evaluate_checkpoint(&req).with_context(|| format!("evaluating {}", args.checkpoint.display()))?;
+    for n in &outcome.notes {
+        eprintln!("{n}");
+    }
+    print_evaluation(&outcome);
+    if let Some(path) = &args.json {
+        write_summary(path, &outcome).with_context(|| format!("writing {}", path.display()))?;
+        println!("metrics written to {}", path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,65 @@
+//! `mvlift predict`: lifts OpenPose detections to 3D with a trained checkpoint, and with a
+//! calibration fuses the views into one world pose per frame (see [`crate::predict`]).
+
+use std::path::PathBuf;
+
+use anyhow::{Context as _, Result};
+
+use crate::config::BackendKind;
+use crate::predict::{predict, PredictOptions, Prediction};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Checkpoint to lift with (a run's checkpoints/best.safetensors).
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    /// OpenPose output: one folder per camera in the Panoptic layout (DIR/hd_00_03/*_%012d_keypoints.json),
+    /// or a single folder of keypoint files (one camera; no fusion).
+    #[arg(long)]
+    pub openpose: PathBuf,
+    /// Panoptic calibration_<seq>.json: undistorts each camera's 2D, chooses the subject by
+    /// agreement between views, triangulates the root and writes the fused world pose. Without
+    /// it the 2D is used as is (it must already be undistorted) and each view is lifted alone.
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Output JSON file (written atomically): per frame, each camera's root-relative 3D (mm,
+    /// camera frame) and, with a calibration, the fused world pose and root (mm).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Override the checkpoint's train.backend.
+    #[arg(long, value_parser = ["gpu", "cpu"])]
+    pub backend: Option<String>,
+    /// Use the GPU adapter whose name contains this.
+    #[arg(long)]
+    pub adapter: Option<String>,
+}
+
+/// One line of what a prediction holds.
+pub fn describe(p: &Prediction) -> String {
+    let c = &p.counts;
+    format!(
+        "{} frames written ({} fused), {} views lifted from {} files of {} cameras; skipped {} frames without a visible root, {} without an agreed subject; {} frames not fused",
+        c.frames_written,
+        c.frames_fused,
+        c.views_lifted,
+        c.files,
+        p.cameras.len(),
+        c.skipped_no_root,
+        c.skipped_no_subject,
+        c.not_fused
+    )
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let mut opts = PredictOptions::new(&args.checkpoint, &args.openpose, args.calibration.clone());
+    opts.backend = args.backend.as_deref().map(|b| if b == "cpu" { BackendKind::Cpu } else { BackendKind::Gpu });
+    opts.adapter = args.adapter.clone();
+    let prediction = predict(&opts).with_context(|| format!("lifting {} with {}", args.openpose.display(), args.checkpoint.display()))?;
+    for n in &prediction.notes {
+        eprintln!("{n}");
+    }
+    prediction.write(&args.out).with_context(|| format!("writing {}", args.out.display()))?;
+    println!("{}", describe(&prediction));
+    println!("written to {}", args.out.display());
+    Ok(())
+}

@@ -1,0 +1,98 @@
+//! A trained network read from a checkpoint, ready to lift 2D poses: the backend with the saved
+//! parameters and batch-norm running statistics, and the checkpoint's normaliser.
+//!
+//! Lifting one view (evaluation mode, no dropout):
+//! `x_N = normalise(x - x_root)` (2J, plus J visibility flags when the model takes them),
+//! `X = h_theta(x_N) * sigma_X + mu_X` (3J): the root-relative pose in that camera's frame, mm.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec2;
+
+use crate::backend::Backend;
+use crate::config::BackendKind;
+use crate::error::{Error, Result};
+use crate::train::make_backend;
+use crate::train::state::{self, Saved};
+
+/// Rows per forward pass when lifting (a few hundred views; the CPU backend is fast at this).
+pub const LIFT_ROWS: usize = 256;
+
+/// One view to lift: undistorted pixels (J) and visibility weights (J).
+pub struct View2d<'a> {
+    pub joints: &'a [Vec2],
+    pub vis: &'a [f32],
+}
+
+/// A checkpoint's network on a backend.
+pub struct Lifter {
+    pub path: PathBuf,
+    pub saved: Saved,
+    backend: Box<dyn Backend>,
+    /// Messages for the user (a GPU fallback).
+    pub notes: Vec<String>,
+}
+
+impl Lifter {
+    /// Reads `path` and puts its state on a backend of `kind` (`None`: the checkpoint's
+    /// `train.backend`) able to run `max_rows` rows at once (at least [`LIFT_ROWS`]).
+    pub fn open(path: &Path, kind: Option<BackendKind>, adapter: Option<&str>, max_rows: usize) -> Result<Lifter> {
+        Lifter::from_saved(path, state::load(path)?, kind, adapter, max_rows)
+    }
+
+    /// [`Lifter::open`] for a checkpoint already read from `path`.
+    pub fn from_saved(path: &Path, saved: Saved, kind: Option<BackendKind>, adapter: Option<&str>, max_rows: usize) -> Result<Lifter> {
+        let kind = kind.unwrap_or(saved.config.train.backend);
+        let rows = max_rows.max(LIFT_ROWS);
+        let (mut backend, fallback) = make_backend(kind, adapter, &saved.spec, rows, saved.config.seed)?;
+        state::restore(backend.as_mut(), &saved)?;
+        Ok(Lifter { path: path.to_path_buf(), saved, backend, notes: fallback.into_iter().collect() })
+    }
+
+    pub fn backend_mut(&mut self) -> &mut dyn Backend {
+        self.backend.as_mut()
+    }
+
+    pub fn backend_name(&self) -> String {
+        self.backend.name()
+    }
+
+    /// Joints `J` of the network.
+    pub fn joints(&self) -> usize {
+        self.saved.spec.joints
+    }
+
+    /// Lifts every view; returns (N, J, 3) root-relative camera-frame poses, mm. Every view must
+    /// have its root visible (the input is root-relative): the caller leaves the others out.
+    pub fn lift(&mut self, views: &[View2d]) -> Result<Vec<f32>> {
+        let j = self.joints();
+        let norm = &self.saved.norm;
+        let flags = self.saved.spec.visibility_input;
+        let in_dim = norm.in_dim(flags);
+        if in_dim != self.saved.spec.in_dim() {
+            return Err(Error::data(&self.path, "normalization_json", format!("input width {in_dim} differs from the network's {}", self.saved.spec.in_dim())));
+        }
+        let rows = self.backend.max_rows().min(LIFT_ROWS).max(1);
+        let mut out = vec![0.0f32; views.len() * 3 * j]; // (N, J, 3)
+        let mut input = Vec::with_capacity(rows * in_dim); // (rows, in_dim)
+        for (chunk_i, chunk) in views.chunks(rows).enumerate() {
+            input.clear();
+            input.resize(chunk.len() * in_dim, 0.0);
+            for (v, x) in chunk.iter().zip(input.chunks_mut(in_dim)) {
+                if !v.vis.get(norm.root).is_some_and(|&w| w > 0.0) {
+                    return Err(Error::size("lift", "a view without a visible root (Neck) cannot be lifted"));
+                }
+                norm.to_input(v.joints, v.vis, flags, x)?;
+            }
+            let pred_n = self.backend.predict(&input, chunk.len())?; // (rows, 3J)
+            let base = chunk_i * rows * 3 * j;
+            for (k, xn) in pred_n.chunks(3 * j).enumerate() {
+                norm.unnormalize_3d(xn, &mut out[base + k * 3 * j..base + (k + 1) * 3 * j]);
+            }
+        }
+        if let Some(i) = out.iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFinite { what: format!("lifted pose of view {}", i / (3 * j)), msg: format!("network output {} is not finite", out[i]) });
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,244 @@
+//! Lifting OpenPose detections with a trained checkpoint (`mvlift predict`).
+//!
+//! Every view's 2D pose is lifted alone to a root-relative 3D pose in its camera's frame (mm).
+//! With a Panoptic calibration the 2D is first undistorted with each camera's lens, the subject
+//! is chosen per frame by agreement between views ([`crate::data::subject::choose_subject`]),
+//! its root is triangulated, and the views' lifts are fused in the world frame
+//! ([`fuse::fuse`]: `W_fused = mean_i R_i^T X_i + root`). Without a calibration the 2D is taken
+//! as already undistorted and, per file, the most confident person with a visible root is lifted.
+//!
+//! Frames in which no view has the subject's root visible are skipped and counted; so are
+//! calibrated frames where no subject is agreed on by two views. Everything is checked before
+//! anything is written.
+
+pub mod fuse;
+pub mod input;
+pub mod lifter;
+pub mod output;
+
+use std::path::{Path, PathBuf};
+
+use glam::{Mat3, Vec2};
+use rayon::prelude::*;
+
+use crate::camera::Camera;
+use crate::config::BackendKind;
+use crate::data::openpose::{read_keypoints, Detection};
+use crate::data::panoptic::{read_calibration, CameraSelection};
+use crate::data::subject::{assemble, choose_subject, SubjectOptions};
+use crate::error::{Error, Result};
+use crate::triangulate::TriangulateOptions;
+
+use input::{discover, has_hands, most_confident, OpenPoseInput};
+use lifter::{Lifter, View2d};
+pub use output::{Counts, FramePrediction, Prediction, SkippedFrame, ViewPrediction, FORMAT};
+
+/// What to lift and how.
+#[derive(Debug, Clone)]
+pub struct PredictOptions {
+    pub checkpoint: PathBuf,
+    /// `hd_<camera>/` sub-folders of keypoint files, or one folder of them.
+    pub openpose: PathBuf,
+    /// A Panoptic `calibration_<seq>.json`: undistort, triangulate the root, fuse.
+    pub calibration: Option<PathBuf>,
+    /// `None`: the checkpoint's `train.backend`.
+    pub backend: Option<BackendKind>,
+    pub adapter: Option<String>,
+    pub subject: SubjectOptions,
+    pub triangulate: TriangulateOptions,
+}
+
+impl PredictOptions {
+    pub fn new(checkpoint: impl Into<PathBuf>, openpose: impl Into<PathBuf>, calibration: Option<PathBuf>) -> Self {
+        PredictOptions {
+            checkpoint: checkpoint.into(),
+            openpose: openpose.into(),
+            calibration,
+            backend: None,
+            adapter: None,
+            subject: SubjectOptions::default(),
+            triangulate: TriangulateOptions::default(),
+        }
+    }
+}
+
+/// A camera without calibration: identity intrinsics and no distortion, so `read_keypoints`
+/// keeps the pixels as they are.
+fn uncalibrated(name: &str) -> Camera {
+    let i = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    Camera::from_rows(name, i, i, [0.0; 3], [0.0; 5], [0, 0])
+}
+
+/// The calibrated camera of every folder of `input`; an error names a camera the detections
+/// need but the calibration lacks.
+fn calibrated_cameras(input: &OpenPoseInput, path: &Path) -> Result<Vec<Camera>> {
+    let all = read_calibration(path, &CameraSelection::default())?;
+    input
+        .cameras
+        .iter()
+        .map(|f| {
+            let Some(name) = &f.camera else {
+                return Err(Error::data(&f.dir, "--openpose", "a single folder used with --calibration must be named hd_<camera> (e.g. hd_00_03) so that its camera is known"));
+            };
+            all.iter().find(|c| &c.name == name).cloned().ok_or_else(|| {
+                let have: Vec<&str> = all.iter().map(|c| c.name.as_str()).collect();
+                Error::data(
+                    path,
+                    "cameras",
+                    format!("no HD camera named `{name}`, which the detections in {} need (the calibration has: {})", f.dir.display(), have.join(", ")),
+                )
+            })
+        })
+        .collect()
+}
+
+/// The views of one frame to lift: (camera slot, detection); or why the frame is skipped.
+enum FrameViews {
+    Views(Vec<(usize, Detection)>),
+    NoRoot,
+    NoSubject,
+}
+
+fn choose_views(people: Vec<Vec<Detection>>, cameras: &[Camera], fuse: bool, root: usize, opts: &SubjectOptions) -> FrameViews {
+    let with_root = |d: &Detection| d.vis[root] > 0.0;
+    if !people.iter().flatten().any(with_root) {
+        return FrameViews::NoRoot;
+    }
+    let with_people = people.iter().filter(|p| !p.is_empty()).count();
+    if fuse && with_people >= 2 {
+        let cams: Vec<&Camera> = cameras.iter().collect();
+        let Some(choice) = choose_subject(&cams, &people, opts) else { return FrameViews::NoSubject };
+        let (views, _) = assemble(&cams, &people, &choice, opts);
+        let views: Vec<_> = views.into_iter().filter(|(_, d)| with_root(d)).collect();
+        return if views.is_empty() { FrameViews::NoRoot } else { FrameViews::Views(views) };
+    }
+    // One camera, or no calibration: each file's most confident person stands alone.
+    let views = people.into_iter().enumerate().filter_map(|(c, mut p)| most_confident(&p, root).map(|i| (c, p.swap_remove(i)))).collect();
+    FrameViews::Views(views)
+}
+
+/// Lifts every frame of `opts.openpose` (see the module docs).
+pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
+    let input = discover(&opts.openpose)?;
+    let mut lifter = Lifter::open(&opts.checkpoint, opts.backend, opts.adapter.as_deref(), lifter::LIFT_ROWS)?;
+    let skeleton_kind = lifter.saved.skeleton;
+    let skeleton = skeleton_kind.skeleton();
+    let root = skeleton.root;
+    let mut notes = lifter.notes.clone();
+
+    let cameras: Vec<Camera> = match &opts.calibration {
+        Some(path) => calibrated_cameras(&input, path)?,
+        None => {
+            notes.push("no calibration: the 2D was used as is (assumed undistorted) and every view lifted alone".into());
+            input.cameras.iter().map(|f| uncalibrated(&f.label())).collect()
+        }
+    };
+    let fuse = opts.calibration.is_some() && !input.single;
+    if opts.calibration.is_some() && input.single {
+        notes.push("one camera: its 2D was undistorted with the calibration, nothing to fuse".into());
+    }
+
+    // Every file, frame-major: (frames) x (cameras) x people.
+    let numbers = input.frame_numbers();
+    let read: Vec<Result<Vec<Vec<Detection>>>> = numbers
+        .par_iter()
+        .map(|n| {
+            input
+                .cameras
+                .iter()
+                .zip(&cameras)
+                .map(|(f, cam)| f.frames.get(n).map_or(Ok(Vec::new()), |p| read_keypoints(p, skeleton_kind, cam)))
+                .collect()
+        })
+        .collect();
+    let people: Vec<Vec<Vec<Detection>>> = read.into_iter().collect::<Result<_>>()?;
+    let mut counts = Counts { files: input.files(), frames_seen: numbers.len(), ..Counts::default() };
+    counts.multi_person_files = people.iter().flatten().filter(|p| p.len() > 1).count();
+    if people.iter().flatten().all(|p| p.is_empty()) {
+        return Err(Error::data(&input.root, "people", format!("no person detected in any of the {} keypoint files", counts.files)));
+    }
+    if skeleton_kind.has_hands() && !people.iter().flatten().any(|p| has_hands(p)) {
+        return Err(Error::data(
+            &input.root,
+            "hand_left_keypoints_2d, hand_right_keypoints_2d",
+            format!(
+                "no hand keypoints in any file: these detections are skeleton `body`, but the checkpoint {} was trained on `{}` (run OpenPose with --hand, or use a `body` checkpoint)",
+                opts.checkpoint.display(),
+                skeleton_kind.as_str()
+            ),
+        ));
+    }
+
+    let mut skipped = Vec::new();
+    let mut chosen: Vec<(u32, Vec<(usize, Detection)>)> = Vec::new();
+    for (&n, frame_people) in numbers.iter().zip(people) {
+        match choose_views(frame_people, &cameras, fuse, root, &opts.subject) {
+            FrameViews::Views(v) => chosen.push((n, v)),
+            FrameViews::NoRoot => {
+                counts.skipped_no_root += 1;
+                skipped.push(SkippedFrame { frame: n, reason: "no view has the subject's root (Neck) visible".into() });
+            }
+            FrameViews::NoSubject => {
+                counts.skipped_no_subject += 1;
+                skipped.push(SkippedFrame { frame: n, reason: "no subject agreed on by two calibrated views".into() });
+            }
+        }
+    }
+
+    let views: Vec<View2d> = chosen.iter().flat_map(|(_, v)| v.iter().map(|(_, d)| View2d { joints: &d.joints, vis: &d.vis })).collect();
+    let lifted = lifter.lift(&views)?; // (N, J, 3)
+    let j = lifter.joints();
+    let mut frames = Vec::with_capacity(chosen.len());
+    let mut at = 0;
+    for (n, views) in &chosen {
+        let poses: Vec<&[f32]> = (0..views.len()).map(|k| &lifted[(at + k) * 3 * j..(at + k + 1) * 3 * j]).collect();
+        at += views.len();
+        let root_world = if fuse {
+            let obs: Vec<(&Camera, Vec2, f32)> = views.iter().map(|(c, d)| (&cameras[*c], d.joints[root], d.vis[root])).collect();
+            fuse::triangulate_root(&obs, &opts.triangulate)
+        } else {
+            None
+        };
+        let fused_world = root_world.map(|r| {
+            let rotations: Vec<Mat3> = views.iter().map(|(c, _)| cameras[*c].r).collect();
+            fuse::fuse(&rotations, &poses, r)
+        });
+        if fuse && fused_world.is_none() {
+            counts.not_fused += 1;
+        }
+        counts.frames_fused += fused_world.is_some() as usize;
+        counts.views_lifted += views.len();
+        frames.push(FramePrediction {
+            frame: *n,
+            views: views
+                .iter()
+                .zip(&poses)
+                .map(|((c, d), p)| ViewPrediction {
+                    camera: input.cameras[*c].label(),
+                    pose_camera: p.chunks(3).map(|x| [x[0], x[1], x[2]]).collect(),
+                    visible_joints: d.visible(),
+                })
+                .collect(),
+            root_world: root_world.map(|r| r.to_array()),
+            fused_world,
+        });
+    }
+    counts.frames_written = frames.len();
+    if frames.is_empty() {
+        return Err(Error::data(&input.root, "people", format!("none of the {} frames could be lifted: {} without a visible root, {} without an agreed subject", counts.frames_seen, counts.skipped_no_root, counts.skipped_no_subject)));
+    }
+    Ok(Prediction {
+        format: FORMAT.into(),
+        checkpoint: opts.checkpoint.display().to_string(),
+        openpose: input.root.display().to_string(),
+        calibration: opts.calibration.as_ref().map(|p| p.display().to_string()),
+        skeleton: skeleton_kind,
+        joint_names: skeleton.joints.clone(),
+        root,
+        cameras: input.cameras.iter().map(|c| c.label()).collect(),
+        frames,
+        skipped,
+        counts,
+        notes,
+    })
+}

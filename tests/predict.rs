@@ -1,0 +1,231 @@
+//! `mvlift predict` through the library API: a tiny model trained here lifts the synthetic
+//! rig's OpenPose folders; fused world poses are compared with the rig's 3D truth; every bad
+//! input gives its error and leaves no output.
+
+mod predict_fixture;
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use mvlift::camera::Camera;
+use mvlift::commands::predict as cmd;
+use mvlift::config::BackendKind;
+use mvlift::data::panoptic::{read_bodies, read_calibration, CameraSelection};
+use mvlift::predict::{predict, PredictOptions, Prediction};
+use predict_fixture::{body_hands_checkpoint, copy_dir, sequence_inputs, sequences, trained};
+
+fn options(checkpoint: &Path, openpose: &Path, calibration: Option<&Path>) -> PredictOptions {
+    let mut o = PredictOptions::new(checkpoint, openpose, calibration.map(Path::to_path_buf));
+    o.backend = Some(BackendKind::Cpu);
+    o
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = trained("predict").dir.join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The truth body of frame `n` nearest to `root` (the rig may add a bystander), COCO-18 mm.
+fn truth_near(seq: &Path, n: u32, root: Vec3) -> Vec<Option<Vec3>> {
+    let bodies = read_bodies(&seq.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{n:08}.json"))).unwrap();
+    let b = bodies.iter().min_by(|a, b| (a.pose.joints[1] - root).length().total_cmp(&(b.pose.joints[1] - root).length())).unwrap();
+    (0..18).map(|j| b.pose.has(j).then(|| b.pose.joints[j])).collect()
+}
+
+#[test]
+fn fused_world_poses_are_finite_and_near_the_truth() {
+    let t = trained("predict");
+    let seq = &sequences(t)[0];
+    let (openpose, calibration) = sequence_inputs(seq);
+    let p = predict(&options(&t.checkpoint, &openpose, Some(&calibration))).unwrap();
+    assert_eq!(p.counts.frames_seen, t.config.data.synth.frames);
+    assert_eq!(p.cameras.len(), t.config.data.synth.cameras);
+    // synthetic frames show the subject to most cameras: every frame should fuse
+    assert_eq!(p.counts.frames_fused, p.counts.frames_seen, "{:?} {:?}", p.counts, p.skipped);
+    let cams = read_calibration(&calibration, &CameraSelection::default()).unwrap();
+    let (mut root_err, mut fused_err, mut unrotated_err, mut n) = (0.0f32, 0.0f32, 0.0f32, 0usize);
+    for f in &p.frames {
+        let root = Vec3::from(f.root_world.unwrap());
+        let fused = f.fused_world.as_ref().unwrap();
+        assert!(fused.iter().flatten().all(|v| v.is_finite()), "frame {}", f.frame);
+        // the file is self-consistent: fused = mean_i R_i^T X_i + root
+        let by_name = |name: &str| cams.iter().find(|c| c.name == name).unwrap();
+        for j in 0..18 {
+            let mean: Vec3 = f.views.iter().map(|v| by_name(&v.camera).r.transpose() * Vec3::from(v.pose_camera[j])).sum::<Vec3>() / f.views.len() as f32;
+            assert!((mean + root - Vec3::from(fused[j])).length() < 1e-2, "frame {} joint {j}", f.frame);
+        }
+        let truth = truth_near(seq, f.frame, root);
+        root_err += (root - truth[1].unwrap()).length();
+        for j in (0..18).filter(|&j| j != 1) {
+            let Some(x) = truth[j] else { continue };
+            fused_err += (Vec3::from(fused[j]) - x).length();
+            // the same average without rotating the lifts into the world
+            let raw: Vec3 = f.views.iter().map(|v| Vec3::from(v.pose_camera[j])).sum::<Vec3>() / f.views.len() as f32;
+            unrotated_err += (raw + root - x).length();
+            n += 1;
+        }
+    }
+    let root_err = root_err / p.frames.len() as f32;
+    let (fused_err, unrotated_err) = (fused_err / n as f32, unrotated_err / n as f32);
+    eprintln!("root error {root_err:.1} mm, fused MPJPE {fused_err:.1} mm, un-rotated average {unrotated_err:.1} mm");
+    // The root is triangulated from 6 views with detector noise of ~10 px at f ~ 1500 px, 3 m:
+    // a few cm at most.
+    assert!(root_err < 60.0, "root error {root_err} mm");
+    // One epoch of a 16-wide network is little better than the mean pose, but a body placed at
+    // the right root in the right orientation is within a few tens of cm of the truth; the
+    // un-rotated average mixes the cameras' axes and lands far off.
+    assert!(fused_err < 250.0, "fused error {fused_err} mm");
+    assert!(fused_err < unrotated_err, "fused {fused_err} mm vs un-rotated {unrotated_err} mm");
+}
+
+#[test]
+fn output_is_written_atomically_and_parses() {
+    let t = trained("predict");
+    let seq = &sequences(t)[0];
+    let (openpose, calibration) = sequence_inputs(seq);
+    let dir = scratch("out");
+    let out = dir.join("pred.json");
+    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose, calibration: Some(calibration), out: out.clone(), backend: Some("cpu".into()), adapter: None };
+    cmd::run(args).unwrap();
+    let p = Prediction::read(&out).unwrap();
+    assert_eq!(p.joint_names.len(), 18);
+    assert_eq!(p.frames.len(), p.counts.frames_written);
+    assert!(p.frames.iter().all(|f| f.views.iter().all(|v| v.pose_camera.len() == 18 && v.pose_camera[p.root] == [0.0; 3])));
+    let names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(names, vec!["pred.json".to_string()], "a temporary file was left behind");
+}
+
+#[test]
+fn without_calibration_each_view_is_lifted_alone() {
+    let t = trained("predict");
+    let seq = &sequences(t)[0];
+    let (openpose, calibration) = sequence_inputs(seq);
+    let plain = predict(&options(&t.checkpoint, &openpose, None)).unwrap();
+    assert!(plain.calibration.is_none());
+    assert!(plain.frames.iter().all(|f| f.fused_world.is_none() && f.root_world.is_none()));
+    assert!(plain.counts.views_lifted >= plain.counts.frames_written);
+    // The rig's lenses distort: with the calibration the 2D is undistorted first, so the lifts
+    // differ from those of the raw pixels.
+    let calibrated = predict(&options(&t.checkpoint, &openpose, Some(&calibration))).unwrap();
+    let first = |p: &Prediction| p.frames[0].views[0].pose_camera.clone();
+    assert_ne!(first(&plain), first(&calibrated));
+}
+
+#[test]
+fn a_single_folder_is_one_camera_without_fusion() {
+    let t = trained("predict");
+    let seq = &sequences(t)[0];
+    let (openpose, calibration) = sequence_inputs(seq);
+    let folder = openpose.join("hd_00_02");
+    let p = predict(&options(&t.checkpoint, &folder, Some(&calibration))).unwrap();
+    assert_eq!(p.cameras, vec!["00_02".to_string()]);
+    assert!(p.frames.iter().all(|f| f.views.len() == 1 && f.views[0].camera == "00_02" && f.fused_world.is_none()));
+    assert!(p.counts.frames_written > 0);
+    // copied under another name, the camera is unknown: fine without a calibration, an error with
+    let renamed = scratch("single").join("cam");
+    copy_dir(&folder, &renamed);
+    assert!(predict(&options(&t.checkpoint, &renamed, None)).unwrap().counts.frames_written > 0);
+    let e = predict(&options(&t.checkpoint, &renamed, Some(&calibration))).unwrap_err().to_string();
+    assert!(e.contains("hd_<camera>"), "{e}");
+}
+
+#[test]
+fn a_camera_missing_from_the_calibration_is_named_and_no_output_is_left() {
+    let t = trained("predict");
+    let seq = &sequences(t)[0];
+    let (openpose, calibration) = sequence_inputs(seq);
+    let dir = scratch("missing_camera");
+    let mut calib: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&calibration).unwrap()).unwrap();
+    calib["cameras"].as_array_mut().unwrap().retain(|c| c["name"] != "00_03");
+    let bad = dir.join("calibration_bad.json");
+    std::fs::write(&bad, calib.to_string()).unwrap();
+    let out = dir.join("pred.json");
+    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose, calibration: Some(bad), out: out.clone(), backend: Some("cpu".into()), adapter: None };
+    let e = format!("{:#}", cmd::run(args).unwrap_err());
+    assert!(e.contains("`00_03`") && e.contains("calibration_bad.json") && e.contains("hd_00_03"), "{e}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_folder_with_no_people_is_an_error() {
+    let t = trained("predict");
+    let dir = scratch("no_people");
+    for cam in ["hd_00_00", "hd_00_01"] {
+        std::fs::create_dir_all(dir.join(cam)).unwrap();
+        for n in 0..3 {
+            std::fs::write(dir.join(cam).join(format!("x_{n:012}_keypoints.json")), r#"{"version":1.3,"people":[]}"#).unwrap();
+        }
+    }
+    let e = predict(&options(&t.checkpoint, &dir, None)).unwrap_err().to_string();
+    assert!(e.contains("no person") && e.contains("6 keypoint files") && e.contains("no_people"), "{e}");
+    let empty = scratch("no_files");
+    let e = predict(&options(&t.checkpoint, &empty, None)).unwrap_err().to_string();
+    assert!(e.contains("no OpenPose keypoint files"), "{e}");
+}
+
+#[test]
+fn a_checkpoint_of_another_skeleton_is_an_error() {
+    let t = trained("predict");
+    let dir = scratch("hands");
+    let ck = body_hands_checkpoint(&dir.join("hands.safetensors"), &t.dataset);
+    let (openpose, calibration) = sequence_inputs(&sequences(t)[0]);
+    let e = predict(&options(&ck, &openpose, Some(&calibration))).unwrap_err().to_string();
+    assert!(e.contains("`body`") && e.contains("`body-hands`") && e.contains("hands.safetensors"), "{e}");
+}
+
+/// Sets the Neck of every person in a keypoint file to missing.
+fn hide_neck(file: &Path) {
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(file).unwrap()).unwrap();
+    for person in v["people"].as_array_mut().unwrap() {
+        let pose = person["pose_keypoints_2d"].as_array_mut().unwrap();
+        for k in 3..6 {
+            pose[k] = serde_json::json!(0.0);
+        }
+    }
+    std::fs::write(file, v.to_string()).unwrap();
+}
+
+#[test]
+fn a_frame_without_a_visible_root_is_skipped_and_counted() {
+    let t = trained("predict");
+    let seq = &sequences(t)[0];
+    let (openpose, calibration) = sequence_inputs(seq);
+    let dir = scratch("no_root").join("openpose");
+    copy_dir(&openpose, &dir);
+    let hidden = 5;
+    for cam in std::fs::read_dir(&dir).unwrap() {
+        let cam = cam.unwrap().path();
+        for f in std::fs::read_dir(&cam).unwrap() {
+            let f = f.unwrap().path();
+            if mvlift::data::openpose::frame_number(f.file_name().unwrap().to_str().unwrap()) == Some(hidden) {
+                hide_neck(&f);
+            }
+        }
+    }
+    for calib in [None, Some(calibration.as_path())] {
+        let p = predict(&options(&t.checkpoint, &dir, calib)).unwrap();
+        assert_eq!(p.counts.skipped_no_root, 1, "{:?}", p.counts);
+        assert_eq!(p.skipped.len(), 1);
+        assert_eq!(p.skipped[0].frame, hidden);
+        assert!(p.skipped[0].reason.contains("root"));
+        assert!(p.frames.iter().all(|f| f.frame != hidden));
+        assert_eq!(p.counts.frames_written + 1, p.counts.frames_seen);
+    }
+}
+
+#[test]
+fn a_fused_pose_is_body_sized() {
+    let t = trained("predict");
+    let seq = &sequences(t)[0];
+    let (openpose, calibration) = sequence_inputs(seq);
+    let cams: Vec<Camera> = read_calibration(&calibration, &CameraSelection::default()).unwrap();
+    assert!(cams.len() >= 2);
+    let p = predict(&options(&t.checkpoint, &openpose, Some(&calibration))).unwrap();
+    let f = &p.frames[0];
+    let fused = f.fused_world.as_ref().unwrap();
+    let spread = fused.iter().map(|x| (Vec3::from(*x) - Vec3::from(f.root_world.unwrap())).length()).fold(0.0f32, f32::max);
+    // a body, not a point: its farthest joint is tens of cm from the neck
+    assert!(spread > 200.0 && spread < 1500.0, "{spread}");
+}

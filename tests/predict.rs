@@ -2,6 +2,7 @@
 //! rig's OpenPose folders; fused world poses are compared with the rig's 3D truth; every bad
 //! input gives its error and leaves no output.
 
+mod common;
 mod predict_fixture;
 
 use std::path::{Path, PathBuf};
@@ -228,4 +229,20 @@ fn a_fused_pose_is_body_sized() {
     let spread = fused.iter().map(|x| (Vec3::from(*x) - Vec3::from(f.root_world.unwrap())).length()).fold(0.0f32, f32::max);
     // a body, not a point: its farthest joint is tens of cm from the neck
     assert!(spread > 200.0 && spread < 1500.0, "{spread}");
+}
+
+#[test]
+fn gpu_lifts_match_the_cpu_reference() {
+    let Some(_ctx) = common::gpu() else { return };
+    let t = trained("predict");
+    let (openpose, calibration) = sequence_inputs(&sequences(t)[0]);
+    let cpu = predict(&options(&t.checkpoint, &openpose, Some(&calibration))).unwrap();
+    let mut o = options(&t.checkpoint, &openpose, Some(&calibration));
+    o.backend = Some(BackendKind::Gpu);
+    let gpu = predict(&o).unwrap();
+    assert!(gpu.notes.iter().all(|n| !n.contains("no usable GPU adapter")), "{:?}", gpu.notes);
+    let flat = |p: &Prediction| -> Vec<f32> { p.frames.iter().flat_map(|f| f.views.iter().flat_map(|v| v.pose_camera.iter().flatten().copied())).collect() };
+    // f32 matrix products summed in another order: ~1e-6 relative in the normalised output,
+    // times sigma_X of a few hundred mm gives errors of a few 1e-4 mm; 1e-2 mm leaves room.
+    mvlift::tolerance::assert_close("pose_camera (gpu vs cpu)", &flat(&gpu), &flat(&cpu), mvlift::tolerance::Tolerance::new(1e-2, 1e-4));
 }

@@ -111,22 +111,36 @@ fn has_hand_keypoints(data: &Dataset) -> bool {
     data.sequences.iter().flat_map(|s| &s.frames).flat_map(|f| &f.views).any(|v| v.vis.iter().skip(LEFT_HAND_OFFSET).any(|&w| w > 0.0))
 }
 
-/// The checkpoint's config with `--data` applied.
-fn config_for(saved: &Config, data: Option<&Path>) -> Config {
+/// The checkpoint's config with `--data` applied: a Panoptic root (sequence folders with their
+/// calibrations) sets source = panoptic; for a synthetic checkpoint, a folder already holding its
+/// generated rig (`synth-<hash>`) is used as the cache folder. Anything else is an error, rather
+/// than a fresh dataset generated where the user did not expect one.
+fn config_for(saved: &Config, data: Option<&Path>) -> crate::Result<Config> {
     let mut cfg = saved.clone();
-    if let Some(dir) = data {
-        cfg.data.path = dir.to_path_buf();
-        if crate::data::panoptic::sequence_dirs(dir).is_ok() {
-            cfg.data.source = Source::Panoptic;
-        }
+    let Some(dir) = data else { return Ok(cfg) };
+    cfg.data.path = dir.to_path_buf();
+    if crate::data::panoptic::sequence_dirs(dir).is_ok() {
+        cfg.data.source = Source::Panoptic;
+        return Ok(cfg);
     }
-    cfg
+    let synth = crate::train::prepare::synth_dir(&cfg);
+    if cfg.data.source == Source::Synthetic && synth.join(crate::data::synth::MANIFEST).is_file() {
+        return Ok(cfg);
+    }
+    Err(Error::data(
+        dir,
+        "--data",
+        format!(
+            "not a Panoptic dataset root (expected <seq>/calibration_<seq>.json){}",
+            if cfg.data.source == Source::Synthetic { format!(" nor a folder holding this checkpoint's synthetic dataset ({})", synth.display()) } else { String::new() }
+        ),
+    ))
 }
 
 /// Loads the checkpoint, prepares its (or `--data`'s) dataset and evaluates one split.
 pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     let saved = state::load(&req.checkpoint)?;
-    let cfg = config_for(&saved.config, req.data.as_deref());
+    let cfg = config_for(&saved.config, req.data.as_deref())?;
     let mut notes = Vec::new();
     if cfg.data.skeleton != saved.skeleton {
         return Err(Error::data(&req.checkpoint, "skeleton", format!("the saved config says `{}` but the network was trained on `{}`", cfg.data.skeleton.as_str(), saved.skeleton.as_str())));

@@ -58,6 +58,13 @@ pub fn run(args: Args) -> Result<()> {
     for n in &prediction.notes {
         eprintln!("{n}");
     }
+    const SHOWN: usize = 10;
+    for s in prediction.skipped.iter().take(SHOWN) {
+        eprintln!("frame {} skipped: {}", s.frame, s.reason);
+    }
+    if prediction.skipped.len() > SHOWN {
+        eprintln!("... and {} more skipped frames (all listed in the output's `skipped`)", prediction.skipped.len() - SHOWN);
+    }
     prediction.write(&args.out).with_context(|| format!("writing {}", args.out.display()))?;
     println!("{}", describe(&prediction));
     println!("written to {}", args.out.display());

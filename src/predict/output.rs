@@ -87,9 +87,10 @@ pub struct Counts {
 }
 
 impl Prediction {
-    /// Writes the prediction as pretty JSON, atomically (temp file, then rename).
+    /// Writes the prediction as JSON (compact: a frame of 31 cameras would take hundreds of
+    /// lines pretty-printed), atomically (temp file, then rename).
     pub fn write(&self, path: &Path) -> Result<()> {
-        let text = serde_json::to_string_pretty(self).map_err(|e| Error::data(path, "prediction", format!("cannot serialise: {e}")))? + "\n";
+        let text = serde_json::to_string(self).map_err(|e| Error::data(path, "prediction", format!("cannot serialise: {e}")))? + "\n";
         write_atomically(path, |w| w.write_all(text.as_bytes()).map_err(|e| Error::io(path, e)))
     }
 

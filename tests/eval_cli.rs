@@ -43,7 +43,11 @@ fn data_override_reads_a_panoptic_root_with_the_same_split() {
     req.split = SplitName::Val;
     let own = evaluate_checkpoint(&req).unwrap();
     req.data = Some(t.dataset.clone());
-    let other = evaluate_checkpoint(&req).unwrap();
+    let other = evaluate_checkpoint(&req);
+    // A Panoptic root is cached beside the working directory (prepare's rule): remove this
+    // test's cache so that runs do not pile up files in the checkout.
+    let _ = std::fs::remove_dir_all(std::path::Path::new(".mvlift-cache").join(format!("panoptic-{}", t.dataset.file_name().unwrap().to_string_lossy())));
+    let other = other.unwrap();
     assert_eq!(other.dataset, t.dataset);
     // the synthetic dataset read as a Panoptic root holds the same sequences, frames, truth
     assert_eq!(other.evaluation.summary, own.evaluation.summary);

@@ -147,6 +147,10 @@ fn a_camera_missing_from_the_calibration_is_named_and_no_output_is_left() {
     let e = format!("{:#}", cmd::run(args).unwrap_err());
     assert!(e.contains("`00_03`") && e.contains("calibration_bad.json") && e.contains("hd_00_03"), "{e}");
     assert!(!out.exists());
+    // an output folder that does not exist is named before any work is done
+    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: dir.clone(), calibration: None, out: dir.join("nope/pred.json"), backend: None, adapter: None };
+    let e = format!("{:#}", cmd::run(args).unwrap_err());
+    assert!(e.contains("--out") && e.contains("does not exist"), "{e}");
 }
 
 #[test]

@@ -235,6 +235,9 @@ pub fn write_summary(path: &Path, o: &EvalOutcome) -> crate::Result<()> {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    if let Some(path) = &args.json {
+        crate::commands::predict::check_out_folder(path)?;
+    }
     let req = EvalRequest {
         checkpoint: args.checkpoint.clone(),
         split: args.split.parse()?,

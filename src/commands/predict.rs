@@ -50,7 +50,18 @@ pub fn describe(p: &Prediction) -> String {
     )
 }
 
+/// Fails early (before any lifting) when `path` cannot be written because its folder is missing.
+pub fn check_out_folder(path: &std::path::Path) -> crate::Result<()> {
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => {
+            Err(crate::Error::data(path, "--out", format!("the folder {} does not exist", dir.display())))
+        }
+        _ => Ok(()),
+    }
+}
+
 pub fn run(args: Args) -> Result<()> {
+    check_out_folder(&args.out)?;
     let mut opts = PredictOptions::new(&args.checkpoint, &args.openpose, args.calibration.clone());
     opts.backend = args.backend.as_deref().map(|b| if b == "cpu" { BackendKind::Cpu } else { BackendKind::Gpu });
     opts.adapter = args.adapter.clone();

@@ -154,6 +154,9 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
     let people: Vec<Vec<Vec<Detection>>> = read.into_iter().collect::<Result<_>>()?;
     let mut counts = Counts { files: input.files(), frames_seen: numbers.len(), ..Counts::default() };
     counts.multi_person_files = people.iter().flatten().filter(|p| p.len() > 1).count();
+    if !fuse && counts.multi_person_files > 0 {
+        notes.push(format!("{} files held several people: from each, the most confident person with a visible Neck was lifted", counts.multi_person_files));
+    }
     if people.iter().flatten().all(|p| p.is_empty()) {
         return Err(Error::data(&input.root, "people", format!("no person detected in any of the {} keypoint files", counts.files)));
     }

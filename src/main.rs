@@ -18,6 +18,10 @@ enum Command {
     Train(commands::train::Args),
     /// Train the weakly- and the strongly-supervised model and compare them (Tables 2 and 3).
     Compare(commands::compare::Args),
+    /// Evaluate a checkpoint on a split of its dataset (MPJPE, per joint, P-MPJPE, N-MPJPE, PCK).
+    Eval(commands::eval::Args),
+    /// Lift OpenPose detections to 3D with a checkpoint (and fuse the views with a calibration).
+    Predict(commands::predict::Args),
     /// Write a synthetic multi-camera dataset in the Panoptic layout.
     Synth(commands::synth::Args),
     /// Triangulate a dataset's 2D detections into Panoptic 3D files.
@@ -46,6 +50,8 @@ fn main() -> Result<()> {
     match cli.command {
         Command::Train(a) => commands::train::run(a),
         Command::Compare(a) => commands::compare::run(a),
+        Command::Eval(a) => commands::eval::run(a),
+        Command::Predict(a) => commands::predict::run(a),
         Command::Synth(a) => commands::synth::run(a),
         Command::Triangulate(a) => commands::triangulate::run(a),
         Command::Info(a) => info(a),

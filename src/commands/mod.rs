@@ -1,6 +1,8 @@
 //! CLI subcommands: each a `clap::Args` struct and a `run` function, wired in `main.rs`.
 
 pub mod compare;
+pub mod eval;
+pub mod predict;
 pub mod synth;
 pub mod train;
 pub mod triangulate;

@@ -4,6 +4,7 @@
 
 pub mod backend;
 pub mod camera;
+pub mod check;
 pub mod checkpoint;
 pub mod commands;
 pub mod config;

@@ -1,5 +1,6 @@
 //! CLI subcommands: each a `clap::Args` struct and a `run` function, wired in `main.rs`.
 
+pub mod check;
 pub mod synth;
 pub mod train;
 pub mod triangulate;

@@ -8,6 +8,8 @@ use std::path::PathBuf;
 
 use mvlift::check::dump::write_dump;
 use mvlift::check::run::{reference, run_check, CheckOptions, CheckReport};
+use mvlift::backend::AdamHyper;
+use mvlift::check::compare::param_check;
 use mvlift::check::{compare_step, table};
 use mvlift::checkpoint::load;
 use mvlift::loss_config::Projection;
@@ -55,7 +57,7 @@ fn a_perturbed_tensor_fails_the_comparison() {
     let (inputs, cases) = reference(&small()).unwrap();
     let spec = &inputs.spec;
     let case = &cases[1];
-    let same = compare_step(&case.name, spec, &case.cpu, &case.cpu);
+    let same = compare_step(&case.name, spec, &inputs.params0, &inputs.hp, &case.cpu, &case.cpu);
     assert!(same.iter().all(|c| c.ok() && c.cmp.max_abs == 0.0));
 
     let layout = spec.param_layout().layout;
@@ -66,9 +68,13 @@ fn a_perturbed_tensor_fails_the_comparison() {
     let mut bad = case.cpu.clone();
     bad.grads[range.start + 5] += 0.01 * big;
     bad.losses.l_r *= 1.001;
-    let checks = compare_step(&case.name, spec, &bad, &case.cpu);
+    // A wrong-signed Adam update (2 lr) of an element whose gradient is far from 0.
+    let p = layout.get("bn3.gamma").unwrap().range();
+    let k = (p.start..p.end).max_by(|&a, &b| case.cpu.grads[a].abs().total_cmp(&case.cpu.grads[b].abs())).unwrap();
+    bad.params[k] += 2.0 * inputs.hp.lr;
+    let checks = compare_step(&case.name, spec, &inputs.params0, &inputs.hp, &bad, &case.cpu);
     let failed: Vec<&str> = checks.iter().filter(|c| !c.ok()).map(|c| c.tensor.as_str()).collect();
-    assert_eq!(failed, ["l_r", "grad.linear2.weight"]);
+    assert_eq!(failed, ["l_r", "grad.linear2.weight", "param.bn3.gamma"]);
     let line = table::line(checks.iter().find(|c| c.tensor == "grad.linear2.weight").unwrap());
     assert!(line.contains("FAIL") && line.contains("[5]"), "{line}");
 
@@ -78,17 +84,34 @@ fn a_perturbed_tensor_fails_the_comparison() {
     cases[1].checks = checks;
     for c in [0, 2] {
         cases[c].gpu = Some(cases[c].cpu.clone());
-        cases[c].checks = compare_step(&cases[c].name, spec, &cases[c].cpu, &cases[c].cpu);
+        cases[c].checks = compare_step(&cases[c].name, spec, &inputs.params0, &inputs.hp, &cases[c].cpu, &cases[c].cpu);
     }
     let report = CheckReport { adapter: "test".into(), inputs: inputs.clone(), cases: cases.clone() };
     assert!(!report.ok());
-    assert_eq!(report.failures(), 2);
+    assert_eq!(report.failures(), 3);
     assert!(table::summary(&report).starts_with("FAIL"), "{}", table::summary(&report));
     cases[1].gpu = None;
     cases[1].checks.clear();
     let report = CheckReport { adapter: "test".into(), inputs, cases };
     assert_eq!(report.failures(), 0);
     assert!(!report.ok(), "a case that was never compared is not a pass");
+}
+
+#[test]
+fn an_update_sign_is_forgiven_only_where_the_gradients_straddle_zero() {
+    // Three elements, lr 1e-3, no decay: gradients (1e-6 vs -1e-6), (0.5 vs 0.5), (0 vs 0), with
+    // a largest gradient of 0.5 the gradient tolerance is 5e-5 absolute. The first updates have
+    // opposite signs (params 1 - lr vs 1 + lr) and are forgiven; a sign error on the second is not;
+    // the third, exactly 0 on both, stays strict.
+    let hp = AdamHyper { lr: 1e-3, weight_decay: 0.0, ..AdamHyper::default() };
+    let p0 = [1.0f32, 1.0, 1.0];
+    let (g_gpu, g_cpu) = ([-1e-6f32, 0.5, 0.0], [1e-6f32, 0.5, 0.0]);
+    let (c, loose) = param_check("t", &[1.001, 0.999, 1.0], &[0.999, 0.999, 1.0], &g_gpu, &g_cpu, &p0, &hp);
+    assert!(c.ok() && loose == 1, "{c}");
+    let (c, _) = param_check("t", &[0.999, 1.001, 1.0], &[0.999, 0.999, 1.0], &g_gpu, &g_cpu, &p0, &hp);
+    assert!(!c.ok() && c.first[0].0 == 1, "{c}");
+    let (c, loose) = param_check("t", &[0.999, 0.999, 1.0005], &[0.999, 0.999, 1.0], &g_cpu, &g_cpu, &p0, &hp);
+    assert!(!c.ok() && loose == 0 && c.worst.unwrap().0 == 2, "{c}");
 }
 
 #[test]

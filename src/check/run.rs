@@ -139,6 +139,9 @@ pub fn cases(opts: &CheckOptions) -> Vec<(String, LossConfig)> {
     out
 }
 
+/// Added to the seed for the rig that the input statistics come from.
+pub const TRAIN_SEED_OFFSET: u64 = 1_000_003;
+
 /// The seeded batch, statistics and initial state of `opts` (no backend involved).
 pub fn prepare(opts: &CheckOptions) -> Result<CheckInputs> {
     opts.validate()?;
@@ -147,7 +150,12 @@ pub fn prepare(opts: &CheckOptions) -> Result<CheckInputs> {
     let spec = MlpSpec { joints: opts.joints, visibility_input: false, hidden: opts.hidden, blocks: 2, dropout: 0.1 };
     spec.validate()?;
     let rig = Rig::random(opts.seed, opts.frames, opts.views, opts.joints);
-    let norm = rig.normalizer();
+    // Input statistics from a separate "training set" rig, as training takes them from the
+    // training split: with the batch's own statistics every input column has mean exactly 0, so a
+    // view whose input is all 0 (root missing) lands on xhat = 0 in the first batch norm, i.e. on
+    // the ReLU's kink, where rounding alone decides the gradient on either backend.
+    let train = Rig::random(opts.seed.wrapping_add(TRAIN_SEED_OFFSET), opts.frames.max(8), opts.views, opts.joints);
+    let norm = Normalizer { mu_3d: Rig::f32s(&rig.mu), sigma_3d: Rig::f32s(&rig.sigma), ..train.normalizer() };
     let batch = rig.batch_with_input(&norm, spec.visibility_input)?;
     Ok(CheckInputs {
         params0: spec.init_params(opts.seed),
@@ -212,7 +220,7 @@ pub fn compare_on_gpu(ctx: Arc<Context>, inputs: CheckInputs, mut cases: Vec<Cas
         // A fresh backend per case: each case is one step from the same starting point.
         let mut gpu = GpuBackend::new(ctx.clone(), &inputs.spec, rows, inputs.init_seed)?;
         let result = run_step(&mut gpu, &inputs, &case.loss)?;
-        case.checks = compare_step(&case.name, &inputs.spec, &result, &case.cpu);
+        case.checks = compare_step(&case.name, &inputs.spec, &inputs.params0, &inputs.hp, &result, &case.cpu);
         case.gpu = Some(result);
     }
     Ok(CheckReport { adapter, inputs, cases })

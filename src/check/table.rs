@@ -11,7 +11,10 @@ pub fn header() -> String {
 /// One tensor: name, shape, largest absolute and relative difference, tolerance, OK/FAIL.
 pub fn line(c: &TensorCheck) -> String {
     let shape = c.shape.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("x");
-    let verdict = if c.ok() { "OK".to_string() } else { format!("FAIL ({})", c.cmp) };
+    let mut verdict = if c.ok() { "OK".to_string() } else { format!("FAIL ({})", c.cmp) };
+    if let Some(note) = &c.note {
+        verdict.push_str(&format!(" [{note}]"));
+    }
     format!(
         "{:<44} {:<12} {:>10.3e} {:>10.3e} {:>10.1e} + {:>7.1e}  {}",
         format!("{}/{}", c.case, c.tensor),

@@ -179,13 +179,16 @@ pub fn describe(name: &str) -> (&'static str, &'static str) {
         "l" => ("-", "L = lambda L_M + (1 - lambda) L_R under weak supervision, L_S under strong: the optimised loss"),
         "l_s" => ("mm", "L_S, the strong loss against target3d (a mean; computed in every case)"),
         "X_N" => ("-", "the network's training-mode output (batch statistics, the dropout factors above)"),
-        "dL_dX_N" => ("1/unit", "dL/dX_N of the optimised loss L"),
+        "dL_dX_N" => ("loss / 1", "dL/dX_N of the optimised loss L (rows of masked views are 0)"),
         n if n.starts_with("dropout") => ("-", "dropout factor of each ReLU output of batch norm l: 0 (dropped) or 1/(1-p)"),
         n if n.starts_with("grad.") => ("-", "dL/d(parameter) of that step"),
         n if n.ends_with(".running") => {
             if after { ("-", "batch-norm running [mean; variance] after the step (momentum 0.1, unbiased variance)") } else { ("-", "initial batch-norm running [mean; variance]") }
         }
-        n if n.ends_with(".weight") => if after { ("-", "weight (out, in) after one Adam step") } else { ("-", "initial weight (out, in), y = x W^T") },
+        n if n.ends_with(".weight") => if after { ("-", "weight (out, in) after one Adam step") } else { ("-", "initial weight (out, in), y = x W^T (Xavier-uniform)") },
+        n if n.ends_with(".gamma") => if after { ("-", "batch-norm scale after one Adam step") } else { ("-", "initial batch-norm scale (1)") },
+        n if n.ends_with(".beta") => if after { ("-", "batch-norm shift after one Adam step") } else { ("-", "initial batch-norm shift (0)") },
+        n if n.ends_with(".bias") => if after { ("-", "output-layer bias after one Adam step") } else { ("-", "initial output-layer bias (0)") },
         _ => if after { ("-", "parameter after one Adam step") } else { ("-", "initial parameter") },
     }
 }
@@ -248,6 +251,11 @@ Each sum is a mean over its weighted terms: N_M = 3 J sum_f n_f, N_R = 2 sum m_i
 N_S = 3 sum m_i v3_ij (weights may be 0.5). The gradient flows through the mean pose in L_M
 (detach_mean = false). A depth below min_depth_mm = 100 (of Y_z, or of z_i) is clamped to it with
 no gradient through the clamp.
+
+To check an implementation: run the network on `input` with the parameters of
+`params.safetensors`, batch statistics and the `dropout{l}` factors, and compare with `X_N`; compute
+the losses from `X_N` and the inputs and compare with `l_m`, `l_r`, `l_s`, `l`; back-propagate and
+compare with `dL_dX_N` and `grad.*`; apply one Adam step and compare with `after.*`.
 
 `dL_dX_N` is the gradient of the case's optimised loss L with respect to the network output, and
 `grad.*` are its gradients with respect to every parameter (before weight decay is added). `after.*`

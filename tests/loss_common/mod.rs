@@ -8,6 +8,7 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
 /// The seeded random rig lives in the library (`mvlift check` uses it too).
+#[allow(unused_imports)]
 pub use mvlift::check::rig::{mat_vec, project, rotation, Rig};
 
 fn normal(rng: &mut StdRng) -> f64 {

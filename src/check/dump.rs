@@ -217,6 +217,12 @@ pub fn readme_text(inputs: &CheckInputs, files: &[DumpFile]) -> String {
          to the gradient (PyTorch semantics), step t = 1.\n",
         spec.blocks, crate::model::BN_EPS, hp.lr, hp.beta1, hp.beta2, hp.eps, hp.weight_decay
     );
+    let _ = writeln!(
+        s,
+        "The batch's `truth3d` and `truth_w` are empty (a random rig has no ground truth; no loss reads them) and \
+         `frame_ids` is bookkeeping: they are not written. `tests/check_dump_verify.py` in the mvlift repository is a \
+         pure-Python reader of this folder that recomputes `X_N` and the four losses from these definitions.\n"
+    );
     for f in files {
         let _ = writeln!(s, "## {}\n", f.file);
         let _ = writeln!(s, "| name | shape | units | meaning |\n|---|---|---|---|");

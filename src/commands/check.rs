@@ -38,6 +38,7 @@ pub struct Args {
     #[arg(long)]
     pub adapter: Option<String>,
     /// Also write the step's inputs and the CPU reference's numbers here (a new or empty folder).
+    /// Written before the comparison, from the CPU reference alone, so also without a GPU.
     #[arg(long)]
     pub dump: Option<PathBuf>,
 }

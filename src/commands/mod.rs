@@ -1,5 +1,6 @@
 //! CLI subcommands: each a `clap::Args` struct and a `run` function, wired in `main.rs`.
 
+pub mod check;
 pub mod compare;
 pub mod eval;
 pub mod predict;

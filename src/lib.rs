@@ -3,6 +3,7 @@
 //! a plain-Rust CPU reference of the same maths.
 
 pub mod backend;
+pub mod bench;
 pub mod camera;
 pub mod checkpoint;
 pub mod commands;

@@ -1,3 +1,4 @@
 //! CLI subcommands.
 
+pub mod bench;
 pub mod triangulate;

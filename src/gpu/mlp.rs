@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::mlp_kernels::{ActParams, AdamUniform, BnDims, CountParams, LinearDims, StepUniform};
+use crate::gpu::mlp_kernels::{ActParams, AdamUniform, BnDims, CountParams, KernelFamily, LinearDims, StepUniform};
 
 use crate::backend::{AdamHyper, Mode};
 use crate::error::Result;
@@ -225,6 +225,37 @@ impl GpuMlp {
         self.record(pass, std::slice::from_ref(&self.adam_dispatch));
     }
 
+    /// Records, for `rows` (prepared), only the training-step dispatches (training forward,
+    /// backward, Adam) of `family`, in step order; returns how many. The benchmark times each
+    /// family alone this way, on the data the last step left in the buffers.
+    pub(crate) fn record_family(&self, pass: &mut wgpu::ComputePass<'_>, rows: usize, family: KernelFamily) -> usize {
+        let plan = &self.plans[&rows];
+        let step = plan.train_forward.iter().chain(&plan.backward).chain(std::iter::once(&self.adam_dispatch));
+        let mine: Vec<&Dispatch> = step.filter(|d| d.kernel.family() == family).collect();
+        for d in &mine {
+            self.kernels[d.kernel as usize].dispatch(pass, &d.bind_group, d.groups);
+        }
+        mine.len()
+    }
+
+    /// Bytes of device memory this network holds, by role.
+    pub fn memory(&self) -> MlpMemory {
+        let sum = |bufs: &[&wgpu::Buffer]| bufs.iter().map(|b| b.size()).sum::<u64>();
+        let all = |v: &[wgpu::Buffer]| v.iter().map(|b| b.size()).sum::<u64>();
+        let activations = sum(&[&self.input, &self.dout, &self.zeros])
+            + [&self.z, &self.xhat, &self.y, &self.a, &self.stats, &self.hsum, &self.dy, &self.dz, &self.da, &self.dbranch, &self.dh]
+                .iter()
+                .map(|v| all(v))
+                .sum::<u64>();
+        MlpMemory {
+            parameters: self.params.size(),
+            gradients: self.grads.size(),
+            optimiser: self.adam_m.size() + self.adam_v.size(),
+            bn_state: self.state.size(),
+            activations,
+        }
+    }
+
     /// Records with `f` into one compute pass of one encoder and submits it.
     pub(crate) fn submit(&self, during: &str, f: impl FnOnce(&mut wgpu::ComputePass<'_>)) -> Result<()> {
         self.ctx.scoped(during, || {
@@ -236,6 +267,18 @@ impl GpuMlp {
             self.ctx.queue.submit([enc.finish()]);
         })
     }
+}
+
+/// Device memory of a [`GpuMlp`] in bytes: parameters (P), gradients (P), Adam's m and v (2P),
+/// batch-norm running statistics, and every activation and activation-gradient buffer sized for
+/// `max_rows` (uniforms not counted: a few KiB).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MlpMemory {
+    pub parameters: u64,
+    pub gradients: u64,
+    pub optimiser: u64,
+    pub bn_state: u64,
+    pub activations: u64,
 }
 
 /// A buffer a dispatch binds: one of the network's, or the shared dropout step uniform.

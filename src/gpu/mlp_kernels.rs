@@ -74,9 +74,58 @@ impl MlpKernel {
         }
     }
 
+    /// The family this kernel is timed under in the benchmark.
+    pub fn family(self) -> KernelFamily {
+        match self {
+            MlpKernel::LinearForward => KernelFamily::LinearForward,
+            MlpKernel::LinearBackwardInput | MlpKernel::LinearBackwardWeight | MlpKernel::LinearBackwardBias => {
+                KernelFamily::LinearBackward
+            }
+            MlpKernel::BnTrain | MlpKernel::BnEval | MlpKernel::BnBackward => KernelFamily::BatchNorm,
+            MlpKernel::ActForward | MlpKernel::ActBackward => KernelFamily::Activation,
+            MlpKernel::ResidualForward | MlpKernel::ResidualBackward => KernelFamily::Residual,
+            MlpKernel::Adam => KernelFamily::Adam,
+        }
+    }
+
     pub fn build(self, ctx: &Context) -> Result<Kernel> {
         let (shader, entry, slots) = self.spec();
         Kernel::with_slots(ctx, shader, entry, slots, &[])
+    }
+}
+
+/// The network's kernel families, as the benchmark reports them (the losses are a seventh family,
+/// timed through `gpu::loss`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KernelFamily {
+    LinearForward,
+    LinearBackward,
+    BatchNorm,
+    Activation,
+    Residual,
+    Adam,
+}
+
+impl KernelFamily {
+    pub const ALL: &'static [KernelFamily] = &[
+        KernelFamily::LinearForward,
+        KernelFamily::LinearBackward,
+        KernelFamily::BatchNorm,
+        KernelFamily::Activation,
+        KernelFamily::Residual,
+        KernelFamily::Adam,
+    ];
+
+    /// The name used in benchmark reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            KernelFamily::LinearForward => "linear_forward",
+            KernelFamily::LinearBackward => "linear_backward",
+            KernelFamily::BatchNorm => "batch_norm",
+            KernelFamily::Activation => "activation",
+            KernelFamily::Residual => "residual",
+            KernelFamily::Adam => "adam",
+        }
     }
 }
 

@@ -1,9 +1,17 @@
 // Linear layers: Y = X W^T + b and its gradients, as one register-blocked product
 //   C (M, N) = sum_k A(m, k) B(k, n)
 // whose operands are read through strides, so forward, input gradient and weight gradient share
-// one tile loop. Each invocation computes a 4 x 4 block of C; a workgroup of 8 x 8 covers 32 x 32.
-// Out-of-range rows and columns are clamped on load (always valid memory) and skipped on store,
-// so no size has to be a multiple of the tile.
+// one tile loop.
+//
+// Tiling (chosen per adapter through the override constants, see `gpu::mlp_kernels::LinearTile`):
+// each invocation computes a TM x 4 block of C, TM rows by one vec4 of columns; a workgroup is a
+// single row of WG_X invocations, so all its invocations share the same TM rows of A. That makes
+// every load of A the same address across a workgroup (one scalar load broadcast to all SIMD lanes
+// on llvmpipe, whose divergence analysis sees it), leaving one lane-varying load of B per 4 x TM
+// fused multiply-adds. No workgroup memory and no barriers: on lavapipe they cost more than they
+// save. The grid is walked with grid-stride loops, so any dispatch size computes all of C (the
+// network dispatches exactly one tile per invocation). Out-of-range rows and columns are clamped
+// on load (always valid memory) and skipped on store, so no size has to be a multiple of the tile.
 //
 // Shapes (row-major):
 //   X (B, in), W (out, in), b (out), Y (B, out), dY (B, out), dX (B, in), dW (out, in), db (out)
@@ -21,15 +29,21 @@ struct Dims {
 @group(0) @binding(3) var<storage, read> bias: array<f32>;
 @group(0) @binding(4) var<storage, read_write> result: array<f32>;
 
-const TILE: u32 = 4u;
+// Rows of C per invocation, 1 to MAX_TM.
+override TM: u32 = 8u;
+// Invocations per workgroup, all along the columns of C.
+override WG_X: u32 = 64u;
+const MAX_TM: u32 = 8u;
+// Columns of C per invocation: one vec4 accumulator per row.
+const TN: u32 = 4u;
 
-// The 4 x 4 block of C starting at (m0, n0); A(m, k) = lhs[m * a_sm + k * a_sk],
+// The TM x 4 block of C starting at (m0, n0); A(m, k) = lhs[m * a_sm + k * a_sk],
 // B(k, n) = rhs[k * b_sk + n * b_sn].
 fn product_tile(m0: u32, n0: u32, m: u32, n: u32, k: u32,
-                a_sm: u32, a_sk: u32, b_sk: u32, b_sn: u32) -> array<vec4<f32>, 4> {
-    var acc: array<vec4<f32>, 4>;
-    var a_base: array<u32, 4>;
-    for (var r = 0u; r < TILE; r++) {
+                a_sm: u32, a_sk: u32, b_sk: u32, b_sn: u32) -> array<vec4<f32>, MAX_TM> {
+    var acc: array<vec4<f32>, MAX_TM>;
+    var a_base: array<u32, MAX_TM>;
+    for (var r = 0u; r < TM; r++) {
         a_base[r] = min(m0 + r, m - 1u) * a_sm;
     }
     let b_base = vec4<u32>(min(n0, n - 1u), min(n0 + 1u, n - 1u), min(n0 + 2u, n - 1u),
@@ -38,19 +52,19 @@ fn product_tile(m0: u32, n0: u32, m: u32, n: u32, k: u32,
         let bo = kk * b_sk;
         let bv = vec4<f32>(rhs[bo + b_base.x], rhs[bo + b_base.y], rhs[bo + b_base.z], rhs[bo + b_base.w]);
         let ao = kk * a_sk;
-        for (var r = 0u; r < TILE; r++) {
+        for (var r = 0u; r < TM; r++) {
             acc[r] = fma(vec4<f32>(lhs[a_base[r] + ao]), bv, acc[r]);
         }
     }
     return acc;
 }
 
-fn store_tile(m0: u32, n0: u32, m: u32, n: u32, acc: array<vec4<f32>, 4>, add: vec4<f32>) {
-    for (var r = 0u; r < TILE; r++) {
+fn store_tile(m0: u32, n0: u32, m: u32, n: u32, acc: array<vec4<f32>, MAX_TM>, add: vec4<f32>) {
+    for (var r = 0u; r < TM; r++) {
         let row = m0 + r;
         if (row >= m) { break; }
         let v = acc[r] + add;
-        for (var c = 0u; c < TILE; c++) {
+        for (var c = 0u; c < TN; c++) {
             let col = n0 + c;
             if (col < n) { result[row * n + col] = v[c]; }
         }
@@ -58,41 +72,47 @@ fn store_tile(m0: u32, n0: u32, m: u32, n: u32, acc: array<vec4<f32>, 4>, add: v
 }
 
 // Y (B, out) = X (B, in) W^T + b.   lhs = X, rhs = W, bias = b, result = Y
-@compute @workgroup_size(8, 8)
-fn linear_forward(@builtin(global_invocation_id) gid: vec3<u32>) {
+@compute @workgroup_size(WG_X)
+fn linear_forward(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global_invocation_id) gid: vec3<u32>,
+                  @builtin(num_workgroups) nwg: vec3<u32>) {
     let m = dims.rows;
     let n = dims.out_dim;
-    let m0 = gid.y * TILE;
-    let n0 = gid.x * TILE;
-    if (m0 >= m || n0 >= n) { return; }
-    let acc = product_tile(m0, n0, m, n, dims.in_dim, dims.in_dim, 1u, 1u, dims.in_dim);
-    var bv: vec4<f32>;
-    for (var c = 0u; c < TILE; c++) { bv[c] = bias[min(n0 + c, n - 1u)]; }
-    store_tile(m0, n0, m, n, acc, bv);
+    for (var m0 = wid.y * TM; m0 < m; m0 += nwg.y * TM) {
+        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {
+            let acc = product_tile(m0, n0, m, n, dims.in_dim, dims.in_dim, 1u, 1u, dims.in_dim);
+            var bv: vec4<f32>;
+            for (var c = 0u; c < TN; c++) { bv[c] = bias[min(n0 + c, n - 1u)]; }
+            store_tile(m0, n0, m, n, acc, bv);
+        }
+    }
 }
 
 // dX (B, in) = dY (B, out) W (out, in).   lhs = dY, rhs = W, result = dX
-@compute @workgroup_size(8, 8)
-fn linear_backward_input(@builtin(global_invocation_id) gid: vec3<u32>) {
+@compute @workgroup_size(WG_X)
+fn linear_backward_input(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global_invocation_id) gid: vec3<u32>,
+                         @builtin(num_workgroups) nwg: vec3<u32>) {
     let m = dims.rows;
     let n = dims.in_dim;
-    let m0 = gid.y * TILE;
-    let n0 = gid.x * TILE;
-    if (m0 >= m || n0 >= n) { return; }
-    let acc = product_tile(m0, n0, m, n, dims.out_dim, dims.out_dim, 1u, dims.in_dim, 1u);
-    store_tile(m0, n0, m, n, acc, vec4<f32>(0.0));
+    for (var m0 = wid.y * TM; m0 < m; m0 += nwg.y * TM) {
+        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {
+            let acc = product_tile(m0, n0, m, n, dims.out_dim, dims.out_dim, 1u, dims.in_dim, 1u);
+            store_tile(m0, n0, m, n, acc, vec4<f32>(0.0));
+        }
+    }
 }
 
 // dW (out, in) = dY^T (out, B) X (B, in).   lhs = dY, rhs = X, result = dW
-@compute @workgroup_size(8, 8)
-fn linear_backward_weight(@builtin(global_invocation_id) gid: vec3<u32>) {
+@compute @workgroup_size(WG_X)
+fn linear_backward_weight(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global_invocation_id) gid: vec3<u32>,
+                          @builtin(num_workgroups) nwg: vec3<u32>) {
     let m = dims.out_dim;
     let n = dims.in_dim;
-    let m0 = gid.y * TILE;
-    let n0 = gid.x * TILE;
-    if (m0 >= m || n0 >= n) { return; }
-    let acc = product_tile(m0, n0, m, n, dims.rows, 1u, dims.out_dim, dims.in_dim, 1u);
-    store_tile(m0, n0, m, n, acc, vec4<f32>(0.0));
+    for (var m0 = wid.y * TM; m0 < m; m0 += nwg.y * TM) {
+        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {
+            let acc = product_tile(m0, n0, m, n, dims.rows, 1u, dims.out_dim, dims.in_dim, 1u);
+            store_tile(m0, n0, m, n, acc, vec4<f32>(0.0));
+        }
+    }
 }
 
 // db (out) = sum over rows of dY (B, out).   lhs = dY, result = db; one invocation per output.

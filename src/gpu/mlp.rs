@@ -8,13 +8,13 @@ use std::sync::Arc;
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::mlp_kernels::{ActParams, AdamUniform, BnDims, CountParams, KernelFamily, LinearDims, StepUniform};
+use crate::gpu::mlp_kernels::{ActParams, AdamUniform, BnDims, CountParams, KernelFamily, LinearDims, LinearTile, StepUniform};
 
 use crate::backend::{AdamHyper, Mode};
 use crate::error::Result;
 use crate::gpu::buffers::{self, range, whole};
 use crate::gpu::context::Context;
-use crate::gpu::kernel::{groups_1d, groups_2d, Kernel};
+use crate::gpu::kernel::{groups_1d, Kernel};
 use crate::gpu::mlp_kernels::MlpKernel as K;
 use crate::model::{dropout_scale, dropout_threshold, Layout, MlpSpec, ParamLayout, BN_EPS, BN_MOMENTUM};
 
@@ -333,6 +333,10 @@ impl<'a> PlanBuilder<'a> {
         Bind { buf: Buf::Storage(buf), offset: t.offset, len: t.len() }
     }
 
+    fn tile(&self) -> LinearTile {
+        LinearTile::for_adapter(&self.mlp.ctx.info)
+    }
+
     fn lin_dims(&self, l: usize) -> LinearDims {
         let lin = self.mlp.pl.linears[l];
         LinearDims { rows: self.rows as u32, in_dim: lin.in_dim as u32, out_dim: lin.out_dim as u32, _pad: 0 }
@@ -369,7 +373,7 @@ impl<'a> PlanBuilder<'a> {
                 None => Bind { buf: Buf::Storage(&m.zeros), offset: 0, len: lin.out_dim },
             };
             let bind = vec![self.rows(m.linear_input(l), lin.in_dim), self.param(&m.params, lin.weight), bias, self.rows(&m.z[l], lin.out_dim)];
-            self.push(K::LinearForward, &self.lin_dims(l), bind, groups_2d(rows, lin.out_dim, 32, 32));
+            self.push(K::LinearForward, &self.lin_dims(l), bind, self.tile().groups(rows, lin.out_dim));
             if l >= m.spec.num_batchnorm() {
                 continue;
             }
@@ -401,14 +405,14 @@ impl<'a> PlanBuilder<'a> {
         let lin = m.pl.linears[l];
         let dims = self.lin_dims(l);
         let bind = vec![self.rows(dz, lin.out_dim), self.rows(m.linear_input(l), lin.in_dim), self.param(&m.grads, lin.weight)];
-        self.push(K::LinearBackwardWeight, &dims, bind, groups_2d(lin.out_dim, lin.in_dim, 32, 32));
+        self.push(K::LinearBackwardWeight, &dims, bind, self.tile().groups(lin.out_dim, lin.in_dim));
         if let Some(b) = lin.bias {
             let bind = vec![self.rows(dz, lin.out_dim), self.param(&m.grads, b)];
             self.push(K::LinearBackwardBias, &dims, bind, groups_1d(lin.out_dim, 64));
         }
         if let Some(dx) = dx {
             let bind = vec![self.rows(dz, lin.out_dim), self.param(&m.params, lin.weight), self.rows(dx, lin.in_dim)];
-            self.push(K::LinearBackwardInput, &dims, bind, groups_2d(self.rows, lin.in_dim, 32, 32));
+            self.push(K::LinearBackwardInput, &dims, bind, self.tile().groups(self.rows, lin.in_dim));
         }
     }
 

@@ -88,9 +88,56 @@ impl MlpKernel {
         }
     }
 
+    /// Builds the kernel; the linear products get the tile of the context's adapter.
     pub fn build(self, ctx: &Context) -> Result<Kernel> {
         let (shader, entry, slots) = self.spec();
-        Kernel::with_slots(ctx, shader, entry, slots, &[])
+        let constants = match self {
+            MlpKernel::LinearForward | MlpKernel::LinearBackwardInput | MlpKernel::LinearBackwardWeight => {
+                LinearTile::for_adapter(&ctx.info).constants()
+            }
+            _ => Vec::new(),
+        };
+        Kernel::with_slots(ctx, shader, entry, slots, &constants)
+    }
+}
+
+/// The register tile of the linear-layer products (`shaders/linear.wgsl`): each invocation
+/// computes `rows` x 4 outputs, a workgroup is `wg_x` invocations side by side along the columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LinearTile {
+    /// `TM`, 1 to 8.
+    pub rows: u32,
+    /// `WG_X`, at most 256.
+    pub wg_x: u32,
+}
+
+impl LinearTile {
+    /// Columns of C per invocation (one vec4), fixed in the shader.
+    pub const COLS: u32 = 4;
+
+    /// The tile for an adapter. On a CPU adapter (lavapipe) 8 rows per invocation: measured on
+    /// 2 cores, the paper-size step's products ran at ~3.5 GFLOP/s with 8 rows against ~2 with the
+    /// old 4 x 4 tile over an 8 x 8 workgroup (see BENCHMARKS.md). Other adapters get 4 rows x 64
+    /// invocations, a conservative register budget, not yet measured on a real GPU.
+    pub fn for_adapter(info: &wgpu::AdapterInfo) -> LinearTile {
+        match info.device_type {
+            wgpu::DeviceType::Cpu => LinearTile { rows: 8, wg_x: 64 },
+            _ => LinearTile { rows: 4, wg_x: 64 },
+        }
+    }
+
+    /// The override constants of the shader.
+    pub fn constants(self) -> Vec<(&'static str, f64)> {
+        vec![("TM", self.rows as f64), ("WG_X", self.wg_x as f64)]
+    }
+
+    /// Workgroups giving each invocation one tile of a `rows x cols` output (each dimension kept
+    /// under the dispatch limit; the shader's grid-stride loops cover any remainder).
+    pub fn groups(self, rows: usize, cols: usize) -> [u32; 3] {
+        const MAX: usize = 65535;
+        let x = cols.div_ceil((Self::COLS * self.wg_x) as usize).min(MAX);
+        let y = rows.div_ceil(self.rows as usize).min(MAX);
+        [x as u32, y as u32, 1]
     }
 }
 

@@ -14,7 +14,8 @@
 // on load (always valid memory) and skipped on store, so no size has to be a multiple of the tile.
 //
 // Shapes (row-major):
-//   X (B, in), W (out, in), b (out), Y (B, out), dY (B, out), dX (B, in), dW (out, in), db (out)
+//   X (B, in), W (out, in), W^T (in, out), b (out), Y (B, out), dY (B, out), dX (B, in), dW (out, in),
+//   db (out)
 
 struct Dims {
     rows: u32,     // B
@@ -71,7 +72,9 @@ fn store_tile(m0: u32, n0: u32, m: u32, n: u32, acc: array<vec4<f32>, MAX_TM>, a
     }
 }
 
-// Y (B, out) = X (B, in) W^T + b.   lhs = X, rhs = W, bias = b, result = Y
+// Y (B, out) = X (B, in) W^T + b, reading W^T (in, out) as made by `linear_transpose`, so that
+// neighbouring invocations read neighbouring columns (W itself would put them `in` floats apart).
+//   lhs = X, rhs = W^T, bias = b, result = Y
 @compute @workgroup_size(WG_X)
 fn linear_forward(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global_invocation_id) gid: vec3<u32>,
                   @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -79,12 +82,23 @@ fn linear_forward(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global_invocat
     let n = dims.out_dim;
     for (var m0 = wid.y * TM; m0 < m; m0 += nwg.y * TM) {
         for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {
-            let acc = product_tile(m0, n0, m, n, dims.in_dim, dims.in_dim, 1u, 1u, dims.in_dim);
+            let acc = product_tile(m0, n0, m, n, dims.in_dim, dims.in_dim, 1u, dims.out_dim, 1u);
             var bv: vec4<f32>;
             for (var c = 0u; c < TN; c++) { bv[c] = bias[min(n0 + c, n - 1u)]; }
             store_tile(m0, n0, m, n, acc, bv);
         }
     }
+}
+
+// W^T (in, out) from W (out, in): lhs = W, result = W^T; one invocation per element of W^T,
+// laid over a 2D grid of 256-wide workgroups (i = gid.x + gid.y * 256 * num_workgroups.x).
+@compute @workgroup_size(256)
+fn linear_transpose(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = gid.x + gid.y * nwg.x * 256u;
+    if (i >= dims.in_dim * dims.out_dim) { return; }
+    let r = i / dims.out_dim;  // input feature
+    let c = i % dims.out_dim;  // output feature
+    result[i] = lhs[c * dims.in_dim + r];
 }
 
 // dX (B, in) = dY (B, out) W (out, in).   lhs = dY, rhs = W, result = dX

@@ -43,7 +43,13 @@ fn linear_forward_matches_cpu() {
     let (x, w, b) = (uniform(1, B * IN, -1.0, 1.0), uniform(2, H * IN, -1.0, 1.0), uniform(3, H, -1.0, 1.0));
     let mut want = vec![0.0; B * H];
     cpu::linear::linear_forward(&x, &w, Some(&b), B, IN, H, &mut want);
-    let args = vec![Arg::uniform(&lin_dims()), Arg::Read(x), Arg::Read(w), Arg::Read(b), Arg::ReadWrite(vec![0.0; B * H])];
+    // The forward kernel reads W^T (IN, H), made on the GPU by linear_transpose (exact: a copy).
+    let args = vec![Arg::uniform(&lin_dims()), Arg::Read(w.clone()), Arg::ReadWrite(vec![0.0; IN * H])];
+    let Some(out) = run(MlpKernel::LinearTranspose, args, groups_1d(IN * H, 256)) else { return };
+    let wt = out[2].data().to_vec();
+    let want_wt: Vec<f32> = (0..IN * H).map(|k| w[(k % H) * IN + k / H]).collect();
+    assert_eq!(wt, want_wt, "linear_transpose w^t");
+    let args = vec![Arg::uniform(&lin_dims()), Arg::Read(x), Arg::Read(wt), Arg::Read(b), Arg::ReadWrite(vec![0.0; B * H])];
     let Some(out) = run(MlpKernel::LinearForward, args, groups_2d(B, H, 32, 32)) else { return };
     assert_close("linear_forward y", out[4].data(), &want, PRODUCT);
 }

@@ -70,6 +70,9 @@ pub struct GpuMlp {
     dbranch: Vec<wgpu::Buffer>,
     dh: Vec<wgpu::Buffer>,
     pub(crate) dout: wgpu::Buffer,
+    /// W^T of the linear layer being run forward, (in, out) of the largest layer: the forward
+    /// product reads it so that neighbouring invocations read neighbouring floats.
+    wt: wgpu::Buffer,
     /// Zeros standing in for the bias of linear layers that have none, (H).
     zeros: wgpu::Buffer,
     step_uniform: wgpu::Buffer,
@@ -122,6 +125,7 @@ impl GpuMlp {
             dbranch: many("dbranch", spec.blocks, r * h),
             dh: many("dh", spec.blocks + 1, r * h),
             dout: buffers::storage(c, "dout", r * spec.out_dim()),
+            wt: buffers::storage(c, "wt", pl.linears.iter().map(|l| l.in_dim * l.out_dim).max().unwrap_or(1)),
             zeros: buffers::storage(c, "zeros", h.max(spec.out_dim())),
             step_uniform: buffers::uniform(c, "step", &StepUniform::zeroed()),
             adam_uniform,
@@ -242,7 +246,7 @@ impl GpuMlp {
     pub fn memory(&self) -> MlpMemory {
         let sum = |bufs: &[&wgpu::Buffer]| bufs.iter().map(|b| b.size()).sum::<u64>();
         let all = |v: &[wgpu::Buffer]| v.iter().map(|b| b.size()).sum::<u64>();
-        let activations = sum(&[&self.input, &self.dout, &self.zeros])
+        let activations = sum(&[&self.input, &self.dout, &self.zeros, &self.wt])
             + [&self.z, &self.xhat, &self.y, &self.a, &self.stats, &self.hsum, &self.dy, &self.dz, &self.da, &self.dbranch, &self.dh]
                 .iter()
                 .map(|v| all(v))
@@ -271,7 +275,7 @@ impl GpuMlp {
 
 /// Device memory of a [`GpuMlp`] in bytes: parameters (P), gradients (P), Adam's m and v (2P),
 /// batch-norm running statistics, and every activation and activation-gradient buffer sized for
-/// `max_rows` (uniforms not counted: a few KiB).
+/// `max_rows`, with the W^T scratch of the forward products (uniforms not counted: a few KiB).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MlpMemory {
     pub parameters: u64,
@@ -372,7 +376,10 @@ impl<'a> PlanBuilder<'a> {
                 Some(b) => self.param(&m.params, b),
                 None => Bind { buf: Buf::Storage(&m.zeros), offset: 0, len: lin.out_dim },
             };
-            let bind = vec![self.rows(m.linear_input(l), lin.in_dim), self.param(&m.params, lin.weight), bias, self.rows(&m.z[l], lin.out_dim)];
+            let wt = Bind { buf: Buf::Storage(&m.wt), offset: 0, len: lin.in_dim * lin.out_dim };
+            let bind = vec![self.param(&m.params, lin.weight), wt];
+            self.push(K::LinearTranspose, &self.lin_dims(l), bind, groups_1d(lin.in_dim * lin.out_dim, 256));
+            let bind = vec![self.rows(m.linear_input(l), lin.in_dim), wt, bias, self.rows(&m.z[l], lin.out_dim)];
             self.push(K::LinearForward, &self.lin_dims(l), bind, self.tile().groups(rows, lin.out_dim));
             if l >= m.spec.num_batchnorm() {
                 continue;

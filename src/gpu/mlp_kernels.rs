@@ -12,6 +12,7 @@ use crate::gpu::shaders::Shader;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MlpKernel {
     LinearForward,
+    LinearTranspose,
     LinearBackwardInput,
     LinearBackwardWeight,
     LinearBackwardBias,
@@ -31,6 +32,7 @@ impl MlpKernel {
     /// In discriminant order, so `ALL[k as usize] == k`.
     pub const ALL: &'static [MlpKernel] = &[
         MlpKernel::LinearForward,
+        MlpKernel::LinearTranspose,
         MlpKernel::LinearBackwardInput,
         MlpKernel::LinearBackwardWeight,
         MlpKernel::LinearBackwardBias,
@@ -47,8 +49,10 @@ impl MlpKernel {
     /// Shader, entry point, and (binding number, use) of each binding in bind order.
     pub fn spec(self) -> (Shader, &'static str, &'static [(u32, Binding)]) {
         match self {
-            // uniform dims, lhs, rhs, bias, result
+            // uniform dims, lhs = X, rhs = W^T, bias, result
             MlpKernel::LinearForward => (Shader::Linear, "linear_forward", &[(0, U), (1, R), (2, R), (3, R), (4, W)]),
+            // uniform dims, lhs = W, result = W^T
+            MlpKernel::LinearTranspose => (Shader::Linear, "linear_transpose", &[(0, U), (1, R), (4, W)]),
             MlpKernel::LinearBackwardInput => (Shader::Linear, "linear_backward_input", &[(0, U), (1, R), (2, R), (4, W)]),
             MlpKernel::LinearBackwardWeight => (Shader::Linear, "linear_backward_weight", &[(0, U), (1, R), (2, R), (4, W)]),
             MlpKernel::LinearBackwardBias => (Shader::Linear, "linear_backward_bias", &[(0, U), (1, R), (4, W)]),
@@ -77,7 +81,7 @@ impl MlpKernel {
     /// The family this kernel is timed under in the benchmark.
     pub fn family(self) -> KernelFamily {
         match self {
-            MlpKernel::LinearForward => KernelFamily::LinearForward,
+            MlpKernel::LinearForward | MlpKernel::LinearTranspose => KernelFamily::LinearForward,
             MlpKernel::LinearBackwardInput | MlpKernel::LinearBackwardWeight | MlpKernel::LinearBackwardBias => {
                 KernelFamily::LinearBackward
             }

@@ -119,14 +119,15 @@ impl LinearTile {
     /// Columns of C per invocation (one vec4), fixed in the shader.
     pub const COLS: u32 = 4;
 
-    /// The tile for an adapter. On a CPU adapter (lavapipe) 8 rows per invocation: measured on
-    /// 2 cores, the paper-size step's products ran at ~3.5 GFLOP/s with 8 rows against ~2 with the
-    /// old 4 x 4 tile over an 8 x 8 workgroup (see BENCHMARKS.md). Other adapters get 4 rows x 64
-    /// invocations, a conservative register budget, not yet measured on a real GPU.
+    /// The tile for an adapter. On a CPU adapter (lavapipe, where each invocation is one SIMD
+    /// lane and every float of the tile takes a vector register) 4 rows: measured on 2 shared
+    /// cores at the paper's size, 4 rows ran the step's products at 2.1-3.8 GFLOP/s, 8 rows
+    /// (register spills) at 1.3-1.5 and 2 rows at 1.1 (BENCHMARKS.md). Other adapters get 8 rows
+    /// x 64 invocations (32 accumulators, within a GPU's register file); not yet measured.
     pub fn for_adapter(info: &wgpu::AdapterInfo) -> LinearTile {
         match info.device_type {
-            wgpu::DeviceType::Cpu => LinearTile { rows: 8, wg_x: 64 },
-            _ => LinearTile { rows: 4, wg_x: 64 },
+            wgpu::DeviceType::Cpu => LinearTile { rows: 4, wg_x: 64 },
+            _ => LinearTile { rows: 8, wg_x: 64 },
         }
     }
 

@@ -1,0 +1,114 @@
+//! The benchmark at a tiny size: the JSON report has every field the issue asks for, with
+//! plausible values (positive times, consistent rates, memory that adds up). No timing is
+//! asserted: only that each number exists and is self-consistent.
+
+use mvlift::bench::{self, BenchOptions, BenchSize, Budget};
+use mvlift::config::BackendKind;
+use mvlift::model::MlpSpec;
+use serde_json::Value;
+
+fn tiny() -> BenchSize {
+    // Sizes that are no multiple of any tile: 5 joints, width 24, 3 frames x 3 views.
+    BenchSize { name: "tiny".into(), spec: MlpSpec { joints: 5, visibility_input: true, hidden: 24, blocks: 2, dropout: 0.5 }, frames: 3, views: 3 }
+}
+
+fn options(backend: BackendKind) -> BenchOptions {
+    BenchOptions {
+        sizes: vec![tiny()],
+        backend,
+        adapter: None,
+        cpu_baseline: true,
+        budget: Budget { warmup: 1, repeats: 2, max_seconds: 5.0 },
+        command: "bench_json test".into(),
+    }
+}
+
+fn get<'a>(v: &'a Value, path: &str) -> &'a Value {
+    path.split('.').fold(v, |v, k| v.get(k).unwrap_or_else(|| panic!("report has no `{path}` (missing `{k}`) in {v}")))
+}
+
+fn positive(v: &Value, path: &str) -> f64 {
+    let x = get(v, path).as_f64().unwrap_or_else(|| panic!("`{path}` is not a number: {}", get(v, path)));
+    assert!(x.is_finite() && x > 0.0, "`{path}` = {x}, expected a positive number");
+    x
+}
+
+fn check_step(z: &Value, key: &str) {
+    let ms = positive(z, &format!("{key}.timing.median_ms"));
+    let sps = positive(z, &format!("{key}.steps_per_s"));
+    let samples = positive(z, &format!("{key}.samples_per_s"));
+    assert!((sps * ms - 1e3).abs() < 1e-6 * 1e3, "{key}: steps/s {sps} is not 1000 / median ms {ms}");
+    assert!((samples - sps * 9.0).abs() < 1e-9 * samples.max(1.0), "{key}: samples/s {samples} != 9 samples x {sps} steps/s");
+    assert!(get(z, &format!("{key}.timing.runs")).as_u64().unwrap() >= 1);
+}
+
+fn check_common(r: &Value) -> &Value {
+    for k in ["mvlift_version", "unix_time", "command", "backend", "machine.os", "machine.cpu", "machine.cpu_threads", "budget.repeats"] {
+        get(r, k);
+    }
+    let sizes = get(r, "sizes").as_array().expect("sizes is an array");
+    assert_eq!(sizes.len(), 1);
+    let z = &sizes[0];
+    assert_eq!(get(z, "samples_per_batch").as_u64(), Some(9));
+    check_step(z, "weak_step");
+    check_step(z, "strong_step");
+    assert_eq!(get(z, "weak_step.supervision"), "weak");
+    assert_eq!(get(z, "strong_step.supervision"), "strong");
+    positive(z, "linear.forward_gflop");
+    positive(z, "linear.backward_gflop");
+    positive(z, "linear.cpu.total_gflops");
+    assert_eq!(get(z, "linear.shapes").as_array().unwrap().len(), 6, "six linear layers");
+    z
+}
+
+#[test]
+fn bench_cpu_report_has_every_field() {
+    let report = bench::run(&options(BackendKind::Cpu)).expect("the CPU benchmark runs");
+    let r = serde_json::to_value(&report).unwrap();
+    let z = check_common(&r);
+    assert_eq!(get(&r, "backend"), "cpu");
+    // GPU-only sections are present as null, so scripts see the same keys on both backends.
+    for k in ["kernel_families", "memory", "linear.gpu", "linear.gpu_over_cpu", "cpu_weak_step", "weak_gpu_over_cpu"] {
+        assert!(get(z, k).is_null(), "`{k}` should be null on the CPU backend");
+    }
+}
+
+#[test]
+fn bench_gpu_report_has_every_field() {
+    if mvlift::gpu::test_context().is_none() {
+        return; // printed why; with CI=true test_context panics instead
+    }
+    let report = bench::run(&options(BackendKind::Gpu)).expect("the GPU benchmark runs");
+    let text = serde_json::to_string(&report).unwrap();
+    let r: Value = serde_json::from_str(&text).expect("the report is valid JSON");
+    let z = check_common(&r);
+    assert!(get(&r, "machine.adapter").is_string());
+    check_step(z, "cpu_weak_step");
+    check_step(z, "cpu_strong_step");
+    positive(z, "weak_gpu_over_cpu");
+    positive(z, "strong_gpu_over_cpu");
+    let fam = get(z, "kernel_families.families").as_array().unwrap();
+    let names: Vec<&str> = fam.iter().map(|f| f["family"].as_str().unwrap()).collect();
+    assert_eq!(names, ["linear_forward", "linear_backward", "geometry_and_losses", "batch_norm", "activation", "residual", "adam"]);
+    for f in fam {
+        assert!(f["timing"]["median_ms"].as_f64().unwrap() >= 0.0, "{f}");
+    }
+    // Six forward products and their six transposes; 6 weight and 5 input gradients and 1 bias.
+    assert_eq!(fam[0]["dispatches"].as_u64(), Some(12));
+    assert_eq!(fam[1]["dispatches"].as_u64(), Some(12));
+    assert_eq!(fam[6]["dispatches"].as_u64(), Some(1));
+    let method = get(z, "kernel_families.method").as_str().unwrap();
+    assert!(method == "gpu-timestamp-queries" || method == "timed-submissions", "{method}");
+    positive(z, "linear.gpu.total_gflops");
+    positive(z, "linear.gpu_over_cpu");
+    let spec = tiny().spec;
+    let p = spec.param_layout().layout.total as f64 * 4.0;
+    assert_eq!(positive(z, "memory.parameters_bytes"), p);
+    assert_eq!(positive(z, "memory.gradients_bytes"), p);
+    assert_eq!(positive(z, "memory.optimiser_bytes"), 2.0 * p);
+    let parts: f64 = ["parameters_bytes", "gradients_bytes", "optimiser_bytes", "activations_bytes", "bn_state_bytes", "loss_bytes"]
+        .iter()
+        .map(|k| positive(z, &format!("memory.{k}")))
+        .sum();
+    assert_eq!(parts, positive(z, "memory.total_bytes"));
+}

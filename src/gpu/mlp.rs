@@ -18,8 +18,8 @@ use crate::gpu::kernel::{groups_1d, Kernel};
 use crate::gpu::mlp_kernels::MlpKernel as K;
 use crate::model::{dropout_scale, dropout_threshold, Layout, MlpSpec, ParamLayout, BN_EPS, BN_MOMENTUM};
 
-fn build_kernels(ctx: &Context) -> Result<Vec<Kernel>> {
-    K::ALL.iter().map(|k| k.build(ctx)).collect()
+fn build_kernels(ctx: &Context, tile: LinearTile) -> Result<Vec<Kernel>> {
+    K::ALL.iter().map(|k| k.build_tiled(ctx, tile)).collect()
 }
 
 /// One recorded dispatch: kernel, bind group, workgroup counts.
@@ -51,6 +51,8 @@ pub struct GpuMlp {
     pub(crate) pl: ParamLayout,
     pub(crate) sl: Layout,
     pub(crate) max_rows: usize,
+    /// The register tile the linear kernels were built with.
+    tile: LinearTile,
     kernels: Vec<Kernel>,
     pub(crate) params: wgpu::Buffer,
     pub(crate) grads: wgpu::Buffer,
@@ -88,7 +90,8 @@ impl GpuMlp {
     pub fn new(ctx: Arc<Context>, spec: &MlpSpec, max_rows: usize) -> Result<GpuMlp> {
         let pl = spec.param_layout();
         let sl = spec.state_layout();
-        let kernels = build_kernels(&ctx)?;
+        let tile = LinearTile::for_network(&ctx.info, spec.hidden);
+        let kernels = build_kernels(&ctx, tile)?;
         let (h, r, p) = (spec.hidden, max_rows, pl.layout.total);
         let nb = spec.num_batchnorm();
         let c = &ctx;
@@ -130,6 +133,7 @@ impl GpuMlp {
             step_uniform: buffers::uniform(c, "step", &StepUniform::zeroed()),
             adam_uniform,
             adam_dispatch,
+            tile,
             kernels,
             plans: HashMap::new(),
             rows: 0,
@@ -338,7 +342,7 @@ impl<'a> PlanBuilder<'a> {
     }
 
     fn tile(&self) -> LinearTile {
-        LinearTile::for_adapter(&self.mlp.ctx.info)
+        self.mlp.tile
     }
 
     fn lin_dims(&self, l: usize) -> LinearDims {

@@ -94,11 +94,14 @@ impl MlpKernel {
 
     /// Builds the kernel; the linear products get the tile of the context's adapter.
     pub fn build(self, ctx: &Context) -> Result<Kernel> {
+        self.build_tiled(ctx, LinearTile::for_adapter(&ctx.info))
+    }
+
+    /// Builds the kernel with `tile` for the linear products.
+    pub fn build_tiled(self, ctx: &Context, tile: LinearTile) -> Result<Kernel> {
         let (shader, entry, slots) = self.spec();
         let constants = match self {
-            MlpKernel::LinearForward | MlpKernel::LinearBackwardInput | MlpKernel::LinearBackwardWeight => {
-                LinearTile::for_adapter(&ctx.info).constants()
-            }
+            MlpKernel::LinearForward | MlpKernel::LinearBackwardInput | MlpKernel::LinearBackwardWeight => tile.constants(),
             _ => Vec::new(),
         };
         Kernel::with_slots(ctx, shader, entry, slots, &constants)
@@ -129,6 +132,15 @@ impl LinearTile {
             wgpu::DeviceType::Cpu => LinearTile { rows: 4, wg_x: 64 },
             _ => LinearTile { rows: 8, wg_x: 64 },
         }
+    }
+
+    /// The adapter's tile, with the workgroup narrowed for a network of width `hidden` so that
+    /// a workgroup's columns (4 x `wg_x`) do not exceed the width by more than a factor of two:
+    /// at width 128 a 64-wide workgroup would leave half its invocations idle.
+    pub fn for_network(info: &wgpu::AdapterInfo, hidden: usize) -> LinearTile {
+        let tile = Self::for_adapter(info);
+        let chunks = hidden.div_ceil(Self::COLS as usize).next_power_of_two().max(8) as u32;
+        LinearTile { wg_x: tile.wg_x.min(chunks), ..tile }
     }
 
     /// The override constants of the shader.

@@ -112,3 +112,34 @@ fn bench_gpu_report_has_every_field() {
         .sum();
     assert_eq!(parts, positive(z, "memory.total_bytes"));
 }
+
+#[derive(clap::Parser, Debug)]
+struct Cli {
+    #[command(flatten)]
+    args: mvlift::commands::bench::Args,
+}
+
+fn parse(argv: &[&str]) -> mvlift::commands::bench::Args {
+    use clap::Parser;
+    Cli::try_parse_from(std::iter::once("bench").chain(argv.iter().copied())).expect("arguments parse").args
+}
+
+#[test]
+fn bench_command_options_follow_the_arguments() {
+    use mvlift::commands::bench::options;
+    let o = options(&parse(&["--backend", "cpu", "--sizes", "paper,config", "--repeats", "3", "--warmup", "0", "--max-seconds", "2.5"])).unwrap();
+    assert_eq!(o.backend, BackendKind::Cpu);
+    let names: Vec<&str> = o.sizes.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["paper", "quick"]);
+    assert_eq!((o.sizes[0].spec.hidden, o.sizes[0].frames, o.sizes[0].views, o.sizes[0].spec.joints), (1024, 8, 16, 18));
+    assert_eq!(o.budget, Budget { warmup: 0, repeats: 3, max_seconds: 2.5 });
+    assert!(o.cpu_baseline);
+    assert!(!options(&parse(&["--no-cpu-baseline"])).unwrap().cpu_baseline);
+
+    let e = options(&parse(&["--repeats", "0"])).unwrap_err().to_string();
+    assert!(e.contains("--repeats"), "{e}");
+    let e = options(&parse(&["--max-seconds", "0"])).unwrap_err().to_string();
+    assert!(e.contains("--max-seconds"), "{e}");
+    let e = format!("{:#}", options(&parse(&["--config", "/nonexistent/bench.toml"])).unwrap_err());
+    assert!(e.contains("/nonexistent/bench.toml"), "the error names the file: {e}");
+}

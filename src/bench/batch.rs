@@ -75,8 +75,8 @@ pub fn synthetic_batch(seed: u64, frames: usize, views: usize, joints: usize, vi
             let mut px = vec![[0.0f32; 2]; joints];
             for j in 0..joints {
                 let cam = mat_vec(rot, pose[j]);
-                for c in 0..3 {
-                    b.target3d[(s * joints + j) * 3 + c] = cam[c] + n(&mut rng) * 2.0;
+                for (c, v) in cam.iter().enumerate() {
+                    b.target3d[(s * joints + j) * 3 + c] = v + n(&mut rng) * 2.0;
                 }
                 let world = [pose[j][0] + r[0], pose[j][1] + r[1], pose[j][2] + r[2]];
                 let y = mat_vec(rot, world);

@@ -66,7 +66,7 @@ pub fn options(args: &Args) -> anyhow::Result<BenchOptions> {
     if args.repeats == 0 {
         anyhow::bail!("--repeats must be at least 1");
     }
-    if !(args.max_seconds > 0.0) {
+    if args.max_seconds.is_nan() || args.max_seconds <= 0.0 {
         anyhow::bail!("--max-seconds must be positive, got {}", args.max_seconds);
     }
     let sizes = args

@@ -123,10 +123,10 @@ impl LinearTile {
     pub const COLS: u32 = 4;
 
     /// The tile for an adapter. On a CPU adapter (lavapipe, where each invocation is one SIMD
-    /// lane and every float of the tile takes a vector register) 4 rows: measured on 2 shared
-    /// cores at the paper's size, 4 rows ran the step's products at 2.1-3.8 GFLOP/s, 8 rows
-    /// (register spills) at 1.3-1.5 and 2 rows at 1.1 (BENCHMARKS.md). Other adapters get 8 rows
-    /// x 64 invocations (32 accumulators, within a GPU's register file); not yet measured.
+    /// lane and every float of the tile takes a vector register) 4 rows: 8 rows (32 accumulators)
+    /// spill there. Single runs on 2 shared cores gave 2.1-3.8 GFLOP/s for 4 rows, 1.3-1.5 for 8
+    /// and 1.1 for 2, but the machine's noise is as large (BENCHMARKS.md). Other adapters get 8
+    /// rows x 64 invocations (32 accumulators, within a GPU's register file); not yet measured.
     pub fn for_adapter(info: &wgpu::AdapterInfo) -> LinearTile {
         match info.device_type {
             wgpu::DeviceType::Cpu => LinearTile { rows: 4, wg_x: 64 },

@@ -18,6 +18,8 @@ enum Command {
     Train(commands::train::Args),
     /// Train the weakly- and the strongly-supervised model and compare them (Tables 2 and 3).
     Compare(commands::compare::Args),
+    /// Measure training steps, kernel families, linear-layer GFLOP/s and GPU memory.
+    Bench(commands::bench::Args),
     /// One weak and one strong step on a seeded random batch on both backends, compared per tensor.
     Check(commands::check::Args),
     /// Evaluate a checkpoint on a split of its dataset (MPJPE, per joint, P-MPJPE, N-MPJPE, PCK).
@@ -52,6 +54,7 @@ fn main() -> Result<()> {
     match cli.command {
         Command::Train(a) => commands::train::run(a),
         Command::Compare(a) => commands::compare::run(a),
+        Command::Bench(a) => commands::bench::run(a),
         Command::Check(a) => commands::check::run(a),
         Command::Eval(a) => commands::eval::run(a),
         Command::Predict(a) => commands::predict::run(a),

@@ -8,18 +8,18 @@ use std::sync::Arc;
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::mlp_kernels::{ActParams, AdamUniform, BnDims, CountParams, LinearDims, StepUniform};
+use crate::gpu::mlp_kernels::{ActParams, AdamUniform, BnDims, CountParams, KernelFamily, LinearDims, LinearTile, StepUniform};
 
 use crate::backend::{AdamHyper, Mode};
 use crate::error::Result;
 use crate::gpu::buffers::{self, range, whole};
 use crate::gpu::context::Context;
-use crate::gpu::kernel::{groups_1d, groups_2d, Kernel};
+use crate::gpu::kernel::{groups_1d, Kernel};
 use crate::gpu::mlp_kernels::MlpKernel as K;
 use crate::model::{dropout_scale, dropout_threshold, Layout, MlpSpec, ParamLayout, BN_EPS, BN_MOMENTUM};
 
-fn build_kernels(ctx: &Context) -> Result<Vec<Kernel>> {
-    K::ALL.iter().map(|k| k.build(ctx)).collect()
+fn build_kernels(ctx: &Context, tile: LinearTile) -> Result<Vec<Kernel>> {
+    K::ALL.iter().map(|k| k.build_tiled(ctx, tile)).collect()
 }
 
 /// One recorded dispatch: kernel, bind group, workgroup counts.
@@ -51,6 +51,8 @@ pub struct GpuMlp {
     pub(crate) pl: ParamLayout,
     pub(crate) sl: Layout,
     pub(crate) max_rows: usize,
+    /// The register tile the linear kernels were built with.
+    tile: LinearTile,
     kernels: Vec<Kernel>,
     pub(crate) params: wgpu::Buffer,
     pub(crate) grads: wgpu::Buffer,
@@ -70,6 +72,9 @@ pub struct GpuMlp {
     dbranch: Vec<wgpu::Buffer>,
     dh: Vec<wgpu::Buffer>,
     pub(crate) dout: wgpu::Buffer,
+    /// W^T of the linear layer being run forward, (in, out) of the largest layer: the forward
+    /// product reads it so that neighbouring invocations read neighbouring floats.
+    wt: wgpu::Buffer,
     /// Zeros standing in for the bias of linear layers that have none, (H).
     zeros: wgpu::Buffer,
     step_uniform: wgpu::Buffer,
@@ -85,7 +90,8 @@ impl GpuMlp {
     pub fn new(ctx: Arc<Context>, spec: &MlpSpec, max_rows: usize) -> Result<GpuMlp> {
         let pl = spec.param_layout();
         let sl = spec.state_layout();
-        let kernels = build_kernels(&ctx)?;
+        let tile = LinearTile::for_network(&ctx.info, spec.hidden);
+        let kernels = build_kernels(&ctx, tile)?;
         let (h, r, p) = (spec.hidden, max_rows, pl.layout.total);
         let nb = spec.num_batchnorm();
         let c = &ctx;
@@ -122,10 +128,12 @@ impl GpuMlp {
             dbranch: many("dbranch", spec.blocks, r * h),
             dh: many("dh", spec.blocks + 1, r * h),
             dout: buffers::storage(c, "dout", r * spec.out_dim()),
+            wt: buffers::storage(c, "wt", pl.linears.iter().map(|l| l.in_dim * l.out_dim).max().unwrap_or(1)),
             zeros: buffers::storage(c, "zeros", h.max(spec.out_dim())),
             step_uniform: buffers::uniform(c, "step", &StepUniform::zeroed()),
             adam_uniform,
             adam_dispatch,
+            tile,
             kernels,
             plans: HashMap::new(),
             rows: 0,
@@ -225,6 +233,37 @@ impl GpuMlp {
         self.record(pass, std::slice::from_ref(&self.adam_dispatch));
     }
 
+    /// Records, for `rows` (prepared), only the training-step dispatches (training forward,
+    /// backward, Adam) of `family`, in step order; returns how many. The benchmark times each
+    /// family alone this way, on the data the last step left in the buffers.
+    pub(crate) fn record_family(&self, pass: &mut wgpu::ComputePass<'_>, rows: usize, family: KernelFamily) -> usize {
+        let plan = &self.plans[&rows];
+        let step = plan.train_forward.iter().chain(&plan.backward).chain(std::iter::once(&self.adam_dispatch));
+        let mine: Vec<&Dispatch> = step.filter(|d| d.kernel.family() == family).collect();
+        for d in &mine {
+            self.kernels[d.kernel as usize].dispatch(pass, &d.bind_group, d.groups);
+        }
+        mine.len()
+    }
+
+    /// Bytes of device memory this network holds, by role.
+    pub fn memory(&self) -> MlpMemory {
+        let sum = |bufs: &[&wgpu::Buffer]| bufs.iter().map(|b| b.size()).sum::<u64>();
+        let all = |v: &[wgpu::Buffer]| v.iter().map(|b| b.size()).sum::<u64>();
+        let activations = sum(&[&self.input, &self.dout, &self.zeros, &self.wt])
+            + [&self.z, &self.xhat, &self.y, &self.a, &self.stats, &self.hsum, &self.dy, &self.dz, &self.da, &self.dbranch, &self.dh]
+                .iter()
+                .map(|v| all(v))
+                .sum::<u64>();
+        MlpMemory {
+            parameters: self.params.size(),
+            gradients: self.grads.size(),
+            optimiser: self.adam_m.size() + self.adam_v.size(),
+            bn_state: self.state.size(),
+            activations,
+        }
+    }
+
     /// Records with `f` into one compute pass of one encoder and submits it.
     pub(crate) fn submit(&self, during: &str, f: impl FnOnce(&mut wgpu::ComputePass<'_>)) -> Result<()> {
         self.ctx.scoped(during, || {
@@ -236,6 +275,18 @@ impl GpuMlp {
             self.ctx.queue.submit([enc.finish()]);
         })
     }
+}
+
+/// Device memory of a [`GpuMlp`] in bytes: parameters (P), gradients (P), Adam's m and v (2P),
+/// batch-norm running statistics, and every activation and activation-gradient buffer sized for
+/// `max_rows`, with the W^T scratch of the forward products (uniforms not counted: a few KiB).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MlpMemory {
+    pub parameters: u64,
+    pub gradients: u64,
+    pub optimiser: u64,
+    pub bn_state: u64,
+    pub activations: u64,
 }
 
 /// A buffer a dispatch binds: one of the network's, or the shared dropout step uniform.
@@ -290,6 +341,10 @@ impl<'a> PlanBuilder<'a> {
         Bind { buf: Buf::Storage(buf), offset: t.offset, len: t.len() }
     }
 
+    fn tile(&self) -> LinearTile {
+        self.mlp.tile
+    }
+
     fn lin_dims(&self, l: usize) -> LinearDims {
         let lin = self.mlp.pl.linears[l];
         LinearDims { rows: self.rows as u32, in_dim: lin.in_dim as u32, out_dim: lin.out_dim as u32, _pad: 0 }
@@ -325,8 +380,11 @@ impl<'a> PlanBuilder<'a> {
                 Some(b) => self.param(&m.params, b),
                 None => Bind { buf: Buf::Storage(&m.zeros), offset: 0, len: lin.out_dim },
             };
-            let bind = vec![self.rows(m.linear_input(l), lin.in_dim), self.param(&m.params, lin.weight), bias, self.rows(&m.z[l], lin.out_dim)];
-            self.push(K::LinearForward, &self.lin_dims(l), bind, groups_2d(rows, lin.out_dim, 32, 32));
+            let wt = Bind { buf: Buf::Storage(&m.wt), offset: 0, len: lin.in_dim * lin.out_dim };
+            let bind = vec![self.param(&m.params, lin.weight), wt];
+            self.push(K::LinearTranspose, &self.lin_dims(l), bind, groups_1d(lin.in_dim * lin.out_dim, 256));
+            let bind = vec![self.rows(m.linear_input(l), lin.in_dim), wt, bias, self.rows(&m.z[l], lin.out_dim)];
+            self.push(K::LinearForward, &self.lin_dims(l), bind, self.tile().groups(rows, lin.out_dim));
             if l >= m.spec.num_batchnorm() {
                 continue;
             }
@@ -358,14 +416,14 @@ impl<'a> PlanBuilder<'a> {
         let lin = m.pl.linears[l];
         let dims = self.lin_dims(l);
         let bind = vec![self.rows(dz, lin.out_dim), self.rows(m.linear_input(l), lin.in_dim), self.param(&m.grads, lin.weight)];
-        self.push(K::LinearBackwardWeight, &dims, bind, groups_2d(lin.out_dim, lin.in_dim, 32, 32));
+        self.push(K::LinearBackwardWeight, &dims, bind, self.tile().groups(lin.out_dim, lin.in_dim));
         if let Some(b) = lin.bias {
             let bind = vec![self.rows(dz, lin.out_dim), self.param(&m.grads, b)];
             self.push(K::LinearBackwardBias, &dims, bind, groups_1d(lin.out_dim, 64));
         }
         if let Some(dx) = dx {
             let bind = vec![self.rows(dz, lin.out_dim), self.param(&m.params, lin.weight), self.rows(dx, lin.in_dim)];
-            self.push(K::LinearBackwardInput, &dims, bind, groups_2d(self.rows, lin.in_dim, 32, 32));
+            self.push(K::LinearBackwardInput, &dims, bind, self.tile().groups(self.rows, lin.in_dim));
         }
     }
 

@@ -12,6 +12,7 @@ use crate::gpu::shaders::Shader;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MlpKernel {
     LinearForward,
+    LinearTranspose,
     LinearBackwardInput,
     LinearBackwardWeight,
     LinearBackwardBias,
@@ -31,6 +32,7 @@ impl MlpKernel {
     /// In discriminant order, so `ALL[k as usize] == k`.
     pub const ALL: &'static [MlpKernel] = &[
         MlpKernel::LinearForward,
+        MlpKernel::LinearTranspose,
         MlpKernel::LinearBackwardInput,
         MlpKernel::LinearBackwardWeight,
         MlpKernel::LinearBackwardBias,
@@ -47,8 +49,10 @@ impl MlpKernel {
     /// Shader, entry point, and (binding number, use) of each binding in bind order.
     pub fn spec(self) -> (Shader, &'static str, &'static [(u32, Binding)]) {
         match self {
-            // uniform dims, lhs, rhs, bias, result
+            // uniform dims, lhs = X, rhs = W^T, bias, result
             MlpKernel::LinearForward => (Shader::Linear, "linear_forward", &[(0, U), (1, R), (2, R), (3, R), (4, W)]),
+            // uniform dims, lhs = W, result = W^T
+            MlpKernel::LinearTranspose => (Shader::Linear, "linear_transpose", &[(0, U), (1, R), (4, W)]),
             MlpKernel::LinearBackwardInput => (Shader::Linear, "linear_backward_input", &[(0, U), (1, R), (2, R), (4, W)]),
             MlpKernel::LinearBackwardWeight => (Shader::Linear, "linear_backward_weight", &[(0, U), (1, R), (2, R), (4, W)]),
             MlpKernel::LinearBackwardBias => (Shader::Linear, "linear_backward_bias", &[(0, U), (1, R), (4, W)]),
@@ -74,9 +78,118 @@ impl MlpKernel {
         }
     }
 
+    /// The family this kernel is timed under in the benchmark.
+    pub fn family(self) -> KernelFamily {
+        match self {
+            MlpKernel::LinearForward | MlpKernel::LinearTranspose => KernelFamily::LinearForward,
+            MlpKernel::LinearBackwardInput | MlpKernel::LinearBackwardWeight | MlpKernel::LinearBackwardBias => {
+                KernelFamily::LinearBackward
+            }
+            MlpKernel::BnTrain | MlpKernel::BnEval | MlpKernel::BnBackward => KernelFamily::BatchNorm,
+            MlpKernel::ActForward | MlpKernel::ActBackward => KernelFamily::Activation,
+            MlpKernel::ResidualForward | MlpKernel::ResidualBackward => KernelFamily::Residual,
+            MlpKernel::Adam => KernelFamily::Adam,
+        }
+    }
+
+    /// Builds the kernel; the linear products get the tile of the context's adapter.
     pub fn build(self, ctx: &Context) -> Result<Kernel> {
+        self.build_tiled(ctx, LinearTile::for_adapter(&ctx.info))
+    }
+
+    /// Builds the kernel with `tile` for the linear products.
+    pub fn build_tiled(self, ctx: &Context, tile: LinearTile) -> Result<Kernel> {
         let (shader, entry, slots) = self.spec();
-        Kernel::with_slots(ctx, shader, entry, slots, &[])
+        let constants = match self {
+            MlpKernel::LinearForward | MlpKernel::LinearBackwardInput | MlpKernel::LinearBackwardWeight => tile.constants(),
+            _ => Vec::new(),
+        };
+        Kernel::with_slots(ctx, shader, entry, slots, &constants)
+    }
+}
+
+/// The register tile of the linear-layer products (`shaders/linear.wgsl`): each invocation
+/// computes `rows` x 4 outputs, a workgroup is `wg_x` invocations side by side along the columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LinearTile {
+    /// `TM`, 1 to 8.
+    pub rows: u32,
+    /// `WG_X`, at most 256.
+    pub wg_x: u32,
+}
+
+impl LinearTile {
+    /// Columns of C per invocation (one vec4), fixed in the shader.
+    pub const COLS: u32 = 4;
+
+    /// The tile for an adapter. On a CPU adapter (lavapipe, where each invocation is one SIMD
+    /// lane and every float of the tile takes a vector register) 4 rows: 8 rows (32 accumulators)
+    /// spill there. Single runs on 2 shared cores gave 2.1-3.8 GFLOP/s for 4 rows, 1.3-1.5 for 8
+    /// and 1.1 for 2, but the machine's noise is as large (BENCHMARKS.md). Other adapters get 8
+    /// rows x 64 invocations (32 accumulators, within a GPU's register file); not yet measured.
+    pub fn for_adapter(info: &wgpu::AdapterInfo) -> LinearTile {
+        match info.device_type {
+            wgpu::DeviceType::Cpu => LinearTile { rows: 4, wg_x: 64 },
+            _ => LinearTile { rows: 8, wg_x: 64 },
+        }
+    }
+
+    /// The adapter's tile, with the workgroup narrowed for a network of width `hidden` so that
+    /// a workgroup's columns (4 x `wg_x`) do not exceed the width by more than a factor of two:
+    /// at width 128 a 64-wide workgroup would leave half its invocations idle.
+    pub fn for_network(info: &wgpu::AdapterInfo, hidden: usize) -> LinearTile {
+        let tile = Self::for_adapter(info);
+        let chunks = hidden.div_ceil(Self::COLS as usize).next_power_of_two().max(8) as u32;
+        LinearTile { wg_x: tile.wg_x.min(chunks), ..tile }
+    }
+
+    /// The override constants of the shader.
+    pub fn constants(self) -> Vec<(&'static str, f64)> {
+        vec![("TM", self.rows as f64), ("WG_X", self.wg_x as f64)]
+    }
+
+    /// Workgroups giving each invocation one tile of a `rows x cols` output (each dimension kept
+    /// under the dispatch limit; the shader's grid-stride loops cover any remainder).
+    pub fn groups(self, rows: usize, cols: usize) -> [u32; 3] {
+        const MAX: usize = 65535;
+        let x = cols.div_ceil((Self::COLS * self.wg_x) as usize).min(MAX);
+        let y = rows.div_ceil(self.rows as usize).min(MAX);
+        [x as u32, y as u32, 1]
+    }
+}
+
+/// The network's kernel families, as the benchmark reports them (the losses are a seventh family,
+/// timed through `gpu::loss`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KernelFamily {
+    LinearForward,
+    LinearBackward,
+    BatchNorm,
+    Activation,
+    Residual,
+    Adam,
+}
+
+impl KernelFamily {
+    pub const ALL: &'static [KernelFamily] = &[
+        KernelFamily::LinearForward,
+        KernelFamily::LinearBackward,
+        KernelFamily::BatchNorm,
+        KernelFamily::Activation,
+        KernelFamily::Residual,
+        KernelFamily::Adam,
+    ];
+
+    /// The name used in benchmark reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            KernelFamily::LinearForward => "linear_forward",
+            KernelFamily::LinearBackward => "linear_backward",
+            KernelFamily::BatchNorm => "batch_norm",
+            KernelFamily::Activation => "activation",
+            KernelFamily::Residual => "residual",
+            KernelFamily::Adam => "adam",
+        }
     }
 }
 

@@ -155,20 +155,7 @@ pub fn reprojection_loss_forward<T: Real>(
     dims: Dims,
     delta: T,
 ) -> T {
-    let mut sum = T::zero();
-    for s in 0..dims.samples() {
-        for j in 0..dims.joints {
-            let wt = view_mask[s] * vis[s * dims.joints + j];
-            if wt == T::zero() {
-                continue;
-            }
-            for c in 0..2 {
-                let e = (s * dims.joints + j) * 2 + c;
-                sum = sum + wt * huber(xbar[e] - x2d[e], delta);
-            }
-        }
-    }
-    sum * inv_count(reprojection_count(view_mask, vis, dims))
+    weighted_huber_sum(xbar, x2d, view_mask, vis, dims, 2, delta) * inv_count(reprojection_count(view_mask, vis, dims))
 }
 
 /// `dxbar += (dl_r / N_R) m_i v_ij H'(xbar - x)`.
@@ -187,18 +174,7 @@ pub fn reprojection_loss_backward<T: Real>(
     dxbar: &mut [T],
 ) {
     let scale = dl_r * inv_count(reprojection_count(view_mask, vis, dims));
-    for s in 0..dims.samples() {
-        for j in 0..dims.joints {
-            let wt = view_mask[s] * vis[s * dims.joints + j];
-            if wt == T::zero() {
-                continue;
-            }
-            for c in 0..2 {
-                let e = (s * dims.joints + j) * 2 + c;
-                dxbar[e] = dxbar[e] + scale * wt * huber_derivative(xbar[e] - x2d[e], delta);
-            }
-        }
-    }
+    weighted_huber_backward(scale, xbar, x2d, view_mask, vis, dims, 2, delta, dxbar);
 }
 
 /// `N_S = 3 sum m_i v3_ij`.  Shapes: `view_mask`: (F, V);  `target_w`: (F, V, J).
@@ -218,20 +194,7 @@ pub fn strong_loss_forward<T: Real>(
     dims: Dims,
     delta: T,
 ) -> T {
-    let mut sum = T::zero();
-    for s in 0..dims.samples() {
-        for j in 0..dims.joints {
-            let wt = view_mask[s] * target_w[s * dims.joints + j];
-            if wt == T::zero() {
-                continue;
-            }
-            for c in 0..3 {
-                let e = (s * dims.joints + j) * 3 + c;
-                sum = sum + wt * huber(x[e] - target3d[e], delta);
-            }
-        }
-    }
-    sum * inv_count(strong_count(view_mask, target_w, dims))
+    weighted_huber_sum(x, target3d, view_mask, target_w, dims, 3, delta) * inv_count(strong_count(view_mask, target_w, dims))
 }
 
 /// `dX += (dl_s / N_S) m_i v3_ij H'(X - Xgt)`.
@@ -250,15 +213,53 @@ pub fn strong_loss_backward<T: Real>(
     dx: &mut [T],
 ) {
     let scale = dl_s * inv_count(strong_count(view_mask, target_w, dims));
+    weighted_huber_backward(scale, x, target3d, view_mask, target_w, dims, 3, delta, dx);
+}
+
+/// `sum_i m_i sum_j w_ij sum_c H(pred_ijc - target_ijc)` over `coords` coordinates per joint:
+/// the weighted sum behind both `L_R` (2D, weights = visibility) and `L_S` (3D, target weights).
+///
+/// # Shapes
+/// - `pred`, `target`: (F, V, J, coords);  `view_mask`: (F, V);  `w`: (F, V, J)
+fn weighted_huber_sum<T: Real>(pred: &[T], target: &[T], view_mask: &[T], w: &[T], dims: Dims, coords: usize, delta: T) -> T {
+    let mut sum = T::zero();
     for s in 0..dims.samples() {
         for j in 0..dims.joints {
-            let wt = view_mask[s] * target_w[s * dims.joints + j];
+            let wt = view_mask[s] * w[s * dims.joints + j];
             if wt == T::zero() {
                 continue;
             }
-            for c in 0..3 {
-                let e = (s * dims.joints + j) * 3 + c;
-                dx[e] = dx[e] + scale * wt * huber_derivative(x[e] - target3d[e], delta);
+            for c in 0..coords {
+                let e = (s * dims.joints + j) * coords + c;
+                sum = sum + wt * huber(pred[e] - target[e], delta);
+            }
+        }
+    }
+    sum
+}
+
+/// `dpred += scale m_i w_ij H'(pred - target)`, the backward of [`weighted_huber_sum`] times `scale`.
+#[allow(clippy::too_many_arguments)]
+fn weighted_huber_backward<T: Real>(
+    scale: T,
+    pred: &[T],
+    target: &[T],
+    view_mask: &[T],
+    w: &[T],
+    dims: Dims,
+    coords: usize,
+    delta: T,
+    dpred: &mut [T],
+) {
+    for s in 0..dims.samples() {
+        for j in 0..dims.joints {
+            let wt = view_mask[s] * w[s * dims.joints + j];
+            if wt == T::zero() {
+                continue;
+            }
+            for c in 0..coords {
+                let e = (s * dims.joints + j) * coords + c;
+                dpred[e] = dpred[e] + scale * wt * huber_derivative(pred[e] - target[e], delta);
             }
         }
     }

@@ -231,19 +231,7 @@ fn adam_step_matches_cpu() {
     let mut m = uniform(26, n, -0.1, 0.1);
     let mut v: Vec<f32> = uniform(27, n, 0.0, 0.01);
     let t = 3;
-    let (bc1, bc2) = hp.bias_corrections(t);
-    let u = AdamUniform {
-        n: n as u32,
-        _pad: [0; 3],
-        lr: hp.lr,
-        beta1: hp.beta1,
-        beta2: hp.beta2,
-        eps: hp.eps,
-        weight_decay: hp.weight_decay,
-        bc1,
-        bc2,
-        _pad1: 0.0,
-    };
+    let u = AdamUniform::new(&hp, t, n);
     let args = vec![Arg::uniform(&u), Arg::ReadWrite(p.clone()), Arg::Read(g.clone()), Arg::ReadWrite(m.clone()), Arg::ReadWrite(v.clone())];
     cpu::adam::adam_step(&hp, t, &mut p, &g, &mut m, &mut v);
     let Some(out) = run(MlpKernel::Adam, args, groups_1d(n, 256)) else { return };

@@ -192,19 +192,7 @@ impl GpuMlp {
 
     /// Writes Adam's hyper-parameters for step `t` (1-based).
     pub(crate) fn write_adam(&self, hp: &AdamHyper, t: u32) {
-        let (bc1, bc2) = hp.bias_corrections(t);
-        let u = AdamUniform {
-            n: self.pl.layout.total as u32,
-            _pad: [0; 3],
-            lr: hp.lr,
-            beta1: hp.beta1,
-            beta2: hp.beta2,
-            eps: hp.eps,
-            weight_decay: hp.weight_decay,
-            bc1,
-            bc2,
-            _pad1: 0.0,
-        };
+        let u = AdamUniform::new(hp, t, self.pl.layout.total);
         self.ctx.queue.write_buffer(&self.adam_uniform, 0, bytemuck::bytes_of(&u));
     }
 

@@ -254,3 +254,22 @@ pub struct AdamUniform {
     pub _pad1: f32,
 }
 
+impl AdamUniform {
+    /// The uniform of Adam step `t` (1-based) over `n` parameters.
+    pub fn new(hp: &crate::backend::AdamHyper, t: u32, n: usize) -> Self {
+        let (bc1, bc2) = hp.bias_corrections(t);
+        AdamUniform {
+            n: n as u32,
+            _pad: [0; 3],
+            lr: hp.lr,
+            beta1: hp.beta1,
+            beta2: hp.beta2,
+            eps: hp.eps,
+            weight_decay: hp.weight_decay,
+            bc1,
+            bc2,
+            _pad1: 0.0,
+        }
+    }
+}
+

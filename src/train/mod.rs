@@ -62,7 +62,14 @@ pub fn make_backend(kind: BackendKind, adapter: Option<&str>, spec: &MlpSpec, ma
     match kind {
         BackendKind::Cpu => Ok((Box::new(CpuBackend::new(spec, max_rows, seed)?), None)),
         BackendKind::Gpu => match Context::new(adapter) {
-            Ok(ctx) => Ok((Box::new(GpuBackend::new(Arc::new(ctx), spec, max_rows, seed)?), None)),
+            Ok(ctx) => {
+                // A software adapter works, but the CPU backend's GEMM is an order of magnitude
+                // faster on the same cores (BENCHMARKS.md): say so rather than switch silently.
+                let note = (ctx.info.device_type == wgpu::DeviceType::Cpu).then(|| {
+                    format!("the GPU adapter `{}` is a software renderer: on this machine `--backend cpu` is usually much faster", ctx.info.name)
+                });
+                Ok((Box::new(GpuBackend::new(Arc::new(ctx), spec, max_rows, seed)?), note))
+            }
             Err(e) => {
                 let note = format!("no usable GPU adapter ({e}); training on the CPU backend");
                 Ok((Box::new(CpuBackend::new(spec, max_rows, seed)?), Some(note)))
@@ -181,7 +188,6 @@ fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir) -> Result<TrainOutc
             b
         });
         let (mut window_start, mut window_steps, mut window_samples) = (Instant::now(), 0u64, 0usize);
-        let mut last_terms = None;
         let n_batches = batcher.batches_per_epoch();
         for (i, batch) in batcher.epoch(epoch as u64).enumerate() {
             backend.train_step(&batch, &loss, &hp, seed, progress.step as u32)?;
@@ -238,7 +244,6 @@ fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir) -> Result<TrainOutc
                 }
                 say(opts, bar.as_ref(), &line);
                 records.push(rec);
-                last_terms = Some(t);
                 (window_start, window_steps, window_samples) = (Instant::now(), 0, 0);
             }
             if let Some(b) = &bar {
@@ -254,7 +259,6 @@ fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir) -> Result<TrainOutc
         if let Some(b) = &bar {
             b.finish_and_clear();
         }
-        let _ = last_terms;
 
         let val = evaluate(backend.as_mut(), &prep.data, &prep.val, &prep.norm, &skeleton, vis, eval_frames, 0)?;
         let mpjpe = val.summary.overall.mpjpe.ok_or_else(|| Error::size("validation", "no validation joint had a reference to compare with"))?;

@@ -48,25 +48,25 @@ struct Setup {
 fn setup(seed: u64, cfg: &LossConfig) -> Option<Setup> {
     let ctx = mvlift::gpu::test_context()?;
     let rig = Rig::random(seed, F, V, J);
-    let mut k = LossKernels::new(&ctx, F, V, J).unwrap();
-    k.write_batch(&ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), cfg).unwrap();
-    let x_n = buffers::storage(&ctx, "test x_n", F * V * J * 3);
-    let dx_n = buffers::storage(&ctx, "test dx_n", F * V * J * 3);
-    buffers::upload(&ctx, &x_n, &f32s(&rig.x_n));
+    let mut k = LossKernels::new(ctx, F, V, J).unwrap();
+    k.write_batch(ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), cfg).unwrap();
+    let x_n = buffers::storage(ctx, "test x_n", F * V * J * 3);
+    let dx_n = buffers::storage(ctx, "test dx_n", F * V * J * 3);
+    buffers::upload(ctx, &x_n, &f32s(&rig.x_n));
     Some(Setup { ctx, rig, k, x_n, dx_n })
 }
 
 impl Setup {
     fn run(&self, ops: &[LossOp]) {
         let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("test") });
-        self.k.encode_ops(&self.ctx, &mut enc, ops, &self.x_n, &self.dx_n).unwrap();
+        self.k.encode_ops(self.ctx, &mut enc, ops, &self.x_n, &self.dx_n).unwrap();
         self.ctx.scoped("test submit", || self.ctx.queue.submit([enc.finish()])).unwrap();
     }
     fn read(&self, buf: &wgpu::Buffer, n: usize) -> Vec<f32> {
-        buffers::read(&self.ctx, buf, n).unwrap()
+        buffers::read(self.ctx, buf, n).unwrap()
     }
     fn put(&self, buf: &wgpu::Buffer, data: &[f32]) {
-        buffers::upload(&self.ctx, buf, data);
+        buffers::upload(self.ctx, buf, data);
     }
     fn dims(&self) -> Dims {
         self.rig.dims
@@ -201,7 +201,7 @@ fn reproject_case(projection: Projection, guard: bool, backward: bool) {
     let Some(mut t) = setup(15, &cfg) else { return };
     if guard {
         guard_rig(&mut t.rig);
-        t.k.write_batch(&t.ctx, &t.rig.batch(), &f32s(&t.rig.mu), &f32s(&t.rig.sigma), &cfg).unwrap();
+        t.k.write_batch(t.ctx, &t.rig.batch(), &f32s(&t.rig.mu), &f32s(&t.rig.sigma), &cfg).unwrap();
     }
     let c = Cams32::of(&t.rig);
     let wbar = f32s(&randn(16, FJ3, 250.0));
@@ -260,13 +260,13 @@ fn huber_forward_matches_cpu_and_huber_backward_matches_cpu() {
     let Some(ctx) = mvlift::gpu::test_context() else { return };
     let n = 1001;
     for delta in [0.5f32, 1.0, 2.5] {
-        let h = HuberKernels::new(&ctx, n, delta).unwrap();
+        let h = HuberKernels::new(ctx, n, delta).unwrap();
         let r = f32s(&randn(19, n, 2.0));
         let dy = f32s(&randn(20, n, 1.0));
         let mut dr = f32s(&randn(21, n, 1.0));
-        buffers::upload(&ctx, &h.r, &r);
-        buffers::upload(&ctx, &h.dy, &dy);
-        buffers::upload(&ctx, &h.dr, &dr);
+        buffers::upload(ctx, &h.r, &r);
+        buffers::upload(ctx, &h.dy, &dy);
+        buffers::upload(ctx, &h.dr, &dr);
         let mut enc = ctx.device.create_command_encoder(&Default::default());
         h.encode(&mut enc);
         ctx.queue.submit([enc.finish()]);
@@ -275,8 +275,8 @@ fn huber_forward_matches_cpu_and_huber_backward_matches_cpu() {
         cpu::huber_backward(&r, &dy, delta, &mut dr);
         // Elementwise, a handful of flops: a few ulp.
         let tol = Tol { atol: 1e-6, rtol: 1e-6 };
-        assert_close_f32(&format!("H(r), delta {delta}"), &buffers::read(&ctx, &h.y, n).unwrap(), &y, tol);
-        assert_close_f32(&format!("dr, delta {delta}"), &buffers::read(&ctx, &h.dr, n).unwrap(), &dr, tol);
+        assert_close_f32(&format!("H(r), delta {delta}"), &buffers::read(ctx, &h.y, n).unwrap(), &y, tol);
+        assert_close_f32(&format!("dr, delta {delta}"), &buffers::read(ctx, &h.dr, n).unwrap(), &dr, tol);
     }
 }
 
@@ -300,7 +300,7 @@ fn consistency_forward_matches_cpu() {
     t.put(&t.k.buffers().w, &fwd.w);
     t.put(&t.k.buffers().wbar, &fwd.wbar);
     t.run(&[LossOp::ConsistencyForward, LossOp::ReduceTerms]);
-    assert_close_f32("L_M", &[t.k.read_terms(&t.ctx).unwrap().l_m], &[fwd.terms.l_m], LOSS);
+    assert_close_f32("L_M", &[t.k.read_terms(t.ctx).unwrap().l_m], &[fwd.terms.l_m], LOSS);
 }
 
 #[test]
@@ -309,7 +309,7 @@ fn reprojection_loss_forward_matches_cpu() {
     let (fwd, _) = cpu_forward(&t.rig, &LossConfig::default());
     t.put(&t.k.buffers().xbar, &fwd.xbar);
     t.run(&[LossOp::ReprojectionLossForward, LossOp::ReduceTerms]);
-    assert_close_f32("L_R", &[t.k.read_terms(&t.ctx).unwrap().l_r], &[fwd.terms.l_r], LOSS);
+    assert_close_f32("L_R", &[t.k.read_terms(t.ctx).unwrap().l_r], &[fwd.terms.l_r], LOSS);
 }
 
 #[test]
@@ -318,7 +318,7 @@ fn strong_loss_forward_matches_cpu() {
     let (fwd, _) = cpu_forward(&t.rig, &LossConfig::default());
     t.put(&t.k.buffers().x, &fwd.x);
     t.run(&[LossOp::StrongLossForward, LossOp::ReduceTerms]);
-    assert_close_f32("L_S", &[t.k.read_terms(&t.ctx).unwrap().l_s], &[fwd.terms.l_s], LOSS);
+    assert_close_f32("L_S", &[t.k.read_terms(t.ctx).unwrap().l_s], &[fwd.terms.l_s], LOSS);
 }
 
 #[test]
@@ -331,13 +331,13 @@ fn reduce_terms_matches_cpu() {
     let sum = |row: usize| partial[row * PAIRS..(row + 1) * PAIRS].iter().map(|&v| v as f64).sum::<f64>();
     let (l_m, l_r, l_s) = (sum(0) * p.inv_n_m as f64, sum(1) * p.inv_n_r as f64, sum(2) * p.inv_n_s as f64);
     let l = p.lambda as f64 * l_m + (1.0 - p.lambda as f64) * l_r;
-    let got = t.k.read_terms(&t.ctx).unwrap();
+    let got = t.k.read_terms(t.ctx).unwrap();
     assert_close_f32("terms", &[got.l_m, got.l_r, got.l, got.l_s], &[l_m, l_r, l, l_s].map(|v| v as f32), LOSS);
 }
 
 fn set_upstream(t: &mut Setup, dl_m: f32, dl_r: f32, dl_s: f32) {
     let p = LossParams { dl_m, dl_r, dl_s, ..t.k.params() };
-    t.k.write_params(&t.ctx, p);
+    t.k.write_params(t.ctx, p);
 }
 
 #[test]
@@ -412,9 +412,9 @@ fn strong_loss_backward_matches_cpu() {
 
 fn encode_and_read(t: &Setup) -> (mvlift::loss_config::LossTerms, Vec<f32>) {
     let mut enc = t.ctx.device.create_command_encoder(&Default::default());
-    t.k.encode(&t.ctx, &mut enc, &t.x_n, &t.dx_n).unwrap();
+    t.k.encode(t.ctx, &mut enc, &t.x_n, &t.dx_n).unwrap();
     t.ctx.scoped("loss step", || t.ctx.queue.submit([enc.finish()])).unwrap();
-    (t.k.read_terms(&t.ctx).unwrap(), t.read(&t.dx_n, PAIRS * 3))
+    (t.k.read_terms(t.ctx).unwrap(), t.read(&t.dx_n, PAIRS * 3))
 }
 
 #[test]
@@ -469,12 +469,12 @@ fn loss_step_is_deterministic_and_reuses_its_bind_groups() {
     assert_eq!(ga, gb);
     // Other output buffers get their own bind groups and the same result, also past the cache's
     // capacity (older pairs are evicted and rebuilt when they come back).
-    let others: Vec<wgpu::Buffer> = (0..6).map(|_| buffers::storage(&t.ctx, "other dx_n", PAIRS * 3)).collect();
+    let others: Vec<wgpu::Buffer> = (0..6).map(|_| buffers::storage(t.ctx, "other dx_n", PAIRS * 3)).collect();
     for other in others.iter().chain(&others[..1]).chain([&t.dx_n]) {
         let mut enc = t.ctx.device.create_command_encoder(&Default::default());
-        t.k.encode(&t.ctx, &mut enc, &t.x_n, other).unwrap();
+        t.k.encode(t.ctx, &mut enc, &t.x_n, other).unwrap();
         t.ctx.queue.submit([enc.finish()]);
-        assert_eq!(buffers::read(&t.ctx, other, PAIRS * 3).unwrap(), ga);
+        assert_eq!(buffers::read(t.ctx, other, PAIRS * 3).unwrap(), ga);
     }
 }
 
@@ -485,10 +485,10 @@ fn golden_losses_match_on_the_gpu() {
     let d = g.rig.dims;
     let n = d.samples() * d.joints * 3;
     // Kernels built larger than the batch: only the leading part is used.
-    let mut k = LossKernels::new(&ctx, d.frames + 3, d.views + 1, d.joints).unwrap();
-    let x_n = buffers::storage(&ctx, "golden x_n", n);
-    let dx_n = buffers::storage(&ctx, "golden dx_n", n);
-    buffers::upload(&ctx, &x_n, &f32s(&g.rig.x_n));
+    let mut k = LossKernels::new(ctx, d.frames + 3, d.views + 1, d.joints).unwrap();
+    let x_n = buffers::storage(ctx, "golden x_n", n);
+    let dx_n = buffers::storage(ctx, "golden dx_n", n);
+    buffers::upload(ctx, &x_n, &f32s(&g.rig.x_n));
     for case in &g.cases {
         for supervision in [Supervision::Weak, Supervision::Strong] {
             let projection =
@@ -501,11 +501,11 @@ fn golden_losses_match_on_the_gpu() {
                 delta: g.delta as f32,
                 ..LossConfig::default()
             };
-            k.write_batch(&ctx, &g.rig.batch(), &f32s(&g.rig.mu), &f32s(&g.rig.sigma), &cfg).unwrap();
+            k.write_batch(ctx, &g.rig.batch(), &f32s(&g.rig.mu), &f32s(&g.rig.sigma), &cfg).unwrap();
             let mut enc = ctx.device.create_command_encoder(&Default::default());
-            k.encode(&ctx, &mut enc, &x_n, &dx_n).unwrap();
+            k.encode(ctx, &mut enc, &x_n, &dx_n).unwrap();
             ctx.queue.submit([enc.finish()]);
-            let t = k.read_terms(&ctx).unwrap();
+            let t = k.read_terms(ctx).unwrap();
             let name = format!("{} detach_mean={} {supervision:?}", case["projection"], case["detach_mean"]);
             let want = |key: &str| case[key].as_f64().unwrap() as f32;
             let l = if supervision == Supervision::Weak { want("L") } else { want("L_S") };
@@ -518,7 +518,7 @@ fn golden_losses_match_on_the_gpu() {
             );
             let key = if supervision == Supervision::Weak { "dL_dX" } else { "dL_S_dX" };
             let g_want = f32s(&loss_common::flat(&case[key]));
-            let got = buffers::read(&ctx, &dx_n, n).unwrap();
+            let got = buffers::read(ctx, &dx_n, n).unwrap();
             // The CPU f32 path is off the f64 golden by up to 1.03e-5 of the largest gradient entry
             // (pixel rounding in the Huber derivatives); allow 3x that on the GPU.
             assert_close_f32(
@@ -541,8 +541,8 @@ fn nan_padding_and_points_behind_cameras_stay_out_of_the_gpu_loss() {
     x_n[masked * 3 * J..(masked + 1) * 3 * J].iter_mut().for_each(|v| *v = f32::NAN);
     let mut batch = t.rig.batch();
     batch.x2d[masked * 2 * J..(masked + 1) * 2 * J].iter_mut().for_each(|v| *v = f32::NAN);
-    t.k.write_batch(&t.ctx, &batch, &f32s(&t.rig.mu), &f32s(&t.rig.sigma), &cfg).unwrap();
-    buffers::upload(&t.ctx, &t.x_n, &x_n);
+    t.k.write_batch(t.ctx, &batch, &f32s(&t.rig.mu), &f32s(&t.rig.sigma), &cfg).unwrap();
+    buffers::upload(t.ctx, &t.x_n, &x_n);
     let (terms, dx_n) = encode_and_read(&t);
     assert!([terms.l_m, terms.l_r, terms.l, terms.l_s].iter().all(|v| v.is_finite()), "{terms:?}");
     assert!(dx_n.iter().all(|v| v.is_finite()), "non-finite gradient");
@@ -554,21 +554,21 @@ fn nan_padding_and_points_behind_cameras_stay_out_of_the_gpu_loss() {
 #[test]
 fn oversized_batches_and_small_buffers_are_errors() {
     let Some(ctx) = mvlift::gpu::test_context() else { return };
-    let mut k = LossKernels::new(&ctx, 2, 3, J).unwrap();
-    let buf = buffers::storage(&ctx, "buf", 2 * 3 * J * 3);
+    let mut k = LossKernels::new(ctx, 2, 3, J).unwrap();
+    let buf = buffers::storage(ctx, "buf", 2 * 3 * J * 3);
     let mut enc = ctx.device.create_command_encoder(&Default::default());
-    let err = k.encode(&ctx, &mut enc, &buf, &buf).unwrap_err();
+    let err = k.encode(ctx, &mut enc, &buf, &buf).unwrap_err();
     assert!(err.to_string().contains("before write_batch"), "{err}");
     let rig = Rig::random(38, 3, 3, J);
-    let err = k.write_batch(&ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), &LossConfig::default()).unwrap_err();
+    let err = k.write_batch(ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), &LossConfig::default()).unwrap_err();
     assert!(err.to_string().contains("F=3"), "{err}");
     let rig = Rig::random(39, 2, 3, J);
-    k.write_batch(&ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), &LossConfig::default()).unwrap();
-    let small = buffers::storage(&ctx, "small", 10);
+    k.write_batch(ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), &LossConfig::default()).unwrap();
+    let small = buffers::storage(ctx, "small", 10);
     let mut enc = ctx.device.create_command_encoder(&Default::default());
-    let err = k.encode(&ctx, &mut enc, &small, &small).unwrap_err();
+    let err = k.encode(ctx, &mut enc, &small, &small).unwrap_err();
     assert!(err.to_string().contains("x_n"), "{err}");
-    assert!(LossKernels::new(&ctx, 0, 3, J).is_err());
+    assert!(LossKernels::new(ctx, 0, 3, J).is_err());
 }
 
 #[test]
@@ -578,7 +578,7 @@ fn weak_batch_without_3d_targets_matches_cpu() {
     let mut batch = t.rig.batch();
     batch.target3d.clear();
     batch.target_w.clear();
-    t.k.write_batch(&t.ctx, &batch, &f32s(&t.rig.mu), &f32s(&t.rig.sigma), &cfg).unwrap();
+    t.k.write_batch(t.ctx, &batch, &f32s(&t.rig.mu), &f32s(&t.rig.sigma), &cfg).unwrap();
     let (terms, dx_n) = encode_and_read(&t);
     let (t_cpu, g_cpu) =
         mvlift::cpu::loss::loss_forward_backward(&cfg, &batch, &f32s(&t.rig.x_n), &f32s(&t.rig.mu), &f32s(&t.rig.sigma))

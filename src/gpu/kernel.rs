@@ -91,7 +91,7 @@ impl Kernel {
 
     /// Records one dispatch of this kernel into a compute pass.
     pub fn dispatch(&self, pass: &mut wgpu::ComputePass<'_>, bind_group: &wgpu::BindGroup, groups: [u32; 3]) {
-        if groups.iter().any(|&g| g == 0) {
+        if groups.contains(&0) {
             return;
         }
         pass.set_pipeline(&self.pipeline);

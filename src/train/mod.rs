@@ -195,7 +195,7 @@ fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir) -> Result<TrainOutc
             window_steps += 1;
             window_samples += batch.samples();
             let last_of_epoch = i + 1 == n_batches;
-            if progress.step % cfg.train.log_every.max(1) as u64 == 0 || last_of_epoch {
+            if progress.step.is_multiple_of(cfg.train.log_every.max(1) as u64) || last_of_epoch {
                 let t = backend.last_losses()?;
                 if !finite(&t) {
                     return Err(Error::NonFinite {

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{gpu, uniform};
+use common::{gpu, linear_paths, uniform};
 use mvlift::backend::{AdamHyper, Backend, Mode};
 use mvlift::cpu::CpuBackend;
 use mvlift::gpu::GpuBackend;
@@ -31,9 +31,15 @@ fn deep(want: &[f32]) -> Tolerance {
 #[test]
 fn mlp_forward_backward_matches_cpu() {
     let Some(ctx) = gpu() else { return };
+    for path in linear_paths(&ctx, &spec(), ROWS) {
+        eprintln!("linear path {}", path.name());
+        forward_backward_matches_cpu(GpuBackend::with_path(ctx.clone(), &spec(), ROWS, 7, Some(path)).unwrap());
+    }
+}
+
+fn forward_backward_matches_cpu(mut gpu: GpuBackend) {
     let spec = spec();
     let mut cpu = CpuBackend::new(&spec, ROWS, 7).unwrap();
-    let mut gpu = GpuBackend::new(ctx, &spec, ROWS, 7).unwrap();
     assert_eq!(cpu.params().unwrap(), gpu.params().unwrap(), "same seed, same initial parameters");
 
     let input = uniform(1, ROWS * spec.in_dim(), -2.0, 2.0);
@@ -64,9 +70,15 @@ fn mlp_forward_backward_matches_cpu() {
 #[test]
 fn mlp_five_adam_steps_match_cpu() {
     let Some(ctx) = gpu() else { return };
+    for path in linear_paths(&ctx, &spec(), ROWS) {
+        eprintln!("linear path {}", path.name());
+        five_adam_steps_match_cpu(GpuBackend::with_path(ctx.clone(), &spec(), ROWS, 11, Some(path)).unwrap());
+    }
+}
+
+fn five_adam_steps_match_cpu(mut gpu: GpuBackend) {
     let spec = spec();
     let mut cpu = CpuBackend::new(&spec, ROWS, 11).unwrap();
-    let mut gpu = GpuBackend::new(ctx, &spec, ROWS, 11).unwrap();
     let hp = AdamHyper { lr: 1e-3, weight_decay: 1e-4, ..AdamHyper::default() };
     let steps = 5;
     for step in 0..steps {

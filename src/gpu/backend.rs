@@ -10,6 +10,7 @@ use crate::loss_config::{LossConfig, LossTerms};
 use crate::error::{Error, Result};
 use crate::gpu::buffers;
 use crate::gpu::context::Context;
+use crate::gpu::linear_path::LinearPath;
 use crate::gpu::mlp::GpuMlp;
 use crate::model::{check_len, MlpSpec};
 
@@ -27,13 +28,24 @@ pub struct GpuBackend {
 
 impl GpuBackend {
     /// A backend for batches of up to `max_rows` samples, parameters from `seed` (the same
-    /// parameters as `CpuBackend::new` with that seed).
+    /// parameters as `CpuBackend::new` with that seed), its linear layers on the adapter's
+    /// path (`LinearPath::choose`).
     pub fn new(ctx: Arc<Context>, spec: &MlpSpec, max_rows: usize, seed: u64) -> Result<Self> {
+        Self::with_path(ctx, spec, max_rows, seed, None)
+    }
+
+    /// The same with the linear layers on `path` (`None`: the adapter's choice); an error says
+    /// why a path cannot run here.
+    pub fn with_path(ctx: Arc<Context>, spec: &MlpSpec, max_rows: usize, seed: u64, path: Option<LinearPath>) -> Result<Self> {
         spec.validate()?;
         if max_rows == 0 {
             return Err(Error::size("max_rows", "a backend needs room for at least one sample"));
         }
-        let mlp = GpuMlp::new(ctx, spec, max_rows)?;
+        let path = match path {
+            Some(p) => LinearPath::check(p, &ctx, spec, max_rows)?,
+            None => LinearPath::choose(&ctx, spec, max_rows)?,
+        };
+        let mlp = GpuMlp::new(ctx, spec, max_rows, path)?;
         buffers::upload(&mlp.ctx, &mlp.params, &spec.init_params(seed));
         buffers::upload(&mlp.ctx, &mlp.state, &spec.init_state());
         Ok(GpuBackend { mlp, trained_forward: false, out_stats: None, losses: None, stepped: false })
@@ -41,6 +53,11 @@ impl GpuBackend {
 
     pub fn context(&self) -> &Arc<Context> {
         &self.mlp.ctx
+    }
+
+    /// Which kernels run the linear layers.
+    pub fn linear_path(&self) -> LinearPath {
+        self.mlp.path
     }
 }
 

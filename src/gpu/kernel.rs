@@ -11,6 +11,10 @@ pub enum Binding {
     Uniform,
     Read,
     ReadWrite,
+    /// A sampled 2D float texture read with `textureLoad` (`texture_2d<f32>`).
+    Texture,
+    /// A write-only rgba32float storage texture (`texture_storage_2d<rgba32float, write>`).
+    StorageTexture,
 }
 
 pub struct Kernel {
@@ -43,15 +47,7 @@ impl Kernel {
                 .map(|&(binding, kind)| wgpu::BindGroupLayoutEntry {
                     binding,
                     visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: match kind {
-                            Binding::Uniform => wgpu::BufferBindingType::Uniform,
-                            Binding::Read => wgpu::BufferBindingType::Storage { read_only: true },
-                            Binding::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
-                        },
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
+                    ty: binding_type(kind),
                     count: None,
                 })
                 .collect();
@@ -76,16 +72,18 @@ impl Kernel {
         })
     }
 
-    /// A bind group over `resources`, one per binding in the order the kernel was built with.
-    /// Panics on a count mismatch: that is a programming error, not a data error.
+    /// A bind group over the buffers `resources`, one per binding in the order the kernel was
+    /// built with. Panics on a count mismatch: that is a programming error, not a data error.
     pub fn bind(&self, ctx: &Context, resources: &[wgpu::BufferBinding<'_>]) -> wgpu::BindGroup {
+        let resources: Vec<wgpu::BindingResource> = resources.iter().map(|r| wgpu::BindingResource::Buffer(r.clone())).collect();
+        self.bind_resources(ctx, &resources)
+    }
+
+    /// A bind group over buffers and texture views, one per binding in kernel order.
+    pub fn bind_resources(&self, ctx: &Context, resources: &[wgpu::BindingResource<'_>]) -> wgpu::BindGroup {
         assert_eq!(resources.len(), self.slots.len(), "kernel {} takes {} bindings", self.name, self.slots.len());
-        let entries: Vec<wgpu::BindGroupEntry> = self
-            .slots
-            .iter()
-            .zip(resources)
-            .map(|(&(binding, _), r)| wgpu::BindGroupEntry { binding, resource: wgpu::BindingResource::Buffer(r.clone()) })
-            .collect();
+        let entries: Vec<wgpu::BindGroupEntry> =
+            self.slots.iter().zip(resources).map(|(&(binding, _), r)| wgpu::BindGroupEntry { binding, resource: r.clone() }).collect();
         ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(&self.name), layout: &self.layout, entries: &entries })
     }
 
@@ -97,6 +95,25 @@ impl Kernel {
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, bind_group, &[]);
         pass.dispatch_workgroups(groups[0], groups[1], groups[2]);
+    }
+}
+
+fn binding_type(kind: Binding) -> wgpu::BindingType {
+    let buffer = |ty| wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None };
+    match kind {
+        Binding::Uniform => buffer(wgpu::BufferBindingType::Uniform),
+        Binding::Read => buffer(wgpu::BufferBindingType::Storage { read_only: true }),
+        Binding::ReadWrite => buffer(wgpu::BufferBindingType::Storage { read_only: false }),
+        Binding::Texture => wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
+        },
+        Binding::StorageTexture => wgpu::BindingType::StorageTexture {
+            access: wgpu::StorageTextureAccess::WriteOnly,
+            format: wgpu::TextureFormat::Rgba32Float,
+            view_dimension: wgpu::TextureViewDimension::D2,
+        },
     }
 }
 

@@ -8,7 +8,10 @@ use std::sync::Arc;
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::mlp_kernels::{ActParams, AdamUniform, BnDims, CountParams, KernelFamily, LinearDims, LinearTile, StepUniform};
+use crate::gpu::linear_path::LinearPath;
+use crate::gpu::mlp_kernels::{
+    ActParams, AdamUniform, BnDims, CountParams, KernelFamily, LinearDims, LinearTile, PackDims, ProductDims, StepUniform,
+};
 
 use crate::backend::{AdamHyper, Mode};
 use crate::error::Result;
@@ -18,8 +21,49 @@ use crate::gpu::kernel::{groups_1d, Kernel};
 use crate::gpu::mlp_kernels::MlpKernel as K;
 use crate::model::{dropout_scale, dropout_threshold, Layout, MlpSpec, ParamLayout, BN_EPS, BN_MOMENTUM};
 
-fn build_kernels(ctx: &Context, tile: LinearTile) -> Result<Vec<Kernel>> {
-    K::ALL.iter().map(|k| k.build_tiled(ctx, tile)).collect()
+/// Every kernel the path uses, indexed by `MlpKernel` discriminant (`None`: not used here).
+fn build_kernels(ctx: &Context, tile: LinearTile, path: LinearPath) -> Result<Vec<Option<Kernel>>> {
+    K::ALL
+        .iter()
+        .map(|k| if k.textured() && path != LinearPath::Textured { Ok(None) } else { k.build_tiled(ctx, tile).map(Some) })
+        .collect()
+}
+
+/// A packed operand of the textured linear products (see `shaders/linear_tex.wgsl`).
+pub(crate) struct Packed {
+    texture: wgpu::Texture,
+    view: wgpu::TextureView,
+}
+
+impl Packed {
+    /// Room for a packed matrix of up to `rows x cols`: ceil(cols / 4) x pad4(rows) texels.
+    fn new(ctx: &Context, label: &str, rows: usize, cols: usize) -> Packed {
+        let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d { width: cols.div_ceil(4) as u32, height: (rows.div_ceil(4) * 4) as u32, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba32Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::STORAGE_BINDING,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        Packed { texture, view }
+    }
+
+    fn bytes(&self) -> u64 {
+        let s = self.texture.size();
+        s.width as u64 * s.height as u64 * 16
+    }
+}
+
+/// The packed operands of the textured path: per linear layer W (out, in) and X^T (in, R), made
+/// in the forward pass and read again in the backward pass, and one dZ (R, out) scratch.
+pub(crate) struct PackedOperands {
+    w: Vec<Packed>,
+    xt: Vec<Packed>,
+    dz: Packed,
 }
 
 /// One recorded dispatch: kernel, bind group, workgroup counts.
@@ -53,7 +97,10 @@ pub struct GpuMlp {
     pub(crate) max_rows: usize,
     /// The register tile the linear kernels were built with.
     tile: LinearTile,
-    kernels: Vec<Kernel>,
+    /// Which kernels run the linear layers; `packed` holds the textured path's operands.
+    pub(crate) path: LinearPath,
+    packed: Option<PackedOperands>,
+    kernels: Vec<Option<Kernel>>,
     pub(crate) params: wgpu::Buffer,
     pub(crate) grads: wgpu::Buffer,
     pub(crate) adam_m: wgpu::Buffer,
@@ -87,11 +134,13 @@ pub struct GpuMlp {
 }
 
 impl GpuMlp {
-    pub fn new(ctx: Arc<Context>, spec: &MlpSpec, max_rows: usize) -> Result<GpuMlp> {
+    /// The network for batches of up to `max_rows`, its linear layers on `path` (which the
+    /// caller has checked with `LinearPath::check` or chosen with `LinearPath::choose`).
+    pub fn new(ctx: Arc<Context>, spec: &MlpSpec, max_rows: usize, path: LinearPath) -> Result<GpuMlp> {
         let pl = spec.param_layout();
         let sl = spec.state_layout();
         let tile = LinearTile::for_network(&ctx.info, spec.hidden);
-        let kernels = build_kernels(&ctx, tile)?;
+        let kernels = build_kernels(&ctx, tile, path)?;
         let (h, r, p) = (spec.hidden, max_rows, pl.layout.total);
         let nb = spec.num_batchnorm();
         let c = &ctx;
@@ -102,9 +151,14 @@ impl GpuMlp {
         let adam_uniform = buffers::uniform(c, "adam", &AdamUniform::zeroed());
         let (params, grads) = (buffers::storage(c, "params", p), buffers::storage(c, "grads", p));
         let (adam_m, adam_v) = (buffers::storage(c, "adam_m", p), buffers::storage(c, "adam_v", p));
+        let packed = (path == LinearPath::Textured).then(|| PackedOperands {
+            w: pl.linears.iter().enumerate().map(|(l, lin)| Packed::new(c, &format!("packed W{l}"), lin.out_dim, lin.in_dim)).collect(),
+            xt: pl.linears.iter().enumerate().map(|(l, lin)| Packed::new(c, &format!("packed X^T{l}"), lin.in_dim, r)).collect(),
+            dz: Packed::new(c, "packed dZ", r, pl.linears.iter().map(|l| l.out_dim).max().unwrap_or(1)),
+        });
         let adam_dispatch = Dispatch {
             kernel: K::Adam,
-            bind_group: kernels[K::Adam as usize].bind(c, &[whole(&adam_uniform), whole(&params), whole(&grads), whole(&adam_m), whole(&adam_v)]),
+            bind_group: kernels[K::Adam as usize].as_ref().expect("Adam is on every path").bind(c, &[whole(&adam_uniform), whole(&params), whole(&grads), whole(&adam_m), whole(&adam_v)]),
             groups: groups_1d(p, 256),
         };
         let mlp = GpuMlp {
@@ -134,6 +188,8 @@ impl GpuMlp {
             adam_uniform,
             adam_dispatch,
             tile,
+            path,
+            packed,
             kernels,
             plans: HashMap::new(),
             rows: 0,
@@ -196,9 +252,13 @@ impl GpuMlp {
         self.ctx.queue.write_buffer(&self.adam_uniform, 0, bytemuck::bytes_of(&u));
     }
 
+    fn kernel(&self, k: K) -> &Kernel {
+        self.kernels[k as usize].as_ref().unwrap_or_else(|| panic!("kernel {k:?} is not built on the {} path", self.path.name()))
+    }
+
     fn record(&self, pass: &mut wgpu::ComputePass<'_>, dispatches: &[Dispatch]) {
         for d in dispatches {
-            self.kernels[d.kernel as usize].dispatch(pass, &d.bind_group, d.groups);
+            self.kernel(d.kernel).dispatch(pass, &d.bind_group, d.groups);
         }
     }
 
@@ -229,7 +289,7 @@ impl GpuMlp {
         let step = plan.train_forward.iter().chain(&plan.backward).chain(std::iter::once(&self.adam_dispatch));
         let mine: Vec<&Dispatch> = step.filter(|d| d.kernel.family() == family).collect();
         for d in &mine {
-            self.kernels[d.kernel as usize].dispatch(pass, &d.bind_group, d.groups);
+            self.kernel(d.kernel).dispatch(pass, &d.bind_group, d.groups);
         }
         mine.len()
     }
@@ -238,7 +298,9 @@ impl GpuMlp {
     pub fn memory(&self) -> MlpMemory {
         let sum = |bufs: &[&wgpu::Buffer]| bufs.iter().map(|b| b.size()).sum::<u64>();
         let all = |v: &[wgpu::Buffer]| v.iter().map(|b| b.size()).sum::<u64>();
-        let activations = sum(&[&self.input, &self.dout, &self.zeros, &self.wt])
+        let packed = self.packed.as_ref().map_or(0, |p| p.w.iter().chain(&p.xt).chain(std::iter::once(&p.dz)).map(Packed::bytes).sum());
+        let activations = packed
+            + sum(&[&self.input, &self.dout, &self.zeros, &self.wt])
             + [&self.z, &self.xhat, &self.y, &self.a, &self.stats, &self.hsum, &self.dy, &self.dz, &self.da, &self.dbranch, &self.dh]
                 .iter()
                 .map(|v| all(v))
@@ -267,7 +329,8 @@ impl GpuMlp {
 
 /// Device memory of a [`GpuMlp`] in bytes: parameters (P), gradients (P), Adam's m and v (2P),
 /// batch-norm running statistics, and every activation and activation-gradient buffer sized for
-/// `max_rows`, with the W^T scratch of the forward products (uniforms not counted: a few KiB).
+/// `max_rows`, with the W^T scratch of the forward products or the packed operand textures of
+/// the textured path (uniforms not counted: a few KiB).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MlpMemory {
     pub parameters: u64,
@@ -282,6 +345,8 @@ pub struct MlpMemory {
 enum Buf<'a> {
     Storage(&'a wgpu::Buffer),
     Step,
+    /// A packed operand, read (`texture_2d`) or written (storage texture).
+    Texture(&'a wgpu::TextureView),
 }
 
 /// `len` floats from `offset` of a buffer; `len = 0` binds the whole buffer.
@@ -321,6 +386,15 @@ impl<'a> PlanBuilder<'a> {
 
     fn whole(buf: &'a wgpu::Buffer) -> Bind<'a> {
         Bind { buf: Buf::Storage(buf), offset: 0, len: 0 }
+    }
+
+    fn texture(p: &'a Packed) -> Bind<'a> {
+        Bind { buf: Buf::Texture(&p.view), offset: 0, len: 0 }
+    }
+
+    /// `len` zeros: the bias binding of products that add none.
+    fn zeros(&self, len: usize) -> Bind<'a> {
+        Bind { buf: Buf::Storage(&self.mlp.zeros), offset: 0, len }
     }
 
     /// Parameter tensor `i` of a buffer in the parameter layout (params or grads).
@@ -368,11 +442,23 @@ impl<'a> PlanBuilder<'a> {
                 Some(b) => self.param(&m.params, b),
                 None => Bind { buf: Buf::Storage(&m.zeros), offset: 0, len: lin.out_dim },
             };
-            let wt = Bind { buf: Buf::Storage(&m.wt), offset: 0, len: lin.in_dim * lin.out_dim };
-            let bind = vec![self.param(&m.params, lin.weight), wt];
-            self.push(K::LinearTranspose, &self.lin_dims(l), bind, groups_1d(lin.in_dim * lin.out_dim, 256));
-            let bind = vec![self.rows(m.linear_input(l), lin.in_dim), wt, bias, self.rows(&m.z[l], lin.out_dim)];
-            self.push(K::LinearForward, &self.lin_dims(l), bind, self.tile().groups(rows, lin.out_dim));
+            if let Some(p) = &m.packed {
+                // Z^T (out, R) = W X^T, stored transposed into Z (R, out), plus the bias.
+                let (w, xt) = (&p.w[l], &p.xt[l]);
+                let pack = PackDims::new(lin.out_dim, lin.in_dim, false);
+                self.push(K::TexPackForward, &pack, vec![self.param(&m.params, lin.weight), Self::texture(w)], pack.groups());
+                let pack = PackDims::new(rows, lin.in_dim, true);
+                self.push(K::TexPackForward, &pack, vec![self.rows(m.linear_input(l), lin.in_dim), Self::texture(xt)], pack.groups());
+                let dims = ProductDims::new(lin.out_dim, rows, lin.in_dim, true, lin.bias.is_some());
+                let bind = vec![Self::texture(w), Self::texture(xt), bias, self.rows(&m.z[l], lin.out_dim)];
+                self.push(K::TexProductForward, &dims, bind, dims.groups(self.tile().wg_x));
+            } else {
+                let wt = Bind { buf: Buf::Storage(&m.wt), offset: 0, len: lin.in_dim * lin.out_dim };
+                let bind = vec![self.param(&m.params, lin.weight), wt];
+                self.push(K::LinearTranspose, &self.lin_dims(l), bind, groups_1d(lin.in_dim * lin.out_dim, 256));
+                let bind = vec![self.rows(m.linear_input(l), lin.in_dim), wt, bias, self.rows(&m.z[l], lin.out_dim)];
+                self.push(K::LinearForward, &self.lin_dims(l), bind, self.tile().groups(rows, lin.out_dim));
+            }
             if l >= m.spec.num_batchnorm() {
                 continue;
             }
@@ -403,15 +489,36 @@ impl<'a> PlanBuilder<'a> {
         let m = self.mlp;
         let lin = m.pl.linears[l];
         let dims = self.lin_dims(l);
-        let bind = vec![self.rows(dz, lin.out_dim), self.rows(m.linear_input(l), lin.in_dim), self.param(&m.grads, lin.weight)];
-        self.push(K::LinearBackwardWeight, &dims, bind, self.tile().groups(lin.out_dim, lin.in_dim));
+        if let Some(p) = &m.packed {
+            self.linear_back_textured(l, p, dz, dx);
+        } else {
+            let bind = vec![self.rows(dz, lin.out_dim), self.rows(m.linear_input(l), lin.in_dim), self.param(&m.grads, lin.weight)];
+            self.push(K::LinearBackwardWeight, &dims, bind, self.tile().groups(lin.out_dim, lin.in_dim));
+            if let Some(dx) = dx {
+                let bind = vec![self.rows(dz, lin.out_dim), self.param(&m.params, lin.weight), self.rows(dx, lin.in_dim)];
+                self.push(K::LinearBackwardInput, &dims, bind, self.tile().groups(self.rows, lin.in_dim));
+            }
+        }
         if let Some(b) = lin.bias {
             let bind = vec![self.rows(dz, lin.out_dim), self.param(&m.grads, b)];
             self.push(K::LinearBackwardBias, &dims, bind, groups_1d(lin.out_dim, 64));
         }
+    }
+
+    /// The textured products of layer `l`'s backward pass, on the W and X^T its forward packed:
+    /// dW^T (in, out) = X^T dZ stored transposed into dW, and dX (R, in) = dZ W.
+    fn linear_back_textured(&mut self, l: usize, p: &'a PackedOperands, dz: &'a wgpu::Buffer, dx: Option<&'a wgpu::Buffer>) {
+        let m = self.mlp;
+        let (lin, rows, wg_x) = (m.pl.linears[l], self.rows, self.tile().wg_x);
+        let pack = PackDims::new(rows, lin.out_dim, false);
+        self.push(K::TexPackBackward, &pack, vec![self.rows(dz, lin.out_dim), Self::texture(&p.dz)], pack.groups());
+        let dims = ProductDims::new(lin.in_dim, lin.out_dim, rows, true, false);
+        let bind = vec![Self::texture(&p.xt[l]), Self::texture(&p.dz), self.zeros(1), self.param(&m.grads, lin.weight)];
+        self.push(K::TexProductBackward, &dims, bind, dims.groups(wg_x));
         if let Some(dx) = dx {
-            let bind = vec![self.rows(dz, lin.out_dim), self.param(&m.params, lin.weight), self.rows(dx, lin.in_dim)];
-            self.push(K::LinearBackwardInput, &dims, bind, self.tile().groups(self.rows, lin.in_dim));
+            let dims = ProductDims::new(rows, lin.in_dim, lin.out_dim, false, false);
+            let bind = vec![Self::texture(&p.dz), Self::texture(&p.w[l]), self.zeros(1), self.rows(dx, lin.in_dim)];
+            self.push(K::TexProductBackward, &dims, bind, dims.groups(wg_x));
         }
     }
 
@@ -458,15 +565,19 @@ impl<'a> PlanBuilder<'a> {
         std::mem::take(&mut self.pending)
             .into_iter()
             .map(|p| {
-                let mut res = vec![whole(&self.uniforms[p.uniform])];
+                let mut res = vec![wgpu::BindingResource::Buffer(whole(&self.uniforms[p.uniform]))];
                 for b in &p.bindings {
                     let buf = match b.buf {
                         Buf::Storage(buf) => buf,
                         Buf::Step => &m.step_uniform,
+                        Buf::Texture(view) => {
+                            res.push(wgpu::BindingResource::TextureView(view));
+                            continue;
+                        }
                     };
-                    res.push(if b.len == 0 { whole(buf) } else { range(buf, b.offset, b.len) });
+                    res.push(wgpu::BindingResource::Buffer(if b.len == 0 { whole(buf) } else { range(buf, b.offset, b.len) }));
                 }
-                Dispatch { kernel: p.kernel, bind_group: m.kernels[p.kernel as usize].bind(&m.ctx, &res), groups: p.groups }
+                Dispatch { kernel: p.kernel, bind_group: m.kernel(p.kernel).bind_resources(&m.ctx, &res), groups: p.groups }
             })
             .collect()
     }

@@ -24,9 +24,15 @@ pub enum MlpKernel {
     ResidualForward,
     ResidualBackward,
     Adam,
+    /// `linear_tex.wgsl` (textured linear path only): packing of W and X^T in the forward pass,
+    /// of dZ in the backward pass, and the products of each pass.
+    TexPackForward,
+    TexPackBackward,
+    TexProductForward,
+    TexProductBackward,
 }
 
-use Binding::{Read as R, ReadWrite as W, Uniform as U};
+use Binding::{Read as R, ReadWrite as W, StorageTexture as ST, Texture as T, Uniform as U};
 
 impl MlpKernel {
     /// In discriminant order, so `ALL[k as usize] == k`.
@@ -44,6 +50,10 @@ impl MlpKernel {
         MlpKernel::ResidualForward,
         MlpKernel::ResidualBackward,
         MlpKernel::Adam,
+        MlpKernel::TexPackForward,
+        MlpKernel::TexPackBackward,
+        MlpKernel::TexProductForward,
+        MlpKernel::TexProductBackward,
     ];
 
     /// Shader, entry point, and (binding number, use) of each binding in bind order.
@@ -75,16 +85,31 @@ impl MlpKernel {
             MlpKernel::ResidualBackward => (Shader::Residual, "residual_backward", &[(0, U), (1, R), (2, R), (3, W)]),
             // hyper, params, grads, m, v
             MlpKernel::Adam => (Shader::Adam, "adam_step", &[(0, U), (1, W), (2, R), (3, W), (4, W)]),
+            // pack dims, source S, packed texture of S or S^T
+            MlpKernel::TexPackForward | MlpKernel::TexPackBackward => (Shader::LinearTex, "pack", &[(0, U), (1, R), (2, ST)]),
+            // product dims, packed A, packed B, bias, result
+            MlpKernel::TexProductForward | MlpKernel::TexProductBackward => {
+                (Shader::LinearTex, "product", &[(0, U), (1, T), (2, T), (3, R), (4, W)])
+            }
         }
+    }
+
+    /// Whether the kernel is one of the textured linear path's (built only where it runs).
+    pub fn textured(self) -> bool {
+        self.spec().0 == Shader::LinearTex
     }
 
     /// The family this kernel is timed under in the benchmark.
     pub fn family(self) -> KernelFamily {
         match self {
-            MlpKernel::LinearForward | MlpKernel::LinearTranspose => KernelFamily::LinearForward,
-            MlpKernel::LinearBackwardInput | MlpKernel::LinearBackwardWeight | MlpKernel::LinearBackwardBias => {
-                KernelFamily::LinearBackward
+            MlpKernel::LinearForward | MlpKernel::LinearTranspose | MlpKernel::TexPackForward | MlpKernel::TexProductForward => {
+                KernelFamily::LinearForward
             }
+            MlpKernel::LinearBackwardInput
+            | MlpKernel::LinearBackwardWeight
+            | MlpKernel::LinearBackwardBias
+            | MlpKernel::TexPackBackward
+            | MlpKernel::TexProductBackward => KernelFamily::LinearBackward,
             MlpKernel::BnTrain | MlpKernel::BnEval | MlpKernel::BnBackward => KernelFamily::BatchNorm,
             MlpKernel::ActForward | MlpKernel::ActBackward => KernelFamily::Activation,
             MlpKernel::ResidualForward | MlpKernel::ResidualBackward => KernelFamily::Residual,
@@ -102,6 +127,7 @@ impl MlpKernel {
         let (shader, entry, slots) = self.spec();
         let constants = match self {
             MlpKernel::LinearForward | MlpKernel::LinearBackwardInput | MlpKernel::LinearBackwardWeight => tile.constants(),
+            MlpKernel::TexProductForward | MlpKernel::TexProductBackward => vec![("WG_X", tile.wg_x as f64)],
             _ => Vec::new(),
         };
         Kernel::with_slots(ctx, shader, entry, slots, &constants)
@@ -202,6 +228,51 @@ pub struct LinearDims {
     pub in_dim: u32,
     pub out_dim: u32,
     pub _pad: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct PackDims {
+    pub rows: u32,
+    pub cols: u32,
+    pub transpose: u32,
+    pub _pad: u32,
+}
+
+impl PackDims {
+    /// Packing of S (`rows`, `cols`), or of S^T when `transpose`.
+    pub fn new(rows: usize, cols: usize, transpose: bool) -> Self {
+        PackDims { rows: rows as u32, cols: cols as u32, transpose: transpose as u32, _pad: 0 }
+    }
+
+    /// Workgroups of `pack`: one invocation per texel of the packed extent of T.
+    pub fn groups(self) -> [u32; 3] {
+        let (t_rows, t_cols) = if self.transpose != 0 { (self.cols, self.rows) } else { (self.rows, self.cols) };
+        [t_cols.div_ceil(4).div_ceil(64), t_rows.div_ceil(4) * 4, 1]
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct ProductDims {
+    pub m: u32,
+    pub n: u32,
+    pub k4: u32,
+    pub transpose: u32,
+    pub bias: u32,
+    pub _pad: [u32; 3],
+}
+
+impl ProductDims {
+    /// C (`m`, `n`) = A (`m`, `k`) B (`k`, `n`), stored transposed when `transpose`.
+    pub fn new(m: usize, n: usize, k: usize, transpose: bool, bias: bool) -> Self {
+        ProductDims { m: m as u32, n: n as u32, k4: k.div_ceil(4) as u32, transpose: transpose as u32, bias: bias as u32, _pad: [0; 3] }
+    }
+
+    /// Workgroups of `product` with `wg_x` invocations: 8 rows x 4 columns per invocation.
+    pub fn groups(self, wg_x: u32) -> [u32; 3] {
+        [self.n.div_ceil(4).div_ceil(wg_x), self.m.div_ceil(8), 1]
+    }
 }
 
 #[repr(C)]

@@ -4,6 +4,7 @@ pub mod backend;
 pub mod buffers;
 pub mod context;
 pub mod kernel;
+pub mod linear_path;
 pub mod loss;
 pub mod mlp;
 pub mod mlp_kernels;
@@ -12,6 +13,7 @@ pub mod shaders;
 
 pub use backend::GpuBackend;
 pub use context::Context;
+pub use linear_path::LinearPath;
 
 use std::sync::{Arc, OnceLock};
 

@@ -6,6 +6,8 @@ use crate::error::{Error, Result};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Shader {
     Linear,
+    /// The textured, subgroup-sharing linear products of CPU adapters (needs `Features::SUBGROUP`).
+    LinearTex,
     BatchNorm,
     Activation,
     Residual,
@@ -17,11 +19,12 @@ pub enum Shader {
 impl Shader {
     /// Every shader; the validation test walks this list and checks it covers `shaders/`.
     pub const ALL: &'static [Shader] =
-        &[Shader::Linear, Shader::BatchNorm, Shader::Activation, Shader::Residual, Shader::Adam, Shader::Geometry, Shader::Loss];
+        &[Shader::Linear, Shader::LinearTex, Shader::BatchNorm, Shader::Activation, Shader::Residual, Shader::Adam, Shader::Geometry, Shader::Loss];
 
     pub fn file_name(self) -> &'static str {
         match self {
             Shader::Linear => "linear.wgsl",
+            Shader::LinearTex => "linear_tex.wgsl",
             Shader::BatchNorm => "batchnorm.wgsl",
             Shader::Activation => "activation.wgsl",
             Shader::Residual => "residual.wgsl",
@@ -34,6 +37,7 @@ impl Shader {
     pub fn source(self) -> &'static str {
         match self {
             Shader::Linear => include_str!("../../shaders/linear.wgsl"),
+            Shader::LinearTex => include_str!("../../shaders/linear_tex.wgsl"),
             Shader::BatchNorm => include_str!("../../shaders/batchnorm.wgsl"),
             Shader::Activation => include_str!("../../shaders/activation.wgsl"),
             Shader::Residual => include_str!("../../shaders/residual.wgsl"),
@@ -44,12 +48,13 @@ impl Shader {
     }
 }
 
-/// Parses and validates a shader with naga, without a GPU.
+/// Parses and validates a shader with naga, without a GPU, allowing subgroup operations (only
+/// `linear_tex.wgsl` uses them, and it is built only on devices with `Features::SUBGROUP`).
 pub fn validate(shader: Shader) -> Result<naga::Module> {
     let name = shader.file_name();
     let module = naga::front::wgsl::parse_str(shader.source())
         .map_err(|e| Error::Shader { name: name.into(), msg: e.emit_to_string(shader.source()) })?;
-    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default() | naga::valid::Capabilities::SUBGROUP)
         .validate(&module)
         .map_err(|e| Error::Shader { name: name.into(), msg: e.emit_to_string(shader.source()) })?;
     Ok(module)

@@ -1,0 +1,63 @@
+//! The two linear-layer paths of the GPU backend (storage-buffer kernels and the textured,
+//! subgroup-sharing kernels of CPU adapters) on the same network and batches: outputs and every
+//! gradient agree closely (each output element is the same fma chain on both paths), for batch
+//! sizes that are and are not multiples of the tiles. The CPU comparison of each path is in
+//! `mlp_matches_cpu.rs`.
+
+mod common;
+
+use common::{gpu, linear_paths, uniform};
+use mvlift::backend::{Backend, Mode};
+use mvlift::gpu::{GpuBackend, LinearPath};
+use mvlift::model::MlpSpec;
+use mvlift::tolerance::{assert_close, Tolerance};
+
+fn spec() -> MlpSpec {
+    // input 2 x 11 = 22 (not a multiple of 4), width 45, output 33.
+    MlpSpec { joints: 11, visibility_input: false, hidden: 45, blocks: 1, dropout: 0.3 }
+}
+
+#[test]
+fn textured_and_buffer_paths_agree() {
+    let Some(ctx) = gpu() else { return };
+    let (spec, max_rows) = (spec(), 70);
+    let paths = linear_paths(&ctx, &spec, max_rows);
+    if paths.len() < 2 {
+        return;
+    }
+    let mut nets: Vec<GpuBackend> =
+        paths.iter().map(|&p| GpuBackend::with_path(ctx.clone(), &spec, max_rows, 5, Some(p)).unwrap()).collect();
+    assert_eq!(nets[1].linear_path(), LinearPath::Textured);
+    for (i, rows) in [1usize, 5, 8, 37, 70].into_iter().enumerate() {
+        let input = uniform(10 + i as u64, rows * spec.in_dim(), -2.0, 2.0);
+        let dout = uniform(20 + i as u64, rows * spec.out_dim(), -1.0, 1.0);
+        for n in &mut nets {
+            n.forward(&input, rows, Mode::Train { seed: 4, step: i as u32 }).unwrap();
+            n.backward(&dout).unwrap();
+        }
+        let tight = |want: &[f32]| Tolerance::new(1e-6 * want.iter().fold(1e-3f64, |m, x| m.max(x.abs() as f64)), 1e-5);
+        let want = nets[0].output().unwrap();
+        assert_close(&format!("output, {rows} rows"), &nets[1].output().unwrap(), &want, tight(&want));
+        let (gb, gt) = (nets[0].grads().unwrap(), nets[1].grads().unwrap());
+        for t in &spec.param_layout().layout.tensors {
+            assert_close(&format!("d{}, {rows} rows", t.name), &gt[t.range()], &gb[t.range()], tight(&gb[t.range()]));
+        }
+        for n in &mut nets {
+            n.forward(&input, rows, Mode::Eval).unwrap();
+        }
+        let want = nets[0].output().unwrap();
+        assert_close(&format!("eval output, {rows} rows"), &nets[1].output().unwrap(), &want, tight(&want));
+    }
+}
+
+#[test]
+fn textured_path_refuses_what_it_cannot_run_and_says_why() {
+    let Some(ctx) = gpu() else { return };
+    let rows = ctx.limits.max_texture_dimension_2d as usize * 4 + 1;
+    let why = LinearPath::textured_unsupported(&ctx, &spec(), rows).expect("too many rows for a packed texture");
+    assert!(why.contains("limit"), "{why}");
+    let err = GpuBackend::with_path(ctx.clone(), &spec(), rows, 1, Some(LinearPath::Textured)).err().expect("refused");
+    assert!(err.to_string().contains("textured"), "{err}");
+    assert_eq!(LinearPath::parse("Buffer"), Some(LinearPath::Buffer));
+    assert_eq!(LinearPath::parse("tex"), None);
+}

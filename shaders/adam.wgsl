@@ -3,7 +3,10 @@
 //   g = grad + wd p;  m = b1 m + (1 - b1) g;  v = b2 v + (1 - b2) g^2
 //   p -= lr (m / bc1) / (sqrt(v / bc2) + eps),   bc1 = 1 - b1^t, bc2 = 1 - b2^t (from the host)
 //
-// Shapes: params, grads, m, v (n) with n = the layout's total (padding stays 0).
+// Shapes: params, grads, m, v (n) with n = the layout's total (padding stays 0), a multiple of 4
+// (the layout pads every tensor to 64 floats): each invocation updates one vec4, because on
+// llvmpipe every storage-buffer access is a loop over the SIMD lanes and a vec4 access costs
+// little more than a scalar one (measured: 30 ms -> see BENCHMARKS.md for the paper-size step).
 
 struct Hyper {
     n: u32,
@@ -21,16 +24,16 @@ struct Hyper {
 }
 
 @group(0) @binding(0) var<uniform> hp: Hyper;
-@group(0) @binding(1) var<storage, read_write> params: array<f32>;
-@group(0) @binding(2) var<storage, read> grads: array<f32>;
-@group(0) @binding(3) var<storage, read_write> m: array<f32>;
-@group(0) @binding(4) var<storage, read_write> v: array<f32>;
+@group(0) @binding(1) var<storage, read_write> params: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> grads: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> m: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> v: array<vec4<f32>>;
 
 @compute @workgroup_size(256)
 fn adam_step(@builtin(global_invocation_id) gid: vec3<u32>,
              @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = gid.x + gid.y * nwg.x * 256u;
-    if (i >= hp.n) { return; }
+    let i = gid.x + gid.y * nwg.x * 256u;  // vec4 index
+    if (i >= hp.n / 4u) { return; }
     let p = params[i];
     let g = grads[i] + hp.weight_decay * p;
     let mi = hp.beta1 * m[i] + (1.0 - hp.beta1) * g;

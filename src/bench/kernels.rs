@@ -58,6 +58,12 @@ struct Stamps {
 
 impl Stamps {
     fn new(ctx: &Context) -> Option<Stamps> {
+        // llvmpipe's timestamps do not follow its compute work: on lavapipe they gave Adam
+        // 0.03 ms where timed submissions give 30 ms (paper size), so CPU adapters are timed
+        // by the wall clock.
+        if ctx.info.device_type == wgpu::DeviceType::Cpu {
+            return None;
+        }
         let need = wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS;
         if !ctx.device.features().contains(need) {
             return None;

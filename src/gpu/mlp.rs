@@ -139,7 +139,12 @@ impl GpuMlp {
     pub fn new(ctx: Arc<Context>, spec: &MlpSpec, max_rows: usize, path: LinearPath) -> Result<GpuMlp> {
         let pl = spec.param_layout();
         let sl = spec.state_layout();
-        let tile = LinearTile::for_network(&ctx.info, spec.hidden);
+        let tile = match path {
+            LinearPath::Buffer => LinearTile::for_network(&ctx.info, spec.hidden),
+            // The textured products need only WG_X (one subgroup: 8 on lavapipe, where 8 to 128
+            // measured alike at 1024 x 1024 x 128, BENCHMARKS.md).
+            LinearPath::Textured => LinearTile { rows: 8, wg_x: ctx.info.subgroup_max_size.clamp(8, 64) },
+        };
         let kernels = build_kernels(&ctx, tile, path)?;
         let (h, r, p) = (spec.hidden, max_rows, pl.layout.total);
         let nb = spec.num_batchnorm();
@@ -159,7 +164,7 @@ impl GpuMlp {
         let adam_dispatch = Dispatch {
             kernel: K::Adam,
             bind_group: kernels[K::Adam as usize].as_ref().expect("Adam is on every path").bind(c, &[whole(&adam_uniform), whole(&params), whole(&grads), whole(&adam_m), whole(&adam_v)]),
-            groups: groups_1d(p, 256),
+            groups: groups_1d(p / 4, 256),
         };
         let mlp = GpuMlp {
             spec: spec.clone(),

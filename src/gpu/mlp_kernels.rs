@@ -326,8 +326,10 @@ pub struct AdamUniform {
 }
 
 impl AdamUniform {
-    /// The uniform of Adam step `t` (1-based) over `n` parameters.
+    /// The uniform of Adam step `t` (1-based) over `n` parameters, a multiple of 4 (the kernel
+    /// updates vec4s; dispatch `n / 4` invocations).
     pub fn new(hp: &crate::backend::AdamHyper, t: u32, n: usize) -> Self {
+        assert!(n.is_multiple_of(4), "Adam runs over vec4s: {n} parameters is not a multiple of 4");
         let (bc1, bc2) = hp.bias_corrections(t);
         AdamUniform {
             n: n as u32,

@@ -38,6 +38,8 @@ struct PackDims {
 @group(0) @binding(0) var<uniform> pack_dims: PackDims;
 @group(0) @binding(1) var<storage, read> src: array<f32>;
 @group(0) @binding(2) var packed: texture_storage_2d<rgba32float, write>;
+// The same binding as `src`, read four floats at a time where rows of T are whole texels.
+@group(0) @binding(3) var<storage, read> src4: array<vec4<f32>>;
 
 // One invocation per texel of the packed extent of T, on a 2D grid of 64-wide workgroups.
 @compute @workgroup_size(64)
@@ -48,6 +50,15 @@ fn pack(@builtin(global_invocation_id) gid: vec3<u32>) {
     let x = gid.x;
     let y = gid.y;
     if (x >= (t_cols + 3u) / 4u || y >= ((t_rows + 3u) / 4u) * 4u) {
+        return;
+    }
+    if (!t && pack_dims.cols % 4u == 0u) {
+        // One vec4 load per texel (a storage load costs a loop over the lanes on llvmpipe).
+        var w = vec4<f32>(0.0);
+        if (y < t_rows) {
+            w = src4[(y * pack_dims.cols) / 4u + x];
+        }
+        textureStore(packed, vec2<u32>(x, y), w);
         return;
     }
     let last = pack_dims.rows * pack_dims.cols - 1u;
@@ -77,6 +88,9 @@ struct ProductDims {
 @group(0) @binding(2) var b_tex: texture_2d<f32>;
 @group(0) @binding(3) var<storage, read> bias: array<f32>;
 @group(0) @binding(4) var<storage, read_write> result: array<f32>;
+// The same binding as `result`, written a vec4 at a time where rows of the stored matrix are
+// whole vec4s (N % 4 == 0 stored as is, M % 4 == 0 stored transposed): 8 stores instead of 32.
+@group(0) @binding(5) var<storage, read_write> result4: array<vec4<f32>>;
 
 // Columns of C per workgroup / 4 (at least the subgroup size).
 override WG_X: u32 = 64u;
@@ -113,20 +127,53 @@ fn product(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global_invocation_id)
         acc[6] = axpy4(acc[6], subgroupBroadcast(mine, 6u), b0, b1, b2, b3);
         acc[7] = axpy4(acc[7], subgroupBroadcast(mine, 7u), b0, b1, b2, b3);
     }
+    var add: array<f32, 8>;
+    for (var r = 0u; r < 8u; r++) {
+        if (dims.bias != 0u) {
+            add[r] = bias[min(m0 + r, dims.m - 1u)];
+        }
+    }
+    if (dims.transpose == 0u && dims.n % 4u == 0u) {
+        if (n4 * 4u < dims.n) {
+            for (var r = 0u; r < 8u; r++) {
+                let row = m0 + r;
+                if (row >= dims.m) {
+                    break;
+                }
+                result4[(row * dims.n) / 4u + n4] = acc[r] + vec4<f32>(add[r]);
+            }
+        }
+        return;
+    }
+    if (dims.transpose != 0u && dims.m % 4u == 0u) {
+        // Column col of C is row col of C^T: rows m0 .. m0 + 8 of it are two vec4s.
+        for (var c = 0u; c < 4u; c++) {
+            let col = n4 * 4u + c;
+            if (col >= dims.n) {
+                break;
+            }
+            for (var h = 0u; h < 2u; h++) {
+                let row = m0 + 4u * h;
+                if (row >= dims.m) {
+                    break;
+                }
+                let v = vec4<f32>(acc[4u * h][c] + add[4u * h], acc[4u * h + 1u][c] + add[4u * h + 1u],
+                                  acc[4u * h + 2u][c] + add[4u * h + 2u], acc[4u * h + 3u][c] + add[4u * h + 3u]);
+                result4[(col * dims.m + row) / 4u] = v;
+            }
+        }
+        return;
+    }
     for (var r = 0u; r < 8u; r++) {
         let row = m0 + r;
         if (row >= dims.m) {
             break;
         }
-        var add = 0.0;
-        if (dims.bias != 0u) {
-            add = bias[row];
-        }
         for (var c = 0u; c < 4u; c++) {
             let col = n4 * 4u + c;
             if (col < dims.n) {
                 let i = select(row * dims.n + col, col * dims.m + row, dims.transpose != 0u);
-                result[i] = acc[r][c] + add;
+                result[i] = acc[r][c] + add[r];
             }
         }
     }

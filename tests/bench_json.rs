@@ -93,9 +93,21 @@ fn bench_gpu_report_has_every_field() {
     for f in fam {
         assert!(f["timing"]["median_ms"].as_f64().unwrap() >= 0.0, "{f}");
     }
-    // Six forward products and their six transposes; 6 weight and 5 input gradients and 1 bias.
-    assert_eq!(fam[0]["dispatches"].as_u64(), Some(12));
-    assert_eq!(fam[1]["dispatches"].as_u64(), Some(12));
+    let path = get(z, "linear_path").as_str().unwrap();
+    let (fwd, bwd) = match path {
+        // Six forward products and their six transposes; 6 weight and 5 input gradients, 1 bias.
+        "buffer" => (12, 12),
+        // Six products, each after packing W and X^T; 6 dZ packs, 6 + 5 products and 1 bias.
+        "textured" => (18, 18),
+        other => panic!("unknown linear path {other}"),
+    };
+    assert_eq!(fam[0]["dispatches"].as_u64(), Some(fwd));
+    assert_eq!(fam[1]["dispatches"].as_u64(), Some(bwd));
+    if let Some(o) = z.get("other_path").filter(|o| !o.is_null()) {
+        assert_ne!(o["linear_path"].as_str().unwrap(), path);
+        check_step(o, "weak_step");
+        positive(o, "chosen_over_this");
+    }
     assert_eq!(fam[6]["dispatches"].as_u64(), Some(1));
     let method = get(z, "kernel_families.method").as_str().unwrap();
     assert!(method == "gpu-timestamp-queries" || method == "timed-submissions", "{method}");

@@ -3,12 +3,12 @@
 use crate::error::{Error, Result};
 use crate::gpu::context::Context;
 
-/// A storage buffer of `len` f32 (at least one), zero-initialised, that can be written from the
-/// host and copied out for reading.
+/// A storage buffer of `len` f32 (room for at least four, so that any buffer can be bound as
+/// `array<vec4<f32>>`), zero-initialised, that can be written from the host and copied out.
 pub fn storage(ctx: &Context, label: &str, len: usize) -> wgpu::Buffer {
     ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),
-        size: (len.max(1) * 4) as u64,
+        size: (len.max(4) * 4) as u64,
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     })

@@ -397,6 +397,13 @@ impl<'a> PlanBuilder<'a> {
         Bind { buf: Buf::Texture(&p.view), offset: 0, len: 0 }
     }
 
+    /// `b` again, at least four floats long: the `array<vec4<f32>>` alias of a binding (every
+    /// storage buffer has room for four floats; the shader uses the alias only when the bound
+    /// matrix is whole vec4s, so at least four floats long).
+    fn as_vec4(b: Bind<'a>) -> Bind<'a> {
+        Bind { len: if b.len == 0 { 0 } else { b.len.max(4) }, ..b }
+    }
+
     /// `len` zeros: the bias binding of products that add none.
     fn zeros(&self, len: usize) -> Bind<'a> {
         Bind { buf: Buf::Storage(&self.mlp.zeros), offset: 0, len }
@@ -451,11 +458,14 @@ impl<'a> PlanBuilder<'a> {
                 // Z^T (out, R) = W X^T, stored transposed into Z (R, out), plus the bias.
                 let (w, xt) = (&p.w[l], &p.xt[l]);
                 let pack = PackDims::new(lin.out_dim, lin.in_dim, false);
-                self.push(K::TexPackForward, &pack, vec![self.param(&m.params, lin.weight), Self::texture(w)], pack.groups());
+                let src = self.param(&m.params, lin.weight);
+                self.push(K::TexPackForward, &pack, vec![src, Self::texture(w), Self::as_vec4(src)], pack.groups());
                 let pack = PackDims::new(rows, lin.in_dim, true);
-                self.push(K::TexPackForward, &pack, vec![self.rows(m.linear_input(l), lin.in_dim), Self::texture(xt)], pack.groups());
+                let src = self.rows(m.linear_input(l), lin.in_dim);
+                self.push(K::TexPackForward, &pack, vec![src, Self::texture(xt), Self::as_vec4(src)], pack.groups());
                 let dims = ProductDims::new(lin.out_dim, rows, lin.in_dim, true, lin.bias.is_some());
-                let bind = vec![Self::texture(w), Self::texture(xt), bias, self.rows(&m.z[l], lin.out_dim)];
+                let out = self.rows(&m.z[l], lin.out_dim);
+                let bind = vec![Self::texture(w), Self::texture(xt), bias, out, Self::as_vec4(out)];
                 self.push(K::TexProductForward, &dims, bind, dims.groups(self.tile().wg_x));
             } else {
                 let wt = Bind { buf: Buf::Storage(&m.wt), offset: 0, len: lin.in_dim * lin.out_dim };
@@ -516,13 +526,16 @@ impl<'a> PlanBuilder<'a> {
         let m = self.mlp;
         let (lin, rows, wg_x) = (m.pl.linears[l], self.rows, self.tile().wg_x);
         let pack = PackDims::new(rows, lin.out_dim, false);
-        self.push(K::TexPackBackward, &pack, vec![self.rows(dz, lin.out_dim), Self::texture(&p.dz)], pack.groups());
+        let src = self.rows(dz, lin.out_dim);
+        self.push(K::TexPackBackward, &pack, vec![src, Self::texture(&p.dz), Self::as_vec4(src)], pack.groups());
         let dims = ProductDims::new(lin.in_dim, lin.out_dim, rows, true, false);
-        let bind = vec![Self::texture(&p.xt[l]), Self::texture(&p.dz), self.zeros(1), self.param(&m.grads, lin.weight)];
+        let out = self.param(&m.grads, lin.weight);
+        let bind = vec![Self::texture(&p.xt[l]), Self::texture(&p.dz), self.zeros(1), out, Self::as_vec4(out)];
         self.push(K::TexProductBackward, &dims, bind, dims.groups(wg_x));
         if let Some(dx) = dx {
             let dims = ProductDims::new(rows, lin.in_dim, lin.out_dim, false, false);
-            let bind = vec![Self::texture(&p.dz), Self::texture(&p.w[l]), self.zeros(1), self.rows(dx, lin.in_dim)];
+            let out = self.rows(dx, lin.in_dim);
+            let bind = vec![Self::texture(&p.dz), Self::texture(&p.w[l]), self.zeros(1), out, Self::as_vec4(out)];
             self.push(K::TexProductBackward, &dims, bind, dims.groups(wg_x));
         }
     }

@@ -85,11 +85,11 @@ impl MlpKernel {
             MlpKernel::ResidualBackward => (Shader::Residual, "residual_backward", &[(0, U), (1, R), (2, R), (3, W)]),
             // hyper, params, grads, m, v
             MlpKernel::Adam => (Shader::Adam, "adam_step", &[(0, U), (1, W), (2, R), (3, W), (4, W)]),
-            // pack dims, source S, packed texture of S or S^T
-            MlpKernel::TexPackForward | MlpKernel::TexPackBackward => (Shader::LinearTex, "pack", &[(0, U), (1, R), (2, ST)]),
-            // product dims, packed A, packed B, bias, result
+            // pack dims, source S, packed texture of S or S^T, S again (as vec4s)
+            MlpKernel::TexPackForward | MlpKernel::TexPackBackward => (Shader::LinearTex, "pack", &[(0, U), (1, R), (2, ST), (3, R)]),
+            // product dims, packed A, packed B, bias, result, result again (as vec4s)
             MlpKernel::TexProductForward | MlpKernel::TexProductBackward => {
-                (Shader::LinearTex, "product", &[(0, U), (1, T), (2, T), (3, R), (4, W)])
+                (Shader::LinearTex, "product", &[(0, U), (1, T), (2, T), (3, R), (4, W), (5, W)])
             }
         }
     }

@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
-"""Plants one arithmetic change at a time in the shaders' backward passes and checks that the
-GPU-vs-CPU tests catch each one (run from the repository root; restores every file)."""
+"""Plants one arithmetic change at a time in the shaders' backward passes and the textured linear
+products, and checks that the GPU-vs-CPU tests catch each one (run from the repository root;
+restores every file). `plant-shader-bugs.py linear_tex` plants only the mutations of files whose
+name contains `linear_tex`."""
 import subprocess, sys
 muts = [
  ("shaders/batchnorm.wgsl", "dx[i] = k * (n * dy[i] - sum_dy - xhat_in[i] * sum_dy_xhat);", "dx[i] = k * (n * dy[i] + sum_dy - xhat_in[i] * sum_dy_xhat);"),
@@ -15,13 +17,24 @@ muts = [
  ("shaders/linear.wgsl", "m0 += nwg.y * TM) {\n        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {\n            let acc = product_tile(m0, n0, m, n, dims.out_dim", "m0 += 2u * nwg.y * TM) {\n        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {\n            let acc = product_tile(m0, n0, m, n, dims.out_dim"),
  ("shaders/residual.wgsl", "fn residual_backward(@builtin(global_invocation_id) gid: vec3<u32>,\n                     @builtin(num_workgroups) nwg: vec3<u32>) {\n    let i = element_index(gid, nwg);\n    if (i >= params.n) { return; }\n    out[i] = a[i] + b[i];", "fn residual_backward(@builtin(global_invocation_id) gid: vec3<u32>,\n                     @builtin(num_workgroups) nwg: vec3<u32>) {\n    let i = element_index(gid, nwg);\n    if (i >= params.n) { return; }\n    out[i] = a[i] - b[i];"),
  ("shaders/adam.wgsl", "let vi = hp.beta2 * v[i] + (1.0 - hp.beta2) * g * g;", "let vi = hp.beta2 * v[i] + (1.0 - hp.beta2) * g;"),
+ ("shaders/linear_tex.wgsl", "acc[7] = axpy4(acc[7], subgroupBroadcast(mine, 7u)", "acc[7] = axpy4(acc[7], subgroupBroadcast(mine, 6u)"),
+ ("shaders/linear_tex.wgsl", "let i = select(y * pack_dims.cols + c, c * pack_dims.cols + y, t);", "let i = select(y * pack_dims.cols + c, c * pack_dims.rows + y, t);"),
+ ("shaders/linear_tex.wgsl", "w = src4[(y * pack_dims.cols) / 4u + x];", "w = src4[(y * pack_dims.cols) / 4u + x + 1u];"),
+ ("shaders/linear_tex.wgsl", "for (var k4 = 0u; k4 < dims.k4; k4++)", "for (var k4 = 0u; k4 + 1u < dims.k4; k4++)"),
+ ("shaders/linear_tex.wgsl", "s = fma(vec4<f32>(a.z), b2, s);", "s = fma(vec4<f32>(a.z), b1, s);"),
+ ("shaders/linear_tex.wgsl", "add[r] = bias[min(m0 + r, dims.m - 1u)];", "add[r] = bias[min(m0, dims.m - 1u)];"),
+ ("shaders/linear_tex.wgsl", "result4[(row * dims.n) / 4u + n4] = acc[r] + vec4<f32>(add[r]);", "result4[(row * dims.n) / 4u + n4] = acc[r] - vec4<f32>(add[r]);"),
+ ("shaders/linear_tex.wgsl", "acc[4u * h + 3u][c] + add[4u * h + 3u]);", "acc[4u * h + 2u][c] + add[4u * h + 3u]);"),
 ]
+only = sys.argv[1] if len(sys.argv) > 1 else ""
 for f, a, b in muts:
+    if only not in f:
+        continue
     src = open(f).read()
     assert src.count(a) == 1, (f, a)
     open(f, "w").write(src.replace(a, b))
     try:
-        r = subprocess.run("cargo test --release --test mlp_ops_matches_cpu --test mlp_matches_cpu --no-fail-fast 2>&1", shell=True, capture_output=True, text=True)
+        r = subprocess.run("cargo test --release --test mlp_ops_matches_cpu --test mlp_matches_cpu --test linear_paths_agree --no-fail-fast 2>&1", shell=True, capture_output=True, text=True)
         failed = [l for l in r.stdout.splitlines() if l.startswith("test ") and "FAILED" in l]
         print(("CAUGHT " if r.returncode != 0 else "MISSED ") + f + ": " + b.strip()[:60], "->", [l.split()[1] for l in failed])
     finally:

@@ -127,6 +127,8 @@ fn product(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global_invocation_id)
         acc[6] = axpy4(acc[6], subgroupBroadcast(mine, 6u), b0, b1, b2, b3);
         acc[7] = axpy4(acc[7], subgroupBroadcast(mine, 7u), b0, b1, b2, b3);
     }
+    // Store loops have constant trip counts and no `break`, so that they unroll and `acc` stays
+    // in registers (a dynamically indexed `acc` lives in memory on llvmpipe: 2x slower overall).
     var add: array<f32, 8>;
     for (var r = 0u; r < 8u; r++) {
         if (dims.bias != 0u) {
@@ -137,10 +139,9 @@ fn product(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global_invocation_id)
         if (n4 * 4u < dims.n) {
             for (var r = 0u; r < 8u; r++) {
                 let row = m0 + r;
-                if (row >= dims.m) {
-                    break;
+                if (row < dims.m) {
+                    result4[(row * dims.n) / 4u + n4] = acc[r] + vec4<f32>(add[r]);
                 }
-                result4[(row * dims.n) / 4u + n4] = acc[r] + vec4<f32>(add[r]);
             }
         }
         return;
@@ -149,29 +150,22 @@ fn product(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global_invocation_id)
         // Column col of C is row col of C^T: rows m0 .. m0 + 8 of it are two vec4s.
         for (var c = 0u; c < 4u; c++) {
             let col = n4 * 4u + c;
-            if (col >= dims.n) {
-                break;
-            }
             for (var h = 0u; h < 2u; h++) {
                 let row = m0 + 4u * h;
-                if (row >= dims.m) {
-                    break;
+                if (col < dims.n && row < dims.m) {
+                    let v = vec4<f32>(acc[4u * h][c] + add[4u * h], acc[4u * h + 1u][c] + add[4u * h + 1u],
+                                      acc[4u * h + 2u][c] + add[4u * h + 2u], acc[4u * h + 3u][c] + add[4u * h + 3u]);
+                    result4[(col * dims.m + row) / 4u] = v;
                 }
-                let v = vec4<f32>(acc[4u * h][c] + add[4u * h], acc[4u * h + 1u][c] + add[4u * h + 1u],
-                                  acc[4u * h + 2u][c] + add[4u * h + 2u], acc[4u * h + 3u][c] + add[4u * h + 3u]);
-                result4[(col * dims.m + row) / 4u] = v;
             }
         }
         return;
     }
     for (var r = 0u; r < 8u; r++) {
         let row = m0 + r;
-        if (row >= dims.m) {
-            break;
-        }
         for (var c = 0u; c < 4u; c++) {
             let col = n4 * 4u + c;
-            if (col < dims.n) {
+            if (row < dims.m && col < dims.n) {
                 let i = select(row * dims.n + col, col * dims.m + row, dims.transpose != 0u);
                 result[i] = acc[r][c] + add[r];
             }

@@ -1,8 +1,9 @@
 //! The two linear-layer paths of the GPU backend (storage-buffer kernels and the textured,
-//! subgroup-sharing kernels of CPU adapters) on the same network and batches: outputs and every
-//! gradient agree closely (each output element is the same fma chain on both paths), for batch
-//! sizes that are and are not multiples of the tiles. The CPU comparison of each path is in
-//! `mlp_matches_cpu.rs`.
+//! subgroup-sharing kernels of CPU adapters) on the same network, random parameters (biases
+//! included) and batches: outputs and every gradient agree closely (each output element is the
+//! same fma chain on both paths), for layer widths and batch sizes that are and are not multiples
+//! of 4 (the textured kernels load and store vec4s where they are). The CPU comparison of each
+//! path is in `mlp_matches_cpu.rs`.
 
 mod common;
 
@@ -17,18 +18,34 @@ fn spec() -> MlpSpec {
     MlpSpec { joints: 11, visibility_input: false, hidden: 45, blocks: 1, dropout: 0.3 }
 }
 
+fn aligned() -> MlpSpec {
+    // input 2 x 16 = 32, width 64, output 48: every width a multiple of 4.
+    MlpSpec { joints: 16, visibility_input: false, hidden: 64, blocks: 1, dropout: 0.3 }
+}
+
 #[test]
 fn textured_and_buffer_paths_agree() {
     let Some(ctx) = gpu() else { return };
-    let (spec, max_rows) = (spec(), 70);
-    let paths = linear_paths(&ctx, &spec, max_rows);
+    for spec in [spec(), aligned()] {
+        paths_agree(&ctx, &spec);
+    }
+}
+
+fn paths_agree(ctx: &std::sync::Arc<mvlift::gpu::Context>, spec: &MlpSpec) {
+    let (spec, max_rows) = (spec.clone(), 72);
+    let paths = linear_paths(ctx, &spec, max_rows);
     if paths.len() < 2 {
         return;
     }
     let mut nets: Vec<GpuBackend> =
         paths.iter().map(|&p| GpuBackend::with_path(ctx.clone(), &spec, max_rows, 5, Some(p)).unwrap()).collect();
     assert_eq!(nets[1].linear_path(), LinearPath::Textured);
-    for (i, rows) in [1usize, 5, 8, 37, 70].into_iter().enumerate() {
+    // Random parameters: the initial biases are zero, which would hide a bias error.
+    let params = uniform(3, spec.param_layout().layout.total, -0.3, 0.3);
+    for n in &mut nets {
+        n.set_params(&params).unwrap();
+    }
+    for (i, rows) in [1usize, 5, 8, 37, 72].into_iter().enumerate() {
         let input = uniform(10 + i as u64, rows * spec.in_dim(), -2.0, 2.0);
         let dout = uniform(20 + i as u64, rows * spec.out_dim(), -1.0, 1.0);
         for n in &mut nets {
@@ -37,16 +54,17 @@ fn textured_and_buffer_paths_agree() {
         }
         let tight = |want: &[f32]| Tolerance::new(1e-6 * want.iter().fold(1e-3f64, |m, x| m.max(x.abs() as f64)), 1e-5);
         let want = nets[0].output().unwrap();
-        assert_close(&format!("output, {rows} rows"), &nets[1].output().unwrap(), &want, tight(&want));
+        let at = |what: &str| format!("{what}, width {}, {rows} rows", spec.hidden);
+        assert_close(&at("output"), &nets[1].output().unwrap(), &want, tight(&want));
         let (gb, gt) = (nets[0].grads().unwrap(), nets[1].grads().unwrap());
         for t in &spec.param_layout().layout.tensors {
-            assert_close(&format!("d{}, {rows} rows", t.name), &gt[t.range()], &gb[t.range()], tight(&gb[t.range()]));
+            assert_close(&at(&format!("d{}", t.name)), &gt[t.range()], &gb[t.range()], tight(&gb[t.range()]));
         }
         for n in &mut nets {
             n.forward(&input, rows, Mode::Eval).unwrap();
         }
         let want = nets[0].output().unwrap();
-        assert_close(&format!("eval output, {rows} rows"), &nets[1].output().unwrap(), &want, tight(&want));
+        assert_close(&at("eval output"), &nets[1].output().unwrap(), &want, tight(&want));
     }
 }
 

@@ -5,10 +5,11 @@ restores every file). `plant-shader-bugs.py linear_tex` plants only the mutation
 name contains `linear_tex`."""
 import subprocess, sys
 muts = [
- ("shaders/batchnorm.wgsl", "dx[i] = k * (n * dy[i] - sum_dy - xhat_in[i] * sum_dy_xhat);", "dx[i] = k * (n * dy[i] + sum_dy - xhat_in[i] * sum_dy_xhat);"),
- ("shaders/batchnorm.wgsl", "sum_dy_xhat += dy[i] * xhat_in[i];", "sum_dy_xhat += dy[i] + xhat_in[i];"),
+ ("shaders/batchnorm.wgsl", "dz[i] = k * (n * dy_at(i) - sum_dy - xhat_in[i] * sum_dy_xhat);", "dz[i] = k * (n * dy_at(i) + sum_dy - xhat_in[i] * sum_dy_xhat);"),
+ ("shaders/batchnorm.wgsl", "sum_dy_xhat += d * xhat_in[i];", "sum_dy_xhat += d + xhat_in[i];"),
  ("shaders/batchnorm.wgsl", "let k = gamma[f] * stats_in[h + f] / n;", "let k = gamma[f] * stats_in[h + f] * n;"),
- ("shaders/activation.wgsl", "if (x[i] > 0.0) { g = dy[i] * keep_scale(i); }", "if (x[i] >= 0.0) { g = dy[i] / keep_scale(i); }"),
+ ("shaders/batchnorm.wgsl", "return select(0.0, da[i] * dropout.scale, a_in[i] > 0.0);", "return select(0.0, da[i], a_in[i] > 0.0);"),
+ ("shaders/batchnorm.wgsl", "return select(0.0, da[i] * dropout.scale, a_in[i] > 0.0);", "return select(0.0, da[i] * dropout.scale, a_in[i] >= 0.0);"),
  ("shaders/linear.wgsl", "let acc = product_tile(m0, n0, m, n, dims.rows, 1u, dims.out_dim, dims.in_dim, 1u);", "let acc = product_tile(m0, n0, m, n, dims.rows - 1u, 1u, dims.out_dim, dims.in_dim, 1u);"),
  ("shaders/linear.wgsl", "        s += lhs[b * dims.out_dim + o];", "        s -= lhs[b * dims.out_dim + o];"),
  ("shaders/linear.wgsl", "result[i] = lhs[c * dims.in_dim + r];", "result[i] = lhs[r * dims.out_dim + c];"),

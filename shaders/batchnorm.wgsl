@@ -1,15 +1,25 @@
-// Batch normalisation over the batch dimension, one invocation per feature (columns of a
-// row-major (B, H) matrix: neighbouring invocations read neighbouring addresses).
+// Batch normalisation over the batch dimension fused with ReLU and inverted dropout: one pass
+// forward (z -> a) and one pass backward (da -> dz) per hidden layer, one invocation per feature
+// (columns of a row-major (B, H) matrix: neighbouring invocations read neighbouring addresses).
+// The CPU twins are the separate ops `cpu::batchnorm` and `cpu::activation`; these kernels
+// compute the same values in the same order.
 //
-// Training:   mean_f = (1/B) sum_b x_bf,  var_f = (1/B) sum_b (x_bf - mean_f)^2,
-//             xhat = (x - mean) / sqrt(var + eps),  y = gamma xhat + beta,
+// Training:   mean_f = (1/B) sum_b z_bf,  var_f = (1/B) sum_b (z_bf - mean_f)^2,
+//             xhat = (z - mean) / sqrt(var + eps),  y = gamma xhat + beta,
+//             a = relu(y) keep / (1 - p),
 //             running_mean = (1 - mom) running_mean + mom mean,
 //             running_var  = (1 - mom) running_var  + mom var * B / (B - 1)   (unbiased, as PyTorch)
-// Evaluation: y = gamma (x - running_mean) / sqrt(running_var + eps) + beta
-// Backward:   dgamma = sum_b dy xhat,  dbeta = sum_b dy,
-//             dx = gamma invstd / B (B dy - sum_b dy - xhat sum_b dy xhat)
+// Evaluation: a = relu(gamma (z - running_mean) / sqrt(running_var + eps) + beta)   (no dropout)
+// Backward:   dy = da [y > 0] keep / (1 - p), computed as da / (1 - p) where a > 0 and 0 elsewhere
+//             (a > 0 exactly when y > 0 and the element is kept, since 1 / (1 - p) >= 1), so y
+//             is never stored;
+//             dgamma = sum_b dy xhat,  dbeta = sum_b dy,
+//             dz = gamma invstd / B (B dy - sum_b dy - xhat sum_b dy xhat)
+// The keep mask comes from a counter-based hash of (seed, step, layer, element b H + f), which
+// the CPU twin (src/model.rs `dropout_hash`) computes bit for bit, so both backends drop the
+// same elements.
 //
-// Shapes: x, y, xhat, dy, dx (B, H); gamma, beta, dgamma, dbeta (H);
+// Shapes: z, xhat, a, da, dz (B, H); gamma, beta, dgamma, dbeta (H);
 //         stats (2, H) = [mean; invstd] of the last training pass; running (2, H) = [mean; var]
 
 struct Dims {
@@ -19,27 +29,69 @@ struct Dims {
     momentum: f32,
 }
 
+struct Dropout {
+    layer: u32,      // which dropout layer, part of the hash counter
+    threshold: u32,  // an element is dropped when hash < threshold = p * 2^32
+    train: u32,      // 1 = apply dropout, 0 = evaluation
+    scale: f32,      // 1 / (1 - p)
+}
+
+struct Step {
+    seed: u32,
+    step: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
 @group(0) @binding(0) var<uniform> dims: Dims;
-@group(0) @binding(1) var<storage, read> x: array<f32>;
-@group(0) @binding(2) var<storage, read> gamma: array<f32>;
-@group(0) @binding(3) var<storage, read> beta: array<f32>;
-@group(0) @binding(4) var<storage, read_write> y: array<f32>;
-@group(0) @binding(5) var<storage, read_write> xhat: array<f32>;
-@group(0) @binding(6) var<storage, read_write> stats: array<f32>;
-@group(0) @binding(7) var<storage, read_write> running: array<f32>;
+@group(0) @binding(1) var<uniform> dropout: Dropout;
+@group(0) @binding(2) var<uniform> step: Step;
+
+// The finaliser of a 32-bit integer hash (lowbias32): a bijection with good avalanche.
+fn mix32(v: u32) -> u32 {
+    var h = v;
+    h ^= h >> 16u;
+    h *= 0x7feb352du;
+    h ^= h >> 15u;
+    h *= 0x846ca68bu;
+    h ^= h >> 16u;
+    return h;
+}
+
+fn dropout_hash(seed: u32, step_index: u32, layer: u32, element: u32) -> u32 {
+    var h = mix32(seed ^ 0x9e3779b9u);
+    h = mix32(h ^ step_index);
+    h = mix32(h ^ (layer * 0x85ebca6bu));
+    return mix32(h ^ element);
+}
+
+// The multiplier of element i: scale where kept, 0 where dropped, 1 in evaluation.
+fn keep_scale(i: u32) -> f32 {
+    if (dropout.train == 0u) { return 1.0; }
+    if (dropout_hash(step.seed, step.step, dropout.layer, i) < dropout.threshold) { return 0.0; }
+    return dropout.scale;
+}
+
+@group(0) @binding(3) var<storage, read> z: array<f32>;
+@group(0) @binding(4) var<storage, read> gamma: array<f32>;
+@group(0) @binding(5) var<storage, read> beta: array<f32>;
+@group(0) @binding(6) var<storage, read_write> xhat: array<f32>;
+@group(0) @binding(7) var<storage, read_write> stats: array<f32>;
+@group(0) @binding(8) var<storage, read_write> running: array<f32>;
+@group(0) @binding(9) var<storage, read_write> a: array<f32>;
 
 @compute @workgroup_size(64)
-fn batchnorm_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn bn_act_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
     let f = gid.x;
     let h = dims.features;
     let bsz = dims.rows;
     if (f >= h) { return; }
     var s = 0.0;
-    for (var b = 0u; b < bsz; b++) { s += x[b * h + f]; }
+    for (var b = 0u; b < bsz; b++) { s += z[b * h + f]; }
     let mean = s / f32(bsz);
     var ss = 0.0;
     for (var b = 0u; b < bsz; b++) {
-        let d = x[b * h + f] - mean;
+        let d = z[b * h + f] - mean;
         ss += d * d;
     }
     let variance = ss / f32(bsz);
@@ -48,9 +100,9 @@ fn batchnorm_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
     let bt = beta[f];
     for (var b = 0u; b < bsz; b++) {
         let i = b * h + f;
-        let xh = (x[i] - mean) * invstd;
+        let xh = (z[i] - mean) * invstd;
         xhat[i] = xh;
-        y[i] = g * xh + bt;
+        a[i] = max(g * xh + bt, 0.0) * keep_scale(i);
     }
     stats[f] = mean;
     stats[h + f] = invstd;
@@ -61,12 +113,13 @@ fn batchnorm_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
     running[h + f] = (1.0 - mom) * running[h + f] + mom * unbiased;
 }
 
-// Entry points that only read what training wrote use their own binding numbers (8 and up), so
-// every binding keeps one access mode: evaluation binds 0-4 and 8; backward binds 0, 2 and 9-14.
-@group(0) @binding(8) var<storage, read> running_in: array<f32>;
+// Entry points that only read what training wrote use their own binding numbers (10 and up), so
+// every binding keeps one access mode: evaluation binds 0, 3-5, 9 and 10 (its dropout uniform
+// says train = 0); backward binds 0, 1, 4 and 11-17.
+@group(0) @binding(10) var<storage, read> running_in: array<f32>;
 
 @compute @workgroup_size(64)
-fn batchnorm_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn bn_act_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let f = gid.x;
     let h = dims.features;
     if (f >= h) { return; }
@@ -76,19 +129,25 @@ fn batchnorm_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let bt = beta[f];
     for (var b = 0u; b < dims.rows; b++) {
         let i = b * h + f;
-        y[i] = g * (x[i] - mean) * invstd + bt;
+        a[i] = max(g * (z[i] - mean) * invstd + bt, 0.0);
     }
 }
 
-@group(0) @binding(9) var<storage, read> dy: array<f32>;
-@group(0) @binding(10) var<storage, read> xhat_in: array<f32>;
-@group(0) @binding(11) var<storage, read> stats_in: array<f32>;
-@group(0) @binding(12) var<storage, read_write> dx: array<f32>;
-@group(0) @binding(13) var<storage, read_write> dgamma: array<f32>;
-@group(0) @binding(14) var<storage, read_write> dbeta: array<f32>;
+@group(0) @binding(11) var<storage, read> da: array<f32>;
+@group(0) @binding(12) var<storage, read> a_in: array<f32>;
+@group(0) @binding(13) var<storage, read> xhat_in: array<f32>;
+@group(0) @binding(14) var<storage, read> stats_in: array<f32>;
+@group(0) @binding(15) var<storage, read_write> dz: array<f32>;
+@group(0) @binding(16) var<storage, read_write> dgamma: array<f32>;
+@group(0) @binding(17) var<storage, read_write> dbeta: array<f32>;
+
+// The gradient at y of element i (see the header).
+fn dy_at(i: u32) -> f32 {
+    return select(0.0, da[i] * dropout.scale, a_in[i] > 0.0);
+}
 
 @compute @workgroup_size(64)
-fn batchnorm_backward(@builtin(global_invocation_id) gid: vec3<u32>) {
+fn bn_act_backward(@builtin(global_invocation_id) gid: vec3<u32>) {
     let f = gid.x;
     let h = dims.features;
     let bsz = dims.rows;
@@ -97,8 +156,9 @@ fn batchnorm_backward(@builtin(global_invocation_id) gid: vec3<u32>) {
     var sum_dy_xhat = 0.0;
     for (var b = 0u; b < bsz; b++) {
         let i = b * h + f;
-        sum_dy += dy[i];
-        sum_dy_xhat += dy[i] * xhat_in[i];
+        let d = dy_at(i);
+        sum_dy += d;
+        sum_dy_xhat += d * xhat_in[i];
     }
     dgamma[f] = sum_dy_xhat;
     dbeta[f] = sum_dy;
@@ -106,6 +166,6 @@ fn batchnorm_backward(@builtin(global_invocation_id) gid: vec3<u32>) {
     let k = gamma[f] * stats_in[h + f] / n;
     for (var b = 0u; b < bsz; b++) {
         let i = b * h + f;
-        dx[i] = k * (n * dy[i] - sum_dy - xhat_in[i] * sum_dy_xhat);
+        dz[i] = k * (n * dy_at(i) - sum_dy - xhat_in[i] * sum_dy_xhat);
     }
 }

@@ -89,7 +89,7 @@ fn bench_gpu_report_has_every_field() {
     positive(z, "strong_gpu_over_cpu");
     let fam = get(z, "kernel_families.families").as_array().unwrap();
     let names: Vec<&str> = fam.iter().map(|f| f["family"].as_str().unwrap()).collect();
-    assert_eq!(names, ["linear_forward", "linear_backward", "geometry_and_losses", "batch_norm", "activation", "residual", "adam"]);
+    assert_eq!(names, ["linear_forward", "linear_backward", "geometry_and_losses", "batch_norm_relu_dropout", "residual", "adam"]);
     for f in fam {
         assert!(f["timing"]["median_ms"].as_f64().unwrap() >= 0.0, "{f}");
     }
@@ -108,7 +108,7 @@ fn bench_gpu_report_has_every_field() {
         check_step(o, "weak_step");
         positive(o, "chosen_over_this");
     }
-    assert_eq!(fam[6]["dispatches"].as_u64(), Some(1));
+    assert_eq!(fam[5]["dispatches"].as_u64(), Some(1));
     let method = get(z, "kernel_families.method").as_str().unwrap();
     assert!(method == "gpu-timestamp-queries" || method == "timed-submissions", "{method}");
     positive(z, "linear.gpu.total_gflops");

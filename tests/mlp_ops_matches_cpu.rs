@@ -8,7 +8,7 @@ use mvlift::backend::AdamHyper;
 use mvlift::cpu;
 use mvlift::cpu::activation::DropoutMask;
 use mvlift::gpu::kernel::{groups_1d, groups_2d};
-use mvlift::gpu::mlp_kernels::{ActParams, AdamUniform, BnDims, CountParams, LinearDims, MlpKernel, StepUniform};
+use mvlift::gpu::mlp_kernels::{AdamUniform, BnDims, CountParams, DropoutUniform, LinearDims, MlpKernel, StepUniform};
 use mvlift::gpu::ops::{run_once, Arg};
 use mvlift::model::{dropout_scale, dropout_threshold, BN_EPS, BN_MOMENTUM};
 use mvlift::tolerance::{assert_close, Tolerance};
@@ -97,82 +97,10 @@ fn running_init() -> Vec<f32> {
     r
 }
 
-#[test]
-fn batchnorm_forward_train_matches_cpu() {
-    let (x, gamma, beta) = (bn_input(), uniform(12, H, 0.5, 1.5), uniform(13, H, -0.5, 0.5));
-    let mut running = running_init();
-    let (mut y, mut xhat, mut stats) = (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; 2 * H]);
-    let args = vec![
-        Arg::uniform(&bn_dims()),
-        Arg::Read(x.clone()),
-        Arg::Read(gamma.clone()),
-        Arg::Read(beta.clone()),
-        Arg::ReadWrite(vec![0.0; B * H]),
-        Arg::ReadWrite(vec![0.0; B * H]),
-        Arg::ReadWrite(vec![0.0; 2 * H]),
-        Arg::ReadWrite(running.clone()),
-    ];
-    cpu::batchnorm::batchnorm_forward_train(&x, &gamma, &beta, B, H, BN_EPS, BN_MOMENTUM, &mut y, &mut xhat, &mut stats, &mut running);
-    let Some(out) = run(MlpKernel::BnTrain, args, groups_1d(H, 64)) else { return };
-    assert_close("batchnorm_forward_train y", out[4].data(), &y, BN);
-    assert_close("batchnorm_forward_train xhat", out[5].data(), &xhat, BN);
-    assert_close("batchnorm_forward_train stats", out[6].data(), &stats, BN);
-    assert_close("batchnorm_forward_train running", out[7].data(), &running, BN);
-}
-
-#[test]
-fn batchnorm_forward_eval_matches_cpu() {
-    let (x, gamma, beta, running) = (bn_input(), uniform(14, H, 0.5, 1.5), uniform(15, H, -0.5, 0.5), running_init());
-    let mut y = vec![0.0; B * H];
-    cpu::batchnorm::batchnorm_forward_eval(&x, &gamma, &beta, &running, B, H, BN_EPS, &mut y);
-    let args = vec![
-        Arg::uniform(&bn_dims()),
-        Arg::Read(x),
-        Arg::Read(gamma),
-        Arg::Read(beta),
-        Arg::ReadWrite(vec![0.0; B * H]),
-        Arg::Read(running),
-    ];
-    let Some(out) = run(MlpKernel::BnEval, args, groups_1d(H, 64)) else { return };
-    assert_close("batchnorm_forward_eval y", out[4].data(), &y, BN);
-}
-
-#[test]
-fn batchnorm_backward_matches_cpu() {
-    // xhat and stats from a real training forward, so the backward sees consistent inputs.
-    let (x, gamma, beta) = (bn_input(), uniform(16, H, 0.5, 1.5), uniform(17, H, -0.5, 0.5));
-    let (mut y, mut xhat, mut stats, mut running) = (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; 2 * H], running_init());
-    cpu::batchnorm::batchnorm_forward_train(&x, &gamma, &beta, B, H, BN_EPS, BN_MOMENTUM, &mut y, &mut xhat, &mut stats, &mut running);
-    let dy = uniform(18, B * H, -1.0, 1.0);
-    let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; B * H], vec![0.0; H], vec![0.0; H]);
-    cpu::batchnorm::batchnorm_backward(&dy, &xhat, &gamma, &stats, B, H, &mut dx, &mut dgamma, &mut dbeta);
-    let args = vec![
-        Arg::uniform(&bn_dims()),
-        Arg::Read(gamma),
-        Arg::Read(dy),
-        Arg::Read(xhat),
-        Arg::Read(stats),
-        Arg::ReadWrite(vec![0.0; B * H]),
-        Arg::ReadWrite(vec![0.0; H]),
-        Arg::ReadWrite(vec![0.0; H]),
-    ];
-    let Some(out) = run(MlpKernel::BnBackward, args, groups_1d(H, 64)) else { return };
-    assert_close("batchnorm_backward dx", out[5].data(), &dx, BN);
-    assert_close("batchnorm_backward dgamma", out[6].data(), &dgamma, BN);
-    assert_close("batchnorm_backward dbeta", out[7].data(), &dbeta, BN);
-}
-
 const P: f32 = 0.3;
 
-fn act(train: bool) -> ActParams {
-    ActParams {
-        n: (B * H) as u32,
-        layer: 3,
-        threshold: dropout_threshold(P),
-        train: train as u32,
-        scale: dropout_scale(P),
-        _pad: [0; 3],
-    }
+fn dropout(train: bool) -> DropoutUniform {
+    DropoutUniform { layer: 3, threshold: dropout_threshold(P), train: train as u32, scale: dropout_scale(P) }
 }
 
 const STEP: StepUniform = StepUniform { seed: 1234, step: 77, _pad: [0; 2] };
@@ -181,17 +109,51 @@ fn mask() -> DropoutMask {
     DropoutMask { seed: STEP.seed, step: STEP.step, layer: 3, threshold: dropout_threshold(P), scale: dropout_scale(P) }
 }
 
+/// The CPU twins composed: batch norm in training, then ReLU + dropout.
+struct CpuTrain {
+    y: Vec<f32>,
+    xhat: Vec<f32>,
+    stats: Vec<f32>,
+    running: Vec<f32>,
+    a: Vec<f32>,
+}
+
+fn cpu_train(x: &[f32], gamma: &[f32], beta: &[f32]) -> CpuTrain {
+    let mut c = CpuTrain { y: vec![0.0; B * H], xhat: vec![0.0; B * H], stats: vec![0.0; 2 * H], running: running_init(), a: vec![0.0; B * H] };
+    cpu::batchnorm::batchnorm_forward_train(x, gamma, beta, B, H, BN_EPS, BN_MOMENTUM, &mut c.y, &mut c.xhat, &mut c.stats, &mut c.running);
+    cpu::activation::relu_dropout_forward(&c.y, Some(&mask()), &mut c.a);
+    c
+}
+
+/// Same values, and zero in exactly the same places (the dropout hash and the ReLU agree bit
+/// for bit).
+fn assert_activation(what: &str, got: &[f32], want: &[f32]) {
+    assert_close(what, got, want, BN);
+    let differ = got.iter().zip(want).filter(|(g, w)| (**g == 0.0) != (**w == 0.0)).count();
+    assert_eq!(differ, 0, "{what}: {differ} elements zero on one backend only");
+}
+
 #[test]
-fn relu_dropout_forward_matches_cpu() {
-    let x = uniform(19, B * H, -1.0, 1.0);
-    for train in [true, false] {
-        let mut want = vec![0.0; B * H];
-        cpu::activation::relu_dropout_forward(&x, train.then(mask).as_ref(), &mut want);
-        let args = vec![Arg::uniform(&act(train)), Arg::uniform(&STEP), Arg::Read(x.clone()), Arg::ReadWrite(vec![0.0; B * H])];
-        let Some(out) = run(MlpKernel::ActForward, args, groups_1d(B * H, 256)) else { return };
-        // Same mask bit for bit, same single multiply: exact.
-        assert_close(&format!("relu_dropout_forward (train {train}) y"), out[3].data(), &want, Tolerance::new(0.0, 0.0));
-    }
+fn bn_act_forward_train_matches_cpu() {
+    let (x, gamma, beta) = (bn_input(), uniform(12, H, 0.5, 1.5), uniform(13, H, -0.5, 0.5));
+    let want = cpu_train(&x, &gamma, &beta);
+    let args = vec![
+        Arg::uniform(&bn_dims()),
+        Arg::uniform(&dropout(true)),
+        Arg::uniform(&STEP),
+        Arg::Read(x),
+        Arg::Read(gamma),
+        Arg::Read(beta),
+        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::ReadWrite(vec![0.0; 2 * H]),
+        Arg::ReadWrite(running_init()),
+        Arg::ReadWrite(vec![0.0; B * H]),
+    ];
+    let Some(out) = run(MlpKernel::BnActTrain, args, groups_1d(H, 64)) else { return };
+    assert_close("bn_act_forward_train xhat", out[6].data(), &want.xhat, BN);
+    assert_close("bn_act_forward_train stats", out[7].data(), &want.stats, BN);
+    assert_close("bn_act_forward_train running", out[8].data(), &want.running, BN);
+    assert_activation("bn_act_forward_train a", out[9].data(), &want.a);
     // The mask drops about p of the elements.
     let m = mask();
     let dropped = (0..B * H).filter(|&i| m.factor(i) == 0.0).count() as f64 / (B * H) as f64;
@@ -199,13 +161,49 @@ fn relu_dropout_forward_matches_cpu() {
 }
 
 #[test]
-fn relu_dropout_backward_matches_cpu() {
-    let (x, dy) = (uniform(20, B * H, -1.0, 1.0), uniform(21, B * H, -1.0, 1.0));
-    let mut want = vec![0.0; B * H];
-    cpu::activation::relu_dropout_backward(&x, &dy, Some(&mask()), &mut want);
-    let args = vec![Arg::uniform(&act(true)), Arg::uniform(&STEP), Arg::Read(x), Arg::Read(dy), Arg::ReadWrite(vec![0.0; B * H])];
-    let Some(out) = run(MlpKernel::ActBackward, args, groups_1d(B * H, 256)) else { return };
-    assert_close("relu_dropout_backward dx", out[4].data(), &want, Tolerance::new(0.0, 0.0));
+fn bn_act_forward_eval_matches_cpu() {
+    let (x, gamma, beta, running) = (bn_input(), uniform(14, H, 0.5, 1.5), uniform(15, H, -0.5, 0.5), running_init());
+    let (mut y, mut a) = (vec![0.0; B * H], vec![0.0; B * H]);
+    cpu::batchnorm::batchnorm_forward_eval(&x, &gamma, &beta, &running, B, H, BN_EPS, &mut y);
+    cpu::activation::relu_dropout_forward(&y, None, &mut a);
+    let args = vec![
+        Arg::uniform(&bn_dims()),
+        Arg::Read(x),
+        Arg::Read(gamma),
+        Arg::Read(beta),
+        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::Read(running),
+    ];
+    let Some(out) = run(MlpKernel::BnActEval, args, groups_1d(H, 64)) else { return };
+    assert_activation("bn_act_forward_eval a", out[4].data(), &a);
+}
+
+#[test]
+fn bn_act_backward_matches_cpu() {
+    // xhat, stats and a from a real training forward, so the backward sees consistent inputs.
+    let (x, gamma, beta) = (bn_input(), uniform(16, H, 0.5, 1.5), uniform(17, H, -0.5, 0.5));
+    let f = cpu_train(&x, &gamma, &beta);
+    let da = uniform(18, B * H, -1.0, 1.0);
+    let mut dy = vec![0.0; B * H];
+    cpu::activation::relu_dropout_backward(&f.y, &da, Some(&mask()), &mut dy);
+    let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; B * H], vec![0.0; H], vec![0.0; H]);
+    cpu::batchnorm::batchnorm_backward(&dy, &f.xhat, &gamma, &f.stats, B, H, &mut dx, &mut dgamma, &mut dbeta);
+    let args = vec![
+        Arg::uniform(&bn_dims()),
+        Arg::uniform(&dropout(true)),
+        Arg::Read(gamma),
+        Arg::Read(da),
+        Arg::Read(f.a),
+        Arg::Read(f.xhat),
+        Arg::Read(f.stats),
+        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::ReadWrite(vec![0.0; H]),
+        Arg::ReadWrite(vec![0.0; H]),
+    ];
+    let Some(out) = run(MlpKernel::BnActBackward, args, groups_1d(H, 64)) else { return };
+    assert_close("bn_act_backward dz", out[7].data(), &dx, BN);
+    assert_close("bn_act_backward dgamma", out[8].data(), &dgamma, BN);
+    assert_close("bn_act_backward dbeta", out[9].data(), &dbeta, BN);
 }
 
 #[test]

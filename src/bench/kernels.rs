@@ -26,7 +26,7 @@ pub const TIMED_SUBMISSIONS: &str = "timed-submissions";
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FamilyTime {
-    /// linear_forward, linear_backward, batch_norm, activation, residual, geometry_and_losses, adam
+    /// linear_forward, linear_backward, geometry_and_losses, batch_norm_relu_dropout, residual, adam
     pub family: String,
     /// Dispatches of the family in one step (not counted for the losses, recorded by `gpu::loss`).
     pub dispatches: Option<usize>,
@@ -148,7 +148,7 @@ pub fn time_families(mlp: &GpuMlp, losses: &LossKernels, rows: usize, budget: &B
         for _ in 0..budget.warmup {
             once()?;
         }
-        // Families are short: the step's budget is shared among seven of them.
+        // Families are short: the step's budget is shared among them.
         let per_family = Budget { max_seconds: budget.max_seconds / order.len() as f64, ..*budget };
         let timing = time_samples(&per_family, start, once)?;
         families.push(FamilyTime { family: name.clone(), dispatches, timing });

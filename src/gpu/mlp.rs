@@ -10,7 +10,7 @@ use bytemuck::{Pod, Zeroable};
 
 use crate::gpu::linear_path::LinearPath;
 use crate::gpu::mlp_kernels::{
-    ActParams, AdamUniform, BnDims, CountParams, KernelFamily, LinearDims, LinearTile, PackDims, ProductDims, StepUniform,
+    AdamUniform, BnDims, CountParams, DropoutUniform, KernelFamily, LinearDims, LinearTile, PackDims, ProductDims, StepUniform,
 };
 
 use crate::backend::{AdamHyper, Mode};
@@ -85,7 +85,7 @@ struct Plan {
 ///
 /// # Shapes
 /// params, grads, adam_m, adam_v (P = layout total); state (S = state layout total);
-/// input (R, in); per layer l with a batch norm: xhat[l], y[l], a[l], dy[l], dz[l], da[l] (R, H),
+/// input (R, in); per layer l with a batch norm: xhat[l], a[l], dz[l], da[l] (R, H),
 /// stats[l] (2, H); z[l] (R, out_l) for every linear layer (z[last] = output (R, 3J));
 /// hsum[k], dbranch[k] (R, H) per block; dh[k] (R, H) for k = 0..=blocks; dout (R, 3J).
 /// R = max_rows.
@@ -109,11 +109,9 @@ pub struct GpuMlp {
     pub(crate) input: wgpu::Buffer,
     z: Vec<wgpu::Buffer>,
     xhat: Vec<wgpu::Buffer>,
-    y: Vec<wgpu::Buffer>,
     a: Vec<wgpu::Buffer>,
     stats: Vec<wgpu::Buffer>,
     hsum: Vec<wgpu::Buffer>,
-    dy: Vec<wgpu::Buffer>,
     dz: Vec<wgpu::Buffer>,
     da: Vec<wgpu::Buffer>,
     dbranch: Vec<wgpu::Buffer>,
@@ -177,11 +175,9 @@ impl GpuMlp {
             input: buffers::storage(c, "input", r * spec.in_dim()),
             z,
             xhat: many("xhat", nb, r * h),
-            y: many("y", nb, r * h),
             a: many("a", nb, r * h),
             stats: many("stats", nb, 2 * h),
             hsum: many("hsum", spec.blocks, r * h),
-            dy: many("dy", nb, r * h),
             dz: many("dz", nb, r * h),
             da: many("da", nb, r * h),
             dbranch: many("dbranch", spec.blocks, r * h),
@@ -306,7 +302,7 @@ impl GpuMlp {
         let packed = self.packed.as_ref().map_or(0, |p| p.w.iter().chain(&p.xt).chain(std::iter::once(&p.dz)).map(Packed::bytes).sum());
         let activations = packed
             + sum(&[&self.input, &self.dout, &self.zeros, &self.wt])
-            + [&self.z, &self.xhat, &self.y, &self.a, &self.stats, &self.hsum, &self.dy, &self.dz, &self.da, &self.dbranch, &self.dh]
+            + [&self.z, &self.xhat, &self.a, &self.stats, &self.hsum, &self.dz, &self.da, &self.dbranch, &self.dh]
                 .iter()
                 .map(|v| all(v))
                 .sum::<u64>();
@@ -350,6 +346,8 @@ pub struct MlpMemory {
 enum Buf<'a> {
     Storage(&'a wgpu::Buffer),
     Step,
+    /// One of the plan's own uniforms, by index (a dispatch's first uniform is implicit).
+    Uniform(usize),
     /// A packed operand, read (`texture_2d`) or written (storage texture).
     Texture(&'a wgpu::TextureView),
 }
@@ -428,16 +426,12 @@ impl<'a> PlanBuilder<'a> {
         BnDims { rows: self.rows as u32, features: self.mlp.spec.hidden as u32, eps: BN_EPS, momentum: BN_MOMENTUM }
     }
 
-    fn act_params(&self, l: usize, train: bool) -> ActParams {
+    /// The dropout uniform of layer `l` as a binding of its own.
+    fn dropout(&mut self, l: usize, train: bool) -> Bind<'a> {
         let p = self.mlp.spec.dropout;
-        ActParams {
-            n: (self.rows * self.mlp.spec.hidden) as u32,
-            layer: l as u32,
-            threshold: dropout_threshold(p),
-            train: train as u32,
-            scale: dropout_scale(p),
-            _pad: [0; 3],
-        }
+        let u = DropoutUniform { layer: l as u32, threshold: dropout_threshold(p), train: train as u32, scale: dropout_scale(p) };
+        self.uniforms.push(buffers::uniform(&self.mlp.ctx, "plan dropout uniform", &u));
+        Bind { buf: Buf::Uniform(self.uniforms.len() - 1), offset: 0, len: 0 }
     }
 
     fn count(&self) -> CountParams {
@@ -479,16 +473,15 @@ impl<'a> PlanBuilder<'a> {
             }
             let bn = m.pl.batchnorms[l];
             let state = Bind { buf: Buf::Storage(&m.state), offset: m.sl.tensors[l].offset, len: m.sl.tensors[l].len() };
-            let (z, gamma, beta, y) = (self.rows(&m.z[l], hd), self.param(&m.params, bn.gamma), self.param(&m.params, bn.beta), self.rows(&m.y[l], hd));
+            let (z, gamma, beta, a) = (self.rows(&m.z[l], hd), self.param(&m.params, bn.gamma), self.param(&m.params, bn.beta), self.rows(&m.a[l], hd));
+            // Batch norm, ReLU and dropout in one pass: z[l] -> a[l].
             if train {
-                let bind = vec![z, gamma, beta, y, self.rows(&m.xhat[l], hd), Self::whole(&m.stats[l]), state];
-                self.push(K::BnTrain, &self.bn_dims(), bind, groups_1d(hd, 64));
+                let step = Bind { buf: Buf::Step, offset: 0, len: 0 };
+                let bind = vec![self.dropout(l, true), step, z, gamma, beta, self.rows(&m.xhat[l], hd), Self::whole(&m.stats[l]), state, a];
+                self.push(K::BnActTrain, &self.bn_dims(), bind, groups_1d(hd, 64));
             } else {
-                self.push(K::BnEval, &self.bn_dims(), vec![z, gamma, beta, y, state], groups_1d(hd, 64));
+                self.push(K::BnActEval, &self.bn_dims(), vec![z, gamma, beta, a, state], groups_1d(hd, 64));
             }
-            let step = Bind { buf: Buf::Step, offset: 0, len: 0 };
-            let bind = vec![step, self.rows(&m.y[l], hd), self.rows(&m.a[l], hd)];
-            self.push(K::ActForward, &self.act_params(l, train), bind, elems);
             if l >= 2 && l % 2 == 0 {
                 // end of block k: h_{k+1} = a_l + h_k
                 let k = (l - 2) / 2;
@@ -540,24 +533,24 @@ impl<'a> PlanBuilder<'a> {
         }
     }
 
-    /// ReLU + dropout then batch norm of layer `l`: from the gradient of a[l] (`da`) to dz[l].
+    /// ReLU + dropout then batch norm of layer `l`, one fused pass: from the gradient of a[l]
+    /// (`da`) to dz[l] (the ReLU and dropout mask read from a[l] itself).
     fn act_bn_back(&mut self, l: usize, da: &'a wgpu::Buffer) {
         let m = self.mlp;
         let hd = m.spec.hidden;
         let bn = m.pl.batchnorms[l];
-        let step = Bind { buf: Buf::Step, offset: 0, len: 0 };
-        let bind = vec![step, self.rows(&m.y[l], hd), self.rows(da, hd), self.rows(&m.dy[l], hd)];
-        self.push(K::ActBackward, &self.act_params(l, true), bind, groups_1d(self.rows * hd, 256));
         let bind = vec![
+            self.dropout(l, true),
             self.param(&m.params, bn.gamma),
-            self.rows(&m.dy[l], hd),
+            self.rows(da, hd),
+            self.rows(&m.a[l], hd),
             self.rows(&m.xhat[l], hd),
             Self::whole(&m.stats[l]),
             self.rows(&m.dz[l], hd),
             self.param(&m.grads, bn.gamma),
             self.param(&m.grads, bn.beta),
         ];
-        self.push(K::BnBackward, &self.bn_dims(), bind, groups_1d(hd, 64));
+        self.push(K::BnActBackward, &self.bn_dims(), bind, groups_1d(hd, 64));
     }
 
     fn backward(&mut self) {
@@ -588,6 +581,7 @@ impl<'a> PlanBuilder<'a> {
                     let buf = match b.buf {
                         Buf::Storage(buf) => buf,
                         Buf::Step => &m.step_uniform,
+                        Buf::Uniform(i) => &self.uniforms[i],
                         Buf::Texture(view) => {
                             res.push(wgpu::BindingResource::TextureView(view));
                             continue;

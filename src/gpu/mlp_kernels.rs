@@ -16,11 +16,10 @@ pub enum MlpKernel {
     LinearBackwardInput,
     LinearBackwardWeight,
     LinearBackwardBias,
-    BnTrain,
-    BnEval,
-    BnBackward,
-    ActForward,
-    ActBackward,
+    /// Batch norm fused with ReLU and dropout (`batchnorm.wgsl`).
+    BnActTrain,
+    BnActEval,
+    BnActBackward,
     ResidualForward,
     ResidualBackward,
     Adam,
@@ -42,11 +41,9 @@ impl MlpKernel {
         MlpKernel::LinearBackwardInput,
         MlpKernel::LinearBackwardWeight,
         MlpKernel::LinearBackwardBias,
-        MlpKernel::BnTrain,
-        MlpKernel::BnEval,
-        MlpKernel::BnBackward,
-        MlpKernel::ActForward,
-        MlpKernel::ActBackward,
+        MlpKernel::BnActTrain,
+        MlpKernel::BnActEval,
+        MlpKernel::BnActBackward,
         MlpKernel::ResidualForward,
         MlpKernel::ResidualBackward,
         MlpKernel::Adam,
@@ -66,20 +63,20 @@ impl MlpKernel {
             MlpKernel::LinearBackwardInput => (Shader::Linear, "linear_backward_input", &[(0, U), (1, R), (2, R), (4, W)]),
             MlpKernel::LinearBackwardWeight => (Shader::Linear, "linear_backward_weight", &[(0, U), (1, R), (2, R), (4, W)]),
             MlpKernel::LinearBackwardBias => (Shader::Linear, "linear_backward_bias", &[(0, U), (1, R), (4, W)]),
-            // uniform, x, gamma, beta, y, xhat, stats, running
-            MlpKernel::BnTrain => {
-                (Shader::BatchNorm, "batchnorm_forward_train", &[(0, U), (1, R), (2, R), (3, R), (4, W), (5, W), (6, W), (7, W)])
-            }
-            // uniform, x, gamma, beta, y, running
-            MlpKernel::BnEval => (Shader::BatchNorm, "batchnorm_forward_eval", &[(0, U), (1, R), (2, R), (3, R), (4, W), (8, R)]),
-            // uniform, gamma, dy, xhat, stats, dx, dgamma, dbeta
-            MlpKernel::BnBackward => {
-                (Shader::BatchNorm, "batchnorm_backward", &[(0, U), (2, R), (9, R), (10, R), (11, R), (12, W), (13, W), (14, W)])
-            }
-            // params, step, x, y
-            MlpKernel::ActForward => (Shader::Activation, "relu_dropout_forward", &[(0, U), (1, U), (2, R), (3, W)]),
-            // params, step, x, dy, dx
-            MlpKernel::ActBackward => (Shader::Activation, "relu_dropout_backward", &[(0, U), (1, U), (2, R), (4, R), (5, W)]),
+            // dims, dropout, step, z, gamma, beta, xhat, stats, running, a
+            MlpKernel::BnActTrain => (
+                Shader::BatchNorm,
+                "bn_act_forward_train",
+                &[(0, U), (1, U), (2, U), (3, R), (4, R), (5, R), (6, W), (7, W), (8, W), (9, W)],
+            ),
+            // dims, z, gamma, beta, a, running
+            MlpKernel::BnActEval => (Shader::BatchNorm, "bn_act_forward_eval", &[(0, U), (3, R), (4, R), (5, R), (9, W), (10, R)]),
+            // dims, dropout, gamma, da, a, xhat, stats, dz, dgamma, dbeta
+            MlpKernel::BnActBackward => (
+                Shader::BatchNorm,
+                "bn_act_backward",
+                &[(0, U), (1, U), (4, R), (11, R), (12, R), (13, R), (14, R), (15, W), (16, W), (17, W)],
+            ),
             // count, a, b, out
             MlpKernel::ResidualForward => (Shader::Residual, "residual_forward", &[(0, U), (1, R), (2, R), (3, W)]),
             MlpKernel::ResidualBackward => (Shader::Residual, "residual_backward", &[(0, U), (1, R), (2, R), (3, W)]),
@@ -110,8 +107,7 @@ impl MlpKernel {
             | MlpKernel::LinearBackwardBias
             | MlpKernel::TexPackBackward
             | MlpKernel::TexProductBackward => KernelFamily::LinearBackward,
-            MlpKernel::BnTrain | MlpKernel::BnEval | MlpKernel::BnBackward => KernelFamily::BatchNorm,
-            MlpKernel::ActForward | MlpKernel::ActBackward => KernelFamily::Activation,
+            MlpKernel::BnActTrain | MlpKernel::BnActEval | MlpKernel::BnActBackward => KernelFamily::BatchNormActivation,
             MlpKernel::ResidualForward | MlpKernel::ResidualBackward => KernelFamily::Residual,
             MlpKernel::Adam => KernelFamily::Adam,
         }
@@ -184,14 +180,13 @@ impl LinearTile {
     }
 }
 
-/// The network's kernel families, as the benchmark reports them (the losses are a seventh family,
-/// timed through `gpu::loss`).
+/// The network's kernel families, as the benchmark reports them (the losses are a sixth family,
+/// timed through `gpu::loss`). Batch norm, ReLU and dropout are one family: one fused kernel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum KernelFamily {
     LinearForward,
     LinearBackward,
-    BatchNorm,
-    Activation,
+    BatchNormActivation,
     Residual,
     Adam,
 }
@@ -200,8 +195,7 @@ impl KernelFamily {
     pub const ALL: &'static [KernelFamily] = &[
         KernelFamily::LinearForward,
         KernelFamily::LinearBackward,
-        KernelFamily::BatchNorm,
-        KernelFamily::Activation,
+        KernelFamily::BatchNormActivation,
         KernelFamily::Residual,
         KernelFamily::Adam,
     ];
@@ -211,8 +205,7 @@ impl KernelFamily {
         match self {
             KernelFamily::LinearForward => "linear_forward",
             KernelFamily::LinearBackward => "linear_backward",
-            KernelFamily::BatchNorm => "batch_norm",
-            KernelFamily::Activation => "activation",
+            KernelFamily::BatchNormActivation => "batch_norm_relu_dropout",
             KernelFamily::Residual => "residual",
             KernelFamily::Adam => "adam",
         }
@@ -286,13 +279,11 @@ pub struct BnDims {
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
-pub struct ActParams {
-    pub n: u32,
+pub struct DropoutUniform {
     pub layer: u32,
     pub threshold: u32,
     pub train: u32,
     pub scale: f32,
-    pub _pad: [u32; 3],
 }
 
 #[repr(C)]

@@ -9,7 +9,6 @@ pub enum Shader {
     /// The textured, subgroup-sharing linear products of CPU adapters (needs `Features::SUBGROUP`).
     LinearTex,
     BatchNorm,
-    Activation,
     Residual,
     Adam,
     Geometry,
@@ -19,14 +18,13 @@ pub enum Shader {
 impl Shader {
     /// Every shader; the validation test walks this list and checks it covers `shaders/`.
     pub const ALL: &'static [Shader] =
-        &[Shader::Linear, Shader::LinearTex, Shader::BatchNorm, Shader::Activation, Shader::Residual, Shader::Adam, Shader::Geometry, Shader::Loss];
+        &[Shader::Linear, Shader::LinearTex, Shader::BatchNorm, Shader::Residual, Shader::Adam, Shader::Geometry, Shader::Loss];
 
     pub fn file_name(self) -> &'static str {
         match self {
             Shader::Linear => "linear.wgsl",
             Shader::LinearTex => "linear_tex.wgsl",
             Shader::BatchNorm => "batchnorm.wgsl",
-            Shader::Activation => "activation.wgsl",
             Shader::Residual => "residual.wgsl",
             Shader::Adam => "adam.wgsl",
             Shader::Geometry => "geometry.wgsl",
@@ -39,7 +37,6 @@ impl Shader {
             Shader::Linear => include_str!("../../shaders/linear.wgsl"),
             Shader::LinearTex => include_str!("../../shaders/linear_tex.wgsl"),
             Shader::BatchNorm => include_str!("../../shaders/batchnorm.wgsl"),
-            Shader::Activation => include_str!("../../shaders/activation.wgsl"),
             Shader::Residual => include_str!("../../shaders/residual.wgsl"),
             Shader::Adam => include_str!("../../shaders/adam.wgsl"),
             Shader::Geometry => include_str!("../../shaders/geometry.wgsl"),

@@ -220,7 +220,7 @@ pub fn check_len(what: &str, got: usize, expected: usize) -> Result<()> {
 }
 
 /// The counter-based hash behind dropout masks: a function of (seed, step, layer, element) that
-/// `shaders/activation.wgsl` computes bit for bit, so both backends drop the same elements.
+/// `shaders/batchnorm.wgsl` computes bit for bit, so both backends drop the same elements.
 pub fn dropout_hash(seed: u32, step: u32, layer: u32, element: u32) -> u32 {
     fn mix32(v: u32) -> u32 {
         // lowbias32: a bijective finaliser with good avalanche.

@@ -24,7 +24,7 @@ muts = [
  ("shaders/linear_tex.wgsl", "for (var k4 = 0u; k4 < dims.k4; k4++)", "for (var k4 = 0u; k4 + 1u < dims.k4; k4++)"),
  ("shaders/linear_tex.wgsl", "s = fma(vec4<f32>(a.z), b2, s);", "s = fma(vec4<f32>(a.z), b1, s);"),
  ("shaders/linear_tex.wgsl", "add[r] = bias[min(m0 + r, dims.m - 1u)];", "add[r] = bias[min(m0, dims.m - 1u)];"),
- ("shaders/linear_tex.wgsl", "result4[(row * dims.n) / 4u + n4] = acc[r] + vec4<f32>(add[r]);", "result4[(row * dims.n) / 4u + n4] = acc[r] - vec4<f32>(add[r]);"),
+ ("shaders/linear_tex.wgsl", "result4[(row * dims.n) / 4u + n4] = acc[r] + vec4<f32>(add[r]);", "result4[(row * dims.n) / 4u + n4] = acc[r].yxzw + vec4<f32>(add[r]);"),
  ("shaders/linear_tex.wgsl", "acc[4u * h + 3u][c] + add[4u * h + 3u]);", "acc[4u * h + 2u][c] + add[4u * h + 3u]);"),
 ]
 only = sys.argv[1] if len(sys.argv) > 1 else ""

@@ -26,6 +26,10 @@ muts = [
  ("shaders/linear_tex.wgsl", "add[r] = bias[min(m0 + r, dims.m - 1u)];", "add[r] = bias[min(m0, dims.m - 1u)];"),
  ("shaders/linear_tex.wgsl", "result4[(row * dims.n) / 4u + n4] = acc[r] + vec4<f32>(add[r]);", "result4[(row * dims.n) / 4u + n4] = acc[r].yxzw + vec4<f32>(add[r]);"),
  ("shaders/linear_tex.wgsl", "acc[4u * h + 3u][c] + add[4u * h + 3u]);", "acc[4u * h + 2u][c] + add[4u * h + 3u]);"),
+ ("shaders/geometry.wgsl", "let dw = -(q_m * m * huber_derivative3(wbar - rot_apply_t(s, x))) + m / nv * dwbar;", "let dw = -(q_m * m * huber_derivative3(wbar - rot_apply_t(s, x))) + m * dwbar;"),
+ ("shaders/geometry.wgsl", "        dwbar += dwbar_consistency;", "        dwbar -= dwbar_consistency;"),
+ ("shaders/geometry.wgsl", "dz = -(dp.x * y.x + dp.y * y.y) / (z * z);\n                    }\n                    dwbar_reproject", "dz = (dp.x * y.x + dp.y * y.y) / (z * z);\n                    }\n                    dwbar_reproject"),
+ ("shaders/geometry.wgsl", "t_s = huber3(x - vec3<f32>(target3d_in[e], target3d_in[e + 1u], target3d_in[e + 2u])) * wt3;", "t_s = huber3(x + vec3<f32>(target3d_in[e], target3d_in[e + 1u], target3d_in[e + 2u])) * wt3;"),
 ]
 only = sys.argv[1] if len(sys.argv) > 1 else ""
 for f, a, b in muts:
@@ -35,7 +39,7 @@ for f, a, b in muts:
     assert src.count(a) == 1, (f, a)
     open(f, "w").write(src.replace(a, b))
     try:
-        r = subprocess.run("cargo test --release --test mlp_ops_matches_cpu --test mlp_matches_cpu --test linear_paths_agree --no-fail-fast 2>&1", shell=True, capture_output=True, text=True)
+        r = subprocess.run("cargo test --release --test mlp_ops_matches_cpu --test mlp_matches_cpu --test linear_paths_agree --test loss_gpu --no-fail-fast 2>&1", shell=True, capture_output=True, text=True)
         failed = [l for l in r.stdout.splitlines() if l.startswith("test ") and "FAILED" in l]
         print(("CAUGHT " if r.returncode != 0 else "MISSED ") + f + ": " + b.strip()[:60], "->", [l.split()[1] for l in failed])
     finally:

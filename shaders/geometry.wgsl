@@ -8,28 +8,8 @@
 //   rot, intr (S, 3, 3) row-major;  trans (S, 3);  root (F, 3);  wbar, dwbar (F, J, 3)
 //   xbar, dxbar (S, J, 2)
 // A masked view (view_mask = 0) is skipped, never read.
+// `loss_common.wgsl` comes first in the compiled source: the `Params` uniform (binding 0) and Huber.
 
-// Identical in geometry.wgsl and loss.wgsl (a test checks); mirrors `LossParams` in src/gpu/loss.rs.
-struct Params {
-    frames: u32,
-    views: u32,
-    joints: u32,
-    projection: u32,    // 0 = scaled orthographic, 1 = perspective
-    delta: f32,         // Huber threshold
-    min_depth: f32,     // depth guard, mm: depths below it (or behind the camera) are clamped to it
-    detach_mean: u32,   // 1 = the mean pose is a constant target in L_M
-    supervision: u32,   // 0 = weak (L = lambda L_M + (1 - lambda) L_R), 1 = strong (L = L_S)
-    lambda: f32,
-    inv_n_m: f32,       // 1 / N_M, or 0 when N_M = 0
-    inv_n_r: f32,       // 1 / N_R, or 0
-    inv_n_s: f32,       // 1 / N_S, or 0
-    dl_m: f32,          // upstream dL/dL_M used by consistency_backward
-    dl_r: f32,          // upstream dL/dL_R used by reprojection_loss_backward
-    dl_s: f32,          // upstream dL/dL_S used by strong_loss_backward
-    count: u32,         // element count of the elementwise Huber kernels
-}
-
-@group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> x_n: array<f32>;
 @group(0) @binding(2) var<storage, read> mu: array<f32>;
 @group(0) @binding(3) var<storage, read> sigma: array<f32>;
@@ -240,4 +220,152 @@ fn reproject_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(nu
     dwbar_acc[i * 3u] += acc.x;
     dwbar_acc[i * 3u + 1u] += acc.y;
     dwbar_acc[i * 3u + 2u] += acc.z;
+}
+
+// ---- The whole loss of a frame's joint in one pass ----------------------------------------------
+//
+// `frame_loss`: one invocation per (frame, joint) runs, for that joint in every view of the frame,
+// what the op kernels above and in `loss.wgsl` run one after the other: un-normalise, rotate to
+// the world, the mean over views, the consistency, re-projection and strong terms (written to
+// `partial_out` for `reduce_terms`), and the backward of the step's supervision down to dX_N,
+// which it writes (not accumulates): every element of (S, 3J), 0 for masked views. Nothing is
+// stored in between; values needed twice are recomputed. Each sum runs in the order of the op
+// kernels (views ascending, components x, y, z), so the result is theirs up to FMA contraction.
+// Bindings: 0-8 and 20 as above, plus the loss inputs and the partial terms below. The training
+// step uses it where the device allows 14 storage buffers per stage (`gpu::loss`).
+
+@group(0) @binding(24) var<storage, read> x2d_in: array<f32>;
+@group(0) @binding(25) var<storage, read> vis_in: array<f32>;
+@group(0) @binding(26) var<storage, read> target3d_in: array<f32>;
+@group(0) @binding(27) var<storage, read> target_w_in: array<f32>;
+@group(0) @binding(28) var<storage, read_write> partial_out: array<f32>;
+
+// X = X_N sigma + mu of joint j in sample s (camera frame).
+fn camera_x(s: u32, j: u32) -> vec3<f32> {
+    let e = (s * params.joints + j) * 3u;
+    let c = j * 3u;
+    return vec3<f32>(x_n[e] * sigma[c] + mu[c], x_n[e + 1u] * sigma[c + 1u] + mu[c + 1u],
+                     x_n[e + 2u] * sigma[c + 2u] + mu[c + 2u]);
+}
+
+fn huber3(r: vec3<f32>) -> f32 {
+    return huber(r.x) + huber(r.y) + huber(r.z);
+}
+
+fn huber_derivative3(r: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(huber_derivative(r.x), huber_derivative(r.y), huber_derivative(r.z));
+}
+
+@compute @workgroup_size(64)
+fn frame_loss(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = element_index(gid, nwg);
+    if (i >= params.frames * params.joints) { return; }
+    let f = i / params.joints;
+    let j = i % params.joints;
+    let pairs = params.frames * params.views * params.joints;
+    let weak = params.supervision == 0u;
+    let nv = frame_views(f);
+
+    // mean_pose_forward
+    var sum = vec3<f32>(0.0);
+    for (var v = 0u; v < params.views; v++) {
+        let s = f * params.views + v;
+        let m = view_mask[s];
+        if (m == 0.0) { continue; }
+        sum += m * rot_apply_t(s, camera_x(s, j));
+    }
+    var wbar = vec3<f32>(0.0);
+    if (nv > 0.0) { wbar = sum / nv; }
+    let a = wbar + root_at(f);
+
+    // The three terms per view; for the weak step, dWbar from re-projection and consistency.
+    let q_m = params.dl_m * params.inv_n_m;
+    var dwbar_reproject = vec3<f32>(0.0);
+    var dwbar_consistency = vec3<f32>(0.0);
+    for (var v = 0u; v < params.views; v++) {
+        let s = f * params.views + v;
+        let p = s * params.joints + j;
+        let m = view_mask[s];
+        var t_m = 0.0;
+        var t_r = 0.0;
+        var t_s = 0.0;
+        if (m != 0.0) {
+            let x = camera_x(s, j);
+            let r = wbar - rot_apply_t(s, x);
+            t_m = huber3(r) * m;
+            // reproject_forward, then reprojection_loss_forward
+            let y = to_camera(s, a);
+            let depth = projection_depth(s, y);
+            let clamped = !(depth >= params.min_depth);
+            let z = select(depth, params.min_depth, clamped);
+            let pp = y.xy / z;
+            let k = s * 9u;
+            let xbar = vec2<f32>(intr[k] * pp.x + intr[k + 1u] * pp.y + intr[k + 2u],
+                                 intr[k + 3u] * pp.x + intr[k + 4u] * pp.y + intr[k + 5u]);
+            let d2 = xbar - vec2<f32>(x2d_in[p * 2u], x2d_in[p * 2u + 1u]);
+            let wt = m * vis_in[p];
+            if (wt != 0.0) {
+                t_r = wt * (huber(d2.x) + huber(d2.y));
+            }
+            // strong_loss_forward
+            let wt3 = m * target_w_in[p];
+            if (wt3 != 0.0) {
+                let e = p * 3u;
+                t_s = huber3(x - vec3<f32>(target3d_in[e], target3d_in[e + 1u], target3d_in[e + 2u])) * wt3;
+            }
+            if (weak) {
+                // reprojection_loss_backward, reproject_backward (a view with wt = 0 adds zero)
+                if (wt != 0.0) {
+                    let q = params.dl_r * params.inv_n_r * wt;
+                    let dxbar = vec2<f32>(q * huber_derivative(d2.x), q * huber_derivative(d2.y));
+                    let dp = vec2<f32>(intr[k] * dxbar.x + intr[k + 3u] * dxbar.y, intr[k + 1u] * dxbar.x + intr[k + 4u] * dxbar.y);
+                    var dz = 0.0;
+                    if (params.projection == 1u && !clamped) {
+                        dz = -(dp.x * y.x + dp.y * y.y) / (z * z);
+                    }
+                    dwbar_reproject += rot_apply_t(s, vec3<f32>(dp / z, dz));
+                }
+                // consistency_backward, the mean's share
+                dwbar_consistency += q_m * m * huber_derivative3(r);
+            }
+        }
+        partial_out[p] = t_m;
+        partial_out[pairs + p] = t_r;
+        partial_out[2u * pairs + p] = t_s;
+    }
+    var dwbar = dwbar_reproject;
+    if (params.detach_mean == 0u) {
+        dwbar += dwbar_consistency;
+    }
+
+    // Down to dX_N, view by view.
+    let c = j * 3u;
+    let sig = vec3<f32>(sigma[c], sigma[c + 1u], sigma[c + 2u]);
+    for (var v = 0u; v < params.views; v++) {
+        let s = f * params.views + v;
+        let p = s * params.joints + j;
+        let m = view_mask[s];
+        var g = vec3<f32>(0.0);
+        if (m != 0.0) {
+            let x = camera_x(s, j);
+            if (weak) {
+                // consistency_backward (the view's share), mean_pose_backward, rotate_to_world_backward
+                let dw = -(q_m * m * huber_derivative3(wbar - rot_apply_t(s, x))) + m / nv * dwbar;
+                g = rot_apply(s, dw);
+            } else {
+                // strong_loss_backward
+                let wt3 = m * target_w_in[p];
+                if (wt3 != 0.0) {
+                    let e = p * 3u;
+                    let q = params.dl_s * params.inv_n_s * wt3;
+                    g = q * huber_derivative3(x - vec3<f32>(target3d_in[e], target3d_in[e + 1u], target3d_in[e + 2u]));
+                }
+            }
+        }
+        // unnormalize_backward
+        let d = g * sig;
+        dx_n_acc[p * 3u] = d.x;
+        dx_n_acc[p * 3u + 1u] = d.y;
+        dx_n_acc[p * 3u + 2u] = d.z;
+    }
 }

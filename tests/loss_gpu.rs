@@ -112,12 +112,12 @@ fn loss_shaders_validate_and_share_one_params_struct() {
             shader.file_name()
         );
     }
-    let text = |s: Shader| {
-        let src = s.source();
-        let a = src.find("struct Params {").unwrap();
-        src[a..a + src[a..].find('}').unwrap()].to_string()
-    };
-    assert_eq!(text(Shader::Geometry), text(Shader::Loss), "struct Params differs between geometry.wgsl and loss.wgsl");
+    // One definition, from loss_common.wgsl, in front of both (a second copy would not compile
+    // anyway; this says where it belongs).
+    for shader in [Shader::Geometry, Shader::Loss] {
+        assert_eq!(shader.files()[0], "loss_common.wgsl");
+        assert_eq!(shader.source().matches("struct Params {").count(), 1, "{}", shader.file_name());
+    }
 }
 
 #[test]
@@ -455,6 +455,35 @@ fn loss_step_matches_cpu_every_setting() {
                         );
                     }
                 }
+            }
+        }
+    }
+}
+
+#[test]
+fn fused_frame_loss_matches_the_op_kernels_every_setting() {
+    for supervision in [Supervision::Weak, Supervision::Strong] {
+        for projection in [Projection::Perspective, Projection::Orthographic] {
+            for detach_mean in [false, true] {
+                let cfg = LossConfig { supervision, projection, detach_mean, ..LossConfig::default() };
+                let Some(t) = setup(37, &cfg) else { return };
+                if !t.k.is_fused() {
+                    let ci = std::env::var("CI").map(|v| v == "true" || v == "1").unwrap_or(false);
+                    let cpu = t.ctx.info.device_type == wgpu::DeviceType::Cpu;
+                    assert!(!(ci && cpu), "CI=true: lavapipe must run the fused loss kernel");
+                    eprintln!("fused loss kernel not built on {}: not compared", t.ctx.info.name);
+                    return;
+                }
+                let name = format!("{supervision:?} {projection:?} detach_mean {detach_mean}");
+                let (fused_terms, fused_dx) = encode_and_read(&t);
+                let mut enc = t.ctx.device.create_command_encoder(&Default::default());
+                t.k.encode_unfused(t.ctx, &mut enc, &t.x_n, &t.dx_n).unwrap();
+                t.ctx.queue.submit([enc.finish()]);
+                let (op_terms, op_dx) = (t.k.read_terms(t.ctx).unwrap(), t.read(&t.dx_n, PAIRS * 3));
+                let tv = |t: mvlift::loss_config::LossTerms| [t.l_m, t.l_r, t.l, t.l_s];
+                // The same sums in the same order: only FMA contraction can differ.
+                assert_close_f32(&format!("terms ({name})"), &tv(fused_terms), &tv(op_terms), Tol { atol: 1e-7, rtol: 1e-6 });
+                assert_close_f32(&format!("dX_N ({name})"), &fused_dx, &op_dx, Tol { atol: 1e-6 * max_abs(&op_dx) as f64, rtol: 1e-5 });
             }
         }
     }

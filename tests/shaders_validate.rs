@@ -21,8 +21,9 @@ fn registry_covers_every_file_in_shaders_dir() {
         .filter(|n| n.ends_with(".wgsl"))
         .collect();
     files.sort();
-    let mut known: Vec<String> = Shader::ALL.iter().map(|s| s.file_name().to_string()).collect();
+    let mut known: Vec<String> = Shader::ALL.iter().flat_map(|s| s.files()).map(|f| f.to_string()).collect();
     known.sort();
+    known.dedup();
     assert_eq!(files, known, "shaders/ and Shader::ALL disagree");
 }
 
@@ -30,7 +31,7 @@ fn registry_covers_every_file_in_shaders_dir() {
 fn registry_sources_match_files_on_disk() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
     for &shader in Shader::ALL {
-        let on_disk = std::fs::read_to_string(dir.join(shader.file_name())).unwrap();
+        let on_disk: String = shader.files().iter().map(|f| std::fs::read_to_string(dir.join(f)).unwrap()).collect();
         assert_eq!(on_disk, shader.source(), "{} differs from the compiled-in copy", shader.file_name());
     }
 }

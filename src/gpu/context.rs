@@ -91,13 +91,15 @@ impl Context {
         let info = adapter.get_info();
         let have = adapter.limits();
         check_limits(&info.name, &have)?;
-        // Ask for the adapter's own buffer sizes so the paper-sized model fits; everything else at
-        // the portable defaults.
+        // Ask for the adapter's own buffer and texture sizes so the paper-sized model fits, and
+        // what the fused kernels can use; everything else at the portable defaults.
         let limits = wgpu::Limits {
             max_storage_buffer_binding_size: have.max_storage_buffer_binding_size,
             max_buffer_size: have.max_buffer_size,
             max_compute_workgroups_per_dimension: have.max_compute_workgroups_per_dimension,
             max_texture_dimension_2d: have.max_texture_dimension_2d,
+            // 8 are needed; up to 16 let the losses run as one fused kernel (gpu::loss).
+            max_storage_buffers_per_shader_stage: have.max_storage_buffers_per_shader_stage.min(16),
             ..wgpu::Limits::default()
         };
         // Timestamps for the benchmark; subgroups for the textured linear products of CPU adapters.

@@ -20,15 +20,22 @@ impl Shader {
     pub const ALL: &'static [Shader] =
         &[Shader::Linear, Shader::LinearTex, Shader::BatchNorm, Shader::Residual, Shader::Adam, Shader::Geometry, Shader::Loss];
 
+    /// The shader's own file (the last of `files`).
     pub fn file_name(self) -> &'static str {
+        self.files().last().expect("every shader has a file")
+    }
+
+    /// The files whose concatenation is the source, in order: the two loss shaders start with
+    /// `loss_common.wgsl` (their uniform and the Huber function), WGSL having no includes.
+    pub fn files(self) -> &'static [&'static str] {
         match self {
-            Shader::Linear => "linear.wgsl",
-            Shader::LinearTex => "linear_tex.wgsl",
-            Shader::BatchNorm => "batchnorm.wgsl",
-            Shader::Residual => "residual.wgsl",
-            Shader::Adam => "adam.wgsl",
-            Shader::Geometry => "geometry.wgsl",
-            Shader::Loss => "loss.wgsl",
+            Shader::Linear => &["linear.wgsl"],
+            Shader::LinearTex => &["linear_tex.wgsl"],
+            Shader::BatchNorm => &["batchnorm.wgsl"],
+            Shader::Residual => &["residual.wgsl"],
+            Shader::Adam => &["adam.wgsl"],
+            Shader::Geometry => &["loss_common.wgsl", "geometry.wgsl"],
+            Shader::Loss => &["loss_common.wgsl", "loss.wgsl"],
         }
     }
 
@@ -39,8 +46,8 @@ impl Shader {
             Shader::BatchNorm => include_str!("../../shaders/batchnorm.wgsl"),
             Shader::Residual => include_str!("../../shaders/residual.wgsl"),
             Shader::Adam => include_str!("../../shaders/adam.wgsl"),
-            Shader::Geometry => include_str!("../../shaders/geometry.wgsl"),
-            Shader::Loss => include_str!("../../shaders/loss.wgsl"),
+            Shader::Geometry => concat!(include_str!("../../shaders/loss_common.wgsl"), include_str!("../../shaders/geometry.wgsl")),
+            Shader::Loss => concat!(include_str!("../../shaders/loss_common.wgsl"), include_str!("../../shaders/loss.wgsl")),
         }
     }
 }

@@ -5,7 +5,10 @@
 //! down to `dL/dX_N`. [`LossKernels::read_terms`] reads the terms back only when asked.
 //!
 //! The maths, op by op, is the CPU twin's (`cpu::geometry`, `cpu::loss`); each kernel has the name
-//! of its twin. Backward kernels accumulate (`+=`), so `encode` clears every gradient buffer first.
+//! of its twin. `encode` runs it in two dispatches where the device allows 14 storage buffers per
+//! stage: `frame_loss` (every op for one frame's joint) and `reduce_terms`; elsewhere, and in
+//! [`LossKernels::encode_unfused`], it runs the op kernels one after the other (their backward
+//! kernels accumulate (`+=`), so that path clears every gradient buffer first).
 
 mod huber;
 mod ops;
@@ -71,6 +74,8 @@ struct IoGroups {
     dx_n: wgpu::Buffer,
     unnormalize_forward: wgpu::BindGroup,
     unnormalize_backward: wgpu::BindGroup,
+    /// Where `FrameLoss` is built.
+    frame_loss: Option<wgpu::BindGroup>,
 }
 
 /// The loss pipelines, buffers and bind groups for batches of up to `max_frames x max_views`.
@@ -130,7 +135,11 @@ impl LossKernels {
             dxbar: st("loss dxbar", pairs * 2),
         };
         let mut ops = Vec::with_capacity(ALL_OPS.len());
+        let fused = ctx.limits.max_storage_buffers_per_shader_stage >= ops::FRAME_LOSS_STORAGE_BUFFERS;
         for &op in ALL_OPS {
+            if op == LossOp::FrameLoss && !fused {
+                continue;
+            }
             let (shader, entry, grid, slots) = spec(op);
             let layout: Vec<(u32, Binding)> = slots.iter().map(|&(b, kind, _)| (b, kind)).collect();
             let kernel = Kernel::with_slots(ctx, shader, entry, &layout, &[])?;
@@ -274,6 +283,25 @@ impl LossKernels {
         x_n: &wgpu::Buffer,
         dx_n: &wgpu::Buffer,
     ) -> Result<()> {
+        if !self.is_fused() {
+            return self.encode_unfused(ctx, encoder, x_n, dx_n);
+        }
+        if self.params.frames == 0 {
+            return Err(Error::size("loss kernels", "encode called before write_batch: there is no batch to take the loss of"));
+        }
+        // `frame_loss` writes every term and every element of dX_N: nothing to clear.
+        self.encode_ops(ctx, encoder, &[LossOp::FrameLoss, LossOp::ReduceTerms], x_n, dx_n)
+    }
+
+    /// The same step as the op kernels one after the other (what `encode` does where the fused
+    /// kernel cannot be built; tests compare the two).
+    pub fn encode_unfused(
+        &self,
+        ctx: &Context,
+        encoder: &mut wgpu::CommandEncoder,
+        x_n: &wgpu::Buffer,
+        dx_n: &wgpu::Buffer,
+    ) -> Result<()> {
         let p = &self.params;
         if p.frames == 0 {
             return Err(Error::size(
@@ -335,6 +363,7 @@ impl LossKernels {
                     dx_n: dx_n.clone(),
                     unnormalize_forward: bind(LossOp::UnnormalizeForward),
                     unnormalize_backward: bind(LossOp::UnnormalizeBackward),
+                    frame_loss: self.is_fused().then(|| bind(LossOp::FrameLoss)),
                 });
                 cache.len() - 1
             }
@@ -348,6 +377,7 @@ impl LossKernels {
             let group = match op {
                 LossOp::UnnormalizeForward => &cache[io].unnormalize_forward,
                 LossOp::UnnormalizeBackward => &cache[io].unnormalize_backward,
+                LossOp::FrameLoss => cache[io].frame_loss.as_ref().expect("FrameLoss is bound where it is built"),
                 _ => built.group.as_ref().expect("every op but the two unnormalize ones is bound at construction"),
             };
             let groups = match built.grid {
@@ -368,7 +398,13 @@ impl LossKernels {
     }
 
     fn built(&self, op: LossOp) -> &BuiltOp {
-        self.ops.iter().find(|b| b.op == op).expect("every LossOp is built in new()")
+        self.ops.iter().find(|b| b.op == op).unwrap_or_else(|| panic!("{op:?} is not built on this device"))
+    }
+
+    /// Whether `encode` runs the fused `frame_loss` kernel (the device allows its 14 storage
+    /// buffers per stage).
+    pub fn is_fused(&self) -> bool {
+        self.ops.iter().any(|b| b.op == LossOp::FrameLoss)
     }
 
     /// The caller's buffers must hold the current batch's (S, 3J) floats.

@@ -54,7 +54,13 @@ pub enum LossOp {
     StrongLossForward,
     StrongLossBackward,
     ReduceTerms,
+    /// Every op of the step's forward and backward for one (frame, joint), in one kernel
+    /// (`geometry.wgsl`); writes the partial terms and dX_N. Needs 14 storage buffers per stage.
+    FrameLoss,
 }
+
+/// Storage buffers `FrameLoss` binds in one stage (the portable default is 8).
+pub const FRAME_LOSS_STORAGE_BUFFERS: u32 = 14;
 
 /// The forward of either supervision: all four terms are computed, for monitoring.
 pub(super) const FORWARD: &[LossOp] = &[
@@ -216,6 +222,28 @@ pub(super) fn spec(op: LossOp) -> (Shader, &'static str, Grid, &'static [(u32, B
             &[(0, U, Params), (1, R, ViewMask), (3, R, TargetW), (8, R, X), (9, R, Target3d), (16, RW, Dx)],
         ),
         LossOp::ReduceTerms => (L, "reduce_terms", Grid::Single, &[(0, U, Params), (10, R, Partial), (12, RW, Terms)]),
+        LossOp::FrameLoss => (
+            G,
+            "frame_loss",
+            Grid::FrameJoints,
+            &[
+                (0, U, Params),
+                (1, R, XN),
+                (2, R, Mu),
+                (3, R, Sigma),
+                (4, R, ViewMask),
+                (5, R, Rot),
+                (6, R, Trans),
+                (7, R, Intr),
+                (8, R, Root),
+                (20, RW, DxN),
+                (24, R, X2d),
+                (25, R, Vis),
+                (26, R, Target3d),
+                (27, R, TargetW),
+                (28, RW, Partial),
+            ],
+        ),
     }
 }
 
@@ -235,5 +263,6 @@ pub(super) const ALL_OPS: &[LossOp] = &[
     LossOp::StrongLossForward,
     LossOp::StrongLossBackward,
     LossOp::ReduceTerms,
+    LossOp::FrameLoss,
 ];
 

@@ -20,7 +20,7 @@ use crate::config::{BackendKind, Config};
 use crate::cpu::CpuBackend;
 use crate::data::batcher::Batcher;
 use crate::error::{Error, Result};
-use crate::gpu::{Context, GpuBackend};
+use crate::gpu::{Context, GpuBackend, LinearPath};
 use crate::loss_config::{LossTerms, Projection};
 use crate::model::MlpSpec;
 use crate::report::{MetricRecord, Split};
@@ -65,10 +65,20 @@ pub fn make_backend(kind: BackendKind, adapter: Option<&str>, spec: &MlpSpec, ma
             Ok(ctx) => {
                 // A software adapter works, but the CPU backend's GEMM is an order of magnitude
                 // faster on the same cores (BENCHMARKS.md): say so rather than switch silently.
-                let note = (ctx.info.device_type == wgpu::DeviceType::Cpu).then(|| {
-                    format!("the GPU adapter `{}` is a software renderer: on this machine `--backend cpu` is usually much faster", ctx.info.name)
+                let cpu_adapter = ctx.info.device_type == wgpu::DeviceType::Cpu;
+                let ctx = Arc::new(ctx);
+                let gpu = GpuBackend::new(ctx.clone(), spec, max_rows, seed)?;
+                let note = cpu_adapter.then(|| {
+                    let mut n = format!("the GPU adapter `{}` is a software renderer: on this machine `--backend cpu` is usually much faster", ctx.info.name);
+                    // The textured linear path is what makes a CPU adapter usable; say why it is off.
+                    if gpu.linear_path() == LinearPath::Buffer {
+                        if let Some(why) = LinearPath::textured_unsupported(&ctx, spec, max_rows) {
+                            n.push_str(&format!("; its linear layers run on the slower buffer path because {why}"));
+                        }
+                    }
+                    n
                 });
-                Ok((Box::new(GpuBackend::new(Arc::new(ctx), spec, max_rows, seed)?), note))
+                Ok((Box::new(gpu), note))
             }
             Err(e) => {
                 let note = format!("no usable GPU adapter ({e}); training on the CPU backend");

@@ -14,7 +14,7 @@ mod huber;
 mod ops;
 
 pub use huber::HuberKernels;
-pub use ops::{LossOp, LossParams};
+pub use ops::{LossOp, LossParams, FRAME_LOSS_STORAGE_BUFFERS};
 
 use std::sync::Mutex;
 

@@ -54,10 +54,8 @@ impl LinearPath {
     pub fn choose(ctx: &Context, spec: &MlpSpec, max_rows: usize) -> Result<LinearPath> {
         match std::env::var(ENV).ok().filter(|s| !s.is_empty()) {
             Some(v) => {
-                let path = Self::parse(&v).ok_or_else(|| Error::Gpu {
-                    during: format!("reading {ENV}"),
-                    msg: format!("`{v}` is neither `buffer` nor `textured`"),
-                })?;
+                let path = Self::parse(&v)
+                    .ok_or_else(|| Error::Config { key: ENV.into(), msg: format!("`{v}` is neither `buffer` nor `textured`") })?;
                 Self::check(path, ctx, spec, max_rows)
             }
             None => {
@@ -72,7 +70,7 @@ impl LinearPath {
     pub fn check(path: LinearPath, ctx: &Context, spec: &MlpSpec, max_rows: usize) -> Result<LinearPath> {
         if path == LinearPath::Textured {
             if let Some(why) = Self::textured_unsupported(ctx, spec, max_rows) {
-                return Err(Error::Gpu { during: "choosing the textured linear path".into(), msg: why });
+                return Err(Error::Gpu { during: "choosing the textured linear path".into(), msg: format!("it cannot run here: {why}") });
             }
         }
         Ok(path)

@@ -42,25 +42,7 @@ struct InfoArgs {
 }
 
 fn info(args: InfoArgs) -> Result<()> {
-    match mvlift::gpu::Context::new(args.adapter.as_deref()) {
-        Ok(ctx) => {
-            println!("GPU adapter: {}", ctx.describe());
-            // What the kernels will use, for the default network (configs/quick.toml) and batch.
-            let cfg = mvlift::config::Config::default();
-            let spec = mvlift::train::settings::mlp_spec(&cfg, cfg.data.skeleton.joints());
-            let rows = cfg.data.frames_per_batch * cfg.data.views_per_frame;
-            let path = mvlift::gpu::LinearPath::choose(&ctx, &spec, rows)?;
-            match (path, mvlift::gpu::LinearPath::textured_unsupported(&ctx, &spec, rows)) {
-                (mvlift::gpu::LinearPath::Buffer, Some(why)) => println!("linear layers: buffer path (textured path unavailable: {why})"),
-                (p, _) => println!("linear layers: {} path (MVLIFT_LINEAR_PATH=buffer|textured overrides)", p.name()),
-            }
-            let n = ctx.limits.max_storage_buffers_per_shader_stage;
-            let fused = n >= mvlift::gpu::loss::FRAME_LOSS_STORAGE_BUFFERS;
-            println!("losses: {} ({n} storage buffers per shader stage)", if fused { "one fused kernel per step" } else { "one kernel per op" });
-        }
-        Err(e) => println!("no GPU adapter: {e}\nmvlift will train on the CPU backend."),
-    }
-    Ok(())
+    commands::info::run(args.adapter.as_deref())
 }
 
 fn main() -> Result<()> {

@@ -26,6 +26,7 @@ muts = [
  ("shaders/linear_tex.wgsl", "add[r] = bias[min(m0 + r, dims.m - 1u)];", "add[r] = bias[min(m0, dims.m - 1u)];"),
  ("shaders/linear_tex.wgsl", "result4[(row * dims.n) / 4u + n4] = acc[r] + vec4<f32>(add[r]);", "result4[(row * dims.n) / 4u + n4] = acc[r].yxzw + vec4<f32>(add[r]);"),
  ("shaders/linear_tex.wgsl", "acc[4u * h + 3u][c] + add[4u * h + 3u]);", "acc[4u * h + 2u][c] + add[4u * h + 3u]);"),
+ ("shaders/batchnorm.wgsl", "let v = train_activation(i, p);\n        a[i] = v;\n        hsum[i] = v + skip[i];", "let v = train_activation(i, p);\n        a[i] = v;\n        hsum[i] = v - skip[i];"),
  ("shaders/geometry.wgsl", "let dw = -(q_m * m * huber_derivative3(wbar - rot_apply_t(s, x))) + m / nv * dwbar;", "let dw = -(q_m * m * huber_derivative3(wbar - rot_apply_t(s, x))) + m * dwbar;"),
  ("shaders/geometry.wgsl", "        dwbar += dwbar_consistency;", "        dwbar -= dwbar_consistency;"),
  ("shaders/geometry.wgsl", "dz = -(dp.x * y.x + dp.y * y.y) / (z * z);\n                    }\n                    dwbar_reproject", "dz = (dp.x * y.x + dp.y * y.y) / (z * z);\n                    }\n                    dwbar_reproject"),

@@ -80,12 +80,12 @@ fn keep_scale(i: u32) -> f32 {
 @group(0) @binding(8) var<storage, read_write> running: array<f32>;
 @group(0) @binding(9) var<storage, read_write> a: array<f32>;
 
-@compute @workgroup_size(64)
-fn bn_act_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let f = gid.x;
+// The statistics of feature f over the batch, written to `stats` with the running averages
+// updated; returns (mean, invstd, gamma, beta), what each element of f needs (loaded once: a load
+// in a loop is a loop over the lanes on llvmpipe).
+fn train_statistics(f: u32) -> vec4<f32> {
     let h = dims.features;
     let bsz = dims.rows;
-    if (f >= h) { return; }
     var s = 0.0;
     for (var b = 0u; b < bsz; b++) { s += z[b * h + f]; }
     let mean = s / f32(bsz);
@@ -96,14 +96,6 @@ fn bn_act_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let variance = ss / f32(bsz);
     let invstd = 1.0 / sqrt(variance + dims.eps);
-    let g = gamma[f];
-    let bt = beta[f];
-    for (var b = 0u; b < bsz; b++) {
-        let i = b * h + f;
-        let xh = (z[i] - mean) * invstd;
-        xhat[i] = xh;
-        a[i] = max(g * xh + bt, 0.0) * keep_scale(i);
-    }
     stats[f] = mean;
     stats[h + f] = invstd;
     var unbiased = variance;
@@ -111,25 +103,86 @@ fn bn_act_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
     let mom = dims.momentum;
     running[f] = (1.0 - mom) * running[f] + mom * mean;
     running[h + f] = (1.0 - mom) * running[h + f] + mom * unbiased;
+    return vec4<f32>(mean, invstd, gamma[f], beta[f]);
+}
+
+// Element i in training, with p = train_statistics(its feature): writes xhat, returns a.
+fn train_activation(i: u32, p: vec4<f32>) -> f32 {
+    let xh = (z[i] - p.x) * p.y;
+    xhat[i] = xh;
+    return max(p.z * xh + p.w, 0.0) * keep_scale(i);
+}
+
+@compute @workgroup_size(64)
+fn bn_act_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let f = gid.x;
+    let h = dims.features;
+    if (f >= h) { return; }
+    let p = train_statistics(f);
+    for (var b = 0u; b < dims.rows; b++) {
+        let i = b * h + f;
+        a[i] = train_activation(i, p);
+    }
 }
 
 // Entry points that only read what training wrote use their own binding numbers (10 and up), so
 // every binding keeps one access mode: evaluation binds 0, 3-5, 9 and 10 (its dropout uniform
-// says train = 0); backward binds 0, 1, 4 and 11-17.
+// says train = 0); backward binds 0, 1, 4 and 11-17; the residual variants add 18 and 19.
 @group(0) @binding(10) var<storage, read> running_in: array<f32>;
+
+// (mean, invstd, gamma, beta) of feature f in evaluation.
+fn eval_statistics(f: u32) -> vec4<f32> {
+    let invstd = 1.0 / sqrt(running_in[dims.features + f] + dims.eps);
+    return vec4<f32>(running_in[f], invstd, gamma[f], beta[f]);
+}
+
+// Element i in evaluation, with p = eval_statistics(its feature): a.
+fn eval_activation(i: u32, p: vec4<f32>) -> f32 {
+    return max(p.z * (z[i] - p.x) * p.y + p.w, 0.0);
+}
 
 @compute @workgroup_size(64)
 fn bn_act_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let f = gid.x;
     let h = dims.features;
     if (f >= h) { return; }
-    let invstd = 1.0 / sqrt(running_in[h + f] + dims.eps);
-    let mean = running_in[f];
-    let g = gamma[f];
-    let bt = beta[f];
+    let p = eval_statistics(f);
     for (var b = 0u; b < dims.rows; b++) {
         let i = b * h + f;
-        a[i] = max(g * (z[i] - mean) * invstd + bt, 0.0);
+        a[i] = eval_activation(i, p);
+    }
+}
+
+// The last layer of a residual block also writes the block's output h_{k+1} = a + h_k
+// (`residual_forward`, fused): skip = h_k, hsum = h_{k+1}, both (B, H).
+@group(0) @binding(18) var<storage, read> skip: array<f32>;
+@group(0) @binding(19) var<storage, read_write> hsum: array<f32>;
+
+@compute @workgroup_size(64)
+fn bn_act_residual_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let f = gid.x;
+    let h = dims.features;
+    if (f >= h) { return; }
+    let p = train_statistics(f);
+    for (var b = 0u; b < dims.rows; b++) {
+        let i = b * h + f;
+        let v = train_activation(i, p);
+        a[i] = v;
+        hsum[i] = v + skip[i];
+    }
+}
+
+@compute @workgroup_size(64)
+fn bn_act_residual_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let f = gid.x;
+    let h = dims.features;
+    if (f >= h) { return; }
+    let p = eval_statistics(f);
+    for (var b = 0u; b < dims.rows; b++) {
+        let i = b * h + f;
+        let v = eval_activation(i, p);
+        a[i] = v;
+        hsum[i] = v + skip[i];
     }
 }
 

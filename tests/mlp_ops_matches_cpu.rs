@@ -179,6 +179,53 @@ fn bn_act_forward_eval_matches_cpu() {
 }
 
 #[test]
+fn bn_act_residual_forward_matches_cpu() {
+    // The end of a residual block: a as in bn_act_forward_*, and h_{k+1} = a + h_k.
+    let (x, gamma, beta, skip) = (bn_input(), uniform(40, H, 0.5, 1.5), uniform(41, H, -0.5, 0.5), uniform(42, B * H, -1.0, 1.0));
+    let want = cpu_train(&x, &gamma, &beta);
+    let mut want_sum = vec![0.0; B * H];
+    cpu::residual::residual_forward(&want.a, &skip, &mut want_sum);
+    let args = vec![
+        Arg::uniform(&bn_dims()),
+        Arg::uniform(&dropout(true)),
+        Arg::uniform(&STEP),
+        Arg::Read(x.clone()),
+        Arg::Read(gamma.clone()),
+        Arg::Read(beta.clone()),
+        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::ReadWrite(vec![0.0; 2 * H]),
+        Arg::ReadWrite(running_init()),
+        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::Read(skip.clone()),
+        Arg::ReadWrite(vec![0.0; B * H]),
+    ];
+    let Some(out) = run(MlpKernel::BnActResidualTrain, args, groups_1d(H, 64)) else { return };
+    assert_close("bn_act_residual_forward_train xhat", out[6].data(), &want.xhat, BN);
+    assert_close("bn_act_residual_forward_train running", out[8].data(), &want.running, BN);
+    assert_activation("bn_act_residual_forward_train a", out[9].data(), &want.a);
+    assert_close("bn_act_residual_forward_train h", out[11].data(), &want_sum, BN);
+
+    let running = running_init();
+    let (mut y, mut a, mut sum) = (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; B * H]);
+    cpu::batchnorm::batchnorm_forward_eval(&x, &gamma, &beta, &running, B, H, BN_EPS, &mut y);
+    cpu::activation::relu_dropout_forward(&y, None, &mut a);
+    cpu::residual::residual_forward(&a, &skip, &mut sum);
+    let args = vec![
+        Arg::uniform(&bn_dims()),
+        Arg::Read(x),
+        Arg::Read(gamma),
+        Arg::Read(beta),
+        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::Read(running),
+        Arg::Read(skip),
+        Arg::ReadWrite(vec![0.0; B * H]),
+    ];
+    let out = run(MlpKernel::BnActResidualEval, args, groups_1d(H, 64)).unwrap();
+    assert_activation("bn_act_residual_forward_eval a", out[4].data(), &a);
+    assert_close("bn_act_residual_forward_eval h", out[7].data(), &sum, BN);
+}
+
+#[test]
 fn bn_act_backward_matches_cpu() {
     // xhat, stats and a from a real training forward, so the backward sees consistent inputs.
     let (x, gamma, beta) = (bn_input(), uniform(16, H, 0.5, 1.5), uniform(17, H, -0.5, 0.5));

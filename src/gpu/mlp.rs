@@ -21,11 +21,13 @@ use crate::gpu::kernel::{groups_1d, Kernel};
 use crate::gpu::mlp_kernels::MlpKernel as K;
 use crate::model::{dropout_scale, dropout_threshold, Layout, MlpSpec, ParamLayout, BN_EPS, BN_MOMENTUM};
 
-/// Every kernel the path uses, indexed by `MlpKernel` discriminant (`None`: not used here).
+/// Every kernel the path uses, indexed by `MlpKernel` discriminant (`None`: not used here, or
+/// binding more storage buffers than the device allows: the plan then uses the unfused kernels).
 fn build_kernels(ctx: &Context, tile: LinearTile, path: LinearPath) -> Result<Vec<Option<Kernel>>> {
+    let fits = |k: K| k.storage_buffers() <= ctx.limits.max_storage_buffers_per_shader_stage;
     K::ALL
         .iter()
-        .map(|k| if k.textured() && path != LinearPath::Textured { Ok(None) } else { k.build_tiled(ctx, tile).map(Some) })
+        .map(|&k| if (k.textured() && path != LinearPath::Textured) || !fits(k) { Ok(None) } else { k.build_tiled(ctx, tile).map(Some) })
         .collect()
 }
 
@@ -253,6 +255,10 @@ impl GpuMlp {
         self.ctx.queue.write_buffer(&self.adam_uniform, 0, bytemuck::bytes_of(&u));
     }
 
+    fn has(&self, k: K) -> bool {
+        self.kernels[k as usize].is_some()
+    }
+
     fn kernel(&self, k: K) -> &Kernel {
         self.kernels[k as usize].as_ref().unwrap_or_else(|| panic!("kernel {k:?} is not built on the {} path", self.path.name()))
     }
@@ -474,20 +480,31 @@ impl<'a> PlanBuilder<'a> {
             let bn = m.pl.batchnorms[l];
             let state = Bind { buf: Buf::Storage(&m.state), offset: m.sl.tensors[l].offset, len: m.sl.tensors[l].len() };
             let (z, gamma, beta, a) = (self.rows(&m.z[l], hd), self.param(&m.params, bn.gamma), self.param(&m.params, bn.beta), self.rows(&m.a[l], hd));
-            // Batch norm, ReLU and dropout in one pass: z[l] -> a[l].
-            if train {
-                let step = Bind { buf: Buf::Step, offset: 0, len: 0 };
-                let bind = vec![self.dropout(l, true), step, z, gamma, beta, self.rows(&m.xhat[l], hd), Self::whole(&m.stats[l]), state, a];
-                self.push(K::BnActTrain, &self.bn_dims(), bind, groups_1d(hd, 64));
-            } else {
-                self.push(K::BnActEval, &self.bn_dims(), vec![z, gamma, beta, a, state], groups_1d(hd, 64));
-            }
-            if l >= 2 && l % 2 == 0 {
-                // end of block k: h_{k+1} = a_l + h_k
+            // The end of block k also makes h_{k+1} = a_l + h_k, fused where the device allows.
+            let block_end = (l >= 2 && l % 2 == 0).then(|| {
                 let k = (l - 2) / 2;
-                let skip = if k == 0 { &m.a[0] } else { &m.hsum[k - 1] };
-                let bind = vec![self.rows(&m.a[l], hd), self.rows(skip, hd), self.rows(&m.hsum[k], hd)];
-                self.push(K::ResidualForward, &self.count(), bind, elems);
+                (if k == 0 { &m.a[0] } else { &m.hsum[k - 1] }, &m.hsum[k])
+            });
+            let (plain, fused) = if train { (K::BnActTrain, K::BnActResidualTrain) } else { (K::BnActEval, K::BnActResidualEval) };
+            let kernel = if block_end.is_some() && m.has(fused) { fused } else { plain };
+            // Batch norm, ReLU and dropout in one pass: z[l] -> a[l] (and h_{k+1}).
+            let mut bind = if train {
+                let step = Bind { buf: Buf::Step, offset: 0, len: 0 };
+                vec![self.dropout(l, true), step, z, gamma, beta, self.rows(&m.xhat[l], hd), Self::whole(&m.stats[l]), state, a]
+            } else {
+                vec![z, gamma, beta, a, state]
+            };
+            if let Some((skip, sum)) = block_end {
+                if kernel == fused {
+                    bind.extend([self.rows(skip, hd), self.rows(sum, hd)]);
+                    self.push(kernel, &self.bn_dims(), bind, groups_1d(hd, 64));
+                } else {
+                    self.push(kernel, &self.bn_dims(), bind, groups_1d(hd, 64));
+                    let bind = vec![self.rows(&m.a[l], hd), self.rows(skip, hd), self.rows(sum, hd)];
+                    self.push(K::ResidualForward, &self.count(), bind, elems);
+                }
+            } else {
+                self.push(kernel, &self.bn_dims(), bind, groups_1d(hd, 64));
             }
         }
     }

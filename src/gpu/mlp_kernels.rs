@@ -20,6 +20,9 @@ pub enum MlpKernel {
     BnActTrain,
     BnActEval,
     BnActBackward,
+    /// The same forward at the end of a residual block, also writing h_{k+1} = a + h_k.
+    BnActResidualTrain,
+    BnActResidualEval,
     ResidualForward,
     ResidualBackward,
     Adam,
@@ -44,6 +47,8 @@ impl MlpKernel {
         MlpKernel::BnActTrain,
         MlpKernel::BnActEval,
         MlpKernel::BnActBackward,
+        MlpKernel::BnActResidualTrain,
+        MlpKernel::BnActResidualEval,
         MlpKernel::ResidualForward,
         MlpKernel::ResidualBackward,
         MlpKernel::Adam,
@@ -71,6 +76,18 @@ impl MlpKernel {
             ),
             // dims, z, gamma, beta, a, running
             MlpKernel::BnActEval => (Shader::BatchNorm, "bn_act_forward_eval", &[(0, U), (3, R), (4, R), (5, R), (9, W), (10, R)]),
+            // dims, dropout, step, z, gamma, beta, xhat, stats, running, a, skip, hsum (9 storage)
+            MlpKernel::BnActResidualTrain => (
+                Shader::BatchNorm,
+                "bn_act_residual_forward_train",
+                &[(0, U), (1, U), (2, U), (3, R), (4, R), (5, R), (6, W), (7, W), (8, W), (9, W), (18, R), (19, W)],
+            ),
+            // dims, z, gamma, beta, a, running, skip, hsum
+            MlpKernel::BnActResidualEval => (
+                Shader::BatchNorm,
+                "bn_act_residual_forward_eval",
+                &[(0, U), (3, R), (4, R), (5, R), (9, W), (10, R), (18, R), (19, W)],
+            ),
             // dims, dropout, gamma, da, a, xhat, stats, dz, dgamma, dbeta
             MlpKernel::BnActBackward => (
                 Shader::BatchNorm,
@@ -96,6 +113,11 @@ impl MlpKernel {
         self.spec().0 == Shader::LinearTex
     }
 
+    /// Storage buffers the kernel binds (a device with fewer per stage cannot build it).
+    pub fn storage_buffers(self) -> u32 {
+        self.spec().2.iter().filter(|(_, b)| matches!(b, Binding::Read | Binding::ReadWrite)).count() as u32
+    }
+
     /// The family this kernel is timed under in the benchmark.
     pub fn family(self) -> KernelFamily {
         match self {
@@ -107,7 +129,11 @@ impl MlpKernel {
             | MlpKernel::LinearBackwardBias
             | MlpKernel::TexPackBackward
             | MlpKernel::TexProductBackward => KernelFamily::LinearBackward,
-            MlpKernel::BnActTrain | MlpKernel::BnActEval | MlpKernel::BnActBackward => KernelFamily::BatchNormActivation,
+            MlpKernel::BnActTrain
+            | MlpKernel::BnActEval
+            | MlpKernel::BnActBackward
+            | MlpKernel::BnActResidualTrain
+            | MlpKernel::BnActResidualEval => KernelFamily::BatchNormActivation,
             MlpKernel::ResidualForward | MlpKernel::ResidualBackward => KernelFamily::Residual,
             MlpKernel::Adam => KernelFamily::Adam,
         }

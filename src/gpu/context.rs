@@ -57,6 +57,12 @@ impl Context {
     /// Creates a context on the adapter whose name contains `filter` (case-insensitive), or the
     /// `MVLIFT_ADAPTER` environment variable when `filter` is `None`, or the most capable adapter.
     pub fn new(filter: Option<&str>) -> Result<Context> {
+        Self::with_storage_buffer_cap(filter, u32::MAX)
+    }
+
+    /// The same, asking for at most `cap` storage buffers per shader stage (at least the 8 mvlift
+    /// needs): tests use 8 to run the kernels that replace the fused ones on such devices.
+    pub fn with_storage_buffer_cap(filter: Option<&str>, cap: u32) -> Result<Context> {
         let env_filter = std::env::var("MVLIFT_ADAPTER").ok().filter(|s| !s.is_empty());
         let filter = filter.map(str::to_string).or(env_filter);
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
@@ -84,10 +90,10 @@ impl Context {
                 .max_by_key(|a| rank(a.get_info().device_type))
                 .expect("adapters is not empty"),
         };
-        Self::from_adapter(adapter)
+        Self::from_adapter(adapter, cap.max(NEEDED_STORAGE_BUFFERS))
     }
 
-    fn from_adapter(adapter: wgpu::Adapter) -> Result<Context> {
+    fn from_adapter(adapter: wgpu::Adapter, storage_cap: u32) -> Result<Context> {
         let info = adapter.get_info();
         let have = adapter.limits();
         check_limits(&info.name, &have)?;
@@ -99,7 +105,7 @@ impl Context {
             max_compute_workgroups_per_dimension: have.max_compute_workgroups_per_dimension,
             max_texture_dimension_2d: have.max_texture_dimension_2d,
             // 8 are needed; up to 16 let the losses run as one fused kernel (gpu::loss).
-            max_storage_buffers_per_shader_stage: have.max_storage_buffers_per_shader_stage.min(16),
+            max_storage_buffers_per_shader_stage: have.max_storage_buffers_per_shader_stage.min(16).min(storage_cap),
             ..wgpu::Limits::default()
         };
         // Timestamps for the benchmark; subgroups for the textured linear products of CPU adapters.

@@ -119,8 +119,9 @@ pub struct GpuMlp {
     dbranch: Vec<wgpu::Buffer>,
     dh: Vec<wgpu::Buffer>,
     pub(crate) dout: wgpu::Buffer,
-    /// W^T of the linear layer being run forward, (in, out) of the largest layer: the forward
-    /// product reads it so that neighbouring invocations read neighbouring floats.
+    /// W^T of the linear layer being run forward, (in, out) of the largest layer: the buffer
+    /// path's forward product reads it so that neighbouring invocations read neighbouring floats
+    /// (a 4-float stub on the textured path).
     wt: wgpu::Buffer,
     /// Zeros standing in for the bias of linear layers that have none, (H).
     zeros: wgpu::Buffer,
@@ -185,7 +186,8 @@ impl GpuMlp {
             dbranch: many("dbranch", spec.blocks, r * h),
             dh: many("dh", spec.blocks + 1, r * h),
             dout: buffers::storage(c, "dout", r * spec.out_dim()),
-            wt: buffers::storage(c, "wt", pl.linears.iter().map(|l| l.in_dim * l.out_dim).max().unwrap_or(1)),
+            // Only the buffer path's forward products read W^T.
+            wt: buffers::storage(c, "wt", if path == LinearPath::Buffer { pl.linears.iter().map(|l| l.in_dim * l.out_dim).max().unwrap_or(1) } else { 1 }),
             zeros: buffers::storage(c, "zeros", h.max(spec.out_dim())),
             step_uniform: buffers::uniform(c, "step", &StepUniform::zeroed()),
             adam_uniform,

@@ -26,7 +26,9 @@ fn aligned() -> MlpSpec {
 #[test]
 fn textured_and_buffer_paths_agree() {
     let Some(ctx) = gpu() else { return };
-    for spec in [spec(), aligned()] {
+    // The smallest network too: 1 joint (input 2, output 3), width 3, no residual block.
+    let tiny = MlpSpec { joints: 1, visibility_input: false, hidden: 3, blocks: 0, dropout: 0.0 };
+    for spec in [spec(), aligned(), tiny] {
         paths_agree(&ctx, &spec);
     }
 }

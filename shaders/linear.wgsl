@@ -5,11 +5,12 @@
 //
 // Tiling (chosen per adapter through the override constants, see `gpu::mlp_kernels::LinearTile`):
 // each invocation computes a TM x 4 block of C, TM rows by one vec4 of columns; a workgroup is a
-// single row of WG_X invocations, so all its invocations share the same TM rows of A. That makes
-// every load of A the same address across a workgroup (one scalar load broadcast to all SIMD lanes
-// on llvmpipe, whose divergence analysis sees it), leaving one lane-varying load of B per 4 x TM
-// fused multiply-adds. No workgroup memory and no barriers: on lavapipe they cost more than they
-// save. The grid is walked with grid-stride loops, so any dispatch size computes all of C (the
+// single row of WG_X invocations, so all its invocations share the same TM rows of A: every load
+// of A is the same address across a workgroup, leaving one lane-varying load of B per 4 x TM
+// fused multiply-adds. (Mesa 22.3's llvmpipe does not turn those uniform loads into one scalar
+// load inside a loop, so on CPU adapters the textured kernels of `linear_tex.wgsl` run instead;
+// this is the kernel of every other adapter.) No workgroup memory and no barriers. The grid is
+// walked with grid-stride loops, so any dispatch size computes all of C (the
 // network dispatches exactly one tile per invocation). Out-of-range rows and columns are clamped
 // on load (always valid memory) and skipped on store, so no size has to be a multiple of the tile.
 //

@@ -448,66 +448,74 @@ impl<'a> PlanBuilder<'a> {
 
     fn forward(&mut self, train: bool) {
         let m = self.mlp;
-        let (rows, hd) = (self.rows, m.spec.hidden);
-        let elems = groups_1d(rows * hd, 256);
         for l in 0..m.spec.num_linear() {
-            let lin = m.pl.linears[l];
-            let bias = match lin.bias {
-                Some(b) => self.param(&m.params, b),
-                None => Bind { buf: Buf::Storage(&m.zeros), offset: 0, len: lin.out_dim },
-            };
-            if let Some(p) = &m.packed {
-                // Z^T (out, R) = W X^T, stored transposed into Z (R, out), plus the bias.
-                let (w, xt) = (&p.w[l], &p.xt[l]);
-                let pack = PackDims::new(lin.out_dim, lin.in_dim, false);
-                let src = self.param(&m.params, lin.weight);
-                self.push(K::TexPackForward, &pack, vec![src, Self::texture(w), Self::as_vec4(src)], pack.groups());
-                let pack = PackDims::new(rows, lin.in_dim, true);
-                let src = self.rows(m.linear_input(l), lin.in_dim);
-                self.push(K::TexPackForward, &pack, vec![src, Self::texture(xt), Self::as_vec4(src)], pack.groups());
-                let dims = ProductDims::new(lin.out_dim, rows, lin.in_dim, true, lin.bias.is_some());
-                let out = self.rows(&m.z[l], lin.out_dim);
-                let bind = vec![Self::texture(w), Self::texture(xt), bias, out, Self::as_vec4(out)];
-                self.push(K::TexProductForward, &dims, bind, dims.groups(self.tile().wg_x));
-            } else {
-                let wt = Bind { buf: Buf::Storage(&m.wt), offset: 0, len: lin.in_dim * lin.out_dim };
-                let bind = vec![self.param(&m.params, lin.weight), wt];
-                self.push(K::LinearTranspose, &self.lin_dims(l), bind, groups_1d(lin.in_dim * lin.out_dim, 256));
-                let bind = vec![self.rows(m.linear_input(l), lin.in_dim), wt, bias, self.rows(&m.z[l], lin.out_dim)];
-                self.push(K::LinearForward, &self.lin_dims(l), bind, self.tile().groups(rows, lin.out_dim));
+            self.linear_forward(l);
+            if l < m.spec.num_batchnorm() {
+                self.bn_act_forward(l, train);
             }
-            if l >= m.spec.num_batchnorm() {
-                continue;
+        }
+    }
+
+    /// Linear layer `l`: z[l] from its input.
+    fn linear_forward(&mut self, l: usize) {
+        let m = self.mlp;
+        let (lin, rows) = (m.pl.linears[l], self.rows);
+        let bias = match lin.bias {
+            Some(b) => self.param(&m.params, b),
+            None => Bind { buf: Buf::Storage(&m.zeros), offset: 0, len: lin.out_dim },
+        };
+        if let Some(p) = &m.packed {
+            // Z^T (out, R) = W X^T, stored transposed into Z (R, out), plus the bias.
+            let (w, xt) = (&p.w[l], &p.xt[l]);
+            let pack = PackDims::new(lin.out_dim, lin.in_dim, false);
+            let src = self.param(&m.params, lin.weight);
+            self.push(K::TexPackForward, &pack, vec![src, Self::texture(w), Self::as_vec4(src)], pack.groups());
+            let pack = PackDims::new(rows, lin.in_dim, true);
+            let src = self.rows(m.linear_input(l), lin.in_dim);
+            self.push(K::TexPackForward, &pack, vec![src, Self::texture(xt), Self::as_vec4(src)], pack.groups());
+            let dims = ProductDims::new(lin.out_dim, rows, lin.in_dim, true, lin.bias.is_some());
+            let out = self.rows(&m.z[l], lin.out_dim);
+            let bind = vec![Self::texture(w), Self::texture(xt), bias, out, Self::as_vec4(out)];
+            self.push(K::TexProductForward, &dims, bind, dims.groups(self.tile().wg_x));
+        } else {
+            let wt = Bind { buf: Buf::Storage(&m.wt), offset: 0, len: lin.in_dim * lin.out_dim };
+            let bind = vec![self.param(&m.params, lin.weight), wt];
+            self.push(K::LinearTranspose, &self.lin_dims(l), bind, groups_1d(lin.in_dim * lin.out_dim, 256));
+            let bind = vec![self.rows(m.linear_input(l), lin.in_dim), wt, bias, self.rows(&m.z[l], lin.out_dim)];
+            self.push(K::LinearForward, &self.lin_dims(l), bind, self.tile().groups(rows, lin.out_dim));
+        }
+    }
+
+    /// Batch norm, ReLU and dropout of layer `l` in one pass, z[l] -> a[l]; at the end of block
+    /// k also h_{k+1} = a[l] + h_k, in the same kernel where the device allows.
+    fn bn_act_forward(&mut self, l: usize, train: bool) {
+        let m = self.mlp;
+        let hd = m.spec.hidden;
+        let bn = m.pl.batchnorms[l];
+        let state = Bind { buf: Buf::Storage(&m.state), offset: m.sl.tensors[l].offset, len: m.sl.tensors[l].len() };
+        let (z, gamma, beta, a) = (self.rows(&m.z[l], hd), self.param(&m.params, bn.gamma), self.param(&m.params, bn.beta), self.rows(&m.a[l], hd));
+        let mut bind = if train {
+            let step = Bind { buf: Buf::Step, offset: 0, len: 0 };
+            vec![self.dropout(l, true), step, z, gamma, beta, self.rows(&m.xhat[l], hd), Self::whole(&m.stats[l]), state, a]
+        } else {
+            vec![z, gamma, beta, a, state]
+        };
+        let (plain, fused) = if train { (K::BnActTrain, K::BnActResidualTrain) } else { (K::BnActEval, K::BnActResidualEval) };
+        let block_end = (l >= 2 && l % 2 == 0).then(|| {
+            let k = (l - 2) / 2;
+            (if k == 0 { &m.a[0] } else { &m.hsum[k - 1] }, &m.hsum[k])
+        });
+        match block_end {
+            Some((skip, sum)) if m.has(fused) => {
+                bind.extend([self.rows(skip, hd), self.rows(sum, hd)]);
+                self.push(fused, &self.bn_dims(), bind, groups_1d(hd, 64));
             }
-            let bn = m.pl.batchnorms[l];
-            let state = Bind { buf: Buf::Storage(&m.state), offset: m.sl.tensors[l].offset, len: m.sl.tensors[l].len() };
-            let (z, gamma, beta, a) = (self.rows(&m.z[l], hd), self.param(&m.params, bn.gamma), self.param(&m.params, bn.beta), self.rows(&m.a[l], hd));
-            // The end of block k also makes h_{k+1} = a_l + h_k, fused where the device allows.
-            let block_end = (l >= 2 && l % 2 == 0).then(|| {
-                let k = (l - 2) / 2;
-                (if k == 0 { &m.a[0] } else { &m.hsum[k - 1] }, &m.hsum[k])
-            });
-            let (plain, fused) = if train { (K::BnActTrain, K::BnActResidualTrain) } else { (K::BnActEval, K::BnActResidualEval) };
-            let kernel = if block_end.is_some() && m.has(fused) { fused } else { plain };
-            // Batch norm, ReLU and dropout in one pass: z[l] -> a[l] (and h_{k+1}).
-            let mut bind = if train {
-                let step = Bind { buf: Buf::Step, offset: 0, len: 0 };
-                vec![self.dropout(l, true), step, z, gamma, beta, self.rows(&m.xhat[l], hd), Self::whole(&m.stats[l]), state, a]
-            } else {
-                vec![z, gamma, beta, a, state]
-            };
-            if let Some((skip, sum)) = block_end {
-                if kernel == fused {
-                    bind.extend([self.rows(skip, hd), self.rows(sum, hd)]);
-                    self.push(kernel, &self.bn_dims(), bind, groups_1d(hd, 64));
-                } else {
-                    self.push(kernel, &self.bn_dims(), bind, groups_1d(hd, 64));
-                    let bind = vec![self.rows(&m.a[l], hd), self.rows(skip, hd), self.rows(sum, hd)];
-                    self.push(K::ResidualForward, &self.count(), bind, elems);
-                }
-            } else {
-                self.push(kernel, &self.bn_dims(), bind, groups_1d(hd, 64));
+            Some((skip, sum)) => {
+                self.push(plain, &self.bn_dims(), bind, groups_1d(hd, 64));
+                let bind = vec![self.rows(&m.a[l], hd), self.rows(skip, hd), self.rows(sum, hd)];
+                self.push(K::ResidualForward, &self.count(), bind, groups_1d(self.rows * hd, 256));
             }
+            None => self.push(plain, &self.bn_dims(), bind, groups_1d(hd, 64)),
         }
     }
 

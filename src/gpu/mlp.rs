@@ -227,7 +227,7 @@ impl GpuMlp {
     }
 
     fn build_plan(&self, rows: usize) -> Plan {
-        let mut b = PlanBuilder { mlp: self, rows, uniforms: Vec::new(), pending: Vec::new() };
+        let mut b = PlanBuilder { mlp: self, rows, uniforms: Vec::new(), dropout_uniforms: Vec::new(), pending: Vec::new() };
         b.forward(true);
         let train_forward = b.realise();
         b.forward(false);
@@ -380,6 +380,8 @@ struct PlanBuilder<'a> {
     mlp: &'a GpuMlp,
     rows: usize,
     uniforms: Vec<wgpu::Buffer>,
+    /// (layer, index into `uniforms`) of the dropout uniforms made so far.
+    dropout_uniforms: Vec<(usize, usize)>,
     pending: Vec<Pending<'a>>,
 }
 
@@ -434,12 +436,20 @@ impl<'a> PlanBuilder<'a> {
         BnDims { rows: self.rows as u32, features: self.mlp.spec.hidden as u32, eps: BN_EPS, momentum: BN_MOMENTUM }
     }
 
-    /// The dropout uniform of layer `l` as a binding of its own.
-    fn dropout(&mut self, l: usize, train: bool) -> Bind<'a> {
-        let p = self.mlp.spec.dropout;
-        let u = DropoutUniform { layer: l as u32, threshold: dropout_threshold(p), train: train as u32, scale: dropout_scale(p) };
-        self.uniforms.push(buffers::uniform(&self.mlp.ctx, "plan dropout uniform", &u));
-        Bind { buf: Buf::Uniform(self.uniforms.len() - 1), offset: 0, len: 0 }
+    /// The dropout uniform of layer `l` in training as a binding of its own, made once per plan
+    /// (the forward and the backward pass share it).
+    fn dropout(&mut self, l: usize) -> Bind<'a> {
+        let index = match self.dropout_uniforms.iter().find(|&&(layer, _)| layer == l) {
+            Some(&(_, i)) => i,
+            None => {
+                let p = self.mlp.spec.dropout;
+                let u = DropoutUniform { layer: l as u32, threshold: dropout_threshold(p), train: 1, scale: dropout_scale(p) };
+                self.uniforms.push(buffers::uniform(&self.mlp.ctx, "plan dropout uniform", &u));
+                self.dropout_uniforms.push((l, self.uniforms.len() - 1));
+                self.uniforms.len() - 1
+            }
+        };
+        Bind { buf: Buf::Uniform(index), offset: 0, len: 0 }
     }
 
     fn count(&self) -> CountParams {
@@ -462,7 +472,7 @@ impl<'a> PlanBuilder<'a> {
         let (lin, rows) = (m.pl.linears[l], self.rows);
         let bias = match lin.bias {
             Some(b) => self.param(&m.params, b),
-            None => Bind { buf: Buf::Storage(&m.zeros), offset: 0, len: lin.out_dim },
+            None => self.zeros(lin.out_dim),
         };
         if let Some(p) = &m.packed {
             // Z^T (out, R) = W X^T, stored transposed into Z (R, out), plus the bias.
@@ -496,7 +506,7 @@ impl<'a> PlanBuilder<'a> {
         let (z, gamma, beta, a) = (self.rows(&m.z[l], hd), self.param(&m.params, bn.gamma), self.param(&m.params, bn.beta), self.rows(&m.a[l], hd));
         let mut bind = if train {
             let step = Bind { buf: Buf::Step, offset: 0, len: 0 };
-            vec![self.dropout(l, true), step, z, gamma, beta, self.rows(&m.xhat[l], hd), Self::whole(&m.stats[l]), state, a]
+            vec![self.dropout(l), step, z, gamma, beta, self.rows(&m.xhat[l], hd), Self::whole(&m.stats[l]), state, a]
         } else {
             vec![z, gamma, beta, a, state]
         };
@@ -567,7 +577,7 @@ impl<'a> PlanBuilder<'a> {
         let hd = m.spec.hidden;
         let bn = m.pl.batchnorms[l];
         let bind = vec![
-            self.dropout(l, true),
+            self.dropout(l),
             self.param(&m.params, bn.gamma),
             self.rows(da, hd),
             self.rows(&m.a[l], hd),

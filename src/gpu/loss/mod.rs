@@ -286,9 +286,7 @@ impl LossKernels {
         if !self.is_fused() {
             return self.encode_unfused(ctx, encoder, x_n, dx_n);
         }
-        if self.params.frames == 0 {
-            return Err(Error::size("loss kernels", "encode called before write_batch: there is no batch to take the loss of"));
-        }
+        self.check_batch()?;
         // `frame_loss` writes every term and every element of dX_N: nothing to clear.
         self.encode_ops(ctx, encoder, &[LossOp::FrameLoss, LossOp::ReduceTerms], x_n, dx_n)
     }
@@ -302,13 +300,8 @@ impl LossKernels {
         x_n: &wgpu::Buffer,
         dx_n: &wgpu::Buffer,
     ) -> Result<()> {
+        self.check_batch()?;
         let p = &self.params;
-        if p.frames == 0 {
-            return Err(Error::size(
-                "loss kernels",
-                "encode called before write_batch: there is no batch to take the loss of",
-            ));
-        }
         let (s, j) = ((p.frames * p.views) as u64, p.joints as u64);
         let b = &self.bufs;
         // Backwards accumulate: start every gradient at 0.
@@ -405,6 +398,14 @@ impl LossKernels {
     /// buffers per stage).
     pub fn is_fused(&self) -> bool {
         self.ops.iter().any(|b| b.op == LossOp::FrameLoss)
+    }
+
+    /// A batch must have been written.
+    fn check_batch(&self) -> Result<()> {
+        if self.params.frames == 0 {
+            return Err(Error::size("loss kernels", "encode called before write_batch: there is no batch to take the loss of"));
+        }
+        Ok(())
     }
 
     /// The caller's buffers must hold the current batch's (S, 3J) floats.

@@ -131,7 +131,8 @@ pub struct LossSection {
     /// Epochs `0..ortho_epochs` use the scaled orthographic projection in `L_R`, later ones the
     /// perspective projection (the paper starts orthographic because it is convex).
     pub ortho_epochs: usize,
-    /// Balance `lambda` in `L = lambda L_M + (1 - lambda) L_R` (0.8 in the paper).
+    /// Balance `lambda` in `L = lambda L_M + (1 - lambda) L_R`, in [0, 1]. Its one default is
+    /// here (0.2, below), not the paper's 0.8 (`loss_config::PAPER_LAMBDA`): see `configs/quick.toml`.
     pub lambda: f64,
     /// Huber threshold `delta` of every loss term (1 in the paper: smooth L1).
     pub huber_delta: f64,
@@ -262,6 +263,7 @@ impl Default for LossSection {
         LossSection {
             supervision: Supervision::Weak,
             ortho_epochs: 2,
+            // The only default of lambda in mvlift (`LossConfig` has none).
             lambda: 0.2,
             huber_delta: 1.0,
             detach_mean: false,
@@ -350,7 +352,7 @@ impl Config {
         }
 
         let l = &self.loss;
-        in_range("loss.lambda", l.lambda, 0.0, true, 1.0, true)?;
+        crate::loss_config::validate_lambda(l.lambda)?;
         positive("loss.huber_delta", l.huber_delta)?;
         positive("loss.min_depth_mm", l.min_depth_mm)?;
 

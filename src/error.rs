@@ -44,6 +44,11 @@ pub enum Error {
     /// A numerical failure: a NaN or infinity where a finite value was needed.
     #[error("non-finite value in {what}: {msg}")]
     NonFinite { what: String, msg: String },
+
+    /// A training run that stopped part-way because it was asked to (`TrainOptions::stop_after_steps`,
+    /// for tests of resuming): its folder holds the checkpoints of the epochs it finished.
+    #[error("training stopped after step {step} as asked (stop_after_steps); resume the run folder to continue")]
+    Stopped { step: u64 },
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -40,10 +40,13 @@ pub enum Projection {
     Perspective,
 }
 
-/// Loss settings. Defaults: weak supervision, perspective, `lambda = 0.8`, `delta = 1`,
-/// full gradient through the mean, `min_depth_mm = 100`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+/// The settings of the losses for one training step.
+///
+/// A training run builds them from the config's `[loss]` section (`train::settings::loss_at`);
+/// the one default of each key, `lambda = 0.2` included, is that section's
+/// (`config::LossSection::default`). This type has no default of its own: code that needs fixed
+/// settings outside a run (checks, benchmarks, tests) names [`LossConfig::paper`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct LossConfig {
     pub supervision: Supervision,
     pub projection: Projection,
@@ -60,26 +63,37 @@ pub struct LossConfig {
     pub min_depth_mm: f32,
 }
 
-impl Default for LossConfig {
-    fn default() -> Self {
+/// The paper's value of `lambda`. Training runs default to 0.2 instead (`[loss]` in
+/// `config.rs`): with mm and px as units, 0.8 lets `L_M` win (see configs/synthetic-bench.toml).
+pub const PAPER_LAMBDA: f32 = 0.8;
+
+/// The one range check of `lambda`, for the config (`loss.lambda`) and for [`LossConfig`].
+pub fn validate_lambda(lambda: f64) -> Result<()> {
+    if !(lambda.is_finite() && (0.0..=1.0).contains(&lambda)) {
+        return Err(Error::Config { key: "loss.lambda".into(), msg: format!("is {lambda}, must be in [0, 1]") });
+    }
+    Ok(())
+}
+
+impl LossConfig {
+    /// The paper's settings (weak supervision, perspective, `lambda = 0.8`, `delta = 1`, full
+    /// gradient through the mean) and mvlift's depth guard of 100 mm: the fixed reference of
+    /// `mvlift check`, the benchmarks and the loss tests, whose recorded numbers assume it.
+    pub fn paper() -> LossConfig {
         LossConfig {
             supervision: Supervision::Weak,
             projection: Projection::Perspective,
-            lambda: 0.8,
+            lambda: PAPER_LAMBDA,
             delta: 1.0,
             detach_mean: false,
             min_depth_mm: 100.0,
         }
     }
-}
 
-impl LossConfig {
     /// Checks every value's range; the error names the key (`loss.<field>`) and what was expected.
     pub fn validate(&self) -> Result<()> {
         let bad = |key: &str, msg: String| Err(Error::Config { key: format!("loss.{key}"), msg });
-        if !(self.lambda.is_finite() && (0.0..=1.0).contains(&self.lambda)) {
-            return bad("lambda", format!("must be in [0, 1], got {}", self.lambda));
-        }
+        validate_lambda(self.lambda as f64)?;
         if !(self.delta.is_finite() && self.delta > 0.0) {
             return bad("delta", format!("must be a finite number > 0, got {}", self.delta));
         }
@@ -149,24 +163,22 @@ mod tests {
     use super::*;
 
     #[test]
-    fn parses_lowercase_enums_and_rejects_unknown_keys() {
-        let cfg: LossConfig =
-            toml::from_str("supervision = \"strong\"\nprojection = \"orthographic\"\nlambda = 0.5").unwrap();
-        assert_eq!(cfg.supervision, Supervision::Strong);
-        assert_eq!(cfg.projection, Projection::Orthographic);
-        assert_eq!(cfg.lambda, 0.5);
-        assert_eq!(cfg.delta, 1.0, "unset keys keep their defaults");
-        assert!(toml::from_str::<LossConfig>("lamda = 0.5").is_err(), "a misspelt key must be rejected");
-        assert!(toml::from_str::<LossConfig>("projection = \"Perspective\"").is_err());
+    fn enums_are_spelt_in_lowercase() {
+        assert_eq!(serde_json::from_str::<Supervision>("\"strong\"").unwrap(), Supervision::Strong);
+        assert_eq!(serde_json::from_str::<Projection>("\"orthographic\"").unwrap(), Projection::Orthographic);
+        assert!(serde_json::from_str::<Projection>("\"Perspective\"").is_err());
+        assert_eq!(Supervision::Weak.name(), "weak");
     }
 
     #[test]
     fn validate_names_the_bad_key() {
-        let cfg = LossConfig { lambda: 1.5, ..LossConfig::default() };
+        let cfg = LossConfig { lambda: 1.5, ..LossConfig::paper() };
         let msg = cfg.validate().unwrap_err().to_string();
         assert!(msg.contains("loss.lambda") && msg.contains("1.5"), "{msg}");
-        assert!(LossConfig { delta: 0.0, ..LossConfig::default() }.validate().is_err());
-        assert!(LossConfig { min_depth_mm: f32::NAN, ..LossConfig::default() }.validate().is_err());
-        assert!(LossConfig::default().validate().is_ok());
+        assert!(LossConfig { lambda: -0.1, ..LossConfig::paper() }.validate().is_err());
+        assert!(LossConfig { lambda: 1.0, ..LossConfig::paper() }.validate().is_ok(), "[0, 1] is closed");
+        assert!(LossConfig { delta: 0.0, ..LossConfig::paper() }.validate().is_err());
+        assert!(LossConfig { min_depth_mm: f32::NAN, ..LossConfig::paper() }.validate().is_err());
+        assert!(LossConfig::paper().validate().is_ok());
     }
 }

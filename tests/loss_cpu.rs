@@ -190,7 +190,7 @@ fn loss_backward_matches_finite_differences_every_setting() {
                     supervision,
                     projection,
                     detach_mean,
-                    ..LossConfig::default()
+                    ..LossConfig::paper()
                 });
                 let fwd = losses_forward(&cfg, &b, &rig.x_n, &rig.mu, &rig.sigma);
                 let dx_n = losses_backward(&cfg, &b, &fwd, &rig.sigma);
@@ -224,7 +224,7 @@ fn consistency_is_zero_when_every_view_sees_the_same_world_pose() {
             }
         }
     }
-    let cfg = Settings::<f64>::from_config(&LossConfig { lambda: 1.0, ..LossConfig::default() });
+    let cfg = Settings::<f64>::from_config(&LossConfig { lambda: 1.0, ..LossConfig::paper() });
     let fwd = losses_forward(&cfg, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
     assert!(fwd.terms.l_m.abs() < 1e-20, "L_M = {}", fwd.terms.l_m);
     let dx_n = losses_backward(&cfg, &rig.view(), &fwd, &rig.sigma);
@@ -239,7 +239,7 @@ fn consistency_is_zero_when_every_view_sees_the_same_world_pose() {
 fn reprojection_is_zero_when_the_mean_pose_projects_onto_the_input() {
     for projection in [Projection::Perspective, Projection::Orthographic] {
         let mut rig = Rig::random(33, 3, 4, 6);
-        let cfg = Settings::<f64>::from_config(&LossConfig { projection, lambda: 0.0, ..LossConfig::default() });
+        let cfg = Settings::<f64>::from_config(&LossConfig { projection, lambda: 0.0, ..LossConfig::paper() });
         let fwd = losses_forward(&cfg, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
         // Replace the detections of real views by the re-projection itself.
         for s in 0..rig.dims.samples() {
@@ -270,7 +270,7 @@ fn masked_views_and_invisible_joints_get_zero_gradient() {
                 supervision,
                 projection,
                 lambda: 0.0,
-                ..LossConfig::default()
+                ..LossConfig::paper()
             });
             let fwd = losses_forward(&cfg, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
             let dx_n = losses_backward(&cfg, &rig.view(), &fwd, &rig.sigma);
@@ -288,7 +288,7 @@ fn masked_views_and_invisible_joints_get_zero_gradient() {
         }
     }
     // Under lambda > 0 the consistency term still moves invisible joints, but masked views never.
-    let cfg = Settings::<f64>::from_config(&LossConfig::default());
+    let cfg = Settings::<f64>::from_config(&LossConfig::paper());
     let fwd = losses_forward(&cfg, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
     let dx_n = losses_backward(&cfg, &rig.view(), &fwd, &rig.sigma);
     let masked = rig.view_mask.iter().position(|&m| m == 0.0).unwrap();
@@ -309,7 +309,7 @@ fn nan_in_masked_views_does_not_leak() {
         *e = f64::NAN;
     }
     for supervision in [Supervision::Weak, Supervision::Strong] {
-        let cfg = Settings::<f64>::from_config(&LossConfig { supervision, ..LossConfig::default() });
+        let cfg = Settings::<f64>::from_config(&LossConfig { supervision, ..LossConfig::paper() });
         let clean = losses_forward(&cfg, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
         let fwd = losses_forward(&cfg, &dirty.view(), &dirty.x_n, &dirty.mu, &dirty.sigma);
         assert_eq!(fwd.terms, clean.terms);
@@ -345,7 +345,7 @@ fn permuting_the_views_of_a_frame_changes_nothing() {
     per_view(&rig.x_n, &mut p.x_n, 3 * j);
     for supervision in [Supervision::Weak, Supervision::Strong] {
         for detach_mean in [false, true] {
-            let cfg = Settings::<f64>::from_config(&LossConfig { supervision, detach_mean, ..LossConfig::default() });
+            let cfg = Settings::<f64>::from_config(&LossConfig { supervision, detach_mean, ..LossConfig::paper() });
             let a = losses_forward(&cfg, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
             let b = losses_forward(&cfg, &p.view(), &p.x_n, &p.mu, &p.sigma);
             let t = |t: LossTerms<f64>| vec![t.l_m, t.l_r, t.l, t.l_s];
@@ -367,7 +367,7 @@ fn nothing_visible_gives_zero_loss_and_zero_gradient() {
     rig.target_w.iter_mut().for_each(|v| *v = 0.0);
     rig.view_mask.iter_mut().for_each(|v| *v = 0.0);
     for supervision in [Supervision::Weak, Supervision::Strong] {
-        let cfg = Settings::<f64>::from_config(&LossConfig { supervision, ..LossConfig::default() });
+        let cfg = Settings::<f64>::from_config(&LossConfig { supervision, ..LossConfig::paper() });
         let fwd = losses_forward(&cfg, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
         assert_eq!(fwd.terms, LossTerms { l_m: 0.0, l_r: 0.0, l: 0.0, l_s: 0.0 });
         let g = losses_backward(&cfg, &rig.view(), &fwd, &rig.sigma);
@@ -384,7 +384,7 @@ fn behind_the_camera_the_loss_stays_finite() {
     let batch = rig.batch();
     let (x_n, mu, sigma) = (Rig::f32s(&rig.x_n), Rig::f32s(&rig.mu), Rig::f32s(&rig.sigma));
     for projection in [Projection::Perspective, Projection::Orthographic] {
-        let cfg = LossConfig { projection, ..LossConfig::default() };
+        let cfg = LossConfig { projection, ..LossConfig::paper() };
         let (t, g) = loss_forward_backward(&cfg, &batch, &x_n, &mu, &sigma).unwrap();
         assert!([t.l_m, t.l_r, t.l, t.l_s].iter().all(|v| v.is_finite()), "{projection:?}: {t:?}");
         assert!(g.iter().all(|v| v.is_finite()), "{projection:?}: non-finite gradient");
@@ -394,7 +394,7 @@ fn behind_the_camera_the_loss_stays_finite() {
 #[test]
 fn f32_api_agrees_with_f64_core() {
     let rig = Rig::random(45, 3, 4, 6);
-    let cfg = LossConfig::default();
+    let cfg = LossConfig::paper();
     let (t, g) =
         loss_forward_backward(&cfg, &rig.batch(), &Rig::f32s(&rig.x_n), &Rig::f32s(&rig.mu), &Rig::f32s(&rig.sigma))
             .unwrap();
@@ -419,7 +419,7 @@ fn bad_sizes_are_errors_that_name_the_tensor() {
     let rig = Rig::random(47, 2, 3, 5);
     let mut batch = rig.batch();
     let (x_n, mu, sigma) = (Rig::f32s(&rig.x_n), Rig::f32s(&rig.mu), Rig::f32s(&rig.sigma));
-    let cfg = LossConfig::default();
+    let cfg = LossConfig::paper();
     batch.vis.pop();
     let msg = loss_forward_backward(&cfg, &batch, &x_n, &mu, &sigma).unwrap_err().to_string();
     assert!(msg.contains("batch.vis"), "{msg}");

@@ -122,7 +122,7 @@ fn loss_shaders_validate_and_share_one_params_struct() {
 
 #[test]
 fn unnormalize_forward_matches_cpu() {
-    let Some(t) = setup(1, &LossConfig::default()) else { return };
+    let Some(t) = setup(1, &LossConfig::paper()) else { return };
     t.run(&[LossOp::UnnormalizeForward]);
     let mut want = vec![0.0f32; PAIRS * 3];
     geometry::unnormalize_forward(&f32s(&t.rig.x_n), &f32s(&t.rig.mu), &f32s(&t.rig.sigma), &mut want);
@@ -131,7 +131,7 @@ fn unnormalize_forward_matches_cpu() {
 
 #[test]
 fn unnormalize_backward_matches_cpu() {
-    let Some(t) = setup(2, &LossConfig::default()) else { return };
+    let Some(t) = setup(2, &LossConfig::paper()) else { return };
     let dx = f32s(&randn(3, PAIRS * 3, 1.0));
     let mut dx_n = f32s(&randn(4, PAIRS * 3, 1.0)); // accumulation onto a non-zero gradient
     t.put(&t.k.buffers().dx, &dx);
@@ -143,7 +143,7 @@ fn unnormalize_backward_matches_cpu() {
 
 #[test]
 fn rotate_to_world_forward_matches_cpu() {
-    let Some(t) = setup(5, &LossConfig::default()) else { return };
+    let Some(t) = setup(5, &LossConfig::paper()) else { return };
     let x = f32s(&randn(6, PAIRS * 3, 250.0));
     t.put(&t.k.buffers().x, &x);
     t.run(&[LossOp::RotateToWorldForward]);
@@ -154,7 +154,7 @@ fn rotate_to_world_forward_matches_cpu() {
 
 #[test]
 fn rotate_to_world_backward_matches_cpu() {
-    let Some(t) = setup(7, &LossConfig::default()) else { return };
+    let Some(t) = setup(7, &LossConfig::paper()) else { return };
     let dw = f32s(&randn(8, PAIRS * 3, 1.0));
     let mut dx = f32s(&randn(9, PAIRS * 3, 1.0));
     t.put(&t.k.buffers().dw, &dw);
@@ -166,7 +166,7 @@ fn rotate_to_world_backward_matches_cpu() {
 
 #[test]
 fn mean_pose_forward_matches_cpu() {
-    let Some(t) = setup(10, &LossConfig::default()) else { return };
+    let Some(t) = setup(10, &LossConfig::paper()) else { return };
     let w = f32s(&randn(11, PAIRS * 3, 250.0));
     t.put(&t.k.buffers().w, &w);
     t.run(&[LossOp::MeanPoseForward]);
@@ -177,7 +177,7 @@ fn mean_pose_forward_matches_cpu() {
 
 #[test]
 fn mean_pose_backward_matches_cpu() {
-    let Some(t) = setup(12, &LossConfig::default()) else { return };
+    let Some(t) = setup(12, &LossConfig::paper()) else { return };
     let dwbar = f32s(&randn(13, FJ3, 1.0));
     let mut dw = f32s(&randn(14, PAIRS * 3, 1.0));
     t.put(&t.k.buffers().dwbar, &dwbar);
@@ -197,7 +197,7 @@ fn guard_rig(rig: &mut Rig) {
 }
 
 fn reproject_case(projection: Projection, guard: bool, backward: bool) {
-    let cfg = LossConfig { projection, ..LossConfig::default() };
+    let cfg = LossConfig { projection, ..LossConfig::paper() };
     let Some(mut t) = setup(15, &cfg) else { return };
     if guard {
         guard_rig(&mut t.rig);
@@ -295,8 +295,8 @@ const LOSS: Tol = Tol { atol: 1e-7, rtol: 1e-5 };
 
 #[test]
 fn consistency_forward_matches_cpu() {
-    let Some(t) = setup(22, &LossConfig::default()) else { return };
-    let (fwd, _) = cpu_forward(&t.rig, &LossConfig::default());
+    let Some(t) = setup(22, &LossConfig::paper()) else { return };
+    let (fwd, _) = cpu_forward(&t.rig, &LossConfig::paper());
     t.put(&t.k.buffers().w, &fwd.w);
     t.put(&t.k.buffers().wbar, &fwd.wbar);
     t.run(&[LossOp::ConsistencyForward, LossOp::ReduceTerms]);
@@ -305,8 +305,8 @@ fn consistency_forward_matches_cpu() {
 
 #[test]
 fn reprojection_loss_forward_matches_cpu() {
-    let Some(t) = setup(23, &LossConfig::default()) else { return };
-    let (fwd, _) = cpu_forward(&t.rig, &LossConfig::default());
+    let Some(t) = setup(23, &LossConfig::paper()) else { return };
+    let (fwd, _) = cpu_forward(&t.rig, &LossConfig::paper());
     t.put(&t.k.buffers().xbar, &fwd.xbar);
     t.run(&[LossOp::ReprojectionLossForward, LossOp::ReduceTerms]);
     assert_close_f32("L_R", &[t.k.read_terms(t.ctx).unwrap().l_r], &[fwd.terms.l_r], LOSS);
@@ -314,8 +314,8 @@ fn reprojection_loss_forward_matches_cpu() {
 
 #[test]
 fn strong_loss_forward_matches_cpu() {
-    let Some(t) = setup(24, &LossConfig::default()) else { return };
-    let (fwd, _) = cpu_forward(&t.rig, &LossConfig::default());
+    let Some(t) = setup(24, &LossConfig::paper()) else { return };
+    let (fwd, _) = cpu_forward(&t.rig, &LossConfig::paper());
     t.put(&t.k.buffers().x, &fwd.x);
     t.run(&[LossOp::StrongLossForward, LossOp::ReduceTerms]);
     assert_close_f32("L_S", &[t.k.read_terms(t.ctx).unwrap().l_s], &[fwd.terms.l_s], LOSS);
@@ -323,7 +323,7 @@ fn strong_loss_forward_matches_cpu() {
 
 #[test]
 fn reduce_terms_matches_cpu() {
-    let Some(t) = setup(25, &LossConfig::default()) else { return };
+    let Some(t) = setup(25, &LossConfig::paper()) else { return };
     let partial = f32s(&randn(26, 3 * PAIRS, 1.0)).iter().map(|v| v.abs()).collect::<Vec<f32>>();
     t.put(&t.k.buffers().partial, &partial);
     t.run(&[LossOp::ReduceTerms]);
@@ -343,7 +343,7 @@ fn set_upstream(t: &mut Setup, dl_m: f32, dl_r: f32, dl_s: f32) {
 #[test]
 fn consistency_backward_matches_cpu() {
     for detach_mean in [false, true] {
-        let cfg = LossConfig { detach_mean, ..LossConfig::default() };
+        let cfg = LossConfig { detach_mean, ..LossConfig::paper() };
         let Some(mut t) = setup(27, &cfg) else { return };
         let (fwd, _) = cpu_forward(&t.rig, &cfg);
         set_upstream(&mut t, 0.37, 0.0, 0.0); // a random upstream dL/dL_M
@@ -368,8 +368,8 @@ fn consistency_backward_matches_cpu() {
 
 #[test]
 fn reprojection_loss_backward_matches_cpu() {
-    let Some(mut t) = setup(30, &LossConfig::default()) else { return };
-    let (fwd, _) = cpu_forward(&t.rig, &LossConfig::default());
+    let Some(mut t) = setup(30, &LossConfig::paper()) else { return };
+    let (fwd, _) = cpu_forward(&t.rig, &LossConfig::paper());
     set_upstream(&mut t, 0.0, 0.61, 0.0);
     let mut dxbar = f32s(&randn(31, PAIRS * 2, 1e-3));
     t.put(&t.k.buffers().xbar, &fwd.xbar);
@@ -390,8 +390,8 @@ fn reprojection_loss_backward_matches_cpu() {
 
 #[test]
 fn strong_loss_backward_matches_cpu() {
-    let Some(mut t) = setup(32, &LossConfig::default()) else { return };
-    let (fwd, _) = cpu_forward(&t.rig, &LossConfig::default());
+    let Some(mut t) = setup(32, &LossConfig::paper()) else { return };
+    let (fwd, _) = cpu_forward(&t.rig, &LossConfig::paper());
     set_upstream(&mut t, 0.0, 0.0, 1.7);
     let mut dx = f32s(&randn(33, PAIRS * 3, 1e-3));
     t.put(&t.k.buffers().x, &fwd.x);
@@ -422,7 +422,7 @@ fn loss_step_matches_cpu_every_setting() {
     for supervision in [Supervision::Weak, Supervision::Strong] {
         for projection in [Projection::Perspective, Projection::Orthographic] {
             for detach_mean in [false, true] {
-                let cfg = LossConfig { supervision, projection, detach_mean, ..LossConfig::default() };
+                let cfg = LossConfig { supervision, projection, detach_mean, ..LossConfig::paper() };
                 let Some(t) = setup(34, &cfg) else { return };
                 // Garbage in the previous gradient: encode must clear it, not accumulate onto it.
                 t.put(&t.dx_n, &f32s(&randn(35, PAIRS * 3, 10.0)));
@@ -465,7 +465,7 @@ fn fused_frame_loss_matches_the_op_kernels_every_setting() {
     for supervision in [Supervision::Weak, Supervision::Strong] {
         for projection in [Projection::Perspective, Projection::Orthographic] {
             for detach_mean in [false, true] {
-                let cfg = LossConfig { supervision, projection, detach_mean, ..LossConfig::default() };
+                let cfg = LossConfig { supervision, projection, detach_mean, ..LossConfig::paper() };
                 let Some(t) = setup(37, &cfg) else { return };
                 if !t.k.is_fused() {
                     let ci = std::env::var("CI").map(|v| v == "true" || v == "1").unwrap_or(false);
@@ -491,7 +491,7 @@ fn fused_frame_loss_matches_the_op_kernels_every_setting() {
 
 #[test]
 fn loss_step_is_deterministic_and_reuses_its_bind_groups() {
-    let Some(t) = setup(36, &LossConfig::default()) else { return };
+    let Some(t) = setup(36, &LossConfig::paper()) else { return };
     let (a, ga) = encode_and_read(&t);
     let (b, gb) = encode_and_read(&t);
     assert_eq!(a, b, "two runs of the same step must give the same bits (no float atomics)");
@@ -528,7 +528,7 @@ fn golden_losses_match_on_the_gpu() {
                 detach_mean: case["detach_mean"].as_bool().unwrap(),
                 lambda: g.lambda as f32,
                 delta: g.delta as f32,
-                ..LossConfig::default()
+                ..LossConfig::paper()
             };
             k.write_batch(ctx, &g.rig.batch(), &f32s(&g.rig.mu), &f32s(&g.rig.sigma), &cfg).unwrap();
             let mut enc = ctx.device.create_command_encoder(&Default::default());
@@ -562,7 +562,7 @@ fn golden_losses_match_on_the_gpu() {
 
 #[test]
 fn nan_padding_and_points_behind_cameras_stay_out_of_the_gpu_loss() {
-    let cfg = LossConfig::default();
+    let cfg = LossConfig::paper();
     let Some(mut t) = setup(37, &cfg) else { return };
     guard_rig(&mut t.rig);
     let masked = t.rig.view_mask.iter().position(|&m| m == 0.0).unwrap();
@@ -589,10 +589,10 @@ fn oversized_batches_and_small_buffers_are_errors() {
     let err = k.encode(ctx, &mut enc, &buf, &buf).unwrap_err();
     assert!(err.to_string().contains("before write_batch"), "{err}");
     let rig = Rig::random(38, 3, 3, J);
-    let err = k.write_batch(ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), &LossConfig::default()).unwrap_err();
+    let err = k.write_batch(ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), &LossConfig::paper()).unwrap_err();
     assert!(err.to_string().contains("F=3"), "{err}");
     let rig = Rig::random(39, 2, 3, J);
-    k.write_batch(ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), &LossConfig::default()).unwrap();
+    k.write_batch(ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), &LossConfig::paper()).unwrap();
     let small = buffers::storage(ctx, "small", 10);
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     let err = k.encode(ctx, &mut enc, &small, &small).unwrap_err();
@@ -602,7 +602,7 @@ fn oversized_batches_and_small_buffers_are_errors() {
 
 #[test]
 fn weak_batch_without_3d_targets_matches_cpu() {
-    let cfg = LossConfig::default();
+    let cfg = LossConfig::paper();
     let Some(mut t) = setup(40, &cfg) else { return };
     let mut batch = t.rig.batch();
     batch.target3d.clear();

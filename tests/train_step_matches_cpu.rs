@@ -32,7 +32,7 @@ fn run_on(ctx: std::sync::Arc<mvlift::gpu::Context>, supervision: Supervision, p
     let mut batch = rig.batch();
     batch.input = uniform(5, F * V * spec.in_dim(), -2.0, 2.0);
     let (mu, sigma) = (Rig::f32s(&rig.mu), Rig::f32s(&rig.sigma));
-    let loss = LossConfig { supervision, projection, detach_mean, ..LossConfig::default() };
+    let loss = LossConfig { supervision, projection, detach_mean, ..LossConfig::paper() };
     let hp = AdamHyper { lr: 1e-3, weight_decay: 1e-4, ..AdamHyper::default() };
     let mut cpu = CpuBackend::new(&spec, F * V, 9).unwrap();
     let mut gpu = GpuBackend::new(ctx, &spec, F * V, 9).unwrap();

@@ -223,7 +223,7 @@ fn run_size(size: &BenchSize, ctx: Option<&Arc<Context>>, opts: &BenchOptions) -
     // The weak step last: the family timings below replay the weak step's kernels on its data.
     let weak = step::time_step(&mut gpu, &sync, &batch, Supervision::Weak, budget)?;
     let mut losses = LossKernels::new(ctx, size.frames, size.views, size.spec.joints)?;
-    losses.write_batch(ctx, &batch, &mu, &sigma, &LossConfig::default())?;
+    losses.write_batch(ctx, &batch, &mu, &sigma, &LossConfig::paper())?;
     let families = kernels::time_families(&gpu.mlp, &losses, rows, budget)?;
     let memory = kernels::memory_report(&gpu.mlp, &losses);
     let path = gpu.linear_path();

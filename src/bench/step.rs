@@ -33,7 +33,7 @@ pub fn time_step<B: Backend>(
     supervision: Supervision,
     budget: &Budget,
 ) -> Result<StepReport> {
-    let loss = LossConfig { supervision, ..LossConfig::default() };
+    let loss = LossConfig { supervision, ..LossConfig::paper() };
     let hp = AdamHyper::default();
     let mut step = 0u32;
     let timing = time_runs(budget, || {

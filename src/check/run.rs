@@ -132,10 +132,10 @@ pub fn cases(opts: &CheckOptions) -> Vec<(String, LossConfig)> {
                 Projection::Orthographic => "weak_orthographic",
                 Projection::Perspective => "weak_perspective",
             };
-            (name.to_string(), LossConfig { supervision: Supervision::Weak, projection: p, ..LossConfig::default() })
+            (name.to_string(), LossConfig { supervision: Supervision::Weak, projection: p, ..LossConfig::paper() })
         })
         .collect();
-    out.push(("strong".into(), LossConfig { supervision: Supervision::Strong, ..LossConfig::default() }));
+    out.push(("strong".into(), LossConfig { supervision: Supervision::Strong, ..LossConfig::paper() }));
     out
 }
 

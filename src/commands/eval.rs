@@ -17,7 +17,7 @@ use crate::predict::lifter::Lifter;
 use crate::skeleton::LEFT_HAND_OFFSET;
 use crate::train::evaluate::{evaluate, Evaluation, Reference};
 use crate::train::prepare::prepare;
-use crate::train::state;
+use crate::train::training_checkpoint;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -139,7 +139,7 @@ fn config_for(saved: &Config, data: Option<&Path>) -> crate::Result<Config> {
 
 /// Loads the checkpoint, prepares its (or `--data`'s) dataset and evaluates one split.
 pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
-    let saved = state::load(&req.checkpoint)?;
+    let saved = training_checkpoint::load(&req.checkpoint)?;
     let cfg = config_for(&saved.config, req.data.as_deref())?;
     let mut notes = Vec::new();
     if cfg.data.skeleton != saved.skeleton {

@@ -59,20 +59,20 @@ pub fn default_run_dir(tag: &str) -> PathBuf {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let (cfg, opts) = match &args.resume {
+    let bars = !args.quiet;
+    let outcome = match &args.resume {
+        // The run's own config, read from its checkpoint (once, by `resume`), drives it.
         Some(dir) => {
-            let saved = crate::train::state::load(&dir.join("checkpoints/last.safetensors"))
-                .with_context(|| format!("reading the run to resume in {}", dir.display()))?;
-            (saved.config, TrainOptions { out: dir.clone(), resume: true, progress: true, bars: true, stop_after_steps: None })
+            let opts = TrainOptions { out: dir.clone(), resume: true, progress: true, bars, stop_after_steps: None };
+            crate::train::resume(&opts).with_context(|| format!("resuming the run in {}", dir.display()))?
         }
         None => {
             let cfg = load_config(args.config.as_ref(), args.supervision.as_deref(), args.backend.as_deref(), args.adapter.as_deref())?;
             let out = args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
-            (cfg, TrainOptions { out, resume: false, progress: true, bars: true, stop_after_steps: None })
+            let opts = TrainOptions { out, resume: false, progress: true, bars, stop_after_steps: None };
+            train(&cfg, &opts).with_context(|| format!("training into {}", opts.out.display()))?
         }
     };
-    let opts = TrainOptions { bars: !args.quiet, ..opts };
-    let outcome = train(&cfg, &opts).with_context(|| format!("training into {}", opts.out.display()))?;
     print_outcome(&outcome);
     Ok(())
 }

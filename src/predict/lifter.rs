@@ -13,7 +13,7 @@ use crate::backend::Backend;
 use crate::config::BackendKind;
 use crate::error::{Error, Result};
 use crate::train::make_backend;
-use crate::train::state::{self, Saved};
+use crate::train::training_checkpoint::{self, Saved};
 
 /// Rows per forward pass when lifting (a few hundred views; the CPU backend is fast at this).
 pub const LIFT_ROWS: usize = 256;
@@ -37,7 +37,7 @@ impl Lifter {
     /// Reads `path` and puts its state on a backend of `kind` (`None`: the checkpoint's
     /// `train.backend`) able to run `max_rows` rows at once (at least [`LIFT_ROWS`]).
     pub fn open(path: &Path, kind: Option<BackendKind>, adapter: Option<&str>, max_rows: usize) -> Result<Lifter> {
-        Lifter::from_saved(path, state::load(path)?, kind, adapter, max_rows)
+        Lifter::from_saved(path, training_checkpoint::load(path)?, kind, adapter, max_rows)
     }
 
     /// [`Lifter::open`] for a checkpoint already read from `path`.
@@ -45,7 +45,7 @@ impl Lifter {
         let kind = kind.unwrap_or(saved.config.train.backend);
         let rows = max_rows.max(LIFT_ROWS);
         let (mut backend, fallback) = make_backend(kind, adapter, &saved.spec, rows, saved.config.seed)?;
-        state::restore(backend.as_mut(), &saved)?;
+        training_checkpoint::restore(backend.as_mut(), &saved)?;
         Ok(Lifter { path: path.to_path_buf(), saved, backend, notes: fallback.into_iter().collect() })
     }
 

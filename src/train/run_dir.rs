@@ -10,17 +10,20 @@ use crate::checkpoint::write_atomically;
 use crate::error::{Error, Result};
 use crate::report::MetricRecord;
 
+/// Where a run stands, as `status.json` says it (`"running"`, `"complete"`, `"failed"`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum State {
+pub enum RunStatus {
     Running,
     Complete,
     Failed,
 }
 
+/// The content of `status.json`. The JSON key stays `state`, as in runs written before.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct Status {
-    pub state: State,
+pub struct StatusFile {
+    #[serde(rename = "state")]
+    pub status: RunStatus,
     pub message: String,
     pub epochs_done: usize,
     pub step: u64,
@@ -77,8 +80,8 @@ impl RunDir {
         write_atomically(&path, |w| w.write_all(text.as_bytes()).map_err(|e| Error::io(&path, e)))
     }
 
-    pub fn set_status(&self, state: State, message: &str, epochs_done: usize, step: u64) -> Result<()> {
-        let s = Status { state, message: message.into(), epochs_done, step };
+    pub fn set_status(&self, status: RunStatus, message: &str, epochs_done: usize, step: u64) -> Result<()> {
+        let s = StatusFile { status, message: message.into(), epochs_done, step };
         self.write_text("status.json", &(serde_json::to_string_pretty(&s).expect("status serialises") + "\n"))
     }
 

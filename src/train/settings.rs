@@ -1,5 +1,6 @@
-//! What a config means for the pieces it drives: the network's spec, the losses of an epoch,
-//! Adam's hyper-parameters of an epoch, the synthetic rig's settings.
+//! What a config means for the pieces a training run drives: the network's spec, and the losses
+//! and Adam's hyper-parameters of an epoch. (The synthetic rig's settings are made in
+//! `prepare.rs`, with the dataset.)
 
 use crate::backend::AdamHyper;
 use crate::config::Config;

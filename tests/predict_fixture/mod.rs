@@ -12,7 +12,7 @@ use mvlift::data::normalize::Normalizer;
 use mvlift::eval::EvalSummary;
 use mvlift::skeleton::SkeletonKind;
 use mvlift::train::settings::mlp_spec;
-use mvlift::train::state::{self, Progress};
+use mvlift::train::training_checkpoint::{self, Progress};
 use mvlift::train::{train, TrainOptions};
 
 pub struct Trained {
@@ -84,7 +84,7 @@ pub fn body_hands_checkpoint(path: &Path, data: &Path) -> PathBuf {
     sigma_3d[3 * root..3 * root + 3].fill(0.0);
     let norm = Normalizer { joints: j, root, mu_2d: vec![0.0; 2 * j], sigma_2d: vec![50.0; 2 * j], mu_3d: vec![0.0; 3 * j], sigma_3d };
     let progress = Progress { epochs_done: 1, step: 1, best_val: None, best_epoch: None, stale_epochs: 0 };
-    state::save(path, &backend, &cfg, SkeletonKind::BodyHands, &norm, &progress).unwrap();
+    training_checkpoint::save(path, &backend, &cfg, SkeletonKind::BodyHands, &norm, &progress).unwrap();
     path.to_path_buf()
 }
 

@@ -34,6 +34,33 @@ pub struct Progress {
     pub stale_epochs: usize,
 }
 
+impl Progress {
+    /// Where a new run starts.
+    pub fn start() -> Progress {
+        Progress { epochs_done: 0, step: 0, best_val: None, best_epoch: None, stale_epochs: 0 }
+    }
+
+    /// Records the validation MPJPE of `epoch` (0-based), just finished; true when it is the best
+    /// so far (the caller then saves the `best` checkpoint).
+    pub fn record_validation(&mut self, epoch: usize, mpjpe: f64) -> bool {
+        self.epochs_done = epoch + 1;
+        let improved = self.best_val.is_none_or(|b| mpjpe < b);
+        if improved {
+            self.best_val = Some(mpjpe);
+            self.best_epoch = Some(epoch);
+            self.stale_epochs = 0;
+        } else {
+            self.stale_epochs += 1;
+        }
+        improved
+    }
+
+    /// Early stopping: `patience` epochs in a row without a better validation MPJPE (0 never stops).
+    pub fn out_of_patience(&self, patience: usize) -> bool {
+        patience > 0 && self.stale_epochs >= patience
+    }
+}
+
 /// A checkpoint read back: everything needed to rebuild the network and continue.
 pub struct Saved {
     pub config: Config,

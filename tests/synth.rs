@@ -1,5 +1,5 @@
 //! The synthetic rig end to end: determinism, dome geometry, detector statistics against
-//! DESIGN.md's measured OpenPose figures, retargeting, and round trips through the Panoptic
+//! the measured OpenPose figures (docs/synthetic.md, "The detector model"), retargeting, and round trips through the Panoptic
 //! loader and the triangulation. Datasets here are tiny (a few frames, a few cameras).
 
 use std::collections::BTreeMap;
@@ -114,7 +114,7 @@ fn synth_detector_noise_matches_design_figures() {
             frame_detections(&cfg, &hd, &truth, s, 0, f, &mut stats);
         }
     }
-    // DESIGN.md: medians nose 6, shoulders 9-11, elbows 10-14, wrists 10-13, hips 10, knees
+    // A real OpenPose capture (docs/synthetic.md, "The detector model"): medians nose 6, shoulders 9-11, elbows 10-14, wrists 10-13, hips 10, knees
     // 10-12, ankles 11-13 px; 90th percentiles 20-60 px; confidence medians 0.5-0.66. Each range
     // is widened by about 1 px for the sampling spread of 7 000 views.
     let want = [

@@ -96,7 +96,7 @@ fn one_gross_error_per_joint_is_rejected() {
 
 #[test]
 fn noisy_detections_error_is_reported() {
-    // DESIGN.md's real detector: medians of 6-14 px, heavy tails. Model: Gaussian 8 px per
+    // A real detector (docs/synthetic.md, "The detector model"): medians of 6-14 px, heavy tails. Model: Gaussian 8 px per
     // coordinate (median distance ~9.4 px) plus 5 % gross errors of up to 120 px.
     let cams = dome(16);
     let mut rng = rand::rngs::StdRng::seed_from_u64(7);

@@ -236,7 +236,7 @@ pub fn readme_text(inputs: &CheckInputs, files: &[DumpFile]) -> String {
     s
 }
 
-const MATHS: &str = r#"## The losses (DESIGN.md, "The maths")
+const MATHS: &str = r#"## The losses (docs/maths.md, "The losses" to "Gradients")
 
 Per frame f, views i with masks m_i, n_f = sum_i m_i, joints j, coordinates c, Huber H with
 delta = 1 (H(r) = r^2 / 2 for |r| <= delta, delta (|r| - delta / 2) otherwise), lambda = 0.8:

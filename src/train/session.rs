@@ -118,7 +118,7 @@ impl<'a> Session<'a> {
         self.run.set_status(RunStatus::Running, &format!("epoch {} of {}", epoch + 1, cfg.train.epochs), self.progress.epochs_done, self.progress.step)?;
         let n_batches = self.batcher.batches_per_epoch();
         let bar = (opts.progress && opts.bars).then(|| step_log::epoch_bar(epoch, n_batches));
-        let mut window = LogWindow::new();
+        let mut window = LogWindow::start();
         // Dropout masks hash (seed, step, ...): the step is the whole random state of a step.
         let seed = cfg.seed as u32;
         for (i, batch) in self.batcher.epoch(epoch as u64).enumerate() {
@@ -136,7 +136,7 @@ impl<'a> Session<'a> {
                     b.set_message(step_log::bar_message(&t, &window));
                 }
                 say(opts, bar.as_ref(), &step_log::train_line(&t, &at, &window));
-                window = LogWindow::new();
+                window = LogWindow::start();
             }
             if let Some(b) = &bar {
                 b.inc(1);

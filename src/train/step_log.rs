@@ -27,7 +27,8 @@ pub struct LogWindow {
 }
 
 impl LogWindow {
-    pub fn new() -> LogWindow {
+    /// A window that starts now.
+    pub fn start() -> LogWindow {
         LogWindow { start: Instant::now(), steps: 0, samples: 0 }
     }
 

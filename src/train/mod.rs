@@ -27,6 +27,7 @@ use evaluate::Evaluation;
 use prepare::prepare;
 use run_dir::{RunDir, RunStatus};
 use session::{Session, Stop};
+use settings::mlp_spec;
 use training_checkpoint::Saved;
 
 /// How to run a training (what the config does not say).
@@ -120,8 +121,8 @@ fn mark_failure(run: &RunDir, outcome: Result<TrainOutcome>) -> Result<TrainOutc
     outcome
 }
 
-/// The steps of a run: the resolved config, the dataset, the epochs, then the test and report
-/// unless the run was asked to stop part-way.
+/// The steps of a run: the resolved config, the dataset, the backend, the epochs, then the test
+/// and report unless the run was asked to stop part-way.
 fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir, saved: Option<Saved>) -> Result<TrainOutcome> {
     let resolved = cfg.to_toml_string();
     if opts.progress {
@@ -130,7 +131,11 @@ fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir, saved: Option<Saved
     run.write_text("config.toml", &resolved)?;
     run.set_status(RunStatus::Running, "preparing the dataset", 0, 0)?;
     let prep = prepare(cfg, opts.progress)?;
-    let mut session = Session::open(cfg, opts, run, &prep, saved)?;
+    let spec = mlp_spec(cfg, prep.data.joints());
+    let max_rows = session::backend_rows(cfg, &prep);
+    let (mut backend, fallback) = make_backend(cfg.train.backend, cfg.train.adapter.as_deref(), &spec, max_rows, cfg.seed)?;
+    backend.set_output_stats(&prep.norm.mu_3d, &prep.norm.sigma_3d)?;
+    let mut session = Session::open(cfg, opts, run, &prep, backend, fallback, saved)?;
     match session.run_epochs()? {
         Stop::AllEpochs | Stop::Patience => session.finish(),
         Stop::Asked { step } => Err(Error::Stopped { step }),

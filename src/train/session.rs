@@ -1,5 +1,5 @@
-//! One training run as named steps, after the dataset is prepared: [`Session::open`] (batcher,
-//! backend, and the saved state when resuming), [`Session::run_epochs`] (train, log, validate, checkpoint, stop early),
+//! One training run as named steps, after the dataset is prepared and the backend made:
+//! [`Session::open`] (batcher, and the saved state when resuming), [`Session::run_epochs`] (train, log, validate, checkpoint, stop early),
 //! [`Session::finish`] (the test split with the best checkpoint, `results.json`, the report).
 
 use std::time::Instant;
@@ -16,10 +16,10 @@ use crate::skeleton::Skeleton;
 use super::evaluate::evaluate;
 use super::prepare::Prepared;
 use super::run_dir::{RunDir, RunStatus};
-use super::settings::{adam_at, loss_at, mlp_spec};
+use super::settings::{adam_at, loss_at};
 use super::step_log::{self, LogAt, LogWindow};
 use super::training_checkpoint::{self as ckpt, Progress, Saved};
-use super::{make_backend, TrainOptions, TrainOutcome};
+use super::{TrainOptions, TrainOutcome};
 
 /// Why the epoch loop ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,20 +50,25 @@ pub struct Session<'a> {
 }
 
 impl<'a> Session<'a> {
-    /// Builds the batcher and the backend for `prep` and, with `saved` (the run's `last`
-    /// checkpoint, read once by the caller), puts the saved state into the backend.
-    pub fn open(cfg: &'a Config, opts: &'a TrainOptions, run: &'a RunDir, prep: &'a Prepared, saved: Option<Saved>) -> Result<Session<'a>> {
+    /// Builds the batcher for `prep` around `backend` (made for [`backend_rows`] rows, with the
+    /// output statistics of `prep` set) and, with `saved` (the run's `last` checkpoint, read once
+    /// by the caller), puts the saved state into the backend. `fallback` is the backend's note.
+    pub fn open(
+        cfg: &'a Config,
+        opts: &'a TrainOptions,
+        run: &'a RunDir,
+        prep: &'a Prepared,
+        mut backend: Box<dyn Backend>,
+        fallback: Option<String>,
+        saved: Option<Saved>,
+    ) -> Result<Session<'a>> {
         let mut notes = prep.notes.clone();
-        let spec = mlp_spec(cfg, prep.data.joints());
         let vis = cfg.model.visibility_input;
         let (views, frames_per_batch) = (cfg.data.views_per_frame, cfg.data.frames_per_batch);
         let batcher = Batcher::new(&prep.data, &prep.train, views, frames_per_batch, cfg.seed, &prep.norm, vis)?;
         if batcher.is_empty() {
             return Err(Error::size("training split", format!("no usable frame among {} (each needs a triangulated root and two views)", prep.train.len())));
         }
-        // The backend's buffers hold the larger of a training batch and an evaluation batch.
-        let max_rows = (views * frames_per_batch).max(cfg.train.eval_batch_frames * max_views(prep));
-        let (mut backend, fallback) = make_backend(cfg.train.backend, cfg.train.adapter.as_deref(), &spec, max_rows, cfg.seed)?;
         notes.extend(fallback);
         for n in &notes {
             say(opts, None, n);
@@ -77,7 +82,6 @@ impl<'a> Session<'a> {
             batcher.batches_per_epoch(),
             backend.name()
         ));
-        backend.set_output_stats(&prep.norm.mu_3d, &prep.norm.sigma_3d)?;
 
         let (progress, records) = match saved {
             None => (Progress::start(), Vec::new()),
@@ -216,6 +220,11 @@ impl<'a> Session<'a> {
         self.run.set_status(RunStatus::Complete, "finished", self.progress.epochs_done, self.progress.step)?;
         Ok(outcome)
     }
+}
+
+/// The rows the backend's buffers hold: the larger of a training batch and an evaluation batch.
+pub fn backend_rows(cfg: &Config, prep: &Prepared) -> usize {
+    (cfg.data.views_per_frame * cfg.data.frames_per_batch).max(cfg.train.eval_batch_frames * max_views(prep))
 }
 
 /// The most views any frame of the dataset has (the evaluation batch's `V`).

@@ -6,7 +6,9 @@
 //!
 //! The caller decides what goes into the metadata (`__metadata__` in the file): the resolved
 //! config TOML, normalisation statistics as JSON, skeleton name, epoch, step, RNG state and the
-//! mvlift version ([`VERSION`]). The standard keys are the `META_*` constants.
+//! mvlift version ([`VERSION`]). The standard keys are the `META_*` constants. What a *training*
+//! checkpoint holds (parameters, Adam moments, batch-norm statistics, progress) is decided in
+//! `train::training_checkpoint`.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;

@@ -1,8 +1,8 @@
 //! Configuration of the training losses, shared by the CPU reference (`cpu::loss`) and the GPU
 //! kernels (`gpu::loss`) so that neither backend imports the other.
 //!
-//! In a config file (`[loss]` table) the enums are written in lowercase:
-//! `supervision = "weak"`, `projection = "perspective"`.
+//! In a config file (`[loss]` table, `config::LossSection`) `supervision` is written in lowercase
+//! (`"weak"`, `"strong"`); the projection is no key there: `ortho_epochs` picks it per epoch.
 
 use serde::{Deserialize, Serialize};
 

@@ -15,6 +15,7 @@ pub mod error;
 pub mod eval;
 pub mod gpu;
 pub mod loss_config;
+pub mod loss_counts;
 pub mod model;
 pub mod predict;
 pub mod report;

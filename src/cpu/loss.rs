@@ -16,6 +16,8 @@ use super::geometry::{self, Cameras, Dims, Real};
 use crate::data::batch::Batch;
 use crate::error::Result;
 pub use crate::loss_config::{check_loss_inputs, LossConfig, LossTerms, Projection, Supervision};
+use crate::loss_counts;
+pub use crate::loss_counts::{inv_count, total_backward};
 
 /// Huber loss `H(r) = r^2 / 2` for `|r| <= delta`, else `delta (|r| - delta / 2)`.
 pub fn huber<T: Real>(r: T, delta: T) -> T {
@@ -46,18 +48,9 @@ pub fn huber_backward<T: Real>(r: &[T], dy: &[T], delta: T, dr: &mut [T]) {
     }
 }
 
-/// `1 / n`, or 0 when there is nothing to average.
-fn inv_count<T: Real>(n: T) -> T {
-    if n > T::zero() {
-        T::one() / n
-    } else {
-        T::zero()
-    }
-}
-
-/// `N_M = 3 J sum_f n_f`.  Shapes: `view_mask`: (F, V).
+/// `N_M = 3 J sum_f n_f` (see `loss_counts`).  Shapes: `view_mask`: (F, V).
 pub fn consistency_count<T: Real>(view_mask: &[T], dims: Dims) -> T {
-    T::from_f32((3 * dims.joints) as f32) * view_mask.iter().copied().sum()
+    loss_counts::consistency_count(view_mask, dims.joints)
 }
 
 /// `L_M`, the mean Huber distance of every real view's world-frame pose to the frame's mean pose.
@@ -126,20 +119,9 @@ pub fn consistency_backward<T: Real>(
     }
 }
 
-/// `N_R = 2 sum m_i v_ij`.  Shapes: `view_mask`: (F, V);  `vis`: (F, V, J).
+/// `N_R = 2 sum m_i v_ij` (see `loss_counts`).  Shapes: `view_mask`: (F, V);  `vis`: (F, V, J).
 pub fn reprojection_count<T: Real>(view_mask: &[T], vis: &[T], dims: Dims) -> T {
-    T::from_f32(2.0) * weighted_count(view_mask, vis, dims)
-}
-
-/// `sum_i m_i sum_j w_ij` over a batch.
-fn weighted_count<T: Real>(view_mask: &[T], weight: &[T], dims: Dims) -> T {
-    let mut n = T::zero();
-    for s in 0..dims.samples() {
-        for j in 0..dims.joints {
-            n = n + view_mask[s] * weight[s * dims.joints + j];
-        }
-    }
-    n
+    loss_counts::reprojection_count(view_mask, vis, dims.joints)
 }
 
 /// `L_R`, the mean visibility-weighted Huber distance, in pixels, of the re-projected mean pose to
@@ -177,9 +159,9 @@ pub fn reprojection_loss_backward<T: Real>(
     weighted_huber_backward(scale, xbar, x2d, view_mask, vis, dims, 2, delta, dxbar);
 }
 
-/// `N_S = 3 sum m_i v3_ij`.  Shapes: `view_mask`: (F, V);  `target_w`: (F, V, J).
+/// `N_S = 3 sum m_i v3_ij` (see `loss_counts`).  Shapes: `view_mask`: (F, V);  `target_w`: (F, V, J).
 pub fn strong_count<T: Real>(view_mask: &[T], target_w: &[T], dims: Dims) -> T {
-    T::from_f32(3.0) * weighted_count(view_mask, target_w, dims)
+    loss_counts::strong_count(view_mask, target_w, dims.joints)
 }
 
 /// `L_S`, the mean weighted Huber distance of the camera-frame prediction to its 3D target.
@@ -268,11 +250,6 @@ fn weighted_huber_backward<T: Real>(
 /// `L = lambda L_M + (1 - lambda) L_R`.
 pub fn total_forward<T: Real>(lambda: T, l_m: T, l_r: T) -> T {
     lambda * l_m + (T::one() - lambda) * l_r
-}
-
-/// `(dL/dL_M, dL/dL_R) = (lambda dl, (1 - lambda) dl)`.
-pub fn total_backward<T: Real>(lambda: T, dl: T) -> (T, T) {
-    (lambda * dl, (T::one() - lambda) * dl)
 }
 
 /// The batch arrays the losses read, borrowed and in the scalar type of the computation.

@@ -26,6 +26,7 @@ use crate::gpu::buffers::{self, whole};
 use crate::gpu::context::Context;
 use crate::gpu::kernel::{groups_1d, Binding, Kernel};
 use crate::loss_config::{check_loss_inputs, LossConfig, LossTerms, Projection, Supervision};
+use crate::loss_counts::{consistency_count, inv_count, reprojection_count, strong_count, term_gradients};
 use ops::{spec, Grid, Res, ALL_OPS, FORWARD, STRONG_BACKWARD, WEAK_BACKWARD, WG};
 
 /// Every buffer the loss kernels own, sized for `max_frames x max_views` at construction; only the
@@ -226,24 +227,14 @@ impl LossKernels {
             buffers::upload(ctx, &b.target3d, &batch.target3d);
             buffers::upload(ctx, &b.target_w, &batch.target_w);
         }
-        // The counts are sums of batch weights, known here; f64 so that a large batch's count is exact.
-        let mut n_views = 0.0f64;
-        let (mut n_vis, mut n_tw) = (0.0f64, 0.0f64);
-        for s in 0..batch.samples() {
-            let m = batch.view_mask[s] as f64;
-            n_views += m;
-            for j in 0..batch.joints {
-                n_vis += m * batch.vis[s * batch.joints + j] as f64;
-                if !batch.target_w.is_empty() {
-                    n_tw += m * batch.target_w[s * batch.joints + j] as f64;
-                }
-            }
-        }
-        let inv = |n: f64| if n > 0.0 { (1.0 / n) as f32 } else { 0.0 };
-        let (dl_m, dl_r, dl_s) = match cfg.supervision {
-            Supervision::Weak => (cfg.lambda, 1.0 - cfg.lambda, 0.0),
-            Supervision::Strong => (0.0, 0.0, 1.0),
-        };
+        // The counts and scales of the CPU reference (`loss_counts`), accumulated in f64 so that a
+        // large batch's count is exact.
+        let j = batch.joints;
+        let inv = |n: f64| inv_count(n) as f32;
+        let inv_n_m = inv(consistency_count(&batch.view_mask, j));
+        let inv_n_r = inv(reprojection_count(&batch.view_mask, &batch.vis, j));
+        let inv_n_s = if batch.target_w.is_empty() { 0.0 } else { inv(strong_count(&batch.view_mask, &batch.target_w, j)) };
+        let (dl_m, dl_r, dl_s) = term_gradients(cfg.supervision, cfg.lambda);
         let params = LossParams {
             frames: batch.frames as u32,
             views: batch.views as u32,
@@ -260,9 +251,9 @@ impl LossKernels {
                 Supervision::Strong => 1,
             },
             lambda: cfg.lambda,
-            inv_n_m: inv(3.0 * batch.joints as f64 * n_views),
-            inv_n_r: inv(2.0 * n_vis),
-            inv_n_s: inv(3.0 * n_tw),
+            inv_n_m,
+            inv_n_r,
+            inv_n_s,
             dl_m,
             dl_r,
             dl_s,

@@ -77,11 +77,6 @@ impl Layout {
     pub fn get(&self, name: &str) -> Option<&TensorInfo> {
         self.tensors.iter().find(|t| t.name == name)
     }
-
-    /// The tensor's slice of a flat buffer laid out by `self`.
-    pub fn view<'a>(&self, flat: &'a [f32], index: usize) -> &'a [f32] {
-        &flat[self.tensors[index].range()]
-    }
 }
 
 /// Indices into [`Layout::tensors`] of one linear layer's parameters.
@@ -251,3 +246,138 @@ pub fn dropout_scale(p: f32) -> f32 {
 /// Batch-norm constants shared by both backends (PyTorch's defaults).
 pub const BN_EPS: f32 = 1e-5;
 pub const BN_MOMENTUM: f32 = 0.1;
+
+/// A tensor of the forward pass that feeds a linear layer or a skip connection.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Act {
+    /// The network input (B, in).
+    Input,
+    /// `a[l]` (B, H): batch norm, ReLU and dropout of linear layer `l`.
+    A(usize),
+    /// `hsum[k]` (B, H): the output `h_{k+1}` of residual block `k`.
+    BlockOut(usize),
+}
+
+/// A gradient tensor of the backward pass.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Grad {
+    /// `dL/dX_N` (B, 3J), the loss's output.
+    Out,
+    /// `dz[l]` (B, H): of linear layer `l`'s output.
+    Z(usize),
+    /// `da[l]` (B, H): of `a[l]`, where only linear layer `l + 1` reads it (inside a block).
+    A(usize),
+    /// `dbranch[k]` (B, H): of `h_k` through block `k`'s two layers.
+    Branch(usize),
+    /// `dh[k]` (B, H): of `h_k`, k = 0..=blocks.
+    H(usize),
+}
+
+/// Where a residual block ends: after layer `l`'s activation, `h_{k+1} = a[l] + skip`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BlockEnd {
+    pub block: usize,
+    /// `h_k`, the block's input.
+    pub skip: Act,
+}
+
+/// One linear layer of the forward pass, with what follows it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ForwardStep {
+    pub layer: usize,
+    pub input: Act,
+    /// Batch norm, ReLU and dropout follow (every layer but the output layer).
+    pub batchnorm: bool,
+    pub block_end: Option<BlockEnd>,
+}
+
+/// One step of the backward pass, in the order both backends run them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BackwardStep {
+    /// Linear layer `layer`: its parameter gradients from `dz`, and the gradient of its input
+    /// into `dx` (none for the first layer).
+    Linear { layer: usize, dz: Grad, dx: Option<Grad> },
+    /// ReLU + dropout, then batch norm, of layer `layer`: from `da` to `dz`.
+    ActBatchnorm { layer: usize, da: Grad, dz: Grad },
+    /// Block `block`'s skip connection: `dskip = dbranch + dh`.
+    Residual { block: usize, dbranch: Grad, dh: Grad, dskip: Grad },
+}
+
+impl MlpSpec {
+    /// `h_k`: the input of block `k`, and the last block's output for `k = blocks`.
+    fn block_input(&self, k: usize) -> Act {
+        if k == 0 { Act::A(0) } else { Act::BlockOut(k - 1) }
+    }
+
+    /// The network's wiring, layer by layer: which tensor feeds each linear layer and where a
+    /// residual block ends (see the diagram at the top of this file).
+    pub fn forward_steps(&self) -> Vec<ForwardStep> {
+        let last = self.num_linear() - 1;
+        (0..=last)
+            .map(|l| {
+                let input = if l == 0 {
+                    Act::Input
+                } else if l == last {
+                    self.block_input(self.blocks)
+                } else if l % 2 == 1 {
+                    self.block_input((l - 1) / 2)
+                } else {
+                    Act::A(l - 1)
+                };
+                let block_end = (l >= 2 && l < last && l % 2 == 0).then(|| {
+                    let k = (l - 2) / 2;
+                    BlockEnd { block: k, skip: self.block_input(k) }
+                });
+                ForwardStep { layer: l, input, batchnorm: l < last, block_end }
+            })
+            .collect()
+    }
+
+    /// The backward pass, from `dL/dX_N` to the first layer's parameter gradients.
+    pub fn backward_steps(&self) -> Vec<BackwardStep> {
+        use BackwardStep::{ActBatchnorm, Linear, Residual};
+        let blocks = self.blocks;
+        let mut steps = vec![Linear { layer: self.num_linear() - 1, dz: Grad::Out, dx: Some(Grad::H(blocks)) }];
+        for k in (0..blocks).rev() {
+            let (l1, l2) = (1 + 2 * k, 2 + 2 * k);
+            steps.extend([
+                ActBatchnorm { layer: l2, da: Grad::H(k + 1), dz: Grad::Z(l2) },
+                Linear { layer: l2, dz: Grad::Z(l2), dx: Some(Grad::A(l1)) },
+                ActBatchnorm { layer: l1, da: Grad::A(l1), dz: Grad::Z(l1) },
+                Linear { layer: l1, dz: Grad::Z(l1), dx: Some(Grad::Branch(k)) },
+                Residual { block: k, dbranch: Grad::Branch(k), dh: Grad::H(k + 1), dskip: Grad::H(k) },
+            ]);
+        }
+        steps.extend([ActBatchnorm { layer: 0, da: Grad::H(0), dz: Grad::Z(0) }, Linear { layer: 0, dz: Grad::Z(0), dx: None }]);
+        steps
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_paper_network_is_wired_as_drawn() {
+        let spec = MlpSpec { joints: 3, visibility_input: false, hidden: 8, blocks: 2, dropout: 0.0 };
+        let inputs: Vec<Act> = spec.forward_steps().iter().map(|s| s.input).collect();
+        assert_eq!(inputs, [Act::Input, Act::A(0), Act::A(1), Act::BlockOut(0), Act::A(3), Act::BlockOut(1)]);
+        let ends: Vec<Option<BlockEnd>> = spec.forward_steps().iter().map(|s| s.block_end).collect();
+        let end = |block, skip| Some(BlockEnd { block, skip });
+        assert_eq!(ends, [None, None, end(0, Act::A(0)), None, end(1, Act::BlockOut(0)), None]);
+        assert!(!spec.forward_steps()[5].batchnorm && spec.forward_steps()[4].batchnorm);
+        let back = spec.backward_steps();
+        assert_eq!(back.len(), 1 + 5 * 2 + 2);
+        assert_eq!(back[0], BackwardStep::Linear { layer: 5, dz: Grad::Out, dx: Some(Grad::H(2)) });
+        assert_eq!(back[5], BackwardStep::Residual { block: 1, dbranch: Grad::Branch(1), dh: Grad::H(2), dskip: Grad::H(1) });
+        assert_eq!(back[12], BackwardStep::Linear { layer: 0, dz: Grad::Z(0), dx: None });
+    }
+
+    #[test]
+    fn a_network_without_blocks_feeds_the_output_layer_from_the_first() {
+        let spec = MlpSpec { joints: 1, visibility_input: false, hidden: 3, blocks: 0, dropout: 0.0 };
+        let inputs: Vec<Act> = spec.forward_steps().iter().map(|s| s.input).collect();
+        assert_eq!(inputs, [Act::Input, Act::A(0)]);
+        assert_eq!(spec.backward_steps()[1], BackwardStep::ActBatchnorm { layer: 0, da: Grad::H(0), dz: Grad::Z(0) });
+    }
+}

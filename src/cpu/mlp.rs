@@ -1,6 +1,8 @@
 //! The whole network on the CPU: forward and backward composed from the per-op functions, and the
 //! [`Backend`] implementation. This is the specification the GPU backend is tested against.
 
+use std::collections::HashMap;
+
 use crate::backend::{check_input, check_output_stats, AdamHyper, Backend, Mode};
 use crate::cpu::loss::loss_forward_backward;
 use crate::data::batch::Batch;
@@ -11,7 +13,7 @@ use crate::cpu::batchnorm::{batchnorm_backward, batchnorm_forward_eval, batchnor
 use crate::cpu::linear::{linear_backward_input, linear_backward_params, linear_forward};
 use crate::cpu::residual::{residual_backward, residual_forward};
 use crate::error::{Error, Result};
-use crate::model::{check_len, dropout_scale, dropout_threshold, Layout, MlpSpec, ParamLayout, BN_EPS, BN_MOMENTUM};
+use crate::model::{check_len, Act, BackwardStep, Grad, dropout_scale, dropout_threshold, Layout, MlpSpec, ParamLayout, BN_EPS, BN_MOMENTUM};
 
 /// What the training forward keeps for the backward pass, per layer `l` with a batch norm.
 ///
@@ -92,22 +94,14 @@ impl CpuBackend {
         })
     }
 
-    /// The input of linear layer `l`: the network input, a block's input `h_k`, the first half
-    /// of a block, or the last block's output.
-    fn linear_input(&self, l: usize) -> &[f32] {
-        let a = &self.acts;
-        let h = |k: usize| if k == 0 { &a.a[0] } else { &a.hsum[k - 1] };
-        if l == 0 {
-            &a.input
-        } else if l + 1 == self.spec.num_linear() {
-            h(self.spec.blocks)
-        } else if l % 2 == 1 {
-            h((l - 1) / 2)
-        } else {
-            &a.a[l - 1]
+    /// A forward tensor by its role in the wiring (`model::Act`).
+    fn act(&self, act: Act) -> &[f32] {
+        match act {
+            Act::Input => &self.acts.input,
+            Act::A(l) => &self.acts.a[l],
+            Act::BlockOut(k) => &self.acts.hsum[k],
         }
-    }
-}
+    }}
 
 impl Backend for CpuBackend {
     fn name(&self) -> String {
@@ -154,7 +148,7 @@ impl Backend for CpuBackend {
     fn forward(&mut self, input: &[f32], rows: usize, mode: Mode) -> Result<()> {
         check_input(&self.spec, self.max_rows, input, rows)?;
         let spec = self.spec.clone();
-        let (nl, nb, hd) = (spec.num_linear(), spec.num_batchnorm(), spec.hidden);
+        let hd = spec.hidden;
         let p = &self.params;
         let t = &self.pl.layout.tensors;
         self.acts = Activations {
@@ -166,13 +160,15 @@ impl Backend for CpuBackend {
             input: input.to_vec(),
             ..Default::default()
         };
-        for l in 0..nl {
+        let wiring = spec.forward_steps();
+        for step in &wiring {
+            let l = step.layer;
             let lin = self.pl.linears[l];
             let mut z = vec![0.0; rows * lin.out_dim];
             let bias = lin.bias.map(|b| &p[t[b].range()]);
-            linear_forward(self.linear_input(l), &p[t[lin.weight].range()], bias, rows, lin.in_dim, lin.out_dim, &mut z);
+            linear_forward(self.act(step.input), &p[t[lin.weight].range()], bias, rows, lin.in_dim, lin.out_dim, &mut z);
             self.acts.z.push(z);
-            if l >= nb {
+            if !step.batchnorm {
                 continue;
             }
             let bn = self.pl.batchnorms[l];
@@ -190,12 +186,10 @@ impl Backend for CpuBackend {
             self.acts.xhat.push(xhat);
             self.acts.stats.push(stats);
             self.acts.a.push(a);
-            if l >= 2 && l % 2 == 0 {
-                // end of block k = (l - 2) / 2: h_{k+1} = a_l + h_k
-                let k = (l - 2) / 2;
-                let skip = if k == 0 { &self.acts.a[0] } else { &self.acts.hsum[k - 1] };
+            if let Some(end) = step.block_end {
+                // h_{k+1} = a_l + h_k
                 let mut out = vec![0.0; rows * hd];
-                residual_forward(&self.acts.a[l], skip, &mut out);
+                residual_forward(&self.acts.a[l], self.act(end.skip), &mut out);
                 self.acts.hsum.push(out);
             }
         }
@@ -213,13 +207,14 @@ impl Backend for CpuBackend {
         }
         let spec = self.spec.clone();
         check_len("dout", dout.len(), rows * spec.out_dim())?;
-        let (nl, hd) = (spec.num_linear(), spec.hidden);
+        let hd = spec.hidden;
+        let wiring = spec.forward_steps();
         let t = self.pl.layout.tensors.clone();
         let mut grads = std::mem::take(&mut self.grads);
         grads.fill(0.0);
 
-        // Linear layer l: parameter gradients from dz, and (unless l = 0) the gradient of its input.
-        let linear_back = |this: &Self, grads: &mut [f32], l: usize, dz: &[f32]| -> Vec<f32> {
+        // Linear layer l: parameter gradients from dz, and (where asked) the gradient of its input.
+        let linear_back = |this: &Self, grads: &mut [f32], l: usize, dz: &[f32], with_dx: bool| -> Option<Vec<f32>> {
             let lin = this.pl.linears[l];
             let wr = t[lin.weight].range();
             let (dw, db) = match lin.bias {
@@ -229,12 +224,12 @@ impl Backend for CpuBackend {
                 }
                 None => (&mut grads[wr], None),
             };
-            linear_backward_params(dz, this.linear_input(l), rows, lin.in_dim, lin.out_dim, dw, db);
-            let mut dx = vec![0.0; rows * lin.in_dim];
-            if l > 0 {
+            linear_backward_params(dz, this.act(wiring[l].input), rows, lin.in_dim, lin.out_dim, dw, db);
+            with_dx.then(|| {
+                let mut dx = vec![0.0; rows * lin.in_dim];
                 linear_backward_input(dz, &this.params[t[lin.weight].range()], rows, lin.in_dim, lin.out_dim, &mut dx);
-            }
-            dx
+                dx
+            })
         };
         // ReLU + dropout, then batch norm, of layer l: from the gradient of a[l] to that of z[l].
         let act_bn_back = |this: &Self, grads: &mut [f32], l: usize, da: &[f32]| -> Vec<f32> {
@@ -247,19 +242,26 @@ impl Backend for CpuBackend {
             dz
         };
 
-        let mut dh = linear_back(self, &mut grads, nl - 1, dout);
-        for k in (0..spec.blocks).rev() {
-            let (l1, l2) = (1 + 2 * k, 2 + 2 * k);
-            let dz2 = act_bn_back(self, &mut grads, l2, &dh);
-            let da1 = linear_back(self, &mut grads, l2, &dz2);
-            let dz1 = act_bn_back(self, &mut grads, l1, &da1);
-            let dbranch = linear_back(self, &mut grads, l1, &dz1);
-            let mut dskip = vec![0.0; rows * hd];
-            residual_backward(&dbranch, &dh, &mut dskip);
-            dh = dskip;
+        // The gradients by their role in the wiring, each written once by the step that makes it.
+        let mut g: HashMap<Grad, Vec<f32>> = HashMap::from([(Grad::Out, dout.to_vec())]);
+        for step in spec.backward_steps() {
+            match step {
+                BackwardStep::Linear { layer, dz, dx } => {
+                    if let Some(d) = linear_back(self, &mut grads, layer, &g[&dz], dx.is_some()) {
+                        g.insert(dx.expect("asked for"), d);
+                    }
+                }
+                BackwardStep::ActBatchnorm { layer, da, dz } => {
+                    let d = act_bn_back(self, &mut grads, layer, &g[&da]);
+                    g.insert(dz, d);
+                }
+                BackwardStep::Residual { dbranch, dh, dskip, .. } => {
+                    let mut d = vec![0.0; rows * hd];
+                    residual_backward(&g[&dbranch], &g[&dh], &mut d);
+                    g.insert(dskip, d);
+                }
+            }
         }
-        let dz0 = act_bn_back(self, &mut grads, 0, &dh);
-        linear_back(self, &mut grads, 0, &dz0);
         self.grads = grads;
         Ok(())
     }

@@ -8,7 +8,7 @@
 // llvmpipe every storage-buffer access is a loop over the SIMD lanes and a vec4 access costs
 // little more than a scalar one (measured: 30 ms -> see BENCHMARKS.md for the paper-size step).
 
-struct Hyper {
+struct AdamUniform {
     n: u32,
     _pad0: u32,
     _pad1: u32,
@@ -23,16 +23,19 @@ struct Hyper {
     _pad3: f32,
 }
 
-@group(0) @binding(0) var<uniform> hp: Hyper;
+@group(0) @binding(0) var<uniform> hp: AdamUniform;
 @group(0) @binding(1) var<storage, read_write> params: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> grads: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> m: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> v: array<vec4<f32>>;
 
-@compute @workgroup_size(256)
+// Invocations per workgroup (`gpu::kernels::adam::WG`).
+override WG: u32 = 256u;
+
+@compute @workgroup_size(WG)
 fn adam_step(@builtin(global_invocation_id) gid: vec3<u32>,
              @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = gid.x + gid.y * nwg.x * 256u;  // vec4 index
+    let i = gid.x + gid.y * nwg.x * WG;  // vec4 index
     if (i >= hp.n / 4u) { return; }
     let p = params[i];
     let g = grads[i] + hp.weight_decay * p;

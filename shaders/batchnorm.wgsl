@@ -22,30 +22,34 @@
 // Shapes: z, xhat, a, da, dz (B, H); gamma, beta, dgamma, dbeta (H);
 //         stats (2, H) = [mean; invstd] of the last training pass; running (2, H) = [mean; var]
 
-struct Dims {
+struct BatchnormDims {
     rows: u32,      // B
     features: u32,  // H
     eps: f32,
     momentum: f32,
 }
 
-struct Dropout {
+// Bound in training only: evaluation applies no dropout and binds no dropout uniform.
+struct DropoutUniform {
     layer: u32,      // which dropout layer, part of the hash counter
     threshold: u32,  // an element is dropped when hash < threshold = p * 2^32
-    train: u32,      // 1 = apply dropout, 0 = evaluation
     scale: f32,      // 1 / (1 - p)
+    _pad: u32,
 }
 
-struct Step {
+struct StepUniform {
     seed: u32,
     step: u32,
     _pad0: u32,
     _pad1: u32,
 }
 
-@group(0) @binding(0) var<uniform> dims: Dims;
-@group(0) @binding(1) var<uniform> dropout: Dropout;
-@group(0) @binding(2) var<uniform> step: Step;
+@group(0) @binding(0) var<uniform> dims: BatchnormDims;
+@group(0) @binding(1) var<uniform> dropout: DropoutUniform;
+@group(0) @binding(2) var<uniform> step: StepUniform;
+
+// Invocations per workgroup, one per feature (`gpu::kernels::batchnorm::WG`).
+override WG: u32 = 64u;
 
 // The finaliser of a 32-bit integer hash (lowbias32): a bijection with good avalanche.
 fn mix32(v: u32) -> u32 {
@@ -65,9 +69,8 @@ fn dropout_hash(seed: u32, step_index: u32, layer: u32, element: u32) -> u32 {
     return mix32(h ^ element);
 }
 
-// The multiplier of element i: scale where kept, 0 where dropped, 1 in evaluation.
+// The multiplier of element i in training: scale where kept, 0 where dropped.
 fn keep_scale(i: u32) -> f32 {
-    if (dropout.train == 0u) { return 1.0; }
     if (dropout_hash(step.seed, step.step, dropout.layer, i) < dropout.threshold) { return 0.0; }
     return dropout.scale;
 }
@@ -113,8 +116,8 @@ fn train_activation(i: u32, p: vec4<f32>) -> f32 {
     return max(p.z * xh + p.w, 0.0) * keep_scale(i);
 }
 
-@compute @workgroup_size(64)
-fn bn_act_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
+@compute @workgroup_size(WG)
+fn batchnorm_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
     let f = gid.x;
     let h = dims.features;
     if (f >= h) { return; }
@@ -126,8 +129,8 @@ fn bn_act_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
 }
 
 // Entry points that only read what training wrote use their own binding numbers (10 and up), so
-// every binding keeps one access mode: evaluation binds 0, 3-5, 9 and 10 (its dropout uniform
-// says train = 0); backward binds 0, 1, 4 and 11-17; the residual variants add 18 and 19.
+// every binding keeps one access mode: evaluation binds 0, 3-5, 9 and 10 (no dropout uniform:
+// it applies none); backward binds 0, 1, 4 and 11-17; the residual variants add 18 and 19.
 @group(0) @binding(10) var<storage, read> running_in: array<f32>;
 
 // (mean, invstd, gamma, beta) of feature f in evaluation.
@@ -141,8 +144,8 @@ fn eval_activation(i: u32, p: vec4<f32>) -> f32 {
     return max(p.z * (z[i] - p.x) * p.y + p.w, 0.0);
 }
 
-@compute @workgroup_size(64)
-fn bn_act_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
+@compute @workgroup_size(WG)
+fn batchnorm_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let f = gid.x;
     let h = dims.features;
     if (f >= h) { return; }
@@ -154,12 +157,12 @@ fn bn_act_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
 }
 
 // The last layer of a residual block also writes the block's output h_{k+1} = a + h_k
-// (`residual_forward`, fused): skip = h_k, hsum = h_{k+1}, both (B, H).
+// (`residual_forward`, fused: `batchnorm_residual_forward_*`): skip = h_k, hsum = h_{k+1}, both (B, H).
 @group(0) @binding(18) var<storage, read> skip: array<f32>;
 @group(0) @binding(19) var<storage, read_write> hsum: array<f32>;
 
-@compute @workgroup_size(64)
-fn bn_act_residual_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
+@compute @workgroup_size(WG)
+fn batchnorm_residual_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
     let f = gid.x;
     let h = dims.features;
     if (f >= h) { return; }
@@ -172,8 +175,8 @@ fn bn_act_residual_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) 
     }
 }
 
-@compute @workgroup_size(64)
-fn bn_act_residual_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
+@compute @workgroup_size(WG)
+fn batchnorm_residual_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let f = gid.x;
     let h = dims.features;
     if (f >= h) { return; }
@@ -199,8 +202,8 @@ fn dy_at(i: u32) -> f32 {
     return select(0.0, da[i] * dropout.scale, a_in[i] > 0.0);
 }
 
-@compute @workgroup_size(64)
-fn bn_act_backward(@builtin(global_invocation_id) gid: vec3<u32>) {
+@compute @workgroup_size(WG)
+fn batchnorm_backward(@builtin(global_invocation_id) gid: vec3<u32>) {
     let f = gid.x;
     let h = dims.features;
     let bsz = dims.rows;

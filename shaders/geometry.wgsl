@@ -8,7 +8,7 @@
 //   rot, intr (S, 3, 3) row-major;  trans (S, 3);  root (F, 3);  wbar, dwbar (F, J, 3)
 //   xbar, dxbar (S, J, 2)
 // A masked view (view_mask = 0) is skipped, never read.
-// `loss_common.wgsl` comes first in the compiled source: the `Params` uniform (binding 0) and Huber.
+// `loss_common.wgsl` comes first in the compiled source: the `LossParams` uniform (binding 0) and Huber.
 
 @group(0) @binding(1) var<storage, read> x_n: array<f32>;
 @group(0) @binding(2) var<storage, read> mu: array<f32>;
@@ -34,7 +34,8 @@
 @group(0) @binding(22) var<storage, read_write> dw_acc: array<f32>;
 @group(0) @binding(23) var<storage, read_write> dwbar_acc: array<f32>;
 
-const WG: u32 = 64u;
+// Invocations per workgroup of every element-wise entry point (`gpu::loss::ops::WG`).
+override WG: u32 = 64u;
 
 // Invocations are laid over a 2D grid of workgroups (see gpu::kernel::groups_1d).
 fn element_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
@@ -89,7 +90,7 @@ fn projection_depth(s: u32, y: vec3<f32>) -> f32 {
 }
 
 // X = X_N * sigma + mu, one thread per coordinate of (S, 3J).
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn unnormalize_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     let d = 3u * params.joints;
@@ -98,7 +99,7 @@ fn unnormalize_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(n
 }
 
 // dX_N += dX * sigma
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn unnormalize_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     let d = 3u * params.joints;
@@ -107,7 +108,7 @@ fn unnormalize_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
 }
 
 // W = R^T X, one thread per (sample, joint).
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn rotate_to_world_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= params.frames * params.views * params.joints) { return; }
@@ -118,7 +119,7 @@ fn rotate_to_world_forward(@builtin(global_invocation_id) gid: vec3<u32>, @built
 }
 
 // dX += R dW
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn rotate_to_world_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= params.frames * params.views * params.joints) { return; }
@@ -129,7 +130,7 @@ fn rotate_to_world_backward(@builtin(global_invocation_id) gid: vec3<u32>, @buil
 }
 
 // Wbar_fj = (1/n_f) sum_i m_fi W_fij (0 for a frame without views), one thread per (frame, joint).
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn mean_pose_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= params.frames * params.joints) { return; }
@@ -150,7 +151,7 @@ fn mean_pose_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num
 }
 
 // dW_fij += (m_fi / n_f) dWbar_fj, one thread per (sample, joint).
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn mean_pose_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= params.frames * params.views * params.joints) { return; }
@@ -167,7 +168,7 @@ fn mean_pose_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(nu
 
 // xbar = K[0:2,0:2] p + K[0:2,2] with p = (Y_x, Y_y) / max(depth, min_depth), Y = R (Wbar + r) + t;
 // 0 for a masked view. One thread per (sample, joint).
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn reproject_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= params.frames * params.views * params.joints) { return; }
@@ -192,7 +193,7 @@ fn reproject_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num
 // dWbar_j += sum_i R_i^T dY_ij, dp = K[0:2,0:2]^T dxbar; perspective dY = (dp / z, -(dp . Y_xy) / z^2)
 // (no depth term where the guard clamped z), orthographic dY = (dp / z_i, 0). One thread per
 // (frame, joint), so the sum over views needs no atomics.
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn reproject_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= params.frames * params.joints) { return; }
@@ -256,7 +257,7 @@ fn huber_derivative3(r: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(huber_derivative(r.x), huber_derivative(r.y), huber_derivative(r.z));
 }
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn frame_loss(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= params.frames * params.joints) { return; }

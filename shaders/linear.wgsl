@@ -3,7 +3,7 @@
 // whose operands are read through strides, so forward, input gradient and weight gradient share
 // one tile loop.
 //
-// Tiling (chosen per adapter through the override constants, see `gpu::mlp_kernels::LinearTile`):
+// Tiling (chosen per adapter through the override constants, see `gpu::kernels::linear::LinearTile`):
 // each invocation computes a TM x 4 block of C, TM rows by one vec4 of columns; a workgroup is a
 // single row of WG_X invocations, so all its invocations share the same TM rows of A: every load
 // of A is the same address across a workgroup, leaving one lane-varying load of B per 4 x TM
@@ -18,14 +18,14 @@
 //   X (B, in), W (out, in), W^T (in, out), b (out), Y (B, out), dY (B, out), dX (B, in), dW (out, in),
 //   db (out)
 
-struct Dims {
+struct LinearDims {
     rows: u32,     // B
     in_dim: u32,   // in
     out_dim: u32,  // out
     _pad: u32,
 }
 
-@group(0) @binding(0) var<uniform> dims: Dims;
+@group(0) @binding(0) var<uniform> dims: LinearDims;
 @group(0) @binding(1) var<storage, read> lhs: array<f32>;
 @group(0) @binding(2) var<storage, read> rhs: array<f32>;
 @group(0) @binding(3) var<storage, read> bias: array<f32>;
@@ -36,6 +36,9 @@ override TM: u32 = 8u;
 // Invocations per workgroup, all along the columns of C.
 override WG_X: u32 = 64u;
 const MAX_TM: u32 = 8u;
+// Workgroup sizes of the transpose and the bias gradient (`gpu::kernels::linear`).
+override TRANSPOSE_WG: u32 = 256u;
+override BIAS_WG: u32 = 64u;
 // Columns of C per invocation: one vec4 accumulator per row.
 const TN: u32 = 4u;
 
@@ -92,10 +95,10 @@ fn linear_forward(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global_invocat
 }
 
 // W^T (in, out) from W (out, in): lhs = W, result = W^T; one invocation per element of W^T,
-// laid over a 2D grid of 256-wide workgroups (i = gid.x + gid.y * 256 * num_workgroups.x).
-@compute @workgroup_size(256)
+// laid over a 2D grid of TRANSPOSE_WG-wide workgroups (i = gid.x + gid.y * TRANSPOSE_WG * num_workgroups.x).
+@compute @workgroup_size(TRANSPOSE_WG)
 fn linear_transpose(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = gid.x + gid.y * nwg.x * 256u;
+    let i = gid.x + gid.y * nwg.x * TRANSPOSE_WG;
     if (i >= dims.in_dim * dims.out_dim) { return; }
     let r = i / dims.out_dim;  // input feature
     let c = i % dims.out_dim;  // output feature
@@ -131,7 +134,7 @@ fn linear_backward_weight(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global
 }
 
 // db (out) = sum over rows of dY (B, out).   lhs = dY, result = db; one invocation per output.
-@compute @workgroup_size(64)
+@compute @workgroup_size(BIAS_WG)
 fn linear_backward_bias(@builtin(global_invocation_id) gid: vec3<u32>) {
     let o = gid.x;
     if (o >= dims.out_dim) { return; }

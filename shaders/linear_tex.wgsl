@@ -42,7 +42,10 @@ struct PackDims {
 @group(0) @binding(3) var<storage, read> src4: array<vec4<f32>>;
 
 // One invocation per texel of the packed extent of T, on a 2D grid of 64-wide workgroups.
-@compute @workgroup_size(64)
+// Texel columns per workgroup (`gpu::kernels::linear_tex::PACK_WG`).
+override PACK_WG: u32 = 64u;
+
+@compute @workgroup_size(PACK_WG)
 fn pack(@builtin(global_invocation_id) gid: vec3<u32>) {
     let t = pack_dims.transpose != 0u;
     let t_rows = select(pack_dims.rows, pack_dims.cols, t);

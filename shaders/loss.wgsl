@@ -11,7 +11,7 @@
 //   view_mask (F, V);  vis, target_w (S, J);  w, dw, x, dx, target3d (S, J, 3);  wbar, dwbar (F, J, 3)
 //   xbar, dxbar, x2d (S, J, 2);  partial (3, n): rows L_M, L_R, L_S;  terms (4): l_m, l_r, l, l_s
 //   Huber kernels: r, dy, y, dr (count)
-// `loss_common.wgsl` comes first in the compiled source: the `Params` uniform (binding 0) and Huber.
+// `loss_common.wgsl` comes first in the compiled source: the `LossParams` uniform (binding 0) and Huber.
 
 @group(0) @binding(1) var<storage, read> view_mask: array<f32>;
 @group(0) @binding(2) var<storage, read> vis: array<f32>;
@@ -34,7 +34,8 @@
 @group(0) @binding(19) var<storage, read_write> y_out: array<f32>;
 @group(0) @binding(20) var<storage, read_write> dr_acc: array<f32>;
 
-const WG: u32 = 64u;
+// Invocations per workgroup of every element-wise entry point (`gpu::loss::ops::WG`).
+override WG: u32 = 64u;
 const REDUCE_WG: u32 = 256u;
 
 fn element_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
@@ -46,7 +47,7 @@ fn pairs() -> u32 {
 }
 
 // y = H(r) elementwise
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn huber_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= params.count) { return; }
@@ -54,7 +55,7 @@ fn huber_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
 }
 
 // dr += dy H'(r) elementwise
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn huber_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= params.count) { return; }
@@ -62,7 +63,7 @@ fn huber_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
 }
 
 // partial[0][s, j] = m_s sum_c H(Wbar_fjc - W_sjc), one thread per (sample, joint).
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn consistency_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= pairs()) { return; }
@@ -82,7 +83,7 @@ fn consistency_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(n
 // With g = H'(Wbar - W) and q = dl_m / N_M: dW_ij += -q m_i g_ij, and unless detach_mean
 // dWbar_j += q sum_i m_i g_ij (mean_pose_backward carries it to the views). One thread per
 // (frame, joint): the sum over views needs no atomics.
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn consistency_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= params.frames * params.joints) { return; }
@@ -109,7 +110,7 @@ fn consistency_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
 }
 
 // partial[1][s, j] = m_s v_sj sum_c H(xbar_sjc - x_sjc), one thread per (sample, joint).
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn reprojection_loss_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= pairs()) { return; }
@@ -122,7 +123,7 @@ fn reprojection_loss_forward(@builtin(global_invocation_id) gid: vec3<u32>, @bui
 }
 
 // dxbar += (dl_r / N_R) m v H'(xbar - x)
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn reprojection_loss_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= pairs()) { return; }
@@ -135,7 +136,7 @@ fn reprojection_loss_backward(@builtin(global_invocation_id) gid: vec3<u32>, @bu
 }
 
 // partial[2][s, j] = m_s v3_sj sum_c H(X_sjc - Xgt_sjc)
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn strong_loss_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= pairs()) { return; }
@@ -151,7 +152,7 @@ fn strong_loss_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(n
 }
 
 // dX += (dl_s / N_S) m v3 H'(X - Xgt)
-@compute @workgroup_size(64)
+@compute @workgroup_size(WG)
 fn strong_loss_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
     if (i >= pairs()) { return; }

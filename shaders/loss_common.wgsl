@@ -3,7 +3,7 @@
 // of each of them; it is never compiled alone.
 
 // Mirrors `LossParams` in src/gpu/loss/ops.rs (a test checks the layout).
-struct Params {
+struct LossParams {
     frames: u32,
     views: u32,
     joints: u32,
@@ -22,7 +22,7 @@ struct Params {
     count: u32,         // element count of the elementwise Huber kernels
 }
 
-@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(0) var<uniform> params: LossParams;
 
 // H(r) = r^2 / 2 for |r| <= delta, else delta (|r| - delta / 2)
 fn huber(r: f32) -> f32 {

@@ -4,23 +4,26 @@
 //
 // Shapes: a, b, out (n) = (B, H) flattened.
 
-struct Params {
+struct ResidualParams {
     n: u32,
     _pad0: u32,
     _pad1: u32,
     _pad2: u32,
 }
 
-@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(0) var<uniform> params: ResidualParams;
+
+// Invocations per workgroup (`gpu::kernels::residual::WG`).
+override WG: u32 = 256u;
 @group(0) @binding(1) var<storage, read> a: array<f32>;
 @group(0) @binding(2) var<storage, read> b: array<f32>;
 @group(0) @binding(3) var<storage, read_write> out: array<f32>;
 
 fn element_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
-    return gid.x + gid.y * nwg.x * 256u;
+    return gid.x + gid.y * nwg.x * WG;
 }
 
-@compute @workgroup_size(256)
+@compute @workgroup_size(WG)
 fn residual_forward(@builtin(global_invocation_id) gid: vec3<u32>,
                     @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
@@ -28,7 +31,7 @@ fn residual_forward(@builtin(global_invocation_id) gid: vec3<u32>,
     out[i] = a[i] + b[i];
 }
 
-@compute @workgroup_size(256)
+@compute @workgroup_size(WG)
 fn residual_backward(@builtin(global_invocation_id) gid: vec3<u32>,
                      @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);

@@ -2,6 +2,8 @@
 //! plausible values (positive times, consistent rates, memory that adds up). No timing is
 //! asserted: only that each number exists and is self-consistent.
 
+mod common;
+
 use mvlift::bench::{self, BenchOptions, BenchSize, Budget};
 use mvlift::config::BackendKind;
 use mvlift::model::MlpSpec;
@@ -75,7 +77,7 @@ fn bench_cpu_report_has_every_field() {
 
 #[test]
 fn bench_gpu_report_has_every_field() {
-    if mvlift::gpu::test_context().is_none() {
+    if common::test_context().is_none() {
         return; // printed why; with CI=true test_context panics instead
     }
     let report = bench::run(&options(BackendKind::Gpu)).expect("the GPU benchmark runs");

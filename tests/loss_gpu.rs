@@ -1,17 +1,19 @@
 //! The loss kernels on the GPU against their CPU twins (`<op>_<pass>_matches_cpu`), the composed
 //! `encode` against `loss_forward_backward` and the golden file, and the shaders' validation.
 //! Sizes F = 5, V = 7, J = 18 are not multiples of the 64-wide workgroups. GPU tests need an
-//! adapter (`gpu::test_context`; with CI=true a missing one is a failure).
+//! adapter (`common::test_context`; with CI=true a missing one is a failure).
 
 #![allow(clippy::needless_range_loop)]
 
+mod common;
 mod loss_common;
 
 use loss_common::{assert_close_f32, golden, randn, Rig, Tol};
 use mvlift::cpu::geometry::{self, Cameras, Dims};
 use mvlift::cpu::loss::{self as cpu, LossBatch, Settings};
 use mvlift::gpu::buffers;
-use mvlift::gpu::loss::{HuberKernels, LossKernels, LossOp, LossParams};
+use common::huber::HuberKernels;
+use mvlift::gpu::loss::{LossKernels, LossOp, LossParams};
 use mvlift::gpu::shaders::{validate, Shader};
 use mvlift::gpu::Context;
 use mvlift::loss_config::{LossConfig, Projection, Supervision};
@@ -46,7 +48,7 @@ struct Setup {
 }
 
 fn setup(seed: u64, cfg: &LossConfig) -> Option<Setup> {
-    let ctx = mvlift::gpu::test_context()?;
+    let ctx = common::test_context()?;
     let rig = Rig::random(seed, F, V, J);
     let mut k = LossKernels::new(ctx, F, V, J).unwrap();
     k.write_batch(ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), cfg).unwrap();
@@ -100,15 +102,15 @@ const FJ3: usize = F * J * 3;
 fn loss_shaders_validate_and_share_one_params_struct() {
     for shader in [Shader::Geometry, Shader::Loss] {
         let module = validate(shader).unwrap_or_else(|e| panic!("{e}"));
-        let params = module.types.iter().find(|(_, t)| t.name.as_deref() == Some("Params")).expect("struct Params");
+        let params = module.types.iter().find(|(_, t)| t.name.as_deref() == Some("LossParams")).expect("struct LossParams");
         let span = match &params.1.inner {
             naga::TypeInner::Struct { span, .. } => *span,
-            other => panic!("Params is {other:?}"),
+            other => panic!("LossParams is {other:?}"),
         };
         assert_eq!(
             span as usize,
             std::mem::size_of::<LossParams>(),
-            "{}: Params size differs from LossParams",
+            "{}: the WGSL LossParams size differs from the Rust one",
             shader.file_name()
         );
     }
@@ -116,7 +118,7 @@ fn loss_shaders_validate_and_share_one_params_struct() {
     // anyway; this says where it belongs).
     for shader in [Shader::Geometry, Shader::Loss] {
         assert_eq!(shader.files()[0], "loss_common.wgsl");
-        assert_eq!(shader.source().matches("struct Params {").count(), 1, "{}", shader.file_name());
+        assert_eq!(shader.source().matches("struct LossParams {").count(), 1, "{}", shader.file_name());
     }
 }
 
@@ -257,7 +259,7 @@ fn reproject_backward_matches_cpu() {
 
 #[test]
 fn huber_forward_matches_cpu_and_huber_backward_matches_cpu() {
-    let Some(ctx) = mvlift::gpu::test_context() else { return };
+    let Some(ctx) = common::test_context() else { return };
     let n = 1001;
     for delta in [0.5f32, 1.0, 2.5] {
         let h = HuberKernels::new(ctx, n, delta).unwrap();
@@ -509,7 +511,7 @@ fn loss_step_is_deterministic_and_reuses_its_bind_groups() {
 
 #[test]
 fn golden_losses_match_on_the_gpu() {
-    let Some(ctx) = mvlift::gpu::test_context() else { return };
+    let Some(ctx) = common::test_context() else { return };
     let g = golden();
     let d = g.rig.dims;
     let n = d.samples() * d.joints * 3;
@@ -582,7 +584,7 @@ fn nan_padding_and_points_behind_cameras_stay_out_of_the_gpu_loss() {
 
 #[test]
 fn oversized_batches_and_small_buffers_are_errors() {
-    let Some(ctx) = mvlift::gpu::test_context() else { return };
+    let Some(ctx) = common::test_context() else { return };
     let mut k = LossKernels::new(ctx, 2, 3, J).unwrap();
     let buf = buffers::storage(ctx, "buf", 2 * 3 * J * 3);
     let mut enc = ctx.device.create_command_encoder(&Default::default());

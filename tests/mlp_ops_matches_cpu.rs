@@ -3,13 +3,17 @@
 
 mod common;
 
+use common::ops::{run_once, Arg};
 use common::{gpu, uniform};
 use mvlift::backend::AdamHyper;
 use mvlift::cpu;
 use mvlift::cpu::activation::DropoutMask;
-use mvlift::gpu::kernel::{groups_1d, groups_2d};
-use mvlift::gpu::mlp_kernels::{AdamUniform, BnDims, CountParams, DropoutUniform, LinearDims, MlpKernel, StepUniform};
-use mvlift::gpu::ops::{run_once, Arg};
+use mvlift::gpu::kernel::groups_1d;
+use mvlift::gpu::kernels::adam::{self, AdamUniform};
+use mvlift::gpu::kernels::batchnorm::{self, BatchnormDims, DropoutUniform, StepUniform};
+use mvlift::gpu::kernels::linear::{self, LinearDims};
+use mvlift::gpu::kernels::residual::{self, ResidualParams};
+use mvlift::gpu::kernels::MlpKernel;
 use mvlift::model::{dropout_scale, dropout_threshold, BN_EPS, BN_MOMENTUM};
 use mvlift::tolerance::{assert_close, Tolerance};
 
@@ -34,6 +38,12 @@ fn run(k: MlpKernel, mut args: Vec<Arg>, groups: [u32; 3]) -> Option<Vec<Arg>> {
     Some(args)
 }
 
+/// Workgroups covering a `rows x cols` output with 32 x 32 per workgroup: fewer invocations
+/// than tiles, so the products' grid-stride loops are exercised too.
+fn groups_2d(rows: usize, cols: usize) -> [u32; 3] {
+    [cols.div_ceil(32) as u32, rows.div_ceil(32) as u32, 1]
+}
+
 fn lin_dims() -> LinearDims {
     LinearDims { rows: B as u32, in_dim: IN as u32, out_dim: H as u32, _pad: 0 }
 }
@@ -45,12 +55,12 @@ fn linear_forward_matches_cpu() {
     cpu::linear::linear_forward(&x, &w, Some(&b), B, IN, H, &mut want);
     // The forward kernel reads W^T (IN, H), made on the GPU by linear_transpose (exact: a copy).
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(w.clone()), Arg::ReadWrite(vec![0.0; IN * H])];
-    let Some(out) = run(MlpKernel::LinearTranspose, args, groups_1d(IN * H, 256)) else { return };
+    let Some(out) = run(MlpKernel::LinearTranspose, args, groups_1d(IN * H, linear::TRANSPOSE_WG)) else { return };
     let wt = out[2].data().to_vec();
     let want_wt: Vec<f32> = (0..IN * H).map(|k| w[(k % H) * IN + k / H]).collect();
     assert_eq!(wt, want_wt, "linear_transpose w^t");
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(x), Arg::Read(wt), Arg::Read(b), Arg::ReadWrite(vec![0.0; B * H])];
-    let Some(out) = run(MlpKernel::LinearForward, args, groups_2d(B, H, 32, 32)) else { return };
+    let Some(out) = run(MlpKernel::LinearForward, args, groups_2d(B, H)) else { return };
     assert_close("linear_forward y", out[4].data(), &want, PRODUCT);
 }
 
@@ -60,7 +70,7 @@ fn linear_backward_input_matches_cpu() {
     let mut want = vec![0.0; B * IN];
     cpu::linear::linear_backward_input(&dy, &w, B, IN, H, &mut want);
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy), Arg::Read(w), Arg::ReadWrite(vec![0.0; B * IN])];
-    let Some(out) = run(MlpKernel::LinearBackwardInput, args, groups_2d(B, IN, 32, 32)) else { return };
+    let Some(out) = run(MlpKernel::LinearBackwardInput, args, groups_2d(B, IN)) else { return };
     assert_close("linear_backward dx", out[3].data(), &want, PRODUCT);
 }
 
@@ -70,16 +80,16 @@ fn linear_backward_params_matches_cpu() {
     let (mut dw, mut db) = (vec![0.0; H * IN], vec![0.0; H]);
     cpu::linear::linear_backward_params(&dy, &x, B, IN, H, &mut dw, Some(&mut db));
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy.clone()), Arg::Read(x), Arg::ReadWrite(vec![0.0; H * IN])];
-    let Some(out) = run(MlpKernel::LinearBackwardWeight, args, groups_2d(H, IN, 32, 32)) else { return };
+    let Some(out) = run(MlpKernel::LinearBackwardWeight, args, groups_2d(H, IN)) else { return };
     assert_close("linear_backward dw", out[3].data(), &dw, PRODUCT);
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy), Arg::ReadWrite(vec![0.0; H])];
-    let out = run(MlpKernel::LinearBackwardBias, args, groups_1d(H, 64)).unwrap();
+    let out = run(MlpKernel::LinearBackwardBias, args, groups_1d(H, linear::BIAS_WG)).unwrap();
     // The bias sum runs in the same order on both sides.
     assert_close("linear_backward db", out[2].data(), &db, ELEMENTWISE);
 }
 
-fn bn_dims() -> BnDims {
-    BnDims { rows: B as u32, features: H as u32, eps: BN_EPS, momentum: BN_MOMENTUM }
+fn bn_dims() -> BatchnormDims {
+    BatchnormDims { rows: B as u32, features: H as u32, eps: BN_EPS, momentum: BN_MOMENTUM }
 }
 
 /// Pre-activations with a per-feature offset and scale, as real layers have.
@@ -99,8 +109,8 @@ fn running_init() -> Vec<f32> {
 
 const P: f32 = 0.3;
 
-fn dropout(train: bool) -> DropoutUniform {
-    DropoutUniform { layer: 3, threshold: dropout_threshold(P), train: train as u32, scale: dropout_scale(P) }
+fn dropout() -> DropoutUniform {
+    DropoutUniform { layer: 3, threshold: dropout_threshold(P), scale: dropout_scale(P), _pad: 0 }
 }
 
 const STEP: StepUniform = StepUniform { seed: 1234, step: 77, _pad: [0; 2] };
@@ -134,12 +144,12 @@ fn assert_activation(what: &str, got: &[f32], want: &[f32]) {
 }
 
 #[test]
-fn bn_act_forward_train_matches_cpu() {
+fn batchnorm_forward_train_matches_cpu() {
     let (x, gamma, beta) = (bn_input(), uniform(12, H, 0.5, 1.5), uniform(13, H, -0.5, 0.5));
     let want = cpu_train(&x, &gamma, &beta);
     let args = vec![
         Arg::uniform(&bn_dims()),
-        Arg::uniform(&dropout(true)),
+        Arg::uniform(&dropout()),
         Arg::uniform(&STEP),
         Arg::Read(x),
         Arg::Read(gamma),
@@ -149,11 +159,11 @@ fn bn_act_forward_train_matches_cpu() {
         Arg::ReadWrite(running_init()),
         Arg::ReadWrite(vec![0.0; B * H]),
     ];
-    let Some(out) = run(MlpKernel::BnActTrain, args, groups_1d(H, 64)) else { return };
-    assert_close("bn_act_forward_train xhat", out[6].data(), &want.xhat, BN);
-    assert_close("bn_act_forward_train stats", out[7].data(), &want.stats, BN);
-    assert_close("bn_act_forward_train running", out[8].data(), &want.running, BN);
-    assert_activation("bn_act_forward_train a", out[9].data(), &want.a);
+    let Some(out) = run(MlpKernel::BatchnormForwardTrain, args, groups_1d(H, batchnorm::WG)) else { return };
+    assert_close("batchnorm_forward_train xhat", out[6].data(), &want.xhat, BN);
+    assert_close("batchnorm_forward_train stats", out[7].data(), &want.stats, BN);
+    assert_close("batchnorm_forward_train running", out[8].data(), &want.running, BN);
+    assert_activation("batchnorm_forward_train a", out[9].data(), &want.a);
     // The mask drops about p of the elements.
     let m = mask();
     let dropped = (0..B * H).filter(|&i| m.factor(i) == 0.0).count() as f64 / (B * H) as f64;
@@ -161,7 +171,7 @@ fn bn_act_forward_train_matches_cpu() {
 }
 
 #[test]
-fn bn_act_forward_eval_matches_cpu() {
+fn batchnorm_forward_eval_matches_cpu() {
     let (x, gamma, beta, running) = (bn_input(), uniform(14, H, 0.5, 1.5), uniform(15, H, -0.5, 0.5), running_init());
     let (mut y, mut a) = (vec![0.0; B * H], vec![0.0; B * H]);
     cpu::batchnorm::batchnorm_forward_eval(&x, &gamma, &beta, &running, B, H, BN_EPS, &mut y);
@@ -174,20 +184,20 @@ fn bn_act_forward_eval_matches_cpu() {
         Arg::ReadWrite(vec![0.0; B * H]),
         Arg::Read(running),
     ];
-    let Some(out) = run(MlpKernel::BnActEval, args, groups_1d(H, 64)) else { return };
-    assert_activation("bn_act_forward_eval a", out[4].data(), &a);
+    let Some(out) = run(MlpKernel::BatchnormForwardEval, args, groups_1d(H, batchnorm::WG)) else { return };
+    assert_activation("batchnorm_forward_eval a", out[4].data(), &a);
 }
 
 #[test]
-fn bn_act_residual_forward_matches_cpu() {
-    // The end of a residual block: a as in bn_act_forward_*, and h_{k+1} = a + h_k.
+fn batchnorm_residual_forward_matches_cpu() {
+    // The end of a residual block: a as in batchnorm_forward_*, and h_{k+1} = a + h_k.
     let (x, gamma, beta, skip) = (bn_input(), uniform(40, H, 0.5, 1.5), uniform(41, H, -0.5, 0.5), uniform(42, B * H, -1.0, 1.0));
     let want = cpu_train(&x, &gamma, &beta);
     let mut want_sum = vec![0.0; B * H];
     cpu::residual::residual_forward(&want.a, &skip, &mut want_sum);
     let args = vec![
         Arg::uniform(&bn_dims()),
-        Arg::uniform(&dropout(true)),
+        Arg::uniform(&dropout()),
         Arg::uniform(&STEP),
         Arg::Read(x.clone()),
         Arg::Read(gamma.clone()),
@@ -199,11 +209,11 @@ fn bn_act_residual_forward_matches_cpu() {
         Arg::Read(skip.clone()),
         Arg::ReadWrite(vec![0.0; B * H]),
     ];
-    let Some(out) = run(MlpKernel::BnActResidualTrain, args, groups_1d(H, 64)) else { return };
-    assert_close("bn_act_residual_forward_train xhat", out[6].data(), &want.xhat, BN);
-    assert_close("bn_act_residual_forward_train running", out[8].data(), &want.running, BN);
-    assert_activation("bn_act_residual_forward_train a", out[9].data(), &want.a);
-    assert_close("bn_act_residual_forward_train h", out[11].data(), &want_sum, BN);
+    let Some(out) = run(MlpKernel::BatchnormResidualForwardTrain, args, groups_1d(H, batchnorm::WG)) else { return };
+    assert_close("batchnorm_residual_forward_train xhat", out[6].data(), &want.xhat, BN);
+    assert_close("batchnorm_residual_forward_train running", out[8].data(), &want.running, BN);
+    assert_activation("batchnorm_residual_forward_train a", out[9].data(), &want.a);
+    assert_close("batchnorm_residual_forward_train h", out[11].data(), &want_sum, BN);
 
     let running = running_init();
     let (mut y, mut a, mut sum) = (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; B * H]);
@@ -220,13 +230,13 @@ fn bn_act_residual_forward_matches_cpu() {
         Arg::Read(skip),
         Arg::ReadWrite(vec![0.0; B * H]),
     ];
-    let out = run(MlpKernel::BnActResidualEval, args, groups_1d(H, 64)).unwrap();
-    assert_activation("bn_act_residual_forward_eval a", out[4].data(), &a);
-    assert_close("bn_act_residual_forward_eval h", out[7].data(), &sum, BN);
+    let out = run(MlpKernel::BatchnormResidualForwardEval, args, groups_1d(H, batchnorm::WG)).unwrap();
+    assert_activation("batchnorm_residual_forward_eval a", out[4].data(), &a);
+    assert_close("batchnorm_residual_forward_eval h", out[7].data(), &sum, BN);
 }
 
 #[test]
-fn bn_act_backward_matches_cpu() {
+fn batchnorm_backward_matches_cpu() {
     // xhat, stats and a from a real training forward, so the backward sees consistent inputs.
     let (x, gamma, beta) = (bn_input(), uniform(16, H, 0.5, 1.5), uniform(17, H, -0.5, 0.5));
     let f = cpu_train(&x, &gamma, &beta);
@@ -237,7 +247,7 @@ fn bn_act_backward_matches_cpu() {
     cpu::batchnorm::batchnorm_backward(&dy, &f.xhat, &gamma, &f.stats, B, H, &mut dx, &mut dgamma, &mut dbeta);
     let args = vec![
         Arg::uniform(&bn_dims()),
-        Arg::uniform(&dropout(true)),
+        Arg::uniform(&dropout()),
         Arg::Read(gamma),
         Arg::Read(da),
         Arg::Read(f.a),
@@ -247,23 +257,23 @@ fn bn_act_backward_matches_cpu() {
         Arg::ReadWrite(vec![0.0; H]),
         Arg::ReadWrite(vec![0.0; H]),
     ];
-    let Some(out) = run(MlpKernel::BnActBackward, args, groups_1d(H, 64)) else { return };
-    assert_close("bn_act_backward dz", out[7].data(), &dx, BN);
-    assert_close("bn_act_backward dgamma", out[8].data(), &dgamma, BN);
-    assert_close("bn_act_backward dbeta", out[9].data(), &dbeta, BN);
+    let Some(out) = run(MlpKernel::BatchnormBackward, args, groups_1d(H, batchnorm::WG)) else { return };
+    assert_close("batchnorm_backward dz", out[7].data(), &dx, BN);
+    assert_close("batchnorm_backward dgamma", out[8].data(), &dgamma, BN);
+    assert_close("batchnorm_backward dbeta", out[9].data(), &dbeta, BN);
 }
 
 #[test]
 fn residual_forward_and_backward_match_cpu() {
     let (a, b) = (uniform(22, B * H, -1.0, 1.0), uniform(23, B * H, -1.0, 1.0));
-    let count = CountParams { n: (B * H) as u32, _pad: [0; 3] };
+    let count = ResidualParams { n: (B * H) as u32, _pad: [0; 3] };
     let mut want = vec![0.0; B * H];
     cpu::residual::residual_forward(&a, &b, &mut want);
     let args = vec![Arg::uniform(&count), Arg::Read(a.clone()), Arg::Read(b.clone()), Arg::ReadWrite(vec![0.0; B * H])];
-    let Some(out) = run(MlpKernel::ResidualForward, args.clone(), groups_1d(B * H, 256)) else { return };
+    let Some(out) = run(MlpKernel::ResidualForward, args.clone(), groups_1d(B * H, residual::WG)) else { return };
     assert_close("residual_forward out", out[3].data(), &want, Tolerance::new(0.0, 0.0));
     cpu::residual::residual_backward(&a, &b, &mut want);
-    let out = run(MlpKernel::ResidualBackward, args, groups_1d(B * H, 256)).unwrap();
+    let out = run(MlpKernel::ResidualBackward, args, groups_1d(B * H, residual::WG)).unwrap();
     assert_close("residual_backward dskip", out[3].data(), &want, Tolerance::new(0.0, 0.0));
 }
 
@@ -279,7 +289,7 @@ fn adam_step_matches_cpu() {
     let u = AdamUniform::new(&hp, t, n);
     let args = vec![Arg::uniform(&u), Arg::ReadWrite(p.clone()), Arg::Read(g.clone()), Arg::ReadWrite(m.clone()), Arg::ReadWrite(v.clone())];
     cpu::adam::adam_step(&hp, t, &mut p, &g, &mut m, &mut v);
-    let Some(out) = run(MlpKernel::Adam, args, groups_1d(n, 256)) else { return };
+    let Some(out) = run(MlpKernel::AdamStep, args, groups_1d(n, adam::WG)) else { return };
     // Same formula, same order: FMA contraction and sqrt rounding only.
     assert_close("adam params", out[1].data(), &p, ELEMENTWISE);
     assert_close("adam m", out[3].data(), &m, ELEMENTWISE);

@@ -35,3 +35,87 @@ fn registry_sources_match_files_on_disk() {
         assert_eq!(on_disk, shader.source(), "{} differs from the compiled-in copy", shader.file_name());
     }
 }
+
+/// The size of WGSL struct `name` in `shader`.
+fn wgsl_struct_size(shader: Shader, name: &str) -> usize {
+    let module = validate(shader).unwrap_or_else(|e| panic!("{e}"));
+    let (_, ty) = module
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("{} has no struct {name}", shader.file_name()));
+    match &ty.inner {
+        naga::TypeInner::Struct { span, .. } => *span as usize,
+        other => panic!("{name} in {} is {other:?}", shader.file_name()),
+    }
+}
+
+#[test]
+fn each_uniform_is_the_wgsl_struct_of_its_name() {
+    use mvlift::gpu::kernels::{adam, batchnorm, linear, linear_tex, residual};
+    use std::mem::size_of;
+    let uniforms = [
+        (Shader::Linear, "LinearDims", size_of::<linear::LinearDims>()),
+        (Shader::LinearTex, "PackDims", size_of::<linear_tex::PackDims>()),
+        (Shader::LinearTex, "ProductDims", size_of::<linear_tex::ProductDims>()),
+        (Shader::BatchNorm, "BatchnormDims", size_of::<batchnorm::BatchnormDims>()),
+        (Shader::BatchNorm, "DropoutUniform", size_of::<batchnorm::DropoutUniform>()),
+        (Shader::BatchNorm, "StepUniform", size_of::<batchnorm::StepUniform>()),
+        (Shader::Residual, "ResidualParams", size_of::<residual::ResidualParams>()),
+        (Shader::Adam, "AdamUniform", size_of::<adam::AdamUniform>()),
+        (Shader::Loss, "LossParams", size_of::<mvlift::gpu::loss::LossParams>()),
+    ];
+    for (shader, name, rust) in uniforms {
+        assert_eq!(wgsl_struct_size(shader, name), rust, "{}: struct {name} and its Rust twin differ in size", shader.file_name());
+    }
+}
+
+/// Every network kernel's entry point, bindings and override constants, as `gpu::kernels`
+/// declares them, exist in its shader with the same binding numbers and uses.
+#[test]
+fn each_kernel_binds_what_its_shader_declares() {
+    use mvlift::gpu::kernel::Binding;
+    use mvlift::gpu::kernels::MlpKernel;
+    for &k in MlpKernel::ALL {
+        let spec = k.spec();
+        let module = validate(spec.shader).unwrap_or_else(|e| panic!("{e}"));
+        let file = spec.shader.file_name();
+        let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{file}: {e}"));
+        let index = module
+            .entry_points
+            .iter()
+            .position(|e| e.name == spec.entry)
+            .unwrap_or_else(|| panic!("{file} has no entry point {}", spec.entry));
+        // The globals this entry point uses, by binding number (entry points of one shader may
+        // give one number to different variables).
+        let uses = info.get_entry_point(index);
+        let used: Vec<(u32, naga::AddressSpace)> = module
+            .global_variables
+            .iter()
+            .filter(|&(h, _)| !uses[h].is_empty())
+            .filter_map(|(_, v)| v.binding.as_ref().map(|b| (b.binding, v.space)))
+            .collect();
+        for &(slot, _) in &used {
+            assert!(spec.slots.iter().any(|&(s, _)| s == slot), "{file}: {} uses binding {slot}, which its bindings struct lacks", spec.entry);
+        }
+        for &(slot, kind) in spec.slots {
+            let &(_, space) = used
+                .iter()
+                .find(|&&(b, _)| b == slot)
+                .unwrap_or_else(|| panic!("{file}: {} binds slot {slot}, which the entry point does not use", spec.entry));
+            let ok = match (kind, space) {
+                (Binding::Uniform, naga::AddressSpace::Uniform) => true,
+                (Binding::Read, naga::AddressSpace::Storage { access }) => !access.contains(naga::StorageAccess::STORE),
+                (Binding::ReadWrite, naga::AddressSpace::Storage { access }) => access.contains(naga::StorageAccess::STORE),
+                (Binding::Texture | Binding::StorageTexture, naga::AddressSpace::Handle) => true,
+                _ => false,
+            };
+            assert!(ok, "{file}: {} binds slot {slot} as {kind:?}, the shader declares {space:?}", spec.entry);
+        }
+        for &(name, _) in spec.overrides {
+            assert!(module.overrides.iter().any(|(_, o)| o.name.as_deref() == Some(name)), "{file} has no override {name} ({})", spec.entry);
+        }
+    }
+}

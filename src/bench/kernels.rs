@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 use crate::gpu::context::Context;
 use crate::gpu::loss::LossKernels;
 use crate::gpu::mlp::GpuMlp;
-use crate::gpu::mlp_kernels::KernelFamily;
+use crate::gpu::kernels::KernelFamily;
 use crate::model::MlpSpec;
 
 /// How family times were taken.
@@ -122,7 +122,9 @@ pub fn time_families(mlp: &GpuMlp, losses: &LossKernels, rows: usize, budget: &B
                 match family {
                     Family::Mlp(f) => {
                         let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(name), timestamp_writes: None });
-                        dispatches = Some(mlp.record_family(&mut pass, rows, *f));
+                        let mine: Vec<_> = mlp.step_dispatches(rows).filter(|d| d.kernel.family() == *f).collect();
+                        mlp.kernels.record(&mut pass, mine.iter().copied());
+                        dispatches = Some(mine.len());
                     }
                     Family::Losses(l) => {
                         l.encode(ctx, &mut enc, mlp.output_buffer(), &mlp.dout)?;
@@ -299,8 +301,8 @@ pub fn memory_report(mlp: &GpuMlp, losses: &LossKernels) -> MemoryReport {
         gradients_bytes: m.gradients,
         optimiser_bytes: m.optimiser,
         activations_bytes: m.activations,
-        bn_state_bytes: m.bn_state,
+        bn_state_bytes: m.bn_running,
         loss_bytes,
-        total_bytes: m.parameters + m.gradients + m.optimiser + m.activations + m.bn_state + loss_bytes,
+        total_bytes: m.parameters + m.gradients + m.optimiser + m.activations + m.bn_running + loss_bytes,
     }
 }

@@ -12,6 +12,7 @@ use crate::gpu::buffers;
 use crate::gpu::context::Context;
 use crate::gpu::linear_path::LinearPath;
 use crate::gpu::mlp::GpuMlp;
+use crate::gpu::plan::build_plan;
 use crate::model::{check_len, MlpSpec};
 
 pub struct GpuBackend {
@@ -47,7 +48,7 @@ impl GpuBackend {
         };
         let mlp = GpuMlp::new(ctx, spec, max_rows, path)?;
         buffers::upload(&mlp.ctx, &mlp.params, &spec.init_params(seed));
-        buffers::upload(&mlp.ctx, &mlp.state, &spec.init_state());
+        buffers::upload(&mlp.ctx, &mlp.bn_running, &spec.init_state());
         Ok(GpuBackend { mlp, trained_forward: false, out_stats: None, losses: None, stepped: false })
     }
 
@@ -84,12 +85,12 @@ impl Backend for GpuBackend {
         buffers::read(&self.mlp.ctx, &self.mlp.grads, self.mlp.pl.layout.total)
     }
     fn set_bn_state(&mut self, state: &[f32]) -> Result<()> {
-        check_len("bn_state", state.len(), self.mlp.sl.total)?;
-        buffers::upload(&self.mlp.ctx, &self.mlp.state, state);
+        check_len("bn_state", state.len(), self.mlp.running_layout.total)?;
+        buffers::upload(&self.mlp.ctx, &self.mlp.bn_running, state);
         Ok(())
     }
     fn bn_state(&self) -> Result<Vec<f32>> {
-        buffers::read(&self.mlp.ctx, &self.mlp.state, self.mlp.sl.total)
+        buffers::read(&self.mlp.ctx, &self.mlp.bn_running, self.mlp.running_layout.total)
     }
     fn set_adam_state(&mut self, m: &[f32], v: &[f32], t: u32) -> Result<()> {
         let n = self.mlp.pl.layout.total;
@@ -107,7 +108,7 @@ impl Backend for GpuBackend {
 
     fn forward(&mut self, input: &[f32], rows: usize, mode: Mode) -> Result<()> {
         check_input(&self.mlp.spec, self.mlp.max_rows, input, rows)?;
-        self.mlp.prepare(rows)?;
+        build_plan(&mut self.mlp, rows)?;
         buffers::upload(&self.mlp.ctx, &self.mlp.input, input);
         if let Mode::Train { seed, step } = mode {
             self.mlp.write_step(seed, step);
@@ -161,7 +162,7 @@ impl Backend for GpuBackend {
         }
         let losses = self.losses.as_mut().expect("made above");
         losses.write_batch(&ctx, batch, mu, sigma, loss)?;
-        self.mlp.prepare(rows)?;
+        build_plan(&mut self.mlp, rows)?;
         buffers::upload(&ctx, &self.mlp.input, &batch.input);
         self.mlp.write_step(seed, step);
         self.mlp.t += 1;

@@ -25,12 +25,6 @@ pub struct Kernel {
 }
 
 impl Kernel {
-    /// A kernel whose bindings are numbered 0, 1, 2, ... in the order given.
-    pub fn new(ctx: &Context, shader: Shader, entry: &str, bindings: &[Binding]) -> Result<Kernel> {
-        let slots: Vec<(u32, Binding)> = bindings.iter().enumerate().map(|(i, b)| (i as u32, *b)).collect();
-        Self::with_slots(ctx, shader, entry, &slots, &[])
-    }
-
     /// A kernel with explicit binding numbers and pipeline-overridable constants.
     pub fn with_slots(
         ctx: &Context,
@@ -127,9 +121,4 @@ pub fn groups_1d(n: usize, wg: u32) -> [u32; 3] {
     } else {
         [MAX, groups.div_ceil(MAX), 1]
     }
-}
-
-/// Workgroups covering an `rows x cols` output with `tile_rows x tile_cols` per workgroup.
-pub fn groups_2d(rows: usize, cols: usize, tile_rows: usize, tile_cols: usize) -> [u32; 3] {
-    [cols.div_ceil(tile_cols) as u32, rows.div_ceil(tile_rows) as u32, 1]
 }

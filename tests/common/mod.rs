@@ -1,8 +1,12 @@
 //! Helpers shared by the integration tests: seeded random data and the GPU context.
 #![allow(dead_code)]
 
-use std::sync::Arc;
+pub mod huber;
+pub mod ops;
 
+use std::sync::{Arc, OnceLock};
+
+use mvlift::gpu::Context;
 use rand::{Rng, SeedableRng};
 
 /// `n` uniform values in `[lo, hi)` from `seed`.
@@ -13,12 +17,37 @@ pub fn uniform(seed: u64, n: usize, lo: f32, hi: f32) -> Vec<f32> {
 
 /// The shared GPU context, or `None` (with the reason printed) outside CI on a machine without a
 /// usable adapter. In CI a missing adapter fails the test.
-pub fn gpu() -> Option<Arc<mvlift::gpu::Context>> {
-    let ctx = mvlift::gpu::test_context_arc();
+pub fn gpu() -> Option<Arc<Context>> {
+    let ctx = shared_context().clone();
     if ctx.is_none() {
         eprintln!("GPU test skipped: no adapter (see the message above); set CI=true to make this a failure");
     }
     ctx
+}
+
+/// The shared GPU context as a plain reference, or `None` as for [`gpu`].
+pub fn test_context() -> Option<&'static Context> {
+    shared_context().as_deref()
+}
+
+/// The context shared by the tests of one test binary. Outside CI a machine without a usable
+/// adapter gets `None` and a printed reason, so GPU tests can say that they did not run; with
+/// `CI=true` a missing adapter panics: a test failure, not a skip.
+fn shared_context() -> &'static Option<Arc<Context>> {
+    static CTX: OnceLock<Option<Arc<Context>>> = OnceLock::new();
+    CTX.get_or_init(|| match Context::new(None) {
+        Ok(ctx) => {
+            eprintln!("mvlift tests: GPU adapter {}", ctx.describe());
+            Some(Arc::new(ctx))
+        }
+        Err(e) => {
+            if std::env::var("CI").map(|v| v == "true" || v == "1").unwrap_or(false) {
+                panic!("CI=true and no usable GPU adapter: {e}");
+            }
+            eprintln!("mvlift tests: GPU tests NOT RUN: {e}");
+            None
+        }
+    })
 }
 
 /// The linear-layer paths to test on `ctx` for a network: the buffer path always, the textured

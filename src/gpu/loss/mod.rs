@@ -10,11 +10,9 @@
 //! [`LossKernels::encode_unfused`], it runs the op kernels one after the other (their backward
 //! kernels accumulate (`+=`), so that path clears every gradient buffer first).
 
-mod huber;
 mod ops;
 
-pub use huber::HuberKernels;
-pub use ops::{LossOp, LossParams, FRAME_LOSS_STORAGE_BUFFERS};
+pub use ops::{LossOp, LossParams, FRAME_LOSS_STORAGE_BUFFERS, WG};
 
 use std::sync::Mutex;
 
@@ -27,7 +25,7 @@ use crate::gpu::context::Context;
 use crate::gpu::kernel::{groups_1d, Binding, Kernel};
 use crate::loss_config::{check_loss_inputs, LossConfig, LossTerms, Projection, Supervision};
 use crate::loss_counts::{consistency_count, inv_count, reprojection_count, strong_count, term_gradients};
-use ops::{spec, Grid, Res, ALL_OPS, FORWARD, STRONG_BACKWARD, WEAK_BACKWARD, WG};
+use ops::{spec, Grid, Res, ALL_OPS, FORWARD, STRONG_BACKWARD, WEAK_BACKWARD};
 
 /// Every buffer the loss kernels own, sized for `max_frames x max_views` at construction; only the
 /// leading part that the current batch needs is used.
@@ -143,7 +141,7 @@ impl LossKernels {
             }
             let (shader, entry, grid, slots) = spec(op);
             let layout: Vec<(u32, Binding)> = slots.iter().map(|&(b, kind, _)| (b, kind)).collect();
-            let kernel = Kernel::with_slots(ctx, shader, entry, &layout, &[])?;
+            let kernel = Kernel::with_slots(ctx, shader, entry, &layout, &[("WG", WG as f64)])?;
             let takes_io = slots.iter().any(|&(_, _, r)| matches!(r, Res::XN | Res::DxN));
             let group = if takes_io {
                 None

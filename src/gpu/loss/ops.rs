@@ -6,10 +6,11 @@ use bytemuck::{Pod, Zeroable};
 use crate::gpu::kernel::Binding;
 use crate::gpu::shaders::Shader;
 
-/// Invocations per workgroup of every loss kernel except `reduce_terms` (one workgroup).
-pub(super) const WG: u32 = 64;
+/// Invocations per workgroup of every loss kernel except `reduce_terms` (one workgroup of its
+/// own fixed size): the shaders' `override WG`.
+pub const WG: u32 = 64;
 
-/// The uniform of both loss shaders; the WGSL `struct Params` has the same fields in this order.
+/// The uniform of both loss shaders: WGSL `struct LossParams` (`loss_common.wgsl`), same fields in this order.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct LossParams {

@@ -3,12 +3,12 @@
 
 use bytemuck::Zeroable;
 
-use super::ops::{LossParams, WG};
-use crate::error::Result;
-use crate::gpu::buffers::{self, whole};
-use crate::gpu::context::Context;
-use crate::gpu::kernel::{groups_1d, Binding, Kernel};
-use crate::gpu::shaders::Shader;
+use mvlift::gpu::buffers::{self, whole};
+use mvlift::gpu::kernel::{groups_1d, Binding, Kernel};
+use mvlift::gpu::loss::{LossParams, WG};
+use mvlift::gpu::shaders::Shader;
+use mvlift::gpu::Context;
+use mvlift::Result;
 
 use Binding::{Read as R, ReadWrite as RW, Uniform as U};
 
@@ -38,8 +38,8 @@ impl HuberKernels {
             buffers::storage(ctx, "huber y", n),
             buffers::storage(ctx, "huber dr", n),
         );
-        let fk = Kernel::with_slots(ctx, Shader::Loss, "huber_forward", &[(0, U), (17, R), (19, RW)], &[])?;
-        let bk = Kernel::with_slots(ctx, Shader::Loss, "huber_backward", &[(0, U), (17, R), (18, R), (20, RW)], &[])?;
+        let fk = Kernel::with_slots(ctx, Shader::Loss, "huber_forward", &[(0, U), (17, R), (19, RW)], &[("WG", WG as f64)])?;
+        let bk = Kernel::with_slots(ctx, Shader::Loss, "huber_backward", &[(0, U), (17, R), (18, R), (20, RW)], &[("WG", WG as f64)])?;
         let fg = ctx.scoped("binding huber_forward", || fk.bind(ctx, &[whole(&params_buf), whole(&r), whole(&y)]))?;
         let bg = ctx.scoped("binding huber_backward", || {
             bk.bind(ctx, &[whole(&params_buf), whole(&r), whole(&dy), whole(&dr)])

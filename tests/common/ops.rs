@@ -1,12 +1,12 @@
-//! Runs one kernel once on host data: the harness of the `<op>_<pass>_matches_cpu` tests and of
-//! per-kernel benchmarks. Slow by design (buffers made per call); training never uses it.
+//! Runs one kernel once on host data: the harness of the `<op>_<pass>_matches_cpu` tests. Slow by
+//! design (buffers made per call); training never uses it.
 
-use crate::error::Result;
-use crate::gpu::buffers;
-use crate::gpu::context::Context;
-use crate::gpu::kernel::Kernel;
+use mvlift::gpu::buffers;
+use mvlift::gpu::kernel::Kernel;
+use mvlift::gpu::Context;
+use mvlift::Result;
 
-/// One argument of a kernel, in bind order. `ReadWrite` data is uploaded, and after the run it
+/// One argument of a kernel, in bind order (the field order of its `gpu::kernels` bindings struct). `ReadWrite` data is uploaded, and after the run it
 /// holds what the kernel left there.
 #[derive(Debug, Clone)]
 pub enum Arg {
@@ -18,9 +18,6 @@ pub enum Arg {
 impl Arg {
     pub fn uniform<T: bytemuck::Pod>(value: &T) -> Arg {
         Arg::Uniform(bytemuck::bytes_of(value).to_vec())
-    }
-    pub fn uniform_u32(values: &[u32]) -> Arg {
-        Arg::Uniform(bytemuck::cast_slice(values).to_vec())
     }
     /// The data of a `ReadWrite` argument (panics on another kind: a test's programming error).
     pub fn data(&self) -> &[f32] {

@@ -1,0 +1,162 @@
+//! `shaders/batchnorm.wgsl`, the twin of `cpu/batchnorm.rs` fused with `cpu/activation.rs`: batch
+//! norm, ReLU and inverted dropout in one pass forward (z -> a) and one backward (da -> dz), one
+//! invocation per feature; at the end of a residual block the forward also writes h_{k+1}.
+
+use bytemuck::{Pod, Zeroable};
+
+use super::{bindings, Dispatch, KernelSpec, Kernels, MlpKernel, Tiling};
+use crate::gpu::context::Context;
+use crate::gpu::kernel::groups_1d;
+use crate::gpu::shaders::Shader;
+
+/// Invocations per workgroup of every entry point (`override WG`), one per feature.
+pub const WG: u32 = 64;
+
+/// WGSL `struct BatchnormDims`.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct BatchnormDims {
+    /// B
+    pub rows: u32,
+    /// H
+    pub features: u32,
+    pub eps: f32,
+    pub momentum: f32,
+}
+
+/// WGSL `struct DropoutUniform`: one per dropout layer, read in training only.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct DropoutUniform {
+    /// Which dropout layer, part of the hash counter.
+    pub layer: u32,
+    /// An element is dropped when its hash is below `p * 2^32`.
+    pub threshold: u32,
+    /// `1 / (1 - p)`.
+    pub scale: f32,
+    pub _pad: u32,
+}
+
+/// WGSL `struct StepUniform`: the dropout seed and step of a training step, shared by every layer.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct StepUniform {
+    pub seed: u32,
+    pub step: u32,
+    pub _pad: [u32; 2],
+}
+
+bindings! {
+    /// `batchnorm_forward_train`.  Shapes: z, xhat, a (B, H); gamma, beta (H); stats, running (2, H).
+    BatchnormTrain {
+        dims: 0 Uniform,
+        dropout: 1 Uniform,
+        step: 2 Uniform,
+        z: 3 Read,
+        gamma: 4 Read,
+        beta: 5 Read,
+        xhat: 6 ReadWrite,
+        /// [mean; invstd] of this batch
+        stats: 7 ReadWrite,
+        /// [running mean; running variance], updated
+        running: 8 ReadWrite,
+        a: 9 ReadWrite,
+    }
+}
+
+bindings! {
+    /// `batchnorm_forward_eval`: with the running statistics, no dropout.
+    BatchnormEval {
+        dims: 0 Uniform,
+        z: 3 Read,
+        gamma: 4 Read,
+        beta: 5 Read,
+        a: 9 ReadWrite,
+        running_in: 10 Read,
+    }
+}
+
+bindings! {
+    /// `batchnorm_residual_forward_train`: `batchnorm_forward_train`, then hsum = a + skip.
+    /// Binds 9 storage buffers.
+    BatchnormResidualTrain {
+        dims: 0 Uniform,
+        dropout: 1 Uniform,
+        step: 2 Uniform,
+        z: 3 Read,
+        gamma: 4 Read,
+        beta: 5 Read,
+        xhat: 6 ReadWrite,
+        stats: 7 ReadWrite,
+        running: 8 ReadWrite,
+        a: 9 ReadWrite,
+        /// h_k (B, H)
+        skip: 18 Read,
+        /// h_{k+1} (B, H)
+        hsum: 19 ReadWrite,
+    }
+}
+
+bindings! {
+    /// `batchnorm_residual_forward_eval`: `batchnorm_forward_eval`, then hsum = a + skip.
+    BatchnormResidualEval {
+        dims: 0 Uniform,
+        z: 3 Read,
+        gamma: 4 Read,
+        beta: 5 Read,
+        a: 9 ReadWrite,
+        running_in: 10 Read,
+        skip: 18 Read,
+        hsum: 19 ReadWrite,
+    }
+}
+
+bindings! {
+    /// `batchnorm_backward`: from da (B, H) to dz (B, H), dgamma and dbeta (H), the ReLU and
+    /// dropout mask read from a.
+    BatchnormBackward {
+        dims: 0 Uniform,
+        dropout: 1 Uniform,
+        gamma: 4 Read,
+        da: 11 Read,
+        a_in: 12 Read,
+        xhat_in: 13 Read,
+        stats_in: 14 Read,
+        dz: 15 ReadWrite,
+        dgamma: 16 ReadWrite,
+        dbeta: 17 ReadWrite,
+    }
+}
+
+const fn spec(entry: &'static str, slots: &'static [(u32, crate::gpu::kernel::Binding)]) -> KernelSpec {
+    KernelSpec { shader: Shader::BatchNorm, entry, slots, overrides: &[("WG", WG)], tiling: Tiling::None }
+}
+pub const FORWARD_TRAIN: KernelSpec = spec("batchnorm_forward_train", BatchnormTrain::SLOTS);
+pub const FORWARD_EVAL: KernelSpec = spec("batchnorm_forward_eval", BatchnormEval::SLOTS);
+pub const RESIDUAL_FORWARD_TRAIN: KernelSpec = spec("batchnorm_residual_forward_train", BatchnormResidualTrain::SLOTS);
+pub const RESIDUAL_FORWARD_EVAL: KernelSpec = spec("batchnorm_residual_forward_eval", BatchnormResidualEval::SLOTS);
+pub const BACKWARD: KernelSpec = spec("batchnorm_backward", BatchnormBackward::SLOTS);
+
+fn groups(d: BatchnormDims) -> [u32; 3] {
+    groups_1d(d.features as usize, WG)
+}
+
+pub fn batchnorm_forward_train(k: &Kernels, ctx: &Context, b: BatchnormTrain, d: BatchnormDims) -> Dispatch {
+    k.dispatch(ctx, MlpKernel::BatchnormForwardTrain, &b.resources(), groups(d))
+}
+
+pub fn batchnorm_forward_eval(k: &Kernels, ctx: &Context, b: BatchnormEval, d: BatchnormDims) -> Dispatch {
+    k.dispatch(ctx, MlpKernel::BatchnormForwardEval, &b.resources(), groups(d))
+}
+
+pub fn batchnorm_residual_forward_train(k: &Kernels, ctx: &Context, b: BatchnormResidualTrain, d: BatchnormDims) -> Dispatch {
+    k.dispatch(ctx, MlpKernel::BatchnormResidualForwardTrain, &b.resources(), groups(d))
+}
+
+pub fn batchnorm_residual_forward_eval(k: &Kernels, ctx: &Context, b: BatchnormResidualEval, d: BatchnormDims) -> Dispatch {
+    k.dispatch(ctx, MlpKernel::BatchnormResidualForwardEval, &b.resources(), groups(d))
+}
+
+pub fn batchnorm_backward(k: &Kernels, ctx: &Context, b: BatchnormBackward, d: BatchnormDims) -> Dispatch {
+    k.dispatch(ctx, MlpKernel::BatchnormBackward, &b.resources(), groups(d))
+}

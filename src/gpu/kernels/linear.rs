@@ -1,6 +1,7 @@
 //! `shaders/linear.wgsl`, the twin of `cpu/linear.rs`: the register-tiled products of the linear
 //! layers on the buffer path (`LinearPath::Buffer`), Y = X W^T + b and its gradients, and the
-//! W^T the forward product reads.
+//! W^T the forward product reads. `linear_backward_weight` and `linear_backward_bias` together
+//! are `cpu::linear::linear_backward_params`.
 
 use bytemuck::{Pod, Zeroable};
 

@@ -13,6 +13,7 @@ pub mod cpu;
 pub mod data;
 pub mod error;
 pub mod eval;
+pub mod export;
 pub mod gpu;
 pub mod loss_config;
 pub mod model;

@@ -32,6 +32,8 @@ enum Command {
     Triangulate(commands::triangulate::Args),
     /// List the GPU adapter mvlift would use.
     Info(InfoArgs),
+    /// Write a checkpoint as a self-contained ONNX model (2D keypoints in, root-relative 3D out).
+    Export(commands::export::Args),
 }
 
 #[derive(clap::Args, Debug)]
@@ -45,7 +47,25 @@ fn info(args: InfoArgs) -> Result<()> {
     commands::info::run(args.adapter.as_deref())
 }
 
+/// Turns off Mesa's Vulkan device-select layer for this process, unless the user asked for it.
+///
+/// The layer is implicit (every Vulkan program on a Mesa system loads it) and, while adapters
+/// are enumerated, connects to the Wayland display to put the GPU driving it first. Without a
+/// session (`XDG_RUNTIME_DIR` unset: ssh, CI, containers) libwayland prints
+/// `error: XDG_RUNTIME_DIR is invalid or not set in the environment.` to stderr, twice, before
+/// mvlift says anything. mvlift chooses its adapter itself (`--adapter`, `MVLIFT_ADAPTER`, else
+/// the most capable), so the layer's choice is never used. `NODEVICE_SELECT=1` is the switch its
+/// manifest declares (`/usr/share/vulkan/implicit_layer.d/VkLayer_MESA_device_select.json`);
+/// someone who set it, or who steers the layer with `MESA_VK_DEVICE_SELECT`, keeps their choice.
+/// Called first in `main`, while no other thread can read the environment.
+fn skip_display_probe() {
+    if cfg!(target_os = "linux") && std::env::var_os("NODEVICE_SELECT").is_none() && std::env::var_os("MESA_VK_DEVICE_SELECT").is_none() {
+        std::env::set_var("NODEVICE_SELECT", "1");
+    }
+}
+
 fn main() -> Result<()> {
+    skip_display_probe();
     let cli = Cli::parse();
     match cli.command {
         Command::Train(a) => commands::train::run(a),
@@ -57,5 +77,6 @@ fn main() -> Result<()> {
         Command::Synth(a) => commands::synth::run(a),
         Command::Triangulate(a) => commands::triangulate::run(a),
         Command::Info(a) => info(a),
+        Command::Export(a) => commands::export::run(a),
     }
 }

@@ -64,7 +64,7 @@ impl PredictOptions {
 
 /// A camera without calibration: identity intrinsics and no distortion, so `read_keypoints`
 /// keeps the pixels as they are.
-fn uncalibrated(name: &str) -> Camera {
+pub fn uncalibrated(name: &str) -> Camera {
     let i = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     Camera::from_rows(name, i, i, [0.0; 3], [0.0; 5], [0, 0])
 }

@@ -1,0 +1,34 @@
+"""Lift every person of one OpenPose JSON file to 3D with a model from `mvlift export`.
+
+    pip install onnxruntime numpy
+    python3 examples/onnx_lift.py lifter.onnx frame_000000000000_keypoints.json
+
+Prints each person's root-relative 3D pose (camera frame, mm). The pixels must be undistorted
+(mvlift predict undistorts with a calibration; this script does not). Run by hand, not in CI.
+"""
+import json, sys
+import numpy as np
+import onnxruntime as ort
+
+BODY25 = ["Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "MidHip",
+          "RHip", "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar",
+          "LBigToe", "LSmallToe", "LHeel", "RBigToe", "RSmallToe", "RHeel"]
+
+session = ort.InferenceSession(sys.argv[1])
+meta = session.get_modelmeta().custom_metadata_map
+names, root = json.loads(meta["joint_names"]), int(meta["root_index"])
+rows = []
+for person in json.load(open(sys.argv[2]))["people"]:
+    body = np.array(person["pose_keypoints_2d"], np.float32).reshape(-1, 3)
+    if len(body) == 25:  # BODY_25 -> the model's COCO-18 order, by name
+        body = body[[BODY25.index(n) for n in names[:18]]]
+    hands = [np.array(person.get(k) or [0.0] * 63, np.float32).reshape(-1, 3)
+             for k in ("hand_left_keypoints_2d", "hand_right_keypoints_2d")]
+    kp = np.concatenate([body] + hands) if len(names) > 18 else body  # body-hands: 18 + 21 + 21
+    if kp[root, 2] > 0:  # without its root a person cannot be lifted (mvlift predict skips it)
+        rows.append(kp)
+if not rows:
+    sys.exit(f"no person with a visible {meta['root_joint']} in {sys.argv[2]}")
+poses = session.run(["pose3d"], {"keypoints": np.stack(rows)})[0]  # (N, J, 3), mm
+for i, pose in enumerate(poses):
+    print(f"person {i}:", ", ".join(f"{n} ({x:.0f}, {y:.0f}, {z:.0f})" for n, (x, y, z) in zip(names, pose)))

@@ -1,0 +1,24 @@
+//! `mvlift export`: writes a checkpoint as a self-contained ONNX model (see [`crate::export`]).
+
+use std::path::PathBuf;
+
+use anyhow::{Context as _, Result};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Checkpoint to export (a run's checkpoints/best.safetensors).
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    /// ONNX file to write (atomically): input `keypoints` (N, J, 3) = (x px, y px, confidence),
+    /// output `pose3d` (N, J, 3), root-relative, camera frame, mm.
+    #[arg(long)]
+    pub onnx: PathBuf,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let e = crate::export::export(&args.checkpoint, &args.onnx).with_context(|| format!("exporting {} to ONNX", args.checkpoint.display()))?;
+    let input = if e.visibility_input { "2D + visibility flags" } else { "2D" };
+    println!("{} joints, {input} input, opset {}; checkpoint sha256 {}", e.joints, crate::export::OPSET, e.checkpoint_sha256);
+    println!("written to {} ({} bytes)", e.onnx.display(), e.bytes);
+    Ok(())
+}

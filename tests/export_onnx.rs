@@ -1,0 +1,269 @@
+//! `mvlift export`: the .onnx file, run by a pure-Rust ONNX runtime (tract), lifts a batch of raw
+//! detections (missing joints, a joint at (0, 0), a row without its root) to the same poses as
+//! mvlift's own evaluation forward; its metadata describes the model; bad input is refused and
+//! leaves no file.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use mvlift::config::{BackendKind, Config};
+use mvlift::cpu::CpuBackend;
+use mvlift::data::normalize::Normalizer;
+use mvlift::data::openpose::parse_keypoints;
+use mvlift::backend::Backend;
+use mvlift::export::proto::onnx::ModelProto;
+use mvlift::export::{export, OPSET};
+use mvlift::predict::lifter::{Lifter, View2d};
+use mvlift::predict::uncalibrated;
+use mvlift::skeleton::SkeletonKind;
+use mvlift::train::settings::mlp_spec;
+use mvlift::train::training_checkpoint::{self, Progress};
+use prost::Message as _;
+use tract_onnx::prelude::*;
+
+const J: usize = 18;
+const ROOT: usize = 1;
+
+/// Export and reference may differ by float rounding only: the folded batch norms round once
+/// where the CPU rounds per op (~1e-7 relative), and the output is scaled by sigma_3d of up to
+/// 250 mm; measured 5e-4 to 6e-4 mm here. 0.01 mm is the bound, ~20x above that.
+const TOL_MM: f32 = 0.01;
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mvlift-export-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A checkpoint of a seeded random body network whose batch norms are far from the identity
+/// (random gamma, beta, running mean and variance), so that folding them is exercised.
+fn random_checkpoint(dir: &Path, seed: u64, visibility_input: bool) -> PathBuf {
+    let mut cfg = Config::default();
+    cfg.model.hidden = 24;
+    cfg.model.visibility_input = visibility_input;
+    cfg.train.backend = BackendKind::Cpu;
+    let spec = mlp_spec(&cfg, J);
+    let mut backend = CpuBackend::new(&spec, 8, seed).unwrap();
+    let pl = spec.param_layout();
+    let mut params = backend.params().unwrap();
+    for (k, bn) in pl.batchnorms.iter().enumerate() {
+        let s = seed * 100 + k as u64;
+        params[pl.layout.tensors[bn.gamma].range()].copy_from_slice(&common::uniform(s, spec.hidden, 0.5, 1.5));
+        params[pl.layout.tensors[bn.beta].range()].copy_from_slice(&common::uniform(s + 50, spec.hidden, -0.5, 0.5));
+    }
+    let last = pl.linears.last().unwrap().bias.unwrap();
+    params[pl.layout.tensors[last].range()].copy_from_slice(&common::uniform(seed + 7, 3 * J, -0.3, 0.3));
+    backend.set_params(&params).unwrap();
+    let sl = spec.state_layout();
+    let mut state = vec![0.0; sl.total];
+    for (k, t) in sl.tensors.iter().enumerate() {
+        let h = spec.hidden;
+        state[t.offset..t.offset + h].copy_from_slice(&common::uniform(seed + 20 + k as u64, h, -1.0, 1.0));
+        state[t.offset + h..t.offset + 2 * h].copy_from_slice(&common::uniform(seed + 40 + k as u64, h, 0.3, 3.0));
+    }
+    backend.set_bn_state(&state).unwrap();
+    let mut mu_3d = common::uniform(seed + 1, 3 * J, -300.0, 300.0);
+    let mut sigma_3d = common::uniform(seed + 2, 3 * J, 50.0, 250.0);
+    mu_3d[3 * ROOT..3 * ROOT + 3].fill(0.0);
+    sigma_3d[3 * ROOT..3 * ROOT + 3].fill(0.0);
+    let mut mu_2d = common::uniform(seed + 3, 2 * J, -80.0, 80.0);
+    mu_2d[2 * ROOT..2 * ROOT + 2].fill(0.0);
+    let mut sigma_2d = common::uniform(seed + 4, 2 * J, 20.0, 90.0);
+    sigma_2d[2 * ROOT..2 * ROOT + 2].fill(1.0);
+    let norm = Normalizer { joints: J, root: ROOT, mu_2d, sigma_2d, mu_3d, sigma_3d };
+    let path = dir.join(format!("random-{seed}.safetensors"));
+    training_checkpoint::save(&path, &backend, &cfg, SkeletonKind::Body, &norm, &Progress::start()).unwrap();
+    path
+}
+
+/// A detector's batch (N, J, 3): people around (900, 500) px with full confidence, except
+/// row 1: three joints missing (confidence 0, and -0.2 with a position); row 2: a joint with
+/// confidence but at (0, 0) (missing for OpenPose); row 3: the root missing.
+fn detections(n: usize) -> Vec<f32> {
+    let xy = common::uniform(99, n * J * 2, -150.0, 150.0);
+    let conf = common::uniform(98, n * J, 0.05, 1.0);
+    let mut out = Vec::with_capacity(n * J * 3);
+    for r in 0..n {
+        for k in 0..J {
+            let i = r * J + k;
+            out.extend([900.0 + xy[2 * i], 500.0 + 1.5 * xy[2 * i + 1], conf[i]]);
+        }
+    }
+    let at = |r: usize, k: usize| 3 * (r * J + k);
+    for (k, c) in [(4, 0.0), (10, 0.0), (16, -0.2)] {
+        out[at(1, k) + 2] = c;
+    }
+    out[at(2, 7)] = 0.0;
+    out[at(2, 7) + 1] = 0.0;
+    out[at(3, ROOT) + 2] = 0.0;
+    out
+}
+
+/// mvlift's own lift of every row (N, J, 3): each row read as an OpenPose file (the reader's
+/// missing-joint rule), `Normalizer::to_input`, the CPU backend's evaluation forward, the
+/// un-normalisation. Rows with the root are also lifted by `Lifter::lift` (predict's path).
+fn reference(checkpoint: &Path, batch: &[f32]) -> Vec<f32> {
+    let camera = uncalibrated("test");
+    let dets: Vec<_> = batch
+        .chunks(3 * J)
+        .map(|row| {
+            let text = serde_json::json!({ "people": [{ "pose_keypoints_2d": row }] }).to_string();
+            parse_keypoints(&text, Path::new("row.json"), SkeletonKind::Body, &camera).unwrap().remove(0)
+        })
+        .collect();
+    let mut lifter = Lifter::open(checkpoint, Some(BackendKind::Cpu), None, dets.len()).unwrap();
+    let (norm, flags, in_dim) = (lifter.saved.norm.clone(), lifter.saved.spec.visibility_input, lifter.saved.spec.in_dim());
+    let mut input = vec![0.0; dets.len() * in_dim]; // (N, in_dim)
+    for (d, x) in dets.iter().zip(input.chunks_mut(in_dim)) {
+        norm.to_input(&d.joints, &d.vis, flags, x).unwrap();
+    }
+    let xn = lifter.backend_mut().predict(&input, dets.len()).unwrap(); // (N, 3J)
+    let mut out = vec![0.0; xn.len()];
+    for (o, x) in out.chunks_mut(3 * J).zip(xn.chunks(3 * J)) {
+        norm.unnormalize_3d(x, o);
+    }
+    let with_root: Vec<usize> = (0..dets.len()).filter(|&r| dets[r].vis[ROOT] > 0.0).collect();
+    let views: Vec<View2d> = with_root.iter().map(|&r| View2d { joints: &dets[r].joints, vis: &dets[r].vis }).collect();
+    let lifted = lifter.lift(&views).unwrap();
+    for (k, &r) in with_root.iter().enumerate() {
+        assert_eq!(&lifted[k * 3 * J..(k + 1) * 3 * J], &out[r * 3 * J..(r + 1) * 3 * J], "predict's lift of row {r}");
+    }
+    out
+}
+
+/// Runs the .onnx file with tract on `batch` (N, J, 3); returns `pose3d` (N, J, 3).
+fn run_onnx(onnx: &Path, batch: &[f32]) -> Vec<f32> {
+    let model = tract_onnx::onnx().model_for_path(onnx).unwrap().into_optimized().unwrap().into_runnable().unwrap();
+    let n = batch.len() / (3 * J);
+    let input = Tensor::from_shape(&[n, J, 3], batch).unwrap();
+    let out = model.run(tvec!(input.into())).unwrap();
+    assert_eq!(out[0].shape(), &[n, J, 3]);
+    out[0].to_plain_array_view::<f32>().unwrap().iter().copied().collect()
+}
+
+fn max_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+}
+
+#[test]
+fn onnx_lifts_like_mvlift_with_and_without_visibility_flags() {
+    let dir = scratch("match");
+    for flags in [true, false] {
+        let checkpoint = random_checkpoint(&dir, 3 + flags as u64, flags);
+        let onnx = dir.join(format!("lifter-{flags}.onnx"));
+        let e = export(&checkpoint, &onnx).unwrap();
+        assert_eq!((e.joints, e.visibility_input), (J, flags));
+        let batch = detections(7);
+        let want = reference(&checkpoint, &batch);
+        let got = run_onnx(&onnx, &batch);
+        let d = max_diff(&got, &want);
+        eprintln!("visibility_input {flags}: max |onnx - mvlift| = {d:.2e} mm");
+        assert!(d <= TOL_MM, "visibility_input {flags}: max difference {d} mm");
+        for r in 0..7 {
+            assert!(got[(r * J + ROOT) * 3..(r * J + ROOT) * 3 + 3].iter().all(|&v| v == 0.0), "row {r}: root not 0");
+        }
+        // the missing joints changed the poses: rows 1-3 differ from the same people complete
+        let mut complete = batch.clone();
+        for v in complete.chunks_mut(3) {
+            v[2] = 0.9;
+            if v[0] == 0.0 {
+                v[0] = 700.0;
+            }
+        }
+        let full = run_onnx(&onnx, &complete);
+        for r in 1..4 {
+            let row = |p: &[f32]| p[r * 3 * J..(r + 1) * 3 * J].to_vec();
+            assert!(max_diff(&row(&full), &row(&got)) > 1.0, "row {r}: its missing joints made no difference");
+        }
+        // dynamic N: one row alone gives that row of the batch
+        let one = run_onnx(&onnx, &batch[..3 * J]);
+        assert!(max_diff(&one, &got[..3 * J]) <= TOL_MM);
+    }
+}
+
+#[test]
+fn a_different_checkpoint_is_caught_by_the_comparison() {
+    // The comparison above is sensitive: another seed's export is far from this reference.
+    let dir = scratch("other");
+    let (a, b) = (random_checkpoint(&dir, 11, true), random_checkpoint(&dir, 12, true));
+    let onnx = dir.join("b.onnx");
+    export(&b, &onnx).unwrap();
+    let batch = detections(5);
+    let d = max_diff(&run_onnx(&onnx, &batch), &reference(&a, &batch));
+    assert!(d > 10.0, "two random networks agree to {d} mm");
+}
+
+#[test]
+fn the_model_describes_itself() {
+    let dir = scratch("meta");
+    let checkpoint = random_checkpoint(&dir, 5, true);
+    let onnx = dir.join("lifter.onnx");
+    let e = export(&checkpoint, &onnx).unwrap();
+    let model = ModelProto::decode(std::fs::read(&onnx).unwrap().as_slice()).unwrap();
+    assert_eq!(model.opset_import.len(), 1);
+    assert!(model.opset_import[0].version >= 13 && model.opset_import[0].version == OPSET);
+    let meta = |k: &str| model.metadata_props.iter().find(|p| p.key == k).unwrap_or_else(|| panic!("no metadata `{k}`")).value.clone();
+    let names: Vec<String> = serde_json::from_str(&meta("joint_names")).unwrap();
+    assert_eq!(names, SkeletonKind::Body.skeleton().joints);
+    assert_eq!(meta("root_joint"), "Neck");
+    assert_eq!(meta("skeleton"), "body");
+    assert!(meta("units").contains("millimetres"));
+    assert!(meta("input_convention").contains("confidence"));
+    assert_eq!(meta("mvlift_version"), env!("CARGO_PKG_VERSION"));
+    let sha = mvlift::export::metadata::sha256_hex(&std::fs::read(&checkpoint).unwrap());
+    assert_eq!((meta("checkpoint_sha256"), e.checkpoint_sha256.clone()), (sha.clone(), sha.clone()));
+    assert_eq!(sha.len(), 64);
+    let graph = model.graph.unwrap();
+    assert_eq!(graph.input.len(), 1);
+    assert_eq!((graph.input[0].name.as_str(), graph.output[0].name.as_str()), ("keypoints", "pose3d"));
+    // no batch norm or dropout left: folded, evaluation mode
+    assert!(graph.node.iter().all(|n| !matches!(n.op_type.as_str(), "BatchNormalization" | "Dropout")));
+    assert_eq!(graph.node.iter().filter(|n| n.op_type == "Gemm").count(), 6);
+}
+
+#[test]
+fn bad_input_is_refused_and_leaves_no_file() {
+    let dir = scratch("bad");
+    let missing = dir.join("no-such.safetensors");
+    let onnx = dir.join("out.onnx");
+    let err = export(&missing, &onnx).unwrap_err().to_string();
+    assert!(err.contains("no-such.safetensors"), "{err}");
+    assert!(!onnx.exists());
+
+    let not_a_checkpoint = dir.join("junk.safetensors");
+    std::fs::write(&not_a_checkpoint, b"not a checkpoint").unwrap();
+    let err = export(&not_a_checkpoint, &onnx).unwrap_err().to_string();
+    assert!(err.contains("junk.safetensors"), "{err}");
+    assert!(!onnx.exists());
+
+    let checkpoint = random_checkpoint(&dir, 6, false);
+    let err = export(&checkpoint, &dir.join("missing-folder/out.onnx")).unwrap_err().to_string();
+    assert!(err.contains("--onnx") && err.contains("missing-folder"), "{err}");
+    let err = export(&checkpoint, &dir).unwrap_err().to_string();
+    assert!(err.contains("is a folder"), "{err}");
+    // only the checkpoints in the folder: no .onnx, no temporary file left behind
+    let left: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert!(left.iter().all(|n| n.ends_with(".safetensors")), "{left:?}");
+}
+
+#[test]
+fn the_cli_exports_and_says_where() {
+    let dir = scratch("cli");
+    let checkpoint = random_checkpoint(&dir, 8, true);
+    let onnx = dir.join("cli.onnx");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mvlift"))
+        .args(["export", "--checkpoint"])
+        .arg(&checkpoint)
+        .arg("--onnx")
+        .arg(&onnx)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("written to") && stdout.contains("cli.onnx"), "{stdout}");
+    let batch = detections(4);
+    assert!(max_diff(&run_onnx(&onnx, &batch), &reference(&checkpoint, &batch)) <= TOL_MM);
+}

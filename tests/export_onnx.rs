@@ -22,6 +22,7 @@ use mvlift::train::training_checkpoint::{self, Progress};
 use prost::Message as _;
 use tract_onnx::prelude::*;
 
+/// The body's joint count, and the root (Neck) of both skeletons.
 const J: usize = 18;
 const ROOT: usize = 1;
 
@@ -40,11 +41,21 @@ fn scratch(name: &str) -> PathBuf {
 /// A checkpoint of a seeded random body network whose batch norms are far from the identity
 /// (random gamma, beta, running mean and variance), so that folding them is exercised.
 fn random_checkpoint(dir: &Path, seed: u64, visibility_input: bool) -> PathBuf {
+    skeleton_checkpoint(dir, seed, visibility_input, SkeletonKind::Body)
+}
+
+/// [`random_checkpoint`] for either skeleton.
+fn skeleton_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: SkeletonKind) -> PathBuf {
+    let j = kind.joints();
     let mut cfg = Config::default();
+    cfg.data.skeleton = kind;
+    if kind.has_hands() {
+        cfg.data.source = mvlift::config::Source::Panoptic; // the synthetic rig has no hands
+    }
     cfg.model.hidden = 24;
     cfg.model.visibility_input = visibility_input;
     cfg.train.backend = BackendKind::Cpu;
-    let spec = mlp_spec(&cfg, J);
+    let spec = mlp_spec(&cfg, j);
     let mut backend = CpuBackend::new(&spec, 8, seed).unwrap();
     let pl = spec.param_layout();
     let mut params = backend.params().unwrap();
@@ -54,7 +65,7 @@ fn random_checkpoint(dir: &Path, seed: u64, visibility_input: bool) -> PathBuf {
         params[pl.layout.tensors[bn.beta].range()].copy_from_slice(&common::uniform(s + 50, spec.hidden, -0.5, 0.5));
     }
     let last = pl.linears.last().unwrap().bias.unwrap();
-    params[pl.layout.tensors[last].range()].copy_from_slice(&common::uniform(seed + 7, 3 * J, -0.3, 0.3));
+    params[pl.layout.tensors[last].range()].copy_from_slice(&common::uniform(seed + 7, 3 * j, -0.3, 0.3));
     backend.set_params(&params).unwrap();
     let sl = spec.state_layout();
     let mut state = vec![0.0; sl.total];
@@ -64,34 +75,34 @@ fn random_checkpoint(dir: &Path, seed: u64, visibility_input: bool) -> PathBuf {
         state[t.offset + h..t.offset + 2 * h].copy_from_slice(&common::uniform(seed + 40 + k as u64, h, 0.3, 3.0));
     }
     backend.set_bn_state(&state).unwrap();
-    let mut mu_3d = common::uniform(seed + 1, 3 * J, -300.0, 300.0);
-    let mut sigma_3d = common::uniform(seed + 2, 3 * J, 50.0, 250.0);
+    let mut mu_3d = common::uniform(seed + 1, 3 * j, -300.0, 300.0);
+    let mut sigma_3d = common::uniform(seed + 2, 3 * j, 50.0, 250.0);
     mu_3d[3 * ROOT..3 * ROOT + 3].fill(0.0);
     sigma_3d[3 * ROOT..3 * ROOT + 3].fill(0.0);
-    let mut mu_2d = common::uniform(seed + 3, 2 * J, -80.0, 80.0);
+    let mut mu_2d = common::uniform(seed + 3, 2 * j, -80.0, 80.0);
     mu_2d[2 * ROOT..2 * ROOT + 2].fill(0.0);
-    let mut sigma_2d = common::uniform(seed + 4, 2 * J, 20.0, 90.0);
+    let mut sigma_2d = common::uniform(seed + 4, 2 * j, 20.0, 90.0);
     sigma_2d[2 * ROOT..2 * ROOT + 2].fill(1.0);
-    let norm = Normalizer { joints: J, root: ROOT, mu_2d, sigma_2d, mu_3d, sigma_3d };
-    let path = dir.join(format!("random-{seed}.safetensors"));
-    training_checkpoint::save(&path, &backend, &cfg, SkeletonKind::Body, &norm, &Progress::start()).unwrap();
+    let norm = Normalizer { joints: j, root: ROOT, mu_2d, sigma_2d, mu_3d, sigma_3d };
+    let path = dir.join(format!("random-{seed}-{}.safetensors", kind.as_str()));
+    training_checkpoint::save(&path, &backend, &cfg, kind, &norm, &Progress::start()).unwrap();
     path
 }
 
 /// A detector's batch (N, J, 3): people around (900, 500) px with full confidence, except
 /// row 1: three joints missing (confidence 0, and -0.2 with a position); row 2: a joint with
 /// confidence but at (0, 0) (missing for OpenPose); row 3: the root missing.
-fn detections(n: usize) -> Vec<f32> {
-    let xy = common::uniform(99, n * J * 2, -150.0, 150.0);
-    let conf = common::uniform(98, n * J, 0.05, 1.0);
-    let mut out = Vec::with_capacity(n * J * 3);
+fn detections(n: usize, j: usize) -> Vec<f32> {
+    let xy = common::uniform(99, n * j * 2, -150.0, 150.0);
+    let conf = common::uniform(98, n * j, 0.05, 1.0);
+    let mut out = Vec::with_capacity(n * j * 3);
     for r in 0..n {
-        for k in 0..J {
-            let i = r * J + k;
+        for k in 0..j {
+            let i = r * j + k;
             out.extend([900.0 + xy[2 * i], 500.0 + 1.5 * xy[2 * i + 1], conf[i]]);
         }
     }
-    let at = |r: usize, k: usize| 3 * (r * J + k);
+    let at = |r: usize, k: usize| 3 * (r * j + k);
     for (k, c) in [(4, 0.0), (10, 0.0), (16, -0.2)] {
         out[at(1, k) + 2] = c;
     }
@@ -106,14 +117,23 @@ fn detections(n: usize) -> Vec<f32> {
 /// un-normalisation. Rows with the root are also lifted by `Lifter::lift` (predict's path).
 fn reference(checkpoint: &Path, batch: &[f32]) -> Vec<f32> {
     let camera = uncalibrated("test");
+    let mut lifter = Lifter::open(checkpoint, Some(BackendKind::Cpu), None, 8).unwrap();
+    let kind = lifter.saved.skeleton;
+    let j = kind.joints();
     let dets: Vec<_> = batch
-        .chunks(3 * J)
+        .chunks(3 * j)
         .map(|row| {
-            let text = serde_json::json!({ "people": [{ "pose_keypoints_2d": row }] }).to_string();
-            parse_keypoints(&text, Path::new("row.json"), SkeletonKind::Body, &camera).unwrap().remove(0)
+            let (body, hands) = row.split_at(3 * J);
+            let mut person = serde_json::json!({ "pose_keypoints_2d": body });
+            if kind.has_hands() {
+                let (left, right) = hands.split_at(hands.len() / 2);
+                person["hand_left_keypoints_2d"] = serde_json::json!(left);
+                person["hand_right_keypoints_2d"] = serde_json::json!(right);
+            }
+            let text = serde_json::json!({ "people": [person] }).to_string();
+            parse_keypoints(&text, Path::new("row.json"), kind, &camera).unwrap().remove(0)
         })
         .collect();
-    let mut lifter = Lifter::open(checkpoint, Some(BackendKind::Cpu), None, dets.len()).unwrap();
     let (norm, flags, in_dim) = (lifter.saved.norm.clone(), lifter.saved.spec.visibility_input, lifter.saved.spec.in_dim());
     let mut input = vec![0.0; dets.len() * in_dim]; // (N, in_dim)
     for (d, x) in dets.iter().zip(input.chunks_mut(in_dim)) {
@@ -121,25 +141,25 @@ fn reference(checkpoint: &Path, batch: &[f32]) -> Vec<f32> {
     }
     let xn = lifter.backend_mut().predict(&input, dets.len()).unwrap(); // (N, 3J)
     let mut out = vec![0.0; xn.len()];
-    for (o, x) in out.chunks_mut(3 * J).zip(xn.chunks(3 * J)) {
+    for (o, x) in out.chunks_mut(3 * j).zip(xn.chunks(3 * j)) {
         norm.unnormalize_3d(x, o);
     }
     let with_root: Vec<usize> = (0..dets.len()).filter(|&r| dets[r].vis[ROOT] > 0.0).collect();
     let views: Vec<View2d> = with_root.iter().map(|&r| View2d { joints: &dets[r].joints, vis: &dets[r].vis }).collect();
     let lifted = lifter.lift(&views).unwrap();
     for (k, &r) in with_root.iter().enumerate() {
-        assert_eq!(&lifted[k * 3 * J..(k + 1) * 3 * J], &out[r * 3 * J..(r + 1) * 3 * J], "predict's lift of row {r}");
+        assert_eq!(&lifted[k * 3 * j..(k + 1) * 3 * j], &out[r * 3 * j..(r + 1) * 3 * j], "predict's lift of row {r}");
     }
     out
 }
 
 /// Runs the .onnx file with tract on `batch` (N, J, 3); returns `pose3d` (N, J, 3).
-fn run_onnx(onnx: &Path, batch: &[f32]) -> Vec<f32> {
+fn run_onnx(onnx: &Path, batch: &[f32], j: usize) -> Vec<f32> {
     let model = tract_onnx::onnx().model_for_path(onnx).unwrap().into_optimized().unwrap().into_runnable().unwrap();
-    let n = batch.len() / (3 * J);
-    let input = Tensor::from_shape(&[n, J, 3], batch).unwrap();
+    let n = batch.len() / (3 * j);
+    let input = Tensor::from_shape(&[n, j, 3], batch).unwrap();
     let out = model.run(tvec!(input.into())).unwrap();
-    assert_eq!(out[0].shape(), &[n, J, 3]);
+    assert_eq!(out[0].shape(), &[n, j, 3]);
     out[0].to_plain_array_view::<f32>().unwrap().iter().copied().collect()
 }
 
@@ -156,9 +176,9 @@ fn onnx_lifts_like_mvlift_with_and_without_visibility_flags() {
         let onnx = dir.join(format!("lifter-{flags}.onnx"));
         let e = export(&checkpoint, &onnx).unwrap();
         assert_eq!((e.joints, e.visibility_input), (J, flags));
-        let batch = detections(7);
+        let batch = detections(7, J);
         let want = reference(&checkpoint, &batch);
-        let got = run_onnx(&onnx, &batch);
+        let got = run_onnx(&onnx, &batch, J);
         let d = max_diff(&got, &want);
         eprintln!("visibility_input {flags}: max |onnx - mvlift| = {d:.2e} mm");
         assert!(d <= TOL_MM, "visibility_input {flags}: max difference {d} mm");
@@ -173,15 +193,31 @@ fn onnx_lifts_like_mvlift_with_and_without_visibility_flags() {
                 v[0] = 700.0;
             }
         }
-        let full = run_onnx(&onnx, &complete);
+        let full = run_onnx(&onnx, &complete, J);
         for r in 1..4 {
             let row = |p: &[f32]| p[r * 3 * J..(r + 1) * 3 * J].to_vec();
             assert!(max_diff(&row(&full), &row(&got)) > 1.0, "row {r}: its missing joints made no difference");
         }
         // dynamic N: one row alone gives that row of the batch
-        let one = run_onnx(&onnx, &batch[..3 * J]);
+        let one = run_onnx(&onnx, &batch[..3 * J], J);
         assert!(max_diff(&one, &got[..3 * J]) <= TOL_MM);
     }
+}
+
+#[test]
+fn a_body_and_hands_model_lifts_like_mvlift() {
+    let dir = scratch("hands");
+    let kind = SkeletonKind::BodyHands;
+    let checkpoint = skeleton_checkpoint(&dir, 9, true, kind);
+    let onnx = dir.join("hands.onnx");
+    export(&checkpoint, &onnx).unwrap();
+    let mut batch = detections(5, kind.joints());
+    // row 4: no right hand at all, as OpenPose writes a hand it did not find
+    let right = 3 * (5 * kind.joints() - mvlift::skeleton::HAND_JOINTS);
+    batch[right..].fill(0.0);
+    let d = max_diff(&run_onnx(&onnx, &batch, kind.joints()), &reference(&checkpoint, &batch));
+    eprintln!("body-hands: max |onnx - mvlift| = {d:.2e} mm");
+    assert!(d <= TOL_MM, "body-hands: max difference {d} mm");
 }
 
 #[test]
@@ -191,8 +227,8 @@ fn a_different_checkpoint_is_caught_by_the_comparison() {
     let (a, b) = (random_checkpoint(&dir, 11, true), random_checkpoint(&dir, 12, true));
     let onnx = dir.join("b.onnx");
     export(&b, &onnx).unwrap();
-    let batch = detections(5);
-    let d = max_diff(&run_onnx(&onnx, &batch), &reference(&a, &batch));
+    let batch = detections(5, J);
+    let d = max_diff(&run_onnx(&onnx, &batch, J), &reference(&a, &batch));
     assert!(d > 10.0, "two random networks agree to {d} mm");
 }
 
@@ -264,6 +300,6 @@ fn the_cli_exports_and_says_where() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("written to") && stdout.contains("cli.onnx"), "{stdout}");
-    let batch = detections(4);
-    assert!(max_diff(&run_onnx(&onnx, &batch), &reference(&checkpoint, &batch)) <= TOL_MM);
+    let batch = detections(4, J);
+    assert!(max_diff(&run_onnx(&onnx, &batch, J), &reference(&checkpoint, &batch)) <= TOL_MM);
 }

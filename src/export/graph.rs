@@ -20,6 +20,7 @@ use crate::data::normalize::Normalizer;
 use crate::error::{Error, Result};
 use crate::model::{MlpSpec, BN_EPS};
 
+use super::proto::onnx::tensor_proto::DataType;
 use super::proto::onnx::GraphProto;
 use super::proto::{Attr, Dim, GraphBuilder};
 
@@ -92,7 +93,7 @@ fn network_input(g: &mut GraphBuilder, norm: &Normalizer, flags: bool) -> String
     if !flags {
         return coords;
     }
-    let mask_f = g.node("Cast", &[&mask], vec![("to", Attr::Int(super::proto::onnx::tensor_proto::DataType::Float as i64))]);
+    let mask_f = g.node("Cast", &[&mask], vec![("to", Attr::Int(DataType::Float as i64))]);
     let flag_row = g.node("Flatten", &[&mask_f], axis(1)); // (N, J)
     g.node("Concat", &[&coords, &flag_row], axis(1)) // (N, 3J)
 }
@@ -116,6 +117,7 @@ fn network(g: &mut GraphBuilder, net: &Network, x: &str) -> Result<String> {
                 fold_batchnorm(w, &net.params[t[bn.gamma].range()], &net.params[t[bn.beta].range()], running, lin.in_dim)
             }
             (None, Some(bias)) => (w.to_vec(), net.params[t[bias].range()].to_vec()),
+            // not in mvlift's layout (only the output layer lacks a batch norm, and it has a bias)
             (None, None) => (w.to_vec(), vec![0.0; lin.out_dim]),
         };
         let w = g.f32s(&format!("linear{l}_weight"), &[lin.out_dim, lin.in_dim], w);

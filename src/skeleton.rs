@@ -12,8 +12,11 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Number of body joints: OpenPose COCO-18, the paper's body model.
+pub const BODY_JOINTS: usize = 18;
+
 /// OpenPose COCO-18 body order (the paper's body model).
-pub const COCO18_NAMES: [&str; 18] = [
+pub const COCO18_NAMES: [&str; BODY_JOINTS] = [
     "Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "RHip",
     "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar",
 ];
@@ -54,9 +57,9 @@ pub const HAND21_NAMES: [&str; 21] = [
 pub const HAND_JOINTS: usize = 21;
 
 /// First index of the left hand in the 60-joint body-and-hands set.
-pub const LEFT_HAND_OFFSET: usize = 18;
+pub const LEFT_HAND_OFFSET: usize = BODY_JOINTS;
 /// First index of the right hand in the 60-joint body-and-hands set.
-pub const RIGHT_HAND_OFFSET: usize = 18 + HAND_JOINTS;
+pub const RIGHT_HAND_OFFSET: usize = BODY_JOINTS + HAND_JOINTS;
 
 /// Which joint set a run uses (config value `skeleton = "body" | "body-hands"`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -80,8 +83,8 @@ impl SkeletonKind {
     /// Number of joints `J`.
     pub fn joints(self) -> usize {
         match self {
-            SkeletonKind::Body => 18,
-            SkeletonKind::BodyHands => 18 + 2 * HAND_JOINTS,
+            SkeletonKind::Body => BODY_JOINTS,
+            SkeletonKind::BodyHands => BODY_JOINTS + 2 * HAND_JOINTS,
         }
     }
 

@@ -2,7 +2,7 @@
 
 use glam::{Mat3, Vec2, Vec3};
 use mvlift::camera::Camera;
-use mvlift::data::openpose::Detection;
+use mvlift::data::openpose::PersonKeypoints;
 use mvlift::data::subject::{assemble, choose_subject, SubjectOptions};
 
 const J: usize = 18;
@@ -27,21 +27,21 @@ fn person(x: f32, z: f32) -> Vec<Vec3> {
     (0..J).map(|j| Vec3::new(x + 20.0 * (j as f32 - 9.0), -1700.0 + 95.0 * j as f32, z + 7.0 * (j % 3) as f32)).collect()
 }
 
-/// Detection of `body` in `cam`, with a deterministic pseudo-noise of about `noise` px.
-fn detect(cam: &Camera, body: &[Vec3], noise: f32, salt: usize) -> Detection {
+/// The detection of `body` in `cam`, with a deterministic pseudo-noise of about `noise` px.
+fn detect(cam: &Camera, body: &[Vec3], noise: f32, salt: usize) -> PersonKeypoints {
     let joints = body
         .iter()
         .enumerate()
         .map(|(j, &p)| cam.project_pinhole(p).unwrap() + noise * Vec2::new(((j * 7 + salt) as f32).sin(), ((j * 3 + salt * 5) as f32).cos()))
         .collect();
-    Detection { joints, vis: vec![0.8; J] }
+    PersonKeypoints { joints, vis: vec![0.8; J] }
 }
 
 #[test]
 fn single_person_everywhere_is_taken_as_is() {
     let cams = ring(5);
     let s = person(100.0, -50.0);
-    let people: Vec<Vec<Detection>> = cams.iter().enumerate().map(|(i, c)| vec![detect(c, &s, 5.0, i)]).collect();
+    let people: Vec<Vec<PersonKeypoints>> = cams.iter().enumerate().map(|(i, c)| vec![detect(c, &s, 5.0, i)]).collect();
     let refs: Vec<&Camera> = cams.iter().collect();
     let ch = choose_subject(&refs, &people, &SubjectOptions::default()).unwrap();
     assert_eq!(ch.chosen, vec![Some(0); 5]);
@@ -57,7 +57,7 @@ fn a_lone_other_person_is_rejected_not_mixed() {
     // project onto it, and no geometry could tell them apart from that view.
     let cams = ring(5);
     let (s, o) = (person(0.0, 0.0), person(900.0, -600.0));
-    let people: Vec<Vec<Detection>> = cams
+    let people: Vec<Vec<PersonKeypoints>> = cams
         .iter()
         .enumerate()
         .map(|(i, c)| if i == 3 { vec![detect(c, &o, 5.0, i)] } else { vec![detect(c, &s, 5.0, i)] })
@@ -74,7 +74,7 @@ fn two_people_in_every_view_give_one_consistent_choice() {
     // same person
     let cams = ring(6);
     let (a, b) = (person(-400.0, 0.0), person(500.0, 300.0));
-    let people: Vec<Vec<Detection>> = cams
+    let people: Vec<Vec<PersonKeypoints>> = cams
         .iter()
         .enumerate()
         .map(|(i, c)| {
@@ -107,7 +107,7 @@ fn noisy_views_from_a_short_baseline_anchor_are_all_kept() {
     // back (this test fails without it)
     let cams = ring(16);
     let (s, o) = (person(0.0, 0.0), person(-800.0, 700.0));
-    let people: Vec<Vec<Detection>> = cams
+    let people: Vec<Vec<PersonKeypoints>> = cams
         .iter()
         .enumerate()
         .map(|(i, c)| {
@@ -132,7 +132,7 @@ fn a_split_detection_is_merged_back_and_a_bystander_is_not() {
     // lower first; camera 4 also holds a bystander, whose joints must not be merged
     let cams = ring(5);
     let (s, o) = (person(0.0, 0.0), person(900.0, -600.0));
-    let mut people: Vec<Vec<Detection>> = cams.iter().enumerate().map(|(i, c)| vec![detect(c, &s, 3.0, i)]).collect();
+    let mut people: Vec<Vec<PersonKeypoints>> = cams.iter().enumerate().map(|(i, c)| vec![detect(c, &s, 3.0, i)]).collect();
     let whole = people[2].pop().unwrap();
     let part = |lo: usize, hi: usize| {
         let mut d = whole.clone();

@@ -3,7 +3,7 @@
 //! A [`MultiViewFrame`] is one frame number of one sequence: per view, the camera (an index into
 //! the sequence's cameras), the 2D joints in the skeleton's order (undistorted pixels) and their
 //! visibility weights; optionally the 3D truth; and the triangulated 3D once
-//! [`crate::triangulate`] has run. Joint order is the dataset's [`SkeletonKind`]: COCO-18 body
+//! the triangulation (`mvlift::triangulate`) has run. Joint order is the dataset's [`SkeletonKind`]: COCO-18 body
 //! (18), or body and hands (60: body 0..18, left hand 18..39, right hand 39..60).
 
 use glam::{Vec2, Vec3};

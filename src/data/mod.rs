@@ -3,7 +3,9 @@
 pub mod batch;
 pub mod batcher;
 pub mod cache;
+pub mod calibration;
 pub mod frame;
+pub mod json;
 pub mod normalize;
 pub mod openpose;
 pub mod panoptic;

@@ -16,18 +16,18 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
-use crate::skeleton::{body25_to_coco18, SkeletonKind, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
+use crate::skeleton::{body25_to_coco18, SkeletonKind, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 
 /// One detected person in the run's joint order, undistorted.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Detection {
+pub struct PersonKeypoints {
     /// Undistorted pixels, (J); (0, 0) where missing.
     pub joints: Vec<Vec2>,
     /// Confidence clamped to (0, 1], 0 where missing, (J).
     pub vis: Vec<f32>,
 }
 
-impl Detection {
+impl PersonKeypoints {
     pub fn visible(&self) -> usize {
         self.vis.iter().filter(|&&v| v > 0.0).count()
     }
@@ -93,14 +93,14 @@ pub fn list_frames(dir: &Path) -> Result<BTreeMap<u32, PathBuf>> {
 }
 
 /// Reads one keypoints file: every person, mapped to `skeleton` and undistorted with `camera`.
-pub fn read_keypoints(path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<Vec<Detection>> {
+pub fn read_keypoints(path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<Vec<PersonKeypoints>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     parse_keypoints(&text, path, skeleton, camera)
 }
 
 /// Parses the text of a keypoints file (see [`read_keypoints`]); `path` is for messages.
-pub fn parse_keypoints(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<Vec<Detection>> {
-    let raw: RawFile = serde_json::from_str(text).map_err(|e| crate::data::panoptic::json_error(path, text, &e, "people"))?;
+pub fn parse_keypoints(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<Vec<PersonKeypoints>> {
+    let raw: RawFile = serde_json::from_str(text).map_err(|e| crate::data::json::json_error(path, text, &e, "people"))?;
     let body_map = body25_to_coco18();
     let j = skeleton.joints();
     let mut out = Vec::with_capacity(raw.people.len());
@@ -119,8 +119,8 @@ pub fn parse_keypoints(text: &str, path: &Path, skeleton: SkeletonKind, camera: 
             }
         };
         let body = triples(&person.pose_keypoints_2d, path, &field("pose_keypoints_2d"))?;
-        let mut det = Detection { joints: vec![Vec2::ZERO; j], vis: vec![0.0; j] };
-        for k in 0..18 {
+        let mut det = PersonKeypoints { joints: vec![Vec2::ZERO; j], vis: vec![0.0; j] };
+        for k in 0..BODY_JOINTS {
             let src = match format {
                 BodyFormat::Coco18 => k,
                 BodyFormat::Body25 => body_map[k],
@@ -159,7 +159,7 @@ fn triples(v: &[f64], path: &Path, field: &str) -> Result<Vec<[f64; 3]>> {
 
 /// Stores one keypoint: missing when all three are 0 or the confidence is not positive;
 /// otherwise undistorted, confidence clamped to (0, 1].
-fn set_joint(det: &mut Detection, k: usize, [x, y, c]: [f64; 3], camera: &Camera) {
+fn set_joint(det: &mut PersonKeypoints, k: usize, [x, y, c]: [f64; 3], camera: &Camera) {
     if c <= 0.0 || (x == 0.0 && y == 0.0) {
         return;
     }

@@ -25,57 +25,17 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::Camera;
 use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
-use crate::data::openpose::{self, Detection};
+use crate::data::openpose::{self, PersonKeypoints};
 use crate::data::subject::{assemble, choose_subject, SubjectOptions};
 use crate::error::{Error, Result};
-use crate::skeleton::{SkeletonKind, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
+use crate::skeleton::{SkeletonKind, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 
-pub use crate::data::panoptic3d::{read_bodies, read_hands, write_body3d, write_hands3d, Body3d, Hands3d};
+pub use crate::data::calibration::{read_calibration, CameraKind, CameraSelection};
+pub use crate::data::panoptic3d::{read_bodies, read_hands, write_body3d, write_hands3d, Body3d, Hands3d, CM_TO_MM, MIN_CONFIDENCE_3D};
 
-/// Panoptic stores centimetres; mvlift works in millimetres.
-pub const CM_TO_MM: f32 = 10.0;
-/// A Panoptic 3D joint with confidence at or below this is missing.
-pub const MIN_CONFIDENCE_3D: f64 = 0.1;
 /// A 3D body farther than this (median joint distance, mm) from the chosen subject is another
 /// person, not the subject's truth.
 pub const TRUTH_MATCH_MM: f32 = 500.0;
-
-/// Which cameras to use.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum CameraSelection {
-    /// Every camera of a type (`"hd"`).
-    Kind(CameraKind),
-    /// These HD cameras by name (`["00_03", "00_07"]`).
-    Names(Vec<String>),
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum CameraKind {
-    Hd,
-}
-
-impl Default for CameraSelection {
-    fn default() -> Self {
-        CameraSelection::Kind(CameraKind::Hd)
-    }
-}
-
-impl std::str::FromStr for CameraSelection {
-    type Err = Error;
-    /// `"hd"`, or a comma-separated list of camera names.
-    fn from_str(s: &str) -> Result<Self> {
-        if s == "hd" {
-            return Ok(CameraSelection::default());
-        }
-        let names: Vec<String> = s.split(',').map(|n| n.trim().to_string()).filter(|n| !n.is_empty()).collect();
-        if names.is_empty() {
-            return Err(Error::Config { key: "cameras".into(), msg: format!("`{s}`: expected \"hd\" or camera names like \"00_03,00_07\"") });
-        }
-        Ok(CameraSelection::Names(names))
-    }
-}
 
 /// Settings of the loader.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -296,7 +256,7 @@ struct FrameResult {
 type FrameOutcome = Result<FrameResult>;
 
 fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Option<&(PathBuf, PathBuf)>, opts: &LoadOptions) -> FrameOutcome {
-    let mut people: Vec<Vec<Detection>> = Vec::with_capacity(cameras.len());
+    let mut people: Vec<Vec<PersonKeypoints>> = Vec::with_capacity(cameras.len());
     for (cam, file) in cameras.iter().zip(files) {
         people.push(match file {
             Some(p) => openpose::read_keypoints(p, opts.skeleton, cam)?,
@@ -321,8 +281,8 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
             match nearest_body(&bodies, &choice.body) {
                 Some(b) => {
                     let mut pose = Pose3d::missing(opts.skeleton.joints());
-                    pose.joints[..18].copy_from_slice(&b.pose.joints);
-                    pose.weight[..18].copy_from_slice(&b.pose.weight);
+                    pose.joints[..BODY_JOINTS].copy_from_slice(&b.pose.joints);
+                    pose.weight[..BODY_JOINTS].copy_from_slice(&b.pose.weight);
                     if opts.skeleton.has_hands() && hand_file.is_file() {
                         let hands = read_hands(hand_file)?;
                         if let Some(h) = hands.iter().find(|h| h.id.is_some() && h.id == b.id) {
@@ -352,7 +312,7 @@ fn nearest_body<'a>(bodies: &'a [Body3d], subject: &[Option<Vec3>]) -> Option<&'
     bodies
         .iter()
         .filter_map(|b| {
-            let mut d: Vec<f32> = (0..18)
+            let mut d: Vec<f32> = (0..BODY_JOINTS)
                 .filter(|&j| b.pose.has(j))
                 .filter_map(|j| subject[j].map(|s| (s - b.pose.joints[j]).length()))
                 .collect();
@@ -367,145 +327,9 @@ fn nearest_body<'a>(bodies: &'a [Body3d], subject: &[Option<Vec3>]) -> Option<&'
         .map(|(b, _)| b)
 }
 
-/// Reads a Panoptic calibration file, keeps the selected cameras (in file order), converts `t`
-/// to mm and validates each camera.
-pub fn read_calibration(path: &Path, select: &CameraSelection) -> Result<Vec<Camera>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let root: serde_json::Value = serde_json::from_str(&text).map_err(|e| json_error(path, &text, &e, "cameras"))?;
-    let list = root
-        .get("cameras")
-        .and_then(|c| c.as_array())
-        .ok_or_else(|| Error::data(path, "cameras", "missing or not a list"))?;
-    let mut cameras = Vec::new();
-    for (i, c) in list.iter().enumerate() {
-        let field = |f: &str| format!("cameras[{i}].{f}");
-        let name = c.get("name").and_then(|v| v.as_str()).ok_or_else(|| Error::data(path, field("name"), "missing or not a string"))?;
-        let kind = c.get("type").and_then(|v| v.as_str()).ok_or_else(|| Error::data(path, field("type"), "missing or not a string"))?;
-        let wanted = match select {
-            CameraSelection::Kind(CameraKind::Hd) => kind == "hd",
-            CameraSelection::Names(names) => kind == "hd" && names.iter().any(|n| n == name),
-        };
-        if !wanted {
-            continue;
-        }
-        let k = numbers(c, "K", 9, path, &field("K"))?;
-        let r = numbers(c, "R", 9, path, &field("R"))?;
-        let t = numbers(c, "t", 3, path, &field("t"))?;
-        let d = numbers(c, "distCoef", 0, path, &field("distCoef"))?;
-        if d.len() != 5 && d.len() != 4 {
-            return Err(Error::data(path, field("distCoef"), format!("{} numbers; expected 5 (k1, k2, p1, p2, k3)", d.len())));
-        }
-        let res = numbers(c, "resolution", 2, path, &field("resolution"))?;
-        let rows = |m: &[f64]| [[m[0], m[1], m[2]], [m[3], m[4], m[5]], [m[6], m[7], m[8]]].map(|r| r.map(|v| v as f32));
-        let mut dist = [0.0f32; 5];
-        for (o, v) in dist.iter_mut().zip(&d) {
-            *o = *v as f32;
-        }
-        let cam = Camera::from_rows(
-            name,
-            rows(&k),
-            rows(&r),
-            [t[0] as f32 * CM_TO_MM, t[1] as f32 * CM_TO_MM, t[2] as f32 * CM_TO_MM],
-            dist,
-            [res[0].max(0.0) as u32, res[1].max(0.0) as u32],
-        );
-        cam.validate(path, &format!("cameras[{i}]"))?;
-        cameras.push(cam);
-    }
-    if let CameraSelection::Names(names) = select {
-        for n in names {
-            if !cameras.iter().any(|c| &c.name == n) {
-                return Err(Error::data(path, "cameras", format!("no HD camera named `{n}`")));
-            }
-        }
-    }
-    if cameras.is_empty() {
-        return Err(Error::data(path, "cameras", "no HD camera (type \"hd\") in the calibration"));
-    }
-    Ok(cameras)
-}
-
-/// The numbers of `obj[key]`, flattening nested lists (`t` is written `[[x], [y], [z]]`);
-/// `expect` = 0 accepts any count.
-fn numbers(obj: &serde_json::Value, key: &str, expect: usize, path: &Path, field: &str) -> Result<Vec<f64>> {
-    fn flatten(v: &serde_json::Value, out: &mut Vec<f64>) -> bool {
-        match v {
-            serde_json::Value::Array(a) => a.iter().all(|x| flatten(x, out)),
-            serde_json::Value::Number(n) => n.as_f64().map(|x| out.push(x)).is_some(),
-            _ => false,
-        }
-    }
-    let v = obj.get(key).ok_or_else(|| Error::data(path, field, "missing"))?;
-    let mut out = Vec::new();
-    if !flatten(v, &mut out) {
-        return Err(Error::data(path, field, "expected numbers (a list, possibly nested)"));
-    }
-    if expect != 0 && out.len() != expect {
-        return Err(Error::data(path, field, format!("{} numbers; expected {expect}", out.len())));
-    }
-    if out.iter().any(|x| !x.is_finite()) {
-        return Err(Error::data(path, field, "non-finite value"));
-    }
-    Ok(out)
-}
-
-/// A JSON parse error with the file, the nearest field name before the error position (so a
-/// `NaN` written by Python names its field), and the line and column.
-pub(crate) fn json_error(path: &Path, text: &str, e: &serde_json::Error, default_field: &str) -> Error {
-    let offset = text
-        .split_inclusive('\n')
-        .take(e.line().saturating_sub(1))
-        .map(str::len)
-        .sum::<usize>()
-        + e.column().saturating_sub(1);
-    // serde_json counts columns in bytes: step back to a character boundary before slicing
-    let mut end = offset.min(text.len());
-    while !text.is_char_boundary(end) {
-        end -= 1;
-    }
-    let field = nearest_key(&text[..end]).unwrap_or_else(|| default_field.to_string());
-    let hint = if text.contains("NaN") || text.contains("Infinity") { " (NaN and Infinity are not valid JSON numbers)" } else { "" };
-    Error::data(path, field, format!("malformed JSON: {e}{hint}"))
-}
-
-/// The last `"key":` in `before`.
-fn nearest_key(before: &str) -> Option<String> {
-    let bytes = before.as_bytes();
-    let mut i = bytes.len();
-    while i > 0 {
-        i -= 1;
-        if bytes[i] != b':' {
-            continue;
-        }
-        let head = before[..i].trim_end();
-        if let Some(stripped) = head.strip_suffix('"') {
-            if let Some(start) = stripped.rfind('"') {
-                return Some(stripped[start + 1..].to_string());
-            }
-        }
-    }
-    None
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn json_error_names_the_nearest_field() {
-        let text = "{\"bodies\": [{\"id\": 0, \"joints19\": [1.0, NaN, 2.0]}]}";
-        let e = serde_json::from_str::<serde_json::Value>(text).unwrap_err();
-        let err = json_error(Path::new("b.json"), text, &e, "bodies").to_string();
-        assert!(err.contains("b.json") && err.contains("`joints19`") && err.contains("NaN"), "{err}");
-    }
-
-    #[test]
-    fn json_error_survives_multibyte_text() {
-        let text = "{\"name\": \"caméra\", \"K\": [1, é]}";
-        let e = serde_json::from_str::<serde_json::Value>(text).unwrap_err();
-        let err = json_error(Path::new("c.json"), text, &e, "cameras").to_string();
-        assert!(err.contains("`K`"), "{err}");
-    }
 
     #[test]
     fn camera_selection_parses() {

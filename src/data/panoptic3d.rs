@@ -10,10 +10,14 @@ use serde::Deserialize;
 use std::path::Path;
 
 use crate::data::frame::Pose3d;
-use crate::data::panoptic::{json_error, CM_TO_MM, MIN_CONFIDENCE_3D};
+use crate::data::json::json_error;
 use crate::error::{Error, Result};
-use crate::skeleton::{coco19_to_coco18, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
+use crate::skeleton::{coco19_to_coco18, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 
+/// Panoptic stores centimetres; mvlift works in millimetres.
+pub const CM_TO_MM: f32 = 10.0;
+/// A Panoptic 3D joint with confidence at or below this is missing.
+pub const MIN_CONFIDENCE_3D: f64 = 0.1;
 
 /// One Panoptic 3D body in COCO-18 order, world mm.
 #[derive(Debug, Clone, PartialEq)]
@@ -61,7 +65,7 @@ pub fn read_bodies(path: &Path) -> Result<Vec<Body3d>> {
             if let Some(i) = b.joints19.iter().position(|v| !v.is_finite()) {
                 return Err(Error::data(path, &field, format!("value at position {i} is not finite")));
             }
-            let mut pose = Pose3d::missing(18);
+            let mut pose = Pose3d::missing(BODY_JOINTS);
             for (k, &src) in map.iter().enumerate() {
                 let q = &b.joints19[4 * src..4 * src + 4];
                 let zero = q[0] == 0.0 && q[1] == 0.0 && q[2] == 0.0;
@@ -133,8 +137,8 @@ pub fn read_hands(path: &Path) -> Result<Vec<Hands3d>> {
 /// missing joint is written `0, 0, 0, -1` (the loader reads `c <= 0.1` as missing); a present
 /// one has its weight as confidence, raised to 0.2 so that it stays above the 0.1 threshold.
 pub fn write_body3d(path: &Path, pose: &Pose3d) -> Result<()> {
-    if pose.len() < 18 {
-        return Err(Error::shape("body pose", &[18], &[pose.len()]));
+    if pose.len() < BODY_JOINTS {
+        return Err(Error::shape("body pose", &[BODY_JOINTS], &[pose.len()]));
     }
     let map = coco19_to_coco18();
     let mut joints19 = vec![0.0f64; 76];
@@ -167,8 +171,8 @@ pub fn write_body3d(path: &Path, pose: &Pose3d) -> Result<()> {
 /// Writes the hands of a 60-joint pose as Panoptic `handRecon3D_hd%08d.json` (`id` 0, cm); a
 /// hand with no joint present is left out, a missing landmark is written `0, 0, 0`.
 pub fn write_hands3d(path: &Path, pose: &Pose3d) -> Result<()> {
-    if pose.len() != 18 + 2 * HAND_JOINTS {
-        return Err(Error::shape("body-and-hands pose", &[18 + 2 * HAND_JOINTS], &[pose.len()]));
+    if pose.len() != BODY_JOINTS + 2 * HAND_JOINTS {
+        return Err(Error::shape("body-and-hands pose", &[BODY_JOINTS + 2 * HAND_JOINTS], &[pose.len()]));
     }
     let mut person = serde_json::Map::new();
     person.insert("id".into(), 0.into());

@@ -21,7 +21,8 @@ use glam::{Mat3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
-use crate::data::openpose::Detection;
+use crate::data::openpose::PersonKeypoints;
+use crate::skeleton::BODY_JOINTS;
 use crate::triangulate::{triangulate_joint_with, TriangulateOptions};
 
 /// Settings of the subject choice.
@@ -49,7 +50,7 @@ impl Default for SubjectOptions {
 pub struct Choice {
     /// For each input camera slot, the chosen person's index, or `None` (no agreeing person).
     pub chosen: Vec<Option<usize>>,
-    /// The winning hypothesis, body joints in world mm (`None` where not triangulated), (18).
+    /// The winning hypothesis, body joints in world mm (`None` where not triangulated), (BODY_JOINTS).
     pub body: Vec<Option<Vec3>>,
     /// Cameras that had people but none agreeing with the subject.
     pub rejected: usize,
@@ -57,7 +58,7 @@ pub struct Choice {
 
 /// Chooses the subject among `people[c]` (the detections of camera `cameras[c]`). Returns
 /// `None` when no hypothesis is supported by two cameras.
-pub fn choose_subject(cameras: &[&Camera], people: &[Vec<Detection>], opts: &SubjectOptions) -> Option<Choice> {
+pub fn choose_subject(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts: &SubjectOptions) -> Option<Choice> {
     let with_people: Vec<usize> = (0..people.len()).filter(|&c| !people[c].is_empty()).collect();
     if with_people.len() < 2 {
         return None;
@@ -132,7 +133,7 @@ pub fn choose_subject(cameras: &[&Camera], people: &[Vec<Detection>], opts: &Sub
 }
 
 /// For each camera, the person agreeing best with `body` if within `agree_px`; and how many.
-fn score(cameras: &[&Camera], people: &[Vec<Detection>], with_people: &[usize], body: &[Option<Vec3>], opts: &SubjectOptions) -> (Vec<Option<usize>>, usize) {
+fn score(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], with_people: &[usize], body: &[Option<Vec3>], opts: &SubjectOptions) -> (Vec<Option<usize>>, usize) {
     let mut chosen = vec![None; people.len()];
     let mut support = 0;
     for &c in with_people {
@@ -152,10 +153,10 @@ fn score(cameras: &[&Camera], people: &[Vec<Detection>], with_people: &[usize], 
 }
 
 /// Body joints triangulated (linear, with outlier rejection) from the chosen detections.
-fn refine(cameras: &[&Camera], people: &[Vec<Detection>], chosen: &[Option<usize>]) -> Vec<Option<Vec3>> {
+fn refine(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], chosen: &[Option<usize>]) -> Vec<Option<Vec3>> {
     let opts = TriangulateOptions { max_iters: 0, ..TriangulateOptions::default() };
     let mut obs = Vec::with_capacity(people.len());
-    (0..18)
+    (0..BODY_JOINTS)
         .map(|j| {
             obs.clear();
             for (c, q) in chosen.iter().enumerate() {
@@ -205,10 +206,10 @@ fn midpoint(o1: Vec3, d1: Vec3, o2: Vec3, d2: Vec3) -> Option<Vec3> {
 
 /// Body joints (COCO-18) triangulated from two detections; `None` if they share fewer than
 /// `min_joints` body joints.
-fn hypothesis(ca: &RayCamera, pa: &Detection, cb: &RayCamera, pb: &Detection, min_joints: usize) -> Option<Vec<Option<Vec3>>> {
-    let mut body = vec![None; 18];
+fn hypothesis(ca: &RayCamera, pa: &PersonKeypoints, cb: &RayCamera, pb: &PersonKeypoints, min_joints: usize) -> Option<Vec<Option<Vec3>>> {
+    let mut body = vec![None; BODY_JOINTS];
     let mut n = 0;
-    for j in 0..18 {
+    for j in 0..BODY_JOINTS {
         if pa.vis[j] > 0.0 && pb.vis[j] > 0.0 {
             if let Some(x) = midpoint(ca.center, ca.ray(pa.joints[j]), cb.center, cb.ray(pb.joints[j])) {
                 body[j] = Some(x);
@@ -222,8 +223,8 @@ fn hypothesis(ca: &RayCamera, pa: &Detection, cb: &RayCamera, pb: &Detection, mi
 /// Median pixel distance between the hypothesis' re-projection and a detection, over the body
 /// joints both have; `None` below `min_joints` such joints (at most 3: a camera that sees the
 /// subject only partly can still be tested).
-fn median_error(cam: &Camera, body: &[Option<Vec3>], det: &Detection, min_joints: usize) -> Option<f32> {
-    let mut errs: Vec<f32> = (0..18)
+fn median_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeypoints, min_joints: usize) -> Option<f32> {
+    let mut errs: Vec<f32> = (0..BODY_JOINTS)
         .filter(|&j| det.vis[j] > 0.0)
         .filter_map(|j| body[j].and_then(|x| cam.project_pinhole(x)).map(|p| (p - det.joints[j]).length()))
         .collect();
@@ -240,7 +241,7 @@ fn median_error(cam: &Camera, body: &[Option<Vec3>], det: &Detection, min_joints
 /// within `agree_px` is such a fragment; each body joint the chosen detection lacks is taken
 /// from it when that joint too re-projects within `agree_px`. Returns the views and how many
 /// joints were merged.
-pub fn assemble(cameras: &[&Camera], people: &[Vec<Detection>], choice: &Choice, opts: &SubjectOptions) -> (Vec<(usize, Detection)>, usize) {
+pub fn assemble(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], choice: &Choice, opts: &SubjectOptions) -> (Vec<(usize, PersonKeypoints)>, usize) {
     let mut merged = 0;
     let mut views = Vec::new();
     for (c, q) in choice.chosen.iter().enumerate() {
@@ -250,7 +251,7 @@ pub fn assemble(cameras: &[&Camera], people: &[Vec<Detection>], choice: &Choice,
             if q2 == q || !median_error(cameras[c], &choice.body, other, opts.min_joints).is_some_and(|e| e < opts.agree_px) {
                 continue;
             }
-            for j in 0..18 {
+            for j in 0..BODY_JOINTS {
                 if det.vis[j] > 0.0 || other.vis[j] <= 0.0 {
                     continue;
                 }

@@ -5,7 +5,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-use crate::data::openpose::{list_frames, Detection};
+use crate::data::openpose::{list_frames, PersonKeypoints};
 use crate::error::{Error, Result};
 use crate::skeleton::LEFT_HAND_OFFSET;
 
@@ -91,13 +91,13 @@ pub fn discover(dir: &Path) -> Result<OpenPoseInput> {
 }
 
 /// Whether any detection has a hand keypoint (a body-and-hands skeleton's joints 18..).
-pub fn has_hands(people: &[Detection]) -> bool {
+pub fn has_hands(people: &[PersonKeypoints]) -> bool {
     people.iter().any(|d| d.vis.iter().skip(LEFT_HAND_OFFSET).any(|&v| v > 0.0))
 }
 
 /// The detection a camera without calibration contributes: among those with a visible root,
 /// the one with the largest summed confidence (the nearest, most complete person).
-pub fn most_confident(people: &[Detection], root: usize) -> Option<usize> {
+pub fn most_confident(people: &[PersonKeypoints], root: usize) -> Option<usize> {
     people
         .iter()
         .enumerate()

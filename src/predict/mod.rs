@@ -23,7 +23,7 @@ use rayon::prelude::*;
 
 use crate::camera::Camera;
 use crate::config::BackendKind;
-use crate::data::openpose::{read_keypoints, Detection};
+use crate::data::openpose::{read_keypoints, PersonKeypoints};
 use crate::data::panoptic::{read_calibration, CameraSelection};
 use crate::data::subject::{assemble, choose_subject, SubjectOptions};
 use crate::error::{Error, Result};
@@ -94,13 +94,13 @@ fn calibrated_cameras(input: &OpenPoseInput, path: &Path) -> Result<Vec<Camera>>
 
 /// The views of one frame to lift: (camera slot, detection); or why the frame is skipped.
 enum FrameViews {
-    Views(Vec<(usize, Detection)>),
+    Views(Vec<(usize, PersonKeypoints)>),
     NoRoot,
     NoSubject,
 }
 
-fn choose_views(people: Vec<Vec<Detection>>, cameras: &[Camera], fuse: bool, root: usize, opts: &SubjectOptions) -> FrameViews {
-    let with_root = |d: &Detection| d.vis[root] > 0.0;
+fn choose_views(people: Vec<Vec<PersonKeypoints>>, cameras: &[Camera], fuse: bool, root: usize, opts: &SubjectOptions) -> FrameViews {
+    let with_root = |d: &PersonKeypoints| d.vis[root] > 0.0;
     if !people.iter().flatten().any(with_root) {
         return FrameViews::NoRoot;
     }
@@ -140,7 +140,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
 
     // Every file, frame-major: (frames) x (cameras) x people.
     let numbers = input.frame_numbers();
-    let read: Vec<Result<Vec<Vec<Detection>>>> = numbers
+    let read: Vec<Result<Vec<Vec<PersonKeypoints>>>> = numbers
         .par_iter()
         .map(|n| {
             input
@@ -151,7 +151,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
                 .collect()
         })
         .collect();
-    let people: Vec<Vec<Vec<Detection>>> = read.into_iter().collect::<Result<_>>()?;
+    let people: Vec<Vec<Vec<PersonKeypoints>>> = read.into_iter().collect::<Result<_>>()?;
     let mut counts = Counts { files: input.files(), frames_seen: numbers.len(), ..Counts::default() };
     counts.multi_person_files = people.iter().flatten().filter(|p| p.len() > 1).count();
     if !fuse && counts.multi_person_files > 0 {
@@ -173,7 +173,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
     }
 
     let mut skipped = Vec::new();
-    let mut chosen: Vec<(u32, Vec<(usize, Detection)>)> = Vec::new();
+    let mut chosen: Vec<(u32, Vec<(usize, PersonKeypoints)>)> = Vec::new();
     for (&n, frame_people) in numbers.iter().zip(people) {
         match choose_views(frame_people, &cameras, fuse, root, &opts.subject) {
             FrameViews::Views(v) => chosen.push((n, v)),

@@ -34,105 +34,11 @@ use super::hands::N_HAND;
 use super::keypoints::{c19, Keypoints};
 use super::occlusion::{occluded, Capsule, JOINT_RADIUS};
 use super::rig::RigCamera;
-use crate::skeleton::{coco19_to_coco18, COCO18_NAMES};
+use crate::skeleton::{coco19_to_coco18, BODY_JOINTS};
 
+pub use super::family::{Family, FAMILIES};
 pub use super::noise::NoiseConfig;
 pub use super::stats::DetectorStats;
-
-/// Joint families with their own error level.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
-pub enum Family {
-    Nose,
-    Eyes,
-    Ears,
-    Neck,
-    Shoulders,
-    Elbows,
-    Wrists,
-    Hips,
-    Knees,
-    Ankles,
-    HandWrist,
-    Fingers,
-}
-
-pub const FAMILIES: [Family; 12] = [
-    Family::Nose, Family::Eyes, Family::Ears, Family::Neck, Family::Shoulders, Family::Elbows,
-    Family::Wrists, Family::Hips, Family::Knees, Family::Ankles, Family::HandWrist, Family::Fingers,
-];
-
-impl Family {
-    /// Family of COCO-18 joint `k` (names in [`COCO18_NAMES`]).
-    pub fn of_coco18(k: usize) -> Family {
-        debug_assert!(k < COCO18_NAMES.len());
-        match k {
-            0 => Family::Nose,
-            1 => Family::Neck,
-            2 | 5 => Family::Shoulders,
-            3 | 6 => Family::Elbows,
-            4 | 7 => Family::Wrists,
-            8 | 11 => Family::Hips,
-            9 | 12 => Family::Knees,
-            10 | 13 => Family::Ankles,
-            14 | 15 => Family::Eyes,
-            _ => Family::Ears,
-        }
-    }
-
-    pub fn index(self) -> usize {
-        FAMILIES.iter().position(|&f| f == self).expect("every family is listed")
-    }
-
-    /// Median of the *clean* error at the reference image scale, px (`median_j` in the module
-    /// doc). Occlusion and gross errors add to it, so these are tuned (on the quick preset) so that
-    /// the reported errors match DESIGN.md's measured OpenPose medians: nose 6, shoulders 9-11,
-    /// elbows 10-14, wrists 10-13, hips 10, knees 10-12, ankles 11-13; eyes like the nose, ears
-    /// and fingers worse.
-    pub fn clean_median_px(self) -> f32 {
-        match self {
-            Family::Nose => 4.6,
-            Family::Eyes => 4.9,
-            Family::Ears => 6.5,
-            Family::Neck => 8.1,
-            Family::Shoulders => 9.0,
-            Family::Elbows => 10.4,
-            Family::Wrists => 9.9,
-            Family::Hips => 7.6,
-            Family::Knees => 9.8,
-            Family::Ankles => 11.2,
-            Family::HandWrist => 10.1,
-            Family::Fingers => 11.3,
-        }
-    }
-
-    /// Confidence offset `c0`: faces are found confidently, hands less so (OpenPose body
-    /// confidences have medians of 0.5-0.66).
-    fn c0(self) -> f32 {
-        match self {
-            Family::Nose | Family::Eyes => 1.6,
-            Family::Ears => 1.35,
-            Family::HandWrist | Family::Fingers => 0.5,
-            _ => 1.25,
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Family::Nose => "nose",
-            Family::Eyes => "eyes",
-            Family::Ears => "ears",
-            Family::Neck => "neck",
-            Family::Shoulders => "shoulders",
-            Family::Elbows => "elbows",
-            Family::Wrists => "wrists",
-            Family::Hips => "hips",
-            Family::Knees => "knees",
-            Family::Ankles => "ankles",
-            Family::HandWrist => "hand_wrist",
-            Family::Fingers => "fingers",
-        }
-    }
-}
 
 /// Median of `|n| exp(0.6 z)` for `n ~ N(0, I_2)`, `z ~ N(0, 1)` (by simulation, 4e5 draws).
 const MEDIAN_OF_UNIT_ERROR: f32 = 1.119;
@@ -142,17 +48,17 @@ pub const REF_PX_PER_MM: f64 = 1525.0 / 3200.0;
 /// One detected person: `(x, y, confidence)` per keypoint, distorted px; `(0, 0, 0)` = missing.
 ///
 /// # Shapes
-/// - `body`:  (18, 3) COCO-18 order
+/// - `body`:  (BODY_JOINTS = 18, 3) COCO-18 order
 /// - `hands`: (2, 21, 3) left, right
 #[derive(Debug, Clone, PartialEq)]
-pub struct Detection {
-    pub body: [[f32; 3]; 18],
+pub struct RawDetection {
+    pub body: [[f32; 3]; BODY_JOINTS],
     pub hands: [[[f32; 3]; N_HAND]; 2],
 }
 
-impl Detection {
-    fn empty() -> Detection {
-        Detection { body: [[0.0; 3]; 18], hands: [[[0.0; 3]; N_HAND]; 2] }
+impl RawDetection {
+    fn empty() -> RawDetection {
+        RawDetection { body: [[0.0; 3]; BODY_JOINTS], hands: [[[0.0; 3]; N_HAND]; 2] }
     }
 
     pub fn body_count(&self) -> usize {
@@ -231,7 +137,7 @@ pub fn detect_view(
     noise: &NoiseConfig,
     rng: &mut impl Rng,
     stats: &mut DetectorStats,
-) -> Vec<Detection> {
+) -> Vec<RawDetection> {
     let eye = cam.centre().as_vec3();
     let mut out = Vec::new();
     for person in people {
@@ -254,9 +160,9 @@ pub fn detect_view(
 }
 
 /// Splits a detection into an upper-body part (face, neck, arms, hands) and a legs part.
-fn split(det: &Detection) -> Vec<Detection> {
+fn split(det: &RawDetection) -> Vec<RawDetection> {
     let mut upper = det.clone();
-    let mut lower = Detection::empty();
+    let mut lower = RawDetection::empty();
     for k in [8, 9, 10, 11, 12, 13] {
         lower.body[k] = det.body[k];
         upper.body[k] = [0.0; 3];
@@ -273,7 +179,7 @@ fn detect_person(
     noise: &NoiseConfig,
     rng: &mut impl Rng,
     mut stats: Option<&mut DetectorStats>,
-) -> Option<Detection> {
+) -> Option<RawDetection> {
     let kp = person.kp;
     // exact projections of the body keypoints (COCO-18 order)
     // where the detector puts each joint: the truth moved by its definition offset, in the
@@ -288,7 +194,7 @@ fn detect_person(
         b[c] + fwd * o.x + up * o.y + right * o.z
     }).collect();
     let coco18_from_coco19 = coco19_to_coco18();
-    let mut truth: [Option<(DVec2, f64)>; 18] = [None; 18];
+    let mut truth: [Option<(DVec2, f64)>; BODY_JOINTS] = [None; BODY_JOINTS];
     for (k, &c) in coco18_from_coco19.iter().enumerate() {
         truth[k] = cam.project(target[c].as_dvec3()).filter(|(u, _)| cam.in_image(*u));
     }
@@ -302,9 +208,9 @@ fn detect_person(
     let away = fwd.dot((b[c19::NECK] - eye).normalize_or_zero()) > 0.3;
 
     let size = DVec2::new(cam.width as f64, cam.height as f64);
-    let mut det = Detection::empty();
+    let mut det = RawDetection::empty();
     let all_px: Vec<DVec2> = truth.iter().flatten().map(|t| t.0).collect();
-    let mut hidden = [false; 18];
+    let mut hidden = [false; BODY_JOINTS];
     for (k, &c) in coco18_from_coco19.iter().enumerate() {
         let Some((u, _)) = truth[k] else { continue };
         let fam = Family::of_coco18(k);
@@ -459,15 +365,10 @@ fn noisy_point(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::skeleton::COCO18_NAMES;
 
     #[test]
-    fn families_and_pairs_follow_the_coco18_names() {
-        for k in 0..18 {
-            let name = COCO18_NAMES[k].to_lowercase();
-            let fam = Family::of_coco18(k).name();
-            let stem = fam.trim_end_matches('s');
-            assert!(name.contains(stem), "{name} is not in family {fam}");
-        }
+    fn pairs_follow_the_coco18_names() {
         for (r, l) in LR_PAIRS {
             assert_eq!(COCO18_NAMES[r].strip_prefix('R'), COCO18_NAMES[l].strip_prefix('L'));
         }

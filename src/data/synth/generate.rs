@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::config::SynthConfig;
-use super::detector::{definition_bias, detect_view, Detection, DetectorStats, Person, FAMILIES};
+use super::detector::{definition_bias, detect_view, RawDetection, DetectorStats, Person, FAMILIES};
 use super::mocap::{load_library, Clip};
 use super::occlusion::capsules;
 use super::rig::{hd_dome, vga_cameras, RigCamera};
@@ -236,7 +236,7 @@ pub fn frame_detections(
     m: usize,
     f: usize,
     stats: &mut DetectorStats,
-) -> Vec<Vec<Detection>> {
+) -> Vec<Vec<RawDetection>> {
     let kp = &truth.subject_kp[f];
     let sd = cfg.noise.definition_bias_mm;
     let mut people = vec![Person { kp, scale: truth.subject.scale, id: 0, bias: definition_bias(cfg.seed, s as u64, sd) }];

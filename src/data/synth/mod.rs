@@ -15,6 +15,7 @@
 pub mod body;
 pub mod config;
 pub mod detector;
+pub mod family;
 pub mod generate;
 pub mod hands;
 pub mod keypoints;

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use glam::Vec3;
 
-use super::detector::Detection;
+use super::detector::RawDetection;
 use super::keypoints::Keypoints;
 use super::rig::RigCamera;
 use crate::error::{Error, Result};
@@ -161,7 +161,7 @@ fn triples(out: &mut String, kps: &[[f32; 3]]) {
 }
 
 /// `openpose/hd_00_NN/<seq>_%012d_keypoints.json`: OpenPose 1.3 output for one view.
-pub fn openpose_json(people: &[Detection], hands: bool) -> String {
+pub fn openpose_json(people: &[RawDetection], hands: bool) -> String {
     let mut s = String::with_capacity(200 + people.len() * 2600);
     s.push_str("{\"version\":1.3,\"people\":[");
     for (i, p) in people.iter().enumerate() {
@@ -203,7 +203,7 @@ mod tests {
 
     #[test]
     fn openpose_file_parses_with_missing_joints_as_zeros() {
-        let mut d = Detection { body: [[0.0; 3]; 18], hands: [[[0.0; 3]; 21]; 2] };
+        let mut d = RawDetection { body: [[0.0; 3]; crate::skeleton::BODY_JOINTS], hands: [[[0.0; 3]; 21]; 2] };
         d.body[1] = [100.25, 200.5, 0.75];
         let text = openpose_json(&[d.clone(), d], true);
         let v: serde_json::Value = serde_json::from_str(&text).unwrap();

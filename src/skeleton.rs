@@ -33,6 +33,28 @@ pub const COCO18_BONES: [(usize, usize); 17] = [
     (1, 0), (0, 14), (14, 16), (0, 15), (15, 17), // head
 ];
 
+/// Longest plausible length of each [`COCO18_BONES`] bone, mm, for anyone up to about 2.1 m tall
+/// (a 1.62 m adult's bones are roughly 55 % of these): a triangulated bone longer than this is a
+/// wrong joint, whatever the subject.
+pub const COCO18_BONE_MAX_MM: [f32; 17] = [
+    350.0, 450.0, 400.0, // right arm: neck-shoulder, upper arm, forearm
+    350.0, 450.0, 400.0, // left arm
+    800.0, 650.0, 650.0, // right leg: neck-hip (the torso), thigh, shin
+    800.0, 650.0, 650.0, // left leg
+    400.0, 150.0, 200.0, 150.0, 200.0, // head: neck-nose, nose-eye, eye-ear (both sides)
+];
+
+/// Longest plausible hand bone (and body wrist to hand wrist), mm: a palm is under 130 mm long.
+pub const HAND_BONE_MAX_MM: f32 = 200.0;
+
+/// A triangulated bone longer than this times the subject's median length of that bone over its
+/// sequence (plus [`BONE_SLACK_MM`]) is implausible: a wrong joint, not an unusual pose.
+pub const BONE_RELATIVE_MAX: f32 = 1.6;
+
+/// Added to the relative bound so that short bones (fingers, face) are not dropped for the
+/// ordinary triangulation error of their two ends (~10 mm each).
+pub const BONE_SLACK_MM: f32 = 30.0;
+
 /// Panoptic Studio `coco19` order (hdPose3d_stage1_coco19), as in the current toolbox README.
 pub const PANOPTIC_COCO19_NAMES: [&str; 19] = [
     "Neck", "Nose", "BodyCenter", "lShoulder", "lElbow", "lWrist", "lHip", "lKnee", "lAnkle",
@@ -86,6 +108,22 @@ impl SkeletonKind {
             SkeletonKind::Body => BODY_JOINTS,
             SkeletonKind::BodyHands => BODY_JOINTS + 2 * HAND_JOINTS,
         }
+    }
+
+    /// The skeleton's bones with the longest plausible length of each, mm
+    /// ([`COCO18_BONE_MAX_MM`], [`HAND_BONE_MAX_MM`]).
+    pub fn bone_bounds(self) -> Vec<((usize, usize), f32)> {
+        self.skeleton()
+            .bones
+            .into_iter()
+            .map(|bone| {
+                let max = match COCO18_BONES.iter().position(|&b| b == bone) {
+                    Some(i) => COCO18_BONE_MAX_MM[i],
+                    None => HAND_BONE_MAX_MM,
+                };
+                (bone, max)
+            })
+            .collect()
     }
 
     /// Whether hands are part of the set.

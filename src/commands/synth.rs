@@ -139,6 +139,9 @@ pub fn summary_table(s: &SynthSummary) -> String {
         let c = s.stats.confidence_median(fam).map_or("-".to_string(), |v| format!("{v:.2}"));
         out += &format!("  {:28} {:>9} {:>8} {:>6} {:>9.1}%\n", fam.name(), q(0.5), q(0.9), c, 100.0 * s.stats.reported_fraction(fam));
     }
-    out += &format!("  gross errors {}, left/right swaps {}, split detections {}\n", s.stats.gross, s.stats.swaps, s.stats.splits);
+    out += &format!(
+        "  gross errors {}, edge-clamped keypoints {}, left/right swaps {}, split detections {}\n",
+        s.stats.gross, s.stats.edge_clamped, s.stats.swaps, s.stats.splits
+    );
     out
 }

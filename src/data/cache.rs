@@ -27,7 +27,8 @@ use crate::triangulate::{triangulate_dataset, TriangulateOptions};
 
 const MAGIC: &[u8; 8] = b"MVLDSET1";
 const TRAILER: &[u8; 4] = b"END!";
-const FORMAT_VERSION: u32 = 1;
+// 2: the load report counts dropped keypoints; triangulated weights are confidences
+const FORMAT_VERSION: u32 = 2;
 
 /// Whether the dataset came from the cache.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -10,7 +10,7 @@
 //! removes lens distortion with the camera, so what comes out is pinhole pixels.
 
 use glam::Vec2;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -30,6 +30,26 @@ pub struct PersonKeypoints {
 impl PersonKeypoints {
     pub fn visible(&self) -> usize {
         self.vis.iter().filter(|&&v| v > 0.0).count()
+    }
+}
+
+/// Keypoints of one file read as missing although the detector reported them (a confidence above
+/// 0): one coordinate exactly 0 (OpenPose clamps a keypoint it places off the image to the edge,
+/// with a confidence that looks normal), or a position outside the calibrated image.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DroppedKeypoints {
+    pub edge_clamped: usize,
+    pub outside_image: usize,
+}
+
+impl DroppedKeypoints {
+    pub fn add(&mut self, o: DroppedKeypoints) {
+        self.edge_clamped += o.edge_clamped;
+        self.outside_image += o.outside_image;
+    }
+
+    pub fn total(&self) -> usize {
+        self.edge_clamped + self.outside_image
     }
 }
 
@@ -94,16 +114,27 @@ pub fn list_frames(dir: &Path) -> Result<BTreeMap<u32, PathBuf>> {
 
 /// Reads one keypoints file: every person, mapped to `skeleton` and undistorted with `camera`.
 pub fn read_keypoints(path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<Vec<PersonKeypoints>> {
+    read_keypoints_counted(path, skeleton, camera).map(|(people, _)| people)
+}
+
+/// [`read_keypoints`], with the keypoints it read as missing (edge-clamped, outside the image).
+pub fn read_keypoints_counted(path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints)> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    parse_keypoints(&text, path, skeleton, camera)
+    parse_keypoints_counted(&text, path, skeleton, camera)
 }
 
 /// Parses the text of a keypoints file (see [`read_keypoints`]); `path` is for messages.
 pub fn parse_keypoints(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<Vec<PersonKeypoints>> {
+    parse_keypoints_counted(text, path, skeleton, camera).map(|(people, _)| people)
+}
+
+/// [`parse_keypoints`], with the keypoints it read as missing.
+pub fn parse_keypoints_counted(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints)> {
     let raw: RawFile = serde_json::from_str(text).map_err(|e| crate::data::json::json_error(path, text, &e, "people"))?;
     let body_map = body25_to_coco18();
     let j = skeleton.joints();
     let mut out = Vec::with_capacity(raw.people.len());
+    let mut dropped = DroppedKeypoints::default();
     for (pi, person) in raw.people.iter().enumerate() {
         let field = |name: &str| format!("people[{pi}].{name}");
         let format = match person.pose_keypoints_2d.len() {
@@ -125,7 +156,7 @@ pub fn parse_keypoints(text: &str, path: &Path, skeleton: SkeletonKind, camera: 
                 BodyFormat::Coco18 => k,
                 BodyFormat::Body25 => body_map[k],
             };
-            set_joint(&mut det, k, body[src], camera);
+            set_joint(&mut det, k, body[src], camera, &mut dropped);
         }
         if skeleton.has_hands() {
             for (raw_hand, offset, name) in [
@@ -138,7 +169,7 @@ pub fn parse_keypoints(text: &str, path: &Path, skeleton: SkeletonKind, camera: 
                 }
                 let t = triples(hand, path, &field(name))?;
                 for (k, &tr) in t.iter().enumerate() {
-                    set_joint(&mut det, offset + k, tr, camera);
+                    set_joint(&mut det, offset + k, tr, camera, &mut dropped);
                 }
             }
         }
@@ -146,7 +177,7 @@ pub fn parse_keypoints(text: &str, path: &Path, skeleton: SkeletonKind, camera: 
             out.push(det);
         }
     }
-    Ok(out)
+    Ok((out, dropped))
 }
 
 /// Splits a flat `[x, y, c, ...]` list into triples, rejecting non-finite values.
@@ -157,10 +188,20 @@ fn triples(v: &[f64], path: &Path, field: &str) -> Result<Vec<[f64; 3]>> {
     Ok(v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
 }
 
-/// Stores one keypoint: missing when all three are 0 or the confidence is not positive;
-/// otherwise undistorted, confidence clamped to (0, 1].
-fn set_joint(det: &mut PersonKeypoints, k: usize, [x, y, c]: [f64; 3], camera: &Camera) {
+/// Stores one keypoint: missing when the confidence is not positive, when a coordinate is exactly
+/// 0 (all three 0 is OpenPose's "missing"; one 0 is its edge clamp, counted) or when it lies
+/// outside the calibrated image (counted); otherwise undistorted, confidence clamped to (0, 1].
+fn set_joint(det: &mut PersonKeypoints, k: usize, [x, y, c]: [f64; 3], camera: &Camera, dropped: &mut DroppedKeypoints) {
     if c <= 0.0 || (x == 0.0 && y == 0.0) {
+        return;
+    }
+    if x == 0.0 || y == 0.0 {
+        dropped.edge_clamped += 1;
+        return;
+    }
+    let [w, h] = camera.resolution;
+    if x < 0.0 || y < 0.0 || x >= w as f64 || y >= h as f64 {
+        dropped.outside_image += 1;
         return;
     }
     let Some(p) = camera.undistort_pixel(Vec2::new(x as f32, y as f32)) else { return };
@@ -199,6 +240,22 @@ mod tests {
         assert_eq!(d[0].joints[8].x, 109.0);
         assert_eq!(d[0].vis[LEFT_HAND_OFFSET], 0.0);
         assert_eq!(d[0].visible(), 18);
+    }
+
+    #[test]
+    fn edge_clamped_and_outside_keypoints_are_missing_and_counted() {
+        let mut pose = vec![0.0; 54];
+        let mut put = |k: usize, x: f64, y: f64| pose[3 * k..3 * k + 3].copy_from_slice(&[x, y, 0.65]);
+        put(0, 0.0, 412.0); // nose clamped to the left edge
+        put(1, 900.0, 0.0); // neck clamped to the top edge
+        put(2, 1920.0, 500.0); // one past the last column of a 1920-wide image
+        put(3, -3.0, 500.0);
+        put(4, 800.0, 600.0); // a good one
+        let text = serde_json::json!({"people": [{"pose_keypoints_2d": pose}]}).to_string();
+        let (d, dropped) = parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &cam()).unwrap();
+        assert_eq!(dropped, DroppedKeypoints { edge_clamped: 2, outside_image: 2 });
+        assert_eq!(d[0].visible(), 1);
+        assert_eq!(d[0].vis[4], 0.65);
     }
 
     #[test]

@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::Camera;
 use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
-use crate::data::openpose::{self, PersonKeypoints};
+use crate::data::openpose::{self, DroppedKeypoints, PersonKeypoints};
 use crate::data::subject::{assemble, choose_subject, SubjectOptions};
 use crate::error::{Error, Result};
 use crate::skeleton::{SkeletonKind, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
@@ -95,6 +95,9 @@ pub struct LoadReport {
     pub truth_missing: usize,
     /// Kept frames whose 3D bodies were all too far from the chosen subject.
     pub truth_unmatched: usize,
+    /// Per camera name, over every file read (all people): reported keypoints read as missing
+    /// because a coordinate was exactly 0 (edge-clamped) or they lay outside the image.
+    pub dropped_keypoints: BTreeMap<String, DroppedKeypoints>,
 }
 
 impl LoadReport {
@@ -109,6 +112,9 @@ impl LoadReport {
         self.merged_joints += o.merged_joints;
         self.truth_missing += o.truth_missing;
         self.truth_unmatched += o.truth_unmatched;
+        for (cam, d) in o.dropped_keypoints {
+            self.dropped_keypoints.entry(cam).or_default().add(d);
+        }
     }
 }
 
@@ -128,6 +134,15 @@ impl fmt::Display for LoadReport {
             self.too_few_views, self.multi_person_frames, self.rejected_views, self.merged_joints
         )?;
         write!(f, "  truth: {} frames without a 3D file, {} unmatched", self.truth_missing, self.truth_unmatched)?;
+        let dropped: Vec<String> = self
+            .dropped_keypoints
+            .iter()
+            .filter(|(_, d)| d.total() > 0)
+            .map(|(cam, d)| format!("{cam} {}/{}", d.edge_clamped, d.outside_image))
+            .collect();
+        if !dropped.is_empty() {
+            write!(f, "\n  keypoints read as missing (edge-clamped/outside the image), per camera: {}", dropped.join(", "))?;
+        }
         if !self.skipped.is_empty() {
             write!(f, "\n  skipped {} bad frames:", self.skipped.len())?;
             for s in &self.skipped {
@@ -225,6 +240,11 @@ pub fn load_sequence(dir: &Path, opts: &LoadOptions) -> Result<(Sequence, LoadRe
             Err(e) if opts.skip_bad_frames => report.skipped.push(Skipped { sequence: name.clone(), frame: *n, reason: e.to_string() }),
             Err(e) => return Err(e),
             Ok(f) => {
+                for (cam, d) in cameras.iter().zip(&f.dropped) {
+                    if d.total() > 0 {
+                        report.dropped_keypoints.entry(cam.name.clone()).or_default().add(*d);
+                    }
+                }
                 report.multi_person_frames += f.multi_person as usize;
                 report.rejected_views += f.rejected;
                 report.merged_joints += f.merged;
@@ -251,21 +271,28 @@ struct FrameResult {
     merged: usize,
     truth_missing: bool,
     truth_unmatched: bool,
+    /// Per camera slot.
+    dropped: Vec<DroppedKeypoints>,
 }
 
 type FrameOutcome = Result<FrameResult>;
 
 fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Option<&(PathBuf, PathBuf)>, opts: &LoadOptions) -> FrameOutcome {
     let mut people: Vec<Vec<PersonKeypoints>> = Vec::with_capacity(cameras.len());
-    for (cam, file) in cameras.iter().zip(files) {
+    let mut dropped = vec![DroppedKeypoints::default(); cameras.len()];
+    for ((cam, file), drop) in cameras.iter().zip(files).zip(&mut dropped) {
         people.push(match file {
-            Some(p) => openpose::read_keypoints(p, opts.skeleton, cam)?,
+            Some(p) => {
+                let (people, d) = openpose::read_keypoints_counted(p, opts.skeleton, cam)?;
+                *drop = d;
+                people
+            }
             None => Vec::new(),
         });
     }
     let multi_person = people.iter().any(|p| p.len() > 1);
     let cams: Vec<&Camera> = cameras.iter().collect();
-    let mut out = FrameResult { frame: None, multi_person, rejected: 0, merged: 0, truth_missing: false, truth_unmatched: false };
+    let mut out = FrameResult { frame: None, multi_person, rejected: 0, merged: 0, truth_missing: false, truth_unmatched: false, dropped };
     let Some(choice) = choose_subject(&cams, &people, &opts.subject) else { return Ok(out) };
     out.rejected = choice.rejected;
     let (chosen, merged) = assemble(&cams, &people, &choice, &opts.subject);

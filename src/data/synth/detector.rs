@@ -20,7 +20,11 @@
 //!    `swap_rate` per view (three times that when the person faces away from the camera) left and
 //!    right are swapped for one limb, both arms, both legs or the whole body;
 //! 4. **confidence**: `c = sigmoid(c0_j - 0.55 |e| / sigma_j + confidence_noise * N(0, 1))`, so
-//!    it falls with the error (gross errors get 0.05 to 0.55); clamped to [0.02, 0.98].
+//!    it falls with the error; clamped to [0.02, 0.98]. Gross errors get 0.05 to 0.55, except a
+//!    fraction `confident_gross` that gets 0.5 to 0.75 (a detector is sometimes confidently wrong);
+//! 5. **edge clamping**: with probability `edge_clamp_rate` a reported keypoint has one
+//!    coordinate set to exactly 0 (OpenPose clamps to the image edge), the other kept, and a
+//!    confidence of 0.6 to 0.7. The loader treats such keypoints as missing.
 //!
 //! A keypoint that ends up outside the image is missing; a missing keypoint is written `0, 0, 0`.
 //! Occlusion, gross errors and swaps add to the clean error, so the `median_j` table is tuned for
@@ -345,7 +349,8 @@ fn noisy_point(
             let a = rng.gen_range(0.0..std::f64::consts::TAU);
             DVec2::new(a.cos(), a.sin()) * rng.gen_range(25.0..120.0) * g
         };
-        (u + jump, rng.gen_range(0.05f32..0.55))
+        let c = if rng.gen::<f32>() < noise.confident_gross { rng.gen_range(0.5f32..0.75) } else { rng.gen_range(0.05f32..0.55) };
+        (u + jump, c)
     } else {
         let s = (noise.tail as f64 * normal(rng)).exp() * if hidden { noise.occluded_noise as f64 } else { 1.0 };
         let e = DVec2::new(normal(rng), normal(rng)) * sigma * s;
@@ -358,6 +363,15 @@ fn noisy_point(
     };
     if !(p.x >= 0.0 && p.y >= 0.0 && p.x < size.x && p.y < size.y) {
         return [0.0; 3];
+    }
+    if rng.gen::<f32>() < noise.edge_clamp_rate {
+        if let Some(s) = stats.as_deref_mut() {
+            s.edge_clamped += 1;
+        }
+        // OpenPose's artefact: one coordinate exactly 0, the other where it was, and a
+        // confidence a user cannot tell from a good keypoint's
+        let c = rng.gen_range(0.6f32..0.7);
+        return if rng.gen::<bool>() { [0.0, p.y as f32, c] } else { [p.x as f32, 0.0, c] };
     }
     [p.x as f32, p.y as f32, c.clamp(0.02, 0.98)]
 }

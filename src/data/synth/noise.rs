@@ -14,6 +14,12 @@ pub struct NoiseConfig {
     pub gross_rate: f32,
     /// The same per hand keypoint.
     pub hand_gross_rate: f32,
+    /// Fraction of gross errors reported with a normal-looking confidence (0.5 to 0.75) instead
+    /// of a low one (0.05 to 0.55): a real detector is sometimes confidently wrong.
+    pub confident_gross: f32,
+    /// Per keypoint: one coordinate clamped to the image edge (written exactly 0), the other
+    /// plausible, with a confidence of 0.6 to 0.7, as OpenPose does.
+    pub edge_clamp_rate: f32,
     /// Per view: left and right exchanged for a limb, both arms, both legs or the whole body
     /// (three times as likely when the person faces away).
     pub swap_rate: f32,
@@ -48,6 +54,10 @@ impl Default for NoiseConfig {
             tail: 0.6,
             gross_rate: 0.03,
             hand_gross_rate: 0.05,
+            // DESIGN.md ("How noisy real detections are"): 15 % of the gross errors above 0.5
+            confident_gross: 0.15,
+            // the same capture: 0.09 % of the subject's keypoints edge-clamped
+            edge_clamp_rate: 0.0009,
             swap_rate: 0.02,
             drop_rate: 0.015,
             hand_drop_rate: 0.05,
@@ -71,6 +81,8 @@ impl NoiseConfig {
             tail: 0.0,
             gross_rate: 0.0,
             hand_gross_rate: 0.0,
+            confident_gross: 0.0,
+            edge_clamp_rate: 0.0,
             swap_rate: 0.0,
             drop_rate: 0.0,
             hand_drop_rate: 0.0,
@@ -89,6 +101,8 @@ impl NoiseConfig {
         let probs = [
             ("gross_rate", self.gross_rate),
             ("hand_gross_rate", self.hand_gross_rate),
+            ("confident_gross", self.confident_gross),
+            ("edge_clamp_rate", self.edge_clamp_rate),
             ("swap_rate", self.swap_rate),
             ("drop_rate", self.drop_rate),
             ("hand_drop_rate", self.hand_drop_rate),

@@ -17,6 +17,8 @@ pub struct DetectorStats {
     pub in_image: Vec<u64>,
     pub reported: Vec<u64>,
     pub gross: u64,
+    /// keypoints with one coordinate clamped to 0 (the OpenPose edge artefact)
+    pub edge_clamped: u64,
     pub swaps: u64,
     pub splits: u64,
     pub bystander_views: u64,
@@ -35,6 +37,7 @@ impl Default for DetectorStats {
             in_image: vec![0; FAMILIES.len()],
             reported: vec![0; FAMILIES.len()],
             gross: 0,
+            edge_clamped: 0,
             swaps: 0,
             splits: 0,
             bystander_views: 0,
@@ -71,6 +74,7 @@ impl DetectorStats {
             self.reported[f] += o.reported[f];
         }
         self.gross += o.gross;
+        self.edge_clamped += o.edge_clamped;
         self.swaps += o.swaps;
         self.splits += o.splits;
         self.bystander_views += o.bystander_views;

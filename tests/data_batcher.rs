@@ -185,6 +185,12 @@ fn batch_fields_are_consistent() {
             let cam = cams.iter().find(|c| c.r_rows().as_slice() == &batch.rot[9 * n_..9 * n_ + 9]).unwrap();
             assert_eq!(&batch.intr[9 * n_..9 * n_ + 9], &cam.k_rows());
             for k in 0..J {
+                // the target weighs what the triangulation trusts it (its confidence, 0 when
+                // missing: this test's nose is implausibly far from its eyes and is dropped)
+                assert_eq!(batch.target_w[n_ * J + k], tri.weight[k], "target weight {k}");
+                if !tri.has(k) {
+                    continue;
+                }
                 // target = R (T_k - T_root): back to world it is the triangulated joint
                 let t = Vec3::from_slice(&batch.target3d[3 * (n_ * J + k)..]);
                 let world = cam.r.transpose() * t + tri.joints[1];

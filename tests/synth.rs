@@ -259,6 +259,42 @@ fn default_noise_triangulation_error_is_reported() {
 }
 
 #[test]
+fn edge_clamps_are_read_as_missing_and_confident_errors_do_not_reach_the_3d() {
+    // issue 11's artefacts at inflated rates, on a small rig (6 cameras) where few views see a
+    // joint: 2 % of keypoints clamped to an edge with confidence 0.6-0.7, and half of the gross
+    // errors reported with a normal confidence
+    let dir = scratch("artefacts");
+    let out = dir.join("data");
+    let noise = NoiseConfig { edge_clamp_rate: 0.02, confident_gross: 0.5, ..NoiseConfig::default() };
+    let cfg = SynthConfig { subjects: 3, frames_per_sequence: 20, cameras: 6, hands: false, noise, ..SynthConfig::tiny() };
+    let summary = generate(&cfg, &out, false).unwrap();
+    assert!(summary.stats.edge_clamped > 0);
+    let (mut data, report) = load_dataset(&out, &LoadOptions::default()).unwrap();
+    println!("{report}");
+    // ~2 % of 18 joints x 60 frames per camera, for the subject alone
+    assert_eq!(report.dropped_keypoints.len(), 6, "every camera has edge-clamped keypoints: {:?}", report.dropped_keypoints);
+    assert!(report.dropped_keypoints.values().all(|d| d.edge_clamped >= 5), "{:?}", report.dropped_keypoints);
+    // what the loader keeps has no coordinate at an edge
+    for s in &data.sequences {
+        for v in s.frames.iter().flat_map(|f| &f.views) {
+            for (p, &w) in v.joints.iter().zip(&v.vis) {
+                let raw = s.cameras[v.camera].distort_pixel(*p);
+                assert!(w == 0.0 || (raw.x > 0.5 && raw.y > 0.5), "a kept keypoint at {raw} (raw px)");
+            }
+        }
+    }
+    let tri = triangulate_dataset(&mut data, &TriangulateOptions::default());
+    let err = error_vs_truth(&data).unwrap();
+    println!("{tri}\nvs truth: mean {:.1} mm, p99 {:.1} mm, max {:.1} mm, {} joints > 300 mm ({} seen by >= 3 correct views)", err.mean_mm, err.p99_mm, err.max_mm, err.far, err.far_seen_by_3_correct);
+    assert_eq!(err.far_seen_by_3_correct, 0, "a joint that three correct views saw was placed far off");
+    // weights are the triangulation's confidences: above Panoptic's 0.1 where present
+    let weights: Vec<f32> = data.sequences.iter().flat_map(|s| &s.frames).flat_map(|f| f.triangulated.as_ref().unwrap().weight.clone()).collect();
+    assert!(weights.iter().all(|&w| w == 0.0 || (w > 0.1 && w <= 1.0)));
+    assert!(weights.iter().any(|&w| w > 0.0 && w < 0.9), "confidences vary with the views and residuals");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn bad_requests_fail_clearly_and_leave_nothing() {
     let dir = scratch("bad");
     let out = dir.join("data");

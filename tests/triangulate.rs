@@ -38,12 +38,23 @@ fn dome(n: usize) -> Vec<Camera> {
         .collect()
 }
 
-/// A standing body near the centre, 18 joints, world mm, that varies with `f`.
+/// A standing body near the centre, COCO-18 (world -y up, mm), with human bone lengths (the
+/// triangulation drops joints of implausible bones), that moves and varies with `f`.
 fn body(f: usize) -> Vec<Vec3> {
+    const STANDING: [[f32; 3]; J] = [
+        [0.0, -1600.0, 80.0],                                                  // nose
+        [0.0, -1450.0, 0.0],                                                   // neck
+        [-180.0, -1430.0, 0.0], [-200.0, -1150.0, 20.0], [-210.0, -900.0, 60.0], // right arm
+        [180.0, -1430.0, 0.0], [200.0, -1150.0, 20.0], [210.0, -900.0, 60.0],   // left arm
+        [-100.0, -950.0, 0.0], [-110.0, -500.0, 30.0], [-110.0, -80.0, 0.0],    // right leg
+        [100.0, -950.0, 0.0], [110.0, -500.0, 30.0], [110.0, -80.0, 0.0],       // left leg
+        [-35.0, -1640.0, 60.0], [35.0, -1640.0, 60.0], [-75.0, -1620.0, -10.0], [75.0, -1620.0, -10.0], // eyes, ears
+    ];
     (0..J)
         .map(|j| {
             let s = (f * 13 + j * 7) as f32;
-            Vec3::new(25.0 * (j as f32 - 9.0) + 40.0 * s.sin(), -1700.0 + 90.0 * (j as f32 / 1.5).floor(), 30.0 * s.cos() + 5.0 * f as f32)
+            let shift = Vec3::new(50.0 * (f as f32).sin(), 0.0, 5.0 * f as f32);
+            Vec3::from(STANDING[j]) + shift + Vec3::new(10.0 * s.sin(), 0.0, 10.0 * s.cos())
         })
         .collect()
 }

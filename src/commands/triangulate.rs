@@ -13,7 +13,7 @@ use std::time::Instant;
 use crate::data::cache::{load_cached, CacheStatus};
 use crate::data::panoptic::{load_dataset, write_body3d, write_hands3d, CameraSelection, LoadOptions, LoadReport};
 use crate::skeleton::SkeletonKind;
-use crate::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions, TruthError};
+use crate::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions, TriangulationReport, TruthError, CORRECT_VIEW_PX, FAR_MM};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
@@ -35,7 +35,7 @@ pub struct Args {
     /// Skip frames with bad files (each is reported) instead of failing.
     #[arg(long)]
     pub skip_bad_frames: bool,
-    /// A view whose re-projection error exceeds this is dropped from a joint, px.
+    /// A view re-projecting farther than this from a joint's consensus is not believed, px.
     #[arg(long, default_value_t = TriangulateOptions::default().outlier_px)]
     pub outlier_px: f64,
     /// Cache folder for the parsed dataset (none: parse every time).
@@ -50,6 +50,8 @@ pub struct Summary {
     pub frames_written: usize,
     pub joints_triangulated: usize,
     pub joints_total: usize,
+    /// Why joints are missing, and how many were dropped as implausible.
+    pub triangulation: TriangulationReport,
     pub seconds_triangulating: f64,
     pub error: Option<TruthError>,
     pub joint_names: Vec<String>,
@@ -66,10 +68,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         s.seconds_triangulating,
         args.out.display()
     );
+    println!("{}", s.triangulation);
     match &s.error {
         None => println!("no 3D truth in the dataset: no error to report"),
         Some(e) => {
-            println!("error vs the dataset's 3D truth over {} frames ({} joints): mean {:.2} mm, median {:.2} mm", e.frames, e.count, e.mean_mm, e.median_mm);
+            println!(
+                "error vs the dataset's 3D truth over {} frames ({} joints): mean {:.2} mm, median {:.2} mm, p99 {:.1} mm, max {:.1} mm",
+                e.frames, e.count, e.mean_mm, e.median_mm, e.p99_mm, e.max_mm
+            );
+            println!(
+                "  {} joints more than {FAR_MM} mm from the truth, {} of them seen by 3 or more correct views (within {CORRECT_VIEW_PX} px)",
+                e.far, e.far_seen_by_3_correct
+            );
             for (name, err) in s.joint_names.iter().zip(&e.per_joint_mm) {
                 match err {
                     Some(mm) => println!("  {name:<12} {mm:8.2} mm"),
@@ -107,7 +117,7 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         bail!("{}: no frame has {} or more views of the subject", args.data.display(), args.min_views);
     }
     let t0 = Instant::now();
-    triangulate_dataset(&mut data, &tri);
+    let triangulation = triangulate_dataset(&mut data, &tri);
     let seconds = t0.elapsed().as_secs_f64();
 
     let tmp = tmp_dir(&args.out);
@@ -135,6 +145,7 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         frames_written,
         joints_triangulated: done,
         joints_total: total,
+        triangulation,
         seconds_triangulating: seconds,
         error: error_vs_truth(&data),
         joint_names: data.skeleton.skeleton().joints,

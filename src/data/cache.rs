@@ -55,9 +55,9 @@ pub fn load_cached(root: &Path, opts: &LoadOptions, tri: Option<&TriangulateOpti
     if let Some((data, report)) = read(&path, key) {
         return Ok((data, report, CacheStatus::Hit(path)));
     }
-    let (mut data, report) = load_dataset(root, opts)?;
+    let (mut data, mut report) = load_dataset(root, opts)?;
     if let Some(t) = tri {
-        triangulate_dataset(&mut data, t);
+        report.triangulation = Some(triangulate_dataset(&mut data, t));
     }
     std::fs::create_dir_all(cache_dir).map_err(|e| Error::io(cache_dir, e))?;
     write(&path, key, &data, &report)?;

@@ -28,6 +28,7 @@ use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
 use crate::data::openpose::{self, DroppedKeypoints, PersonKeypoints};
 use crate::data::subject::{assemble, choose_subject, SubjectOptions};
 use crate::error::{Error, Result};
+use crate::triangulate::TriangulationReport;
 use crate::skeleton::{SkeletonKind, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 
 pub use crate::data::calibration::{read_calibration, CameraKind, CameraSelection};
@@ -98,6 +99,9 @@ pub struct LoadReport {
     /// Per camera name, over every file read (all people): reported keypoints read as missing
     /// because a coordinate was exactly 0 (edge-clamped) or they lay outside the image.
     pub dropped_keypoints: BTreeMap<String, DroppedKeypoints>,
+    /// What the triangulation did, when the dataset was triangulated with it (the cache does).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub triangulation: Option<TriangulationReport>,
 }
 
 impl LoadReport {
@@ -114,6 +118,9 @@ impl LoadReport {
         self.truth_unmatched += o.truth_unmatched;
         for (cam, d) in o.dropped_keypoints {
             self.dropped_keypoints.entry(cam).or_default().add(d);
+        }
+        if let Some(t) = o.triangulation {
+            self.triangulation.get_or_insert_with(TriangulationReport::default).add(&t);
         }
     }
 }
@@ -142,6 +149,9 @@ impl fmt::Display for LoadReport {
             .collect();
         if !dropped.is_empty() {
             write!(f, "\n  keypoints read as missing (edge-clamped/outside the image), per camera: {}", dropped.join(", "))?;
+        }
+        if let Some(t) = &self.triangulation {
+            write!(f, "\n  {t}")?;
         }
         if !self.skipped.is_empty() {
             write!(f, "\n  skipped {} bad frames:", self.skipped.len())?;

@@ -134,8 +134,9 @@ pub fn read_hands(path: &Path) -> Result<Vec<Hands3d>> {
 /// Writes one body as Panoptic `body3DScene_%08d.json` (coco19 order, cm, `id` 0): a drop-in
 /// replacement for the dataset's 3D truth. `pose` is COCO-18 first (18 or 60 joints, world mm).
 /// BodyCenter, which COCO-18 lacks, is the midpoint of the hips when both are present. A
-/// missing joint is written `0, 0, 0, -1` (the loader reads `c <= 0.1` as missing); a present
-/// one has its weight as confidence, raised to 0.2 so that it stays above the 0.1 threshold.
+/// missing joint is written `0, 0, 0, -1`; a present one has its weight as confidence (for a
+/// triangulated pose, the triangulation's own confidence), so that, as in Panoptic's files, a
+/// weight of 0.1 or less reads back as missing ([`MIN_CONFIDENCE_3D`]).
 pub fn write_body3d(path: &Path, pose: &Pose3d) -> Result<()> {
     if pose.len() < BODY_JOINTS {
         return Err(Error::shape("body pose", &[BODY_JOINTS], &[pose.len()]));
@@ -147,7 +148,7 @@ pub fn write_body3d(path: &Path, pose: &Pose3d) -> Result<()> {
     }
     let mut put = |q: usize, x: Vec3, w: f32| {
         let c = x / CM_TO_MM;
-        joints19[4 * q..4 * q + 4].copy_from_slice(&[c.x as f64, c.y as f64, c.z as f64, w.clamp(0.2, 1.0) as f64]);
+        joints19[4 * q..4 * q + 4].copy_from_slice(&[c.x as f64, c.y as f64, c.z as f64, w.min(1.0) as f64]);
     };
     for (k, &q) in map.iter().enumerate() {
         if pose.has(k) {
@@ -169,7 +170,9 @@ pub fn write_body3d(path: &Path, pose: &Pose3d) -> Result<()> {
 }
 
 /// Writes the hands of a 60-joint pose as Panoptic `handRecon3D_hd%08d.json` (`id` 0, cm); a
-/// hand with no joint present is left out, a missing landmark is written `0, 0, 0`.
+/// hand with no joint present is left out, a missing landmark is written `0, 0, 0`. Each hand's
+/// `averageScore` (21) holds the weights (the triangulation's confidences; 0 where missing), as
+/// Panoptic's hand files carry a score per landmark.
 pub fn write_hands3d(path: &Path, pose: &Pose3d) -> Result<()> {
     if pose.len() != BODY_JOINTS + 2 * HAND_JOINTS {
         return Err(Error::shape("body-and-hands pose", &[BODY_JOINTS + 2 * HAND_JOINTS], &[pose.len()]));
@@ -186,7 +189,8 @@ pub fn write_hands3d(path: &Path, pose: &Pose3d) -> Result<()> {
                 [c.x as f64, c.y as f64, c.z as f64]
             })
             .collect();
-        person.insert(key.into(), serde_json::json!({ "landmarks": landmarks }));
+        let scores: Vec<f64> = (offset..offset + HAND_JOINTS).map(|k| if pose.has(k) { pose.weight[k].min(1.0) as f64 } else { 0.0 }).collect();
+        person.insert(key.into(), serde_json::json!({ "landmarks": landmarks, "averageScore": scores }));
     }
     write_json(path, &serde_json::json!({"version": 0.5, "people": [person]}))
 }

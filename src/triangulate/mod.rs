@@ -7,17 +7,21 @@
 //!    at least `min_ray_angle_deg` (the angle between the two lines, in [0, 90] degrees: rays from
 //!    opposite sides are as blind to depth along their common line as parallel ones) proposes the midpoint of its two rays; the views that re-project within
 //!    `outlier_px` of a proposal are its inliers; the proposal with the most inliers wins (ties:
-//!    the lowest truncated residual `sum_i min(e_i, outlier_px)`). Confidences are not used here:
-//!    they weight the fit, never which views are believed, so one confident wrong view (an
-//!    edge-clamped keypoint, another person's limb) is outvoted by the views that agree.
+//!    the lowest truncated residual `sum_i min(e_i, outlier_px)`; but if tied hypotheses with
+//!    different inliers place the joint more than 300 mm apart, it is ambiguous). Confidences
+//!    are not used here: they weight the fit, never which views are believed, so one confident
+//!    wrong view (an edge-clamped keypoint, another person's limb) is outvoted by the views that
+//!    agree.
 //! 2. **Fit on the inliers.** With normalised coordinates `n_i = K_i^-1 (u_i, 1)`, the
 //!    perspective constraint `n_i x (R_i X + t_i) = 0` gives two equations per view, linear in
 //!    `X`, each scaled by `c_i` and solved by least squares (SVD, f64); then Levenberg-Marquardt
 //!    on `E(X) = sum_i c_i rho(|pi_i(X) - u_i|)`, `rho` the Huber function (`huber_px`) by
-//!    iteratively re-weighted least squares. The inliers are then re-read at the fitted point
-//!    (every view within `outlier_px`) and the fit redone until they settle (at most 4 rounds).
+//!    iteratively re-weighted least squares. Before that the inliers are settled with every view
+//!    weighted alike (fit, re-read every view within `outlier_px` of the point, at most 4
+//!    rounds), so that a hypothesis' inliers agree with each other and not only with its two
+//!    rays, and the confidences cannot choose which of them stay.
 //! 3. **No guesses.** The joint is missing (weight 0, counted in [`TriangulationReport`]) when
-//!    fewer than `min_views` views are inliers; when the largest parallax angle between two
+//!    it is ambiguous (step 1); when fewer than `min_views` views are inliers; when the largest parallax angle between two
 //!    inliers' rays is below `min_ray_angle_deg` (the parallax guard: at 10 degrees a 10 px
 //!    error, ~20 mm across the ray at 3 m, is already ~115 mm along it); or, with exactly two inliers, when their
 //!    re-projection errors add up to more than `outlier_px` (for two views that sum is about the
@@ -48,7 +52,7 @@ use serde::{Deserialize, Serialize};
 use crate::camera::Camera;
 use crate::data::frame::{Dataset, MultiViewFrame, Pose3d};
 use crate::data::panoptic3d::MIN_CONFIDENCE_3D;
-use solve::Obs;
+use solve::{Obs, Weights};
 
 pub use truth::{error_vs_truth, TruthError, CORRECT_VIEW_PX, FAR_MM};
 
@@ -104,6 +108,8 @@ pub enum Missing {
     NoParallax,
     /// Two views only, and they disagree by more than `outlier_px`.
     TwoViewsDisagree,
+    /// Two equally supported sets of views place it far apart.
+    Ambiguous,
 }
 
 /// What the triangulation of a dataset did, for the user.
@@ -121,6 +127,8 @@ pub struct TriangulationReport {
     pub no_parallax: usize,
     /// Two views only that disagree.
     pub two_views_disagree: usize,
+    /// Two equally supported sets of views that disagree.
+    pub ambiguous: usize,
     /// Triangulated with a confidence of 0.1 or less.
     pub low_confidence: usize,
     /// Dropped for an implausible bone length.
@@ -128,13 +136,14 @@ pub struct TriangulationReport {
 }
 
 impl TriangulationReport {
-    fn add(&mut self, o: &TriangulationReport) {
+    pub fn add(&mut self, o: &TriangulationReport) {
         self.joints += o.joints;
         self.triangulated += o.triangulated;
         self.too_few_views += o.too_few_views;
         self.no_consensus += o.no_consensus;
         self.no_parallax += o.no_parallax;
         self.two_views_disagree += o.two_views_disagree;
+        self.ambiguous += o.ambiguous;
         self.low_confidence += o.low_confidence;
         self.implausible += o.implausible;
     }
@@ -145,6 +154,7 @@ impl TriangulationReport {
             Missing::NoConsensus => self.no_consensus += 1,
             Missing::NoParallax => self.no_parallax += 1,
             Missing::TwoViewsDisagree => self.two_views_disagree += 1,
+            Missing::Ambiguous => self.ambiguous += 1,
         }
     }
 }
@@ -153,8 +163,16 @@ impl std::fmt::Display for TriangulationReport {
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
         write!(
             f,
-            "triangulated {} of {} joints; missing: {} seen by too few views, {} without consensus, {} without parallax, {} two disagreeing views, {} confidence <= 0.1, {} implausible bones",
-            self.triangulated, self.joints, self.too_few_views, self.no_consensus, self.no_parallax, self.two_views_disagree, self.low_confidence, self.implausible
+            "triangulated {} of {} joints; missing: {} seen by too few views, {} without consensus, {} ambiguous, {} without parallax, {} two disagreeing views, {} confidence <= 0.1, {} implausible bones",
+            self.triangulated,
+            self.joints,
+            self.too_few_views,
+            self.no_consensus,
+            self.ambiguous,
+            self.no_parallax,
+            self.two_views_disagree,
+            self.low_confidence,
+            self.implausible
         )
     }
 }
@@ -184,25 +202,34 @@ pub fn triangulate_joint_why(observations: &[Observation], opts: &TriangulateOpt
     if obs.len() < min_views {
         return Err(Missing::TooFewViews);
     }
-    let mut kept = consensus::best_inliers(&obs, opts).ok_or(Missing::NoParallax)?;
-    let mut x = None;
+    let mut kept = match consensus::best_inliers(&obs, opts) {
+        consensus::Vote::Inliers(k) => k,
+        consensus::Vote::NoPair => return Err(Missing::NoParallax),
+        consensus::Vote::Ambiguous => return Err(Missing::Ambiguous),
+    };
+    // settle the inliers with every view alike: a hypothesis' inliers need not agree with each
+    // other, and a confidence-weighted fit would let the confident ones decide who stays
     for _ in 0..4 {
         if kept.len() < min_views {
             return Err(Missing::NoConsensus);
         }
         let sub: Vec<&Obs> = kept.iter().map(|&k| &obs[k]).collect();
-        let fit = solve::refine(&sub, solve::linear(&sub).ok_or(Missing::NoConsensus)?, opts);
+        let fit = solve::refine(&sub, solve::linear(&sub, Weights::Equal).ok_or(Missing::NoConsensus)?, Weights::Equal, opts);
         let now: Vec<usize> = (0..obs.len()).filter(|&k| obs[k].error(&fit).is_some_and(|e| e <= opts.outlier_px)).collect();
-        x = Some(fit);
         if now == kept {
             break;
         }
         kept = now;
     }
-    let x = x.ok_or(Missing::NoConsensus)?;
-    // after the last round every kept view must still agree with the point
-    let errors: Vec<f64> = kept.iter().filter_map(|&k| obs[k].error(&x)).filter(|&e| e <= opts.outlier_px).collect();
-    if errors.len() != kept.len() || kept.len() < min_views || !x.iter().all(|v| v.is_finite()) {
+    if kept.len() < min_views {
+        return Err(Missing::NoConsensus);
+    }
+    let sub: Vec<&Obs> = kept.iter().map(|&k| &obs[k]).collect();
+    let x = solve::refine(&sub, solve::linear(&sub, Weights::Confidence).ok_or(Missing::NoConsensus)?, Weights::Confidence, opts);
+    // the views believed were chosen above; here a low-confidence one may end farther than
+    // outlier_px from the weighted point, and its error lowers the confidence (step 4)
+    let errors: Vec<f64> = sub.iter().filter_map(|o| o.error(&x)).collect();
+    if errors.len() != kept.len() || !x.iter().all(|v| v.is_finite()) {
         return Err(Missing::NoConsensus);
     }
     let angle = consensus::best_parallax_deg(&obs, &kept);

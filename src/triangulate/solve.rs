@@ -22,7 +22,7 @@ pub(super) struct Obs {
     /// Measured pixel.
     u: [f64; 2],
     /// Confidence weight of the fit.
-    pub w: f64,
+    w: f64,
 }
 
 impl Obs {
@@ -98,17 +98,36 @@ pub(super) fn ray_midpoint(a: &Obs, b: &Obs) -> Option<Vector3<f64>> {
     (s > 0.0 && t > 0.0).then(|| 0.5 * ((a.centre + d1 * s) + (b.centre + d2 * t)))
 }
 
-/// Confidence-weighted linear least squares (module docs, step 2).
-pub(super) fn linear(obs: &[&Obs]) -> Option<Vector3<f64>> {
+/// How the views of a fit are weighted.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(super) enum Weights {
+    /// Every view alike: for deciding which views agree, where confidence has no say.
+    Equal,
+    /// By confidence: the fit of the views believed.
+    Confidence,
+}
+
+impl Weights {
+    fn of(self, o: &Obs) -> f64 {
+        match self {
+            Weights::Equal => 1.0,
+            Weights::Confidence => o.w,
+        }
+    }
+}
+
+/// Linear least squares (module docs, step 2).
+pub(super) fn linear(obs: &[&Obs], weights: Weights) -> Option<Vector3<f64>> {
     let mut a = DMatrix::<f64>::zeros(2 * obs.len(), 3);
     let mut b = DVector::<f64>::zeros(2 * obs.len());
     for (i, o) in obs.iter().enumerate() {
         for (row, c) in [(0usize, o.n[0]), (1usize, o.n[1])] {
             // (n r3 - r_row) . X = t_row - n t3
+            let w = weights.of(o);
             for col in 0..3 {
-                a[(2 * i + row, col)] = o.w * (c * o.r[(2, col)] - o.r[(row, col)]);
+                a[(2 * i + row, col)] = w * (c * o.r[(2, col)] - o.r[(row, col)]);
             }
-            b[2 * i + row] = o.w * (o.t[row] - c * o.t[2]);
+            b[2 * i + row] = w * (o.t[row] - c * o.t[2]);
         }
     }
     let svd = a.svd(true, true);
@@ -118,11 +137,11 @@ pub(super) fn linear(obs: &[&Obs]) -> Option<Vector3<f64>> {
 }
 
 /// Levenberg-Marquardt with Huber IRLS weights (module docs, step 2).
-pub(super) fn refine(obs: &[&Obs], x0: Vector3<f64>, opts: &TriangulateOptions) -> Vector3<f64> {
+pub(super) fn refine(obs: &[&Obs], x0: Vector3<f64>, weights: Weights, opts: &TriangulateOptions) -> Vector3<f64> {
     let cost = |x: &Vector3<f64>| -> f64 {
         obs.iter()
             .map(|o| match o.error(x) {
-                Some(e) => o.w * huber(e, opts.huber_px),
+                Some(e) => weights.of(o) * huber(e, opts.huber_px),
                 None => f64::INFINITY,
             })
             .sum()
@@ -141,7 +160,7 @@ pub(super) fn refine(obs: &[&Obs], x0: Vector3<f64>, opts: &TriangulateOptions) 
             let Some((res, jac)) = o.residual_jacobian(&x) else { return x };
             let e = (res[0] * res[0] + res[1] * res[1]).sqrt();
             // IRLS weight of the Huber function: 1 inside, delta / e outside
-            let w = o.w * if e > opts.huber_px { opts.huber_px / e } else { 1.0 };
+            let w = weights.of(o) * if e > opts.huber_px { opts.huber_px / e } else { 1.0 };
             for a in 0..2 {
                 for p in 0..3 {
                     g[p] += w * jac[a][p] * res[a];

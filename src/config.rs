@@ -53,13 +53,10 @@ pub enum Source {
 /// (COCO-18 + 2 x 21 hand keypoints). One type for the config, the loaders and checkpoints.
 pub use crate::skeleton::SkeletonKind;
 
-/// Which of the rig's cameras are used.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Cameras {
-    /// Panoptic's 31 HD cameras (VGA and Kinect cameras are ignored).
-    Hd,
-}
+/// Which of the rig's cameras are used: `"hd"` (every HD camera; VGA and Kinect cameras are
+/// ignored) or a list of HD camera names (`["00_03", "00_07"]`). One type for the config, the
+/// loader and `mvlift triangulate --cameras`.
+pub use crate::data::calibration::CameraSelection;
 
 /// `[data]`: dataset, skeleton, batch shape, split.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -69,7 +66,9 @@ pub struct DataConfig {
     /// Dataset root; for `synthetic` the cache folder the rig is generated into.
     pub path: PathBuf,
     pub skeleton: SkeletonKind,
-    pub cameras: Cameras,
+    pub cameras: CameraSelection,
+    /// Skip a frame whose files are bad (each is counted and reported) instead of failing.
+    pub skip_bad_frames: bool,
     /// V: views per frame in a batch (16 in the paper); a frame with fewer views is masked.
     pub views_per_frame: usize,
     /// F: frames per batch (8 in the paper).
@@ -221,7 +220,8 @@ impl Default for DataConfig {
             source: Source::Synthetic,
             path: PathBuf::from(".mvlift-cache/synth-quick"),
             skeleton: SkeletonKind::Body,
-            cameras: Cameras::Hd,
+            cameras: CameraSelection::default(),
+            skip_bad_frames: false,
             views_per_frame: 8,
             frames_per_batch: 8,
             split: SplitConfig::default(),
@@ -329,6 +329,7 @@ impl Config {
             return Err(bad("data.path", "must name a folder"));
         }
         at_least("data.views_per_frame", d.views_per_frame, 2)?;
+        self.validate_cameras()?;
         at_least("data.frames_per_batch", d.frames_per_batch, 1)?;
         self.validate_split()?;
         let s = &d.synth;
@@ -370,6 +371,34 @@ impl Config {
             if a.trim().is_empty() {
                 return Err(bad("train.adapter", "is empty; leave the key out to accept any adapter"));
             }
+        }
+        Ok(())
+    }
+
+    fn validate_cameras(&self) -> Result<()> {
+        let d = &self.data;
+        let CameraSelection::Names(names) = &d.cameras else { return Ok(()) };
+        let mut seen = BTreeSet::new();
+        for name in names {
+            if name.trim().is_empty() {
+                return Err(bad("data.cameras", "holds an empty camera name"));
+            }
+            if !seen.insert(name.as_str()) {
+                return Err(bad("data.cameras", format!("camera `{name}` is listed twice")));
+            }
+        }
+        if names.len() < 2 {
+            return Err(bad("data.cameras", format!("names {} camera(s); multi-view training needs at least 2", names.len())));
+        }
+        if d.views_per_frame > names.len() {
+            return Err(bad(
+                "data.views_per_frame",
+                format!(
+                    "is {} but data.cameras names {} cameras: every batch would be mostly padding; lower views_per_frame",
+                    d.views_per_frame,
+                    names.len()
+                ),
+            ));
         }
         Ok(())
     }

@@ -60,6 +60,16 @@ pub fn synth_dir(cfg: &Config) -> PathBuf {
     cfg.data.path.join(format!("synth-{id:016x}"))
 }
 
+/// The loader's settings for a config's `[data]`: skeleton, cameras, `skip_bad_frames`.
+pub fn load_options(cfg: &Config) -> LoadOptions {
+    LoadOptions {
+        skeleton: cfg.data.skeleton,
+        cameras: cfg.data.cameras.clone(),
+        skip_bad_frames: cfg.data.skip_bad_frames,
+        ..LoadOptions::default()
+    }
+}
+
 /// Generates (if needed), loads, triangulates, splits and normalises.
 pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
     let mut notes = Vec::new();
@@ -83,7 +93,7 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
         }
         Source::Panoptic => (cfg.data.path.clone(), cache_dir_for(&cfg.data.path)),
     };
-    let opts = LoadOptions { skeleton: cfg.data.skeleton, ..LoadOptions::default() };
+    let opts = load_options(cfg);
     let tri = TriangulateOptions::default();
     let (data, report, status) = load_cached(&root, &opts, Some(&tri), &cache_dir)?;
     notes.push(match status {
@@ -92,6 +102,13 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
     });
     if !report.skipped.is_empty() || report.too_few_views > 0 {
         notes.push(format!("skipped {} bad frames and {} frames with too few views", report.skipped.len(), report.too_few_views));
+    }
+    let dropped: usize = report.dropped_keypoints.values().map(|d| d.total()).sum();
+    if dropped > 0 {
+        notes.push(format!("read {dropped} edge-clamped or off-image keypoints as missing"));
+    }
+    if let Some(t) = &report.triangulation {
+        notes.push(t.to_string());
     }
     let names: Vec<String> = data.sequences.iter().map(|s| s.name.clone()).collect();
     let sp = &cfg.data.split;

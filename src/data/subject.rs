@@ -105,10 +105,11 @@ pub fn choose_subject(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts
                         Some(bst) => support > bst.support || (support == bst.support && err < bst.err),
                     };
                     if better {
-                        // cameras holding a person this hypothesis did not take
-                        let rivals = with_people.iter().filter(|&&c| people[c].len() > chosen[c].is_some() as usize).count();
                         best = Some(Best { support, err, chosen, body });
-                        if support >= rivals.max(2) {
+                        // Only a hypothesis every camera supports cannot be beaten. (Stopping
+                        // once no rival person could gather more cameras let a pair with a
+                        // left/right swap win over the subject's other views.)
+                        if support == with_people.len() {
                             break 'search;
                         }
                     }

@@ -42,8 +42,16 @@ impl Obs {
 
     /// Pixel re-projection error, `None` at or behind the camera.
     pub fn error(&self, x: &Vector3<f64>) -> Option<f64> {
-        let (res, _) = self.residual_jacobian(x)?;
-        Some((res[0] * res[0] + res[1] * res[1]).sqrt())
+        // the projection alone: the consensus vote calls this for every view of every pair
+        let y = self.cam(x);
+        if y.z <= crate::camera::MIN_DEPTH_MM as f64 {
+            return None;
+        }
+        let (px, py) = (y.x / y.z, y.y / y.z);
+        let k = &self.k;
+        let du = k[(0, 0)] * px + k[(0, 1)] * py + k[(0, 2)] - self.u[0];
+        let dv = k[(1, 0)] * px + k[(1, 1)] * py + k[(1, 2)] - self.u[1];
+        Some((du * du + dv * dv).sqrt())
     }
 
     /// Parallax angle between this view's ray and another's, degrees in [0, 90]: the angle

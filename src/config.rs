@@ -329,7 +329,11 @@ impl Config {
             return Err(bad("data.path", "must name a folder"));
         }
         at_least("data.views_per_frame", d.views_per_frame, 2)?;
-        self.validate_cameras()?;
+        d.cameras.check("data.cameras")?;
+        if let Some(n) = d.cameras.count().filter(|&n| d.views_per_frame > n) {
+            let msg = format!("is {} but data.cameras names {n} cameras: batches would be mostly padding; lower it", d.views_per_frame);
+            return Err(bad("data.views_per_frame", msg));
+        }
         at_least("data.frames_per_batch", d.frames_per_batch, 1)?;
         self.validate_split()?;
         let s = &d.synth;
@@ -371,34 +375,6 @@ impl Config {
             if a.trim().is_empty() {
                 return Err(bad("train.adapter", "is empty; leave the key out to accept any adapter"));
             }
-        }
-        Ok(())
-    }
-
-    fn validate_cameras(&self) -> Result<()> {
-        let d = &self.data;
-        let CameraSelection::Names(names) = &d.cameras else { return Ok(()) };
-        let mut seen = BTreeSet::new();
-        for name in names {
-            if name.trim().is_empty() {
-                return Err(bad("data.cameras", "holds an empty camera name"));
-            }
-            if !seen.insert(name.as_str()) {
-                return Err(bad("data.cameras", format!("camera `{name}` is listed twice")));
-            }
-        }
-        if names.len() < 2 {
-            return Err(bad("data.cameras", format!("names {} camera(s); multi-view training needs at least 2", names.len())));
-        }
-        if d.views_per_frame > names.len() {
-            return Err(bad(
-                "data.views_per_frame",
-                format!(
-                    "is {} but data.cameras names {} cameras: every batch would be mostly padding; lower views_per_frame",
-                    d.views_per_frame,
-                    names.len()
-                ),
-            ));
         }
         Ok(())
     }

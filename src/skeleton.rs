@@ -320,6 +320,19 @@ mod tests {
     use super::*;
 
     #[test]
+    fn every_bone_has_a_plausible_bound() {
+        let body = SkeletonKind::Body.bone_bounds();
+        assert_eq!(body.len(), COCO18_BONES.len());
+        // the torso is the longest body bone, the face's the shortest
+        assert_eq!(body[6], ((1, 8), 800.0));
+        assert_eq!(body[13], ((0, 14), 150.0));
+        let hands = SkeletonKind::BodyHands.bone_bounds();
+        assert_eq!(hands.len(), SkeletonKind::BodyHands.skeleton().bones.len());
+        assert_eq!(&hands[..COCO18_BONES.len()], &body[..]);
+        assert!(hands[COCO18_BONES.len()..].iter().all(|&(_, m)| m == HAND_BONE_MAX_MM));
+    }
+
+    #[test]
     fn coco19_maps_joint_by_joint() {
         // Written by hand from the two orders in the module docs.
         let expected = [

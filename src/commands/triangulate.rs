@@ -94,6 +94,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// Loads, triangulates, writes; returns the numbers [`run`] prints.
 pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     check_out(&args.out)?;
+    args.cameras.check("--cameras")?;
     let opts = LoadOptions {
         skeleton: args.skeleton,
         cameras: args.cameras.clone(),

@@ -33,6 +33,35 @@ impl Default for CameraSelection {
     }
 }
 
+impl CameraSelection {
+    /// Number of cameras named; `None` for every HD camera.
+    pub fn count(&self) -> Option<usize> {
+        match self {
+            CameraSelection::Kind(_) => None,
+            CameraSelection::Names(names) => Some(names.len()),
+        }
+    }
+
+    /// Checks a list of names: none empty, none twice, at least two (multi-view needs two).
+    /// `key` names the setting in the error (`data.cameras`).
+    pub fn check(&self, key: &str) -> Result<()> {
+        let CameraSelection::Names(names) = self else { return Ok(()) };
+        let bad = |msg: String| Err(Error::Config { key: key.into(), msg });
+        for (i, name) in names.iter().enumerate() {
+            if name.trim().is_empty() {
+                return bad("holds an empty camera name".into());
+            }
+            if names[..i].contains(name) {
+                return bad(format!("camera `{name}` is listed twice"));
+            }
+        }
+        if names.len() < 2 {
+            return bad(format!("names {} camera(s); multi-view needs at least 2", names.len()));
+        }
+        Ok(())
+    }
+}
+
 impl std::str::FromStr for CameraSelection {
     type Err = Error;
     /// `"hd"`, or a comma-separated list of camera names.

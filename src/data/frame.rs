@@ -170,6 +170,7 @@ impl Dataset {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::skeleton::BODY_JOINTS;
 
     fn tiny() -> Dataset {
         let cam = Camera::from_rows(
@@ -180,8 +181,8 @@ mod tests {
             [0.0; 5],
             [1920, 1080],
         );
-        let view = View { camera: 0, joints: vec![Vec2::new(960.0, 540.0); 18], vis: vec![1.0; 18] };
-        let frame = |n| MultiViewFrame { frame: n, views: vec![view.clone()], truth: Some(Pose3d::missing(18)), triangulated: None };
+        let view = View { camera: 0, joints: vec![Vec2::new(960.0, 540.0); BODY_JOINTS], vis: vec![1.0; BODY_JOINTS] };
+        let frame = |n| MultiViewFrame { frame: n, views: vec![view.clone()], truth: Some(Pose3d::missing(BODY_JOINTS)), triangulated: None };
         Dataset {
             skeleton: SkeletonKind::Body,
             sequences: vec![

@@ -239,7 +239,7 @@ mod tests {
         // COCO-18 RHip (8) is BODY_25 9
         assert_eq!(d[0].joints[8].x, 109.0);
         assert_eq!(d[0].vis[LEFT_HAND_OFFSET], 0.0);
-        assert_eq!(d[0].visible(), 18);
+        assert_eq!(d[0].visible(), BODY_JOINTS);
     }
 
     #[test]

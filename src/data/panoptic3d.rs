@@ -23,7 +23,7 @@ pub const MIN_CONFIDENCE_3D: f64 = 0.1;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Body3d {
     pub id: Option<i64>,
-    /// (18) joints and weights (1 present, 0 missing).
+    /// (BODY_JOINTS) joints and weights (1 present, 0 missing).
     pub pose: Pose3d,
 }
 

@@ -75,8 +75,9 @@ pub struct TriangulateOptions {
 
 impl Default for TriangulateOptions {
     fn default() -> Self {
-        // 15 px is about the median error of a real detector (DESIGN.md); 60 px is its 90th
-        // percentile, beyond which a view is more likely wrong than noisy. 10 degrees: see the
+        // 15 px is about the median error of a real detector (OpenPose on a real capture: 6-14
+        // px per joint); 60 px is the top of its 90th percentiles (20-60 px), beyond which a
+        // view is more likely wrong than noisy. 10 degrees: see the
         // module docs, step 3.
         TriangulateOptions { min_views: 2, huber_px: 15.0, outlier_px: 60.0, max_iters: 30, min_ray_angle_deg: 10.0 }
     }

@@ -56,12 +56,12 @@ pub(super) fn drop_implausible(frames: &mut [MultiViewFrame], bounds: &[((usize,
 mod tests {
     use super::*;
     use crate::data::frame::Pose3d;
-    use crate::skeleton::SkeletonKind;
+    use crate::skeleton::{SkeletonKind, BODY_JOINTS};
     use glam::Vec3;
 
     /// A COCO-18 pose whose every joint is 100 mm below its parent (bones of 100 mm).
     fn pose() -> Pose3d {
-        let mut p = Pose3d { joints: vec![Vec3::ZERO; 18], weight: vec![0.8; 18] };
+        let mut p = Pose3d { joints: vec![Vec3::ZERO; BODY_JOINTS], weight: vec![0.8; BODY_JOINTS] };
         for (parent, child) in crate::skeleton::COCO18_BONES {
             p.joints[child] = p.joints[parent] + Vec3::new(0.0, 100.0, 0.0);
         }
@@ -79,7 +79,7 @@ mod tests {
         f[3].triangulated.as_mut().unwrap().joints[0] += Vec3::new(2000.0, 0.0, 0.0);
         assert_eq!(drop_implausible(&mut f, &bounds), 1);
         let p = f[3].triangulated.as_ref().unwrap();
-        assert!(!p.has(0) && (1..18).all(|j| p.has(j)));
+        assert!(!p.has(0) && (1..BODY_JOINTS).all(|j| p.has(j)));
         assert!(f.iter().enumerate().all(|(i, fr)| i == 3 || fr.triangulated.as_ref().unwrap().weight.iter().all(|&w| w > 0.0)));
     }
 

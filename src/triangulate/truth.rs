@@ -9,7 +9,7 @@ use crate::data::frame::Dataset;
 pub const FAR_MM: f64 = 300.0;
 
 /// A view whose detection lies within this of the truth's projection counts as a correct view
-/// of that joint, px (about twice a real detector's median error; DESIGN.md).
+/// of that joint, px (about twice a real detector's median error of 6-14 px).
 pub const CORRECT_VIEW_PX: f32 = 30.0;
 
 /// Error of the triangulation against the dataset's 3D truth.

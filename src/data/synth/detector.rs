@@ -28,7 +28,7 @@
 //!
 //! A keypoint that ends up outside the image is missing; a missing keypoint is written `0, 0, 0`.
 //! Occlusion, gross errors and swaps add to the clean error, so the `median_j` table is tuned for
-//! the *reported* medians to match DESIGN.md (see docs/synthetic.md for the measured figures).
+//! the *reported* medians to match a real detectors (docs/synthetic.md has the measured figures).
 
 use glam::{DVec2, Vec3};
 use rand::Rng;
@@ -280,7 +280,7 @@ fn detect_person(
         det.hands.swap(0, 1);
     }
     // statistics of the subject's final output against where the detector puts each slot (as
-    // DESIGN.md's figures were measured against a triangulation of the detections themselves)
+    // the real detector's figures were measured against a triangulation of its detections)
     if let Some(s) = stats {
         for (k, t) in truth.iter().enumerate() {
             if let (Some((u, _)), [x, y, c]) = (t, det.body[k]) {

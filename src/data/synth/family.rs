@@ -51,9 +51,9 @@ impl Family {
 
     /// Median of the *clean* error at the reference image scale, px (`median_j` in the module
     /// doc). Occlusion and gross errors add to it, so these are tuned (on the quick preset) so that
-    /// the reported errors match DESIGN.md's measured OpenPose medians: nose 6, shoulders 9-11,
-    /// elbows 10-14, wrists 10-13, hips 10, knees 10-12, ankles 11-13; eyes like the nose, ears
-    /// and fingers worse.
+    /// the reported errors match OpenPose's medians measured on a real capture (docs/synthetic.md):
+    /// nose 6, shoulders 9-11, elbows 10-14, wrists 10-13, hips 10, knees 10-12, ankles 11-13;
+    /// eyes like the nose, ears and fingers worse.
     pub fn clean_median_px(self) -> f32 {
         match self {
             Family::Nose => 4.6,

@@ -199,8 +199,11 @@ fn set_joint(det: &mut PersonKeypoints, k: usize, [x, y, c]: [f64; 3], camera: &
         dropped.edge_clamped += 1;
         return;
     }
+    // a camera of resolution 0 x 0 is uncalibrated (`mvlift predict` without a calibration):
+    // it has no image bounds to check against
     let [w, h] = camera.resolution;
-    if x < 0.0 || y < 0.0 || x >= w as f64 || y >= h as f64 {
+    let calibrated = w > 0 && h > 0;
+    if calibrated && (x < 0.0 || y < 0.0 || x >= w as f64 || y >= h as f64) {
         dropped.outside_image += 1;
         return;
     }
@@ -256,6 +259,13 @@ mod tests {
         assert_eq!(dropped, DroppedKeypoints { edge_clamped: 2, outside_image: 2 });
         assert_eq!(d[0].visible(), 1);
         assert_eq!(d[0].vis[4], 0.65);
+        // an uncalibrated camera (0 x 0, `predict` without a calibration) has no bounds, but
+        // a coordinate of exactly 0 is still OpenPose's clamp
+        let mut free = cam();
+        free.resolution = [0, 0];
+        let (d, dropped) = parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &free).unwrap();
+        assert_eq!(dropped, DroppedKeypoints { edge_clamped: 2, outside_image: 0 });
+        assert_eq!(d[0].visible(), 3);
     }
 
     #[test]

@@ -12,8 +12,11 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Number of body joints: OpenPose COCO-18, the paper's body model.
+pub const BODY_JOINTS: usize = 18;
+
 /// OpenPose COCO-18 body order (the paper's body model).
-pub const COCO18_NAMES: [&str; 18] = [
+pub const COCO18_NAMES: [&str; BODY_JOINTS] = [
     "Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "RHip",
     "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar",
 ];
@@ -29,6 +32,28 @@ pub const COCO18_BONES: [(usize, usize); 17] = [
     (1, 11), (11, 12), (12, 13), // left leg
     (1, 0), (0, 14), (14, 16), (0, 15), (15, 17), // head
 ];
+
+/// Longest plausible length of each [`COCO18_BONES`] bone, mm, for anyone up to about 2.1 m tall
+/// (a 1.62 m adult's bones are roughly 55 % of these): a triangulated bone longer than this is a
+/// wrong joint, whatever the subject.
+pub const COCO18_BONE_MAX_MM: [f32; 17] = [
+    350.0, 450.0, 400.0, // right arm: neck-shoulder, upper arm, forearm
+    350.0, 450.0, 400.0, // left arm
+    800.0, 650.0, 650.0, // right leg: neck-hip (the torso), thigh, shin
+    800.0, 650.0, 650.0, // left leg
+    400.0, 150.0, 200.0, 150.0, 200.0, // head: neck-nose, nose-eye, eye-ear (both sides)
+];
+
+/// Longest plausible hand bone (and body wrist to hand wrist), mm: a palm is under 130 mm long.
+pub const HAND_BONE_MAX_MM: f32 = 200.0;
+
+/// A triangulated bone longer than this times the subject's median length of that bone over its
+/// sequence (plus [`BONE_SLACK_MM`]) is implausible: a wrong joint, not an unusual pose.
+pub const BONE_RELATIVE_MAX: f32 = 1.6;
+
+/// Added to the relative bound so that short bones (fingers, face) are not dropped for the
+/// ordinary triangulation error of their two ends (~10 mm each).
+pub const BONE_SLACK_MM: f32 = 30.0;
 
 /// Panoptic Studio `coco19` order (hdPose3d_stage1_coco19), as in the current toolbox README.
 pub const PANOPTIC_COCO19_NAMES: [&str; 19] = [
@@ -54,9 +79,9 @@ pub const HAND21_NAMES: [&str; 21] = [
 pub const HAND_JOINTS: usize = 21;
 
 /// First index of the left hand in the 60-joint body-and-hands set.
-pub const LEFT_HAND_OFFSET: usize = 18;
+pub const LEFT_HAND_OFFSET: usize = BODY_JOINTS;
 /// First index of the right hand in the 60-joint body-and-hands set.
-pub const RIGHT_HAND_OFFSET: usize = 18 + HAND_JOINTS;
+pub const RIGHT_HAND_OFFSET: usize = BODY_JOINTS + HAND_JOINTS;
 
 /// Which joint set a run uses (config value `skeleton = "body" | "body-hands"`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -80,9 +105,25 @@ impl SkeletonKind {
     /// Number of joints `J`.
     pub fn joints(self) -> usize {
         match self {
-            SkeletonKind::Body => 18,
-            SkeletonKind::BodyHands => 18 + 2 * HAND_JOINTS,
+            SkeletonKind::Body => BODY_JOINTS,
+            SkeletonKind::BodyHands => BODY_JOINTS + 2 * HAND_JOINTS,
         }
+    }
+
+    /// The skeleton's bones with the longest plausible length of each, mm
+    /// ([`COCO18_BONE_MAX_MM`], [`HAND_BONE_MAX_MM`]).
+    pub fn bone_bounds(self) -> Vec<((usize, usize), f32)> {
+        self.skeleton()
+            .bones
+            .into_iter()
+            .map(|bone| {
+                let max = match COCO18_BONES.iter().position(|&b| b == bone) {
+                    Some(i) => COCO18_BONE_MAX_MM[i],
+                    None => HAND_BONE_MAX_MM,
+                };
+                (bone, max)
+            })
+            .collect()
     }
 
     /// Whether hands are part of the set.
@@ -277,6 +318,19 @@ pub fn body25_to_coco18() -> [usize; 18] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_bone_has_a_plausible_bound() {
+        let body = SkeletonKind::Body.bone_bounds();
+        assert_eq!(body.len(), COCO18_BONES.len());
+        // the torso is the longest body bone, the face's the shortest
+        assert_eq!(body[6], ((1, 8), 800.0));
+        assert_eq!(body[13], ((0, 14), 150.0));
+        let hands = SkeletonKind::BodyHands.bone_bounds();
+        assert_eq!(hands.len(), SkeletonKind::BodyHands.skeleton().bones.len());
+        assert_eq!(&hands[..COCO18_BONES.len()], &body[..]);
+        assert!(hands[COCO18_BONES.len()..].iter().all(|&(_, m)| m == HAND_BONE_MAX_MM));
+    }
 
     #[test]
     fn coco19_maps_joint_by_joint() {

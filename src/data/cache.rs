@@ -27,7 +27,8 @@ use crate::triangulate::{triangulate_dataset, TriangulateOptions};
 
 const MAGIC: &[u8; 8] = b"MVLDSET1";
 const TRAILER: &[u8; 4] = b"END!";
-const FORMAT_VERSION: u32 = 1;
+// 2: the load report counts dropped keypoints; triangulated weights are confidences
+const FORMAT_VERSION: u32 = 2;
 
 /// Whether the dataset came from the cache.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -54,9 +55,9 @@ pub fn load_cached(root: &Path, opts: &LoadOptions, tri: Option<&TriangulateOpti
     if let Some((data, report)) = read(&path, key) {
         return Ok((data, report, CacheStatus::Hit(path)));
     }
-    let (mut data, report) = load_dataset(root, opts)?;
+    let (mut data, mut report) = load_dataset(root, opts)?;
     if let Some(t) = tri {
-        triangulate_dataset(&mut data, t);
+        report.triangulation = Some(triangulate_dataset(&mut data, t));
     }
     std::fs::create_dir_all(cache_dir).map_err(|e| Error::io(cache_dir, e))?;
     write(&path, key, &data, &report)?;

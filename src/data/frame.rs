@@ -3,7 +3,7 @@
 //! A [`MultiViewFrame`] is one frame number of one sequence: per view, the camera (an index into
 //! the sequence's cameras), the 2D joints in the skeleton's order (undistorted pixels) and their
 //! visibility weights; optionally the 3D truth; and the triangulated 3D once
-//! [`crate::triangulate`] has run. Joint order is the dataset's [`SkeletonKind`]: COCO-18 body
+//! the triangulation (`mvlift::triangulate`) has run. Joint order is the dataset's [`SkeletonKind`]: COCO-18 body
 //! (18), or body and hands (60: body 0..18, left hand 18..39, right hand 39..60).
 
 use glam::{Vec2, Vec3};
@@ -170,6 +170,7 @@ impl Dataset {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::skeleton::BODY_JOINTS;
 
     fn tiny() -> Dataset {
         let cam = Camera::from_rows(
@@ -180,8 +181,8 @@ mod tests {
             [0.0; 5],
             [1920, 1080],
         );
-        let view = View { camera: 0, joints: vec![Vec2::new(960.0, 540.0); 18], vis: vec![1.0; 18] };
-        let frame = |n| MultiViewFrame { frame: n, views: vec![view.clone()], truth: Some(Pose3d::missing(18)), triangulated: None };
+        let view = View { camera: 0, joints: vec![Vec2::new(960.0, 540.0); BODY_JOINTS], vis: vec![1.0; BODY_JOINTS] };
+        let frame = |n| MultiViewFrame { frame: n, views: vec![view.clone()], truth: Some(Pose3d::missing(BODY_JOINTS)), triangulated: None };
         Dataset {
             skeleton: SkeletonKind::Body,
             sequences: vec![

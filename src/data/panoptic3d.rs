@@ -10,16 +10,20 @@ use serde::Deserialize;
 use std::path::Path;
 
 use crate::data::frame::Pose3d;
-use crate::data::panoptic::{json_error, CM_TO_MM, MIN_CONFIDENCE_3D};
+use crate::data::json::json_error;
 use crate::error::{Error, Result};
-use crate::skeleton::{coco19_to_coco18, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
+use crate::skeleton::{coco19_to_coco18, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 
+/// Panoptic stores centimetres; mvlift works in millimetres.
+pub const CM_TO_MM: f32 = 10.0;
+/// A Panoptic 3D joint with confidence at or below this is missing.
+pub const MIN_CONFIDENCE_3D: f64 = 0.1;
 
 /// One Panoptic 3D body in COCO-18 order, world mm.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Body3d {
     pub id: Option<i64>,
-    /// (18) joints and weights (1 present, 0 missing).
+    /// (BODY_JOINTS) joints and weights (1 present, 0 missing).
     pub pose: Pose3d,
 }
 
@@ -61,7 +65,7 @@ pub fn read_bodies(path: &Path) -> Result<Vec<Body3d>> {
             if let Some(i) = b.joints19.iter().position(|v| !v.is_finite()) {
                 return Err(Error::data(path, &field, format!("value at position {i} is not finite")));
             }
-            let mut pose = Pose3d::missing(18);
+            let mut pose = Pose3d::missing(BODY_JOINTS);
             for (k, &src) in map.iter().enumerate() {
                 let q = &b.joints19[4 * src..4 * src + 4];
                 let zero = q[0] == 0.0 && q[1] == 0.0 && q[2] == 0.0;
@@ -130,11 +134,12 @@ pub fn read_hands(path: &Path) -> Result<Vec<Hands3d>> {
 /// Writes one body as Panoptic `body3DScene_%08d.json` (coco19 order, cm, `id` 0): a drop-in
 /// replacement for the dataset's 3D truth. `pose` is COCO-18 first (18 or 60 joints, world mm).
 /// BodyCenter, which COCO-18 lacks, is the midpoint of the hips when both are present. A
-/// missing joint is written `0, 0, 0, -1` (the loader reads `c <= 0.1` as missing); a present
-/// one has its weight as confidence, raised to 0.2 so that it stays above the 0.1 threshold.
+/// missing joint is written `0, 0, 0, -1`; a present one has its weight as confidence (for a
+/// triangulated pose, the triangulation's own confidence), so that, as in Panoptic's files, a
+/// weight of 0.1 or less reads back as missing ([`MIN_CONFIDENCE_3D`]).
 pub fn write_body3d(path: &Path, pose: &Pose3d) -> Result<()> {
-    if pose.len() < 18 {
-        return Err(Error::shape("body pose", &[18], &[pose.len()]));
+    if pose.len() < BODY_JOINTS {
+        return Err(Error::shape("body pose", &[BODY_JOINTS], &[pose.len()]));
     }
     let map = coco19_to_coco18();
     let mut joints19 = vec![0.0f64; 76];
@@ -143,7 +148,7 @@ pub fn write_body3d(path: &Path, pose: &Pose3d) -> Result<()> {
     }
     let mut put = |q: usize, x: Vec3, w: f32| {
         let c = x / CM_TO_MM;
-        joints19[4 * q..4 * q + 4].copy_from_slice(&[c.x as f64, c.y as f64, c.z as f64, w.clamp(0.2, 1.0) as f64]);
+        joints19[4 * q..4 * q + 4].copy_from_slice(&[c.x as f64, c.y as f64, c.z as f64, w.min(1.0) as f64]);
     };
     for (k, &q) in map.iter().enumerate() {
         if pose.has(k) {
@@ -165,10 +170,12 @@ pub fn write_body3d(path: &Path, pose: &Pose3d) -> Result<()> {
 }
 
 /// Writes the hands of a 60-joint pose as Panoptic `handRecon3D_hd%08d.json` (`id` 0, cm); a
-/// hand with no joint present is left out, a missing landmark is written `0, 0, 0`.
+/// hand with no joint present is left out, a missing landmark is written `0, 0, 0`. Each hand's
+/// `averageScore` (21) holds the weights (the triangulation's confidences; 0 where missing), as
+/// Panoptic's hand files carry a score per landmark.
 pub fn write_hands3d(path: &Path, pose: &Pose3d) -> Result<()> {
-    if pose.len() != 18 + 2 * HAND_JOINTS {
-        return Err(Error::shape("body-and-hands pose", &[18 + 2 * HAND_JOINTS], &[pose.len()]));
+    if pose.len() != BODY_JOINTS + 2 * HAND_JOINTS {
+        return Err(Error::shape("body-and-hands pose", &[BODY_JOINTS + 2 * HAND_JOINTS], &[pose.len()]));
     }
     let mut person = serde_json::Map::new();
     person.insert("id".into(), 0.into());
@@ -182,7 +189,8 @@ pub fn write_hands3d(path: &Path, pose: &Pose3d) -> Result<()> {
                 [c.x as f64, c.y as f64, c.z as f64]
             })
             .collect();
-        person.insert(key.into(), serde_json::json!({ "landmarks": landmarks }));
+        let scores: Vec<f64> = (offset..offset + HAND_JOINTS).map(|k| if pose.has(k) { pose.weight[k].min(1.0) as f64 } else { 0.0 }).collect();
+        person.insert(key.into(), serde_json::json!({ "landmarks": landmarks, "averageScore": scores }));
     }
     write_json(path, &serde_json::json!({"version": 0.5, "people": [person]}))
 }

@@ -1,7 +1,7 @@
 //! Statistics of the detector's output against where it should have put each keypoint, kept as
 //! histograms so that a paper-scale dataset needs no list of every keypoint.
 
-use super::detector::{Family, FAMILIES};
+use super::family::{Family, FAMILIES};
 
 /// Error histogram per family: 0.25 px bins up to 500 px, plus confidence bins, so statistics of
 /// a paper-scale dataset need no list of every keypoint.
@@ -17,6 +17,8 @@ pub struct DetectorStats {
     pub in_image: Vec<u64>,
     pub reported: Vec<u64>,
     pub gross: u64,
+    /// keypoints with one coordinate clamped to 0 (the OpenPose edge artefact)
+    pub edge_clamped: u64,
     pub swaps: u64,
     pub splits: u64,
     pub bystander_views: u64,
@@ -35,6 +37,7 @@ impl Default for DetectorStats {
             in_image: vec![0; FAMILIES.len()],
             reported: vec![0; FAMILIES.len()],
             gross: 0,
+            edge_clamped: 0,
             swaps: 0,
             splits: 0,
             bystander_views: 0,
@@ -71,6 +74,7 @@ impl DetectorStats {
             self.reported[f] += o.reported[f];
         }
         self.gross += o.gross;
+        self.edge_clamped += o.edge_clamped;
         self.swaps += o.swaps;
         self.splits += o.splits;
         self.bystander_views += o.bystander_views;

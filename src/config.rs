@@ -170,10 +170,13 @@ impl OptimConfig {
 }
 
 /// Which implementation runs the training step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum BackendKind {
-    /// wgpu compute pipelines.
+    /// A hardware GPU when there is one, else the CPU backend (a software adapter such as
+    /// lavapipe is slower than the CPU backend on the same cores); see `backend_select`.
+    Auto,
+    /// wgpu compute pipelines, on whatever adapter there is (lavapipe included).
     Gpu,
     /// The plain-Rust reference.
     Cpu,
@@ -194,6 +197,9 @@ pub struct TrainConfig {
     /// Use the first GPU adapter whose name contains this (case-insensitive); any adapter if unset.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub adapter: Option<String>,
+    /// Threads of the CPU backend and of the data preparation and triangulation; 0 = every core.
+    /// The results do not depend on it.
+    pub threads: usize,
 }
 
 impl Default for Config {
@@ -283,8 +289,9 @@ impl Default for TrainConfig {
             patience: 0,
             log_every: 20,
             eval_batch_frames: 64,
-            backend: BackendKind::Gpu,
+            backend: BackendKind::Auto,
             adapter: None,
+            threads: 0,
         }
     }
 }

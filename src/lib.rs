@@ -3,6 +3,7 @@
 //! a plain-Rust CPU reference of the same maths.
 
 pub mod backend;
+pub mod backend_select;
 pub mod bench;
 pub mod camera;
 pub mod check;
@@ -19,6 +20,7 @@ pub mod model;
 pub mod predict;
 pub mod report;
 pub mod skeleton;
+pub mod threads;
 pub mod tolerance;
 pub mod train;
 pub mod triangulate;

@@ -18,6 +18,7 @@ fn options(backend: BackendKind) -> BenchOptions {
         backend,
         adapter: None,
         cpu_baseline: true,
+        threads: 2,
         budget: Budget { warmup: 1, repeats: 2, max_seconds: 5.0 },
         command: "bench_json test".into(),
     }
@@ -43,7 +44,7 @@ fn check_step(z: &Value, key: &str) {
 }
 
 fn check_common(r: &Value) -> &Value {
-    for k in ["mvlift_version", "unix_time", "command", "backend", "machine.os", "machine.cpu", "machine.cpu_threads", "budget.repeats"] {
+    for k in ["mvlift_version", "unix_time", "command", "backend", "machine.os", "machine.cpu", "machine.cpu_threads", "threads", "budget.repeats"] {
         get(r, k);
     }
     let sizes = get(r, "sizes").as_array().expect("sizes is an array");

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 use mvlift::camera::Camera;
+use mvlift::commands::backend_args::BackendArgs;
 use mvlift::commands::predict as cmd;
 use mvlift::config::BackendKind;
 use mvlift::data::panoptic::{read_bodies, read_calibration, CameraSelection};
@@ -88,7 +89,7 @@ fn output_is_written_atomically_and_parses() {
     let (openpose, calibration) = sequence_inputs(seq);
     let dir = scratch("out");
     let out = dir.join("pred.json");
-    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose, calibration: Some(calibration), out: out.clone(), backend: Some("cpu".into()), adapter: None };
+    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose, calibration: Some(calibration), out: out.clone(), backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() } };
     cmd::run(args).unwrap();
     let p = Prediction::read(&out).unwrap();
     assert_eq!(p.joint_names.len(), 18);
@@ -143,12 +144,12 @@ fn a_camera_missing_from_the_calibration_is_named_and_no_output_is_left() {
     let bad = dir.join("calibration_bad.json");
     std::fs::write(&bad, calib.to_string()).unwrap();
     let out = dir.join("pred.json");
-    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose, calibration: Some(bad), out: out.clone(), backend: Some("cpu".into()), adapter: None };
+    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose, calibration: Some(bad), out: out.clone(), backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() } };
     let e = format!("{:#}", cmd::run(args).unwrap_err());
     assert!(e.contains("`00_03`") && e.contains("calibration_bad.json") && e.contains("hd_00_03"), "{e}");
     assert!(!out.exists());
     // an output folder that does not exist is named before any work is done
-    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: dir.clone(), calibration: None, out: dir.join("nope/pred.json"), backend: None, adapter: None };
+    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: dir.clone(), calibration: None, out: dir.join("nope/pred.json"), backend: BackendArgs::default() };
     let e = format!("{:#}", cmd::run(args).unwrap_err());
     assert!(e.contains("--out") && e.contains("does not exist"), "{e}");
 }

@@ -9,7 +9,8 @@ use mvlift::report::{read_metrics_jsonl, Split};
 use mvlift::train::evaluate::evaluate;
 use mvlift::train::prepare::prepare;
 use mvlift::train::settings::mlp_spec;
-use mvlift::train::{make_backend, train, TrainOptions};
+use mvlift::backend_select::make_backend;
+use mvlift::train::{train, TrainOptions};
 
 fn tiny(data: &std::path::Path, backend: BackendKind) -> Config {
     let mut c = common::tiny_config(data, 24, 6, 32);
@@ -25,7 +26,7 @@ fn untrained_val_mpjpe(cfg: &Config) -> f64 {
     let prep = prepare(cfg, false).unwrap();
     let spec = mlp_spec(cfg, prep.data.joints());
     let frames = cfg.train.eval_batch_frames;
-    let (mut b, _) = make_backend(BackendKind::Cpu, None, &spec, frames * cfg.data.synth.cameras, cfg.seed).unwrap();
+    let (mut b, _) = make_backend(BackendKind::Cpu, None, 0, &spec, frames * cfg.data.synth.cameras, cfg.seed).unwrap();
     b.set_output_stats(&prep.norm.mu_3d, &prep.norm.sigma_3d).unwrap();
     let skeleton = cfg.data.skeleton.skeleton();
     let ev = evaluate(b.as_mut(), &prep.data, &prep.val, &prep.norm, &skeleton, cfg.model.visibility_input, frames, 0).unwrap();

@@ -87,6 +87,8 @@ pub struct BenchOptions {
     /// Also time the weak and strong steps on the CPU backend when the backend is the GPU, for the
     /// GPU / CPU ratio of the same run.
     pub cpu_baseline: bool,
+    /// Threads of the CPU backend's steps and GEMMs (0: every core).
+    pub threads: usize,
     pub budget: Budget,
     /// The command line, recorded in the report.
     pub command: String,
@@ -141,6 +143,8 @@ pub struct BenchReport {
     pub unix_time: u64,
     pub command: String,
     pub backend: String,
+    /// The CPU backend's threads (`--threads`, resolved).
+    pub threads: usize,
     pub machine: Machine,
     pub budget: Budget,
     pub sizes: Vec<SizeReport>,
@@ -153,10 +157,16 @@ fn cpu_name() -> String {
         .unwrap_or_else(|| std::env::consts::ARCH.to_string())
 }
 
-/// Runs the whole benchmark.
+/// Runs the whole benchmark, every CPU product on `opts.threads` threads.
 pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
+    crate::threads::install(opts.threads, || run_here(opts))?
+}
+
+fn run_here(opts: &BenchOptions) -> Result<BenchReport> {
     let ctx = match opts.backend {
         BackendKind::Gpu => Some(Arc::new(Context::new(opts.adapter.as_deref())?)),
+        // As `backend_select::make_backend` chooses: a hardware adapter, else the CPU backend.
+        BackendKind::Auto => Context::new(opts.adapter.as_deref()).ok().filter(|c| !c.is_software()).map(Arc::new),
         BackendKind::Cpu => None,
     };
     let machine = Machine {
@@ -173,19 +183,17 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         mvlift_version: env!("CARGO_PKG_VERSION").into(),
         unix_time: std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0),
         command: opts.command.clone(),
-        backend: match opts.backend {
-            BackendKind::Gpu => "gpu",
-            BackendKind::Cpu => "cpu",
-        }
-        .into(),
+        backend: if ctx.is_some() { "gpu" } else { "cpu" }.into(),
+        threads: crate::threads::resolve(opts.threads),
         machine,
         budget: opts.budget,
         sizes,
     })
 }
 
-fn cpu_steps(size: &BenchSize, batch: &crate::data::batch::Batch, mu: &[f32], sigma: &[f32], budget: &Budget) -> Result<(StepReport, StepReport)> {
-    let mut cpu = CpuBackend::new(&size.spec, size.rows(), 1)?;
+fn cpu_steps(size: &BenchSize, batch: &crate::data::batch::Batch, mu: &[f32], sigma: &[f32], opts: &BenchOptions) -> Result<(StepReport, StepReport)> {
+    let budget = &opts.budget;
+    let mut cpu = CpuBackend::with_threads(&size.spec, size.rows(), 1, opts.threads)?;
     cpu.set_output_stats(mu, sigma)?;
     let none = |_: &CpuBackend| Ok(());
     let weak = step::time_step(&mut cpu, &none, batch, Supervision::Weak, budget)?;
@@ -199,7 +207,7 @@ fn run_size(size: &BenchSize, ctx: Option<&Arc<Context>>, opts: &BenchOptions) -
     let rows = size.rows();
     let budget = &opts.budget;
     let Some(ctx) = ctx else {
-        let (weak, strong) = cpu_steps(size, &batch, &mu, &sigma, budget)?;
+        let (weak, strong) = cpu_steps(size, &batch, &mu, &sigma, opts)?;
         return Ok(SizeReport {
             size: size.clone(),
             samples_per_batch: rows,
@@ -244,7 +252,7 @@ fn run_size(size: &BenchSize, ctx: Option<&Arc<Context>>, opts: &BenchOptions) -
     };
     let linear = kernels::linear_report(&size.spec, rows, Some(&families), budget)?;
     let (cpu_weak, cpu_strong) = if opts.cpu_baseline {
-        let (w, s) = cpu_steps(size, &batch, &mu, &sigma, budget)?;
+        let (w, s) = cpu_steps(size, &batch, &mu, &sigma, opts)?;
         (Some(w), Some(s))
     } else {
         (None, None)

@@ -9,12 +9,6 @@ use crate::bench::{self, BenchOptions, BenchSize, Budget};
 use crate::config::{BackendKind, Config};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum BackendArg {
-    Gpu,
-    Cpu,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SizeArg {
     /// Width 1024, 8 frames x 16 views, 18 joints.
     Paper,
@@ -27,9 +21,12 @@ pub struct Args {
     /// Config whose network and batch size are benchmarked beside the paper's (default: the quick config).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Which backend runs the steps.
+    /// Which backend runs the steps (auto: a hardware GPU, else the CPU backend).
     #[arg(long, value_enum, default_value = "gpu")]
-    pub backend: BackendArg,
+    pub backend: BackendKind,
+    /// Threads of the CPU backend (0 = every core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
     /// Print one JSON object with every number instead of the summary.
     #[arg(long)]
     pub json: bool,
@@ -79,10 +76,8 @@ pub fn options(args: &Args) -> anyhow::Result<BenchOptions> {
         .collect();
     Ok(BenchOptions {
         sizes,
-        backend: match args.backend {
-            BackendArg::Gpu => BackendKind::Gpu,
-            BackendArg::Cpu => BackendKind::Cpu,
-        },
+        backend: args.backend,
+        threads: args.threads,
         adapter: args.adapter.clone(),
         cpu_baseline: !args.no_cpu_baseline,
         budget: Budget { warmup: args.warmup, repeats: args.repeats, max_seconds: args.max_seconds },

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
 
+use crate::commands::backend_args::BackendArgs;
 use crate::config::Config;
 use crate::loss_config::Supervision;
 use crate::report::{write_report, Plotter, ReportInput, RunResult};
@@ -16,11 +17,9 @@ pub struct Args {
     /// Config file; its loss.supervision is ignored (both are trained).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Override the config's train.backend.
-    #[arg(long, value_parser = ["gpu", "cpu"])]
-    pub backend: Option<String>,
-    #[arg(long)]
-    pub adapter: Option<String>,
+    /// Overrides of the config's train.backend, adapter and threads.
+    #[command(flatten)]
+    pub backend: BackendArgs,
     /// Folder for the two runs (weak/, strong/) and the combined report/ (default runs/compare-<time>).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -54,12 +53,12 @@ pub fn compare(cfg: &Config, out: &std::path::Path, bars: bool) -> crate::Result
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let cfg = crate::commands::train::load_config(args.config.as_ref(), None, args.backend.as_deref(), args.adapter.as_deref())?;
+    let cfg = crate::commands::train::load_config(args.config.as_ref(), None, &args.backend)?;
     let out = args.out.clone().unwrap_or_else(|| crate::commands::train::default_run_dir("compare"));
     if out.join("report").join("results.md").exists() {
         anyhow::bail!("{} already holds a comparison; choose another --out", out.display());
     }
-    let (weak, strong) = compare(&cfg, &out, !args.quiet).with_context(|| format!("comparing into {}", out.display()))?;
+    let (weak, strong) = crate::threads::install(cfg.train.threads, || compare(&cfg, &out, !args.quiet)).and_then(|r| r).with_context(|| format!("comparing into {}", out.display()))?;
     let (w, s) = (weak.test.summary.overall.mpjpe, strong.test.summary.overall.mpjpe);
     println!();
     println!("Table 2: mean per-joint error on the test split (mm)");

@@ -10,11 +10,13 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context as _, Result};
 
 use crate::checkpoint::write_atomically;
+use crate::commands::backend_args::BackendArgs;
 use crate::config::{BackendKind, Config, Source};
 use crate::data::frame::{Dataset, FrameRef};
 use crate::error::Error;
 use crate::predict::lifter::Lifter;
 use crate::skeleton::LEFT_HAND_OFFSET;
+use crate::threads;
 use crate::train::evaluate::{evaluate, Evaluation, Reference};
 use crate::train::prepare::prepare;
 use crate::train::state;
@@ -32,12 +34,9 @@ pub struct Args {
     /// data.split.
     #[arg(long)]
     pub data: Option<PathBuf>,
-    /// Override the checkpoint's train.backend.
-    #[arg(long, value_parser = ["gpu", "cpu"])]
-    pub backend: Option<String>,
-    /// Use the GPU adapter whose name contains this.
-    #[arg(long)]
-    pub adapter: Option<String>,
+    /// Overrides of the checkpoint's train.backend, adapter and threads.
+    #[command(flatten)]
+    pub backend: BackendArgs,
     /// Also write the metrics (the EvalSummary) to this JSON file.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -85,12 +84,14 @@ pub struct EvalRequest {
     /// `None`: the checkpoint's train.backend.
     pub backend: Option<BackendKind>,
     pub adapter: Option<String>,
+    /// `None`: the checkpoint's train.threads.
+    pub threads: Option<usize>,
     pub progress: bool,
 }
 
 impl EvalRequest {
     pub fn new(checkpoint: impl Into<PathBuf>) -> Self {
-        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, backend: None, adapter: None, progress: false }
+        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, backend: None, adapter: None, threads: None, progress: false }
     }
 }
 
@@ -175,7 +176,7 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     }
     let max_views = prep.data.sequences.iter().flat_map(|s| s.frames.iter().map(|f| f.views.len())).max().unwrap_or(1).max(1);
     let batch_frames = cfg.train.eval_batch_frames;
-    let mut lifter = Lifter::from_saved(&req.checkpoint, saved, req.backend, req.adapter.as_deref(), batch_frames * max_views)?;
+    let mut lifter = Lifter::from_saved(&req.checkpoint, saved, req.backend, req.adapter.as_deref(), req.threads, batch_frames * max_views)?;
     notes.extend(lifter.notes.iter().cloned());
     let skeleton = lifter.saved.skeleton.skeleton();
     let norm = lifter.saved.norm.clone();
@@ -242,11 +243,14 @@ pub fn run(args: Args) -> Result<()> {
         checkpoint: args.checkpoint.clone(),
         split: args.split.parse()?,
         data: args.data.clone(),
-        backend: args.backend.as_deref().map(|b| if b == "cpu" { BackendKind::Cpu } else { BackendKind::Gpu }),
-        adapter: args.adapter.clone(),
+        backend: args.backend.backend,
+        adapter: args.backend.adapter.clone(),
+        threads: args.backend.threads,
         progress: !args.quiet,
     };
-    let outcome = evaluate_checkpoint(&req).with_context(|| format!("evaluating {}", args.checkpoint.display()))?;
+    // The dataset preparation's threads too; the backend's come from the checkpoint otherwise.
+    let threads = req.threads.unwrap_or(0);
+    let outcome = threads::install(threads, || evaluate_checkpoint(&req)).and_then(|r| r).with_context(|| format!("evaluating {}", args.checkpoint.display()))?;
     for n in &outcome.notes {
         eprintln!("{n}");
     }

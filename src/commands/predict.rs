@@ -5,7 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
 
-use crate::config::BackendKind;
+use crate::commands::backend_args::BackendArgs;
+use crate::threads;
 use crate::predict::{predict, PredictOptions, Prediction};
 
 #[derive(clap::Args, Debug)]
@@ -26,12 +27,9 @@ pub struct Args {
     /// camera frame) and, with a calibration, the fused world pose and root (mm).
     #[arg(long)]
     pub out: PathBuf,
-    /// Override the checkpoint's train.backend.
-    #[arg(long, value_parser = ["gpu", "cpu"])]
-    pub backend: Option<String>,
-    /// Use the GPU adapter whose name contains this.
-    #[arg(long)]
-    pub adapter: Option<String>,
+    /// Overrides of the checkpoint's train.backend, adapter and threads.
+    #[command(flatten)]
+    pub backend: BackendArgs,
 }
 
 /// One line of what a prediction holds.
@@ -63,9 +61,10 @@ pub fn check_out_folder(path: &std::path::Path) -> crate::Result<()> {
 pub fn run(args: Args) -> Result<()> {
     check_out_folder(&args.out)?;
     let mut opts = PredictOptions::new(&args.checkpoint, &args.openpose, args.calibration.clone());
-    opts.backend = args.backend.as_deref().map(|b| if b == "cpu" { BackendKind::Cpu } else { BackendKind::Gpu });
-    opts.adapter = args.adapter.clone();
-    let prediction = predict(&opts).with_context(|| format!("lifting {} with {}", args.openpose.display(), args.checkpoint.display()))?;
+    opts.backend = args.backend.backend;
+    opts.adapter = args.backend.adapter.clone();
+    opts.threads = args.backend.threads;
+    let prediction = threads::install(opts.threads.unwrap_or(0), || predict(&opts)).and_then(|r| r).with_context(|| format!("lifting {} with {}", args.openpose.display(), args.checkpoint.display()))?;
     for n in &prediction.notes {
         eprintln!("{n}");
     }

@@ -4,7 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
 
-use crate::config::{BackendKind, Config};
+use crate::commands::backend_args::BackendArgs;
+use crate::config::Config;
+use crate::threads;
 use crate::loss_config::Supervision;
 use crate::train::{train, TrainOptions, TrainOutcome};
 
@@ -16,12 +18,10 @@ pub struct Args {
     /// Override the config's loss.supervision.
     #[arg(long, value_parser = ["weak", "strong"])]
     pub supervision: Option<String>,
-    /// Override the config's train.backend.
-    #[arg(long, value_parser = ["gpu", "cpu"])]
-    pub backend: Option<String>,
-    /// Use the GPU adapter whose name contains this.
-    #[arg(long)]
-    pub adapter: Option<String>,
+    /// Overrides of the config's train.backend, adapter and threads (with --resume only
+    /// --threads is used: the run continues on the backend it was started on).
+    #[command(flatten)]
+    pub backend: BackendArgs,
     /// Run folder (default: runs/<supervision>-<time>).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -34,7 +34,7 @@ pub struct Args {
 }
 
 /// The config of `args`, with the command-line overrides applied.
-pub fn load_config(path: Option<&PathBuf>, supervision: Option<&str>, backend: Option<&str>, adapter: Option<&str>) -> Result<Config> {
+pub fn load_config(path: Option<&PathBuf>, supervision: Option<&str>, backend: &BackendArgs) -> Result<Config> {
     let mut cfg = match path {
         Some(p) => Config::load(p).with_context(|| format!("loading config {}", p.display()))?,
         None => Config::default(),
@@ -42,12 +42,7 @@ pub fn load_config(path: Option<&PathBuf>, supervision: Option<&str>, backend: O
     if let Some(s) = supervision {
         cfg.loss.supervision = if s == "strong" { Supervision::Strong } else { Supervision::Weak };
     }
-    if let Some(b) = backend {
-        cfg.train.backend = if b == "cpu" { BackendKind::Cpu } else { BackendKind::Gpu };
-    }
-    if let Some(a) = adapter {
-        cfg.train.adapter = Some(a.to_string());
-    }
+    backend.apply(&mut cfg.train);
     cfg.validate()?;
     Ok(cfg)
 }
@@ -63,16 +58,21 @@ pub fn run(args: Args) -> Result<()> {
         Some(dir) => {
             let saved = crate::train::state::load(&dir.join("checkpoints/last.safetensors"))
                 .with_context(|| format!("reading the run to resume in {}", dir.display()))?;
-            (saved.config, TrainOptions { out: dir.clone(), resume: true, progress: true, bars: true, stop_after_steps: None })
+            let mut cfg = saved.config;
+            if let Some(t) = args.backend.threads {
+                cfg.train.threads = t;
+            }
+            (cfg, TrainOptions { out: dir.clone(), resume: true, progress: true, bars: true, stop_after_steps: None })
         }
         None => {
-            let cfg = load_config(args.config.as_ref(), args.supervision.as_deref(), args.backend.as_deref(), args.adapter.as_deref())?;
+            let cfg = load_config(args.config.as_ref(), args.supervision.as_deref(), &args.backend)?;
             let out = args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
             (cfg, TrainOptions { out, resume: false, progress: true, bars: true, stop_after_steps: None })
         }
     };
     let opts = TrainOptions { bars: !args.quiet, ..opts };
-    let outcome = train(&cfg, &opts).with_context(|| format!("training into {}", opts.out.display()))?;
+    // Dataset preparation uses rayon too: on the same number of threads as the backend.
+    let outcome = threads::install(cfg.train.threads, || train(&cfg, &opts)).and_then(|r| r).with_context(|| format!("training into {}", opts.out.display()))?;
     print_outcome(&outcome);
     Ok(())
 }

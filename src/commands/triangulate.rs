@@ -41,6 +41,9 @@ pub struct Args {
     /// Cache folder for the parsed dataset (none: parse every time).
     #[arg(long)]
     pub cache: Option<PathBuf>,
+    /// Threads for parsing and triangulating (0 = every core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
 }
 
 /// What a run did.
@@ -56,7 +59,7 @@ pub struct Summary {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let s = execute(&args)?;
+    let s = crate::threads::install(args.threads, || execute(&args))??;
     println!("{}", s.report);
     println!(
         "triangulated {} of {} joints in {} frames in {:.2} s; wrote {}",

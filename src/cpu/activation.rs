@@ -5,7 +5,11 @@
 //! # Shapes
 //! x, y, dy, dx (n) = (B, H) flattened.
 
+use crate::cpu::par::for_element_blocks;
 use crate::model::dropout_hash;
+
+/// Operations per element, for [`for_element_blocks`]'s threshold: the dropout hash dominates.
+const WORK_PER_ELEMENT: usize = 8;
 
 /// Which elements dropout keeps, and the scale of kept ones.
 #[derive(Debug, Clone, Copy)]
@@ -27,15 +31,23 @@ impl DropoutMask {
 }
 
 pub fn relu_dropout_forward(x: &[f32], mask: Option<&DropoutMask>, y: &mut [f32]) {
-    for i in 0..x.len() {
-        let k = mask.map_or(1.0, |m| m.factor(i));
-        y[i] = x[i].max(0.0) * k;
-    }
+    assert_eq!(x.len(), y.len());
+    for_element_blocks(y, WORK_PER_ELEMENT, |first, y| {
+        for (j, y) in y.iter_mut().enumerate() {
+            let i = first + j;
+            let k = mask.map_or(1.0, |m| m.factor(i));
+            *y = x[i].max(0.0) * k;
+        }
+    });
 }
 
 pub fn relu_dropout_backward(x: &[f32], dy: &[f32], mask: Option<&DropoutMask>, dx: &mut [f32]) {
-    for i in 0..x.len() {
-        let k = mask.map_or(1.0, |m| m.factor(i));
-        dx[i] = if x[i] > 0.0 { dy[i] * k } else { 0.0 };
-    }
+    assert_eq!(x.len(), dx.len());
+    for_element_blocks(dx, WORK_PER_ELEMENT, |first, dx| {
+        for (j, dx) in dx.iter_mut().enumerate() {
+            let i = first + j;
+            let k = mask.map_or(1.0, |m| m.factor(i));
+            *dx = if x[i] > 0.0 { dy[i] * k } else { 0.0 };
+        }
+    });
 }

@@ -10,6 +10,24 @@
 //! x, y, xhat, dy, dx (B, H); gamma, beta, dgamma, dbeta (H); stats (2, H) = [mean; invstd];
 //! running (2, H) = [mean; var].
 
+use crate::cpu::par::{for_element_blocks, for_row_blocks, for_row_blocks_of};
+
+// Every per-feature sum runs over the rows in row order, whichever thread holds the feature, so
+// the statistics do not depend on the thread count (`cpu::par`). The loops go row by row so that
+// they read the (B, H) buffers in memory order.
+
+/// `sum[f] = sum over rows b of term(b * h + f)` for every feature f, in row order.
+fn feature_sums(rows: usize, h: usize, sum: &mut [f32], term: impl Fn(usize) -> f32 + Sync) {
+    for_element_blocks(sum, rows, |first, sum| {
+        sum.fill(0.0);
+        for b in 0..rows {
+            for (j, s) in sum.iter_mut().enumerate() {
+                *s += term(b * h + first + j);
+            }
+        }
+    });
+}
+
 /// Training forward; writes `y`, `xhat`, `stats` and updates `running`.
 #[allow(clippy::too_many_arguments)]
 pub fn batchnorm_forward_train(
@@ -25,42 +43,48 @@ pub fn batchnorm_forward_train(
     stats: &mut [f32],
     running: &mut [f32],
 ) {
+    let mut mean = vec![0.0f32; h];
+    feature_sums(rows, h, &mut mean, |i| x[i]);
+    for m in &mut mean {
+        *m /= rows as f32;
+    }
+    let mut ss = vec![0.0f32; h];
+    feature_sums(rows, h, &mut ss, |i| {
+        let d = x[i] - mean[i % h];
+        d * d
+    });
     for f in 0..h {
-        let mut s = 0.0f32;
-        for b in 0..rows {
-            s += x[b * h + f];
-        }
-        let mean = s / rows as f32;
-        let mut ss = 0.0f32;
-        for b in 0..rows {
-            let d = x[b * h + f] - mean;
-            ss += d * d;
-        }
-        let var = ss / rows as f32;
-        let invstd = 1.0 / (var + eps).sqrt();
-        for b in 0..rows {
-            let i = b * h + f;
-            xhat[i] = (x[i] - mean) * invstd;
-            y[i] = gamma[f] * xhat[i] + beta[f];
-        }
-        stats[f] = mean;
-        stats[h + f] = invstd;
-        let unbiased = if rows > 1 { ss / (rows - 1) as f32 } else { var };
-        running[f] = (1.0 - momentum) * running[f] + momentum * mean;
+        let var = ss[f] / rows as f32;
+        stats[f] = mean[f];
+        stats[h + f] = 1.0 / (var + eps).sqrt();
+        let unbiased = if rows > 1 { ss[f] / (rows - 1) as f32 } else { var };
+        running[f] = (1.0 - momentum) * running[f] + momentum * mean[f];
         running[h + f] = (1.0 - momentum) * running[h + f] + momentum * unbiased;
     }
+    let stats = &*stats;
+    for_row_blocks_of([&mut y[..rows * h], &mut xhat[..rows * h]], h, 2 * h, |first, [y, xhat]| {
+        for (r, (y, xhat)) in y.chunks_exact_mut(h).zip(xhat.chunks_exact_mut(h)).enumerate() {
+            let x = &x[(first + r) * h..][..h];
+            for f in 0..h {
+                xhat[f] = (x[f] - stats[f]) * stats[h + f];
+                y[f] = gamma[f] * xhat[f] + beta[f];
+            }
+        }
+    });
 }
 
 /// Evaluation forward with the running averages.
 #[allow(clippy::too_many_arguments)]
 pub fn batchnorm_forward_eval(x: &[f32], gamma: &[f32], beta: &[f32], running: &[f32], rows: usize, h: usize, eps: f32, y: &mut [f32]) {
-    for f in 0..h {
-        let invstd = 1.0 / (running[h + f] + eps).sqrt();
-        for b in 0..rows {
-            let i = b * h + f;
-            y[i] = gamma[f] * (x[i] - running[f]) * invstd + beta[f];
+    let invstd: Vec<f32> = (0..h).map(|f| 1.0 / (running[h + f] + eps).sqrt()).collect();
+    for_row_blocks(&mut y[..rows * h], h, h, |first, y| {
+        for (r, y) in y.chunks_exact_mut(h).enumerate() {
+            let x = &x[(first + r) * h..][..h];
+            for f in 0..h {
+                y[f] = gamma[f] * (x[f] - running[f]) * invstd[f] + beta[f];
+            }
         }
-    }
+    });
 }
 
 /// Backward of the training forward.
@@ -77,19 +101,17 @@ pub fn batchnorm_backward(
     dbeta: &mut [f32],
 ) {
     let n = rows as f32;
-    for f in 0..h {
-        let (mut sum_dy, mut sum_dy_xhat) = (0.0f32, 0.0f32);
-        for b in 0..rows {
-            let i = b * h + f;
-            sum_dy += dy[i];
-            sum_dy_xhat += dy[i] * xhat[i];
+    feature_sums(rows, h, dbeta, |i| dy[i]);
+    feature_sums(rows, h, dgamma, |i| dy[i] * xhat[i]);
+    let (sum_dy, sum_dy_xhat) = (&*dbeta, &*dgamma);
+    let k: Vec<f32> = (0..h).map(|f| gamma[f] * stats[h + f] / n).collect();
+    for_row_blocks(&mut dx[..rows * h], h, h, |first, dx| {
+        for (r, dx) in dx.chunks_exact_mut(h).enumerate() {
+            let i = (first + r) * h;
+            let (dy, xhat) = (&dy[i..][..h], &xhat[i..][..h]);
+            for f in 0..h {
+                dx[f] = k[f] * (n * dy[f] - sum_dy[f] - xhat[f] * sum_dy_xhat[f]);
+            }
         }
-        dgamma[f] = sum_dy_xhat;
-        dbeta[f] = sum_dy;
-        let k = gamma[f] * stats[h + f] / n;
-        for b in 0..rows {
-            let i = b * h + f;
-            dx[i] = k * (n * dy[i] - sum_dy - xhat[i] * sum_dy_xhat);
-        }
-    }
+    });
 }

@@ -1,6 +1,8 @@
 //! The whole network on the CPU: forward and backward composed from the per-op functions, and the
 //! [`Backend`] implementation. This is the specification the GPU backend is tested against.
 
+use std::sync::Arc;
+
 use crate::backend::{check_input, check_output_stats, AdamHyper, Backend, Mode};
 use crate::cpu::loss::loss_forward_backward;
 use crate::data::batch::Batch;
@@ -11,6 +13,7 @@ use crate::cpu::batchnorm::{batchnorm_backward, batchnorm_forward_eval, batchnor
 use crate::cpu::linear::{linear_backward_input, linear_backward_params, linear_forward};
 use crate::cpu::residual::{residual_backward, residual_forward};
 use crate::error::{Error, Result};
+use crate::threads;
 use crate::model::{check_len, dropout_scale, dropout_threshold, Layout, MlpSpec, ParamLayout, BN_EPS, BN_MOMENTUM};
 
 /// What the training forward keeps for the backward pass, per layer `l` with a batch norm.
@@ -47,11 +50,19 @@ pub struct CpuBackend {
     /// Output statistics `mu_X`, `sigma_X` (3J).
     out_stats: Option<(Vec<f32>, Vec<f32>)>,
     last_losses: Option<LossTerms>,
+    /// The threads a training step and a prediction run on ([`crate::cpu::par`] splits ops over
+    /// them); its size never changes a result.
+    pool: Arc<rayon::ThreadPool>,
 }
 
 impl CpuBackend {
-    /// A backend for batches of up to `max_rows` samples, parameters from `seed`.
+    /// A backend for batches of up to `max_rows` samples, parameters from `seed`, on every core.
     pub fn new(spec: &MlpSpec, max_rows: usize, seed: u64) -> Result<Self> {
+        Self::with_threads(spec, max_rows, seed, 0)
+    }
+
+    /// [`CpuBackend::new`] on `threads` threads (0: every core; see [`crate::threads`]).
+    pub fn with_threads(spec: &MlpSpec, max_rows: usize, seed: u64, threads: usize) -> Result<Self> {
         spec.validate()?;
         if max_rows == 0 {
             return Err(Error::size("max_rows", "a backend needs room for at least one sample"));
@@ -72,6 +83,7 @@ impl CpuBackend {
             acts: Activations::default(),
             out_stats: None,
             last_losses: None,
+            pool: threads::pool(threads)?,
         })
     }
 
@@ -277,6 +289,26 @@ impl Backend for CpuBackend {
     }
 
     fn train_step(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()> {
+        let pool = self.pool.clone();
+        pool.install(|| self.train_step_here(batch, loss, hp, seed, step))
+    }
+
+    fn last_losses(&self) -> Result<LossTerms> {
+        self.last_losses.ok_or_else(|| Error::size("losses", "no training step has run yet"))
+    }
+
+    fn predict(&mut self, input: &[f32], rows: usize) -> Result<Vec<f32>> {
+        let pool = self.pool.clone();
+        pool.install(|| {
+            self.forward(input, rows, Mode::Eval)?;
+            self.output()
+        })
+    }
+}
+
+impl CpuBackend {
+    /// [`Backend::train_step`] on the current rayon pool.
+    fn train_step_here(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()> {
         let (mu, sigma) = self.out_stats.clone().ok_or_else(|| Error::size("train_step", "set_output_stats was never called"))?;
         self.forward(&batch.input, batch.samples(), Mode::Train { seed, step })?;
         let x_n = self.output()?;
@@ -285,10 +317,6 @@ impl Backend for CpuBackend {
         self.adam_step(hp)?;
         self.last_losses = Some(terms);
         Ok(())
-    }
-
-    fn last_losses(&self) -> Result<LossTerms> {
-        self.last_losses.ok_or_else(|| Error::size("losses", "no training step has run yet"))
     }
 }
 

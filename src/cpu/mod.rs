@@ -9,6 +9,7 @@ pub mod geometry;
 pub mod linear;
 pub mod loss;
 pub mod mlp;
+pub mod par;
 pub mod residual;
 
 pub use mlp::CpuBackend;

@@ -142,6 +142,12 @@ impl Context {
             .clone()
     }
 
+    /// Whether the adapter renders in software on the CPU (lavapipe / llvmpipe, WARP, SwiftShader):
+    /// there the CPU backend does the same work faster on the same cores.
+    pub fn is_software(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
     /// One line naming the adapter: name, backend, type, driver.
     pub fn describe(&self) -> String {
         let i = &self.info;

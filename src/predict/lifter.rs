@@ -12,7 +12,7 @@ use glam::Vec2;
 use crate::backend::Backend;
 use crate::config::BackendKind;
 use crate::error::{Error, Result};
-use crate::train::make_backend;
+use crate::backend_select::make_backend;
 use crate::train::state::{self, Saved};
 
 /// Rows per forward pass when lifting (a few hundred views; the CPU backend is fast at this).
@@ -36,15 +36,16 @@ pub struct Lifter {
 impl Lifter {
     /// Reads `path` and puts its state on a backend of `kind` (`None`: the checkpoint's
     /// `train.backend`) able to run `max_rows` rows at once (at least [`LIFT_ROWS`]).
-    pub fn open(path: &Path, kind: Option<BackendKind>, adapter: Option<&str>, max_rows: usize) -> Result<Lifter> {
-        Lifter::from_saved(path, state::load(path)?, kind, adapter, max_rows)
+    pub fn open(path: &Path, kind: Option<BackendKind>, adapter: Option<&str>, threads: Option<usize>, max_rows: usize) -> Result<Lifter> {
+        Lifter::from_saved(path, state::load(path)?, kind, adapter, threads, max_rows)
     }
 
     /// [`Lifter::open`] for a checkpoint already read from `path`.
-    pub fn from_saved(path: &Path, saved: Saved, kind: Option<BackendKind>, adapter: Option<&str>, max_rows: usize) -> Result<Lifter> {
+    pub fn from_saved(path: &Path, saved: Saved, kind: Option<BackendKind>, adapter: Option<&str>, threads: Option<usize>, max_rows: usize) -> Result<Lifter> {
         let kind = kind.unwrap_or(saved.config.train.backend);
+        let threads = threads.unwrap_or(saved.config.train.threads);
         let rows = max_rows.max(LIFT_ROWS);
-        let (mut backend, fallback) = make_backend(kind, adapter, &saved.spec, rows, saved.config.seed)?;
+        let (mut backend, fallback) = make_backend(kind, adapter, threads, &saved.spec, rows, saved.config.seed)?;
         state::restore(backend.as_mut(), &saved)?;
         Ok(Lifter { path: path.to_path_buf(), saved, backend, notes: fallback.into_iter().collect() })
     }

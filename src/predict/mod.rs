@@ -44,6 +44,8 @@ pub struct PredictOptions {
     /// `None`: the checkpoint's `train.backend`.
     pub backend: Option<BackendKind>,
     pub adapter: Option<String>,
+    /// `None`: the checkpoint's `train.threads`.
+    pub threads: Option<usize>,
     pub subject: SubjectOptions,
     pub triangulate: TriangulateOptions,
 }
@@ -56,6 +58,7 @@ impl PredictOptions {
             calibration,
             backend: None,
             adapter: None,
+            threads: None,
             subject: SubjectOptions::default(),
             triangulate: TriangulateOptions::default(),
         }
@@ -120,7 +123,7 @@ fn choose_views(people: Vec<Vec<Detection>>, cameras: &[Camera], fuse: bool, roo
 /// Lifts every frame of `opts.openpose` (see the module docs).
 pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
     let input = discover(&opts.openpose)?;
-    let mut lifter = Lifter::open(&opts.checkpoint, opts.backend, opts.adapter.as_deref(), lifter::LIFT_ROWS)?;
+    let mut lifter = Lifter::open(&opts.checkpoint, opts.backend, opts.adapter.as_deref(), opts.threads, lifter::LIFT_ROWS)?;
     let skeleton_kind = lifter.saved.skeleton;
     let skeleton = skeleton_kind.skeleton();
     let root = skeleton.root;

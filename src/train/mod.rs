@@ -10,19 +10,15 @@ pub mod settings;
 pub mod state;
 
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::backend::Backend;
-use crate::config::{BackendKind, Config};
-use crate::cpu::CpuBackend;
+use crate::backend_select::make_backend;
+use crate::config::Config;
 use crate::data::batcher::Batcher;
 use crate::error::{Error, Result};
-use crate::gpu::{Context, GpuBackend, LinearPath};
 use crate::loss_config::{LossTerms, Projection};
-use crate::model::MlpSpec;
 use crate::report::{MetricRecord, Split};
 
 use evaluate::{evaluate, Evaluation};
@@ -54,38 +50,6 @@ pub struct TrainOutcome {
     pub epochs_done: usize,
     pub records: Vec<MetricRecord>,
     pub notes: Vec<String>,
-}
-
-/// The backend a config asks for. With `gpu` and no usable adapter it says so and falls back to
-/// the CPU backend; the second value is that message, for the caller to show.
-pub fn make_backend(kind: BackendKind, adapter: Option<&str>, spec: &MlpSpec, max_rows: usize, seed: u64) -> Result<(Box<dyn Backend>, Option<String>)> {
-    match kind {
-        BackendKind::Cpu => Ok((Box::new(CpuBackend::new(spec, max_rows, seed)?), None)),
-        BackendKind::Gpu => match Context::new(adapter) {
-            Ok(ctx) => {
-                // A software adapter works, but the CPU backend's GEMM is an order of magnitude
-                // faster on the same cores (BENCHMARKS.md): say so rather than switch silently.
-                let cpu_adapter = ctx.info.device_type == wgpu::DeviceType::Cpu;
-                let ctx = Arc::new(ctx);
-                let gpu = GpuBackend::new(ctx.clone(), spec, max_rows, seed)?;
-                let note = cpu_adapter.then(|| {
-                    let mut n = format!("the GPU adapter `{}` is a software renderer: on this machine `--backend cpu` is usually much faster", ctx.info.name);
-                    // The textured linear path is what makes a CPU adapter usable; say why it is off.
-                    if gpu.linear_path() == LinearPath::Buffer {
-                        if let Some(why) = LinearPath::textured_unsupported(&ctx, spec, max_rows) {
-                            n.push_str(&format!("; its linear layers run on the slower buffer path because {why}"));
-                        }
-                    }
-                    n
-                });
-                Ok((Box::new(gpu), note))
-            }
-            Err(e) => {
-                let note = format!("no usable GPU adapter ({e}); training on the CPU backend");
-                Ok((Box::new(CpuBackend::new(spec, max_rows, seed)?), Some(note)))
-            }
-        },
-    }
 }
 
 /// The most views any frame of the dataset has (the evaluation batch's `V`).
@@ -146,7 +110,7 @@ fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir) -> Result<TrainOutc
     }
     let eval_frames = cfg.train.eval_batch_frames;
     let max_rows = (views * frames_per_batch).max(eval_frames * max_views(&prep));
-    let (mut backend, fallback) = make_backend(cfg.train.backend, cfg.train.adapter.as_deref(), &spec, max_rows, cfg.seed)?;
+    let (mut backend, fallback) = make_backend(cfg.train.backend, cfg.train.adapter.as_deref(), cfg.train.threads, &spec, max_rows, cfg.seed)?;
     notes.extend(fallback);
     for n in &notes {
         say(opts, None, n);

@@ -1,0 +1,63 @@
+//! Which [`Backend`] runs a training, an evaluation or a prediction: `train.backend` (`auto`,
+//! `gpu`, `cpu`), the adapter filter and the thread count, turned into a built backend and one
+//! line for the user saying which and why. Beside the `Backend` trait so that `train` and
+//! `predict` both use it without importing each other; wgpu types stay behind `gpu::Context`.
+
+use std::sync::Arc;
+
+use crate::backend::Backend;
+use crate::config::BackendKind;
+use crate::cpu::CpuBackend;
+use crate::error::Result;
+use crate::gpu::{Context, GpuBackend, LinearPath};
+use crate::model::MlpSpec;
+use crate::threads;
+
+/// The backend `kind` asks for, for batches of up to `max_rows` samples, parameters from `seed`;
+/// the CPU backend on `threads` threads (0: every core). The second value is a line for the user:
+/// with `auto`, which backend was chosen and why; with `gpu`, why it fell back to the CPU or that
+/// the adapter is a software renderer; `None` with `cpu`.
+///
+/// `auto` takes a hardware GPU when there is one, else the CPU backend: a software adapter
+/// (lavapipe) runs the same step several times slower on the same cores (BENCHMARKS.md), so it
+/// is used only when asked for by `gpu`.
+pub fn make_backend(kind: BackendKind, adapter: Option<&str>, threads: usize, spec: &MlpSpec, max_rows: usize, seed: u64) -> Result<(Box<dyn Backend>, Option<String>)> {
+    let cpu = || -> Result<Box<dyn Backend>> { Ok(Box::new(CpuBackend::with_threads(spec, max_rows, seed, threads)?)) };
+    let on_threads = format!("cpu on {} threads", threads::resolve(threads));
+    match kind {
+        BackendKind::Cpu => Ok((cpu()?, None)),
+        BackendKind::Auto => match Context::new(adapter) {
+            Ok(ctx) if !ctx.is_software() => {
+                let note = format!("backend auto: gpu, on the hardware adapter {}", ctx.describe());
+                Ok((Box::new(GpuBackend::new(Arc::new(ctx), spec, max_rows, seed)?), Some(note)))
+            }
+            Ok(ctx) => {
+                let note = format!(
+                    "backend auto: {on_threads}, since the only GPU adapter, `{}`, is a software renderer (`--backend gpu` uses it anyway)",
+                    ctx.info.name
+                );
+                Ok((cpu()?, Some(note)))
+            }
+            Err(e) => Ok((cpu()?, Some(format!("backend auto: {on_threads}, since there is no usable GPU adapter ({e})")))),
+        },
+        BackendKind::Gpu => match Context::new(adapter) {
+            Ok(ctx) => {
+                let software = ctx.is_software();
+                let ctx = Arc::new(ctx);
+                let gpu = GpuBackend::new(ctx.clone(), spec, max_rows, seed)?;
+                let note = software.then(|| {
+                    let mut n = format!("the GPU adapter `{}` is a software renderer: on this machine `--backend cpu` (or auto) is usually much faster", ctx.info.name);
+                    // The textured linear path is what makes a CPU adapter usable; say why it is off.
+                    if gpu.linear_path() == LinearPath::Buffer {
+                        if let Some(why) = LinearPath::textured_unsupported(&ctx, spec, max_rows) {
+                            n.push_str(&format!("; its linear layers run on the slower buffer path because {why}"));
+                        }
+                    }
+                    n
+                });
+                Ok((Box::new(gpu), note))
+            }
+            Err(e) => Ok((cpu()?, Some(format!("no usable GPU adapter ({e}); training on the CPU backend ({on_threads})")))),
+        },
+    }
+}

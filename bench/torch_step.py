@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""The weak (and strong) training step of mvlift in PyTorch, for a same-GPU comparison with
-`mvlift bench --json` (scripts/bench-gpu.sh runs both).
+"""The weak (and strong) training step of mvlift in PyTorch, for a same-device comparison with
+`mvlift bench --json`: on one GPU (scripts/bench-gpu.sh runs both) or on the CPU with the same
+number of threads as mvlift's CPU backend (`--device cpu --threads N`; scripts/bench-cpu.sh).
 
 Same network (Martinez-style MLP: Linear(in, H, no bias) -> BN -> ReLU -> Dropout, two residual
 blocks of 2 x [Linear(H, H, no bias) -> BN -> ReLU -> Dropout], Linear(H, 3J) with bias), same
@@ -10,7 +11,7 @@ optimiser (Adam, lr 5e-4, betas 0.9/0.999, eps 1e-8, L2 weight decay 1e-5). The 
 but shaped like a real one (cameras ~3.2 m away, masked views, invisible joints). f32 throughout,
 eager mode by default (`--compile` tries torch.compile). Prints one JSON object.
 
-Needs nothing from the network: only torch (and a CUDA GPU; `--device cpu` works for a dry run).
+Needs nothing from the network: only torch (and, for `--device cuda`, a CUDA GPU).
 """
 import argparse, json, math, statistics, sys, time
 
@@ -117,9 +118,16 @@ def main():
     ap.add_argument("--warmup", type=int, default=10)
     ap.add_argument("--repeats", type=int, default=50)
     ap.add_argument("--device", default="cuda")
+    ap.add_argument("--threads", type=int, default=0,
+                    help="CPU threads for the step (torch.set_num_threads; 0 = PyTorch's default, every core)")
     ap.add_argument("--compile", action="store_true", help="torch.compile the step (reported separately)")
     args = ap.parse_args()
     dev = torch.device(args.device)
+    if args.threads > 0:
+        # Intra-op threads run the products and element-wise ops; one inter-op thread, as mvlift
+        # runs one op at a time.
+        torch.set_num_threads(args.threads)
+        torch.set_num_interop_threads(1)
     if dev.type == "cuda" and not torch.cuda.is_available():
         sys.exit("torch_step.py: no CUDA device visible to PyTorch (use --device cpu for a dry run)")
     torch.backends.cuda.matmul.allow_tf32 = False   # mvlift computes in plain f32: compare like with like
@@ -131,6 +139,7 @@ def main():
     sigma = torch.full((3 * j,), 250.0, device=dev)
     sigma[:3] = 0
     out = {"torch_version": torch.__version__, "device": torch.cuda.get_device_name(dev) if dev.type == "cuda" else "cpu",
+           "threads": torch.get_num_threads(),
            "samples_per_step": fr * vw, "hidden": args.hidden, "joints": j, "frames": fr, "views": vw,
            "tf32": False, "compiled": args.compile, "command": " ".join(sys.argv)}
     for sup in ["weak", "strong"]:
@@ -160,7 +169,7 @@ def main():
             ms.append((time.perf_counter() - t) * 1e3)
         med = statistics.median(ms)
         out[f"{sup}_step"] = {"median_ms": med, "min_ms": min(ms), "runs": len(ms), "steps_per_s": 1e3 / med,
-                              "samples_per_s": 1e3 / med * fr * vw, "last_loss": float(loss)}
+                              "samples_per_s": 1e3 / med * fr * vw, "last_loss": float(loss.detach())}
     print(json.dumps(out, indent=2))
 
 

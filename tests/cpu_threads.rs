@@ -49,7 +49,8 @@ fn one_and_two_threads_train_the_same_parameters_bit_for_bit() {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
     let rows = FRAMES * VIEWS;
     pool.install(|| {
-        assert_eq!(block_count(rows, HIDDEN * HIDDEN), 2, "matrix products are split");
+        // A product counts a sixteenth of a unit per multiply-add (`cpu::linear`).
+        assert_eq!(block_count(rows, HIDDEN * HIDDEN / 16), 2, "matrix products are split");
         assert_eq!(block_count(rows, 2 * HIDDEN), 2, "batch-norm normalisation is split");
     });
 

@@ -16,13 +16,13 @@ use crate::cpu::par::{for_element_blocks, for_row_blocks, for_row_blocks_of};
 // the statistics do not depend on the thread count (`cpu::par`). The loops go row by row so that
 // they read the (B, H) buffers in memory order.
 
-/// `sum[f] = sum over rows b of term(b * h + f)` for every feature f, in row order.
-fn feature_sums(rows: usize, h: usize, sum: &mut [f32], term: impl Fn(usize) -> f32 + Sync) {
+/// `sum[f] = sum over rows b of term(b * h + f, f)` for every feature f, in row order.
+fn feature_sums(rows: usize, h: usize, sum: &mut [f32], term: impl Fn(usize, usize) -> f32 + Sync) {
     for_element_blocks(sum, rows, |first, sum| {
         sum.fill(0.0);
         for b in 0..rows {
             for (j, s) in sum.iter_mut().enumerate() {
-                *s += term(b * h + first + j);
+                *s += term(b * h + first + j, first + j);
             }
         }
     });
@@ -44,13 +44,13 @@ pub fn batchnorm_forward_train(
     running: &mut [f32],
 ) {
     let mut mean = vec![0.0f32; h];
-    feature_sums(rows, h, &mut mean, |i| x[i]);
+    feature_sums(rows, h, &mut mean, |i, _| x[i]);
     for m in &mut mean {
         *m /= rows as f32;
     }
     let mut ss = vec![0.0f32; h];
-    feature_sums(rows, h, &mut ss, |i| {
-        let d = x[i] - mean[i % h];
+    feature_sums(rows, h, &mut ss, |i, f| {
+        let d = x[i] - mean[f];
         d * d
     });
     for f in 0..h {
@@ -101,8 +101,8 @@ pub fn batchnorm_backward(
     dbeta: &mut [f32],
 ) {
     let n = rows as f32;
-    feature_sums(rows, h, dbeta, |i| dy[i]);
-    feature_sums(rows, h, dgamma, |i| dy[i] * xhat[i]);
+    feature_sums(rows, h, dbeta, |i, _| dy[i]);
+    feature_sums(rows, h, dgamma, |i, _| dy[i] * xhat[i]);
     let (sum_dy, sum_dy_xhat) = (&*dbeta, &*dgamma);
     let k: Vec<f32> = (0..h).map(|f| gamma[f] * stats[h + f] / n).collect();
     for_row_blocks(&mut dx[..rows * h], h, h, |first, dx| {

@@ -4,47 +4,65 @@
 //! x (B, in), w (out, in) row-major, b (out), y (B, out); gradients the same as their tensors.
 //! The products go through `matrixmultiply::sgemm`, a real CPU GEMM, so the CPU backend is a usable
 //! fallback and an honest yardstick for the GPU kernels; the strides below spell out each product.
-//! Each product runs on the backend's threads as blocks of whole rows of its output
+//! Each product runs on the backend's threads as blocks of rows or of columns of its output
 //! ([`crate::cpu::par`]): every element is still one `sgemm` dot product over the whole inner
 //! dimension, so the thread count does not change a bit. (`matrixmultiply`'s own `threading`
 //! feature takes its thread count from the `MATMUL_NUM_THREADS` environment variable only, so it
 //! could not honour `[train] threads`.)
 
-use crate::cpu::par::{for_element_blocks, for_row_blocks};
+use crate::cpu::par::{for_element_blocks, for_index_blocks, for_row_blocks};
 
-/// `C (m, n) = A (m, k) B (k, n)` with arbitrary row / column strides (in elements), in blocks of
-/// rows of C on the current rayon pool.
+/// `C (m, n) = A (m, k) B (k, n)` with arbitrary row / column strides of A and B (in elements),
+/// C row-major, in blocks on the current rayon pool.
+///
+/// Each block packs its part of one operand and the whole other one, so the cut goes along the
+/// longer side of C: with 128 rows and 1024 columns (a forward at the paper's size) cutting rows
+/// would pack the 1024 x 1024 weight once per block; cutting columns packs it once in all.
 #[allow(clippy::too_many_arguments)]
 fn gemm(m: usize, k: usize, n: usize, a: &[f32], a_rs: usize, a_cs: usize, b: &[f32], b_rs: usize, b_cs: usize, c: &mut [f32]) {
-    for_row_blocks(&mut c[..m * n], n, k * n, |first, block| {
-        let rows = block.len() / n.max(1);
-        // The block's A starts `first` rows down; the last element it reads is within `a` as for
-        // the whole product.
-        gemm_serial(rows, k, n, &a[first * a_rs..], a_rs, a_cs, b, b_rs, b_cs, block);
-    });
-}
-
-/// One `sgemm` call on this thread: `C (m, n) = A (m, k) B (k, n)`.
-#[allow(clippy::too_many_arguments)]
-fn gemm_serial(m: usize, k: usize, n: usize, a: &[f32], a_rs: usize, a_cs: usize, b: &[f32], b_rs: usize, b_cs: usize, c: &mut [f32]) {
+    let c = &mut c[..m * n];
     if m == 0 || n == 0 {
         return;
     }
     if k == 0 {
-        c[..m * n].fill(0.0);
+        c.fill(0.0);
         return;
     }
-    // SAFETY: the strides and sizes describe sub-slices of `a`, `b` and `c`, checked by the
-    // callers' assertions on the slice lengths.
-    unsafe {
-        matrixmultiply::sgemm(
-            m, k, n, 1.0,
-            a.as_ptr(), a_rs as isize, a_cs as isize,
-            b.as_ptr(), b_rs as isize, b_cs as isize,
-            0.0,
-            c.as_mut_ptr(), n as isize, 1,
-        );
+    // SAFETY (both arms): the strides and sizes describe sub-matrices of `a`, `b` and `c`, whose
+    // lengths the callers assert; the blocks of C are disjoint (rows, or columns, of one block
+    // each), so no element is written by two threads.
+    if m >= n {
+        for_row_blocks(c, n, (k * n).div_ceil(FMAS_PER_WORK), |first, block| unsafe {
+            sgemm(block.len() / n, k, n, a.as_ptr().add(first * a_rs), a_rs, a_cs, b.as_ptr(), b_rs, b_cs, block.as_mut_ptr(), n)
+        });
+    } else {
+        let out = SharedOut(c.as_mut_ptr());
+        for_index_blocks(n, (k * m).div_ceil(FMAS_PER_WORK), |first, cols| unsafe {
+            sgemm(m, k, cols, a.as_ptr(), a_rs, a_cs, b.as_ptr().add(first * b_cs), b_rs, b_cs, out.at(first), n)
+        });
     }
+}
+
+/// Multiply-adds per unit of [`crate::cpu::par`] work: `sgemm`'s vectorised multiply-add costs
+/// about a sixteenth of one element of the plain element-wise loops the threshold was set on.
+const FMAS_PER_WORK: usize = 16;
+
+/// C's first element, shared by the column blocks of [`gemm`]; each writes only its own columns.
+struct SharedOut(*mut f32);
+// SAFETY: the blocks write disjoint elements through it, and `gemm` waits for all of them.
+unsafe impl Sync for SharedOut {}
+
+impl SharedOut {
+    /// Element `i` of C's first row (a method, so that closures capture the `Sync` wrapper).
+    fn at(&self, i: usize) -> *mut f32 {
+        self.0.wrapping_add(i)
+    }
+}
+
+/// One `sgemm` call on this thread: `C (m, n) = A (m, k) B (k, n)`, C with row stride `c_rs`.
+#[allow(clippy::too_many_arguments)]
+unsafe fn sgemm(m: usize, k: usize, n: usize, a: *const f32, a_rs: usize, a_cs: usize, b: *const f32, b_rs: usize, b_cs: usize, c: *mut f32, c_rs: usize) {
+    matrixmultiply::sgemm(m, k, n, 1.0, a, a_rs as isize, a_cs as isize, b, b_rs as isize, b_cs as isize, 0.0, c, c_rs as isize, 1);
 }
 
 /// y = x w^T + b  (no bias: `b = None`)

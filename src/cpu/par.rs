@@ -46,6 +46,24 @@ where
     for_row_blocks(out, 1, work_per_element, f)
 }
 
+/// `f(first, len)` over the indices `0..count` cut into contiguous ranges the way
+/// [`for_row_blocks`] cuts rows, for outputs that are not one slice (the columns of a matrix).
+pub fn for_index_blocks<F>(count: usize, work_per_index: usize, f: F)
+where
+    F: Fn(usize, usize) + Sync,
+{
+    if count == 0 {
+        return;
+    }
+    let blocks = block_count(count, work_per_index);
+    if blocks == 1 {
+        f(0, count);
+        return;
+    }
+    let per_block = count.div_ceil(blocks);
+    (0..count.div_ceil(per_block)).into_par_iter().for_each(|i| f(i * per_block, per_block.min(count - i * per_block)));
+}
+
 /// [`for_row_blocks`] over `N` outputs of the same shape (rows, width), cut at the same rows:
 /// `f(first_row, [block of each output])`.
 pub fn for_row_blocks_of<const N: usize, F>(outs: [&mut [f32]; N], width: usize, work_per_row: usize, f: F)

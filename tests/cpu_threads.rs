@@ -10,9 +10,9 @@ use mvlift::cpu::CpuBackend;
 use mvlift::loss_config::{LossConfig, Supervision};
 use mvlift::model::MlpSpec;
 
-/// Width 256 and 8 x 16 = 128 rows: the matrix products and the batch norms' normalisation are
+/// Width 512 and 8 x 16 = 128 rows: the matrix products and the batch norms' normalisation are
 /// above the split threshold, so 2 threads really cut them (checked below).
-const HIDDEN: usize = 256;
+const HIDDEN: usize = 512;
 const FRAMES: usize = 8;
 const VIEWS: usize = 16;
 const STEPS: u32 = 4;
@@ -49,9 +49,10 @@ fn one_and_two_threads_train_the_same_parameters_bit_for_bit() {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
     let rows = FRAMES * VIEWS;
     pool.install(|| {
-        // A product counts a sixteenth of a unit per multiply-add (`cpu::linear`).
-        assert_eq!(block_count(rows, HIDDEN * HIDDEN / 16), 2, "matrix products are split");
-        assert_eq!(block_count(rows, 2 * HIDDEN), 2, "batch-norm normalisation is split");
+        // A product counts an eighth of a unit per multiply-add (`cpu::linear`), the batch norm's
+        // normalisation 4 per element (`cpu::batchnorm`).
+        assert_eq!(block_count(rows, HIDDEN * HIDDEN / 8), 2, "matrix products are split");
+        assert_eq!(block_count(rows, 4 * HIDDEN), 2, "batch-norm normalisation is split");
     });
 
     let one = train(1);

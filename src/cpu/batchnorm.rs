@@ -18,7 +18,7 @@ use crate::cpu::par::{for_element_blocks, for_row_blocks, for_row_blocks_of};
 
 /// `sum[f] = sum over rows b of term(b * h + f, f)` for every feature f, in row order.
 fn feature_sums(rows: usize, h: usize, sum: &mut [f32], term: impl Fn(usize, usize) -> f32 + Sync) {
-    for_element_blocks(sum, rows, |first, sum| {
+    for_element_blocks(sum, 2 * rows, |first, sum| {
         sum.fill(0.0);
         for b in 0..rows {
             for (j, s) in sum.iter_mut().enumerate() {
@@ -62,7 +62,7 @@ pub fn batchnorm_forward_train(
         running[h + f] = (1.0 - momentum) * running[h + f] + momentum * unbiased;
     }
     let stats = &*stats;
-    for_row_blocks_of([&mut y[..rows * h], &mut xhat[..rows * h]], h, 2 * h, |first, [y, xhat]| {
+    for_row_blocks_of([&mut y[..rows * h], &mut xhat[..rows * h]], h, 4 * h, |first, [y, xhat]| {
         for (r, (y, xhat)) in y.chunks_exact_mut(h).zip(xhat.chunks_exact_mut(h)).enumerate() {
             let x = &x[(first + r) * h..][..h];
             for f in 0..h {
@@ -77,7 +77,7 @@ pub fn batchnorm_forward_train(
 #[allow(clippy::too_many_arguments)]
 pub fn batchnorm_forward_eval(x: &[f32], gamma: &[f32], beta: &[f32], running: &[f32], rows: usize, h: usize, eps: f32, y: &mut [f32]) {
     let invstd: Vec<f32> = (0..h).map(|f| 1.0 / (running[h + f] + eps).sqrt()).collect();
-    for_row_blocks(&mut y[..rows * h], h, h, |first, y| {
+    for_row_blocks(&mut y[..rows * h], h, 4 * h, |first, y| {
         for (r, y) in y.chunks_exact_mut(h).enumerate() {
             let x = &x[(first + r) * h..][..h];
             for f in 0..h {
@@ -105,7 +105,7 @@ pub fn batchnorm_backward(
     feature_sums(rows, h, dgamma, |i, _| dy[i] * xhat[i]);
     let (sum_dy, sum_dy_xhat) = (&*dbeta, &*dgamma);
     let k: Vec<f32> = (0..h).map(|f| gamma[f] * stats[h + f] / n).collect();
-    for_row_blocks(&mut dx[..rows * h], h, h, |first, dx| {
+    for_row_blocks(&mut dx[..rows * h], h, 5 * h, |first, dx| {
         for (r, dx) in dx.chunks_exact_mut(h).enumerate() {
             let i = (first + r) * h;
             let (dy, xhat) = (&dy[i..][..h], &xhat[i..][..h]);

@@ -43,9 +43,10 @@ fn gemm(m: usize, k: usize, n: usize, a: &[f32], a_rs: usize, a_cs: usize, b: &[
     }
 }
 
-/// Multiply-adds per unit of [`crate::cpu::par`] work: `sgemm`'s vectorised multiply-add costs
-/// about a sixteenth of one element of the plain element-wise loops the threshold was set on.
-const FMAS_PER_WORK: usize = 16;
+/// Multiply-adds per unit of [`crate::cpu::par`] work: `sgemm` does about 30 G multiply-adds/s
+/// on one core here, some 25 times one element of ReLU + dropout (0.8 ns); 8 rather than 25
+/// because each block also packs the operand it shares with the others again.
+const FMAS_PER_WORK: usize = 8;
 
 /// C's first element, shared by the column blocks of [`gemm`]; each writes only its own columns.
 struct SharedOut(*mut f32);

@@ -7,18 +7,18 @@
 //! loop over the same inputs, whatever the number of blocks. Nothing is summed across blocks, so
 //! the thread count never changes a result bit (`tests/cpu_threads.rs` checks whole trainings).
 //!
-//! Why a threshold: handing a block to another thread costs a few microseconds (a wake-up and a
-//! cache miss per block), so an op splits only when it has more work than that. The work is
-//! counted in "element operations" (one multiply-add of a matrix product, one element of an
-//! element-wise op) and [`MIN_WORK_PER_BLOCK`] was measured on the bench sizes (BENCHMARKS.md,
-//! "CPU backend on every core").
-
+//! Why a threshold: handing a block to another thread costs microseconds (a wake-up, the caches
+//! of the other core), so an op splits only when each block has enough work to pay for it. Work
+//! is counted in element operations (one element of an element-wise loop's arithmetic; a matrix
+//! product counts its multiply-adds at a fraction, see `cpu::linear`).
+//!
 use rayon::prelude::*;
 
 /// Below this much work per block an op is not split further (and an op with less work in all
-/// runs on the calling thread). Measured with `mvlift bench --backend cpu` on 2 cores: splitting
-/// width-128 batch norms (8 K elements) lost time, splitting width-1024 ones (128 K) won.
-pub const MIN_WORK_PER_BLOCK: usize = 32 * 1024;
+/// runs on the calling thread): about 13 us on one core (16 K elements of ReLU + dropout at
+/// 0.8 ns each), several times the hand-off. Measured on 2 cores (BENCHMARKS.md, "CPU backend on
+/// every core"): the quick config's width-128 ops stay serial, the paper size's split.
+pub const MIN_WORK_PER_BLOCK: usize = 128 * 1024;
 
 /// How many blocks `rows` rows of `work_per_row` each are cut into on the current pool: one per
 /// thread at most, none smaller than [`MIN_WORK_PER_BLOCK`] (always at least one).

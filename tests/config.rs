@@ -190,3 +190,36 @@ fn explicit_split_and_schedules() {
     let lr2 = c.optim.lr_at(2);
     assert!((lr2 - 5e-4 * 0.96 * 0.96).abs() < 1e-15, "{lr2}");
 }
+
+#[derive(clap::Parser)]
+struct TrainCli {
+    #[command(flatten)]
+    args: mvlift::commands::train::Args,
+}
+
+fn train_args(argv: &[&str]) -> Result<mvlift::commands::train::Args, clap::Error> {
+    use clap::Parser;
+    TrainCli::try_parse_from(std::iter::once("train").chain(argv.iter().copied())).map(|c| c.args)
+}
+
+#[test]
+fn backend_threads_default_to_auto_on_every_core_and_the_flags_override_them() {
+    use mvlift::commands::train::load_config;
+    use mvlift::config::BackendKind;
+    let d = Config::default();
+    assert_eq!((d.train.backend, d.train.threads), (BackendKind::Auto, 0));
+    let none = train_args(&[]).unwrap();
+    let cfg = load_config(None, None, &none.backend).unwrap();
+    assert_eq!((cfg.train.backend, cfg.train.threads, cfg.train.adapter), (BackendKind::Auto, 0, None));
+    let given = train_args(&["--backend", "cpu", "--threads", "3", "--adapter", "llvm"]).unwrap();
+    let cfg = load_config(None, None, &given.backend).unwrap();
+    assert_eq!((cfg.train.backend, cfg.train.threads, cfg.train.adapter.as_deref()), (BackendKind::Cpu, 3, Some("llvm")));
+    assert_eq!(load_config(None, None, &train_args(&["--backend", "gpu"]).unwrap().backend).unwrap().train.backend, BackendKind::Gpu);
+    assert!(train_args(&["--backend", "tpu"]).is_err(), "an unknown backend is a parse error");
+    assert!(train_args(&["--threads", "-1"]).is_err(), "a negative thread count is a parse error");
+    assert!(train_args(&["--resume", "runs/x", "--threads", "2"]).is_err(), "a resumed run keeps its settings");
+    // The config key, and the saved config of a run from before the key existed (no `threads`).
+    let cfg = Config::from_toml_str("[train]\nbackend = \"cpu\"\nthreads = 2\n").unwrap();
+    assert_eq!((cfg.train.backend, cfg.train.threads), (BackendKind::Cpu, 2));
+    assert_eq!(Config::from_toml_str("[train]\nbackend = \"gpu\"\n").unwrap().train.threads, 0);
+}

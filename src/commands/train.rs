@@ -18,15 +18,15 @@ pub struct Args {
     /// Override the config's loss.supervision.
     #[arg(long, value_parser = ["weak", "strong"])]
     pub supervision: Option<String>,
-    /// Overrides of the config's train.backend, adapter and threads (with --resume only
-    /// --threads is used: the run continues on the backend it was started on).
+    /// Overrides of the config's train.backend, adapter and threads (not with --resume: a run
+    /// continues with the settings it was started with).
     #[command(flatten)]
     pub backend: BackendArgs,
     /// Run folder (default: runs/<supervision>-<time>).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Continue the run in this folder where it stopped (its saved config is used).
-    #[arg(long, conflicts_with_all = ["config", "out", "supervision"])]
+    #[arg(long, conflicts_with_all = ["config", "out", "supervision", "backend", "adapter", "threads"])]
     pub resume: Option<PathBuf>,
     /// Only log lines, no progress bars.
     #[arg(long)]
@@ -58,11 +58,7 @@ pub fn run(args: Args) -> Result<()> {
         Some(dir) => {
             let saved = crate::train::state::load(&dir.join("checkpoints/last.safetensors"))
                 .with_context(|| format!("reading the run to resume in {}", dir.display()))?;
-            let mut cfg = saved.config;
-            if let Some(t) = args.backend.threads {
-                cfg.train.threads = t;
-            }
-            (cfg, TrainOptions { out: dir.clone(), resume: true, progress: true, bars: true, stop_after_steps: None })
+            (saved.config, TrainOptions { out: dir.clone(), resume: true, progress: true, bars: true, stop_after_steps: None })
         }
         None => {
             let cfg = load_config(args.config.as_ref(), args.supervision.as_deref(), &args.backend)?;

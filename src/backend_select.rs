@@ -23,7 +23,10 @@ use crate::threads;
 /// is used only when asked for by `gpu`.
 pub fn make_backend(kind: BackendKind, adapter: Option<&str>, threads: usize, spec: &MlpSpec, max_rows: usize, seed: u64) -> Result<(Box<dyn Backend>, Option<String>)> {
     let cpu = || -> Result<Box<dyn Backend>> { Ok(Box::new(CpuBackend::with_threads(spec, max_rows, seed, threads)?)) };
-    let on_threads = format!("cpu on {} threads", threads::resolve(threads));
+    let on_threads = match threads::resolve(threads) {
+        1 => "cpu on 1 thread".to_string(),
+        n => format!("cpu on {n} threads"),
+    };
     match kind {
         BackendKind::Cpu => Ok((cpu()?, None)),
         BackendKind::Auto => match Context::new(adapter) {

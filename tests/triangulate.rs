@@ -149,6 +149,7 @@ fn command_writes_a_drop_in_panoptic_ground_truth() {
         skip_bad_frames: false,
         outlier_px: 60.0,
         cache: None,
+        threads: 0,
     };
     let s = execute(&args).unwrap();
     assert_eq!(s.frames_written, 3);

@@ -30,27 +30,41 @@ sed -e 's/^views_per_frame = .*/views_per_frame = 16/' -e 's/^frames_per_batch =
 
 # Interleaved, so that a change in the machine's load hits both programs alike.
 args=(--json --backend cpu --threads "$threads" --warmup 3 --repeats 30 --max-seconds 20 --config "$out/width128.toml")
+# PyTorch twice per width: with its default OpenMP threads, which spin while waiting, and with
+# OMP_WAIT_POLICY=PASSIVE, which sleep; on a busy machine spinning costs PyTorch up to 10x, so the
+# ratio is taken against the faster of the two, per step.
+torch() {
+  timeout 300 "$py" bench/torch_step.py --device cpu --threads "$threads" "$@" 2>/dev/null
+}
 timeout 200 "$bin" bench "${args[@]}" --sizes paper > "$out/mvlift-1024.json"
-timeout 200 "$py" bench/torch_step.py --device cpu --threads "$threads" --hidden 1024 --warmup 5 --repeats 30 2>/dev/null > "$out/torch-1024.json"
+torch --hidden 1024 --warmup 5 --repeats 30 > "$out/torch-1024.json"
+OMP_WAIT_POLICY=PASSIVE torch --hidden 1024 --warmup 5 --repeats 30 > "$out/torch-passive-1024.json"
 timeout 200 "$bin" bench "${args[@]}" --sizes config > "$out/mvlift-128.json"
-timeout 200 "$py" bench/torch_step.py --device cpu --threads "$threads" --hidden 128 --warmup 10 --repeats 100 2>/dev/null > "$out/torch-128.json"
+torch --hidden 128 --warmup 10 --repeats 100 > "$out/torch-128.json"
+OMP_WAIT_POLICY=PASSIVE torch --hidden 128 --warmup 10 --repeats 100 > "$out/torch-passive-128.json"
 
 "$py" - "$out" <<'PY'
 import json, sys
 d = sys.argv[1]
 rows = []
 for width in ["1024", "128"]:
-    m = json.load(open(f"{d}/mvlift-{width}.json")); t = json.load(open(f"{d}/torch-{width}.json"))
+    m = json.load(open(f"{d}/mvlift-{width}.json"))
+    ts = {"spin": json.load(open(f"{d}/torch-{width}.json")), "passive": json.load(open(f"{d}/torch-passive-{width}.json"))}
     z = m["sizes"][0]
-    assert z["size"]["spec"]["hidden"] == int(width) == t["hidden"], (z["size"], t["hidden"])
-    assert z["samples_per_batch"] == t["samples_per_step"], (z["samples_per_batch"], t["samples_per_step"])
+    for t in ts.values():
+        assert z["size"]["spec"]["hidden"] == int(width) == t["hidden"], (z["size"], t["hidden"])
+        assert z["samples_per_batch"] == t["samples_per_step"], (z["samples_per_batch"], t["samples_per_step"])
     for sup in ["weak", "strong"]:
-        a, b = z[f"{sup}_step"], t[f"{sup}_step"]
+        a = z[f"{sup}_step"]
+        wait, t = max(ts.items(), key=lambda kv: kv[1][f"{sup}_step"]["samples_per_s"])
+        b = t[f"{sup}_step"]
         r = a["samples_per_s"] / b["samples_per_s"]
+        other = ts["passive" if wait == "spin" else "spin"][f"{sup}_step"]["median_ms"]
         rows.append({"width": int(width), "supervision": sup, "mvlift_ms": a["timing"]["median_ms"], "torch_ms": b["median_ms"],
+                     "torch_omp_wait": wait, "torch_other_wait_ms": other,
                      "mvlift_samples_per_s": a["samples_per_s"], "torch_samples_per_s": b["samples_per_s"], "ratio": r})
         print(f"width {width:>4} {sup:>6} step: mvlift {a['samples_per_s']:9.1f} samples/s ({a['timing']['median_ms']:7.2f} ms)   "
-              f"pytorch {b['samples_per_s']:9.1f} samples/s ({b['median_ms']:7.2f} ms)   ratio {r:5.2f}")
-print(f"threads: mvlift {m['threads']}, pytorch {t['threads']}; torch {t['torch_version']}")
+              f"pytorch {b['samples_per_s']:9.1f} samples/s ({b['median_ms']:7.2f} ms, {wait}; {other:.2f} ms the other way)   ratio {r:5.2f}")
+print(f"threads: mvlift {m['threads']}, pytorch {ts['spin']['threads']}; torch {ts['spin']['torch_version']}")
 json.dump({"steps": rows}, open(f"{d}/summary.json", "w"), indent=2)
 PY

@@ -13,6 +13,11 @@ use crate::gpu::{Context, GpuBackend, LinearPath};
 use crate::model::MlpSpec;
 use crate::threads;
 
+/// Whether `auto` runs on the adapter of `ctx`: a hardware one, not a software renderer.
+pub fn auto_uses(ctx: &Context) -> bool {
+    !ctx.is_software()
+}
+
 /// The backend `kind` asks for, for batches of up to `max_rows` samples, parameters from `seed`;
 /// the CPU backend on `threads` threads (0: every core). The second value is a line for the user:
 /// with `auto`, which backend was chosen and why; with `gpu`, why it fell back to the CPU or that
@@ -30,7 +35,7 @@ pub fn make_backend(kind: BackendKind, adapter: Option<&str>, threads: usize, sp
     match kind {
         BackendKind::Cpu => Ok((cpu()?, None)),
         BackendKind::Auto => match Context::new(adapter) {
-            Ok(ctx) if !ctx.is_software() => {
+            Ok(ctx) if auto_uses(&ctx) => {
                 let note = format!("backend auto: gpu, on the hardware adapter {}", ctx.describe());
                 Ok((Box::new(GpuBackend::new(Arc::new(ctx), spec, max_rows, seed)?), Some(note)))
             }

@@ -165,8 +165,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
 fn run_here(opts: &BenchOptions) -> Result<BenchReport> {
     let ctx = match opts.backend {
         BackendKind::Gpu => Some(Arc::new(Context::new(opts.adapter.as_deref())?)),
-        // As `backend_select::make_backend` chooses: a hardware adapter, else the CPU backend.
-        BackendKind::Auto => Context::new(opts.adapter.as_deref()).ok().filter(|c| !c.is_software()).map(Arc::new),
+        BackendKind::Auto => Context::new(opts.adapter.as_deref()).ok().filter(crate::backend_select::auto_uses).map(Arc::new),
         BackendKind::Cpu => None,
     };
     let machine = Machine {

@@ -32,6 +32,12 @@ pub fn run(adapter: Option<&str>) -> anyhow::Result<()> {
             for line in describe(&ctx)? {
                 println!("{line}");
             }
+            // What `backend = "auto"` (the default) makes of it.
+            if crate::backend_select::auto_uses(&ctx) {
+                println!("backend auto: this GPU");
+            } else {
+                println!("backend auto: the CPU backend (this adapter is a software renderer; --backend gpu uses it)");
+            }
         }
         Err(e) => println!("no GPU adapter: {e}\nmvlift will train on the CPU backend."),
     }

@@ -47,7 +47,10 @@ pub fn relu_dropout_backward(x: &[f32], dy: &[f32], mask: Option<&DropoutMask>, 
         for (j, dx) in dx.iter_mut().enumerate() {
             let i = first + j;
             let k = mask.map_or(1.0, |m| m.factor(i));
-            *dx = if x[i] > 0.0 { dy[i] * k } else { 0.0 };
+            // Both sides computed, then chosen: a select rather than a branch around the hash,
+            // so the loop vectorises.
+            let through = dy[i] * k;
+            *dx = if x[i] > 0.0 { through } else { 0.0 };
         }
     });
 }

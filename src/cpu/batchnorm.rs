@@ -16,13 +16,18 @@ use crate::cpu::par::{for_element_blocks, for_row_blocks, for_row_blocks_of};
 // the statistics do not depend on the thread count (`cpu::par`). The loops go row by row so that
 // they read the (B, H) buffers in memory order.
 
-/// `sum[f] = sum over rows b of term(b * h + f, f)` for every feature f, in row order.
-fn feature_sums(rows: usize, h: usize, sum: &mut [f32], term: impl Fn(usize, usize) -> f32 + Sync) {
+/// `sum[f] = sum over rows b of term(p[b, f], q[b, f], c[f])` for every feature f, in row order;
+/// p, q (B, H), c (H).
+fn feature_sums(rows: usize, h: usize, p: &[f32], q: &[f32], c: &[f32], sum: &mut [f32], term: impl Fn(f32, f32, f32) -> f32 + Sync) {
     for_element_blocks(sum, 2 * rows, |first, sum| {
         sum.fill(0.0);
+        let c = &c[first..][..sum.len()];
         for b in 0..rows {
-            for (j, s) in sum.iter_mut().enumerate() {
-                *s += term(b * h + first + j, first + j);
+            // Row slices zipped, so the loop over features vectorises (each sum still runs over
+            // the rows in order).
+            let (p, q) = (&p[b * h + first..][..sum.len()], &q[b * h + first..][..sum.len()]);
+            for (((s, &p), &q), &c) in sum.iter_mut().zip(p).zip(q).zip(c) {
+                *s += term(p, q, c);
             }
         }
     });
@@ -44,13 +49,13 @@ pub fn batchnorm_forward_train(
     running: &mut [f32],
 ) {
     let mut mean = vec![0.0f32; h];
-    feature_sums(rows, h, &mut mean, |i, _| x[i]);
+    feature_sums(rows, h, x, x, gamma, &mut mean, |x, _, _| x);
     for m in &mut mean {
         *m /= rows as f32;
     }
     let mut ss = vec![0.0f32; h];
-    feature_sums(rows, h, &mut ss, |i, f| {
-        let d = x[i] - mean[f];
+    feature_sums(rows, h, x, x, &mean, &mut ss, |x, _, mean| {
+        let d = x - mean;
         d * d
     });
     for f in 0..h {
@@ -101,8 +106,8 @@ pub fn batchnorm_backward(
     dbeta: &mut [f32],
 ) {
     let n = rows as f32;
-    feature_sums(rows, h, dbeta, |i, _| dy[i]);
-    feature_sums(rows, h, dgamma, |i, _| dy[i] * xhat[i]);
+    feature_sums(rows, h, dy, dy, gamma, dbeta, |dy, _, _| dy);
+    feature_sums(rows, h, dy, xhat, gamma, dgamma, |dy, xhat, _| dy * xhat);
     let (sum_dy, sum_dy_xhat) = (&*dbeta, &*dgamma);
     let k: Vec<f32> = (0..h).map(|f| gamma[f] * stats[h + f] / n).collect();
     for_row_blocks(&mut dx[..rows * h], h, 5 * h, |first, dx| {

@@ -17,7 +17,7 @@ use crate::cpu::par::{for_element_blocks, for_row_blocks, for_row_blocks_of};
 // they read the (B, H) buffers in memory order.
 
 /// `sum[f] = sum over rows b of term(p[b, f], q[b, f], c[f])` for every feature f, in row order;
-/// p, q (B, H), c (H).
+/// p, q (B, H), c (H). A term that needs fewer inputs ignores the rest (callers pass `p` again).
 fn feature_sums(rows: usize, h: usize, p: &[f32], q: &[f32], c: &[f32], sum: &mut [f32], term: impl Fn(f32, f32, f32) -> f32 + Sync) {
     for_element_blocks(sum, 2 * rows, |first, sum| {
         sum.fill(0.0);

@@ -1,5 +1,6 @@
 //! The CPU backend's one way of using several cores: an output buffer cut into contiguous blocks of
-//! whole rows, each block written by one task of the current rayon pool (the backend's own, see
+//! whole rows (or, for a matrix product's columns, into index ranges), each block written by one
+//! task of the current rayon pool (the backend's own, see
 //! [`crate::cpu::CpuBackend`]). The op functions stay plain loops over their block; only the cut
 //! lives here.
 //!
@@ -11,13 +12,14 @@
 //! of the other core), so an op splits only when each block has enough work to pay for it. Work
 //! is counted in element operations (one element of an element-wise loop's arithmetic; a matrix
 //! product counts its multiply-adds at a fraction, see `cpu::linear`).
-//!
+
 use rayon::prelude::*;
 
 /// Below this much work per block an op is not split further (and an op with less work in all
 /// runs on the calling thread): about 13 us on one core (16 K elements of ReLU + dropout at
 /// 0.8 ns each), several times the hand-off. Measured on 2 cores (BENCHMARKS.md, "CPU backend on
-/// every core"): the quick config's width-128 ops stay serial, the paper size's split.
+/// every core"): the quick config's width-128 ops stay serial (Adam over all parameters aside),
+/// the paper size's split.
 pub const MIN_WORK_PER_BLOCK: usize = 128 * 1024;
 
 /// How many blocks `rows` rows of `work_per_row` each are cut into on the current pool: one per

@@ -117,7 +117,7 @@ fn detections(n: usize, j: usize) -> Vec<f32> {
 /// un-normalisation. Rows with the root are also lifted by `Lifter::lift` (predict's path).
 fn reference(checkpoint: &Path, batch: &[f32]) -> Vec<f32> {
     let camera = uncalibrated("test");
-    let mut lifter = Lifter::open(checkpoint, Some(BackendKind::Cpu), None, 8).unwrap();
+    let mut lifter = Lifter::open(checkpoint, Some(BackendKind::Cpu), None, None, 8).unwrap();
     let kind = lifter.saved.skeleton;
     let j = kind.joints();
     let dets: Vec<_> = batch

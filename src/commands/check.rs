@@ -29,7 +29,7 @@ pub struct Args {
     #[arg(long, default_value_t = 64)]
     pub hidden: usize,
     /// Joints of the skeleton.
-    #[arg(long, default_value_t = 18)]
+    #[arg(long, default_value_t = crate::skeleton::BODY_JOINTS)]
     pub joints: usize,
     /// Projection of the weak case(s).
     #[arg(long, value_parser = ["orthographic", "perspective", "both"], default_value = "both")]

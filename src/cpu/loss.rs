@@ -80,7 +80,7 @@ pub fn consistency_forward<T: Real>(w: &[T], wbar: &[T], view_mask: &[T], dims: 
 /// Backward of `L_M` given `dl_m = dL/dL_M`, with `g = H'(Wbar - W)`:
 /// `dW_ij += -s m_i g_ij` and, unless `detach_mean`, `dWbar_j += s sum_i m_i g_ij`, `s = dl_m / N_M`.
 /// The mean's own backward ([`geometry::mean_pose_backward`]) then carries `dWbar` to every view,
-/// which gives DESIGN.md's `m_i (-g_ij + (1/n) sum_k m_k g_kj)`.
+/// which gives docs/maths.md's ("Gradients") `m_i (-g_ij + (1/n) sum_k m_k g_kj)`.
 ///
 /// # Shapes
 /// - `w`, `dw`: (F, V, J, 3);  `wbar`, `dwbar`: (F, J, 3);  `view_mask`: (F, V)

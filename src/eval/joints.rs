@@ -6,9 +6,11 @@
 //! L. Knee, L. Ankle, R. Eye, L. Eye, R. Ear, L. Ear (Neck shows "-": it is the root). That is the
 //! OpenPose COCO-18 order; other skeletons (Panoptic coco19, body + hands) are mapped by name.
 
+use crate::skeleton::BODY_JOINTS;
+
 /// The paper's Table 3 rows, in order, with the paper's labels.
 #[rustfmt::skip]
-pub const PAPER_TABLE3_LABELS: [&str; 18] = [
+pub const PAPER_TABLE3_LABELS: [&str; BODY_JOINTS] = [
     "Nose", "Neck", "R. Shoulder", "R. Elbow", "R. Wrist", "L. Shoulder",
     "L. Elbow", "L. Wrist", "R. Hip", "R. Knee", "R. Ankle", "L. Hip",
     "L. Knee", "L. Ankle", "R. Eye", "L. Eye", "R. Ear", "L. Ear",
@@ -60,10 +62,6 @@ pub fn display_name(name: &str) -> String {
         .map_or_else(|| name.to_string(), |l| l.to_string())
 }
 
-/// OpenPose COCO-18 joint names, the paper's body model (root: Neck, index 1). The skeleton
-/// module owns the real joint sets; this copy lets eval and report tests run without it.
-#[rustfmt::skip]
-pub const COCO18_NAMES: [&str; 18] = [
-    "Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "RHip",
-    "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar",
-];
+/// OpenPose COCO-18 joint names, the paper's body model (root: Neck, index 1), from the skeleton
+/// module that owns the joint sets.
+pub use crate::skeleton::COCO18_NAMES;

@@ -1,5 +1,7 @@
 //! A calibrated camera: `x_cam = R X_world + t`, pixels `u = K (x/z, y/z, 1)`, with OpenCV lens
-//! distortion `[k1, k2, p1, p2, k3]` applied to the normalised coordinates before `K`.
+//! distortion `[k1, k2, p1, p2, k3]` applied to the normalised coordinates before `K`, or (for
+//! [`Lens::Fisheye`], pose2sim / anipose `fisheye = true`) OpenCV's fisheye model with
+//! `dist = [k1, k2, k3, k4, 0]` (see `crate::fisheye`).
 //!
 //! Distortion (OpenCV), on normalised coordinates `(x, y)` with `r^2 = x^2 + y^2`:
 //! ```text
@@ -18,9 +20,37 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 use crate::error::{Error, Result};
+use crate::fisheye::{distort_fisheye, undistort_fisheye};
 
 /// Depth (mm) below which a point is treated as at or behind the camera and not projected.
 pub const MIN_DEPTH_MM: f32 = 1e-3;
+
+/// Which OpenCV lens model `Camera::dist` belongs to.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Lens {
+    /// Radial-tangential (`cv::projectPoints`): `dist = [k1, k2, p1, p2, k3]`.
+    #[default]
+    Standard,
+    /// Fisheye (`cv::fisheye::projectPoints`): `dist = [k1, k2, k3, k4, 0]`.
+    Fisheye,
+}
+
+/// What a calibration format calls `K`, `R`, `t` and the distortion, for errors.
+#[derive(Debug, Clone, Copy)]
+pub struct KeyNames {
+    pub k: &'static str,
+    pub r: &'static str,
+    pub t: &'static str,
+    pub dist: &'static str,
+}
+
+impl KeyNames {
+    /// Panoptic's `calibration_<seq>.json`.
+    pub const PANOPTIC: KeyNames = KeyNames { k: "K", r: "R", t: "t", dist: "distCoef" };
+    /// pose2sim / anipose TOML (`rotation` is a Rodrigues vector turned into `R`).
+    pub const POSE2SIM: KeyNames = KeyNames { k: "matrix", r: "rotation", t: "translation", dist: "distortions" };
+}
 
 /// A pinhole camera with OpenCV distortion. Matrices are glam (column-major storage); use
 /// [`Camera::from_rows`] and the `*_rows` accessors to talk in row-major terms.
@@ -38,6 +68,9 @@ pub struct Camera {
     pub dist: [f32; 5],
     /// Image size in pixels `[width, height]`.
     pub resolution: [u32; 2],
+    /// The lens model of `dist`; files written before fisheye support read as `Standard`.
+    #[serde(default)]
+    pub lens: Lens,
 }
 
 impl Camera {
@@ -58,7 +91,14 @@ impl Camera {
             t: Vec3::from(t),
             dist,
             resolution,
+            lens: Lens::Standard,
         }
+    }
+
+    /// The same camera with the fisheye model: `dist` is then `[k1, k2, k3, k4, 0]`.
+    pub fn with_fisheye(mut self) -> Self {
+        self.lens = Lens::Fisheye;
+        self
     }
 
     /// `K` row-major, (9).
@@ -71,15 +111,43 @@ impl Camera {
         rows_of(&self.r)
     }
 
-    /// Whether any distortion coefficient is non-zero.
+    /// Whether projection differs from the pinhole model: any non-zero coefficient, or a fisheye
+    /// lens (whose `theta = atan(r)` bends rays even with all `k` zero).
     pub fn has_distortion(&self) -> bool {
-        self.dist.iter().any(|&d| d != 0.0)
+        self.lens == Lens::Fisheye || self.dist.iter().any(|&d| d != 0.0)
+    }
+
+    /// Lens distortion of normalised coordinates in this camera's model.
+    pub fn distort(&self, n: DVec2) -> DVec2 {
+        match self.lens {
+            Lens::Standard => distort_normalized(n, &self.dist),
+            Lens::Fisheye => distort_fisheye(n, &self.fisheye_k()),
+        }
+    }
+
+    /// Inverse of [`Camera::distort`]; `None` where it does not converge.
+    pub fn undistort(&self, nd: DVec2) -> Option<DVec2> {
+        match self.lens {
+            Lens::Standard => undistort_normalized(nd, &self.dist),
+            Lens::Fisheye => undistort_fisheye(nd, &self.fisheye_k()),
+        }
+    }
+
+    /// `[k1, k2, k3, k4]` of a fisheye lens, f64.
+    fn fisheye_k(&self) -> [f64; 4] {
+        [self.dist[0], self.dist[1], self.dist[2], self.dist[3]].map(|d| d as f64)
     }
 
     /// Checks the calibration: every value finite, `R` orthonormal with determinant +1 (to 1e-3,
     /// loose enough for calibration files printed with 6 digits), `K` invertible with positive
     /// focal lengths. `path` and `field` (e.g. `cameras[3]`) name where the camera came from.
     pub fn validate(&self, path: &Path, field: &str) -> Result<()> {
+        self.validate_as(path, field, &KeyNames::PANOPTIC)
+    }
+
+    /// [`Camera::validate`] with the errors naming `K`, `R`, `t` and the distortion by the keys of
+    /// the file they came from (`keys`).
+    pub fn validate_as(&self, path: &Path, field: &str, keys: &KeyNames) -> Result<()> {
         let all = self
             .k_rows()
             .into_iter()
@@ -88,13 +156,13 @@ impl Camera {
             .chain(self.dist);
         if all.clone().any(|v| !v.is_finite()) {
             let which = if self.k_rows().iter().any(|v| !v.is_finite()) {
-                "K"
+                keys.k
             } else if self.r_rows().iter().any(|v| !v.is_finite()) {
-                "R"
+                keys.r
             } else if self.t.to_array().iter().any(|v| !v.is_finite()) {
-                "t"
+                keys.t
             } else {
-                "distCoef"
+                keys.dist
             };
             return Err(Error::data(path, format!("{field}.{which}"), "non-finite value (NaN or infinity)"));
         }
@@ -103,7 +171,7 @@ impl Camera {
         if off > 1e-3 {
             return Err(Error::data(
                 path,
-                format!("{field}.R"),
+                format!("{field}.{}", keys.r),
                 format!("not orthonormal: max |R^T R - I| = {off:.3e} (expected < 1e-3)"),
             ));
         }
@@ -111,7 +179,7 @@ impl Camera {
         if (det_r - 1.0).abs() > 1e-3 {
             return Err(Error::data(
                 path,
-                format!("{field}.R"),
+                format!("{field}.{}", keys.r),
                 format!("determinant is {det_r:.4}, expected +1 (a rotation, not a reflection)"),
             ));
         }
@@ -120,7 +188,7 @@ impl Camera {
         if det_k.is_nan() || det_k.abs() <= 1e-6 || fx <= 0.0 || fy <= 0.0 {
             return Err(Error::data(
                 path,
-                format!("{field}.K"),
+                format!("{field}.{}", keys.k),
                 format!("not an invertible intrinsic matrix (det {det_k:.3e}, fx {fx}, fy {fy}); expected fx, fy > 0"),
             ));
         }
@@ -128,7 +196,7 @@ impl Camera {
         if k_row3[0].abs() > 1e-6 || k_row3[1].abs() > 1e-6 || (k_row3[2] - 1.0).abs() > 1e-6 {
             return Err(Error::data(
                 path,
-                format!("{field}.K"),
+                format!("{field}.{}", keys.k),
                 format!("last row is {k_row3:?}, expected [0, 0, 1]"),
             ));
         }
@@ -160,7 +228,7 @@ impl Camera {
         if c.z <= MIN_DEPTH_MM {
             return None;
         }
-        let n = distort_normalized(DVec2::new((c.x / c.z) as f64, (c.y / c.z) as f64), &self.dist);
+        let n = self.distort(DVec2::new((c.x / c.z) as f64, (c.y / c.z) as f64));
         Some(self.normalized_to_pixel(n.as_vec2()))
     }
 
@@ -181,7 +249,7 @@ impl Camera {
     /// Applies lens distortion to a pinhole pixel position (pixels in, pixels out).
     pub fn distort_pixel(&self, p: Vec2) -> Vec2 {
         let n = self.pixel_to_normalized(p);
-        let d = distort_normalized(n, &self.dist);
+        let d = self.distort(n);
         self.normalized_to_pixel(d.as_vec2())
     }
 
@@ -192,7 +260,7 @@ impl Camera {
             return Some(p);
         }
         let nd = self.pixel_to_normalized(p);
-        let n = undistort_normalized(nd, &self.dist)?;
+        let n = self.undistort(nd)?;
         Some(self.normalized_to_pixel(n.as_vec2()))
     }
 }
@@ -313,6 +381,23 @@ mod tests {
                 assert!((u - p).length() < 2e-3, "{p} -> {d} -> {u}");
             }
         }
+    }
+
+    #[test]
+    fn fisheye_camera_projects_and_undistorts_with_the_fisheye_model() {
+        // X = (900, 1200, 3000) -> n = (0.3, 0.4); the fisheye model gives (0.277030, 0.369373)
+        // (hand computation in `fisheye::tests`), so u = 1000 * 0.277030 + 960, v = 1000 * 0.369373 + 540
+        let k = [[1000.0, 0.0, 960.0], [0.0, 1000.0, 540.0], [0.0, 0.0, 1.0]];
+        let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let cam = Camera::from_rows("fe", k, id, [0.0; 3], [-0.02, 0.003, -0.0004, 0.00002, 0.0], [1920, 1080]).with_fisheye();
+        let p = cam.project(Vec3::new(900.0, 1200.0, 3000.0)).unwrap();
+        assert!((p.x - 1_237.030).abs() < 2e-3 && (p.y - 909.373).abs() < 2e-3, "{p}");
+        let u = cam.undistort_pixel(p).unwrap();
+        assert!((u - Vec2::new(1260.0, 940.0)).length() < 2e-3, "{u}");
+        // all-zero coefficients still bend rays (theta = atan r): not skipped as "no distortion"
+        let zero = Camera { dist: [0.0; 5], ..cam };
+        assert!(zero.has_distortion());
+        assert!((zero.undistort_pixel(Vec2::new(1960.0, 540.0)).unwrap().x - (960.0 + 1000.0 * 1.0f32.tan())).abs() < 1e-2);
     }
 
     #[test]

@@ -15,6 +15,7 @@ pub mod data;
 pub mod error;
 pub mod eval;
 pub mod export;
+pub mod fisheye;
 pub mod gpu;
 pub mod loss_config;
 pub mod loss_counts;

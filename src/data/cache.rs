@@ -9,7 +9,7 @@
 //!
 //! Format (little-endian): magic `MVLDSET1`, u32 format version, u64 key, the load report as a
 //! length-prefixed JSON string, u8 skeleton, then sequences: name, cameras (name, K and R
-//! row-major, t, dist, resolution), frames (number, views (camera, J x 2 joints, J vis), optional
+//! row-major, t, dist, resolution, lens model), frames (number, views (camera, J x 2 joints, J vis), optional
 //! truth and triangulated poses (J x 3, J weights)), and the trailer `END!`. A file that is
 //! truncated or otherwise unreadable is rebuilt, never trusted. Writes go to a temp file that is
 //! renamed into place, so a crash never leaves a half-written cache.
@@ -17,7 +17,7 @@
 use glam::{Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
-use crate::camera::Camera;
+use crate::camera::{Camera, Lens};
 use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
 use crate::data::panoptic::{load_dataset, sequence_dirs, LoadOptions, LoadReport};
 use crate::data::split::fnv1a;
@@ -28,7 +28,8 @@ use crate::triangulate::{triangulate_dataset, TriangulateOptions};
 const MAGIC: &[u8; 8] = b"MVLDSET1";
 const TRAILER: &[u8; 4] = b"END!";
 // 2: the load report counts dropped keypoints; triangulated weights are confidences
-const FORMAT_VERSION: u32 = 2;
+// 3: each camera's lens model (u8: 0 standard, 1 fisheye) after its resolution
+const FORMAT_VERSION: u32 = 3;
 
 /// Whether the dataset came from the cache.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -117,6 +118,10 @@ pub fn write(path: &Path, key: u64, data: &Dataset, report: &LoadReport) -> Resu
             w.f32s(&c.dist);
             w.u32(c.resolution[0]);
             w.u32(c.resolution[1]);
+            w.0.push(match c.lens {
+                Lens::Standard => 0,
+                Lens::Fisheye => 1,
+            });
         }
         w.u32(s.frames.len() as u32);
         for f in &s.frames {
@@ -175,7 +180,12 @@ pub fn read(path: &Path, key: u64) -> Option<(Dataset, LoadReport)> {
             let d = r.f32s(5)?;
             let res = [r.u32()?, r.u32()?];
             let rows = |m: &[f32]| [[m[0], m[1], m[2]], [m[3], m[4], m[5]], [m[6], m[7], m[8]]];
-            cameras.push(Camera::from_rows(cname, rows(&k), rows(&rr), [t[0], t[1], t[2]], [d[0], d[1], d[2], d[3], d[4]], res));
+            let cam = Camera::from_rows(cname, rows(&k), rows(&rr), [t[0], t[1], t[2]], [d[0], d[1], d[2], d[3], d[4]], res);
+            cameras.push(match r.take(1)?[0] {
+                0 => cam,
+                1 => cam.with_fisheye(),
+                _ => return None,
+            });
         }
         let n_frames = r.u32()? as usize;
         let mut frames = Vec::with_capacity(n_frames.min(1 << 24));

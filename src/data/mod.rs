@@ -10,6 +10,7 @@ pub mod normalize;
 pub mod openpose;
 pub mod panoptic;
 pub mod panoptic3d;
+pub mod pose2sim_calib;
 pub mod split;
 pub mod subject;
 pub mod synth;

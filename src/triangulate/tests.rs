@@ -11,7 +11,7 @@ fn looking_at(name: &str, centre: Vec3, target: Vec3) -> Camera {
     let y = z.cross(x);
     let r = glam::Mat3::from_cols(x, y, z).transpose();
     let t = -(r * centre);
-    Camera { name: name.into(), k: glam::Mat3::from_cols_array(&[1500.0, 0.0, 0.0, 0.5, 1480.0, 0.0, 960.0, 540.0, 1.0]), r, t, dist: [0.0; 5], resolution: [1920, 1080] }
+    Camera { name: name.into(), k: glam::Mat3::from_cols_array(&[1500.0, 0.0, 0.0, 0.5, 1480.0, 0.0, 960.0, 540.0, 1.0]), r, t, dist: [0.0; 5], resolution: [1920, 1080], lens: crate::camera::Lens::Standard }
 }
 
 fn ring(n: usize) -> Vec<Camera> {

@@ -45,7 +45,8 @@ pub struct ModelConfig {
 pub enum Source {
     /// The built-in synthetic rig, generated into `data.path` on first use.
     Synthetic,
-    /// A Panoptic Studio dataset root with OpenPose detections.
+    /// Files at `data.path`: a Panoptic Studio root with OpenPose detections, or a pose2sim
+    /// project or batch (`data.format` says which, or detects it).
     Panoptic,
 }
 
@@ -57,6 +58,8 @@ pub use crate::skeleton::SkeletonKind;
 /// ignored) or a list of HD camera names (`["00_03", "00_07"]`). One type for the config, the
 /// loader and `mvlift triangulate --cameras`.
 pub use crate::data::calibration::CameraSelection;
+/// `[data] format`: the layout of `data.path`.
+pub use crate::data::panoptic::DataFormat;
 
 /// `[data]`: dataset, skeleton, batch shape, split.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -65,6 +68,8 @@ pub struct DataConfig {
     pub source: Source,
     /// Dataset root; for `synthetic` the cache folder the rig is generated into.
     pub path: PathBuf,
+    /// Layout of `path`: `"auto"` (detected and reported), `"panoptic"` or `"pose2sim"`.
+    pub format: DataFormat,
     pub skeleton: SkeletonKind,
     pub cameras: CameraSelection,
     /// Skip a frame whose files are bad (each is counted and reported) instead of failing.
@@ -226,6 +231,7 @@ impl Default for DataConfig {
         DataConfig {
             source: Source::Synthetic,
             path: PathBuf::from(".mvlift-cache/synth-quick"),
+            format: DataFormat::Auto,
             skeleton: SkeletonKind::Body,
             cameras: CameraSelection::default(),
             skip_bad_frames: false,
@@ -395,10 +401,7 @@ impl Config {
                 return Err(bad("data.split.train_sequences", "is empty but other lists are given"));
             }
             if s.val_sequences.is_empty() {
-                return Err(bad(
-                    "data.split.val_sequences",
-                    "is empty: early stopping needs a validation set",
-                ));
+                return Err(bad("data.split.val_sequences", "is empty: early stopping needs a validation set"));
             }
             let mut seen = BTreeSet::new();
             let lists = [
@@ -423,10 +426,7 @@ impl Config {
         in_range("data.split.test", s.test, 0.0, true, 1.0, true)?;
         let sum = s.train + s.val + s.test;
         if (sum - 1.0).abs() > 1e-6 {
-            return Err(bad(
-                "data.split",
-                format!("train + val + test must be 1, got {} + {} + {} = {sum}", s.train, s.val, s.test),
-            ));
+            return Err(bad("data.split", format!("train + val + test must be 1, got {} + {} + {} = {sum}", s.train, s.val, s.test)));
         }
         Ok(())
     }

@@ -153,6 +153,7 @@ fn command_writes_a_drop_in_panoptic_ground_truth() {
     let _ = std::fs::remove_dir_all(&out);
     let args = Args {
         data: fixture.clone(),
+        format: mvlift::data::panoptic::DataFormat::Auto,
         out: out.clone(),
         skeleton: SkeletonKind::BodyHands,
         cameras: CameraSelection::default(),

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context as _, Result};
 
 use crate::commands::backend_args::BackendArgs;
-use crate::config::Config;
+use crate::config::{Config, Source};
 use crate::threads;
 use crate::loss_config::Supervision;
 use crate::train::{train, TrainOptions, TrainOutcome};
@@ -22,11 +22,15 @@ pub struct Args {
     /// continues with the settings it was started with).
     #[command(flatten)]
     pub backend: BackendArgs,
+    /// Train on the dataset at this path (Panoptic, or a pose2sim project or batch; the config's
+    /// `data.format` decides or detects which) instead of the config's `data.source`.
+    #[arg(long)]
+    pub data: Option<PathBuf>,
     /// Run folder (default: runs/<supervision>-<time>).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Continue the run in this folder where it stopped (its saved config is used).
-    #[arg(long, conflicts_with_all = ["config", "out", "supervision", "backend", "adapter", "threads"])]
+    #[arg(long, conflicts_with_all = ["config", "data", "out", "supervision", "backend", "adapter", "threads"])]
     pub resume: Option<PathBuf>,
     /// Only log lines, no progress bars.
     #[arg(long)]
@@ -62,7 +66,12 @@ pub fn run(args: Args) -> Result<()> {
             crate::train::resume(&opts).with_context(|| format!("resuming the run in {}", dir.display()))?
         }
         None => {
-            let cfg = load_config(args.config.as_ref(), args.supervision.as_deref(), &args.backend)?;
+            let mut cfg = load_config(args.config.as_ref(), args.supervision.as_deref(), &args.backend)?;
+            if let Some(data) = &args.data {
+                cfg.data.source = Source::Panoptic;
+                cfg.data.path = data.clone();
+                cfg.validate()?;
+            }
             let out = args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
             let opts = TrainOptions { out, resume: false, progress: true, bars, stop_after_steps: None };
             // Dataset preparation uses rayon too: on the same number of threads as the backend.

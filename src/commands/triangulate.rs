@@ -11,15 +11,20 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::data::cache::{load_cached, CacheStatus};
-use crate::data::panoptic::{load_dataset, write_body3d, write_hands3d, CameraSelection, LoadOptions, LoadReport};
+use crate::data::layout::load_dataset;
+use crate::data::panoptic::{write_body3d, write_hands3d, CameraSelection, DataFormat, LoadOptions, LoadReport};
 use crate::skeleton::SkeletonKind;
 use crate::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions, TriangulationReport, TruthError, CORRECT_VIEW_PX, FAR_MM};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// Dataset root (folders `<seq>/` with `calibration_<seq>.json`) or one sequence folder.
+    /// Dataset: a Panoptic root (folders `<seq>/` with `calibration_<seq>.json`) or sequence
+    /// folder, or a pose2sim project or batch (`calibration/`, `pose/`).
     #[arg(long)]
     pub data: PathBuf,
+    /// Layout of `--data`: `auto` detects it.
+    #[arg(long, value_enum, default_value_t = DataFormat::Auto)]
+    pub format: DataFormat,
     /// Output folder (must not exist, or be empty).
     #[arg(long)]
     pub out: PathBuf,
@@ -99,6 +104,7 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     check_out(&args.out)?;
     args.cameras.check("--cameras")?;
     let opts = LoadOptions {
+        format: args.format,
         skeleton: args.skeleton,
         cameras: args.cameras.clone(),
         min_views: args.min_views,

@@ -19,7 +19,8 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::{Camera, Lens};
 use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
-use crate::data::panoptic::{load_dataset, sequence_dirs, LoadOptions, LoadReport};
+use crate::data::layout::{load_dataset, source_paths};
+use crate::data::panoptic::{DataFormat, LoadOptions, LoadReport};
 use crate::data::split::fnv1a;
 use crate::error::{Error, Result};
 use crate::skeleton::SkeletonKind;
@@ -52,7 +53,7 @@ pub fn load_cached(root: &Path, opts: &LoadOptions, tri: Option<&TriangulateOpti
     let canonical = root.canonicalize().map_err(|e| Error::io(root, e))?;
     let id = fnv1a(format!("{}|{settings}", canonical.display()).as_bytes());
     let path = cache_dir.join(format!("dataset-{id:016x}.mvds"));
-    let key = source_key(root)? ^ fnv1a(settings.as_bytes()).rotate_left(17);
+    let key = source_key(root, opts.format)? ^ fnv1a(settings.as_bytes()).rotate_left(17);
     if let Some((data, report)) = read(&path, key) {
         return Ok((data, report, CacheStatus::Hit(path)));
     }
@@ -65,11 +66,16 @@ pub fn load_cached(root: &Path, opts: &LoadOptions, tri: Option<&TriangulateOpti
     Ok((data, report, CacheStatus::Built(path)))
 }
 
-/// Hash of every file under the sequence folders of `root`: relative path, size, mtime.
-pub fn source_key(root: &Path) -> Result<u64> {
+/// Hash of every file of the dataset under `root` (Panoptic's sequence folders, pose2sim's
+/// calibration and `pose/` folders): relative path, size, mtime.
+pub fn source_key(root: &Path, format: DataFormat) -> Result<u64> {
     let mut entries = Vec::new();
-    for dir in sequence_dirs(root)? {
-        walk(&dir, &mut entries)?;
+    for path in source_paths(root, format)? {
+        if path.is_file() {
+            entries.push(stamp(&path, &std::fs::metadata(&path).map_err(|e| Error::io(&path, e))?));
+        } else {
+            walk(&path, &mut entries)?;
+        }
     }
     entries.sort();
     let mut text = String::new();
@@ -88,11 +94,16 @@ fn walk(dir: &Path, out: &mut Vec<(PathBuf, u64, u128)>) -> Result<()> {
         if meta.is_dir() {
             walk(&path, out)?;
         } else {
-            let mtime = meta.modified().ok().and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok()).map_or(0, |d| d.as_nanos());
-            out.push((path, meta.len(), mtime));
+            out.push(stamp(&path, &meta));
         }
     }
     Ok(())
+}
+
+/// A file's path, size and modification time (ns since the epoch; 0 where unknown).
+fn stamp(path: &Path, meta: &std::fs::Metadata) -> (PathBuf, u64, u128) {
+    let mtime = meta.modified().ok().and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok()).map_or(0, |d| d.as_nanos());
+    (path.to_path_buf(), meta.len(), mtime)
 }
 
 /// Writes the cache file (temp file, then rename).

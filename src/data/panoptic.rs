@@ -38,10 +38,22 @@ pub use crate::data::panoptic3d::{read_bodies, read_hands, write_body3d, write_h
 /// person, not the subject's truth.
 pub const TRUTH_MATCH_MM: f32 = 500.0;
 
+/// Which folder layout a dataset path holds (`[data] format`); `Auto` detects it (the
+/// `layout` module next door does, and loads whichever it is).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum DataFormat {
+    #[default]
+    Auto,
+    Panoptic,
+    Pose2sim,
+}
+
 /// Settings of the loader.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LoadOptions {
+    pub format: DataFormat,
     pub skeleton: SkeletonKind,
     pub cameras: CameraSelection,
     /// Fewest cameras with a detection of the subject for a frame to be kept.
@@ -56,6 +68,7 @@ pub struct LoadOptions {
 impl Default for LoadOptions {
     fn default() -> Self {
         LoadOptions {
+            format: DataFormat::Auto,
             skeleton: SkeletonKind::Body,
             cameras: CameraSelection::default(),
             min_views: 2,
@@ -77,6 +90,12 @@ pub struct Skipped {
 /// What the loader did, for the user.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct LoadReport {
+    /// The layout the loader read, and how it knew (`pose2sim project (calibration/ and pose/)`).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub layout: String,
+    /// pose2sim: which camera folder was paired with which calibration table.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pairing: Vec<String>,
     pub sequences: usize,
     /// Frames kept.
     pub frames: usize,
@@ -105,7 +124,15 @@ pub struct LoadReport {
 }
 
 impl LoadReport {
-    fn absorb(&mut self, o: LoadReport) {
+    pub fn absorb(&mut self, o: LoadReport) {
+        if self.layout.is_empty() {
+            self.layout = o.layout;
+        }
+        for p in o.pairing {
+            if !self.pairing.contains(&p) {
+                self.pairing.push(p);
+            }
+        }
         self.sequences += o.sequences;
         self.frames += o.frames;
         self.views += o.views;
@@ -127,6 +154,12 @@ impl LoadReport {
 
 impl fmt::Display for LoadReport {
     fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        if !self.layout.is_empty() {
+            writeln!(f, "layout: {}", self.layout)?;
+        }
+        if !self.pairing.is_empty() {
+            writeln!(f, "camera folders -> calibration tables (sorted to sorted, as pose2sim pairs them): {}", self.pairing.join(", "))?;
+        }
         writeln!(
             f,
             "loaded {} sequences, {} frames, {} views ({:.1} views/frame)",
@@ -227,16 +260,27 @@ pub fn load_sequence(dir: &Path, opts: &LoadOptions) -> Result<(Sequence, LoadRe
         }
         per_camera.push(openpose::list_frames(&folder)?);
     }
-    let frame_numbers: BTreeSet<u32> = per_camera.iter().flat_map(|m| m.keys().copied()).collect();
     let body_dir = dir.join("hdPose3d_stage1_coco19");
-    let hand_dir = dir.join("hdHand3d");
-    let has_truth = opts.truth && body_dir.is_dir();
+    let truth = (opts.truth && body_dir.is_dir()).then(|| (body_dir, dir.join("hdHand3d")));
+    assemble_sequence(name, cameras, &per_camera, truth, opts)
+}
 
+/// Reads and assembles the frames of one sequence, whatever its folder layout: `per_camera[c]`
+/// maps frame numbers to camera `c`'s keypoint file; `truth`, when given, is the folders of the
+/// Panoptic 3D body and hand files. Shared by the Panoptic and pose2sim loaders.
+pub fn assemble_sequence(
+    name: String,
+    cameras: Vec<Camera>,
+    per_camera: &[BTreeMap<u32, PathBuf>],
+    truth: Option<(PathBuf, PathBuf)>,
+    opts: &LoadOptions,
+) -> Result<(Sequence, LoadReport)> {
+    let frame_numbers: BTreeSet<u32> = per_camera.iter().flat_map(|m| m.keys().copied()).collect();
     let results: Vec<FrameOutcome> = frame_numbers
         .par_iter()
         .map(|&n| {
             let files: Vec<Option<&PathBuf>> = per_camera.iter().map(|m| m.get(&n)).collect();
-            let truth_files = has_truth.then(|| {
+            let truth_files = truth.as_ref().map(|(body_dir, hand_dir)| {
                 (body_dir.join(format!("body3DScene_{n:08}.json")), hand_dir.join(format!("handRecon3D_hd{n:08}.json")))
             });
             load_frame(n, &cameras, &files, truth_files.as_ref(), opts)

@@ -63,6 +63,7 @@ pub fn synth_dir(cfg: &Config) -> PathBuf {
 /// The loader's settings for a config's `[data]`: skeleton, cameras, `skip_bad_frames`.
 pub fn load_options(cfg: &Config) -> LoadOptions {
     LoadOptions {
+        format: cfg.data.format,
         skeleton: cfg.data.skeleton,
         cameras: cfg.data.cameras.clone(),
         skip_bad_frames: cfg.data.skip_bad_frames,

@@ -58,8 +58,8 @@ pub use crate::skeleton::SkeletonKind;
 /// ignored) or a list of HD camera names (`["00_03", "00_07"]`). One type for the config, the
 /// loader and `mvlift triangulate --cameras`.
 pub use crate::data::calibration::CameraSelection;
-/// `[data] format`: the layout of `data.path`.
-pub use crate::data::panoptic::DataFormat;
+/// `[data] format` (the layout of `data.path`) and `keypoints` (the detector's keypoint set).
+pub use crate::{data::panoptic::DataFormat, keypoint_sets::KeypointSet};
 
 /// `[data]`: dataset, skeleton, batch shape, split.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -70,6 +70,9 @@ pub struct DataConfig {
     pub path: PathBuf,
     /// Layout of `path`: `"auto"` (detected and reported), `"panoptic"` or `"pose2sim"`.
     pub format: DataFormat,
+    /// The detector's keypoint set (`"coco17"`, `"body25b"`, ...); absent: told by each file's
+    /// body array length (25 means BODY_25 in Panoptic folders and must be said for pose2sim).
+    pub keypoints: Option<KeypointSet>,
     pub skeleton: SkeletonKind,
     pub cameras: CameraSelection,
     /// Skip a frame whose files are bad (each is counted and reported) instead of failing.
@@ -232,6 +235,7 @@ impl Default for DataConfig {
             source: Source::Synthetic,
             path: PathBuf::from(".mvlift-cache/synth-quick"),
             format: DataFormat::Auto,
+            keypoints: None,
             skeleton: SkeletonKind::Body,
             cameras: CameraSelection::default(),
             skip_bad_frames: false,
@@ -359,14 +363,8 @@ impl Config {
         in_range("data.synth.mocap_fraction", s.mocap_fraction, 0.0, true, 1.0, true)?;
         in_range("data.synth.noise_scale", s.noise_scale, 0.0, true, 100.0, true)?;
         if d.source == Source::Synthetic && d.views_per_frame > s.cameras {
-            return Err(bad(
-                "data.views_per_frame",
-                format!(
-                    "is {} but the synthetic rig has data.synth.cameras = {}: every batch would be \
-                     mostly padding; lower views_per_frame or add cameras",
-                    d.views_per_frame, s.cameras
-                ),
-            ));
+            let msg = format!("is {} but the synthetic rig has data.synth.cameras = {}", d.views_per_frame, s.cameras);
+            return Err(bad("data.views_per_frame", msg + ": every batch would be mostly padding; lower views_per_frame or add cameras"));
         }
 
         let l = &self.loss;

@@ -16,6 +16,7 @@ pub mod error;
 pub mod eval;
 pub mod export;
 pub mod fisheye;
+pub mod keypoint_sets;
 pub mod gpu;
 pub mod loss_config;
 pub mod loss_counts;

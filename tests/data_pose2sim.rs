@@ -169,3 +169,29 @@ fn bad_layouts_name_the_file_and_the_problem() {
     let e = load_err(&dir);
     assert!(e.contains("Calib_board.toml") && e.contains("[cam_01].fisheye"), "{e}");
 }
+
+/// `people[0].pose_keypoints_2d` of a file rewritten with `n` keypoints, all at (500, 500, 0.9).
+fn rewrite_body(path: &Path, n: usize) {
+    let mut doc: serde_json::Value = serde_json::from_str(&fs::read_to_string(path).unwrap()).unwrap();
+    let body: Vec<f64> = (0..n).flat_map(|_| [500.0, 500.0, 0.9]).collect();
+    doc["people"][0]["pose_keypoints_2d"] = serde_json::json!(body);
+    fs::write(path, doc.to_string()).unwrap();
+}
+
+#[test]
+fn keypoint_sets_must_agree_and_25_must_be_said() {
+    let dir = project_copy("mixed");
+    rewrite_body(&dir.join("pose/cam03_json/cam03.0001.json"), 26);
+    let e = load_err(&dir);
+    assert!(e.contains("cam03.0001.json") && e.contains("HALPE-26") && e.contains("COCO-18") && e.contains("one keypoint set per sequence"), "{e}");
+
+    let dir = project_copy("twenty-five");
+    let file = dir.join("pose/cam01_json/cam01.0000.json");
+    rewrite_body(&file, 25);
+    let e = load_err(&dir);
+    assert!(e.contains("cam01.0000.json") && e.contains("BODY_25 or BODY_25B") && e.contains("--keypoints"), "{e}");
+    // said, it is read as that set; COCO-18 files then do not fit it
+    let opts = LoadOptions { keypoints: Some(mvlift::keypoint_sets::KeypointSet::Body25b), ..LoadOptions::default() };
+    let e = load_dataset(&dir, &opts).unwrap_err().to_string();
+    assert!(e.contains("keypoints = BODY_25B has 25"), "{e}");
+}

@@ -154,6 +154,7 @@ fn command_writes_a_drop_in_panoptic_ground_truth() {
     let args = Args {
         data: fixture.clone(),
         format: mvlift::data::panoptic::DataFormat::Auto,
+        keypoints: None,
         out: out.clone(),
         skeleton: SkeletonKind::BodyHands,
         cameras: CameraSelection::default(),

@@ -13,6 +13,7 @@ use std::time::Instant;
 use crate::data::cache::{load_cached, CacheStatus};
 use crate::data::layout::load_dataset;
 use crate::data::panoptic::{write_body3d, write_hands3d, CameraSelection, DataFormat, LoadOptions, LoadReport};
+use crate::keypoint_sets::KeypointSet;
 use crate::skeleton::SkeletonKind;
 use crate::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions, TriangulationReport, TruthError, CORRECT_VIEW_PX, FAR_MM};
 
@@ -25,6 +26,10 @@ pub struct Args {
     /// Layout of `--data`: `auto` detects it.
     #[arg(long, value_enum, default_value_t = DataFormat::Auto)]
     pub format: DataFormat,
+    /// The detector's keypoint set (default: each file's length tells; 25 must be said for
+    /// pose2sim projects: body25 or body25b).
+    #[arg(long, value_enum)]
+    pub keypoints: Option<KeypointSet>,
     /// Output folder (must not exist, or be empty).
     #[arg(long)]
     pub out: PathBuf,
@@ -105,6 +110,7 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     args.cameras.check("--cameras")?;
     let opts = LoadOptions {
         format: args.format,
+        keypoints: args.keypoints,
         skeleton: args.skeleton,
         cameras: args.cameras.clone(),
         min_views: args.min_views,

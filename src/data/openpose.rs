@@ -2,9 +2,10 @@
 //!
 //! Layout: `openpose/hd_<panel>_<node>/<anything>_%012d_keypoints.json`, each holding
 //! `{"people": [{"pose_keypoints_2d": [x, y, c, ...], "hand_left_keypoints_2d": [...],
-//! "hand_right_keypoints_2d": [...]}]}` in raw (distorted) image pixels. The body is COCO-18
-//! (54 numbers) or BODY_25 (75 numbers), told apart by the length; each hand is 63 numbers or
-//! absent/empty. A keypoint at (0, 0, 0) is missing.
+//! "hand_right_keypoints_2d": [...]}]}` in raw (distorted) image pixels. The body is any set of
+//! [`crate::keypoint_sets`] (COCO-18, BODY_25, BODY_25B, COCO-17, HALPE-26, COCO-WholeBody-133),
+//! told apart by the length or said by the user; each hand is 63 numbers or absent/empty
+//! (COCO-WholeBody holds its hands in the body array). A keypoint at (0, 0, 0) is missing.
 //!
 //! [`read_keypoints`] maps each person to the run's skeleton (COCO-18 body, then the hands) and
 //! removes lens distortion with the camera, so what comes out is pinhole pixels.
@@ -16,7 +17,8 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
-use crate::skeleton::{body25_to_coco18, SkeletonKind, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
+use crate::keypoint_sets::{BodySource, KeypointSet, SetRule};
+use crate::skeleton::{SkeletonKind, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 
 /// One detected person in the run's joint order, undistorted.
 #[derive(Debug, Clone, PartialEq)]
@@ -51,13 +53,6 @@ impl DroppedKeypoints {
     pub fn total(&self) -> usize {
         self.edge_clamped + self.outside_image
     }
-}
-
-/// Which body layout a file used.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BodyFormat {
-    Coco18,
-    Body25,
 }
 
 #[derive(Deserialize)]
@@ -130,35 +125,50 @@ pub fn parse_keypoints(text: &str, path: &Path, skeleton: SkeletonKind, camera: 
 
 /// [`parse_keypoints`], with the keypoints it read as missing.
 pub fn parse_keypoints_counted(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints)> {
+    parse_keypoints_as(text, path, skeleton, camera, SetRule::OPENPOSE).map(|(people, dropped, _)| (people, dropped))
+}
+
+/// [`parse_keypoints_counted`] for any keypoint set ([`crate::keypoint_sets`]), decided by
+/// `rule`; also returns the file's set (`None` when it holds no body). Every person of a file
+/// must use the same set.
+pub fn parse_keypoints_as(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera, rule: SetRule) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints, Option<KeypointSet>)> {
     let raw: RawFile = serde_json::from_str(text).map_err(|e| crate::data::json::json_error(path, text, &e, "people"))?;
-    let body_map = body25_to_coco18();
     let j = skeleton.joints();
     let mut out = Vec::with_capacity(raw.people.len());
     let mut dropped = DroppedKeypoints::default();
+    let mut file_set: Option<KeypointSet> = None;
     for (pi, person) in raw.people.iter().enumerate() {
         let field = |name: &str| format!("people[{pi}].{name}");
-        let format = match person.pose_keypoints_2d.len() {
-            54 => BodyFormat::Coco18,
-            75 => BodyFormat::Body25,
-            0 => continue, // a person with hands only: no body to anchor it, skip
-            n => {
-                return Err(Error::data(
-                    path,
-                    field("pose_keypoints_2d"),
-                    format!("{n} numbers; expected 54 (COCO-18 x 3) or 75 (BODY_25 x 3)"),
-                ))
-            }
-        };
+        let n = person.pose_keypoints_2d.len();
+        if n == 0 {
+            continue; // a person with hands only: no body to anchor it, skip
+        }
+        let set = (n % 3 == 0)
+            .then_some(n / 3)
+            .ok_or_else(|| format!("{n} numbers is not (x, y, confidence) triples"))
+            .and_then(|k| rule.resolve(k))
+            .map_err(|why| Error::data(path, field("pose_keypoints_2d"), format!("{n} numbers: {why}")))?;
+        if let Some(first) = file_set.filter(|&f| f != set) {
+            return Err(Error::data(path, field("pose_keypoints_2d"), format!("{} but people[0] is {}: one keypoint set per file", set.label(), first.label())));
+        }
+        file_set = Some(set);
         let body = triples(&person.pose_keypoints_2d, path, &field("pose_keypoints_2d"))?;
         let mut det = PersonKeypoints { joints: vec![Vec2::ZERO; j], vis: vec![0.0; j] };
-        for k in 0..BODY_JOINTS {
-            let src = match format {
-                BodyFormat::Coco18 => k,
-                BodyFormat::Body25 => body_map[k],
+        for (k, src) in set.body_sources().into_iter().enumerate() {
+            let triple = match src {
+                BodySource::Index(i) => body[i],
+                BodySource::Midpoint(a, b) => midpoint(body[a], body[b]),
             };
-            set_joint(&mut det, k, body[src], camera, &mut dropped);
+            set_joint(&mut det, k, triple, camera, &mut dropped);
         }
-        if skeleton.has_hands() {
+        if let (true, Some((left, right))) = (skeleton.has_hands(), set.hands_in_body()) {
+            for offset in [left, right] {
+                let target = if offset == left { LEFT_HAND_OFFSET } else { RIGHT_HAND_OFFSET };
+                for k in 0..HAND_JOINTS {
+                    set_joint(&mut det, target + k, body[offset + k], camera, &mut dropped);
+                }
+            }
+        } else if skeleton.has_hands() {
             for (raw_hand, offset, name) in [
                 (&person.hand_left_keypoints_2d, LEFT_HAND_OFFSET, "hand_left_keypoints_2d"),
                 (&person.hand_right_keypoints_2d, RIGHT_HAND_OFFSET, "hand_right_keypoints_2d"),
@@ -177,7 +187,17 @@ pub fn parse_keypoints_counted(text: &str, path: &Path, skeleton: SkeletonKind, 
             out.push(det);
         }
     }
-    Ok((out, dropped))
+    Ok((out, dropped, file_set))
+}
+
+/// A point between two keypoints (a Neck from the shoulders), as sure as the less sure of the two:
+/// missing when either is.
+fn midpoint(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    let missing = |p: [f64; 3]| p[2] <= 0.0 || (p[0] == 0.0 && p[1] == 0.0);
+    if missing(a) || missing(b) {
+        return [0.0; 3];
+    }
+    [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0, a[2].min(b[2])]
 }
 
 /// Splits a flat `[x, y, c, ...]` list into triples, rejecting non-finite values.
@@ -215,6 +235,7 @@ fn set_joint(det: &mut PersonKeypoints, k: usize, [x, y, c]: [f64; 3], camera: &
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::skeleton::BODY_JOINTS;
 
     fn cam() -> Camera {
         Camera::from_rows("00_00", [[1000.0, 0.0, 960.0], [0.0, 1000.0, 540.0], [0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [0.0; 3], [0.0; 5], [1920, 1080])

@@ -28,6 +28,7 @@ use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
 use crate::data::openpose::{self, DroppedKeypoints, PersonKeypoints};
 use crate::data::subject::{assemble, choose_subject, SubjectOptions};
 use crate::error::{Error, Result};
+use crate::keypoint_sets::{KeypointSet, SetRule};
 use crate::triangulate::TriangulationReport;
 use crate::skeleton::{SkeletonKind, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 
@@ -54,6 +55,9 @@ pub enum DataFormat {
 #[serde(deny_unknown_fields, default)]
 pub struct LoadOptions {
     pub format: DataFormat,
+    /// The detector's keypoint set; `None`: told by the body array's length (25 is BODY_25 in
+    /// the Panoptic layout, and must be said in a pose2sim project: BODY_25 or BODY_25B).
+    pub keypoints: Option<KeypointSet>,
     pub skeleton: SkeletonKind,
     pub cameras: CameraSelection,
     /// Fewest cameras with a detection of the subject for a frame to be kept.
@@ -69,6 +73,7 @@ impl Default for LoadOptions {
     fn default() -> Self {
         LoadOptions {
             format: DataFormat::Auto,
+            keypoints: None,
             skeleton: SkeletonKind::Body,
             cameras: CameraSelection::default(),
             min_views: 2,
@@ -262,17 +267,19 @@ pub fn load_sequence(dir: &Path, opts: &LoadOptions) -> Result<(Sequence, LoadRe
     }
     let body_dir = dir.join("hdPose3d_stage1_coco19");
     let truth = (opts.truth && body_dir.is_dir()).then(|| (body_dir, dir.join("hdHand3d")));
-    assemble_sequence(name, cameras, &per_camera, truth, opts)
+    assemble_sequence(name, cameras, &per_camera, truth, SetRule::new(opts.keypoints, Some(KeypointSet::Body25)), opts)
 }
 
 /// Reads and assembles the frames of one sequence, whatever its folder layout: `per_camera[c]`
 /// maps frame numbers to camera `c`'s keypoint file; `truth`, when given, is the folders of the
-/// Panoptic 3D body and hand files. Shared by the Panoptic and pose2sim loaders.
+/// Panoptic 3D body and hand files; `rule` decides each file's keypoint set, and the sets of a
+/// sequence must be [`KeypointSet::compatible`]. Shared by the Panoptic and pose2sim loaders.
 pub fn assemble_sequence(
     name: String,
     cameras: Vec<Camera>,
     per_camera: &[BTreeMap<u32, PathBuf>],
     truth: Option<(PathBuf, PathBuf)>,
+    rule: SetRule,
     opts: &LoadOptions,
 ) -> Result<(Sequence, LoadReport)> {
     let frame_numbers: BTreeSet<u32> = per_camera.iter().flat_map(|m| m.keys().copied()).collect();
@@ -283,17 +290,29 @@ pub fn assemble_sequence(
             let truth_files = truth.as_ref().map(|(body_dir, hand_dir)| {
                 (body_dir.join(format!("body3DScene_{n:08}.json")), hand_dir.join(format!("handRecon3D_hd{n:08}.json")))
             });
-            load_frame(n, &cameras, &files, truth_files.as_ref(), opts)
+            load_frame(n, &cameras, &files, truth_files.as_ref(), rule, opts)
         })
         .collect();
 
     let mut report = LoadReport { sequences: 1, ..LoadReport::default() };
     let mut frames = Vec::new();
+    // the first file's set, its camera and frame: every other file must agree with it
+    let mut first_set: Option<(KeypointSet, usize, u32)> = None;
     for (n, outcome) in frame_numbers.iter().zip(results) {
         match outcome {
             Err(e) if opts.skip_bad_frames => report.skipped.push(Skipped { sequence: name.clone(), frame: *n, reason: e.to_string() }),
             Err(e) => return Err(e),
             Ok(f) => {
+                for (c, set) in f.sets.iter().enumerate().filter_map(|(c, s)| s.map(|s| (c, s))) {
+                    let &mut (first, fc, ff) = first_set.get_or_insert((set, c, *n));
+                    if !set.compatible(first) {
+                        return Err(Error::data(
+                            &per_camera[c][n],
+                            "pose_keypoints_2d",
+                            format!("{} keypoints, but camera {} frame {ff} is {}: one keypoint set per sequence", set.label(), cameras[fc].name, first.label()),
+                        ));
+                    }
+                }
                 for (cam, d) in cameras.iter().zip(&f.dropped) {
                     if d.total() > 0 {
                         report.dropped_keypoints.entry(cam.name.clone()).or_default().add(*d);
@@ -327,18 +346,22 @@ struct FrameResult {
     truth_unmatched: bool,
     /// Per camera slot.
     dropped: Vec<DroppedKeypoints>,
+    /// Per camera slot: the file's keypoint set (`None`: no file, or no body in it).
+    sets: Vec<Option<KeypointSet>>,
 }
 
 type FrameOutcome = Result<FrameResult>;
 
-fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Option<&(PathBuf, PathBuf)>, opts: &LoadOptions) -> FrameOutcome {
+fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Option<&(PathBuf, PathBuf)>, rule: SetRule, opts: &LoadOptions) -> FrameOutcome {
     let mut people: Vec<Vec<PersonKeypoints>> = Vec::with_capacity(cameras.len());
     let mut dropped = vec![DroppedKeypoints::default(); cameras.len()];
-    for ((cam, file), drop) in cameras.iter().zip(files).zip(&mut dropped) {
+    let mut sets = vec![None; cameras.len()];
+    for (((cam, file), drop), set) in cameras.iter().zip(files).zip(&mut dropped).zip(&mut sets) {
         people.push(match file {
             Some(p) => {
-                let (people, d) = openpose::read_keypoints_counted(p, opts.skeleton, cam)?;
-                *drop = d;
+                let text = std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?;
+                let (people, d, s) = openpose::parse_keypoints_as(&text, p, opts.skeleton, cam, rule)?;
+                (*drop, *set) = (d, s);
                 people
             }
             None => Vec::new(),
@@ -346,7 +369,7 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
     }
     let multi_person = people.iter().any(|p| p.len() > 1);
     let cams: Vec<&Camera> = cameras.iter().collect();
-    let mut out = FrameResult { frame: None, multi_person, rejected: 0, merged: 0, truth_missing: false, truth_unmatched: false, dropped };
+    let mut out = FrameResult { frame: None, multi_person, rejected: 0, merged: 0, truth_missing: false, truth_unmatched: false, dropped, sets };
     let Some(choice) = choose_subject(&cams, &people, &opts.subject) else { return Ok(out) };
     out.rejected = choice.rejected;
     let (chosen, merged) = assemble(&cams, &people, &choice, &opts.subject);

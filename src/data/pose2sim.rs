@@ -20,6 +20,7 @@ use crate::data::frame::Dataset;
 use crate::data::panoptic::{assemble_sequence, LoadOptions, LoadReport};
 use crate::data::pose2sim_calib::{read_toml_calibration, TableCamera};
 use crate::error::{Error, Result};
+use crate::keypoint_sets::SetRule;
 
 /// Whether `dir` is one pose2sim project: `calibration/` and `pose/` side by side.
 pub fn is_project(dir: &Path) -> bool {
@@ -158,7 +159,9 @@ pub fn load_project(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadRep
             cameras.push(t.camera);
         }
         let name = trial.file_name().map_or_else(|| "trial".to_string(), |n| n.to_string_lossy().into_owned());
-        let (seq, mut rep) = assemble_sequence(name, cameras, &per_camera, None, opts)?;
+        // 25 keypoints are BODY_25 or BODY_25B here: pose2sim users run both
+        let rule = SetRule::new(opts.keypoints, None);
+        let (seq, mut rep) = assemble_sequence(name, cameras, &per_camera, None, rule, opts)?;
         rep.pairing = pairing;
         data.sequences.push(seq);
         report.absorb(rep);

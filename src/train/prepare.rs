@@ -64,6 +64,7 @@ pub fn synth_dir(cfg: &Config) -> PathBuf {
 pub fn load_options(cfg: &Config) -> LoadOptions {
     LoadOptions {
         format: cfg.data.format,
+        keypoints: cfg.data.keypoints,
         skeleton: cfg.data.skeleton,
         cameras: cfg.data.cameras.clone(),
         skip_bad_frames: cfg.data.skip_bad_frames,

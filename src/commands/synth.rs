@@ -10,7 +10,10 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
+use crate::data::panoptic::DataFormat;
+use crate::data::pose2sim_write::write_batch;
 use crate::data::synth::{generate, SynthConfig, SynthSummary, FAMILIES, MANIFEST};
+use crate::keypoint_sets::KeypointSet;
 use crate::data::synth::detector::NoiseConfig;
 
 #[derive(clap::Args, Debug, Clone)]
@@ -50,6 +53,13 @@ pub struct Args {
     /// Replace an existing synthetic dataset at --out (only one that has a synth_manifest.json).
     #[arg(long)]
     pub force: bool,
+    /// Folder layout to write: `panoptic`, or `pose2sim` (a batch: one trial per sequence, each
+    /// with its TOML calibration and `pose/camNN_json/`; no 3D truth).
+    #[arg(long, value_enum, default_value_t = DataFormat::Panoptic)]
+    pub layout: DataFormat,
+    /// Keypoint set of the pose2sim files (default coco18, the detections as generated).
+    #[arg(long, value_enum)]
+    pub keypoints: Option<KeypointSet>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -110,7 +120,33 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         cfg.cameras,
         args.out.display()
     );
-    let summary = generate(&cfg, &args.out, !args.quiet).with_context(|| format!("generating {}", args.out.display()))?;
+    let summary = match args.layout {
+        DataFormat::Auto => bail!("--layout auto: say panoptic or pose2sim"),
+        DataFormat::Panoptic if args.keypoints.is_some() => bail!("--keypoints applies to --layout pose2sim (the Panoptic layout is OpenPose COCO-18)"),
+        DataFormat::Panoptic => generate(&cfg, &args.out, !args.quiet).with_context(|| format!("generating {}", args.out.display()))?,
+        DataFormat::Pose2sim => {
+            if std::fs::read_dir(&args.out).is_ok_and(|mut d| d.next().is_some()) {
+                bail!("{} exists and is not empty (see --force)", args.out.display());
+            }
+            // generated in the Panoptic layout beside the output, then rewritten into a staging
+            // folder renamed into place at the end: one generator, and no half-written batch
+            let panoptic = args.out.with_extension(format!("panoptic-tmp{}", std::process::id()));
+            let staging = args.out.with_extension(format!("pose2sim-tmp{}", std::process::id()));
+            let summary = generate(&cfg, &panoptic, !args.quiet).with_context(|| format!("generating {}", panoptic.display()))?;
+            let set = args.keypoints.unwrap_or(KeypointSet::Coco18);
+            let written = write_batch(&panoptic, &staging, set).map_err(anyhow::Error::from).and_then(|files| {
+                std::fs::copy(panoptic.join(MANIFEST), staging.join(MANIFEST))?;
+                let _ = std::fs::remove_dir(&args.out); // an empty folder may stand in the way
+                std::fs::rename(&staging, &args.out)?;
+                Ok(files)
+            });
+            let _ = std::fs::remove_dir_all(&panoptic);
+            let _ = std::fs::remove_dir_all(&staging);
+            let files = written.with_context(|| format!("writing the pose2sim batch {}", args.out.display()))?;
+            eprintln!("rewrote it as a pose2sim batch ({} keypoints, {files} files) in {}", set.label(), args.out.display());
+            SynthSummary { out_dir: args.out.clone(), ..summary }
+        }
+    };
     print!("{}", summary_table(&summary));
     Ok(())
 }

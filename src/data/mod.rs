@@ -13,6 +13,7 @@ pub mod panoptic;
 pub mod panoptic3d;
 pub mod pose2sim;
 pub mod pose2sim_calib;
+pub mod pose2sim_write;
 pub mod split;
 pub mod subject;
 pub mod synth;

@@ -28,23 +28,22 @@ pub fn is_project(dir: &Path) -> bool {
 }
 
 /// The trial folders under `root`: `root` itself if it is a project, else its sorted sub-folders
-/// holding `pose/` (a batch, which needs `calibration/` in `root`).
+/// holding `pose/` and a calibration (their own `calibration/`, or `root`'s: a batch).
 pub fn trial_dirs(root: &Path) -> Result<Vec<PathBuf>> {
     if is_project(root) {
         return Ok(vec![root.to_path_buf()]);
     }
     let mut trials = Vec::new();
-    if root.join("calibration").is_dir() {
-        for entry in std::fs::read_dir(root).map_err(|e| Error::io(root, e))? {
-            let path = entry.map_err(|e| Error::io(root, e))?.path();
-            if path.join("pose").is_dir() {
-                trials.push(path);
-            }
+    let shared = root.join("calibration").is_dir();
+    for entry in std::fs::read_dir(root).map_err(|e| Error::io(root, e))? {
+        let path = entry.map_err(|e| Error::io(root, e))?.path();
+        if path.join("pose").is_dir() && (shared || path.join("calibration").is_dir()) {
+            trials.push(path);
         }
     }
     trials.sort();
     if trials.is_empty() {
-        return Err(Error::data(root, "calibration/, pose/", "not a pose2sim project (calibration/ and pose/ here) nor a batch (calibration/ here, trials <trial>/pose/ below)"));
+        return Err(Error::data(root, "calibration/, pose/", "not a pose2sim project (calibration/ and pose/ here) nor a batch (trials <trial>/pose/ below, with calibration/ here or in each trial)"));
     }
     Ok(trials)
 }

@@ -158,3 +158,54 @@ pub fn rodrigues(w: DVec3) -> [[f64; 3]; 3] {
         [u.z * u.x * v - u.y * s, u.z * u.y * v + u.x * s, c + u.z * u.z * v],
     ]
 }
+
+/// Rodrigues vector of a rotation matrix (row-major), the inverse of [`rodrigues`] (angle in
+/// `[0, pi]`); `mvlift synth --layout pose2sim` writes calibrations with it.
+pub fn rotation_vector(r: [[f64; 3]; 3]) -> DVec3 {
+    let cos = ((r[0][0] + r[1][1] + r[2][2] - 1.0) / 2.0).clamp(-1.0, 1.0);
+    let a = cos.acos();
+    let skew = DVec3::new(r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]);
+    if a < 1e-8 {
+        return skew / 2.0;
+    }
+    if a < std::f64::consts::PI - 1e-3 {
+        return skew * (a / (2.0 * a.sin()));
+    }
+    // near pi the skew part vanishes: the axis comes from the symmetric part,
+    // (R + R^T) / 2 = cos I + (1 - cos) u u^T, its largest diagonal entry fixing the signs of the
+    // others, and the (small) skew part the overall sign
+    let b = |i: usize, j: usize| ((r[i][j] + r[j][i]) / 2.0 - if i == j { cos } else { 0.0 }) / (1.0 - cos);
+    let m = (0..3).max_by(|&i, &j| b(i, i).total_cmp(&b(j, j))).unwrap_or(0);
+    let um = b(m, m).max(0.0).sqrt();
+    let mut u = DVec3::new(b(m, 0), b(m, 1), b(m, 2)) / um;
+    u[m] = um;
+    if u.dot(skew) < 0.0 {
+        u = -u;
+    }
+    u.normalize() * a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotation_vector_inverts_rodrigues_at_every_angle() {
+        for (i, w) in [
+            DVec3::ZERO,
+            DVec3::new(1e-10, 0.0, 0.0),
+            DVec3::new(0.1, -0.2, 0.3),
+            DVec3::new(-1.2, 0.4, 2.0),
+            DVec3::new(0.0, std::f64::consts::PI - 1e-4, 0.0),
+            DVec3::new(1.0, 2.0, -2.0).normalize() * (std::f64::consts::PI - 1e-6),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let back = rodrigues(rotation_vector(rodrigues(w)));
+            let r = rodrigues(w);
+            let err = (0..9).map(|k| (back[k / 3][k % 3] - r[k / 3][k % 3]).abs()).fold(0.0, f64::max);
+            assert!(err < 1e-9, "case {i}: {w} -> max |dR| {err}");
+        }
+    }
+}

@@ -1,0 +1,117 @@
+//! The end-to-end proof that the pose2sim readers are right: the same synthetic data written in
+//! the Panoptic layout and as a pose2sim batch (TOML calibration with Rodrigues rotations in
+//! metres, HALPE-26 keypoint files) loads to the same frames, triangulates to the same 3D, and
+//! trains to the same losses step by step.
+
+mod common;
+
+use mvlift::config::{BackendKind, Config, DataFormat, Source};
+use mvlift::data::layout::load_dataset;
+use mvlift::data::panoptic::LoadOptions;
+use mvlift::data::pose2sim_write::write_batch;
+use mvlift::keypoint_sets::KeypointSet;
+use mvlift::report::{read_metrics_jsonl, Split};
+use mvlift::train::{train, TrainOptions};
+use mvlift::triangulate::{triangulate_dataset, TriangulateOptions};
+
+fn config(data: &std::path::Path) -> Config {
+    let mut c = common::tiny_config(data, 12, 6, 16);
+    c.train.epochs = 1;
+    c.train.backend = BackendKind::Cpu;
+    c
+}
+
+/// Train-split losses of a run, by step.
+fn train_losses(cfg: &Config, name: &str) -> Vec<(u64, f64)> {
+    let out = common::scratch(name);
+    train(cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
+    let records = read_metrics_jsonl(out.join("metrics.jsonl")).unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+    records.into_iter().filter(|r| r.split == Split::Train).map(|r| (r.step, r.l.unwrap())).collect()
+}
+
+#[test]
+fn pose2sim_layout_gives_the_same_numbers_as_the_panoptic_layout() {
+    let scratch = common::scratch("p2s-e2e-panoptic");
+    let cfg_a = config(&scratch);
+    let losses_a = train_losses(&cfg_a, "p2s-e2e-run-a"); // generates the data too
+    let panoptic = mvlift::train::prepare::synth_dir(&cfg_a);
+    let project = common::scratch("p2s-e2e-pose2sim");
+    assert!(write_batch(&panoptic, &project, KeypointSet::Halpe26).unwrap() > 0);
+
+    // same frames: HALPE-26 keeps every COCO-18 joint (its own Neck), and K and the distortion
+    // survive the TOML exactly, so the undistorted 2D is the same to f32 rounding
+    let (mut a, _) = load_dataset(&panoptic, &LoadOptions { truth: false, ..LoadOptions::default() }).unwrap();
+    let (mut b, report) = load_dataset(&project, &LoadOptions::default()).unwrap();
+    assert!(report.layout.contains("pose2sim batch"), "{}", report.layout);
+    assert_eq!(a.sequences.len(), b.sequences.len());
+    assert_eq!(a.num_frames(), b.num_frames());
+    assert!(a.num_frames() > 50);
+    let tri = TriangulateOptions::default();
+    triangulate_dataset(&mut a, &tri);
+    triangulate_dataset(&mut b, &tri);
+    for (sa, sb) in a.sequences.iter().zip(&b.sequences) {
+        assert_eq!(sa.name, sb.name);
+        for (fa, fb) in sa.frames.iter().zip(&sb.frames) {
+            assert_eq!((fa.frame, fa.views.len()), (fb.frame, fb.views.len()), "{}", sa.name);
+            for (va, vb) in fa.views.iter().zip(&fb.views) {
+                assert_eq!(va.vis, vb.vis);
+                for (p, q) in va.joints.iter().zip(&vb.joints) {
+                    assert!((*p - *q).length() < 1e-3, "{} frame {}: {p} vs {q}", sa.name, fa.frame);
+                }
+            }
+            // R through a rotation vector and t through metres move the 3D by f32 rounding only:
+            // 0.05 mm is ~1e-5 of the 3-4 m camera distance
+            let (ta, tb) = (fa.triangulated.as_ref().unwrap(), fb.triangulated.as_ref().unwrap());
+            for (p, q) in ta.joints.iter().zip(&tb.joints) {
+                assert!((*p - *q).length() < 0.05, "{} frame {}: {p} vs {q}", sa.name, fa.frame);
+            }
+        }
+    }
+
+    // training on it: the same losses step by step (same frames, split by the same sequence
+    // names, same seed); f32 differences of the 3D normalisation stay far below 1e-3 relative
+    let mut cfg_b = config(&project);
+    cfg_b.data.source = Source::Panoptic;
+    cfg_b.data.format = DataFormat::Pose2sim;
+    let losses_b = train_losses(&cfg_b, "p2s-e2e-run-b");
+    assert_eq!(losses_a.len(), losses_b.len());
+    assert!(losses_a.len() >= 3, "{}", losses_a.len());
+    for ((s, la), (_, lb)) in losses_a.iter().zip(&losses_b) {
+        assert!((la - lb).abs() <= 1e-3 * la.abs() + 1e-5, "step {s}: loss {la} (Panoptic layout) vs {lb} (pose2sim)");
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
+    let _ = std::fs::remove_dir_all(&project);
+}
+
+#[derive(clap::Parser)]
+struct Cli {
+    #[command(flatten)]
+    args: mvlift::commands::synth::Args,
+}
+
+fn synth_args(argv: &[&str]) -> mvlift::commands::synth::Args {
+    <Cli as clap::Parser>::try_parse_from(std::iter::once("mvlift-synth").chain(argv.iter().copied())).unwrap().args
+}
+
+#[test]
+fn synth_cli_writes_a_pose2sim_batch_in_the_chosen_keypoint_set() {
+    let dir = common::scratch("p2s-synth-cli");
+    let out = dir.join("batch");
+    let o = out.to_str().unwrap();
+    let args = synth_args(&["--out", o, "--preset", "tiny", "--frames", "3", "--subjects", "1", "--quiet", "--layout", "pose2sim", "--keypoints", "coco17"]);
+    mvlift::commands::synth::run(args.clone()).unwrap();
+    let (data, report) = load_dataset(&out, &LoadOptions::default()).unwrap();
+    assert!(report.layout.contains("pose2sim batch"), "{}", report.layout);
+    assert!(data.num_frames() > 0);
+    // COCO-17 has no Neck: the reader puts it back from the shoulders
+    let necks = data.sequences[0].frames.iter().flat_map(|f| &f.views).filter(|v| v.vis[1] > 0.0).count();
+    assert!(necks > 0);
+    // written again only with --force; and --keypoints means nothing for the Panoptic layout
+    assert!(mvlift::commands::synth::run(args.clone()).is_err());
+    mvlift::commands::synth::run(mvlift::commands::synth::Args { force: true, ..args.clone() }).unwrap();
+    let panoptic = synth_args(&["--out", dir.join("p").to_str().unwrap(), "--preset", "tiny", "--keypoints", "coco17"]);
+    let e = format!("{:#}", mvlift::commands::synth::run(panoptic).unwrap_err());
+    assert!(e.contains("--layout pose2sim"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -195,3 +195,42 @@ fn keypoint_sets_must_agree_and_25_must_be_said() {
     let e = load_dataset(&dir, &opts).unwrap_err().to_string();
     assert!(e.contains("keypoints = BODY_25B has 25"), "{e}");
 }
+
+#[test]
+fn triangulate_writes_trc_per_sequence_from_a_project() {
+    use mvlift::commands::triangulate::{execute, Args, OutputFormat};
+    let out = scratch("trc").join("out");
+    let mut args = Args {
+        data: project(),
+        data_format: DataFormat::Auto,
+        keypoints: None,
+        format: OutputFormat::Trc,
+        fps: None,
+        y_up: true,
+        out: out.clone(),
+        skeleton: mvlift::skeleton::SkeletonKind::Body,
+        cameras: mvlift::data::panoptic::CameraSelection::default(),
+        min_views: 2,
+        skip_bad_frames: false,
+        outlier_px: 60.0,
+        cache: None,
+        threads: 0,
+    };
+    let e = execute(&args).unwrap_err().to_string();
+    assert!(e.contains("--fps"), "{e}");
+    args.fps = Some(30.0);
+    let s = execute(&args).unwrap();
+    assert_eq!(s.frames_written, 3);
+    let text = fs::read_to_string(out.join("fx_project.trc")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    // frames 0..2, 18 COCO-18 markers, metres
+    assert_eq!(lines[2], "30\t30\t3\t18\tm\t30\t0\t3");
+    assert!(lines[3].starts_with("Frame#\tTime\tNose\t\t\tNeck\t\t\tRShoulder"), "{}", lines[3]);
+    assert_eq!(lines.len(), 5 + 3);
+    // the fixture's Neck is at world (0, -1500, 0) mm at frame 0 (Panoptic's -y up, cm in its
+    // generator): Y up gives (X, Y, Z) = (Y, Z, X) = (-1.5, 0, 0) m, to triangulation accuracy
+    let row: Vec<f64> = lines[5].split('\t').skip(2).map(|v| v.parse().unwrap()).collect();
+    let neck = &row[3..6];
+    assert!((neck[0] + 1.5).abs() < 2e-3 && neck[1].abs() < 2e-3 && neck[2].abs() < 2e-3, "{neck:?}");
+    assert!(!out.join("fx_project/hdPose3d_stage1_coco19").exists(), "TRC replaces the body3DScene files");
+}

@@ -153,8 +153,11 @@ fn command_writes_a_drop_in_panoptic_ground_truth() {
     let _ = std::fs::remove_dir_all(&out);
     let args = Args {
         data: fixture.clone(),
-        format: mvlift::data::panoptic::DataFormat::Auto,
+        data_format: mvlift::data::panoptic::DataFormat::Auto,
         keypoints: None,
+        format: mvlift::commands::triangulate::OutputFormat::Body3d,
+        fps: None,
+        y_up: false,
         out: out.clone(),
         skeleton: SkeletonKind::BodyHands,
         cameras: CameraSelection::default(),

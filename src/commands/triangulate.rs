@@ -1,7 +1,9 @@
 //! `mvlift triangulate --data DIR --out DIR`: triangulates every frame of a dataset from its 2D
 //! detections and writes the result in the Panoptic 3D format (cm), one folder per sequence:
 //! `<out>/<seq>/hdPose3d_stage1_coco19/body3DScene_%08d.json` (and `hdHand3d/` with hands), a
-//! drop-in ground truth. Prints the error against the dataset's own 3D truth when it has one.
+//! drop-in ground truth; with `--format trc --fps F [--y-up]`, one `<out>/<seq>.trc` per sequence
+//! instead, as pose2sim writes them (see [`crate::triangulate::trc`]). Prints the error against
+//! the dataset's own 3D truth when it has one.
 //!
 //! Output is written to `<out>.tmp-<pid>` and renamed to `<out>` at the end, so an interrupted
 //! run never leaves a folder that looks complete.
@@ -15,6 +17,7 @@ use crate::data::layout::load_dataset;
 use crate::data::panoptic::{write_body3d, write_hands3d, CameraSelection, DataFormat, LoadOptions, LoadReport};
 use crate::keypoint_sets::KeypointSet;
 use crate::skeleton::SkeletonKind;
+use crate::triangulate::trc::trc_text;
 use crate::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions, TriangulationReport, TruthError, CORRECT_VIEW_PX, FAR_MM};
 
 #[derive(clap::Args, Debug, Clone)]
@@ -25,7 +28,18 @@ pub struct Args {
     pub data: PathBuf,
     /// Layout of `--data`: `auto` detects it.
     #[arg(long, value_enum, default_value_t = DataFormat::Auto)]
-    pub format: DataFormat,
+    pub data_format: DataFormat,
+    /// Output: `body3d` (Panoptic `body3DScene` JSON, cm, one file per frame) or `trc` (one TRC
+    /// file per sequence, metres, as pose2sim writes them; needs --fps).
+    #[arg(long, value_enum, default_value_t = OutputFormat::Body3d)]
+    pub format: OutputFormat,
+    /// Frame rate written into TRC files.
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// TRC axes as pose2sim writes them for OpenSim (Y up): (X, Y, Z) = (Y, Z, X) of the
+    /// calibration's world frame; without it, the world frame as it is.
+    #[arg(long)]
+    pub y_up: bool,
     /// The detector's keypoint set (default: each file's length tells; 25 must be said for
     /// pose2sim projects: body25 or body25b).
     #[arg(long, value_enum)]
@@ -54,6 +68,13 @@ pub struct Args {
     /// Threads for parsing and triangulating (0 = every core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+}
+
+/// What `mvlift triangulate` writes.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputFormat {
+    Body3d,
+    Trc,
 }
 
 /// What a run did.
@@ -107,9 +128,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// Loads, triangulates, writes; returns the numbers [`run`] prints.
 pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     check_out(&args.out)?;
+    let fps = match (args.format, args.fps) {
+        (OutputFormat::Trc, None) => bail!("--format trc needs --fps (the capture's frame rate)"),
+        (_, Some(f)) if !(f.is_finite() && f > 0.0) => bail!("--fps {f}: must be a positive frame rate"),
+        (_, f) => f.unwrap_or(0.0),
+    };
+    if args.y_up && args.format != OutputFormat::Trc {
+        bail!("--y-up applies to --format trc (body3DScene files are in the calibration's world frame)");
+    }
     args.cameras.check("--cameras")?;
     let opts = LoadOptions {
-        format: args.format,
+        format: args.data_format,
         keypoints: args.keypoints,
         skeleton: args.skeleton,
         cameras: args.cameras.clone(),
@@ -139,17 +168,26 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     let tmp = tmp_dir(&args.out);
     let _ = std::fs::remove_dir_all(&tmp);
     let (mut frames_written, mut done, mut total) = (0, 0, 0);
+    std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    let names = data.skeleton.skeleton().joints;
     for seq in &data.sequences {
         let dir = tmp.join(&seq.name);
+        if args.format == OutputFormat::Trc {
+            let file = format!("{}.trc", seq.name);
+            std::fs::write(tmp.join(&file), trc_text(seq, &names, fps, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
+        }
         for f in &seq.frames {
             let pose = f.triangulated.as_ref().expect("triangulated above");
             done += pose.weight.iter().filter(|&&w| w > 0.0).count();
             total += pose.len();
+            frames_written += 1;
+            if args.format == OutputFormat::Trc {
+                continue;
+            }
             write_body3d(&dir.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{:08}.json", f.frame)), pose)?;
             if data.skeleton.has_hands() {
                 write_hands3d(&dir.join("hdHand3d").join(format!("handRecon3D_hd{:08}.json", f.frame)), pose)?;
             }
-            frames_written += 1;
         }
     }
     if args.out.exists() {

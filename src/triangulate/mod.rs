@@ -43,6 +43,7 @@
 mod consensus;
 mod plausible;
 mod solve;
+pub mod trc;
 mod truth;
 
 use glam::{Vec2, Vec3};

@@ -1,7 +1,7 @@
 //! The end-to-end proof that the pose2sim readers are right: the same synthetic data written in
 //! the Panoptic layout and as a pose2sim batch (TOML calibration with Rodrigues rotations in
-//! metres, HALPE-26 keypoint files) loads to the same frames, triangulates to the same 3D, and
-//! trains to the same losses step by step.
+//! metres, HALPE-26 keypoint files) loads to the same frames, triangulates to the same 3D,
+//! trains to the same losses step by step, and predicts the same fused world poses.
 
 mod common;
 
@@ -10,6 +10,7 @@ use mvlift::data::layout::load_dataset;
 use mvlift::data::panoptic::LoadOptions;
 use mvlift::data::pose2sim_write::write_batch;
 use mvlift::keypoint_sets::KeypointSet;
+use mvlift::predict::{predict, PredictOptions};
 use mvlift::report::{read_metrics_jsonl, Split};
 use mvlift::train::{train, TrainOptions};
 use mvlift::triangulate::{triangulate_dataset, TriangulateOptions};
@@ -21,20 +22,19 @@ fn config(data: &std::path::Path) -> Config {
     c
 }
 
-/// Train-split losses of a run, by step.
-fn train_losses(cfg: &Config, name: &str) -> Vec<(u64, f64)> {
+/// Train-split losses of a run, by step, and the run folder.
+fn train_losses(cfg: &Config, name: &str) -> (Vec<(u64, f64)>, std::path::PathBuf) {
     let out = common::scratch(name);
     train(cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
     let records = read_metrics_jsonl(out.join("metrics.jsonl")).unwrap();
-    let _ = std::fs::remove_dir_all(&out);
-    records.into_iter().filter(|r| r.split == Split::Train).map(|r| (r.step, r.l.unwrap())).collect()
+    (records.into_iter().filter(|r| r.split == Split::Train).map(|r| (r.step, r.l.unwrap())).collect(), out)
 }
 
 #[test]
 fn pose2sim_layout_gives_the_same_numbers_as_the_panoptic_layout() {
     let scratch = common::scratch("p2s-e2e-panoptic");
     let cfg_a = config(&scratch);
-    let losses_a = train_losses(&cfg_a, "p2s-e2e-run-a"); // generates the data too
+    let (losses_a, run_a) = train_losses(&cfg_a, "p2s-e2e-run-a"); // generates the data too
     let panoptic = mvlift::train::prepare::synth_dir(&cfg_a);
     let project = common::scratch("p2s-e2e-pose2sim");
     assert!(write_batch(&panoptic, &project, KeypointSet::Halpe26).unwrap() > 0);
@@ -74,14 +74,38 @@ fn pose2sim_layout_gives_the_same_numbers_as_the_panoptic_layout() {
     let mut cfg_b = config(&project);
     cfg_b.data.source = Source::Panoptic;
     cfg_b.data.format = DataFormat::Pose2sim;
-    let losses_b = train_losses(&cfg_b, "p2s-e2e-run-b");
+    let (losses_b, run_b) = train_losses(&cfg_b, "p2s-e2e-run-b");
     assert_eq!(losses_a.len(), losses_b.len());
     assert!(losses_a.len() >= 3, "{}", losses_a.len());
     for ((s, la), (_, lb)) in losses_a.iter().zip(&losses_b) {
         assert!((la - lb).abs() <= 1e-3 * la.abs() + 1e-5, "step {s}: loss {la} (Panoptic layout) vs {lb} (pose2sim)");
     }
-    let _ = std::fs::remove_dir_all(&scratch);
-    let _ = std::fs::remove_dir_all(&project);
+
+    // predict: every view of a sequence lifted and fused, from the Panoptic folder with its JSON
+    // calibration and from the pose2sim trial with its TOML: the same world poses
+    let checkpoint = run_a.join("checkpoints/best.safetensors");
+    let seq = &a.sequences[0].name;
+    let seq_dir = panoptic.join(seq);
+    let pa = predict(&PredictOptions::new(&checkpoint, seq_dir.join("openpose"), Some(seq_dir.join(format!("calibration_{seq}.json"))))).unwrap();
+    let mut opts = PredictOptions::new(&checkpoint, "", None);
+    opts.project = Some(project.join(seq));
+    let pb = predict(&opts).unwrap();
+    assert!(pb.calibration.as_deref().is_some_and(|c| c.ends_with(".toml")), "{:?}", pb.calibration);
+    assert_eq!(pa.frames.len(), pb.frames.len());
+    assert!(pa.counts.frames_fused > 0 && pa.counts.frames_fused == pb.counts.frames_fused);
+    for (fa, fb) in pa.frames.iter().zip(&pb.frames) {
+        assert_eq!(fa.views.len(), fb.views.len(), "frame {}", fa.frame);
+        if let (Some(wa), Some(wb)) = (&fa.fused_world, &fb.fused_world) {
+            for (p, q) in wa.iter().zip(wb) {
+                let d = (0..3).map(|k| (p[k] - q[k]).abs()).fold(0.0f32, f32::max);
+                // the root triangulated through slightly different R, t (f32 rounding): < 0.05 mm
+                assert!(d < 0.05, "frame {}: {p:?} vs {q:?}", fa.frame);
+            }
+        }
+    }
+    for dir in [&scratch, &project, &run_a, &run_b] {
+        let _ = std::fs::remove_dir_all(dir);
+    }
 }
 
 #[derive(clap::Parser)]

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context as _, Result};
 
 use crate::commands::backend_args::BackendArgs;
+use crate::keypoint_sets::KeypointSet;
 use crate::threads;
 use crate::predict::{predict, PredictOptions, Prediction};
 
@@ -16,13 +17,21 @@ pub struct Args {
     pub checkpoint: PathBuf,
     /// OpenPose output: one folder per camera in the Panoptic layout (DIR/hd_00_03/*_%012d_keypoints.json),
     /// or a single folder of keypoint files (one camera; no fusion).
-    #[arg(long)]
-    pub openpose: PathBuf,
+    #[arg(long, required_unless_present = "data")]
+    pub openpose: Option<PathBuf>,
     /// Panoptic calibration_<seq>.json: undistorts each camera's 2D, chooses the subject by
     /// agreement between views, triangulates the root and writes the fused world pose. Without
     /// it the 2D is used as is (it must already be undistorted) and each view is lifted alone.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
+    /// A pose2sim project (calibration/*.toml, pose/<camera>_json/) instead of --openpose and
+    /// --calibration: every view lifted and fused with the project's calibration.
+    #[arg(long, conflicts_with_all = ["openpose", "calibration"])]
+    pub data: Option<PathBuf>,
+    /// The detections' keypoint set (default: each file's length tells; 25 must be said for a
+    /// pose2sim project: body25 or body25b).
+    #[arg(long, value_enum)]
+    pub keypoints: Option<KeypointSet>,
     /// Output JSON file (written atomically): per frame, each camera's root-relative 3D (mm,
     /// camera frame) and, with a calibration, the fused world pose and root (mm).
     #[arg(long)]
@@ -60,11 +69,14 @@ pub fn check_out_folder(path: &std::path::Path) -> crate::Result<()> {
 
 pub fn run(args: Args) -> Result<()> {
     check_out_folder(&args.out)?;
-    let mut opts = PredictOptions::new(&args.checkpoint, &args.openpose, args.calibration.clone());
+    let openpose = args.openpose.clone().unwrap_or_default();
+    let mut opts = PredictOptions::new(&args.checkpoint, &openpose, args.calibration.clone());
+    opts.project = args.data.clone();
+    opts.keypoints = args.keypoints;
     opts.backend = args.backend.backend;
     opts.adapter = args.backend.adapter.clone();
     opts.threads = args.backend.threads;
-    let prediction = threads::install(opts.threads.unwrap_or(0), || predict(&opts)).and_then(|r| r).with_context(|| format!("lifting {} with {}", args.openpose.display(), args.checkpoint.display()))?;
+    let prediction = threads::install(opts.threads.unwrap_or(0), || predict(&opts)).and_then(|r| r).with_context(|| format!("lifting {} with {}", args.data.as_ref().unwrap_or(&openpose).display(), args.checkpoint.display()))?;
     for n in &prediction.notes {
         eprintln!("{n}");
     }

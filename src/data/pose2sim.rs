@@ -119,7 +119,7 @@ pub fn camera_folders(trial: &Path) -> Result<Vec<PathBuf>> {
 
 /// Pairs sorted camera folders with sorted calibration tables, one to one, and keeps the
 /// cameras `select` names (by calibration `name`).
-fn pair(calib: &Path, tables: Vec<TableCamera>, folders: Vec<PathBuf>, trial: &Path, select: &CameraSelection) -> Result<Vec<(TableCamera, PathBuf)>> {
+pub fn pair(calib: &Path, tables: Vec<TableCamera>, folders: Vec<PathBuf>, trial: &Path, select: &CameraSelection) -> Result<Vec<(TableCamera, PathBuf)>> {
     let folder_name = |p: &PathBuf| p.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
     if tables.len() != folders.len() {
         let t: Vec<String> = tables.iter().map(|t| format!("[{}]", t.table)).collect();

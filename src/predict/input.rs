@@ -1,11 +1,15 @@
 //! The OpenPose folder `predict` reads: either one sub-folder per camera in the Panoptic layout
 //! (`DIR/hd_00_03/*_%012d_keypoints.json`, the camera named by the folder), or a single folder
-//! of keypoint files (one camera).
+//! of keypoint files (one camera); or a pose2sim project with its calibration ([`project`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
+use crate::camera::Camera;
+use crate::data::calibration::CameraSelection;
 use crate::data::openpose::{list_frames, PersonKeypoints};
+use crate::data::pose2sim;
+use crate::data::pose2sim_calib::read_toml_calibration;
 use crate::error::{Error, Result};
 use crate::skeleton::LEFT_HAND_OFFSET;
 
@@ -105,4 +109,28 @@ pub fn most_confident(people: &[PersonKeypoints], root: usize) -> Option<usize> 
         .map(|(i, d)| (i, d.vis.iter().sum::<f32>()))
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(i, _)| i)
+}
+
+/// The camera folders of a pose2sim project (one trial: a batch is predicted trial by trial),
+/// paired with its calibration's cameras as the loader pairs them; also the calibration file.
+pub fn project(dir: &Path) -> Result<(OpenPoseInput, Vec<Camera>, PathBuf)> {
+    let trials = pose2sim::trial_dirs(dir)?;
+    let [trial] = trials.as_slice() else {
+        return Err(Error::data(dir, "--data", format!("a batch of {} trials: predict one trial at a time (--data {})", trials.len(), trials[0].display())));
+    };
+    let calib = pose2sim::calibration_file(trial)?;
+    let tables = read_toml_calibration(&calib)?;
+    let pairs = pose2sim::pair(&calib, tables, pose2sim::camera_folders(trial)?, trial, &CameraSelection::default())?;
+    let mut folders = Vec::with_capacity(pairs.len());
+    let mut cameras = Vec::with_capacity(pairs.len());
+    for (t, folder) in pairs {
+        let frames = pose2sim::list_frames(&folder)?;
+        folders.push(CameraFolder { camera: Some(t.camera.name.clone()), dir: folder, frames });
+        cameras.push(t.camera);
+    }
+    if folders.iter().all(|f| f.frames.is_empty()) {
+        return Err(Error::data(trial.join("pose"), "<file name>", "no keypoint files in any camera folder"));
+    }
+    let single = folders.len() == 1;
+    Ok((OpenPoseInput { root: trial.clone(), single, cameras: folders }, cameras, calib))
 }

@@ -23,10 +23,11 @@ use rayon::prelude::*;
 
 use crate::camera::Camera;
 use crate::config::BackendKind;
-use crate::data::openpose::{read_keypoints, PersonKeypoints};
+use crate::data::openpose::{parse_keypoints_as, PersonKeypoints};
 use crate::data::panoptic::{read_calibration, CameraSelection};
 use crate::data::subject::{assemble, choose_subject, SubjectOptions};
 use crate::error::{Error, Result};
+use crate::keypoint_sets::{KeypointSet, SetRule};
 use crate::triangulate::TriangulateOptions;
 
 use input::{discover, has_hands, most_confident, OpenPoseInput};
@@ -41,6 +42,12 @@ pub struct PredictOptions {
     pub openpose: PathBuf,
     /// A Panoptic `calibration_<seq>.json`: undistort, triangulate the root, fuse.
     pub calibration: Option<PathBuf>,
+    /// A pose2sim project instead of `openpose` and `calibration`: its camera folders, lifted
+    /// with its TOML calibration.
+    pub project: Option<PathBuf>,
+    /// The detections' keypoint set (`None`: each file's length; 25 is BODY_25 in OpenPose
+    /// folders and must be said for a pose2sim project).
+    pub keypoints: Option<KeypointSet>,
     /// `None`: the checkpoint's `train.backend`.
     pub backend: Option<BackendKind>,
     pub adapter: Option<String>,
@@ -56,6 +63,8 @@ impl PredictOptions {
             checkpoint: checkpoint.into(),
             openpose: openpose.into(),
             calibration,
+            project: None,
+            keypoints: None,
             backend: None,
             adapter: None,
             threads: None,
@@ -65,7 +74,7 @@ impl PredictOptions {
     }
 }
 
-/// A camera without calibration: identity intrinsics and no distortion, so `read_keypoints`
+/// A camera without calibration: identity intrinsics and no distortion, so reading keypoints
 /// keeps the pixels as they are.
 pub fn uncalibrated(name: &str) -> Camera {
     let i = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
@@ -95,6 +104,12 @@ fn calibrated_cameras(input: &OpenPoseInput, path: &Path) -> Result<Vec<Camera>>
         .collect()
 }
 
+/// One keypoint file's people in the run's skeleton, its keypoint set decided by `rule`.
+fn read_people(path: &Path, skeleton: crate::skeleton::SkeletonKind, camera: &Camera, rule: SetRule) -> Result<Vec<PersonKeypoints>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    parse_keypoints_as(&text, path, skeleton, camera, rule).map(|(people, _, _)| people)
+}
+
 /// The views of one frame to lift: (camera slot, detection); or why the frame is skipped.
 enum FrameViews {
     Views(Vec<(usize, PersonKeypoints)>),
@@ -122,22 +137,29 @@ fn choose_views(people: Vec<Vec<PersonKeypoints>>, cameras: &[Camera], fuse: boo
 
 /// Lifts every frame of `opts.openpose` (see the module docs).
 pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
-    let input = discover(&opts.openpose)?;
+    let (input, project_cameras, calibration, rule) = match &opts.project {
+        Some(dir) => {
+            let (input, cameras, calib) = input::project(dir)?;
+            (input, Some(cameras), Some(calib), SetRule::new(opts.keypoints, None))
+        }
+        None => (discover(&opts.openpose)?, None, opts.calibration.clone(), SetRule::new(opts.keypoints, Some(KeypointSet::Body25))),
+    };
     let mut lifter = Lifter::open(&opts.checkpoint, opts.backend, opts.adapter.as_deref(), opts.threads, lifter::LIFT_ROWS)?;
     let skeleton_kind = lifter.saved.skeleton;
     let skeleton = skeleton_kind.skeleton();
     let root = skeleton.root;
     let mut notes = lifter.notes.clone();
 
-    let cameras: Vec<Camera> = match &opts.calibration {
-        Some(path) => calibrated_cameras(&input, path)?,
-        None => {
+    let cameras: Vec<Camera> = match (project_cameras, &calibration) {
+        (Some(cameras), _) => cameras,
+        (None, Some(path)) => calibrated_cameras(&input, path)?,
+        (None, None) => {
             notes.push("no calibration: the 2D was used as is (assumed undistorted) and every view lifted alone".into());
             input.cameras.iter().map(|f| uncalibrated(&f.label())).collect()
         }
     };
-    let fuse = opts.calibration.is_some() && !input.single;
-    if opts.calibration.is_some() && input.single {
+    let fuse = calibration.is_some() && !input.single;
+    if calibration.is_some() && input.single {
         notes.push("one camera: its 2D was undistorted with the calibration, nothing to fuse".into());
     }
 
@@ -150,7 +172,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
                 .cameras
                 .iter()
                 .zip(&cameras)
-                .map(|(f, cam)| f.frames.get(n).map_or(Ok(Vec::new()), |p| read_keypoints(p, skeleton_kind, cam)))
+                .map(|(f, cam)| f.frames.get(n).map_or(Ok(Vec::new()), |p| read_people(p, skeleton_kind, cam, rule)))
                 .collect()
         })
         .collect();
@@ -237,7 +259,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
         format: FORMAT.into(),
         checkpoint: opts.checkpoint.display().to_string(),
         openpose: input.root.display().to_string(),
-        calibration: opts.calibration.as_ref().map(|p| p.display().to_string()),
+        calibration: calibration.as_ref().map(|p| p.display().to_string()),
         skeleton: skeleton_kind,
         joint_names: skeleton.joints.clone(),
         root,

@@ -102,6 +102,12 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
         CacheStatus::Hit(p) => format!("read the parsed dataset from the cache {}", p.display()),
         CacheStatus::Built(p) => format!("parsed {} ({} frames, {} views) and cached it in {}", root.display(), report.frames, report.views, p.display()),
     });
+    if !report.layout.is_empty() {
+        notes.push(format!("layout: {}", report.layout));
+    }
+    if !report.pairing.is_empty() {
+        notes.push(format!("camera folders -> calibration tables (sorted to sorted): {}", report.pairing.join(", ")));
+    }
     if !report.skipped.is_empty() || report.too_few_views > 0 {
         notes.push(format!("skipped {} bad frames and {} frames with too few views", report.skipped.len(), report.too_few_views));
     }

@@ -234,3 +234,16 @@ fn triangulate_writes_trc_per_sequence_from_a_project() {
     assert!((neck[0] + 1.5).abs() < 2e-3 && neck[1].abs() < 2e-3 && neck[2].abs() < 2e-3, "{neck:?}");
     assert!(!out.join("fx_project/hdPose3d_stage1_coco19").exists(), "TRC replaces the body3DScene files");
 }
+
+#[test]
+fn cameras_are_selected_by_calibration_name_after_pairing() {
+    use mvlift::data::panoptic::CameraSelection;
+    let opts = LoadOptions { cameras: CameraSelection::Names(vec!["00_02".into(), "00_00".into()]), ..LoadOptions::default() };
+    let (data, report) = load_dataset(&project(), &opts).unwrap();
+    let names: Vec<&str> = data.sequences[0].cameras.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["00_00", "00_02"], "table order, the pairing unchanged by the selection");
+    assert_eq!(report.pairing, ["cam01_json -> [cam_01] 00_00", "cam03_json -> [cam_03] 00_02"]);
+    let opts = LoadOptions { cameras: CameraSelection::Names(vec!["00_00".into(), "cam09".into()]), ..LoadOptions::default() };
+    let e = load_dataset(&project(), &opts).unwrap_err().to_string();
+    assert!(e.contains("Calib_board.toml") && e.contains("no camera named `cam09`"), "{e}");
+}

@@ -168,7 +168,8 @@ pub fn load_project(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadRep
     report.layout = if trials.len() == 1 && trials[0] == root {
         format!("pose2sim project {} (calibration/ and pose/)", root.display())
     } else {
-        format!("pose2sim batch {} ({} trials sharing calibration/)", root.display(), trials.len())
+        let shared = trials.iter().filter(|t| !t.join("calibration").is_dir()).count();
+        format!("pose2sim batch {} ({} trials, {shared} of them on the batch's calibration/)", root.display(), trials.len())
     };
     data.check()?;
     Ok((data, report))

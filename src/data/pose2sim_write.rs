@@ -57,13 +57,15 @@ pub fn calibration_toml(cameras: &[Camera]) -> String {
         let r = rows_of(&c.r).map(|v| v as f64);
         let w = rotation_vector([[r[0], r[1], r[2]], [r[3], r[4], r[5]], [r[6], r[7], r[8]]]);
         let t: Vec<f64> = c.t.to_array().iter().map(|&v| v as f64 / M_TO_MM as f64).collect();
-        let dist: Vec<f64> = c.dist.iter().map(|&v| v as f64).collect();
+        // a fisheye lens has four coefficients (k1..k4); the fifth slot is unused
+        let fisheye = c.lens == crate::camera::Lens::Fisheye;
+        let dist: Vec<f64> = c.dist[..if fisheye { 4 } else { 5 }].iter().map(|&v| v as f64).collect();
         let _ = writeln!(s, "[cam_{:02}]\nname = \"{}\"", i + 1, c.name);
         let _ = writeln!(s, "size = {}", list(&[c.resolution[0] as f64, c.resolution[1] as f64]));
         let _ = writeln!(s, "matrix = [ {}, {}, {},]", list(&k[0..3]), list(&k[3..6]), list(&k[6..9]));
         let _ = writeln!(s, "distortions = {}", list(&dist));
         let _ = writeln!(s, "rotation = {}\ntranslation = {}", list(&w.to_array()), list(&t));
-        let _ = writeln!(s, "fisheye = {}\n", c.lens == crate::camera::Lens::Fisheye);
+        let _ = writeln!(s, "fisheye = {fisheye}\n");
     }
     s + "[metadata]\nadjusted = false\nerror = 0.0\n"
 }
@@ -102,4 +104,52 @@ fn convert_file(text: &str, path: &Path, set: KeypointSet) -> Result<String> {
         obj.insert("pose_keypoints_2d".into(), serde_json::json!(out));
     }
     Ok(doc.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::data::openpose::{parse_keypoints_as, parse_keypoints_counted};
+    use crate::data::pose2sim_calib::read_toml_calibration;
+    use crate::skeleton::SkeletonKind;
+
+    fn camera() -> Camera {
+        let r = crate::data::pose2sim_calib::rodrigues(glam::DVec3::new(0.3, -1.1, 0.2)).map(|row| row.map(|v| v as f32));
+        Camera::from_rows("00_07", [[1400.0, 0.5, 950.0], [0.0, 1390.0, 545.0], [0.0, 0.0, 1.0]], r, [120.0, -40.0, 3100.0], [-0.02, 0.003, -0.0004, 0.00002, 0.0], [1920, 1080])
+    }
+
+    #[test]
+    fn calibration_reads_back_as_written_fisheye_included() {
+        let cams = [camera(), Camera { name: "00_08".into(), ..camera().with_fisheye() }];
+        let path = std::env::temp_dir().join(format!("mvlift-p2s-write-{}.toml", std::process::id()));
+        std::fs::write(&path, calibration_toml(&cams)).unwrap();
+        let back = read_toml_calibration(&path).unwrap();
+        let _ = std::fs::remove_file(&path);
+        for (c, b) in cams.iter().zip(&back) {
+            let b = &b.camera;
+            assert_eq!((&c.name, c.k, c.dist, c.resolution, c.lens), (&b.name, b.k, b.dist, b.resolution, b.lens));
+            assert!(c.r.abs_diff_eq(b.r, 1e-6) && c.t.abs_diff_eq(b.t, 1e-3), "{:?} {:?}", c.r, b.r);
+        }
+    }
+
+    #[test]
+    fn a_wholebody_file_reads_back_to_the_same_body_and_hands() {
+        // COCO-18 keypoint k at (300 + 7 k, 200 + 3 k); hands' keypoint k at (800 + 2 k, 600 + k)
+        let body: Vec<f64> = (0..18).flat_map(|k| [300.0 + 7.0 * k as f64, 200.0 + 3.0 * k as f64, 0.8]).collect();
+        let hand = |dx: f64| -> Vec<f64> { (0..21).flat_map(|k| [800.0 + dx + 2.0 * k as f64, 600.0 + k as f64, 0.6]).collect() };
+        let text = serde_json::json!({"people": [{"pose_keypoints_2d": body, "hand_left_keypoints_2d": hand(0.0), "hand_right_keypoints_2d": hand(100.0)}]}).to_string();
+        let cam = camera();
+        let path = Path::new("f.json");
+        let original = parse_keypoints_counted(&text, path, SkeletonKind::BodyHands, &cam).unwrap().0.remove(0);
+        let converted = convert_file(&text, path, KeypointSet::Wholebody133).unwrap();
+        let (people, _, set) = parse_keypoints_as(&converted, path, SkeletonKind::BodyHands, &cam, SetRule::new(None, None)).unwrap();
+        assert_eq!(set, Some(KeypointSet::Wholebody133));
+        let back = &people[0];
+        for k in (0..60).filter(|&k| k != 1) {
+            assert_eq!((back.joints[k], back.vis[k]), (original.joints[k], original.vis[k]), "joint {k}");
+        }
+        // no Neck in COCO-WholeBody: read back as the shoulders' midpoint
+        let mid = (original.joints[2] + original.joints[5]) / 2.0;
+        assert!((back.joints[1] - mid).length() < 0.05, "{} vs {mid}", back.joints[1]);
+    }
 }

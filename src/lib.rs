@@ -15,6 +15,8 @@ pub mod data;
 pub mod error;
 pub mod eval;
 pub mod export;
+pub mod fisheye;
+pub mod keypoint_sets;
 pub mod gpu;
 pub mod loss_config;
 pub mod loss_counts;

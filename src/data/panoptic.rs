@@ -28,6 +28,7 @@ use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
 use crate::data::openpose::{self, DroppedKeypoints, PersonKeypoints};
 use crate::data::subject::{assemble, choose_subject, SubjectOptions};
 use crate::error::{Error, Result};
+use crate::keypoint_sets::{KeypointSet, SetRule};
 use crate::triangulate::TriangulationReport;
 use crate::skeleton::{SkeletonKind, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 
@@ -38,10 +39,25 @@ pub use crate::data::panoptic3d::{read_bodies, read_hands, write_body3d, write_h
 /// person, not the subject's truth.
 pub const TRUTH_MATCH_MM: f32 = 500.0;
 
+/// Which folder layout a dataset path holds (`[data] format`); `Auto` detects it (the
+/// `layout` module next door does, and loads whichever it is).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum DataFormat {
+    #[default]
+    Auto,
+    Panoptic,
+    Pose2sim,
+}
+
 /// Settings of the loader.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LoadOptions {
+    pub format: DataFormat,
+    /// The detector's keypoint set; `None`: told by the body array's length (25 is BODY_25 in
+    /// the Panoptic layout, and must be said in a pose2sim project: BODY_25 or BODY_25B).
+    pub keypoints: Option<KeypointSet>,
     pub skeleton: SkeletonKind,
     pub cameras: CameraSelection,
     /// Fewest cameras with a detection of the subject for a frame to be kept.
@@ -56,6 +72,8 @@ pub struct LoadOptions {
 impl Default for LoadOptions {
     fn default() -> Self {
         LoadOptions {
+            format: DataFormat::Auto,
+            keypoints: None,
             skeleton: SkeletonKind::Body,
             cameras: CameraSelection::default(),
             min_views: 2,
@@ -77,6 +95,12 @@ pub struct Skipped {
 /// What the loader did, for the user.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct LoadReport {
+    /// The layout the loader read, and how it knew (`pose2sim project (calibration/ and pose/)`).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub layout: String,
+    /// pose2sim: which camera folder was paired with which calibration table.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pairing: Vec<String>,
     pub sequences: usize,
     /// Frames kept.
     pub frames: usize,
@@ -105,7 +129,15 @@ pub struct LoadReport {
 }
 
 impl LoadReport {
-    fn absorb(&mut self, o: LoadReport) {
+    pub fn absorb(&mut self, o: LoadReport) {
+        if self.layout.is_empty() {
+            self.layout = o.layout;
+        }
+        for p in o.pairing {
+            if !self.pairing.contains(&p) {
+                self.pairing.push(p);
+            }
+        }
         self.sequences += o.sequences;
         self.frames += o.frames;
         self.views += o.views;
@@ -127,6 +159,12 @@ impl LoadReport {
 
 impl fmt::Display for LoadReport {
     fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        if !self.layout.is_empty() {
+            writeln!(f, "layout: {}", self.layout)?;
+        }
+        if !self.pairing.is_empty() {
+            writeln!(f, "camera folders -> calibration tables (sorted to sorted, as pose2sim pairs them): {}", self.pairing.join(", "))?;
+        }
         writeln!(
             f,
             "loaded {} sequences, {} frames, {} views ({:.1} views/frame)",
@@ -227,29 +265,54 @@ pub fn load_sequence(dir: &Path, opts: &LoadOptions) -> Result<(Sequence, LoadRe
         }
         per_camera.push(openpose::list_frames(&folder)?);
     }
-    let frame_numbers: BTreeSet<u32> = per_camera.iter().flat_map(|m| m.keys().copied()).collect();
     let body_dir = dir.join("hdPose3d_stage1_coco19");
-    let hand_dir = dir.join("hdHand3d");
-    let has_truth = opts.truth && body_dir.is_dir();
+    let truth = (opts.truth && body_dir.is_dir()).then(|| (body_dir, dir.join("hdHand3d")));
+    assemble_sequence(name, cameras, &per_camera, truth, SetRule::new(opts.keypoints, Some(KeypointSet::Body25)), opts)
+}
 
+/// Reads and assembles the frames of one sequence, whatever its folder layout: `per_camera[c]`
+/// maps frame numbers to camera `c`'s keypoint file; `truth`, when given, is the folders of the
+/// Panoptic 3D body and hand files; `rule` decides each file's keypoint set, and the sets of a
+/// sequence must be [`KeypointSet::compatible`]. Shared by the Panoptic and pose2sim loaders.
+pub fn assemble_sequence(
+    name: String,
+    cameras: Vec<Camera>,
+    per_camera: &[BTreeMap<u32, PathBuf>],
+    truth: Option<(PathBuf, PathBuf)>,
+    rule: SetRule,
+    opts: &LoadOptions,
+) -> Result<(Sequence, LoadReport)> {
+    let frame_numbers: BTreeSet<u32> = per_camera.iter().flat_map(|m| m.keys().copied()).collect();
     let results: Vec<FrameOutcome> = frame_numbers
         .par_iter()
         .map(|&n| {
             let files: Vec<Option<&PathBuf>> = per_camera.iter().map(|m| m.get(&n)).collect();
-            let truth_files = has_truth.then(|| {
+            let truth_files = truth.as_ref().map(|(body_dir, hand_dir)| {
                 (body_dir.join(format!("body3DScene_{n:08}.json")), hand_dir.join(format!("handRecon3D_hd{n:08}.json")))
             });
-            load_frame(n, &cameras, &files, truth_files.as_ref(), opts)
+            load_frame(n, &cameras, &files, truth_files.as_ref(), rule, opts)
         })
         .collect();
 
     let mut report = LoadReport { sequences: 1, ..LoadReport::default() };
     let mut frames = Vec::new();
+    // the first file's set, its camera and frame: every other file must agree with it
+    let mut first_set: Option<(KeypointSet, usize, u32)> = None;
     for (n, outcome) in frame_numbers.iter().zip(results) {
         match outcome {
             Err(e) if opts.skip_bad_frames => report.skipped.push(Skipped { sequence: name.clone(), frame: *n, reason: e.to_string() }),
             Err(e) => return Err(e),
             Ok(f) => {
+                for (c, set) in f.sets.iter().enumerate().filter_map(|(c, s)| s.map(|s| (c, s))) {
+                    let &mut (first, fc, ff) = first_set.get_or_insert((set, c, *n));
+                    if !set.compatible(first) {
+                        return Err(Error::data(
+                            &per_camera[c][n],
+                            "pose_keypoints_2d",
+                            format!("{} keypoints, but camera {} frame {ff} is {}: one keypoint set per sequence", set.label(), cameras[fc].name, first.label()),
+                        ));
+                    }
+                }
                 for (cam, d) in cameras.iter().zip(&f.dropped) {
                     if d.total() > 0 {
                         report.dropped_keypoints.entry(cam.name.clone()).or_default().add(*d);
@@ -283,18 +346,22 @@ struct FrameResult {
     truth_unmatched: bool,
     /// Per camera slot.
     dropped: Vec<DroppedKeypoints>,
+    /// Per camera slot: the file's keypoint set (`None`: no file, or no body in it).
+    sets: Vec<Option<KeypointSet>>,
 }
 
 type FrameOutcome = Result<FrameResult>;
 
-fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Option<&(PathBuf, PathBuf)>, opts: &LoadOptions) -> FrameOutcome {
+fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Option<&(PathBuf, PathBuf)>, rule: SetRule, opts: &LoadOptions) -> FrameOutcome {
     let mut people: Vec<Vec<PersonKeypoints>> = Vec::with_capacity(cameras.len());
     let mut dropped = vec![DroppedKeypoints::default(); cameras.len()];
-    for ((cam, file), drop) in cameras.iter().zip(files).zip(&mut dropped) {
+    let mut sets = vec![None; cameras.len()];
+    for (((cam, file), drop), set) in cameras.iter().zip(files).zip(&mut dropped).zip(&mut sets) {
         people.push(match file {
             Some(p) => {
-                let (people, d) = openpose::read_keypoints_counted(p, opts.skeleton, cam)?;
-                *drop = d;
+                let text = std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?;
+                let (people, d, s) = openpose::parse_keypoints_as(&text, p, opts.skeleton, cam, rule)?;
+                (*drop, *set) = (d, s);
                 people
             }
             None => Vec::new(),
@@ -302,7 +369,7 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
     }
     let multi_person = people.iter().any(|p| p.len() > 1);
     let cams: Vec<&Camera> = cameras.iter().collect();
-    let mut out = FrameResult { frame: None, multi_person, rejected: 0, merged: 0, truth_missing: false, truth_unmatched: false, dropped };
+    let mut out = FrameResult { frame: None, multi_person, rejected: 0, merged: 0, truth_missing: false, truth_unmatched: false, dropped, sets };
     let Some(choice) = choose_subject(&cams, &people, &opts.subject) else { return Ok(out) };
     out.rejected = choice.rejected;
     let (chosen, merged) = assemble(&cams, &people, &choice, &opts.subject);

@@ -63,6 +63,8 @@ pub fn synth_dir(cfg: &Config) -> PathBuf {
 /// The loader's settings for a config's `[data]`: skeleton, cameras, `skip_bad_frames`.
 pub fn load_options(cfg: &Config) -> LoadOptions {
     LoadOptions {
+        format: cfg.data.format,
+        keypoints: cfg.data.keypoints,
         skeleton: cfg.data.skeleton,
         cameras: cfg.data.cameras.clone(),
         skip_bad_frames: cfg.data.skip_bad_frames,
@@ -100,6 +102,12 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
         CacheStatus::Hit(p) => format!("read the parsed dataset from the cache {}", p.display()),
         CacheStatus::Built(p) => format!("parsed {} ({} frames, {} views) and cached it in {}", root.display(), report.frames, report.views, p.display()),
     });
+    if !report.layout.is_empty() {
+        notes.push(format!("layout: {}", report.layout));
+    }
+    if !report.pairing.is_empty() {
+        notes.push(format!("camera folders -> calibration tables (sorted to sorted): {}", report.pairing.join(", ")));
+    }
     if !report.skipped.is_empty() || report.too_few_views > 0 {
         notes.push(format!("skipped {} bad frames and {} frames with too few views", report.skipped.len(), report.too_few_views));
     }

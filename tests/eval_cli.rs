@@ -91,7 +91,7 @@ fn bad_arguments_are_errors() {
     let mut req = request(&t.checkpoint);
     req.data = Some(t.dir.join("run"));
     let e = error_of(&req);
-    assert!(e.contains("not a Panoptic dataset root") && e.contains("--data"), "{e}");
+    assert!(e.contains("not a dataset root") && e.contains("--data"), "{e}");
     assert!(!t.dir.join("run").join(t.dataset.file_name().unwrap()).exists(), "no dataset may be generated there");
     // the checkpoint's own cache folder is accepted as --data
     req.data = Some(t.config.data.path.clone());

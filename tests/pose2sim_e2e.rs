@@ -5,6 +5,7 @@
 
 mod common;
 
+use mvlift::commands::eval::{evaluate_checkpoint, EvalRequest};
 use mvlift::config::{BackendKind, Config, DataFormat, Source};
 use mvlift::data::layout::load_dataset;
 use mvlift::data::panoptic::LoadOptions;
@@ -13,6 +14,7 @@ use mvlift::keypoint_sets::KeypointSet;
 use mvlift::predict::{predict, PredictOptions};
 use mvlift::report::{read_metrics_jsonl, Split};
 use mvlift::train::{train, TrainOptions};
+use mvlift::train::evaluate::Reference;
 use mvlift::triangulate::{triangulate_dataset, TriangulateOptions};
 
 fn config(data: &std::path::Path) -> Config {
@@ -103,8 +105,42 @@ fn pose2sim_layout_gives_the_same_numbers_as_the_panoptic_layout() {
             }
         }
     }
-    for dir in [&scratch, &project, &run_a, &run_b] {
+    // eval --data: the pose2sim batch (no 3D truth: the triangulated reference) and the same
+    // Panoptic folders with their truth removed score the checkpoint the same
+    let untruthed = common::scratch("p2s-e2e-panoptic-no-truth");
+    copy_without_truth(&panoptic, &untruthed);
+    let eval_on = |data: &std::path::Path| {
+        let mut req = EvalRequest::new(&checkpoint);
+        req.data = Some(data.to_path_buf());
+        evaluate_checkpoint(&req).unwrap()
+    };
+    let (ea, eb) = (eval_on(&untruthed), eval_on(&project));
+    assert_eq!(ea.evaluation.reference, Reference::Triangulated);
+    assert_eq!(eb.evaluation.reference, Reference::Triangulated);
+    assert_eq!(ea.frames, eb.frames);
+    let (ma, mb) = (ea.evaluation.summary.overall.mpjpe.unwrap(), eb.evaluation.summary.overall.mpjpe.unwrap());
+    // the same f32 rounding of R, t as above, through the network: far below 0.1 mm
+    assert!(ma > 0.0 && (ma - mb).abs() < 0.1, "MPJPE {ma} (Panoptic layout) vs {mb} (pose2sim)");
+    for dir in [&scratch, &project, &run_a, &run_b, &untruthed] {
         let _ = std::fs::remove_dir_all(dir);
+    }
+}
+
+/// Copies a Panoptic dataset without its 3D truth folders (`hdPose3d_*`, `hdHand3d`).
+fn copy_without_truth(src: &std::path::Path, dst: &std::path::Path) {
+    std::fs::create_dir_all(dst).unwrap();
+    for entry in std::fs::read_dir(src).unwrap() {
+        let entry = entry.unwrap();
+        let name = entry.file_name().to_string_lossy().to_string();
+        if name.starts_with("hdPose3d") || name.starts_with("hdHand3d") || name.starts_with('.') {
+            continue;
+        }
+        let to = dst.join(&name);
+        if entry.file_type().unwrap().is_dir() {
+            copy_without_truth(&entry.path(), &to);
+        } else {
+            std::fs::copy(entry.path(), to).unwrap();
+        }
     }
 }
 

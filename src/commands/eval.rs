@@ -30,8 +30,8 @@ pub struct Args {
     #[arg(long, default_value = "test", value_parser = ["train", "val", "test"])]
     pub split: String,
     /// Dataset to evaluate on instead of the checkpoint's data.path: a Panoptic root (or one
-    /// written by `mvlift synth`) sets source = panoptic; the split follows the checkpoint's
-    /// data.split.
+    /// written by `mvlift synth`), or a pose2sim project or batch; the split follows the
+    /// checkpoint's data.split. Without 3D truth the triangulated 3D is the reference.
     #[arg(long)]
     pub data: Option<PathBuf>,
     /// Overrides of the checkpoint's train.backend, adapter and threads.
@@ -112,15 +112,16 @@ fn has_hand_keypoints(data: &Dataset) -> bool {
     data.sequences.iter().flat_map(|s| &s.frames).flat_map(|f| &f.views).any(|v| v.vis.iter().skip(LEFT_HAND_OFFSET).any(|&w| w > 0.0))
 }
 
-/// The checkpoint's config with `--data` applied: a Panoptic root (sequence folders with their
-/// calibrations) sets source = panoptic; for a synthetic checkpoint, a folder already holding its
+/// The checkpoint's config with `--data` applied: a dataset in a layout the loader knows (a
+/// Panoptic root, or a pose2sim project or batch; `data.format` of the saved config decides or
+/// detects which) sets source = panoptic, the recorded-data source; for a synthetic checkpoint, a folder already holding its
 /// generated rig (`synth-<hash>`) is used as the cache folder. Anything else is an error, rather
 /// than a fresh dataset generated where the user did not expect one.
 fn config_for(saved: &Config, data: Option<&Path>) -> crate::Result<Config> {
     let mut cfg = saved.clone();
     let Some(dir) = data else { return Ok(cfg) };
     cfg.data.path = dir.to_path_buf();
-    if crate::data::panoptic::sequence_dirs(dir).is_ok() {
+    if crate::data::layout::detect(dir, cfg.data.format).is_ok() {
         cfg.data.source = Source::Panoptic;
         return Ok(cfg);
     }
@@ -132,7 +133,7 @@ fn config_for(saved: &Config, data: Option<&Path>) -> crate::Result<Config> {
         dir,
         "--data",
         format!(
-            "not a Panoptic dataset root (expected <seq>/calibration_<seq>.json){}",
+            "not a dataset root (expected a Panoptic root with <seq>/calibration_<seq>.json, or a pose2sim project or batch with calibration/*.toml and pose/<camera>_json/){}",
             if cfg.data.source == Source::Synthetic { format!(" nor a folder holding this checkpoint's synthetic dataset ({})", synth.display()) } else { String::new() }
         ),
     ))

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::eval::reference::Reference;
 
 /// The whole configuration of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -181,8 +182,7 @@ impl OptimConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum BackendKind {
-    /// A hardware GPU when there is one, else the CPU backend (a software adapter such as
-    /// lavapipe is slower than the CPU backend on the same cores); see `backend_select`.
+    /// A hardware GPU when there is one, else the CPU backend (see `backend_select`).
     Auto,
     /// wgpu compute pipelines, on whatever adapter there is (lavapipe included).
     Gpu,
@@ -205,9 +205,10 @@ pub struct TrainConfig {
     /// Use the first GPU adapter whose name contains this (case-insensitive); any adapter if unset.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub adapter: Option<String>,
-    /// Threads of the CPU backend and of the data preparation and triangulation; 0 = every core.
-    /// The results do not depend on it.
+    /// Threads of the CPU backend, data preparation and triangulation (0: every core; same results).
     pub threads: usize,
+    /// What validation scores against to stop early and pick `best` ([`Reference`]).
+    pub select_on: Reference,
 }
 
 impl Default for Config {
@@ -304,6 +305,7 @@ impl Default for TrainConfig {
             backend: BackendKind::Auto,
             adapter: None,
             threads: 0,
+            select_on: Reference::Truth,
         }
     }
 }

@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use mvlift::config::Supervision;
+use mvlift::eval::reference::Reference;
 use mvlift::eval::{EvalSummary, Evaluator, COCO18_NAMES};
 use mvlift::report::{
     self, per_joint_size, read_metrics_jsonl, skeleton_figure_size, MetricRecord, Plotter, ReportInput,
@@ -52,12 +53,14 @@ fn runs() -> Vec<RunResult> {
             supervision: Supervision::Strong,
             summary: summary(20.0),
             best_epoch: Some(2),
+            selected_on: Reference::Truth,
         },
         RunResult {
             label: "Weakly-supervised".into(),
             supervision: Supervision::Weak,
             summary: summary(21.0),
             best_epoch: Some(1),
+            selected_on: Reference::Triangulated,
         },
     ]
 }
@@ -164,7 +167,9 @@ fn results_md_has_the_tables_with_the_given_numbers() {
     let weak = 21.0 + 152.0 / 17.0;
     for needle in [
         "## Overall".to_string(),
-        "| Run | Supervision | MPJPE | P-MPJPE | N-MPJPE | PCK@150 | AUC | Frames | Best epoch |".to_string(),
+        "| Run | Supervision | MPJPE | P-MPJPE | N-MPJPE | PCK@150 | AUC | Frames | Best epoch (validated on) |".to_string(),
+        " | 2 (truth) |".to_string(),
+        " | 1 (triangulated) |".to_string(),
         format!("| Strongly-supervised | strong | {strong:.2} |"),
         "## Mean error (paper, Table 2)".to_string(),
         "|  | Strongly-supervised | Weakly-supervised |".to_string(),

@@ -6,7 +6,7 @@ mod common;
 
 use mvlift::config::{BackendKind, Config};
 use mvlift::report::{read_metrics_jsonl, Split};
-use mvlift::train::evaluate::evaluate;
+use mvlift::train::evaluate::{evaluate, Reference};
 use mvlift::train::prepare::prepare;
 use mvlift::train::settings::mlp_spec;
 use mvlift::backend_select::make_backend;
@@ -29,7 +29,7 @@ fn untrained_val_mpjpe(cfg: &Config) -> f64 {
     let (mut b, _) = make_backend(BackendKind::Cpu, None, 0, &spec, frames * cfg.data.synth.cameras, cfg.seed).unwrap();
     b.set_output_stats(&prep.norm.mu_3d, &prep.norm.sigma_3d).unwrap();
     let skeleton = cfg.data.skeleton.skeleton();
-    let ev = evaluate(b.as_mut(), &prep.data, &prep.val, &prep.norm, &skeleton, cfg.model.visibility_input, frames, 0).unwrap();
+    let ev = evaluate(b.as_mut(), &prep.data, &prep.val, &prep.norm, &skeleton, cfg.model.visibility_input, frames, 0, Reference::Truth).unwrap();
     ev.summary.overall.mpjpe.unwrap()
 }
 
@@ -66,5 +66,33 @@ fn weak_training_learns_on_both_backends_and_their_losses_agree() {
         // Adam steps, so 1e-2 relative bounds the drift while a wrong kernel is off by O(1).
         assert!((g - c).abs() <= 1e-2 * c.abs() + 1e-3, "step {s}: loss {g} on the GPU vs {c} on the CPU");
     }
+    let _ = std::fs::remove_dir_all(&data);
+}
+
+/// `[train] select_on = "triangulated"`: validation (early stopping, `best`) scores against the
+/// triangulated 3D although the data has truth, so its MPJPE curve differs from the truth-selected
+/// run's from the first epoch; the test split is still scored against the truth, and results.md
+/// says what selected the checkpoint.
+#[test]
+fn select_on_triangulated_validates_without_the_truth() {
+    let data = common::scratch("e2e-select-data");
+    let mut curves = Vec::new();
+    for select_on in [Reference::Truth, Reference::Triangulated] {
+        let mut cfg = tiny(&data, BackendKind::Cpu);
+        cfg.train.epochs = 2;
+        cfg.train.select_on = select_on;
+        let out = common::scratch(&format!("e2e-select-{}", select_on.name()));
+        let o = train(&cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
+        assert_eq!(o.selected_on, select_on);
+        assert_eq!(o.test.reference, Reference::Truth, "the test split is scored against the truth");
+        let md = std::fs::read_to_string(out.join("report/results.md")).unwrap();
+        assert!(md.contains(&format!("({})", select_on.name())), "{md}");
+        let records = read_metrics_jsonl(out.join("metrics.jsonl")).unwrap();
+        curves.push(records.iter().filter_map(|r| r.val_mpjpe).collect::<Vec<_>>());
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    assert_eq!(curves[0].len(), 2);
+    // same seed, same training: only the validation reference differs
+    assert!(curves[0].iter().zip(&curves[1]).all(|(a, b)| (a - b).abs() > 1e-3), "{curves:?}");
     let _ = std::fs::remove_dir_all(&data);
 }

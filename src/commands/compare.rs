@@ -39,7 +39,7 @@ pub fn compare(cfg: &Config, out: &std::path::Path, bars: bool) -> crate::Result
     }
     let strong = outcomes.pop().expect("two runs");
     let weak = outcomes.pop().expect("two runs");
-    let result = |label: &str, sup, o: &TrainOutcome| RunResult { label: label.into(), supervision: sup, summary: o.test.summary.clone(), best_epoch: o.best_epoch };
+    let result = |label: &str, sup, o: &TrainOutcome| RunResult { label: label.into(), supervision: sup, summary: o.test.summary.clone(), best_epoch: o.best_epoch, selected_on: o.selected_on };
     let input = ReportInput {
         title: format!("mvlift: weakly- vs strongly-supervised ({})", cfg.data.skeleton.as_str()),
         skeleton_label: skeleton_label(cfg),

@@ -182,7 +182,7 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     let skeleton = lifter.saved.skeleton.skeleton();
     let norm = lifter.saved.norm.clone();
     let flags = lifter.saved.spec.visibility_input;
-    let evaluation = evaluate(lifter.backend_mut(), &prep.data, frames, &norm, &skeleton, flags, batch_frames, 0)?;
+    let evaluation = evaluate(lifter.backend_mut(), &prep.data, frames, &norm, &skeleton, flags, batch_frames, 0, Reference::Truth)?;
     if evaluation.reference == Reference::Triangulated {
         notes.push("this split has no 3D truth: the predictions were compared with the triangulated 3D".into());
     }

@@ -26,6 +26,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
+pub mod reference;
+
 pub use joints::{display_name, joint_key, paper_joint_order, COCO18_NAMES, PAPER_TABLE3_LABELS};
 
 /// The PCK threshold the summary reports, mm.

@@ -11,6 +11,7 @@ use std::fmt::Write as _;
 
 use crate::config::Supervision;
 use crate::error::{Error, Result};
+use crate::eval::reference::Reference;
 use crate::eval::{EvalSummary, Metrics};
 
 /// The evaluation of one trained model on the test set.
@@ -22,6 +23,8 @@ pub struct RunResult {
     pub summary: EvalSummary,
     /// Epoch (0-based) of the checkpoint evaluated, chosen by validation MPJPE.
     pub best_epoch: Option<usize>,
+    /// What that validation MPJPE was measured against.
+    pub selected_on: Reference,
 }
 
 /// Millimetres with two decimals, "-" when not measured.
@@ -90,7 +93,7 @@ pub fn results_markdown(
 
     let _ = writeln!(out, "## Overall\n");
     let header: Vec<String> =
-        ["Run", "Supervision", "MPJPE", "P-MPJPE", "N-MPJPE", "PCK@150", "AUC", "Frames", "Best epoch"]
+        ["Run", "Supervision", "MPJPE", "P-MPJPE", "N-MPJPE", "PCK@150", "AUC", "Frames", "Best epoch (validated on)"]
             .map(String::from)
             .to_vec();
     let rows: Vec<Vec<String>> = runs
@@ -106,7 +109,7 @@ pub fn results_markdown(
                 pct(m.pck150),
                 pct(m.auc),
                 m.frames.to_string(),
-                r.best_epoch.map_or_else(|| "-".to_string(), |e| e.to_string()),
+                format!("{} ({})", r.best_epoch.map_or_else(|| "-".to_string(), |e| e.to_string()), r.selected_on.name()),
             ]
         })
         .collect();

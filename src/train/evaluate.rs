@@ -12,12 +12,7 @@ use crate::eval::{EvalSummary, Evaluator};
 use crate::report::SkeletonFrame;
 use crate::skeleton::Skeleton;
 
-/// What predictions were compared with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Reference {
-    Truth,
-    Triangulated,
-}
+pub use crate::eval::reference::Reference;
 
 pub struct Evaluation {
     pub summary: EvalSummary,
@@ -26,7 +21,13 @@ pub struct Evaluation {
     pub samples: Vec<SkeletonFrame>,
 }
 
-/// Lifts every usable view of `frames` in evaluation mode, `batch_frames` frames per batch.
+/// Whether any of `frames` has 3D truth.
+pub fn has_truth(data: &Dataset, frames: &[FrameRef]) -> bool {
+    frames.iter().any(|&f| data.get(f).0.truth.is_some())
+}
+
+/// Lifts every usable view of `frames` in evaluation mode, `batch_frames` frames per batch, and
+/// scores them against `want` (the truth only where the frames have it: [`Reference::given`]).
 pub fn evaluate(
     backend: &mut dyn Backend,
     data: &Dataset,
@@ -36,12 +37,12 @@ pub fn evaluate(
     visibility_flags: bool,
     batch_frames: usize,
     samples_wanted: usize,
+    want: Reference,
 ) -> Result<Evaluation> {
     let names: Vec<&str> = skeleton.joints.iter().map(|s| s.as_str()).collect();
     let mut ev = Evaluator::new(&names, skeleton.root)?;
     let batcher = Batcher::new(data, frames, 1, batch_frames, 0, norm, visibility_flags)?;
-    let has_truth = frames.iter().any(|&f| data.get(f).0.truth.is_some());
-    let reference = if has_truth { Reference::Truth } else { Reference::Triangulated };
+    let reference = want.given(has_truth(data, frames));
     let j = norm.joints;
     let mut samples = Vec::new();
     let stride = (frames.len() / samples_wanted.max(1)).max(1);

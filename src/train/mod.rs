@@ -19,7 +19,7 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::report::MetricRecord;
 
-use evaluate::Evaluation;
+use evaluate::{Evaluation, Reference};
 use prepare::prepare;
 use run_dir::{RunDir, RunStatus};
 use session::{Session, Stop};
@@ -47,6 +47,9 @@ pub struct TrainOutcome {
     pub backend: String,
     pub test: Evaluation,
     pub best_epoch: Option<usize>,
+    /// What validation scored against to choose `best_epoch` (`[train] select_on`, given the truth
+    /// the validation split has).
+    pub selected_on: Reference,
     pub epochs_done: usize,
     pub records: Vec<MetricRecord>,
     pub notes: Vec<String>,
@@ -116,7 +119,7 @@ pub fn report_one(cfg: &Config, o: &TrainOutcome, dir: &std::path::Path) -> Resu
     let input = crate::report::ReportInput {
         title: format!("mvlift: {label} ({})", cfg.data.skeleton.as_str()),
         skeleton_label: skeleton_label(cfg),
-        runs: vec![crate::report::RunResult { label: label.into(), supervision: sup, summary: o.test.summary.clone(), best_epoch: o.best_epoch }],
+        runs: vec![crate::report::RunResult { label: label.into(), supervision: sup, summary: o.test.summary.clone(), best_epoch: o.best_epoch, selected_on: o.selected_on }],
         curves: vec![(label.into(), o.records.clone())],
         frames: o.test.samples.clone(),
         bones: cfg.data.skeleton.skeleton().bones,

@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::report::{MetricRecord, Split};
 use crate::skeleton::Skeleton;
 
-use super::evaluate::evaluate;
+use super::evaluate::{evaluate, has_truth, Reference};
 use super::prepare::Prepared;
 use super::run_dir::{RunDir, RunStatus};
 use super::settings::{adam_at, loss_at};
@@ -163,7 +163,7 @@ impl<'a> Session<'a> {
     fn end_epoch(&mut self, epoch: usize) -> Result<()> {
         let cfg = self.cfg;
         let p = self.prep;
-        let val = evaluate(self.backend.as_mut(), &p.data, &p.val, &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 0)?;
+        let val = evaluate(self.backend.as_mut(), &p.data, &p.val, &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 0, cfg.train.select_on)?;
         let mpjpe = val.summary.overall.mpjpe.ok_or_else(|| Error::size("validation", "no validation joint had a reference to compare with"))?;
         if !mpjpe.is_finite() {
             return Err(Error::NonFinite { what: format!("validation MPJPE after epoch {}", epoch + 1), msg: format!("{mpjpe}") });
@@ -205,13 +205,14 @@ impl<'a> Session<'a> {
         let best = ckpt::load(&self.run.best())?;
         ckpt::restore(self.backend.as_mut(), &best)?;
         // Six test views are drawn as skeletons in the report.
-        let test = evaluate(self.backend.as_mut(), &p.data, &p.test, &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 6)?;
+        let test = evaluate(self.backend.as_mut(), &p.data, &p.test, &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 6, Reference::Truth)?;
         self.run.write_text("results.json", &(serde_json::to_string_pretty(&test.summary).expect("summary serialises") + "\n"))?;
         let outcome = TrainOutcome {
             run: self.run.root.clone(),
             backend: self.backend.name(),
             test,
             best_epoch: self.progress.best_epoch,
+            selected_on: cfg.train.select_on.given(has_truth(&p.data, &p.val)),
             epochs_done: self.progress.epochs_done,
             records: self.records,
             notes: self.notes,

@@ -1,25 +1,15 @@
 //! Bad input gives an error naming the file and the field; `skip_bad_frames` skips and reports.
 //! Each test copies the fixture sequence to a fresh temp folder and breaks one thing.
 
+mod common;
+
+use common::copy_dir;
 use mvlift::data::panoptic::{load_sequence, LoadOptions};
 use std::fs;
 use std::path::{Path, PathBuf};
 
 fn fixture() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/panoptic/fx_seq")
-}
-
-fn copy_dir(src: &Path, dst: &Path) {
-    fs::create_dir_all(dst).unwrap();
-    for e in fs::read_dir(src).unwrap() {
-        let e = e.unwrap();
-        let to = dst.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &to);
-        } else {
-            fs::copy(e.path(), to).unwrap();
-        }
-    }
 }
 
 /// A fresh copy of the fixture at `<tmp>/mvlift-bad-<pid>-<name>/fx_seq`.

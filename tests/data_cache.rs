@@ -1,25 +1,15 @@
 //! The binary dataset cache: a second load reads the cache, a change of the source or of the
 //! options rebuilds it, a damaged cache file is rebuilt rather than trusted.
 
+mod common;
+
+use common::copy_dir;
 use mvlift::data::cache::{load_cached, CacheStatus};
 use mvlift::data::panoptic::{load_dataset, LoadOptions};
 use mvlift::skeleton::SkeletonKind;
 use mvlift::triangulate::TriangulateOptions;
 use std::fs;
-use std::path::{Path, PathBuf};
-
-fn copy_dir(src: &Path, dst: &Path) {
-    fs::create_dir_all(dst).unwrap();
-    for e in fs::read_dir(src).unwrap() {
-        let e = e.unwrap();
-        let to = dst.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &to);
-        } else {
-            fs::copy(e.path(), to).unwrap();
-        }
-    }
-}
+use std::path::PathBuf;
 
 /// `<tmp>/mvlift-cache-<pid>-<name>/{data/fx_seq, cache}`.
 fn scratch(name: &str) -> (PathBuf, PathBuf) {

@@ -2,6 +2,9 @@
 //! `panoptic/fx_seq` rewritten in pose2sim's layout (tests/fixtures/make_pose2sim_fixture.py), so
 //! both loaders must give the same frames; bad layouts fail naming the file and what is wrong.
 
+mod common;
+
+use common::copy_dir;
 use mvlift::data::cache::{load_cached, CacheStatus};
 use mvlift::data::frame::Dataset;
 use mvlift::data::layout::{detect, load_dataset, Layout};
@@ -15,19 +18,6 @@ fn fixtures() -> PathBuf {
 
 fn project() -> PathBuf {
     fixtures().join("pose2sim/fx_project")
-}
-
-fn copy_dir(src: &Path, dst: &Path) {
-    fs::create_dir_all(dst).unwrap();
-    for e in fs::read_dir(src).unwrap() {
-        let e = e.unwrap();
-        let to = dst.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &to);
-        } else {
-            fs::copy(e.path(), to).unwrap();
-        }
-    }
 }
 
 /// A fresh temp folder for one test.

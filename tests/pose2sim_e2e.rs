@@ -108,7 +108,8 @@ fn pose2sim_layout_gives_the_same_numbers_as_the_panoptic_layout() {
     // eval --data: the pose2sim batch (no 3D truth: the triangulated reference) and the same
     // Panoptic folders with their truth removed score the checkpoint the same
     let untruthed = common::scratch("p2s-e2e-panoptic-no-truth");
-    copy_without_truth(&panoptic, &untruthed);
+    // without the truth folders (`hdPose3d_*`, `hdHand3d`) and the parsed-dataset cache
+    common::copy_dir_except(&panoptic, &untruthed, &|n| n.starts_with("hdPose3d") || n.starts_with("hdHand3d") || n.starts_with('.'));
     let eval_on = |data: &std::path::Path| {
         let mut req = EvalRequest::new(&checkpoint);
         req.data = Some(data.to_path_buf());
@@ -123,24 +124,6 @@ fn pose2sim_layout_gives_the_same_numbers_as_the_panoptic_layout() {
     assert!(ma > 0.0 && (ma - mb).abs() < 0.1, "MPJPE {ma} (Panoptic layout) vs {mb} (pose2sim)");
     for dir in [&scratch, &project, &run_a, &run_b, &untruthed] {
         let _ = std::fs::remove_dir_all(dir);
-    }
-}
-
-/// Copies a Panoptic dataset without its 3D truth folders (`hdPose3d_*`, `hdHand3d`).
-fn copy_without_truth(src: &std::path::Path, dst: &std::path::Path) {
-    std::fs::create_dir_all(dst).unwrap();
-    for entry in std::fs::read_dir(src).unwrap() {
-        let entry = entry.unwrap();
-        let name = entry.file_name().to_string_lossy().to_string();
-        if name.starts_with("hdPose3d") || name.starts_with("hdHand3d") || name.starts_with('.') {
-            continue;
-        }
-        let to = dst.join(&name);
-        if entry.file_type().unwrap().is_dir() {
-            copy_without_truth(&entry.path(), &to);
-        } else {
-            std::fs::copy(entry.path(), to).unwrap();
-        }
     }
 }
 

@@ -14,7 +14,8 @@ use mvlift::commands::predict as cmd;
 use mvlift::config::BackendKind;
 use mvlift::data::panoptic::{read_bodies, read_calibration, CameraSelection};
 use mvlift::predict::{predict, PredictOptions, Prediction};
-use predict_fixture::{body_hands_checkpoint, copy_dir, sequence_inputs, sequences, trained};
+use common::copy_dir;
+use predict_fixture::{body_hands_checkpoint, sequence_inputs, sequences, trained};
 
 fn options(checkpoint: &Path, openpose: &Path, calibration: Option<&Path>) -> PredictOptions {
     let mut o = PredictOptions::new(checkpoint, openpose, calibration.map(Path::to_path_buf));

@@ -67,6 +67,28 @@ pub fn linear_paths(ctx: &mvlift::gpu::Context, spec: &mvlift::model::MlpSpec, r
     paths
 }
 
+/// Copies the folder tree `src` to `dst`.
+pub fn copy_dir(src: &std::path::Path, dst: &std::path::Path) {
+    copy_dir_except(src, dst, &|_| false);
+}
+
+/// [`copy_dir`] without the entries (files or folders, at any depth) whose name `skip` accepts.
+pub fn copy_dir_except(src: &std::path::Path, dst: &std::path::Path, skip: &dyn Fn(&str) -> bool) {
+    std::fs::create_dir_all(dst).unwrap();
+    for e in std::fs::read_dir(src).unwrap() {
+        let e = e.unwrap();
+        if skip(&e.file_name().to_string_lossy()) {
+            continue;
+        }
+        let to = dst.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir_except(&e.path(), &to, skip);
+        } else {
+            std::fs::copy(e.path(), to).unwrap();
+        }
+    }
+}
+
 /// A fresh, empty folder under the system's temp dir, unique to this test process.
 pub fn scratch(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("mvlift-test-{name}-{}", std::process::id()));

@@ -126,6 +126,21 @@ impl SkeletonKind {
             .collect()
     }
 
+    /// The rows of the paper's Table 2 for this set, each a label and the joints it pools: the
+    /// body alone has one row ("Body"); body and hands report the body's 18 joints, the 42 hand
+    /// keypoints and all 60 ("Body and Hands", the paper's row).
+    pub fn table2_groups(self) -> Vec<(&'static str, Vec<usize>)> {
+        let body: Vec<usize> = (0..BODY_JOINTS).collect();
+        match self {
+            SkeletonKind::Body => vec![("Body", body)],
+            SkeletonKind::BodyHands => vec![
+                ("Body", body),
+                ("Hands", (LEFT_HAND_OFFSET..RIGHT_HAND_OFFSET + HAND_JOINTS).collect()),
+                ("Body and Hands", (0..self.joints()).collect()),
+            ],
+        }
+    }
+
     /// Whether hands are part of the set.
     pub fn has_hands(self) -> bool {
         self == SkeletonKind::BodyHands

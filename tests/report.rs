@@ -161,7 +161,7 @@ fn png_size(path: &Path) -> (u32, u32) {
 #[test]
 fn results_md_has_the_tables_with_the_given_numbers() {
     let text =
-        report::results_markdown("Body, synthetic", "Body", &runs(), &[("loss", "loss_curves.png")]).unwrap();
+        report::results_markdown("Body, synthetic", &body_rows(), &runs(), &[("loss", "loss_curves.png")]).unwrap();
     // Overall MPJPE: mean over 17 joints of base + k (k != 1) = base + 152/17.
     let strong = 20.0 + 152.0 / 17.0;
     let weak = 21.0 + 152.0 / 17.0;
@@ -194,13 +194,42 @@ fn results_md_has_the_tables_with_the_given_numbers() {
     assert!(text.contains("| 100.0 |"), "{text}");
 }
 
+/// Table 2 of a body-only run: one row over every joint.
+fn body_rows() -> Vec<(String, Vec<usize>)> {
+    mvlift::skeleton::SkeletonKind::Body.table2_groups().into_iter().map(|(l, j)| (l.to_string(), j)).collect()
+}
+
+#[test]
+fn table2_pools_each_group_of_joints_by_its_weights() {
+    // Joint 0 is the root; joints 1, 2 err by 10 and 30 mm, joints 3, 4 by 100 mm; joint 2 is seen
+    // in one frame of two (weight 0 in the other), so group A pools (10 + 10 + 30) / 3.
+    let names = ["root", "a1", "a2", "b1", "b2"];
+    let mut ev = Evaluator::new(&names, 0).unwrap();
+    let pose = |e: [f32; 5]| e.iter().flat_map(|&x| [x, 0.0, 0.0]).collect::<Vec<f32>>();
+    let truth = pose([0.0; 5]);
+    let pred = pose([0.0, 10.0, 30.0, 100.0, 100.0]);
+    ev.add("s", &[pred.clone(), pred].concat(), &[truth.clone(), truth].concat(), &[1., 1., 1., 1., 1., 1., 1., 0., 1., 1.]).unwrap();
+    let s = ev.summary();
+    let mut run = runs().remove(0);
+    run.summary = s.clone();
+    let rows = vec![("A".to_string(), vec![1, 2]), ("B".to_string(), vec![3, 4]), ("All".to_string(), vec![0, 1, 2, 3, 4])];
+    let text = report::results_markdown("groups", &rows, &[run], &[]).unwrap();
+    assert!(text.contains(&format!("| A | {:.2} |", 50.0 / 3.0)), "{text}");
+    assert!(text.contains("| B | 100.00 |"), "{text}");
+    // All joints pooled is the overall MPJPE.
+    let all = s.overall.mpjpe.unwrap();
+    assert!((all - (50.0 + 400.0) / 7.0).abs() < 1e-9, "{all}");
+    assert!(text.contains(&format!("| All | {all:.2} |")), "{text}");
+    assert_eq!(s.overall.group_mpjpe(&[0]), None, "the root alone is never measured");
+}
+
 #[test]
 fn runs_with_different_skeletons_are_refused() {
     let mut r = runs();
     let mut ev = Evaluator::new(&["a", "b", "c"], 0).unwrap();
     ev.add("s", &[0.0; 9], &[0.0; 9], &[1.0; 3]).unwrap();
     r[1].summary = ev.summary();
-    let err = report::results_markdown("x", "Body", &r, &[]).unwrap_err().to_string();
+    let err = report::results_markdown("x", &body_rows(), &r, &[]).unwrap_err().to_string();
     assert!(err.contains("Weakly-supervised") && err.contains("skeleton"), "{err}");
 }
 
@@ -209,7 +238,7 @@ fn write_report_writes_results_and_png_plots_of_the_expected_size() {
     let dir = scratch("full");
     let input = ReportInput {
         title: "Body, synthetic".into(),
-        skeleton_label: "Body".into(),
+        table2_rows: body_rows(),
         runs: runs(),
         curves: vec![("strong".into(), records(false)), ("weak".into(), records(true))],
         frames: frames(3),

@@ -10,7 +10,7 @@ use crate::commands::backend_args::BackendArgs;
 use crate::config::Config;
 use crate::loss_config::Supervision;
 use crate::report::{write_report, Plotter, ReportInput, RunResult};
-use crate::train::{skeleton_label, train, TrainOptions, TrainOutcome};
+use crate::train::{table2_rows, train, TrainOptions, TrainOutcome};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -42,7 +42,7 @@ pub fn compare(cfg: &Config, out: &std::path::Path, bars: bool) -> crate::Result
     let result = |label: &str, sup, o: &TrainOutcome| RunResult { label: label.into(), supervision: sup, summary: o.test.summary.clone(), best_epoch: o.best_epoch, selected_on: o.selected_on };
     let input = ReportInput {
         title: format!("mvlift: weakly- vs strongly-supervised ({})", cfg.data.skeleton.as_str()),
-        skeleton_label: skeleton_label(cfg),
+        table2_rows: table2_rows(cfg),
         runs: vec![result("Strongly-supervised", Supervision::Strong, &strong), result("Weakly-supervised", Supervision::Weak, &weak)],
         curves: vec![("Strongly-supervised".into(), strong.records.clone()), ("Weakly-supervised".into(), weak.records.clone())],
         frames: weak.test.samples.clone(),
@@ -59,16 +59,18 @@ pub fn run(args: Args) -> Result<()> {
         anyhow::bail!("{} already holds a comparison; choose another --out", out.display());
     }
     let (weak, strong) = crate::threads::install(cfg.train.threads, || compare(&cfg, &out, !args.quiet)).and_then(|r| r).with_context(|| format!("comparing into {}", out.display()))?;
-    let (w, s) = (weak.test.summary.overall.mpjpe, strong.test.summary.overall.mpjpe);
     println!();
     println!("Table 2: mean per-joint error on the test split (mm)");
     println!("  {:<16} {:>12} {:>12} {:>10}", "", "strong", "weak", "weak/strong");
     let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
-    let ratio = match (w, s) {
-        (Some(w), Some(s)) if s > 0.0 => format!("{:.3}", w / s),
-        _ => "-".into(),
-    };
-    println!("  {:<16} {:>12} {:>12} {:>10}", skeleton_label(&cfg), f(s), f(w), ratio);
+    for (label, joints) in table2_rows(&cfg) {
+        let (w, s) = (weak.test.summary.overall.group_mpjpe(&joints), strong.test.summary.overall.group_mpjpe(&joints));
+        let ratio = match (w, s) {
+            (Some(w), Some(s)) if s > 0.0 => format!("{:.3}", w / s),
+            _ => "-".into(),
+        };
+        println!("  {:<16} {:>12} {:>12} {:>10}", label, f(s), f(w), ratio);
+    }
     println!("  {:<16} {:>12} {:>12}", "P-MPJPE", f(strong.test.summary.overall.p_mpjpe), f(weak.test.summary.overall.p_mpjpe));
     println!("Table 3: per joint (mm)");
     for ((name, s), (_, w)) in strong.test.summary.per_joint_table().into_iter().zip(weak.test.summary.per_joint_table()) {

@@ -104,6 +104,7 @@ impl Accum {
             per_joint: (0..self.joint_err.len())
                 .map(|j| (self.joint_weight[j] > 0.0).then(|| self.joint_err[j] / self.joint_weight[j]))
                 .collect(),
+            per_joint_weight: self.joint_weight.clone(),
         }
     }
 }
@@ -128,6 +129,27 @@ pub struct Metrics {
     pub pck_curve: Vec<f64>,
     /// MPJPE of each joint in the skeleton's order; `None` for the root and unseen joints.  // (J)
     pub per_joint: Vec<Option<f64>>,
+    /// Sum of the weights behind each `per_joint` value (0 for the root and unseen joints), so
+    /// that a group of joints can be pooled exactly ([`Metrics::group_mpjpe`]). Absent from an
+    /// `eval.json` written before it existed: empty there.  // (J)
+    #[serde(default)]
+    pub per_joint_weight: Vec<f64>,
+}
+
+impl Metrics {
+    /// MPJPE pooled over the (frame, joint) pairs of the `joints` named by index, weighted as the
+    /// overall MPJPE is: `sum_j W_j e_j / sum_j W_j` with `W_j` the joint's weight sum and `e_j`
+    /// its MPJPE. `None` when none of them was measured (or the weights are unknown).
+    pub fn group_mpjpe(&self, joints: &[usize]) -> Option<f64> {
+        let (mut w, mut sum) = (0.0, 0.0);
+        for &j in joints {
+            if let (Some(Some(e)), Some(&wj)) = (self.per_joint.get(j), self.per_joint_weight.get(j)) {
+                w += wj;
+                sum += wj * e;
+            }
+        }
+        (w > 0.0).then(|| sum / w)
+    }
 }
 
 /// What [`Evaluator::summary`] returns; serialises to the `eval.json` of a run.

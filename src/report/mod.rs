@@ -30,8 +30,9 @@ pub const SKELETONS_PNG: &str = "skeletons.png";
 #[derive(Debug, Clone, Default)]
 pub struct ReportInput {
     pub title: String,
-    /// Row name of the Table 2 style table: "Body", "Body and Hands".
-    pub skeleton_label: String,
+    /// Rows of the Table 2 style table: a label ("Body", "Hands", "Body and Hands") and the
+    /// joints (indices) its mean error pools (`SkeletonKind::table2_groups`).
+    pub table2_rows: Vec<(String, Vec<usize>)>,
     /// Test-set evaluations, one per trained model (e.g. strong and weak).
     pub runs: Vec<RunResult>,
     /// (label, `metrics.jsonl` records) per training run, for the loss curves.
@@ -92,7 +93,7 @@ pub fn write_report(dir: impl AsRef<Path>, input: &ReportInput, plotter: &Plotte
     let results_md = if input.runs.is_empty() {
         None
     } else {
-        let text = results_markdown(&input.title, &input.skeleton_label, &input.runs, &images)?;
+        let text = results_markdown(&input.title, &input.table2_rows, &input.runs, &images)?;
         let path = dir.join(RESULTS_MD);
         write_atomically(&path, |w| w.write_all(text.as_bytes()).map_err(|e| Error::io(&path, e)))?;
         Some(path)

@@ -62,11 +62,11 @@ fn table(out: &mut String, left: usize, header: &[String], rows: &[Vec<String>])
     out.push('\n');
 }
 
-/// Renders `results.md`. `skeleton_label` names the Table 2 row ("Body", "Body and Hands"); the
-/// runs must share one skeleton. `images` are (caption, file name) pairs linked at the end.
+/// Renders `results.md`. `table2_rows` are the Table 2 rows (label, joints pooled; see
+/// `SkeletonKind::table2_groups`); the runs must share one skeleton. `images` are (caption, file name) pairs linked at the end.
 pub fn results_markdown(
     title: &str,
-    skeleton_label: &str,
+    table2_rows: &[(String, Vec<usize>)],
     runs: &[RunResult],
     images: &[(&str, &str)],
 ) -> Result<String> {
@@ -118,9 +118,15 @@ pub fn results_markdown(
     let _ = writeln!(out, "## Mean error (paper, Table 2)\n");
     let mut header = vec![String::new()];
     header.extend(labels.iter().cloned());
-    let mut row = vec![skeleton_label.to_string()];
-    row.extend(row_with_best(&runs.iter().map(|r| r.summary.overall.mpjpe).collect::<Vec<_>>()));
-    table(&mut out, 1, &header, &[row]);
+    let rows: Vec<Vec<String>> = table2_rows
+        .iter()
+        .map(|(label, joints)| {
+            let mut row = vec![label.clone()];
+            row.extend(row_with_best(&runs.iter().map(|r| r.summary.overall.group_mpjpe(joints)).collect::<Vec<_>>()));
+            row
+        })
+        .collect();
+    table(&mut out, 1, &header, &rows);
 
     let _ = writeln!(out, "## Per joint (paper, Table 3)\n");
     let mut header = vec!["Joint".to_string()];

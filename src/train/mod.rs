@@ -118,7 +118,7 @@ pub fn report_one(cfg: &Config, o: &TrainOutcome, dir: &std::path::Path) -> Resu
     };
     let input = crate::report::ReportInput {
         title: format!("mvlift: {label} ({})", cfg.data.skeleton.as_str()),
-        skeleton_label: skeleton_label(cfg),
+        table2_rows: table2_rows(cfg),
         runs: vec![crate::report::RunResult { label: label.into(), supervision: sup, summary: o.test.summary.clone(), best_epoch: o.best_epoch, selected_on: o.selected_on }],
         curves: vec![(label.into(), o.records.clone())],
         frames: o.test.samples.clone(),
@@ -128,7 +128,7 @@ pub fn report_one(cfg: &Config, o: &TrainOutcome, dir: &std::path::Path) -> Resu
     Ok(())
 }
 
-/// The row name of the paper's Table 2 for a config's skeleton.
-pub fn skeleton_label(cfg: &Config) -> String {
-    if cfg.data.skeleton.has_hands() { "Body and Hands".into() } else { "Body".into() }
+/// The rows of the paper's Table 2 for a config's skeleton: (label, joints pooled).
+pub fn table2_rows(cfg: &Config) -> Vec<(String, Vec<usize>)> {
+    cfg.data.skeleton.table2_groups().into_iter().map(|(l, j)| (l.to_string(), j)).collect()
 }

@@ -5,7 +5,7 @@ use glam::{Mat3, Vec2, Vec3};
 use mvlift::camera::Camera;
 use mvlift::data::batcher::Batcher;
 use mvlift::data::frame::{Dataset, FrameRef, MultiViewFrame, Pose3d, Sequence, View};
-use mvlift::data::normalize::Normalizer;
+use mvlift::data::normalize::{InputNorm, Normalizer};
 use mvlift::skeleton::SkeletonKind;
 use mvlift::triangulate::{triangulate_dataset, TriangulateOptions};
 
@@ -89,7 +89,7 @@ fn statistics_match_a_hand_computation() {
         triangulated: Some(tri),
     };
     let d = Dataset { skeleton: SkeletonKind::Body, sequences: vec![Sequence { name: "h".into(), cameras: cams, frames: vec![frame] }] };
-    let n = Normalizer::fit(&d, &d.all_frames()).unwrap();
+    let n = Normalizer::fit(&d, &d.all_frames(), InputNorm::Pixels).unwrap();
     assert_eq!((n.mu_2d[0], n.mu_2d[1]), (20.0, -20.0));
     assert_eq!((n.sigma_2d[0], n.sigma_2d[1]), (10.0, 1.0)); // y never varies: guarded to 1
     // camera a sees (0, -200, 50), camera b (rot90) sees (50, -200, 0)
@@ -104,21 +104,22 @@ fn statistics_match_a_hand_computation() {
 #[test]
 fn input_and_output_transforms() {
     let d = dataset(&[4, 4, 4], 4, false);
-    let n = Normalizer::fit(&d, &d.all_frames()).unwrap();
+    let n = Normalizer::fit(&d, &d.all_frames(), InputNorm::Pixels).unwrap();
     let v = &d.sequences[0].frames[0].views[0];
+    let k = d.sequences[0].cameras[v.camera].k;
     let mut vis = v.vis.clone();
     vis[5] = 0.0;
     let mut x = vec![9.0; n.in_dim(true)];
-    n.to_input(&v.joints, &vis, true, &mut x).unwrap();
+    n.to_input(&v.joints, &vis, &k, true, &mut x).unwrap();
     assert_eq!((x[10], x[11]), (0.0, 0.0), "a missing joint's input is 0");
     assert_eq!(x[2 * J + 5], 0.0);
     assert_eq!(x[2 * J + 4], 1.0);
     let d6 = v.joints[6] - v.joints[1];
     assert!((x[12] - (d6.x - n.mu_2d[12]) / n.sigma_2d[12]).abs() < 1e-6);
     vis[1] = 0.0;
-    n.to_input(&v.joints, &vis, false, &mut x[..2 * J]).unwrap();
+    n.to_input(&v.joints, &vis, &k, false, &mut x[..2 * J]).unwrap();
     assert!(x[..2 * J].iter().all(|&e| e == 0.0), "no root, no input");
-    assert!(n.to_input(&v.joints, &vis, true, &mut x[..2 * J]).is_err(), "wrong width is an error");
+    assert!(n.to_input(&v.joints, &vis, &k, true, &mut x[..2 * J]).is_err(), "wrong width is an error");
 
     // whatever the network says, the root comes out exactly 0; other joints round-trip
     let xn: Vec<f32> = (0..3 * J).map(|i| (i as f32 * 0.37).sin() * 3.0).collect();
@@ -136,7 +137,7 @@ fn input_and_output_transforms() {
 fn epochs_are_seeded_shuffles_with_a_partial_last_batch() {
     // 8 frames; frame 3 has a single view and is dropped
     let d = dataset(&[5, 5, 2, 1, 5, 3, 5, 4], 5, true);
-    let n = Normalizer::fit(&d, &d.all_frames()).unwrap();
+    let n = Normalizer::fit(&d, &d.all_frames(), InputNorm::Pixels).unwrap();
     let frames = d.all_frames();
     let b = Batcher::new(&d, &frames, 3, 3, 42, &n, false).unwrap();
     assert_eq!((b.len(), b.dropped, b.batches_per_epoch()), (7, 1, 3));
@@ -156,7 +157,7 @@ fn epochs_are_seeded_shuffles_with_a_partial_last_batch() {
 #[test]
 fn batch_fields_are_consistent() {
     let d = dataset(&[5, 2, 4], 5, true);
-    let n = Normalizer::fit(&d, &d.all_frames()).unwrap();
+    let n = Normalizer::fit(&d, &d.all_frames(), InputNorm::Pixels).unwrap();
     let frames = d.all_frames();
     let b = Batcher::new(&d, &frames, 3, 4, 7, &n, true).unwrap();
     let batch = b.epoch(0).next().unwrap();
@@ -210,7 +211,7 @@ fn batch_fields_are_consistent() {
 #[test]
 fn eval_yields_every_view_once_and_no_truth_means_empty() {
     let d = dataset(&[5, 2, 4, 3, 1], 5, false);
-    let n = Normalizer::fit(&d, &d.all_frames()).unwrap();
+    let n = Normalizer::fit(&d, &d.all_frames(), InputNorm::Pixels).unwrap();
     let frames: Vec<FrameRef> = d.all_frames();
     let b = Batcher::new(&d, &frames, 2, 2, 0, &n, false).unwrap();
     let ev = b.eval();

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 
 use mvlift::config::{BackendKind, Config};
 use mvlift::cpu::CpuBackend;
-use mvlift::data::normalize::Normalizer;
+use glam::Mat3;
+use mvlift::data::normalize::{InputNorm, Normalizer};
 use mvlift::data::openpose::parse_keypoints;
 use mvlift::backend::Backend;
 use mvlift::export::proto::onnx::ModelProto;
@@ -41,11 +42,11 @@ fn scratch(name: &str) -> PathBuf {
 /// A checkpoint of a seeded random body network whose batch norms are far from the identity
 /// (random gamma, beta, running mean and variance), so that folding them is exercised.
 fn random_checkpoint(dir: &Path, seed: u64, visibility_input: bool) -> PathBuf {
-    skeleton_checkpoint(dir, seed, visibility_input, SkeletonKind::Body)
+    skeleton_checkpoint(dir, seed, visibility_input, SkeletonKind::Body, InputNorm::Pixels)
 }
 
-/// [`random_checkpoint`] for either skeleton.
-fn skeleton_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: SkeletonKind) -> PathBuf {
+/// [`random_checkpoint`] for either skeleton and any input convention (2D statistics in its units).
+fn skeleton_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: SkeletonKind, input: InputNorm) -> PathBuf {
     let j = kind.joints();
     let mut cfg = Config::default();
     cfg.data.skeleton = kind;
@@ -54,6 +55,7 @@ fn skeleton_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: Skel
     }
     cfg.model.hidden = 24;
     cfg.model.visibility_input = visibility_input;
+    cfg.model.input_norm = input;
     cfg.train.backend = BackendKind::Cpu;
     let spec = mlp_spec(&cfg, j);
     let mut backend = CpuBackend::new(&spec, 8, seed).unwrap();
@@ -79,12 +81,18 @@ fn skeleton_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: Skel
     let mut sigma_3d = common::uniform(seed + 2, 3 * j, 50.0, 250.0);
     mu_3d[3 * ROOT..3 * ROOT + 3].fill(0.0);
     sigma_3d[3 * ROOT..3 * ROOT + 3].fill(0.0);
-    let mut mu_2d = common::uniform(seed + 3, 2 * j, -80.0, 80.0);
+    // one pixel in the convention's units: a focal length of ~1500 px, a pose ~120 px in size
+    let px = match input {
+        InputNorm::Pixels => 1.0,
+        InputNorm::Camera => 1.0 / 1500.0,
+        InputNorm::PoseScale => 1.0 / 120.0,
+    };
+    let mut mu_2d: Vec<f32> = common::uniform(seed + 3, 2 * j, -80.0, 80.0).iter().map(|v| v * px).collect();
     mu_2d[2 * ROOT..2 * ROOT + 2].fill(0.0);
-    let mut sigma_2d = common::uniform(seed + 4, 2 * j, 20.0, 90.0);
+    let mut sigma_2d: Vec<f32> = common::uniform(seed + 4, 2 * j, 20.0, 90.0).iter().map(|v| v * px).collect();
     sigma_2d[2 * ROOT..2 * ROOT + 2].fill(1.0);
-    let norm = Normalizer { joints: j, root: ROOT, mu_2d, sigma_2d, mu_3d, sigma_3d };
-    let path = dir.join(format!("random-{seed}-{}.safetensors", kind.as_str()));
+    let norm = Normalizer { joints: j, root: ROOT, input, mu_2d, sigma_2d, mu_3d, sigma_3d };
+    let path = dir.join(format!("random-{seed}-{}-{}.safetensors", kind.as_str(), input.as_str()));
     training_checkpoint::save(&path, &backend, &cfg, kind, &norm, &Progress::start()).unwrap();
     path
 }
@@ -114,8 +122,9 @@ fn detections(n: usize, j: usize) -> Vec<f32> {
 
 /// mvlift's own lift of every row (N, J, 3): each row read as an OpenPose file (the reader's
 /// missing-joint rule), `Normalizer::to_input`, the CPU backend's evaluation forward, the
-/// un-normalisation. Rows with the root are also lifted by `Lifter::lift` (predict's path).
-fn reference(checkpoint: &Path, batch: &[f32]) -> Vec<f32> {
+/// un-normalisation. Usable rows are also lifted by `Lifter::lift` (predict's path).
+/// `intrinsics` (N, 3, 3) row-major, for a `camera` input model.
+fn reference(checkpoint: &Path, batch: &[f32], intrinsics: Option<&[f32]>) -> Vec<f32> {
     let camera = uncalibrated("test");
     let mut lifter = Lifter::open(checkpoint, Some(BackendKind::Cpu), None, None, 8).unwrap();
     let kind = lifter.saved.skeleton;
@@ -135,17 +144,21 @@ fn reference(checkpoint: &Path, batch: &[f32]) -> Vec<f32> {
         })
         .collect();
     let (norm, flags, in_dim) = (lifter.saved.norm.clone(), lifter.saved.spec.visibility_input, lifter.saved.spec.in_dim());
+    let k: Vec<Mat3> = match intrinsics {
+        Some(k) => k.chunks(9).map(|r| Mat3::from_cols_slice(r).transpose()).collect(),
+        None => vec![Mat3::IDENTITY; dets.len()],
+    };
     let mut input = vec![0.0; dets.len() * in_dim]; // (N, in_dim)
-    for (d, x) in dets.iter().zip(input.chunks_mut(in_dim)) {
-        norm.to_input(&d.joints, &d.vis, flags, x).unwrap();
+    for ((d, x), k) in dets.iter().zip(input.chunks_mut(in_dim)).zip(&k) {
+        norm.to_input(&d.joints, &d.vis, k, flags, x).unwrap();
     }
     let xn = lifter.backend_mut().predict(&input, dets.len()).unwrap(); // (N, 3J)
     let mut out = vec![0.0; xn.len()];
     for (o, x) in out.chunks_mut(3 * j).zip(xn.chunks(3 * j)) {
         norm.unnormalize_3d(x, o);
     }
-    let with_root: Vec<usize> = (0..dets.len()).filter(|&r| dets[r].vis[ROOT] > 0.0).collect();
-    let views: Vec<View2d> = with_root.iter().map(|&r| View2d { joints: &dets[r].joints, vis: &dets[r].vis }).collect();
+    let with_root: Vec<usize> = (0..dets.len()).filter(|&r| norm.usable(&dets[r].joints, &dets[r].vis)).collect();
+    let views: Vec<View2d> = with_root.iter().map(|&r| View2d { joints: &dets[r].joints, vis: &dets[r].vis, intrinsics: k[r] }).collect();
     let lifted = lifter.lift(&views).unwrap();
     for (k, &r) in with_root.iter().enumerate() {
         assert_eq!(&lifted[k * 3 * j..(k + 1) * 3 * j], &out[r * 3 * j..(r + 1) * 3 * j], "predict's lift of row {r}");
@@ -153,12 +166,16 @@ fn reference(checkpoint: &Path, batch: &[f32]) -> Vec<f32> {
     out
 }
 
-/// Runs the .onnx file with tract on `batch` (N, J, 3); returns `pose3d` (N, J, 3).
-fn run_onnx(onnx: &Path, batch: &[f32], j: usize) -> Vec<f32> {
+/// Runs the .onnx file with tract on `batch` (N, J, 3) (and `intrinsics` (N, 3, 3) for a
+/// `camera` input model); returns `pose3d` (N, J, 3).
+fn run_onnx(onnx: &Path, batch: &[f32], j: usize, intrinsics: Option<&[f32]>) -> Vec<f32> {
     let model = tract_onnx::onnx().model_for_path(onnx).unwrap().into_optimized().unwrap().into_runnable().unwrap();
     let n = batch.len() / (3 * j);
-    let input = Tensor::from_shape(&[n, j, 3], batch).unwrap();
-    let out = model.run(tvec!(input.into())).unwrap();
+    let mut inputs = tvec!(Tensor::from_shape(&[n, j, 3], batch).unwrap().into());
+    if let Some(k) = intrinsics {
+        inputs.push(Tensor::from_shape(&[n, 3, 3], k).unwrap().into());
+    }
+    let out = model.run(inputs).unwrap();
     assert_eq!(out[0].shape(), &[n, j, 3]);
     out[0].to_plain_array_view::<f32>().unwrap().iter().copied().collect()
 }
@@ -177,8 +194,8 @@ fn onnx_lifts_like_mvlift_with_and_without_visibility_flags() {
         let e = export(&checkpoint, &onnx).unwrap();
         assert_eq!((e.joints, e.visibility_input), (J, flags));
         let batch = detections(7, J);
-        let want = reference(&checkpoint, &batch);
-        let got = run_onnx(&onnx, &batch, J);
+        let want = reference(&checkpoint, &batch, None);
+        let got = run_onnx(&onnx, &batch, J, None);
         let d = max_diff(&got, &want);
         eprintln!("visibility_input {flags}: max |onnx - mvlift| = {d:.2e} mm");
         assert!(d <= TOL_MM, "visibility_input {flags}: max difference {d} mm");
@@ -193,13 +210,13 @@ fn onnx_lifts_like_mvlift_with_and_without_visibility_flags() {
                 v[0] = 700.0;
             }
         }
-        let full = run_onnx(&onnx, &complete, J);
+        let full = run_onnx(&onnx, &complete, J, None);
         for r in 1..4 {
             let row = |p: &[f32]| p[r * 3 * J..(r + 1) * 3 * J].to_vec();
             assert!(max_diff(&row(&full), &row(&got)) > 1.0, "row {r}: its missing joints made no difference");
         }
         // dynamic N: one row alone gives that row of the batch
-        let one = run_onnx(&onnx, &batch[..3 * J], J);
+        let one = run_onnx(&onnx, &batch[..3 * J], J, None);
         assert!(max_diff(&one, &got[..3 * J]) <= TOL_MM);
     }
 }
@@ -208,16 +225,76 @@ fn onnx_lifts_like_mvlift_with_and_without_visibility_flags() {
 fn a_body_and_hands_model_lifts_like_mvlift() {
     let dir = scratch("hands");
     let kind = SkeletonKind::BodyHands;
-    let checkpoint = skeleton_checkpoint(&dir, 9, true, kind);
+    let checkpoint = skeleton_checkpoint(&dir, 9, true, kind, InputNorm::Pixels);
     let onnx = dir.join("hands.onnx");
     export(&checkpoint, &onnx).unwrap();
     let mut batch = detections(5, kind.joints());
     // row 4: no right hand at all, as OpenPose writes a hand it did not find
     let right = 3 * (5 * kind.joints() - mvlift::skeleton::HAND_JOINTS);
     batch[right..].fill(0.0);
-    let d = max_diff(&run_onnx(&onnx, &batch, kind.joints()), &reference(&checkpoint, &batch));
+    let d = max_diff(&run_onnx(&onnx, &batch, kind.joints(), None), &reference(&checkpoint, &batch, None));
     eprintln!("body-hands: max |onnx - mvlift| = {d:.2e} mm");
     assert!(d <= TOL_MM, "body-hands: max difference {d} mm");
+}
+
+/// Per row a camera matrix (N, 3, 3) row-major: focal lengths 1300 to 1800 px, a small skew,
+/// principal points off the centre, last row (0, 0, 1).
+fn intrinsics(n: usize) -> Vec<f32> {
+    (0..n)
+        .flat_map(|r| {
+            let f = 1300.0 + 70.0 * r as f32;
+            [f, 0.4 * r as f32, 960.0 + 9.0 * r as f32, 0.0, 1.02 * f, 540.0 - 7.0 * r as f32, 0.0, 0.0, 1.0]
+        })
+        .collect()
+}
+
+#[test]
+fn camera_and_pose_scale_models_lift_like_mvlift() {
+    let dir = scratch("input-norm");
+    let n = 7;
+    let k = intrinsics(n);
+    let mut batch = detections(n, J);
+    // row 5: the root and one other joint only, no measurable pose scale
+    for j in (0..J).filter(|&j| j != ROOT && j != 2) {
+        batch[3 * (5 * J + j) + 2] = 0.0;
+    }
+    for input in [InputNorm::Camera, InputNorm::PoseScale] {
+        let checkpoint = skeleton_checkpoint(&dir, 21, true, SkeletonKind::Body, input);
+        let onnx = dir.join(format!("{}.onnx", input.as_str()));
+        assert_eq!(export(&checkpoint, &onnx).unwrap().input_norm, input);
+        let intr = input.needs_intrinsics().then_some(k.as_slice());
+        let got = run_onnx(&onnx, &batch, J, intr);
+        let d = max_diff(&got, &reference(&checkpoint, &batch, intr));
+        eprintln!("input_norm {}: max |onnx - mvlift| = {d:.2e} mm", input.as_str());
+        assert!(d <= TOL_MM, "input_norm {}: max difference {d} mm", input.as_str());
+        let model = ModelProto::decode(std::fs::read(&onnx).unwrap().as_slice()).unwrap();
+        let meta = |key: &str| model.metadata_props.iter().find(|p| p.key == key).unwrap().value.clone();
+        assert_eq!(meta("input_norm"), input.as_str());
+        assert!(meta("input_convention").contains(input.as_str()));
+        assert_eq!(model.graph.unwrap().input.len(), 1 + input.needs_intrinsics() as usize);
+    }
+    // the camera model reads K: another focal length moves the poses, the same focal length with
+    // the pixels scaled about the principal point does not
+    let onnx = dir.join("camera.onnx");
+    let base = run_onnx(&onnx, &batch, J, Some(&k));
+    let mut longer = k.clone();
+    let mut zoomed = batch.clone();
+    for r in 0..n {
+        let (f, c) = (&mut longer[9 * r..9 * r + 9], [k[9 * r + 2], k[9 * r + 5]]);
+        f[0] *= 1.5;
+        f[1] *= 1.5;
+        f[4] *= 1.5;
+        for j in 0..J {
+            let p = &mut zoomed[3 * (r * J + j)..3 * (r * J + j) + 2];
+            if p[0] != 0.0 || p[1] != 0.0 {
+                p[0] = c[0] + 1.5 * (p[0] - c[0]);
+                p[1] = c[1] + 1.5 * (p[1] - c[1]);
+            }
+        }
+    }
+    assert!(max_diff(&run_onnx(&onnx, &batch, J, Some(&longer)), &base) > 1.0, "the focal length made no difference");
+    let d = max_diff(&run_onnx(&onnx, &zoomed, J, Some(&longer)), &base);
+    assert!(d <= TOL_MM, "zoom with the pixels: {d} mm");
 }
 
 #[test]
@@ -228,7 +305,7 @@ fn a_different_checkpoint_is_caught_by_the_comparison() {
     let onnx = dir.join("b.onnx");
     export(&b, &onnx).unwrap();
     let batch = detections(5, J);
-    let d = max_diff(&run_onnx(&onnx, &batch, J), &reference(&a, &batch));
+    let d = max_diff(&run_onnx(&onnx, &batch, J, None), &reference(&a, &batch, None));
     assert!(d > 10.0, "two random networks agree to {d} mm");
 }
 
@@ -301,5 +378,5 @@ fn the_cli_exports_and_says_where() {
     assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("written to") && stdout.contains("cli.onnx"), "{stdout}");
     let batch = detections(4, J);
-    assert!(max_diff(&run_onnx(&onnx, &batch, J), &reference(&checkpoint, &batch)) <= TOL_MM);
+    assert!(max_diff(&run_onnx(&onnx, &batch, J, None), &reference(&checkpoint, &batch, None)) <= TOL_MM);
 }

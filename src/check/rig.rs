@@ -3,7 +3,7 @@
 //! [`Batch`] of the same data. `mvlift check` and the loss and geometry tests share it.
 #![allow(clippy::needless_range_loop)]
 
-use glam::Vec2;
+use glam::{Mat3, Vec2};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
@@ -11,7 +11,7 @@ use rand_distr::{Distribution, StandardNormal};
 use crate::cpu::geometry::{Cameras, Dims};
 use crate::cpu::loss::LossBatch;
 use crate::data::batch::Batch;
-use crate::data::normalize::Normalizer;
+use crate::data::normalize::{InputNorm, Normalizer};
 use crate::error::Result;
 
 /// The rig's root joint: joint 0 is at the origin of every relative pose.
@@ -240,7 +240,7 @@ impl Rig {
                 }
             }
         }
-        Normalizer { joints: j, root: ROOT, mu_2d, sigma_2d, mu_3d: Self::f32s(&self.mu), sigma_3d: Self::f32s(&self.sigma) }
+        Normalizer { joints: j, root: ROOT, input: InputNorm::Pixels, mu_2d, sigma_2d, mu_3d: Self::f32s(&self.mu), sigma_3d: Self::f32s(&self.sigma) }
     }
 
     /// The f32 `Batch` with its network input filled: each view's 2D detections made
@@ -260,7 +260,8 @@ impl Rig {
                 continue;
             }
             let joints: Vec<Vec2> = (0..j).map(|k| Vec2::new(batch.x2d[(s * j + k) * 2], batch.x2d[(s * j + k) * 2 + 1])).collect();
-            norm.to_input(&joints, &batch.vis[s * j..(s + 1) * j], visibility_flags, &mut batch.input[s * in_dim..(s + 1) * in_dim])?;
+            let k = Mat3::from_cols_slice(&batch.intr[9 * s..9 * s + 9]).transpose(); // rows
+            norm.to_input(&joints, &batch.vis[s * j..(s + 1) * j], &k, visibility_flags, &mut batch.input[s * in_dim..(s + 1) * in_dim])?;
         }
         Ok(batch)
     }

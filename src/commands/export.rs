@@ -10,7 +10,8 @@ pub struct Args {
     #[arg(long)]
     pub checkpoint: PathBuf,
     /// ONNX file to write (atomically): input `keypoints` (N, J, 3) = (x px, y px, confidence),
-    /// output `pose3d` (N, J, 3), root-relative, camera frame, mm.
+    /// output `pose3d` (N, J, 3), root-relative, camera frame, mm (a `camera` input model also
+    /// takes `intrinsics` (N, 3, 3)).
     #[arg(long)]
     pub onnx: PathBuf,
 }
@@ -18,7 +19,10 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let e = crate::export::export(&args.checkpoint, &args.onnx).with_context(|| format!("exporting {} to ONNX", args.checkpoint.display()))?;
     let input = if e.visibility_input { "2D + visibility flags" } else { "2D" };
-    println!("{} joints, {input} input, opset {}; checkpoint sha256 {}", e.joints, crate::export::OPSET, e.checkpoint_sha256);
+    println!("{} joints, {input} input ({}), opset {}; checkpoint sha256 {}", e.joints, e.input_norm.as_str(), crate::export::OPSET, e.checkpoint_sha256);
+    if e.input_norm.needs_intrinsics() {
+        println!("the model also takes `intrinsics` (N, 3, 3): each row's camera matrix K");
+    }
     println!("written to {} ({} bytes)", e.onnx.display(), e.bytes);
     Ok(())
 }

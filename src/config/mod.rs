@@ -37,7 +37,14 @@ pub struct ModelConfig {
     pub dropout: f64,
     /// Append the J visibility flags to the 2J normalised 2D input (input width 3J instead of 2J).
     pub visibility_input: bool,
+    /// The 2D input convention before the dataset statistics ([`InputNorm`]): `"pixels"`
+    /// (root-relative pixels), `"camera"` (root-relative `K^-1 [u, 1]`) or `"pose_scale"`
+    /// (root-relative pixels over the pose's RMS joint distance from the root).
+    pub input_norm: InputNorm,
 }
+
+/// `[model] input_norm`; one type for the config, the normaliser and checkpoints.
+pub use crate::data::input_norm::InputNorm;
 
 /// Where the frames come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -225,7 +232,7 @@ impl Default for Config {
 
 impl Default for ModelConfig {
     fn default() -> Self {
-        ModelConfig { hidden: 128, blocks: 2, dropout: 0.2, visibility_input: true }
+        ModelConfig { hidden: 128, blocks: 2, dropout: 0.2, visibility_input: true, input_norm: InputNorm::Pixels }
     }
 }
 

@@ -1,8 +1,9 @@
 //! Batches of `F` frames x `V` views for training and evaluation.
 //!
 //! A frame is usable when it has a triangulated root (the weak loss's anchor) and at least two
-//! usable views (root visible in 2D, see [`usable_view`]); other frames are dropped at
-//! construction and counted in [`Batcher::dropped`].
+//! usable views (root visible in 2D and, for `pose_scale` input, a measurable size: see
+//! [`usable_view`]); other frames are dropped at construction and counted in
+//! [`Batcher::dropped`].
 //!
 //! Training ([`Batcher::epoch`]): each epoch shuffles the usable frames with a generator seeded by
 //! `seed + epoch`, and for each frame picks a random subset of up to `V` of its usable views
@@ -75,7 +76,7 @@ impl<'a> Batcher<'a> {
             }
             let (f, _) = data.get(at);
             let rooted = f.triangulated.as_ref().is_some_and(|t| t.has(root));
-            let views: Vec<usize> = (0..f.views.len()).filter(|&i| usable_view(&f.views[i], root)).collect();
+            let views: Vec<usize> = (0..f.views.len()).filter(|&i| usable_view(&f.views[i], root, norm.input)).collect();
             if rooted && views.len() >= 2 {
                 usable.push(Usable { id, at, views });
             }
@@ -162,7 +163,7 @@ impl<'a> Batcher<'a> {
                 let view = &frame.views[vi];
                 let cam = &cameras[view.camera];
                 self.norm
-                    .to_input(&view.joints, &view.vis, self.visibility_flags, &mut b.input[n * in_dim..(n + 1) * in_dim])
+                    .to_input(&view.joints, &view.vis, &cam.k, self.visibility_flags, &mut b.input[n * in_dim..(n + 1) * in_dim])
                     .expect("dataset checked: J joints per view");
                 b.view_mask[n] = 1.0;
                 for k in 0..j {

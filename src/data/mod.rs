@@ -5,6 +5,7 @@ pub mod batcher;
 pub mod cache;
 pub mod calibration;
 pub mod frame;
+pub mod input_norm;
 pub mod json;
 pub mod layout;
 pub mod normalize;

@@ -1,8 +1,11 @@
 //! Normalisation of the network's input and output, with statistics over the training split.
 //!
-//! Input (one view): the 2D pose made root-relative, `d_j = x_j - x_root` (root = Neck), then
-//! `x_N[2j + c] = (d_jc - mu[2j + c]) / sigma[2j + c]`; a missing joint's input is 0. When the
-//! model takes visibility flags, J flags (1 where `vis > 0`, else 0) follow the 2J coordinates.
+//! Input (one view): the 2D pose made root-relative in the convention of `[model] input_norm`
+//! ([`InputNorm`]: `d_j = x_j - x_root` in pixels (root = Neck), in normalised camera
+//! coordinates, or in units of the pose's own size), then
+//! `x_N[2j + c] = (d_jc - mu[2j + c]) / sigma[2j + c]`; a missing joint's input is 0, and so is
+//! every input of an unusable view ([`InputNorm::usable`]: root missing). When the model takes
+//! visibility flags, J flags (1 where `vis > 0`, else 0) follow the 2J coordinates.
 //!
 //! Output: the network predicts `X_N` (3J) and `X = X_N * sigma_X + mu_X` is the root-relative
 //! 3D in the camera's frame, mm. `mu_X`, `sigma_X` are over the **triangulated** root-relative
@@ -11,10 +14,11 @@
 //! exactly 0 whatever the network outputs. Any other `sigma` below 1e-6 is set to 1 (a joint
 //! that never varies, or never appears).
 
-use glam::Vec2;
+use glam::{Mat3, Vec2};
 use serde::{Deserialize, Serialize};
 
 use crate::data::frame::{Dataset, FrameRef, View};
+pub use crate::data::input_norm::InputNorm;
 use crate::error::{Error, Result};
 
 /// Smallest standard deviation used as is; below it the scale is 1.
@@ -27,9 +31,12 @@ pub struct Normalizer {
     pub joints: usize,
     /// Root joint index.
     pub root: usize,
-    /// Mean of root-relative 2D, px, (2J).
+    /// The 2D input convention; checkpoints written before it existed read as `pixels`.
+    #[serde(default)]
+    pub input: InputNorm,
+    /// Mean of the root-relative 2D offsets in `input`'s units (px for `pixels`), (2J).
     pub mu_2d: Vec<f32>,
-    /// Standard deviation of root-relative 2D, px, (2J); never 0.
+    /// Standard deviation of the same, (2J); never 0.
     pub sigma_2d: Vec<f32>,
     /// Mean of root-relative 3D in camera frames, mm, (3J); root entries 0.
     pub mu_3d: Vec<f32>,
@@ -37,30 +44,28 @@ pub struct Normalizer {
     pub sigma_3d: Vec<f32>,
 }
 
-/// Whether a view can be fed to the network: its root is visible (the input is root-relative).
-pub fn usable_view(view: &View, root: usize) -> bool {
-    view.vis.get(root).is_some_and(|&w| w > 0.0)
+/// Whether a view can be fed to the network under `input`: its root is visible (the input is
+/// root-relative) and, for `pose_scale`, its size is measurable.
+pub fn usable_view(view: &View, root: usize, input: InputNorm) -> bool {
+    input.usable(&view.joints, &view.vis, root)
 }
 
 impl Normalizer {
-    /// Statistics over the usable views of `frames` (2D) and over their triangulated poses seen
-    /// from each view's camera (3D). Errors if no view has a visible root or no frame has a
-    /// triangulated root.
-    pub fn fit(data: &Dataset, frames: &[FrameRef]) -> Result<Self> {
+    /// Statistics over the usable views of `frames` (2D offsets in `input`'s convention) and over
+    /// their triangulated poses seen from each view's camera (3D). Errors if no view is usable or
+    /// no frame has a triangulated root.
+    pub fn fit(data: &Dataset, frames: &[FrameRef], input: InputNorm) -> Result<Self> {
         let j = data.joints();
         let root = data.skeleton.skeleton().root;
         let mut s2 = Moments::new(2 * j);
         let mut s3 = Moments::new(3 * j);
         for &r in frames {
             let (frame, cameras) = data.get(r);
-            for v in frame.views.iter().filter(|v| usable_view(v, root)) {
-                let o = v.joints[root];
-                for k in 0..j {
-                    if v.vis[k] > 0.0 {
-                        let d = v.joints[k] - o;
-                        s2.add(2 * k, d.x as f64);
-                        s2.add(2 * k + 1, d.y as f64);
-                    }
+            for v in &frame.views {
+                let Some(d) = input.offsets(&v.joints, &v.vis, root, &cameras[v.camera].k) else { continue };
+                for k in (0..j).filter(|&k| v.vis[k] > 0.0) {
+                    s2.add(2 * k, d[k].x as f64);
+                    s2.add(2 * k + 1, d[k].y as f64);
                 }
             }
             let Some(tri) = frame.triangulated.as_ref().filter(|t| t.has(root)) else { continue };
@@ -77,7 +82,8 @@ impl Normalizer {
             }
         }
         if s2.total() == 0 {
-            return Err(Error::size("normalisation statistics", "no training view has a visible root (Neck)"));
+            let why = if input == InputNorm::PoseScale { "a visible root (Neck) and a measurable pose size" } else { "a visible root (Neck)" };
+            return Err(Error::size("normalisation statistics", format!("no training view has {why}")));
         }
         if s3.total() == 0 {
             return Err(Error::size("normalisation statistics", "no training frame has a triangulated root; triangulate first"));
@@ -89,7 +95,7 @@ impl Normalizer {
             mu_3d[3 * root + c] = 0.0;
             sigma_3d[3 * root + c] = 0.0;
         }
-        Ok(Normalizer { joints: j, root, mu_2d, sigma_2d, mu_3d, sigma_3d })
+        Ok(Normalizer { joints: j, root, input, mu_2d, sigma_2d, mu_3d, sigma_3d })
     }
 
     /// Network input width: 2J, plus J with visibility flags.
@@ -97,21 +103,24 @@ impl Normalizer {
         self.joints * if visibility_flags { 3 } else { 2 }
     }
 
-    /// Writes one view's network input into `out` (`in_dim` values). `joints` (J) in pixels,
-    /// `vis` (J). A missing joint, or every joint when the root is missing, gives 0.
-    pub fn to_input(&self, joints: &[Vec2], vis: &[f32], visibility_flags: bool, out: &mut [f32]) -> Result<()> {
+    /// Whether a view (`joints` (J) px, `vis` (J)) can be fed to the network (see [`usable_view`]).
+    pub fn usable(&self, joints: &[Vec2], vis: &[f32]) -> bool {
+        self.input.usable(joints, vis, self.root)
+    }
+
+    /// Writes one view's network input into `out` (`in_dim` values). `joints` (J) undistorted
+    /// pixels, `vis` (J), `intrinsics` the view's `K` (read by the `camera` convention only). A
+    /// missing joint, or every joint of an unusable view, gives 0.
+    pub fn to_input(&self, joints: &[Vec2], vis: &[f32], intrinsics: &Mat3, visibility_flags: bool, out: &mut [f32]) -> Result<()> {
         let j = self.joints;
         if joints.len() != j || vis.len() != j || out.len() != self.in_dim(visibility_flags) {
             return Err(Error::shape("to_input (joints, vis, out)", &[j, j, self.in_dim(visibility_flags)], &[joints.len(), vis.len(), out.len()]));
         }
         out.fill(0.0);
-        if vis[self.root] <= 0.0 {
-            return Ok(());
-        }
-        let o = joints[self.root];
+        let Some(offsets) = self.input.offsets(joints, vis, self.root, intrinsics) else { return Ok(()) };
         for k in 0..j {
             if vis[k] > 0.0 {
-                let d = joints[k] - o;
+                let d = offsets[k];
                 out[2 * k] = (d.x - self.mu_2d[2 * k]) / self.sigma_2d[2 * k];
                 out[2 * k + 1] = (d.y - self.mu_2d[2 * k + 1]) / self.sigma_2d[2 * k + 1];
             }

@@ -5,7 +5,10 @@
 //! keypoints (N, J, 3) = (x px, y px, confidence)
 //!   visible_j = c_j > 0 and (x_j, y_j) != (0, 0)             (the OpenPose reader's missing rule)
 //!   mask_j    = visible_j and visible_root                   (no root: every input is 0)
-//!   x_N       = where(mask, (xy - xy_root - mu_2d) / sigma_2d, 0)   (N, 2J), then the J mask
+//!   d         = xy - xy_root in the input convention ([`input_ops`]: camera coordinates with
+//!               the graph input `intrinsics` (N, 3, 3), or over the pose scale, which may
+//!               also clear a row's mask)
+//!   x_N       = where(mask, (d - mu_2d) / sigma_2d, 0)   (N, 2J), then the J mask
 //!               flags as 0/1 when the model takes them                (N, 3J)
 //!   h_0 = relu(W'_0 x_N + b'_0); h_{k+1} = relu(W'_{2k+2} relu(W'_{2k+1} h_k + b') + b') + h_k
 //!   X_N = W_last h_blocks + b_last                                  (N, 3J)
@@ -22,6 +25,7 @@ use crate::model::{MlpSpec, BN_EPS};
 
 use super::proto::onnx::tensor_proto::DataType;
 use super::proto::onnx::GraphProto;
+use super::input_ops::{self, INTRINSICS};
 use super::proto::{Attr, Dim, GraphBuilder};
 
 /// Graph input and output names.
@@ -49,6 +53,9 @@ pub fn lifter_graph(net: &Network, norm: &Normalizer) -> Result<GraphProto> {
     }
     let mut g = GraphBuilder::default();
     g.input(INPUT, &[Dim::Named("N"), Dim::Fixed(j), Dim::Fixed(3)], "per joint (x px, y px, confidence) in the model's keypoint set, undistorted pixels; confidence 0 = missing");
+    if norm.input.needs_intrinsics() {
+        g.input(INTRINSICS, &[Dim::Named("N"), Dim::Fixed(3), Dim::Fixed(3)], "per row the camera's intrinsic matrix K, row-major, pixels; last row (0, 0, 1)");
+    }
     let x = network_input(&mut g, norm, spec.visibility_input);
     let xn = network(&mut g, net, &x)?;
     // X = X_N * sigma_X + mu_X: (N, 3J), then (N, J, 3) (Reshape's 0 keeps N)
@@ -81,8 +88,7 @@ fn network_input(g: &mut GraphBuilder, norm: &Normalizer, flags: bool) -> String
     let root_visible = g.node("Gather", &[&visible, &root_idx], axis(1)); // (N, 1, 1)
     let mask = g.node("And", &[&visible, &root_visible], vec![]); // (N, J, 1)
 
-    let root_xy = g.node("Gather", &[&xy, &root_idx], axis(1)); // (N, 1, 2)
-    let rel = g.node("Sub", &[&xy, &root_xy], vec![]);
+    let (rel, mask) = input_ops::offsets(g, norm.input, &xy, &root_idx, &mask); // (N, J, 2), (N, J, 1)
     let mu = g.f32s("mu_2d", &[j, 2], norm.mu_2d.clone());
     let sigma = g.f32s("sigma_2d", &[j, 2], norm.sigma_2d.clone());
     let centred = g.node("Sub", &[&rel, &mu], vec![]);

@@ -3,12 +3,25 @@
 
 use sha2::{Digest, Sha256};
 
+use crate::data::input_norm::{InputNorm, MIN_POSE_SCALE_PX, MIN_SCALE_JOINTS};
 use crate::train::training_checkpoint::Saved;
 
 use super::proto::onnx::StringStringEntryProto;
 
-/// The input convention, as written into the model.
+/// The input convention common to every `input_norm`, as written into the model.
 pub const INPUT_CONVENTION: &str = "keypoints float32 [N, J, 3]: per joint (x, y, confidence) in undistorted pixels, joints in the order of joint_names (OpenPose COCO-18 order for the body); a joint is missing when its confidence is <= 0 or x = y = 0; a row whose root joint is missing cannot be lifted (its output is meaningless: skip it, as mvlift predict does)";
+
+/// What the model does with the keypoints under `input`, and what else it takes.
+pub fn input_convention(input: InputNorm) -> String {
+    let extra = match input {
+        InputNorm::Pixels => "; input_norm pixels: the root-relative pixels are standardised by the training statistics".to_string(),
+        InputNorm::Camera => "; input_norm camera: a second input intrinsics float32 [N, 3, 3] holds each row's camera matrix K (row-major, pixels, last row 0 0 1), and the root-relative normalised camera coordinates K^-1 [x, y, 1] are standardised".to_string(),
+        InputNorm::PoseScale => format!(
+            "; input_norm pose_scale: the root-relative pixels are divided by the RMS distance of the visible joints from the root before standardising; a row with fewer than {MIN_SCALE_JOINTS} visible joints besides the root, or a scale below {MIN_POSE_SCALE_PX} px, cannot be lifted either (skip it)"
+        ),
+    };
+    format!("{INPUT_CONVENTION}{extra}")
+}
 /// The output convention.
 pub const OUTPUT_CONVENTION: &str = "pose3d float32 [N, J, 3]: root-relative 3D joint positions in the camera frame (x right, y down, z forward), mm; the root row is 0";
 
@@ -26,12 +39,21 @@ pub fn props(saved: &Saved, checkpoint_sha256: &str) -> Vec<StringStringEntryPro
         ("root_index", skeleton.root.to_string()),
         ("skeleton", saved.skeleton.as_str().into()),
         ("bones", serde_json::to_string(&skeleton.bones).expect("bones serialise")),
-        ("units", "input: pixels; output: millimetres".into()),
-        ("input_convention", INPUT_CONVENTION.into()),
+        ("units", units(saved.norm.input).into()),
+        ("input_norm", saved.norm.input.as_str().into()),
+        ("input_convention", input_convention(saved.norm.input)),
         ("output_convention", OUTPUT_CONVENTION.into()),
         ("visibility_input", saved.spec.visibility_input.to_string()),
         ("mvlift_version", env!("CARGO_PKG_VERSION").into()),
         ("checkpoint_sha256", checkpoint_sha256.into()),
     ];
     entries.into_iter().map(|(k, v)| StringStringEntryProto { key: k.into(), value: v }).collect()
+}
+
+/// The `units` entry: every convention takes pixels (and `camera` its K in pixels).
+fn units(input: InputNorm) -> &'static str {
+    match input {
+        InputNorm::Camera => "input: pixels (keypoints and intrinsics); output: millimetres",
+        _ => "input: pixels; output: millimetres",
+    }
 }

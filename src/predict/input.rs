@@ -99,13 +99,14 @@ pub fn has_hands(people: &[PersonKeypoints]) -> bool {
     people.iter().any(|d| d.vis.iter().skip(LEFT_HAND_OFFSET).any(|&v| v > 0.0))
 }
 
-/// The detection a camera without calibration contributes: among those with a visible root,
-/// the one with the largest summed confidence (the nearest, most complete person).
-pub fn most_confident(people: &[PersonKeypoints], root: usize) -> Option<usize> {
+/// The detection a camera without calibration contributes: among those the network can lift
+/// (`liftable`: a visible root, and whatever else the input convention needs), the one with the
+/// largest summed confidence (the nearest, most complete person).
+pub fn most_confident(people: &[PersonKeypoints], liftable: impl Fn(&PersonKeypoints) -> bool) -> Option<usize> {
     people
         .iter()
         .enumerate()
-        .filter(|(_, d)| d.vis[root] > 0.0)
+        .filter(|(_, d)| liftable(d))
         .map(|(i, d)| (i, d.vis.iter().sum::<f32>()))
         .max_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(i, _)| i)

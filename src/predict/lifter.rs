@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use glam::Vec2;
+use glam::{Mat3, Vec2};
 
 use crate::backend::Backend;
 use crate::config::BackendKind;
@@ -18,10 +18,12 @@ use crate::train::training_checkpoint::{self, Saved};
 /// Rows per forward pass when lifting (a few hundred views; the CPU backend is fast at this).
 pub const LIFT_ROWS: usize = 256;
 
-/// One view to lift: undistorted pixels (J) and visibility weights (J).
+/// One view to lift: undistorted pixels (J), visibility weights (J) and the camera's
+/// intrinsics (read only by a model whose input convention is `camera`).
 pub struct View2d<'a> {
     pub joints: &'a [Vec2],
     pub vis: &'a [f32],
+    pub intrinsics: Mat3,
 }
 
 /// A checkpoint's network on a backend.
@@ -64,7 +66,8 @@ impl Lifter {
     }
 
     /// Lifts every view; returns (N, J, 3) root-relative camera-frame poses, mm. Every view must
-    /// have its root visible (the input is root-relative): the caller leaves the others out.
+    /// be usable ([`Normalizer::usable`](crate::data::normalize::Normalizer::usable): root visible,
+    /// and for `pose_scale` a measurable size): the caller leaves the others out.
     pub fn lift(&mut self, views: &[View2d]) -> Result<Vec<f32>> {
         let j = self.joints();
         let norm = &self.saved.norm;
@@ -80,10 +83,14 @@ impl Lifter {
             input.clear();
             input.resize(chunk.len() * in_dim, 0.0);
             for (v, x) in chunk.iter().zip(input.chunks_mut(in_dim)) {
-                if !v.vis.get(norm.root).is_some_and(|&w| w > 0.0) {
-                    return Err(Error::size("lift", "a view without a visible root (Neck) cannot be lifted"));
+                if v.joints.len() != j || v.vis.len() != j {
+                    return Err(Error::shape("lift (joints, vis)", &[j, j], &[v.joints.len(), v.vis.len()]));
                 }
-                norm.to_input(v.joints, v.vis, flags, x)?;
+                if !norm.usable(v.joints, v.vis) {
+                    let why = if v.vis[norm.root] > 0.0 { "a measurable pose size (input_norm = pose_scale)" } else { "a visible root (Neck)" };
+                    return Err(Error::size("lift", format!("a view without {why} cannot be lifted")));
+                }
+                norm.to_input(v.joints, v.vis, &v.intrinsics, flags, x)?;
             }
             let pred_n = self.backend.predict(&input, chunk.len())?; // (rows, 3J)
             let base = chunk_i * rows * 3 * j;

@@ -7,7 +7,8 @@
 //! ([`fuse::fuse`]: `W_fused = mean_i R_i^T X_i + root`). Without a calibration the 2D is taken
 //! as already undistorted and, per file, the most confident person with a visible root is lifted.
 //!
-//! Frames in which no view has the subject's root visible are skipped and counted; so are
+//! Frames in which no view has the subject's root visible (or, for `pose_scale` input, no view a
+//! measurable pose size) are skipped and counted; so are
 //! calibrated frames where no subject is agreed on by two views. Everything is checked before
 //! anything is written.
 
@@ -24,6 +25,7 @@ use rayon::prelude::*;
 use crate::camera::Camera;
 use crate::config::BackendKind;
 use crate::data::openpose::{parse_keypoints_as, PersonKeypoints};
+use crate::data::normalize::Normalizer;
 use crate::data::panoptic::{read_calibration, CameraSelection};
 use crate::data::subject::{assemble, choose_subject, SubjectOptions};
 use crate::error::{Error, Result};
@@ -117,8 +119,9 @@ enum FrameViews {
     NoSubject,
 }
 
-fn choose_views(people: Vec<Vec<PersonKeypoints>>, cameras: &[Camera], fuse: bool, root: usize, opts: &SubjectOptions) -> FrameViews {
-    let with_root = |d: &PersonKeypoints| d.vis[root] > 0.0;
+fn choose_views(people: Vec<Vec<PersonKeypoints>>, cameras: &[Camera], fuse: bool, norm: &Normalizer, opts: &SubjectOptions) -> FrameViews {
+    // a visible root, and for `pose_scale` input a measurable size
+    let with_root = |d: &PersonKeypoints| norm.usable(&d.joints, &d.vis);
     if !people.iter().flatten().any(with_root) {
         return FrameViews::NoRoot;
     }
@@ -131,7 +134,7 @@ fn choose_views(people: Vec<Vec<PersonKeypoints>>, cameras: &[Camera], fuse: boo
         return if views.is_empty() { FrameViews::NoRoot } else { FrameViews::Views(views) };
     }
     // One camera, or no calibration: each file's most confident person stands alone.
-    let views = people.into_iter().enumerate().filter_map(|(c, mut p)| most_confident(&p, root).map(|i| (c, p.swap_remove(i)))).collect();
+    let views = people.into_iter().enumerate().filter_map(|(c, mut p)| most_confident(&p, with_root).map(|i| (c, p.swap_remove(i)))).collect();
     FrameViews::Views(views)
 }
 
@@ -153,6 +156,13 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
     let cameras: Vec<Camera> = match (project_cameras, &calibration) {
         (Some(cameras), _) => cameras,
         (None, Some(path)) => calibrated_cameras(&input, path)?,
+        (None, None) if lifter.saved.norm.input.needs_intrinsics() => {
+            return Err(Error::data(
+                &opts.checkpoint,
+                "model.input_norm",
+                format!("is `{}`: the input needs each camera's intrinsics; give --calibration or --project", lifter.saved.norm.input.as_str()),
+            ));
+        }
         (None, None) => {
             notes.push("no calibration: the 2D was used as is (assumed undistorted) and every view lifted alone".into());
             input.cameras.iter().map(|f| uncalibrated(&f.label())).collect()
@@ -200,7 +210,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
     let mut skipped = Vec::new();
     let mut chosen: Vec<(u32, Vec<(usize, PersonKeypoints)>)> = Vec::new();
     for (&n, frame_people) in numbers.iter().zip(people) {
-        match choose_views(frame_people, &cameras, fuse, root, &opts.subject) {
+        match choose_views(frame_people, &cameras, fuse, &lifter.saved.norm, &opts.subject) {
             FrameViews::Views(v) => chosen.push((n, v)),
             FrameViews::NoRoot => {
                 counts.skipped_no_root += 1;
@@ -213,7 +223,10 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
         }
     }
 
-    let views: Vec<View2d> = chosen.iter().flat_map(|(_, v)| v.iter().map(|(_, d)| View2d { joints: &d.joints, vis: &d.vis })).collect();
+    let views: Vec<View2d> = chosen
+        .iter()
+        .flat_map(|(_, v)| v.iter().map(|(c, d)| View2d { joints: &d.joints, vis: &d.vis, intrinsics: cameras[*c].k }))
+        .collect();
     let lifted = lifter.lift(&views)?; // (N, J, 3)
     let j = lifter.joints();
     let mut frames = Vec::with_capacity(chosen.len());

@@ -139,7 +139,7 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
             ),
         });
     }
-    let norm = Normalizer::fit(&data, &train)?;
+    let norm = Normalizer::fit(&data, &train, cfg.model.input_norm)?;
     Ok(Prepared { data, split, train, val, test, norm, notes })
 }
 

@@ -124,6 +124,9 @@ pub fn load(path: &Path) -> Result<Saved> {
     let norm: Normalizer = serde_json::from_str(&meta.normalization_json).map_err(|e| bad("normalization_json", e.to_string()))?;
     let skeleton: SkeletonKind = serde_json::from_value(serde_json::Value::String(meta.skeleton.clone()))
         .map_err(|_| bad("skeleton", format!("unknown skeleton `{}`", meta.skeleton)))?;
+    if norm.input != config.model.input_norm {
+        return Err(bad("normalization_json", format!("input convention `{}` differs from the config's model.input_norm = `{}`", norm.input.as_str(), config.model.input_norm.as_str())));
+    }
     if skeleton.joints() != spec.joints || norm.joints != spec.joints {
         return Err(bad("skeleton", format!("skeleton `{}` has {} joints but the network has {}", meta.skeleton, skeleton.joints(), spec.joints)));
     }

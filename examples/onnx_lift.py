@@ -1,9 +1,10 @@
 """Lift every person of one OpenPose JSON file to 3D with a model from `mvlift export`.
 
     pip install onnxruntime numpy
-    python3 examples/onnx_lift.py lifter.onnx frame_000000000000_keypoints.json
+    python3 examples/onnx_lift.py lifter.onnx frame_000000000000_keypoints.json [fx,fy,cx,cy]
 
-Prints each person's root-relative 3D pose (camera frame, mm). The pixels must be undistorted
+A model trained with `input_norm = "camera"` also needs the camera's intrinsics (pixels), the
+third argument. Prints each person's root-relative 3D pose (camera frame, mm). The pixels must be undistorted
 (mvlift predict undistorts with a calibration; this script does not). Run by hand, not in CI.
 """
 import json, sys
@@ -29,6 +30,13 @@ for person in json.load(open(sys.argv[2]))["people"]:
         rows.append(kp)
 if not rows:
     sys.exit(f"no person with a visible {meta['root_joint']} in {sys.argv[2]}")
-poses = session.run(["pose3d"], {"keypoints": np.stack(rows)})[0]  # (N, J, 3), mm
+feeds = {"keypoints": np.stack(rows)}
+if meta.get("input_norm") == "camera":  # the model takes each row's K (N, 3, 3)
+    if len(sys.argv) < 4:
+        sys.exit("this model's input_norm is camera: give the camera's intrinsics as fx,fy,cx,cy")
+    fx, fy, cx, cy = (float(v) for v in sys.argv[3].split(","))
+    k = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]], np.float32)
+    feeds["intrinsics"] = np.repeat(k[None], len(rows), axis=0)
+poses = session.run(["pose3d"], feeds)[0]  # (N, J, 3), mm
 for i, pose in enumerate(poses):
     print(f"person {i}:", ", ".join(f"{n} ({x:.0f}, {y:.0f}, {z:.0f})" for n, (x, y, z) in zip(names, pose)))

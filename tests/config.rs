@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use mvlift::config::{Config, SkeletonKind, Source, Supervision};
+use mvlift::config::{Config, InputNorm, SkeletonKind, Source, Supervision};
 use mvlift::Error;
 
 fn configs_dir() -> PathBuf {
@@ -177,6 +177,19 @@ fn wrong_types_and_variants_are_rejected() {
     assert!(msg.contains("weak") && msg.contains("strong"), "{msg}");
     let (key, msg) = config_error("[model]\nhidden = \"big\"\n");
     assert_eq!(key, "model.hidden", "{msg}");
+    let (key, msg) = config_error("[model]\ninput_norm = \"metres\"\n");
+    assert_eq!(key, "model.input_norm");
+    assert!(msg.contains("pixels") && msg.contains("camera") && msg.contains("pose_scale"), "{msg}");
+}
+
+#[test]
+fn input_norm_defaults_to_pixels_and_reads_each_convention() {
+    assert_eq!(Config::default().model.input_norm, InputNorm::Pixels);
+    for (text, want) in [("pixels", InputNorm::Pixels), ("camera", InputNorm::Camera), ("pose_scale", InputNorm::PoseScale)] {
+        let c = Config::from_toml_str(&format!("[model]\ninput_norm = \"{text}\"\n")).unwrap();
+        assert_eq!(c.model.input_norm, want);
+        assert_eq!(Config::from_toml_str(&c.to_toml_string()).unwrap(), c, "{text}: the resolved config reads back");
+    }
 }
 
 #[test]

@@ -115,7 +115,9 @@ fn input_and_output_transforms() {
     assert_eq!(x[2 * J + 5], 0.0);
     assert_eq!(x[2 * J + 4], 1.0);
     let d6 = v.joints[6] - v.joints[1];
-    assert!((x[12] - (d6.x - n.mu_2d[12]) / n.sigma_2d[12]).abs() < 1e-6);
+    // pixels (the default convention): exactly the original input, bit for bit
+    assert_eq!(n.input, InputNorm::Pixels);
+    assert_eq!(x[12].to_bits(), ((d6.x - n.mu_2d[12]) / n.sigma_2d[12]).to_bits());
     vis[1] = 0.0;
     n.to_input(&v.joints, &vis, &k, false, &mut x[..2 * J]).unwrap();
     assert!(x[..2 * J].iter().all(|&e| e == 0.0), "no root, no input");

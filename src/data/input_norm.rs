@@ -1,5 +1,5 @@
 //! The input convention (`[model] input_norm`): how one view's 2D pose becomes the root-relative
-//! offsets `d_j` that the dataset statistics then standardise ([`crate::data::normalize`]).
+//! offsets `d_j` that the dataset statistics then standardise (the normaliser, `normalize.rs`).
 //!
 //! - `pixels`: `d_j = u_j - u_root`, undistorted pixels (the original convention).
 //! - `camera`: normalised camera coordinates, `n_j = pi(K^-1 [u_j, 1])` with `pi(x, y, z) =

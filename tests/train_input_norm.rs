@@ -149,3 +149,33 @@ fn a_camera_model_reads_k_and_a_pre_input_norm_checkpoint_reads_as_pixels() {
     assert!(err.contains("input_norm") && err.contains("camera") && err.contains("pixels"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Both backends read the same host-built input: a `camera` (and a `pose_scale`) run's losses
+/// agree step by step on the GPU (lavapipe) and the CPU, as `train_e2e` checks for `pixels`.
+#[test]
+fn the_gpu_and_the_cpu_train_alike_on_each_convention() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let dir = common::scratch("input-norm-gpu");
+    for input in [InputNorm::Camera, InputNorm::PoseScale] {
+        let mut losses = Vec::new();
+        for backend in [BackendKind::Gpu, BackendKind::Cpu] {
+            let mut cfg = tiny_config(&dir.join("data"));
+            cfg.model.input_norm = input;
+            cfg.train.backend = backend;
+            cfg.train.log_every = 1;
+            cfg.train.epochs = 3;
+            let out = dir.join(format!("run-{}-{backend:?}", input.as_str()));
+            let o = train(&cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
+            let records = mvlift::report::read_metrics_jsonl(out.join("metrics.jsonl")).unwrap();
+            losses.push(records.iter().filter(|r| r.split == mvlift::report::Split::Train).map(|r| r.l.unwrap()).collect::<Vec<_>>());
+            assert!(o.backend.starts_with(if backend == BackendKind::Gpu { "gpu" } else { "cpu" }), "{}", o.backend);
+        }
+        assert!(losses[0].len() >= 6 && losses[0].len() == losses[1].len(), "{losses:?}");
+        for (s, (g, c)) in losses[0].iter().zip(&losses[1]).enumerate() {
+            assert!((g - c).abs() <= 1e-2 * c.abs() + 1e-3, "{input:?} step {s}: loss {g} on the GPU vs {c} on the CPU");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

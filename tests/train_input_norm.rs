@@ -63,6 +63,17 @@ fn every_convention_trains_keeps_its_statistics_and_predicts() {
         let p = predict(&options(&best, &openpose, Some(calibration))).unwrap();
         assert_eq!(p.counts.frames_fused, p.counts.frames_seen, "{input:?}: {:?}", p.counts);
         assert!(p.frames.iter().flat_map(|f| f.fused_world.iter().flatten().flatten()).all(|v| v.is_finite()));
+        // a view with the root and one other joint: liftable unless the input is pose_scale
+        let mut lifter = Lifter::open(&best, Some(BackendKind::Cpu), None, None, 8).unwrap();
+        let j = lifter.joints();
+        let joints: Vec<Vec2> = (0..j).map(|i| Vec2::new(900.0 + 10.0 * i as f32, 500.0 - 5.0 * i as f32)).collect();
+        let vis: Vec<f32> = (0..j).map(|i| if i <= 1 { 1.0 } else { 0.0 }).collect();
+        let k = Mat3::from_cols_array(&[1500.0, 0.0, 0.0, 0.0, 1500.0, 0.0, 960.0, 540.0, 1.0]);
+        let lifted = lifter.lift(&[View2d { joints: &joints, vis: &vis, intrinsics: k }]);
+        match input {
+            InputNorm::PoseScale => assert!(lifted.unwrap_err().to_string().contains("measurable pose size")),
+            _ => assert!(lifted.is_ok(), "{input:?}"),
+        }
         let no_calibration = predict(&options(&best, &openpose, None));
         if input.needs_intrinsics() {
             let err = no_calibration.unwrap_err().to_string();

@@ -8,9 +8,8 @@
 //! as already undistorted and, per file, the most confident person with a visible root is lifted.
 //!
 //! Frames in which no view has the subject's root visible (or, for `pose_scale` input, no view a
-//! measurable pose size) are skipped and counted; so are
-//! calibrated frames where no subject is agreed on by two views. Everything is checked before
-//! anything is written.
+//! measurable pose size) are skipped and counted; so are calibrated frames where no subject is
+//! agreed on by two views. Everything is checked before anything is written.
 
 pub mod fuse;
 pub mod input;
@@ -25,7 +24,7 @@ use rayon::prelude::*;
 use crate::camera::Camera;
 use crate::config::BackendKind;
 use crate::data::openpose::{parse_keypoints_as, PersonKeypoints};
-use crate::data::normalize::Normalizer;
+use crate::data::normalize::{InputNorm, Normalizer};
 use crate::data::panoptic::{read_calibration, CameraSelection};
 use crate::data::subject::{assemble, choose_subject, SubjectOptions};
 use crate::error::{Error, Result};
@@ -207,6 +206,10 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
         ));
     }
 
+    let no_root_reason = match lifter.saved.norm.input {
+        InputNorm::PoseScale => "no view has the subject's root (Neck) visible and a measurable pose size (two other joints)",
+        _ => "no view has the subject's root (Neck) visible",
+    };
     let mut skipped = Vec::new();
     let mut chosen: Vec<(u32, Vec<(usize, PersonKeypoints)>)> = Vec::new();
     for (&n, frame_people) in numbers.iter().zip(people) {
@@ -214,7 +217,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
             FrameViews::Views(v) => chosen.push((n, v)),
             FrameViews::NoRoot => {
                 counts.skipped_no_root += 1;
-                skipped.push(SkippedFrame { frame: n, reason: "no view has the subject's root (Neck) visible".into() });
+                skipped.push(SkippedFrame { frame: n, reason: no_root_reason.into() });
             }
             FrameViews::NoSubject => {
                 counts.skipped_no_subject += 1;

@@ -74,7 +74,8 @@ pub struct Counts {
     pub frames_written: usize,
     /// Frames with a fused world pose.
     pub frames_fused: usize,
-    /// Frames skipped because no view had the subject's root (Neck) visible.
+    /// Frames skipped because no view had the subject's root (Neck) visible (for `pose_scale`
+    /// input: visible and with a measurable pose size).
     pub skipped_no_root: usize,
     /// Frames skipped because no subject was agreed on by two calibrated views.
     pub skipped_no_subject: usize,

@@ -76,7 +76,7 @@ impl Lifter {
         if in_dim != self.saved.spec.in_dim() {
             return Err(Error::data(&self.path, "normalization_json", format!("input width {in_dim} differs from the network's {}", self.saved.spec.in_dim())));
         }
-        let rows = self.backend.max_rows().min(LIFT_ROWS).max(1);
+        let rows = self.backend.max_rows().clamp(1, LIFT_ROWS);
         let mut out = vec![0.0f32; views.len() * 3 * j]; // (N, J, 3)
         let mut input = Vec::with_capacity(rows * in_dim); // (rows, in_dim)
         for (chunk_i, chunk) in views.chunks(rows).enumerate() {

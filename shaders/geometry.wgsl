@@ -249,12 +249,13 @@ fn camera_x(s: u32, j: u32) -> vec3<f32> {
                      x_n[e + 2u] * sigma[c + 2u] + mu[c + 2u]);
 }
 
+// The 3D terms' Huber (L_M, L_S) summed over a residual vector in mm, in the length unit.
 fn huber3(r: vec3<f32>) -> f32 {
-    return huber(r.x) + huber(r.y) + huber(r.z);
+    return huber_length(r.x) + huber_length(r.y) + huber_length(r.z);
 }
 
 fn huber_derivative3(r: vec3<f32>) -> vec3<f32> {
-    return vec3<f32>(huber_derivative(r.x), huber_derivative(r.y), huber_derivative(r.z));
+    return vec3<f32>(huber_length_derivative(r.x), huber_length_derivative(r.y), huber_length_derivative(r.z));
 }
 
 @compute @workgroup_size(WG)

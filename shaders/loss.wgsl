@@ -3,7 +3,8 @@
 // Forward and backward side by side; CPU twins in src/cpu/loss.rs with the same names. A forward
 // writes one weighted term per (sample, joint) into a row of `partial`; `reduce_terms` sums each row
 // in a fixed order (no float atomics) and divides by its count:
-//   L_M = sum m H(Wbar - W) / N_M,  L_R = sum m v H(xbar - x) / N_R,  L_S = sum m v3 H(X - Xgt) / N_S
+//   L_M = sum m H(s (Wbar - W)) / N_M,  L_R = sum m v H(xbar - x) / N_R,  L_S = sum m v3 H(s (X - Xgt)) / N_S
+//   (3D residuals in mm, s = params.length_scale: L_M, L_S in the length unit; L_R in px)
 //   L = lambda L_M + (1 - lambda) L_R (weak) or L_S (strong)
 // Backwards accumulate (+=) into the gradient of their input.
 //
@@ -62,7 +63,7 @@ fn huber_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
     dr_acc[i] += dy_in[i] * huber_derivative(r_in[i]);
 }
 
-// partial[0][s, j] = m_s sum_c H(Wbar_fjc - W_sjc), one thread per (sample, joint).
+// partial[0][s, j] = m_s sum_c H(s (Wbar_fjc - W_sjc)), one thread per (sample, joint).
 @compute @workgroup_size(WG)
 fn consistency_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
@@ -73,14 +74,14 @@ fn consistency_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(n
     if (m != 0.0) {
         let eb = ((s / params.views) * params.joints + i % params.joints) * 3u;
         for (var c = 0u; c < 3u; c++) {
-            term += huber(wbar_in[eb + c] - w_in[i * 3u + c]);
+            term += huber_length(wbar_in[eb + c] - w_in[i * 3u + c]);
         }
         term *= m;
     }
     partial[i] = term;
 }
 
-// With g = H'(Wbar - W) and q = dl_m / N_M: dW_ij += -q m_i g_ij, and unless detach_mean
+// With g = d/dr H(s r) at r = Wbar - W and q = dl_m / N_M: dW_ij += -q m_i g_ij, and unless detach_mean
 // dWbar_j += q sum_i m_i g_ij (mean_pose_backward carries it to the views). One thread per
 // (frame, joint): the sum over views needs no atomics.
 @compute @workgroup_size(WG)
@@ -97,7 +98,7 @@ fn consistency_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
         if (m == 0.0) { continue; }
         let e = (s * params.joints + j) * 3u;
         for (var c = 0u; c < 3u; c++) {
-            let g = q * m * huber_derivative(wbar_in[i * 3u + c] - w_in[e + c]);
+            let g = q * m * huber_length_derivative(wbar_in[i * 3u + c] - w_in[e + c]);
             dw_acc[e + c] -= g;
             acc[c] += g;
         }
@@ -135,7 +136,7 @@ fn reprojection_loss_backward(@builtin(global_invocation_id) gid: vec3<u32>, @bu
     }
 }
 
-// partial[2][s, j] = m_s v3_sj sum_c H(X_sjc - Xgt_sjc)
+// partial[2][s, j] = m_s v3_sj sum_c H(s (X_sjc - Xgt_sjc))
 @compute @workgroup_size(WG)
 fn strong_loss_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
@@ -144,14 +145,14 @@ fn strong_loss_forward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(n
     var term = 0.0;
     if (wt != 0.0) {
         for (var c = 0u; c < 3u; c++) {
-            term += huber(x_in[i * 3u + c] - target3d[i * 3u + c]);
+            term += huber_length(x_in[i * 3u + c] - target3d[i * 3u + c]);
         }
         term *= wt;
     }
     partial[2u * pairs() + i] = term;
 }
 
-// dX += (dl_s / N_S) m v3 H'(X - Xgt)
+// dX += (dl_s / N_S) m v3 s H'(s (X - Xgt))
 @compute @workgroup_size(WG)
 fn strong_loss_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = element_index(gid, nwg);
@@ -160,7 +161,7 @@ fn strong_loss_backward(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
     if (wt == 0.0) { return; }
     let q = params.dl_s * params.inv_n_s * wt;
     for (var c = 0u; c < 3u; c++) {
-        dx_acc[i * 3u + c] += q * huber_derivative(x_in[i * 3u + c] - target3d[i * 3u + c]);
+        dx_acc[i * 3u + c] += q * huber_length_derivative(x_in[i * 3u + c] - target3d[i * 3u + c]);
     }
 }
 

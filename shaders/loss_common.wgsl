@@ -1,5 +1,5 @@
 // The part of the loss shaders that `geometry.wgsl` and `loss.wgsl` share: the uniform both
-// read and the Huber function. The shader registry (`src/gpu/shaders.rs`) puts this file in front
+// read and the Huber functions. The shader registry (`src/gpu/shaders.rs`) puts this file in front
 // of each of them; it is never compiled alone.
 
 // Mirrors `LossParams` in src/gpu/loss/ops.rs (a test checks the layout).
@@ -8,7 +8,7 @@ struct LossParams {
     views: u32,
     joints: u32,
     projection: u32,    // 0 = scaled orthographic, 1 = perspective
-    delta: f32,         // Huber threshold
+    delta: f32,         // Huber threshold: px for L_R, length_unit for L_M and L_S
     min_depth: f32,     // depth guard, mm: depths below it (or behind the camera) are clamped to it
     detach_mean: u32,   // 1 = the mean pose is a constant target in L_M
     supervision: u32,   // 0 = weak (L = lambda L_M + (1 - lambda) L_R), 1 = strong (L = L_S)
@@ -20,6 +20,7 @@ struct LossParams {
     dl_r: f32,          // upstream dL/dL_R used by reprojection_loss_backward
     dl_s: f32,          // upstream dL/dL_S used by strong_loss_backward
     count: u32,         // element count of the elementwise Huber kernels
+    length_scale: f32,  // s of the 3D terms L_M, L_S: H(s r) on a residual r in mm (the unit's length of 1 mm)
 }
 
 @group(0) @binding(0) var<uniform> params: LossParams;
@@ -36,4 +37,14 @@ fn huber(r: f32) -> f32 {
 // H'(r): the residual clipped to [-delta, delta]
 fn huber_derivative(r: f32) -> f32 {
     return min(max(r, -params.delta), params.delta);
+}
+
+// The Huber of the 3D terms (L_M, L_S) of a residual r in mm: H(s r), in the length unit
+fn huber_length(r: f32) -> f32 {
+    return huber(params.length_scale * r);
+}
+
+// d/dr H(s r) = s H'(s r)
+fn huber_length_derivative(r: f32) -> f32 {
+    return params.length_scale * huber_derivative(params.length_scale * r);
 }

@@ -2,7 +2,8 @@
 //! kernels (`gpu::loss`) so that neither backend imports the other.
 //!
 //! In a config file (`[loss]` table, `config::LossSection`) `supervision` is written in lowercase
-//! (`"weak"`, `"strong"`); the projection is no key there: `ortho_epochs` picks it per epoch.
+//! (`"weak"`, `"strong"`), as is `length_unit` (`"mm"`, `"cm"`, `"m"`); the projection is no key
+//! there: `ortho_epochs` picks it per epoch.
 
 use serde::{Deserialize, Serialize};
 
@@ -40,6 +41,38 @@ pub enum Projection {
     Perspective,
 }
 
+/// The unit of length the 3D loss terms (`L_M`, `L_S`) are computed in: each term is
+/// `H_delta(s r)`, `r` the residual in mm (mvlift's unit everywhere else), `s` = [`LengthUnit::per_mm`],
+/// so the reported `L_M`, `L_S` and Huber's `delta` of those terms are in this unit. `L_R` stays in px.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LengthUnit {
+    Mm,
+    Cm,
+    M,
+}
+
+impl LengthUnit {
+    /// The config spelling: `"mm"`, `"cm"` or `"m"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            LengthUnit::Mm => "mm",
+            LengthUnit::Cm => "cm",
+            LengthUnit::M => "m",
+        }
+    }
+
+    /// `s`, this unit's length of one mm: 1 (mm), 0.1 (cm), 0.001 (m). In f64 so that the f64 CPU
+    /// reference gets 0.1 as exactly as f64 holds it.
+    pub fn per_mm(self) -> f64 {
+        match self {
+            LengthUnit::Mm => 1.0,
+            LengthUnit::Cm => 0.1,
+            LengthUnit::M => 0.001,
+        }
+    }
+}
+
 /// The settings of the losses for one training step.
 ///
 /// A training run builds them from the config's `[loss]` section (`train::settings::loss_at`);
@@ -52,8 +85,10 @@ pub struct LossConfig {
     pub projection: Projection,
     /// Weight of `L_M` in `L = lambda L_M + (1 - lambda) L_R`, in [0, 1].
     pub lambda: f32,
-    /// Huber threshold (mm for `L_M`, `L_S`; px for `L_R`), > 0.
+    /// Huber threshold (`length_unit` for `L_M`, `L_S`; px for `L_R`), > 0.
     pub delta: f32,
+    /// The unit of the 3D terms `L_M`, `L_S` and of their `delta` (see [`LengthUnit`]).
+    pub length_unit: LengthUnit,
     /// Treat the mean pose as a constant target in `L_M` (no gradient through the mean).
     pub detach_mean: bool,
     /// Depth guard: a re-projected point (or root) closer to the camera than this, or behind it, is
@@ -77,7 +112,7 @@ pub fn validate_lambda(lambda: f64) -> Result<()> {
 
 impl LossConfig {
     /// The paper's settings (weak supervision, perspective, `lambda = 0.8`, `delta = 1`, full
-    /// gradient through the mean) and mvlift's depth guard of 100 mm: the fixed reference of
+    /// gradient through the mean), 3D terms in mm and mvlift's depth guard of 100 mm: the fixed reference of
     /// `mvlift check`, the benchmarks and the loss tests, whose recorded numbers assume it.
     pub fn paper() -> LossConfig {
         LossConfig {
@@ -85,6 +120,7 @@ impl LossConfig {
             projection: Projection::Perspective,
             lambda: PAPER_LAMBDA,
             delta: 1.0,
+            length_unit: LengthUnit::Mm,
             detach_mean: false,
             min_depth_mm: 100.0,
         }
@@ -168,6 +204,18 @@ mod tests {
         assert_eq!(serde_json::from_str::<Projection>("\"orthographic\"").unwrap(), Projection::Orthographic);
         assert!(serde_json::from_str::<Projection>("\"Perspective\"").is_err());
         assert_eq!(Supervision::Weak.name(), "weak");
+        for unit in [LengthUnit::Mm, LengthUnit::Cm, LengthUnit::M] {
+            let spelt = format!("\"{}\"", unit.name());
+            assert_eq!(serde_json::from_str::<LengthUnit>(&spelt).unwrap(), unit);
+        }
+        assert!(serde_json::from_str::<LengthUnit>("\"inch\"").is_err());
+    }
+
+    #[test]
+    fn per_mm_is_the_units_length_of_a_millimetre() {
+        assert_eq!(LengthUnit::Mm.per_mm(), 1.0);
+        assert_eq!(LengthUnit::Cm.per_mm() * 10.0, 1.0);
+        assert_eq!(LengthUnit::M.per_mm() * 1000.0, 1.0);
     }
 
     #[test]

@@ -5,26 +5,36 @@
 
 mod loss_common;
 
-use loss_common::{assert_close, assert_close_f32, dot, flat, golden, numeric_grad, randn, Golden, Rig, Tol};
+use loss_common::{assert_close, assert_close_f32, dot, flat, golden, numeric_grad, randn, Golden, GoldenCase, Rig, Tol};
 use mvlift::cpu::geometry::{self, Cameras, Real};
 use mvlift::cpu::loss::*;
+use mvlift::loss_config::LengthUnit;
 
 // Central differences in f64 (see geometry_cpu.rs for the reasoning behind these numbers).
 const FD: Tol = Tol { atol: 1e-8, rtol: 1e-6 };
 const H: f64 = 1e-4;
 
-fn case_settings<T: Real>(g: &Golden, case: &serde_json::Value, supervision: Supervision) -> Settings<T> {
-    let projection = match case["projection"].as_str().unwrap() {
-        "perspective" => Projection::Perspective,
-        "orthographic" => Projection::Orthographic,
-        other => panic!("unknown projection {other}"),
-    };
+/// The 3D terms' Huber in each length unit, on residuals of a few mm: mm with delta 1 mm, cm with
+/// delta 0.2 cm and m with delta 0.002 m (2 mm), so the residuals straddle every threshold.
+const HUBER_3D: [ScaledHuber<f64>; 3] = [
+    ScaledHuber { delta: 1.0, scale: 1.0 },
+    ScaledHuber { delta: 0.2, scale: 0.1 },
+    ScaledHuber { delta: 0.002, scale: 0.001 },
+];
+
+/// [`FD`] for a 3D term in `h`'s unit: the term scales with `scale^2`, so does the absolute floor.
+fn fd_3d(h: ScaledHuber<f64>) -> Tol {
+    Tol { atol: FD.atol * h.scale * h.scale, rtol: FD.rtol }
+}
+
+fn case_settings<T: Real>(g: &Golden, case: &GoldenCase, supervision: Supervision) -> Settings<T> {
     Settings {
         supervision,
-        projection,
+        projection: case.projection,
         lambda: T::from_f64(g.lambda),
-        delta: T::from_f64(g.delta),
-        detach_mean: case["detach_mean"].as_bool().unwrap(),
+        delta: T::from_f64(case.delta),
+        length_scale: T::from_f64(case.length_unit.per_mm()),
+        detach_mean: case.detach_mean,
         min_depth: T::from_f64(100.0),
     }
 }
@@ -58,8 +68,9 @@ fn check_golden<T: Real>(value_tol: Tol, grad_tol: Tol) {
     let (x_n, mu, sigma) = (cast(&r.x_n), cast(&r.mu), cast(&r.sigma));
     let back = |v: &[T]| v.iter().map(|x| x.as_f64()).collect::<Vec<f64>>();
     for case in &g.cases {
-        let name = format!("{} detach_mean={}", case["projection"], case["detach_mean"]);
-        let weak = case_settings::<T>(&g, case, Supervision::Weak);
+        let c = GoldenCase::of(case);
+        let name = &c.name;
+        let weak = case_settings::<T>(&g, &c, Supervision::Weak);
         let fwd = losses_forward(&weak, &b, &x_n, &mu, &sigma);
         let t = fwd.terms;
         let got = [t.l_m, t.l_r, t.l, t.l_s].map(|v| v.as_f64());
@@ -67,7 +78,7 @@ fn check_golden<T: Real>(value_tol: Tol, grad_tol: Tol) {
         assert_close(&format!("{name}: L_M, L_R, L, L_S"), &got, &want, value_tol);
         let dx = losses_backward(&weak, &b, &fwd, &sigma);
         assert_close(&format!("{name}: dL/dX"), &back(&dx), &flat(&case["dL_dX"]), grad_tol);
-        let strong = case_settings::<T>(&g, case, Supervision::Strong);
+        let strong = case_settings::<T>(&g, &c, Supervision::Strong);
         let fwd = losses_forward(&strong, &b, &x_n, &mu, &sigma);
         assert_close(
             &format!("{name}: strong L"),
@@ -118,6 +129,25 @@ fn huber_backward_matches_finite_differences() {
 }
 
 #[test]
+fn scaled_huber_is_huber_of_the_residual_in_the_unit() {
+    // 25 mm in cm with delta 1 cm: the linear branch, 1 (2.5 - 0.5) = 2 cm; its slope per mm is 0.1.
+    let cm = ScaledHuber { delta: 1.0, scale: 0.1 };
+    assert!((cm.value(25.0f64) - 2.0).abs() < 1e-15 && (cm.derivative(-25.0f64) + 0.1).abs() < 1e-17);
+    // 4 mm in cm: the quadratic branch, 0.4^2 / 2 = 0.08; slope 0.1 * 0.4 = 0.04 per mm.
+    assert!((cm.value(4.0f64) - 0.08).abs() < 1e-15 && (cm.derivative(4.0f64) - 0.04).abs() < 1e-16);
+    // The identity H_d(s r) = s^2 H_{d/s}(r), on both branches and in every unit.
+    for h in HUBER_3D {
+        for r in [-30.0f64, -2.5, 0.3, 1.5, 12.0] {
+            let s = h.scale;
+            assert!((h.value(r) - s * s * huber(r, h.delta / s)).abs() <= 1e-12 * h.value(r), "{h:?} r = {r}");
+            let d = h.derivative(r) - s * s * huber_derivative(r, h.delta / s);
+            assert!(d.abs() <= 1e-12 * h.derivative(r).abs(), "{h:?} r = {r}");
+        }
+    }
+    assert_eq!(ScaledHuber::unscaled(1.0f64).value(-3.0), huber(-3.0, 1.0));
+}
+
+#[test]
 fn consistency_backward_matches_finite_differences() {
     let rig = Rig::random(23, 3, 4, 6);
     let d = rig.dims;
@@ -129,17 +159,20 @@ fn consistency_backward_matches_finite_differences() {
         wbar
     };
     let dl_m = 0.7;
-    for detach_mean in [false, true] {
-        let wbar0 = mean(&w);
-        // detach_mean: the target is the mean of the unperturbed w, a constant.
-        let phi = |wp: &[f64]| {
-            let target = if detach_mean { wbar0.clone() } else { mean(wp) };
-            dl_m * consistency_forward(wp, &target, &rig.view_mask, d, 1.0)
-        };
-        let (mut dw, mut dwbar) = (vec![0.0; w.len()], vec![0.0; nb]);
-        consistency_backward(dl_m, &w, &wbar0, &rig.view_mask, d, 1.0, detach_mean, &mut dw, &mut dwbar);
-        geometry::mean_pose_backward(&dwbar, &rig.view_mask, d, &mut dw);
-        assert_close(&format!("dW (detach_mean {detach_mean})"), &dw, &numeric_grad(&w, H, phi), FD);
+    for h in HUBER_3D {
+        for detach_mean in [false, true] {
+            let wbar0 = mean(&w);
+            // detach_mean: the target is the mean of the unperturbed w, a constant.
+            let phi = |wp: &[f64]| {
+                let target = if detach_mean { wbar0.clone() } else { mean(wp) };
+                dl_m * consistency_forward(wp, &target, &rig.view_mask, d, h)
+            };
+            let (mut dw, mut dwbar) = (vec![0.0; w.len()], vec![0.0; nb]);
+            consistency_backward(dl_m, &w, &wbar0, &rig.view_mask, d, h, detach_mean, &mut dw, &mut dwbar);
+            geometry::mean_pose_backward(&dwbar, &rig.view_mask, d, &mut dw);
+            let name = format!("dW ({h:?}, detach_mean {detach_mean})");
+            assert_close(&name, &dw, &numeric_grad(&w, H, phi), fd_3d(h));
+        }
     }
 }
 
@@ -160,10 +193,12 @@ fn strong_loss_backward_matches_finite_differences() {
     let rig = Rig::random(27, 3, 4, 6);
     let d = rig.dims;
     let x: Vec<f64> = rig.target3d.iter().zip(randn(28, rig.target3d.len(), 2.0)).map(|(t, n)| t + n).collect();
-    let phi = |x: &[f64]| 1.3 * strong_loss_forward(x, &rig.target3d, &rig.view_mask, &rig.target_w, d, 1.0);
-    let mut dx = vec![0.0; x.len()];
-    strong_loss_backward(1.3, &x, &rig.target3d, &rig.view_mask, &rig.target_w, d, 1.0, &mut dx);
-    assert_close("dX", &dx, &numeric_grad(&x, H, phi), FD);
+    for h in HUBER_3D {
+        let phi = |x: &[f64]| 1.3 * strong_loss_forward(x, &rig.target3d, &rig.view_mask, &rig.target_w, d, h);
+        let mut dx = vec![0.0; x.len()];
+        strong_loss_backward(1.3, &x, &rig.target3d, &rig.view_mask, &rig.target_w, d, h, &mut dx);
+        assert_close(&format!("dX ({h:?})"), &dx, &numeric_grad(&x, H, phi), fd_3d(h));
+    }
 }
 
 /// The whole loss as a function of `x_n`, for finite differences; with `detach_mean` the
@@ -175,7 +210,7 @@ fn loss_of(cfg: &Settings<f64>, rig: &Rig, x_n: &[f64], x_n0: &[f64]) -> f64 {
         return fwd.terms.l.as_f64();
     }
     let fwd0 = losses_forward(cfg, &b, x_n0, &rig.mu, &rig.sigma);
-    let l_m = consistency_forward(&fwd.w, &fwd0.wbar, b.view_mask, b.dims, cfg.delta);
+    let l_m = consistency_forward(&fwd.w, &fwd0.wbar, b.view_mask, b.dims, cfg.huber_3d());
     total_forward(cfg.lambda, l_m, fwd.terms.l_r)
 }
 
@@ -183,25 +218,52 @@ fn loss_of(cfg: &Settings<f64>, rig: &Rig, x_n: &[f64], x_n0: &[f64]) -> f64 {
 fn loss_backward_matches_finite_differences_every_setting() {
     let rig = Rig::random(29, 3, 4, 6);
     let b = rig.view();
-    for supervision in [Supervision::Weak, Supervision::Strong] {
+    let units = [LengthUnit::Mm, LengthUnit::Cm];
+    for (supervision, length_unit) in [Supervision::Weak, Supervision::Strong].into_iter().flat_map(|s| units.map(|u| (s, u))) {
         for projection in [Projection::Perspective, Projection::Orthographic] {
             for detach_mean in [false, true] {
                 let cfg = Settings::<f64>::from_config(&LossConfig {
                     supervision,
                     projection,
                     detach_mean,
+                    length_unit,
                     ..LossConfig::paper()
                 });
                 let fwd = losses_forward(&cfg, &b, &rig.x_n, &rig.mu, &rig.sigma);
                 let dx_n = losses_backward(&cfg, &b, &fwd, &rig.sigma);
                 // x_n is normalised (~1): a smaller step keeps the X it implies within ~1e-2 mm.
                 let num = numeric_grad(&rig.x_n, 1e-6, |xn| loss_of(&cfg, &rig, xn, &rig.x_n));
-                let name = format!("dL/dX_N ({supervision:?}, {projection:?}, detach_mean {detach_mean})");
+                let name = format!("dL/dX_N ({supervision:?}, {length_unit:?}, {projection:?}, detach_mean {detach_mean})");
                 // Step 1e-6 on values ~1: rounding ~1e-16 * L / 1e-6; relative 1e-5 with a floor.
                 assert_close(&name, &dx_n, &num, Tol { atol: 1e-9, rtol: 1e-5 });
                 assert!(dx_n.iter().any(|&g| g.abs() > 1e-6), "{name}: the gradient is all zero");
             }
         }
+    }
+}
+
+#[test]
+fn a_length_unit_rescales_only_the_3d_terms() {
+    // H_d(s r) = s^2 H_{d/s}(r): in cm with delta 1 cm, L_M and L_S are 1/100 of mm's with delta
+    // 10 mm, and so are their gradients; L_R (px) does not see the unit.
+    let rig = Rig::random(30, 3, 4, 6);
+    let b = rig.view();
+    for supervision in [Supervision::Weak, Supervision::Strong] {
+        let base = LossConfig { supervision, lambda: 1.0, ..LossConfig::paper() };
+        let cm = Settings::<f64>::from_config(&LossConfig { length_unit: LengthUnit::Cm, ..base });
+        let mm = Settings::<f64>::from_config(&LossConfig { delta: 10.0, ..base });
+        let (fc, fm) = (losses_forward(&cm, &b, &rig.x_n, &rig.mu, &rig.sigma), losses_forward(&mm, &b, &rig.x_n, &rig.mu, &rig.sigma));
+        let tol = Tol { atol: 0.0, rtol: 1e-12 };
+        assert_close(&format!("{supervision:?}: L_M, L_S in cm"), &[fc.terms.l_m, fc.terms.l_s], &[fm.terms.l_m / 100.0, fm.terms.l_s / 100.0], tol);
+        assert!(fc.terms.l_m > 0.0 && fc.terms.l_s > 0.0);
+        // lambda = 1 (weak) or strong: the optimised loss is a 3D term, its gradient scales too.
+        let (gc, gm) = (losses_backward(&cm, &b, &fc, &rig.sigma), losses_backward(&mm, &b, &fm, &rig.sigma));
+        let gm_cm: Vec<f64> = gm.iter().map(|g| g / 100.0).collect();
+        assert_close(&format!("{supervision:?}: dL/dX_N in cm"), &gc, &gm_cm, Tol { atol: 1e-18, rtol: 1e-12 });
+        let px = Settings::<f64>::from_config(&LossConfig { length_unit: LengthUnit::M, ..base });
+        let fp = losses_forward(&px, &b, &rig.x_n, &rig.mu, &rig.sigma);
+        let f1 = losses_forward(&Settings::<f64>::from_config(&base), &b, &rig.x_n, &rig.mu, &rig.sigma);
+        assert_eq!(fp.terms.l_r, f1.terms.l_r, "L_R is in px whatever the length unit");
     }
 }
 

@@ -8,7 +8,7 @@
 mod common;
 mod loss_common;
 
-use loss_common::{assert_close_f32, golden, randn, Rig, Tol};
+use loss_common::{assert_close_f32, golden, randn, GoldenCase, Rig, Tol};
 use mvlift::cpu::geometry::{self, Cameras, Dims};
 use mvlift::cpu::loss::{self as cpu, LossBatch, Settings};
 use mvlift::gpu::buffers;
@@ -16,7 +16,7 @@ use common::huber::HuberKernels;
 use mvlift::gpu::loss::{LossKernels, LossOp, LossParams};
 use mvlift::gpu::shaders::{validate, Shader};
 use mvlift::gpu::Context;
-use mvlift::loss_config::{LossConfig, Projection, Supervision};
+use mvlift::loss_config::{LengthUnit, LossConfig, Projection, Supervision};
 
 const F: usize = 5;
 const V: usize = 7;
@@ -93,6 +93,14 @@ impl Cams32 {
     fn cams(&self) -> Cameras<'_, f32> {
         Cameras { rot: &self.rot, trans: &self.trans, intr: &self.intr }
     }
+}
+
+/// The units the parity tests run in: the default and one that rescales the 3D terms.
+const UNITS: [LengthUnit; 2] = [LengthUnit::Mm, LengthUnit::Cm];
+
+/// The CPU twin's Huber of the 3D terms under `cfg`.
+fn huber_3d(cfg: &LossConfig) -> cpu::ScaledHuber<f32> {
+    Settings::<f32>::from_config(cfg).huber_3d()
 }
 
 const PAIRS: usize = F * V * J;
@@ -297,12 +305,15 @@ const LOSS: Tol = Tol { atol: 1e-7, rtol: 1e-5 };
 
 #[test]
 fn consistency_forward_matches_cpu() {
-    let Some(t) = setup(22, &LossConfig::paper()) else { return };
-    let (fwd, _) = cpu_forward(&t.rig, &LossConfig::paper());
-    t.put(&t.k.buffers().w, &fwd.w);
-    t.put(&t.k.buffers().wbar, &fwd.wbar);
-    t.run(&[LossOp::ConsistencyForward, LossOp::ReduceTerms]);
-    assert_close_f32("L_M", &[t.k.read_terms(t.ctx).unwrap().l_m], &[fwd.terms.l_m], LOSS);
+    for length_unit in UNITS {
+        let cfg = LossConfig { length_unit, ..LossConfig::paper() };
+        let Some(t) = setup(22, &cfg) else { return };
+        let (fwd, _) = cpu_forward(&t.rig, &cfg);
+        t.put(&t.k.buffers().w, &fwd.w);
+        t.put(&t.k.buffers().wbar, &fwd.wbar);
+        t.run(&[LossOp::ConsistencyForward, LossOp::ReduceTerms]);
+        assert_close_f32(&format!("L_M ({length_unit:?})"), &[t.k.read_terms(t.ctx).unwrap().l_m], &[fwd.terms.l_m], LOSS);
+    }
 }
 
 #[test]
@@ -316,11 +327,14 @@ fn reprojection_loss_forward_matches_cpu() {
 
 #[test]
 fn strong_loss_forward_matches_cpu() {
-    let Some(t) = setup(24, &LossConfig::paper()) else { return };
-    let (fwd, _) = cpu_forward(&t.rig, &LossConfig::paper());
-    t.put(&t.k.buffers().x, &fwd.x);
-    t.run(&[LossOp::StrongLossForward, LossOp::ReduceTerms]);
-    assert_close_f32("L_S", &[t.k.read_terms(t.ctx).unwrap().l_s], &[fwd.terms.l_s], LOSS);
+    for length_unit in UNITS {
+        let cfg = LossConfig { length_unit, ..LossConfig::paper() };
+        let Some(t) = setup(24, &cfg) else { return };
+        let (fwd, _) = cpu_forward(&t.rig, &cfg);
+        t.put(&t.k.buffers().x, &fwd.x);
+        t.run(&[LossOp::StrongLossForward, LossOp::ReduceTerms]);
+        assert_close_f32(&format!("L_S ({length_unit:?})"), &[t.k.read_terms(t.ctx).unwrap().l_s], &[fwd.terms.l_s], LOSS);
+    }
 }
 
 #[test]
@@ -344,8 +358,8 @@ fn set_upstream(t: &mut Setup, dl_m: f32, dl_r: f32, dl_s: f32) {
 
 #[test]
 fn consistency_backward_matches_cpu() {
-    for detach_mean in [false, true] {
-        let cfg = LossConfig { detach_mean, ..LossConfig::paper() };
+    for (detach_mean, length_unit) in [false, true].into_iter().flat_map(|d| UNITS.map(|u| (d, u))) {
+        let cfg = LossConfig { detach_mean, length_unit, ..LossConfig::paper() };
         let Some(mut t) = setup(27, &cfg) else { return };
         let (fwd, _) = cpu_forward(&t.rig, &cfg);
         set_upstream(&mut t, 0.37, 0.0, 0.0); // a random upstream dL/dL_M
@@ -356,8 +370,9 @@ fn consistency_backward_matches_cpu() {
             t.put(buf, data);
         }
         t.run(&[LossOp::ConsistencyBackward]);
-        cpu::consistency_backward(0.37, &fwd.w, &fwd.wbar, &t.mask(), t.dims(), 1.0, detach_mean, &mut dw, &mut dwbar);
-        let name = format!("detach_mean {detach_mean}");
+        let h = huber_3d(&cfg);
+        cpu::consistency_backward(0.37, &fwd.w, &fwd.wbar, &t.mask(), t.dims(), h, detach_mean, &mut dw, &mut dwbar);
+        let name = format!("detach_mean {detach_mean}, {length_unit:?}");
         assert_close_f32(&format!("dW ({name})"), &t.read(&t.k.buffers().dw, PAIRS * 3), &dw, grads(max_abs(&dw)));
         assert_close_f32(
             &format!("dWbar ({name})"),
@@ -392,24 +407,20 @@ fn reprojection_loss_backward_matches_cpu() {
 
 #[test]
 fn strong_loss_backward_matches_cpu() {
-    let Some(mut t) = setup(32, &LossConfig::paper()) else { return };
-    let (fwd, _) = cpu_forward(&t.rig, &LossConfig::paper());
-    set_upstream(&mut t, 0.0, 0.0, 1.7);
-    let mut dx = f32s(&randn(33, PAIRS * 3, 1e-3));
-    t.put(&t.k.buffers().x, &fwd.x);
-    t.put(&t.k.buffers().dx, &dx);
-    t.run(&[LossOp::StrongLossBackward]);
-    cpu::strong_loss_backward(
-        1.7,
-        &fwd.x,
-        &f32s(&t.rig.target3d),
-        &t.mask(),
-        &f32s(&t.rig.target_w),
-        t.dims(),
-        1.0,
-        &mut dx,
-    );
-    assert_close_f32("dX", &t.read(&t.k.buffers().dx, PAIRS * 3), &dx, grads(max_abs(&dx)));
+    for length_unit in UNITS {
+        let cfg = LossConfig { length_unit, ..LossConfig::paper() };
+        let Some(mut t) = setup(32, &cfg) else { return };
+        let (fwd, _) = cpu_forward(&t.rig, &cfg);
+        set_upstream(&mut t, 0.0, 0.0, 1.7);
+        let mut dx = f32s(&randn(33, PAIRS * 3, 1e-3));
+        t.put(&t.k.buffers().x, &fwd.x);
+        t.put(&t.k.buffers().dx, &dx);
+        t.run(&[LossOp::StrongLossBackward]);
+        let (target3d, target_w) = (f32s(&t.rig.target3d), f32s(&t.rig.target_w));
+        let h = huber_3d(&cfg);
+        cpu::strong_loss_backward(1.7, &fwd.x, &target3d, &t.mask(), &target_w, t.dims(), h, &mut dx);
+        assert_close_f32(&format!("dX ({length_unit:?})"), &t.read(&t.k.buffers().dx, PAIRS * 3), &dx, grads(max_abs(&dx)));
+    }
 }
 
 fn encode_and_read(t: &Setup) -> (mvlift::loss_config::LossTerms, Vec<f32>) {
@@ -421,10 +432,10 @@ fn encode_and_read(t: &Setup) -> (mvlift::loss_config::LossTerms, Vec<f32>) {
 
 #[test]
 fn loss_step_matches_cpu_every_setting() {
-    for supervision in [Supervision::Weak, Supervision::Strong] {
+    for (supervision, length_unit) in [Supervision::Weak, Supervision::Strong].into_iter().flat_map(|s| UNITS.map(|u| (s, u))) {
         for projection in [Projection::Perspective, Projection::Orthographic] {
             for detach_mean in [false, true] {
-                let cfg = LossConfig { supervision, projection, detach_mean, ..LossConfig::paper() };
+                let cfg = LossConfig { supervision, projection, detach_mean, length_unit, ..LossConfig::paper() };
                 let Some(t) = setup(34, &cfg) else { return };
                 // Garbage in the previous gradient: encode must clear it, not accumulate onto it.
                 t.put(&t.dx_n, &f32s(&randn(35, PAIRS * 3, 10.0)));
@@ -437,7 +448,7 @@ fn loss_step_matches_cpu_every_setting() {
                     &f32s(&t.rig.sigma),
                 )
                 .unwrap();
-                let name = format!("{supervision:?} {projection:?} detach_mean {detach_mean}");
+                let name = format!("{supervision:?} {length_unit:?} {projection:?} detach_mean {detach_mean}");
                 let tv = |t: mvlift::loss_config::LossTerms| [t.l_m, t.l_r, t.l, t.l_s];
                 assert_close_f32(&format!("terms ({name})"), &tv(terms), &tv(t_cpu), LOSS);
                 // The whole chain (un-normalise, rotate, mean, project, back) in f32 on both sides;
@@ -464,10 +475,10 @@ fn loss_step_matches_cpu_every_setting() {
 
 #[test]
 fn fused_frame_loss_matches_the_op_kernels_every_setting() {
-    for supervision in [Supervision::Weak, Supervision::Strong] {
+    for (supervision, length_unit) in [Supervision::Weak, Supervision::Strong].into_iter().flat_map(|s| UNITS.map(|u| (s, u))) {
         for projection in [Projection::Perspective, Projection::Orthographic] {
             for detach_mean in [false, true] {
-                let cfg = LossConfig { supervision, projection, detach_mean, ..LossConfig::paper() };
+                let cfg = LossConfig { supervision, projection, detach_mean, length_unit, ..LossConfig::paper() };
                 let Some(t) = setup(37, &cfg) else { return };
                 if !t.k.is_fused() {
                     let ci = std::env::var("CI").map(|v| v == "true" || v == "1").unwrap_or(false);
@@ -476,7 +487,7 @@ fn fused_frame_loss_matches_the_op_kernels_every_setting() {
                     eprintln!("fused loss kernel not built on {}: not compared", t.ctx.info.name);
                     return;
                 }
-                let name = format!("{supervision:?} {projection:?} detach_mean {detach_mean}");
+                let name = format!("{supervision:?} {length_unit:?} {projection:?} detach_mean {detach_mean}");
                 let (fused_terms, fused_dx) = encode_and_read(&t);
                 let mut enc = t.ctx.device.create_command_encoder(&Default::default());
                 t.k.encode_unfused(t.ctx, &mut enc, &t.x_n, &t.dx_n).unwrap();
@@ -521,15 +532,15 @@ fn golden_losses_match_on_the_gpu() {
     let dx_n = buffers::storage(ctx, "golden dx_n", n);
     buffers::upload(ctx, &x_n, &f32s(&g.rig.x_n));
     for case in &g.cases {
+        let c = GoldenCase::of(case);
         for supervision in [Supervision::Weak, Supervision::Strong] {
-            let projection =
-                if case["projection"] == "perspective" { Projection::Perspective } else { Projection::Orthographic };
             let cfg = LossConfig {
                 supervision,
-                projection,
-                detach_mean: case["detach_mean"].as_bool().unwrap(),
+                projection: c.projection,
+                detach_mean: c.detach_mean,
+                length_unit: c.length_unit,
                 lambda: g.lambda as f32,
-                delta: g.delta as f32,
+                delta: c.delta as f32,
                 ..LossConfig::paper()
             };
             k.write_batch(ctx, &g.rig.batch(), &f32s(&g.rig.mu), &f32s(&g.rig.sigma), &cfg).unwrap();
@@ -537,7 +548,7 @@ fn golden_losses_match_on_the_gpu() {
             k.encode(ctx, &mut enc, &x_n, &dx_n).unwrap();
             ctx.queue.submit([enc.finish()]);
             let t = k.read_terms(ctx).unwrap();
-            let name = format!("{} detach_mean={} {supervision:?}", case["projection"], case["detach_mean"]);
+            let name = format!("{} {supervision:?}", c.name);
             let want = |key: &str| case[key].as_f64().unwrap() as f32;
             let l = if supervision == Supervision::Weak { want("L") } else { want("L_S") };
             // As the CPU f32 golden check: pixel rounding dominates, ~1e-5 relative.

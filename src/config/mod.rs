@@ -130,6 +130,9 @@ pub struct SynthSection {
 /// One type for the config and both backends' losses.
 pub use crate::loss_config::Supervision;
 
+/// The unit of the 3D loss terms (`[loss] length_unit`). One type for the config and both backends.
+pub use crate::loss_config::LengthUnit;
+
 /// `[loss]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -141,8 +144,13 @@ pub struct LossSection {
     /// Balance `lambda` in `L = lambda L_M + (1 - lambda) L_R`, in [0, 1]. Its one default is
     /// here (0.2, below), not the paper's 0.8 (`loss_config::PAPER_LAMBDA`): see `configs/quick.toml`.
     pub lambda: f64,
-    /// Huber threshold `delta` of every loss term (1 in the paper: smooth L1).
+    /// Huber threshold `delta` of every loss term (1 in the paper: smooth L1), in `length_unit`
+    /// for the 3D terms `L_M`, `L_S` and in px for `L_R`.
     pub huber_delta: f64,
+    /// The unit `L_M` and `L_S` are computed in: `"mm"` (the default), `"cm"` or `"m"`. Each 3D
+    /// term is `H_delta(s r)`, `r` the residual in mm, `s` the unit's length of one mm; the
+    /// network, the metrics and every file stay in mm. Configs saved before the key load as "mm".
+    pub length_unit: LengthUnit,
     /// Treat the mean pose as a constant target in `L_M` (no gradient through the mean).
     pub detach_mean: bool,
     /// Depth below which a projected joint is clamped, in mm (keeps `1/z` finite).
@@ -282,6 +290,7 @@ impl Default for LossSection {
             // The only default of lambda in mvlift (`LossConfig` has none).
             lambda: 0.2,
             huber_delta: 1.0,
+            length_unit: LengthUnit::Mm,
             detach_mean: false,
             min_depth_mm: 100.0,
         }

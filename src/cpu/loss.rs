@@ -4,11 +4,13 @@
 //! accumulates (`+=`) into its input gradients. Each loss is a mean over its weighted terms:
 //!
 //! ```text
-//! L_M = sum_f sum_i m_i sum_j sum_c H(Wbar_jc - W_ijc)        / N_M,  N_M = 3 J sum_f n_f
-//! L_R = sum_f sum_i m_i sum_j v_ij sum_c H(xbar_ijc - x_ijc)  / N_R,  N_R = 2 sum m_i v_ij
-//! L_S = sum_f sum_i m_i sum_j v3_ij sum_c H(X_ijc - Xgt_ijc) / N_S,  N_S = 3 sum m_i v3_ij
+//! L_M = sum_f sum_i m_i sum_j sum_c H(s (Wbar_jc - W_ijc))      / N_M,  N_M = 3 J sum_f n_f
+//! L_R = sum_f sum_i m_i sum_j v_ij sum_c H(xbar_ijc - x_ijc)    / N_R,  N_R = 2 sum m_i v_ij
+//! L_S = sum_f sum_i m_i sum_j v3_ij sum_c H(s (X_ijc - Xgt_ijc)) / N_S,  N_S = 3 sum m_i v3_ij
 //! L   = lambda L_M + (1 - lambda) L_R
 //! ```
+//! The 3D residuals are in mm; `s` (`LengthUnit::per_mm`, [`ScaledHuber`]) expresses them in the
+//! config's `length_unit`, so `L_M`, `L_S` and their `delta` are in that unit. `L_R` is in px.
 //! A zero denominator (nothing visible) gives a loss of 0 and a zero gradient, not NaN. A term
 //! whose weight is 0 is skipped, not multiplied by 0, so a NaN in padding cannot leak.
 
@@ -34,6 +36,32 @@ pub fn huber_derivative<T: Real>(r: T, delta: T) -> T {
     r.max(-delta).min(delta)
 }
 
+/// Huber's loss of a residual re-expressed in another unit: `H_delta(scale r)`. The 3D terms use
+/// `scale = LengthUnit::per_mm` on residuals in mm (so `delta` is in the length unit); `L_R` uses
+/// [`ScaledHuber::unscaled`] on px.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScaledHuber<T> {
+    pub delta: T,
+    pub scale: T,
+}
+
+impl<T: Real> ScaledHuber<T> {
+    /// `H_delta(r)`: the residual is already in the loss's unit.
+    pub fn unscaled(delta: T) -> Self {
+        ScaledHuber { delta, scale: T::one() }
+    }
+
+    /// `H_delta(scale r)`.
+    pub fn value(self, r: T) -> T {
+        huber(self.scale * r, self.delta)
+    }
+
+    /// `d/dr H_delta(scale r) = scale H'_delta(scale r)`.
+    pub fn derivative(self, r: T) -> T {
+        self.scale * huber_derivative(self.scale * r, self.delta)
+    }
+}
+
 /// `y = H(r)` elementwise.  Shapes: `r`, `y`: (N).
 pub fn huber_forward<T: Real>(r: &[T], delta: T, y: &mut [T]) {
     for k in 0..r.len() {
@@ -53,11 +81,12 @@ pub fn consistency_count<T: Real>(view_mask: &[T], dims: Dims) -> T {
     loss_counts::consistency_count(view_mask, dims.joints)
 }
 
-/// `L_M`, the mean Huber distance of every real view's world-frame pose to the frame's mean pose.
+/// `L_M`, the mean Huber distance of every real view's world-frame pose to the frame's mean pose,
+/// in `h`'s unit (`w`, `wbar` are in mm).
 ///
 /// # Shapes
 /// - `w`: (F, V, J, 3);  `wbar`: (F, J, 3);  `view_mask`: (F, V)
-pub fn consistency_forward<T: Real>(w: &[T], wbar: &[T], view_mask: &[T], dims: Dims, delta: T) -> T {
+pub fn consistency_forward<T: Real>(w: &[T], wbar: &[T], view_mask: &[T], dims: Dims, h: ScaledHuber<T>) -> T {
     let Dims { frames, views, joints } = dims;
     let mut sum = T::zero();
     for f in 0..frames {
@@ -69,7 +98,7 @@ pub fn consistency_forward<T: Real>(w: &[T], wbar: &[T], view_mask: &[T], dims: 
             for j in 0..joints {
                 for c in 0..3 {
                     let res = wbar[(f * joints + j) * 3 + c] - w[((f * views + i) * joints + j) * 3 + c];
-                    sum = sum + m * huber(res, delta);
+                    sum = sum + m * h.value(res);
                 }
             }
         }
@@ -77,7 +106,7 @@ pub fn consistency_forward<T: Real>(w: &[T], wbar: &[T], view_mask: &[T], dims: 
     sum * inv_count(consistency_count(view_mask, dims))
 }
 
-/// Backward of `L_M` given `dl_m = dL/dL_M`, with `g = H'(Wbar - W)`:
+/// Backward of `L_M` given `dl_m = dL/dL_M`, with `g = d/dr h(r)` at `r = Wbar - W`:
 /// `dW_ij += -s m_i g_ij` and, unless `detach_mean`, `dWbar_j += s sum_i m_i g_ij`, `s = dl_m / N_M`.
 /// The mean's own backward ([`geometry::mean_pose_backward`]) then carries `dWbar` to every view,
 /// which gives docs/maths.md's ("Gradients") `m_i (-g_ij + (1/n) sum_k m_k g_kj)`.
@@ -91,7 +120,7 @@ pub fn consistency_backward<T: Real>(
     wbar: &[T],
     view_mask: &[T],
     dims: Dims,
-    delta: T,
+    h: ScaledHuber<T>,
     detach_mean: bool,
     dw: &mut [T],
     dwbar: &mut [T],
@@ -108,7 +137,7 @@ pub fn consistency_backward<T: Real>(
                 for c in 0..3 {
                     let eb = (f * joints + j) * 3 + c;
                     let e = ((f * views + i) * joints + j) * 3 + c;
-                    let g = huber_derivative(wbar[eb] - w[e], delta);
+                    let g = h.derivative(wbar[eb] - w[e]);
                     dw[e] = dw[e] - s * m * g;
                     if !detach_mean {
                         dwbar[eb] = dwbar[eb] + s * m * g;
@@ -137,7 +166,7 @@ pub fn reprojection_loss_forward<T: Real>(
     dims: Dims,
     delta: T,
 ) -> T {
-    weighted_huber_sum(xbar, x2d, view_mask, vis, dims, 2, delta) * inv_count(reprojection_count(view_mask, vis, dims))
+    weighted_huber_sum(xbar, x2d, view_mask, vis, dims, 2, ScaledHuber::unscaled(delta)) * inv_count(reprojection_count(view_mask, vis, dims))
 }
 
 /// `dxbar += (dl_r / N_R) m_i v_ij H'(xbar - x)`.
@@ -156,7 +185,7 @@ pub fn reprojection_loss_backward<T: Real>(
     dxbar: &mut [T],
 ) {
     let scale = dl_r * inv_count(reprojection_count(view_mask, vis, dims));
-    weighted_huber_backward(scale, xbar, x2d, view_mask, vis, dims, 2, delta, dxbar);
+    weighted_huber_backward(scale, xbar, x2d, view_mask, vis, dims, 2, ScaledHuber::unscaled(delta), dxbar);
 }
 
 /// `N_S = 3 sum m_i v3_ij` (see `loss_counts`).  Shapes: `view_mask`: (F, V);  `target_w`: (F, V, J).
@@ -164,7 +193,8 @@ pub fn strong_count<T: Real>(view_mask: &[T], target_w: &[T], dims: Dims) -> T {
     loss_counts::strong_count(view_mask, target_w, dims.joints)
 }
 
-/// `L_S`, the mean weighted Huber distance of the camera-frame prediction to its 3D target.
+/// `L_S`, the mean weighted Huber distance of the camera-frame prediction to its 3D target, in
+/// `h`'s unit.
 ///
 /// # Shapes
 /// - `x`, `target3d`: (F, V, J, 3) mm;  `view_mask`: (F, V);  `target_w`: (F, V, J)
@@ -174,12 +204,12 @@ pub fn strong_loss_forward<T: Real>(
     view_mask: &[T],
     target_w: &[T],
     dims: Dims,
-    delta: T,
+    h: ScaledHuber<T>,
 ) -> T {
-    weighted_huber_sum(x, target3d, view_mask, target_w, dims, 3, delta) * inv_count(strong_count(view_mask, target_w, dims))
+    weighted_huber_sum(x, target3d, view_mask, target_w, dims, 3, h) * inv_count(strong_count(view_mask, target_w, dims))
 }
 
-/// `dX += (dl_s / N_S) m_i v3_ij H'(X - Xgt)`.
+/// `dX += (dl_s / N_S) m_i v3_ij d/dr h(r)` at `r = X - Xgt`.
 ///
 /// # Shapes
 /// - `x`, `target3d`, `dx`: (F, V, J, 3);  `view_mask`: (F, V);  `target_w`: (F, V, J)
@@ -191,19 +221,19 @@ pub fn strong_loss_backward<T: Real>(
     view_mask: &[T],
     target_w: &[T],
     dims: Dims,
-    delta: T,
+    h: ScaledHuber<T>,
     dx: &mut [T],
 ) {
     let scale = dl_s * inv_count(strong_count(view_mask, target_w, dims));
-    weighted_huber_backward(scale, x, target3d, view_mask, target_w, dims, 3, delta, dx);
+    weighted_huber_backward(scale, x, target3d, view_mask, target_w, dims, 3, h, dx);
 }
 
-/// `sum_i m_i sum_j w_ij sum_c H(pred_ijc - target_ijc)` over `coords` coordinates per joint:
+/// `sum_i m_i sum_j w_ij sum_c h(pred_ijc - target_ijc)` over `coords` coordinates per joint:
 /// the weighted sum behind both `L_R` (2D, weights = visibility) and `L_S` (3D, target weights).
 ///
 /// # Shapes
 /// - `pred`, `target`: (F, V, J, coords);  `view_mask`: (F, V);  `w`: (F, V, J)
-fn weighted_huber_sum<T: Real>(pred: &[T], target: &[T], view_mask: &[T], w: &[T], dims: Dims, coords: usize, delta: T) -> T {
+fn weighted_huber_sum<T: Real>(pred: &[T], target: &[T], view_mask: &[T], w: &[T], dims: Dims, coords: usize, h: ScaledHuber<T>) -> T {
     let mut sum = T::zero();
     for s in 0..dims.samples() {
         for j in 0..dims.joints {
@@ -213,14 +243,14 @@ fn weighted_huber_sum<T: Real>(pred: &[T], target: &[T], view_mask: &[T], w: &[T
             }
             for c in 0..coords {
                 let e = (s * dims.joints + j) * coords + c;
-                sum = sum + wt * huber(pred[e] - target[e], delta);
+                sum = sum + wt * h.value(pred[e] - target[e]);
             }
         }
     }
     sum
 }
 
-/// `dpred += scale m_i w_ij H'(pred - target)`, the backward of [`weighted_huber_sum`] times `scale`.
+/// `dpred += scale m_i w_ij h'(pred - target)`, the backward of [`weighted_huber_sum`] times `scale`.
 #[allow(clippy::too_many_arguments)]
 fn weighted_huber_backward<T: Real>(
     scale: T,
@@ -230,7 +260,7 @@ fn weighted_huber_backward<T: Real>(
     w: &[T],
     dims: Dims,
     coords: usize,
-    delta: T,
+    h: ScaledHuber<T>,
     dpred: &mut [T],
 ) {
     for s in 0..dims.samples() {
@@ -241,7 +271,7 @@ fn weighted_huber_backward<T: Real>(
             }
             for c in 0..coords {
                 let e = (s * dims.joints + j) * coords + c;
-                dpred[e] = dpred[e] + scale * wt * huber_derivative(pred[e] - target[e], delta);
+                dpred[e] = dpred[e] + scale * wt * h.derivative(pred[e] - target[e]);
             }
         }
     }
@@ -302,6 +332,8 @@ pub struct Settings<T> {
     pub projection: Projection,
     pub lambda: T,
     pub delta: T,
+    /// `s` of the 3D terms: the length unit's length of one mm (`LengthUnit::per_mm`).
+    pub length_scale: T,
     pub detach_mean: bool,
     pub min_depth: T,
 }
@@ -313,9 +345,15 @@ impl<T: Real> Settings<T> {
             projection: cfg.projection,
             lambda: T::from_f32(cfg.lambda),
             delta: T::from_f32(cfg.delta),
+            length_scale: T::from_f64(cfg.length_unit.per_mm()),
             detach_mean: cfg.detach_mean,
             min_depth: T::from_f32(cfg.min_depth_mm),
         }
+    }
+
+    /// The Huber of the 3D terms `L_M`, `L_S`: `delta` in the length unit, residuals in mm.
+    pub fn huber_3d(&self) -> ScaledHuber<T> {
+        ScaledHuber { delta: self.delta, scale: self.length_scale }
     }
 }
 
@@ -339,14 +377,14 @@ pub fn losses_forward<T: Real>(
     geometry::unnormalize_forward(x_n, mu, sigma, &mut x);
     geometry::rotate_to_world_forward(b.cams.rot, &x, dims.joints, &mut w);
     geometry::mean_pose_forward(&w, b.view_mask, dims, &mut wbar);
-    let l_m = consistency_forward(&w, &wbar, b.view_mask, dims, delta);
+    let l_m = consistency_forward(&w, &wbar, b.view_mask, dims, cfg.huber_3d());
     let min_depth = cfg.min_depth;
     geometry::reproject_forward(&wbar, b.root, &b.cams, b.view_mask, dims, cfg.projection, min_depth, &mut xbar);
     let l_r = reprojection_loss_forward(&xbar, b.x2d, b.view_mask, b.vis, dims, delta);
     let l_s = if b.target3d.is_empty() {
         T::zero()
     } else {
-        strong_loss_forward(&x, b.target3d, b.view_mask, b.target_w, dims, delta)
+        strong_loss_forward(&x, b.target3d, b.view_mask, b.target_w, dims, cfg.huber_3d())
     };
     let l = match cfg.supervision {
         Supervision::Weak => total_forward(cfg.lambda, l_m, l_r),
@@ -386,7 +424,7 @@ pub fn losses_backward<T: Real>(cfg: &Settings<T>, b: &LossBatch<T>, fwd: &LossF
                 &fwd.wbar,
                 b.view_mask,
                 dims,
-                delta,
+                cfg.huber_3d(),
                 cfg.detach_mean,
                 &mut dw,
                 &mut dwbar,
@@ -395,7 +433,7 @@ pub fn losses_backward<T: Real>(cfg: &Settings<T>, b: &LossBatch<T>, fwd: &LossF
             geometry::rotate_to_world_backward(b.cams.rot, &dw, dims.joints, &mut dx);
         }
         Supervision::Strong => {
-            strong_loss_backward(T::one(), &fwd.x, b.target3d, b.view_mask, b.target_w, dims, delta, &mut dx);
+            strong_loss_backward(T::one(), &fwd.x, b.target3d, b.view_mask, b.target_w, dims, cfg.huber_3d(), &mut dx);
         }
     }
     let mut dx_n = vec![T::zero(); n3]; // (F*V, 3J)

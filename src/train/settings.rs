@@ -27,6 +27,7 @@ pub fn loss_at(cfg: &Config, epoch: usize) -> LossConfig {
         projection: if l.orthographic_at(epoch) { Projection::Orthographic } else { Projection::Perspective },
         lambda: l.lambda as f32,
         delta: l.huber_delta as f32,
+        length_unit: l.length_unit,
         detach_mean: l.detach_mean,
         min_depth_mm: l.min_depth_mm as f32,
     }

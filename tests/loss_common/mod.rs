@@ -3,6 +3,7 @@
 #![allow(dead_code, clippy::needless_range_loop)]
 
 use mvlift::cpu::geometry::Dims;
+use mvlift::loss_config::{LengthUnit, Projection};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -48,9 +49,30 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// The golden file's inputs and cases.
 pub struct Golden {
     pub rig: Rig,
-    pub delta: f64,
     pub lambda: f64,
     pub cases: Vec<serde_json::Value>,
+}
+
+/// What one golden case sets besides the shared inputs: projection, `detach_mean`, the unit of
+/// the 3D terms and every term's Huber `delta` (in that unit for `L_M`, `L_S`; px for `L_R`).
+pub struct GoldenCase {
+    pub projection: Projection,
+    pub detach_mean: bool,
+    pub length_unit: LengthUnit,
+    pub delta: f64,
+    /// How assertion messages name the case.
+    pub name: String,
+}
+
+impl GoldenCase {
+    pub fn of(case: &serde_json::Value) -> GoldenCase {
+        let projection: Projection = serde_json::from_value(case["projection"].clone()).expect("a projection");
+        let length_unit: LengthUnit = serde_json::from_value(case["length_unit"].clone()).expect("a length_unit");
+        let detach_mean = case["detach_mean"].as_bool().expect("detach_mean");
+        let delta = case["delta"].as_f64().expect("a case's delta");
+        let name = format!("{projection:?} detach_mean={detach_mean} {} delta={delta}", length_unit.name());
+        GoldenCase { projection, detach_mean, length_unit, delta, name }
+    }
 }
 
 pub fn flat(v: &serde_json::Value) -> Vec<f64> {
@@ -88,7 +110,6 @@ pub fn golden() -> Golden {
     };
     Golden {
         rig,
-        delta: doc["delta"].as_f64().unwrap(),
         lambda: doc["lambda"].as_f64().unwrap(),
         cases: doc["cases"].as_array().unwrap().clone(),
     }

@@ -256,6 +256,7 @@ impl LossKernels {
             dl_r,
             dl_s,
             count: 0,
+            length_scale: cfg.length_unit.per_mm() as f32,
         };
         self.write_params(ctx, params);
         Ok(())

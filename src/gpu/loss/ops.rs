@@ -19,6 +19,7 @@ pub struct LossParams {
     pub joints: u32,
     /// 0 = scaled orthographic, 1 = perspective.
     pub projection: u32,
+    /// Huber threshold: in px for `L_R`, in the length unit for `L_M`, `L_S`.
     pub delta: f32,
     pub min_depth: f32,
     pub detach_mean: u32,
@@ -35,6 +36,8 @@ pub struct LossParams {
     pub dl_s: f32,
     /// Element count of the elementwise Huber kernels.
     pub count: u32,
+    /// `s` of the 3D terms `L_M`, `L_S`: `H(s r)` on residuals `r` in mm (`LengthUnit::per_mm`).
+    pub length_scale: f32,
 }
 
 /// One kernel of the loss; `encode_ops` runs any sequence of them (tests run them one at a time).

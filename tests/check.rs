@@ -180,6 +180,8 @@ fn dump_round_trips_with_documented_names_and_shapes() {
     weak.tensor_with_shape("grad.linear3.weight", &[h, h]).unwrap();
     weak.tensor_with_shape("after.bn2.gamma", &[h]).unwrap();
     assert!(weak.meta("loss_config_toml").unwrap().contains("perspective"));
+    assert!(weak.meta("loss_config_toml").unwrap().contains("length_unit = \"mm\""), "the case records its unit");
+    assert!(readme.contains("length_unit"), "the README says what the unit of l_m and l_s is");
     let strong = load(dir.join("strong.safetensors")).unwrap();
     assert!(strong.meta("loss_config_toml").unwrap().contains("strong"));
 

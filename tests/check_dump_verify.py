@@ -35,6 +35,18 @@ def huber(e, delta=1.0):
     return 0.5 * e * e if abs(e) <= delta else delta * (abs(e) - 0.5 * delta)
 
 
+PER_MM = {"mm": 1.0, "cm": 0.1, "m": 0.001}
+
+
+def length_scale(case_meta):
+    """s of the 3D terms: the case's `length_unit` (in its `loss_config_toml`) per mm."""
+    for line in case_meta["loss_config_toml"].splitlines():
+        key, _, value = line.partition("=")
+        if key.strip() == "length_unit":
+            return PER_MM[value.strip().strip('"')]
+    raise SystemExit("loss_config_toml has no length_unit")
+
+
 def main(folder):
     inp, meta = load(folder, "inputs.safetensors")
     par, _ = load(folder, "params.safetensors")
@@ -68,7 +80,7 @@ def main(folder):
     m, vis, R, t, K, root = (inp[n] for n in ["view_mask", "vis", "rot", "trans", "intr", "root"])
     x2d, Xgt, v3 = inp["x2d"], inp["target3d"], inp["target_w"]
 
-    def losses(proj):
+    def losses(proj, s3):  # s3: the 3D terms' length unit per mm
         lm = nm = lr = nr = ls = ns = 0.0
         for f in range(F):
             n = sum(m[f * V + i] for i in range(V))
@@ -88,8 +100,8 @@ def main(folder):
                 for j in range(J):
                     w3 = v3[s * J + j]
                     for c in range(3):
-                        lm += m[s] * huber(Wb[j, c] - W[i, j, c])
-                        ls += m[s] * w3 * huber(X[s][j * 3 + c] - Xgt[(s * J + j) * 3 + c])
+                        lm += m[s] * huber(s3 * (Wb[j, c] - W[i, j, c]))
+                        ls += m[s] * w3 * huber(s3 * (X[s][j * 3 + c] - Xgt[(s * J + j) * 3 + c]))
                     ns += 3 * m[s] * w3
                     A = [Wb[j, c] + r[c] for c in range(3)]
                     Y = [sum(Rs[a * 3 + b] * A[b] for b in range(3)) + ts[a] for a in range(3)]
@@ -107,7 +119,7 @@ def main(folder):
         except FileNotFoundError:
             continue
         err = max(abs(a - b) for s in range(S) for a, b in zip(xn[s], got["X_N"][s * 3 * J:(s + 1) * 3 * J]))
-        lm, lr, ls = losses("orthographic" if case == "weak_orthographic" else "perspective")
+        lm, lr, ls = losses("orthographic" if case == "weak_orthographic" else "perspective", length_scale(cmeta))
         lam = 0.8
         l = lam * lm + (1 - lam) * lr if case != "strong" else ls
         print(f"{case}: max |X_N diff| {err:.2e}")

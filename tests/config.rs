@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use mvlift::config::{Config, SkeletonKind, Source, Supervision};
+use mvlift::config::{Config, LengthUnit, SkeletonKind, Source, Supervision};
 use mvlift::Error;
 
 fn configs_dir() -> PathBuf {
@@ -177,6 +177,20 @@ fn wrong_types_and_variants_are_rejected() {
     assert!(msg.contains("weak") && msg.contains("strong"), "{msg}");
     let (key, msg) = config_error("[model]\nhidden = \"big\"\n");
     assert_eq!(key, "model.hidden", "{msg}");
+}
+
+#[test]
+fn length_unit_parses_and_defaults_to_mm_for_older_configs() {
+    // A config saved before the key existed (a resumed run's config.toml) loads with mm.
+    let old = Config::from_toml_str("[loss]\nsupervision = \"weak\"\nhuber_delta = 1.0\n").unwrap();
+    assert_eq!(old.loss.length_unit, LengthUnit::Mm);
+    let cm = Config::from_toml_str("[loss]\nlength_unit = \"cm\"\n").unwrap();
+    assert_eq!(cm.loss.length_unit, LengthUnit::Cm);
+    assert!(cm.to_toml_string().contains("length_unit = \"cm\""), "a run saves the unit it trained with");
+    assert_eq!(mvlift::train::settings::loss_at(&cm, 0).length_unit, LengthUnit::Cm);
+    let (key, msg) = config_error("[loss]\nlength_unit = \"inch\"\n");
+    assert_eq!(key, "loss.length_unit");
+    assert!(msg.contains("mm") && msg.contains("cm"), "{msg}");
 }
 
 #[test]

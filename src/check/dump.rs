@@ -174,10 +174,10 @@ pub fn describe(name: &str) -> (&'static str, &'static str) {
         "target_w" => ("-", "v3: weights of the targets (0 = missing)"),
         "mu_x" | "sigma_x" => ("px", "input normalisation statistics of root-relative 2D (2J)"),
         "mu_X" | "sigma_X" => ("mm", "output statistics: X = X_N * sigma_X + mu_X (root entries 0)"),
-        "l_m" => ("mm", "L_M, the multi-view consistency loss (a mean, see below)"),
+        "l_m" => ("length_unit", "L_M, the multi-view consistency loss (a mean, see below), in the case's `length_unit`"),
         "l_r" => ("px", "L_R, the re-projection loss (a mean)"),
         "l" => ("-", "L = lambda L_M + (1 - lambda) L_R under weak supervision, L_S under strong: the optimised loss"),
-        "l_s" => ("mm", "L_S, the strong loss against target3d (a mean; computed in every case)"),
+        "l_s" => ("length_unit", "L_S, the strong loss against target3d (a mean; computed in every case), in the case's `length_unit`"),
         "X_N" => ("-", "the network's training-mode output (batch statistics, the dropout factors above)"),
         "dL_dX_N" => ("loss / 1", "dL/dX_N of the optimised loss L (rows of masked views are 0)"),
         n if n.starts_with("dropout") => ("-", "dropout factor of each ReLU output of batch norm l: 0 (dropped) or 1/(1-p)"),
@@ -239,19 +239,22 @@ pub fn readme_text(inputs: &CheckInputs, files: &[DumpFile]) -> String {
 const MATHS: &str = r#"## The losses (docs/maths.md, "The losses" to "Gradients")
 
 Per frame f, views i with masks m_i, n_f = sum_i m_i, joints j, coordinates c, Huber H with
-delta = 1 (H(r) = r^2 / 2 for |r| <= delta, delta (|r| - delta / 2) otherwise), lambda = 0.8:
+delta = 1 (H(r) = r^2 / 2 for |r| <= delta, delta (|r| - delta / 2) otherwise), lambda = 0.8.
+Every 3D tensor is in mm, but the 3D terms L_M and L_S are Huber of the residual in the case's
+`length_unit` (`loss_config_toml` in its metadata: "mm", "cm" or "m"): s = 1, 0.1 or 0.001 times
+the mm residual, delta in that unit, so l_m and l_s are in it too. L_R is in px with delta in px.
 
     X_ij    = X_N,ij * sigma_X + mu_X              camera-frame root-relative pose, mm
     W_ij    = R_i^T X_ij                           world-frame relative pose
     Wbar_j  = (1/n_f) sum_i m_i W_ij               mean pose over the frame's views
-    L_M     = (1/N_M) sum_f sum_i m_i sum_j sum_c H(Wbar_jc - W_ijc)
+    L_M     = (1/N_M) sum_f sum_i m_i sum_j sum_c H(s (Wbar_jc - W_ijc))
     A_j     = Wbar_j + r_f ;   Y_ij = R_i A_j + t_i
     p_ij    = (Y_x / Y_z, Y_y / Y_z)               perspective
     p_ij    = (Y_x, Y_y) / z_i,  z_i = (R_i r_f + t_i)_z held constant   orthographic (scaled)
     xbar_ij = K_i (p_ij, 1)  (first two rows)
     L_R     = (1/N_R) sum_f sum_i m_i sum_j v_ij sum_c H(xbar_ijc - x_ijc)
     L       = lambda L_M + (1 - lambda) L_R        weak cases
-    L_S     = (1/N_S) sum_f sum_i m_i sum_j v3_ij sum_c H(X_ijc - Xgt_ijc)   strong case: L = L_S
+    L_S     = (1/N_S) sum_f sum_i m_i sum_j v3_ij sum_c H(s (X_ijc - Xgt_ijc))   strong case: L = L_S
 
 Each sum is a mean over its weighted terms: N_M = 3 J sum_f n_f, N_R = 2 sum m_i v_ij,
 N_S = 3 sum m_i v3_ij (weights may be 0.5). The gradient flows through the mean pose in L_M

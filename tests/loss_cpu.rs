@@ -252,18 +252,19 @@ fn a_length_unit_rescales_only_the_3d_terms() {
         let base = LossConfig { supervision, lambda: 1.0, ..LossConfig::paper() };
         let cm = Settings::<f64>::from_config(&LossConfig { length_unit: LengthUnit::Cm, ..base });
         let mm = Settings::<f64>::from_config(&LossConfig { delta: 10.0, ..base });
-        let (fc, fm) = (losses_forward(&cm, &b, &rig.x_n, &rig.mu, &rig.sigma), losses_forward(&mm, &b, &rig.x_n, &rig.mu, &rig.sigma));
-        let tol = Tol { atol: 0.0, rtol: 1e-12 };
-        assert_close(&format!("{supervision:?}: L_M, L_S in cm"), &[fc.terms.l_m, fc.terms.l_s], &[fm.terms.l_m / 100.0, fm.terms.l_s / 100.0], tol);
+        let forward = |cfg: &Settings<f64>| losses_forward(cfg, &b, &rig.x_n, &rig.mu, &rig.sigma);
+        let (fc, fm) = (forward(&cm), forward(&mm));
+        let (got, want) = ([fc.terms.l_m, fc.terms.l_s], [fm.terms.l_m / 100.0, fm.terms.l_s / 100.0]);
+        assert_close(&format!("{supervision:?}: L_M, L_S in cm"), &got, &want, Tol { atol: 0.0, rtol: 1e-12 });
         assert!(fc.terms.l_m > 0.0 && fc.terms.l_s > 0.0);
         // lambda = 1 (weak) or strong: the optimised loss is a 3D term, its gradient scales too.
         let (gc, gm) = (losses_backward(&cm, &b, &fc, &rig.sigma), losses_backward(&mm, &b, &fm, &rig.sigma));
         let gm_cm: Vec<f64> = gm.iter().map(|g| g / 100.0).collect();
         assert_close(&format!("{supervision:?}: dL/dX_N in cm"), &gc, &gm_cm, Tol { atol: 1e-18, rtol: 1e-12 });
-        let px = Settings::<f64>::from_config(&LossConfig { length_unit: LengthUnit::M, ..base });
-        let fp = losses_forward(&px, &b, &rig.x_n, &rig.mu, &rig.sigma);
-        let f1 = losses_forward(&Settings::<f64>::from_config(&base), &b, &rig.x_n, &rig.mu, &rig.sigma);
-        assert_eq!(fp.terms.l_r, f1.terms.l_r, "L_R is in px whatever the length unit");
+        let in_m = forward(&Settings::<f64>::from_config(&LossConfig { length_unit: LengthUnit::M, ..base }));
+        let in_mm = forward(&Settings::<f64>::from_config(&base));
+        assert_eq!(in_m.terms.l_r, in_mm.terms.l_r, "L_R is in px whatever the length unit");
+        assert_eq!(fc.terms.l_r, in_mm.terms.l_r);
     }
 }
 

@@ -29,7 +29,7 @@ pub struct MetricRecord {
     /// Optimiser steps taken so far over the whole run.
     pub step: u64,
     pub split: Split,
-    /// Multi-view consistency `L_M`, mm (Huber).
+    /// Multi-view consistency `L_M` (Huber), in the run's `[loss] length_unit` (mm by default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub l_m: Option<f64>,
     /// Re-projection `L_R`, px (Huber).
@@ -38,7 +38,7 @@ pub struct MetricRecord {
     /// Weak total `L = lambda L_M + (1 - lambda) L_R`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub l: Option<f64>,
-    /// Strong baseline `L_S`, mm (Huber).
+    /// Strong baseline `L_S` (Huber), in the run's `[loss] length_unit` (mm by default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub l_s: Option<f64>,
     /// MPJPE of the evaluated split (val: the early-stopping criterion), mm.

@@ -89,7 +89,7 @@ impl Plotter {
             self.curve_panel(
                 path,
                 &top,
-                "Training loss terms (log scale; Huber: L_M, L_S in mm, L_R in px)",
+                "Training loss terms (log scale; Huber: L_M, L_S in [loss] length_unit, L_R in px)",
                 &train,
                 x_max,
                 true,

@@ -5,7 +5,7 @@
 
 mod loss_common;
 
-use loss_common::{assert_close, assert_close_f32, dot, flat, golden, numeric_grad, randn, Golden, GoldenCase, Rig, Tol};
+use loss_common::{assert_close, assert_close_f32, dot, flat, golden, numeric_grad, randn, Golden, GoldenCase, Rig, Tol, HUBER_3D};
 use mvlift::cpu::geometry::{self, Cameras, Real};
 use mvlift::cpu::loss::*;
 use mvlift::loss_config::LengthUnit;
@@ -13,14 +13,6 @@ use mvlift::loss_config::LengthUnit;
 // Central differences in f64 (see geometry_cpu.rs for the reasoning behind these numbers).
 const FD: Tol = Tol { atol: 1e-8, rtol: 1e-6 };
 const H: f64 = 1e-4;
-
-/// The 3D terms' Huber in each length unit, on residuals of a few mm: mm with delta 1 mm, cm with
-/// delta 0.2 cm and m with delta 0.002 m (2 mm), so the residuals straddle every threshold.
-const HUBER_3D: [ScaledHuber<f64>; 3] = [
-    ScaledHuber { delta: 1.0, scale: 1.0 },
-    ScaledHuber { delta: 0.2, scale: 0.1 },
-    ScaledHuber { delta: 0.002, scale: 0.001 },
-];
 
 /// [`FD`] for a 3D term in `h`'s unit: the term scales with `scale^2`, so does the absolute floor.
 fn fd_3d(h: ScaledHuber<f64>) -> Tol {
@@ -129,25 +121,6 @@ fn huber_backward_matches_finite_differences() {
 }
 
 #[test]
-fn scaled_huber_is_huber_of_the_residual_in_the_unit() {
-    // 25 mm in cm with delta 1 cm: the linear branch, 1 (2.5 - 0.5) = 2 cm; its slope per mm is 0.1.
-    let cm = ScaledHuber { delta: 1.0, scale: 0.1 };
-    assert!((cm.value(25.0f64) - 2.0).abs() < 1e-15 && (cm.derivative(-25.0f64) + 0.1).abs() < 1e-17);
-    // 4 mm in cm: the quadratic branch, 0.4^2 / 2 = 0.08; slope 0.1 * 0.4 = 0.04 per mm.
-    assert!((cm.value(4.0f64) - 0.08).abs() < 1e-15 && (cm.derivative(4.0f64) - 0.04).abs() < 1e-16);
-    // The identity H_d(s r) = s^2 H_{d/s}(r), on both branches and in every unit.
-    for h in HUBER_3D {
-        for r in [-30.0f64, -2.5, 0.3, 1.5, 12.0] {
-            let s = h.scale;
-            assert!((h.value(r) - s * s * huber(r, h.delta / s)).abs() <= 1e-12 * h.value(r), "{h:?} r = {r}");
-            let d = h.derivative(r) - s * s * huber_derivative(r, h.delta / s);
-            assert!(d.abs() <= 1e-12 * h.derivative(r).abs(), "{h:?} r = {r}");
-        }
-    }
-    assert_eq!(ScaledHuber::unscaled(1.0f64).value(-3.0), huber(-3.0, 1.0));
-}
-
-#[test]
 fn consistency_backward_matches_finite_differences() {
     let rig = Rig::random(23, 3, 4, 6);
     let d = rig.dims;
@@ -239,32 +212,6 @@ fn loss_backward_matches_finite_differences_every_setting() {
                 assert!(dx_n.iter().any(|&g| g.abs() > 1e-6), "{name}: the gradient is all zero");
             }
         }
-    }
-}
-
-#[test]
-fn a_length_unit_rescales_only_the_3d_terms() {
-    // H_d(s r) = s^2 H_{d/s}(r): in cm with delta 1 cm, L_M and L_S are 1/100 of mm's with delta
-    // 10 mm, and so are their gradients; L_R (px) does not see the unit.
-    let rig = Rig::random(30, 3, 4, 6);
-    let b = rig.view();
-    for supervision in [Supervision::Weak, Supervision::Strong] {
-        let base = LossConfig { supervision, lambda: 1.0, ..LossConfig::paper() };
-        let cm = Settings::<f64>::from_config(&LossConfig { length_unit: LengthUnit::Cm, ..base });
-        let mm = Settings::<f64>::from_config(&LossConfig { delta: 10.0, ..base });
-        let forward = |cfg: &Settings<f64>| losses_forward(cfg, &b, &rig.x_n, &rig.mu, &rig.sigma);
-        let (fc, fm) = (forward(&cm), forward(&mm));
-        let (got, want) = ([fc.terms.l_m, fc.terms.l_s], [fm.terms.l_m / 100.0, fm.terms.l_s / 100.0]);
-        assert_close(&format!("{supervision:?}: L_M, L_S in cm"), &got, &want, Tol { atol: 0.0, rtol: 1e-12 });
-        assert!(fc.terms.l_m > 0.0 && fc.terms.l_s > 0.0);
-        // lambda = 1 (weak) or strong: the optimised loss is a 3D term, its gradient scales too.
-        let (gc, gm) = (losses_backward(&cm, &b, &fc, &rig.sigma), losses_backward(&mm, &b, &fm, &rig.sigma));
-        let gm_cm: Vec<f64> = gm.iter().map(|g| g / 100.0).collect();
-        assert_close(&format!("{supervision:?}: dL/dX_N in cm"), &gc, &gm_cm, Tol { atol: 1e-18, rtol: 1e-12 });
-        let in_m = forward(&Settings::<f64>::from_config(&LossConfig { length_unit: LengthUnit::M, ..base }));
-        let in_mm = forward(&Settings::<f64>::from_config(&base));
-        assert_eq!(in_m.terms.l_r, in_mm.terms.l_r, "L_R is in px whatever the length unit");
-        assert_eq!(fc.terms.l_r, in_mm.terms.l_r);
     }
 }
 

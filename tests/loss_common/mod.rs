@@ -3,6 +3,7 @@
 #![allow(dead_code, clippy::needless_range_loop)]
 
 use mvlift::cpu::geometry::Dims;
+use mvlift::cpu::loss::ScaledHuber;
 use mvlift::loss_config::{LengthUnit, Projection};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
@@ -45,6 +46,14 @@ pub fn randn(seed: u64, n: usize, scale: f64) -> Vec<f64> {
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
+
+/// The 3D terms' Huber in each length unit, on residuals of a few mm: mm with delta 1 mm, cm with
+/// delta 0.2 cm and m with delta 0.002 m (2 mm), so the residuals straddle every threshold.
+pub const HUBER_3D: [ScaledHuber<f64>; 3] = [
+    ScaledHuber { delta: 1.0, scale: 1.0 },
+    ScaledHuber { delta: 0.2, scale: 0.1 },
+    ScaledHuber { delta: 0.002, scale: 0.001 },
+];
 
 /// The golden file's inputs and cases.
 pub struct Golden {

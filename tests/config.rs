@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use mvlift::config::{Config, InputNorm, SkeletonKind, Source, Supervision};
+use mvlift::config::{Config, InputNorm, LengthUnit, SkeletonKind, Source, Supervision};
 use mvlift::Error;
 
 fn configs_dir() -> PathBuf {
@@ -22,7 +22,7 @@ fn every_config_file_loads_and_validates() {
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();
     names.sort();
-    let expected = ["panoptic-body-hands.toml", "panoptic-body.toml", "quick.toml", "synthetic-bench.toml"];
+    let expected = ["panoptic-body-hands.toml", "panoptic-body.toml", "quick.toml", "synthetic-bench-hands.toml", "synthetic-bench.toml"];
     for want in expected {
         assert!(names.iter().any(|p| p.ends_with(want)), "configs/{want} is missing");
     }
@@ -51,7 +51,7 @@ fn keys(text: &str) -> Vec<(String, String)> {
 #[test]
 fn config_files_spell_out_and_comment_every_key() {
     let resolved = keys(&Config::default().to_toml_string());
-    for name in ["quick.toml", "synthetic-bench.toml", "panoptic-body.toml", "panoptic-body-hands.toml"] {
+    for name in ["quick.toml", "synthetic-bench.toml", "synthetic-bench-hands.toml", "panoptic-body.toml", "panoptic-body-hands.toml"] {
         let text = std::fs::read_to_string(configs_dir().join(name)).unwrap();
         let have = keys(&text);
         for k in &resolved {
@@ -190,6 +190,20 @@ fn input_norm_defaults_to_pixels_and_reads_each_convention() {
         assert_eq!(c.model.input_norm, want);
         assert_eq!(Config::from_toml_str(&c.to_toml_string()).unwrap(), c, "{text}: the resolved config reads back");
     }
+}
+
+#[test]
+fn length_unit_parses_and_defaults_to_mm_for_older_configs() {
+    // A config saved before the key existed (a resumed run's config.toml) loads with mm.
+    let old = Config::from_toml_str("[loss]\nsupervision = \"weak\"\nhuber_delta = 1.0\n").unwrap();
+    assert_eq!(old.loss.length_unit, LengthUnit::Mm);
+    let cm = Config::from_toml_str("[loss]\nlength_unit = \"cm\"\n").unwrap();
+    assert_eq!(cm.loss.length_unit, LengthUnit::Cm);
+    assert!(cm.to_toml_string().contains("length_unit = \"cm\""), "a run saves the unit it trained with");
+    assert_eq!(mvlift::train::settings::loss_at(&cm, 0).length_unit, LengthUnit::Cm);
+    let (key, msg) = config_error("[loss]\nlength_unit = \"inch\"\n");
+    assert_eq!(key, "loss.length_unit");
+    assert!(msg.contains("mm") && msg.contains("cm"), "{msg}");
 }
 
 #[test]

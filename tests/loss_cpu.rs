@@ -5,26 +5,28 @@
 
 mod loss_common;
 
-use loss_common::{assert_close, assert_close_f32, dot, flat, golden, numeric_grad, randn, Golden, Rig, Tol};
+use loss_common::{assert_close, assert_close_f32, dot, flat, golden, numeric_grad, randn, Golden, GoldenCase, Rig, Tol, HUBER_3D};
 use mvlift::cpu::geometry::{self, Cameras, Real};
 use mvlift::cpu::loss::*;
+use mvlift::loss_config::LengthUnit;
 
 // Central differences in f64 (see geometry_cpu.rs for the reasoning behind these numbers).
 const FD: Tol = Tol { atol: 1e-8, rtol: 1e-6 };
 const H: f64 = 1e-4;
 
-fn case_settings<T: Real>(g: &Golden, case: &serde_json::Value, supervision: Supervision) -> Settings<T> {
-    let projection = match case["projection"].as_str().unwrap() {
-        "perspective" => Projection::Perspective,
-        "orthographic" => Projection::Orthographic,
-        other => panic!("unknown projection {other}"),
-    };
+/// [`FD`] for a 3D term in `h`'s unit: the term scales with `scale^2`, so does the absolute floor.
+fn fd_3d(h: ScaledHuber<f64>) -> Tol {
+    Tol { atol: FD.atol * h.scale * h.scale, rtol: FD.rtol }
+}
+
+fn case_settings<T: Real>(g: &Golden, case: &GoldenCase, supervision: Supervision) -> Settings<T> {
     Settings {
         supervision,
-        projection,
+        projection: case.projection,
         lambda: T::from_f64(g.lambda),
-        delta: T::from_f64(g.delta),
-        detach_mean: case["detach_mean"].as_bool().unwrap(),
+        delta: T::from_f64(case.delta),
+        length_scale: T::from_f64(case.length_unit.per_mm()),
+        detach_mean: case.detach_mean,
         min_depth: T::from_f64(100.0),
     }
 }
@@ -58,8 +60,9 @@ fn check_golden<T: Real>(value_tol: Tol, grad_tol: Tol) {
     let (x_n, mu, sigma) = (cast(&r.x_n), cast(&r.mu), cast(&r.sigma));
     let back = |v: &[T]| v.iter().map(|x| x.as_f64()).collect::<Vec<f64>>();
     for case in &g.cases {
-        let name = format!("{} detach_mean={}", case["projection"], case["detach_mean"]);
-        let weak = case_settings::<T>(&g, case, Supervision::Weak);
+        let c = GoldenCase::of(case);
+        let name = &c.name;
+        let weak = case_settings::<T>(&g, &c, Supervision::Weak);
         let fwd = losses_forward(&weak, &b, &x_n, &mu, &sigma);
         let t = fwd.terms;
         let got = [t.l_m, t.l_r, t.l, t.l_s].map(|v| v.as_f64());
@@ -67,7 +70,7 @@ fn check_golden<T: Real>(value_tol: Tol, grad_tol: Tol) {
         assert_close(&format!("{name}: L_M, L_R, L, L_S"), &got, &want, value_tol);
         let dx = losses_backward(&weak, &b, &fwd, &sigma);
         assert_close(&format!("{name}: dL/dX"), &back(&dx), &flat(&case["dL_dX"]), grad_tol);
-        let strong = case_settings::<T>(&g, case, Supervision::Strong);
+        let strong = case_settings::<T>(&g, &c, Supervision::Strong);
         let fwd = losses_forward(&strong, &b, &x_n, &mu, &sigma);
         assert_close(
             &format!("{name}: strong L"),
@@ -129,17 +132,20 @@ fn consistency_backward_matches_finite_differences() {
         wbar
     };
     let dl_m = 0.7;
-    for detach_mean in [false, true] {
-        let wbar0 = mean(&w);
-        // detach_mean: the target is the mean of the unperturbed w, a constant.
-        let phi = |wp: &[f64]| {
-            let target = if detach_mean { wbar0.clone() } else { mean(wp) };
-            dl_m * consistency_forward(wp, &target, &rig.view_mask, d, 1.0)
-        };
-        let (mut dw, mut dwbar) = (vec![0.0; w.len()], vec![0.0; nb]);
-        consistency_backward(dl_m, &w, &wbar0, &rig.view_mask, d, 1.0, detach_mean, &mut dw, &mut dwbar);
-        geometry::mean_pose_backward(&dwbar, &rig.view_mask, d, &mut dw);
-        assert_close(&format!("dW (detach_mean {detach_mean})"), &dw, &numeric_grad(&w, H, phi), FD);
+    for h in HUBER_3D {
+        for detach_mean in [false, true] {
+            let wbar0 = mean(&w);
+            // detach_mean: the target is the mean of the unperturbed w, a constant.
+            let phi = |wp: &[f64]| {
+                let target = if detach_mean { wbar0.clone() } else { mean(wp) };
+                dl_m * consistency_forward(wp, &target, &rig.view_mask, d, h)
+            };
+            let (mut dw, mut dwbar) = (vec![0.0; w.len()], vec![0.0; nb]);
+            consistency_backward(dl_m, &w, &wbar0, &rig.view_mask, d, h, detach_mean, &mut dw, &mut dwbar);
+            geometry::mean_pose_backward(&dwbar, &rig.view_mask, d, &mut dw);
+            let name = format!("dW ({h:?}, detach_mean {detach_mean})");
+            assert_close(&name, &dw, &numeric_grad(&w, H, phi), fd_3d(h));
+        }
     }
 }
 
@@ -160,10 +166,12 @@ fn strong_loss_backward_matches_finite_differences() {
     let rig = Rig::random(27, 3, 4, 6);
     let d = rig.dims;
     let x: Vec<f64> = rig.target3d.iter().zip(randn(28, rig.target3d.len(), 2.0)).map(|(t, n)| t + n).collect();
-    let phi = |x: &[f64]| 1.3 * strong_loss_forward(x, &rig.target3d, &rig.view_mask, &rig.target_w, d, 1.0);
-    let mut dx = vec![0.0; x.len()];
-    strong_loss_backward(1.3, &x, &rig.target3d, &rig.view_mask, &rig.target_w, d, 1.0, &mut dx);
-    assert_close("dX", &dx, &numeric_grad(&x, H, phi), FD);
+    for h in HUBER_3D {
+        let phi = |x: &[f64]| 1.3 * strong_loss_forward(x, &rig.target3d, &rig.view_mask, &rig.target_w, d, h);
+        let mut dx = vec![0.0; x.len()];
+        strong_loss_backward(1.3, &x, &rig.target3d, &rig.view_mask, &rig.target_w, d, h, &mut dx);
+        assert_close(&format!("dX ({h:?})"), &dx, &numeric_grad(&x, H, phi), fd_3d(h));
+    }
 }
 
 /// The whole loss as a function of `x_n`, for finite differences; with `detach_mean` the
@@ -175,7 +183,7 @@ fn loss_of(cfg: &Settings<f64>, rig: &Rig, x_n: &[f64], x_n0: &[f64]) -> f64 {
         return fwd.terms.l.as_f64();
     }
     let fwd0 = losses_forward(cfg, &b, x_n0, &rig.mu, &rig.sigma);
-    let l_m = consistency_forward(&fwd.w, &fwd0.wbar, b.view_mask, b.dims, cfg.delta);
+    let l_m = consistency_forward(&fwd.w, &fwd0.wbar, b.view_mask, b.dims, cfg.huber_3d());
     total_forward(cfg.lambda, l_m, fwd.terms.l_r)
 }
 
@@ -183,20 +191,22 @@ fn loss_of(cfg: &Settings<f64>, rig: &Rig, x_n: &[f64], x_n0: &[f64]) -> f64 {
 fn loss_backward_matches_finite_differences_every_setting() {
     let rig = Rig::random(29, 3, 4, 6);
     let b = rig.view();
-    for supervision in [Supervision::Weak, Supervision::Strong] {
+    let units = [LengthUnit::Mm, LengthUnit::Cm];
+    for (supervision, length_unit) in [Supervision::Weak, Supervision::Strong].into_iter().flat_map(|s| units.map(|u| (s, u))) {
         for projection in [Projection::Perspective, Projection::Orthographic] {
             for detach_mean in [false, true] {
                 let cfg = Settings::<f64>::from_config(&LossConfig {
                     supervision,
                     projection,
                     detach_mean,
+                    length_unit,
                     ..LossConfig::paper()
                 });
                 let fwd = losses_forward(&cfg, &b, &rig.x_n, &rig.mu, &rig.sigma);
                 let dx_n = losses_backward(&cfg, &b, &fwd, &rig.sigma);
                 // x_n is normalised (~1): a smaller step keeps the X it implies within ~1e-2 mm.
                 let num = numeric_grad(&rig.x_n, 1e-6, |xn| loss_of(&cfg, &rig, xn, &rig.x_n));
-                let name = format!("dL/dX_N ({supervision:?}, {projection:?}, detach_mean {detach_mean})");
+                let name = format!("dL/dX_N ({supervision:?}, {length_unit:?}, {projection:?}, detach_mean {detach_mean})");
                 // Step 1e-6 on values ~1: rounding ~1e-16 * L / 1e-6; relative 1e-5 with a floor.
                 assert_close(&name, &dx_n, &num, Tol { atol: 1e-9, rtol: 1e-5 });
                 assert!(dx_n.iter().any(|&g| g.abs() > 1e-6), "{name}: the gradient is all zero");

@@ -4,29 +4,36 @@
 // The CPU twins are the separate ops `cpu::batchnorm` and `cpu::activation`; these kernels
 // compute the same values in the same order.
 //
-// Training:   mean_f = (1/B) sum_b z_bf,  var_f = (1/B) sum_b (z_bf - mean_f)^2,
-//             xhat = (z - mean) / sqrt(var + eps),  y = gamma xhat + beta,
+// Training, the statistics over the real rows only (m_b = row_mask[b] in {0, 1}, 0 for a padding
+// view; n = sum_b m_b >= 1):
+//             mean_f = (1/n) sum_b m_b z_bf,  var_f = (1/n) sum_b m_b (z_bf - mean_f)^2,
+//             xhat = (z - mean) / sqrt(var + eps) on every row,  y = gamma xhat + beta,
 //             a = relu(y) keep / (1 - p),
 //             running_mean = (1 - mom) running_mean + mom mean,
-//             running_var  = (1 - mom) running_var  + mom var * B / (B - 1)   (unbiased, as PyTorch)
+//             running_var  = (1 - mom) running_var  + mom var * n / (n - 1)   (unbiased, as PyTorch)
 // Evaluation: a = relu(gamma (z - running_mean) / sqrt(running_var + eps) + beta)   (no dropout)
 // Backward:   dy = da [y > 0] keep / (1 - p), computed as da / (1 - p) where a > 0 and 0 elsewhere
 //             (a > 0 exactly when y > 0 and the element is kept, since 1 / (1 - p) >= 1), so y
 //             is never stored;
-//             dgamma = sum_b dy xhat,  dbeta = sum_b dy,
-//             dz = gamma invstd / B (B dy - sum_b dy - xhat sum_b dy xhat)
+//             dgamma = sum_b dy xhat,  dbeta = sum_b dy   (every row),
+//             dz = gamma invstd / n (n dy - m (sum_b dy + xhat sum_b dy xhat)), i.e. the first
+//             form on a real row and gamma invstd / n (n dy) on a padding row
 // The keep mask comes from a counter-based hash of (seed, step, layer, element b H + f), which
 // the CPU twin (src/model.rs `dropout_hash`) computes bit for bit, so both backends drop the
 // same elements.
 //
-// Shapes: z, xhat, a, da, dz (B, H); gamma, beta, dgamma, dbeta (H);
+// Shapes: z, xhat, a, da, dz (B, H); row_mask (B); gamma, beta, dgamma, dbeta (H);
 //         stats (2, H) = [mean; invstd] of the last training pass; running (2, H) = [mean; var]
 
 struct BatchnormDims {
-    rows: u32,      // B
-    features: u32,  // H
+    rows: u32,         // B
+    features: u32,     // H
     eps: f32,
     momentum: f32,
+    beta_offset: u32,  // where dbeta starts in `dparams`, in floats (the backward pass's)
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // Bound in training only: evaluation applies no dropout and binds no dropout uniform.
@@ -82,6 +89,17 @@ fn keep_scale(i: u32) -> f32 {
 @group(0) @binding(7) var<storage, read_write> stats: array<f32>;
 @group(0) @binding(8) var<storage, read_write> running: array<f32>;
 @group(0) @binding(9) var<storage, read_write> a: array<f32>;
+// 1 for a real row, 0 for a padding view (B): read by the training forward and the backward.
+@group(0) @binding(20) var<storage, read> row_mask: array<f32>;
+
+// The number of real rows, n >= 1 (the host rejects a batch without one).
+fn real_rows() -> f32 {
+    var n = 0.0;
+    for (var b = 0u; b < dims.rows; b++) {
+        if (row_mask[b] != 0.0) { n += 1.0; }
+    }
+    return n;
+}
 
 // The statistics of feature f over the batch, written to `stats` with the running averages
 // updated; returns (mean, invstd, gamma, beta), what each element of f needs (loaded once: a load
@@ -90,19 +108,27 @@ fn train_statistics(f: u32) -> vec4<f32> {
     let h = dims.features;
     let bsz = dims.rows;
     var s = 0.0;
-    for (var b = 0u; b < bsz; b++) { s += z[b * h + f]; }
-    let mean = s / f32(bsz);
+    var n = 0.0;
+    for (var b = 0u; b < bsz; b++) {
+        if (row_mask[b] != 0.0) {
+            s += z[b * h + f];
+            n += 1.0;
+        }
+    }
+    let mean = s / n;
     var ss = 0.0;
     for (var b = 0u; b < bsz; b++) {
-        let d = z[b * h + f] - mean;
-        ss += d * d;
+        if (row_mask[b] != 0.0) {
+            let d = z[b * h + f] - mean;
+            ss += d * d;
+        }
     }
-    let variance = ss / f32(bsz);
+    let variance = ss / n;
     let invstd = 1.0 / sqrt(variance + dims.eps);
     stats[f] = mean;
     stats[h + f] = invstd;
     var unbiased = variance;
-    if (bsz > 1u) { unbiased = ss / f32(bsz - 1u); }
+    if (n > 1.0) { unbiased = ss / (n - 1.0); }
     let mom = dims.momentum;
     running[f] = (1.0 - mom) * running[f] + mom * mean;
     running[h + f] = (1.0 - mom) * running[h + f] + mom * unbiased;
@@ -130,7 +156,8 @@ fn batchnorm_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
 
 // Entry points that only read what training wrote use their own binding numbers (10 and up), so
 // every binding keeps one access mode: evaluation binds 0, 3-5, 9 and 10 (no dropout uniform:
-// it applies none); backward binds 0, 1, 4 and 11-17; the residual variants add 18 and 19.
+// it applies none); training binds 0-9 and 20; backward binds 0, 1, 4, 11-16 and 20; the
+// residual variants add 18 and 19.
 @group(0) @binding(10) var<storage, read> running_in: array<f32>;
 
 // (mean, invstd, gamma, beta) of feature f in evaluation.
@@ -194,8 +221,9 @@ fn batchnorm_residual_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>
 @group(0) @binding(13) var<storage, read> xhat_in: array<f32>;
 @group(0) @binding(14) var<storage, read> stats_in: array<f32>;
 @group(0) @binding(15) var<storage, read_write> dz: array<f32>;
-@group(0) @binding(16) var<storage, read_write> dgamma: array<f32>;
-@group(0) @binding(17) var<storage, read_write> dbeta: array<f32>;
+// dgamma at [0, H) and dbeta at [beta_offset, beta_offset + H): one binding for both (they lie
+// in that order in the gradient buffer), so the pass binds 8 storage buffers with the row mask.
+@group(0) @binding(16) var<storage, read_write> dparams: array<f32>;
 
 // The gradient at y of element i (see the header).
 fn dy_at(i: u32) -> f32 {
@@ -216,12 +244,17 @@ fn batchnorm_backward(@builtin(global_invocation_id) gid: vec3<u32>) {
         sum_dy += d;
         sum_dy_xhat += d * xhat_in[i];
     }
-    dgamma[f] = sum_dy_xhat;
-    dbeta[f] = sum_dy;
-    let n = f32(bsz);
+    dparams[f] = sum_dy_xhat;
+    dparams[dims.beta_offset + f] = sum_dy;
+    let n = real_rows();
     let k = gamma[f] * stats_in[h + f] / n;
     for (var b = 0u; b < bsz; b++) {
         let i = b * h + f;
-        dz[i] = k * (n * dy_at(i) - sum_dy - xhat_in[i] * sum_dy_xhat);
+        if (row_mask[b] != 0.0) {
+            dz[i] = k * (n * dy_at(i) - sum_dy - xhat_in[i] * sum_dy_xhat);
+        } else {
+            // A padding row does not move the statistics: only the direct path remains.
+            dz[i] = k * (n * dy_at(i));
+        }
     }
 }

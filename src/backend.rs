@@ -63,12 +63,20 @@ pub trait Backend {
     fn set_adam_state(&mut self, m: &[f32], v: &[f32], t: u32) -> Result<()>;
     fn adam_state(&self) -> Result<(Vec<f32>, Vec<f32>, u32)>;
 
-    /// Runs the network on `rows` samples; keeps what `backward` needs in training mode.
-    fn forward(&mut self, input: &[f32], rows: usize, mode: Mode) -> Result<()>;
+    /// Runs the network on `rows` samples, every row real; keeps what `backward` needs in
+    /// training mode.
+    fn forward(&mut self, input: &[f32], rows: usize, mode: Mode) -> Result<()> {
+        self.forward_masked(input, rows, mode, None)
+    }
+    /// [`Backend::forward`] with the training batch-norm statistics over the rows that
+    /// `row_mask` (rows) marks real (1; 0 = a padding view), as `train_step` runs it with the
+    /// batch's `view_mask`; `None`: every row. Evaluation ignores the mask (it normalises with
+    /// the running statistics). A mask with no real row is an error ([`check_row_mask`]).
+    fn forward_masked(&mut self, input: &[f32], rows: usize, mode: Mode, row_mask: Option<&[f32]>) -> Result<()>;
     /// The output of the last `forward`, (rows, 3J).
     fn output(&self) -> Result<Vec<f32>>;
-    /// Back-propagates `dout` (rows, 3J) through the last training `forward`, writing every
-    /// parameter gradient.
+    /// Back-propagates `dout` (rows, 3J) through the last training `forward` (with its row mask),
+    /// writing every parameter gradient.
     fn backward(&mut self, dout: &[f32]) -> Result<()>;
     /// One Adam step over every parameter with the current gradients.
     fn adam_step(&mut self, hp: &AdamHyper) -> Result<()>;
@@ -119,6 +127,22 @@ pub fn check_input(spec: &MlpSpec, max_rows: usize, input: &[f32], rows: usize) 
     }
     if input.len() != rows * spec.in_dim() {
         return Err(Error::shape("input", &[rows, spec.in_dim()], &[input.len()]));
+    }
+    Ok(())
+}
+
+/// Checks a row mask of `rows` rows (the batch's `view_mask`, (F, V) flattened): one value per
+/// row, each 0 or 1, at least one 1 (batch norm's statistics need a real row).
+pub fn check_row_mask(row_mask: &[f32], rows: usize) -> Result<()> {
+    use crate::error::Error;
+    if row_mask.len() != rows {
+        return Err(Error::shape("row_mask", &[rows], &[row_mask.len()]));
+    }
+    if let Some(b) = row_mask.iter().position(|&m| m != 0.0 && m != 1.0) {
+        return Err(Error::size("row_mask", format!("row {b} has weight {}, a row is real (1) or padding (0)", row_mask[b])));
+    }
+    if !row_mask.contains(&1.0) {
+        return Err(Error::size("row_mask", format!("none of the {rows} rows is a real view: batch norm needs at least one")));
     }
     Ok(())
 }

@@ -59,25 +59,38 @@ fn linear_backward_matches_finite_differences() {
     assert_close("linear db", &db, &numeric(&bias, 1e-2, &all(o), |bb| loss(&x, &w, bb)), FD);
 }
 
+/// Rows 1, 4 and 5 of 8 are padding views (three real rows in a frame of four views, then a
+/// frame with two).
+const PADDED_ROWS: [f32; 8] = [1.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0];
+
 #[test]
 fn batchnorm_backward_matches_finite_differences() {
-    let (b, h) = (6, 5);
+    let b = PADDED_ROWS.len();
+    batchnorm_backward_matches_fd(b, None);
+    // The statistics over the real rows only; the upstream gradient r is nonzero on the padding
+    // rows too, so their dx (the direct path alone) and their share of dgamma, dbeta are checked.
+    batchnorm_backward_matches_fd(b, Some(&PADDED_ROWS));
+}
+
+fn batchnorm_backward_matches_fd(b: usize, row_mask: Option<&[f32]>) {
+    let h = 5;
     let x: Vec<f32> = uniform(5, b * h, -2.0, 2.0);
     let (gamma, beta, r) = (uniform(6, h, 0.5, 1.5), uniform(7, h, -0.5, 0.5), uniform(8, b * h, -1.0, 1.0));
     let forward = |x: &[f32], gamma: &[f32], beta: &[f32]| {
         let (mut y, mut xhat, mut stats, mut running) = (vec![0.0; b * h], vec![0.0; b * h], vec![0.0; 2 * h], vec![0.0; 2 * h]);
-        cpu::batchnorm::batchnorm_forward_train(x, gamma, beta, b, h, BN_EPS, BN_MOMENTUM, &mut y, &mut xhat, &mut stats, &mut running);
+        cpu::batchnorm::batchnorm_forward_train(x, row_mask, gamma, beta, b, h, BN_EPS, BN_MOMENTUM, &mut y, &mut xhat, &mut stats, &mut running);
         (y, xhat, stats)
     };
     let loss = |x: &[f32], g: &[f32], bt: &[f32]| dot(&r, &forward(x, g, bt).0);
     let (_, xhat, stats) = forward(&x, &gamma, &beta);
     let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; b * h], vec![0.0; h], vec![0.0; h]);
-    cpu::batchnorm::batchnorm_backward(&r, &xhat, &gamma, &stats, b, h, &mut dx, &mut dgamma, &mut dbeta);
+    cpu::batchnorm::batchnorm_backward(&r, row_mask, &xhat, &gamma, &stats, b, h, &mut dx, &mut dgamma, &mut dbeta);
     // Normalisation divides by a batch std of ~1: h = 1e-2 keeps curvature error ~1e-4.
     let tol = Tolerance::new(5e-4, 2e-3);
-    assert_close("batchnorm dx", &dx, &numeric(&x, 1e-2, &all(b * h), |x| loss(x, &gamma, &beta)), tol);
-    assert_close("batchnorm dgamma", &dgamma, &numeric(&gamma, 1e-2, &all(h), |g| loss(&x, g, &beta)), tol);
-    assert_close("batchnorm dbeta", &dbeta, &numeric(&beta, 1e-2, &all(h), |bt| loss(&x, &gamma, bt)), tol);
+    let what = if row_mask.is_some() { "batchnorm (padded rows)" } else { "batchnorm" };
+    assert_close(&format!("{what} dx"), &dx, &numeric(&x, 1e-2, &all(b * h), |x| loss(x, &gamma, &beta)), tol);
+    assert_close(&format!("{what} dgamma"), &dgamma, &numeric(&gamma, 1e-2, &all(h), |g| loss(&x, g, &beta)), tol);
+    assert_close(&format!("{what} dbeta"), &dbeta, &numeric(&beta, 1e-2, &all(h), |bt| loss(&x, &gamma, bt)), tol);
 }
 
 #[test]
@@ -120,6 +133,19 @@ fn residual_backward_matches_finite_differences() {
 
 #[test]
 fn whole_network_backward_matches_finite_differences() {
+    whole_network_matches_fd(None);
+}
+
+/// The network with every batch norm over the real rows of a batch of 6 frames x 4 views where
+/// some views are padding, the upstream gradient nonzero on every row.
+#[test]
+fn whole_network_backward_with_padding_views_matches_finite_differences() {
+    let mask: Vec<f32> = (0..24).map(|b| if b % 4 == 3 && b % 8 != 3 || b == 10 { 0.0 } else { 1.0 }).collect();
+    assert_eq!(mask.iter().filter(|&&m| m == 0.0).count(), 4);
+    whole_network_matches_fd(Some(&mask));
+}
+
+fn whole_network_matches_fd(row_mask: Option<&[f32]>) {
     let spec = MlpSpec { joints: 4, visibility_input: false, hidden: 16, blocks: 2, dropout: 0.25 };
     let rows = 24;
     let input = uniform(15, rows * spec.in_dim(), -2.0, 2.0);
@@ -127,7 +153,7 @@ fn whole_network_backward_matches_finite_differences() {
     let mode = Mode::Train { seed: 21, step: 4 };
     let mut net = CpuBackend::new(&spec, rows, 3).unwrap();
     let params = net.params().unwrap();
-    net.forward(&input, rows, mode).unwrap();
+    net.forward_masked(&input, rows, mode, row_mask).unwrap();
     let pattern = net.relu_pattern();
     net.backward(&r).unwrap();
     let grads = net.grads().unwrap();
@@ -137,7 +163,7 @@ fn whole_network_backward_matches_finite_differences() {
     let h = 1e-3f32;
     let mut loss_on_piece = |p: &[f32]| -> Option<f64> {
         net.set_params(p).unwrap();
-        net.forward(&input, rows, mode).unwrap();
+        net.forward_masked(&input, rows, mode, row_mask).unwrap();
         (net.relu_pattern() == pattern).then(|| dot(&r, &net.output().unwrap()))
     };
     let layout = spec.param_layout().layout;

@@ -1,5 +1,6 @@
-//! The whole network on the GPU against the CPU reference: forward (training and evaluation),
-//! every parameter gradient, and five Adam steps from one seed.
+//! The whole network on the GPU against the CPU reference: forward (training, with every row
+//! real and with padding views, and evaluation), every parameter gradient, and five Adam steps
+//! from one seed.
 
 mod common;
 
@@ -45,20 +46,25 @@ fn forward_backward_matches_cpu(mut gpu: GpuBackend) {
     let input = uniform(1, ROWS * spec.in_dim(), -2.0, 2.0);
     let dout = uniform(2, ROWS * spec.out_dim(), -1.0, 1.0);
     let mode = Mode::Train { seed: 99, step: 5 };
-    for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
-        b.forward(&input, ROWS, mode).unwrap();
-        b.backward(&dout).unwrap();
+    // Frames of 4 views with the last view of every third frame padding (and the output
+    // gradient nonzero there too).
+    let padded: Vec<f32> = (0..ROWS).map(|b| if b % 12 == 11 { 0.0 } else { 1.0 }).collect();
+    for (what, row_mask) in [("train", None), ("train, padding views", Some(&padded[..]))] {
+        for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
+            b.forward_masked(&input, ROWS, mode, row_mask).unwrap();
+            b.backward(&dout).unwrap();
+        }
+        let want = cpu.output().unwrap();
+        assert_close(&format!("output ({what})"), &gpu.output().unwrap(), &want, deep(&want));
+        let (gc, gg) = (cpu.grads().unwrap(), gpu.grads().unwrap());
+        let layout = spec.param_layout().layout;
+        for t in &layout.tensors {
+            let want = &gc[t.range()];
+            assert_close(&format!("d{} ({what})", t.name), &gg[t.range()], want, deep(want));
+        }
+        let (sc, sg) = (cpu.bn_state().unwrap(), gpu.bn_state().unwrap());
+        assert_close(&format!("bn running stats ({what})"), &sg, &sc, Tolerance::new(1e-5, 1e-5));
     }
-    let want = cpu.output().unwrap();
-    assert_close("output (train)", &gpu.output().unwrap(), &want, deep(&want));
-    let (gc, gg) = (cpu.grads().unwrap(), gpu.grads().unwrap());
-    let layout = spec.param_layout().layout;
-    for t in &layout.tensors {
-        let want = &gc[t.range()];
-        assert_close(&format!("d{}", t.name), &gg[t.range()], want, deep(want));
-    }
-    let (sc, sg) = (cpu.bn_state().unwrap(), gpu.bn_state().unwrap());
-    assert_close("bn running stats", &sg, &sc, Tolerance::new(1e-5, 1e-5));
 
     for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
         b.forward(&input, ROWS, Mode::Eval).unwrap();

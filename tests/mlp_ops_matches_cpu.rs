@@ -89,7 +89,14 @@ fn linear_backward_params_matches_cpu() {
 }
 
 fn bn_dims() -> BatchnormDims {
-    BatchnormDims { rows: B as u32, features: H as u32, eps: BN_EPS, momentum: BN_MOMENTUM }
+    BatchnormDims { rows: B as u32, features: H as u32, eps: BN_EPS, momentum: BN_MOMENTUM, beta_offset: 0, _pad: [0; 3] }
+}
+
+/// The row masks the training kernels are checked with: every row real (what a batch without
+/// padding binds), and frames of 5 views where some views are padding (rows 4, 9, ... and 12).
+fn row_masks() -> [(&'static str, Vec<f32>); 2] {
+    let padded = (0..B).map(|b| if b % 5 == 4 || b == 12 { 0.0 } else { 1.0 }).collect();
+    [("all rows real", vec![1.0; B]), ("padding views", padded)]
 }
 
 /// Pre-activations with a per-feature offset and scale, as real layers have.
@@ -128,9 +135,9 @@ struct CpuTrain {
     a: Vec<f32>,
 }
 
-fn cpu_train(x: &[f32], gamma: &[f32], beta: &[f32]) -> CpuTrain {
+fn cpu_train(x: &[f32], row_mask: &[f32], gamma: &[f32], beta: &[f32]) -> CpuTrain {
     let mut c = CpuTrain { y: vec![0.0; B * H], xhat: vec![0.0; B * H], stats: vec![0.0; 2 * H], running: running_init(), a: vec![0.0; B * H] };
-    cpu::batchnorm::batchnorm_forward_train(x, gamma, beta, B, H, BN_EPS, BN_MOMENTUM, &mut c.y, &mut c.xhat, &mut c.stats, &mut c.running);
+    cpu::batchnorm::batchnorm_forward_train(x, Some(row_mask), gamma, beta, B, H, BN_EPS, BN_MOMENTUM, &mut c.y, &mut c.xhat, &mut c.stats, &mut c.running);
     cpu::activation::relu_dropout_forward(&c.y, Some(&mask()), &mut c.a);
     c
 }
@@ -145,8 +152,15 @@ fn assert_activation(what: &str, got: &[f32], want: &[f32]) {
 
 #[test]
 fn batchnorm_forward_train_matches_cpu() {
+    for (rows, row_mask) in row_masks() {
+        eprintln!("{rows}");
+        forward_train_matches_cpu(&row_mask);
+    }
+}
+
+fn forward_train_matches_cpu(row_mask: &[f32]) {
     let (x, gamma, beta) = (bn_input(), uniform(12, H, 0.5, 1.5), uniform(13, H, -0.5, 0.5));
-    let want = cpu_train(&x, &gamma, &beta);
+    let want = cpu_train(&x, row_mask, &gamma, &beta);
     let args = vec![
         Arg::uniform(&bn_dims()),
         Arg::uniform(&dropout()),
@@ -158,6 +172,7 @@ fn batchnorm_forward_train_matches_cpu() {
         Arg::ReadWrite(vec![0.0; 2 * H]),
         Arg::ReadWrite(running_init()),
         Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::Read(row_mask.to_vec()),
     ];
     let Some(out) = run(MlpKernel::BatchnormForwardTrain, args, groups_1d(H, batchnorm::WG)) else { return };
     assert_close("batchnorm_forward_train xhat", out[6].data(), &want.xhat, BN);
@@ -192,7 +207,8 @@ fn batchnorm_forward_eval_matches_cpu() {
 fn batchnorm_residual_forward_matches_cpu() {
     // The end of a residual block: a as in batchnorm_forward_*, and h_{k+1} = a + h_k.
     let (x, gamma, beta, skip) = (bn_input(), uniform(40, H, 0.5, 1.5), uniform(41, H, -0.5, 0.5), uniform(42, B * H, -1.0, 1.0));
-    let want = cpu_train(&x, &gamma, &beta);
+    let [_, (_, row_mask)] = row_masks();
+    let want = cpu_train(&x, &row_mask, &gamma, &beta);
     let mut want_sum = vec![0.0; B * H];
     cpu::residual::residual_forward(&want.a, &skip, &mut want_sum);
     let args = vec![
@@ -206,6 +222,7 @@ fn batchnorm_residual_forward_matches_cpu() {
         Arg::ReadWrite(vec![0.0; 2 * H]),
         Arg::ReadWrite(running_init()),
         Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::Read(row_mask),
         Arg::Read(skip.clone()),
         Arg::ReadWrite(vec![0.0; B * H]),
     ];
@@ -213,7 +230,7 @@ fn batchnorm_residual_forward_matches_cpu() {
     assert_close("batchnorm_residual_forward_train xhat", out[6].data(), &want.xhat, BN);
     assert_close("batchnorm_residual_forward_train running", out[8].data(), &want.running, BN);
     assert_activation("batchnorm_residual_forward_train a", out[9].data(), &want.a);
-    assert_close("batchnorm_residual_forward_train h", out[11].data(), &want_sum, BN);
+    assert_close("batchnorm_residual_forward_train h", out[12].data(), &want_sum, BN);
 
     let running = running_init();
     let (mut y, mut a, mut sum) = (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; B * H]);
@@ -237,16 +254,28 @@ fn batchnorm_residual_forward_matches_cpu() {
 
 #[test]
 fn batchnorm_backward_matches_cpu() {
+    for (rows, row_mask) in row_masks() {
+        eprintln!("{rows}");
+        backward_matches_cpu(&row_mask);
+    }
+}
+
+fn backward_matches_cpu(row_mask: &[f32]) {
     // xhat, stats and a from a real training forward, so the backward sees consistent inputs.
     let (x, gamma, beta) = (bn_input(), uniform(16, H, 0.5, 1.5), uniform(17, H, -0.5, 0.5));
-    let f = cpu_train(&x, &gamma, &beta);
+    let f = cpu_train(&x, row_mask, &gamma, &beta);
+    // Nonzero on the padding rows too (the losses give them 0; the op must not rely on it).
     let da = uniform(18, B * H, -1.0, 1.0);
     let mut dy = vec![0.0; B * H];
     cpu::activation::relu_dropout_backward(&f.y, &da, Some(&mask()), &mut dy);
     let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; B * H], vec![0.0; H], vec![0.0; H]);
-    cpu::batchnorm::batchnorm_backward(&dy, &f.xhat, &gamma, &f.stats, B, H, &mut dx, &mut dgamma, &mut dbeta);
+    cpu::batchnorm::batchnorm_backward(&dy, Some(row_mask), &f.xhat, &gamma, &f.stats, B, H, &mut dx, &mut dgamma, &mut dbeta);
+    // dgamma and dbeta share one binding, dbeta `beta_offset` floats in, as in the gradient
+    // buffer's layout (with a gap that the kernel must leave alone).
+    let beta_offset = H + 5;
+    let dims = BatchnormDims { beta_offset: beta_offset as u32, ..bn_dims() };
     let args = vec![
-        Arg::uniform(&bn_dims()),
+        Arg::uniform(&dims),
         Arg::uniform(&dropout()),
         Arg::Read(gamma),
         Arg::Read(da),
@@ -254,13 +283,15 @@ fn batchnorm_backward_matches_cpu() {
         Arg::Read(f.xhat),
         Arg::Read(f.stats),
         Arg::ReadWrite(vec![0.0; B * H]),
-        Arg::ReadWrite(vec![0.0; H]),
-        Arg::ReadWrite(vec![0.0; H]),
+        Arg::ReadWrite(vec![7.0; beta_offset + H]),
+        Arg::Read(row_mask.to_vec()),
     ];
     let Some(out) = run(MlpKernel::BatchnormBackward, args, groups_1d(H, batchnorm::WG)) else { return };
     assert_close("batchnorm_backward dz", out[7].data(), &dx, BN);
-    assert_close("batchnorm_backward dgamma", out[8].data(), &dgamma, BN);
-    assert_close("batchnorm_backward dbeta", out[9].data(), &dbeta, BN);
+    let dparams = out[8].data();
+    assert_close("batchnorm_backward dgamma", &dparams[..H], &dgamma, BN);
+    assert_close("batchnorm_backward dbeta", &dparams[beta_offset..], &dbeta, BN);
+    assert!(dparams[H..beta_offset].iter().all(|&v| v == 7.0), "the gap between dgamma and dbeta was written");
 }
 
 #[test]

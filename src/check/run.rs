@@ -193,7 +193,8 @@ pub fn reference_case(inputs: &CheckInputs, name: &str, loss: &LossConfig) -> Re
     let mut fwd = CpuBackend::new(&inputs.spec, rows, inputs.init_seed)?;
     fwd.set_params(&inputs.params0)?;
     fwd.set_bn_state(&inputs.bn0)?;
-    fwd.forward(&inputs.batch.input, rows, Mode::Train { seed: inputs.dropout_seed, step: inputs.step })?;
+    let mode = Mode::Train { seed: inputs.dropout_seed, step: inputs.step };
+    fwd.forward_masked(&inputs.batch.input, rows, mode, Some(&inputs.batch.view_mask))?;
     let x_n = fwd.output()?;
     let (terms, dx_n) = loss_forward_backward(loss, &inputs.batch, &x_n, &inputs.norm.mu_3d, &inputs.norm.sigma_3d)?;
     if terms != result.losses {

@@ -1,14 +1,20 @@
 //! Batch normalisation over the batch dimension of a (B, H) matrix.
 //!
-//! Training: `xhat = (x - mean) / sqrt(var + eps)` with the batch's mean and biased variance,
-//! `y = gamma xhat + beta`; the running averages move by `momentum` towards the batch mean and the
-//! unbiased variance (PyTorch's convention). Evaluation uses the running averages.
-//! Backward: `dgamma = sum dy xhat`, `dbeta = sum dy`,
-//! `dx = gamma invstd / B (B dy - sum dy - xhat sum dy xhat)`.
+//! Training: the statistics are over the batch's real rows only: with row weights m_b in {0, 1}
+//! (`row_mask`, the batch's `view_mask`; `None`: every row is real) and n = sum m_b >= 1,
+//! `mean = sum m x / n`, `var = sum m (x - mean)^2 / n`; every row, padding included, is
+//! normalised with them: `xhat = (x - mean) / sqrt(var + eps)`, `y = gamma xhat + beta`. The
+//! running averages move by `momentum` towards the mean and the unbiased variance
+//! `sum m (x - mean)^2 / (n - 1)` (PyTorch's convention, with B replaced by n). Evaluation uses
+//! the running averages.
+//! Backward (sums over every row): `dgamma = sum dy xhat`, `dbeta = sum dy`,
+//! `dx = gamma invstd / n (n dy - m (sum dy + xhat sum dy xhat))`, computed as
+//! `gamma invstd / n (n dy - sum dy - xhat sum dy xhat)` on a real row and `gamma invstd dy` on a
+//! padding row (docs/maths.md derives it).
 //!
 //! # Shapes
-//! x, y, xhat, dy, dx (B, H); gamma, beta, dgamma, dbeta (H); stats (2, H) = [mean; invstd];
-//! running (2, H) = [mean; var].
+//! x, y, xhat, dy, dx (B, H); row_mask (B); gamma, beta, dgamma, dbeta (H);
+//! stats (2, H) = [mean; invstd]; running (2, H) = [mean; var].
 
 use crate::cpu::par::{for_element_blocks, for_row_blocks, for_row_blocks_of};
 
@@ -16,13 +22,37 @@ use crate::cpu::par::{for_element_blocks, for_row_blocks, for_row_blocks_of};
 // the statistics do not depend on the thread count (`cpu::par`). The loops go row by row so that
 // they read the (B, H) buffers in memory order.
 
-/// `sum[f] = sum over rows b of term(p[b, f], q[b, f], c[f])` for every feature f, in row order;
-/// p, q (B, H), c (H). A term that needs fewer inputs ignores the rest (callers pass `p` again).
-fn feature_sums(rows: usize, h: usize, p: &[f32], q: &[f32], c: &[f32], sum: &mut [f32], term: impl Fn(f32, f32, f32) -> f32 + Sync) {
+/// Whether row `b` is a real row of `row_mask` (B) (`None`: every row is).
+fn is_real(row_mask: Option<&[f32]>, b: usize) -> bool {
+    row_mask.is_none_or(|m| m[b] != 0.0)
+}
+
+/// The number of real rows of `row_mask` (B), as the divisor of the statistics. Panics on a batch
+/// without one (the backends reject it first, `backend::check_row_mask`).
+fn real_rows(row_mask: Option<&[f32]>, rows: usize) -> usize {
+    let n = (0..rows).filter(|&b| is_real(row_mask, b)).count();
+    assert!(n > 0, "batch norm over {rows} rows of which none is a real row");
+    n
+}
+
+/// `sum[f] = sum over the rows b that `keep` of term(p[b, f], q[b, f], c[f])` for every feature
+/// f, in row order; p, q (B, H), c (H). A term that needs fewer inputs ignores the rest (callers
+/// pass `p` again).
+#[allow(clippy::too_many_arguments)]
+fn feature_sums(
+    rows: usize,
+    h: usize,
+    keep: impl Fn(usize) -> bool + Sync,
+    p: &[f32],
+    q: &[f32],
+    c: &[f32],
+    sum: &mut [f32],
+    term: impl Fn(f32, f32, f32) -> f32 + Sync,
+) {
     for_element_blocks(sum, 2 * rows, |first, sum| {
         sum.fill(0.0);
         let c = &c[first..][..sum.len()];
-        for b in 0..rows {
+        for b in (0..rows).filter(|&b| keep(b)) {
             // Row slices zipped, so the loop over features vectorises (each sum still runs over
             // the rows in order).
             let (p, q) = (&p[b * h + first..][..sum.len()], &q[b * h + first..][..sum.len()]);
@@ -33,10 +63,12 @@ fn feature_sums(rows: usize, h: usize, p: &[f32], q: &[f32], c: &[f32], sum: &mu
     });
 }
 
-/// Training forward; writes `y`, `xhat`, `stats` and updates `running`.
+/// Training forward with the statistics of the rows that `row_mask` marks real (`None`: every
+/// row); writes `y`, `xhat`, `stats` and updates `running`.
 #[allow(clippy::too_many_arguments)]
 pub fn batchnorm_forward_train(
     x: &[f32],
+    row_mask: Option<&[f32]>,
     gamma: &[f32],
     beta: &[f32],
     rows: usize,
@@ -48,21 +80,23 @@ pub fn batchnorm_forward_train(
     stats: &mut [f32],
     running: &mut [f32],
 ) {
+    let n = real_rows(row_mask, rows);
+    let real = |b| is_real(row_mask, b);
     let mut mean = vec![0.0f32; h];
-    feature_sums(rows, h, x, x, gamma, &mut mean, |x, _, _| x);
+    feature_sums(rows, h, real, x, x, gamma, &mut mean, |x, _, _| x);
     for m in &mut mean {
-        *m /= rows as f32;
+        *m /= n as f32;
     }
     let mut ss = vec![0.0f32; h];
-    feature_sums(rows, h, x, x, &mean, &mut ss, |x, _, mean| {
+    feature_sums(rows, h, real, x, x, &mean, &mut ss, |x, _, mean| {
         let d = x - mean;
         d * d
     });
     for f in 0..h {
-        let var = ss[f] / rows as f32;
+        let var = ss[f] / n as f32;
         stats[f] = mean[f];
         stats[h + f] = 1.0 / (var + eps).sqrt();
-        let unbiased = if rows > 1 { ss[f] / (rows - 1) as f32 } else { var };
+        let unbiased = if n > 1 { ss[f] / (n - 1) as f32 } else { var };
         running[f] = (1.0 - momentum) * running[f] + momentum * mean[f];
         running[h + f] = (1.0 - momentum) * running[h + f] + momentum * unbiased;
     }
@@ -92,10 +126,11 @@ pub fn batchnorm_forward_eval(x: &[f32], gamma: &[f32], beta: &[f32], running: &
     });
 }
 
-/// Backward of the training forward.
+/// Backward of the training forward with the same `row_mask`.
 #[allow(clippy::too_many_arguments)]
 pub fn batchnorm_backward(
     dy: &[f32],
+    row_mask: Option<&[f32]>,
     xhat: &[f32],
     gamma: &[f32],
     stats: &[f32],
@@ -105,17 +140,24 @@ pub fn batchnorm_backward(
     dgamma: &mut [f32],
     dbeta: &mut [f32],
 ) {
-    let n = rows as f32;
-    feature_sums(rows, h, dy, dy, gamma, dbeta, |dy, _, _| dy);
-    feature_sums(rows, h, dy, xhat, gamma, dgamma, |dy, xhat, _| dy * xhat);
+    let n = real_rows(row_mask, rows) as f32;
+    feature_sums(rows, h, |_| true, dy, dy, gamma, dbeta, |dy, _, _| dy);
+    feature_sums(rows, h, |_| true, dy, xhat, gamma, dgamma, |dy, xhat, _| dy * xhat);
     let (sum_dy, sum_dy_xhat) = (&*dbeta, &*dgamma);
     let k: Vec<f32> = (0..h).map(|f| gamma[f] * stats[h + f] / n).collect();
     for_row_blocks(&mut dx[..rows * h], h, 5 * h, |first, dx| {
         for (r, dx) in dx.chunks_exact_mut(h).enumerate() {
             let i = (first + r) * h;
             let (dy, xhat) = (&dy[i..][..h], &xhat[i..][..h]);
-            for f in 0..h {
-                dx[f] = k[f] * (n * dy[f] - sum_dy[f] - xhat[f] * sum_dy_xhat[f]);
+            if is_real(row_mask, first + r) {
+                for f in 0..h {
+                    dx[f] = k[f] * (n * dy[f] - sum_dy[f] - xhat[f] * sum_dy_xhat[f]);
+                }
+            } else {
+                // A padding row does not move the statistics: only the direct path remains.
+                for f in 0..h {
+                    dx[f] = k[f] * (n * dy[f]);
+                }
             }
         }
     });

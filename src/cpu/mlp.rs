@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use crate::backend::{check_input, check_output_stats, AdamHyper, Backend, Mode};
+use crate::backend::{check_input, check_output_stats, check_row_mask, AdamHyper, Backend, Mode};
 use crate::cpu::loss::loss_forward_backward;
 use crate::data::batch::Batch;
 use crate::loss_config::{LossConfig, LossTerms};
@@ -22,11 +22,13 @@ use crate::threads;
 /// # Shapes
 /// input (B, in); z[l] (B, out_l) linear outputs (z[last] is the network output); xhat[l], y[l],
 /// a[l] (B, H) normalised, batch-norm output, ReLU + dropout output; stats[l] (2, H);
-/// hsum[k] (B, H) the output of residual block k.
+/// hsum[k] (B, H) the output of residual block k; row_mask (B) of a training pass (None: every
+/// row real).
 #[derive(Default)]
 struct Activations {
     rows: usize,
     train: Option<(u32, u32)>,
+    row_mask: Option<Vec<f32>>,
     input: Vec<f32>,
     z: Vec<Vec<f32>>,
     xhat: Vec<Vec<f32>>,
@@ -156,8 +158,11 @@ impl Backend for CpuBackend {
         Ok((self.m.clone(), self.v.clone(), self.t))
     }
 
-    fn forward(&mut self, input: &[f32], rows: usize, mode: Mode) -> Result<()> {
+    fn forward_masked(&mut self, input: &[f32], rows: usize, mode: Mode, row_mask: Option<&[f32]>) -> Result<()> {
         check_input(&self.spec, self.max_rows, input, rows)?;
+        if let Some(m) = row_mask {
+            check_row_mask(m, rows)?;
+        }
         let spec = self.spec.clone();
         let hd = spec.hidden;
         let p = &self.params;
@@ -168,6 +173,7 @@ impl Backend for CpuBackend {
                 Mode::Train { seed, step } => Some((seed, step)),
                 Mode::Eval => None,
             },
+            row_mask: row_mask.filter(|_| mode != Mode::Eval).map(<[f32]>::to_vec),
             input: input.to_vec(),
             ..Default::default()
         };
@@ -186,9 +192,9 @@ impl Backend for CpuBackend {
             let (gamma, beta) = (&p[t[bn.gamma].range()], &p[t[bn.beta].range()]);
             let running = &mut self.state[self.sl.tensors[l].range()];
             let (mut y, mut xhat, mut stats) = (vec![0.0; rows * hd], vec![0.0; rows * hd], vec![0.0; 2 * hd]);
-            let z = &self.acts.z[l];
+            let (z, row_mask) = (&self.acts.z[l], self.acts.row_mask.as_deref());
             match mode {
-                Mode::Train { .. } => batchnorm_forward_train(z, gamma, beta, rows, hd, BN_EPS, BN_MOMENTUM, &mut y, &mut xhat, &mut stats, running),
+                Mode::Train { .. } => batchnorm_forward_train(z, row_mask, gamma, beta, rows, hd, BN_EPS, BN_MOMENTUM, &mut y, &mut xhat, &mut stats, running),
                 Mode::Eval => batchnorm_forward_eval(z, gamma, beta, running, rows, hd, BN_EPS, &mut y),
             }
             let mut a = vec![0.0; rows * hd];
@@ -249,7 +255,7 @@ impl Backend for CpuBackend {
             let bn = this.pl.batchnorms[l];
             let (dgamma, dbeta) = split_two(grads, t[bn.gamma].range(), t[bn.beta].range());
             let mut dz = vec![0.0; rows * hd];
-            batchnorm_backward(&dy, &this.acts.xhat[l], &this.params[t[bn.gamma].range()], &this.acts.stats[l], rows, hd, &mut dz, dgamma, dbeta);
+            batchnorm_backward(&dy, this.acts.row_mask.as_deref(), &this.acts.xhat[l], &this.params[t[bn.gamma].range()], &this.acts.stats[l], rows, hd, &mut dz, dgamma, dbeta);
             dz
         };
 
@@ -311,7 +317,7 @@ impl CpuBackend {
     /// [`Backend::train_step`] on the current rayon pool.
     fn train_step_here(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()> {
         let (mu, sigma) = self.out_stats.clone().ok_or_else(|| Error::size("train_step", "set_output_stats was never called"))?;
-        self.forward(&batch.input, batch.samples(), Mode::Train { seed, step })?;
+        self.forward_masked(&batch.input, batch.samples(), Mode::Train { seed, step }, Some(&batch.view_mask))?;
         let x_n = self.output()?;
         let (terms, dx_n) = loss_forward_backward(loss, batch, &x_n, &mu, &sigma)?;
         self.backward(&dx_n)?;

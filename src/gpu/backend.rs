@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use crate::backend::{check_input, check_output_stats, AdamHyper, Backend, Mode};
+use crate::backend::{check_input, check_output_stats, check_row_mask, AdamHyper, Backend, Mode};
 use crate::data::batch::Batch;
 use crate::gpu::loss::LossKernels;
 use crate::loss_config::{LossConfig, LossTerms};
@@ -106,12 +106,16 @@ impl Backend for GpuBackend {
         Ok((buffers::read(&self.mlp.ctx, &self.mlp.adam_m, n)?, buffers::read(&self.mlp.ctx, &self.mlp.adam_v, n)?, self.mlp.t))
     }
 
-    fn forward(&mut self, input: &[f32], rows: usize, mode: Mode) -> Result<()> {
+    fn forward_masked(&mut self, input: &[f32], rows: usize, mode: Mode, row_mask: Option<&[f32]>) -> Result<()> {
         check_input(&self.mlp.spec, self.mlp.max_rows, input, rows)?;
+        if let Some(m) = row_mask {
+            check_row_mask(m, rows)?;
+        }
         build_plan(&mut self.mlp, rows)?;
         buffers::upload(&self.mlp.ctx, &self.mlp.input, input);
         if let Mode::Train { seed, step } = mode {
             self.mlp.write_step(seed, step);
+            self.mlp.write_row_mask(rows, row_mask);
         }
         self.mlp.rows = rows;
         self.trained_forward = matches!(mode, Mode::Train { .. });
@@ -153,6 +157,7 @@ impl Backend for GpuBackend {
     fn train_step(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()> {
         let rows = batch.samples();
         check_input(&self.mlp.spec, self.mlp.max_rows, &batch.input, rows)?;
+        check_row_mask(&batch.view_mask, rows)?;
         let (mu, sigma) = self.out_stats.as_ref().ok_or_else(|| Error::size("train_step", "set_output_stats was never called"))?;
         let ctx = self.mlp.ctx.clone();
         let fits = |k: &LossKernels| k.capacity() == (self.mlp.max_rows / batch.views, batch.views);
@@ -165,6 +170,7 @@ impl Backend for GpuBackend {
         build_plan(&mut self.mlp, rows)?;
         buffers::upload(&ctx, &self.mlp.input, &batch.input);
         self.mlp.write_step(seed, step);
+        self.mlp.write_row_mask(rows, Some(&batch.view_mask));
         self.mlp.t += 1;
         self.mlp.write_adam(hp, self.mlp.t);
         self.mlp.rows = rows;

@@ -24,7 +24,8 @@ use crate::model::{Act, Grad, Layout, MlpSpec, ParamLayout};
 ///
 /// # Shapes
 /// params, grads, adam_m, adam_v (P = layout total); bn_running (S = running layout total);
-/// input (R, in); per layer l with a batch norm: xhat[l], a[l], dz[l], da[l] (R, H),
+/// input (R, in); row_mask (R) the training batch's real rows (1) and padding views (0);
+/// per layer l with a batch norm: xhat[l], a[l], dz[l], da[l] (R, H),
 /// stats[l] (2, H); z[l] (R, out_l) for every linear layer (z[last] = output (R, 3J));
 /// hsum[k], dbranch[k] (R, H) per block; dh[k] (R, H) for k = 0..=blocks; dout (R, 3J).
 /// R = max_rows.
@@ -48,6 +49,7 @@ pub struct GpuMlp {
     /// Batch-norm running statistics, [running mean; running variance] per layer.
     pub(crate) bn_running: wgpu::Buffer,
     pub(crate) input: wgpu::Buffer,
+    pub(crate) row_mask: wgpu::Buffer,
     pub(crate) z: Vec<wgpu::Buffer>,
     pub(crate) xhat: Vec<wgpu::Buffer>,
     pub(crate) a: Vec<wgpu::Buffer>,
@@ -111,6 +113,7 @@ impl GpuMlp {
             adam_v,
             bn_running: buffers::storage(c, "bn_running", running_layout.total),
             input: buffers::storage(c, "input", r * spec.in_dim()),
+            row_mask: buffers::storage(c, "row_mask", r),
             z,
             xhat: many("xhat", nb, r * h),
             a: many("a", nb, r * h),
@@ -178,6 +181,15 @@ impl GpuMlp {
     /// Writes the dropout seed and step for the next training forward and backward.
     pub(crate) fn write_step(&self, seed: u32, step: u32) {
         self.ctx.queue.write_buffer(&self.step_uniform, 0, bytemuck::bytes_of(&StepUniform { seed, step, _pad: [0; 2] }));
+    }
+
+    /// Writes the row mask (rows) of the next training forward and backward (`None`: every row
+    /// real).
+    pub(crate) fn write_row_mask(&self, rows: usize, row_mask: Option<&[f32]>) {
+        match row_mask {
+            Some(m) => buffers::upload(&self.ctx, &self.row_mask, m),
+            None => buffers::upload(&self.ctx, &self.row_mask, &vec![1.0; rows]),
+        }
     }
 
     /// Writes Adam's hyper-parameters for step `t` (1-based).

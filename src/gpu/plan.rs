@@ -97,7 +97,12 @@ impl<'a> PlanBuilder<'a> {
     }
 
     fn bn_dims(&self) -> BatchnormDims {
-        BatchnormDims { rows: self.rows as u32, features: self.mlp.spec.hidden as u32, eps: BN_EPS, momentum: BN_MOMENTUM }
+        BatchnormDims { rows: self.rows as u32, features: self.mlp.spec.hidden as u32, eps: BN_EPS, momentum: BN_MOMENTUM, beta_offset: 0, _pad: [0; 3] }
+    }
+
+    /// The batch's row mask (rows): 1 = real row, 0 = padding view.
+    fn row_mask(&self) -> Bind<'a> {
+        Bind::first(&self.mlp.row_mask, self.rows)
     }
 
     /// Linear layer `l`: z[l] from its input.
@@ -152,7 +157,8 @@ impl<'a> PlanBuilder<'a> {
             (true, Some((skip, hsum))) if k.has(fused) => {
                 let (dropout, xhat, stats) = (self.dropout(l), self.rows(&m.xhat[l], hd), Bind::whole(&m.stats[l]));
                 let (dropout, step) = (Bind::whole(&dropout), Bind::whole(&m.step_uniform));
-                let b = batchnorm::BatchnormResidualTrain { dims, dropout, step, z, gamma, beta, xhat, stats, running, a, skip, hsum };
+                let row_mask = self.row_mask();
+                let b = batchnorm::BatchnormResidualTrain { dims, dropout, step, z, gamma, beta, xhat, stats, running, a, row_mask, skip, hsum };
                 batchnorm::batchnorm_residual_forward_train(k, ctx, b, d)
             }
             (false, Some((skip, hsum))) if k.has(fused) => {
@@ -162,7 +168,8 @@ impl<'a> PlanBuilder<'a> {
             (true, _) => {
                 let (dropout, xhat, stats) = (self.dropout(l), self.rows(&m.xhat[l], hd), Bind::whole(&m.stats[l]));
                 let (dropout, step) = (Bind::whole(&dropout), Bind::whole(&m.step_uniform));
-                let b = batchnorm::BatchnormTrain { dims, dropout, step, z, gamma, beta, xhat, stats, running, a };
+                let row_mask = self.row_mask();
+                let b = batchnorm::BatchnormTrain { dims, dropout, step, z, gamma, beta, xhat, stats, running, a, row_mask };
                 batchnorm::batchnorm_forward_train(k, ctx, b, d)
             }
             (false, _) => {
@@ -254,10 +261,14 @@ impl<'a> PlanBuilder<'a> {
     }
 
     /// ReLU + dropout then batch norm of layer `l`, one fused pass: from `da` to `dz` (the ReLU
-    /// and dropout mask read from a[l] itself).
+    /// and dropout mask read from a[l] itself); dgamma and dbeta through one binding from
+    /// dgamma's start to dbeta's end.
     fn batchnorm_backward(&mut self, l: usize, da: Grad, dz: Grad) {
         let (m, hd) = (self.mlp, self.mlp.spec.hidden);
-        let (bn, d) = (m.pl.batchnorms[l], self.bn_dims());
+        let bn = m.pl.batchnorms[l];
+        let (dgamma, dbeta) = (&m.pl.layout.tensors[bn.gamma], &m.pl.layout.tensors[bn.beta]);
+        let beta_offset = dbeta.offset - dgamma.offset;
+        let d = BatchnormDims { beta_offset: beta_offset as u32, ..self.bn_dims() };
         let (u, dropout) = (self.uniform(&d), self.dropout(l));
         let b = batchnorm::BatchnormBackward {
             dims: Bind::whole(&u),
@@ -268,8 +279,8 @@ impl<'a> PlanBuilder<'a> {
             xhat_in: self.rows(&m.xhat[l], hd),
             stats_in: Bind::whole(&m.stats[l]),
             dz: self.rows(m.grad(dz), hd),
-            dgamma: self.param(&m.grads, bn.gamma),
-            dbeta: self.param(&m.grads, bn.beta),
+            dparams: Bind::range(&m.grads, dgamma.offset, beta_offset + dbeta.len()),
+            row_mask: self.row_mask(),
         };
         self.out.push(batchnorm::batchnorm_backward(&m.kernels, &m.ctx, b, d));
     }

@@ -22,6 +22,9 @@ pub struct BatchnormDims {
     pub features: u32,
     pub eps: f32,
     pub momentum: f32,
+    /// Where dbeta starts in the backward pass's `dparams` binding, in floats (0 elsewhere).
+    pub beta_offset: u32,
+    pub _pad: [u32; 3],
 }
 
 /// WGSL `struct DropoutUniform`: one per dropout layer, read in training only.
@@ -47,7 +50,8 @@ pub struct StepUniform {
 }
 
 bindings! {
-    /// `batchnorm_forward_train`.  Shapes: z, xhat, a (B, H); gamma, beta (H); stats, running (2, H).
+    /// `batchnorm_forward_train`, the statistics over the real rows of `row_mask`.
+    /// Shapes: z, xhat, a (B, H); row_mask (B); gamma, beta (H); stats, running (2, H).
     BatchnormTrain {
         dims: 0 Uniform,
         dropout: 1 Uniform,
@@ -61,6 +65,8 @@ bindings! {
         /// [running mean; running variance], updated
         running: 8 ReadWrite,
         a: 9 ReadWrite,
+        /// 1 = real row, 0 = padding view (B)
+        row_mask: 20 Read,
     }
 }
 
@@ -78,7 +84,7 @@ bindings! {
 
 bindings! {
     /// `batchnorm_residual_forward_train`: `batchnorm_forward_train`, then hsum = a + skip.
-    /// Binds 9 storage buffers.
+    /// Binds 10 storage buffers.
     BatchnormResidualTrain {
         dims: 0 Uniform,
         dropout: 1 Uniform,
@@ -90,6 +96,7 @@ bindings! {
         stats: 7 ReadWrite,
         running: 8 ReadWrite,
         a: 9 ReadWrite,
+        row_mask: 20 Read,
         /// h_k (B, H)
         skip: 18 Read,
         /// h_{k+1} (B, H)
@@ -113,7 +120,7 @@ bindings! {
 
 bindings! {
     /// `batchnorm_backward`: from da (B, H) to dz (B, H), dgamma and dbeta (H), the ReLU and
-    /// dropout mask read from a.
+    /// dropout mask read from a, with the forward's row_mask (B).
     BatchnormBackward {
         dims: 0 Uniform,
         dropout: 1 Uniform,
@@ -123,8 +130,10 @@ bindings! {
         xhat_in: 13 Read,
         stats_in: 14 Read,
         dz: 15 ReadWrite,
-        dgamma: 16 ReadWrite,
-        dbeta: 17 ReadWrite,
+        /// dgamma at [0, H), dbeta at [beta_offset, beta_offset + H): one binding, so that the
+        /// pass fits 8 storage buffers
+        dparams: 16 ReadWrite,
+        row_mask: 20 Read,
     }
 }
 

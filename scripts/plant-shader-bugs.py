@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Plants one arithmetic change at a time in the shaders' backward passes and the textured linear
-products, and checks that the GPU-vs-CPU tests catch each one (run from the repository root;
+"""Plants one arithmetic change at a time in the shaders' backward passes, the batch-norm row mask
+and the textured linear products, and checks that the GPU-vs-CPU tests catch each one (run from the repository root;
 restores every file). `plant-shader-bugs.py linear_tex` plants only the mutations of files whose
 name contains `linear_tex`."""
 import subprocess, sys
@@ -27,6 +27,12 @@ muts = [
  ("shaders/linear_tex.wgsl", "result4[(row * dims.n) / 4u + n4] = acc[r] + vec4<f32>(add[r]);", "result4[(row * dims.n) / 4u + n4] = acc[r].yxzw + vec4<f32>(add[r]);"),
  ("shaders/linear_tex.wgsl", "acc[4u * h + 3u][c] + add[4u * h + 3u]);", "acc[4u * h + 2u][c] + add[4u * h + 3u]);"),
  ("shaders/batchnorm.wgsl", "let v = train_activation(i, p);\n        a[i] = v;\n        hsum[i] = v + skip[i];", "let v = train_activation(i, p);\n        a[i] = v;\n        hsum[i] = v - skip[i];"),
+ ("shaders/batchnorm.wgsl", "if (row_mask[b] != 0.0) { s += z[b * h + f]; }", "if (row_mask[b] >= 0.0) { s += z[b * h + f]; }"),
+ ("shaders/batchnorm.wgsl", "if (row_mask[b] != 0.0) {\n            let d = z[b * h + f] - mean;", "if (row_mask[b] >= 0.0) {\n            let d = z[b * h + f] - mean;"),
+ ("shaders/batchnorm.wgsl", "if (row_mask[b] != 0.0) { n += 1.0; }", "n += 1.0;"),
+ ("shaders/batchnorm.wgsl", "if (row_mask[b] != 0.0) {\n            dz[i]", "if (row_mask[b] >= 0.0) {\n            dz[i]"),
+ ("shaders/batchnorm.wgsl", "dz[i] = k * (n * dy_at(i));", "dz[i] = k * dy_at(i);"),
+ ("shaders/batchnorm.wgsl", "dparams[dims.beta_offset + f] = sum_dy;", "dparams[h + f] = sum_dy;"),
  ("shaders/geometry.wgsl", "let dw = -(q_m * m * huber_derivative3(wbar - rot_apply_t(s, x))) + m / nv * dwbar;", "let dw = -(q_m * m * huber_derivative3(wbar - rot_apply_t(s, x))) + m * dwbar;"),
  ("shaders/geometry.wgsl", "        dwbar += dwbar_consistency;", "        dwbar -= dwbar_consistency;"),
  ("shaders/geometry.wgsl", "dz = -(dp.x * y.x + dp.y * y.y) / (z * z);\n                    }\n                    dwbar_reproject", "dz = (dp.x * y.x + dp.y * y.y) / (z * z);\n                    }\n                    dwbar_reproject"),

@@ -101,19 +101,16 @@ fn real_rows() -> f32 {
     return n;
 }
 
-// The statistics of feature f over the batch, written to `stats` with the running averages
+// The statistics of feature f over the batch's real rows, written to `stats` with the running averages
 // updated; returns (mean, invstd, gamma, beta), what each element of f needs (loaded once: a load
 // in a loop is a loop over the lanes on llvmpipe).
 fn train_statistics(f: u32) -> vec4<f32> {
     let h = dims.features;
     let bsz = dims.rows;
+    let n = real_rows();
     var s = 0.0;
-    var n = 0.0;
     for (var b = 0u; b < bsz; b++) {
-        if (row_mask[b] != 0.0) {
-            s += z[b * h + f];
-            n += 1.0;
-        }
+        if (row_mask[b] != 0.0) { s += z[b * h + f]; }
     }
     let mean = s / n;
     var ss = 0.0;

@@ -5,10 +5,11 @@
 
 mod common;
 
-use common::uniform;
+use common::{gpu, uniform};
 use mvlift::backend::{Backend, Mode};
 use mvlift::cpu::batchnorm::{batchnorm_backward, batchnorm_forward_train};
 use mvlift::cpu::CpuBackend;
+use mvlift::gpu::GpuBackend;
 use mvlift::model::{MlpSpec, BN_EPS, BN_MOMENTUM};
 use mvlift::tolerance::{assert_close, Tolerance};
 
@@ -119,12 +120,17 @@ fn bad_row_masks_are_errors_naming_the_mask() {
     let (spec, mask) = network();
     let rows = mask.len();
     let input = uniform(10, rows * spec.in_dim(), -2.0, 2.0);
-    let mut net = CpuBackend::new(&spec, rows, 5).unwrap();
+    let mut nets: Vec<Box<dyn Backend>> = vec![Box::new(CpuBackend::new(&spec, rows, 5).unwrap())];
+    if let Some(ctx) = gpu() {
+        nets.push(Box::new(GpuBackend::new(ctx, &spec, rows, 5).unwrap()));
+    }
     let mode = Mode::Train { seed: 1, step: 2 };
     let mut half = mask.clone();
     half[3] = 0.5;
-    for (m, says) in [(vec![0.0; rows], "none of the 12 rows is a real view"), (mask[1..].to_vec(), "row_mask"), (half, "row 3 has weight 0.5")] {
-        let err = net.forward_masked(&input, rows, mode, Some(&m)).unwrap_err().to_string();
-        assert!(err.contains(says) && err.contains("row_mask"), "error {err:?} should say {says:?}");
+    for net in &mut nets {
+        for (m, says) in [(vec![0.0; rows], "none of the 12 rows is a real view"), (mask[1..].to_vec(), "row_mask"), (half.clone(), "row 3 has weight 0.5")] {
+            let err = net.forward_masked(&input, rows, mode, Some(&m)).unwrap_err().to_string();
+            assert!(err.contains(says) && err.contains("row_mask"), "{}: error {err:?} should say {says:?}", net.name());
+        }
     }
 }

@@ -6,8 +6,8 @@ implementation of the paper's maths would:
     python3 tests/check_dump_verify.py DIR
 
 It reads the safetensors files by hand (8-byte header length, JSON header, little-endian f32),
-runs the network on `input` with `params.safetensors`, batch statistics and the `dropout{l}`
-factors, un-normalises, and evaluates L_M, L_R (orthographic / perspective), L_S and L, then prints
+runs the network on `input` with `params.safetensors`, batch statistics over the real views
+(`view_mask` = 1; every row normalised with them) and the `dropout{l}` factors, un-normalises, and evaluates L_M, L_R (orthographic / perspective), L_S and L, then prints
 the largest |X_N| difference and each loss beside the dumped value; exits 1 if any differs by more
 than 1e-4 relative (X_N: 1e-4 absolute). Not run by `cargo test` (the Rust tests check the dump's
 names and shapes); measured on the default dump: X_N within 2.6e-6, losses within 4e-7 relative.
@@ -45,13 +45,15 @@ def main(folder):
         ind = len(x[0])
         return [[sum(r[i] * w[o * ind + i] for i in range(ind)) + (bias[o] if bias else 0.0) for o in range(out_dim)] for r in x]
 
-    def block(l, x):  # Linear -> BN (batch statistics, biased variance) -> ReLU -> dropout factor
+    real = [r for r in range(S) if inp["view_mask"][r] == 1.0]
+
+    def block(l, x):  # Linear -> BN (statistics of the real rows, biased variance) -> ReLU -> dropout factor
         z = linear(x, par[f"linear{l}.weight"], H)
         g, b, d = par[f"bn{l}.gamma"], par[f"bn{l}.beta"], inp[f"dropout{l}"]
         out = [[0.0] * H for _ in range(S)]
         for u in range(H):
-            m = sum(z[r][u] for r in range(S)) / S
-            var = sum((z[r][u] - m) ** 2 for r in range(S)) / S
+            m = sum(z[r][u] for r in real) / len(real)
+            var = sum((z[r][u] - m) ** 2 for r in real) / len(real)
             for r in range(S):
                 out[r][u] = max(g[u] * (z[r][u] - m) / math.sqrt(var + 1e-5) + b[u], 0.0) * d[r * H + u]
         return out

@@ -212,7 +212,8 @@ pub fn readme_text(inputs: &CheckInputs, files: &[DumpFile]) -> String {
         s,
         "Network (Martinez et al.): Linear(2J, H, no bias) -> BN -> ReLU -> Dropout, then {} blocks of \
          [Linear(H, H, no bias) -> BN -> ReLU -> Dropout] x 2 with a skip around each block, then Linear(H, 3J) + bias. \
-         Layer l's batch norm is `bn{{l}}` (batch statistics, eps {}, biased variance in the normalisation); \
+         Layer l's batch norm is `bn{{l}}` (the statistics of the batch's real views, view_mask = 1, with which every \
+         row, padding included, is normalised; eps {}, biased variance in the normalisation); \
          `dropout{{l}}` is the factor applied after its ReLU. Adam: lr {}, betas {}/{}, eps {}, L2 weight decay {} added \
          to the gradient (PyTorch semantics), step t = 1.\n",
         spec.blocks, crate::model::BN_EPS, hp.lr, hp.beta1, hp.beta2, hp.eps, hp.weight_decay

@@ -1,7 +1,8 @@
 //! Whole training steps — network forward, un-normalisation, geometry, losses, backward, Adam — on
 //! the GPU (one submission each) against the CPU reference: three weak steps under each
 //! projection and three strong steps, comparing the loss terms of every step and every parameter
-//! tensor at the end.
+//! tensor at the end. The batch has padding views, so the batch norms' statistics over the real
+//! views are compared too.
 
 mod common;
 #[path = "loss_common/mod.rs"]
@@ -30,7 +31,9 @@ fn run_on(ctx: std::sync::Arc<mvlift::gpu::Context>, supervision: Supervision, p
     let spec = MlpSpec { joints: J, visibility_input: false, hidden: 40, blocks: 2, dropout: 0.1 };
     let rig = Rig::random(17, F, V, J);
     let mut batch = rig.batch();
+    // Nonzero input on the padding views too: they must stay out of the batch norms' statistics.
     batch.input = uniform(5, F * V * spec.in_dim(), -2.0, 2.0);
+    assert!(batch.view_mask.contains(&0.0), "the rig pads a view (the last of every odd frame), so the row mask is exercised");
     let (mu, sigma) = (Rig::f32s(&rig.mu), Rig::f32s(&rig.sigma));
     let loss = LossConfig { supervision, projection, detach_mean, ..LossConfig::paper() };
     let hp = AdamHyper { lr: 1e-3, weight_decay: 1e-4, ..AdamHyper::default() };

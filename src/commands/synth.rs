@@ -4,6 +4,8 @@
 //! mvlift synth --out data/synth --preset quick --seed 3
 //! mvlift synth --out /tmp/t --preset tiny --noise-free
 //! mvlift synth --out big --config synth.toml      # a full SynthConfig in TOML
+//! mvlift synth --out studio --preset studio4       # a test set on four portrait cameras
+//! mvlift synth --out r --preset quick --rig random # the quick size, a new rig per sequence
 //! ```
 
 use std::path::PathBuf;
@@ -12,7 +14,7 @@ use anyhow::{bail, Context};
 
 use crate::data::panoptic::DataFormat;
 use crate::data::pose2sim_write::write_batch;
-use crate::data::synth::{generate, SynthConfig, SynthSummary, FAMILIES, MANIFEST};
+use crate::data::synth::{generate, RigKind, SynthConfig, SynthSummary, FAMILIES, MANIFEST};
 use crate::keypoint_sets::KeypointSet;
 use crate::data::synth::detector::NoiseConfig;
 
@@ -21,9 +23,14 @@ pub struct Args {
     /// Dataset folder to create (must not exist, or be empty; see --force).
     #[arg(long)]
     pub out: PathBuf,
-    /// Size preset: tiny (tests), quick (default training set), paper (270 000 frames).
-    #[arg(long, default_value = "quick", value_parser = ["tiny", "quick", "paper"])]
+    /// Preset: tiny (tests), quick (default training set), paper (270 000 frames) on the dome;
+    /// studio4, webcam (test sets of 10 x 1 x 150 frames on those rigs).
+    #[arg(long, default_value = "quick", value_parser = SynthConfig::PRESETS)]
     pub preset: String,
+    /// Film with this rig instead (dome, studio4, webcam, random: a new rig per sequence), keeping
+    /// the preset's or config's sizes; sets the rig's camera count unless --cameras says one.
+    #[arg(long, value_enum)]
+    pub rig: Option<RigKind>,
     /// A TOML file holding a SynthConfig (unknown keys rejected); replaces the preset.
     #[arg(long, conflicts_with = "preset")]
     pub config: Option<PathBuf>,
@@ -74,6 +81,9 @@ pub fn config_from_args(args: &Args) -> anyhow::Result<SynthConfig> {
         }
         None => SynthConfig::preset(&args.preset)?,
     };
+    if let Some(rig) = args.rig {
+        cfg = cfg.with_rig(rig);
+    }
     if let Some(v) = args.seed {
         cfg.seed = v;
     }
@@ -112,12 +122,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     eprintln!("{}", toml::to_string(&cfg).context("printing the config")?);
     eprintln!(
-        "synth: {} subjects x {} sequences x {} frames = {} frames on {} HD cameras -> {}",
+        "synth: {} subjects x {} sequences x {} frames = {} frames on {} HD cameras ({}) -> {}",
         cfg.subjects,
         cfg.sequences_per_subject,
         cfg.frames_per_sequence,
         cfg.total_frames(),
         cfg.cameras,
+        cfg.rig.name(),
         args.out.display()
     );
     let summary = match args.layout {

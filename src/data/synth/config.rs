@@ -1,5 +1,6 @@
 //! What to generate: [`SynthConfig`] (serde, TOML/JSON friendly, unknown keys rejected) and the
-//! named presets `tiny`, `quick` (the default) and `paper`.
+//! named presets: sizes `tiny`, `quick` (the default) and `paper` on the dome, and the test sets
+//! `studio4` and `webcam` on those rigs.
 
 use std::path::{Path, PathBuf};
 
@@ -7,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::detector::NoiseConfig;
 use super::rig::DomeConfig;
+use super::rigs::RigKind;
 use crate::error::{Error, Result};
 
 /// Relative weights of the two motion sources and the augmentation of the clips.
@@ -42,7 +44,12 @@ pub struct SynthConfig {
     pub subjects: usize,
     pub sequences_per_subject: usize,
     pub frames_per_sequence: usize,
-    /// HD cameras in the dome (1 to 31, named `00_00`..).
+    /// Which rig films the subjects: `dome` (the `dome` settings), `studio4`, `webcam` or
+    /// `random` (see `rigs`). Left out of the serialised config when `dome`, so dome datasets
+    /// keep their manifest and cache key.
+    #[serde(skip_serializing_if = "RigKind::is_dome")]
+    pub rig: RigKind,
+    /// HD cameras of the rig (1 to 31, named `00_00`..).
     pub cameras: usize,
     /// VGA cameras listed in the calibration only (no detections), to exercise camera filters.
     pub vga_cameras: usize,
@@ -81,6 +88,7 @@ impl SynthConfig {
             subjects: 10,
             sequences_per_subject: 2,
             frames_per_sequence: 90,
+            rig: RigKind::Dome,
             cameras: 31,
             vga_cameras: 2,
             fps: 29.97,
@@ -99,13 +107,41 @@ impl SynthConfig {
         SynthConfig { subjects: 50, sequences_per_subject: 2, frames_per_sequence: 2700, ..SynthConfig::quick() }
     }
 
+    /// The same sizes on another rig: its camera count (the configured one for `dome` and
+    /// `random`), its area radius, and no VGA extras off the dome.
+    pub fn with_rig(self, rig: RigKind) -> Self {
+        match rig.ring() {
+            None => SynthConfig { rig, ..self },
+            Some(spec) => SynthConfig {
+                rig,
+                cameras: spec.cameras.unwrap_or(self.cameras),
+                area_radius_mm: spec.area_radius_mm,
+                vga_cameras: 0,
+                ..self
+            },
+        }
+    }
+
+    /// A test set on a ring rig: 10 subjects x 1 sequence x 150 frames.
+    pub fn test_set(rig: RigKind) -> Self {
+        SynthConfig { subjects: 10, sequences_per_subject: 1, frames_per_sequence: 150, ..SynthConfig::quick() }.with_rig(rig)
+    }
+
+    /// The preset names [`SynthConfig::preset`] knows.
+    pub const PRESETS: [&'static str; 5] = ["tiny", "quick", "paper", "studio4", "webcam"];
+
     /// A preset by name.
     pub fn preset(name: &str) -> Result<Self> {
         match name {
             "tiny" => Ok(Self::tiny()),
             "quick" => Ok(Self::quick()),
             "paper" => Ok(Self::paper()),
-            other => Err(Error::Config { key: "preset".into(), msg: format!("unknown preset {other:?}; expected tiny, quick or paper") }),
+            "studio4" => Ok(Self::test_set(RigKind::Studio4)),
+            "webcam" => Ok(Self::test_set(RigKind::Webcam)),
+            other => Err(Error::Config {
+                key: "preset".into(),
+                msg: format!("unknown preset {other:?}; expected one of {}", Self::PRESETS.join(", ")),
+            }),
         }
     }
 
@@ -193,11 +229,16 @@ mod tests {
 
     #[test]
     fn presets_validate_and_unknown_keys_are_rejected() {
-        for name in ["tiny", "quick", "paper"] {
+        for name in SynthConfig::PRESETS {
             SynthConfig::preset(name).unwrap().validate().unwrap();
         }
         assert_eq!(SynthConfig::paper().total_frames(), 270_000);
         assert!(SynthConfig::preset("huge").is_err());
+        let studio = SynthConfig::preset("studio4").unwrap();
+        assert_eq!((studio.rig, studio.cameras, studio.total_frames()), (RigKind::Studio4, 4, 1500));
+        // the dome is left out of the serialised config (unchanged manifests and cache keys)
+        assert!(!serde_json::to_string(&SynthConfig::quick()).unwrap().contains("rig"));
+        assert!(serde_json::to_string(&studio).unwrap().contains(r#""rig":"studio4""#));
         let err = serde_json::from_str::<SynthConfig>(r#"{"subjectz": 3}"#).unwrap_err().to_string();
         assert!(err.contains("subjectz"), "{err}");
         let partial: SynthConfig = serde_json::from_str(r#"{"subjects": 3, "noise": {"gross_rate": 0.1}}"#).unwrap();

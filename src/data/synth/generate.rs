@@ -16,6 +16,7 @@ use super::detector::{definition_bias, detect_view, RawDetection, DetectorStats,
 use super::mocap::{load_library, Clip};
 use super::occlusion::capsules;
 use super::rig::{hd_dome, vga_cameras, RigCamera};
+use super::rigs::{ring_rig, RigKind};
 use super::sequence::{build_sequence, sequence_name, SequenceTruth, Source};
 use super::smooth::mix_seed;
 use super::subjects::Subject;
@@ -61,6 +62,20 @@ pub fn dome_for(cfg: &SynthConfig) -> (Vec<RigCamera>, Vec<RigCamera>) {
     (hd, vga)
 }
 
+/// The cameras (HD, VGA extras) that film sequence `m` of subject `s`: the dome, one
+/// `studio4` or `webcam` rig for the whole dataset, or a `random` rig of the sequence's own.
+pub fn rig_for(cfg: &SynthConfig, s: usize, m: usize) -> (Vec<RigCamera>, Vec<RigCamera>) {
+    let Some(spec) = cfg.rig.ring() else { return dome_for(cfg) };
+    let stream = match cfg.rig {
+        RigKind::Random => mix_seed(&[cfg.seed, 0x7A4D, s as u64, m as u64]),
+        _ => mix_seed(&[cfg.seed, 0x5717_0, cfg.rig as u64]),
+    };
+    let mut rng = StdRng::seed_from_u64(stream);
+    let hd = ring_rig(cfg.cameras, &spec, cfg.area_radius_mm as f64, &mut rng);
+    let vga = vga_cameras(cfg.vga_cameras, &cfg.dome, &mut rng);
+    (hd, vga)
+}
+
 /// The clips a config needs (none when its mocap weight is 0).
 pub fn clips_for(cfg: &SynthConfig) -> Result<Vec<Clip>> {
     if cfg.motion.mocap <= 0.0 {
@@ -94,8 +109,6 @@ pub fn generate(cfg: &SynthConfig, out_dir: &Path, progress: bool) -> Result<Syn
         }
     }
     let clips = clips_for(cfg)?;
-    let (hd, vga) = dome_for(cfg);
-    let all_cams: Vec<RigCamera> = hd.iter().chain(vga.iter()).cloned().collect();
 
     let parent = match out_dir.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -121,7 +134,7 @@ pub fn generate(cfg: &SynthConfig, out_dir: &Path, progress: bool) -> Result<Syn
         (0..cfg.subjects).flat_map(|s| (0..cfg.sequences_per_subject).map(move |m| (s, m))).collect();
     let result: Result<Vec<(SequenceSummary, DetectorStats)>> = jobs
         .par_iter()
-        .map(|&(s, m)| write_sequence(cfg, &clips, &hd, &all_cams, s, m, &tmp, &bar))
+        .map(|&(s, m)| write_sequence(cfg, &clips, s, m, &tmp, &bar))
         .collect();
     bar.finish_and_clear();
     let per_seq = match result {
@@ -138,7 +151,7 @@ pub fn generate(cfg: &SynthConfig, out_dir: &Path, progress: bool) -> Result<Syn
         sequences.push(summary);
     }
     let frames: usize = sequences.iter().map(|s| s.frames).sum();
-    let views = frames * hd.len();
+    let views = frames * cfg.cameras;
     let files = views + frames * (1 + cfg.hands as usize) + sequences.len() + 1;
     let subjects: Vec<Subject> = (0..cfg.subjects).map(|i| Subject::sample(cfg.seed, i)).collect();
     let summary = SynthSummary {
@@ -166,17 +179,17 @@ pub fn generate(cfg: &SynthConfig, out_dir: &Path, progress: bool) -> Result<Syn
 }
 
 /// Builds and writes one sequence folder; returns its summary and detector statistics.
-#[allow(clippy::too_many_arguments)]
 fn write_sequence(
     cfg: &SynthConfig,
     clips: &[Clip],
-    hd: &[RigCamera],
-    all_cams: &[RigCamera],
     s: usize,
     m: usize,
     root: &Path,
     bar: &ProgressBar,
 ) -> Result<(SequenceSummary, DetectorStats)> {
+    let (hd, vga) = rig_for(cfg, s, m);
+    let all_cams: Vec<RigCamera> = hd.iter().chain(vga.iter()).cloned().collect();
+    let hd = hd.as_slice();
     let truth = build_sequence(cfg, clips, s, m);
     let name = sequence_name(s, m);
     let dir = root.join(&name);
@@ -191,7 +204,7 @@ fn write_sequence(
         create_dir(d)?;
     }
     let source = format!("mvlift {} synth, seed {}", env!("CARGO_PKG_VERSION"), cfg.seed);
-    write_file(&dir.join(format!("calibration_{name}.json")), &calibration_json(&source, all_cams))?;
+    write_file(&dir.join(format!("calibration_{name}.json")), &calibration_json(&source, &all_cams))?;
 
     let fps_type = fps_type(cfg.fps);
     let mut stats = DetectorStats::default();

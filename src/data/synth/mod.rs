@@ -1,6 +1,7 @@
-//! The synthetic Panoptic-like rig (`mvlift synth`): a dome of 31 calibrated HD cameras, many
-//! subjects of different builds moving in the middle, their 3D truth, and OpenPose-like 2D
-//! detections of them, written in exactly the Panoptic layout so that the same loader reads it.
+//! The synthetic Panoptic-like rig (`mvlift synth`): a dome of 31 calibrated HD cameras (or
+//! another [`rigs`] rig: `studio4`, `webcam`, a `random` one per sequence), many subjects of
+//! different builds moving in the middle, their 3D truth, and OpenPose-like 2D detections of
+//! them, written in exactly the Panoptic layout so that the same loader reads it.
 //!
 //! Pipeline per sequence: [`subjects`] (a body shape) -> motion shots from [`mocap`] (retargeted
 //! clips) or [`procedural`] (joint angles within limits) on the shared [`body`] tree ->
@@ -24,6 +25,7 @@ pub mod noise;
 pub mod occlusion;
 pub mod procedural;
 pub mod rig;
+pub mod rigs;
 pub mod sequence;
 pub mod smooth;
 pub mod stats;
@@ -32,5 +34,6 @@ pub mod writer;
 
 pub use config::{MotionMix, SynthConfig};
 pub use detector::{DetectorStats, Family, NoiseConfig, FAMILIES};
-pub use generate::{dome_for, generate, SequenceSummary, SynthSummary, MANIFEST};
+pub use generate::{dome_for, generate, rig_for, SequenceSummary, SynthSummary, MANIFEST};
 pub use rig::{DomeConfig, RigCamera};
+pub use rigs::{RigKind, RingSpec};

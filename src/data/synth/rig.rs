@@ -146,7 +146,7 @@ impl RigCamera {
 
 /// The radius where the radial polynomial stops growing (`d(r f(r))/dr` falls to 0.2), capped at
 /// 1.6 times the normalised radius of the image corners.
-fn one_to_one_radius(k: &[[f64; 3]; 3], dist: &[f64; 5], width: f64, height: f64) -> f64 {
+pub(super) fn one_to_one_radius(k: &[[f64; 3]; 3], dist: &[f64; 5], width: f64, height: f64) -> f64 {
     let cx = k[0][2].max(width - k[0][2]) / k[0][0];
     let cy = k[1][2].max(height - k[1][2]) / k[1][1];
     let corner = (cx * cx + cy * cy).sqrt();
@@ -255,7 +255,7 @@ pub fn vga_cameras(n: usize, cfg: &DomeConfig, rng: &mut impl Rng) -> Vec<RigCam
 
 /// World -> camera rotation of a camera at `eye` looking at `target`, image down = world +y
 /// (Panoptic's "down"), turned by `roll` about the optical axis.
-fn look_at(eye: DVec3, target: DVec3, roll: f64) -> DMat3 {
+pub(super) fn look_at(eye: DVec3, target: DVec3, roll: f64) -> DMat3 {
     let z = (target - eye).normalize();
     let down = DVec3::Y;
     // right-handed camera: x = y cross z, with y as close to "down" as possible

@@ -1,0 +1,182 @@
+//! The rigs other than the dome (`studio4`, `webcam`, `random`): what they claim (image sizes,
+//! focal lengths, distances, tilt, cameras all round), that the subject stays in view, that the
+//! loader reads and triangulates their output exactly, and that the dome's output did not change.
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+
+use glam::DVec3;
+use mvlift::data::panoptic::{load_dataset, LoadOptions};
+use mvlift::data::synth::detector::NoiseConfig;
+use mvlift::data::synth::generate::clips_for;
+use mvlift::data::synth::sequence::build_sequence;
+use mvlift::data::synth::*;
+use mvlift::skeleton::SkeletonKind;
+use mvlift::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("mvlift_synth_rigs_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Fraction of views in which at least 90 % of the subject's 19 body points project inside the
+/// image, over every frame of `cfg`'s sequences, with every focal length times `zoom`.
+fn views_seeing_the_subject(cfg: &SynthConfig, zoom: f64) -> f64 {
+    let clips = clips_for(cfg).unwrap();
+    let (mut good, mut all) = (0usize, 0usize);
+    for s in 0..cfg.subjects {
+        let (mut hd, _) = rig_for(cfg, s, 0);
+        for c in &mut hd {
+            c.k[0][0] *= zoom;
+            c.k[1][1] *= zoom;
+        }
+        let truth = build_sequence(cfg, &clips, s, 0);
+        for kp in &truth.subject_kp {
+            for cam in &hd {
+                let inside = kp.body.iter().filter(|p| cam.project(p.as_dvec3()).is_some_and(|(u, _)| cam.in_image(u))).count();
+                good += (inside * 10 >= 9 * kp.body.len()) as usize;
+                all += 1;
+            }
+        }
+    }
+    good as f64 / all as f64
+}
+
+#[test]
+fn ring_rigs_are_what_they_claim_and_keep_the_subject_in_view() {
+    for rig in [RigKind::Studio4, RigKind::Webcam, RigKind::Random] {
+        let spec = rig.ring().unwrap();
+        let cfg = SynthConfig { subjects: 6, frames_per_sequence: 40, ..SynthConfig::test_set(rig) };
+        if rig == RigKind::Random {
+            assert_eq!(cfg.cameras, 31, "random keeps the configured camera count");
+        }
+        let cfg = SynthConfig { cameras: cfg.cameras.min(8), ..cfg };
+        let mut sizes = BTreeSet::new();
+        let mut focals = Vec::new();
+        for s in 0..cfg.subjects {
+            let (hd, vga) = rig_for(&cfg, s, 0);
+            assert!(vga.is_empty());
+            assert_eq!(hd.len(), spec.cameras.unwrap_or(cfg.cameras), "{rig:?}");
+            let aim = DVec3::new(0.0, -0.5 * (spec.aim_height_mm.0 + spec.aim_height_mm.1), 0.0);
+            let mut azimuths = Vec::new();
+            for c in &hd {
+                sizes.insert((c.width, c.height));
+                focals.push(c.k[0][0]);
+                let d = (c.centre() - aim).length();
+                assert!(d > spec.distance_mm.0 - 200.0 && d < spec.distance_mm.1 + 200.0, "{rig:?} {} at {d} mm", c.name);
+                let down = c.axis().y.asin().to_degrees();
+                assert!(down > spec.tilt_deg.0 - 3.0 && down < spec.tilt_deg.1 + 3.0, "{rig:?} {} tilt {down}", c.name);
+                let [k1, k2, ..] = c.dist;
+                assert!((spec.k1.0..=spec.k1.1).contains(&k1) && (spec.k2.0..=spec.k2.1).contains(&k2), "{rig:?} {:?}", c.dist);
+                assert!(c.r_max > 0.5, "{rig:?} {} r_max {}", c.name, c.r_max);
+                azimuths.push(c.centre().z.atan2(c.centre().x));
+            }
+            // cameras all round: no half-plane through the axis holds them all
+            let one_side = azimuths.iter().any(|a| azimuths.iter().all(|b| (b - a).rem_euclid(std::f64::consts::TAU) < std::f64::consts::PI));
+            assert!(!one_side, "{rig:?}: every camera on one side {azimuths:?}");
+            // each at its own height
+            let (hmin, hmax) = hd.iter().map(|c| -c.centre().y).fold((f64::INFINITY, 0.0f64), |(a, b), h| (a.min(h), b.max(h)));
+            assert!(hmax - hmin > 150.0, "{rig:?} heights {hmin}..{hmax}");
+        }
+        let (fmin, fmax) = focals.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &f| (a.min(f), b.max(f)));
+        match rig {
+            RigKind::Studio4 => {
+                assert_eq!(sizes, BTreeSet::from([(1088, 1920)]));
+                assert!(fmin >= 1600.0 && fmax <= 1800.0, "studio4 focal {fmin}..{fmax}");
+            }
+            RigKind::Webcam => {
+                assert_eq!(sizes, BTreeSet::from([(640, 480)]));
+                assert!(fmin >= 500.0 && fmax <= 600.0, "webcam focal {fmin}..{fmax}");
+            }
+            _ => {
+                assert!(sizes.len() >= 5, "random image sizes {sizes:?}");
+                assert!(sizes.iter().any(|(w, h)| w < h) && sizes.iter().any(|(w, h)| w > h), "both orientations");
+                assert!(fmin < 800.0 && fmax > 1500.0 && fmax <= 2000.0, "random focal {fmin}..{fmax}");
+            }
+        }
+        let (seen, zoomed) = (views_seeing_the_subject(&cfg, 1.0), views_seeing_the_subject(&cfg, 2.5));
+        println!("{rig:?}: {:.1} % of views see at least 90 % of the body ({:.1} % at 2.5 times the focal length)", 100.0 * seen, 100.0 * zoomed);
+        assert!(seen > 0.9, "{rig:?}: the subject is out of view too often ({seen})");
+        assert!(zoomed < 0.7, "{rig:?}: the check would pass anything ({zoomed} at 2.5 times the focal length)");
+    }
+}
+
+#[test]
+fn random_rigs_differ_per_sequence_and_fixed_rigs_do_not() {
+    let random = SynthConfig { cameras: 4, ..SynthConfig::tiny() }.with_rig(RigKind::Random);
+    assert_ne!(rig_for(&random, 0, 0).0, rig_for(&random, 1, 0).0);
+    assert_ne!(rig_for(&random, 0, 0).0, rig_for(&random, 0, 1).0);
+    let studio = SynthConfig::tiny().with_rig(RigKind::Studio4);
+    assert_eq!(rig_for(&studio, 0, 0).0, rig_for(&studio, 1, 0).0);
+    assert_ne!(rig_for(&studio, 0, 0).0, rig_for(&SynthConfig { seed: 1, ..studio.clone() }, 0, 0).0);
+    // the dome is the dome of every sequence
+    assert_eq!(rig_for(&SynthConfig::tiny(), 1, 0), dome_for(&SynthConfig::tiny()));
+}
+
+#[test]
+fn loader_reads_and_triangulates_every_rig_noise_free() {
+    let dir = scratch("loader");
+    for rig in [RigKind::Studio4, RigKind::Webcam, RigKind::Random] {
+        let cfg = SynthConfig { noise: NoiseConfig::none(), subjects: 2, frames_per_sequence: 6, ..SynthConfig::tiny() }.with_rig(rig);
+        let cfg = SynthConfig { cameras: cfg.cameras.min(6), ..cfg };
+        let out = dir.join(rig.name());
+        generate(&cfg, &out, false).unwrap();
+        let manifest = std::fs::read_to_string(out.join(MANIFEST)).unwrap();
+        assert!(manifest.contains(&format!("\"rig\": \"{}\"", rig.name())), "{rig:?}: the manifest records the rig");
+        let opts = LoadOptions { skeleton: SkeletonKind::Body, ..LoadOptions::default() };
+        let (mut data, report) = load_dataset(&out, &opts).unwrap();
+        assert_eq!(data.sequences.len(), 2);
+        for (s, seq) in data.sequences.iter().enumerate() {
+            let (hd, _) = rig_for(&cfg, s, 0);
+            // the calibration's image sizes reach the loader, camera by camera
+            let sizes: Vec<[u32; 2]> = seq.cameras.iter().map(|c| c.resolution).collect();
+            assert_eq!(sizes, hd.iter().map(|c| [c.width, c.height]).collect::<Vec<_>>(), "{rig:?}");
+        }
+        assert!(report.frames >= 10, "{rig:?}: {report}");
+        triangulate_dataset(&mut data, &TriangulateOptions::default());
+        let err = error_vs_truth(&data).unwrap();
+        println!("{rig:?} noise-free triangulation: mean {:.4} mm over {} joints", err.mean_mm, err.count);
+        assert!(err.mean_mm < 0.5, "{rig:?}: noise-free triangulation error {} mm", err.mean_mm);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// FNV-1a over every file of `root` (relative path and bytes, in path order as strings), with
+/// the crate version in the contents replaced by `VERSION` so a version bump alone keeps it.
+fn tree_hash(root: &std::path::Path) -> (u64, usize) {
+    let mut files = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                files.push(p.strip_prefix(root).unwrap().to_string_lossy().replace('\\', "/"));
+            }
+        }
+    }
+    files.sort();
+    let mut bytes = Vec::new();
+    for f in &files {
+        let text = String::from_utf8(std::fs::read(root.join(f)).unwrap()).unwrap().replace(env!("CARGO_PKG_VERSION"), "VERSION");
+        bytes.extend(f.as_bytes());
+        bytes.push(0);
+        bytes.extend(text.as_bytes());
+        bytes.push(0);
+    }
+    (mvlift::data::split::fnv1a(&bytes), files.len())
+}
+
+/// The dome's output is byte for byte what it was before there were other rigs: the hash was
+/// taken of `mvlift synth --preset tiny` built from the commit before the rigs. A deliberate
+/// change of the dome's output updates it (and says so in its commit).
+#[test]
+fn dome_output_is_unchanged_by_the_rigs() {
+    let dir = scratch("dome");
+    generate(&SynthConfig::tiny(), &dir.join("d"), false).unwrap();
+    assert_eq!(tree_hash(&dir.join("d")), (0x4b84_f9d0_4c74_b159, 67));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -214,6 +214,7 @@ fn write_report_writes_results_and_png_plots_of_the_expected_size() {
         curves: vec![("strong".into(), records(false)), ("weak".into(), records(true))],
         frames: frames(3),
         bones: BONES.to_vec(),
+        cross_rig: Vec::new(),
     };
     let files = report::write_report(&dir, &input, &Plotter::new()).unwrap();
     let md = std::fs::read_to_string(files.results_md.as_ref().unwrap()).unwrap();

@@ -1,6 +1,7 @@
 //! `mvlift compare`: trains the weakly- and the strongly-supervised model with the same
 //! architecture and hyper-parameters and writes the paper's Table 2 (mean error, weak vs strong)
-//! and Table 3 (per joint) side by side.
+//! and Table 3 (per joint) side by side; with `[data] cross_rig`, also the "Cross-rig" table:
+//! both models on held-out test sets filmed by other synthetic rigs.
 
 use std::path::PathBuf;
 
@@ -8,8 +9,13 @@ use anyhow::{Context as _, Result};
 
 use crate::commands::backend_args::BackendArgs;
 use crate::config::Config;
+use crate::commands::eval::{evaluate_checkpoint, EvalRequest, SplitName};
+use crate::data::synth::RigKind;
 use crate::loss_config::Supervision;
-use crate::report::{write_report, Plotter, ReportInput, RunResult};
+use crate::report::cross_rig::ratio;
+use crate::report::{write_report, CrossRigRow, Plotter, ReportInput, RunResult};
+use crate::train::prepare::{cross_rig_config, cross_rig_dir, ensure_generated};
+use crate::train::run_dir::RunDir;
 use crate::train::{skeleton_label, train, TrainOptions, TrainOutcome};
 
 #[derive(clap::Args, Debug)]
@@ -28,8 +34,49 @@ pub struct Args {
     pub quiet: bool,
 }
 
-/// Trains both models and writes `out/report/`; returns (weak, strong).
-pub fn compare(cfg: &Config, out: &std::path::Path, bars: bool) -> crate::Result<(TrainOutcome, TrainOutcome)> {
+/// The in-rig row (each run's test split) and one row per `[data] cross_rig` rig: its held-out
+/// test set generated (once, into [`cross_rig_dir`]) and every run's best checkpoint evaluated
+/// on all of it, through `mvlift eval`'s own path.
+pub fn cross_rig_rows(cfg: &Config, runs: &[&TrainOutcome], progress: bool) -> crate::Result<Vec<CrossRigRow>> {
+    if cfg.data.cross_rig.is_empty() {
+        return Ok(Vec::new());
+    }
+    let own = match cfg.data.source {
+        crate::config::Source::Synthetic => cfg.data.synth.rig.name().to_string(),
+        crate::config::Source::Panoptic => cfg.data.path.display().to_string(),
+    };
+    let mut rows = vec![CrossRigRow { rig: format!("test split ({own})"), metrics: runs.iter().map(|o| o.test.summary.overall.clone()).collect() }];
+    for &rig in &cfg.data.cross_rig {
+        let dir = cross_rig_dir(cfg, rig);
+        ensure_generated(&cross_rig_config(cfg, rig), &dir, progress, &mut Vec::new())?;
+        let mut metrics = Vec::new();
+        for o in runs {
+            let req = EvalRequest { split: SplitName::All, data: Some(dir.clone()), threads: Some(cfg.train.threads), ..EvalRequest::new(RunDir::open(&o.run)?.best()) };
+            metrics.push(evaluate_checkpoint(&req)?.evaluation.summary.overall);
+        }
+        rows.push(CrossRigRow { rig: rig_label(rig), metrics });
+    }
+    Ok(rows)
+}
+
+/// A cross-rig row's name: the rig, and "held out" for the dome (another seed's people).
+fn rig_label(rig: RigKind) -> String {
+    match rig {
+        RigKind::Dome => "dome (held out)".into(),
+        other => other.name().into(),
+    }
+}
+
+/// What [`compare`] made: both trainings and the cross-rig rows (empty without `[data] cross_rig`).
+pub struct Comparison {
+    pub weak: TrainOutcome,
+    pub strong: TrainOutcome,
+    /// Runs in the order strong, weak (the report's columns).
+    pub cross_rig: Vec<CrossRigRow>,
+}
+
+/// Trains both models, evaluates them across rigs and writes `out/report/`.
+pub fn compare(cfg: &Config, out: &std::path::Path, bars: bool) -> crate::Result<Comparison> {
     let mut outcomes = Vec::new();
     for sup in [Supervision::Weak, Supervision::Strong] {
         let mut c = cfg.clone();
@@ -47,9 +94,10 @@ pub fn compare(cfg: &Config, out: &std::path::Path, bars: bool) -> crate::Result
         curves: vec![("Strongly-supervised".into(), strong.records.clone()), ("Weakly-supervised".into(), weak.records.clone())],
         frames: weak.test.samples.clone(),
         bones: cfg.data.skeleton.skeleton().bones,
+        cross_rig: cross_rig_rows(cfg, &[&strong, &weak], bars)?,
     };
     write_report(out.join("report"), &input, &Plotter::new())?;
-    Ok((weak, strong))
+    Ok(Comparison { cross_rig: input.cross_rig, weak, strong })
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -58,21 +106,25 @@ pub fn run(args: Args) -> Result<()> {
     if out.join("report").join("results.md").exists() {
         anyhow::bail!("{} already holds a comparison; choose another --out", out.display());
     }
-    let (weak, strong) = crate::threads::install(cfg.train.threads, || compare(&cfg, &out, !args.quiet)).and_then(|r| r).with_context(|| format!("comparing into {}", out.display()))?;
+    let Comparison { weak, strong, cross_rig } = crate::threads::install(cfg.train.threads, || compare(&cfg, &out, !args.quiet)).and_then(|r| r).with_context(|| format!("comparing into {}", out.display()))?;
     let (w, s) = (weak.test.summary.overall.mpjpe, strong.test.summary.overall.mpjpe);
     println!();
     println!("Table 2: mean per-joint error on the test split (mm)");
     println!("  {:<16} {:>12} {:>12} {:>10}", "", "strong", "weak", "weak/strong");
     let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
-    let ratio = match (w, s) {
-        (Some(w), Some(s)) if s > 0.0 => format!("{:.3}", w / s),
-        _ => "-".into(),
-    };
-    println!("  {:<16} {:>12} {:>12} {:>10}", skeleton_label(&cfg), f(s), f(w), ratio);
+    println!("  {:<16} {:>12} {:>12} {:>10}", skeleton_label(&cfg), f(s), f(w), ratio(w, s));
     println!("  {:<16} {:>12} {:>12}", "P-MPJPE", f(strong.test.summary.overall.p_mpjpe), f(weak.test.summary.overall.p_mpjpe));
     println!("Table 3: per joint (mm)");
     for ((name, s), (_, w)) in strong.test.summary.per_joint_table().into_iter().zip(weak.test.summary.per_joint_table()) {
         println!("  {:<16} {:>12} {:>12}", name, f(s), f(w));
+    }
+    if let Some(in_rig) = cross_rig.first() {
+        println!("Cross-rig: MPJPE (mm) on each rig's held-out test set, x in-rig");
+        println!("  {:<24} {:>12} {:>8} {:>12} {:>8}", "", "strong", "x", "weak", "x");
+        for r in &cross_rig {
+            let x = |i: usize| ratio(r.metrics[i].mpjpe, in_rig.metrics[i].mpjpe);
+            println!("  {:<24} {:>12} {:>8} {:>12} {:>8}", r.rig, f(r.metrics[0].mpjpe), x(0), f(r.metrics[1].mpjpe), x(1));
+        }
     }
     println!("report: {}", out.join("report/results.md").display());
     Ok(())

@@ -18,7 +18,7 @@ use crate::predict::lifter::Lifter;
 use crate::skeleton::LEFT_HAND_OFFSET;
 use crate::threads;
 use crate::train::evaluate::{evaluate, Evaluation, Reference};
-use crate::train::prepare::prepare;
+use crate::train::prepare::{load_all, prepare};
 use crate::train::training_checkpoint;
 
 #[derive(clap::Args, Debug)]
@@ -26,8 +26,8 @@ pub struct Args {
     /// Checkpoint to evaluate (a run's checkpoints/best.safetensors).
     #[arg(long)]
     pub checkpoint: PathBuf,
-    /// Which split of the checkpoint's dataset to evaluate.
-    #[arg(long, default_value = "test", value_parser = ["train", "val", "test"])]
+    /// Which split of the checkpoint's dataset to evaluate (`all`: every frame, no split).
+    #[arg(long, default_value = "test", value_parser = ["train", "val", "test", "all"])]
     pub split: String,
     /// Dataset to evaluate on instead of the checkpoint's data.path: a Panoptic root (or one
     /// written by `mvlift synth`), or a pose2sim project or batch; the split follows the
@@ -51,6 +51,8 @@ pub enum SplitName {
     Train,
     Val,
     Test,
+    /// Every frame of the dataset (a held-out test set such as a cross-rig one: no split).
+    All,
 }
 
 impl std::str::FromStr for SplitName {
@@ -60,7 +62,8 @@ impl std::str::FromStr for SplitName {
             "train" => Ok(SplitName::Train),
             "val" => Ok(SplitName::Val),
             "test" => Ok(SplitName::Test),
-            other => Err(Error::Config { key: "split".into(), msg: format!("`{other}`: expected train, val or test") }),
+            "all" => Ok(SplitName::All),
+            other => Err(Error::Config { key: "split".into(), msg: format!("`{other}`: expected train, val, test or all") }),
         }
     }
 }
@@ -71,6 +74,7 @@ impl SplitName {
             SplitName::Train => "train",
             SplitName::Val => "val",
             SplitName::Test => "test",
+            SplitName::All => "all",
         }
     }
 }
@@ -147,13 +151,32 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     if cfg.data.skeleton != saved.skeleton {
         return Err(Error::data(&req.checkpoint, "skeleton", format!("the saved config says `{}` but the network was trained on `{}`", cfg.data.skeleton.as_str(), saved.skeleton.as_str())));
     }
-    let prep = prepare(&cfg, req.progress)?;
-    notes.extend(prep.notes.iter().cloned());
+    // the whole dataset, and (for a split) its split; a dataset evaluated whole needs no split
+    let (data, split_frames) = match req.split {
+        SplitName::All => {
+            let (data, load_notes) = load_all(&cfg, req.progress)?;
+            notes.extend(load_notes);
+            (data, None)
+        }
+        split => {
+            let prep = prepare(&cfg, req.progress)?;
+            notes.extend(prep.notes.iter().cloned());
+            if req.data.is_none() && prep.norm != saved.norm {
+                notes.push("the dataset's training statistics differ from the checkpoint's: it changed since training".into());
+            }
+            let frames = match split {
+                SplitName::Train => prep.train,
+                SplitName::Val => prep.val,
+                _ => prep.test,
+            };
+            (prep.data, Some(frames))
+        }
+    };
     let dataset = match cfg.data.source {
         Source::Panoptic => cfg.data.path.clone(),
         Source::Synthetic => crate::train::prepare::synth_dir(&cfg),
     };
-    if saved.skeleton.has_hands() && !has_hand_keypoints(&prep.data) {
+    if saved.skeleton.has_hands() && !has_hand_keypoints(&data) {
         return Err(Error::data(
             &dataset,
             "skeleton",
@@ -164,25 +187,18 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
             ),
         ));
     }
-    if req.data.is_none() && prep.norm != saved.norm {
-        notes.push("the dataset's training statistics differ from the checkpoint's: it changed since training".into());
-    }
-    let frames: &[FrameRef] = match req.split {
-        SplitName::Train => &prep.train,
-        SplitName::Val => &prep.val,
-        SplitName::Test => &prep.test,
-    };
+    let frames: Vec<FrameRef> = split_frames.unwrap_or_else(|| data.all_frames());
     if frames.is_empty() {
         return Err(Error::size(format!("{} split of {}", req.split.as_str(), dataset.display()), "holds no frame"));
     }
-    let max_views = prep.data.sequences.iter().flat_map(|s| s.frames.iter().map(|f| f.views.len())).max().unwrap_or(1).max(1);
+    let max_views = data.sequences.iter().flat_map(|s| s.frames.iter().map(|f| f.views.len())).max().unwrap_or(1).max(1);
     let batch_frames = cfg.train.eval_batch_frames;
     let mut lifter = Lifter::from_saved(&req.checkpoint, saved, req.backend, req.adapter.as_deref(), req.threads, batch_frames * max_views)?;
     notes.extend(lifter.notes.iter().cloned());
     let skeleton = lifter.saved.skeleton.skeleton();
     let norm = lifter.saved.norm.clone();
     let flags = lifter.saved.spec.visibility_input;
-    let evaluation = evaluate(lifter.backend_mut(), &prep.data, frames, &norm, &skeleton, flags, batch_frames, 0, Reference::Truth)?;
+    let evaluation = evaluate(lifter.backend_mut(), &data, &frames, &norm, &skeleton, flags, batch_frames, 0, Reference::Truth)?;
     if evaluation.reference == Reference::Triangulated {
         notes.push("this split has no 3D truth: the predictions were compared with the triangulated 3D".into());
     }

@@ -60,6 +60,8 @@ pub use crate::skeleton::SkeletonKind;
 pub use crate::data::calibration::CameraSelection;
 /// `[data] format` (the layout of `data.path`) and `keypoints` (the detector's keypoint set).
 pub use crate::{data::panoptic::DataFormat, keypoint_sets::KeypointSet};
+/// `[data.synth] rig` and `[data] cross_rig`: which synthetic rig.
+pub use crate::data::synth::RigKind;
 
 /// `[data]`: dataset, skeleton, batch shape, split.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -83,6 +85,9 @@ pub struct DataConfig {
     pub frames_per_batch: usize,
     pub split: SplitConfig,
     pub synth: SynthSection,
+    /// Synthetic rigs whose held-out test sets `mvlift compare` evaluates every trained model on
+    /// (all views), beside the test split: `"dome"`, `"studio4"`, `"webcam"`, `"random"`.
+    pub cross_rig: Vec<RigKind>,
 }
 
 /// `[data.split]`: whole sequences go to one set. Ratios apply unless sequence lists are given.
@@ -116,7 +121,10 @@ pub struct SynthSection {
     pub sequences: usize,
     /// Frames per sequence.
     pub frames: usize,
-    /// HD cameras on the dome (Panoptic has 31).
+    /// Which rig films the subjects: `"dome"`, `"studio4"`, `"webcam"` or `"random"` (a new
+    /// rig per sequence; see docs/synthetic.md).
+    pub rig: RigKind,
+    /// Cameras of the rig (the dome: up to 31, Panoptic has 31).
     pub cameras: usize,
     /// Seed of the generator (separate from the training seed so data stays fixed across runs).
     pub seed: u64,
@@ -243,6 +251,7 @@ impl Default for DataConfig {
             frames_per_batch: 8,
             split: SplitConfig::default(),
             synth: SynthSection::default(),
+            cross_rig: Vec::new(),
         }
     }
 }
@@ -266,6 +275,7 @@ impl Default for SynthSection {
             subjects: 10,
             sequences: 1,
             frames: 150,
+            rig: RigKind::Dome,
             cameras: 12,
             seed: 7,
             mocap_fraction: 0.5,

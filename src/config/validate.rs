@@ -36,6 +36,10 @@ impl Config {
             let msg = format!("is {} but the synthetic rig has data.synth.cameras = {}", d.views_per_frame, s.cameras);
             return Err(bad("data.views_per_frame", msg + ": every batch would be mostly padding; lower views_per_frame or add cameras"));
         }
+        let mut rigs = BTreeSet::new();
+        if let Some(r) = d.cross_rig.iter().find(|r| !rigs.insert(r.name())) {
+            return Err(bad("data.cross_rig", format!("names `{}` twice", r.name())));
+        }
 
         let l = &self.loss;
         crate::loss_config::validate_lambda(l.lambda)?;

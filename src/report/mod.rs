@@ -4,6 +4,7 @@
 //! and a few predicted frames, and [`write_report`] turns them into a `report/` folder.
 
 pub mod canvas;
+pub mod cross_rig;
 pub mod metrics;
 pub mod plots;
 pub mod skeleton_plot;
@@ -15,6 +16,7 @@ use crate::checkpoint::write_atomically;
 use crate::error::{Error, Result};
 
 pub use canvas::Plotter;
+pub use cross_rig::{cross_rig_markdown, CrossRigRow};
 pub use metrics::{read_metrics_jsonl, train_curve, val_curve, MetricRecord, Split};
 pub use plots::{per_joint_size, LOSS_CURVES_SIZE};
 pub use skeleton_plot::{skeleton_figure_size, SkeletonFrame};
@@ -39,6 +41,9 @@ pub struct ReportInput {
     /// A few test frames to draw, and the skeleton's bones as joint index pairs.
     pub frames: Vec<SkeletonFrame>,
     pub bones: Vec<(usize, usize)>,
+    /// The "Cross-rig" table (`[data] cross_rig`): the in-rig test split first, then each rig,
+    /// one metrics entry per run in the order of `runs`; empty: no table.
+    pub cross_rig: Vec<CrossRigRow>,
 }
 
 /// What [`write_report`] wrote.
@@ -92,7 +97,11 @@ pub fn write_report(dir: impl AsRef<Path>, input: &ReportInput, plotter: &Plotte
     let results_md = if input.runs.is_empty() {
         None
     } else {
-        let text = results_markdown(&input.title, &input.skeleton_label, &input.runs, &images)?;
+        let mut text = results_markdown(&input.title, &input.skeleton_label, &input.runs, &images)?;
+        let labels: Vec<String> = input.runs.iter().map(|r| r.label.clone()).collect();
+        // after the per-sequence table, before the plots
+        let at = text.find("## Plots\n").unwrap_or(text.len());
+        text.insert_str(at, &cross_rig_markdown(&labels, &input.cross_rig));
         let path = dir.join(RESULTS_MD);
         write_atomically(&path, |w| w.write_all(text.as_bytes()).map_err(|e| Error::io(&path, e)))?;
         Some(path)

@@ -28,12 +28,12 @@ pub struct RunResult {
 }
 
 /// Millimetres with two decimals, "-" when not measured.
-fn mm(v: Option<f64>) -> String {
+pub(super) fn mm(v: Option<f64>) -> String {
     v.map_or_else(|| "-".to_string(), |v| format!("{v:.2}"))
 }
 
 /// A fraction as a percentage with one decimal.
-fn pct(v: Option<f64>) -> String {
+pub(super) fn pct(v: Option<f64>) -> String {
     v.map_or_else(|| "-".to_string(), |v| format!("{:.1}", 100.0 * v))
 }
 
@@ -49,7 +49,7 @@ fn row_with_best(values: &[Option<f64>]) -> Vec<String> {
 }
 
 /// A Markdown table: the first `left` columns (names) left-aligned, the numbers right-aligned.
-fn table(out: &mut String, left: usize, header: &[String], rows: &[Vec<String>]) {
+pub(super) fn table(out: &mut String, left: usize, header: &[String], rows: &[Vec<String>]) {
     let _ = writeln!(out, "| {} |", header.join(" | "));
     let _ = writeln!(
         out,

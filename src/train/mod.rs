@@ -123,6 +123,7 @@ pub fn report_one(cfg: &Config, o: &TrainOutcome, dir: &std::path::Path) -> Resu
         curves: vec![(label.into(), o.records.clone())],
         frames: o.test.samples.clone(),
         bones: cfg.data.skeleton.skeleton().bones,
+        cross_rig: Vec::new(),
     };
     crate::report::write_report(dir, &input, &crate::report::Plotter::new())?;
     Ok(())

@@ -1,7 +1,8 @@
 //! From a config to a triangulated dataset, its split and its normalisation statistics: the
 //! synthetic rig is generated into `data.path` on first use; a Panoptic root is parsed (through
-//! the binary cache) and triangulated. Nothing here uses 3D ground truth for training: the
-//! statistics and the strong baseline's targets come from triangulated detections.
+//! the binary cache) and triangulated; the cross-rig test sets are generated the same way.
+//! Nothing here uses 3D ground truth for training: the statistics and the strong baseline's
+//! targets come from triangulated detections.
 
 use std::path::{Path, PathBuf};
 
@@ -11,7 +12,7 @@ use crate::data::frame::{Dataset, FrameRef};
 use crate::data::normalize::Normalizer;
 use crate::data::panoptic::LoadOptions;
 use crate::data::split::{split_sequences, Split, SplitSpec};
-use crate::data::synth::{self, SynthConfig};
+use crate::data::synth::{self, RigKind, SynthConfig};
 use crate::data::synth::detector::NoiseConfig;
 use crate::error::{Error, Result};
 use crate::triangulate::TriangulateOptions;
@@ -31,6 +32,14 @@ pub struct Prepared {
 /// The synthetic rig's settings for a config's `[data.synth]`.
 pub fn synth_config(cfg: &Config) -> SynthConfig {
     let s = &cfg.data.synth;
+    // the configured camera count holds for every rig in a run config
+    SynthConfig { cameras: s.cameras, ..synth_on_rig(cfg, s.rig) }
+}
+
+/// `[data.synth]`'s sizes, seed, noise, motion mix and hands on `rig`, with the rig's own camera
+/// count (`studio4`: 4, `webcam`: 3; the configured count for `dome` and `random`).
+pub fn synth_on_rig(cfg: &Config, rig: RigKind) -> SynthConfig {
+    let s = &cfg.data.synth;
     let mut noise = NoiseConfig::default();
     if s.noise_scale == 0.0 {
         noise = NoiseConfig::none();
@@ -46,7 +55,8 @@ pub fn synth_config(cfg: &Config) -> SynthConfig {
         hands: cfg.data.skeleton.has_hands(),
         noise,
         ..SynthConfig::quick()
-    };
+    }
+    .with_rig(rig);
     out.motion.mocap = s.mocap_fraction as f32;
     out.motion.procedural = 1.0 - s.mocap_fraction as f32;
     out
@@ -55,9 +65,50 @@ pub fn synth_config(cfg: &Config) -> SynthConfig {
 /// The folder a synthetic config is generated into: `data.path/<hash of the rig's settings>`, so a
 /// change of `[data.synth]` never reuses a dataset generated with other settings.
 pub fn synth_dir(cfg: &Config) -> PathBuf {
-    let text = serde_json::to_string(&synth_config(cfg)).expect("synth config serialises");
+    cfg.data.path.join(synth_leaf("synth", &synth_config(cfg)))
+}
+
+/// `<prefix>-<hash of the settings and the mvlift version>`.
+pub fn synth_leaf(prefix: &str, scfg: &SynthConfig) -> String {
+    let text = serde_json::to_string(scfg).expect("synth config serialises");
     let id = crate::data::split::fnv1a(format!("{}|{text}", env!("CARGO_PKG_VERSION")).as_bytes());
-    cfg.data.path.join(format!("synth-{id:016x}"))
+    format!("{prefix}-{id:016x}")
+}
+
+/// The held-out test set of `rig` for `[data] cross_rig`: `[data.synth]`'s subjects, frames,
+/// noise, motion mix and hands on that rig, one sequence per subject, from a generator seed of
+/// its own, so its people and motion are never the training data's.
+pub fn cross_rig_config(cfg: &Config, rig: RigKind) -> SynthConfig {
+    let seed = synth::smooth::mix_seed(&[cfg.data.synth.seed, 0xC2_055_816]);
+    SynthConfig { seed, sequences_per_subject: 1, ..synth_on_rig(cfg, rig) }
+}
+
+/// Where the cross-rig test set of `rig` is generated: beside the synthetic training data
+/// (`data.path/cross-<rig>-<hash>`), or under `.mvlift-cache/` for a recorded dataset.
+pub fn cross_rig_dir(cfg: &Config, rig: RigKind) -> PathBuf {
+    let root = match cfg.data.source {
+        Source::Synthetic => cfg.data.path.clone(),
+        Source::Panoptic => PathBuf::from(".mvlift-cache"),
+    };
+    root.join(synth_leaf(&format!("cross-{}", rig.name()), &cross_rig_config(cfg, rig)))
+}
+
+/// Generates `scfg` into `dir` unless a complete dataset (its manifest) is there; a folder
+/// without a manifest is an interrupted generation and is replaced, never read.
+pub fn ensure_generated(scfg: &SynthConfig, dir: &Path, progress: bool, notes: &mut Vec<String>) -> Result<()> {
+    if dir.join(synth::MANIFEST).exists() {
+        return Ok(());
+    }
+    if progress {
+        // Said now, not with the other notes: generation takes a while.
+        eprintln!("generating the synthetic dataset into {} ({} frames)", dir.display(), scfg.total_frames());
+    }
+    if dir.exists() {
+        std::fs::remove_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    }
+    let summary = synth::generate(scfg, dir, progress)?;
+    notes.push(format!("generated {} frames, {} views in {:.1} s", summary.frames, summary.views, summary.seconds));
+    Ok(())
 }
 
 /// The loader's settings for a config's `[data]`: skeleton, cameras, `skip_bad_frames`.
@@ -72,25 +123,14 @@ pub fn load_options(cfg: &Config) -> LoadOptions {
     }
 }
 
-/// Generates (if needed), loads, triangulates, splits and normalises.
-pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
+/// Generates (if needed), loads and triangulates the whole dataset of a config; returns it with
+/// the notes worth telling the user.
+pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>)> {
     let mut notes = Vec::new();
     let (root, cache_dir) = match cfg.data.source {
         Source::Synthetic => {
             let dir = synth_dir(cfg);
-            if !dir.join("synth_manifest.json").exists() {
-                let scfg = synth_config(cfg);
-                if progress {
-                    // Said now, not with the other notes: generation takes a while.
-                    eprintln!("generating the synthetic dataset into {} ({} frames)", dir.display(), scfg.total_frames());
-                }
-                if dir.exists() {
-                    // A folder without a manifest is an interrupted generation: never read it.
-                    std::fs::remove_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-                }
-                let summary = synth::generate(&scfg, &dir, progress)?;
-                notes.push(format!("generated {} frames, {} views in {:.1} s", summary.frames, summary.views, summary.seconds));
-            }
+            ensure_generated(&synth_config(cfg), &dir, progress, &mut notes)?;
             (dir.clone(), dir.join(".cache"))
         }
         Source::Panoptic => (cfg.data.path.clone(), cache_dir_for(&cfg.data.path)),
@@ -118,6 +158,12 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
     if let Some(t) = &report.triangulation {
         notes.push(t.to_string());
     }
+    Ok((data, notes))
+}
+
+/// Generates (if needed), loads, triangulates, splits and normalises.
+pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
+    let (data, notes) = load_all(cfg, progress)?;
     let names: Vec<String> = data.sequences.iter().map(|s| s.name.clone()).collect();
     let sp = &cfg.data.split;
     let spec = SplitSpec {

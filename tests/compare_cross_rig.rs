@@ -4,6 +4,7 @@
 mod common;
 
 use mvlift::commands::compare::compare;
+use mvlift::commands::eval::{evaluate_checkpoint, EvalRequest, SplitName};
 use mvlift::config::{BackendKind, RigKind};
 use mvlift::train::prepare::{cross_rig_config, cross_rig_dir, synth_config};
 
@@ -45,5 +46,11 @@ fn compare_with_cross_rig_writes_the_table() {
     }
     let manifest = std::fs::read_to_string(cross_rig_dir(&cfg, RigKind::Studio4).join("synth_manifest.json")).unwrap();
     assert!(manifest.contains("\"rig\": \"studio4\""));
+    // `mvlift eval --data` on a studio4 folder, on the checkpoint's split of it
+    let studio_dir = cross_rig_dir(&cfg, RigKind::Studio4);
+    let req = EvalRequest { data: Some(studio_dir), ..EvalRequest::new(done.weak.run.join("checkpoints/best.safetensors")) };
+    let o = evaluate_checkpoint(&req).unwrap();
+    assert_eq!(o.split, SplitName::Test);
+    assert!(o.frames > 0 && o.frames < 10 * 6 && o.evaluation.summary.overall.mpjpe.is_some());
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -223,3 +223,17 @@ fn backend_threads_default_to_auto_on_every_core_and_the_flags_override_them() {
     assert_eq!((cfg.train.backend, cfg.train.threads), (BackendKind::Cpu, 2));
     assert_eq!(Config::from_toml_str("[train]\nbackend = \"gpu\"\n").unwrap().train.threads, 0);
 }
+
+#[test]
+fn rigs_and_cross_rig_parse_and_bad_ones_are_named() {
+    use mvlift::config::RigKind;
+    let c = Config::from_toml_str("[data]\ncross_rig = [\"studio4\", \"webcam\"]\n[data.synth]\nrig = \"random\"\n").unwrap();
+    assert_eq!(c.data.cross_rig, vec![RigKind::Studio4, RigKind::Webcam]);
+    assert_eq!(c.data.synth.rig, RigKind::Random);
+    assert_eq!(Config::default().data.synth.rig, RigKind::Dome);
+    assert!(Config::default().data.cross_rig.is_empty());
+    let (key, msg) = config_error("[data]\ncross_rig = [\"studio4\", \"studio4\"]\n");
+    assert_eq!(key, "data.cross_rig");
+    assert!(msg.contains("studio4"), "{msg}");
+    assert!(Config::from_toml_str("[data.synth]\nrig = \"studio5\"\n").unwrap_err().to_string().contains("studio5"));
+}

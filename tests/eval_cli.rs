@@ -85,7 +85,7 @@ fn a_dataset_of_another_skeleton_is_an_error_naming_both() {
 #[test]
 fn bad_arguments_are_errors() {
     let t = trained("eval");
-    assert!("bogus".parse::<SplitName>().unwrap_err().to_string().contains("train, val or test"));
+    assert!("bogus".parse::<SplitName>().unwrap_err().to_string().contains("train, val, test or all"));
     let e = error_of(&request(&t.dir.join("nothing.safetensors")));
     assert!(e.contains("nothing.safetensors"), "{e}");
     let mut req = request(&t.checkpoint);

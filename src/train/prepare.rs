@@ -79,7 +79,7 @@ pub fn synth_leaf(prefix: &str, scfg: &SynthConfig) -> String {
 /// noise, motion mix and hands on that rig, one sequence per subject, from a generator seed of
 /// its own, so its people and motion are never the training data's.
 pub fn cross_rig_config(cfg: &Config, rig: RigKind) -> SynthConfig {
-    let seed = synth::smooth::mix_seed(&[cfg.data.synth.seed, 0xC2_055_816]);
+    let seed = synth::smooth::mix_seed(&[cfg.data.synth.seed, 0xC205_5816]);
     SynthConfig { seed, sequences_per_subject: 1, ..synth_on_rig(cfg, rig) }
 }
 

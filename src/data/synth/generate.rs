@@ -68,7 +68,7 @@ pub fn rig_for(cfg: &SynthConfig, s: usize, m: usize) -> (Vec<RigCamera>, Vec<Ri
     let Some(spec) = cfg.rig.ring() else { return dome_for(cfg) };
     let stream = match cfg.rig {
         RigKind::Random => mix_seed(&[cfg.seed, 0x7A4D, s as u64, m as u64]),
-        _ => mix_seed(&[cfg.seed, 0x5717_0, cfg.rig as u64]),
+        _ => mix_seed(&[cfg.seed, 0x5717, cfg.rig as u64]),
     };
     let mut rng = StdRng::seed_from_u64(stream);
     let hd = ring_rig(cfg.cameras, &spec, cfg.area_radius_mm as f64, &mut rng);

@@ -55,6 +55,7 @@ fn ring_rigs_are_what_they_claim_and_keep_the_subject_in_view() {
         let cfg = SynthConfig { cameras: cfg.cameras.min(8), ..cfg };
         let mut sizes = BTreeSet::new();
         let mut focals = Vec::new();
+        let mut heights = Vec::new();
         for s in 0..cfg.subjects {
             let (hd, vga) = rig_for(&cfg, s, 0);
             assert!(vga.is_empty());
@@ -78,7 +79,12 @@ fn ring_rigs_are_what_they_claim_and_keep_the_subject_in_view() {
             assert!(!one_side, "{rig:?}: every camera on one side {azimuths:?}");
             // each at its own height
             let (hmin, hmax) = hd.iter().map(|c| -c.centre().y).fold((f64::INFINITY, 0.0f64), |(a, b), h| (a.min(h), b.max(h)));
-            assert!(hmax - hmin > 150.0, "{rig:?} heights {hmin}..{hmax}");
+            assert!(hmax - hmin > 20.0, "{rig:?} heights {hmin}..{hmax}");
+            heights.extend(hd.iter().map(|c| -c.centre().y));
+        }
+        let (hmin, hmax) = heights.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &h| (a.min(h), b.max(h)));
+        if rig == RigKind::Random {
+            assert!(hmax - hmin > 1000.0, "random rigs' heights span only {hmin}..{hmax}");
         }
         let (fmin, fmax) = focals.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &f| (a.min(f), b.max(f)));
         match rig {

@@ -1,6 +1,7 @@
 //! The rigs other than the dome (`studio4`, `webcam`, `random`): what they claim (image sizes,
 //! focal lengths, distances, tilt, cameras all round), that the subject stays in view, that the
-//! loader reads and triangulates their output exactly, and that the dome's output did not change.
+//! loader reads and triangulates their output exactly, and that the dome's output did not change;
+//! and the rare poses' share of the motion.
 
 use std::collections::BTreeSet;
 use std::path::PathBuf;
@@ -185,4 +186,28 @@ fn dome_output_is_unchanged_by_the_rigs() {
     generate(&SynthConfig::tiny(), &dir.join("d"), false).unwrap();
     assert_eq!(tree_hash(&dir.join("d")), (0x4b84_f9d0_4c74_b159, 67));
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn rare_poses_take_their_fraction_of_the_shots() {
+    use mvlift::data::synth::procedural::RARE_PROGRAMS;
+    use mvlift::data::synth::sequence::Source;
+    let clips = |cfg: &SynthConfig| clips_for(cfg).unwrap();
+    let rare_frames = |cfg: &SynthConfig| -> (usize, usize) {
+        let c = clips(cfg);
+        (0..4)
+            .flat_map(|s| build_sequence(cfg, &c, s, 0).sources)
+            .fold((0, 0), |(r, n), src| (r + matches!(src, Source::Procedural(p) if RARE_PROGRAMS.contains(&p)) as usize, n + 1))
+    };
+    let mut cfg = SynthConfig { subjects: 4, frames_per_sequence: 600, ..SynthConfig::tiny() };
+    assert_eq!(rare_frames(&cfg).0, 0, "none by default");
+    cfg.motion.rare_poses = 1.0;
+    let (r, n) = rare_frames(&cfg);
+    assert_eq!(r, n, "all shots rare at 1");
+    cfg.motion.rare_poses = 0.3;
+    let (r, n) = rare_frames(&cfg);
+    assert!(r > n / 10 && r < n / 2, "{r} of {n} frames rare at 0.3");
+    assert!(serde_json::to_string(&cfg).unwrap().contains("rare_poses"));
+    cfg.motion.rare_poses = 1.5;
+    assert!(cfg.validate().unwrap_err().to_string().contains("motion.rare_poses"));
 }

@@ -130,6 +130,8 @@ pub struct SynthSection {
     pub seed: u64,
     /// Fraction of sequences driven by motion capture; the rest is procedural motion.
     pub mocap_fraction: f64,
+    /// Fraction of shots that are rare poses (one leg, arms overhead, sitting or crouching).
+    pub rare_poses: f64,
     /// Multiplier of the default OpenPose-like detector noise (0 = noise-free detections).
     pub noise_scale: f64,
 }
@@ -279,6 +281,7 @@ impl Default for SynthSection {
             cameras: 12,
             seed: 7,
             mocap_fraction: 0.5,
+            rare_poses: 0.0,
             noise_scale: 1.0,
         }
     }

@@ -31,6 +31,7 @@ impl Config {
         at_least("data.synth.frames", s.frames, 1)?;
         at_least("data.synth.cameras", s.cameras, 2)?;
         in_range("data.synth.mocap_fraction", s.mocap_fraction, 0.0, true, 1.0, true)?;
+        in_range("data.synth.rare_poses", s.rare_poses, 0.0, true, 1.0, true)?;
         in_range("data.synth.noise_scale", s.noise_scale, 0.0, true, 100.0, true)?;
         if d.source == Source::Synthetic && d.views_per_frame > s.cameras {
             let msg = format!("is {} but the synthetic rig has data.synth.cameras = {}", d.views_per_frame, s.cameras);

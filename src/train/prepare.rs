@@ -59,6 +59,7 @@ pub fn synth_on_rig(cfg: &Config, rig: RigKind) -> SynthConfig {
     .with_rig(rig);
     out.motion.mocap = s.mocap_fraction as f32;
     out.motion.procedural = 1.0 - s.mocap_fraction as f32;
+    out.motion.rare_poses = s.rare_poses as f32;
     out
 }
 

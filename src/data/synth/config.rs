@@ -27,11 +27,20 @@ pub struct MotionMix {
     /// Length range of one shot (a stretch of one motion), seconds.
     pub shot_min_s: f32,
     pub shot_max_s: f32,
+    /// Fraction of shots that are a rare pose (standing on one leg, arms overhead, sitting or
+    /// crouching: `procedural::RARE_PROGRAMS`), before the mocap / procedural weights share the
+    /// rest. Left out of the serialised config when 0, so existing datasets keep their bytes.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub rare_poses: f32,
+}
+
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
 }
 
 impl Default for MotionMix {
     fn default() -> Self {
-        MotionMix { mocap: 0.6, procedural: 0.4, mirror: 0.5, speed_min: 0.8, speed_max: 1.25, shot_min_s: 2.0, shot_max_s: 6.0 }
+        MotionMix { mocap: 0.6, procedural: 0.4, mirror: 0.5, speed_min: 0.8, speed_max: 1.25, shot_min_s: 2.0, shot_max_s: 6.0, rare_poses: 0.0 }
     }
 }
 
@@ -181,6 +190,9 @@ impl SynthConfig {
         let m = &self.motion;
         if !(m.mocap >= 0.0 && m.procedural >= 0.0 && m.mocap.is_finite() && m.procedural.is_finite()) || m.mocap + m.procedural <= 0.0 {
             return cfg("motion", format!("weights mocap = {}, procedural = {} must be >= 0 and not both 0", m.mocap, m.procedural));
+        }
+        if !(0.0..=1.0).contains(&m.rare_poses) {
+            return cfg("motion.rare_poses", format!("{} is not a fraction in [0, 1]", m.rare_poses));
         }
         if !(0.0..=1.0).contains(&m.mirror) {
             return cfg("motion.mirror", format!("{} is not a probability", m.mirror));

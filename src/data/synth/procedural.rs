@@ -165,10 +165,19 @@ pub enum Program {
     ArmRaise,
     /// Every angle on its own smooth random trajectory inside its limits.
     RandomSmooth,
+    /// Rare pose: standing on one leg, the other lifted (hip and knee flexed), arms out to balance.
+    OneLeg,
+    /// Rare pose: both arms overhead, stretching sideways.
+    ArmsOverhead,
+    /// Rare pose: sitting (on an unseen seat: thighs level, shins upright) or a deep crouch.
+    Sit,
 }
 
 pub const PROGRAMS: [Program; 6] =
     [Program::Walk, Program::Turn, Program::Reach, Program::Squat, Program::ArmRaise, Program::RandomSmooth];
+
+/// Poses the dome's usual mix sees rarely, drawn for a `motion.rare_poses` fraction of shots.
+pub const RARE_PROGRAMS: [Program; 3] = [Program::OneLeg, Program::ArmsOverhead, Program::Sit];
 
 /// A motion program with its random parameters drawn, ready to be sampled at any time.
 pub struct Motion {
@@ -330,6 +339,46 @@ impl Motion {
                     }
                     d.heading = self.start_heading + deg(90.0) * self.signals[28].eval(0.3 * t);
                 }
+                Program::OneLeg => {
+                    // ease into the pose over 0.6 s, then hold it, swaying
+                    let x = smoothstep(t / 0.6);
+                    let lift = if self.params[0] < 0.5 { 0 } else { 1 };
+                    let sway = |k: usize, a: f32| deg(a) * self.signals[k].eval(t);
+                    d.hip[lift] = [x * (deg(30.0 + 60.0 * self.params[1]) + sway(14, 8.0)), x * deg(5.0 + 20.0 * self.params[2]), 0.0];
+                    d.knee[lift] = x * (deg(40.0 + 80.0 * self.params[3]) + sway(15, 10.0));
+                    d.ankle[lift] = x * deg(15.0);
+                    d.pelvis_roll = x * (if lift == 0 { -1.0 } else { 1.0 }) * deg(4.0) + sway(16, 2.0);
+                    d.spine[1] += sway(17, 5.0);
+                    for s in 0..2 {
+                        d.shoulder[s] = [sway(18 + s, 15.0), x * deg(40.0 + 50.0 * self.params[4]) + sway(20 + s, 10.0), 0.0];
+                        d.elbow[s] = deg(10.0) + deg(25.0) * self.params[5];
+                    }
+                }
+                Program::ArmsOverhead => {
+                    let x = smoothstep(t / 0.8);
+                    for s in 0..2 {
+                        let flex = deg(150.0 + 20.0 * self.params[0]) + deg(8.0) * self.signals[14 + s].eval(t);
+                        d.shoulder[s] = [x * flex, deg(8.0) + x * deg(25.0) * self.params[1], 0.0];
+                        d.elbow[s] = deg(5.0) + x * deg(40.0) * self.params[2];
+                    }
+                    d.spine[1] += x * deg(12.0) * self.signals[16].eval(0.5 * t);
+                    d.spine[0] -= x * deg(8.0) * self.params[3];
+                }
+                Program::Sit => {
+                    let x = smoothstep(t / 1.0);
+                    let crouch = self.params[0] >= 0.5;
+                    let (hip, knee, ankle, pitch) = if crouch { (112.0, 135.0, 25.0, 40.0) } else { (95.0, 95.0, 5.0, 5.0) };
+                    let j = |k: usize| 1.0 + 0.06 * self.signals[14 + k].eval(t);
+                    for s in 0..2 {
+                        d.hip[s] = [x * deg(hip) * j(s), deg(5.0) + x * deg(15.0) * self.params[1], x * deg(10.0) * self.params[2]];
+                        d.knee[s] = x * deg(knee) * j(2 + s);
+                        d.ankle[s] = x * deg(ankle);
+                        d.shoulder[s] = [x * deg(20.0 + 40.0 * self.params[3]), d.shoulder[s][1], 0.0];
+                        d.elbow[s] = deg(20.0) + x * deg(60.0) * self.params[4];
+                    }
+                    d.pelvis_pitch = x * deg(pitch);
+                    d.spine[0] += x * deg(15.0) * self.params[5];
+                }
             }
             out.push(d.clamp_to_limits());
         }
@@ -396,7 +445,7 @@ mod tests {
     fn every_program_stays_within_limits_and_near_the_centre() {
         let s = Subject::sample(1, 1);
         let mut rng = rand::rngs::StdRng::seed_from_u64(9);
-        for &prog in PROGRAMS.iter() {
+        for &prog in PROGRAMS.iter().chain(&RARE_PROGRAMS) {
             for _ in 0..3 {
                 let m = Motion::new(prog, &mut rng, 800.0);
                 for d in m.dofs(150, 30.0) {
@@ -406,6 +455,25 @@ mod tests {
                     assert!(pose.is_finite());
                 }
             }
+        }
+    }
+
+    #[test]
+    fn rare_programs_make_the_poses_they_name() {
+        let s = Subject::sample(2, 3);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        // heights above the floor (the stage frame is y up), mm
+        let up = |p: &BodyPose, k: usize| p.joints[k].y;
+        let standing = forward_kinematics(&Dofs::default(), &s);
+        for _ in 0..4 {
+            // after the ease-in (frame 45 at 30 fps = 1.5 s)
+            let one = forward_kinematics(&Motion::new(Program::OneLeg, &mut rng, 500.0).dofs(60, 30.0)[45], &s);
+            let (r, l) = (up(&one, j::R_ANKLE), up(&one, j::L_ANKLE));
+            assert!(r.max(l) > r.min(l) + 120.0, "one leg: ankles at {r} and {l} mm");
+            let arms = forward_kinematics(&Motion::new(Program::ArmsOverhead, &mut rng, 500.0).dofs(60, 30.0)[45], &s);
+            assert!(up(&arms, j::R_WRIST).min(up(&arms, j::L_WRIST)) > up(&arms, j::HEAD_TOP), "arms overhead: wrists {} {}, head top {}, shoulder {}", up(&arms, j::R_WRIST), up(&arms, j::L_WRIST), up(&arms, j::HEAD_TOP), up(&arms, j::R_SHOULDER));
+            let sit = forward_kinematics(&Motion::new(Program::Sit, &mut rng, 500.0).dofs(60, 30.0)[45], &s);
+            assert!(up(&sit, j::PELVIS) < 0.75 * up(&standing, j::PELVIS), "sitting: pelvis at {} mm", up(&sit, j::PELVIS));
         }
     }
 }

@@ -14,7 +14,7 @@ use super::config::SynthConfig;
 use super::hands::HandMotion;
 use super::keypoints::{keypoints, Keypoints};
 use super::mocap::{clip_leg_length, retarget, Clip};
-use super::procedural::{forward_kinematics, Motion, Program, PROGRAMS};
+use super::procedural::{forward_kinematics, Motion, Program, PROGRAMS, RARE_PROGRAMS};
 use super::smooth::mix_seed;
 use super::subjects::Subject;
 
@@ -58,12 +58,15 @@ pub fn build_sequence(cfg: &SynthConfig, clips: &[Clip], subject_id: usize, m: u
     while poses.len() < n {
         let left = n - poses.len();
         let want = ((rng.gen_range(mix.shot_min_s..=mix.shot_max_s) * cfg.fps).ceil() as usize).clamp(1, left);
-        let (shot, src) = if rng.gen::<f32>() < p_mocap {
+        // the draw only happens when rare poses are asked for: datasets without keep their bytes
+        let rare = mix.rare_poses > 0.0 && rng.gen::<f32>() < mix.rare_poses;
+        let (shot, src) = if !rare && rng.gen::<f32>() < p_mocap {
             let c = rng.gen_range(0..clips.len());
             let mirrored = rng.gen::<f32>() < mix.mirror;
             (mocap_shot(&clips[c], &subject, mirrored, want, cfg, &mut rng), Source::Mocap { clip: c, mirrored })
         } else {
-            let prog = PROGRAMS[rng.gen_range(0..PROGRAMS.len())];
+            let programs: &[Program] = if rare { &RARE_PROGRAMS } else { &PROGRAMS };
+            let prog = programs[rng.gen_range(0..programs.len())];
             (procedural_shot(prog, &subject, want, cfg, &mut rng), Source::Procedural(prog))
         };
         sources.extend(std::iter::repeat_n(src, shot.len()));

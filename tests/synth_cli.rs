@@ -48,3 +48,21 @@ fn synth_cli_overrides_the_preset_and_replaces_only_synthetic_folders() {
     assert!(format!("{err:#}").contains("cameras"), "{err:#}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn synth_cli_rig_presets_and_rig_flag() {
+    use mvlift::data::synth::RigKind;
+    let cfg = config_from_args(&parse(&["--out", "x", "--preset", "studio4"])).unwrap();
+    assert_eq!((cfg.rig, cfg.cameras, cfg.total_frames()), (RigKind::Studio4, 4, 1500));
+    let cfg = config_from_args(&parse(&["--out", "x", "--preset", "webcam"])).unwrap();
+    assert_eq!((cfg.rig, cfg.cameras), (RigKind::Webcam, 3));
+    // --rig keeps the size preset and takes the rig's camera count unless --cameras says one
+    let cfg = config_from_args(&parse(&["--out", "x", "--preset", "tiny", "--rig", "studio4"])).unwrap();
+    assert_eq!((cfg.rig, cfg.cameras, cfg.total_frames()), (RigKind::Studio4, 4, SynthConfig::tiny().total_frames()));
+    let cfg = config_from_args(&parse(&["--out", "x", "--preset", "quick", "--rig", "random", "--cameras", "6"])).unwrap();
+    assert_eq!((cfg.rig, cfg.cameras, cfg.subjects), (RigKind::Random, 6, 10));
+    let cfg = config_from_args(&parse(&["--out", "x", "--preset", "tiny", "--rig", "dome"])).unwrap();
+    assert_eq!(cfg, SynthConfig::tiny());
+    let bad = Cli::try_parse_from(["mvlift-synth", "--out", "x", "--rig", "studio5"]);
+    assert!(bad.is_err_and(|e| e.to_string().contains("studio5")));
+}

@@ -70,6 +70,7 @@ mod tests {
             auc: None,
             pck_curve: Vec::new(),
             per_joint: Vec::new(),
+            per_joint_weight: Vec::new(),
         };
         let rows = vec![
             CrossRigRow { rig: "test split (dome)".into(), metrics: vec![m(50.0), m(40.0)] },

@@ -98,8 +98,8 @@ pub struct LossConfig {
     pub min_depth_mm: f32,
 }
 
-/// The paper's value of `lambda`. Training runs default to 0.2 instead (`[loss]` in
-/// `config.rs`): with mm and px as units, 0.8 lets `L_M` win (see configs/synthetic-bench.toml).
+/// The paper's value of `lambda`, the default of training runs (`[loss]` in `config/mod.rs`),
+/// with the 3D terms in cm: in mm, 0.8 lets `L_M` win and the poses drift onto the root.
 pub const PAPER_LAMBDA: f32 = 0.8;
 
 /// The one range check of `lambda`, for the config (`loss.lambda`) and for [`LossConfig`].
@@ -112,8 +112,9 @@ pub fn validate_lambda(lambda: f64) -> Result<()> {
 
 impl LossConfig {
     /// The paper's settings (weak supervision, perspective, `lambda = 0.8`, `delta = 1`, full
-    /// gradient through the mean), 3D terms in mm and mvlift's depth guard of 100 mm: the fixed reference of
-    /// `mvlift check`, the benchmarks and the loss tests, whose recorded numbers assume it.
+    /// gradient through the mean) with the 3D terms in mm (training runs default to cm) and
+    /// mvlift's depth guard of 100 mm: the fixed reference of `mvlift check`, the benchmarks and
+    /// the loss tests, whose recorded numbers assume it.
     pub fn paper() -> LossConfig {
         LossConfig {
             supervision: Supervision::Weak,

@@ -193,10 +193,16 @@ fn input_norm_defaults_to_pixels_and_reads_each_convention() {
 }
 
 #[test]
-fn length_unit_parses_and_defaults_to_mm_for_older_configs() {
-    // A config saved before the key existed (a resumed run's config.toml) loads with mm.
-    let old = Config::from_toml_str("[loss]\nsupervision = \"weak\"\nhuber_delta = 1.0\n").unwrap();
+fn length_unit_parses_defaults_to_cm_and_to_mm_for_saved_older_configs() {
+    // A user's config without the key takes the default, the paper's cm with lambda 0.8; a run's
+    // saved config from before the key existed (a resumed run) trained in mm and stays in mm.
+    let text = "[loss]\nsupervision = \"weak\"\nhuber_delta = 1.0\n";
+    let new = Config::from_toml_str(text).unwrap();
+    assert_eq!((new.loss.length_unit, new.loss.lambda), (LengthUnit::Cm, 0.8));
+    let old = Config::from_saved_toml_str(text).unwrap();
     assert_eq!(old.loss.length_unit, LengthUnit::Mm);
+    let saved = Config::from_saved_toml_str(&new.to_toml_string()).unwrap();
+    assert_eq!(saved, new, "a saved config that names its unit keeps it");
     let cm = Config::from_toml_str("[loss]\nlength_unit = \"cm\"\n").unwrap();
     assert_eq!(cm.loss.length_unit, LengthUnit::Cm);
     assert!(cm.to_toml_string().contains("length_unit = \"cm\""), "a run saves the unit it trained with");

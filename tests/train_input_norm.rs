@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{Mat3, Vec2};
 use mvlift::checkpoint::{self, META_CONFIG, META_NORM};
-use mvlift::config::{BackendKind, InputNorm};
+use mvlift::config::{BackendKind, InputNorm, LengthUnit};
 use mvlift::data::panoptic::sequence_dirs;
 use mvlift::predict::lifter::{Lifter, View2d};
 use mvlift::predict::{predict, PredictOptions};
@@ -132,7 +132,8 @@ fn a_camera_model_reads_k_and_a_pre_input_norm_checkpoint_reads_as_pixels() {
     let longer = lift_views(&mut lifter, &cfg, zoom, |p, _| p);
     assert!(max_diff(&base, &longer) > 1.0, "K made no difference");
 
-    // a checkpoint without the key (as written before it existed) reads as pixels
+    // a checkpoint without the keys (as written before they existed) reads as pixels, and its
+    // 3D loss terms as mm (the unit every run trained in then), whatever today's default unit
     let cfg_px = tiny_config(&dir.join("data"));
     let out_px = dir.join("run-px");
     train(&cfg_px, &TrainOptions { out: out_px.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
@@ -140,7 +141,7 @@ fn a_camera_model_reads_k_and_a_pre_input_norm_checkpoint_reads_as_pixels() {
     let ck = checkpoint::load(&px).unwrap();
     let mut meta: BTreeMap<String, String> = ck.metadata.clone();
     let norm = meta[META_NORM].replace("\"input\":\"pixels\",", "");
-    let config = meta[META_CONFIG].lines().filter(|l| !l.starts_with("input_norm")).collect::<Vec<_>>().join("\n");
+    let config = meta[META_CONFIG].lines().filter(|l| !l.starts_with("input_norm") && !l.starts_with("length_unit")).collect::<Vec<_>>().join("\n");
     assert!(norm != meta[META_NORM] && config.len() < meta[META_CONFIG].len(), "the keys to remove were not found");
     meta.insert(META_NORM.into(), norm);
     meta.insert(META_CONFIG.into(), config);
@@ -149,6 +150,7 @@ fn a_camera_model_reads_k_and_a_pre_input_norm_checkpoint_reads_as_pixels() {
     let (a, b) = (training_checkpoint::load(&px).unwrap(), training_checkpoint::load(&old).unwrap());
     assert_eq!((b.norm.input, b.config.model.input_norm), (InputNorm::Pixels, InputNorm::Pixels));
     assert_eq!(a.norm, b.norm);
+    assert_eq!((a.config.loss.length_unit, b.config.loss.length_unit), (LengthUnit::Cm, LengthUnit::Mm));
 
     // a checkpoint whose config and statistics disagree is refused, naming both
     let mut meta = ck.metadata.clone();

@@ -159,14 +159,15 @@ pub struct LossSection {
     /// perspective projection (the paper starts orthographic because it is convex).
     pub ortho_epochs: usize,
     /// Balance `lambda` in `L = lambda L_M + (1 - lambda) L_R`, in [0, 1]. Its one default is
-    /// here (0.2, below), not the paper's 0.8 (`loss_config::PAPER_LAMBDA`): see `configs/quick.toml`.
+    /// here: the paper's 0.8 (`loss_config::PAPER_LAMBDA`), which needs `length_unit = cm`.
     pub lambda: f64,
     /// Huber threshold `delta` of every loss term (1 in the paper: smooth L1), in `length_unit`
     /// for the 3D terms `L_M`, `L_S` and in px for `L_R`.
     pub huber_delta: f64,
-    /// The unit `L_M` and `L_S` are computed in: `"mm"` (the default), `"cm"` or `"m"`. Each 3D
-    /// term is `H_delta(s r)`, `r` the residual in mm, `s` the unit's length of one mm; the
-    /// network, the metrics and every file stay in mm. Configs saved before the key load as "mm".
+    /// The unit `L_M` and `L_S` are computed in: `"cm"` (the default, the paper's), `"mm"` or
+    /// `"m"`. Each 3D term is `H_delta(s r)`, `r` the residual in mm, `s` the unit's length of one
+    /// mm; the network, the metrics and every file stay in mm. A run's saved config without the key
+    /// trained in mm and reads back as mm ([`Config::from_saved_toml_str`]).
     pub length_unit: LengthUnit,
     /// Treat the mean pose as a constant target in `L_M` (no gradient through the mean).
     pub detach_mean: bool,
@@ -307,10 +308,11 @@ impl Default for LossSection {
         LossSection {
             supervision: Supervision::Weak,
             ortho_epochs: 2,
-            // The only default of lambda in mvlift (`LossConfig` has none).
-            lambda: 0.2,
+            // The only default of lambda in mvlift (`LossConfig` has none): the paper's, which
+            // holds with the 3D terms in cm (README.md, "Results": the lambda sweep).
+            lambda: 0.8,
             huber_delta: 1.0,
-            length_unit: LengthUnit::Mm,
+            length_unit: LengthUnit::Cm,
             detach_mean: false,
             min_depth_mm: 100.0,
         }
@@ -357,6 +359,20 @@ impl Config {
         let config: Config = toml::from_str(text)
             .map_err(|e| Error::Config { key: parse_error_key(&e, text), msg: e.to_string() })?;
         config.validate()?;
+        Ok(config)
+    }
+
+    /// Reads the resolved config a run saved (its `config.toml`, a checkpoint's `config_toml`).
+    /// As [`Config::from_toml_str`], except that a saved config without `[loss] length_unit`
+    /// trained with its 3D loss terms in mm (the only unit before the key existed), so it gets
+    /// mm, not today's default: a resumed run keeps the losses it started with.
+    pub fn from_saved_toml_str(text: &str) -> Result<Config> {
+        let mut config = Config::from_toml_str(text)?;
+        let table: toml::Table = toml::from_str(text).map_err(|e| Error::Config { key: parse_error_key(&e, text), msg: e.to_string() })?;
+        let has_unit = table.get("loss").and_then(|l| l.as_table()).is_some_and(|l| l.contains_key("length_unit"));
+        if !has_unit {
+            config.loss.length_unit = LengthUnit::Mm;
+        }
         Ok(config)
     }
 

@@ -119,7 +119,7 @@ pub fn load(path: &Path) -> Result<Saved> {
     let ck = checkpoint::load(path)?;
     let meta = ck.training_meta()?;
     let bad = |field: &str, msg: String| Error::data(path, field, msg);
-    let config = Config::from_toml_str(&meta.config_toml).map_err(|e| bad("config_toml", e.to_string()))?;
+    let config = Config::from_saved_toml_str(&meta.config_toml).map_err(|e| bad("config_toml", e.to_string()))?;
     let spec: MlpSpec = serde_json::from_str(ck.meta(META_SPEC)?).map_err(|e| bad(META_SPEC, e.to_string()))?;
     let norm: Normalizer = serde_json::from_str(&meta.normalization_json).map_err(|e| bad("normalization_json", e.to_string()))?;
     let skeleton: SkeletonKind = serde_json::from_value(serde_json::Value::String(meta.skeleton.clone()))

@@ -76,7 +76,7 @@ impl LengthUnit {
 /// The settings of the losses for one training step.
 ///
 /// A training run builds them from the config's `[loss]` section (`train::settings::loss_at`);
-/// the one default of each key, `lambda = 0.2` included, is that section's
+/// the one default of each key, `lambda = 0.8` and `length_unit = cm` included, is that section's
 /// (`config::LossSection::default`). This type has no default of its own: code that needs fixed
 /// settings outside a run (checks, benchmarks, tests) names [`LossConfig::paper`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

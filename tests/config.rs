@@ -183,8 +183,11 @@ fn wrong_types_and_variants_are_rejected() {
 }
 
 #[test]
-fn input_norm_defaults_to_pixels_and_reads_each_convention() {
-    assert_eq!(Config::default().model.input_norm, InputNorm::Pixels);
+fn input_norm_defaults_to_camera_and_reads_each_convention() {
+    assert_eq!(Config::default().model.input_norm, InputNorm::Camera);
+    // A run's saved config from before the key existed trained on pixels and stays so.
+    assert_eq!(Config::from_saved_toml_str("[model]\nhidden = 16\n").unwrap().model.input_norm, InputNorm::Pixels);
+    assert_eq!(Config::from_toml_str("[model]\nhidden = 16\n").unwrap().model.input_norm, InputNorm::Camera);
     for (text, want) in [("pixels", InputNorm::Pixels), ("camera", InputNorm::Camera), ("pose_scale", InputNorm::PoseScale)] {
         let c = Config::from_toml_str(&format!("[model]\ninput_norm = \"{text}\"\n")).unwrap();
         assert_eq!(c.model.input_norm, want);

@@ -37,9 +37,11 @@ pub struct ModelConfig {
     pub dropout: f64,
     /// Append the J visibility flags to the 2J normalised 2D input (input width 3J instead of 2J).
     pub visibility_input: bool,
-    /// The 2D input convention before the dataset statistics ([`InputNorm`]): `"pixels"`
-    /// (root-relative pixels), `"camera"` (root-relative `K^-1 [u, 1]`) or `"pose_scale"`
-    /// (root-relative pixels over the pose's RMS joint distance from the root).
+    /// The 2D input convention before the dataset statistics ([`InputNorm`]): `"camera"` (the
+    /// default: root-relative `K^-1 [u, 1]`, the convention that holds up best on other rigs),
+    /// `"pixels"` (root-relative pixels, the paper's) or `"pose_scale"` (root-relative pixels over
+    /// the pose's RMS joint distance from the root). A run's saved config without the key
+    /// trained on pixels and reads back as pixels ([`Config::from_saved_toml_str`]).
     pub input_norm: InputNorm,
 }
 
@@ -251,7 +253,7 @@ impl Default for Config {
 
 impl Default for ModelConfig {
     fn default() -> Self {
-        ModelConfig { hidden: 128, blocks: 2, dropout: 0.2, visibility_input: true, input_norm: InputNorm::Pixels }
+        ModelConfig { hidden: 128, blocks: 2, dropout: 0.2, visibility_input: true, input_norm: InputNorm::Camera }
     }
 }
 
@@ -363,15 +365,19 @@ impl Config {
     }
 
     /// Reads the resolved config a run saved (its `config.toml`, a checkpoint's `config_toml`).
-    /// As [`Config::from_toml_str`], except that a saved config without `[loss] length_unit`
-    /// trained with its 3D loss terms in mm (the only unit before the key existed), so it gets
-    /// mm, not today's default: a resumed run keeps the losses it started with.
+    /// As [`Config::from_toml_str`], except for keys whose default changed after runs were saved
+    /// without them: such a run trained with the old behaviour and keeps it, not today's default
+    /// (a resumed run keeps its losses, a checkpoint its input). Without `[loss] length_unit` the
+    /// 3D loss terms were in mm; without `[model] input_norm` the input was pixels.
     pub fn from_saved_toml_str(text: &str) -> Result<Config> {
         let mut config = Config::from_toml_str(text)?;
         let table: toml::Table = toml::from_str(text).map_err(|e| Error::Config { key: parse_error_key(&e, text), msg: e.to_string() })?;
-        let has_unit = table.get("loss").and_then(|l| l.as_table()).is_some_and(|l| l.contains_key("length_unit"));
-        if !has_unit {
+        let has = |section: &str, key: &str| table.get(section).and_then(|t| t.as_table()).is_some_and(|t| t.contains_key(key));
+        if !has("loss", "length_unit") {
             config.loss.length_unit = LengthUnit::Mm;
+        }
+        if !has("model", "input_norm") {
+            config.model.input_norm = InputNorm::Pixels;
         }
         Ok(config)
     }

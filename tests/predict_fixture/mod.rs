@@ -39,6 +39,9 @@ pub fn tiny_config(data: &Path) -> Config {
     cfg.data.views_per_frame = 6;
     cfg.data.frames_per_batch = 4;
     cfg.model.hidden = 16;
+    // Pixels, not the default camera convention: the predict tests also lift without a
+    // calibration, which only a pixel model can (tests/train_input_norm.rs covers camera models).
+    cfg.model.input_norm = mvlift::config::InputNorm::Pixels;
     cfg.train.epochs = 1;
     cfg.train.backend = BackendKind::Cpu;
     cfg

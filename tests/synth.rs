@@ -2,8 +2,9 @@
 //! the measured OpenPose figures (docs/synthetic.md, "The detector model"), retargeting, and round trips through the Panoptic
 //! loader and the triangulation. Datasets here are tiny (a few frames, a few cameras).
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+
+mod common;
 
 use glam::DVec3;
 use mvlift::data::panoptic::{load_dataset, LoadOptions};
@@ -22,21 +23,6 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-fn all_files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.insert(p.strip_prefix(root).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
-}
 
 #[test]
 fn synth_is_deterministic_from_the_seed() {
@@ -45,7 +31,7 @@ fn synth_is_deterministic_from_the_seed() {
     let a = generate(&cfg, &dir.join("a"), false).unwrap();
     generate(&cfg, &dir.join("b"), false).unwrap();
     generate(&SynthConfig { seed: 8, ..cfg.clone() }, &dir.join("c"), false).unwrap();
-    let (fa, fb, fc) = (all_files(&dir.join("a")), all_files(&dir.join("b")), all_files(&dir.join("c")));
+    let (fa, fb, fc) = (common::files_under(&dir.join("a")), common::files_under(&dir.join("b")), common::files_under(&dir.join("c")));
     // 2 sequences x (calibration + 4 x (body + hands + 6 cameras)) + manifest
     assert_eq!(fa.len(), 2 * (1 + 4 * (2 + 6)) + 1);
     assert_eq!(a.files, fa.len());

@@ -6,6 +6,8 @@
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 
+mod common;
+
 use glam::DVec3;
 use mvlift::data::panoptic::{load_dataset, LoadOptions};
 use mvlift::data::synth::detector::NoiseConfig;
@@ -153,22 +155,12 @@ fn loader_reads_and_triangulates_every_rig_noise_free() {
 /// FNV-1a over every file of `root` (relative path and bytes, in path order as strings), with
 /// the crate version in the contents replaced by `VERSION` so a version bump alone keeps it.
 fn tree_hash(root: &std::path::Path) -> (u64, usize) {
-    let mut files = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                files.push(p.strip_prefix(root).unwrap().to_string_lossy().replace('\\', "/"));
-            }
-        }
-    }
+    let contents = common::files_under(root);
+    let mut files: Vec<(String, &Vec<u8>)> = contents.iter().map(|(p, b)| (p.to_string_lossy().replace('\\', "/"), b)).collect();
     files.sort();
     let mut bytes = Vec::new();
-    for f in &files {
-        let text = String::from_utf8(std::fs::read(root.join(f)).unwrap()).unwrap().replace(env!("CARGO_PKG_VERSION"), "VERSION");
+    for (f, b) in &files {
+        let text = String::from_utf8(b.to_vec()).unwrap().replace(env!("CARGO_PKG_VERSION"), "VERSION");
         bytes.extend(f.as_bytes());
         bytes.push(0);
         bytes.extend(text.as_bytes());

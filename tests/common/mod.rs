@@ -89,6 +89,23 @@ pub fn copy_dir_except(src: &std::path::Path, dst: &std::path::Path, skip: &dyn 
     }
 }
 
+/// Every file under `root` (at any depth), by its path relative to `root`, with its bytes.
+pub fn files_under(root: &std::path::Path) -> std::collections::BTreeMap<std::path::PathBuf, Vec<u8>> {
+    let mut out = std::collections::BTreeMap::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(p.strip_prefix(root).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
 /// A fresh, empty folder under the system's temp dir, unique to this test process.
 pub fn scratch(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("mvlift-test-{name}-{}", std::process::id()));

@@ -18,3 +18,5 @@ pub mod pose2sim_write;
 pub mod split;
 pub mod subject;
 pub mod synth;
+pub mod up;
+pub mod view_norm;

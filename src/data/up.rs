@@ -1,0 +1,223 @@
+//! The world's up direction of a dataset (`[data] up`), which `[model] view_norm` turns every
+//! view to (`view_norm.rs`).
+//!
+//! `up = "auto"` (the default) estimates it from the **triangulated** skeletons (no 3D truth):
+//! for every frame with a triangulated root (Neck) and an ankle, `v_f = neck - mean(ankles)`,
+//! made a unit vector. Their mean direction `m` is refined by keeping only the `v_f` within
+//! [`GATE_DEG`] of it and averaging again (three times), so that lying, crawling and upside-down
+//! frames do not pull it; the spread reported is the median angle of the kept `v_f` from `m`.
+//! A mean within [`SNAP_DEG`] of a coordinate axis is taken to be that axis (calibrated worlds are
+//! usually axis-aligned with gravity: Panoptic's is -y, a Qualisys or pose2sim calibration's
+//! usually +z), and the line printed says so.
+//!
+//! An axis (`"-y"`, `"+z"`, ...) or a vector (`[x, y, z]`, any length > 0) gives it directly.
+
+use glam::{DVec3, Vec3};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use crate::data::frame::Dataset;
+use crate::error::{Error, Result};
+
+/// Frames whose ankles-to-neck direction is further than this from the estimate are left out of
+/// it (lying, crawling, upside down).
+pub const GATE_DEG: f64 = 45.0;
+/// An estimate this close to a coordinate axis is snapped onto it.
+pub const SNAP_DEG: f64 = 5.0;
+/// Fewest frames an estimate needs.
+pub const MIN_FRAMES: usize = 10;
+
+/// `[data] up`: the world's up direction, estimated or given.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum UpSetting {
+    /// Estimated from the triangulated skeletons (module docs).
+    #[default]
+    Auto,
+    /// Given, any length > 0 (an axis name reads as its unit vector).
+    Given([f64; 3]),
+}
+
+/// The axis names `[data] up` takes, with their vectors.
+const AXES: [(&str, [f64; 3]); 6] = [
+    ("+x", [1.0, 0.0, 0.0]),
+    ("-x", [-1.0, 0.0, 0.0]),
+    ("+y", [0.0, 1.0, 0.0]),
+    ("-y", [0.0, -1.0, 0.0]),
+    ("+z", [0.0, 0.0, 1.0]),
+    ("-z", [0.0, 0.0, -1.0]),
+];
+
+/// The name of `v` when it is an axis.
+fn axis_name(v: [f64; 3]) -> Option<&'static str> {
+    AXES.iter().find(|(_, a)| *a == v).map(|(n, _)| *n)
+}
+
+impl UpSetting {
+    /// Parses `"auto"` or an axis name (`"-y"`, `"+z"`; `"y"` means `"+y"`).
+    pub fn parse(text: &str) -> Result<UpSetting> {
+        let t = text.trim();
+        if t == "auto" {
+            return Ok(UpSetting::Auto);
+        }
+        let signed = if t.len() == 1 { format!("+{t}") } else { t.to_string() };
+        if let Some((_, v)) = AXES.iter().find(|(n, _)| *n == signed) {
+            return Ok(UpSetting::Given(*v));
+        }
+        if let Some(v) = parse_vector(t) {
+            return UpSetting::vector(v);
+        }
+        Err(Error::Config { key: "data.up".into(), msg: format!("`{text}`: expected \"auto\", an axis (\"-y\", \"+z\", ...) or a vector [x, y, z]") })
+    }
+
+    /// A given vector, checked: finite, not zero.
+    pub fn vector(v: [f64; 3]) -> Result<UpSetting> {
+        let n = DVec3::from_array(v).length();
+        if !n.is_finite() || n < 1e-9 {
+            return Err(Error::Config { key: "data.up".into(), msg: format!("{v:?} is not a direction: expected a finite, non-zero vector") });
+        }
+        Ok(UpSetting::Given(v))
+    }
+
+    /// The world's up of `data` as a unit vector, with the line to print; errors when `auto` finds
+    /// too few frames with a triangulated neck and ankle.
+    pub fn resolve(&self, data: &Dataset) -> Result<(Vec3, String)> {
+        match self {
+            UpSetting::Given(v) => {
+                let u = DVec3::from_array(*v).normalize();
+                Ok((u.as_vec3(), format!("world up: {} (data.up)", describe(u.to_array()))))
+            }
+            UpSetting::Auto => {
+                let e = estimate_up(data).ok_or_else(|| Error::size(
+                    "data.up = \"auto\"",
+                    format!("fewer than {MIN_FRAMES} frames have a triangulated Neck and ankle (or most of them are far from upright): give the world's up, e.g. up = \"-y\" (Panoptic) or \"+z\" (pose2sim)"),
+                ))?;
+                Ok((e.up, e.describe()))
+            }
+        }
+    }
+}
+
+/// `[x, y, z]` or `x,y,z` as three numbers.
+fn parse_vector(t: &str) -> Option<[f64; 3]> {
+    let inner = t.strip_prefix('[').and_then(|s| s.strip_suffix(']')).unwrap_or(t);
+    let v: Vec<f64> = inner.split(',').map(|s| s.trim().parse().ok()).collect::<Option<_>>()?;
+    <[f64; 3]>::try_from(v).ok()
+}
+
+/// An axis name, or the vector with three decimals.
+fn describe(v: [f64; 3]) -> String {
+    axis_name(v).map_or_else(|| format!("[{:.3}, {:.3}, {:.3}]", v[0], v[1], v[2]), str::to_string)
+}
+
+impl Serialize for UpSetting {
+    fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        match self {
+            UpSetting::Auto => s.serialize_str("auto"),
+            UpSetting::Given(v) => match axis_name(*v) {
+                Some(name) => s.serialize_str(name),
+                None => v.serialize(s),
+            },
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for UpSetting {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Repr {
+            Name(String),
+            Vector([f64; 3]),
+        }
+        let parsed = match Repr::deserialize(d)? {
+            Repr::Name(n) => UpSetting::parse(&n),
+            Repr::Vector(v) => UpSetting::vector(v),
+        };
+        parsed.map_err(|e| serde::de::Error::custom(match e {
+            Error::Config { msg, .. } => msg,
+            other => other.to_string(),
+        }))
+    }
+}
+
+/// What [`estimate_up`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UpEstimate {
+    /// The world's up, unit (the snapped axis when `snapped`).
+    pub up: Vec3,
+    /// The mean direction before snapping, unit.
+    pub mean: Vec3,
+    /// The axis the mean was snapped onto, and its angle from it, degrees.
+    pub snapped: Option<(&'static str, f64)>,
+    /// Frames with a triangulated neck and ankle; those kept within [`GATE_DEG`].
+    pub frames: usize,
+    pub kept: usize,
+    /// Median angle of the kept frames' directions from the mean, degrees.
+    pub median_deg: f64,
+}
+
+impl UpEstimate {
+    /// The line printed: the estimate, where it came from and its spread.
+    pub fn describe(&self) -> String {
+        let m = self.mean;
+        let what = match self.snapped {
+            Some((axis, deg)) => format!("{axis} (the ankles-to-neck mean [{:.3}, {:.3}, {:.3}] is {deg:.1} deg from it)", m.x, m.y, m.z),
+            None => format!("[{:.3}, {:.3}, {:.3}] (ankles to neck; no axis within {SNAP_DEG} deg)", m.x, m.y, m.z),
+        };
+        format!(
+            "world up (auto): {what}, from {} of {} triangulated frames within {GATE_DEG} deg, median spread {:.1} deg",
+            self.kept, self.frames, self.median_deg
+        )
+    }
+}
+
+/// The world's up estimated from the triangulated skeletons of `data` (module docs); `None`
+/// with fewer than [`MIN_FRAMES`] usable frames, or when fewer than half of them end up within
+/// [`GATE_DEG`] of the estimate (no consistent up).
+pub fn estimate_up(data: &Dataset) -> Option<UpEstimate> {
+    let sk = data.skeleton.skeleton();
+    let neck = sk.index_of("Neck")?;
+    let ankles: Vec<usize> = ["RAnkle", "LAnkle"].iter().filter_map(|n| sk.index_of(n)).collect();
+    let dirs: Vec<DVec3> = data
+        .sequences
+        .iter()
+        .flat_map(|s| &s.frames)
+        .filter_map(|f| {
+            let t = f.triangulated.as_ref().filter(|t| t.has(neck))?;
+            let seen: Vec<DVec3> = ankles.iter().filter(|&&a| t.has(a)).map(|&a| t.joints[a].as_dvec3()).collect();
+            if seen.is_empty() {
+                return None;
+            }
+            let foot = seen.iter().sum::<DVec3>() / seen.len() as f64;
+            (t.joints[neck].as_dvec3() - foot).try_normalize()
+        })
+        .collect();
+    if dirs.len() < MIN_FRAMES {
+        return None;
+    }
+    let cos_gate = GATE_DEG.to_radians().cos();
+    let mut mean = dirs.iter().sum::<DVec3>().try_normalize()?;
+    let mut kept: Vec<DVec3> = dirs.clone();
+    for _ in 0..3 {
+        kept = dirs.iter().copied().filter(|d| d.dot(mean) >= cos_gate).collect();
+        mean = kept.iter().sum::<DVec3>().try_normalize()?;
+    }
+    if 2 * kept.len() < dirs.len() {
+        return None;
+    }
+    let mut angles: Vec<f64> = kept.iter().map(|d| d.dot(mean).clamp(-1.0, 1.0).acos().to_degrees()).collect();
+    angles.sort_by(f64::total_cmp);
+    let median_deg = angles[angles.len() / 2];
+    let snapped = AXES
+        .iter()
+        .map(|(n, a)| (*n, DVec3::from_array(*a).dot(mean).clamp(-1.0, 1.0).acos().to_degrees()))
+        .find(|(_, deg)| *deg <= SNAP_DEG);
+    let up = match snapped {
+        Some((n, _)) => DVec3::from_array(AXES.iter().find(|(a, _)| *a == n).expect("an axis").1),
+        None => mean,
+    };
+    Some(UpEstimate { up: up.as_vec3(), mean: mean.as_vec3(), snapped, frames: dirs.len(), kept: kept.len(), median_deg })
+}
+
+#[cfg(test)]
+#[path = "up_tests.rs"]
+mod tests;

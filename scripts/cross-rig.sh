@@ -47,8 +47,9 @@ def cross_rig(path):
     table = {}
     for l in rows:
         c = [x.strip() for x in l.strip().strip("|").split("|")]
-        # Rig, Frames, then per run (strong, weak): MPJPE, P-MPJPE, N-MPJPE, PCK, x in-rig
-        table[c[0]] = (float(c[2]), float(c[7]))
+        # Rig, Frames, then per run (strong, weak): MPJPE, P-MPJPE, N-MPJPE, PCK, x in-rig,
+        # worst / best camera
+        table[c[0]] = (float(c[2]), float(c[8]))
     return table
 print("| input | training rig | rare poses | weak: test split | dome (held out) | studio4 | webcam | studio4 / dome | strong: dome | strong: studio4 |")
 print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")

@@ -1,7 +1,7 @@
-//! The rigs other than the dome (`studio4`, `webcam`, `random`): what they claim (image sizes,
-//! focal lengths, distances, tilt, cameras all round), that the subject stays in view, that the
-//! loader reads and triangulates their output exactly, and that the dome's output did not change;
-//! and the rare poses' share of the motion.
+//! The rigs other than the dome (`studio4`, `webcam`, `random`, `rolled4`): what they claim
+//! (image sizes, focal lengths, distances, heights, tilt, roll, cameras all round), that the
+//! subject stays in view, that the loader reads and triangulates their output exactly, and that
+//! the dome's output did not change; and the rare poses' share of the motion.
 
 use std::collections::BTreeSet;
 use std::path::PathBuf;
@@ -59,17 +59,25 @@ fn ring_rigs_are_what_they_claim_and_keep_the_subject_in_view() {
         let mut sizes = BTreeSet::new();
         let mut focals = Vec::new();
         let mut heights = Vec::new();
+        let mut rolls = Vec::new();
         for s in 0..cfg.subjects {
             let (hd, vga) = rig_for(&cfg, s, 0);
             assert!(vga.is_empty());
             assert_eq!(hd.len(), spec.cameras.unwrap_or(cfg.cameras), "{rig:?}");
             let aim = DVec3::new(0.0, -0.5 * (spec.aim_height_mm.0 + spec.aim_height_mm.1), 0.0);
+            // the aim height spans 0.8 m on the random rig: the distance to its middle is looser
+            let slack = 0.5 * (spec.aim_height_mm.1 - spec.aim_height_mm.0) + 200.0;
             let mut azimuths = Vec::new();
             for c in &hd {
                 sizes.insert((c.width, c.height));
-                focals.push(c.k[0][0]);
+                focals.push(c.k[0][0] / c.width.max(c.height) as f64);
+                rolls.push(roll_deg(c));
                 let d = (c.centre() - aim).length();
-                assert!(d > spec.distance_mm.0 - 200.0 && d < spec.distance_mm.1 + 200.0, "{rig:?} {} at {d} mm", c.name);
+                assert!(d > spec.distance_mm.0 - slack && d < spec.distance_mm.1 + slack, "{rig:?} {} at {d} mm", c.name);
+                if let Some((lo, hi)) = spec.height_mm {
+                    let h = -c.centre().y;
+                    assert!(h >= lo - 60.0 && h <= hi + 60.0, "{rig:?} {} at height {h}", c.name);
+                }
                 let down = c.axis().y.asin().to_degrees();
                 assert!(down > spec.tilt_deg.0 - 3.0 && down < spec.tilt_deg.1 + 3.0, "{rig:?} {} tilt {down}", c.name);
                 let [k1, k2, ..] = c.dist;
@@ -89,20 +97,26 @@ fn ring_rigs_are_what_they_claim_and_keep_the_subject_in_view() {
         if rig == RigKind::Random {
             assert!(hmax - hmin > 1000.0, "random rigs' heights span only {hmin}..{hmax}");
         }
+        // focal lengths over the image's longer side
         let (fmin, fmax) = focals.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &f| (a.min(f), b.max(f)));
+        let roll_max = rolls.iter().fold(0.0f64, |m, r| m.max(r.abs()));
+        assert!(roll_max <= spec.roll_deg + 0.01, "{rig:?} rolled {roll_max} deg");
         match rig {
             RigKind::Studio4 => {
                 assert_eq!(sizes, BTreeSet::from([(1088, 1920)]));
-                assert!(fmin >= 1600.0 && fmax <= 1800.0, "studio4 focal {fmin}..{fmax}");
+                assert!(fmin >= 1600.0 / 1920.0 && fmax <= 1800.0 / 1920.0, "studio4 focal {fmin}..{fmax}");
             }
             RigKind::Webcam => {
                 assert_eq!(sizes, BTreeSet::from([(640, 480)]));
-                assert!(fmin >= 500.0 && fmax <= 600.0, "webcam focal {fmin}..{fmax}");
+                assert!(fmin >= 500.0 / 640.0 && fmax <= 600.0 / 640.0, "webcam focal {fmin}..{fmax}");
             }
             _ => {
                 assert!(sizes.len() >= 5, "random image sizes {sizes:?}");
                 assert!(sizes.iter().any(|(w, h)| w < h) && sizes.iter().any(|(w, h)| w > h), "both orientations");
-                assert!(fmin < 800.0 && fmax > 1500.0 && fmax <= 2000.0, "random focal {fmin}..{fmax}");
+                assert!(fmin >= 0.5 && fmin < 0.7 && fmax > 1.2 && fmax <= 1.9, "random focal / side {fmin}..{fmax}");
+                assert!(roll_max > 20.0, "random rigs roll at most {roll_max} deg");
+                let tilts: Vec<f64> = (0..cfg.subjects).flat_map(|s| rig_for(&cfg, s, 0).0).map(|c| c.axis().y.asin().to_degrees()).collect();
+                assert!(tilts.iter().any(|&t| t < 8.0) && tilts.iter().any(|&t| t > 30.0), "tilts {tilts:?}");
             }
         }
         let (seen, zoomed) = (views_seeing_the_subject(&cfg, 1.0), views_seeing_the_subject(&cfg, 2.5));
@@ -110,6 +124,33 @@ fn ring_rigs_are_what_they_claim_and_keep_the_subject_in_view() {
         assert!(seen > 0.9, "{rig:?}: the subject is out of view too often ({seen})");
         assert!(zoomed < 0.7, "{rig:?}: the check would pass anything ({zoomed} at 2.5 times the focal length)");
     }
+}
+
+/// A camera's roll about its optical axis against the world's up (-y), degrees: the angle the
+/// image's up makes with the world's up projected into the image.
+fn roll_deg(c: &RigCamera) -> f64 {
+    let up = glam::DMat3::from_cols_array_2d(&c.r).transpose() * DVec3::new(0.0, -1.0, 0.0);
+    up.x.atan2(-up.y).to_degrees()
+}
+
+#[test]
+fn rolled4_is_hand_placed_strongly_rolled_and_sees_the_subject() {
+    let cfg = SynthConfig { subjects: 6, frames_per_sequence: 40, ..SynthConfig::test_set(RigKind::Rolled4) };
+    let (hd, vga) = rig_for(&cfg, 0, 0);
+    assert_eq!((hd.len(), vga.len()), (4, 0));
+    assert_eq!(rig_for(&cfg, 3, 0).0, hd, "one rig for the dataset");
+    let rolls: Vec<f64> = hd.iter().map(roll_deg).collect();
+    assert!(rolls.iter().all(|r| r.abs() > 12.0 && r.abs() < 31.0), "rolls {rolls:?}");
+    assert!(rolls.iter().any(|r| r.abs() > 25.0) && rolls.iter().any(|&r| r > 0.0) && rolls.iter().any(|&r| r < 0.0), "rolls {rolls:?}");
+    let sizes: BTreeSet<(u32, u32)> = hd.iter().map(|c| (c.width, c.height)).collect();
+    assert!(sizes.iter().any(|(w, h)| w < h) && sizes.iter().any(|(w, h)| w > h), "portrait and landscape {sizes:?}");
+    for c in &hd {
+        c.to_camera().validate(std::path::Path::new("rolled4"), &c.name).unwrap();
+    }
+    let seen = views_seeing_the_subject(&cfg, 1.0);
+    println!("Rolled4: {:.1} % of views see at least 90 % of the body", 100.0 * seen);
+    assert!(seen > 0.9, "the subject is out of view too often ({seen})");
+    assert!(views_seeing_the_subject(&cfg, 2.5) < 0.7);
 }
 
 #[test]
@@ -127,7 +168,7 @@ fn random_rigs_differ_per_sequence_and_fixed_rigs_do_not() {
 #[test]
 fn loader_reads_and_triangulates_every_rig_noise_free() {
     let dir = scratch("loader");
-    for rig in [RigKind::Studio4, RigKind::Webcam, RigKind::Random] {
+    for rig in [RigKind::Studio4, RigKind::Webcam, RigKind::Random, RigKind::Rolled4] {
         let cfg = SynthConfig { noise: NoiseConfig::none(), subjects: 2, frames_per_sequence: 6, ..SynthConfig::tiny() }.with_rig(rig);
         let cfg = SynthConfig { cameras: cfg.cameras.min(6), ..cfg };
         let out = dir.join(rig.name());

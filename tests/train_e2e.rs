@@ -29,7 +29,7 @@ fn untrained_val_mpjpe(cfg: &Config) -> f64 {
     let (mut b, _) = make_backend(BackendKind::Cpu, None, 0, &spec, frames * cfg.data.synth.cameras, cfg.seed).unwrap();
     b.set_output_stats(&prep.norm.mu_3d, &prep.norm.sigma_3d).unwrap();
     let skeleton = cfg.data.skeleton.skeleton();
-    let ev = evaluate(b.as_mut(), &prep.data, &prep.val, &prep.norm, &skeleton, cfg.model.visibility_input, frames, 0, Reference::Truth).unwrap();
+    let ev = evaluate(b.as_mut(), &prep.data, &prep.val, prep.ups.as_deref(), &prep.norm, &skeleton, cfg.model.visibility_input, frames, 0, Reference::Truth).unwrap();
     ev.summary.overall.mpjpe.unwrap()
 }
 

@@ -240,7 +240,7 @@ impl Rig {
                 }
             }
         }
-        Normalizer { joints: j, root: ROOT, input: InputNorm::Pixels, mu_2d, sigma_2d, mu_3d: Self::f32s(&self.mu), sigma_3d: Self::f32s(&self.sigma) }
+        Normalizer { joints: j, root: ROOT, input: InputNorm::Pixels, view: crate::data::view_norm::ViewNorm::None, mu_2d, sigma_2d, mu_3d: Self::f32s(&self.mu), sigma_3d: Self::f32s(&self.sigma) }
     }
 
     /// The f32 `Batch` with its network input filled: each view's 2D detections made

@@ -45,16 +45,17 @@ pub fn cross_rig_rows(cfg: &Config, runs: &[&TrainOutcome], progress: bool) -> c
         crate::config::Source::Synthetic => cfg.data.synth.rig.name().to_string(),
         crate::config::Source::Panoptic => cfg.data.path.display().to_string(),
     };
-    let mut rows = vec![CrossRigRow { rig: format!("test split ({own})"), metrics: runs.iter().map(|o| o.test.summary.overall.clone()).collect() }];
+    let tests: Vec<&crate::eval::EvalSummary> = runs.iter().map(|o| &o.test.summary).collect();
+    let mut rows = vec![CrossRigRow::from_summaries(format!("test split ({own})"), &tests)];
     for &rig in &cfg.data.cross_rig {
         let dir = cross_rig_dir(cfg, rig);
         ensure_generated(&cross_rig_config(cfg, rig), &dir, progress, &mut Vec::new())?;
-        let mut metrics = Vec::new();
+        let mut summaries = Vec::new();
         for o in runs {
             let req = EvalRequest { split: SplitName::All, data: Some(dir.clone()), threads: Some(cfg.train.threads), ..EvalRequest::new(RunDir::open(&o.run)?.best()) };
-            metrics.push(evaluate_checkpoint(&req)?.evaluation.summary.overall);
+            summaries.push(evaluate_checkpoint(&req)?.evaluation.summary);
         }
-        rows.push(CrossRigRow { rig: rig_label(rig), metrics });
+        rows.push(CrossRigRow::from_summaries(rig_label(rig), &summaries.iter().collect::<Vec<_>>()));
     }
     Ok(rows)
 }

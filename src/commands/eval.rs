@@ -18,7 +18,7 @@ use crate::predict::lifter::Lifter;
 use crate::skeleton::LEFT_HAND_OFFSET;
 use crate::threads;
 use crate::train::evaluate::{evaluate, Evaluation, Reference};
-use crate::train::prepare::{load_all, prepare};
+use crate::train::prepare::{load_all, prepare, world_ups};
 use crate::train::training_checkpoint;
 
 #[derive(clap::Args, Debug)]
@@ -152,11 +152,12 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
         return Err(Error::data(&req.checkpoint, "skeleton", format!("the saved config says `{}` but the network was trained on `{}`", cfg.data.skeleton.as_str(), saved.skeleton.as_str())));
     }
     // the whole dataset, and (for a split) its split; a dataset evaluated whole needs no split
-    let (data, split_frames) = match req.split {
+    let (data, split_frames, ups) = match req.split {
         SplitName::All => {
             let (data, load_notes) = load_all(&cfg, req.progress)?;
             notes.extend(load_notes);
-            (data, None)
+            let ups = world_ups(&cfg, &data, &mut notes)?;
+            (data, None, ups)
         }
         split => {
             let prep = prepare(&cfg, req.progress)?;
@@ -169,7 +170,7 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
                 SplitName::Val => prep.val,
                 _ => prep.test,
             };
-            (prep.data, Some(frames))
+            (prep.data, Some(frames), prep.ups)
         }
     };
     let dataset = match cfg.data.source {
@@ -198,7 +199,7 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     let skeleton = lifter.saved.skeleton.skeleton();
     let norm = lifter.saved.norm.clone();
     let flags = lifter.saved.spec.visibility_input;
-    let evaluation = evaluate(lifter.backend_mut(), &data, &frames, &norm, &skeleton, flags, batch_frames, 0, Reference::Truth)?;
+    let evaluation = evaluate(lifter.backend_mut(), &data, &frames, ups.as_deref(), &norm, &skeleton, flags, batch_frames, 0, Reference::Truth)?;
     if evaluation.reference == Reference::Triangulated {
         notes.push("this split has no 3D truth: the predictions were compared with the triangulated 3D".into());
     }
@@ -209,7 +210,7 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
 }
 
 /// The result table a user sees: overall metrics, the per-joint table in the paper's order, and
-/// MPJPE per sequence.
+/// MPJPE per sequence and per camera, with the worst camera over the best.
 pub fn print_evaluation(o: &EvalOutcome) {
     let s = &o.evaluation.summary;
     let m = &s.overall;
@@ -243,6 +244,15 @@ pub fn print_evaluation(o: &EvalOutcome) {
             mm(q.n_mpjpe),
             q.pck150.map_or("-".into(), |v| format!("{:.1}", 100.0 * v))
         );
+    }
+    if !s.cameras.is_empty() {
+        println!("per camera:     MPJPE  P-MPJPE    views");
+        for (name, q) in &s.cameras {
+            println!("  {:<12} {:>7} {:>8} {:>8}", name, mm(q.mpjpe), mm(q.p_mpjpe), q.frames);
+        }
+        if let Some(c) = s.camera_spread() {
+            println!("  worst / best camera: {} / {} = {:.3}", c.worst, c.best, c.ratio());
+        }
     }
 }
 

@@ -43,10 +43,20 @@ pub struct ModelConfig {
     /// the pose's RMS joint distance from the root). A run's saved config without the key
     /// trained on pixels and reads back as pixels ([`Config::from_saved_toml_str`]).
     pub input_norm: InputNorm,
+    /// How each view is turned before the input convention ([`ViewNorm`]): `"upright"` (into a
+    /// virtual camera with the same centre and no roll: the image's up is the world's up),
+    /// `"look_at_root"` (also looking along the 2D root's ray) or `"none"`. Needs the world's up
+    /// (`[data] up`). A run's saved config without the key had no turning and reads back as
+    /// `none` ([`Config::from_saved_toml_str`]).
+    pub view_norm: ViewNorm,
 }
 
 /// `[model] input_norm`; one type for the config, the normaliser and checkpoints.
 pub use crate::data::input_norm::InputNorm;
+/// `[model] view_norm`; one type for the config, the normaliser and checkpoints.
+pub use crate::data::view_norm::ViewNorm;
+/// `[data] up`: the world's up direction, estimated (`"auto"`) or given.
+pub use crate::data::up::UpSetting;
 
 /// Where the frames come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -86,6 +96,10 @@ pub struct DataConfig {
     pub keypoints: Option<KeypointSet>,
     pub skeleton: SkeletonKind,
     pub cameras: CameraSelection,
+    /// The world's up direction, which `[model] view_norm` turns views to: `"auto"` (estimated
+    /// from the triangulated skeletons and printed with its spread), an axis (`"-y"`: Panoptic and
+    /// the synthetic rig; `"+z"`: most pose2sim / Qualisys calibrations) or `[x, y, z]`.
+    pub up: UpSetting,
     /// Skip a frame whose files are bad (each is counted and reported) instead of failing.
     pub skip_bad_frames: bool,
     /// V: views per frame in a batch (16 in the paper); a frame with fewer views is masked.
@@ -253,7 +267,7 @@ impl Default for Config {
 
 impl Default for ModelConfig {
     fn default() -> Self {
-        ModelConfig { hidden: 128, blocks: 2, dropout: 0.2, visibility_input: true, input_norm: InputNorm::Camera }
+        ModelConfig { hidden: 128, blocks: 2, dropout: 0.2, visibility_input: true, input_norm: InputNorm::Camera, view_norm: ViewNorm::None }
     }
 }
 
@@ -266,6 +280,7 @@ impl Default for DataConfig {
             keypoints: None,
             skeleton: SkeletonKind::Body,
             cameras: CameraSelection::default(),
+            up: UpSetting::Auto,
             skip_bad_frames: false,
             views_per_frame: 8,
             frames_per_batch: 8,
@@ -368,7 +383,8 @@ impl Config {
     /// As [`Config::from_toml_str`], except for keys whose default changed after runs were saved
     /// without them: such a run trained with the old behaviour and keeps it, not today's default
     /// (a resumed run keeps its losses, a checkpoint its input). Without `[loss] length_unit` the
-    /// 3D loss terms were in mm; without `[model] input_norm` the input was pixels.
+    /// 3D loss terms were in mm; without `[model] input_norm` the input was pixels; without
+    /// `[model] view_norm` no view was turned.
     pub fn from_saved_toml_str(text: &str) -> Result<Config> {
         let mut config = Config::from_toml_str(text)?;
         let table: toml::Table = toml::from_str(text).map_err(|e| Error::Config { key: parse_error_key(&e, text), msg: e.to_string() })?;
@@ -378,6 +394,9 @@ impl Config {
         }
         if !has("model", "input_norm") {
             config.model.input_norm = InputNorm::Pixels;
+        }
+        if !has("model", "view_norm") {
+            config.model.view_norm = ViewNorm::None;
         }
         Ok(config)
     }

@@ -22,6 +22,12 @@
 /// - `truth3d`:    (F, V, J, 3)    ground-truth root-relative 3D in each camera's frame, mm, for
 ///                                 evaluation only (empty when the dataset has none)
 /// - `truth_w`:    (F, V, J)       weights of the truth (0 = missing), empty when no truth
+/// - `view_rot`:   (F, V, 3, 3)    `R_v`, real camera -> virtual camera (`[model] view_norm`),
+///                                 row-major; identity without view_norm and for padding. `rot`,
+///                                 `trans`, `x2d`, `vis`, `target3d`, `truth3d` are all of the
+///                                 virtual camera; `R_v^T` turns a lift back into the real one
+/// - `cameras`:    (F, V)          the view's camera (index into its sequence's cameras), for
+///                                 per-camera reports; 0 for padding
 #[derive(Debug, Clone, Default)]
 pub struct Batch {
     pub frames: usize,
@@ -40,6 +46,8 @@ pub struct Batch {
     pub target_w: Vec<f32>,
     pub truth3d: Vec<f32>,
     pub truth_w: Vec<f32>,
+    pub view_rot: Vec<f32>,
+    pub cameras: Vec<usize>,
     /// Which dataset frame each batch frame came from (index into the split), for reports.
     pub frame_ids: Vec<usize>,
 }

@@ -14,14 +14,25 @@
 //!
 //! Evaluation ([`Batcher::eval`]): every usable view of every usable frame, frames in order, with
 //! `V` = the largest number of usable views of any frame, deterministic.
+//!
+//! With `[model] view_norm` (the normaliser's `view`), every view is replaced by its virtual
+//! camera (`view_norm.rs`): the 2D (`x2d`, `vis`, `input`) warped by `K R_v K^-1`, the camera
+//! `(R_v R, R_v t, K)` in `rot`, `trans`, `intr`, and the 3D targets and truth in its frame
+//! (`R_v R (T_j - T_root)`); `view_rot` keeps `R_v`. The losses then need no change: a view's
+//! world pose `(R_v R)^T X_v = R^T R_v^T X_v` composes the two rotations, the triangulated root is
+//! a world point, and the mean pose re-projected through the virtual camera lands on the warped
+//! 2D it is compared with.
 
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 
+use glam::Vec3;
+
 use crate::data::batch::Batch;
 use crate::data::frame::{Dataset, FrameRef};
-use crate::data::normalize::{usable_view, Normalizer};
+use crate::data::normalize::{check_ups, Normalizer};
+use crate::data::view_norm::{turn_view, TurnedView};
 use crate::error::{Error, Result};
 
 /// A usable frame: its position in the caller's list, its address, its usable views.
@@ -47,10 +58,13 @@ pub struct Batcher<'a> {
     pub visibility_flags: bool,
     /// Frames of the caller's list dropped as unusable.
     pub dropped: usize,
+    /// The world's up of each sequence, for `norm.view` (`None` when it is `none`).
+    ups: Option<Vec<Vec3>>,
 }
 
 impl<'a> Batcher<'a> {
     /// `frames`: the split (e.g. `data.frames_of(&split.train)`); `Batch::frame_ids` index it.
+    /// For a normaliser whose `view` is `none`; otherwise [`Batcher::turned`].
     pub fn new(
         data: &'a Dataset,
         frames: &[FrameRef],
@@ -60,6 +74,22 @@ impl<'a> Batcher<'a> {
         norm: &'a Normalizer,
         visibility_flags: bool,
     ) -> Result<Self> {
+        Batcher::turned(data, frames, views, frames_per_batch, seed, norm, visibility_flags, None)
+    }
+
+    /// [`Batcher::new`] with `ups`, the world's up of each sequence (indexed like
+    /// `data.sequences`), which a normaliser with a `view` other than `none` needs.
+    #[allow(clippy::too_many_arguments)]
+    pub fn turned(
+        data: &'a Dataset,
+        frames: &[FrameRef],
+        views: usize,
+        frames_per_batch: usize,
+        seed: u64,
+        norm: &'a Normalizer,
+        visibility_flags: bool,
+        ups: Option<&[Vec3]>,
+    ) -> Result<Self> {
         if views == 0 || frames_per_batch == 0 {
             return Err(Error::size("batch", format!("views per frame ({views}) and frames per batch ({frames_per_batch}) must be positive")));
         }
@@ -68,21 +98,36 @@ impl<'a> Batcher<'a> {
         if norm.joints != data.joints() {
             return Err(Error::shape("normaliser joints", &[data.joints()], &[norm.joints]));
         }
+        let ups = check_ups(data, norm.view, ups)?.map(<[Vec3]>::to_vec);
         let root = norm.root;
-        let mut usable = Vec::with_capacity(frames.len());
+        let mut b = Batcher { data, norm, usable: Vec::with_capacity(frames.len()), views, frames_per_batch, seed, visibility_flags, dropped: 0, ups };
         for (id, &at) in frames.iter().enumerate() {
             if at.seq >= data.sequences.len() || at.frame >= data.sequences[at.seq].frames.len() {
                 return Err(Error::size("batcher frames", format!("frame {at:?} is not in the dataset")));
             }
             let (f, _) = data.get(at);
             let rooted = f.triangulated.as_ref().is_some_and(|t| t.has(root));
-            let views: Vec<usize> = (0..f.views.len()).filter(|&i| usable_view(&f.views[i], root, norm.input)).collect();
+            // usable as the network will see it: in its virtual camera
+            let views: Vec<usize> = (0..f.views.len())
+                .filter(|&i| {
+                    let t = b.turn(at, i);
+                    norm.input.usable(&t.joints, &t.vis, root)
+                })
+                .collect();
             if rooted && views.len() >= 2 {
-                usable.push(Usable { id, at, views });
+                b.usable.push(Usable { id, at, views });
             }
         }
-        let dropped = frames.len() - usable.len();
-        Ok(Batcher { data, norm, usable, views, frames_per_batch, seed, visibility_flags, dropped })
+        b.dropped = frames.len() - b.usable.len();
+        Ok(b)
+    }
+
+    /// View `vi` of frame `at` in its virtual camera (as it is for `view_norm = none`).
+    fn turn(&self, at: FrameRef, vi: usize) -> TurnedView {
+        let (frame, cameras) = self.data.get(at);
+        let view = &frame.views[vi];
+        let up = self.ups.as_ref().map(|u| u[at.seq]);
+        turn_view(self.norm.view, up, &cameras[view.camera], &view.joints, &view.vis, self.norm.root)
     }
 
     /// Number of usable frames.
@@ -143,6 +188,8 @@ impl<'a> Batcher<'a> {
             target_w: vec![0.0; f * v * j],      // (F, V, J)
             truth3d: vec![0.0; t_len * 3],       // (F, V, J, 3) or empty
             truth_w: vec![0.0; t_len],           // (F, V, J) or empty
+            view_rot: vec![0.0; f * v * 9],      // (F, V, 3, 3)
+            cameras: vec![0; f * v],             // (F, V)
             frame_ids: Vec::with_capacity(f),
         };
         const IDENTITY: [f32; 9] = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
@@ -158,26 +205,32 @@ impl<'a> Batcher<'a> {
                 let Some(&vi) = view_ids.get(s) else {
                     b.rot[9 * n..9 * n + 9].copy_from_slice(&IDENTITY);
                     b.intr[9 * n..9 * n + 9].copy_from_slice(&IDENTITY);
+                    b.view_rot[9 * n..9 * n + 9].copy_from_slice(&IDENTITY);
                     continue;
                 };
-                let view = &frame.views[vi];
-                let cam = &cameras[view.camera];
+                let view_cam = frame.views[vi].camera;
+                let cam = &cameras[view_cam];
+                // the view in its virtual camera (the real one for view_norm = none)
+                let view = self.turn(usable.at, vi);
+                let (r_cam, t_cam) = view.extrinsics(&cam.r, cam.t);
                 self.norm
                     .to_input(&view.joints, &view.vis, &cam.k, self.visibility_flags, &mut b.input[n * in_dim..(n + 1) * in_dim])
                     .expect("dataset checked: J joints per view");
                 b.view_mask[n] = 1.0;
+                b.cameras[n] = view_cam;
                 for k in 0..j {
                     b.x2d[2 * (n * j + k)] = view.joints[k].x;
                     b.x2d[2 * (n * j + k) + 1] = view.joints[k].y;
                     b.vis[n * j + k] = view.vis[k];
                 }
-                b.rot[9 * n..9 * n + 9].copy_from_slice(&cam.r_rows());
-                b.trans[3 * n..3 * n + 3].copy_from_slice(&cam.t.to_array());
+                b.rot[9 * n..9 * n + 9].copy_from_slice(&crate::camera::rows_of(&r_cam));
+                b.trans[3 * n..3 * n + 3].copy_from_slice(&t_cam.to_array());
                 b.intr[9 * n..9 * n + 9].copy_from_slice(&cam.k_rows());
-                // strong targets: triangulated, root-relative, in this camera's frame
+                b.view_rot[9 * n..9 * n + 9].copy_from_slice(&crate::camera::rows_of(&view.rotation()));
+                // strong targets: triangulated, root-relative, in this (virtual) camera's frame
                 for k in 0..j {
                     if tri.has(k) {
-                        let x = cam.r * (tri.joints[k] - r_world);
+                        let x = r_cam * (tri.joints[k] - r_world);
                         b.target3d[3 * (n * j + k)..3 * (n * j + k) + 3].copy_from_slice(&x.to_array());
                         b.target_w[n * j + k] = tri.weight[k];
                     }
@@ -185,7 +238,7 @@ impl<'a> Batcher<'a> {
                 if let Some(t) = frame.truth.as_ref().filter(|t| has_truth && t.has(root)) {
                     for k in 0..j {
                         if t.has(k) {
-                            let x = cam.r * (t.joints[k] - t.joints[root]);
+                            let x = r_cam * (t.joints[k] - t.joints[root]);
                             b.truth3d[3 * (n * j + k)..3 * (n * j + k) + 3].copy_from_slice(&x.to_array());
                             b.truth_w[n * j + k] = t.weight[k];
                         }

@@ -14,11 +14,13 @@
 //! exactly 0 whatever the network outputs. Any other `sigma` below 1e-6 is set to 1 (a joint
 //! that never varies, or never appears).
 
-use glam::{Mat3, Vec2};
+use glam::{Mat3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
 use crate::data::frame::{Dataset, FrameRef, View};
 pub use crate::data::input_norm::InputNorm;
+pub use crate::data::view_norm::ViewNorm;
+use crate::data::view_norm::turn_view;
 use crate::error::{Error, Result};
 
 /// Smallest standard deviation used as is; below it the scale is 1.
@@ -34,6 +36,11 @@ pub struct Normalizer {
     /// The 2D input convention; checkpoints written before it existed read as `pixels`.
     #[serde(default)]
     pub input: InputNorm,
+    /// How views are turned before `input` reads them (`view_norm.rs`); the 2D statistics are of
+    /// the turned views and the 3D ones in the virtual cameras' frames. Checkpoints written before
+    /// it existed read as `none`.
+    #[serde(default)]
+    pub view: ViewNorm,
     /// Mean of the root-relative 2D offsets in `input`'s units (px for `pixels`), (2J).
     pub mu_2d: Vec<f32>,
     /// Standard deviation of the same, (2J); never 0.
@@ -55,22 +62,34 @@ impl Normalizer {
     /// their triangulated poses seen from each view's camera (3D). Errors if no view is usable or
     /// no frame has a triangulated root.
     pub fn fit(data: &Dataset, frames: &[FrameRef], input: InputNorm) -> Result<Self> {
+        Normalizer::fit_turned(data, frames, input, ViewNorm::None, None)
+    }
+
+    /// [`Normalizer::fit`] of the views turned by `view` (`view_norm.rs`): the 2D offsets of each
+    /// view in its virtual camera, the 3D in the virtual camera's frame `R_v R_i (T_j - T_root)`.
+    /// `ups`: the world's up of each sequence (indexed like `data.sequences`), needed unless
+    /// `view` is `none`.
+    pub fn fit_turned(data: &Dataset, frames: &[FrameRef], input: InputNorm, view: ViewNorm, ups: Option<&[Vec3]>) -> Result<Self> {
+        let ups = check_ups(data, view, ups)?;
         let j = data.joints();
         let root = data.skeleton.skeleton().root;
         let mut s2 = Moments::new(2 * j);
         let mut s3 = Moments::new(3 * j);
         for &r in frames {
             let (frame, cameras) = data.get(r);
-            for v in &frame.views {
-                let Some(d) = input.offsets(&v.joints, &v.vis, root, &cameras[v.camera].k) else { continue };
+            let up = ups.map(|u| u[r.seq]);
+            let turned: Vec<_> = frame.views.iter().map(|v| turn_view(view, up, &cameras[v.camera], &v.joints, &v.vis, root)).collect();
+            for (v, c) in turned.iter().zip(&frame.views) {
+                let Some(d) = input.offsets(&v.joints, &v.vis, root, &cameras[c.camera].k) else { continue };
                 for k in (0..j).filter(|&k| v.vis[k] > 0.0) {
                     s2.add(2 * k, d[k].x as f64);
                     s2.add(2 * k + 1, d[k].y as f64);
                 }
             }
             let Some(tri) = frame.triangulated.as_ref().filter(|t| t.has(root)) else { continue };
-            for v in &frame.views {
-                let r = cameras[v.camera].r;
+            for (v, c) in turned.iter().zip(&frame.views) {
+                let cam = &cameras[c.camera];
+                let (r, _) = v.extrinsics(&cam.r, cam.t);
                 for k in 0..j {
                     if tri.has(k) {
                         let x = r * (tri.joints[k] - tri.joints[root]);
@@ -95,7 +114,7 @@ impl Normalizer {
             mu_3d[3 * root + c] = 0.0;
             sigma_3d[3 * root + c] = 0.0;
         }
-        Ok(Normalizer { joints: j, root, input, mu_2d, sigma_2d, mu_3d, sigma_3d })
+        Ok(Normalizer { joints: j, root, input, view, mu_2d, sigma_2d, mu_3d, sigma_3d })
     }
 
     /// Network input width: 2J, plus J with visibility flags.
@@ -143,6 +162,19 @@ impl Normalizer {
         for ((o, v), (m, s)) in out.iter_mut().zip(x).zip(self.mu_3d.iter().zip(&self.sigma_3d)) {
             *o = if *s == 0.0 { 0.0 } else { (v - m) / s };
         }
+    }
+}
+
+/// `ups` checked against `view` and `data`: required (one per sequence) unless `view` is `none`,
+/// and ignored then.
+pub fn check_ups<'u>(data: &Dataset, view: ViewNorm, ups: Option<&'u [Vec3]>) -> Result<Option<&'u [Vec3]>> {
+    if !view.needs_up() {
+        return Ok(None);
+    }
+    match ups {
+        None => Err(Error::Config { key: "model.view_norm".into(), msg: format!("is `{}`: turning views needs the world's up ([data] up)", view.as_str()) }),
+        Some(u) if u.len() != data.sequences.len() => Err(Error::shape("world up per sequence", &[data.sequences.len()], &[u.len()])),
+        Some(u) => Ok(Some(u)),
     }
 }
 

@@ -96,6 +96,14 @@ impl UpSetting {
     }
 }
 
+/// The world's up of every sequence of `data` (one per sequence, as the batcher and the
+/// normaliser take it: today one for the whole dataset, [`UpSetting::resolve`]) and the line to
+/// print.
+pub fn per_sequence(setting: &UpSetting, data: &Dataset) -> Result<(Vec<Vec3>, String)> {
+    let (up, line) = setting.resolve(data)?;
+    Ok((vec![up; data.sequences.len()], line))
+}
+
 /// `[x, y, z]` or `x,y,z` as three numbers.
 fn parse_vector(t: &str) -> Option<[f64; 3]> {
     let inner = t.strip_prefix('[').and_then(|s| s.strip_suffix(']')).unwrap_or(t);

@@ -13,7 +13,8 @@
 //!   31 thresholds 0, 5, ..., 150 mm;
 //! - per joint: the MPJPE of each joint.
 //!
-//! All of it per sequence and overall. The evaluator accumulates sums only, so it takes any number
+//! All of it per sequence and overall, and per camera when the caller names each view's camera
+//! ([`Evaluator::add_view`]), so that a camera that lifts badly shows. The evaluator accumulates sums only, so it takes any number
 //! of frames in any number of `add` calls.
 
 pub mod align;
@@ -163,6 +164,10 @@ pub struct EvalSummary {
     pub overall: Metrics,
     /// Per sequence, by name.
     pub sequences: BTreeMap<String, Metrics>,
+    /// Per camera, by name (the views of every sequence that camera filmed); empty when the
+    /// caller named no cameras, and in an `eval.json` written before it existed.
+    #[serde(default)]
+    pub cameras: BTreeMap<String, Metrics>,
 }
 
 impl EvalSummary {
@@ -175,6 +180,34 @@ impl EvalSummary {
             .map(|j| (display_name(names[j]), self.overall.per_joint.get(j).copied().flatten()))
             .collect()
     }
+
+    /// The worst camera's MPJPE over the best one's, with both names; `None` with fewer than two
+    /// measured cameras.
+    pub fn camera_spread(&self) -> Option<CameraSpread> {
+        let measured: Vec<(&String, f64)> = self.cameras.iter().filter_map(|(n, m)| m.mpjpe.map(|e| (n, e))).collect();
+        if measured.len() < 2 {
+            return None;
+        }
+        let best = measured.iter().min_by(|a, b| a.1.total_cmp(&b.1))?;
+        let worst = measured.iter().max_by(|a, b| a.1.total_cmp(&b.1))?;
+        (best.1 > 0.0).then(|| CameraSpread { worst: worst.0.clone(), worst_mpjpe: worst.1, best: best.0.clone(), best_mpjpe: best.1 })
+    }
+}
+
+/// The cameras of an evaluation that lift worst and best ([`EvalSummary::camera_spread`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraSpread {
+    pub worst: String,
+    pub worst_mpjpe: f64,
+    pub best: String,
+    pub best_mpjpe: f64,
+}
+
+impl CameraSpread {
+    /// Worst over best MPJPE (>= 1).
+    pub fn ratio(&self) -> f64 {
+        self.worst_mpjpe / self.best_mpjpe
+    }
 }
 
 /// Accumulates predictions and truth frame by frame; see the module doc for the metrics.
@@ -183,6 +216,7 @@ pub struct Evaluator {
     joint_names: Vec<String>,
     root: usize,
     sequences: BTreeMap<String, Accum>,
+    cameras: BTreeMap<String, Accum>,
 }
 
 impl Evaluator {
@@ -204,6 +238,7 @@ impl Evaluator {
             joint_names: joint_names.iter().map(|s| s.to_string()).collect(),
             root,
             sequences: BTreeMap::new(),
+            cameras: BTreeMap::new(),
         })
     }
 
@@ -221,6 +256,24 @@ impl Evaluator {
     /// A frame whose truth root has weight 0 cannot be made root-relative: it is skipped and
     /// counted in `frames_without_root`.
     pub fn add(&mut self, sequence: &str, pred: &[f32], truth: &[f32], weights: &[f32]) -> Result<()> {
+        let acc = self.accumulate(sequence, pred, truth, weights)?;
+        let joints = self.joints();
+        self.sequences.entry(sequence.to_string()).or_insert_with(|| Accum::new(joints)).merge(&acc);
+        Ok(())
+    }
+
+    /// [`Evaluator::add`] of frames that `camera` filmed: they count for the sequence, overall and
+    /// for the camera.
+    pub fn add_view(&mut self, sequence: &str, camera: &str, pred: &[f32], truth: &[f32], weights: &[f32]) -> Result<()> {
+        let acc = self.accumulate(sequence, pred, truth, weights)?;
+        let joints = self.joints();
+        self.sequences.entry(sequence.to_string()).or_insert_with(|| Accum::new(joints)).merge(&acc);
+        self.cameras.entry(camera.to_string()).or_insert_with(|| Accum::new(joints)).merge(&acc);
+        Ok(())
+    }
+
+    /// The sums of `N` frames (shapes as in [`Evaluator::add`]).
+    fn accumulate(&self, sequence: &str, pred: &[f32], truth: &[f32], weights: &[f32]) -> Result<Accum> {
         let j = self.joints();
         if !weights.len().is_multiple_of(j) {
             return Err(Error::size(
@@ -246,9 +299,7 @@ impl Evaluator {
                 &weights[f * j..][..j],
             )?;
         }
-        let joints = self.joints();
-        self.sequences.entry(sequence.to_string()).or_insert_with(|| Accum::new(joints)).merge(&acc);
-        Ok(())
+        Ok(acc)
     }
 
     fn add_frame(
@@ -329,6 +380,7 @@ impl Evaluator {
             pck_thresholds_mm: pck_thresholds(),
             overall: all.metrics(),
             sequences: self.sequences.iter().map(|(k, a)| (k.clone(), a.metrics())).collect(),
+            cameras: self.cameras.iter().map(|(k, a)| (k.clone(), a.metrics())).collect(),
         }
     }
 }

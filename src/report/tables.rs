@@ -4,7 +4,9 @@
 //! - the paper's Table 2: mean error of each run side by side, one row for the skeleton;
 //! - the paper's Table 3: per-joint error of each run side by side, in the paper's joint order,
 //!   the root shown as "-", the best value of each row in bold;
-//! - per sequence: frames and MPJPE / P-MPJPE of each run.
+//! - per sequence: frames and MPJPE / P-MPJPE of each run;
+//! - per camera: views and MPJPE of each run, and the worst camera over the best, so that a camera
+//!   that lifts badly shows.
 
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
@@ -159,6 +161,8 @@ pub fn results_markdown(
         .collect();
     table(&mut out, 1, &header, &rows);
 
+    per_camera(&mut out, runs, &labels);
+
     if !images.is_empty() {
         let _ = writeln!(out, "## Plots\n");
         for (caption, file) in images {
@@ -166,4 +170,30 @@ pub fn results_markdown(
         }
     }
     Ok(out)
+}
+
+/// The "Per camera" section (left out when no run measured cameras).
+fn per_camera(out: &mut String, runs: &[RunResult], labels: &[String]) {
+    let names: BTreeSet<&String> = runs.iter().flat_map(|r| r.summary.cameras.keys()).collect();
+    if names.is_empty() {
+        return;
+    }
+    let _ = writeln!(out, "## Per camera\n");
+    let _ = writeln!(out, "Every test view lifted alone, grouped by the camera that filmed it (the same people in every camera).\n");
+    let mut header = vec!["Camera".to_string(), "Views".to_string()];
+    header.extend(labels.iter().map(|l| format!("{l} MPJPE")));
+    let mut rows: Vec<Vec<String>> = names
+        .iter()
+        .map(|name| {
+            let per: Vec<Option<&Metrics>> = runs.iter().map(|r| r.summary.cameras.get(*name)).collect();
+            let views = per.iter().flatten().map(|m| m.frames).max().unwrap_or(0);
+            let mut row = vec![name.to_string(), views.to_string()];
+            row.extend(per.iter().map(|m| mm(m.and_then(|m| m.mpjpe))));
+            row
+        })
+        .collect();
+    let mut spread = vec!["worst / best".to_string(), String::new()];
+    spread.extend(runs.iter().map(|r| r.summary.camera_spread().map_or_else(|| "-".to_string(), |c| format!("{:.3} ({} / {})", c.ratio(), c.worst, c.best))));
+    rows.push(spread);
+    table(out, 1, &header, &rows);
 }

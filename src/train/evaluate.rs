@@ -1,12 +1,21 @@
 //! Evaluation of a network on a split: every usable view of every frame is lifted, un-normalised
-//! and compared with the 3D truth in that camera's frame (root-relative, mm). Datasets without
-//! truth are evaluated against the triangulated 3D instead, and say so.
+//! and compared with the 3D truth in that camera's frame (root-relative, mm), per sequence, per
+//! camera and overall. Datasets without truth are evaluated against the triangulated 3D instead,
+//! and say so.
+//!
+//! With `[model] view_norm` the network lifts in each view's virtual camera; the lift and the
+//! reference are both turned back into the real camera's frame with `R_v^T` (`Batch::view_rot`)
+//! before they are scored, so the skeletons drawn are in the real camera's frame. (The metrics,
+//! root-relative, would be the same in either frame: one rotation applied to both.)
+
+use glam::{Mat3, Vec3};
 
 use crate::backend::Backend;
 use crate::data::batch::Batch;
 use crate::data::batcher::Batcher;
 use crate::data::frame::{Dataset, FrameRef};
 use crate::data::normalize::Normalizer;
+use crate::data::view_norm::rotate_poses;
 use crate::error::Result;
 use crate::eval::{EvalSummary, Evaluator};
 use crate::report::SkeletonFrame;
@@ -28,10 +37,13 @@ pub fn has_truth(data: &Dataset, frames: &[FrameRef]) -> bool {
 
 /// Lifts every usable view of `frames` in evaluation mode, `batch_frames` frames per batch, and
 /// scores them against `want` (the truth only where the frames have it: [`Reference::given`]).
+/// `ups`: the world's up of each sequence, for a normaliser that turns views (`norm.view`).
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     backend: &mut dyn Backend,
     data: &Dataset,
     frames: &[FrameRef],
+    ups: Option<&[Vec3]>,
     norm: &Normalizer,
     skeleton: &Skeleton,
     visibility_flags: bool,
@@ -41,7 +53,7 @@ pub fn evaluate(
 ) -> Result<Evaluation> {
     let names: Vec<&str> = skeleton.joints.iter().map(|s| s.as_str()).collect();
     let mut ev = Evaluator::new(&names, skeleton.root)?;
-    let batcher = Batcher::new(data, frames, 1, batch_frames, 0, norm, visibility_flags)?;
+    let batcher = Batcher::turned(data, frames, 1, batch_frames, 0, norm, visibility_flags, ups)?;
     let reference = want.given(has_truth(data, frames));
     let j = norm.joints;
     let mut samples = Vec::new();
@@ -53,15 +65,25 @@ pub fn evaluate(
             norm.unnormalize_3d(x, p);
         }
         let (truth, w) = reference_of(&batch, reference);
+        let mut truth = truth.to_vec();
+        for (s, back) in batch.view_rot.chunks(9).map(|r| Mat3::from_cols_array(r.try_into().expect("3 x 3"))).enumerate() {
+            // view_rot holds R_v row-major: read as columns it is R_v^T, the way back
+            if back != Mat3::IDENTITY {
+                rotate_poses(&back, &mut pred[s * 3 * j..(s + 1) * 3 * j]);
+                rotate_poses(&back, &mut truth[s * 3 * j..(s + 1) * 3 * j]);
+            }
+        }
         for f in 0..batch.frames {
-            let seq = &data.sequences[frames[batch.frame_ids[f]].seq].name;
+            let seq_index = frames[batch.frame_ids[f]].seq;
+            let sequence = &data.sequences[seq_index];
+            let seq = &sequence.name;
             for v in 0..batch.views {
                 let s = f * batch.views + v;
                 if batch.view_mask[s] == 0.0 {
                     continue;
                 }
                 let (p, t, ww) = (&pred[s * 3 * j..(s + 1) * 3 * j], &truth[s * 3 * j..(s + 1) * 3 * j], &w[s * j..(s + 1) * j]);
-                ev.add(seq, p, t, ww)?;
+                ev.add_view(seq, &sequence.cameras[batch.cameras[s]].name, p, t, ww)?;
                 if v == 0 && batch.frame_ids[f] % stride == 0 && samples.len() < samples_wanted {
                     samples.push(SkeletonFrame {
                         title: format!("{seq} frame {}", data.get(frames[batch.frame_ids[f]]).0.frame),

@@ -6,6 +6,8 @@
 
 use std::path::{Path, PathBuf};
 
+use glam::Vec3;
+
 use crate::config::{Config, Source};
 use crate::data::cache::{load_cached, CacheStatus};
 use crate::data::frame::{Dataset, FrameRef};
@@ -25,6 +27,8 @@ pub struct Prepared {
     pub val: Vec<FrameRef>,
     pub test: Vec<FrameRef>,
     pub norm: Normalizer,
+    /// The world's up of each sequence (`[data] up`), when `[model] view_norm` turns views.
+    pub ups: Option<Vec<Vec3>>,
     /// One line per thing worth telling the user (generated, cached, skipped frames, ...).
     pub notes: Vec<String>,
 }
@@ -164,7 +168,7 @@ pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>)> 
 
 /// Generates (if needed), loads, triangulates, splits and normalises.
 pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
-    let (data, notes) = load_all(cfg, progress)?;
+    let (data, mut notes) = load_all(cfg, progress)?;
     let names: Vec<String> = data.sequences.iter().map(|s| s.name.clone()).collect();
     let sp = &cfg.data.split;
     let spec = SplitSpec {
@@ -186,8 +190,20 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
             ),
         });
     }
-    let norm = Normalizer::fit(&data, &train, cfg.model.input_norm)?;
-    Ok(Prepared { data, split, train, val, test, norm, notes })
+    let ups = world_ups(cfg, &data, &mut notes)?;
+    let norm = Normalizer::fit_turned(&data, &train, cfg.model.input_norm, cfg.model.view_norm, ups.as_deref())?;
+    Ok(Prepared { data, split, train, val, test, norm, ups, notes })
+}
+
+/// The world's up of each sequence of `data` when `[model] view_norm` turns views (`None`
+/// otherwise), from `[data] up`; the line saying what it is goes to `notes`.
+pub fn world_ups(cfg: &Config, data: &Dataset, notes: &mut Vec<String>) -> Result<Option<Vec<Vec3>>> {
+    if !cfg.model.view_norm.needs_up() {
+        return Ok(None);
+    }
+    let (ups, line) = crate::data::up::per_sequence(&cfg.data.up, data)?;
+    notes.push(line);
+    Ok(Some(ups))
 }
 
 /// Beside a Panoptic root, never inside it (the root may be read-only).

@@ -65,7 +65,7 @@ impl<'a> Session<'a> {
         let mut notes = prep.notes.clone();
         let vis = cfg.model.visibility_input;
         let (views, frames_per_batch) = (cfg.data.views_per_frame, cfg.data.frames_per_batch);
-        let batcher = Batcher::new(&prep.data, &prep.train, views, frames_per_batch, cfg.seed, &prep.norm, vis)?;
+        let batcher = Batcher::turned(&prep.data, &prep.train, views, frames_per_batch, cfg.seed, &prep.norm, vis, prep.ups.as_deref())?;
         if batcher.is_empty() {
             return Err(Error::size("training split", format!("no usable frame among {} (each needs a triangulated root and two views)", prep.train.len())));
         }
@@ -163,7 +163,7 @@ impl<'a> Session<'a> {
     fn end_epoch(&mut self, epoch: usize) -> Result<()> {
         let cfg = self.cfg;
         let p = self.prep;
-        let val = evaluate(self.backend.as_mut(), &p.data, &p.val, &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 0, cfg.train.select_on)?;
+        let val = evaluate(self.backend.as_mut(), &p.data, &p.val, p.ups.as_deref(), &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 0, cfg.train.select_on)?;
         let mpjpe = val.summary.overall.mpjpe.ok_or_else(|| Error::size("validation", "no validation joint had a reference to compare with"))?;
         if !mpjpe.is_finite() {
             return Err(Error::NonFinite { what: format!("validation MPJPE after epoch {}", epoch + 1), msg: format!("{mpjpe}") });
@@ -205,7 +205,7 @@ impl<'a> Session<'a> {
         let best = ckpt::load(&self.run.best())?;
         ckpt::restore(self.backend.as_mut(), &best)?;
         // Six test views are drawn as skeletons in the report.
-        let test = evaluate(self.backend.as_mut(), &p.data, &p.test, &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 6, Reference::Truth)?;
+        let test = evaluate(self.backend.as_mut(), &p.data, &p.test, p.ups.as_deref(), &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 6, Reference::Truth)?;
         self.run.write_text("results.json", &(serde_json::to_string_pretty(&test.summary).expect("summary serialises") + "\n"))?;
         let outcome = TrainOutcome {
             run: self.run.root.clone(),

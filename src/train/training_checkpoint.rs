@@ -127,6 +127,9 @@ pub fn load(path: &Path) -> Result<Saved> {
     if norm.input != config.model.input_norm {
         return Err(bad("normalization_json", format!("input convention `{}` differs from the config's model.input_norm = `{}`", norm.input.as_str(), config.model.input_norm.as_str())));
     }
+    if norm.view != config.model.view_norm {
+        return Err(bad("normalization_json", format!("view_norm `{}` differs from the config's model.view_norm = `{}`", norm.view.as_str(), config.model.view_norm.as_str())));
+    }
     if skeleton.joints() != spec.joints || norm.joints != spec.joints {
         return Err(bad("skeleton", format!("skeleton `{}` has {} joints but the network has {}", meta.skeleton, skeleton.joints(), spec.joints)));
     }

@@ -119,6 +119,10 @@ impl SynthConfig {
     /// The same sizes on another rig: its camera count (the configured one for `dome` and
     /// `random`), its area radius, and no VGA extras off the dome.
     pub fn with_rig(self, rig: RigKind) -> Self {
+        if rig == RigKind::Rolled4 {
+            let (cameras, area_radius_mm) = (super::placed::ROLLED4.len(), super::placed::ROLLED4_AREA_MM);
+            return SynthConfig { rig, cameras, area_radius_mm, vga_cameras: 0, ..self };
+        }
         match rig.ring() {
             None => SynthConfig { rig, ..self },
             Some(spec) => SynthConfig {
@@ -137,7 +141,7 @@ impl SynthConfig {
     }
 
     /// The preset names [`SynthConfig::preset`] knows.
-    pub const PRESETS: [&'static str; 5] = ["tiny", "quick", "paper", "studio4", "webcam"];
+    pub const PRESETS: [&'static str; 6] = ["tiny", "quick", "paper", "studio4", "webcam", "rolled4"];
 
     /// A preset by name.
     pub fn preset(name: &str) -> Result<Self> {
@@ -147,6 +151,7 @@ impl SynthConfig {
             "paper" => Ok(Self::paper()),
             "studio4" => Ok(Self::test_set(RigKind::Studio4)),
             "webcam" => Ok(Self::test_set(RigKind::Webcam)),
+            "rolled4" => Ok(Self::test_set(RigKind::Rolled4)),
             other => Err(Error::Config {
                 key: "preset".into(),
                 msg: format!("unknown preset {other:?}; expected one of {}", Self::PRESETS.join(", ")),

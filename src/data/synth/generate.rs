@@ -15,6 +15,7 @@ use super::config::SynthConfig;
 use super::detector::{definition_bias, detect_view, RawDetection, DetectorStats, Person, FAMILIES};
 use super::mocap::{load_library, Clip};
 use super::occlusion::capsules;
+use super::placed::{placed_rig, ROLLED4};
 use super::rig::{hd_dome, vga_cameras, RigCamera};
 use super::rigs::{ring_rig, RigKind};
 use super::sequence::{build_sequence, sequence_name, SequenceTruth, Source};
@@ -63,8 +64,13 @@ pub fn dome_for(cfg: &SynthConfig) -> (Vec<RigCamera>, Vec<RigCamera>) {
 }
 
 /// The cameras (HD, VGA extras) that film sequence `m` of subject `s`: the dome, one
-/// `studio4` or `webcam` rig for the whole dataset, or a `random` rig of the sequence's own.
+/// `studio4`, `webcam` or `rolled4` rig for the whole dataset, or a `random` rig of the
+/// sequence's own.
 pub fn rig_for(cfg: &SynthConfig, s: usize, m: usize) -> (Vec<RigCamera>, Vec<RigCamera>) {
+    if cfg.rig == RigKind::Rolled4 {
+        let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0x5717, cfg.rig as u64]));
+        return (placed_rig(&ROLLED4[..cfg.cameras.min(ROLLED4.len())], &mut rng), Vec::new());
+    }
     let Some(spec) = cfg.rig.ring() else { return dome_for(cfg) };
     let stream = match cfg.rig {
         RigKind::Random => mix_seed(&[cfg.seed, 0x7A4D, s as u64, m as u64]),

@@ -24,6 +24,7 @@ pub mod mocap;
 pub mod noise;
 pub mod occlusion;
 pub mod procedural;
+pub mod placed;
 pub mod rig;
 pub mod rigs;
 pub mod sequence;

@@ -3,8 +3,11 @@
 //!
 //! - `studio4`: four portrait cameras (1088 x 1920) like a small real capture;
 //! - `webcam`: three VGA webcams (640 x 480) with wide lenses and strong distortion;
-//! - `random`: rig randomisation for training, one rig per SEQUENCE drawn from wide ranges
-//!   (image size and orientation per camera, focal length, distance, height, tilt, roll).
+//! - `random`: rig randomisation for training, one rig per SEQUENCE drawn from the ranges real
+//!   cameras are set up in by hand: portrait or landscape, wide to long lenses, 1.5 to 8 m away,
+//!   0.5 to 3 m high, from eye level to 45 degrees down, rolled up to +-30 degrees ([`wide`]);
+//! - `rolled4`: four hand-placed cameras, every one rolled 14 to 30 degrees (`placed.rs`), a
+//!   held-out test rig.
 //!
 //! # Geometry (world frame: -Y up, floor y = 0, mm)
 //! Camera `i` of `n` sits at azimuth `a0 + 2 pi (i + u) / n`, `u` in [-0.2, 0.2], so the cameras
@@ -20,6 +23,9 @@ use serde::{Deserialize, Serialize};
 
 use super::rig::{look_at, one_to_one_radius, RigCamera};
 
+#[path = "rigs_wide.rs"]
+pub mod wide;
+
 /// Which rig films the subjects (`rig` in a synth config, `[data.synth] rig`, `mvlift synth --rig`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -34,10 +40,13 @@ pub enum RigKind {
     Webcam,
     /// A new rig for every sequence, from wide ranges.
     Random,
+    /// Four hand-placed, strongly rolled cameras: one rig for the dataset (`placed.rs`).
+    #[value(name = "rolled4")]
+    Rolled4,
 }
 
 impl RigKind {
-    pub const ALL: [RigKind; 4] = [RigKind::Dome, RigKind::Studio4, RigKind::Webcam, RigKind::Random];
+    pub const ALL: [RigKind; 5] = [RigKind::Dome, RigKind::Studio4, RigKind::Webcam, RigKind::Random, RigKind::Rolled4];
 
     /// The name in configs and on the command line.
     pub fn name(self) -> &'static str {
@@ -46,6 +55,7 @@ impl RigKind {
             RigKind::Studio4 => "studio4",
             RigKind::Webcam => "webcam",
             RigKind::Random => "random",
+            RigKind::Rolled4 => "rolled4",
         }
     }
 
@@ -55,10 +65,10 @@ impl RigKind {
         *self == RigKind::Dome
     }
 
-    /// The ranges of a ring rig; `None` for the dome.
+    /// The ranges of a ring rig; `None` for the dome and the hand-placed rigs.
     pub fn ring(self) -> Option<RingSpec> {
         match self {
-            RigKind::Dome => None,
+            RigKind::Dome | RigKind::Rolled4 => None,
             RigKind::Studio4 => Some(RingSpec::STUDIO4),
             RigKind::Webcam => Some(RingSpec::WEBCAM),
             RigKind::Random => Some(RingSpec::RANDOM),
@@ -75,15 +85,18 @@ pub struct RingSpec {
     pub sizes: &'static [(u32, u32)],
     pub size_per_camera: bool,
     pub focal_px: (f64, f64),
-    /// Lower the focal length of a camera until a standing subject anywhere in the area fits its
-    /// image (see [`fitting_focal`]); otherwise the range stands as drawn.
-    pub fit_focal: bool,
+    /// Wide-range rigs ([`wide`]): the focal length over the image's longer side instead, so that
+    /// a lens is wide or long whatever the resolution (0.5: 90 degrees across it).
+    pub focal_per_side: Option<(f64, f64)>,
     /// Distance from the camera to the aim point.
     pub distance_mm: (f64, f64),
     /// Downward tilt of the optical axis.
     pub tilt_deg: (f64, f64),
     /// Roll about the optical axis, +- this.
     pub roll_deg: f64,
+    /// Camera heights above the floor: when set, the rig is drawn by [`wide::wide_camera`]
+    /// (distance, tilt and aim height redrawn until the height falls in this range).
+    pub height_mm: Option<(f64, f64)>,
     pub aim_height_mm: (f64, f64),
     pub k1: (f64, f64),
     pub k2: (f64, f64),
@@ -94,21 +107,17 @@ pub struct RingSpec {
     pub area_radius_mm: f32,
 }
 
-/// Half the height and (beyond the area radius) half the width of the box a standing subject
-/// must fit in a camera's image when `fit_focal` is set, mm.
-const FIT_HALF_HEIGHT_MM: f64 = 1100.0;
-const FIT_HALF_WIDTH_MM: f64 = 400.0;
-
 impl RingSpec {
     pub const STUDIO4: RingSpec = RingSpec {
         cameras: Some(4),
         sizes: &[(1088, 1920)],
         size_per_camera: false,
         focal_px: (1600.0, 1800.0),
-        fit_focal: false,
+        focal_per_side: None,
         distance_mm: (2500.0, 4500.0),
         tilt_deg: (15.0, 30.0),
         roll_deg: 4.0,
+        height_mm: None,
         aim_height_mm: (850.0, 1050.0),
         k1: (-0.1, 0.1),
         k2: (-0.1, 0.1),
@@ -122,12 +131,13 @@ impl RingSpec {
         sizes: &[(640, 480)],
         size_per_camera: false,
         focal_px: (500.0, 600.0),
-        fit_focal: false,
+        focal_per_side: None,
         // a 480 px tall image at 550 px focal spans 1.3 m at 1.5 m: a standing person needs
         // about 2.6 m to be seen whole
         distance_mm: (2600.0, 3400.0),
         tilt_deg: (5.0, 20.0),
         roll_deg: 3.0,
+        height_mm: None,
         aim_height_mm: (850.0, 1000.0),
         k1: (-0.35, -0.15),
         k2: (0.05, 0.2),
@@ -136,16 +146,21 @@ impl RingSpec {
         area_radius_mm: 900.0,
     };
 
+    /// Cameras as real ones are set up by hand (issue 22): per camera any of the image sizes in
+    /// either orientation, a lens from wide to long (focal 0.5 to 1.9 times the image's longer
+    /// side, lowered until the subject fits), 1.5 to 8 m from the aim point, 0.5 to 3 m high, 0 to
+    /// 45 degrees down, rolled up to +-30 degrees; the aim point 0.5 to 1.3 m above the floor.
     pub const RANDOM: RingSpec = RingSpec {
         cameras: None,
         sizes: &[(640, 480), (480, 640), (1024, 768), (1280, 720), (720, 1280), (1920, 1080), (1080, 1920), (1088, 1920)],
         size_per_camera: true,
-        focal_px: (500.0, 2000.0),
-        fit_focal: true,
-        distance_mm: (2000.0, 5000.0),
-        tilt_deg: (0.0, 35.0),
-        roll_deg: 5.0,
-        aim_height_mm: (800.0, 1100.0),
+        focal_px: (300.0, 3700.0),
+        focal_per_side: Some((0.5, 1.9)),
+        distance_mm: (1500.0, 8000.0),
+        tilt_deg: (0.0, 45.0),
+        roll_deg: 30.0,
+        height_mm: Some((500.0, 3000.0)),
+        aim_height_mm: (500.0, 1300.0),
         k1: (-0.3, 0.1),
         k2: (-0.1, 0.2),
         k3: 0.05,
@@ -154,18 +169,13 @@ impl RingSpec {
     };
 }
 
-/// The largest focal length at which a standing subject (a box `FIT_HALF_HEIGHT_MM` up and down
-/// from the aim point, `area + FIT_HALF_WIDTH_MM` sideways) still fits a `width x height` image
-/// from `distance`, its nearest point `area` closer.
-pub fn fitting_focal(width: u32, height: u32, distance_mm: f64, area_mm: f64) -> f64 {
-    let vertical = 0.5 * height as f64 * (distance_mm - area_mm).max(1.0) / FIT_HALF_HEIGHT_MM;
-    let horizontal = 0.5 * width as f64 * distance_mm / (area_mm + FIT_HALF_WIDTH_MM);
-    vertical.min(horizontal)
-}
-
 /// A ring rig of `n` cameras (named `00_00`.., HD like the dome's so the loader's filters treat
 /// them alike) drawn from `spec` with `area_mm` the area radius.
 pub fn ring_rig(n: usize, spec: &RingSpec, area_mm: f64, rng: &mut impl Rng) -> Vec<RigCamera> {
+    if spec.height_mm.is_some() {
+        let az0 = rng.gen_range(0.0..std::f64::consts::TAU);
+        return (0..n).map(|i| wide::wide_camera(i, n, az0, spec, area_mm, rng)).collect();
+    }
     let pick = |rng: &mut dyn rand::RngCore| spec.sizes[rng.gen_range(0..spec.sizes.len())];
     let rig_size = pick(rng);
     let az0 = rng.gen_range(0.0..std::f64::consts::TAU);
@@ -183,10 +193,7 @@ pub fn ring_rig(n: usize, spec: &RingSpec, area_mm: f64, rng: &mut impl Rng) -> 
             let roll = rng.gen_range(-spec.roll_deg..=spec.roll_deg).to_radians();
             let r = look_at(centre, aim, roll);
             let t = -(r * centre);
-            let mut f = span(rng, spec.focal_px);
-            if spec.fit_focal {
-                f = f.min(fitting_focal(w, h, d, area_mm));
-            }
+            let f = span(rng, spec.focal_px);
             let fy = f * (1.0 + rng.gen_range(-0.003..0.003));
             let (wf, hf) = (w as f64, h as f64);
             let k = [
@@ -241,6 +248,8 @@ mod tests {
             }
         }
         assert_eq!(serde_json::to_string(&RigKind::Studio4).unwrap(), "\"studio4\"");
-        assert!(fitting_focal(640, 480, 2000.0, 700.0) < 500.0);
+        assert!(wide::fitting_focal(640, 480, 2000.0, 700.0, 900.0, 0.0) < 500.0);
+        // a rolled camera fits a taller box across its width: a lower focal length
+        assert!(wide::fitting_focal(1080, 1920, 4000.0, 700.0, 900.0, 0.5) < wide::fitting_focal(1080, 1920, 4000.0, 700.0, 900.0, 0.0));
     }
 }

@@ -35,6 +35,9 @@ def number(cell):
 def main():
     out, settings = sys.argv[1], sys.argv[2:]
     for run in ["Weakly-supervised", "Strongly-supervised"]:
+        first = cross_rig(f"{out}/{settings[0].replace(':', '-')}/report/results.md")
+        if f"{run} MPJPE" not in next(iter(first.values())):
+            continue  # trained with --only
         print(f"\n{run}: MPJPE (mm) / x in-rig; worst / best camera\n")
         head = ["view_norm", "training rig", "in-rig test", "cameras"]
         for r in RIGS:

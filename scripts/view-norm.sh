@@ -12,6 +12,7 @@
 # models: MPJPE in-rig and on every held-out rig, each over the in-rig test split, and the worst
 # camera over the best within each rig; and the same for the strong models.
 # A setting whose report exists is reused, so an interrupted run resumes. Runs under `nice`.
+# ONLY=weak trains the weak models alone (`mvlift compare --only weak`), in half the time.
 set -euo pipefail
 config=${1:-configs/synthetic-bench.toml}
 out=${2:-runs/view-norm}
@@ -35,6 +36,6 @@ for s in "${settings[@]}"; do
     grep -q "^$key" "$cfg" || { echo "$config has no line to set for \`$key\`" >&2; exit 2; }
   done
   echo "== $name ($(date +%H:%M:%S))"
-  nice -n 10 "$bin" compare --config "$cfg" --out "$dir" --quiet > "$dir.log" 2>&1 || { echo "$name failed: see $dir.log" >&2; exit 1; }
+  nice -n 10 "$bin" compare --config "$cfg" --out "$dir" --quiet ${ONLY:+--only "$ONLY"} > "$dir.log" 2>&1 || { echo "$name failed: see $dir.log" >&2; exit 1; }
 done
 python3 scripts/cross_rig_table.py "$out" "${settings[@]}"

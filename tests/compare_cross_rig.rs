@@ -36,10 +36,12 @@ fn compare_with_cross_rig_writes_the_table() {
         // all views of every frame (a frame with too few views may be skipped by the loader)
         let frames: usize = cells[1].parse().unwrap();
         assert!(frames > want_frames / 2 && frames <= want_frames, "{row}");
-        for c in [2, 6, 7, 11] {
+        // per run: MPJPE, P-MPJPE, N-MPJPE, PCK@150, x in-rig, worst / best camera
+        for c in [2, 6, 7, 8, 12, 13] {
             let v: f64 = cells[c].parse().unwrap_or_else(|_| panic!("cell {c} of {row}"));
             assert!(v.is_finite() && v > 0.0, "{row}");
         }
+        assert!(cells[7].parse::<f64>().unwrap() >= 1.0 && cells[13].parse::<f64>().unwrap() >= 1.0, "{row}");
     }
     for m in &done.cross_rig[1].metrics {
         assert!(m.mpjpe.is_some() && m.p_mpjpe.is_some() && m.n_mpjpe.is_some() && m.pck150.is_some());

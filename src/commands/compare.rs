@@ -32,6 +32,10 @@ pub struct Args {
     /// Only log lines, no progress bars.
     #[arg(long)]
     pub quiet: bool,
+    /// Train only this model (its column alone in the report and the Cross-rig table): for
+    /// sweeps that need one of the two, in half the time.
+    #[arg(long, value_parser = ["weak", "strong"])]
+    pub only: Option<String>,
 }
 
 /// The in-rig row (each run's test split) and one row per `[data] cross_rig` rig: its held-out
@@ -78,27 +82,45 @@ pub struct Comparison {
 
 /// Trains both models, evaluates them across rigs and writes `out/report/`.
 pub fn compare(cfg: &Config, out: &std::path::Path, bars: bool) -> crate::Result<Comparison> {
-    let mut outcomes = Vec::new();
-    for sup in [Supervision::Weak, Supervision::Strong] {
+    let (mut outcomes, cross_rig) = train_and_report(cfg, out, bars, &[Supervision::Strong, Supervision::Weak])?;
+    let weak = outcomes.pop().expect("two runs");
+    let strong = outcomes.pop().expect("two runs");
+    Ok(Comparison { cross_rig, weak, strong })
+}
+
+/// The report's column heading of a run.
+fn label(sup: Supervision) -> &'static str {
+    match sup {
+        Supervision::Strong => "Strongly-supervised",
+        Supervision::Weak => "Weakly-supervised",
+    }
+}
+
+/// Trains one model per entry of `sups` (into `out/<weak|strong>`; the weak one first when both
+/// are asked for, as `compare` always did), evaluates them across rigs and writes `out/report/`
+/// with one column per run in the order of `sups`. Returns the outcomes in that order.
+pub fn train_and_report(cfg: &Config, out: &std::path::Path, bars: bool, sups: &[Supervision]) -> crate::Result<(Vec<TrainOutcome>, Vec<CrossRigRow>)> {
+    let mut trained: Vec<(Supervision, TrainOutcome)> = Vec::new();
+    for sup in [Supervision::Weak, Supervision::Strong].into_iter().filter(|s| sups.contains(s)) {
         let mut c = cfg.clone();
         c.loss.supervision = sup;
         let opts = TrainOptions { out: out.join(sup.name()), resume: false, progress: true, bars, stop_after_steps: None };
-        outcomes.push(train(&c, &opts)?);
+        trained.push((sup, train(&c, &opts)?));
     }
-    let strong = outcomes.pop().expect("two runs");
-    let weak = outcomes.pop().expect("two runs");
-    let result = |label: &str, sup, o: &TrainOutcome| RunResult { label: label.into(), supervision: sup, summary: o.test.summary.clone(), best_epoch: o.best_epoch, selected_on: o.selected_on };
+    let outcomes: Vec<TrainOutcome> = sups.iter().map(|s| trained.iter().position(|(t, _)| t == s).map(|i| trained.remove(i).1).expect("trained")).collect();
+    let result = |sup: Supervision, o: &TrainOutcome| RunResult { label: label(sup).into(), supervision: sup, summary: o.test.summary.clone(), best_epoch: o.best_epoch, selected_on: o.selected_on };
+    let what = if sups.len() == 2 { "weakly- vs strongly-supervised".to_string() } else { format!("{}ly-supervised", sups[0].name()) };
     let input = ReportInput {
-        title: format!("mvlift: weakly- vs strongly-supervised ({})", cfg.data.skeleton.as_str()),
+        title: format!("mvlift: {what} ({})", cfg.data.skeleton.as_str()),
         table2_rows: table2_rows(cfg),
-        runs: vec![result("Strongly-supervised", Supervision::Strong, &strong), result("Weakly-supervised", Supervision::Weak, &weak)],
-        curves: vec![("Strongly-supervised".into(), strong.records.clone()), ("Weakly-supervised".into(), weak.records.clone())],
-        frames: weak.test.samples.clone(),
+        runs: sups.iter().zip(&outcomes).map(|(s, o)| result(*s, o)).collect(),
+        curves: sups.iter().zip(&outcomes).map(|(s, o)| (label(*s).to_string(), o.records.clone())).collect(),
+        frames: outcomes.last().expect("a run").test.samples.clone(),
         bones: cfg.data.skeleton.skeleton().bones,
-        cross_rig: cross_rig_rows(cfg, &[&strong, &weak], bars)?,
+        cross_rig: cross_rig_rows(cfg, &outcomes.iter().collect::<Vec<_>>(), bars)?,
     };
     write_report(out.join("report"), &input, &Plotter::new())?;
-    Ok(Comparison { cross_rig: input.cross_rig, weak, strong })
+    Ok((outcomes, input.cross_rig))
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -106,6 +128,18 @@ pub fn run(args: Args) -> Result<()> {
     let out = args.out.clone().unwrap_or_else(|| crate::commands::train::default_run_dir("compare"));
     if out.join("report").join("results.md").exists() {
         anyhow::bail!("{} already holds a comparison; choose another --out", out.display());
+    }
+    if let Some(only) = &args.only {
+        let sup = if only == "weak" { Supervision::Weak } else { Supervision::Strong };
+        let (outcomes, cross_rig) = crate::threads::install(cfg.train.threads, || train_and_report(&cfg, &out, !args.quiet, &[sup])).and_then(|r| r).with_context(|| format!("training into {}", out.display()))?;
+        let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
+        println!();
+        println!("{}: test MPJPE {} mm", label(sup), f(outcomes[0].test.summary.overall.mpjpe));
+        for r in &cross_rig {
+            println!("  {:<24} {:>12} {:>8}", r.rig, f(r.metrics[0].mpjpe), ratio(r.metrics[0].mpjpe, cross_rig[0].metrics[0].mpjpe));
+        }
+        println!("report: {}", out.join("report/results.md").display());
+        return Ok(());
     }
     let Comparison { weak, strong, cross_rig } = crate::threads::install(cfg.train.threads, || compare(&cfg, &out, !args.quiet)).and_then(|r| r).with_context(|| format!("comparing into {}", out.display()))?;
     println!();

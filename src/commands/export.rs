@@ -11,7 +11,7 @@ pub struct Args {
     pub checkpoint: PathBuf,
     /// ONNX file to write (atomically): input `keypoints` (N, J, 3) = (x px, y px, confidence),
     /// output `pose3d` (N, J, 3), root-relative, camera frame, mm (a `camera` input model also
-    /// takes `intrinsics` (N, 3, 3)).
+    /// takes `intrinsics` (N, 3, 3); a view_norm model `intrinsics` and `up` (N, 3)).
     #[arg(long)]
     pub onnx: PathBuf,
 }
@@ -20,7 +20,9 @@ pub fn run(args: Args) -> Result<()> {
     let e = crate::export::export(&args.checkpoint, &args.onnx).with_context(|| format!("exporting {} to ONNX", args.checkpoint.display()))?;
     let input = if e.visibility_input { "2D + visibility flags" } else { "2D" };
     println!("{} joints, {input} input ({}), opset {}; checkpoint sha256 {}", e.joints, e.input_norm.as_str(), crate::export::OPSET, e.checkpoint_sha256);
-    if e.input_norm.needs_intrinsics() {
+    if e.view_norm.needs_up() {
+        println!("the model (view_norm = {}) also takes `intrinsics` (N, 3, 3), each row's camera matrix K, and `up` (N, 3), the world's up in each row's camera coordinates", e.view_norm.as_str());
+    } else if e.input_norm.needs_intrinsics() {
         println!("the model also takes `intrinsics` (N, 3, 3): each row's camera matrix K");
     }
     println!("written to {} ({} bytes)", e.onnx.display(), e.bytes);

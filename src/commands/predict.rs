@@ -8,6 +8,7 @@ use anyhow::{Context as _, Result};
 use crate::commands::backend_args::BackendArgs;
 use crate::keypoint_sets::KeypointSet;
 use crate::threads;
+use crate::data::up::UpSetting;
 use crate::predict::{predict, PredictOptions, Prediction};
 
 #[derive(clap::Args, Debug)]
@@ -32,6 +33,11 @@ pub struct Args {
     /// pose2sim project: body25 or body25b).
     #[arg(long, value_enum)]
     pub keypoints: Option<KeypointSet>,
+    /// The world's up, for a model trained with view_norm: auto (estimated from the Neck and
+    /// ankles triangulated from the calibrated views), an axis (-y: Panoptic; +z: pose2sim,
+    /// Qualisys) or x,y,z. Default: the checkpoint's [data] up.
+    #[arg(long, value_parser = parse_up, allow_hyphen_values = true)]
+    pub up: Option<UpSetting>,
     /// Output JSON file (written atomically): per frame, each camera's root-relative 3D (mm,
     /// camera frame) and, with a calibration, the fused world pose and root (mm).
     #[arg(long)]
@@ -39,6 +45,10 @@ pub struct Args {
     /// Overrides of the checkpoint's train.backend, adapter and threads.
     #[command(flatten)]
     pub backend: BackendArgs,
+}
+
+fn parse_up(text: &str) -> Result<UpSetting, String> {
+    UpSetting::parse(text).map_err(|e| e.to_string())
 }
 
 /// One line of what a prediction holds.
@@ -73,6 +83,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut opts = PredictOptions::new(&args.checkpoint, &openpose, args.calibration.clone());
     opts.project = args.data.clone();
     opts.keypoints = args.keypoints;
+    opts.up = args.up;
     opts.backend = args.backend.backend;
     opts.adapter = args.backend.adapter.clone();
     opts.threads = args.backend.threads;

@@ -15,7 +15,8 @@
 use glam::{DVec3, Vec3};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use crate::data::frame::Dataset;
+use crate::data::frame::{Dataset, Pose3d};
+use crate::skeleton::Skeleton;
 use crate::error::{Error, Result};
 
 /// Frames whose ankles-to-neck direction is further than this from the estimate are left out of
@@ -81,10 +82,7 @@ impl UpSetting {
     /// too few frames with a triangulated neck and ankle.
     pub fn resolve(&self, data: &Dataset) -> Result<(Vec3, String)> {
         match self {
-            UpSetting::Given(v) => {
-                let u = DVec3::from_array(*v).normalize();
-                Ok((u.as_vec3(), format!("world up: {} (data.up)", describe(u.to_array()))))
-            }
+            UpSetting::Given(_) => Ok(self.given().expect("a given direction")),
             UpSetting::Auto => {
                 let e = estimate_up(data).ok_or_else(|| Error::size(
                     "data.up = \"auto\"",
@@ -102,6 +100,15 @@ impl UpSetting {
 pub fn per_sequence(setting: &UpSetting, data: &Dataset) -> Result<(Vec<Vec3>, String)> {
     let (up, line) = setting.resolve(data)?;
     Ok((vec![up; data.sequences.len()], line))
+}
+
+impl UpSetting {
+    /// A given direction as a unit vector with the line to print; `None` for `auto`.
+    pub fn given(&self) -> Option<(Vec3, String)> {
+        let UpSetting::Given(v) = self else { return None };
+        let u = DVec3::from_array(*v).normalize();
+        Some((u.as_vec3(), format!("world up: {} (given)", describe(u.to_array()))))
+    }
 }
 
 /// `[x, y, z]` or `x,y,z` as three numbers.
@@ -182,15 +189,18 @@ impl UpEstimate {
 /// with fewer than [`MIN_FRAMES`] usable frames, or when fewer than half of them end up within
 /// [`GATE_DEG`] of the estimate (no consistent up).
 pub fn estimate_up(data: &Dataset) -> Option<UpEstimate> {
-    let sk = data.skeleton.skeleton();
-    let neck = sk.index_of("Neck")?;
-    let ankles: Vec<usize> = ["RAnkle", "LAnkle"].iter().filter_map(|n| sk.index_of(n)).collect();
-    let dirs: Vec<DVec3> = data
-        .sequences
-        .iter()
-        .flat_map(|s| &s.frames)
-        .filter_map(|f| {
-            let t = f.triangulated.as_ref().filter(|t| t.has(neck))?;
+    let poses = data.sequences.iter().flat_map(|s| &s.frames).filter_map(|f| f.triangulated.as_ref());
+    estimate_up_of(&data.skeleton.skeleton(), poses)
+}
+
+/// [`estimate_up`] of any triangulated poses (world, joints in `skeleton`'s order), e.g. the
+/// frames `mvlift predict` triangulates.
+pub fn estimate_up_of<'a>(skeleton: &Skeleton, poses: impl Iterator<Item = &'a Pose3d>) -> Option<UpEstimate> {
+    let neck = skeleton.index_of("Neck")?;
+    let ankles: Vec<usize> = ["RAnkle", "LAnkle"].iter().filter_map(|n| skeleton.index_of(n)).collect();
+    let dirs: Vec<DVec3> = poses
+        .filter_map(|t| {
+            let t = Some(t).filter(|t| t.has(neck))?;
             let seen: Vec<DVec3> = ankles.iter().filter(|&&a| t.has(a)).map(|&a| t.joints[a].as_dvec3()).collect();
             if seen.is_empty() {
                 return None;

@@ -100,13 +100,14 @@ pub fn pixel_ray(k: &Mat3, p: Vec2) -> DVec3 {
 }
 
 /// `R_v` of one view (module docs): `up_cam` the world's up in this camera's coordinates (any
-/// length > 0), `k` its intrinsics, `root_px` its 2D root detection (read by `look_at_root`).
-/// `I` for `none` and in the degenerate case.
-pub fn view_rotation(mode: ViewNorm, up_cam: DVec3, k: &Mat3, root_px: Vec2) -> DMat3 {
-    let axis = match mode {
-        ViewNorm::None => return DMat3::IDENTITY,
-        ViewNorm::Upright => DVec3::Z,
-        ViewNorm::LookAtRoot => pixel_ray(k, root_px).normalize(),
+/// length > 0), `k` its intrinsics, `root_px` its 2D root detection (read by `look_at_root`;
+/// `None` when the root is missing: such a view cannot be lifted, and is turned as `upright`
+/// would turn it). `I` for `none` and in the degenerate case.
+pub fn view_rotation(mode: ViewNorm, up_cam: DVec3, k: &Mat3, root_px: Option<Vec2>) -> DMat3 {
+    let axis = match (mode, root_px) {
+        (ViewNorm::None, _) => return DMat3::IDENTITY,
+        (ViewNorm::LookAtRoot, Some(root)) => pixel_ray(k, root).normalize(),
+        (ViewNorm::Upright | ViewNorm::LookAtRoot, _) => DVec3::Z,
     };
     axis_frame(axis, up_cam).unwrap_or(DMat3::IDENTITY)
 }
@@ -179,14 +180,21 @@ impl TurnedView {
 /// > 0), `None` when the view has no world (no calibration): then, like `none` and the
 /// degenerate case, `R_v = I` and the 2D is returned as it is. `root` indexes the root joint.
 pub fn turn_view(mode: ViewNorm, up_world: Option<Vec3>, cam: &Camera, joints: &[Vec2], vis: &[f32], root: usize) -> TurnedView {
-    let r_v = match up_world {
-        Some(up) if mode.needs_up() => view_rotation(mode, (cam.r * up).as_dvec3(), &cam.k, joints[root]),
+    turn_in_camera(mode, up_world.map(|up| cam.r * up), &cam.k, joints, vis, root)
+}
+
+/// [`turn_view`] given the world's up in the camera's own coordinates, `up_cam` (`R up_world`:
+/// all that a single view needs besides `K`; `None` for a view without a world).
+pub fn turn_in_camera(mode: ViewNorm, up_cam: Option<Vec3>, k: &Mat3, joints: &[Vec2], vis: &[f32], root: usize) -> TurnedView {
+    let root_px = (vis[root] > 0.0).then(|| joints[root]);
+    let r_v = match up_cam {
+        Some(up) if mode.needs_up() => view_rotation(mode, up.as_dvec3(), k, root_px),
         _ => DMat3::IDENTITY,
     };
     if r_v == DMat3::IDENTITY {
         return TurnedView { r_v, joints: joints.to_vec(), vis: vis.to_vec() };
     }
-    let (joints, vis) = warp_points(&r_v, &cam.k, joints, vis);
+    let (joints, vis) = warp_points(&r_v, k, joints, vis);
     TurnedView { r_v, joints, vis }
 }
 

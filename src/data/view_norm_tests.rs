@@ -67,11 +67,11 @@ fn view_rotations_are_rotations() {
     for cam in cameras() {
         let (px, _) = pixels(&cam, &world);
         for mode in [ViewNorm::None, ViewNorm::Upright, ViewNorm::LookAtRoot] {
-            let r = view_rotation(mode, (cam.r * UP).as_dvec3(), &cam.k, px[ROOT]);
+            let r = view_rotation(mode, (cam.r * UP).as_dvec3(), &cam.k, Some(px[ROOT]));
             assert!(orthonormal_error(&r) < 1e-12, "{mode:?}: {r:?}");
         }
         // upright turns about the optical axis only
-        let r = view_rotation(ViewNorm::Upright, (cam.r * UP).as_dvec3(), &cam.k, px[ROOT]);
+        let r = view_rotation(ViewNorm::Upright, (cam.r * UP).as_dvec3(), &cam.k, Some(px[ROOT]));
         assert!((r * DVec3::Z - DVec3::Z).length() < 1e-12);
     }
 }
@@ -197,6 +197,17 @@ fn a_camera_looking_straight_down_is_left_as_it_is() {
     assert!(turn_view(ViewNorm::Upright, Some(UP), level, &px, &vis, ROOT).is_turned());
     // a degenerate up (zero) does not divide by zero
     assert_eq!(axis_frame(DVec3::Z, DVec3::ZERO), None);
+}
+
+#[test]
+fn look_at_root_without_a_root_turns_like_upright() {
+    let cam = &cameras()[2];
+    let (px, mut vis) = pixels(cam, &pose(Vec3::ZERO));
+    vis[ROOT] = 0.0;
+    let a = turn_view(ViewNorm::LookAtRoot, Some(UP), cam, &px, &vis, ROOT);
+    let b = turn_view(ViewNorm::Upright, Some(UP), cam, &px, &vis, ROOT);
+    assert!(a.is_turned());
+    assert_eq!(a, b);
 }
 
 #[test]

@@ -5,6 +5,8 @@
 //! keypoints (N, J, 3) = (x px, y px, confidence)
 //!   visible_j = c_j > 0 and (x_j, y_j) != (0, 0)             (the OpenPose reader's missing rule)
 //!   mask_j    = visible_j and visible_root                   (no root: every input is 0)
+//!   xy, mask  <- the virtual camera's pixels and mask when the model turns views ([`view_ops`]:
+//!               R_v from the graph input `up` (N, 3) and `intrinsics`)
 //!   d         = xy - xy_root in the input convention ([`input_ops`]: camera coordinates with
 //!               the graph input `intrinsics` (N, 3, 3), or over the pose scale, which may
 //!               also clear a row's mask)
@@ -12,7 +14,8 @@
 //!               flags as 0/1 when the model takes them                (N, 3J)
 //!   h_0 = relu(W'_0 x_N + b'_0); h_{k+1} = relu(W'_{2k+2} relu(W'_{2k+1} h_k + b') + b') + h_k
 //!   X_N = W_last h_blocks + b_last                                  (N, 3J)
-//! pose3d (N, J, 3) = X_N * sigma_3d + mu_3d      (mm, camera frame; the root row is exactly 0)
+//! pose3d (N, J, 3) = X_N * sigma_3d + mu_3d      (mm, camera frame; the root row is exactly 0),
+//!                    turned back into the real camera (R_v^T per joint) when the views were turned
 //! ```
 //! Each batch norm (evaluation mode: running statistics) is folded into the linear layer before
 //! it, `W' = diag(s) W`, `b' = beta - s * mean`, `s = gamma / sqrt(var + eps)`; dropout is the
@@ -26,6 +29,7 @@ use crate::model::{MlpSpec, BN_EPS};
 use super::proto::onnx::tensor_proto::DataType;
 use super::proto::onnx::GraphProto;
 use super::input_ops::{self, INTRINSICS};
+use super::view_ops::{self, UP};
 use super::proto::{Attr, Dim, GraphBuilder};
 
 /// Graph input and output names.
@@ -53,10 +57,13 @@ pub fn lifter_graph(net: &Network, norm: &Normalizer) -> Result<GraphProto> {
     }
     let mut g = GraphBuilder::default();
     g.input(INPUT, &[Dim::Named("N"), Dim::Fixed(j), Dim::Fixed(3)], "per joint (x px, y px, confidence) in the model's keypoint set, undistorted pixels; confidence 0 = missing");
-    if norm.input.needs_intrinsics() {
+    if needs_intrinsics(norm) {
         g.input(INTRINSICS, &[Dim::Named("N"), Dim::Fixed(3), Dim::Fixed(3)], "per row the camera's intrinsic matrix K, row-major, pixels; last row (0, 0, 1)");
     }
-    let x = network_input(&mut g, norm, spec.visibility_input);
+    if norm.view.needs_up() {
+        g.input(UP, &[Dim::Named("N"), Dim::Fixed(3)], "per row the world's up direction in the camera's coordinates (R up_world; x right, y down, z forward; any length), or (0, 0, 0) for a camera without a world: not turned");
+    }
+    let (x, r_v) = network_input(&mut g, norm, spec.visibility_input);
     let xn = network(&mut g, net, &x)?;
     // X = X_N * sigma_X + mu_X: (N, 3J), then (N, J, 3) (Reshape's 0 keeps N)
     let sigma = g.f32s("sigma_3d", &[3 * j], norm.sigma_3d.clone());
@@ -64,13 +71,26 @@ pub fn lifter_graph(net: &Network, norm: &Normalizer) -> Result<GraphProto> {
     let scaled = g.node("Mul", &[&xn, &sigma], vec![]);
     let pose = g.node("Add", &[&scaled, &mu], vec![]);
     let shape = g.i64s("pose_shape", vec![0, j as i64, 3]);
-    g.node_into("Reshape", &[&pose, &shape], vec![], OUTPUT);
+    match r_v {
+        None => g.node_into("Reshape", &[&pose, &shape], vec![], OUTPUT),
+        Some(r_v) => {
+            let virtual_pose = g.node("Reshape", &[&pose, &shape], vec![]);
+            let back = view_ops::turn_back(&mut g, &virtual_pose, &r_v);
+            g.node_into("Identity", &[&back], vec![], OUTPUT);
+        }
+    }
     g.output(OUTPUT, &[Dim::Named("N"), Dim::Fixed(j), Dim::Fixed(3)], "root-relative 3D pose in the camera frame, mm; the root row is 0");
     Ok(g.finish("mvlift_lifter", "2D keypoints to a root-relative 3D pose (mvlift)"))
 }
 
-/// `keypoints` (N, J, 3) to the network input (N, in_dim): see the module docs.
-fn network_input(g: &mut GraphBuilder, norm: &Normalizer, flags: bool) -> String {
+/// Whether the graph takes `intrinsics`: for the `camera` input, and to turn views.
+pub fn needs_intrinsics(norm: &Normalizer) -> bool {
+    norm.input.needs_intrinsics() || norm.view.needs_up()
+}
+
+/// `keypoints` (N, J, 3) to the network input (N, in_dim), and `R_v` (N, 3, 3) when the model
+/// turns views: see the module docs.
+fn network_input(g: &mut GraphBuilder, norm: &Normalizer, flags: bool) -> (String, Option<String>) {
     let j = norm.joints;
     let xy_idx = g.i64s("xy_index", vec![0, 1]);
     let c_idx = g.i64s("confidence_index", vec![2]);
@@ -87,6 +107,12 @@ fn network_input(g: &mut GraphBuilder, norm: &Normalizer, flags: bool) -> String
     let visible = g.node("And", &[&confident, &placed], vec![]); // (N, J, 1) bool
     let root_visible = g.node("Gather", &[&visible, &root_idx], axis(1)); // (N, 1, 1)
     let mask = g.node("And", &[&visible, &root_visible], vec![]); // (N, J, 1)
+    let (xy, mask, r_v) = if norm.view.needs_up() {
+        let t = view_ops::turn(g, norm.view, &xy, &mask, &root_idx, &root_visible);
+        (t.xy, t.mask, Some(t.r_v))
+    } else {
+        (xy, mask, None)
+    };
 
     let (rel, mask) = input_ops::offsets(g, norm.input, &xy, &root_idx, &mask); // (N, J, 2), (N, J, 1)
     let mu = g.f32s("mu_2d", &[j, 2], norm.mu_2d.clone());
@@ -97,11 +123,11 @@ fn network_input(g: &mut GraphBuilder, norm: &Normalizer, flags: bool) -> String
     let kept = g.node("Where", &[&mask, &scaled, &zero], vec![]); // (N, J, 2)
     let coords = g.node("Flatten", &[&kept], axis(1)); // (N, 2J)
     if !flags {
-        return coords;
+        return (coords, r_v);
     }
     let mask_f = g.node("Cast", &[&mask], vec![("to", Attr::Int(DataType::Float as i64))]);
     let flag_row = g.node("Flatten", &[&mask_f], axis(1)); // (N, J)
-    g.node("Concat", &[&coords, &flag_row], axis(1)) // (N, 3J)
+    (g.node("Concat", &[&coords, &flag_row], axis(1)), r_v) // (N, 3J)
 }
 
 /// The network in evaluation mode on `x` (N, in_dim); returns X_N (N, 3J).

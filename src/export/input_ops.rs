@@ -40,8 +40,9 @@ pub fn offsets(g: &mut GraphBuilder, input: InputNorm, xy: &str, root_idx: &str,
     }
 }
 
-/// `xy` (N, J, 2) px to normalised camera coordinates with the graph input `intrinsics`.
-fn camera_coords(g: &mut GraphBuilder, xy: &str) -> String {
+/// The first two rows of the graph input `intrinsics` as six (N, 1, 1) entries
+/// `[k00, k01, k02, k10, k11, k12]` (the last row is (0, 0, 1)).
+pub(super) fn intrinsics_entries(g: &mut GraphBuilder) -> [String; 6] {
     let flat_shape = g.i64s("intrinsics_flat_shape", vec![0, 9]);
     let k = g.node("Reshape", &[INTRINSICS, &flat_shape], vec![]); // (N, 9), row-major
     let entry_shape = g.i64s("intrinsics_entry_shape", vec![0, 1, 1]);
@@ -50,7 +51,12 @@ fn camera_coords(g: &mut GraphBuilder, xy: &str) -> String {
         let e = g.node("Gather", &[&k, &idx], vec![("axis", Attr::Int(1))]); // (N, 1)
         g.node("Reshape", &[&e, &entry_shape], vec![]) // (N, 1, 1)
     };
-    let [a, b, c, d, e, f] = [0, 1, 2, 3, 4, 5].map(|i| entry(g, i));
+    [0, 1, 2, 3, 4, 5].map(|i| entry(g, i))
+}
+
+/// `xy` (N, J, 2) px to normalised camera coordinates with the graph input `intrinsics`.
+pub(super) fn camera_coords(g: &mut GraphBuilder, xy: &str) -> String {
+    let [a, b, c, d, e, f] = intrinsics_entries(g);
     let (u_idx, v_idx) = (g.i64s("u_index", vec![0]), g.i64s("v_index", vec![1]));
     let u = g.node("Gather", &[xy, &u_idx], vec![("axis", Attr::Int(2))]); // (N, J, 1)
     let v = g.node("Gather", &[xy, &v_idx], vec![("axis", Attr::Int(2))]);

@@ -4,6 +4,7 @@
 use sha2::{Digest, Sha256};
 
 use crate::data::input_norm::{InputNorm, MIN_POSE_SCALE_PX, MIN_SCALE_JOINTS};
+use crate::data::view_norm::ViewNorm;
 use crate::train::training_checkpoint::Saved;
 
 use super::proto::onnx::StringStringEntryProto;
@@ -22,6 +23,18 @@ pub fn input_convention(input: InputNorm) -> String {
     };
     format!("{INPUT_CONVENTION}{extra}")
 }
+/// What a model with `view_norm` does and takes (empty for `none`).
+pub fn view_convention(view: ViewNorm) -> String {
+    match view {
+        ViewNorm::None => String::new(),
+        _ => format!(
+            "; view_norm {}: inputs intrinsics float32 [N, 3, 3] (K per row) and up float32 [N, 3] (the world's up direction in each row's camera coordinates, R up_world, any length; (0, 0, 0) for a camera without a world, which is then not turned): each row is turned into a virtual camera with the same centre and K and no roll (image up = world up{}) by the homography K R_v K^-1, lifted there, and its pose turned back into the real camera with R_v^T",
+            view.as_str(),
+            if view == ViewNorm::LookAtRoot { ", optical axis through the root's detection" } else { "" }
+        ),
+    }
+}
+
 /// The output convention.
 pub const OUTPUT_CONVENTION: &str = "pose3d float32 [N, J, 3]: root-relative 3D joint positions in the camera frame (x right, y down, z forward), mm; the root row is 0";
 
@@ -39,9 +52,10 @@ pub fn props(saved: &Saved, checkpoint_sha256: &str) -> Vec<StringStringEntryPro
         ("root_index", skeleton.root.to_string()),
         ("skeleton", saved.skeleton.as_str().into()),
         ("bones", serde_json::to_string(&skeleton.bones).expect("bones serialise")),
-        ("units", units(saved.norm.input).into()),
+        ("units", units(saved.norm.input, saved.norm.view).into()),
         ("input_norm", saved.norm.input.as_str().into()),
-        ("input_convention", input_convention(saved.norm.input)),
+        ("input_convention", input_convention(saved.norm.input) + &view_convention(saved.norm.view)),
+        ("view_norm", saved.norm.view.as_str().into()),
         ("output_convention", OUTPUT_CONVENTION.into()),
         ("visibility_input", saved.spec.visibility_input.to_string()),
         ("mvlift_version", env!("CARGO_PKG_VERSION").into()),
@@ -51,9 +65,10 @@ pub fn props(saved: &Saved, checkpoint_sha256: &str) -> Vec<StringStringEntryPro
 }
 
 /// The `units` entry: every convention takes pixels (and `camera` its K in pixels).
-fn units(input: InputNorm) -> &'static str {
-    match input {
-        InputNorm::Camera => "input: pixels (keypoints and intrinsics); output: millimetres",
+fn units(input: InputNorm, view: ViewNorm) -> &'static str {
+    match (input, view) {
+        (_, ViewNorm::Upright | ViewNorm::LookAtRoot) => "input: pixels (keypoints and intrinsics), up: any length; output: millimetres",
+        (InputNorm::Camera, _) => "input: pixels (keypoints and intrinsics); output: millimetres",
         _ => "input: pixels; output: millimetres",
     }
 }

@@ -4,7 +4,9 @@
 //! The model takes `keypoints` (N, J, 3) float32 = (x px, y px, confidence) exactly as a detector
 //! gives them in the checkpoint's keypoint set (undistorted pixels; confidence 0 = missing) and
 //! returns `pose3d` (N, J, 3) float32, root-relative, camera frame, mm; a model trained with
-//! `input_norm = "camera"` also takes `intrinsics` (N, 3, 3), each row's `K`. Everything in
+//! `input_norm = "camera"` also takes `intrinsics` (N, 3, 3), each row's `K`; one trained with
+//! `view_norm` takes `intrinsics` and `up` (N, 3), the world's up in each row's camera
+//! coordinates, turns each row into its upright virtual camera and its output back. Everything in
 //! between is in the graph ([`graph`]); what the model is and how it was made is in its `metadata_props`
 //! ([`metadata`]). A row whose root is missing gives the network's answer to an all-missing
 //! input, as in mvlift's own forward; `mvlift predict` skips such views, and so should a caller
@@ -14,6 +16,7 @@ pub mod graph;
 pub mod input_ops;
 pub mod metadata;
 pub mod proto;
+pub mod view_ops;
 
 use std::path::{Path, PathBuf};
 
@@ -21,6 +24,7 @@ use prost::Message as _;
 
 use crate::checkpoint::write_atomically;
 use crate::data::input_norm::InputNorm;
+use crate::data::view_norm::ViewNorm;
 use crate::error::{Error, Result};
 use crate::train::training_checkpoint::{self, Saved};
 
@@ -41,6 +45,8 @@ pub struct Exported {
     pub visibility_input: bool,
     /// The checkpoint's input convention (`camera` adds the graph input `intrinsics`).
     pub input_norm: InputNorm,
+    /// The checkpoint's view_norm (other than `none` adds the graph inputs `intrinsics`, `up`).
+    pub view_norm: ViewNorm,
     pub checkpoint_sha256: String,
 }
 
@@ -80,5 +86,5 @@ pub fn export(checkpoint: &Path, onnx: &Path) -> Result<Exported> {
     let saved = training_checkpoint::load(checkpoint)?;
     let encoded = onnx_model(checkpoint, &saved, &sha256)?.encode_to_vec();
     write_atomically(onnx, |w| w.write_all(&encoded).map_err(|e| Error::io(onnx, e)))?;
-    Ok(Exported { onnx: onnx.to_path_buf(), bytes: encoded.len(), joints: saved.spec.joints, visibility_input: saved.spec.visibility_input, input_norm: saved.norm.input, checkpoint_sha256: sha256 })
+    Ok(Exported { onnx: onnx.to_path_buf(), bytes: encoded.len(), joints: saved.spec.joints, visibility_input: saved.spec.visibility_input, input_norm: saved.norm.input, view_norm: saved.norm.view, checkpoint_sha256: sha256 })
 }

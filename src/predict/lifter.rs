@@ -4,13 +4,16 @@
 //! Lifting one view (evaluation mode, no dropout):
 //! `x_N = normalise(x - x_root)` (2J, plus J visibility flags when the model takes them),
 //! `X = h_theta(x_N) * sigma_X + mu_X` (3J): the root-relative pose in that camera's frame, mm.
+//! A model with `view_norm` first turns the view into its virtual camera (`x` warped by
+//! `K R_v K^-1`, `data::view_norm`) and turns its lift back, `X <- R_v^T X`.
 
 use std::path::{Path, PathBuf};
 
-use glam::{Mat3, Vec2};
+use glam::{Mat3, Vec2, Vec3};
 
 use crate::backend::Backend;
 use crate::config::BackendKind;
+use crate::data::view_norm::{rotate_poses, turn_in_camera};
 use crate::error::{Error, Result};
 use crate::backend_select::make_backend;
 use crate::train::training_checkpoint::{self, Saved};
@@ -18,12 +21,15 @@ use crate::train::training_checkpoint::{self, Saved};
 /// Rows per forward pass when lifting (a few hundred views; the CPU backend is fast at this).
 pub const LIFT_ROWS: usize = 256;
 
-/// One view to lift: undistorted pixels (J), visibility weights (J) and the camera's
-/// intrinsics (read only by a model whose input convention is `camera`).
+/// One view to lift: undistorted pixels (J), visibility weights (J), the camera's intrinsics
+/// (read by a model whose input convention is `camera` or that turns views) and the world's up
+/// in this camera's coordinates (`R up_world`, read by a model with `view_norm`; `None` for a
+/// view without a world, which is then lifted as it is).
 pub struct View2d<'a> {
     pub joints: &'a [Vec2],
     pub vis: &'a [f32],
     pub intrinsics: Mat3,
+    pub up: Option<Vec3>,
 }
 
 /// A checkpoint's network on a backend.
@@ -80,22 +86,30 @@ impl Lifter {
         let mut out = vec![0.0f32; views.len() * 3 * j]; // (N, J, 3)
         let mut input = Vec::with_capacity(rows * in_dim); // (rows, in_dim)
         for (chunk_i, chunk) in views.chunks(rows).enumerate() {
+            // per row, R_v^T to turn its lift back into the real camera (None: not turned)
+            let mut backs: Vec<Option<Mat3>> = Vec::with_capacity(chunk.len());
             input.clear();
             input.resize(chunk.len() * in_dim, 0.0);
             for (v, x) in chunk.iter().zip(input.chunks_mut(in_dim)) {
                 if v.joints.len() != j || v.vis.len() != j {
                     return Err(Error::shape("lift (joints, vis)", &[j, j], &[v.joints.len(), v.vis.len()]));
                 }
-                if !norm.usable(v.joints, v.vis) {
+                let t = turn_in_camera(norm.view, v.up, &v.intrinsics, v.joints, v.vis, norm.root);
+                if !norm.usable(&t.joints, &t.vis) {
                     let why = if v.vis[norm.root] > 0.0 { "a measurable pose size (input_norm = pose_scale)" } else { "a visible root (Neck)" };
                     return Err(Error::size("lift", format!("a view without {why} cannot be lifted")));
                 }
-                norm.to_input(v.joints, v.vis, &v.intrinsics, flags, x)?;
+                norm.to_input(&t.joints, &t.vis, &v.intrinsics, flags, x)?;
+                backs.push(t.is_turned().then(|| t.rotation().transpose()));
             }
             let pred_n = self.backend.predict(&input, chunk.len())?; // (rows, 3J)
             let base = chunk_i * rows * 3 * j;
             for (k, xn) in pred_n.chunks(3 * j).enumerate() {
-                norm.unnormalize_3d(xn, &mut out[base + k * 3 * j..base + (k + 1) * 3 * j]);
+                let pose = &mut out[base + k * 3 * j..base + (k + 1) * 3 * j];
+                norm.unnormalize_3d(xn, pose);
+                if let Some(back) = &backs[k] {
+                    rotate_poses(back, pose);
+                }
             }
         }
         if let Some(i) = out.iter().position(|v| !v.is_finite()) {

@@ -15,6 +15,7 @@ pub mod fuse;
 pub mod input;
 pub mod lifter;
 pub mod output;
+pub mod up;
 
 use std::path::{Path, PathBuf};
 
@@ -26,6 +27,7 @@ use crate::config::BackendKind;
 use crate::data::openpose::{parse_keypoints_as, PersonKeypoints};
 use crate::data::normalize::{InputNorm, Normalizer};
 use crate::data::panoptic::{read_calibration, CameraSelection};
+use crate::data::up::UpSetting;
 use crate::data::subject::{assemble, choose_subject, SubjectOptions};
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
@@ -56,6 +58,8 @@ pub struct PredictOptions {
     pub threads: Option<usize>,
     pub subject: SubjectOptions,
     pub triangulate: TriangulateOptions,
+    /// The world's up for a model with `view_norm` (`--up`); `None`: the checkpoint's `[data] up`.
+    pub up: Option<UpSetting>,
 }
 
 impl PredictOptions {
@@ -71,6 +75,7 @@ impl PredictOptions {
             threads: None,
             subject: SubjectOptions::default(),
             triangulate: TriangulateOptions::default(),
+            up: None,
         }
     }
 }
@@ -226,9 +231,14 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
         }
     }
 
+    // a model with view_norm turns every view upright: the world's up, from --up or the frames
+    let setting = opts.up.unwrap_or(lifter.saved.config.data.up);
+    let several = input.cameras.len() >= 2 && !input.single;
+    let world = up::predict_up(lifter.saved.norm.view, setting, &opts.checkpoint, calibration.is_some(), several, &chosen, &cameras, &skeleton, &opts.triangulate)?;
+    notes.extend(world.note);
     let views: Vec<View2d> = chosen
         .iter()
-        .flat_map(|(_, v)| v.iter().map(|(c, d)| View2d { joints: &d.joints, vis: &d.vis, intrinsics: cameras[*c].k }))
+        .flat_map(|(_, v)| v.iter().map(|(c, d)| View2d { joints: &d.joints, vis: &d.vis, intrinsics: cameras[*c].k, up: world.up.map(|u| cameras[*c].r * u) }))
         .collect();
     let lifted = lifter.lift(&views)?; // (N, J, 3)
     let j = lifter.joints();

@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 
 use mvlift::config::{BackendKind, Config};
 use mvlift::cpu::CpuBackend;
-use glam::Mat3;
+use glam::{Mat3, Vec3};
+use mvlift::config::ViewNorm;
+use mvlift::data::view_norm::{rotate_poses, turn_in_camera};
 use mvlift::data::normalize::{InputNorm, Normalizer};
 use mvlift::data::openpose::parse_keypoints;
 use mvlift::backend::Backend;
@@ -47,6 +49,11 @@ fn random_checkpoint(dir: &Path, seed: u64, visibility_input: bool) -> PathBuf {
 
 /// [`random_checkpoint`] for either skeleton and any input convention (2D statistics in its units).
 fn skeleton_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: SkeletonKind, input: InputNorm) -> PathBuf {
+    view_checkpoint(dir, seed, visibility_input, kind, input, ViewNorm::None)
+}
+
+/// [`skeleton_checkpoint`] of a model that turns views (`view_norm`).
+fn view_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: SkeletonKind, input: InputNorm, view: ViewNorm) -> PathBuf {
     let j = kind.joints();
     let mut cfg = Config::default();
     cfg.data.skeleton = kind;
@@ -56,6 +63,7 @@ fn skeleton_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: Skel
     cfg.model.hidden = 24;
     cfg.model.visibility_input = visibility_input;
     cfg.model.input_norm = input;
+    cfg.model.view_norm = view;
     cfg.train.backend = BackendKind::Cpu;
     let spec = mlp_spec(&cfg, j);
     let mut backend = CpuBackend::new(&spec, 8, seed).unwrap();
@@ -91,8 +99,8 @@ fn skeleton_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: Skel
     mu_2d[2 * ROOT..2 * ROOT + 2].fill(0.0);
     let mut sigma_2d: Vec<f32> = common::uniform(seed + 4, 2 * j, 20.0, 90.0).iter().map(|v| v * px).collect();
     sigma_2d[2 * ROOT..2 * ROOT + 2].fill(1.0);
-    let norm = Normalizer { joints: j, root: ROOT, input, mu_2d, sigma_2d, mu_3d, sigma_3d };
-    let path = dir.join(format!("random-{seed}-{}-{}.safetensors", kind.as_str(), input.as_str()));
+    let norm = Normalizer { joints: j, root: ROOT, input, view, mu_2d, sigma_2d, mu_3d, sigma_3d };
+    let path = dir.join(format!("random-{seed}-{}-{}-{}.safetensors", kind.as_str(), input.as_str(), view.as_str()));
     training_checkpoint::save(&path, &backend, &cfg, kind, &norm, &Progress::start()).unwrap();
     path
 }
@@ -121,10 +129,16 @@ fn detections(n: usize, j: usize) -> Vec<f32> {
 }
 
 /// mvlift's own lift of every row (N, J, 3): each row read as an OpenPose file (the reader's
-/// missing-joint rule), `Normalizer::to_input`, the CPU backend's evaluation forward, the
-/// un-normalisation. Usable rows are also lifted by `Lifter::lift` (predict's path).
-/// `intrinsics` (N, 3, 3) row-major, for a `camera` input model.
+/// missing-joint rule), turned into its virtual camera for a `view_norm` model
+/// (`turn_in_camera`), `Normalizer::to_input`, the CPU backend's evaluation forward, the
+/// un-normalisation and the turn back. Usable rows are also lifted by `Lifter::lift` (predict's
+/// path). `intrinsics` (N, 3, 3) row-major, for a `camera` input or `view_norm` model; `ups`
+/// (N, 3), the world's up per row, for a `view_norm` model.
 fn reference(checkpoint: &Path, batch: &[f32], intrinsics: Option<&[f32]>) -> Vec<f32> {
+    reference_turned(checkpoint, batch, intrinsics, None)
+}
+
+fn reference_turned(checkpoint: &Path, batch: &[f32], intrinsics: Option<&[f32]>, ups: Option<&[f32]>) -> Vec<f32> {
     let camera = uncalibrated("test");
     let mut lifter = Lifter::open(checkpoint, Some(BackendKind::Cpu), None, None, 8).unwrap();
     let kind = lifter.saved.skeleton;
@@ -148,19 +162,26 @@ fn reference(checkpoint: &Path, batch: &[f32], intrinsics: Option<&[f32]>) -> Ve
         Some(k) => k.chunks(9).map(|r| Mat3::from_cols_slice(r).transpose()).collect(),
         None => vec![Mat3::IDENTITY; dets.len()],
     };
+    let up: Vec<Option<Vec3>> = match ups {
+        Some(u) => u.chunks(3).map(|u| Some(Vec3::from_slice(u))).collect(),
+        None => vec![None; dets.len()],
+    };
+    let turned: Vec<_> = dets.iter().zip(&k).zip(&up).map(|((d, k), u)| turn_in_camera(norm.view, *u, k, &d.joints, &d.vis, norm.root)).collect();
     let mut input = vec![0.0; dets.len() * in_dim]; // (N, in_dim)
-    for ((d, x), k) in dets.iter().zip(input.chunks_mut(in_dim)).zip(&k) {
-        norm.to_input(&d.joints, &d.vis, k, flags, x).unwrap();
+    for ((t, x), k) in turned.iter().zip(input.chunks_mut(in_dim)).zip(&k) {
+        norm.to_input(&t.joints, &t.vis, k, flags, x).unwrap();
     }
     let xn = lifter.backend_mut().predict(&input, dets.len()).unwrap(); // (N, 3J)
     let mut out = vec![0.0; xn.len()];
-    for (o, x) in out.chunks_mut(3 * j).zip(xn.chunks(3 * j)) {
+    for ((o, x), t) in out.chunks_mut(3 * j).zip(xn.chunks(3 * j)).zip(&turned) {
         norm.unnormalize_3d(x, o);
+        rotate_poses(&t.rotation().transpose(), o);
     }
     let with_root: Vec<usize> = (0..dets.len()).filter(|&r| norm.usable(&dets[r].joints, &dets[r].vis)).collect();
-    let views: Vec<View2d> = with_root.iter().map(|&r| View2d { joints: &dets[r].joints, vis: &dets[r].vis, intrinsics: k[r] }).collect();
+    let views: Vec<View2d> = with_root.iter().map(|&r| View2d { joints: &dets[r].joints, vis: &dets[r].vis, intrinsics: k[r], up: up[r] }).collect();
     let lifted = lifter.lift(&views).unwrap();
     for (k, &r) in with_root.iter().enumerate() {
+        // the same operations in the same order: bit for bit (the turn back included)
         assert_eq!(&lifted[k * 3 * j..(k + 1) * 3 * j], &out[r * 3 * j..(r + 1) * 3 * j], "predict's lift of row {r}");
     }
     out
@@ -169,11 +190,19 @@ fn reference(checkpoint: &Path, batch: &[f32], intrinsics: Option<&[f32]>) -> Ve
 /// Runs the .onnx file with tract on `batch` (N, J, 3) (and `intrinsics` (N, 3, 3) for a
 /// `camera` input model); returns `pose3d` (N, J, 3).
 fn run_onnx(onnx: &Path, batch: &[f32], j: usize, intrinsics: Option<&[f32]>) -> Vec<f32> {
+    run_onnx_turned(onnx, batch, j, intrinsics, None)
+}
+
+/// [`run_onnx`] of a `view_norm` model, with `ups` (N, 3).
+fn run_onnx_turned(onnx: &Path, batch: &[f32], j: usize, intrinsics: Option<&[f32]>, ups: Option<&[f32]>) -> Vec<f32> {
     let model = tract_onnx::onnx().model_for_path(onnx).unwrap().into_optimized().unwrap().into_runnable().unwrap();
     let n = batch.len() / (3 * j);
     let mut inputs = tvec!(Tensor::from_shape(&[n, j, 3], batch).unwrap().into());
     if let Some(k) = intrinsics {
         inputs.push(Tensor::from_shape(&[n, 3, 3], k).unwrap().into());
+    }
+    if let Some(u) = ups {
+        inputs.push(Tensor::from_shape(&[n, 3], u).unwrap().into());
     }
     let out = model.run(inputs).unwrap();
     assert_eq!(out[0].shape(), &[n, j, 3]);
@@ -295,6 +324,46 @@ fn camera_and_pose_scale_models_lift_like_mvlift() {
     assert!(max_diff(&run_onnx(&onnx, &batch, J, Some(&longer)), &base) > 1.0, "the focal length made no difference");
     let d = max_diff(&run_onnx(&onnx, &zoomed, J, Some(&longer)), &base);
     assert!(d <= TOL_MM, "zoom with the pixels: {d} mm");
+}
+
+/// Per row the world's up in camera coordinates (N, 3): level, rolled both ways, tilted, a camera
+/// looking straight down (degenerate: not turned), one without a world (0, 0, 0: not turned).
+fn ups(n: usize) -> Vec<f32> {
+    let some = [[0.0, -1.0, 0.0], [0.45, -0.88, 0.15], [0.0, 0.0, -1.0], [0.0, 0.0, 0.0], [-0.3, -0.9, -0.3], [-0.5, -0.7, 0.5], [0.2, -2.0, 0.4]];
+    (0..n).flat_map(|r| some[r % some.len()]).collect()
+}
+
+#[test]
+fn view_norm_models_lift_like_mvlift() {
+    let dir = scratch("view-norm");
+    let n = 7;
+    let (k, u) = (intrinsics(n), ups(n));
+    let batch = detections(n, J);
+    for view in [ViewNorm::Upright, ViewNorm::LookAtRoot] {
+        for input in [InputNorm::Pixels, InputNorm::Camera] {
+            let checkpoint = view_checkpoint(&dir, 31, true, SkeletonKind::Body, input, view);
+            let onnx = dir.join(format!("{}-{}.onnx", view.as_str(), input.as_str()));
+            let e = export(&checkpoint, &onnx).unwrap();
+            assert_eq!((e.view_norm, e.input_norm), (view, input));
+            let got = run_onnx_turned(&onnx, &batch, J, Some(&k), Some(&u));
+            let want = reference_turned(&checkpoint, &batch, Some(&k), Some(&u));
+            let d = max_diff(&got, &want);
+            eprintln!("view_norm {} input_norm {}: max |onnx - mvlift| = {d:.2e} mm", view.as_str(), input.as_str());
+            assert!(d <= TOL_MM, "view_norm {} input_norm {}: max difference {d} mm", view.as_str(), input.as_str());
+            // the turning is in the graph: a rolled up direction moves the pose of a rolled row
+            // (rows 2 and 3 are not turned at all: their up is vertical or absent)
+            let level: Vec<f32> = (0..n).flat_map(|_| [0.0, -1.0, 0.0]).collect();
+            let flat = run_onnx_turned(&onnx, &batch, J, Some(&k), Some(&level));
+            let row = |p: &[f32], r: usize| p[r * 3 * J..(r + 1) * 3 * J].to_vec();
+            assert!(max_diff(&row(&flat, 1), &row(&got, 1)) > 1.0, "{view:?}: the up direction made no difference");
+            let model = ModelProto::decode(std::fs::read(&onnx).unwrap().as_slice()).unwrap();
+            let meta = |key: &str| model.metadata_props.iter().find(|p| p.key == key).unwrap().value.clone();
+            assert_eq!(meta("view_norm"), view.as_str());
+            assert!(meta("input_convention").contains("up float32 [N, 3]"));
+            let names: Vec<String> = model.graph.unwrap().input.iter().map(|i| i.name.clone()).collect();
+            assert_eq!(names, ["keypoints", "intrinsics", "up"]);
+        }
+    }
 }
 
 #[test]

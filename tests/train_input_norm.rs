@@ -69,7 +69,7 @@ fn every_convention_trains_keeps_its_statistics_and_predicts() {
         let joints: Vec<Vec2> = (0..j).map(|i| Vec2::new(900.0 + 10.0 * i as f32, 500.0 - 5.0 * i as f32)).collect();
         let vis: Vec<f32> = (0..j).map(|i| if i <= 1 { 1.0 } else { 0.0 }).collect();
         let k = Mat3::from_cols_array(&[1500.0, 0.0, 0.0, 0.0, 1500.0, 0.0, 960.0, 540.0, 1.0]);
-        let lifted = lifter.lift(&[View2d { joints: &joints, vis: &vis, intrinsics: k }]);
+        let lifted = lifter.lift(&[View2d { joints: &joints, vis: &vis, intrinsics: k, up: None }]);
         match input {
             InputNorm::PoseScale => assert!(lifted.unwrap_err().to_string().contains("measurable pose size")),
             _ => assert!(lifted.is_ok(), "{input:?}"),
@@ -98,7 +98,7 @@ fn lift_views(lifter: &mut Lifter, cfg: &mvlift::config::Config, k_of: impl Fn(M
         joints.push(v.joints.iter().map(|&p| px_of(p, &k)).collect::<Vec<_>>());
         meta.push((v.vis.clone(), k_of(k)));
     }
-    let views: Vec<View2d> = joints.iter().zip(&meta).map(|(j, (vis, k))| View2d { joints: j, vis, intrinsics: *k }).collect();
+    let views: Vec<View2d> = joints.iter().zip(&meta).map(|(j, (vis, k))| View2d { joints: j, vis, intrinsics: *k, up: None }).collect();
     lifter.lift(&views).unwrap()
 }
 

@@ -273,3 +273,30 @@ fn rigs_and_cross_rig_parse_and_bad_ones_are_named() {
     assert!(msg.contains("studio4"), "{msg}");
     assert!(Config::from_toml_str("[data.synth]\nrig = \"studio5\"\n").unwrap_err().to_string().contains("studio5"));
 }
+
+#[test]
+fn view_norm_and_up_parse_and_saved_configs_without_them_turn_nothing() {
+    use mvlift::config::{RigKind, UpSetting, ViewNorm};
+    // A run's saved config from before the key existed turned no view and stays so.
+    assert_eq!(Config::from_saved_toml_str("[model]\nhidden = 16\n").unwrap().model.view_norm, ViewNorm::None);
+    for (text, want) in [("none", ViewNorm::None), ("upright", ViewNorm::Upright), ("look_at_root", ViewNorm::LookAtRoot)] {
+        let c = Config::from_toml_str(&format!("[model]\nview_norm = \"{text}\"\n")).unwrap();
+        assert_eq!(c.model.view_norm, want);
+        assert_eq!(Config::from_toml_str(&c.to_toml_string()).unwrap(), c, "{text}: the resolved config reads back");
+    }
+    let (key, msg) = config_error("[model]\nview_norm = \"level\"\n");
+    assert_eq!(key, "model.view_norm");
+    assert!(msg.contains("upright") && msg.contains("look_at_root"), "{msg}");
+    assert_eq!(Config::default().data.up, UpSetting::Auto);
+    for (text, want) in [("\"auto\"", UpSetting::Auto), ("\"-y\"", UpSetting::Given([0.0, -1.0, 0.0])), ("\"+z\"", UpSetting::Given([0.0, 0.0, 1.0])), ("[0.1, 0.0, 1.0]", UpSetting::Given([0.1, 0.0, 1.0]))] {
+        let c = Config::from_toml_str(&format!("[data]\nup = {text}\n")).unwrap();
+        assert_eq!(c.data.up, want, "{text}");
+        assert_eq!(Config::from_toml_str(&c.to_toml_string()).unwrap(), c, "{text}: the resolved config reads back");
+    }
+    let (key, msg) = config_error("[data]\nup = \"sideways\"\n");
+    assert_eq!(key, "data.up");
+    assert!(msg.contains("auto") && msg.contains("-y"), "{msg}");
+    assert!(config_error("[data]\nup = [0, 0, 0]\n").1.contains("not a direction"));
+    let c = Config::from_toml_str("[data]\ncross_rig = [\"rolled4\"]\n").unwrap();
+    assert_eq!(c.data.cross_rig, vec![RigKind::Rolled4]);
+}

@@ -303,3 +303,32 @@ fn metrics_jsonl_round_trips_and_names_bad_lines() {
     assert!(err.contains("metrics.jsonl") && err.contains("line 3"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_per_camera_table_names_the_worst_camera() {
+    let truth = truth_pose();
+    let with_error = |e: f32| {
+        let mut p = truth.clone();
+        for k in (0..18).filter(|&k| k != 1) {
+            p[k * 3 + 1] += e;
+        }
+        p
+    };
+    let mut ev = Evaluator::new(&COCO18_NAMES, 1).unwrap();
+    ev.add_view("seq_a", "00_00", &with_error(40.0), &truth, &[1.0; 18]).unwrap();
+    ev.add_view("seq_a", "00_01", &with_error(50.0), &truth, &[1.0; 18]).unwrap();
+    ev.add_view("seq_b", "00_00", &with_error(40.0), &truth, &[1.0; 18]).unwrap();
+    let s = ev.summary();
+    assert_eq!((s.cameras["00_00"].frames, s.cameras["00_01"].frames, s.overall.frames), (2, 1, 3));
+    let spread = s.camera_spread().unwrap();
+    assert_eq!((spread.worst.as_str(), spread.best.as_str()), ("00_01", "00_00"));
+    assert!((spread.ratio() - 1.25).abs() < 1e-9, "{}", spread.ratio());
+    let run = RunResult { label: "Weak".into(), supervision: Supervision::Weak, summary: s, best_epoch: Some(0), selected_on: Reference::Truth };
+    let text = report::results_markdown("t", &body_rows(), &[run], &[]).unwrap();
+    for needle in ["## Per camera", "| Camera | Views | Weak MPJPE |", "| 00_00 | 2 | 40.00 |", "| 00_01 | 1 | 50.00 |", "| worst / best |  | 1.250 (00_01 / 00_00) |"] {
+        assert!(text.contains(needle), "results.md lacks `{needle}`:\n{text}");
+    }
+    // a summary without cameras (an eval.json of an older run) has no such section
+    let old = report::results_markdown("t", &body_rows(), &runs(), &[]).unwrap();
+    assert!(!old.contains("## Per camera"));
+}

@@ -113,7 +113,7 @@ fn ring_rigs_are_what_they_claim_and_keep_the_subject_in_view() {
             _ => {
                 assert!(sizes.len() >= 5, "random image sizes {sizes:?}");
                 assert!(sizes.iter().any(|(w, h)| w < h) && sizes.iter().any(|(w, h)| w > h), "both orientations");
-                assert!(fmin >= 0.5 && fmin < 0.7 && fmax > 1.2 && fmax <= 1.9, "random focal / side {fmin}..{fmax}");
+                assert!((0.5..0.7).contains(&fmin) && fmax > 1.2 && fmax <= 1.9, "random focal / side {fmin}..{fmax}");
                 assert!(roll_max > 20.0, "random rigs roll at most {roll_max} deg");
                 let tilts: Vec<f64> = (0..cfg.subjects).flat_map(|s| rig_for(&cfg, s, 0).0).map(|c| c.axis().y.asin().to_degrees()).collect();
                 assert!(tilts.iter().any(|&t| t < 8.0) && tilts.iter().any(|&t| t > 30.0), "tilts {tilts:?}");

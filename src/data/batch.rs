@@ -22,12 +22,13 @@
 /// - `truth3d`:    (F, V, J, 3)    ground-truth root-relative 3D in each camera's frame, mm, for
 ///                                 evaluation only (empty when the dataset has none)
 /// - `truth_w`:    (F, V, J)       weights of the truth (0 = missing), empty when no truth
-/// - `view_rot`:   (F, V, 3, 3)    `R_v`, real camera -> virtual camera (`[model] view_norm`),
-///                                 row-major; identity without view_norm and for padding. `rot`,
-///                                 `trans`, `x2d`, `vis`, `target3d`, `truth3d` are all of the
-///                                 virtual camera; `R_v^T` turns a lift back into the real one
-/// - `cameras`:    (F, V)          the view's camera (index into its sequence's cameras), for
-///                                 per-camera reports; 0 for padding
+/// - `view_rot`:   (F, V, 3, 3)    `R_v` real -> virtual camera, row-major (identity: not turned)
+/// - `cameras`:    (F, V)          the view's camera, an index into its sequence's cameras
+///
+/// With `[model] view_norm`, `rot`, `trans`, `x2d`, `vis`, `input`, `target3d` and `truth3d` are
+/// all of each view's virtual camera (`data::view_norm`); `R_v^T` turns a lift back into the real
+/// camera. `view_rot` is the identity without view_norm and for padding; `cameras` (0 for padding)
+/// is for per-camera reports.
 #[derive(Debug, Clone, Default)]
 pub struct Batch {
     pub frames: usize,

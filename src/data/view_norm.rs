@@ -85,7 +85,9 @@ impl ViewNorm {
 pub fn axis_frame(axis: DVec3, up: DVec3) -> Option<DMat3> {
     let perp = up - up.dot(axis) * axis;
     let norm = perp.length();
-    if !(norm >= MIN_PERP * up.length()) || norm == 0.0 {
+    // also refuses NaN (a comparison with NaN is false) and a zero up
+    let enough = norm > MIN_PERP * up.length() && norm > 0.0;
+    if !enough {
         return None;
     }
     let y = -perp / norm;
@@ -177,7 +179,7 @@ impl TurnedView {
 }
 
 /// One view of `cam` in its virtual camera under `mode`. `up_world`: the world's up (any length
-/// > 0), `None` when the view has no world (no calibration): then, like `none` and the
+/// above 0), `None` when the view has no world (no calibration): then, like `none` and the
 /// degenerate case, `R_v = I` and the 2D is returned as it is. `root` indexes the root joint.
 pub fn turn_view(mode: ViewNorm, up_world: Option<Vec3>, cam: &Camera, joints: &[Vec2], vis: &[f32], root: usize) -> TurnedView {
     turn_in_camera(mode, up_world.map(|up| cam.r * up), &cam.k, joints, vis, root)

@@ -17,7 +17,7 @@
 use glam::DVec3;
 use rand::Rng;
 
-use super::rig::{look_at, one_to_one_radius, RigCamera};
+use super::rig::{look_at, RigCamera};
 
 /// One hand-placed camera.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,22 +63,9 @@ pub fn placed_rig(cameras: &[Placed], rng: &mut impl Rng) -> Vec<RigCamera> {
             let centre = DVec3::new(along * az.cos(), -c.height_mm, along * az.sin()) + jitter;
             let roll = (c.roll_deg + rng.gen_range(-1.0..1.0)).to_radians();
             let r = look_at(centre, aim, roll);
-            let t = -(r * centre);
             let (w, h) = (c.size.0 as f64, c.size.1 as f64);
             let k = [[c.focal_px, 0.0, w / 2.0 + 6.0], [0.0, c.focal_px * 1.002, h / 2.0 - 4.0], [0.0, 0.0, 1.0]];
-            RigCamera {
-                name: format!("00_{i:02}"),
-                kind: "hd",
-                panel: 0,
-                node: i as u32,
-                width: c.size.0,
-                height: c.size.1,
-                k,
-                r: r.transpose().to_cols_array_2d(),
-                t: t.to_array(),
-                dist: c.dist,
-                r_max: one_to_one_radius(&k, &c.dist, w, h),
-            }
+            RigCamera::hd(i, c.size, k, r, centre, c.dist)
         })
         .collect()
 }

@@ -69,6 +69,25 @@ impl Default for DomeConfig {
 }
 
 impl RigCamera {
+    /// HD camera `i` (named `00_<i>` like the dome's, so the loader's filters treat it alike) of
+    /// a `width x height` image at `centre` with world -> camera rotation `r`, intrinsics `k`
+    /// and distortion `dist`.
+    pub fn hd(i: usize, (width, height): (u32, u32), k: [[f64; 3]; 3], r: DMat3, centre: DVec3, dist: [f64; 5]) -> RigCamera {
+        RigCamera {
+            name: format!("00_{i:02}"),
+            kind: "hd",
+            panel: 0,
+            node: i as u32,
+            width,
+            height,
+            k,
+            r: r.transpose().to_cols_array_2d(),
+            t: (-(r * centre)).to_array(),
+            dist,
+            r_max: one_to_one_radius(&k, &dist, width as f64, height as f64),
+        }
+    }
+
     fn rot(&self) -> DMat3 {
         DMat3::from_cols_array_2d(&self.r).transpose()
     }

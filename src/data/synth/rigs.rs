@@ -21,7 +21,7 @@ use glam::DVec3;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use super::rig::{look_at, one_to_one_radius, RigCamera};
+use super::rig::{look_at, RigCamera};
 
 #[path = "rigs_wide.rs"]
 pub mod wide;
@@ -192,37 +192,37 @@ pub fn ring_rig(n: usize, spec: &RingSpec, area_mm: f64, rng: &mut impl Rng) -> 
             let centre = aim + DVec3::new(d * tilt.cos() * az.cos(), -d * tilt.sin(), d * tilt.cos() * az.sin());
             let roll = rng.gen_range(-spec.roll_deg..=spec.roll_deg).to_radians();
             let r = look_at(centre, aim, roll);
-            let t = -(r * centre);
             let f = span(rng, spec.focal_px);
-            let fy = f * (1.0 + rng.gen_range(-0.003..0.003));
-            let (wf, hf) = (w as f64, h as f64);
-            let k = [
-                [f, 0.0, wf / 2.0 + rng.gen_range(-0.01..0.01) * wf],
-                [0.0, fy, hf / 2.0 + rng.gen_range(-0.01..0.01) * hf],
-                [0.0, 0.0, 1.0],
-            ];
-            let dist = [
-                span(rng, spec.k1),
-                span(rng, spec.k2),
-                rng.gen_range(-spec.p..=spec.p),
-                rng.gen_range(-spec.p..=spec.p),
-                rng.gen_range(-spec.k3..=spec.k3),
-            ];
-            RigCamera {
-                name: format!("00_{i:02}"),
-                kind: "hd",
-                panel: 0,
-                node: i as u32,
-                width: w,
-                height: h,
-                k,
-                r: r.transpose().to_cols_array_2d(),
-                t: t.to_array(),
-                dist,
-                r_max: one_to_one_radius(&k, &dist, wf, hf),
-            }
+            let k = intrinsics(f, w, h, rng);
+            RigCamera::hd(i, (w, h), k, r, centre, spec.distortion(rng))
         })
         .collect()
+}
+
+/// `K` of a `w x h` camera of focal length `f`: `fy = fx (1 +- 0.3 %)`, the principal point within
+/// 1 % of the image size of its centre, no skew.
+pub(super) fn intrinsics(f: f64, w: u32, h: u32, rng: &mut impl Rng) -> [[f64; 3]; 3] {
+    let fy = f * (1.0 + rng.gen_range(-0.003..0.003));
+    let (wf, hf) = (w as f64, h as f64);
+    [
+        [f, 0.0, wf / 2.0 + rng.gen_range(-0.01..0.01) * wf],
+        [0.0, fy, hf / 2.0 + rng.gen_range(-0.01..0.01) * hf],
+        [0.0, 0.0, 1.0],
+    ]
+}
+
+impl RingSpec {
+    /// `[k1, k2, p1, p2, k3]` drawn from the spec's ranges.
+    pub(super) fn distortion(&self, rng: &mut impl Rng) -> [f64; 5] {
+        let span = |rng: &mut dyn rand::RngCore, (a, b): (f64, f64)| if a < b { rng.gen_range(a..=b) } else { a };
+        [
+            span(rng, self.k1),
+            span(rng, self.k2),
+            rng.gen_range(-self.p..=self.p),
+            rng.gen_range(-self.p..=self.p),
+            rng.gen_range(-self.k3..=self.k3),
+        ]
+    }
 }
 
 #[cfg(test)]

@@ -18,7 +18,7 @@
 use glam::DVec3;
 use rand::Rng;
 
-use super::super::rig::{look_at, one_to_one_radius, RigCamera};
+use super::super::rig::{look_at, RigCamera};
 use super::RingSpec;
 
 /// Top of the box a subject must fit in (a tall subject's raised hands), mm above the floor.
@@ -86,34 +86,6 @@ pub fn wide_camera(i: usize, n: usize, az0: f64, spec: &RingSpec, area_mm: f64, 
     let d = p.distance;
     let centre = aim + DVec3::new(d * p.tilt.cos() * az.cos(), -d * p.tilt.sin(), d * p.tilt.cos() * az.sin());
     let r = look_at(centre, aim, p.roll);
-    let t = -(r * centre);
-    let (w, h) = p.size;
-    let (wf, hf) = (w as f64, h as f64);
-    let fy = p.focal * (1.0 + rng.gen_range(-0.003..0.003));
-    let k = [
-        [p.focal, 0.0, wf / 2.0 + rng.gen_range(-0.01..0.01) * wf],
-        [0.0, fy, hf / 2.0 + rng.gen_range(-0.01..0.01) * hf],
-        [0.0, 0.0, 1.0],
-    ];
-    let span = |rng: &mut dyn rand::RngCore, (a, b): (f64, f64)| if a < b { rng.gen_range(a..=b) } else { a };
-    let dist = [
-        span(rng, spec.k1),
-        span(rng, spec.k2),
-        rng.gen_range(-spec.p..=spec.p),
-        rng.gen_range(-spec.p..=spec.p),
-        rng.gen_range(-spec.k3..=spec.k3),
-    ];
-    RigCamera {
-        name: format!("00_{i:02}"),
-        kind: "hd",
-        panel: 0,
-        node: i as u32,
-        width: w,
-        height: h,
-        k,
-        r: r.transpose().to_cols_array_2d(),
-        t: t.to_array(),
-        dist,
-        r_max: one_to_one_radius(&k, &dist, wf, hf),
-    }
+    let k = super::intrinsics(p.focal, p.size.0, p.size.1, rng);
+    RigCamera::hd(i, p.size, k, r, centre, spec.distortion(rng))
 }

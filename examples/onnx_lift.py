@@ -1,10 +1,12 @@
 """Lift every person of one OpenPose JSON file to 3D with a model from `mvlift export`.
 
     pip install onnxruntime numpy
-    python3 examples/onnx_lift.py lifter.onnx frame_000000000000_keypoints.json [fx,fy,cx,cy]
+    python3 examples/onnx_lift.py lifter.onnx frame_000000000000_keypoints.json [fx,fy,cx,cy [ux,uy,uz]]
 
-A model trained with `input_norm = "camera"` also needs the camera's intrinsics (pixels), the
-third argument. Prints each person's root-relative 3D pose (camera frame, mm). The pixels must be undistorted
+A model trained with `input_norm = "camera"` or with `view_norm` also needs the camera's
+intrinsics (pixels), the third argument; one trained with `view_norm` also the world's up
+direction in this camera's coordinates (R times the world's up, e.g. R @ [0, -1, 0] for a
+Panoptic calibration), the fourth (without it: (0, 0, 0), the camera is not turned upright). Prints each person's root-relative 3D pose (camera frame, mm). The pixels must be undistorted
 (mvlift predict undistorts with a calibration; this script does not). Run by hand, not in CI.
 """
 import json, sys
@@ -31,12 +33,16 @@ for person in json.load(open(sys.argv[2]))["people"]:
 if not rows:
     sys.exit(f"no person with a visible {meta['root_joint']} in {sys.argv[2]}")
 feeds = {"keypoints": np.stack(rows)}
-if meta.get("input_norm") == "camera":  # the model takes each row's K (N, 3, 3)
+turns = meta.get("view_norm", "none") != "none"
+if meta.get("input_norm") == "camera" or turns:  # the model takes each row's K (N, 3, 3)
     if len(sys.argv) < 4:
-        sys.exit("this model's input_norm is camera: give the camera's intrinsics as fx,fy,cx,cy")
+        sys.exit("this model reads K (input_norm camera or view_norm): give the camera's intrinsics as fx,fy,cx,cy")
     fx, fy, cx, cy = (float(v) for v in sys.argv[3].split(","))
     k = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]], np.float32)
     feeds["intrinsics"] = np.repeat(k[None], len(rows), axis=0)
+if turns:  # and the world's up in camera coordinates per row (N, 3)
+    up = np.array([float(v) for v in sys.argv[4].split(",")] if len(sys.argv) > 4 else [0.0, 0.0, 0.0], np.float32)
+    feeds["up"] = np.repeat(up[None], len(rows), axis=0)
 poses = session.run(["pose3d"], feeds)[0]  # (N, J, 3), mm
 for i, pose in enumerate(poses):
     print(f"person {i}:", ", ".join(f"{n} ({x:.0f}, {y:.0f}, {z:.0f})" for n, (x, y, z) in zip(names, pose)))

@@ -75,6 +75,17 @@ pub struct GpuMlp {
     pub(crate) t: u32,
 }
 
+/// Dropping the network waits for the work it submitted. Mesa's lavapipe compiles a kernel's
+/// machine code on its queue thread at the first dispatch; if the process exits while that thread
+/// is still compiling (a step submitted and never read back, as a test that only checks an error
+/// does), LLVM's exit-time destructors run under it and the process dies with SIGSEGV after every
+/// test passed (about 1 run in 30 of such a test binary, before this wait).
+impl Drop for GpuMlp {
+    fn drop(&mut self) {
+        let _ = self.ctx.device.poll(wgpu::PollType::wait_indefinitely());
+    }
+}
+
 impl GpuMlp {
     /// The network for batches of up to `max_rows`, its linear layers on `path` (which the
     /// caller has checked with `LinearPath::check` or chosen with `LinearPath::choose`).

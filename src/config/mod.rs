@@ -43,11 +43,11 @@ pub struct ModelConfig {
     /// the pose's RMS joint distance from the root). A run's saved config without the key
     /// trained on pixels and reads back as pixels ([`Config::from_saved_toml_str`]).
     pub input_norm: InputNorm,
-    /// How each view is turned before the input convention ([`ViewNorm`]): `"upright"` (into a
-    /// virtual camera with the same centre and no roll: the image's up is the world's up),
-    /// `"look_at_root"` (also looking along the 2D root's ray) or `"none"`. Needs the world's up
-    /// (`[data] up`). A run's saved config without the key had no turning and reads back as
-    /// `none` ([`Config::from_saved_toml_str`]).
+    /// How each view is turned before the input convention ([`ViewNorm`]): `"look_at_root"` (the
+    /// default: into a virtual camera with the same centre, looking along the 2D root's ray, with
+    /// no roll: the image's up is the world's up), `"upright"` (no roll only) or `"none"`. Needs
+    /// the world's up (`[data] up`). A run's saved config without the key had no turning and reads
+    /// back as `none` ([`Config::from_saved_toml_str`]).
     pub view_norm: ViewNorm,
 }
 
@@ -267,7 +267,7 @@ impl Default for Config {
 
 impl Default for ModelConfig {
     fn default() -> Self {
-        ModelConfig { hidden: 128, blocks: 2, dropout: 0.2, visibility_input: true, input_norm: InputNorm::Camera, view_norm: ViewNorm::None }
+        ModelConfig { hidden: 128, blocks: 2, dropout: 0.2, visibility_input: true, input_norm: InputNorm::Camera, view_norm: ViewNorm::LookAtRoot }
     }
 }
 

@@ -9,6 +9,12 @@
 //! mvlift version ([`VERSION`]). The standard keys are the `META_*` constants. What a *training*
 //! checkpoint holds (parameters, Adam moments, batch-norm statistics, progress) is decided in
 //! `train::training_checkpoint`.
+//!
+//! Every checkpoint carries [`META_CHECKSUM`]: the SHA-256 of its tensors (names, shapes, values)
+//! and of the rest of its metadata, checked on [`load`]; a file changed after it was written
+//! (flipped bytes that still parse, scrambled but finite weights) is an error, never a model. A
+//! checkpoint written before the checksum existed has none: it loads as before, and
+//! [`Checkpoint::verified`] is false so that callers can say it was not checked.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -30,6 +36,8 @@ pub const META_EPOCH: &str = "epoch";
 pub const META_STEP: &str = "step";
 pub const META_RNG: &str = "rng_state";
 pub const META_VERSION: &str = "mvlift_version";
+/// `sha256:<hex>` of everything else in the file ([`content_checksum`]).
+pub const META_CHECKSUM: &str = "checksum";
 
 /// The standard metadata of a training checkpoint, as the `META_*` keys of the file.
 #[derive(Debug, Clone, PartialEq)]
@@ -142,7 +150,8 @@ pub fn save(
         let bytes = t.data.iter().flat_map(|v| v.to_le_bytes()).collect();
         views.push((t.name.clone(), F32View { shape: &t.shape, bytes }));
     }
-    let meta: HashMap<String, String> = metadata.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    let mut meta: HashMap<String, String> = metadata.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    meta.insert(META_CHECKSUM.into(), content_checksum(tensors.iter().map(|t| (t.name.as_str(), t.shape.as_slice(), t.data.as_slice())), metadata));
     let bytes = safetensors::serialize(views.iter().map(|(n, v)| (n.as_str(), v)), &Some(meta))
         .map_err(|e| Error::data(path, "safetensors", format!("cannot serialise: {e:?}")))?;
     write_atomically(path, |w| w.write_all(&bytes).map_err(|e| Error::io(path, e)))
@@ -171,6 +180,7 @@ where
     let tmp = dir.join(format!(".{file_name}.tmp-{}-{n}", std::process::id()));
     let result = (|| {
         let mut file = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+        crate::files::faults::check(path).map_err(|e| Error::io(&tmp, e))?;
         {
             let mut buffered = std::io::BufWriter::new(&mut file);
             write(&mut buffered)?;
@@ -194,7 +204,29 @@ pub struct Checkpoint {
     pub path: PathBuf,
     /// Tensors in file order (safetensors sorts them by dtype alignment, then name).
     pub tensors: Vec<NamedTensor>,
+    /// The metadata, [`META_CHECKSUM`] left out.
     pub metadata: BTreeMap<String, String>,
+    /// True when the file's checksum was checked (and matched); false for a checkpoint written
+    /// before checksums existed.
+    pub verified: bool,
+}
+
+/// `sha256:<hex>` over the tensors sorted by name (each name, shape and little-endian f32 values)
+/// and the metadata sorted by key, [`META_CHECKSUM`] left out: what [`save`] stores and [`load`]
+/// checks. Independent of the order the file lays tensors out in.
+pub fn content_checksum<'a>(tensors: impl Iterator<Item = (&'a str, &'a [usize], &'a [f32])>, metadata: &BTreeMap<String, String>) -> String {
+    let mut sorted: Vec<_> = tensors.collect();
+    sorted.sort_by(|a, b| a.0.cmp(b.0));
+    let mut h = crate::files::checksum::Framed::default();
+    for (name, shape, data) in sorted {
+        let dims: Vec<u8> = shape.iter().flat_map(|&d| (d as u64).to_le_bytes()).collect();
+        let values: Vec<u8> = data.iter().flat_map(|v| v.to_le_bytes()).collect();
+        h.piece(name.as_bytes()).piece(&dims).piece(&values);
+    }
+    for (k, v) in metadata.iter().filter(|(k, _)| k.as_str() != META_CHECKSUM) {
+        h.piece(k.as_bytes()).piece(v.as_bytes());
+    }
+    format!("sha256:{}", h.hex())
 }
 
 /// Reads a checkpoint; a truncated, corrupt or non-f32 file gives `Error::Data` naming the file.
@@ -210,11 +242,12 @@ pub fn load(path: impl AsRef<Path>) -> Result<Checkpoint> {
     };
     let (_, header) = SafeTensors::read_metadata(&bytes).map_err(corrupt)?;
     let st = SafeTensors::deserialize(&bytes).map_err(corrupt)?;
-    let metadata: BTreeMap<String, String> = header
+    let mut metadata: BTreeMap<String, String> = header
         .metadata()
         .as_ref()
         .map(|m| m.iter().map(|(k, v)| (k.clone(), v.clone())).collect())
         .unwrap_or_default();
+    let stored = metadata.remove(META_CHECKSUM);
     let mut names: Vec<String> = st.names().into_iter().cloned().collect();
     names.sort();
     let mut tensors = Vec::with_capacity(names.len());
@@ -234,7 +267,17 @@ pub fn load(path: impl AsRef<Path>) -> Result<Checkpoint> {
         }
         tensors.push(NamedTensor { name, shape: view.shape().to_vec(), data });
     }
-    Ok(Checkpoint { path: path.to_path_buf(), tensors, metadata })
+    if let Some(stored) = &stored {
+        let actual = content_checksum(tensors.iter().map(|t| (t.name.as_str(), t.shape.as_slice(), t.data.as_slice())), &metadata);
+        if &actual != stored {
+            return Err(Error::data(
+                path,
+                format!("__metadata__.{META_CHECKSUM}"),
+                format!("the file does not match its checksum ({stored} stored, {actual} computed): it changed after it was written (a damaged disk or copy?); it cannot be trusted, use another checkpoint"),
+            ));
+        }
+    }
+    Ok(Checkpoint { path: path.to_path_buf(), tensors, metadata, verified: stored.is_some() })
 }
 
 impl Checkpoint {

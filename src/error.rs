@@ -49,6 +49,15 @@ pub enum Error {
     /// for tests of resuming): its folder holds the checkpoints of the epochs it finished.
     #[error("training stopped after step {step} as asked (stop_after_steps); resume the run folder to continue")]
     Stopped { step: u64 },
+
+    /// A training run stopped by Ctrl-C or SIGTERM between two steps ([`crate::interrupt`]).
+    #[error("training interrupted (Ctrl-C or SIGTERM) after step {step}; continue it with --resume")]
+    Interrupted { step: u64 },
+
+    /// A training whose loss or validation error exploded while staying finite
+    /// (`train::divergence` has the rule).
+    #[error("training diverged: {what}: {msg}")]
+    Diverged { what: String, msg: String },
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

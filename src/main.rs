@@ -1,7 +1,7 @@
 //! The mvlift command line.
 
 use anyhow::Result;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use mvlift::commands;
 
@@ -64,9 +64,18 @@ fn skip_display_probe() {
     }
 }
 
+/// The command line, with every option that takes a value accepting a negative number as that
+/// value: `--fps -30` then reaches the option's own check ("must be a positive frame rate") instead
+/// of clap's "unexpected argument '-3'", which names neither the option nor the problem.
+fn parse_cli() -> Cli {
+    let negative_ok = |a: clap::Arg| if a.get_action().takes_values() { a.allow_negative_numbers(true) } else { a };
+    let matches = Cli::command().mut_subcommands(move |sc| sc.mut_args(negative_ok)).get_matches();
+    Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
+}
+
 fn main() -> Result<()> {
     skip_display_probe();
-    let cli = Cli::parse();
+    let cli = parse_cli();
     match cli.command {
         Command::Train(a) => commands::train::run(a),
         Command::Compare(a) => commands::compare::run(a),

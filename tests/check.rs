@@ -122,7 +122,8 @@ fn dump_round_trips_with_documented_names_and_shapes() {
     let files = write_dump(&dir, &inputs, &cases).unwrap();
     let mut on_disk: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     on_disk.sort();
-    assert_eq!(on_disk, ["README.md", "inputs.safetensors", "params.safetensors", "strong.safetensors", "weak_perspective.safetensors"]);
+    // mvlift-output.json marks the folder as a dump, which `mvlift check --dump DIR --force` may replace
+    assert_eq!(on_disk, ["README.md", "inputs.safetensors", "mvlift-output.json", "params.safetensors", "strong.safetensors", "weak_perspective.safetensors"]);
     let leftovers: Vec<_> = std::fs::read_dir(dir.parent().unwrap())
         .unwrap()
         .filter_map(|e| e.ok())
@@ -254,6 +255,7 @@ fn command_refuses_a_non_empty_dump_folder() {
         projection: "perspective".into(),
         adapter: None,
         dump: Some(dir.clone()),
+        force: false,
     };
     let err = format!("{:#}", mvlift::commands::check::run(args).unwrap_err());
     assert!(err.contains("not empty"), "{err}");
@@ -272,6 +274,7 @@ fn command_without_a_matching_adapter_fails() {
         projection: "both".into(),
         adapter: Some("no-such-adapter-xyz".into()),
         dump: None,
+        force: false,
     };
     let err = format!("{:#}", mvlift::commands::check::run(args).unwrap_err());
     assert!(err.contains("no-such-adapter-xyz") && err.contains("nothing was compared"), "{err}");

@@ -1,5 +1,7 @@
 //! Checkpoints round-trip, are written atomically, and bad files give clear errors.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -184,5 +186,40 @@ fn training_metadata_round_trips() {
     checkpoint::save(&path, &sample().0, &sample().1).unwrap();
     let err = checkpoint::load(&path).unwrap().training_meta().unwrap_err().to_string();
     assert!(err.contains("normalization_json") && err.contains("last.safetensors"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn flipped_bytes_that_still_parse_are_caught_by_the_checksum() {
+    let dir = scratch("checksum");
+    let path = dir.join("best.safetensors");
+    let (tensors, meta) = sample();
+    checkpoint::save(&path, &tensors, &meta).unwrap();
+    assert!(checkpoint::load(&path).unwrap().verified);
+    let good = std::fs::read(&path).unwrap();
+    let header = u64::from_le_bytes(good[..8].try_into().unwrap()) as usize;
+    // a weight's low byte (the value stays finite: scrambled weights look like a model) and a
+    // character of the saved config (the metadata is covered too)
+    let config_at = 8 + String::from_utf8_lossy(&good[8..8 + header]).find("hidden = 4").unwrap() + 9;
+    for (what, at) in [("a weight", 8 + header + 4), ("the config", config_at)] {
+        let mut bad = good.clone();
+        bad[at] ^= 0x01;
+        std::fs::write(&path, &bad).unwrap();
+        let e = checkpoint::load(&path).unwrap_err().to_string();
+        assert!(e.contains("best.safetensors") && e.contains("checksum") && e.contains("changed after it was written"), "{what}: {e}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_checkpoint_written_before_the_checksum_still_loads_unverified() {
+    let dir = scratch("old");
+    let path = dir.join("old.safetensors");
+    let (tensors, meta) = sample();
+    common::save_without_checksum(&path, &tensors, &meta);
+    let ck = checkpoint::load(&path).unwrap();
+    assert!(!ck.verified);
+    assert_eq!(ck.metadata, meta);
+    assert_eq!(ck.tensor("layer0.weight").unwrap().data, tensors[0].data);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -72,8 +72,29 @@ fn damaged_cache_is_rebuilt() {
     let bytes = fs::read(&path).unwrap();
     fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
     let (d2, _, s2) = load_cached(&data, &opts, None, &cache).unwrap();
-    assert!(built(&s2), "a truncated cache must not be trusted");
+    assert!(matches!(s2, CacheStatus::Rebuilt { .. }), "a truncated cache must not be trusted: {s2:?}");
     assert_eq!(d1, d2);
-    assert!(!built(&load_cached(&data, &opts, None, &cache).unwrap().2));
+    assert!(matches!(load_cached(&data, &opts, None, &cache).unwrap().2, CacheStatus::Hit(_)));
+    let _ = fs::remove_dir_all(data.parent().unwrap());
+}
+
+/// Flipped bytes in a cache's payload that still decode (a keypoint coordinate) used to be read as
+/// good, changing the data without a word: the checksum catches them, and the rebuild says so.
+#[test]
+fn flipped_bytes_in_a_cache_are_caught_and_the_rebuild_says_so() {
+    let (data, cache) = scratch("flipped");
+    let opts = LoadOptions::default();
+    let (d1, _, s1) = load_cached(&data, &opts, None, &cache).unwrap();
+    let CacheStatus::Built(path) = s1 else { panic!("first load must build") };
+    let mut bytes = fs::read(&path).unwrap();
+    // a byte in the middle of the payload: an f32 of some view's joints or weights
+    let at = bytes.len() / 2;
+    bytes[at] ^= 0x40;
+    fs::write(&path, &bytes).unwrap();
+    let (d2, _, s2) = load_cached(&data, &opts, None, &cache).unwrap();
+    let note = s2.damage_note().unwrap_or_else(|| panic!("a flipped byte must be caught: {s2:?}"));
+    assert!(note.contains(&path.display().to_string()) && note.contains("rebuilt") && note.contains("SHA-256"), "{note}");
+    assert_eq!(d1, d2, "the rebuilt dataset is the source's");
+    assert!(matches!(load_cached(&data, &opts, None, &cache).unwrap().2, CacheStatus::Hit(_)));
     let _ = fs::remove_dir_all(data.parent().unwrap());
 }

@@ -198,6 +198,7 @@ fn triangulate_writes_trc_per_sequence_from_a_project() {
         fps: None,
         y_up: true,
         out: out.clone(),
+        force: false,
         skeleton: mvlift::skeleton::SkeletonKind::Body,
         cameras: mvlift::data::panoptic::CameraSelection::default(),
         min_views: 2,

@@ -64,6 +64,7 @@ fn json_summary_is_written_and_parses() {
         data: None,
         backend: mvlift::commands::backend_args::BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() },
         json: Some(path.clone()),
+        force: false,
         quiet: true,
     };
     cmd::run(args).unwrap();

@@ -90,7 +90,7 @@ fn output_is_written_atomically_and_parses() {
     let (openpose, calibration) = sequence_inputs(seq);
     let dir = scratch("out");
     let out = dir.join("pred.json");
-    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(openpose), calibration: Some(calibration), data: None, keypoints: None, out: out.clone(), backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() } };
+    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(openpose), calibration: Some(calibration), data: None, keypoints: None, out: out.clone(), force: false, backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() } };
     cmd::run(args).unwrap();
     let p = Prediction::read(&out).unwrap();
     assert_eq!(p.joint_names.len(), 18);
@@ -145,12 +145,12 @@ fn a_camera_missing_from_the_calibration_is_named_and_no_output_is_left() {
     let bad = dir.join("calibration_bad.json");
     std::fs::write(&bad, calib.to_string()).unwrap();
     let out = dir.join("pred.json");
-    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(openpose), calibration: Some(bad), data: None, keypoints: None, out: out.clone(), backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() } };
+    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(openpose), calibration: Some(bad), data: None, keypoints: None, out: out.clone(), force: false, backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() } };
     let e = format!("{:#}", cmd::run(args).unwrap_err());
     assert!(e.contains("`00_03`") && e.contains("calibration_bad.json") && e.contains("hd_00_03"), "{e}");
     assert!(!out.exists());
     // an output folder that does not exist is named before any work is done
-    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(dir.clone()), calibration: None, data: None, keypoints: None, out: dir.join("nope/pred.json"), backend: BackendArgs::default() };
+    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(dir.clone()), calibration: None, data: None, keypoints: None, out: dir.join("nope/pred.json"), force: false, backend: BackendArgs::default() };
     let e = format!("{:#}", cmd::run(args).unwrap_err());
     assert!(e.contains("--out") && e.contains("does not exist"), "{e}");
 }

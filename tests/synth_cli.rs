@@ -33,7 +33,7 @@ fn synth_cli_overrides_the_preset_and_replaces_only_synthetic_folders() {
     std::fs::create_dir_all(&other).unwrap();
     std::fs::write(other.join("notes.txt"), "x").unwrap();
     let err = run(Args { out: other.clone(), force: true, ..args.clone() }).unwrap_err();
-    assert!(format!("{err:#}").contains("not a synthetic dataset"), "{err:#}");
+    assert!(format!("{err:#}").contains("not an output of `mvlift synth`"), "{err:#}");
     assert!(other.join("notes.txt").is_file());
 
     // a TOML config file, with an unknown key rejected by name

@@ -159,6 +159,7 @@ fn command_writes_a_drop_in_panoptic_ground_truth() {
         fps: None,
         y_up: false,
         out: out.clone(),
+        force: false,
         skeleton: SkeletonKind::BodyHands,
         cameras: CameraSelection::default(),
         min_views: 2,
@@ -187,7 +188,7 @@ fn command_writes_a_drop_in_panoptic_ground_truth() {
     assert!(out.join("fx_seq/hdHand3d/handRecon3D_hd00000002.json").is_file());
     // an existing non-empty output is refused, not overwritten
     let again = execute(&args).unwrap_err().to_string();
-    assert!(again.contains("not empty"), "{again}");
+    assert!(again.contains("already holds an output of `mvlift triangulate`") && again.contains("--force"), "{again}");
     let _ = std::fs::remove_dir_all(&out);
 }
 

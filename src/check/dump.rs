@@ -7,12 +7,14 @@
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::check::run::{CaseOutcome, CheckInputs};
 use crate::checkpoint::{save, NamedTensor, VERSION};
 use crate::cpu::activation::DropoutMask;
 use crate::error::{Error, Result};
+use crate::files::outputs::{self, Folder};
+use crate::files::staging::Staging;
 use crate::model::{dropout_scale, dropout_threshold};
 
 /// One written file: its name in the folder and its tensors in write order.
@@ -121,40 +123,22 @@ pub fn dump_files(inputs: &CheckInputs, cases: &[CaseOutcome]) -> Vec<DumpFile> 
 
 /// Writes the dump into `dir` (which must not exist, or be empty) and returns what it wrote.
 pub fn write_dump(dir: &Path, inputs: &CheckInputs, cases: &[CaseOutcome]) -> Result<Vec<DumpFile>> {
-    if dir.exists() {
-        let mut entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
-        if entries.next().is_some() {
-            return Err(Error::data(dir, "--dump", "the folder exists and is not empty; give a new or empty folder"));
-        }
-    }
-    let name = dir.file_name().ok_or_else(|| Error::data(dir, "--dump", "has no folder name"))?.to_string_lossy().into_owned();
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
-    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
-    }
-    std::fs::create_dir(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    write_dump_as(dir, inputs, cases, false)
+}
+
+/// [`write_dump`]; with `force`, an earlier dump of `mvlift check` in `dir` is replaced (the
+/// rule of [`crate::files::outputs`]). Written into a [`Staging`] folder renamed into place.
+pub fn write_dump_as(dir: &Path, inputs: &CheckInputs, cases: &[CaseOutcome], force: bool) -> Result<Vec<DumpFile>> {
+    let plan = outputs::check_folder("--dump", dir, force, &[], "check", outputs::MARKER)?;
+    let staging = Staging::create(dir)?;
     let files = dump_files(inputs, cases);
-    let result = (|| {
-        for f in &files {
-            save(tmp.join(&f.file), &f.tensors, &f.metadata)?;
-        }
-        let readme = tmp.join("README.md");
-        std::fs::write(&readme, readme_text(inputs, &files)).map_err(|e| Error::io(&readme, e))?;
-        if dir.exists() {
-            std::fs::remove_dir(dir).map_err(|e| Error::io(dir, e))?;
-        }
-        std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))
-    })();
-    if result.is_err() {
-        // Best effort: the original error is the one worth reporting.
-        let _ = std::fs::remove_dir_all(&tmp);
+    for f in &files {
+        save(staging.path().join(&f.file), &f.tensors, &f.metadata)?;
     }
-    result.map(|_| files)
+    let readme = staging.path().join("README.md");
+    std::fs::write(&readme, readme_text(inputs, &files)).map_err(|e| Error::io(&readme, e))?;
+    staging.commit(Some("check"), plan == Folder::Replace)?;
+    Ok(files)
 }
 
 /// Units and meaning of a dumped tensor, by name.

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use anyhow::{bail, Context as _, Result};
 
-use crate::check::dump::write_dump;
+use crate::check::dump::write_dump_as;
 use crate::check::run::{compare_on_gpu, reference, CheckOptions};
 use crate::check::table;
 use crate::gpu::Context;
@@ -41,6 +41,9 @@ pub struct Args {
     /// Written before the comparison, from the CPU reference alone, so also without a GPU.
     #[arg(long)]
     pub dump: Option<PathBuf>,
+    /// Replace an earlier dump of `mvlift check` at --dump.
+    #[arg(long)]
+    pub force: bool,
 }
 
 impl Args {
@@ -59,7 +62,7 @@ pub fn run(args: Args) -> Result<()> {
     let opts = args.options()?;
     let (inputs, cases) = reference(&opts).context("computing the CPU reference step")?;
     if let Some(dir) = &args.dump {
-        let files = write_dump(dir, &inputs, &cases).with_context(|| format!("writing the dump to {}", dir.display()))?;
+        let files = write_dump_as(dir, &inputs, &cases, args.force).with_context(|| format!("writing the dump to {}", dir.display()))?;
         let names: Vec<&str> = files.iter().map(|f| f.file.as_str()).collect();
         println!("dump: {} ({} and README.md)", dir.display(), names.join(", "));
     }

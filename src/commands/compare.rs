@@ -26,9 +26,14 @@ pub struct Args {
     /// Overrides of the config's train.backend, adapter and threads.
     #[command(flatten)]
     pub backend: BackendArgs,
-    /// Folder for the two runs (weak/, strong/) and the combined report/ (default runs/compare-<time>).
+    /// Folder for the two runs (weak/, strong/) and the combined report/ (default
+    /// runs/compare-<time>); new or empty.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace an earlier comparison in --out (one holding its mvlift-output.json; any other
+    /// folder is never deleted).
+    #[arg(long)]
+    pub force: bool,
     /// Only log lines, no progress bars.
     #[arg(long)]
     pub quiet: bool,
@@ -51,7 +56,7 @@ pub fn cross_rig_rows(cfg: &Config, runs: &[&TrainOutcome], progress: bool) -> c
         ensure_generated(&cross_rig_config(cfg, rig), &dir, progress, &mut Vec::new())?;
         let mut metrics = Vec::new();
         for o in runs {
-            let req = EvalRequest { split: SplitName::All, data: Some(dir.clone()), threads: Some(cfg.train.threads), ..EvalRequest::new(RunDir::open(&o.run)?.best()) };
+            let req = EvalRequest { split: SplitName::All, data: Some(dir.clone()), threads: Some(cfg.train.threads), ..EvalRequest::new(RunDir::at(&o.run).best()) };
             metrics.push(evaluate_checkpoint(&req)?.evaluation.summary.overall);
         }
         rows.push(CrossRigRow { rig: rig_label(rig), metrics });
@@ -100,12 +105,30 @@ pub fn compare(cfg: &Config, out: &std::path::Path, bars: bool) -> crate::Result
     Ok(Comparison { cross_rig: input.cross_rig, weak, strong })
 }
 
+/// Takes `out` for a comparison under the output rule ([`crate::files::outputs`]): new or empty,
+/// or an earlier comparison that `--force` replaces; locked while this process writes it, and
+/// marked as a comparison at once, so that `--force` can replace even a comparison that stopped
+/// part-way.
+fn claim_folder(out: &std::path::Path, force: bool, inputs: &[crate::files::outputs::Input]) -> crate::Result<crate::files::lock::FileLock> {
+    use crate::files::{lock, outputs};
+    // checked once before anything is created in `out`, and again under its lock
+    outputs::check_folder("--out", out, force, inputs, "compare", outputs::MARKER)?;
+    std::fs::create_dir_all(out).map_err(|e| crate::Error::io(out, e))?;
+    let path = out.join(lock::LOCK_FILE);
+    let held = lock::try_lock(&path)?.ok_or_else(|| crate::Error::data(out, "--out", format!("is in use: {} is comparing in it", lock::holder(&path))))?;
+    if outputs::check_folder("--out", out, force, inputs, "compare", outputs::MARKER)? == outputs::Folder::Replace {
+        outputs::empty_folder(out)?;
+    }
+    outputs::write_marker(out, "compare")?;
+    Ok(held)
+}
+
 pub fn run(args: Args) -> Result<()> {
     let cfg = crate::commands::train::load_config(args.config.as_ref(), None, &args.backend)?;
+    crate::interrupt::install().context("installing the Ctrl-C / SIGTERM handler")?;
     let out = args.out.clone().unwrap_or_else(|| crate::commands::train::default_run_dir("compare"));
-    if out.join("report").join("results.md").exists() {
-        anyhow::bail!("{} already holds a comparison; choose another --out", out.display());
-    }
+    let inputs = crate::files::outputs::inputs(&[("--config", args.config.as_deref()), ("data.path", Some(&cfg.data.path))]);
+    let _lock = claim_folder(&out, args.force, &inputs)?;
     let Comparison { weak, strong, cross_rig } = crate::threads::install(cfg.train.threads, || compare(&cfg, &out, !args.quiet)).and_then(|r| r).with_context(|| format!("comparing into {}", out.display()))?;
     println!();
     println!("Table 2: mean per-joint error on the test split (mm)");

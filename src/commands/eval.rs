@@ -40,6 +40,9 @@ pub struct Args {
     /// Also write the metrics (the EvalSummary) to this JSON file.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Replace the --json file if it exists (never one of this command's inputs).
+    #[arg(long)]
+    pub force: bool,
     /// No progress messages while the dataset is prepared.
     #[arg(long)]
     pub quiet: bool,
@@ -143,6 +146,15 @@ fn config_for(saved: &Config, data: Option<&Path>) -> crate::Result<Config> {
     ))
 }
 
+/// A dataset too small for the checkpoint's split (one project: one sequence, which goes to the
+/// training split) is still evaluated whole with `--split all`: the error says so.
+fn suggest_split_all(e: Error) -> Error {
+    match e {
+        Error::Config { key, msg } if key == "data.split" => Error::Config { key, msg: format!("{msg}; to evaluate every frame of this dataset, whatever the split, give --split all") },
+        other => other,
+    }
+}
+
 /// Loads the checkpoint, prepares its (or `--data`'s) dataset and evaluates one split.
 pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     let saved = training_checkpoint::load(&req.checkpoint)?;
@@ -159,7 +171,7 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
             (data, None)
         }
         split => {
-            let prep = prepare(&cfg, req.progress)?;
+            let prep = prepare(&cfg, req.progress).map_err(suggest_split_all)?;
             notes.extend(prep.notes.iter().cloned());
             if req.data.is_none() && prep.norm != saved.norm {
                 notes.push("the dataset's training statistics differ from the checkpoint's: it changed since training".into());
@@ -189,7 +201,8 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     }
     let frames: Vec<FrameRef> = split_frames.unwrap_or_else(|| data.all_frames());
     if frames.is_empty() {
-        return Err(Error::size(format!("{} split of {}", req.split.as_str(), dataset.display()), "holds no frame"));
+        let hint = if req.split == SplitName::All { "" } else { "; --split all evaluates every frame of the dataset" };
+        return Err(Error::size(format!("{} split of {}", req.split.as_str(), dataset.display()), format!("holds no frame{hint}")));
     }
     let max_views = data.sequences.iter().flat_map(|s| s.frames.iter().map(|f| f.views.len())).max().unwrap_or(1).max(1);
     let batch_frames = cfg.train.eval_batch_frames;
@@ -254,7 +267,8 @@ pub fn write_summary(path: &Path, o: &EvalOutcome) -> crate::Result<()> {
 
 pub fn run(args: Args) -> Result<()> {
     if let Some(path) = &args.json {
-        crate::commands::predict::check_out_folder(path)?;
+        let inputs = crate::files::outputs::inputs(&[("--checkpoint", Some(&args.checkpoint)), ("--data", args.data.as_deref())]);
+        crate::files::outputs::check_file("--json", path, args.force, &inputs)?;
     }
     let req = EvalRequest {
         checkpoint: args.checkpoint.clone(),

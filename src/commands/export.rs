@@ -14,10 +14,17 @@ pub struct Args {
     /// takes `intrinsics` (N, 3, 3)).
     #[arg(long)]
     pub onnx: PathBuf,
+    /// Replace the --onnx file if it exists (never the checkpoint being exported).
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(args: Args) -> Result<()> {
+    crate::files::outputs::check_file("--onnx", &args.onnx, args.force, &crate::files::outputs::inputs(&[("--checkpoint", Some(&args.checkpoint))]))?;
     let e = crate::export::export(&args.checkpoint, &args.onnx).with_context(|| format!("exporting {} to ONNX", args.checkpoint.display()))?;
+    if let Some(n) = &e.unverified {
+        eprintln!("{n}");
+    }
     let input = if e.visibility_input { "2D + visibility flags" } else { "2D" };
     println!("{} joints, {input} input ({}), opset {}; checkpoint sha256 {}", e.joints, e.input_norm.as_str(), crate::export::OPSET, e.checkpoint_sha256);
     if e.input_norm.needs_intrinsics() {

@@ -19,7 +19,8 @@ pub struct Args {
     /// or a single folder of keypoint files (one camera; no fusion).
     #[arg(long, required_unless_present = "data")]
     pub openpose: Option<PathBuf>,
-    /// Panoptic calibration_<seq>.json: undistorts each camera's 2D, chooses the subject by
+    /// Panoptic calibration_<seq>.json, or a pose2sim / anipose TOML (the content tells which;
+    /// cameras matched to hd_<name> folders by name): undistorts each camera's 2D, chooses the subject by
     /// agreement between views, triangulates the root and writes the fused world pose. Without
     /// it the 2D is used as is (it must already be undistorted) and each view is lifted alone.
     #[arg(long)]
@@ -36,6 +37,9 @@ pub struct Args {
     /// camera frame) and, with a calibration, the fused world pose and root (mm).
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace --out if it exists (never one of this command's inputs).
+    #[arg(long)]
+    pub force: bool,
     /// Overrides of the checkpoint's train.backend, adapter and threads.
     #[command(flatten)]
     pub backend: BackendArgs,
@@ -57,18 +61,10 @@ pub fn describe(p: &Prediction) -> String {
     )
 }
 
-/// Fails early (before any lifting) when `path` cannot be written because its folder is missing.
-pub fn check_out_folder(path: &std::path::Path) -> crate::Result<()> {
-    match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => {
-            Err(crate::Error::data(path, "--out", format!("the folder {} does not exist", dir.display())))
-        }
-        _ => Ok(()),
-    }
-}
-
 pub fn run(args: Args) -> Result<()> {
-    check_out_folder(&args.out)?;
+    // before any lifting: an output that cannot or must not be written fails now
+    let inputs = crate::files::outputs::inputs(&[("--checkpoint", Some(&args.checkpoint)), ("--calibration", args.calibration.as_deref())]);
+    crate::files::outputs::check_file("--out", &args.out, args.force, &inputs)?;
     let openpose = args.openpose.clone().unwrap_or_default();
     let mut opts = PredictOptions::new(&args.checkpoint, &openpose, args.calibration.clone());
     opts.project = args.data.clone();

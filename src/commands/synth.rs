@@ -17,6 +17,7 @@ use crate::data::pose2sim_write::write_batch;
 use crate::data::synth::{generate, RigKind, SynthConfig, SynthSummary, FAMILIES, MANIFEST};
 use crate::keypoint_sets::KeypointSet;
 use crate::data::synth::detector::NoiseConfig;
+use crate::files::outputs::{self, Folder};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
@@ -114,10 +115,8 @@ pub fn config_from_args(args: &Args) -> anyhow::Result<SynthConfig> {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cfg = config_from_args(&args)?;
-    if args.force && args.out.exists() {
-        if !args.out.join(MANIFEST).is_file() {
-            bail!("{} has no {MANIFEST}: not a synthetic dataset, so --force will not delete it", args.out.display());
-        }
+    let inputs = outputs::inputs(&[("--config", args.config.as_deref()), ("--mocap-dir", args.mocap_dir.as_deref())]);
+    if outputs::check_folder("--out", &args.out, args.force, &inputs, "synth", MANIFEST)? == Folder::Replace {
         std::fs::remove_dir_all(&args.out).with_context(|| format!("removing {}", args.out.display()))?;
     }
     eprintln!("{}", toml::to_string(&cfg).context("printing the config")?);
@@ -136,9 +135,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         DataFormat::Panoptic if args.keypoints.is_some() => bail!("--keypoints applies to --layout pose2sim (the Panoptic layout is OpenPose COCO-18)"),
         DataFormat::Panoptic => generate(&cfg, &args.out, !args.quiet).with_context(|| format!("generating {}", args.out.display()))?,
         DataFormat::Pose2sim => {
-            if std::fs::read_dir(&args.out).is_ok_and(|mut d| d.next().is_some()) {
-                bail!("{} exists and is not empty (see --force)", args.out.display());
-            }
             // generated in the Panoptic layout beside the output, then rewritten into a staging
             // folder renamed into place at the end: one generator, and no half-written batch
             let panoptic = args.out.with_extension(format!("panoptic-tmp{}", std::process::id()));

@@ -26,11 +26,14 @@ pub struct Args {
     /// `data.format` decides or detects which) instead of the config's `data.source`.
     #[arg(long)]
     pub data: Option<PathBuf>,
-    /// Run folder (default: runs/<supervision>-<time>).
+    /// Run folder, new or empty (default: runs/<supervision>-<time>).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace the run already in --out (only a run folder: any other folder is never deleted).
+    #[arg(long)]
+    pub force: bool,
     /// Continue the run in this folder where it stopped (its saved config is used).
-    #[arg(long, conflicts_with_all = ["config", "data", "out", "supervision", "backend", "adapter", "threads"])]
+    #[arg(long, conflicts_with_all = ["config", "data", "out", "force", "supervision", "backend", "adapter", "threads"])]
     pub resume: Option<PathBuf>,
     /// Only log lines, no progress bars.
     #[arg(long)]
@@ -58,6 +61,7 @@ pub fn default_run_dir(tag: &str) -> PathBuf {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    crate::interrupt::install().context("installing the Ctrl-C / SIGTERM handler")?;
     let bars = !args.quiet;
     let outcome = match &args.resume {
         // The run's own config, read from its checkpoint (once, by `resume`), drives it.
@@ -73,6 +77,10 @@ pub fn run(args: Args) -> Result<()> {
                 cfg.validate()?;
             }
             let out = args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
+            if args.force {
+                let inputs = crate::files::outputs::inputs(&[("--config", args.config.as_deref()), ("--data", Some(&cfg.data.path))]);
+                crate::train::run_dir::RunDir::replace(&out, &inputs)?;
+            }
             let opts = TrainOptions { out, resume: false, progress: true, bars, stop_after_steps: None };
             // Dataset preparation uses rayon too: on the same number of threads as the backend.
             threads::install(cfg.train.threads, || train(&cfg, &opts))

@@ -5,16 +5,19 @@
 //! instead, as pose2sim writes them (see [`crate::triangulate::trc`]). Prints the error against
 //! the dataset's own 3D truth when it has one.
 //!
-//! Output is written to `<out>.tmp-<pid>` and renamed to `<out>` at the end, so an interrupted
-//! run never leaves a folder that looks complete.
+//! Output is written to a temporary folder beside `<out>` and renamed to `<out>` at the end
+//! ([`Staging`]), so an interrupted run never leaves a folder that looks complete, and a failed
+//! one (a full disk) leaves nothing behind. An existing `<out>` follows [`crate::files::outputs`].
 
 use anyhow::{bail, Context};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use crate::data::cache::{load_cached, CacheStatus};
 use crate::data::layout::load_dataset;
 use crate::data::panoptic::{write_body3d, write_hands3d, CameraSelection, DataFormat, LoadOptions, LoadReport};
+use crate::files::outputs::{self, Folder, MARKER};
+use crate::files::staging::Staging;
 use crate::keypoint_sets::KeypointSet;
 use crate::skeleton::SkeletonKind;
 use crate::triangulate::trc::trc_text;
@@ -44,9 +47,13 @@ pub struct Args {
     /// pose2sim projects: body25 or body25b).
     #[arg(long, value_enum)]
     pub keypoints: Option<KeypointSet>,
-    /// Output folder (must not exist, or be empty).
+    /// Output folder (must not exist, or be empty; see --force).
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace an existing output of `mvlift triangulate` at --out (one holding its
+    /// mvlift-output.json; any other folder is never deleted).
+    #[arg(long)]
+    pub force: bool,
     /// Joint set: `body` (COCO-18) or `body-hands` (60 joints).
     #[arg(long, default_value = "body")]
     pub skeleton: SkeletonKind,
@@ -127,9 +134,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// Loads, triangulates, writes; returns the numbers [`run`] prints.
 pub fn execute(args: &Args) -> anyhow::Result<Summary> {
-    check_out(&args.out)?;
+    let inputs = outputs::inputs(&[("--data", Some(&args.data)), ("--cache", args.cache.as_deref())]);
+    let plan = outputs::check_folder("--out", &args.out, args.force, &inputs, "triangulate", MARKER)?;
     let fps = match (args.format, args.fps) {
         (OutputFormat::Trc, None) => bail!("--format trc needs --fps (the capture's frame rate)"),
+        (OutputFormat::Body3d, Some(f)) => bail!("--fps {f} applies to --format trc only (body3DScene files carry no frame rate); leave it out or add --format trc"),
         (_, Some(f)) if !(f.is_finite() && f > 0.0) => bail!("--fps {f}: must be a positive frame rate"),
         (_, f) => f.unwrap_or(0.0),
     };
@@ -151,6 +160,9 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         // the cache stores the parsed dataset only: triangulation is what this command measures
         Some(dir) => {
             let (d, r, status) = load_cached(&args.data, &opts, None, dir)?;
+            if let Some(n) = status.damage_note() {
+                eprintln!("{n}");
+            }
             if let CacheStatus::Hit(p) = status {
                 eprintln!("read the parsed dataset from the cache {}", p.display());
             }
@@ -161,14 +173,15 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     if data.num_frames() == 0 {
         bail!("{}: no frame has {} or more views of the subject", args.data.display(), args.min_views);
     }
+    crate::triangulate::units::check_units(&args.data, &data, crate::triangulate::units::format_unit(&args.data, args.data_format), &tri)?;
     let t0 = Instant::now();
     let triangulation = triangulate_dataset(&mut data, &tri);
     let seconds = t0.elapsed().as_secs_f64();
 
-    let tmp = tmp_dir(&args.out);
-    let _ = std::fs::remove_dir_all(&tmp);
+    // removed on every early return below: nothing half-written stays on the disk
+    let staging = Staging::create(&args.out)?;
+    let tmp = staging.path().to_path_buf();
     let (mut frames_written, mut done, mut total) = (0, 0, 0);
-    std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
     let names = data.skeleton.skeleton().joints;
     for seq in &data.sequences {
         let dir = tmp.join(&seq.name);
@@ -190,10 +203,7 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
             }
         }
     }
-    if args.out.exists() {
-        std::fs::remove_dir(&args.out).with_context(|| format!("replacing the empty folder {}", args.out.display()))?;
-    }
-    std::fs::rename(&tmp, &args.out).with_context(|| format!("moving {} to {}", tmp.display(), args.out.display()))?;
+    staging.commit(Some("triangulate"), plan == Folder::Replace).with_context(|| format!("moving {} to {}", tmp.display(), args.out.display()))?;
     Ok(Summary {
         report,
         frames_written,
@@ -204,19 +214,4 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         error: error_vs_truth(&data),
         joint_names: data.skeleton.skeleton().joints,
     })
-}
-
-fn check_out(out: &Path) -> anyhow::Result<()> {
-    if out.exists() {
-        let empty = std::fs::read_dir(out).with_context(|| format!("reading {}", out.display()))?.next().is_none();
-        if !empty {
-            bail!("{}: output folder exists and is not empty; remove it or choose another", out.display());
-        }
-    }
-    Ok(())
-}
-
-fn tmp_dir(out: &Path) -> PathBuf {
-    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    out.with_file_name(format!("{name}.tmp-{}", std::process::id()))
 }

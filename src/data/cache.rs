@@ -10,9 +10,12 @@
 //! Format (little-endian): magic `MVLDSET1`, u32 format version, u64 key, the load report as a
 //! length-prefixed JSON string, u8 skeleton, then sequences: name, cameras (name, K and R
 //! row-major, t, dist, resolution, lens model), frames (number, views (camera, J x 2 joints, J vis), optional
-//! truth and triangulated poses (J x 3, J weights)), and the trailer `END!`. A file that is
-//! truncated or otherwise unreadable is rebuilt, never trusted. Writes go to a temp file that is
-//! renamed into place, so a crash never leaves a half-written cache.
+//! truth and triangulated poses (J x 3, J weights)), the trailer `END!`, and the SHA-256 of every
+//! byte before it. A file that fails its checksum (flipped bytes, truncation) or is otherwise
+//! unreadable is rebuilt, never trusted, and the rebuild says so ([`CacheStatus::Rebuilt`]).
+//! Writes go to a temp file that is renamed into place, so a crash never leaves a half-written
+//! cache; a process building a cache holds its lock (`dataset-<id>.lock`), and another process
+//! that wants the same cache waits for it, then reads what it wrote.
 
 use glam::{Vec2, Vec3};
 use std::path::{Path, PathBuf};
@@ -21,8 +24,11 @@ use crate::camera::{Camera, Lens};
 use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
 use crate::data::layout::{load_dataset, source_paths};
 use crate::data::panoptic::{DataFormat, LoadOptions, LoadReport};
+use crate::checkpoint::write_atomically;
 use crate::data::split::fnv1a;
 use crate::error::{Error, Result};
+use crate::files::checksum::{sha256, DIGEST_BYTES};
+use crate::files::lock::lock_waiting;
 use crate::skeleton::SkeletonKind;
 use crate::triangulate::{triangulate_dataset, TriangulateOptions};
 
@@ -30,7 +36,8 @@ const MAGIC: &[u8; 8] = b"MVLDSET1";
 const TRAILER: &[u8; 4] = b"END!";
 // 2: the load report counts dropped keypoints; triangulated weights are confidences
 // 3: each camera's lens model (u8: 0 standard, 1 fisheye) after its resolution
-const FORMAT_VERSION: u32 = 3;
+// 4: the SHA-256 of the file after the trailer
+const FORMAT_VERSION: u32 = 4;
 
 /// Whether the dataset came from the cache.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -39,6 +46,29 @@ pub enum CacheStatus {
     Hit(PathBuf),
     /// Parsed from the source and written to this cache file.
     Built(PathBuf),
+    /// The cache file was damaged (`why`): parsed again from the source and rewritten.
+    Rebuilt { path: PathBuf, why: String },
+}
+
+impl CacheStatus {
+    /// The line that tells the user what happened to a damaged cache, if one was.
+    pub fn damage_note(&self) -> Option<String> {
+        match self {
+            CacheStatus::Rebuilt { path, why } => Some(format!("the dataset cache {} was damaged ({why}): rebuilt from the source files", path.display())),
+            _ => None,
+        }
+    }
+}
+
+/// What a cache file held.
+enum Found {
+    /// No file.
+    Nothing,
+    /// Of another key (the source or the options changed) or format version.
+    Stale,
+    /// Damaged: why.
+    Damaged(String),
+    Good(Dataset, LoadReport),
 }
 
 /// Loads the dataset under `root` (see [`load_dataset`]), triangulated with `tri` when given,
@@ -54,16 +84,24 @@ pub fn load_cached(root: &Path, opts: &LoadOptions, tri: Option<&TriangulateOpti
     let id = fnv1a(format!("{}|{settings}", canonical.display()).as_bytes());
     let path = cache_dir.join(format!("dataset-{id:016x}.mvds"));
     let key = source_key(root, opts.format)? ^ fnv1a(settings.as_bytes()).rotate_left(17);
-    if let Some((data, report)) = read(&path, key) {
-        return Ok((data, report, CacheStatus::Hit(path)));
-    }
+    std::fs::create_dir_all(cache_dir).map_err(|e| Error::io(cache_dir, e))?;
+    // held from the read to the write: a second process asking for this cache waits, then hits
+    let _lock = lock_waiting(&path.with_extension("lock"), |who| eprintln!("waiting for {who}, which is writing the dataset cache {}", path.display()))?;
+    let damage = match read(&path, key) {
+        Found::Good(data, report) => return Ok((data, report, CacheStatus::Hit(path))),
+        Found::Damaged(why) => Some(why),
+        Found::Nothing | Found::Stale => None,
+    };
     let (mut data, mut report) = load_dataset(root, opts)?;
     if let Some(t) = tri {
         report.triangulation = Some(triangulate_dataset(&mut data, t));
     }
-    std::fs::create_dir_all(cache_dir).map_err(|e| Error::io(cache_dir, e))?;
     write(&path, key, &data, &report)?;
-    Ok((data, report, CacheStatus::Built(path)))
+    let status = match damage {
+        Some(why) => CacheStatus::Rebuilt { path, why },
+        None => CacheStatus::Built(path),
+    };
+    Ok((data, report, status))
 }
 
 /// Hash of every file of the dataset under `root` (Panoptic's sequence folders, pose2sim's
@@ -160,18 +198,41 @@ pub fn write(path: &Path, key: u64, data: &Dataset, report: &LoadReport) -> Resu
         }
     }
     w.0.extend_from_slice(TRAILER);
-    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&tmp, &w.0).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    let digest = sha256(&w.0);
+    w.0.extend_from_slice(&digest);
+    write_atomically(path, |out| out.write_all(&w.0).map_err(|e| Error::io(path, e)))
 }
 
-/// Reads a cache file; `None` if it is missing, of another key or format, or unreadable.
-pub fn read(path: &Path, key: u64) -> Option<(Dataset, LoadReport)> {
-    let bytes = std::fs::read(path).ok()?;
+/// What the cache file at `path` holds for `key`.
+fn read(path: &Path, key: u64) -> Found {
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Found::Nothing,
+        Err(e) => return Found::Damaged(format!("unreadable: {e}")),
+    };
     let mut r = Reader { b: &bytes, at: 0 };
-    if r.take(8)? != MAGIC || r.u32()? != FORMAT_VERSION || r.u64()? != key {
-        return None;
+    match (r.take(8), r.u32(), r.u64()) {
+        (Some(m), Some(v), Some(k)) if m == MAGIC => {
+            if v != FORMAT_VERSION || k != key {
+                return Found::Stale;
+            }
+        }
+        (Some(m), ..) if m != MAGIC => return Found::Damaged("not a dataset cache: wrong magic bytes".into()),
+        _ => return Found::Damaged(format!("truncated to {} bytes", bytes.len())),
     }
+    let Some(body_len) = bytes.len().checked_sub(DIGEST_BYTES) else { return Found::Damaged(format!("truncated to {} bytes", bytes.len())) };
+    if sha256(&bytes[..body_len])[..] != bytes[body_len..] {
+        return Found::Damaged(format!("its SHA-256 does not match its content ({} bytes): flipped bytes or truncation", bytes.len()));
+    }
+    match decode(&bytes[..body_len], r.at) {
+        Some((data, report)) => Found::Good(data, report),
+        None => Found::Damaged("its content does not decode to a consistent dataset".into()),
+    }
+}
+
+/// The dataset and load report of a checksummed cache body, from `at` (after the key).
+fn decode(bytes: &[u8], at: usize) -> Option<(Dataset, LoadReport)> {
+    let mut r = Reader { b: bytes, at };
     let report: LoadReport = serde_json::from_str(&r.str()?).ok()?;
     let skeleton = match r.take(1)?[0] {
         0 => SkeletonKind::Body,

@@ -35,23 +35,49 @@ impl PersonKeypoints {
     }
 }
 
-/// Keypoints of one file read as missing although the detector reported them (a confidence above
-/// 0): one coordinate exactly 0 (OpenPose clamps a keypoint it places off the image to the edge,
-/// with a confidence that looks normal), or a position outside the calibrated image.
+/// What reading a file changed or left out, counted so that nothing is dropped without a word.
+/// Keypoints read as missing although the detector reported them (a confidence above 0): one
+/// coordinate exactly 0 (OpenPose clamps a keypoint it places off the image to the edge, with a
+/// confidence that looks normal), or a position outside the calibrated image. People left out for
+/// an empty `pose_keypoints_2d` (a detector run for hands only). Confidences above 1 read as 1:
+/// OpenPose's are in [0, 1], but pose2sim writes RTMPose's raw SimCC scores, which can exceed 1,
+/// so they are clamped and counted rather than refused.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct DroppedKeypoints {
     pub edge_clamped: usize,
     pub outside_image: usize,
+    #[serde(default)]
+    pub people_without_body: usize,
+    #[serde(default)]
+    pub confidence_above_one: usize,
 }
 
 impl DroppedKeypoints {
     pub fn add(&mut self, o: DroppedKeypoints) {
         self.edge_clamped += o.edge_clamped;
         self.outside_image += o.outside_image;
+        self.people_without_body += o.people_without_body;
+        self.confidence_above_one += o.confidence_above_one;
     }
 
+    /// Keypoints read as missing (edge-clamped or outside the image).
     pub fn total(&self) -> usize {
         self.edge_clamped + self.outside_image
+    }
+
+    /// One line on the people left out and the confidences clamped over `counts` (per camera),
+    /// when there were any.
+    pub fn oddities<'a>(counts: impl IntoIterator<Item = &'a DroppedKeypoints>) -> Option<String> {
+        let mut sum = DroppedKeypoints::default();
+        counts.into_iter().for_each(|d| sum.add(*d));
+        let mut parts = Vec::new();
+        if sum.people_without_body > 0 {
+            parts.push(format!("{} people without body keypoints (empty pose_keypoints_2d) left out", sum.people_without_body));
+        }
+        if sum.confidence_above_one > 0 {
+            parts.push(format!("{} keypoint confidences above 1 read as 1", sum.confidence_above_one));
+        }
+        (!parts.is_empty()).then(|| parts.join("; "))
     }
 }
 
@@ -62,8 +88,8 @@ struct RawFile {
 
 #[derive(Deserialize)]
 struct RawPerson {
-    #[serde(default)]
-    pose_keypoints_2d: Vec<f64>,
+    /// Required: OpenPose writes it for every person (empty when it found no body).
+    pose_keypoints_2d: Option<Vec<f64>>,
     #[serde(default)]
     hand_left_keypoints_2d: Option<Vec<f64>>,
     #[serde(default)]
@@ -95,6 +121,7 @@ pub fn list_frames(dir: &Path) -> Result<BTreeMap<u32, PathBuf>> {
         let name = entry.file_name();
         let Some(name) = name.to_str() else { continue };
         if let Some(n) = frame_number(name) {
+            crate::data::frame_files::require_regular(&entry.path())?;
             if let Some(prev) = out.insert(n, entry.path()) {
                 return Err(Error::data(
                     dir,
@@ -139,9 +166,14 @@ pub fn parse_keypoints_as(text: &str, path: &Path, skeleton: SkeletonKind, camer
     let mut file_set: Option<KeypointSet> = None;
     for (pi, person) in raw.people.iter().enumerate() {
         let field = |name: &str| format!("people[{pi}].{name}");
-        let n = person.pose_keypoints_2d.len();
+        let Some(pose) = &person.pose_keypoints_2d else {
+            return Err(Error::data(path, field("pose_keypoints_2d"), "missing: OpenPose writes it for every person (an empty list when no body was found)"));
+        };
+        let n = pose.len();
         if n == 0 {
-            continue; // a person with hands only: no body to anchor it, skip
+            // a person with hands only: no body to anchor it; left out, and counted
+            dropped.people_without_body += 1;
+            continue;
         }
         let set = (n % 3 == 0)
             .then_some(n / 3)
@@ -152,7 +184,7 @@ pub fn parse_keypoints_as(text: &str, path: &Path, skeleton: SkeletonKind, camer
             return Err(Error::data(path, field("pose_keypoints_2d"), format!("{} but people[0] is {}: one keypoint set per file", set.label(), first.label())));
         }
         file_set = Some(set);
-        let body = triples(&person.pose_keypoints_2d, path, &field("pose_keypoints_2d"))?;
+        let body = triples(pose, path, &field("pose_keypoints_2d"))?;
         let mut det = PersonKeypoints { joints: vec![Vec2::ZERO; j], vis: vec![0.0; j] };
         for (k, src) in set.body_sources().into_iter().enumerate() {
             let triple = match src {
@@ -228,6 +260,9 @@ fn set_joint(det: &mut PersonKeypoints, k: usize, [x, y, c]: [f64; 3], camera: &
         return;
     }
     let Some(p) = camera.undistort_pixel(Vec2::new(x as f32, y as f32)) else { return };
+    if c > 1.0 {
+        dropped.confidence_above_one += 1;
+    }
     det.joints[k] = p;
     det.vis[k] = (c as f32).min(1.0);
 }
@@ -277,7 +312,7 @@ mod tests {
         put(4, 800.0, 600.0); // a good one
         let text = serde_json::json!({"people": [{"pose_keypoints_2d": pose}]}).to_string();
         let (d, dropped) = parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &cam()).unwrap();
-        assert_eq!(dropped, DroppedKeypoints { edge_clamped: 2, outside_image: 2 });
+        assert_eq!(dropped, DroppedKeypoints { edge_clamped: 2, outside_image: 2, ..Default::default() });
         assert_eq!(d[0].visible(), 1);
         assert_eq!(d[0].vis[4], 0.65);
         // an uncalibrated camera (0 x 0, `predict` without a calibration) has no bounds, but
@@ -285,7 +320,7 @@ mod tests {
         let mut free = cam();
         free.resolution = [0, 0];
         let (d, dropped) = parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &free).unwrap();
-        assert_eq!(dropped, DroppedKeypoints { edge_clamped: 2, outside_image: 0 });
+        assert_eq!(dropped, DroppedKeypoints { edge_clamped: 2, outside_image: 0, ..Default::default() });
         assert_eq!(d[0].visible(), 3);
     }
 

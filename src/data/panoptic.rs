@@ -188,6 +188,9 @@ impl fmt::Display for LoadReport {
         if !dropped.is_empty() {
             write!(f, "\n  keypoints read as missing (edge-clamped/outside the image), per camera: {}", dropped.join(", "))?;
         }
+        if let Some(odd) = DroppedKeypoints::oddities(self.dropped_keypoints.values()) {
+            write!(f, "\n  {odd}")?;
+        }
         if let Some(t) = &self.triangulation {
             write!(f, "\n  {t}")?;
         }

@@ -200,5 +200,5 @@ fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     }
     let text = serde_json::to_string(v).map_err(|e| Error::data(path, "<json>", e.to_string()))?;
-    std::fs::write(path, text).map_err(|e| Error::io(path, e))
+    crate::files::faults::check(path).and_then(|_| std::fs::write(path, text)).map_err(|e| Error::io(path, e))
 }

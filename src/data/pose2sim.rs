@@ -94,6 +94,7 @@ pub fn list_frames(dir: &Path) -> Result<BTreeMap<u32, PathBuf>> {
                 return Err(Error::data(entry.path(), "<file name>", format!("no frame number ({why}): expected <anything><frame number>.json, e.g. cam01.0004.json")))
             }
             Some(Ok(n)) => {
+                crate::data::frame_files::require_regular(&entry.path())?;
                 if let Some(prev) = out.insert(n, entry.path()) {
                     return Err(Error::data(dir, "<file name>", format!("two files for frame {n}: {} and {name}", prev.display())));
                 }

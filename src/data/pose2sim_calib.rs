@@ -11,12 +11,15 @@
 //! translation  = [tx, ty, tz]            metres, world -> camera: x_cam = R X + t
 //! fisheye      = false                   optional (aniposelib writes it only for fisheye lenses)
 //! ```
-//! Other keys (pose2sim's future additions) are ignored. Metres become millimetres, mvlift's unit.
+//! Any other key is an error naming it, except the bookkeeping keys these tools write
+//! ([`crate::data::pose2sim_keys`] lists them, with where each tool writes them). Metres become
+//! millimetres, mvlift's unit.
 
 use glam::DVec3;
 use std::path::Path;
 
 use crate::camera::{Camera, KeyNames};
+use crate::data::pose2sim_keys as keys;
 use crate::error::{Error, Result};
 
 /// pose2sim and anipose write translations in metres; mvlift works in millimetres.
@@ -35,9 +38,10 @@ pub struct TableCamera {
 pub fn read_toml_calibration(path: &Path) -> Result<Vec<TableCamera>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let root: toml::Table = text.parse().map_err(|e: toml::de::Error| Error::data(path, "(TOML syntax)", e.to_string()))?;
+    keys::check_top_level(path, &root)?;
     let mut tables: Vec<(&String, &toml::Table)> = root
         .iter()
-        .filter(|(key, _)| key.as_str() != "metadata")
+        .filter(|(key, _)| key.as_str() != keys::METADATA)
         .filter_map(|(key, v)| v.as_table().map(|t| (key, t)))
         .collect();
     tables.sort_by(|a, b| a.0.cmp(b.0));
@@ -58,6 +62,7 @@ pub fn read_toml_calibration(path: &Path) -> Result<Vec<TableCamera>> {
 /// One camera table.
 fn read_camera(path: &Path, table: &str, t: &toml::Table) -> Result<Camera> {
     let field = |key: &str| format!("[{table}].{key}");
+    keys::check_camera_keys(path, table, t)?;
     let name = match t.get("name") {
         Some(toml::Value::String(s)) if !s.trim().is_empty() => s.clone(),
         Some(_) => return Err(Error::data(path, field("name"), "not a non-empty string")),

@@ -1,7 +1,6 @@
 //! The exported model's `metadata_props`: what a user of the .onnx file needs to feed it and read
 //! its output without mvlift at hand, and which checkpoint it came from.
 
-use sha2::{Digest, Sha256};
 
 use crate::data::input_norm::{InputNorm, MIN_POSE_SCALE_PX, MIN_SCALE_JOINTS};
 use crate::train::training_checkpoint::Saved;
@@ -27,7 +26,7 @@ pub const OUTPUT_CONVENTION: &str = "pose3d float32 [N, J, 3]: root-relative 3D 
 
 /// Lower-case hex sha256 of `bytes`.
 pub fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+    crate::files::checksum::sha256_hex(bytes)
 }
 
 /// Keys and values (JSON for lists) of the model's metadata.

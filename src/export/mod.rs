@@ -42,6 +42,8 @@ pub struct Exported {
     /// The checkpoint's input convention (`camera` adds the graph input `intrinsics`).
     pub input_norm: InputNorm,
     pub checkpoint_sha256: String,
+    /// The checkpoint's note when it has no checksum to check (written before mvlift stored one).
+    pub unverified: Option<String>,
 }
 
 /// The ONNX model of `saved`, read from `checkpoint` whose file hashes to `sha256` (hex).
@@ -66,19 +68,15 @@ pub fn onnx_model(checkpoint: &Path, saved: &Saved, sha256: &str) -> Result<Mode
 
 /// Writes the ONNX model of `checkpoint` to `onnx` atomically (a temporary file beside it, then
 /// a rename): a failed export leaves no file, and an old one stays whole.
+///
+/// Whether an existing `onnx` may be replaced is the caller's to decide (`mvlift export` asks for
+/// `--force`); the checkpoint itself never is, by any path.
 pub fn export(checkpoint: &Path, onnx: &Path) -> Result<Exported> {
-    if let Some(dir) = onnx.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            return Err(Error::data(onnx, "--onnx", format!("the folder {} does not exist", dir.display())));
-        }
-    }
-    if onnx.is_dir() {
-        return Err(Error::data(onnx, "--onnx", "is a folder; give the .onnx file to write"));
-    }
+    crate::files::outputs::check_file("--onnx", onnx, true, &[crate::files::outputs::Input { flag: "--checkpoint", path: checkpoint }])?;
     let bytes = std::fs::read(checkpoint).map_err(|e| Error::io(checkpoint, e))?;
     let sha256 = metadata::sha256_hex(&bytes);
     let saved = training_checkpoint::load(checkpoint)?;
     let encoded = onnx_model(checkpoint, &saved, &sha256)?.encode_to_vec();
     write_atomically(onnx, |w| w.write_all(&encoded).map_err(|e| Error::io(onnx, e)))?;
-    Ok(Exported { onnx: onnx.to_path_buf(), bytes: encoded.len(), joints: saved.spec.joints, visibility_input: saved.spec.visibility_input, input_norm: saved.norm.input, checkpoint_sha256: sha256 })
+    Ok(Exported { onnx: onnx.to_path_buf(), bytes: encoded.len(), joints: saved.spec.joints, visibility_input: saved.spec.visibility_input, input_norm: saved.norm.input, checkpoint_sha256: sha256, unverified: saved.unverified_note(checkpoint) })
 }

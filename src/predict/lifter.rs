@@ -49,7 +49,8 @@ impl Lifter {
         let rows = max_rows.max(LIFT_ROWS);
         let (mut backend, fallback) = make_backend(kind, adapter, threads, &saved.spec, rows, saved.config.seed)?;
         training_checkpoint::restore(backend.as_mut(), &saved)?;
-        Ok(Lifter { path: path.to_path_buf(), saved, backend, notes: fallback.into_iter().collect() })
+        let notes = saved.unverified_note(path).into_iter().chain(fallback).collect();
+        Ok(Lifter { path: path.to_path_buf(), saved, backend, notes })
     }
 
     pub fn backend_mut(&mut self) -> &mut dyn Backend {

@@ -17,15 +17,17 @@ pub mod lifter;
 pub mod output;
 
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use glam::{Mat3, Vec2};
 use rayon::prelude::*;
 
 use crate::camera::Camera;
 use crate::config::BackendKind;
-use crate::data::openpose::{parse_keypoints_as, PersonKeypoints};
+use crate::data::openpose::{parse_keypoints_as, DroppedKeypoints, PersonKeypoints};
 use crate::data::normalize::{InputNorm, Normalizer};
-use crate::data::panoptic::{read_calibration, CameraSelection};
+use crate::data::calibration_file::read_any_calibration;
+use crate::data::panoptic::CameraSelection;
 use crate::data::subject::{assemble, choose_subject, SubjectOptions};
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
@@ -85,7 +87,7 @@ pub fn uncalibrated(name: &str) -> Camera {
 /// The calibrated camera of every folder of `input`; an error names a camera the detections
 /// need but the calibration lacks.
 fn calibrated_cameras(input: &OpenPoseInput, path: &Path) -> Result<Vec<Camera>> {
-    let all = read_calibration(path, &CameraSelection::default())?;
+    let all = read_any_calibration(path, &CameraSelection::default())?;
     input
         .cameras
         .iter()
@@ -105,10 +107,13 @@ fn calibrated_cameras(input: &OpenPoseInput, path: &Path) -> Result<Vec<Camera>>
         .collect()
 }
 
-/// One keypoint file's people in the run's skeleton, its keypoint set decided by `rule`.
-fn read_people(path: &Path, skeleton: crate::skeleton::SkeletonKind, camera: &Camera, rule: SetRule) -> Result<Vec<PersonKeypoints>> {
+/// One keypoint file's people in the run's skeleton, its keypoint set decided by `rule`; what
+/// reading left out or clamped is added to `counted`.
+fn read_people(path: &Path, skeleton: crate::skeleton::SkeletonKind, camera: &Camera, rule: SetRule, counted: &Mutex<DroppedKeypoints>) -> Result<Vec<PersonKeypoints>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    parse_keypoints_as(&text, path, skeleton, camera, rule).map(|(people, _, _)| people)
+    let (people, dropped, _) = parse_keypoints_as(&text, path, skeleton, camera, rule)?;
+    counted.lock().expect("no panic while counting").add(dropped);
+    Ok(people)
 }
 
 /// The views of one frame to lift: (camera slot, detection); or why the frame is skipped.
@@ -159,7 +164,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
             return Err(Error::data(
                 &opts.checkpoint,
                 "model.input_norm",
-                format!("is `{}`: the input needs each camera's intrinsics; give --calibration or --project", lifter.saved.norm.input.as_str()),
+                format!("is `{}`: the input needs each camera's intrinsics; give --calibration FILE, or --data PROJECT for a pose2sim project", lifter.saved.norm.input.as_str()),
             ));
         }
         (None, None) => {
@@ -174,6 +179,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
 
     // Every file, frame-major: (frames) x (cameras) x people.
     let numbers = input.frame_numbers();
+    let counted = Mutex::new(DroppedKeypoints::default());
     let read: Vec<Result<Vec<Vec<PersonKeypoints>>>> = numbers
         .par_iter()
         .map(|n| {
@@ -181,11 +187,12 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
                 .cameras
                 .iter()
                 .zip(&cameras)
-                .map(|(f, cam)| f.frames.get(n).map_or(Ok(Vec::new()), |p| read_people(p, skeleton_kind, cam, rule)))
+                .map(|(f, cam)| f.frames.get(n).map_or(Ok(Vec::new()), |p| read_people(p, skeleton_kind, cam, rule, &counted)))
                 .collect()
         })
         .collect();
     let people: Vec<Vec<Vec<PersonKeypoints>>> = read.into_iter().collect::<Result<_>>()?;
+    notes.extend(DroppedKeypoints::oddities([&counted.into_inner().expect("no panic while counting")]));
     let mut counts = Counts { files: input.files(), frames_seen: numbers.len(), ..Counts::default() };
     counts.multi_person_files = people.iter().flatten().filter(|p| p.len() > 1).count();
     if !fuse && counts.multi_person_files > 0 {

@@ -80,6 +80,7 @@ impl MetricRecord {
             .append(true)
             .open(path)
             .map_err(|e| Error::io(path, e))?;
+        crate::files::faults::check(path).map_err(|e| Error::io(path, e))?;
         writeln!(f, "{}", self.to_json_line()).map_err(|e| Error::io(path, e))
     }
 }

@@ -4,6 +4,7 @@
 //! checkpoints, and the test split evaluated with the best checkpoint. The steps of a run are in
 //! `session.rs`, one log step in `step_log.rs`, checkpoints of a run in `training_checkpoint.rs`.
 
+pub mod divergence;
 pub mod evaluate;
 pub mod prepare;
 pub mod run_dir;
@@ -63,7 +64,7 @@ pub fn train(cfg: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
         return resume(opts);
     }
     cfg.validate()?;
-    let run = RunDir::create(&opts.out)?;
+    let run = RunDir::create(&opts.out, &[crate::files::outputs::Input { flag: "data.path", path: &cfg.data.path }])?;
     mark_failure(&run, train_in(cfg, opts, &run, None))
 }
 
@@ -80,12 +81,16 @@ pub fn resume(opts: &TrainOptions) -> Result<TrainOutcome> {
     mark_failure(&run, outcome)
 }
 
-/// On failure the folder says why it is not a finished run; the checkpoints stay as they were.
+/// On failure the folder says why it is not a finished run (`interrupted` for Ctrl-C or
+/// SIGTERM), with the epochs and steps it had done; the checkpoints stay as they were. When even
+/// that status cannot be written (a full disk), the error says so too.
 fn mark_failure(run: &RunDir, outcome: Result<TrainOutcome>) -> Result<TrainOutcome> {
-    if let Err(e) = &outcome {
-        let _ = run.set_status(RunStatus::Failed, &e.to_string(), 0, 0);
+    let Err(e) = outcome else { return outcome };
+    let status = if matches!(e, Error::Interrupted { .. }) { RunStatus::Interrupted } else { RunStatus::Failed };
+    match run.set_final_status(status, &e.to_string()) {
+        Ok(()) => Err(e),
+        Err(w) => Err(Error::data(run.root.join(run_dir::STATUS_FILE), "state", format!("{e}; and status.json could not be updated to say so: {w}"))),
     }
-    outcome
 }
 
 /// The steps of a run: the resolved config, the dataset, the backend, the epochs, then the test
@@ -96,8 +101,13 @@ fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir, saved: Option<Saved
         eprintln!("resolved config:\n{resolved}");
     }
     run.write_text("config.toml", &resolved)?;
-    run.set_status(RunStatus::Running, "preparing the dataset", 0, 0)?;
+    // a resumed run keeps saying how far it got, whatever happens next
+    let (epochs_done, step) = saved.as_ref().map_or((0, 0), |s| (s.progress.epochs_done, s.progress.step));
+    run.set_status(RunStatus::Running, "preparing the dataset", epochs_done, step)?;
     let prep = prepare(cfg, opts.progress)?;
+    if crate::interrupt::requested() {
+        return Err(Error::Interrupted { step });
+    }
     let spec = mlp_spec(cfg, prep.data.joints());
     let max_rows = session::backend_rows(cfg, &prep);
     let (mut backend, fallback) = make_backend(cfg.train.backend, cfg.train.adapter.as_deref(), cfg.train.threads, &spec, max_rows, cfg.seed)?;
@@ -106,6 +116,7 @@ fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir, saved: Option<Saved
     match session.run_epochs()? {
         Stop::AllEpochs | Stop::Patience => session.finish(),
         Stop::Asked { step } => Err(Error::Stopped { step }),
+        Stop::Interrupted { step } => Err(Error::Interrupted { step }),
     }
 }
 

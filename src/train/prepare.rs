@@ -15,6 +15,7 @@ use crate::data::split::{split_sequences, Split, SplitSpec};
 use crate::data::synth::{self, RigKind, SynthConfig};
 use crate::data::synth::detector::NoiseConfig;
 use crate::error::{Error, Result};
+use crate::files::lock;
 use crate::triangulate::TriangulateOptions;
 
 /// A dataset ready for training: frames of each split, and the training split's statistics.
@@ -95,10 +96,19 @@ pub fn cross_rig_dir(cfg: &Config, rig: RigKind) -> PathBuf {
 }
 
 /// Generates `scfg` into `dir` unless a complete dataset (its manifest) is there; a folder
-/// without a manifest is an interrupted generation and is replaced, never read.
+/// without a manifest is an interrupted generation and is replaced, never read. The generating
+/// process holds the lock beside `dir`; another one that needs the same dataset waits for it and
+/// then uses what it wrote.
 pub fn ensure_generated(scfg: &SynthConfig, dir: &Path, progress: bool, notes: &mut Vec<String>) -> Result<()> {
     if dir.join(synth::MANIFEST).exists() {
         return Ok(());
+    }
+    if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
+    }
+    let _lock = lock::lock_waiting(&lock::beside(dir), |who| eprintln!("waiting for {who}, which is generating the synthetic dataset {}", dir.display()))?;
+    if dir.join(synth::MANIFEST).exists() {
+        return Ok(()); // generated while this process waited
     }
     if progress {
         // Said now, not with the other notes: generation takes a while.
@@ -139,9 +149,11 @@ pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>)> 
     let opts = load_options(cfg);
     let tri = TriangulateOptions::default();
     let (data, report, status) = load_cached(&root, &opts, Some(&tri), &cache_dir)?;
+    crate::triangulate::units::check_units(&root, &data, crate::triangulate::units::format_unit(&root, opts.format), &tri)?;
+    notes.extend(status.damage_note());
     notes.push(match status {
         CacheStatus::Hit(p) => format!("read the parsed dataset from the cache {}", p.display()),
-        CacheStatus::Built(p) => format!("parsed {} ({} frames, {} views) and cached it in {}", root.display(), report.frames, report.views, p.display()),
+        CacheStatus::Built(p) | CacheStatus::Rebuilt { path: p, .. } => format!("parsed {} ({} frames, {} views) and cached it in {}", root.display(), report.frames, report.views, p.display()),
     });
     if !report.layout.is_empty() {
         notes.push(format!("layout: {}", report.layout));
@@ -156,6 +168,7 @@ pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>)> 
     if dropped > 0 {
         notes.push(format!("read {dropped} edge-clamped or off-image keypoints as missing"));
     }
+    notes.extend(crate::data::openpose::DroppedKeypoints::oddities(report.dropped_keypoints.values()));
     if let Some(t) = &report.triangulation {
         notes.push(t.to_string());
     }

@@ -1,22 +1,36 @@
 //! A run folder: `config.toml`, `metrics.jsonl`, `checkpoints/{best,last}.safetensors`,
-//! `report/`, and `status.json`, which says whether the run is `running`, `complete` or `failed`
-//! (and why), so a folder is never taken for a finished run when it is not.
+//! `report/`, and `status.json`, which says whether the run is `running`, `complete`, `failed` or
+//! `interrupted` (and why, with the epochs and steps done), so a folder is never taken for a
+//! finished run when it is not.
+//!
+//! A process training in a folder holds its lock ([`LOCK_FILE`], an OS lock released when the
+//! process ends, however it ends), so a second `mvlift train --out` or `--resume` on the same
+//! folder is refused while the first runs, and two runs can never write one folder.
 
+use std::cell::Cell;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::write_atomically;
 use crate::error::{Error, Result};
+use crate::files::lock::{self, FileLock, LOCK_FILE};
+use crate::files::outputs::{self, Folder, Input};
 use crate::report::MetricRecord;
 
-/// Where a run stands, as `status.json` says it (`"running"`, `"complete"`, `"failed"`).
+/// The file that makes a folder a run folder.
+pub const STATUS_FILE: &str = "status.json";
+
+/// Where a run stands, as `status.json` says it (`"running"`, `"complete"`, `"failed"`,
+/// `"interrupted"`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RunStatus {
     Running,
     Complete,
     Failed,
+    /// Stopped by Ctrl-C or SIGTERM between two steps; `--resume` continues it.
+    Interrupted,
 }
 
 /// The content of `status.json`. The JSON key stays `state`, as in runs written before.
@@ -29,34 +43,97 @@ pub struct StatusFile {
     pub step: u64,
 }
 
+impl StatusFile {
+    /// The status file of the run in `root`, if it has a readable one.
+    pub fn read(root: &Path) -> Option<StatusFile> {
+        serde_json::from_str(&std::fs::read_to_string(root.join(STATUS_FILE)).ok()?).ok()
+    }
+}
+
 pub struct RunDir {
     pub root: PathBuf,
+    /// Held while this process trains here; `None` for [`RunDir::at`] (paths only).
+    _lock: Option<FileLock>,
+    /// The epochs done and steps taken that the last status written said: a status written on
+    /// failure repeats them (a failed resume, a full disk), never resets them to 0.
+    progress: Cell<(usize, u64)>,
+}
+
+/// `Ok` for a missing or empty folder; the error for a run (how to continue or replace it) or
+/// for anything else in the folder.
+fn fresh_or_refused(root: &Path, inputs: &[Input]) -> Result<()> {
+    if root.join(STATUS_FILE).exists() || root.join("checkpoints").exists() {
+        return Err(Error::Config {
+            key: "--out".into(),
+            msg: format!("{} already holds a run; choose another folder, continue it with --resume {}, or replace it with --force", root.display(), root.display()),
+        });
+    }
+    outputs::check_folder("--out", root, false, inputs, "train", STATUS_FILE).map(|_| ())
+}
+
+/// Takes the lock of the run folder `root`, or says who holds it.
+fn lock_run(root: &Path, flag: &str) -> Result<FileLock> {
+    let path = root.join(LOCK_FILE);
+    lock::try_lock(&path)?.ok_or_else(|| {
+        Error::data(root, flag, format!("is in use: {} is training in it (it holds {}); wait for it to end, or choose another folder", lock::holder(&path), path.display()))
+    })
 }
 
 impl RunDir {
-    /// Opens `root` for a new run: it must not hold a run already (a finished run is never
-    /// overwritten; use another folder or `--resume`).
-    pub fn create(root: &Path) -> Result<RunDir> {
-        if root.join("status.json").exists() || root.join("checkpoints").exists() {
-            return Err(Error::Config {
-                key: "--out".into(),
-                msg: format!("{} already holds a run; choose another folder, or continue it with --resume {}", root.display(), root.display()),
-            });
+    /// Opens `root` for a new run: a new or empty folder (a finished run is never overwritten;
+    /// use another folder, `--resume`, or `mvlift train --force`, which empties a run folder with
+    /// [`RunDir::replace`] first). `inputs` (the dataset) may not lie inside it.
+    pub fn create(root: &Path, inputs: &[Input]) -> Result<RunDir> {
+        if root.exists() && !root.is_dir() {
+            return Err(Error::data(root, "--out", "is a file, not a folder: the run folder must be a new or empty folder (e.g. runs/NAME)"));
         }
-        let dir = RunDir { root: root.to_path_buf() };
-        for d in [dir.root.clone(), dir.checkpoints(), dir.report()] {
+        // once before taking the lock, so that a refused folder is left untouched (no lock file
+        // in it), and again under the lock, which settles a race with another process
+        fresh_or_refused(root, inputs)?;
+        std::fs::create_dir_all(root).map_err(|e| Error::io(root, e))?;
+        let lock = lock_run(root, "--out")?;
+        fresh_or_refused(root, inputs)?;
+        let dir = RunDir { root: root.to_path_buf(), _lock: Some(lock), progress: Cell::new((0, 0)) };
+        for d in [dir.checkpoints(), dir.report()] {
             std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
         }
         Ok(dir)
     }
 
-    /// Opens an existing run to resume it.
+    /// What `--force` does to an existing run folder before [`RunDir::create`]: under its lock,
+    /// empties it when it is a run (any other non-empty folder is refused and left alone, and so
+    /// is one holding one of `inputs`). A missing or empty folder is left as it is.
+    pub fn replace(root: &Path, inputs: &[Input]) -> Result<()> {
+        if !root.is_dir() || outputs::check_folder("--out", root, true, inputs, "train", STATUS_FILE)? == Folder::Fresh {
+            return Ok(());
+        }
+        let _lock = lock_run(root, "--out")?;
+        if outputs::check_folder("--out", root, true, inputs, "train", STATUS_FILE)? == Folder::Replace {
+            outputs::empty_folder(root)?;
+        }
+        Ok(())
+    }
+
+    /// Opens an existing run to resume it; the status it had is what a failure reports.
     pub fn open(root: &Path) -> Result<RunDir> {
-        let dir = RunDir { root: root.to_path_buf() };
+        if !root.is_dir() {
+            return Err(Error::data(root, "--resume", "is not a folder: --resume takes a run folder written by `mvlift train`"));
+        }
+        if !root.join(STATUS_FILE).exists() {
+            return Err(Error::data(root, "--resume", format!("is not a run folder (no {STATUS_FILE}): nothing to resume; --resume takes a folder written by `mvlift train`")));
+        }
+        let lock = lock_run(root, "--resume")?;
+        let known = StatusFile::read(root).map_or((0, 0), |s| (s.epochs_done, s.step));
+        let dir = RunDir { root: root.to_path_buf(), _lock: Some(lock), progress: Cell::new(known) };
         if !dir.last().exists() {
             return Err(Error::data(dir.last(), "checkpoint", "no checkpoint to resume from (the run stopped before its first epoch ended)"));
         }
         Ok(dir)
+    }
+
+    /// The paths of the run folder `root`, without taking its lock (to read a finished run).
+    pub fn at(root: &Path) -> RunDir {
+        RunDir { root: root.to_path_buf(), _lock: None, progress: Cell::new((0, 0)) }
     }
 
     pub fn checkpoints(&self) -> PathBuf {
@@ -81,8 +158,16 @@ impl RunDir {
     }
 
     pub fn set_status(&self, status: RunStatus, message: &str, epochs_done: usize, step: u64) -> Result<()> {
+        self.progress.set((epochs_done, step));
         let s = StatusFile { status, message: message.into(), epochs_done, step };
-        self.write_text("status.json", &(serde_json::to_string_pretty(&s).expect("status serialises") + "\n"))
+        self.write_text(STATUS_FILE, &(serde_json::to_string_pretty(&s).expect("status serialises") + "\n"))
+    }
+
+    /// [`RunDir::set_status`] with the epochs and steps the last status said (a run that fails
+    /// or is interrupted keeps the count of what it did).
+    pub fn set_final_status(&self, status: RunStatus, message: &str) -> Result<()> {
+        let (epochs_done, step) = self.progress.get();
+        self.set_status(status, message, epochs_done, step)
     }
 
     /// Keeps the metrics of the epochs a resumed run starts after (drops those of the epoch that

@@ -13,6 +13,7 @@ use crate::error::{Error, Result};
 use crate::report::{MetricRecord, Split};
 use crate::skeleton::Skeleton;
 
+use super::divergence;
 use super::evaluate::{evaluate, has_truth, Reference};
 use super::prepare::Prepared;
 use super::run_dir::{RunDir, RunStatus};
@@ -31,6 +32,9 @@ pub enum Stop {
     /// `TrainOptions::stop_after_steps` was reached: the run ends as if killed at `step`, with
     /// no test and no report (tests of resuming use it).
     Asked { step: u64 },
+    /// Ctrl-C or SIGTERM ([`crate::interrupt`]) after `step`: the run ends resumable, marked
+    /// `interrupted`.
+    Interrupted { step: u64 },
 }
 
 /// A run being trained: everything the steps share.
@@ -90,6 +94,10 @@ impl<'a> Session<'a> {
                     return Err(Error::data(run.last(), "normalization_json", "the dataset's statistics differ from the checkpoint's: the data changed since the run started"));
                 }
                 ckpt::restore(backend.as_mut(), &saved)?;
+                if let Some(n) = saved.unverified_note(&run.last()) {
+                    say(opts, None, &n);
+                    notes.push(n);
+                }
                 let records = run.truncate_metrics(saved.progress.epochs_done)?;
                 say(opts, None, &format!("resuming after epoch {} (step {})", saved.progress.epochs_done, saved.progress.step));
                 (saved.progress, records)
@@ -133,6 +141,7 @@ impl<'a> Session<'a> {
                 let at = LogAt { epoch, step: self.progress.step, hp: &hp, projection: loss.projection, elapsed_s: self.started.elapsed().as_secs_f64() };
                 let t = self.backend.last_losses()?;
                 step_log::check_finite(&t, &at, &self.run.last())?;
+                divergence::check_loss(&self.records, &t, &at, &self.run.last())?;
                 let rec = step_log::train_record(&t, &at, &window);
                 rec.append_to(self.run.metrics())?;
                 self.records.push(rec);
@@ -145,11 +154,16 @@ impl<'a> Session<'a> {
             if let Some(b) = &bar {
                 b.inc(1);
             }
-            if opts.stop_after_steps.is_some_and(|s| self.progress.step >= s) {
+            let stop = if opts.stop_after_steps.is_some_and(|s| self.progress.step >= s) {
+                Some(Stop::Asked { step: self.progress.step })
+            } else {
+                crate::interrupt::requested().then_some(Stop::Interrupted { step: self.progress.step })
+            };
+            if let Some(stop) = stop {
                 if let Some(b) = &bar {
                     b.abandon();
                 }
-                return Ok(Some(Stop::Asked { step: self.progress.step }));
+                return Ok(Some(stop));
             }
         }
         if let Some(b) = &bar {
@@ -168,6 +182,7 @@ impl<'a> Session<'a> {
         if !mpjpe.is_finite() {
             return Err(Error::NonFinite { what: format!("validation MPJPE after epoch {}", epoch + 1), msg: format!("{mpjpe}") });
         }
+        divergence::check_validation(mpjpe, epoch, &self.run.last())?;
         let improved = self.progress.record_validation(epoch, mpjpe);
         let rec = MetricRecord {
             epoch,

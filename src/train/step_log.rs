@@ -64,7 +64,7 @@ pub fn check_finite(t: &LossTerms, at: &LogAt, last_checkpoint: &Path) -> Result
     if t.l_m.is_finite() && t.l_r.is_finite() && t.l.is_finite() && t.l_s.is_finite() {
         return Ok(());
     }
-    let last = if last_checkpoint.exists() { last_checkpoint.display().to_string() } else { "none (no epoch finished)".into() };
+    let last = super::divergence::last_good(last_checkpoint);
     Err(Error::NonFinite {
         what: format!("training loss at epoch {}, step {}", at.epoch + 1, at.step),
         msg: format!(

@@ -71,6 +71,16 @@ pub struct Saved {
     pub bn_state: Vec<f32>,
     pub adam: (Vec<f32>, Vec<f32>, u32),
     pub progress: Progress,
+    /// Whether the file's checksum was checked ([`Checkpoint::verified`]): false for a
+    /// checkpoint written before mvlift stored one, which loads unchecked.
+    pub verified: bool,
+}
+
+impl Saved {
+    /// The line that says a checkpoint could not be checked, when it could not.
+    pub fn unverified_note(&self, path: &Path) -> Option<String> {
+        (!self.verified).then(|| format!("{} has no checksum (written before mvlift stored one): loaded without checking it for damage", path.display()))
+    }
 }
 
 /// Writes the backend's state and `progress` to `path` (atomically).
@@ -152,7 +162,7 @@ pub fn load(path: &Path) -> Result<Saved> {
         best_epoch: opt_parse(&ck, META_BEST_EPOCH)?,
         stale_epochs: opt_parse(&ck, META_STALE)?.unwrap_or(0),
     };
-    Ok(Saved { config, spec, skeleton, norm, params, bn_state: bn, adam: (m, v, t), progress })
+    Ok(Saved { config, spec, skeleton, norm, params, bn_state: bn, adam: (m, v, t), progress, verified: ck.verified })
 }
 
 fn opt_parse<T: std::str::FromStr>(ck: &Checkpoint, key: &str) -> Result<Option<T>> {

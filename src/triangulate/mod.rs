@@ -44,6 +44,7 @@ mod consensus;
 mod plausible;
 mod solve;
 pub mod trc;
+pub mod units;
 mod truth;
 
 use glam::{Vec2, Vec3};

@@ -130,3 +130,13 @@ pub fn tiny_config(data: &std::path::Path, frames: usize, cameras: usize, hidden
     c.train.eval_batch_frames = 8;
     c
 }
+
+/// `tensors` and `meta` written as mvlift wrote checkpoints before they carried a checksum: the
+/// same safetensors file without the `checksum` metadata key (the only change to the format).
+pub fn save_without_checksum(path: &std::path::Path, tensors: &[mvlift::checkpoint::NamedTensor], meta: &std::collections::BTreeMap<String, String>) {
+    use safetensors::tensor::{Dtype, TensorView};
+    let bytes: Vec<Vec<u8>> = tensors.iter().map(|t| t.data.iter().flat_map(|v| v.to_le_bytes()).collect()).collect();
+    let views: Vec<(&str, TensorView)> = tensors.iter().zip(&bytes).map(|(t, b)| (t.name.as_str(), TensorView::new(Dtype::F32, t.shape.clone(), b).unwrap())).collect();
+    let meta: std::collections::HashMap<String, String> = meta.clone().into_iter().collect();
+    std::fs::write(path, safetensors::serialize(views, &Some(meta)).unwrap()).unwrap();
+}

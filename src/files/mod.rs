@@ -1,0 +1,16 @@
+//! How mvlift treats the files it writes and the folders it works in, in one place:
+//!
+//! - [`outputs`]: the rule every command's output obeys (an existing output is refused unless
+//!   `--force`; an output that is one of the command's inputs is refused even with `--force`);
+//! - [`staging`]: a folder output is written into a temporary folder beside it and renamed into
+//!   place at the end, the temporary folder removed on every error;
+//! - [`lock`]: OS file locks (released when the process dies) on run folders and on datasets or
+//!   caches being written, so two processes never write one folder at once;
+//! - [`checksum`]: SHA-256 of what a cache or a checkpoint holds, checked when it is read;
+//! - [`faults`]: a test-only hook that makes a chosen write fail as a full disk does.
+
+pub mod checksum;
+pub mod faults;
+pub mod lock;
+pub mod outputs;
+pub mod staging;

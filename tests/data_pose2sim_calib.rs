@@ -93,3 +93,36 @@ fn bad_inputs_name_file_table_and_key() {
     let only_meta = broken("only-meta", |_| "[metadata]\nadjusted = false\n".into());
     assert!(err(&only_meta).contains("no camera table"), "{}", err(&only_meta));
 }
+
+#[test]
+fn unknown_keys_are_refused_by_name_and_the_tools_own_keys_accepted() {
+    // a typo read as a standard lens used to pass without a word
+    let typo = broken("typo", |s| s.replace("fisheye = true", "fishye = true"));
+    let e = err(&typo);
+    assert!(e.contains("[cam_02].fishye") && e.contains("unknown key") && e.contains("did you mean `fisheye`"), "{e}");
+    let stray = broken("stray", |s| s + "\n[cam_03]\nname = \"cam03\"\nsize = [ 640, 480,]\nmatrix = [ [ 500.0, 0.0, 320.0,], [ 0.0, 500.0, 240.0,], [ 0.0, 0.0, 1.0,],]\ndistortions = [ 0.0, 0.0, 0.0, 0.0,]\nrotation = [ 0.0, 0.0, 0.0,]\ntranslation = [ 0.0, 0.0, 3.0,]\nfocal_mm = 4.2\n");
+    assert!(err(&stray).contains("[cam_03].focal_mm"), "{}", err(&stray));
+    let top = broken("top", |s| format!("units = \"mm\"\n{s}"));
+    assert!(err(&top).contains("units") && err(&top).contains("top level"), "{}", err(&top));
+    // caliscope's bookkeeping keys (its camera_array.toml) carry no geometry: accepted
+    let caliscope = broken("caliscope", |s| s.replace("fisheye = false", "fisheye = false\ncam_id = 1\nrotation_count = 0\nerror = 0.31\nexposure = -6\ngrid_count = 12\nignore = false"));
+    assert_eq!(read_toml_calibration(&caliscope).unwrap().len(), 2);
+    // caliscope's own nested layout is named, with the export that pose2sim reads
+    let nested = broken("nested", |_| "[cameras.0]\ncam_id = 0\nsize = [ 1280, 720,]\nmatrix = [ [ 900.0, 0.0, 640.0,], [ 0.0, 900.0, 360.0,], [ 0.0, 0.0, 1.0,],]\ndistortions = [ 0.0, 0.0, 0.0, 0.0, 0.0,]\n".into());
+    assert!(err(&nested).contains("[cameras]") && err(&nested).contains("to_aniposelib_toml"), "{}", err(&nested));
+}
+
+#[test]
+fn a_calibration_given_by_path_is_read_in_its_own_format() {
+    use mvlift::data::calibration::CameraSelection;
+    use mvlift::data::calibration_file::{detect, read_any_calibration, CalibrationFormat};
+    assert_eq!(detect(&fixture()).unwrap(), CalibrationFormat::Pose2simToml);
+    let names: Vec<String> = read_any_calibration(&fixture(), &CameraSelection::default()).unwrap().into_iter().map(|c| c.name).collect();
+    assert_eq!(names, ["cam01", "cam02"]);
+    let panoptic = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/panoptic/fx_seq/calibration_fx_seq.json");
+    assert_eq!(detect(&panoptic).unwrap(), CalibrationFormat::PanopticJson);
+    assert!(!read_any_calibration(&panoptic, &CameraSelection::default()).unwrap().is_empty());
+    let neither = broken("neither", |_| "cameras: [1, 2]\n".into());
+    let e = detect(&neither).unwrap_err().to_string();
+    assert!(e.contains("neither a Panoptic calibration") && e.contains("pose2sim"), "{e}");
+}

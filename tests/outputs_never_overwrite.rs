@@ -8,15 +8,7 @@ mod common;
 
 use cli::{fails, ok, s, scratch, trained_run};
 use std::fs;
-use std::path::{Path, PathBuf};
-
-/// The first sequence folder of the tiny run's synthetic dataset.
-fn a_sequence(dir: &Path) -> PathBuf {
-    let synth = fs::read_dir(dir.join("data")).unwrap().map(|e| e.unwrap().path()).find(|p| p.join("synth_manifest.json").is_file()).unwrap();
-    let mut seqs: Vec<PathBuf> = fs::read_dir(&synth).unwrap().map(|e| e.unwrap().path()).filter(|p| p.join("openpose").is_dir()).collect();
-    seqs.sort();
-    seqs.remove(0)
-}
+use std::path::PathBuf;
 
 #[test]
 fn export_predict_and_eval_never_replace_an_input_and_replace_an_output_only_with_force() {
@@ -51,7 +43,7 @@ fn export_predict_and_eval_never_replace_an_input_and_replace_an_output_only_wit
     assert!(fs::metadata(&onnx).unwrap().len() > 1000);
 
     // predict: the same rule for --out, and the checkpoint is never its output
-    let seq = a_sequence(&dir);
+    let seq = cli::a_sequence(&dir);
     let openpose = seq.join("openpose");
     let pred = dir.join("pred.json");
     fs::write(&pred, b"{}").unwrap();

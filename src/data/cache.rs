@@ -68,7 +68,7 @@ enum Found {
     Stale,
     /// Damaged: why.
     Damaged(String),
-    Good(Dataset, LoadReport),
+    Good(Box<(Dataset, LoadReport)>),
 }
 
 /// Loads the dataset under `root` (see [`load_dataset`]), triangulated with `tri` when given,
@@ -88,7 +88,10 @@ pub fn load_cached(root: &Path, opts: &LoadOptions, tri: Option<&TriangulateOpti
     // held from the read to the write: a second process asking for this cache waits, then hits
     let _lock = lock_waiting(&path.with_extension("lock"), |who| eprintln!("waiting for {who}, which is writing the dataset cache {}", path.display()))?;
     let damage = match read(&path, key) {
-        Found::Good(data, report) => return Ok((data, report, CacheStatus::Hit(path))),
+        Found::Good(found) => {
+            let (data, report) = *found;
+            return Ok((data, report, CacheStatus::Hit(path)));
+        }
         Found::Damaged(why) => Some(why),
         Found::Nothing | Found::Stale => None,
     };
@@ -225,7 +228,7 @@ fn read(path: &Path, key: u64) -> Found {
         return Found::Damaged(format!("its SHA-256 does not match its content ({} bytes): flipped bytes or truncation", bytes.len()));
     }
     match decode(&bytes[..body_len], r.at) {
-        Some((data, report)) => Found::Good(data, report),
+        Some(found) => Found::Good(Box::new(found)),
         None => Found::Damaged("its content does not decode to a consistent dataset".into()),
     }
 }

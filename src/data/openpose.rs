@@ -325,6 +325,23 @@ mod tests {
     }
 
     #[test]
+    fn people_without_a_body_and_confidences_above_one_are_counted_or_refused() {
+        let mut pose = vec![0.0; 54];
+        pose[3..6].copy_from_slice(&[900.0, 400.0, 1.7]); // neck, an RTMPose-like score
+        pose[6..9].copy_from_slice(&[950.0, 420.0, 0.8]);
+        let text = serde_json::json!({"people": [{"pose_keypoints_2d": pose}, {"pose_keypoints_2d": [], "hand_left_keypoints_2d": [1.0, 2.0, 0.5]}]}).to_string();
+        let (d, dropped) = parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &cam()).unwrap();
+        assert_eq!((d.len(), dropped.people_without_body, dropped.confidence_above_one), (1, 1, 1));
+        assert_eq!(d[0].vis[1], 1.0, "read as 1");
+        let line = DroppedKeypoints::oddities([&dropped]).unwrap();
+        assert!(line.contains("1 people without body keypoints") && line.contains("1 keypoint confidences above 1"), "{line}");
+        // a person with no pose_keypoints_2d at all is a malformed file, not a person to drop
+        let text = r#"{"people": [{"pose_keypoints_2d": []}, {"hand_right_keypoints_2d": []}]}"#;
+        let e = parse_keypoints(text, Path::new("g.json"), SkeletonKind::Body, &cam()).unwrap_err().to_string();
+        assert!(e.contains("g.json") && e.contains("people[1].pose_keypoints_2d") && e.contains("missing"), "{e}");
+    }
+
+    #[test]
     fn wrong_length_names_the_field() {
         let text = r#"{"people": [{"pose_keypoints_2d": [1, 2, 3]}]}"#;
         let e = parse_keypoints(text, Path::new("a.json"), SkeletonKind::Body, &cam()).unwrap_err().to_string();

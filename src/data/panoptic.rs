@@ -317,7 +317,7 @@ pub fn assemble_sequence(
                     }
                 }
                 for (cam, d) in cameras.iter().zip(&f.dropped) {
-                    if d.total() > 0 {
+                    if *d != DroppedKeypoints::default() {
                         report.dropped_keypoints.entry(cam.name.clone()).or_default().add(*d);
                     }
                 }

@@ -12,12 +12,16 @@
 //!   a camera's centre to the centroid of the triangulated joints, `d`;
 //! - the cameras' **distance to each other**: the median over pairs of centres (for the message).
 //!
-//! The unit is wrong when both people and distances say so: `s > 5` and `d > 100 m` (a rig too
-//! large), or `s < 0.2` and `d < 0.3 m` (too small). People range from a child (`s` about 0.6)
-//! to a tall adult (1.2), and capture distances from under a metre to tens of metres, so the two
-//! bounds together leave every real rig alone, while a unit off by 10 or more is caught. The error
-//! names the sequence, the numbers, and the unit the translations look like: the format's unit
-//! divided by `s` (1000 mm / 1000 is millimetres).
+//! The unit is wrong when the people are more than 5 times human size or less than a fifth of it
+//! (`s > 5` or `s < 0.2`: people range from a child, `s` about 0.6, to a tall adult, 1.2) *and*
+//! the rig rescaled by `1 / s` is a capture rig: the people `d / s` between 0.3 m and 100 m from
+//! the cameras. A unit error scales people and distances alike, so both come right together; a
+//! calibration that is wrong in another way (a bad rotation) makes bones of any length at
+//! distances that no single factor puts right, and is left to the triangulation's own counts.
+//! So a unit off by 10 or more is caught (cm read as mm on a 3 m rig: people 10 times human
+//! size, 33 m away, 3.3 m once rescaled), and no real rig is refused. The error names the
+//! sequence, the numbers, and the unit the translations look like: the format's unit divided by
+//! `s` (1000 mm / 1000 is millimetres).
 
 use glam::Vec3;
 
@@ -34,9 +38,9 @@ pub const SAMPLE_FRAMES: usize = 24;
 const TYPICAL_OF_MAX: f32 = 0.55;
 /// People this many times human size (or its inverse) are the first sign of a wrong unit.
 const SIZE_FACTOR: f32 = 5.0;
-/// Camera-to-people distances beyond these are the second, mm.
-const FAR_MM: f32 = 100_000.0;
+/// The capture distances a rescaled rig must fall within, mm.
 const NEAR_MM: f32 = 300.0;
+const FAR_MM: f32 = 100_000.0;
 
 /// What the sample of one sequence measured.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,9 +54,12 @@ pub struct RigScale {
 }
 
 impl RigScale {
-    /// Whether people and distances agree that the unit is off.
+    /// Whether the people are far from human size and one factor puts both them and their
+    /// distance to the cameras right.
     pub fn wrong_unit(&self) -> bool {
-        (self.people_scale > SIZE_FACTOR && self.camera_to_people_mm > FAR_MM) || (self.people_scale < 1.0 / SIZE_FACTOR && self.camera_to_people_mm < NEAR_MM)
+        let off = self.people_scale > SIZE_FACTOR || self.people_scale < 1.0 / SIZE_FACTOR;
+        let rescaled = self.camera_to_people_mm / self.people_scale;
+        off && (NEAR_MM..=FAR_MM).contains(&rescaled)
     }
 }
 
@@ -153,10 +160,11 @@ mod tests {
     #[test]
     fn only_people_and_distances_together_say_the_unit_is_wrong() {
         let rig = |people_scale, d| RigScale { people_scale, camera_to_people_mm: d, camera_spacing_mm: 1.0 };
-        assert!(rig(1000.0, 3.0e6).wrong_unit());
-        assert!(rig(0.01, 30.0).wrong_unit());
+        assert!(rig(1000.0, 3.0e6).wrong_unit(), "mm read as m");
+        assert!(rig(10.0, 33_000.0).wrong_unit(), "mm read as cm");
+        assert!(rig(0.01, 30.0).wrong_unit(), "m read as cm");
         assert!(!rig(1.0, 3000.0).wrong_unit());
-        assert!(!rig(8.0, 3000.0).wrong_unit(), "a bad triangulation at a human distance is not a unit");
-        assert!(!rig(0.6, 50.0).wrong_unit(), "a child close to the cameras");
+        assert!(!rig(8.0, 1000.0).wrong_unit(), "huge bones at a human distance: a bad calibration, not a unit");
+        assert!(!rig(0.6, 500.0).wrong_unit(), "a child close to the cameras");
     }
 }

@@ -13,7 +13,9 @@ pub fn bin() -> PathBuf {
 
 /// `mvlift ARGS` run to the end: (success, stdout + stderr).
 pub fn mvlift(args: &[&str]) -> (bool, String) {
-    let out: Output = Command::new(bin()).args(args).env("RUST_BACKTRACE", "0").output().expect("mvlift runs");
+    // in the temp folder: what a command puts in its working folder (`.mvlift-cache/`) stays out
+    // of the source tree; every path the tests pass is absolute
+    let out: Output = Command::new(bin()).args(args).current_dir(std::env::temp_dir()).env("RUST_BACKTRACE", "0").output().expect("mvlift runs");
     (out.status.success(), String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr))
 }
 
@@ -56,8 +58,16 @@ pub fn tiny_toml(dir: &Path, data: &Path, epochs: usize) -> PathBuf {
 
 /// Trains the tiny config into `dir/run` (one epoch) and returns the run folder.
 pub fn trained_run(dir: &Path) -> PathBuf {
+    trained_run_as(dir, "pixels")
+}
+
+/// [`trained_run`] with the input convention `input_norm`, into `dir/run-<input_norm>`.
+pub fn trained_run_as(dir: &Path, input_norm: &str) -> PathBuf {
     let config = tiny_toml(dir, &dir.join("data"), 1);
-    let run = dir.join("run");
+    let text = std::fs::read_to_string(&config).unwrap().replace("input_norm = \"pixels\"", &format!("input_norm = \"{input_norm}\""));
+    let config = dir.join(format!("tiny-{input_norm}.toml"));
+    std::fs::write(&config, text).unwrap();
+    let run = dir.join(if input_norm == "pixels" { "run".to_string() } else { format!("run-{input_norm}") });
     ok(&["train", "--config", config.to_str().unwrap(), "--out", run.to_str().unwrap(), "--quiet"]);
     run
 }
@@ -65,4 +75,12 @@ pub fn trained_run(dir: &Path) -> PathBuf {
 /// `path` as a `&str` for an argument list.
 pub fn s(path: &Path) -> &str {
     path.to_str().unwrap()
+}
+
+/// The first sequence folder of the synthetic dataset that [`trained_run`] generated under `dir`.
+pub fn a_sequence(dir: &Path) -> PathBuf {
+    let synth = std::fs::read_dir(dir.join("data")).unwrap().map(|e| e.unwrap().path()).find(|p| p.join("synth_manifest.json").is_file()).unwrap();
+    let mut seqs: Vec<PathBuf> = std::fs::read_dir(&synth).unwrap().map(|e| e.unwrap().path()).filter(|p| p.join("openpose").is_dir()).collect();
+    seqs.sort();
+    seqs.remove(0)
 }

@@ -10,17 +10,23 @@
 //! | HALPE-26 | 26 | MMPose / RTMPose / AlphaPose `halpe26` | 18 | none |
 //! | COCO-WholeBody-133 | 133 | MMPose / RTMPose `coco_wholebody` | shoulders' midpoint | 91..112 left, 112..133 right |
 //!
-//! Feet, face, head-top and hip-centre points have no COCO-18 counterpart and are dropped. The
-//! JSON body array's length tells the set apart, except 25 (BODY_25 or BODY_25B), which needs
-//! `keypoints` to be given. Mappings are computed by joint name from the lists below (written
-//! from each format's definition) and the tests check them index by index.
+//! Feet, face, head-top and hip-centre points have no COCO-18 counterpart and are dropped from
+//! the network's skeleton (the TRC output keeps them: [`crate::data::markers`]). The JSON body
+//! array's length tells the set apart, except 25 (BODY_25 or BODY_25B), which needs `keypoints`
+//! to be given. Mappings are computed by joint name from the lists below (written from each
+//! format's definition) and the tests check them index by index.
+//!
+//! A set is named, in the config and on the command line, by mvlift's name (`body25b`) or by
+//! pose2sim's (`BODY_25B`, `HALPE_26`, `COCO_17`, `COCO_133`, `COCO`, `BODY_25`: the `pose_model`
+//! values of its Config.toml), in any case ([`KeypointSet::from_name`]).
 
 use serde::{Deserialize, Serialize};
 
 use crate::skeleton::{BODY_JOINTS, COCO18_NAMES, HAND_JOINTS};
 
-/// A detector's keypoint set (config and command-line spelling in brackets).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+/// A detector's keypoint set (mvlift's spelling in brackets; pose2sim's are accepted too, see
+/// [`KeypointSet::from_name`]). Serialised under mvlift's spelling.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum KeypointSet {
     /// OpenPose COCO-18 (`coco18`).
@@ -69,6 +75,24 @@ pub const WHOLEBODY_BODY_NAMES: [&str; 23] = [
 /// First keypoint of COCO-WholeBody's left hand (the right hand follows it).
 pub const WHOLEBODY_LEFT_HAND: usize = 91;
 
+/// Each set's names: mvlift's (the first, how it is written back) and the others it is known by.
+/// pose2sim's are its skeletons' names (`Pose2Sim/skeletons.py`, the `pose_model` values of its
+/// Config.toml: `COCO` is OpenPose's 18-keypoint model, `COCO_133` COCO-WholeBody); the labels
+/// are what mvlift prints. Compared in any case, `_` and `-` ignored ([`KeypointSet::from_name`]).
+const NAMES: [(KeypointSet, &str, &[&str]); 6] = [
+    (KeypointSet::Coco18, "coco18", &["COCO", "COCO_18", "COCO-18"]),
+    (KeypointSet::Body25, "body25", &["BODY_25"]),
+    (KeypointSet::Body25b, "body25b", &["BODY_25B"]),
+    (KeypointSet::Coco17, "coco17", &["COCO_17", "COCO-17"]),
+    (KeypointSet::Halpe26, "halpe26", &["HALPE_26", "HALPE-26"]),
+    (KeypointSet::Wholebody133, "wholebody133", &["COCO_133", "COCO-WholeBody-133", "COCO_WholeBody"]),
+];
+
+/// A name with case, `_` and `-` taken out: `BODY_25B`, `body25b` and `Body-25b` are one name.
+fn folded(name: &str) -> String {
+    name.chars().filter(|c| *c != '_' && *c != '-').map(|c| c.to_ascii_lowercase()).collect()
+}
+
 /// Where one COCO-18 body joint comes from in a set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BodySource {
@@ -91,6 +115,25 @@ impl KeypointSet {
             Self::Halpe26 => 26,
             Self::Wholebody133 => 133,
         }
+    }
+
+    /// The set a name means: mvlift's (`body25b`) or pose2sim's (`BODY_25B`, `HALPE_26`,
+    /// `COCO_17`, `COCO_133`), in any case; the error lists both spellings of every set.
+    pub fn from_name(name: &str) -> Result<KeypointSet, String> {
+        let want = folded(name.trim());
+        NAMES
+            .iter()
+            .find(|(_, ours, theirs)| folded(ours) == want || theirs.iter().any(|t| folded(t) == want))
+            .map(|(set, _, _)| *set)
+            .ok_or_else(|| {
+                let known: Vec<String> = NAMES.iter().map(|(_, ours, theirs)| format!("{ours} ({})", theirs.join(", "))).collect();
+                format!("unknown keypoint set `{name}`: expected one of {} (any case)", known.join(", "))
+            })
+    }
+
+    /// mvlift's name of the set (`body25b`), as configs and checkpoints write it.
+    pub fn name(self) -> &'static str {
+        NAMES.iter().find(|(s, _, _)| *s == self).map_or("", |(_, ours, _)| ours)
     }
 
     /// The display name (`COCO-17`).
@@ -155,6 +198,33 @@ impl KeypointSet {
     pub fn compatible(self, other: KeypointSet) -> bool {
         let openpose = |s: KeypointSet| matches!(s, Self::Coco18 | Self::Body25);
         self == other || (openpose(self) && openpose(other))
+    }
+}
+
+impl std::str::FromStr for KeypointSet {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        KeypointSet::from_name(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for KeypointSet {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        KeypointSet::from_name(&name).map_err(serde::de::Error::custom)
+    }
+}
+
+/// `--keypoints`: mvlift's names are listed in the help, pose2sim's are aliases; with
+/// `ignore_case = true` on the argument (as every `--keypoints` has), any case matches.
+impl clap::ValueEnum for KeypointSet {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        let (_, ours, theirs) = NAMES.iter().find(|(s, _, _)| s == self)?;
+        Some(clap::builder::PossibleValue::new(*ours).aliases(theirs.iter().copied()).help(self.label()))
     }
 }
 

@@ -53,7 +53,7 @@ fn dataset(views: &[usize], cams: usize, truth: bool) -> Dataset {
             MultiViewFrame { frame: f as u32, views, truth: t, triangulated: None }
         })
         .collect();
-    let mut d = Dataset { skeleton: SkeletonKind::Body, sequences: vec![Sequence { name: "s".into(), cameras, frames }] };
+    let mut d = Dataset { skeleton: SkeletonKind::Body, markers: false, sequences: vec![Sequence { name: "s".into(), cameras, frames }] };
     triangulate_dataset(&mut d, &TriangulateOptions::default());
     d
 }
@@ -88,7 +88,7 @@ fn statistics_match_a_hand_computation() {
         truth: None,
         triangulated: Some(tri),
     };
-    let d = Dataset { skeleton: SkeletonKind::Body, sequences: vec![Sequence { name: "h".into(), cameras: cams, frames: vec![frame] }] };
+    let d = Dataset { skeleton: SkeletonKind::Body, markers: false, sequences: vec![Sequence { name: "h".into(), cameras: cams, frames: vec![frame] }] };
     let n = Normalizer::fit(&d, &d.all_frames(), InputNorm::Pixels).unwrap();
     assert_eq!((n.mu_2d[0], n.mu_2d[1]), (20.0, -20.0));
     assert_eq!((n.sigma_2d[0], n.sigma_2d[1]), (10.0, 1.0)); // y never varies: guarded to 1

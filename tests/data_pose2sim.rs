@@ -86,7 +86,8 @@ fn format_override_is_obeyed() {
     assert!(e.contains("calibration_<seq>.json"), "{e}");
     let e = detect(&fixtures().join("panoptic/fx_seq"), DataFormat::Pose2sim).unwrap_err().to_string();
     assert!(e.contains("not a pose2sim project"), "{e}");
-    let e = detect(&fixtures(), DataFormat::Auto).unwrap_err().to_string();
+    // (tests/fixtures itself is a batch now: pose2sim finds trials at any depth)
+    let e = detect(&fixtures().join("../golden"), DataFormat::Auto).unwrap_err().to_string();
     assert!(e.contains("no known layout") && e.contains("pose2sim project"), "{e}");
 }
 
@@ -213,14 +214,17 @@ fn triangulate_writes_trc_per_sequence_from_a_project() {
     assert_eq!(s.frames_written, 3);
     let text = fs::read_to_string(out.join("fx_project.trc")).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    // frames 0..2, 18 COCO-18 markers, metres
-    assert_eq!(lines[2], "30\t30\t3\t18\tm\t30\t0\t3");
-    assert!(lines[3].starts_with("Frame#\tTime\tNose\t\t\tNeck\t\t\tRShoulder"), "{}", lines[3]);
+    // frames 0..2 (pose2sim's f_range [0, 3]), the 14 markers of pose2sim's COCO skeleton
+    // (OpenPose's COCO-18 without eyes and ears), metres
+    assert_eq!(lines[2], "30\t30\t3\t14\tm\t30\t0\t3");
+    assert!(lines[3].starts_with("Frame#\tTime\tRHip\t\t\tRKnee\t\t\tRAnkle"), "{}", lines[3]);
     assert_eq!(lines.len(), 5 + 3);
-    // the fixture's Neck is at world (0, -1500, 0) mm at frame 0 (Panoptic's -y up, cm in its
-    // generator): Y up gives (X, Y, Z) = (Y, Z, X) = (-1.5, 0, 0) m, to triangulation accuracy
+    assert!(lines[5].starts_with("1\t0.033333\t"), "Frame# from 1, time = frame / rate: {}", lines[5]);
+    // the fixture's Neck (pose2sim's 7th COCO marker) is at world (0, -1500, 0) mm at frame 0
+    // (Panoptic's -y up, cm in its generator): Y up gives (X, Y, Z) = (Y, Z, X) = (-1.5, 0, 0)
+    // m, to triangulation accuracy
     let row: Vec<f64> = lines[5].split('\t').skip(2).map(|v| v.parse().unwrap()).collect();
-    let neck = &row[3..6];
+    let neck = &row[18..21];
     assert!((neck[0] + 1.5).abs() < 2e-3 && neck[1].abs() < 2e-3 && neck[2].abs() < 2e-3, "{neck:?}");
     assert!(!out.join("fx_project/hdPose3d_stage1_coco19").exists(), "TRC replaces the body3DScene files");
 }

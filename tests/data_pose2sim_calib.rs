@@ -28,8 +28,10 @@ fn err(path: &Path) -> String {
 fn fixture_reads_to_hand_computed_cameras() {
     let cams = read_toml_calibration(&fixture()).unwrap();
     let tables: Vec<&str> = cams.iter().map(|c| c.table.as_str()).collect();
-    assert_eq!(tables, ["cam_01", "cam_02"], "sorted by table name, [metadata] skipped");
-    let c1 = &cams[0].camera;
+    // the fixture writes [cam_02] first: pose2sim pairs tables with camera folders in the file's
+    // order (computeP iterates the TOML's keys), not sorted
+    assert_eq!(tables, ["cam_02", "cam_01"], "in the file's order, [metadata] skipped");
+    let c1 = &cams[1].camera;
     assert_eq!(c1.name, "cam01");
     assert_eq!(c1.resolution, [1920, 1080]);
     assert_eq!(c1.lens, Lens::Standard);
@@ -41,7 +43,7 @@ fn fixture_reads_to_hand_computed_cameras() {
     for (got, want) in c1.r_rows().iter().zip(want) {
         assert!((got - want).abs() < 1e-6, "{:?}", c1.r_rows());
     }
-    let c2 = &cams[1].camera;
+    let c2 = &cams[0].camera;
     assert_eq!(c2.lens, Lens::Fisheye);
     assert_eq!(c2.dist, [-0.02, 0.003, -0.0004, 0.00002, 0.0], "fisheye k1..k4");
     assert_eq!(c2.resolution, [1280, 720]);
@@ -77,7 +79,7 @@ fn bad_inputs_name_file_table_and_key() {
         ("dist-count", |s| s.replace("[ -0.02, 0.003, -0.0004, 0.00002,]", "[ -0.02, 0.003, -0.0004, 0.00002, 0.1,]"), &["[cam_02].distortions", "5 numbers; expected 4"]),
         ("fisheye-type", |s| s.replace("fisheye = true", "fisheye = \"yes\""), &["[cam_02].fisheye", "true or false"]),
         ("name", |s| s.replace("name = \"cam02\"\n", ""), &["[cam_02].name", "missing"]),
-        ("dup-name", |s| s.replace("name = \"cam02\"", "name = \"cam01\""), &["[cam_02].name", "also the name of [cam_01]"]),
+        ("dup-name", |s| s.replace("name = \"cam02\"", "name = \"cam01\""), &["[cam_01].name", "also the name of [cam_02]"]),
         ("size", |s| s.replace("size = [ 1280, 720,]", "size = [ 1280.5, 720,]"), &["[cam_02].size", "whole positive"]),
         ("k-row3", |s| s.replace("[ 0.0, 0.0, 1.0,],]\ndistortions = [ -0.1", "[ 0.0, 0.1, 1.0,],]\ndistortions = [ -0.1"), &["[cam_01].matrix", "last row"]),
         ("syntax", |s| s.replace("[cam_01]", "[cam_01"), &["TOML syntax"]),

@@ -74,7 +74,7 @@ fn frame_from(cams: &[Camera], x: &[Vec3], mut noise: impl FnMut(usize, usize) -
 }
 
 fn dataset(cams: Vec<Camera>, frames: Vec<MultiViewFrame>) -> Dataset {
-    Dataset { skeleton: SkeletonKind::Body, sequences: vec![Sequence { name: "t".into(), cameras: cams, frames }] }
+    Dataset { skeleton: SkeletonKind::Body, markers: false, sequences: vec![Sequence { name: "t".into(), cameras: cams, frames }] }
 }
 
 #[test]

@@ -28,9 +28,10 @@ pub struct Args {
     /// --calibration: every view lifted and fused with the project's calibration.
     #[arg(long, conflicts_with_all = ["openpose", "calibration"])]
     pub data: Option<PathBuf>,
-    /// The detections' keypoint set (default: each file's length tells; 25 must be said for a
-    /// pose2sim project: body25 or body25b).
-    #[arg(long, value_enum)]
+    /// The detections' keypoint set, mvlift's or pose2sim's name in any case (BODY_25B, HALPE_26,
+    /// COCO_17, COCO_133...; default: the project's Config.toml `pose_model`, else each file's
+    /// length tells; 25 must be said for a pose2sim project: body25 or body25b).
+    #[arg(long, value_enum, ignore_case = true)]
     pub keypoints: Option<KeypointSet>,
     /// Output JSON file (written atomically): per frame, each camera's root-relative 3D (mm,
     /// camera frame) and, with a calibration, the fused world pose and root (mm).

@@ -64,8 +64,9 @@ pub struct Args {
     /// with its TOML calibration and `pose/camNN_json/`; no 3D truth).
     #[arg(long, value_enum, default_value_t = DataFormat::Panoptic)]
     pub layout: DataFormat,
-    /// Keypoint set of the pose2sim files (default coco18, the detections as generated).
-    #[arg(long, value_enum)]
+    /// Keypoint set of the pose2sim files, mvlift's or pose2sim's name in any case (default
+    /// coco18, the detections as generated).
+    #[arg(long, value_enum, ignore_case = true)]
     pub keypoints: Option<KeypointSet>,
     /// No progress bar.
     #[arg(long)]

@@ -2,8 +2,10 @@
 //! detections and writes the result in the Panoptic 3D format (cm), one folder per sequence:
 //! `<out>/<seq>/hdPose3d_stage1_coco19/body3DScene_%08d.json` (and `hdHand3d/` with hands), a
 //! drop-in ground truth; with `--format trc --fps F [--y-up]`, one `<out>/<seq>.trc` per sequence
-//! instead, as pose2sim writes them (see [`crate::triangulate::trc`]). Prints the error against
-//! the dataset's own 3D truth when it has one.
+//! instead, as pose2sim writes them (see [`crate::triangulate::trc`]): every marker pose2sim's
+//! skeleton of the detector's keypoint set names (feet and head included, triangulated with the
+//! same consensus as the body), under pose2sim's names. Prints the error against the dataset's
+//! own 3D truth when it has one.
 //!
 //! Output is written to `<out>.tmp-<pid>` and renamed to `<out>` at the end, so an interrupted
 //! run never leaves a folder that looks complete.
@@ -17,7 +19,8 @@ use crate::data::layout::load_dataset;
 use crate::data::panoptic::{write_body3d, write_hands3d, CameraSelection, DataFormat, LoadOptions, LoadReport};
 use crate::keypoint_sets::KeypointSet;
 use crate::skeleton::SkeletonKind;
-use crate::triangulate::trc::trc_text;
+use crate::data::markers::trc_markers;
+use crate::triangulate::trc::{trc_text, MarkerTrack};
 use crate::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions, TriangulationReport, TruthError, CORRECT_VIEW_PX, FAR_MM};
 
 #[derive(clap::Args, Debug, Clone)]
@@ -30,7 +33,8 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = DataFormat::Auto)]
     pub data_format: DataFormat,
     /// Output: `body3d` (Panoptic `body3DScene` JSON, cm, one file per frame) or `trc` (one TRC
-    /// file per sequence, metres, as pose2sim writes them; needs --fps).
+    /// file per sequence, metres, pose2sim's markers of the detector's keypoint set under its
+    /// names, as pose2sim writes them; needs --fps).
     #[arg(long, value_enum, default_value_t = OutputFormat::Body3d)]
     pub format: OutputFormat,
     /// Frame rate written into TRC files.
@@ -40,9 +44,10 @@ pub struct Args {
     /// calibration's world frame; without it, the world frame as it is.
     #[arg(long)]
     pub y_up: bool,
-    /// The detector's keypoint set (default: each file's length tells; 25 must be said for
-    /// pose2sim projects: body25 or body25b).
-    #[arg(long, value_enum)]
+    /// The detector's keypoint set, mvlift's or pose2sim's name in any case (BODY_25B, HALPE_26,
+    /// COCO_17, COCO_133...; default: a pose2sim project's Config.toml `pose_model`, else each
+    /// file's length tells; 25 must be said for pose2sim projects: body25 or body25b).
+    #[arg(long, value_enum, ignore_case = true)]
     pub keypoints: Option<KeypointSet>,
     /// Output folder (must not exist, or be empty).
     #[arg(long)]
@@ -137,7 +142,9 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         bail!("--y-up applies to --format trc (body3DScene files are in the calibration's world frame)");
     }
     args.cameras.check("--cameras")?;
+    let trc = args.format == OutputFormat::Trc;
     let opts = LoadOptions {
+        markers: trc,
         format: args.data_format,
         keypoints: args.keypoints,
         skeleton: args.skeleton,
@@ -148,6 +155,11 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     };
     let tri = TriangulateOptions { min_views: args.min_views, outlier_px: args.outlier_px, ..TriangulateOptions::default() };
     let (mut data, report) = match &args.cache {
+        // the cache holds the network's joints only, not the detector's extra markers
+        Some(_) if trc => {
+            eprintln!("--format trc reads the detections themselves (the cache does not keep the detector's extra markers)");
+            load_dataset(&args.data, &opts).with_context(|| format!("loading {}", args.data.display()))?
+        }
         // the cache stores the parsed dataset only: triangulation is what this command measures
         Some(dir) => {
             let (d, r, status) = load_cached(&args.data, &opts, None, dir)?;
@@ -169,12 +181,14 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     let _ = std::fs::remove_dir_all(&tmp);
     let (mut frames_written, mut done, mut total) = (0, 0, 0);
     std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    let names = data.skeleton.skeleton().joints;
     for seq in &data.sequences {
         let dir = tmp.join(&seq.name);
-        if args.format == OutputFormat::Trc {
+        if trc {
             let file = format!("{}.trc", seq.name);
-            std::fs::write(tmp.join(&file), trc_text(seq, &names, fps, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
+            let set = report.keypoint_sets.get(&seq.name).copied().with_context(|| format!("{}: no keypoint file with a body, so no keypoint set to name the markers by", seq.name))?;
+            let markers = trc_markers(set, data.skeleton).map_err(anyhow::Error::msg)?;
+            let track = MarkerTrack::from_sequence(seq, &markers);
+            std::fs::write(tmp.join(&file), trc_text(&track, fps, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
         }
         for f in &seq.frames {
             let pose = f.triangulated.as_ref().expect("triangulated above");

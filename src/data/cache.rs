@@ -225,7 +225,7 @@ pub fn read(path: &Path, key: u64) -> Option<(Dataset, LoadReport)> {
     if r.take(4)? != TRAILER || r.at != bytes.len() {
         return None;
     }
-    let data = Dataset { skeleton, sequences };
+    let data = Dataset { skeleton, markers: false, sequences };
     // a cache that decodes to an inconsistent dataset is not trusted
     data.check().ok()?;
     Some((data, report))

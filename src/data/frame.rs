@@ -87,6 +87,11 @@ pub struct Sequence {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Dataset {
     pub skeleton: SkeletonKind,
+    /// Whether every view and pose also holds, after the skeleton's `J` joints, the detector's
+    /// keypoints the skeleton has no joint for ([`crate::data::markers::extras`]): loaded for
+    /// TRC output only (`LoadOptions::markers`), never for training.
+    #[serde(default)]
+    pub markers: bool,
     pub sequences: Vec<Sequence>,
 }
 
@@ -98,9 +103,14 @@ pub struct FrameRef {
 }
 
 impl Dataset {
-    /// Number of joints `J` of every pose in the dataset.
+    /// Number of joints `J` of the skeleton (the network's).
     pub fn joints(&self) -> usize {
         self.skeleton.joints()
+    }
+
+    /// Length of every view's and pose's joint vectors: `J`, plus the extras with `markers`.
+    pub fn pose_len(&self) -> usize {
+        self.joints() + if self.markers { crate::data::markers::extras(self.skeleton).len() } else { 0 }
     }
 
     /// Total number of frames over all sequences.
@@ -132,11 +142,11 @@ impl Dataset {
         (&s.frames[r.frame], &s.cameras)
     }
 
-    /// Checks internal consistency: every pose has `J` joints and weights, every view's camera
+    /// Checks internal consistency: every pose has [`Dataset::pose_len`] joints and weights, every view's camera
     /// index exists, weights are in [0, 1], positions finite. Loaders and the cache call this so
     /// that later stages can index without checks.
     pub fn check(&self) -> crate::Result<()> {
-        let j = self.joints();
+        let j = self.pose_len();
         for s in &self.sequences {
             for f in &s.frames {
                 let what = || format!("sequence `{}` frame {}", s.name, f.frame);
@@ -185,6 +195,7 @@ mod tests {
         let frame = |n| MultiViewFrame { frame: n, views: vec![view.clone()], truth: Some(Pose3d::missing(BODY_JOINTS)), triangulated: None };
         Dataset {
             skeleton: SkeletonKind::Body,
+            markers: false,
             sequences: vec![
                 Sequence { name: "a".into(), cameras: vec![cam.clone()], frames: vec![frame(0), frame(1)] },
                 Sequence { name: "b".into(), cameras: vec![cam], frames: vec![frame(5)] },

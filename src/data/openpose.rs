@@ -16,6 +16,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::camera::Camera;
+use crate::data::markers::Extra;
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{BodySource, KeypointSet, SetRule};
 use crate::skeleton::{SkeletonKind, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
@@ -132,8 +133,14 @@ pub fn parse_keypoints_counted(text: &str, path: &Path, skeleton: SkeletonKind, 
 /// `rule`; also returns the file's set (`None` when it holds no body). Every person of a file
 /// must use the same set.
 pub fn parse_keypoints_as(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera, rule: SetRule) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints, Option<KeypointSet>)> {
+    parse_keypoints_with(text, path, skeleton, camera, rule, &[])
+}
+
+/// [`parse_keypoints_as`], each person also holding, after the skeleton's `J` joints, the
+/// keypoints `extras` (missing where the file's set has none: [`crate::data::markers`]).
+pub fn parse_keypoints_with(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera, rule: SetRule, extras: &[Extra]) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints, Option<KeypointSet>)> {
     let raw: RawFile = serde_json::from_str(text).map_err(|e| crate::data::json::json_error(path, text, &e, "people"))?;
-    let j = skeleton.joints();
+    let j = skeleton.joints() + extras.len();
     let mut out = Vec::with_capacity(raw.people.len());
     let mut dropped = DroppedKeypoints::default();
     let mut file_set: Option<KeypointSet> = None;
@@ -181,6 +188,11 @@ pub fn parse_keypoints_as(text: &str, path: &Path, skeleton: SkeletonKind, camer
                 for (k, &tr) in t.iter().enumerate() {
                     set_joint(&mut det, offset + k, tr, camera, &mut dropped);
                 }
+            }
+        }
+        for (e, extra) in extras.iter().enumerate() {
+            if let Some(i) = extra.source(set) {
+                set_joint(&mut det, skeleton.joints() + e, body[i], camera, &mut dropped);
             }
         }
         if det.visible() > 0 {

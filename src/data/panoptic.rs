@@ -67,6 +67,27 @@ pub struct LoadOptions {
     /// Read the 3D truth when the sequence has it.
     pub truth: bool,
     pub subject: SubjectOptions,
+    /// Keep the detector's keypoints the skeleton has no joint for (feet, head top...) after the
+    /// skeleton's joints in every view, for TRC output ([`crate::data::markers`]); never set
+    /// for training. Left out of the serialised options when false, so caches keep their keys.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub markers: bool,
+}
+
+impl LoadOptions {
+    /// The extra keypoints each view holds after the skeleton's joints (none without `markers`).
+    pub fn extras(&self) -> &'static [crate::data::markers::Extra] {
+        if self.markers {
+            crate::data::markers::extras(self.skeleton)
+        } else {
+            &[]
+        }
+    }
+
+    /// Joints per view and pose: the skeleton's, and the extras.
+    pub fn pose_len(&self) -> usize {
+        self.skeleton.joints() + self.extras().len()
+    }
 }
 
 impl Default for LoadOptions {
@@ -80,6 +101,7 @@ impl Default for LoadOptions {
             skip_bad_frames: false,
             truth: true,
             subject: SubjectOptions::default(),
+            markers: false,
         }
     }
 }
@@ -101,6 +123,15 @@ pub struct LoadReport {
     /// pose2sim: which camera folder was paired with which calibration table.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub pairing: Vec<String>,
+    /// Counted warnings of the layout: folders skipped, files ignored, and why.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
+    /// Files in the camera folders that are not keypoint frames (`*.json.old`, notes), ignored.
+    #[serde(default)]
+    pub ignored_files: usize,
+    /// Each sequence's keypoint set (where COCO-18 and BODY_25 files mix, BODY_25).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub keypoint_sets: BTreeMap<String, KeypointSet>,
     pub sequences: usize,
     /// Frames kept.
     pub frames: usize,
@@ -138,6 +169,9 @@ impl LoadReport {
                 self.pairing.push(p);
             }
         }
+        self.notes.extend(o.notes);
+        self.ignored_files += o.ignored_files;
+        self.keypoint_sets.extend(o.keypoint_sets);
         self.sequences += o.sequences;
         self.frames += o.frames;
         self.views += o.views;
@@ -163,7 +197,20 @@ impl fmt::Display for LoadReport {
             writeln!(f, "layout: {}", self.layout)?;
         }
         if !self.pairing.is_empty() {
-            writeln!(f, "camera folders -> calibration tables (sorted to sorted, as pose2sim pairs them): {}", self.pairing.join(", "))?;
+            writeln!(f, "camera folders -> calibration tables (in pose2sim's order: folders by their last number, tables as in the file): {}", self.pairing.join(", "))?;
+        }
+        for note in &self.notes {
+            writeln!(f, "note: {note}")?;
+        }
+        let mut sets: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
+        for (seq, set) in &self.keypoint_sets {
+            sets.entry(set.label()).or_default().push(seq);
+        }
+        if sets.len() > 1 {
+            let per: Vec<String> = sets.iter().map(|(set, seqs)| format!("{set} ({})", seqs.join(", "))).collect();
+            writeln!(f, "keypoint sets: {}", per.join("; "))?;
+        } else if let Some(set) = sets.keys().next() {
+            writeln!(f, "keypoint set: {set}")?;
         }
         writeln!(
             f,
@@ -205,7 +252,7 @@ impl fmt::Display for LoadReport {
 /// order. If `root` is itself a sequence folder, loads just it.
 pub fn load_dataset(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadReport)> {
     let dirs = sequence_dirs(root)?;
-    let mut data = Dataset { skeleton: opts.skeleton, sequences: Vec::new() };
+    let mut data = Dataset { skeleton: opts.skeleton, markers: opts.markers, sequences: Vec::new() };
     let mut report = LoadReport::default();
     for dir in dirs {
         let (seq, rep) = load_sequence(&dir, opts)?;
@@ -305,6 +352,10 @@ pub fn assemble_sequence(
             Ok(f) => {
                 for (c, set) in f.sets.iter().enumerate().filter_map(|(c, s)| s.map(|s| (c, s))) {
                     let &mut (first, fc, ff) = first_set.get_or_insert((set, c, *n));
+                    let widest = report.keypoint_sets.entry(name.clone()).or_insert(set);
+                    if set.len() > widest.len() {
+                        *widest = set;
+                    }
                     if !set.compatible(first) {
                         return Err(Error::data(
                             &per_camera[c][n],
@@ -360,7 +411,7 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
         people.push(match file {
             Some(p) => {
                 let text = std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?;
-                let (people, d, s) = openpose::parse_keypoints_as(&text, p, opts.skeleton, cam, rule)?;
+                let (people, d, s) = openpose::parse_keypoints_with(&text, p, opts.skeleton, cam, rule, opts.extras())?;
                 (*drop, *set) = (d, s);
                 people
             }
@@ -384,7 +435,7 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
             let bodies = read_bodies(body_file)?;
             match nearest_body(&bodies, &choice.body) {
                 Some(b) => {
-                    let mut pose = Pose3d::missing(opts.skeleton.joints());
+                    let mut pose = Pose3d::missing(opts.pose_len());
                     pose.joints[..BODY_JOINTS].copy_from_slice(&b.pose.joints);
                     pose.weight[..BODY_JOINTS].copy_from_slice(&b.pose.weight);
                     if opts.skeleton.has_hands() && hand_file.is_file() {

@@ -29,18 +29,19 @@ pub struct TableCamera {
     pub camera: Camera,
 }
 
-/// Reads a pose2sim / anipose calibration, cameras sorted by table name (the order pose2sim
-/// pairs them with the sorted camera folders), each validated as a Panoptic camera is. Errors
-/// name the file, the table and the key (`[cam_02].matrix`).
+/// Reads a pose2sim / anipose calibration, cameras in the file's order (the order pose2sim pairs
+/// them with the camera folders: `computeP` in `Pose2Sim/common.py` iterates the TOML's keys),
+/// each validated as a Panoptic camera is. Errors name the file, the table and the key
+/// (`[cam_02].matrix`).
 pub fn read_toml_calibration(path: &Path) -> Result<Vec<TableCamera>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let root: toml::Table = text.parse().map_err(|e: toml::de::Error| Error::data(path, "(TOML syntax)", e.to_string()))?;
-    let mut tables: Vec<(&String, &toml::Table)> = root
+    // the file's order (toml's `preserve_order`), not sorted: anipose's [cam_10] follows [cam_9]
+    let tables: Vec<(&String, &toml::Table)> = root
         .iter()
         .filter(|(key, _)| key.as_str() != "metadata")
         .filter_map(|(key, v)| v.as_table().map(|t| (key, t)))
         .collect();
-    tables.sort_by(|a, b| a.0.cmp(b.0));
     let mut cameras: Vec<TableCamera> = Vec::with_capacity(tables.len());
     for (table, t) in tables {
         let camera = read_camera(path, table, t)?;

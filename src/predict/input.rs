@@ -1,6 +1,7 @@
 //! The OpenPose folder `predict` reads: either one sub-folder per camera in the Panoptic layout
 //! (`DIR/hd_00_03/*_%012d_keypoints.json`, the camera named by the folder), or a single folder
-//! of keypoint files (one camera); or a pose2sim project with its calibration ([`project`]).
+//! of keypoint files (one camera); or a pose2sim project with its calibration ([`project`]),
+//! found by the loader's discovery ([`crate::data::pose2sim_layout`]), not by code of its own.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -8,9 +9,9 @@ use std::path::{Path, PathBuf};
 use crate::camera::Camera;
 use crate::data::calibration::CameraSelection;
 use crate::data::openpose::{list_frames, PersonKeypoints};
-use crate::data::pose2sim;
-use crate::data::pose2sim_calib::read_toml_calibration;
+use crate::data::{pose2sim, pose2sim_layout};
 use crate::error::{Error, Result};
+use crate::keypoint_sets::KeypointSet;
 use crate::skeleton::LEFT_HAND_OFFSET;
 
 /// One camera's keypoint files.
@@ -112,26 +113,41 @@ pub fn most_confident(people: &[PersonKeypoints], liftable: impl Fn(&PersonKeypo
         .map(|(i, _)| i)
 }
 
+/// A pose2sim project, as the loader finds it ([`pose2sim_layout::discover`]).
+pub struct Project {
+    pub input: OpenPoseInput,
+    /// The calibration's camera of each folder of `input`.
+    pub cameras: Vec<Camera>,
+    pub calibration: PathBuf,
+    /// The set its Config.toml names for 25-keypoint files (BODY_25 or BODY_25B).
+    pub twenty_five: Option<KeypointSet>,
+    /// What the discovery skipped or ignored, for the user.
+    pub notes: Vec<String>,
+}
+
 /// The camera folders of a pose2sim project (one trial: a batch is predicted trial by trial),
-/// paired with its calibration's cameras as the loader pairs them; also the calibration file.
-pub fn project(dir: &Path) -> Result<(OpenPoseInput, Vec<Camera>, PathBuf)> {
-    let trials = pose2sim::trial_dirs(dir)?;
-    let [trial] = trials.as_slice() else {
-        return Err(Error::data(dir, "--data", format!("a batch of {} trials: predict one trial at a time (--data {})", trials.len(), trials[0].display())));
+/// paired with its calibration's cameras as the loader pairs them, found by the loader's own
+/// discovery (the calibration folder, `pose-associated/`, ignored files...).
+pub fn project(dir: &Path) -> Result<Project> {
+    let found = pose2sim_layout::discover(dir)?;
+    let [trial] = found.trials.as_slice() else {
+        let list: Vec<String> = found.trials.iter().map(|t| t.dir.display().to_string()).collect();
+        return Err(Error::data(dir, "--data", format!("a batch of {} trials: predict one trial at a time (--data {})", found.trials.len(), list.join(" or --data "))));
     };
-    let calib = pose2sim::calibration_file(trial)?;
-    let tables = read_toml_calibration(&calib)?;
-    let pairs = pose2sim::pair(&calib, tables, pose2sim::camera_folders(trial)?, trial, &CameraSelection::default())?;
+    let calib = trial.calibration.path().to_path_buf();
+    let pairs = pose2sim::pair(&calib, trial.calibration.read()?, trial.cameras.clone(), &trial.dir, &CameraSelection::default())?;
     let mut folders = Vec::with_capacity(pairs.len());
     let mut cameras = Vec::with_capacity(pairs.len());
     for (t, folder) in pairs {
-        let frames = pose2sim::list_frames(&folder)?;
-        folders.push(CameraFolder { camera: Some(t.camera.name.clone()), dir: folder, frames });
+        folders.push(CameraFolder { camera: Some(t.camera.name.clone()), dir: folder.dir, frames: folder.frames });
         cameras.push(t.camera);
     }
     if folders.iter().all(|f| f.frames.is_empty()) {
-        return Err(Error::data(trial.join("pose"), "<file name>", "no keypoint files in any camera folder"));
+        return Err(Error::data(&trial.pose_dir, "<file name>", "no keypoint files in any camera folder"));
     }
+    let (twenty_five, note) = pose2sim::config_twenty_five(trial);
+    let mut notes = found.notes.clone();
+    notes.extend(note);
     let single = folders.len() == 1;
-    Ok((OpenPoseInput { root: trial.clone(), single, cameras: folders }, cameras, calib))
+    Ok(Project { input: OpenPoseInput { root: trial.dir.clone(), single, cameras: folders }, cameras, calibration: calib, twenty_five, notes })
 }

@@ -139,10 +139,12 @@ fn choose_views(people: Vec<Vec<PersonKeypoints>>, cameras: &[Camera], fuse: boo
 
 /// Lifts every frame of `opts.openpose` (see the module docs).
 pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
+    let mut layout_notes = Vec::new();
     let (input, project_cameras, calibration, rule) = match &opts.project {
         Some(dir) => {
-            let (input, cameras, calib) = input::project(dir)?;
-            (input, Some(cameras), Some(calib), SetRule::new(opts.keypoints, None))
+            let p = input::project(dir)?;
+            layout_notes = p.notes;
+            (p.input, Some(p.cameras), Some(p.calibration), SetRule::new(opts.keypoints, p.twenty_five))
         }
         None => (discover(&opts.openpose)?, None, opts.calibration.clone(), SetRule::new(opts.keypoints, Some(KeypointSet::Body25))),
     };
@@ -151,6 +153,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
     let skeleton = skeleton_kind.skeleton();
     let root = skeleton.root;
     let mut notes = lifter.notes.clone();
+    notes.extend(layout_notes);
 
     let cameras: Vec<Camera> = match (project_cameras, &calibration) {
         (Some(cameras), _) => cameras,

@@ -295,7 +295,8 @@ pub fn triangulate_frame_counted(frame: &MultiViewFrame, cameras: &[Camera], joi
 /// Fills `triangulated` of every frame of the dataset (in parallel over frames), then drops the
 /// joints of implausible bones per sequence (module docs, step 5).
 pub fn triangulate_dataset(data: &mut Dataset, opts: &TriangulateOptions) -> TriangulationReport {
-    let joints = data.joints();
+    // the skeleton's joints, and the detector's extra markers when the dataset holds them
+    let joints = data.pose_len();
     let bounds = data.skeleton.bone_bounds();
     let mut report = TriangulationReport::default();
     for seq in &mut data.sequences {

@@ -1,8 +1,14 @@
-//! TRC files (OpenSim's marker trajectories) of a triangulated sequence, laid out as pose2sim
-//! writes them: five tab-separated header lines, then one row per frame (`Frame#`, `Time`, then
-//! X, Y, Z of each marker in metres). Missing joints are empty fields, as pandas writes NaN, and
-//! frames from the first to the last triangulated one are all listed (OpenSim wants an even time
-//! base), the untriangulated ones empty.
+//! TRC files (OpenSim's marker trajectories), laid out as pose2sim 0.8 writes them (`make_trc` in
+//! `Pose2Sim/triangulation.py`): five tab-separated header lines, then one row per frame,
+//! `Frame#` counting from 1, `Time = Frame# / rate`, then X, Y, Z of each marker in metres.
+//! Missing markers are empty fields, as pandas writes NaN, and frames from the first to the last
+//! triangulated one are all listed (OpenSim wants an even time base), the untriangulated ones
+//! empty. The third line's `OrigDataStartFrame` and `OrigNumFrames` are pose2sim's
+//! `f_range[0]` and `f_range[1]`: the first frame's number and one past the last's.
+//!
+//! One file is one person's [`MarkerTrack`]: [`MarkerTrack::from_sequence`] takes a sequence's
+//! triangulated poses (loaded with the detector's markers, [`crate::data::markers`]), and a
+//! caller with several people builds one track, and writes one file, per person.
 //!
 //! Axes: the calibration's world frame as it is; with `y_up`, pose2sim's `zup2yup` permutation
 //! for OpenSim (Y up): `(X, Y, Z)_trc = (Y, Z, X)_world`, a cyclic permutation, so a right-handed
@@ -10,34 +16,63 @@
 
 use std::fmt::Write as _;
 
-use crate::data::frame::Sequence;
+use glam::Vec3;
+
+use crate::data::frame::{Pose3d, Sequence};
+use crate::data::markers::TrcMarkers;
 
 /// mvlift's millimetres to TRC's metres.
 const MM_TO_M: f64 = 1e-3;
 
-/// The TRC text of `seq`'s triangulated poses; `markers` are the joint names, `fps` the frame
-/// rate, `file_name` what the first header line names.
-pub fn trc_text(seq: &Sequence, markers: &[String], fps: f64, y_up: bool, file_name: &str) -> String {
-    let posed: Vec<_> = seq.frames.iter().filter_map(|f| f.triangulated.as_ref().map(|p| (f.frame, p))).collect();
-    let (first, last) = match (posed.first(), posed.last()) {
+/// One person's marker trajectories: names, and per frame number each marker's world position
+/// (mm) or `None` where it is missing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MarkerTrack {
+    pub names: Vec<String>,
+    /// In increasing frame number; each `(frame, positions)` holds one entry per name.
+    pub frames: Vec<(u32, Vec<Option<Vec3>>)>,
+}
+
+impl MarkerTrack {
+    /// The markers `markers` of the triangulated poses `poses` (frame number, pose with the
+    /// slots `markers` names), in frame order.
+    pub fn from_poses<'a>(markers: &TrcMarkers, poses: impl IntoIterator<Item = (u32, &'a Pose3d)>) -> Self {
+        let mut frames: Vec<(u32, Vec<Option<Vec3>>)> =
+            poses.into_iter().map(|(n, p)| (n, markers.slots.iter().map(|&s| p.has(s).then(|| p.joints[s])).collect())).collect();
+        frames.sort_by_key(|f| f.0);
+        MarkerTrack { names: markers.names.clone(), frames }
+    }
+
+    /// The track of a sequence's one subject: its triangulated poses.
+    pub fn from_sequence(seq: &Sequence, markers: &TrcMarkers) -> Self {
+        Self::from_poses(markers, seq.frames.iter().filter_map(|f| f.triangulated.as_ref().map(|p| (f.frame, p))))
+    }
+}
+
+/// The TRC text of one track; `fps` the frame rate, `file_name` what the first header line names.
+pub fn trc_text(track: &MarkerTrack, fps: f64, y_up: bool, file_name: &str) -> String {
+    let (first, last) = match (track.frames.first(), track.frames.last()) {
         (Some(a), Some(b)) => (a.0, b.0),
         _ => (0, 0),
     };
-    let rows = if posed.is_empty() { 0 } else { (last - first + 1) as usize };
+    let rows = if track.frames.is_empty() { 0 } else { (last - first + 1) as usize };
+    let markers = &track.names;
     let mut s = format!("PathFileType\t4\t(X/Y/Z)\t{file_name}\n");
     s += "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n";
-    let _ = writeln!(s, "{fps}\t{fps}\t{rows}\t{}\tm\t{fps}\t{first}\t{rows}", markers.len());
+    let _ = writeln!(s, "{fps}\t{fps}\t{rows}\t{}\tm\t{fps}\t{first}\t{}", markers.len(), first as usize + rows);
     let _ = writeln!(s, "Frame#\tTime\t{}\t\t", markers.join("\t\t\t"));
     let axes: Vec<String> = (1..=markers.len()).map(|i| format!("X{i}\tY{i}\tZ{i}")).collect();
     let _ = writeln!(s, "\t\t{}", axes.join("\t"));
-    let mut next = posed.iter().peekable();
-    for n in first..first + rows as u32 {
-        let _ = write!(s, "{n}\t{:.6}", (n - first) as f64 / fps);
-        let pose = next.next_if(|(m, _)| *m == n).map(|(_, p)| *p);
+    let mut next = track.frames.iter().peekable();
+    for (row, n) in (first..first + rows as u32).enumerate() {
+        // pose2sim: `Q.index = range(0, f_range[1] - f_range[0]) + 1`, `t = Q.index / frame_rate`
+        let frame_no = row + 1;
+        let _ = write!(s, "{frame_no}\t{:.6}", frame_no as f64 / fps);
+        let pose = next.next_if(|(m, _)| *m == n).map(|(_, p)| p);
         for j in 0..markers.len() {
-            match pose.filter(|p| p.weight[j] > 0.0) {
-                Some(p) => {
-                    let x = p.joints[j].as_dvec3() * MM_TO_M;
+            match pose.and_then(|p| p[j]) {
+                Some(x) => {
+                    let x = x.as_dvec3() * MM_TO_M;
                     let v = if y_up { [x.y, x.z, x.x] } else { x.to_array() };
                     let _ = write!(s, "\t{:.6}\t{:.6}\t{:.6}", v[0], v[1], v[2]);
                 }
@@ -52,41 +87,27 @@ pub fn trc_text(seq: &Sequence, markers: &[String], fps: f64, y_up: bool, file_n
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::data::frame::{MultiViewFrame, Pose3d};
-    use glam::Vec3;
-
-    fn frame(n: u32, joints: Option<[Vec3; 2]>) -> MultiViewFrame {
-        let triangulated = joints.map(|j| {
-            let mut p = Pose3d::missing(2);
-            p.joints.copy_from_slice(&j);
-            p.weight = vec![1.0, if j[1] == Vec3::ZERO { 0.0 } else { 1.0 }];
-            p
-        });
-        MultiViewFrame { frame: n, views: Vec::new(), truth: None, triangulated }
-    }
 
     #[test]
     fn trc_matches_pose2sim_layout_by_hand() {
-        let seq = Sequence {
-            name: "t".into(),
-            cameras: Vec::new(),
+        let track = MarkerTrack {
+            names: vec!["Nose".to_string(), "Neck".to_string()],
             frames: vec![
-                frame(4, Some([Vec3::new(1000.0, 2000.0, 3000.0), Vec3::new(-500.0, 0.0, 250.0)])),
-                frame(6, Some([Vec3::new(10.0, 20.0, 30.0), Vec3::ZERO])),
+                (4, vec![Some(Vec3::new(1000.0, 2000.0, 3000.0)), Some(Vec3::new(-500.0, 0.0, 250.0))]),
+                (6, vec![Some(Vec3::new(10.0, 20.0, 30.0)), None]),
             ],
         };
-        let names = vec!["Nose".to_string(), "Neck".to_string()];
-        let text = trc_text(&seq, &names, 50.0, false, "t.trc");
+        let text = trc_text(&track, 50.0, false, "t.trc");
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines[0], "PathFileType\t4\t(X/Y/Z)\tt.trc");
-        assert_eq!(lines[2], "50\t50\t3\t2\tm\t50\t4\t3");
+        assert_eq!(lines[2], "50\t50\t3\t2\tm\t50\t4\t7", "OrigDataStartFrame 4, OrigNumFrames = f_range[1] = 4 + 3");
         assert_eq!(lines[3], "Frame#\tTime\tNose\t\t\tNeck\t\t");
         assert_eq!(lines[4], "\t\tX1\tY1\tZ1\tX2\tY2\tZ2");
-        assert_eq!(lines[5], "4\t0.000000\t1.000000\t2.000000\t3.000000\t-0.500000\t0.000000\t0.250000");
-        assert_eq!(lines[6], "5\t0.020000\t\t\t\t\t\t", "frame 5 was not triangulated: empty");
-        assert_eq!(lines[7], "6\t0.040000\t0.010000\t0.020000\t0.030000\t\t\t", "missing joint: empty");
+        assert_eq!(lines[5], "1\t0.020000\t1.000000\t2.000000\t3.000000\t-0.500000\t0.000000\t0.250000", "Frame# 1 at 1 / rate");
+        assert_eq!(lines[6], "2\t0.040000\t\t\t\t\t\t", "frame 5 was not triangulated: empty");
+        assert_eq!(lines[7], "3\t0.060000\t0.010000\t0.020000\t0.030000\t\t\t", "missing marker: empty");
         // Y up: (X, Y, Z) = (Y, Z, X) of the world, as pose2sim's zup2yup
-        let up = trc_text(&seq, &names, 50.0, true, "t.trc");
-        assert!(up.lines().nth(5).unwrap().starts_with("4\t0.000000\t2.000000\t3.000000\t1.000000\t"), "{up}");
+        let up = trc_text(&track, 50.0, true, "t.trc");
+        assert!(up.lines().nth(5).unwrap().starts_with("1\t0.020000\t2.000000\t3.000000\t1.000000\t"), "{up}");
     }
 }

@@ -1,0 +1,418 @@
+//! Where a pose2sim project or batch keeps its trials, calibration and detections, found the way
+//! pose2sim finds them. This is the one discovery of every command: the loader
+//! ([`crate::data::pose2sim`]) and `mvlift predict` both read what [`discover`] returns.
+//!
+//! - **Trials.** A trial is a folder holding `pose/`: the root itself (a project), or any folder
+//!   below it at any depth (a batch: pose2sim 0.8's session / participant / trial, or 0.9's
+//!   session / trial). A folder beside the trials without `pose/`, or one holding a `Config.toml`
+//!   (pose2sim's mark of a level) with no trial in it, is skipped and said in the notes.
+//! - **Calibration** (`triangulate_all` in `Pose2Sim/triangulation.py`): pose2sim takes the first
+//!   folder whose name holds `calib` (any case: `calibration/`, `S00_Calibration/`) in the
+//!   session folder: `trial/../..` when it holds a `Config.toml` (0.8), `trial/..` (0.9), else the
+//!   folder pose2sim was started in. Here: the first of `trial/../..` and `trial/..` (inside the
+//!   batch) that holds both a `Config.toml` and such a folder; else the nearest folder from the
+//!   trial up to the batch's top folder (two levels above a trial given alone) that holds one.
+//!   In it, the one `*.toml`; without one, a Qualisys `*.qca.txt` converted as pose2sim's
+//!   calibration step does ([`crate::data::qualisys`]).
+//! - **Detections** (same function): the camera folders are `pose/`'s sub-folders whose name
+//!   holds `json`, ordered by the last number in their name (`sort_stringlist_by_last_number`);
+//!   their files are read from `pose-associated/<camera>/` when that holds every camera folder,
+//!   else `pose-sync/<camera>/`, else `pose/<camera>/` (pose2sim 0.9's order; 0.8 has no
+//!   `pose-sync/`). A frame is a regular file named `*.json` (pose2sim's `fnmatch '*.json'`);
+//!   anything else there (`*.json.old` copies, notes) is ignored and counted.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use crate::data::pose2sim::frame_number;
+use crate::data::pose2sim_calib::{read_toml_calibration, TableCamera};
+use crate::data::pose2sim_config::{binning_factor, trial_config, TrialConfig, CONFIG_FILE};
+use crate::data::qualisys::read_qca;
+use crate::error::{Error, Result};
+
+/// The folders a trial's detections may be read from, in pose2sim's order of preference.
+pub const POSE_DIRS: [&str; 3] = ["pose-associated", "pose-sync", "pose"];
+
+/// How deep below the batch's top folder trials are looked for (pose2sim's deepest is 2).
+const MAX_DEPTH: usize = 8;
+
+/// How many file names a note lists before "...".
+const SHOWN: usize = 3;
+
+/// One camera's folder of keypoint files.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraDir {
+    /// The folder's name under `pose/` (`cam01_json`).
+    pub name: String,
+    /// The folder read (under `pose-associated/`, `pose-sync/` or `pose/`).
+    pub dir: PathBuf,
+    /// Frame number -> file.
+    pub frames: BTreeMap<u32, PathBuf>,
+}
+
+/// A trial's calibration file.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CalibrationFile {
+    /// pose2sim / anipose TOML.
+    Toml(PathBuf),
+    /// Qualisys `.qca.txt`, with the binning factor of the session's Config.toml.
+    Qualisys { file: PathBuf, binning: f64 },
+}
+
+impl CalibrationFile {
+    pub fn path(&self) -> &Path {
+        match self {
+            Self::Toml(p) | Self::Qualisys { file: p, .. } => p,
+        }
+    }
+
+    /// Its cameras, in the order pose2sim pairs them with the camera folders.
+    pub fn read(&self) -> Result<Vec<TableCamera>> {
+        match self {
+            Self::Toml(p) => read_toml_calibration(p),
+            Self::Qualisys { file, binning } => read_qca(file, *binning),
+        }
+    }
+
+    /// The file and, for Qualisys, how it is read.
+    pub fn describe(&self) -> String {
+        match self {
+            Self::Toml(p) => p.display().to_string(),
+            Self::Qualisys { file, binning } => format!("{} (Qualisys, converted as pose2sim's calibration step does, binning factor {binning})", file.display()),
+        }
+    }
+}
+
+/// One trial: a sequence.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trial {
+    pub dir: PathBuf,
+    /// The sequence's name: the folder's, or its path below the batch when two share a name.
+    pub name: String,
+    pub calibration: CalibrationFile,
+    /// The folder the detections are read from (`pose-associated/`, `pose-sync/` or `pose/`).
+    pub pose_dir: PathBuf,
+    /// In pose2sim's order (by the last number of the folder name).
+    pub cameras: Vec<CameraDir>,
+    /// What its Config.toml files say.
+    pub config: TrialConfig,
+}
+
+/// A pose2sim project (one trial at the root) or batch, as found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Discovery {
+    pub root: PathBuf,
+    /// The root itself is the one trial.
+    pub project: bool,
+    /// Sorted by path.
+    pub trials: Vec<Trial>,
+    /// Counted warnings: what was skipped or ignored, and why.
+    pub notes: Vec<String>,
+    /// Files in camera folders that are not JSON frames.
+    pub ignored_files: usize,
+}
+
+/// Whether a folder name marks a calibration folder, as pose2sim tests it (`'calib' in c.lower()`).
+pub fn is_calib_name(name: &str) -> bool {
+    name.to_lowercase().contains("calib")
+}
+
+fn name_of(p: &Path) -> String {
+    p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
+}
+
+/// The sub-folders of `dir`, sorted; hidden ones (`.git`) left out.
+fn sub_dirs(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let path = entry.map_err(|e| Error::io(dir, e))?.path();
+        if path.is_dir() && !name_of(&path).starts_with('.') {
+            out.push(path);
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+fn calib_dirs(dir: &Path) -> Result<Vec<PathBuf>> {
+    Ok(sub_dirs(dir)?.into_iter().filter(|d| is_calib_name(&name_of(d))).collect())
+}
+
+/// The trial folders under `root` (module docs), and the folders skipped as trials without `pose/`.
+fn find_trials(root: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
+    if root.join("pose").is_dir() {
+        return Ok((vec![root.to_path_buf()], Vec::new()));
+    }
+    let mut trials = Vec::new();
+    let mut levels_without_pose = Vec::new();
+    let mut stack = vec![(root.to_path_buf(), 0)];
+    while let Some((dir, depth)) = stack.pop() {
+        for sub in sub_dirs(&dir)? {
+            if is_calib_name(&name_of(&sub)) {
+                continue;
+            }
+            if sub.join("pose").is_dir() {
+                trials.push(sub);
+            } else if depth + 1 < MAX_DEPTH {
+                if sub.join(CONFIG_FILE).is_file() {
+                    levels_without_pose.push(sub.clone());
+                }
+                stack.push((sub, depth + 1));
+            }
+        }
+    }
+    trials.sort();
+    let holds_trial = |d: &Path| trials.iter().any(|t| t.starts_with(d));
+    // a Config.toml level with no trial in it and no deeper level: a trial without pose/
+    let mut skipped: Vec<PathBuf> = levels_without_pose
+        .iter()
+        .filter(|d| !holds_trial(d) && !levels_without_pose.iter().any(|o| o != *d && o.starts_with(d)))
+        .cloned()
+        .collect();
+    // and the trials' siblings without pose/ (none of them holding a trial)
+    let mut parents: Vec<&Path> = trials.iter().filter_map(|t| t.parent()).collect();
+    parents.dedup();
+    for p in parents {
+        for sib in sub_dirs(p)? {
+            if !is_calib_name(&name_of(&sib)) && !holds_trial(&sib) && !skipped.iter().any(|s| sib.starts_with(s) || s.starts_with(&sib)) {
+                skipped.push(sib);
+            }
+        }
+    }
+    skipped.sort();
+    Ok((trials, skipped))
+}
+
+/// The session folder of `trial` and its calibration folder (module docs).
+fn find_calibration(root: &Path, trial: &Path) -> Result<PathBuf> {
+    let inside = |d: &Path| d.starts_with(root);
+    // pose2sim: the session is `../..` (0.8) or `..` (0.9) when it holds a Config.toml
+    for up in [2, 1] {
+        if let Some(d) = trial.ancestors().nth(up).filter(|d| inside(d) && d.join(CONFIG_FILE).is_file()) {
+            if !calib_dirs(d)?.is_empty() {
+                return pick_calib_dir(d);
+            }
+        }
+    }
+    // else the nearest folder holding one, as if pose2sim were started there; a trial given
+    // alone may find it up to its session (`../..`), whatever the path it was given by
+    let searched: Vec<PathBuf> = if trial == root {
+        let abs = trial.canonicalize().map_err(|e| Error::io(trial, e))?;
+        abs.ancestors().take(3).map(Path::to_path_buf).collect()
+    } else {
+        trial.ancestors().take_while(|d| inside(d)).map(Path::to_path_buf).collect()
+    };
+    for d in &searched {
+        if d.is_dir() && !calib_dirs(d)?.is_empty() {
+            return pick_calib_dir(d);
+        }
+    }
+    let places: Vec<String> = searched.iter().map(|d| d.display().to_string()).collect();
+    Err(Error::data(
+        trial,
+        "calibration folder",
+        format!("none found: pose2sim takes a folder whose name holds `calib` (calibration/, S00_Calibration/) in the session folder; there is none in {}", places.join(", ")),
+    ))
+}
+
+/// The calibration folder among `session`'s: the only one, or the only one holding a file.
+fn pick_calib_dir(session: &Path) -> Result<PathBuf> {
+    let mut dirs = calib_dirs(session)?;
+    if dirs.len() > 1 {
+        let with_file: Vec<PathBuf> = dirs.iter().filter(|d| calibration_candidates(d).is_ok_and(|(t, q)| !t.is_empty() || !q.is_empty())).cloned().collect();
+        if with_file.len() != 1 {
+            let names: Vec<String> = dirs.iter().map(|d| name_of(d)).collect();
+            return Err(Error::data(session, "calibration folder", format!("{} folders whose name holds `calib` ({}); pose2sim would take any one of them: keep one", dirs.len(), names.join(", "))));
+        }
+        dirs = with_file;
+    }
+    Ok(dirs.remove(0))
+}
+
+/// The `*.toml` and `*.qca.txt*` files of a calibration folder, sorted.
+fn calibration_candidates(dir: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
+    let (mut tomls, mut qcas) = (Vec::new(), Vec::new());
+    for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let path = entry.map_err(|e| Error::io(dir, e))?.path();
+        let name = name_of(&path);
+        if !path.is_file() {
+            continue;
+        }
+        if name.ends_with(".toml") {
+            tomls.push(path);
+        } else if name.contains(".qca.txt") {
+            qcas.push(path);
+        }
+    }
+    tomls.sort();
+    qcas.sort();
+    Ok((tomls, qcas))
+}
+
+/// The calibration file of a calibration folder: its one TOML, else its one Qualisys file.
+fn calibration_file(dir: &Path) -> Result<CalibrationFile> {
+    let (mut tomls, mut qcas) = calibration_candidates(dir)?;
+    let names = |v: &[PathBuf]| v.iter().map(|p| name_of(p)).collect::<Vec<_>>().join(", ");
+    match (tomls.len(), qcas.len()) {
+        (1, _) => Ok(CalibrationFile::Toml(tomls.remove(0))),
+        (0, 1) => {
+            let session = dir.parent().unwrap_or(dir);
+            Ok(CalibrationFile::Qualisys { file: qcas.remove(0), binning: binning_factor(session)? })
+        }
+        (0, 0) => Err(Error::data(dir, "*.toml", "no calibration file; expected exactly one (pose2sim's Calib_*.toml, or a Qualisys Calib.qca.txt that pose2sim converts)")),
+        (0, n) => Err(Error::data(dir, "*.qca.txt", format!("{n} Qualisys files ({}) and no TOML; expected exactly one: move the others away", names(&qcas)))),
+        (n, _) => Err(Error::data(dir, "*.toml", format!("{n} calibration files ({}); expected exactly one: move the others away", names(&tomls)))),
+    }
+}
+
+/// pose2sim's order of camera folders: by the last number in the name (then by name; pose2sim
+/// cannot read a name without digits, which goes last here).
+fn last_number(name: &str) -> Option<u64> {
+    let end = name.rfind(|c: char| c.is_ascii_digit())? + 1;
+    let start = name[..end].rfind(|c: char| !c.is_ascii_digit()).map_or(0, |i| i + 1);
+    name[start..end].parse().ok()
+}
+
+/// The camera folder names of a trial (`pose/`'s sub-folders holding `json`), in pose2sim's
+/// order, and the folder the frames are read from.
+fn camera_names(trial: &Path, notes: &mut Vec<String>) -> Result<(Vec<String>, PathBuf)> {
+    let pose = trial.join("pose");
+    let (mut names, mut other) = (Vec::new(), Vec::new());
+    for d in sub_dirs(&pose)? {
+        let n = name_of(&d);
+        if n.contains("json") {
+            names.push(n);
+        } else {
+            other.push(n);
+        }
+    }
+    if !other.is_empty() {
+        notes.push(format!("{}: {} folders in pose/ without `json` in their name are not camera folders (pose2sim's rule) and were not read: {}", trial.display(), other.len(), other.join(", ")));
+    }
+    if names.is_empty() {
+        return Err(Error::data(&pose, "<camera folders>", "no camera folder: pose2sim reads the sub-folders whose name holds `json` (cam01_json, ...)"));
+    }
+    names.sort_by(|a, b| last_number(a).unwrap_or(u64::MAX).cmp(&last_number(b).unwrap_or(u64::MAX)).then_with(|| a.cmp(b)));
+    for candidate in &POSE_DIRS[..2] {
+        let dir = trial.join(candidate);
+        if !dir.is_dir() {
+            continue;
+        }
+        let missing: Vec<&String> = names.iter().filter(|n| !dir.join(n).is_dir()).collect();
+        if missing.is_empty() {
+            return Ok((names, dir));
+        }
+        let m: Vec<&str> = missing.iter().map(|s| s.as_str()).collect();
+        notes.push(format!("{}: {candidate}/ lacks {}: not read (pose2sim too reads it only with every camera folder of pose/)", trial.display(), m.join(", ")));
+    }
+    Ok((names, pose))
+}
+
+/// The frames of one camera folder, and the names of the files that are not JSON frames.
+/// Errors name a `.json` file without a frame number, or two files claiming one frame.
+pub fn camera_frames(dir: &Path) -> Result<(BTreeMap<u32, PathBuf>, Vec<String>)> {
+    let mut frames = BTreeMap::new();
+    let mut ignored = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let entry = entry.map_err(|e| Error::io(dir, e))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        // a regular file (a FIFO or a socket named like a frame would block the reader)
+        let regular = entry.path().metadata().is_ok_and(|m| m.is_file());
+        match frame_number(&name).filter(|_| regular) {
+            None => ignored.push(name),
+            Some(Err(why)) => {
+                return Err(Error::data(entry.path(), "<file name>", format!("no frame number ({why}): expected <anything><frame number>.json, e.g. cam01.0004.json")))
+            }
+            Some(Ok(n)) => {
+                if let Some(prev) = frames.insert(n, entry.path()) {
+                    return Err(Error::data(dir, "<file name>", format!("two files for frame {n}: {} and {name}", prev.display())));
+                }
+            }
+        }
+    }
+    ignored.sort();
+    Ok((frames, ignored))
+}
+
+/// One trial's calibration, camera folders and frames.
+fn read_trial(root: &Path, dir: PathBuf, out: &mut Discovery) -> Result<Trial> {
+    let calibration = calibration_file(&find_calibration(root, &dir)?)?;
+    let (names, pose_dir) = camera_names(&dir, &mut out.notes)?;
+    let mut cameras = Vec::with_capacity(names.len());
+    let mut ignored = Vec::new();
+    for name in names {
+        let cam_dir = pose_dir.join(&name);
+        let (frames, skipped) = camera_frames(&cam_dir)?;
+        if frames.is_empty() {
+            out.notes.push(format!("{}: camera folder {} holds no JSON frame: its camera contributes no view", dir.display(), cam_dir.display()));
+        }
+        ignored.extend(skipped.into_iter().map(|f| format!("{name}/{f}")));
+        cameras.push(CameraDir { name, dir: cam_dir, frames });
+    }
+    if !ignored.is_empty() {
+        let more = if ignored.len() > SHOWN { ", ..." } else { "" };
+        out.notes.push(format!(
+            "{}: ignored {} files in the camera folders that are not JSON frames (*.json.old, notes): {}{more}",
+            dir.display(),
+            ignored.len(),
+            ignored[..ignored.len().min(SHOWN)].join(", ")
+        ));
+        out.ignored_files += ignored.len();
+    }
+    let config = trial_config(root, &dir)?;
+    Ok(Trial { name: name_of(&dir), dir, calibration, pose_dir, cameras, config })
+}
+
+/// Whether `root` holds something of a pose2sim project (a `pose/` or a calibration folder or a
+/// `Config.toml` here, or a trial below), so that [`discover`]'s error is the one to show.
+pub fn looks_like(root: &Path) -> bool {
+    let here = root.join("pose").is_dir() || root.join(CONFIG_FILE).is_file() || calib_dirs(root).is_ok_and(|d| !d.is_empty());
+    here || find_trials(root).is_ok_and(|(t, _)| !t.is_empty())
+}
+
+/// Finds the pose2sim project or batch under `root` (module docs). An error says what is there
+/// and what is missing.
+pub fn discover(root: &Path) -> Result<Discovery> {
+    if !root.is_dir() {
+        return Err(Error::data(root, "<folder>", "not a folder"));
+    }
+    let (dirs, skipped) = find_trials(root)?;
+    if dirs.is_empty() {
+        let why = match calib_dirs(root)?.first() {
+            Some(c) => format!("a calibration folder ({}) but no trial: no pose/ folder here or in the folders below (pose2sim's trials hold pose/<camera>_json/)", name_of(c)),
+            None => "not a pose2sim project (calibration/ and pose/ here) nor a batch (trials <trial>/pose/ below, with a calibration folder here or in each trial)".into(),
+        };
+        return Err(Error::data(root, "calibration/, pose/", why));
+    }
+    let mut out = Discovery { root: root.to_path_buf(), project: dirs.len() == 1 && dirs[0] == root, trials: Vec::new(), notes: Vec::new(), ignored_files: 0 };
+    if !skipped.is_empty() {
+        let names: Vec<String> = skipped.iter().map(|d| d.strip_prefix(root).unwrap_or(d).display().to_string()).collect();
+        out.notes.push(format!("{} folders beside the trials hold no pose/ and were skipped: {}", skipped.len(), names.join(", ")));
+    }
+    for dir in dirs {
+        let trial = read_trial(root, dir, &mut out)?;
+        out.trials.push(trial);
+    }
+    // two trials of one name (P01/T01, P02/T01): named by their path below the batch
+    let names: Vec<String> = out.trials.iter().map(|t| t.name.clone()).collect();
+    for t in &mut out.trials {
+        if names.iter().filter(|n| **n == t.name).count() > 1 {
+            let rel = t.dir.strip_prefix(root).unwrap_or(&t.dir);
+            t.name = rel.components().map(|c| c.as_os_str().to_string_lossy().into_owned()).collect::<Vec<_>>().join("_");
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn camera_folders_sort_by_their_last_number() {
+        let mut names = vec!["cam10_json", "cam2_json", "cam_01_json", "json"];
+        names.sort_by(|a, b| last_number(a).unwrap_or(u64::MAX).cmp(&last_number(b).unwrap_or(u64::MAX)).then_with(|| a.cmp(b)));
+        assert_eq!(names, ["cam_01_json", "cam2_json", "cam10_json", "json"]);
+        assert!(is_calib_name("S00_Calibration") && is_calib_name("calib") && !is_calib_name("pose"));
+    }
+}

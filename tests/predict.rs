@@ -252,3 +252,40 @@ fn gpu_lifts_match_the_cpu_reference() {
     // times sigma_X of a few hundred mm gives errors of a few 1e-4 mm; 1e-2 mm leaves room.
     mvlift::tolerance::assert_close("pose_camera (gpu vs cpu)", &flat(&gpu), &flat(&cpu), mvlift::tolerance::Tolerance::new(1e-2, 1e-4));
 }
+
+fn pose2sim_fixture(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/pose2sim").join(name)
+}
+
+/// `--data` finds a pose2sim project with the loader's own discovery: a trial of a 0.8 batch
+/// given alone (the Qualisys calibration two levels up, BODY_25B from the session's Config.toml,
+/// pose-associated/ read); a batch is refused with its trials listed; what the discovery skips
+/// is said in the notes.
+#[test]
+fn a_pose2sim_trial_is_found_as_the_loader_finds_it() {
+    let t = trained("predict");
+    let batch = pose2sim_fixture("fx_batch");
+    let trial = batch.join("S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial");
+    let mut o = options(&t.checkpoint, Path::new(""), None);
+    o.project = Some(trial.clone());
+    let p = predict(&o).unwrap();
+    assert!(p.calibration.as_deref().is_some_and(|c| c.ends_with("S00_Calibration/Calib.qca.txt")), "{:?}", p.calibration);
+    assert_eq!(p.cameras, ["cam_01", "cam_02", "cam_03", "cam_04"]);
+    assert_eq!((p.counts.frames_written, p.counts.frames_fused), (4, 4), "{:?}", p.counts);
+    assert_eq!(p.counts.multi_person_files, 0, "pose-associated/ holds the subject alone");
+
+    o.project = Some(batch.clone());
+    let e = predict(&o).unwrap_err().to_string();
+    assert!(e.contains("a batch of 2 trials") && e.contains("S00_P00_T00_StaticTrial") && e.contains("S00_P00_T01_BalancingTrial"), "{e}");
+
+    // an empty camera folder is said, not dropped silently
+    let dir = scratch("p2s-empty-camera").join("halpe");
+    copy_dir(&pose2sim_fixture("fx_halpe"), &dir);
+    for f in std::fs::read_dir(dir.join("pose-sync/cam04_json")).unwrap() {
+        std::fs::remove_file(f.unwrap().path()).unwrap();
+    }
+    o.project = Some(dir);
+    let p = predict(&o).unwrap();
+    assert!(p.notes.iter().any(|n| n.contains("cam04_json holds no JSON frame")), "{:?}", p.notes);
+    assert_eq!(p.counts.frames_fused, 3);
+}

@@ -19,7 +19,7 @@ use crate::data::calibration::CameraSelection;
 use crate::data::frame::Dataset;
 use crate::data::panoptic::{assemble_sequence, LoadOptions, LoadReport};
 use crate::data::pose2sim_calib::TableCamera;
-use crate::data::pose2sim_layout::{discover, CameraDir, Discovery, Trial};
+use crate::data::pose2sim_layout::{discover, CalibrationFile, CameraDir, Discovery, Trial};
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
 
@@ -74,6 +74,13 @@ pub fn source_paths(found: &Discovery) -> Vec<PathBuf> {
         let mut paths = vec![t.calibration.path().to_path_buf(), t.pose_dir.clone()];
         if let Some(m) = &t.config.pose_model {
             paths.push(m.file.clone());
+        }
+        // a Qualisys file's binning factor comes from its session's Config.toml
+        if let (CalibrationFile::Qualisys { file, .. }, Some(session)) = (&t.calibration, t.calibration.path().parent().and_then(Path::parent)) {
+            let config = session.join(crate::data::pose2sim_config::CONFIG_FILE);
+            if config.is_file() && file.is_file() {
+                paths.push(config);
+            }
         }
         for p in paths {
             if !out.contains(&p) {

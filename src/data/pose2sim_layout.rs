@@ -10,8 +10,8 @@
 //!   folder whose name holds `calib` (any case: `calibration/`, `S00_Calibration/`) in the
 //!   session folder: `trial/../..` when it holds a `Config.toml` (0.8), `trial/..` (0.9), else the
 //!   folder pose2sim was started in. Here: the first of `trial/../..` and `trial/..` (inside the
-//!   batch) that holds both a `Config.toml` and such a folder; else the nearest folder from the
-//!   trial up to the batch's top folder (two levels above a trial given alone) that holds one.
+//!   batch, or above a trial given alone) that holds both a `Config.toml` and such a folder; else
+//!   the nearest folder from the trial up to the batch's top folder that holds one.
 //!   In it, the one `*.toml`; without one, a Qualisys `*.qca.txt` converted as pose2sim's
 //!   calibration step does ([`crate::data::qualisys`]).
 //! - **Detections** (same function): the camera folders are `pose/`'s sub-folders whose name
@@ -185,25 +185,23 @@ fn find_trials(root: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
 
 /// The session folder of `trial` and its calibration folder (module docs).
 fn find_calibration(root: &Path, trial: &Path) -> Result<PathBuf> {
-    let inside = |d: &Path| d.starts_with(root);
+    // a trial given alone may belong to a session above it: climb from its real path
+    let alone = trial == root;
+    let here = if alone { trial.canonicalize().map_err(|e| Error::io(trial, e))? } else { trial.to_path_buf() };
+    let inside = |d: &Path| alone || d.starts_with(root);
     // pose2sim: the session is `../..` (0.8) or `..` (0.9) when it holds a Config.toml
     for up in [2, 1] {
-        if let Some(d) = trial.ancestors().nth(up).filter(|d| inside(d) && d.join(CONFIG_FILE).is_file()) {
+        if let Some(d) = here.ancestors().nth(up).filter(|d| inside(d) && d.join(CONFIG_FILE).is_file()) {
             if !calib_dirs(d)?.is_empty() {
                 return pick_calib_dir(d);
             }
         }
     }
-    // else the nearest folder holding one, as if pose2sim were started there; a trial given
-    // alone may find it up to its session (`../..`), whatever the path it was given by
-    let searched: Vec<PathBuf> = if trial == root {
-        let abs = trial.canonicalize().map_err(|e| Error::io(trial, e))?;
-        abs.ancestors().take(3).map(Path::to_path_buf).collect()
-    } else {
-        trial.ancestors().take_while(|d| inside(d)).map(Path::to_path_buf).collect()
-    };
+    // else the nearest folder holding one, as if pose2sim were started there (never above the
+    // folder given, where unrelated folders may hold `calib` in their name)
+    let searched: Vec<&Path> = trial.ancestors().take_while(|d| d.starts_with(root)).collect();
     for d in &searched {
-        if d.is_dir() && !calib_dirs(d)?.is_empty() {
+        if !calib_dirs(d)?.is_empty() {
             return pick_calib_dir(d);
         }
     }
@@ -211,7 +209,10 @@ fn find_calibration(root: &Path, trial: &Path) -> Result<PathBuf> {
     Err(Error::data(
         trial,
         "calibration folder",
-        format!("none found: pose2sim takes a folder whose name holds `calib` (calibration/, S00_Calibration/) in the session folder; there is none in {}", places.join(", ")),
+        format!(
+            "none found: pose2sim takes a folder whose name holds `calib` (calibration/, S00_Calibration/) in the session folder (the trial's, or `..` or `../..` when a Config.toml is there); there is none in {}",
+            places.join(", ")
+        ),
     ))
 }
 

@@ -11,7 +11,7 @@
 //! | COCO-WholeBody-133 | 133 | MMPose / RTMPose `coco_wholebody` | shoulders' midpoint | 91..112 left, 112..133 right |
 //!
 //! Feet, face, head-top and hip-centre points have no COCO-18 counterpart and are dropped from
-//! the network's skeleton (the TRC output keeps them: [`crate::data::markers`]). The JSON body
+//! the network's skeleton (the TRC output keeps them: see the markers module of `data`). The JSON body
 //! array's length tells the set apart, except 25 (BODY_25 or BODY_25B), which needs `keypoints`
 //! to be given. Mappings are computed by joint name from the lists below (written from each
 //! format's definition) and the tests check them index by index.

@@ -123,8 +123,9 @@ fn check_against_truth(trc: &Trc, trial: &str, fold: impl Fn([f64; 3]) -> [f64; 
 
 #[test]
 fn a_batch_trc_has_pose2sims_body_25b_markers_feet_and_head_included() {
-    // no --keypoints: the batch's Config.toml says BODY_25B; the calibration is a Qualisys file
-    let out = triangulate("batch", &fixtures().join("fx_batch"), &["--fps", "60"]);
+    // no --keypoints nor --fps: the batch's Config.toml says BODY_25B at 60 fps; the calibration
+    // is a Qualisys file
+    let out = triangulate("batch", &fixtures().join("fx_batch"), &[]);
     let text = std::fs::read_to_string(out.join("S00_P00_T01_BalancingTrial.trc")).unwrap();
     let trc = read_trc_as_pose2sim(&text).unwrap();
     assert_eq!(trc.markers, BODY_25B);
@@ -161,7 +162,7 @@ fn a_halpe_26_trc_in_opensims_axes_from_pose_sync() {
 #[test]
 fn the_reader_rejects_what_pose2sim_would() {
     let good = "PathFileType\t4\t(X/Y/Z)\tt.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n30\t30\t1\t1\tm\t30\t0\t1\nFrame#\tTime\tNose\t\t\n\t\tX1\tY1\tZ1\n1\t0.033333\t1\t2\t3\n";
-    assert!(read_trc_as_pose2sim(&good).is_ok());
+    assert!(read_trc_as_pose2sim(good).is_ok());
     assert!(read_trc_as_pose2sim(&good.replace("1\t0.033333\t1\t2\t3", "1\t0.033333\t1\t2\t3\t")).is_err(), "an extra field");
     assert!(read_trc_as_pose2sim(&good.replace("Nose\t\t", "Nose\t\t\tNeck\t\t")).is_err(), "a marker without columns");
 }

@@ -11,11 +11,13 @@
 //! run never leaves a folder that looks complete.
 
 use anyhow::{bail, Context};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::data::cache::{load_cached, CacheStatus};
-use crate::data::layout::load_dataset;
+use crate::data::layout::{detect, load_dataset, Layout};
+use crate::data::pose2sim_layout::discover;
 use crate::data::panoptic::{write_body3d, write_hands3d, CameraSelection, DataFormat, LoadOptions, LoadReport};
 use crate::keypoint_sets::KeypointSet;
 use crate::skeleton::SkeletonKind;
@@ -37,7 +39,8 @@ pub struct Args {
     /// names, as pose2sim writes them; needs --fps).
     #[arg(long, value_enum, default_value_t = OutputFormat::Body3d)]
     pub format: OutputFormat,
-    /// Frame rate written into TRC files.
+    /// Frame rate written into TRC files (default: a pose2sim project's Config.toml
+    /// `[project] frame_rate`).
     #[arg(long)]
     pub fps: Option<f64>,
     /// TRC axes as pose2sim writes them for OpenSim (Y up): (X, Y, Z) = (Y, Z, X) of the
@@ -100,9 +103,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let s = crate::threads::install(args.threads, || execute(&args))??;
     println!("{}", s.report);
     println!(
-        "triangulated {} of {} joints in {} frames in {:.2} s; wrote {}",
+        "triangulated {} of {} {} in {} frames in {:.2} s; wrote {}",
         s.joints_triangulated,
         s.joints_total,
+        if args.format == OutputFormat::Trc { "markers" } else { "joints" },
         s.frames_written,
         s.seconds_triangulating,
         args.out.display()
@@ -134,15 +138,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     check_out(&args.out)?;
     let fps = match (args.format, args.fps) {
-        (OutputFormat::Trc, None) => bail!("--format trc needs --fps (the capture's frame rate)"),
+        // a pose2sim project says it: each trial's Config.toml `[project] frame_rate`
+        (OutputFormat::Trc, None) => None,
         (_, Some(f)) if !(f.is_finite() && f > 0.0) => bail!("--fps {f}: must be a positive frame rate"),
-        (_, f) => f.unwrap_or(0.0),
+        (_, f) => f,
     };
     if args.y_up && args.format != OutputFormat::Trc {
         bail!("--y-up applies to --format trc (body3DScene files are in the calibration's world frame)");
     }
     args.cameras.check("--cameras")?;
     let trc = args.format == OutputFormat::Trc;
+    let config_rates = match (trc, fps) {
+        (true, None) => trc_config_rates(&args.data, args.data_format)?,
+        _ => BTreeMap::new(),
+    };
     let opts = LoadOptions {
         markers: trc,
         format: args.data_format,
@@ -188,16 +197,19 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
             let set = report.keypoint_sets.get(&seq.name).copied().with_context(|| format!("{}: no keypoint file with a body, so no keypoint set to name the markers by", seq.name))?;
             let markers = trc_markers(set, data.skeleton).map_err(anyhow::Error::msg)?;
             let track = MarkerTrack::from_sequence(seq, &markers);
-            std::fs::write(tmp.join(&file), trc_text(&track, fps, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
+            let rate = fps.or_else(|| config_rates.get(&seq.name).copied()).with_context(|| format!("{}: no frame rate", seq.name))?;
+            std::fs::write(tmp.join(&file), trc_text(&track, rate, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
+            // counted over the TRC's markers (the extras a set lacks are no markers of it)
+            done += track.frames.iter().map(|(_, m)| m.iter().flatten().count()).sum::<usize>();
+            total += track.frames.len() * track.names.len();
+            frames_written += track.frames.len();
+            continue;
         }
         for f in &seq.frames {
             let pose = f.triangulated.as_ref().expect("triangulated above");
             done += pose.weight.iter().filter(|&&w| w > 0.0).count();
             total += pose.len();
             frames_written += 1;
-            if args.format == OutputFormat::Trc {
-                continue;
-            }
             write_body3d(&dir.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{:08}.json", f.frame)), pose)?;
             if data.skeleton.has_hands() {
                 write_hands3d(&dir.join("hdHand3d").join(format!("handRecon3D_hd{:08}.json", f.frame)), pose)?;
@@ -218,6 +230,24 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         error: error_vs_truth(&data),
         joint_names: data.skeleton.skeleton().joints,
     })
+}
+
+/// Each trial's frame rate from its Config.toml (`[project] frame_rate`), for a TRC without
+/// `--fps`: every trial must have one.
+fn trc_config_rates(data: &Path, format: DataFormat) -> anyhow::Result<BTreeMap<String, f64>> {
+    let needs = "--format trc needs --fps (the capture's frame rate)";
+    if detect(data, format)? != Layout::Pose2sim {
+        bail!("{needs}");
+    }
+    let found = discover(data)?;
+    let mut out = BTreeMap::new();
+    for t in &found.trials {
+        match &t.config.frame_rate {
+            Some(r) => out.insert(t.name.clone(), r.value),
+            None => bail!("{needs}, or [project] frame_rate in the pose2sim project's Config.toml ({} has none)", t.dir.display()),
+        };
+    }
+    Ok(out)
 }
 
 fn check_out(out: &Path) -> anyhow::Result<()> {

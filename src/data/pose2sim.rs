@@ -23,17 +23,6 @@ use crate::data::pose2sim_layout::{discover, CalibrationFile, CameraDir, Discove
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
 
-/// Frame number of a pose2sim keypoint file name: the last group of digits before `.json`
-/// (`cam01.0004.json` -> 4, `cam01_000000000004_keypoints.json` -> 4). `None` for files that
-/// are not `.json`; `Some(Err)` for a `.json` name without a frame number.
-pub fn frame_number(file_name: &str) -> Option<std::result::Result<u32, String>> {
-    let stem = file_name.strip_suffix(".json")?;
-    let end = stem.rfind(|c: char| c.is_ascii_digit()).map(|i| i + 1);
-    let Some(end) = end else { return Some(Err("no digits".into())) };
-    let start = stem[..end].rfind(|c: char| !c.is_ascii_digit()).map_or(0, |i| i + 1);
-    Some(stem[start..end].parse::<u32>().map_err(|e| format!("`{}`: {e}", &stem[start..end])))
-}
-
 /// Pairs the camera folders (in pose2sim's order) with the calibration's tables (in the file's
 /// order), one to one, and keeps the cameras `select` names (by calibration `name`).
 pub fn pair(calib: &Path, tables: Vec<TableCamera>, folders: Vec<CameraDir>, trial: &Path, select: &CameraSelection) -> Result<Vec<(TableCamera, CameraDir)>> {
@@ -133,19 +122,4 @@ pub fn load_project(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadRep
     report.ignored_files = found.ignored_files;
     data.check()?;
     Ok((data, report))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn frame_number_is_the_last_group_of_digits() {
-        assert_eq!(frame_number("cam01.0004.json"), Some(Ok(4)));
-        assert_eq!(frame_number("cam01_000000000012_keypoints.json"), Some(Ok(12)));
-        assert_eq!(frame_number("17.json"), Some(Ok(17)));
-        assert_eq!(frame_number("cam01.0004.txt"), None);
-        assert!(matches!(frame_number("camera.json"), Some(Err(_))));
-        assert!(matches!(frame_number("cam01.99999999999.json"), Some(Err(_))), "does not fit u32");
-    }
 }

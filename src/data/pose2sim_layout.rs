@@ -1,6 +1,6 @@
 //! Where a pose2sim project or batch keeps its trials, calibration and detections, found the way
 //! pose2sim finds them. This is the one discovery of every command: the loader
-//! ([`crate::data::pose2sim`]) and `mvlift predict` both read what [`discover`] returns.
+//! (`data::pose2sim`) and `mvlift predict` both read what [`discover`] returns.
 //!
 //! - **Trials.** A trial is a folder holding `pose/`: the root itself (a project), or any folder
 //!   below it at any depth (a batch: pose2sim 0.8's session / participant / trial, or 0.9's
@@ -24,7 +24,6 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::data::pose2sim::frame_number;
 use crate::data::pose2sim_calib::{read_toml_calibration, TableCamera};
 use crate::data::pose2sim_config::{binning_factor, trial_config, TrialConfig, CONFIG_FILE};
 use crate::data::qualisys::read_qca;
@@ -266,6 +265,17 @@ fn calibration_file(dir: &Path) -> Result<CalibrationFile> {
     }
 }
 
+/// Frame number of a pose2sim keypoint file name: the last group of digits before `.json`
+/// (`cam01.0004.json` -> 4, `cam01_000000000004_keypoints.json` -> 4). `None` for files that
+/// are not `.json`; `Some(Err)` for a `.json` name without a frame number.
+pub fn frame_number(file_name: &str) -> Option<std::result::Result<u32, String>> {
+    let stem = file_name.strip_suffix(".json")?;
+    let end = stem.rfind(|c: char| c.is_ascii_digit()).map(|i| i + 1);
+    let Some(end) = end else { return Some(Err("no digits".into())) };
+    let start = stem[..end].rfind(|c: char| !c.is_ascii_digit()).map_or(0, |i| i + 1);
+    Some(stem[start..end].parse::<u32>().map_err(|e| format!("`{}`: {e}", &stem[start..end])))
+}
+
 /// pose2sim's order of camera folders: by the last number in the name (then by name; pose2sim
 /// cannot read a name without digits, which goes last here).
 fn last_number(name: &str) -> Option<u64> {
@@ -415,5 +425,15 @@ mod tests {
         names.sort_by(|a, b| last_number(a).unwrap_or(u64::MAX).cmp(&last_number(b).unwrap_or(u64::MAX)).then_with(|| a.cmp(b)));
         assert_eq!(names, ["cam_01_json", "cam2_json", "cam10_json", "json"]);
         assert!(is_calib_name("S00_Calibration") && is_calib_name("calib") && !is_calib_name("pose"));
+    }
+
+    #[test]
+    fn frame_number_is_the_last_group_of_digits() {
+        assert_eq!(frame_number("cam01.0004.json"), Some(Ok(4)));
+        assert_eq!(frame_number("cam01_000000000012_keypoints.json"), Some(Ok(12)));
+        assert_eq!(frame_number("17.json"), Some(Ok(17)));
+        assert_eq!(frame_number("cam01.0004.txt"), None);
+        assert!(matches!(frame_number("camera.json"), Some(Err(_))));
+        assert!(matches!(frame_number("cam01.99999999999.json"), Some(Err(_))), "does not fit u32");
     }
 }

@@ -75,7 +75,8 @@ pub const WHOLEBODY_BODY_NAMES: [&str; 23] = [
 /// First keypoint of COCO-WholeBody's left hand (the right hand follows it).
 pub const WHOLEBODY_LEFT_HAND: usize = 91;
 
-/// Each set's names: mvlift's (the first, how it is written back) and the others it is known by.
+/// Each set's names: mvlift's (the first, how it is written back) and the others it is known by,
+/// pose2sim's first.
 /// pose2sim's are its skeletons' names (`Pose2Sim/skeletons.py`, the `pose_model` values of its
 /// Config.toml: `COCO` is OpenPose's 18-keypoint model, `COCO_133` COCO-WholeBody); the labels
 /// are what mvlift prints. Compared in any case, `_` and `-` ignored ([`KeypointSet::from_name`]).
@@ -224,7 +225,7 @@ impl clap::ValueEnum for KeypointSet {
 
     fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
         let (_, ours, theirs) = NAMES.iter().find(|(s, _, _)| s == self)?;
-        Some(clap::builder::PossibleValue::new(*ours).aliases(theirs.iter().copied()).help(self.label()))
+        Some(clap::builder::PossibleValue::new(*ours).aliases(theirs.iter().copied()).help(format!("{} (pose2sim: {})", self.label(), theirs[0])))
     }
 }
 

@@ -160,6 +160,21 @@ fn a_halpe_26_trc_in_opensims_axes_from_pose_sync() {
 }
 
 #[test]
+fn a_project_given_as_dot_is_named_by_its_folder() {
+    // `mvlift triangulate --data .` from inside the project (as pose2sim is run from a trial)
+    let out = std::env::temp_dir().join(format!("mvlift-trc-dot-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let run = Command::new(env!("CARGO_BIN_EXE_mvlift"))
+        .current_dir(fixtures().join("fx_halpe"))
+        .args(["triangulate", "--data", ".", "--out", out.to_str().unwrap(), "--format", "trc", "--fps", "30"])
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(out.join("fx_halpe.trc").is_file(), "{:?}", std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name()).collect::<Vec<_>>());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
 fn the_reader_rejects_what_pose2sim_would() {
     let good = "PathFileType\t4\t(X/Y/Z)\tt.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n30\t30\t1\t1\tm\t30\t0\t1\nFrame#\tTime\tNose\t\t\n\t\tX1\tY1\tZ1\n1\t0.033333\t1\t2\t3\n";
     assert!(read_trc_as_pose2sim(good).is_ok());

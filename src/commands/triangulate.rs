@@ -111,7 +111,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         s.seconds_triangulating,
         args.out.display()
     );
-    println!("{}", s.triangulation);
+    if args.format == OutputFormat::Trc {
+        // the per-reason counts cover every slot of the loaded poses, the extra keypoints a set
+        // does not have (BODY_25B's hip centre...) among the "too few views"
+        println!("{} (over the skeleton's joints and every extra keypoint slot)", s.triangulation);
+    } else {
+        println!("{}", s.triangulation);
+    }
     match &s.error {
         None => println!("no 3D truth in the dataset: no error to report"),
         Some(e) => {

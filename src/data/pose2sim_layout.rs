@@ -371,7 +371,9 @@ fn read_trial(root: &Path, dir: PathBuf, out: &mut Discovery) -> Result<Trial> {
         out.ignored_files += ignored.len();
     }
     let config = trial_config(root, &dir)?;
-    Ok(Trial { name: name_of(&dir), dir, calibration, pose_dir, cameras, config })
+    // `.` or `..` given as the project: its real folder's name
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).or_else(|| dir.canonicalize().ok().and_then(|c| c.file_name().map(|n| n.to_string_lossy().into_owned()))).unwrap_or_else(|| "trial".into());
+    Ok(Trial { name, dir, calibration, pose_dir, cameras, config })
 }
 
 /// Whether `root` holds something of a pose2sim project (a `pose/` or a calibration folder or a

@@ -334,3 +334,22 @@ fn camera_folders_pair_with_tables_in_pose2sims_order() {
     let (want, _) = load(&fx_project);
     assert_eq!(data.sequences[0].frames, want.sequences[0].frames, "the same views as the original project");
 }
+
+#[test]
+fn trials_the_config_excludes_from_the_batch_are_left_out_and_said() {
+    let root = scratch("p2s-exclude").join("batch");
+    copy_dir(&batch(), &root);
+    let config = root.join("Config.toml");
+    let text = fs::read_to_string(&config).unwrap().replace("exclude_from_batch = []", "exclude_from_batch = ['S00_P00_SingleParticipant/S00_P00_T00_StaticTrial']");
+    fs::write(&config, text).unwrap();
+    let (data, report) = load(&root);
+    assert_eq!(names(&data), [BALANCING]);
+    let text = report.to_string();
+    assert!(text.contains("1 trials left out") && text.contains("exclude_from_batch") && text.contains(STATIC), "{text}");
+    // the participant's Config.toml may list it by its folder name (pose2sim's participant level)
+    let participant = root.join(PARTICIPANT).join("Config.toml");
+    fs::write(&config, fs::read_to_string(batch().join("Config.toml")).unwrap()).unwrap();
+    fs::write(&participant, "[project]\nexclude_from_batch = ['S00_P00_T01_BalancingTrial']\n").unwrap();
+    let (data, _) = load(&root);
+    assert_eq!(names(&data), [STATIC]);
+}

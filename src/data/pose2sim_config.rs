@@ -1,6 +1,7 @@
 //! The few keys of pose2sim's `Config.toml` files that say how to read a project:
 //! `[pose] pose_model` (the detector's keypoint set: BODY_25 or BODY_25B for 25 keypoints),
-//! `[project] frame_rate` and `[calibration.convert.qualisys] binning_factor`.
+//! `[project] frame_rate`, `[project] exclude_from_batch` and
+//! `[calibration.convert.qualisys] binning_factor`.
 //!
 //! A batch holds one `Config.toml` per level (session, participant, trial); pose2sim merges them
 //! key by key, the deeper level winning (`read_config_files` and `recursive_update` in
@@ -31,6 +32,9 @@ pub struct TrialConfig {
     /// `[project] frame_rate` in frames per second (`auto`, which newer pose2sim reads from the
     /// videos, is left out).
     pub frame_rate: Option<FromFile<f64>>,
+    /// `[project] exclude_from_batch`: trials a batch run leaves out, by their path below the
+    /// session (`'S00_P00_Participant/S00_P00_T00_StaticTrial'`) or their folder name.
+    pub exclude_from_batch: Option<FromFile<Vec<String>>>,
 }
 
 /// The folders whose Config.toml apply to `trial` under the batch's top folder `root`, from the
@@ -79,6 +83,15 @@ pub fn trial_config(root: &Path, trial: &Path) -> Result<TrialConfig> {
             Some(toml::Value::String(s)) => out.pose_model = Some(FromFile { value: s.clone(), file: file.clone() }),
             Some(v) => return Err(Error::data(&file, "[pose] pose_model", format!("`{v}` is not a string (e.g. 'BODY_25B')"))),
         }
+        match lookup(&t, &["project", "exclude_from_batch"]) {
+            None => {}
+            Some(toml::Value::Array(a)) => {
+                let names: Option<Vec<String>> = a.iter().map(|v| v.as_str().map(str::to_string)).collect();
+                let value = names.ok_or_else(|| Error::data(&file, "[project] exclude_from_batch", "not a list of trial paths"))?;
+                out.exclude_from_batch = Some(FromFile { value, file: file.clone() });
+            }
+            Some(v) => return Err(Error::data(&file, "[project] exclude_from_batch", format!("`{v}` is not a list of trial paths"))),
+        }
         match lookup(&t, &["project", "frame_rate"]) {
             None | Some(toml::Value::String(_)) => {}
             Some(v) => match v.as_float().or_else(|| v.as_integer().map(|i| i as f64)) {
@@ -88,6 +101,20 @@ pub fn trial_config(root: &Path, trial: &Path) -> Result<TrialConfig> {
         }
     }
     Ok(out)
+}
+
+impl TrialConfig {
+    /// Whether the batch leaves `trial` out: pose2sim compares the list with the trial's path
+    /// relative to the folder it runs in (`read_config_files`, session level) or, at the
+    /// participant level, with its folder name; here with its path below the folder of the
+    /// Config.toml that holds the list, and with its name.
+    pub fn excludes(&self, trial: &Path) -> bool {
+        let Some(ex) = &self.exclude_from_batch else { return false };
+        let base = ex.file.parent().unwrap_or(Path::new(""));
+        let rel = trial.strip_prefix(base).ok().map(Path::to_path_buf);
+        let name = trial.file_name().map(PathBuf::from);
+        ex.value.iter().map(|e| PathBuf::from(e.trim_end_matches('/'))).any(|e| Some(&e) == rel.as_ref() || Some(&e) == name.as_ref())
+    }
 }
 
 /// pose2sim's Qualisys binning factor: `[calibration.convert.qualisys] binning_factor` of the

@@ -402,9 +402,21 @@ pub fn discover(root: &Path) -> Result<Discovery> {
         let names: Vec<String> = skipped.iter().map(|d| d.strip_prefix(root).unwrap_or(d).display().to_string()).collect();
         out.notes.push(format!("{} folders beside the trials hold no pose/ and were skipped: {}", skipped.len(), names.join(", ")));
     }
+    let mut excluded = Vec::new();
     for dir in dirs {
+        // pose2sim leaves a batch's trials out when a Config.toml above lists them
+        if dir != root && trial_config(root, &dir)?.excludes(&dir) {
+            excluded.push(dir.strip_prefix(root).unwrap_or(&dir).display().to_string());
+            continue;
+        }
         let trial = read_trial(root, dir, &mut out)?;
         out.trials.push(trial);
+    }
+    if !excluded.is_empty() {
+        out.notes.push(format!("{} trials left out as the Config.toml's [project] exclude_from_batch lists them: {}", excluded.len(), excluded.join(", ")));
+    }
+    if out.trials.is_empty() {
+        return Err(Error::data(root, "[project] exclude_from_batch", format!("every trial is excluded ({})", excluded.join(", "))));
     }
     // two trials of one name (P01/T01, P02/T01): named by their path below the batch
     let names: Vec<String> = out.trials.iter().map(|t| t.name.clone()).collect();

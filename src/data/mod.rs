@@ -15,6 +15,7 @@ pub mod panoptic;
 pub mod panoptic3d;
 pub mod pose2sim;
 pub mod pose2sim_calib;
+pub mod pose2sim_calibration;
 pub mod pose2sim_config;
 pub mod pose2sim_layout;
 pub mod pose2sim_write;

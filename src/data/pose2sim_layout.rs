@@ -6,14 +6,9 @@
 //!   below it at any depth (a batch: pose2sim 0.8's session / participant / trial, or 0.9's
 //!   session / trial). A folder beside the trials without `pose/`, or one holding a `Config.toml`
 //!   (pose2sim's mark of a level) with no trial in it, is skipped and said in the notes.
-//! - **Calibration** (`triangulate_all` in `Pose2Sim/triangulation.py`): pose2sim takes the first
-//!   folder whose name holds `calib` (any case: `calibration/`, `S00_Calibration/`) in the
-//!   session folder: `trial/../..` when it holds a `Config.toml` (0.8), `trial/..` (0.9), else the
-//!   folder pose2sim was started in. Here: the first of `trial/../..` and `trial/..` (inside the
-//!   batch, or above a trial given alone) that holds both a `Config.toml` and such a folder; else
-//!   the nearest folder from the trial up to the batch's top folder that holds one.
-//!   In it, the one `*.toml`; without one, a Qualisys `*.qca.txt` converted as pose2sim's
-//!   calibration step does ([`crate::data::qualisys`]).
+//! - **Calibration**: the session's folder whose name holds `calib`, as pose2sim finds it
+//!   ([`crate::data::pose2sim_calibration`]): a TOML, or a Qualisys `.qca.txt` converted as
+//!   pose2sim's calibration step does.
 //! - **Detections** (same function): the camera folders are `pose/`'s sub-folders whose name
 //!   holds `json`, ordered by the last number in their name (`sort_stringlist_by_last_number`);
 //!   their files are read from `pose-associated/<camera>/` when that holds every camera folder,
@@ -24,9 +19,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::data::pose2sim_calib::{read_toml_calibration, TableCamera};
-use crate::data::pose2sim_config::{binning_factor, trial_config, TrialConfig, CONFIG_FILE};
-use crate::data::qualisys::read_qca;
+pub use crate::data::pose2sim_calibration::{is_calib_name, CalibrationFile};
+use crate::data::pose2sim_calibration::{calib_dirs, name_of, sub_dirs, trial_calibration};
+use crate::data::pose2sim_config::{trial_config, TrialConfig, CONFIG_FILE};
 use crate::error::{Error, Result};
 
 /// The folders a trial's detections may be read from, in pose2sim's order of preference.
@@ -47,39 +42,6 @@ pub struct CameraDir {
     pub dir: PathBuf,
     /// Frame number -> file.
     pub frames: BTreeMap<u32, PathBuf>,
-}
-
-/// A trial's calibration file.
-#[derive(Debug, Clone, PartialEq)]
-pub enum CalibrationFile {
-    /// pose2sim / anipose TOML.
-    Toml(PathBuf),
-    /// Qualisys `.qca.txt`, with the binning factor of the session's Config.toml.
-    Qualisys { file: PathBuf, binning: f64 },
-}
-
-impl CalibrationFile {
-    pub fn path(&self) -> &Path {
-        match self {
-            Self::Toml(p) | Self::Qualisys { file: p, .. } => p,
-        }
-    }
-
-    /// Its cameras, in the order pose2sim pairs them with the camera folders.
-    pub fn read(&self) -> Result<Vec<TableCamera>> {
-        match self {
-            Self::Toml(p) => read_toml_calibration(p),
-            Self::Qualisys { file, binning } => read_qca(file, *binning),
-        }
-    }
-
-    /// The file and, for Qualisys, how it is read.
-    pub fn describe(&self) -> String {
-        match self {
-            Self::Toml(p) => p.display().to_string(),
-            Self::Qualisys { file, binning } => format!("{} (Qualisys, converted as pose2sim's calibration step does, binning factor {binning})", file.display()),
-        }
-    }
 }
 
 /// One trial: a sequence.
@@ -109,32 +71,6 @@ pub struct Discovery {
     pub notes: Vec<String>,
     /// Files in camera folders that are not JSON frames.
     pub ignored_files: usize,
-}
-
-/// Whether a folder name marks a calibration folder, as pose2sim tests it (`'calib' in c.lower()`).
-pub fn is_calib_name(name: &str) -> bool {
-    name.to_lowercase().contains("calib")
-}
-
-fn name_of(p: &Path) -> String {
-    p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
-}
-
-/// The sub-folders of `dir`, sorted; hidden ones (`.git`) left out.
-fn sub_dirs(dir: &Path) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
-        let path = entry.map_err(|e| Error::io(dir, e))?.path();
-        if path.is_dir() && !name_of(&path).starts_with('.') {
-            out.push(path);
-        }
-    }
-    out.sort();
-    Ok(out)
-}
-
-fn calib_dirs(dir: &Path) -> Result<Vec<PathBuf>> {
-    Ok(sub_dirs(dir)?.into_iter().filter(|d| is_calib_name(&name_of(d))).collect())
 }
 
 /// The trial folders under `root` (module docs), and the folders skipped as trials without `pose/`.
@@ -180,89 +116,6 @@ fn find_trials(root: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
     }
     skipped.sort();
     Ok((trials, skipped))
-}
-
-/// The session folder of `trial` and its calibration folder (module docs).
-fn find_calibration(root: &Path, trial: &Path) -> Result<PathBuf> {
-    // a trial given alone may belong to a session above it: climb from its real path
-    let alone = trial == root;
-    let here = if alone { trial.canonicalize().map_err(|e| Error::io(trial, e))? } else { trial.to_path_buf() };
-    let inside = |d: &Path| alone || d.starts_with(root);
-    // pose2sim: the session is `../..` (0.8) or `..` (0.9) when it holds a Config.toml
-    for up in [2, 1] {
-        if let Some(d) = here.ancestors().nth(up).filter(|d| inside(d) && d.join(CONFIG_FILE).is_file()) {
-            if !calib_dirs(d)?.is_empty() {
-                return pick_calib_dir(d);
-            }
-        }
-    }
-    // else the nearest folder holding one, as if pose2sim were started there (never above the
-    // folder given, where unrelated folders may hold `calib` in their name)
-    let searched: Vec<&Path> = trial.ancestors().take_while(|d| d.starts_with(root)).collect();
-    for d in &searched {
-        if !calib_dirs(d)?.is_empty() {
-            return pick_calib_dir(d);
-        }
-    }
-    let places: Vec<String> = searched.iter().map(|d| d.display().to_string()).collect();
-    Err(Error::data(
-        trial,
-        "calibration folder",
-        format!(
-            "none found: pose2sim takes a folder whose name holds `calib` (calibration/, S00_Calibration/) in the session folder (the trial's, or `..` or `../..` when a Config.toml is there); there is none in {}",
-            places.join(", ")
-        ),
-    ))
-}
-
-/// The calibration folder among `session`'s: the only one, or the only one holding a file.
-fn pick_calib_dir(session: &Path) -> Result<PathBuf> {
-    let mut dirs = calib_dirs(session)?;
-    if dirs.len() > 1 {
-        let with_file: Vec<PathBuf> = dirs.iter().filter(|d| calibration_candidates(d).is_ok_and(|(t, q)| !t.is_empty() || !q.is_empty())).cloned().collect();
-        if with_file.len() != 1 {
-            let names: Vec<String> = dirs.iter().map(|d| name_of(d)).collect();
-            return Err(Error::data(session, "calibration folder", format!("{} folders whose name holds `calib` ({}); pose2sim would take any one of them: keep one", dirs.len(), names.join(", "))));
-        }
-        dirs = with_file;
-    }
-    Ok(dirs.remove(0))
-}
-
-/// The `*.toml` and `*.qca.txt*` files of a calibration folder, sorted.
-fn calibration_candidates(dir: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
-    let (mut tomls, mut qcas) = (Vec::new(), Vec::new());
-    for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
-        let path = entry.map_err(|e| Error::io(dir, e))?.path();
-        let name = name_of(&path);
-        if !path.is_file() {
-            continue;
-        }
-        if name.ends_with(".toml") {
-            tomls.push(path);
-        } else if name.contains(".qca.txt") {
-            qcas.push(path);
-        }
-    }
-    tomls.sort();
-    qcas.sort();
-    Ok((tomls, qcas))
-}
-
-/// The calibration file of a calibration folder: its one TOML, else its one Qualisys file.
-fn calibration_file(dir: &Path) -> Result<CalibrationFile> {
-    let (mut tomls, mut qcas) = calibration_candidates(dir)?;
-    let names = |v: &[PathBuf]| v.iter().map(|p| name_of(p)).collect::<Vec<_>>().join(", ");
-    match (tomls.len(), qcas.len()) {
-        (1, _) => Ok(CalibrationFile::Toml(tomls.remove(0))),
-        (0, 1) => {
-            let session = dir.parent().unwrap_or(dir);
-            Ok(CalibrationFile::Qualisys { file: qcas.remove(0), binning: binning_factor(session)? })
-        }
-        (0, 0) => Err(Error::data(dir, "*.toml", "no calibration file; expected exactly one (pose2sim's Calib_*.toml, or a Qualisys Calib.qca.txt that pose2sim converts)")),
-        (0, n) => Err(Error::data(dir, "*.qca.txt", format!("{n} Qualisys files ({}) and no TOML; expected exactly one: move the others away", names(&qcas)))),
-        (n, _) => Err(Error::data(dir, "*.toml", format!("{n} calibration files ({}); expected exactly one: move the others away", names(&tomls)))),
-    }
 }
 
 /// Frame number of a pose2sim keypoint file name: the last group of digits before `.json`
@@ -347,7 +200,7 @@ pub fn camera_frames(dir: &Path) -> Result<(BTreeMap<u32, PathBuf>, Vec<String>)
 
 /// One trial's calibration, camera folders and frames.
 fn read_trial(root: &Path, dir: PathBuf, out: &mut Discovery) -> Result<Trial> {
-    let calibration = calibration_file(&find_calibration(root, &dir)?)?;
+    let calibration = trial_calibration(root, &dir)?;
     let (names, pose_dir) = camera_names(&dir, &mut out.notes)?;
     let mut cameras = Vec::with_capacity(names.len());
     let mut ignored = Vec::new();

@@ -289,7 +289,7 @@ fn decode(bytes: &[u8], at: usize) -> Option<(Dataset, LoadReport)> {
     if r.take(4)? != TRAILER || r.at != bytes.len() {
         return None;
     }
-    let data = Dataset { skeleton, sequences };
+    let data = Dataset { skeleton, markers: false, sequences };
     // a cache that decodes to an inconsistent dataset is not trusted
     data.check().ok()?;
     Some((data, report))

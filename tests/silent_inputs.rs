@@ -124,10 +124,13 @@ fn a_fifo_named_like_a_keypoint_file_is_an_error_not_a_hang() {
     let e = within("predict's listing", move || mvlift::predict::input::discover(&openpose).map(|_| ()).unwrap_err().to_string());
     assert!(e.contains("not a regular file"), "{e}");
 
+    // a pose2sim camera folder's reader (pose2sim_layout) leaves anything but a regular `*.json`
+    // frame out, and counts and names it in the load report
     let project = copy_of("pose2sim/fx_project", "fifo-project");
     mkfifo(&project.join("pose/cam02_json/cam02.0009.json"));
-    let e = within("the pose2sim loader", move || load_dataset(&project, &LoadOptions::default()).map(|_| ()).unwrap_err().to_string());
-    assert!(e.contains("cam02.0009.json") && e.contains("not a regular file"), "{e}");
+    let report = within("the pose2sim loader", move || load_dataset(&project, &LoadOptions::default()).unwrap().1);
+    assert_eq!(report.ignored_files, 1);
+    assert!(report.notes.iter().any(|n| n.contains("cam02.0009.json")), "{:?}", report.notes);
     let _ = fs::remove_dir_all(seq.parent().unwrap());
 }
 

@@ -14,7 +14,8 @@
 // Evaluation: a = relu(gamma (z - running_mean) / sqrt(running_var + eps) + beta)   (no dropout)
 // Backward:   dy = da [y > 0] keep / (1 - p), computed as da / (1 - p) where a > 0 and 0 elsewhere
 //             (a > 0 exactly when y > 0 and the element is kept, since 1 / (1 - p) >= 1), so y
-//             is never stored;
+//             is never stored; xhat = (z - mean) invstd again from z and the saved statistics
+//             (the forward's f32 expression, so the forward's bits), so xhat is not stored either;
 //             dgamma = sum_b dy xhat,  dbeta = sum_b dy   (every row),
 //             dz = gamma invstd / n (n dy - m (sum_b dy + xhat sum_b dy xhat)), i.e. the first
 //             form on a real row and gamma invstd / n (n dy) on a padding row
@@ -22,15 +23,18 @@
 // the CPU twin (src/model.rs `dropout_hash`) computes bit for bit, so both backends drop the
 // same elements.
 //
-// Shapes: z, xhat, a, da, dz (B, H); row_mask (B); gamma, beta, dgamma, dbeta (H);
-//         stats (2, H) = [mean; invstd] of the last training pass; running (2, H) = [mean; var]
+// Shapes: z, a, da, dz (B, H); row_mask (B); gamma, beta, dgamma, dbeta (H), each pair in one
+//         binding (`affine`, `dparams`: the second `beta_offset` floats after the first, as in the
+//         parameter buffer); stats (2, H) = [mean; invstd] of the last training pass;
+//         running (2, H) = [mean; var]. Every entry point binds at most 8 storage buffers, the
+//         number every adapter offers.
 
 struct BatchnormDims {
     rows: u32,         // B
     features: u32,     // H
     eps: f32,
     momentum: f32,
-    beta_offset: u32,  // where dbeta starts in `dparams`, in floats (the backward pass's)
+    beta_offset: u32,  // where beta starts in `affine` and dbeta in `dparams`, in floats
     _pad0: u32,
     _pad1: u32,
     _pad2: u32,
@@ -83,9 +87,8 @@ fn keep_scale(i: u32) -> f32 {
 }
 
 @group(0) @binding(3) var<storage, read> z: array<f32>;
-@group(0) @binding(4) var<storage, read> gamma: array<f32>;
-@group(0) @binding(5) var<storage, read> beta: array<f32>;
-@group(0) @binding(6) var<storage, read_write> xhat: array<f32>;
+// gamma at [0, H), beta at [beta_offset, beta_offset + H).
+@group(0) @binding(4) var<storage, read> affine: array<f32>;
 @group(0) @binding(7) var<storage, read_write> stats: array<f32>;
 @group(0) @binding(8) var<storage, read_write> running: array<f32>;
 @group(0) @binding(9) var<storage, read_write> a: array<f32>;
@@ -129,13 +132,12 @@ fn train_statistics(f: u32) -> vec4<f32> {
     let mom = dims.momentum;
     running[f] = (1.0 - mom) * running[f] + mom * mean;
     running[h + f] = (1.0 - mom) * running[h + f] + mom * unbiased;
-    return vec4<f32>(mean, invstd, gamma[f], beta[f]);
+    return vec4<f32>(mean, invstd, affine[f], affine[dims.beta_offset + f]);
 }
 
-// Element i in training, with p = train_statistics(its feature): writes xhat, returns a.
+// Element i in training, with p = train_statistics(its feature): a.
 fn train_activation(i: u32, p: vec4<f32>) -> f32 {
     let xh = (z[i] - p.x) * p.y;
-    xhat[i] = xh;
     return max(p.z * xh + p.w, 0.0) * keep_scale(i);
 }
 
@@ -152,15 +154,15 @@ fn batchnorm_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
 }
 
 // Entry points that only read what training wrote use their own binding numbers (10 and up), so
-// every binding keeps one access mode: evaluation binds 0, 3-5, 9 and 10 (no dropout uniform:
-// it applies none); training binds 0-9 and 20; backward binds 0, 1, 4, 11-16 and 20; the
-// residual variants add 18 and 19.
+// every binding keeps one access mode: evaluation binds 0, 3, 4, 9 and 10 (no dropout uniform:
+// it applies none); training binds 0-4, 7-9 and 20; backward binds 0, 1, 3, 4, 11, 12, 14-16
+// and 20; the residual variants add 18 and 19.
 @group(0) @binding(10) var<storage, read> running_in: array<f32>;
 
 // (mean, invstd, gamma, beta) of feature f in evaluation.
 fn eval_statistics(f: u32) -> vec4<f32> {
     let invstd = 1.0 / sqrt(running_in[dims.features + f] + dims.eps);
-    return vec4<f32>(running_in[f], invstd, gamma[f], beta[f]);
+    return vec4<f32>(running_in[f], invstd, affine[f], affine[dims.beta_offset + f]);
 }
 
 // Element i in evaluation, with p = eval_statistics(its feature): a.
@@ -215,7 +217,6 @@ fn batchnorm_residual_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>
 
 @group(0) @binding(11) var<storage, read> da: array<f32>;
 @group(0) @binding(12) var<storage, read> a_in: array<f32>;
-@group(0) @binding(13) var<storage, read> xhat_in: array<f32>;
 @group(0) @binding(14) var<storage, read> stats_in: array<f32>;
 @group(0) @binding(15) var<storage, read_write> dz: array<f32>;
 // dgamma at [0, H) and dbeta at [beta_offset, beta_offset + H): one binding for both (they lie
@@ -233,22 +234,25 @@ fn batchnorm_backward(@builtin(global_invocation_id) gid: vec3<u32>) {
     let h = dims.features;
     let bsz = dims.rows;
     if (f >= h) { return; }
+    let mean = stats_in[f];
+    let invstd = stats_in[h + f];
     var sum_dy = 0.0;
     var sum_dy_xhat = 0.0;
     for (var b = 0u; b < bsz; b++) {
         let i = b * h + f;
         let d = dy_at(i);
         sum_dy += d;
-        sum_dy_xhat += d * xhat_in[i];
+        sum_dy_xhat += d * ((z[i] - mean) * invstd);
     }
     dparams[f] = sum_dy_xhat;
     dparams[dims.beta_offset + f] = sum_dy;
     let n = real_rows();
-    let k = gamma[f] * stats_in[h + f] / n;
+    let k = affine[f] * invstd / n;
     for (var b = 0u; b < bsz; b++) {
         let i = b * h + f;
         if (row_mask[b] != 0.0) {
-            dz[i] = k * (n * dy_at(i) - sum_dy - xhat_in[i] * sum_dy_xhat);
+            let xh = (z[i] - mean) * invstd;
+            dz[i] = k * (n * dy_at(i) - sum_dy - xh * sum_dy_xhat);
         } else {
             // A padding row does not move the statistics: only the direct path remains.
             dz[i] = k * (n * dy_at(i));

@@ -1,6 +1,7 @@
-// Residual connections: forward  out = branch + skip;  backward  dskip = dbranch_in + dout,
-// the gradient reaching a block's input through its branch plus the one through the skip.
-// Both are the same elementwise sum, kept as two entry points named like their CPU twins.
+// The backward of a residual connection, dskip = dbranch_in + dout: the gradient reaching a
+// block's input through its branch plus the one through the skip (CPU twin
+// `cpu::residual::residual_backward`). The forward sum h_{k+1} = a + h_k is written by the
+// batch-norm kernel of the block's last layer (`batchnorm_residual_forward_*`).
 //
 // Shapes: a, b, out (n) = (B, H) flattened.
 
@@ -21,14 +22,6 @@ override WG: u32 = 256u;
 
 fn element_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
     return gid.x + gid.y * nwg.x * WG;
-}
-
-@compute @workgroup_size(WG)
-fn residual_forward(@builtin(global_invocation_id) gid: vec3<u32>,
-                    @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = element_index(gid, nwg);
-    if (i >= params.n) { return; }
-    out[i] = a[i] + b[i];
 }
 
 @compute @workgroup_size(WG)

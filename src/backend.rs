@@ -1,10 +1,12 @@
 //! The `Backend` trait: what the training loop asks of a compute backend. `cpu::CpuBackend` (the
 //! reference) and `gpu::GpuBackend` (wgpu) implement it with the same parameters in the same flat
 //! layout (`model::MlpSpec::param_layout`), so a test can run N steps on both and compare every
-//! tensor. Nothing here names a wgpu type.
+//! tensor; `StepParts` adds the parts of a step one call at a time, for `check` and the tests, and
+//! `CallOrder` the checks, shared by both, that those calls come in an order that means something.
+//! Nothing here names a wgpu type.
 
 use crate::data::batch::Batch;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::loss_config::{LossConfig, LossTerms};
 use crate::model::MlpSpec;
 
@@ -40,7 +42,8 @@ impl Default for AdamHyper {
     }
 }
 
-/// A compute backend for the lifting network.
+/// A compute backend for the lifting network: what the training loop, evaluation, prediction and
+/// checkpoints ask of it. The parts of one step, called one at a time, are [`StepParts`].
 ///
 /// # Shapes
 /// - parameters, gradients, Adam moments: flat, `spec().param_layout().layout.total`
@@ -55,20 +58,37 @@ pub trait Backend {
 
     fn set_params(&mut self, params: &[f32]) -> Result<()>;
     fn params(&self) -> Result<Vec<f32>>;
-    /// Gradients of the last `backward`.
-    fn grads(&self) -> Result<Vec<f32>>;
     fn set_bn_state(&mut self, state: &[f32]) -> Result<()>;
     fn bn_state(&self) -> Result<Vec<f32>>;
     /// Adam's first and second moments and its step count.
     fn set_adam_state(&mut self, m: &[f32], v: &[f32], t: u32) -> Result<()>;
     fn adam_state(&self) -> Result<(Vec<f32>, Vec<f32>, u32)>;
 
+    /// Sets the training set's statistics of the network output, `mu_X` and `sigma_X` (3J), that
+    /// un-normalise it before the losses (`X = X_N sigma_X + mu_X`).
+    fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()>;
+
+    /// One whole training step on `batch`: forward (training mode, dropout of `seed`, `step`,
+    /// batch-norm statistics over the batch's real views), the losses of `loss`, backward, and
+    /// Adam with `hp`. On the GPU this is one submission with no read-back.
+    fn train_step(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()>;
+
+    /// The loss terms of the last `train_step` (on the GPU this reads them back).
+    fn last_losses(&self) -> Result<LossTerms>;
+
+    /// The network's evaluation-mode output (rows, 3J) for `input` (rows, in_dim).
+    fn predict(&mut self, input: &[f32], rows: usize) -> Result<Vec<f32>>;
+}
+
+/// The parts of a training step, one call each, for `mvlift check` and the tests that compare
+/// the backends op by op; the training loop calls [`Backend::train_step`] instead.
+pub trait StepParts: Backend {
     /// Runs the network on `rows` samples, every row real; keeps what `backward` needs in
     /// training mode.
     fn forward(&mut self, input: &[f32], rows: usize, mode: Mode) -> Result<()> {
         self.forward_masked(input, rows, mode, None)
     }
-    /// [`Backend::forward`] with the training batch-norm statistics over the rows that
+    /// [`StepParts::forward`] with the training batch-norm statistics over the rows that
     /// `row_mask` (rows) marks real (1; 0 = a padding view), as `train_step` runs it with the
     /// batch's `view_mask`; `None`: every row. Evaluation ignores the mask (it normalises with
     /// the running statistics). A mask with no real row is an error ([`check_row_mask`]).
@@ -78,31 +98,84 @@ pub trait Backend {
     /// Back-propagates `dout` (rows, 3J) through the last training `forward` (with its row mask),
     /// writing every parameter gradient.
     fn backward(&mut self, dout: &[f32]) -> Result<()>;
+    /// Gradients of the last `backward` (or of the last `train_step`'s).
+    fn grads(&self) -> Result<Vec<f32>>;
     /// One Adam step over every parameter with the current gradients.
     fn adam_step(&mut self, hp: &AdamHyper) -> Result<()>;
+}
 
-    /// Sets the training set's statistics of the network output, `mu_X` and `sigma_X` (3J), that
-    /// un-normalise it before the losses (`X = X_N sigma_X + mu_X`).
-    fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()>;
+/// What a backend has run that later calls depend on, and the one check of each dependency,
+/// for both backends: a call that comes too early is [`Error::CallOrder`], naming the call and
+/// what must come first.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CallOrder {
+    /// The mode of the last forward pass (its own or a training step's), if any.
+    forward: Option<ForwardKind>,
+    output_stats: bool,
+    stepped: bool,
+}
 
-    /// One whole training step on `batch`: forward (training mode, dropout of `seed`, `step`),
-    /// the losses of `loss`, backward, and Adam with `hp`. On the GPU this is one submission with
-    /// no read-back.
-    fn train_step(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()>;
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ForwardKind {
+    Train,
+    Eval,
+}
 
-    /// The loss terms of the last `train_step` (on the GPU this reads them back).
-    fn last_losses(&self) -> Result<LossTerms>;
+impl CallOrder {
+    /// A forward pass in `mode` ran.
+    pub fn ran_forward(&mut self, mode: Mode) {
+        self.forward = Some(match mode {
+            Mode::Train { .. } => ForwardKind::Train,
+            Mode::Eval => ForwardKind::Eval,
+        });
+    }
 
-    /// The network's evaluation-mode output (rows, 3J) for `input` (rows, in_dim).
-    fn predict(&mut self, input: &[f32], rows: usize) -> Result<Vec<f32>> {
-        self.forward(input, rows, Mode::Eval)?;
-        self.output()
+    /// `set_output_stats` succeeded.
+    pub fn set_output_stats(&mut self) {
+        self.output_stats = true;
+    }
+
+    /// A training step ran (its forward pass in training mode).
+    pub fn ran_train_step(&mut self) {
+        self.ran_forward(Mode::Train { seed: 0, step: 0 });
+        self.stepped = true;
+    }
+
+    /// `output` reads the last forward pass.
+    pub fn check_output(&self) -> Result<()> {
+        match self.forward {
+            Some(_) => Ok(()),
+            None => Err(Error::call_order("output", "no forward pass has run yet")),
+        }
+    }
+
+    /// `backward` goes through the last forward pass, which must have been a training one.
+    pub fn check_backward(&self) -> Result<()> {
+        match self.forward {
+            Some(ForwardKind::Train) => Ok(()),
+            _ => Err(Error::call_order("backward", "it needs a training-mode forward pass first")),
+        }
+    }
+
+    /// `train_step` un-normalises the output with the statistics of `set_output_stats`.
+    pub fn check_train_step(&self) -> Result<()> {
+        if self.output_stats {
+            return Ok(());
+        }
+        Err(Error::call_order("train_step", "set_output_stats was never called"))
+    }
+
+    /// `last_losses` reads the last training step's terms.
+    pub fn check_last_losses(&self) -> Result<()> {
+        if self.stepped {
+            return Ok(());
+        }
+        Err(Error::call_order("last_losses", "no training step has run yet"))
     }
 }
 
 /// Checks a pair of output statistics against the spec; the error names the tensor.
 pub fn check_output_stats(spec: &MlpSpec, mu: &[f32], sigma: &[f32]) -> Result<()> {
-    use crate::error::Error;
     let n = spec.out_dim();
     if mu.len() != n {
         return Err(Error::shape("mu_X", &[n], &[mu.len()]));
@@ -118,7 +191,6 @@ pub fn check_output_stats(spec: &MlpSpec, mu: &[f32], sigma: &[f32]) -> Result<(
 
 /// Checks a batch's input against the spec and the backend's capacity.
 pub fn check_input(spec: &MlpSpec, max_rows: usize, input: &[f32], rows: usize) -> Result<()> {
-    use crate::error::Error;
     if rows == 0 {
         return Err(Error::size("batch", "zero rows: a batch needs at least one sample"));
     }
@@ -134,7 +206,6 @@ pub fn check_input(spec: &MlpSpec, max_rows: usize, input: &[f32], rows: usize) 
 /// Checks a row mask of `rows` rows (the batch's `view_mask`, (F, V) flattened): one value per
 /// row, each 0 or 1, at least one 1 (batch norm's statistics need a real row).
 pub fn check_row_mask(row_mask: &[f32], rows: usize) -> Result<()> {
-    use crate::error::Error;
     if row_mask.len() != rows {
         return Err(Error::shape("row_mask", &[rows], &[row_mask.len()]));
     }

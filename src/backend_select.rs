@@ -9,7 +9,7 @@ use crate::backend::Backend;
 use crate::config::BackendKind;
 use crate::cpu::CpuBackend;
 use crate::error::Result;
-use crate::gpu::{Context, GpuBackend, LinearPath};
+use crate::gpu::{Context, GpuBackend};
 use crate::model::MlpSpec;
 use crate::threads;
 
@@ -54,14 +54,7 @@ pub fn make_backend(kind: BackendKind, adapter: Option<&str>, threads: usize, sp
                 let ctx = Arc::new(ctx);
                 let gpu = GpuBackend::new(ctx.clone(), spec, max_rows, seed)?;
                 let note = software.then(|| {
-                    let mut n = format!("the GPU adapter `{}` is a software renderer: on this machine `--backend cpu` (or auto) is usually much faster", ctx.info.name);
-                    // The textured linear path is what makes a CPU adapter usable; say why it is off.
-                    if gpu.linear_path() == LinearPath::Buffer {
-                        if let Some(why) = LinearPath::textured_unsupported(&ctx, spec, max_rows) {
-                            n.push_str(&format!("; its linear layers run on the slower buffer path because {why}"));
-                        }
-                    }
-                    n
+                    format!("the GPU adapter `{}` is a software renderer: on this machine `--backend cpu` (or auto) is usually much faster", ctx.info.name)
                 });
                 Ok((Box::new(gpu), note))
             }

@@ -13,6 +13,11 @@ pub enum Error {
     #[error("invalid size for {what}: {msg}")]
     Size { what: String, msg: String },
 
+    /// A call that needs an earlier one which has not happened (a backward pass before any
+    /// training forward pass, the loss terms before a training step).
+    #[error("`{call}` called too early: {needs}")]
+    CallOrder { call: String, needs: String },
+
     /// The GPU adapter lacks a limit or feature that mvlift needs.
     #[error("GPU adapter `{adapter}` lacks what mvlift needs: {limit} is {have}, need {need}")]
     Limit { adapter: String, limit: String, have: u64, need: u64 },
@@ -65,5 +70,8 @@ impl Error {
     }
     pub fn size(what: impl Into<String>, msg: impl Into<String>) -> Self {
         Error::Size { what: what.into(), msg: msg.into() }
+    }
+    pub fn call_order(call: impl Into<String>, needs: impl Into<String>) -> Self {
+        Error::CallOrder { call: call.into(), needs: needs.into() }
     }
 }

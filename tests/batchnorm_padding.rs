@@ -6,7 +6,7 @@
 mod common;
 
 use common::{gpu, uniform};
-use mvlift::backend::{Backend, Mode};
+use mvlift::backend::{Backend, Mode, StepParts};
 use mvlift::cpu::batchnorm::{batchnorm_backward, batchnorm_forward_train};
 use mvlift::cpu::CpuBackend;
 use mvlift::gpu::GpuBackend;
@@ -120,7 +120,7 @@ fn bad_row_masks_are_errors_naming_the_mask() {
     let (spec, mask) = network();
     let rows = mask.len();
     let input = uniform(10, rows * spec.in_dim(), -2.0, 2.0);
-    let mut nets: Vec<Box<dyn Backend>> = vec![Box::new(CpuBackend::new(&spec, rows, 5).unwrap())];
+    let mut nets: Vec<Box<dyn StepParts>> = vec![Box::new(CpuBackend::new(&spec, rows, 5).unwrap())];
     if let Some(ctx) = gpu() {
         nets.push(Box::new(GpuBackend::new(ctx, &spec, rows, 5).unwrap()));
     }

@@ -96,20 +96,11 @@ fn bench_gpu_report_has_every_field() {
     for f in fam {
         assert!(f["timing"]["median_ms"].as_f64().unwrap() >= 0.0, "{f}");
     }
-    let path = get(z, "linear_path").as_str().unwrap();
-    let (fwd, bwd) = match path {
-        // Six forward products and their six transposes; 6 weight and 5 input gradients, 1 bias.
-        "buffer" => (12, 12),
-        // Six products, each after packing W and X^T; 6 dZ packs, 6 + 5 products and 1 bias.
-        "textured" => (18, 18),
-        other => panic!("unknown linear path {other}"),
-    };
-    assert_eq!(fam[0]["dispatches"].as_u64(), Some(fwd));
-    assert_eq!(fam[1]["dispatches"].as_u64(), Some(bwd));
-    if let Some(o) = z.get("other_path").filter(|o| !o.is_null()) {
-        assert_ne!(o["linear_path"].as_str().unwrap(), path);
-        check_step(o, "weak_step");
-        positive(o, "chosen_over_this");
+    // Six forward products and their six transposes; 6 weight and 5 input gradients, 1 bias; the
+    // losses and their sum; 5 batch norms forward and backward (the two at the blocks' ends also
+    // adding the skip); 2 residual backward sums.
+    for (f, n) in fam.iter().zip([12, 12, 2, 10, 2]) {
+        assert_eq!(f["dispatches"].as_u64(), Some(n), "{f}");
     }
     assert_eq!(fam[5]["dispatches"].as_u64(), Some(1));
     let method = get(z, "kernel_families.method").as_str().unwrap();

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{gpu, uniform};
-use mvlift::backend::{Backend, Mode};
+use mvlift::backend::{Mode, StepParts};
 use mvlift::cpu::CpuBackend;
 use mvlift::gpu::context::check_limits;
 use mvlift::gpu::{Context, GpuBackend};
@@ -15,8 +15,8 @@ fn spec() -> MlpSpec {
     MlpSpec { joints: 5, visibility_input: false, hidden: 16, blocks: 2, dropout: 0.1 }
 }
 
-fn backends() -> Vec<Box<dyn Backend>> {
-    let mut v: Vec<Box<dyn Backend>> = vec![Box::new(CpuBackend::new(&spec(), 8, 1).unwrap())];
+fn backends() -> Vec<Box<dyn StepParts>> {
+    let mut v: Vec<Box<dyn StepParts>> = vec![Box::new(CpuBackend::new(&spec(), 8, 1).unwrap())];
     if let Some(ctx) = gpu() {
         v.push(Box::new(GpuBackend::new(ctx, &spec(), 8, 1).unwrap()));
     }
@@ -67,6 +67,27 @@ fn mismatched_shapes_name_the_tensor_and_sizes() {
         b.forward(&uniform(3, 3 * 10, -1.0, 1.0), 3, Mode::Train { seed: 1, step: 0 }).unwrap();
         let m = msg(b.backward(&[0.0; 14]));
         assert!(m.contains("`dout`") && m.contains("[45]") && m.contains("[14]"), "{}: {m}", b.name());
+    }
+}
+
+/// The checks that calls come in an order that means something are one set for both backends
+/// (`backend::CallOrder`), each failing as `Error::CallOrder` naming the call.
+#[test]
+fn calls_too_early_are_call_order_errors_naming_the_call() {
+    let order = |what: &str, e: Error| {
+        assert!(matches!(e, Error::CallOrder { .. }), "{what}: {e:?}");
+        assert!(e.to_string().contains(&format!("`{what}`")), "{e}");
+    };
+    for mut b in backends() {
+        order("output", b.output().unwrap_err());
+        order("last_losses", b.last_losses().unwrap_err());
+        order("backward", b.backward(&[0.0; 45]).unwrap_err());
+        b.forward(&uniform(4, 3 * 10, -1.0, 1.0), 3, Mode::Eval).unwrap();
+        assert_eq!(b.output().unwrap().len(), 45, "{}", b.name());
+        order("backward", b.backward(&[0.0; 45]).unwrap_err());
+        let batch = mvlift::check::rig::Rig::random(1, 1, 3, 5).batch();
+        let step = b.train_step(&batch, &mvlift::loss_config::LossConfig::paper(), &mvlift::backend::AdamHyper::default(), 1, 0);
+        order("train_step", step.unwrap_err());
     }
 }
 

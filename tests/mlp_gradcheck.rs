@@ -7,7 +7,7 @@
 mod common;
 
 use common::uniform;
-use mvlift::backend::{Backend, Mode};
+use mvlift::backend::{Backend, Mode, StepParts};
 use mvlift::cpu;
 use mvlift::cpu::activation::DropoutMask;
 use mvlift::cpu::CpuBackend;

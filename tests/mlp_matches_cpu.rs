@@ -4,8 +4,8 @@
 
 mod common;
 
-use common::{gpu, linear_paths, uniform};
-use mvlift::backend::{AdamHyper, Backend, Mode};
+use common::{gpu, uniform};
+use mvlift::backend::{AdamHyper, Backend, Mode, StepParts};
 use mvlift::cpu::CpuBackend;
 use mvlift::gpu::GpuBackend;
 use mvlift::model::MlpSpec;
@@ -32,14 +32,8 @@ fn deep(want: &[f32]) -> Tolerance {
 #[test]
 fn mlp_forward_backward_matches_cpu() {
     let Some(ctx) = gpu() else { return };
-    for path in linear_paths(&ctx, &spec(), ROWS) {
-        eprintln!("linear path {}", path.name());
-        forward_backward_matches_cpu(GpuBackend::with_path(ctx.clone(), &spec(), ROWS, 7, Some(path)).unwrap());
-    }
-}
-
-fn forward_backward_matches_cpu(mut gpu: GpuBackend) {
     let spec = spec();
+    let mut gpu = GpuBackend::new(ctx, &spec, ROWS, 7).unwrap();
     let mut cpu = CpuBackend::new(&spec, ROWS, 7).unwrap();
     assert_eq!(cpu.params().unwrap(), gpu.params().unwrap(), "same seed, same initial parameters");
 
@@ -50,7 +44,7 @@ fn forward_backward_matches_cpu(mut gpu: GpuBackend) {
     // gradient nonzero there too).
     let padded: Vec<f32> = (0..ROWS).map(|b| if b % 12 == 11 { 0.0 } else { 1.0 }).collect();
     for (what, row_mask) in [("train", None), ("train, padding views", Some(&padded[..]))] {
-        for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
+        for b in [&mut cpu as &mut dyn StepParts, &mut gpu] {
             b.forward_masked(&input, ROWS, mode, row_mask).unwrap();
             b.backward(&dout).unwrap();
         }
@@ -66,7 +60,7 @@ fn forward_backward_matches_cpu(mut gpu: GpuBackend) {
         assert_close(&format!("bn running stats ({what})"), &sg, &sc, Tolerance::new(1e-5, 1e-5));
     }
 
-    for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
+    for b in [&mut cpu as &mut dyn StepParts, &mut gpu] {
         b.forward(&input, ROWS, Mode::Eval).unwrap();
     }
     let want = cpu.output().unwrap();
@@ -76,14 +70,8 @@ fn forward_backward_matches_cpu(mut gpu: GpuBackend) {
 #[test]
 fn mlp_five_adam_steps_match_cpu() {
     let Some(ctx) = gpu() else { return };
-    for path in linear_paths(&ctx, &spec(), ROWS) {
-        eprintln!("linear path {}", path.name());
-        five_adam_steps_match_cpu(GpuBackend::with_path(ctx.clone(), &spec(), ROWS, 11, Some(path)).unwrap());
-    }
-}
-
-fn five_adam_steps_match_cpu(mut gpu: GpuBackend) {
     let spec = spec();
+    let mut gpu = GpuBackend::new(ctx, &spec, ROWS, 11).unwrap();
     let mut cpu = CpuBackend::new(&spec, ROWS, 11).unwrap();
     let hp = AdamHyper { lr: 1e-3, weight_decay: 1e-4, ..AdamHyper::default() };
     let steps = 5;
@@ -92,7 +80,7 @@ fn five_adam_steps_match_cpu(mut gpu: GpuBackend) {
         let rows = if step == steps - 1 { 23 } else { ROWS };
         let input = uniform(100 + step as u64, rows * spec.in_dim(), -2.0, 2.0);
         let dout = uniform(200 + step as u64, rows * spec.out_dim(), -1.0, 1.0);
-        for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
+        for b in [&mut cpu as &mut dyn StepParts, &mut gpu] {
             b.forward(&input, rows, Mode::Train { seed: 3, step: step as u32 }).unwrap();
             b.backward(&dout).unwrap();
             b.adam_step(&hp).unwrap();

@@ -11,9 +11,9 @@ use mvlift::cpu::activation::DropoutMask;
 use mvlift::gpu::kernel::groups_1d;
 use mvlift::gpu::kernels::adam::{self, AdamUniform};
 use mvlift::gpu::kernels::batchnorm::{self, BatchnormDims, DropoutUniform, StepUniform};
-use mvlift::gpu::kernels::linear::{self, LinearDims};
+use mvlift::gpu::kernels::linear::{self, LinearDims, LinearTile};
 use mvlift::gpu::kernels::residual::{self, ResidualParams};
-use mvlift::gpu::kernels::MlpKernel;
+use mvlift::gpu::kernels::KernelId;
 use mvlift::model::{dropout_scale, dropout_threshold, BN_EPS, BN_MOMENTUM};
 use mvlift::tolerance::{assert_close, Tolerance};
 
@@ -31,9 +31,9 @@ const ELEMENTWISE: Tolerance = Tolerance::new(1e-6, 1e-6);
 /// differ by an ulp or two and are amplified by the 1/B-scaled sums of the backward pass.
 const BN: Tolerance = Tolerance::new(1e-5, 1e-5);
 
-fn run(k: MlpKernel, mut args: Vec<Arg>, groups: [u32; 3]) -> Option<Vec<Arg>> {
+fn run(k: KernelId, mut args: Vec<Arg>, groups: [u32; 3]) -> Option<Vec<Arg>> {
     let ctx = gpu()?;
-    let kernel = k.build(&ctx).expect("kernel builds");
+    let kernel = k.build(&ctx, LinearTile::for_adapter(&ctx.info)).expect("kernel builds");
     run_once(&ctx, &kernel, &mut args, groups).expect("kernel runs");
     Some(args)
 }
@@ -55,12 +55,12 @@ fn linear_forward_matches_cpu() {
     cpu::linear::linear_forward(&x, &w, Some(&b), B, IN, H, &mut want);
     // The forward kernel reads W^T (IN, H), made on the GPU by linear_transpose (exact: a copy).
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(w.clone()), Arg::ReadWrite(vec![0.0; IN * H])];
-    let Some(out) = run(MlpKernel::LinearTranspose, args, groups_1d(IN * H, linear::TRANSPOSE_WG)) else { return };
+    let Some(out) = run(KernelId::LinearTranspose, args, groups_1d(IN * H, linear::TRANSPOSE_WG)) else { return };
     let wt = out[2].data().to_vec();
     let want_wt: Vec<f32> = (0..IN * H).map(|k| w[(k % H) * IN + k / H]).collect();
     assert_eq!(wt, want_wt, "linear_transpose w^t");
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(x), Arg::Read(wt), Arg::Read(b), Arg::ReadWrite(vec![0.0; B * H])];
-    let Some(out) = run(MlpKernel::LinearForward, args, groups_2d(B, H)) else { return };
+    let Some(out) = run(KernelId::LinearForward, args, groups_2d(B, H)) else { return };
     assert_close("linear_forward y", out[4].data(), &want, PRODUCT);
 }
 
@@ -70,7 +70,7 @@ fn linear_backward_input_matches_cpu() {
     let mut want = vec![0.0; B * IN];
     cpu::linear::linear_backward_input(&dy, &w, B, IN, H, &mut want);
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy), Arg::Read(w), Arg::ReadWrite(vec![0.0; B * IN])];
-    let Some(out) = run(MlpKernel::LinearBackwardInput, args, groups_2d(B, IN)) else { return };
+    let Some(out) = run(KernelId::LinearBackwardInput, args, groups_2d(B, IN)) else { return };
     assert_close("linear_backward dx", out[3].data(), &want, PRODUCT);
 }
 
@@ -80,16 +80,29 @@ fn linear_backward_params_matches_cpu() {
     let (mut dw, mut db) = (vec![0.0; H * IN], vec![0.0; H]);
     cpu::linear::linear_backward_params(&dy, &x, B, IN, H, &mut dw, Some(&mut db));
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy.clone()), Arg::Read(x), Arg::ReadWrite(vec![0.0; H * IN])];
-    let Some(out) = run(MlpKernel::LinearBackwardWeight, args, groups_2d(H, IN)) else { return };
+    let Some(out) = run(KernelId::LinearBackwardWeight, args, groups_2d(H, IN)) else { return };
     assert_close("linear_backward dw", out[3].data(), &dw, PRODUCT);
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy), Arg::ReadWrite(vec![0.0; H])];
-    let out = run(MlpKernel::LinearBackwardBias, args, groups_1d(H, linear::BIAS_WG)).unwrap();
+    let out = run(KernelId::LinearBackwardBias, args, groups_1d(H, linear::BIAS_WG)).unwrap();
     // The bias sum runs in the same order on both sides.
     assert_close("linear_backward db", out[2].data(), &db, ELEMENTWISE);
 }
 
+/// Where beta (dbeta) starts in the `affine` (`dparams`) binding: gamma's length plus a gap that
+/// the kernels must neither read nor write, as between two tensors of the parameter layout.
+const BETA_OFFSET: usize = H + 5;
+
 fn bn_dims() -> BatchnormDims {
-    BatchnormDims { rows: B as u32, features: H as u32, eps: BN_EPS, momentum: BN_MOMENTUM, beta_offset: 0, _pad: [0; 3] }
+    BatchnormDims { rows: B as u32, features: H as u32, eps: BN_EPS, momentum: BN_MOMENTUM, beta_offset: BETA_OFFSET as u32, _pad: [0; 3] }
+}
+
+/// gamma and beta in one binding, beta `BETA_OFFSET` floats in, NaN in the gap (a read of it
+/// shows in every output).
+fn affine(gamma: &[f32], beta: &[f32]) -> Vec<f32> {
+    let mut v = vec![f32::NAN; BETA_OFFSET + H];
+    v[..H].copy_from_slice(gamma);
+    v[BETA_OFFSET..].copy_from_slice(beta);
+    v
 }
 
 /// The row masks the training kernels are checked with: every row real (what a batch without
@@ -166,19 +179,16 @@ fn forward_train_matches_cpu(row_mask: &[f32]) {
         Arg::uniform(&dropout()),
         Arg::uniform(&STEP),
         Arg::Read(x),
-        Arg::Read(gamma),
-        Arg::Read(beta),
-        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::Read(affine(&gamma, &beta)),
         Arg::ReadWrite(vec![0.0; 2 * H]),
         Arg::ReadWrite(running_init()),
         Arg::ReadWrite(vec![0.0; B * H]),
         Arg::Read(row_mask.to_vec()),
     ];
-    let Some(out) = run(MlpKernel::BatchnormForwardTrain, args, groups_1d(H, batchnorm::WG)) else { return };
-    assert_close("batchnorm_forward_train xhat", out[6].data(), &want.xhat, BN);
-    assert_close("batchnorm_forward_train stats", out[7].data(), &want.stats, BN);
-    assert_close("batchnorm_forward_train running", out[8].data(), &want.running, BN);
-    assert_activation("batchnorm_forward_train a", out[9].data(), &want.a);
+    let Some(out) = run(KernelId::BatchnormForwardTrain, args, groups_1d(H, batchnorm::WG)) else { return };
+    assert_close("batchnorm_forward_train stats", out[5].data(), &want.stats, BN);
+    assert_close("batchnorm_forward_train running", out[6].data(), &want.running, BN);
+    assert_activation("batchnorm_forward_train a", out[7].data(), &want.a);
     // The mask drops about p of the elements.
     let m = mask();
     let dropped = (0..B * H).filter(|&i| m.factor(i) == 0.0).count() as f64 / (B * H) as f64;
@@ -194,13 +204,12 @@ fn batchnorm_forward_eval_matches_cpu() {
     let args = vec![
         Arg::uniform(&bn_dims()),
         Arg::Read(x),
-        Arg::Read(gamma),
-        Arg::Read(beta),
+        Arg::Read(affine(&gamma, &beta)),
         Arg::ReadWrite(vec![0.0; B * H]),
         Arg::Read(running),
     ];
-    let Some(out) = run(MlpKernel::BatchnormForwardEval, args, groups_1d(H, batchnorm::WG)) else { return };
-    assert_activation("batchnorm_forward_eval a", out[4].data(), &a);
+    let Some(out) = run(KernelId::BatchnormForwardEval, args, groups_1d(H, batchnorm::WG)) else { return };
+    assert_activation("batchnorm_forward_eval a", out[3].data(), &a);
 }
 
 #[test]
@@ -216,9 +225,7 @@ fn batchnorm_residual_forward_matches_cpu() {
         Arg::uniform(&dropout()),
         Arg::uniform(&STEP),
         Arg::Read(x.clone()),
-        Arg::Read(gamma.clone()),
-        Arg::Read(beta.clone()),
-        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::Read(affine(&gamma, &beta)),
         Arg::ReadWrite(vec![0.0; 2 * H]),
         Arg::ReadWrite(running_init()),
         Arg::ReadWrite(vec![0.0; B * H]),
@@ -226,11 +233,11 @@ fn batchnorm_residual_forward_matches_cpu() {
         Arg::Read(skip.clone()),
         Arg::ReadWrite(vec![0.0; B * H]),
     ];
-    let Some(out) = run(MlpKernel::BatchnormResidualForwardTrain, args, groups_1d(H, batchnorm::WG)) else { return };
-    assert_close("batchnorm_residual_forward_train xhat", out[6].data(), &want.xhat, BN);
-    assert_close("batchnorm_residual_forward_train running", out[8].data(), &want.running, BN);
-    assert_activation("batchnorm_residual_forward_train a", out[9].data(), &want.a);
-    assert_close("batchnorm_residual_forward_train h", out[12].data(), &want_sum, BN);
+    let Some(out) = run(KernelId::BatchnormResidualForwardTrain, args, groups_1d(H, batchnorm::WG)) else { return };
+    assert_close("batchnorm_residual_forward_train stats", out[5].data(), &want.stats, BN);
+    assert_close("batchnorm_residual_forward_train running", out[6].data(), &want.running, BN);
+    assert_activation("batchnorm_residual_forward_train a", out[7].data(), &want.a);
+    assert_close("batchnorm_residual_forward_train h", out[10].data(), &want_sum, BN);
 
     let running = running_init();
     let (mut y, mut a, mut sum) = (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; B * H]);
@@ -240,16 +247,15 @@ fn batchnorm_residual_forward_matches_cpu() {
     let args = vec![
         Arg::uniform(&bn_dims()),
         Arg::Read(x),
-        Arg::Read(gamma),
-        Arg::Read(beta),
+        Arg::Read(affine(&gamma, &beta)),
         Arg::ReadWrite(vec![0.0; B * H]),
         Arg::Read(running),
         Arg::Read(skip),
         Arg::ReadWrite(vec![0.0; B * H]),
     ];
-    let out = run(MlpKernel::BatchnormResidualForwardEval, args, groups_1d(H, batchnorm::WG)).unwrap();
-    assert_activation("batchnorm_residual_forward_eval a", out[4].data(), &a);
-    assert_close("batchnorm_residual_forward_eval h", out[7].data(), &sum, BN);
+    let out = run(KernelId::BatchnormResidualForwardEval, args, groups_1d(H, batchnorm::WG)).unwrap();
+    assert_activation("batchnorm_residual_forward_eval a", out[3].data(), &a);
+    assert_close("batchnorm_residual_forward_eval h", out[6].data(), &sum, BN);
 }
 
 #[test]
@@ -261,7 +267,8 @@ fn batchnorm_backward_matches_cpu() {
 }
 
 fn backward_matches_cpu(row_mask: &[f32]) {
-    // xhat, stats and a from a real training forward, so the backward sees consistent inputs.
+    // stats and a from a real training forward, so the backward sees consistent inputs (it
+    // recomputes xhat from z and the stats).
     let (x, gamma, beta) = (bn_input(), uniform(16, H, 0.5, 1.5), uniform(17, H, -0.5, 0.5));
     let f = cpu_train(&x, row_mask, &gamma, &beta);
     // Nonzero on the padding rows too (the losses give them 0; the op must not rely on it).
@@ -270,41 +277,36 @@ fn backward_matches_cpu(row_mask: &[f32]) {
     cpu::activation::relu_dropout_backward(&f.y, &da, Some(&mask()), &mut dy);
     let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; B * H], vec![0.0; H], vec![0.0; H]);
     cpu::batchnorm::batchnorm_backward(&dy, Some(row_mask), &f.xhat, &gamma, &f.stats, B, H, &mut dx, &mut dgamma, &mut dbeta);
-    // dgamma and dbeta share one binding, dbeta `beta_offset` floats in, as in the gradient
+    // dgamma and dbeta share one binding, dbeta `BETA_OFFSET` floats in, as in the gradient
     // buffer's layout (with a gap that the kernel must leave alone).
-    let beta_offset = H + 5;
-    let dims = BatchnormDims { beta_offset: beta_offset as u32, ..bn_dims() };
     let args = vec![
-        Arg::uniform(&dims),
+        Arg::uniform(&bn_dims()),
         Arg::uniform(&dropout()),
-        Arg::Read(gamma),
+        Arg::Read(x),
+        Arg::Read(affine(&gamma, &beta)),
         Arg::Read(da),
         Arg::Read(f.a),
-        Arg::Read(f.xhat),
         Arg::Read(f.stats),
         Arg::ReadWrite(vec![0.0; B * H]),
-        Arg::ReadWrite(vec![7.0; beta_offset + H]),
+        Arg::ReadWrite(vec![7.0; BETA_OFFSET + H]),
         Arg::Read(row_mask.to_vec()),
     ];
-    let Some(out) = run(MlpKernel::BatchnormBackward, args, groups_1d(H, batchnorm::WG)) else { return };
+    let Some(out) = run(KernelId::BatchnormBackward, args, groups_1d(H, batchnorm::WG)) else { return };
     assert_close("batchnorm_backward dz", out[7].data(), &dx, BN);
     let dparams = out[8].data();
     assert_close("batchnorm_backward dgamma", &dparams[..H], &dgamma, BN);
-    assert_close("batchnorm_backward dbeta", &dparams[beta_offset..], &dbeta, BN);
-    assert!(dparams[H..beta_offset].iter().all(|&v| v == 7.0), "the gap between dgamma and dbeta was written");
+    assert_close("batchnorm_backward dbeta", &dparams[BETA_OFFSET..], &dbeta, BN);
+    assert!(dparams[H..BETA_OFFSET].iter().all(|&v| v == 7.0), "the gap between dgamma and dbeta was written");
 }
 
 #[test]
-fn residual_forward_and_backward_match_cpu() {
+fn residual_backward_matches_cpu() {
     let (a, b) = (uniform(22, B * H, -1.0, 1.0), uniform(23, B * H, -1.0, 1.0));
     let count = ResidualParams { n: (B * H) as u32, _pad: [0; 3] };
     let mut want = vec![0.0; B * H];
-    cpu::residual::residual_forward(&a, &b, &mut want);
-    let args = vec![Arg::uniform(&count), Arg::Read(a.clone()), Arg::Read(b.clone()), Arg::ReadWrite(vec![0.0; B * H])];
-    let Some(out) = run(MlpKernel::ResidualForward, args.clone(), groups_1d(B * H, residual::WG)) else { return };
-    assert_close("residual_forward out", out[3].data(), &want, Tolerance::new(0.0, 0.0));
     cpu::residual::residual_backward(&a, &b, &mut want);
-    let out = run(MlpKernel::ResidualBackward, args, groups_1d(B * H, residual::WG)).unwrap();
+    let args = vec![Arg::uniform(&count), Arg::Read(a), Arg::Read(b), Arg::ReadWrite(vec![0.0; B * H])];
+    let Some(out) = run(KernelId::ResidualBackward, args, groups_1d(B * H, residual::WG)) else { return };
     assert_close("residual_backward dskip", out[3].data(), &want, Tolerance::new(0.0, 0.0));
 }
 
@@ -320,7 +322,7 @@ fn adam_step_matches_cpu() {
     let u = AdamUniform::new(&hp, t, n);
     let args = vec![Arg::uniform(&u), Arg::ReadWrite(p.clone()), Arg::Read(g.clone()), Arg::ReadWrite(m.clone()), Arg::ReadWrite(v.clone())];
     cpu::adam::adam_step(&hp, t, &mut p, &g, &mut m, &mut v);
-    let Some(out) = run(MlpKernel::AdamStep, args, groups_1d(n, adam::WG)) else { return };
+    let Some(out) = run(KernelId::AdamStep, args, groups_1d(n, adam::WG)) else { return };
     // Same formula, same order: FMA contraction and sqrt rounding only.
     assert_close("adam params", out[1].data(), &p, ELEMENTWISE);
     assert_close("adam m", out[3].data(), &m, ELEMENTWISE);

@@ -21,9 +21,8 @@ fn registry_covers_every_file_in_shaders_dir() {
         .filter(|n| n.ends_with(".wgsl"))
         .collect();
     files.sort();
-    let mut known: Vec<String> = Shader::ALL.iter().flat_map(|s| s.files()).map(|f| f.to_string()).collect();
+    let mut known: Vec<String> = Shader::ALL.iter().map(|s| s.file_name().to_string()).collect();
     known.sort();
-    known.dedup();
     assert_eq!(files, known, "shaders/ and Shader::ALL disagree");
 }
 
@@ -31,7 +30,7 @@ fn registry_covers_every_file_in_shaders_dir() {
 fn registry_sources_match_files_on_disk() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
     for &shader in Shader::ALL {
-        let on_disk: String = shader.files().iter().map(|f| std::fs::read_to_string(dir.join(f)).unwrap()).collect();
+        let on_disk = std::fs::read_to_string(dir.join(shader.file_name())).unwrap();
         assert_eq!(on_disk, shader.source(), "{} differs from the compiled-in copy", shader.file_name());
     }
 }
@@ -52,31 +51,38 @@ fn wgsl_struct_size(shader: Shader, name: &str) -> usize {
 
 #[test]
 fn each_uniform_is_the_wgsl_struct_of_its_name() {
-    use mvlift::gpu::kernels::{adam, batchnorm, linear, linear_tex, residual};
+    use mvlift::gpu::kernels::{adam, batchnorm, linear, loss, residual};
     use std::mem::size_of;
     let uniforms = [
         (Shader::Linear, "LinearDims", size_of::<linear::LinearDims>()),
-        (Shader::LinearTex, "PackDims", size_of::<linear_tex::PackDims>()),
-        (Shader::LinearTex, "ProductDims", size_of::<linear_tex::ProductDims>()),
         (Shader::BatchNorm, "BatchnormDims", size_of::<batchnorm::BatchnormDims>()),
         (Shader::BatchNorm, "DropoutUniform", size_of::<batchnorm::DropoutUniform>()),
         (Shader::BatchNorm, "StepUniform", size_of::<batchnorm::StepUniform>()),
         (Shader::Residual, "ResidualParams", size_of::<residual::ResidualParams>()),
         (Shader::Adam, "AdamUniform", size_of::<adam::AdamUniform>()),
-        (Shader::Loss, "LossParams", size_of::<mvlift::gpu::loss::LossParams>()),
+        (Shader::Loss, "LossParams", size_of::<loss::LossParams>()),
     ];
     for (shader, name, rust) in uniforms {
         assert_eq!(wgsl_struct_size(shader, name), rust, "{}: struct {name} and its Rust twin differ in size", shader.file_name());
     }
 }
 
-/// Every network kernel's entry point, bindings and override constants, as `gpu::kernels`
-/// declares them, exist in its shader with the same binding numbers and uses.
+/// Every kernel's entry point, bindings and override constants, as the registry of
+/// `gpu::kernels` declares them, exist in its shader with the same binding numbers and uses, and
+/// every entry point of every shader is in the registry.
 #[test]
 fn each_kernel_binds_what_its_shader_declares() {
     use mvlift::gpu::kernel::Binding;
-    use mvlift::gpu::kernels::MlpKernel;
-    for &k in MlpKernel::ALL {
+    use mvlift::gpu::kernels::KernelId;
+    for &shader in Shader::ALL {
+        let module = validate(shader).unwrap_or_else(|e| panic!("{e}"));
+        for e in &module.entry_points {
+            let known = KernelId::ALL.iter().any(|k| k.spec().shader == shader && k.spec().entry == e.name);
+            assert!(known, "{}: entry point {} is not in the kernel registry", shader.file_name(), e.name);
+        }
+    }
+    for (i, &k) in KernelId::ALL.iter().enumerate() {
+        assert_eq!(k as usize, i, "KernelId::ALL is in declaration order");
         let spec = k.spec();
         let module = validate(spec.shader).unwrap_or_else(|e| panic!("{e}"));
         let file = spec.shader.file_name();
@@ -109,7 +115,6 @@ fn each_kernel_binds_what_its_shader_declares() {
                 (Binding::Uniform, naga::AddressSpace::Uniform) => true,
                 (Binding::Read, naga::AddressSpace::Storage { access }) => !access.contains(naga::StorageAccess::STORE),
                 (Binding::ReadWrite, naga::AddressSpace::Storage { access }) => access.contains(naga::StorageAccess::STORE),
-                (Binding::Texture | Binding::StorageTexture, naga::AddressSpace::Handle) => true,
                 _ => false,
             };
             assert!(ok, "{file}: {} binds slot {slot} as {kind:?}, the shader declares {space:?}", spec.entry);
@@ -118,4 +123,16 @@ fn each_kernel_binds_what_its_shader_declares() {
             assert!(module.overrides.iter().any(|(_, o)| o.name.as_deref() == Some(name)), "{file} has no override {name} ({})", spec.entry);
         }
     }
+}
+
+/// No kernel binds more storage buffers per stage than wgpu's default limits allow (WebGPU's
+/// guaranteed 8), so every adapter runs the same kernels, and that is what a context asks for.
+#[test]
+fn every_kernel_fits_the_portable_storage_buffer_limit() {
+    use mvlift::gpu::kernels::{needed_storage_buffers, KernelId};
+    let portable = wgpu::Limits::default().max_storage_buffers_per_shader_stage;
+    for &k in KernelId::ALL {
+        assert!(k.storage_buffers() <= portable, "{k:?} binds {} storage buffers, the portable limit is {portable}", k.storage_buffers());
+    }
+    assert!(needed_storage_buffers() <= portable);
 }

@@ -24,10 +24,6 @@ const J: usize = 7;
 
 fn run(supervision: Supervision, projection: Projection, detach_mean: bool) {
     let Some(ctx) = gpu() else { return };
-    run_on(ctx, supervision, projection, detach_mean);
-}
-
-fn run_on(ctx: std::sync::Arc<mvlift::gpu::Context>, supervision: Supervision, projection: Projection, detach_mean: bool) {
     let spec = MlpSpec { joints: J, visibility_input: false, hidden: 40, blocks: 2, dropout: 0.1 };
     let rig = Rig::random(17, F, V, J);
     let mut batch = rig.batch();
@@ -74,19 +70,4 @@ fn three_weak_steps_orthographic_detached_match_cpu() {
 #[test]
 fn three_strong_steps_match_cpu() {
     run(Supervision::Strong, Projection::Perspective, false);
-}
-
-/// A device with the portable 8 storage buffers per stage: the losses run op by op and the
-/// residual sum in its own kernel (lavapipe allows 16, so this context asks for 8).
-#[test]
-fn steps_with_8_storage_buffers_match_cpu() {
-    if gpu().is_none() {
-        return;
-    }
-    let ctx = std::sync::Arc::new(mvlift::gpu::Context::with_storage_buffer_cap(None, 8).unwrap());
-    assert_eq!(ctx.limits.max_storage_buffers_per_shader_stage, 8);
-    let k = mvlift::gpu::loss::LossKernels::new(&ctx, F, V, J).unwrap();
-    assert!(!k.is_fused(), "8 storage buffers cannot hold the fused loss kernel");
-    run_on(ctx.clone(), Supervision::Weak, Projection::Perspective, false);
-    run_on(ctx, Supervision::Strong, Projection::Perspective, false);
 }

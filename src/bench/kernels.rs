@@ -15,9 +15,8 @@ use crate::bench::timing::{time_samples, Budget, Timing};
 use crate::cpu::linear::{linear_backward_input, linear_backward_params, linear_forward};
 use crate::error::{Error, Result};
 use crate::gpu::context::Context;
-use crate::gpu::loss::LossKernels;
-use crate::gpu::mlp::GpuMlp;
 use crate::gpu::kernels::KernelFamily;
+use crate::gpu::GpuBackend;
 use crate::model::MlpSpec;
 
 /// How family times were taken.
@@ -28,8 +27,8 @@ pub const TIMED_SUBMISSIONS: &str = "timed-submissions";
 pub struct FamilyTime {
     /// linear_forward, linear_backward, geometry_and_losses, batch_norm_relu_dropout, residual, adam
     pub family: String,
-    /// Dispatches of the family in one step (not counted for the losses, recorded by `gpu::loss`).
-    pub dispatches: Option<usize>,
+    /// Dispatches of the family in one step.
+    pub dispatches: usize,
     pub timing: Timing,
 }
 
@@ -40,12 +39,6 @@ pub struct FamilyReport {
     pub families: Vec<FamilyTime>,
     /// Sum of the family medians (ms): compare with the whole step's median.
     pub sum_of_medians_ms: f64,
-}
-
-/// What one family records into an encoder: the network's kernels of a family, or the losses.
-enum Family<'a> {
-    Mlp(KernelFamily),
-    Losses(&'a LossKernels),
 }
 
 /// A query set of two timestamps and the buffers to read them back.
@@ -101,34 +94,25 @@ impl Stamps {
     }
 }
 
-/// Times every family of a training step for `rows` (the network prepared for `rows` and one
-/// full step already run, so the buffers hold real data); `losses` holds the same batch.
-pub fn time_families(mlp: &GpuMlp, losses: &LossKernels, rows: usize, budget: &Budget) -> Result<FamilyReport> {
-    let ctx = &mlp.ctx;
+/// Times every family of the last training step of `gpu` (so the buffers hold real data).
+pub fn time_families(gpu: &GpuBackend, budget: &Budget) -> Result<FamilyReport> {
+    let ctx = gpu.context();
     let stamps = Stamps::new(ctx);
-    let mut order: Vec<(String, Family)> = KernelFamily::ALL.iter().map(|f| (f.name().to_string(), Family::Mlp(*f))).collect();
-    // The losses sit between the forward and the backward families in a step.
-    order.insert(2, ("geometry_and_losses".into(), Family::Losses(losses)));
+    let step = gpu.step_dispatches()?;
     let mut families = Vec::new();
-    for (name, family) in &order {
-        let mut dispatches = None;
-        let mut once = || -> Result<f64> {
+    for family in KernelFamily::ALL {
+        let name = family.name();
+        let mine: Vec<_> = step.iter().copied().filter(|d| d.kernel().family() == *family).collect();
+        let once = || -> Result<f64> {
             let t = Instant::now();
             ctx.scoped(&format!("benchmarking {name}"), || -> Result<()> {
                 let mut enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(name) });
                 if let Some(s) = &stamps {
                     enc.write_timestamp(&s.set, 0);
                 }
-                match family {
-                    Family::Mlp(f) => {
-                        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(name), timestamp_writes: None });
-                        let mine: Vec<_> = mlp.step_dispatches(rows).filter(|d| d.kernel.family() == *f).collect();
-                        mlp.kernels.record(&mut pass, mine.iter().copied());
-                        dispatches = Some(mine.len());
-                    }
-                    Family::Losses(l) => {
-                        l.encode(ctx, &mut enc, mlp.output_buffer(), &mlp.dout)?;
-                    }
+                {
+                    let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(name), timestamp_writes: None });
+                    gpu.kernels().record(&mut pass, mine.iter().copied());
                 }
                 if let Some(s) = &stamps {
                     enc.write_timestamp(&s.set, 1);
@@ -151,9 +135,9 @@ pub fn time_families(mlp: &GpuMlp, losses: &LossKernels, rows: usize, budget: &B
             once()?;
         }
         // Families are short: the step's budget is shared among them.
-        let per_family = Budget { max_seconds: budget.max_seconds / order.len() as f64, ..*budget };
+        let per_family = Budget { max_seconds: budget.max_seconds / KernelFamily::ALL.len() as f64, ..*budget };
         let timing = time_samples(&per_family, start, once)?;
-        families.push(FamilyTime { family: name.clone(), dispatches, timing });
+        families.push(FamilyTime { family: name.into(), dispatches: mine.len(), timing });
     }
     let sum = families.iter().map(|f| f.timing.median_ms).sum();
     Ok(FamilyReport { method: if stamps.is_some() { TIMESTAMPS } else { TIMED_SUBMISSIONS }.into(), families, sum_of_medians_ms: sum })
@@ -286,16 +270,8 @@ pub struct MemoryReport {
     pub total_bytes: u64,
 }
 
-pub fn memory_report(mlp: &GpuMlp, losses: &LossKernels) -> MemoryReport {
-    let m = mlp.memory();
-    let b = losses.buffers();
-    let loss_bytes = [
-        &b.params, &b.mu, &b.sigma, &b.view_mask, &b.x2d, &b.vis, &b.rot, &b.trans, &b.intr, &b.root, &b.target3d,
-        &b.target_w, &b.x, &b.w, &b.wbar, &b.xbar, &b.partial, &b.terms, &b.dx, &b.dw, &b.dwbar, &b.dxbar,
-    ]
-    .iter()
-    .map(|buf| buf.size())
-    .sum();
+pub fn memory_report(gpu: &GpuBackend) -> MemoryReport {
+    let (m, loss_bytes) = gpu.memory();
     MemoryReport {
         parameters_bytes: m.parameters,
         gradients_bytes: m.gradients,

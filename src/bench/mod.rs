@@ -17,9 +17,8 @@ use crate::backend::Backend;
 use crate::config::{BackendKind, Config};
 use crate::cpu::CpuBackend;
 use crate::error::Result;
-use crate::gpu::loss::LossKernels;
-use crate::gpu::{Context, GpuBackend, LinearPath};
-use crate::loss_config::{LossConfig, Supervision};
+use crate::gpu::{Context, GpuBackend};
+use crate::loss_config::Supervision;
 use crate::model::MlpSpec;
 
 pub use kernels::{FamilyReport, LinearReport, MemoryReport};
@@ -117,24 +116,11 @@ pub struct SizeReport {
     /// weak_step.samples_per_s / cpu_weak_step.samples_per_s.
     pub weak_gpu_over_cpu: Option<f64>,
     pub strong_gpu_over_cpu: Option<f64>,
-    /// GPU only: which kernels ran the linear layers (`gpu::LinearPath`), and the weak step on
-    /// the other path where this adapter can run it, timed in the same run.
-    pub linear_path: Option<String>,
-    pub other_path: Option<PathComparison>,
     /// GPU only.
     pub kernel_families: Option<FamilyReport>,
     pub linear: LinearReport,
     /// GPU only.
     pub memory: Option<MemoryReport>,
-}
-
-/// The weak step with the linear layers on the other path, same batch, same run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct PathComparison {
-    pub linear_path: String,
-    pub weak_step: StepReport,
-    /// weak_step.samples_per_s of the chosen path over this path's.
-    pub chosen_over_this: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -216,8 +202,6 @@ fn run_size(size: &BenchSize, ctx: Option<&Arc<Context>>, opts: &BenchOptions) -
             cpu_strong_step: None,
             weak_gpu_over_cpu: None,
             strong_gpu_over_cpu: None,
-            linear_path: None,
-            other_path: None,
             kernel_families: None,
             linear: kernels::linear_report(&size.spec, rows, None, budget)?,
             memory: None,
@@ -229,26 +213,9 @@ fn run_size(size: &BenchSize, ctx: Option<&Arc<Context>>, opts: &BenchOptions) -
     let strong = step::time_step(&mut gpu, &sync, &batch, Supervision::Strong, budget)?;
     // The weak step last: the family timings below replay the weak step's kernels on its data.
     let weak = step::time_step(&mut gpu, &sync, &batch, Supervision::Weak, budget)?;
-    let mut losses = LossKernels::new(ctx, size.frames, size.views, size.spec.joints)?;
-    losses.write_batch(ctx, &batch, &mu, &sigma, &LossConfig::paper())?;
-    let families = kernels::time_families(&gpu.mlp, &losses, rows, budget)?;
-    let memory = kernels::memory_report(&gpu.mlp, &losses);
-    let path = gpu.linear_path();
+    let families = kernels::time_families(&gpu, budget)?;
+    let memory = kernels::memory_report(&gpu);
     drop(gpu);
-    let other = match path {
-        LinearPath::Buffer => LinearPath::Textured,
-        LinearPath::Textured => LinearPath::Buffer,
-    };
-    let other_path = match LinearPath::check(other, ctx, &size.spec, rows) {
-        Ok(_) => {
-            let mut alt = GpuBackend::with_path(ctx.clone(), &size.spec, rows, 1, Some(other))?;
-            alt.set_output_stats(&mu, &sigma)?;
-            let st = step::time_step(&mut alt, &sync, &batch, Supervision::Weak, budget)?;
-            let chosen_over_this = weak.samples_per_s / st.samples_per_s;
-            Some(PathComparison { linear_path: other.name().into(), weak_step: st, chosen_over_this })
-        }
-        Err(_) => None,
-    };
     let linear = kernels::linear_report(&size.spec, rows, Some(&families), budget)?;
     let (cpu_weak, cpu_strong) = if opts.cpu_baseline {
         let (w, s) = cpu_steps(size, &batch, &mu, &sigma, opts)?;
@@ -266,8 +233,6 @@ fn run_size(size: &BenchSize, ctx: Option<&Arc<Context>>, opts: &BenchOptions) -
         strong_step: strong,
         cpu_weak_step: cpu_weak,
         cpu_strong_step: cpu_strong,
-        linear_path: Some(path.name().into()),
-        other_path,
         kernel_families: Some(families),
         linear,
         memory: Some(memory),
@@ -293,15 +258,8 @@ pub fn summary(r: &BenchReport) -> String {
     for z in &r.sizes {
         let sp = &z.size.spec;
         let _ = writeln!(s, "\n[{}] hidden {}, {} blocks, {} joints, {} frames x {} views = {} samples", z.size.name, sp.hidden, sp.blocks, sp.joints, z.size.frames, z.size.views, z.samples_per_batch);
-        if let Some(p) = &z.linear_path {
-            let _ = writeln!(s, "  linear layers on the {p} path");
-        }
         step_line(&mut s, "weak step", &z.weak_step);
         step_line(&mut s, "strong step", &z.strong_step);
-        if let Some(o) = &z.other_path {
-            step_line(&mut s, &format!("weak, {}", o.linear_path), &o.weak_step);
-            let _ = writeln!(s, "  chosen path / {} path samples/s, weak: {:.2}x", o.linear_path, o.chosen_over_this);
-        }
         if let Some(c) = &z.cpu_weak_step {
             step_line(&mut s, "cpu weak", c);
         }
@@ -314,8 +272,7 @@ pub fn summary(r: &BenchReport) -> String {
         if let Some(f) = &z.kernel_families {
             let _ = writeln!(s, "  kernel families ({}), sum {:.2} ms:", f.method, f.sum_of_medians_ms);
             for k in &f.families {
-                let d = k.dispatches.map(|d| format!("{d} dispatches")).unwrap_or_default();
-                let _ = writeln!(s, "    {:<20} {:>9.3} ms  {d}", k.family, k.timing.median_ms);
+                let _ = writeln!(s, "    {:<20} {:>9.3} ms  {} dispatches", k.family, k.timing.median_ms, k.dispatches);
             }
         }
         let l = &z.linear;

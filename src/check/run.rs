@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use crate::backend::{AdamHyper, Backend, Mode};
+use crate::backend::{AdamHyper, Backend, Mode, StepParts};
 use crate::check::compare::{compare_step, StepResult, TensorCheck};
 use crate::check::rig::Rig;
 use crate::cpu::loss::loss_forward_backward;
@@ -171,12 +171,12 @@ pub fn prepare(opts: &CheckOptions) -> Result<CheckInputs> {
     })
 }
 
-fn step_result(b: &dyn Backend) -> Result<StepResult> {
+fn step_result(b: &dyn StepParts) -> Result<StepResult> {
     Ok(StepResult { losses: b.last_losses()?, grads: b.grads()?, params: b.params()?, bn_state: b.bn_state()? })
 }
 
 /// One `train_step` of `loss` on `b`, from the inputs' initial parameters and state.
-pub fn run_step(b: &mut dyn Backend, inputs: &CheckInputs, loss: &LossConfig) -> Result<StepResult> {
+pub fn run_step(b: &mut dyn StepParts, inputs: &CheckInputs, loss: &LossConfig) -> Result<StepResult> {
     b.set_params(&inputs.params0)?;
     b.set_bn_state(&inputs.bn0)?;
     b.set_output_stats(&inputs.norm.mu_3d, &inputs.norm.sigma_3d)?;

@@ -1,28 +1,19 @@
-//! `mvlift info`: the GPU adapter mvlift would use, and which kernels the default network
-//! (`configs/quick.toml`'s) gets on it.
+//! `mvlift info`: the GPU adapter mvlift would use, and whether it runs mvlift's kernels.
 
-use crate::config::Config;
 use crate::error::Result;
-use crate::gpu::loss::FRAME_LOSS_STORAGE_BUFFERS;
-use crate::gpu::{Context, LinearPath};
-use crate::train::settings::mlp_spec;
+use crate::gpu::kernels::{needed_storage_buffers, KernelId};
+use crate::gpu::Context;
 
 /// The lines `mvlift info` prints for `ctx`.
 pub fn describe(ctx: &Context) -> Result<Vec<String>> {
-    let cfg = Config::default();
-    let spec = mlp_spec(&cfg, cfg.data.skeleton.joints());
-    let rows = cfg.data.frames_per_batch * cfg.data.views_per_frame;
-    let path = LinearPath::choose(ctx, &spec, rows)?;
-    let linear = match (path, LinearPath::textured_unsupported(ctx, &spec, rows)) {
-        (LinearPath::Buffer, Some(why)) => format!("linear layers: buffer path (textured path unavailable: {why})"),
-        (p, _) => format!("linear layers: {} path (MVLIFT_LINEAR_PATH=buffer|textured overrides)", p.name()),
-    };
-    let n = ctx.limits.max_storage_buffers_per_shader_stage;
-    let losses = if n >= FRAME_LOSS_STORAGE_BUFFERS { "one fused kernel per step" } else { "one kernel per op" };
+    let have = ctx.adapter.limits().max_storage_buffers_per_shader_stage;
     Ok(vec![
         format!("GPU adapter: {}", ctx.describe()),
-        linear,
-        format!("losses: {losses} ({n} storage buffers per shader stage)"),
+        format!(
+            "kernels: {} entry points, the same on every adapter, binding at most {} storage buffers per stage (this adapter offers {have})",
+            KernelId::ALL.len(),
+            needed_storage_buffers()
+        ),
     ])
 }
 

@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use crate::backend::{check_input, check_output_stats, check_row_mask, AdamHyper, Backend, Mode};
+use crate::backend::{check_input, check_output_stats, check_row_mask, AdamHyper, Backend, CallOrder, Mode, StepParts};
 use crate::cpu::loss::loss_forward_backward;
 use crate::data::batch::Batch;
 use crate::loss_config::{LossConfig, LossTerms};
@@ -50,9 +50,10 @@ pub struct CpuBackend {
     v: Vec<f32>,
     t: u32,
     acts: Activations,
-    /// Output statistics `mu_X`, `sigma_X` (3J).
-    out_stats: Option<(Vec<f32>, Vec<f32>)>,
-    last_losses: Option<LossTerms>,
+    /// Output statistics `mu_X`, `sigma_X` (3J), once set.
+    out_stats: (Vec<f32>, Vec<f32>),
+    last_losses: LossTerms,
+    order: CallOrder,
     /// The threads a training step and a prediction run on ([`crate::cpu::par`] splits ops over
     /// them); its size never changes a result.
     pool: Arc<rayon::ThreadPool>,
@@ -84,8 +85,9 @@ impl CpuBackend {
             t: 0,
             pl,
             acts: Activations::default(),
-            out_stats: None,
-            last_losses: None,
+            out_stats: (Vec::new(), Vec::new()),
+            last_losses: LossTerms::default(),
+            order: CallOrder::default(),
             pool: threads::pool(threads)?,
         })
     }
@@ -135,9 +137,6 @@ impl Backend for CpuBackend {
     fn params(&self) -> Result<Vec<f32>> {
         Ok(self.params.clone())
     }
-    fn grads(&self) -> Result<Vec<f32>> {
-        Ok(self.grads.clone())
-    }
     fn set_bn_state(&mut self, state: &[f32]) -> Result<()> {
         check_len("bn_state", state.len(), self.sl.total)?;
         self.state.copy_from_slice(state);
@@ -158,6 +157,33 @@ impl Backend for CpuBackend {
         Ok((self.m.clone(), self.v.clone(), self.t))
     }
 
+    fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()> {
+        check_output_stats(&self.spec, mu, sigma)?;
+        self.out_stats = (mu.to_vec(), sigma.to_vec());
+        self.order.set_output_stats();
+        Ok(())
+    }
+
+    fn train_step(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()> {
+        let pool = self.pool.clone();
+        pool.install(|| self.train_step_here(batch, loss, hp, seed, step))
+    }
+
+    fn last_losses(&self) -> Result<LossTerms> {
+        self.order.check_last_losses()?;
+        Ok(self.last_losses)
+    }
+
+    fn predict(&mut self, input: &[f32], rows: usize) -> Result<Vec<f32>> {
+        let pool = self.pool.clone();
+        pool.install(|| {
+            self.forward(input, rows, Mode::Eval)?;
+            self.output()
+        })
+    }
+}
+
+impl StepParts for CpuBackend {
     fn forward_masked(&mut self, input: &[f32], rows: usize, mode: Mode, row_mask: Option<&[f32]>) -> Result<()> {
         check_input(&self.spec, self.max_rows, input, rows)?;
         if let Some(m) = row_mask {
@@ -177,6 +203,7 @@ impl Backend for CpuBackend {
             input: input.to_vec(),
             ..Default::default()
         };
+        self.order.ran_forward(mode);
         let wiring = spec.forward_steps();
         for step in &wiring {
             let l = step.layer;
@@ -214,14 +241,13 @@ impl Backend for CpuBackend {
     }
 
     fn output(&self) -> Result<Vec<f32>> {
-        self.acts.z.last().cloned().ok_or_else(|| Error::size("output", "no forward pass has run yet"))
+        self.order.check_output()?;
+        Ok(self.acts.z.last().cloned().expect("a forward pass ran"))
     }
 
     fn backward(&mut self, dout: &[f32]) -> Result<()> {
+        self.order.check_backward()?;
         let rows = self.acts.rows;
-        if self.acts.train.is_none() || self.acts.z.is_empty() {
-            return Err(Error::size("backward", "needs a training-mode forward pass first"));
-        }
         let spec = self.spec.clone();
         check_len("dout", dout.len(), rows * spec.out_dim())?;
         let hd = spec.hidden;
@@ -283,46 +309,28 @@ impl Backend for CpuBackend {
         Ok(())
     }
 
+    fn grads(&self) -> Result<Vec<f32>> {
+        Ok(self.grads.clone())
+    }
+
     fn adam_step(&mut self, hp: &AdamHyper) -> Result<()> {
         self.t += 1;
         adam_step(hp, self.t, &mut self.params, &self.grads, &mut self.m, &mut self.v);
         Ok(())
-    }
-
-    fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()> {
-        check_output_stats(&self.spec, mu, sigma)?;
-        self.out_stats = Some((mu.to_vec(), sigma.to_vec()));
-        Ok(())
-    }
-
-    fn train_step(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()> {
-        let pool = self.pool.clone();
-        pool.install(|| self.train_step_here(batch, loss, hp, seed, step))
-    }
-
-    fn last_losses(&self) -> Result<LossTerms> {
-        self.last_losses.ok_or_else(|| Error::size("losses", "no training step has run yet"))
-    }
-
-    fn predict(&mut self, input: &[f32], rows: usize) -> Result<Vec<f32>> {
-        let pool = self.pool.clone();
-        pool.install(|| {
-            self.forward(input, rows, Mode::Eval)?;
-            self.output()
-        })
     }
 }
 
 impl CpuBackend {
     /// [`Backend::train_step`] on the current rayon pool.
     fn train_step_here(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()> {
-        let (mu, sigma) = self.out_stats.clone().ok_or_else(|| Error::size("train_step", "set_output_stats was never called"))?;
+        self.order.check_train_step()?;
         self.forward_masked(&batch.input, batch.samples(), Mode::Train { seed, step }, Some(&batch.view_mask))?;
         let x_n = self.output()?;
-        let (terms, dx_n) = loss_forward_backward(loss, batch, &x_n, &mu, &sigma)?;
+        let (terms, dx_n) = loss_forward_backward(loss, batch, &x_n, &self.out_stats.0, &self.out_stats.1)?;
         self.backward(&dx_n)?;
         self.adam_step(hp)?;
-        self.last_losses = Some(terms);
+        self.last_losses = terms;
+        self.order.ran_train_step();
         Ok(())
     }
 }

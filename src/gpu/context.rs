@@ -9,10 +9,11 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 use crate::error::{Error, Result};
+use crate::gpu::kernels::needed_storage_buffers;
 use crate::gpu::shaders::Shader;
 
-/// The limits mvlift asks of an adapter; a missing one is reported by name.
-pub const NEEDED_STORAGE_BUFFERS: u32 = 8;
+/// The workgroup size mvlift's largest kernels use; an adapter with less is reported by name (as
+/// one with fewer storage buffers per stage than its kernels bind, `kernels::needed_storage_buffers`).
 pub const NEEDED_INVOCATIONS: u32 = 256;
 
 pub struct Context {
@@ -30,7 +31,7 @@ pub struct Context {
 /// Checks that an adapter offers what mvlift's kernels need; the error names the limit.
 pub fn check_limits(adapter: &str, have: &wgpu::Limits) -> Result<()> {
     let need = [
-        ("max_storage_buffers_per_shader_stage", have.max_storage_buffers_per_shader_stage, NEEDED_STORAGE_BUFFERS),
+        ("max_storage_buffers_per_shader_stage", have.max_storage_buffers_per_shader_stage, needed_storage_buffers()),
         ("max_compute_invocations_per_workgroup", have.max_compute_invocations_per_workgroup, NEEDED_INVOCATIONS),
         ("max_compute_workgroup_size_x", have.max_compute_workgroup_size_x, NEEDED_INVOCATIONS),
     ];
@@ -57,12 +58,6 @@ impl Context {
     /// Creates a context on the adapter whose name contains `filter` (case-insensitive), or the
     /// `MVLIFT_ADAPTER` environment variable when `filter` is `None`, or the most capable adapter.
     pub fn new(filter: Option<&str>) -> Result<Context> {
-        Self::with_storage_buffer_cap(filter, u32::MAX)
-    }
-
-    /// The same, asking for at most `cap` storage buffers per shader stage (at least the 8 mvlift
-    /// needs): tests use 8 to run the kernels that replace the fused ones on such devices.
-    pub fn with_storage_buffer_cap(filter: Option<&str>, cap: u32) -> Result<Context> {
         let env_filter = std::env::var("MVLIFT_ADAPTER").ok().filter(|s| !s.is_empty());
         let filter = filter.map(str::to_string).or(env_filter);
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
@@ -90,26 +85,24 @@ impl Context {
                 .max_by_key(|a| rank(a.get_info().device_type))
                 .expect("adapters is not empty"),
         };
-        Self::from_adapter(adapter, cap.max(NEEDED_STORAGE_BUFFERS))
+        Self::from_adapter(adapter)
     }
 
-    fn from_adapter(adapter: wgpu::Adapter, storage_cap: u32) -> Result<Context> {
+    fn from_adapter(adapter: wgpu::Adapter) -> Result<Context> {
         let info = adapter.get_info();
         let have = adapter.limits();
         check_limits(&info.name, &have)?;
-        // Ask for the adapter's own buffer and texture sizes so the paper-sized model fits, and
-        // what the fused kernels can use; everything else at the portable defaults.
+        // Ask for the adapter's own buffer sizes so the paper-sized model fits; everything else,
+        // the storage buffers per stage included, at the portable defaults, which every kernel
+        // fits: the same kernels run on every adapter.
         let limits = wgpu::Limits {
             max_storage_buffer_binding_size: have.max_storage_buffer_binding_size,
             max_buffer_size: have.max_buffer_size,
             max_compute_workgroups_per_dimension: have.max_compute_workgroups_per_dimension,
-            max_texture_dimension_2d: have.max_texture_dimension_2d,
-            // 8 are needed; up to 16 let the losses run as one fused kernel (gpu::loss).
-            max_storage_buffers_per_shader_stage: have.max_storage_buffers_per_shader_stage.min(16).min(storage_cap),
             ..wgpu::Limits::default()
         };
-        // Timestamps for the benchmark; subgroups for the textured linear products of CPU adapters.
-        let wanted = wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS | wgpu::Features::SUBGROUP;
+        // Timestamps for the benchmark.
+        let wanted = wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS;
         let features = adapter.features() & wanted;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("mvlift"),

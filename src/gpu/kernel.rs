@@ -11,10 +11,6 @@ pub enum Binding {
     Uniform,
     Read,
     ReadWrite,
-    /// A sampled 2D float texture read with `textureLoad` (`texture_2d<f32>`).
-    Texture,
-    /// A write-only rgba32float storage texture (`texture_storage_2d<rgba32float, write>`).
-    StorageTexture,
 }
 
 pub struct Kernel {
@@ -73,7 +69,7 @@ impl Kernel {
         self.bind_resources(ctx, &resources)
     }
 
-    /// A bind group over buffers and texture views, one per binding in kernel order.
+    /// A bind group over binding resources, one per binding in kernel order.
     pub fn bind_resources(&self, ctx: &Context, resources: &[wgpu::BindingResource<'_>]) -> wgpu::BindGroup {
         assert_eq!(resources.len(), self.slots.len(), "kernel {} takes {} bindings", self.name, self.slots.len());
         let entries: Vec<wgpu::BindGroupEntry> =
@@ -98,16 +94,6 @@ fn binding_type(kind: Binding) -> wgpu::BindingType {
         Binding::Uniform => buffer(wgpu::BufferBindingType::Uniform),
         Binding::Read => buffer(wgpu::BufferBindingType::Storage { read_only: true }),
         Binding::ReadWrite => buffer(wgpu::BufferBindingType::Storage { read_only: false }),
-        Binding::Texture => wgpu::BindingType::Texture {
-            sample_type: wgpu::TextureSampleType::Float { filterable: false },
-            view_dimension: wgpu::TextureViewDimension::D2,
-            multisampled: false,
-        },
-        Binding::StorageTexture => wgpu::BindingType::StorageTexture {
-            access: wgpu::StorageTextureAccess::WriteOnly,
-            format: wgpu::TextureFormat::Rgba32Float,
-            view_dimension: wgpu::TextureViewDimension::D2,
-        },
     }
 }
 

@@ -1,7 +1,6 @@
 //! Helpers shared by the integration tests: seeded random data and the GPU context.
 #![allow(dead_code)]
 
-pub mod huber;
 pub mod ops;
 
 use std::sync::{Arc, OnceLock};
@@ -48,23 +47,6 @@ fn shared_context() -> &'static Option<Arc<Context>> {
             None
         }
     })
-}
-
-/// The linear-layer paths to test on `ctx` for a network: the buffer path always, the textured
-/// path where it can run. In CI a CPU adapter (lavapipe) must be able to run it, so that both
-/// paths are tested there.
-pub fn linear_paths(ctx: &mvlift::gpu::Context, spec: &mvlift::model::MlpSpec, rows: usize) -> Vec<mvlift::gpu::LinearPath> {
-    use mvlift::gpu::LinearPath;
-    let mut paths = vec![LinearPath::Buffer];
-    match LinearPath::textured_unsupported(ctx, spec, rows) {
-        None => paths.push(LinearPath::Textured),
-        Some(why) => {
-            let ci = std::env::var("CI").map(|v| v == "true" || v == "1").unwrap_or(false);
-            assert!(!(ci && ctx.info.device_type == wgpu::DeviceType::Cpu), "CI=true: the textured path must run on {}: {why}", ctx.info.name);
-            eprintln!("textured linear path not tested: {why}");
-        }
-    }
-    paths
 }
 
 /// Copies the folder tree `src` to `dst`.

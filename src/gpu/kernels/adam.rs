@@ -3,7 +3,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use super::{bindings, Dispatch, KernelSpec, Kernels, MlpKernel, Tiling};
+use super::{bindings, Dispatch, KernelId, KernelSpec, Kernels};
 use crate::backend::AdamHyper;
 use crate::gpu::context::Context;
 use crate::gpu::kernel::groups_1d;
@@ -61,9 +61,9 @@ bindings! {
 }
 
 pub const STEP: KernelSpec =
-    KernelSpec { shader: Shader::Adam, entry: "adam_step", slots: Adam::SLOTS, overrides: &[("WG", WG)], tiling: Tiling::None };
+    KernelSpec { shader: Shader::Adam, entry: "adam_step", slots: Adam::SLOTS, overrides: &[("WG", WG)], tiled: false };
 
 /// The step over `params` (P) floats: P / 4 invocations.
 pub fn adam_step(k: &Kernels, ctx: &Context, b: Adam, params: usize) -> Dispatch {
-    k.dispatch(ctx, MlpKernel::AdamStep, &b.resources(), groups_1d(params / 4, WG))
+    k.dispatch(ctx, KernelId::AdamStep, &b.resources(), groups_1d(params / 4, WG))
 }

@@ -1,10 +1,13 @@
 //! `shaders/batchnorm.wgsl`, the twin of `cpu/batchnorm.rs` fused with `cpu/activation.rs`: batch
 //! norm, ReLU and inverted dropout in one pass forward (z -> a) and one backward (da -> dz), one
-//! invocation per feature; at the end of a residual block the forward also writes h_{k+1}.
+//! invocation per feature; at the end of a residual block the forward also writes h_{k+1}
+//! (`cpu/residual.rs`'s `residual_forward`). gamma and beta share one binding, as do dgamma and
+//! dbeta, and xhat is recomputed in the backward rather than stored, so that every entry point
+//! binds at most 8 storage buffers.
 
 use bytemuck::{Pod, Zeroable};
 
-use super::{bindings, Dispatch, KernelSpec, Kernels, MlpKernel, Tiling};
+use super::{bindings, Dispatch, KernelId, KernelSpec, Kernels};
 use crate::gpu::context::Context;
 use crate::gpu::kernel::groups_1d;
 use crate::gpu::shaders::Shader;
@@ -22,7 +25,8 @@ pub struct BatchnormDims {
     pub features: u32,
     pub eps: f32,
     pub momentum: f32,
-    /// Where dbeta starts in the backward pass's `dparams` binding, in floats (0 elsewhere).
+    /// Where beta starts in the `affine` binding and dbeta in `dparams`, in floats: beta's offset
+    /// from gamma's in the parameter layout.
     pub beta_offset: u32,
     pub _pad: [u32; 3],
 }
@@ -51,15 +55,14 @@ pub struct StepUniform {
 
 bindings! {
     /// `batchnorm_forward_train`, the statistics over the real rows of `row_mask`.
-    /// Shapes: z, xhat, a (B, H); row_mask (B); gamma, beta (H); stats, running (2, H).
+    /// Shapes: z, a (B, H); row_mask (B); affine (gamma, beta) (H) each; stats, running (2, H).
     BatchnormTrain {
         dims: 0 Uniform,
         dropout: 1 Uniform,
         step: 2 Uniform,
         z: 3 Read,
-        gamma: 4 Read,
-        beta: 5 Read,
-        xhat: 6 ReadWrite,
+        /// gamma at [0, H), beta at [beta_offset, beta_offset + H)
+        affine: 4 Read,
         /// [mean; invstd] of this batch
         stats: 7 ReadWrite,
         /// [running mean; running variance], updated
@@ -75,8 +78,7 @@ bindings! {
     BatchnormEval {
         dims: 0 Uniform,
         z: 3 Read,
-        gamma: 4 Read,
-        beta: 5 Read,
+        affine: 4 Read,
         a: 9 ReadWrite,
         running_in: 10 Read,
     }
@@ -84,15 +86,13 @@ bindings! {
 
 bindings! {
     /// `batchnorm_residual_forward_train`: `batchnorm_forward_train`, then hsum = a + skip.
-    /// Binds 10 storage buffers.
+    /// Binds 8 storage buffers.
     BatchnormResidualTrain {
         dims: 0 Uniform,
         dropout: 1 Uniform,
         step: 2 Uniform,
         z: 3 Read,
-        gamma: 4 Read,
-        beta: 5 Read,
-        xhat: 6 ReadWrite,
+        affine: 4 Read,
         stats: 7 ReadWrite,
         running: 8 ReadWrite,
         a: 9 ReadWrite,
@@ -109,8 +109,7 @@ bindings! {
     BatchnormResidualEval {
         dims: 0 Uniform,
         z: 3 Read,
-        gamma: 4 Read,
-        beta: 5 Read,
+        affine: 4 Read,
         a: 9 ReadWrite,
         running_in: 10 Read,
         skip: 18 Read,
@@ -120,25 +119,26 @@ bindings! {
 
 bindings! {
     /// `batchnorm_backward`: from da (B, H) to dz (B, H), dgamma and dbeta (H), the ReLU and
-    /// dropout mask read from a, with the forward's row_mask (B).
+    /// dropout mask read from a, xhat recomputed from the forward's z (B, H) and stats, with the
+    /// forward's row_mask (B).
     BatchnormBackward {
         dims: 0 Uniform,
         dropout: 1 Uniform,
-        gamma: 4 Read,
+        z: 3 Read,
+        /// gamma is read (beta is not)
+        affine: 4 Read,
         da: 11 Read,
         a_in: 12 Read,
-        xhat_in: 13 Read,
         stats_in: 14 Read,
         dz: 15 ReadWrite,
-        /// dgamma at [0, H), dbeta at [beta_offset, beta_offset + H): one binding, so that the
-        /// pass fits 8 storage buffers
+        /// dgamma at [0, H), dbeta at [beta_offset, beta_offset + H)
         dparams: 16 ReadWrite,
         row_mask: 20 Read,
     }
 }
 
 const fn spec(entry: &'static str, slots: &'static [(u32, crate::gpu::kernel::Binding)]) -> KernelSpec {
-    KernelSpec { shader: Shader::BatchNorm, entry, slots, overrides: &[("WG", WG)], tiling: Tiling::None }
+    KernelSpec { shader: Shader::BatchNorm, entry, slots, overrides: &[("WG", WG)], tiled: false }
 }
 pub const FORWARD_TRAIN: KernelSpec = spec("batchnorm_forward_train", BatchnormTrain::SLOTS);
 pub const FORWARD_EVAL: KernelSpec = spec("batchnorm_forward_eval", BatchnormEval::SLOTS);
@@ -151,21 +151,21 @@ fn groups(d: BatchnormDims) -> [u32; 3] {
 }
 
 pub fn batchnorm_forward_train(k: &Kernels, ctx: &Context, b: BatchnormTrain, d: BatchnormDims) -> Dispatch {
-    k.dispatch(ctx, MlpKernel::BatchnormForwardTrain, &b.resources(), groups(d))
+    k.dispatch(ctx, KernelId::BatchnormForwardTrain, &b.resources(), groups(d))
 }
 
 pub fn batchnorm_forward_eval(k: &Kernels, ctx: &Context, b: BatchnormEval, d: BatchnormDims) -> Dispatch {
-    k.dispatch(ctx, MlpKernel::BatchnormForwardEval, &b.resources(), groups(d))
+    k.dispatch(ctx, KernelId::BatchnormForwardEval, &b.resources(), groups(d))
 }
 
 pub fn batchnorm_residual_forward_train(k: &Kernels, ctx: &Context, b: BatchnormResidualTrain, d: BatchnormDims) -> Dispatch {
-    k.dispatch(ctx, MlpKernel::BatchnormResidualForwardTrain, &b.resources(), groups(d))
+    k.dispatch(ctx, KernelId::BatchnormResidualForwardTrain, &b.resources(), groups(d))
 }
 
 pub fn batchnorm_residual_forward_eval(k: &Kernels, ctx: &Context, b: BatchnormResidualEval, d: BatchnormDims) -> Dispatch {
-    k.dispatch(ctx, MlpKernel::BatchnormResidualForwardEval, &b.resources(), groups(d))
+    k.dispatch(ctx, KernelId::BatchnormResidualForwardEval, &b.resources(), groups(d))
 }
 
 pub fn batchnorm_backward(k: &Kernels, ctx: &Context, b: BatchnormBackward, d: BatchnormDims) -> Dispatch {
-    k.dispatch(ctx, MlpKernel::BatchnormBackward, &b.resources(), groups(d))
+    k.dispatch(ctx, KernelId::BatchnormBackward, &b.resources(), groups(d))
 }

@@ -1,10 +1,10 @@
-//! `shaders/residual.wgsl`, the twin of `cpu/residual.rs`: the skip connection where the device
-//! cannot run the batch-norm kernel that fuses it (`batchnorm_residual_forward_*`), and its
-//! backward, dskip = dbranch + dh.
+//! `shaders/residual.wgsl`, the twin of `cpu::residual::residual_backward`: the backward of a skip
+//! connection, dskip = dbranch + dh. Its forward sum is fused into the batch-norm kernel of the
+//! block's last layer (`batchnorm_residual_forward_*`).
 
 use bytemuck::{Pod, Zeroable};
 
-use super::{bindings, Dispatch, KernelSpec, Kernels, MlpKernel, Tiling};
+use super::{bindings, Dispatch, KernelId, KernelSpec, Kernels};
 use crate::gpu::context::Context;
 use crate::gpu::kernel::groups_1d;
 use crate::gpu::shaders::Shader;
@@ -22,8 +22,7 @@ pub struct ResidualParams {
 }
 
 bindings! {
-    /// `residual_forward` (out = branch + skip) and `residual_backward` (dskip = dbranch + dh):
-    /// the same elementwise sum.  Shapes: a, b, out (B, H).
+    /// `residual_backward`: out = a + b, dskip = dbranch + dh.  Shapes: a, b, out (B, H).
     Residual {
         params: 0 Uniform,
         a: 1 Read,
@@ -32,15 +31,9 @@ bindings! {
     }
 }
 
-pub const FORWARD: KernelSpec =
-    KernelSpec { shader: Shader::Residual, entry: "residual_forward", slots: Residual::SLOTS, overrides: &[("WG", WG)], tiling: Tiling::None };
 pub const BACKWARD: KernelSpec =
-    KernelSpec { shader: Shader::Residual, entry: "residual_backward", slots: Residual::SLOTS, overrides: &[("WG", WG)], tiling: Tiling::None };
-
-pub fn residual_forward(k: &Kernels, ctx: &Context, b: Residual, p: ResidualParams) -> Dispatch {
-    k.dispatch(ctx, MlpKernel::ResidualForward, &b.resources(), groups_1d(p.n as usize, WG))
-}
+    KernelSpec { shader: Shader::Residual, entry: "residual_backward", slots: Residual::SLOTS, overrides: &[("WG", WG)], tiled: false };
 
 pub fn residual_backward(k: &Kernels, ctx: &Context, b: Residual, p: ResidualParams) -> Dispatch {
-    k.dispatch(ctx, MlpKernel::ResidualBackward, &b.resources(), groups_1d(p.n as usize, WG))
+    k.dispatch(ctx, KernelId::ResidualBackward, &b.resources(), groups_1d(p.n as usize, WG))
 }

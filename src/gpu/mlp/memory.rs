@@ -1,11 +1,10 @@
 //! What a [`GpuMlp`] holds on the device, by role (the benchmark reports it).
 
-use crate::gpu::mlp::GpuMlp;
+use super::GpuMlp;
 
 /// Device memory of a [`GpuMlp`] in bytes: parameters (P), gradients (P), Adam's m and v (2P),
 /// batch-norm running statistics, and every activation and activation-gradient buffer sized for
-/// `max_rows`, with the W^T scratch of the forward products or the packed operand textures of
-/// the textured path (uniforms not counted: a few KiB).
+/// `max_rows`, with the W^T scratch of the forward products (uniforms not counted: a few KiB).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MlpMemory {
     pub parameters: u64,
@@ -20,13 +19,8 @@ impl GpuMlp {
     pub fn memory(&self) -> MlpMemory {
         let sum = |bufs: &[&wgpu::Buffer]| bufs.iter().map(|b| b.size()).sum::<u64>();
         let all = |v: &[wgpu::Buffer]| v.iter().map(|b| b.size()).sum::<u64>();
-        let packed = self.packed.as_ref().map_or(0, |p| p.bytes());
-        let activations = packed
-            + sum(&[&self.input, &self.dout, &self.zeros, &self.wt])
-            + [&self.z, &self.xhat, &self.a, &self.stats, &self.hsum, &self.dz, &self.da, &self.dbranch, &self.dh]
-                .iter()
-                .map(|v| all(v))
-                .sum::<u64>();
+        let activations = sum(&[&self.input, &self.dout, &self.zeros, &self.wt])
+            + [&self.z, &self.a, &self.stats, &self.hsum, &self.dz, &self.da, &self.dbranch, &self.dh].iter().map(|v| all(v)).sum::<u64>();
         MlpMemory {
             parameters: self.params.size(),
             gradients: self.grads.size(),

@@ -1,53 +1,84 @@
 #!/usr/bin/env python3
-"""Plants one arithmetic change at a time in the shaders' backward passes, the batch-norm row mask
-and the textured linear products, and checks that the GPU-vs-CPU tests catch each one (run from the repository root;
-restores every file). `plant-shader-bugs.py linear_tex` plants only the mutations of files whose
-name contains `linear_tex`."""
+"""Plants one arithmetic change at a time in every kernel of the shaders (each entry point of the
+registry, `gpu::kernels::KernelId`, gets at least one), and checks that the GPU-vs-CPU tests catch
+each one (run from the repository root; restores every file). `plant-shader-bugs.py loss` plants
+only the mutations of files whose name contains `loss`. Prints one line per mutation and, at the
+end, how many were caught; exits 1 if any was missed."""
 import subprocess, sys
+# (file, the kernel it breaks, text, replacement); the text must occur exactly once.
 muts = [
- ("shaders/batchnorm.wgsl", "dz[i] = k * (n * dy_at(i) - sum_dy - xhat_in[i] * sum_dy_xhat);", "dz[i] = k * (n * dy_at(i) + sum_dy - xhat_in[i] * sum_dy_xhat);"),
- ("shaders/batchnorm.wgsl", "sum_dy_xhat += d * xhat_in[i];", "sum_dy_xhat += d + xhat_in[i];"),
- ("shaders/batchnorm.wgsl", "let k = gamma[f] * stats_in[h + f] / n;", "let k = gamma[f] * stats_in[h + f] * n;"),
- ("shaders/batchnorm.wgsl", "return select(0.0, da[i] * dropout.scale, a_in[i] > 0.0);", "return select(0.0, da[i], a_in[i] > 0.0);"),
- ("shaders/batchnorm.wgsl", "return select(0.0, da[i] * dropout.scale, a_in[i] > 0.0);", "return select(0.0, da[i] * dropout.scale, a_in[i] >= 0.0);"),
- ("shaders/linear.wgsl", "let acc = product_tile(m0, n0, m, n, dims.rows, 1u, dims.out_dim, dims.in_dim, 1u);", "let acc = product_tile(m0, n0, m, n, dims.rows - 1u, 1u, dims.out_dim, dims.in_dim, 1u);"),
- ("shaders/linear.wgsl", "        s += lhs[b * dims.out_dim + o];", "        s -= lhs[b * dims.out_dim + o];"),
- ("shaders/linear.wgsl", "result[i] = lhs[c * dims.in_dim + r];", "result[i] = lhs[r * dims.out_dim + c];"),
- ("shaders/linear.wgsl", "let acc = product_tile(m0, n0, m, n, dims.in_dim, dims.in_dim, 1u, dims.out_dim, 1u);", "let acc = product_tile(m0, n0, m, n, dims.in_dim - 1u, dims.in_dim, 1u, dims.out_dim, 1u);"),
- ("shaders/linear.wgsl", "a_base[r] = min(m0 + r, m - 1u) * a_sm;", "a_base[r] = min(m0 + r + 1u, m - 1u) * a_sm;"),
- ("shaders/linear.wgsl", "m0 += nwg.y * TM) {\n        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {\n            let acc = product_tile(m0, n0, m, n, dims.out_dim", "m0 += 2u * nwg.y * TM) {\n        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {\n            let acc = product_tile(m0, n0, m, n, dims.out_dim"),
- ("shaders/residual.wgsl", "fn residual_backward(@builtin(global_invocation_id) gid: vec3<u32>,\n                     @builtin(num_workgroups) nwg: vec3<u32>) {\n    let i = element_index(gid, nwg);\n    if (i >= params.n) { return; }\n    out[i] = a[i] + b[i];", "fn residual_backward(@builtin(global_invocation_id) gid: vec3<u32>,\n                     @builtin(num_workgroups) nwg: vec3<u32>) {\n    let i = element_index(gid, nwg);\n    if (i >= params.n) { return; }\n    out[i] = a[i] - b[i];"),
- ("shaders/adam.wgsl", "let vi = hp.beta2 * v[i] + (1.0 - hp.beta2) * g * g;", "let vi = hp.beta2 * v[i] + (1.0 - hp.beta2) * g;"),
- ("shaders/linear_tex.wgsl", "acc[7] = axpy4(acc[7], subgroupBroadcast(mine, 7u)", "acc[7] = axpy4(acc[7], subgroupBroadcast(mine, 6u)"),
- ("shaders/linear_tex.wgsl", "let i = select(y * pack_dims.cols + c, c * pack_dims.cols + y, t);", "let i = select(y * pack_dims.cols + c, c * pack_dims.rows + y, t);"),
- ("shaders/linear_tex.wgsl", "w = src4[(y * pack_dims.cols) / 4u + x];", "w = src4[(y * pack_dims.cols) / 4u + x + 1u];"),
- ("shaders/linear_tex.wgsl", "for (var k4 = 0u; k4 < dims.k4; k4++)", "for (var k4 = 0u; k4 + 1u < dims.k4; k4++)"),
- ("shaders/linear_tex.wgsl", "s = fma(vec4<f32>(a.z), b2, s);", "s = fma(vec4<f32>(a.z), b1, s);"),
- ("shaders/linear_tex.wgsl", "add[r] = bias[min(m0 + r, dims.m - 1u)];", "add[r] = bias[min(m0, dims.m - 1u)];"),
- ("shaders/linear_tex.wgsl", "result4[(row * dims.n) / 4u + n4] = acc[r] + vec4<f32>(add[r]);", "result4[(row * dims.n) / 4u + n4] = acc[r].yxzw + vec4<f32>(add[r]);"),
- ("shaders/linear_tex.wgsl", "acc[4u * h + 3u][c] + add[4u * h + 3u]);", "acc[4u * h + 2u][c] + add[4u * h + 3u]);"),
- ("shaders/batchnorm.wgsl", "let v = train_activation(i, p);\n        a[i] = v;\n        hsum[i] = v + skip[i];", "let v = train_activation(i, p);\n        a[i] = v;\n        hsum[i] = v - skip[i];"),
- ("shaders/batchnorm.wgsl", "if (row_mask[b] != 0.0) { s += z[b * h + f]; }", "if (row_mask[b] >= 0.0) { s += z[b * h + f]; }"),
- ("shaders/batchnorm.wgsl", "if (row_mask[b] != 0.0) {\n            let d = z[b * h + f] - mean;", "if (row_mask[b] >= 0.0) {\n            let d = z[b * h + f] - mean;"),
- ("shaders/batchnorm.wgsl", "if (row_mask[b] != 0.0) { n += 1.0; }", "n += 1.0;"),
- ("shaders/batchnorm.wgsl", "if (row_mask[b] != 0.0) {\n            dz[i]", "if (row_mask[b] >= 0.0) {\n            dz[i]"),
- ("shaders/batchnorm.wgsl", "dz[i] = k * (n * dy_at(i));", "dz[i] = k * dy_at(i);"),
- ("shaders/batchnorm.wgsl", "dparams[dims.beta_offset + f] = sum_dy;", "dparams[h + f] = sum_dy;"),
- ("shaders/geometry.wgsl", "let dw = -(q_m * m * huber_derivative3(wbar - rot_apply_t(s, x))) + m / nv * dwbar;", "let dw = -(q_m * m * huber_derivative3(wbar - rot_apply_t(s, x))) + m * dwbar;"),
- ("shaders/geometry.wgsl", "        dwbar += dwbar_consistency;", "        dwbar -= dwbar_consistency;"),
- ("shaders/geometry.wgsl", "dz = -(dp.x * y.x + dp.y * y.y) / (z * z);\n                    }\n                    dwbar_reproject", "dz = (dp.x * y.x + dp.y * y.y) / (z * z);\n                    }\n                    dwbar_reproject"),
- ("shaders/geometry.wgsl", "t_s = huber3(x - vec3<f32>(target3d_in[e], target3d_in[e + 1u], target3d_in[e + 2u])) * wt3;", "t_s = huber3(x + vec3<f32>(target3d_in[e], target3d_in[e + 1u], target3d_in[e + 2u])) * wt3;"),
+ # linear.wgsl
+ ("shaders/linear.wgsl", "linear_forward", "let acc = product_tile(m0, n0, m, n, dims.rows, 1u, dims.out_dim, dims.in_dim, 1u);", "let acc = product_tile(m0, n0, m, n, dims.rows - 1u, 1u, dims.out_dim, dims.in_dim, 1u);"),
+ ("shaders/linear.wgsl", "linear_backward_bias", "        s += lhs[b * dims.out_dim + o];", "        s -= lhs[b * dims.out_dim + o];"),
+ ("shaders/linear.wgsl", "linear_transpose", "result[i] = lhs[c * dims.in_dim + r];", "result[i] = lhs[r * dims.out_dim + c];"),
+ ("shaders/linear.wgsl", "linear_backward_input", "let acc = product_tile(m0, n0, m, n, dims.in_dim, dims.in_dim, 1u, dims.out_dim, 1u);", "let acc = product_tile(m0, n0, m, n, dims.in_dim - 1u, dims.in_dim, 1u, dims.out_dim, 1u);"),
+ ("shaders/linear.wgsl", "every product", "a_base[r] = min(m0 + r, m - 1u) * a_sm;", "a_base[r] = min(m0 + r + 1u, m - 1u) * a_sm;"),
+ ("shaders/linear.wgsl", "linear_backward_weight", "m0 += nwg.y * TM) {\n        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {\n            let acc = product_tile(m0, n0, m, n, dims.out_dim", "m0 += 2u * nwg.y * TM) {\n        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {\n            let acc = product_tile(m0, n0, m, n, dims.out_dim"),
+ # batchnorm.wgsl
+ ("shaders/batchnorm.wgsl", "batchnorm_backward", "dz[i] = k * (n * dy_at(i) - sum_dy - xh * sum_dy_xhat);", "dz[i] = k * (n * dy_at(i) + sum_dy - xh * sum_dy_xhat);"),
+ ("shaders/batchnorm.wgsl", "batchnorm_backward", "sum_dy_xhat += d * ((z[i] - mean) * invstd);", "sum_dy_xhat += d + ((z[i] - mean) * invstd);"),
+ ("shaders/batchnorm.wgsl", "batchnorm_backward", "let xh = (z[i] - mean) * invstd;", "let xh = z[i] - mean;"),
+ ("shaders/batchnorm.wgsl", "batchnorm_backward", "let k = affine[f] * invstd / n;", "let k = affine[f] * invstd * n;"),
+ ("shaders/batchnorm.wgsl", "batchnorm_backward", "return select(0.0, da[i] * dropout.scale, a_in[i] > 0.0);", "return select(0.0, da[i], a_in[i] > 0.0);"),
+ ("shaders/batchnorm.wgsl", "batchnorm_backward", "return select(0.0, da[i] * dropout.scale, a_in[i] > 0.0);", "return select(0.0, da[i] * dropout.scale, a_in[i] >= 0.0);"),
+ ("shaders/batchnorm.wgsl", "batchnorm_backward", "if (row_mask[b] != 0.0) {\n            let xh", "if (row_mask[b] >= 0.0) {\n            let xh"),
+ ("shaders/batchnorm.wgsl", "batchnorm_backward", "dz[i] = k * (n * dy_at(i));", "dz[i] = k * dy_at(i);"),
+ ("shaders/batchnorm.wgsl", "batchnorm_backward", "dparams[dims.beta_offset + f] = sum_dy;", "dparams[h + f] = sum_dy;"),
+ ("shaders/batchnorm.wgsl", "batchnorm_forward_train", "if (row_mask[b] != 0.0) { s += z[b * h + f]; }", "if (row_mask[b] >= 0.0) { s += z[b * h + f]; }"),
+ ("shaders/batchnorm.wgsl", "batchnorm_forward_train", "if (row_mask[b] != 0.0) {\n            let d = z[b * h + f] - mean;", "if (row_mask[b] >= 0.0) {\n            let d = z[b * h + f] - mean;"),
+ ("shaders/batchnorm.wgsl", "batchnorm_forward_train", "if (row_mask[b] != 0.0) { n += 1.0; }", "n += 1.0;"),
+ ("shaders/batchnorm.wgsl", "batchnorm_forward_train", "return vec4<f32>(mean, invstd, affine[f], affine[dims.beta_offset + f]);", "return vec4<f32>(mean, invstd, affine[f], affine[h + f]);"),
+ ("shaders/batchnorm.wgsl", "batchnorm_forward_eval", "let invstd = 1.0 / sqrt(running_in[dims.features + f] + dims.eps);", "let invstd = 1.0 / sqrt(running_in[f] + dims.eps);"),
+ ("shaders/batchnorm.wgsl", "batchnorm_forward_eval", "        a[i] = eval_activation(i, p);", "        a[i] = max(eval_activation(i, p), 0.01);"),
+ ("shaders/batchnorm.wgsl", "batchnorm_residual_forward_train", "let v = train_activation(i, p);\n        a[i] = v;\n        hsum[i] = v + skip[i];", "let v = train_activation(i, p);\n        a[i] = v;\n        hsum[i] = v - skip[i];"),
+ ("shaders/batchnorm.wgsl", "batchnorm_residual_forward_eval", "let v = eval_activation(i, p);\n        a[i] = v;\n        hsum[i] = v + skip[i];", "let v = eval_activation(i, p);\n        a[i] = v;\n        hsum[i] = v - skip[i];"),
+ # residual.wgsl, adam.wgsl
+ ("shaders/residual.wgsl", "residual_backward", "    out[i] = a[i] + b[i];", "    out[i] = a[i] - b[i];"),
+ ("shaders/adam.wgsl", "adam_step", "let vi = hp.beta2 * v[i] + (1.0 - hp.beta2) * g * g;", "let vi = hp.beta2 * v[i] + (1.0 - hp.beta2) * g;"),
+ # loss.wgsl: loss_forward_backward, one mutation per op of its header and per packed offset
+ ("shaders/loss.wgsl", "loss_forward_backward (unnormalize)", "x_n[e] * out_stats[sg] + out_stats[c]", "x_n[e] * out_stats[c] + out_stats[c]"),
+ ("shaders/loss.wgsl", "loss_forward_backward (rotate_to_world)", "sum += m * rot_apply_t(s, camera_x(s, j));", "sum += m * camera_x(s, j);"),
+ ("shaders/loss.wgsl", "loss_forward_backward (mean_pose)", "if (nv > 0.0) { wbar = sum / nv; }", "if (nv > 0.0) { wbar = sum / (nv + 1.0); }"),
+ ("shaders/loss.wgsl", "loss_forward_backward (consistency)", "let r = wbar - rot_apply_t(s, x);", "let r = wbar - x;"),
+ ("shaders/loss.wgsl", "loss_forward_backward (reproject, orthographic depth)", "return to_camera(s, root(s / params.views)).z;", "return to_camera(s, root(0u)).z;"),
+ ("shaders/loss.wgsl", "loss_forward_backward (depth guard)", "let z = select(depth, params.min_depth, clamped);", "let z = depth;"),
+ ("shaders/loss.wgsl", "loss_forward_backward (reprojection loss)", "t_r = wt * (huber(d2.x) + huber(d2.y));", "t_r = wt * (huber(d2.x) + huber(d2.x));"),
+ ("shaders/loss.wgsl", "loss_forward_backward (strong loss)", "t_s = huber3(x - target3d(p)) * wt3;", "t_s = huber3(x + target3d(p)) * wt3;"),
+ ("shaders/loss.wgsl", "loss_forward_backward (reprojection loss backward)", "let dxbar = vec2<f32>(q * huber_derivative(d2.x), q * huber_derivative(d2.y));", "let dxbar = vec2<f32>(q * huber_derivative(d2.x), q * huber_derivative(d2.x));"),
+ ("shaders/loss.wgsl", "loss_forward_backward (reproject backward)", "let dp = vec2<f32>(rig[k] * dxbar.x + rig[k + 3u] * dxbar.y,", "let dp = vec2<f32>(rig[k] * dxbar.x + rig[k + 1u] * dxbar.y,"),
+ ("shaders/loss.wgsl", "loss_forward_backward (reproject backward, perspective)", "dz = -(dp.x * y.x + dp.y * y.y) / (z * z);\n                    }\n                    dwbar_reproject", "dz = (dp.x * y.x + dp.y * y.y) / (z * z);\n                    }\n                    dwbar_reproject"),
+ ("shaders/loss.wgsl", "loss_forward_backward (consistency backward, mean)", "        dwbar += dwbar_consistency;", "        dwbar -= dwbar_consistency;"),
+ ("shaders/loss.wgsl", "loss_forward_backward (detach_mean)", "if (params.detach_mean == 0u) {", "if (params.detach_mean != 0u) {"),
+ ("shaders/loss.wgsl", "loss_forward_backward (mean_pose backward)", "let dw = -(q_m * m * huber_derivative3(wbar - rot_apply_t(s, x))) + m / nv * dwbar;", "let dw = -(q_m * m * huber_derivative3(wbar - rot_apply_t(s, x))) + m * dwbar;"),
+ ("shaders/loss.wgsl", "loss_forward_backward (strong loss backward)", "g = q * huber_derivative3(x - target3d(p));", "g = q * huber_derivative3(target3d(p) - x);"),
+ ("shaders/loss.wgsl", "loss_forward_backward (unnormalize backward)", "let d = g * sig;", "let d = g;"),
+ ("shaders/loss.wgsl", "loss_forward_backward (trans offset)", "let t = params.trans_offset + s * 3u;", "let t = params.trans_offset + s;"),
+ ("shaders/loss.wgsl", "loss_forward_backward (root offset)", "let b = params.root_offset + f * 3u;", "let b = params.root_offset + f;"),
+ ("shaders/loss.wgsl", "loss_forward_backward (vis offset)", "let wt = m * targets[params.vis_offset + p];", "let wt = m * targets[p];"),
+ ("shaders/loss.wgsl", "loss_forward_backward (target_w offset)", "let wt3 = m * targets[params.target_w_offset + p];\n                if (wt3 != 0.0) {\n                    let q", "let wt3 = m * targets[params.vis_offset + p];\n                if (wt3 != 0.0) {\n                    let q"),
+ ("shaders/loss.wgsl", "reduce_terms", "sums[t] += sums[t + stride];", "sums[t] = sums[t + stride];"),
+ ("shaders/loss.wgsl", "reduce_terms", "terms[2] = select(params.lambda * l_m + (1.0 - params.lambda) * l_r, l_s, params.supervision == 1u);", "terms[2] = select(params.lambda * l_r + (1.0 - params.lambda) * l_m, l_s, params.supervision == 1u);"),
 ]
+tests = ["mlp_ops_matches_cpu", "mlp_matches_cpu", "loss_gpu_matches_cpu", "loss_gpu_golden", "loss_gpu_contract"]
 only = sys.argv[1] if len(sys.argv) > 1 else ""
-for f, a, b in muts:
+caught = missed = 0
+for f, kernel, a, b in muts:
     if only not in f:
         continue
     src = open(f).read()
     assert src.count(a) == 1, (f, a)
     open(f, "w").write(src.replace(a, b))
     try:
-        r = subprocess.run("cargo test --release --test mlp_ops_matches_cpu --test mlp_matches_cpu --test linear_paths_agree --test loss_gpu --no-fail-fast 2>&1", shell=True, capture_output=True, text=True)
-        failed = [l for l in r.stdout.splitlines() if l.startswith("test ") and "FAILED" in l]
-        print(("CAUGHT " if r.returncode != 0 else "MISSED ") + f + ": " + b.strip()[:60], "->", [l.split()[1] for l in failed])
+        cmd = "cargo test --release " + " ".join(f"--test {t}" for t in tests) + " --no-fail-fast 2>&1"
+        r = subprocess.run(cmd, shell=True, capture_output=True, text=True, env={**__import__("os").environ, "CI": "true"})
+        failed = [l.split()[1] for l in r.stdout.splitlines() if l.startswith("test ") and "FAILED" in l]
+        built = "error[" not in r.stdout
+        ok = r.returncode != 0 and built and failed
+        caught += bool(ok)
+        missed += not ok
+        why = failed if built else ["(does not compile)"]
+        print(("CAUGHT " if ok else "MISSED ") + f + " " + kernel + ": " + b.strip()[:60].replace("\n", " "), "->", why, flush=True)
     finally:
         open(f, "w").write(src)
+print(f"{caught} caught, {missed} missed of {caught + missed}")
+sys.exit(1 if missed else 0)

@@ -125,14 +125,14 @@ fn each_kernel_binds_what_its_shader_declares() {
     }
 }
 
-/// No kernel binds more storage buffers per stage than wgpu's default limits allow (WebGPU's
-/// guaranteed 8), so every adapter runs the same kernels, and that is what a context asks for.
+/// No kernel binds more storage buffers per stage than a context asks of its adapter, which is
+/// no more than wgpu's default limits (WebGPU's guaranteed 8): every adapter runs the same kernels.
 #[test]
 fn every_kernel_fits_the_portable_storage_buffer_limit() {
-    use mvlift::gpu::kernels::{needed_storage_buffers, KernelId};
-    let portable = wgpu::Limits::default().max_storage_buffers_per_shader_stage;
+    use mvlift::gpu::context::NEEDED_STORAGE_BUFFERS;
+    use mvlift::gpu::kernels::KernelId;
+    assert!(NEEDED_STORAGE_BUFFERS <= wgpu::Limits::default().max_storage_buffers_per_shader_stage);
     for &k in KernelId::ALL {
-        assert!(k.storage_buffers() <= portable, "{k:?} binds {} storage buffers, the portable limit is {portable}", k.storage_buffers());
+        assert!(k.storage_buffers() <= NEEDED_STORAGE_BUFFERS, "{k:?} binds {} storage buffers, more than {NEEDED_STORAGE_BUFFERS}", k.storage_buffers());
     }
-    assert!(needed_storage_buffers() <= portable);
 }

@@ -1,7 +1,8 @@
 //! `mvlift info`: the GPU adapter mvlift would use, and whether it runs mvlift's kernels.
 
 use crate::error::Result;
-use crate::gpu::kernels::{needed_storage_buffers, KernelId};
+use crate::gpu::context::NEEDED_STORAGE_BUFFERS;
+use crate::gpu::kernels::KernelId;
 use crate::gpu::Context;
 
 /// The lines `mvlift info` prints for `ctx`.
@@ -12,7 +13,7 @@ pub fn describe(ctx: &Context) -> Result<Vec<String>> {
         format!(
             "kernels: {} entry points, the same on every adapter, binding at most {} storage buffers per stage (this adapter offers {have})",
             KernelId::ALL.len(),
-            needed_storage_buffers()
+            NEEDED_STORAGE_BUFFERS
         ),
     ])
 }

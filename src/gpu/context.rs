@@ -9,11 +9,12 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 use crate::error::{Error, Result};
-use crate::gpu::kernels::needed_storage_buffers;
 use crate::gpu::shaders::Shader;
 
-/// The workgroup size mvlift's largest kernels use; an adapter with less is reported by name (as
-/// one with fewer storage buffers per stage than its kernels bind, `kernels::needed_storage_buffers`).
+/// The limits mvlift asks of an adapter; a missing one is reported by name. Every kernel binds at
+/// most `NEEDED_STORAGE_BUFFERS`, the 8 of wgpu's default limits (WebGPU's guaranteed minimum), so
+/// that every adapter runs the same kernels (`tests/shaders_validate.rs` holds the registry to it).
+pub const NEEDED_STORAGE_BUFFERS: u32 = 8;
 pub const NEEDED_INVOCATIONS: u32 = 256;
 
 pub struct Context {
@@ -31,7 +32,7 @@ pub struct Context {
 /// Checks that an adapter offers what mvlift's kernels need; the error names the limit.
 pub fn check_limits(adapter: &str, have: &wgpu::Limits) -> Result<()> {
     let need = [
-        ("max_storage_buffers_per_shader_stage", have.max_storage_buffers_per_shader_stage, needed_storage_buffers()),
+        ("max_storage_buffers_per_shader_stage", have.max_storage_buffers_per_shader_stage, NEEDED_STORAGE_BUFFERS),
         ("max_compute_invocations_per_workgroup", have.max_compute_invocations_per_workgroup, NEEDED_INVOCATIONS),
         ("max_compute_workgroup_size_x", have.max_compute_workgroup_size_x, NEEDED_INVOCATIONS),
     ];

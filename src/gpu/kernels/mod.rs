@@ -156,13 +156,6 @@ impl KernelId {
     }
 }
 
-/// The most storage buffers any kernel binds per stage: what mvlift asks of an adapter. Every
-/// kernel is written to fit the 8 of wgpu's default limits (WebGPU's guaranteed minimum), so
-/// that one set of kernels runs on every adapter (a test holds the registry to it).
-pub fn needed_storage_buffers() -> u32 {
-    KernelId::ALL.iter().map(|k| k.storage_buffers()).max().unwrap_or(0)
-}
-
 /// The kernel families of a training step, as the benchmark reports them, in the order a step
 /// runs them first. Batch norm, ReLU and dropout are one family: one fused kernel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -39,10 +39,6 @@ for sup in ["weak", "strong"]:
     rows.append((sup, a, b, a / b))
     print(f"{sup:>6} step: mvlift {a:10.1f} samples/s   pytorch {b:10.1f} samples/s   ratio {a / b:5.2f}")
 print(f"adapter: {m['machine']['adapter']}   torch: {t['torch_version']} on {t['device']}")
-o = z.get("other_path")
-if o:
-    print(f"linear path {z['linear_path']}; the {o['linear_path']} path's weak step: {o['weak_step']['samples_per_s']:.1f} samples/s "
-          f"(chosen / other {o['chosen_over_this']:.2f})")
 json.dump({"mvlift_adapter": m["machine"]["adapter"], "torch_device": t["device"],
            "steps": [{"supervision": s, "mvlift_samples_per_s": a, "torch_samples_per_s": b, "ratio": r} for s, a, b, r in rows]},
           open(f"{d}/summary.json", "w"), indent=2)

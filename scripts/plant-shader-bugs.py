@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
 """Plants one arithmetic change at a time in every kernel of the shaders (each entry point of the
 registry, `gpu::kernels::KernelId`, gets at least one), and checks that the GPU-vs-CPU tests catch
-each one (run from the repository root; restores every file). `plant-shader-bugs.py loss` plants
-only the mutations of files whose name contains `loss`. Prints one line per mutation and, at the
-end, how many were caught; exits 1 if any was missed."""
-import subprocess, sys
+each one (run from the repository root). The changed shader is written to a scratch folder that
+the tests' shared GPU context loads in place of the compiled-in one (`MVLIFT_TEST_SHADER_DIR`,
+`tests/common`), so the tests are built once, not once per change, and no file of the repository
+is touched. `plant-shader-bugs.py loss` plants only the mutations of files whose name contains
+`loss`. Prints one line per mutation and, at the end, how many were caught; exits 1 if any was
+missed, or if the unchanged shaders do not pass or are not loaded."""
+import os, re, subprocess, sys, tempfile
 # (file, the kernel it breaks, text, replacement); the text must occur exactly once.
 muts = [
  # linear.wgsl
@@ -60,25 +63,40 @@ muts = [
  ("shaders/loss.wgsl", "reduce_terms", "terms[2] = select(params.lambda * l_m + (1.0 - params.lambda) * l_r, l_s, params.supervision == 1u);", "terms[2] = select(params.lambda * l_r + (1.0 - params.lambda) * l_m, l_s, params.supervision == 1u);"),
 ]
 tests = ["mlp_ops_matches_cpu", "mlp_matches_cpu", "loss_gpu_matches_cpu", "loss_gpu_golden", "loss_gpu_contract"]
+# --nocapture: the line saying that the changed shader was loaded is a passing test's output.
+cmd = "cargo test --release " + " ".join(f"--test {t}" for t in tests) + " --no-fail-fast -- --nocapture 2>&1"
 only = sys.argv[1] if len(sys.argv) > 1 else ""
+scratch = tempfile.mkdtemp(prefix="mvlift-planted-")
+
+def run(path, text):
+    """Runs the tests with `text` as the shader `path`; returns (return code, failed tests, output)."""
+    name = os.path.basename(path)
+    for f in os.listdir(scratch):
+        os.remove(os.path.join(scratch, f))
+    open(os.path.join(scratch, name), "w").write(text)
+    env = {**os.environ, "CI": "true", "MVLIFT_TEST_SHADER_DIR": scratch}
+    r = subprocess.run(cmd, shell=True, capture_output=True, text=True, env=env)
+    # Each test binary's closing list of failures (a test's own output can split its result line).
+    failed = sorted({n for block in re.findall(r"\nfailures:\n((?:    \S+\n)+)", r.stdout) for n in block.split()})
+    if f"shader {name} replaced by" not in r.stdout:
+        sys.exit(f"the tests did not load {name} from {scratch}:\n{r.stdout[-3000:]}")
+    return r.returncode, failed, r.stdout
+
+# The unchanged shaders, through the same replacement, must pass (this also builds the tests).
+for f in sorted({f for f, _, _, _ in muts if only in f}):
+    rc, failed, out = run(f, open(f).read())
+    if rc != 0:
+        sys.exit(f"the unchanged {f} fails: {failed}\n{out[-3000:]}")
 caught = missed = 0
 for f, kernel, a, b in muts:
     if only not in f:
         continue
     src = open(f).read()
     assert src.count(a) == 1, (f, a)
-    open(f, "w").write(src.replace(a, b))
-    try:
-        cmd = "cargo test --release " + " ".join(f"--test {t}" for t in tests) + " --no-fail-fast 2>&1"
-        r = subprocess.run(cmd, shell=True, capture_output=True, text=True, env={**__import__("os").environ, "CI": "true"})
-        failed = [l.split()[1] for l in r.stdout.splitlines() if l.startswith("test ") and "FAILED" in l]
-        built = "error[" not in r.stdout
-        ok = r.returncode != 0 and built and failed
-        caught += bool(ok)
-        missed += not ok
-        why = failed if built else ["(does not compile)"]
-        print(("CAUGHT " if ok else "MISSED ") + f + " " + kernel + ": " + b.strip()[:60].replace("\n", " "), "->", why, flush=True)
-    finally:
-        open(f, "w").write(src)
+    rc, failed, _ = run(f, src.replace(a, b))
+    ok = rc != 0 and bool(failed)
+    caught += ok
+    missed += not ok
+    print(("CAUGHT " if ok else "MISSED ") + f + " " + kernel + ": " + b.strip()[:60].replace("\n", " "), "->", failed, flush=True)
 print(f"{caught} caught, {missed} missed of {caught + missed}")
 sys.exit(1 if missed else 0)

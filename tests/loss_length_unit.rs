@@ -1,7 +1,7 @@
 //! `[loss] length_unit`: the scaled Huber of the 3D terms against the identity
 //! `H_d(s r) = s^2 H_{d/s}(r)`, and the whole loss in cm against the mm loss it rescales. The
-//! gradient checks in each unit are in `loss_cpu.rs`, the GPU parity in `loss_gpu.rs`, the golden
-//! cases in cm and m in `tests/golden/losses.json`.
+//! gradient checks in each unit are in `loss_cpu.rs`, the GPU parity in
+//! `loss_gpu_matches_cpu.rs`, the golden cases in cm and m in `tests/golden/losses.json`.
 
 mod loss_common;
 

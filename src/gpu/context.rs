@@ -136,6 +136,21 @@ impl Context {
             .clone()
     }
 
+    /// Compiles `source` as `shader` for every kernel this context builds from now on (kernels
+    /// built before keep the compiled-in source). The planted-bug script
+    /// (`scripts/plant-shader-bugs.py`) runs the built tests on a changed shader this way, through
+    /// `tests/common`, instead of rebuilding them for every change.
+    pub fn replace_shader_source(&self, shader: Shader, source: &str) -> Result<()> {
+        let module = self.scoped(&format!("compiling a replacement {}", shader.file_name()), || {
+            self.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(shader.file_name()),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            })
+        })?;
+        self.modules.lock().unwrap_or_else(|p| p.into_inner()).insert(shader, module);
+        Ok(())
+    }
+
     /// Whether the adapter renders in software on the CPU (lavapipe / llvmpipe, WARP, SwiftShader):
     /// there the CPU backend does the same work faster on the same cores.
     pub fn is_software(&self) -> bool {

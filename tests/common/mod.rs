@@ -37,6 +37,7 @@ fn shared_context() -> &'static Option<Arc<Context>> {
     CTX.get_or_init(|| match Context::new(None) {
         Ok(ctx) => {
             eprintln!("mvlift tests: GPU adapter {}", ctx.describe());
+            replace_shaders(&ctx);
             Some(Arc::new(ctx))
         }
         Err(e) => {
@@ -47,6 +48,21 @@ fn shared_context() -> &'static Option<Arc<Context>> {
             None
         }
     })
+}
+
+/// The folder of changed shaders that `scripts/plant-shader-bugs.py` gives the tests: each file
+/// there replaces the compiled-in shader of its name in the shared context.
+pub const SHADER_DIR_VAR: &str = "MVLIFT_TEST_SHADER_DIR";
+
+fn replace_shaders(ctx: &Context) {
+    let Some(dir) = std::env::var_os(SHADER_DIR_VAR) else { return };
+    for &shader in mvlift::gpu::shaders::Shader::ALL {
+        let path = std::path::Path::new(&dir).join(shader.file_name());
+        if let Ok(source) = std::fs::read_to_string(&path) {
+            ctx.replace_shader_source(shader, &source).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            eprintln!("mvlift tests: shader {} replaced by {}", shader.file_name(), path.display());
+        }
+    }
 }
 
 /// Copies the folder tree `src` to `dst`.

@@ -137,7 +137,7 @@ impl CallOrder {
 
     /// A training step ran (its forward pass in training mode).
     pub fn ran_train_step(&mut self) {
-        self.ran_forward(Mode::Train { seed: 0, step: 0 });
+        self.forward = Some(ForwardKind::Train);
         self.stepped = true;
     }
 

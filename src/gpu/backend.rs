@@ -63,7 +63,7 @@ impl GpuBackend {
 /// The losses in `slot` for `batch`'s number of views, made anew for `mlp` when it changes.
 fn losses_for<'a>(slot: &'a mut Option<LossKernels>, mlp: &GpuMlp, batch: &Batch) -> Result<&'a mut LossKernels> {
     let (frames, views) = (mlp.max_rows() / batch.views.max(1), batch.views);
-    if !slot.as_ref().is_some_and(|l| l.capacity() == (frames, views)) {
+    if slot.as_ref().is_none_or(|l| l.capacity() != (frames, views)) {
         *slot = Some(LossKernels::new(mlp.ctx(), mlp.kernels(), frames, views, mlp.spec().joints, mlp.output_buffer(), mlp.dout_buffer())?);
     }
     Ok(slot.as_mut().expect("made above"))

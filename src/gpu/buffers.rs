@@ -3,8 +3,8 @@
 use crate::error::{Error, Result};
 use crate::gpu::context::Context;
 
-/// A storage buffer of `len` f32 (room for at least four, so that any buffer can be bound as
-/// `array<vec4<f32>>`), zero-initialised, that can be written from the host and copied out.
+/// A storage buffer of `len` f32 (room for at least four: a binding is never empty),
+/// zero-initialised, that can be written from the host and copied out.
 pub fn storage(ctx: &Context, label: &str, len: usize) -> wgpu::Buffer {
     ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),

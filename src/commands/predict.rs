@@ -20,7 +20,8 @@ pub struct Args {
     /// or a single folder of keypoint files (one camera; no fusion).
     #[arg(long, required_unless_present = "data")]
     pub openpose: Option<PathBuf>,
-    /// Panoptic calibration_<seq>.json: undistorts each camera's 2D, chooses the subject by
+    /// Panoptic calibration_<seq>.json, or a pose2sim / anipose TOML (the content tells which;
+    /// cameras matched to hd_<name> folders by name): undistorts each camera's 2D, chooses the subject by
     /// agreement between views, triangulates the root and writes the fused world pose. Without
     /// it the 2D is used as is (it must already be undistorted) and each view is lifted alone.
     #[arg(long)]
@@ -29,9 +30,10 @@ pub struct Args {
     /// --calibration: every view lifted and fused with the project's calibration.
     #[arg(long, conflicts_with_all = ["openpose", "calibration"])]
     pub data: Option<PathBuf>,
-    /// The detections' keypoint set (default: each file's length tells; 25 must be said for a
-    /// pose2sim project: body25 or body25b).
-    #[arg(long, value_enum)]
+    /// The detections' keypoint set, mvlift's or pose2sim's name in any case (BODY_25B, HALPE_26,
+    /// COCO_17, COCO_133...; default: the project's Config.toml `pose_model`, else each file's
+    /// length tells; 25 must be said for a pose2sim project: body25 or body25b).
+    #[arg(long, value_enum, ignore_case = true)]
     pub keypoints: Option<KeypointSet>,
     /// The world's up, for a model trained with view_norm: auto (estimated from the Neck and
     /// ankles triangulated from the calibrated views), an axis (-y: Panoptic; +z: pose2sim,
@@ -42,6 +44,9 @@ pub struct Args {
     /// camera frame) and, with a calibration, the fused world pose and root (mm).
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace --out if it exists (never one of this command's inputs).
+    #[arg(long)]
+    pub force: bool,
     /// Overrides of the checkpoint's train.backend, adapter and threads.
     #[command(flatten)]
     pub backend: BackendArgs,
@@ -67,18 +72,10 @@ pub fn describe(p: &Prediction) -> String {
     )
 }
 
-/// Fails early (before any lifting) when `path` cannot be written because its folder is missing.
-pub fn check_out_folder(path: &std::path::Path) -> crate::Result<()> {
-    match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => {
-            Err(crate::Error::data(path, "--out", format!("the folder {} does not exist", dir.display())))
-        }
-        _ => Ok(()),
-    }
-}
-
 pub fn run(args: Args) -> Result<()> {
-    check_out_folder(&args.out)?;
+    // before any lifting: an output that cannot or must not be written fails now
+    let inputs = crate::files::outputs::inputs(&[("--checkpoint", Some(&args.checkpoint)), ("--calibration", args.calibration.as_deref())]);
+    crate::files::outputs::check_file("--out", &args.out, args.force, &inputs)?;
     let openpose = args.openpose.clone().unwrap_or_default();
     let mut opts = PredictOptions::new(&args.checkpoint, &openpose, args.calibration.clone());
     opts.project = args.data.clone();

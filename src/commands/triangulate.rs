@@ -2,22 +2,30 @@
 //! detections and writes the result in the Panoptic 3D format (cm), one folder per sequence:
 //! `<out>/<seq>/hdPose3d_stage1_coco19/body3DScene_%08d.json` (and `hdHand3d/` with hands), a
 //! drop-in ground truth; with `--format trc --fps F [--y-up]`, one `<out>/<seq>.trc` per sequence
-//! instead, as pose2sim writes them (see [`crate::triangulate::trc`]). Prints the error against
-//! the dataset's own 3D truth when it has one.
+//! instead, as pose2sim writes them (see [`crate::triangulate::trc`]): every marker pose2sim's
+//! skeleton of the detector's keypoint set names (feet and head included, triangulated with the
+//! same consensus as the body), under pose2sim's names. Prints the error against the dataset's
+//! own 3D truth when it has one.
 //!
-//! Output is written to `<out>.tmp-<pid>` and renamed to `<out>` at the end, so an interrupted
-//! run never leaves a folder that looks complete.
+//! Output is written to a temporary folder beside `<out>` and renamed to `<out>` at the end
+//! ([`Staging`]), so an interrupted run never leaves a folder that looks complete, and a failed
+//! one (a full disk) leaves nothing behind. An existing `<out>` follows [`crate::files::outputs`].
 
 use anyhow::{bail, Context};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::data::cache::{load_cached, CacheStatus};
-use crate::data::layout::load_dataset;
+use crate::data::layout::{detect, load_dataset, Layout};
+use crate::data::pose2sim_layout::discover;
 use crate::data::panoptic::{write_body3d, write_hands3d, CameraSelection, DataFormat, LoadOptions, LoadReport};
+use crate::files::outputs::{self, Folder, MARKER};
+use crate::files::staging::Staging;
 use crate::keypoint_sets::KeypointSet;
 use crate::skeleton::SkeletonKind;
-use crate::triangulate::trc::trc_text;
+use crate::data::markers::trc_markers;
+use crate::triangulate::trc::{trc_text, MarkerTrack};
 use crate::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions, TriangulationReport, TruthError, CORRECT_VIEW_PX, FAR_MM};
 
 #[derive(clap::Args, Debug, Clone)]
@@ -30,23 +38,30 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = DataFormat::Auto)]
     pub data_format: DataFormat,
     /// Output: `body3d` (Panoptic `body3DScene` JSON, cm, one file per frame) or `trc` (one TRC
-    /// file per sequence, metres, as pose2sim writes them; needs --fps).
+    /// file per sequence, metres, pose2sim's markers of the detector's keypoint set under its
+    /// names, as pose2sim writes them; needs --fps).
     #[arg(long, value_enum, default_value_t = OutputFormat::Body3d)]
     pub format: OutputFormat,
-    /// Frame rate written into TRC files.
+    /// Frame rate written into TRC files (default: a pose2sim project's Config.toml
+    /// `[project] frame_rate`).
     #[arg(long)]
     pub fps: Option<f64>,
     /// TRC axes as pose2sim writes them for OpenSim (Y up): (X, Y, Z) = (Y, Z, X) of the
     /// calibration's world frame; without it, the world frame as it is.
     #[arg(long)]
     pub y_up: bool,
-    /// The detector's keypoint set (default: each file's length tells; 25 must be said for
-    /// pose2sim projects: body25 or body25b).
-    #[arg(long, value_enum)]
+    /// The detector's keypoint set, mvlift's or pose2sim's name in any case (BODY_25B, HALPE_26,
+    /// COCO_17, COCO_133...; default: a pose2sim project's Config.toml `pose_model`, else each
+    /// file's length tells; 25 must be said for pose2sim projects: body25 or body25b).
+    #[arg(long, value_enum, ignore_case = true)]
     pub keypoints: Option<KeypointSet>,
-    /// Output folder (must not exist, or be empty).
+    /// Output folder (must not exist, or be empty; see --force).
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace an existing output of `mvlift triangulate` at --out (one holding its
+    /// mvlift-output.json; any other folder is never deleted).
+    #[arg(long)]
+    pub force: bool,
     /// Joint set: `body` (COCO-18) or `body-hands` (60 joints).
     #[arg(long, default_value = "body")]
     pub skeleton: SkeletonKind,
@@ -95,14 +110,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let s = crate::threads::install(args.threads, || execute(&args))??;
     println!("{}", s.report);
     println!(
-        "triangulated {} of {} joints in {} frames in {:.2} s; wrote {}",
+        "triangulated {} of {} {} in {} frames in {:.2} s; wrote {}",
         s.joints_triangulated,
         s.joints_total,
+        if args.format == OutputFormat::Trc { "markers" } else { "joints" },
         s.frames_written,
         s.seconds_triangulating,
         args.out.display()
     );
-    println!("{}", s.triangulation);
+    if args.format == OutputFormat::Trc {
+        // the per-reason counts cover every slot of the loaded poses, the extra keypoints a set
+        // does not have (BODY_25B's hip centre...) among the "too few views"
+        println!("{} (over the skeleton's joints and every extra keypoint slot)", s.triangulation);
+    } else {
+        println!("{}", s.triangulation);
+    }
     match &s.error {
         None => println!("no 3D truth in the dataset: no error to report"),
         Some(e) => {
@@ -127,17 +149,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// Loads, triangulates, writes; returns the numbers [`run`] prints.
 pub fn execute(args: &Args) -> anyhow::Result<Summary> {
-    check_out(&args.out)?;
+    let inputs = outputs::inputs(&[("--data", Some(&args.data)), ("--cache", args.cache.as_deref())]);
+    let plan = outputs::check_folder("--out", &args.out, args.force, &inputs, "triangulate", MARKER)?;
     let fps = match (args.format, args.fps) {
-        (OutputFormat::Trc, None) => bail!("--format trc needs --fps (the capture's frame rate)"),
+        // a pose2sim project says it: each trial's Config.toml `[project] frame_rate`
+        (OutputFormat::Trc, None) => None,
+        (OutputFormat::Body3d, Some(f)) => bail!("--fps {f} applies to --format trc only (body3DScene files carry no frame rate); leave it out or add --format trc"),
         (_, Some(f)) if !(f.is_finite() && f > 0.0) => bail!("--fps {f}: must be a positive frame rate"),
-        (_, f) => f.unwrap_or(0.0),
+        (_, f) => f,
     };
     if args.y_up && args.format != OutputFormat::Trc {
         bail!("--y-up applies to --format trc (body3DScene files are in the calibration's world frame)");
     }
     args.cameras.check("--cameras")?;
+    let trc = args.format == OutputFormat::Trc;
+    let config_rates = match (trc, fps) {
+        (true, None) => trc_config_rates(&args.data, args.data_format)?,
+        _ => BTreeMap::new(),
+    };
     let opts = LoadOptions {
+        markers: trc,
         format: args.data_format,
         keypoints: args.keypoints,
         skeleton: args.skeleton,
@@ -148,9 +179,17 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     };
     let tri = TriangulateOptions { min_views: args.min_views, outlier_px: args.outlier_px, ..TriangulateOptions::default() };
     let (mut data, report) = match &args.cache {
+        // the cache holds the network's joints only, not the detector's extra markers
+        Some(_) if trc => {
+            eprintln!("--format trc reads the detections themselves (the cache does not keep the detector's extra markers)");
+            load_dataset(&args.data, &opts).with_context(|| format!("loading {}", args.data.display()))?
+        }
         // the cache stores the parsed dataset only: triangulation is what this command measures
         Some(dir) => {
             let (d, r, status) = load_cached(&args.data, &opts, None, dir)?;
+            if let Some(n) = status.damage_note() {
+                eprintln!("{n}");
+            }
             if let CacheStatus::Hit(p) = status {
                 eprintln!("read the parsed dataset from the cache {}", p.display());
             }
@@ -161,39 +200,42 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     if data.num_frames() == 0 {
         bail!("{}: no frame has {} or more views of the subject", args.data.display(), args.min_views);
     }
+    crate::triangulate::units::check_units(&args.data, &data, crate::triangulate::units::format_unit(&args.data, args.data_format), &tri)?;
     let t0 = Instant::now();
     let triangulation = triangulate_dataset(&mut data, &tri);
     let seconds = t0.elapsed().as_secs_f64();
 
-    let tmp = tmp_dir(&args.out);
-    let _ = std::fs::remove_dir_all(&tmp);
+    // removed on every early return below: nothing half-written stays on the disk
+    let staging = Staging::create(&args.out)?;
+    let tmp = staging.path().to_path_buf();
     let (mut frames_written, mut done, mut total) = (0, 0, 0);
-    std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    let names = data.skeleton.skeleton().joints;
     for seq in &data.sequences {
         let dir = tmp.join(&seq.name);
-        if args.format == OutputFormat::Trc {
+        if trc {
             let file = format!("{}.trc", seq.name);
-            std::fs::write(tmp.join(&file), trc_text(seq, &names, fps, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
+            let set = report.keypoint_sets.get(&seq.name).copied().with_context(|| format!("{}: no keypoint file with a body, so no keypoint set to name the markers by", seq.name))?;
+            let markers = trc_markers(set, data.skeleton).map_err(anyhow::Error::msg)?;
+            let track = MarkerTrack::from_sequence(seq, &markers);
+            let rate = fps.or_else(|| config_rates.get(&seq.name).copied()).with_context(|| format!("{}: no frame rate", seq.name))?;
+            std::fs::write(tmp.join(&file), trc_text(&track, rate, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
+            // counted over the TRC's markers (the extras a set lacks are no markers of it)
+            done += track.frames.iter().map(|(_, m)| m.iter().flatten().count()).sum::<usize>();
+            total += track.frames.len() * track.names.len();
+            frames_written += track.frames.len();
+            continue;
         }
         for f in &seq.frames {
             let pose = f.triangulated.as_ref().expect("triangulated above");
             done += pose.weight.iter().filter(|&&w| w > 0.0).count();
             total += pose.len();
             frames_written += 1;
-            if args.format == OutputFormat::Trc {
-                continue;
-            }
             write_body3d(&dir.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{:08}.json", f.frame)), pose)?;
             if data.skeleton.has_hands() {
                 write_hands3d(&dir.join("hdHand3d").join(format!("handRecon3D_hd{:08}.json", f.frame)), pose)?;
             }
         }
     }
-    if args.out.exists() {
-        std::fs::remove_dir(&args.out).with_context(|| format!("replacing the empty folder {}", args.out.display()))?;
-    }
-    std::fs::rename(&tmp, &args.out).with_context(|| format!("moving {} to {}", tmp.display(), args.out.display()))?;
+    staging.commit(Some("triangulate"), plan == Folder::Replace).with_context(|| format!("moving {} to {}", tmp.display(), args.out.display()))?;
     Ok(Summary {
         report,
         frames_written,
@@ -206,17 +248,21 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     })
 }
 
-fn check_out(out: &Path) -> anyhow::Result<()> {
-    if out.exists() {
-        let empty = std::fs::read_dir(out).with_context(|| format!("reading {}", out.display()))?.next().is_none();
-        if !empty {
-            bail!("{}: output folder exists and is not empty; remove it or choose another", out.display());
-        }
+/// Each trial's frame rate from its Config.toml (`[project] frame_rate`), for a TRC without
+/// `--fps`: every trial must have one.
+fn trc_config_rates(data: &Path, format: DataFormat) -> anyhow::Result<BTreeMap<String, f64>> {
+    let needs = "--format trc needs --fps (the capture's frame rate)";
+    if detect(data, format)? != Layout::Pose2sim {
+        bail!("{needs}");
     }
-    Ok(())
+    let found = discover(data)?;
+    let mut out = BTreeMap::new();
+    for t in &found.trials {
+        match &t.config.frame_rate {
+            Some(r) => out.insert(t.name.clone(), r.value),
+            None => bail!("{needs}, or [project] frame_rate in the pose2sim project's Config.toml ({} has none)", t.dir.display()),
+        };
+    }
+    Ok(out)
 }
 
-fn tmp_dir(out: &Path) -> PathBuf {
-    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    out.with_file_name(format!("{name}.tmp-{}", std::process::id()))
-}

@@ -26,7 +26,7 @@ fn bodies(up: Vec3, upright: usize, lying: usize) -> Dataset {
         }
         frames.push(MultiViewFrame { frame: i as u32, views: Vec::new(), truth: None, triangulated: Some(p) });
     }
-    Dataset { skeleton: SkeletonKind::Body, sequences: vec![Sequence { name: "s".into(), cameras: Vec::new(), frames }] }
+    Dataset { skeleton: SkeletonKind::Body, markers: false, sequences: vec![Sequence { name: "s".into(), cameras: Vec::new(), frames }] }
 }
 
 fn degrees(a: Vec3, b: Vec3) -> f32 {

@@ -34,7 +34,11 @@ fn eval_of_one_project_suggests_split_all() {
     let project = fixtures().join("pose2sim/fx_project");
     let e = fails(&["eval", "--checkpoint", s(&ck), "--data", s(&project), "--quiet", "--backend", "cpu"]);
     assert!(e.contains("--split all"), "{e}");
-    cli::ok(&["eval", "--checkpoint", s(&ck), "--data", s(&project), "--split", "all", "--quiet", "--backend", "cpu"]);
+    // a model of the default view_norm (look_at_root) needs the world's up: too few frames to
+    // estimate it say so and name --up, which the user can give (the fixture is a Qualisys +z)
+    let e = fails(&["eval", "--checkpoint", s(&ck), "--data", s(&project), "--split", "all", "--quiet", "--backend", "cpu"]);
+    assert!(e.contains("data.up") && e.contains("--up"), "{e}");
+    cli::ok(&["eval", "--checkpoint", s(&ck), "--data", s(&project), "--split", "all", "--up", "+z", "--quiet", "--backend", "cpu"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

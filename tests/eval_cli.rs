@@ -65,6 +65,7 @@ fn json_summary_is_written_and_parses() {
         backend: mvlift::commands::backend_args::BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() },
         json: Some(path.clone()),
         force: false,
+        up: None,
         quiet: true,
     };
     cmd::run(args).unwrap();

@@ -11,7 +11,7 @@ use glam::Vec3;
 use mvlift::camera::Camera;
 use mvlift::commands::backend_args::BackendArgs;
 use mvlift::commands::predict as cmd;
-use mvlift::config::BackendKind;
+use mvlift::config::{BackendKind, UpSetting};
 use mvlift::data::panoptic::{read_bodies, read_calibration, CameraSelection};
 use mvlift::predict::{predict, PredictOptions, Prediction};
 use common::copy_dir;
@@ -122,14 +122,24 @@ fn a_single_folder_is_one_camera_without_fusion() {
     let seq = &sequences(t)[0];
     let (openpose, calibration) = sequence_inputs(seq);
     let folder = openpose.join("hd_00_02");
-    let p = predict(&options(&t.checkpoint, &folder, Some(&calibration))).unwrap();
+    // one camera has nothing to estimate the world's up from: the default model (look_at_root)
+    // asks for --up, and lifts with it
+    let e = predict(&options(&t.checkpoint, &folder, Some(&calibration))).unwrap_err().to_string();
+    assert!(e.contains("--up") && e.contains("one camera"), "{e}");
+    let mut one = options(&t.checkpoint, &folder, Some(&calibration));
+    one.up = Some(UpSetting::parse("-y").unwrap());
+    let p = predict(&one).unwrap();
     assert_eq!(p.cameras, vec!["00_02".to_string()]);
     assert!(p.frames.iter().all(|f| f.views.len() == 1 && f.views[0].camera == "00_02" && f.fused_world.is_none()));
     assert!(p.counts.frames_written > 0);
     // copied under another name, the camera is unknown: fine without a calibration, an error with
     let renamed = scratch("single").join("cam");
     copy_dir(&folder, &renamed);
-    assert!(predict(&options(&t.checkpoint, &renamed, None)).unwrap().counts.frames_written > 0);
+    // and without a calibration there is no world: the default model (look_at_root) lifts the
+    // view as it is and says so
+    let bare = predict(&options(&t.checkpoint, &renamed, None)).unwrap();
+    assert!(bare.counts.frames_written > 0);
+    assert!(bare.notes.iter().any(|n| n.contains("no calibration, so no world") && n.contains("look_at_root")), "{:?}", bare.notes);
     let e = predict(&options(&t.checkpoint, &renamed, Some(&calibration))).unwrap_err().to_string();
     assert!(e.contains("hd_<camera>"), "{e}");
 }
@@ -268,6 +278,7 @@ fn a_pose2sim_trial_is_found_as_the_loader_finds_it() {
     let trial = batch.join("S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial");
     let mut o = options(&t.checkpoint, Path::new(""), None);
     o.project = Some(trial.clone());
+    o.up = Some(UpSetting::parse("+z").unwrap()); // four frames: too few for auto
     let p = predict(&o).unwrap();
     assert!(p.calibration.as_deref().is_some_and(|c| c.ends_with("S00_Calibration/Calib.qca.txt")), "{:?}", p.calibration);
     assert_eq!(p.cameras, ["cam_01", "cam_02", "cam_03", "cam_04"]);

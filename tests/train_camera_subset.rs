@@ -40,7 +40,10 @@ fn training_on_a_camera_subset_sees_only_those_cameras() {
     }
     let rig = mvlift::data::synth::dome_for(&mvlift::train::prepare::synth_config(&cfg)).0;
     assert_eq!(rig.len(), 6, "the rig has more cameras than the subset");
-    let b = Batcher::new(&prep.data, &prep.train, cfg.data.views_per_frame, cfg.data.frames_per_batch, cfg.seed, &prep.norm, true).unwrap();
+    // the real cameras' rotations (view_norm none): the default look_at_root's batch holds each
+    // view's virtual camera instead (tests/view_norm_batches.rs)
+    let norm = mvlift::data::normalize::Normalizer::fit(&prep.data, &prep.train, cfg.model.input_norm).unwrap();
+    let b = Batcher::new(&prep.data, &prep.train, cfg.data.views_per_frame, cfg.data.frames_per_batch, cfg.seed, &norm, true).unwrap();
     let mut samples = 0;
     for batch in b.epoch(0) {
         for n in 0..batch.frames * batch.views {

@@ -43,6 +43,10 @@ pub struct Args {
     /// Replace the --json file if it exists (never one of this command's inputs).
     #[arg(long)]
     pub force: bool,
+    /// The world's up, for a model trained with view_norm (as `predict --up`): auto, an axis
+    /// (-y: Panoptic; +z: pose2sim, Qualisys) or x,y,z. Default: the checkpoint's [data] up.
+    #[arg(long, value_parser = crate::commands::predict::parse_up, allow_hyphen_values = true)]
+    pub up: Option<crate::data::up::UpSetting>,
     /// No progress messages while the dataset is prepared.
     #[arg(long)]
     pub quiet: bool,
@@ -94,11 +98,13 @@ pub struct EvalRequest {
     /// `None`: the checkpoint's train.threads.
     pub threads: Option<usize>,
     pub progress: bool,
+    /// `None`: the checkpoint's `[data] up` (for a model that turns views).
+    pub up: Option<crate::data::up::UpSetting>,
 }
 
 impl EvalRequest {
     pub fn new(checkpoint: impl Into<PathBuf>) -> Self {
-        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, backend: None, adapter: None, threads: None, progress: false }
+        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, backend: None, adapter: None, threads: None, progress: false, up: None }
     }
 }
 
@@ -158,7 +164,10 @@ fn suggest_split_all(e: Error) -> Error {
 /// Loads the checkpoint, prepares its (or `--data`'s) dataset and evaluates one split.
 pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     let saved = training_checkpoint::load(&req.checkpoint)?;
-    let cfg = config_for(&saved.config, req.data.as_deref())?;
+    let mut cfg = config_for(&saved.config, req.data.as_deref())?;
+    if let Some(up) = req.up {
+        cfg.data.up = up;
+    }
     let mut notes = Vec::new();
     if cfg.data.skeleton != saved.skeleton {
         return Err(Error::data(&req.checkpoint, "skeleton", format!("the saved config says `{}` but the network was trained on `{}`", cfg.data.skeleton.as_str(), saved.skeleton.as_str())));
@@ -288,6 +297,7 @@ pub fn run(args: Args) -> Result<()> {
         adapter: args.backend.adapter.clone(),
         threads: args.backend.threads,
         progress: !args.quiet,
+        up: args.up,
     };
     // The dataset preparation's threads too; the backend's come from the checkpoint otherwise.
     let threads = req.threads.unwrap_or(0);

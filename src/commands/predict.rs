@@ -52,7 +52,8 @@ pub struct Args {
     pub backend: BackendArgs,
 }
 
-fn parse_up(text: &str) -> Result<UpSetting, String> {
+/// `--up` of `predict` and `eval`.
+pub(crate) fn parse_up(text: &str) -> Result<UpSetting, String> {
     UpSetting::parse(text).map_err(|e| e.to_string())
 }
 

@@ -86,7 +86,7 @@ impl UpSetting {
             UpSetting::Auto => {
                 let e = estimate_up(data).ok_or_else(|| Error::size(
                     "data.up = \"auto\"",
-                    format!("fewer than {MIN_FRAMES} frames have a triangulated Neck and ankle (or most of them are far from upright): give the world's up, e.g. up = \"-y\" (Panoptic) or \"+z\" (pose2sim)"),
+                    format!("fewer than {MIN_FRAMES} frames have a triangulated Neck and ankle (or most of them are far from upright): give the world's up: [data] up = \"-y\" (Panoptic) or \"+z\" (pose2sim), or --up for eval and predict"),
                 ))?;
                 Ok((e.up, e.describe()))
             }

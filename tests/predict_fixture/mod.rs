@@ -85,7 +85,7 @@ pub fn body_hands_checkpoint(path: &Path, data: &Path) -> PathBuf {
     let root = SkeletonKind::BodyHands.skeleton().root;
     let mut sigma_3d = vec![100.0; 3 * j];
     sigma_3d[3 * root..3 * root + 3].fill(0.0);
-    let norm = Normalizer { joints: j, root, input: InputNorm::Pixels, view: Default::default(), mu_2d: vec![0.0; 2 * j], sigma_2d: vec![50.0; 2 * j], mu_3d: vec![0.0; 3 * j], sigma_3d };
+    let norm = Normalizer { joints: j, root, input: InputNorm::Pixels, view: cfg.model.view_norm, mu_2d: vec![0.0; 2 * j], sigma_2d: vec![50.0; 2 * j], mu_3d: vec![0.0; 3 * j], sigma_3d };
     let progress = Progress { epochs_done: 1, step: 1, best_val: None, best_epoch: None, stale_epochs: 0 };
     training_checkpoint::save(path, &backend, &cfg, SkeletonKind::BodyHands, &norm, &progress).unwrap();
     path.to_path_buf()

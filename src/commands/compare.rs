@@ -26,6 +26,9 @@ pub struct Args {
     /// Overrides of the config's train.backend, adapter and threads.
     #[command(flatten)]
     pub backend: BackendArgs,
+    /// The detector's keypoint set (overrides the config's data.keypoints).
+    #[arg(long, value_enum)]
+    pub keypoints: Option<crate::keypoint_sets::KeypointSet>,
     /// Folder for the two runs (weak/, strong/) and the combined report/ (default runs/compare-<time>).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -101,7 +104,11 @@ pub fn compare(cfg: &Config, out: &std::path::Path, bars: bool) -> crate::Result
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let cfg = crate::commands::train::load_config(args.config.as_ref(), None, &args.backend)?;
+    let mut cfg = crate::commands::train::load_config(args.config.as_ref(), None, &args.backend)?;
+    if let Some(k) = args.keypoints {
+        cfg.data.keypoints = Some(k);
+    }
+    crate::commands::train::adopt_init_network(&mut cfg, args.config.as_deref())?;
     let out = args.out.clone().unwrap_or_else(|| crate::commands::train::default_run_dir("compare"));
     if out.join("report").join("results.md").exists() {
         anyhow::bail!("{} already holds a comparison; choose another --out", out.display());

@@ -34,6 +34,10 @@ pub struct Args {
     /// checkpoint's data.split. Without 3D truth the triangulated 3D is the reference.
     #[arg(long)]
     pub data: Option<PathBuf>,
+    /// The detector's keypoint set of --data (overrides the checkpoint's data.keypoints; 25
+    /// keypoints in a pose2sim project must be said: body25 or body25b).
+    #[arg(long, value_enum)]
+    pub keypoints: Option<crate::keypoint_sets::KeypointSet>,
     /// Overrides of the checkpoint's train.backend, adapter and threads.
     #[command(flatten)]
     pub backend: BackendArgs,
@@ -85,6 +89,8 @@ pub struct EvalRequest {
     pub checkpoint: PathBuf,
     pub split: SplitName,
     pub data: Option<PathBuf>,
+    /// `None`: the checkpoint's data.keypoints.
+    pub keypoints: Option<crate::keypoint_sets::KeypointSet>,
     /// `None`: the checkpoint's train.backend.
     pub backend: Option<BackendKind>,
     pub adapter: Option<String>,
@@ -95,7 +101,7 @@ pub struct EvalRequest {
 
 impl EvalRequest {
     pub fn new(checkpoint: impl Into<PathBuf>) -> Self {
-        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, backend: None, adapter: None, threads: None, progress: false }
+        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, keypoints: None, backend: None, adapter: None, threads: None, progress: false }
     }
 }
 
@@ -146,7 +152,10 @@ fn config_for(saved: &Config, data: Option<&Path>) -> crate::Result<Config> {
 /// Loads the checkpoint, prepares its (or `--data`'s) dataset and evaluates one split.
 pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     let saved = training_checkpoint::load(&req.checkpoint)?;
-    let cfg = config_for(&saved.config, req.data.as_deref())?;
+    let mut cfg = config_for(&saved.config, req.data.as_deref())?;
+    if let Some(k) = req.keypoints {
+        cfg.data.keypoints = Some(k);
+    }
     let mut notes = Vec::new();
     if cfg.data.skeleton != saved.skeleton {
         return Err(Error::data(&req.checkpoint, "skeleton", format!("the saved config says `{}` but the network was trained on `{}`", cfg.data.skeleton.as_str(), saved.skeleton.as_str())));
@@ -161,7 +170,8 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
         split => {
             let prep = prepare(&cfg, req.progress)?;
             notes.extend(prep.notes.iter().cloned());
-            if req.data.is_none() && prep.norm != saved.norm {
+            let expected = crate::train::init::run_normaliser(&cfg, None, Some(&saved), prep.norm.clone())?;
+            if req.data.is_none() && expected != saved.norm {
                 notes.push("the dataset's training statistics differ from the checkpoint's: it changed since training".into());
             }
             let frames = match split {
@@ -260,6 +270,7 @@ pub fn run(args: Args) -> Result<()> {
         checkpoint: args.checkpoint.clone(),
         split: args.split.parse()?,
         data: args.data.clone(),
+        keypoints: args.keypoints,
         backend: args.backend.backend,
         adapter: args.backend.adapter.clone(),
         threads: args.backend.threads,

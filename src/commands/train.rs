@@ -1,11 +1,12 @@
 //! `mvlift train`: trains one model (weak or strong) and prints the test results.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, Result};
 
 use crate::commands::backend_args::BackendArgs;
 use crate::config::{Config, Source};
+use crate::keypoint_sets::KeypointSet;
 use crate::threads;
 use crate::loss_config::Supervision;
 use crate::train::{train, TrainOptions, TrainOutcome};
@@ -26,11 +27,21 @@ pub struct Args {
     /// `data.format` decides or detects which) instead of the config's `data.source`.
     #[arg(long)]
     pub data: Option<PathBuf>,
+    /// The detector's keypoint set (overrides the config's data.keypoints; 25 keypoints in a
+    /// pose2sim project must be said: body25 or body25b).
+    #[arg(long, value_enum)]
+    pub keypoints: Option<KeypointSet>,
+    /// Start from this trained checkpoint: its parameters, batch-norm and normalisation
+    /// statistics, and its network settings ([model] hidden, blocks, visibility_input,
+    /// input_norm, [data] skeleton; a config that sets another value is an error), with a fresh
+    /// Adam and the config's schedule. Sets [train] init.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
     /// Run folder (default: runs/<supervision>-<time>).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Continue the run in this folder where it stopped (its saved config is used).
-    #[arg(long, conflicts_with_all = ["config", "data", "out", "supervision", "backend", "adapter", "threads"])]
+    #[arg(long, conflicts_with_all = ["config", "data", "out", "supervision", "backend", "adapter", "threads", "keypoints", "init"])]
     pub resume: Option<PathBuf>,
     /// Only log lines, no progress bars.
     #[arg(long)]
@@ -49,6 +60,22 @@ pub fn load_config(path: Option<&PathBuf>, supervision: Option<&str>, backend: &
     backend.apply(&mut cfg.train);
     cfg.validate()?;
     Ok(cfg)
+}
+
+/// For a run with `[train] init`: the checkpoint's network settings put into `cfg`; a key that
+/// the config file (`path`) sets to another value is an error naming it.
+pub fn adopt_init_network(cfg: &mut Config, path: Option<&Path>) -> Result<()> {
+    let Some(init) = cfg.train.init.clone() else { return Ok(()) };
+    let from = crate::train::init::load(&init).with_context(|| format!("reading the --init checkpoint {}", init.display()))?;
+    let given = match path {
+        Some(p) => Some(std::fs::read_to_string(p)?.parse::<toml::Table>().with_context(|| format!("parsing {}", p.display()))?),
+        None => None,
+    };
+    crate::train::init::adopt_network(cfg, given.as_ref(), &from).with_context(|| match path {
+        Some(p) => format!("the config {} contradicts the --init checkpoint", p.display()),
+        None => "the --init checkpoint".to_string(),
+    })?;
+    Ok(())
 }
 
 /// A fresh run folder name under `runs/`.
@@ -70,8 +97,15 @@ pub fn run(args: Args) -> Result<()> {
             if let Some(data) = &args.data {
                 cfg.data.source = Source::Panoptic;
                 cfg.data.path = data.clone();
-                cfg.validate()?;
             }
+            if let Some(k) = args.keypoints {
+                cfg.data.keypoints = Some(k);
+            }
+            if let Some(init) = &args.init {
+                cfg.train.init = Some(init.clone());
+            }
+            adopt_init_network(&mut cfg, args.config.as_deref())?;
+            cfg.validate()?;
             let out = args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
             let opts = TrainOptions { out, resume: false, progress: true, bars, stop_after_steps: None };
             // Dataset preparation uses rayon too: on the same number of threads as the backend.

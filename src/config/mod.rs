@@ -71,6 +71,8 @@ pub use crate::data::calibration::CameraSelection;
 pub use crate::{data::panoptic::DataFormat, keypoint_sets::KeypointSet};
 /// `[data.synth] rig` and `[data] cross_rig`: which synthetic rig.
 pub use crate::data::synth::RigKind;
+/// `[data.split]`: by sequence or in time.
+pub use split::{SplitBy, SplitConfig};
 
 /// `[data]`: dataset, skeleton, batch shape, split.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -97,27 +99,6 @@ pub struct DataConfig {
     /// Synthetic rigs whose held-out test sets `mvlift compare` evaluates every trained model on
     /// (all views), beside the test split: `"dome"`, `"studio4"`, `"webcam"`, `"random"`.
     pub cross_rig: Vec<RigKind>,
-}
-
-/// `[data.split]`: whole sequences go to one set. Ratios apply unless sequence lists are given.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SplitConfig {
-    pub train: f64,
-    pub val: f64,
-    pub test: f64,
-    /// Explicit sequence names; when any of the three lists is non-empty, the lists decide and the
-    /// ratios are ignored.
-    pub train_sequences: Vec<String>,
-    pub val_sequences: Vec<String>,
-    pub test_sequences: Vec<String>,
-}
-
-impl SplitConfig {
-    /// True when the split is given by sequence names rather than ratios.
-    pub fn is_explicit(&self) -> bool {
-        !(self.train_sequences.is_empty() && self.val_sequences.is_empty() && self.test_sequences.is_empty())
-    }
 }
 
 /// `[data.synth]`: size and character of the generated dataset (used when `source = "synthetic"`).
@@ -236,7 +217,16 @@ pub struct TrainConfig {
     pub threads: usize,
     /// What validation scores against to stop early and pick `best` ([`Reference`]).
     pub select_on: Reference,
+    /// Start from this trained checkpoint (`mvlift train --init`; `crate::train::init`): its
+    /// parameters, batch-norm and output statistics, a fresh Adam; its network settings.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub init: Option<PathBuf>,
+    /// With `init`: `"keep"` the checkpoint's input statistics, or `"refit"` them on this run's data.
+    pub init_input_stats: InputStats,
 }
+
+/// `[train] init_input_stats`.
+pub use crate::train::init::InputStats;
 
 impl Default for Config {
     fn default() -> Self {
@@ -272,19 +262,6 @@ impl Default for DataConfig {
             split: SplitConfig::default(),
             synth: SynthSection::default(),
             cross_rig: Vec::new(),
-        }
-    }
-}
-
-impl Default for SplitConfig {
-    fn default() -> Self {
-        SplitConfig {
-            train: 0.8,
-            val: 0.1,
-            test: 0.1,
-            train_sequences: Vec::new(),
-            val_sequences: Vec::new(),
-            test_sequences: Vec::new(),
         }
     }
 }
@@ -338,6 +315,8 @@ impl Default for TrainConfig {
             adapter: None,
             threads: 0,
             select_on: Reference::Truth,
+            init: None,
+            init_input_stats: InputStats::Keep,
         }
     }
 }
@@ -428,4 +407,5 @@ fn parse_error_key(e: &toml::de::Error, text: &str) -> String {
     "toml".to_string()
 }
 
+mod split;
 mod validate;

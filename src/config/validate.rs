@@ -59,6 +59,9 @@ impl Config {
         at_least("train.epochs", t.epochs, 1)?;
         at_least("train.log_every", t.log_every, 1)?;
         at_least("train.eval_batch_frames", t.eval_batch_frames, 1)?;
+        if t.init.as_ref().is_some_and(|p| p.as_os_str().is_empty()) {
+            return Err(bad("train.init", "is empty; leave the key out to start from a fresh network"));
+        }
         if let Some(a) = &t.adapter {
             if a.trim().is_empty() {
                 return Err(bad("train.adapter", "is empty; leave the key out to accept any adapter"));
@@ -69,6 +72,9 @@ impl Config {
 
     fn validate_split(&self) -> Result<()> {
         let s = &self.data.split;
+        if s.by == super::SplitBy::Time && s.is_explicit() {
+            return Err(bad("data.split.by", "is \"time\", which cuts every sequence; the sequence lists are for by = \"sequence\": empty them"));
+        }
         if s.is_explicit() {
             if s.train_sequences.is_empty() {
                 return Err(bad("data.split.train_sequences", "is empty but other lists are given"));

@@ -16,5 +16,6 @@ pub mod pose2sim;
 pub mod pose2sim_calib;
 pub mod pose2sim_write;
 pub mod split;
+pub mod split_time;
 pub mod subject;
 pub mod synth;

@@ -5,6 +5,7 @@
 //! `session.rs`, one log step in `step_log.rs`, checkpoints of a run in `training_checkpoint.rs`.
 
 pub mod evaluate;
+pub mod init;
 pub mod prepare;
 pub mod run_dir;
 pub mod session;
@@ -97,12 +98,22 @@ fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir, saved: Option<Saved
     }
     run.write_text("config.toml", &resolved)?;
     run.set_status(RunStatus::Running, "preparing the dataset", 0, 0)?;
-    let prep = prepare(cfg, opts.progress)?;
+    let from = init::open_for_run(cfg, run, saved.is_some())?;
+    let mut prep = prepare(cfg, opts.progress)?;
+    prep.norm = init::run_normaliser(cfg, from.as_ref(), saved.as_ref(), prep.norm)?;
     let spec = mlp_spec(cfg, prep.data.joints());
     let max_rows = session::backend_rows(cfg, &prep);
     let (mut backend, fallback) = make_backend(cfg.train.backend, cfg.train.adapter.as_deref(), cfg.train.threads, &spec, max_rows, cfg.seed)?;
+    if let Some(from) = &from {
+        init::apply(backend.as_mut(), from)?;
+    }
     backend.set_output_stats(&prep.norm.mu_3d, &prep.norm.sigma_3d)?;
     let mut session = Session::open(cfg, opts, run, &prep, backend, fallback, saved)?;
+    if from.is_some() {
+        // `best` starts as the model the run started from: adapting can only replace it with one
+        // that validates better.
+        session.validate_initial()?;
+    }
     match session.run_epochs()? {
         Stop::AllEpochs | Stop::Patience => session.finish(),
         Stop::Asked { step } => Err(Error::Stopped { step }),

@@ -6,12 +6,13 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::config::{Config, Source};
+use crate::config::{Config, Source, SplitBy};
 use crate::data::cache::{load_cached, CacheStatus};
 use crate::data::frame::{Dataset, FrameRef};
 use crate::data::normalize::Normalizer;
 use crate::data::panoptic::LoadOptions;
-use crate::data::split::{split_sequences, Split, SplitSpec};
+use crate::data::split::{split_sequences, SplitSpec};
+use crate::data::split_time::split_in_time;
 use crate::data::synth::{self, RigKind, SynthConfig};
 use crate::data::synth::detector::NoiseConfig;
 use crate::error::{Error, Result};
@@ -20,7 +21,6 @@ use crate::triangulate::TriangulateOptions;
 /// A dataset ready for training: frames of each split, and the training split's statistics.
 pub struct Prepared {
     pub data: Dataset,
-    pub split: Split,
     pub train: Vec<FrameRef>,
     pub val: Vec<FrameRef>,
     pub test: Vec<FrameRef>,
@@ -164,30 +164,55 @@ pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>)> 
 
 /// Generates (if needed), loads, triangulates, splits and normalises.
 pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
-    let (data, notes) = load_all(cfg, progress)?;
-    let names: Vec<String> = data.sequences.iter().map(|s| s.name.clone()).collect();
-    let sp = &cfg.data.split;
-    let spec = SplitSpec {
-        ratios: [sp.train, sp.val, sp.test],
-        train: sp.train_sequences.clone(),
-        val: sp.val_sequences.clone(),
-        test: sp.test_sequences.clone(),
-    };
-    let split = split_sequences(&names, &spec)?;
-    let (train, val, test) = (data.frames_of(&split.train), data.frames_of(&split.val), data.frames_of(&split.test));
+    let (data, mut notes) = load_all(cfg, progress)?;
+    let (train, val, test) = split_frames(cfg, &data, &mut notes)?;
     if val.is_empty() || test.is_empty() {
+        let parts = match cfg.data.split.by {
+            SplitBy::Sequence => format!("{} sequences", data.sequences.len()),
+            SplitBy::Time => format!("cutting {} sequences in time", data.sequences.len()),
+        };
         return Err(Error::Config {
             key: "data.split".into(),
             msg: format!(
-                "{} sequences give {} validation and {} test frames: both must be non-empty (add sequences or change the ratios)",
-                names.len(),
+                "{parts} gives {} validation and {} test frames: both must be non-empty (add sequences, change the ratios, or cut in time: by = \"time\")",
                 val.len(),
                 test.len()
             ),
         });
     }
     let norm = Normalizer::fit(&data, &train, cfg.model.input_norm)?;
-    Ok(Prepared { data, split, train, val, test, norm, notes })
+    Ok(Prepared { data, train, val, test, norm, notes })
+}
+
+/// The frames of train, validation and test as `[data.split]` says: whole sequences, or every
+/// sequence cut in time (the frames left in the gaps are counted in a note).
+fn split_frames(cfg: &Config, data: &Dataset, notes: &mut Vec<String>) -> Result<(Vec<FrameRef>, Vec<FrameRef>, Vec<FrameRef>)> {
+    let sp = &cfg.data.split;
+    match sp.by {
+        SplitBy::Sequence => {
+            let names: Vec<String> = data.sequences.iter().map(|s| s.name.clone()).collect();
+            let spec = SplitSpec {
+                ratios: [sp.train, sp.val, sp.test],
+                train: sp.train_sequences.clone(),
+                val: sp.val_sequences.clone(),
+                test: sp.test_sequences.clone(),
+            };
+            let split = split_sequences(&names, &spec)?;
+            Ok((data.frames_of(&split.train), data.frames_of(&split.val), data.frames_of(&split.test)))
+        }
+        SplitBy::Time => {
+            let t = split_in_time(data, [sp.train, sp.val, sp.test], sp.gap_frames)?;
+            notes.push(format!(
+                "split in time: {} / {} / {} frames for train / validation / test, {} left out in the gaps of {} frames between them",
+                t.train.len(),
+                t.val.len(),
+                t.test.len(),
+                t.in_gaps,
+                sp.gap_frames
+            ));
+            Ok((t.train, t.val, t.test))
+        }
+    }
 }
 
 /// Beside a Panoptic root, never inside it (the root may be read-only).

@@ -163,18 +163,14 @@ impl<'a> Session<'a> {
     fn end_epoch(&mut self, epoch: usize) -> Result<()> {
         let cfg = self.cfg;
         let p = self.prep;
-        let val = evaluate(self.backend.as_mut(), &p.data, &p.val, &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 0, cfg.train.select_on)?;
-        let mpjpe = val.summary.overall.mpjpe.ok_or_else(|| Error::size("validation", "no validation joint had a reference to compare with"))?;
-        if !mpjpe.is_finite() {
-            return Err(Error::NonFinite { what: format!("validation MPJPE after epoch {}", epoch + 1), msg: format!("{mpjpe}") });
-        }
+        let (mpjpe, p_mpjpe) = self.validate(&format!("after epoch {}", epoch + 1))?;
         let improved = self.progress.record_validation(epoch, mpjpe);
         let rec = MetricRecord {
             epoch,
             step: self.progress.step,
             split: Split::Val,
             val_mpjpe: Some(mpjpe),
-            val_p_mpjpe: val.summary.overall.p_mpjpe,
+            val_p_mpjpe: p_mpjpe,
             lr: Some(adam_at(cfg, epoch).lr as f64),
             projection: Some(step_log::projection_name(loss_at(cfg, epoch).projection).into()),
             elapsed_s: Some(self.started.elapsed().as_secs_f64()),
@@ -195,6 +191,29 @@ impl<'a> Session<'a> {
             if improved { " (best)" } else { "" },
             self.started.elapsed().as_secs_f64()
         ));
+        Ok(())
+    }
+
+    /// Validation MPJPE and P-MPJPE of the network as it stands; `when` names the moment in the
+    /// error of a non-finite result.
+    fn validate(&mut self, when: &str) -> Result<(f64, Option<f64>)> {
+        let (cfg, p) = (self.cfg, self.prep);
+        let val = evaluate(self.backend.as_mut(), &p.data, &p.val, &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 0, cfg.train.select_on)?;
+        let mpjpe = val.summary.overall.mpjpe.ok_or_else(|| Error::size("validation", "no validation joint had a reference to compare with"))?;
+        if !mpjpe.is_finite() {
+            return Err(Error::NonFinite { what: format!("validation MPJPE {when}"), msg: format!("{mpjpe}") });
+        }
+        Ok((mpjpe, val.summary.overall.p_mpjpe))
+    }
+
+    /// For a run started from a checkpoint (`[train] init`), before its first step: the initial
+    /// network's validation MPJPE becomes the one to beat and the network the `best` checkpoint,
+    /// so that a run whose epochs all validate worse ends with the model it started from.
+    pub fn validate_initial(&mut self) -> Result<()> {
+        let (mpjpe, _) = self.validate("before the first epoch")?;
+        self.progress.record_initial(mpjpe);
+        ckpt::save(&self.run.best(), self.backend.as_ref(), self.cfg, self.cfg.data.skeleton, &self.prep.norm, &self.progress)?;
+        say(self.opts, None, &format!("before training | validation MPJPE {mpjpe:>7.2} mm (the --init model: the best until an epoch beats it)"));
         Ok(())
     }
 

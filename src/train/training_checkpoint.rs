@@ -55,6 +55,13 @@ impl Progress {
         improved
     }
 
+    /// Records the validation MPJPE of the network before its first epoch (a run started from a
+    /// checkpoint): the one to beat, with no epoch of its own.
+    pub fn record_initial(&mut self, mpjpe: f64) {
+        self.best_val = Some(mpjpe);
+        self.best_epoch = None;
+    }
+
     /// Early stopping: `patience` epochs in a row without a better validation MPJPE (0 never stops).
     pub fn out_of_patience(&self, patience: usize) -> bool {
         patience > 0 && self.stale_epochs >= patience

@@ -1,0 +1,174 @@
+//! `[train] init` / `mvlift train --init`: a run that starts from a trained checkpoint takes its
+//! parameters, batch-norm and normalisation statistics and its network settings, with a fresh
+//! Adam; records the checkpoint's path and sha256; keeps the initial model as `best` unless an
+//! epoch validates better; resumes like any run.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use mvlift::config::{BackendKind, Config, InputStats};
+use mvlift::export::metadata::sha256_hex;
+use mvlift::train::init::{self, InitRecord};
+use mvlift::train::prepare::prepare;
+use mvlift::train::training_checkpoint::{self, Saved};
+use mvlift::train::{train, TrainOptions, TrainOutcome};
+
+fn tiny(data: &Path) -> Config {
+    let mut c = common::tiny_config(data, 16, 5, 24);
+    c.data.views_per_frame = 4;
+    c.train.epochs = 2;
+    c.train.log_every = 3;
+    // The CPU reference is bit-for-bit deterministic, so comparisons can be exact.
+    c.train.backend = BackendKind::Cpu;
+    c
+}
+
+fn opts(out: &Path, stop: Option<u64>, resume: bool) -> TrainOptions {
+    TrainOptions { out: out.to_path_buf(), resume, progress: false, bars: false, stop_after_steps: stop }
+}
+
+fn run(cfg: &Config, out: &Path) -> TrainOutcome {
+    train(cfg, &opts(out, None, false)).unwrap()
+}
+
+fn load(run: &Path, which: &str) -> Saved {
+    training_checkpoint::load(&run.join(format!("checkpoints/{which}.safetensors"))).unwrap()
+}
+
+/// A model trained for two epochs on `tiny`'s data, and its data folder.
+fn pretrained(name: &str) -> (PathBuf, PathBuf) {
+    let data = common::scratch(&format!("{name}-data"));
+    let pre = common::scratch(&format!("{name}-pre"));
+    run(&tiny(&data), &pre);
+    (data, pre.join("checkpoints/best.safetensors"))
+}
+
+/// The same rig with other people (another generator seed), network settings left at defaults
+/// that contradict the checkpoint's: the run's config as `--init` would make it.
+fn adapting(data: &Path, ckpt: &Path) -> Config {
+    let mut c = tiny(data);
+    c.data.synth.seed = 99;
+    c.model.hidden = 128;
+    c.train.init = Some(ckpt.to_path_buf());
+    init::adopt_network(&mut c, None, &init::load(ckpt).unwrap()).unwrap();
+    c
+}
+
+fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+}
+
+#[test]
+fn an_init_run_starts_from_the_checkpoint_with_a_fresh_adam() {
+    let (data, ckpt) = pretrained("init-start");
+    let from = training_checkpoint::load(&ckpt).unwrap();
+    let mut cfg = adapting(&data, &ckpt);
+    assert_eq!(cfg.model.hidden, 24, "the network settings are the checkpoint's");
+    // Adam moves a weight by about lr a step: at 1e-12 the parameters stay where they started.
+    cfg.optim.lr = 1e-12;
+    cfg.train.epochs = 1;
+    let out = common::scratch("init-start-run");
+    run(&cfg, &out);
+    let last = load(&out, "last");
+    assert!(max_abs_diff(&last.params, &from.params) < 1e-6, "the run did not start from the checkpoint's parameters");
+    // a fresh Adam: its step count is this run's steps, not the checkpoint's plus this run's
+    assert!(from.adam.2 > 0);
+    assert_eq!(last.adam.2 as u64, last.progress.step);
+    assert_eq!(last.progress.epochs_done, 1);
+    // "keep": the checkpoint's normaliser as it was, although the data (other people) differs
+    assert_eq!(last.norm, from.norm);
+    assert_ne!(prepare(&cfg, false).unwrap().norm.mu_2d, from.norm.mu_2d, "the test needs data with other statistics");
+    // the run folder records the checkpoint
+    let rec: InitRecord = serde_json::from_str(&std::fs::read_to_string(out.join(init::INIT_JSON)).unwrap()).unwrap();
+    assert_eq!(rec.checkpoint, ckpt);
+    assert_eq!(rec.sha256, sha256_hex(&std::fs::read(&ckpt).unwrap()));
+    assert_eq!((rec.epochs, rec.input_stats), (2, InputStats::Keep));
+    assert_eq!(last.config.train.init.as_deref(), Some(ckpt.as_path()));
+
+    // "refit": the input statistics of this run's training split, the checkpoint's output ones
+    cfg.train.init_input_stats = InputStats::Refit;
+    let out2 = common::scratch("init-refit-run");
+    run(&cfg, &out2);
+    let refit = load(&out2, "last");
+    let fitted = prepare(&cfg, false).unwrap().norm;
+    assert_eq!((&refit.norm.mu_2d, &refit.norm.sigma_2d), (&fitted.mu_2d, &fitted.sigma_2d));
+    assert_eq!((&refit.norm.mu_3d, &refit.norm.sigma_3d), (&from.norm.mu_3d, &from.norm.sigma_3d));
+    for d in [out, out2, data, ckpt.parent().unwrap().parent().unwrap().to_path_buf()] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn an_init_run_whose_epochs_all_validate_worse_ends_with_its_initial_model() {
+    let (data, ckpt) = pretrained("init-worse");
+    let from = training_checkpoint::load(&ckpt).unwrap();
+    let mut cfg = adapting(&data, &ckpt);
+    // steps this large wreck the trained network
+    cfg.optim.lr = 1.0;
+    cfg.train.epochs = 1;
+    let out = common::scratch("init-worse-run");
+    let o = run(&cfg, &out);
+    assert_eq!(o.best_epoch, None, "no epoch should beat the trained model at this learning rate");
+    let best = load(&out, "best");
+    assert!(best.params == from.params && best.bn_state == from.bn_state, "best must be the initial model");
+    assert!(max_abs_diff(&load(&out, "last").params, &from.params) > 1e-3);
+    for d in [out, data, ckpt.parent().unwrap().parent().unwrap().to_path_buf()] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn network_settings_come_from_the_checkpoint_and_a_contradiction_names_the_key() {
+    let (data, ckpt) = pretrained("init-keys");
+    let from = init::load(&ckpt).unwrap();
+    let table = |text: &str| text.parse::<toml::Table>().unwrap();
+    let mut cfg = tiny(&data);
+    cfg.model.hidden = 128;
+    cfg.model.visibility_input = false;
+    // keys the config file leaves out come from the checkpoint
+    init::adopt_network(&mut cfg, Some(&table("seed = 3\n[model]\ndropout = 0.1\n")), &from).unwrap();
+    assert_eq!((cfg.model.hidden, cfg.model.visibility_input), (24, true));
+    // the same value is fine; another is an error naming the key
+    init::adopt_network(&mut cfg, Some(&table("[model]\nhidden = 24\n")), &from).unwrap();
+    for (text, key) in [("[model]\nhidden = 128\n", "model.hidden"), ("[model]\ninput_norm = \"pixels\"\n", "model.input_norm"), ("[data]\nskeleton = \"body-hands\"\n", "data.skeleton")] {
+        let e = init::adopt_network(&mut cfg, Some(&table(text)), &from).unwrap_err().to_string();
+        assert!(e.contains(&format!("`{key}`")) && e.contains(&ckpt.display().to_string()), "{e}");
+    }
+    // a run config that disagrees with its checkpoint fails before training
+    let mut bad = tiny(&data);
+    bad.model.blocks = 1;
+    bad.train.init = Some(ckpt.clone());
+    let out = common::scratch("init-keys-run");
+    let e = train(&bad, &opts(&out, None, false)).err().expect("a contradicting run must fail").to_string();
+    assert!(e.contains("`model.blocks`"), "{e}");
+    for d in [out, data, ckpt.parent().unwrap().parent().unwrap().to_path_buf()] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn resuming_an_init_run_matches_an_uninterrupted_one() {
+    let (data, ckpt) = pretrained("init-resume");
+    let mut cfg = adapting(&data, &ckpt);
+    cfg.train.init_input_stats = InputStats::Refit;
+    let (full, cut) = (common::scratch("init-resume-full"), common::scratch("init-resume-cut"));
+    run(&cfg, &full);
+    let steps_per_epoch = load(&full, "last").progress.step / 2;
+    assert!(steps_per_epoch >= 2, "need several steps per epoch, got {steps_per_epoch}");
+    let stop = steps_per_epoch + steps_per_epoch / 2;
+    assert!(train(&cfg, &opts(&cut, Some(stop), false)).is_err(), "the run should have stopped");
+    // the checkpoint moves away: resuming needs only the run folder
+    let moved = ckpt.with_extension("moved");
+    std::fs::rename(&ckpt, &moved).unwrap();
+    train(&cfg, &opts(&cut, None, true)).unwrap();
+    let (a, b) = (load(&full, "last"), load(&cut, "last"));
+    assert_eq!(a.progress, b.progress);
+    assert!(a.params == b.params && a.bn_state == b.bn_state, "parameters differ after resuming");
+    assert!(a.adam.0 == b.adam.0 && a.adam.1 == b.adam.1 && a.adam.2 == b.adam.2, "Adam state differs after resuming");
+    assert_eq!(a.norm, b.norm);
+    for d in [full, cut, data, moved.parent().unwrap().parent().unwrap().to_path_buf()] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

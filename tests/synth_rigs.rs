@@ -203,3 +203,21 @@ fn rare_poses_take_their_fraction_of_the_shots() {
     cfg.motion.rare_poses = 1.5;
     assert!(cfg.validate().unwrap_err().to_string().contains("motion.rare_poses"));
 }
+
+#[test]
+fn rig_seed_films_other_people_with_the_same_cameras() {
+    let a = SynthConfig { seed: 1, ..SynthConfig::test_set(RigKind::Studio4) };
+    let b = SynthConfig { seed: 2, rig_seed: Some(1), ..a.clone() };
+    let c = SynthConfig { seed: 2, ..a.clone() };
+    let k_r_t = |cfg: &SynthConfig| rig_for(cfg, 0, 0).0.iter().map(|cam| (cam.k, cam.r, cam.t)).collect::<Vec<_>>();
+    assert_eq!(k_r_t(&a), k_r_t(&b), "the same rig_seed must give the same cameras");
+    assert_ne!(k_r_t(&a), k_r_t(&c), "without rig_seed another seed draws another rig");
+    for (x, y) in [(&a, &b), (&a.clone().with_rig(RigKind::Dome), &b.clone().with_rig(RigKind::Dome))] {
+        assert_eq!(k_r_t(x), k_r_t(y));
+    }
+    let clips = clips_for(&a).unwrap();
+    let (pa, pb) = (build_sequence(&a, &clips, 0, 0), build_sequence(&b, &clips, 0, 0));
+    assert_ne!(pa.subject_kp[0].body, pb.subject_kp[0].body, "another seed must film another person");
+    // absent, it is left out of the serialised config (the dataset hashes stay as they were)
+    assert!(!serde_json::to_string(&a).unwrap().contains("rig_seed"));
+}

@@ -36,6 +36,10 @@ pub struct Args {
     pub config: Option<PathBuf>,
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Seed of the rig's cameras (default: --seed): the same rig films other people with another
+    /// --seed (e.g. footage to adapt on and a test set of the same rig).
+    #[arg(long)]
+    pub rig_seed: Option<u64>,
     /// Number of subjects.
     #[arg(long)]
     pub subjects: Option<usize>,
@@ -86,6 +90,9 @@ pub fn config_from_args(args: &Args) -> anyhow::Result<SynthConfig> {
     }
     if let Some(v) = args.seed {
         cfg.seed = v;
+    }
+    if let Some(v) = args.rig_seed {
+        cfg.rig_seed = Some(v);
     }
     if let Some(v) = args.subjects {
         cfg.subjects = v;

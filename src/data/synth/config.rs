@@ -58,6 +58,11 @@ pub struct SynthConfig {
     /// keep their manifest and cache key.
     #[serde(skip_serializing_if = "RigKind::is_dome")]
     pub rig: RigKind,
+    /// Seed the dome's or a `studio4` / `webcam` rig's cameras are drawn from (absent: `seed`),
+    /// so that datasets of other people can be filmed by the same rig. Left out of the
+    /// serialised config when absent, so existing datasets keep their manifest and cache key.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rig_seed: Option<u64>,
     /// HD cameras of the rig (1 to 31, named `00_00`..).
     pub cameras: usize,
     /// VGA cameras listed in the calibration only (no detections), to exercise camera filters.
@@ -98,6 +103,7 @@ impl SynthConfig {
             sequences_per_subject: 2,
             frames_per_sequence: 90,
             rig: RigKind::Dome,
+            rig_seed: None,
             cameras: 31,
             vga_cameras: 2,
             fps: 29.97,
@@ -152,6 +158,11 @@ impl SynthConfig {
                 msg: format!("unknown preset {other:?}; expected one of {}", Self::PRESETS.join(", ")),
             }),
         }
+    }
+
+    /// The seed of the rig's cameras: `rig_seed`, else `seed`.
+    pub fn camera_seed(&self) -> u64 {
+        self.rig_seed.unwrap_or(self.seed)
     }
 
     /// Total frames (multi-view frames) the config asks for.

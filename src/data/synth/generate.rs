@@ -56,7 +56,7 @@ pub struct SynthSummary {
 
 /// The HD dome (and VGA extras) of a config: the same cameras for every sequence.
 pub fn dome_for(cfg: &SynthConfig) -> (Vec<RigCamera>, Vec<RigCamera>) {
-    let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0xD0_3E]));
+    let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.camera_seed(), 0xD0_3E]));
     let hd = hd_dome(cfg.cameras, &cfg.dome, &mut rng);
     let vga = vga_cameras(cfg.vga_cameras, &cfg.dome, &mut rng);
     (hd, vga)
@@ -68,7 +68,7 @@ pub fn rig_for(cfg: &SynthConfig, s: usize, m: usize) -> (Vec<RigCamera>, Vec<Ri
     let Some(spec) = cfg.rig.ring() else { return dome_for(cfg) };
     let stream = match cfg.rig {
         RigKind::Random => mix_seed(&[cfg.seed, 0x7A4D, s as u64, m as u64]),
-        _ => mix_seed(&[cfg.seed, 0x5717, cfg.rig as u64]),
+        _ => mix_seed(&[cfg.camera_seed(), 0x5717, cfg.rig as u64]),
     };
     let mut rng = StdRng::seed_from_u64(stream);
     let hd = ring_rig(cfg.cameras, &spec, cfg.area_radius_mm as f64, &mut rng);

@@ -22,7 +22,7 @@ fn every_config_file_loads_and_validates() {
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();
     names.sort();
-    let expected = ["panoptic-body-hands.toml", "panoptic-body.toml", "quick.toml", "synthetic-bench-hands.toml", "synthetic-bench.toml"];
+    let expected = ["adapt.toml", "panoptic-body-hands.toml", "panoptic-body.toml", "quick.toml", "synthetic-bench-hands.toml", "synthetic-bench.toml"];
     for want in expected {
         assert!(names.iter().any(|p| p.ends_with(want)), "configs/{want} is missing");
     }
@@ -67,6 +67,21 @@ fn config_files_spell_out_and_comment_every_key() {
         // The optional key is shown, commented out.
         assert!(text.contains("# adapter = "), "configs/{name} does not show train.adapter");
     }
+}
+
+#[test]
+fn the_adapt_config_leaves_the_network_to_the_checkpoint_and_spells_out_the_rest() {
+    let text = std::fs::read_to_string(configs_dir().join("adapt.toml")).unwrap();
+    let have = keys(&text);
+    let network: Vec<(String, String)> = mvlift::train::init::NETWORK_KEYS.iter().map(|k| k.rsplit_once('.').unwrap()).map(|(t, k)| (t.to_string(), k.to_string())).collect();
+    for k in &network {
+        assert!(!have.contains(k), "configs/adapt.toml sets `{}.{}`, which --init takes from the checkpoint", k.0, k.1);
+    }
+    for k in keys(&Config::default().to_toml_string()).iter().filter(|k| !network.contains(k) && k.0 != "data.synth") {
+        assert!(have.contains(k), "configs/adapt.toml lacks key `{}.{}`", k.0, k.1);
+    }
+    let cfg = load("adapt.toml");
+    assert_eq!((cfg.data.split.by, cfg.train.select_on), (mvlift::config::SplitBy::Time, mvlift::eval::reference::Reference::Triangulated));
 }
 
 #[test]
@@ -162,6 +177,8 @@ fn bad_values_are_rejected_naming_the_key() {
         ("[data.split]\ntrain_sequences = [\"a\"]\n", "data.split.val_sequences"),
         ("[data.synth]\nmocap_fraction = 2.0\n", "data.synth.mocap_fraction"),
         ("[train]\nadapter = \"\"\n", "train.adapter"),
+        ("[train]\ninit = \"\"\n", "train.init"),
+        ("[data.split]\nby = \"time\"\ntrain_sequences = [\"a\"]\nval_sequences = [\"b\"]\n", "data.split.by"),
     ];
     for (text, want) in cases {
         let (key, msg) = config_error(text);

@@ -73,6 +73,8 @@ pub use crate::{data::panoptic::DataFormat, keypoint_sets::KeypointSet};
 pub use crate::data::synth::RigKind;
 /// `[data.split]`: by sequence or in time.
 pub use split::{SplitBy, SplitConfig};
+/// `[data.mix]`: another dataset's batches mixed into training.
+pub use mix::MixSection;
 
 /// `[data]`: dataset, skeleton, batch shape, split.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -95,6 +97,7 @@ pub struct DataConfig {
     /// F: frames per batch (8 in the paper).
     pub frames_per_batch: usize,
     pub split: SplitConfig,
+    pub mix: MixSection,
     pub synth: SynthSection,
     /// Synthetic rigs whose held-out test sets `mvlift compare` evaluates every trained model on
     /// (all views), beside the test split: `"dome"`, `"studio4"`, `"webcam"`, `"random"`.
@@ -223,10 +226,12 @@ pub struct TrainConfig {
     pub init: Option<PathBuf>,
     /// With `init`: `"keep"` the checkpoint's input statistics, or `"refit"` them on this run's data.
     pub init_input_stats: InputStats,
+    /// With `init`: `"keep"` the checkpoint's batch-norm running statistics, or `"update"` them.
+    pub init_bn_stats: BnStats,
 }
 
-/// `[train] init_input_stats`.
-pub use crate::train::init::InputStats;
+/// `[train] init_input_stats` and `init_bn_stats`.
+pub use crate::train::init::{BnStats, InputStats};
 
 impl Default for Config {
     fn default() -> Self {
@@ -260,6 +265,7 @@ impl Default for DataConfig {
             views_per_frame: 8,
             frames_per_batch: 8,
             split: SplitConfig::default(),
+            mix: MixSection::default(),
             synth: SynthSection::default(),
             cross_rig: Vec::new(),
         }
@@ -317,6 +323,7 @@ impl Default for TrainConfig {
             select_on: Reference::Truth,
             init: None,
             init_input_stats: InputStats::Keep,
+            init_bn_stats: BnStats::Keep,
         }
     }
 }
@@ -407,5 +414,6 @@ fn parse_error_key(e: &toml::de::Error, text: &str) -> String {
     "toml".to_string()
 }
 
+mod mix;
 mod split;
 mod validate;

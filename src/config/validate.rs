@@ -37,6 +37,14 @@ impl Config {
             let msg = format!("is {} but the synthetic rig has data.synth.cameras = {}", d.views_per_frame, s.cameras);
             return Err(bad("data.views_per_frame", msg + ": every batch would be mostly padding; lower views_per_frame or add cameras"));
         }
+        if d.mix.path.is_some() {
+            in_range("data.mix.fraction", d.mix.fraction, 0.0, false, 1.0, false)?;
+        } else {
+            in_range("data.mix.fraction", d.mix.fraction, 0.0, true, 1.0, false)?;
+        }
+        if d.mix.path.as_ref().is_some_and(|p| p.as_os_str().is_empty()) {
+            return Err(bad("data.mix.path", "is empty; leave the key out for no mixing"));
+        }
         let mut rigs = BTreeSet::new();
         if let Some(r) = d.cross_rig.iter().find(|r| !rigs.insert(r.name())) {
             return Err(bad("data.cross_rig", format!("names `{}` twice", r.name())));

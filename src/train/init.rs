@@ -40,6 +40,21 @@ pub enum InputStats {
     Refit,
 }
 
+/// `[train] init_bn_stats`: what becomes of the batch-norm running statistics of a run started
+/// from a checkpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BnStats {
+    /// The checkpoint's, unchanged: training-mode steps normalise with each batch's own statistics
+    /// as always, but the running averages that evaluation uses stay the checkpoint's. On footage
+    /// of one person a batch varies less than a population, and momentum 0.1 would replace the
+    /// checkpoint's averages within some 20 steps.
+    #[default]
+    Keep,
+    /// Updated by every training step, as in a run from scratch.
+    Update,
+}
+
 /// The checkpoint a run starts from, read once.
 pub struct InitFrom {
     pub path: PathBuf,
@@ -202,6 +217,15 @@ pub fn run_normaliser(cfg: &Config, from: Option<&InitFrom>, resumed: Option<&Sa
         Some(start) => normaliser(cfg.train.init_input_stats, start, &fitted),
         None => Err(Error::Config { key: "train.init".into(), msg: "neither the checkpoint nor a resumed state was read".into() }),
     }
+}
+
+/// For a run with `init` and `init_bn_stats = "keep"`: the backend's batch-norm running
+/// statistics as the run starts (the checkpoint's, or a resumed run's, which are the same).
+pub fn kept_bn_state(cfg: &Config, backend: &dyn Backend) -> Result<Option<Vec<f32>>> {
+    if cfg.train.init.is_none() || cfg.train.init_bn_stats != BnStats::Keep {
+        return Ok(None);
+    }
+    backend.bn_state().map(Some)
 }
 
 /// Writes `init.json` into the run folder.

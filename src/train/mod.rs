@@ -6,6 +6,7 @@
 
 pub mod evaluate;
 pub mod init;
+pub mod mix;
 pub mod prepare;
 pub mod run_dir;
 pub mod session;
@@ -101,6 +102,10 @@ fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir, saved: Option<Saved
     let from = init::open_for_run(cfg, run, saved.is_some())?;
     let mut prep = prepare(cfg, opts.progress)?;
     prep.norm = init::run_normaliser(cfg, from.as_ref(), saved.as_ref(), prep.norm)?;
+    if let Some((data, notes)) = mix::load(cfg, opts.progress)? {
+        prep.mix = Some(data);
+        prep.notes.extend(notes);
+    }
     let spec = mlp_spec(cfg, prep.data.joints());
     let max_rows = session::backend_rows(cfg, &prep);
     let (mut backend, fallback) = make_backend(cfg.train.backend, cfg.train.adapter.as_deref(), cfg.train.threads, &spec, max_rows, cfg.seed)?;

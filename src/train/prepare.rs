@@ -25,6 +25,9 @@ pub struct Prepared {
     pub val: Vec<FrameRef>,
     pub test: Vec<FrameRef>,
     pub norm: Normalizer,
+    /// The `[data.mix]` dataset whose batches training mixes in (`train::mix`; loaded by the
+    /// trainer, not by [`prepare`]).
+    pub mix: Option<Dataset>,
     /// One line per thing worth telling the user (generated, cached, skipped frames, ...).
     pub notes: Vec<String>,
 }
@@ -181,7 +184,7 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
         });
     }
     let norm = Normalizer::fit(&data, &train, cfg.model.input_norm)?;
-    Ok(Prepared { data, train, val, test, norm, notes })
+    Ok(Prepared { data, train, val, test, norm, mix: None, notes })
 }
 
 /// The frames of train, validation and test as `[data.split]` says: whole sequences, or every

@@ -8,12 +8,12 @@ use indicatif::ProgressBar;
 
 use crate::backend::Backend;
 use crate::config::Config;
-use crate::data::batcher::Batcher;
 use crate::error::{Error, Result};
 use crate::report::{MetricRecord, Split};
 use crate::skeleton::Skeleton;
 
 use super::evaluate::{evaluate, has_truth, Reference};
+use super::mix::RunBatches;
 use super::prepare::Prepared;
 use super::run_dir::{RunDir, RunStatus};
 use super::settings::{adam_at, loss_at};
@@ -40,9 +40,12 @@ pub struct Session<'a> {
     run: &'a RunDir,
     prep: &'a Prepared,
     skeleton: Skeleton,
-    batcher: Batcher<'a>,
+    batches: RunBatches<'a>,
     backend: Box<dyn Backend>,
     progress: Progress,
+    /// The batch-norm running statistics a run started from a checkpoint keeps
+    /// (`[train] init_bn_stats = "keep"`), put back before every validation and checkpoint.
+    kept_bn: Option<Vec<f32>>,
     /// Every metrics record of the run so far, a resumed run's earlier epochs included.
     records: Vec<MetricRecord>,
     notes: Vec<String>,
@@ -63,9 +66,9 @@ impl<'a> Session<'a> {
         saved: Option<Saved>,
     ) -> Result<Session<'a>> {
         let mut notes = prep.notes.clone();
-        let vis = cfg.model.visibility_input;
         let (views, frames_per_batch) = (cfg.data.views_per_frame, cfg.data.frames_per_batch);
-        let batcher = Batcher::new(&prep.data, &prep.train, views, frames_per_batch, cfg.seed, &prep.norm, vis)?;
+        let batches = RunBatches::new(cfg, prep, prep.mix.as_ref(), &prep.norm)?;
+        let batcher = &batches.main;
         if batcher.is_empty() {
             return Err(Error::size("training split", format!("no usable frame among {} (each needs a triangulated root and two views)", prep.train.len())));
         }
@@ -82,6 +85,9 @@ impl<'a> Session<'a> {
             batcher.batches_per_epoch(),
             backend.name()
         ));
+        if batches.mixed_per_epoch() > 0 {
+            say(opts, None, &format!("mixing in {} batches per epoch from the {} frames of [data.mix]", batches.mixed_per_epoch(), batches.mixed_frames()));
+        }
 
         let (progress, records) = match saved {
             None => (Progress::start(), Vec::new()),
@@ -96,7 +102,8 @@ impl<'a> Session<'a> {
             }
         };
         let skeleton = cfg.data.skeleton.skeleton();
-        Ok(Session { cfg, opts, run, prep, skeleton, batcher, backend, progress, records, notes, started: Instant::now() })
+        let kept_bn = super::init::kept_bn_state(cfg, backend.as_ref())?;
+        Ok(Session { cfg, opts, run, prep, skeleton, batches, backend, progress, kept_bn, records, notes, started: Instant::now() })
     }
 
     /// The epochs from where the run stands to `train.epochs`, or fewer when it stops early.
@@ -120,12 +127,12 @@ impl<'a> Session<'a> {
         let loss = loss_at(cfg, epoch);
         let hp = adam_at(cfg, epoch);
         self.run.set_status(RunStatus::Running, &format!("epoch {} of {}", epoch + 1, cfg.train.epochs), self.progress.epochs_done, self.progress.step)?;
-        let n_batches = self.batcher.batches_per_epoch();
+        let n_batches = self.batches.batches_per_epoch();
         let bar = (opts.progress && opts.bars).then(|| step_log::epoch_bar(epoch, n_batches));
         let mut window = LogWindow::start();
         // Dropout masks hash (seed, step, ...): the step is the whole random state of a step.
         let seed = cfg.seed as u32;
-        for (i, batch) in self.batcher.epoch(epoch as u64).enumerate() {
+        for (i, batch) in self.batches.epoch(epoch as u64).enumerate() {
             self.backend.train_step(&batch, &loss, &hp, seed, self.progress.step as u32)?;
             self.progress.step += 1;
             window.add_step(batch.samples());
@@ -163,6 +170,9 @@ impl<'a> Session<'a> {
     fn end_epoch(&mut self, epoch: usize) -> Result<()> {
         let cfg = self.cfg;
         let p = self.prep;
+        if let Some(bn) = &self.kept_bn {
+            self.backend.set_bn_state(bn)?;
+        }
         let (mpjpe, p_mpjpe) = self.validate(&format!("after epoch {}", epoch + 1))?;
         let improved = self.progress.record_validation(epoch, mpjpe);
         let rec = MetricRecord {

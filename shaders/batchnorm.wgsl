@@ -11,6 +11,9 @@
 //             a = relu(y) keep / (1 - p),
 //             running_mean = (1 - mom) running_mean + mom mean,
 //             running_var  = (1 - mom) running_var  + mom var * n / (n - 1)   (unbiased, as PyTorch)
+// Frozen training (dims.frozen = 1): the running averages normalise, as in evaluation, and stay
+//             as they are: stats = [running_mean; 1 / sqrt(running_var + eps)], xhat, y and a as
+//             above; the backward has only the direct path, dz = gamma invstd dy on every row
 // Evaluation: a = relu(gamma (z - running_mean) / sqrt(running_var + eps) + beta)   (no dropout)
 // Backward:   dy = da [y > 0] keep / (1 - p), computed as da / (1 - p) where a > 0 and 0 elsewhere
 //             (a > 0 exactly when y > 0 and the element is kept, since 1 / (1 - p) >= 1), so y
@@ -31,7 +34,7 @@ struct BatchnormDims {
     eps: f32,
     momentum: f32,
     beta_offset: u32,  // where dbeta starts in `dparams`, in floats (the backward pass's)
-    _pad0: u32,
+    frozen: u32,       // 1: training normalises with the running averages and keeps them
     _pad1: u32,
     _pad2: u32,
 }
@@ -107,6 +110,12 @@ fn real_rows() -> f32 {
 fn train_statistics(f: u32) -> vec4<f32> {
     let h = dims.features;
     let bsz = dims.rows;
+    if (dims.frozen != 0u) {
+        let frozen_invstd = 1.0 / sqrt(running[h + f] + dims.eps);
+        stats[f] = running[f];
+        stats[h + f] = frozen_invstd;
+        return vec4<f32>(running[f], frozen_invstd, gamma[f], beta[f]);
+    }
     let n = real_rows();
     var s = 0.0;
     for (var b = 0u; b < bsz; b++) {
@@ -247,10 +256,11 @@ fn batchnorm_backward(@builtin(global_invocation_id) gid: vec3<u32>) {
     let k = gamma[f] * stats_in[h + f] / n;
     for (var b = 0u; b < bsz; b++) {
         let i = b * h + f;
-        if (row_mask[b] != 0.0) {
+        if (row_mask[b] != 0.0 && dims.frozen == 0u) {
             dz[i] = k * (n * dy_at(i) - sum_dy - xhat_in[i] * sum_dy_xhat);
         } else {
-            // A padding row does not move the statistics: only the direct path remains.
+            // A padding row does not move the statistics, nor does any row of a frozen batch
+            // norm: only the direct path remains.
             dz[i] = k * (n * dy_at(i));
         }
     }

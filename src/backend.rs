@@ -81,6 +81,12 @@ pub trait Backend {
     /// One Adam step over every parameter with the current gradients.
     fn adam_step(&mut self, hp: &AdamHyper) -> Result<()>;
 
+    /// With `frozen`, training-mode batch norm normalises with the running statistics, as
+    /// evaluation does, and leaves them unchanged (gamma and beta still train): for adapting a
+    /// trained network on small batches of one person, whose own statistics would differ from
+    /// the population's it was trained on (`cpu::batchnorm`, "Frozen"). Off by default.
+    fn set_frozen_batchnorm(&mut self, frozen: bool) -> Result<()>;
+
     /// Sets the training set's statistics of the network output, `mu_X` and `sigma_X` (3J), that
     /// un-normalise it before the losses (`X = X_N sigma_X + mu_X`).
     fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()>;

@@ -93,6 +93,33 @@ fn batchnorm_backward_matches_fd(b: usize, row_mask: Option<&[f32]>) {
     assert_close(&format!("{what} dbeta"), &dbeta, &numeric(&beta, 1e-2, &all(h), |bt| loss(&x, &gamma, bt)), tol);
 }
 
+/// Frozen: the running statistics normalise every row, so the backward is the direct path alone.
+#[test]
+fn frozen_batchnorm_backward_matches_finite_differences() {
+    let (b, h) = (8, 5);
+    let x: Vec<f32> = uniform(5, b * h, -2.0, 2.0);
+    let (gamma, beta, r) = (uniform(6, h, 0.5, 1.5), uniform(7, h, -0.5, 0.5), uniform(8, b * h, -1.0, 1.0));
+    // running (2, H) = [mean; var], var away from 0
+    let running: Vec<f32> = uniform(9, h, -0.5, 0.5).into_iter().chain(uniform(10, h, 0.5, 2.0)).collect();
+    let forward = |x: &[f32], gamma: &[f32], beta: &[f32]| {
+        let (mut y, mut xhat, mut stats) = (vec![0.0; b * h], vec![0.0; b * h], vec![0.0; 2 * h]);
+        cpu::batchnorm::batchnorm_forward_frozen(x, gamma, beta, &running, b, h, BN_EPS, &mut y, &mut xhat, &mut stats);
+        (y, xhat, stats)
+    };
+    // the training forward with frozen statistics is the evaluation forward (to f32 rounding:
+    // evaluation multiplies in another order)
+    let mut eval = vec![0.0; b * h];
+    cpu::batchnorm::batchnorm_forward_eval(&x, &gamma, &beta, &running, b, h, BN_EPS, &mut eval);
+    assert_close("frozen forward vs eval", &forward(&x, &gamma, &beta).0, &eval.iter().map(|&v| v as f64).collect::<Vec<_>>(), Tolerance::new(1e-6, 1e-6));
+    let loss = |x: &[f32], g: &[f32], bt: &[f32]| dot(&r, &forward(x, g, bt).0);
+    let (_, xhat, stats) = forward(&x, &gamma, &beta);
+    let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; b * h], vec![0.0; h], vec![0.0; h]);
+    cpu::batchnorm::batchnorm_backward_frozen(&r, &xhat, &gamma, &stats, b, h, &mut dx, &mut dgamma, &mut dbeta);
+    assert_close("frozen batchnorm dx", &dx, &numeric(&x, 1e-2, &all(b * h), |x| loss(x, &gamma, &beta)), FD);
+    assert_close("frozen batchnorm dgamma", &dgamma, &numeric(&gamma, 1e-2, &all(h), |g| loss(&x, g, &beta)), FD);
+    assert_close("frozen batchnorm dbeta", &dbeta, &numeric(&beta, 1e-2, &all(h), |bt| loss(&x, &gamma, bt)), FD);
+}
+
 #[test]
 fn relu_dropout_backward_matches_finite_differences() {
     let n = 200;
@@ -133,7 +160,13 @@ fn residual_backward_matches_finite_differences() {
 
 #[test]
 fn whole_network_backward_matches_finite_differences() {
-    whole_network_matches_fd(None);
+    whole_network_matches_fd(None, false);
+}
+
+/// With batch norm frozen at (random) running statistics, which the steps leave unchanged.
+#[test]
+fn whole_network_backward_with_frozen_batchnorm_matches_finite_differences() {
+    whole_network_matches_fd(None, true);
 }
 
 /// The network with every batch norm over the real rows of a batch of 6 frames x 4 views where
@@ -142,10 +175,10 @@ fn whole_network_backward_matches_finite_differences() {
 fn whole_network_backward_with_padding_views_matches_finite_differences() {
     let mask: Vec<f32> = (0..24).map(|b| if b % 4 == 3 && b % 8 != 3 || b == 10 { 0.0 } else { 1.0 }).collect();
     assert_eq!(mask.iter().filter(|&&m| m == 0.0).count(), 4);
-    whole_network_matches_fd(Some(&mask));
+    whole_network_matches_fd(Some(&mask), false);
 }
 
-fn whole_network_matches_fd(row_mask: Option<&[f32]>) {
+fn whole_network_matches_fd(row_mask: Option<&[f32]>, frozen: bool) {
     let spec = MlpSpec { joints: 4, visibility_input: false, hidden: 16, blocks: 2, dropout: 0.25 };
     let rows = 24;
     let input = uniform(15, rows * spec.in_dim(), -2.0, 2.0);
@@ -153,6 +186,11 @@ fn whole_network_matches_fd(row_mask: Option<&[f32]>) {
     let mode = Mode::Train { seed: 21, step: 4 };
     let mut net = CpuBackend::new(&spec, rows, 3).unwrap();
     let params = net.params().unwrap();
+    let running = frozen_running(&spec);
+    if frozen {
+        net.set_frozen_batchnorm(true).unwrap();
+        net.set_bn_state(&running).unwrap();
+    }
     net.forward_masked(&input, rows, mode, row_mask).unwrap();
     let pattern = net.relu_pattern();
     net.backward(&r).unwrap();
@@ -191,4 +229,19 @@ fn whole_network_matches_fd(row_mask: Option<&[f32]>) {
         assert_close(&format!("d{}", t.name), &got, &fd, Tolerance::new(5e-3, 2e-2));
     }
     assert!(skipped * 5 <= checked, "{skipped} elements crossed a ReLU kink, {checked} checked: too few checked");
+    if frozen {
+        assert_eq!(net.bn_state().unwrap(), running, "a frozen batch norm must keep its running statistics");
+    }
+}
+
+/// Running statistics (2, H) per batch norm of `spec`: means in [-0.5, 0.5], variances in [0.5, 2].
+fn frozen_running(spec: &MlpSpec) -> Vec<f32> {
+    let layout = spec.state_layout();
+    let mut out = vec![0.0; layout.total];
+    for (i, t) in layout.tensors.iter().enumerate() {
+        let h = t.len() / 2;
+        let v: Vec<f32> = uniform(40 + i as u64, h, -0.5, 0.5).into_iter().chain(uniform(60 + i as u64, h, 0.5, 2.0)).collect();
+        out[t.range()].copy_from_slice(&v);
+    }
+    out
 }

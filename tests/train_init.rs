@@ -7,7 +7,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use mvlift::config::{BackendKind, Config, InputStats};
+use mvlift::config::{BackendKind, BnStats, Config, InputStats};
 use mvlift::export::metadata::sha256_hex;
 use mvlift::train::init::{self, InitRecord};
 use mvlift::train::prepare::prepare;
@@ -73,6 +73,8 @@ fn an_init_run_starts_from_the_checkpoint_with_a_fresh_adam() {
     run(&cfg, &out);
     let last = load(&out, "last");
     assert!(max_abs_diff(&last.params, &from.params) < 1e-6, "the run did not start from the checkpoint's parameters");
+    // batch norm frozen (the default): the checkpoint's running statistics, untouched
+    assert!(last.bn_state == from.bn_state, "frozen batch norm must keep the checkpoint's running statistics");
     // a fresh Adam: its step count is this run's steps, not the checkpoint's plus this run's
     assert!(from.adam.2 > 0);
     assert_eq!(last.adam.2 as u64, last.progress.step);
@@ -87,14 +89,17 @@ fn an_init_run_starts_from_the_checkpoint_with_a_fresh_adam() {
     assert_eq!((rec.epochs, rec.input_stats), (2, InputStats::Keep));
     assert_eq!(last.config.train.init.as_deref(), Some(ckpt.as_path()));
 
-    // "refit": the input statistics of this run's training split, the checkpoint's output ones
+    // "refit": the input statistics of this run's training split, the checkpoint's output ones;
+    // batch norm "batch": the running statistics follow this run's batches
     cfg.train.init_input_stats = InputStats::Refit;
+    cfg.train.init_bn_stats = BnStats::Batch;
     let out2 = common::scratch("init-refit-run");
     run(&cfg, &out2);
     let refit = load(&out2, "last");
     let fitted = prepare(&cfg, false).unwrap().norm;
     assert_eq!((&refit.norm.mu_2d, &refit.norm.sigma_2d), (&fitted.mu_2d, &fitted.sigma_2d));
     assert_eq!((&refit.norm.mu_3d, &refit.norm.sigma_3d), (&from.norm.mu_3d, &from.norm.sigma_3d));
+    assert!(max_abs_diff(&refit.bn_state, &from.bn_state) > 1e-3, "batch norm \"batch\" must update the running statistics");
     for d in [out, out2, data, ckpt.parent().unwrap().parent().unwrap().to_path_buf()] {
         let _ = std::fs::remove_dir_all(d);
     }
@@ -169,6 +174,34 @@ fn resuming_an_init_run_matches_an_uninterrupted_one() {
     assert!(a.adam.0 == b.adam.0 && a.adam.1 == b.adam.1 && a.adam.2 == b.adam.2, "Adam state differs after resuming");
     assert_eq!(a.norm, b.norm);
     for d in [full, cut, data, moved.parent().unwrap().parent().unwrap().to_path_buf()] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn mixing_spreads_another_datasets_batches_among_the_training_ones() {
+    let (data, ckpt) = pretrained("init-mix");
+    let mut cfg = adapting(&data, &ckpt);
+    cfg.train.epochs = 1;
+    // the pretraining data, every frame of it, as [data.mix]
+    cfg.data.mix.path = Some(mvlift::train::prepare::synth_dir(&tiny(&data)));
+    cfg.data.mix.fraction = 0.5;
+    let out = common::scratch("init-mix-run");
+    run(&cfg, &out);
+    let mixed = load(&out, "last");
+    let mut plain = cfg.clone();
+    plain.data.mix.path = None;
+    let out2 = common::scratch("init-mix-plain");
+    run(&plain, &out2);
+    let alone = load(&out2, "last");
+    // fraction 0.5: as many mixed-in batches as training ones
+    assert_eq!(mixed.progress.step, 2 * alone.progress.step);
+    assert!(mixed.params != alone.params);
+    // a mix path that holds no dataset is an error naming the key
+    cfg.data.mix.path = Some(data.join("no-such-dataset"));
+    let e = train(&cfg, &opts(&common::scratch("init-mix-bad"), None, false)).err().expect("a bad mix path must fail").to_string();
+    assert!(e.contains("no-such-dataset"), "{e}");
+    for d in [out, out2, data, ckpt.parent().unwrap().parent().unwrap().to_path_buf()] {
         let _ = std::fs::remove_dir_all(d);
     }
 }

@@ -24,10 +24,10 @@ const J: usize = 7;
 
 fn run(supervision: Supervision, projection: Projection, detach_mean: bool) {
     let Some(ctx) = gpu() else { return };
-    run_on(ctx, supervision, projection, detach_mean);
+    run_on(ctx, supervision, projection, detach_mean, false);
 }
 
-fn run_on(ctx: std::sync::Arc<mvlift::gpu::Context>, supervision: Supervision, projection: Projection, detach_mean: bool) {
+fn run_on(ctx: std::sync::Arc<mvlift::gpu::Context>, supervision: Supervision, projection: Projection, detach_mean: bool, frozen: bool) {
     let spec = MlpSpec { joints: J, visibility_input: false, hidden: 40, blocks: 2, dropout: 0.1 };
     let rig = Rig::random(17, F, V, J);
     let mut batch = rig.batch();
@@ -39,7 +39,16 @@ fn run_on(ctx: std::sync::Arc<mvlift::gpu::Context>, supervision: Supervision, p
     let hp = AdamHyper { lr: 1e-3, weight_decay: 1e-4, ..AdamHyper::default() };
     let mut cpu = CpuBackend::new(&spec, F * V, 9).unwrap();
     let mut gpu = GpuBackend::new(ctx, &spec, F * V, 9).unwrap();
-    let what = format!("{supervision:?}/{projection:?}/detach {detach_mean}");
+    let what = format!("{supervision:?}/{projection:?}/detach {detach_mean}/frozen batch norm {frozen}");
+    // Frozen: batch norm at running statistics of their own (means near 0, variances near 1),
+    // the same on both backends; the steps must leave them as they are.
+    let running: Vec<f32> = uniform(11, spec.state_layout().total, 0.5, 1.5);
+    if frozen {
+        for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
+            b.set_frozen_batchnorm(true).unwrap();
+            b.set_bn_state(&running).unwrap();
+        }
+    }
     for step in 0..3 {
         for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
             b.set_output_stats(&mu, &sigma).unwrap();
@@ -59,6 +68,16 @@ fn run_on(ctx: std::sync::Arc<mvlift::gpu::Context>, supervision: Supervision, p
         assert_close(&format!("{what}: {}", t.name), &pg[t.range()], &pc[t.range()], Tolerance::new(2e-5, 1e-4));
     }
     assert_close(&format!("{what}: bn state"), &gpu.bn_state().unwrap(), &cpu.bn_state().unwrap(), Tolerance::new(1e-5, 1e-4));
+    if frozen {
+        assert!(cpu.bn_state().unwrap() == running && gpu.bn_state().unwrap() == running, "{what}: the running statistics moved");
+    }
+}
+
+#[test]
+fn three_weak_steps_with_frozen_batchnorm_match_cpu() {
+    let Some(ctx) = gpu() else { return };
+    run_on(ctx.clone(), Supervision::Weak, Projection::Perspective, false, true);
+    run_on(ctx, Supervision::Strong, Projection::Perspective, false, true);
 }
 
 #[test]
@@ -87,6 +106,6 @@ fn steps_with_8_storage_buffers_match_cpu() {
     assert_eq!(ctx.limits.max_storage_buffers_per_shader_stage, 8);
     let k = mvlift::gpu::loss::LossKernels::new(&ctx, F, V, J).unwrap();
     assert!(!k.is_fused(), "8 storage buffers cannot hold the fused loss kernel");
-    run_on(ctx.clone(), Supervision::Weak, Projection::Perspective, false);
-    run_on(ctx, Supervision::Strong, Projection::Perspective, false);
+    run_on(ctx.clone(), Supervision::Weak, Projection::Perspective, false, false);
+    run_on(ctx, Supervision::Strong, Projection::Perspective, false, false);
 }

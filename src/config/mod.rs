@@ -226,7 +226,8 @@ pub struct TrainConfig {
     pub init: Option<PathBuf>,
     /// With `init`: `"keep"` the checkpoint's input statistics, or `"refit"` them on this run's data.
     pub init_input_stats: InputStats,
-    /// With `init`: `"keep"` the checkpoint's batch-norm running statistics, or `"update"` them.
+    /// With `init`: batch norm `"frozen"` at the checkpoint's running statistics, or `"batch"`
+    /// (each batch's own statistics in training, the running averages updated).
     pub init_bn_stats: BnStats,
 }
 
@@ -323,7 +324,7 @@ impl Default for TrainConfig {
             select_on: Reference::Truth,
             init: None,
             init_input_stats: InputStats::Keep,
-            init_bn_stats: BnStats::Keep,
+            init_bn_stats: BnStats::Frozen,
         }
     }
 }

@@ -7,6 +7,10 @@
 //! running averages move by `momentum` towards the mean and the unbiased variance
 //! `sum m (x - mean)^2 / (n - 1)` (PyTorch's convention, with B replaced by n). Evaluation uses
 //! the running averages.
+//! Frozen (training a trained network on small, homogeneous batches: `Backend::set_frozen_batchnorm`):
+//! the training forward normalises with the running averages, `xhat = (x - rmean) / sqrt(rvar +
+//! eps)`, as evaluation does, and leaves them unchanged; per feature it is a fixed affine map, so
+//! its backward is `dgamma = sum dy xhat`, `dbeta = sum dy`, `dx = gamma invstd dy` on every row.
 //! Backward (sums over every row): `dgamma = sum dy xhat`, `dbeta = sum dy`,
 //! `dx = gamma invstd / n (n dy - m (sum dy + xhat sum dy xhat))`, computed as
 //! `gamma invstd / n (n dy - sum dy - xhat sum dy xhat)` on a real row and `gamma invstd dy` on a
@@ -121,6 +125,44 @@ pub fn batchnorm_forward_eval(x: &[f32], gamma: &[f32], beta: &[f32], running: &
             let x = &x[(first + r) * h..][..h];
             for f in 0..h {
                 y[f] = gamma[f] * (x[f] - running[f]) * invstd[f] + beta[f];
+            }
+        }
+    });
+}
+
+/// Frozen training forward: the running averages normalise (as in evaluation) and stay as they
+/// are; writes `y`, `xhat` and `stats` (the running mean and `1 / sqrt(rvar + eps)`), as
+/// [`batchnorm_forward_train`] does, for [`batchnorm_backward_frozen`].
+#[allow(clippy::too_many_arguments)]
+pub fn batchnorm_forward_frozen(x: &[f32], gamma: &[f32], beta: &[f32], running: &[f32], rows: usize, h: usize, eps: f32, y: &mut [f32], xhat: &mut [f32], stats: &mut [f32]) {
+    for f in 0..h {
+        stats[f] = running[f];
+        stats[h + f] = 1.0 / (running[h + f] + eps).sqrt();
+    }
+    let stats = &*stats;
+    for_row_blocks_of([&mut y[..rows * h], &mut xhat[..rows * h]], h, 4 * h, |first, [y, xhat]| {
+        for (r, (y, xhat)) in y.chunks_exact_mut(h).zip(xhat.chunks_exact_mut(h)).enumerate() {
+            let x = &x[(first + r) * h..][..h];
+            for f in 0..h {
+                xhat[f] = (x[f] - stats[f]) * stats[h + f];
+                y[f] = gamma[f] * xhat[f] + beta[f];
+            }
+        }
+    });
+}
+
+/// Backward of [`batchnorm_forward_frozen`]: `dx = gamma invstd dy` on every row (the statistics
+/// do not depend on the batch), `dgamma = sum dy xhat`, `dbeta = sum dy`.
+#[allow(clippy::too_many_arguments)]
+pub fn batchnorm_backward_frozen(dy: &[f32], xhat: &[f32], gamma: &[f32], stats: &[f32], rows: usize, h: usize, dx: &mut [f32], dgamma: &mut [f32], dbeta: &mut [f32]) {
+    feature_sums(rows, h, |_| true, dy, dy, gamma, dbeta, |dy, _, _| dy);
+    feature_sums(rows, h, |_| true, dy, xhat, gamma, dgamma, |dy, xhat, _| dy * xhat);
+    let k: Vec<f32> = (0..h).map(|f| gamma[f] * stats[h + f]).collect();
+    for_row_blocks(&mut dx[..rows * h], h, 2 * h, |first, dx| {
+        for (r, dx) in dx.chunks_exact_mut(h).enumerate() {
+            let dy = &dy[(first + r) * h..][..h];
+            for f in 0..h {
+                dx[f] = k[f] * dy[f];
             }
         }
     });

@@ -10,7 +10,7 @@ use crate::data::batch::Batch;
 use crate::loss_config::{LossConfig, LossTerms};
 use crate::cpu::activation::{relu_dropout_backward, relu_dropout_forward, DropoutMask};
 use crate::cpu::adam::adam_step;
-use crate::cpu::batchnorm::{batchnorm_backward, batchnorm_forward_eval, batchnorm_forward_train};
+use crate::cpu::batchnorm::{batchnorm_backward, batchnorm_backward_frozen, batchnorm_forward_eval, batchnorm_forward_frozen, batchnorm_forward_train};
 use crate::cpu::linear::{linear_backward_input, linear_backward_params, linear_forward};
 use crate::cpu::residual::{residual_backward, residual_forward};
 use crate::error::{Error, Result};
@@ -53,6 +53,9 @@ pub struct CpuBackend {
     /// Output statistics `mu_X`, `sigma_X` (3J).
     out_stats: Option<(Vec<f32>, Vec<f32>)>,
     last_losses: Option<LossTerms>,
+    /// Training-mode batch norm normalises with the running statistics and keeps them
+    /// ([`Backend::set_frozen_batchnorm`]).
+    frozen_bn: bool,
     /// The threads a training step and a prediction run on ([`crate::cpu::par`] splits ops over
     /// them); its size never changes a result.
     pool: Arc<rayon::ThreadPool>,
@@ -86,6 +89,7 @@ impl CpuBackend {
             acts: Activations::default(),
             out_stats: None,
             last_losses: None,
+            frozen_bn: false,
             pool: threads::pool(threads)?,
         })
     }
@@ -194,6 +198,7 @@ impl Backend for CpuBackend {
             let (mut y, mut xhat, mut stats) = (vec![0.0; rows * hd], vec![0.0; rows * hd], vec![0.0; 2 * hd]);
             let (z, row_mask) = (&self.acts.z[l], self.acts.row_mask.as_deref());
             match mode {
+                Mode::Train { .. } if self.frozen_bn => batchnorm_forward_frozen(z, gamma, beta, running, rows, hd, BN_EPS, &mut y, &mut xhat, &mut stats),
                 Mode::Train { .. } => batchnorm_forward_train(z, row_mask, gamma, beta, rows, hd, BN_EPS, BN_MOMENTUM, &mut y, &mut xhat, &mut stats, running),
                 Mode::Eval => batchnorm_forward_eval(z, gamma, beta, running, rows, hd, BN_EPS, &mut y),
             }
@@ -255,7 +260,12 @@ impl Backend for CpuBackend {
             let bn = this.pl.batchnorms[l];
             let (dgamma, dbeta) = split_two(grads, t[bn.gamma].range(), t[bn.beta].range());
             let mut dz = vec![0.0; rows * hd];
-            batchnorm_backward(&dy, this.acts.row_mask.as_deref(), &this.acts.xhat[l], &this.params[t[bn.gamma].range()], &this.acts.stats[l], rows, hd, &mut dz, dgamma, dbeta);
+            let (xhat, gamma, stats) = (&this.acts.xhat[l], &this.params[t[bn.gamma].range()], &this.acts.stats[l]);
+            if this.frozen_bn {
+                batchnorm_backward_frozen(&dy, xhat, gamma, stats, rows, hd, &mut dz, dgamma, dbeta);
+            } else {
+                batchnorm_backward(&dy, this.acts.row_mask.as_deref(), xhat, gamma, stats, rows, hd, &mut dz, dgamma, dbeta);
+            }
             dz
         };
 
@@ -286,6 +296,11 @@ impl Backend for CpuBackend {
     fn adam_step(&mut self, hp: &AdamHyper) -> Result<()> {
         self.t += 1;
         adam_step(hp, self.t, &mut self.params, &self.grads, &mut self.m, &mut self.v);
+        Ok(())
+    }
+
+    fn set_frozen_batchnorm(&mut self, frozen: bool) -> Result<()> {
+        self.frozen_bn = frozen;
         Ok(())
     }
 

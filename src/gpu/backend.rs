@@ -148,6 +148,11 @@ impl Backend for GpuBackend {
         mlp.submit("Adam step", |pass| mlp.record_adam(pass))
     }
 
+    fn set_frozen_batchnorm(&mut self, frozen: bool) -> Result<()> {
+        self.mlp.set_frozen_bn(frozen);
+        Ok(())
+    }
+
     fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()> {
         check_output_stats(&self.mlp.spec, mu, sigma)?;
         self.out_stats = Some((mu.to_vec(), sigma.to_vec()));

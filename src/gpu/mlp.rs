@@ -70,6 +70,9 @@ pub struct GpuMlp {
     adam_uniform: wgpu::Buffer,
     adam_dispatch: Dispatch,
     plans: HashMap<usize, Plan>,
+    /// Training-mode batch norm normalises with the running statistics and keeps them (written
+    /// into every plan's batch-norm uniforms: changing it drops the cached plans).
+    pub(crate) frozen_bn: bool,
     /// Rows of the last forward pass.
     pub(crate) rows: usize,
     pub(crate) t: u32,
@@ -134,6 +137,7 @@ impl GpuMlp {
             packed,
             kernels,
             plans: HashMap::new(),
+            frozen_bn: false,
             rows: 0,
             t: 0,
             pl,
@@ -166,6 +170,14 @@ impl GpuMlp {
             Grad::A(l) => &self.da[l],
             Grad::Branch(k) => &self.dbranch[k],
             Grad::H(k) => &self.dh[k],
+        }
+    }
+
+    /// Sets [`GpuMlp::frozen_bn`]; the plans made with the other setting are dropped.
+    pub fn set_frozen_bn(&mut self, frozen: bool) {
+        if frozen != self.frozen_bn {
+            self.frozen_bn = frozen;
+            self.plans.clear();
         }
     }
 

@@ -97,7 +97,8 @@ impl<'a> PlanBuilder<'a> {
     }
 
     fn bn_dims(&self) -> BatchnormDims {
-        BatchnormDims { rows: self.rows as u32, features: self.mlp.spec.hidden as u32, eps: BN_EPS, momentum: BN_MOMENTUM, beta_offset: 0, _pad: [0; 3] }
+        let frozen = self.mlp.frozen_bn as u32;
+        BatchnormDims { rows: self.rows as u32, features: self.mlp.spec.hidden as u32, eps: BN_EPS, momentum: BN_MOMENTUM, beta_offset: 0, frozen, _pad: [0; 2] }
     }
 
     /// The batch's row mask (rows): 1 = real row, 0 = padding view.

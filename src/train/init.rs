@@ -40,19 +40,20 @@ pub enum InputStats {
     Refit,
 }
 
-/// `[train] init_bn_stats`: what becomes of the batch-norm running statistics of a run started
-/// from a checkpoint.
+/// `[train] init_bn_stats`: batch norm in the training steps of a run started from a checkpoint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BnStats {
-    /// The checkpoint's, unchanged: training-mode steps normalise with each batch's own statistics
-    /// as always, but the running averages that evaluation uses stay the checkpoint's. On footage
-    /// of one person a batch varies less than a population, and momentum 0.1 would replace the
-    /// checkpoint's averages within some 20 steps.
+    /// The checkpoint's running statistics normalise in training too, as in evaluation, and never
+    /// change (`Backend::set_frozen_batchnorm`); gamma and beta still train. A batch of one
+    /// person's frames varies less than the population the model learnt from: normalising with
+    /// its own statistics trains the network for inputs it will not see, and updating the running
+    /// averages with them (momentum 0.1: within some 20 steps) changes the evaluated network.
     #[default]
-    Keep,
-    /// Updated by every training step, as in a run from scratch.
-    Update,
+    Frozen,
+    /// Each batch's own statistics in training and the running averages updated, as in a run from
+    /// scratch.
+    Batch,
 }
 
 /// The checkpoint a run starts from, read once.
@@ -219,13 +220,10 @@ pub fn run_normaliser(cfg: &Config, from: Option<&InitFrom>, resumed: Option<&Sa
     }
 }
 
-/// For a run with `init` and `init_bn_stats = "keep"`: the backend's batch-norm running
-/// statistics as the run starts (the checkpoint's, or a resumed run's, which are the same).
-pub fn kept_bn_state(cfg: &Config, backend: &dyn Backend) -> Result<Option<Vec<f32>>> {
-    if cfg.train.init.is_none() || cfg.train.init_bn_stats != BnStats::Keep {
-        return Ok(None);
-    }
-    backend.bn_state().map(Some)
+/// Sets the backend's batch norm for a run: frozen for a run with `init` and
+/// `init_bn_stats = "frozen"`, as in a run from scratch otherwise. A resumed run calls it too.
+pub fn set_batchnorm(cfg: &Config, backend: &mut dyn Backend) -> Result<()> {
+    backend.set_frozen_batchnorm(cfg.train.init.is_some() && cfg.train.init_bn_stats == BnStats::Frozen)
 }
 
 /// Writes `init.json` into the run folder.

@@ -43,9 +43,6 @@ pub struct Session<'a> {
     batches: RunBatches<'a>,
     backend: Box<dyn Backend>,
     progress: Progress,
-    /// The batch-norm running statistics a run started from a checkpoint keeps
-    /// (`[train] init_bn_stats = "keep"`), put back before every validation and checkpoint.
-    kept_bn: Option<Vec<f32>>,
     /// Every metrics record of the run so far, a resumed run's earlier epochs included.
     records: Vec<MetricRecord>,
     notes: Vec<String>,
@@ -102,8 +99,7 @@ impl<'a> Session<'a> {
             }
         };
         let skeleton = cfg.data.skeleton.skeleton();
-        let kept_bn = super::init::kept_bn_state(cfg, backend.as_ref())?;
-        Ok(Session { cfg, opts, run, prep, skeleton, batches, backend, progress, kept_bn, records, notes, started: Instant::now() })
+        Ok(Session { cfg, opts, run, prep, skeleton, batches, backend, progress, records, notes, started: Instant::now() })
     }
 
     /// The epochs from where the run stands to `train.epochs`, or fewer when it stops early.
@@ -170,9 +166,6 @@ impl<'a> Session<'a> {
     fn end_epoch(&mut self, epoch: usize) -> Result<()> {
         let cfg = self.cfg;
         let p = self.prep;
-        if let Some(bn) = &self.kept_bn {
-            self.backend.set_bn_state(bn)?;
-        }
         let (mpjpe, p_mpjpe) = self.validate(&format!("after epoch {}", epoch + 1))?;
         let improved = self.progress.record_validation(epoch, mpjpe);
         let rec = MetricRecord {

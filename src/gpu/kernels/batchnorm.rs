@@ -24,7 +24,10 @@ pub struct BatchnormDims {
     pub momentum: f32,
     /// Where dbeta starts in the backward pass's `dparams` binding, in floats (0 elsewhere).
     pub beta_offset: u32,
-    pub _pad: [u32; 3],
+    /// 1: training normalises with the running statistics and keeps them (`cpu::batchnorm`,
+    /// "Frozen"); the backward then has only the direct path.
+    pub frozen: u32,
+    pub _pad: [u32; 2],
 }
 
 /// WGSL `struct DropoutUniform`: one per dropout layer, read in training only.

@@ -16,20 +16,21 @@
 #   sets/dome-test       10 other people x 300 frames on the pretraining dome (rig seed 7): what
 #                        adapting forgets
 #   <rig>/<variant>-<N>/ one run each, from configs/adapt.toml (views_per_frame = the rig's
-#                        cameras); variants: keep (--init, the model's input statistics), refit
-#                        (--init, refitted), scratch (no --init: the bench's network, lr and
-#                        orthographic epochs), mix (keep, with half the batches from the dome's
-#                        training data: [data.mix])
+#                        cameras): adapt (--init, batch norm frozen, the model's input statistics,
+#                        half the batches from the dome's training data: --mix), nomix (adapt
+#                        without --mix), refit (adapt, input statistics refitted), batchbn (adapt,
+#                        init_bn_stats = "batch"), scratch (no --init, no mixing: the bench's
+#                        network, learning rate and orthographic epochs on the same frames)
 # Every run is scored with `mvlift eval --split all` on sets/<rig>-test and sets/dome-test; then
 # one table per rig is printed. ADAPT_FRAMES (default "100 300 1000 3000") and ADAPT_VARIANTS
-# (default "keep refit scratch") choose the runs. Runs one training at a time, under nice.
+# (default "adapt nomix refit batchbn scratch") choose the runs. Runs one training at a time, under nice.
 set -euo pipefail
 out=${1:-runs/adapt}
 shift $(( $# > 0 ? 1 : 0 ))
 rigs=("$@")
 [ ${#rigs[@]} -gt 0 ] || rigs=(studio4 webcam)
 frames=(${ADAPT_FRAMES:-100 300 1000 3000})
-variants=(${ADAPT_VARIANTS:-keep refit scratch})
+variants=(${ADAPT_VARIANTS:-adapt nomix refit batchbn scratch})
 bin=${MVLIFT:-target/release/mvlift}
 [ -x "$bin" ] || cargo build --release
 run() { nice -n 10 "$bin" "$@"; }
@@ -42,7 +43,7 @@ synth_set() { # DIR RIG SEED RIG_SEED SUBJECTS FRAMES [CAMERAS]
   rm -rf "$dir"
   printf 'seed = %s\nrig_seed = %s\nsubjects = %s\nsequences_per_subject = 1\nframes_per_sequence = %s\nhands = false\n[motion]\nmocap = 0.5\nprocedural = 0.5\n' \
     "$seed" "$rig_seed" "$subjects" "$n" > "$dir.toml"
-  run synth --out "$dir" --config "$dir.toml" --rig "$rig" ${cams:+--cameras "$cams"} --quiet
+  run synth --out "$dir" --config "$dir.toml" --rig "$rig" ${cams:+--cameras "$cams"} --quiet > "$dir.log" 2>&1
 }
 
 pre=$out/pretrain
@@ -75,18 +76,20 @@ for rig in "${rigs[@]}"; do
         cfg=$dir.toml
         sed -e "s/^views_per_frame = .*/views_per_frame = $views/" configs/adapt.toml > "$cfg"
         init=(--init "$pre/checkpoints/best.safetensors")
+        mix=(--mix "$dome_train")
         case $v in
-          keep) ;;
+          adapt) ;;
+          nomix) mix=() ;;
           refit) sed -i 's/^init_input_stats = .*/init_input_stats = "refit"/' "$cfg" ;;
-          mix) printf '[data.mix]\npath = "%s"\nfraction = 0.5\n' "$dome_train" >> "$cfg" ;;
+          batchbn) sed -i 's/^init_bn_stats = .*/init_bn_stats = "batch"/' "$cfg" ;;
           scratch)
-            init=()
+            init=() mix=()
             sed -i -e 's/^\[model\]$/[model]\nhidden = 256\nblocks = 2\nvisibility_input = true\ninput_norm = "camera"/' \
                    -e 's/^lr = .*/lr = 0.0005/' -e 's/^ortho_epochs = .*/ortho_epochs = 2/' "$cfg" ;;
           *) echo "unknown variant $v" >&2; exit 2 ;;
         esac
         echo "== $rig $v $n"
-        run train --config "$cfg" --data "$out/sets/$rig-$n" "${init[@]}" --out "$dir" --quiet > "$dir.log" 2>&1 || { echo "$rig $v $n failed: see $dir.log" >&2; exit 1; }
+        run train --config "$cfg" --data "$out/sets/$rig-$n" "${init[@]}" "${mix[@]}" --out "$dir" --quiet > "$dir.log" 2>&1 || { echo "$rig $v $n failed: see $dir.log" >&2; exit 1; }
       fi
       run_eval "$dir/checkpoints/best.safetensors" "$test_set" "$dir/eval-$rig-test.json"
       run_eval "$dir/checkpoints/best.safetensors" "$out/sets/dome-test" "$dir/eval-dome-test.json"

@@ -37,11 +37,15 @@ pub struct Args {
     /// Adam and the config's schedule. Sets [train] init.
     #[arg(long)]
     pub init: Option<PathBuf>,
+    /// Mix this dataset's batches into training ([data.mix] path; e.g. the synthetic data the
+    /// --init model learnt from, so that adapting does not forget it).
+    #[arg(long)]
+    pub mix: Option<PathBuf>,
     /// Run folder (default: runs/<supervision>-<time>).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Continue the run in this folder where it stopped (its saved config is used).
-    #[arg(long, conflicts_with_all = ["config", "data", "out", "supervision", "backend", "adapter", "threads", "keypoints", "init"])]
+    #[arg(long, conflicts_with_all = ["config", "data", "out", "supervision", "backend", "adapter", "threads", "keypoints", "init", "mix"])]
     pub resume: Option<PathBuf>,
     /// Only log lines, no progress bars.
     #[arg(long)]
@@ -100,6 +104,9 @@ pub fn run(args: Args) -> Result<()> {
             }
             if let Some(k) = args.keypoints {
                 cfg.data.keypoints = Some(k);
+            }
+            if let Some(mix) = &args.mix {
+                cfg.data.mix.path = Some(mix.clone());
             }
             if let Some(init) = &args.init {
                 cfg.train.init = Some(init.clone());

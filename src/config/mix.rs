@@ -1,4 +1,4 @@
-//! `[data.mix]`: a second dataset whose batches are mixed into training (`crate::train::mix`),
+//! `[data.mix]`: a second dataset whose batches are mixed into training (src/train/mix.rs),
 //! e.g. the synthetic data a model was trained on, so that adapting it to a rig's footage does
 //! not forget what that data taught.
 

@@ -220,7 +220,7 @@ pub struct TrainConfig {
     pub threads: usize,
     /// What validation scores against to stop early and pick `best` ([`Reference`]).
     pub select_on: Reference,
-    /// Start from this trained checkpoint (`mvlift train --init`; `crate::train::init`): its
+    /// Start from this trained checkpoint (`mvlift train --init`; src/train/init.rs): its
     /// parameters, batch-norm and output statistics, a fresh Adam; its network settings.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub init: Option<PathBuf>,
@@ -232,7 +232,7 @@ pub struct TrainConfig {
 }
 
 /// `[train] init_input_stats` and `init_bn_stats`.
-pub use crate::train::init::{BnStats, InputStats};
+pub use init_stats::{BnStats, InputStats};
 
 impl Default for Config {
     fn default() -> Self {
@@ -415,6 +415,7 @@ fn parse_error_key(e: &toml::de::Error, text: &str) -> String {
     "toml".to_string()
 }
 
+mod init_stats;
 mod mix;
 mod split;
 mod validate;

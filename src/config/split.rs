@@ -1,6 +1,6 @@
 //! `[data.split]`: which frames train, validate and test. By whole sequences (the default), or,
 //! for a project of one or a few trials, by cutting every sequence in time
-//! (`crate::data::split_time`).
+//! (src/data/split_time.rs).
 
 use serde::{Deserialize, Serialize};
 

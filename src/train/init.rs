@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::backend::Backend;
-use crate::config::Config;
+use crate::config::{BnStats, Config, InputStats};
 use crate::data::normalize::Normalizer;
 use crate::error::{Error, Result};
 use crate::export::metadata::sha256_hex;
@@ -28,33 +28,6 @@ use super::training_checkpoint::{self, Saved};
 /// The config keys that describe the network (its parameter layout and what its input means);
 /// a run started from a checkpoint takes each from the checkpoint's saved config.
 pub const NETWORK_KEYS: &[&str] = &["model.hidden", "model.blocks", "model.visibility_input", "model.input_norm", "data.skeleton"];
-
-/// `[train] init_input_stats`: what a run started from a checkpoint normalises its input with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum InputStats {
-    /// The checkpoint's mean and std of the 2D input.
-    #[default]
-    Keep,
-    /// Mean and std refitted on this run's training split.
-    Refit,
-}
-
-/// `[train] init_bn_stats`: batch norm in the training steps of a run started from a checkpoint.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum BnStats {
-    /// The checkpoint's running statistics normalise in training too, as in evaluation, and never
-    /// change (`Backend::set_frozen_batchnorm`); gamma and beta still train. A batch of one
-    /// person's frames varies less than the population the model learnt from: normalising with
-    /// its own statistics trains the network for inputs it will not see, and updating the running
-    /// averages with them (momentum 0.1: within some 20 steps) changes the evaluated network.
-    #[default]
-    Frozen,
-    /// Each batch's own statistics in training and the running averages updated, as in a run from
-    /// scratch.
-    Batch,
-}
 
 /// The checkpoint a run starts from, read once.
 pub struct InitFrom {

@@ -104,7 +104,13 @@ pub fn batchnorm_forward_train(
         running[f] = (1.0 - momentum) * running[f] + momentum * mean[f];
         running[h + f] = (1.0 - momentum) * running[h + f] + momentum * unbiased;
     }
-    let stats = &*stats;
+    normalise(x, gamma, beta, stats, rows, h, y, xhat);
+}
+
+/// `xhat = (x - mean) invstd`, `y = gamma xhat + beta` on every row, with `stats` (2, H) =
+/// [mean; invstd]: the training forwards' last pass.
+#[allow(clippy::too_many_arguments)]
+fn normalise(x: &[f32], gamma: &[f32], beta: &[f32], stats: &[f32], rows: usize, h: usize, y: &mut [f32], xhat: &mut [f32]) {
     for_row_blocks_of([&mut y[..rows * h], &mut xhat[..rows * h]], h, 4 * h, |first, [y, xhat]| {
         for (r, (y, xhat)) in y.chunks_exact_mut(h).zip(xhat.chunks_exact_mut(h)).enumerate() {
             let x = &x[(first + r) * h..][..h];
@@ -139,16 +145,7 @@ pub fn batchnorm_forward_frozen(x: &[f32], gamma: &[f32], beta: &[f32], running:
         stats[f] = running[f];
         stats[h + f] = 1.0 / (running[h + f] + eps).sqrt();
     }
-    let stats = &*stats;
-    for_row_blocks_of([&mut y[..rows * h], &mut xhat[..rows * h]], h, 4 * h, |first, [y, xhat]| {
-        for (r, (y, xhat)) in y.chunks_exact_mut(h).zip(xhat.chunks_exact_mut(h)).enumerate() {
-            let x = &x[(first + r) * h..][..h];
-            for f in 0..h {
-                xhat[f] = (x[f] - stats[f]) * stats[h + f];
-                y[f] = gamma[f] * xhat[f] + beta[f];
-            }
-        }
-    });
+    normalise(x, gamma, beta, stats, rows, h, y, xhat);
 }
 
 /// Backward of [`batchnorm_forward_frozen`]: `dx = gamma invstd dy` on every row (the statistics

@@ -37,12 +37,12 @@ run() { nice -n 10 "$bin" "$@"; }
 mkdir -p "$out/sets"
 
 # The synth config of a set: generator seed, rig seed, people, frames, rig; the bench's motion mix.
-synth_set() { # DIR RIG SEED RIG_SEED SUBJECTS FRAMES [CAMERAS]
-  local dir=$1 rig=$2 seed=$3 rig_seed=$4 subjects=$5 n=$6 cams=${7:-}
+synth_set() { # DIR RIG SEED RIG_SEED SUBJECTS FRAMES [CAMERAS] [SEQUENCES]
+  local dir=$1 rig=$2 seed=$3 rig_seed=$4 subjects=$5 n=$6 cams=${7:-} seqs=${8:-1}
   [ -f "$dir/synth_manifest.json" ] && return
   rm -rf "$dir"
-  printf 'seed = %s\nrig_seed = %s\nsubjects = %s\nsequences_per_subject = 1\nframes_per_sequence = %s\nhands = false\n[motion]\nmocap = 0.5\nprocedural = 0.5\n' \
-    "$seed" "$rig_seed" "$subjects" "$n" > "$dir.toml"
+  printf 'seed = %s\nrig_seed = %s\nsubjects = %s\nsequences_per_subject = %s\nframes_per_sequence = %s\nhands = false\n[motion]\nmocap = 0.5\nprocedural = 0.5\n' \
+    "$seed" "$rig_seed" "$subjects" "$seqs" "$n" > "$dir.toml"
   run synth --out "$dir" --config "$dir.toml" --rig "$rig" ${cams:+--cameras "$cams"} --quiet > "$dir.log" 2>&1
 }
 
@@ -65,6 +65,20 @@ for rig in "${rigs[@]}"; do
   run_eval "$pre/checkpoints/best.safetensors" "$test_set" "$pre/eval-$rig-test.json"
   views=$(find "$test_set" -mindepth 3 -maxdepth 3 -type d -path '*/openpose/hd_*' | sed 's|/openpose/.*||' | sort | uniq -c | head -n 1 | awk '{print $1}')
   mkdir -p "$out/$rig"
+  if [ "${ADAPT_INRIG:-0}" = 1 ]; then
+    # the rig's own reference: the bench's weak training from scratch on 20 other people filmed
+    # by the same cameras (seed 4004: 20 x 2 x 500 frames, split by sequence)
+    big=$out/sets/$rig-big dir=$out/$rig/inrig
+    synth_set "$big" "$rig" 4004 1001 20 500 "" 2
+    if [ ! -f "$dir/results.json" ]; then
+      rm -rf "$dir"
+      sed -e "s/^views_per_frame = .*/views_per_frame = $views/" -e 's/^source = .*/source = "panoptic"/' \
+          -e "s|^path = .*|path = \"$big\"|" -e 's/^cross_rig = .*/cross_rig = []/' configs/synthetic-bench.toml > "$dir.toml"
+      echo "== $rig in-rig"
+      run train --config "$dir.toml" --out "$dir" --quiet > "$dir.log" 2>&1 || { echo "$rig in-rig failed: see $dir.log" >&2; exit 1; }
+    fi
+    run_eval "$dir/checkpoints/best.safetensors" "$test_set" "$dir/eval-$rig-test.json"
+  fi
   for n in "${frames[@]}"; do
     # usable frame numbers for a train fraction of 0.75, plus the two gaps of 15
     len=$(python3 -c "print(round($n / 0.75) + 30)")
@@ -107,6 +121,11 @@ print(f"in-rig (the pretrained model's dome test split): {in_rig:.2f} mm; dome, 
 for rig in rigs:
     none = mpjpe(f"{out}/pretrain/eval-{rig}-test.json")
     print(f"\n{rig}: not adapted {none:.2f} mm ({none / in_rig:.3f}x in-rig)")
+    try:
+        own = mpjpe(f"{out}/{rig}/inrig/eval-{rig}-test.json")
+        print(f"{rig}: trained weakly from scratch on 20 other people of the rig (16 000 frames): {own:.2f} mm ({own / in_rig:.3f}x in-rig)")
+    except FileNotFoundError:
+        pass
     print("| frames | run | trained on | best epoch | val before / best (tri.) | rig test MPJPE | x in-rig | x not adapted | dome test MPJPE |")
     print("|---:|---|---:|---:|---:|---:|---:|---:|---:|")
     for n in frames:

@@ -2,22 +2,27 @@
 //! detections and writes the result in the Panoptic 3D format (cm), one folder per sequence:
 //! `<out>/<seq>/hdPose3d_stage1_coco19/body3DScene_%08d.json` (and `hdHand3d/` with hands), a
 //! drop-in ground truth; with `--format trc --fps F [--y-up]`, one `<out>/<seq>.trc` per sequence
-//! instead, as pose2sim writes them (see [`crate::triangulate::trc`]). Prints the error against
-//! the dataset's own 3D truth when it has one.
+//! instead, as pose2sim writes them (see [`crate::triangulate::trc`]): every marker pose2sim's
+//! skeleton of the detector's keypoint set names (feet and head included, triangulated with the
+//! same consensus as the body), under pose2sim's names. Prints the error against the dataset's
+//! own 3D truth when it has one.
 //!
 //! Output is written to `<out>.tmp-<pid>` and renamed to `<out>` at the end, so an interrupted
 //! run never leaves a folder that looks complete.
 
 use anyhow::{bail, Context};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::data::cache::{load_cached, CacheStatus};
-use crate::data::layout::load_dataset;
+use crate::data::layout::{detect, load_dataset, Layout};
+use crate::data::pose2sim_layout::discover;
 use crate::data::panoptic::{write_body3d, write_hands3d, CameraSelection, DataFormat, LoadOptions, LoadReport};
 use crate::keypoint_sets::KeypointSet;
 use crate::skeleton::SkeletonKind;
-use crate::triangulate::trc::trc_text;
+use crate::data::markers::trc_markers;
+use crate::triangulate::trc::{trc_text, MarkerTrack};
 use crate::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions, TriangulationReport, TruthError, CORRECT_VIEW_PX, FAR_MM};
 
 #[derive(clap::Args, Debug, Clone)]
@@ -30,19 +35,22 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = DataFormat::Auto)]
     pub data_format: DataFormat,
     /// Output: `body3d` (Panoptic `body3DScene` JSON, cm, one file per frame) or `trc` (one TRC
-    /// file per sequence, metres, as pose2sim writes them; needs --fps).
+    /// file per sequence, metres, pose2sim's markers of the detector's keypoint set under its
+    /// names, as pose2sim writes them; needs --fps).
     #[arg(long, value_enum, default_value_t = OutputFormat::Body3d)]
     pub format: OutputFormat,
-    /// Frame rate written into TRC files.
+    /// Frame rate written into TRC files (default: a pose2sim project's Config.toml
+    /// `[project] frame_rate`).
     #[arg(long)]
     pub fps: Option<f64>,
     /// TRC axes as pose2sim writes them for OpenSim (Y up): (X, Y, Z) = (Y, Z, X) of the
     /// calibration's world frame; without it, the world frame as it is.
     #[arg(long)]
     pub y_up: bool,
-    /// The detector's keypoint set (default: each file's length tells; 25 must be said for
-    /// pose2sim projects: body25 or body25b).
-    #[arg(long, value_enum)]
+    /// The detector's keypoint set, mvlift's or pose2sim's name in any case (BODY_25B, HALPE_26,
+    /// COCO_17, COCO_133...; default: a pose2sim project's Config.toml `pose_model`, else each
+    /// file's length tells; 25 must be said for pose2sim projects: body25 or body25b).
+    #[arg(long, value_enum, ignore_case = true)]
     pub keypoints: Option<KeypointSet>,
     /// Output folder (must not exist, or be empty).
     #[arg(long)]
@@ -95,14 +103,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let s = crate::threads::install(args.threads, || execute(&args))??;
     println!("{}", s.report);
     println!(
-        "triangulated {} of {} joints in {} frames in {:.2} s; wrote {}",
+        "triangulated {} of {} {} in {} frames in {:.2} s; wrote {}",
         s.joints_triangulated,
         s.joints_total,
+        if args.format == OutputFormat::Trc { "markers" } else { "joints" },
         s.frames_written,
         s.seconds_triangulating,
         args.out.display()
     );
-    println!("{}", s.triangulation);
+    if args.format == OutputFormat::Trc {
+        // the per-reason counts cover every slot of the loaded poses, the extra keypoints a set
+        // does not have (BODY_25B's hip centre...) among the "too few views"
+        println!("{} (over the skeleton's joints and every extra keypoint slot)", s.triangulation);
+    } else {
+        println!("{}", s.triangulation);
+    }
     match &s.error {
         None => println!("no 3D truth in the dataset: no error to report"),
         Some(e) => {
@@ -129,15 +144,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     check_out(&args.out)?;
     let fps = match (args.format, args.fps) {
-        (OutputFormat::Trc, None) => bail!("--format trc needs --fps (the capture's frame rate)"),
+        // a pose2sim project says it: each trial's Config.toml `[project] frame_rate`
+        (OutputFormat::Trc, None) => None,
         (_, Some(f)) if !(f.is_finite() && f > 0.0) => bail!("--fps {f}: must be a positive frame rate"),
-        (_, f) => f.unwrap_or(0.0),
+        (_, f) => f,
     };
     if args.y_up && args.format != OutputFormat::Trc {
         bail!("--y-up applies to --format trc (body3DScene files are in the calibration's world frame)");
     }
     args.cameras.check("--cameras")?;
+    let trc = args.format == OutputFormat::Trc;
+    let config_rates = match (trc, fps) {
+        (true, None) => trc_config_rates(&args.data, args.data_format)?,
+        _ => BTreeMap::new(),
+    };
     let opts = LoadOptions {
+        markers: trc,
         format: args.data_format,
         keypoints: args.keypoints,
         skeleton: args.skeleton,
@@ -148,6 +170,11 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     };
     let tri = TriangulateOptions { min_views: args.min_views, outlier_px: args.outlier_px, ..TriangulateOptions::default() };
     let (mut data, report) = match &args.cache {
+        // the cache holds the network's joints only, not the detector's extra markers
+        Some(_) if trc => {
+            eprintln!("--format trc reads the detections themselves (the cache does not keep the detector's extra markers)");
+            load_dataset(&args.data, &opts).with_context(|| format!("loading {}", args.data.display()))?
+        }
         // the cache stores the parsed dataset only: triangulation is what this command measures
         Some(dir) => {
             let (d, r, status) = load_cached(&args.data, &opts, None, dir)?;
@@ -169,21 +196,26 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     let _ = std::fs::remove_dir_all(&tmp);
     let (mut frames_written, mut done, mut total) = (0, 0, 0);
     std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    let names = data.skeleton.skeleton().joints;
     for seq in &data.sequences {
         let dir = tmp.join(&seq.name);
-        if args.format == OutputFormat::Trc {
+        if trc {
             let file = format!("{}.trc", seq.name);
-            std::fs::write(tmp.join(&file), trc_text(seq, &names, fps, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
+            let set = report.keypoint_sets.get(&seq.name).copied().with_context(|| format!("{}: no keypoint file with a body, so no keypoint set to name the markers by", seq.name))?;
+            let markers = trc_markers(set, data.skeleton).map_err(anyhow::Error::msg)?;
+            let track = MarkerTrack::from_sequence(seq, &markers);
+            let rate = fps.or_else(|| config_rates.get(&seq.name).copied()).with_context(|| format!("{}: no frame rate", seq.name))?;
+            std::fs::write(tmp.join(&file), trc_text(&track, rate, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
+            // counted over the TRC's markers (the extras a set lacks are no markers of it)
+            done += track.frames.iter().map(|(_, m)| m.iter().flatten().count()).sum::<usize>();
+            total += track.frames.len() * track.names.len();
+            frames_written += track.frames.len();
+            continue;
         }
         for f in &seq.frames {
             let pose = f.triangulated.as_ref().expect("triangulated above");
             done += pose.weight.iter().filter(|&&w| w > 0.0).count();
             total += pose.len();
             frames_written += 1;
-            if args.format == OutputFormat::Trc {
-                continue;
-            }
             write_body3d(&dir.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{:08}.json", f.frame)), pose)?;
             if data.skeleton.has_hands() {
                 write_hands3d(&dir.join("hdHand3d").join(format!("handRecon3D_hd{:08}.json", f.frame)), pose)?;
@@ -204,6 +236,24 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         error: error_vs_truth(&data),
         joint_names: data.skeleton.skeleton().joints,
     })
+}
+
+/// Each trial's frame rate from its Config.toml (`[project] frame_rate`), for a TRC without
+/// `--fps`: every trial must have one.
+fn trc_config_rates(data: &Path, format: DataFormat) -> anyhow::Result<BTreeMap<String, f64>> {
+    let needs = "--format trc needs --fps (the capture's frame rate)";
+    if detect(data, format)? != Layout::Pose2sim {
+        bail!("{needs}");
+    }
+    let found = discover(data)?;
+    let mut out = BTreeMap::new();
+    for t in &found.trials {
+        match &t.config.frame_rate {
+            Some(r) => out.insert(t.name.clone(), r.value),
+            None => bail!("{needs}, or [project] frame_rate in the pose2sim project's Config.toml ({} has none)", t.dir.display()),
+        };
+    }
+    Ok(out)
 }
 
 fn check_out(out: &Path) -> anyhow::Result<()> {

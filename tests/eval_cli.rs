@@ -62,6 +62,7 @@ fn json_summary_is_written_and_parses() {
         checkpoint: t.checkpoint.clone(),
         split: "train".into(),
         data: None,
+        keypoints: None,
         backend: mvlift::commands::backend_args::BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() },
         json: Some(path.clone()),
         force: false,

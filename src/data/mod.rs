@@ -24,5 +24,6 @@ pub mod pose2sim_layout;
 pub mod pose2sim_write;
 pub mod qualisys;
 pub mod split;
+pub mod split_time;
 pub mod subject;
 pub mod synth;

@@ -99,6 +99,11 @@ impl Backend for GpuBackend {
         self.mlp.adam_state()
     }
 
+    fn set_frozen_batchnorm(&mut self, frozen: bool) -> Result<()> {
+        self.mlp.set_frozen_bn(frozen);
+        Ok(())
+    }
+
     fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()> {
         check_output_stats(self.mlp.spec(), mu, sigma)?;
         self.out_stats = (mu.to_vec(), sigma.to_vec());

@@ -28,7 +28,10 @@ pub struct BatchnormDims {
     /// Where beta starts in the `affine` binding and dbeta in `dparams`, in floats: beta's offset
     /// from gamma's in the parameter layout.
     pub beta_offset: u32,
-    pub _pad: [u32; 3],
+    /// 1: training normalises with the running statistics and keeps them (`cpu::batchnorm`,
+    /// "Frozen"); the backward then has only the direct path.
+    pub frozen: u32,
+    pub _pad: [u32; 2],
 }
 
 /// WGSL `struct DropoutUniform`: one per dropout layer, read in training only.

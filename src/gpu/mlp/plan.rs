@@ -110,7 +110,7 @@ impl<'a> PlanBuilder<'a> {
     fn bn_dims(&self, l: usize) -> BatchnormDims {
         let (gamma, beta) = self.bn_tensors(l);
         let beta_offset = (beta.offset - gamma.offset) as u32;
-        BatchnormDims { rows: self.rows as u32, features: self.mlp.spec.hidden as u32, eps: BN_EPS, momentum: BN_MOMENTUM, beta_offset, _pad: [0; 3] }
+        BatchnormDims { rows: self.rows as u32, features: self.mlp.spec.hidden as u32, eps: BN_EPS, momentum: BN_MOMENTUM, beta_offset, frozen: self.mlp.frozen_bn as u32, _pad: [0; 2] }
     }
 
     /// gamma's and beta's tensors of batch-norm layer `l` in the parameter layout.

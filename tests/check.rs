@@ -188,7 +188,7 @@ fn dump_round_trips_with_documented_names_and_shapes() {
 
     // A non-empty folder is refused and left as it was.
     let err = write_dump(&dir, &inputs, &cases).unwrap_err().to_string();
-    assert!(err.contains("not empty") && err.contains(&dir.display().to_string()), "{err}");
+    assert!(err.contains("already holds an output") && err.contains("--force") && err.contains(&dir.display().to_string()), "{err}");
     assert!(dir.join("README.md").exists());
     std::fs::remove_dir_all(&dir).unwrap();
     // An empty one is used.

@@ -120,7 +120,7 @@ fn a_calibration_given_by_path_is_read_in_its_own_format() {
     use mvlift::data::calibration_file::{detect, read_any_calibration, CalibrationFormat};
     assert_eq!(detect(&fixture()).unwrap(), CalibrationFormat::Pose2simToml);
     let names: Vec<String> = read_any_calibration(&fixture(), &CameraSelection::default()).unwrap().into_iter().map(|c| c.name).collect();
-    assert_eq!(names, ["cam01", "cam02"]);
+    assert_eq!(names, ["cam02", "cam01"], "in the file's order, as pose2sim pairs them");
     let panoptic = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/panoptic/fx_seq/calibration_fx_seq.json");
     assert_eq!(detect(&panoptic).unwrap(), CalibrationFormat::PanopticJson);
     assert!(!read_any_calibration(&panoptic, &CameraSelection::default()).unwrap().is_empty());

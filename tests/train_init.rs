@@ -110,8 +110,10 @@ fn an_init_run_whose_epochs_all_validate_worse_ends_with_its_initial_model() {
     let (data, ckpt) = pretrained("init-worse");
     let from = training_checkpoint::load(&ckpt).unwrap();
     let mut cfg = adapting(&data, &ckpt);
-    // steps this large wreck the trained network
-    cfg.optim.lr = 1.0;
+    // steps this large wreck the trained network while staying under the divergence rule's 10 m
+    // (on this seeded CPU run 0.05 and 0.2 still improve the two-epoch model; 0.5 and 1 diverge
+    // past 10 m and stop the run)
+    cfg.optim.lr = 0.35;
     cfg.train.epochs = 1;
     let out = common::scratch("init-worse-run");
     let o = run(&cfg, &out);

@@ -93,7 +93,7 @@ fn linear_backward_params_matches_cpu() {
 const BETA_OFFSET: usize = H + 5;
 
 fn bn_dims() -> BatchnormDims {
-    BatchnormDims { rows: B as u32, features: H as u32, eps: BN_EPS, momentum: BN_MOMENTUM, beta_offset: BETA_OFFSET as u32, _pad: [0; 3] }
+    BatchnormDims { rows: B as u32, features: H as u32, eps: BN_EPS, momentum: BN_MOMENTUM, beta_offset: BETA_OFFSET as u32, frozen: 0, _pad: [0; 2] }
 }
 
 /// gamma and beta in one binding, beta `BETA_OFFSET` floats in, NaN in the gap (a read of it

@@ -24,6 +24,7 @@ pub mod pose2sim_layout;
 pub mod pose2sim_write;
 pub mod qualisys;
 pub mod split;
+pub mod split_time;
 pub mod subject;
 pub mod synth;
 pub mod up;

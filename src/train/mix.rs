@@ -68,8 +68,12 @@ impl<'a> RunBatches<'a> {
         let mix = match mix {
             None => None,
             Some(data) => {
-                // the mixed-in rig has its own world: its up from `[data] up` on its own skeletons
-                let ups = crate::train::prepare::world_ups(cfg, data, &mut Vec::new())?;
+                // the mixed-in rig has its own world (the synthetic bench's is -y, a pose2sim
+                // trial's +z): its up is estimated from its own skeletons, whatever `[data] up`
+                // says of the training data
+                let mut own = cfg.clone();
+                own.data.up = crate::data::up::UpSetting::Auto;
+                let ups = crate::train::prepare::world_ups(&own, data, &mut Vec::new())?;
                 let b = Batcher::turned(data, &data.all_frames(), views, frames, cfg.seed ^ MIX_SEED, norm, vis, ups.as_deref())?;
                 if b.is_empty() {
                     let path = cfg.data.mix.path.as_deref().unwrap_or(Path::new(""));

@@ -391,7 +391,7 @@ mod tests {
         let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         let cam = Camera::from_rows("fe", k, id, [0.0; 3], [-0.02, 0.003, -0.0004, 0.00002, 0.0], [1920, 1080]).with_fisheye();
         let p = cam.project(Vec3::new(900.0, 1200.0, 3000.0)).unwrap();
-        assert!((p.x - 1_237.030).abs() < 2e-3 && (p.y - 909.373).abs() < 2e-3, "{p}");
+        assert!((p.x - 1_237.03).abs() < 2e-3 && (p.y - 909.373).abs() < 2e-3, "{p}");
         let u = cam.undistort_pixel(p).unwrap();
         assert!((u - Vec2::new(1260.0, 940.0)).length() < 2e-3, "{u}");
         // all-zero coefficients still bend rays (theta = atan r): not skipped as "no distortion"

@@ -107,7 +107,8 @@ pub enum BodySource {
 impl KeypointSet {
     pub const ALL: [KeypointSet; 6] = [Self::Coco18, Self::Body25, Self::Body25b, Self::Coco17, Self::Halpe26, Self::Wholebody133];
 
-    /// Keypoints per person in the JSON body array.
+    /// Keypoints per person in the JSON body array (never 0: no set is empty, so no `is_empty`).
+    #[allow(clippy::len_without_is_empty)]
     pub fn len(self) -> usize {
         match self {
             Self::Coco18 => 18,

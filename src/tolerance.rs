@@ -83,6 +83,8 @@ pub fn compare<A: Into<f64> + Copy, B: Into<f64> + Copy>(name: &str, got: &[A], 
         let (g, w): (f64, f64) = (g.into(), w.into());
         let d = (g - w).abs();
         let bound = tol.atol + tol.rtol * w.abs();
+        // `!(d <= bound)` and not `d > bound`: a NaN difference must count as bad
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         let bad = !(d <= bound) || g.is_nan() != w.is_nan();
         let d_or_inf = if d.is_nan() { f64::INFINITY } else { d };
         c.max_abs = c.max_abs.max(d_or_inf);

@@ -17,8 +17,11 @@ const FRAMES: usize = 8;
 const VIEWS: usize = 16;
 const STEPS: u32 = 4;
 
+/// Everything a step changes: parameters, Adam's m and v, the batch-norm state, and the losses.
+type Changed = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>);
+
 /// Everything a step changes, after `STEPS` alternating weak and strong steps on `threads`.
-fn train(threads: usize) -> (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>) {
+fn train(threads: usize) -> Changed {
     let spec = MlpSpec { joints: 18, visibility_input: true, hidden: HIDDEN, blocks: 2, dropout: 0.3 };
     let (batch, mu, sigma) = synthetic_batch(3, FRAMES, VIEWS, spec.joints, spec.visibility_input);
     let mut cpu = CpuBackend::with_threads(&spec, FRAMES * VIEWS, 11, threads).unwrap();

@@ -39,7 +39,7 @@ fn fixture_reads_to_hand_computed_cameras() {
     assert_eq!(c1.dist, [-0.1, 0.05, 0.001, -0.002, 0.0]);
     assert_eq!(c1.t, Vec3::new(500.0, -250.0, 3000.0), "metres -> mm");
     // Rodrigues (0.1, -0.2, 0.3): angle 0.374166, R = I cos + (1 - cos) u u^T + sin [u]x, by hand
-    let want = [0.935_754_8, -0.302_932_7, -0.180_540_1, 0.283_165_0, 0.950_580_6, -0.127_334_6, 0.210_191_7, 0.068_031_3, 0.975_290_3];
+    let want = [0.935_754_8, -0.302_932_7, -0.180_540_1, 0.283_165, 0.950_580_6, -0.127_334_6, 0.210_191_7, 0.068_031_3, 0.975_290_3];
     for (got, want) in c1.r_rows().iter().zip(want) {
         assert!((got - want).abs() < 1e-6, "{:?}", c1.r_rows());
     }
@@ -71,7 +71,9 @@ fn rodrigues_keeps_the_axis_and_matches_small_angles() {
 
 #[test]
 fn bad_inputs_name_file_table_and_key() {
-    let cases: [(&str, fn(String) -> String, &[&str]); 11] = [
+    // (name, how the fixture's text is broken, what the error must say)
+    type Case = (&'static str, fn(String) -> String, &'static [&'static str]);
+    let cases: [Case; 11] = [
         ("missing-key", |s| s.replace("rotation = [ 0.1, -0.2, 0.3,]\n", ""), &["[cam_01].rotation", "missing"]),
         ("matrix-shape", |s| s.replace(", [ 0.0, 0.0, 1.0,],]\ndistortions = [ -0.1", ",]\ndistortions = [ -0.1"), &["[cam_01].matrix", "3 rows of 3"]),
         ("non-finite", |s| s.replace("translation = [ 0.5,", "translation = [ nan,"), &["[cam_01].translation", "non-finite"]),

@@ -6,7 +6,6 @@
 
 mod common;
 #[path = "loss_common/mod.rs"]
-#[allow(dead_code)]
 mod loss_common;
 
 use common::{gpu, uniform};

@@ -2,6 +2,7 @@
 //! (Rochette, Russell, Bowden, BMVC 2019), trained on the GPU through wgpu compute pipelines, with
 //! a plain-Rust CPU reference of the same maths.
 
+pub mod associate;
 pub mod backend;
 pub mod backend_select;
 pub mod bench;

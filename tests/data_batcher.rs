@@ -50,7 +50,7 @@ fn dataset(views: &[usize], cams: usize, truth: bool) -> Dataset {
                 .map(|c| View { camera: c, joints: x.iter().map(|&p| cameras[c].project_pinhole(p).unwrap()).collect(), vis: vec![0.8; J] })
                 .collect();
             let t = truth.then(|| Pose3d { joints: x.clone(), weight: vec![1.0; J] });
-            MultiViewFrame { frame: f as u32, views, truth: t, triangulated: None }
+            MultiViewFrame { frame: f as u32, person: 0, views, truth: t, truth_id: None, triangulated: None }
         })
         .collect();
     let mut d = Dataset { skeleton: SkeletonKind::Body, sequences: vec![Sequence { name: "s".into(), cameras, frames }] };
@@ -84,8 +84,10 @@ fn statistics_match_a_hand_computation() {
     tri.weight[1] = 1.0;
     let frame = MultiViewFrame {
         frame: 0,
+        person: 0,
         views: vec![View { camera: 0, joints: j0, vis: vis.clone() }, View { camera: 1, joints: j1, vis }],
         truth: None,
+        truth_id: None,
         triangulated: Some(tri),
     };
     let d = Dataset { skeleton: SkeletonKind::Body, sequences: vec![Sequence { name: "h".into(), cameras: cams, frames: vec![frame] }] };

@@ -70,7 +70,7 @@ fn frame_from(cams: &[Camera], x: &[Vec3], mut noise: impl FnMut(usize, usize) -
             View { camera: c, joints, vis: vec![0.7; J] }
         })
         .collect();
-    MultiViewFrame { frame: 0, views, truth: Some(Pose3d { joints: x.to_vec(), weight: vec![1.0; J] }), triangulated: None }
+    MultiViewFrame { frame: 0, person: 0, views, truth: Some(Pose3d { joints: x.to_vec(), weight: vec![1.0; J] }), truth_id: None, triangulated: None }
 }
 
 fn dataset(cams: Vec<Camera>, frames: Vec<MultiViewFrame>) -> Dataset {

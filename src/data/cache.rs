@@ -9,7 +9,7 @@
 //!
 //! Format (little-endian): magic `MVLDSET1`, u32 format version, u64 key, the load report as a
 //! length-prefixed JSON string, u8 skeleton, then sequences: name, cameras (name, K and R
-//! row-major, t, dist, resolution, lens model), frames (number, views (camera, J x 2 joints, J vis), optional
+//! row-major, t, dist, resolution, lens model), frames (number, person id, truth body id, views (camera, J x 2 joints, J vis), optional
 //! truth and triangulated poses (J x 3, J weights)), and the trailer `END!`. A file that is
 //! truncated or otherwise unreadable is rebuilt, never trusted. Writes go to a temp file that is
 //! renamed into place, so a crash never leaves a half-written cache.
@@ -30,7 +30,8 @@ const MAGIC: &[u8; 8] = b"MVLDSET1";
 const TRAILER: &[u8; 4] = b"END!";
 // 2: the load report counts dropped keypoints; triangulated weights are confidences
 // 3: each camera's lens model (u8: 0 standard, 1 fisheye) after its resolution
-const FORMAT_VERSION: u32 = 3;
+// 4: each frame's person id (u32) after its number, and its truth body's id (u8 0, or 1 and i64)
+const FORMAT_VERSION: u32 = 4;
 
 /// Whether the dataset came from the cache.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -137,6 +138,14 @@ pub fn write(path: &Path, key: u64, data: &Dataset, report: &LoadReport) -> Resu
         w.u32(s.frames.len() as u32);
         for f in &s.frames {
             w.u32(f.frame);
+            w.u32(f.person);
+            match f.truth_id {
+                None => w.0.push(0),
+                Some(id) => {
+                    w.0.push(1);
+                    w.u64(id as u64);
+                }
+            }
             w.u32(f.views.len() as u32);
             for v in &f.views {
                 w.u32(v.camera as u32);
@@ -202,6 +211,12 @@ pub fn read(path: &Path, key: u64) -> Option<(Dataset, LoadReport)> {
         let mut frames = Vec::with_capacity(n_frames.min(1 << 24));
         for _ in 0..n_frames {
             let frame = r.u32()?;
+            let person = r.u32()?;
+            let truth_id = match r.take(1)?[0] {
+                0 => None,
+                1 => Some(r.u64()? as i64),
+                _ => return None,
+            };
             let n_views = r.u32()? as usize;
             let mut views = Vec::with_capacity(n_views.min(1024));
             for _ in 0..n_views {
@@ -218,7 +233,7 @@ pub fn read(path: &Path, key: u64) -> Option<(Dataset, LoadReport)> {
                 }
             }
             let [truth, triangulated] = poses;
-            frames.push(MultiViewFrame { frame, views, truth, triangulated });
+            frames.push(MultiViewFrame { frame, person, views, truth, truth_id, triangulated });
         }
         sequences.push(Sequence { name, cameras, frames });
     }

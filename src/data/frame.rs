@@ -59,15 +59,25 @@ impl Pose3d {
     }
 }
 
-/// One frame number of one sequence, seen by several cameras.
+/// One person in one frame number of one sequence, seen by several cameras: one multi-view
+/// sample. A frame number with several people holds one of these per person, each with its
+/// `person` id; a sequence's frames are ordered by `(frame, person)`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MultiViewFrame {
     /// Frame number as in the file names (`body3DScene_%08d.json`, `*_%012d_keypoints.json`).
     pub frame: u32,
-    /// The views that have a detection of the subject, in camera order.
+    /// The person's id within the sequence, stable over frames (the tracker's,
+    /// `mvlift::associate::track`); 0 when the dataset keeps one subject (`people = "one"`).
+    #[serde(default)]
+    pub person: u32,
+    /// The views that have a detection of this person, in camera order.
     pub views: Vec<View>,
     /// Ground truth (world mm) when the dataset has it; evaluation only.
     pub truth: Option<Pose3d>,
+    /// The `id` of the truth body matched to this person (Panoptic's `bodies[].id`), when
+    /// `truth` came from a body that has one.
+    #[serde(default)]
+    pub truth_id: Option<i64>,
     /// Triangulated from `views` (world mm); the root (Neck) is the weak loss's anchor.
     pub triangulated: Option<Pose3d>,
 }
@@ -182,7 +192,7 @@ mod tests {
             [1920, 1080],
         );
         let view = View { camera: 0, joints: vec![Vec2::new(960.0, 540.0); BODY_JOINTS], vis: vec![1.0; BODY_JOINTS] };
-        let frame = |n| MultiViewFrame { frame: n, views: vec![view.clone()], truth: Some(Pose3d::missing(BODY_JOINTS)), triangulated: None };
+        let frame = |n| MultiViewFrame { frame: n, person: 0, views: vec![view.clone()], truth: Some(Pose3d::missing(BODY_JOINTS)), truth_id: None, triangulated: None };
         Dataset {
             skeleton: SkeletonKind::Body,
             sequences: vec![

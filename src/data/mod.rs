@@ -12,6 +12,7 @@ pub mod normalize;
 pub mod openpose;
 pub mod panoptic;
 pub mod panoptic3d;
+pub mod people;
 pub mod pose2sim;
 pub mod pose2sim_calib;
 pub mod pose2sim_write;

@@ -12,11 +12,11 @@
 //!   63 numbers in cm, either hand may be absent).
 //!
 //! Frames are matched by number across cameras and the 3D files; centimetres become millimetres;
-//! 2D is undistorted once here. A frame needs `min_views` cameras with a detection of the subject;
-//! when a file holds several people the subject is chosen by agreement between views
-//! ([`crate::data::subject`]), and the 3D body nearest to that choice is its truth.
+//! 2D is undistorted once here. The detections of a frame are matched into people across views
+//! ([`crate::associate`]); each person seen by `min_views` cameras is one sample, its truth the 3D
+//! body matched to it ([`crate::data::people`]); people get ids stable over the sequence
+//! (tracking), and with `people = "one"` only the subject is kept.
 
-use glam::Vec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
@@ -24,9 +24,11 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::camera::Camera;
-use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
+use crate::data::frame::{Dataset, Pose3d, Sequence};
 use crate::data::openpose::{self, DroppedKeypoints, PersonKeypoints};
-use crate::data::subject::{assemble, choose_subject, SubjectOptions};
+use crate::associate::{People, TrackOptions};
+use crate::data::people::{frame_people, match_truth, track_people, Found, TruthFile};
+use crate::data::subject::SubjectOptions;
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
 use crate::triangulate::TriangulationReport;
@@ -35,9 +37,7 @@ use crate::skeleton::{SkeletonKind, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, 
 pub use crate::data::calibration::{read_calibration, CameraKind, CameraSelection};
 pub use crate::data::panoptic3d::{read_bodies, read_hands, write_body3d, write_hands3d, Body3d, Hands3d, CM_TO_MM, MIN_CONFIDENCE_3D};
 
-/// A 3D body farther than this (median joint distance, mm) from the chosen subject is another
-/// person, not the subject's truth.
-pub const TRUTH_MATCH_MM: f32 = 500.0;
+pub use crate::data::people::TRUTH_MATCH_MM;
 
 /// Which folder layout a dataset path holds (`[data] format`); `Auto` detects it (the
 /// `layout` module next door does, and loads whichever it is).
@@ -66,7 +66,10 @@ pub struct LoadOptions {
     pub skip_bad_frames: bool,
     /// Read the 3D truth when the sequence has it.
     pub truth: bool,
+    /// Everyone (`all`), or one subject per sequence (`one`).
+    pub people: People,
     pub subject: SubjectOptions,
+    pub track: TrackOptions,
 }
 
 impl Default for LoadOptions {
@@ -79,7 +82,9 @@ impl Default for LoadOptions {
             min_views: 2,
             skip_bad_frames: false,
             truth: true,
+            people: People::All,
             subject: SubjectOptions::default(),
+            track: TrackOptions::default(),
         }
     }
 }
@@ -102,8 +107,14 @@ pub struct LoadReport {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub pairing: Vec<String>,
     pub sequences: usize,
-    /// Frames kept.
+    /// Samples kept: one per person per frame.
     pub frames: usize,
+    /// People over all sequences (track ids handed out; with `people = "one"`, one per sequence).
+    #[serde(default)]
+    pub people: usize,
+    /// With `people = "one"`: samples of people other than the subject, left out.
+    #[serde(default)]
+    pub others_dropped: usize,
     /// Views kept over all frames.
     pub views: usize,
     /// Frames skipped for bad files (only with `skip_bad_frames`).
@@ -112,14 +123,17 @@ pub struct LoadReport {
     pub too_few_views: usize,
     /// Frames in which some camera held more than one person.
     pub multi_person_frames: usize,
-    /// Views left out because none of their people agreed with the subject.
+    /// Detections matched to no person (seen by one camera only, or agreeing with no one).
     pub rejected_views: usize,
     /// Body joints taken from a split-off fragment of the subject's detection.
     pub merged_joints: usize,
     /// Kept frames of sequences with 3D truth whose truth file is missing.
     pub truth_missing: usize,
-    /// Kept frames whose 3D bodies were all too far from the chosen subject.
+    /// Kept samples whose frame has 3D bodies, none of them matched to the sample's person.
     pub truth_unmatched: usize,
+    /// 3D truth bodies of kept frames matched to no person (with `people = "one"`, everyone else).
+    #[serde(default)]
+    pub truth_bodies_unmatched: usize,
     /// Per camera name, over every file read (all people): reported keypoints read as missing
     /// because a coordinate was exactly 0 (edge-clamped) or they lay outside the image.
     pub dropped_keypoints: BTreeMap<String, DroppedKeypoints>,
@@ -140,6 +154,8 @@ impl LoadReport {
         }
         self.sequences += o.sequences;
         self.frames += o.frames;
+        self.people += o.people;
+        self.others_dropped += o.others_dropped;
         self.views += o.views;
         self.skipped.extend(o.skipped);
         self.too_few_views += o.too_few_views;
@@ -148,6 +164,7 @@ impl LoadReport {
         self.merged_joints += o.merged_joints;
         self.truth_missing += o.truth_missing;
         self.truth_unmatched += o.truth_unmatched;
+        self.truth_bodies_unmatched += o.truth_bodies_unmatched;
         for (cam, d) in o.dropped_keypoints {
             self.dropped_keypoints.entry(cam).or_default().add(d);
         }
@@ -167,18 +184,26 @@ impl fmt::Display for LoadReport {
         }
         writeln!(
             f,
-            "loaded {} sequences, {} frames, {} views ({:.1} views/frame)",
+            "loaded {} sequences, {} samples of {} people, {} views ({:.1} views/sample)",
             self.sequences,
             self.frames,
+            self.people,
             self.views,
             self.views as f64 / self.frames.max(1) as f64
         )?;
         writeln!(
             f,
-            "  dropped {} frames with < min_views views; {} multi-person frames, {} views rejected as another person, {} joints merged from split detections",
+            "  dropped {} frames with no one seen by min_views views; {} multi-person frames, {} detections matched to no one, {} joints merged from split detections",
             self.too_few_views, self.multi_person_frames, self.rejected_views, self.merged_joints
         )?;
-        write!(f, "  truth: {} frames without a 3D file, {} unmatched", self.truth_missing, self.truth_unmatched)?;
+        if self.others_dropped > 0 {
+            writeln!(f, "  people = \"one\": {} samples of people other than the subject left out", self.others_dropped)?;
+        }
+        write!(
+            f,
+            "  truth: {} samples without a 3D file, {} without a matching body; {} bodies matched to no one",
+            self.truth_missing, self.truth_unmatched, self.truth_bodies_unmatched
+        )?;
         let dropped: Vec<String> = self
             .dropped_keypoints
             .iter()
@@ -295,7 +320,7 @@ pub fn assemble_sequence(
         .collect();
 
     let mut report = LoadReport { sequences: 1, ..LoadReport::default() };
-    let mut frames = Vec::new();
+    let mut found = Vec::new();
     // the first file's set, its camera and frame: every other file must agree with it
     let mut first_set: Option<(KeypointSet, usize, u32)> = None;
     for (n, outcome) in frame_numbers.iter().zip(results) {
@@ -321,29 +346,46 @@ pub fn assemble_sequence(
                 report.multi_person_frames += f.multi_person as usize;
                 report.rejected_views += f.rejected;
                 report.merged_joints += f.merged;
-                match f.frame {
-                    None => report.too_few_views += 1,
-                    Some(frame) => {
-                        report.truth_missing += f.truth_missing as usize;
-                        report.truth_unmatched += f.truth_unmatched as usize;
-                        report.views += frame.views.len();
-                        frames.push(frame);
-                    }
+                if f.people.is_empty() {
+                    report.too_few_views += 1;
+                } else {
+                    found.push(f.people);
                 }
             }
         }
     }
+    let (samples, tracked) = track_people(found, opts.people, &opts.track);
+    report.people = tracked.people;
+    report.others_dropped = tracked.others_dropped;
+    // truth bodies of each frame number, less those matched to a sample kept
+    let mut bodies_left: BTreeMap<u32, usize> = BTreeMap::new();
+    let mut frames = Vec::with_capacity(samples.len());
+    for (f, file) in samples {
+        report.views += f.views.len();
+        match file {
+            TruthFile::NotRead => {}
+            TruthFile::Missing => report.truth_missing += 1,
+            TruthFile::Bodies(n) => {
+                let left = bodies_left.entry(f.frame).or_insert(n);
+                if f.truth.is_some() {
+                    *left -= 1;
+                } else if n > 0 {
+                    report.truth_unmatched += 1;
+                }
+            }
+        }
+        frames.push(f);
+    }
+    report.truth_bodies_unmatched = bodies_left.values().sum();
     report.frames = frames.len();
     Ok((Sequence { name, cameras, frames }, report))
 }
-
 struct FrameResult {
-    frame: Option<MultiViewFrame>,
+    /// The frame's people seen by `min_views` cameras (empty: the frame is dropped).
+    people: Vec<Found>,
     multi_person: bool,
     rejected: usize,
     merged: usize,
-    truth_missing: bool,
-    truth_unmatched: bool,
     /// Per camera slot.
     dropped: Vec<DroppedKeypoints>,
     /// Per camera slot: the file's keypoint set (`None`: no file, or no body in it).
@@ -369,66 +411,41 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
     }
     let multi_person = people.iter().any(|p| p.len() > 1);
     let cams: Vec<&Camera> = cameras.iter().collect();
-    let mut out = FrameResult { frame: None, multi_person, rejected: 0, merged: 0, truth_missing: false, truth_unmatched: false, dropped, sets };
-    let Some(choice) = choose_subject(&cams, &people, &opts.subject) else { return Ok(out) };
-    out.rejected = choice.rejected;
-    let (chosen, merged) = assemble(&cams, &people, &choice, &opts.subject);
-    out.merged = merged;
-    let views: Vec<View> = chosen.into_iter().map(|(c, d)| View { camera: c, joints: d.joints, vis: d.vis }).collect();
-    if views.len() < opts.min_views.max(2) {
-        return Ok(out);
+    let (mut found, rejected, merged) = frame_people(n, &cams, &people, opts.min_views, &opts.subject);
+    if let (Some((body_file, hand_file)), false) = (truth, found.is_empty()) {
+        attach_truth(&mut found, body_file, hand_file, opts.skeleton)?;
     }
-    let mut frame = MultiViewFrame { frame: n, views, truth: None, triangulated: None };
-    if let Some((body_file, hand_file)) = truth {
-        if body_file.is_file() {
-            let bodies = read_bodies(body_file)?;
-            match nearest_body(&bodies, &choice.body) {
-                Some(b) => {
-                    let mut pose = Pose3d::missing(opts.skeleton.joints());
-                    pose.joints[..BODY_JOINTS].copy_from_slice(&b.pose.joints);
-                    pose.weight[..BODY_JOINTS].copy_from_slice(&b.pose.weight);
-                    if opts.skeleton.has_hands() && hand_file.is_file() {
-                        let hands = read_hands(hand_file)?;
-                        if let Some(h) = hands.iter().find(|h| h.id.is_some() && h.id == b.id) {
-                            for (offset, hand) in [(LEFT_HAND_OFFSET, &h.left), (RIGHT_HAND_OFFSET, &h.right)] {
-                                if let Some(hand) = hand {
-                                    pose.joints[offset..offset + HAND_JOINTS].copy_from_slice(&hand.joints);
-                                    pose.weight[offset..offset + HAND_JOINTS].copy_from_slice(&hand.weight);
-                                }
-                            }
-                        }
-                    }
-                    frame.truth = Some(pose);
-                }
-                None => out.truth_unmatched = !bodies.is_empty(),
-            }
-            out.truth_missing = bodies.is_empty();
-        } else {
-            out.truth_missing = true;
-        }
-    }
-    out.frame = Some(frame);
-    Ok(out)
+    Ok(FrameResult { people: found, multi_person, rejected, merged, dropped, sets })
 }
 
-/// The body whose median joint distance to `subject` is smallest and below [`TRUTH_MATCH_MM`].
-fn nearest_body<'a>(bodies: &'a [Body3d], subject: &[Option<Vec3>]) -> Option<&'a Body3d> {
-    bodies
-        .iter()
-        .filter_map(|b| {
-            let mut d: Vec<f32> = (0..BODY_JOINTS)
-                .filter(|&j| b.pose.has(j))
-                .filter_map(|j| subject[j].map(|s| (s - b.pose.joints[j]).length()))
-                .collect();
-            if d.is_empty() {
-                return None;
+/// Each person's 3D truth: the body of `body_file` matched to it ([`match_truth`]), with its
+/// hands from `hand_file` (matched by `id`) for a skeleton with hands.
+fn attach_truth(found: &mut [Found], body_file: &Path, hand_file: &Path, skeleton: SkeletonKind) -> Result<()> {
+    if !body_file.is_file() {
+        found.iter_mut().for_each(|f| f.truth_file = TruthFile::Missing);
+        return Ok(());
+    }
+    let bodies = read_bodies(body_file)?;
+    let hands = if skeleton.has_hands() && hand_file.is_file() { read_hands(hand_file)? } else { Vec::new() };
+    let matched = match_truth(&bodies, &found.iter().map(|f| f.body.as_slice()).collect::<Vec<_>>());
+    for (f, m) in found.iter_mut().zip(matched) {
+        f.truth_file = if bodies.is_empty() { TruthFile::Missing } else { TruthFile::Bodies(bodies.len()) };
+        let Some(b) = m.map(|m| &bodies[m]) else { continue };
+        let mut pose = Pose3d::missing(skeleton.joints());
+        pose.joints[..BODY_JOINTS].copy_from_slice(&b.pose.joints);
+        pose.weight[..BODY_JOINTS].copy_from_slice(&b.pose.weight);
+        if let Some(h) = hands.iter().find(|h| h.id.is_some() && h.id == b.id) {
+            for (offset, hand) in [(LEFT_HAND_OFFSET, &h.left), (RIGHT_HAND_OFFSET, &h.right)] {
+                if let Some(hand) = hand {
+                    pose.joints[offset..offset + HAND_JOINTS].copy_from_slice(&hand.joints);
+                    pose.weight[offset..offset + HAND_JOINTS].copy_from_slice(&hand.weight);
+                }
             }
-            d.sort_by(|a, b| a.total_cmp(b));
-            Some((b, d[d.len() / 2]))
-        })
-        .filter(|(_, d)| *d < TRUTH_MATCH_MM)
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(b, _)| b)
+        }
+        f.frame.truth = Some(pose);
+        f.frame.truth_id = b.id;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

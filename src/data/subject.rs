@@ -59,12 +59,21 @@ pub struct Choice {
 /// Chooses the subject among `people[c]` (the detections of camera `cameras[c]`). Returns
 /// `None` when no hypothesis is supported by two cameras.
 pub fn choose_subject(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts: &SubjectOptions) -> Option<Choice> {
-    let with_people: Vec<usize> = (0..people.len()).filter(|&c| !people[c].is_empty()).collect();
+    let free: Vec<Vec<bool>> = people.iter().map(|p| vec![true; p.len()]).collect();
+    choose_among(cameras, people, &free, opts)
+}
+
+/// [`choose_subject`] among the detections still free (`free[c][q]`): the others are neither
+/// paired into hypotheses nor counted as support. `mvlift::associate` peels the people of a
+/// frame off one by one with it.
+pub fn choose_among(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], free: &[Vec<bool>], opts: &SubjectOptions) -> Option<Choice> {
+    let free_of = |c: usize| (0..people[c].len()).filter(move |&q| free[c][q]);
+    let with_people: Vec<usize> = (0..people.len()).filter(|&c| free_of(c).next().is_some()).collect();
     if with_people.len() < 2 {
         return None;
     }
     let mut order = with_people.clone();
-    order.sort_by_key(|&c| (people[c].len(), c));
+    order.sort_by_key(|&c| (free_of(c).count(), c));
     let rays: Vec<RayCamera> = cameras.iter().map(|c| RayCamera::new(c)).collect();
 
     struct Best {
@@ -79,17 +88,15 @@ pub fn choose_subject(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts
             if b == a {
                 continue;
             }
-            for pa in &people[a] {
-                for pb in &people[b] {
+            for pa in free_of(a).map(|q| &people[a][q]) {
+                for pb in free_of(b).map(|q| &people[b][q]) {
                     let Some(body) = hypothesis(&rays[a], pa, &rays[b], pb, opts.min_joints) else { continue };
                     let mut support = 0;
                     let mut err = 0.0;
                     let mut chosen = vec![None; people.len()];
                     for &c in &with_people {
-                        let scored = people[c]
-                            .iter()
-                            .enumerate()
-                            .filter_map(|(q, d)| median_error(cameras[c], &body, d, opts.min_joints).map(|e| (q, e)))
+                        let scored = free_of(c)
+                            .filter_map(|q| median_error(cameras[c], &body, &people[c][q], opts.min_joints).map(|e| (q, e)))
                             .min_by(|x, y| x.1.total_cmp(&y.1));
                         match scored {
                             Some((q, e)) if e < opts.agree_px => {
@@ -126,21 +133,22 @@ pub fn choose_subject(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts
     // keep the refined choice when it has at least the support of the first.
     let (mut chosen, mut body, mut support) = (best.chosen, best.body, best.support);
     let refined_body = refine(cameras, people, &chosen);
-    let (refined, refined_support) = score(cameras, people, &with_people, &refined_body, opts);
+    let (refined, refined_support) = score(cameras, people, free, &with_people, &refined_body, opts);
     if refined_support >= support {
         (chosen, body, support) = (refined, refined_body, refined_support);
     }
     Some(Choice { rejected: with_people.len() - support, chosen, body })
 }
 
-/// For each camera, the person agreeing best with `body` if within `agree_px`; and how many.
-fn score(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], with_people: &[usize], body: &[Option<Vec3>], opts: &SubjectOptions) -> (Vec<Option<usize>>, usize) {
+/// For each camera, the free person agreeing best with `body` if within `agree_px`; and how many.
+fn score(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], free: &[Vec<bool>], with_people: &[usize], body: &[Option<Vec3>], opts: &SubjectOptions) -> (Vec<Option<usize>>, usize) {
     let mut chosen = vec![None; people.len()];
     let mut support = 0;
     for &c in with_people {
         let scored = people[c]
             .iter()
             .enumerate()
+            .filter(|&(q, _)| free[c][q])
             .filter_map(|(q, d)| median_error(cameras[c], body, d, opts.min_joints).map(|e| (q, e)))
             .min_by(|x, y| x.1.total_cmp(&y.1));
         if let Some((q, e)) = scored {
@@ -154,7 +162,7 @@ fn score(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], with_people: &[us
 }
 
 /// Body joints triangulated (linear, with outlier rejection) from the chosen detections.
-fn refine(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], chosen: &[Option<usize>]) -> Vec<Option<Vec3>> {
+pub(crate) fn refine(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], chosen: &[Option<usize>]) -> Vec<Option<Vec3>> {
     let opts = TriangulateOptions { max_iters: 0, ..TriangulateOptions::default() };
     let mut obs = Vec::with_capacity(people.len());
     (0..BODY_JOINTS)
@@ -224,7 +232,7 @@ fn hypothesis(ca: &RayCamera, pa: &PersonKeypoints, cb: &RayCamera, pb: &PersonK
 /// Median pixel distance between the hypothesis' re-projection and a detection, over the body
 /// joints both have; `None` below `min_joints` such joints (at most 3: a camera that sees the
 /// subject only partly can still be tested).
-fn median_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeypoints, min_joints: usize) -> Option<f32> {
+pub(crate) fn median_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeypoints, min_joints: usize) -> Option<f32> {
     let mut errs: Vec<f32> = (0..BODY_JOINTS)
         .filter(|&j| det.vis[j] > 0.0)
         .filter_map(|j| body[j].and_then(|x| cam.project_pinhole(x)).map(|p| (p - det.joints[j]).length()))
@@ -249,22 +257,33 @@ pub fn assemble(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], choice: &C
         let Some(q) = *q else { continue };
         let mut det = people[c][q].clone();
         for (q2, other) in people[c].iter().enumerate() {
-            if q2 == q || !median_error(cameras[c], &choice.body, other, opts.min_joints).is_some_and(|e| e < opts.agree_px) {
-                continue;
-            }
-            for j in 0..BODY_JOINTS {
-                if det.vis[j] > 0.0 || other.vis[j] <= 0.0 {
-                    continue;
-                }
-                let close = choice.body[j].and_then(|x| cameras[c].project_pinhole(x)).is_some_and(|p| (p - other.joints[j]).length() < opts.agree_px);
-                if close {
-                    det.joints[j] = other.joints[j];
-                    det.vis[j] = other.vis[j];
-                    merged += 1;
-                }
+            if q2 != q {
+                merged += merge_fragment(cameras[c], &choice.body, &mut det, other, opts);
             }
         }
         views.push((c, det));
     }
     (views, merged)
+}
+
+/// Merges `other` into `det` when it is a fragment of the same person (`body`, seen by `cam`):
+/// its median error to `body` is within `agree_px`; then each body joint `det` lacks is taken
+/// from it when that joint too re-projects within `agree_px`. Returns how many were taken.
+pub(crate) fn merge_fragment(cam: &Camera, body: &[Option<Vec3>], det: &mut PersonKeypoints, other: &PersonKeypoints, opts: &SubjectOptions) -> usize {
+    if !median_error(cam, body, other, opts.min_joints).is_some_and(|e| e < opts.agree_px) {
+        return 0;
+    }
+    let mut merged = 0;
+    for j in 0..BODY_JOINTS {
+        if det.vis[j] > 0.0 || other.vis[j] <= 0.0 {
+            continue;
+        }
+        let close = body[j].and_then(|x| cam.project_pinhole(x)).is_some_and(|p| (p - other.joints[j]).length() < opts.agree_px);
+        if close {
+            det.joints[j] = other.joints[j];
+            det.vis[j] = other.vis[j];
+            merged += 1;
+        }
+    }
+    merged
 }

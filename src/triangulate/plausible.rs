@@ -69,7 +69,7 @@ mod tests {
     }
 
     fn frames(n: usize) -> Vec<MultiViewFrame> {
-        (0..n).map(|i| MultiViewFrame { frame: i as u32, views: vec![], truth: None, triangulated: Some(pose()) }).collect()
+        (0..n).map(|i| MultiViewFrame { frame: i as u32, person: 0, views: vec![], truth: None, truth_id: None, triangulated: Some(pose()) }).collect()
     }
 
     #[test]

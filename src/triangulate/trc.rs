@@ -62,7 +62,7 @@ mod tests {
             p.weight = vec![1.0, if j[1] == Vec3::ZERO { 0.0 } else { 1.0 }];
             p
         });
-        MultiViewFrame { frame: n, views: Vec::new(), truth: None, triangulated }
+        MultiViewFrame { frame: n, person: 0, views: Vec::new(), truth: None, truth_id: None, triangulated }
     }
 
     #[test]

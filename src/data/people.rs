@@ -1,0 +1,110 @@
+//! The loader's people: from one frame's detections to its multi-view samples, one per person
+//! ([`frame_people`], by [`crate::associate::associate`]), each matched to a 3D truth body
+//! ([`match_truth`]), and from a sequence's samples to people with ids stable over its frames
+//! ([`track_people`]: [`crate::associate::track`]; with `people = "one"` only the subject is
+//! kept, [`crate::associate::subject`]).
+
+use glam::Vec3;
+
+use crate::associate::{assign_min, associate, subject_track, People, TrackOptions, Tracker};
+use crate::camera::Camera;
+use crate::data::frame::{MultiViewFrame, View};
+use crate::data::openpose::PersonKeypoints;
+use crate::data::panoptic3d::Body3d;
+use crate::data::subject::SubjectOptions;
+use crate::skeleton::BODY_JOINTS;
+
+/// A 3D truth body farther than this (median joint distance, mm) from a person is someone
+/// else, not that person's truth.
+pub const TRUTH_MATCH_MM: f32 = 500.0;
+
+/// One person of a frame before tracking: the sample (person id 0 for now) and the body the
+/// association triangulated, which the tracker follows.
+pub struct Found {
+    pub frame: MultiViewFrame,
+    /// Body joints, world mm (BODY_JOINTS).
+    pub body: Vec<Option<Vec3>>,
+    pub truth_file: TruthFile,
+}
+
+/// What the frame's 3D truth file held, for the load report.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TruthFile {
+    /// The dataset has no 3D truth (or it was not asked for).
+    NotRead,
+    /// The sequence has truth, but not for this frame.
+    Missing,
+    /// The file's number of bodies.
+    Bodies(usize),
+}
+
+/// The people of frame `n` seen by at least `min_views` cameras, and the detections that went
+/// to no one and the joints merged from fragments.
+pub fn frame_people(n: u32, cameras: &[&Camera], people: &[Vec<PersonKeypoints>], min_views: usize, opts: &SubjectOptions) -> (Vec<Found>, usize, usize) {
+    let a = associate(cameras, people, opts);
+    let found = a
+        .people
+        .into_iter()
+        .zip(a.views)
+        .filter(|(_, views)| views.len() >= min_views.max(2))
+        .map(|(p, views)| {
+            let views = views.into_iter().map(|(c, d)| View { camera: c, joints: d.joints, vis: d.vis }).collect();
+            let frame = MultiViewFrame { frame: n, person: 0, views, truth: None, truth_id: None, triangulated: None };
+            Found { frame, body: p.body, truth_file: TruthFile::NotRead }
+        })
+        .collect();
+    (found, a.unassigned, a.merged)
+}
+
+/// Median distance over the body joints both have, mm.
+fn median_distance(body: &Body3d, person: &[Option<Vec3>]) -> Option<f32> {
+    let mut d: Vec<f32> =
+        (0..BODY_JOINTS).filter(|&j| body.pose.has(j)).filter_map(|j| person[j].map(|s| (s - body.pose.joints[j]).length())).collect();
+    if d.is_empty() {
+        return None;
+    }
+    d.sort_by(f32::total_cmp);
+    Some(d[d.len() / 2])
+}
+
+/// Which truth body each person is: one to one, at the least total median joint distance, no
+/// pair farther than [`TRUTH_MATCH_MM`] (Kuhn-Munkres). Returns per person the body's index.
+pub fn match_truth(bodies: &[Body3d], people: &[&[Option<Vec3>]]) -> Vec<Option<usize>> {
+    let cost: Vec<Vec<Option<f32>>> = people.iter().map(|p| bodies.iter().map(|b| median_distance(b, p)).collect()).collect();
+    assign_min(&cost, bodies.len(), TRUTH_MATCH_MM)
+}
+
+/// What [`track_people`] did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Tracked {
+    /// Ids handed out (people over the sequence, a person who came back counted again).
+    pub people: usize,
+    /// With `people = "one"`: samples of everyone but the subject, dropped.
+    pub others_dropped: usize,
+}
+
+/// Gives each sample its person id (frames in increasing number, each frame's people in any
+/// order), then orders them by `(frame, person)`. With [`People::One`] only the subject is kept,
+/// as person 0. Each sample comes back with what its frame's truth file held.
+pub fn track_people(frames: Vec<Vec<Found>>, people: People, opts: &TrackOptions) -> (Vec<(MultiViewFrame, TruthFile)>, Tracked) {
+    let mut tracker = Tracker::new(opts.clone());
+    let mut out = Vec::with_capacity(frames.len());
+    for found in frames {
+        let Some(n) = found.first().map(|f| f.frame.frame) else { continue };
+        let bodies: Vec<Vec<Option<Vec3>>> = found.iter().map(|f| f.body.clone()).collect();
+        let ids = tracker.step(n, &bodies);
+        let mut samples: Vec<_> = found.into_iter().zip(ids).map(|(f, id)| (MultiViewFrame { person: id, ..f.frame }, f.truth_file)).collect();
+        samples.sort_by_key(|(f, _)| f.person);
+        out.extend(samples);
+    }
+    let mut tracked = Tracked { people: tracker.ids() as usize, others_dropped: 0 };
+    if people == People::One {
+        let Some(subject) = subject_track(out.iter().map(|(f, _)| f)).map(|s| s.person) else { return (out, tracked) };
+        let before = out.len();
+        out.retain(|(f, _)| f.person == subject);
+        tracked.others_dropped = before - out.len();
+        tracked.people = 1;
+        out.iter_mut().for_each(|(f, _)| f.person = 0);
+    }
+    (out, tracked)
+}

@@ -22,9 +22,16 @@
 //! 2. **Assignment.** Peeling is greedy: the first person may have taken, in a view where two
 //!    people overlap, the other's detection. So every camera's detections are then assigned to
 //!    the people at once, one to one, by the least total re-projection error (Kuhn-Munkres,
-//!    [`assign::assign_min`]; a pair at or above `agree_px` is never matched, a person or a
-//!    detection may stay unmatched), each person is re-triangulated from the views it got, and
-//!    this is done twice. A person left with fewer than two views is dropped. The matching is
+//!    [`assign::assign_min`]; a detection's error is taken at the first tercile of its joints,
+//!    `assign_quantile`, so that a view of someone half hidden behind another person, whose
+//!    hidden joints the detector put on the person in front, still fits its own; a pair at or
+//!    above `agree_px` is never matched, a person or a detection may stay unmatched), each
+//!    person is re-triangulated from the views it got, and this is done twice (once for a person
+//!    alone in the frame). A detection that agrees only with its left and right exchanged
+//!    (OpenPose's front/back confusion) is taken flipped ([`flip`]). A person left with fewer than two views is dropped, and so is one seen
+//!    by fewer than `min_seen` (a third) of the cameras in whose image their body lies: two
+//!    detections of two different figures in two views can always be read as one body somewhere,
+//!    and the other cameras, which would see that body, say it is no one. The matching is
 //!    cycle-consistent by construction: each person holds at most one detection per camera and
 //!    every detection belongs to at most one person.
 //! 3. **Fragments.** A detection no one got that agrees with exactly the person it re-projects
@@ -36,6 +43,7 @@
 //! consensus, so joints of another person's limb in one view are outvoted).
 
 pub mod assign;
+pub mod flip;
 pub mod subject;
 pub mod track;
 
@@ -44,7 +52,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
 use crate::data::openpose::PersonKeypoints;
-use crate::data::subject::{choose_among, median_error, merge_fragment, refine, SubjectOptions};
+use crate::data::subject::{choose_among, median_error, merge_fragment, refine_views, SubjectOptions};
 
 pub use assign::assign_min;
 pub use subject::{subject_track, SubjectScore};
@@ -78,6 +86,9 @@ pub const MAX_PEOPLE: usize = 64;
 pub struct Associated {
     /// Per camera slot, the index of this person's detection (`None`: not seen there). (C,)
     pub chosen: Vec<Option<usize>>,
+    /// Per camera slot, whether the detection is taken with left and right exchanged
+    /// ([`flip`]). (C,)
+    pub flipped: Vec<bool>,
     /// Body joints (COCO-18) triangulated linearly from the chosen views, world mm; `None` where
     /// not triangulated. (BODY_JOINTS,)
     pub body: Vec<Option<Vec3>>,
@@ -88,16 +99,29 @@ impl Associated {
     pub fn views(&self) -> usize {
         self.chosen.iter().flatten().count()
     }
+
+    /// This person's views as `(camera slot, detection)`, flipped where they are.
+    pub fn detections(&self, people: &[Vec<PersonKeypoints>]) -> Vec<(usize, PersonKeypoints)> {
+        self.chosen
+            .iter()
+            .zip(&self.flipped)
+            .enumerate()
+            .filter_map(|(c, (q, &f))| q.map(|q| (c, if f { flip::flipped(&people[c][q]) } else { people[c][q].clone() })))
+            .collect()
+    }
 }
 
 /// What [`associate`] found in one frame.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Association {
     pub people: Vec<Associated>,
-    /// Per person (as `people`), its views as `(camera slot, detection)` with fragments merged.
+    /// Per person (as `people`), its views as `(camera slot, detection)`, flipped where they are
+    /// and with fragments merged.
     pub views: Vec<Vec<(usize, PersonKeypoints)>>,
     /// Detections that belong to no person (seen by one camera only, or agreeing with no one).
     pub unassigned: usize,
+    /// Views taken with left and right exchanged.
+    pub flipped: usize,
     /// Body joints taken from split-off fragments.
     pub merged: usize,
 }
@@ -113,17 +137,16 @@ pub fn associate(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts: &Su
                 free[c][*q] = false;
             }
         }
-        found.push(Associated { chosen: choice.chosen, body: choice.body });
+        found.push(Associated { flipped: vec![false; people.len()], chosen: choice.chosen, body: choice.body });
     }
-    // alone, a person already holds every camera's best detection within the gate
-    if found.len() > 1 {
-        for _ in 0..2 {
-            found = reassign(cameras, people, &found, opts);
-        }
+    // alone, one round gives the subject the views it lacks only flipped
+    let rounds = if found.len() > 1 { 2 } else { 1 };
+    for _ in 0..rounds {
+        found = reassign(cameras, people, &found, opts);
     }
+    found.retain(|p| p.views() as f32 >= opts.min_seen * in_view(cameras, &p.body) as f32);
     let mut merged = 0;
-    let mut views: Vec<Vec<(usize, PersonKeypoints)>> =
-        found.iter().map(|p| p.chosen.iter().enumerate().filter_map(|(c, q)| q.map(|q| (c, people[c][q].clone()))).collect()).collect();
+    let mut views: Vec<Vec<(usize, PersonKeypoints)>> = found.iter().map(|p| p.detections(people)).collect();
     let mut unassigned = 0;
     for c in 0..people.len() {
         for (q, other) in people[c].iter().enumerate() {
@@ -145,30 +168,51 @@ pub fn associate(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts: &Su
             }
         }
     }
-    Association { people: found, views, unassigned, merged }
+    let flipped = found.iter().map(|p| p.flipped.iter().filter(|&&f| f).count()).sum();
+    Association { people: found, views, unassigned, flipped, merged }
+}
+
+/// The cameras in whose image `body` lies: half of its joints or more in front of the camera and
+/// inside the image (undistorted pixels against the image size).
+fn in_view(cameras: &[&Camera], body: &[Option<Vec3>]) -> usize {
+    let joints = body.iter().flatten().count();
+    cameras
+        .iter()
+        .filter(|cam| {
+            let [w, h] = cam.resolution;
+            let inside = body.iter().flatten().filter_map(|&x| cam.project_pinhole(x)).filter(|p| p.x >= 0.0 && p.y >= 0.0 && p.x < w as f32 && p.y < h as f32).count();
+            2 * inside >= joints.max(1)
+        })
+        .count()
 }
 
 /// One round of step 2 (module docs): every camera's detections assigned to the people at the
-/// least total re-projection error, each person re-triangulated from what it got (a joint that
-/// cannot be keeps its position); people left with fewer than two views are dropped.
+/// least total re-projection error (a detection fitting only flipped is taken flipped,
+/// [`flip::fit`]), each person re-triangulated from what it got (a joint that cannot be keeps
+/// its position); people left with fewer than two views are dropped.
 fn reassign(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], found: &[Associated], opts: &SubjectOptions) -> Vec<Associated> {
-    let mut chosen: Vec<Vec<Option<usize>>> = vec![vec![None; people.len()]; found.len()];
+    let mut next: Vec<Associated> =
+        found.iter().map(|p| Associated { chosen: vec![None; people.len()], flipped: vec![false; people.len()], body: p.body.clone() }).collect();
     for (c, dets) in people.iter().enumerate() {
-        let cost: Vec<Vec<Option<f32>>> =
-            found.iter().map(|p| dets.iter().map(|d| median_error(cameras[c], &p.body, d, opts.min_joints)).collect()).collect();
+        let fits: Vec<Vec<Option<(f32, bool)>>> = found.iter().map(|p| dets.iter().map(|d| flip::fit(cameras[c], &p.body, d, opts)).collect()).collect();
+        let cost: Vec<Vec<Option<f32>>> = fits.iter().map(|row| row.iter().map(|f| f.map(|f| f.0)).collect()).collect();
         for (p, q) in assign_min(&cost, dets.len(), opts.agree_px).into_iter().enumerate() {
-            chosen[p][c] = q;
+            next[p].chosen[c] = q;
+            next[p].flipped[c] = q.is_some_and(|q| fits[p][q].is_some_and(|f| f.1));
         }
     }
-    chosen
-        .into_iter()
-        .zip(found)
-        .filter(|(ch, _)| ch.iter().flatten().count() >= 2)
-        .map(|(ch, before)| {
-            // a joint the views cannot triangulate (two views of little parallax) keeps its
-            // position from before, so that the person can still be scored next round
-            let body = refine(cameras, people, &ch).into_iter().zip(&before.body).map(|(now, was)| now.or(*was)).collect();
-            Associated { chosen: ch, body }
-        })
-        .collect()
+    next.retain(|p| p.views() >= 2);
+    for p in &mut next {
+        // a joint the views cannot triangulate (two views of little parallax) keeps its
+        // position from before, so that the person can still be scored next round
+        let views = p.detections(people);
+        let refs: Vec<(usize, &PersonKeypoints)> = views.iter().map(|(c, d)| (*c, d)).collect();
+        let body = refine_views(cameras, &refs);
+        for (was, now) in p.body.iter_mut().zip(body) {
+            if now.is_some() {
+                *was = now;
+            }
+        }
+    }
+    next
 }

@@ -48,6 +48,14 @@ pub struct Args {
     /// HD cameras (1 to 31).
     #[arg(long)]
     pub cameras: Option<usize>,
+    /// People in every sequence, 1 to 4: the subject and others moving around each other, with
+    /// posters and reflections now and then (docs/synthetic.md, "Crowds").
+    #[arg(long)]
+    pub people: Option<usize>,
+    /// With --people 2 or more: also write every person of every scene alone
+    /// (`<scene>_p<k>`), the control that crowding is measured against.
+    #[arg(long)]
+    pub alone: bool,
     /// Folder of the motion-capture clips.
     #[arg(long)]
     pub mocap_dir: Option<PathBuf>,
@@ -98,6 +106,15 @@ pub fn config_from_args(args: &Args) -> anyhow::Result<SynthConfig> {
     }
     if let Some(v) = args.cameras {
         cfg.cameras = v;
+    }
+    if let Some(v) = args.people {
+        cfg.people = v;
+    }
+    if args.alone {
+        if cfg.people < 2 {
+            bail!("--alone writes the people of a crowd alone: it needs --people 2 or more");
+        }
+        cfg.crowd.alone = true;
     }
     if let Some(v) = &args.mocap_dir {
         cfg.mocap_dir = v.clone();

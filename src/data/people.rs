@@ -24,6 +24,9 @@ pub struct Found {
     pub frame: MultiViewFrame,
     /// Body joints, world mm (BODY_JOINTS).
     pub body: Vec<Option<Vec3>>,
+    /// Per camera slot, the index of the person's detection in that camera's file (after the
+    /// people without a body joint are left out), as [`crate::associate::Associated::chosen`].
+    pub chosen: Vec<Option<usize>>,
     pub truth_file: TruthFile,
 }
 
@@ -50,7 +53,7 @@ pub fn frame_people(n: u32, cameras: &[&Camera], people: &[Vec<PersonKeypoints>]
         .map(|(p, views)| {
             let views = views.into_iter().map(|(c, d)| View { camera: c, joints: d.joints, vis: d.vis }).collect();
             let frame = MultiViewFrame { frame: n, person: 0, views, truth: None, truth_id: None, triangulated: None };
-            Found { frame, body: p.body, truth_file: TruthFile::NotRead }
+            Found { frame, body: p.body, chosen: p.chosen, truth_file: TruthFile::NotRead }
         })
         .collect();
     (found, a.unassigned, a.merged)
@@ -74,6 +77,20 @@ pub fn match_truth(bodies: &[Body3d], people: &[&[Option<Vec3>]]) -> Vec<Option<
     assign_min(&cost, bodies.len(), TRUTH_MATCH_MM)
 }
 
+/// The tracker's id of every person of every frame (frames in increasing number), and how many
+/// ids it handed out.
+pub fn track_ids(frames: &[Vec<Found>], opts: &TrackOptions) -> (Vec<Vec<u32>>, u32) {
+    let mut tracker = Tracker::new(opts.clone());
+    let ids = frames
+        .iter()
+        .map(|found| match found.first() {
+            None => Vec::new(),
+            Some(first) => tracker.step(first.frame.frame, &found.iter().map(|f| f.body.clone()).collect::<Vec<_>>()),
+        })
+        .collect();
+    (ids, tracker.ids())
+}
+
 /// What [`track_people`] did.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Tracked {
@@ -87,17 +104,14 @@ pub struct Tracked {
 /// order), then orders them by `(frame, person)`. With [`People::One`] only the subject is kept,
 /// as person 0. Each sample comes back with what its frame's truth file held.
 pub fn track_people(frames: Vec<Vec<Found>>, people: People, opts: &TrackOptions) -> (Vec<(MultiViewFrame, TruthFile)>, Tracked) {
-    let mut tracker = Tracker::new(opts.clone());
+    let (ids, handed_out) = track_ids(&frames, opts);
     let mut out = Vec::with_capacity(frames.len());
-    for found in frames {
-        let Some(n) = found.first().map(|f| f.frame.frame) else { continue };
-        let bodies: Vec<Vec<Option<Vec3>>> = found.iter().map(|f| f.body.clone()).collect();
-        let ids = tracker.step(n, &bodies);
+    for (found, ids) in frames.into_iter().zip(ids) {
         let mut samples: Vec<_> = found.into_iter().zip(ids).map(|(f, id)| (MultiViewFrame { person: id, ..f.frame }, f.truth_file)).collect();
         samples.sort_by_key(|(f, _)| f.person);
         out.extend(samples);
     }
-    let mut tracked = Tracked { people: tracker.ids() as usize, others_dropped: 0 };
+    let mut tracked = Tracked { people: handed_out as usize, others_dropped: 0 };
     if people == People::One {
         let Some(subject) = subject_track(out.iter().map(|(f, _)| f)).map(|s| s.person) else { return (out, tracked) };
         let before = out.len();

@@ -37,11 +37,22 @@ pub struct SubjectOptions {
     pub min_joints: usize,
     /// How many anchor cameras hypotheses are drawn from.
     pub anchors: usize,
+    /// `mvlift::associate`: a person must be seen by at least this fraction of the cameras in
+    /// whose image their body lies (half of its joints or more inside it, in front of the camera).
+    /// Two views of two different figures (a poster in one camera, someone else in another) can
+    /// always be read as one body somewhere; the other cameras, which would see that body and do
+    /// not, say it is no one.
+    pub min_seen: f32,
+    /// `mvlift::associate`: a detection's fit to a person when detections are assigned is its
+    /// re-projection error at this quantile of its joints (the first tercile: a view up to two
+    /// thirds of whose joints are wrong, or another person's in front, still fits; the
+    /// triangulation's consensus then leaves those joints out).
+    pub assign_quantile: f32,
 }
 
 impl Default for SubjectOptions {
     fn default() -> Self {
-        SubjectOptions { agree_px: 80.0, min_joints: 4, anchors: 4 }
+        SubjectOptions { agree_px: 80.0, min_joints: 4, anchors: 4, min_seen: 0.34, assign_quantile: 1.0 / 3.0 }
     }
 }
 
@@ -162,18 +173,21 @@ fn score(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], free: &[Vec<bool>
 }
 
 /// Body joints triangulated (linear, with outlier rejection) from the chosen detections.
-pub(crate) fn refine(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], chosen: &[Option<usize>]) -> Vec<Option<Vec3>> {
+fn refine(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], chosen: &[Option<usize>]) -> Vec<Option<Vec3>> {
+    let views: Vec<(usize, &PersonKeypoints)> = chosen.iter().enumerate().filter_map(|(c, q)| q.map(|q| (c, &people[c][q]))).collect();
+    refine_views(cameras, &views)
+}
+
+/// Body joints triangulated (linear, with outlier rejection) from `(camera slot, detection)`.
+pub(crate) fn refine_views(cameras: &[&Camera], views: &[(usize, &PersonKeypoints)]) -> Vec<Option<Vec3>> {
     let opts = TriangulateOptions { max_iters: 0, ..TriangulateOptions::default() };
-    let mut obs = Vec::with_capacity(people.len());
+    let mut obs = Vec::with_capacity(views.len());
     (0..BODY_JOINTS)
         .map(|j| {
             obs.clear();
-            for (c, q) in chosen.iter().enumerate() {
-                if let Some(q) = *q {
-                    let d = &people[c][q];
-                    if d.vis[j] > 0.0 {
-                        obs.push((cameras[c], d.joints[j], d.vis[j]));
-                    }
+            for &(c, d) in views {
+                if d.vis[j] > 0.0 {
+                    obs.push((cameras[c], d.joints[j], d.vis[j]));
                 }
             }
             triangulate_joint_with(&obs, &opts).map(|t| t.point)
@@ -232,7 +246,12 @@ fn hypothesis(ca: &RayCamera, pa: &PersonKeypoints, cb: &RayCamera, pb: &PersonK
 /// Median pixel distance between the hypothesis' re-projection and a detection, over the body
 /// joints both have; `None` below `min_joints` such joints (at most 3: a camera that sees the
 /// subject only partly can still be tested).
-pub(crate) fn median_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeypoints, min_joints: usize) -> Option<f32> {
+pub fn median_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeypoints, min_joints: usize) -> Option<f32> {
+    quantile_error(cam, body, det, min_joints, 0.5)
+}
+
+/// [`median_error`] at quantile `q` in [0, 1) of the joints' errors (0.5: the median).
+pub fn quantile_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeypoints, min_joints: usize, q: f32) -> Option<f32> {
     let mut errs: Vec<f32> = (0..BODY_JOINTS)
         .filter(|&j| det.vis[j] > 0.0)
         .filter_map(|j| body[j].and_then(|x| cam.project_pinhole(x)).map(|p| (p - det.joints[j]).length()))
@@ -241,7 +260,7 @@ pub(crate) fn median_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeyp
         return None;
     }
     errs.sort_by(|a, b| a.total_cmp(b));
-    Some(errs[errs.len() / 2])
+    Some(errs[((errs.len() as f32 * q) as usize).min(errs.len() - 1)])
 }
 
 /// The chosen detection of each supporting camera, `(camera slot, detection)`, with the

@@ -36,7 +36,7 @@
 //!    halves it; rays closer than 30 degrees lower it. A joint with `conf <= 0.1` is missing
 //!    (Panoptic's convention for its own 3D), and counted.
 //! 5. **Plausibility** (over a sequence, [`plausible`]). A bone longer than the skeleton's
-//!    absolute bound or than `BONE_RELATIVE_MAX` times the subject's median length of that bone
+//!    absolute bound or than `BONE_RELATIVE_MAX` times the person's median length of that bone
 //!    over the sequence (plus `BONE_SLACK_MM`; [`crate::skeleton`]) marks a wrong joint: the end
 //!    with the most such bones (ties: the lower confidence) is dropped and counted, until none is left.
 
@@ -293,7 +293,7 @@ pub fn triangulate_frame_counted(frame: &MultiViewFrame, cameras: &[Camera], joi
 }
 
 /// Fills `triangulated` of every frame of the dataset (in parallel over frames), then drops the
-/// joints of implausible bones per sequence (module docs, step 5).
+/// joints of implausible bones per person of each sequence (module docs, step 5).
 pub fn triangulate_dataset(data: &mut Dataset, opts: &TriangulateOptions) -> TriangulationReport {
     let joints = data.joints();
     let bounds = data.skeleton.bone_bounds();
@@ -310,9 +310,16 @@ pub fn triangulate_dataset(data: &mut Dataset, opts: &TriangulateOptions) -> Tri
             })
             .collect();
         reports.iter().for_each(|r| report.add(r));
-        let dropped = plausible::drop_implausible(&mut seq.frames, &bounds);
-        report.implausible += dropped;
-        report.triangulated -= dropped;
+        // bone lengths are a person's own: their medians are taken per person
+        let mut people: std::collections::BTreeMap<u32, Vec<&mut MultiViewFrame>> = std::collections::BTreeMap::new();
+        for f in seq.frames.iter_mut() {
+            people.entry(f.person).or_default().push(f);
+        }
+        for frames in people.values_mut() {
+            let dropped = plausible::drop_implausible(frames, &bounds);
+            report.implausible += dropped;
+            report.triangulated -= dropped;
+        }
     }
     report
 }

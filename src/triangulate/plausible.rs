@@ -9,10 +9,11 @@ use crate::skeleton::{BONE_RELATIVE_MAX, BONE_SLACK_MM};
 const MIN_FRAMES_FOR_MEDIAN: usize = 5;
 
 /// Drops (weight 0) every joint that makes a bone longer than its limit: the absolute bound of
-/// `bounds`, or `BONE_RELATIVE_MAX` x the bone's median length over `frames` + `BONE_SLACK_MM`.
+/// `bounds`, or `BONE_RELATIVE_MAX` x the bone's median length over `frames` (one person's) +
+/// `BONE_SLACK_MM`.
 /// Per frame, the joint with the most over-long bones goes first (ties: the lower weight, then
 /// the later joint), until no bone is over its limit. Returns the number of joints dropped.
-pub(super) fn drop_implausible(frames: &mut [MultiViewFrame], bounds: &[((usize, usize), f32)]) -> usize {
+pub(super) fn drop_implausible(frames: &mut [&mut MultiViewFrame], bounds: &[((usize, usize), f32)]) -> usize {
     let limits: Vec<f32> = bounds
         .iter()
         .map(|&((a, b), abs_max)| {
@@ -77,7 +78,7 @@ mod tests {
         let bounds = SkeletonKind::Body.bone_bounds();
         let mut f = frames(10);
         f[3].triangulated.as_mut().unwrap().joints[0] += Vec3::new(2000.0, 0.0, 0.0);
-        assert_eq!(drop_implausible(&mut f, &bounds), 1);
+        assert_eq!(drop_implausible(&mut f.iter_mut().collect::<Vec<_>>(), &bounds), 1);
         let p = f[3].triangulated.as_ref().unwrap();
         assert!(!p.has(0) && (1..BODY_JOINTS).all(|j| p.has(j)));
         assert!(f.iter().enumerate().all(|(i, fr)| i == 3 || fr.triangulated.as_ref().unwrap().weight.iter().all(|&w| w > 0.0)));
@@ -92,11 +93,11 @@ mod tests {
         let p = f[5].triangulated.as_mut().unwrap();
         p.joints[4] = p.joints[3] + Vec3::new(0.0, 250.0, 0.0);
         p.weight[4] = 0.3;
-        assert_eq!(drop_implausible(&mut f, &bounds), 1);
+        assert_eq!(drop_implausible(&mut f.iter_mut().collect::<Vec<_>>(), &bounds), 1);
         assert!(!f[5].triangulated.as_ref().unwrap().has(4));
         // with too few frames for a median only the absolute bound applies: 250 mm stays
         let mut few = frames(2);
         few[0].triangulated.as_mut().unwrap().joints[4] += Vec3::new(0.0, 150.0, 0.0);
-        assert_eq!(drop_implausible(&mut few, &bounds), 0);
+        assert_eq!(drop_implausible(&mut few.iter_mut().collect::<Vec<_>>(), &bounds), 0);
     }
 }

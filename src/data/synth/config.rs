@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::crowd::{CrowdConfig, MAX_PEOPLE};
 use super::detector::NoiseConfig;
 use super::rig::DomeConfig;
 use super::rigs::RigKind;
@@ -75,6 +76,18 @@ pub struct SynthConfig {
     pub mocap_dir: PathBuf,
     pub noise: NoiseConfig,
     pub dome: DomeConfig,
+    /// People in every sequence, 1 to 4: the subject and `people - 1` others moving around
+    /// each other ([`super::crowd`]). Left out of the serialised config when 1, so lone-subject
+    /// datasets keep their bytes.
+    #[serde(skip_serializing_if = "is_one")]
+    pub people: usize,
+    /// How the people of a scene crowd each other (`people > 1`); left out when default.
+    #[serde(skip_serializing_if = "CrowdConfig::is_default")]
+    pub crowd: CrowdConfig,
+}
+
+fn is_one(v: &usize) -> bool {
+    *v == 1
 }
 
 impl Default for SynthConfig {
@@ -107,6 +120,8 @@ impl SynthConfig {
             mocap_dir: PathBuf::from("data/mocap"),
             noise: NoiseConfig::default(),
             dome: DomeConfig::default(),
+            people: 1,
+            crowd: CrowdConfig::default(),
         }
     }
 
@@ -154,9 +169,11 @@ impl SynthConfig {
         }
     }
 
-    /// Total frames (multi-view frames) the config asks for.
+    /// Total frames (multi-view frames) the config asks for, the lone copies of a crowd's people
+    /// (`crowd.alone`) included.
     pub fn total_frames(&self) -> usize {
-        self.subjects * self.sequences_per_subject * self.frames_per_sequence
+        let alone = if self.people > 1 && self.crowd.alone { self.people } else { 0 };
+        self.subjects * self.sequences_per_subject * self.frames_per_sequence * (1 + alone)
     }
 
     /// Checks every field; errors name the key.
@@ -214,6 +231,10 @@ impl SynthConfig {
         if (d.max_height_mm - d.centre_height_mm).abs() > d.radius_mm || (d.min_height_mm - d.centre_height_mm).abs() > d.radius_mm {
             return cfg("dome", "camera heights must lie on the sphere (|height - centre| <= radius)".into());
         }
+        if !(1..=MAX_PEOPLE).contains(&self.people) {
+            return cfg("people", format!("{} people per sequence; 1 to {MAX_PEOPLE} are possible", self.people));
+        }
+        self.crowd.validate()?;
         self.noise.validate()
     }
 

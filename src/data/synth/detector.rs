@@ -36,7 +36,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 use super::hands::N_HAND;
 use super::keypoints::{c19, Keypoints};
-use super::occlusion::{occluded, Capsule, JOINT_RADIUS};
+use super::occlusion::{hidden_by_other, occluded, Capsule, JOINT_RADIUS};
 use super::rig::RigCamera;
 use crate::skeleton::{coco19_to_coco18, BODY_JOINTS};
 
@@ -61,7 +61,7 @@ pub struct RawDetection {
 }
 
 impl RawDetection {
-    fn empty() -> RawDetection {
+    pub(super) fn empty() -> RawDetection {
         RawDetection { body: [[0.0; 3]; BODY_JOINTS], hands: [[[0.0; 3]; N_HAND]; 2] }
     }
 
@@ -130,10 +130,10 @@ fn sigmoid(x: f32) -> f32 {
 
 /// Left/right pairs in COCO-18 (right, left): shoulders, elbows, wrists, hips, knees, ankles,
 /// eyes, ears.
-const LR_PAIRS: [(usize, usize); 8] = [(2, 5), (3, 6), (4, 7), (8, 11), (9, 12), (10, 13), (14, 15), (16, 17)];
+pub(super) const LR_PAIRS: [(usize, usize); 8] = [(2, 5), (3, 6), (4, 7), (8, 11), (9, 12), (10, 13), (14, 15), (16, 17)];
 
 /// Detections of every person in one view (the subject first; the caller shuffles), updating
-/// `stats` for the subject.
+/// `stats` for the subject. Each comes with the id of the person it is of.
 pub fn detect_view(
     cam: &RigCamera,
     people: &[Person],
@@ -141,26 +141,51 @@ pub fn detect_view(
     noise: &NoiseConfig,
     rng: &mut impl Rng,
     stats: &mut DetectorStats,
-) -> Vec<RawDetection> {
-    let eye = cam.centre().as_vec3();
+) -> Vec<(RawDetection, u8)> {
     let mut out = Vec::new();
     for person in people {
-        let det = detect_person(cam, eye, person, caps, noise, rng, if person.id == 0 { Some(&mut *stats) } else { None });
-        if let Some(det) = det {
-            if person.id == 0 {
-                stats.views += 1;
-            } else {
-                stats.bystander_views += 1;
-            }
-            if person.id == 0 && rng.gen::<f32>() < noise.split_rate {
-                stats.splits += 1;
-                out.extend(split(&det));
-            } else {
-                out.push(det);
-            }
-        }
+        out.extend(detect_one(cam, person, people, caps, noise, 0.0, rng, stats).into_iter().map(|d| (d, person.id)));
     }
     out
+}
+
+/// What the detector reports of `person` in one view: nothing, the detection, or (the subject
+/// only, `split_rate`) two fragments of it. `others_taken` is the probability that a keypoint
+/// hidden behind another of `people` is reported where that person's same keypoint is
+/// ([`super::crowd`]; 0 draws nothing, so scenes without it keep their bytes).
+#[allow(clippy::too_many_arguments)]
+pub fn detect_one(
+    cam: &RigCamera,
+    person: &Person,
+    people: &[Person],
+    caps: &[Capsule],
+    noise: &NoiseConfig,
+    others_taken: f32,
+    rng: &mut impl Rng,
+    stats: &mut DetectorStats,
+) -> Vec<RawDetection> {
+    let eye = cam.centre().as_vec3();
+    let taken = Taken { rate: others_taken, people };
+    let Some(det) = detect_person(cam, eye, person, caps, noise, &taken, rng, if person.id == 0 { Some(&mut *stats) } else { None }) else {
+        return Vec::new();
+    };
+    if person.id == 0 {
+        stats.views += 1;
+    } else {
+        stats.bystander_views += 1;
+    }
+    if person.id == 0 && rng.gen::<f32>() < noise.split_rate {
+        stats.splits += 1;
+        split(&det)
+    } else {
+        vec![det]
+    }
+}
+
+/// Keypoints taken from the person in front ([`detect_one`]'s `others_taken`).
+struct Taken<'a> {
+    rate: f32,
+    people: &'a [Person<'a>],
 }
 
 /// Splits a detection into an upper-body part (face, neck, arms, hands) and a legs part.
@@ -181,6 +206,7 @@ fn detect_person(
     person: &Person,
     caps: &[Capsule],
     noise: &NoiseConfig,
+    taken: &Taken,
     rng: &mut impl Rng,
     mut stats: Option<&mut DetectorStats>,
 ) -> Option<RawDetection> {
@@ -222,6 +248,17 @@ fn detect_person(
             s.in_image[fam.index()] += 1;
         }
         hidden[k] = occluded(eye, kp.body[c], c, person.id, JOINT_RADIUS[c] * person.scale, caps);
+        if hidden[k] && taken.rate > 0.0 {
+            // behind someone else, the detector may put the joint on the person in front
+            let front = hidden_by_other(eye, kp.body[c], c, person.id, JOINT_RADIUS[c] * person.scale, caps);
+            let theirs = front.and_then(|o| taken.people.iter().find(|p| p.id == o)).and_then(|o| cam.project(o.kp.body[c].as_dvec3())).filter(|(u, _)| cam.in_image(*u));
+            if let Some((u, _)) = theirs {
+                if rng.gen::<f32>() < taken.rate {
+                    det.body[k] = noisy_point(u, size, fam, g, false, 0.0, &all_px, noise, rng, &mut None);
+                    continue;
+                }
+            }
+        }
         if hidden[k] && rng.gen::<f32>() < noise.occluded_missing {
             continue;
         }

@@ -12,6 +12,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::config::SynthConfig;
+use super::crowd::{build_crowd, crowd_detections, crowd_detections_of, Label};
+use super::keypoints::Keypoints;
 use super::detector::{definition_bias, detect_view, RawDetection, DetectorStats, Person, FAMILIES};
 use super::mocap::{load_library, Clip};
 use super::occlusion::capsules;
@@ -20,7 +22,7 @@ use super::rigs::{ring_rig, RigKind};
 use super::sequence::{build_sequence, sequence_name, SequenceTruth, Source};
 use super::smooth::mix_seed;
 use super::subjects::Subject;
-use super::writer::{body3d_json, calibration_json, create_dir, fps_type, hands3d_json, openpose_json, write_file};
+use super::writer::{body3d_json, body3d_people_json, calibration_json, create_dir, fps_type, hands3d_json, hands3d_people_json, openpose_json, write_file};
 use crate::error::{Error, Result};
 
 /// Name of the manifest at the dataset root.
@@ -36,6 +38,13 @@ pub struct SequenceSummary {
     pub procedural_frames: usize,
     pub mirrored_frames: usize,
     pub bystander: bool,
+    /// People filmed (more than one in a crowd scene); left out when 1.
+    #[serde(skip_serializing_if = "is_one")]
+    pub people: usize,
+}
+
+fn is_one(v: &usize) -> bool {
+    *v == 1
 }
 
 /// What [`generate`] made.
@@ -135,7 +144,8 @@ pub fn generate(cfg: &SynthConfig, out_dir: &Path, progress: bool) -> Result<Syn
     let result: Result<Vec<(SequenceSummary, DetectorStats)>> = jobs
         .par_iter()
         .map(|&(s, m)| write_sequence(cfg, &clips, s, m, &tmp, &bar))
-        .collect();
+        .collect::<Result<Vec<_>>>()
+        .map(|v| v.into_iter().flatten().collect());
     bar.finish_and_clear();
     let per_seq = match result {
         Ok(v) => v,
@@ -178,62 +188,98 @@ pub fn generate(cfg: &SynthConfig, out_dir: &Path, progress: bool) -> Result<Syn
     Ok(summary)
 }
 
-/// Builds and writes one sequence folder; returns its summary and detector statistics.
-fn write_sequence(
-    cfg: &SynthConfig,
-    clips: &[Clip],
-    s: usize,
-    m: usize,
-    root: &Path,
-    bar: &ProgressBar,
-) -> Result<(SequenceSummary, DetectorStats)> {
+/// Builds and writes the sequence folder of scene `m` of subject `s` (and, for a crowd with
+/// `crowd.alone`, one folder per person alone); returns each folder's summary and detector
+/// statistics.
+fn write_sequence(cfg: &SynthConfig, clips: &[Clip], s: usize, m: usize, root: &Path, bar: &ProgressBar) -> Result<Vec<(SequenceSummary, DetectorStats)>> {
     let (hd, vga) = rig_for(cfg, s, m);
     let all_cams: Vec<RigCamera> = hd.iter().chain(vga.iter()).cloned().collect();
-    let hd = hd.as_slice();
-    let truth = build_sequence(cfg, clips, s, m);
-    let name = sequence_name(s, m);
-    let dir = root.join(&name);
-    let dir3d = dir.join("hdPose3d_stage1_coco19");
-    let dirhands = dir.join("hdHand3d");
-    create_dir(&dir3d)?;
-    if cfg.hands {
-        create_dir(&dirhands)?;
+    let scene = Scene { cfg, hd: &hd, all_cams: &all_cams, s, m, root, bar };
+    if cfg.people == 1 {
+        return Ok(vec![scene.write(&build_sequence(cfg, clips, s, m), &sequence_name(s, m), None)?]);
     }
-    let cam_dirs: Vec<PathBuf> = hd.iter().map(|c| dir.join("openpose").join(format!("hd_{}", c.name))).collect();
-    for d in &cam_dirs {
-        create_dir(d)?;
+    let truth = build_crowd(cfg, clips, s, m);
+    let everyone: Vec<usize> = (0..cfg.people).collect();
+    let mut out = vec![scene.write(&truth, &truth.name, Some(&everyone))?];
+    if cfg.crowd.alone {
+        for k in 0..cfg.people {
+            out.push(scene.write(&truth, &format!("{}_p{k}", truth.name), Some(&[k]))?);
+        }
     }
-    let source = format!("mvlift {} synth, seed {}", env!("CARGO_PKG_VERSION"), cfg.seed);
-    write_file(&dir.join(format!("calibration_{name}.json")), &calibration_json(&source, &all_cams))?;
+    Ok(out)
+}
 
-    let fps_type = fps_type(cfg.fps);
-    let mut stats = DetectorStats::default();
-    for (f, kp) in truth.subject_kp.iter().enumerate() {
-        if !kp.is_finite() {
-            return Err(Error::NonFinite { what: format!("{name} frame {f}"), msg: "a synthetic keypoint is not finite".into() });
-        }
-        let univ = 10_000.0 + f as f64 * 1000.0 / cfg.fps as f64;
-        write_file(&dir3d.join(format!("body3DScene_{f:08}.json")), &body3d_json(kp, univ, &fps_type))?;
+/// What every folder of one scene shares.
+struct Scene<'a> {
+    cfg: &'a SynthConfig,
+    hd: &'a [RigCamera],
+    all_cams: &'a [RigCamera],
+    s: usize,
+    m: usize,
+    root: &'a Path,
+    bar: &'a ProgressBar,
+}
+
+impl Scene<'_> {
+    /// Writes folder `name` of `truth`: the lone subject's scene (`present` = `None`), or those
+    /// of a crowd's people who are `present`.
+    fn write(&self, truth: &SequenceTruth, name: &str, present: Option<&[usize]>) -> Result<(SequenceSummary, DetectorStats)> {
+        let (cfg, hd, s, m) = (self.cfg, self.hd, self.s, self.m);
+        let dir = self.root.join(name);
+        let dir3d = dir.join("hdPose3d_stage1_coco19");
+        let dirhands = dir.join("hdHand3d");
+        create_dir(&dir3d)?;
         if cfg.hands {
-            write_file(&dirhands.join(format!("handRecon3D_hd{f:08}.json")), &hands3d_json(kp))?;
+            create_dir(&dirhands)?;
         }
-        let views = frame_detections(cfg, hd, &truth, s, m, f, &mut stats);
-        for (dets, cdir) in views.iter().zip(&cam_dirs) {
-            write_file(&cdir.join(format!("{name}_{f:012}_keypoints.json")), &openpose_json(dets, cfg.hands))?;
+        let cam_dirs: Vec<PathBuf> = hd.iter().map(|c| dir.join("openpose").join(format!("hd_{}", c.name))).collect();
+        for d in &cam_dirs {
+            create_dir(d)?;
         }
-        bar.inc(1);
+        let source = format!("mvlift {} synth, seed {}", env!("CARGO_PKG_VERSION"), cfg.seed);
+        write_file(&dir.join(format!("calibration_{name}.json")), &calibration_json(&source, self.all_cams))?;
+
+        let fps_type = fps_type(cfg.fps);
+        let mut stats = DetectorStats::default();
+        for f in 0..truth.subject_kp.len() {
+            let people: Vec<(usize, &Keypoints)> = match present {
+                None => vec![(0, &truth.subject_kp[f])],
+                Some(ks) => ks.iter().map(|&k| (k, if k == 0 { &truth.subject_kp[f] } else { &truth.crowd[k - 1].1[f] })).collect(),
+            };
+            if let Some((k, _)) = people.iter().find(|(_, kp)| !kp.is_finite()) {
+                return Err(Error::NonFinite { what: format!("{name} frame {f} person {k}"), msg: "a synthetic keypoint is not finite".into() });
+            }
+            let univ = 10_000.0 + f as f64 * 1000.0 / cfg.fps as f64;
+            let (body, hands) = match present {
+                None => (body3d_json(people[0].1, univ, &fps_type), hands3d_json(people[0].1)),
+                Some(_) => (body3d_people_json(&people, univ, &fps_type), hands3d_people_json(&people)),
+            };
+            write_file(&dir3d.join(format!("body3DScene_{f:08}.json")), &body)?;
+            if cfg.hands {
+                write_file(&dirhands.join(format!("handRecon3D_hd{f:08}.json")), &hands)?;
+            }
+            let views = match present {
+                None => frame_detections(cfg, hd, truth, s, m, f, &mut stats),
+                Some(ks) => crowd_detections_of(cfg, hd, truth, ks, s, m, f, &mut stats).into_iter().map(|v| v.into_iter().map(|(d, _)| d).collect()).collect(),
+            };
+            for (dets, cdir) in views.iter().zip(&cam_dirs) {
+                write_file(&cdir.join(format!("{name}_{f:012}_keypoints.json")), &openpose_json(dets, cfg.hands))?;
+            }
+            self.bar.inc(1);
+        }
+        let count = |p: fn(&Source) -> bool| truth.sources.iter().filter(|s| p(s)).count();
+        let summary = SequenceSummary {
+            name: name.to_string(),
+            subject: s,
+            frames: truth.subject_kp.len(),
+            mocap_frames: count(|s| matches!(s, Source::Mocap { .. })),
+            procedural_frames: count(|s| matches!(s, Source::Procedural(_))),
+            mirrored_frames: count(|s| matches!(s, Source::Mocap { mirrored: true, .. })),
+            bystander: truth.bystander.is_some(),
+            people: present.map_or(1, |p| p.len()),
+        };
+        Ok((summary, stats))
     }
-    let count = |p: fn(&Source) -> bool| truth.sources.iter().filter(|s| p(s)).count();
-    let summary = SequenceSummary {
-        name,
-        subject: s,
-        frames: truth.subject_kp.len(),
-        mocap_frames: count(|s| matches!(s, Source::Mocap { .. })),
-        procedural_frames: count(|s| matches!(s, Source::Procedural(_))),
-        mirrored_frames: count(|s| matches!(s, Source::Mocap { mirrored: true, .. })),
-        bystander: truth.bystander.is_some(),
-    };
-    Ok((summary, stats))
 }
 
 /// The detections of frame `f` of a sequence in every HD camera (people in random order, as
@@ -250,6 +296,23 @@ pub fn frame_detections(
     f: usize,
     stats: &mut DetectorStats,
 ) -> Vec<Vec<RawDetection>> {
+    frame_detections_labelled(cfg, hd, truth, s, m, f, stats).into_iter().map(|v| v.into_iter().map(|(d, _)| d).collect()).collect()
+}
+
+/// [`frame_detections`], each detection with whom it is of (what a test of the association
+/// compares with; never written to the files).
+pub fn frame_detections_labelled(
+    cfg: &SynthConfig,
+    hd: &[RigCamera],
+    truth: &SequenceTruth,
+    s: usize,
+    m: usize,
+    f: usize,
+    stats: &mut DetectorStats,
+) -> Vec<Vec<(RawDetection, Label)>> {
+    if cfg.people > 1 {
+        return crowd_detections(cfg, hd, truth, s, m, f, stats);
+    }
     let kp = &truth.subject_kp[f];
     let sd = cfg.noise.definition_bias_mm;
     let mut people = vec![Person { kp, scale: truth.subject.scale, id: 0, bias: definition_bias(cfg.seed, s as u64, sd) }];
@@ -262,7 +325,8 @@ pub fn frame_detections(
     let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0xDE7, s as u64, m as u64, f as u64]));
     hd.iter()
         .map(|cam| {
-            let mut dets = detect_view(cam, &people, &caps, &cfg.noise, &mut rng, stats);
+            let mut dets: Vec<(RawDetection, Label)> =
+                detect_view(cam, &people, &caps, &cfg.noise, &mut rng, stats).into_iter().map(|(d, id)| (d, Label::Person(id))).collect();
             dets.shuffle(&mut rng);
             dets
         })

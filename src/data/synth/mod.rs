@@ -15,6 +15,7 @@
 
 pub mod body;
 pub mod config;
+pub mod crowd;
 pub mod detector;
 pub mod family;
 pub mod generate;
@@ -33,6 +34,7 @@ pub mod subjects;
 pub mod writer;
 
 pub use config::{MotionMix, SynthConfig};
+pub use crowd::{CrowdConfig, Label};
 pub use detector::{DetectorStats, Family, NoiseConfig, FAMILIES};
 pub use generate::{dome_for, generate, rig_for, SequenceSummary, SynthSummary, MANIFEST};
 pub use rig::{DomeConfig, RigCamera};

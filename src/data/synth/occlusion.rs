@@ -100,18 +100,29 @@ pub fn segment_distance(p0: Vec3, p1: Vec3, q0: Vec3, q1: Vec3) -> f32 {
 /// `caps`. A capsule hides the point when the sight line passes within 80 % of its radius
 /// (edges of limbs are thin, and detectors see round them).
 pub fn occluded(eye: Vec3, point: Vec3, owner: usize, person: u8, surface: f32, caps: &[Capsule]) -> bool {
+    first_occluder(eye, point, owner, person, surface, caps).is_some()
+}
+
+/// The capsule hiding `point` (as [`occluded`]), the first in `caps` order; `None` when visible.
+pub fn first_occluder<'a>(eye: Vec3, point: Vec3, owner: usize, person: u8, surface: f32, caps: &'a [Capsule]) -> Option<&'a Capsule> {
     let to = point - eye;
     let dist = to.length();
     if dist <= surface + 1.0 {
-        return false;
+        return None;
     }
     let front = eye + to * ((dist - surface) / dist);
-    caps.iter().any(|c| {
+    caps.iter().find(|c| {
         if c.person == person && (c.owners[0] == owner || c.owners[1] == owner) {
             return false;
         }
         segment_distance(eye, front, c.a, c.b) < 0.8 * c.radius
     })
+}
+
+/// Whether `point` of `person` (as [`occluded`]) is hidden by *another* person, and by whom.
+pub fn hidden_by_other(eye: Vec3, point: Vec3, owner: usize, person: u8, surface: f32, caps: &[Capsule]) -> Option<u8> {
+    let others: Vec<Capsule> = caps.iter().filter(|c| c.person != person).copied().collect();
+    first_occluder(eye, point, owner, person, surface, &others).map(|c| c.person)
 }
 
 #[cfg(test)]

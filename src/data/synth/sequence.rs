@@ -30,6 +30,7 @@ pub enum Source {
 /// # Shapes
 /// - `poses`, `sources`, `subject_kp`: (F,) one per frame
 /// - `bystander_kp`: (F,) when there is a bystander, else empty
+/// - `crowd`: (P - 1,) the other people of a scene of `P` people, each with (F,) keypoints
 pub struct SequenceTruth {
     pub name: String,
     pub subject: Subject,
@@ -38,6 +39,8 @@ pub struct SequenceTruth {
     pub subject_kp: Vec<Keypoints>,
     pub bystander: Option<Subject>,
     pub bystander_kp: Vec<Keypoints>,
+    /// The other people of a crowd scene (`people > 1`, [`super::crowd`]), ids 1, 2, ...
+    pub crowd: Vec<(Subject, Vec<Keypoints>)>,
 }
 
 /// Name of sequence `m` of subject `s`: `synth_s03_m1`.
@@ -50,9 +53,29 @@ pub fn sequence_name(subject: usize, m: usize) -> String {
 pub fn build_sequence(cfg: &SynthConfig, clips: &[Clip], subject_id: usize, m: usize) -> SequenceTruth {
     let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0x5E9, subject_id as u64, m as u64]));
     let subject = Subject::sample(cfg.seed, subject_id);
+    let (poses, sources, _) = shots(cfg, clips, &subject, &mut rng);
+    let subject_kp = animate(&poses, &subject, cfg.fps, &mut rng, |_| Vec3::ZERO);
+    let n = cfg.frames_per_sequence;
+    let (bystander, bystander_kp) = if rng.gen::<f32>() < cfg.noise.second_person {
+        let b = Subject::sample(cfg.seed ^ 0xB757_A4DE, subject_id * 100 + m);
+        let kp = bystander_track(&b, n, cfg, &mut rng);
+        (Some(b), kp)
+    } else {
+        (None, Vec::new())
+    };
+    SequenceTruth { name: sequence_name(subject_id, m), subject, poses, sources, subject_kp, bystander, bystander_kp, crowd: Vec::new() }
+}
+
+/// One person's motion over a sequence: shots of retargeted clips and procedural programs, cut to
+/// `cfg.frames_per_sequence` frames, placed within `cfg.area_radius_mm` of the centre.
+///
+/// # Shapes
+/// - returns (F,) poses, (F,) sources, and the first frame of every shot
+pub fn shots(cfg: &SynthConfig, clips: &[Clip], subject: &Subject, rng: &mut StdRng) -> (Vec<BodyPose>, Vec<Source>, Vec<usize>) {
     let n = cfg.frames_per_sequence;
     let mut poses = Vec::with_capacity(n);
     let mut sources = Vec::with_capacity(n);
+    let mut starts = Vec::new();
     let mix = &cfg.motion;
     let p_mocap = if clips.is_empty() { 0.0 } else { mix.mocap / (mix.mocap + mix.procedural) };
     while poses.len() < n {
@@ -63,32 +86,33 @@ pub fn build_sequence(cfg: &SynthConfig, clips: &[Clip], subject_id: usize, m: u
         let (shot, src) = if !rare && rng.gen::<f32>() < p_mocap {
             let c = rng.gen_range(0..clips.len());
             let mirrored = rng.gen::<f32>() < mix.mirror;
-            (mocap_shot(&clips[c], &subject, mirrored, want, cfg, &mut rng), Source::Mocap { clip: c, mirrored })
+            (mocap_shot(&clips[c], subject, mirrored, want, cfg, rng), Source::Mocap { clip: c, mirrored })
         } else {
             let programs: &[Program] = if rare { &RARE_PROGRAMS } else { &PROGRAMS };
             let prog = programs[rng.gen_range(0..programs.len())];
-            (procedural_shot(prog, &subject, want, cfg, &mut rng), Source::Procedural(prog))
+            (procedural_shot(prog, subject, want, cfg, rng), Source::Procedural(prog))
         };
+        starts.push(poses.len());
         sources.extend(std::iter::repeat_n(src, shot.len()));
         poses.extend(shot);
     }
-    let hands = [HandMotion::new(&mut rng), HandMotion::new(&mut rng)];
-    let subject_kp = poses
+    (poses, sources, starts)
+}
+
+/// The keypoints of `poses` with hands that move on their own (two hand motions drawn from
+/// `rng`), each frame's body moved by `shift(f)` on the floor (stage frame, mm).
+pub fn animate(poses: &[BodyPose], subject: &Subject, fps: f32, rng: &mut StdRng, shift: impl Fn(usize) -> Vec3) -> Vec<Keypoints> {
+    let hands = [HandMotion::new(rng), HandMotion::new(rng)];
+    poses
         .iter()
         .enumerate()
         .map(|(f, p)| {
-            let t = f as f32 / cfg.fps;
-            keypoints(p, &subject, &[hands[0].state(t), hands[1].state(t)])
+            let t = f as f32 / fps;
+            let at = shift(f);
+            let moved = if at == Vec3::ZERO { p.clone() } else { p.transformed(Quat::IDENTITY, at) };
+            keypoints(&moved, subject, &[hands[0].state(t), hands[1].state(t)])
         })
-        .collect();
-    let (bystander, bystander_kp) = if rng.gen::<f32>() < cfg.noise.second_person {
-        let b = Subject::sample(cfg.seed ^ 0xB757_A4DE, subject_id * 100 + m);
-        let kp = bystander_track(&b, n, cfg, &mut rng);
-        (Some(b), kp)
-    } else {
-        (None, Vec::new())
-    };
-    SequenceTruth { name: sequence_name(subject_id, m), subject, poses, sources, subject_kp, bystander, bystander_kp }
+        .collect()
 }
 
 /// A stretch of one clip: random start, speed, heading and position, optionally mirrored,

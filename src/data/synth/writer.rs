@@ -141,6 +141,42 @@ pub fn hands3d_json(kp: &Keypoints) -> String {
     s
 }
 
+/// `body3DScene` of a crowd scene: one body per person, `id` = the person's index.
+pub fn body3d_people_json(people: &[(usize, &Keypoints)], univ_time: f64, fps_type: &str) -> String {
+    let mut s = String::with_capacity(1200 * people.len());
+    s.push_str("{\"version\":0.7,\"univTime\":");
+    num(&mut s, univ_time, 3);
+    let _ = write!(s, ",\"fpsType\":\"{fps_type}\",\"bodies\":[");
+    for (i, (id, kp)) in people.iter().enumerate() {
+        if i > 0 {
+            s.push(',');
+        }
+        let _ = write!(s, "{{\"id\":{id},\"joints19\":");
+        points_cm(&mut s, &kp.body, Some(1.0));
+        s.push('}');
+    }
+    s.push_str("]}\n");
+    s
+}
+
+/// `handRecon3D` of a crowd scene: both hands of every person, `id` as in [`body3d_people_json`].
+pub fn hands3d_people_json(people: &[(usize, &Keypoints)]) -> String {
+    let mut s = String::with_capacity(3000 * people.len());
+    s.push_str("{\"people\":[");
+    for (i, (id, kp)) in people.iter().enumerate() {
+        if i > 0 {
+            s.push(',');
+        }
+        let _ = write!(s, "{{\"id\":{id},\"left_hand\":{{\"landmarks\":");
+        points_cm(&mut s, &kp.hands[0], None);
+        s.push_str("},\"right_hand\":{\"landmarks\":");
+        points_cm(&mut s, &kp.hands[1], None);
+        s.push_str("}}");
+    }
+    s.push_str("]}\n");
+    s
+}
+
 fn triples(out: &mut String, kps: &[[f32; 3]]) {
     out.push('[');
     for (i, k) in kps.iter().enumerate() {

@@ -135,6 +135,11 @@ fn scene(cfg: &SynthConfig, clips: &[mvlift::data::synth::mocap::Clip], root: &P
         let mut people: Vec<Vec<PersonKeypoints>> = Vec::new();
         let mut lab: Vec<Vec<Label>> = Vec::new();
         for (cam, dets) in cameras.iter().zip(&dets) {
+            // the labels are only the files' if the files are what this build generates
+            let raw: Vec<_> = dets.iter().map(|(d, _)| d.clone()).collect();
+            let file = root.join(name).join("openpose").join(format!("hd_{}", cam.name)).join(format!("{name}_{f:012}_keypoints.json"));
+            let on_disk = std::fs::read_to_string(&file).expect("reading a keypoint file");
+            assert_eq!(on_disk, openpose_json(&raw, cfg.hands), "{}: not what this build of mvlift generates; generate the dataset again", file.display());
             let (mut p, mut l) = (Vec::new(), Vec::new());
             for (d, label) in dets {
                 // one detection at a time through the loader's parser: the same keypoints, and a

@@ -201,6 +201,7 @@ fn triangulate_writes_trc_per_sequence_from_a_project() {
         skeleton: mvlift::skeleton::SkeletonKind::Body,
         cameras: mvlift::data::panoptic::CameraSelection::default(),
         min_views: 2,
+        people: mvlift::associate::People::All,
         skip_bad_frames: false,
         outlier_px: 60.0,
         cache: None,
@@ -211,7 +212,8 @@ fn triangulate_writes_trc_per_sequence_from_a_project() {
     args.fps = Some(30.0);
     let s = execute(&args).unwrap();
     assert_eq!(s.frames_written, 3);
-    let text = fs::read_to_string(out.join("fx_project.trc")).unwrap();
+    // one file per person, named as pose2sim names a multi-person trial's
+    let text = fs::read_to_string(out.join("fx_project_P0.trc")).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     // frames 0..2, 18 COCO-18 markers, metres
     assert_eq!(lines[2], "30\t30\t3\t18\tm\t30\t0\t3");

@@ -162,6 +162,7 @@ fn command_writes_a_drop_in_panoptic_ground_truth() {
         skeleton: SkeletonKind::BodyHands,
         cameras: CameraSelection::default(),
         min_views: 2,
+        people: mvlift::associate::People::All,
         skip_bad_frames: false,
         outlier_px: 60.0,
         cache: None,

@@ -55,7 +55,7 @@ use crate::data::openpose::PersonKeypoints;
 use crate::data::subject::{choose_among, median_error, merge_fragment, refine_views, SubjectOptions};
 
 pub use assign::assign_min;
-pub use subject::{subject_track, SubjectScore};
+pub use subject::{subject_of, subject_track, view_joints, SubjectScore};
 pub use track::{TrackOptions, Tracker};
 
 /// Which people a dataset keeps (`[data] people`, `--people`).

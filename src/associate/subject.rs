@@ -26,21 +26,33 @@ pub struct SubjectScore {
     pub frames: usize,
 }
 
-/// Every person's score over `frames` (of one sequence), by id.
-pub fn scores<'a>(frames: impl IntoIterator<Item = &'a MultiViewFrame>) -> Vec<SubjectScore> {
+/// The body joints of one view that count: those detected (inside the image).
+pub fn view_joints(vis: &[f32]) -> usize {
+    vis.iter().take(BODY_JOINTS).filter(|&&w| w > 0.0).count()
+}
+
+/// Every person's score over the samples `(person, body joints seen over its views)` of one
+/// sequence, by id.
+pub fn scores(samples: impl IntoIterator<Item = (u32, usize)>) -> Vec<SubjectScore> {
     let mut by: BTreeMap<u32, SubjectScore> = BTreeMap::new();
-    for f in frames {
-        let s = by.entry(f.person).or_insert(SubjectScore { person: f.person, joints: 0, frames: 0 });
+    for (person, joints) in samples {
+        let s = by.entry(person).or_insert(SubjectScore { person, joints: 0, frames: 0 });
         s.frames += 1;
-        s.joints += f.views.iter().map(|v| v.vis.iter().take(BODY_JOINTS).filter(|&&w| w > 0.0).count()).sum::<usize>();
+        s.joints += joints;
     }
     by.into_values().collect()
 }
 
-/// The subject among `frames` (module docs); `None` when there is no one.
-pub fn subject_track<'a>(frames: impl IntoIterator<Item = &'a MultiViewFrame>) -> Option<SubjectScore> {
+/// The subject among the samples `(person, body joints seen)` (module docs); `None` when there
+/// is no one.
+pub fn subject_of(samples: impl IntoIterator<Item = (u32, usize)>) -> Option<SubjectScore> {
     // max_by keeps the last of equal elements: compare ids reversed so the lower id wins ties
-    scores(frames).into_iter().max_by(|a, b| a.joints.cmp(&b.joints).then(b.person.cmp(&a.person)))
+    scores(samples).into_iter().max_by(|a, b| a.joints.cmp(&b.joints).then(b.person.cmp(&a.person)))
+}
+
+/// The subject among a sequence's `frames` (module docs); `None` when there is no one.
+pub fn subject_track<'a>(frames: impl IntoIterator<Item = &'a MultiViewFrame>) -> Option<SubjectScore> {
+    subject_of(frames.into_iter().map(|f| (f.person, f.views.iter().map(|v| view_joints(&v.vis)).sum())))
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@ use anyhow::{Context as _, Result};
 
 use crate::checkpoint::write_atomically;
 use crate::commands::backend_args::BackendArgs;
-use crate::config::{BackendKind, Config, Source};
+use crate::config::{BackendKind, Config, People, Source};
 use crate::data::frame::{Dataset, FrameRef};
 use crate::error::Error;
 use crate::predict::lifter::Lifter;
@@ -34,6 +34,10 @@ pub struct Args {
     /// checkpoint's data.split. Without 3D truth the triangulated 3D is the reference.
     #[arg(long)]
     pub data: Option<PathBuf>,
+    /// Which people to evaluate on, instead of the checkpoint's data.people: `all` (everyone,
+    /// each matched to a truth body, results per matched person) or `one` (the subject).
+    #[arg(long, value_enum)]
+    pub people: Option<People>,
     /// Overrides of the checkpoint's train.backend, adapter and threads.
     #[command(flatten)]
     pub backend: BackendArgs,
@@ -85,6 +89,8 @@ pub struct EvalRequest {
     pub checkpoint: PathBuf,
     pub split: SplitName,
     pub data: Option<PathBuf>,
+    /// `None`: the checkpoint's data.people.
+    pub people: Option<People>,
     /// `None`: the checkpoint's train.backend.
     pub backend: Option<BackendKind>,
     pub adapter: Option<String>,
@@ -95,7 +101,7 @@ pub struct EvalRequest {
 
 impl EvalRequest {
     pub fn new(checkpoint: impl Into<PathBuf>) -> Self {
-        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, backend: None, adapter: None, threads: None, progress: false }
+        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, people: None, backend: None, adapter: None, threads: None, progress: false }
     }
 }
 
@@ -146,17 +152,20 @@ fn config_for(saved: &Config, data: Option<&Path>) -> crate::Result<Config> {
 /// Loads the checkpoint, prepares its (or `--data`'s) dataset and evaluates one split.
 pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     let saved = training_checkpoint::load(&req.checkpoint)?;
-    let cfg = config_for(&saved.config, req.data.as_deref())?;
+    let mut cfg = config_for(&saved.config, req.data.as_deref())?;
+    if let Some(p) = req.people {
+        cfg.data.people = p;
+    }
     let mut notes = Vec::new();
     if cfg.data.skeleton != saved.skeleton {
         return Err(Error::data(&req.checkpoint, "skeleton", format!("the saved config says `{}` but the network was trained on `{}`", cfg.data.skeleton.as_str(), saved.skeleton.as_str())));
     }
     // the whole dataset, and (for a split) its split; a dataset evaluated whole needs no split
-    let (data, split_frames) = match req.split {
+    let (data, split_frames, report) = match req.split {
         SplitName::All => {
-            let (data, load_notes) = load_all(&cfg, req.progress)?;
+            let (data, load_notes, report) = load_all(&cfg, req.progress)?;
             notes.extend(load_notes);
-            (data, None)
+            (data, None, report)
         }
         split => {
             let prep = prepare(&cfg, req.progress)?;
@@ -169,7 +178,7 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
                 SplitName::Val => prep.val,
                 _ => prep.test,
             };
-            (prep.data, Some(frames))
+            (prep.data, Some(frames), prep.report)
         }
     };
     let dataset = match cfg.data.source {
@@ -198,7 +207,10 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     let skeleton = lifter.saved.skeleton.skeleton();
     let norm = lifter.saved.norm.clone();
     let flags = lifter.saved.spec.visibility_input;
-    let evaluation = evaluate(lifter.backend_mut(), &data, &frames, &norm, &skeleton, flags, batch_frames, 0, Reference::Truth)?;
+    let mut evaluation = evaluate(lifter.backend_mut(), &data, &frames, &norm, &skeleton, flags, batch_frames, 0, Reference::Truth)?;
+    // truth bodies matched to no one, in the sequences evaluated
+    let evaluated: std::collections::BTreeSet<usize> = frames.iter().map(|f| f.seq).collect();
+    evaluation.summary.unmatched_truth = evaluated.iter().filter_map(|&s| report.truth_bodies_unmatched.get(&data.sequences[s].name)).sum();
     if evaluation.reference == Reference::Triangulated {
         notes.push("this split has no 3D truth: the predictions were compared with the triangulated 3D".into());
     }
@@ -233,6 +245,26 @@ pub fn print_evaluation(o: &EvalOutcome) {
     for (name, e) in s.per_joint_table() {
         println!("  {:<12} {:>8}", name, mm(e));
     }
+    let rows = |rows: &std::collections::BTreeMap<String, crate::eval::Metrics>| {
+        for (name, q) in rows {
+            println!(
+                "  {:<12} {:>7} {:>8} {:>8} {:>7}%  {:>6} views",
+                name,
+                mm(q.mpjpe),
+                mm(q.p_mpjpe),
+                mm(q.n_mpjpe),
+                q.pck150.map_or("-".into(), |v| format!("{:.1}", 100.0 * v)),
+                q.frames
+            );
+        }
+    };
+    if !s.people.is_empty() {
+        println!("per person of the truth:   MPJPE  P-MPJPE  N-MPJPE  PCK@150");
+        rows(&s.people);
+    }
+    if s.unmatched_views > 0 || s.unmatched_truth > 0 {
+        println!("unmatched: {} views of predicted people matched to no truth body (not scored); {} truth bodies matched to no predicted person", s.unmatched_views, s.unmatched_truth);
+    }
     println!("per sequence:   MPJPE  P-MPJPE  N-MPJPE  PCK@150");
     for (name, q) in &s.sequences {
         println!(
@@ -260,6 +292,7 @@ pub fn run(args: Args) -> Result<()> {
         checkpoint: args.checkpoint.clone(),
         split: args.split.parse()?,
         data: args.data.clone(),
+        people: args.people,
         backend: args.backend.backend,
         adapter: args.backend.adapter.clone(),
         threads: args.backend.threads,

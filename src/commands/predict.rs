@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context as _, Result};
 
 use crate::commands::backend_args::BackendArgs;
+use crate::associate::People;
 use crate::keypoint_sets::KeypointSet;
 use crate::threads;
 use crate::predict::{predict, PredictOptions, Prediction};
@@ -19,9 +20,9 @@ pub struct Args {
     /// or a single folder of keypoint files (one camera; no fusion).
     #[arg(long, required_unless_present = "data")]
     pub openpose: Option<PathBuf>,
-    /// Panoptic calibration_<seq>.json: undistorts each camera's 2D, chooses the subject by
-    /// agreement between views, triangulates the root and writes the fused world pose. Without
-    /// it the 2D is used as is (it must already be undistorted) and each view is lifted alone.
+    /// Panoptic calibration_<seq>.json: undistorts each camera's 2D, matches the people across
+    /// views, triangulates each one's root and writes their fused world poses. Without it the 2D
+    /// is used as is (it must already be undistorted) and each view is lifted alone.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
     /// A pose2sim project (calibration/*.toml, pose/<camera>_json/) instead of --openpose and
@@ -32,6 +33,11 @@ pub struct Args {
     /// pose2sim project: body25 or body25b).
     #[arg(long, value_enum)]
     pub keypoints: Option<KeypointSet>,
+    /// With a calibration: `all` lifts and fuses everyone seen by two cameras, each with an id
+    /// stable over the frames; `one` only the subject (the person whose joints were seen inside
+    /// the images most often).
+    #[arg(long, value_enum, default_value_t = People::All)]
+    pub people: People,
     /// Output JSON file (written atomically): per frame, each camera's root-relative 3D (mm,
     /// camera frame) and, with a calibration, the fused world pose and root (mm).
     #[arg(long)]
@@ -45,8 +51,9 @@ pub struct Args {
 pub fn describe(p: &Prediction) -> String {
     let c = &p.counts;
     format!(
-        "{} frames written ({} fused), {} views lifted from {} files of {} cameras; skipped {} frames without a visible root, {} without an agreed subject; {} frames not fused",
+        "{} poses of {} people written ({} fused), {} views lifted from {} files of {} cameras; skipped {} frames without a visible root, {} without anyone agreed on; {} poses not fused",
         c.frames_written,
+        c.people,
         c.frames_fused,
         c.views_lifted,
         c.files,
@@ -73,6 +80,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut opts = PredictOptions::new(&args.checkpoint, &openpose, args.calibration.clone());
     opts.project = args.data.clone();
     opts.keypoints = args.keypoints;
+    opts.people = args.people;
     opts.backend = args.backend.backend;
     opts.adapter = args.backend.adapter.clone();
     opts.threads = args.backend.threads;

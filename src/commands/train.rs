@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context as _, Result};
 
 use crate::commands::backend_args::BackendArgs;
-use crate::config::{Config, Source};
+use crate::config::{Config, People, Source};
 use crate::threads;
 use crate::loss_config::Supervision;
 use crate::train::{train, TrainOptions, TrainOutcome};
@@ -26,11 +26,15 @@ pub struct Args {
     /// `data.format` decides or detects which) instead of the config's `data.source`.
     #[arg(long)]
     pub data: Option<PathBuf>,
+    /// Override the config's data.people: `all` (everyone seen by two cameras, each a sample of
+    /// every frame they are in) or `one` (one subject per sequence).
+    #[arg(long, value_enum)]
+    pub people: Option<People>,
     /// Run folder (default: runs/<supervision>-<time>).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Continue the run in this folder where it stopped (its saved config is used).
-    #[arg(long, conflicts_with_all = ["config", "data", "out", "supervision", "backend", "adapter", "threads"])]
+    #[arg(long, conflicts_with_all = ["config", "data", "out", "supervision", "backend", "adapter", "threads", "people"])]
     pub resume: Option<PathBuf>,
     /// Only log lines, no progress bars.
     #[arg(long)]
@@ -71,6 +75,9 @@ pub fn run(args: Args) -> Result<()> {
                 cfg.data.source = Source::Panoptic;
                 cfg.data.path = data.clone();
                 cfg.validate()?;
+            }
+            if let Some(p) = args.people {
+                cfg.data.people = p;
             }
             let out = args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
             let opts = TrainOptions { out, resume: false, progress: true, bars, stop_after_steps: None };

@@ -1,20 +1,25 @@
 //! `mvlift triangulate --data DIR --out DIR`: triangulates every frame of a dataset from its 2D
 //! detections and writes the result in the Panoptic 3D format (cm), one folder per sequence:
 //! `<out>/<seq>/hdPose3d_stage1_coco19/body3DScene_%08d.json` (and `hdHand3d/` with hands), a
-//! drop-in ground truth; with `--format trc --fps F [--y-up]`, one `<out>/<seq>.trc` per sequence
-//! instead, as pose2sim writes them (see [`crate::triangulate::trc`]). Prints the error against
-//! the dataset's own 3D truth when it has one.
+//! drop-in ground truth, one body per person with the person's id; with `--format trc --fps F
+//! [--y-up]`, one TRC per person instead, as pose2sim writes them (see
+//! [`crate::triangulate::trc`]): `<out>/<seq>_P<id>.trc`, or `<out>/<seq>.trc` with
+//! `--people one`. Prints the error against the dataset's own 3D truth when it has one.
 //!
 //! Output is written to `<out>.tmp-<pid>` and renamed to `<out>` at the end, so an interrupted
 //! run never leaves a folder that looks complete.
 
 use anyhow::{bail, Context};
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::data::cache::{load_cached, CacheStatus};
 use crate::data::layout::load_dataset;
-use crate::data::panoptic::{write_body3d, write_hands3d, CameraSelection, DataFormat, LoadOptions, LoadReport};
+use crate::associate::People;
+use crate::data::frame::{Pose3d, Sequence};
+use crate::data::panoptic3d::{write_bodies3d, write_people_hands3d};
+use crate::data::panoptic::{CameraSelection, DataFormat, LoadOptions, LoadReport};
 use crate::keypoint_sets::KeypointSet;
 use crate::skeleton::SkeletonKind;
 use crate::triangulate::trc::trc_text;
@@ -53,9 +58,13 @@ pub struct Args {
     /// `hd`, or a comma-separated list of HD camera names.
     #[arg(long, default_value = "hd")]
     pub cameras: CameraSelection,
-    /// Fewest views per joint (and per frame).
+    /// Fewest views per joint (and per person).
     #[arg(long, default_value_t = 2)]
     pub min_views: usize,
+    /// `all`: everyone seen by two cameras, each with an id stable over the sequence; `one`: the
+    /// subject only (the person whose joints were seen inside the images most often).
+    #[arg(long, value_enum, default_value_t = People::All)]
+    pub people: People,
     /// Skip frames with bad files (each is reported) instead of failing.
     #[arg(long)]
     pub skip_bad_frames: bool,
@@ -144,6 +153,7 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         cameras: args.cameras.clone(),
         min_views: args.min_views,
         skip_bad_frames: args.skip_bad_frames,
+        people: args.people,
         ..LoadOptions::default()
     };
     let tri = TriangulateOptions { min_views: args.min_views, outlier_px: args.outlier_px, ..TriangulateOptions::default() };
@@ -159,7 +169,7 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         None => load_dataset(&args.data, &opts).with_context(|| format!("loading {}", args.data.display()))?,
     };
     if data.num_frames() == 0 {
-        bail!("{}: no frame has {} or more views of the subject", args.data.display(), args.min_views);
+        bail!("{}: no one is seen by {} or more views in any frame", args.data.display(), args.min_views);
     }
     let t0 = Instant::now();
     let triangulation = triangulate_dataset(&mut data, &tri);
@@ -173,20 +183,30 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     for seq in &data.sequences {
         let dir = tmp.join(&seq.name);
         if args.format == OutputFormat::Trc {
-            let file = format!("{}.trc", seq.name);
-            std::fs::write(tmp.join(&file), trc_text(seq, &names, fps, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
+            for (person, track) in people_of(seq) {
+                let file = match args.people {
+                    People::One => format!("{}.trc", seq.name),
+                    People::All => format!("{}_P{person}.trc", seq.name),
+                };
+                std::fs::write(tmp.join(&file), trc_text(&track, &names, fps, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
+            }
         }
         for f in &seq.frames {
             let pose = f.triangulated.as_ref().expect("triangulated above");
             done += pose.weight.iter().filter(|&&w| w > 0.0).count();
             total += pose.len();
             frames_written += 1;
-            if args.format == OutputFormat::Trc {
-                continue;
-            }
-            write_body3d(&dir.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{:08}.json", f.frame)), pose)?;
+        }
+        if args.format == OutputFormat::Trc {
+            continue;
+        }
+        // the frames are in (frame, person) order: one file per frame number, a body per person
+        for same in seq.frames.chunk_by(|a, b| a.frame == b.frame) {
+            let n = same[0].frame;
+            let bodies: Vec<(i64, &Pose3d)> = same.iter().map(|f| (f.person as i64, f.triangulated.as_ref().expect("triangulated above"))).collect();
+            write_bodies3d(&dir.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{n:08}.json")), &bodies)?;
             if data.skeleton.has_hands() {
-                write_hands3d(&dir.join("hdHand3d").join(format!("handRecon3D_hd{:08}.json", f.frame)), pose)?;
+                write_people_hands3d(&dir.join("hdHand3d").join(format!("handRecon3D_hd{n:08}.json")), &bodies)?;
             }
         }
     }
@@ -204,6 +224,14 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         error: error_vs_truth(&data),
         joint_names: data.skeleton.skeleton().joints,
     })
+}
+
+/// Each person of `seq` with the sequence of their own frames (for one TRC file each).
+fn people_of(seq: &Sequence) -> Vec<(u32, Sequence)> {
+    let ids: BTreeSet<u32> = seq.frames.iter().map(|f| f.person).collect();
+    ids.into_iter()
+        .map(|p| (p, Sequence { name: seq.name.clone(), cameras: Vec::new(), frames: seq.frames.iter().filter(|f| f.person == p).cloned().collect() }))
+        .collect()
 }
 
 fn check_out(out: &Path) -> anyhow::Result<()> {

@@ -69,6 +69,8 @@ pub use crate::skeleton::SkeletonKind;
 pub use crate::data::calibration::CameraSelection;
 /// `[data] format` (the layout of `data.path`) and `keypoints` (the detector's keypoint set).
 pub use crate::{data::panoptic::DataFormat, keypoint_sets::KeypointSet};
+/// `[data] people`: everyone, or one subject per sequence.
+pub use crate::associate::People;
 /// `[data.synth] rig` and `[data] cross_rig`: which synthetic rig.
 pub use crate::data::synth::RigKind;
 
@@ -88,6 +90,10 @@ pub struct DataConfig {
     pub cameras: CameraSelection,
     /// Skip a frame whose files are bad (each is counted and reported) instead of failing.
     pub skip_bad_frames: bool,
+    /// `"all"`: everyone seen by two cameras is a sample of each frame they are in, with an id
+    /// stable over the sequence; `"one"`: one subject per sequence, the person whose joints were
+    /// seen inside the images most often (`mvlift::associate::subject`).
+    pub people: People,
     /// V: views per frame in a batch (16 in the paper); a frame with fewer views is masked.
     pub views_per_frame: usize,
     /// F: frames per batch (8 in the paper).
@@ -143,6 +149,9 @@ pub struct SynthSection {
     pub rare_poses: f64,
     /// Multiplier of the default OpenPose-like detector noise (0 = noise-free detections).
     pub noise_scale: f64,
+    /// People in every sequence, 1 to 4: the subject and others moving around each other,
+    /// occluding each other, with a poster or a reflection now and then (docs/synthetic.md).
+    pub people: usize,
 }
 
 /// Which loss trains the network: `"weak"` (the paper's method) or `"strong"` (the baseline).
@@ -267,6 +276,7 @@ impl Default for DataConfig {
             skeleton: SkeletonKind::Body,
             cameras: CameraSelection::default(),
             skip_bad_frames: false,
+            people: People::All,
             views_per_frame: 8,
             frames_per_batch: 8,
             split: SplitConfig::default(),
@@ -301,6 +311,7 @@ impl Default for SynthSection {
             mocap_fraction: 0.5,
             rare_poses: 0.0,
             noise_scale: 1.0,
+            people: 1,
         }
     }
 }

@@ -131,9 +131,10 @@ pub struct LoadReport {
     pub truth_missing: usize,
     /// Kept samples whose frame has 3D bodies, none of them matched to the sample's person.
     pub truth_unmatched: usize,
-    /// 3D truth bodies of kept frames matched to no person (with `people = "one"`, everyone else).
-    #[serde(default)]
-    pub truth_bodies_unmatched: usize,
+    /// Per sequence, the 3D truth bodies of kept frames matched to no person (with
+    /// `people = "one"`, everyone but the subject).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub truth_bodies_unmatched: BTreeMap<String, usize>,
     /// Per camera name, over every file read (all people): reported keypoints read as missing
     /// because a coordinate was exactly 0 (edge-clamped) or they lay outside the image.
     pub dropped_keypoints: BTreeMap<String, DroppedKeypoints>,
@@ -164,7 +165,7 @@ impl LoadReport {
         self.merged_joints += o.merged_joints;
         self.truth_missing += o.truth_missing;
         self.truth_unmatched += o.truth_unmatched;
-        self.truth_bodies_unmatched += o.truth_bodies_unmatched;
+        self.truth_bodies_unmatched.extend(o.truth_bodies_unmatched);
         for (cam, d) in o.dropped_keypoints {
             self.dropped_keypoints.entry(cam).or_default().add(d);
         }
@@ -202,7 +203,9 @@ impl fmt::Display for LoadReport {
         write!(
             f,
             "  truth: {} samples without a 3D file, {} without a matching body; {} bodies matched to no one",
-            self.truth_missing, self.truth_unmatched, self.truth_bodies_unmatched
+            self.truth_missing,
+            self.truth_unmatched,
+            self.truth_bodies_unmatched.values().sum::<usize>()
         )?;
         let dropped: Vec<String> = self
             .dropped_keypoints
@@ -376,7 +379,10 @@ pub fn assemble_sequence(
         }
         frames.push(f);
     }
-    report.truth_bodies_unmatched = bodies_left.values().sum();
+    let unmatched: usize = bodies_left.values().sum();
+    if unmatched > 0 {
+        report.truth_bodies_unmatched.insert(name.clone(), unmatched);
+    }
     report.frames = frames.len();
     Ok((Sequence { name, cameras, frames }, report))
 }

@@ -131,68 +131,87 @@ pub fn read_hands(path: &Path) -> Result<Vec<Hands3d>> {
         .collect()
 }
 
-/// Writes one body as Panoptic `body3DScene_%08d.json` (coco19 order, cm, `id` 0): a drop-in
-/// replacement for the dataset's 3D truth. `pose` is COCO-18 first (18 or 60 joints, world mm).
-/// BodyCenter, which COCO-18 lacks, is the midpoint of the hips when both are present. A
-/// missing joint is written `0, 0, 0, -1`; a present one has its weight as confidence (for a
-/// triangulated pose, the triangulation's own confidence), so that, as in Panoptic's files, a
-/// weight of 0.1 or less reads back as missing ([`MIN_CONFIDENCE_3D`]).
+/// Writes one body as Panoptic `body3DScene_%08d.json` (`id` 0): [`write_bodies3d`] of one.
 pub fn write_body3d(path: &Path, pose: &Pose3d) -> Result<()> {
-    if pose.len() < BODY_JOINTS {
-        return Err(Error::shape("body pose", &[BODY_JOINTS], &[pose.len()]));
-    }
+    write_bodies3d(path, &[(0, pose)])
+}
+
+/// Writes the bodies of one frame as Panoptic `body3DScene_%08d.json` (coco19 order, cm), each
+/// with its `id`: a drop-in replacement for the dataset's 3D truth. Each pose is COCO-18 first
+/// (18 or 60 joints, world mm). BodyCenter, which COCO-18 lacks, is the midpoint of the hips when
+/// both are present. A missing joint is written `0, 0, 0, -1`; a present one has its weight as
+/// confidence (for a triangulated pose, the triangulation's own confidence), so that, as in
+/// Panoptic's files, a weight of 0.1 or less reads back as missing ([`MIN_CONFIDENCE_3D`]).
+pub fn write_bodies3d(path: &Path, bodies: &[(i64, &Pose3d)]) -> Result<()> {
     let map = coco19_to_coco18();
-    let mut joints19 = vec![0.0f64; 76];
-    for q in 0..19 {
-        joints19[4 * q + 3] = -1.0;
-    }
-    let mut put = |q: usize, x: Vec3, w: f32| {
-        let c = x / CM_TO_MM;
-        joints19[4 * q..4 * q + 4].copy_from_slice(&[c.x as f64, c.y as f64, c.z as f64, w.min(1.0) as f64]);
-    };
-    for (k, &q) in map.iter().enumerate() {
-        if pose.has(k) {
-            put(q, pose.joints[k], pose.weight[k]);
+    let mut out = Vec::with_capacity(bodies.len());
+    for &(id, pose) in bodies {
+        if pose.len() < BODY_JOINTS {
+            return Err(Error::shape("body pose", &[BODY_JOINTS], &[pose.len()]));
         }
-    }
-    let (lhip, rhip) = (11, 8); // COCO-18
-    if pose.has(lhip) && pose.has(rhip) {
-        put(2, (pose.joints[lhip] + pose.joints[rhip]) * 0.5, pose.weight[lhip].min(pose.weight[rhip]));
+        let mut joints19 = vec![0.0f64; 76];
+        for q in 0..19 {
+            joints19[4 * q + 3] = -1.0;
+        }
+        let mut put = |q: usize, x: Vec3, w: f32| {
+            let c = x / CM_TO_MM;
+            joints19[4 * q..4 * q + 4].copy_from_slice(&[c.x as f64, c.y as f64, c.z as f64, w.min(1.0) as f64]);
+        };
+        for (k, &q) in map.iter().enumerate() {
+            if pose.has(k) {
+                put(q, pose.joints[k], pose.weight[k]);
+            }
+        }
+        let (lhip, rhip) = (11, 8); // COCO-18
+        if pose.has(lhip) && pose.has(rhip) {
+            put(2, (pose.joints[lhip] + pose.joints[rhip]) * 0.5, pose.weight[lhip].min(pose.weight[rhip]));
+        }
+        out.push(serde_json::json!({"id": id, "joints19": joints19}));
     }
     let json = serde_json::json!({
         "version": 0.7,
         "univTime": -1.0,
         "fpsType": "hd_29_97",
         "source": "mvlift triangulate",
-        "bodies": [{"id": 0, "joints19": joints19}],
+        "bodies": out,
     });
     write_json(path, &json)
 }
 
-/// Writes the hands of a 60-joint pose as Panoptic `handRecon3D_hd%08d.json` (`id` 0, cm); a
-/// hand with no joint present is left out, a missing landmark is written `0, 0, 0`. Each hand's
-/// `averageScore` (21) holds the weights (the triangulation's confidences; 0 where missing), as
-/// Panoptic's hand files carry a score per landmark.
+/// Writes the hands of a 60-joint pose as Panoptic `handRecon3D_hd%08d.json` (`id` 0):
+/// [`write_people_hands3d`] of one.
 pub fn write_hands3d(path: &Path, pose: &Pose3d) -> Result<()> {
-    if pose.len() != BODY_JOINTS + 2 * HAND_JOINTS {
-        return Err(Error::shape("body-and-hands pose", &[BODY_JOINTS + 2 * HAND_JOINTS], &[pose.len()]));
-    }
-    let mut person = serde_json::Map::new();
-    person.insert("id".into(), 0.into());
-    for (offset, key) in [(LEFT_HAND_OFFSET, "left_hand"), (RIGHT_HAND_OFFSET, "right_hand")] {
-        if !(offset..offset + HAND_JOINTS).any(|k| pose.has(k)) {
-            continue;
+    write_people_hands3d(path, &[(0, pose)])
+}
+
+/// Writes the hands of one frame's 60-joint poses as Panoptic `handRecon3D_hd%08d.json` (cm),
+/// each person with its `id`; a hand with no joint present is left out, a missing landmark is
+/// written `0, 0, 0`. Each hand's `averageScore` (21) holds the weights (the triangulation's
+/// confidences; 0 where missing), as Panoptic's hand files carry a score per landmark.
+pub fn write_people_hands3d(path: &Path, people: &[(i64, &Pose3d)]) -> Result<()> {
+    let mut out = Vec::with_capacity(people.len());
+    for &(id, pose) in people {
+        if pose.len() != BODY_JOINTS + 2 * HAND_JOINTS {
+            return Err(Error::shape("body-and-hands pose", &[BODY_JOINTS + 2 * HAND_JOINTS], &[pose.len()]));
         }
-        let landmarks: Vec<f64> = (offset..offset + HAND_JOINTS)
-            .flat_map(|k| {
-                let c = if pose.has(k) { pose.joints[k] / CM_TO_MM } else { Vec3::ZERO };
-                [c.x as f64, c.y as f64, c.z as f64]
-            })
-            .collect();
-        let scores: Vec<f64> = (offset..offset + HAND_JOINTS).map(|k| if pose.has(k) { pose.weight[k].min(1.0) as f64 } else { 0.0 }).collect();
-        person.insert(key.into(), serde_json::json!({ "landmarks": landmarks, "averageScore": scores }));
+        let mut person = serde_json::Map::new();
+        person.insert("id".into(), id.into());
+        for (offset, key) in [(LEFT_HAND_OFFSET, "left_hand"), (RIGHT_HAND_OFFSET, "right_hand")] {
+            if !(offset..offset + HAND_JOINTS).any(|k| pose.has(k)) {
+                continue;
+            }
+            let landmarks: Vec<f64> = (offset..offset + HAND_JOINTS)
+                .flat_map(|k| {
+                    let c = if pose.has(k) { pose.joints[k] / CM_TO_MM } else { Vec3::ZERO };
+                    [c.x as f64, c.y as f64, c.z as f64]
+                })
+                .collect();
+            let scores: Vec<f64> = (offset..offset + HAND_JOINTS).map(|k| if pose.has(k) { pose.weight[k].min(1.0) as f64 } else { 0.0 }).collect();
+            person.insert(key.into(), serde_json::json!({ "landmarks": landmarks, "averageScore": scores }));
+        }
+        out.push(serde_json::Value::Object(person));
     }
-    write_json(path, &serde_json::json!({"version": 0.5, "people": [person]}))
+    write_json(path, &serde_json::json!({"version": 0.5, "people": out}))
 }
 
 fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {

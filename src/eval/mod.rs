@@ -163,6 +163,16 @@ pub struct EvalSummary {
     pub overall: Metrics,
     /// Per sequence, by name.
     pub sequences: BTreeMap<String, Metrics>,
+    /// Per person of the truth (`"<sequence> #<id>"`, the truth body's id) that a predicted
+    /// person was matched to, when the reference is a truth whose bodies carry ids.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub people: BTreeMap<String, Metrics>,
+    /// Views of predicted people matched to no truth body (not in any metric).
+    #[serde(default)]
+    pub unmatched_views: usize,
+    /// Truth bodies in the evaluated frames that no predicted person was matched to.
+    #[serde(default)]
+    pub unmatched_truth: usize,
 }
 
 impl EvalSummary {
@@ -329,6 +339,9 @@ impl Evaluator {
             pck_thresholds_mm: pck_thresholds(),
             overall: all.metrics(),
             sequences: self.sequences.iter().map(|(k, a)| (k.clone(), a.metrics())).collect(),
+            people: BTreeMap::new(),
+            unmatched_views: 0,
+            unmatched_truth: 0,
         }
     }
 }

@@ -1,11 +1,14 @@
 //! Lifting OpenPose detections with a trained checkpoint (`mvlift predict`).
 //!
 //! Every view's 2D pose is lifted alone to a root-relative 3D pose in its camera's frame (mm).
-//! With a Panoptic calibration the 2D is first undistorted with each camera's lens, the subject
-//! is chosen per frame by agreement between views ([`crate::data::subject::choose_subject`]),
-//! its root is triangulated, and the views' lifts are fused in the world frame
-//! ([`fuse::fuse`]: `W_fused = mean_i R_i^T X_i + root`). Without a calibration the 2D is taken
-//! as already undistorted and, per file, the most confident person with a visible root is lifted.
+//! With a Panoptic calibration the 2D is first undistorted with each camera's lens, the people
+//! of each frame are matched across views ([`crate::associate::associate`]) and followed over
+//! the frames (ids from [`crate::associate::track`]), and for every person the root is
+//! triangulated and the views' lifts are fused in the world frame ([`fuse::fuse`]:
+//! `W_fused = mean_i R_i^T X_i + root`); with `people = one` only the subject is kept
+//! ([`crate::associate::subject`]'s rule). Without a calibration the 2D is taken as already
+//! undistorted, people cannot be matched across views, and per file the most confident person
+//! with a visible root is lifted.
 //!
 //! Frames in which no view has the subject's root visible (or, for `pose_scale` input, no view a
 //! measurable pose size) are skipped and counted; so are calibrated frames where no subject is
@@ -18,7 +21,7 @@ pub mod output;
 
 use std::path::{Path, PathBuf};
 
-use glam::{Mat3, Vec2};
+use glam::{Mat3, Vec2, Vec3};
 use rayon::prelude::*;
 
 use crate::camera::Camera;
@@ -26,7 +29,8 @@ use crate::config::BackendKind;
 use crate::data::openpose::{parse_keypoints_as, PersonKeypoints};
 use crate::data::normalize::{InputNorm, Normalizer};
 use crate::data::panoptic::{read_calibration, CameraSelection};
-use crate::data::subject::{assemble, choose_subject, SubjectOptions};
+use crate::associate::{associate, subject_of, view_joints, People, TrackOptions, Tracker};
+use crate::data::subject::SubjectOptions;
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
 use crate::triangulate::TriangulateOptions;
@@ -54,7 +58,10 @@ pub struct PredictOptions {
     pub adapter: Option<String>,
     /// `None`: the checkpoint's `train.threads`.
     pub threads: Option<usize>,
+    /// Everyone (each with an id over the frames), or one subject.
+    pub people: People,
     pub subject: SubjectOptions,
+    pub track: TrackOptions,
     pub triangulate: TriangulateOptions,
 }
 
@@ -69,7 +76,9 @@ impl PredictOptions {
             backend: None,
             adapter: None,
             threads: None,
+            people: People::All,
             subject: SubjectOptions::default(),
+            track: TrackOptions::default(),
             triangulate: TriangulateOptions::default(),
         }
     }
@@ -111,9 +120,16 @@ fn read_people(path: &Path, skeleton: crate::skeleton::SkeletonKind, camera: &Ca
     parse_keypoints_as(&text, path, skeleton, camera, rule).map(|(people, _, _)| people)
 }
 
-/// The views of one frame to lift: (camera slot, detection); or why the frame is skipped.
+/// One person of a frame to lift: its views `(camera slot, detection)` and, when the views were
+/// matched across cameras, the body the association triangulated (for the tracker).
+struct ToLift {
+    views: Vec<(usize, PersonKeypoints)>,
+    body: Option<Vec<Option<Vec3>>>,
+}
+
+/// The people of one frame to lift; or why the frame is skipped.
 enum FrameViews {
-    Views(Vec<(usize, PersonKeypoints)>),
+    People(Vec<ToLift>),
     NoRoot,
     NoSubject,
 }
@@ -127,14 +143,44 @@ fn choose_views(people: Vec<Vec<PersonKeypoints>>, cameras: &[Camera], fuse: boo
     let with_people = people.iter().filter(|p| !p.is_empty()).count();
     if fuse && with_people >= 2 {
         let cams: Vec<&Camera> = cameras.iter().collect();
-        let Some(choice) = choose_subject(&cams, &people, opts) else { return FrameViews::NoSubject };
-        let (views, _) = assemble(&cams, &people, &choice, opts);
-        let views: Vec<_> = views.into_iter().filter(|(_, d)| with_root(d)).collect();
-        return if views.is_empty() { FrameViews::NoRoot } else { FrameViews::Views(views) };
+        let a = associate(&cams, &people, opts);
+        if a.people.is_empty() {
+            return FrameViews::NoSubject;
+        }
+        let found: Vec<ToLift> = a
+            .people
+            .into_iter()
+            .zip(a.views)
+            .map(|(p, views)| ToLift { views: views.into_iter().filter(|(_, d)| with_root(d)).collect(), body: Some(p.body) })
+            .filter(|t| !t.views.is_empty())
+            .collect();
+        return if found.is_empty() { FrameViews::NoRoot } else { FrameViews::People(found) };
     }
     // One camera, or no calibration: each file's most confident person stands alone.
     let views = people.into_iter().enumerate().filter_map(|(c, mut p)| most_confident(&p, with_root).map(|i| (c, p.swap_remove(i)))).collect();
-    FrameViews::Views(views)
+    FrameViews::People(vec![ToLift { views, body: None }])
+}
+
+/// Gives the people of every frame their ids (frames in order): the tracker's where the views
+/// were matched across cameras, else 0; with [`People::One`] only the subject is kept, as 0.
+fn identify(frames: Vec<(u32, Vec<ToLift>)>, people: People, opts: &TrackOptions) -> Vec<(u32, u32, Vec<(usize, PersonKeypoints)>)> {
+    let mut tracker = Tracker::new(opts.clone());
+    let mut out = Vec::new();
+    for (n, found) in frames {
+        let bodies: Vec<Vec<Option<Vec3>>> = found.iter().filter_map(|t| t.body.clone()).collect();
+        let mut ids = if bodies.len() == found.len() { tracker.step(n, &bodies) } else { vec![0; found.len()] };
+        let mut people: Vec<(u32, Vec<(usize, PersonKeypoints)>)> = ids.drain(..).zip(found).map(|(id, t)| (id, t.views)).collect();
+        people.sort_by_key(|p| p.0);
+        out.extend(people.into_iter().map(|(id, v)| (n, id, v)));
+    }
+    if people == People::One {
+        let score = |v: &[(usize, PersonKeypoints)]| v.iter().map(|(_, d)| view_joints(&d.vis)).sum::<usize>();
+        if let Some(subject) = subject_of(out.iter().map(|(_, id, v)| (*id, score(v)))).map(|s| s.person) {
+            out.retain(|(_, id, _)| *id == subject);
+            out.iter_mut().for_each(|p| p.1 = 0);
+        }
+    }
+    out
 }
 
 /// Lifts every frame of `opts.openpose` (see the module docs).
@@ -211,30 +257,32 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
         _ => "no view has the subject's root (Neck) visible",
     };
     let mut skipped = Vec::new();
-    let mut chosen: Vec<(u32, Vec<(usize, PersonKeypoints)>)> = Vec::new();
+    let mut found: Vec<(u32, Vec<ToLift>)> = Vec::new();
     for (&n, frame_people) in numbers.iter().zip(people) {
         match choose_views(frame_people, &cameras, fuse, &lifter.saved.norm, &opts.subject) {
-            FrameViews::Views(v) => chosen.push((n, v)),
+            FrameViews::People(p) => found.push((n, p)),
             FrameViews::NoRoot => {
                 counts.skipped_no_root += 1;
                 skipped.push(SkippedFrame { frame: n, reason: no_root_reason.into() });
             }
             FrameViews::NoSubject => {
                 counts.skipped_no_subject += 1;
-                skipped.push(SkippedFrame { frame: n, reason: "no subject agreed on by two calibrated views".into() });
+                skipped.push(SkippedFrame { frame: n, reason: "no one agreed on by two calibrated views".into() });
             }
         }
     }
+    let chosen = identify(found, opts.people, &opts.track);
+    counts.people = chosen.iter().map(|(_, id, _)| *id).collect::<std::collections::BTreeSet<_>>().len();
 
     let views: Vec<View2d> = chosen
         .iter()
-        .flat_map(|(_, v)| v.iter().map(|(c, d)| View2d { joints: &d.joints, vis: &d.vis, intrinsics: cameras[*c].k }))
+        .flat_map(|(_, _, v)| v.iter().map(|(c, d)| View2d { joints: &d.joints, vis: &d.vis, intrinsics: cameras[*c].k }))
         .collect();
     let lifted = lifter.lift(&views)?; // (N, J, 3)
     let j = lifter.joints();
     let mut frames = Vec::with_capacity(chosen.len());
     let mut at = 0;
-    for (n, views) in &chosen {
+    for (n, person, views) in &chosen {
         let poses: Vec<&[f32]> = (0..views.len()).map(|k| &lifted[(at + k) * 3 * j..(at + k + 1) * 3 * j]).collect();
         at += views.len();
         let root_world = if fuse {
@@ -254,6 +302,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
         counts.views_lifted += views.len();
         frames.push(FramePrediction {
             frame: *n,
+            person: *person,
             views: views
                 .iter()
                 .zip(&poses)

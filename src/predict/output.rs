@@ -34,10 +34,14 @@ pub struct Prediction {
     pub notes: Vec<String>,
 }
 
-/// One frame's results.
+/// One person's results in one frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FramePrediction {
     pub frame: u32,
+    /// The person's id, stable over the frames (0 with `people = one` or without a calibration);
+    /// a frame number with several people has one entry per person, in id order.
+    #[serde(default)]
+    pub person: u32,
     /// Every lifted view.
     pub views: Vec<ViewPrediction>,
     /// The triangulated root, world mm (with a calibration and two views seeing the root).
@@ -70,14 +74,17 @@ pub struct Counts {
     pub files: usize,
     /// Frame numbers seen in any camera.
     pub frames_seen: usize,
-    /// Frames written (at least one view lifted).
+    /// Entries written (a person of a frame with at least one view lifted).
     pub frames_written: usize,
+    /// Distinct people written.
+    #[serde(default)]
+    pub people: usize,
     /// Frames with a fused world pose.
     pub frames_fused: usize,
     /// Frames skipped because no view had the subject's root (Neck) visible (for `pose_scale`
     /// input: visible and with a measurable pose size).
     pub skipped_no_root: usize,
-    /// Frames skipped because no subject was agreed on by two calibrated views.
+    /// Frames skipped because no one was agreed on by two calibrated views.
     pub skipped_no_subject: usize,
     /// Written frames without a fused pose (the root was not triangulated).
     pub not_fused: usize,

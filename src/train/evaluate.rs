@@ -41,6 +41,9 @@ pub fn evaluate(
 ) -> Result<Evaluation> {
     let names: Vec<&str> = skeleton.joints.iter().map(|s| s.as_str()).collect();
     let mut ev = Evaluator::new(&names, skeleton.root)?;
+    // the same metrics per person of the truth, keyed "<sequence> #<truth id>"
+    let mut people = Evaluator::new(&names, skeleton.root)?;
+    let mut unmatched_views = 0;
     let batcher = Batcher::new(data, frames, 1, batch_frames, 0, norm, visibility_flags)?;
     let reference = want.given(has_truth(data, frames));
     let j = norm.joints;
@@ -55,6 +58,7 @@ pub fn evaluate(
         let (truth, w) = reference_of(&batch, reference);
         for f in 0..batch.frames {
             let seq = &data.sequences[frames[batch.frame_ids[f]].seq].name;
+            let sample = data.get(frames[batch.frame_ids[f]]).0;
             for v in 0..batch.views {
                 let s = f * batch.views + v;
                 if batch.view_mask[s] == 0.0 {
@@ -62,6 +66,13 @@ pub fn evaluate(
                 }
                 let (p, t, ww) = (&pred[s * 3 * j..(s + 1) * 3 * j], &truth[s * 3 * j..(s + 1) * 3 * j], &w[s * j..(s + 1) * j]);
                 ev.add(seq, p, t, ww)?;
+                if reference == Reference::Truth {
+                    match (sample.truth.is_some(), sample.truth_id) {
+                        (true, Some(id)) => people.add(&format!("{seq} #{id}"), p, t, ww)?,
+                        (true, None) => {}
+                        (false, _) => unmatched_views += 1,
+                    }
+                }
                 if v == 0 && batch.frame_ids[f] % stride == 0 && samples.len() < samples_wanted {
                     samples.push(SkeletonFrame {
                         title: format!("{seq} frame {}", data.get(frames[batch.frame_ids[f]]).0.frame),
@@ -73,7 +84,10 @@ pub fn evaluate(
             }
         }
     }
-    Ok(Evaluation { summary: ev.summary(), reference, samples })
+    let mut summary = ev.summary();
+    summary.people = people.summary().sequences;
+    summary.unmatched_views = unmatched_views;
+    Ok(Evaluation { summary, reference, samples })
 }
 
 fn reference_of(batch: &Batch, reference: Reference) -> (&[f32], &[f32]) {

@@ -10,7 +10,7 @@ use crate::config::{Config, Source};
 use crate::data::cache::{load_cached, CacheStatus};
 use crate::data::frame::{Dataset, FrameRef};
 use crate::data::normalize::Normalizer;
-use crate::data::panoptic::LoadOptions;
+use crate::data::panoptic::{LoadOptions, LoadReport};
 use crate::data::split::{split_sequences, Split, SplitSpec};
 use crate::data::synth::{self, RigKind, SynthConfig};
 use crate::data::synth::detector::NoiseConfig;
@@ -27,6 +27,8 @@ pub struct Prepared {
     pub norm: Normalizer,
     /// One line per thing worth telling the user (generated, cached, skipped frames, ...).
     pub notes: Vec<String>,
+    /// What the loader did (counts per sequence where it keeps them).
+    pub report: LoadReport,
 }
 
 /// The synthetic rig's settings for a config's `[data.synth]`.
@@ -54,6 +56,7 @@ pub fn synth_on_rig(cfg: &Config, rig: RigKind) -> SynthConfig {
         cameras: s.cameras,
         hands: cfg.data.skeleton.has_hands(),
         noise,
+        people: s.people,
         ..SynthConfig::quick()
     }
     .with_rig(rig);
@@ -112,7 +115,7 @@ pub fn ensure_generated(scfg: &SynthConfig, dir: &Path, progress: bool, notes: &
     Ok(())
 }
 
-/// The loader's settings for a config's `[data]`: skeleton, cameras, `skip_bad_frames`.
+/// The loader's settings for a config's `[data]`: skeleton, cameras, `skip_bad_frames`, people.
 pub fn load_options(cfg: &Config) -> LoadOptions {
     LoadOptions {
         format: cfg.data.format,
@@ -120,13 +123,14 @@ pub fn load_options(cfg: &Config) -> LoadOptions {
         skeleton: cfg.data.skeleton,
         cameras: cfg.data.cameras.clone(),
         skip_bad_frames: cfg.data.skip_bad_frames,
+        people: cfg.data.people,
         ..LoadOptions::default()
     }
 }
 
 /// Generates (if needed), loads and triangulates the whole dataset of a config; returns it with
-/// the notes worth telling the user.
-pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>)> {
+/// the notes worth telling the user and the load report.
+pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>, LoadReport)> {
     let mut notes = Vec::new();
     let (root, cache_dir) = match cfg.data.source {
         Source::Synthetic => {
@@ -159,12 +163,24 @@ pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>)> 
     if let Some(t) = &report.triangulation {
         notes.push(t.to_string());
     }
-    Ok((data, notes))
+    if report.people > report.sequences || report.others_dropped > 0 {
+        notes.push(people_note(&report));
+    }
+    Ok((data, notes, report))
+}
+
+/// One line on the people the loader kept.
+fn people_note(r: &LoadReport) -> String {
+    let mut s = format!("{} samples of {} people in {} sequences", r.frames, r.people, r.sequences);
+    if r.others_dropped > 0 {
+        s += &format!(" (people = \"one\": {} samples of others left out)", r.others_dropped);
+    }
+    s
 }
 
 /// Generates (if needed), loads, triangulates, splits and normalises.
 pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
-    let (data, notes) = load_all(cfg, progress)?;
+    let (data, notes, report) = load_all(cfg, progress)?;
     let names: Vec<String> = data.sequences.iter().map(|s| s.name.clone()).collect();
     let sp = &cfg.data.split;
     let spec = SplitSpec {
@@ -187,7 +203,7 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
         });
     }
     let norm = Normalizer::fit(&data, &train, cfg.model.input_norm)?;
-    Ok(Prepared { data, split, train, val, test, norm, notes })
+    Ok(Prepared { data, split, train, val, test, norm, notes, report })
 }
 
 /// Beside a Panoptic root, never inside it (the root may be read-only).

@@ -273,3 +273,16 @@ fn rigs_and_cross_rig_parse_and_bad_ones_are_named() {
     assert!(msg.contains("studio4"), "{msg}");
     assert!(Config::from_toml_str("[data.synth]\nrig = \"studio5\"\n").unwrap_err().to_string().contains("studio5"));
 }
+
+#[test]
+fn people_is_everyone_by_default_and_checked() {
+    use mvlift::config::People;
+    assert_eq!(Config::default().data.people, People::All);
+    let c = Config::from_toml_str("[data]\npeople = \"one\"\n[data.synth]\npeople = 3\n").unwrap();
+    assert_eq!((c.data.people, c.data.synth.people), (People::One, 3));
+    assert_eq!(mvlift::train::prepare::synth_config(&c).people, 3);
+    let (key, _) = config_error("[data]\npeople = \"some\"\n");
+    assert!(key.contains("people"), "{key}");
+    let (key, msg) = config_error("[data.synth]\npeople = 5\n");
+    assert_eq!(key, "data.synth.people", "{msg}");
+}

@@ -33,7 +33,8 @@ fn loads_frames_matched_by_number() {
     assert!(seq.frames[0].truth.is_some() && seq.frames[1].truth.is_none() && seq.frames[2].truth.is_some());
     assert_eq!(rep.truth_missing, 1);
     assert_eq!(rep.multi_person_frames, 1);
-    assert_eq!(rep.rejected_views, 0);
+    // detections matched to no one: the other person of frame 0 in 00_02, and frame 3's lone view
+    assert_eq!(rep.rejected_views, 2);
     assert_eq!(rep.frames, 3);
     assert_eq!(rep.views, 4 + 4 + 3);
 }

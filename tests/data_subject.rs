@@ -1,40 +1,17 @@
-//! Choosing the subject among several detected people by agreement between views.
+//! Choosing the subject among several detected people by agreement between views, and matching
+//! everyone across views (`mvlift::associate`).
 
-use glam::{Mat3, Vec2, Vec3};
+mod common;
+
+use common::ring::{person, pixels, ring, J};
+use glam::{Vec2, Vec3};
 use mvlift::camera::Camera;
 use mvlift::data::openpose::PersonKeypoints;
 use mvlift::data::subject::{assemble, choose_subject, SubjectOptions};
 
-const J: usize = 18;
-
-fn ring(n: usize) -> Vec<Camera> {
-    (0..n)
-        .map(|i| {
-            let a = i as f32 / n as f32 * std::f32::consts::TAU;
-            let c = Vec3::new(3200.0 * a.cos(), -1600.0, 3200.0 * a.sin());
-            let z = (Vec3::new(0.0, -1000.0, 0.0) - c).normalize();
-            let x = Vec3::Y.cross(z).normalize();
-            let y = z.cross(x);
-            let r = Mat3::from_cols(x, y, z).transpose();
-            let rr = [r.row(0).to_array(), r.row(1).to_array(), r.row(2).to_array()];
-            Camera::from_rows(format!("00_{i:02}"), [[1500.0, 0.0, 960.0], [0.0, 1500.0, 540.0], [0.0, 0.0, 1.0]], rr, (-(r * c)).to_array(), [0.0; 5], [1920, 1080])
-        })
-        .collect()
-}
-
-/// A standing person at `(x, z)` on the floor, 18 joints, world mm.
-fn person(x: f32, z: f32) -> Vec<Vec3> {
-    (0..J).map(|j| Vec3::new(x + 20.0 * (j as f32 - 9.0), -1700.0 + 95.0 * j as f32, z + 7.0 * (j % 3) as f32)).collect()
-}
-
 /// The detection of `body` in `cam`, with a deterministic pseudo-noise of about `noise` px.
 fn detect(cam: &Camera, body: &[Vec3], noise: f32, salt: usize) -> PersonKeypoints {
-    let joints = body
-        .iter()
-        .enumerate()
-        .map(|(j, &p)| cam.project_pinhole(p).unwrap() + noise * Vec2::new(((j * 7 + salt) as f32).sin(), ((j * 3 + salt * 5) as f32).cos()))
-        .collect();
-    PersonKeypoints { joints, vis: vec![0.8; J] }
+    PersonKeypoints { joints: pixels(cam, body, noise, salt), vis: vec![0.8; J] }
 }
 
 #[test]
@@ -156,4 +133,59 @@ fn a_split_detection_is_merged_back_and_a_bystander_is_not() {
     assert_eq!(d2, &whole, "camera 2 reassembled");
     let (_, d4) = views.iter().find(|(c, _)| *c == 4).unwrap();
     assert_eq!(d4.vis[12], 0.0, "nothing taken from the bystander");
+}
+
+#[test]
+fn associate_finds_everyone_in_any_order() {
+    use mvlift::associate::associate;
+    // three people in 8 cameras, each camera's detections in its own order; person 2 is not
+    // detected by cameras 1 and 5
+    let cams = ring(8);
+    let bodies = [person(-500.0, 0.0), person(400.0, 350.0), person(300.0, -600.0)];
+    let mut labels = Vec::new();
+    let people: Vec<Vec<PersonKeypoints>> = cams
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let mut order: Vec<usize> = (0..3).filter(|&k| !(k == 2 && (i == 1 || i == 5))).collect();
+            let n = order.len();
+            order.rotate_left(i % n);
+            labels.push(order.clone());
+            order.iter().map(|&k| detect(c, &bodies[k], 6.0, i * 3 + k)).collect()
+        })
+        .collect();
+    let refs: Vec<&Camera> = cams.iter().collect();
+    let a = associate(&refs, &people, &SubjectOptions::default());
+    assert_eq!(a.people.len(), 3);
+    assert_eq!(a.unassigned, 0);
+    let mut seen = Vec::new();
+    for p in &a.people {
+        let who: Vec<usize> = p.chosen.iter().enumerate().filter_map(|(c, q)| q.map(|q| labels[c][q])).collect();
+        assert!(who.iter().all(|&k| k == who[0]), "one association mixes people {who:?}");
+        assert_eq!(who.len(), if who[0] == 2 { 6 } else { 8 });
+        assert!((p.body[1].unwrap() - bodies[who[0]][1]).length() < 60.0);
+        seen.push(who[0]);
+    }
+    seen.sort();
+    assert_eq!(seen, [0, 1, 2]);
+}
+
+#[test]
+fn a_view_labelled_left_for_right_is_taken_flipped() {
+    use mvlift::associate::{associate, flip::flipped};
+    // camera 3 labels the whole person left for right (OpenPose's front/back confusion): the
+    // per-frame choice takes it as it is, with a body bent towards it; the association takes it
+    // flipped back
+    let cams = ring(6);
+    let s = person(0.0, 0.0);
+    let mut people: Vec<Vec<PersonKeypoints>> = cams.iter().enumerate().map(|(i, c)| vec![detect(c, &s, 4.0, i)]).collect();
+    let right = people[3][0].clone();
+    people[3][0] = flipped(&right);
+    let refs: Vec<&Camera> = cams.iter().collect();
+    let opts = SubjectOptions::default();
+    assert_eq!(choose_subject(&refs, &people, &opts).unwrap().chosen[3], Some(0));
+    let a = associate(&refs, &people, &opts);
+    assert_eq!((a.people.len(), a.flipped), (1, 1));
+    let (_, v3) = a.views[0].iter().find(|(c, _)| *c == 3).unwrap();
+    assert_eq!(v3, &right);
 }

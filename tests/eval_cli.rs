@@ -62,6 +62,7 @@ fn json_summary_is_written_and_parses() {
         checkpoint: t.checkpoint.clone(),
         split: "train".into(),
         data: None,
+        people: None,
         backend: mvlift::commands::backend_args::BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() },
         json: Some(path.clone()),
         quiet: true,

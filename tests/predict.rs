@@ -20,6 +20,9 @@ use predict_fixture::{body_hands_checkpoint, sequence_inputs, sequences, trained
 fn options(checkpoint: &Path, openpose: &Path, calibration: Option<&Path>) -> PredictOptions {
     let mut o = PredictOptions::new(checkpoint, openpose, calibration.map(Path::to_path_buf));
     o.backend = Some(BackendKind::Cpu);
+    // the subject only: these tests follow one person (the rig adds a bystander now and then;
+    // `everyone_is_lifted_with_an_id` below lifts everyone)
+    o.people = mvlift::associate::People::One;
     o
 }
 
@@ -90,7 +93,7 @@ fn output_is_written_atomically_and_parses() {
     let (openpose, calibration) = sequence_inputs(seq);
     let dir = scratch("out");
     let out = dir.join("pred.json");
-    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(openpose), calibration: Some(calibration), data: None, keypoints: None, out: out.clone(), backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() } };
+    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(openpose), calibration: Some(calibration), people: mvlift::associate::People::All, data: None, keypoints: None, out: out.clone(), backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() } };
     cmd::run(args).unwrap();
     let p = Prediction::read(&out).unwrap();
     assert_eq!(p.joint_names.len(), 18);
@@ -145,12 +148,12 @@ fn a_camera_missing_from_the_calibration_is_named_and_no_output_is_left() {
     let bad = dir.join("calibration_bad.json");
     std::fs::write(&bad, calib.to_string()).unwrap();
     let out = dir.join("pred.json");
-    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(openpose), calibration: Some(bad), data: None, keypoints: None, out: out.clone(), backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() } };
+    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(openpose), calibration: Some(bad), people: mvlift::associate::People::All, data: None, keypoints: None, out: out.clone(), backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() } };
     let e = format!("{:#}", cmd::run(args).unwrap_err());
     assert!(e.contains("`00_03`") && e.contains("calibration_bad.json") && e.contains("hd_00_03"), "{e}");
     assert!(!out.exists());
     // an output folder that does not exist is named before any work is done
-    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(dir.clone()), calibration: None, data: None, keypoints: None, out: dir.join("nope/pred.json"), backend: BackendArgs::default() };
+    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(dir.clone()), calibration: None, people: mvlift::associate::People::All, data: None, keypoints: None, out: dir.join("nope/pred.json"), backend: BackendArgs::default() };
     let e = format!("{:#}", cmd::run(args).unwrap_err());
     assert!(e.contains("--out") && e.contains("does not exist"), "{e}");
 }
@@ -251,4 +254,38 @@ fn gpu_lifts_match_the_cpu_reference() {
     // f32 matrix products summed in another order: ~1e-6 relative in the normalised output,
     // times sigma_X of a few hundred mm gives errors of a few 1e-4 mm; 1e-2 mm leaves room.
     mvlift::tolerance::assert_close("pose_camera (gpu vs cpu)", &flat(&gpu), &flat(&cpu), mvlift::tolerance::Tolerance::new(1e-2, 1e-4));
+}
+
+#[test]
+fn everyone_is_lifted_and_fused_with_an_id() {
+    use mvlift::data::synth::{generate, SynthConfig};
+    let t = trained("predict");
+    // a crowd of three on the tiny model's six cameras (its own body skeleton, no hands)
+    let mut cfg = SynthConfig { subjects: 1, frames_per_sequence: 10, cameras: 6, people: 3, hands: false, ..SynthConfig::tiny() };
+    cfg.motion.mocap = 0.0;
+    cfg.motion.procedural = 1.0;
+    cfg.crowd.poster = 0.0;
+    let dir = scratch("crowd");
+    generate(&cfg, &dir.join("d"), false).unwrap();
+    let seq = dir.join("d/synth_s00_m0");
+    let (openpose, calibration) = sequence_inputs(&seq);
+    let mut o = options(&t.checkpoint, &openpose, Some(&calibration));
+    o.people = mvlift::associate::People::All;
+    let p = predict(&o).unwrap();
+    assert_eq!(p.counts.people, 3, "{:?}", p.counts);
+    assert_eq!(p.frames.len(), 30, "three people in each of ten frames");
+    // every person's fused root is one of the truth's people, and each id stays with one of them
+    let mut owner: std::collections::BTreeMap<u32, usize> = std::collections::BTreeMap::new();
+    for f in &p.frames {
+        let root = Vec3::from(f.root_world.unwrap());
+        let bodies = read_bodies(&seq.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{:08}.json", f.frame))).unwrap();
+        let (k, d) = bodies.iter().enumerate().map(|(k, b)| (k, (b.pose.joints[1] - root).length())).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+        assert!(d < 80.0, "frame {} person {}: root {d} mm from the nearest truth", f.frame, f.person);
+        assert_eq!(*owner.entry(f.person).or_insert(k), k, "id {} changed hands", f.person);
+    }
+    // one subject: one entry a frame
+    o.people = mvlift::associate::People::One;
+    let one = predict(&o).unwrap();
+    assert_eq!((one.frames.len(), one.counts.people), (10, 1));
+    assert!(one.frames.iter().all(|f| f.person == 0));
 }

@@ -345,3 +345,109 @@ fn occlusion_is_depth_ordered_the_head_hides_the_nose_from_behind() {
     // from behind it is hidden (missing with p = 0.35, else reported as a guess)
     assert!(fr > 0.9 && br < 0.8 && fr - br > 0.2, "front {fr}, behind {br}");
 }
+
+/// A crowd of `people` on the tiny preset's size, procedural motion only.
+fn crowd_config(people: usize) -> SynthConfig {
+    let mut cfg = SynthConfig { subjects: 2, frames_per_sequence: 20, cameras: 8, people, ..SynthConfig::tiny() };
+    cfg.motion.mocap = 0.0;
+    cfg.motion.procedural = 1.0;
+    cfg
+}
+
+#[test]
+fn crowds_hold_every_person_with_an_id_in_no_order_and_alone_copies() {
+    use mvlift::data::panoptic::read_bodies;
+    use mvlift::data::synth::crowd::build_crowd;
+    use mvlift::data::synth::generate::frame_detections_labelled;
+    let dir = scratch("crowd");
+    let mut cfg = crowd_config(3);
+    cfg.crowd.alone = true;
+    cfg.crowd.poster = 1.0;
+    let s = generate(&cfg, &dir.join("d"), false).unwrap();
+    // 2 scenes and 3 lone copies of each
+    let names: Vec<&str> = s.sequences.iter().map(|q| q.name.as_str()).collect();
+    assert_eq!(names, ["synth_s00_m0", "synth_s00_m0_p0", "synth_s00_m0_p1", "synth_s00_m0_p2", "synth_s01_m0", "synth_s01_m0_p0", "synth_s01_m0_p1", "synth_s01_m0_p2"]);
+    let crowd = read_bodies(&dir.join("d/synth_s00_m0/hdPose3d_stage1_coco19/body3DScene_00000007.json")).unwrap();
+    assert_eq!(crowd.iter().map(|b| b.id).collect::<Vec<_>>(), [Some(0), Some(1), Some(2)]);
+    let alone = read_bodies(&dir.join("d/synth_s00_m0_p2/hdPose3d_stage1_coco19/body3DScene_00000007.json")).unwrap();
+    assert_eq!(alone.len(), 1);
+    assert_eq!(alone[0], crowd[2], "the person alone is the crowd's person 2");
+    // people walk around each other: pelvises (hips' midpoint) stay apart
+    let mid = |b: &mvlift::data::panoptic::Body3d| (b.pose.joints[8] + b.pose.joints[11]) * 0.5;
+    for (a, b) in [(0, 1), (0, 2), (1, 2)] {
+        assert!((mid(&crowd[a]) - mid(&crowd[b])).length() > 400.0);
+    }
+    // labels: everyone in most views, in varying order, and every camera's poster
+    let clips = clips_for(&cfg).unwrap();
+    let truth = build_crowd(&cfg, &clips, 0, 0);
+    let (hd, _) = rig_for(&cfg, 0, 0);
+    let mut stats = DetectorStats::default();
+    let (mut first, mut posters, mut views) = (std::collections::BTreeSet::new(), 0, 0);
+    for f in 0..cfg.frames_per_sequence {
+        for dets in frame_detections_labelled(&cfg, &hd, &truth, 0, 0, f, &mut stats) {
+            views += dets.iter().filter(|(_, l)| matches!(l, Label::Person(_))).count();
+            posters += dets.iter().filter(|(_, l)| *l == Label::Spurious).count();
+            if let Some((_, l)) = dets.first() {
+                first.insert(format!("{l:?}"));
+            }
+        }
+    }
+    assert!(views > 3 * 8 * 20 * 8 / 10, "{views} person-views");
+    assert!(first.len() >= 3, "every person comes first somewhere: {first:?}");
+    assert!(posters >= 20 * 6, "{posters} posters in 8 cameras x 20 frames");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn joints_behind_another_person_are_taken_from_them_at_the_rate_asked() {
+    use mvlift::data::synth::crowd::{build_crowd, crowd_detections};
+    // how many of person k's reported keypoints sit within 3 px of another person's exact
+    // projection of the same joint (where "taken" puts them, with its noise)
+    let count = |taken: f32| {
+        let mut cfg = crowd_config(3);
+        cfg.noise = NoiseConfig::none();
+        cfg.crowd.taken = taken;
+        cfg.crowd.poster = 0.0;
+        cfg.crowd.reflection = 0.0;
+        let truth = build_crowd(&cfg, &[], 0, 0);
+        let (hd, _) = rig_for(&cfg, 0, 0);
+        let map = mvlift::skeleton::coco19_to_coco18();
+        let mut stats = DetectorStats::default();
+        let mut near_other = 0;
+        for f in 0..cfg.frames_per_sequence {
+            let kp = |k: usize| if k == 0 { &truth.subject_kp[f] } else { &truth.crowd[k - 1].1[f] };
+            for (cam, dets) in hd.iter().zip(crowd_detections(&cfg, &hd, &truth, 0, 0, f, &mut stats)) {
+                for (d, l) in dets {
+                    let Label::Person(k) = l else { continue };
+                    for (j, &c) in map.iter().enumerate() {
+                        let [x, y, conf] = d.body[j];
+                        if conf <= 0.0 {
+                            continue;
+                        }
+                        let at = glam::DVec2::new(x as f64, y as f64);
+                        let own = cam.project(kp(k as usize).body[c].as_dvec3()).map(|u| (u.0 - at).length());
+                        let other = (0..3).filter(|&o| o != k as usize).filter_map(|o| cam.project(kp(o).body[c].as_dvec3())).map(|u| (u.0 - at).length()).fold(f64::INFINITY, f64::min);
+                        near_other += (other < 3.0 && own.is_none_or(|e| e > 20.0)) as usize;
+                    }
+                }
+            }
+        }
+        near_other
+    };
+    let (never, always) = (count(0.0), count(1.0));
+    assert_eq!(never, 0);
+    assert!(always > 20, "{always} keypoints taken from the person in front");
+}
+
+#[test]
+fn crowd_settings_are_checked() {
+    let mut cfg = crowd_config(5);
+    assert!(cfg.validate().unwrap_err().to_string().contains("people"));
+    cfg.people = 2;
+    cfg.crowd.taken = 1.5;
+    assert!(cfg.validate().unwrap_err().to_string().contains("crowd.taken"));
+    // a lone subject's config says nothing of crowds (its datasets keep their bytes)
+    let text = serde_json::to_string(&SynthConfig::tiny()).unwrap();
+    assert!(!text.contains("people") && !text.contains("crowd"), "{text}");
+    assert!(serde_json::to_string(&crowd_config(2)).unwrap().contains("\"people\":2"));
+}

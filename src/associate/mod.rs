@@ -26,8 +26,7 @@
 //!    `assign_quantile`, so that a view of someone half hidden behind another person, whose
 //!    hidden joints the detector put on the person in front, still fits its own; a pair at or
 //!    above `agree_px` is never matched, a person or a detection may stay unmatched), each
-//!    person is re-triangulated from the views it got, and this is done twice (once for a person
-//!    alone in the frame). A detection that agrees only with its left and right exchanged
+//!    person is re-triangulated from the views it got, and this is done twice. A detection that agrees only with its left and right exchanged
 //!    (OpenPose's front/back confusion) is taken flipped ([`flip`]). A person left with fewer than two views is dropped, and so is one seen
 //!    by fewer than `min_seen` (a third) of the cameras in whose image their body lies: two
 //!    detections of two different figures in two views can always be read as one body somewhere,
@@ -139,9 +138,10 @@ pub fn associate(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts: &Su
         }
         found.push(Associated { flipped: vec![false; people.len()], chosen: choice.chosen, body: choice.body });
     }
-    // alone, one round gives the subject the views it lacks only flipped
-    let rounds = if found.len() > 1 { 2 } else { 1 };
-    for _ in 0..rounds {
+    // twice, also for one person: peeling may settle on a body bent towards a view labelled
+    // left for right, which the first re-triangulation (by consensus) straightens, and only then
+    // does that view fit flipped rather than as it is
+    for _ in 0..2 {
         found = reassign(cameras, people, &found, opts);
     }
     found.retain(|p| p.views() as f32 >= opts.min_seen * in_view(cameras, &p.body) as f32);

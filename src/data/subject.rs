@@ -1,4 +1,8 @@
-//! Choosing the subject when a camera's OpenPose file holds several people.
+//! Hypotheses of one person among several detected people, by agreement between views: the
+//! search that [`crate::associate`] runs again and again to peel the people of a frame off one
+//! by one ([`choose_among`]), and the per-frame choice of one subject built on it
+//! ([`choose_subject`]; the loader's `people = "one"` chooses per sequence instead,
+//! `mvlift::associate::subject`).
 //!
 //! Detections of the same person agree geometrically across calibrated views; detections of two
 //! people do not. For one frame, a **hypothesis** is a 3D body triangulated (linearly, body joints

@@ -310,16 +310,9 @@ pub fn triangulate_dataset(data: &mut Dataset, opts: &TriangulateOptions) -> Tri
             })
             .collect();
         reports.iter().for_each(|r| report.add(r));
-        // bone lengths are a person's own: their medians are taken per person
-        let mut people: std::collections::BTreeMap<u32, Vec<&mut MultiViewFrame>> = std::collections::BTreeMap::new();
-        for f in seq.frames.iter_mut() {
-            people.entry(f.person).or_default().push(f);
-        }
-        for frames in people.values_mut() {
-            let dropped = plausible::drop_implausible(frames, &bounds);
-            report.implausible += dropped;
-            report.triangulated -= dropped;
-        }
+        let dropped = plausible::drop_implausible_per_person(&mut seq.frames, &bounds);
+        report.implausible += dropped;
+        report.triangulated -= dropped;
     }
     report
 }

@@ -8,6 +8,16 @@ use crate::skeleton::{BONE_RELATIVE_MAX, BONE_SLACK_MM};
 /// bound applies.
 const MIN_FRAMES_FOR_MEDIAN: usize = 5;
 
+/// [`drop_implausible`] for each person of a sequence's `frames` apart: bone lengths are a
+/// person's own, and a child's forearm beside an adult's is not an outlier.
+pub(super) fn drop_implausible_per_person(frames: &mut [MultiViewFrame], bounds: &[((usize, usize), f32)]) -> usize {
+    let mut people: std::collections::BTreeMap<u32, Vec<&mut MultiViewFrame>> = std::collections::BTreeMap::new();
+    for f in frames.iter_mut() {
+        people.entry(f.person).or_default().push(f);
+    }
+    people.values_mut().map(|frames| drop_implausible(frames, bounds)).sum()
+}
+
 /// Drops (weight 0) every joint that makes a bone longer than its limit: the absolute bound of
 /// `bounds`, or `BONE_RELATIVE_MAX` x the bone's median length over `frames` (one person's) +
 /// `BONE_SLACK_MM`.
@@ -82,6 +92,24 @@ mod tests {
         let p = f[3].triangulated.as_ref().unwrap();
         assert!(!p.has(0) && (1..BODY_JOINTS).all(|j| p.has(j)));
         assert!(f.iter().enumerate().all(|(i, fr)| i == 3 || fr.triangulated.as_ref().unwrap().weight.iter().all(|&w| w > 0.0)));
+    }
+
+    #[test]
+    fn medians_are_each_person_s_own() {
+        // person 1 (7 of 20 samples) has forearms (3-4, 6-7) of 250 mm, person 0 of 100 mm:
+        // pooled, the median would be 100 mm and every one of person 1's wrists would go
+        let bounds = SkeletonKind::Body.bone_bounds();
+        let mut f = frames(20);
+        for fr in f.iter_mut().filter(|fr| fr.frame % 3 == 0) {
+            fr.person = 1;
+            let p = fr.triangulated.as_mut().unwrap();
+            for (e, w) in [(3, 4), (6, 7)] {
+                p.joints[w] = p.joints[e] + Vec3::new(0.0, 250.0, 0.0);
+            }
+        }
+        let mut pooled = f.clone();
+        assert_eq!(drop_implausible_per_person(&mut f, &bounds), 0);
+        assert!(drop_implausible(&mut pooled.iter_mut().collect::<Vec<_>>(), &bounds) > 0, "the test needs the pooled median to fail");
     }
 
     #[test]

@@ -3,6 +3,7 @@
 
 pub mod huber;
 pub mod ops;
+pub mod ring;
 
 use std::sync::{Arc, OnceLock};
 

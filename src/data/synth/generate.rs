@@ -260,7 +260,7 @@ impl Scene<'_> {
             }
             let views = match present {
                 None => frame_detections(cfg, hd, truth, s, m, f, &mut stats),
-                Some(ks) => crowd_detections_of(cfg, hd, truth, ks, s, m, f, &mut stats).into_iter().map(|v| v.into_iter().map(|(d, _)| d).collect()).collect(),
+                Some(ks) => unlabelled(crowd_detections_of(cfg, hd, truth, ks, s, m, f, &mut stats)),
             };
             for (dets, cdir) in views.iter().zip(&cam_dirs) {
                 write_file(&cdir.join(format!("{name}_{f:012}_keypoints.json")), &openpose_json(dets, cfg.hands))?;
@@ -296,7 +296,12 @@ pub fn frame_detections(
     f: usize,
     stats: &mut DetectorStats,
 ) -> Vec<Vec<RawDetection>> {
-    frame_detections_labelled(cfg, hd, truth, s, m, f, stats).into_iter().map(|v| v.into_iter().map(|(d, _)| d).collect()).collect()
+    unlabelled(frame_detections_labelled(cfg, hd, truth, s, m, f, stats))
+}
+
+/// Detections without their labels, as the files hold them.
+fn unlabelled(views: Vec<Vec<(RawDetection, Label)>>) -> Vec<Vec<RawDetection>> {
+    views.into_iter().map(|v| v.into_iter().map(|(d, _)| d).collect()).collect()
 }
 
 /// [`frame_detections`], each detection with whom it is of (what a test of the association

@@ -1,0 +1,270 @@
+//! Everyone in the scene, through the loader: people matched across views, tracked with stable
+//! ids, one subject chosen by the rule a confident intruder cannot win, crowd scenes of the
+//! synthetic rig, the cache, the triangulate command's outputs, training samples and per-person
+//! evaluation.
+
+mod common;
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+use common::ring::{person, pixels, ring, J};
+use glam::{Vec2, Vec3};
+use mvlift::associate::People;
+use mvlift::camera::Camera;
+use mvlift::data::cache::{load_cached, CacheStatus};
+use mvlift::data::openpose::PersonKeypoints;
+use mvlift::data::panoptic::{load_dataset, read_bodies, LoadOptions};
+use mvlift::data::subject::{choose_subject, SubjectOptions};
+use mvlift::data::synth::{generate, SynthConfig};
+use mvlift::skeleton::coco19_to_coco18;
+use mvlift::triangulate::{triangulate_dataset, TriangulateOptions};
+
+/// `[x, y, c]` per joint of `body` in `cam`, with a deterministic pseudo-noise of `noise` px.
+fn keypoints(cam: &Camera, body: &[Vec3], noise: f32, salt: usize, c: f32) -> Vec<[f32; 3]> {
+    pixels(cam, body, noise, salt).into_iter().map(|u| [u.x, u.y, c]).collect()
+}
+
+/// Writes a Panoptic sequence folder `dir` (named as its leaf): the calibration of `cams`, and per
+/// frame the OpenPose files `people[f][c]` and a 3D file with `truth[f]` as (id, COCO-18 mm).
+fn write_sequence(dir: &Path, cams: &[Camera], people: &[Vec<Vec<Vec<[f32; 3]>>>], truth: &[Vec<(i64, Vec<Vec3>)>]) {
+    let name = dir.file_name().unwrap().to_str().unwrap();
+    let cameras: Vec<serde_json::Value> = cams
+        .iter()
+        .map(|c| {
+            let t = c.t / 10.0;
+            serde_json::json!({"name": c.name, "type": "hd", "resolution": c.resolution, "panel": 0, "node": 0,
+                "K": c.k_rows().chunks(3).map(|r| r.to_vec()).collect::<Vec<_>>(), "distCoef": [0.0, 0.0, 0.0, 0.0, 0.0],
+                "R": c.r_rows().chunks(3).map(|r| r.to_vec()).collect::<Vec<_>>(), "t": [[t.x], [t.y], [t.z]]})
+        })
+        .collect();
+    std::fs::create_dir_all(dir).unwrap();
+    std::fs::write(dir.join(format!("calibration_{name}.json")), serde_json::json!({"cameras": cameras}).to_string()).unwrap();
+    let map = coco19_to_coco18();
+    for (f, (frame, bodies)) in people.iter().zip(truth).enumerate() {
+        for (c, dets) in frame.iter().enumerate() {
+            let folder = dir.join("openpose").join(format!("hd_{}", cams[c].name));
+            std::fs::create_dir_all(&folder).unwrap();
+            let people: Vec<serde_json::Value> = dets.iter().map(|d| serde_json::json!({"pose_keypoints_2d": d.iter().flatten().collect::<Vec<_>>()})).collect();
+            std::fs::write(folder.join(format!("{name}_{f:012}_keypoints.json")), serde_json::json!({"people": people}).to_string()).unwrap();
+        }
+        let bodies: Vec<serde_json::Value> = bodies
+            .iter()
+            .map(|(id, b)| {
+                let mut j19 = vec![0.0f32; 76];
+                for (k, &q) in map.iter().enumerate() {
+                    j19[4 * q..4 * q + 4].copy_from_slice(&[b[k].x / 10.0, b[k].y / 10.0, b[k].z / 10.0, 1.0]);
+                }
+                serde_json::json!({"id": id, "joints19": j19})
+            })
+            .collect();
+        let d3 = dir.join("hdPose3d_stage1_coco19");
+        std::fs::create_dir_all(&d3).unwrap();
+        std::fs::write(d3.join(format!("body3DScene_{f:08}.json")), serde_json::json!({"bodies": bodies}).to_string()).unwrap();
+    }
+}
+
+/// The intruder scene of issue 24: four cameras; the subject (truth id 3) is seen whole by all
+/// four with a real detector's noise and modest confidence; an intruder (id 7) is seen by all
+/// four too, exactly and at confidence 0.95, but half of their joints lie outside camera 3's
+/// image (written past its right edge; the loader reads them as missing).
+fn intruder_scene(dir: &Path) -> (Vec<Camera>, Vec<Vec<Vec<[f32; 3]>>>) {
+    let cams = ring(4);
+    let frames = 8;
+    let mut people = Vec::new();
+    let mut truth = Vec::new();
+    for f in 0..frames {
+        let (s, o) = (person(10.0 * f as f32, 0.0), person(900.0, -700.0 + 15.0 * f as f32));
+        let views: Vec<Vec<Vec<[f32; 3]>>> = cams
+            .iter()
+            .enumerate()
+            .map(|(c, cam)| {
+                let subject = keypoints(cam, &s, 8.0, c + 10 * f, 0.5);
+                let mut intruder = keypoints(cam, &o, 0.0, 0, 0.95);
+                if c == 3 {
+                    for k in intruder.iter_mut().take(J / 2) {
+                        k[0] = 1970.0 + k[0].abs() % 100.0;
+                    }
+                }
+                // the intruder first, and first in the files' order
+                vec![intruder, subject]
+            })
+            .collect();
+        people.push(views);
+        truth.push(vec![(7, o), (3, s)]);
+    }
+    write_sequence(dir, &cams, &people, &truth);
+    (cams, people.remove(0))
+}
+
+#[test]
+fn a_confident_intruder_partly_outside_one_image_is_not_the_subject() {
+    let dir = common::scratch("people-intruder").join("intruder");
+    let (cams, frame0) = intruder_scene(&dir);
+    // the scene discriminates: choosing per frame by agreement and the smaller error (mvlift's
+    // rule before `people`) takes the intruder, seen by as many cameras and exactly
+    let refs: Vec<&Camera> = cams.iter().collect();
+    let as_loaded: Vec<Vec<PersonKeypoints>> = frame0
+        .iter()
+        .map(|dets| {
+            dets.iter()
+                .map(|d| {
+                    let inside = |k: &[f32; 3]| k[0] < 1920.0;
+                    PersonKeypoints { joints: d.iter().map(|k| if inside(k) { Vec2::new(k[0], k[1]) } else { Vec2::ZERO }).collect(), vis: d.iter().map(|k| if inside(k) { k[2] } else { 0.0 }).collect() }
+                })
+                .collect()
+        })
+        .collect();
+    let old = choose_subject(&refs, &as_loaded, &SubjectOptions::default()).unwrap();
+    assert_eq!(old.chosen, vec![Some(0); 4], "the per-frame choice takes the intruder");
+
+    let one = LoadOptions { people: People::One, ..LoadOptions::default() };
+    let (data, report) = load_dataset(&dir, &one).unwrap();
+    let frames = &data.sequences[0].frames;
+    assert_eq!(frames.len(), 8);
+    assert!(frames.iter().all(|f| f.truth_id == Some(3) && f.person == 0), "{:?}", frames.iter().map(|f| f.truth_id).collect::<Vec<_>>());
+    assert_eq!((report.people, report.others_dropped), (1, 8));
+    assert!(report.dropped_keypoints["00_03"].outside_image >= 8 * J / 2, "{report}");
+
+    // everyone: two people a frame, each with one id over the sequence and their own truth
+    let (data, report) = load_dataset(&dir, &LoadOptions::default()).unwrap();
+    let frames = &data.sequences[0].frames;
+    assert_eq!(frames.len(), 16);
+    assert_eq!(report.people, 2);
+    let ids: BTreeMap<i64, BTreeSet<u32>> = frames.iter().fold(BTreeMap::new(), |mut m, f| {
+        m.entry(f.truth_id.unwrap()).or_default().insert(f.person);
+        m
+    });
+    assert_eq!(ids.len(), 2);
+    assert!(ids.values().all(|p| p.len() == 1), "{ids:?}");
+    // ordered by (frame, person)
+    assert!(frames.windows(2).all(|w| (w[0].frame, w[0].person) < (w[1].frame, w[1].person)));
+    std::fs::remove_dir_all(dir.parent().unwrap()).ok();
+}
+
+/// A tiny crowd: `people` per scene, 8 cameras, procedural motion.
+fn crowd(people: usize, alone: bool) -> SynthConfig {
+    let mut cfg = SynthConfig { subjects: 2, frames_per_sequence: 30, cameras: 8, people, hands: false, ..SynthConfig::tiny() };
+    cfg.motion.mocap = 0.0;
+    cfg.motion.procedural = 1.0;
+    cfg.crowd.alone = alone;
+    cfg
+}
+
+fn generated(tag: &str, cfg: &SynthConfig) -> PathBuf {
+    let dir = common::scratch(tag).join("d");
+    generate(cfg, &dir, false).unwrap();
+    dir
+}
+
+#[test]
+fn crowd_scenes_load_as_everyone_with_stable_ids_and_their_own_truth() {
+    let cfg = crowd(3, false);
+    let dir = generated("people-crowd", &cfg);
+    let (mut data, report) = load_dataset(&dir, &LoadOptions::default()).unwrap();
+    assert_eq!(data.sequences.len(), 2);
+    for seq in &data.sequences {
+        // every person of every frame is a sample, matched to their own truth body
+        let matched: Vec<_> = seq.frames.iter().filter(|f| f.truth_id.is_some()).collect();
+        assert!(matched.len() >= 3 * 30 - 3, "{}: {} of 90 person-frames", seq.name, matched.len());
+        let mut ids: BTreeMap<i64, BTreeSet<u32>> = BTreeMap::new();
+        for f in &matched {
+            ids.entry(f.truth_id.unwrap()).or_default().insert(f.person);
+        }
+        assert_eq!(ids.keys().copied().collect::<Vec<_>>(), [0, 1, 2], "{}", seq.name);
+        assert!(ids.values().all(|p| p.len() == 1), "{}: a person's id changed: {ids:?}", seq.name);
+    }
+    assert_eq!(report.truth_bodies_unmatched.values().sum::<usize>(), 0, "{report}");
+    let tri = triangulate_dataset(&mut data, &TriangulateOptions::default());
+    assert!(tri.triangulated as f64 > 0.97 * tri.joints as f64, "{tri}");
+    let err = mvlift::triangulate::error_vs_truth(&data).unwrap();
+    assert!(err.mean_mm < 35.0, "triangulated {} mm from the truth", err.mean_mm);
+
+    // the cache keeps who is who
+    let cache = dir.parent().unwrap().join("cache");
+    let (built, _, s1) = load_cached(&dir, &LoadOptions::default(), None, &cache).unwrap();
+    let (hit, _, s2) = load_cached(&dir, &LoadOptions::default(), None, &cache).unwrap();
+    assert!(matches!((s1, s2), (CacheStatus::Built(_), CacheStatus::Hit(_))));
+    assert_eq!(built, hit);
+    assert!(hit.sequences[0].frames.iter().any(|f| f.person == 2 && f.truth_id.is_some()));
+    std::fs::remove_dir_all(dir.parent().unwrap()).ok();
+}
+
+#[test]
+fn triangulate_writes_a_body_per_person_and_a_trc_per_person() {
+    use mvlift::commands::triangulate::{execute, Args, OutputFormat};
+    let cfg = crowd(2, false);
+    let dir = generated("people-tri", &cfg);
+    let out = dir.parent().unwrap().join("out");
+    let mut args = Args {
+        data: dir.clone(),
+        data_format: mvlift::data::panoptic::DataFormat::Auto,
+        keypoints: None,
+        format: OutputFormat::Body3d,
+        fps: None,
+        y_up: false,
+        out: out.clone(),
+        skeleton: mvlift::skeleton::SkeletonKind::Body,
+        cameras: mvlift::data::panoptic::CameraSelection::default(),
+        min_views: 2,
+        people: People::All,
+        skip_bad_frames: false,
+        outlier_px: 60.0,
+        cache: None,
+        threads: 0,
+    };
+    let s = execute(&args).unwrap();
+    assert!(s.frames_written >= 2 * 2 * 30 - 2, "{} samples", s.frames_written);
+    let bodies = read_bodies(&out.join("synth_s00_m0/hdPose3d_stage1_coco19/body3DScene_00000010.json")).unwrap();
+    let truth = read_bodies(&dir.join("synth_s00_m0/hdPose3d_stage1_coco19/body3DScene_00000010.json")).unwrap();
+    assert_eq!(bodies.len(), 2);
+    assert_ne!(bodies[0].id, bodies[1].id);
+    // each written body is one of the people, within a few cm
+    for b in &bodies {
+        let near = truth.iter().map(|t| (b.pose.joints[1] - t.pose.joints[1]).length()).fold(f32::INFINITY, f32::min);
+        assert!(near < 60.0, "body {:?}: {near} mm from the nearest truth neck", b.id);
+    }
+    args.format = OutputFormat::Trc;
+    args.fps = Some(30.0);
+    args.out = dir.parent().unwrap().join("trc");
+    execute(&args).unwrap();
+    let files: BTreeSet<String> = std::fs::read_dir(&args.out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert!(files.contains("synth_s00_m0_P0.trc") && files.contains("synth_s00_m0_P1.trc"), "{files:?}");
+    args.people = People::One;
+    args.out = dir.parent().unwrap().join("trc1");
+    execute(&args).unwrap();
+    let files: BTreeSet<String> = std::fs::read_dir(&args.out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(files, ["synth_s00_m0.trc", "synth_s01_m0.trc"].map(String::from).into());
+    std::fs::remove_dir_all(dir.parent().unwrap()).ok();
+}
+
+#[test]
+fn every_person_is_a_training_sample_and_eval_reports_per_person() {
+    use mvlift::backend::Backend;
+    use mvlift::eval::reference::Reference;
+    let dir = common::scratch("people-train");
+    let mut cfg = common::tiny_config(&dir.join("data"), 12, 6, 16);
+    cfg.data.synth.people = 3;
+    cfg.data.synth.mocap_fraction = 0.0;
+    let prep = mvlift::train::prepare::prepare(&cfg, false).unwrap();
+    let samples = prep.data.num_frames();
+    assert!(samples >= 3 * 10 * 12 - 10, "{samples} samples of 360 person-frames");
+    // a frame number of one sequence holds several samples, one per person
+    let s0 = &prep.data.sequences[0];
+    assert!(s0.frames.iter().filter(|f| f.frame == 5).count() >= 2);
+    let spec = mvlift::train::settings::mlp_spec(&cfg, prep.data.joints());
+    let mut backend = mvlift::cpu::CpuBackend::new(&spec, 64, cfg.seed).unwrap();
+    let skeleton = cfg.data.skeleton.skeleton();
+    let ev = mvlift::train::evaluate::evaluate(&mut backend as &mut dyn Backend, &prep.data, &prep.test, &prep.norm, &skeleton, cfg.model.visibility_input, 4, 0, Reference::Truth).unwrap();
+    let people = &ev.summary.people;
+    let seq = &prep.data.sequences[prep.test[0].seq].name;
+    for id in 0..3 {
+        let m = people.get(&format!("{seq} #{id}")).unwrap_or_else(|| panic!("no results for person {id} of {seq}: {:?}", people.keys()));
+        assert!(m.frames > 0 && m.mpjpe.is_some());
+    }
+    // the people's views add up to the sequences' (every scored view belongs to a truth person)
+    let by_people: usize = people.values().map(|m| m.frames).sum();
+    let by_seq: usize = ev.summary.sequences.values().map(|m| m.frames).sum();
+    assert_eq!(by_people + ev.summary.unmatched_views, by_seq);
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -10,14 +10,18 @@
 #    settings and evaluated on one held-out set of people alone (other seed), `eval --split all`.
 #
 # Usage: scripts/people-measure.sh [OUT_DIR] [SCENES] [FRAMES] [CAMERAS]   (defaults: runs/people 8 150 12)
-# Runs under nice; one training at a time.
+# Runs under nice; one training at a time. BIN and MEASURE name other builds of the two binaries
+# (e.g. copies, so that a rebuild during the trainings does not change them); given, nothing is built.
 set -euo pipefail
 OUT=${1:-runs/people}
 SCENES=${2:-8}
 FRAMES=${3:-150}
 CAMERAS=${4:-12}
-BIN=target/release/mvlift
-nice -n 10 cargo build --release --bins --example people_measure
+if [ -z "${BIN:-}" ]; then
+    nice -n 10 cargo build --release --bins --example people_measure
+fi
+BIN=${BIN:-target/release/mvlift}
+MEASURE=${MEASURE:-target/release/examples/people_measure}
 mkdir -p "$OUT"
 
 synth() { # out seed scenes
@@ -28,7 +32,7 @@ synth "$OUT/train-data" 101 "$SCENES"
 synth "$OUT/test-data" 202 3
 
 echo "== association, tracking, triangulation (train-data)"
-nice -n 10 target/release/examples/people_measure "$OUT/train-data" --json "$OUT/measure.json" | tee "$OUT/measure.txt"
+nice -n 10 "$MEASURE" "$OUT/train-data" --json "$OUT/measure.json" | tee "$OUT/measure.txt"
 
 # the crowd scenes and the lone copies as two datasets (links to the sequence folders)
 views() { # data dir: link crowd scenes to $2/crowd, lone copies to $2/alone
@@ -49,7 +53,8 @@ import sys
 out, n = sys.argv[1], int(sys.argv[2])
 base = open("configs/quick.toml").read()
 for name, seqs in (("crowd", lambda s: [f"synth_s{s:02}_m0"]), ("alone", lambda s: [f"synth_s{s:02}_m0_p{k}" for k in range(3)])):
-    text = base.replace("val_sequences = []", f"val_sequences = {seqs(n - 2)}").replace("test_sequences = []", f"test_sequences = {seqs(n - 1)}")
+    train = [q for s in range(n - 2) for q in seqs(s)]
+    text = base.replace("train_sequences = []", f"train_sequences = {train}").replace("val_sequences = []", f"val_sequences = {seqs(n - 2)}").replace("test_sequences = []", f"test_sequences = {seqs(n - 1)}")
     assert text != base
     open(f"{out}/{name}.toml", "w").write(text.replace("'", '"'))
 EOF

@@ -190,6 +190,11 @@ fn crowd_scenes_load_as_everyone_with_stable_ids_and_their_own_truth() {
     std::fs::remove_dir_all(dir.parent().unwrap()).ok();
 }
 
+/// The `.trc` files in `dir`.
+fn trc_files(dir: &Path) -> BTreeSet<String> {
+    std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.ends_with(".trc")).collect()
+}
+
 #[test]
 fn triangulate_writes_a_body_per_person_and_a_trc_per_person() {
     use mvlift::commands::triangulate::{execute, Args, OutputFormat};
@@ -204,6 +209,7 @@ fn triangulate_writes_a_body_per_person_and_a_trc_per_person() {
         fps: None,
         y_up: false,
         out: out.clone(),
+        force: false,
         skeleton: mvlift::skeleton::SkeletonKind::Body,
         cameras: mvlift::data::panoptic::CameraSelection::default(),
         min_views: 2,
@@ -228,12 +234,28 @@ fn triangulate_writes_a_body_per_person_and_a_trc_per_person() {
     args.fps = Some(30.0);
     args.out = dir.parent().unwrap().join("trc");
     execute(&args).unwrap();
-    let files: BTreeSet<String> = std::fs::read_dir(&args.out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let files: BTreeSet<String> = trc_files(&args.out);
     assert!(files.contains("synth_s00_m0_P0.trc") && files.contains("synth_s00_m0_P1.trc"), "{files:?}");
+    // each person's file is the one TRC writer's: pose2sim's markers of the set, rows from
+    // Frame# 1, and that person's body, not the other's
+    let markers = mvlift::data::markers::trc_markers(mvlift::keypoint_sets::KeypointSet::Coco18, mvlift::skeleton::SkeletonKind::Body).unwrap();
+    let necks: Vec<Vec3> = [0, 1]
+        .map(|p| {
+            let text = std::fs::read_to_string(args.out.join(format!("synth_s00_m0_P{p}.trc"))).unwrap();
+            let lines: Vec<&str> = text.lines().collect();
+            let names: Vec<&str> = lines[3].split('\t').skip(2).filter(|n| !n.is_empty()).collect();
+            assert_eq!(names, markers.names, "P{p}: pose2sim's markers");
+            assert!(lines[5].starts_with("1\t"), "P{p}: rows start at Frame# 1: {}", lines[5]);
+            let neck = 2 + 3 * names.iter().position(|&n| n == "Neck").unwrap();
+            let row: Vec<f32> = lines[5].split('\t').skip(neck).take(3).map(|v| v.parse::<f32>().unwrap() * 1000.0).collect();
+            Vec3::new(row[0], row[1], row[2])
+        })
+        .into();
+    assert!((necks[0] - necks[1]).length() > 300.0, "two people, two bodies: {necks:?}");
     args.people = People::One;
     args.out = dir.parent().unwrap().join("trc1");
     execute(&args).unwrap();
-    let files: BTreeSet<String> = std::fs::read_dir(&args.out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let files: BTreeSet<String> = trc_files(&args.out);
     assert_eq!(files, ["synth_s00_m0.trc", "synth_s01_m0.trc"].map(String::from).into());
     std::fs::remove_dir_all(dir.parent().unwrap()).ok();
 }

@@ -10,18 +10,29 @@ use glam::Vec3;
 use crate::camera::Camera;
 use crate::data::openpose::PersonKeypoints;
 use crate::data::subject::{quantile_error, SubjectOptions};
-use crate::skeleton::{Skeleton, BODY_JOINTS};
+use crate::data::markers::extras;
+use crate::skeleton::SkeletonKind;
+#[cfg(test)]
+use crate::skeleton::BODY_JOINTS;
 
-/// For each joint, its left/right mirror, of the body (18 joints) and of the body with hands (60):
-/// a flipped detection's left hand is the hand found at its (mislabelled) right wrist.
+/// For each joint, its left/right mirror, of the body (18 joints) and of the body with hands (60),
+/// each with or without the detector's extra markers after it (a TRC load,
+/// [`crate::data::markers`]): a flipped detection's left hand is the hand found at its
+/// (mislabelled) right wrist, its left heel the point at its right heel.
 fn mirror(joints: usize) -> &'static [usize] {
-    static BODY: OnceLock<Vec<usize>> = OnceLock::new();
-    static BODY_HANDS: OnceLock<Vec<usize>> = OnceLock::new();
-    if joints == BODY_JOINTS {
-        BODY.get_or_init(|| Skeleton::coco18().mirror())
-    } else {
-        BODY_HANDS.get_or_init(|| Skeleton::body_hands().mirror())
-    }
+    static TABLES: OnceLock<Vec<Vec<usize>>> = OnceLock::new();
+    let tables = TABLES.get_or_init(|| {
+        [SkeletonKind::Body, SkeletonKind::BodyHands]
+            .into_iter()
+            .flat_map(|kind| {
+                let base = kind.skeleton().mirror();
+                let extras = extras(kind);
+                let with_extras = base.iter().copied().chain(extras.iter().map(|e| base.len() + extras.iter().position(|m| *m == e.mirrored()).expect("every extra's mirror is an extra of the same skeleton")));
+                [base.clone(), with_extras.collect()]
+            })
+            .collect()
+    });
+    tables.iter().find(|t| t.len() == joints).unwrap_or_else(|| panic!("no left/right mirror for a detection of {joints} keypoints"))
 }
 
 /// `det` with left and right exchanged.
@@ -61,5 +72,21 @@ mod tests {
         assert_eq!(f.joints[2], det.joints[5]); // RShoulder <- LShoulder
         assert_eq!(f.vis[13], det.vis[10]); // LAnkle <- RAnkle
         assert_eq!(flipped(&f), det);
+    }
+
+    #[test]
+    fn the_extra_markers_swap_sides_too() {
+        // a TRC load: COCO-18 then the 14 extras (hip centre, left toes and heel, right ones,
+        // head top, left hand points, right ones); with hands, 60 joints then 8 extras
+        for (kind, len) in [(SkeletonKind::Body, 32), (SkeletonKind::BodyHands, 68)] {
+            let j = kind.joints();
+            let det = PersonKeypoints { joints: (0..len).map(|k| Vec2::new(k as f32, 0.0)).collect(), vis: vec![1.0; len] };
+            let f = flipped(&det);
+            assert_eq!(f.joints[2], det.joints[5], "{kind:?}: the body still swaps");
+            assert_eq!(f.joints[j], det.joints[j], "{kind:?}: the hip centre stays");
+            assert_eq!(f.joints[j + 3], det.joints[j + 6], "{kind:?}: LHeel <- RHeel");
+            assert_eq!(f.joints[j + 7], det.joints[j + 7], "{kind:?}: the head top stays");
+            assert_eq!(flipped(&f), det);
+        }
     }
 }

@@ -70,6 +70,27 @@ pub struct LoadOptions {
     pub people: People,
     pub subject: SubjectOptions,
     pub track: TrackOptions,
+    /// Keep the detector's keypoints the skeleton has no joint for (feet, head top...) after the
+    /// skeleton's joints in every view, for TRC output ([`crate::data::markers`]); never set
+    /// for training. Left out of the serialised options when false, so caches keep their keys.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub markers: bool,
+}
+
+impl LoadOptions {
+    /// The extra keypoints each view holds after the skeleton's joints (none without `markers`).
+    pub fn extras(&self) -> &'static [crate::data::markers::Extra] {
+        if self.markers {
+            crate::data::markers::extras(self.skeleton)
+        } else {
+            &[]
+        }
+    }
+
+    /// Joints per view and pose: the skeleton's, and the extras.
+    pub fn pose_len(&self) -> usize {
+        self.skeleton.joints() + self.extras().len()
+    }
 }
 
 impl Default for LoadOptions {
@@ -85,6 +106,7 @@ impl Default for LoadOptions {
             people: People::All,
             subject: SubjectOptions::default(),
             track: TrackOptions::default(),
+            markers: false,
         }
     }
 }
@@ -106,6 +128,15 @@ pub struct LoadReport {
     /// pose2sim: which camera folder was paired with which calibration table.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub pairing: Vec<String>,
+    /// Counted warnings of the layout: folders skipped, files ignored, and why.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
+    /// Files in the camera folders that are not keypoint frames (`*.json.old`, notes), ignored.
+    #[serde(default)]
+    pub ignored_files: usize,
+    /// Each sequence's keypoint set (where COCO-18 and BODY_25 files mix, BODY_25).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub keypoint_sets: BTreeMap<String, KeypointSet>,
     pub sequences: usize,
     /// Samples kept: one per person per frame.
     pub frames: usize,
@@ -153,6 +184,9 @@ impl LoadReport {
                 self.pairing.push(p);
             }
         }
+        self.notes.extend(o.notes);
+        self.ignored_files += o.ignored_files;
+        self.keypoint_sets.extend(o.keypoint_sets);
         self.sequences += o.sequences;
         self.frames += o.frames;
         self.people += o.people;
@@ -181,7 +215,20 @@ impl fmt::Display for LoadReport {
             writeln!(f, "layout: {}", self.layout)?;
         }
         if !self.pairing.is_empty() {
-            writeln!(f, "camera folders -> calibration tables (sorted to sorted, as pose2sim pairs them): {}", self.pairing.join(", "))?;
+            writeln!(f, "camera folders -> calibration tables (in pose2sim's order: folders by their last number, tables as in the file): {}", self.pairing.join(", "))?;
+        }
+        for note in &self.notes {
+            writeln!(f, "note: {note}")?;
+        }
+        let mut sets: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
+        for (seq, set) in &self.keypoint_sets {
+            sets.entry(set.label()).or_default().push(seq);
+        }
+        if sets.len() > 1 {
+            let per: Vec<String> = sets.iter().map(|(set, seqs)| format!("{set} ({})", seqs.join(", "))).collect();
+            writeln!(f, "keypoint sets: {}", per.join("; "))?;
+        } else if let Some(set) = sets.keys().next() {
+            writeln!(f, "keypoint set: {set}")?;
         }
         writeln!(
             f,
@@ -216,6 +263,9 @@ impl fmt::Display for LoadReport {
         if !dropped.is_empty() {
             write!(f, "\n  keypoints read as missing (edge-clamped/outside the image), per camera: {}", dropped.join(", "))?;
         }
+        if let Some(odd) = DroppedKeypoints::oddities(self.dropped_keypoints.values()) {
+            write!(f, "\n  {odd}")?;
+        }
         if let Some(t) = &self.triangulation {
             write!(f, "\n  {t}")?;
         }
@@ -233,7 +283,7 @@ impl fmt::Display for LoadReport {
 /// order. If `root` is itself a sequence folder, loads just it.
 pub fn load_dataset(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadReport)> {
     let dirs = sequence_dirs(root)?;
-    let mut data = Dataset { skeleton: opts.skeleton, sequences: Vec::new() };
+    let mut data = Dataset { skeleton: opts.skeleton, markers: opts.markers, sequences: Vec::new() };
     let mut report = LoadReport::default();
     for dir in dirs {
         let (seq, rep) = load_sequence(&dir, opts)?;
@@ -333,6 +383,10 @@ pub fn assemble_sequence(
             Ok(f) => {
                 for (c, set) in f.sets.iter().enumerate().filter_map(|(c, s)| s.map(|s| (c, s))) {
                     let &mut (first, fc, ff) = first_set.get_or_insert((set, c, *n));
+                    let widest = report.keypoint_sets.entry(name.clone()).or_insert(set);
+                    if set.len() > widest.len() {
+                        *widest = set;
+                    }
                     if !set.compatible(first) {
                         return Err(Error::data(
                             &per_camera[c][n],
@@ -342,7 +396,7 @@ pub fn assemble_sequence(
                     }
                 }
                 for (cam, d) in cameras.iter().zip(&f.dropped) {
-                    if d.total() > 0 {
+                    if *d != DroppedKeypoints::default() {
                         report.dropped_keypoints.entry(cam.name.clone()).or_default().add(*d);
                     }
                 }
@@ -408,7 +462,7 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
         people.push(match file {
             Some(p) => {
                 let text = std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?;
-                let (people, d, s) = openpose::parse_keypoints_as(&text, p, opts.skeleton, cam, rule)?;
+                let (people, d, s) = openpose::parse_keypoints_with(&text, p, opts.skeleton, cam, rule, opts.extras())?;
                 (*drop, *set) = (d, s);
                 people
             }
@@ -419,25 +473,26 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
     let cams: Vec<&Camera> = cameras.iter().collect();
     let (mut found, rejected, merged) = frame_people(n, &cams, &people, opts.min_views, &opts.subject);
     if let (Some((body_file, hand_file)), false) = (truth, found.is_empty()) {
-        attach_truth(&mut found, body_file, hand_file, opts.skeleton)?;
+        attach_truth(&mut found, body_file, hand_file, opts)?;
     }
     Ok(FrameResult { people: found, multi_person, rejected, merged, dropped, sets })
 }
 
 /// Each person's 3D truth: the body of `body_file` matched to it ([`match_truth`]), with its
-/// hands from `hand_file` (matched by `id`) for a skeleton with hands.
-fn attach_truth(found: &mut [Found], body_file: &Path, hand_file: &Path, skeleton: SkeletonKind) -> Result<()> {
+/// hands from `hand_file` (matched by `id`) for a skeleton with hands; as long as the loaded
+/// poses (the extra markers' slots missing).
+fn attach_truth(found: &mut [Found], body_file: &Path, hand_file: &Path, opts: &LoadOptions) -> Result<()> {
     if !body_file.is_file() {
         found.iter_mut().for_each(|f| f.truth_file = TruthFile::Missing);
         return Ok(());
     }
     let bodies = read_bodies(body_file)?;
-    let hands = if skeleton.has_hands() && hand_file.is_file() { read_hands(hand_file)? } else { Vec::new() };
+    let hands = if opts.skeleton.has_hands() && hand_file.is_file() { read_hands(hand_file)? } else { Vec::new() };
     let matched = match_truth(&bodies, &found.iter().map(|f| f.body.as_slice()).collect::<Vec<_>>());
     for (f, m) in found.iter_mut().zip(matched) {
         f.truth_file = if bodies.is_empty() { TruthFile::Missing } else { TruthFile::Bodies(bodies.len()) };
         let Some(b) = m.map(|m| &bodies[m]) else { continue };
-        let mut pose = Pose3d::missing(skeleton.joints());
+        let mut pose = Pose3d::missing(opts.pose_len());
         pose.joints[..BODY_JOINTS].copy_from_slice(&b.pose.joints);
         pose.weight[..BODY_JOINTS].copy_from_slice(&b.pose.weight);
         if let Some(h) = hands.iter().find(|h| h.id.is_some() && h.id == b.id) {

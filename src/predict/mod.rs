@@ -20,16 +20,18 @@ pub mod lifter;
 pub mod output;
 
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use glam::{Mat3, Vec2, Vec3};
 use rayon::prelude::*;
 
 use crate::camera::Camera;
 use crate::config::BackendKind;
-use crate::data::openpose::{parse_keypoints_as, PersonKeypoints};
+use crate::data::openpose::{parse_keypoints_as, DroppedKeypoints, PersonKeypoints};
 use crate::data::normalize::{InputNorm, Normalizer};
-use crate::data::panoptic::{read_calibration, CameraSelection};
 use crate::associate::{associate, subject_of, view_joints, People, TrackOptions, Tracker};
+use crate::data::calibration_file::read_any_calibration;
+use crate::data::panoptic::CameraSelection;
 use crate::data::subject::SubjectOptions;
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
@@ -94,7 +96,7 @@ pub fn uncalibrated(name: &str) -> Camera {
 /// The calibrated camera of every folder of `input`; an error names a camera the detections
 /// need but the calibration lacks.
 fn calibrated_cameras(input: &OpenPoseInput, path: &Path) -> Result<Vec<Camera>> {
-    let all = read_calibration(path, &CameraSelection::default())?;
+    let all = read_any_calibration(path, &CameraSelection::default())?;
     input
         .cameras
         .iter()
@@ -114,10 +116,13 @@ fn calibrated_cameras(input: &OpenPoseInput, path: &Path) -> Result<Vec<Camera>>
         .collect()
 }
 
-/// One keypoint file's people in the run's skeleton, its keypoint set decided by `rule`.
-fn read_people(path: &Path, skeleton: crate::skeleton::SkeletonKind, camera: &Camera, rule: SetRule) -> Result<Vec<PersonKeypoints>> {
+/// One keypoint file's people in the run's skeleton, its keypoint set decided by `rule`; what
+/// reading left out or clamped is added to `counted`.
+fn read_people(path: &Path, skeleton: crate::skeleton::SkeletonKind, camera: &Camera, rule: SetRule, counted: &Mutex<DroppedKeypoints>) -> Result<Vec<PersonKeypoints>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    parse_keypoints_as(&text, path, skeleton, camera, rule).map(|(people, _, _)| people)
+    let (people, dropped, _) = parse_keypoints_as(&text, path, skeleton, camera, rule)?;
+    counted.lock().expect("no panic while counting").add(dropped);
+    Ok(people)
 }
 
 /// One person of a frame to lift: its views `(camera slot, detection)` and, when the views were
@@ -185,10 +190,12 @@ fn identify(frames: Vec<(u32, Vec<ToLift>)>, people: People, opts: &TrackOptions
 
 /// Lifts every frame of `opts.openpose` (see the module docs).
 pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
+    let mut layout_notes = Vec::new();
     let (input, project_cameras, calibration, rule) = match &opts.project {
         Some(dir) => {
-            let (input, cameras, calib) = input::project(dir)?;
-            (input, Some(cameras), Some(calib), SetRule::new(opts.keypoints, None))
+            let p = input::project(dir)?;
+            layout_notes = p.notes;
+            (p.input, Some(p.cameras), Some(p.calibration), SetRule::new(opts.keypoints, p.twenty_five))
         }
         None => (discover(&opts.openpose)?, None, opts.calibration.clone(), SetRule::new(opts.keypoints, Some(KeypointSet::Body25))),
     };
@@ -197,6 +204,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
     let skeleton = skeleton_kind.skeleton();
     let root = skeleton.root;
     let mut notes = lifter.notes.clone();
+    notes.extend(layout_notes);
 
     let cameras: Vec<Camera> = match (project_cameras, &calibration) {
         (Some(cameras), _) => cameras,
@@ -205,7 +213,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
             return Err(Error::data(
                 &opts.checkpoint,
                 "model.input_norm",
-                format!("is `{}`: the input needs each camera's intrinsics; give --calibration or --project", lifter.saved.norm.input.as_str()),
+                format!("is `{}`: the input needs each camera's intrinsics; give --calibration FILE, or --data PROJECT for a pose2sim project", lifter.saved.norm.input.as_str()),
             ));
         }
         (None, None) => {
@@ -220,6 +228,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
 
     // Every file, frame-major: (frames) x (cameras) x people.
     let numbers = input.frame_numbers();
+    let counted = Mutex::new(DroppedKeypoints::default());
     let read: Vec<Result<Vec<Vec<PersonKeypoints>>>> = numbers
         .par_iter()
         .map(|n| {
@@ -227,11 +236,12 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
                 .cameras
                 .iter()
                 .zip(&cameras)
-                .map(|(f, cam)| f.frames.get(n).map_or(Ok(Vec::new()), |p| read_people(p, skeleton_kind, cam, rule)))
+                .map(|(f, cam)| f.frames.get(n).map_or(Ok(Vec::new()), |p| read_people(p, skeleton_kind, cam, rule, &counted)))
                 .collect()
         })
         .collect();
     let people: Vec<Vec<Vec<PersonKeypoints>>> = read.into_iter().collect::<Result<_>>()?;
+    notes.extend(DroppedKeypoints::oddities([&counted.into_inner().expect("no panic while counting")]));
     let mut counts = Counts { files: input.files(), frames_seen: numbers.len(), ..Counts::default() };
     counts.multi_person_files = people.iter().flatten().filter(|p| p.len() > 1).count();
     if !fuse && counts.multi_person_files > 0 {

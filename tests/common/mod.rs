@@ -1,7 +1,6 @@
 //! Helpers shared by the integration tests: seeded random data and the GPU context.
 #![allow(dead_code)]
 
-pub mod huber;
 pub mod ops;
 pub mod ring;
 
@@ -39,6 +38,7 @@ fn shared_context() -> &'static Option<Arc<Context>> {
     CTX.get_or_init(|| match Context::new(None) {
         Ok(ctx) => {
             eprintln!("mvlift tests: GPU adapter {}", ctx.describe());
+            replace_shaders(&ctx);
             Some(Arc::new(ctx))
         }
         Err(e) => {
@@ -51,21 +51,19 @@ fn shared_context() -> &'static Option<Arc<Context>> {
     })
 }
 
-/// The linear-layer paths to test on `ctx` for a network: the buffer path always, the textured
-/// path where it can run. In CI a CPU adapter (lavapipe) must be able to run it, so that both
-/// paths are tested there.
-pub fn linear_paths(ctx: &mvlift::gpu::Context, spec: &mvlift::model::MlpSpec, rows: usize) -> Vec<mvlift::gpu::LinearPath> {
-    use mvlift::gpu::LinearPath;
-    let mut paths = vec![LinearPath::Buffer];
-    match LinearPath::textured_unsupported(ctx, spec, rows) {
-        None => paths.push(LinearPath::Textured),
-        Some(why) => {
-            let ci = std::env::var("CI").map(|v| v == "true" || v == "1").unwrap_or(false);
-            assert!(!(ci && ctx.info.device_type == wgpu::DeviceType::Cpu), "CI=true: the textured path must run on {}: {why}", ctx.info.name);
-            eprintln!("textured linear path not tested: {why}");
+/// The folder of changed shaders that `scripts/plant-shader-bugs.py` gives the tests: each file
+/// there replaces the compiled-in shader of its name in the shared context.
+pub const SHADER_DIR_VAR: &str = "MVLIFT_TEST_SHADER_DIR";
+
+fn replace_shaders(ctx: &Context) {
+    let Some(dir) = std::env::var_os(SHADER_DIR_VAR) else { return };
+    for &shader in mvlift::gpu::shaders::Shader::ALL {
+        let path = std::path::Path::new(&dir).join(shader.file_name());
+        if let Ok(source) = std::fs::read_to_string(&path) {
+            ctx.replace_shader_source(shader, &source).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            eprintln!("mvlift tests: shader {} replaced by {}", shader.file_name(), path.display());
         }
     }
-    paths
 }
 
 /// Copies the folder tree `src` to `dst`.
@@ -130,4 +128,14 @@ pub fn tiny_config(data: &std::path::Path, frames: usize, cameras: usize, hidden
     c.train.log_every = 1;
     c.train.eval_batch_frames = 8;
     c
+}
+
+/// `tensors` and `meta` written as mvlift wrote checkpoints before they carried a checksum: the
+/// same safetensors file without the `checksum` metadata key (the only change to the format).
+pub fn save_without_checksum(path: &std::path::Path, tensors: &[mvlift::checkpoint::NamedTensor], meta: &std::collections::BTreeMap<String, String>) {
+    use safetensors::tensor::{Dtype, TensorView};
+    let bytes: Vec<Vec<u8>> = tensors.iter().map(|t| t.data.iter().flat_map(|v| v.to_le_bytes()).collect()).collect();
+    let views: Vec<(&str, TensorView)> = tensors.iter().zip(&bytes).map(|(t, b)| (t.name.as_str(), TensorView::new(Dtype::F32, t.shape.clone(), b).unwrap())).collect();
+    let meta: std::collections::HashMap<String, String> = meta.clone().into_iter().collect();
+    std::fs::write(path, safetensors::serialize(views, &Some(meta)).unwrap()).unwrap();
 }

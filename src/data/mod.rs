@@ -10,6 +10,7 @@ pub mod frame_files;
 pub mod input_norm;
 pub mod json;
 pub mod layout;
+pub mod load_report;
 pub mod markers;
 pub mod normalize;
 pub mod openpose;

@@ -38,6 +38,10 @@ pub struct Args {
     /// each matched to a truth body, results per matched person) or `one` (the subject).
     #[arg(long, value_enum)]
     pub people: Option<People>,
+    /// The detector's keypoint set of --data (overrides the checkpoint's data.keypoints; 25
+    /// keypoints in a pose2sim project must be said: body25 or body25b).
+    #[arg(long, value_enum)]
+    pub keypoints: Option<crate::keypoint_sets::KeypointSet>,
     /// Overrides of the checkpoint's train.backend, adapter and threads.
     #[command(flatten)]
     pub backend: BackendArgs,
@@ -94,6 +98,8 @@ pub struct EvalRequest {
     pub data: Option<PathBuf>,
     /// `None`: the checkpoint's data.people.
     pub people: Option<People>,
+    /// `None`: the checkpoint's data.keypoints.
+    pub keypoints: Option<crate::keypoint_sets::KeypointSet>,
     /// `None`: the checkpoint's train.backend.
     pub backend: Option<BackendKind>,
     pub adapter: Option<String>,
@@ -104,7 +110,7 @@ pub struct EvalRequest {
 
 impl EvalRequest {
     pub fn new(checkpoint: impl Into<PathBuf>) -> Self {
-        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, people: None, backend: None, adapter: None, threads: None, progress: false }
+        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, people: None, keypoints: None, backend: None, adapter: None, threads: None, progress: false }
     }
 }
 
@@ -168,6 +174,9 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     if let Some(p) = req.people {
         cfg.data.people = p;
     }
+    if let Some(k) = req.keypoints {
+        cfg.data.keypoints = Some(k);
+    }
     let mut notes = Vec::new();
     if cfg.data.skeleton != saved.skeleton {
         return Err(Error::data(&req.checkpoint, "skeleton", format!("the saved config says `{}` but the network was trained on `{}`", cfg.data.skeleton.as_str(), saved.skeleton.as_str())));
@@ -182,7 +191,8 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
         split => {
             let prep = prepare(&cfg, req.progress).map_err(suggest_split_all)?;
             notes.extend(prep.notes.iter().cloned());
-            if req.data.is_none() && prep.norm != saved.norm {
+            let expected = crate::train::init::run_normaliser(&cfg, None, Some(&saved), prep.norm.clone())?;
+            if req.data.is_none() && expected != saved.norm {
                 notes.push("the dataset's training statistics differ from the checkpoint's: it changed since training".into());
             }
             let frames = match split {
@@ -307,6 +317,7 @@ pub fn run(args: Args) -> Result<()> {
         split: args.split.parse()?,
         data: args.data.clone(),
         people: args.people,
+        keypoints: args.keypoints,
         backend: args.backend.backend,
         adapter: args.backend.adapter.clone(),
         threads: args.backend.threads,

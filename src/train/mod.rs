@@ -6,6 +6,8 @@
 
 pub mod divergence;
 pub mod evaluate;
+pub mod init;
+pub mod mix;
 pub mod prepare;
 pub mod run_dir;
 pub mod session;
@@ -104,15 +106,30 @@ fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir, saved: Option<Saved
     // a resumed run keeps saying how far it got, whatever happens next
     let (epochs_done, step) = saved.as_ref().map_or((0, 0), |s| (s.progress.epochs_done, s.progress.step));
     run.set_status(RunStatus::Running, "preparing the dataset", epochs_done, step)?;
-    let prep = prepare(cfg, opts.progress)?;
+    let from = init::open_for_run(cfg, run, saved.is_some())?;
+    let mut prep = prepare(cfg, opts.progress)?;
+    prep.norm = init::run_normaliser(cfg, from.as_ref(), saved.as_ref(), prep.norm)?;
+    if let Some((data, notes)) = mix::load(cfg, opts.progress)? {
+        prep.mix = Some(data);
+        prep.notes.extend(notes);
+    }
     if crate::interrupt::requested() {
         return Err(Error::Interrupted { step });
     }
     let spec = mlp_spec(cfg, prep.data.joints());
     let max_rows = session::backend_rows(cfg, &prep);
     let (mut backend, fallback) = make_backend(cfg.train.backend, cfg.train.adapter.as_deref(), cfg.train.threads, &spec, max_rows, cfg.seed)?;
+    if let Some(from) = &from {
+        init::apply(backend.as_mut(), from)?;
+    }
+    init::set_batchnorm(cfg, backend.as_mut())?;
     backend.set_output_stats(&prep.norm.mu_3d, &prep.norm.sigma_3d)?;
     let mut session = Session::open(cfg, opts, run, &prep, backend, fallback, saved)?;
+    if from.is_some() {
+        // `best` starts as the model the run started from: adapting can only replace it with one
+        // that validates better.
+        session.validate_initial()?;
+    }
     match session.run_epochs()? {
         Stop::AllEpochs | Stop::Patience => session.finish(),
         Stop::Asked { step } => Err(Error::Stopped { step }),

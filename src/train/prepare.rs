@@ -6,12 +6,13 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::config::{Config, Source};
+use crate::config::{Config, Source, SplitBy};
 use crate::data::cache::{load_cached, CacheStatus};
 use crate::data::frame::{Dataset, FrameRef};
 use crate::data::normalize::Normalizer;
 use crate::data::panoptic::{LoadOptions, LoadReport};
-use crate::data::split::{split_sequences, Split, SplitSpec};
+use crate::data::split::{split_sequences, SplitSpec};
+use crate::data::split_time::split_in_time;
 use crate::data::synth::{self, RigKind, SynthConfig};
 use crate::data::synth::detector::NoiseConfig;
 use crate::error::{Error, Result};
@@ -21,11 +22,13 @@ use crate::triangulate::TriangulateOptions;
 /// A dataset ready for training: frames of each split, and the training split's statistics.
 pub struct Prepared {
     pub data: Dataset,
-    pub split: Split,
     pub train: Vec<FrameRef>,
     pub val: Vec<FrameRef>,
     pub test: Vec<FrameRef>,
     pub norm: Normalizer,
+    /// The `[data.mix]` dataset whose batches training mixes in (`train::mix`; loaded by the
+    /// trainer, not by [`prepare`]).
+    pub mix: Option<Dataset>,
     /// One line per thing worth telling the user (generated, cached, skipped frames, ...).
     pub notes: Vec<String>,
     /// What the loader did (counts per sequence where it keeps them).
@@ -193,30 +196,55 @@ fn people_note(r: &LoadReport) -> String {
 
 /// Generates (if needed), loads, triangulates, splits and normalises.
 pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
-    let (data, notes, report) = load_all(cfg, progress)?;
-    let names: Vec<String> = data.sequences.iter().map(|s| s.name.clone()).collect();
-    let sp = &cfg.data.split;
-    let spec = SplitSpec {
-        ratios: [sp.train, sp.val, sp.test],
-        train: sp.train_sequences.clone(),
-        val: sp.val_sequences.clone(),
-        test: sp.test_sequences.clone(),
-    };
-    let split = split_sequences(&names, &spec)?;
-    let (train, val, test) = (data.frames_of(&split.train), data.frames_of(&split.val), data.frames_of(&split.test));
+    let (data, mut notes, report) = load_all(cfg, progress)?;
+    let (train, val, test) = split_frames(cfg, &data, &mut notes)?;
     if val.is_empty() || test.is_empty() {
+        let parts = match cfg.data.split.by {
+            SplitBy::Sequence => format!("{} sequences", data.sequences.len()),
+            SplitBy::Time => format!("cutting {} sequences in time", data.sequences.len()),
+        };
         return Err(Error::Config {
             key: "data.split".into(),
             msg: format!(
-                "{} sequences give {} validation and {} test frames: both must be non-empty (add sequences or change the ratios)",
-                names.len(),
+                "{parts} gives {} validation and {} test frames: both must be non-empty (add sequences, change the ratios, or cut in time: by = \"time\")",
                 val.len(),
                 test.len()
             ),
         });
     }
     let norm = Normalizer::fit(&data, &train, cfg.model.input_norm)?;
-    Ok(Prepared { data, split, train, val, test, norm, notes, report })
+    Ok(Prepared { data, train, val, test, norm, mix: None, notes, report })
+}
+
+/// The frames of train, validation and test as `[data.split]` says: whole sequences, or every
+/// sequence cut in time (the frames left in the gaps are counted in a note).
+fn split_frames(cfg: &Config, data: &Dataset, notes: &mut Vec<String>) -> Result<(Vec<FrameRef>, Vec<FrameRef>, Vec<FrameRef>)> {
+    let sp = &cfg.data.split;
+    match sp.by {
+        SplitBy::Sequence => {
+            let names: Vec<String> = data.sequences.iter().map(|s| s.name.clone()).collect();
+            let spec = SplitSpec {
+                ratios: [sp.train, sp.val, sp.test],
+                train: sp.train_sequences.clone(),
+                val: sp.val_sequences.clone(),
+                test: sp.test_sequences.clone(),
+            };
+            let split = split_sequences(&names, &spec)?;
+            Ok((data.frames_of(&split.train), data.frames_of(&split.val), data.frames_of(&split.test)))
+        }
+        SplitBy::Time => {
+            let t = split_in_time(data, [sp.train, sp.val, sp.test], sp.gap_frames)?;
+            notes.push(format!(
+                "split in time: {} / {} / {} frames for train / validation / test, {} left out in the gaps of {} frames between them",
+                t.train.len(),
+                t.val.len(),
+                t.test.len(),
+                t.in_gaps,
+                sp.gap_frames
+            ));
+            Ok((t.train, t.val, t.test))
+        }
+    }
 }
 
 /// Beside a Panoptic root, never inside it (the root may be read-only).

@@ -8,13 +8,13 @@ use indicatif::ProgressBar;
 
 use crate::backend::Backend;
 use crate::config::Config;
-use crate::data::batcher::Batcher;
 use crate::error::{Error, Result};
 use crate::report::{MetricRecord, Split};
 use crate::skeleton::Skeleton;
 
 use super::divergence;
 use super::evaluate::{evaluate, has_truth, Reference};
+use super::mix::RunBatches;
 use super::prepare::Prepared;
 use super::run_dir::{RunDir, RunStatus};
 use super::settings::{adam_at, loss_at};
@@ -44,7 +44,7 @@ pub struct Session<'a> {
     run: &'a RunDir,
     prep: &'a Prepared,
     skeleton: Skeleton,
-    batcher: Batcher<'a>,
+    batches: RunBatches<'a>,
     backend: Box<dyn Backend>,
     progress: Progress,
     /// Every metrics record of the run so far, a resumed run's earlier epochs included.
@@ -67,9 +67,9 @@ impl<'a> Session<'a> {
         saved: Option<Saved>,
     ) -> Result<Session<'a>> {
         let mut notes = prep.notes.clone();
-        let vis = cfg.model.visibility_input;
         let (views, frames_per_batch) = (cfg.data.views_per_frame, cfg.data.frames_per_batch);
-        let batcher = Batcher::new(&prep.data, &prep.train, views, frames_per_batch, cfg.seed, &prep.norm, vis)?;
+        let batches = RunBatches::new(cfg, prep, prep.mix.as_ref(), &prep.norm)?;
+        let batcher = &batches.main;
         if batcher.is_empty() {
             return Err(Error::size("training split", format!("no usable frame among {} (each needs a triangulated root and two views)", prep.train.len())));
         }
@@ -86,6 +86,9 @@ impl<'a> Session<'a> {
             batcher.batches_per_epoch(),
             backend.name()
         ));
+        if batches.mixed_per_epoch() > 0 {
+            say(opts, None, &format!("mixing in {} batches per epoch from the {} frames of [data.mix]", batches.mixed_per_epoch(), batches.mixed_frames()));
+        }
 
         let (progress, records) = match saved {
             None => (Progress::start(), Vec::new()),
@@ -104,7 +107,7 @@ impl<'a> Session<'a> {
             }
         };
         let skeleton = cfg.data.skeleton.skeleton();
-        Ok(Session { cfg, opts, run, prep, skeleton, batcher, backend, progress, records, notes, started: Instant::now() })
+        Ok(Session { cfg, opts, run, prep, skeleton, batches, backend, progress, records, notes, started: Instant::now() })
     }
 
     /// The epochs from where the run stands to `train.epochs`, or fewer when it stops early.
@@ -128,12 +131,12 @@ impl<'a> Session<'a> {
         let loss = loss_at(cfg, epoch);
         let hp = adam_at(cfg, epoch);
         self.run.set_status(RunStatus::Running, &format!("epoch {} of {}", epoch + 1, cfg.train.epochs), self.progress.epochs_done, self.progress.step)?;
-        let n_batches = self.batcher.batches_per_epoch();
+        let n_batches = self.batches.batches_per_epoch();
         let bar = (opts.progress && opts.bars).then(|| step_log::epoch_bar(epoch, n_batches));
         let mut window = LogWindow::start();
         // Dropout masks hash (seed, step, ...): the step is the whole random state of a step.
         let seed = cfg.seed as u32;
-        for (i, batch) in self.batcher.epoch(epoch as u64).enumerate() {
+        for (i, batch) in self.batches.epoch(epoch as u64).enumerate() {
             self.backend.train_step(&batch, &loss, &hp, seed, self.progress.step as u32)?;
             self.progress.step += 1;
             window.add_step(batch.samples());
@@ -177,11 +180,7 @@ impl<'a> Session<'a> {
     fn end_epoch(&mut self, epoch: usize) -> Result<()> {
         let cfg = self.cfg;
         let p = self.prep;
-        let val = evaluate(self.backend.as_mut(), &p.data, &p.val, &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 0, cfg.train.select_on)?;
-        let mpjpe = val.summary.overall.mpjpe.ok_or_else(|| Error::size("validation", "no validation joint had a reference to compare with"))?;
-        if !mpjpe.is_finite() {
-            return Err(Error::NonFinite { what: format!("validation MPJPE after epoch {}", epoch + 1), msg: format!("{mpjpe}") });
-        }
+        let (mpjpe, p_mpjpe) = self.validate(&format!("after epoch {}", epoch + 1))?;
         divergence::check_validation(mpjpe, epoch, &self.run.last())?;
         let improved = self.progress.record_validation(epoch, mpjpe);
         let rec = MetricRecord {
@@ -189,7 +188,7 @@ impl<'a> Session<'a> {
             step: self.progress.step,
             split: Split::Val,
             val_mpjpe: Some(mpjpe),
-            val_p_mpjpe: val.summary.overall.p_mpjpe,
+            val_p_mpjpe: p_mpjpe,
             lr: Some(adam_at(cfg, epoch).lr as f64),
             projection: Some(step_log::projection_name(loss_at(cfg, epoch).projection).into()),
             elapsed_s: Some(self.started.elapsed().as_secs_f64()),
@@ -210,6 +209,29 @@ impl<'a> Session<'a> {
             if improved { " (best)" } else { "" },
             self.started.elapsed().as_secs_f64()
         ));
+        Ok(())
+    }
+
+    /// Validation MPJPE and P-MPJPE of the network as it stands; `when` names the moment in the
+    /// error of a non-finite result.
+    fn validate(&mut self, when: &str) -> Result<(f64, Option<f64>)> {
+        let (cfg, p) = (self.cfg, self.prep);
+        let val = evaluate(self.backend.as_mut(), &p.data, &p.val, &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 0, cfg.train.select_on)?;
+        let mpjpe = val.summary.overall.mpjpe.ok_or_else(|| Error::size("validation", "no validation joint had a reference to compare with"))?;
+        if !mpjpe.is_finite() {
+            return Err(Error::NonFinite { what: format!("validation MPJPE {when}"), msg: format!("{mpjpe}") });
+        }
+        Ok((mpjpe, val.summary.overall.p_mpjpe))
+    }
+
+    /// For a run started from a checkpoint (`[train] init`), before its first step: the initial
+    /// network's validation MPJPE becomes the one to beat and the network the `best` checkpoint,
+    /// so that a run whose epochs all validate worse ends with the model it started from.
+    pub fn validate_initial(&mut self) -> Result<()> {
+        let (mpjpe, _) = self.validate("before the first epoch")?;
+        self.progress.record_initial(mpjpe);
+        ckpt::save(&self.run.best(), self.backend.as_ref(), self.cfg, self.cfg.data.skeleton, &self.prep.norm, &self.progress)?;
+        say(self.opts, None, &format!("before training | validation MPJPE {mpjpe:>7.2} mm (the --init model: the best until an epoch beats it)"));
         Ok(())
     }
 

@@ -71,6 +71,9 @@ pub struct GpuMlp {
     adam_uniform: wgpu::Buffer,
     adam_dispatch: Dispatch,
     plans: HashMap<usize, Plan>,
+    /// Training-mode batch norm normalises with the running statistics and keeps them (written
+    /// into every plan's batch-norm uniforms: changing it drops the cached plans).
+    frozen_bn: bool,
     /// Rows of the last forward pass (0: none yet).
     rows: usize,
     t: u32,
@@ -135,6 +138,7 @@ impl GpuMlp {
             tile,
             kernels,
             plans: HashMap::new(),
+            frozen_bn: false,
             rows: 0,
             t: 0,
             pl,
@@ -170,6 +174,15 @@ impl GpuMlp {
     /// The output gradient buffer (R, 3J): what the losses write and the backward pass reads.
     pub fn dout_buffer(&self) -> &wgpu::Buffer {
         &self.dout
+    }
+
+    /// Sets whether training-mode batch norm is frozen ([`crate::backend::Backend::set_frozen_batchnorm`]);
+    /// the plans made with the other setting are dropped.
+    pub fn set_frozen_bn(&mut self, frozen: bool) {
+        if frozen != self.frozen_bn {
+            self.frozen_bn = frozen;
+            self.plans.clear();
+        }
     }
 
     pub fn set_params(&self, params: &[f32]) -> Result<()> {

@@ -118,7 +118,9 @@ fn a_one_trial_project_trains_when_cut_in_time() {
     time_cfg.train.threads = 1;
     let prep = prepare(&time_cfg, false).unwrap();
     let (tr, va, te) = (numbers(&prep.data, &prep.train), numbers(&prep.data, &prep.val), numbers(&prep.data, &prep.test));
-    assert_eq!((tr.len(), va.len(), te.len()), (56, 7, 7));
+    // in frame numbers: the trial's bystander, seen by the cameras facing them, is a sample too
+    let distinct = |v: &[u32]| v.iter().collect::<std::collections::BTreeSet<_>>().len();
+    assert_eq!((distinct(&tr), distinct(&va), distinct(&te)), (56, 7, 7));
     assert!(tr.last().unwrap() + 5 < va[0] && va.last().unwrap() + 5 < te[0], "{tr:?} {va:?} {te:?}");
 
     // eval on a project whose keypoint set the checkpoint's config does not name: --keypoints

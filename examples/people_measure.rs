@@ -236,9 +236,12 @@ fn identities(found: &[Found], labels: &[Vec<Label>], people: usize) -> Vec<Opti
     assign_min(&cost, people, 1000.0).into_iter().map(|k| k.map(|k| k as u8)).collect()
 }
 
+/// A person's triangulation error: (scene, truth id, mean mm crowded, mean mm alone).
+type PersonError = (String, i64, f64, f64);
+
 /// Mean triangulation error of the crowd scenes and of the same people alone (pooled over
 /// joints), and per person (scene, id, crowded mm, alone mm).
-fn triangulation(root: &Path) -> (f64, f64, Vec<(String, i64, f64, f64)>) {
+fn triangulation(root: &Path) -> (f64, f64, Vec<PersonError>) {
     let (mut data, _) = load_dataset(root, &LoadOptions::default()).expect("loading the dataset");
     triangulate_dataset(&mut data, &TriangulateOptions::default());
     // (scene, id) -> [crowd (sum, n), alone (sum, n)]

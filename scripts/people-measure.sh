@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Everyone in the scene, measured on synthetic crowds (README, "Everyone in the scene: measured"):
+# Everyone in the scene, measured on synthetic crowds (docs/synthetic.md, "Measured on 3-person crowds"):
 #
 # 1. association and tracking: `mvlift synth --people 3 --alone` (crowd scenes and each of
 #    their people alone), then examples/people_measure.rs: the share of person-views given to the

@@ -64,11 +64,14 @@ fn write_sequence(dir: &Path, cams: &[Camera], people: &[Vec<Vec<Vec<[f32; 3]>>>
     }
 }
 
+/// Per camera, each person's `[x, y, c]` per joint (one frame).
+type Detections = Vec<Vec<Vec<[f32; 3]>>>;
+
 /// The intruder scene of issue 24: four cameras; the subject (truth id 3) is seen whole by all
 /// four with a real detector's noise and modest confidence; an intruder (id 7) is seen by all
 /// four too, exactly and at confidence 0.95, but half of their joints lie outside camera 3's
 /// image (written past its right edge; the loader reads them as missing).
-fn intruder_scene(dir: &Path) -> (Vec<Camera>, Vec<Vec<Vec<[f32; 3]>>>) {
+fn intruder_scene(dir: &Path) -> (Vec<Camera>, Detections) {
     let cams = ring(4);
     let frames = 8;
     let mut people = Vec::new();

@@ -166,9 +166,13 @@ fn choose_views(people: Vec<Vec<PersonKeypoints>>, cameras: &[Camera], fuse: boo
     FrameViews::People(vec![ToLift { views, body: None }])
 }
 
+/// One person of one frame to lift, identified: (frame, person id, views `(camera slot,
+/// detection)`).
+type Identified = (u32, u32, Vec<(usize, PersonKeypoints)>);
+
 /// Gives the people of every frame their ids (frames in order): the tracker's where the views
 /// were matched across cameras, else 0; with [`People::One`] only the subject is kept, as 0.
-fn identify(frames: Vec<(u32, Vec<ToLift>)>, people: People, opts: &TrackOptions) -> Vec<(u32, u32, Vec<(usize, PersonKeypoints)>)> {
+fn identify(frames: Vec<(u32, Vec<ToLift>)>, people: People, opts: &TrackOptions) -> Vec<Identified> {
     let mut tracker = Tracker::new(opts.clone());
     let mut out = Vec::new();
     for (n, found) in frames {

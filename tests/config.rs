@@ -325,3 +325,16 @@ fn view_norm_and_up_parse_and_saved_configs_without_them_turn_nothing() {
     let c = Config::from_toml_str("[data]\ncross_rig = [\"rolled4\"]\n").unwrap();
     assert_eq!(c.data.cross_rig, vec![RigKind::Rolled4]);
 }
+
+#[test]
+fn people_is_everyone_by_default_and_checked() {
+    use mvlift::config::People;
+    assert_eq!(Config::default().data.people, People::All);
+    let c = Config::from_toml_str("[data]\npeople = \"one\"\n[data.synth]\npeople = 3\n").unwrap();
+    assert_eq!((c.data.people, c.data.synth.people), (People::One, 3));
+    assert_eq!(mvlift::train::prepare::synth_config(&c).people, 3);
+    let (key, _) = config_error("[data]\npeople = \"some\"\n");
+    assert!(key.contains("people"), "{key}");
+    let (key, msg) = config_error("[data.synth]\npeople = 5\n");
+    assert_eq!(key, "data.synth.people", "{msg}");
+}

@@ -203,6 +203,7 @@ fn triangulate_writes_trc_per_sequence_from_a_project() {
         skeleton: mvlift::skeleton::SkeletonKind::Body,
         cameras: mvlift::data::panoptic::CameraSelection::default(),
         min_views: 2,
+        people: mvlift::associate::People::All,
         skip_bad_frames: false,
         outlier_px: 60.0,
         cache: None,
@@ -213,6 +214,7 @@ fn triangulate_writes_trc_per_sequence_from_a_project() {
     args.fps = Some(30.0);
     let s = execute(&args).unwrap();
     assert_eq!(s.frames_written, 3);
+    // one person in the trial: one file, named as pose2sim names a single-person trial's
     let text = fs::read_to_string(out.join("fx_project.trc")).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     // frames 0..2 (pose2sim's f_range [0, 3]), the 14 markers of pose2sim's COCO skeleton

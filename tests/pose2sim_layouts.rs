@@ -77,7 +77,9 @@ fn files_that_are_not_frames_are_ignored_and_counted() {
     assert!(e.contains("BODY_25 or BODY_25B") && e.contains("--keypoints"), "{e}");
     let opts = LoadOptions { keypoints: Some(KeypointSet::Body25b), ..LoadOptions::default() };
     let (data, report) = load_dataset(&trial, &opts).unwrap();
-    assert_eq!(data.sequences[0].frames.len(), 4);
+    // pose/ holds the subject and a second person in each of its 4 frames: everyone is read
+    let frames: std::collections::BTreeSet<u32> = data.sequences[0].frames.iter().map(|f| f.frame).collect();
+    assert_eq!((frames.len(), data.sequences[0].frames.len(), report.people), (4, 8, 2), "{report}");
     assert_eq!(report.ignored_files, 5, "{report}");
     let text = report.to_string();
     assert!(text.contains("ignored 5 files") && text.contains("cam01_json/cam01.0000.json.old"), "{text}");

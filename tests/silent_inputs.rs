@@ -37,6 +37,7 @@ fn triangulate_args(data: &Path, out: &Path) -> Args {
         skeleton: SkeletonKind::Body,
         cameras: CameraSelection::default(),
         min_views: 2,
+        people: mvlift::associate::People::All,
         skip_bad_frames: false,
         outlier_px: 60.0,
         cache: None,

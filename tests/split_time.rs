@@ -24,7 +24,7 @@ use mvlift::train::{train, TrainOptions};
 fn crowded() -> Dataset {
     let cam = Camera::from_rows("00_00", [[1000.0, 0.0, 500.0], [0.0, 1000.0, 500.0], [0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [0.0, 0.0, 3000.0], [0.0; 5], [1000, 1000]);
     let view = View { camera: 0, joints: vec![Vec2::new(500.0, 500.0); BODY_JOINTS], vis: vec![1.0; BODY_JOINTS] };
-    let sample = |n: u32| MultiViewFrame { frame: n, views: vec![view.clone()], truth: None, triangulated: None };
+    let sample = |n: u32| MultiViewFrame { frame: n, person: 0, views: vec![view.clone()], truth: None, truth_id: None, triangulated: None };
     let frames = (0..100u32).flat_map(|n| std::iter::repeat_n(n, if (40..60).contains(&n) { 3 } else { 1 })).map(sample).collect();
     Dataset { skeleton: SkeletonKind::Body, markers: false, sequences: vec![Sequence { name: "trial".into(), cameras: vec![cam], frames }] }
 }
@@ -118,7 +118,9 @@ fn a_one_trial_project_trains_when_cut_in_time() {
     time_cfg.train.threads = 1;
     let prep = prepare(&time_cfg, false).unwrap();
     let (tr, va, te) = (numbers(&prep.data, &prep.train), numbers(&prep.data, &prep.val), numbers(&prep.data, &prep.test));
-    assert_eq!((tr.len(), va.len(), te.len()), (56, 7, 7));
+    // in frame numbers: the trial's bystander, seen by the cameras facing them, is a sample too
+    let distinct = |v: &[u32]| v.iter().collect::<std::collections::BTreeSet<_>>().len();
+    assert_eq!((distinct(&tr), distinct(&va), distinct(&te)), (56, 7, 7));
     assert!(tr.last().unwrap() + 5 < va[0] && va.last().unwrap() + 5 < te[0], "{tr:?} {va:?} {te:?}");
 
     // eval on a project whose keypoint set the checkpoint's config does not name: --keypoints

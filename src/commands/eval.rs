@@ -11,7 +11,7 @@ use anyhow::{Context as _, Result};
 
 use crate::checkpoint::write_atomically;
 use crate::commands::backend_args::BackendArgs;
-use crate::config::{BackendKind, Config, Source};
+use crate::config::{BackendKind, Config, People, Source};
 use crate::data::frame::{Dataset, FrameRef};
 use crate::error::Error;
 use crate::predict::lifter::Lifter;
@@ -34,6 +34,10 @@ pub struct Args {
     /// checkpoint's data.split. Without 3D truth the triangulated 3D is the reference.
     #[arg(long)]
     pub data: Option<PathBuf>,
+    /// Which people to evaluate on, instead of the checkpoint's data.people: `all` (everyone,
+    /// each matched to a truth body, results per matched person) or `one` (the subject).
+    #[arg(long, value_enum)]
+    pub people: Option<People>,
     /// The detector's keypoint set of --data (overrides the checkpoint's data.keypoints; 25
     /// keypoints in a pose2sim project must be said: body25 or body25b).
     #[arg(long, value_enum)]
@@ -96,6 +100,8 @@ pub struct EvalRequest {
     pub checkpoint: PathBuf,
     pub split: SplitName,
     pub data: Option<PathBuf>,
+    /// `None`: the checkpoint's data.people.
+    pub people: Option<People>,
     /// `None`: the checkpoint's data.keypoints.
     pub keypoints: Option<crate::keypoint_sets::KeypointSet>,
     /// `None`: the checkpoint's train.backend.
@@ -110,7 +116,7 @@ pub struct EvalRequest {
 
 impl EvalRequest {
     pub fn new(checkpoint: impl Into<PathBuf>) -> Self {
-        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, keypoints: None, backend: None, adapter: None, threads: None, progress: false, up: None }
+        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, people: None, keypoints: None, backend: None, adapter: None, threads: None, progress: false, up: None }
     }
 }
 
@@ -171,6 +177,9 @@ fn suggest_split_all(e: Error) -> Error {
 pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     let saved = training_checkpoint::load(&req.checkpoint)?;
     let mut cfg = config_for(&saved.config, req.data.as_deref())?;
+    if let Some(p) = req.people {
+        cfg.data.people = p;
+    }
     if let Some(k) = req.keypoints {
         cfg.data.keypoints = Some(k);
     }
@@ -182,12 +191,12 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
         return Err(Error::data(&req.checkpoint, "skeleton", format!("the saved config says `{}` but the network was trained on `{}`", cfg.data.skeleton.as_str(), saved.skeleton.as_str())));
     }
     // the whole dataset, and (for a split) its split; a dataset evaluated whole needs no split
-    let (data, split_frames, ups) = match req.split {
+    let (data, split_frames, ups, report) = match req.split {
         SplitName::All => {
-            let (data, load_notes) = load_all(&cfg, req.progress)?;
+            let (data, load_notes, report) = load_all(&cfg, req.progress)?;
             notes.extend(load_notes);
             let ups = world_ups(&cfg, &data, &mut notes)?;
-            (data, None, ups)
+            (data, None, ups, report)
         }
         split => {
             let prep = prepare(&cfg, req.progress).map_err(suggest_split_all)?;
@@ -201,7 +210,7 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
                 SplitName::Val => prep.val,
                 _ => prep.test,
             };
-            (prep.data, Some(frames), prep.ups)
+            (prep.data, Some(frames), prep.ups, prep.report)
         }
     };
     let dataset = match cfg.data.source {
@@ -231,7 +240,10 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     let skeleton = lifter.saved.skeleton.skeleton();
     let norm = lifter.saved.norm.clone();
     let flags = lifter.saved.spec.visibility_input;
-    let evaluation = evaluate(lifter.backend_mut(), &data, &frames, ups.as_deref(), &norm, &skeleton, flags, batch_frames, 0, Reference::Truth)?;
+    let mut evaluation = evaluate(lifter.backend_mut(), &data, &frames, ups.as_deref(), &norm, &skeleton, flags, batch_frames, 0, Reference::Truth)?;
+    // truth bodies matched to no one, in the sequences evaluated
+    let evaluated: std::collections::BTreeSet<usize> = frames.iter().map(|f| f.seq).collect();
+    evaluation.summary.unmatched_truth = evaluated.iter().filter_map(|&s| report.truth_bodies_unmatched.get(&data.sequences[s].name)).sum();
     if evaluation.reference == Reference::Triangulated {
         notes.push("this split has no 3D truth: the predictions were compared with the triangulated 3D".into());
     }
@@ -265,6 +277,26 @@ pub fn print_evaluation(o: &EvalOutcome) {
     println!("per joint (mm):");
     for (name, e) in s.per_joint_table() {
         println!("  {:<12} {:>8}", name, mm(e));
+    }
+    let rows = |rows: &std::collections::BTreeMap<String, crate::eval::Metrics>| {
+        for (name, q) in rows {
+            println!(
+                "  {:<12} {:>7} {:>8} {:>8} {:>7}%  {:>6} views",
+                name,
+                mm(q.mpjpe),
+                mm(q.p_mpjpe),
+                mm(q.n_mpjpe),
+                q.pck150.map_or("-".into(), |v| format!("{:.1}", 100.0 * v)),
+                q.frames
+            );
+        }
+    };
+    if !s.people.is_empty() {
+        println!("per person of the truth:   MPJPE  P-MPJPE  N-MPJPE  PCK@150");
+        rows(&s.people);
+    }
+    if s.unmatched_views > 0 || s.unmatched_truth > 0 {
+        println!("unmatched: {} views of predicted people matched to no truth body (not scored); {} truth bodies matched to no predicted person", s.unmatched_views, s.unmatched_truth);
     }
     println!("per sequence:   MPJPE  P-MPJPE  N-MPJPE  PCK@150");
     for (name, q) in &s.sequences {
@@ -303,6 +335,7 @@ pub fn run(args: Args) -> Result<()> {
         checkpoint: args.checkpoint.clone(),
         split: args.split.parse()?,
         data: args.data.clone(),
+        people: args.people,
         keypoints: args.keypoints,
         backend: args.backend.backend,
         adapter: args.backend.adapter.clone(),

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context as _, Result};
 
 use crate::commands::backend_args::BackendArgs;
+use crate::associate::People;
 use crate::keypoint_sets::KeypointSet;
 use crate::threads;
 use crate::data::up::UpSetting;
@@ -21,9 +22,10 @@ pub struct Args {
     #[arg(long, required_unless_present = "data")]
     pub openpose: Option<PathBuf>,
     /// Panoptic calibration_<seq>.json, or a pose2sim / anipose TOML (the content tells which;
-    /// cameras matched to hd_<name> folders by name): undistorts each camera's 2D, chooses the subject by
-    /// agreement between views, triangulates the root and writes the fused world pose. Without
-    /// it the 2D is used as is (it must already be undistorted) and each view is lifted alone.
+    /// cameras matched to hd_<name> folders by name): undistorts each camera's 2D, matches the
+    /// people across views, triangulates each one's root and writes their fused world poses.
+    /// Without it the 2D is used as is (it must already be undistorted) and each view is lifted
+    /// alone.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
     /// A pose2sim project (calibration/*.toml, pose/<camera>_json/) instead of --openpose and
@@ -40,6 +42,11 @@ pub struct Args {
     /// Qualisys) or x,y,z. Default: the checkpoint's [data] up.
     #[arg(long, value_parser = parse_up, allow_hyphen_values = true)]
     pub up: Option<UpSetting>,
+    /// With a calibration: `all` lifts and fuses everyone seen by two cameras, each with an id
+    /// stable over the frames; `one` only the subject (the person whose joints were seen inside
+    /// the images most often).
+    #[arg(long, value_enum, default_value_t = People::All)]
+    pub people: People,
     /// Output JSON file (written atomically): per frame, each camera's root-relative 3D (mm,
     /// camera frame) and, with a calibration, the fused world pose and root (mm).
     #[arg(long)]
@@ -61,8 +68,9 @@ pub(crate) fn parse_up(text: &str) -> Result<UpSetting, String> {
 pub fn describe(p: &Prediction) -> String {
     let c = &p.counts;
     format!(
-        "{} frames written ({} fused), {} views lifted from {} files of {} cameras; skipped {} frames without a visible root, {} without an agreed subject; {} frames not fused",
+        "{} poses of {} people written ({} fused), {} views lifted from {} files of {} cameras; skipped {} frames without a visible root, {} without anyone agreed on; {} poses not fused",
         c.frames_written,
+        c.people,
         c.frames_fused,
         c.views_lifted,
         c.files,
@@ -82,6 +90,7 @@ pub fn run(args: Args) -> Result<()> {
     opts.project = args.data.clone();
     opts.keypoints = args.keypoints;
     opts.up = args.up;
+    opts.people = args.people;
     opts.backend = args.backend.backend;
     opts.adapter = args.backend.adapter.clone();
     opts.threads = args.backend.threads;

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context as _, Result};
 
 use crate::commands::backend_args::BackendArgs;
-use crate::config::{Config, Source};
+use crate::config::{Config, People, Source};
 use crate::keypoint_sets::KeypointSet;
 use crate::threads;
 use crate::loss_config::Supervision;
@@ -27,6 +27,10 @@ pub struct Args {
     /// `data.format` decides or detects which) instead of the config's `data.source`.
     #[arg(long)]
     pub data: Option<PathBuf>,
+    /// Override the config's data.people: `all` (everyone seen by two cameras, each a sample of
+    /// every frame they are in) or `one` (one subject per sequence).
+    #[arg(long, value_enum)]
+    pub people: Option<People>,
     /// The detector's keypoint set (overrides the config's data.keypoints; 25 keypoints in a
     /// pose2sim project must be said: body25 or body25b).
     #[arg(long, value_enum)]
@@ -48,7 +52,7 @@ pub struct Args {
     #[arg(long)]
     pub force: bool,
     /// Continue the run in this folder where it stopped (its saved config is used).
-    #[arg(long, conflicts_with_all = ["config", "data", "out", "force", "supervision", "backend", "adapter", "threads", "keypoints", "init", "mix"])]
+    #[arg(long, conflicts_with_all = ["config", "data", "out", "force", "supervision", "backend", "adapter", "threads", "keypoints", "init", "mix", "people"])]
     pub resume: Option<PathBuf>,
     /// Only log lines, no progress bars.
     #[arg(long)]
@@ -105,6 +109,9 @@ pub fn run(args: Args) -> Result<()> {
             if let Some(data) = &args.data {
                 cfg.data.source = Source::Panoptic;
                 cfg.data.path = data.clone();
+            }
+            if let Some(p) = args.people {
+                cfg.data.people = p;
             }
             if let Some(k) = args.keypoints {
                 cfg.data.keypoints = Some(k);

@@ -1,25 +1,29 @@
 //! `mvlift triangulate --data DIR --out DIR`: triangulates every frame of a dataset from its 2D
 //! detections and writes the result in the Panoptic 3D format (cm), one folder per sequence:
 //! `<out>/<seq>/hdPose3d_stage1_coco19/body3DScene_%08d.json` (and `hdHand3d/` with hands), a
-//! drop-in ground truth; with `--format trc --fps F [--y-up]`, one `<out>/<seq>.trc` per sequence
-//! instead, as pose2sim writes them (see [`crate::triangulate::trc`]): every marker pose2sim's
-//! skeleton of the detector's keypoint set names (feet and head included, triangulated with the
-//! same consensus as the body), under pose2sim's names. Prints the error against the dataset's
-//! own 3D truth when it has one.
+//! drop-in ground truth, one body per person with the person's id; with `--format trc [--fps F]
+//! [--y-up]`, one TRC per person instead, as pose2sim writes them (see
+//! [`crate::triangulate::trc`]): `<out>/<seq>_P<id>.trc` where a sequence holds several people,
+//! `<out>/<seq>.trc` where it holds one or with `--people one`, every marker pose2sim's skeleton of the detector's keypoint set names (feet and head
+//! included, triangulated with the same consensus as the body), under pose2sim's names. Prints
+//! the error against the dataset's own 3D truth when it has one.
 //!
 //! Output is written to a temporary folder beside `<out>` and renamed to `<out>` at the end
 //! ([`Staging`]), so an interrupted run never leaves a folder that looks complete, and a failed
 //! one (a full disk) leaves nothing behind. An existing `<out>` follows [`crate::files::outputs`].
 
 use anyhow::{bail, Context};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::data::cache::{load_cached, CacheStatus};
+use crate::associate::People;
+use crate::data::frame::{Pose3d, Sequence};
 use crate::data::layout::{detect, load_dataset, Layout};
+use crate::data::panoptic::{CameraSelection, DataFormat, LoadOptions, LoadReport};
+use crate::data::panoptic3d::{write_bodies3d, write_people_hands3d};
 use crate::data::pose2sim_layout::discover;
-use crate::data::panoptic::{write_body3d, write_hands3d, CameraSelection, DataFormat, LoadOptions, LoadReport};
 use crate::files::outputs::{self, Folder, MARKER};
 use crate::files::staging::Staging;
 use crate::keypoint_sets::KeypointSet;
@@ -68,9 +72,13 @@ pub struct Args {
     /// `hd`, or a comma-separated list of HD camera names.
     #[arg(long, default_value = "hd")]
     pub cameras: CameraSelection,
-    /// Fewest views per joint (and per frame).
+    /// Fewest views per joint (and per person).
     #[arg(long, default_value_t = 2)]
     pub min_views: usize,
+    /// `all`: everyone seen by two cameras, each with an id stable over the sequence; `one`: the
+    /// subject only (the person whose joints were seen inside the images most often).
+    #[arg(long, value_enum, default_value_t = People::All)]
+    pub people: People,
     /// Skip frames with bad files (each is reported) instead of failing.
     #[arg(long)]
     pub skip_bad_frames: bool,
@@ -175,6 +183,7 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         cameras: args.cameras.clone(),
         min_views: args.min_views,
         skip_bad_frames: args.skip_bad_frames,
+        people: args.people,
         ..LoadOptions::default()
     };
     let tri = TriangulateOptions { min_views: args.min_views, outlier_px: args.outlier_px, ..TriangulateOptions::default() };
@@ -198,7 +207,7 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         None => load_dataset(&args.data, &opts).with_context(|| format!("loading {}", args.data.display()))?,
     };
     if data.num_frames() == 0 {
-        bail!("{}: no frame has {} or more views of the subject", args.data.display(), args.min_views);
+        bail!("{}: no one is seen by {} or more views in any frame", args.data.display(), args.min_views);
     }
     crate::triangulate::units::check_units(&args.data, &data, crate::triangulate::units::format_unit(&args.data, args.data_format), &tri)?;
     let t0 = Instant::now();
@@ -212,16 +221,24 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     for seq in &data.sequences {
         let dir = tmp.join(&seq.name);
         if trc {
-            let file = format!("{}.trc", seq.name);
             let set = report.keypoint_sets.get(&seq.name).copied().with_context(|| format!("{}: no keypoint file with a body, so no keypoint set to name the markers by", seq.name))?;
             let markers = trc_markers(set, data.skeleton).map_err(anyhow::Error::msg)?;
-            let track = MarkerTrack::from_sequence(seq, &markers);
             let rate = fps.or_else(|| config_rates.get(&seq.name).copied()).with_context(|| format!("{}: no frame rate", seq.name))?;
-            std::fs::write(tmp.join(&file), trc_text(&track, rate, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
-            // counted over the TRC's markers (the extras a set lacks are no markers of it)
-            done += track.frames.iter().map(|(_, m)| m.iter().flatten().count()).sum::<usize>();
-            total += track.frames.len() * track.names.len();
-            frames_written += track.frames.len();
+            let people = people_of(seq);
+            for &person in &people {
+                // as pose2sim names them: `<trial>.trc` for one person, `_P<n>` for several
+                let file = match (args.people, people.len()) {
+                    (People::One, _) | (People::All, 1) => format!("{}.trc", seq.name),
+                    (People::All, _) => format!("{}_P{person}.trc", seq.name),
+                };
+                let poses = seq.frames.iter().filter(|f| f.person == person).filter_map(|f| f.triangulated.as_ref().map(|p| (f.frame, p)));
+                let track = MarkerTrack::from_poses(&markers, poses);
+                std::fs::write(tmp.join(&file), trc_text(&track, rate, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
+                // counted over the TRC's markers (the extras a set lacks are no markers of it)
+                done += track.frames.iter().map(|(_, m)| m.iter().flatten().count()).sum::<usize>();
+                total += track.frames.len() * track.names.len();
+                frames_written += track.frames.len();
+            }
             continue;
         }
         for f in &seq.frames {
@@ -229,9 +246,14 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
             done += pose.weight.iter().filter(|&&w| w > 0.0).count();
             total += pose.len();
             frames_written += 1;
-            write_body3d(&dir.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{:08}.json", f.frame)), pose)?;
+        }
+        // the frames are in (frame, person) order: one file per frame number, a body per person
+        for same in seq.frames.chunk_by(|a, b| a.frame == b.frame) {
+            let n = same[0].frame;
+            let bodies: Vec<(i64, &Pose3d)> = same.iter().map(|f| (f.person as i64, f.triangulated.as_ref().expect("triangulated above"))).collect();
+            write_bodies3d(&dir.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{n:08}.json")), &bodies)?;
             if data.skeleton.has_hands() {
-                write_hands3d(&dir.join("hdHand3d").join(format!("handRecon3D_hd{:08}.json", f.frame)), pose)?;
+                write_people_hands3d(&dir.join("hdHand3d").join(format!("handRecon3D_hd{n:08}.json")), &bodies)?;
             }
         }
     }
@@ -246,6 +268,11 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         error: error_vs_truth(&data),
         joint_names: data.skeleton.skeleton().joints,
     })
+}
+
+/// The people of `seq`, by id (one TRC file each).
+fn people_of(seq: &Sequence) -> BTreeSet<u32> {
+    seq.frames.iter().map(|f| f.person).collect()
 }
 
 /// Each trial's frame rate from its Config.toml (`[project] frame_rate`), for a TRC without

@@ -70,6 +70,27 @@ pub fn extras(skeleton: SkeletonKind) -> &'static [Extra] {
 }
 
 impl Extra {
+    /// The same point on the other side (itself for the centre points): what a detection
+    /// labelled left for right holds in its slot.
+    pub fn mirrored(self) -> Self {
+        use Extra::*;
+        match self {
+            LBigToe => RBigToe,
+            LSmallToe => RSmallToe,
+            LHeel => RHeel,
+            RBigToe => LBigToe,
+            RSmallToe => LSmallToe,
+            RHeel => LHeel,
+            LThumb => RThumb,
+            LIndex => RIndex,
+            LPinky => RPinky,
+            RThumb => LThumb,
+            RIndex => LIndex,
+            RPinky => LPinky,
+            HipCentre | HeadTop => self,
+        }
+    }
+
     /// Which keypoint of `set` this is, if the set has it: by the set's own name, or, for the
     /// hand points, by position in COCO-WholeBody's hands (OpenPose hand order).
     pub fn source(self, set: KeypointSet) -> Option<usize> {

@@ -12,31 +12,31 @@
 //!   63 numbers in cm, either hand may be absent).
 //!
 //! Frames are matched by number across cameras and the 3D files; centimetres become millimetres;
-//! 2D is undistorted once here. A frame needs `min_views` cameras with a detection of the subject;
-//! when a file holds several people the subject is chosen by agreement between views
-//! ([`crate::data::subject`]), and the 3D body nearest to that choice is its truth.
+//! 2D is undistorted once here. The detections of a frame are matched into people across views
+//! ([`crate::associate`]); each person seen by `min_views` cameras is one sample, its truth the 3D
+//! body matched to it ([`crate::data::people`]); people get ids stable over the sequence
+//! (tracking), and with `people = "one"` only the subject is kept.
 
-use glam::Vec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
-use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::camera::Camera;
-use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
+use crate::data::frame::{Dataset, Pose3d, Sequence};
 use crate::data::openpose::{self, DroppedKeypoints, PersonKeypoints};
-use crate::data::subject::{assemble, choose_subject, SubjectOptions};
+use crate::associate::{People, TrackOptions};
+use crate::data::people::{frame_people, match_truth, track_people, Found, TruthFile};
+use crate::data::subject::SubjectOptions;
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
-use crate::triangulate::TriangulationReport;
 use crate::skeleton::{SkeletonKind, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 
 pub use crate::data::calibration::{read_calibration, CameraKind, CameraSelection};
 pub use crate::data::panoptic3d::{read_bodies, read_hands, write_body3d, write_hands3d, Body3d, Hands3d, CM_TO_MM, MIN_CONFIDENCE_3D};
 
-/// A 3D body farther than this (median joint distance, mm) from the chosen subject is another person.
-pub const TRUTH_MATCH_MM: f32 = 500.0;
+pub use crate::data::load_report::{LoadReport, Skipped};
+pub use crate::data::people::TRUTH_MATCH_MM;
 
 /// Which folder layout a dataset path holds (`[data] format`); `Auto` detects it (the
 /// `layout` module next door does, and loads whichever it is).
@@ -65,7 +65,10 @@ pub struct LoadOptions {
     pub skip_bad_frames: bool,
     /// Read the 3D truth when the sequence has it.
     pub truth: bool,
+    /// Everyone (`all`), or one subject per sequence (`one`).
+    pub people: People,
     pub subject: SubjectOptions,
+    pub track: TrackOptions,
     /// Keep the detector's keypoints the skeleton has no joint for (feet, head top...) after the
     /// skeleton's joints in every view, for TRC output ([`crate::data::markers`]); never set
     /// for training. Left out of the serialised options when false, so caches keep their keys.
@@ -99,154 +102,11 @@ impl Default for LoadOptions {
             min_views: 2,
             skip_bad_frames: false,
             truth: true,
+            people: People::All,
             subject: SubjectOptions::default(),
+            track: TrackOptions::default(),
             markers: false,
         }
-    }
-}
-
-/// A frame that was skipped because one of its files was bad.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Skipped {
-    pub sequence: String,
-    pub frame: u32,
-    pub reason: String,
-}
-
-/// What the loader did, for the user.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct LoadReport {
-    /// The layout the loader read, and how it knew (`pose2sim project (calibration/ and pose/)`).
-    #[serde(default, skip_serializing_if = "String::is_empty")]
-    pub layout: String,
-    /// pose2sim: which camera folder was paired with which calibration table.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub pairing: Vec<String>,
-    /// Counted warnings of the layout: folders skipped, files ignored, and why.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub notes: Vec<String>,
-    /// Files in the camera folders that are not keypoint frames (`*.json.old`, notes), ignored.
-    #[serde(default)]
-    pub ignored_files: usize,
-    /// Each sequence's keypoint set (where COCO-18 and BODY_25 files mix, BODY_25).
-    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
-    pub keypoint_sets: BTreeMap<String, KeypointSet>,
-    pub sequences: usize,
-    /// Frames kept.
-    pub frames: usize,
-    /// Views kept over all frames.
-    pub views: usize,
-    /// Frames skipped for bad files (only with `skip_bad_frames`).
-    pub skipped: Vec<Skipped>,
-    /// Frames dropped for having fewer than `min_views` views of the subject.
-    pub too_few_views: usize,
-    /// Frames in which some camera held more than one person.
-    pub multi_person_frames: usize,
-    /// Views left out because none of their people agreed with the subject.
-    pub rejected_views: usize,
-    /// Body joints taken from a split-off fragment of the subject's detection.
-    pub merged_joints: usize,
-    /// Kept frames of sequences with 3D truth whose truth file is missing.
-    pub truth_missing: usize,
-    /// Kept frames whose 3D bodies were all too far from the chosen subject.
-    pub truth_unmatched: usize,
-    /// Per camera name, over every file read (all people): reported keypoints read as missing
-    /// because a coordinate was exactly 0 (edge-clamped) or they lay outside the image.
-    pub dropped_keypoints: BTreeMap<String, DroppedKeypoints>,
-    /// What the triangulation did, when the dataset was triangulated with it (the cache does).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub triangulation: Option<TriangulationReport>,
-}
-
-impl LoadReport {
-    pub fn absorb(&mut self, o: LoadReport) {
-        if self.layout.is_empty() {
-            self.layout = o.layout;
-        }
-        for p in o.pairing {
-            if !self.pairing.contains(&p) {
-                self.pairing.push(p);
-            }
-        }
-        self.notes.extend(o.notes);
-        self.ignored_files += o.ignored_files;
-        self.keypoint_sets.extend(o.keypoint_sets);
-        self.sequences += o.sequences;
-        self.frames += o.frames;
-        self.views += o.views;
-        self.skipped.extend(o.skipped);
-        self.too_few_views += o.too_few_views;
-        self.multi_person_frames += o.multi_person_frames;
-        self.rejected_views += o.rejected_views;
-        self.merged_joints += o.merged_joints;
-        self.truth_missing += o.truth_missing;
-        self.truth_unmatched += o.truth_unmatched;
-        for (cam, d) in o.dropped_keypoints {
-            self.dropped_keypoints.entry(cam).or_default().add(d);
-        }
-        if let Some(t) = o.triangulation {
-            self.triangulation.get_or_insert_with(TriangulationReport::default).add(&t);
-        }
-    }
-}
-
-impl fmt::Display for LoadReport {
-    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        if !self.layout.is_empty() {
-            writeln!(f, "layout: {}", self.layout)?;
-        }
-        if !self.pairing.is_empty() {
-            writeln!(f, "camera folders -> calibration tables (in pose2sim's order: folders by their last number, tables as in the file): {}", self.pairing.join(", "))?;
-        }
-        for note in &self.notes {
-            writeln!(f, "note: {note}")?;
-        }
-        let mut sets: BTreeMap<&str, Vec<&str>> = BTreeMap::new();
-        for (seq, set) in &self.keypoint_sets {
-            sets.entry(set.label()).or_default().push(seq);
-        }
-        if sets.len() > 1 {
-            let per: Vec<String> = sets.iter().map(|(set, seqs)| format!("{set} ({})", seqs.join(", "))).collect();
-            writeln!(f, "keypoint sets: {}", per.join("; "))?;
-        } else if let Some(set) = sets.keys().next() {
-            writeln!(f, "keypoint set: {set}")?;
-        }
-        writeln!(
-            f,
-            "loaded {} sequences, {} frames, {} views ({:.1} views/frame)",
-            self.sequences,
-            self.frames,
-            self.views,
-            self.views as f64 / self.frames.max(1) as f64
-        )?;
-        writeln!(
-            f,
-            "  dropped {} frames with < min_views views; {} multi-person frames, {} views rejected as another person, {} joints merged from split detections",
-            self.too_few_views, self.multi_person_frames, self.rejected_views, self.merged_joints
-        )?;
-        write!(f, "  truth: {} frames without a 3D file, {} unmatched", self.truth_missing, self.truth_unmatched)?;
-        let dropped: Vec<String> = self
-            .dropped_keypoints
-            .iter()
-            .filter(|(_, d)| d.total() > 0)
-            .map(|(cam, d)| format!("{cam} {}/{}", d.edge_clamped, d.outside_image))
-            .collect();
-        if !dropped.is_empty() {
-            write!(f, "\n  keypoints read as missing (edge-clamped/outside the image), per camera: {}", dropped.join(", "))?;
-        }
-        if let Some(odd) = DroppedKeypoints::oddities(self.dropped_keypoints.values()) {
-            write!(f, "\n  {odd}")?;
-        }
-        if let Some(t) = &self.triangulation {
-            write!(f, "\n  {t}")?;
-        }
-        if !self.skipped.is_empty() {
-            write!(f, "\n  skipped {} bad frames:", self.skipped.len())?;
-            for s in &self.skipped {
-                write!(f, "\n    {} frame {}: {}", s.sequence, s.frame, s.reason)?;
-            }
-        }
-        Ok(())
     }
 }
 
@@ -344,7 +204,7 @@ pub fn assemble_sequence(
         .collect();
 
     let mut report = LoadReport { sequences: 1, ..LoadReport::default() };
-    let mut frames = Vec::new();
+    let mut found = Vec::new();
     // the first file's set, its camera and frame: every other file must agree with it
     let mut first_set: Option<(KeypointSet, usize, u32)> = None;
     for (n, outcome) in frame_numbers.iter().zip(results) {
@@ -374,29 +234,49 @@ pub fn assemble_sequence(
                 report.multi_person_frames += f.multi_person as usize;
                 report.rejected_views += f.rejected;
                 report.merged_joints += f.merged;
-                match f.frame {
-                    None => report.too_few_views += 1,
-                    Some(frame) => {
-                        report.truth_missing += f.truth_missing as usize;
-                        report.truth_unmatched += f.truth_unmatched as usize;
-                        report.views += frame.views.len();
-                        frames.push(frame);
-                    }
+                if f.people.is_empty() {
+                    report.too_few_views += 1;
+                } else {
+                    found.push(f.people);
                 }
             }
         }
     }
+    let (samples, tracked) = track_people(found, opts.people, &opts.track);
+    report.people = tracked.people;
+    report.others_dropped = tracked.others_dropped;
+    // truth bodies of each frame number, less those matched to a sample kept
+    let mut bodies_left: BTreeMap<u32, usize> = BTreeMap::new();
+    let mut frames = Vec::with_capacity(samples.len());
+    for (f, file) in samples {
+        report.views += f.views.len();
+        match file {
+            TruthFile::NotRead => {}
+            TruthFile::Missing => report.truth_missing += 1,
+            TruthFile::Bodies(n) => {
+                let left = bodies_left.entry(f.frame).or_insert(n);
+                if f.truth.is_some() {
+                    *left -= 1;
+                } else if n > 0 {
+                    report.truth_unmatched += 1;
+                }
+            }
+        }
+        frames.push(f);
+    }
+    let unmatched: usize = bodies_left.values().sum();
+    if unmatched > 0 {
+        report.truth_bodies_unmatched.insert(name.clone(), unmatched);
+    }
     report.frames = frames.len();
     Ok((Sequence { name, cameras, frames }, report))
 }
-
 struct FrameResult {
-    frame: Option<MultiViewFrame>,
+    /// The frame's people seen by `min_views` cameras (empty: the frame is dropped).
+    people: Vec<Found>,
     multi_person: bool,
     rejected: usize,
     merged: usize,
-    truth_missing: bool,
-    truth_unmatched: bool,
     /// Per camera slot.
     dropped: Vec<DroppedKeypoints>,
     /// Per camera slot: the file's keypoint set (`None`: no file, or no body in it).
@@ -422,66 +302,42 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
     }
     let multi_person = people.iter().any(|p| p.len() > 1);
     let cams: Vec<&Camera> = cameras.iter().collect();
-    let mut out = FrameResult { frame: None, multi_person, rejected: 0, merged: 0, truth_missing: false, truth_unmatched: false, dropped, sets };
-    let Some(choice) = choose_subject(&cams, &people, &opts.subject) else { return Ok(out) };
-    out.rejected = choice.rejected;
-    let (chosen, merged) = assemble(&cams, &people, &choice, &opts.subject);
-    out.merged = merged;
-    let views: Vec<View> = chosen.into_iter().map(|(c, d)| View { camera: c, joints: d.joints, vis: d.vis }).collect();
-    if views.len() < opts.min_views.max(2) {
-        return Ok(out);
+    let (mut found, rejected, merged) = frame_people(n, &cams, &people, opts.min_views, &opts.subject);
+    if let (Some((body_file, hand_file)), false) = (truth, found.is_empty()) {
+        attach_truth(&mut found, body_file, hand_file, opts)?;
     }
-    let mut frame = MultiViewFrame { frame: n, views, truth: None, triangulated: None };
-    if let Some((body_file, hand_file)) = truth {
-        if body_file.is_file() {
-            let bodies = read_bodies(body_file)?;
-            match nearest_body(&bodies, &choice.body) {
-                Some(b) => {
-                    let mut pose = Pose3d::missing(opts.pose_len());
-                    pose.joints[..BODY_JOINTS].copy_from_slice(&b.pose.joints);
-                    pose.weight[..BODY_JOINTS].copy_from_slice(&b.pose.weight);
-                    if opts.skeleton.has_hands() && hand_file.is_file() {
-                        let hands = read_hands(hand_file)?;
-                        if let Some(h) = hands.iter().find(|h| h.id.is_some() && h.id == b.id) {
-                            for (offset, hand) in [(LEFT_HAND_OFFSET, &h.left), (RIGHT_HAND_OFFSET, &h.right)] {
-                                if let Some(hand) = hand {
-                                    pose.joints[offset..offset + HAND_JOINTS].copy_from_slice(&hand.joints);
-                                    pose.weight[offset..offset + HAND_JOINTS].copy_from_slice(&hand.weight);
-                                }
-                            }
-                        }
-                    }
-                    frame.truth = Some(pose);
-                }
-                None => out.truth_unmatched = !bodies.is_empty(),
-            }
-            out.truth_missing = bodies.is_empty();
-        } else {
-            out.truth_missing = true;
-        }
-    }
-    out.frame = Some(frame);
-    Ok(out)
+    Ok(FrameResult { people: found, multi_person, rejected, merged, dropped, sets })
 }
 
-/// The body whose median joint distance to `subject` is smallest and below [`TRUTH_MATCH_MM`].
-fn nearest_body<'a>(bodies: &'a [Body3d], subject: &[Option<Vec3>]) -> Option<&'a Body3d> {
-    bodies
-        .iter()
-        .filter_map(|b| {
-            let mut d: Vec<f32> = (0..BODY_JOINTS)
-                .filter(|&j| b.pose.has(j))
-                .filter_map(|j| subject[j].map(|s| (s - b.pose.joints[j]).length()))
-                .collect();
-            if d.is_empty() {
-                return None;
+/// Each person's 3D truth: the body of `body_file` matched to it ([`match_truth`]), with its
+/// hands from `hand_file` (matched by `id`) for a skeleton with hands; as long as the loaded
+/// poses (the extra markers' slots missing).
+fn attach_truth(found: &mut [Found], body_file: &Path, hand_file: &Path, opts: &LoadOptions) -> Result<()> {
+    if !body_file.is_file() {
+        found.iter_mut().for_each(|f| f.truth_file = TruthFile::Missing);
+        return Ok(());
+    }
+    let bodies = read_bodies(body_file)?;
+    let hands = if opts.skeleton.has_hands() && hand_file.is_file() { read_hands(hand_file)? } else { Vec::new() };
+    let matched = match_truth(&bodies, &found.iter().map(|f| f.body.as_slice()).collect::<Vec<_>>());
+    for (f, m) in found.iter_mut().zip(matched) {
+        f.truth_file = if bodies.is_empty() { TruthFile::Missing } else { TruthFile::Bodies(bodies.len()) };
+        let Some(b) = m.map(|m| &bodies[m]) else { continue };
+        let mut pose = Pose3d::missing(opts.pose_len());
+        pose.joints[..BODY_JOINTS].copy_from_slice(&b.pose.joints);
+        pose.weight[..BODY_JOINTS].copy_from_slice(&b.pose.weight);
+        if let Some(h) = hands.iter().find(|h| h.id.is_some() && h.id == b.id) {
+            for (offset, hand) in [(LEFT_HAND_OFFSET, &h.left), (RIGHT_HAND_OFFSET, &h.right)] {
+                if let Some(hand) = hand {
+                    pose.joints[offset..offset + HAND_JOINTS].copy_from_slice(&hand.joints);
+                    pose.weight[offset..offset + HAND_JOINTS].copy_from_slice(&hand.weight);
+                }
             }
-            d.sort_by(|a, b| a.total_cmp(b));
-            Some((b, d[d.len() / 2]))
-        })
-        .filter(|(_, d)| *d < TRUTH_MATCH_MM)
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(b, _)| b)
+        }
+        f.frame.truth = Some(pose);
+        f.frame.truth_id = b.id;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -1,4 +1,8 @@
-//! Choosing the subject when a camera's OpenPose file holds several people.
+//! Hypotheses of one person among several detected people, by agreement between views: the
+//! search that [`crate::associate`] runs again and again to peel the people of a frame off one
+//! by one ([`choose_among`]), and the per-frame choice of one subject built on it
+//! ([`choose_subject`]; the loader's `people = "one"` chooses per sequence instead,
+//! `mvlift::associate::subject`).
 //!
 //! Detections of the same person agree geometrically across calibrated views; detections of two
 //! people do not. For one frame, a **hypothesis** is a 3D body triangulated (linearly, body joints
@@ -37,11 +41,22 @@ pub struct SubjectOptions {
     pub min_joints: usize,
     /// How many anchor cameras hypotheses are drawn from.
     pub anchors: usize,
+    /// `mvlift::associate`: a person must be seen by at least this fraction of the cameras in
+    /// whose image their body lies (half of its joints or more inside it, in front of the camera).
+    /// Two views of two different figures (a poster in one camera, someone else in another) can
+    /// always be read as one body somewhere; the other cameras, which would see that body and do
+    /// not, say it is no one.
+    pub min_seen: f32,
+    /// `mvlift::associate`: a detection's fit to a person when detections are assigned is its
+    /// re-projection error at this quantile of its joints (the first tercile: a view up to two
+    /// thirds of whose joints are wrong, or another person's in front, still fits; the
+    /// triangulation's consensus then leaves those joints out).
+    pub assign_quantile: f32,
 }
 
 impl Default for SubjectOptions {
     fn default() -> Self {
-        SubjectOptions { agree_px: 80.0, min_joints: 4, anchors: 4 }
+        SubjectOptions { agree_px: 80.0, min_joints: 4, anchors: 4, min_seen: 0.34, assign_quantile: 1.0 / 3.0 }
     }
 }
 
@@ -59,12 +74,21 @@ pub struct Choice {
 /// Chooses the subject among `people[c]` (the detections of camera `cameras[c]`). Returns
 /// `None` when no hypothesis is supported by two cameras.
 pub fn choose_subject(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts: &SubjectOptions) -> Option<Choice> {
-    let with_people: Vec<usize> = (0..people.len()).filter(|&c| !people[c].is_empty()).collect();
+    let free: Vec<Vec<bool>> = people.iter().map(|p| vec![true; p.len()]).collect();
+    choose_among(cameras, people, &free, opts)
+}
+
+/// [`choose_subject`] among the detections still free (`free[c][q]`): the others are neither
+/// paired into hypotheses nor counted as support. `mvlift::associate` peels the people of a
+/// frame off one by one with it.
+pub fn choose_among(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], free: &[Vec<bool>], opts: &SubjectOptions) -> Option<Choice> {
+    let free_of = |c: usize| (0..people[c].len()).filter(move |&q| free[c][q]);
+    let with_people: Vec<usize> = (0..people.len()).filter(|&c| free_of(c).next().is_some()).collect();
     if with_people.len() < 2 {
         return None;
     }
     let mut order = with_people.clone();
-    order.sort_by_key(|&c| (people[c].len(), c));
+    order.sort_by_key(|&c| (free_of(c).count(), c));
     let rays: Vec<RayCamera> = cameras.iter().map(|c| RayCamera::new(c)).collect();
 
     struct Best {
@@ -79,17 +103,15 @@ pub fn choose_subject(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts
             if b == a {
                 continue;
             }
-            for pa in &people[a] {
-                for pb in &people[b] {
+            for pa in free_of(a).map(|q| &people[a][q]) {
+                for pb in free_of(b).map(|q| &people[b][q]) {
                     let Some(body) = hypothesis(&rays[a], pa, &rays[b], pb, opts.min_joints) else { continue };
                     let mut support = 0;
                     let mut err = 0.0;
                     let mut chosen = vec![None; people.len()];
                     for &c in &with_people {
-                        let scored = people[c]
-                            .iter()
-                            .enumerate()
-                            .filter_map(|(q, d)| median_error(cameras[c], &body, d, opts.min_joints).map(|e| (q, e)))
+                        let scored = free_of(c)
+                            .filter_map(|q| median_error(cameras[c], &body, &people[c][q], opts.min_joints).map(|e| (q, e)))
                             .min_by(|x, y| x.1.total_cmp(&y.1));
                         match scored {
                             Some((q, e)) if e < opts.agree_px => {
@@ -126,21 +148,22 @@ pub fn choose_subject(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts
     // keep the refined choice when it has at least the support of the first.
     let (mut chosen, mut body, mut support) = (best.chosen, best.body, best.support);
     let refined_body = refine(cameras, people, &chosen);
-    let (refined, refined_support) = score(cameras, people, &with_people, &refined_body, opts);
+    let (refined, refined_support) = score(cameras, people, free, &with_people, &refined_body, opts);
     if refined_support >= support {
         (chosen, body, support) = (refined, refined_body, refined_support);
     }
     Some(Choice { rejected: with_people.len() - support, chosen, body })
 }
 
-/// For each camera, the person agreeing best with `body` if within `agree_px`; and how many.
-fn score(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], with_people: &[usize], body: &[Option<Vec3>], opts: &SubjectOptions) -> (Vec<Option<usize>>, usize) {
+/// For each camera, the free person agreeing best with `body` if within `agree_px`; and how many.
+fn score(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], free: &[Vec<bool>], with_people: &[usize], body: &[Option<Vec3>], opts: &SubjectOptions) -> (Vec<Option<usize>>, usize) {
     let mut chosen = vec![None; people.len()];
     let mut support = 0;
     for &c in with_people {
         let scored = people[c]
             .iter()
             .enumerate()
+            .filter(|&(q, _)| free[c][q])
             .filter_map(|(q, d)| median_error(cameras[c], body, d, opts.min_joints).map(|e| (q, e)))
             .min_by(|x, y| x.1.total_cmp(&y.1));
         if let Some((q, e)) = scored {
@@ -155,17 +178,20 @@ fn score(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], with_people: &[us
 
 /// Body joints triangulated (linear, with outlier rejection) from the chosen detections.
 fn refine(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], chosen: &[Option<usize>]) -> Vec<Option<Vec3>> {
+    let views: Vec<(usize, &PersonKeypoints)> = chosen.iter().enumerate().filter_map(|(c, q)| q.map(|q| (c, &people[c][q]))).collect();
+    refine_views(cameras, &views)
+}
+
+/// Body joints triangulated (linear, with outlier rejection) from `(camera slot, detection)`.
+pub(crate) fn refine_views(cameras: &[&Camera], views: &[(usize, &PersonKeypoints)]) -> Vec<Option<Vec3>> {
     let opts = TriangulateOptions { max_iters: 0, ..TriangulateOptions::default() };
-    let mut obs = Vec::with_capacity(people.len());
+    let mut obs = Vec::with_capacity(views.len());
     (0..BODY_JOINTS)
         .map(|j| {
             obs.clear();
-            for (c, q) in chosen.iter().enumerate() {
-                if let Some(q) = *q {
-                    let d = &people[c][q];
-                    if d.vis[j] > 0.0 {
-                        obs.push((cameras[c], d.joints[j], d.vis[j]));
-                    }
+            for &(c, d) in views {
+                if d.vis[j] > 0.0 {
+                    obs.push((cameras[c], d.joints[j], d.vis[j]));
                 }
             }
             triangulate_joint_with(&obs, &opts).map(|t| t.point)
@@ -224,7 +250,12 @@ fn hypothesis(ca: &RayCamera, pa: &PersonKeypoints, cb: &RayCamera, pb: &PersonK
 /// Median pixel distance between the hypothesis' re-projection and a detection, over the body
 /// joints both have; `None` below `min_joints` such joints (at most 3: a camera that sees the
 /// subject only partly can still be tested).
-fn median_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeypoints, min_joints: usize) -> Option<f32> {
+pub fn median_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeypoints, min_joints: usize) -> Option<f32> {
+    quantile_error(cam, body, det, min_joints, 0.5)
+}
+
+/// [`median_error`] at quantile `q` in [0, 1) of the joints' errors (0.5: the median).
+pub fn quantile_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeypoints, min_joints: usize, q: f32) -> Option<f32> {
     let mut errs: Vec<f32> = (0..BODY_JOINTS)
         .filter(|&j| det.vis[j] > 0.0)
         .filter_map(|j| body[j].and_then(|x| cam.project_pinhole(x)).map(|p| (p - det.joints[j]).length()))
@@ -233,7 +264,7 @@ fn median_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeypoints, min_
         return None;
     }
     errs.sort_by(|a, b| a.total_cmp(b));
-    Some(errs[errs.len() / 2])
+    Some(errs[((errs.len() as f32 * q) as usize).min(errs.len() - 1)])
 }
 
 /// The chosen detection of each supporting camera, `(camera slot, detection)`, with the
@@ -249,22 +280,33 @@ pub fn assemble(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], choice: &C
         let Some(q) = *q else { continue };
         let mut det = people[c][q].clone();
         for (q2, other) in people[c].iter().enumerate() {
-            if q2 == q || !median_error(cameras[c], &choice.body, other, opts.min_joints).is_some_and(|e| e < opts.agree_px) {
-                continue;
-            }
-            for j in 0..BODY_JOINTS {
-                if det.vis[j] > 0.0 || other.vis[j] <= 0.0 {
-                    continue;
-                }
-                let close = choice.body[j].and_then(|x| cameras[c].project_pinhole(x)).is_some_and(|p| (p - other.joints[j]).length() < opts.agree_px);
-                if close {
-                    det.joints[j] = other.joints[j];
-                    det.vis[j] = other.vis[j];
-                    merged += 1;
-                }
+            if q2 != q {
+                merged += merge_fragment(cameras[c], &choice.body, &mut det, other, opts);
             }
         }
         views.push((c, det));
     }
     (views, merged)
+}
+
+/// Merges `other` into `det` when it is a fragment of the same person (`body`, seen by `cam`):
+/// its median error to `body` is within `agree_px`; then each body joint `det` lacks is taken
+/// from it when that joint too re-projects within `agree_px`. Returns how many were taken.
+pub(crate) fn merge_fragment(cam: &Camera, body: &[Option<Vec3>], det: &mut PersonKeypoints, other: &PersonKeypoints, opts: &SubjectOptions) -> usize {
+    if !median_error(cam, body, other, opts.min_joints).is_some_and(|e| e < opts.agree_px) {
+        return 0;
+    }
+    let mut merged = 0;
+    for j in 0..BODY_JOINTS {
+        if det.vis[j] > 0.0 || other.vis[j] <= 0.0 {
+            continue;
+        }
+        let close = body[j].and_then(|x| cam.project_pinhole(x)).is_some_and(|p| (p - other.joints[j]).length() < opts.agree_px);
+        if close {
+            det.joints[j] = other.joints[j];
+            det.vis[j] = other.vis[j];
+            merged += 1;
+        }
+    }
+    merged
 }

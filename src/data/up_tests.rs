@@ -24,7 +24,7 @@ fn bodies(up: Vec3, upright: usize, lying: usize) -> Dataset {
         for j in [neck, ra, la] {
             p.weight[j] = 0.9;
         }
-        frames.push(MultiViewFrame { frame: i as u32, views: Vec::new(), truth: None, triangulated: Some(p) });
+        frames.push(MultiViewFrame { frame: i as u32, person: 0, views: Vec::new(), truth: None, truth_id: None, triangulated: Some(p) });
     }
     Dataset { skeleton: SkeletonKind::Body, markers: false, sequences: vec![Sequence { name: "s".into(), cameras: Vec::new(), frames }] }
 }

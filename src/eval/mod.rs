@@ -168,6 +168,16 @@ pub struct EvalSummary {
     /// caller named no cameras, and in an `eval.json` written before it existed.
     #[serde(default)]
     pub cameras: BTreeMap<String, Metrics>,
+    /// Per person of the truth (`"<sequence> #<id>"`, the truth body's id) that a predicted
+    /// person was matched to, when the reference is a truth whose bodies carry ids.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub people: BTreeMap<String, Metrics>,
+    /// Views of predicted people matched to no truth body (not in any metric).
+    #[serde(default)]
+    pub unmatched_views: usize,
+    /// Truth bodies in the evaluated frames that no predicted person was matched to.
+    #[serde(default)]
+    pub unmatched_truth: usize,
 }
 
 impl EvalSummary {
@@ -381,6 +391,9 @@ impl Evaluator {
             overall: all.metrics(),
             sequences: self.sequences.iter().map(|(k, a)| (k.clone(), a.metrics())).collect(),
             cameras: self.cameras.iter().map(|(k, a)| (k.clone(), a.metrics())).collect(),
+            people: BTreeMap::new(),
+            unmatched_views: 0,
+            unmatched_truth: 0,
         }
     }
 }

@@ -27,7 +27,7 @@ pub struct PredictUp {
     pub note: Option<String>,
 }
 
-/// The world's up for lifting `frames` (frame number, (camera slot, detection) per view) seen
+/// The world's up for lifting `frames` (frame number, person id, (camera slot, detection) per view) seen
 /// by `cameras`; `calibrated` whether they come from a calibration, `several` whether more
 /// than one camera can be triangulated from.
 #[allow(clippy::too_many_arguments)]
@@ -37,7 +37,7 @@ pub fn predict_up(
     checkpoint: &Path,
     calibrated: bool,
     several: bool,
-    frames: &[(u32, Vec<(usize, PersonKeypoints)>)],
+    frames: &[(u32, u32, Vec<(usize, PersonKeypoints)>)],
     cameras: &[Camera],
     skeleton: &Skeleton,
     tri: &TriangulateOptions,
@@ -65,7 +65,7 @@ pub fn predict_up(
     let joints: Vec<usize> = ["Neck", "RAnkle", "LAnkle"].iter().filter_map(|n| skeleton.index_of(n)).collect();
     let poses: Vec<Pose3d> = frames
         .iter()
-        .map(|(_, views)| {
+        .map(|(_, _, views)| {
             let mut p = Pose3d::missing(skeleton.len());
             for &j in &joints {
                 let obs: Vec<(&Camera, Vec2, f32)> = views.iter().filter(|(_, d)| d.vis[j] > 0.0).map(|(c, d)| (&cameras[*c], d.joints[j], d.vis[j])).collect();

@@ -44,7 +44,8 @@ pub fn load(cfg: &Config, progress: bool) -> Result<Option<(Dataset, Vec<String>
         let (data, _, _) = load_cached(path, &opts, Some(&TriangulateOptions::default()), &path.join(".cache"))?;
         (data, Vec::new())
     } else {
-        load_all(&c, progress)?
+        let (data, notes, _) = load_all(&c, progress)?;
+        (data, notes)
     };
     if data.num_frames() == 0 {
         return Err(Error::data(path, "data.mix.path", "holds no frame"));

@@ -12,7 +12,7 @@ use crate::config::{Config, Source, SplitBy};
 use crate::data::cache::{load_cached, CacheStatus};
 use crate::data::frame::{Dataset, FrameRef};
 use crate::data::normalize::Normalizer;
-use crate::data::panoptic::LoadOptions;
+use crate::data::panoptic::{LoadOptions, LoadReport};
 use crate::data::split::{split_sequences, SplitSpec};
 use crate::data::split_time::split_in_time;
 use crate::data::synth::{self, RigKind, SynthConfig};
@@ -35,6 +35,8 @@ pub struct Prepared {
     pub mix: Option<Dataset>,
     /// One line per thing worth telling the user (generated, cached, skipped frames, ...).
     pub notes: Vec<String>,
+    /// What the loader did (counts per sequence where it keeps them).
+    pub report: LoadReport,
 }
 
 /// The synthetic rig's settings for a config's `[data.synth]`.
@@ -62,6 +64,7 @@ pub fn synth_on_rig(cfg: &Config, rig: RigKind) -> SynthConfig {
         cameras: s.cameras,
         hands: cfg.data.skeleton.has_hands(),
         noise,
+        people: s.people,
         ..SynthConfig::quick()
     }
     .with_rig(rig);
@@ -129,7 +132,7 @@ pub fn ensure_generated(scfg: &SynthConfig, dir: &Path, progress: bool, notes: &
     Ok(())
 }
 
-/// The loader's settings for a config's `[data]`: skeleton, cameras, `skip_bad_frames`.
+/// The loader's settings for a config's `[data]`: skeleton, cameras, `skip_bad_frames`, people.
 pub fn load_options(cfg: &Config) -> LoadOptions {
     LoadOptions {
         format: cfg.data.format,
@@ -137,13 +140,14 @@ pub fn load_options(cfg: &Config) -> LoadOptions {
         skeleton: cfg.data.skeleton,
         cameras: cfg.data.cameras.clone(),
         skip_bad_frames: cfg.data.skip_bad_frames,
+        people: cfg.data.people,
         ..LoadOptions::default()
     }
 }
 
 /// Generates (if needed), loads and triangulates the whole dataset of a config; returns it with
-/// the notes worth telling the user.
-pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>)> {
+/// the notes worth telling the user and the load report.
+pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>, LoadReport)> {
     let mut notes = Vec::new();
     let (root, cache_dir) = match cfg.data.source {
         Source::Synthetic => {
@@ -179,12 +183,24 @@ pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>)> 
     if let Some(t) = &report.triangulation {
         notes.push(t.to_string());
     }
-    Ok((data, notes))
+    if report.people > report.sequences || report.others_dropped > 0 {
+        notes.push(people_note(&report));
+    }
+    Ok((data, notes, report))
+}
+
+/// One line on the people the loader kept.
+fn people_note(r: &LoadReport) -> String {
+    let mut s = format!("{} samples of {} people in {} sequences", r.frames, r.people, r.sequences);
+    if r.others_dropped > 0 {
+        s += &format!(" (people = \"one\": {} samples of others left out)", r.others_dropped);
+    }
+    s
 }
 
 /// Generates (if needed), loads, triangulates, splits and normalises.
 pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
-    let (data, mut notes) = load_all(cfg, progress)?;
+    let (data, mut notes, report) = load_all(cfg, progress)?;
     let (train, val, test) = split_frames(cfg, &data, &mut notes)?;
     if val.is_empty() || test.is_empty() {
         let parts = match cfg.data.split.by {
@@ -202,7 +218,7 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
     }
     let ups = world_ups(cfg, &data, &mut notes)?;
     let norm = Normalizer::fit_turned(&data, &train, cfg.model.input_norm, cfg.model.view_norm, ups.as_deref())?;
-    Ok(Prepared { data, train, val, test, norm, ups, mix: None, notes })
+    Ok(Prepared { data, train, val, test, norm, ups, mix: None, notes, report })
 }
 
 /// The frames of train, validation and test as `[data.split]` says: whole sequences, or every

@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod ops;
+pub mod ring;
 
 use std::sync::{Arc, OnceLock};
 

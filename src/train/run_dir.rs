@@ -62,13 +62,17 @@ pub struct RunDir {
 /// `Ok` for a missing or empty folder; the error for a run (how to continue or replace it) or
 /// for anything else in the folder.
 fn fresh_or_refused(root: &Path, inputs: &[Input]) -> Result<()> {
-    if root.join(STATUS_FILE).exists() || root.join("checkpoints").exists() {
-        return Err(Error::Config {
-            key: "--out".into(),
-            msg: format!("{} already holds a run; choose another folder, continue it with --resume {}, or replace it with --force", root.display(), root.display()),
-        });
+    let is_run = || root.join(STATUS_FILE).exists() || root.join("checkpoints").exists();
+    let a_run = || Error::Config {
+        key: "--out".into(),
+        msg: format!("{} already holds a run; choose another folder, continue it with --resume {}, or replace it with --force", root.display(), root.display()),
+    };
+    if is_run() {
+        return Err(a_run());
     }
-    outputs::check_folder("--out", root, false, inputs, "train", STATUS_FILE).map(|_| ())
+    // Asked again on a refusal: a run starting in the folder meanwhile (another process, between
+    // the check above and the listing) has made it a run, which is what the refusal should say.
+    outputs::check_folder("--out", root, false, inputs, "train", STATUS_FILE).map(|_| ()).map_err(|e| if is_run() { a_run() } else { e })
 }
 
 /// Takes the lock of the run folder `root`, or says who holds it.

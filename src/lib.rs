@@ -25,6 +25,7 @@ pub mod loss_config;
 pub mod loss_counts;
 pub mod model;
 pub mod predict;
+pub mod prepare;
 pub mod report;
 pub mod skeleton;
 pub mod threads;

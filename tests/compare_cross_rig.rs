@@ -6,7 +6,7 @@ mod common;
 use mvlift::commands::compare::compare;
 use mvlift::commands::eval::{evaluate_checkpoint, EvalRequest, SplitName};
 use mvlift::config::{BackendKind, RigKind};
-use mvlift::train::prepare::{cross_rig_config, cross_rig_dir, synth_config};
+use mvlift::prepare::{cross_rig_config, cross_rig_dir, synth_config};
 
 #[test]
 fn compare_with_cross_rig_writes_the_table() {

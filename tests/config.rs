@@ -332,7 +332,7 @@ fn people_is_everyone_by_default_and_checked() {
     assert_eq!(Config::default().data.people, People::All);
     let c = Config::from_toml_str("[data]\npeople = \"one\"\n[data.synth]\npeople = 3\n").unwrap();
     assert_eq!((c.data.people, c.data.synth.people), (People::One, 3));
-    assert_eq!(mvlift::train::prepare::synth_config(&c).people, 3);
+    assert_eq!(mvlift::prepare::synth_config(&c).people, 3);
     let (key, _) = config_error("[data]\npeople = \"some\"\n");
     assert!(key.contains("people"), "{key}");
     let (key, msg) = config_error("[data.synth]\npeople = 5\n");

@@ -21,7 +21,7 @@ use mvlift::predict::lifter::{Lifter, View2d};
 use mvlift::predict::uncalibrated;
 use mvlift::skeleton::SkeletonKind;
 use mvlift::train::settings::mlp_spec;
-use mvlift::train::training_checkpoint::{self, Progress};
+use mvlift::checkpoint::trained::{self, Progress};
 use prost::Message as _;
 use tract_onnx::prelude::*;
 
@@ -101,7 +101,7 @@ fn view_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: Skeleton
     sigma_2d[2 * ROOT..2 * ROOT + 2].fill(1.0);
     let norm = Normalizer { joints: j, root: ROOT, input, view, mu_2d, sigma_2d, mu_3d, sigma_3d };
     let path = dir.join(format!("random-{seed}-{}-{}-{}.safetensors", kind.as_str(), input.as_str(), view.as_str()));
-    training_checkpoint::save(&path, &backend, &cfg, kind, &norm, &Progress::start()).unwrap();
+    trained::save(&path, &backend, &cfg, kind, &norm, &Progress::start()).unwrap();
     path
 }
 

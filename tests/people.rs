@@ -271,7 +271,7 @@ fn every_person_is_a_training_sample_and_eval_reports_per_person() {
     let mut cfg = common::tiny_config(&dir.join("data"), 12, 6, 16);
     cfg.data.synth.people = 3;
     cfg.data.synth.mocap_fraction = 0.0;
-    let prep = mvlift::train::prepare::prepare(&cfg, false).unwrap();
+    let prep = mvlift::prepare::prepare(&cfg, false).unwrap();
     let samples = prep.data.num_frames();
     assert!(samples >= 3 * 10 * 12 - 10, "{samples} samples of 360 person-frames");
     // a frame number of one sequence holds several samples, one per person
@@ -280,7 +280,7 @@ fn every_person_is_a_training_sample_and_eval_reports_per_person() {
     let spec = mvlift::train::settings::mlp_spec(&cfg, prep.data.joints());
     let mut backend = mvlift::cpu::CpuBackend::new(&spec, 64, cfg.seed).unwrap();
     let skeleton = cfg.data.skeleton.skeleton();
-    let ev = mvlift::train::evaluate::evaluate(&mut backend as &mut dyn Backend, &prep.data, &prep.test, prep.ups.as_deref(), &prep.norm, &skeleton, cfg.model.visibility_input, 4, 0, Reference::Truth).unwrap();
+    let ev = mvlift::eval::evaluate::evaluate(&mut backend as &mut dyn Backend, &prep.data, &prep.test, prep.ups.as_deref(), &prep.norm, &skeleton, cfg.model.visibility_input, 4, 0, Reference::Truth).unwrap();
     let people = &ev.summary.people;
     let seq = &prep.data.sequences[prep.test[0].seq].name;
     for id in 0..3 {

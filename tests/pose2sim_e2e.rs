@@ -14,7 +14,7 @@ use mvlift::keypoint_sets::KeypointSet;
 use mvlift::predict::{predict, PredictOptions};
 use mvlift::report::{read_metrics_jsonl, Split};
 use mvlift::train::{train, TrainOptions};
-use mvlift::train::evaluate::Reference;
+use mvlift::eval::evaluate::Reference;
 use mvlift::triangulate::{triangulate_dataset, TriangulateOptions};
 
 fn config(data: &std::path::Path) -> Config {
@@ -37,7 +37,7 @@ fn pose2sim_layout_gives_the_same_numbers_as_the_panoptic_layout() {
     let scratch = common::scratch("p2s-e2e-panoptic");
     let cfg_a = config(&scratch);
     let (losses_a, run_a) = train_losses(&cfg_a, "p2s-e2e-run-a"); // generates the data too
-    let panoptic = mvlift::train::prepare::synth_dir(&cfg_a);
+    let panoptic = mvlift::prepare::synth_dir(&cfg_a);
     let project = common::scratch("p2s-e2e-pose2sim");
     assert!(write_batch(&panoptic, &project, KeypointSet::Halpe26).unwrap() > 0);
 

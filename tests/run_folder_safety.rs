@@ -67,7 +67,7 @@ fn two_trainings_started_together_into_one_folder_never_both_succeed() {
 
 /// Epochs the `last` checkpoint of `run` holds, 0 while there is none.
 fn saved_epochs(run: &Path) -> usize {
-    mvlift::train::training_checkpoint::load(&run.join("checkpoints/last.safetensors")).map_or(0, |s| s.progress.epochs_done)
+    mvlift::checkpoint::trained::load(&run.join("checkpoints/last.safetensors")).map_or(0, |s| s.progress.epochs_done)
 }
 
 /// Waits (at most a minute) until the `last` checkpoint of `run` holds more than `epochs` epochs.

@@ -77,7 +77,7 @@ fn a_calibration_in_millimetres_instead_of_metres_is_named_as_such() {
     let mut cfg = mvlift::config::Config::default();
     cfg.data.source = mvlift::config::Source::Panoptic;
     cfg.data.path = project.clone();
-    let Err(e) = mvlift::train::prepare::load_all(&cfg, false) else { panic!("the unit check runs on prepared data") };
+    let Err(e) = mvlift::prepare::load_all(&cfg, false) else { panic!("the unit check runs on prepared data") };
     let e = e.to_string();
     assert!(e.contains("millimetres"), "{e}");
     let _ = fs::remove_dir_all(project.parent().unwrap());

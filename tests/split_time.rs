@@ -16,7 +16,7 @@ use mvlift::data::pose2sim_write::write_batch;
 use mvlift::data::split_time::split_in_time;
 use mvlift::keypoint_sets::KeypointSet;
 use mvlift::skeleton::{SkeletonKind, BODY_JOINTS};
-use mvlift::train::prepare::{prepare, synth_dir};
+use mvlift::prepare::{prepare, synth_dir};
 use mvlift::train::{train, TrainOptions};
 
 /// One sequence whose frame numbers 0..100 each have one sample, except 40..60, which have three
@@ -65,7 +65,7 @@ fn one_trial(dir: &Path) -> (PathBuf, PathBuf) {
     c.data.split.by = SplitBy::Time;
     c.data.split.gap_frames = 5;
     c.data.views_per_frame = 4;
-    mvlift::train::prepare::load_all(&c, false).unwrap(); // generates it
+    mvlift::prepare::load_all(&c, false).unwrap(); // generates it
     let batch = dir.join("batch");
     write_batch(&synth_dir(&c), &batch, KeypointSet::Body25b).unwrap();
     // a folder name of its own: the parsed project is cached under .mvlift-cache/panoptic-<name>
@@ -111,7 +111,7 @@ fn a_one_trial_project_trains_when_cut_in_time() {
     assert!(e.contains("by = \"time\""), "{e}");
 
     cli(&["train", "--config", c, "--data", p, "--keypoints", "body25b", "--out", run.to_str().unwrap(), "--quiet"]).unwrap();
-    let saved = mvlift::train::training_checkpoint::load(&run.join("checkpoints/best.safetensors")).unwrap();
+    let saved = mvlift::checkpoint::trained::load(&run.join("checkpoints/best.safetensors")).unwrap();
     assert_eq!((saved.config.data.split.by, saved.config.data.keypoints), (SplitBy::Time, Some(KeypointSet::Body25b)));
     // 80 frame numbers, gaps of 5: 70 usable, 56 / 7 / 7
     let mut time_cfg = saved.config.clone();

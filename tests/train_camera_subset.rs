@@ -6,7 +6,7 @@ mod common;
 
 use mvlift::config::{BackendKind, CameraSelection, Config};
 use mvlift::data::batcher::Batcher;
-use mvlift::train::prepare::{load_options, prepare};
+use mvlift::prepare::{load_options, prepare};
 use mvlift::train::{train, TrainOptions};
 
 const SUBSET: [&str; 3] = ["00_01", "00_03", "00_04"];
@@ -38,7 +38,7 @@ fn training_on_a_camera_subset_sees_only_those_cameras() {
         let names: Vec<&str> = s.cameras.iter().map(|c| c.name.as_str()).collect();
         assert_eq!(names, SUBSET, "sequence {}", s.name);
     }
-    let rig = mvlift::data::synth::dome_for(&mvlift::train::prepare::synth_config(&cfg)).0;
+    let rig = mvlift::data::synth::dome_for(&mvlift::prepare::synth_config(&cfg)).0;
     assert_eq!(rig.len(), 6, "the rig has more cameras than the subset");
     // the real cameras' rotations (view_norm none): the default look_at_root's batch holds each
     // view's virtual camera instead (tests/view_norm_batches.rs)

@@ -6,8 +6,8 @@ mod common;
 
 use mvlift::config::{BackendKind, Config};
 use mvlift::report::{read_metrics_jsonl, Split};
-use mvlift::train::evaluate::{evaluate, Reference};
-use mvlift::train::prepare::prepare;
+use mvlift::eval::evaluate::{evaluate, Reference};
+use mvlift::prepare::prepare;
 use mvlift::train::settings::mlp_spec;
 use mvlift::backend_select::make_backend;
 use mvlift::train::{train, TrainOptions};

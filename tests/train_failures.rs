@@ -8,7 +8,8 @@ mod common;
 use mvlift::config::{BackendKind, Config};
 use mvlift::files::faults::fail_writes;
 use mvlift::train::run_dir::{RunStatus, StatusFile};
-use mvlift::train::{train, training_checkpoint, TrainOptions};
+use mvlift::checkpoint::trained;
+use mvlift::train::{train, TrainOptions};
 use std::path::Path;
 
 fn tiny(data: &Path) -> Config {
@@ -35,7 +36,7 @@ fn steps_per_epoch(cfg: &Config, run: &Path) -> u64 {
     let mut one = cfg.clone();
     one.train.epochs = 1;
     train(&one, &opts(run, false, None)).unwrap();
-    training_checkpoint::load(&run.join("checkpoints/last.safetensors")).unwrap().progress.step
+    trained::load(&run.join("checkpoints/last.safetensors")).unwrap().progress.step
 }
 
 #[test]
@@ -53,7 +54,7 @@ fn a_failed_resume_keeps_the_epochs_done_and_a_damaged_checkpoint_is_an_error() 
     let at = bytes.len() - 7;
     bytes[at] ^= 0x01;
     std::fs::write(&last, &bytes).unwrap();
-    let e = training_checkpoint::load(&last).err().expect("a damaged checkpoint must not load").to_string();
+    let e = trained::load(&last).err().expect("a damaged checkpoint must not load").to_string();
     assert!(e.contains("checksum") && e.contains("last.safetensors"), "{e}");
     let e = train(&cfg, &opts(&run, true, None)).err().expect("resuming from a damaged checkpoint fails").to_string();
     assert!(e.contains("checksum"), "{e}");
@@ -77,7 +78,7 @@ fn a_full_disk_after_one_epoch_keeps_the_epochs_done_and_the_last_good_checkpoin
     assert!(e.contains("No space left on device") && e.contains("last.safetensors"), "{e}");
     let st = status(&run);
     assert_eq!((st.status, st.epochs_done), (RunStatus::Failed, 1), "{st:?}");
-    let saved = training_checkpoint::load(&run.join("checkpoints/last.safetensors")).unwrap();
+    let saved = trained::load(&run.join("checkpoints/last.safetensors")).unwrap();
     assert_eq!(saved.progress.epochs_done, 1, "the last good checkpoint is whole");
     let leftovers: Vec<String> = std::fs::read_dir(run.join("checkpoints")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.contains(".tmp")).collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
@@ -128,9 +129,9 @@ fn a_training_checkpoint_from_before_the_checksum_is_used_and_said_to_be_uncheck
     let ck = mvlift::checkpoint::load(&best).unwrap();
     let old = run.join("old.safetensors");
     common::save_without_checksum(&old, &ck.tensors, &ck.metadata);
-    let saved = training_checkpoint::load(&old).unwrap();
+    let saved = trained::load(&old).unwrap();
     assert!(!saved.verified);
-    let new = training_checkpoint::load(&best).unwrap();
+    let new = trained::load(&best).unwrap();
     assert!(new.verified && saved.params == new.params);
     let lifter = mvlift::predict::lifter::Lifter::open(&old, Some(BackendKind::Cpu), None, Some(1), 8).unwrap();
     assert!(lifter.notes.iter().any(|n| n.contains("old.safetensors") && n.contains("no checksum")), "{:?}", lifter.notes);

@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 use mvlift::config::{BackendKind, BnStats, Config, InputStats};
 use mvlift::export::metadata::sha256_hex;
 use mvlift::train::init::{self, InitRecord};
-use mvlift::train::prepare::prepare;
-use mvlift::train::training_checkpoint::{self, Saved};
+use mvlift::prepare::prepare;
+use mvlift::checkpoint::trained::{self, Saved};
 use mvlift::train::{train, TrainOptions, TrainOutcome};
 
 fn tiny(data: &Path) -> Config {
@@ -33,7 +33,7 @@ fn run(cfg: &Config, out: &Path) -> TrainOutcome {
 }
 
 fn load(run: &Path, which: &str) -> Saved {
-    training_checkpoint::load(&run.join(format!("checkpoints/{which}.safetensors"))).unwrap()
+    trained::load(&run.join(format!("checkpoints/{which}.safetensors"))).unwrap()
 }
 
 /// A model trained for two epochs on `tiny`'s data, and its data folder.
@@ -63,7 +63,7 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
 #[test]
 fn an_init_run_starts_from_the_checkpoint_with_a_fresh_adam() {
     let (data, ckpt) = pretrained("init-start");
-    let from = training_checkpoint::load(&ckpt).unwrap();
+    let from = trained::load(&ckpt).unwrap();
     let mut cfg = adapting(&data, &ckpt);
     assert_eq!(cfg.model.hidden, 24, "the network settings are the checkpoint's");
     // Adam moves a weight by about lr a step: at 1e-12 the parameters stay where they started.
@@ -108,7 +108,7 @@ fn an_init_run_starts_from_the_checkpoint_with_a_fresh_adam() {
 #[test]
 fn an_init_run_whose_epochs_all_validate_worse_ends_with_its_initial_model() {
     let (data, ckpt) = pretrained("init-worse");
-    let from = training_checkpoint::load(&ckpt).unwrap();
+    let from = trained::load(&ckpt).unwrap();
     let mut cfg = adapting(&data, &ckpt);
     // steps this large wreck the trained network while staying under the divergence rule's 10 m
     // (on this seeded CPU run 0.05 and 0.2 still improve the two-epoch model; 0.5 and 1 diverge
@@ -186,7 +186,7 @@ fn mixing_spreads_another_datasets_batches_among_the_training_ones() {
     let mut cfg = adapting(&data, &ckpt);
     cfg.train.epochs = 1;
     // the pretraining data, every frame of it, as [data.mix]
-    cfg.data.mix.path = Some(mvlift::train::prepare::synth_dir(&tiny(&data)));
+    cfg.data.mix.path = Some(mvlift::prepare::synth_dir(&tiny(&data)));
     cfg.data.mix.fraction = 0.5;
     let out = common::scratch("init-mix-run");
     run(&cfg, &out);

@@ -15,8 +15,8 @@ use mvlift::config::{BackendKind, InputNorm, LengthUnit};
 use mvlift::data::panoptic::sequence_dirs;
 use mvlift::predict::lifter::{Lifter, View2d};
 use mvlift::predict::{predict, PredictOptions};
-use mvlift::train::prepare::{prepare, synth_dir};
-use mvlift::train::training_checkpoint;
+use mvlift::prepare::{prepare, synth_dir};
+use mvlift::checkpoint::trained;
 use mvlift::train::{train, TrainOptions};
 use predict_fixture::{sequence_inputs, tiny_config};
 
@@ -47,7 +47,7 @@ fn every_convention_trains_keeps_its_statistics_and_predicts() {
         let mpjpe = o.test.summary.overall.mpjpe.unwrap();
         assert!(mpjpe.is_finite() && mpjpe < 1000.0, "{input:?}: test MPJPE {mpjpe} mm");
         let best = out.join("checkpoints/best.safetensors");
-        let saved = training_checkpoint::load(&best).unwrap();
+        let saved = trained::load(&best).unwrap();
         assert_eq!((saved.norm.input, saved.config.model.input_norm), (input, input));
         // pixels: tens of px; camera: px over a focal length of ~1500 px; pose_scale: ~1
         let s = typical_sigma(&saved.norm.sigma_2d, saved.norm.root);
@@ -147,7 +147,7 @@ fn a_camera_model_reads_k_and_a_pre_input_norm_checkpoint_reads_as_pixels() {
     meta.insert(META_CONFIG.into(), config);
     let old = dir.join("old.safetensors");
     checkpoint::save(&old, &ck.tensors, &meta).unwrap();
-    let (a, b) = (training_checkpoint::load(&px).unwrap(), training_checkpoint::load(&old).unwrap());
+    let (a, b) = (trained::load(&px).unwrap(), trained::load(&old).unwrap());
     assert_eq!((b.norm.input, b.config.model.input_norm), (InputNorm::Pixels, InputNorm::Pixels));
     assert_eq!(a.norm, b.norm);
     assert_eq!((a.config.loss.length_unit, b.config.loss.length_unit), (LengthUnit::Cm, LengthUnit::Mm));
@@ -158,7 +158,7 @@ fn a_camera_model_reads_k_and_a_pre_input_norm_checkpoint_reads_as_pixels() {
     meta.insert(META_CONFIG.into(), camera_config);
     let bad = dir.join("bad.safetensors");
     checkpoint::save(&bad, &ck.tensors, &meta).unwrap();
-    let err = training_checkpoint::load(&bad).err().expect("a mismatch loads").to_string();
+    let err = trained::load(&bad).err().expect("a mismatch loads").to_string();
     assert!(err.contains("input_norm") && err.contains("camera") && err.contains("pixels"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }

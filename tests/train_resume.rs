@@ -5,7 +5,8 @@
 mod common;
 
 use mvlift::config::{BackendKind, Config};
-use mvlift::train::{training_checkpoint, train, TrainOptions};
+use mvlift::checkpoint::trained;
+use mvlift::train::{train, TrainOptions};
 
 fn tiny(data: &std::path::Path) -> Config {
     let mut c = common::tiny_config(data, 16, 5, 24);
@@ -23,7 +24,7 @@ fn resuming_a_stopped_run_matches_an_uninterrupted_one() {
     let cfg = tiny(&data);
     let (full, cut) = (common::scratch("resume-full"), common::scratch("resume-cut"));
     train(&cfg, &TrainOptions { out: full.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
-    let steps_per_epoch = training_checkpoint::load(&full.join("checkpoints/last.safetensors")).unwrap().progress.step / 3;
+    let steps_per_epoch = trained::load(&full.join("checkpoints/last.safetensors")).unwrap().progress.step / 3;
     assert!(steps_per_epoch >= 2, "need several steps per epoch, got {steps_per_epoch}");
 
     // Stop in the middle of the second epoch, as a kill would.
@@ -33,15 +34,15 @@ fn resuming_a_stopped_run_matches_an_uninterrupted_one() {
     let status = std::fs::read_to_string(cut.join("status.json")).unwrap();
     assert!(status.contains("\"failed\""), "a stopped run must not look finished: {status}");
     assert!(!cut.join("report/results.md").exists(), "a stopped run has no report");
-    assert_eq!(training_checkpoint::load(&cut.join("checkpoints/last.safetensors")).unwrap().progress.epochs_done, 1);
+    assert_eq!(trained::load(&cut.join("checkpoints/last.safetensors")).unwrap().progress.epochs_done, 1);
 
     // A new run into the same folder is refused; resuming continues it.
     let again = train(&cfg, &TrainOptions { out: cut.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).err().expect("training should have stopped with an error");
     assert!(again.to_string().contains("already holds a run"), "{again}");
     train(&cfg, &TrainOptions { out: cut.clone(), resume: true, progress: false, bars: false, stop_after_steps: None }).unwrap();
 
-    let a = training_checkpoint::load(&full.join("checkpoints/last.safetensors")).unwrap();
-    let b = training_checkpoint::load(&cut.join("checkpoints/last.safetensors")).unwrap();
+    let a = trained::load(&full.join("checkpoints/last.safetensors")).unwrap();
+    let b = trained::load(&cut.join("checkpoints/last.safetensors")).unwrap();
     assert_eq!(a.progress, b.progress);
     assert!(a.params == b.params, "parameters differ after resuming");
     assert!(a.adam.0 == b.adam.0 && a.adam.1 == b.adam.1 && a.adam.2 == b.adam.2, "Adam state differs after resuming");

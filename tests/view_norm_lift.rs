@@ -16,8 +16,8 @@ use mvlift::config::{BackendKind, Config, InputNorm, UpSetting, ViewNorm};
 use mvlift::data::panoptic::sequence_dirs;
 use mvlift::predict::lifter::{Lifter, View2d};
 use mvlift::predict::{predict, PredictOptions};
-use mvlift::train::prepare::{prepare, synth_dir};
-use mvlift::train::training_checkpoint;
+use mvlift::prepare::{prepare, synth_dir};
+use mvlift::checkpoint::trained;
 use mvlift::train::{train, TrainOptions};
 use predict_fixture::{sequence_inputs, tiny_config};
 
@@ -71,7 +71,7 @@ fn an_upright_model_lifts_a_rolled_camera_as_the_camera() {
     let dir = common::scratch("view-norm-lift");
     let up = Vec3::new(0.0, -1.0, 0.0);
     let (upright, cfg) = trained(&dir, ViewNorm::Upright, InputNorm::Camera);
-    let saved = training_checkpoint::load(&upright).unwrap();
+    let saved = trained::load(&upright).unwrap();
     assert_eq!((saved.norm.view, saved.config.model.view_norm), (ViewNorm::Upright, ViewNorm::Upright));
     let (level_cam, level_views) = views_of(&cfg, 2, 0.0);
     let (rolled_cam, rolled_views) = views_of(&cfg, 2, ROLL_DEG);

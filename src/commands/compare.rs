@@ -14,7 +14,7 @@ use crate::data::synth::RigKind;
 use crate::loss_config::Supervision;
 use crate::report::cross_rig::ratio;
 use crate::report::{write_report, CrossRigRow, Plotter, ReportInput, RunResult};
-use crate::train::prepare::{cross_rig_config, cross_rig_dir, ensure_generated};
+use crate::prepare::{cross_rig_config, cross_rig_dir, ensure_generated};
 use crate::train::run_dir::RunDir;
 use crate::train::{table2_rows, train, TrainOptions, TrainOutcome};
 

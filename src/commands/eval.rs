@@ -17,9 +17,9 @@ use crate::error::Error;
 use crate::predict::lifter::Lifter;
 use crate::skeleton::LEFT_HAND_OFFSET;
 use crate::threads;
-use crate::train::evaluate::{evaluate, Evaluation, Reference};
-use crate::train::prepare::{load_all, prepare, world_ups};
-use crate::train::training_checkpoint;
+use crate::eval::evaluate::{evaluate, Evaluation, Reference};
+use crate::prepare::{load_all, prepare, world_ups};
+use crate::checkpoint::trained;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -150,7 +150,7 @@ fn config_for(saved: &Config, data: Option<&Path>) -> crate::Result<Config> {
         cfg.data.source = Source::Panoptic;
         return Ok(cfg);
     }
-    let synth = crate::train::prepare::synth_dir(&cfg);
+    let synth = crate::prepare::synth_dir(&cfg);
     if cfg.data.source == Source::Synthetic && synth.join(crate::data::synth::MANIFEST).is_file() {
         return Ok(cfg);
     }
@@ -175,7 +175,7 @@ fn suggest_split_all(e: Error) -> Error {
 
 /// Loads the checkpoint, prepares its (or `--data`'s) dataset and evaluates one split.
 pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
-    let saved = training_checkpoint::load(&req.checkpoint)?;
+    let saved = trained::load(&req.checkpoint)?;
     let mut cfg = config_for(&saved.config, req.data.as_deref())?;
     if let Some(p) = req.people {
         cfg.data.people = p;
@@ -215,7 +215,7 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     };
     let dataset = match cfg.data.source {
         Source::Panoptic => cfg.data.path.clone(),
-        Source::Synthetic => crate::train::prepare::synth_dir(&cfg),
+        Source::Synthetic => crate::prepare::synth_dir(&cfg),
     };
     if saved.skeleton.has_hands() && !has_hand_keypoints(&data) {
         return Err(Error::data(

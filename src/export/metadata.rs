@@ -4,7 +4,7 @@
 
 use crate::data::input_norm::{InputNorm, MIN_POSE_SCALE_PX, MIN_SCALE_JOINTS};
 use crate::data::view_norm::ViewNorm;
-use crate::train::training_checkpoint::Saved;
+use crate::checkpoint::trained::Saved;
 
 use super::proto::onnx::StringStringEntryProto;
 

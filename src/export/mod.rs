@@ -26,7 +26,7 @@ use crate::checkpoint::write_atomically;
 use crate::data::input_norm::InputNorm;
 use crate::data::view_norm::ViewNorm;
 use crate::error::{Error, Result};
-use crate::train::training_checkpoint::{self, Saved};
+use crate::checkpoint::trained::{self, Saved};
 
 use proto::onnx::{ModelProto, OperatorSetIdProto};
 
@@ -81,7 +81,7 @@ pub fn export(checkpoint: &Path, onnx: &Path) -> Result<Exported> {
     crate::files::outputs::check_file("--onnx", onnx, true, &[crate::files::outputs::Input { flag: "--checkpoint", path: checkpoint }])?;
     let bytes = std::fs::read(checkpoint).map_err(|e| Error::io(checkpoint, e))?;
     let sha256 = metadata::sha256_hex(&bytes);
-    let saved = training_checkpoint::load(checkpoint)?;
+    let saved = trained::load(checkpoint)?;
     let encoded = onnx_model(checkpoint, &saved, &sha256)?.encode_to_vec();
     write_atomically(onnx, |w| w.write_all(&encoded).map_err(|e| Error::io(onnx, e)))?;
     Ok(Exported { onnx: onnx.to_path_buf(), bytes: encoded.len(), joints: saved.spec.joints, visibility_input: saved.spec.visibility_input, input_norm: saved.norm.input, view_norm: saved.norm.view, checkpoint_sha256: sha256, unverified: saved.unverified_note(checkpoint) })

@@ -16,7 +16,7 @@ use crate::config::BackendKind;
 use crate::data::view_norm::{rotate_poses, turn_in_camera};
 use crate::error::{Error, Result};
 use crate::backend_select::make_backend;
-use crate::train::training_checkpoint::{self, Saved};
+use crate::checkpoint::trained::{self, Saved};
 
 /// Rows per forward pass when lifting (a few hundred views; the CPU backend is fast at this).
 pub const LIFT_ROWS: usize = 256;
@@ -45,7 +45,7 @@ impl Lifter {
     /// Reads `path` and puts its state on a backend of `kind` (`None`: the checkpoint's
     /// `train.backend`) able to run `max_rows` rows at once (at least [`LIFT_ROWS`]).
     pub fn open(path: &Path, kind: Option<BackendKind>, adapter: Option<&str>, threads: Option<usize>, max_rows: usize) -> Result<Lifter> {
-        Lifter::from_saved(path, training_checkpoint::load(path)?, kind, adapter, threads, max_rows)
+        Lifter::from_saved(path, trained::load(path)?, kind, adapter, threads, max_rows)
     }
 
     /// [`Lifter::open`] for a checkpoint already read from `path`.
@@ -54,7 +54,7 @@ impl Lifter {
         let threads = threads.unwrap_or(saved.config.train.threads);
         let rows = max_rows.max(LIFT_ROWS);
         let (mut backend, fallback) = make_backend(kind, adapter, threads, &saved.spec, rows, saved.config.seed)?;
-        training_checkpoint::restore(backend.as_mut(), &saved)?;
+        trained::restore(backend.as_mut(), &saved)?;
         let notes = saved.unverified_note(path).into_iter().chain(fallback).collect();
         Ok(Lifter { path: path.to_path_buf(), saved, backend, notes })
     }

@@ -23,7 +23,7 @@ use crate::error::{Error, Result};
 use crate::export::metadata::sha256_hex;
 
 use super::run_dir::RunDir;
-use super::training_checkpoint::{self, Saved};
+use crate::checkpoint::trained::{self, Saved};
 
 /// The config keys that describe the network (its parameter layout and what its input means);
 /// a run started from a checkpoint takes each from the checkpoint's saved config.
@@ -55,7 +55,7 @@ pub struct InitRecord {
 pub fn load(path: &Path) -> Result<InitFrom> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let sha256 = sha256_hex(&bytes);
-    let saved = training_checkpoint::load(path)?;
+    let saved = trained::load(path)?;
     Ok(InitFrom { path: path.to_path_buf(), sha256, saved })
 }
 

@@ -21,7 +21,7 @@ use crate::data::normalize::Normalizer;
 use crate::error::{Error, Result};
 use crate::triangulate::TriangulateOptions;
 
-use super::prepare::{load_all, Prepared};
+use crate::prepare::{load_all, Prepared};
 
 /// Seed offset of the mixed-in dataset's shuffles (another order than the training part's).
 const MIX_SEED: u64 = 0x4D49_5845;
@@ -40,7 +40,7 @@ pub fn load(cfg: &Config, progress: bool) -> Result<Option<(Dataset, Vec<String>
     c.data.keypoints = None;
     c.data.cameras = CameraSelection::default();
     let (data, notes) = if path.join(crate::data::synth::MANIFEST).is_file() {
-        let opts = super::prepare::load_options(&c);
+        let opts = crate::prepare::load_options(&c);
         let (data, _, _) = load_cached(path, &opts, Some(&TriangulateOptions::default()), &path.join(".cache"))?;
         (data, Vec::new())
     } else {
@@ -74,7 +74,7 @@ impl<'a> RunBatches<'a> {
                 // says of the training data
                 let mut own = cfg.clone();
                 own.data.up = crate::data::up::UpSetting::Auto;
-                let ups = crate::train::prepare::world_ups(&own, data, &mut Vec::new())?;
+                let ups = crate::prepare::world_ups(&own, data, &mut Vec::new())?;
                 let b = Batcher::turned(data, &data.all_frames(), views, frames, cfg.seed ^ MIX_SEED, norm, vis, ups.as_deref())?;
                 if b.is_empty() {
                     let path = cfg.data.mix.path.as_deref().unwrap_or(Path::new(""));

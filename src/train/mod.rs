@@ -2,32 +2,30 @@
 //! learning rate decayed per epoch, orthographic re-projection for the first `ortho_epochs` then
 //! perspective, validation every epoch, early stopping with patience, `best` and `last`
 //! checkpoints, and the test split evaluated with the best checkpoint. The steps of a run are in
-//! `session.rs`, one log step in `step_log.rs`, checkpoints of a run in `training_checkpoint.rs`.
+//! `session.rs`, one log step in `step_log.rs`, checkpoints of a run in `checkpoint/trained.rs`, the
+//! dataset's preparation in `prepare.rs` and the evaluation of a backend in `eval/evaluate.rs`.
 
 pub mod divergence;
-pub mod evaluate;
 pub mod init;
 pub mod mix;
-pub mod prepare;
 pub mod run_dir;
 pub mod session;
 pub mod settings;
 pub mod step_log;
-pub mod training_checkpoint;
 
 use std::path::PathBuf;
 
 use crate::backend_select::make_backend;
+use crate::checkpoint::trained::{self, Saved};
 use crate::config::Config;
 use crate::error::{Error, Result};
+use crate::eval::evaluate::{Evaluation, Reference};
+use crate::prepare::prepare;
 use crate::report::MetricRecord;
 
-use evaluate::{Evaluation, Reference};
-use prepare::prepare;
 use run_dir::{RunDir, RunStatus};
 use session::{Session, Stop};
 use settings::mlp_spec;
-use training_checkpoint::Saved;
 
 /// How to run a training (what the config does not say).
 #[derive(Debug, Clone)]
@@ -74,7 +72,7 @@ pub fn train(cfg: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
 /// checkpoint is read once, here: its config drives the run and its state goes into the backend.
 pub fn resume(opts: &TrainOptions) -> Result<TrainOutcome> {
     let run = RunDir::open(&opts.out)?;
-    let saved = training_checkpoint::load(&run.last());
+    let saved = trained::load(&run.last());
     let outcome = saved.and_then(|saved| {
         let cfg = saved.config.clone();
         cfg.validate()?;

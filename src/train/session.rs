@@ -13,13 +13,13 @@ use crate::report::{MetricRecord, Split};
 use crate::skeleton::Skeleton;
 
 use super::divergence;
-use super::evaluate::{evaluate, has_truth, Reference};
+use crate::eval::evaluate::{evaluate, has_truth, Reference};
 use super::mix::RunBatches;
-use super::prepare::Prepared;
+use crate::prepare::Prepared;
 use super::run_dir::{RunDir, RunStatus};
 use super::settings::{adam_at, loss_at};
 use super::step_log::{self, LogAt, LogWindow};
-use super::training_checkpoint::{self as ckpt, Progress, Saved};
+use crate::checkpoint::trained::{self as ckpt, Progress, Saved};
 use super::{TrainOptions, TrainOutcome};
 
 /// Why the epoch loop ended.

@@ -8,13 +8,15 @@
 //! config TOML, normalisation statistics as JSON, skeleton name, epoch, step, RNG state and the
 //! mvlift version ([`VERSION`]). The standard keys are the `META_*` constants. What a *training*
 //! checkpoint holds (parameters, Adam moments, batch-norm statistics, progress) is decided in
-//! `train::training_checkpoint`.
+//! `trained`.
 //!
 //! Every checkpoint carries [`META_CHECKSUM`]: the SHA-256 of its tensors (names, shapes, values)
 //! and of the rest of its metadata, checked on [`load`]; a file changed after it was written
 //! (flipped bytes that still parse, scrambled but finite weights) is an error, never a model. A
 //! checkpoint written before the checksum existed has none: it loads as before, and
 //! [`Checkpoint::verified`] is false so that callers can say it was not checked.
+
+pub mod trained;
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;

@@ -1,17 +1,56 @@
 //! Which [`Backend`] runs a training, an evaluation or a prediction: `train.backend` (`auto`,
 //! `gpu`, `cpu`), the adapter filter and the thread count, turned into a built backend and one
 //! line for the user saying which and why. Beside the `Backend` trait so that `train` and
-//! `predict` both use it without importing each other; wgpu types stay behind `gpu::Context`.
+//! `predict` both use it without importing each other; the options the commands share
+//! ([`BackendArgs`]) are here too; wgpu types stay behind `gpu::Context`.
 
 use std::sync::Arc;
 
 use crate::backend::Backend;
-use crate::config::BackendKind;
+use crate::config::{BackendKind, TrainConfig};
 use crate::cpu::CpuBackend;
 use crate::error::Result;
 use crate::gpu::{Context, GpuBackend};
 use crate::model::MlpSpec;
 use crate::threads;
+
+/// The backend options every command that runs the network shares (`train`, `compare`, `eval`,
+/// `predict`), declared once and `#[command(flatten)]`ed into each; the library's requests
+/// (`EvalRequest`, `PredictOptions`, [`Lifter`](crate::predict::lifter::Lifter)) hold them too.
+#[derive(clap::Args, Debug, Clone, Default, PartialEq)]
+pub struct BackendArgs {
+    /// Backend (default: the config's or checkpoint's train.backend): auto = a hardware GPU, else
+    /// the CPU backend; gpu = any GPU adapter, a software one (lavapipe) included; cpu.
+    #[arg(long, value_enum)]
+    pub backend: Option<BackendKind>,
+    /// Use the GPU adapter whose name contains this.
+    #[arg(long)]
+    pub adapter: Option<String>,
+    /// Threads of the CPU backend and of the data work, 0 = every core (default: the config's
+    /// train.threads). Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+impl BackendArgs {
+    /// Only the backend `kind`, the rest as the config or checkpoint says.
+    pub fn on(kind: BackendKind) -> Self {
+        BackendArgs { backend: Some(kind), ..Default::default() }
+    }
+
+    /// Puts the options that were given into `train`.
+    pub fn apply(&self, train: &mut TrainConfig) {
+        if let Some(b) = self.backend {
+            train.backend = b;
+        }
+        if let Some(a) = &self.adapter {
+            train.adapter = Some(a.clone());
+        }
+        if let Some(t) = self.threads {
+            train.threads = t;
+        }
+    }
+}
 
 /// Whether `auto` runs on the adapter of `ctx`: a hardware one, not a software renderer.
 pub fn auto_uses(ctx: &Context) -> bool {

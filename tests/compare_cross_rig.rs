@@ -4,7 +4,7 @@
 mod common;
 
 use mvlift::commands::compare::compare;
-use mvlift::commands::eval::{evaluate_checkpoint, EvalRequest, SplitName};
+use mvlift::eval::checkpoint::{evaluate_checkpoint, EvalRequest, SplitName};
 use mvlift::config::{BackendKind, RigKind};
 use mvlift::prepare::{cross_rig_config, cross_rig_dir, synth_config};
 

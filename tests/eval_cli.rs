@@ -2,13 +2,14 @@
 
 mod predict_fixture;
 
-use mvlift::commands::eval::{self as cmd, evaluate_checkpoint, EvalRequest, SplitName};
+use mvlift::commands::eval as cmd;
+use mvlift::eval::checkpoint::{evaluate_checkpoint, EvalRequest, SplitName};
 use mvlift::config::BackendKind;
 use mvlift::eval::EvalSummary;
 use predict_fixture::{body_hands_checkpoint, trained};
 
 fn request(checkpoint: &std::path::Path) -> EvalRequest {
-    EvalRequest { backend: Some(BackendKind::Cpu), ..EvalRequest::new(checkpoint) }
+    EvalRequest { backend: mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), ..EvalRequest::new(checkpoint) }
 }
 
 /// The error of a request that must fail (`EvalOutcome` is not `Debug`).
@@ -64,7 +65,7 @@ fn json_summary_is_written_and_parses() {
         data: None,
         people: None,
         keypoints: None,
-        backend: mvlift::commands::backend_args::BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() },
+        backend: mvlift::backend_select::BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() },
         json: Some(path.clone()),
         force: false,
         up: None,

@@ -140,7 +140,7 @@ fn reference(checkpoint: &Path, batch: &[f32], intrinsics: Option<&[f32]>) -> Ve
 
 fn reference_turned(checkpoint: &Path, batch: &[f32], intrinsics: Option<&[f32]>, ups: Option<&[f32]>) -> Vec<f32> {
     let camera = uncalibrated("test");
-    let mut lifter = Lifter::open(checkpoint, Some(BackendKind::Cpu), None, None, 8).unwrap();
+    let mut lifter = Lifter::open(checkpoint, &mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), 8).unwrap();
     let kind = lifter.saved.skeleton;
     let j = kind.joints();
     let dets: Vec<_> = batch

@@ -5,7 +5,7 @@
 
 mod common;
 
-use mvlift::commands::eval::{evaluate_checkpoint, EvalRequest};
+use mvlift::eval::checkpoint::{evaluate_checkpoint, EvalRequest};
 use mvlift::config::{BackendKind, Config, DataFormat, Source};
 use mvlift::data::layout::load_dataset;
 use mvlift::data::panoptic::LoadOptions;

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 use mvlift::camera::Camera;
-use mvlift::commands::backend_args::BackendArgs;
+use mvlift::backend_select::BackendArgs;
 use mvlift::commands::predict as cmd;
 use mvlift::config::{BackendKind, UpSetting};
 use mvlift::data::panoptic::{read_bodies, read_calibration, CameraSelection};
@@ -19,7 +19,7 @@ use predict_fixture::{body_hands_checkpoint, sequence_inputs, sequences, trained
 
 fn options(checkpoint: &Path, openpose: &Path, calibration: Option<&Path>) -> PredictOptions {
     let mut o = PredictOptions::new(checkpoint, openpose, calibration.map(Path::to_path_buf));
-    o.backend = Some(BackendKind::Cpu);
+    o.backend = mvlift::backend_select::BackendArgs::on(BackendKind::Cpu);
     // the subject only: these tests follow one person (the rig adds a bystander now and then;
     // `everyone_is_lifted_with_an_id` below lifts everyone)
     o.people = mvlift::associate::People::One;
@@ -257,7 +257,7 @@ fn gpu_lifts_match_the_cpu_reference() {
     let (openpose, calibration) = sequence_inputs(&sequences(t)[0]);
     let cpu = predict(&options(&t.checkpoint, &openpose, Some(&calibration))).unwrap();
     let mut o = options(&t.checkpoint, &openpose, Some(&calibration));
-    o.backend = Some(BackendKind::Gpu);
+    o.backend = mvlift::backend_select::BackendArgs::on(BackendKind::Gpu);
     let gpu = predict(&o).unwrap();
     assert!(gpu.notes.iter().all(|n| !n.contains("no usable GPU adapter")), "{:?}", gpu.notes);
     let flat = |p: &Prediction| -> Vec<f32> { p.frames.iter().flat_map(|f| f.views.iter().flat_map(|v| v.pose_camera.iter().flatten().copied())).collect() };

@@ -133,7 +133,7 @@ fn a_training_checkpoint_from_before_the_checksum_is_used_and_said_to_be_uncheck
     assert!(!saved.verified);
     let new = trained::load(&best).unwrap();
     assert!(new.verified && saved.params == new.params);
-    let lifter = mvlift::predict::lifter::Lifter::open(&old, Some(BackendKind::Cpu), None, Some(1), 8).unwrap();
+    let lifter = mvlift::predict::lifter::Lifter::open(&old, &mvlift::backend_select::BackendArgs { threads: Some(1), ..mvlift::backend_select::BackendArgs::on(BackendKind::Cpu) }, 8).unwrap();
     assert!(lifter.notes.iter().any(|n| n.contains("old.safetensors") && n.contains("no checksum")), "{:?}", lifter.notes);
     for d in [run, data] {
         let _ = std::fs::remove_dir_all(d);

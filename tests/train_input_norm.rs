@@ -24,7 +24,7 @@ const MODES: [InputNorm; 3] = [InputNorm::Pixels, InputNorm::Camera, InputNorm::
 
 fn options(checkpoint: &Path, openpose: &Path, calibration: Option<PathBuf>) -> PredictOptions {
     let mut o = PredictOptions::new(checkpoint, openpose, calibration);
-    o.backend = Some(BackendKind::Cpu);
+    o.backend = mvlift::backend_select::BackendArgs::on(BackendKind::Cpu);
     o
 }
 
@@ -64,7 +64,7 @@ fn every_convention_trains_keeps_its_statistics_and_predicts() {
         assert_eq!(p.counts.frames_fused, p.counts.frames_seen, "{input:?}: {:?}", p.counts);
         assert!(p.frames.iter().flat_map(|f| f.fused_world.iter().flatten().flatten()).all(|v| v.is_finite()));
         // a view with the root and one other joint: liftable unless the input is pose_scale
-        let mut lifter = Lifter::open(&best, Some(BackendKind::Cpu), None, None, 8).unwrap();
+        let mut lifter = Lifter::open(&best, &mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), 8).unwrap();
         let j = lifter.joints();
         let joints: Vec<Vec2> = (0..j).map(|i| Vec2::new(900.0 + 10.0 * i as f32, 500.0 - 5.0 * i as f32)).collect();
         let vis: Vec<f32> = (0..j).map(|i| if i <= 1 { 1.0 } else { 0.0 }).collect();
@@ -114,7 +114,7 @@ fn a_camera_model_reads_k_and_a_pre_input_norm_checkpoint_reads_as_pixels() {
     let out = dir.join("run");
     train(&cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
     let best = out.join("checkpoints/best.safetensors");
-    let mut lifter = Lifter::open(&best, Some(BackendKind::Cpu), None, None, 64).unwrap();
+    let mut lifter = Lifter::open(&best, &mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), 64).unwrap();
     let base = lift_views(&mut lifter, &cfg, |k| k, |p, _| p);
     // a 1.5x focal length with the pixels 1.5x about the principal point: the same lifts
     let zoom = |mut k: Mat3| {

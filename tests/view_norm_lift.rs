@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{Mat3, Vec2, Vec3};
 use mvlift::camera::Camera;
-use mvlift::commands::eval::{evaluate_checkpoint, EvalRequest};
+use mvlift::eval::checkpoint::{evaluate_checkpoint, EvalRequest};
 use mvlift::config::{BackendKind, Config, InputNorm, UpSetting, ViewNorm};
 use mvlift::data::panoptic::sequence_dirs;
 use mvlift::predict::lifter::{Lifter, View2d};
@@ -76,7 +76,7 @@ fn an_upright_model_lifts_a_rolled_camera_as_the_camera() {
     let (level_cam, level_views) = views_of(&cfg, 2, 0.0);
     let (rolled_cam, rolled_views) = views_of(&cfg, 2, ROLL_DEG);
     assert!(level_views.len() >= 10);
-    let mut lifter = Lifter::open(&upright, Some(BackendKind::Cpu), None, None, 64).unwrap();
+    let mut lifter = Lifter::open(&upright, &mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), 64).unwrap();
     let a = lift(&mut lifter, &level_cam, &level_views, Some(up));
     let b = lift(&mut lifter, &rolled_cam, &rolled_views, Some(up));
     let e = roll_error(&a, &b);
@@ -87,7 +87,7 @@ fn an_upright_model_lifts_a_rolled_camera_as_the_camera() {
     assert!(roll_error(&a0, &b0) > 1.0, "not turned: {} mm", roll_error(&a0, &b0));
     // nor can a model trained without view_norm
     let (plain, _) = trained(&dir, ViewNorm::None, InputNorm::Camera);
-    let mut lifter = Lifter::open(&plain, Some(BackendKind::Cpu), None, None, 64).unwrap();
+    let mut lifter = Lifter::open(&plain, &mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), 64).unwrap();
     let (a1, b1) = (lift(&mut lifter, &level_cam, &level_views, Some(up)), lift(&mut lifter, &rolled_cam, &rolled_views, Some(up)));
     assert!(roll_error(&a1, &b1) > 1.0, "view_norm none: {} mm", roll_error(&a1, &b1));
     std::fs::remove_dir_all(&dir).ok();
@@ -101,7 +101,7 @@ fn predict_turns_views_with_the_estimated_or_given_up_and_eval_reports_cameras()
     let (openpose, calibration) = sequence_inputs(seq);
     let options = |calibration: Option<PathBuf>, up: Option<UpSetting>| {
         let mut o = PredictOptions::new(&ckpt, &openpose, calibration);
-        o.backend = Some(BackendKind::Cpu);
+        o.backend = mvlift::backend_select::BackendArgs::on(BackendKind::Cpu);
         o.up = up;
         o
     };
@@ -123,7 +123,7 @@ fn predict_turns_views_with_the_estimated_or_given_up_and_eval_reports_cameras()
     let err = predict(&PredictOptions { openpose: one, ..options(Some(calibration.clone()), Some(UpSetting::Auto)) }).unwrap_err().to_string();
     assert!(err.contains("--up") && err.contains("+z"), "{err}");
     // eval: per camera, and the worst over the best
-    let o = evaluate_checkpoint(&EvalRequest { backend: Some(BackendKind::Cpu), ..EvalRequest::new(&ckpt) }).unwrap();
+    let o = evaluate_checkpoint(&EvalRequest { backend: mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), ..EvalRequest::new(&ckpt) }).unwrap();
     let s = &o.evaluation.summary;
     assert_eq!(s.cameras.len(), cfg.data.synth.cameras, "{:?}", s.cameras.keys());
     let views: usize = s.cameras.values().map(|m| m.frames).sum();

@@ -9,8 +9,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use crate::backend::Backend;
+use crate::backend_select::{make_backend, BackendArgs};
 use crate::checkpoint::{self, Checkpoint, NamedTensor, TrainingMeta};
-use crate::config::Config;
+use crate::config::{Config, InputStats};
 use crate::data::normalize::Normalizer;
 use crate::error::{Error, Result};
 use crate::model::MlpSpec;
@@ -190,8 +191,63 @@ pub fn restore(backend: &mut dyn Backend, saved: &Saved) -> Result<()> {
             msg: format!("the checkpoint's network {:?} differs from this backend's {:?}", saved.spec, backend.spec()),
         });
     }
-    backend.set_params(&saved.params)?;
-    backend.set_bn_state(&saved.bn_state)?;
+    put_network(backend, saved)?;
     backend.set_adam_state(&saved.adam.0, &saved.adam.1, saved.adam.2)?;
     backend.set_output_stats(&saved.norm.mu_3d, &saved.norm.sigma_3d)
+}
+
+/// Puts the checkpoint's network (parameters and batch-norm running statistics) into `backend`;
+/// the optimiser state and output statistics are the caller's ([`restore`] takes the saved ones,
+/// a run started from the checkpoint fresh ones).
+pub fn put_network(backend: &mut dyn Backend, saved: &Saved) -> Result<()> {
+    backend.set_params(&saved.params)?;
+    backend.set_bn_state(&saved.bn_state)
+}
+
+/// A backend that runs the saved network: built as `choice` says (a backend or thread count not
+/// given: the checkpoint's `train.backend` / `train.threads`; no adapter: any) for batches of up to `max_rows` rows, with the saved state [`restore`]d. The second value is the
+/// backend's line for the user ([`make_backend`]).
+pub fn open_backend(saved: &Saved, choice: &BackendArgs, max_rows: usize) -> Result<(Box<dyn Backend>, Option<String>)> {
+    let kind = choice.backend.unwrap_or(saved.config.train.backend);
+    let threads = choice.threads.unwrap_or(saved.config.train.threads);
+    let (mut backend, note) = make_backend(kind, choice.adapter.as_deref(), threads, &saved.spec, max_rows, saved.config.seed)?;
+    restore(backend.as_mut(), saved)?;
+    Ok((backend, note))
+}
+
+/// The normaliser of a run started from a checkpoint: `from`'s output statistics, and `from`'s
+/// input statistics (`Keep`) or `fitted`'s, those of this run's training split (`Refit`).
+/// `from` is the checkpoint the run started from, or, when resuming, the run's own `last`
+/// checkpoint (whose statistics are the same).
+pub fn normaliser(stats: InputStats, from: &Normalizer, fitted: &Normalizer) -> Result<Normalizer> {
+    if (from.joints, from.root, from.input) != (fitted.joints, fitted.root, fitted.input) {
+        return Err(Error::Config {
+            key: "model.input_norm".into(),
+            msg: format!(
+                "the checkpoint's normaliser ({} joints, root {}, input {}) does not fit this dataset's ({} joints, root {}, input {})",
+                from.joints,
+                from.root,
+                from.input.as_str(),
+                fitted.joints,
+                fitted.root,
+                fitted.input.as_str()
+            ),
+        });
+    }
+    let mut out = from.clone();
+    if stats == InputStats::Refit {
+        out.mu_2d = fitted.mu_2d.clone();
+        out.sigma_2d = fitted.sigma_2d.clone();
+    }
+    Ok(out)
+}
+
+/// The normaliser a run of `cfg` trains with when it starts from (or resumes with) a checkpoint
+/// whose statistics are `start`, on a dataset whose training split fits `fitted`: `fitted` for a
+/// run without `[train] init`, [`normaliser`] of `start` and `fitted` with one.
+pub fn run_normaliser(cfg: &Config, start: &Normalizer, fitted: Normalizer) -> Result<Normalizer> {
+    if cfg.train.init.is_none() {
+        return Ok(fitted);
+    }
+    normaliser(cfg.train.init_input_stats, start, &fitted)
 }

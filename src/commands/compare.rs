@@ -7,9 +7,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
 
-use crate::commands::backend_args::BackendArgs;
+use crate::backend_select::BackendArgs;
 use crate::config::Config;
-use crate::commands::eval::{evaluate_checkpoint, EvalRequest, SplitName};
+use crate::eval::checkpoint::{evaluate_checkpoint, EvalRequest, SplitName};
 use crate::data::synth::RigKind;
 use crate::loss_config::Supervision;
 use crate::report::cross_rig::ratio;
@@ -64,7 +64,7 @@ pub fn cross_rig_rows(cfg: &Config, runs: &[&TrainOutcome], progress: bool) -> c
         ensure_generated(&cross_rig_config(cfg, rig), &dir, progress, &mut Vec::new())?;
         let mut summaries = Vec::new();
         for o in runs {
-            let req = EvalRequest { split: SplitName::All, data: Some(dir.clone()), threads: Some(cfg.train.threads), ..EvalRequest::new(RunDir::at(&o.run).best()) };
+            let req = EvalRequest { split: SplitName::All, data: Some(dir.clone()), backend: BackendArgs { threads: Some(cfg.train.threads), ..Default::default() }, ..EvalRequest::new(RunDir::at(&o.run).best()) };
             summaries.push(evaluate_checkpoint(&req)?.evaluation.summary);
         }
         rows.push(CrossRigRow::from_summaries(rig_label(rig), &summaries.iter().collect::<Vec<_>>()));

@@ -1,6 +1,5 @@
 //! CLI subcommands: each a `clap::Args` struct and a `run` function, wired in `main.rs`.
 
-pub mod backend_args;
 pub mod bench;
 pub mod check;
 pub mod compare;

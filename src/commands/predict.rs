@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
 
-use crate::commands::backend_args::BackendArgs;
+use crate::backend_select::BackendArgs;
 use crate::associate::People;
 use crate::keypoint_sets::KeypointSet;
 use crate::threads;
@@ -91,10 +91,8 @@ pub fn run(args: Args) -> Result<()> {
     opts.keypoints = args.keypoints;
     opts.up = args.up;
     opts.people = args.people;
-    opts.backend = args.backend.backend;
-    opts.adapter = args.backend.adapter.clone();
-    opts.threads = args.backend.threads;
-    let prediction = threads::install(opts.threads.unwrap_or(0), || predict(&opts)).and_then(|r| r).with_context(|| format!("lifting {} with {}", args.data.as_ref().unwrap_or(&openpose).display(), args.checkpoint.display()))?;
+    opts.backend = args.backend.clone();
+    let prediction = threads::install(opts.backend.threads.unwrap_or(0), || predict(&opts)).and_then(|r| r).with_context(|| format!("lifting {} with {}", args.data.as_ref().unwrap_or(&openpose).display(), args.checkpoint.display()))?;
     for n in &prediction.notes {
         eprintln!("{n}");
     }

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, Result};
 
-use crate::commands::backend_args::BackendArgs;
+use crate::backend_select::BackendArgs;
 use crate::config::{Config, People, Source};
 use crate::keypoint_sets::KeypointSet;
 use crate::threads;
@@ -142,18 +142,7 @@ pub fn run(args: Args) -> Result<()> {
 
 /// The result table a user sees at the end of a run.
 pub fn print_outcome(o: &TrainOutcome) {
-    let m = &o.test.summary.overall;
-    let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
-    println!();
-    println!("test split ({:?} reference), best epoch {}, backend {}", o.test.reference, o.best_epoch.map_or(0, |e| e + 1), o.backend);
-    println!("  MPJPE    {:>8} mm", mm(m.mpjpe));
-    println!("  P-MPJPE  {:>8} mm", mm(m.p_mpjpe));
-    println!("  N-MPJPE  {:>8} mm", mm(m.n_mpjpe));
-    println!("  PCK@150  {:>8} %", m.pck150.map_or("-".into(), |v| format!("{:.1}", 100.0 * v)));
-    println!("  AUC      {:>8}", m.auc.map_or("-".into(), |v| format!("{v:.3}")));
-    println!("per joint (mm):");
-    for (name, e) in o.test.summary.per_joint_table() {
-        println!("  {:<12} {:>8}", name, mm(e));
-    }
+    let heading = format!("test split ({:?} reference), best epoch {}, backend {}", o.test.reference, o.best_epoch.map_or(0, |e| e + 1), o.backend);
+    crate::commands::eval::print_overall(&heading, &o.test.summary);
     println!("run folder: {} (report/results.md, metrics.jsonl, checkpoints/)", o.run.display());
 }

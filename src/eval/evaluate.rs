@@ -30,6 +30,11 @@ pub struct Evaluation {
     pub samples: Vec<SkeletonFrame>,
 }
 
+/// The most views any frame of `data` has (an evaluation batch's `V`), at least 1.
+pub fn max_views(data: &Dataset) -> usize {
+    data.sequences.iter().flat_map(|s| s.frames.iter().map(|f| f.views.len())).max().unwrap_or(1).max(1)
+}
+
 /// Whether any of `frames` has 3D truth.
 pub fn has_truth(data: &Dataset, frames: &[FrameRef]) -> bool {
     frames.iter().any(|&f| data.get(f).0.truth.is_some())

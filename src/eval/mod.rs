@@ -18,6 +18,7 @@
 //! of frames in any number of `add` calls.
 
 pub mod align;
+pub mod checkpoint;
 pub mod evaluate;
 pub mod joints;
 

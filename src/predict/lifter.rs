@@ -12,10 +12,9 @@ use std::path::{Path, PathBuf};
 use glam::{Mat3, Vec2, Vec3};
 
 use crate::backend::Backend;
-use crate::config::BackendKind;
 use crate::data::view_norm::{rotate_poses, turn_in_camera};
 use crate::error::{Error, Result};
-use crate::backend_select::make_backend;
+use crate::backend_select::BackendArgs;
 use crate::checkpoint::trained::{self, Saved};
 
 /// Rows per forward pass when lifting (a few hundred views; the CPU backend is fast at this).
@@ -42,19 +41,15 @@ pub struct Lifter {
 }
 
 impl Lifter {
-    /// Reads `path` and puts its state on a backend of `kind` (`None`: the checkpoint's
-    /// `train.backend`) able to run `max_rows` rows at once (at least [`LIFT_ROWS`]).
-    pub fn open(path: &Path, kind: Option<BackendKind>, adapter: Option<&str>, threads: Option<usize>, max_rows: usize) -> Result<Lifter> {
-        Lifter::from_saved(path, trained::load(path)?, kind, adapter, threads, max_rows)
+    /// Reads `path` and puts its state on a backend as `choice` says (each option not given: the
+    /// checkpoint's `train` settings) able to run `max_rows` rows at once (at least [`LIFT_ROWS`]).
+    pub fn open(path: &Path, choice: &BackendArgs, max_rows: usize) -> Result<Lifter> {
+        Lifter::from_saved(path, trained::load(path)?, choice, max_rows)
     }
 
     /// [`Lifter::open`] for a checkpoint already read from `path`.
-    pub fn from_saved(path: &Path, saved: Saved, kind: Option<BackendKind>, adapter: Option<&str>, threads: Option<usize>, max_rows: usize) -> Result<Lifter> {
-        let kind = kind.unwrap_or(saved.config.train.backend);
-        let threads = threads.unwrap_or(saved.config.train.threads);
-        let rows = max_rows.max(LIFT_ROWS);
-        let (mut backend, fallback) = make_backend(kind, adapter, threads, &saved.spec, rows, saved.config.seed)?;
-        trained::restore(backend.as_mut(), &saved)?;
+    pub fn from_saved(path: &Path, saved: Saved, choice: &BackendArgs, max_rows: usize) -> Result<Lifter> {
+        let (backend, fallback) = trained::open_backend(&saved, choice, max_rows.max(LIFT_ROWS))?;
         let notes = saved.unverified_note(path).into_iter().chain(fallback).collect();
         Ok(Lifter { path: path.to_path_buf(), saved, backend, notes })
     }

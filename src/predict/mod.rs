@@ -27,7 +27,7 @@ use glam::{Mat3, Vec2, Vec3};
 use rayon::prelude::*;
 
 use crate::camera::Camera;
-use crate::config::BackendKind;
+use crate::backend_select::BackendArgs;
 use crate::data::openpose::{parse_keypoints_as, DroppedKeypoints, PersonKeypoints};
 use crate::data::normalize::{InputNorm, Normalizer};
 use crate::associate::{associate, subject_of, view_joints, People, TrackOptions, Tracker};
@@ -37,6 +37,7 @@ use crate::data::up::UpSetting;
 use crate::data::subject::SubjectOptions;
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
+use crate::skeleton::SkeletonKind;
 use crate::triangulate::TriangulateOptions;
 
 use input::{discover, has_hands, most_confident, OpenPoseInput};
@@ -57,11 +58,8 @@ pub struct PredictOptions {
     /// The detections' keypoint set (`None`: each file's length; 25 is BODY_25 in OpenPose
     /// folders and must be said for a pose2sim project).
     pub keypoints: Option<KeypointSet>,
-    /// `None`: the checkpoint's `train.backend`.
-    pub backend: Option<BackendKind>,
-    pub adapter: Option<String>,
-    /// `None`: the checkpoint's `train.threads`.
-    pub threads: Option<usize>,
+    /// Options not given: the checkpoint's `train.backend` and `train.threads`.
+    pub backend: BackendArgs,
     /// Everyone (each with an id over the frames), or one subject.
     pub people: People,
     pub subject: SubjectOptions,
@@ -79,9 +77,7 @@ impl PredictOptions {
             calibration,
             project: None,
             keypoints: None,
-            backend: None,
-            adapter: None,
-            threads: None,
+            backend: BackendArgs::default(),
             people: People::All,
             subject: SubjectOptions::default(),
             track: TrackOptions::default(),
@@ -197,88 +193,107 @@ fn identify(frames: Vec<(u32, Vec<ToLift>)>, people: People, opts: &TrackOptions
     out
 }
 
-/// Lifts every frame of `opts.openpose` (see the module docs).
-pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
-    let mut layout_notes = Vec::new();
-    let (input, project_cameras, calibration, rule) = match &opts.project {
+/// Where the detections come from: the folders of keypoint files, the pose2sim project's cameras
+/// (`None` for OpenPose folders), the calibration and the keypoint-set rule.
+struct Source {
+    input: OpenPoseInput,
+    cameras: Option<Vec<Camera>>,
+    calibration: Option<PathBuf>,
+    rule: SetRule,
+    notes: Vec<String>,
+}
+
+/// The detections `opts` names: a pose2sim project, or OpenPose folders and a calibration.
+fn open_source(opts: &PredictOptions) -> Result<Source> {
+    Ok(match &opts.project {
         Some(dir) => {
             let p = input::project(dir)?;
-            layout_notes = p.notes;
-            (p.input, Some(p.cameras), Some(p.calibration), SetRule::new(opts.keypoints, p.twenty_five))
+            Source { input: p.input, cameras: Some(p.cameras), calibration: Some(p.calibration), rule: SetRule::new(opts.keypoints, p.twenty_five), notes: p.notes }
         }
-        None => (discover(&opts.openpose)?, None, opts.calibration.clone(), SetRule::new(opts.keypoints, Some(KeypointSet::Body25))),
-    };
-    let mut lifter = Lifter::open(&opts.checkpoint, opts.backend, opts.adapter.as_deref(), opts.threads, lifter::LIFT_ROWS)?;
-    let skeleton_kind = lifter.saved.skeleton;
-    let skeleton = skeleton_kind.skeleton();
-    let root = skeleton.root;
-    let mut notes = lifter.notes.clone();
-    notes.extend(layout_notes);
+        None => Source {
+            input: discover(&opts.openpose)?,
+            cameras: None,
+            calibration: opts.calibration.clone(),
+            rule: SetRule::new(opts.keypoints, Some(KeypointSet::Body25)),
+            notes: Vec::new(),
+        },
+    })
+}
 
-    let cameras: Vec<Camera> = match (project_cameras, &calibration) {
+/// The camera of every folder: the project's, the calibration's, or uncalibrated ones (an error
+/// for a model whose input needs intrinsics).
+fn cameras_of(opts: &PredictOptions, src: &mut Source, input_norm: InputNorm, notes: &mut Vec<String>) -> Result<Vec<Camera>> {
+    Ok(match (src.cameras.take(), &src.calibration) {
         (Some(cameras), _) => cameras,
-        (None, Some(path)) => calibrated_cameras(&input, path)?,
-        (None, None) if lifter.saved.norm.input.needs_intrinsics() => {
+        (None, Some(path)) => calibrated_cameras(&src.input, path)?,
+        (None, None) if input_norm.needs_intrinsics() => {
             return Err(Error::data(
                 &opts.checkpoint,
                 "model.input_norm",
-                format!("is `{}`: the input needs each camera's intrinsics; give --calibration FILE, or --data PROJECT for a pose2sim project", lifter.saved.norm.input.as_str()),
+                format!("is `{}`: the input needs each camera's intrinsics; give --calibration FILE, or --data PROJECT for a pose2sim project", input_norm.as_str()),
             ));
         }
         (None, None) => {
             notes.push("no calibration: the 2D was used as is (assumed undistorted) and every view lifted alone".into());
-            input.cameras.iter().map(|f| uncalibrated(&f.label())).collect()
+            src.input.cameras.iter().map(|f| uncalibrated(&f.label())).collect()
         }
-    };
-    let fuse = calibration.is_some() && !input.single;
-    if calibration.is_some() && input.single {
-        notes.push("one camera: its 2D was undistorted with the calibration, nothing to fuse".into());
-    }
+    })
+}
 
-    // Every file, frame-major: (frames) x (cameras) x people.
-    let numbers = input.frame_numbers();
+/// Every file, frame-major: (frames) x (cameras) x people, read in parallel; what reading left
+/// out or clamped goes to `notes`.
+fn read_frames(src: &Source, numbers: &[u32], cameras: &[Camera], skeleton: SkeletonKind, notes: &mut Vec<String>) -> Result<Vec<Vec<Vec<PersonKeypoints>>>> {
     let counted = Mutex::new(DroppedKeypoints::default());
     let read: Vec<Result<Vec<Vec<PersonKeypoints>>>> = numbers
         .par_iter()
         .map(|n| {
-            input
+            src.input
                 .cameras
                 .iter()
-                .zip(&cameras)
-                .map(|(f, cam)| f.frames.get(n).map_or(Ok(Vec::new()), |p| read_people(p, skeleton_kind, cam, rule, &counted)))
+                .zip(cameras)
+                .map(|(f, cam)| f.frames.get(n).map_or(Ok(Vec::new()), |p| read_people(p, skeleton, cam, src.rule, &counted)))
                 .collect()
         })
         .collect();
     let people: Vec<Vec<Vec<PersonKeypoints>>> = read.into_iter().collect::<Result<_>>()?;
     notes.extend(DroppedKeypoints::oddities([&counted.into_inner().expect("no panic while counting")]));
-    let mut counts = Counts { files: input.files(), frames_seen: numbers.len(), ..Counts::default() };
+    Ok(people)
+}
+
+/// Counts the files with several people (said in `notes` when they cannot be matched across
+/// views) and refuses detections with no one at all, or without hands for a model with hands.
+fn check_people(opts: &PredictOptions, root: &Path, people: &[Vec<Vec<PersonKeypoints>>], skeleton: SkeletonKind, fuse: bool, counts: &mut Counts, notes: &mut Vec<String>) -> Result<()> {
     counts.multi_person_files = people.iter().flatten().filter(|p| p.len() > 1).count();
     if !fuse && counts.multi_person_files > 0 {
         notes.push(format!("{} files held several people: from each, the most confident person with a visible Neck was lifted", counts.multi_person_files));
     }
     if people.iter().flatten().all(|p| p.is_empty()) {
-        return Err(Error::data(&input.root, "people", format!("no person detected in any of the {} keypoint files", counts.files)));
+        return Err(Error::data(root, "people", format!("no person detected in any of the {} keypoint files", counts.files)));
     }
-    if skeleton_kind.has_hands() && !people.iter().flatten().any(|p| has_hands(p)) {
+    if skeleton.has_hands() && !people.iter().flatten().any(|p| has_hands(p)) {
         return Err(Error::data(
-            &input.root,
+            root,
             "hand_left_keypoints_2d, hand_right_keypoints_2d",
             format!(
                 "no hand keypoints in any file: these detections are skeleton `body`, but the checkpoint {} was trained on `{}` (run OpenPose with --hand, or use a `body` checkpoint)",
                 opts.checkpoint.display(),
-                skeleton_kind.as_str()
+                skeleton.as_str()
             ),
         ));
     }
+    Ok(())
+}
 
-    let no_root_reason = match lifter.saved.norm.input {
+/// The people to lift in every frame ([`choose_views`]), and the frames skipped with why (counted).
+fn choose_frames(numbers: &[u32], people: Vec<Vec<Vec<PersonKeypoints>>>, cameras: &[Camera], fuse: bool, norm: &Normalizer, opts: &SubjectOptions, counts: &mut Counts) -> (Vec<(u32, Vec<ToLift>)>, Vec<SkippedFrame>) {
+    let no_root_reason = match norm.input {
         InputNorm::PoseScale => "no view has the subject's root (Neck) visible and a measurable pose size (two other joints)",
         _ => "no view has the subject's root (Neck) visible",
     };
     let mut skipped = Vec::new();
     let mut found: Vec<(u32, Vec<ToLift>)> = Vec::new();
     for (&n, frame_people) in numbers.iter().zip(people) {
-        match choose_views(frame_people, &cameras, fuse, &lifter.saved.norm, &opts.subject) {
+        match choose_views(frame_people, cameras, fuse, norm, opts) {
             FrameViews::People(p) => found.push((n, p)),
             FrameViews::NoRoot => {
                 counts.skipped_no_root += 1;
@@ -290,6 +305,62 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
             }
         }
     }
+    (found, skipped)
+}
+
+/// One identified person of one frame, its views' lifts `poses` ((J, 3) each, camera frame):
+/// the root triangulated and the views fused in the world frame when `fuse` (counted).
+#[allow(clippy::too_many_arguments)]
+fn person_prediction(n: u32, person: u32, views: &[(usize, PersonKeypoints)], poses: &[&[f32]], cameras: &[Camera], labels: &[String], root: usize, fuse: bool, triangulate: &TriangulateOptions, counts: &mut Counts) -> FramePrediction {
+    let root_world = if fuse {
+        let obs: Vec<(&Camera, Vec2, f32)> = views.iter().map(|(c, d)| (&cameras[*c], d.joints[root], d.vis[root])).collect();
+        fuse::triangulate_root(&obs, triangulate)
+    } else {
+        None
+    };
+    let fused_world = root_world.map(|r| {
+        let rotations: Vec<Mat3> = views.iter().map(|(c, _)| cameras[*c].r).collect();
+        fuse::fuse(&rotations, poses, r)
+    });
+    if fuse && fused_world.is_none() {
+        counts.not_fused += 1;
+    }
+    counts.frames_fused += fused_world.is_some() as usize;
+    counts.views_lifted += views.len();
+    FramePrediction {
+        frame: n,
+        person,
+        views: views
+            .iter()
+            .zip(poses)
+            .map(|((c, d), p)| ViewPrediction { camera: labels[*c].clone(), pose_camera: p.chunks(3).map(|x| [x[0], x[1], x[2]]).collect(), visible_joints: d.visible() })
+            .collect(),
+        root_world: root_world.map(|r| r.to_array()),
+        fused_world,
+    }
+}
+
+/// Lifts every frame of `opts.openpose` (see the module docs): the detections read, the people
+/// of each frame chosen and identified, the world's up found, every view lifted, and each person
+/// of each frame fused.
+pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
+    let mut src = open_source(opts)?;
+    let mut lifter = Lifter::open(&opts.checkpoint, &opts.backend, lifter::LIFT_ROWS)?;
+    let skeleton_kind = lifter.saved.skeleton;
+    let skeleton = skeleton_kind.skeleton();
+    let mut notes = lifter.notes.clone();
+    notes.append(&mut src.notes);
+    let cameras = cameras_of(opts, &mut src, lifter.saved.norm.input, &mut notes)?;
+    let (input, calibration) = (&src.input, &src.calibration);
+    let fuse = calibration.is_some() && !input.single;
+    if calibration.is_some() && input.single {
+        notes.push("one camera: its 2D was undistorted with the calibration, nothing to fuse".into());
+    }
+    let numbers = input.frame_numbers();
+    let people = read_frames(&src, &numbers, &cameras, skeleton_kind, &mut notes)?;
+    let mut counts = Counts { files: input.files(), frames_seen: numbers.len(), ..Counts::default() };
+    check_people(opts, &input.root, &people, skeleton_kind, fuse, &mut counts, &mut notes)?;
+    let (found, skipped) = choose_frames(&numbers, people, &cameras, fuse, &lifter.saved.norm, &opts.subject, &mut counts);
     let chosen = identify(found, opts.people, &opts.track);
     counts.people = chosen.iter().map(|(_, id, _)| *id).collect::<std::collections::BTreeSet<_>>().len();
 
@@ -304,41 +375,13 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
         .collect();
     let lifted = lifter.lift(&views)?; // (N, J, 3)
     let j = lifter.joints();
+    let labels: Vec<String> = input.cameras.iter().map(|c| c.label()).collect();
     let mut frames = Vec::with_capacity(chosen.len());
     let mut at = 0;
     for (n, person, views) in &chosen {
         let poses: Vec<&[f32]> = (0..views.len()).map(|k| &lifted[(at + k) * 3 * j..(at + k + 1) * 3 * j]).collect();
         at += views.len();
-        let root_world = if fuse {
-            let obs: Vec<(&Camera, Vec2, f32)> = views.iter().map(|(c, d)| (&cameras[*c], d.joints[root], d.vis[root])).collect();
-            fuse::triangulate_root(&obs, &opts.triangulate)
-        } else {
-            None
-        };
-        let fused_world = root_world.map(|r| {
-            let rotations: Vec<Mat3> = views.iter().map(|(c, _)| cameras[*c].r).collect();
-            fuse::fuse(&rotations, &poses, r)
-        });
-        if fuse && fused_world.is_none() {
-            counts.not_fused += 1;
-        }
-        counts.frames_fused += fused_world.is_some() as usize;
-        counts.views_lifted += views.len();
-        frames.push(FramePrediction {
-            frame: *n,
-            person: *person,
-            views: views
-                .iter()
-                .zip(&poses)
-                .map(|((c, d), p)| ViewPrediction {
-                    camera: input.cameras[*c].label(),
-                    pose_camera: p.chunks(3).map(|x| [x[0], x[1], x[2]]).collect(),
-                    visible_joints: d.visible(),
-                })
-                .collect(),
-            root_world: root_world.map(|r| r.to_array()),
-            fused_world,
-        });
+        frames.push(person_prediction(*n, *person, views, &poses, &cameras, &labels, skeleton.root, fuse, &opts.triangulate, &mut counts));
     }
     counts.frames_written = frames.len();
     if frames.is_empty() {
@@ -351,8 +394,8 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
         calibration: calibration.as_ref().map(|p| p.display().to_string()),
         skeleton: skeleton_kind,
         joint_names: skeleton.joints.clone(),
-        root,
-        cameras: input.cameras.iter().map(|c| c.label()).collect(),
+        root: skeleton.root,
+        cameras: labels,
         frames,
         skipped,
         counts,

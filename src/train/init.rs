@@ -5,7 +5,7 @@
 //! - **Network settings** ([`NETWORK_KEYS`]) are the checkpoint's: the command line fills them in
 //!   from it ([`adopt_network`]); a config file that sets one to another value is an error naming
 //!   the key, and so is a run config that disagrees with its checkpoint ([`check_network`]).
-//! - **Normaliser** ([`normaliser`]): the output statistics `mu_X`, `sigma_X` are the checkpoint's
+//! - **Normaliser** ([`trained::normaliser`]): the output statistics `mu_X`, `sigma_X` are the checkpoint's
 //!   (the output layer was trained against them); the input statistics `mu`, `sigma` are kept
 //!   (`[train] init_input_stats = "keep"`) or refitted on this run's training split (`"refit"`).
 //! - **Record**: the run folder's `init.json` holds the checkpoint's path and sha256. A resumed run
@@ -128,33 +128,6 @@ fn contradiction(key: &str, set: &toml::Value, want: &toml::Value, path: &Path) 
     }
 }
 
-/// The normaliser of a run started from a checkpoint: `from`'s output statistics, and `from`'s
-/// input statistics (`Keep`) or `fitted`'s, those of this run's training split (`Refit`).
-/// `from` is the checkpoint the run started from, or, when resuming, the run's own `last`
-/// checkpoint (whose statistics are the same).
-pub fn normaliser(stats: InputStats, from: &Normalizer, fitted: &Normalizer) -> Result<Normalizer> {
-    if (from.joints, from.root, from.input) != (fitted.joints, fitted.root, fitted.input) {
-        return Err(Error::Config {
-            key: "model.input_norm".into(),
-            msg: format!(
-                "the checkpoint's normaliser ({} joints, root {}, input {}) does not fit this dataset's ({} joints, root {}, input {})",
-                from.joints,
-                from.root,
-                from.input.as_str(),
-                fitted.joints,
-                fitted.root,
-                fitted.input.as_str()
-            ),
-        });
-    }
-    let mut out = from.clone();
-    if stats == InputStats::Refit {
-        out.mu_2d = fitted.mu_2d.clone();
-        out.sigma_2d = fitted.sigma_2d.clone();
-    }
-    Ok(out)
-}
-
 /// Puts the checkpoint's parameters and batch-norm statistics into a fresh backend, with a fresh
 /// Adam state (zero moments, `t = 0`). The output statistics are set with the run's normaliser.
 pub fn apply(backend: &mut dyn Backend, from: &InitFrom) -> Result<()> {
@@ -165,8 +138,7 @@ pub fn apply(backend: &mut dyn Backend, from: &InitFrom) -> Result<()> {
             msg: format!("the network {:?} cannot take the parameters of {} ({:?})", backend.spec(), from.path.display(), from.saved.spec),
         });
     }
-    backend.set_params(&from.saved.params)?;
-    backend.set_bn_state(&from.saved.bn_state)?;
+    trained::put_network(backend, &from.saved)?;
     backend.set_adam_state(&vec![0.0; ours], &vec![0.0; ours], 0)
 }
 
@@ -182,14 +154,14 @@ pub fn open_for_run(cfg: &Config, run: &RunDir, resuming: bool) -> Result<Option
 }
 
 /// The normaliser a run trains with: `fitted` (its training split's) for a run without `init`;
-/// with one, [`normaliser`] of the statistics it started from: those of `from` when it starts,
+/// with one, [`trained::normaliser`] of the statistics it started from: those of `from` when it starts,
 /// those of its `last` checkpoint (`resumed`) when it resumes.
 pub fn run_normaliser(cfg: &Config, from: Option<&InitFrom>, resumed: Option<&Saved>, fitted: Normalizer) -> Result<Normalizer> {
     if cfg.train.init.is_none() {
         return Ok(fitted);
     }
     match from.map(|f| &f.saved.norm).or(resumed.map(|s| &s.norm)) {
-        Some(start) => normaliser(cfg.train.init_input_stats, start, &fitted),
+        Some(start) => trained::run_normaliser(cfg, start, fitted),
         None => Err(Error::Config { key: "train.init".into(), msg: "neither the checkpoint nor a resumed state was read".into() }),
     }
 }

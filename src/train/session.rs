@@ -13,7 +13,7 @@ use crate::report::{MetricRecord, Split};
 use crate::skeleton::Skeleton;
 
 use super::divergence;
-use crate::eval::evaluate::{evaluate, has_truth, Reference};
+use crate::eval::evaluate::{evaluate, has_truth, max_views, Reference};
 use super::mix::RunBatches;
 use crate::prepare::Prepared;
 use super::run_dir::{RunDir, RunStatus};
@@ -262,12 +262,7 @@ impl<'a> Session<'a> {
 
 /// The rows the backend's buffers hold: the larger of a training batch and an evaluation batch.
 pub fn backend_rows(cfg: &Config, prep: &Prepared) -> usize {
-    (cfg.data.views_per_frame * cfg.data.frames_per_batch).max(cfg.train.eval_batch_frames * max_views(prep))
-}
-
-/// The most views any frame of the dataset has (the evaluation batch's `V`).
-fn max_views(p: &Prepared) -> usize {
-    p.data.sequences.iter().flat_map(|s| s.frames.iter().map(|f| f.views.len())).max().unwrap_or(1).max(1)
+    (cfg.data.views_per_frame * cfg.data.frames_per_batch).max(cfg.train.eval_batch_frames * max_views(&prep.data))
 }
 
 /// A log line on the terminal when `opts.progress` is set, above the progress bar if one is drawn.

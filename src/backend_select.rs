@@ -16,7 +16,7 @@ use crate::threads;
 
 /// The backend options every command that runs the network shares (`train`, `compare`, `eval`,
 /// `predict`), declared once and `#[command(flatten)]`ed into each; the library's requests
-/// (`EvalRequest`, `PredictOptions`, [`Lifter`](crate::predict::lifter::Lifter)) hold them too.
+/// (`EvalRequest`, `PredictOptions`, `Lifter`) hold them too.
 #[derive(clap::Args, Debug, Clone, Default, PartialEq)]
 pub struct BackendArgs {
     /// Backend (default: the config's or checkpoint's train.backend): auto = a hardware GPU, else

@@ -151,3 +151,7 @@ pub fn project(dir: &Path) -> Result<Project> {
     let single = folders.len() == 1;
     Ok(Project { input: OpenPoseInput { root: trial.dir.clone(), single, cameras: folders }, cameras, calibration: calib, twenty_five, notes })
 }
+
+/// One person of one frame to lift, identified: (frame, person id, views `(camera slot,
+/// detection)`); what `predict` lifts and [`super::up`] reads.
+pub type Identified = (u32, u32, Vec<(usize, PersonKeypoints)>);

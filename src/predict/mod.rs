@@ -40,7 +40,7 @@ use crate::keypoint_sets::{KeypointSet, SetRule};
 use crate::skeleton::SkeletonKind;
 use crate::triangulate::TriangulateOptions;
 
-use input::{discover, has_hands, most_confident, OpenPoseInput};
+use input::{discover, has_hands, most_confident, Identified, OpenPoseInput};
 use lifter::{Lifter, View2d};
 pub use output::{Counts, FramePrediction, Prediction, SkippedFrame, ViewPrediction, FORMAT};
 
@@ -167,9 +167,6 @@ fn choose_views(people: Vec<Vec<PersonKeypoints>>, cameras: &[Camera], fuse: boo
     FrameViews::People(vec![ToLift { views, body: None }])
 }
 
-/// One person of one frame to lift, identified: (frame, person id, views `(camera slot,
-/// detection)`).
-type Identified = (u32, u32, Vec<(usize, PersonKeypoints)>);
 
 /// Gives the people of every frame their ids (frames in order): the tracker's where the views
 /// were matched across cameras, else 0; with [`People::One`] only the subject is kept, as 0.

@@ -12,7 +12,6 @@ use glam::{Vec2, Vec3};
 
 use crate::camera::Camera;
 use crate::data::frame::Pose3d;
-use crate::data::openpose::PersonKeypoints;
 use crate::data::up::{estimate_up_of, UpSetting};
 use crate::data::view_norm::ViewNorm;
 use crate::error::{Error, Result};
@@ -20,6 +19,7 @@ use crate::skeleton::Skeleton;
 use crate::triangulate::TriangulateOptions;
 
 use super::fuse::triangulate_root;
+use super::input::Identified;
 
 /// What the views are turned to: the world's up, or `None` (not turned), with a note to print.
 pub struct PredictUp {
@@ -37,7 +37,7 @@ pub fn predict_up(
     checkpoint: &Path,
     calibrated: bool,
     several: bool,
-    frames: &[(u32, u32, Vec<(usize, PersonKeypoints)>)],
+    frames: &[Identified],
     cameras: &[Camera],
     skeleton: &Skeleton,
     tri: &TriangulateOptions,

@@ -173,7 +173,7 @@ fn choose_views(people: Vec<Vec<PersonKeypoints>>, cameras: &[Camera], fuse: boo
 
 /// One person of one frame to lift, identified: (frame, person id, views `(camera slot,
 /// detection)`).
-type Identified = (u32, u32, Vec<(usize, PersonKeypoints)>);
+pub(crate) type Identified = (u32, u32, Vec<(usize, PersonKeypoints)>);
 
 /// Gives the people of every frame their ids (frames in order): the tracker's where the views
 /// were matched across cameras, else 0; with [`People::One`] only the subject is kept, as 0.

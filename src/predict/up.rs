@@ -12,7 +12,6 @@ use glam::{Vec2, Vec3};
 
 use crate::camera::Camera;
 use crate::data::frame::Pose3d;
-use crate::data::openpose::PersonKeypoints;
 use crate::data::up::{estimate_up_of, UpSetting};
 use crate::data::view_norm::ViewNorm;
 use crate::error::{Error, Result};
@@ -37,7 +36,7 @@ pub fn predict_up(
     checkpoint: &Path,
     calibrated: bool,
     several: bool,
-    frames: &[(u32, u32, Vec<(usize, PersonKeypoints)>)],
+    frames: &[super::Identified],
     cameras: &[Camera],
     skeleton: &Skeleton,
     tri: &TriangulateOptions,

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The adaptation experiment of README.md ("Adapt to your rig"): a model pretrained on the dome is
+# The adaptation experiment of docs/adapt.md: a model pretrained on the dome is
 # adapted, weakly and without any 3D, to another rig on N multi-view frames of ONE person, then
 # tested on other people filmed by that rig; against not adapting and training from scratch on
 # the same frames.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The cross-rig experiment of README.md ("Cross-rig evaluation"): what makes a lifter hold up on
+# The cross-rig experiment of docs/cross-rig.md: what makes a lifter hold up on
 # a rig it was not trained on.
 #
 #   scripts/cross-rig.sh [CONFIG] [OUT] [SETTING ...]

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The lambda / length-unit sweep of README.md ("Results", "The units of the losses").
+# The lambda / length-unit sweep of docs/results.md ("The units of the losses").
 #
 #   scripts/lambda-sweep.sh [CONFIG] [OUT] [SETTING ...]
 #

@@ -3,7 +3,7 @@
 median, p99, max (mm), joints > 300 mm off, and how many of those >= 3 correct views saw (a view
 is correct when some detection of that joint in its OpenPose file lies within 30 px of the
 truth's distorted projection). The same script scores the old and the new binary's output for
-README.md, "Triangulation".
+docs/triangulation.md.
 
 Usage: scripts/triangulation-error.py DATA OUT [CAMERAS]   (CAMERAS: those used, 00_00,00_11,...)"""
 import json, os, sys, glob, math

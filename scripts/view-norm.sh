@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The view_norm experiment of README.md ("Real cameras: views turned upright"): does turning every
+# The view_norm experiment of docs/view_norm.md: does turning every
 # view into an upright virtual camera make the lifter hold up on rolled, hand-placed cameras?
 #
 #   scripts/view-norm.sh [CONFIG] [OUT] [SETTING ...]

@@ -296,8 +296,8 @@ fn view_norm_and_up_parse_and_saved_configs_without_them_turn_nothing() {
     use mvlift::config::{RigKind, UpSetting, ViewNorm};
     // A run's saved config from before the key existed turned no view and stays so.
     assert_eq!(Config::from_saved_toml_str("[model]\nhidden = 16\n").unwrap().model.view_norm, ViewNorm::None);
-    // A new config without the key gets the default, look_at_root (README.md, "Real cameras:
-    // views turned upright"), as do the shipped configs.
+    // A new config without the key gets the default, look_at_root (docs/view_norm.md),
+    // as do the shipped configs.
     assert_eq!(Config::default().model.view_norm, ViewNorm::LookAtRoot);
     assert_eq!(Config::from_toml_str("[model]\nhidden = 16\n").unwrap().model.view_norm, ViewNorm::LookAtRoot);
     for name in ["quick", "synthetic-bench", "synthetic-bench-hands", "panoptic-body", "panoptic-body-hands"] {

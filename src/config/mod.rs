@@ -321,7 +321,7 @@ impl Default for LossSection {
             supervision: Supervision::Weak,
             ortho_epochs: 2,
             // The only default of lambda in mvlift (`LossConfig` has none): the paper's, which
-            // holds with the 3D terms in cm (README.md, "Results": the lambda sweep).
+            // holds with the 3D terms in cm (docs/results.md: the lambda sweep).
             lambda: 0.8,
             huber_delta: 1.0,
             length_unit: LengthUnit::Cm,

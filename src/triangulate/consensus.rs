@@ -25,7 +25,7 @@ pub(super) enum Vote {
 
 /// Two equally supported answers farther apart than this make a joint ambiguous, mm: the error
 /// that `truth::FAR_MM` counts as a joint placed far off. (150 mm lost twice as many joints on
-/// the 4-camera bench, half of them good, for 7 % fewer far ones: README, "Triangulation".)
+/// the 4-camera bench, half of them good, for 7 % fewer far ones: docs/triangulation.md.)
 pub(super) const AMBIGUOUS_MM: f64 = 300.0;
 
 /// The vote of every usable pair of views (module docs above).

@@ -1,6 +1,6 @@
 //! Settings of the detector model ([`super::detector`]): every rate and scale, with the
 //! defaults that match OpenPose's figures measured on a real capture (docs/synthetic.md; the
-//! edge clamps and confident gross errors: README, "Triangulation"), and `none()` for exact
+//! edge clamps and confident gross errors: docs/triangulation.md), and `none()` for exact
 //! projections.
 
 /// Detector noise settings (the model is described in [`super::detector`]). Rates are
@@ -56,7 +56,7 @@ impl Default for NoiseConfig {
             tail: 0.6,
             gross_rate: 0.03,
             hand_gross_rate: 0.05,
-            // a real capture (README, "Triangulation"): 15 % of the gross errors above 0.5
+            // a real capture (docs/triangulation.md): 15 % of the gross errors above 0.5
             confident_gross: 0.15,
             // the same capture: 0.09 % of the subject's keypoints edge-clamped
             edge_clamp_rate: 0.0009,

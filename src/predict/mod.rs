@@ -167,7 +167,6 @@ fn choose_views(people: Vec<Vec<PersonKeypoints>>, cameras: &[Camera], fuse: boo
     FrameViews::People(vec![ToLift { views, body: None }])
 }
 
-
 /// Gives the people of every frame their ids (frames in order): the tracker's where the views
 /// were matched across cameras, else 0; with [`People::One`] only the subject is kept, as 0.
 fn identify(frames: Vec<(u32, Vec<ToLift>)>, people: People, opts: &TrackOptions) -> Vec<Identified> {

@@ -5,7 +5,7 @@
 //! `CallOrder` the checks, shared by both, that those calls come in an order that means something.
 //! Nothing here names a wgpu type.
 
-use crate::data::batch::Batch;
+use crate::data::batching::batch::Batch;
 use crate::error::{Error, Result};
 use crate::loss_config::{LossConfig, LossTerms};
 use crate::model::MlpSpec;

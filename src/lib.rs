@@ -19,6 +19,7 @@ pub mod export;
 pub mod files;
 pub mod fisheye;
 pub mod keypoint_sets;
+pub mod loader;
 pub mod gpu;
 pub mod interrupt;
 pub mod loss_config;

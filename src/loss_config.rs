@@ -7,7 +7,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::data::batch::Batch;
+use crate::data::batching::batch::Batch;
 use crate::error::{Error, Result};
 
 /// Which loss the network is trained with.

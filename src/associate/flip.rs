@@ -8,16 +8,16 @@ use std::sync::OnceLock;
 use glam::Vec3;
 
 use crate::camera::Camera;
-use crate::data::openpose::PersonKeypoints;
-use crate::data::subject::{quantile_error, SubjectOptions};
-use crate::data::markers::extras;
+use crate::data::formats::openpose::PersonKeypoints;
+use crate::associate::hypothesis::{quantile_error, SubjectOptions};
+use crate::data::formats::pose2sim::markers::extras;
 use crate::skeleton::SkeletonKind;
 #[cfg(test)]
 use crate::skeleton::BODY_JOINTS;
 
 /// For each joint, its left/right mirror, of the body (18 joints) and of the body with hands (60),
 /// each with or without the detector's extra markers after it (a TRC load,
-/// [`crate::data::markers`]): a flipped detection's left hand is the hand found at its
+/// [`crate::data::formats::pose2sim::markers`]): a flipped detection's left hand is the hand found at its
 /// (mislabelled) right wrist, its left heel the point at its right heel.
 fn mirror(joints: usize) -> &'static [usize] {
     static TABLES: OnceLock<Vec<Vec<usize>>> = OnceLock::new();

@@ -14,7 +14,7 @@
 //!    and one in another; a camera *supports* it when one of its free detections re-projects
 //!    within `agree_px` of it (median over the body joints both have). The hypothesis with the
 //!    most support (ties: the smaller total error) is one person
-//!    ([`crate::data::subject::choose_among`]: re-triangulated from every supporting view and
+//!    ([`crate::associate::hypothesis::choose_among`]: re-triangulated from every supporting view and
 //!    scored again); its detections are taken, and the search repeats on the detections left
 //!    until no hypothesis is supported by two cameras. Real people come first: a hypothesis
 //!    mixing two people (a *ghost*) is supported only where some detection happens to lie on
@@ -35,7 +35,7 @@
 //!    every detection belongs to at most one person.
 //! 3. **Fragments.** A detection no one got that agrees with exactly the person it re-projects
 //!    best onto fills the joints that person's detection in that camera lacks (OpenPose splits a
-//!    person in two now and then; [`crate::data::subject::merge_fragment`]). Only unassigned
+//!    person in two now and then; [`crate::associate::hypothesis::merge_fragment`]). Only unassigned
 //!    detections are merged, so a person never takes joints from someone else's detection.
 //!
 //! Each person is then triangulated as any single person is (`mvlift::triangulate`: per-joint
@@ -43,6 +43,7 @@
 
 pub mod assign;
 pub mod flip;
+pub mod hypothesis;
 pub mod subject;
 pub mod track;
 
@@ -50,8 +51,8 @@ use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
-use crate::data::openpose::PersonKeypoints;
-use crate::data::subject::{choose_among, median_error, merge_fragment, refine_views, SubjectOptions};
+use crate::data::formats::openpose::PersonKeypoints;
+use crate::associate::hypothesis::{choose_among, median_error, merge_fragment, refine_views, SubjectOptions};
 
 pub use assign::assign_min;
 pub use subject::{subject_of, subject_track, view_joints, SubjectScore};

@@ -7,7 +7,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
-use crate::data::batch::Batch;
+use crate::data::batching::batch::Batch;
 
 /// Row-major `Rx(pitch) Ry(yaw)`: a camera turned by `yaw` about the vertical and tilted by `pitch`.
 fn rotation(yaw: f32, pitch: f32) -> [f32; 9] {

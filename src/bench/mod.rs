@@ -176,7 +176,7 @@ fn run_here(opts: &BenchOptions) -> Result<BenchReport> {
     })
 }
 
-fn cpu_steps(size: &BenchSize, batch: &crate::data::batch::Batch, mu: &[f32], sigma: &[f32], opts: &BenchOptions) -> Result<(StepReport, StepReport)> {
+fn cpu_steps(size: &BenchSize, batch: &crate::data::batching::batch::Batch, mu: &[f32], sigma: &[f32], opts: &BenchOptions) -> Result<(StepReport, StepReport)> {
     let budget = &opts.budget;
     let mut cpu = CpuBackend::with_threads(&size.spec, size.rows(), 1, opts.threads)?;
     cpu.set_output_stats(mu, sigma)?;

@@ -5,7 +5,7 @@ use serde::Serialize;
 
 use crate::backend::{AdamHyper, Backend};
 use crate::bench::timing::{time_runs, Budget, Timing};
-use crate::data::batch::Batch;
+use crate::data::batching::batch::Batch;
 use crate::error::Result;
 use crate::loss_config::{LossConfig, Supervision};
 

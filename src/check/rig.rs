@@ -10,8 +10,8 @@ use rand_distr::{Distribution, StandardNormal};
 
 use crate::cpu::geometry::{Cameras, Dims};
 use crate::cpu::loss::LossBatch;
-use crate::data::batch::Batch;
-use crate::data::normalize::{InputNorm, Normalizer};
+use crate::data::batching::batch::Batch;
+use crate::data::batching::normalize::{InputNorm, Normalizer};
 use crate::error::Result;
 
 /// The rig's root joint: joint 0 is at the origin of every relative pose.
@@ -240,7 +240,7 @@ impl Rig {
                 }
             }
         }
-        Normalizer { joints: j, root: ROOT, input: InputNorm::Pixels, view: crate::data::view_norm::ViewNorm::None, mu_2d, sigma_2d, mu_3d: Self::f32s(&self.mu), sigma_3d: Self::f32s(&self.sigma) }
+        Normalizer { joints: j, root: ROOT, input: InputNorm::Pixels, view: crate::data::batching::view_norm::ViewNorm::None, mu_2d, sigma_2d, mu_3d: Self::f32s(&self.mu), sigma_3d: Self::f32s(&self.sigma) }
     }
 
     /// The f32 `Batch` with its network input filled: each view's 2D detections made

@@ -54,7 +54,7 @@ pub struct Args {
     /// The world's up, for a model trained with view_norm (as `predict --up`): auto, an axis
     /// (-y: Panoptic; +z: pose2sim, Qualisys) or x,y,z. Default: the checkpoint's [data] up.
     #[arg(long, value_parser = crate::commands::predict::parse_up, allow_hyphen_values = true)]
-    pub up: Option<crate::data::up::UpSetting>,
+    pub up: Option<crate::data::batching::up::UpSetting>,
     /// No progress messages while the dataset is prepared.
     #[arg(long)]
     pub quiet: bool,
@@ -111,7 +111,7 @@ pub struct EvalRequest {
     pub threads: Option<usize>,
     pub progress: bool,
     /// `None`: the checkpoint's `[data] up` (for a model that turns views).
-    pub up: Option<crate::data::up::UpSetting>,
+    pub up: Option<crate::data::batching::up::UpSetting>,
 }
 
 impl EvalRequest {
@@ -146,7 +146,7 @@ fn config_for(saved: &Config, data: Option<&Path>) -> crate::Result<Config> {
     let mut cfg = saved.clone();
     let Some(dir) = data else { return Ok(cfg) };
     cfg.data.path = dir.to_path_buf();
-    if crate::data::layout::detect(dir, cfg.data.format).is_ok() {
+    if crate::data::formats::layout::detect(dir, cfg.data.format).is_ok() {
         cfg.data.source = Source::Panoptic;
         return Ok(cfg);
     }

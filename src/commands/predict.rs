@@ -9,7 +9,7 @@ use crate::commands::backend_args::BackendArgs;
 use crate::associate::People;
 use crate::keypoint_sets::KeypointSet;
 use crate::threads;
-use crate::data::up::UpSetting;
+use crate::data::batching::up::UpSetting;
 use crate::predict::{predict, PredictOptions, Prediction};
 
 #[derive(clap::Args, Debug)]

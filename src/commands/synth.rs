@@ -12,8 +12,8 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
-use crate::data::panoptic::DataFormat;
-use crate::data::pose2sim_write::write_batch;
+use crate::data::formats::DataFormat;
+use crate::data::formats::pose2sim::write::write_batch;
 use crate::data::synth::{generate, RigKind, SynthConfig, SynthSummary, FAMILIES, MANIFEST};
 use crate::keypoint_sets::KeypointSet;
 use crate::data::synth::detector::NoiseConfig;

@@ -17,18 +17,21 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::data::cache::{load_cached, CacheStatus};
+use crate::loader::cache::{load_cached, CacheStatus};
 use crate::associate::People;
 use crate::data::frame::{Pose3d, Sequence};
-use crate::data::layout::{detect, load_dataset, Layout};
-use crate::data::panoptic::{CameraSelection, DataFormat, LoadOptions, LoadReport};
-use crate::data::panoptic3d::{write_bodies3d, write_people_hands3d};
-use crate::data::pose2sim_layout::discover;
+use crate::data::formats::layout::{detect, RootLayout};
+use crate::loader::load_dataset;
+use crate::data::formats::DataFormat;
+use crate::data::formats::panoptic::calibration::CameraSelection;
+use crate::loader::{LoadOptions, LoadReport};
+use crate::data::formats::panoptic::truth3d::{write_bodies3d, write_people_hands3d};
+use crate::data::formats::pose2sim::layout::discover;
 use crate::files::outputs::{self, Folder, MARKER};
 use crate::files::staging::Staging;
 use crate::keypoint_sets::KeypointSet;
 use crate::skeleton::SkeletonKind;
-use crate::data::markers::trc_markers;
+use crate::data::formats::pose2sim::markers::trc_markers;
 use crate::triangulate::trc::{trc_text, MarkerTrack};
 use crate::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions, TriangulationReport, TruthError, CORRECT_VIEW_PX, FAR_MM};
 
@@ -279,7 +282,7 @@ fn people_of(seq: &Sequence) -> BTreeSet<u32> {
 /// `--fps`: every trial must have one.
 fn trc_config_rates(data: &Path, format: DataFormat) -> anyhow::Result<BTreeMap<String, f64>> {
     let needs = "--format trc needs --fps (the capture's frame rate)";
-    if detect(data, format)? != Layout::Pose2sim {
+    if detect(data, format)? != RootLayout::Pose2sim {
         bail!("{needs}");
     }
     let found = discover(data)?;

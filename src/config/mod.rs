@@ -52,11 +52,11 @@ pub struct ModelConfig {
 }
 
 /// `[model] input_norm`; one type for the config, the normaliser and checkpoints.
-pub use crate::data::input_norm::InputNorm;
+pub use crate::data::batching::input_norm::InputNorm;
 /// `[model] view_norm`; one type for the config, the normaliser and checkpoints.
-pub use crate::data::view_norm::ViewNorm;
+pub use crate::data::batching::view_norm::ViewNorm;
 /// `[data] up`: the world's up direction, estimated (`"auto"`) or given.
-pub use crate::data::up::UpSetting;
+pub use crate::data::batching::up::UpSetting;
 
 /// Where the frames come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -76,9 +76,9 @@ pub use crate::skeleton::SkeletonKind;
 /// Which of the rig's cameras are used: `"hd"` (every HD camera; VGA and Kinect cameras are
 /// ignored) or a list of HD camera names (`["00_03", "00_07"]`). One type for the config, the
 /// loader and `mvlift triangulate --cameras`.
-pub use crate::data::calibration::CameraSelection;
+pub use crate::data::formats::panoptic::calibration::CameraSelection;
 /// `[data] format` (the layout of `data.path`) and `keypoints` (the detector's keypoint set).
-pub use crate::{data::panoptic::DataFormat, keypoint_sets::KeypointSet};
+pub use crate::{data::formats::DataFormat, keypoint_sets::KeypointSet};
 /// `[data] people`: everyone, or one subject per sequence.
 pub use crate::associate::People;
 /// `[data.synth] rig` and `[data] cross_rig`: which synthetic rig.

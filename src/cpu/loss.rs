@@ -15,7 +15,7 @@
 //! whose weight is 0 is skipped, not multiplied by 0, so a NaN in padding cannot leak.
 
 use super::geometry::{self, Cameras, Dims, Real};
-use crate::data::batch::Batch;
+use crate::data::batching::batch::Batch;
 use crate::error::Result;
 pub use crate::loss_config::{check_loss_inputs, LossConfig, LossTerms, Projection, Supervision};
 use crate::loss_counts;

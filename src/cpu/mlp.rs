@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use crate::backend::{check_input, check_output_stats, check_row_mask, AdamHyper, Backend, CallOrder, Mode, StepParts};
 use crate::cpu::loss::loss_forward_backward;
-use crate::data::batch::Batch;
+use crate::data::batching::batch::Batch;
 use crate::loss_config::{LossConfig, LossTerms};
 use crate::cpu::activation::{relu_dropout_backward, relu_dropout_forward, DropoutMask};
 use crate::cpu::adam::adam_step;

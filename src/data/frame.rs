@@ -98,7 +98,7 @@ pub struct Sequence {
 pub struct Dataset {
     pub skeleton: SkeletonKind,
     /// Whether every view and pose also holds, after the skeleton's `J` joints, the detector's
-    /// keypoints the skeleton has no joint for ([`crate::data::markers::extras`]): loaded for
+    /// keypoints the skeleton has no joint for ([`crate::data::formats::pose2sim::markers::extras`]): loaded for
     /// TRC output only (`LoadOptions::markers`), never for training.
     #[serde(default)]
     pub markers: bool,
@@ -120,7 +120,7 @@ impl Dataset {
 
     /// Length of every view's and pose's joint vectors: `J`, plus the extras with `markers`.
     pub fn pose_len(&self) -> usize {
-        self.joints() + if self.markers { crate::data::markers::extras(self.skeleton).len() } else { 0 }
+        self.joints() + if self.markers { crate::data::formats::pose2sim::markers::extras(self.skeleton).len() } else { 0 }
     }
 
     /// Total number of frames over all sequences.

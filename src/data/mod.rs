@@ -1,33 +1,9 @@
-//! Data: multi-view frames, loaders of the real formats, the synthetic rig, batching.
+//! Data: multi-view frames ([`frame`]), the file formats read and written ([`formats`]), the
+//! synthetic rig ([`synth`]) and batching ([`batching`]). Loading a dataset root into frames
+//! (people, triangulation, the cache) is [`crate::loader`]'s, a layer above `triangulate` and
+//! `associate`, which read frames and formats from here.
 
-pub mod batch;
-pub mod batcher;
-pub mod cache;
-pub mod calibration;
-pub mod calibration_file;
+pub mod batching;
+pub mod formats;
 pub mod frame;
-pub mod frame_files;
-pub mod input_norm;
-pub mod json;
-pub mod layout;
-pub mod load_report;
-pub mod markers;
-pub mod normalize;
-pub mod openpose;
-pub mod panoptic;
-pub mod panoptic3d;
-pub mod people;
-pub mod pose2sim;
-pub mod pose2sim_calib;
-pub mod pose2sim_calibration;
-pub mod pose2sim_config;
-pub mod pose2sim_keys;
-pub mod pose2sim_layout;
-pub mod pose2sim_write;
-pub mod qualisys;
-pub mod split;
-pub mod split_time;
-pub mod subject;
 pub mod synth;
-pub mod up;
-pub mod view_norm;

@@ -22,7 +22,7 @@
 //! identity in evaluation. This mirrors `Normalizer::to_input`, the CPU backend's evaluation
 //! forward and `Normalizer::unnormalize_3d`; `tests/export_onnx.rs` runs both and compares.
 
-use crate::data::normalize::Normalizer;
+use crate::data::batching::normalize::Normalizer;
 use crate::error::{Error, Result};
 use crate::model::{MlpSpec, BN_EPS};
 

@@ -10,7 +10,7 @@
 //!             only when m - 1 >= MIN_SCALE_JOINTS and s >= MIN_POSE_SCALE_PX
 //! ```
 
-use crate::data::input_norm::{InputNorm, MIN_POSE_SCALE_PX, MIN_SCALE_JOINTS};
+use crate::data::batching::input_norm::{InputNorm, MIN_POSE_SCALE_PX, MIN_SCALE_JOINTS};
 
 use super::proto::onnx::tensor_proto::DataType;
 use super::proto::{Attr, GraphBuilder};

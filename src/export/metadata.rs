@@ -2,8 +2,8 @@
 //! its output without mvlift at hand, and which checkpoint it came from.
 
 
-use crate::data::input_norm::{InputNorm, MIN_POSE_SCALE_PX, MIN_SCALE_JOINTS};
-use crate::data::view_norm::ViewNorm;
+use crate::data::batching::input_norm::{InputNorm, MIN_POSE_SCALE_PX, MIN_SCALE_JOINTS};
+use crate::data::batching::view_norm::ViewNorm;
 use crate::train::training_checkpoint::Saved;
 
 use super::proto::onnx::StringStringEntryProto;

@@ -23,8 +23,8 @@ use std::path::{Path, PathBuf};
 use prost::Message as _;
 
 use crate::checkpoint::write_atomically;
-use crate::data::input_norm::InputNorm;
-use crate::data::view_norm::ViewNorm;
+use crate::data::batching::input_norm::InputNorm;
+use crate::data::batching::view_norm::ViewNorm;
 use crate::error::{Error, Result};
 use crate::train::training_checkpoint::{self, Saved};
 

@@ -14,7 +14,7 @@
 //! pose3d            = pose_virtual R_v  (rows: R_v^T X per joint, back in the real camera)
 //! ```
 
-use crate::data::view_norm::{ViewNorm, MIN_PERP, MIN_VIRTUAL_DEPTH};
+use crate::data::batching::view_norm::{ViewNorm, MIN_PERP, MIN_VIRTUAL_DEPTH};
 
 use super::input_ops::{camera_coords, intrinsics_entries};
 use super::proto::{Attr, GraphBuilder};

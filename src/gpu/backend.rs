@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use crate::backend::{check_output_stats, AdamHyper, Backend, CallOrder, Mode, StepParts};
-use crate::data::batch::Batch;
+use crate::data::batching::batch::Batch;
 use crate::error::{Error, Result};
 use crate::gpu::context::Context;
 use crate::gpu::kernels::{Dispatch, Kernels};

@@ -7,7 +7,7 @@
 
 use bytemuck::Zeroable;
 
-use crate::data::batch::Batch;
+use crate::data::batching::batch::Batch;
 use crate::error::{Error, Result};
 use crate::gpu::buffers;
 use crate::gpu::context::Context;

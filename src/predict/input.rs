@@ -1,15 +1,16 @@
 //! The OpenPose folder `predict` reads: either one sub-folder per camera in the Panoptic layout
 //! (`DIR/hd_00_03/*_%012d_keypoints.json`, the camera named by the folder), or a single folder
 //! of keypoint files (one camera); or a pose2sim project with its calibration ([`project`]),
-//! found by the loader's discovery ([`crate::data::pose2sim_layout`]), not by code of its own.
+//! found by the loader's discovery ([`crate::data::formats::pose2sim::layout`]), not by code of its own.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use crate::camera::Camera;
-use crate::data::calibration::CameraSelection;
-use crate::data::openpose::{list_frames, PersonKeypoints};
-use crate::data::{pose2sim, pose2sim_layout};
+use crate::data::formats::panoptic::calibration::CameraSelection;
+use crate::data::formats::openpose::{list_frames, PersonKeypoints};
+use crate::loader::pose2sim;
+use crate::data::formats::pose2sim::layout as pose2sim_layout;
 use crate::error::{Error, Result};
 use crate::keypoint_sets::KeypointSet;
 use crate::skeleton::LEFT_HAND_OFFSET;

@@ -13,7 +13,7 @@ use glam::{Mat3, Vec2, Vec3};
 
 use crate::backend::Backend;
 use crate::config::BackendKind;
-use crate::data::view_norm::{rotate_poses, turn_in_camera};
+use crate::data::batching::view_norm::{rotate_poses, turn_in_camera};
 use crate::error::{Error, Result};
 use crate::backend_select::make_backend;
 use crate::train::training_checkpoint::{self, Saved};
@@ -73,7 +73,7 @@ impl Lifter {
     }
 
     /// Lifts every view; returns (N, J, 3) root-relative camera-frame poses, mm. Every view must
-    /// be usable ([`Normalizer::usable`](crate::data::normalize::Normalizer::usable): root visible,
+    /// be usable ([`Normalizer::usable`](crate::data::batching::normalize::Normalizer::usable): root visible,
     /// and for `pose_scale` a measurable size): the caller leaves the others out.
     pub fn lift(&mut self, views: &[View2d]) -> Result<Vec<f32>> {
         let j = self.joints();

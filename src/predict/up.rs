@@ -12,9 +12,9 @@ use glam::{Vec2, Vec3};
 
 use crate::camera::Camera;
 use crate::data::frame::Pose3d;
-use crate::data::openpose::PersonKeypoints;
-use crate::data::up::{estimate_up_of, UpSetting};
-use crate::data::view_norm::ViewNorm;
+use crate::data::formats::openpose::PersonKeypoints;
+use crate::data::batching::up::{estimate_up_of, UpSetting};
+use crate::data::batching::view_norm::ViewNorm;
 use crate::error::{Error, Result};
 use crate::skeleton::Skeleton;
 use crate::triangulate::TriangulateOptions;

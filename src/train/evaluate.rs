@@ -11,11 +11,11 @@
 use glam::{Mat3, Vec3};
 
 use crate::backend::Backend;
-use crate::data::batch::Batch;
-use crate::data::batcher::Batcher;
+use crate::data::batching::batch::Batch;
+use crate::data::batching::batcher::Batcher;
 use crate::data::frame::{Dataset, FrameRef};
-use crate::data::normalize::Normalizer;
-use crate::data::view_norm::rotate_poses;
+use crate::data::batching::normalize::Normalizer;
+use crate::data::batching::view_norm::rotate_poses;
 use crate::error::Result;
 use crate::eval::{EvalSummary, Evaluator};
 use crate::report::SkeletonFrame;

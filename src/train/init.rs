@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::backend::Backend;
 use crate::config::{BnStats, Config, InputStats};
-use crate::data::normalize::Normalizer;
+use crate::data::batching::normalize::Normalizer;
 use crate::error::{Error, Result};
 use crate::export::metadata::sha256_hex;
 

@@ -12,12 +12,12 @@
 use std::path::Path;
 
 use crate::config::{Config, DataFormat, Source};
-use crate::data::batch::Batch;
-use crate::data::batcher::{Batcher, EpochBatches};
-use crate::data::cache::load_cached;
-use crate::data::calibration::CameraSelection;
+use crate::data::batching::batch::Batch;
+use crate::data::batching::batcher::{Batcher, EpochBatches};
+use crate::loader::cache::load_cached;
+use crate::data::formats::panoptic::calibration::CameraSelection;
 use crate::data::frame::Dataset;
-use crate::data::normalize::Normalizer;
+use crate::data::batching::normalize::Normalizer;
 use crate::error::{Error, Result};
 use crate::triangulate::TriangulateOptions;
 
@@ -73,7 +73,7 @@ impl<'a> RunBatches<'a> {
                 // trial's +z): its up is estimated from its own skeletons, whatever `[data] up`
                 // says of the training data
                 let mut own = cfg.clone();
-                own.data.up = crate::data::up::UpSetting::Auto;
+                own.data.up = crate::data::batching::up::UpSetting::Auto;
                 let ups = crate::train::prepare::world_ups(&own, data, &mut Vec::new())?;
                 let b = Batcher::turned(data, &data.all_frames(), views, frames, cfg.seed ^ MIX_SEED, norm, vis, ups.as_deref())?;
                 if b.is_empty() {

@@ -9,12 +9,12 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 
 use crate::config::{Config, Source, SplitBy};
-use crate::data::cache::{load_cached, CacheStatus};
+use crate::loader::cache::{load_cached, CacheStatus};
 use crate::data::frame::{Dataset, FrameRef};
-use crate::data::normalize::Normalizer;
-use crate::data::panoptic::{LoadOptions, LoadReport};
-use crate::data::split::{split_sequences, SplitSpec};
-use crate::data::split_time::split_in_time;
+use crate::data::batching::normalize::Normalizer;
+use crate::loader::{LoadOptions, LoadReport};
+use crate::data::batching::split::{split_sequences, SplitSpec};
+use crate::data::batching::split_time::split_in_time;
 use crate::data::synth::{self, RigKind, SynthConfig};
 use crate::data::synth::detector::NoiseConfig;
 use crate::error::{Error, Result};
@@ -83,7 +83,7 @@ pub fn synth_dir(cfg: &Config) -> PathBuf {
 /// `<prefix>-<hash of the settings and the mvlift version>`.
 pub fn synth_leaf(prefix: &str, scfg: &SynthConfig) -> String {
     let text = serde_json::to_string(scfg).expect("synth config serialises");
-    let id = crate::data::split::fnv1a(format!("{}|{text}", env!("CARGO_PKG_VERSION")).as_bytes());
+    let id = crate::data::batching::split::fnv1a(format!("{}|{text}", env!("CARGO_PKG_VERSION")).as_bytes());
     format!("{prefix}-{id:016x}")
 }
 
@@ -179,7 +179,7 @@ pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>, L
     if dropped > 0 {
         notes.push(format!("read {dropped} edge-clamped or off-image keypoints as missing"));
     }
-    notes.extend(crate::data::openpose::DroppedKeypoints::oddities(report.dropped_keypoints.values()));
+    notes.extend(crate::data::formats::openpose::DroppedKeypoints::oddities(report.dropped_keypoints.values()));
     if let Some(t) = &report.triangulation {
         notes.push(t.to_string());
     }
@@ -258,7 +258,7 @@ pub fn world_ups(cfg: &Config, data: &Dataset, notes: &mut Vec<String>) -> Resul
     if !cfg.model.view_norm.needs_up() {
         return Ok(None);
     }
-    let (ups, line) = crate::data::up::per_sequence(&cfg.data.up, data)?;
+    let (ups, line) = crate::data::batching::up::per_sequence(&cfg.data.up, data)?;
     notes.push(line);
     Ok(Some(ups))
 }

@@ -11,7 +11,7 @@ use std::path::Path;
 use crate::backend::Backend;
 use crate::checkpoint::{self, Checkpoint, NamedTensor, TrainingMeta};
 use crate::config::Config;
-use crate::data::normalize::Normalizer;
+use crate::data::batching::normalize::Normalizer;
 use crate::error::{Error, Result};
 use crate::model::MlpSpec;
 use crate::skeleton::SkeletonKind;

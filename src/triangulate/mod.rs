@@ -53,7 +53,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
 use crate::data::frame::{Dataset, MultiViewFrame, Pose3d};
-use crate::data::panoptic3d::MIN_CONFIDENCE_3D;
+use crate::data::formats::panoptic::truth3d::MIN_CONFIDENCE_3D;
 use solve::{Obs, Weights};
 
 pub use truth::{error_vs_truth, TruthError, CORRECT_VIEW_PX, FAR_MM};

@@ -7,7 +7,7 @@
 //! `f_range[0]` and `f_range[1]`: the first frame's number and one past the last's.
 //!
 //! One file is one person's [`MarkerTrack`]: [`MarkerTrack::from_sequence`] takes a sequence's
-//! triangulated poses (loaded with the detector's markers, [`crate::data::markers`]), and a
+//! triangulated poses (loaded with the detector's markers, [`crate::data::formats::pose2sim::markers`]), and a
 //! caller with several people builds one track, and writes one file, per person.
 //!
 //! Axes: the calibration's world frame as it is; with `y_up`, pose2sim's `zup2yup` permutation
@@ -19,7 +19,7 @@ use std::fmt::Write as _;
 use glam::Vec3;
 
 use crate::data::frame::{Pose3d, Sequence};
-use crate::data::markers::TrcMarkers;
+use crate::data::formats::pose2sim::markers::TrcMarkers;
 
 /// mvlift's millimetres to TRC's metres.
 const MM_TO_M: f64 = 1e-3;

@@ -106,12 +106,12 @@ fn looks_like(unit_mm: f32, scale: f32) -> String {
 
 /// The unit of the translations of the dataset at `root`'s layout, by name and size in mm:
 /// Panoptic's centimetres, pose2sim's metres; `None` for a layout this does not know.
-pub fn format_unit(root: &std::path::Path, format: crate::data::panoptic::DataFormat) -> Option<(&'static str, f32)> {
-    use crate::data::layout::{detect, Layout};
+pub fn format_unit(root: &std::path::Path, format: crate::data::formats::DataFormat) -> Option<(&'static str, f32)> {
+    use crate::data::formats::layout::{detect, RootLayout};
     #[allow(unreachable_patterns)] // a layout added later falls back to a message without the unit's name
     match detect(root, format).ok()? {
-        Layout::Panoptic => Some(("centimetres", crate::data::panoptic3d::CM_TO_MM)),
-        Layout::Pose2sim => Some(("metres", crate::data::pose2sim_calib::M_TO_MM)),
+        RootLayout::Panoptic => Some(("centimetres", crate::data::formats::panoptic::truth3d::CM_TO_MM)),
+        RootLayout::Pose2sim => Some(("metres", crate::data::formats::pose2sim::toml_calib::M_TO_MM)),
         _ => None,
     }
 }

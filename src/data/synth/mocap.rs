@@ -182,7 +182,7 @@ pub fn load_library(dir: &Path) -> Result<Vec<Clip>> {
     for entry in entries {
         let path = entry.map_err(|e| Error::io(dir, e))?.path();
         if path.extension().and_then(|e| e.to_str()) == Some("json") {
-            crate::data::frame_files::require_regular(&path)?;
+            crate::data::formats::frame_files::require_regular(&path)?;
             paths.push(path);
         }
     }

@@ -1,5 +1,5 @@
 use super::*;
-use crate::data::input_norm::InputNorm;
+use crate::data::batching::input_norm::InputNorm;
 
 const ROOT: usize = 1;
 /// The world's up of Panoptic and the synthetic rig.

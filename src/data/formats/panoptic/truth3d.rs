@@ -10,7 +10,7 @@ use serde::Deserialize;
 use std::path::Path;
 
 use crate::data::frame::Pose3d;
-use crate::data::json::json_error;
+use crate::data::formats::json::json_error;
 use crate::error::{Error, Result};
 use crate::skeleton::{coco19_to_coco18, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 

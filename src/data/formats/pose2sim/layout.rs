@@ -7,7 +7,7 @@
 //!   session / trial). A folder beside the trials without `pose/`, or one holding a `Config.toml`
 //!   (pose2sim's mark of a level) with no trial in it, is skipped and said in the notes.
 //! - **Calibration**: the session's folder whose name holds `calib`, as pose2sim finds it
-//!   ([`crate::data::pose2sim_calibration`]): a TOML, or a Qualisys `.qca.txt` converted as
+//!   ([`crate::data::formats::pose2sim::calibration`]): a TOML, or a Qualisys `.qca.txt` converted as
 //!   pose2sim's calibration step does.
 //! - **Detections** (same function): the camera folders are `pose/`'s sub-folders whose name
 //!   holds `json`, ordered by the last number in their name (`sort_stringlist_by_last_number`);
@@ -19,9 +19,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-pub use crate::data::pose2sim_calibration::{is_calib_name, CalibrationFile};
-use crate::data::pose2sim_calibration::{calib_dirs, name_of, sub_dirs, trial_calibration};
-use crate::data::pose2sim_config::{trial_config, TrialConfig, CONFIG_FILE};
+pub use crate::data::formats::pose2sim::calibration::{is_calib_name, CalibrationFile};
+use crate::data::formats::pose2sim::calibration::{calib_dirs, name_of, sub_dirs, trial_calibration};
+use crate::data::formats::pose2sim::config::{trial_config, TrialConfig, CONFIG_FILE};
 use crate::error::{Error, Result};
 
 /// The folders a trial's detections may be read from, in pose2sim's order of preference.

@@ -7,8 +7,8 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 use crate::camera::Camera;
-use crate::data::json::json_error;
-use crate::data::panoptic3d::CM_TO_MM;
+use crate::data::formats::json::json_error;
+use crate::data::formats::panoptic::truth3d::CM_TO_MM;
 use crate::error::{Error, Result};
 
 /// Which cameras to use.

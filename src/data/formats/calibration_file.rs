@@ -7,8 +7,8 @@
 use std::path::Path;
 
 use crate::camera::Camera;
-use crate::data::calibration::{read_calibration, CameraSelection};
-use crate::data::pose2sim_calib::read_toml_calibration;
+use crate::data::formats::panoptic::calibration::{read_calibration, CameraSelection};
+use crate::data::formats::pose2sim::toml_calib::read_toml_calibration;
 use crate::error::{Error, Result};
 
 /// The formats [`read_any_calibration`] reads.

@@ -29,7 +29,7 @@ use std::cmp::Ordering;
 use std::path::Path;
 
 use crate::camera::{Camera, KeyNames};
-use crate::data::pose2sim_calib::{TableCamera, M_TO_MM};
+use crate::data::formats::pose2sim::toml_calib::{TableCamera, M_TO_MM};
 use crate::error::{Error, Result};
 
 /// The camera models pose2sim converts (`read_qca`: the others are marker-only cameras).

@@ -16,7 +16,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::camera::Camera;
-use crate::data::markers::Extra;
+use crate::data::formats::pose2sim::markers::Extra;
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{BodySource, KeypointSet, SetRule};
 use crate::skeleton::{SkeletonKind, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
@@ -122,7 +122,7 @@ pub fn list_frames(dir: &Path) -> Result<BTreeMap<u32, PathBuf>> {
         let name = entry.file_name();
         let Some(name) = name.to_str() else { continue };
         if let Some(n) = frame_number(name) {
-            crate::data::frame_files::require_regular(&entry.path())?;
+            crate::data::formats::frame_files::require_regular(&entry.path())?;
             if let Some(prev) = out.insert(n, entry.path()) {
                 return Err(Error::data(
                     dir,
@@ -164,9 +164,9 @@ pub fn parse_keypoints_as(text: &str, path: &Path, skeleton: SkeletonKind, camer
 }
 
 /// [`parse_keypoints_as`], each person also holding, after the skeleton's `J` joints, the
-/// keypoints `extras` (missing where the file's set has none: [`crate::data::markers`]).
+/// keypoints `extras` (missing where the file's set has none: [`crate::data::formats::pose2sim::markers`]).
 pub fn parse_keypoints_with(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera, rule: SetRule, extras: &[Extra]) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints, Option<KeypointSet>)> {
-    let raw: RawFile = serde_json::from_str(text).map_err(|e| crate::data::json::json_error(path, text, &e, "people"))?;
+    let raw: RawFile = serde_json::from_str(text).map_err(|e| crate::data::formats::json::json_error(path, text, &e, "people"))?;
     let j = skeleton.joints() + extras.len();
     let mut out = Vec::with_capacity(raw.people.len());
     let mut dropped = DroppedKeypoints::default();

@@ -13,9 +13,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::camera::{rows_of, Camera};
-use crate::data::calibration::{read_calibration, CameraSelection};
-use crate::data::panoptic::sequence_dirs;
-use crate::data::pose2sim_calib::{rotation_vector, M_TO_MM};
+use crate::data::formats::panoptic::calibration::{read_calibration, CameraSelection};
+use crate::data::formats::panoptic::sequence_dirs;
+use crate::data::formats::pose2sim::toml_calib::{rotation_vector, M_TO_MM};
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
 use crate::skeleton::HAND_JOINTS;
@@ -33,10 +33,10 @@ pub fn write_batch(src: &Path, dst: &Path, set: KeypointSet) -> Result<usize> {
         let calib = calib_dir.join(format!("Calib_{seq}.toml"));
         std::fs::write(&calib, calibration_toml(&cameras)).map_err(|e| Error::io(&calib, e))?;
         for (i, cam) in cameras.iter().enumerate() {
-            let from = seq_dir.join("openpose").join(crate::data::openpose::folder_name(&cam.name));
+            let from = seq_dir.join("openpose").join(crate::data::formats::openpose::folder_name(&cam.name));
             let to = trial.join("pose").join(format!("cam{:02}_json", i + 1));
             std::fs::create_dir_all(&to).map_err(|e| Error::io(&to, e))?;
-            for (n, path) in crate::data::openpose::list_frames(&from)? {
+            for (n, path) in crate::data::formats::openpose::list_frames(&from)? {
                 let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
                 let out = to.join(format!("cam{:02}.{n:06}.json", i + 1));
                 std::fs::write(&out, convert_file(&text, &path, set)?).map_err(|e| Error::io(&out, e))?;
@@ -72,7 +72,7 @@ pub fn calibration_toml(cameras: &[Camera]) -> String {
 
 /// One OpenPose file rewritten in keypoint set `set`.
 fn convert_file(text: &str, path: &Path, set: KeypointSet) -> Result<String> {
-    let mut doc: serde_json::Value = serde_json::from_str(text).map_err(|e| crate::data::json::json_error(path, text, &e, "people"))?;
+    let mut doc: serde_json::Value = serde_json::from_str(text).map_err(|e| crate::data::formats::json::json_error(path, text, &e, "people"))?;
     let Some(people) = doc.get_mut("people").and_then(|p| p.as_array_mut()) else {
         return Err(Error::data(path, "people", "missing or not a list"));
     };
@@ -109,12 +109,12 @@ fn convert_file(text: &str, path: &Path, set: KeypointSet) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::data::openpose::{parse_keypoints_as, parse_keypoints_counted};
-    use crate::data::pose2sim_calib::read_toml_calibration;
+    use crate::data::formats::openpose::{parse_keypoints_as, parse_keypoints_counted};
+    use crate::data::formats::pose2sim::toml_calib::read_toml_calibration;
     use crate::skeleton::SkeletonKind;
 
     fn camera() -> Camera {
-        let r = crate::data::pose2sim_calib::rodrigues(glam::DVec3::new(0.3, -1.1, 0.2)).map(|row| row.map(|v| v as f32));
+        let r = crate::data::formats::pose2sim::toml_calib::rodrigues(glam::DVec3::new(0.3, -1.1, 0.2)).map(|row| row.map(|v| v as f32));
         Camera::from_rows("00_07", [[1400.0, 0.5, 950.0], [0.0, 1390.0, 545.0], [0.0, 0.0, 1.0]], r, [120.0, -40.0, 3100.0], [-0.02, 0.003, -0.0004, 0.00002, 0.0], [1920, 1080])
     }
 

@@ -18,9 +18,9 @@ use glam::{Mat3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
 use crate::data::frame::{Dataset, FrameRef, View};
-pub use crate::data::input_norm::InputNorm;
-pub use crate::data::view_norm::ViewNorm;
-use crate::data::view_norm::turn_view;
+pub use crate::data::batching::input_norm::InputNorm;
+pub use crate::data::batching::view_norm::ViewNorm;
+use crate::data::batching::view_norm::turn_view;
 use crate::error::{Error, Result};
 
 /// Smallest standard deviation used as is; below it the scale is 1.

@@ -29,10 +29,10 @@ use rand::SeedableRng;
 
 use glam::Vec3;
 
-use crate::data::batch::Batch;
+use crate::data::batching::batch::Batch;
 use crate::data::frame::{Dataset, FrameRef};
-use crate::data::normalize::{check_ups, Normalizer};
-use crate::data::view_norm::{turn_view, TurnedView};
+use crate::data::batching::normalize::{check_ups, Normalizer};
+use crate::data::batching::view_norm::{turn_view, TurnedView};
 use crate::error::{Error, Result};
 
 /// A usable frame: its position in the caller's list, its address, its usable views.

@@ -23,10 +23,11 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::{Camera, Lens};
 use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
-use crate::data::layout::{load_dataset, source_paths};
-use crate::data::panoptic::{DataFormat, LoadOptions, LoadReport};
+use crate::loader::{load_dataset, source_paths};
+use crate::data::formats::DataFormat;
+use crate::loader::{LoadOptions, LoadReport};
 use crate::checkpoint::write_atomically;
-use crate::data::split::fnv1a;
+use crate::data::batching::split::fnv1a;
 use crate::error::{Error, Result};
 use crate::files::checksum::{sha256, DIGEST_BYTES};
 use crate::files::lock::lock_waiting;

@@ -1,6 +1,6 @@
 //! Loader of pose2sim projects (and of batches of them), with no conversion step.
 //!
-//! The project or batch is found by [`crate::data::pose2sim_layout::discover`], as pose2sim
+//! The project or batch is found by [`crate::data::formats::pose2sim::layout::discover`], as pose2sim
 //! finds it: trials at any depth, the calibration folder (any folder whose name holds `calib`,
 //! a TOML or a Qualisys `.qca.txt`), `pose-associated/`, `pose-sync/` or `pose/`, the camera
 //! folders and their frames (`cam01.0004.json`, `Static_cam_01.00000.json`: the frame number is
@@ -8,18 +8,18 @@
 //! with calibration tables the way pose2sim pairs them: folders by the last number in their
 //! name, tables in the file's order, one to one (a count mismatch is an error); the pairing is in
 //! the load report. Each trial is one sequence; the frames are then assembled exactly as for
-//! Panoptic ([`crate::data::panoptic::assemble_sequence`]); there is no 3D truth. With 25
+//! Panoptic ([`crate::loader::assemble_sequence`]); there is no 3D truth. With 25
 //! keypoints per person (BODY_25 or BODY_25B) and no `keypoints` given, the trial's Config.toml
 //! `[pose] pose_model` says which.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::data::calibration::CameraSelection;
+use crate::data::formats::panoptic::calibration::CameraSelection;
 use crate::data::frame::Dataset;
-use crate::data::panoptic::{assemble_sequence, LoadOptions, LoadReport};
-use crate::data::pose2sim_calib::TableCamera;
-use crate::data::pose2sim_layout::{discover, CalibrationFile, CameraDir, Discovery, Trial};
+use crate::loader::{assemble_sequence, LoadOptions, LoadReport};
+use crate::data::formats::pose2sim::toml_calib::TableCamera;
+use crate::data::formats::pose2sim::layout::{discover, CalibrationFile, CameraDir, Discovery, Trial};
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
 
@@ -66,7 +66,7 @@ pub fn source_paths(found: &Discovery) -> Vec<PathBuf> {
         }
         // a Qualisys file's binning factor comes from its session's Config.toml
         if let (CalibrationFile::Qualisys { file, .. }, Some(session)) = (&t.calibration, t.calibration.path().parent().and_then(Path::parent)) {
-            let config = session.join(crate::data::pose2sim_config::CONFIG_FILE);
+            let config = session.join(crate::data::formats::pose2sim::config::CONFIG_FILE);
             if config.is_file() && file.is_file() {
                 paths.push(config);
             }

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
 
-use crate::data::openpose::DroppedKeypoints;
+use crate::data::formats::openpose::DroppedKeypoints;
 use crate::keypoint_sets::KeypointSet;
 use crate::triangulate::TriangulationReport;
 

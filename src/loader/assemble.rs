@@ -1,183 +1,21 @@
-//! Loader of a Panoptic Studio sequence folder (and of a dataset root holding several).
-//!
-//! A sequence folder `<root>/<seq>/` holds:
-//! - `calibration_<seq>.json`: `cameras[]` with `name`, `type`, `resolution`, `panel`, `node`,
-//!   `K` (3 x 3), `distCoef` (`k1, k2, p1, p2, k3`), `R` (3 x 3), `t` (3 x 1); world units cm,
-//!   `x_cam = R X + t`;
-//! - `openpose/hd_<name>/<anything>_%012d_keypoints.json`: the 2D detections (see
-//!   [`crate::data::openpose`]), one folder per selected camera;
-//! - optionally `hdPose3d_stage1_coco19/body3DScene_%08d.json` (`bodies[].joints19`: 19 x
-//!   (x, y, z, c) in cm; `c <= 0.1` or an all-zero joint is missing) and
-//!   `hdHand3d/handRecon3D_hd%08d.json` (`people[]` with `left_hand`/`right_hand` `landmarks`,
-//!   63 numbers in cm, either hand may be absent).
-//!
-//! Frames are matched by number across cameras and the 3D files; centimetres become millimetres;
-//! 2D is undistorted once here. The detections of a frame are matched into people across views
-//! ([`crate::associate`]); each person seen by `min_views` cameras is one sample, its truth the 3D
-//! body matched to it ([`crate::data::people`]); people get ids stable over the sequence
-//! (tracking), and with `people = "one"` only the subject is kept.
+//! The frames of one sequence, whatever its folder layout ([`assemble_sequence`], shared by the
+//! Panoptic and pose2sim loaders): each frame's detection files read and undistorted, its people
+//! found across views ([`crate::loader::people`]), matched to the 3D truth when there is some,
+//! and tracked over the sequence.
 
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use crate::camera::Camera;
-use crate::data::frame::{Dataset, Pose3d, Sequence};
-use crate::data::openpose::{self, DroppedKeypoints, PersonKeypoints};
-use crate::associate::{People, TrackOptions};
-use crate::data::people::{frame_people, match_truth, track_people, Found, TruthFile};
-use crate::data::subject::SubjectOptions;
+use crate::data::formats::openpose::{self, DroppedKeypoints, PersonKeypoints};
+use crate::data::formats::panoptic::truth3d::{read_bodies, read_hands};
+use crate::data::frame::{Pose3d, Sequence};
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
-use crate::skeleton::{SkeletonKind, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
-
-pub use crate::data::calibration::{read_calibration, CameraKind, CameraSelection};
-pub use crate::data::panoptic3d::{read_bodies, read_hands, write_body3d, write_hands3d, Body3d, Hands3d, CM_TO_MM, MIN_CONFIDENCE_3D};
-
-pub use crate::data::load_report::{LoadReport, Skipped};
-pub use crate::data::people::TRUTH_MATCH_MM;
-
-/// Which folder layout a dataset path holds (`[data] format`); `Auto` detects it (the
-/// `layout` module next door does, and loads whichever it is).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum DataFormat {
-    #[default]
-    Auto,
-    Panoptic,
-    Pose2sim,
-}
-
-/// Settings of the loader.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct LoadOptions {
-    pub format: DataFormat,
-    /// The detector's keypoint set; `None`: told by the body array's length (25 is BODY_25 in
-    /// the Panoptic layout, and must be said in a pose2sim project: BODY_25 or BODY_25B).
-    pub keypoints: Option<KeypointSet>,
-    pub skeleton: SkeletonKind,
-    pub cameras: CameraSelection,
-    /// Fewest cameras with a detection of the subject for a frame to be kept.
-    pub min_views: usize,
-    /// Skip a frame whose files are bad (counted and reported) instead of failing.
-    pub skip_bad_frames: bool,
-    /// Read the 3D truth when the sequence has it.
-    pub truth: bool,
-    /// Everyone (`all`), or one subject per sequence (`one`).
-    pub people: People,
-    pub subject: SubjectOptions,
-    pub track: TrackOptions,
-    /// Keep the detector's keypoints the skeleton has no joint for (feet, head top...) after the
-    /// skeleton's joints in every view, for TRC output ([`crate::data::markers`]); never set
-    /// for training. Left out of the serialised options when false, so caches keep their keys.
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
-    pub markers: bool,
-}
-
-impl LoadOptions {
-    /// The extra keypoints each view holds after the skeleton's joints (none without `markers`).
-    pub fn extras(&self) -> &'static [crate::data::markers::Extra] {
-        if self.markers {
-            crate::data::markers::extras(self.skeleton)
-        } else {
-            &[]
-        }
-    }
-
-    /// Joints per view and pose: the skeleton's, and the extras.
-    pub fn pose_len(&self) -> usize {
-        self.skeleton.joints() + self.extras().len()
-    }
-}
-
-impl Default for LoadOptions {
-    fn default() -> Self {
-        LoadOptions {
-            format: DataFormat::Auto,
-            keypoints: None,
-            skeleton: SkeletonKind::Body,
-            cameras: CameraSelection::default(),
-            min_views: 2,
-            skip_bad_frames: false,
-            truth: true,
-            people: People::All,
-            subject: SubjectOptions::default(),
-            track: TrackOptions::default(),
-            markers: false,
-        }
-    }
-}
-
-/// Loads every sequence folder under `root` (a folder holding `calibration_<name>.json`), in name
-/// order. If `root` is itself a sequence folder, loads just it.
-pub fn load_dataset(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadReport)> {
-    let dirs = sequence_dirs(root)?;
-    let mut data = Dataset { skeleton: opts.skeleton, markers: opts.markers, sequences: Vec::new() };
-    let mut report = LoadReport::default();
-    for dir in dirs {
-        let (seq, rep) = load_sequence(&dir, opts)?;
-        data.sequences.push(seq);
-        report.absorb(rep);
-    }
-    data.check()?;
-    Ok((data, report))
-}
-
-/// The sequence folders of a dataset root, sorted; `root` alone if it is a sequence folder.
-pub fn sequence_dirs(root: &Path) -> Result<Vec<PathBuf>> {
-    if is_sequence_dir(root) {
-        return Ok(vec![root.to_path_buf()]);
-    }
-    let mut dirs = Vec::new();
-    for entry in std::fs::read_dir(root).map_err(|e| Error::io(root, e))? {
-        let path = entry.map_err(|e| Error::io(root, e))?.path();
-        if path.is_dir() && is_sequence_dir(&path) {
-            dirs.push(path);
-        }
-    }
-    dirs.sort();
-    if dirs.is_empty() {
-        return Err(Error::data(root, "calibration_<seq>.json", "no sequence folder here: expected <root>/<seq>/calibration_<seq>.json"));
-    }
-    Ok(dirs)
-}
-
-fn is_sequence_dir(dir: &Path) -> bool {
-    seq_name(dir).is_some_and(|n| dir.join(format!("calibration_{n}.json")).is_file())
-}
-
-fn seq_name(dir: &Path) -> Option<String> {
-    dir.file_name().and_then(|n| n.to_str()).map(str::to_string)
-}
-
-/// Loads one sequence folder (see the module docs).
-pub fn load_sequence(dir: &Path, opts: &LoadOptions) -> Result<(Sequence, LoadReport)> {
-    let name = seq_name(dir).ok_or_else(|| Error::data(dir, "<folder>", "not a folder name"))?;
-    let calib_path = dir.join(format!("calibration_{name}.json"));
-    if !calib_path.is_file() {
-        return Err(Error::data(&calib_path, "cameras", "calibration file is missing"));
-    }
-    let cameras = read_calibration(&calib_path, &opts.cameras)?;
-
-    // per camera: frame number -> keypoints file
-    let mut per_camera: Vec<BTreeMap<u32, PathBuf>> = Vec::with_capacity(cameras.len());
-    for cam in &cameras {
-        let folder = dir.join("openpose").join(openpose::folder_name(&cam.name));
-        if !folder.is_dir() {
-            return Err(Error::data(
-                &folder,
-                format!("cameras[name = {}]", cam.name),
-                "camera has no detections folder; run OpenPose on its HD video into it, or select cameras by name",
-            ));
-        }
-        per_camera.push(openpose::list_frames(&folder)?);
-    }
-    let body_dir = dir.join("hdPose3d_stage1_coco19");
-    let truth = (opts.truth && body_dir.is_dir()).then(|| (body_dir, dir.join("hdHand3d")));
-    assemble_sequence(name, cameras, &per_camera, truth, SetRule::new(opts.keypoints, Some(KeypointSet::Body25)), opts)
-}
+use crate::loader::people::{frame_people, match_truth, track_people, Found, TruthFile};
+use crate::loader::{LoadOptions, LoadReport, Skipped};
+use crate::skeleton::{BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 
 /// Reads and assembles the frames of one sequence, whatever its folder layout: `per_camera[c]`
 /// maps frame numbers to camera `c`'s keypoint file; `truth`, when given, is the folders of the

@@ -25,7 +25,7 @@ use glam::{Mat3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
-use crate::data::openpose::PersonKeypoints;
+use crate::data::formats::openpose::PersonKeypoints;
 use crate::skeleton::BODY_JOINTS;
 use crate::triangulate::{triangulate_joint_with, TriangulateOptions};
 

@@ -9,9 +9,9 @@ use glam::Vec3;
 use crate::associate::{assign_min, associate, subject_track, People, TrackOptions, Tracker};
 use crate::camera::Camera;
 use crate::data::frame::{MultiViewFrame, View};
-use crate::data::openpose::PersonKeypoints;
-use crate::data::panoptic3d::Body3d;
-use crate::data::subject::SubjectOptions;
+use crate::data::formats::openpose::PersonKeypoints;
+use crate::data::formats::panoptic::truth3d::Body3d;
+use crate::associate::hypothesis::SubjectOptions;
 use crate::skeleton::BODY_JOINTS;
 
 /// A 3D truth body farther than this (median joint distance, mm) from a person is someone

@@ -1,7 +1,7 @@
 //! Where a pose2sim trial's calibration is, found as pose2sim finds it (`triangulate_all` in
 //! `Pose2Sim/triangulation.py`): the first folder whose name holds `calib` (any case:
 //! `calibration/`, `S00_Calibration/`) in the trial's session folder, and in it the one `*.toml`
-//! or, without one, a Qualisys `*.qca.txt` ([`crate::data::qualisys`]). The session is
+//! or, without one, a Qualisys `*.qca.txt` ([`crate::data::formats::qualisys`]). The session is
 //! `trial/../..` when it holds a `Config.toml` (pose2sim 0.8), `trial/..` (0.9), else the folder
 //! pose2sim was started in. Here: the first of `trial/../..` and `trial/..` (inside the batch, or
 //! above a trial given alone) that holds both a `Config.toml` and such a folder; else the nearest
@@ -10,9 +10,9 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::data::pose2sim_calib::{read_toml_calibration, TableCamera};
-use crate::data::pose2sim_config::{binning_factor, CONFIG_FILE};
-use crate::data::qualisys::read_qca;
+use crate::data::formats::pose2sim::toml_calib::{read_toml_calibration, TableCamera};
+use crate::data::formats::pose2sim::config::{binning_factor, CONFIG_FILE};
+use crate::data::formats::qualisys::read_qca;
 use crate::error::{Error, Result};
 
 /// A trial's calibration file.

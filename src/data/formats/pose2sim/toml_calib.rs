@@ -12,14 +12,14 @@
 //! fisheye      = false                   optional (aniposelib writes it only for fisheye lenses)
 //! ```
 //! Any other key is an error naming it, except the bookkeeping keys these tools write
-//! ([`crate::data::pose2sim_keys`] lists them, with where each tool writes them). Metres become
+//! ([`crate::data::formats::pose2sim::keys`] lists them, with where each tool writes them). Metres become
 //! millimetres, mvlift's unit.
 
 use glam::DVec3;
 use std::path::Path;
 
 use crate::camera::{Camera, KeyNames};
-use crate::data::pose2sim_keys as keys;
+use crate::data::formats::pose2sim::keys as keys;
 use crate::error::{Error, Result};
 
 /// pose2sim and anipose write translations in metres; mvlift works in millimetres.

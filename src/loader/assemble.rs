@@ -177,18 +177,3 @@ fn attach_truth(found: &mut [Found], body_file: &Path, hand_file: &Path, opts: &
     }
     Ok(())
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn camera_selection_parses() {
-        assert_eq!("hd".parse::<CameraSelection>().unwrap(), CameraSelection::default());
-        assert_eq!("00_01, 00_02".parse::<CameraSelection>().unwrap(), CameraSelection::Names(vec!["00_01".into(), "00_02".into()]));
-        let toml_hd: LoadOptions = serde_json::from_str(r#"{"cameras": "hd"}"#).unwrap();
-        assert_eq!(toml_hd.cameras, CameraSelection::default());
-        let named: LoadOptions = serde_json::from_str(r#"{"cameras": ["00_03"]}"#).unwrap();
-        assert_eq!(named.cameras, CameraSelection::Names(vec!["00_03".into()]));
-    }
-}

@@ -5,7 +5,7 @@
 //! ([`crate::data::formats::pose2sim::layout`]). The load report says which it found; when neither
 //! matches, the error says what is missing (the pose2sim discovery's own error as soon as the
 //! folder holds anything of pose2sim's: a `pose/`, a calibration folder, a `Config.toml`).
-//! Loading whichever it is: [`crate::loader::load_dataset`].
+//! Loading whichever it is: `loader::load_dataset`.
 
 use std::path::Path;
 
@@ -14,7 +14,7 @@ use crate::data::formats::{panoptic, DataFormat};
 use crate::error::{Error, Result};
 
 /// The layout found under a dataset path (a root's layout; not the network's parameter
-/// [`crate::model::Layout`]).
+/// `model::Layout`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RootLayout {
     Panoptic,

@@ -4,7 +4,7 @@
 //! calibration, Config.toml, TRC markers, the batch writer) and Qualisys' calibration
 //! ([`qualisys`]). A writer sits next to the reader of the same format: both spell the format's
 //! fields, so they change together and their tests round-trip them. Readers return cameras,
-//! keypoints and poses; turning them into frames is the loader's ([`crate::loader`]).
+//! keypoints and poses; turning them into frames is the loader's (`loader`).
 //!
 //! [`layout`] says which layout a dataset path holds; [`calibration_file`] reads a calibration
 //! file of either format; [`json`] and [`frame_files`] are the readers' shared errors and checks.

@@ -40,6 +40,9 @@ use super::occlusion::{hidden_by_other, occluded, Capsule, JOINT_RADIUS};
 use super::rig::RigCamera;
 use crate::skeleton::{coco19_to_coco18, BODY_JOINTS};
 
+mod person;
+use person::detect_person;
+
 pub use super::family::{Family, FAMILIES};
 pub use super::noise::NoiseConfig;
 pub use super::stats::DetectorStats;
@@ -197,149 +200,6 @@ fn split(det: &RawDetection) -> Vec<RawDetection> {
         upper.body[k] = [0.0; 3];
     }
     [upper, lower].into_iter().filter(|d| d.body_count() > 0).collect()
-}
-
-#[allow(clippy::too_many_arguments)]
-fn detect_person(
-    cam: &RigCamera,
-    eye: Vec3,
-    person: &Person,
-    caps: &[Capsule],
-    noise: &NoiseConfig,
-    taken: &Taken,
-    rng: &mut impl Rng,
-    mut stats: Option<&mut DetectorStats>,
-) -> Option<RawDetection> {
-    let kp = person.kp;
-    // exact projections of the body keypoints (COCO-18 order)
-    // where the detector puts each joint: the truth moved by its definition offset, in the
-    // body's frame (spine up, hip-and-shoulder line right)
-    let b = &kp.body;
-    let up = (b[c19::NECK] - b[c19::BODY_CENTER]).normalize_or(Vec3::NEG_Y);
-    let side = (b[c19::R_HIP] - b[c19::L_HIP]) + (b[c19::R_SHOULDER] - b[c19::L_SHOULDER]);
-    let right = (side - up * up.dot(side)).normalize_or(up.any_orthonormal_vector());
-    let fwd = up.cross(right);
-    let target: Vec<Vec3> = (0..19).map(|c| {
-        let o = person.bias[c];
-        b[c] + fwd * o.x + up * o.y + right * o.z
-    }).collect();
-    let coco18_from_coco19 = coco19_to_coco18();
-    let mut truth: [Option<(DVec2, f64)>; BODY_JOINTS] = [None; BODY_JOINTS];
-    for (k, &c) in coco18_from_coco19.iter().enumerate() {
-        truth[k] = cam.project(target[c].as_dvec3()).filter(|(u, _)| cam.in_image(*u));
-    }
-    let neck_depth = cam.world_to_camera(kp.body[c19::NECK].as_dvec3()).z;
-    if neck_depth < 100.0 && truth.iter().all(|t| t.is_none()) {
-        return None;
-    }
-    let depth = neck_depth.max(100.0);
-    let g = 0.5 + 0.5 * cam.px_per_mm(depth) / REF_PX_PER_MM;
-    // facing away: the body's forward direction along the camera's line of sight
-    let away = fwd.dot((b[c19::NECK] - eye).normalize_or_zero()) > 0.3;
-
-    let size = DVec2::new(cam.width as f64, cam.height as f64);
-    let mut det = RawDetection::empty();
-    let all_px: Vec<DVec2> = truth.iter().flatten().map(|t| t.0).collect();
-    let mut hidden = [false; BODY_JOINTS];
-    for (k, &c) in coco18_from_coco19.iter().enumerate() {
-        let Some((u, _)) = truth[k] else { continue };
-        let fam = Family::of_coco18(k);
-        if let Some(s) = stats.as_deref_mut() {
-            s.in_image[fam.index()] += 1;
-        }
-        hidden[k] = occluded(eye, kp.body[c], c, person.id, JOINT_RADIUS[c] * person.scale, caps);
-        if hidden[k] && taken.rate > 0.0 {
-            // behind someone else, the detector may put the joint on the person in front
-            let front = hidden_by_other(eye, kp.body[c], c, person.id, JOINT_RADIUS[c] * person.scale, caps);
-            let theirs = front.and_then(|o| taken.people.iter().find(|p| p.id == o)).and_then(|o| cam.project(o.kp.body[c].as_dvec3())).filter(|(u, _)| cam.in_image(*u));
-            if let Some((u, _)) = theirs {
-                if rng.gen::<f32>() < taken.rate {
-                    det.body[k] = noisy_point(u, size, fam, g, false, 0.0, &all_px, noise, rng, &mut None);
-                    continue;
-                }
-            }
-        }
-        if hidden[k] && rng.gen::<f32>() < noise.occluded_missing {
-            continue;
-        }
-        if rng.gen::<f32>() < noise.drop_rate {
-            continue;
-        }
-        det.body[k] = noisy_point(u, size, fam, g, hidden[k], noise.gross_rate, &all_px, noise, rng, &mut stats);
-    }
-    // left/right swaps
-    let swap_p = noise.swap_rate * if away { 3.0 } else { 1.0 };
-    let mut swapped_arms = false;
-    if rng.gen::<f32>() < swap_p {
-        if let Some(s) = stats.as_deref_mut() {
-            s.swaps += 1;
-        }
-        let kind = rng.gen_range(0..10);
-        let pairs: &[(usize, usize)] = match kind {
-            0..=2 => &LR_PAIRS[..3], // both arms
-            3..=5 => &LR_PAIRS[3..6], // both legs
-            6 | 7 => &LR_PAIRS[rng.gen_range(0..6)..][..1], // one pair
-            _ => &LR_PAIRS[..],      // the whole body (front/back confusion)
-        };
-        swapped_arms = pairs.iter().any(|p| p.0 == 4);
-        for &(r, l) in pairs {
-            det.body.swap(r, l);
-        }
-    }
-    // hands follow their wrists: OpenPose crops the hand from the wrist and elbow
-    let wrists = [7usize, 4]; // COCO-18 LWrist, RWrist for hands [left, right]
-    for h in 0..2 {
-        if det.body[wrists[h]][2] <= 0.0 {
-            if let Some(s) = stats.as_deref_mut() {
-                count_hand_in_image(cam, &kp.hands[h], s);
-            }
-            continue;
-        }
-        let hand = &kp.hands[h];
-        let palm_hidden = occluded(eye, hand[9], c19_wrist(h), person.id, 15.0 * person.scale, caps);
-        let miss = rng.gen::<f32>() < noise.hand_miss_rate || (palm_hidden && rng.gen::<f32>() < noise.occluded_missing);
-        let px: Vec<Option<DVec2>> =
-            hand.iter().map(|p| cam.project(p.as_dvec3()).filter(|(u, _)| cam.in_image(*u)).map(|t| t.0)).collect();
-        let all: Vec<DVec2> = px.iter().flatten().copied().collect();
-        for (k, u) in px.iter().enumerate() {
-            let Some(u) = *u else { continue };
-            let fam = if k == 0 { Family::HandWrist } else { Family::Fingers };
-            if let Some(s) = stats.as_deref_mut() {
-                s.in_image[fam.index()] += 1;
-            }
-            if miss || rng.gen::<f32>() < noise.hand_drop_rate {
-                continue;
-            }
-            det.hands[h][k] = noisy_point(u, size, fam, g, palm_hidden, noise.hand_gross_rate, &all, noise, rng, &mut stats);
-        }
-    }
-    if swapped_arms {
-        det.hands.swap(0, 1);
-    }
-    // statistics of the subject's final output against where the detector puts each slot (as
-    // the real detector's figures were measured against a triangulation of its detections)
-    if let Some(s) = stats {
-        for (k, t) in truth.iter().enumerate() {
-            if let (Some((u, _)), [x, y, c]) = (t, det.body[k]) {
-                if c > 0.0 {
-                    s.add(Family::of_coco18(k), (DVec2::new(x as f64, y as f64) - *u).length(), c);
-                }
-            }
-        }
-        for h in 0..2 {
-            for k in 0..N_HAND {
-                let [x, y, c] = det.hands[h][k];
-                if c <= 0.0 {
-                    continue;
-                }
-                if let Some((u, _)) = cam.project(kp.hands[h][k].as_dvec3()) {
-                    let fam = if k == 0 { Family::HandWrist } else { Family::Fingers };
-                    s.add(fam, (DVec2::new(x as f64, y as f64) - u).length(), c);
-                }
-            }
-        }
-    }
-    (det.body_count() >= 2).then_some(det)
 }
 
 fn c19_wrist(hand: usize) -> usize {

@@ -104,7 +104,7 @@ pub fn occluded(eye: Vec3, point: Vec3, owner: usize, person: u8, surface: f32, 
 }
 
 /// The capsule hiding `point` (as [`occluded`]), the first in `caps` order; `None` when visible.
-pub fn first_occluder<'a>(eye: Vec3, point: Vec3, owner: usize, person: u8, surface: f32, caps: &'a [Capsule]) -> Option<&'a Capsule> {
+pub fn first_occluder(eye: Vec3, point: Vec3, owner: usize, person: u8, surface: f32, caps: &[Capsule]) -> Option<&Capsule> {
     let to = point - eye;
     let dist = to.length();
     if dist <= surface + 1.0 {

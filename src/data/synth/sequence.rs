@@ -109,7 +109,7 @@ pub fn animate(poses: &[BodyPose], subject: &Subject, fps: f32, rng: &mut StdRng
         .map(|(f, p)| {
             let t = f as f32 / fps;
             let at = shift(f);
-            let moved = if at == Vec3::ZERO { p.clone() } else { p.transformed(Quat::IDENTITY, at) };
+            let moved = if at == Vec3::ZERO { *p } else { p.transformed(Quat::IDENTITY, at) };
             keypoints(&moved, subject, &[hands[0].state(t), hands[1].state(t)])
         })
         .collect()

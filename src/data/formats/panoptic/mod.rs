@@ -12,7 +12,7 @@
 //!
 //! Here: which folders are sequences ([`sequence_dirs`]); the calibration reader
 //! ([`calibration`]); the 3D truth's reader and writer ([`truth3d`]). Loading a sequence into
-//! frames is the loader's ([`crate::loader::panoptic`]).
+//! frames is the loader's (`loader::panoptic`).
 
 use std::path::{Path, PathBuf};
 

@@ -8,7 +8,7 @@
 //! - **person-views assigned to the right person**: every detection of a real person in a frame
 //!   where that person is seen by two cameras or more, regenerated with its label
 //!   (`frame_detections_labelled`: the same bytes the files hold), fed to the loader's own
-//!   association (`mvlift::data::people::frame_people`); a detection is right when it is in the
+//!   association (`mvlift::loader::people::frame_people`); a detection is right when it is in the
 //!   associated person matched to its own (people matched to the truth by most shared views,
 //!   Kuhn-Munkres), or is a split-off fragment of that person merged into it;
 //! - **id switches per 1000 person-frames**: the loader's tracker (`track_ids`) over each scene;
@@ -21,12 +21,12 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use mvlift::associate::{assign_min, TrackOptions};
-use mvlift::data::calibration::{read_calibration, CameraSelection};
-use mvlift::data::layout::load_dataset;
-use mvlift::data::openpose::{parse_keypoints_as, PersonKeypoints};
-use mvlift::data::panoptic::LoadOptions;
-use mvlift::data::people::{frame_people, track_ids, Found};
-use mvlift::data::subject::SubjectOptions;
+use mvlift::data::formats::panoptic::calibration::{read_calibration, CameraSelection};
+use mvlift::loader::load_dataset;
+use mvlift::data::formats::openpose::{parse_keypoints_as, PersonKeypoints};
+use mvlift::loader::LoadOptions;
+use mvlift::loader::people::{frame_people, track_ids, Found};
+use mvlift::associate::hypothesis::SubjectOptions;
 use mvlift::data::synth::crowd::build_crowd;
 use mvlift::data::synth::generate::{clips_for, frame_detections_labelled};
 use mvlift::data::synth::writer::openpose_json;
@@ -208,7 +208,7 @@ fn scene(cfg: &SynthConfig, clips: &[mvlift::data::synth::mocap::Clip], root: &P
                         c.unassigned += 1;
                         if std::env::var_os("PEOPLE_DEBUG").is_some() {
                             let body = theirs.map(|t| &found[t].body);
-                            let err = body.and_then(|b| mvlift::data::subject::median_error(cams[cam], b, &frames_people[cam][q], 1));
+                            let err = body.and_then(|b| mvlift::associate::hypothesis::median_error(cams[cam], b, &frames_people[cam][q], 1));
                             let body_joints = frames_people[cam][q].vis.iter().take(18).filter(|&&w| w > 0.0).count();
                             eprintln!("{name} frame {}: person {k} cam {cam} unassigned ({body_joints} body joints; median error {err:?}, held by {holder:?})", found.first().map_or(0, |f| f.frame.frame));
                         }

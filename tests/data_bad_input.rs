@@ -4,7 +4,8 @@
 mod common;
 
 use common::copy_dir;
-use mvlift::data::panoptic::{load_sequence, LoadOptions};
+use mvlift::loader::panoptic::load_sequence;
+use mvlift::loader::LoadOptions;
 use std::fs;
 use std::path::{Path, PathBuf};
 

@@ -3,9 +3,9 @@
 
 use glam::{Mat3, Vec2, Vec3};
 use mvlift::camera::Camera;
-use mvlift::data::batcher::Batcher;
+use mvlift::data::batching::batcher::Batcher;
 use mvlift::data::frame::{Dataset, FrameRef, MultiViewFrame, Pose3d, Sequence, View};
-use mvlift::data::normalize::{InputNorm, Normalizer};
+use mvlift::data::batching::normalize::{InputNorm, Normalizer};
 use mvlift::skeleton::SkeletonKind;
 use mvlift::triangulate::{triangulate_dataset, TriangulateOptions};
 

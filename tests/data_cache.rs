@@ -4,8 +4,9 @@
 mod common;
 
 use common::copy_dir;
-use mvlift::data::cache::{load_cached, CacheStatus};
-use mvlift::data::panoptic::{load_dataset, LoadOptions};
+use mvlift::loader::cache::{load_cached, CacheStatus};
+use mvlift::loader::panoptic::load_dataset;
+use mvlift::loader::LoadOptions;
 use mvlift::skeleton::SkeletonKind;
 use mvlift::triangulate::TriangulateOptions;
 use std::fs;

@@ -2,7 +2,10 @@
 //! `tests/fixtures/make_fixtures.py` for what each frame exercises).
 
 use glam::Vec3;
-use mvlift::data::panoptic::{load_dataset, load_sequence, read_bodies, LoadOptions};
+use mvlift::loader::panoptic::load_dataset;
+use mvlift::loader::panoptic::load_sequence;
+use mvlift::data::formats::panoptic::truth3d::read_bodies;
+use mvlift::loader::LoadOptions;
 use mvlift::skeleton::{SkeletonKind, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 use mvlift::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions};
 use std::path::PathBuf;

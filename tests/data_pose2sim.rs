@@ -5,10 +5,12 @@
 mod common;
 
 use common::copy_dir;
-use mvlift::data::cache::{load_cached, CacheStatus};
+use mvlift::loader::cache::{load_cached, CacheStatus};
 use mvlift::data::frame::Dataset;
-use mvlift::data::layout::{detect, load_dataset, Layout};
-use mvlift::data::panoptic::{DataFormat, LoadOptions};
+use mvlift::data::formats::layout::{detect, RootLayout};
+use mvlift::loader::load_dataset;
+use mvlift::data::formats::DataFormat;
+use mvlift::loader::LoadOptions;
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -68,8 +70,8 @@ fn assert_same_as_panoptic(data: &Dataset, seq: usize) {
 
 #[test]
 fn project_loads_the_same_frames_as_the_panoptic_layout_of_the_same_data() {
-    assert_eq!(detect(&project(), DataFormat::Auto).unwrap(), Layout::Pose2sim);
-    assert_eq!(detect(&fixtures().join("panoptic/fx_seq"), DataFormat::Auto).unwrap(), Layout::Panoptic);
+    assert_eq!(detect(&project(), DataFormat::Auto).unwrap(), RootLayout::Pose2sim);
+    assert_eq!(detect(&fixtures().join("panoptic/fx_seq"), DataFormat::Auto).unwrap(), RootLayout::Panoptic);
     let (data, report) = load_dataset(&project(), &LoadOptions::default()).unwrap();
     assert_eq!(data.sequences.len(), 1);
     assert_eq!(data.sequences[0].name, "fx_project");
@@ -201,7 +203,7 @@ fn triangulate_writes_trc_per_sequence_from_a_project() {
         out: out.clone(),
         force: false,
         skeleton: mvlift::skeleton::SkeletonKind::Body,
-        cameras: mvlift::data::panoptic::CameraSelection::default(),
+        cameras: mvlift::data::formats::panoptic::calibration::CameraSelection::default(),
         min_views: 2,
         people: mvlift::associate::People::All,
         skip_bad_frames: false,
@@ -234,7 +236,7 @@ fn triangulate_writes_trc_per_sequence_from_a_project() {
 
 #[test]
 fn cameras_are_selected_by_calibration_name_after_pairing() {
-    use mvlift::data::panoptic::CameraSelection;
+    use mvlift::data::formats::panoptic::calibration::CameraSelection;
     let opts = LoadOptions { cameras: CameraSelection::Names(vec!["00_02".into(), "00_00".into()]), ..LoadOptions::default() };
     let (data, report) = load_dataset(&project(), &opts).unwrap();
     let names: Vec<&str> = data.sequences[0].cameras.iter().map(|c| c.name.as_str()).collect();

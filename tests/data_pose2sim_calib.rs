@@ -3,7 +3,7 @@
 
 use glam::{DVec3, Vec2, Vec3};
 use mvlift::camera::Lens;
-use mvlift::data::pose2sim_calib::{read_toml_calibration, rodrigues};
+use mvlift::data::formats::pose2sim::toml_calib::{read_toml_calibration, rodrigues};
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -118,8 +118,8 @@ fn unknown_keys_are_refused_by_name_and_the_tools_own_keys_accepted() {
 
 #[test]
 fn a_calibration_given_by_path_is_read_in_its_own_format() {
-    use mvlift::data::calibration::CameraSelection;
-    use mvlift::data::calibration_file::{detect, read_any_calibration, CalibrationFormat};
+    use mvlift::data::formats::panoptic::calibration::CameraSelection;
+    use mvlift::data::formats::calibration_file::{detect, read_any_calibration, CalibrationFormat};
     assert_eq!(detect(&fixture()).unwrap(), CalibrationFormat::Pose2simToml);
     let names: Vec<String> = read_any_calibration(&fixture(), &CameraSelection::default()).unwrap().into_iter().map(|c| c.name).collect();
     assert_eq!(names, ["cam02", "cam01"], "in the file's order, as pose2sim pairs them");

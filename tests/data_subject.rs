@@ -6,8 +6,8 @@ mod common;
 use common::ring::{person, pixels, ring, J};
 use glam::{Vec2, Vec3};
 use mvlift::camera::Camera;
-use mvlift::data::openpose::PersonKeypoints;
-use mvlift::data::subject::{assemble, choose_subject, SubjectOptions};
+use mvlift::data::formats::openpose::PersonKeypoints;
+use mvlift::associate::hypothesis::{assemble, choose_subject, SubjectOptions};
 
 /// The detection of `body` in `cam`, with a deterministic pseudo-noise of about `noise` px.
 fn detect(cam: &Camera, body: &[Vec3], noise: f32, salt: usize) -> PersonKeypoints {

@@ -4,7 +4,7 @@
 
 use glam::Vec2;
 use mvlift::camera::Camera;
-use mvlift::data::openpose::parse_keypoints_as;
+use mvlift::data::formats::openpose::parse_keypoints_as;
 use mvlift::keypoint_sets::{BodySource, KeypointSet, SetRule};
 use mvlift::skeleton::SkeletonKind;
 use std::path::Path;

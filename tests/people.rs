@@ -12,10 +12,12 @@ use common::ring::{person, pixels, ring, J};
 use glam::{Vec2, Vec3};
 use mvlift::associate::People;
 use mvlift::camera::Camera;
-use mvlift::data::cache::{load_cached, CacheStatus};
-use mvlift::data::openpose::PersonKeypoints;
-use mvlift::data::panoptic::{load_dataset, read_bodies, LoadOptions};
-use mvlift::data::subject::{choose_subject, SubjectOptions};
+use mvlift::loader::cache::{load_cached, CacheStatus};
+use mvlift::data::formats::openpose::PersonKeypoints;
+use mvlift::loader::panoptic::load_dataset;
+use mvlift::data::formats::panoptic::truth3d::read_bodies;
+use mvlift::loader::LoadOptions;
+use mvlift::associate::hypothesis::{choose_subject, SubjectOptions};
 use mvlift::data::synth::{generate, SynthConfig};
 use mvlift::skeleton::coco19_to_coco18;
 use mvlift::triangulate::{triangulate_dataset, TriangulateOptions};
@@ -206,7 +208,7 @@ fn triangulate_writes_a_body_per_person_and_a_trc_per_person() {
     let out = dir.parent().unwrap().join("out");
     let mut args = Args {
         data: dir.clone(),
-        data_format: mvlift::data::panoptic::DataFormat::Auto,
+        data_format: mvlift::data::formats::DataFormat::Auto,
         keypoints: None,
         format: OutputFormat::Body3d,
         fps: None,
@@ -214,7 +216,7 @@ fn triangulate_writes_a_body_per_person_and_a_trc_per_person() {
         out: out.clone(),
         force: false,
         skeleton: mvlift::skeleton::SkeletonKind::Body,
-        cameras: mvlift::data::panoptic::CameraSelection::default(),
+        cameras: mvlift::data::formats::panoptic::calibration::CameraSelection::default(),
         min_views: 2,
         people: People::All,
         skip_bad_frames: false,
@@ -241,7 +243,7 @@ fn triangulate_writes_a_body_per_person_and_a_trc_per_person() {
     assert!(files.contains("synth_s00_m0_P0.trc") && files.contains("synth_s00_m0_P1.trc"), "{files:?}");
     // each person's file is the one TRC writer's: pose2sim's markers of the set, rows from
     // Frame# 1, and that person's body, not the other's
-    let markers = mvlift::data::markers::trc_markers(mvlift::keypoint_sets::KeypointSet::Coco18, mvlift::skeleton::SkeletonKind::Body).unwrap();
+    let markers = mvlift::data::formats::pose2sim::markers::trc_markers(mvlift::keypoint_sets::KeypointSet::Coco18, mvlift::skeleton::SkeletonKind::Body).unwrap();
     let necks: Vec<Vec3> = [0, 1]
         .map(|p| {
             let text = std::fs::read_to_string(args.out.join(format!("synth_s00_m0_P{p}.trc"))).unwrap();

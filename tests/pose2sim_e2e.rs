@@ -7,9 +7,9 @@ mod common;
 
 use mvlift::eval::checkpoint::{evaluate_checkpoint, EvalRequest};
 use mvlift::config::{BackendKind, Config, DataFormat, Source};
-use mvlift::data::layout::load_dataset;
-use mvlift::data::panoptic::LoadOptions;
-use mvlift::data::pose2sim_write::write_batch;
+use mvlift::loader::load_dataset;
+use mvlift::loader::LoadOptions;
+use mvlift::data::formats::pose2sim::write::write_batch;
 use mvlift::keypoint_sets::KeypointSet;
 use mvlift::predict::{predict, PredictOptions};
 use mvlift::report::{read_metrics_jsonl, Split};

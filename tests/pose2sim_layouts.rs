@@ -8,11 +8,14 @@
 mod common;
 
 use common::{copy_dir, scratch};
-use mvlift::data::layout::{detect, load_dataset, Layout};
-use mvlift::data::panoptic::{DataFormat, LoadOptions, LoadReport};
-use mvlift::data::pose2sim_calib::read_toml_calibration;
-use mvlift::data::pose2sim_layout::{discover, CalibrationFile};
-use mvlift::data::qualisys::read_qca;
+use mvlift::data::formats::layout::{detect, RootLayout};
+use mvlift::loader::load_dataset;
+use mvlift::data::formats::DataFormat;
+use mvlift::loader::LoadOptions;
+use mvlift::loader::LoadReport;
+use mvlift::data::formats::pose2sim::toml_calib::read_toml_calibration;
+use mvlift::data::formats::pose2sim::layout::{discover, CalibrationFile};
+use mvlift::data::formats::qualisys::read_qca;
 use mvlift::keypoint_sets::KeypointSet;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -43,7 +46,7 @@ fn names(data: &mvlift::data::frame::Dataset) -> Vec<&str> {
 
 #[test]
 fn a_pose2sim_08_batch_is_read_as_it_is() {
-    assert_eq!(detect(&batch(), DataFormat::Auto).unwrap(), Layout::Pose2sim);
+    assert_eq!(detect(&batch(), DataFormat::Auto).unwrap(), RootLayout::Pose2sim);
     let (data, report) = load(&batch());
     assert_eq!(names(&data), [STATIC, BALANCING]);
     let frames: Vec<usize> = data.sequences.iter().map(|s| s.frames.len()).collect();

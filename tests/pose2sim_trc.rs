@@ -4,7 +4,7 @@
 //! way pose2sim's own TRC reader reads it, and each marker where the fixture's 3D truth puts it
 //! (tests/fixtures/make_pose2sim_batch.py).
 
-use mvlift::data::markers::{pose2sim_markers, slot, trc_markers, extras};
+use mvlift::data::formats::pose2sim::markers::{pose2sim_markers, slot, trc_markers, extras};
 use mvlift::keypoint_sets::KeypointSet;
 use mvlift::skeleton::SkeletonKind;
 use std::collections::BTreeMap;

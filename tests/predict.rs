@@ -12,7 +12,9 @@ use mvlift::camera::Camera;
 use mvlift::backend_select::BackendArgs;
 use mvlift::commands::predict as cmd;
 use mvlift::config::{BackendKind, UpSetting};
-use mvlift::data::panoptic::{read_bodies, read_calibration, CameraSelection};
+use mvlift::data::formats::panoptic::truth3d::read_bodies;
+use mvlift::data::formats::panoptic::calibration::read_calibration;
+use mvlift::data::formats::panoptic::calibration::CameraSelection;
 use mvlift::predict::{predict, PredictOptions, Prediction};
 use common::copy_dir;
 use predict_fixture::{body_hands_checkpoint, sequence_inputs, sequences, trained};
@@ -219,7 +221,7 @@ fn a_frame_without_a_visible_root_is_skipped_and_counted() {
         let cam = cam.unwrap().path();
         for f in std::fs::read_dir(&cam).unwrap() {
             let f = f.unwrap().path();
-            if mvlift::data::openpose::frame_number(f.file_name().unwrap().to_str().unwrap()) == Some(hidden) {
+            if mvlift::data::formats::openpose::frame_number(f.file_name().unwrap().to_str().unwrap()) == Some(hidden) {
                 hide_neck(&f);
             }
         }

@@ -5,8 +5,10 @@
 mod common;
 
 use mvlift::commands::triangulate::{execute, Args, OutputFormat};
-use mvlift::data::layout::load_dataset;
-use mvlift::data::panoptic::{CameraSelection, DataFormat, LoadOptions};
+use mvlift::loader::load_dataset;
+use mvlift::data::formats::panoptic::calibration::CameraSelection;
+use mvlift::data::formats::DataFormat;
+use mvlift::loader::LoadOptions;
 use mvlift::skeleton::SkeletonKind;
 use std::fs;
 use std::path::{Path, PathBuf};

@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 mod common;
 
 use glam::DVec3;
-use mvlift::data::panoptic::{load_dataset, LoadOptions};
+use mvlift::loader::panoptic::load_dataset;
+use mvlift::loader::LoadOptions;
 use mvlift::data::synth::body::{N_JOINTS, PARENTS};
 use mvlift::data::synth::generate::{clips_for, frame_detections};
 use mvlift::data::synth::sequence::{build_sequence, Source};
@@ -356,7 +357,7 @@ fn crowd_config(people: usize) -> SynthConfig {
 
 #[test]
 fn crowds_hold_every_person_with_an_id_in_no_order_and_alone_copies() {
-    use mvlift::data::panoptic::read_bodies;
+    use mvlift::data::formats::panoptic::truth3d::read_bodies;
     use mvlift::data::synth::crowd::build_crowd;
     use mvlift::data::synth::generate::frame_detections_labelled;
     let dir = scratch("crowd");
@@ -373,7 +374,7 @@ fn crowds_hold_every_person_with_an_id_in_no_order_and_alone_copies() {
     assert_eq!(alone.len(), 1);
     assert_eq!(alone[0], crowd[2], "the person alone is the crowd's person 2");
     // people walk around each other: pelvises (hips' midpoint) stay apart
-    let mid = |b: &mvlift::data::panoptic::Body3d| (b.pose.joints[8] + b.pose.joints[11]) * 0.5;
+    let mid = |b: &mvlift::data::formats::panoptic::truth3d::Body3d| (b.pose.joints[8] + b.pose.joints[11]) * 0.5;
     for (a, b) in [(0, 1), (0, 2), (1, 2)] {
         assert!((mid(&crowd[a]) - mid(&crowd[b])).length() > 400.0);
     }

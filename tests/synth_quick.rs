@@ -4,7 +4,8 @@
 //! `cargo test --release --test synth_quick -- --ignored --nocapture`
 
 use mvlift::commands::synth::summary_table;
-use mvlift::data::panoptic::{load_dataset, LoadOptions};
+use mvlift::loader::panoptic::load_dataset;
+use mvlift::loader::LoadOptions;
 use mvlift::data::synth::{generate, SynthConfig};
 use mvlift::skeleton::{SkeletonKind, COCO18_NAMES};
 use mvlift::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions};

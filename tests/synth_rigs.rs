@@ -9,7 +9,8 @@ use std::path::PathBuf;
 mod common;
 
 use glam::DVec3;
-use mvlift::data::panoptic::{load_dataset, LoadOptions};
+use mvlift::loader::panoptic::load_dataset;
+use mvlift::loader::LoadOptions;
 use mvlift::data::synth::detector::NoiseConfig;
 use mvlift::data::synth::generate::clips_for;
 use mvlift::data::synth::sequence::build_sequence;
@@ -207,7 +208,7 @@ fn tree_hash(root: &std::path::Path) -> (u64, usize) {
         bytes.extend(text.as_bytes());
         bytes.push(0);
     }
-    (mvlift::data::split::fnv1a(&bytes), files.len())
+    (mvlift::data::batching::split::fnv1a(&bytes), files.len())
 }
 
 /// The dome's output is byte for byte what it was before there were other rigs: the hash was

@@ -5,7 +5,7 @@
 mod common;
 
 use mvlift::config::{BackendKind, CameraSelection, Config};
-use mvlift::data::batcher::Batcher;
+use mvlift::data::batching::batcher::Batcher;
 use mvlift::prepare::{load_options, prepare};
 use mvlift::train::{train, TrainOptions};
 
@@ -42,7 +42,7 @@ fn training_on_a_camera_subset_sees_only_those_cameras() {
     assert_eq!(rig.len(), 6, "the rig has more cameras than the subset");
     // the real cameras' rotations (view_norm none): the default look_at_root's batch holds each
     // view's virtual camera instead (tests/view_norm_batches.rs)
-    let norm = mvlift::data::normalize::Normalizer::fit(&prep.data, &prep.train, cfg.model.input_norm).unwrap();
+    let norm = mvlift::data::batching::normalize::Normalizer::fit(&prep.data, &prep.train, cfg.model.input_norm).unwrap();
     let b = Batcher::new(&prep.data, &prep.train, cfg.data.views_per_frame, cfg.data.frames_per_batch, cfg.seed, &norm, true).unwrap();
     let mut samples = 0;
     for batch in b.epoch(0) {

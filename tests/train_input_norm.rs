@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use glam::{Mat3, Vec2};
 use mvlift::checkpoint::{self, META_CONFIG, META_NORM};
 use mvlift::config::{BackendKind, InputNorm, LengthUnit};
-use mvlift::data::panoptic::sequence_dirs;
+use mvlift::data::formats::panoptic::sequence_dirs;
 use mvlift::predict::lifter::{Lifter, View2d};
 use mvlift::predict::{predict, PredictOptions};
 use mvlift::prepare::{prepare, synth_dir};

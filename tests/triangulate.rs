@@ -7,7 +7,8 @@ use glam::{Mat3, Vec2, Vec3};
 use mvlift::camera::Camera;
 use mvlift::commands::triangulate::{execute, Args};
 use mvlift::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
-use mvlift::data::panoptic::{read_bodies, CameraSelection};
+use mvlift::data::formats::panoptic::truth3d::read_bodies;
+use mvlift::data::formats::panoptic::calibration::CameraSelection;
 use mvlift::skeleton::SkeletonKind;
 use mvlift::triangulate::{error_vs_truth, triangulate_dataset, triangulate_frame, TriangulateOptions};
 use rand::{Rng, SeedableRng};
@@ -153,7 +154,7 @@ fn command_writes_a_drop_in_panoptic_ground_truth() {
     let _ = std::fs::remove_dir_all(&out);
     let args = Args {
         data: fixture.clone(),
-        data_format: mvlift::data::panoptic::DataFormat::Auto,
+        data_format: mvlift::data::formats::DataFormat::Auto,
         keypoints: None,
         format: mvlift::commands::triangulate::OutputFormat::Body3d,
         fps: None,

@@ -13,7 +13,7 @@ use glam::{Mat3, Vec2, Vec3};
 use mvlift::camera::Camera;
 use mvlift::eval::checkpoint::{evaluate_checkpoint, EvalRequest};
 use mvlift::config::{BackendKind, Config, InputNorm, UpSetting, ViewNorm};
-use mvlift::data::panoptic::sequence_dirs;
+use mvlift::data::formats::panoptic::sequence_dirs;
 use mvlift::predict::lifter::{Lifter, View2d};
 use mvlift::predict::{predict, PredictOptions};
 use mvlift::prepare::{prepare, synth_dir};

@@ -12,7 +12,7 @@ use crate::backend::Backend;
 use crate::backend_select::{make_backend, BackendArgs};
 use crate::checkpoint::{self, Checkpoint, NamedTensor, TrainingMeta};
 use crate::config::{Config, InputStats};
-use crate::data::normalize::Normalizer;
+use crate::data::batching::normalize::Normalizer;
 use crate::error::{Error, Result};
 use crate::model::MlpSpec;
 use crate::skeleton::SkeletonKind;

@@ -49,7 +49,7 @@ pub struct Args {
     /// The world's up, for a model trained with view_norm (as `predict --up`): auto, an axis
     /// (-y: Panoptic; +z: pose2sim, Qualisys) or x,y,z. Default: the checkpoint's [data] up.
     #[arg(long, value_parser = crate::commands::predict::parse_up, allow_hyphen_values = true)]
-    pub up: Option<crate::data::up::UpSetting>,
+    pub up: Option<crate::data::batching::up::UpSetting>,
     /// No progress messages while the dataset is prepared.
     #[arg(long)]
     pub quiet: bool,

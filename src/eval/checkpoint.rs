@@ -66,7 +66,7 @@ pub struct EvalRequest {
     pub backend: BackendArgs,
     pub progress: bool,
     /// `None`: the checkpoint's `[data] up` (for a model that turns views).
-    pub up: Option<crate::data::up::UpSetting>,
+    pub up: Option<crate::data::batching::up::UpSetting>,
 }
 
 impl EvalRequest {
@@ -101,7 +101,7 @@ fn config_for(saved: &Config, data: Option<&Path>) -> crate::Result<Config> {
     let mut cfg = saved.clone();
     let Some(dir) = data else { return Ok(cfg) };
     cfg.data.path = dir.to_path_buf();
-    if crate::data::layout::detect(dir, cfg.data.format).is_ok() {
+    if crate::data::formats::layout::detect(dir, cfg.data.format).is_ok() {
         cfg.data.source = Source::Panoptic;
         return Ok(cfg);
     }

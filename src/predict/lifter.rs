@@ -5,14 +5,14 @@
 //! `x_N = normalise(x - x_root)` (2J, plus J visibility flags when the model takes them),
 //! `X = h_theta(x_N) * sigma_X + mu_X` (3J): the root-relative pose in that camera's frame, mm.
 //! A model with `view_norm` first turns the view into its virtual camera (`x` warped by
-//! `K R_v K^-1`, `data::view_norm`) and turns its lift back, `X <- R_v^T X`.
+//! `K R_v K^-1`, `data::batching::view_norm`) and turns its lift back, `X <- R_v^T X`.
 
 use std::path::{Path, PathBuf};
 
 use glam::{Mat3, Vec2, Vec3};
 
 use crate::backend::Backend;
-use crate::data::view_norm::{rotate_poses, turn_in_camera};
+use crate::data::batching::view_norm::{rotate_poses, turn_in_camera};
 use crate::error::{Error, Result};
 use crate::backend_select::BackendArgs;
 use crate::checkpoint::trained::{self, Saved};
@@ -68,7 +68,7 @@ impl Lifter {
     }
 
     /// Lifts every view; returns (N, J, 3) root-relative camera-frame poses, mm. Every view must
-    /// be usable ([`Normalizer::usable`](crate::data::normalize::Normalizer::usable): root visible,
+    /// be usable ([`Normalizer::usable`](crate::data::batching::normalize::Normalizer::usable): root visible,
     /// and for `pose_scale` a measurable size): the caller leaves the others out.
     pub fn lift(&mut self, views: &[View2d]) -> Result<Vec<f32>> {
         let j = self.joints();

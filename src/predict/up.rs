@@ -1,6 +1,6 @@
 //! The world's up for `mvlift predict` with a model that turns views (`[model] view_norm`):
 //! `--up` (default: the checkpoint's `[data] up`), where `auto` is estimated as in training
-//! (`data::up`) from the Neck and ankles triangulated from the calibrated views of every frame.
+//! (`data::batching::up`) from the Neck and ankles triangulated from the calibrated views of every frame.
 //!
 //! Without a calibration there is no world: the views are lifted as they are (`R_v = I`, as a
 //! level, unrolled camera would be) and a note says so. `auto` with one calibrated camera has
@@ -12,8 +12,8 @@ use glam::{Vec2, Vec3};
 
 use crate::camera::Camera;
 use crate::data::frame::Pose3d;
-use crate::data::up::{estimate_up_of, UpSetting};
-use crate::data::view_norm::ViewNorm;
+use crate::data::batching::up::{estimate_up_of, UpSetting};
+use crate::data::batching::view_norm::ViewNorm;
 use crate::error::{Error, Result};
 use crate::skeleton::Skeleton;
 use crate::triangulate::TriangulateOptions;

@@ -8,7 +8,7 @@ use std::sync::OnceLock;
 
 use mvlift::config::{BackendKind, Config};
 use mvlift::cpu::CpuBackend;
-use mvlift::data::normalize::{InputNorm, Normalizer};
+use mvlift::data::batching::normalize::{InputNorm, Normalizer};
 use mvlift::eval::EvalSummary;
 use mvlift::skeleton::SkeletonKind;
 use mvlift::train::settings::mlp_spec;
@@ -64,7 +64,7 @@ pub fn trained(tag: &str) -> &'static Trained {
 
 /// The sequence folders of the synthetic dataset, sorted.
 pub fn sequences(t: &Trained) -> Vec<PathBuf> {
-    mvlift::data::panoptic::sequence_dirs(&t.dataset).unwrap()
+    mvlift::data::formats::panoptic::sequence_dirs(&t.dataset).unwrap()
 }
 
 /// `(openpose folder, calibration file)` of a sequence folder.

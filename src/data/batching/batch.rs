@@ -28,7 +28,7 @@
 /// ```
 ///
 /// With `[model] view_norm`, `rot`, `trans`, `x2d`, `vis`, `input`, `target3d` and `truth3d` are
-/// all of each view's virtual camera (`data::view_norm`); `R_v^T` turns a lift back into the real
+/// all of each view's virtual camera (`data::batching::view_norm`); `R_v^T` turns a lift back into the real
 /// camera. `view_rot` is the identity without view_norm and for padding; `cameras` (0 for padding)
 /// is for per-camera reports.
 #[derive(Debug, Clone, Default)]

@@ -20,18 +20,18 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use mvlift::associate::{assign_min, TrackOptions};
-use mvlift::data::formats::panoptic::calibration::{read_calibration, CameraSelection};
-use mvlift::loader::load_dataset;
-use mvlift::data::formats::openpose::{parse_keypoints_as, PersonKeypoints};
-use mvlift::loader::LoadOptions;
-use mvlift::loader::people::{frame_people, track_ids, Found};
 use mvlift::associate::hypothesis::SubjectOptions;
+use mvlift::associate::{assign_min, TrackOptions};
+use mvlift::data::formats::openpose::{parse_keypoints_as, PersonKeypoints};
+use mvlift::data::formats::panoptic::calibration::{read_calibration, CameraSelection};
 use mvlift::data::synth::crowd::build_crowd;
 use mvlift::data::synth::generate::{clips_for, frame_detections_labelled};
 use mvlift::data::synth::writer::openpose_json;
 use mvlift::data::synth::{rig_for, DetectorStats, Label, SynthConfig, MANIFEST};
 use mvlift::keypoint_sets::SetRule;
+use mvlift::loader::load_dataset;
+use mvlift::loader::people::{frame_people, track_ids, Found};
+use mvlift::loader::LoadOptions;
 use mvlift::skeleton::SkeletonKind;
 use mvlift::triangulate::{triangulate_dataset, TriangulateOptions};
 
@@ -63,10 +63,19 @@ fn main() {
         eprintln!("usage: people_measure DATASET [--json OUT]");
         std::process::exit(2);
     };
-    let json = args.iter().position(|a| a == "--json").and_then(|i| args.get(i + 1)).map(PathBuf::from);
-    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join(MANIFEST)).expect("reading the manifest")).expect("the manifest is JSON");
-    let cfg: SynthConfig = serde_json::from_value(manifest["config"].clone()).expect("the manifest holds a synth config");
-    assert!(cfg.people > 1 && cfg.crowd.alone, "{}: generate it with --people 2..4 --alone", root.display());
+    let json =
+        args.iter().position(|a| a == "--json").and_then(|i| args.get(i + 1)).map(PathBuf::from);
+    let manifest: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root.join(MANIFEST)).expect("reading the manifest"),
+    )
+    .expect("the manifest is JSON");
+    let cfg: SynthConfig = serde_json::from_value(manifest["config"].clone())
+        .expect("the manifest holds a synth config");
+    assert!(
+        cfg.people > 1 && cfg.crowd.alone,
+        "{}: generate it with --people 2..4 --alone",
+        root.display()
+    );
     let clips = clips_for(&cfg).expect("the motion-capture clips");
 
     let mut c = Counts::default();
@@ -77,7 +86,13 @@ fn main() {
     }
     let (crowd_mm, alone_mm, per_person) = triangulation(&root);
     let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
-    println!("{} scenes of {} people, {} frames each, {} cameras", cfg.subjects * cfg.sequences_per_subject, cfg.people, cfg.frames_per_sequence, cfg.cameras);
+    println!(
+        "{} scenes of {} people, {} frames each, {} cameras",
+        cfg.subjects * cfg.sequences_per_subject,
+        cfg.people,
+        cfg.frames_per_sequence,
+        cfg.cameras
+    );
     println!(
         "person-views assigned to the right person: {} of {} = {:.3} % (wrong person {}, unassigned {}; {} seen by one camera only, not counted)",
         c.right,
@@ -119,11 +134,22 @@ fn main() {
 }
 
 /// Association and tracking of one scene against its labels.
-fn scene(cfg: &SynthConfig, clips: &[mvlift::data::synth::mocap::Clip], root: &Path, s: usize, m: usize, c: &mut Counts) {
+fn scene(
+    cfg: &SynthConfig,
+    clips: &[mvlift::data::synth::mocap::Clip],
+    root: &Path,
+    s: usize,
+    m: usize,
+    c: &mut Counts,
+) {
     let truth = build_crowd(cfg, clips, s, m);
     let (hd, _) = rig_for(cfg, s, m);
     let name = &truth.name;
-    let cameras = read_calibration(&root.join(name).join(format!("calibration_{name}.json")), &CameraSelection::default()).expect("the calibration");
+    let cameras = read_calibration(
+        &root.join(name).join(format!("calibration_{name}.json")),
+        &CameraSelection::default(),
+    )
+    .expect("the calibration");
     let cams: Vec<_> = cameras.iter().collect();
     let skeleton = if cfg.hands { SkeletonKind::BodyHands } else { SkeletonKind::Body };
     let mut frames: Vec<Vec<Found>> = Vec::new();
@@ -137,15 +163,31 @@ fn scene(cfg: &SynthConfig, clips: &[mvlift::data::synth::mocap::Clip], root: &P
         for (cam, dets) in cameras.iter().zip(&dets) {
             // the labels are only the files' if the files are what this build generates
             let raw: Vec<_> = dets.iter().map(|(d, _)| d.clone()).collect();
-            let file = root.join(name).join("openpose").join(format!("hd_{}", cam.name)).join(format!("{name}_{f:012}_keypoints.json"));
+            let file = root
+                .join(name)
+                .join("openpose")
+                .join(format!("hd_{}", cam.name))
+                .join(format!("{name}_{f:012}_keypoints.json"));
             let on_disk = std::fs::read_to_string(&file).expect("reading a keypoint file");
-            assert_eq!(on_disk, openpose_json(&raw, cfg.hands), "{}: not what this build of mvlift generates; generate the dataset again", file.display());
+            assert_eq!(
+                on_disk,
+                openpose_json(&raw, cfg.hands),
+                "{}: not what this build of mvlift generates; generate the dataset again",
+                file.display()
+            );
             let (mut p, mut l) = (Vec::new(), Vec::new());
             for (d, label) in dets {
                 // one detection at a time through the loader's parser: the same keypoints, and a
                 // person the loader would skip (no joint left) is skipped here too
                 let text = openpose_json(std::slice::from_ref(d), cfg.hands);
-                let (parsed, _, _) = parse_keypoints_as(&text, Path::new("synthetic"), skeleton, cam, SetRule::OPENPOSE).expect("a synthetic detection parses");
+                let (parsed, _, _) = parse_keypoints_as(
+                    &text,
+                    Path::new("synthetic"),
+                    skeleton,
+                    cam,
+                    SetRule::OPENPOSE,
+                )
+                .expect("a synthetic detection parses");
                 for q in parsed {
                     p.push(q);
                     l.push(*label);
@@ -163,14 +205,26 @@ fn scene(cfg: &SynthConfig, clips: &[mvlift::data::synth::mocap::Clip], root: &P
     c.ids += handed_out as usize;
     c.people += cfg.people;
     let mut last_id: BTreeMap<u8, u32> = BTreeMap::new();
-    for (((found, lab), ids), frames_people) in frames.iter().zip(&labels).zip(&ids).zip(&all_people) {
+    for (((found, lab), ids), frames_people) in
+        frames.iter().zip(&labels).zip(&ids).zip(&all_people)
+    {
         let identity = identities(found, lab, cfg.people);
         c.ghosts += identity.iter().filter(|i| i.is_none()).count();
         if std::env::var_os("PEOPLE_DEBUG").is_some() {
             for (p, i) in identity.iter().enumerate() {
                 if i.is_none() {
-                    let who: Vec<String> = found[p].chosen.iter().enumerate().filter_map(|(c, q)| q.map(|q| format!("{c}:{:?}", lab[c][q]))).collect();
-                    eprintln!("{name} frame {}: ghost id {} from {}", found[p].frame.frame, ids[p], who.join(" "));
+                    let who: Vec<String> = found[p]
+                        .chosen
+                        .iter()
+                        .enumerate()
+                        .filter_map(|(c, q)| q.map(|q| format!("{c}:{:?}", lab[c][q])))
+                        .collect();
+                    eprintln!(
+                        "{name} frame {}: ghost id {} from {}",
+                        found[p].frame.frame,
+                        ids[p],
+                        who.join(" ")
+                    );
                 }
             }
         }
@@ -180,7 +234,11 @@ fn scene(cfg: &SynthConfig, clips: &[mvlift::data::synth::mocap::Clip], root: &P
             if last_id.insert(*k, *id).is_some_and(|before| before != *id) {
                 c.id_switches += 1;
                 if std::env::var_os("PEOPLE_DEBUG").is_some() {
-                    eprintln!("{name} frame {}: person {k} now id {id}, views {}", found[p].frame.frame, found[p].chosen.iter().flatten().count());
+                    eprintln!(
+                        "{name} frame {}: person {k} now id {id}, views {}",
+                        found[p].frame.frame,
+                        found[p].chosen.iter().flatten().count()
+                    );
                 }
             }
         }
@@ -203,13 +261,29 @@ fn scene(cfg: &SynthConfig, clips: &[mvlift::data::synth::mocap::Clip], root: &P
                     Some(h) if identity[h] == Some(k) => c.right += 1,
                     Some(h) if identity[h].is_some() => c.wrong_person += 1,
                     // a fragment of a person split in two, the other part held by their association
-                    None if theirs.is_some_and(|t| found[t].chosen[cam].is_some_and(|o| l[o] == *label)) => c.right += 1,
+                    None if theirs
+                        .is_some_and(|t| found[t].chosen[cam].is_some_and(|o| l[o] == *label)) =>
+                    {
+                        c.right += 1
+                    }
                     _ => {
                         c.unassigned += 1;
                         if std::env::var_os("PEOPLE_DEBUG").is_some() {
                             let body = theirs.map(|t| &found[t].body);
-                            let err = body.and_then(|b| mvlift::associate::hypothesis::median_error(cams[cam], b, &frames_people[cam][q], 1));
-                            let body_joints = frames_people[cam][q].vis.iter().take(18).filter(|&&w| w > 0.0).count();
+                            let err = body.and_then(|b| {
+                                mvlift::associate::hypothesis::median_error(
+                                    cams[cam],
+                                    b,
+                                    &frames_people[cam][q],
+                                    1,
+                                )
+                            });
+                            let body_joints = frames_people[cam][q]
+                                .vis
+                                .iter()
+                                .take(18)
+                                .filter(|&&w| w > 0.0)
+                                .count();
                             eprintln!("{name} frame {}: person {k} cam {cam} unassigned ({body_joints} body joints; median error {err:?}, held by {holder:?})", found.first().map_or(0, |f| f.frame.frame));
                         }
                     }
@@ -227,7 +301,12 @@ fn identities(found: &[Found], labels: &[Vec<Label>], people: usize) -> Vec<Opti
             let views = f.chosen.iter().flatten().count();
             (0..people)
                 .map(|k| {
-                    let shared = f.chosen.iter().enumerate().filter(|(c, q)| q.is_some_and(|q| labels[*c][q] == Label::Person(k as u8))).count();
+                    let shared = f
+                        .chosen
+                        .iter()
+                        .enumerate()
+                        .filter(|(c, q)| q.is_some_and(|q| labels[*c][q] == Label::Person(k as u8)))
+                        .count();
                     (shared > 0).then_some((views - shared) as f32)
                 })
                 .collect()
@@ -252,7 +331,9 @@ fn triangulation(root: &Path) -> (f64, f64, Vec<PersonError>) {
             _ => (seq.name.clone(), 0),
         };
         for f in &seq.frames {
-            let (Some(t), Some(e), Some(id)) = (&f.truth, &f.triangulated, f.truth_id) else { continue };
+            let (Some(t), Some(e), Some(id)) = (&f.truth, &f.triangulated, f.truth_id) else {
+                continue;
+            };
             let a = &mut acc.entry((scene.clone(), id)).or_default()[alone];
             for j in 0..t.len() {
                 if t.has(j) && e.has(j) {

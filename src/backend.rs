@@ -77,7 +77,14 @@ pub trait Backend {
     /// One whole training step on `batch`: forward (training mode, dropout of `seed`, `step`,
     /// batch-norm statistics over the batch's real views), the losses of `loss`, backward, and
     /// Adam with `hp`. On the GPU this is one submission with no read-back.
-    fn train_step(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()>;
+    fn train_step(
+        &mut self,
+        batch: &Batch,
+        loss: &LossConfig,
+        hp: &AdamHyper,
+        seed: u32,
+        step: u32,
+    ) -> Result<()>;
 
     /// The loss terms of the last `train_step` (on the GPU this reads them back).
     fn last_losses(&self) -> Result<LossTerms>;
@@ -98,7 +105,13 @@ pub trait StepParts: Backend {
     /// `row_mask` (rows) marks real (1; 0 = a padding view), as `train_step` runs it with the
     /// batch's `view_mask`; `None`: every row. Evaluation ignores the mask (it normalises with
     /// the running statistics). A mask with no real row is an error ([`check_row_mask`]).
-    fn forward_masked(&mut self, input: &[f32], rows: usize, mode: Mode, row_mask: Option<&[f32]>) -> Result<()>;
+    fn forward_masked(
+        &mut self,
+        input: &[f32],
+        rows: usize,
+        mode: Mode,
+        row_mask: Option<&[f32]>,
+    ) -> Result<()>;
     /// The output of the last `forward`, (rows, 3J).
     fn output(&self) -> Result<Vec<f32>>;
     /// Back-propagates `dout` (rows, 3J) through the last training `forward` (with its row mask),
@@ -190,7 +203,10 @@ pub fn check_output_stats(spec: &MlpSpec, mu: &[f32], sigma: &[f32]) -> Result<(
         return Err(Error::shape("sigma_X", &[n], &[sigma.len()]));
     }
     if let Some(i) = mu.iter().chain(sigma).position(|v| !v.is_finite()) {
-        return Err(Error::NonFinite { what: "output statistics".into(), msg: format!("element {i} of mu_X ++ sigma_X is not finite") });
+        return Err(Error::NonFinite {
+            what: "output statistics".into(),
+            msg: format!("element {i} of mu_X ++ sigma_X is not finite"),
+        });
     }
     Ok(())
 }
@@ -201,7 +217,10 @@ pub fn check_input(spec: &MlpSpec, max_rows: usize, input: &[f32], rows: usize) 
         return Err(Error::size("batch", "zero rows: a batch needs at least one sample"));
     }
     if rows > max_rows {
-        return Err(Error::size("batch", format!("{rows} rows exceed the backend's capacity of {max_rows}")));
+        return Err(Error::size(
+            "batch",
+            format!("{rows} rows exceed the backend's capacity of {max_rows}"),
+        ));
     }
     if input.len() != rows * spec.in_dim() {
         return Err(Error::shape("input", &[rows, spec.in_dim()], &[input.len()]));
@@ -216,10 +235,16 @@ pub fn check_row_mask(row_mask: &[f32], rows: usize) -> Result<()> {
         return Err(Error::shape("row_mask", &[rows], &[row_mask.len()]));
     }
     if let Some(b) = row_mask.iter().position(|&m| m != 0.0 && m != 1.0) {
-        return Err(Error::size("row_mask", format!("row {b} has weight {}, a row is real (1) or padding (0)", row_mask[b])));
+        return Err(Error::size(
+            "row_mask",
+            format!("row {b} has weight {}, a row is real (1) or padding (0)", row_mask[b]),
+        ));
     }
     if !row_mask.contains(&1.0) {
-        return Err(Error::size("row_mask", format!("none of the {rows} rows is a real view: batch norm needs at least one")));
+        return Err(Error::size(
+            "row_mask",
+            format!("none of the {rows} rows is a real view: batch norm needs at least one"),
+        ));
     }
     Ok(())
 }

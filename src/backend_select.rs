@@ -65,8 +65,17 @@ pub fn auto_uses(ctx: &Context) -> bool {
 /// `auto` takes a hardware GPU when there is one, else the CPU backend: a software adapter
 /// (lavapipe) runs the same step several times slower on the same cores (BENCHMARKS.md), so it
 /// is used only when asked for by `gpu`.
-pub fn make_backend(kind: BackendKind, adapter: Option<&str>, threads: usize, spec: &MlpSpec, max_rows: usize, seed: u64) -> Result<(Box<dyn Backend>, Option<String>)> {
-    let cpu = || -> Result<Box<dyn Backend>> { Ok(Box::new(CpuBackend::with_threads(spec, max_rows, seed, threads)?)) };
+pub fn make_backend(
+    kind: BackendKind,
+    adapter: Option<&str>,
+    threads: usize,
+    spec: &MlpSpec,
+    max_rows: usize,
+    seed: u64,
+) -> Result<(Box<dyn Backend>, Option<String>)> {
+    let cpu = || -> Result<Box<dyn Backend>> {
+        Ok(Box::new(CpuBackend::with_threads(spec, max_rows, seed, threads)?))
+    };
     let on_threads = match threads::resolve(threads) {
         1 => "cpu on 1 thread".to_string(),
         n => format!("cpu on {n} threads"),
@@ -85,7 +94,12 @@ pub fn make_backend(kind: BackendKind, adapter: Option<&str>, threads: usize, sp
                 );
                 Ok((cpu()?, Some(note)))
             }
-            Err(e) => Ok((cpu()?, Some(format!("backend auto: {on_threads}, since there is no usable GPU adapter ({e})")))),
+            Err(e) => Ok((
+                cpu()?,
+                Some(format!(
+                    "backend auto: {on_threads}, since there is no usable GPU adapter ({e})"
+                )),
+            )),
         },
         BackendKind::Gpu => match Context::new(adapter) {
             Ok(ctx) => {
@@ -97,7 +111,12 @@ pub fn make_backend(kind: BackendKind, adapter: Option<&str>, threads: usize, sp
                 });
                 Ok((Box::new(gpu), note))
             }
-            Err(e) => Ok((cpu()?, Some(format!("no usable GPU adapter ({e}); training on the CPU backend ({on_threads})")))),
+            Err(e) => Ok((
+                cpu()?,
+                Some(format!(
+                    "no usable GPU adapter ({e}); training on the CPU backend ({on_threads})"
+                )),
+            )),
         },
     }
 }

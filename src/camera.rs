@@ -49,7 +49,8 @@ impl KeyNames {
     /// Panoptic's `calibration_<seq>.json`.
     pub const PANOPTIC: KeyNames = KeyNames { k: "K", r: "R", t: "t", dist: "distCoef" };
     /// pose2sim / anipose TOML (`rotation` is a Rodrigues vector turned into `R`).
-    pub const POSE2SIM: KeyNames = KeyNames { k: "matrix", r: "rotation", t: "translation", dist: "distortions" };
+    pub const POSE2SIM: KeyNames =
+        KeyNames { k: "matrix", r: "rotation", t: "translation", dist: "distortions" };
 }
 
 /// A pinhole camera with OpenCV distortion. Matrices are glam (column-major storage); use
@@ -164,7 +165,11 @@ impl Camera {
             } else {
                 keys.dist
             };
-            return Err(Error::data(path, format!("{field}.{which}"), "non-finite value (NaN or infinity)"));
+            return Err(Error::data(
+                path,
+                format!("{field}.{which}"),
+                "non-finite value (NaN or infinity)",
+            ));
         }
         let rtr = self.r.transpose() * self.r;
         let off = (rtr - Mat3::IDENTITY).to_cols_array().iter().fold(0.0f32, |m, v| m.max(v.abs()));
@@ -389,7 +394,15 @@ mod tests {
         // (hand computation in `fisheye::tests`), so u = 1000 * 0.277030 + 960, v = 1000 * 0.369373 + 540
         let k = [[1000.0, 0.0, 960.0], [0.0, 1000.0, 540.0], [0.0, 0.0, 1.0]];
         let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-        let cam = Camera::from_rows("fe", k, id, [0.0; 3], [-0.02, 0.003, -0.0004, 0.00002, 0.0], [1920, 1080]).with_fisheye();
+        let cam = Camera::from_rows(
+            "fe",
+            k,
+            id,
+            [0.0; 3],
+            [-0.02, 0.003, -0.0004, 0.00002, 0.0],
+            [1920, 1080],
+        )
+        .with_fisheye();
         let p = cam.project(Vec3::new(900.0, 1200.0, 3000.0)).unwrap();
         assert!((p.x - 1_237.03).abs() < 2e-3 && (p.y - 909.373).abs() < 2e-3, "{p}");
         let u = cam.undistort_pixel(p).unwrap();
@@ -397,14 +410,26 @@ mod tests {
         // all-zero coefficients still bend rays (theta = atan r): not skipped as "no distortion"
         let zero = Camera { dist: [0.0; 5], ..cam };
         assert!(zero.has_distortion());
-        assert!((zero.undistort_pixel(Vec2::new(1960.0, 540.0)).unwrap().x - (960.0 + 1000.0 * 1.0f32.tan())).abs() < 1e-2);
+        assert!(
+            (zero.undistort_pixel(Vec2::new(1960.0, 540.0)).unwrap().x
+                - (960.0 + 1000.0 * 1.0f32.tan()))
+            .abs()
+                < 1e-2
+        );
     }
 
     #[test]
     fn center_is_minus_rt_t() {
         let ang = 0.3f32;
         let r = [[ang.cos(), 0.0, ang.sin()], [0.0, 1.0, 0.0], [-ang.sin(), 0.0, ang.cos()]];
-        let cam = Camera::from_rows("c", [[1000.0, 0.0, 500.0], [0.0, 1000.0, 500.0], [0.0, 0.0, 1.0]], r, [1.0, 2.0, 3.0], [0.0; 5], [1000, 1000]);
+        let cam = Camera::from_rows(
+            "c",
+            [[1000.0, 0.0, 500.0], [0.0, 1000.0, 500.0], [0.0, 0.0, 1.0]],
+            r,
+            [1.0, 2.0, 3.0],
+            [0.0; 5],
+            [1000, 1000],
+        );
         let c = cam.center();
         assert!(cam.world_to_camera(c).length() < 1e-5);
         assert_eq!(cam.k_rows(), [1000.0, 0.0, 500.0, 0.0, 1000.0, 500.0, 0.0, 0.0, 1.0]);

@@ -36,7 +36,11 @@ pub enum Error {
 
     /// Reading or writing a file failed.
     #[error("{path}: {source}")]
-    Io { path: PathBuf, #[source] source: std::io::Error },
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
 
     /// A data file that parsed but holds something unusable (a bad field, a NaN, a wrong length).
     #[error("{path}: field `{field}`: {msg}")]
@@ -56,7 +60,9 @@ pub enum Error {
     Stopped { step: u64 },
 
     /// A training run stopped by Ctrl-C or SIGTERM between two steps ([`crate::interrupt`]).
-    #[error("training interrupted (Ctrl-C or SIGTERM) after step {step}; continue it with --resume")]
+    #[error(
+        "training interrupted (Ctrl-C or SIGTERM) after step {step}; continue it with --resume"
+    )]
     Interrupted { step: u64 },
 
     /// A training whose loss or validation error exploded while staying finite
@@ -71,7 +77,11 @@ impl Error {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io { path: path.into(), source }
     }
-    pub fn data(path: impl Into<PathBuf>, field: impl Into<String>, msg: impl Into<String>) -> Self {
+    pub fn data(
+        path: impl Into<PathBuf>,
+        field: impl Into<String>,
+        msg: impl Into<String>,
+    ) -> Self {
         Error::Data { path: path.into(), field: field.into(), msg: msg.into() }
     }
     pub fn shape(tensor: impl Into<String>, expected: &[usize], got: &[usize]) -> Self {

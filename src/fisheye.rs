@@ -61,7 +61,8 @@ pub fn undistort_fisheye(nd: DVec2, k: &[f64; 4]) -> Option<DVec2> {
             return None;
         }
     }
-    if (theta_d(theta, k) - rd).abs() > 1e-9 || !(0.0..std::f64::consts::FRAC_PI_2).contains(&theta) {
+    if (theta_d(theta, k) - rd).abs() > 1e-9 || !(0.0..std::f64::consts::FRAC_PI_2).contains(&theta)
+    {
         return None;
     }
     Some(nd * (theta.tan() / rd))

@@ -44,12 +44,14 @@ pub enum KeypointSet {
 }
 
 /// COCO-17 order (MMPose `coco`), OpenPose-style names so that they match [`COCO18_NAMES`].
+#[rustfmt::skip]
 pub const COCO17_NAMES: [&str; 17] = [
     "Nose", "LEye", "REye", "LEar", "REar", "LShoulder", "RShoulder", "LElbow", "RElbow", "LWrist",
     "RWrist", "LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle",
 ];
 
 /// HALPE-26 order: COCO-17, then head, neck, hip centre and the feet.
+#[rustfmt::skip]
 pub const HALPE26_NAMES: [&str; 26] = [
     "Nose", "LEye", "REye", "LEar", "REar", "LShoulder", "RShoulder", "LElbow", "RElbow", "LWrist",
     "RWrist", "LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle", "Head", "Neck", "Hip",
@@ -58,6 +60,7 @@ pub const HALPE26_NAMES: [&str; 26] = [
 
 /// BODY_25B order: COCO-17, then OpenPose's `UpperNeck` (named `Neck` here, as pose2sim's
 /// skeleton does), `HeadTop` and the feet.
+#[rustfmt::skip]
 pub const BODY25B_NAMES: [&str; 25] = [
     "Nose", "LEye", "REye", "LEar", "REar", "LShoulder", "RShoulder", "LElbow", "RElbow", "LWrist",
     "RWrist", "LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle", "Neck", "HeadTop", "LBigToe",
@@ -66,6 +69,7 @@ pub const BODY25B_NAMES: [&str; 25] = [
 
 /// COCO-WholeBody's first 23 keypoints: COCO-17 and the feet; 68 face points follow (23..91),
 /// then the left and right hands in OpenPose hand order.
+#[rustfmt::skip]
 pub const WHOLEBODY_BODY_NAMES: [&str; 23] = [
     "Nose", "LEye", "REye", "LEar", "REar", "LShoulder", "RShoulder", "LElbow", "RElbow", "LWrist",
     "RWrist", "LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle", "LBigToe", "LSmallToe",
@@ -80,6 +84,7 @@ pub const WHOLEBODY_LEFT_HAND: usize = 91;
 /// pose2sim's are its skeletons' names (`Pose2Sim/skeletons.py`, the `pose_model` values of its
 /// Config.toml: `COCO` is OpenPose's 18-keypoint model, `COCO_133` COCO-WholeBody); the labels
 /// are what mvlift prints. Compared in any case, `_` and `-` ignored ([`KeypointSet::from_name`]).
+#[rustfmt::skip]
 const NAMES: [(KeypointSet, &str, &[&str]); 6] = [
     (KeypointSet::Coco18, "coco18", &["COCO", "COCO_18", "COCO-18"]),
     (KeypointSet::Body25, "body25", &["BODY_25"]),
@@ -105,7 +110,14 @@ pub enum BodySource {
 }
 
 impl KeypointSet {
-    pub const ALL: [KeypointSet; 6] = [Self::Coco18, Self::Body25, Self::Body25b, Self::Coco17, Self::Halpe26, Self::Wholebody133];
+    pub const ALL: [KeypointSet; 6] = [
+        Self::Coco18,
+        Self::Body25,
+        Self::Body25b,
+        Self::Coco17,
+        Self::Halpe26,
+        Self::Wholebody133,
+    ];
 
     /// Keypoints per person in the JSON body array (never 0: no set is empty, so no `is_empty`).
     #[allow(clippy::len_without_is_empty)]
@@ -125,11 +137,19 @@ impl KeypointSet {
         let want = folded(name.trim());
         NAMES
             .iter()
-            .find(|(_, ours, theirs)| folded(ours) == want || theirs.iter().any(|t| folded(t) == want))
+            .find(|(_, ours, theirs)| {
+                folded(ours) == want || theirs.iter().any(|t| folded(t) == want)
+            })
             .map(|(set, _, _)| *set)
             .ok_or_else(|| {
-                let known: Vec<String> = NAMES.iter().map(|(_, ours, theirs)| format!("{ours} ({})", theirs.join(", "))).collect();
-                format!("unknown keypoint set `{name}`: expected one of {} (any case)", known.join(", "))
+                let known: Vec<String> = NAMES
+                    .iter()
+                    .map(|(_, ours, theirs)| format!("{ours} ({})", theirs.join(", ")))
+                    .collect();
+                format!(
+                    "unknown keypoint set `{name}`: expected one of {} (any case)",
+                    known.join(", ")
+                )
             })
     }
 
@@ -190,7 +210,8 @@ impl KeypointSet {
     /// First keypoints of the left and right hands inside the body array, for sets that hold
     /// them there (COCO-WholeBody); OpenPose sets write hands in separate arrays.
     pub fn hands_in_body(self) -> Option<(usize, usize)> {
-        (self == Self::Wholebody133).then_some((WHOLEBODY_LEFT_HAND, WHOLEBODY_LEFT_HAND + HAND_JOINTS))
+        (self == Self::Wholebody133)
+            .then_some((WHOLEBODY_LEFT_HAND, WHOLEBODY_LEFT_HAND + HAND_JOINTS))
     }
 
     /// Sets that may share a sequence: OpenPose's COCO-18 and BODY_25 define their 18 common
@@ -226,7 +247,13 @@ impl clap::ValueEnum for KeypointSet {
 
     fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
         let (_, ours, theirs) = NAMES.iter().find(|(s, _, _)| s == self)?;
-        Some(clap::builder::PossibleValue::new(*ours).aliases(theirs.iter().copied()).help(format!("{} (pose2sim: {})", self.label(), theirs[0])))
+        Some(
+            clap::builder::PossibleValue::new(*ours).aliases(theirs.iter().copied()).help(format!(
+                "{} (pose2sim: {})",
+                self.label(),
+                theirs[0]
+            )),
+        )
     }
 }
 
@@ -254,7 +281,9 @@ impl SetRule {
     pub fn resolve(self, n: usize) -> Result<KeypointSet, String> {
         match self {
             SetRule::Given(s) if s.len() == n => Ok(s),
-            SetRule::Given(s) => Err(format!("{n} keypoints, but keypoints = {} has {}", s.label(), s.len())),
+            SetRule::Given(s) => {
+                Err(format!("{n} keypoints, but keypoints = {} has {}", s.label(), s.len()))
+            }
             SetRule::ByLength { twenty_five: Some(s) } if n == 25 => Ok(s),
             SetRule::ByLength { .. } => KeypointSet::from_len(n),
         }

@@ -105,7 +105,10 @@ pub const PAPER_LAMBDA: f32 = 0.8;
 /// The one range check of `lambda`, for the config (`loss.lambda`) and for [`LossConfig`].
 pub fn validate_lambda(lambda: f64) -> Result<()> {
     if !(lambda.is_finite() && (0.0..=1.0).contains(&lambda)) {
-        return Err(Error::Config { key: "loss.lambda".into(), msg: format!("is {lambda}, must be in [0, 1]") });
+        return Err(Error::Config {
+            key: "loss.lambda".into(),
+            msg: format!("is {lambda}, must be in [0, 1]"),
+        });
     }
     Ok(())
 }
@@ -135,7 +138,10 @@ impl LossConfig {
             return bad("delta", format!("must be a finite number > 0, got {}", self.delta));
         }
         if !(self.min_depth_mm.is_finite() && self.min_depth_mm > 0.0) {
-            return bad("min_depth_mm", format!("must be a finite number > 0, got {}", self.min_depth_mm));
+            return bad(
+                "min_depth_mm",
+                format!("must be a finite number > 0, got {}", self.min_depth_mm),
+            );
         }
         Ok(())
     }
@@ -158,7 +164,13 @@ pub struct LossTerms<T = f32> {
 /// # Shapes
 /// - `x_n_len` = F*V*3J;  `mu`, `sigma`: (3J);  the batch's arrays as documented on [`Batch`];
 ///   `target3d` / `target_w` may be empty (no 3D targets) only under weak supervision.
-pub fn check_loss_inputs(cfg: &LossConfig, batch: &Batch, x_n_len: usize, mu: &[f32], sigma: &[f32]) -> Result<()> {
+pub fn check_loss_inputs(
+    cfg: &LossConfig,
+    batch: &Batch,
+    x_n_len: usize,
+    mu: &[f32],
+    sigma: &[f32],
+) -> Result<()> {
     cfg.validate()?;
     let (f, v, j) = (batch.frames, batch.views, batch.joints);
     if f == 0 || v == 0 || j == 0 {
@@ -186,7 +198,10 @@ pub fn check_loss_inputs(cfg: &LossConfig, batch: &Batch, x_n_len: usize, mu: &[
     want("batch.root", batch.root.len(), &[f, 3])?;
     let no_targets = batch.target3d.is_empty() && batch.target_w.is_empty();
     if no_targets && cfg.supervision == Supervision::Strong {
-        return Err(Error::size("batch.target3d", "strong supervision needs 3D targets, the batch has none"));
+        return Err(Error::size(
+            "batch.target3d",
+            "strong supervision needs 3D targets, the batch has none",
+        ));
     }
     if !no_targets {
         want("batch.target3d", batch.target3d.len(), &[f, v, j, 3])?;
@@ -202,7 +217,10 @@ mod tests {
     #[test]
     fn enums_are_spelt_in_lowercase() {
         assert_eq!(serde_json::from_str::<Supervision>("\"strong\"").unwrap(), Supervision::Strong);
-        assert_eq!(serde_json::from_str::<Projection>("\"orthographic\"").unwrap(), Projection::Orthographic);
+        assert_eq!(
+            serde_json::from_str::<Projection>("\"orthographic\"").unwrap(),
+            Projection::Orthographic
+        );
         assert!(serde_json::from_str::<Projection>("\"Perspective\"").is_err());
         assert_eq!(Supervision::Weak.name(), "weak");
         for unit in [LengthUnit::Mm, LengthUnit::Cm, LengthUnit::M] {
@@ -225,7 +243,10 @@ mod tests {
         let msg = cfg.validate().unwrap_err().to_string();
         assert!(msg.contains("loss.lambda") && msg.contains("1.5"), "{msg}");
         assert!(LossConfig { lambda: -0.1, ..LossConfig::paper() }.validate().is_err());
-        assert!(LossConfig { lambda: 1.0, ..LossConfig::paper() }.validate().is_ok(), "[0, 1] is closed");
+        assert!(
+            LossConfig { lambda: 1.0, ..LossConfig::paper() }.validate().is_ok(),
+            "[0, 1] is closed"
+        );
         assert!(LossConfig { delta: 0.0, ..LossConfig::paper() }.validate().is_err());
         assert!(LossConfig { min_depth_mm: f32::NAN, ..LossConfig::paper() }.validate().is_err());
         assert!(LossConfig::paper().validate().is_ok());

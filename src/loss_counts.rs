@@ -30,12 +30,20 @@ pub fn consistency_count<E: Copy, A: Float + From<E>>(view_mask: &[E], joints: u
 }
 
 /// `N_R = 2 sum_s m_s sum_j v_sj`.  Shapes: `view_mask`: (F, V);  `vis`: (F, V, J).
-pub fn reprojection_count<E: Copy, A: Float + From<E>>(view_mask: &[E], vis: &[E], joints: usize) -> A {
+pub fn reprojection_count<E: Copy, A: Float + From<E>>(
+    view_mask: &[E],
+    vis: &[E],
+    joints: usize,
+) -> A {
     count_of::<A>(2) * weighted_count(view_mask, vis, joints)
 }
 
 /// `N_S = 3 sum_s m_s sum_j v3_sj`.  Shapes: `view_mask`: (F, V);  `target_w`: (F, V, J).
-pub fn strong_count<E: Copy, A: Float + From<E>>(view_mask: &[E], target_w: &[E], joints: usize) -> A {
+pub fn strong_count<E: Copy, A: Float + From<E>>(
+    view_mask: &[E],
+    target_w: &[E],
+    joints: usize,
+) -> A {
     count_of::<A>(3) * weighted_count(view_mask, target_w, joints)
 }
 

@@ -6,7 +6,11 @@ use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use mvlift::commands;
 
 #[derive(Parser, Debug)]
-#[command(name = "mvlift", version, about = "Weakly-supervised 3D human pose lifting from multi-view consistency, trained on the GPU")]
+#[command(
+    name = "mvlift",
+    version,
+    about = "Weakly-supervised 3D human pose lifting from multi-view consistency, trained on the GPU"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -59,7 +63,10 @@ fn info(args: InfoArgs) -> Result<()> {
 /// someone who set it, or who steers the layer with `MESA_VK_DEVICE_SELECT`, keeps their choice.
 /// Called first in `main`, while no other thread can read the environment.
 fn skip_display_probe() {
-    if cfg!(target_os = "linux") && std::env::var_os("NODEVICE_SELECT").is_none() && std::env::var_os("MESA_VK_DEVICE_SELECT").is_none() {
+    if cfg!(target_os = "linux")
+        && std::env::var_os("NODEVICE_SELECT").is_none()
+        && std::env::var_os("MESA_VK_DEVICE_SELECT").is_none()
+    {
         std::env::set_var("NODEVICE_SELECT", "1");
     }
 }
@@ -68,7 +75,13 @@ fn skip_display_probe() {
 /// value: `--fps -30` then reaches the option's own check ("must be a positive frame rate") instead
 /// of clap's "unexpected argument '-3'", which names neither the option nor the problem.
 fn parse_cli() -> Cli {
-    let negative_ok = |a: clap::Arg| if a.get_action().takes_values() { a.allow_negative_numbers(true) } else { a };
+    let negative_ok = |a: clap::Arg| {
+        if a.get_action().takes_values() {
+            a.allow_negative_numbers(true)
+        } else {
+            a
+        }
+    };
     let matches = Cli::command().mut_subcommands(move |sc| sc.mut_args(negative_ok)).get_matches();
     Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
 }

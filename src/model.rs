@@ -113,7 +113,11 @@ pub struct ParamLayout {
 
 impl MlpSpec {
     pub fn in_dim(&self) -> usize {
-        if self.visibility_input { 3 * self.joints } else { 2 * self.joints }
+        if self.visibility_input {
+            3 * self.joints
+        } else {
+            2 * self.joints
+        }
     }
 
     pub fn out_dim(&self) -> usize {
@@ -306,7 +310,11 @@ pub enum BackwardStep {
 impl MlpSpec {
     /// `h_k`: the input of block `k`, and the last block's output for `k = blocks`.
     fn block_input(&self, k: usize) -> Act {
-        if k == 0 { Act::A(0) } else { Act::BlockOut(k - 1) }
+        if k == 0 {
+            Act::A(0)
+        } else {
+            Act::BlockOut(k - 1)
+        }
     }
 
     /// The network's wiring, layer by layer: which tensor feeds each linear layer and where a
@@ -337,7 +345,8 @@ impl MlpSpec {
     pub fn backward_steps(&self) -> Vec<BackwardStep> {
         use BackwardStep::{ActBatchnorm, Linear, Residual};
         let blocks = self.blocks;
-        let mut steps = vec![Linear { layer: self.num_linear() - 1, dz: Grad::Out, dx: Some(Grad::H(blocks)) }];
+        let mut steps =
+            vec![Linear { layer: self.num_linear() - 1, dz: Grad::Out, dx: Some(Grad::H(blocks)) }];
         for k in (0..blocks).rev() {
             let (l1, l2) = (1 + 2 * k, 2 + 2 * k);
             steps.extend([
@@ -345,10 +354,18 @@ impl MlpSpec {
                 Linear { layer: l2, dz: Grad::Z(l2), dx: Some(Grad::A(l1)) },
                 ActBatchnorm { layer: l1, da: Grad::A(l1), dz: Grad::Z(l1) },
                 Linear { layer: l1, dz: Grad::Z(l1), dx: Some(Grad::Branch(k)) },
-                Residual { block: k, dbranch: Grad::Branch(k), dh: Grad::H(k + 1), dskip: Grad::H(k) },
+                Residual {
+                    block: k,
+                    dbranch: Grad::Branch(k),
+                    dh: Grad::H(k + 1),
+                    dskip: Grad::H(k),
+                },
             ]);
         }
-        steps.extend([ActBatchnorm { layer: 0, da: Grad::H(0), dz: Grad::Z(0) }, Linear { layer: 0, dz: Grad::Z(0), dx: None }]);
+        steps.extend([
+            ActBatchnorm { layer: 0, da: Grad::H(0), dz: Grad::Z(0) },
+            Linear { layer: 0, dz: Grad::Z(0), dx: None },
+        ]);
         steps
     }
 }
@@ -359,25 +376,42 @@ mod tests {
 
     #[test]
     fn the_paper_network_is_wired_as_drawn() {
-        let spec = MlpSpec { joints: 3, visibility_input: false, hidden: 8, blocks: 2, dropout: 0.0 };
+        let spec =
+            MlpSpec { joints: 3, visibility_input: false, hidden: 8, blocks: 2, dropout: 0.0 };
         let inputs: Vec<Act> = spec.forward_steps().iter().map(|s| s.input).collect();
-        assert_eq!(inputs, [Act::Input, Act::A(0), Act::A(1), Act::BlockOut(0), Act::A(3), Act::BlockOut(1)]);
-        let ends: Vec<Option<BlockEnd>> = spec.forward_steps().iter().map(|s| s.block_end).collect();
+        assert_eq!(
+            inputs,
+            [Act::Input, Act::A(0), Act::A(1), Act::BlockOut(0), Act::A(3), Act::BlockOut(1)]
+        );
+        let ends: Vec<Option<BlockEnd>> =
+            spec.forward_steps().iter().map(|s| s.block_end).collect();
         let end = |block, skip| Some(BlockEnd { block, skip });
         assert_eq!(ends, [None, None, end(0, Act::A(0)), None, end(1, Act::BlockOut(0)), None]);
         assert!(!spec.forward_steps()[5].batchnorm && spec.forward_steps()[4].batchnorm);
         let back = spec.backward_steps();
         assert_eq!(back.len(), 1 + 5 * 2 + 2);
         assert_eq!(back[0], BackwardStep::Linear { layer: 5, dz: Grad::Out, dx: Some(Grad::H(2)) });
-        assert_eq!(back[5], BackwardStep::Residual { block: 1, dbranch: Grad::Branch(1), dh: Grad::H(2), dskip: Grad::H(1) });
+        assert_eq!(
+            back[5],
+            BackwardStep::Residual {
+                block: 1,
+                dbranch: Grad::Branch(1),
+                dh: Grad::H(2),
+                dskip: Grad::H(1)
+            }
+        );
         assert_eq!(back[12], BackwardStep::Linear { layer: 0, dz: Grad::Z(0), dx: None });
     }
 
     #[test]
     fn a_network_without_blocks_feeds_the_output_layer_from_the_first() {
-        let spec = MlpSpec { joints: 1, visibility_input: false, hidden: 3, blocks: 0, dropout: 0.0 };
+        let spec =
+            MlpSpec { joints: 1, visibility_input: false, hidden: 3, blocks: 0, dropout: 0.0 };
         let inputs: Vec<Act> = spec.forward_steps().iter().map(|s| s.input).collect();
         assert_eq!(inputs, [Act::Input, Act::A(0)]);
-        assert_eq!(spec.backward_steps()[1], BackwardStep::ActBatchnorm { layer: 0, da: Grad::H(0), dz: Grad::Z(0) });
+        assert_eq!(
+            spec.backward_steps()[1],
+            BackwardStep::ActBatchnorm { layer: 0, da: Grad::H(0), dz: Grad::Z(0) }
+        );
     }
 }

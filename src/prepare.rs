@@ -9,16 +9,16 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 
 use crate::config::{Config, Source, SplitBy};
-use crate::loader::cache::{load_cached, CacheStatus};
-use crate::data::frame::{Dataset, FrameRef};
 use crate::data::batching::normalize::Normalizer;
-use crate::loader::{LoadOptions, LoadReport};
 use crate::data::batching::split::{split_sequences, SplitSpec};
 use crate::data::batching::split_time::split_in_time;
-use crate::data::synth::{self, RigKind, SynthConfig};
+use crate::data::frame::{Dataset, FrameRef};
 use crate::data::synth::detector::NoiseConfig;
+use crate::data::synth::{self, RigKind, SynthConfig};
 use crate::error::{Error, Result};
 use crate::files::lock;
+use crate::loader::cache::{load_cached, CacheStatus};
+use crate::loader::{LoadOptions, LoadReport};
 use crate::triangulate::TriangulateOptions;
 
 /// A dataset ready for training: frames of each split, and the training split's statistics.
@@ -83,7 +83,9 @@ pub fn synth_dir(cfg: &Config) -> PathBuf {
 /// `<prefix>-<hash of the settings and the mvlift version>`.
 pub fn synth_leaf(prefix: &str, scfg: &SynthConfig) -> String {
     let text = serde_json::to_string(scfg).expect("synth config serialises");
-    let id = crate::data::batching::split::fnv1a(format!("{}|{text}", env!("CARGO_PKG_VERSION")).as_bytes());
+    let id = crate::data::batching::split::fnv1a(
+        format!("{}|{text}", env!("CARGO_PKG_VERSION")).as_bytes(),
+    );
     format!("{prefix}-{id:016x}")
 }
 
@@ -109,26 +111,40 @@ pub fn cross_rig_dir(cfg: &Config, rig: RigKind) -> PathBuf {
 /// without a manifest is an interrupted generation and is replaced, never read. The generating
 /// process holds the lock beside `dir`; another one that needs the same dataset waits for it and
 /// then uses what it wrote.
-pub fn ensure_generated(scfg: &SynthConfig, dir: &Path, progress: bool, notes: &mut Vec<String>) -> Result<()> {
+pub fn ensure_generated(
+    scfg: &SynthConfig,
+    dir: &Path,
+    progress: bool,
+    notes: &mut Vec<String>,
+) -> Result<()> {
     if dir.join(synth::MANIFEST).exists() {
         return Ok(());
     }
     if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
     }
-    let _lock = lock::lock_waiting(&lock::beside(dir), |who| eprintln!("waiting for {who}, which is generating the synthetic dataset {}", dir.display()))?;
+    let _lock = lock::lock_waiting(&lock::beside(dir), |who| {
+        eprintln!("waiting for {who}, which is generating the synthetic dataset {}", dir.display())
+    })?;
     if dir.join(synth::MANIFEST).exists() {
         return Ok(()); // generated while this process waited
     }
     if progress {
         // Said now, not with the other notes: generation takes a while.
-        eprintln!("generating the synthetic dataset into {} ({} frames)", dir.display(), scfg.total_frames());
+        eprintln!(
+            "generating the synthetic dataset into {} ({} frames)",
+            dir.display(),
+            scfg.total_frames()
+        );
     }
     if dir.exists() {
         std::fs::remove_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     }
     let summary = synth::generate(scfg, dir, progress)?;
-    notes.push(format!("generated {} frames, {} views in {:.1} s", summary.frames, summary.views, summary.seconds));
+    notes.push(format!(
+        "generated {} frames, {} views in {:.1} s",
+        summary.frames, summary.views, summary.seconds
+    ));
     Ok(())
 }
 
@@ -160,26 +176,46 @@ pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>, L
     let opts = load_options(cfg);
     let tri = TriangulateOptions::default();
     let (data, report, status) = load_cached(&root, &opts, Some(&tri), &cache_dir)?;
-    crate::triangulate::units::check_units(&root, &data, crate::triangulate::units::format_unit(&root, opts.format), &tri)?;
+    crate::triangulate::units::check_units(
+        &root,
+        &data,
+        crate::triangulate::units::format_unit(&root, opts.format),
+        &tri,
+    )?;
     notes.extend(status.damage_note());
     notes.push(match status {
         CacheStatus::Hit(p) => format!("read the parsed dataset from the cache {}", p.display()),
-        CacheStatus::Built(p) | CacheStatus::Rebuilt { path: p, .. } => format!("parsed {} ({} frames, {} views) and cached it in {}", root.display(), report.frames, report.views, p.display()),
+        CacheStatus::Built(p) | CacheStatus::Rebuilt { path: p, .. } => format!(
+            "parsed {} ({} frames, {} views) and cached it in {}",
+            root.display(),
+            report.frames,
+            report.views,
+            p.display()
+        ),
     });
     if !report.layout.is_empty() {
         notes.push(format!("layout: {}", report.layout));
     }
     if !report.pairing.is_empty() {
-        notes.push(format!("camera folders -> calibration tables (sorted to sorted): {}", report.pairing.join(", ")));
+        notes.push(format!(
+            "camera folders -> calibration tables (sorted to sorted): {}",
+            report.pairing.join(", ")
+        ));
     }
     if !report.skipped.is_empty() || report.too_few_views > 0 {
-        notes.push(format!("skipped {} bad frames and {} frames with too few views", report.skipped.len(), report.too_few_views));
+        notes.push(format!(
+            "skipped {} bad frames and {} frames with too few views",
+            report.skipped.len(),
+            report.too_few_views
+        ));
     }
     let dropped: usize = report.dropped_keypoints.values().map(|d| d.total()).sum();
     if dropped > 0 {
         notes.push(format!("read {dropped} edge-clamped or off-image keypoints as missing"));
     }
-    notes.extend(crate::data::formats::openpose::DroppedKeypoints::oddities(report.dropped_keypoints.values()));
+    notes.extend(crate::data::formats::openpose::DroppedKeypoints::oddities(
+        report.dropped_keypoints.values(),
+    ));
     if let Some(t) = &report.triangulation {
         notes.push(t.to_string());
     }
@@ -217,13 +253,23 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
         });
     }
     let ups = world_ups(cfg, &data, &mut notes)?;
-    let norm = Normalizer::fit_turned(&data, &train, cfg.model.input_norm, cfg.model.view_norm, ups.as_deref())?;
+    let norm = Normalizer::fit_turned(
+        &data,
+        &train,
+        cfg.model.input_norm,
+        cfg.model.view_norm,
+        ups.as_deref(),
+    )?;
     Ok(Prepared { data, train, val, test, norm, ups, mix: None, notes, report })
 }
 
 /// The frames of train, validation and test as `[data.split]` says: whole sequences, or every
 /// sequence cut in time (the frames left in the gaps are counted in a note).
-fn split_frames(cfg: &Config, data: &Dataset, notes: &mut Vec<String>) -> Result<(Vec<FrameRef>, Vec<FrameRef>, Vec<FrameRef>)> {
+fn split_frames(
+    cfg: &Config,
+    data: &Dataset,
+    notes: &mut Vec<String>,
+) -> Result<(Vec<FrameRef>, Vec<FrameRef>, Vec<FrameRef>)> {
     let sp = &cfg.data.split;
     match sp.by {
         SplitBy::Sequence => {
@@ -235,7 +281,11 @@ fn split_frames(cfg: &Config, data: &Dataset, notes: &mut Vec<String>) -> Result
                 test: sp.test_sequences.clone(),
             };
             let split = split_sequences(&names, &spec)?;
-            Ok((data.frames_of(&split.train), data.frames_of(&split.val), data.frames_of(&split.test)))
+            Ok((
+                data.frames_of(&split.train),
+                data.frames_of(&split.val),
+                data.frames_of(&split.test),
+            ))
         }
         SplitBy::Time => {
             let t = split_in_time(data, [sp.train, sp.val, sp.test], sp.gap_frames)?;
@@ -254,7 +304,11 @@ fn split_frames(cfg: &Config, data: &Dataset, notes: &mut Vec<String>) -> Result
 
 /// The world's up of each sequence of `data` when `[model] view_norm` turns views (`None`
 /// otherwise), from `[data] up`; the line saying what it is goes to `notes`.
-pub fn world_ups(cfg: &Config, data: &Dataset, notes: &mut Vec<String>) -> Result<Option<Vec<Vec3>>> {
+pub fn world_ups(
+    cfg: &Config,
+    data: &Dataset,
+    notes: &mut Vec<String>,
+) -> Result<Option<Vec<Vec3>>> {
     if !cfg.model.view_norm.needs_up() {
         return Ok(None);
     }
@@ -265,6 +319,9 @@ pub fn world_ups(cfg: &Config, data: &Dataset, notes: &mut Vec<String>) -> Resul
 
 /// Beside a Panoptic root, never inside it (the root may be read-only).
 fn cache_dir_for(root: &Path) -> PathBuf {
-    let name = root.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "dataset".into());
+    let name = root
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "dataset".into());
     PathBuf::from(".mvlift-cache").join(format!("panoptic-{name}"))
 }

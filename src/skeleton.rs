@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 pub const BODY_JOINTS: usize = 18;
 
 /// OpenPose COCO-18 body order (the paper's body model).
+#[rustfmt::skip]
 pub const COCO18_NAMES: [&str; BODY_JOINTS] = [
     "Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "RHip",
     "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar",
@@ -25,6 +26,7 @@ pub const COCO18_NAMES: [&str; BODY_JOINTS] = [
 pub const COCO18_ROOT: usize = 1;
 
 /// OpenPose COCO-18 limbs, as in OpenPose's own rendering (parent, child).
+#[rustfmt::skip]
 pub const COCO18_BONES: [(usize, usize); 17] = [
     (1, 2), (2, 3), (3, 4), // right arm
     (1, 5), (5, 6), (6, 7), // left arm
@@ -36,6 +38,7 @@ pub const COCO18_BONES: [(usize, usize); 17] = [
 /// Longest plausible length of each [`COCO18_BONES`] bone, mm, for anyone up to about 2.1 m tall
 /// (a 1.62 m adult's bones are roughly 55 % of these): a triangulated bone longer than this is a
 /// wrong joint, whatever the subject.
+#[rustfmt::skip]
 pub const COCO18_BONE_MAX_MM: [f32; 17] = [
     350.0, 450.0, 400.0, // right arm: neck-shoulder, upper arm, forearm
     350.0, 450.0, 400.0, // left arm
@@ -56,12 +59,14 @@ pub const BONE_RELATIVE_MAX: f32 = 1.6;
 pub const BONE_SLACK_MM: f32 = 30.0;
 
 /// Panoptic Studio `coco19` order (hdPose3d_stage1_coco19), as in the current toolbox README.
+#[rustfmt::skip]
 pub const PANOPTIC_COCO19_NAMES: [&str; 19] = [
     "Neck", "Nose", "BodyCenter", "lShoulder", "lElbow", "lWrist", "lHip", "lKnee", "lAnkle",
     "rShoulder", "rElbow", "rWrist", "rHip", "rKnee", "rAnkle", "lEye", "lEar", "rEye", "rEar",
 ];
 
 /// OpenPose BODY_25 order.
+#[rustfmt::skip]
 pub const BODY25_NAMES: [&str; 25] = [
     "Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "MidHip",
     "RHip", "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar",
@@ -69,6 +74,7 @@ pub const BODY25_NAMES: [&str; 25] = [
 ];
 
 /// OpenPose hand order: wrist, then four points per finger from the palm outwards.
+#[rustfmt::skip]
 pub const HAND21_NAMES: [&str; 21] = [
     "Wrist", "Thumb1", "Thumb2", "Thumb3", "Thumb4", "Index1", "Index2", "Index3", "Index4",
     "Middle1", "Middle2", "Middle3", "Middle4", "Ring1", "Ring2", "Ring3", "Ring4", "Pinky1",
@@ -190,6 +196,7 @@ impl Skeleton {
     }
 
     /// Panoptic coco19, root Neck (index 0).
+    #[rustfmt::skip]
     pub fn panoptic_coco19() -> Self {
         Skeleton {
             name: "panoptic-coco19".into(),
@@ -205,6 +212,7 @@ impl Skeleton {
     }
 
     /// OpenPose BODY_25, root Neck (index 1).
+    #[rustfmt::skip]
     pub fn body25() -> Self {
         Skeleton {
             name: "body25".into(),

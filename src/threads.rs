@@ -24,7 +24,9 @@ pub fn pool(threads: usize) -> Result<Arc<rayon::ThreadPool>> {
         .thread_name(|i| format!("mvlift-{i}"))
         .build()
         .map(Arc::new)
-        .map_err(|e| Error::size("train.threads", format!("could not start a pool of {n} threads: {e}")))
+        .map_err(|e| {
+            Error::size("train.threads", format!("could not start a pool of {n} threads: {e}"))
+        })
 }
 
 /// Runs `work` with every rayon call inside it on a pool of `resolve(threads)` threads.

@@ -48,13 +48,20 @@ impl fmt::Display for Comparison {
         write!(
             f,
             "{}: {} of {} elements outside |a-b| <= {:e} + {:e}|b|; max abs {:.3e}, max rel {:.3e}",
-            self.name, self.mismatches, self.len, self.tol.atol, self.tol.rtol, self.max_abs, self.max_rel
+            self.name,
+            self.mismatches,
+            self.len,
+            self.tol.atol,
+            self.tol.rtol,
+            self.max_abs,
+            self.max_rel
         )?;
         if let Some((i, g, w)) = self.worst {
             write!(f, "; worst [{i}] got {g:.7e} want {w:.7e}")?;
         }
         if !self.first.is_empty() {
-            let s: Vec<String> = self.first.iter().map(|(i, g, w)| format!("[{i}] {g:.6e} vs {w:.6e}")).collect();
+            let s: Vec<String> =
+                self.first.iter().map(|(i, g, w)| format!("[{i}] {g:.6e} vs {w:.6e}")).collect();
             write!(f, "; first: {}", s.join(", "))?;
         }
         Ok(())
@@ -62,7 +69,12 @@ impl fmt::Display for Comparison {
 }
 
 /// Compares element-wise; NaN anywhere is a mismatch.
-pub fn compare<A: Into<f64> + Copy, B: Into<f64> + Copy>(name: &str, got: &[A], want: &[B], tol: Tolerance) -> Comparison {
+pub fn compare<A: Into<f64> + Copy, B: Into<f64> + Copy>(
+    name: &str,
+    got: &[A],
+    want: &[B],
+    tol: Tolerance,
+) -> Comparison {
     let mut c = Comparison {
         name: name.into(),
         len: want.len(),
@@ -105,7 +117,12 @@ pub fn compare<A: Into<f64> + Copy, B: Into<f64> + Copy>(name: &str, got: &[A], 
 }
 
 /// Panics with the comparison's report unless every element is within tolerance (for tests).
-pub fn assert_close<A: Into<f64> + Copy, B: Into<f64> + Copy>(name: &str, got: &[A], want: &[B], tol: Tolerance) {
+pub fn assert_close<A: Into<f64> + Copy, B: Into<f64> + Copy>(
+    name: &str,
+    got: &[A],
+    want: &[B],
+    tol: Tolerance,
+) {
     let c = compare(name, got, want, tol);
     assert!(c.ok(), "{c}");
 }

@@ -13,10 +13,15 @@ fn spec() -> MlpSpec {
 
 #[test]
 fn auto_without_an_adapter_trains_on_the_cpu_and_says_why() {
-    let (b, note) = make_backend(BackendKind::Auto, Some("no adapter is called this"), 1, &spec(), 8, 1).unwrap();
+    let (b, note) =
+        make_backend(BackendKind::Auto, Some("no adapter is called this"), 1, &spec(), 8, 1)
+            .unwrap();
     assert_eq!(b.name(), "cpu");
     let note = note.expect("auto says which backend it chose");
-    assert!(note.starts_with("backend auto: cpu on 1 thread, since there is no usable GPU adapter"), "{note}");
+    assert!(
+        note.starts_with("backend auto: cpu on 1 thread, since there is no usable GPU adapter"),
+        "{note}"
+    );
     assert!(!note.contains('\n'), "one line: {note}");
 }
 
@@ -28,13 +33,22 @@ fn auto_leaves_a_software_adapter_for_the_cpu_and_gpu_forces_it() {
     assert!(!note.contains('\n'), "one line: {note}");
     if ctx.is_software() {
         assert_eq!(auto.name(), "cpu", "{note}");
-        assert!(note.starts_with("backend auto: cpu") && note.contains("software renderer") && note.contains(&ctx.info.name), "{note}");
+        assert!(
+            note.starts_with("backend auto: cpu")
+                && note.contains("software renderer")
+                && note.contains(&ctx.info.name),
+            "{note}"
+        );
     } else {
         assert!(auto.name().starts_with("gpu"), "{}: {note}", auto.name());
         assert!(note.starts_with("backend auto: gpu"), "{note}");
     }
     let (gpu, _) = make_backend(BackendKind::Gpu, None, 0, &spec(), 8, 1).unwrap();
-    assert!(gpu.name().starts_with("gpu"), "--backend gpu runs on the adapter whatever it is: {}", gpu.name());
+    assert!(
+        gpu.name().starts_with("gpu"),
+        "--backend gpu runs on the adapter whatever it is: {}",
+        gpu.name()
+    );
     let (cpu, note) = make_backend(BackendKind::Cpu, None, 0, &spec(), 8, 1).unwrap();
     assert_eq!((cpu.name().as_str(), note), ("cpu", None));
 }

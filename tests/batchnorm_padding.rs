@@ -21,8 +21,22 @@ const B: usize = MASK.len();
 /// y, xhat, stats and running after one training forward of `x` (B, H) with `row_mask`.
 fn bn(x: &[f32], row_mask: Option<&[f32]>) -> [Vec<f32>; 4] {
     let (gamma, beta) = (uniform(2, H, 0.5, 1.5), uniform(3, H, -0.5, 0.5));
-    let (mut y, mut xhat, mut stats, mut running) = (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; 2 * H], uniform(4, 2 * H, 0.5, 1.0));
-    batchnorm_forward_train(x, row_mask, &gamma, &beta, B, H, BN_EPS, BN_MOMENTUM, &mut y, &mut xhat, &mut stats, &mut running);
+    let (mut y, mut xhat, mut stats, mut running) =
+        (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; 2 * H], uniform(4, 2 * H, 0.5, 1.0));
+    batchnorm_forward_train(
+        x,
+        row_mask,
+        &gamma,
+        &beta,
+        B,
+        H,
+        BN_EPS,
+        BN_MOMENTUM,
+        &mut y,
+        &mut xhat,
+        &mut stats,
+        &mut running,
+    );
     [y, xhat, stats, running]
 }
 
@@ -35,7 +49,12 @@ fn padding_values_change_neither_statistics_nor_real_rows() {
     let x = uniform(1, B * H, -2.0, 2.0);
     // The same batch with other values on the padding rows: zeros (as the batcher writes) and
     // large ones.
-    let other = |v: f32| -> Vec<f32> { x.chunks(H).zip(MASK).flat_map(|(r, m)| if m == 1.0 { r.to_vec() } else { vec![v; H] }).collect() };
+    let other = |v: f32| -> Vec<f32> {
+        x.chunks(H)
+            .zip(MASK)
+            .flat_map(|(r, m)| if m == 1.0 { r.to_vec() } else { vec![v; H] })
+            .collect()
+    };
     let [y, xhat, stats, running] = bn(&x, Some(&MASK));
     for v in [0.0, 50.0] {
         let [y2, xhat2, stats2, running2] = bn(&other(v), Some(&MASK));
@@ -59,9 +78,17 @@ fn padding_values_change_neither_statistics_nor_real_rows() {
         let col: Vec<f64> = real.chunks(H).map(|r| r[f] as f64).collect();
         let mean = col.iter().sum::<f64>() / col.len() as f64;
         let var = col.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / col.len() as f64;
-        assert!((stats[f] as f64 - mean).abs() < 1e-6, "mean of feature {f}: {} vs {mean}", stats[f]);
+        assert!(
+            (stats[f] as f64 - mean).abs() < 1e-6,
+            "mean of feature {f}: {} vs {mean}",
+            stats[f]
+        );
         let invstd = 1.0 / (var + BN_EPS as f64).sqrt();
-        assert!((stats[H + f] as f64 - invstd).abs() < 1e-5 * invstd, "invstd of feature {f}: {} vs {invstd}", stats[H + f]);
+        assert!(
+            (stats[H + f] as f64 - invstd).abs() < 1e-5 * invstd,
+            "invstd of feature {f}: {} vs {invstd}",
+            stats[H + f]
+        );
     }
 }
 
@@ -92,9 +119,15 @@ fn padded_batch_gives_its_real_rows_what_the_real_rows_alone_get() {
     let (spec, mask) = network();
     let (rows, real) = (mask.len(), mask.iter().filter(|&&m| m == 1.0).count());
     let input = uniform(8, rows * spec.in_dim(), -2.0, 2.0);
-    let keep = |v: &[f32], w: usize| -> Vec<f32> { v.chunks(w).zip(&mask).filter(|(_, m)| **m == 1.0).flat_map(|(r, _)| r.to_vec()).collect() };
+    let keep = |v: &[f32], w: usize| -> Vec<f32> {
+        v.chunks(w).zip(&mask).filter(|(_, m)| **m == 1.0).flat_map(|(r, _)| r.to_vec()).collect()
+    };
     // The losses give a padding view a zero gradient.
-    let dout: Vec<f32> = uniform(9, rows * spec.out_dim(), -1.0, 1.0).chunks(spec.out_dim()).zip(&mask).flat_map(|(r, m)| r.iter().map(move |v| v * m)).collect();
+    let dout: Vec<f32> = uniform(9, rows * spec.out_dim(), -1.0, 1.0)
+        .chunks(spec.out_dim())
+        .zip(&mask)
+        .flat_map(|(r, m)| r.iter().map(move |v| v * m))
+        .collect();
     let mode = Mode::Train { seed: 1, step: 2 };
     let mut padded = CpuBackend::new(&spec, rows, 5).unwrap();
     padded.forward_masked(&input, rows, mode, Some(&mask)).unwrap();
@@ -107,11 +140,21 @@ fn padded_batch_gives_its_real_rows_what_the_real_rows_alone_get() {
     let want = alone.output().unwrap();
     assert_close("real rows' output", &keep(&padded.output().unwrap(), spec.out_dim()), &want, tol);
     assert_close("gradients", &padded.grads().unwrap(), &alone.grads().unwrap(), tol);
-    assert_close("running statistics", &padded.bn_state().unwrap(), &alone.bn_state().unwrap(), tol);
+    assert_close(
+        "running statistics",
+        &padded.bn_state().unwrap(),
+        &alone.bn_state().unwrap(),
+        tol,
+    );
     // Unmasked, the padding rows' inputs reach the real rows through the statistics.
     let mut unmasked = CpuBackend::new(&spec, rows, 5).unwrap();
     unmasked.forward(&input, rows, mode).unwrap();
-    let c = mvlift::tolerance::compare("unmasked", &keep(&unmasked.output().unwrap(), spec.out_dim()), &want, tol);
+    let c = mvlift::tolerance::compare(
+        "unmasked",
+        &keep(&unmasked.output().unwrap(), spec.out_dim()),
+        &want,
+        tol,
+    );
     assert!(!c.ok(), "the unmasked forward should differ from the real rows alone");
 }
 
@@ -120,7 +163,8 @@ fn bad_row_masks_are_errors_naming_the_mask() {
     let (spec, mask) = network();
     let rows = mask.len();
     let input = uniform(10, rows * spec.in_dim(), -2.0, 2.0);
-    let mut nets: Vec<Box<dyn StepParts>> = vec![Box::new(CpuBackend::new(&spec, rows, 5).unwrap())];
+    let mut nets: Vec<Box<dyn StepParts>> =
+        vec![Box::new(CpuBackend::new(&spec, rows, 5).unwrap())];
     if let Some(ctx) = gpu() {
         nets.push(Box::new(GpuBackend::new(ctx, &spec, rows, 5).unwrap()));
     }
@@ -128,9 +172,17 @@ fn bad_row_masks_are_errors_naming_the_mask() {
     let mut half = mask.clone();
     half[3] = 0.5;
     for net in &mut nets {
-        for (m, says) in [(vec![0.0; rows], "none of the 12 rows is a real view"), (mask[1..].to_vec(), "row_mask"), (half.clone(), "row 3 has weight 0.5")] {
+        for (m, says) in [
+            (vec![0.0; rows], "none of the 12 rows is a real view"),
+            (mask[1..].to_vec(), "row_mask"),
+            (half.clone(), "row 3 has weight 0.5"),
+        ] {
             let err = net.forward_masked(&input, rows, mode, Some(&m)).unwrap_err().to_string();
-            assert!(err.contains(says) && err.contains("row_mask"), "{}: error {err:?} should say {says:?}", net.name());
+            assert!(
+                err.contains(says) && err.contains("row_mask"),
+                "{}: error {err:?} should say {says:?}",
+                net.name()
+            );
         }
     }
 }

@@ -11,7 +11,12 @@ use serde_json::Value;
 
 fn tiny() -> BenchSize {
     // Sizes that are no multiple of any tile: 5 joints, width 24, 3 frames x 3 views.
-    BenchSize { name: "tiny".into(), spec: MlpSpec { joints: 5, visibility_input: true, hidden: 24, blocks: 2, dropout: 0.5 }, frames: 3, views: 3 }
+    BenchSize {
+        name: "tiny".into(),
+        spec: MlpSpec { joints: 5, visibility_input: true, hidden: 24, blocks: 2, dropout: 0.5 },
+        frames: 3,
+        views: 3,
+    }
 }
 
 fn options(backend: BackendKind) -> BenchOptions {
@@ -27,11 +32,15 @@ fn options(backend: BackendKind) -> BenchOptions {
 }
 
 fn get<'a>(v: &'a Value, path: &str) -> &'a Value {
-    path.split('.').fold(v, |v, k| v.get(k).unwrap_or_else(|| panic!("report has no `{path}` (missing `{k}`) in {v}")))
+    path.split('.').fold(v, |v, k| {
+        v.get(k).unwrap_or_else(|| panic!("report has no `{path}` (missing `{k}`) in {v}"))
+    })
 }
 
 fn positive(v: &Value, path: &str) -> f64 {
-    let x = get(v, path).as_f64().unwrap_or_else(|| panic!("`{path}` is not a number: {}", get(v, path)));
+    let x = get(v, path)
+        .as_f64()
+        .unwrap_or_else(|| panic!("`{path}` is not a number: {}", get(v, path)));
     assert!(x.is_finite() && x > 0.0, "`{path}` = {x}, expected a positive number");
     x
 }
@@ -40,13 +49,29 @@ fn check_step(z: &Value, key: &str) {
     let ms = positive(z, &format!("{key}.timing.median_ms"));
     let sps = positive(z, &format!("{key}.steps_per_s"));
     let samples = positive(z, &format!("{key}.samples_per_s"));
-    assert!((sps * ms - 1e3).abs() < 1e-6 * 1e3, "{key}: steps/s {sps} is not 1000 / median ms {ms}");
-    assert!((samples - sps * 9.0).abs() < 1e-9 * samples.max(1.0), "{key}: samples/s {samples} != 9 samples x {sps} steps/s");
+    assert!(
+        (sps * ms - 1e3).abs() < 1e-6 * 1e3,
+        "{key}: steps/s {sps} is not 1000 / median ms {ms}"
+    );
+    assert!(
+        (samples - sps * 9.0).abs() < 1e-9 * samples.max(1.0),
+        "{key}: samples/s {samples} != 9 samples x {sps} steps/s"
+    );
     assert!(get(z, &format!("{key}.timing.runs")).as_u64().unwrap() >= 1);
 }
 
 fn check_common(r: &Value) -> &Value {
-    for k in ["mvlift_version", "unix_time", "command", "backend", "machine.os", "machine.cpu", "machine.cpu_threads", "threads", "budget.repeats"] {
+    for k in [
+        "mvlift_version",
+        "unix_time",
+        "command",
+        "backend",
+        "machine.os",
+        "machine.cpu",
+        "machine.cpu_threads",
+        "threads",
+        "budget.repeats",
+    ] {
         get(r, k);
     }
     let sizes = get(r, "sizes").as_array().expect("sizes is an array");
@@ -71,7 +96,14 @@ fn bench_cpu_report_has_every_field() {
     let z = check_common(&r);
     assert_eq!(get(&r, "backend"), "cpu");
     // GPU-only sections are present as null, so scripts see the same keys on both backends.
-    for k in ["kernel_families", "memory", "linear.gpu", "linear.gpu_over_cpu", "cpu_weak_step", "weak_gpu_over_cpu"] {
+    for k in [
+        "kernel_families",
+        "memory",
+        "linear.gpu",
+        "linear.gpu_over_cpu",
+        "cpu_weak_step",
+        "weak_gpu_over_cpu",
+    ] {
         assert!(get(z, k).is_null(), "`{k}` should be null on the CPU backend");
     }
 }
@@ -92,7 +124,17 @@ fn bench_gpu_report_has_every_field() {
     positive(z, "strong_gpu_over_cpu");
     let fam = get(z, "kernel_families.families").as_array().unwrap();
     let names: Vec<&str> = fam.iter().map(|f| f["family"].as_str().unwrap()).collect();
-    assert_eq!(names, ["linear_forward", "linear_backward", "geometry_and_losses", "batch_norm_relu_dropout", "residual", "adam"]);
+    assert_eq!(
+        names,
+        [
+            "linear_forward",
+            "linear_backward",
+            "geometry_and_losses",
+            "batch_norm_relu_dropout",
+            "residual",
+            "adam"
+        ]
+    );
     for f in fam {
         assert!(f["timing"]["median_ms"].as_f64().unwrap() >= 0.0, "{f}");
     }
@@ -112,10 +154,17 @@ fn bench_gpu_report_has_every_field() {
     assert_eq!(positive(z, "memory.parameters_bytes"), p);
     assert_eq!(positive(z, "memory.gradients_bytes"), p);
     assert_eq!(positive(z, "memory.optimiser_bytes"), 2.0 * p);
-    let parts: f64 = ["parameters_bytes", "gradients_bytes", "optimiser_bytes", "activations_bytes", "bn_state_bytes", "loss_bytes"]
-        .iter()
-        .map(|k| positive(z, &format!("memory.{k}")))
-        .sum();
+    let parts: f64 = [
+        "parameters_bytes",
+        "gradients_bytes",
+        "optimiser_bytes",
+        "activations_bytes",
+        "bn_state_bytes",
+        "loss_bytes",
+    ]
+    .iter()
+    .map(|k| positive(z, &format!("memory.{k}")))
+    .sum();
     assert_eq!(parts, positive(z, "memory.total_bytes"));
 }
 
@@ -127,17 +176,34 @@ struct Cli {
 
 fn parse(argv: &[&str]) -> mvlift::commands::bench::Args {
     use clap::Parser;
-    Cli::try_parse_from(std::iter::once("bench").chain(argv.iter().copied())).expect("arguments parse").args
+    Cli::try_parse_from(std::iter::once("bench").chain(argv.iter().copied()))
+        .expect("arguments parse")
+        .args
 }
 
 #[test]
 fn bench_command_options_follow_the_arguments() {
     use mvlift::commands::bench::options;
-    let o = options(&parse(&["--backend", "cpu", "--sizes", "paper,config", "--repeats", "3", "--warmup", "0", "--max-seconds", "2.5"])).unwrap();
+    let o = options(&parse(&[
+        "--backend",
+        "cpu",
+        "--sizes",
+        "paper,config",
+        "--repeats",
+        "3",
+        "--warmup",
+        "0",
+        "--max-seconds",
+        "2.5",
+    ]))
+    .unwrap();
     assert_eq!(o.backend, BackendKind::Cpu);
     let names: Vec<&str> = o.sizes.iter().map(|s| s.name.as_str()).collect();
     assert_eq!(names, ["paper", "quick"]);
-    assert_eq!((o.sizes[0].spec.hidden, o.sizes[0].frames, o.sizes[0].views, o.sizes[0].spec.joints), (1024, 8, 16, 18));
+    assert_eq!(
+        (o.sizes[0].spec.hidden, o.sizes[0].frames, o.sizes[0].views, o.sizes[0].spec.joints),
+        (1024, 8, 16, 18)
+    );
     assert_eq!(o.budget, Budget { warmup: 0, repeats: 3, max_seconds: 2.5 });
     assert!(o.cpu_baseline);
     assert!(!options(&parse(&["--no-cpu-baseline"])).unwrap().cpu_baseline);

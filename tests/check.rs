@@ -6,22 +6,30 @@ mod common;
 
 use std::path::PathBuf;
 
-use mvlift::check::dump::write_dump;
-use mvlift::check::run::{reference, run_check, CheckOptions, CheckReport};
 use mvlift::backend::AdamHyper;
 use mvlift::check::compare::param_check;
+use mvlift::check::dump::write_dump;
+use mvlift::check::run::{reference, run_check, CheckOptions, CheckReport};
 use mvlift::check::{compare_step, table};
 use mvlift::checkpoint::load;
 use mvlift::loss_config::Projection;
 
 /// Small, with no size a multiple of a workgroup: 3 frames x 4 views, 7 joints, width 29.
 fn small() -> CheckOptions {
-    CheckOptions { seed: 3, frames: 3, views: 4, hidden: 29, joints: 7, projections: vec![Projection::Orthographic, Projection::Perspective] }
+    CheckOptions {
+        seed: 3,
+        frames: 3,
+        views: 4,
+        hidden: 29,
+        joints: 7,
+        projections: vec![Projection::Orthographic, Projection::Perspective],
+    }
 }
 
 /// A fresh folder name under the target's temp dir (not created).
 fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("check-{name}-{}", std::process::id()));
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("check-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     dir
 }
@@ -32,10 +40,15 @@ fn check_passes_on_the_test_adapter() {
     let opts = small();
     let report = run_check(ctx, &opts).unwrap();
     let spec = &report.inputs.spec;
-    let per_case = 4 + 2 * spec.param_layout().layout.tensors.len() + spec.state_layout().tensors.len();
+    let per_case =
+        4 + 2 * spec.param_layout().layout.tensors.len() + spec.state_layout().tensors.len();
     let names: Vec<&str> = report.cases.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(names, ["weak_orthographic", "weak_perspective", "strong"]);
-    assert_eq!(report.checks().count(), 3 * per_case, "every loss term, gradient, parameter and BN state of every case");
+    assert_eq!(
+        report.checks().count(),
+        3 * per_case,
+        "every loss term, gradient, parameter and BN state of every case"
+    );
     let text = table::render(&report);
     eprintln!("{text}");
     for c in report.checks() {
@@ -45,7 +58,12 @@ fn check_passes_on_the_test_adapter() {
     assert!(text.lines().last().unwrap().starts_with("PASS"), "{text}");
     // The step did something: a non-zero gradient everywhere and losses of a plausible size.
     for case in &report.cases {
-        assert!(case.cpu.losses.l > 0.0 && case.cpu.losses.l.is_finite(), "{}: {:?}", case.name, case.cpu.losses);
+        assert!(
+            case.cpu.losses.l > 0.0 && case.cpu.losses.l.is_finite(),
+            "{}: {:?}",
+            case.name,
+            case.cpu.losses
+        );
         assert!(case.cpu.grads.iter().any(|g| *g != 0.0), "{}: all gradients are 0", case.name);
     }
 }
@@ -70,7 +88,9 @@ fn a_perturbed_tensor_fails_the_comparison() {
     bad.losses.l_r *= 1.001;
     // A wrong-signed Adam update (2 lr) of an element whose gradient is far from 0.
     let p = layout.get("bn3.gamma").unwrap().range();
-    let k = (p.start..p.end).max_by(|&a, &b| case.cpu.grads[a].abs().total_cmp(&case.cpu.grads[b].abs())).unwrap();
+    let k = (p.start..p.end)
+        .max_by(|&a, &b| case.cpu.grads[a].abs().total_cmp(&case.cpu.grads[b].abs()))
+        .unwrap();
     bad.params[k] += 2.0 * inputs.hp.lr;
     let checks = compare_step(&case.name, spec, &inputs.params0, &inputs.hp, &bad, &case.cpu);
     let failed: Vec<&str> = checks.iter().filter(|c| !c.ok()).map(|c| c.tensor.as_str()).collect();
@@ -84,9 +104,17 @@ fn a_perturbed_tensor_fails_the_comparison() {
     cases[1].checks = checks;
     for c in [0, 2] {
         cases[c].gpu = Some(cases[c].cpu.clone());
-        cases[c].checks = compare_step(&cases[c].name, spec, &inputs.params0, &inputs.hp, &cases[c].cpu, &cases[c].cpu);
+        cases[c].checks = compare_step(
+            &cases[c].name,
+            spec,
+            &inputs.params0,
+            &inputs.hp,
+            &cases[c].cpu,
+            &cases[c].cpu,
+        );
     }
-    let report = CheckReport { adapter: "test".into(), inputs: inputs.clone(), cases: cases.clone() };
+    let report =
+        CheckReport { adapter: "test".into(), inputs: inputs.clone(), cases: cases.clone() };
     assert!(!report.ok());
     assert_eq!(report.failures(), 3);
     assert!(table::summary(&report).starts_with("FAIL"), "{}", table::summary(&report));
@@ -106,11 +134,14 @@ fn an_update_sign_is_forgiven_only_where_the_gradients_straddle_zero() {
     let hp = AdamHyper { lr: 1e-3, weight_decay: 0.0, ..AdamHyper::default() };
     let p0 = [1.0f32, 1.0, 1.0];
     let (g_gpu, g_cpu) = ([-1e-6f32, 0.5, 0.0], [1e-6f32, 0.5, 0.0]);
-    let (c, loose) = param_check("t", &[1.001, 0.999, 1.0], &[0.999, 0.999, 1.0], &g_gpu, &g_cpu, &p0, &hp);
+    let (c, loose) =
+        param_check("t", &[1.001, 0.999, 1.0], &[0.999, 0.999, 1.0], &g_gpu, &g_cpu, &p0, &hp);
     assert!(c.ok() && loose == 1, "{c}");
-    let (c, _) = param_check("t", &[0.999, 1.001, 1.0], &[0.999, 0.999, 1.0], &g_gpu, &g_cpu, &p0, &hp);
+    let (c, _) =
+        param_check("t", &[0.999, 1.001, 1.0], &[0.999, 0.999, 1.0], &g_gpu, &g_cpu, &p0, &hp);
     assert!(!c.ok() && c.first[0].0 == 1, "{c}");
-    let (c, loose) = param_check("t", &[0.999, 0.999, 1.0005], &[0.999, 0.999, 1.0], &g_cpu, &g_cpu, &p0, &hp);
+    let (c, loose) =
+        param_check("t", &[0.999, 0.999, 1.0005], &[0.999, 0.999, 1.0], &g_cpu, &g_cpu, &p0, &hp);
     assert!(!c.ok() && loose == 0 && c.worst.unwrap().0 == 2, "{c}");
 }
 
@@ -120,14 +151,31 @@ fn dump_round_trips_with_documented_names_and_shapes() {
     let (inputs, cases) = reference(&opts).unwrap();
     let dir = scratch("dump");
     let files = write_dump(&dir, &inputs, &cases).unwrap();
-    let mut on_disk: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut on_disk: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     on_disk.sort();
     // mvlift-output.json marks the folder as a dump, which `mvlift check --dump DIR --force` may replace
-    assert_eq!(on_disk, ["README.md", "inputs.safetensors", "mvlift-output.json", "params.safetensors", "strong.safetensors", "weak_perspective.safetensors"]);
+    assert_eq!(
+        on_disk,
+        [
+            "README.md",
+            "inputs.safetensors",
+            "mvlift-output.json",
+            "params.safetensors",
+            "strong.safetensors",
+            "weak_perspective.safetensors"
+        ]
+    );
     let leftovers: Vec<_> = std::fs::read_dir(dir.parent().unwrap())
         .unwrap()
         .filter_map(|e| e.ok())
-        .filter(|e| e.file_name().to_string_lossy().starts_with(&format!(".{}.tmp", dir.file_name().unwrap().to_string_lossy())))
+        .filter(|e| {
+            e.file_name()
+                .to_string_lossy()
+                .starts_with(&format!(".{}.tmp", dir.file_name().unwrap().to_string_lossy()))
+        })
         .collect();
     assert!(leftovers.is_empty(), "the temporary folder was left behind");
 
@@ -141,7 +189,12 @@ fn dump_round_trips_with_documented_names_and_shapes() {
         for t in &file.tensors {
             let got = ck.tensor_with_shape(&t.name, &t.shape).unwrap();
             assert_eq!(got.data, t.data, "{}: {}", file.file, t.name);
-            assert!(readme.contains(&format!("| `{}` | {:?} |", t.name, t.shape)), "README lacks {} {:?}", t.name, t.shape);
+            assert!(
+                readme.contains(&format!("| `{}` | {:?} |", t.name, t.shape)),
+                "README lacks {} {:?}",
+                t.name,
+                t.shape
+            );
         }
         assert_eq!(ck.meta("joints").unwrap(), j.to_string());
     }
@@ -181,14 +234,22 @@ fn dump_round_trips_with_documented_names_and_shapes() {
     weak.tensor_with_shape("grad.linear3.weight", &[h, h]).unwrap();
     weak.tensor_with_shape("after.bn2.gamma", &[h]).unwrap();
     assert!(weak.meta("loss_config_toml").unwrap().contains("perspective"));
-    assert!(weak.meta("loss_config_toml").unwrap().contains("length_unit = \"mm\""), "the case records its unit");
+    assert!(
+        weak.meta("loss_config_toml").unwrap().contains("length_unit = \"mm\""),
+        "the case records its unit"
+    );
     assert!(readme.contains("length_unit"), "the README says what the unit of l_m and l_s is");
     let strong = load(dir.join("strong.safetensors")).unwrap();
     assert!(strong.meta("loss_config_toml").unwrap().contains("strong"));
 
     // A folder holding a dump is refused without --force (the output rule) and left as it was.
     let err = write_dump(&dir, &inputs, &cases).unwrap_err().to_string();
-    assert!(err.contains("already holds an output") && err.contains("--force") && err.contains(&dir.display().to_string()), "{err}");
+    assert!(
+        err.contains("already holds an output")
+            && err.contains("--force")
+            && err.contains(&dir.display().to_string()),
+        "{err}"
+    );
     assert!(dir.join("README.md").exists());
     std::fs::remove_dir_all(&dir).unwrap();
     // An empty one is used.
@@ -211,11 +272,15 @@ fn dump_values_follow_the_documented_formulas() {
             for c in 0..2 {
                 let got = b.input[s * 2 * j + 2 * k + c];
                 let want = if root_vis && b.vis[s * j + k] > 0.0 {
-                    (b.x2d[(s * j + k) * 2 + c] - b.x2d[s * j * 2 + c] - n.mu_2d[2 * k + c]) / n.sigma_2d[2 * k + c]
+                    (b.x2d[(s * j + k) * 2 + c] - b.x2d[s * j * 2 + c] - n.mu_2d[2 * k + c])
+                        / n.sigma_2d[2 * k + c]
                 } else {
                     0.0
                 };
-                assert!((got - want).abs() <= 1e-5 * (1.0 + want.abs()), "input[{s}, {k}, {c}] {got} vs {want}");
+                assert!(
+                    (got - want).abs() <= 1e-5 * (1.0 + want.abs()),
+                    "input[{s}, {k}, {c}] {got} vs {want}"
+                );
             }
         }
     }
@@ -224,7 +289,11 @@ fn dump_values_follow_the_documented_formulas() {
     let keep = 1.0 / (1.0 - inputs.spec.dropout);
     assert!(d.data.iter().all(|&x| x == 0.0 || x == keep));
     let dropped = d.data.iter().filter(|&&x| x == 0.0).count() as f32 / d.data.len() as f32;
-    assert!((0.03..0.2).contains(&dropped), "dropped fraction {dropped} for p = {}", inputs.spec.dropout);
+    assert!(
+        (0.03..0.2).contains(&dropped),
+        "dropped fraction {dropped} for p = {}",
+        inputs.spec.dropout
+    );
 }
 
 #[test]

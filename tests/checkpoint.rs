@@ -71,12 +71,17 @@ fn missing_tensor_and_wrong_shape_are_named() {
     let ck = checkpoint::load(&path).unwrap();
     let err = ck.tensor("layer9.weight").unwrap_err().to_string();
     assert!(
-        err.contains("layer9.weight") && err.contains("last.safetensors") && err.contains("layer0.bias"),
+        err.contains("layer9.weight")
+            && err.contains("last.safetensors")
+            && err.contains("layer0.bias"),
         "{err}"
     );
     match ck.tensor_with_shape("layer0.weight", &[4, 3]) {
         Err(Error::Shape { tensor, expected, got }) => {
-            assert!(tensor.contains("layer0.weight") && tensor.contains("last.safetensors"), "{tensor}");
+            assert!(
+                tensor.contains("layer0.weight") && tensor.contains("last.safetensors"),
+                "{tensor}"
+            );
             assert_eq!((expected, got), (vec![4, 3], vec![3, 4]));
         }
         other => panic!("expected a shape error, got {other:?}"),
@@ -161,7 +166,10 @@ fn truncated_or_corrupt_file_gives_a_clear_error() {
         }
     }
     let err = checkpoint::load(dir.join("absent.safetensors")).unwrap_err();
-    assert!(matches!(err, Error::Io { .. }) && err.to_string().contains("absent.safetensors"), "{err}");
+    assert!(
+        matches!(err, Error::Io { .. }) && err.to_string().contains("absent.safetensors"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -200,13 +208,19 @@ fn flipped_bytes_that_still_parse_are_caught_by_the_checksum() {
     let header = u64::from_le_bytes(good[..8].try_into().unwrap()) as usize;
     // a weight's low byte (the value stays finite: scrambled weights look like a model) and a
     // character of the saved config (the metadata is covered too)
-    let config_at = 8 + String::from_utf8_lossy(&good[8..8 + header]).find("hidden = 4").unwrap() + 9;
+    let config_at =
+        8 + String::from_utf8_lossy(&good[8..8 + header]).find("hidden = 4").unwrap() + 9;
     for (what, at) in [("a weight", 8 + header + 4), ("the config", config_at)] {
         let mut bad = good.clone();
         bad[at] ^= 0x01;
         std::fs::write(&path, &bad).unwrap();
         let e = checkpoint::load(&path).unwrap_err().to_string();
-        assert!(e.contains("best.safetensors") && e.contains("checksum") && e.contains("changed after it was written"), "{what}: {e}");
+        assert!(
+            e.contains("best.safetensors")
+                && e.contains("checksum")
+                && e.contains("changed after it was written"),
+            "{what}: {e}"
+        );
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -22,7 +22,14 @@ fn every_config_file_loads_and_validates() {
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();
     names.sort();
-    let expected = ["adapt.toml", "panoptic-body-hands.toml", "panoptic-body.toml", "quick.toml", "synthetic-bench-hands.toml", "synthetic-bench.toml"];
+    let expected = [
+        "adapt.toml",
+        "panoptic-body-hands.toml",
+        "panoptic-body.toml",
+        "quick.toml",
+        "synthetic-bench-hands.toml",
+        "synthetic-bench.toml",
+    ];
     for want in expected {
         assert!(names.iter().any(|p| p.ends_with(want)), "configs/{want} is missing");
     }
@@ -51,7 +58,13 @@ fn keys(text: &str) -> Vec<(String, String)> {
 #[test]
 fn config_files_spell_out_and_comment_every_key() {
     let resolved = keys(&Config::default().to_toml_string());
-    for name in ["quick.toml", "synthetic-bench.toml", "synthetic-bench-hands.toml", "panoptic-body.toml", "panoptic-body-hands.toml"] {
+    for name in [
+        "quick.toml",
+        "synthetic-bench.toml",
+        "synthetic-bench-hands.toml",
+        "panoptic-body.toml",
+        "panoptic-body-hands.toml",
+    ] {
         let text = std::fs::read_to_string(configs_dir().join(name)).unwrap();
         let have = keys(&text);
         for k in &resolved {
@@ -61,7 +74,11 @@ fn config_files_spell_out_and_comment_every_key() {
         let lines: Vec<&str> = text.lines().collect();
         for (i, line) in lines.iter().enumerate() {
             if line.contains(" = ") && !line.starts_with('#') {
-                assert!(i > 0 && lines[i - 1].starts_with('#'), "configs/{name}:{}: `{line}` has no comment", i + 1);
+                assert!(
+                    i > 0 && lines[i - 1].starts_with('#'),
+                    "configs/{name}:{}: `{line}` has no comment",
+                    i + 1
+                );
             }
         }
         // The optional key is shown, commented out.
@@ -73,15 +90,30 @@ fn config_files_spell_out_and_comment_every_key() {
 fn the_adapt_config_leaves_the_network_to_the_checkpoint_and_spells_out_the_rest() {
     let text = std::fs::read_to_string(configs_dir().join("adapt.toml")).unwrap();
     let have = keys(&text);
-    let network: Vec<(String, String)> = mvlift::train::init::NETWORK_KEYS.iter().map(|k| k.rsplit_once('.').unwrap()).map(|(t, k)| (t.to_string(), k.to_string())).collect();
+    let network: Vec<(String, String)> = mvlift::train::init::NETWORK_KEYS
+        .iter()
+        .map(|k| k.rsplit_once('.').unwrap())
+        .map(|(t, k)| (t.to_string(), k.to_string()))
+        .collect();
     for k in &network {
-        assert!(!have.contains(k), "configs/adapt.toml sets `{}.{}`, which --init takes from the checkpoint", k.0, k.1);
+        assert!(
+            !have.contains(k),
+            "configs/adapt.toml sets `{}.{}`, which --init takes from the checkpoint",
+            k.0,
+            k.1
+        );
     }
-    for k in keys(&Config::default().to_toml_string()).iter().filter(|k| !network.contains(k) && k.0 != "data.synth") {
+    for k in keys(&Config::default().to_toml_string())
+        .iter()
+        .filter(|k| !network.contains(k) && k.0 != "data.synth")
+    {
         assert!(have.contains(k), "configs/adapt.toml lacks key `{}.{}`", k.0, k.1);
     }
     let cfg = load("adapt.toml");
-    assert_eq!((cfg.data.split.by, cfg.train.select_on), (mvlift::config::SplitBy::Time, mvlift::eval::reference::Reference::Triangulated));
+    assert_eq!(
+        (cfg.data.split.by, cfg.train.select_on),
+        (mvlift::config::SplitBy::Time, mvlift::eval::reference::Reference::Triangulated)
+    );
 }
 
 #[test]
@@ -91,9 +123,10 @@ fn quick_is_the_default() {
 
 #[test]
 fn panoptic_configs_have_the_papers_settings() {
-    for (name, skeleton) in
-        [("panoptic-body.toml", SkeletonKind::Body), ("panoptic-body-hands.toml", SkeletonKind::BodyHands)]
-    {
+    for (name, skeleton) in [
+        ("panoptic-body.toml", SkeletonKind::Body),
+        ("panoptic-body-hands.toml", SkeletonKind::BodyHands),
+    ] {
         let c = load(name);
         assert_eq!(c.data.source, Source::Panoptic, "{name}");
         assert_eq!(c.data.skeleton, skeleton, "{name}");
@@ -155,7 +188,10 @@ fn unknown_key_in_a_file_names_the_file() {
 #[test]
 fn missing_file_is_an_io_error_naming_it() {
     let err = Config::load("configs/no-such-config.toml").unwrap_err();
-    assert!(matches!(err, Error::Io { .. }) && err.to_string().contains("no-such-config.toml"), "{err}");
+    assert!(
+        matches!(err, Error::Io { .. }) && err.to_string().contains("no-such-config.toml"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -173,12 +209,18 @@ fn bad_values_are_rejected_naming_the_key() {
         ("[data]\nframes_per_batch = 0\n", "data.frames_per_batch"),
         ("[data]\nviews_per_frame = 40\n", "data.views_per_frame"),
         ("[data.split]\ntrain = 0.9\n", "data.split"),
-        ("[data.split]\ntrain_sequences = [\"a\"]\nval_sequences = [\"a\"]\n", "data.split.val_sequences"),
+        (
+            "[data.split]\ntrain_sequences = [\"a\"]\nval_sequences = [\"a\"]\n",
+            "data.split.val_sequences",
+        ),
         ("[data.split]\ntrain_sequences = [\"a\"]\n", "data.split.val_sequences"),
         ("[data.synth]\nmocap_fraction = 2.0\n", "data.synth.mocap_fraction"),
         ("[train]\nadapter = \"\"\n", "train.adapter"),
         ("[train]\ninit = \"\"\n", "train.init"),
-        ("[data.split]\nby = \"time\"\ntrain_sequences = [\"a\"]\nval_sequences = [\"b\"]\n", "data.split.by"),
+        (
+            "[data.split]\nby = \"time\"\ntrain_sequences = [\"a\"]\nval_sequences = [\"b\"]\n",
+            "data.split.by",
+        ),
     ];
     for (text, want) in cases {
         let (key, msg) = config_error(text);
@@ -196,19 +238,36 @@ fn wrong_types_and_variants_are_rejected() {
     assert_eq!(key, "model.hidden", "{msg}");
     let (key, msg) = config_error("[model]\ninput_norm = \"metres\"\n");
     assert_eq!(key, "model.input_norm");
-    assert!(msg.contains("pixels") && msg.contains("camera") && msg.contains("pose_scale"), "{msg}");
+    assert!(
+        msg.contains("pixels") && msg.contains("camera") && msg.contains("pose_scale"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn input_norm_defaults_to_camera_and_reads_each_convention() {
     assert_eq!(Config::default().model.input_norm, InputNorm::Camera);
     // A run's saved config from before the key existed trained on pixels and stays so.
-    assert_eq!(Config::from_saved_toml_str("[model]\nhidden = 16\n").unwrap().model.input_norm, InputNorm::Pixels);
-    assert_eq!(Config::from_toml_str("[model]\nhidden = 16\n").unwrap().model.input_norm, InputNorm::Camera);
-    for (text, want) in [("pixels", InputNorm::Pixels), ("camera", InputNorm::Camera), ("pose_scale", InputNorm::PoseScale)] {
+    assert_eq!(
+        Config::from_saved_toml_str("[model]\nhidden = 16\n").unwrap().model.input_norm,
+        InputNorm::Pixels
+    );
+    assert_eq!(
+        Config::from_toml_str("[model]\nhidden = 16\n").unwrap().model.input_norm,
+        InputNorm::Camera
+    );
+    for (text, want) in [
+        ("pixels", InputNorm::Pixels),
+        ("camera", InputNorm::Camera),
+        ("pose_scale", InputNorm::PoseScale),
+    ] {
         let c = Config::from_toml_str(&format!("[model]\ninput_norm = \"{text}\"\n")).unwrap();
         assert_eq!(c.model.input_norm, want);
-        assert_eq!(Config::from_toml_str(&c.to_toml_string()).unwrap(), c, "{text}: the resolved config reads back");
+        assert_eq!(
+            Config::from_toml_str(&c.to_toml_string()).unwrap(),
+            c,
+            "{text}: the resolved config reads back"
+        );
     }
 }
 
@@ -225,7 +284,10 @@ fn length_unit_parses_defaults_to_cm_and_to_mm_for_saved_older_configs() {
     assert_eq!(saved, new, "a saved config that names its unit keeps it");
     let cm = Config::from_toml_str("[loss]\nlength_unit = \"cm\"\n").unwrap();
     assert_eq!(cm.loss.length_unit, LengthUnit::Cm);
-    assert!(cm.to_toml_string().contains("length_unit = \"cm\""), "a run saves the unit it trained with");
+    assert!(
+        cm.to_toml_string().contains("length_unit = \"cm\""),
+        "a run saves the unit it trained with"
+    );
     assert_eq!(mvlift::train::settings::loss_at(&cm, 0).length_unit, LengthUnit::Cm);
     let (key, msg) = config_error("[loss]\nlength_unit = \"inch\"\n");
     assert_eq!(key, "loss.length_unit");
@@ -263,14 +325,29 @@ fn backend_threads_default_to_auto_on_every_core_and_the_flags_override_them() {
     assert_eq!((d.train.backend, d.train.threads), (BackendKind::Auto, 0));
     let none = train_args(&[]).unwrap();
     let cfg = load_config(None, None, &none.backend).unwrap();
-    assert_eq!((cfg.train.backend, cfg.train.threads, cfg.train.adapter), (BackendKind::Auto, 0, None));
+    assert_eq!(
+        (cfg.train.backend, cfg.train.threads, cfg.train.adapter),
+        (BackendKind::Auto, 0, None)
+    );
     let given = train_args(&["--backend", "cpu", "--threads", "3", "--adapter", "llvm"]).unwrap();
     let cfg = load_config(None, None, &given.backend).unwrap();
-    assert_eq!((cfg.train.backend, cfg.train.threads, cfg.train.adapter.as_deref()), (BackendKind::Cpu, 3, Some("llvm")));
-    assert_eq!(load_config(None, None, &train_args(&["--backend", "gpu"]).unwrap().backend).unwrap().train.backend, BackendKind::Gpu);
+    assert_eq!(
+        (cfg.train.backend, cfg.train.threads, cfg.train.adapter.as_deref()),
+        (BackendKind::Cpu, 3, Some("llvm"))
+    );
+    assert_eq!(
+        load_config(None, None, &train_args(&["--backend", "gpu"]).unwrap().backend)
+            .unwrap()
+            .train
+            .backend,
+        BackendKind::Gpu
+    );
     assert!(train_args(&["--backend", "tpu"]).is_err(), "an unknown backend is a parse error");
     assert!(train_args(&["--threads", "-1"]).is_err(), "a negative thread count is a parse error");
-    assert!(train_args(&["--resume", "runs/x", "--threads", "2"]).is_err(), "a resumed run keeps its settings");
+    assert!(
+        train_args(&["--resume", "runs/x", "--threads", "2"]).is_err(),
+        "a resumed run keeps its settings"
+    );
     // The config key, and the saved config of a run from before the key existed (no `threads`).
     let cfg = Config::from_toml_str("[train]\nbackend = \"cpu\"\nthreads = 2\n").unwrap();
     assert_eq!((cfg.train.backend, cfg.train.threads), (BackendKind::Cpu, 2));
@@ -280,7 +357,10 @@ fn backend_threads_default_to_auto_on_every_core_and_the_flags_override_them() {
 #[test]
 fn rigs_and_cross_rig_parse_and_bad_ones_are_named() {
     use mvlift::config::RigKind;
-    let c = Config::from_toml_str("[data]\ncross_rig = [\"studio4\", \"webcam\"]\n[data.synth]\nrig = \"random\"\n").unwrap();
+    let c = Config::from_toml_str(
+        "[data]\ncross_rig = [\"studio4\", \"webcam\"]\n[data.synth]\nrig = \"random\"\n",
+    )
+    .unwrap();
     assert_eq!(c.data.cross_rig, vec![RigKind::Studio4, RigKind::Webcam]);
     assert_eq!(c.data.synth.rig, RigKind::Random);
     assert_eq!(Config::default().data.synth.rig, RigKind::Dome);
@@ -288,35 +368,68 @@ fn rigs_and_cross_rig_parse_and_bad_ones_are_named() {
     let (key, msg) = config_error("[data]\ncross_rig = [\"studio4\", \"studio4\"]\n");
     assert_eq!(key, "data.cross_rig");
     assert!(msg.contains("studio4"), "{msg}");
-    assert!(Config::from_toml_str("[data.synth]\nrig = \"studio5\"\n").unwrap_err().to_string().contains("studio5"));
+    assert!(Config::from_toml_str("[data.synth]\nrig = \"studio5\"\n")
+        .unwrap_err()
+        .to_string()
+        .contains("studio5"));
 }
 
 #[test]
 fn view_norm_and_up_parse_and_saved_configs_without_them_turn_nothing() {
     use mvlift::config::{RigKind, UpSetting, ViewNorm};
     // A run's saved config from before the key existed turned no view and stays so.
-    assert_eq!(Config::from_saved_toml_str("[model]\nhidden = 16\n").unwrap().model.view_norm, ViewNorm::None);
+    assert_eq!(
+        Config::from_saved_toml_str("[model]\nhidden = 16\n").unwrap().model.view_norm,
+        ViewNorm::None
+    );
     // A new config without the key gets the default, look_at_root (docs/view_norm.md),
     // as do the shipped configs.
     assert_eq!(Config::default().model.view_norm, ViewNorm::LookAtRoot);
-    assert_eq!(Config::from_toml_str("[model]\nhidden = 16\n").unwrap().model.view_norm, ViewNorm::LookAtRoot);
-    for name in ["quick", "synthetic-bench", "synthetic-bench-hands", "panoptic-body", "panoptic-body-hands"] {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("configs/{name}.toml"));
+    assert_eq!(
+        Config::from_toml_str("[model]\nhidden = 16\n").unwrap().model.view_norm,
+        ViewNorm::LookAtRoot
+    );
+    for name in [
+        "quick",
+        "synthetic-bench",
+        "synthetic-bench-hands",
+        "panoptic-body",
+        "panoptic-body-hands",
+    ] {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("configs/{name}.toml"));
         assert_eq!(Config::load(&path).unwrap().model.view_norm, ViewNorm::LookAtRoot, "{name}");
     }
-    for (text, want) in [("none", ViewNorm::None), ("upright", ViewNorm::Upright), ("look_at_root", ViewNorm::LookAtRoot)] {
+    for (text, want) in [
+        ("none", ViewNorm::None),
+        ("upright", ViewNorm::Upright),
+        ("look_at_root", ViewNorm::LookAtRoot),
+    ] {
         let c = Config::from_toml_str(&format!("[model]\nview_norm = \"{text}\"\n")).unwrap();
         assert_eq!(c.model.view_norm, want);
-        assert_eq!(Config::from_toml_str(&c.to_toml_string()).unwrap(), c, "{text}: the resolved config reads back");
+        assert_eq!(
+            Config::from_toml_str(&c.to_toml_string()).unwrap(),
+            c,
+            "{text}: the resolved config reads back"
+        );
     }
     let (key, msg) = config_error("[model]\nview_norm = \"level\"\n");
     assert_eq!(key, "model.view_norm");
     assert!(msg.contains("upright") && msg.contains("look_at_root"), "{msg}");
     assert_eq!(Config::default().data.up, UpSetting::Auto);
-    for (text, want) in [("\"auto\"", UpSetting::Auto), ("\"-y\"", UpSetting::Given([0.0, -1.0, 0.0])), ("\"+z\"", UpSetting::Given([0.0, 0.0, 1.0])), ("[0.1, 0.0, 1.0]", UpSetting::Given([0.1, 0.0, 1.0]))] {
+    for (text, want) in [
+        ("\"auto\"", UpSetting::Auto),
+        ("\"-y\"", UpSetting::Given([0.0, -1.0, 0.0])),
+        ("\"+z\"", UpSetting::Given([0.0, 0.0, 1.0])),
+        ("[0.1, 0.0, 1.0]", UpSetting::Given([0.1, 0.0, 1.0])),
+    ] {
         let c = Config::from_toml_str(&format!("[data]\nup = {text}\n")).unwrap();
         assert_eq!(c.data.up, want, "{text}");
-        assert_eq!(Config::from_toml_str(&c.to_toml_string()).unwrap(), c, "{text}: the resolved config reads back");
+        assert_eq!(
+            Config::from_toml_str(&c.to_toml_string()).unwrap(),
+            c,
+            "{text}: the resolved config reads back"
+        );
     }
     let (key, msg) = config_error("[data]\nup = \"sideways\"\n");
     assert_eq!(key, "data.up");

@@ -22,7 +22,8 @@ type Changed = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>);
 
 /// Everything a step changes, after `STEPS` alternating weak and strong steps on `threads`.
 fn train(threads: usize) -> Changed {
-    let spec = MlpSpec { joints: 18, visibility_input: true, hidden: HIDDEN, blocks: 2, dropout: 0.3 };
+    let spec =
+        MlpSpec { joints: 18, visibility_input: true, hidden: HIDDEN, blocks: 2, dropout: 0.3 };
     let (batch, mu, sigma) = synthetic_batch(3, FRAMES, VIEWS, spec.joints, spec.visibility_input);
     let mut cpu = CpuBackend::with_threads(&spec, FRAMES * VIEWS, 11, threads).unwrap();
     cpu.set_output_stats(&mu, &sigma).unwrap();
@@ -30,7 +31,8 @@ fn train(threads: usize) -> Changed {
     let mut losses = Vec::new();
     for step in 0..STEPS {
         let supervision = if step % 2 == 0 { Supervision::Weak } else { Supervision::Strong };
-        cpu.train_step(&batch, &LossConfig { supervision, ..LossConfig::paper() }, &hp, 5, step).unwrap();
+        cpu.train_step(&batch, &LossConfig { supervision, ..LossConfig::paper() }, &hp, 5, step)
+            .unwrap();
         let t = cpu.last_losses().unwrap();
         losses.extend([t.l_m, t.l_r, t.l, t.l_s]);
     }
@@ -43,7 +45,13 @@ fn assert_bits_equal(what: &str, one: &[f32], two: &[f32]) {
     assert_eq!(one.len(), two.len(), "{what}: lengths differ");
     let differing = one.iter().zip(two).filter(|(a, b)| a.to_bits() != b.to_bits()).count();
     let first = one.iter().zip(two).position(|(a, b)| a.to_bits() != b.to_bits());
-    assert_eq!(differing, 0, "{what}: {differing} of {} values differ between 1 and 2 threads, first at {first:?}: {:?}", one.len(), first.map(|i| (one[i], two[i])));
+    assert_eq!(
+        differing,
+        0,
+        "{what}: {differing} of {} values differ between 1 and 2 threads, first at {first:?}: {:?}",
+        one.len(),
+        first.map(|i| (one[i], two[i]))
+    );
 }
 
 #[test]
@@ -66,6 +74,11 @@ fn one_and_two_threads_train_the_same_parameters_bit_for_bit() {
     assert_bits_equal("batch-norm running statistics", &one.3, &two.3);
     assert_bits_equal("loss terms", &one.4, &two.4);
     // And training moved them: equal because both trained, not because neither did.
-    let init = MlpSpec { joints: 18, visibility_input: true, hidden: HIDDEN, blocks: 2, dropout: 0.3 }.init_params(11);
-    assert!(one.0.iter().zip(&init).filter(|(a, b)| a != b).count() > one.0.len() / 2, "the steps changed most parameters");
+    let init =
+        MlpSpec { joints: 18, visibility_input: true, hidden: HIDDEN, blocks: 2, dropout: 0.3 }
+            .init_params(11);
+    assert!(
+        one.0.iter().zip(&init).filter(|(a, b)| a != b).count() > one.0.len() / 2,
+        "the steps changed most parameters"
+    );
 }

@@ -28,7 +28,8 @@ fn edit(path: &Path, f: impl FnOnce(String) -> String) {
 }
 
 fn load_err(seq: &Path) -> String {
-    let e = load_sequence(seq, &LoadOptions::default()).expect_err("bad input must fail").to_string();
+    let e =
+        load_sequence(seq, &LoadOptions::default()).expect_err("bad input must fail").to_string();
     eprintln!("{e}");
     let _ = fs::remove_dir_all(seq.parent().unwrap());
     e
@@ -40,9 +41,16 @@ const BODY2: &str = "hdPose3d_stage1_coco19/body3DScene_00000002.json";
 #[test]
 fn malformed_json_names_file_and_field() {
     let seq = scratch("malformed");
-    edit(&seq.join(KP1), |t| t.replacen("\"pose_keypoints_2d\": [", "\"pose_keypoints_2d\": [,", 1));
+    edit(&seq.join(KP1), |t| {
+        t.replacen("\"pose_keypoints_2d\": [", "\"pose_keypoints_2d\": [,", 1)
+    });
     let e = load_err(&seq);
-    assert!(e.contains("fx_seq_000000000001_keypoints.json") && e.contains("`pose_keypoints_2d`") && e.contains("malformed JSON"), "{e}");
+    assert!(
+        e.contains("fx_seq_000000000001_keypoints.json")
+            && e.contains("`pose_keypoints_2d`")
+            && e.contains("malformed JSON"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -58,7 +66,10 @@ fn camera_without_detections_folder() {
     let seq = scratch("nofolder");
     fs::remove_dir_all(seq.join("openpose/hd_00_02")).unwrap();
     let e = load_err(&seq);
-    assert!(e.contains("hd_00_02") && e.contains("00_02") && e.contains("no detections folder"), "{e}");
+    assert!(
+        e.contains("hd_00_02") && e.contains("00_02") && e.contains("no detections folder"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -67,15 +78,23 @@ fn nan_in_3d_names_the_field() {
     // Python's json.dump writes NaN literally; it is not JSON
     edit(&seq.join(BODY2), |t| t.replacen("0.9", "NaN", 1));
     let e = load_err(&seq);
-    assert!(e.contains("body3DScene_00000002.json") && e.contains("`joints19`") && e.contains("NaN"), "{e}");
+    assert!(
+        e.contains("body3DScene_00000002.json") && e.contains("`joints19`") && e.contains("NaN"),
+        "{e}"
+    );
 }
 
 #[test]
 fn infinite_2d_value_is_an_error() {
     let seq = scratch("inf2d");
-    edit(&seq.join(KP1), |t| t.replacen("\"pose_keypoints_2d\": [", "\"pose_keypoints_2d\": [1e999, ", 1));
+    edit(&seq.join(KP1), |t| {
+        t.replacen("\"pose_keypoints_2d\": [", "\"pose_keypoints_2d\": [1e999, ", 1)
+    });
     let e = load_err(&seq);
-    assert!(e.contains("fx_seq_000000000001_keypoints.json") && e.contains("pose_keypoints_2d"), "{e}");
+    assert!(
+        e.contains("fx_seq_000000000001_keypoints.json") && e.contains("pose_keypoints_2d"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -83,26 +102,40 @@ fn joints19_of_the_wrong_length() {
     let seq = scratch("len19");
     edit(&seq.join(BODY2), |t| t.replacen("\"joints19\": [", "\"joints19\": [1.0, ", 1));
     let e = load_err(&seq);
-    assert!(e.contains("body3DScene_00000002.json") && e.contains("bodies[0].joints19") && e.contains("77") && e.contains("76"), "{e}");
+    assert!(
+        e.contains("body3DScene_00000002.json")
+            && e.contains("bodies[0].joints19")
+            && e.contains("77")
+            && e.contains("76"),
+        "{e}"
+    );
 }
 
 #[test]
 fn singular_k_names_the_camera() {
     let seq = scratch("singular");
     let path = seq.join("calibration_fx_seq.json");
-    let mut calib: serde_json::Value = serde_json::from_str(&fs::read_to_string(&path).unwrap()).unwrap();
+    let mut calib: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&path).unwrap()).unwrap();
     // cameras[0] is the VGA camera; break HD camera 00_01 = cameras[2]
-    calib["cameras"][2]["K"] = serde_json::json!([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]);
+    calib["cameras"][2]["K"] =
+        serde_json::json!([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]);
     fs::write(&path, calib.to_string()).unwrap();
     let e = load_err(&seq);
-    assert!(e.contains("calibration_fx_seq.json") && e.contains("cameras[2].K") && e.contains("invertible"), "{e}");
+    assert!(
+        e.contains("calibration_fx_seq.json")
+            && e.contains("cameras[2].K")
+            && e.contains("invertible"),
+        "{e}"
+    );
 }
 
 #[test]
 fn non_rotation_r_names_the_camera() {
     let seq = scratch("badr");
     let path = seq.join("calibration_fx_seq.json");
-    let mut calib: serde_json::Value = serde_json::from_str(&fs::read_to_string(&path).unwrap()).unwrap();
+    let mut calib: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&path).unwrap()).unwrap();
     calib["cameras"][3]["R"][0][0] = serde_json::json!(3.0);
     fs::write(&path, calib.to_string()).unwrap();
     let e = load_err(&seq);
@@ -132,7 +165,8 @@ fn unknown_camera_name_is_an_error() {
     let e = load_sequence(&fixture(), &opts).unwrap_err().to_string();
     assert!(e.contains("00_09"), "{e}");
     // a valid subset loads with just those cameras
-    let opts = LoadOptions { cameras: "00_00,00_01,00_02".parse().unwrap(), ..LoadOptions::default() };
+    let opts =
+        LoadOptions { cameras: "00_00,00_01,00_02".parse().unwrap(), ..LoadOptions::default() };
     let (s, _) = load_sequence(&fixture(), &opts).unwrap();
     assert_eq!(s.cameras.len(), 3);
 }

@@ -4,8 +4,8 @@
 use glam::{Mat3, Vec2, Vec3};
 use mvlift::camera::Camera;
 use mvlift::data::batching::batcher::Batcher;
-use mvlift::data::frame::{Dataset, FrameRef, MultiViewFrame, Pose3d, Sequence, View};
 use mvlift::data::batching::normalize::{InputNorm, Normalizer};
+use mvlift::data::frame::{Dataset, FrameRef, MultiViewFrame, Pose3d, Sequence, View};
 use mvlift::skeleton::SkeletonKind;
 use mvlift::triangulate::{triangulate_dataset, TriangulateOptions};
 
@@ -23,7 +23,14 @@ fn ring(n: usize) -> Vec<Camera> {
             let r = Mat3::from_cols(x, y, z).transpose();
             let k = [[1500.0, 0.5, 960.0], [0.0, 1490.0, 540.0], [0.0, 0.0, 1.0]];
             let rr = [r.row(0).to_array(), r.row(1).to_array(), r.row(2).to_array()];
-            Camera::from_rows(format!("00_{i:02}"), k, rr, (-(r * c)).to_array(), [0.0; 5], [1920, 1080])
+            Camera::from_rows(
+                format!("00_{i:02}"),
+                k,
+                rr,
+                (-(r * c)).to_array(),
+                [0.0; 5],
+                [1920, 1080],
+            )
         })
         .collect()
 }
@@ -33,7 +40,11 @@ fn pose(i: usize) -> Vec<Vec3> {
     (0..J)
         .map(|j| {
             let s = (i * 31 + j * 17) as f32;
-            Vec3::new(30.0 * (j as f32 - 9.0) + 10.0 * s.sin(), -1500.0 + 60.0 * j as f32, 20.0 * s.cos() + i as f32)
+            Vec3::new(
+                30.0 * (j as f32 - 9.0) + 10.0 * s.sin(),
+                -1500.0 + 60.0 * j as f32,
+                20.0 * s.cos() + i as f32,
+            )
         })
         .collect()
 }
@@ -47,13 +58,28 @@ fn dataset(views: &[usize], cams: usize, truth: bool) -> Dataset {
         .map(|(f, &nv)| {
             let x = pose(f);
             let views = (0..nv)
-                .map(|c| View { camera: c, joints: x.iter().map(|&p| cameras[c].project_pinhole(p).unwrap()).collect(), vis: vec![0.8; J] })
+                .map(|c| View {
+                    camera: c,
+                    joints: x.iter().map(|&p| cameras[c].project_pinhole(p).unwrap()).collect(),
+                    vis: vec![0.8; J],
+                })
                 .collect();
             let t = truth.then(|| Pose3d { joints: x.clone(), weight: vec![1.0; J] });
-            MultiViewFrame { frame: f as u32, person: 0, views, truth: t, truth_id: None, triangulated: None }
+            MultiViewFrame {
+                frame: f as u32,
+                person: 0,
+                views,
+                truth: t,
+                truth_id: None,
+                triangulated: None,
+            }
         })
         .collect();
-    let mut d = Dataset { skeleton: SkeletonKind::Body, markers: false, sequences: vec![Sequence { name: "s".into(), cameras, frames }] };
+    let mut d = Dataset {
+        skeleton: SkeletonKind::Body,
+        markers: false,
+        sequences: vec![Sequence { name: "s".into(), cameras, frames }],
+    };
     triangulate_dataset(&mut d, &TriangulateOptions::default());
     d
 }
@@ -85,16 +111,23 @@ fn statistics_match_a_hand_computation() {
     let frame = MultiViewFrame {
         frame: 0,
         person: 0,
-        views: vec![View { camera: 0, joints: j0, vis: vis.clone() }, View { camera: 1, joints: j1, vis }],
+        views: vec![
+            View { camera: 0, joints: j0, vis: vis.clone() },
+            View { camera: 1, joints: j1, vis },
+        ],
         truth: None,
         truth_id: None,
         triangulated: Some(tri),
     };
-    let d = Dataset { skeleton: SkeletonKind::Body, markers: false, sequences: vec![Sequence { name: "h".into(), cameras: cams, frames: vec![frame] }] };
+    let d = Dataset {
+        skeleton: SkeletonKind::Body,
+        markers: false,
+        sequences: vec![Sequence { name: "h".into(), cameras: cams, frames: vec![frame] }],
+    };
     let n = Normalizer::fit(&d, &d.all_frames(), InputNorm::Pixels).unwrap();
     assert_eq!((n.mu_2d[0], n.mu_2d[1]), (20.0, -20.0));
     assert_eq!((n.sigma_2d[0], n.sigma_2d[1]), (10.0, 1.0)); // y never varies: guarded to 1
-    // camera a sees (0, -200, 50), camera b (rot90) sees (50, -200, 0)
+                                                             // camera a sees (0, -200, 50), camera b (rot90) sees (50, -200, 0)
     assert_eq!(&n.mu_3d[0..3], &[25.0, -200.0, 25.0]);
     assert_eq!(&n.sigma_3d[0..3], &[25.0, 1.0, 25.0]);
     assert_eq!(&n.mu_3d[3..6], &[0.0; 3]);
@@ -123,7 +156,10 @@ fn input_and_output_transforms() {
     vis[1] = 0.0;
     n.to_input(&v.joints, &vis, &k, false, &mut x[..2 * J]).unwrap();
     assert!(x[..2 * J].iter().all(|&e| e == 0.0), "no root, no input");
-    assert!(n.to_input(&v.joints, &vis, &k, true, &mut x[..2 * J]).is_err(), "wrong width is an error");
+    assert!(
+        n.to_input(&v.joints, &vis, &k, true, &mut x[..2 * J]).is_err(),
+        "wrong width is an error"
+    );
 
     // whatever the network says, the root comes out exactly 0; other joints round-trip
     let xn: Vec<f32> = (0..3 * J).map(|i| (i as f32 * 0.37).sin() * 3.0).collect();
@@ -152,8 +188,12 @@ fn epochs_are_seeded_shuffles_with_a_partial_last_batch() {
     assert_eq!(ids, [0, 1, 2, 4, 5, 6, 7]);
     // same epoch, same batches; another epoch, another order
     let again: Vec<_> = b.epoch(0).collect();
-    assert_eq!(e0.iter().map(|x| (&x.frame_ids, &x.input)).collect::<Vec<_>>(), again.iter().map(|x| (&x.frame_ids, &x.input)).collect::<Vec<_>>());
-    let orders: Vec<Vec<usize>> = (1..6).map(|e| b.epoch(e).flat_map(|x| x.frame_ids).collect()).collect();
+    assert_eq!(
+        e0.iter().map(|x| (&x.frame_ids, &x.input)).collect::<Vec<_>>(),
+        again.iter().map(|x| (&x.frame_ids, &x.input)).collect::<Vec<_>>()
+    );
+    let orders: Vec<Vec<usize>> =
+        (1..6).map(|e| b.epoch(e).flat_map(|x| x.frame_ids).collect()).collect();
     let first: Vec<usize> = e0.iter().flat_map(|x| x.frame_ids.clone()).collect();
     assert!(orders.iter().any(|o| *o != first), "epochs must reshuffle");
 }
@@ -181,13 +221,22 @@ fn batch_fields_are_consistent() {
             let w = &batch.vis[n_ * J..(n_ + 1) * J];
             if batch.view_mask[n_] == 0.0 {
                 // padding: nothing weighs, finite identity camera, no input
-                assert!(w.iter().all(|&x| x == 0.0) && batch.target_w[n_ * J..(n_ + 1) * J].iter().all(|&x| x == 0.0));
-                assert_eq!(&batch.rot[9 * n_..9 * n_ + 9], &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+                assert!(
+                    w.iter().all(|&x| x == 0.0)
+                        && batch.target_w[n_ * J..(n_ + 1) * J].iter().all(|&x| x == 0.0)
+                );
+                assert_eq!(
+                    &batch.rot[9 * n_..9 * n_ + 9],
+                    &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+                );
                 assert!(batch.input[n_ * 3 * J..(n_ + 1) * 3 * J].iter().all(|&x| x == 0.0));
                 continue;
             }
             // which camera is it? match R
-            let cam = cams.iter().find(|c| c.r_rows().as_slice() == &batch.rot[9 * n_..9 * n_ + 9]).unwrap();
+            let cam = cams
+                .iter()
+                .find(|c| c.r_rows().as_slice() == &batch.rot[9 * n_..9 * n_ + 9])
+                .unwrap();
             assert_eq!(&batch.intr[9 * n_..9 * n_ + 9], &cam.k_rows());
             for k in 0..J {
                 // the target weighs what the triangulation trusts it (its confidence, 0 when

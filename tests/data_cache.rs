@@ -73,7 +73,10 @@ fn damaged_cache_is_rebuilt() {
     let bytes = fs::read(&path).unwrap();
     fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
     let (d2, _, s2) = load_cached(&data, &opts, None, &cache).unwrap();
-    assert!(matches!(s2, CacheStatus::Rebuilt { .. }), "a truncated cache must not be trusted: {s2:?}");
+    assert!(
+        matches!(s2, CacheStatus::Rebuilt { .. }),
+        "a truncated cache must not be trusted: {s2:?}"
+    );
     assert_eq!(d1, d2);
     assert!(matches!(load_cached(&data, &opts, None, &cache).unwrap().2, CacheStatus::Hit(_)));
     let _ = fs::remove_dir_all(data.parent().unwrap());
@@ -94,7 +97,12 @@ fn flipped_bytes_in_a_cache_are_caught_and_the_rebuild_says_so() {
     fs::write(&path, &bytes).unwrap();
     let (d2, _, s2) = load_cached(&data, &opts, None, &cache).unwrap();
     let note = s2.damage_note().unwrap_or_else(|| panic!("a flipped byte must be caught: {s2:?}"));
-    assert!(note.contains(&path.display().to_string()) && note.contains("rebuilt") && note.contains("SHA-256"), "{note}");
+    assert!(
+        note.contains(&path.display().to_string())
+            && note.contains("rebuilt")
+            && note.contains("SHA-256"),
+        "{note}"
+    );
     assert_eq!(d1, d2, "the rebuilt dataset is the source's");
     assert!(matches!(load_cached(&data, &opts, None, &cache).unwrap().2, CacheStatus::Hit(_)));
     let _ = fs::remove_dir_all(data.parent().unwrap());

@@ -2,9 +2,9 @@
 //! `tests/fixtures/make_fixtures.py` for what each frame exercises).
 
 use glam::Vec3;
+use mvlift::data::formats::panoptic::truth3d::read_bodies;
 use mvlift::loader::panoptic::load_dataset;
 use mvlift::loader::panoptic::load_sequence;
-use mvlift::data::formats::panoptic::truth3d::read_bodies;
 use mvlift::loader::LoadOptions;
 use mvlift::skeleton::{SkeletonKind, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
 use mvlift::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions};
@@ -33,7 +33,11 @@ fn loads_frames_matched_by_number() {
     assert_eq!(seq.frames[2].views.iter().map(|v| v.camera).collect::<Vec<_>>(), [0, 1, 2]);
     assert_eq!(seq.frames[0].views.len(), 4);
     // frame 1 has no 3D file
-    assert!(seq.frames[0].truth.is_some() && seq.frames[1].truth.is_none() && seq.frames[2].truth.is_some());
+    assert!(
+        seq.frames[0].truth.is_some()
+            && seq.frames[1].truth.is_none()
+            && seq.frames[2].truth.is_some()
+    );
     assert_eq!(rep.truth_missing, 1);
     assert_eq!(rep.multi_person_frames, 1);
     // detections matched to no one: the other person of frame 0 in 00_02, and frame 3's lone view
@@ -47,7 +51,11 @@ fn centimetres_become_millimetres() {
     let (seq, _) = load_sequence(&fixture(), &opts(SkeletonKind::Body)).unwrap();
     let truth = seq.frames[2].truth.as_ref().unwrap();
     // Neck of frame 2 is (0 + 0.5 * 2, -150, 0) cm in the fixture
-    assert!((truth.joints[1] - Vec3::new(10.0, -1500.0, 0.0)).length() < 1e-3, "{}", truth.joints[1]);
+    assert!(
+        (truth.joints[1] - Vec3::new(10.0, -1500.0, 0.0)).length() < 1e-3,
+        "{}",
+        truth.joints[1]
+    );
     // rEar (COCO-18 16) has confidence -1 in frame 2: missing
     assert_eq!(truth.weight[16], 0.0);
     assert_eq!(truth.weight.iter().filter(|&&w| w > 0.0).count(), 17);
@@ -72,7 +80,13 @@ fn detections_are_undistorted_and_the_subject_chosen() {
                 // pinhole projection of the truth = undistorted detection; the fixture rounds
                 // distorted pixels to 1e-4 px, f32 undistortion adds ~1e-3 px
                 let p = cam.project_pinhole(truth.joints[j]).unwrap();
-                assert!((p - v.joints[j]).length() < 5e-3, "frame {} cam {} joint {j}: {p} vs {}", f.frame, cam.name, v.joints[j]);
+                assert!(
+                    (p - v.joints[j]).length() < 5e-3,
+                    "frame {} cam {} joint {j}: {p} vs {}",
+                    f.frame,
+                    cam.name,
+                    v.joints[j]
+                );
             }
         }
     }
@@ -106,7 +120,8 @@ fn body25_and_missing_joints_and_hands() {
 
 #[test]
 fn fixture_triangulates_to_the_truth() {
-    let (mut data, _) = load_dataset(fixture().parent().unwrap(), &opts(SkeletonKind::BodyHands)).unwrap();
+    let (mut data, _) =
+        load_dataset(fixture().parent().unwrap(), &opts(SkeletonKind::BodyHands)).unwrap();
     assert_eq!(data.sequences.len(), 1);
     triangulate_dataset(&mut data, &TriangulateOptions::default());
     let err = error_vs_truth(&data).unwrap();
@@ -120,7 +135,8 @@ fn fixture_triangulates_to_the_truth() {
 
 #[test]
 fn reads_every_body_of_a_3d_file() {
-    let b = read_bodies(&fixture().join("hdPose3d_stage1_coco19/body3DScene_00000000.json")).unwrap();
+    let b =
+        read_bodies(&fixture().join("hdPose3d_stage1_coco19/body3DScene_00000000.json")).unwrap();
     assert_eq!(b.len(), 2);
     assert_eq!(b[0].id, Some(7));
     assert_eq!(b[1].id, Some(3));

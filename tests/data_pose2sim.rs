@@ -5,11 +5,11 @@
 mod common;
 
 use common::copy_dir;
-use mvlift::loader::cache::{load_cached, CacheStatus};
-use mvlift::data::frame::Dataset;
 use mvlift::data::formats::layout::{detect, RootLayout};
-use mvlift::loader::load_dataset;
 use mvlift::data::formats::DataFormat;
+use mvlift::data::frame::Dataset;
+use mvlift::loader::cache::{load_cached, CacheStatus};
+use mvlift::loader::load_dataset;
 use mvlift::loader::LoadOptions;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -49,7 +49,10 @@ fn assert_same_as_panoptic(data: &Dataset, seq: usize) {
     let (a, b) = (&data.sequences[seq], &want.sequences[0]);
     assert_eq!(a.cameras.len(), b.cameras.len());
     for (ca, cb) in a.cameras.iter().zip(&b.cameras) {
-        assert_eq!((&ca.name, ca.k, ca.dist, ca.resolution), (&cb.name, cb.k, cb.dist, cb.resolution));
+        assert_eq!(
+            (&ca.name, ca.k, ca.dist, ca.resolution),
+            (&cb.name, cb.k, cb.dist, cb.resolution)
+        );
         // the rotation vectors are printed with 17 digits: R agrees to f32 rounding
         assert!(ca.r.abs_diff_eq(cb.r, 1e-6), "{}: R {:?} vs {:?}", ca.name, ca.r, cb.r);
         // t ~ 3000 mm: f32 spacing there is 2.4e-4 mm
@@ -62,7 +65,12 @@ fn assert_same_as_panoptic(data: &Dataset, seq: usize) {
         assert_eq!(fa.views.len(), fb.views.len(), "frame {}", fa.frame);
         for (va, vb) in fa.views.iter().zip(&fb.views) {
             // same files, same K and distortion: the undistorted pixels are bit-identical
-            assert_eq!((va.camera, &va.joints, &va.vis), (vb.camera, &vb.joints, &vb.vis), "frame {}", fa.frame);
+            assert_eq!(
+                (va.camera, &va.joints, &va.vis),
+                (vb.camera, &vb.joints, &vb.vis),
+                "frame {}",
+                fa.frame
+            );
         }
         assert!(fa.truth.is_none());
     }
@@ -71,14 +79,25 @@ fn assert_same_as_panoptic(data: &Dataset, seq: usize) {
 #[test]
 fn project_loads_the_same_frames_as_the_panoptic_layout_of_the_same_data() {
     assert_eq!(detect(&project(), DataFormat::Auto).unwrap(), RootLayout::Pose2sim);
-    assert_eq!(detect(&fixtures().join("panoptic/fx_seq"), DataFormat::Auto).unwrap(), RootLayout::Panoptic);
+    assert_eq!(
+        detect(&fixtures().join("panoptic/fx_seq"), DataFormat::Auto).unwrap(),
+        RootLayout::Panoptic
+    );
     let (data, report) = load_dataset(&project(), &LoadOptions::default()).unwrap();
     assert_eq!(data.sequences.len(), 1);
     assert_eq!(data.sequences[0].name, "fx_project");
     assert_same_as_panoptic(&data, 0);
     let text = report.to_string();
     assert!(text.contains("layout: pose2sim project"), "{text}");
-    assert_eq!(report.pairing, ["cam01_json -> [cam_01] 00_00", "cam02_json -> [cam_02] 00_01", "cam03_json -> [cam_03] 00_02", "cam04_json -> [cam_04] 00_03"]);
+    assert_eq!(
+        report.pairing,
+        [
+            "cam01_json -> [cam_01] 00_00",
+            "cam02_json -> [cam_02] 00_01",
+            "cam03_json -> [cam_03] 00_02",
+            "cam04_json -> [cam_04] 00_03"
+        ]
+    );
     assert!(text.contains("cam03_json -> [cam_03] 00_02"), "the pairing is printed: {text}");
 }
 
@@ -86,7 +105,8 @@ fn project_loads_the_same_frames_as_the_panoptic_layout_of_the_same_data() {
 fn format_override_is_obeyed() {
     let e = detect(&project(), DataFormat::Panoptic).unwrap_err().to_string();
     assert!(e.contains("calibration_<seq>.json"), "{e}");
-    let e = detect(&fixtures().join("panoptic/fx_seq"), DataFormat::Pose2sim).unwrap_err().to_string();
+    let e =
+        detect(&fixtures().join("panoptic/fx_seq"), DataFormat::Pose2sim).unwrap_err().to_string();
     assert!(e.contains("not a pose2sim project"), "{e}");
     // (tests/fixtures itself is a batch now: pose2sim finds trials at any depth)
     let e = detect(&fixtures().join("../golden"), DataFormat::Auto).unwrap_err().to_string();
@@ -105,7 +125,11 @@ fn batch_trials_share_the_parent_calibration_and_are_sequences() {
     assert_eq!(names, ["Trial_1", "Trial_2"]);
     assert_same_as_panoptic(&data, 0);
     assert_same_as_panoptic(&data, 1);
-    assert!(report.layout.contains("pose2sim batch") && report.layout.contains("2 trials"), "{}", report.layout);
+    assert!(
+        report.layout.contains("pose2sim batch") && report.layout.contains("2 trials"),
+        "{}",
+        report.layout
+    );
 }
 
 #[test]
@@ -133,7 +157,13 @@ fn bad_layouts_name_the_file_and_the_problem() {
     let dir = project_copy("count");
     fs::remove_dir_all(dir.join("pose/cam04_json")).unwrap();
     let e = load_err(&dir);
-    assert!(e.contains("pose") && e.contains("3 camera folders") && e.contains("4 camera tables") && e.contains("Calib_board.toml"), "{e}");
+    assert!(
+        e.contains("pose")
+            && e.contains("3 camera folders")
+            && e.contains("4 camera tables")
+            && e.contains("Calib_board.toml"),
+        "{e}"
+    );
 
     let dir = project_copy("frame-name");
     fs::write(dir.join("pose/cam01_json/camera.json"), "{\"people\": []}").unwrap();
@@ -141,14 +171,21 @@ fn bad_layouts_name_the_file_and_the_problem() {
     assert!(e.contains("camera.json") && e.contains("no frame number"), "{e}");
 
     let dir = project_copy("two-frames");
-    fs::copy(dir.join("pose/cam01_json/cam01.0001.json"), dir.join("pose/cam01_json/cam01_1.json")).unwrap();
+    fs::copy(dir.join("pose/cam01_json/cam01.0001.json"), dir.join("pose/cam01_json/cam01_1.json"))
+        .unwrap();
     let e = load_err(&dir);
     assert!(e.contains("two files for frame 1"), "{e}");
 
     let dir = project_copy("two-calibs");
-    fs::copy(dir.join("calibration/Calib_board.toml"), dir.join("calibration/Calib_scene.toml")).unwrap();
+    fs::copy(dir.join("calibration/Calib_board.toml"), dir.join("calibration/Calib_scene.toml"))
+        .unwrap();
     let e = load_err(&dir);
-    assert!(e.contains("calibration") && e.contains("2 calibration files") && e.contains("Calib_scene.toml"), "{e}");
+    assert!(
+        e.contains("calibration")
+            && e.contains("2 calibration files")
+            && e.contains("Calib_scene.toml"),
+        "{e}"
+    );
 
     let dir = project_copy("no-calib");
     fs::remove_file(dir.join("calibration/Calib_board.toml")).unwrap();
@@ -165,7 +202,8 @@ fn bad_layouts_name_the_file_and_the_problem() {
 
 /// `people[0].pose_keypoints_2d` of a file rewritten with `n` keypoints, all at (500, 500, 0.9).
 fn rewrite_body(path: &Path, n: usize) {
-    let mut doc: serde_json::Value = serde_json::from_str(&fs::read_to_string(path).unwrap()).unwrap();
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(path).unwrap()).unwrap();
     let body: Vec<f64> = (0..n).flat_map(|_| [500.0, 500.0, 0.9]).collect();
     doc["people"][0]["pose_keypoints_2d"] = serde_json::json!(body);
     fs::write(path, doc.to_string()).unwrap();
@@ -176,15 +214,29 @@ fn keypoint_sets_must_agree_and_25_must_be_said() {
     let dir = project_copy("mixed");
     rewrite_body(&dir.join("pose/cam03_json/cam03.0001.json"), 26);
     let e = load_err(&dir);
-    assert!(e.contains("cam03.0001.json") && e.contains("HALPE-26") && e.contains("COCO-18") && e.contains("one keypoint set per sequence"), "{e}");
+    assert!(
+        e.contains("cam03.0001.json")
+            && e.contains("HALPE-26")
+            && e.contains("COCO-18")
+            && e.contains("one keypoint set per sequence"),
+        "{e}"
+    );
 
     let dir = project_copy("twenty-five");
     let file = dir.join("pose/cam01_json/cam01.0000.json");
     rewrite_body(&file, 25);
     let e = load_err(&dir);
-    assert!(e.contains("cam01.0000.json") && e.contains("BODY_25 or BODY_25B") && e.contains("--keypoints"), "{e}");
+    assert!(
+        e.contains("cam01.0000.json")
+            && e.contains("BODY_25 or BODY_25B")
+            && e.contains("--keypoints"),
+        "{e}"
+    );
     // said, it is read as that set; COCO-18 files then do not fit it
-    let opts = LoadOptions { keypoints: Some(mvlift::keypoint_sets::KeypointSet::Body25b), ..LoadOptions::default() };
+    let opts = LoadOptions {
+        keypoints: Some(mvlift::keypoint_sets::KeypointSet::Body25b),
+        ..LoadOptions::default()
+    };
     let e = load_dataset(&dir, &opts).unwrap_err().to_string();
     assert!(e.contains("keypoints = BODY_25B has 25"), "{e}");
 }
@@ -224,25 +276,41 @@ fn triangulate_writes_trc_per_sequence_from_a_project() {
     assert_eq!(lines[2], "30\t30\t3\t14\tm\t30\t0\t3");
     assert!(lines[3].starts_with("Frame#\tTime\tRHip\t\t\tRKnee\t\t\tRAnkle"), "{}", lines[3]);
     assert_eq!(lines.len(), 5 + 3);
-    assert!(lines[5].starts_with("1\t0.033333\t"), "Frame# from 1, time = frame / rate: {}", lines[5]);
+    assert!(
+        lines[5].starts_with("1\t0.033333\t"),
+        "Frame# from 1, time = frame / rate: {}",
+        lines[5]
+    );
     // the fixture's Neck (pose2sim's 7th COCO marker) is at world (0, -1500, 0) mm at frame 0
     // (Panoptic's -y up, cm in its generator): Y up gives (X, Y, Z) = (Y, Z, X) = (-1.5, 0, 0)
     // m, to triangulation accuracy
     let row: Vec<f64> = lines[5].split('\t').skip(2).map(|v| v.parse().unwrap()).collect();
     let neck = &row[18..21];
-    assert!((neck[0] + 1.5).abs() < 2e-3 && neck[1].abs() < 2e-3 && neck[2].abs() < 2e-3, "{neck:?}");
-    assert!(!out.join("fx_project/hdPose3d_stage1_coco19").exists(), "TRC replaces the body3DScene files");
+    assert!(
+        (neck[0] + 1.5).abs() < 2e-3 && neck[1].abs() < 2e-3 && neck[2].abs() < 2e-3,
+        "{neck:?}"
+    );
+    assert!(
+        !out.join("fx_project/hdPose3d_stage1_coco19").exists(),
+        "TRC replaces the body3DScene files"
+    );
 }
 
 #[test]
 fn cameras_are_selected_by_calibration_name_after_pairing() {
     use mvlift::data::formats::panoptic::calibration::CameraSelection;
-    let opts = LoadOptions { cameras: CameraSelection::Names(vec!["00_02".into(), "00_00".into()]), ..LoadOptions::default() };
+    let opts = LoadOptions {
+        cameras: CameraSelection::Names(vec!["00_02".into(), "00_00".into()]),
+        ..LoadOptions::default()
+    };
     let (data, report) = load_dataset(&project(), &opts).unwrap();
     let names: Vec<&str> = data.sequences[0].cameras.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(names, ["00_00", "00_02"], "table order, the pairing unchanged by the selection");
     assert_eq!(report.pairing, ["cam01_json -> [cam_01] 00_00", "cam03_json -> [cam_03] 00_02"]);
-    let opts = LoadOptions { cameras: CameraSelection::Names(vec!["00_00".into(), "cam09".into()]), ..LoadOptions::default() };
+    let opts = LoadOptions {
+        cameras: CameraSelection::Names(vec!["00_00".into(), "cam09".into()]),
+        ..LoadOptions::default()
+    };
     let e = load_dataset(&project(), &opts).unwrap_err().to_string();
     assert!(e.contains("Calib_board.toml") && e.contains("no camera named `cam09`"), "{e}");
 }

@@ -5,9 +5,9 @@ mod common;
 
 use common::ring::{person, pixels, ring, J};
 use glam::{Vec2, Vec3};
+use mvlift::associate::hypothesis::{assemble, choose_subject, SubjectOptions};
 use mvlift::camera::Camera;
 use mvlift::data::formats::openpose::PersonKeypoints;
-use mvlift::associate::hypothesis::{assemble, choose_subject, SubjectOptions};
 
 /// The detection of `body` in `cam`, with a deterministic pseudo-noise of about `noise` px.
 fn detect(cam: &Camera, body: &[Vec3], noise: f32, salt: usize) -> PersonKeypoints {
@@ -18,7 +18,8 @@ fn detect(cam: &Camera, body: &[Vec3], noise: f32, salt: usize) -> PersonKeypoin
 fn single_person_everywhere_is_taken_as_is() {
     let cams = ring(5);
     let s = person(100.0, -50.0);
-    let people: Vec<Vec<PersonKeypoints>> = cams.iter().enumerate().map(|(i, c)| vec![detect(c, &s, 5.0, i)]).collect();
+    let people: Vec<Vec<PersonKeypoints>> =
+        cams.iter().enumerate().map(|(i, c)| vec![detect(c, &s, 5.0, i)]).collect();
     let refs: Vec<&Camera> = cams.iter().collect();
     let ch = choose_subject(&refs, &people, &SubjectOptions::default()).unwrap();
     assert_eq!(ch.chosen, vec![Some(0); 5]);
@@ -37,7 +38,9 @@ fn a_lone_other_person_is_rejected_not_mixed() {
     let people: Vec<Vec<PersonKeypoints>> = cams
         .iter()
         .enumerate()
-        .map(|(i, c)| if i == 3 { vec![detect(c, &o, 5.0, i)] } else { vec![detect(c, &s, 5.0, i)] })
+        .map(
+            |(i, c)| if i == 3 { vec![detect(c, &o, 5.0, i)] } else { vec![detect(c, &s, 5.0, i)] },
+        )
         .collect();
     let refs: Vec<&Camera> = cams.iter().collect();
     let ch = choose_subject(&refs, &people, &SubjectOptions::default()).unwrap();
@@ -56,14 +59,23 @@ fn two_people_in_every_view_give_one_consistent_choice() {
         .enumerate()
         .map(|(i, c)| {
             let (da, db) = (detect(c, &a, 6.0, i), detect(c, &b, 6.0, i + 50));
-            if i % 2 == 0 { vec![da, db] } else { vec![db, da] }
+            if i % 2 == 0 {
+                vec![da, db]
+            } else {
+                vec![db, da]
+            }
         })
         .collect();
     let refs: Vec<&Camera> = cams.iter().collect();
     let ch = choose_subject(&refs, &people, &SubjectOptions::default()).unwrap();
     assert_eq!(ch.rejected, 0);
-    let chose_a: Vec<bool> = ch.chosen.iter().enumerate().map(|(i, q)| (q.unwrap() == 0) == (i % 2 == 0)).collect();
-    assert!(chose_a.iter().all(|&x| x) || chose_a.iter().all(|&x| !x), "mixed two people: {:?}", ch.chosen);
+    let chose_a: Vec<bool> =
+        ch.chosen.iter().enumerate().map(|(i, q)| (q.unwrap() == 0) == (i % 2 == 0)).collect();
+    assert!(
+        chose_a.iter().all(|&x| x) || chose_a.iter().all(|&x| !x),
+        "mixed two people: {:?}",
+        ch.chosen
+    );
 }
 
 #[test]
@@ -109,7 +121,8 @@ fn a_split_detection_is_merged_back_and_a_bystander_is_not() {
     // lower first; camera 4 also holds a bystander, whose joints must not be merged
     let cams = ring(5);
     let (s, o) = (person(0.0, 0.0), person(900.0, -600.0));
-    let mut people: Vec<Vec<PersonKeypoints>> = cams.iter().enumerate().map(|(i, c)| vec![detect(c, &s, 3.0, i)]).collect();
+    let mut people: Vec<Vec<PersonKeypoints>> =
+        cams.iter().enumerate().map(|(i, c)| vec![detect(c, &s, 3.0, i)]).collect();
     let whole = people[2].pop().unwrap();
     let part = |lo: usize, hi: usize| {
         let mut d = whole.clone();
@@ -147,7 +160,8 @@ fn associate_finds_everyone_in_any_order() {
         .iter()
         .enumerate()
         .map(|(i, c)| {
-            let mut order: Vec<usize> = (0..3).filter(|&k| !(k == 2 && (i == 1 || i == 5))).collect();
+            let mut order: Vec<usize> =
+                (0..3).filter(|&k| !(k == 2 && (i == 1 || i == 5))).collect();
             let n = order.len();
             order.rotate_left(i % n);
             labels.push(order.clone());
@@ -160,7 +174,8 @@ fn associate_finds_everyone_in_any_order() {
     assert_eq!(a.unassigned, 0);
     let mut seen = Vec::new();
     for p in &a.people {
-        let who: Vec<usize> = p.chosen.iter().enumerate().filter_map(|(c, q)| q.map(|q| labels[c][q])).collect();
+        let who: Vec<usize> =
+            p.chosen.iter().enumerate().filter_map(|(c, q)| q.map(|q| labels[c][q])).collect();
         assert!(who.iter().all(|&k| k == who[0]), "one association mixes people {who:?}");
         assert_eq!(who.len(), if who[0] == 2 { 6 } else { 8 });
         assert!((p.body[1].unwrap() - bodies[who[0]][1]).length() < 60.0);
@@ -178,7 +193,8 @@ fn a_view_labelled_left_for_right_is_taken_flipped() {
     // flipped back
     let cams = ring(6);
     let s = person(0.0, 0.0);
-    let mut people: Vec<Vec<PersonKeypoints>> = cams.iter().enumerate().map(|(i, c)| vec![detect(c, &s, 4.0, i)]).collect();
+    let mut people: Vec<Vec<PersonKeypoints>> =
+        cams.iter().enumerate().map(|(i, c)| vec![detect(c, &s, 4.0, i)]).collect();
     let right = people[3][0].clone();
     people[3][0] = flipped(&right);
     let refs: Vec<&Camera> = cams.iter().collect();

@@ -9,8 +9,11 @@ fn pose(j: usize, root: usize) -> Vec<[f64; 3]> {
     let mut p: Vec<[f64; 3]> = (0..j)
         .map(|k| {
             let k = k as f64;
-            let q: [f64; 3] =
-                [300.0 * (0.7 * k).sin() + 20.0 * k, -400.0 + 45.0 * k, 150.0 * (1.3 * k).cos() - 10.0 * k];
+            let q: [f64; 3] = [
+                300.0 * (0.7 * k).sin() + 20.0 * k,
+                -400.0 + 45.0 * k,
+                150.0 * (1.3 * k).cos() - 10.0 * k,
+            ];
             q.map(f64::round)
         })
         .collect();
@@ -48,7 +51,10 @@ fn identical_poses_have_zero_error_and_full_pck() {
     let mut ev = evaluator();
     ev.add("s", &flat(&truth), &flat(&truth), &[1.0; J]).unwrap();
     let m = ev.summary().overall;
-    assert!(m.mpjpe.unwrap() < 1e-9 && m.p_mpjpe.unwrap() < 1e-3 && m.n_mpjpe.unwrap() < 1e-9, "{m:?}");
+    assert!(
+        m.mpjpe.unwrap() < 1e-9 && m.p_mpjpe.unwrap() < 1e-3 && m.n_mpjpe.unwrap() < 1e-9,
+        "{m:?}"
+    );
     assert_eq!((m.pck150, m.auc), (Some(1.0), Some(1.0)));
     assert_eq!(m.joint_weight, 17.0, "root excluded");
 }
@@ -91,14 +97,16 @@ fn scaled_copy_has_zero_n_mpjpe_and_known_mpjpe() {
     assert!(m.n_mpjpe.unwrap() < 1e-3, "N-MPJPE {:?}", m.n_mpjpe);
     // Each joint's error is half its distance from the root.
     let want: f64 =
-        truth.iter().map(|q| 0.5 * (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt()).sum::<f64>() / 17.0;
+        truth.iter().map(|q| 0.5 * (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt()).sum::<f64>()
+            / 17.0;
     assert!((m.mpjpe.unwrap() - want).abs() < 1e-3, "{:?} vs {want}", m.mpjpe);
 }
 
 /// Truth at the origin-relative pose, prediction = truth + a known offset per joint along x.
 fn offsets_case(offsets: &[f64], weights: &[f32]) -> mvlift::eval::EvalSummary {
     let truth = pose(J, 1);
-    let pred: Vec<[f64; 3]> = truth.iter().zip(offsets).map(|(q, d)| [q[0] + d, q[1], q[2]]).collect();
+    let pred: Vec<[f64; 3]> =
+        truth.iter().zip(offsets).map(|(q, d)| [q[0] + d, q[1], q[2]]).collect();
     let mut ev = evaluator();
     ev.add("s", &flat(&pred), &flat(&truth), weights).unwrap();
     ev.summary()
@@ -149,8 +157,9 @@ fn missing_truth_joints_are_excluded_and_weights_count() {
 #[test]
 fn per_sequence_and_overall_pool_frames() {
     let truth = pose(J, 1);
-    let off =
-        |d: f64| -> Vec<f32> { flat(&truth.iter().map(|q| [q[0], q[1] + d, q[2]]).collect::<Vec<_>>()) };
+    let off = |d: f64| -> Vec<f32> {
+        flat(&truth.iter().map(|q| [q[0], q[1] + d, q[2]]).collect::<Vec<_>>())
+    };
     // Offsets move the root too: root-relative errors are 0 except for the joint moved alone.
     let mut far = truth.clone();
     far[0][2] += 80.0;
@@ -197,7 +206,11 @@ fn bad_input_is_an_error_not_a_panic() {
     // A collapsed prediction (every joint at one point) stays finite.
     ev.add("s", &vec![5.0; J * 3], &truth, &[1.0; J]).unwrap();
     let m = ev.summary().overall;
-    assert!(m.mpjpe.unwrap().is_finite() && m.p_mpjpe.unwrap().is_finite() && m.n_mpjpe.unwrap().is_finite());
+    assert!(
+        m.mpjpe.unwrap().is_finite()
+            && m.p_mpjpe.unwrap().is_finite()
+            && m.n_mpjpe.unwrap().is_finite()
+    );
 }
 
 #[test]

@@ -3,13 +3,16 @@
 mod predict_fixture;
 
 use mvlift::commands::eval as cmd;
-use mvlift::eval::checkpoint::{evaluate_checkpoint, EvalRequest, SplitName};
 use mvlift::config::BackendKind;
+use mvlift::eval::checkpoint::{evaluate_checkpoint, EvalRequest, SplitName};
 use mvlift::eval::EvalSummary;
 use predict_fixture::{body_hands_checkpoint, trained};
 
 fn request(checkpoint: &std::path::Path) -> EvalRequest {
-    EvalRequest { backend: mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), ..EvalRequest::new(checkpoint) }
+    EvalRequest {
+        backend: mvlift::backend_select::BackendArgs::on(BackendKind::Cpu),
+        ..EvalRequest::new(checkpoint)
+    }
 }
 
 /// The error of a request that must fail (`EvalOutcome` is not `Debug`).
@@ -47,12 +50,18 @@ fn data_override_reads_a_panoptic_root_with_the_same_split() {
     let other = evaluate_checkpoint(&req);
     // A Panoptic root is cached beside the working directory (prepare's rule): remove this
     // test's cache so that runs do not pile up files in the checkout.
-    let _ = std::fs::remove_dir_all(std::path::Path::new(".mvlift-cache").join(format!("panoptic-{}", t.dataset.file_name().unwrap().to_string_lossy())));
+    let _ = std::fs::remove_dir_all(
+        std::path::Path::new(".mvlift-cache")
+            .join(format!("panoptic-{}", t.dataset.file_name().unwrap().to_string_lossy())),
+    );
     let other = other.unwrap();
     assert_eq!(other.dataset, t.dataset);
     // the synthetic dataset read as a Panoptic root holds the same sequences, frames, truth
     assert_eq!(other.evaluation.summary, own.evaluation.summary);
-    assert_ne!(own.evaluation.summary.sequences.keys().collect::<Vec<_>>(), t.test_summary.sequences.keys().collect::<Vec<_>>());
+    assert_ne!(
+        own.evaluation.summary.sequences.keys().collect::<Vec<_>>(),
+        t.test_summary.sequences.keys().collect::<Vec<_>>()
+    );
 }
 
 #[test]
@@ -65,7 +74,10 @@ fn json_summary_is_written_and_parses() {
         data: None,
         people: None,
         keypoints: None,
-        backend: mvlift::backend_select::BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() },
+        backend: mvlift::backend_select::BackendArgs {
+            backend: Some(BackendKind::Cpu),
+            ..Default::default()
+        },
         json: Some(path.clone()),
         force: false,
         up: None,
@@ -84,20 +96,30 @@ fn a_dataset_of_another_skeleton_is_an_error_naming_both() {
     let t = trained("eval");
     let ck = body_hands_checkpoint(&t.dir.join("hands.safetensors"), &t.dataset);
     let e = error_of(&request(&ck));
-    assert!(e.contains("`body`") && e.contains("`body-hands`") && e.contains("hands.safetensors"), "{e}");
+    assert!(
+        e.contains("`body`") && e.contains("`body-hands`") && e.contains("hands.safetensors"),
+        "{e}"
+    );
 }
 
 #[test]
 fn bad_arguments_are_errors() {
     let t = trained("eval");
-    assert!("bogus".parse::<SplitName>().unwrap_err().to_string().contains("train, val, test or all"));
+    assert!("bogus"
+        .parse::<SplitName>()
+        .unwrap_err()
+        .to_string()
+        .contains("train, val, test or all"));
     let e = error_of(&request(&t.dir.join("nothing.safetensors")));
     assert!(e.contains("nothing.safetensors"), "{e}");
     let mut req = request(&t.checkpoint);
     req.data = Some(t.dir.join("run"));
     let e = error_of(&req);
     assert!(e.contains("not a dataset root") && e.contains("--data"), "{e}");
-    assert!(!t.dir.join("run").join(t.dataset.file_name().unwrap()).exists(), "no dataset may be generated there");
+    assert!(
+        !t.dir.join("run").join(t.dataset.file_name().unwrap()).exists(),
+        "no dataset may be generated there"
+    );
     // the checkpoint's own cache folder is accepted as --data
     req.data = Some(t.config.data.path.clone());
     req.split = SplitName::Test;

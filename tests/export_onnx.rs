@@ -7,21 +7,21 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
+use glam::{Mat3, Vec3};
+use mvlift::backend::Backend;
+use mvlift::checkpoint::trained::{self, Progress};
+use mvlift::config::ViewNorm;
 use mvlift::config::{BackendKind, Config};
 use mvlift::cpu::CpuBackend;
-use glam::{Mat3, Vec3};
-use mvlift::config::ViewNorm;
-use mvlift::data::batching::view_norm::{rotate_poses, turn_in_camera};
 use mvlift::data::batching::normalize::{InputNorm, Normalizer};
+use mvlift::data::batching::view_norm::{rotate_poses, turn_in_camera};
 use mvlift::data::formats::openpose::parse_keypoints;
-use mvlift::backend::Backend;
 use mvlift::export::proto::onnx::ModelProto;
 use mvlift::export::{export, OPSET};
 use mvlift::predict::lifter::{Lifter, View2d};
 use mvlift::predict::uncalibrated;
 use mvlift::skeleton::SkeletonKind;
 use mvlift::train::settings::mlp_spec;
-use mvlift::checkpoint::trained::{self, Progress};
 use prost::Message as _;
 use tract_onnx::prelude::*;
 
@@ -48,12 +48,25 @@ fn random_checkpoint(dir: &Path, seed: u64, visibility_input: bool) -> PathBuf {
 }
 
 /// [`random_checkpoint`] for either skeleton and any input convention (2D statistics in its units).
-fn skeleton_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: SkeletonKind, input: InputNorm) -> PathBuf {
+fn skeleton_checkpoint(
+    dir: &Path,
+    seed: u64,
+    visibility_input: bool,
+    kind: SkeletonKind,
+    input: InputNorm,
+) -> PathBuf {
     view_checkpoint(dir, seed, visibility_input, kind, input, ViewNorm::None)
 }
 
 /// [`skeleton_checkpoint`] of a model that turns views (`view_norm`).
-fn view_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: SkeletonKind, input: InputNorm, view: ViewNorm) -> PathBuf {
+fn view_checkpoint(
+    dir: &Path,
+    seed: u64,
+    visibility_input: bool,
+    kind: SkeletonKind,
+    input: InputNorm,
+    view: ViewNorm,
+) -> PathBuf {
     let j = kind.joints();
     let mut cfg = Config::default();
     cfg.data.skeleton = kind;
@@ -71,18 +84,43 @@ fn view_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: Skeleton
     let mut params = backend.params().unwrap();
     for (k, bn) in pl.batchnorms.iter().enumerate() {
         let s = seed * 100 + k as u64;
-        params[pl.layout.tensors[bn.gamma].range()].copy_from_slice(&common::uniform(s, spec.hidden, 0.5, 1.5));
-        params[pl.layout.tensors[bn.beta].range()].copy_from_slice(&common::uniform(s + 50, spec.hidden, -0.5, 0.5));
+        params[pl.layout.tensors[bn.gamma].range()].copy_from_slice(&common::uniform(
+            s,
+            spec.hidden,
+            0.5,
+            1.5,
+        ));
+        params[pl.layout.tensors[bn.beta].range()].copy_from_slice(&common::uniform(
+            s + 50,
+            spec.hidden,
+            -0.5,
+            0.5,
+        ));
     }
     let last = pl.linears.last().unwrap().bias.unwrap();
-    params[pl.layout.tensors[last].range()].copy_from_slice(&common::uniform(seed + 7, 3 * j, -0.3, 0.3));
+    params[pl.layout.tensors[last].range()].copy_from_slice(&common::uniform(
+        seed + 7,
+        3 * j,
+        -0.3,
+        0.3,
+    ));
     backend.set_params(&params).unwrap();
     let sl = spec.state_layout();
     let mut state = vec![0.0; sl.total];
     for (k, t) in sl.tensors.iter().enumerate() {
         let h = spec.hidden;
-        state[t.offset..t.offset + h].copy_from_slice(&common::uniform(seed + 20 + k as u64, h, -1.0, 1.0));
-        state[t.offset + h..t.offset + 2 * h].copy_from_slice(&common::uniform(seed + 40 + k as u64, h, 0.3, 3.0));
+        state[t.offset..t.offset + h].copy_from_slice(&common::uniform(
+            seed + 20 + k as u64,
+            h,
+            -1.0,
+            1.0,
+        ));
+        state[t.offset + h..t.offset + 2 * h].copy_from_slice(&common::uniform(
+            seed + 40 + k as u64,
+            h,
+            0.3,
+            3.0,
+        ));
     }
     backend.set_bn_state(&state).unwrap();
     let mut mu_3d = common::uniform(seed + 1, 3 * j, -300.0, 300.0);
@@ -95,12 +133,19 @@ fn view_checkpoint(dir: &Path, seed: u64, visibility_input: bool, kind: Skeleton
         InputNorm::Camera => 1.0 / 1500.0,
         InputNorm::PoseScale => 1.0 / 120.0,
     };
-    let mut mu_2d: Vec<f32> = common::uniform(seed + 3, 2 * j, -80.0, 80.0).iter().map(|v| v * px).collect();
+    let mut mu_2d: Vec<f32> =
+        common::uniform(seed + 3, 2 * j, -80.0, 80.0).iter().map(|v| v * px).collect();
     mu_2d[2 * ROOT..2 * ROOT + 2].fill(0.0);
-    let mut sigma_2d: Vec<f32> = common::uniform(seed + 4, 2 * j, 20.0, 90.0).iter().map(|v| v * px).collect();
+    let mut sigma_2d: Vec<f32> =
+        common::uniform(seed + 4, 2 * j, 20.0, 90.0).iter().map(|v| v * px).collect();
     sigma_2d[2 * ROOT..2 * ROOT + 2].fill(1.0);
     let norm = Normalizer { joints: j, root: ROOT, input, view, mu_2d, sigma_2d, mu_3d, sigma_3d };
-    let path = dir.join(format!("random-{seed}-{}-{}-{}.safetensors", kind.as_str(), input.as_str(), view.as_str()));
+    let path = dir.join(format!(
+        "random-{seed}-{}-{}-{}.safetensors",
+        kind.as_str(),
+        input.as_str(),
+        view.as_str()
+    ));
     trained::save(&path, &backend, &cfg, kind, &norm, &Progress::start()).unwrap();
     path
 }
@@ -138,9 +183,16 @@ fn reference(checkpoint: &Path, batch: &[f32], intrinsics: Option<&[f32]>) -> Ve
     reference_turned(checkpoint, batch, intrinsics, None)
 }
 
-fn reference_turned(checkpoint: &Path, batch: &[f32], intrinsics: Option<&[f32]>, ups: Option<&[f32]>) -> Vec<f32> {
+fn reference_turned(
+    checkpoint: &Path,
+    batch: &[f32],
+    intrinsics: Option<&[f32]>,
+    ups: Option<&[f32]>,
+) -> Vec<f32> {
     let camera = uncalibrated("test");
-    let mut lifter = Lifter::open(checkpoint, &mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), 8).unwrap();
+    let mut lifter =
+        Lifter::open(checkpoint, &mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), 8)
+            .unwrap();
     let kind = lifter.saved.skeleton;
     let j = kind.joints();
     let dets: Vec<_> = batch
@@ -157,7 +209,8 @@ fn reference_turned(checkpoint: &Path, batch: &[f32], intrinsics: Option<&[f32]>
             parse_keypoints(&text, Path::new("row.json"), kind, &camera).unwrap().remove(0)
         })
         .collect();
-    let (norm, flags, in_dim) = (lifter.saved.norm.clone(), lifter.saved.spec.visibility_input, lifter.saved.spec.in_dim());
+    let (norm, flags, in_dim) =
+        (lifter.saved.norm.clone(), lifter.saved.spec.visibility_input, lifter.saved.spec.in_dim());
     let k: Vec<Mat3> = match intrinsics {
         Some(k) => k.chunks(9).map(|r| Mat3::from_cols_slice(r).transpose()).collect(),
         None => vec![Mat3::IDENTITY; dets.len()],
@@ -166,7 +219,12 @@ fn reference_turned(checkpoint: &Path, batch: &[f32], intrinsics: Option<&[f32]>
         Some(u) => u.chunks(3).map(|u| Some(Vec3::from_slice(u))).collect(),
         None => vec![None; dets.len()],
     };
-    let turned: Vec<_> = dets.iter().zip(&k).zip(&up).map(|((d, k), u)| turn_in_camera(norm.view, *u, k, &d.joints, &d.vis, norm.root)).collect();
+    let turned: Vec<_> = dets
+        .iter()
+        .zip(&k)
+        .zip(&up)
+        .map(|((d, k), u)| turn_in_camera(norm.view, *u, k, &d.joints, &d.vis, norm.root))
+        .collect();
     let mut input = vec![0.0; dets.len() * in_dim]; // (N, in_dim)
     for ((t, x), k) in turned.iter().zip(input.chunks_mut(in_dim)).zip(&k) {
         norm.to_input(&t.joints, &t.vis, k, flags, x).unwrap();
@@ -177,12 +235,25 @@ fn reference_turned(checkpoint: &Path, batch: &[f32], intrinsics: Option<&[f32]>
         norm.unnormalize_3d(x, o);
         rotate_poses(&t.rotation().transpose(), o);
     }
-    let with_root: Vec<usize> = (0..dets.len()).filter(|&r| norm.usable(&dets[r].joints, &dets[r].vis)).collect();
-    let views: Vec<View2d> = with_root.iter().map(|&r| View2d { joints: &dets[r].joints, vis: &dets[r].vis, intrinsics: k[r], up: up[r] }).collect();
+    let with_root: Vec<usize> =
+        (0..dets.len()).filter(|&r| norm.usable(&dets[r].joints, &dets[r].vis)).collect();
+    let views: Vec<View2d> = with_root
+        .iter()
+        .map(|&r| View2d {
+            joints: &dets[r].joints,
+            vis: &dets[r].vis,
+            intrinsics: k[r],
+            up: up[r],
+        })
+        .collect();
     let lifted = lifter.lift(&views).unwrap();
     for (k, &r) in with_root.iter().enumerate() {
         // the same operations in the same order: bit for bit (the turn back included)
-        assert_eq!(&lifted[k * 3 * j..(k + 1) * 3 * j], &out[r * 3 * j..(r + 1) * 3 * j], "predict's lift of row {r}");
+        assert_eq!(
+            &lifted[k * 3 * j..(k + 1) * 3 * j],
+            &out[r * 3 * j..(r + 1) * 3 * j],
+            "predict's lift of row {r}"
+        );
     }
     out
 }
@@ -194,8 +265,20 @@ fn run_onnx(onnx: &Path, batch: &[f32], j: usize, intrinsics: Option<&[f32]>) ->
 }
 
 /// [`run_onnx`] of a `view_norm` model, with `ups` (N, 3).
-fn run_onnx_turned(onnx: &Path, batch: &[f32], j: usize, intrinsics: Option<&[f32]>, ups: Option<&[f32]>) -> Vec<f32> {
-    let model = tract_onnx::onnx().model_for_path(onnx).unwrap().into_optimized().unwrap().into_runnable().unwrap();
+fn run_onnx_turned(
+    onnx: &Path,
+    batch: &[f32],
+    j: usize,
+    intrinsics: Option<&[f32]>,
+    ups: Option<&[f32]>,
+) -> Vec<f32> {
+    let model = tract_onnx::onnx()
+        .model_for_path(onnx)
+        .unwrap()
+        .into_optimized()
+        .unwrap()
+        .into_runnable()
+        .unwrap();
     let n = batch.len() / (3 * j);
     let mut inputs = tvec!(Tensor::from_shape(&[n, j, 3], batch).unwrap().into());
     if let Some(k) = intrinsics {
@@ -229,7 +312,10 @@ fn onnx_lifts_like_mvlift_with_and_without_visibility_flags() {
         eprintln!("visibility_input {flags}: max |onnx - mvlift| = {d:.2e} mm");
         assert!(d <= TOL_MM, "visibility_input {flags}: max difference {d} mm");
         for r in 0..7 {
-            assert!(got[(r * J + ROOT) * 3..(r * J + ROOT) * 3 + 3].iter().all(|&v| v == 0.0), "row {r}: root not 0");
+            assert!(
+                got[(r * J + ROOT) * 3..(r * J + ROOT) * 3 + 3].iter().all(|&v| v == 0.0),
+                "row {r}: root not 0"
+            );
         }
         // the missing joints changed the poses: rows 1-3 differ from the same people complete
         let mut complete = batch.clone();
@@ -242,7 +328,10 @@ fn onnx_lifts_like_mvlift_with_and_without_visibility_flags() {
         let full = run_onnx(&onnx, &complete, J, None);
         for r in 1..4 {
             let row = |p: &[f32]| p[r * 3 * J..(r + 1) * 3 * J].to_vec();
-            assert!(max_diff(&row(&full), &row(&got)) > 1.0, "row {r}: its missing joints made no difference");
+            assert!(
+                max_diff(&row(&full), &row(&got)) > 1.0,
+                "row {r}: its missing joints made no difference"
+            );
         }
         // dynamic N: one row alone gives that row of the batch
         let one = run_onnx(&onnx, &batch[..3 * J], J, None);
@@ -261,7 +350,10 @@ fn a_body_and_hands_model_lifts_like_mvlift() {
     // row 4: no right hand at all, as OpenPose writes a hand it did not find
     let right = 3 * (5 * kind.joints() - mvlift::skeleton::HAND_JOINTS);
     batch[right..].fill(0.0);
-    let d = max_diff(&run_onnx(&onnx, &batch, kind.joints(), None), &reference(&checkpoint, &batch, None));
+    let d = max_diff(
+        &run_onnx(&onnx, &batch, kind.joints(), None),
+        &reference(&checkpoint, &batch, None),
+    );
     eprintln!("body-hands: max |onnx - mvlift| = {d:.2e} mm");
     assert!(d <= TOL_MM, "body-hands: max difference {d} mm");
 }
@@ -272,7 +364,17 @@ fn intrinsics(n: usize) -> Vec<f32> {
     (0..n)
         .flat_map(|r| {
             let f = 1300.0 + 70.0 * r as f32;
-            [f, 0.4 * r as f32, 960.0 + 9.0 * r as f32, 0.0, 1.02 * f, 540.0 - 7.0 * r as f32, 0.0, 0.0, 1.0]
+            [
+                f,
+                0.4 * r as f32,
+                960.0 + 9.0 * r as f32,
+                0.0,
+                1.02 * f,
+                540.0 - 7.0 * r as f32,
+                0.0,
+                0.0,
+                1.0,
+            ]
         })
         .collect()
 }
@@ -297,7 +399,8 @@ fn camera_and_pose_scale_models_lift_like_mvlift() {
         eprintln!("input_norm {}: max |onnx - mvlift| = {d:.2e} mm", input.as_str());
         assert!(d <= TOL_MM, "input_norm {}: max difference {d} mm", input.as_str());
         let model = ModelProto::decode(std::fs::read(&onnx).unwrap().as_slice()).unwrap();
-        let meta = |key: &str| model.metadata_props.iter().find(|p| p.key == key).unwrap().value.clone();
+        let meta =
+            |key: &str| model.metadata_props.iter().find(|p| p.key == key).unwrap().value.clone();
         assert_eq!(meta("input_norm"), input.as_str());
         assert!(meta("input_convention").contains(input.as_str()));
         assert_eq!(model.graph.unwrap().input.len(), 1 + input.needs_intrinsics() as usize);
@@ -321,7 +424,10 @@ fn camera_and_pose_scale_models_lift_like_mvlift() {
             }
         }
     }
-    assert!(max_diff(&run_onnx(&onnx, &batch, J, Some(&longer)), &base) > 1.0, "the focal length made no difference");
+    assert!(
+        max_diff(&run_onnx(&onnx, &batch, J, Some(&longer)), &base) > 1.0,
+        "the focal length made no difference"
+    );
     let d = max_diff(&run_onnx(&onnx, &zoomed, J, Some(&longer)), &base);
     assert!(d <= TOL_MM, "zoom with the pixels: {d} mm");
 }
@@ -329,7 +435,15 @@ fn camera_and_pose_scale_models_lift_like_mvlift() {
 /// Per row the world's up in camera coordinates (N, 3): level, rolled both ways, tilted, a camera
 /// looking straight down (degenerate: not turned), one without a world (0, 0, 0: not turned).
 fn ups(n: usize) -> Vec<f32> {
-    let some = [[0.0, -1.0, 0.0], [0.45, -0.88, 0.15], [0.0, 0.0, -1.0], [0.0, 0.0, 0.0], [-0.3, -0.9, -0.3], [-0.5, -0.7, 0.5], [0.2, -2.0, 0.4]];
+    let some = [
+        [0.0, -1.0, 0.0],
+        [0.45, -0.88, 0.15],
+        [0.0, 0.0, -1.0],
+        [0.0, 0.0, 0.0],
+        [-0.3, -0.9, -0.3],
+        [-0.5, -0.7, 0.5],
+        [0.2, -2.0, 0.4],
+    ];
     (0..n).flat_map(|r| some[r % some.len()]).collect()
 }
 
@@ -348,19 +462,34 @@ fn view_norm_models_lift_like_mvlift() {
             let got = run_onnx_turned(&onnx, &batch, J, Some(&k), Some(&u));
             let want = reference_turned(&checkpoint, &batch, Some(&k), Some(&u));
             let d = max_diff(&got, &want);
-            eprintln!("view_norm {} input_norm {}: max |onnx - mvlift| = {d:.2e} mm", view.as_str(), input.as_str());
-            assert!(d <= TOL_MM, "view_norm {} input_norm {}: max difference {d} mm", view.as_str(), input.as_str());
+            eprintln!(
+                "view_norm {} input_norm {}: max |onnx - mvlift| = {d:.2e} mm",
+                view.as_str(),
+                input.as_str()
+            );
+            assert!(
+                d <= TOL_MM,
+                "view_norm {} input_norm {}: max difference {d} mm",
+                view.as_str(),
+                input.as_str()
+            );
             // the turning is in the graph: a rolled up direction moves the pose of a rolled row
             // (rows 2 and 3 are not turned at all: their up is vertical or absent)
             let level: Vec<f32> = (0..n).flat_map(|_| [0.0, -1.0, 0.0]).collect();
             let flat = run_onnx_turned(&onnx, &batch, J, Some(&k), Some(&level));
             let row = |p: &[f32], r: usize| p[r * 3 * J..(r + 1) * 3 * J].to_vec();
-            assert!(max_diff(&row(&flat, 1), &row(&got, 1)) > 1.0, "{view:?}: the up direction made no difference");
+            assert!(
+                max_diff(&row(&flat, 1), &row(&got, 1)) > 1.0,
+                "{view:?}: the up direction made no difference"
+            );
             let model = ModelProto::decode(std::fs::read(&onnx).unwrap().as_slice()).unwrap();
-            let meta = |key: &str| model.metadata_props.iter().find(|p| p.key == key).unwrap().value.clone();
+            let meta = |key: &str| {
+                model.metadata_props.iter().find(|p| p.key == key).unwrap().value.clone()
+            };
             assert_eq!(meta("view_norm"), view.as_str());
             assert!(meta("input_convention").contains("up float32 [N, 3]"));
-            let names: Vec<String> = model.graph.unwrap().input.iter().map(|i| i.name.clone()).collect();
+            let names: Vec<String> =
+                model.graph.unwrap().input.iter().map(|i| i.name.clone()).collect();
             assert_eq!(names, ["keypoints", "intrinsics", "up"]);
         }
     }
@@ -387,7 +516,15 @@ fn the_model_describes_itself() {
     let model = ModelProto::decode(std::fs::read(&onnx).unwrap().as_slice()).unwrap();
     assert_eq!(model.opset_import.len(), 1);
     assert!(model.opset_import[0].version >= 13 && model.opset_import[0].version == OPSET);
-    let meta = |k: &str| model.metadata_props.iter().find(|p| p.key == k).unwrap_or_else(|| panic!("no metadata `{k}`")).value.clone();
+    let meta = |k: &str| {
+        model
+            .metadata_props
+            .iter()
+            .find(|p| p.key == k)
+            .unwrap_or_else(|| panic!("no metadata `{k}`"))
+            .value
+            .clone()
+    };
     let names: Vec<String> = serde_json::from_str(&meta("joint_names")).unwrap();
     assert_eq!(names, SkeletonKind::Body.skeleton().joints);
     assert_eq!(meta("root_joint"), "Neck");
@@ -396,13 +533,22 @@ fn the_model_describes_itself() {
     assert!(meta("input_convention").contains("confidence"));
     assert_eq!(meta("mvlift_version"), env!("CARGO_PKG_VERSION"));
     let sha = mvlift::export::metadata::sha256_hex(&std::fs::read(&checkpoint).unwrap());
-    assert_eq!((meta("checkpoint_sha256"), e.checkpoint_sha256.clone()), (sha.clone(), sha.clone()));
+    assert_eq!(
+        (meta("checkpoint_sha256"), e.checkpoint_sha256.clone()),
+        (sha.clone(), sha.clone())
+    );
     assert_eq!(sha.len(), 64);
     let graph = model.graph.unwrap();
     assert_eq!(graph.input.len(), 1);
-    assert_eq!((graph.input[0].name.as_str(), graph.output[0].name.as_str()), ("keypoints", "pose3d"));
+    assert_eq!(
+        (graph.input[0].name.as_str(), graph.output[0].name.as_str()),
+        ("keypoints", "pose3d")
+    );
     // no batch norm or dropout left: folded, evaluation mode
-    assert!(graph.node.iter().all(|n| !matches!(n.op_type.as_str(), "BatchNormalization" | "Dropout")));
+    assert!(graph
+        .node
+        .iter()
+        .all(|n| !matches!(n.op_type.as_str(), "BatchNormalization" | "Dropout")));
     assert_eq!(graph.node.iter().filter(|n| n.op_type == "Gemm").count(), 6);
 }
 
@@ -427,7 +573,10 @@ fn bad_input_is_refused_and_leaves_no_file() {
     let err = export(&checkpoint, &dir).unwrap_err().to_string();
     assert!(err.contains("is a folder"), "{err}");
     // only the checkpoints in the folder: no .onnx, no temporary file left behind
-    let left: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let left: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     assert!(left.iter().all(|n| n.ends_with(".safetensors")), "{left:?}");
 }
 
@@ -447,5 +596,8 @@ fn the_cli_exports_and_says_where() {
     assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("written to") && stdout.contains("cli.onnx"), "{stdout}");
     let batch = detections(4, J);
-    assert!(max_diff(&run_onnx(&onnx, &batch, J, None), &reference(&checkpoint, &batch, None)) <= TOL_MM);
+    assert!(
+        max_diff(&run_onnx(&onnx, &batch, J, None), &reference(&checkpoint, &batch, None))
+            <= TOL_MM
+    );
 }

@@ -5,9 +5,13 @@
 
 mod loss_common;
 
-use loss_common::{assert_close, assert_close_f32, dot, flat, golden, numeric_grad, randn, Golden, GoldenCase, Rig, Tol, HUBER_3D};
+use loss_common::{
+    assert_close, assert_close_f32, dot, flat, golden, numeric_grad, randn, Golden, GoldenCase,
+    Rig, Tol, HUBER_3D,
+};
 use mvlift::cpu::geometry::{self, Cameras, Real};
 use mvlift::cpu::loss::*;
+use mvlift::cpu::loss_step::*;
 use mvlift::loss_config::LengthUnit;
 
 // Central differences in f64 (see geometry_cpu.rs for the reasoning behind these numbers).
@@ -141,7 +145,17 @@ fn consistency_backward_matches_finite_differences() {
                 dl_m * consistency_forward(wp, &target, &rig.view_mask, d, h)
             };
             let (mut dw, mut dwbar) = (vec![0.0; w.len()], vec![0.0; nb]);
-            consistency_backward(dl_m, &w, &wbar0, &rig.view_mask, d, h, detach_mean, &mut dw, &mut dwbar);
+            consistency_backward(
+                dl_m,
+                &w,
+                &wbar0,
+                &rig.view_mask,
+                d,
+                h,
+                detach_mean,
+                &mut dw,
+                &mut dwbar,
+            );
             geometry::mean_pose_backward(&dwbar, &rig.view_mask, d, &mut dw);
             let name = format!("dW ({h:?}, detach_mean {detach_mean})");
             assert_close(&name, &dw, &numeric_grad(&w, H, phi), fd_3d(h));
@@ -153,9 +167,12 @@ fn consistency_backward_matches_finite_differences() {
 fn reprojection_loss_backward_matches_finite_differences() {
     let rig = Rig::random(25, 3, 4, 6);
     let d = rig.dims;
-    let xbar: Vec<f64> = rig.x2d.iter().zip(randn(26, rig.x2d.len(), 2.0)).map(|(x, n)| x + n).collect();
+    let xbar: Vec<f64> =
+        rig.x2d.iter().zip(randn(26, rig.x2d.len(), 2.0)).map(|(x, n)| x + n).collect();
     let dl_r = 0.3;
-    let phi = |xb: &[f64]| dl_r * reprojection_loss_forward(xb, &rig.x2d, &rig.view_mask, &rig.vis, d, 1.0);
+    let phi = |xb: &[f64]| {
+        dl_r * reprojection_loss_forward(xb, &rig.x2d, &rig.view_mask, &rig.vis, d, 1.0)
+    };
     let mut dxbar = vec![0.0; xbar.len()];
     reprojection_loss_backward(dl_r, &xbar, &rig.x2d, &rig.view_mask, &rig.vis, d, 1.0, &mut dxbar);
     assert_close("dxbar", &dxbar, &numeric_grad(&xbar, H, phi), FD);
@@ -165,9 +182,12 @@ fn reprojection_loss_backward_matches_finite_differences() {
 fn strong_loss_backward_matches_finite_differences() {
     let rig = Rig::random(27, 3, 4, 6);
     let d = rig.dims;
-    let x: Vec<f64> = rig.target3d.iter().zip(randn(28, rig.target3d.len(), 2.0)).map(|(t, n)| t + n).collect();
+    let x: Vec<f64> =
+        rig.target3d.iter().zip(randn(28, rig.target3d.len(), 2.0)).map(|(t, n)| t + n).collect();
     for h in HUBER_3D {
-        let phi = |x: &[f64]| 1.3 * strong_loss_forward(x, &rig.target3d, &rig.view_mask, &rig.target_w, d, h);
+        let phi = |x: &[f64]| {
+            1.3 * strong_loss_forward(x, &rig.target3d, &rig.view_mask, &rig.target_w, d, h)
+        };
         let mut dx = vec![0.0; x.len()];
         strong_loss_backward(1.3, &x, &rig.target3d, &rig.view_mask, &rig.target_w, d, h, &mut dx);
         assert_close(&format!("dX ({h:?})"), &dx, &numeric_grad(&x, H, phi), fd_3d(h));
@@ -192,7 +212,9 @@ fn loss_backward_matches_finite_differences_every_setting() {
     let rig = Rig::random(29, 3, 4, 6);
     let b = rig.view();
     let units = [LengthUnit::Mm, LengthUnit::Cm];
-    for (supervision, length_unit) in [Supervision::Weak, Supervision::Strong].into_iter().flat_map(|s| units.map(|u| (s, u))) {
+    for (supervision, length_unit) in
+        [Supervision::Weak, Supervision::Strong].into_iter().flat_map(|s| units.map(|u| (s, u)))
+    {
         for projection in [Projection::Perspective, Projection::Orthographic] {
             for detach_mean in [false, true] {
                 let cfg = Settings::<f64>::from_config(&LossConfig {
@@ -238,7 +260,10 @@ fn consistency_is_zero_when_every_view_sees_the_same_world_pose() {
     let fwd = losses_forward(&cfg, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
     assert!(fwd.terms.l_m.abs() < 1e-20, "L_M = {}", fwd.terms.l_m);
     let dx_n = losses_backward(&cfg, &rig.view(), &fwd, &rig.sigma);
-    assert!(dx_n.iter().all(|g| g.abs() < 1e-12), "lambda = 1 and L_M = 0 must give a zero gradient");
+    assert!(
+        dx_n.iter().all(|g| g.abs() < 1e-12),
+        "lambda = 1 and L_M = 0 must give a zero gradient"
+    );
     // And it is not zero by accident: perturb one view.
     rig.x_n[3] += 5.0;
     let fwd = losses_forward(&cfg, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
@@ -249,7 +274,11 @@ fn consistency_is_zero_when_every_view_sees_the_same_world_pose() {
 fn reprojection_is_zero_when_the_mean_pose_projects_onto_the_input() {
     for projection in [Projection::Perspective, Projection::Orthographic] {
         let mut rig = Rig::random(33, 3, 4, 6);
-        let cfg = Settings::<f64>::from_config(&LossConfig { projection, lambda: 0.0, ..LossConfig::paper() });
+        let cfg = Settings::<f64>::from_config(&LossConfig {
+            projection,
+            lambda: 0.0,
+            ..LossConfig::paper()
+        });
         let fwd = losses_forward(&cfg, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
         // Replace the detections of real views by the re-projection itself.
         for s in 0..rig.dims.samples() {
@@ -261,7 +290,10 @@ fn reprojection_is_zero_when_the_mean_pose_projects_onto_the_input() {
         let fwd = losses_forward(&cfg, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
         assert_eq!(fwd.terms.l_r, 0.0, "{projection:?}");
         let dx_n = losses_backward(&cfg, &rig.view(), &fwd, &rig.sigma);
-        assert!(dx_n.iter().all(|&g| g == 0.0), "{projection:?}: L_R = 0 at its minimum must give a zero gradient");
+        assert!(
+            dx_n.iter().all(|&g| g == 0.0),
+            "{projection:?}: L_R = 0 at its minimum must give a zero gradient"
+        );
     }
 }
 
@@ -287,12 +319,19 @@ fn masked_views_and_invisible_joints_get_zero_gradient() {
             let row = 3 * d.joints;
             for s in 0..d.samples() {
                 if rig.view_mask[s] == 0.0 {
-                    assert!(dx_n[s * row..(s + 1) * row].iter().all(|&g| g == 0.0), "masked view {s} has a gradient");
+                    assert!(
+                        dx_n[s * row..(s + 1) * row].iter().all(|&g| g == 0.0),
+                        "masked view {s} has a gradient"
+                    );
                 }
             }
             for i in 0..d.views {
                 let e = (i * d.joints + 4) * 3;
-                assert_eq!(&dx_n[e..e + 3], &[0.0; 3], "{supervision:?} {projection:?}: invisible joint, view {i}");
+                assert_eq!(
+                    &dx_n[e..e + 3],
+                    &[0.0; 3],
+                    "{supervision:?} {projection:?}: invisible joint, view {i}"
+                );
             }
             assert!(dx_n.iter().any(|&g| g != 0.0), "the other joints do get a gradient");
         }
@@ -355,17 +394,31 @@ fn permuting_the_views_of_a_frame_changes_nothing() {
     per_view(&rig.x_n, &mut p.x_n, 3 * j);
     for supervision in [Supervision::Weak, Supervision::Strong] {
         for detach_mean in [false, true] {
-            let cfg = Settings::<f64>::from_config(&LossConfig { supervision, detach_mean, ..LossConfig::paper() });
+            let cfg = Settings::<f64>::from_config(&LossConfig {
+                supervision,
+                detach_mean,
+                ..LossConfig::paper()
+            });
             let a = losses_forward(&cfg, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
             let b = losses_forward(&cfg, &p.view(), &p.x_n, &p.mu, &p.sigma);
             let t = |t: LossTerms<f64>| vec![t.l_m, t.l_r, t.l, t.l_s];
             // Only the order of the sums over views changes: rounding, ~1e-16 relative.
-            assert_close("terms after permuting views", &t(b.terms), &t(a.terms), Tol { atol: 0.0, rtol: 1e-13 });
+            assert_close(
+                "terms after permuting views",
+                &t(b.terms),
+                &t(a.terms),
+                Tol { atol: 0.0, rtol: 1e-13 },
+            );
             let ga = losses_backward(&cfg, &rig.view(), &a, &rig.sigma);
             let gb = losses_backward(&cfg, &p.view(), &b, &p.sigma);
             let mut ga_perm = ga.clone();
             per_view(&ga, &mut ga_perm, 3 * j);
-            assert_close("dX_N after permuting views", &gb, &ga_perm, Tol { atol: 1e-18, rtol: 1e-11 });
+            assert_close(
+                "dX_N after permuting views",
+                &gb,
+                &ga_perm,
+                Tol { atol: 1e-18, rtol: 1e-11 },
+            );
         }
     }
 }
@@ -405,9 +458,14 @@ fn behind_the_camera_the_loss_stays_finite() {
 fn f32_api_agrees_with_f64_core() {
     let rig = Rig::random(45, 3, 4, 6);
     let cfg = LossConfig::paper();
-    let (t, g) =
-        loss_forward_backward(&cfg, &rig.batch(), &Rig::f32s(&rig.x_n), &Rig::f32s(&rig.mu), &Rig::f32s(&rig.sigma))
-            .unwrap();
+    let (t, g) = loss_forward_backward(
+        &cfg,
+        &rig.batch(),
+        &Rig::f32s(&rig.x_n),
+        &Rig::f32s(&rig.mu),
+        &Rig::f32s(&rig.sigma),
+    )
+    .unwrap();
     let settings = Settings::<f64>::from_config(&cfg);
     let fwd = losses_forward(&settings, &rig.view(), &rig.x_n, &rig.mu, &rig.sigma);
     let g64 = losses_backward(&settings, &rig.view(), &fwd, &rig.sigma);
@@ -421,7 +479,12 @@ fn f32_api_agrees_with_f64_core() {
     let gmax = g64.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     // A gradient entry is a Huber derivative, i.e. a residual (mm or px) that f32 knows to ~ulp(250 mm)
     // ~ 3e-5 mm, scaled by sigma (~200): errors scale with the largest entry, not with each entry.
-    assert_close_f32("dX_N f32 vs f64", &g, &Rig::f32s(&g64), Tol { atol: 1e-4 * gmax, rtol: 1e-4 });
+    assert_close_f32(
+        "dX_N f32 vs f64",
+        &g,
+        &Rig::f32s(&g64),
+        Tol { atol: 1e-4 * gmax, rtol: 1e-4 },
+    );
 }
 
 #[test]
@@ -446,8 +509,12 @@ fn bad_sizes_are_errors_that_name_the_tensor() {
         "weak supervision needs no 3D targets"
     );
     let strong = LossConfig { supervision: Supervision::Strong, ..cfg };
-    let msg = loss_forward_backward(&strong, &no_targets, &x_n, &mu, &sigma).unwrap_err().to_string();
+    let msg =
+        loss_forward_backward(&strong, &no_targets, &x_n, &mu, &sigma).unwrap_err().to_string();
     assert!(msg.contains("target3d"), "{msg}");
     let bad_cfg = LossConfig { delta: -1.0, ..cfg };
-    assert!(loss_forward_backward(&bad_cfg, &batch, &x_n, &mu, &sigma).unwrap_err().to_string().contains("loss.delta"));
+    assert!(loss_forward_backward(&bad_cfg, &batch, &x_n, &mu, &sigma)
+        .unwrap_err()
+        .to_string()
+        .contains("loss.delta"));
 }

@@ -31,18 +31,31 @@ fn golden_losses_match_on_the_gpu() {
                 delta: c.delta as f32,
                 ..LossConfig::paper()
             };
-            losses.k.write_batch(ctx, &g.rig.batch(), &f32s(&g.rig.mu), &f32s(&g.rig.sigma), &cfg).unwrap();
+            losses
+                .k
+                .write_batch(ctx, &g.rig.batch(), &f32s(&g.rig.mu), &f32s(&g.rig.sigma), &cfg)
+                .unwrap();
             let (t, got) = losses.step(n);
             let name = format!("{} {supervision:?}", c.name);
             let want = |key: &str| case[key].as_f64().unwrap() as f32;
             let l = if supervision == Supervision::Weak { want("L") } else { want("L_S") };
             // As the CPU f32 golden check: pixel rounding dominates, ~1e-5 relative.
-            assert_close_f32(&format!("{name}: terms"), &[t.l_m, t.l_r, t.l, t.l_s], &[want("L_M"), want("L_R"), l, want("L_S")], Tol { atol: 0.0, rtol: 2e-5 });
+            assert_close_f32(
+                &format!("{name}: terms"),
+                &[t.l_m, t.l_r, t.l, t.l_s],
+                &[want("L_M"), want("L_R"), l, want("L_S")],
+                Tol { atol: 0.0, rtol: 2e-5 },
+            );
             let key = if supervision == Supervision::Weak { "dL_dX" } else { "dL_S_dX" };
             let g_want = f32s(&loss_common::flat(&case[key]));
             // The CPU f32 path is off the f64 golden by up to 1.03e-5 of the largest gradient entry
             // (pixel rounding in the Huber derivatives); allow 3x that on the GPU.
-            assert_close_f32(&format!("{name}: {key}"), &got, &g_want, Tol { atol: 3e-5 * max_abs(&g_want) as f64, rtol: 1e-4 });
+            assert_close_f32(
+                &format!("{name}: {key}"),
+                &got,
+                &g_want,
+                Tol { atol: 3e-5 * max_abs(&g_want) as f64, rtol: 1e-4 },
+            );
         }
     }
 }

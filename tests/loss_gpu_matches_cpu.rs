@@ -11,7 +11,7 @@ mod loss_gpu_common;
 use common::ops::{run_once, Arg};
 use loss_common::{assert_close_f32, randn, Rig, Tol};
 use loss_gpu_common::{f32s, max_abs, setup, F, J, PAIRS, V};
-use mvlift::cpu::loss::loss_forward_backward;
+use mvlift::cpu::loss_step::loss_forward_backward;
 use mvlift::gpu::kernels::linear::LinearTile;
 use mvlift::gpu::kernels::loss::LossParams;
 use mvlift::gpu::kernels::KernelId;
@@ -36,22 +36,42 @@ const UNITS: [LengthUnit; 2] = [LengthUnit::Mm, LengthUnit::Cm];
 
 #[test]
 fn loss_forward_backward_matches_cpu_every_setting() {
-    for (supervision, length_unit) in [Supervision::Weak, Supervision::Strong].into_iter().flat_map(|s| UNITS.map(|u| (s, u))) {
+    for (supervision, length_unit) in
+        [Supervision::Weak, Supervision::Strong].into_iter().flat_map(|s| UNITS.map(|u| (s, u)))
+    {
         for projection in [Projection::Perspective, Projection::Orthographic] {
             for detach_mean in [false, true] {
-                let cfg = LossConfig { supervision, projection, detach_mean, length_unit, ..LossConfig::paper() };
+                let cfg = LossConfig {
+                    supervision,
+                    projection,
+                    detach_mean,
+                    length_unit,
+                    ..LossConfig::paper()
+                };
                 let Some(t) = setup(34, &cfg) else { return };
                 // Garbage in the previous gradient: the kernel must write it, not accumulate onto it.
                 t.put_dx_n(&f32s(&randn(35, PAIRS * 3, 10.0)));
                 let (got, dx_n) = t.step();
-                let (want, g_cpu) = loss_forward_backward(&cfg, &t.rig.batch(), &f32s(&t.rig.x_n), &f32s(&t.rig.mu), &f32s(&t.rig.sigma)).unwrap();
-                let name = format!("{supervision:?} {length_unit:?} {projection:?} detach_mean {detach_mean}");
+                let (want, g_cpu) = loss_forward_backward(
+                    &cfg,
+                    &t.rig.batch(),
+                    &f32s(&t.rig.x_n),
+                    &f32s(&t.rig.mu),
+                    &f32s(&t.rig.sigma),
+                )
+                .unwrap();
+                let name = format!(
+                    "{supervision:?} {length_unit:?} {projection:?} detach_mean {detach_mean}"
+                );
                 assert_close_f32(&format!("terms ({name})"), &terms(got), &terms(want), LOSS);
                 assert_close_f32(&format!("dX_N ({name})"), &dx_n, &g_cpu, dx_n_tol(&g_cpu));
                 let row = 3 * J;
                 for s in 0..F * V {
                     if t.rig.view_mask[s] == 0.0 {
-                        assert!(dx_n[s * row..(s + 1) * row].iter().all(|&g| g == 0.0), "{name}: masked view {s} has a gradient");
+                        assert!(
+                            dx_n[s * row..(s + 1) * row].iter().all(|&g| g == 0.0),
+                            "{name}: masked view {s} has a gradient"
+                        );
                     }
                 }
             }
@@ -69,7 +89,14 @@ fn weak_batch_without_3d_targets_matches_cpu() {
     let ctx = t.ctx();
     t.losses.k.write_batch(ctx, &batch, &f32s(&t.rig.mu), &f32s(&t.rig.sigma), &cfg).unwrap();
     let (got, dx_n) = t.step();
-    let (want, g_cpu) = loss_forward_backward(&cfg, &batch, &f32s(&t.rig.x_n), &f32s(&t.rig.mu), &f32s(&t.rig.sigma)).unwrap();
+    let (want, g_cpu) = loss_forward_backward(
+        &cfg,
+        &batch,
+        &f32s(&t.rig.x_n),
+        &f32s(&t.rig.mu),
+        &f32s(&t.rig.sigma),
+    )
+    .unwrap();
     assert_eq!(got.l_s, 0.0, "no targets: L_S is 0");
     assert_close_f32("terms", &terms(got)[..3], &terms(want)[..3], LOSS);
     assert_close_f32("dX_N", &dx_n, &g_cpu, dx_n_tol(&g_cpu));
@@ -91,10 +118,20 @@ fn points_on_or_behind_a_camera_match_cpu_in_both_projections() {
         let Some(mut t) = setup(15, &cfg) else { return };
         guard_rig(&mut t.rig);
         let ctx = t.ctx();
-        t.losses.k.write_batch(ctx, &t.rig.batch(), &f32s(&t.rig.mu), &f32s(&t.rig.sigma), &cfg).unwrap();
+        t.losses
+            .k
+            .write_batch(ctx, &t.rig.batch(), &f32s(&t.rig.mu), &f32s(&t.rig.sigma), &cfg)
+            .unwrap();
         let (got, dx_n) = t.step();
         assert!(dx_n.iter().all(|v| v.is_finite()), "{projection:?}: non-finite gradient");
-        let (want, g_cpu) = loss_forward_backward(&cfg, &t.rig.batch(), &f32s(&t.rig.x_n), &f32s(&t.rig.mu), &f32s(&t.rig.sigma)).unwrap();
+        let (want, g_cpu) = loss_forward_backward(
+            &cfg,
+            &t.rig.batch(),
+            &f32s(&t.rig.x_n),
+            &f32s(&t.rig.mu),
+            &f32s(&t.rig.sigma),
+        )
+        .unwrap();
         // A clamped point divides by min_depth and lands ~1e4 px out: relative tolerances cover it.
         assert_close_f32(&format!("terms ({projection:?})"), &terms(got), &terms(want), LOSS);
         assert_close_f32(&format!("dX_N ({projection:?})"), &dx_n, &g_cpu, dx_n_tol(&g_cpu));
@@ -117,7 +154,8 @@ fn nan_padding_and_points_behind_cameras_stay_out_of_the_gpu_loss() {
     let (got, dx_n) = t.step();
     assert!(terms(got).iter().all(|v| v.is_finite()), "{got:?}");
     assert!(dx_n.iter().all(|v| v.is_finite()), "non-finite gradient");
-    let (want, _) = loss_forward_backward(&cfg, &batch, &x_n, &f32s(&t.rig.mu), &f32s(&t.rig.sigma)).unwrap();
+    let (want, _) =
+        loss_forward_backward(&cfg, &batch, &x_n, &f32s(&t.rig.mu), &f32s(&t.rig.sigma)).unwrap();
     assert_close_f32("terms", &terms(got)[..3], &terms(want)[..3], LOSS);
 }
 
@@ -125,13 +163,25 @@ fn nan_padding_and_points_behind_cameras_stay_out_of_the_gpu_loss() {
 fn reduce_terms_matches_cpu() {
     let Some(t) = setup(25, &LossConfig::paper()) else { return };
     // Counts of the order of the rig's (about 500 terms per row).
-    let p = LossParams { frames: F as u32, views: V as u32, joints: J as u32, lambda: 0.37, inv_n_m: 1.0 / 611.0, inv_n_r: 1.0 / 577.0, inv_n_s: 1.0 / 590.0, ..bytemuck::Zeroable::zeroed() };
+    let p = LossParams {
+        frames: F as u32,
+        views: V as u32,
+        joints: J as u32,
+        lambda: 0.37,
+        inv_n_m: 1.0 / 611.0,
+        inv_n_r: 1.0 / 577.0,
+        inv_n_s: 1.0 / 590.0,
+        ..bytemuck::Zeroable::zeroed()
+    };
     let partial = f32s(&randn(26, 3 * PAIRS, 1.0)).iter().map(|v| v.abs()).collect::<Vec<f32>>();
-    let kernel = KernelId::ReduceTerms.build(t.ctx(), LinearTile::for_adapter(&t.ctx().info)).unwrap();
+    let kernel =
+        KernelId::ReduceTerms.build(t.ctx(), LinearTile::for_adapter(&t.ctx().info)).unwrap();
     let mut args = vec![Arg::uniform(&p), Arg::Read(partial.clone()), Arg::ReadWrite(vec![0.0; 4])];
     run_once(t.ctx(), &kernel, &mut args, [1, 1, 1]).unwrap();
-    let sum = |row: usize| partial[row * PAIRS..(row + 1) * PAIRS].iter().map(|&v| v as f64).sum::<f64>();
-    let (l_m, l_r, l_s) = (sum(0) * p.inv_n_m as f64, sum(1) * p.inv_n_r as f64, sum(2) * p.inv_n_s as f64);
+    let sum =
+        |row: usize| partial[row * PAIRS..(row + 1) * PAIRS].iter().map(|&v| v as f64).sum::<f64>();
+    let (l_m, l_r, l_s) =
+        (sum(0) * p.inv_n_m as f64, sum(1) * p.inv_n_r as f64, sum(2) * p.inv_n_s as f64);
     let l = p.lambda as f64 * l_m + (1.0 - p.lambda as f64) * l_r;
     assert_close_f32("terms", args[2].data(), &[l_m, l_r, l, l_s].map(|v| v as f32), LOSS);
     // The strong step's total is L_S.

@@ -56,7 +56,11 @@ fn zero_sized_and_oversized_batches_are_rejected() {
 fn mismatched_shapes_name_the_tensor_and_sizes() {
     for mut b in backends() {
         let m = msg(b.forward(&uniform(2, 3 * 10 - 1, -1.0, 1.0), 3, Mode::Eval));
-        assert!(m.contains("`input`") && m.contains("[3, 10]") && m.contains("[29]"), "{}: {m}", b.name());
+        assert!(
+            m.contains("`input`") && m.contains("[3, 10]") && m.contains("[29]"),
+            "{}: {m}",
+            b.name()
+        );
         let total = spec().param_layout().layout.total;
         let m = msg(b.set_params(&vec![0.0; total + 1]));
         assert!(m.contains("`params`") && m.contains(&total.to_string()), "{}: {m}", b.name());
@@ -66,7 +70,11 @@ fn mismatched_shapes_name_the_tensor_and_sizes() {
         assert!(m.contains("training-mode forward"), "{}: {m}", b.name());
         b.forward(&uniform(3, 3 * 10, -1.0, 1.0), 3, Mode::Train { seed: 1, step: 0 }).unwrap();
         let m = msg(b.backward(&[0.0; 14]));
-        assert!(m.contains("`dout`") && m.contains("[45]") && m.contains("[14]"), "{}: {m}", b.name());
+        assert!(
+            m.contains("`dout`") && m.contains("[45]") && m.contains("[14]"),
+            "{}: {m}",
+            b.name()
+        );
     }
 }
 
@@ -86,19 +94,34 @@ fn calls_too_early_are_call_order_errors_naming_the_call() {
         assert_eq!(b.output().unwrap().len(), 45, "{}", b.name());
         order("backward", b.backward(&[0.0; 45]).unwrap_err());
         let batch = mvlift::check::rig::Rig::random(1, 1, 3, 5).batch();
-        let step = b.train_step(&batch, &mvlift::loss_config::LossConfig::paper(), &mvlift::backend::AdamHyper::default(), 1, 0);
+        let step = b.train_step(
+            &batch,
+            &mvlift::loss_config::LossConfig::paper(),
+            &mvlift::backend::AdamHyper::default(),
+            1,
+            0,
+        );
         order("train_step", step.unwrap_err());
     }
 }
 
 #[test]
 fn a_missing_limit_is_named() {
-    let limits = wgpu::Limits { max_storage_buffers_per_shader_stage: 4, ..wgpu::Limits::default() };
+    let limits =
+        wgpu::Limits { max_storage_buffers_per_shader_stage: 4, ..wgpu::Limits::default() };
     let e = check_limits("tiny-gpu", &limits).unwrap_err();
     assert!(matches!(e, Error::Limit { .. }));
     let m = e.to_string();
-    assert!(m.contains("tiny-gpu") && m.contains("max_storage_buffers_per_shader_stage") && m.contains("is 4, need 8"), "{m}");
-    assert!(check_limits("default", &wgpu::Limits::default()).is_ok(), "wgpu's defaults are enough");
+    assert!(
+        m.contains("tiny-gpu")
+            && m.contains("max_storage_buffers_per_shader_stage")
+            && m.contains("is 4, need 8"),
+        "{m}"
+    );
+    assert!(
+        check_limits("default", &wgpu::Limits::default()).is_ok(),
+        "wgpu's defaults are enough"
+    );
 }
 
 #[test]

@@ -45,7 +45,12 @@ const FD: Tolerance = Tolerance::new(2e-4, 1e-3);
 #[test]
 fn linear_backward_matches_finite_differences() {
     let (b, i, o) = (5, 7, 6);
-    let (x, w, bias, r) = (uniform(1, b * i, -1.0, 1.0), uniform(2, o * i, -1.0, 1.0), uniform(3, o, -1.0, 1.0), uniform(4, b * o, -1.0, 1.0));
+    let (x, w, bias, r) = (
+        uniform(1, b * i, -1.0, 1.0),
+        uniform(2, o * i, -1.0, 1.0),
+        uniform(3, o, -1.0, 1.0),
+        uniform(4, b * o, -1.0, 1.0),
+    );
     let loss = |x: &[f32], w: &[f32], bias: &[f32]| {
         let mut y = vec![0.0; b * o];
         cpu::linear::linear_forward(x, w, Some(bias), b, i, o, &mut y);
@@ -75,22 +80,63 @@ fn batchnorm_backward_matches_finite_differences() {
 fn batchnorm_backward_matches_fd(b: usize, row_mask: Option<&[f32]>) {
     let h = 5;
     let x: Vec<f32> = uniform(5, b * h, -2.0, 2.0);
-    let (gamma, beta, r) = (uniform(6, h, 0.5, 1.5), uniform(7, h, -0.5, 0.5), uniform(8, b * h, -1.0, 1.0));
+    let (gamma, beta, r) =
+        (uniform(6, h, 0.5, 1.5), uniform(7, h, -0.5, 0.5), uniform(8, b * h, -1.0, 1.0));
     let forward = |x: &[f32], gamma: &[f32], beta: &[f32]| {
-        let (mut y, mut xhat, mut stats, mut running) = (vec![0.0; b * h], vec![0.0; b * h], vec![0.0; 2 * h], vec![0.0; 2 * h]);
-        cpu::batchnorm::batchnorm_forward_train(x, row_mask, gamma, beta, b, h, BN_EPS, BN_MOMENTUM, &mut y, &mut xhat, &mut stats, &mut running);
+        let (mut y, mut xhat, mut stats, mut running) =
+            (vec![0.0; b * h], vec![0.0; b * h], vec![0.0; 2 * h], vec![0.0; 2 * h]);
+        cpu::batchnorm::batchnorm_forward_train(
+            x,
+            row_mask,
+            gamma,
+            beta,
+            b,
+            h,
+            BN_EPS,
+            BN_MOMENTUM,
+            &mut y,
+            &mut xhat,
+            &mut stats,
+            &mut running,
+        );
         (y, xhat, stats)
     };
     let loss = |x: &[f32], g: &[f32], bt: &[f32]| dot(&r, &forward(x, g, bt).0);
     let (_, xhat, stats) = forward(&x, &gamma, &beta);
     let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; b * h], vec![0.0; h], vec![0.0; h]);
-    cpu::batchnorm::batchnorm_backward(&r, row_mask, &xhat, &gamma, &stats, b, h, &mut dx, &mut dgamma, &mut dbeta);
+    cpu::batchnorm::batchnorm_backward(
+        &r,
+        row_mask,
+        &xhat,
+        &gamma,
+        &stats,
+        b,
+        h,
+        &mut dx,
+        &mut dgamma,
+        &mut dbeta,
+    );
     // Normalisation divides by a batch std of ~1: h = 1e-2 keeps curvature error ~1e-4.
     let tol = Tolerance::new(5e-4, 2e-3);
     let what = if row_mask.is_some() { "batchnorm (padded rows)" } else { "batchnorm" };
-    assert_close(&format!("{what} dx"), &dx, &numeric(&x, 1e-2, &all(b * h), |x| loss(x, &gamma, &beta)), tol);
-    assert_close(&format!("{what} dgamma"), &dgamma, &numeric(&gamma, 1e-2, &all(h), |g| loss(&x, g, &beta)), tol);
-    assert_close(&format!("{what} dbeta"), &dbeta, &numeric(&beta, 1e-2, &all(h), |bt| loss(&x, &gamma, bt)), tol);
+    assert_close(
+        &format!("{what} dx"),
+        &dx,
+        &numeric(&x, 1e-2, &all(b * h), |x| loss(x, &gamma, &beta)),
+        tol,
+    );
+    assert_close(
+        &format!("{what} dgamma"),
+        &dgamma,
+        &numeric(&gamma, 1e-2, &all(h), |g| loss(&x, g, &beta)),
+        tol,
+    );
+    assert_close(
+        &format!("{what} dbeta"),
+        &dbeta,
+        &numeric(&beta, 1e-2, &all(h), |bt| loss(&x, &gamma, bt)),
+        tol,
+    );
 }
 
 /// Frozen: the running statistics normalise every row, so the backward is the direct path alone.
@@ -98,35 +144,78 @@ fn batchnorm_backward_matches_fd(b: usize, row_mask: Option<&[f32]>) {
 fn frozen_batchnorm_backward_matches_finite_differences() {
     let (b, h) = (8, 5);
     let x: Vec<f32> = uniform(5, b * h, -2.0, 2.0);
-    let (gamma, beta, r) = (uniform(6, h, 0.5, 1.5), uniform(7, h, -0.5, 0.5), uniform(8, b * h, -1.0, 1.0));
+    let (gamma, beta, r) =
+        (uniform(6, h, 0.5, 1.5), uniform(7, h, -0.5, 0.5), uniform(8, b * h, -1.0, 1.0));
     // running (2, H) = [mean; var], var away from 0
-    let running: Vec<f32> = uniform(9, h, -0.5, 0.5).into_iter().chain(uniform(10, h, 0.5, 2.0)).collect();
+    let running: Vec<f32> =
+        uniform(9, h, -0.5, 0.5).into_iter().chain(uniform(10, h, 0.5, 2.0)).collect();
     let forward = |x: &[f32], gamma: &[f32], beta: &[f32]| {
         let (mut y, mut xhat, mut stats) = (vec![0.0; b * h], vec![0.0; b * h], vec![0.0; 2 * h]);
-        cpu::batchnorm::batchnorm_forward_frozen(x, gamma, beta, &running, b, h, BN_EPS, &mut y, &mut xhat, &mut stats);
+        cpu::batchnorm::batchnorm_forward_frozen(
+            x, gamma, beta, &running, b, h, BN_EPS, &mut y, &mut xhat, &mut stats,
+        );
         (y, xhat, stats)
     };
     // the training forward with frozen statistics is the evaluation forward (to f32 rounding:
     // evaluation multiplies in another order)
     let mut eval = vec![0.0; b * h];
     cpu::batchnorm::batchnorm_forward_eval(&x, &gamma, &beta, &running, b, h, BN_EPS, &mut eval);
-    assert_close("frozen forward vs eval", &forward(&x, &gamma, &beta).0, &eval.iter().map(|&v| v as f64).collect::<Vec<_>>(), Tolerance::new(1e-6, 1e-6));
+    assert_close(
+        "frozen forward vs eval",
+        &forward(&x, &gamma, &beta).0,
+        &eval.iter().map(|&v| v as f64).collect::<Vec<_>>(),
+        Tolerance::new(1e-6, 1e-6),
+    );
     let loss = |x: &[f32], g: &[f32], bt: &[f32]| dot(&r, &forward(x, g, bt).0);
     let (_, xhat, stats) = forward(&x, &gamma, &beta);
     let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; b * h], vec![0.0; h], vec![0.0; h]);
-    cpu::batchnorm::batchnorm_backward_frozen(&r, &xhat, &gamma, &stats, b, h, &mut dx, &mut dgamma, &mut dbeta);
-    assert_close("frozen batchnorm dx", &dx, &numeric(&x, 1e-2, &all(b * h), |x| loss(x, &gamma, &beta)), FD);
-    assert_close("frozen batchnorm dgamma", &dgamma, &numeric(&gamma, 1e-2, &all(h), |g| loss(&x, g, &beta)), FD);
-    assert_close("frozen batchnorm dbeta", &dbeta, &numeric(&beta, 1e-2, &all(h), |bt| loss(&x, &gamma, bt)), FD);
+    cpu::batchnorm::batchnorm_backward_frozen(
+        &r,
+        &xhat,
+        &gamma,
+        &stats,
+        b,
+        h,
+        &mut dx,
+        &mut dgamma,
+        &mut dbeta,
+    );
+    assert_close(
+        "frozen batchnorm dx",
+        &dx,
+        &numeric(&x, 1e-2, &all(b * h), |x| loss(x, &gamma, &beta)),
+        FD,
+    );
+    assert_close(
+        "frozen batchnorm dgamma",
+        &dgamma,
+        &numeric(&gamma, 1e-2, &all(h), |g| loss(&x, g, &beta)),
+        FD,
+    );
+    assert_close(
+        "frozen batchnorm dbeta",
+        &dbeta,
+        &numeric(&beta, 1e-2, &all(h), |bt| loss(&x, &gamma, bt)),
+        FD,
+    );
 }
 
 #[test]
 fn relu_dropout_backward_matches_finite_differences() {
     let n = 200;
     // Keep inputs away from the kink at 0, where the derivative is undefined.
-    let x: Vec<f32> = uniform(9, n, -1.0, 1.0).into_iter().map(|v| if v.abs() < 0.05 { v + 0.1f32.copysign(v) } else { v }).collect();
+    let x: Vec<f32> = uniform(9, n, -1.0, 1.0)
+        .into_iter()
+        .map(|v| if v.abs() < 0.05 { v + 0.1f32.copysign(v) } else { v })
+        .collect();
     let r = uniform(10, n, -1.0, 1.0);
-    let mask = DropoutMask { seed: 5, step: 9, layer: 1, threshold: dropout_threshold(0.4), scale: dropout_scale(0.4) };
+    let mask = DropoutMask {
+        seed: 5,
+        step: 9,
+        layer: 1,
+        threshold: dropout_threshold(0.4),
+        scale: dropout_scale(0.4),
+    };
     let loss = |x: &[f32]| {
         let mut y = vec![0.0; n];
         cpu::activation::relu_dropout_forward(x, Some(&mask), &mut y);
@@ -140,7 +229,8 @@ fn relu_dropout_backward_matches_finite_differences() {
 #[test]
 fn residual_backward_matches_finite_differences() {
     let n = 50;
-    let (a, b, r) = (uniform(11, n, -1.0, 1.0), uniform(12, n, -1.0, 1.0), uniform(13, n, -1.0, 1.0));
+    let (a, b, r) =
+        (uniform(11, n, -1.0, 1.0), uniform(12, n, -1.0, 1.0), uniform(13, n, -1.0, 1.0));
     let loss = |a: &[f32], b: &[f32]| {
         let mut y = vec![0.0; n];
         cpu::residual::residual_forward(a, b, &mut y);
@@ -173,7 +263,8 @@ fn whole_network_backward_with_frozen_batchnorm_matches_finite_differences() {
 /// some views are padding, the upstream gradient nonzero on every row.
 #[test]
 fn whole_network_backward_with_padding_views_matches_finite_differences() {
-    let mask: Vec<f32> = (0..24).map(|b| if b % 4 == 3 && b % 8 != 3 || b == 10 { 0.0 } else { 1.0 }).collect();
+    let mask: Vec<f32> =
+        (0..24).map(|b| if b % 4 == 3 && b % 8 != 3 || b == 10 { 0.0 } else { 1.0 }).collect();
     assert_eq!(mask.iter().filter(|&&m| m == 0.0).count(), 4);
     whole_network_matches_fd(Some(&mask), false);
 }
@@ -228,9 +319,16 @@ fn whole_network_matches_fd(row_mask: Option<&[f32]>, frozen: bool) {
         // loss (~10), divided by 2h = 2e-3: ~5e-3 absolute. A wrong term or sign is O(1).
         assert_close(&format!("d{}", t.name), &got, &fd, Tolerance::new(5e-3, 2e-2));
     }
-    assert!(skipped * 5 <= checked, "{skipped} elements crossed a ReLU kink, {checked} checked: too few checked");
+    assert!(
+        skipped * 5 <= checked,
+        "{skipped} elements crossed a ReLU kink, {checked} checked: too few checked"
+    );
     if frozen {
-        assert_eq!(net.bn_state().unwrap(), running, "a frozen batch norm must keep its running statistics");
+        assert_eq!(
+            net.bn_state().unwrap(),
+            running,
+            "a frozen batch norm must keep its running statistics"
+        );
     }
 }
 
@@ -240,7 +338,10 @@ fn frozen_running(spec: &MlpSpec) -> Vec<f32> {
     let mut out = vec![0.0; layout.total];
     for (i, t) in layout.tensors.iter().enumerate() {
         let h = t.len() / 2;
-        let v: Vec<f32> = uniform(40 + i as u64, h, -0.5, 0.5).into_iter().chain(uniform(60 + i as u64, h, 0.5, 2.0)).collect();
+        let v: Vec<f32> = uniform(40 + i as u64, h, -0.5, 0.5)
+            .into_iter()
+            .chain(uniform(60 + i as u64, h, 0.5, 2.0))
+            .collect();
         out[t.range()].copy_from_slice(&v);
     }
     out

@@ -100,8 +100,23 @@ fn mlp_five_adam_steps_match_cpu() {
     assert_eq!(tc, steps as u32);
     for t in &pl.layout.tensors {
         // The moments are running averages of the gradients: the gradients' tolerance.
-        assert_close(&format!("adam.m {}", t.name), &mg[t.range()], &mc[t.range()], deep(&mc[t.range()]));
-        assert_close(&format!("adam.v {}", t.name), &vg[t.range()], &vc[t.range()], deep(&vc[t.range()]));
+        assert_close(
+            &format!("adam.m {}", t.name),
+            &mg[t.range()],
+            &mc[t.range()],
+            deep(&mc[t.range()]),
+        );
+        assert_close(
+            &format!("adam.v {}", t.name),
+            &vg[t.range()],
+            &vc[t.range()],
+            deep(&vc[t.range()]),
+        );
     }
-    assert_close("bn running stats", &gpu.bn_state().unwrap(), &cpu.bn_state().unwrap(), Tolerance::new(1e-5, 1e-4));
+    assert_close(
+        "bn running stats",
+        &gpu.bn_state().unwrap(),
+        &cpu.bn_state().unwrap(),
+        Tolerance::new(1e-5, 1e-4),
+    );
 }

@@ -50,16 +50,27 @@ fn lin_dims() -> LinearDims {
 
 #[test]
 fn linear_forward_matches_cpu() {
-    let (x, w, b) = (uniform(1, B * IN, -1.0, 1.0), uniform(2, H * IN, -1.0, 1.0), uniform(3, H, -1.0, 1.0));
+    let (x, w, b) =
+        (uniform(1, B * IN, -1.0, 1.0), uniform(2, H * IN, -1.0, 1.0), uniform(3, H, -1.0, 1.0));
     let mut want = vec![0.0; B * H];
     cpu::linear::linear_forward(&x, &w, Some(&b), B, IN, H, &mut want);
     // The forward kernel reads W^T (IN, H), made on the GPU by linear_transpose (exact: a copy).
-    let args = vec![Arg::uniform(&lin_dims()), Arg::Read(w.clone()), Arg::ReadWrite(vec![0.0; IN * H])];
-    let Some(out) = run(KernelId::LinearTranspose, args, groups_1d(IN * H, linear::TRANSPOSE_WG)) else { return };
+    let args =
+        vec![Arg::uniform(&lin_dims()), Arg::Read(w.clone()), Arg::ReadWrite(vec![0.0; IN * H])];
+    let Some(out) = run(KernelId::LinearTranspose, args, groups_1d(IN * H, linear::TRANSPOSE_WG))
+    else {
+        return;
+    };
     let wt = out[2].data().to_vec();
     let want_wt: Vec<f32> = (0..IN * H).map(|k| w[(k % H) * IN + k / H]).collect();
     assert_eq!(wt, want_wt, "linear_transpose w^t");
-    let args = vec![Arg::uniform(&lin_dims()), Arg::Read(x), Arg::Read(wt), Arg::Read(b), Arg::ReadWrite(vec![0.0; B * H])];
+    let args = vec![
+        Arg::uniform(&lin_dims()),
+        Arg::Read(x),
+        Arg::Read(wt),
+        Arg::Read(b),
+        Arg::ReadWrite(vec![0.0; B * H]),
+    ];
     let Some(out) = run(KernelId::LinearForward, args, groups_2d(B, H)) else { return };
     assert_close("linear_forward y", out[4].data(), &want, PRODUCT);
 }
@@ -69,7 +80,12 @@ fn linear_backward_input_matches_cpu() {
     let (dy, w) = (uniform(4, B * H, -1.0, 1.0), uniform(5, H * IN, -1.0, 1.0));
     let mut want = vec![0.0; B * IN];
     cpu::linear::linear_backward_input(&dy, &w, B, IN, H, &mut want);
-    let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy), Arg::Read(w), Arg::ReadWrite(vec![0.0; B * IN])];
+    let args = vec![
+        Arg::uniform(&lin_dims()),
+        Arg::Read(dy),
+        Arg::Read(w),
+        Arg::ReadWrite(vec![0.0; B * IN]),
+    ];
     let Some(out) = run(KernelId::LinearBackwardInput, args, groups_2d(B, IN)) else { return };
     assert_close("linear_backward dx", out[3].data(), &want, PRODUCT);
 }
@@ -79,7 +95,12 @@ fn linear_backward_params_matches_cpu() {
     let (dy, x) = (uniform(6, B * H, -1.0, 1.0), uniform(7, B * IN, -1.0, 1.0));
     let (mut dw, mut db) = (vec![0.0; H * IN], vec![0.0; H]);
     cpu::linear::linear_backward_params(&dy, &x, B, IN, H, &mut dw, Some(&mut db));
-    let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy.clone()), Arg::Read(x), Arg::ReadWrite(vec![0.0; H * IN])];
+    let args = vec![
+        Arg::uniform(&lin_dims()),
+        Arg::Read(dy.clone()),
+        Arg::Read(x),
+        Arg::ReadWrite(vec![0.0; H * IN]),
+    ];
     let Some(out) = run(KernelId::LinearBackwardWeight, args, groups_2d(H, IN)) else { return };
     assert_close("linear_backward dw", out[3].data(), &dw, PRODUCT);
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy), Arg::ReadWrite(vec![0.0; H])];
@@ -93,7 +114,15 @@ fn linear_backward_params_matches_cpu() {
 const BETA_OFFSET: usize = H + 5;
 
 fn bn_dims() -> BatchnormDims {
-    BatchnormDims { rows: B as u32, features: H as u32, eps: BN_EPS, momentum: BN_MOMENTUM, beta_offset: BETA_OFFSET as u32, frozen: 0, _pad: [0; 2] }
+    BatchnormDims {
+        rows: B as u32,
+        features: H as u32,
+        eps: BN_EPS,
+        momentum: BN_MOMENTUM,
+        beta_offset: BETA_OFFSET as u32,
+        frozen: 0,
+        _pad: [0; 2],
+    }
 }
 
 /// gamma and beta in one binding, beta `BETA_OFFSET` floats in, NaN in the gap (a read of it
@@ -136,7 +165,13 @@ fn dropout() -> DropoutUniform {
 const STEP: StepUniform = StepUniform { seed: 1234, step: 77, _pad: [0; 2] };
 
 fn mask() -> DropoutMask {
-    DropoutMask { seed: STEP.seed, step: STEP.step, layer: 3, threshold: dropout_threshold(P), scale: dropout_scale(P) }
+    DropoutMask {
+        seed: STEP.seed,
+        step: STEP.step,
+        layer: 3,
+        threshold: dropout_threshold(P),
+        scale: dropout_scale(P),
+    }
 }
 
 /// The CPU twins composed: batch norm in training, then ReLU + dropout.
@@ -149,8 +184,27 @@ struct CpuTrain {
 }
 
 fn cpu_train(x: &[f32], row_mask: &[f32], gamma: &[f32], beta: &[f32]) -> CpuTrain {
-    let mut c = CpuTrain { y: vec![0.0; B * H], xhat: vec![0.0; B * H], stats: vec![0.0; 2 * H], running: running_init(), a: vec![0.0; B * H] };
-    cpu::batchnorm::batchnorm_forward_train(x, Some(row_mask), gamma, beta, B, H, BN_EPS, BN_MOMENTUM, &mut c.y, &mut c.xhat, &mut c.stats, &mut c.running);
+    let mut c = CpuTrain {
+        y: vec![0.0; B * H],
+        xhat: vec![0.0; B * H],
+        stats: vec![0.0; 2 * H],
+        running: running_init(),
+        a: vec![0.0; B * H],
+    };
+    cpu::batchnorm::batchnorm_forward_train(
+        x,
+        Some(row_mask),
+        gamma,
+        beta,
+        B,
+        H,
+        BN_EPS,
+        BN_MOMENTUM,
+        &mut c.y,
+        &mut c.xhat,
+        &mut c.stats,
+        &mut c.running,
+    );
     cpu::activation::relu_dropout_forward(&c.y, Some(&mask()), &mut c.a);
     c
 }
@@ -185,7 +239,9 @@ fn forward_train_matches_cpu(row_mask: &[f32]) {
         Arg::ReadWrite(vec![0.0; B * H]),
         Arg::Read(row_mask.to_vec()),
     ];
-    let Some(out) = run(KernelId::BatchnormForwardTrain, args, groups_1d(H, batchnorm::WG)) else { return };
+    let Some(out) = run(KernelId::BatchnormForwardTrain, args, groups_1d(H, batchnorm::WG)) else {
+        return;
+    };
     assert_close("batchnorm_forward_train stats", out[5].data(), &want.stats, BN);
     assert_close("batchnorm_forward_train running", out[6].data(), &want.running, BN);
     assert_activation("batchnorm_forward_train a", out[7].data(), &want.a);
@@ -197,7 +253,8 @@ fn forward_train_matches_cpu(row_mask: &[f32]) {
 
 #[test]
 fn batchnorm_forward_eval_matches_cpu() {
-    let (x, gamma, beta, running) = (bn_input(), uniform(14, H, 0.5, 1.5), uniform(15, H, -0.5, 0.5), running_init());
+    let (x, gamma, beta, running) =
+        (bn_input(), uniform(14, H, 0.5, 1.5), uniform(15, H, -0.5, 0.5), running_init());
     let (mut y, mut a) = (vec![0.0; B * H], vec![0.0; B * H]);
     cpu::batchnorm::batchnorm_forward_eval(&x, &gamma, &beta, &running, B, H, BN_EPS, &mut y);
     cpu::activation::relu_dropout_forward(&y, None, &mut a);
@@ -208,14 +265,21 @@ fn batchnorm_forward_eval_matches_cpu() {
         Arg::ReadWrite(vec![0.0; B * H]),
         Arg::Read(running),
     ];
-    let Some(out) = run(KernelId::BatchnormForwardEval, args, groups_1d(H, batchnorm::WG)) else { return };
+    let Some(out) = run(KernelId::BatchnormForwardEval, args, groups_1d(H, batchnorm::WG)) else {
+        return;
+    };
     assert_activation("batchnorm_forward_eval a", out[3].data(), &a);
 }
 
 #[test]
 fn batchnorm_residual_forward_matches_cpu() {
     // The end of a residual block: a as in batchnorm_forward_*, and h_{k+1} = a + h_k.
-    let (x, gamma, beta, skip) = (bn_input(), uniform(40, H, 0.5, 1.5), uniform(41, H, -0.5, 0.5), uniform(42, B * H, -1.0, 1.0));
+    let (x, gamma, beta, skip) = (
+        bn_input(),
+        uniform(40, H, 0.5, 1.5),
+        uniform(41, H, -0.5, 0.5),
+        uniform(42, B * H, -1.0, 1.0),
+    );
     let [_, (_, row_mask)] = row_masks();
     let want = cpu_train(&x, &row_mask, &gamma, &beta);
     let mut want_sum = vec![0.0; B * H];
@@ -233,7 +297,10 @@ fn batchnorm_residual_forward_matches_cpu() {
         Arg::Read(skip.clone()),
         Arg::ReadWrite(vec![0.0; B * H]),
     ];
-    let Some(out) = run(KernelId::BatchnormResidualForwardTrain, args, groups_1d(H, batchnorm::WG)) else { return };
+    let Some(out) = run(KernelId::BatchnormResidualForwardTrain, args, groups_1d(H, batchnorm::WG))
+    else {
+        return;
+    };
     assert_close("batchnorm_residual_forward_train stats", out[5].data(), &want.stats, BN);
     assert_close("batchnorm_residual_forward_train running", out[6].data(), &want.running, BN);
     assert_activation("batchnorm_residual_forward_train a", out[7].data(), &want.a);
@@ -253,7 +320,8 @@ fn batchnorm_residual_forward_matches_cpu() {
         Arg::Read(skip),
         Arg::ReadWrite(vec![0.0; B * H]),
     ];
-    let out = run(KernelId::BatchnormResidualForwardEval, args, groups_1d(H, batchnorm::WG)).unwrap();
+    let out =
+        run(KernelId::BatchnormResidualForwardEval, args, groups_1d(H, batchnorm::WG)).unwrap();
     assert_activation("batchnorm_residual_forward_eval a", out[3].data(), &a);
     assert_close("batchnorm_residual_forward_eval h", out[6].data(), &sum, BN);
 }
@@ -276,7 +344,18 @@ fn backward_matches_cpu(row_mask: &[f32]) {
     let mut dy = vec![0.0; B * H];
     cpu::activation::relu_dropout_backward(&f.y, &da, Some(&mask()), &mut dy);
     let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; B * H], vec![0.0; H], vec![0.0; H]);
-    cpu::batchnorm::batchnorm_backward(&dy, Some(row_mask), &f.xhat, &gamma, &f.stats, B, H, &mut dx, &mut dgamma, &mut dbeta);
+    cpu::batchnorm::batchnorm_backward(
+        &dy,
+        Some(row_mask),
+        &f.xhat,
+        &gamma,
+        &f.stats,
+        B,
+        H,
+        &mut dx,
+        &mut dgamma,
+        &mut dbeta,
+    );
     // dgamma and dbeta share one binding, dbeta `BETA_OFFSET` floats in, as in the gradient
     // buffer's layout (with a gap that the kernel must leave alone).
     let args = vec![
@@ -291,12 +370,17 @@ fn backward_matches_cpu(row_mask: &[f32]) {
         Arg::ReadWrite(vec![7.0; BETA_OFFSET + H]),
         Arg::Read(row_mask.to_vec()),
     ];
-    let Some(out) = run(KernelId::BatchnormBackward, args, groups_1d(H, batchnorm::WG)) else { return };
+    let Some(out) = run(KernelId::BatchnormBackward, args, groups_1d(H, batchnorm::WG)) else {
+        return;
+    };
     assert_close("batchnorm_backward dz", out[7].data(), &dx, BN);
     let dparams = out[8].data();
     assert_close("batchnorm_backward dgamma", &dparams[..H], &dgamma, BN);
     assert_close("batchnorm_backward dbeta", &dparams[BETA_OFFSET..], &dbeta, BN);
-    assert!(dparams[H..BETA_OFFSET].iter().all(|&v| v == 7.0), "the gap between dgamma and dbeta was written");
+    assert!(
+        dparams[H..BETA_OFFSET].iter().all(|&v| v == 7.0),
+        "the gap between dgamma and dbeta was written"
+    );
 }
 
 #[test]
@@ -305,8 +389,11 @@ fn residual_backward_matches_cpu() {
     let count = ResidualParams { n: (B * H) as u32, _pad: [0; 3] };
     let mut want = vec![0.0; B * H];
     cpu::residual::residual_backward(&a, &b, &mut want);
-    let args = vec![Arg::uniform(&count), Arg::Read(a), Arg::Read(b), Arg::ReadWrite(vec![0.0; B * H])];
-    let Some(out) = run(KernelId::ResidualBackward, args, groups_1d(B * H, residual::WG)) else { return };
+    let args =
+        vec![Arg::uniform(&count), Arg::Read(a), Arg::Read(b), Arg::ReadWrite(vec![0.0; B * H])];
+    let Some(out) = run(KernelId::ResidualBackward, args, groups_1d(B * H, residual::WG)) else {
+        return;
+    };
     assert_close("residual_backward dskip", out[3].data(), &want, Tolerance::new(0.0, 0.0));
 }
 
@@ -320,7 +407,13 @@ fn adam_step_matches_cpu() {
     let mut v: Vec<f32> = uniform(27, n, 0.0, 0.01);
     let t = 3;
     let u = AdamUniform::new(&hp, t, n);
-    let args = vec![Arg::uniform(&u), Arg::ReadWrite(p.clone()), Arg::Read(g.clone()), Arg::ReadWrite(m.clone()), Arg::ReadWrite(v.clone())];
+    let args = vec![
+        Arg::uniform(&u),
+        Arg::ReadWrite(p.clone()),
+        Arg::Read(g.clone()),
+        Arg::ReadWrite(m.clone()),
+        Arg::ReadWrite(v.clone()),
+    ];
     cpu::adam::adam_step(&hp, t, &mut p, &g, &mut m, &mut v);
     let Some(out) = run(KernelId::AdamStep, args, groups_1d(n, adam::WG)) else { return };
     // Same formula, same order: FMA contraction and sqrt rounding only.

@@ -47,23 +47,76 @@ fn export_predict_and_eval_never_replace_an_input_and_replace_an_output_only_wit
     let openpose = seq.join("openpose");
     let pred = dir.join("pred.json");
     fs::write(&pred, b"{}").unwrap();
-    let e = fails(&["predict", "--checkpoint", s(&ck), "--openpose", s(&openpose), "--out", s(&pred), "--backend", "cpu"]);
+    let e = fails(&[
+        "predict",
+        "--checkpoint",
+        s(&ck),
+        "--openpose",
+        s(&openpose),
+        "--out",
+        s(&pred),
+        "--backend",
+        "cpu",
+    ]);
     assert!(e.contains("pred.json") && e.contains("--force"), "{e}");
     assert_eq!(fs::read(&pred).unwrap(), b"{}");
-    let e = fails(&["predict", "--checkpoint", s(&ck), "--openpose", s(&openpose), "--out", s(&link), "--force", "--backend", "cpu"]);
+    let e = fails(&[
+        "predict",
+        "--checkpoint",
+        s(&ck),
+        "--openpose",
+        s(&openpose),
+        "--out",
+        s(&link),
+        "--force",
+        "--backend",
+        "cpu",
+    ]);
     assert!(e.contains("same file"), "{e}");
-    ok(&["predict", "--checkpoint", s(&ck), "--openpose", s(&openpose), "--out", s(&pred), "--force", "--backend", "cpu"]);
+    ok(&[
+        "predict",
+        "--checkpoint",
+        s(&ck),
+        "--openpose",
+        s(&openpose),
+        "--out",
+        s(&pred),
+        "--force",
+        "--backend",
+        "cpu",
+    ]);
     assert!(fs::read_to_string(&pred).unwrap().contains("frames"));
 
     // eval --json: likewise
     let json = dir.join("metrics.json");
     fs::write(&json, b"mine").unwrap();
-    let e = fails(&["eval", "--checkpoint", s(&ck), "--json", s(&json), "--quiet", "--backend", "cpu"]);
+    let e =
+        fails(&["eval", "--checkpoint", s(&ck), "--json", s(&json), "--quiet", "--backend", "cpu"]);
     assert!(e.contains("metrics.json") && e.contains("--force"), "{e}");
     assert_eq!(fs::read(&json).unwrap(), b"mine");
-    let e = fails(&["eval", "--checkpoint", s(&ck), "--json", s(&dotted), "--force", "--quiet", "--backend", "cpu"]);
+    let e = fails(&[
+        "eval",
+        "--checkpoint",
+        s(&ck),
+        "--json",
+        s(&dotted),
+        "--force",
+        "--quiet",
+        "--backend",
+        "cpu",
+    ]);
     assert!(e.contains("same file"), "{e}");
-    ok(&["eval", "--checkpoint", s(&ck), "--json", s(&json), "--force", "--quiet", "--backend", "cpu"]);
+    ok(&[
+        "eval",
+        "--checkpoint",
+        s(&ck),
+        "--json",
+        s(&json),
+        "--force",
+        "--quiet",
+        "--backend",
+        "cpu",
+    ]);
     assert!(fs::read_to_string(&json).unwrap().contains("per_joint"));
     assert_eq!(fs::read(&ck).unwrap(), before);
     let _ = fs::remove_dir_all(&dir);
@@ -78,7 +131,11 @@ fn train_never_writes_over_a_folder_that_is_not_a_run_and_replaces_a_run_only_wi
     // a user's folder holding the names a run writes
     let mine = dir.join("mine");
     fs::create_dir_all(mine.join("report")).unwrap();
-    for (name, text) in [("config.toml", "my config"), ("results.json", "my results"), ("report/results.md", "my notes")] {
+    for (name, text) in [
+        ("config.toml", "my config"),
+        ("results.json", "my results"),
+        ("report/results.md", "my notes"),
+    ] {
         fs::write(mine.join(name), text).unwrap();
     }
     for force in [false, true] {
@@ -87,12 +144,22 @@ fn train_never_writes_over_a_folder_that_is_not_a_run_and_replaces_a_run_only_wi
             args.push("--force");
         }
         let e = fails(&args);
-        assert!(e.contains("config.toml") && (e.contains("not empty") || e.contains("not an output")), "{e}");
+        assert!(
+            e.contains("config.toml") && (e.contains("not empty") || e.contains("not an output")),
+            "{e}"
+        );
     }
-    for (name, text) in [("config.toml", "my config"), ("results.json", "my results"), ("report/results.md", "my notes")] {
+    for (name, text) in [
+        ("config.toml", "my config"),
+        ("results.json", "my results"),
+        ("report/results.md", "my notes"),
+    ] {
         assert_eq!(fs::read_to_string(mine.join(name)).unwrap(), text, "{name} was changed");
     }
-    assert!(!mine.join(mvlift::files::lock::LOCK_FILE).exists(), "a refused folder is not touched at all");
+    assert!(
+        !mine.join(mvlift::files::lock::LOCK_FILE).exists(),
+        "a refused folder is not touched at all"
+    );
 
     // a file as --out says so (it printed "File exists" before)
     let e = fails(&["train", "--config", s(&config), "--out", s(&config), "--quiet"]);
@@ -100,7 +167,10 @@ fn train_never_writes_over_a_folder_that_is_not_a_run_and_replaces_a_run_only_wi
 
     // a finished run: refused, then replaced with --force
     let e = fails(&["train", "--config", s(&config), "--out", s(&run), "--quiet"]);
-    assert!(e.contains("already holds a run") && e.contains("--resume") && e.contains("--force"), "{e}");
+    assert!(
+        e.contains("already holds a run") && e.contains("--resume") && e.contains("--force"),
+        "{e}"
+    );
     fs::write(run.join("stale.txt"), "from the old run").unwrap();
     ok(&["train", "--config", s(&config), "--out", s(&run), "--force", "--quiet"]);
     assert!(!run.join("stale.txt").exists() && run.join("report/results.md").is_file());

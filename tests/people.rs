@@ -10,15 +10,15 @@ use std::path::{Path, PathBuf};
 
 use common::ring::{person, pixels, ring, J};
 use glam::{Vec2, Vec3};
+use mvlift::associate::hypothesis::{choose_subject, SubjectOptions};
 use mvlift::associate::People;
 use mvlift::camera::Camera;
-use mvlift::loader::cache::{load_cached, CacheStatus};
 use mvlift::data::formats::openpose::PersonKeypoints;
-use mvlift::loader::panoptic::load_dataset;
 use mvlift::data::formats::panoptic::truth3d::read_bodies;
-use mvlift::loader::LoadOptions;
-use mvlift::associate::hypothesis::{choose_subject, SubjectOptions};
 use mvlift::data::synth::{generate, SynthConfig};
+use mvlift::loader::cache::{load_cached, CacheStatus};
+use mvlift::loader::panoptic::load_dataset;
+use mvlift::loader::LoadOptions;
 use mvlift::skeleton::coco19_to_coco18;
 use mvlift::triangulate::{triangulate_dataset, TriangulateOptions};
 
@@ -29,7 +29,12 @@ fn keypoints(cam: &Camera, body: &[Vec3], noise: f32, salt: usize, c: f32) -> Ve
 
 /// Writes a Panoptic sequence folder `dir` (named as its leaf): the calibration of `cams`, and per
 /// frame the OpenPose files `people[f][c]` and a 3D file with `truth[f]` as (id, COCO-18 mm).
-fn write_sequence(dir: &Path, cams: &[Camera], people: &[Vec<Vec<Vec<[f32; 3]>>>], truth: &[Vec<(i64, Vec<Vec3>)>]) {
+fn write_sequence(
+    dir: &Path,
+    cams: &[Camera],
+    people: &[Vec<Vec<Vec<[f32; 3]>>>],
+    truth: &[Vec<(i64, Vec<Vec3>)>],
+) {
     let name = dir.file_name().unwrap().to_str().unwrap();
     let cameras: Vec<serde_json::Value> = cams
         .iter()
@@ -41,28 +46,45 @@ fn write_sequence(dir: &Path, cams: &[Camera], people: &[Vec<Vec<Vec<[f32; 3]>>>
         })
         .collect();
     std::fs::create_dir_all(dir).unwrap();
-    std::fs::write(dir.join(format!("calibration_{name}.json")), serde_json::json!({"cameras": cameras}).to_string()).unwrap();
+    std::fs::write(
+        dir.join(format!("calibration_{name}.json")),
+        serde_json::json!({"cameras": cameras}).to_string(),
+    )
+    .unwrap();
     let map = coco19_to_coco18();
     for (f, (frame, bodies)) in people.iter().zip(truth).enumerate() {
         for (c, dets) in frame.iter().enumerate() {
             let folder = dir.join("openpose").join(format!("hd_{}", cams[c].name));
             std::fs::create_dir_all(&folder).unwrap();
             let people: Vec<serde_json::Value> = dets.iter().map(|d| serde_json::json!({"pose_keypoints_2d": d.iter().flatten().collect::<Vec<_>>()})).collect();
-            std::fs::write(folder.join(format!("{name}_{f:012}_keypoints.json")), serde_json::json!({"people": people}).to_string()).unwrap();
+            std::fs::write(
+                folder.join(format!("{name}_{f:012}_keypoints.json")),
+                serde_json::json!({"people": people}).to_string(),
+            )
+            .unwrap();
         }
         let bodies: Vec<serde_json::Value> = bodies
             .iter()
             .map(|(id, b)| {
                 let mut j19 = vec![0.0f32; 76];
                 for (k, &q) in map.iter().enumerate() {
-                    j19[4 * q..4 * q + 4].copy_from_slice(&[b[k].x / 10.0, b[k].y / 10.0, b[k].z / 10.0, 1.0]);
+                    j19[4 * q..4 * q + 4].copy_from_slice(&[
+                        b[k].x / 10.0,
+                        b[k].y / 10.0,
+                        b[k].z / 10.0,
+                        1.0,
+                    ]);
                 }
                 serde_json::json!({"id": id, "joints19": j19})
             })
             .collect();
         let d3 = dir.join("hdPose3d_stage1_coco19");
         std::fs::create_dir_all(&d3).unwrap();
-        std::fs::write(d3.join(format!("body3DScene_{f:08}.json")), serde_json::json!({"bodies": bodies}).to_string()).unwrap();
+        std::fs::write(
+            d3.join(format!("body3DScene_{f:08}.json")),
+            serde_json::json!({"bodies": bodies}).to_string(),
+        )
+        .unwrap();
     }
 }
 
@@ -115,7 +137,13 @@ fn a_confident_intruder_partly_outside_one_image_is_not_the_subject() {
             dets.iter()
                 .map(|d| {
                     let inside = |k: &[f32; 3]| k[0] < 1920.0;
-                    PersonKeypoints { joints: d.iter().map(|k| if inside(k) { Vec2::new(k[0], k[1]) } else { Vec2::ZERO }).collect(), vis: d.iter().map(|k| if inside(k) { k[2] } else { 0.0 }).collect() }
+                    PersonKeypoints {
+                        joints: d
+                            .iter()
+                            .map(|k| if inside(k) { Vec2::new(k[0], k[1]) } else { Vec2::ZERO })
+                            .collect(),
+                        vis: d.iter().map(|k| if inside(k) { k[2] } else { 0.0 }).collect(),
+                    }
                 })
                 .collect()
         })
@@ -127,7 +155,11 @@ fn a_confident_intruder_partly_outside_one_image_is_not_the_subject() {
     let (data, report) = load_dataset(&dir, &one).unwrap();
     let frames = &data.sequences[0].frames;
     assert_eq!(frames.len(), 8);
-    assert!(frames.iter().all(|f| f.truth_id == Some(3) && f.person == 0), "{:?}", frames.iter().map(|f| f.truth_id).collect::<Vec<_>>());
+    assert!(
+        frames.iter().all(|f| f.truth_id == Some(3) && f.person == 0),
+        "{:?}",
+        frames.iter().map(|f| f.truth_id).collect::<Vec<_>>()
+    );
     assert_eq!((report.people, report.others_dropped), (1, 8));
     assert!(report.dropped_keypoints["00_03"].outside_image >= 8 * J / 2, "{report}");
 
@@ -149,7 +181,14 @@ fn a_confident_intruder_partly_outside_one_image_is_not_the_subject() {
 
 /// A tiny crowd: `people` per scene, 8 cameras, procedural motion.
 fn crowd(people: usize, alone: bool) -> SynthConfig {
-    let mut cfg = SynthConfig { subjects: 2, frames_per_sequence: 30, cameras: 8, people, hands: false, ..SynthConfig::tiny() };
+    let mut cfg = SynthConfig {
+        subjects: 2,
+        frames_per_sequence: 30,
+        cameras: 8,
+        people,
+        hands: false,
+        ..SynthConfig::tiny()
+    };
     cfg.motion.mocap = 0.0;
     cfg.motion.procedural = 1.0;
     cfg.crowd.alone = alone;
@@ -197,7 +236,11 @@ fn crowd_scenes_load_as_everyone_with_stable_ids_and_their_own_truth() {
 
 /// The `.trc` files in `dir`.
 fn trc_files(dir: &Path) -> BTreeSet<String> {
-    std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.ends_with(".trc")).collect()
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".trc"))
+        .collect()
 }
 
 #[test]
@@ -226,13 +269,20 @@ fn triangulate_writes_a_body_per_person_and_a_trc_per_person() {
     };
     let s = execute(&args).unwrap();
     assert!(s.frames_written >= 2 * 2 * 30 - 2, "{} samples", s.frames_written);
-    let bodies = read_bodies(&out.join("synth_s00_m0/hdPose3d_stage1_coco19/body3DScene_00000010.json")).unwrap();
-    let truth = read_bodies(&dir.join("synth_s00_m0/hdPose3d_stage1_coco19/body3DScene_00000010.json")).unwrap();
+    let bodies =
+        read_bodies(&out.join("synth_s00_m0/hdPose3d_stage1_coco19/body3DScene_00000010.json"))
+            .unwrap();
+    let truth =
+        read_bodies(&dir.join("synth_s00_m0/hdPose3d_stage1_coco19/body3DScene_00000010.json"))
+            .unwrap();
     assert_eq!(bodies.len(), 2);
     assert_ne!(bodies[0].id, bodies[1].id);
     // each written body is one of the people, within a few cm
     for b in &bodies {
-        let near = truth.iter().map(|t| (b.pose.joints[1] - t.pose.joints[1]).length()).fold(f32::INFINITY, f32::min);
+        let near = truth
+            .iter()
+            .map(|t| (b.pose.joints[1] - t.pose.joints[1]).length())
+            .fold(f32::INFINITY, f32::min);
         assert!(near < 60.0, "body {:?}: {near} mm from the nearest truth neck", b.id);
     }
     args.format = OutputFormat::Trc;
@@ -240,19 +290,32 @@ fn triangulate_writes_a_body_per_person_and_a_trc_per_person() {
     args.out = dir.parent().unwrap().join("trc");
     execute(&args).unwrap();
     let files: BTreeSet<String> = trc_files(&args.out);
-    assert!(files.contains("synth_s00_m0_P0.trc") && files.contains("synth_s00_m0_P1.trc"), "{files:?}");
+    assert!(
+        files.contains("synth_s00_m0_P0.trc") && files.contains("synth_s00_m0_P1.trc"),
+        "{files:?}"
+    );
     // each person's file is the one TRC writer's: pose2sim's markers of the set, rows from
     // Frame# 1, and that person's body, not the other's
-    let markers = mvlift::data::formats::pose2sim::markers::trc_markers(mvlift::keypoint_sets::KeypointSet::Coco18, mvlift::skeleton::SkeletonKind::Body).unwrap();
+    let markers = mvlift::data::formats::pose2sim::markers::trc_markers(
+        mvlift::keypoint_sets::KeypointSet::Coco18,
+        mvlift::skeleton::SkeletonKind::Body,
+    )
+    .unwrap();
     let necks: Vec<Vec3> = [0, 1]
         .map(|p| {
-            let text = std::fs::read_to_string(args.out.join(format!("synth_s00_m0_P{p}.trc"))).unwrap();
+            let text =
+                std::fs::read_to_string(args.out.join(format!("synth_s00_m0_P{p}.trc"))).unwrap();
             let lines: Vec<&str> = text.lines().collect();
             let names: Vec<&str> = lines[3].split('\t').skip(2).filter(|n| !n.is_empty()).collect();
             assert_eq!(names, markers.names, "P{p}: pose2sim's markers");
             assert!(lines[5].starts_with("1\t"), "P{p}: rows start at Frame# 1: {}", lines[5]);
             let neck = 2 + 3 * names.iter().position(|&n| n == "Neck").unwrap();
-            let row: Vec<f32> = lines[5].split('\t').skip(neck).take(3).map(|v| v.parse::<f32>().unwrap() * 1000.0).collect();
+            let row: Vec<f32> = lines[5]
+                .split('\t')
+                .skip(neck)
+                .take(3)
+                .map(|v| v.parse::<f32>().unwrap() * 1000.0)
+                .collect();
             Vec3::new(row[0], row[1], row[2])
         })
         .into();
@@ -282,11 +345,25 @@ fn every_person_is_a_training_sample_and_eval_reports_per_person() {
     let spec = mvlift::train::settings::mlp_spec(&cfg, prep.data.joints());
     let mut backend = mvlift::cpu::CpuBackend::new(&spec, 64, cfg.seed).unwrap();
     let skeleton = cfg.data.skeleton.skeleton();
-    let ev = mvlift::eval::evaluate::evaluate(&mut backend as &mut dyn Backend, &prep.data, &prep.test, prep.ups.as_deref(), &prep.norm, &skeleton, cfg.model.visibility_input, 4, 0, Reference::Truth).unwrap();
+    let ev = mvlift::eval::evaluate::evaluate(
+        &mut backend as &mut dyn Backend,
+        &prep.data,
+        &prep.test,
+        prep.ups.as_deref(),
+        &prep.norm,
+        &skeleton,
+        cfg.model.visibility_input,
+        4,
+        0,
+        Reference::Truth,
+    )
+    .unwrap();
     let people = &ev.summary.people;
     let seq = &prep.data.sequences[prep.test[0].seq].name;
     for id in 0..3 {
-        let m = people.get(&format!("{seq} #{id}")).unwrap_or_else(|| panic!("no results for person {id} of {seq}: {:?}", people.keys()));
+        let m = people
+            .get(&format!("{seq} #{id}"))
+            .unwrap_or_else(|| panic!("no results for person {id} of {seq}: {:?}", people.keys()));
         assert!(m.frames > 0 && m.mpjpe.is_some());
     }
     // the people's views add up to the sequences' (every scored view belongs to a truth person)

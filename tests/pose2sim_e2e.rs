@@ -5,16 +5,16 @@
 
 mod common;
 
-use mvlift::eval::checkpoint::{evaluate_checkpoint, EvalRequest};
 use mvlift::config::{BackendKind, Config, DataFormat, Source};
+use mvlift::data::formats::pose2sim::write::write_batch;
+use mvlift::eval::checkpoint::{evaluate_checkpoint, EvalRequest};
+use mvlift::eval::evaluate::Reference;
+use mvlift::keypoint_sets::KeypointSet;
 use mvlift::loader::load_dataset;
 use mvlift::loader::LoadOptions;
-use mvlift::data::formats::pose2sim::write::write_batch;
-use mvlift::keypoint_sets::KeypointSet;
 use mvlift::predict::{predict, PredictOptions};
 use mvlift::report::{read_metrics_jsonl, Split};
 use mvlift::train::{train, TrainOptions};
-use mvlift::eval::evaluate::Reference;
 use mvlift::triangulate::{triangulate_dataset, TriangulateOptions};
 
 fn config(data: &std::path::Path) -> Config {
@@ -27,9 +27,26 @@ fn config(data: &std::path::Path) -> Config {
 /// Train-split losses of a run, by step, and the run folder.
 fn train_losses(cfg: &Config, name: &str) -> (Vec<(u64, f64)>, std::path::PathBuf) {
     let out = common::scratch(name);
-    train(cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
+    train(
+        cfg,
+        &TrainOptions {
+            out: out.clone(),
+            resume: false,
+            progress: false,
+            bars: false,
+            stop_after_steps: None,
+        },
+    )
+    .unwrap();
     let records = read_metrics_jsonl(out.join("metrics.jsonl")).unwrap();
-    (records.into_iter().filter(|r| r.split == Split::Train).map(|r| (r.step, r.l.unwrap())).collect(), out)
+    (
+        records
+            .into_iter()
+            .filter(|r| r.split == Split::Train)
+            .map(|r| (r.step, r.l.unwrap()))
+            .collect(),
+        out,
+    )
 }
 
 #[test]
@@ -43,7 +60,8 @@ fn pose2sim_layout_gives_the_same_numbers_as_the_panoptic_layout() {
 
     // same frames: HALPE-26 keeps every COCO-18 joint (its own Neck), and K and the distortion
     // survive the TOML exactly, so the undistorted 2D is the same to f32 rounding
-    let (mut a, _) = load_dataset(&panoptic, &LoadOptions { truth: false, ..LoadOptions::default() }).unwrap();
+    let (mut a, _) =
+        load_dataset(&panoptic, &LoadOptions { truth: false, ..LoadOptions::default() }).unwrap();
     let (mut b, report) = load_dataset(&project, &LoadOptions::default()).unwrap();
     assert!(report.layout.contains("pose2sim batch"), "{}", report.layout);
     assert_eq!(a.sequences.len(), b.sequences.len());
@@ -59,7 +77,12 @@ fn pose2sim_layout_gives_the_same_numbers_as_the_panoptic_layout() {
             for (va, vb) in fa.views.iter().zip(&fb.views) {
                 assert_eq!(va.vis, vb.vis);
                 for (p, q) in va.joints.iter().zip(&vb.joints) {
-                    assert!((*p - *q).length() < 1e-3, "{} frame {}: {p} vs {q}", sa.name, fa.frame);
+                    assert!(
+                        (*p - *q).length() < 1e-3,
+                        "{} frame {}: {p} vs {q}",
+                        sa.name,
+                        fa.frame
+                    );
                 }
             }
             // R through a rotation vector and t through metres move the 3D by f32 rounding only:
@@ -80,7 +103,10 @@ fn pose2sim_layout_gives_the_same_numbers_as_the_panoptic_layout() {
     assert_eq!(losses_a.len(), losses_b.len());
     assert!(losses_a.len() >= 3, "{}", losses_a.len());
     for ((s, la), (_, lb)) in losses_a.iter().zip(&losses_b) {
-        assert!((la - lb).abs() <= 1e-3 * la.abs() + 1e-5, "step {s}: loss {la} (Panoptic layout) vs {lb} (pose2sim)");
+        assert!(
+            (la - lb).abs() <= 1e-3 * la.abs() + 1e-5,
+            "step {s}: loss {la} (Panoptic layout) vs {lb} (pose2sim)"
+        );
     }
 
     // predict: every view of a sequence lifted and fused, from the Panoptic folder with its JSON
@@ -88,11 +114,20 @@ fn pose2sim_layout_gives_the_same_numbers_as_the_panoptic_layout() {
     let checkpoint = run_a.join("checkpoints/best.safetensors");
     let seq = &a.sequences[0].name;
     let seq_dir = panoptic.join(seq);
-    let pa = predict(&PredictOptions::new(&checkpoint, seq_dir.join("openpose"), Some(seq_dir.join(format!("calibration_{seq}.json"))))).unwrap();
+    let pa = predict(&PredictOptions::new(
+        &checkpoint,
+        seq_dir.join("openpose"),
+        Some(seq_dir.join(format!("calibration_{seq}.json"))),
+    ))
+    .unwrap();
     let mut opts = PredictOptions::new(&checkpoint, "", None);
     opts.project = Some(project.join(seq));
     let pb = predict(&opts).unwrap();
-    assert!(pb.calibration.as_deref().is_some_and(|c| c.ends_with(".toml")), "{:?}", pb.calibration);
+    assert!(
+        pb.calibration.as_deref().is_some_and(|c| c.ends_with(".toml")),
+        "{:?}",
+        pb.calibration
+    );
     assert_eq!(pa.frames.len(), pb.frames.len());
     assert!(pa.counts.frames_fused > 0 && pa.counts.frames_fused == pb.counts.frames_fused);
     for (fa, fb) in pa.frames.iter().zip(&pb.frames) {
@@ -109,7 +144,9 @@ fn pose2sim_layout_gives_the_same_numbers_as_the_panoptic_layout() {
     // Panoptic folders with their truth removed score the checkpoint the same
     let untruthed = common::scratch("p2s-e2e-panoptic-no-truth");
     // without the truth folders (`hdPose3d_*`, `hdHand3d`) and the parsed-dataset cache
-    common::copy_dir_except(&panoptic, &untruthed, &|n| n.starts_with("hdPose3d") || n.starts_with("hdHand3d") || n.starts_with('.'));
+    common::copy_dir_except(&panoptic, &untruthed, &|n| {
+        n.starts_with("hdPose3d") || n.starts_with("hdHand3d") || n.starts_with('.')
+    });
     let eval_on = |data: &std::path::Path| {
         let mut req = EvalRequest::new(&checkpoint);
         req.data = Some(data.to_path_buf());
@@ -119,7 +156,10 @@ fn pose2sim_layout_gives_the_same_numbers_as_the_panoptic_layout() {
     assert_eq!(ea.evaluation.reference, Reference::Triangulated);
     assert_eq!(eb.evaluation.reference, Reference::Triangulated);
     assert_eq!(ea.frames, eb.frames);
-    let (ma, mb) = (ea.evaluation.summary.overall.mpjpe.unwrap(), eb.evaluation.summary.overall.mpjpe.unwrap());
+    let (ma, mb) = (
+        ea.evaluation.summary.overall.mpjpe.unwrap(),
+        eb.evaluation.summary.overall.mpjpe.unwrap(),
+    );
     // the same f32 rounding of R, t as above, through the network: far below 0.1 mm
     assert!(ma > 0.0 && (ma - mb).abs() < 0.1, "MPJPE {ma} (Panoptic layout) vs {mb} (pose2sim)");
     for dir in [&scratch, &project, &run_a, &run_b, &untruthed] {
@@ -134,7 +174,11 @@ struct Cli {
 }
 
 fn synth_args(argv: &[&str]) -> mvlift::commands::synth::Args {
-    <Cli as clap::Parser>::try_parse_from(std::iter::once("mvlift-synth").chain(argv.iter().copied())).unwrap().args
+    <Cli as clap::Parser>::try_parse_from(
+        std::iter::once("mvlift-synth").chain(argv.iter().copied()),
+    )
+    .unwrap()
+    .args
 }
 
 #[test]
@@ -142,18 +186,41 @@ fn synth_cli_writes_a_pose2sim_batch_in_the_chosen_keypoint_set() {
     let dir = common::scratch("p2s-synth-cli");
     let out = dir.join("batch");
     let o = out.to_str().unwrap();
-    let args = synth_args(&["--out", o, "--preset", "tiny", "--frames", "3", "--subjects", "1", "--quiet", "--layout", "pose2sim", "--keypoints", "coco17"]);
+    let args = synth_args(&[
+        "--out",
+        o,
+        "--preset",
+        "tiny",
+        "--frames",
+        "3",
+        "--subjects",
+        "1",
+        "--quiet",
+        "--layout",
+        "pose2sim",
+        "--keypoints",
+        "coco17",
+    ]);
     mvlift::commands::synth::run(args.clone()).unwrap();
     let (data, report) = load_dataset(&out, &LoadOptions::default()).unwrap();
     assert!(report.layout.contains("pose2sim batch"), "{}", report.layout);
     assert!(data.num_frames() > 0);
     // COCO-17 has no Neck: the reader puts it back from the shoulders
-    let necks = data.sequences[0].frames.iter().flat_map(|f| &f.views).filter(|v| v.vis[1] > 0.0).count();
+    let necks =
+        data.sequences[0].frames.iter().flat_map(|f| &f.views).filter(|v| v.vis[1] > 0.0).count();
     assert!(necks > 0);
     // written again only with --force; and --keypoints means nothing for the Panoptic layout
     assert!(mvlift::commands::synth::run(args.clone()).is_err());
-    mvlift::commands::synth::run(mvlift::commands::synth::Args { force: true, ..args.clone() }).unwrap();
-    let panoptic = synth_args(&["--out", dir.join("p").to_str().unwrap(), "--preset", "tiny", "--keypoints", "coco17"]);
+    mvlift::commands::synth::run(mvlift::commands::synth::Args { force: true, ..args.clone() })
+        .unwrap();
+    let panoptic = synth_args(&[
+        "--out",
+        dir.join("p").to_str().unwrap(),
+        "--preset",
+        "tiny",
+        "--keypoints",
+        "coco17",
+    ]);
     let e = format!("{:#}", mvlift::commands::synth::run(panoptic).unwrap_err());
     assert!(e.contains("--layout pose2sim"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);

@@ -9,14 +9,14 @@ mod common;
 
 use common::{copy_dir, scratch};
 use mvlift::data::formats::layout::{detect, RootLayout};
-use mvlift::loader::load_dataset;
+use mvlift::data::formats::pose2sim::layout::{discover, CalibrationFile};
+use mvlift::data::formats::pose2sim::toml_calib::read_toml_calibration;
+use mvlift::data::formats::qualisys::read_qca;
 use mvlift::data::formats::DataFormat;
+use mvlift::keypoint_sets::KeypointSet;
+use mvlift::loader::load_dataset;
 use mvlift::loader::LoadOptions;
 use mvlift::loader::LoadReport;
-use mvlift::data::formats::pose2sim::toml_calib::read_toml_calibration;
-use mvlift::data::formats::pose2sim::layout::{discover, CalibrationFile};
-use mvlift::data::formats::qualisys::read_qca;
-use mvlift::keypoint_sets::KeypointSet;
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -53,18 +53,32 @@ fn a_pose2sim_08_batch_is_read_as_it_is() {
     assert_eq!(frames, [3, 4], "every frame of both trials");
     assert!(data.sequences.iter().flat_map(|s| &s.frames).all(|f| f.views.len() == 4));
     // the calibration: S00_Calibration/ of the session, only a Qualisys file there
-    assert!(report.layout.contains("S00_Calibration/Calib.qca.txt") && report.layout.contains("Qualisys"), "{}", report.layout);
+    assert!(
+        report.layout.contains("S00_Calibration/Calib.qca.txt")
+            && report.layout.contains("Qualisys"),
+        "{}",
+        report.layout
+    );
     let cams: Vec<&str> = data.sequences[0].cameras.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(cams, ["cam_01", "cam_02", "cam_03", "cam_04"]);
     assert_eq!(report.pairing[0], "cam01_json -> [cam_01] cam_01");
     // 25 keypoints, no --keypoints: the session's Config.toml says pose_model = 'BODY_25B'
-    assert!(report.keypoint_sets.values().all(|&s| s == KeypointSet::Body25b), "{:?}", report.keypoint_sets);
+    assert!(
+        report.keypoint_sets.values().all(|&s| s == KeypointSet::Body25b),
+        "{:?}",
+        report.keypoint_sets
+    );
     assert_eq!(report.keypoint_sets.len(), 2);
     // pose-associated/ (the subject alone) was read, not pose/ (a second person listed first)
     assert_eq!(report.multi_person_frames, 0);
     assert!(report.layout.contains("pose-associated/"), "{}", report.layout);
     let text = report.to_string();
-    assert!(text.contains("note:") && text.contains("hold no pose/") && text.contains("S00_P01_SecondParticipant/S00_P01_T00_StaticTrial"), "{text}");
+    assert!(
+        text.contains("note:")
+            && text.contains("hold no pose/")
+            && text.contains("S00_P01_SecondParticipant/S00_P01_T00_StaticTrial"),
+        "{text}"
+    );
     assert!(text.contains("S00_P00_OpenSim"), "pose2sim's OpenSim folder is said too: {text}");
 }
 
@@ -81,11 +95,19 @@ fn files_that_are_not_frames_are_ignored_and_counted() {
     let opts = LoadOptions { keypoints: Some(KeypointSet::Body25b), ..LoadOptions::default() };
     let (data, report) = load_dataset(&trial, &opts).unwrap();
     // pose/ holds the subject and a second person in each of its 4 frames: everyone is read
-    let frames: std::collections::BTreeSet<u32> = data.sequences[0].frames.iter().map(|f| f.frame).collect();
-    assert_eq!((frames.len(), data.sequences[0].frames.len(), report.people), (4, 8, 2), "{report}");
+    let frames: std::collections::BTreeSet<u32> =
+        data.sequences[0].frames.iter().map(|f| f.frame).collect();
+    assert_eq!(
+        (frames.len(), data.sequences[0].frames.len(), report.people),
+        (4, 8, 2),
+        "{report}"
+    );
     assert_eq!(report.ignored_files, 5, "{report}");
     let text = report.to_string();
-    assert!(text.contains("ignored 5 files") && text.contains("cam01_json/cam01.0000.json.old"), "{text}");
+    assert!(
+        text.contains("ignored 5 files") && text.contains("cam01_json/cam01.0000.json.old"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -95,7 +117,10 @@ fn qualisys_calibration_reads_as_pose2sim_converts_it() {
     let theirs = read_toml_calibration(&fixtures().join("qualisys/Calib_qualisys.toml")).unwrap();
     assert_eq!(ours.len(), 4);
     for (a, b) in ours.iter().zip(&theirs) {
-        assert_eq!((&a.table, &a.camera.name, a.camera.resolution), (&b.table, &b.camera.name, b.camera.resolution));
+        assert_eq!(
+            (&a.table, &a.camera.name, a.camera.resolution),
+            (&b.table, &b.camera.name, b.camera.resolution)
+        );
         let (ka, kb) = (a.camera.k_rows(), b.camera.k_rows());
         for (x, y) in ka.iter().zip(kb) {
             // ~1700 px in f32: 1.2e-4 px spacing
@@ -103,9 +128,21 @@ fn qualisys_calibration_reads_as_pose2sim_converts_it() {
         }
         assert_eq!(a.camera.dist, b.camera.dist, "{}", a.table);
         // pose2sim wrote the rotation as a Rodrigues vector: R agrees to f32 rounding
-        assert!(a.camera.r.abs_diff_eq(b.camera.r, 2e-6), "{}: R {:?} vs {:?}", a.table, a.camera.r, b.camera.r);
+        assert!(
+            a.camera.r.abs_diff_eq(b.camera.r, 2e-6),
+            "{}: R {:?} vs {:?}",
+            a.table,
+            a.camera.r,
+            b.camera.r
+        );
         // t ~ 4000 mm in f32: 4.9e-4 mm spacing
-        assert!(a.camera.t.abs_diff_eq(b.camera.t, 2e-3), "{}: t {} vs {}", a.table, a.camera.t, b.camera.t);
+        assert!(
+            a.camera.t.abs_diff_eq(b.camera.t, 2e-3),
+            "{}: t {} vs {}",
+            a.table,
+            a.camera.t,
+            b.camera.t
+        );
     }
 }
 
@@ -114,14 +151,27 @@ fn qca_with(name: &str, edit: impl FnOnce(String) -> String) -> PathBuf {
     let dir = scratch(name);
     fs::create_dir_all(&dir).unwrap();
     let path = dir.join("Calib.qca.txt");
-    fs::write(&path, edit(fs::read_to_string(fixtures().join("qualisys/Calib.qca.txt")).unwrap())).unwrap();
+    fs::write(&path, edit(fs::read_to_string(fixtures().join("qualisys/Calib.qca.txt")).unwrap()))
+        .unwrap();
     path
 }
 
 #[test]
 fn qualisys_keeps_video_cameras_in_natural_order_and_names_bad_attributes() {
     // a marker-only camera is left out; serials in natural order (cam_4 before cam_10)
-    let path = qca_with("p2s-qca-order", |s| s.replacen("model=\"none\" point-count=\"999999999\" serial=\"cam_01\"", "model=\"none\" point-count=\"999999999\" serial=\"cam_10\"", 1).replacen("serial=\"cam_04\"", "serial=\"cam_4\"", 1).replacen("model=\"none\" point-count=\"999999999\" serial=\"cam_02\"", "model=\"Miqus M3\" point-count=\"999999999\" serial=\"cam_02\"", 1));
+    let path = qca_with("p2s-qca-order", |s| {
+        s.replacen(
+            "model=\"none\" point-count=\"999999999\" serial=\"cam_01\"",
+            "model=\"none\" point-count=\"999999999\" serial=\"cam_10\"",
+            1,
+        )
+        .replacen("serial=\"cam_04\"", "serial=\"cam_4\"", 1)
+        .replacen(
+            "model=\"none\" point-count=\"999999999\" serial=\"cam_02\"",
+            "model=\"Miqus M3\" point-count=\"999999999\" serial=\"cam_02\"",
+            1,
+        )
+    });
     let cams = read_qca(&path, 1.0).unwrap();
     let tables: Vec<&str> = cams.iter().map(|c| c.table.as_str()).collect();
     assert_eq!(tables, ["cam_03", "cam_4", "cam_10"]);
@@ -133,7 +183,13 @@ fn qualisys_keeps_video_cameras_in_natural_order_and_names_bad_attributes() {
     // errors name the file, the camera and the attribute
     let path = qca_with("p2s-qca-bad", |s| s.replacen("focalLengthU=\"107118.695313\"", "", 1));
     let e = read_qca(&path, 1.0).unwrap_err().to_string();
-    assert!(e.contains("Calib.qca.txt") && e.contains("serial=cam_02") && e.contains("focalLengthU") && e.contains("missing"), "{e}");
+    assert!(
+        e.contains("Calib.qca.txt")
+            && e.contains("serial=cam_02")
+            && e.contains("focalLengthU")
+            && e.contains("missing"),
+        "{e}"
+    );
     let path = qca_with("p2s-qca-nan", |s| s.replacen("x=\"1460.2323709212087\"", "x=\"abc\"", 1));
     let e = read_qca(&path, 1.0).unwrap_err().to_string();
     assert!(e.contains("serial=cam_01") && e.contains("transform.x") && e.contains("`abc`"), "{e}");
@@ -149,15 +205,25 @@ fn a_toml_wins_over_the_qualisys_file_and_binning_comes_from_the_session_config(
     let root = scratch("p2s-toml-wins").join("batch");
     copy_dir(&batch(), &root);
     let session_config = root.join("Config.toml");
-    let text = fs::read_to_string(&session_config).unwrap().replace("binning_factor = 1 ", "binning_factor = 2 ");
+    let text = fs::read_to_string(&session_config)
+        .unwrap()
+        .replace("binning_factor = 1 ", "binning_factor = 2 ");
     fs::write(&session_config, text).unwrap();
     let (data, report) = load(&root);
     assert!(report.layout.contains("binning factor 2"), "{}", report.layout);
     assert_eq!(data.sequences[0].cameras[0].resolution, [544, 960]);
     // pose2sim's converted TOML beside it: the TOML is the calibration (pose2sim reads *.toml)
-    fs::copy(fixtures().join("qualisys/Calib_qualisys.toml"), root.join("S00_Calibration/Calib_qualisys.toml")).unwrap();
+    fs::copy(
+        fixtures().join("qualisys/Calib_qualisys.toml"),
+        root.join("S00_Calibration/Calib_qualisys.toml"),
+    )
+    .unwrap();
     let found = discover(&root).unwrap();
-    assert!(matches!(&found.trials[0].calibration, CalibrationFile::Toml(p) if p.ends_with("Calib_qualisys.toml")), "{:?}", found.trials[0].calibration);
+    assert!(
+        matches!(&found.trials[0].calibration, CalibrationFile::Toml(p) if p.ends_with("Calib_qualisys.toml")),
+        "{:?}",
+        found.trials[0].calibration
+    );
     let (data, _) = load(&root);
     assert_eq!(data.sequences[0].cameras[0].resolution, [1088, 1920]);
 }
@@ -185,7 +251,11 @@ fn trials_are_found_at_any_depth_with_the_calibration_of_their_session() {
     // Config.toml for the keypoint set (pose2sim's trial level reads ../../Config.toml)
     let (data, report) = load(&batch().join(PARTICIPANT).join(BALANCING));
     assert_eq!(names(&data), [BALANCING]);
-    assert!(report.layout.contains("pose2sim project") && report.layout.contains("Calib.qca.txt"), "{}", report.layout);
+    assert!(
+        report.layout.contains("pose2sim project") && report.layout.contains("Calib.qca.txt"),
+        "{}",
+        report.layout
+    );
     assert_eq!(report.keypoint_sets[BALANCING], KeypointSet::Body25b);
 
     // two trials of one name under two participants: named by their path
@@ -205,7 +275,11 @@ fn pose_associated_then_pose_sync_then_pose() {
     assert!(found.trials[1].pose_dir.ends_with("pose-associated"));
     assert!(found.trials[0].pose_dir.ends_with("pose"));
     let halpe = discover(&fixtures().join("fx_halpe")).unwrap();
-    assert!(halpe.project && halpe.trials[0].pose_dir.ends_with("pose-sync"), "{:?}", halpe.trials[0].pose_dir);
+    assert!(
+        halpe.project && halpe.trials[0].pose_dir.ends_with("pose-sync"),
+        "{:?}",
+        halpe.trials[0].pose_dir
+    );
     let (_, report) = load(&fixtures().join("fx_halpe"));
     assert_eq!(report.keypoint_sets["fx_halpe"], KeypointSet::Halpe26);
 
@@ -240,17 +314,29 @@ fn keypoint_sets_are_named_in_pose2sims_spellings_too() {
         assert_eq!(KeypointSet::from_name(name), Ok(set), "{name}");
     }
     let e = KeypointSet::from_name("BODY_135").unwrap_err();
-    assert!(e.contains("BODY_135") && e.contains("body25b (BODY_25B)") && e.contains("halpe26 (HALPE_26"), "{e}");
+    assert!(
+        e.contains("BODY_135")
+            && e.contains("body25b (BODY_25B)")
+            && e.contains("halpe26 (HALPE_26"),
+        "{e}"
+    );
     // in the config, and written back in mvlift's spelling
     let cfg = mvlift::config::Config::from_toml_str("[data]\nkeypoints = \"BODY_25B\"\n").unwrap();
     assert_eq!(cfg.data.keypoints, Some(KeypointSet::Body25b));
     assert!(cfg.to_toml_string().contains("keypoints = \"body25b\""));
     let cfg = mvlift::config::Config::from_toml_str("[data]\nkeypoints = \"Coco_133\"\n").unwrap();
     assert_eq!(cfg.data.keypoints, Some(KeypointSet::Wholebody133));
-    let e = mvlift::config::Config::from_toml_str("[data]\nkeypoints = \"MPII\"\n").unwrap_err().to_string();
+    let e = mvlift::config::Config::from_toml_str("[data]\nkeypoints = \"MPII\"\n")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("MPII") && e.contains("BODY_25B"), "{e}");
     // on the command line, any case
-    for (arg, set) in [("HALPE_26", KeypointSet::Halpe26), ("Body_25b", KeypointSet::Body25b), ("coco_17", KeypointSet::Coco17), ("body25", KeypointSet::Body25)] {
+    for (arg, set) in [
+        ("HALPE_26", KeypointSet::Halpe26),
+        ("Body_25b", KeypointSet::Body25b),
+        ("coco_17", KeypointSet::Coco17),
+        ("body25", KeypointSet::Body25),
+    ] {
         assert_eq!(triangulate_args(&["--keypoints", arg]).keypoints, Some(set), "{arg}");
     }
 }
@@ -262,7 +348,9 @@ struct Cli {
 }
 
 fn triangulate_args(extra: &[&str]) -> mvlift::commands::triangulate::Args {
-    let argv = ["mvlift-triangulate", "--data", "d", "--out", "o"].into_iter().chain(extra.iter().copied());
+    let argv = ["mvlift-triangulate", "--data", "d", "--out", "o"]
+        .into_iter()
+        .chain(extra.iter().copied());
     <Cli as clap::Parser>::try_parse_from(argv).unwrap_or_else(|e| panic!("{e}")).args
 }
 
@@ -289,14 +377,23 @@ fn layout_problems_are_said_not_swallowed() {
     let (data, report) = load(&root);
     assert_eq!(names(&data), ["Trial_1"]);
     let text = report.to_string();
-    assert!(text.contains("1 folders beside the trials hold no pose/") && text.contains("Trial_2"), "{text}");
+    assert!(
+        text.contains("1 folders beside the trials hold no pose/") && text.contains("Trial_2"),
+        "{text}"
+    );
 
     // a project without a calibration folder: says what is missing, and where it looked
     let dir = scratch("p2s-no-calib").join("proj");
     copy_dir(&fx_project, &dir);
     fs::remove_dir_all(dir.join("calibration")).unwrap();
     let e = load_err(&dir);
-    assert!(!e.contains("no known layout") && e.contains("calibration folder") && e.contains("`calib`") && e.contains("proj"), "{e}");
+    assert!(
+        !e.contains("no known layout")
+            && e.contains("calibration folder")
+            && e.contains("`calib`")
+            && e.contains("proj"),
+        "{e}"
+    );
     let e = detect(&dir, DataFormat::Auto).unwrap_err().to_string();
     assert!(e.contains("calibration folder"), "auto detection says it too: {e}");
 
@@ -304,7 +401,10 @@ fn layout_problems_are_said_not_swallowed() {
     let dir = scratch("p2s-no-pose").join("proj");
     copy_dir(&fx_project.join("calibration"), &dir.join("calibration"));
     let e = load_err(&dir);
-    assert!(e.contains("a calibration folder (calibration) but no trial") && e.contains("pose/"), "{e}");
+    assert!(
+        e.contains("a calibration folder (calibration) but no trial") && e.contains("pose/"),
+        "{e}"
+    );
 
     // pose/ without a folder pose2sim reads as a camera (`json` in the name)
     let dir = scratch("p2s-no-json").join("proj");
@@ -328,16 +428,36 @@ fn camera_folders_pair_with_tables_in_pose2sims_order() {
     let fx_project = fixtures().join("fx_project");
     let dir = scratch("p2s-order").join("proj");
     let calib = fs::read_to_string(fx_project.join("calibration/Calib_board.toml")).unwrap();
-    let calib = calib.replace("[cam_03]", "[cam_10]").replace("[cam_04]", "[cam_11]").replace("[cam_01]", "[cam_1]").replace("[cam_02]", "[cam_2]");
+    let calib = calib
+        .replace("[cam_03]", "[cam_10]")
+        .replace("[cam_04]", "[cam_11]")
+        .replace("[cam_01]", "[cam_1]")
+        .replace("[cam_02]", "[cam_2]");
     fs::create_dir_all(dir.join("calibration")).unwrap();
     fs::write(dir.join("calibration/Calib_board.toml"), calib).unwrap();
-    for (from, to) in [("cam01_json", "cam1_json"), ("cam02_json", "cam2_json"), ("cam03_json", "cam10_json"), ("cam04_json", "cam11_json")] {
+    for (from, to) in [
+        ("cam01_json", "cam1_json"),
+        ("cam02_json", "cam2_json"),
+        ("cam03_json", "cam10_json"),
+        ("cam04_json", "cam11_json"),
+    ] {
         copy_dir(&fx_project.join("pose").join(from), &dir.join("pose").join(to));
     }
     let (data, report) = load(&dir);
-    assert_eq!(report.pairing, ["cam1_json -> [cam_1] 00_00", "cam2_json -> [cam_2] 00_01", "cam10_json -> [cam_10] 00_02", "cam11_json -> [cam_11] 00_03"]);
+    assert_eq!(
+        report.pairing,
+        [
+            "cam1_json -> [cam_1] 00_00",
+            "cam2_json -> [cam_2] 00_01",
+            "cam10_json -> [cam_10] 00_02",
+            "cam11_json -> [cam_11] 00_03"
+        ]
+    );
     let (want, _) = load(&fx_project);
-    assert_eq!(data.sequences[0].frames, want.sequences[0].frames, "the same views as the original project");
+    assert_eq!(
+        data.sequences[0].frames, want.sequences[0].frames,
+        "the same views as the original project"
+    );
 }
 
 #[test]
@@ -345,16 +465,25 @@ fn trials_the_config_excludes_from_the_batch_are_left_out_and_said() {
     let root = scratch("p2s-exclude").join("batch");
     copy_dir(&batch(), &root);
     let config = root.join("Config.toml");
-    let text = fs::read_to_string(&config).unwrap().replace("exclude_from_batch = []", "exclude_from_batch = ['S00_P00_SingleParticipant/S00_P00_T00_StaticTrial']");
+    let text = fs::read_to_string(&config).unwrap().replace(
+        "exclude_from_batch = []",
+        "exclude_from_batch = ['S00_P00_SingleParticipant/S00_P00_T00_StaticTrial']",
+    );
     fs::write(&config, text).unwrap();
     let (data, report) = load(&root);
     assert_eq!(names(&data), [BALANCING]);
     let text = report.to_string();
-    assert!(text.contains("1 trials left out") && text.contains("exclude_from_batch") && text.contains(STATIC), "{text}");
+    assert!(
+        text.contains("1 trials left out")
+            && text.contains("exclude_from_batch")
+            && text.contains(STATIC),
+        "{text}"
+    );
     // the participant's Config.toml may list it by its folder name (pose2sim's participant level)
     let participant = root.join(PARTICIPANT).join("Config.toml");
     fs::write(&config, fs::read_to_string(batch().join("Config.toml")).unwrap()).unwrap();
-    fs::write(&participant, "[project]\nexclude_from_batch = ['S00_P00_T01_BalancingTrial']\n").unwrap();
+    fs::write(&participant, "[project]\nexclude_from_batch = ['S00_P00_T01_BalancingTrial']\n")
+        .unwrap();
     let (data, _) = load(&root);
     assert_eq!(names(&data), [STATIC]);
 }

@@ -7,16 +7,16 @@ mod predict_fixture;
 
 use std::path::{Path, PathBuf};
 
+use common::copy_dir;
 use glam::Vec3;
-use mvlift::camera::Camera;
 use mvlift::backend_select::BackendArgs;
+use mvlift::camera::Camera;
 use mvlift::commands::predict as cmd;
 use mvlift::config::{BackendKind, UpSetting};
-use mvlift::data::formats::panoptic::truth3d::read_bodies;
 use mvlift::data::formats::panoptic::calibration::read_calibration;
 use mvlift::data::formats::panoptic::calibration::CameraSelection;
+use mvlift::data::formats::panoptic::truth3d::read_bodies;
 use mvlift::predict::{predict, PredictOptions, Prediction};
-use common::copy_dir;
 use predict_fixture::{body_hands_checkpoint, sequence_inputs, sequences, trained};
 
 fn options(checkpoint: &Path, openpose: &Path, calibration: Option<&Path>) -> PredictOptions {
@@ -37,8 +37,15 @@ fn scratch(name: &str) -> PathBuf {
 
 /// The truth body of frame `n` nearest to `root` (the rig may add a bystander), COCO-18 mm.
 fn truth_near(seq: &Path, n: u32, root: Vec3) -> Vec<Option<Vec3>> {
-    let bodies = read_bodies(&seq.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{n:08}.json"))).unwrap();
-    let b = bodies.iter().min_by(|a, b| (a.pose.joints[1] - root).length().total_cmp(&(b.pose.joints[1] - root).length())).unwrap();
+    let bodies =
+        read_bodies(&seq.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{n:08}.json")))
+            .unwrap();
+    let b = bodies
+        .iter()
+        .min_by(|a, b| {
+            (a.pose.joints[1] - root).length().total_cmp(&(b.pose.joints[1] - root).length())
+        })
+        .unwrap();
     (0..18).map(|j| b.pose.has(j).then(|| b.pose.joints[j])).collect()
 }
 
@@ -61,8 +68,17 @@ fn fused_world_poses_are_finite_and_near_the_truth() {
         // the file is self-consistent: fused = mean_i R_i^T X_i + root
         let by_name = |name: &str| cams.iter().find(|c| c.name == name).unwrap();
         for j in 0..18 {
-            let mean: Vec3 = f.views.iter().map(|v| by_name(&v.camera).r.transpose() * Vec3::from(v.pose_camera[j])).sum::<Vec3>() / f.views.len() as f32;
-            assert!((mean + root - Vec3::from(fused[j])).length() < 1e-2, "frame {} joint {j}", f.frame);
+            let mean: Vec3 = f
+                .views
+                .iter()
+                .map(|v| by_name(&v.camera).r.transpose() * Vec3::from(v.pose_camera[j]))
+                .sum::<Vec3>()
+                / f.views.len() as f32;
+            assert!(
+                (mean + root - Vec3::from(fused[j])).length() < 1e-2,
+                "frame {} joint {j}",
+                f.frame
+            );
         }
         let truth = truth_near(seq, f.frame, root);
         root_err += (root - truth[1].unwrap()).length();
@@ -70,7 +86,8 @@ fn fused_world_poses_are_finite_and_near_the_truth() {
             let Some(x) = truth[j] else { continue };
             fused_err += (Vec3::from(fused[j]) - x).length();
             // the same average without rotating the lifts into the world
-            let raw: Vec3 = f.views.iter().map(|v| Vec3::from(v.pose_camera[j])).sum::<Vec3>() / f.views.len() as f32;
+            let raw: Vec3 = f.views.iter().map(|v| Vec3::from(v.pose_camera[j])).sum::<Vec3>()
+                / f.views.len() as f32;
             unrotated_err += (raw + root - x).length();
             n += 1;
         }
@@ -95,13 +112,30 @@ fn output_is_written_atomically_and_parses() {
     let (openpose, calibration) = sequence_inputs(seq);
     let dir = scratch("out");
     let out = dir.join("pred.json");
-    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(openpose), calibration: Some(calibration), people: mvlift::associate::People::All, data: None, keypoints: None, up: None, out: out.clone(), force: false, backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() } };
+    let args = cmd::Args {
+        checkpoint: t.checkpoint.clone(),
+        openpose: Some(openpose),
+        calibration: Some(calibration),
+        people: mvlift::associate::People::All,
+        data: None,
+        keypoints: None,
+        up: None,
+        out: out.clone(),
+        force: false,
+        backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() },
+    };
     cmd::run(args).unwrap();
     let p = Prediction::read(&out).unwrap();
     assert_eq!(p.joint_names.len(), 18);
     assert_eq!(p.frames.len(), p.counts.frames_written);
-    assert!(p.frames.iter().all(|f| f.views.iter().all(|v| v.pose_camera.len() == 18 && v.pose_camera[p.root] == [0.0; 3])));
-    let names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert!(p.frames.iter().all(|f| f
+        .views
+        .iter()
+        .all(|v| v.pose_camera.len() == 18 && v.pose_camera[p.root] == [0.0; 3])));
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     assert_eq!(names, vec!["pred.json".to_string()], "a temporary file was left behind");
 }
 
@@ -135,7 +169,10 @@ fn a_single_folder_is_one_camera_without_fusion() {
     one.up = Some(UpSetting::parse("-y").unwrap());
     let p = predict(&one).unwrap();
     assert_eq!(p.cameras, vec!["00_02".to_string()]);
-    assert!(p.frames.iter().all(|f| f.views.len() == 1 && f.views[0].camera == "00_02" && f.fused_world.is_none()));
+    assert!(p
+        .frames
+        .iter()
+        .all(|f| f.views.len() == 1 && f.views[0].camera == "00_02" && f.fused_world.is_none()));
     assert!(p.counts.frames_written > 0);
     // copied under another name, the camera is unknown: fine without a calibration, an error with
     let renamed = scratch("single").join("cam");
@@ -144,7 +181,13 @@ fn a_single_folder_is_one_camera_without_fusion() {
     // view as it is and says so
     let bare = predict(&options(&t.checkpoint, &renamed, None)).unwrap();
     assert!(bare.counts.frames_written > 0);
-    assert!(bare.notes.iter().any(|n| n.contains("no calibration, so no world") && n.contains("look_at_root")), "{:?}", bare.notes);
+    assert!(
+        bare.notes
+            .iter()
+            .any(|n| n.contains("no calibration, so no world") && n.contains("look_at_root")),
+        "{:?}",
+        bare.notes
+    );
     let e = predict(&options(&t.checkpoint, &renamed, Some(&calibration))).unwrap_err().to_string();
     assert!(e.contains("hd_<camera>"), "{e}");
 }
@@ -155,17 +198,43 @@ fn a_camera_missing_from_the_calibration_is_named_and_no_output_is_left() {
     let seq = &sequences(t)[0];
     let (openpose, calibration) = sequence_inputs(seq);
     let dir = scratch("missing_camera");
-    let mut calib: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&calibration).unwrap()).unwrap();
+    let mut calib: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&calibration).unwrap()).unwrap();
     calib["cameras"].as_array_mut().unwrap().retain(|c| c["name"] != "00_03");
     let bad = dir.join("calibration_bad.json");
     std::fs::write(&bad, calib.to_string()).unwrap();
     let out = dir.join("pred.json");
-    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(openpose), calibration: Some(bad), people: mvlift::associate::People::All, data: None, keypoints: None, up: None, out: out.clone(), force: false, backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() } };
+    let args = cmd::Args {
+        checkpoint: t.checkpoint.clone(),
+        openpose: Some(openpose),
+        calibration: Some(bad),
+        people: mvlift::associate::People::All,
+        data: None,
+        keypoints: None,
+        up: None,
+        out: out.clone(),
+        force: false,
+        backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() },
+    };
     let e = format!("{:#}", cmd::run(args).unwrap_err());
-    assert!(e.contains("`00_03`") && e.contains("calibration_bad.json") && e.contains("hd_00_03"), "{e}");
+    assert!(
+        e.contains("`00_03`") && e.contains("calibration_bad.json") && e.contains("hd_00_03"),
+        "{e}"
+    );
     assert!(!out.exists());
     // an output folder that does not exist is named before any work is done
-    let args = cmd::Args { checkpoint: t.checkpoint.clone(), openpose: Some(dir.clone()), calibration: None, people: mvlift::associate::People::All, data: None, keypoints: None, up: None, out: dir.join("nope/pred.json"), force: false, backend: BackendArgs::default() };
+    let args = cmd::Args {
+        checkpoint: t.checkpoint.clone(),
+        openpose: Some(dir.clone()),
+        calibration: None,
+        people: mvlift::associate::People::All,
+        data: None,
+        keypoints: None,
+        up: None,
+        out: dir.join("nope/pred.json"),
+        force: false,
+        backend: BackendArgs::default(),
+    };
     let e = format!("{:#}", cmd::run(args).unwrap_err());
     assert!(e.contains("--out") && e.contains("does not exist"), "{e}");
 }
@@ -177,11 +246,18 @@ fn a_folder_with_no_people_is_an_error() {
     for cam in ["hd_00_00", "hd_00_01"] {
         std::fs::create_dir_all(dir.join(cam)).unwrap();
         for n in 0..3 {
-            std::fs::write(dir.join(cam).join(format!("x_{n:012}_keypoints.json")), r#"{"version":1.3,"people":[]}"#).unwrap();
+            std::fs::write(
+                dir.join(cam).join(format!("x_{n:012}_keypoints.json")),
+                r#"{"version":1.3,"people":[]}"#,
+            )
+            .unwrap();
         }
     }
     let e = predict(&options(&t.checkpoint, &dir, None)).unwrap_err().to_string();
-    assert!(e.contains("no person") && e.contains("6 keypoint files") && e.contains("no_people"), "{e}");
+    assert!(
+        e.contains("no person") && e.contains("6 keypoint files") && e.contains("no_people"),
+        "{e}"
+    );
     let empty = scratch("no_files");
     let e = predict(&options(&t.checkpoint, &empty, None)).unwrap_err().to_string();
     assert!(e.contains("no OpenPose keypoint files"), "{e}");
@@ -194,12 +270,16 @@ fn a_checkpoint_of_another_skeleton_is_an_error() {
     let ck = body_hands_checkpoint(&dir.join("hands.safetensors"), &t.dataset);
     let (openpose, calibration) = sequence_inputs(&sequences(t)[0]);
     let e = predict(&options(&ck, &openpose, Some(&calibration))).unwrap_err().to_string();
-    assert!(e.contains("`body`") && e.contains("`body-hands`") && e.contains("hands.safetensors"), "{e}");
+    assert!(
+        e.contains("`body`") && e.contains("`body-hands`") && e.contains("hands.safetensors"),
+        "{e}"
+    );
 }
 
 /// Sets the Neck of every person in a keypoint file to missing.
 fn hide_neck(file: &Path) {
-    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(file).unwrap()).unwrap();
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(file).unwrap()).unwrap();
     for person in v["people"].as_array_mut().unwrap() {
         let pose = person["pose_keypoints_2d"].as_array_mut().unwrap();
         for k in 3..6 {
@@ -221,7 +301,10 @@ fn a_frame_without_a_visible_root_is_skipped_and_counted() {
         let cam = cam.unwrap().path();
         for f in std::fs::read_dir(&cam).unwrap() {
             let f = f.unwrap().path();
-            if mvlift::data::formats::openpose::frame_number(f.file_name().unwrap().to_str().unwrap()) == Some(hidden) {
+            if mvlift::data::formats::openpose::frame_number(
+                f.file_name().unwrap().to_str().unwrap(),
+            ) == Some(hidden)
+            {
                 hide_neck(&f);
             }
         }
@@ -247,7 +330,10 @@ fn a_fused_pose_is_body_sized() {
     let p = predict(&options(&t.checkpoint, &openpose, Some(&calibration))).unwrap();
     let f = &p.frames[0];
     let fused = f.fused_world.as_ref().unwrap();
-    let spread = fused.iter().map(|x| (Vec3::from(*x) - Vec3::from(f.root_world.unwrap())).length()).fold(0.0f32, f32::max);
+    let spread = fused
+        .iter()
+        .map(|x| (Vec3::from(*x) - Vec3::from(f.root_world.unwrap())).length())
+        .fold(0.0f32, f32::max);
     // a body, not a point: its farthest joint is tens of cm from the neck
     assert!(spread > 200.0 && spread < 1500.0, "{spread}");
 }
@@ -262,10 +348,20 @@ fn gpu_lifts_match_the_cpu_reference() {
     o.backend = mvlift::backend_select::BackendArgs::on(BackendKind::Gpu);
     let gpu = predict(&o).unwrap();
     assert!(gpu.notes.iter().all(|n| !n.contains("no usable GPU adapter")), "{:?}", gpu.notes);
-    let flat = |p: &Prediction| -> Vec<f32> { p.frames.iter().flat_map(|f| f.views.iter().flat_map(|v| v.pose_camera.iter().flatten().copied())).collect() };
+    let flat = |p: &Prediction| -> Vec<f32> {
+        p.frames
+            .iter()
+            .flat_map(|f| f.views.iter().flat_map(|v| v.pose_camera.iter().flatten().copied()))
+            .collect()
+    };
     // f32 matrix products summed in another order: ~1e-6 relative in the normalised output,
     // times sigma_X of a few hundred mm gives errors of a few 1e-4 mm; 1e-2 mm leaves room.
-    mvlift::tolerance::assert_close("pose_camera (gpu vs cpu)", &flat(&gpu), &flat(&cpu), mvlift::tolerance::Tolerance::new(1e-2, 1e-4));
+    mvlift::tolerance::assert_close(
+        "pose_camera (gpu vs cpu)",
+        &flat(&gpu),
+        &flat(&cpu),
+        mvlift::tolerance::Tolerance::new(1e-2, 1e-4),
+    );
 }
 
 #[test]
@@ -273,7 +369,14 @@ fn everyone_is_lifted_and_fused_with_an_id() {
     use mvlift::data::synth::{generate, SynthConfig};
     let t = trained("predict");
     // a crowd of three on the tiny model's six cameras (its own body skeleton, no hands)
-    let mut cfg = SynthConfig { subjects: 1, frames_per_sequence: 10, cameras: 6, people: 3, hands: false, ..SynthConfig::tiny() };
+    let mut cfg = SynthConfig {
+        subjects: 1,
+        frames_per_sequence: 10,
+        cameras: 6,
+        people: 3,
+        hands: false,
+        ..SynthConfig::tiny()
+    };
     cfg.motion.mocap = 0.0;
     cfg.motion.procedural = 1.0;
     cfg.crowd.poster = 0.0;
@@ -290,9 +393,22 @@ fn everyone_is_lifted_and_fused_with_an_id() {
     let mut owner: std::collections::BTreeMap<u32, usize> = std::collections::BTreeMap::new();
     for f in &p.frames {
         let root = Vec3::from(f.root_world.unwrap());
-        let bodies = read_bodies(&seq.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{:08}.json", f.frame))).unwrap();
-        let (k, d) = bodies.iter().enumerate().map(|(k, b)| (k, (b.pose.joints[1] - root).length())).min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
-        assert!(d < 80.0, "frame {} person {}: root {d} mm from the nearest truth", f.frame, f.person);
+        let bodies = read_bodies(
+            &seq.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{:08}.json", f.frame)),
+        )
+        .unwrap();
+        let (k, d) = bodies
+            .iter()
+            .enumerate()
+            .map(|(k, b)| (k, (b.pose.joints[1] - root).length()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        assert!(
+            d < 80.0,
+            "frame {} person {}: root {d} mm from the nearest truth",
+            f.frame,
+            f.person
+        );
         assert_eq!(*owner.entry(f.person).or_insert(k), k, "id {} changed hands", f.person);
     }
     // one subject: one entry a frame
@@ -319,14 +435,23 @@ fn a_pose2sim_trial_is_found_as_the_loader_finds_it() {
     o.project = Some(trial.clone());
     o.up = Some(UpSetting::parse("+z").unwrap()); // four frames: too few for auto
     let p = predict(&o).unwrap();
-    assert!(p.calibration.as_deref().is_some_and(|c| c.ends_with("S00_Calibration/Calib.qca.txt")), "{:?}", p.calibration);
+    assert!(
+        p.calibration.as_deref().is_some_and(|c| c.ends_with("S00_Calibration/Calib.qca.txt")),
+        "{:?}",
+        p.calibration
+    );
     assert_eq!(p.cameras, ["cam_01", "cam_02", "cam_03", "cam_04"]);
     assert_eq!((p.counts.frames_written, p.counts.frames_fused), (4, 4), "{:?}", p.counts);
     assert_eq!(p.counts.multi_person_files, 0, "pose-associated/ holds the subject alone");
 
     o.project = Some(batch.clone());
     let e = predict(&o).unwrap_err().to_string();
-    assert!(e.contains("a batch of 2 trials") && e.contains("S00_P00_T00_StaticTrial") && e.contains("S00_P00_T01_BalancingTrial"), "{e}");
+    assert!(
+        e.contains("a batch of 2 trials")
+            && e.contains("S00_P00_T00_StaticTrial")
+            && e.contains("S00_P00_T01_BalancingTrial"),
+        "{e}"
+    );
 
     // an empty camera folder is said, not dropped silently
     let dir = scratch("p2s-empty-camera").join("halpe");

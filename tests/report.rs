@@ -7,8 +7,8 @@ use mvlift::config::Supervision;
 use mvlift::eval::reference::Reference;
 use mvlift::eval::{EvalSummary, Evaluator, COCO18_NAMES};
 use mvlift::report::{
-    self, per_joint_size, read_metrics_jsonl, skeleton_figure_size, MetricRecord, Plotter, ReportInput,
-    RunResult, SkeletonFrame, Split, LOSS_CURVES_SIZE,
+    self, per_joint_size, read_metrics_jsonl, skeleton_figure_size, MetricRecord, Plotter,
+    ReportInput, RunResult, SkeletonFrame, Split, LOSS_CURVES_SIZE,
 };
 
 fn scratch(name: &str) -> PathBuf {
@@ -22,12 +22,13 @@ fn scratch(name: &str) -> PathBuf {
 /// (1) at the origin, whole mm (f32-exact).  // (18, 3)
 fn truth_pose() -> Vec<f32> {
     vec![
-        0.0, -180.0, -60.0, /* Nose */ 0.0, 0.0, 0.0, /* Neck */ -180.0, 20.0, 0.0, -230.0, 290.0,
-        30.0, -250.0, 540.0, -20.0, /* right arm */ 180.0, 20.0, 0.0, 300.0, 250.0, -80.0, 420.0, 60.0,
-        -200.0, /* left arm */ -100.0, 520.0, 20.0, -120.0, 950.0, -10.0, -130.0, 1380.0,
-        40.0, /* right leg */
-        100.0, 520.0, 20.0, 140.0, 930.0, -120.0, 150.0, 1350.0, 20.0, /* left leg */ -35.0, -220.0,
-        -40.0, 35.0, -220.0, -40.0, -75.0, -200.0, 40.0, 75.0, -200.0, 40.0, /* eyes, ears */
+        0.0, -180.0, -60.0, /* Nose */ 0.0, 0.0, 0.0, /* Neck */ -180.0, 20.0, 0.0,
+        -230.0, 290.0, 30.0, -250.0, 540.0, -20.0, /* right arm */ 180.0, 20.0, 0.0, 300.0,
+        250.0, -80.0, 420.0, 60.0, -200.0, /* left arm */ -100.0, 520.0, 20.0, -120.0, 950.0,
+        -10.0, -130.0, 1380.0, 40.0, /* right leg */
+        100.0, 520.0, 20.0, 140.0, 930.0, -120.0, 150.0, 1350.0, 20.0, /* left leg */ -35.0,
+        -220.0, -40.0, 35.0, -220.0, -40.0, -75.0, -200.0, 40.0, 75.0, -200.0,
+        40.0, /* eyes, ears */
     ]
 }
 
@@ -160,8 +161,13 @@ fn png_size(path: &Path) -> (u32, u32) {
 
 #[test]
 fn results_md_has_the_tables_with_the_given_numbers() {
-    let text =
-        report::results_markdown("Body, synthetic", &body_rows(), &runs(), &[("loss", "loss_curves.png")]).unwrap();
+    let text = report::results_markdown(
+        "Body, synthetic",
+        &body_rows(),
+        &runs(),
+        &[("loss", "loss_curves.png")],
+    )
+    .unwrap();
     // Overall MPJPE: mean over 17 joints of base + k (k != 1) = base + 152/17.
     let strong = 20.0 + 152.0 / 17.0;
     let weak = 21.0 + 152.0 / 17.0;
@@ -196,7 +202,11 @@ fn results_md_has_the_tables_with_the_given_numbers() {
 
 /// Table 2 of a body-only run: one row over every joint.
 fn body_rows() -> Vec<(String, Vec<usize>)> {
-    mvlift::skeleton::SkeletonKind::Body.table2_groups().into_iter().map(|(l, j)| (l.to_string(), j)).collect()
+    mvlift::skeleton::SkeletonKind::Body
+        .table2_groups()
+        .into_iter()
+        .map(|(l, j)| (l.to_string(), j))
+        .collect()
 }
 
 #[test]
@@ -208,11 +218,21 @@ fn table2_pools_each_group_of_joints_by_its_weights() {
     let pose = |e: [f32; 5]| e.iter().flat_map(|&x| [x, 0.0, 0.0]).collect::<Vec<f32>>();
     let truth = pose([0.0; 5]);
     let pred = pose([0.0, 10.0, 30.0, 100.0, 100.0]);
-    ev.add("s", &[pred.clone(), pred].concat(), &[truth.clone(), truth].concat(), &[1., 1., 1., 1., 1., 1., 1., 0., 1., 1.]).unwrap();
+    ev.add(
+        "s",
+        &[pred.clone(), pred].concat(),
+        &[truth.clone(), truth].concat(),
+        &[1., 1., 1., 1., 1., 1., 1., 0., 1., 1.],
+    )
+    .unwrap();
     let s = ev.summary();
     let mut run = runs().remove(0);
     run.summary = s.clone();
-    let rows = vec![("A".to_string(), vec![1, 2]), ("B".to_string(), vec![3, 4]), ("All".to_string(), vec![0, 1, 2, 3, 4])];
+    let rows = vec![
+        ("A".to_string(), vec![1, 2]),
+        ("B".to_string(), vec![3, 4]),
+        ("All".to_string(), vec![0, 1, 2, 3, 4]),
+    ];
     let text = report::results_markdown("groups", &rows, &[run], &[]).unwrap();
     assert!(text.contains(&format!("| A | {:.2} |", 50.0 / 3.0)), "{text}");
     assert!(text.contains("| B | 100.00 |"), "{text}");
@@ -260,7 +280,11 @@ fn write_report_writes_results_and_png_plots_of_the_expected_size() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names, ["loss_curves.png", "per_joint.png", "results.md", "skeletons.png"], "stray files");
+    assert_eq!(
+        names,
+        ["loss_curves.png", "per_joint.png", "results.md", "skeletons.png"],
+        "stray files"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -290,7 +314,9 @@ fn metrics_jsonl_round_trips_and_names_bad_lines() {
     }
     let first = std::fs::read_to_string(&path).unwrap().lines().next().unwrap().to_string();
     assert!(
-        first.contains("\"split\":\"train\"") && first.contains("\"l_m\"") && !first.contains("l_s"),
+        first.contains("\"split\":\"train\"")
+            && first.contains("\"l_m\"")
+            && !first.contains("l_s"),
         "{first}"
     );
     assert_eq!(read_metrics_jsonl(&path).unwrap(), recs);
@@ -323,9 +349,21 @@ fn the_per_camera_table_names_the_worst_camera() {
     let spread = s.camera_spread().unwrap();
     assert_eq!((spread.worst.as_str(), spread.best.as_str()), ("00_01", "00_00"));
     assert!((spread.ratio() - 1.25).abs() < 1e-9, "{}", spread.ratio());
-    let run = RunResult { label: "Weak".into(), supervision: Supervision::Weak, summary: s, best_epoch: Some(0), selected_on: Reference::Truth };
+    let run = RunResult {
+        label: "Weak".into(),
+        supervision: Supervision::Weak,
+        summary: s,
+        best_epoch: Some(0),
+        selected_on: Reference::Truth,
+    };
     let text = report::results_markdown("t", &body_rows(), &[run], &[]).unwrap();
-    for needle in ["## Per camera", "| Camera | Views | Weak MPJPE |", "| 00_00 | 2 | 40.00 |", "| 00_01 | 1 | 50.00 |", "| worst / best |  | 1.250 (00_01 / 00_00) |"] {
+    for needle in [
+        "## Per camera",
+        "| Camera | Views | Weak MPJPE |",
+        "| 00_00 | 2 | 40.00 |",
+        "| 00_01 | 1 | 50.00 |",
+        "| worst / best |  | 1.250 (00_01 / 00_00) |",
+    ] {
         assert!(text.contains(needle), "results.md lacks `{needle}`:\n{text}");
     }
     // a summary without cameras (an eval.json of an older run) has no such section

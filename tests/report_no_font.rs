@@ -2,12 +2,14 @@
 //! a font (fonts are process-wide), and any text drawn by mistake fails here.
 
 use mvlift::report::{
-    per_joint_size, skeleton_figure_size, MetricRecord, Plotter, SkeletonFrame, Split, LOSS_CURVES_SIZE,
+    per_joint_size, skeleton_figure_size, MetricRecord, Plotter, SkeletonFrame, Split,
+    LOSS_CURVES_SIZE,
 };
 
 fn png_size(path: &std::path::Path) -> (u32, u32) {
-    let mut reader =
-        png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap())).read_info().unwrap();
+    let mut reader = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()))
+        .read_info()
+        .unwrap();
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
     assert!(
@@ -48,7 +50,8 @@ fn plots_without_a_font_still_draw() {
     p.per_joint_errors(dir.join("j.png"), &names, &[("strong", &a), ("weak", &b)]).unwrap();
     assert_eq!(png_size(&dir.join("j.png")), per_joint_size(5, 2));
 
-    let truth: Vec<f32> = (0..4).flat_map(|k| [100.0 * k as f32, -200.0 * k as f32, 50.0]).collect();
+    let truth: Vec<f32> =
+        (0..4).flat_map(|k| [100.0 * k as f32, -200.0 * k as f32, 50.0]).collect();
     let pred: Vec<f32> = truth.iter().map(|v| v + 30.0).collect();
     let frame = SkeletonFrame { title: "f".into(), pred, truth, truth_w: vec![1.0; 4] };
     p.skeletons(dir.join("s.png"), &[frame], &[(0, 1), (1, 2), (2, 3)]).unwrap();

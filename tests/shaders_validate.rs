@@ -31,7 +31,12 @@ fn registry_sources_match_files_on_disk() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
     for &shader in Shader::ALL {
         let on_disk = std::fs::read_to_string(dir.join(shader.file_name())).unwrap();
-        assert_eq!(on_disk, shader.source(), "{} differs from the compiled-in copy", shader.file_name());
+        assert_eq!(
+            on_disk,
+            shader.source(),
+            "{} differs from the compiled-in copy",
+            shader.file_name()
+        );
     }
 }
 
@@ -63,7 +68,12 @@ fn each_uniform_is_the_wgsl_struct_of_its_name() {
         (Shader::Loss, "LossParams", size_of::<loss::LossParams>()),
     ];
     for (shader, name, rust) in uniforms {
-        assert_eq!(wgsl_struct_size(shader, name), rust, "{}: struct {name} and its Rust twin differ in size", shader.file_name());
+        assert_eq!(
+            wgsl_struct_size(shader, name),
+            rust,
+            "{}: struct {name} and its Rust twin differ in size",
+            shader.file_name()
+        );
     }
 }
 
@@ -77,8 +87,14 @@ fn each_kernel_binds_what_its_shader_declares() {
     for &shader in Shader::ALL {
         let module = validate(shader).unwrap_or_else(|e| panic!("{e}"));
         for e in &module.entry_points {
-            let known = KernelId::ALL.iter().any(|k| k.spec().shader == shader && k.spec().entry == e.name);
-            assert!(known, "{}: entry point {} is not in the kernel registry", shader.file_name(), e.name);
+            let known =
+                KernelId::ALL.iter().any(|k| k.spec().shader == shader && k.spec().entry == e.name);
+            assert!(
+                known,
+                "{}: entry point {} is not in the kernel registry",
+                shader.file_name(),
+                e.name
+            );
         }
     }
     for (i, &k) in KernelId::ALL.iter().enumerate() {
@@ -86,9 +102,12 @@ fn each_kernel_binds_what_its_shader_declares() {
         let spec = k.spec();
         let module = validate(spec.shader).unwrap_or_else(|e| panic!("{e}"));
         let file = spec.shader.file_name();
-        let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
-            .validate(&module)
-            .unwrap_or_else(|e| panic!("{file}: {e}"));
+        let info = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::all(),
+        )
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{file}: {e}"));
         let index = module
             .entry_points
             .iter()
@@ -104,23 +123,41 @@ fn each_kernel_binds_what_its_shader_declares() {
             .filter_map(|(_, v)| v.binding.as_ref().map(|b| (b.binding, v.space)))
             .collect();
         for &(slot, _) in &used {
-            assert!(spec.slots.iter().any(|&(s, _)| s == slot), "{file}: {} uses binding {slot}, which its bindings struct lacks", spec.entry);
+            assert!(
+                spec.slots.iter().any(|&(s, _)| s == slot),
+                "{file}: {} uses binding {slot}, which its bindings struct lacks",
+                spec.entry
+            );
         }
         for &(slot, kind) in spec.slots {
-            let &(_, space) = used
-                .iter()
-                .find(|&&(b, _)| b == slot)
-                .unwrap_or_else(|| panic!("{file}: {} binds slot {slot}, which the entry point does not use", spec.entry));
+            let &(_, space) = used.iter().find(|&&(b, _)| b == slot).unwrap_or_else(|| {
+                panic!(
+                    "{file}: {} binds slot {slot}, which the entry point does not use",
+                    spec.entry
+                )
+            });
             let ok = match (kind, space) {
                 (Binding::Uniform, naga::AddressSpace::Uniform) => true,
-                (Binding::Read, naga::AddressSpace::Storage { access }) => !access.contains(naga::StorageAccess::STORE),
-                (Binding::ReadWrite, naga::AddressSpace::Storage { access }) => access.contains(naga::StorageAccess::STORE),
+                (Binding::Read, naga::AddressSpace::Storage { access }) => {
+                    !access.contains(naga::StorageAccess::STORE)
+                }
+                (Binding::ReadWrite, naga::AddressSpace::Storage { access }) => {
+                    access.contains(naga::StorageAccess::STORE)
+                }
                 _ => false,
             };
-            assert!(ok, "{file}: {} binds slot {slot} as {kind:?}, the shader declares {space:?}", spec.entry);
+            assert!(
+                ok,
+                "{file}: {} binds slot {slot} as {kind:?}, the shader declares {space:?}",
+                spec.entry
+            );
         }
         for &(name, _) in spec.overrides {
-            assert!(module.overrides.iter().any(|(_, o)| o.name.as_deref() == Some(name)), "{file} has no override {name} ({})", spec.entry);
+            assert!(
+                module.overrides.iter().any(|(_, o)| o.name.as_deref() == Some(name)),
+                "{file} has no override {name} ({})",
+                spec.entry
+            );
         }
     }
 }
@@ -133,6 +170,10 @@ fn every_kernel_fits_the_portable_storage_buffer_limit() {
     use mvlift::gpu::kernels::KernelId;
     assert!(NEEDED_STORAGE_BUFFERS <= wgpu::Limits::default().max_storage_buffers_per_shader_stage);
     for &k in KernelId::ALL {
-        assert!(k.storage_buffers() <= NEEDED_STORAGE_BUFFERS, "{k:?} binds {} storage buffers, more than {NEEDED_STORAGE_BUFFERS}", k.storage_buffers());
+        assert!(
+            k.storage_buffers() <= NEEDED_STORAGE_BUFFERS,
+            "{k:?} binds {} storage buffers, more than {NEEDED_STORAGE_BUFFERS}",
+            k.storage_buffers()
+        );
     }
 }

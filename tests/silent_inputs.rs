@@ -5,9 +5,9 @@
 mod common;
 
 use mvlift::commands::triangulate::{execute, Args, OutputFormat};
-use mvlift::loader::load_dataset;
 use mvlift::data::formats::panoptic::calibration::CameraSelection;
 use mvlift::data::formats::DataFormat;
+use mvlift::loader::load_dataset;
 use mvlift::loader::LoadOptions;
 use mvlift::skeleton::SkeletonKind;
 use std::fs;
@@ -54,7 +54,11 @@ fn scale_toml_key(path: &Path, key: &str, factor: f64) {
         .lines()
         .map(|l| match l.strip_prefix(&format!("{key} = [")) {
             Some(rest) => {
-                let nums: Vec<String> = rest.trim_end_matches([']', ',', ' ']).split(',').map(|v| format!("{}", v.trim().parse::<f64>().unwrap() * factor)).collect();
+                let nums: Vec<String> = rest
+                    .trim_end_matches([']', ',', ' '])
+                    .split(',')
+                    .map(|v| format!("{}", v.trim().parse::<f64>().unwrap() * factor))
+                    .collect();
                 format!("{key} = [ {} ]", nums.join(", "))
             }
             None => l.to_string(),
@@ -73,13 +77,21 @@ fn a_calibration_in_millimetres_instead_of_metres_is_named_as_such() {
     // translations written in mm where pose2sim writes metres: "only 29 implausible bones" before
     scale_toml_key(&project.join("calibration/Calib_board.toml"), "translation", 1000.0);
     let e = format!("{:#}", execute(&triangulate_args(&project, &out)).unwrap_err());
-    assert!(e.contains("millimetres") && e.contains("metres") && e.contains("times human size") && e.contains("fx_project"), "{e}");
+    assert!(
+        e.contains("millimetres")
+            && e.contains("metres")
+            && e.contains("times human size")
+            && e.contains("fx_project"),
+        "{e}"
+    );
     assert!(!out.exists());
     // the same for training and eval, which prepare the dataset through the cache
     let mut cfg = mvlift::config::Config::default();
     cfg.data.source = mvlift::config::Source::Panoptic;
     cfg.data.path = project.clone();
-    let Err(e) = mvlift::prepare::load_all(&cfg, false) else { panic!("the unit check runs on prepared data") };
+    let Err(e) = mvlift::prepare::load_all(&cfg, false) else {
+        panic!("the unit check runs on prepared data")
+    };
     let e = e.to_string();
     assert!(e.contains("millimetres"), "{e}");
     let _ = fs::remove_dir_all(project.parent().unwrap());
@@ -89,7 +101,8 @@ fn a_calibration_in_millimetres_instead_of_metres_is_named_as_such() {
 fn a_panoptic_calibration_in_millimetres_instead_of_centimetres_is_named_as_such() {
     let seq = copy_of("panoptic/fx_seq", "mm-panoptic");
     let calib = seq.join("calibration_fx_seq.json");
-    let mut v: serde_json::Value = serde_json::from_str(&fs::read_to_string(&calib).unwrap()).unwrap();
+    let mut v: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&calib).unwrap()).unwrap();
     for cam in v["cameras"].as_array_mut().unwrap() {
         for t in cam["t"].as_array_mut().unwrap() {
             t[0] = serde_json::json!(t[0].as_f64().unwrap() * 10.0);
@@ -113,7 +126,11 @@ fn within<T: Send + 'static>(what: &str, f: impl FnOnce() -> T + Send + 'static)
 }
 
 fn mkfifo(path: &Path) {
-    assert!(std::process::Command::new("mkfifo").arg(path).status().unwrap().success(), "mkfifo {}", path.display());
+    assert!(
+        std::process::Command::new("mkfifo").arg(path).status().unwrap().success(),
+        "mkfifo {}",
+        path.display()
+    );
 }
 
 #[test]
@@ -122,17 +139,26 @@ fn a_fifo_named_like_a_keypoint_file_is_an_error_not_a_hang() {
     let fifo = seq.join("openpose/hd_00_03/fx_seq_000000000009_keypoints.json");
     mkfifo(&fifo);
     let root = seq.clone();
-    let e = within("the Panoptic loader", move || load_dataset(&root, &LoadOptions::default()).map(|_| ()).unwrap_err().to_string());
-    assert!(e.contains("fx_seq_000000000009_keypoints.json") && e.contains("not a regular file"), "{e}");
+    let e = within("the Panoptic loader", move || {
+        load_dataset(&root, &LoadOptions::default()).map(|_| ()).unwrap_err().to_string()
+    });
+    assert!(
+        e.contains("fx_seq_000000000009_keypoints.json") && e.contains("not a regular file"),
+        "{e}"
+    );
     let openpose = seq.join("openpose");
-    let e = within("predict's listing", move || mvlift::predict::input::discover(&openpose).map(|_| ()).unwrap_err().to_string());
+    let e = within("predict's listing", move || {
+        mvlift::predict::input::discover(&openpose).map(|_| ()).unwrap_err().to_string()
+    });
     assert!(e.contains("not a regular file"), "{e}");
 
     // a pose2sim camera folder's reader (pose2sim_layout) leaves anything but a regular `*.json`
     // frame out, and counts and names it in the load report
     let project = copy_of("pose2sim/fx_project", "fifo-project");
     mkfifo(&project.join("pose/cam02_json/cam02.0009.json"));
-    let report = within("the pose2sim loader", move || load_dataset(&project, &LoadOptions::default()).unwrap().1);
+    let report = within("the pose2sim loader", move || {
+        load_dataset(&project, &LoadOptions::default()).unwrap().1
+    });
     assert_eq!(report.ignored_files, 1);
     assert!(report.notes.iter().any(|n| n.contains("cam02.0009.json")), "{:?}", report.notes);
     let _ = fs::remove_dir_all(seq.parent().unwrap());
@@ -142,7 +168,8 @@ fn a_fifo_named_like_a_keypoint_file_is_an_error_not_a_hang() {
 fn confidences_above_one_and_people_without_a_body_are_counted_in_the_load_report() {
     let seq = copy_of("panoptic/fx_seq", "odd-people");
     let file = seq.join("openpose/hd_00_00/fx_seq_000000000000_keypoints.json");
-    let mut v: serde_json::Value = serde_json::from_str(&fs::read_to_string(&file).unwrap()).unwrap();
+    let mut v: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&file).unwrap()).unwrap();
     let people = v["people"].as_array_mut().unwrap();
     let pose = people[0]["pose_keypoints_2d"].as_array_mut().unwrap();
     pose[5] = serde_json::json!(1.5); // the neck's confidence
@@ -150,7 +177,11 @@ fn confidences_above_one_and_people_without_a_body_are_counted_in_the_load_repor
     fs::write(&file, v.to_string()).unwrap();
     let (_, report) = load_dataset(&seq, &LoadOptions::default()).unwrap();
     let text = report.to_string();
-    assert!(text.contains("1 people without body keypoints") && text.contains("1 keypoint confidences above 1 read as 1"), "{text}");
+    assert!(
+        text.contains("1 people without body keypoints")
+            && text.contains("1 keypoint confidences above 1 read as 1"),
+        "{text}"
+    );
     let _ = fs::remove_dir_all(seq.parent().unwrap());
 }
 
@@ -164,7 +195,11 @@ fn a_full_disk_during_triangulate_leaves_no_temporary_folder() {
     let e = format!("{:#}", execute(&triangulate_args(&seq, &out)).unwrap_err());
     mvlift::files::faults::fail_writes(None);
     assert!(e.contains("No space left on device"), "{e}");
-    let left: Vec<String> = fs::read_dir(&parent).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n != "fx_seq").collect();
+    let left: Vec<String> = fs::read_dir(&parent)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n != "fx_seq")
+        .collect();
     assert!(left.is_empty(), "left behind: {left:?}");
     // and with room again, the output is written whole
     execute(&triangulate_args(&seq, &out)).unwrap();

@@ -7,12 +7,12 @@ use std::path::{Path, PathBuf};
 mod common;
 
 use glam::DVec3;
-use mvlift::loader::panoptic::load_dataset;
-use mvlift::loader::LoadOptions;
 use mvlift::data::synth::body::{N_JOINTS, PARENTS};
 use mvlift::data::synth::generate::{clips_for, frame_detections};
 use mvlift::data::synth::sequence::{build_sequence, Source};
 use mvlift::data::synth::*;
+use mvlift::loader::panoptic::load_dataset;
+use mvlift::loader::LoadOptions;
 use mvlift::skeleton::SkeletonKind;
 use mvlift::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions};
 
@@ -24,7 +24,6 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-
 #[test]
 fn synth_is_deterministic_from_the_seed() {
     let dir = scratch("determinism");
@@ -32,7 +31,11 @@ fn synth_is_deterministic_from_the_seed() {
     let a = generate(&cfg, &dir.join("a"), false).unwrap();
     generate(&cfg, &dir.join("b"), false).unwrap();
     generate(&SynthConfig { seed: 8, ..cfg.clone() }, &dir.join("c"), false).unwrap();
-    let (fa, fb, fc) = (common::files_under(&dir.join("a")), common::files_under(&dir.join("b")), common::files_under(&dir.join("c")));
+    let (fa, fb, fc) = (
+        common::files_under(&dir.join("a")),
+        common::files_under(&dir.join("b")),
+        common::files_under(&dir.join("c")),
+    );
     // 2 sequences x (calibration + 4 x (body + hands + 6 cameras)) + manifest
     assert_eq!(fa.len(), 2 * (1 + 4 * (2 + 6)) + 1);
     assert_eq!(a.files, fa.len());
@@ -43,7 +46,8 @@ fn synth_is_deterministic_from_the_seed() {
     let differ = fa.iter().filter(|(k, v)| fc.get(*k).is_some_and(|w| w != *v)).count();
     assert!(differ > fa.len() / 2, "only {differ} of {} files changed with the seed", fa.len());
     // the temporary folder is gone and the manifest says what was made
-    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let leftovers: Vec<_> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(leftovers.len(), 3, "{leftovers:?}");
     let manifest: serde_json::Value = serde_json::from_slice(&fa[Path::new(MANIFEST)]).unwrap();
     assert_eq!(manifest["seed"], 7);
@@ -76,13 +80,27 @@ fn synth_dome_geometry_matches_panoptic() {
         let miss = (to - c.axis() * to.dot(c.axis())).length();
         assert!(miss < 200.0, "{} misses the centre by {miss} mm", c.name);
         let az = p.z.atan2(p.x);
-        octants[(((az + std::f64::consts::PI) / (std::f64::consts::PI / 4.0)) as usize).min(7)] += 1;
+        octants[(((az + std::f64::consts::PI) / (std::f64::consts::PI / 4.0)) as usize).min(7)] +=
+            1;
         let k = c.k;
-        assert!((1400.0..=1650.0).contains(&k[0][0]) && (1400.0..=1655.0).contains(&k[1][1]), "{} focal {k:?}", c.name);
-        assert!((k[0][2] - 960.0).abs() < 20.0 && (k[1][2] - 540.0).abs() < 20.0, "{} principal point", c.name);
+        assert!(
+            (1400.0..=1650.0).contains(&k[0][0]) && (1400.0..=1655.0).contains(&k[1][1]),
+            "{} focal {k:?}",
+            c.name
+        );
+        assert!(
+            (k[0][2] - 960.0).abs() < 20.0 && (k[1][2] - 540.0).abs() < 20.0,
+            "{} principal point",
+            c.name
+        );
         assert!((0.5..=1.5).contains(&k[0][1].abs()), "{} skew {}", c.name, k[0][1]);
         let [k1, k2, p1, p2, k3] = c.dist;
-        assert!((-0.29..=-0.22).contains(&k1) && (0.16..=0.22).contains(&k2) && k3.abs() <= 0.06, "{} {:?}", c.name, c.dist);
+        assert!(
+            (-0.29..=-0.22).contains(&k1) && (0.16..=0.22).contains(&k2) && k3.abs() <= 0.06,
+            "{} {:?}",
+            c.name,
+            c.dist
+        );
         assert!(p1.abs() <= 2e-4 && p2.abs() <= 2e-4);
     }
     assert!(hmin < 1200.0 && hmax > 3000.0, "heights span {hmin}..{hmax}");
@@ -119,25 +137,49 @@ fn synth_detector_noise_matches_design_figures() {
     for (fam, lo, hi) in want {
         let med = stats.error_quantile(fam, 0.5).unwrap();
         let p90 = stats.error_quantile(fam, 0.9).unwrap();
-        println!("{:10} median {med:5.2} px  p90 {p90:5.1} px  conf {:.2}  reported {:.2}", fam.name(), stats.confidence_median(fam).unwrap(), stats.reported_fraction(fam));
+        println!(
+            "{:10} median {med:5.2} px  p90 {p90:5.1} px  conf {:.2}  reported {:.2}",
+            fam.name(),
+            stats.confidence_median(fam).unwrap(),
+            stats.reported_fraction(fam)
+        );
         assert!((lo..=hi).contains(&med), "{} median {med} px not in [{lo}, {hi}]", fam.name());
-        assert!((18.0..=60.0).contains(&p90), "{} p90 {p90} px: tails should be heavy, not wild", fam.name());
+        assert!(
+            (18.0..=60.0).contains(&p90),
+            "{} p90 {p90} px: tails should be heavy, not wild",
+            fam.name()
+        );
         assert!(p90 > 2.5 * med, "{} p90 {p90} vs median {med}: not heavy-tailed", fam.name());
     }
-    for fam in [Family::Shoulders, Family::Elbows, Family::Wrists, Family::Hips, Family::Knees, Family::Ankles] {
+    for fam in [
+        Family::Shoulders,
+        Family::Elbows,
+        Family::Wrists,
+        Family::Hips,
+        Family::Knees,
+        Family::Ankles,
+    ] {
         let c = stats.confidence_median(fam).unwrap();
         assert!((0.48..=0.68).contains(&c), "{} confidence median {c}", fam.name());
         // confidence correlates with the error: low-confidence keypoints are much worse
         let by = stats.error_by_confidence(fam);
         let low = by[1].unwrap();
         let high = by[7].unwrap();
-        assert!(low > 2.0 * high, "{}: error {low} px at confidence 0.1-0.2 vs {high} px at 0.7-0.8", fam.name());
+        assert!(
+            low > 2.0 * high,
+            "{}: error {low} px at confidence 0.1-0.2 vs {high} px at 0.7-0.8",
+            fam.name()
+        );
         let rep = stats.reported_fraction(fam);
         assert!((0.75..0.99).contains(&rep), "{} reported fraction {rep}", fam.name());
     }
     assert!(stats.gross > 0 && stats.swaps > 0);
     // a second person in some views, not all: the bystander stands outside the camera ring
-    assert!(stats.bystander_views > 0 && stats.bystander_views < stats.views / 2, "{} bystander views", stats.bystander_views);
+    assert!(
+        stats.bystander_views > 0 && stats.bystander_views < stats.views / 2,
+        "{} bystander views",
+        stats.bystander_views
+    );
 }
 
 fn bone_errors(cfg: &SynthConfig, subjects: usize) -> (f32, usize) {
@@ -202,7 +244,10 @@ fn loader_reads_synth_output_with_hands_and_camera_filter() {
         assert_eq!(truth.weight.iter().filter(|&&w| w > 0.0).count(), 60, "body and both hands");
         assert!(truth.joints.iter().all(|p| p.is_finite()));
         for v in &f.views {
-            assert!(v.joints.iter().all(|p| p.is_finite()) && v.vis.iter().all(|w| (0.0..=1.0).contains(w)));
+            assert!(
+                v.joints.iter().all(|p| p.is_finite())
+                    && v.vis.iter().all(|w| (0.0..=1.0).contains(w))
+            );
         }
     }
     std::fs::remove_dir_all(&dir).ok();
@@ -212,7 +257,8 @@ fn loader_reads_synth_output_with_hands_and_camera_filter() {
 fn noise_free_synth_triangulates_within_0_1_mm() {
     let dir = scratch("noisefree");
     let out = dir.join("data");
-    let cfg = SynthConfig { noise: NoiseConfig::none(), frames_per_sequence: 6, ..SynthConfig::tiny() };
+    let cfg =
+        SynthConfig { noise: NoiseConfig::none(), frames_per_sequence: 6, ..SynthConfig::tiny() };
     generate(&cfg, &out, false).unwrap();
     let opts = LoadOptions { skeleton: SkeletonKind::BodyHands, ..LoadOptions::default() };
     let (mut data, _) = load_dataset(&out, &opts).unwrap();
@@ -220,9 +266,16 @@ fn noise_free_synth_triangulates_within_0_1_mm() {
     triangulate_dataset(&mut data, &TriangulateOptions::default());
     let err = error_vs_truth(&data).unwrap();
     let worst = err.per_joint_mm.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
-    println!("noise-free: mean {:.5} mm, median {:.5} mm, worst joint mean {worst:.5} mm over {} joints", err.mean_mm, err.median_mm, err.count);
+    println!(
+        "noise-free: mean {:.5} mm, median {:.5} mm, worst joint mean {worst:.5} mm over {} joints",
+        err.mean_mm, err.median_mm, err.count
+    );
     assert!(err.count > 12 * 50, "only {} joints triangulated", err.count);
-    assert!(err.mean_mm < 0.1 && worst < 0.1, "noise-free triangulation error {} mm (worst joint {worst})", err.mean_mm);
+    assert!(
+        err.mean_mm < 0.1 && worst < 0.1,
+        "noise-free triangulation error {} mm (worst joint {worst})",
+        err.mean_mm
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -230,7 +283,13 @@ fn noise_free_synth_triangulates_within_0_1_mm() {
 fn default_noise_triangulation_error_is_reported() {
     let dir = scratch("noisy");
     let out = dir.join("data");
-    let cfg = SynthConfig { subjects: 3, frames_per_sequence: 8, cameras: 31, hands: false, ..SynthConfig::tiny() };
+    let cfg = SynthConfig {
+        subjects: 3,
+        frames_per_sequence: 8,
+        cameras: 31,
+        hands: false,
+        ..SynthConfig::tiny()
+    };
     generate(&cfg, &out, false).unwrap();
     let (mut data, report) = load_dataset(&out, &LoadOptions::default()).unwrap();
     triangulate_dataset(&mut data, &TriangulateOptions::default());
@@ -238,7 +297,11 @@ fn default_noise_triangulation_error_is_reported() {
     println!("default noise, 31 cameras: {report}");
     println!("triangulation vs truth: mean {:.1} mm, median {:.1} mm", err.mean_mm, err.median_mm);
     for (k, e) in err.per_joint_mm.iter().enumerate() {
-        println!("  {:10} {}", mvlift::skeleton::COCO18_NAMES[k], e.map_or("-".into(), |e| format!("{e:.1} mm")));
+        println!(
+            "  {:10} {}",
+            mvlift::skeleton::COCO18_NAMES[k],
+            e.map_or("-".into(), |e| format!("{e:.1} mm"))
+        );
     }
     // noisy detections give a real error, but 31 robustly combined views keep it small
     assert!(err.mean_mm > 1.0 && err.mean_mm < 40.0, "mean {} mm", err.mean_mm);
@@ -252,32 +315,63 @@ fn edge_clamps_are_read_as_missing_and_confident_errors_do_not_reach_the_3d() {
     // errors reported with a normal confidence
     let dir = scratch("artefacts");
     let out = dir.join("data");
-    let noise = NoiseConfig { edge_clamp_rate: 0.02, confident_gross: 0.5, ..NoiseConfig::default() };
-    let cfg = SynthConfig { subjects: 3, frames_per_sequence: 20, cameras: 6, hands: false, noise, ..SynthConfig::tiny() };
+    let noise =
+        NoiseConfig { edge_clamp_rate: 0.02, confident_gross: 0.5, ..NoiseConfig::default() };
+    let cfg = SynthConfig {
+        subjects: 3,
+        frames_per_sequence: 20,
+        cameras: 6,
+        hands: false,
+        noise,
+        ..SynthConfig::tiny()
+    };
     let summary = generate(&cfg, &out, false).unwrap();
     assert!(summary.stats.edge_clamped > 0);
     let (mut data, report) = load_dataset(&out, &LoadOptions::default()).unwrap();
     println!("{report}");
     // ~2 % of 18 joints x 60 frames per camera, for the subject alone
-    assert_eq!(report.dropped_keypoints.len(), 6, "every camera has edge-clamped keypoints: {:?}", report.dropped_keypoints);
-    assert!(report.dropped_keypoints.values().all(|d| d.edge_clamped >= 5), "{:?}", report.dropped_keypoints);
+    assert_eq!(
+        report.dropped_keypoints.len(),
+        6,
+        "every camera has edge-clamped keypoints: {:?}",
+        report.dropped_keypoints
+    );
+    assert!(
+        report.dropped_keypoints.values().all(|d| d.edge_clamped >= 5),
+        "{:?}",
+        report.dropped_keypoints
+    );
     // what the loader keeps has no coordinate at an edge
     for s in &data.sequences {
         for v in s.frames.iter().flat_map(|f| &f.views) {
             for (p, &w) in v.joints.iter().zip(&v.vis) {
                 let raw = s.cameras[v.camera].distort_pixel(*p);
-                assert!(w == 0.0 || (raw.x > 0.5 && raw.y > 0.5), "a kept keypoint at {raw} (raw px)");
+                assert!(
+                    w == 0.0 || (raw.x > 0.5 && raw.y > 0.5),
+                    "a kept keypoint at {raw} (raw px)"
+                );
             }
         }
     }
     let tri = triangulate_dataset(&mut data, &TriangulateOptions::default());
     let err = error_vs_truth(&data).unwrap();
     println!("{tri}\nvs truth: mean {:.1} mm, p99 {:.1} mm, max {:.1} mm, {} joints > 300 mm ({} seen by >= 3 correct views)", err.mean_mm, err.p99_mm, err.max_mm, err.far, err.far_seen_by_3_correct);
-    assert_eq!(err.far_seen_by_3_correct, 0, "a joint that three correct views saw was placed far off");
+    assert_eq!(
+        err.far_seen_by_3_correct, 0,
+        "a joint that three correct views saw was placed far off"
+    );
     // weights are the triangulation's confidences: above Panoptic's 0.1 where present
-    let weights: Vec<f32> = data.sequences.iter().flat_map(|s| &s.frames).flat_map(|f| f.triangulated.as_ref().unwrap().weight.clone()).collect();
+    let weights: Vec<f32> = data
+        .sequences
+        .iter()
+        .flat_map(|s| &s.frames)
+        .flat_map(|f| f.triangulated.as_ref().unwrap().weight.clone())
+        .collect();
     assert!(weights.iter().all(|&w| w == 0.0 || (w > 0.1 && w <= 1.0)));
-    assert!(weights.iter().any(|&w| w > 0.0 && w < 0.9), "confidences vary with the views and residuals");
+    assert!(
+        weights.iter().any(|&w| w > 0.0 && w < 0.9),
+        "confidences vary with the views and residuals"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -300,7 +394,10 @@ fn bad_requests_fail_clearly_and_leave_nothing() {
     let err = generate(&cfg, &dir.join("other"), false).unwrap_err().to_string();
     assert!(err.contains("frames_per_sequence"), "{err}");
     // nothing half-written was left beside the outputs
-    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
     assert_eq!(names, ["data"]);
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -341,7 +438,10 @@ fn occlusion_is_depth_ordered_the_head_hides_the_nose_from_behind() {
         }
     }
     let (fr, br) = (front.0 as f64 / front.1 as f64, back.0 as f64 / back.1 as f64);
-    println!("nose reported from the front {fr:.2} ({} views), from behind {br:.2} ({} views)", front.1, back.1);
+    println!(
+        "nose reported from the front {fr:.2} ({} views), from behind {br:.2} ({} views)",
+        front.1, back.1
+    );
     assert!(front.1 > 50 && back.1 > 50);
     // from behind it is hidden (missing with p = 0.35, else reported as a guess)
     assert!(fr > 0.9 && br < 0.8 && fr - br > 0.2, "front {fr}, behind {br}");
@@ -349,7 +449,13 @@ fn occlusion_is_depth_ordered_the_head_hides_the_nose_from_behind() {
 
 /// A crowd of `people` on the tiny preset's size, procedural motion only.
 fn crowd_config(people: usize) -> SynthConfig {
-    let mut cfg = SynthConfig { subjects: 2, frames_per_sequence: 20, cameras: 8, people, ..SynthConfig::tiny() };
+    let mut cfg = SynthConfig {
+        subjects: 2,
+        frames_per_sequence: 20,
+        cameras: 8,
+        people,
+        ..SynthConfig::tiny()
+    };
     cfg.motion.mocap = 0.0;
     cfg.motion.procedural = 1.0;
     cfg
@@ -367,14 +473,33 @@ fn crowds_hold_every_person_with_an_id_in_no_order_and_alone_copies() {
     let s = generate(&cfg, &dir.join("d"), false).unwrap();
     // 2 scenes and 3 lone copies of each
     let names: Vec<&str> = s.sequences.iter().map(|q| q.name.as_str()).collect();
-    assert_eq!(names, ["synth_s00_m0", "synth_s00_m0_p0", "synth_s00_m0_p1", "synth_s00_m0_p2", "synth_s01_m0", "synth_s01_m0_p0", "synth_s01_m0_p1", "synth_s01_m0_p2"]);
-    let crowd = read_bodies(&dir.join("d/synth_s00_m0/hdPose3d_stage1_coco19/body3DScene_00000007.json")).unwrap();
+    assert_eq!(
+        names,
+        [
+            "synth_s00_m0",
+            "synth_s00_m0_p0",
+            "synth_s00_m0_p1",
+            "synth_s00_m0_p2",
+            "synth_s01_m0",
+            "synth_s01_m0_p0",
+            "synth_s01_m0_p1",
+            "synth_s01_m0_p2"
+        ]
+    );
+    let crowd =
+        read_bodies(&dir.join("d/synth_s00_m0/hdPose3d_stage1_coco19/body3DScene_00000007.json"))
+            .unwrap();
     assert_eq!(crowd.iter().map(|b| b.id).collect::<Vec<_>>(), [Some(0), Some(1), Some(2)]);
-    let alone = read_bodies(&dir.join("d/synth_s00_m0_p2/hdPose3d_stage1_coco19/body3DScene_00000007.json")).unwrap();
+    let alone = read_bodies(
+        &dir.join("d/synth_s00_m0_p2/hdPose3d_stage1_coco19/body3DScene_00000007.json"),
+    )
+    .unwrap();
     assert_eq!(alone.len(), 1);
     assert_eq!(alone[0], crowd[2], "the person alone is the crowd's person 2");
     // people walk around each other: pelvises (hips' midpoint) stay apart
-    let mid = |b: &mvlift::data::formats::panoptic::truth3d::Body3d| (b.pose.joints[8] + b.pose.joints[11]) * 0.5;
+    let mid = |b: &mvlift::data::formats::panoptic::truth3d::Body3d| {
+        (b.pose.joints[8] + b.pose.joints[11]) * 0.5
+    };
     for (a, b) in [(0, 1), (0, 2), (1, 2)] {
         assert!((mid(&crowd[a]) - mid(&crowd[b])).length() > 400.0);
     }
@@ -416,8 +541,11 @@ fn joints_behind_another_person_are_taken_from_them_at_the_rate_asked() {
         let mut stats = DetectorStats::default();
         let mut near_other = 0;
         for f in 0..cfg.frames_per_sequence {
-            let kp = |k: usize| if k == 0 { &truth.subject_kp[f] } else { &truth.crowd[k - 1].1[f] };
-            for (cam, dets) in hd.iter().zip(crowd_detections(&cfg, &hd, &truth, 0, 0, f, &mut stats)) {
+            let kp =
+                |k: usize| if k == 0 { &truth.subject_kp[f] } else { &truth.crowd[k - 1].1[f] };
+            for (cam, dets) in
+                hd.iter().zip(crowd_detections(&cfg, &hd, &truth, 0, 0, f, &mut stats))
+            {
                 for (d, l) in dets {
                     let Label::Person(k) = l else { continue };
                     for (j, &c) in map.iter().enumerate() {
@@ -426,8 +554,14 @@ fn joints_behind_another_person_are_taken_from_them_at_the_rate_asked() {
                             continue;
                         }
                         let at = glam::DVec2::new(x as f64, y as f64);
-                        let own = cam.project(kp(k as usize).body[c].as_dvec3()).map(|u| (u.0 - at).length());
-                        let other = (0..3).filter(|&o| o != k as usize).filter_map(|o| cam.project(kp(o).body[c].as_dvec3())).map(|u| (u.0 - at).length()).fold(f64::INFINITY, f64::min);
+                        let own = cam
+                            .project(kp(k as usize).body[c].as_dvec3())
+                            .map(|u| (u.0 - at).length());
+                        let other = (0..3)
+                            .filter(|&o| o != k as usize)
+                            .filter_map(|o| cam.project(kp(o).body[c].as_dvec3()))
+                            .map(|u| (u.0 - at).length())
+                            .fold(f64::INFINITY, f64::min);
                         near_other += (other < 3.0 && own.is_none_or(|e| e > 20.0)) as usize;
                     }
                 }

@@ -20,11 +20,29 @@ fn synth_cli_overrides_the_preset_and_replaces_only_synthetic_folders() {
     let _ = std::fs::remove_dir_all(&dir);
     let out = dir.join("d");
     let out_s = out.to_str().unwrap();
-    let args = parse(&["--out", out_s, "--preset", "tiny", "--seed", "3", "--frames", "2", "--subjects", "1", "--quiet"]);
+    let args = parse(&[
+        "--out",
+        out_s,
+        "--preset",
+        "tiny",
+        "--seed",
+        "3",
+        "--frames",
+        "2",
+        "--subjects",
+        "1",
+        "--quiet",
+    ]);
     let cfg = config_from_args(&args).unwrap();
-    assert_eq!((cfg.seed, cfg.frames_per_sequence, cfg.subjects, cfg.cameras), (3, 2, 1, SynthConfig::tiny().cameras));
+    assert_eq!(
+        (cfg.seed, cfg.frames_per_sequence, cfg.subjects, cfg.cameras),
+        (3, 2, 1, SynthConfig::tiny().cameras)
+    );
     run(args.clone()).unwrap();
-    assert!(out.join(MANIFEST).is_file() && out.join("synth_s00_m0/calibration_synth_s00_m0.json").is_file());
+    assert!(
+        out.join(MANIFEST).is_file()
+            && out.join("synth_s00_m0/calibration_synth_s00_m0.json").is_file()
+    );
     // a second run needs --force, which replaces a synthetic dataset...
     assert!(run(args.clone()).is_err());
     run(Args { force: true, ..args.clone() }).unwrap();
@@ -39,12 +57,15 @@ fn synth_cli_overrides_the_preset_and_replaces_only_synthetic_folders() {
     // a TOML config file, with an unknown key rejected by name
     let toml_path = dir.join("s.toml");
     std::fs::write(&toml_path, "seed = 11\nsubjects = 1\nframes_per_sequence = 3\ncameras = 4\n[noise]\ngross_rate = 0.0\n").unwrap();
-    let cfg = config_from_args(&parse(&["--out", out_s, "--config", toml_path.to_str().unwrap()])).unwrap();
+    let cfg = config_from_args(&parse(&["--out", out_s, "--config", toml_path.to_str().unwrap()]))
+        .unwrap();
     assert_eq!((cfg.seed, cfg.cameras, cfg.noise.gross_rate), (11, 4, 0.0));
     std::fs::write(&toml_path, "seed = 11\ncamera = 4\n").unwrap();
-    let err = config_from_args(&parse(&["--out", out_s, "--config", toml_path.to_str().unwrap()])).unwrap_err();
+    let err = config_from_args(&parse(&["--out", out_s, "--config", toml_path.to_str().unwrap()]))
+        .unwrap_err();
     assert!(format!("{err:#}").contains("camera"), "{err:#}");
-    let err = config_from_args(&parse(&["--out", out_s, "--preset", "tiny", "--cameras", "40"])).unwrap_err();
+    let err = config_from_args(&parse(&["--out", out_s, "--preset", "tiny", "--cameras", "40"]))
+        .unwrap_err();
     assert!(format!("{err:#}").contains("cameras"), "{err:#}");
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -57,11 +78,26 @@ fn synth_cli_rig_presets_and_rig_flag() {
     let cfg = config_from_args(&parse(&["--out", "x", "--preset", "webcam"])).unwrap();
     assert_eq!((cfg.rig, cfg.cameras), (RigKind::Webcam, 3));
     // --rig keeps the size preset and takes the rig's camera count unless --cameras says one
-    let cfg = config_from_args(&parse(&["--out", "x", "--preset", "tiny", "--rig", "studio4"])).unwrap();
-    assert_eq!((cfg.rig, cfg.cameras, cfg.total_frames()), (RigKind::Studio4, 4, SynthConfig::tiny().total_frames()));
-    let cfg = config_from_args(&parse(&["--out", "x", "--preset", "quick", "--rig", "random", "--cameras", "6"])).unwrap();
+    let cfg =
+        config_from_args(&parse(&["--out", "x", "--preset", "tiny", "--rig", "studio4"])).unwrap();
+    assert_eq!(
+        (cfg.rig, cfg.cameras, cfg.total_frames()),
+        (RigKind::Studio4, 4, SynthConfig::tiny().total_frames())
+    );
+    let cfg = config_from_args(&parse(&[
+        "--out",
+        "x",
+        "--preset",
+        "quick",
+        "--rig",
+        "random",
+        "--cameras",
+        "6",
+    ]))
+    .unwrap();
     assert_eq!((cfg.rig, cfg.cameras, cfg.subjects), (RigKind::Random, 6, 10));
-    let cfg = config_from_args(&parse(&["--out", "x", "--preset", "tiny", "--rig", "dome"])).unwrap();
+    let cfg =
+        config_from_args(&parse(&["--out", "x", "--preset", "tiny", "--rig", "dome"])).unwrap();
     assert_eq!(cfg, SynthConfig::tiny());
     let bad = Cli::try_parse_from(["mvlift-synth", "--out", "x", "--rig", "studio5"]);
     assert!(bad.is_err_and(|e| e.to_string().contains("studio5")));

@@ -4,9 +4,9 @@
 //! `cargo test --release --test synth_quick -- --ignored --nocapture`
 
 use mvlift::commands::synth::summary_table;
+use mvlift::data::synth::{generate, SynthConfig};
 use mvlift::loader::panoptic::load_dataset;
 use mvlift::loader::LoadOptions;
-use mvlift::data::synth::{generate, SynthConfig};
 use mvlift::skeleton::{SkeletonKind, COCO18_NAMES};
 use mvlift::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions};
 
@@ -21,14 +21,22 @@ fn quick_preset_timing_detector_statistics_and_triangulation_error() {
     assert!(s.seconds < 60.0, "the quick preset took {:.1} s", s.seconds);
     for skeleton in [SkeletonKind::Body, SkeletonKind::BodyHands] {
         let t = std::time::Instant::now();
-        let (mut data, report) = load_dataset(&out, &LoadOptions { skeleton, ..LoadOptions::default() }).unwrap();
+        let (mut data, report) =
+            load_dataset(&out, &LoadOptions { skeleton, ..LoadOptions::default() }).unwrap();
         triangulate_dataset(&mut data, &TriangulateOptions::default());
         let e = error_vs_truth(&data).unwrap();
         println!("{skeleton:?}: load + triangulate {:.1} s; {report}", t.elapsed().as_secs_f64());
-        println!("  triangulated vs truth: mean {:.1} mm, median {:.1} mm over {} joints", e.mean_mm, e.median_mm, e.count);
+        println!(
+            "  triangulated vs truth: mean {:.1} mm, median {:.1} mm over {} joints",
+            e.mean_mm, e.median_mm, e.count
+        );
         if skeleton == SkeletonKind::Body {
             for (k, v) in e.per_joint_mm.iter().enumerate() {
-                println!("    {:10} {}", COCO18_NAMES[k], v.map_or("-".into(), |v| format!("{v:.1} mm")));
+                println!(
+                    "    {:10} {}",
+                    COCO18_NAMES[k],
+                    v.map_or("-".into(), |v| format!("{v:.1} mm"))
+                );
             }
         }
     }

@@ -28,7 +28,17 @@ fn training_on_a_camera_subset_sees_only_those_cameras() {
     assert_eq!(load_options(&cfg).cameras, cfg.data.cameras);
     assert!(load_options(&cfg).skip_bad_frames);
     let out = common::scratch("camera-subset-run");
-    let o = train(&cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
+    let o = train(
+        &cfg,
+        &TrainOptions {
+            out: out.clone(),
+            resume: false,
+            progress: false,
+            bars: false,
+            stop_after_steps: None,
+        },
+    )
+    .unwrap();
     assert!(o.backend.starts_with("cpu"), "{}", o.backend);
     assert_eq!(o.epochs_done, 1);
 
@@ -42,8 +52,22 @@ fn training_on_a_camera_subset_sees_only_those_cameras() {
     assert_eq!(rig.len(), 6, "the rig has more cameras than the subset");
     // the real cameras' rotations (view_norm none): the default look_at_root's batch holds each
     // view's virtual camera instead (tests/view_norm_batches.rs)
-    let norm = mvlift::data::batching::normalize::Normalizer::fit(&prep.data, &prep.train, cfg.model.input_norm).unwrap();
-    let b = Batcher::new(&prep.data, &prep.train, cfg.data.views_per_frame, cfg.data.frames_per_batch, cfg.seed, &norm, true).unwrap();
+    let norm = mvlift::data::batching::normalize::Normalizer::fit(
+        &prep.data,
+        &prep.train,
+        cfg.model.input_norm,
+    )
+    .unwrap();
+    let b = Batcher::new(
+        &prep.data,
+        &prep.train,
+        cfg.data.views_per_frame,
+        cfg.data.frames_per_batch,
+        cfg.seed,
+        &norm,
+        true,
+    )
+    .unwrap();
     let mut samples = 0;
     for batch in b.epoch(0) {
         for n in 0..batch.frames * batch.views {
@@ -52,7 +76,10 @@ fn training_on_a_camera_subset_sees_only_those_cameras() {
             }
             let rot = &batch.rot[9 * n..9 * n + 9];
             let cam = prep.data.sequences[0].cameras.iter().find(|c| c.r_rows().as_slice() == rot);
-            assert!(cam.is_some_and(|c| SUBSET.contains(&c.name.as_str())), "sample {n} is from a camera outside {SUBSET:?}");
+            assert!(
+                cam.is_some_and(|c| SUBSET.contains(&c.name.as_str())),
+                "sample {n} is from a camera outside {SUBSET:?}"
+            );
             samples += 1;
         }
     }
@@ -63,14 +90,24 @@ fn training_on_a_camera_subset_sees_only_those_cameras() {
 
 #[test]
 fn camera_lists_are_typed_and_checked() {
-    let ok = Config::from_toml_str("[data]\ncameras = [\"00_01\", \"00_02\"]\nviews_per_frame = 2\nskip_bad_frames = true\n").unwrap();
+    let ok = Config::from_toml_str(
+        "[data]\ncameras = [\"00_01\", \"00_02\"]\nviews_per_frame = 2\nskip_bad_frames = true\n",
+    )
+    .unwrap();
     assert_eq!(ok.data.cameras, CameraSelection::Names(vec!["00_01".into(), "00_02".into()]));
     assert!(ok.data.skip_bad_frames);
-    assert_eq!(Config::from_toml_str("[data]\ncameras = \"hd\"\n").unwrap().data.cameras, CameraSelection::default());
+    assert_eq!(
+        Config::from_toml_str("[data]\ncameras = \"hd\"\n").unwrap().data.cameras,
+        CameraSelection::default()
+    );
     // the resolved config reads back the same
     assert_eq!(Config::from_toml_str(&ok.to_toml_string()).unwrap(), ok);
     for (text, key, what) in [
-        ("[data]\ncameras = [\"00_01\", \"00_01\"]\nviews_per_frame = 2\n", "data.cameras", "twice"),
+        (
+            "[data]\ncameras = [\"00_01\", \"00_01\"]\nviews_per_frame = 2\n",
+            "data.cameras",
+            "twice",
+        ),
         ("[data]\ncameras = [\"00_01\"]\nviews_per_frame = 2\n", "data.cameras", "at least 2"),
         ("[data]\ncameras = [\"00_01\", \"00_02\"]\n", "data.views_per_frame", "padding"),
         ("[data]\ncamera = \"hd\"\n", "data.camera", "unknown field"),

@@ -4,12 +4,12 @@
 
 mod common;
 
+use mvlift::backend_select::make_backend;
 use mvlift::config::{BackendKind, Config};
-use mvlift::report::{read_metrics_jsonl, Split};
 use mvlift::eval::evaluate::{evaluate, Reference};
 use mvlift::prepare::prepare;
+use mvlift::report::{read_metrics_jsonl, Split};
 use mvlift::train::settings::mlp_spec;
-use mvlift::backend_select::make_backend;
 use mvlift::train::{train, TrainOptions};
 
 fn tiny(data: &std::path::Path, backend: BackendKind) -> Config {
@@ -26,10 +26,24 @@ fn untrained_val_mpjpe(cfg: &Config) -> f64 {
     let prep = prepare(cfg, false).unwrap();
     let spec = mlp_spec(cfg, prep.data.joints());
     let frames = cfg.train.eval_batch_frames;
-    let (mut b, _) = make_backend(BackendKind::Cpu, None, 0, &spec, frames * cfg.data.synth.cameras, cfg.seed).unwrap();
+    let (mut b, _) =
+        make_backend(BackendKind::Cpu, None, 0, &spec, frames * cfg.data.synth.cameras, cfg.seed)
+            .unwrap();
     b.set_output_stats(&prep.norm.mu_3d, &prep.norm.sigma_3d).unwrap();
     let skeleton = cfg.data.skeleton.skeleton();
-    let ev = evaluate(b.as_mut(), &prep.data, &prep.val, prep.ups.as_deref(), &prep.norm, &skeleton, cfg.model.visibility_input, frames, 0, Reference::Truth).unwrap();
+    let ev = evaluate(
+        b.as_mut(),
+        &prep.data,
+        &prep.val,
+        prep.ups.as_deref(),
+        &prep.norm,
+        &skeleton,
+        cfg.model.visibility_input,
+        frames,
+        0,
+        Reference::Truth,
+    )
+    .unwrap();
     ev.summary.overall.mpjpe.unwrap()
 }
 
@@ -43,18 +57,48 @@ fn weak_training_learns_on_both_backends_and_their_losses_agree() {
     for backend in [BackendKind::Gpu, BackendKind::Cpu] {
         let cfg = tiny(&data, backend);
         let out = common::scratch(&format!("e2e-run-{backend:?}"));
-        let o = train(&cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
-        assert!(o.backend.starts_with(if backend == BackendKind::Gpu { "gpu" } else { "cpu" }), "{}", o.backend);
+        let o = train(
+            &cfg,
+            &TrainOptions {
+                out: out.clone(),
+                resume: false,
+                progress: false,
+                bars: false,
+                stop_after_steps: None,
+            },
+        )
+        .unwrap();
+        assert!(
+            o.backend.starts_with(if backend == BackendKind::Gpu { "gpu" } else { "cpu" }),
+            "{}",
+            o.backend
+        );
         let before = untrained_val_mpjpe(&cfg);
         let records = read_metrics_jsonl(out.join("metrics.jsonl")).unwrap();
         let best = records.iter().filter_map(|r| r.val_mpjpe).fold(f64::INFINITY, f64::min);
-        assert!(best < 0.8 * before, "{backend:?}: validation MPJPE {best:.1} mm after training vs {before:.1} mm untrained");
-        for f in ["config.toml", "status.json", "results.json", "report/results.md", "checkpoints/best.safetensors", "checkpoints/last.safetensors"] {
+        assert!(
+            best < 0.8 * before,
+            "{backend:?}: validation MPJPE {best:.1} mm after training vs {before:.1} mm untrained"
+        );
+        for f in [
+            "config.toml",
+            "status.json",
+            "results.json",
+            "report/results.md",
+            "checkpoints/best.safetensors",
+            "checkpoints/last.safetensors",
+        ] {
             assert!(out.join(f).exists(), "{backend:?}: {f} missing");
         }
         let status = std::fs::read_to_string(out.join("status.json")).unwrap();
         assert!(status.contains("\"complete\""), "{status}");
-        losses.push(records.into_iter().filter(|r| r.split == Split::Train).map(|r| (r.step, r.l.unwrap())).collect::<Vec<_>>());
+        losses.push(
+            records
+                .into_iter()
+                .filter(|r| r.split == Split::Train)
+                .map(|r| (r.step, r.l.unwrap()))
+                .collect::<Vec<_>>(),
+        );
         let _ = std::fs::remove_dir_all(&out);
     }
     let (gpu, cpu) = (&losses[0], &losses[1]);
@@ -64,7 +108,10 @@ fn weak_training_learns_on_both_backends_and_their_losses_agree() {
         // Step by step the backends start from the same parameters and see the same batches and
         // dropout masks; f32 differences (~1e-5 relative per step) compound over a few dozen
         // Adam steps, so 1e-2 relative bounds the drift while a wrong kernel is off by O(1).
-        assert!((g - c).abs() <= 1e-2 * c.abs() + 1e-3, "step {s}: loss {g} on the GPU vs {c} on the CPU");
+        assert!(
+            (g - c).abs() <= 1e-2 * c.abs() + 1e-3,
+            "step {s}: loss {g} on the GPU vs {c} on the CPU"
+        );
     }
     let _ = std::fs::remove_dir_all(&data);
 }
@@ -82,9 +129,23 @@ fn select_on_triangulated_validates_without_the_truth() {
         cfg.train.epochs = 2;
         cfg.train.select_on = select_on;
         let out = common::scratch(&format!("e2e-select-{}", select_on.name()));
-        let o = train(&cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
+        let o = train(
+            &cfg,
+            &TrainOptions {
+                out: out.clone(),
+                resume: false,
+                progress: false,
+                bars: false,
+                stop_after_steps: None,
+            },
+        )
+        .unwrap();
         assert_eq!(o.selected_on, select_on);
-        assert_eq!(o.test.reference, Reference::Truth, "the test split is scored against the truth");
+        assert_eq!(
+            o.test.reference,
+            Reference::Truth,
+            "the test split is scored against the truth"
+        );
         let md = std::fs::read_to_string(out.join("report/results.md")).unwrap();
         assert!(md.contains(&format!("({})", select_on.name())), "{md}");
         let records = read_metrics_jsonl(out.join("metrics.jsonl")).unwrap();

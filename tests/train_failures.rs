@@ -5,10 +5,10 @@
 
 mod common;
 
+use mvlift::checkpoint::trained;
 use mvlift::config::{BackendKind, Config};
 use mvlift::files::faults::fail_writes;
 use mvlift::train::run_dir::{RunStatus, StatusFile};
-use mvlift::checkpoint::trained;
 use mvlift::train::{train, TrainOptions};
 use std::path::Path;
 
@@ -56,10 +56,17 @@ fn a_failed_resume_keeps_the_epochs_done_and_a_damaged_checkpoint_is_an_error() 
     std::fs::write(&last, &bytes).unwrap();
     let e = trained::load(&last).err().expect("a damaged checkpoint must not load").to_string();
     assert!(e.contains("checksum") && e.contains("last.safetensors"), "{e}");
-    let e = train(&cfg, &opts(&run, true, None)).err().expect("resuming from a damaged checkpoint fails").to_string();
+    let e = train(&cfg, &opts(&run, true, None))
+        .err()
+        .expect("resuming from a damaged checkpoint fails")
+        .to_string();
     assert!(e.contains("checksum"), "{e}");
     let st = status(&run);
-    assert_eq!((st.status, st.epochs_done), (RunStatus::Failed, 1), "a failed resume keeps the count: {st:?}");
+    assert_eq!(
+        (st.status, st.epochs_done),
+        (RunStatus::Failed, 1),
+        "a failed resume keeps the count: {st:?}"
+    );
     assert!(st.message.contains("checksum"), "{}", st.message);
     for d in [run, data] {
         let _ = std::fs::remove_dir_all(d);
@@ -73,14 +80,19 @@ fn a_full_disk_after_one_epoch_keeps_the_epochs_done_and_the_last_good_checkpoin
     let run = common::scratch("full-disk");
     // the disk fills up while the second epoch's `last` checkpoint is written
     fail_writes(Some(("last.safetensors", 1)));
-    let e = train(&cfg, &opts(&run, false, None)).err().expect("a full disk stops the run").to_string();
+    let e =
+        train(&cfg, &opts(&run, false, None)).err().expect("a full disk stops the run").to_string();
     fail_writes(None);
     assert!(e.contains("No space left on device") && e.contains("last.safetensors"), "{e}");
     let st = status(&run);
     assert_eq!((st.status, st.epochs_done), (RunStatus::Failed, 1), "{st:?}");
     let saved = trained::load(&run.join("checkpoints/last.safetensors")).unwrap();
     assert_eq!(saved.progress.epochs_done, 1, "the last good checkpoint is whole");
-    let leftovers: Vec<String> = std::fs::read_dir(run.join("checkpoints")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.contains(".tmp")).collect();
+    let leftovers: Vec<String> = std::fs::read_dir(run.join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
     // and the run resumes once there is room again
     train(&cfg, &opts(&run, true, None)).unwrap();
@@ -115,7 +127,10 @@ fn the_divergence_rule_on_validation_and_loss() {
     assert!(check_validation(450.0, 0, last).is_ok());
     assert!(check_validation(MPJPE_LIMIT_MM, 0, last).is_ok());
     let e = check_validation(1.5e17, 4, last).unwrap_err().to_string();
-    assert!(e.contains("diverged") && e.contains("epoch 5") && e.contains("none (no epoch finished)"), "{e}");
+    assert!(
+        e.contains("diverged") && e.contains("epoch 5") && e.contains("none (no epoch finished)"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -133,8 +148,20 @@ fn a_training_checkpoint_from_before_the_checksum_is_used_and_said_to_be_uncheck
     assert!(!saved.verified);
     let new = trained::load(&best).unwrap();
     assert!(new.verified && saved.params == new.params);
-    let lifter = mvlift::predict::lifter::Lifter::open(&old, &mvlift::backend_select::BackendArgs { threads: Some(1), ..mvlift::backend_select::BackendArgs::on(BackendKind::Cpu) }, 8).unwrap();
-    assert!(lifter.notes.iter().any(|n| n.contains("old.safetensors") && n.contains("no checksum")), "{:?}", lifter.notes);
+    let lifter = mvlift::predict::lifter::Lifter::open(
+        &old,
+        &mvlift::backend_select::BackendArgs {
+            threads: Some(1),
+            ..mvlift::backend_select::BackendArgs::on(BackendKind::Cpu)
+        },
+        8,
+    )
+    .unwrap();
+    assert!(
+        lifter.notes.iter().any(|n| n.contains("old.safetensors") && n.contains("no checksum")),
+        "{:?}",
+        lifter.notes
+    );
     for d in [run, data] {
         let _ = std::fs::remove_dir_all(d);
     }

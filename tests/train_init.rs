@@ -7,11 +7,11 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
+use mvlift::checkpoint::trained::{self, Saved};
 use mvlift::config::{BackendKind, BnStats, Config, InputStats};
 use mvlift::export::metadata::sha256_hex;
-use mvlift::train::init::{self, InitRecord};
 use mvlift::prepare::prepare;
-use mvlift::checkpoint::trained::{self, Saved};
+use mvlift::train::init::{self, InitRecord};
 use mvlift::train::{train, TrainOptions, TrainOutcome};
 
 fn tiny(data: &Path) -> Config {
@@ -25,7 +25,13 @@ fn tiny(data: &Path) -> Config {
 }
 
 fn opts(out: &Path, stop: Option<u64>, resume: bool) -> TrainOptions {
-    TrainOptions { out: out.to_path_buf(), resume, progress: false, bars: false, stop_after_steps: stop }
+    TrainOptions {
+        out: out.to_path_buf(),
+        resume,
+        progress: false,
+        bars: false,
+        stop_after_steps: stop,
+    }
 }
 
 fn run(cfg: &Config, out: &Path) -> TrainOutcome {
@@ -72,18 +78,29 @@ fn an_init_run_starts_from_the_checkpoint_with_a_fresh_adam() {
     let out = common::scratch("init-start-run");
     run(&cfg, &out);
     let last = load(&out, "last");
-    assert!(max_abs_diff(&last.params, &from.params) < 1e-6, "the run did not start from the checkpoint's parameters");
+    assert!(
+        max_abs_diff(&last.params, &from.params) < 1e-6,
+        "the run did not start from the checkpoint's parameters"
+    );
     // batch norm frozen (the default): the checkpoint's running statistics, untouched
-    assert!(last.bn_state == from.bn_state, "frozen batch norm must keep the checkpoint's running statistics");
+    assert!(
+        last.bn_state == from.bn_state,
+        "frozen batch norm must keep the checkpoint's running statistics"
+    );
     // a fresh Adam: its step count is this run's steps, not the checkpoint's plus this run's
     assert!(from.adam.2 > 0);
     assert_eq!(last.adam.2 as u64, last.progress.step);
     assert_eq!(last.progress.epochs_done, 1);
     // "keep": the checkpoint's normaliser as it was, although the data (other people) differs
     assert_eq!(last.norm, from.norm);
-    assert_ne!(prepare(&cfg, false).unwrap().norm.mu_2d, from.norm.mu_2d, "the test needs data with other statistics");
+    assert_ne!(
+        prepare(&cfg, false).unwrap().norm.mu_2d,
+        from.norm.mu_2d,
+        "the test needs data with other statistics"
+    );
     // the run folder records the checkpoint
-    let rec: InitRecord = serde_json::from_str(&std::fs::read_to_string(out.join(init::INIT_JSON)).unwrap()).unwrap();
+    let rec: InitRecord =
+        serde_json::from_str(&std::fs::read_to_string(out.join(init::INIT_JSON)).unwrap()).unwrap();
     assert_eq!(rec.checkpoint, ckpt);
     assert_eq!(rec.sha256, sha256_hex(&std::fs::read(&ckpt).unwrap()));
     assert_eq!((rec.epochs, rec.input_stats), (2, InputStats::Keep));
@@ -99,7 +116,10 @@ fn an_init_run_starts_from_the_checkpoint_with_a_fresh_adam() {
     let fitted = prepare(&cfg, false).unwrap().norm;
     assert_eq!((&refit.norm.mu_2d, &refit.norm.sigma_2d), (&fitted.mu_2d, &fitted.sigma_2d));
     assert_eq!((&refit.norm.mu_3d, &refit.norm.sigma_3d), (&from.norm.mu_3d, &from.norm.sigma_3d));
-    assert!(max_abs_diff(&refit.bn_state, &from.bn_state) > 1e-3, "batch norm \"batch\" must update the running statistics");
+    assert!(
+        max_abs_diff(&refit.bn_state, &from.bn_state) > 1e-3,
+        "batch norm \"batch\" must update the running statistics"
+    );
     for d in [out, out2, data, ckpt.parent().unwrap().parent().unwrap().to_path_buf()] {
         let _ = std::fs::remove_dir_all(d);
     }
@@ -119,7 +139,10 @@ fn an_init_run_whose_epochs_all_validate_worse_ends_with_its_initial_model() {
     let o = run(&cfg, &out);
     assert_eq!(o.best_epoch, None, "no epoch should beat the trained model at this learning rate");
     let best = load(&out, "best");
-    assert!(best.params == from.params && best.bn_state == from.bn_state, "best must be the initial model");
+    assert!(
+        best.params == from.params && best.bn_state == from.bn_state,
+        "best must be the initial model"
+    );
     assert!(max_abs_diff(&load(&out, "last").params, &from.params) > 1e-3);
     for d in [out, data, ckpt.parent().unwrap().parent().unwrap().to_path_buf()] {
         let _ = std::fs::remove_dir_all(d);
@@ -135,11 +158,16 @@ fn network_settings_come_from_the_checkpoint_and_a_contradiction_names_the_key()
     cfg.model.hidden = 128;
     cfg.model.visibility_input = false;
     // keys the config file leaves out come from the checkpoint
-    init::adopt_network(&mut cfg, Some(&table("seed = 3\n[model]\ndropout = 0.1\n")), &from).unwrap();
+    init::adopt_network(&mut cfg, Some(&table("seed = 3\n[model]\ndropout = 0.1\n")), &from)
+        .unwrap();
     assert_eq!((cfg.model.hidden, cfg.model.visibility_input), (24, true));
     // the same value is fine; another is an error naming the key
     init::adopt_network(&mut cfg, Some(&table("[model]\nhidden = 24\n")), &from).unwrap();
-    for (text, key) in [("[model]\nhidden = 128\n", "model.hidden"), ("[model]\ninput_norm = \"pixels\"\n", "model.input_norm"), ("[data]\nskeleton = \"body-hands\"\n", "data.skeleton")] {
+    for (text, key) in [
+        ("[model]\nhidden = 128\n", "model.hidden"),
+        ("[model]\ninput_norm = \"pixels\"\n", "model.input_norm"),
+        ("[data]\nskeleton = \"body-hands\"\n", "data.skeleton"),
+    ] {
         let e = init::adopt_network(&mut cfg, Some(&table(text)), &from).unwrap_err().to_string();
         assert!(e.contains(&format!("`{key}`")) && e.contains(&ckpt.display().to_string()), "{e}");
     }
@@ -148,7 +176,10 @@ fn network_settings_come_from_the_checkpoint_and_a_contradiction_names_the_key()
     bad.model.blocks = 1;
     bad.train.init = Some(ckpt.clone());
     let out = common::scratch("init-keys-run");
-    let e = train(&bad, &opts(&out, None, false)).err().expect("a contradicting run must fail").to_string();
+    let e = train(&bad, &opts(&out, None, false))
+        .err()
+        .expect("a contradicting run must fail")
+        .to_string();
     assert!(e.contains("`model.blocks`"), "{e}");
     for d in [out, data, ckpt.parent().unwrap().parent().unwrap().to_path_buf()] {
         let _ = std::fs::remove_dir_all(d);
@@ -173,7 +204,10 @@ fn resuming_an_init_run_matches_an_uninterrupted_one() {
     let (a, b) = (load(&full, "last"), load(&cut, "last"));
     assert_eq!(a.progress, b.progress);
     assert!(a.params == b.params && a.bn_state == b.bn_state, "parameters differ after resuming");
-    assert!(a.adam.0 == b.adam.0 && a.adam.1 == b.adam.1 && a.adam.2 == b.adam.2, "Adam state differs after resuming");
+    assert!(
+        a.adam.0 == b.adam.0 && a.adam.1 == b.adam.1 && a.adam.2 == b.adam.2,
+        "Adam state differs after resuming"
+    );
     assert_eq!(a.norm, b.norm);
     for d in [full, cut, data, moved.parent().unwrap().parent().unwrap().to_path_buf()] {
         let _ = std::fs::remove_dir_all(d);
@@ -201,7 +235,10 @@ fn mixing_spreads_another_datasets_batches_among_the_training_ones() {
     assert!(mixed.params != alone.params);
     // a mix path that holds no dataset is an error naming the key
     cfg.data.mix.path = Some(data.join("no-such-dataset"));
-    let e = train(&cfg, &opts(&common::scratch("init-mix-bad"), None, false)).err().expect("a bad mix path must fail").to_string();
+    let e = train(&cfg, &opts(&common::scratch("init-mix-bad"), None, false))
+        .err()
+        .expect("a bad mix path must fail")
+        .to_string();
     assert!(e.contains("no-such-dataset"), "{e}");
     for d in [out, out2, data, ckpt.parent().unwrap().parent().unwrap().to_path_buf()] {
         let _ = std::fs::remove_dir_all(d);

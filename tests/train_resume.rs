@@ -4,8 +4,8 @@
 
 mod common;
 
-use mvlift::config::{BackendKind, Config};
 use mvlift::checkpoint::trained;
+use mvlift::config::{BackendKind, Config};
 use mvlift::train::{train, TrainOptions};
 
 fn tiny(data: &std::path::Path) -> Config {
@@ -23,29 +23,78 @@ fn resuming_a_stopped_run_matches_an_uninterrupted_one() {
     let data = common::scratch("resume-data");
     let cfg = tiny(&data);
     let (full, cut) = (common::scratch("resume-full"), common::scratch("resume-cut"));
-    train(&cfg, &TrainOptions { out: full.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
-    let steps_per_epoch = trained::load(&full.join("checkpoints/last.safetensors")).unwrap().progress.step / 3;
+    train(
+        &cfg,
+        &TrainOptions {
+            out: full.clone(),
+            resume: false,
+            progress: false,
+            bars: false,
+            stop_after_steps: None,
+        },
+    )
+    .unwrap();
+    let steps_per_epoch =
+        trained::load(&full.join("checkpoints/last.safetensors")).unwrap().progress.step / 3;
     assert!(steps_per_epoch >= 2, "need several steps per epoch, got {steps_per_epoch}");
 
     // Stop in the middle of the second epoch, as a kill would.
     let stop = steps_per_epoch + steps_per_epoch / 2;
-    let err = train(&cfg, &TrainOptions { out: cut.clone(), resume: false, progress: false, bars: false, stop_after_steps: Some(stop) }).err().expect("training should have stopped with an error");
+    let err = train(
+        &cfg,
+        &TrainOptions {
+            out: cut.clone(),
+            resume: false,
+            progress: false,
+            bars: false,
+            stop_after_steps: Some(stop),
+        },
+    )
+    .err()
+    .expect("training should have stopped with an error");
     assert!(err.to_string().contains("stopped after step"), "{err}");
     let status = std::fs::read_to_string(cut.join("status.json")).unwrap();
     assert!(status.contains("\"failed\""), "a stopped run must not look finished: {status}");
     assert!(!cut.join("report/results.md").exists(), "a stopped run has no report");
-    assert_eq!(trained::load(&cut.join("checkpoints/last.safetensors")).unwrap().progress.epochs_done, 1);
+    assert_eq!(
+        trained::load(&cut.join("checkpoints/last.safetensors")).unwrap().progress.epochs_done,
+        1
+    );
 
     // A new run into the same folder is refused; resuming continues it.
-    let again = train(&cfg, &TrainOptions { out: cut.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).err().expect("training should have stopped with an error");
+    let again = train(
+        &cfg,
+        &TrainOptions {
+            out: cut.clone(),
+            resume: false,
+            progress: false,
+            bars: false,
+            stop_after_steps: None,
+        },
+    )
+    .err()
+    .expect("training should have stopped with an error");
     assert!(again.to_string().contains("already holds a run"), "{again}");
-    train(&cfg, &TrainOptions { out: cut.clone(), resume: true, progress: false, bars: false, stop_after_steps: None }).unwrap();
+    train(
+        &cfg,
+        &TrainOptions {
+            out: cut.clone(),
+            resume: true,
+            progress: false,
+            bars: false,
+            stop_after_steps: None,
+        },
+    )
+    .unwrap();
 
     let a = trained::load(&full.join("checkpoints/last.safetensors")).unwrap();
     let b = trained::load(&cut.join("checkpoints/last.safetensors")).unwrap();
     assert_eq!(a.progress, b.progress);
     assert!(a.params == b.params, "parameters differ after resuming");
-    assert!(a.adam.0 == b.adam.0 && a.adam.1 == b.adam.1 && a.adam.2 == b.adam.2, "Adam state differs after resuming");
+    assert!(
+        a.adam.0 == b.adam.0 && a.adam.1 == b.adam.1 && a.adam.2 == b.adam.2,
+        "Adam state differs after resuming"
+    );
     assert!(a.bn_state == b.bn_state, "batch-norm state differs after resuming");
     // The resumed run's metrics hold each epoch once.
     let m = mvlift::report::read_metrics_jsonl(cut.join("metrics.jsonl")).unwrap();
@@ -63,14 +112,26 @@ fn a_diverging_run_stops_with_a_clear_error_and_saves_nothing_bad() {
     // Adam moves every weight by about lr per step: 1e30 overflows f32 within a step or two.
     cfg.optim.lr = 1e30;
     let out = common::scratch("diverge-run");
-    let err = train(&cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None })
-        .err()
-        .expect("a run with lr = 1e30 must diverge");
+    let err = train(
+        &cfg,
+        &TrainOptions {
+            out: out.clone(),
+            resume: false,
+            progress: false,
+            bars: false,
+            stop_after_steps: None,
+        },
+    )
+    .err()
+    .expect("a run with lr = 1e30 must diverge");
     let msg = err.to_string();
     assert!(msg.contains("diverged") && msg.contains("step"), "{msg}");
     let status = std::fs::read_to_string(out.join("status.json")).unwrap();
     assert!(status.contains("\"failed\"") && status.contains("diverged"), "{status}");
-    assert!(!out.join("checkpoints/last.safetensors").exists(), "no checkpoint of a diverged network");
+    assert!(
+        !out.join("checkpoints/last.safetensors").exists(),
+        "no checkpoint of a diverged network"
+    );
     assert!(!out.join("report/results.md").exists());
     for d in [out, data] {
         let _ = std::fs::remove_dir_all(d);

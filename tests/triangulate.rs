@@ -6,11 +6,13 @@
 use glam::{Mat3, Vec2, Vec3};
 use mvlift::camera::Camera;
 use mvlift::commands::triangulate::{execute, Args};
-use mvlift::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
-use mvlift::data::formats::panoptic::truth3d::read_bodies;
 use mvlift::data::formats::panoptic::calibration::CameraSelection;
+use mvlift::data::formats::panoptic::truth3d::read_bodies;
+use mvlift::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
 use mvlift::skeleton::SkeletonKind;
-use mvlift::triangulate::{error_vs_truth, triangulate_dataset, triangulate_frame, TriangulateOptions};
+use mvlift::triangulate::{
+    error_vs_truth, triangulate_dataset, triangulate_frame, TriangulateOptions,
+};
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use std::path::PathBuf;
@@ -33,8 +35,21 @@ fn dome(n: usize) -> Vec<Camera> {
             let f = 1400.0 + 8.0 * i as f32;
             let k = [[f, 1.0, 960.0 + i as f32], [0.0, f - 3.0, 540.0 - i as f32], [0.0, 0.0, 1.0]];
             let rr = [r.row(0).to_array(), r.row(1).to_array(), r.row(2).to_array()];
-            let dist = [-0.22 - 0.002 * i as f32, 0.19, 1e-4, -1e-4, if i % 2 == 0 { 0.06 } else { -0.06 }];
-            Camera::from_rows(format!("00_{i:02}"), k, rr, (-(r * c)).to_array(), dist, [1920, 1080])
+            let dist = [
+                -0.22 - 0.002 * i as f32,
+                0.19,
+                1e-4,
+                -1e-4,
+                if i % 2 == 0 { 0.06 } else { -0.06 },
+            ];
+            Camera::from_rows(
+                format!("00_{i:02}"),
+                k,
+                rr,
+                (-(r * c)).to_array(),
+                dist,
+                [1920, 1080],
+            )
         })
         .collect()
 }
@@ -43,13 +58,24 @@ fn dome(n: usize) -> Vec<Camera> {
 /// triangulation drops joints of implausible bones), that moves and varies with `f`.
 fn body(f: usize) -> Vec<Vec3> {
     const STANDING: [[f32; 3]; J] = [
-        [0.0, -1600.0, 80.0],                                                  // nose
-        [0.0, -1450.0, 0.0],                                                   // neck
-        [-180.0, -1430.0, 0.0], [-200.0, -1150.0, 20.0], [-210.0, -900.0, 60.0], // right arm
-        [180.0, -1430.0, 0.0], [200.0, -1150.0, 20.0], [210.0, -900.0, 60.0],   // left arm
-        [-100.0, -950.0, 0.0], [-110.0, -500.0, 30.0], [-110.0, -80.0, 0.0],    // right leg
-        [100.0, -950.0, 0.0], [110.0, -500.0, 30.0], [110.0, -80.0, 0.0],       // left leg
-        [-35.0, -1640.0, 60.0], [35.0, -1640.0, 60.0], [-75.0, -1620.0, -10.0], [75.0, -1620.0, -10.0], // eyes, ears
+        [0.0, -1600.0, 80.0], // nose
+        [0.0, -1450.0, 0.0],  // neck
+        [-180.0, -1430.0, 0.0],
+        [-200.0, -1150.0, 20.0],
+        [-210.0, -900.0, 60.0], // right arm
+        [180.0, -1430.0, 0.0],
+        [200.0, -1150.0, 20.0],
+        [210.0, -900.0, 60.0], // left arm
+        [-100.0, -950.0, 0.0],
+        [-110.0, -500.0, 30.0],
+        [-110.0, -80.0, 0.0], // right leg
+        [100.0, -950.0, 0.0],
+        [110.0, -500.0, 30.0],
+        [110.0, -80.0, 0.0], // left leg
+        [-35.0, -1640.0, 60.0],
+        [35.0, -1640.0, 60.0],
+        [-75.0, -1620.0, -10.0],
+        [75.0, -1620.0, -10.0], // eyes, ears
     ];
     (0..J)
         .map(|j| {
@@ -62,20 +88,39 @@ fn body(f: usize) -> Vec<Vec3> {
 
 /// Views as the loader makes them: project with distortion (what a detector sees), then
 /// undistort; `noise(rng)` perturbs the raw detection.
-fn frame_from(cams: &[Camera], x: &[Vec3], mut noise: impl FnMut(usize, usize) -> Vec2) -> MultiViewFrame {
+fn frame_from(
+    cams: &[Camera],
+    x: &[Vec3],
+    mut noise: impl FnMut(usize, usize) -> Vec2,
+) -> MultiViewFrame {
     let views = cams
         .iter()
         .enumerate()
         .map(|(c, cam)| {
-            let joints: Vec<Vec2> = x.iter().enumerate().map(|(j, &p)| cam.undistort_pixel(cam.project(p).unwrap() + noise(c, j)).unwrap()).collect();
+            let joints: Vec<Vec2> = x
+                .iter()
+                .enumerate()
+                .map(|(j, &p)| cam.undistort_pixel(cam.project(p).unwrap() + noise(c, j)).unwrap())
+                .collect();
             View { camera: c, joints, vis: vec![0.7; J] }
         })
         .collect();
-    MultiViewFrame { frame: 0, person: 0, views, truth: Some(Pose3d { joints: x.to_vec(), weight: vec![1.0; J] }), truth_id: None, triangulated: None }
+    MultiViewFrame {
+        frame: 0,
+        person: 0,
+        views,
+        truth: Some(Pose3d { joints: x.to_vec(), weight: vec![1.0; J] }),
+        truth_id: None,
+        triangulated: None,
+    }
 }
 
 fn dataset(cams: Vec<Camera>, frames: Vec<MultiViewFrame>) -> Dataset {
-    Dataset { skeleton: SkeletonKind::Body, markers: false, sequences: vec![Sequence { name: "t".into(), cameras: cams, frames }] }
+    Dataset {
+        skeleton: SkeletonKind::Body,
+        markers: false,
+        sequences: vec![Sequence { name: "t".into(), cameras: cams, frames }],
+    }
 }
 
 #[test]
@@ -86,9 +131,17 @@ fn noise_free_triangulates_within_a_tenth_of_a_millimetre() {
         let mut d = dataset(cams, frames);
         triangulate_dataset(&mut d, &TriangulateOptions::default());
         let e = error_vs_truth(&d).unwrap();
-        println!("noise-free, {n:2} cameras: mean {:.4} mm, worst joint {:.4} mm", e.mean_mm, e.per_joint_mm.iter().flatten().fold(0.0f64, |a, &b| a.max(b)));
+        println!(
+            "noise-free, {n:2} cameras: mean {:.4} mm, worst joint {:.4} mm",
+            e.mean_mm,
+            e.per_joint_mm.iter().flatten().fold(0.0f64, |a, &b| a.max(b))
+        );
         assert_eq!(e.count, 6 * J, "{n} cameras: every joint triangulated");
-        assert!(e.per_joint_mm.iter().flatten().all(|&m| m < 0.1), "{n} cameras: {:?}", e.per_joint_mm);
+        assert!(
+            e.per_joint_mm.iter().flatten().all(|&m| m < 0.1),
+            "{n} cameras: {:?}",
+            e.per_joint_mm
+        );
     }
 }
 
@@ -98,7 +151,13 @@ fn one_gross_error_per_joint_is_rejected() {
     let cams = dome(6);
     let mut d = dataset(cams.clone(), vec![]);
     for f in 0..4 {
-        let fr = frame_from(&cams, &body(f), |c, j| if c == (j + f) % 6 { Vec2::new(150.0 + 10.0 * j as f32, -250.0) } else { Vec2::ZERO });
+        let fr = frame_from(&cams, &body(f), |c, j| {
+            if c == (j + f) % 6 {
+                Vec2::new(150.0 + 10.0 * j as f32, -250.0)
+            } else {
+                Vec2::ZERO
+            }
+        });
         d.sequences[0].frames.push(fr);
     }
     triangulate_dataset(&mut d, &TriangulateOptions::default());
@@ -127,7 +186,10 @@ fn noisy_detections_error_is_reported() {
     let mut d = dataset(cams, frames);
     triangulate_dataset(&mut d, &TriangulateOptions::default());
     let e = error_vs_truth(&d).unwrap();
-    println!("noisy (8 px Gaussian + 5% gross, 16 views): mean {:.2} mm, median {:.2} mm over {} joints", e.mean_mm, e.median_mm, e.count);
+    println!(
+        "noisy (8 px Gaussian + 5% gross, 16 views): mean {:.2} mm, median {:.2} mm over {} joints",
+        e.mean_mm, e.median_mm, e.count
+    );
     // 8 px at f ~ 1450 px and ~3 m is ~18 mm per coordinate per view; 16 views average that to
     // under 10 mm in 3D (measured: 9.1 mm mean with seed 7). A mean above 15 mm would mean the
     // gross errors leak into the estimate.
@@ -138,7 +200,11 @@ fn noisy_detections_error_is_reported() {
 #[test]
 fn parallel_dataset_matches_frame_by_frame() {
     let cams = dome(5);
-    let frames: Vec<_> = (0..12).map(|f| frame_from(&cams, &body(f), |c, j| Vec2::new((c * j) as f32 * 0.3, -(j as f32) * 0.2))).collect();
+    let frames: Vec<_> = (0..12)
+        .map(|f| {
+            frame_from(&cams, &body(f), |c, j| Vec2::new((c * j) as f32 * 0.3, -(j as f32) * 0.2))
+        })
+        .collect();
     let mut d = dataset(cams.clone(), frames.clone());
     let opts = TriangulateOptions::default();
     triangulate_dataset(&mut d, &opts);
@@ -175,8 +241,10 @@ fn command_writes_a_drop_in_panoptic_ground_truth() {
     let e = s.error.unwrap();
     assert!(e.mean_mm < 0.1, "{}", e.mean_mm);
     // the written frame 0 reads back as the fixture's truth (cm -> mm both ways)
-    let ours = read_bodies(&out.join("fx_seq/hdPose3d_stage1_coco19/body3DScene_00000000.json")).unwrap();
-    let theirs = read_bodies(&fixture.join("hdPose3d_stage1_coco19/body3DScene_00000000.json")).unwrap();
+    let ours =
+        read_bodies(&out.join("fx_seq/hdPose3d_stage1_coco19/body3DScene_00000000.json")).unwrap();
+    let theirs =
+        read_bodies(&fixture.join("hdPose3d_stage1_coco19/body3DScene_00000000.json")).unwrap();
     let subject = theirs.iter().find(|b| b.id == Some(3)).unwrap();
     assert_eq!(ours.len(), 1);
     for j in 0..J {
@@ -184,13 +252,23 @@ fn command_writes_a_drop_in_panoptic_ground_truth() {
         assert!((ours[0].pose.joints[j] - subject.pose.joints[j]).length() < 0.1, "joint {j}");
     }
     // BodyCenter is written as the hips' midpoint
-    let raw: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("fx_seq/hdPose3d_stage1_coco19/body3DScene_00000000.json")).unwrap()).unwrap();
+    let raw: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            out.join("fx_seq/hdPose3d_stage1_coco19/body3DScene_00000000.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
     let j19 = raw["bodies"][0]["joints19"].as_array().unwrap();
     assert!((j19[2 * 4 + 1].as_f64().unwrap() - (-98.0)).abs() < 0.01);
     assert!(out.join("fx_seq/hdHand3d/handRecon3D_hd00000002.json").is_file());
     // an existing non-empty output is refused, not overwritten
     let again = execute(&args).unwrap_err().to_string();
-    assert!(again.contains("already holds an output of `mvlift triangulate`") && again.contains("--force"), "{again}");
+    assert!(
+        again.contains("already holds an output of `mvlift triangulate`")
+            && again.contains("--force"),
+        "{again}"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
 
@@ -202,11 +280,23 @@ fn command_line_parses() {
         #[command(flatten)]
         args: Args,
     }
-    let cli = Cli::try_parse_from(["mvlift", "--data", "d", "--out", "o", "--skeleton", "body-hands", "--cameras", "00_01,00_02"]).unwrap();
+    let cli = Cli::try_parse_from([
+        "mvlift",
+        "--data",
+        "d",
+        "--out",
+        "o",
+        "--skeleton",
+        "body-hands",
+        "--cameras",
+        "00_01,00_02",
+    ])
+    .unwrap();
     assert_eq!(cli.args.skeleton, SkeletonKind::BodyHands);
     assert_eq!(cli.args.cameras, CameraSelection::Names(vec!["00_01".into(), "00_02".into()]));
     assert_eq!(cli.args.min_views, 2);
     let defaults = Cli::try_parse_from(["mvlift", "--data", "d", "--out", "o"]).unwrap();
     assert_eq!(defaults.args.cameras, CameraSelection::default());
-    assert!(Cli::try_parse_from(["mvlift", "--data", "d", "--out", "o", "--skeleton", "hands"]).is_err());
+    assert!(Cli::try_parse_from(["mvlift", "--data", "d", "--out", "o", "--skeleton", "hands"])
+        .is_err());
 }

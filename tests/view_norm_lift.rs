@@ -11,13 +11,13 @@ use std::path::{Path, PathBuf};
 
 use glam::{Mat3, Vec2, Vec3};
 use mvlift::camera::Camera;
-use mvlift::eval::checkpoint::{evaluate_checkpoint, EvalRequest};
+use mvlift::checkpoint::trained;
 use mvlift::config::{BackendKind, Config, InputNorm, UpSetting, ViewNorm};
 use mvlift::data::formats::panoptic::sequence_dirs;
+use mvlift::eval::checkpoint::{evaluate_checkpoint, EvalRequest};
 use mvlift::predict::lifter::{Lifter, View2d};
 use mvlift::predict::{predict, PredictOptions};
 use mvlift::prepare::{prepare, synth_dir};
-use mvlift::checkpoint::trained;
 use mvlift::train::{train, TrainOptions};
 use predict_fixture::{sequence_inputs, tiny_config};
 
@@ -29,7 +29,17 @@ fn trained(dir: &Path, view: ViewNorm, input: InputNorm) -> (PathBuf, Config) {
     cfg.model.view_norm = view;
     cfg.model.input_norm = input;
     let out = dir.join(format!("run-{}-{}", view.as_str(), input.as_str()));
-    train(&cfg, &TrainOptions { out: out.clone(), resume: false, progress: false, bars: false, stop_after_steps: None }).unwrap();
+    train(
+        &cfg,
+        &TrainOptions {
+            out: out.clone(),
+            resume: false,
+            progress: false,
+            bars: false,
+            stop_after_steps: None,
+        },
+    )
+    .unwrap();
     (out.join("checkpoints/best.safetensors"), cfg)
 }
 
@@ -56,14 +66,21 @@ fn views_of(cfg: &Config, cam_index: usize, roll: f32) -> (Camera, Vec<Vec<Vec2>
 /// Lifts every view of `cam` (all joints visible), with the world's up when `up` is given.
 fn lift(lifter: &mut Lifter, cam: &Camera, views: &[Vec<Vec2>], up: Option<Vec3>) -> Vec<f32> {
     let vis = vec![1.0; views[0].len()];
-    let v: Vec<View2d> = views.iter().map(|j| View2d { joints: j, vis: &vis, intrinsics: cam.k, up: up.map(|u| cam.r * u) }).collect();
+    let v: Vec<View2d> = views
+        .iter()
+        .map(|j| View2d { joints: j, vis: &vis, intrinsics: cam.k, up: up.map(|u| cam.r * u) })
+        .collect();
     lifter.lift(&v).unwrap()
 }
 
 /// Largest difference between `rolled` and `level` turned by the roll, mm.
 fn roll_error(level: &[f32], rolled: &[f32]) -> f32 {
     let roll = Mat3::from_rotation_z(ROLL_DEG.to_radians());
-    level.chunks(3).zip(rolled.chunks(3)).map(|(a, b)| (roll * Vec3::from_slice(a) - Vec3::from_slice(b)).length()).fold(0.0, f32::max)
+    level
+        .chunks(3)
+        .zip(rolled.chunks(3))
+        .map(|(a, b)| (roll * Vec3::from_slice(a) - Vec3::from_slice(b)).length())
+        .fold(0.0, f32::max)
 }
 
 #[test]
@@ -72,23 +89,36 @@ fn an_upright_model_lifts_a_rolled_camera_as_the_camera() {
     let up = Vec3::new(0.0, -1.0, 0.0);
     let (upright, cfg) = trained(&dir, ViewNorm::Upright, InputNorm::Camera);
     let saved = trained::load(&upright).unwrap();
-    assert_eq!((saved.norm.view, saved.config.model.view_norm), (ViewNorm::Upright, ViewNorm::Upright));
+    assert_eq!(
+        (saved.norm.view, saved.config.model.view_norm),
+        (ViewNorm::Upright, ViewNorm::Upright)
+    );
     let (level_cam, level_views) = views_of(&cfg, 2, 0.0);
     let (rolled_cam, rolled_views) = views_of(&cfg, 2, ROLL_DEG);
     assert!(level_views.len() >= 10);
-    let mut lifter = Lifter::open(&upright, &mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), 64).unwrap();
+    let mut lifter =
+        Lifter::open(&upright, &mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), 64)
+            .unwrap();
     let a = lift(&mut lifter, &level_cam, &level_views, Some(up));
     let b = lift(&mut lifter, &rolled_cam, &rolled_views, Some(up));
     let e = roll_error(&a, &b);
     eprintln!("upright model: rolled camera's lift vs the level camera's turned by {ROLL_DEG} deg: {e:.2e} mm");
     assert!(e < 0.05, "upright: {e} mm");
     // without the world's up the same model cannot turn the views, and the roll shows
-    let (a0, b0) = (lift(&mut lifter, &level_cam, &level_views, None), lift(&mut lifter, &rolled_cam, &rolled_views, None));
+    let (a0, b0) = (
+        lift(&mut lifter, &level_cam, &level_views, None),
+        lift(&mut lifter, &rolled_cam, &rolled_views, None),
+    );
     assert!(roll_error(&a0, &b0) > 1.0, "not turned: {} mm", roll_error(&a0, &b0));
     // nor can a model trained without view_norm
     let (plain, _) = trained(&dir, ViewNorm::None, InputNorm::Camera);
-    let mut lifter = Lifter::open(&plain, &mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), 64).unwrap();
-    let (a1, b1) = (lift(&mut lifter, &level_cam, &level_views, Some(up)), lift(&mut lifter, &rolled_cam, &rolled_views, Some(up)));
+    let mut lifter =
+        Lifter::open(&plain, &mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), 64)
+            .unwrap();
+    let (a1, b1) = (
+        lift(&mut lifter, &level_cam, &level_views, Some(up)),
+        lift(&mut lifter, &rolled_cam, &rolled_views, Some(up)),
+    );
     assert!(roll_error(&a1, &b1) > 1.0, "view_norm none: {} mm", roll_error(&a1, &b1));
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -109,26 +139,44 @@ fn predict_turns_views_with_the_estimated_or_given_up_and_eval_reports_cameras()
     let p = predict(&options(Some(calibration.clone()), None)).unwrap();
     assert!(p.notes.iter().any(|n| n.contains("world up (auto): -y")), "{:?}", p.notes);
     // given: the same poses when it is the same direction
-    let given = predict(&options(Some(calibration.clone()), Some(UpSetting::parse("-y").unwrap()))).unwrap();
+    let given = predict(&options(Some(calibration.clone()), Some(UpSetting::parse("-y").unwrap())))
+        .unwrap();
     assert!(given.notes.iter().any(|n| n.contains("world up: -y (given)")), "{:?}", given.notes);
     assert_eq!(p.frames[0].views[0].pose_camera, given.frames[0].views[0].pose_camera);
     // another up turns the views otherwise
-    let other = predict(&options(Some(calibration.clone()), Some(UpSetting::parse("+x").unwrap()))).unwrap();
+    let other = predict(&options(Some(calibration.clone()), Some(UpSetting::parse("+x").unwrap())))
+        .unwrap();
     assert_ne!(p.frames[0].views[0].pose_camera, other.frames[0].views[0].pose_camera);
     // no calibration: no world, lifted as they are, and said
     let bare = predict(&options(None, None)).unwrap();
-    assert!(bare.notes.iter().any(|n| n.contains("cannot turn the views upright")), "{:?}", bare.notes);
+    assert!(
+        bare.notes.iter().any(|n| n.contains("cannot turn the views upright")),
+        "{:?}",
+        bare.notes
+    );
     // one calibrated camera and auto: nothing to estimate from, and the error says what to give
-    let one = openpose.join(std::fs::read_dir(&openpose).unwrap().next().unwrap().unwrap().file_name());
-    let err = predict(&PredictOptions { openpose: one, ..options(Some(calibration.clone()), Some(UpSetting::Auto)) }).unwrap_err().to_string();
+    let one =
+        openpose.join(std::fs::read_dir(&openpose).unwrap().next().unwrap().unwrap().file_name());
+    let err = predict(&PredictOptions {
+        openpose: one,
+        ..options(Some(calibration.clone()), Some(UpSetting::Auto))
+    })
+    .unwrap_err()
+    .to_string();
     assert!(err.contains("--up") && err.contains("+z"), "{err}");
     // eval: per camera, and the worst over the best
-    let o = evaluate_checkpoint(&EvalRequest { backend: mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), ..EvalRequest::new(&ckpt) }).unwrap();
+    let o = evaluate_checkpoint(&EvalRequest {
+        backend: mvlift::backend_select::BackendArgs::on(BackendKind::Cpu),
+        ..EvalRequest::new(&ckpt)
+    })
+    .unwrap();
     let s = &o.evaluation.summary;
     assert_eq!(s.cameras.len(), cfg.data.synth.cameras, "{:?}", s.cameras.keys());
     let views: usize = s.cameras.values().map(|m| m.frames).sum();
     assert_eq!(views, s.overall.frames, "every view counted once, under its camera");
     let spread = s.camera_spread().unwrap();
-    assert!(spread.ratio() >= 1.0 && s.cameras[&spread.worst].mpjpe >= s.cameras[&spread.best].mpjpe);
+    assert!(
+        spread.ratio() >= 1.0 && s.cameras[&spread.worst].mpjpe >= s.cameras[&spread.best].mpjpe
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

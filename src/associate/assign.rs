@@ -31,7 +31,12 @@ pub fn assign_min(cost: &[Vec<Option<f32>>], columns: usize, gate: f32) -> Vec<O
     let forbidden = 2 * unmatched + 1;
     let mut m = Matrix::new(rows, columns + rows, unmatched);
     for (r, row) in cost.iter().enumerate() {
-        assert_eq!(row.len(), columns, "cost row {r} has {} columns, expected {columns}", row.len());
+        assert_eq!(
+            row.len(),
+            columns,
+            "cost row {r} has {} columns, expected {columns}",
+            row.len()
+        );
         for (c, v) in row.iter().enumerate() {
             m[(r, c)] = match v {
                 Some(v) if v.is_finite() && *v < gate => (*v as f64 * SCALE).round() as i64,

@@ -56,7 +56,13 @@ pub struct SubjectOptions {
 
 impl Default for SubjectOptions {
     fn default() -> Self {
-        SubjectOptions { agree_px: 80.0, min_joints: 4, anchors: 4, min_seen: 0.34, assign_quantile: 1.0 / 3.0 }
+        SubjectOptions {
+            agree_px: 80.0,
+            min_joints: 4,
+            anchors: 4,
+            min_seen: 0.34,
+            assign_quantile: 1.0 / 3.0,
+        }
     }
 }
 
@@ -73,7 +79,11 @@ pub struct Choice {
 
 /// Chooses the subject among `people[c]` (the detections of camera `cameras[c]`). Returns
 /// `None` when no hypothesis is supported by two cameras.
-pub fn choose_subject(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts: &SubjectOptions) -> Option<Choice> {
+pub fn choose_subject(
+    cameras: &[&Camera],
+    people: &[Vec<PersonKeypoints>],
+    opts: &SubjectOptions,
+) -> Option<Choice> {
     let free: Vec<Vec<bool>> = people.iter().map(|p| vec![true; p.len()]).collect();
     choose_among(cameras, people, &free, opts)
 }
@@ -81,9 +91,15 @@ pub fn choose_subject(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts
 /// [`choose_subject`] among the detections still free (`free[c][q]`): the others are neither
 /// paired into hypotheses nor counted as support. `mvlift::associate` peels the people of a
 /// frame off one by one with it.
-pub fn choose_among(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], free: &[Vec<bool>], opts: &SubjectOptions) -> Option<Choice> {
+pub fn choose_among(
+    cameras: &[&Camera],
+    people: &[Vec<PersonKeypoints>],
+    free: &[Vec<bool>],
+    opts: &SubjectOptions,
+) -> Option<Choice> {
     let free_of = |c: usize| (0..people[c].len()).filter(move |&q| free[c][q]);
-    let with_people: Vec<usize> = (0..people.len()).filter(|&c| free_of(c).next().is_some()).collect();
+    let with_people: Vec<usize> =
+        (0..people.len()).filter(|&c| free_of(c).next().is_some()).collect();
     if with_people.len() < 2 {
         return None;
     }
@@ -105,13 +121,18 @@ pub fn choose_among(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], free: 
             }
             for pa in free_of(a).map(|q| &people[a][q]) {
                 for pb in free_of(b).map(|q| &people[b][q]) {
-                    let Some(body) = hypothesis(&rays[a], pa, &rays[b], pb, opts.min_joints) else { continue };
+                    let Some(body) = hypothesis(&rays[a], pa, &rays[b], pb, opts.min_joints) else {
+                        continue;
+                    };
                     let mut support = 0;
                     let mut err = 0.0;
                     let mut chosen = vec![None; people.len()];
                     for &c in &with_people {
                         let scored = free_of(c)
-                            .filter_map(|q| median_error(cameras[c], &body, &people[c][q], opts.min_joints).map(|e| (q, e)))
+                            .filter_map(|q| {
+                                median_error(cameras[c], &body, &people[c][q], opts.min_joints)
+                                    .map(|e| (q, e))
+                            })
                             .min_by(|x, y| x.1.total_cmp(&y.1));
                         match scored {
                             Some((q, e)) if e < opts.agree_px => {
@@ -124,7 +145,9 @@ pub fn choose_among(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], free: 
                     }
                     let better = match &best {
                         None => true,
-                        Some(bst) => support > bst.support || (support == bst.support && err < bst.err),
+                        Some(bst) => {
+                            support > bst.support || (support == bst.support && err < bst.err)
+                        }
                     };
                     if better {
                         best = Some(Best { support, err, chosen, body });
@@ -148,7 +171,8 @@ pub fn choose_among(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], free: 
     // keep the refined choice when it has at least the support of the first.
     let (mut chosen, mut body, mut support) = (best.chosen, best.body, best.support);
     let refined_body = refine(cameras, people, &chosen);
-    let (refined, refined_support) = score(cameras, people, free, &with_people, &refined_body, opts);
+    let (refined, refined_support) =
+        score(cameras, people, free, &with_people, &refined_body, opts);
     if refined_support >= support {
         (chosen, body, support) = (refined, refined_body, refined_support);
     }
@@ -156,7 +180,14 @@ pub fn choose_among(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], free: 
 }
 
 /// For each camera, the free person agreeing best with `body` if within `agree_px`; and how many.
-fn score(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], free: &[Vec<bool>], with_people: &[usize], body: &[Option<Vec3>], opts: &SubjectOptions) -> (Vec<Option<usize>>, usize) {
+fn score(
+    cameras: &[&Camera],
+    people: &[Vec<PersonKeypoints>],
+    free: &[Vec<bool>],
+    with_people: &[usize],
+    body: &[Option<Vec3>],
+    opts: &SubjectOptions,
+) -> (Vec<Option<usize>>, usize) {
     let mut chosen = vec![None; people.len()];
     let mut support = 0;
     for &c in with_people {
@@ -177,13 +208,21 @@ fn score(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], free: &[Vec<bool>
 }
 
 /// Body joints triangulated (linear, with outlier rejection) from the chosen detections.
-fn refine(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], chosen: &[Option<usize>]) -> Vec<Option<Vec3>> {
-    let views: Vec<(usize, &PersonKeypoints)> = chosen.iter().enumerate().filter_map(|(c, q)| q.map(|q| (c, &people[c][q]))).collect();
+fn refine(
+    cameras: &[&Camera],
+    people: &[Vec<PersonKeypoints>],
+    chosen: &[Option<usize>],
+) -> Vec<Option<Vec3>> {
+    let views: Vec<(usize, &PersonKeypoints)> =
+        chosen.iter().enumerate().filter_map(|(c, q)| q.map(|q| (c, &people[c][q]))).collect();
     refine_views(cameras, &views)
 }
 
 /// Body joints triangulated (linear, with outlier rejection) from `(camera slot, detection)`.
-pub(crate) fn refine_views(cameras: &[&Camera], views: &[(usize, &PersonKeypoints)]) -> Vec<Option<Vec3>> {
+pub(crate) fn refine_views(
+    cameras: &[&Camera],
+    views: &[(usize, &PersonKeypoints)],
+) -> Vec<Option<Vec3>> {
     let opts = TriangulateOptions { max_iters: 0, ..TriangulateOptions::default() };
     let mut obs = Vec::with_capacity(views.len());
     (0..BODY_JOINTS)
@@ -233,12 +272,20 @@ fn midpoint(o1: Vec3, d1: Vec3, o2: Vec3, d2: Vec3) -> Option<Vec3> {
 
 /// Body joints (COCO-18) triangulated from two detections; `None` if they share fewer than
 /// `min_joints` body joints.
-fn hypothesis(ca: &RayCamera, pa: &PersonKeypoints, cb: &RayCamera, pb: &PersonKeypoints, min_joints: usize) -> Option<Vec<Option<Vec3>>> {
+fn hypothesis(
+    ca: &RayCamera,
+    pa: &PersonKeypoints,
+    cb: &RayCamera,
+    pb: &PersonKeypoints,
+    min_joints: usize,
+) -> Option<Vec<Option<Vec3>>> {
     let mut body = vec![None; BODY_JOINTS];
     let mut n = 0;
     for j in 0..BODY_JOINTS {
         if pa.vis[j] > 0.0 && pb.vis[j] > 0.0 {
-            if let Some(x) = midpoint(ca.center, ca.ray(pa.joints[j]), cb.center, cb.ray(pb.joints[j])) {
+            if let Some(x) =
+                midpoint(ca.center, ca.ray(pa.joints[j]), cb.center, cb.ray(pb.joints[j]))
+            {
                 body[j] = Some(x);
                 n += 1;
             }
@@ -250,15 +297,28 @@ fn hypothesis(ca: &RayCamera, pa: &PersonKeypoints, cb: &RayCamera, pb: &PersonK
 /// Median pixel distance between the hypothesis' re-projection and a detection, over the body
 /// joints both have; `None` below `min_joints` such joints (at most 3: a camera that sees the
 /// subject only partly can still be tested).
-pub fn median_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeypoints, min_joints: usize) -> Option<f32> {
+pub fn median_error(
+    cam: &Camera,
+    body: &[Option<Vec3>],
+    det: &PersonKeypoints,
+    min_joints: usize,
+) -> Option<f32> {
     quantile_error(cam, body, det, min_joints, 0.5)
 }
 
 /// [`median_error`] at quantile `q` in [0, 1) of the joints' errors (0.5: the median).
-pub fn quantile_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeypoints, min_joints: usize, q: f32) -> Option<f32> {
+pub fn quantile_error(
+    cam: &Camera,
+    body: &[Option<Vec3>],
+    det: &PersonKeypoints,
+    min_joints: usize,
+    q: f32,
+) -> Option<f32> {
     let mut errs: Vec<f32> = (0..BODY_JOINTS)
         .filter(|&j| det.vis[j] > 0.0)
-        .filter_map(|j| body[j].and_then(|x| cam.project_pinhole(x)).map(|p| (p - det.joints[j]).length()))
+        .filter_map(|j| {
+            body[j].and_then(|x| cam.project_pinhole(x)).map(|p| (p - det.joints[j]).length())
+        })
         .collect();
     if errs.len() < min_joints.clamp(1, 3) {
         return None;
@@ -273,7 +333,12 @@ pub fn quantile_error(cam: &Camera, body: &[Option<Vec3>], det: &PersonKeypoints
 /// within `agree_px` is such a fragment; each body joint the chosen detection lacks is taken
 /// from it when that joint too re-projects within `agree_px`. Returns the views and how many
 /// joints were merged.
-pub fn assemble(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], choice: &Choice, opts: &SubjectOptions) -> (Vec<(usize, PersonKeypoints)>, usize) {
+pub fn assemble(
+    cameras: &[&Camera],
+    people: &[Vec<PersonKeypoints>],
+    choice: &Choice,
+    opts: &SubjectOptions,
+) -> (Vec<(usize, PersonKeypoints)>, usize) {
     let mut merged = 0;
     let mut views = Vec::new();
     for (c, q) in choice.chosen.iter().enumerate() {
@@ -292,7 +357,13 @@ pub fn assemble(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], choice: &C
 /// Merges `other` into `det` when it is a fragment of the same person (`body`, seen by `cam`):
 /// its median error to `body` is within `agree_px`; then each body joint `det` lacks is taken
 /// from it when that joint too re-projects within `agree_px`. Returns how many were taken.
-pub(crate) fn merge_fragment(cam: &Camera, body: &[Option<Vec3>], det: &mut PersonKeypoints, other: &PersonKeypoints, opts: &SubjectOptions) -> usize {
+pub(crate) fn merge_fragment(
+    cam: &Camera,
+    body: &[Option<Vec3>],
+    det: &mut PersonKeypoints,
+    other: &PersonKeypoints,
+    opts: &SubjectOptions,
+) -> usize {
     if !median_error(cam, body, other, opts.min_joints).is_some_and(|e| e < opts.agree_px) {
         return 0;
     }
@@ -301,7 +372,9 @@ pub(crate) fn merge_fragment(cam: &Camera, body: &[Option<Vec3>], det: &mut Pers
         if det.vis[j] > 0.0 || other.vis[j] <= 0.0 {
             continue;
         }
-        let close = body[j].and_then(|x| cam.project_pinhole(x)).is_some_and(|p| (p - other.joints[j]).length() < opts.agree_px);
+        let close = body[j]
+            .and_then(|x| cam.project_pinhole(x))
+            .is_some_and(|p| (p - other.joints[j]).length() < opts.agree_px);
         if close {
             det.joints[j] = other.joints[j];
             det.vis[j] = other.vis[j];

@@ -50,16 +50,20 @@ pub mod track;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
+use crate::associate::hypothesis::{
+    choose_among, median_error, merge_fragment, refine_views, SubjectOptions,
+};
 use crate::camera::Camera;
 use crate::data::formats::openpose::PersonKeypoints;
-use crate::associate::hypothesis::{choose_among, median_error, merge_fragment, refine_views, SubjectOptions};
 
 pub use assign::assign_min;
 pub use subject::{subject_of, subject_track, view_joints, SubjectScore};
 pub use track::{TrackOptions, Tracker};
 
 /// Which people a dataset keeps (`[data] people`, `--people`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum People {
     /// Everyone seen by at least two cameras, each with an id stable over the sequence.
@@ -106,7 +110,9 @@ impl Associated {
             .iter()
             .zip(&self.flipped)
             .enumerate()
-            .filter_map(|(c, (q, &f))| q.map(|q| (c, if f { flip::flipped(&people[c][q]) } else { people[c][q].clone() })))
+            .filter_map(|(c, (q, &f))| {
+                q.map(|q| (c, if f { flip::flipped(&people[c][q]) } else { people[c][q].clone() }))
+            })
             .collect()
     }
 }
@@ -127,7 +133,11 @@ pub struct Association {
 }
 
 /// Matches the detections `people[c]` of every camera `cameras[c]` into people (module docs).
-pub fn associate(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts: &SubjectOptions) -> Association {
+pub fn associate(
+    cameras: &[&Camera],
+    people: &[Vec<PersonKeypoints>],
+    opts: &SubjectOptions,
+) -> Association {
     let mut free: Vec<Vec<bool>> = people.iter().map(|p| vec![true; p.len()]).collect();
     let mut found: Vec<Associated> = Vec::new();
     while found.len() < MAX_PEOPLE {
@@ -137,7 +147,11 @@ pub fn associate(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts: &Su
                 free[c][*q] = false;
             }
         }
-        found.push(Associated { flipped: vec![false; people.len()], chosen: choice.chosen, body: choice.body });
+        found.push(Associated {
+            flipped: vec![false; people.len()],
+            chosen: choice.chosen,
+            body: choice.body,
+        });
     }
     // twice, also for one person: peeling may settle on a body bent towards a view labelled
     // left for right, which the first re-triangulation (by consensus) straightens, and only then
@@ -147,7 +161,8 @@ pub fn associate(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts: &Su
     }
     found.retain(|p| p.views() as f32 >= opts.min_seen * in_view(cameras, &p.body) as f32);
     let mut merged = 0;
-    let mut views: Vec<Vec<(usize, PersonKeypoints)>> = found.iter().map(|p| p.detections(people)).collect();
+    let mut views: Vec<Vec<(usize, PersonKeypoints)>> =
+        found.iter().map(|p| p.detections(people)).collect();
     let mut unassigned = 0;
     for c in 0..people.len() {
         for (q, other) in people[c].iter().enumerate() {
@@ -160,7 +175,9 @@ pub fn associate(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], opts: &Su
                 .iter()
                 .enumerate()
                 .filter(|(_, p)| p.chosen[c].is_some())
-                .filter_map(|(i, p)| median_error(cameras[c], &p.body, other, opts.min_joints).map(|e| (i, e)))
+                .filter_map(|(i, p)| {
+                    median_error(cameras[c], &p.body, other, opts.min_joints).map(|e| (i, e))
+                })
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             if let Some((i, _)) = best {
                 if let Some((_, det)) = views[i].iter_mut().find(|(cc, _)| *cc == c) {
@@ -181,7 +198,12 @@ fn in_view(cameras: &[&Camera], body: &[Option<Vec3>]) -> usize {
         .iter()
         .filter(|cam| {
             let [w, h] = cam.resolution;
-            let inside = body.iter().flatten().filter_map(|&x| cam.project_pinhole(x)).filter(|p| p.x >= 0.0 && p.y >= 0.0 && p.x < w as f32 && p.y < h as f32).count();
+            let inside = body
+                .iter()
+                .flatten()
+                .filter_map(|&x| cam.project_pinhole(x))
+                .filter(|p| p.x >= 0.0 && p.y >= 0.0 && p.x < w as f32 && p.y < h as f32)
+                .count();
             2 * inside >= joints.max(1)
         })
         .count()
@@ -191,12 +213,27 @@ fn in_view(cameras: &[&Camera], body: &[Option<Vec3>]) -> usize {
 /// least total re-projection error (a detection fitting only flipped is taken flipped,
 /// [`flip::fit`]), each person re-triangulated from what it got (a joint that cannot be keeps
 /// its position); people left with fewer than two views are dropped.
-fn reassign(cameras: &[&Camera], people: &[Vec<PersonKeypoints>], found: &[Associated], opts: &SubjectOptions) -> Vec<Associated> {
-    let mut next: Vec<Associated> =
-        found.iter().map(|p| Associated { chosen: vec![None; people.len()], flipped: vec![false; people.len()], body: p.body.clone() }).collect();
+fn reassign(
+    cameras: &[&Camera],
+    people: &[Vec<PersonKeypoints>],
+    found: &[Associated],
+    opts: &SubjectOptions,
+) -> Vec<Associated> {
+    let mut next: Vec<Associated> = found
+        .iter()
+        .map(|p| Associated {
+            chosen: vec![None; people.len()],
+            flipped: vec![false; people.len()],
+            body: p.body.clone(),
+        })
+        .collect();
     for (c, dets) in people.iter().enumerate() {
-        let fits: Vec<Vec<Option<(f32, bool)>>> = found.iter().map(|p| dets.iter().map(|d| flip::fit(cameras[c], &p.body, d, opts)).collect()).collect();
-        let cost: Vec<Vec<Option<f32>>> = fits.iter().map(|row| row.iter().map(|f| f.map(|f| f.0)).collect()).collect();
+        let fits: Vec<Vec<Option<(f32, bool)>>> = found
+            .iter()
+            .map(|p| dets.iter().map(|d| flip::fit(cameras[c], &p.body, d, opts)).collect())
+            .collect();
+        let cost: Vec<Vec<Option<f32>>> =
+            fits.iter().map(|row| row.iter().map(|f| f.map(|f| f.0)).collect()).collect();
         for (p, q) in assign_min(&cost, dets.len(), opts.agree_px).into_iter().enumerate() {
             next[p].chosen[c] = q;
             next[p].flipped[c] = q.is_some_and(|q| fits[p][q].is_some_and(|f| f.1));

@@ -51,8 +51,12 @@ pub fn subject_of(samples: impl IntoIterator<Item = (u32, usize)>) -> Option<Sub
 }
 
 /// The subject among a sequence's `frames` (module docs); `None` when there is no one.
-pub fn subject_track<'a>(frames: impl IntoIterator<Item = &'a MultiViewFrame>) -> Option<SubjectScore> {
-    subject_of(frames.into_iter().map(|f| (f.person, f.views.iter().map(|v| view_joints(&v.vis)).sum())))
+pub fn subject_track<'a>(
+    frames: impl IntoIterator<Item = &'a MultiViewFrame>,
+) -> Option<SubjectScore> {
+    subject_of(
+        frames.into_iter().map(|f| (f.person, f.views.iter().map(|v| view_joints(&v.vis)).sum())),
+    )
 }
 
 #[cfg(test)]
@@ -66,7 +70,8 @@ mod tests {
             .iter()
             .enumerate()
             .map(|(c, &seen)| {
-                let vis: Vec<f32> = (0..BODY_JOINTS).map(|j| if j < seen { 0.9 } else { 0.0 }).collect();
+                let vis: Vec<f32> =
+                    (0..BODY_JOINTS).map(|j| if j < seen { 0.9 } else { 0.0 }).collect();
                 View { camera: c, joints: vec![Vec2::ZERO; BODY_JOINTS], vis }
             })
             .collect();

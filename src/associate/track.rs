@@ -73,11 +73,16 @@ impl Tracker {
     /// - `bodies`: (P, joints)
     /// - returns (P,)
     pub fn step(&mut self, frame: u32, bodies: &[Vec<Option<Vec3>>]) -> Vec<u32> {
-        assert!(self.last_frame.is_none_or(|l| frame > l), "frame {frame} after frame {:?}: frames must increase", self.last_frame);
+        assert!(
+            self.last_frame.is_none_or(|l| frame > l),
+            "frame {frame} after frame {:?}: frames must increase",
+            self.last_frame
+        );
         self.last_frame = Some(frame);
         let o = &self.opts;
         self.tracks.retain(|t| frame - t.last_frame <= o.max_gap);
-        let gate_of = |t: &Track| o.gate_mm + o.gate_per_frame_mm * (frame - t.last_frame - 1) as f32;
+        let gate_of =
+            |t: &Track| o.gate_mm + o.gate_per_frame_mm * (frame - t.last_frame - 1) as f32;
         let widest = self.tracks.iter().map(gate_of).fold(0.0, f32::max);
         // costs relative to each pair's own gate, so that one gate serves every pair
         let cost: Vec<Vec<Option<f32>>> = bodies
@@ -85,7 +90,11 @@ impl Tracker {
             .map(|b| {
                 self.tracks
                     .iter()
-                    .map(|t| distance(b, &t.body, o.min_joints).filter(|&d| d < gate_of(t)).map(|d| d / gate_of(t) * widest))
+                    .map(|t| {
+                        distance(b, &t.body, o.min_joints)
+                            .filter(|&d| d < gate_of(t))
+                            .map(|d| d / gate_of(t) * widest)
+                    })
                     .collect()
             })
             .collect();
@@ -105,7 +114,11 @@ impl Tracker {
                 }
                 None => {
                     ids.push(self.next_id);
-                    self.tracks.push(Track { id: self.next_id, body: b.clone(), last_frame: frame });
+                    self.tracks.push(Track {
+                        id: self.next_id,
+                        body: b.clone(),
+                        last_frame: frame,
+                    });
                     self.next_id += 1;
                 }
             }
@@ -116,7 +129,8 @@ impl Tracker {
 
 /// Median 3D distance over the joints both have, mm; `None` below `min_joints` shared joints.
 fn distance(a: &[Option<Vec3>], b: &[Option<Vec3>], min_joints: usize) -> Option<f32> {
-    let mut d: Vec<f32> = a.iter().zip(b).filter_map(|(x, y)| Some((x.as_ref()? - y.as_ref()?).length())).collect();
+    let mut d: Vec<f32> =
+        a.iter().zip(b).filter_map(|(x, y)| Some((x.as_ref()? - y.as_ref()?).length())).collect();
     if d.len() < min_joints.max(1) {
         return None;
     }

@@ -17,7 +17,11 @@ fn rotation(yaw: f32, pitch: f32) -> [f32; 9] {
 }
 
 fn mat_vec(r: &[f32], v: [f32; 3]) -> [f32; 3] {
-    [r[0] * v[0] + r[1] * v[1] + r[2] * v[2], r[3] * v[0] + r[4] * v[1] + r[5] * v[2], r[6] * v[0] + r[7] * v[1] + r[8] * v[2]]
+    [
+        r[0] * v[0] + r[1] * v[1] + r[2] * v[2],
+        r[3] * v[0] + r[4] * v[1] + r[5] * v[2],
+        r[6] * v[0] + r[7] * v[1] + r[8] * v[2],
+    ]
 }
 
 /// A batch of `frames x views` samples of `joints` joints, and the output statistics
@@ -26,7 +30,13 @@ fn mat_vec(r: &[f32], v: [f32; 3]) -> [f32; 3] {
 /// # Shapes (as on [`Batch`], S = frames * views)
 /// input (S, in_dim) with `in_dim = 2J` or `3J` (`visibility_input`); x2d (S, J, 2) px; vis (S, J);
 /// rot, intr (S, 3, 3); trans (S, 3); root (F, 3) mm; target3d (S, J, 3) mm; target_w (S, J).
-pub fn synthetic_batch(seed: u64, frames: usize, views: usize, joints: usize, visibility_input: bool) -> (Batch, Vec<f32>, Vec<f32>) {
+pub fn synthetic_batch(
+    seed: u64,
+    frames: usize,
+    views: usize,
+    joints: usize,
+    visibility_input: bool,
+) -> (Batch, Vec<f32>, Vec<f32>) {
     let mut rng = StdRng::seed_from_u64(seed);
     let normal = Normal::new(0.0f32, 1.0).expect("unit normal");
     let n = move |rng: &mut StdRng| normal.sample(rng);
@@ -59,19 +69,31 @@ pub fn synthetic_batch(seed: u64, frames: usize, views: usize, joints: usize, vi
         for i in 0..views {
             let yaw = std::f32::consts::TAU * i as f32 / views as f32 + 0.05 * n(&mut rng);
             b.rot.extend_from_slice(&rotation(yaw, 0.1 * n(&mut rng)));
-            b.trans.extend_from_slice(&[n(&mut rng) * 50.0, n(&mut rng) * 50.0, 3200.0 + n(&mut rng) * 50.0]);
+            b.trans.extend_from_slice(&[
+                n(&mut rng) * 50.0,
+                n(&mut rng) * 50.0,
+                3200.0 + n(&mut rng) * 50.0,
+            ]);
             let fx = 1400.0 + 200.0 * rng.gen::<f32>();
             b.intr.extend_from_slice(&[fx, 0.5, 960.0, 0.0, fx, 540.0, 0.0, 0.0, 1.0]);
         }
     }
     for f in 0..frames {
         // A pose with the root (joint 0 here) at the origin, ~250 mm per coordinate elsewhere.
-        let pose: Vec<[f32; 3]> =
-            (0..joints).map(|j| if j == 0 { [0.0; 3] } else { [n(&mut rng) * 250.0, n(&mut rng) * 250.0, n(&mut rng) * 250.0] }).collect();
+        let pose: Vec<[f32; 3]> = (0..joints)
+            .map(|j| {
+                if j == 0 {
+                    [0.0; 3]
+                } else {
+                    [n(&mut rng) * 250.0, n(&mut rng) * 250.0, n(&mut rng) * 250.0]
+                }
+            })
+            .collect();
         let r = [b.root[f * 3], b.root[f * 3 + 1], b.root[f * 3 + 2]];
         for i in 0..views {
             let s = f * views + i;
-            let (rot, t, k) = (&b.rot[s * 9..s * 9 + 9], &b.trans[s * 3..s * 3 + 3], &b.intr[s * 9..s * 9 + 9]);
+            let (rot, t, k) =
+                (&b.rot[s * 9..s * 9 + 9], &b.trans[s * 3..s * 3 + 3], &b.intr[s * 9..s * 9 + 9]);
             let mut px = vec![[0.0f32; 2]; joints];
             for j in 0..joints {
                 let cam = mat_vec(rot, pose[j]);
@@ -82,11 +104,20 @@ pub fn synthetic_batch(seed: u64, frames: usize, views: usize, joints: usize, vi
                 let y = mat_vec(rot, world);
                 let y = [y[0] + t[0], y[1] + t[1], y[2] + t[2]];
                 let (u, v) = (y[0] / y[2], y[1] / y[2]);
-                px[j] = [k[0] * u + k[1] * v + k[2] + n(&mut rng) * 1.5, k[4] * v + k[5] + n(&mut rng) * 1.5];
+                px[j] = [
+                    k[0] * u + k[1] * v + k[2] + n(&mut rng) * 1.5,
+                    k[4] * v + k[5] + n(&mut rng) * 1.5,
+                ];
                 b.x2d[(s * joints + j) * 2] = px[j][0];
                 b.x2d[(s * joints + j) * 2 + 1] = px[j][1];
                 let w: f32 = rng.gen();
-                b.vis[s * joints + j] = if w < 0.15 { 0.0 } else if w < 0.25 { 0.5 } else { 1.0 };
+                b.vis[s * joints + j] = if w < 0.15 {
+                    0.0
+                } else if w < 0.25 {
+                    0.5
+                } else {
+                    1.0
+                };
                 b.target_w[s * joints + j] = if rng.gen::<f32>() < 0.1 { 0.0 } else { 1.0 };
             }
             // Network input: root-relative pixels / 100, 0 for a missing joint, then the flags.

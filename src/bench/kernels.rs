@@ -57,17 +57,33 @@ impl Stamps {
         if ctx.info.device_type == wgpu::DeviceType::Cpu {
             return None;
         }
-        let need = wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS;
+        let need =
+            wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS;
         if !ctx.device.features().contains(need) {
             return None;
         }
         let buf = |label, usage| {
-            ctx.device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size: 16, usage, mapped_at_creation: false })
+            ctx.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: 16,
+                usage,
+                mapped_at_creation: false,
+            })
         };
         Some(Stamps {
-            set: ctx.device.create_query_set(&wgpu::QuerySetDescriptor { label: Some("bench"), ty: wgpu::QueryType::Timestamp, count: 2 }),
-            resolve: buf("bench resolve", wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC),
-            readback: buf("bench readback", wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST),
+            set: ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("bench"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2,
+            }),
+            resolve: buf(
+                "bench resolve",
+                wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            ),
+            readback: buf(
+                "bench readback",
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            ),
             period_ns: ctx.queue.get_timestamp_period() as f64,
         })
     }
@@ -82,10 +98,15 @@ impl Stamps {
         });
         ctx.wait(during)?;
         rx.recv()
-            .map_err(|_| Error::Gpu { during: during.into(), msg: "map callback never ran".into() })?
+            .map_err(|_| Error::Gpu {
+                during: during.into(),
+                msg: "map callback never ran".into(),
+            })?
             .map_err(|e| Error::Gpu { during: during.into(), msg: e.to_string() })?;
         let ticks: [u64; 2] = {
-            let view = slice.get_mapped_range().map_err(|e| Error::Gpu { during: during.into(), msg: e.to_string() })?;
+            let view = slice
+                .get_mapped_range()
+                .map_err(|e| Error::Gpu { during: during.into(), msg: e.to_string() })?;
             let t: &[u64] = bytemuck::cast_slice(&view);
             [t[0], t[1]]
         };
@@ -102,16 +123,22 @@ pub fn time_families(gpu: &GpuBackend, budget: &Budget) -> Result<FamilyReport> 
     let mut families = Vec::new();
     for family in KernelFamily::ALL {
         let name = family.name();
-        let mine: Vec<_> = step.iter().copied().filter(|d| d.kernel().family() == *family).collect();
+        let mine: Vec<_> =
+            step.iter().copied().filter(|d| d.kernel().family() == *family).collect();
         let once = || -> Result<f64> {
             let t = Instant::now();
             ctx.scoped(&format!("benchmarking {name}"), || -> Result<()> {
-                let mut enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(name) });
+                let mut enc = ctx
+                    .device
+                    .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(name) });
                 if let Some(s) = &stamps {
                     enc.write_timestamp(&s.set, 0);
                 }
                 {
-                    let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(name), timestamp_writes: None });
+                    let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some(name),
+                        timestamp_writes: None,
+                    });
                     gpu.kernels().record(&mut pass, mine.iter().copied());
                 }
                 if let Some(s) = &stamps {
@@ -135,12 +162,17 @@ pub fn time_families(gpu: &GpuBackend, budget: &Budget) -> Result<FamilyReport> 
             once()?;
         }
         // Families are short: the step's budget is shared among them.
-        let per_family = Budget { max_seconds: budget.max_seconds / KernelFamily::ALL.len() as f64, ..*budget };
+        let per_family =
+            Budget { max_seconds: budget.max_seconds / KernelFamily::ALL.len() as f64, ..*budget };
         let timing = time_samples(&per_family, start, once)?;
         families.push(FamilyTime { family: name.into(), dispatches: mine.len(), timing });
     }
     let sum = families.iter().map(|f| f.timing.median_ms).sum();
-    Ok(FamilyReport { method: if stamps.is_some() { TIMESTAMPS } else { TIMED_SUBMISSIONS }.into(), families, sum_of_medians_ms: sum })
+    Ok(FamilyReport {
+        method: if stamps.is_some() { TIMESTAMPS } else { TIMED_SUBMISSIONS }.into(),
+        families,
+        sum_of_medians_ms: sum,
+    })
 }
 
 /// The matrix-product work of the six linear layers of one training step, in FLOPs (2 per
@@ -198,19 +230,24 @@ pub struct LinearReport {
 
 /// Times the CPU GEMM on the linear layers of `spec` at `rows` and combines it with the GPU's
 /// linear families (when given) into GFLOP/s.
-pub fn linear_report(spec: &MlpSpec, rows: usize, gpu_families: Option<&FamilyReport>, budget: &Budget) -> Result<LinearReport> {
+pub fn linear_report(
+    spec: &MlpSpec,
+    rows: usize,
+    gpu_families: Option<&FamilyReport>,
+    budget: &Budget,
+) -> Result<LinearReport> {
     let pl = spec.param_layout();
     let shapes: Vec<[usize; 3]> = pl.linears.iter().map(|l| [rows, l.in_dim, l.out_dim]).collect();
     // Deterministic non-trivial data; values do not change GEMM speed.
     let fill = |n: usize, k: f32| (0..n).map(|i| (i as f32 * k).sin()).collect::<Vec<f32>>();
     struct Layer {
-        x: Vec<f32>,      // (rows, in)
-        w: Vec<f32>,      // (out, in)
+        x: Vec<f32>,         // (rows, in)
+        w: Vec<f32>,         // (out, in)
         b: Option<Vec<f32>>, // (out)
-        y: Vec<f32>,      // (rows, out), also dy
-        dx: Vec<f32>,     // (rows, in)
-        dw: Vec<f32>,     // (out, in)
-        db: Vec<f32>,     // (out)
+        y: Vec<f32>,         // (rows, out), also dy
+        dx: Vec<f32>,        // (rows, in)
+        dw: Vec<f32>,        // (out, in)
+        db: Vec<f32>,        // (out)
     }
     let mut layers: Vec<Layer> = pl
         .linears
@@ -247,11 +284,24 @@ pub fn linear_report(spec: &MlpSpec, rows: usize, gpu_families: Option<&FamilyRe
     let (ff, bf) = linear_flops(spec, rows);
     let cpu = GemmSide::new(ff, bf, fwd.median_ms, bwd.median_ms);
     let gpu = gpu_families.and_then(|r| {
-        let ms = |name: &str| r.families.iter().find(|f| f.family == name).map(|f| f.timing.median_ms);
-        Some(GemmSide::new(ff, bf, ms(KernelFamily::LinearForward.name())?, ms(KernelFamily::LinearBackward.name())?))
+        let ms =
+            |name: &str| r.families.iter().find(|f| f.family == name).map(|f| f.timing.median_ms);
+        Some(GemmSide::new(
+            ff,
+            bf,
+            ms(KernelFamily::LinearForward.name())?,
+            ms(KernelFamily::LinearBackward.name())?,
+        ))
     });
     let gpu_over_cpu = gpu.as_ref().map(|g| g.total_gflops / cpu.total_gflops);
-    Ok(LinearReport { shapes, forward_gflop: ff * 1e-9, backward_gflop: bf * 1e-9, cpu, gpu, gpu_over_cpu })
+    Ok(LinearReport {
+        shapes,
+        forward_gflop: ff * 1e-9,
+        backward_gflop: bf * 1e-9,
+        cpu,
+        gpu,
+        gpu_over_cpu,
+    })
 }
 
 /// Device memory of the GPU backend, bytes.
@@ -279,6 +329,11 @@ pub fn memory_report(gpu: &GpuBackend) -> MemoryReport {
         activations_bytes: m.activations,
         bn_state_bytes: m.bn_running,
         loss_bytes,
-        total_bytes: m.parameters + m.gradients + m.optimiser + m.activations + m.bn_running + loss_bytes,
+        total_bytes: m.parameters
+            + m.gradients
+            + m.optimiser
+            + m.activations
+            + m.bn_running
+            + loss_bytes,
     }
 }

@@ -44,7 +44,13 @@ impl BenchSize {
     pub fn paper() -> BenchSize {
         BenchSize {
             name: "paper".into(),
-            spec: MlpSpec { joints: 18, visibility_input: false, hidden: 1024, blocks: 2, dropout: 0.5 },
+            spec: MlpSpec {
+                joints: 18,
+                visibility_input: false,
+                hidden: 1024,
+                blocks: 2,
+                dropout: 0.5,
+            },
             frames: 8,
             views: 16,
         }
@@ -68,7 +74,8 @@ impl BenchSize {
 
     /// The size of `configs/quick.toml` as compiled in.
     pub fn quick() -> BenchSize {
-        let cfg = Config::from_toml_str(QUICK_CONFIG).expect("configs/quick.toml is valid (tested)");
+        let cfg =
+            Config::from_toml_str(QUICK_CONFIG).expect("configs/quick.toml is valid (tested)");
         BenchSize::from_config("quick", &cfg)
     }
 
@@ -139,7 +146,12 @@ pub struct BenchReport {
 fn cpu_name() -> String {
     std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|v| v.trim().to_string()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|v| v.trim().to_string())
+        })
         .unwrap_or_else(|| std::env::consts::ARCH.to_string())
 }
 
@@ -151,7 +163,10 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
 fn run_here(opts: &BenchOptions) -> Result<BenchReport> {
     let ctx = match opts.backend {
         BackendKind::Gpu => Some(Arc::new(Context::new(opts.adapter.as_deref())?)),
-        BackendKind::Auto => Context::new(opts.adapter.as_deref()).ok().filter(crate::backend_select::auto_uses).map(Arc::new),
+        BackendKind::Auto => Context::new(opts.adapter.as_deref())
+            .ok()
+            .filter(crate::backend_select::auto_uses)
+            .map(Arc::new),
         BackendKind::Cpu => None,
     };
     let machine = Machine {
@@ -166,7 +181,10 @@ fn run_here(opts: &BenchOptions) -> Result<BenchReport> {
     }
     Ok(BenchReport {
         mvlift_version: env!("CARGO_PKG_VERSION").into(),
-        unix_time: std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0),
+        unix_time: std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0),
         command: opts.command.clone(),
         backend: if ctx.is_some() { "gpu" } else { "cpu" }.into(),
         threads: crate::threads::resolve(opts.threads),
@@ -176,7 +194,13 @@ fn run_here(opts: &BenchOptions) -> Result<BenchReport> {
     })
 }
 
-fn cpu_steps(size: &BenchSize, batch: &crate::data::batching::batch::Batch, mu: &[f32], sigma: &[f32], opts: &BenchOptions) -> Result<(StepReport, StepReport)> {
+fn cpu_steps(
+    size: &BenchSize,
+    batch: &crate::data::batching::batch::Batch,
+    mu: &[f32],
+    sigma: &[f32],
+    opts: &BenchOptions,
+) -> Result<(StepReport, StepReport)> {
     let budget = &opts.budget;
     let mut cpu = CpuBackend::with_threads(&size.spec, size.rows(), 1, opts.threads)?;
     cpu.set_output_stats(mu, sigma)?;
@@ -186,9 +210,19 @@ fn cpu_steps(size: &BenchSize, batch: &crate::data::batching::batch::Batch, mu: 
     Ok((weak, strong))
 }
 
-fn run_size(size: &BenchSize, ctx: Option<&Arc<Context>>, opts: &BenchOptions) -> Result<SizeReport> {
+fn run_size(
+    size: &BenchSize,
+    ctx: Option<&Arc<Context>>,
+    opts: &BenchOptions,
+) -> Result<SizeReport> {
     size.spec.validate()?;
-    let (batch, mu, sigma) = batch::synthetic_batch(7, size.frames, size.views, size.spec.joints, size.spec.visibility_input);
+    let (batch, mu, sigma) = batch::synthetic_batch(
+        7,
+        size.frames,
+        size.views,
+        size.spec.joints,
+        size.spec.visibility_input,
+    );
     let rows = size.rows();
     let budget = &opts.budget;
     let Some(ctx) = ctx else {
@@ -223,7 +257,9 @@ fn run_size(size: &BenchSize, ctx: Option<&Arc<Context>>, opts: &BenchOptions) -
     } else {
         (None, None)
     };
-    let ratio = |g: &StepReport, c: &Option<StepReport>| c.as_ref().map(|c| g.samples_per_s / c.samples_per_s);
+    let ratio = |g: &StepReport, c: &Option<StepReport>| {
+        c.as_ref().map(|c| g.samples_per_s / c.samples_per_s)
+    };
     Ok(SizeReport {
         size: size.clone(),
         samples_per_batch: rows,
@@ -243,11 +279,19 @@ fn run_size(size: &BenchSize, ctx: Option<&Arc<Context>>, opts: &BenchOptions) -
 pub fn summary(r: &BenchReport) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let _ = writeln!(s, "mvlift {} bench, backend {}, {} ({} threads)", r.mvlift_version, r.backend, r.machine.cpu, r.machine.cpu_threads);
+    let _ = writeln!(
+        s,
+        "mvlift {} bench, backend {}, {} ({} threads)",
+        r.mvlift_version, r.backend, r.machine.cpu, r.machine.cpu_threads
+    );
     if let Some(a) = &r.machine.adapter {
         let _ = writeln!(s, "adapter: {a}");
     }
-    let _ = writeln!(s, "budget: {} warm-up, up to {} timed runs or {} s per measurement; medians", r.budget.warmup, r.budget.repeats, r.budget.max_seconds);
+    let _ = writeln!(
+        s,
+        "budget: {} warm-up, up to {} timed runs or {} s per measurement; medians",
+        r.budget.warmup, r.budget.repeats, r.budget.max_seconds
+    );
     let step_line = |s: &mut String, label: &str, st: &StepReport| {
         let _ = writeln!(
             s,
@@ -257,7 +301,17 @@ pub fn summary(r: &BenchReport) -> String {
     };
     for z in &r.sizes {
         let sp = &z.size.spec;
-        let _ = writeln!(s, "\n[{}] hidden {}, {} blocks, {} joints, {} frames x {} views = {} samples", z.size.name, sp.hidden, sp.blocks, sp.joints, z.size.frames, z.size.views, z.samples_per_batch);
+        let _ = writeln!(
+            s,
+            "\n[{}] hidden {}, {} blocks, {} joints, {} frames x {} views = {} samples",
+            z.size.name,
+            sp.hidden,
+            sp.blocks,
+            sp.joints,
+            z.size.frames,
+            z.size.views,
+            z.samples_per_batch
+        );
         step_line(&mut s, "weak step", &z.weak_step);
         step_line(&mut s, "strong step", &z.strong_step);
         if let Some(c) = &z.cpu_weak_step {
@@ -270,16 +324,33 @@ pub fn summary(r: &BenchReport) -> String {
             let _ = writeln!(s, "  gpu / cpu samples/s: weak {w:.2}x, strong {st:.2}x");
         }
         if let Some(f) = &z.kernel_families {
-            let _ = writeln!(s, "  kernel families ({}), sum {:.2} ms:", f.method, f.sum_of_medians_ms);
+            let _ =
+                writeln!(s, "  kernel families ({}), sum {:.2} ms:", f.method, f.sum_of_medians_ms);
             for k in &f.families {
-                let _ = writeln!(s, "    {:<20} {:>9.3} ms  {} dispatches", k.family, k.timing.median_ms, k.dispatches);
+                let _ = writeln!(
+                    s,
+                    "    {:<20} {:>9.3} ms  {} dispatches",
+                    k.family, k.timing.median_ms, k.dispatches
+                );
             }
         }
         let l = &z.linear;
-        let _ = writeln!(s, "  linear products: {:.3} GFLOP forward + {:.3} GFLOP backward per step", l.forward_gflop, l.backward_gflop);
-        let _ = writeln!(s, "    cpu gemm  {:>7.2} GFLOP/s (fwd {:.2}, bwd {:.2})", l.cpu.total_gflops, l.cpu.forward_gflops, l.cpu.backward_gflops);
+        let _ = writeln!(
+            s,
+            "  linear products: {:.3} GFLOP forward + {:.3} GFLOP backward per step",
+            l.forward_gflop, l.backward_gflop
+        );
+        let _ = writeln!(
+            s,
+            "    cpu gemm  {:>7.2} GFLOP/s (fwd {:.2}, bwd {:.2})",
+            l.cpu.total_gflops, l.cpu.forward_gflops, l.cpu.backward_gflops
+        );
         if let (Some(g), Some(ratio)) = (&l.gpu, l.gpu_over_cpu) {
-            let _ = writeln!(s, "    gpu       {:>7.2} GFLOP/s (fwd {:.2}, bwd {:.2})  gpu / cpu {:.2}", g.total_gflops, g.forward_gflops, g.backward_gflops, ratio);
+            let _ = writeln!(
+                s,
+                "    gpu       {:>7.2} GFLOP/s (fwd {:.2}, bwd {:.2})  gpu / cpu {:.2}",
+                g.total_gflops, g.forward_gflops, g.backward_gflops, ratio
+            );
         }
         if let Some(m) = &z.memory {
             let mib = |b: u64| b as f64 / (1024.0 * 1024.0);

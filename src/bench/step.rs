@@ -44,7 +44,10 @@ pub fn time_step<B: Backend>(
     // A step that produced non-finite losses would be timing the wrong work.
     let terms = backend.last_losses()?;
     if !terms.l.is_finite() || !terms.l_s.is_finite() {
-        return Err(crate::error::Error::NonFinite { what: "benchmark loss".into(), msg: format!("{terms:?}") });
+        return Err(crate::error::Error::NonFinite {
+            what: "benchmark loss".into(),
+            msg: format!("{terms:?}"),
+        });
     }
     let steps_per_s = 1e3 / timing.median_ms;
     Ok(StepReport {

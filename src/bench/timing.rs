@@ -53,7 +53,11 @@ pub fn time_runs(budget: &Budget, mut f: impl FnMut() -> Result<()>) -> Result<T
 
 /// Collects samples (ms) from `sample` under `budget`, whose clock started at `start`; the
 /// caller has done the warm-up.
-pub fn time_samples(budget: &Budget, start: Instant, mut sample: impl FnMut() -> Result<f64>) -> Result<Timing> {
+pub fn time_samples(
+    budget: &Budget,
+    start: Instant,
+    mut sample: impl FnMut() -> Result<f64>,
+) -> Result<Timing> {
     let mut ms = Vec::with_capacity(budget.repeats.max(1));
     while ms.len() < budget.repeats.max(1) {
         ms.push(sample()?);

@@ -77,33 +77,64 @@ pub const BN_STATE_TOL: Tolerance = Tolerance::new(1e-5, 1e-4);
 /// the four loss terms, then every parameter gradient, every parameter after the step, and every
 /// batch norm's running statistics, in layout order. Padding between tensors is not compared (it is
 /// 0 on both by construction).
-pub fn compare_step(case: &str, spec: &MlpSpec, params0: &[f32], hp: &AdamHyper, gpu: &StepResult, cpu: &StepResult) -> Vec<TensorCheck> {
+pub fn compare_step(
+    case: &str,
+    spec: &MlpSpec,
+    params0: &[f32],
+    hp: &AdamHyper,
+    gpu: &StepResult,
+    cpu: &StepResult,
+) -> Vec<TensorCheck> {
     let mut out = Vec::new();
     let mut push = |tensor: String, shape: Vec<usize>, cmp: Comparison, note: Option<String>| {
         out.push(TensorCheck { case: case.to_string(), tensor, shape, cmp, note });
     };
     let full = |tensor: &str| format!("{case}/{tensor}");
     let (g, c) = (&gpu.losses, &cpu.losses);
-    for (name, got, want) in [("l_m", g.l_m, c.l_m), ("l_r", g.l_r, c.l_r), ("l", g.l, c.l), ("l_s", g.l_s, c.l_s)] {
+    for (name, got, want) in
+        [("l_m", g.l_m, c.l_m), ("l_r", g.l_r, c.l_r), ("l", g.l, c.l), ("l_s", g.l_s, c.l_s)]
+    {
         push(name.into(), vec![1], compare(&full(name), &[got], &[want], LOSS_TOL), None);
     }
     let layout = spec.param_layout().layout;
     // Slicing past a too-short buffer would panic: a length mismatch is reported instead.
-    let slice = |v: &[f32], r: std::ops::Range<usize>| -> Vec<f32> { v.get(r).map(<[f32]>::to_vec).unwrap_or_default() };
+    let slice = |v: &[f32], r: std::ops::Range<usize>| -> Vec<f32> {
+        v.get(r).map(<[f32]>::to_vec).unwrap_or_default()
+    };
     for t in &layout.tensors {
         let name = format!("grad.{}", t.name);
         let want = slice(&cpu.grads, t.range());
-        push(name.clone(), t.shape.clone(), compare(&full(&name), &slice(&gpu.grads, t.range()), &want, grad_tol(&want)), None);
+        push(
+            name.clone(),
+            t.shape.clone(),
+            compare(&full(&name), &slice(&gpu.grads, t.range()), &want, grad_tol(&want)),
+            None,
+        );
     }
     for t in &layout.tensors {
         let name = format!("param.{}", t.name);
-        let (grad_gpu, grad_cpu, p0) = (slice(&gpu.grads, t.range()), slice(&cpu.grads, t.range()), slice(params0, t.range()));
-        let (cmp, loose) = param_check(&full(&name), &slice(&gpu.params, t.range()), &slice(&cpu.params, t.range()), &grad_gpu, &grad_cpu, &p0, hp);
-        let note = (loose > 0).then(|| format!("{loose} whose g + wd p is ~0 with opposite signs allowed 2 lr"));
+        let (grad_gpu, grad_cpu, p0) =
+            (slice(&gpu.grads, t.range()), slice(&cpu.grads, t.range()), slice(params0, t.range()));
+        let (cmp, loose) = param_check(
+            &full(&name),
+            &slice(&gpu.params, t.range()),
+            &slice(&cpu.params, t.range()),
+            &grad_gpu,
+            &grad_cpu,
+            &p0,
+            hp,
+        );
+        let note = (loose > 0)
+            .then(|| format!("{loose} whose g + wd p is ~0 with opposite signs allowed 2 lr"));
         push(name, t.shape.clone(), cmp, note);
     }
     for t in &spec.state_layout().tensors {
-        let cmp = compare(&full(&t.name), &slice(&gpu.bn_state, t.range()), &slice(&cpu.bn_state, t.range()), BN_STATE_TOL);
+        let cmp = compare(
+            &full(&t.name),
+            &slice(&gpu.bn_state, t.range()),
+            &slice(&cpu.bn_state, t.range()),
+            BN_STATE_TOL,
+        );
         push(t.name.clone(), t.shape.clone(), cmp, None);
     }
     out
@@ -116,7 +147,15 @@ pub fn compare_step(case: &str, spec: &MlpSpec, params0: &[f32], hp: &AdamHyper,
 /// (the update is `+lr` on one side and `-lr` on the other). Elements with the same sign on both
 /// sides (e.g. gradients that are exactly 0 on both) stay strict. Returns the comparison and how
 /// many elements were loosened.
-pub fn param_check(name: &str, got: &[f32], want: &[f32], grad_got: &[f32], grad_want: &[f32], p0: &[f32], hp: &AdamHyper) -> (Comparison, usize) {
+pub fn param_check(
+    name: &str,
+    got: &[f32],
+    want: &[f32],
+    grad_got: &[f32],
+    grad_want: &[f32],
+    p0: &[f32],
+    hp: &AdamHyper,
+) -> (Comparison, usize) {
     let gtol = grad_tol(grad_want);
     let wd = hp.weight_decay as f64;
     let undetermined: Vec<bool> = grad_want
@@ -130,7 +169,10 @@ pub fn param_check(name: &str, got: &[f32], want: &[f32], grad_got: &[f32], grad
         })
         .collect();
     let strict = compare(name, got, want, PARAM_TOL);
-    if strict.len_mismatch.is_some() || undetermined.len() != want.len() || grad_got.len() != want.len() {
+    if strict.len_mismatch.is_some()
+        || undetermined.len() != want.len()
+        || grad_got.len() != want.len()
+    {
         return (strict, 0);
     }
     // Compare the determined and the undetermined elements apart, then merge: the bounds are
@@ -147,10 +189,20 @@ pub fn param_check(name: &str, got: &[f32], want: &[f32], grad_got: &[f32], grad
     let und = compare(name, &got_u, &want_u, loose_tol);
     let mut cmp = strict;
     cmp.mismatches = det.mismatches + und.mismatches;
-    cmp.first = det.first.iter().map(|&(i, g, w)| (idx_d[i], g, w)).chain(und.first.iter().map(|&(i, g, w)| (idx_u[i], g, w))).take(5).collect();
+    cmp.first = det
+        .first
+        .iter()
+        .map(|&(i, g, w)| (idx_d[i], g, w))
+        .chain(und.first.iter().map(|&(i, g, w)| (idx_u[i], g, w)))
+        .take(5)
+        .collect();
     if cmp.mismatches > 0 {
         // Point at a real failure, not at a forgiven element.
-        let worst = if det.mismatches > 0 { det.worst.map(|(i, g, w)| (idx_d[i], g, w)) } else { und.worst.map(|(i, g, w)| (idx_u[i], g, w)) };
+        let worst = if det.mismatches > 0 {
+            det.worst.map(|(i, g, w)| (idx_d[i], g, w))
+        } else {
+            und.worst.map(|(i, g, w)| (idx_u[i], g, w))
+        };
         cmp.worst = worst.or(cmp.worst);
     }
     (cmp, idx_u.len())

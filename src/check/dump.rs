@@ -30,7 +30,8 @@ pub fn inputs_file(inputs: &CheckInputs) -> DumpFile {
     let b = &inputs.batch;
     let (f, v, j) = (b.frames, b.views, b.joints);
     let s = f * v;
-    let t = |name: &str, shape: &[usize], data: &[f32]| NamedTensor::new(name, shape, data.to_vec());
+    let t =
+        |name: &str, shape: &[usize], data: &[f32]| NamedTensor::new(name, shape, data.to_vec());
     let mut tensors = vec![
         t("input", &[s, b.in_dim], &b.input),
         t("view_mask", &[f, v], &b.view_mask),
@@ -66,7 +67,11 @@ pub fn inputs_file(inputs: &CheckInputs) -> DumpFile {
 
 /// The initial parameters by layout name and the initial batch-norm state.
 pub fn params_file(inputs: &CheckInputs) -> DumpFile {
-    DumpFile { file: "params.safetensors".into(), tensors: named_params(inputs, "", &inputs.params0, &inputs.bn0), metadata: common_meta(inputs) }
+    DumpFile {
+        file: "params.safetensors".into(),
+        tensors: named_params(inputs, "", &inputs.params0, &inputs.bn0),
+        metadata: common_meta(inputs),
+    }
 }
 
 /// One case's reference numbers: loss terms, `X_N`, `dL/dX_N`, gradients, parameters after.
@@ -75,23 +80,42 @@ pub fn case_file(inputs: &CheckInputs, case: &CaseOutcome) -> DumpFile {
     let s = inputs.batch.samples();
     let l = &case.cpu.losses;
     let mut tensors: Vec<NamedTensor> =
-        [("l_m", l.l_m), ("l_r", l.l_r), ("l", l.l), ("l_s", l.l_s)].iter().map(|(n, v)| NamedTensor::new(*n, &[1], vec![*v])).collect();
+        [("l_m", l.l_m), ("l_r", l.l_r), ("l", l.l), ("l_s", l.l_s)]
+            .iter()
+            .map(|(n, v)| NamedTensor::new(*n, &[1], vec![*v]))
+            .collect();
     tensors.push(NamedTensor::new("X_N", &[s, spec.out_dim()], case.x_n.clone()));
     tensors.push(NamedTensor::new("dL_dX_N", &[s, spec.out_dim()], case.dx_n.clone()));
     for t in &spec.param_layout().layout.tensors {
-        tensors.push(NamedTensor::new(format!("grad.{}", t.name), &t.shape, case.cpu.grads[t.range()].to_vec()));
+        tensors.push(NamedTensor::new(
+            format!("grad.{}", t.name),
+            &t.shape,
+            case.cpu.grads[t.range()].to_vec(),
+        ));
     }
     tensors.extend(named_params(inputs, "after.", &case.cpu.params, &case.cpu.bn_state));
     let mut metadata = common_meta(inputs);
     metadata.insert("case".into(), case.name.clone());
-    metadata.insert("loss_config_toml".into(), toml::to_string(&case.loss).unwrap_or_else(|e| format!("unserialisable: {e}")));
+    metadata.insert(
+        "loss_config_toml".into(),
+        toml::to_string(&case.loss).unwrap_or_else(|e| format!("unserialisable: {e}")),
+    );
     DumpFile { file: format!("{}.safetensors", case.name), tensors, metadata }
 }
 
-fn named_params(inputs: &CheckInputs, prefix: &str, params: &[f32], state: &[f32]) -> Vec<NamedTensor> {
+fn named_params(
+    inputs: &CheckInputs,
+    prefix: &str,
+    params: &[f32],
+    state: &[f32],
+) -> Vec<NamedTensor> {
     let spec = &inputs.spec;
-    let p = spec.param_layout().layout.tensors.into_iter().map(|t| NamedTensor::new(format!("{prefix}{}", t.name), &t.shape, params[t.range()].to_vec()));
-    let b = spec.state_layout().tensors.into_iter().map(|t| NamedTensor::new(format!("{prefix}{}", t.name), &t.shape, state[t.range()].to_vec()));
+    let p = spec.param_layout().layout.tensors.into_iter().map(|t| {
+        NamedTensor::new(format!("{prefix}{}", t.name), &t.shape, params[t.range()].to_vec())
+    });
+    let b = spec.state_layout().tensors.into_iter().map(|t| {
+        NamedTensor::new(format!("{prefix}{}", t.name), &t.shape, state[t.range()].to_vec())
+    });
     p.chain(b).collect()
 }
 
@@ -106,7 +130,13 @@ fn common_meta(inputs: &CheckInputs) -> BTreeMap<String, String> {
         ("init_seed", inputs.init_seed.to_string()),
         ("dropout_seed", inputs.dropout_seed.to_string()),
         ("step", inputs.step.to_string()),
-        ("adam", format!("lr={} beta1={} beta2={} eps={} weight_decay={} t=1", hp.lr, hp.beta1, hp.beta2, hp.eps, hp.weight_decay)),
+        (
+            "adam",
+            format!(
+                "lr={} beta1={} beta2={} eps={} weight_decay={} t=1",
+                hp.lr, hp.beta1, hp.beta2, hp.eps, hp.weight_decay
+            ),
+        ),
         ("mvlift_version", VERSION.to_string()),
     ]
     .into_iter()
@@ -122,13 +152,22 @@ pub fn dump_files(inputs: &CheckInputs, cases: &[CaseOutcome]) -> Vec<DumpFile> 
 }
 
 /// Writes the dump into `dir` (which must not exist, or be empty) and returns what it wrote.
-pub fn write_dump(dir: &Path, inputs: &CheckInputs, cases: &[CaseOutcome]) -> Result<Vec<DumpFile>> {
+pub fn write_dump(
+    dir: &Path,
+    inputs: &CheckInputs,
+    cases: &[CaseOutcome],
+) -> Result<Vec<DumpFile>> {
     write_dump_as(dir, inputs, cases, false)
 }
 
 /// [`write_dump`]; with `force`, an earlier dump of `mvlift check` in `dir` is replaced (the
 /// rule of [`crate::files::outputs`]). Written into a [`Staging`] folder renamed into place.
-pub fn write_dump_as(dir: &Path, inputs: &CheckInputs, cases: &[CaseOutcome], force: bool) -> Result<Vec<DumpFile>> {
+pub fn write_dump_as(
+    dir: &Path,
+    inputs: &CheckInputs,
+    cases: &[CaseOutcome],
+    force: bool,
+) -> Result<Vec<DumpFile>> {
     let plan = outputs::check_folder("--dump", dir, force, &[], "check", outputs::MARKER)?;
     let staging = Staging::create(dir)?;
     let files = dump_files(inputs, cases);

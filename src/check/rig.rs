@@ -9,7 +9,7 @@ use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::cpu::geometry::{Cameras, Dims};
-use crate::cpu::loss::LossBatch;
+use crate::cpu::loss_step::LossBatch;
 use crate::data::batching::batch::Batch;
 use crate::data::batching::normalize::{InputNorm, Normalizer};
 use crate::error::Result;
@@ -98,15 +98,22 @@ impl Rig {
             target3d: vec![0.0; s_count * joints * 3],
             target_w: vec![0.0; s_count * joints],
             x_n: vec![0.0; s_count * joints * 3],
-            mu: (0..joints * 3).map(|k| if k < 3 { 0.0 } else { normal(&mut rng) * 50.0 }).collect(),
-            sigma: (0..joints * 3).map(|k| if k < 3 { 0.0 } else { 150.0 + 100.0 * rng.gen::<f64>() }).collect(),
+            mu: (0..joints * 3)
+                .map(|k| if k < 3 { 0.0 } else { normal(&mut rng) * 50.0 })
+                .collect(),
+            sigma: (0..joints * 3)
+                .map(|k| if k < 3 { 0.0 } else { 150.0 + 100.0 * rng.gen::<f64>() })
+                .collect(),
         };
         for f in 0..frames {
             if f % 2 == 1 && views > 1 {
                 rig.view_mask[f * views + views - 1] = 0.0;
             }
             for i in 0..views {
-                let r = rotation(2.1 * f as f64 + 1.3 * i as f64 + 0.3 * normal(&mut rng), 0.2 * i as f64 - 0.1);
+                let r = rotation(
+                    2.1 * f as f64 + 1.3 * i as f64 + 0.3 * normal(&mut rng),
+                    0.2 * i as f64 - 0.1,
+                );
                 rig.rot.extend_from_slice(&r);
                 rig.trans.extend_from_slice(&[
                     normal(&mut rng) * 50.0,
@@ -130,9 +137,16 @@ impl Rig {
             }
         }
         for f in 0..frames {
-            let pose: Vec<[f64; 3]> = (0..joints)
-                .map(|j| if j == ROOT { [0.0; 3] } else { [0.0; 3].map(|_| normal(&mut rng) * 250.0) })
-                .collect();
+            let pose: Vec<[f64; 3]> =
+                (0..joints)
+                    .map(|j| {
+                        if j == ROOT {
+                            [0.0; 3]
+                        } else {
+                            [0.0; 3].map(|_| normal(&mut rng) * 250.0)
+                        }
+                    })
+                    .collect();
             let r = [rig.root[f * 3], rig.root[f * 3 + 1], rig.root[f * 3 + 2]];
             for i in 0..views {
                 let s = f * views + i;
@@ -142,11 +156,15 @@ impl Rig {
                     for c in 0..3 {
                         let x = if j == ROOT { 0.0 } else { cam[c] + normal(&mut rng) * 4.0 };
                         let k = j * 3 + c;
-                        rig.x_n[e + c] =
-                            if rig.sigma[k] > 0.0 { (x - rig.mu[k]) / rig.sigma[k] } else { normal(&mut rng) };
+                        rig.x_n[e + c] = if rig.sigma[k] > 0.0 {
+                            (x - rig.mu[k]) / rig.sigma[k]
+                        } else {
+                            normal(&mut rng)
+                        };
                         rig.target3d[e + c] = cam[c] + normal(&mut rng) * 2.0;
                     }
-                    let px = project(&rig, s, [pose[j][0] + r[0], pose[j][1] + r[1], pose[j][2] + r[2]]);
+                    let px =
+                        project(&rig, s, [pose[j][0] + r[0], pose[j][1] + r[1], pose[j][2] + r[2]]);
                     rig.x2d[(s * joints + j) * 2] = px[0] + normal(&mut rng) * 1.5;
                     rig.x2d[(s * joints + j) * 2 + 1] = px[1] + normal(&mut rng) * 1.5;
                     let u: f64 = rng.gen();
@@ -213,7 +231,8 @@ impl Rig {
     /// scale 1), 3D from `mu`, `sigma` (root entries 0, as `Normalizer` keeps them).
     pub fn normalizer(&self) -> Normalizer {
         let j = self.dims.joints;
-        let (mut sum, mut sq, mut n) = (vec![0.0f64; 2 * j], vec![0.0f64; 2 * j], vec![0usize; 2 * j]);
+        let (mut sum, mut sq, mut n) =
+            (vec![0.0f64; 2 * j], vec![0.0f64; 2 * j], vec![0usize; 2 * j]);
         for s in 0..self.dims.samples() {
             if self.view_mask[s] == 0.0 || self.vis[s * j + ROOT] <= 0.0 {
                 continue;
@@ -240,7 +259,16 @@ impl Rig {
                 }
             }
         }
-        Normalizer { joints: j, root: ROOT, input: InputNorm::Pixels, view: crate::data::batching::view_norm::ViewNorm::None, mu_2d, sigma_2d, mu_3d: Self::f32s(&self.mu), sigma_3d: Self::f32s(&self.sigma) }
+        Normalizer {
+            joints: j,
+            root: ROOT,
+            input: InputNorm::Pixels,
+            view: crate::data::batching::view_norm::ViewNorm::None,
+            mu_2d,
+            sigma_2d,
+            mu_3d: Self::f32s(&self.mu),
+            sigma_3d: Self::f32s(&self.sigma),
+        }
     }
 
     /// The f32 `Batch` with its network input filled: each view's 2D detections made
@@ -259,9 +287,17 @@ impl Rig {
             if batch.view_mask[s] == 0.0 {
                 continue;
             }
-            let joints: Vec<Vec2> = (0..j).map(|k| Vec2::new(batch.x2d[(s * j + k) * 2], batch.x2d[(s * j + k) * 2 + 1])).collect();
+            let joints: Vec<Vec2> = (0..j)
+                .map(|k| Vec2::new(batch.x2d[(s * j + k) * 2], batch.x2d[(s * j + k) * 2 + 1]))
+                .collect();
             let k = Mat3::from_cols_slice(&batch.intr[9 * s..9 * s + 9]).transpose(); // rows
-            norm.to_input(&joints, &batch.vis[s * j..(s + 1) * j], &k, visibility_flags, &mut batch.input[s * in_dim..(s + 1) * in_dim])?;
+            norm.to_input(
+                &joints,
+                &batch.vis[s * j..(s + 1) * j],
+                &k,
+                visibility_flags,
+                &mut batch.input[s * in_dim..(s + 1) * in_dim],
+            )?;
         }
         Ok(batch)
     }

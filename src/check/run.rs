@@ -7,7 +7,7 @@ use std::sync::Arc;
 use crate::backend::{AdamHyper, Backend, Mode, StepParts};
 use crate::check::compare::{compare_step, StepResult, TensorCheck};
 use crate::check::rig::Rig;
-use crate::cpu::loss::loss_forward_backward;
+use crate::cpu::loss_step::loss_forward_backward;
 use crate::cpu::CpuBackend;
 use crate::data::batching::batch::Batch;
 use crate::data::batching::normalize::Normalizer;
@@ -45,7 +45,9 @@ impl Default for CheckOptions {
 impl CheckOptions {
     /// Checks every size; the error names the option.
     pub fn validate(&self) -> Result<()> {
-        let bad = |key: &str, msg: &str| Err(Error::Config { key: format!("check.{key}"), msg: msg.into() });
+        let bad = |key: &str, msg: &str| {
+            Err(Error::Config { key: format!("check.{key}"), msg: msg.into() })
+        };
         if self.frames == 0 {
             return bad("frames", "must be at least 1");
         }
@@ -118,7 +120,9 @@ impl CheckReport {
     }
     /// Every tensor of every case compared and within tolerance.
     pub fn ok(&self) -> bool {
-        !self.cases.is_empty() && self.cases.iter().all(|c| c.gpu.is_some() && !c.checks.is_empty()) && self.failures() == 0
+        !self.cases.is_empty()
+            && self.cases.iter().all(|c| c.gpu.is_some() && !c.checks.is_empty())
+            && self.failures() == 0
     }
 }
 
@@ -132,10 +136,16 @@ pub fn cases(opts: &CheckOptions) -> Vec<(String, LossConfig)> {
                 Projection::Orthographic => "weak_orthographic",
                 Projection::Perspective => "weak_perspective",
             };
-            (name.to_string(), LossConfig { supervision: Supervision::Weak, projection: p, ..LossConfig::paper() })
+            (
+                name.to_string(),
+                LossConfig { supervision: Supervision::Weak, projection: p, ..LossConfig::paper() },
+            )
         })
         .collect();
-    out.push(("strong".into(), LossConfig { supervision: Supervision::Strong, ..LossConfig::paper() }));
+    out.push((
+        "strong".into(),
+        LossConfig { supervision: Supervision::Strong, ..LossConfig::paper() },
+    ));
     out
 }
 
@@ -147,15 +157,30 @@ pub fn prepare(opts: &CheckOptions) -> Result<CheckInputs> {
     opts.validate()?;
     // Dropout 0.1 rather than the paper's 0.5: both backends must draw the same mask from the
     // shared hash (a mismatch shows), while most units stay alive so gradients are not mostly 0.
-    let spec = MlpSpec { joints: opts.joints, visibility_input: false, hidden: opts.hidden, blocks: 2, dropout: 0.1 };
+    let spec = MlpSpec {
+        joints: opts.joints,
+        visibility_input: false,
+        hidden: opts.hidden,
+        blocks: 2,
+        dropout: 0.1,
+    };
     spec.validate()?;
     let rig = Rig::random(opts.seed, opts.frames, opts.views, opts.joints);
     // Input statistics from a separate "training set" rig, as training takes them from the
     // training split: with the batch's own statistics every input column has mean exactly 0, so a
     // view whose input is all 0 (root missing) lands on xhat = 0 in the first batch norm, i.e. on
     // the ReLU's kink, where rounding alone decides the gradient on either backend.
-    let train = Rig::random(opts.seed.wrapping_add(TRAIN_SEED_OFFSET), opts.frames.max(8), opts.views, opts.joints);
-    let norm = Normalizer { mu_3d: Rig::f32s(&rig.mu), sigma_3d: Rig::f32s(&rig.sigma), ..train.normalizer() };
+    let train = Rig::random(
+        opts.seed.wrapping_add(TRAIN_SEED_OFFSET),
+        opts.frames.max(8),
+        opts.views,
+        opts.joints,
+    );
+    let norm = Normalizer {
+        mu_3d: Rig::f32s(&rig.mu),
+        sigma_3d: Rig::f32s(&rig.sigma),
+        ..train.normalizer()
+    };
     let batch = rig.batch_with_input(&norm, spec.visibility_input)?;
     Ok(CheckInputs {
         params0: spec.init_params(opts.seed),
@@ -172,11 +197,20 @@ pub fn prepare(opts: &CheckOptions) -> Result<CheckInputs> {
 }
 
 fn step_result(b: &dyn StepParts) -> Result<StepResult> {
-    Ok(StepResult { losses: b.last_losses()?, grads: b.grads()?, params: b.params()?, bn_state: b.bn_state()? })
+    Ok(StepResult {
+        losses: b.last_losses()?,
+        grads: b.grads()?,
+        params: b.params()?,
+        bn_state: b.bn_state()?,
+    })
 }
 
 /// One `train_step` of `loss` on `b`, from the inputs' initial parameters and state.
-pub fn run_step(b: &mut dyn StepParts, inputs: &CheckInputs, loss: &LossConfig) -> Result<StepResult> {
+pub fn run_step(
+    b: &mut dyn StepParts,
+    inputs: &CheckInputs,
+    loss: &LossConfig,
+) -> Result<StepResult> {
     b.set_params(&inputs.params0)?;
     b.set_bn_state(&inputs.bn0)?;
     b.set_output_stats(&inputs.norm.mu_3d, &inputs.norm.sigma_3d)?;
@@ -196,32 +230,54 @@ pub fn reference_case(inputs: &CheckInputs, name: &str, loss: &LossConfig) -> Re
     let mode = Mode::Train { seed: inputs.dropout_seed, step: inputs.step };
     fwd.forward_masked(&inputs.batch.input, rows, mode, Some(&inputs.batch.view_mask))?;
     let x_n = fwd.output()?;
-    let (terms, dx_n) = loss_forward_backward(loss, &inputs.batch, &x_n, &inputs.norm.mu_3d, &inputs.norm.sigma_3d)?;
+    let (terms, dx_n) = loss_forward_backward(
+        loss,
+        &inputs.batch,
+        &x_n,
+        &inputs.norm.mu_3d,
+        &inputs.norm.sigma_3d,
+    )?;
     if terms != result.losses {
         return Err(Error::size(
             format!("check case {name}"),
             format!("the CPU reference is not deterministic: train_step gave {:?}, the same forward pass {terms:?}", result.losses),
         ));
     }
-    Ok(CaseOutcome { name: name.into(), loss: *loss, cpu: result, x_n, dx_n, gpu: None, checks: Vec::new() })
+    Ok(CaseOutcome {
+        name: name.into(),
+        loss: *loss,
+        cpu: result,
+        x_n,
+        dx_n,
+        gpu: None,
+        checks: Vec::new(),
+    })
 }
 
 /// Every case's reference results (what `--dump` writes), without a GPU.
 pub fn reference(opts: &CheckOptions) -> Result<(CheckInputs, Vec<CaseOutcome>)> {
     let inputs = prepare(opts)?;
-    let cases = cases(opts).iter().map(|(n, l)| reference_case(&inputs, n, l)).collect::<Result<Vec<_>>>()?;
+    let cases = cases(opts)
+        .iter()
+        .map(|(n, l)| reference_case(&inputs, n, l))
+        .collect::<Result<Vec<_>>>()?;
     Ok((inputs, cases))
 }
 
 /// Runs each reference case's step on the GPU of `ctx` and compares.
-pub fn compare_on_gpu(ctx: Arc<Context>, inputs: CheckInputs, mut cases: Vec<CaseOutcome>) -> Result<CheckReport> {
+pub fn compare_on_gpu(
+    ctx: Arc<Context>,
+    inputs: CheckInputs,
+    mut cases: Vec<CaseOutcome>,
+) -> Result<CheckReport> {
     let rows = inputs.batch.samples();
     let adapter = ctx.describe();
     for case in &mut cases {
         // A fresh backend per case: each case is one step from the same starting point.
         let mut gpu = GpuBackend::new(ctx.clone(), &inputs.spec, rows, inputs.init_seed)?;
         let result = run_step(&mut gpu, &inputs, &case.loss)?;
-        case.checks = compare_step(&case.name, &inputs.spec, &inputs.params0, &inputs.hp, &result, &case.cpu);
+        case.checks =
+            compare_step(&case.name, &inputs.spec, &inputs.params0, &inputs.hp, &result, &case.cpu);
         case.gpu = Some(result);
     }
     Ok(CheckReport { adapter, inputs, cases })

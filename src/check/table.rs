@@ -5,7 +5,10 @@ use crate::check::run::CheckReport;
 
 /// The header line of [`line`]'s columns.
 pub fn header() -> String {
-    format!("{:<44} {:<12} {:>10} {:>10} {:>22}  {}", "case/tensor", "shape", "max abs", "max rel", "tol (atol + rtol|b|)", "result")
+    format!(
+        "{:<44} {:<12} {:>10} {:>10} {:>22}  {}",
+        "case/tensor", "shape", "max abs", "max rel", "tol (atol + rtol|b|)", "result"
+    )
 }
 
 /// One tensor: name, shape, largest absolute and relative difference, tolerance, OK/FAIL.
@@ -32,7 +35,12 @@ pub fn summary(r: &CheckReport) -> String {
     let n = r.checks().count();
     let bad = r.failures();
     let verdict = if r.ok() { "PASS" } else { "FAIL" };
-    format!("{verdict}: {} of {n} tensors within tolerance, {bad} FAIL, {} cases, GPU {}", n - bad, r.cases.len(), r.adapter)
+    format!(
+        "{verdict}: {} of {n} tensors within tolerance, {bad} FAIL, {} cases, GPU {}",
+        n - bad,
+        r.cases.len(),
+        r.adapter
+    )
 }
 
 /// The whole report: header, one line per tensor, summary.

@@ -132,7 +132,11 @@ pub fn save(
     let mut views = Vec::with_capacity(tensors.len());
     for t in tensors {
         if t.name.is_empty() || t.name == "__metadata__" {
-            return Err(Error::data(path, &t.name, "tensor name must be non-empty and not `__metadata__`"));
+            return Err(Error::data(
+                path,
+                &t.name,
+                "tensor name must be non-empty and not `__metadata__`",
+            ));
         }
         if !seen.insert(t.name.as_str()) {
             return Err(Error::data(path, &t.name, "two tensors have this name"));
@@ -140,7 +144,12 @@ pub fn save(
         if t.data.len() != t.numel() {
             return Err(Error::Size {
                 what: format!("tensor `{}` saved to {}", t.name, path.display()),
-                msg: format!("shape {:?} holds {} values but data has {}", t.shape, t.numel(), t.data.len()),
+                msg: format!(
+                    "shape {:?} holds {} values but data has {}",
+                    t.shape,
+                    t.numel(),
+                    t.data.len()
+                ),
             });
         }
         if let Some(i) = t.data.iter().position(|v| !v.is_finite()) {
@@ -152,8 +161,15 @@ pub fn save(
         let bytes = t.data.iter().flat_map(|v| v.to_le_bytes()).collect();
         views.push((t.name.clone(), F32View { shape: &t.shape, bytes }));
     }
-    let mut meta: HashMap<String, String> = metadata.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
-    meta.insert(META_CHECKSUM.into(), content_checksum(tensors.iter().map(|t| (t.name.as_str(), t.shape.as_slice(), t.data.as_slice())), metadata));
+    let mut meta: HashMap<String, String> =
+        metadata.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    meta.insert(
+        META_CHECKSUM.into(),
+        content_checksum(
+            tensors.iter().map(|t| (t.name.as_str(), t.shape.as_slice(), t.data.as_slice())),
+            metadata,
+        ),
+    );
     let bytes = safetensors::serialize(views.iter().map(|(n, v)| (n.as_str(), v)), &Some(meta))
         .map_err(|e| Error::data(path, "safetensors", format!("cannot serialise: {e:?}")))?;
     write_atomically(path, |w| w.write_all(&bytes).map_err(|e| Error::io(path, e)))
@@ -216,7 +232,10 @@ pub struct Checkpoint {
 /// `sha256:<hex>` over the tensors sorted by name (each name, shape and little-endian f32 values)
 /// and the metadata sorted by key, [`META_CHECKSUM`] left out: what [`save`] stores and [`load`]
 /// checks. Independent of the order the file lays tensors out in.
-pub fn content_checksum<'a>(tensors: impl Iterator<Item = (&'a str, &'a [usize], &'a [f32])>, metadata: &BTreeMap<String, String>) -> String {
+pub fn content_checksum<'a>(
+    tensors: impl Iterator<Item = (&'a str, &'a [usize], &'a [f32])>,
+    metadata: &BTreeMap<String, String>,
+) -> String {
     let mut sorted: Vec<_> = tensors.collect();
     sorted.sort_by(|a, b| a.0.cmp(b.0));
     let mut h = crate::files::checksum::Framed::default();
@@ -239,7 +258,10 @@ pub fn load(path: impl AsRef<Path>) -> Result<Checkpoint> {
         Error::data(
             path,
             "safetensors",
-            format!("not a valid safetensors file ({} bytes; truncated or corrupt?): {e:?}", bytes.len()),
+            format!(
+                "not a valid safetensors file ({} bytes; truncated or corrupt?): {e:?}",
+                bytes.len()
+            ),
         )
     };
     let (_, header) = SafeTensors::read_metadata(&bytes).map_err(corrupt)?;
@@ -256,10 +278,17 @@ pub fn load(path: impl AsRef<Path>) -> Result<Checkpoint> {
     for name in names {
         let view = st.tensor(&name).map_err(corrupt)?;
         if view.dtype() != Dtype::F32 {
-            return Err(Error::data(path, &name, format!("dtype is {:?}, expected F32", view.dtype())));
+            return Err(Error::data(
+                path,
+                &name,
+                format!("dtype is {:?}, expected F32", view.dtype()),
+            ));
         }
-        let data: Vec<f32> =
-            view.data().chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+        let data: Vec<f32> = view
+            .data()
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
         if let Some(i) = data.iter().position(|v| !v.is_finite()) {
             return Err(Error::data(
                 path,
@@ -270,7 +299,10 @@ pub fn load(path: impl AsRef<Path>) -> Result<Checkpoint> {
         tensors.push(NamedTensor { name, shape: view.shape().to_vec(), data });
     }
     if let Some(stored) = &stored {
-        let actual = content_checksum(tensors.iter().map(|t| (t.name.as_str(), t.shape.as_slice(), t.data.as_slice())), &metadata);
+        let actual = content_checksum(
+            tensors.iter().map(|t| (t.name.as_str(), t.shape.as_slice(), t.data.as_slice())),
+            &metadata,
+        );
         if &actual != stored {
             return Err(Error::data(
                 path,
@@ -299,7 +331,11 @@ impl Checkpoint {
     pub fn tensor_with_shape(&self, name: &str, expected: &[usize]) -> Result<&NamedTensor> {
         let t = self.tensor(name)?;
         if t.shape != expected {
-            return Err(Error::shape(format!("{} in {}", name, self.path.display()), expected, &t.shape));
+            return Err(Error::shape(
+                format!("{} in {}", name, self.path.display()),
+                expected,
+                &t.shape,
+            ));
         }
         Ok(t)
     }
@@ -330,7 +366,11 @@ impl Checkpoint {
     {
         let text = self.meta(key)?;
         text.parse().map_err(|e| {
-            Error::data(&self.path, format!("__metadata__.{key}"), format!("`{text}` does not parse: {e}"))
+            Error::data(
+                &self.path,
+                format!("__metadata__.{key}"),
+                format!("`{text}` does not parse: {e}"),
+            )
         })
     }
 }

@@ -92,7 +92,14 @@ impl Saved {
 }
 
 /// Writes the backend's state and `progress` to `path` (atomically).
-pub fn save(path: &Path, backend: &dyn Backend, cfg: &Config, skeleton: SkeletonKind, norm: &Normalizer, progress: &Progress) -> Result<()> {
+pub fn save(
+    path: &Path,
+    backend: &dyn Backend,
+    cfg: &Config,
+    skeleton: SkeletonKind,
+    norm: &Normalizer,
+    progress: &Progress,
+) -> Result<()> {
     let spec = backend.spec().clone();
     let pl = spec.param_layout();
     let sl = spec.state_layout();
@@ -103,7 +110,11 @@ pub fn save(path: &Path, backend: &dyn Backend, cfg: &Config, skeleton: Skeleton
     for info in &pl.layout.tensors {
         let r = info.range();
         tensors.push(NamedTensor::new(info.name.clone(), &info.shape, params[r.clone()].to_vec()));
-        tensors.push(NamedTensor::new(format!("adam.m.{}", info.name), &info.shape, m[r.clone()].to_vec()));
+        tensors.push(NamedTensor::new(
+            format!("adam.m.{}", info.name),
+            &info.shape,
+            m[r.clone()].to_vec(),
+        ));
         tensors.push(NamedTensor::new(format!("adam.v.{}", info.name), &info.shape, v[r].to_vec()));
     }
     for info in &sl.tensors {
@@ -117,7 +128,10 @@ pub fn save(path: &Path, backend: &dyn Backend, cfg: &Config, skeleton: Skeleton
         step: progress.step,
         // Batches depend on (seed, epoch) and dropout masks on (seed, step): the epoch and step
         // are the whole random state.
-        rng_state: format!("seed={};epoch={};step={}", cfg.seed, progress.epochs_done, progress.step),
+        rng_state: format!(
+            "seed={};epoch={};step={}",
+            cfg.seed, progress.epochs_done, progress.step
+        ),
     };
     let mut map: BTreeMap<String, String> = meta.to_map();
     map.insert(META_ADAM_T.into(), t.to_string());
@@ -137,19 +151,45 @@ pub fn load(path: &Path) -> Result<Saved> {
     let ck = checkpoint::load(path)?;
     let meta = ck.training_meta()?;
     let bad = |field: &str, msg: String| Error::data(path, field, msg);
-    let config = Config::from_saved_toml_str(&meta.config_toml).map_err(|e| bad("config_toml", e.to_string()))?;
-    let spec: MlpSpec = serde_json::from_str(ck.meta(META_SPEC)?).map_err(|e| bad(META_SPEC, e.to_string()))?;
-    let norm: Normalizer = serde_json::from_str(&meta.normalization_json).map_err(|e| bad("normalization_json", e.to_string()))?;
-    let skeleton: SkeletonKind = serde_json::from_value(serde_json::Value::String(meta.skeleton.clone()))
-        .map_err(|_| bad("skeleton", format!("unknown skeleton `{}`", meta.skeleton)))?;
+    let config = Config::from_saved_toml_str(&meta.config_toml)
+        .map_err(|e| bad("config_toml", e.to_string()))?;
+    let spec: MlpSpec =
+        serde_json::from_str(ck.meta(META_SPEC)?).map_err(|e| bad(META_SPEC, e.to_string()))?;
+    let norm: Normalizer = serde_json::from_str(&meta.normalization_json)
+        .map_err(|e| bad("normalization_json", e.to_string()))?;
+    let skeleton: SkeletonKind =
+        serde_json::from_value(serde_json::Value::String(meta.skeleton.clone()))
+            .map_err(|_| bad("skeleton", format!("unknown skeleton `{}`", meta.skeleton)))?;
     if norm.input != config.model.input_norm {
-        return Err(bad("normalization_json", format!("input convention `{}` differs from the config's model.input_norm = `{}`", norm.input.as_str(), config.model.input_norm.as_str())));
+        return Err(bad(
+            "normalization_json",
+            format!(
+                "input convention `{}` differs from the config's model.input_norm = `{}`",
+                norm.input.as_str(),
+                config.model.input_norm.as_str()
+            ),
+        ));
     }
     if norm.view != config.model.view_norm {
-        return Err(bad("normalization_json", format!("view_norm `{}` differs from the config's model.view_norm = `{}`", norm.view.as_str(), config.model.view_norm.as_str())));
+        return Err(bad(
+            "normalization_json",
+            format!(
+                "view_norm `{}` differs from the config's model.view_norm = `{}`",
+                norm.view.as_str(),
+                config.model.view_norm.as_str()
+            ),
+        ));
     }
     if skeleton.joints() != spec.joints || norm.joints != spec.joints {
-        return Err(bad("skeleton", format!("skeleton `{}` has {} joints but the network has {}", meta.skeleton, skeleton.joints(), spec.joints)));
+        return Err(bad(
+            "skeleton",
+            format!(
+                "skeleton `{}` has {} joints but the network has {}",
+                meta.skeleton,
+                skeleton.joints(),
+                spec.joints
+            ),
+        ));
     }
     let pl = spec.param_layout();
     let sl = spec.state_layout();
@@ -158,8 +198,12 @@ pub fn load(path: &Path) -> Result<Saved> {
     for info in &pl.layout.tensors {
         let r = info.range();
         params[r.clone()].copy_from_slice(&ck.tensor_with_shape(&info.name, &info.shape)?.data);
-        m[r.clone()].copy_from_slice(&ck.tensor_with_shape(&format!("adam.m.{}", info.name), &info.shape)?.data);
-        v[r].copy_from_slice(&ck.tensor_with_shape(&format!("adam.v.{}", info.name), &info.shape)?.data);
+        m[r.clone()].copy_from_slice(
+            &ck.tensor_with_shape(&format!("adam.m.{}", info.name), &info.shape)?.data,
+        );
+        v[r].copy_from_slice(
+            &ck.tensor_with_shape(&format!("adam.v.{}", info.name), &info.shape)?.data,
+        );
     }
     let mut bn = vec![0.0; sl.total];
     for info in &sl.tensors {
@@ -173,13 +217,26 @@ pub fn load(path: &Path) -> Result<Saved> {
         best_epoch: opt_parse(&ck, META_BEST_EPOCH)?,
         stale_epochs: opt_parse(&ck, META_STALE)?.unwrap_or(0),
     };
-    Ok(Saved { config, spec, skeleton, norm, params, bn_state: bn, adam: (m, v, t), progress, verified: ck.verified })
+    Ok(Saved {
+        config,
+        spec,
+        skeleton,
+        norm,
+        params,
+        bn_state: bn,
+        adam: (m, v, t),
+        progress,
+        verified: ck.verified,
+    })
 }
 
 fn opt_parse<T: std::str::FromStr>(ck: &Checkpoint, key: &str) -> Result<Option<T>> {
     match ck.metadata.get(key) {
         None => Ok(None),
-        Some(s) => s.parse().map(Some).map_err(|_| Error::data(&ck.path, key, format!("cannot parse `{s}`"))),
+        Some(s) => s
+            .parse()
+            .map(Some)
+            .map_err(|_| Error::data(&ck.path, key, format!("cannot parse `{s}`"))),
     }
 }
 
@@ -188,7 +245,11 @@ pub fn restore(backend: &mut dyn Backend, saved: &Saved) -> Result<()> {
     if backend.spec() != &saved.spec {
         return Err(Error::Config {
             key: "model".into(),
-            msg: format!("the checkpoint's network {:?} differs from this backend's {:?}", saved.spec, backend.spec()),
+            msg: format!(
+                "the checkpoint's network {:?} differs from this backend's {:?}",
+                saved.spec,
+                backend.spec()
+            ),
         });
     }
     put_network(backend, saved)?;
@@ -207,10 +268,21 @@ pub fn put_network(backend: &mut dyn Backend, saved: &Saved) -> Result<()> {
 /// A backend that runs the saved network: built as `choice` says (a backend or thread count not
 /// given: the checkpoint's `train.backend` / `train.threads`; no adapter: any) for batches of up to `max_rows` rows, with the saved state [`restore`]d. The second value is the
 /// backend's line for the user ([`make_backend`]).
-pub fn open_backend(saved: &Saved, choice: &BackendArgs, max_rows: usize) -> Result<(Box<dyn Backend>, Option<String>)> {
+pub fn open_backend(
+    saved: &Saved,
+    choice: &BackendArgs,
+    max_rows: usize,
+) -> Result<(Box<dyn Backend>, Option<String>)> {
     let kind = choice.backend.unwrap_or(saved.config.train.backend);
     let threads = choice.threads.unwrap_or(saved.config.train.threads);
-    let (mut backend, note) = make_backend(kind, choice.adapter.as_deref(), threads, &saved.spec, max_rows, saved.config.seed)?;
+    let (mut backend, note) = make_backend(
+        kind,
+        choice.adapter.as_deref(),
+        threads,
+        &saved.spec,
+        max_rows,
+        saved.config.seed,
+    )?;
     restore(backend.as_mut(), saved)?;
     Ok((backend, note))
 }

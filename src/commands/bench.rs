@@ -54,8 +54,12 @@ pub struct Args {
 pub fn options(args: &Args) -> anyhow::Result<BenchOptions> {
     let second = match &args.config {
         Some(path) => {
-            let cfg = Config::load(path).with_context(|| format!("reading the benchmark config {}", path.display()))?;
-            let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "config".into());
+            let cfg = Config::load(path)
+                .with_context(|| format!("reading the benchmark config {}", path.display()))?;
+            let name = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "config".into());
             BenchSize::from_config(&name, &cfg)
         }
         None => BenchSize::quick(),
@@ -80,7 +84,11 @@ pub fn options(args: &Args) -> anyhow::Result<BenchOptions> {
         threads: args.threads,
         adapter: args.adapter.clone(),
         cpu_baseline: !args.no_cpu_baseline,
-        budget: Budget { warmup: args.warmup, repeats: args.repeats, max_seconds: args.max_seconds },
+        budget: Budget {
+            warmup: args.warmup,
+            repeats: args.repeats,
+            max_seconds: args.max_seconds,
+        },
         command: std::env::args().collect::<Vec<_>>().join(" "),
     })
 }

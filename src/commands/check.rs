@@ -52,9 +52,18 @@ impl Args {
             "orthographic" => vec![Projection::Orthographic],
             "perspective" => vec![Projection::Perspective],
             "both" => vec![Projection::Orthographic, Projection::Perspective],
-            other => bail!("--projection: expected orthographic, perspective or both, got `{other}`"),
+            other => {
+                bail!("--projection: expected orthographic, perspective or both, got `{other}`")
+            }
         };
-        Ok(CheckOptions { seed: self.seed, frames: self.frames, views: self.views, hidden: self.hidden, joints: self.joints, projections })
+        Ok(CheckOptions {
+            seed: self.seed,
+            frames: self.frames,
+            views: self.views,
+            hidden: self.hidden,
+            joints: self.joints,
+            projections,
+        })
     }
 }
 
@@ -62,17 +71,25 @@ pub fn run(args: Args) -> Result<()> {
     let opts = args.options()?;
     let (inputs, cases) = reference(&opts).context("computing the CPU reference step")?;
     if let Some(dir) = &args.dump {
-        let files = write_dump_as(dir, &inputs, &cases, args.force).with_context(|| format!("writing the dump to {}", dir.display()))?;
+        let files = write_dump_as(dir, &inputs, &cases, args.force)
+            .with_context(|| format!("writing the dump to {}", dir.display()))?;
         let names: Vec<&str> = files.iter().map(|f| f.file.as_str()).collect();
         println!("dump: {} ({} and README.md)", dir.display(), names.join(", "));
     }
     // A check that cannot compare is not a pass.
-    let ctx = Context::new(args.adapter.as_deref()).context("mvlift check needs a GPU adapter to compare with the CPU reference; nothing was compared")?;
+    let ctx = Context::new(args.adapter.as_deref()).context(
+        "mvlift check needs a GPU adapter to compare with the CPU reference; nothing was compared",
+    )?;
     println!("GPU adapter: {}", ctx.describe());
-    let report = compare_on_gpu(Arc::new(ctx), inputs, cases).context("running the step on the GPU")?;
+    let report =
+        compare_on_gpu(Arc::new(ctx), inputs, cases).context("running the step on the GPU")?;
     print!("{}", table::render(&report));
     if !report.ok() {
-        bail!("{} of {} tensors are outside their tolerance", report.failures(), report.checks().count());
+        bail!(
+            "{} of {} tensors are outside their tolerance",
+            report.failures(),
+            report.checks().count()
+        );
     }
     Ok(())
 }

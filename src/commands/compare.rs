@@ -9,12 +9,12 @@ use anyhow::{Context as _, Result};
 
 use crate::backend_select::BackendArgs;
 use crate::config::Config;
-use crate::eval::checkpoint::{evaluate_checkpoint, EvalRequest, SplitName};
 use crate::data::synth::RigKind;
+use crate::eval::checkpoint::{evaluate_checkpoint, EvalRequest, SplitName};
 use crate::loss_config::Supervision;
+use crate::prepare::{cross_rig_config, cross_rig_dir, ensure_generated};
 use crate::report::cross_rig::ratio;
 use crate::report::{write_report, CrossRigRow, Plotter, ReportInput, RunResult};
-use crate::prepare::{cross_rig_config, cross_rig_dir, ensure_generated};
 use crate::train::run_dir::RunDir;
 use crate::train::{table2_rows, train, TrainOptions, TrainOutcome};
 
@@ -49,7 +49,11 @@ pub struct Args {
 /// The in-rig row (each run's test split) and one row per `[data] cross_rig` rig: its held-out
 /// test set generated (once, into [`cross_rig_dir`]) and every run's best checkpoint evaluated
 /// on all of it, through `mvlift eval`'s own path.
-pub fn cross_rig_rows(cfg: &Config, runs: &[&TrainOutcome], progress: bool) -> crate::Result<Vec<CrossRigRow>> {
+pub fn cross_rig_rows(
+    cfg: &Config,
+    runs: &[&TrainOutcome],
+    progress: bool,
+) -> crate::Result<Vec<CrossRigRow>> {
     if cfg.data.cross_rig.is_empty() {
         return Ok(Vec::new());
     }
@@ -64,10 +68,18 @@ pub fn cross_rig_rows(cfg: &Config, runs: &[&TrainOutcome], progress: bool) -> c
         ensure_generated(&cross_rig_config(cfg, rig), &dir, progress, &mut Vec::new())?;
         let mut summaries = Vec::new();
         for o in runs {
-            let req = EvalRequest { split: SplitName::All, data: Some(dir.clone()), backend: BackendArgs { threads: Some(cfg.train.threads), ..Default::default() }, ..EvalRequest::new(RunDir::at(&o.run).best()) };
+            let req = EvalRequest {
+                split: SplitName::All,
+                data: Some(dir.clone()),
+                backend: BackendArgs { threads: Some(cfg.train.threads), ..Default::default() },
+                ..EvalRequest::new(RunDir::at(&o.run).best())
+            };
             summaries.push(evaluate_checkpoint(&req)?.evaluation.summary);
         }
-        rows.push(CrossRigRow::from_summaries(rig_label(rig), &summaries.iter().collect::<Vec<_>>()));
+        rows.push(CrossRigRow::from_summaries(
+            rig_label(rig),
+            &summaries.iter().collect::<Vec<_>>(),
+        ));
     }
     Ok(rows)
 }
@@ -90,7 +102,8 @@ pub struct Comparison {
 
 /// Trains both models, evaluates them across rigs and writes `out/report/`.
 pub fn compare(cfg: &Config, out: &std::path::Path, bars: bool) -> crate::Result<Comparison> {
-    let (mut outcomes, cross_rig) = train_and_report(cfg, out, bars, &[Supervision::Strong, Supervision::Weak])?;
+    let (mut outcomes, cross_rig) =
+        train_and_report(cfg, out, bars, &[Supervision::Strong, Supervision::Weak])?;
     let weak = outcomes.pop().expect("two runs");
     let strong = outcomes.pop().expect("two runs");
     Ok(Comparison { cross_rig, weak, strong })
@@ -107,22 +120,52 @@ fn label(sup: Supervision) -> &'static str {
 /// Trains one model per entry of `sups` (into `out/<weak|strong>`; the weak one first when both
 /// are asked for, as `compare` always did), evaluates them across rigs and writes `out/report/`
 /// with one column per run in the order of `sups`. Returns the outcomes in that order.
-pub fn train_and_report(cfg: &Config, out: &std::path::Path, bars: bool, sups: &[Supervision]) -> crate::Result<(Vec<TrainOutcome>, Vec<CrossRigRow>)> {
+pub fn train_and_report(
+    cfg: &Config,
+    out: &std::path::Path,
+    bars: bool,
+    sups: &[Supervision],
+) -> crate::Result<(Vec<TrainOutcome>, Vec<CrossRigRow>)> {
     let mut trained: Vec<(Supervision, TrainOutcome)> = Vec::new();
     for sup in [Supervision::Weak, Supervision::Strong].into_iter().filter(|s| sups.contains(s)) {
         let mut c = cfg.clone();
         c.loss.supervision = sup;
-        let opts = TrainOptions { out: out.join(sup.name()), resume: false, progress: true, bars, stop_after_steps: None };
+        let opts = TrainOptions {
+            out: out.join(sup.name()),
+            resume: false,
+            progress: true,
+            bars,
+            stop_after_steps: None,
+        };
         trained.push((sup, train(&c, &opts)?));
     }
-    let outcomes: Vec<TrainOutcome> = sups.iter().map(|s| trained.iter().position(|(t, _)| t == s).map(|i| trained.remove(i).1).expect("trained")).collect();
-    let result = |sup: Supervision, o: &TrainOutcome| RunResult { label: label(sup).into(), supervision: sup, summary: o.test.summary.clone(), best_epoch: o.best_epoch, selected_on: o.selected_on };
-    let what = if sups.len() == 2 { "weakly- vs strongly-supervised".to_string() } else { format!("{}ly-supervised", sups[0].name()) };
+    let outcomes: Vec<TrainOutcome> = sups
+        .iter()
+        .map(|s| {
+            trained.iter().position(|(t, _)| t == s).map(|i| trained.remove(i).1).expect("trained")
+        })
+        .collect();
+    let result = |sup: Supervision, o: &TrainOutcome| RunResult {
+        label: label(sup).into(),
+        supervision: sup,
+        summary: o.test.summary.clone(),
+        best_epoch: o.best_epoch,
+        selected_on: o.selected_on,
+    };
+    let what = if sups.len() == 2 {
+        "weakly- vs strongly-supervised".to_string()
+    } else {
+        format!("{}ly-supervised", sups[0].name())
+    };
     let input = ReportInput {
         title: format!("mvlift: {what} ({})", cfg.data.skeleton.as_str()),
         table2_rows: table2_rows(cfg),
         runs: sups.iter().zip(&outcomes).map(|(s, o)| result(*s, o)).collect(),
-        curves: sups.iter().zip(&outcomes).map(|(s, o)| (label(*s).to_string(), o.records.clone())).collect(),
+        curves: sups
+            .iter()
+            .zip(&outcomes)
+            .map(|(s, o)| (label(*s).to_string(), o.records.clone()))
+            .collect(),
         frames: outcomes.last().expect("a run").test.samples.clone(),
         bones: cfg.data.skeleton.skeleton().bones,
         cross_rig: cross_rig_rows(cfg, &outcomes.iter().collect::<Vec<_>>(), bars)?,
@@ -135,14 +178,26 @@ pub fn train_and_report(cfg: &Config, out: &std::path::Path, bars: bool, sups: &
 /// or an earlier comparison that `--force` replaces; locked while this process writes it, and
 /// marked as a comparison at once, so that `--force` can replace even a comparison that stopped
 /// part-way.
-fn claim_folder(out: &std::path::Path, force: bool, inputs: &[crate::files::outputs::Input]) -> crate::Result<crate::files::lock::FileLock> {
+fn claim_folder(
+    out: &std::path::Path,
+    force: bool,
+    inputs: &[crate::files::outputs::Input],
+) -> crate::Result<crate::files::lock::FileLock> {
     use crate::files::{lock, outputs};
     // checked once before anything is created in `out`, and again under its lock
     outputs::check_folder("--out", out, force, inputs, "compare", outputs::MARKER)?;
     std::fs::create_dir_all(out).map_err(|e| crate::Error::io(out, e))?;
     let path = out.join(lock::LOCK_FILE);
-    let held = lock::try_lock(&path)?.ok_or_else(|| crate::Error::data(out, "--out", format!("is in use: {} is comparing in it", lock::holder(&path))))?;
-    if outputs::check_folder("--out", out, force, inputs, "compare", outputs::MARKER)? == outputs::Folder::Replace {
+    let held = lock::try_lock(&path)?.ok_or_else(|| {
+        crate::Error::data(
+            out,
+            "--out",
+            format!("is in use: {} is comparing in it", lock::holder(&path)),
+        )
+    })?;
+    if outputs::check_folder("--out", out, force, inputs, "compare", outputs::MARKER)?
+        == outputs::Folder::Replace
+    {
         outputs::empty_folder(out)?;
     }
     outputs::write_marker(out, "compare")?;
@@ -156,33 +211,59 @@ pub fn run(args: Args) -> Result<()> {
     }
     crate::commands::train::adopt_init_network(&mut cfg, args.config.as_deref())?;
     crate::interrupt::install().context("installing the Ctrl-C / SIGTERM handler")?;
-    let out = args.out.clone().unwrap_or_else(|| crate::commands::train::default_run_dir("compare"));
-    let inputs = crate::files::outputs::inputs(&[("--config", args.config.as_deref()), ("data.path", Some(&cfg.data.path))]);
+    let out =
+        args.out.clone().unwrap_or_else(|| crate::commands::train::default_run_dir("compare"));
+    let inputs = crate::files::outputs::inputs(&[
+        ("--config", args.config.as_deref()),
+        ("data.path", Some(&cfg.data.path)),
+    ]);
     let _lock = claim_folder(&out, args.force, &inputs)?;
     if let Some(only) = &args.only {
         let sup = if only == "weak" { Supervision::Weak } else { Supervision::Strong };
-        let (outcomes, cross_rig) = crate::threads::install(cfg.train.threads, || train_and_report(&cfg, &out, !args.quiet, &[sup])).and_then(|r| r).with_context(|| format!("training into {}", out.display()))?;
+        let (outcomes, cross_rig) = crate::threads::install(cfg.train.threads, || {
+            train_and_report(&cfg, &out, !args.quiet, &[sup])
+        })
+        .and_then(|r| r)
+        .with_context(|| format!("training into {}", out.display()))?;
         let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
         println!();
         println!("{}: test MPJPE {} mm", label(sup), f(outcomes[0].test.summary.overall.mpjpe));
         for r in &cross_rig {
-            println!("  {:<24} {:>12} {:>8}", r.rig, f(r.metrics[0].mpjpe), ratio(r.metrics[0].mpjpe, cross_rig[0].metrics[0].mpjpe));
+            println!(
+                "  {:<24} {:>12} {:>8}",
+                r.rig,
+                f(r.metrics[0].mpjpe),
+                ratio(r.metrics[0].mpjpe, cross_rig[0].metrics[0].mpjpe)
+            );
         }
         println!("report: {}", out.join("report/results.md").display());
         return Ok(());
     }
-    let Comparison { weak, strong, cross_rig } = crate::threads::install(cfg.train.threads, || compare(&cfg, &out, !args.quiet)).and_then(|r| r).with_context(|| format!("comparing into {}", out.display()))?;
+    let Comparison { weak, strong, cross_rig } =
+        crate::threads::install(cfg.train.threads, || compare(&cfg, &out, !args.quiet))
+            .and_then(|r| r)
+            .with_context(|| format!("comparing into {}", out.display()))?;
     println!();
     println!("Table 2: mean per-joint error on the test split (mm)");
     println!("  {:<16} {:>12} {:>12} {:>10}", "", "strong", "weak", "weak/strong");
     let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
     for (label, joints) in table2_rows(&cfg) {
-        let (w, s) = (weak.test.summary.overall.group_mpjpe(&joints), strong.test.summary.overall.group_mpjpe(&joints));
+        let (w, s) = (
+            weak.test.summary.overall.group_mpjpe(&joints),
+            strong.test.summary.overall.group_mpjpe(&joints),
+        );
         println!("  {:<16} {:>12} {:>12} {:>10}", label, f(s), f(w), ratio(w, s));
     }
-    println!("  {:<16} {:>12} {:>12}", "P-MPJPE", f(strong.test.summary.overall.p_mpjpe), f(weak.test.summary.overall.p_mpjpe));
+    println!(
+        "  {:<16} {:>12} {:>12}",
+        "P-MPJPE",
+        f(strong.test.summary.overall.p_mpjpe),
+        f(weak.test.summary.overall.p_mpjpe)
+    );
     println!("Table 3: per joint (mm)");
-    for ((name, s), (_, w)) in strong.test.summary.per_joint_table().into_iter().zip(weak.test.summary.per_joint_table()) {
+    for ((name, s), (_, w)) in
+        strong.test.summary.per_joint_table().into_iter().zip(weak.test.summary.per_joint_table())
+    {
         println!("  {:<16} {:>12} {:>12}", name, f(s), f(w));
     }
     if let Some(in_rig) = cross_rig.first() {
@@ -190,7 +271,14 @@ pub fn run(args: Args) -> Result<()> {
         println!("  {:<24} {:>12} {:>8} {:>12} {:>8}", "", "strong", "x", "weak", "x");
         for r in &cross_rig {
             let x = |i: usize| ratio(r.metrics[i].mpjpe, in_rig.metrics[i].mpjpe);
-            println!("  {:<24} {:>12} {:>8} {:>12} {:>8}", r.rig, f(r.metrics[0].mpjpe), x(0), f(r.metrics[1].mpjpe), x(1));
+            println!(
+                "  {:<24} {:>12} {:>8} {:>12} {:>8}",
+                r.rig,
+                f(r.metrics[0].mpjpe),
+                x(0),
+                f(r.metrics[1].mpjpe),
+                x(1)
+            );
         }
     }
     println!("report: {}", out.join("report/results.md").display());

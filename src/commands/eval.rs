@@ -133,7 +133,10 @@ pub fn print_evaluation(o: &EvalOutcome) {
 
 pub fn run(args: Args) -> Result<()> {
     if let Some(path) = &args.json {
-        let inputs = crate::files::outputs::inputs(&[("--checkpoint", Some(&args.checkpoint)), ("--data", args.data.as_deref())]);
+        let inputs = crate::files::outputs::inputs(&[
+            ("--checkpoint", Some(&args.checkpoint)),
+            ("--data", args.data.as_deref()),
+        ]);
         crate::files::outputs::check_file("--json", path, args.force, &inputs)?;
     }
     let req = EvalRequest {
@@ -148,7 +151,9 @@ pub fn run(args: Args) -> Result<()> {
     };
     // The dataset preparation's threads too; the backend's come from the checkpoint otherwise.
     let threads = req.backend.threads.unwrap_or(0);
-    let outcome = threads::install(threads, || evaluate_checkpoint(&req)).and_then(|r| r).with_context(|| format!("evaluating {}", args.checkpoint.display()))?;
+    let outcome = threads::install(threads, || evaluate_checkpoint(&req))
+        .and_then(|r| r)
+        .with_context(|| format!("evaluating {}", args.checkpoint.display()))?;
     for n in &outcome.notes {
         eprintln!("{n}");
     }

@@ -20,13 +20,25 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    crate::files::outputs::check_file("--onnx", &args.onnx, args.force, &crate::files::outputs::inputs(&[("--checkpoint", Some(&args.checkpoint))]))?;
-    let e = crate::export::export(&args.checkpoint, &args.onnx).with_context(|| format!("exporting {} to ONNX", args.checkpoint.display()))?;
+    crate::files::outputs::check_file(
+        "--onnx",
+        &args.onnx,
+        args.force,
+        &crate::files::outputs::inputs(&[("--checkpoint", Some(&args.checkpoint))]),
+    )?;
+    let e = crate::export::export(&args.checkpoint, &args.onnx)
+        .with_context(|| format!("exporting {} to ONNX", args.checkpoint.display()))?;
     if let Some(n) = &e.unverified {
         eprintln!("{n}");
     }
     let input = if e.visibility_input { "2D + visibility flags" } else { "2D" };
-    println!("{} joints, {input} input ({}), opset {}; checkpoint sha256 {}", e.joints, e.input_norm.as_str(), crate::export::OPSET, e.checkpoint_sha256);
+    println!(
+        "{} joints, {input} input ({}), opset {}; checkpoint sha256 {}",
+        e.joints,
+        e.input_norm.as_str(),
+        crate::export::OPSET,
+        e.checkpoint_sha256
+    );
     if e.view_norm.needs_up() {
         println!("the model (view_norm = {}) also takes `intrinsics` (N, 3, 3), each row's camera matrix K, and `up` (N, 3), the world's up in each row's camera coordinates", e.view_norm.as_str());
     } else if e.input_norm.needs_intrinsics() {

@@ -5,12 +5,12 @@ use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
 
-use crate::backend_select::BackendArgs;
 use crate::associate::People;
-use crate::keypoint_sets::KeypointSet;
-use crate::threads;
+use crate::backend_select::BackendArgs;
 use crate::data::batching::up::UpSetting;
+use crate::keypoint_sets::KeypointSet;
 use crate::predict::{predict, PredictOptions, Prediction};
+use crate::threads;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -83,7 +83,10 @@ pub fn describe(p: &Prediction) -> String {
 
 pub fn run(args: Args) -> Result<()> {
     // before any lifting: an output that cannot or must not be written fails now
-    let inputs = crate::files::outputs::inputs(&[("--checkpoint", Some(&args.checkpoint)), ("--calibration", args.calibration.as_deref())]);
+    let inputs = crate::files::outputs::inputs(&[
+        ("--checkpoint", Some(&args.checkpoint)),
+        ("--calibration", args.calibration.as_deref()),
+    ]);
     crate::files::outputs::check_file("--out", &args.out, args.force, &inputs)?;
     let openpose = args.openpose.clone().unwrap_or_default();
     let mut opts = PredictOptions::new(&args.checkpoint, &openpose, args.calibration.clone());
@@ -92,7 +95,15 @@ pub fn run(args: Args) -> Result<()> {
     opts.up = args.up;
     opts.people = args.people;
     opts.backend = args.backend.clone();
-    let prediction = threads::install(opts.backend.threads.unwrap_or(0), || predict(&opts)).and_then(|r| r).with_context(|| format!("lifting {} with {}", args.data.as_ref().unwrap_or(&openpose).display(), args.checkpoint.display()))?;
+    let prediction = threads::install(opts.backend.threads.unwrap_or(0), || predict(&opts))
+        .and_then(|r| r)
+        .with_context(|| {
+            format!(
+                "lifting {} with {}",
+                args.data.as_ref().unwrap_or(&openpose).display(),
+                args.checkpoint.display()
+            )
+        })?;
     for n in &prediction.notes {
         eprintln!("{n}");
     }
@@ -101,7 +112,10 @@ pub fn run(args: Args) -> Result<()> {
         eprintln!("frame {} skipped: {}", s.frame, s.reason);
     }
     if prediction.skipped.len() > SHOWN {
-        eprintln!("... and {} more skipped frames (all listed in the output's `skipped`)", prediction.skipped.len() - SHOWN);
+        eprintln!(
+            "... and {} more skipped frames (all listed in the output's `skipped`)",
+            prediction.skipped.len() - SHOWN
+        );
     }
     prediction.write(&args.out).with_context(|| format!("writing {}", args.out.display()))?;
     println!("{}", describe(&prediction));

@@ -12,12 +12,12 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
-use crate::data::formats::DataFormat;
 use crate::data::formats::pose2sim::write::write_batch;
-use crate::data::synth::{generate, RigKind, SynthConfig, SynthSummary, FAMILIES, MANIFEST};
-use crate::keypoint_sets::KeypointSet;
+use crate::data::formats::DataFormat;
 use crate::data::synth::detector::NoiseConfig;
+use crate::data::synth::{generate, RigKind, SynthConfig, SynthSummary, FAMILIES, MANIFEST};
 use crate::files::outputs::{self, Folder};
+use crate::keypoint_sets::KeypointSet;
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
@@ -90,8 +90,10 @@ pub struct Args {
 pub fn config_from_args(args: &Args) -> anyhow::Result<SynthConfig> {
     let mut cfg = match &args.config {
         Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            toml::from_str::<SynthConfig>(&text).with_context(|| format!("{}: not a synth config", path.display()))?
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            toml::from_str::<SynthConfig>(&text)
+                .with_context(|| format!("{}: not a synth config", path.display()))?
         }
         None => SynthConfig::preset(&args.preset)?,
     };
@@ -140,9 +142,15 @@ pub fn config_from_args(args: &Args) -> anyhow::Result<SynthConfig> {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cfg = config_from_args(&args)?;
-    let inputs = outputs::inputs(&[("--config", args.config.as_deref()), ("--mocap-dir", args.mocap_dir.as_deref())]);
-    if outputs::check_folder("--out", &args.out, args.force, &inputs, "synth", MANIFEST)? == Folder::Replace {
-        std::fs::remove_dir_all(&args.out).with_context(|| format!("removing {}", args.out.display()))?;
+    let inputs = outputs::inputs(&[
+        ("--config", args.config.as_deref()),
+        ("--mocap-dir", args.mocap_dir.as_deref()),
+    ]);
+    if outputs::check_folder("--out", &args.out, args.force, &inputs, "synth", MANIFEST)?
+        == Folder::Replace
+    {
+        std::fs::remove_dir_all(&args.out)
+            .with_context(|| format!("removing {}", args.out.display()))?;
     }
     eprintln!("{}", toml::to_string(&cfg).context("printing the config")?);
     eprintln!(
@@ -157,25 +165,36 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     let summary = match args.layout {
         DataFormat::Auto => bail!("--layout auto: say panoptic or pose2sim"),
-        DataFormat::Panoptic if args.keypoints.is_some() => bail!("--keypoints applies to --layout pose2sim (the Panoptic layout is OpenPose COCO-18)"),
-        DataFormat::Panoptic => generate(&cfg, &args.out, !args.quiet).with_context(|| format!("generating {}", args.out.display()))?,
+        DataFormat::Panoptic if args.keypoints.is_some() => bail!(
+            "--keypoints applies to --layout pose2sim (the Panoptic layout is OpenPose COCO-18)"
+        ),
+        DataFormat::Panoptic => generate(&cfg, &args.out, !args.quiet)
+            .with_context(|| format!("generating {}", args.out.display()))?,
         DataFormat::Pose2sim => {
             // generated in the Panoptic layout beside the output, then rewritten into a staging
             // folder renamed into place at the end: one generator, and no half-written batch
             let panoptic = args.out.with_extension(format!("panoptic-tmp{}", std::process::id()));
             let staging = args.out.with_extension(format!("pose2sim-tmp{}", std::process::id()));
-            let summary = generate(&cfg, &panoptic, !args.quiet).with_context(|| format!("generating {}", panoptic.display()))?;
+            let summary = generate(&cfg, &panoptic, !args.quiet)
+                .with_context(|| format!("generating {}", panoptic.display()))?;
             let set = args.keypoints.unwrap_or(KeypointSet::Coco18);
-            let written = write_batch(&panoptic, &staging, set).map_err(anyhow::Error::from).and_then(|files| {
-                std::fs::copy(panoptic.join(MANIFEST), staging.join(MANIFEST))?;
-                let _ = std::fs::remove_dir(&args.out); // an empty folder may stand in the way
-                std::fs::rename(&staging, &args.out)?;
-                Ok(files)
-            });
+            let written = write_batch(&panoptic, &staging, set)
+                .map_err(anyhow::Error::from)
+                .and_then(|files| {
+                    std::fs::copy(panoptic.join(MANIFEST), staging.join(MANIFEST))?;
+                    let _ = std::fs::remove_dir(&args.out); // an empty folder may stand in the way
+                    std::fs::rename(&staging, &args.out)?;
+                    Ok(files)
+                });
             let _ = std::fs::remove_dir_all(&panoptic);
             let _ = std::fs::remove_dir_all(&staging);
-            let files = written.with_context(|| format!("writing the pose2sim batch {}", args.out.display()))?;
-            eprintln!("rewrote it as a pose2sim batch ({} keypoints, {files} files) in {}", set.label(), args.out.display());
+            let files = written
+                .with_context(|| format!("writing the pose2sim batch {}", args.out.display()))?;
+            eprintln!(
+                "rewrote it as a pose2sim batch ({} keypoints, {files} files) in {}",
+                set.label(),
+                args.out.display()
+            );
             SynthSummary { out_dir: args.out.clone(), ..summary }
         }
     };
@@ -205,7 +224,14 @@ pub fn summary_table(s: &SynthSummary) -> String {
     for fam in FAMILIES {
         let q = |p| s.stats.error_quantile(fam, p).map_or("-".to_string(), |v| format!("{v:.1}"));
         let c = s.stats.confidence_median(fam).map_or("-".to_string(), |v| format!("{v:.2}"));
-        out += &format!("  {:28} {:>9} {:>8} {:>6} {:>9.1}%\n", fam.name(), q(0.5), q(0.9), c, 100.0 * s.stats.reported_fraction(fam));
+        out += &format!(
+            "  {:28} {:>9} {:>8} {:>6} {:>9.1}%\n",
+            fam.name(),
+            q(0.5),
+            q(0.9),
+            c,
+            100.0 * s.stats.reported_fraction(fam)
+        );
     }
     out += &format!(
         "  gross errors {}, edge-clamped keypoints {}, left/right swaps {}, split detections {}\n",

@@ -7,8 +7,8 @@ use anyhow::{Context as _, Result};
 use crate::backend_select::BackendArgs;
 use crate::config::{Config, People, Source};
 use crate::keypoint_sets::KeypointSet;
-use crate::threads;
 use crate::loss_config::Supervision;
+use crate::threads;
 use crate::train::{train, TrainOptions, TrainOutcome};
 
 #[derive(clap::Args, Debug)]
@@ -60,7 +60,11 @@ pub struct Args {
 }
 
 /// The config of `args`, with the command-line overrides applied.
-pub fn load_config(path: Option<&PathBuf>, supervision: Option<&str>, backend: &BackendArgs) -> Result<Config> {
+pub fn load_config(
+    path: Option<&PathBuf>,
+    supervision: Option<&str>,
+    backend: &BackendArgs,
+) -> Result<Config> {
     let mut cfg = match path {
         Some(p) => Config::load(p).with_context(|| format!("loading config {}", p.display()))?,
         None => Config::default(),
@@ -77,9 +81,14 @@ pub fn load_config(path: Option<&PathBuf>, supervision: Option<&str>, backend: &
 /// the config file (`path`) sets to another value is an error naming it.
 pub fn adopt_init_network(cfg: &mut Config, path: Option<&Path>) -> Result<()> {
     let Some(init) = cfg.train.init.clone() else { return Ok(()) };
-    let from = crate::train::init::load(&init).with_context(|| format!("reading the --init checkpoint {}", init.display()))?;
+    let from = crate::train::init::load(&init)
+        .with_context(|| format!("reading the --init checkpoint {}", init.display()))?;
     let given = match path {
-        Some(p) => Some(std::fs::read_to_string(p)?.parse::<toml::Table>().with_context(|| format!("parsing {}", p.display()))?),
+        Some(p) => Some(
+            std::fs::read_to_string(p)?
+                .parse::<toml::Table>()
+                .with_context(|| format!("parsing {}", p.display()))?,
+        ),
         None => None,
     };
     crate::train::init::adopt_network(cfg, given.as_ref(), &from).with_context(|| match path {
@@ -91,7 +100,10 @@ pub fn adopt_init_network(cfg: &mut Config, path: Option<&Path>) -> Result<()> {
 
 /// A fresh run folder name under `runs/`.
 pub fn default_run_dir(tag: &str) -> PathBuf {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
     PathBuf::from("runs").join(format!("{tag}-{secs}"))
 }
 
@@ -101,11 +113,19 @@ pub fn run(args: Args) -> Result<()> {
     let outcome = match &args.resume {
         // The run's own config, read from its checkpoint (once, by `resume`), drives it.
         Some(dir) => {
-            let opts = TrainOptions { out: dir.clone(), resume: true, progress: true, bars, stop_after_steps: None };
-            crate::train::resume(&opts).with_context(|| format!("resuming the run in {}", dir.display()))?
+            let opts = TrainOptions {
+                out: dir.clone(),
+                resume: true,
+                progress: true,
+                bars,
+                stop_after_steps: None,
+            };
+            crate::train::resume(&opts)
+                .with_context(|| format!("resuming the run in {}", dir.display()))?
         }
         None => {
-            let mut cfg = load_config(args.config.as_ref(), args.supervision.as_deref(), &args.backend)?;
+            let mut cfg =
+                load_config(args.config.as_ref(), args.supervision.as_deref(), &args.backend)?;
             if let Some(data) = &args.data {
                 cfg.data.source = Source::Panoptic;
                 cfg.data.path = data.clone();
@@ -124,12 +144,17 @@ pub fn run(args: Args) -> Result<()> {
             }
             adopt_init_network(&mut cfg, args.config.as_deref())?;
             cfg.validate()?;
-            let out = args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
+            let out =
+                args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
             if args.force {
-                let inputs = crate::files::outputs::inputs(&[("--config", args.config.as_deref()), ("--data", Some(&cfg.data.path))]);
+                let inputs = crate::files::outputs::inputs(&[
+                    ("--config", args.config.as_deref()),
+                    ("--data", Some(&cfg.data.path)),
+                ]);
                 crate::train::run_dir::RunDir::replace(&out, &inputs)?;
             }
-            let opts = TrainOptions { out, resume: false, progress: true, bars, stop_after_steps: None };
+            let opts =
+                TrainOptions { out, resume: false, progress: true, bars, stop_after_steps: None };
             // Dataset preparation uses rayon too: on the same number of threads as the backend.
             threads::install(cfg.train.threads, || train(&cfg, &opts))
                 .and_then(|r| r)
@@ -142,7 +167,12 @@ pub fn run(args: Args) -> Result<()> {
 
 /// The result table a user sees at the end of a run.
 pub fn print_outcome(o: &TrainOutcome) {
-    let heading = format!("test split ({:?} reference), best epoch {}, backend {}", o.test.reference, o.best_epoch.map_or(0, |e| e + 1), o.backend);
+    let heading = format!(
+        "test split ({:?} reference), best epoch {}, backend {}",
+        o.test.reference,
+        o.best_epoch.map_or(0, |e| e + 1),
+        o.backend
+    );
     crate::commands::eval::print_overall(&heading, &o.test.summary);
     println!("run folder: {} (report/results.md, metrics.jsonl, checkpoints/)", o.run.display());
 }

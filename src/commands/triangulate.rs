@@ -17,23 +17,26 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::loader::cache::{load_cached, CacheStatus};
 use crate::associate::People;
-use crate::data::frame::{Pose3d, Sequence};
 use crate::data::formats::layout::{detect, RootLayout};
-use crate::loader::load_dataset;
-use crate::data::formats::DataFormat;
 use crate::data::formats::panoptic::calibration::CameraSelection;
-use crate::loader::{LoadOptions, LoadReport};
 use crate::data::formats::panoptic::truth3d::{write_bodies3d, write_people_hands3d};
 use crate::data::formats::pose2sim::layout::discover;
+use crate::data::formats::pose2sim::markers::trc_markers;
+use crate::data::formats::DataFormat;
+use crate::data::frame::{Pose3d, Sequence};
 use crate::files::outputs::{self, Folder, MARKER};
 use crate::files::staging::Staging;
 use crate::keypoint_sets::KeypointSet;
+use crate::loader::cache::{load_cached, CacheStatus};
+use crate::loader::load_dataset;
+use crate::loader::{LoadOptions, LoadReport};
 use crate::skeleton::SkeletonKind;
-use crate::data::formats::pose2sim::markers::trc_markers;
 use crate::triangulate::trc::{trc_text, MarkerTrack};
-use crate::triangulate::{error_vs_truth, triangulate_dataset, TriangulateOptions, TriangulationReport, TruthError, CORRECT_VIEW_PX, FAR_MM};
+use crate::triangulate::{
+    error_vs_truth, triangulate_dataset, TriangulateOptions, TriangulationReport, TruthError,
+    CORRECT_VIEW_PX, FAR_MM,
+};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
@@ -160,8 +163,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// Loads, triangulates, writes; returns the numbers [`run`] prints.
 pub fn execute(args: &Args) -> anyhow::Result<Summary> {
-    let inputs = outputs::inputs(&[("--data", Some(&args.data)), ("--cache", args.cache.as_deref())]);
-    let plan = outputs::check_folder("--out", &args.out, args.force, &inputs, "triangulate", MARKER)?;
+    let inputs =
+        outputs::inputs(&[("--data", Some(&args.data)), ("--cache", args.cache.as_deref())]);
+    let plan =
+        outputs::check_folder("--out", &args.out, args.force, &inputs, "triangulate", MARKER)?;
     let fps = match (args.format, args.fps) {
         // a pose2sim project says it: each trial's Config.toml `[project] frame_rate`
         (OutputFormat::Trc, None) => None,
@@ -189,12 +194,17 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         people: args.people,
         ..LoadOptions::default()
     };
-    let tri = TriangulateOptions { min_views: args.min_views, outlier_px: args.outlier_px, ..TriangulateOptions::default() };
+    let tri = TriangulateOptions {
+        min_views: args.min_views,
+        outlier_px: args.outlier_px,
+        ..TriangulateOptions::default()
+    };
     let (mut data, report) = match &args.cache {
         // the cache holds the network's joints only, not the detector's extra markers
         Some(_) if trc => {
             eprintln!("--format trc reads the detections themselves (the cache does not keep the detector's extra markers)");
-            load_dataset(&args.data, &opts).with_context(|| format!("loading {}", args.data.display()))?
+            load_dataset(&args.data, &opts)
+                .with_context(|| format!("loading {}", args.data.display()))?
         }
         // the cache stores the parsed dataset only: triangulation is what this command measures
         Some(dir) => {
@@ -207,12 +217,22 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
             }
             (d, r)
         }
-        None => load_dataset(&args.data, &opts).with_context(|| format!("loading {}", args.data.display()))?,
+        None => load_dataset(&args.data, &opts)
+            .with_context(|| format!("loading {}", args.data.display()))?,
     };
     if data.num_frames() == 0 {
-        bail!("{}: no one is seen by {} or more views in any frame", args.data.display(), args.min_views);
+        bail!(
+            "{}: no one is seen by {} or more views in any frame",
+            args.data.display(),
+            args.min_views
+        );
     }
-    crate::triangulate::units::check_units(&args.data, &data, crate::triangulate::units::format_unit(&args.data, args.data_format), &tri)?;
+    crate::triangulate::units::check_units(
+        &args.data,
+        &data,
+        crate::triangulate::units::format_unit(&args.data, args.data_format),
+        &tri,
+    )?;
     let t0 = Instant::now();
     let triangulation = triangulate_dataset(&mut data, &tri);
     let seconds = t0.elapsed().as_secs_f64();
@@ -224,9 +244,16 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     for seq in &data.sequences {
         let dir = tmp.join(&seq.name);
         if trc {
-            let set = report.keypoint_sets.get(&seq.name).copied().with_context(|| format!("{}: no keypoint file with a body, so no keypoint set to name the markers by", seq.name))?;
+            let set = report.keypoint_sets.get(&seq.name).copied().with_context(|| {
+                format!(
+                    "{}: no keypoint file with a body, so no keypoint set to name the markers by",
+                    seq.name
+                )
+            })?;
             let markers = trc_markers(set, data.skeleton).map_err(anyhow::Error::msg)?;
-            let rate = fps.or_else(|| config_rates.get(&seq.name).copied()).with_context(|| format!("{}: no frame rate", seq.name))?;
+            let rate = fps
+                .or_else(|| config_rates.get(&seq.name).copied())
+                .with_context(|| format!("{}: no frame rate", seq.name))?;
             let people = people_of(seq);
             for &person in &people {
                 // as pose2sim names them: `<trial>.trc` for one person, `_P<n>` for several
@@ -234,9 +261,14 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
                     (People::One, _) | (People::All, 1) => format!("{}.trc", seq.name),
                     (People::All, _) => format!("{}_P{person}.trc", seq.name),
                 };
-                let poses = seq.frames.iter().filter(|f| f.person == person).filter_map(|f| f.triangulated.as_ref().map(|p| (f.frame, p)));
+                let poses = seq
+                    .frames
+                    .iter()
+                    .filter(|f| f.person == person)
+                    .filter_map(|f| f.triangulated.as_ref().map(|p| (f.frame, p)));
                 let track = MarkerTrack::from_poses(&markers, poses);
-                std::fs::write(tmp.join(&file), trc_text(&track, rate, args.y_up, &file)).with_context(|| format!("writing {file}"))?;
+                std::fs::write(tmp.join(&file), trc_text(&track, rate, args.y_up, &file))
+                    .with_context(|| format!("writing {file}"))?;
                 // counted over the TRC's markers (the extras a set lacks are no markers of it)
                 done += track.frames.iter().map(|(_, m)| m.iter().flatten().count()).sum::<usize>();
                 total += track.frames.len() * track.names.len();
@@ -253,14 +285,25 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         // the frames are in (frame, person) order: one file per frame number, a body per person
         for same in seq.frames.chunk_by(|a, b| a.frame == b.frame) {
             let n = same[0].frame;
-            let bodies: Vec<(i64, &Pose3d)> = same.iter().map(|f| (f.person as i64, f.triangulated.as_ref().expect("triangulated above"))).collect();
-            write_bodies3d(&dir.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{n:08}.json")), &bodies)?;
+            let bodies: Vec<(i64, &Pose3d)> = same
+                .iter()
+                .map(|f| (f.person as i64, f.triangulated.as_ref().expect("triangulated above")))
+                .collect();
+            write_bodies3d(
+                &dir.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{n:08}.json")),
+                &bodies,
+            )?;
             if data.skeleton.has_hands() {
-                write_people_hands3d(&dir.join("hdHand3d").join(format!("handRecon3D_hd{n:08}.json")), &bodies)?;
+                write_people_hands3d(
+                    &dir.join("hdHand3d").join(format!("handRecon3D_hd{n:08}.json")),
+                    &bodies,
+                )?;
             }
         }
     }
-    staging.commit(Some("triangulate"), plan == Folder::Replace).with_context(|| format!("moving {} to {}", tmp.display(), args.out.display()))?;
+    staging
+        .commit(Some("triangulate"), plan == Folder::Replace)
+        .with_context(|| format!("moving {} to {}", tmp.display(), args.out.display()))?;
     Ok(Summary {
         report,
         frames_written,
@@ -295,4 +338,3 @@ fn trc_config_rates(data: &Path, format: DataFormat) -> anyhow::Result<BTreeMap<
     }
     Ok(out)
 }
-

@@ -53,10 +53,10 @@ pub struct ModelConfig {
 
 /// `[model] input_norm`; one type for the config, the normaliser and checkpoints.
 pub use crate::data::batching::input_norm::InputNorm;
-/// `[model] view_norm`; one type for the config, the normaliser and checkpoints.
-pub use crate::data::batching::view_norm::ViewNorm;
 /// `[data] up`: the world's up direction, estimated (`"auto"`) or given.
 pub use crate::data::batching::up::UpSetting;
+/// `[model] view_norm`; one type for the config, the normaliser and checkpoints.
+pub use crate::data::batching::view_norm::ViewNorm;
 
 /// Where the frames come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -73,20 +73,20 @@ pub enum Source {
 /// (COCO-18 + 2 x 21 hand keypoints). One type for the config, the loaders and checkpoints.
 pub use crate::skeleton::SkeletonKind;
 
+/// `[data] people`: everyone, or one subject per sequence.
+pub use crate::associate::People;
 /// Which of the rig's cameras are used: `"hd"` (every HD camera; VGA and Kinect cameras are
 /// ignored) or a list of HD camera names (`["00_03", "00_07"]`). One type for the config, the
 /// loader and `mvlift triangulate --cameras`.
 pub use crate::data::formats::panoptic::calibration::CameraSelection;
-/// `[data] format` (the layout of `data.path`) and `keypoints` (the detector's keypoint set).
-pub use crate::{data::formats::DataFormat, keypoint_sets::KeypointSet};
-/// `[data] people`: everyone, or one subject per sequence.
-pub use crate::associate::People;
 /// `[data.synth] rig` and `[data] cross_rig`: which synthetic rig.
 pub use crate::data::synth::RigKind;
-/// `[data.split]`: by sequence or in time.
-pub use split::{SplitBy, SplitConfig};
+/// `[data] format` (the layout of `data.path`) and `keypoints` (the detector's keypoint set).
+pub use crate::{data::formats::DataFormat, keypoint_sets::KeypointSet};
 /// `[data.mix]`: another dataset's batches mixed into training.
 pub use mix::MixSection;
+/// `[data.split]`: by sequence or in time.
+pub use split::{SplitBy, SplitConfig};
 
 /// `[data]`: dataset, skeleton, batch shape, split.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -272,7 +272,14 @@ impl Default for Config {
 
 impl Default for ModelConfig {
     fn default() -> Self {
-        ModelConfig { hidden: 128, blocks: 2, dropout: 0.2, visibility_input: true, input_norm: InputNorm::Camera, view_norm: ViewNorm::LookAtRoot }
+        ModelConfig {
+            hidden: 128,
+            blocks: 2,
+            dropout: 0.2,
+            visibility_input: true,
+            input_norm: InputNorm::Camera,
+            view_norm: ViewNorm::LookAtRoot,
+        }
     }
 }
 
@@ -333,7 +340,14 @@ impl Default for LossSection {
 
 impl Default for OptimConfig {
     fn default() -> Self {
-        OptimConfig { lr: 5e-4, beta1: 0.9, beta2: 0.999, eps: 1e-8, weight_decay: 1e-5, gamma: 0.96 }
+        OptimConfig {
+            lr: 5e-4,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            weight_decay: 1e-5,
+            gamma: 0.96,
+        }
     }
 }
 
@@ -385,8 +399,11 @@ impl Config {
     /// `[model] view_norm` no view was turned.
     pub fn from_saved_toml_str(text: &str) -> Result<Config> {
         let mut config = Config::from_toml_str(text)?;
-        let table: toml::Table = toml::from_str(text).map_err(|e| Error::Config { key: parse_error_key(&e, text), msg: e.to_string() })?;
-        let has = |section: &str, key: &str| table.get(section).and_then(|t| t.as_table()).is_some_and(|t| t.contains_key(key));
+        let table: toml::Table = toml::from_str(text)
+            .map_err(|e| Error::Config { key: parse_error_key(&e, text), msg: e.to_string() })?;
+        let has = |section: &str, key: &str| {
+            table.get(section).and_then(|t| t.as_table()).is_some_and(|t| t.contains_key(key))
+        };
         if !has("loss", "length_unit") {
             config.loss.length_unit = LengthUnit::Mm;
         }
@@ -404,7 +421,6 @@ impl Config {
         // Serialising plain structs of numbers, strings and tables cannot fail.
         toml::to_string_pretty(self).expect("config serialises to TOML")
     }
-
 }
 
 /// The dotted key a toml/serde error is about (`model.hiden`), found from the error's position:

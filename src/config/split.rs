@@ -41,7 +41,9 @@ pub const DEFAULT_GAP_FRAMES: u32 = 15;
 impl SplitConfig {
     /// True when the split is given by sequence names rather than ratios.
     pub fn is_explicit(&self) -> bool {
-        !(self.train_sequences.is_empty() && self.val_sequences.is_empty() && self.test_sequences.is_empty())
+        !(self.train_sequences.is_empty()
+            && self.val_sequences.is_empty()
+            && self.test_sequences.is_empty())
     }
 }
 

@@ -31,14 +31,27 @@ impl Config {
         at_least("data.synth.frames", s.frames, 1)?;
         at_least("data.synth.cameras", s.cameras, 2)?;
         if !(1..=crate::data::synth::crowd::MAX_PEOPLE).contains(&s.people) {
-            return Err(Error::Config { key: "data.synth.people".into(), msg: format!("{} people per sequence; 1 to {} are possible", s.people, crate::data::synth::crowd::MAX_PEOPLE) });
+            return Err(Error::Config {
+                key: "data.synth.people".into(),
+                msg: format!(
+                    "{} people per sequence; 1 to {} are possible",
+                    s.people,
+                    crate::data::synth::crowd::MAX_PEOPLE
+                ),
+            });
         }
         in_range("data.synth.mocap_fraction", s.mocap_fraction, 0.0, true, 1.0, true)?;
         in_range("data.synth.rare_poses", s.rare_poses, 0.0, true, 1.0, true)?;
         in_range("data.synth.noise_scale", s.noise_scale, 0.0, true, 100.0, true)?;
         if d.source == Source::Synthetic && d.views_per_frame > s.cameras {
-            let msg = format!("is {} but the synthetic rig has data.synth.cameras = {}", d.views_per_frame, s.cameras);
-            return Err(bad("data.views_per_frame", msg + ": every batch would be mostly padding; lower views_per_frame or add cameras"));
+            let msg = format!(
+                "is {} but the synthetic rig has data.synth.cameras = {}",
+                d.views_per_frame, s.cameras
+            );
+            return Err(bad(
+                "data.views_per_frame",
+                msg + ": every batch would be mostly padding; lower views_per_frame or add cameras",
+            ));
         }
         if d.mix.path.is_some() {
             in_range("data.mix.fraction", d.mix.fraction, 0.0, false, 1.0, false)?;
@@ -71,11 +84,17 @@ impl Config {
         at_least("train.log_every", t.log_every, 1)?;
         at_least("train.eval_batch_frames", t.eval_batch_frames, 1)?;
         if t.init.as_ref().is_some_and(|p| p.as_os_str().is_empty()) {
-            return Err(bad("train.init", "is empty; leave the key out to start from a fresh network"));
+            return Err(bad(
+                "train.init",
+                "is empty; leave the key out to start from a fresh network",
+            ));
         }
         if let Some(a) = &t.adapter {
             if a.trim().is_empty() {
-                return Err(bad("train.adapter", "is empty; leave the key out to accept any adapter"));
+                return Err(bad(
+                    "train.adapter",
+                    "is empty; leave the key out to accept any adapter",
+                ));
             }
         }
         Ok(())
@@ -88,10 +107,16 @@ impl Config {
         }
         if s.is_explicit() {
             if s.train_sequences.is_empty() {
-                return Err(bad("data.split.train_sequences", "is empty but other lists are given"));
+                return Err(bad(
+                    "data.split.train_sequences",
+                    "is empty but other lists are given",
+                ));
             }
             if s.val_sequences.is_empty() {
-                return Err(bad("data.split.val_sequences", "is empty: early stopping needs a validation set"));
+                return Err(bad(
+                    "data.split.val_sequences",
+                    "is empty: early stopping needs a validation set",
+                ));
             }
             let mut seen = BTreeSet::new();
             let lists = [
@@ -116,7 +141,13 @@ impl Config {
         in_range("data.split.test", s.test, 0.0, true, 1.0, true)?;
         let sum = s.train + s.val + s.test;
         if (sum - 1.0).abs() > 1e-6 {
-            return Err(bad("data.split", format!("train + val + test must be 1, got {} + {} + {} = {sum}", s.train, s.val, s.test)));
+            return Err(bad(
+                "data.split",
+                format!(
+                    "train + val + test must be 1, got {} + {} + {} = {sum}",
+                    s.train, s.val, s.test
+                ),
+            ));
         }
         Ok(())
     }
@@ -141,7 +172,14 @@ fn positive(key: &str, value: f64) -> Result<()> {
 }
 
 /// `lo <(=) value <(=) hi`, with each end open or closed.
-fn in_range(key: &str, value: f64, lo: f64, lo_closed: bool, hi: f64, hi_closed: bool) -> Result<()> {
+fn in_range(
+    key: &str,
+    value: f64,
+    lo: f64,
+    lo_closed: bool,
+    hi: f64,
+    hi_closed: bool,
+) -> Result<()> {
     let above = if lo_closed { value >= lo } else { value > lo };
     let below = if hi_closed { value <= hi } else { value < hi };
     if !(value.is_finite() && above && below) {

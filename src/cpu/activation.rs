@@ -26,7 +26,11 @@ pub struct DropoutMask {
 impl DropoutMask {
     /// The multiplier of element `i`: `scale` if kept, 0 if dropped.
     pub fn factor(&self, i: usize) -> f32 {
-        if dropout_hash(self.seed, self.step, self.layer, i as u32) < self.threshold { 0.0 } else { self.scale }
+        if dropout_hash(self.seed, self.step, self.layer, i as u32) < self.threshold {
+            0.0
+        } else {
+            self.scale
+        }
     }
 }
 

@@ -12,7 +12,14 @@ use crate::backend::AdamHyper;
 use crate::cpu::par::for_row_blocks_of;
 
 /// One step; `t` is the 1-based step count after this step.
-pub fn adam_step(hp: &AdamHyper, t: u32, params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32]) {
+pub fn adam_step(
+    hp: &AdamHyper,
+    t: u32,
+    params: &mut [f32],
+    grads: &[f32],
+    m: &mut [f32],
+    v: &mut [f32],
+) {
     let (bc1, bc2) = hp.bias_corrections(t);
     // Each element on its own: blocks of elements on the backend's threads (about 10 operations each).
     for_row_blocks_of([params, m, v], 1, 10, |first, [params, m, v]| {

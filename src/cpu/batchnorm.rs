@@ -110,7 +110,16 @@ pub fn batchnorm_forward_train(
 /// `xhat = (x - mean) invstd`, `y = gamma xhat + beta` on every row, with `stats` (2, H) =
 /// [mean; invstd]: the training forwards' last pass.
 #[allow(clippy::too_many_arguments)]
-fn normalise(x: &[f32], gamma: &[f32], beta: &[f32], stats: &[f32], rows: usize, h: usize, y: &mut [f32], xhat: &mut [f32]) {
+fn normalise(
+    x: &[f32],
+    gamma: &[f32],
+    beta: &[f32],
+    stats: &[f32],
+    rows: usize,
+    h: usize,
+    y: &mut [f32],
+    xhat: &mut [f32],
+) {
     for_row_blocks_of([&mut y[..rows * h], &mut xhat[..rows * h]], h, 4 * h, |first, [y, xhat]| {
         for (r, (y, xhat)) in y.chunks_exact_mut(h).zip(xhat.chunks_exact_mut(h)).enumerate() {
             let x = &x[(first + r) * h..][..h];
@@ -124,7 +133,16 @@ fn normalise(x: &[f32], gamma: &[f32], beta: &[f32], stats: &[f32], rows: usize,
 
 /// Evaluation forward with the running averages.
 #[allow(clippy::too_many_arguments)]
-pub fn batchnorm_forward_eval(x: &[f32], gamma: &[f32], beta: &[f32], running: &[f32], rows: usize, h: usize, eps: f32, y: &mut [f32]) {
+pub fn batchnorm_forward_eval(
+    x: &[f32],
+    gamma: &[f32],
+    beta: &[f32],
+    running: &[f32],
+    rows: usize,
+    h: usize,
+    eps: f32,
+    y: &mut [f32],
+) {
     let invstd: Vec<f32> = (0..h).map(|f| 1.0 / (running[h + f] + eps).sqrt()).collect();
     for_row_blocks(&mut y[..rows * h], h, 4 * h, |first, y| {
         for (r, y) in y.chunks_exact_mut(h).enumerate() {
@@ -140,7 +158,18 @@ pub fn batchnorm_forward_eval(x: &[f32], gamma: &[f32], beta: &[f32], running: &
 /// are; writes `y`, `xhat` and `stats` (the running mean and `1 / sqrt(rvar + eps)`), as
 /// [`batchnorm_forward_train`] does, for [`batchnorm_backward_frozen`].
 #[allow(clippy::too_many_arguments)]
-pub fn batchnorm_forward_frozen(x: &[f32], gamma: &[f32], beta: &[f32], running: &[f32], rows: usize, h: usize, eps: f32, y: &mut [f32], xhat: &mut [f32], stats: &mut [f32]) {
+pub fn batchnorm_forward_frozen(
+    x: &[f32],
+    gamma: &[f32],
+    beta: &[f32],
+    running: &[f32],
+    rows: usize,
+    h: usize,
+    eps: f32,
+    y: &mut [f32],
+    xhat: &mut [f32],
+    stats: &mut [f32],
+) {
     for f in 0..h {
         stats[f] = running[f];
         stats[h + f] = 1.0 / (running[h + f] + eps).sqrt();
@@ -151,7 +180,17 @@ pub fn batchnorm_forward_frozen(x: &[f32], gamma: &[f32], beta: &[f32], running:
 /// Backward of [`batchnorm_forward_frozen`]: `dx = gamma invstd dy` on every row (the statistics
 /// do not depend on the batch), `dgamma = sum dy xhat`, `dbeta = sum dy`.
 #[allow(clippy::too_many_arguments)]
-pub fn batchnorm_backward_frozen(dy: &[f32], xhat: &[f32], gamma: &[f32], stats: &[f32], rows: usize, h: usize, dx: &mut [f32], dgamma: &mut [f32], dbeta: &mut [f32]) {
+pub fn batchnorm_backward_frozen(
+    dy: &[f32],
+    xhat: &[f32],
+    gamma: &[f32],
+    stats: &[f32],
+    rows: usize,
+    h: usize,
+    dx: &mut [f32],
+    dgamma: &mut [f32],
+    dbeta: &mut [f32],
+) {
     feature_sums(rows, h, |_| true, dy, dy, gamma, dbeta, |dy, _, _| dy);
     feature_sums(rows, h, |_| true, dy, xhat, gamma, dgamma, |dy, xhat, _| dy * xhat);
     let k: Vec<f32> = (0..h).map(|f| gamma[f] * stats[h + f]).collect();

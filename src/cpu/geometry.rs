@@ -10,7 +10,9 @@
 use crate::loss_config::Projection;
 
 /// The scalar type of the CPU ops: `f32` or `f64`.
-pub trait Real: num_traits::Float + std::iter::Sum + std::fmt::Debug + Send + Sync + 'static {
+pub trait Real:
+    num_traits::Float + std::iter::Sum + std::fmt::Debug + Send + Sync + 'static
+{
     /// Exact widening from the `f32` that batches are stored in.
     fn from_f32(x: f32) -> Self;
     /// Rounding to `f32` (identity for `f32`).
@@ -315,13 +317,18 @@ pub fn reproject_backward<T: Real>(
             let root_depth = to_camera(cams, s, r)[2];
             for j in 0..joints {
                 let o = (s * joints + j) * 2;
-                let dp = [k[0] * dxbar[o] + k[3] * dxbar[o + 1], k[1] * dxbar[o] + k[4] * dxbar[o + 1]];
+                let dp =
+                    [k[0] * dxbar[o] + k[3] * dxbar[o + 1], k[1] * dxbar[o] + k[4] * dxbar[o + 1]];
                 let wb = vec3(&wbar[(f * joints + j) * 3..]);
                 let y = to_camera(cams, s, [wb[0] + r[0], wb[1] + r[1], wb[2] + r[2]]);
                 let dy = match projection {
                     Projection::Perspective => {
                         let (z, clamped) = guarded_depth(y[2], min_depth);
-                        let dz = if clamped { T::zero() } else { -(dp[0] * y[0] + dp[1] * y[1]) / (z * z) };
+                        let dz = if clamped {
+                            T::zero()
+                        } else {
+                            -(dp[0] * y[0] + dp[1] * y[1]) / (z * z)
+                        };
                         [dp[0] / z, dp[1] / z, dz]
                     }
                     Projection::Orthographic => {

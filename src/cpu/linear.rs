@@ -19,7 +19,18 @@ use crate::cpu::par::{for_element_blocks, for_index_blocks, for_row_blocks};
 /// longer side of C: with 128 rows and 1024 columns (a forward at the paper's size) cutting rows
 /// would pack the 1024 x 1024 weight once per block; cutting columns packs it once in all.
 #[allow(clippy::too_many_arguments)]
-fn gemm(m: usize, k: usize, n: usize, a: &[f32], a_rs: usize, a_cs: usize, b: &[f32], b_rs: usize, b_cs: usize, c: &mut [f32]) {
+fn gemm(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    a_rs: usize,
+    a_cs: usize,
+    b: &[f32],
+    b_rs: usize,
+    b_cs: usize,
+    c: &mut [f32],
+) {
     let c = &mut c[..m * n];
     if m == 0 || n == 0 {
         return;
@@ -33,12 +44,36 @@ fn gemm(m: usize, k: usize, n: usize, a: &[f32], a_rs: usize, a_cs: usize, b: &[
     // each), so no element is written by two threads.
     if m >= n {
         for_row_blocks(c, n, (k * n).div_ceil(FMAS_PER_WORK), |first, block| unsafe {
-            sgemm(block.len() / n, k, n, a.as_ptr().add(first * a_rs), a_rs, a_cs, b.as_ptr(), b_rs, b_cs, block.as_mut_ptr(), n)
+            sgemm(
+                block.len() / n,
+                k,
+                n,
+                a.as_ptr().add(first * a_rs),
+                a_rs,
+                a_cs,
+                b.as_ptr(),
+                b_rs,
+                b_cs,
+                block.as_mut_ptr(),
+                n,
+            )
         });
     } else {
         let out = SharedOut(c.as_mut_ptr());
         for_index_blocks(n, (k * m).div_ceil(FMAS_PER_WORK), |first, cols| unsafe {
-            sgemm(m, k, cols, a.as_ptr(), a_rs, a_cs, b.as_ptr().add(first * b_cs), b_rs, b_cs, out.at(first), n)
+            sgemm(
+                m,
+                k,
+                cols,
+                a.as_ptr(),
+                a_rs,
+                a_cs,
+                b.as_ptr().add(first * b_cs),
+                b_rs,
+                b_cs,
+                out.at(first),
+                n,
+            )
         });
     }
 }
@@ -62,12 +97,47 @@ impl SharedOut {
 
 /// One `sgemm` call on this thread: `C (m, n) = A (m, k) B (k, n)`, C with row stride `c_rs`.
 #[allow(clippy::too_many_arguments)]
-unsafe fn sgemm(m: usize, k: usize, n: usize, a: *const f32, a_rs: usize, a_cs: usize, b: *const f32, b_rs: usize, b_cs: usize, c: *mut f32, c_rs: usize) {
-    matrixmultiply::sgemm(m, k, n, 1.0, a, a_rs as isize, a_cs as isize, b, b_rs as isize, b_cs as isize, 0.0, c, c_rs as isize, 1);
+unsafe fn sgemm(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: *const f32,
+    a_rs: usize,
+    a_cs: usize,
+    b: *const f32,
+    b_rs: usize,
+    b_cs: usize,
+    c: *mut f32,
+    c_rs: usize,
+) {
+    matrixmultiply::sgemm(
+        m,
+        k,
+        n,
+        1.0,
+        a,
+        a_rs as isize,
+        a_cs as isize,
+        b,
+        b_rs as isize,
+        b_cs as isize,
+        0.0,
+        c,
+        c_rs as isize,
+        1,
+    );
 }
 
 /// y = x w^T + b  (no bias: `b = None`)
-pub fn linear_forward(x: &[f32], w: &[f32], b: Option<&[f32]>, rows: usize, in_dim: usize, out_dim: usize, y: &mut [f32]) {
+pub fn linear_forward(
+    x: &[f32],
+    w: &[f32],
+    b: Option<&[f32]>,
+    rows: usize,
+    in_dim: usize,
+    out_dim: usize,
+    y: &mut [f32],
+) {
     assert!(x.len() >= rows * in_dim && w.len() == out_dim * in_dim && y.len() >= rows * out_dim);
     // A = x (rows, in): strides (in, 1); B(i, o) = w[o, i]: strides (1, in)
     gemm(rows, in_dim, out_dim, x, in_dim, 1, w, 1, in_dim, y);
@@ -83,7 +153,14 @@ pub fn linear_forward(x: &[f32], w: &[f32], b: Option<&[f32]>, rows: usize, in_d
 }
 
 /// dx = dy w
-pub fn linear_backward_input(dy: &[f32], w: &[f32], rows: usize, in_dim: usize, out_dim: usize, dx: &mut [f32]) {
+pub fn linear_backward_input(
+    dy: &[f32],
+    w: &[f32],
+    rows: usize,
+    in_dim: usize,
+    out_dim: usize,
+    dx: &mut [f32],
+) {
     assert!(dy.len() >= rows * out_dim && w.len() == out_dim * in_dim && dx.len() >= rows * in_dim);
     gemm(rows, out_dim, in_dim, dy, out_dim, 1, w, in_dim, 1, dx);
 }

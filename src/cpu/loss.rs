@@ -14,9 +14,7 @@
 //! A zero denominator (nothing visible) gives a loss of 0 and a zero gradient, not NaN. A term
 //! whose weight is 0 is skipped, not multiplied by 0, so a NaN in padding cannot leak.
 
-use super::geometry::{self, Cameras, Dims, Real};
-use crate::data::batching::batch::Batch;
-use crate::error::Result;
+use super::geometry::{Dims, Real};
 pub use crate::loss_config::{check_loss_inputs, LossConfig, LossTerms, Projection, Supervision};
 use crate::loss_counts;
 pub use crate::loss_counts::{inv_count, total_backward};
@@ -86,7 +84,13 @@ pub fn consistency_count<T: Real>(view_mask: &[T], dims: Dims) -> T {
 ///
 /// # Shapes
 /// - `w`: (F, V, J, 3);  `wbar`: (F, J, 3);  `view_mask`: (F, V)
-pub fn consistency_forward<T: Real>(w: &[T], wbar: &[T], view_mask: &[T], dims: Dims, h: ScaledHuber<T>) -> T {
+pub fn consistency_forward<T: Real>(
+    w: &[T],
+    wbar: &[T],
+    view_mask: &[T],
+    dims: Dims,
+    h: ScaledHuber<T>,
+) -> T {
     let Dims { frames, views, joints } = dims;
     let mut sum = T::zero();
     for f in 0..frames {
@@ -97,7 +101,8 @@ pub fn consistency_forward<T: Real>(w: &[T], wbar: &[T], view_mask: &[T], dims: 
             }
             for j in 0..joints {
                 for c in 0..3 {
-                    let res = wbar[(f * joints + j) * 3 + c] - w[((f * views + i) * joints + j) * 3 + c];
+                    let res =
+                        wbar[(f * joints + j) * 3 + c] - w[((f * views + i) * joints + j) * 3 + c];
                     sum = sum + m * h.value(res);
                 }
             }
@@ -166,7 +171,8 @@ pub fn reprojection_loss_forward<T: Real>(
     dims: Dims,
     delta: T,
 ) -> T {
-    weighted_huber_sum(xbar, x2d, view_mask, vis, dims, 2, ScaledHuber::unscaled(delta)) * inv_count(reprojection_count(view_mask, vis, dims))
+    weighted_huber_sum(xbar, x2d, view_mask, vis, dims, 2, ScaledHuber::unscaled(delta))
+        * inv_count(reprojection_count(view_mask, vis, dims))
 }
 
 /// `dxbar += (dl_r / N_R) m_i v_ij H'(xbar - x)`.
@@ -185,7 +191,17 @@ pub fn reprojection_loss_backward<T: Real>(
     dxbar: &mut [T],
 ) {
     let scale = dl_r * inv_count(reprojection_count(view_mask, vis, dims));
-    weighted_huber_backward(scale, xbar, x2d, view_mask, vis, dims, 2, ScaledHuber::unscaled(delta), dxbar);
+    weighted_huber_backward(
+        scale,
+        xbar,
+        x2d,
+        view_mask,
+        vis,
+        dims,
+        2,
+        ScaledHuber::unscaled(delta),
+        dxbar,
+    );
 }
 
 /// `N_S = 3 sum m_i v3_ij` (see `loss_counts`).  Shapes: `view_mask`: (F, V);  `target_w`: (F, V, J).
@@ -206,7 +222,8 @@ pub fn strong_loss_forward<T: Real>(
     dims: Dims,
     h: ScaledHuber<T>,
 ) -> T {
-    weighted_huber_sum(x, target3d, view_mask, target_w, dims, 3, h) * inv_count(strong_count(view_mask, target_w, dims))
+    weighted_huber_sum(x, target3d, view_mask, target_w, dims, 3, h)
+        * inv_count(strong_count(view_mask, target_w, dims))
 }
 
 /// `dX += (dl_s / N_S) m_i v3_ij d/dr h(r)` at `r = X - Xgt`.
@@ -233,7 +250,15 @@ pub fn strong_loss_backward<T: Real>(
 ///
 /// # Shapes
 /// - `pred`, `target`: (F, V, J, coords);  `view_mask`: (F, V);  `w`: (F, V, J)
-fn weighted_huber_sum<T: Real>(pred: &[T], target: &[T], view_mask: &[T], w: &[T], dims: Dims, coords: usize, h: ScaledHuber<T>) -> T {
+fn weighted_huber_sum<T: Real>(
+    pred: &[T],
+    target: &[T],
+    view_mask: &[T],
+    w: &[T],
+    dims: Dims,
+    coords: usize,
+    h: ScaledHuber<T>,
+) -> T {
     let mut sum = T::zero();
     for s in 0..dims.samples() {
         for j in 0..dims.joints {
@@ -275,184 +300,4 @@ fn weighted_huber_backward<T: Real>(
             }
         }
     }
-}
-
-/// `L = lambda L_M + (1 - lambda) L_R`.
-pub fn total_forward<T: Real>(lambda: T, l_m: T, l_r: T) -> T {
-    lambda * l_m + (T::one() - lambda) * l_r
-}
-
-/// The batch arrays the losses read, borrowed and in the scalar type of the computation.
-/// Shapes as on [`Batch`]; `target3d` and `target_w` are empty when the batch has no 3D targets.
-#[derive(Debug, Clone, Copy)]
-pub struct LossBatch<'a, T> {
-    pub dims: Dims,
-    pub view_mask: &'a [T], // (F, V)
-    pub x2d: &'a [T],       // (F, V, J, 2) px
-    pub vis: &'a [T],       // (F, V, J)
-    pub cams: Cameras<'a, T>,
-    pub root: &'a [T],     // (F, 3) world, mm
-    pub target3d: &'a [T], // (F, V, J, 3) camera frame, mm
-    pub target_w: &'a [T], // (F, V, J)
-}
-
-impl<'a> LossBatch<'a, f32> {
-    pub fn from_batch(b: &'a Batch) -> Self {
-        LossBatch {
-            dims: Dims { frames: b.frames, views: b.views, joints: b.joints },
-            view_mask: &b.view_mask,
-            x2d: &b.x2d,
-            vis: &b.vis,
-            cams: Cameras { rot: &b.rot, trans: &b.trans, intr: &b.intr },
-            root: &b.root,
-            target3d: &b.target3d,
-            target_w: &b.target_w,
-        }
-    }
-}
-
-/// Every intermediate of one loss evaluation, kept so a test can compare them one by one.
-///
-/// # Shapes
-/// `x`, `w`: (F, V, J, 3);  `wbar`: (F, J, 3);  `xbar`: (F, V, J, 2)
-#[derive(Debug, Clone)]
-pub struct LossForward<T> {
-    pub x: Vec<T>,
-    pub w: Vec<T>,
-    pub wbar: Vec<T>,
-    pub xbar: Vec<T>,
-    pub terms: LossTerms<T>,
-}
-
-/// The loss settings in the scalar type of the computation (the config holds f32; the f64 golden
-/// check needs `lambda = 0.8` exactly, which f32 cannot hold).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Settings<T> {
-    pub supervision: Supervision,
-    pub projection: Projection,
-    pub lambda: T,
-    pub delta: T,
-    /// `s` of the 3D terms: the length unit's length of one mm (`LengthUnit::per_mm`).
-    pub length_scale: T,
-    pub detach_mean: bool,
-    pub min_depth: T,
-}
-
-impl<T: Real> Settings<T> {
-    pub fn from_config(cfg: &LossConfig) -> Self {
-        Settings {
-            supervision: cfg.supervision,
-            projection: cfg.projection,
-            lambda: T::from_f32(cfg.lambda),
-            delta: T::from_f32(cfg.delta),
-            length_scale: T::from_f64(cfg.length_unit.per_mm()),
-            detach_mean: cfg.detach_mean,
-            min_depth: T::from_f32(cfg.min_depth_mm),
-        }
-    }
-
-    /// The Huber of the 3D terms `L_M`, `L_S`: `delta` in the length unit, residuals in mm.
-    pub fn huber_3d(&self) -> ScaledHuber<T> {
-        ScaledHuber { delta: self.delta, scale: self.length_scale }
-    }
-}
-
-/// The forward pass: un-normalise, rotate to the world frame, mean, `L_M`, re-project, `L_R`,
-/// `L_S`, `L`. All four terms are computed whichever supervision is chosen (for monitoring); `l`
-/// is the optimised one.  Shapes: `x_n`: (F*V, 3J);  `mu`, `sigma`: (3J).
-pub fn losses_forward<T: Real>(
-    cfg: &Settings<T>,
-    b: &LossBatch<T>,
-    x_n: &[T],
-    mu: &[T],
-    sigma: &[T],
-) -> LossForward<T> {
-    let dims = b.dims;
-    let n3 = dims.samples() * dims.joints * 3;
-    let delta = cfg.delta;
-    let mut x = vec![T::zero(); n3]; // (F, V, J, 3)
-    let mut w = vec![T::zero(); n3]; // (F, V, J, 3)
-    let mut wbar = vec![T::zero(); dims.frames * dims.joints * 3]; // (F, J, 3)
-    let mut xbar = vec![T::zero(); dims.samples() * dims.joints * 2]; // (F, V, J, 2)
-    geometry::unnormalize_forward(x_n, mu, sigma, &mut x);
-    geometry::rotate_to_world_forward(b.cams.rot, &x, dims.joints, &mut w);
-    geometry::mean_pose_forward(&w, b.view_mask, dims, &mut wbar);
-    let l_m = consistency_forward(&w, &wbar, b.view_mask, dims, cfg.huber_3d());
-    let min_depth = cfg.min_depth;
-    geometry::reproject_forward(&wbar, b.root, &b.cams, b.view_mask, dims, cfg.projection, min_depth, &mut xbar);
-    let l_r = reprojection_loss_forward(&xbar, b.x2d, b.view_mask, b.vis, dims, delta);
-    let l_s = if b.target3d.is_empty() {
-        T::zero()
-    } else {
-        strong_loss_forward(&x, b.target3d, b.view_mask, b.target_w, dims, cfg.huber_3d())
-    };
-    let l = match cfg.supervision {
-        Supervision::Weak => total_forward(cfg.lambda, l_m, l_r),
-        Supervision::Strong => l_s,
-    };
-    LossForward { x, w, wbar, xbar, terms: LossTerms { l_m, l_r, l, l_s } }
-}
-
-/// The backward pass from `dL/dL = 1` to `dL/dX_N`, shape (F*V, 3J), for the chosen supervision.
-pub fn losses_backward<T: Real>(cfg: &Settings<T>, b: &LossBatch<T>, fwd: &LossForward<T>, sigma: &[T]) -> Vec<T> {
-    let dims = b.dims;
-    let n3 = dims.samples() * dims.joints * 3;
-    let delta = cfg.delta;
-    let mut dx = vec![T::zero(); n3]; // (F, V, J, 3)
-    match cfg.supervision {
-        Supervision::Weak => {
-            let (dl_m, dl_r) = total_backward(cfg.lambda, T::one());
-            let mut dxbar = vec![T::zero(); dims.samples() * dims.joints * 2]; // (F, V, J, 2)
-            let mut dwbar = vec![T::zero(); dims.frames * dims.joints * 3]; // (F, J, 3)
-            let mut dw = vec![T::zero(); n3]; // (F, V, J, 3)
-            reprojection_loss_backward(dl_r, &fwd.xbar, b.x2d, b.view_mask, b.vis, dims, delta, &mut dxbar);
-            let min_depth = cfg.min_depth;
-            geometry::reproject_backward(
-                &dxbar,
-                &fwd.wbar,
-                b.root,
-                &b.cams,
-                b.view_mask,
-                dims,
-                cfg.projection,
-                min_depth,
-                &mut dwbar,
-            );
-            consistency_backward(
-                dl_m,
-                &fwd.w,
-                &fwd.wbar,
-                b.view_mask,
-                dims,
-                cfg.huber_3d(),
-                cfg.detach_mean,
-                &mut dw,
-                &mut dwbar,
-            );
-            geometry::mean_pose_backward(&dwbar, b.view_mask, dims, &mut dw);
-            geometry::rotate_to_world_backward(b.cams.rot, &dw, dims.joints, &mut dx);
-        }
-        Supervision::Strong => {
-            strong_loss_backward(T::one(), &fwd.x, b.target3d, b.view_mask, b.target_w, dims, cfg.huber_3d(), &mut dx);
-        }
-    }
-    let mut dx_n = vec![T::zero(); n3]; // (F*V, 3J)
-    geometry::unnormalize_backward(&dx, sigma, &mut dx_n);
-    dx_n
-}
-
-/// Loss terms and `dL/dX_N` (F*V, 3J) for a batch, in f32. Checks every size first.
-pub fn loss_forward_backward(
-    cfg: &LossConfig,
-    batch: &Batch,
-    x_n: &[f32],
-    mu: &[f32],
-    sigma: &[f32],
-) -> Result<(LossTerms, Vec<f32>)> {
-    check_loss_inputs(cfg, batch, x_n.len(), mu, sigma)?;
-    let b = LossBatch::from_batch(batch);
-    let settings = Settings::from_config(cfg);
-    let fwd = losses_forward(&settings, &b, x_n, mu, sigma);
-    let dx_n = losses_backward(&settings, &b, &fwd, sigma);
-    Ok((fwd.terms, dx_n))
 }

@@ -4,17 +4,25 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use crate::backend::{check_input, check_output_stats, check_row_mask, AdamHyper, Backend, CallOrder, Mode, StepParts};
-use crate::cpu::loss::loss_forward_backward;
-use crate::data::batching::batch::Batch;
-use crate::loss_config::{LossConfig, LossTerms};
+use crate::backend::{
+    check_input, check_output_stats, check_row_mask, AdamHyper, Backend, CallOrder, Mode, StepParts,
+};
 use crate::cpu::activation::{relu_dropout_backward, relu_dropout_forward, DropoutMask};
 use crate::cpu::adam::adam_step;
-use crate::cpu::batchnorm::{batchnorm_backward, batchnorm_backward_frozen, batchnorm_forward_eval, batchnorm_forward_frozen, batchnorm_forward_train};
+use crate::cpu::batchnorm::{
+    batchnorm_backward, batchnorm_backward_frozen, batchnorm_forward_eval,
+    batchnorm_forward_frozen, batchnorm_forward_train,
+};
 use crate::cpu::linear::{linear_backward_input, linear_backward_params, linear_forward};
+use crate::cpu::loss_step::loss_forward_backward;
 use crate::cpu::residual::{residual_backward, residual_forward};
+use crate::data::batching::batch::Batch;
 use crate::error::{Error, Result};
-use crate::model::{check_len, Act, BackwardStep, Grad, dropout_scale, dropout_threshold, Layout, MlpSpec, ParamLayout, BN_EPS, BN_MOMENTUM};
+use crate::loss_config::{LossConfig, LossTerms};
+use crate::model::{
+    check_len, dropout_scale, dropout_threshold, Act, BackwardStep, Grad, Layout, MlpSpec,
+    ParamLayout, BN_EPS, BN_MOMENTUM,
+};
 use crate::threads;
 
 /// What the training forward keeps for the backward pass, per layer `l` with a batch norm.
@@ -69,7 +77,12 @@ impl CpuBackend {
     }
 
     /// [`CpuBackend::new`] on `threads` threads (0: every core; see [`crate::threads`]).
-    pub fn with_threads(spec: &MlpSpec, max_rows: usize, seed: u64, threads: usize) -> Result<Self> {
+    pub fn with_threads(
+        spec: &MlpSpec,
+        max_rows: usize,
+        seed: u64,
+        threads: usize,
+    ) -> Result<Self> {
         spec.validate()?;
         if max_rows == 0 {
             return Err(Error::size("max_rows", "a backend needs room for at least one sample"));
@@ -120,7 +133,8 @@ impl CpuBackend {
             Act::A(l) => &self.acts.a[l],
             Act::BlockOut(k) => &self.acts.hsum[k],
         }
-    }}
+    }
+}
 
 impl Backend for CpuBackend {
     fn name(&self) -> String {
@@ -173,7 +187,14 @@ impl Backend for CpuBackend {
         Ok(())
     }
 
-    fn train_step(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()> {
+    fn train_step(
+        &mut self,
+        batch: &Batch,
+        loss: &LossConfig,
+        hp: &AdamHyper,
+        seed: u32,
+        step: u32,
+    ) -> Result<()> {
         let pool = self.pool.clone();
         pool.install(|| self.train_step_here(batch, loss, hp, seed, step))
     }
@@ -193,7 +214,13 @@ impl Backend for CpuBackend {
 }
 
 impl StepParts for CpuBackend {
-    fn forward_masked(&mut self, input: &[f32], rows: usize, mode: Mode, row_mask: Option<&[f32]>) -> Result<()> {
+    fn forward_masked(
+        &mut self,
+        input: &[f32],
+        rows: usize,
+        mode: Mode,
+        row_mask: Option<&[f32]>,
+    ) -> Result<()> {
         check_input(&self.spec, self.max_rows, input, rows)?;
         if let Some(m) = row_mask {
             check_row_mask(m, rows)?;
@@ -219,7 +246,15 @@ impl StepParts for CpuBackend {
             let lin = self.pl.linears[l];
             let mut z = vec![0.0; rows * lin.out_dim];
             let bias = lin.bias.map(|b| &p[t[b].range()]);
-            linear_forward(self.act(step.input), &p[t[lin.weight].range()], bias, rows, lin.in_dim, lin.out_dim, &mut z);
+            linear_forward(
+                self.act(step.input),
+                &p[t[lin.weight].range()],
+                bias,
+                rows,
+                lin.in_dim,
+                lin.out_dim,
+                &mut z,
+            );
             self.acts.z.push(z);
             if !step.batchnorm {
                 continue;
@@ -227,12 +262,30 @@ impl StepParts for CpuBackend {
             let bn = self.pl.batchnorms[l];
             let (gamma, beta) = (&p[t[bn.gamma].range()], &p[t[bn.beta].range()]);
             let running = &mut self.state[self.sl.tensors[l].range()];
-            let (mut y, mut xhat, mut stats) = (vec![0.0; rows * hd], vec![0.0; rows * hd], vec![0.0; 2 * hd]);
+            let (mut y, mut xhat, mut stats) =
+                (vec![0.0; rows * hd], vec![0.0; rows * hd], vec![0.0; 2 * hd]);
             let (z, row_mask) = (&self.acts.z[l], self.acts.row_mask.as_deref());
             match mode {
-                Mode::Train { .. } if self.frozen_bn => batchnorm_forward_frozen(z, gamma, beta, running, rows, hd, BN_EPS, &mut y, &mut xhat, &mut stats),
-                Mode::Train { .. } => batchnorm_forward_train(z, row_mask, gamma, beta, rows, hd, BN_EPS, BN_MOMENTUM, &mut y, &mut xhat, &mut stats, running),
-                Mode::Eval => batchnorm_forward_eval(z, gamma, beta, running, rows, hd, BN_EPS, &mut y),
+                Mode::Train { .. } if self.frozen_bn => batchnorm_forward_frozen(
+                    z, gamma, beta, running, rows, hd, BN_EPS, &mut y, &mut xhat, &mut stats,
+                ),
+                Mode::Train { .. } => batchnorm_forward_train(
+                    z,
+                    row_mask,
+                    gamma,
+                    beta,
+                    rows,
+                    hd,
+                    BN_EPS,
+                    BN_MOMENTUM,
+                    &mut y,
+                    &mut xhat,
+                    &mut stats,
+                    running,
+                ),
+                Mode::Eval => {
+                    batchnorm_forward_eval(z, gamma, beta, running, rows, hd, BN_EPS, &mut y)
+                }
             }
             let mut a = vec![0.0; rows * hd];
             relu_dropout_forward(&y, self.mask(l).as_ref(), &mut a);
@@ -267,7 +320,12 @@ impl StepParts for CpuBackend {
         grads.fill(0.0);
 
         // Linear layer l: parameter gradients from dz, and (where asked) the gradient of its input.
-        let linear_back = |this: &Self, grads: &mut [f32], l: usize, dz: &[f32], with_dx: bool| -> Option<Vec<f32>> {
+        let linear_back = |this: &Self,
+                           grads: &mut [f32],
+                           l: usize,
+                           dz: &[f32],
+                           with_dx: bool|
+         -> Option<Vec<f32>> {
             let lin = this.pl.linears[l];
             let wr = t[lin.weight].range();
             let (dw, db) = match lin.bias {
@@ -277,10 +335,25 @@ impl StepParts for CpuBackend {
                 }
                 None => (&mut grads[wr], None),
             };
-            linear_backward_params(dz, this.act(wiring[l].input), rows, lin.in_dim, lin.out_dim, dw, db);
+            linear_backward_params(
+                dz,
+                this.act(wiring[l].input),
+                rows,
+                lin.in_dim,
+                lin.out_dim,
+                dw,
+                db,
+            );
             with_dx.then(|| {
                 let mut dx = vec![0.0; rows * lin.in_dim];
-                linear_backward_input(dz, &this.params[t[lin.weight].range()], rows, lin.in_dim, lin.out_dim, &mut dx);
+                linear_backward_input(
+                    dz,
+                    &this.params[t[lin.weight].range()],
+                    rows,
+                    lin.in_dim,
+                    lin.out_dim,
+                    &mut dx,
+                );
                 dx
             })
         };
@@ -291,11 +364,25 @@ impl StepParts for CpuBackend {
             let bn = this.pl.batchnorms[l];
             let (dgamma, dbeta) = split_two(grads, t[bn.gamma].range(), t[bn.beta].range());
             let mut dz = vec![0.0; rows * hd];
-            let (xhat, gamma, stats) = (&this.acts.xhat[l], &this.params[t[bn.gamma].range()], &this.acts.stats[l]);
+            let (xhat, gamma, stats) =
+                (&this.acts.xhat[l], &this.params[t[bn.gamma].range()], &this.acts.stats[l]);
             if this.frozen_bn {
-                batchnorm_backward_frozen(&dy, xhat, gamma, stats, rows, hd, &mut dz, dgamma, dbeta);
+                batchnorm_backward_frozen(
+                    &dy, xhat, gamma, stats, rows, hd, &mut dz, dgamma, dbeta,
+                );
             } else {
-                batchnorm_backward(&dy, this.acts.row_mask.as_deref(), xhat, gamma, stats, rows, hd, &mut dz, dgamma, dbeta);
+                batchnorm_backward(
+                    &dy,
+                    this.acts.row_mask.as_deref(),
+                    xhat,
+                    gamma,
+                    stats,
+                    rows,
+                    hd,
+                    &mut dz,
+                    dgamma,
+                    dbeta,
+                );
             }
             dz
         };
@@ -337,11 +424,24 @@ impl StepParts for CpuBackend {
 
 impl CpuBackend {
     /// [`Backend::train_step`] on the current rayon pool.
-    fn train_step_here(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()> {
+    fn train_step_here(
+        &mut self,
+        batch: &Batch,
+        loss: &LossConfig,
+        hp: &AdamHyper,
+        seed: u32,
+        step: u32,
+    ) -> Result<()> {
         self.order.check_train_step()?;
-        self.forward_masked(&batch.input, batch.samples(), Mode::Train { seed, step }, Some(&batch.view_mask))?;
+        self.forward_masked(
+            &batch.input,
+            batch.samples(),
+            Mode::Train { seed, step },
+            Some(&batch.view_mask),
+        )?;
         let x_n = self.output()?;
-        let (terms, dx_n) = loss_forward_backward(loss, batch, &x_n, &self.out_stats.0, &self.out_stats.1)?;
+        let (terms, dx_n) =
+            loss_forward_backward(loss, batch, &x_n, &self.out_stats.0, &self.out_stats.1)?;
         self.backward(&dx_n)?;
         self.adam_step(hp)?;
         self.last_losses = terms;
@@ -351,7 +451,11 @@ impl CpuBackend {
 }
 
 /// Two disjoint mutable sub-slices of one buffer (`a` before `b`, as every layout orders them).
-fn split_two(buf: &mut [f32], a: std::ops::Range<usize>, b: std::ops::Range<usize>) -> (&mut [f32], &mut [f32]) {
+fn split_two(
+    buf: &mut [f32],
+    a: std::ops::Range<usize>,
+    b: std::ops::Range<usize>,
+) -> (&mut [f32], &mut [f32]) {
     assert!(a.end <= b.start, "ranges must be ordered and disjoint");
     let (lo, hi) = buf.split_at_mut(b.start);
     (&mut lo[a], &mut hi[..b.end - b.start])

@@ -8,6 +8,7 @@ pub mod batchnorm;
 pub mod geometry;
 pub mod linear;
 pub mod loss;
+pub mod loss_step;
 pub mod mlp;
 pub mod par;
 pub mod residual;

@@ -63,20 +63,29 @@ where
         return;
     }
     let per_block = count.div_ceil(blocks);
-    (0..count.div_ceil(per_block)).into_par_iter().for_each(|i| f(i * per_block, per_block.min(count - i * per_block)));
+    (0..count.div_ceil(per_block))
+        .into_par_iter()
+        .for_each(|i| f(i * per_block, per_block.min(count - i * per_block)));
 }
 
 /// [`for_row_blocks`] over `N` outputs of the same shape (rows, width), cut at the same rows:
 /// `f(first_row, [block of each output])`.
-pub fn for_row_blocks_of<const N: usize, F>(outs: [&mut [f32]; N], width: usize, work_per_row: usize, f: F)
-where
+pub fn for_row_blocks_of<const N: usize, F>(
+    outs: [&mut [f32]; N],
+    width: usize,
+    work_per_row: usize,
+    f: F,
+) where
     F: Fn(usize, [&mut [f32]; N]) + Sync,
 {
     let len = outs.first().map_or(0, |o| o.len());
     if width == 0 || len == 0 {
         return;
     }
-    assert!(outs.iter().all(|o| o.len() == len), "outputs cut together must have the same length ({len})");
+    assert!(
+        outs.iter().all(|o| o.len() == len),
+        "outputs cut together must have the same length ({len})"
+    );
     assert_eq!(len % width, 0, "a buffer of {len} elements is not made of rows of {width}");
     let rows = len / width;
     let blocks = block_count(rows, work_per_row);
@@ -86,8 +95,9 @@ where
     }
     let rows_per_block = rows.div_ceil(blocks);
     let mut chunks = outs.map(|o| o.chunks_mut(rows_per_block * width));
-    let cut: Vec<[&mut [f32]; N]> =
-        (0..rows.div_ceil(rows_per_block)).map(|_| std::array::from_fn(|i| chunks[i].next().expect("one chunk per block"))).collect();
+    let cut: Vec<[&mut [f32]; N]> = (0..rows.div_ceil(rows_per_block))
+        .map(|_| std::array::from_fn(|i| chunks[i].next().expect("one chunk per block")))
+        .collect();
     cut.into_par_iter().enumerate().for_each(|(i, block)| f(i * rows_per_block, block));
 }
 

@@ -120,7 +120,12 @@ impl Dataset {
 
     /// Length of every view's and pose's joint vectors: `J`, plus the extras with `markers`.
     pub fn pose_len(&self) -> usize {
-        self.joints() + if self.markers { crate::data::formats::pose2sim::markers::extras(self.skeleton).len() } else { 0 }
+        self.joints()
+            + if self.markers {
+                crate::data::formats::pose2sim::markers::extras(self.skeleton).len()
+            } else {
+                0
+            }
     }
 
     /// Total number of frames over all sequences.
@@ -137,7 +142,9 @@ impl Dataset {
     pub fn frames_of(&self, sequences: &[usize]) -> Vec<FrameRef> {
         sequences
             .iter()
-            .flat_map(|&seq| (0..self.sequences[seq].frames.len()).map(move |frame| FrameRef { seq, frame }))
+            .flat_map(|&seq| {
+                (0..self.sequences[seq].frames.len()).map(move |frame| FrameRef { seq, frame })
+            })
             .collect()
     }
 
@@ -162,22 +169,45 @@ impl Dataset {
                 let what = || format!("sequence `{}` frame {}", s.name, f.frame);
                 for (vi, v) in f.views.iter().enumerate() {
                     if v.camera >= s.cameras.len() {
-                        return Err(crate::Error::size(what(), format!("view {vi} names camera {} of {}", v.camera, s.cameras.len())));
+                        return Err(crate::Error::size(
+                            what(),
+                            format!("view {vi} names camera {} of {}", v.camera, s.cameras.len()),
+                        ));
                     }
                     if v.joints.len() != j || v.vis.len() != j {
-                        return Err(crate::Error::shape(format!("{}: view {vi} joints/vis", what()), &[j, j], &[v.joints.len(), v.vis.len()]));
+                        return Err(crate::Error::shape(
+                            format!("{}: view {vi} joints/vis", what()),
+                            &[j, j],
+                            &[v.joints.len(), v.vis.len()],
+                        ));
                     }
-                    if v.vis.iter().any(|w| !(0.0..=1.0).contains(w)) || v.joints.iter().any(|p| !p.is_finite()) {
-                        return Err(crate::Error::NonFinite { what: what(), msg: format!("view {vi} has a non-finite joint or a weight outside [0, 1]") });
+                    if v.vis.iter().any(|w| !(0.0..=1.0).contains(w))
+                        || v.joints.iter().any(|p| !p.is_finite())
+                    {
+                        return Err(crate::Error::NonFinite {
+                            what: what(),
+                            msg: format!(
+                                "view {vi} has a non-finite joint or a weight outside [0, 1]"
+                            ),
+                        });
                     }
                 }
                 for (name, pose) in [("truth", &f.truth), ("triangulated", &f.triangulated)] {
                     if let Some(p) = pose {
                         if p.joints.len() != j || p.weight.len() != j {
-                            return Err(crate::Error::shape(format!("{}: {name}", what()), &[j, j], &[p.joints.len(), p.weight.len()]));
+                            return Err(crate::Error::shape(
+                                format!("{}: {name}", what()),
+                                &[j, j],
+                                &[p.joints.len(), p.weight.len()],
+                            ));
                         }
-                        if p.joints.iter().any(|x| !x.is_finite()) || p.weight.iter().any(|w| !w.is_finite() || *w < 0.0) {
-                            return Err(crate::Error::NonFinite { what: format!("{}: {name}", what()), msg: "non-finite joint or negative weight".into() });
+                        if p.joints.iter().any(|x| !x.is_finite())
+                            || p.weight.iter().any(|w| !w.is_finite() || *w < 0.0)
+                        {
+                            return Err(crate::Error::NonFinite {
+                                what: format!("{}: {name}", what()),
+                                msg: "non-finite joint or negative weight".into(),
+                            });
                         }
                     }
                 }
@@ -201,13 +231,28 @@ mod tests {
             [0.0; 5],
             [1920, 1080],
         );
-        let view = View { camera: 0, joints: vec![Vec2::new(960.0, 540.0); BODY_JOINTS], vis: vec![1.0; BODY_JOINTS] };
-        let frame = |n| MultiViewFrame { frame: n, person: 0, views: vec![view.clone()], truth: Some(Pose3d::missing(BODY_JOINTS)), truth_id: None, triangulated: None };
+        let view = View {
+            camera: 0,
+            joints: vec![Vec2::new(960.0, 540.0); BODY_JOINTS],
+            vis: vec![1.0; BODY_JOINTS],
+        };
+        let frame = |n| MultiViewFrame {
+            frame: n,
+            person: 0,
+            views: vec![view.clone()],
+            truth: Some(Pose3d::missing(BODY_JOINTS)),
+            truth_id: None,
+            triangulated: None,
+        };
         Dataset {
             skeleton: SkeletonKind::Body,
             markers: false,
             sequences: vec![
-                Sequence { name: "a".into(), cameras: vec![cam.clone()], frames: vec![frame(0), frame(1)] },
+                Sequence {
+                    name: "a".into(),
+                    cameras: vec![cam.clone()],
+                    frames: vec![frame(0), frame(1)],
+                },
                 Sequence { name: "b".into(), cameras: vec![cam], frames: vec![frame(5)] },
             ],
         }
@@ -218,7 +263,14 @@ mod tests {
         let d = tiny();
         assert_eq!(d.num_frames(), 3);
         let all = d.all_frames();
-        assert_eq!(all, vec![FrameRef { seq: 0, frame: 0 }, FrameRef { seq: 0, frame: 1 }, FrameRef { seq: 1, frame: 0 }]);
+        assert_eq!(
+            all,
+            vec![
+                FrameRef { seq: 0, frame: 0 },
+                FrameRef { seq: 0, frame: 1 },
+                FrameRef { seq: 1, frame: 0 }
+            ]
+        );
         assert_eq!(d.get(all[2]).0.frame, 5);
         assert_eq!(d.sequence_index("b"), Some(1));
         assert!(d.check().is_ok());

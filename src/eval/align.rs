@@ -17,7 +17,11 @@ use nalgebra::{Matrix3, Vector3};
 /// the smallest singular value is flipped, so a mirrored pose is *not* aligned away.
 ///
 /// Returns the aligned prediction `s R p_j + b` for every joint.
-pub fn procrustes_align(pred: &[Vector3<f64>], truth: &[Vector3<f64>], w: &[f64]) -> Vec<Vector3<f64>> {
+pub fn procrustes_align(
+    pred: &[Vector3<f64>],
+    truth: &[Vector3<f64>],
+    w: &[f64],
+) -> Vec<Vector3<f64>> {
     // Joints of weight 0 are skipped, not multiplied by 0: their truth may be anything (NaN).
     let used = || pred.iter().zip(truth).zip(w).filter(|(_, &wj)| wj > 0.0);
     let wsum: f64 = used().map(|(_, &wj)| wj).sum();

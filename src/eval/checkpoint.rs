@@ -36,7 +36,10 @@ impl std::str::FromStr for SplitName {
             "val" => Ok(SplitName::Val),
             "test" => Ok(SplitName::Test),
             "all" => Ok(SplitName::All),
-            other => Err(Error::Config { key: "split".into(), msg: format!("`{other}`: expected train, val, test or all") }),
+            other => Err(Error::Config {
+                key: "split".into(),
+                msg: format!("`{other}`: expected train, val, test or all"),
+            }),
         }
     }
 }
@@ -71,7 +74,16 @@ pub struct EvalRequest {
 
 impl EvalRequest {
     pub fn new(checkpoint: impl Into<PathBuf>) -> Self {
-        EvalRequest { checkpoint: checkpoint.into(), split: SplitName::Test, data: None, people: None, keypoints: None, backend: BackendArgs::default(), progress: false, up: None }
+        EvalRequest {
+            checkpoint: checkpoint.into(),
+            split: SplitName::Test,
+            data: None,
+            people: None,
+            keypoints: None,
+            backend: BackendArgs::default(),
+            progress: false,
+            up: None,
+        }
     }
 }
 
@@ -89,7 +101,11 @@ pub struct EvalOutcome {
 
 /// Whether any view of the dataset has a hand keypoint.
 fn has_hand_keypoints(data: &Dataset) -> bool {
-    data.sequences.iter().flat_map(|s| &s.frames).flat_map(|f| &f.views).any(|v| v.vis.iter().skip(LEFT_HAND_OFFSET).any(|&w| w > 0.0))
+    data.sequences
+        .iter()
+        .flat_map(|s| &s.frames)
+        .flat_map(|f| &f.views)
+        .any(|v| v.vis.iter().skip(LEFT_HAND_OFFSET).any(|&w| w > 0.0))
 }
 
 /// The checkpoint's config with `--data` applied: a dataset in a layout the loader knows (a
@@ -143,7 +159,15 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     }
     let mut notes = Vec::new();
     if cfg.data.skeleton != saved.skeleton {
-        return Err(Error::data(&req.checkpoint, "skeleton", format!("the saved config says `{}` but the network was trained on `{}`", cfg.data.skeleton.as_str(), saved.skeleton.as_str())));
+        return Err(Error::data(
+            &req.checkpoint,
+            "skeleton",
+            format!(
+                "the saved config says `{}` but the network was trained on `{}`",
+                cfg.data.skeleton.as_str(),
+                saved.skeleton.as_str()
+            ),
+        ));
     }
     // the whole dataset, and (for a split) its split; a dataset evaluated whole needs no split
     let (data, split_frames, ups, report) = match req.split {
@@ -185,30 +209,67 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     }
     let frames: Vec<FrameRef> = split_frames.unwrap_or_else(|| data.all_frames());
     if frames.is_empty() {
-        let hint = if req.split == SplitName::All { "" } else { "; --split all evaluates every frame of the dataset" };
-        return Err(Error::size(format!("{} split of {}", req.split.as_str(), dataset.display()), format!("holds no frame{hint}")));
+        let hint = if req.split == SplitName::All {
+            ""
+        } else {
+            "; --split all evaluates every frame of the dataset"
+        };
+        return Err(Error::size(
+            format!("{} split of {}", req.split.as_str(), dataset.display()),
+            format!("holds no frame{hint}"),
+        ));
     }
-        let batch_frames = cfg.train.eval_batch_frames;
-    let mut lifter = Lifter::from_saved(&req.checkpoint, saved, &req.backend, batch_frames * max_views(&data))?;
+    let batch_frames = cfg.train.eval_batch_frames;
+    let mut lifter =
+        Lifter::from_saved(&req.checkpoint, saved, &req.backend, batch_frames * max_views(&data))?;
     notes.extend(lifter.notes.iter().cloned());
     let skeleton = lifter.saved.skeleton.skeleton();
     let norm = lifter.saved.norm.clone();
     let flags = lifter.saved.spec.visibility_input;
-    let mut evaluation = evaluate(lifter.backend_mut(), &data, &frames, ups.as_deref(), &norm, &skeleton, flags, batch_frames, 0, Reference::Truth)?;
+    let mut evaluation = evaluate(
+        lifter.backend_mut(),
+        &data,
+        &frames,
+        ups.as_deref(),
+        &norm,
+        &skeleton,
+        flags,
+        batch_frames,
+        0,
+        Reference::Truth,
+    )?;
     // truth bodies matched to no one, in the sequences evaluated
     let evaluated: std::collections::BTreeSet<usize> = frames.iter().map(|f| f.seq).collect();
-    evaluation.summary.unmatched_truth = evaluated.iter().filter_map(|&s| report.truth_bodies_unmatched.get(&data.sequences[s].name)).sum();
+    evaluation.summary.unmatched_truth = evaluated
+        .iter()
+        .filter_map(|&s| report.truth_bodies_unmatched.get(&data.sequences[s].name))
+        .sum();
     if evaluation.reference == Reference::Triangulated {
-        notes.push("this split has no 3D truth: the predictions were compared with the triangulated 3D".into());
+        notes.push(
+            "this split has no 3D truth: the predictions were compared with the triangulated 3D"
+                .into(),
+        );
     }
     if evaluation.summary.overall.mpjpe.is_none() {
-        return Err(Error::size(format!("{} split of {}", req.split.as_str(), dataset.display()), "no view had a reference joint to compare with"));
+        return Err(Error::size(
+            format!("{} split of {}", req.split.as_str(), dataset.display()),
+            "no view had a reference joint to compare with",
+        ));
     }
-    Ok(EvalOutcome { evaluation, split: req.split, frames: frames.len(), backend: lifter.backend_name(), dataset, notes })
+    Ok(EvalOutcome {
+        evaluation,
+        split: req.split,
+        frames: frames.len(),
+        backend: lifter.backend_name(),
+        dataset,
+        notes,
+    })
 }
 
 /// Writes the summary as pretty JSON, atomically.
 pub fn write_summary(path: &Path, o: &EvalOutcome) -> crate::Result<()> {
-    let text = serde_json::to_string_pretty(&o.evaluation.summary).map_err(|e| Error::data(path, "summary", e.to_string()))? + "\n";
+    let text = serde_json::to_string_pretty(&o.evaluation.summary)
+        .map_err(|e| Error::data(path, "summary", e.to_string()))?
+        + "\n";
     write_atomically(path, |w| w.write_all(text.as_bytes()).map_err(|e| Error::io(path, e)))
 }

@@ -13,9 +13,9 @@ use glam::{Mat3, Vec3};
 use crate::backend::Backend;
 use crate::data::batching::batch::Batch;
 use crate::data::batching::batcher::Batcher;
-use crate::data::frame::{Dataset, FrameRef};
 use crate::data::batching::normalize::Normalizer;
 use crate::data::batching::view_norm::rotate_poses;
+use crate::data::frame::{Dataset, FrameRef};
 use crate::error::Result;
 use crate::eval::{EvalSummary, Evaluator};
 use crate::report::SkeletonFrame;
@@ -32,7 +32,12 @@ pub struct Evaluation {
 
 /// The most views any frame of `data` has (an evaluation batch's `V`), at least 1.
 pub fn max_views(data: &Dataset) -> usize {
-    data.sequences.iter().flat_map(|s| s.frames.iter().map(|f| f.views.len())).max().unwrap_or(1).max(1)
+    data.sequences
+        .iter()
+        .flat_map(|s| s.frames.iter().map(|f| f.views.len()))
+        .max()
+        .unwrap_or(1)
+        .max(1)
 }
 
 /// Whether any of `frames` has 3D truth.
@@ -74,7 +79,12 @@ pub fn evaluate(
         }
         let (truth, w) = reference_of(&batch, reference);
         let mut truth = truth.to_vec();
-        for (s, back) in batch.view_rot.chunks(9).map(|r| Mat3::from_cols_array(r.try_into().expect("3 x 3"))).enumerate() {
+        for (s, back) in batch
+            .view_rot
+            .chunks(9)
+            .map(|r| Mat3::from_cols_array(r.try_into().expect("3 x 3")))
+            .enumerate()
+        {
             // view_rot holds R_v row-major: read as columns it is R_v^T, the way back
             if back != Mat3::IDENTITY {
                 rotate_poses(&back, &mut pred[s * 3 * j..(s + 1) * 3 * j]);
@@ -91,7 +101,11 @@ pub fn evaluate(
                 if batch.view_mask[s] == 0.0 {
                     continue;
                 }
-                let (p, t, ww) = (&pred[s * 3 * j..(s + 1) * 3 * j], &truth[s * 3 * j..(s + 1) * 3 * j], &w[s * j..(s + 1) * j]);
+                let (p, t, ww) = (
+                    &pred[s * 3 * j..(s + 1) * 3 * j],
+                    &truth[s * 3 * j..(s + 1) * 3 * j],
+                    &w[s * j..(s + 1) * j],
+                );
                 ev.add_view(seq, &sequence.cameras[batch.cameras[s]].name, p, t, ww)?;
                 if reference == Reference::Truth {
                     match (sample.truth.is_some(), sample.truth_id) {
@@ -102,7 +116,10 @@ pub fn evaluate(
                 }
                 if v == 0 && batch.frame_ids[f] % stride == 0 && samples.len() < samples_wanted {
                     samples.push(SkeletonFrame {
-                        title: format!("{seq} frame {}", data.get(frames[batch.frame_ids[f]]).0.frame),
+                        title: format!(
+                            "{seq} frame {}",
+                            data.get(frames[batch.frame_ids[f]]).0.frame
+                        ),
                         pred: p.to_vec(),
                         truth: t.to_vec(),
                         truth_w: ww.to_vec(),

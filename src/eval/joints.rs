@@ -20,7 +20,8 @@ pub const PAPER_TABLE3_LABELS: [&str; BODY_JOINTS] = [
 /// `left`/`right` shortened to `l`/`r`. "R. Shoulder", "RShoulder", "rShoulder", "right_shoulder"
 /// all become "rshoulder".
 pub fn joint_key(name: &str) -> String {
-    let key: String = name.chars().filter(|c| c.is_alphanumeric()).flat_map(char::to_lowercase).collect();
+    let key: String =
+        name.chars().filter(|c| c.is_alphanumeric()).flat_map(char::to_lowercase).collect();
     if let Some(rest) = key.strip_prefix("right") {
         format!("r{rest}")
     } else if let Some(rest) = key.strip_prefix("left") {

@@ -102,10 +102,16 @@ impl Accum {
             p_mpjpe: mean(self.p_mpjpe),
             n_mpjpe: mean(self.n_mpjpe),
             pck150: mean(self.pck[AUC_STEPS - 1]),
-            auc: if self.weight > 0.0 { Some(curve.iter().sum::<f64>() / AUC_STEPS as f64) } else { None },
+            auc: if self.weight > 0.0 {
+                Some(curve.iter().sum::<f64>() / AUC_STEPS as f64)
+            } else {
+                None
+            },
             pck_curve: curve,
             per_joint: (0..self.joint_err.len())
-                .map(|j| (self.joint_weight[j] > 0.0).then(|| self.joint_err[j] / self.joint_weight[j]))
+                .map(|j| {
+                    (self.joint_weight[j] > 0.0).then(|| self.joint_err[j] / self.joint_weight[j])
+                })
                 .collect(),
             per_joint_weight: self.joint_weight.clone(),
         }
@@ -146,7 +152,9 @@ impl Metrics {
     pub fn group_mpjpe(&self, joints: &[usize]) -> Option<f64> {
         let (mut w, mut sum) = (0.0, 0.0);
         for &j in joints {
-            if let (Some(Some(e)), Some(&wj)) = (self.per_joint.get(j), self.per_joint_weight.get(j)) {
+            if let (Some(Some(e)), Some(&wj)) =
+                (self.per_joint.get(j), self.per_joint_weight.get(j))
+            {
                 w += wj;
                 sum += wj * e;
             }
@@ -196,13 +204,19 @@ impl EvalSummary {
     /// The worst camera's MPJPE over the best one's, with both names; `None` with fewer than two
     /// measured cameras.
     pub fn camera_spread(&self) -> Option<CameraSpread> {
-        let measured: Vec<(&String, f64)> = self.cameras.iter().filter_map(|(n, m)| m.mpjpe.map(|e| (n, e))).collect();
+        let measured: Vec<(&String, f64)> =
+            self.cameras.iter().filter_map(|(n, m)| m.mpjpe.map(|e| (n, e))).collect();
         if measured.len() < 2 {
             return None;
         }
         let best = measured.iter().min_by(|a, b| a.1.total_cmp(&b.1))?;
         let worst = measured.iter().max_by(|a, b| a.1.total_cmp(&b.1))?;
-        (best.1 > 0.0).then(|| CameraSpread { worst: worst.0.clone(), worst_mpjpe: worst.1, best: best.0.clone(), best_mpjpe: best.1 })
+        (best.1 > 0.0).then(|| CameraSpread {
+            worst: worst.0.clone(),
+            worst_mpjpe: worst.1,
+            best: best.0.clone(),
+            best_mpjpe: best.1,
+        })
     }
 }
 
@@ -267,25 +281,50 @@ impl Evaluator {
     ///
     /// A frame whose truth root has weight 0 cannot be made root-relative: it is skipped and
     /// counted in `frames_without_root`.
-    pub fn add(&mut self, sequence: &str, pred: &[f32], truth: &[f32], weights: &[f32]) -> Result<()> {
+    pub fn add(
+        &mut self,
+        sequence: &str,
+        pred: &[f32],
+        truth: &[f32],
+        weights: &[f32],
+    ) -> Result<()> {
         let acc = self.accumulate(sequence, pred, truth, weights)?;
         let joints = self.joints();
-        self.sequences.entry(sequence.to_string()).or_insert_with(|| Accum::new(joints)).merge(&acc);
+        self.sequences
+            .entry(sequence.to_string())
+            .or_insert_with(|| Accum::new(joints))
+            .merge(&acc);
         Ok(())
     }
 
     /// [`Evaluator::add`] of frames that `camera` filmed: they count for the sequence, overall and
     /// for the camera.
-    pub fn add_view(&mut self, sequence: &str, camera: &str, pred: &[f32], truth: &[f32], weights: &[f32]) -> Result<()> {
+    pub fn add_view(
+        &mut self,
+        sequence: &str,
+        camera: &str,
+        pred: &[f32],
+        truth: &[f32],
+        weights: &[f32],
+    ) -> Result<()> {
         let acc = self.accumulate(sequence, pred, truth, weights)?;
         let joints = self.joints();
-        self.sequences.entry(sequence.to_string()).or_insert_with(|| Accum::new(joints)).merge(&acc);
+        self.sequences
+            .entry(sequence.to_string())
+            .or_insert_with(|| Accum::new(joints))
+            .merge(&acc);
         self.cameras.entry(camera.to_string()).or_insert_with(|| Accum::new(joints)).merge(&acc);
         Ok(())
     }
 
     /// The sums of `N` frames (shapes as in [`Evaluator::add`]).
-    fn accumulate(&self, sequence: &str, pred: &[f32], truth: &[f32], weights: &[f32]) -> Result<Accum> {
+    fn accumulate(
+        &self,
+        sequence: &str,
+        pred: &[f32],
+        truth: &[f32],
+        weights: &[f32],
+    ) -> Result<Accum> {
         let j = self.joints();
         if !weights.len().is_multiple_of(j) {
             return Err(Error::size(
@@ -295,10 +334,18 @@ impl Evaluator {
         }
         let n = weights.len() / j;
         if pred.len() != n * j * 3 {
-            return Err(Error::shape(format!("eval prediction of `{sequence}`"), &[n, j, 3], &[pred.len()]));
+            return Err(Error::shape(
+                format!("eval prediction of `{sequence}`"),
+                &[n, j, 3],
+                &[pred.len()],
+            ));
         }
         if truth.len() != n * j * 3 {
-            return Err(Error::shape(format!("eval truth of `{sequence}`"), &[n, j, 3], &[truth.len()]));
+            return Err(Error::shape(
+                format!("eval truth of `{sequence}`"),
+                &[n, j, 3],
+                &[truth.len()],
+            ));
         }
         let mut acc = Accum::new(j);
         for f in 0..n {
@@ -327,7 +374,10 @@ impl Evaluator {
         for (k, &wk) in w.iter().enumerate() {
             if !(wk.is_finite() && wk >= 0.0) {
                 return Err(Error::NonFinite {
-                    what: format!("eval weights of `{seq}` frame {f} joint {k} ({})", self.joint_names[k]),
+                    what: format!(
+                        "eval weights of `{seq}` frame {f} joint {k} ({})",
+                        self.joint_names[k]
+                    ),
                     msg: format!("weight is {wk}, expected a finite value >= 0"),
                 });
             }
@@ -337,7 +387,10 @@ impl Evaluator {
             if p.iter().any(|v| !v.is_finite()) || (used && t.iter().any(|v| !v.is_finite())) {
                 let which = if p.iter().any(|v| !v.is_finite()) { "prediction" } else { "truth" };
                 return Err(Error::NonFinite {
-                    what: format!("eval {which} of `{seq}` frame {f} joint {k} ({})", self.joint_names[k]),
+                    what: format!(
+                        "eval {which} of `{seq}` frame {f} joint {k} ({})",
+                        self.joint_names[k]
+                    ),
                     msg: format!("pred {p:?}, truth {t:?}"),
                 });
             }
@@ -347,8 +400,9 @@ impl Evaluator {
             acc.frames_without_root += 1;
             return Ok(());
         }
-        let at =
-            |x: &[f32], k: usize| Vector3::new(x[k * 3] as f64, x[k * 3 + 1] as f64, x[k * 3 + 2] as f64);
+        let at = |x: &[f32], k: usize| {
+            Vector3::new(x[k * 3] as f64, x[k * 3 + 1] as f64, x[k * 3 + 2] as f64)
+        };
         let (p_root, t_root) = (at(pred, self.root), at(truth, self.root));
         let p: Vec<Vector3<f64>> = (0..j).map(|k| at(pred, k) - p_root).collect(); // (J, 3)
         let t: Vec<Vector3<f64>> = (0..j).map(|k| at(truth, k) - t_root).collect(); // (J, 3)

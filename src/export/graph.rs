@@ -26,11 +26,11 @@ use crate::data::batching::normalize::Normalizer;
 use crate::error::{Error, Result};
 use crate::model::{MlpSpec, BN_EPS};
 
+use super::input_ops::{self, INTRINSICS};
 use super::proto::onnx::tensor_proto::DataType;
 use super::proto::onnx::GraphProto;
-use super::input_ops::{self, INTRINSICS};
-use super::view_ops::{self, UP};
 use super::proto::{Attr, Dim, GraphBuilder};
+use super::view_ops::{self, UP};
 
 /// Graph input and output names.
 pub const INPUT: &str = "keypoints";
@@ -49,16 +49,32 @@ pub struct Network<'a> {
 pub fn lifter_graph(net: &Network, norm: &Normalizer) -> Result<GraphProto> {
     let spec = net.spec;
     let j = spec.joints;
-    if norm.joints != j || norm.mu_2d.len() != 2 * j || norm.sigma_2d.len() != 2 * j || norm.mu_3d.len() != 3 * j || norm.sigma_3d.len() != 3 * j {
-        return Err(Error::shape("normalisation statistics (mu_2d, sigma_2d, mu_3d, sigma_3d)", &[2 * j, 2 * j, 3 * j, 3 * j], &[norm.mu_2d.len(), norm.sigma_2d.len(), norm.mu_3d.len(), norm.sigma_3d.len()]));
+    if norm.joints != j
+        || norm.mu_2d.len() != 2 * j
+        || norm.sigma_2d.len() != 2 * j
+        || norm.mu_3d.len() != 3 * j
+        || norm.sigma_3d.len() != 3 * j
+    {
+        return Err(Error::shape(
+            "normalisation statistics (mu_2d, sigma_2d, mu_3d, sigma_3d)",
+            &[2 * j, 2 * j, 3 * j, 3 * j],
+            &[norm.mu_2d.len(), norm.sigma_2d.len(), norm.mu_3d.len(), norm.sigma_3d.len()],
+        ));
     }
     if norm.root >= j {
-        return Err(Error::size("normalisation root", format!("joint {} of a {j}-joint network", norm.root)));
+        return Err(Error::size(
+            "normalisation root",
+            format!("joint {} of a {j}-joint network", norm.root),
+        ));
     }
     let mut g = GraphBuilder::default();
     g.input(INPUT, &[Dim::Named("N"), Dim::Fixed(j), Dim::Fixed(3)], "per joint (x px, y px, confidence) in the model's keypoint set, undistorted pixels; confidence 0 = missing");
     if needs_intrinsics(norm) {
-        g.input(INTRINSICS, &[Dim::Named("N"), Dim::Fixed(3), Dim::Fixed(3)], "per row the camera's intrinsic matrix K, row-major, pixels; last row (0, 0, 1)");
+        g.input(
+            INTRINSICS,
+            &[Dim::Named("N"), Dim::Fixed(3), Dim::Fixed(3)],
+            "per row the camera's intrinsic matrix K, row-major, pixels; last row (0, 0, 1)",
+        );
     }
     if norm.view.needs_up() {
         g.input(UP, &[Dim::Named("N"), Dim::Fixed(3)], "per row the world's up direction in the camera's coordinates (R up_world; x right, y down, z forward; any length), or (0, 0, 0) for a camera without a world: not turned");
@@ -79,7 +95,11 @@ pub fn lifter_graph(net: &Network, norm: &Normalizer) -> Result<GraphProto> {
             g.node_into("Identity", &[&back], vec![], OUTPUT);
         }
     }
-    g.output(OUTPUT, &[Dim::Named("N"), Dim::Fixed(j), Dim::Fixed(3)], "root-relative 3D pose in the camera frame, mm; the root row is 0");
+    g.output(
+        OUTPUT,
+        &[Dim::Named("N"), Dim::Fixed(j), Dim::Fixed(3)],
+        "root-relative 3D pose in the camera frame, mm; the root row is 0",
+    );
     Ok(g.finish("mvlift_lifter", "2D keypoints to a root-relative 3D pose (mvlift)"))
 }
 
@@ -102,7 +122,11 @@ fn network_input(g: &mut GraphBuilder, norm: &Normalizer, flags: bool) -> (Strin
     let conf = g.node("Gather", &[INPUT, &c_idx], axis(2)); // (N, J, 1)
     let confident = g.node("Greater", &[&conf, &zero], vec![]);
     let abs = g.node("Abs", &[&xy], vec![]);
-    let largest = g.node("ReduceMax", &[&abs], vec![("axes", Attr::Ints(vec![2])), ("keepdims", Attr::Int(1))]); // (N, J, 1)
+    let largest = g.node(
+        "ReduceMax",
+        &[&abs],
+        vec![("axes", Attr::Ints(vec![2])), ("keepdims", Attr::Int(1))],
+    ); // (N, J, 1)
     let placed = g.node("Greater", &[&largest, &zero], vec![]);
     let visible = g.node("And", &[&confident, &placed], vec![]); // (N, J, 1) bool
     let root_visible = g.node("Gather", &[&visible, &root_idx], axis(1)); // (N, 1, 1)
@@ -136,7 +160,11 @@ fn network(g: &mut GraphBuilder, net: &Network, x: &str) -> Result<String> {
     let pl = spec.param_layout();
     let sl = spec.state_layout();
     if net.params.len() != pl.layout.total || net.bn_state.len() != sl.total {
-        return Err(Error::shape("checkpoint (params, bn_state)", &[pl.layout.total, sl.total], &[net.params.len(), net.bn_state.len()]));
+        return Err(Error::shape(
+            "checkpoint (params, bn_state)",
+            &[pl.layout.total, sl.total],
+            &[net.params.len(), net.bn_state.len()],
+        ));
     }
     let t = &pl.layout.tensors;
     // Linear layer l, its batch norm folded in when it has one, then ReLU: Gemm(x, W'^T) + b'.
@@ -146,7 +174,13 @@ fn network(g: &mut GraphBuilder, net: &Network, x: &str) -> Result<String> {
         let (w, b) = match (pl.batchnorms.get(l), lin.bias) {
             (Some(bn), _) => {
                 let running = &net.bn_state[sl.tensors[l].range()]; // (2, H)
-                fold_batchnorm(w, &net.params[t[bn.gamma].range()], &net.params[t[bn.beta].range()], running, lin.in_dim)
+                fold_batchnorm(
+                    w,
+                    &net.params[t[bn.gamma].range()],
+                    &net.params[t[bn.beta].range()],
+                    running,
+                    lin.in_dim,
+                )
             }
             (None, Some(bias)) => (w.to_vec(), net.params[t[bias].range()].to_vec()),
             // not in mvlift's layout (only the output layer lacks a batch norm, and it has a bias)
@@ -155,7 +189,11 @@ fn network(g: &mut GraphBuilder, net: &Network, x: &str) -> Result<String> {
         let w = g.f32s(&format!("linear{l}_weight"), &[lin.out_dim, lin.in_dim], w);
         let b = g.f32s(&format!("linear{l}_bias"), &[lin.out_dim], b);
         let z = g.node("Gemm", &[input, &w, &b], vec![("transB", Attr::Int(1))]);
-        if l < spec.num_batchnorm() { g.node("Relu", &[&z], vec![]) } else { z }
+        if l < spec.num_batchnorm() {
+            g.node("Relu", &[&z], vec![])
+        } else {
+            z
+        }
     };
     let mut h = dense(g, 0, x);
     for k in 0..spec.blocks {
@@ -169,7 +207,13 @@ fn network(g: &mut GraphBuilder, net: &Network, x: &str) -> Result<String> {
 /// Evaluation batch norm after a bias-free linear layer, as one affine map: returns `W'` (out, in)
 /// and `b'` (out) with `W' x + b' = gamma * (W x - mean) / sqrt(var + eps) + beta`. In f64, so
 /// the folded layer rounds once where the CPU reference rounds at each step.
-pub fn fold_batchnorm(w: &[f32], gamma: &[f32], beta: &[f32], running: &[f32], in_dim: usize) -> (Vec<f32>, Vec<f32>) {
+pub fn fold_batchnorm(
+    w: &[f32],
+    gamma: &[f32],
+    beta: &[f32],
+    running: &[f32],
+    in_dim: usize,
+) -> (Vec<f32>, Vec<f32>) {
     let out = gamma.len();
     let (mean, var) = running.split_at(out);
     let mut wf = Vec::with_capacity(w.len());

@@ -20,7 +20,13 @@ pub const INTRINSICS: &str = "intrinsics";
 
 /// Root-relative offsets (N, J, 2) of `xy` (N, J, 2) in `input`'s convention and the mask (N, J,
 /// 1, bool) of the entries kept; `mask` already holds `visible and root visible`.
-pub fn offsets(g: &mut GraphBuilder, input: InputNorm, xy: &str, root_idx: &str, mask: &str) -> (String, String) {
+pub fn offsets(
+    g: &mut GraphBuilder,
+    input: InputNorm,
+    xy: &str,
+    root_idx: &str,
+    mask: &str,
+) -> (String, String) {
     let axis1 = vec![("axis", Attr::Int(1))];
     match input {
         InputNorm::Pixels => {

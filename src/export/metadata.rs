@@ -1,10 +1,9 @@
 //! The exported model's `metadata_props`: what a user of the .onnx file needs to feed it and read
 //! its output without mvlift at hand, and which checkpoint it came from.
 
-
+use crate::checkpoint::trained::Saved;
 use crate::data::batching::input_norm::{InputNorm, MIN_POSE_SCALE_PX, MIN_SCALE_JOINTS};
 use crate::data::batching::view_norm::ViewNorm;
-use crate::checkpoint::trained::Saved;
 
 use super::proto::onnx::StringStringEntryProto;
 
@@ -53,7 +52,10 @@ pub fn props(saved: &Saved, checkpoint_sha256: &str) -> Vec<StringStringEntryPro
         ("bones", serde_json::to_string(&skeleton.bones).expect("bones serialise")),
         ("units", units(saved.norm.input, saved.norm.view).into()),
         ("input_norm", saved.norm.input.as_str().into()),
-        ("input_convention", input_convention(saved.norm.input) + &view_convention(saved.norm.view)),
+        (
+            "input_convention",
+            input_convention(saved.norm.input) + &view_convention(saved.norm.view),
+        ),
         ("view_norm", saved.norm.view.as_str().into()),
         ("output_convention", OUTPUT_CONVENTION.into()),
         ("visibility_input", saved.spec.visibility_input.to_string()),
@@ -66,7 +68,9 @@ pub fn props(saved: &Saved, checkpoint_sha256: &str) -> Vec<StringStringEntryPro
 /// The `units` entry: every convention takes pixels (and `camera` its K in pixels).
 fn units(input: InputNorm, view: ViewNorm) -> &'static str {
     match (input, view) {
-        (_, ViewNorm::Upright | ViewNorm::LookAtRoot) => "input: pixels (keypoints and intrinsics), up: any length; output: millimetres",
+        (_, ViewNorm::Upright | ViewNorm::LookAtRoot) => {
+            "input: pixels (keypoints and intrinsics), up: any length; output: millimetres"
+        }
         (InputNorm::Camera, _) => "input: pixels (keypoints and intrinsics); output: millimetres",
         _ => "input: pixels; output: millimetres",
     }

@@ -22,11 +22,11 @@ use std::path::{Path, PathBuf};
 
 use prost::Message as _;
 
+use crate::checkpoint::trained::{self, Saved};
 use crate::checkpoint::write_atomically;
 use crate::data::batching::input_norm::InputNorm;
 use crate::data::batching::view_norm::ViewNorm;
 use crate::error::{Error, Result};
-use crate::checkpoint::trained::{self, Saved};
 
 use proto::onnx::{ModelProto, OperatorSetIdProto};
 
@@ -54,12 +54,18 @@ pub struct Exported {
 
 /// The ONNX model of `saved`, read from `checkpoint` whose file hashes to `sha256` (hex).
 pub fn onnx_model(checkpoint: &Path, saved: &Saved, sha256: &str) -> Result<ModelProto> {
-    let net = graph::Network { spec: &saved.spec, params: &saved.params, bn_state: &saved.bn_state };
+    let net =
+        graph::Network { spec: &saved.spec, params: &saved.params, bn_state: &saved.bn_state };
     let in_dim = saved.norm.in_dim(saved.spec.visibility_input);
     if in_dim != saved.spec.in_dim() {
-        return Err(Error::data(checkpoint, "normalization_json", format!("input width {in_dim} differs from the network's {}", saved.spec.in_dim())));
+        return Err(Error::data(
+            checkpoint,
+            "normalization_json",
+            format!("input width {in_dim} differs from the network's {}", saved.spec.in_dim()),
+        ));
     }
-    let graph = graph::lifter_graph(&net, &saved.norm).map_err(|e| Error::data(checkpoint, "tensors", e.to_string()))?;
+    let graph = graph::lifter_graph(&net, &saved.norm)
+        .map_err(|e| Error::data(checkpoint, "tensors", e.to_string()))?;
     Ok(ModelProto {
         ir_version: IR_VERSION,
         opset_import: vec![OperatorSetIdProto { domain: String::new(), version: OPSET }],
@@ -78,11 +84,25 @@ pub fn onnx_model(checkpoint: &Path, saved: &Saved, sha256: &str) -> Result<Mode
 /// Whether an existing `onnx` may be replaced is the caller's to decide (`mvlift export` asks for
 /// `--force`); the checkpoint itself never is, by any path.
 pub fn export(checkpoint: &Path, onnx: &Path) -> Result<Exported> {
-    crate::files::outputs::check_file("--onnx", onnx, true, &[crate::files::outputs::Input { flag: "--checkpoint", path: checkpoint }])?;
+    crate::files::outputs::check_file(
+        "--onnx",
+        onnx,
+        true,
+        &[crate::files::outputs::Input { flag: "--checkpoint", path: checkpoint }],
+    )?;
     let bytes = std::fs::read(checkpoint).map_err(|e| Error::io(checkpoint, e))?;
     let sha256 = metadata::sha256_hex(&bytes);
     let saved = trained::load(checkpoint)?;
     let encoded = onnx_model(checkpoint, &saved, &sha256)?.encode_to_vec();
     write_atomically(onnx, |w| w.write_all(&encoded).map_err(|e| Error::io(onnx, e)))?;
-    Ok(Exported { onnx: onnx.to_path_buf(), bytes: encoded.len(), joints: saved.spec.joints, visibility_input: saved.spec.visibility_input, input_norm: saved.norm.input, view_norm: saved.norm.view, checkpoint_sha256: sha256, unverified: saved.unverified_note(checkpoint) })
+    Ok(Exported {
+        onnx: onnx.to_path_buf(),
+        bytes: encoded.len(),
+        joints: saved.spec.joints,
+        visibility_input: saved.spec.visibility_input,
+        input_norm: saved.norm.input,
+        view_norm: saved.norm.view,
+        checkpoint_sha256: sha256,
+        unverified: saved.unverified_note(checkpoint),
+    })
 }

@@ -10,7 +10,9 @@ use onnx::attribute_proto::AttributeType;
 use onnx::tensor_proto::DataType;
 use onnx::tensor_shape_proto::{dimension, Dimension};
 use onnx::type_proto::{Tensor, Value};
-use onnx::{AttributeProto, GraphProto, NodeProto, TensorProto, TensorShapeProto, TypeProto, ValueInfoProto};
+use onnx::{
+    AttributeProto, GraphProto, NodeProto, TensorProto, TensorShapeProto, TypeProto, ValueInfoProto,
+};
 
 /// An attribute of a node.
 pub enum Attr {
@@ -77,8 +79,18 @@ impl GraphBuilder {
         let attribute = attrs
             .into_iter()
             .map(|(name, a)| match a {
-                Attr::Int(i) => AttributeProto { name: name.into(), r#type: AttributeType::Int as i32, i, ..Default::default() },
-                Attr::Ints(ints) => AttributeProto { name: name.into(), r#type: AttributeType::Ints as i32, ints, ..Default::default() },
+                Attr::Int(i) => AttributeProto {
+                    name: name.into(),
+                    r#type: AttributeType::Int as i32,
+                    i,
+                    ..Default::default()
+                },
+                Attr::Ints(ints) => AttributeProto {
+                    name: name.into(),
+                    r#type: AttributeType::Ints as i32,
+                    ints,
+                    ..Default::default()
+                },
             })
             .collect();
         let n = self.graph.node.len();
@@ -119,6 +131,12 @@ fn float_value(name: &str, dims: &[Dim], doc: &str) -> ValueInfoProto {
             ..Default::default()
         })
         .collect();
-    let tensor = Tensor { elem_type: DataType::Float as i32, shape: Some(TensorShapeProto { dim }) };
-    ValueInfoProto { name: name.into(), r#type: Some(TypeProto { value: Some(Value::TensorType(tensor)), ..Default::default() }), doc_string: doc.into(), ..Default::default() }
+    let tensor =
+        Tensor { elem_type: DataType::Float as i32, shape: Some(TensorShapeProto { dim }) };
+    ValueInfoProto {
+        name: name.into(),
+        r#type: Some(TypeProto { value: Some(Value::TensorType(tensor)), ..Default::default() }),
+        doc_string: doc.into(),
+        ..Default::default()
+    }
 }

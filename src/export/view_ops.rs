@@ -62,7 +62,12 @@ fn sum(g: &mut GraphBuilder, x: &str, axis: i64) -> String {
 
 /// `R_v` (N, 3, 3) of every row (module docs); `root_xy` (N, 1, 2) px and `root_visible`
 /// (N, 1, 1) bool are read by `look_at_root` only.
-fn view_rotation(g: &mut GraphBuilder, mode: ViewNorm, root_xy: &str, root_visible: &str) -> String {
+fn view_rotation(
+    g: &mut GraphBuilder,
+    mode: ViewNorm,
+    root_xy: &str,
+    root_visible: &str,
+) -> String {
     let z = g.f32s("optical_axis", &[1, 3], vec![0.0, 0.0, 1.0]);
     let axis = match mode {
         ViewNorm::LookAtRoot => {
@@ -75,7 +80,11 @@ fn view_rotation(g: &mut GraphBuilder, mode: ViewNorm, root_xy: &str, root_visib
             let zeros = g.node("Mul", &[&x0, &zero], vec![]);
             let ones = g.node("Add", &[&zeros, &one], vec![]); // (N, 1)
             let ray = g.node("Concat", &[&n, &ones], vec![("axis", Attr::Int(1))]); // (N, 3)
-            let len = g.node("ReduceL2", &[&ray], vec![("axes", Attr::Ints(vec![1])), ("keepdims", Attr::Int(1))]);
+            let len = g.node(
+                "ReduceL2",
+                &[&ray],
+                vec![("axes", Attr::Ints(vec![1])), ("keepdims", Attr::Int(1))],
+            );
             let unit = g.node("Div", &[&ray, &len], vec![]);
             let flat1 = g.i64s("root_visible_shape", vec![0, 1]);
             let seen = g.node("Reshape", &[root_visible, &flat1], vec![]); // (N, 1)
@@ -92,7 +101,9 @@ fn view_rotation(g: &mut GraphBuilder, mode: ViewNorm, root_xy: &str, root_visib
     let dot = sum(g, &prod, 1); // (N, 1)
     let along = g.node("Mul", &[&dot, &axis], vec![]);
     let perp = g.node("Sub", &[UP, &along], vec![]); // (N, 3)
-    let l2 = |g: &mut GraphBuilder, x: &str| g.node("ReduceL2", &[x], vec![("axes", Attr::Ints(vec![1])), ("keepdims", Attr::Int(1))]);
+    let l2 = |g: &mut GraphBuilder, x: &str| {
+        g.node("ReduceL2", &[x], vec![("axes", Attr::Ints(vec![1])), ("keepdims", Attr::Int(1))])
+    };
     let perp_len = l2(g, &perp);
     let up_len = l2(g, UP);
     let min = g.f32s("min_perp", &[1], vec![MIN_PERP as f32]);
@@ -104,16 +115,25 @@ fn view_rotation(g: &mut GraphBuilder, mode: ViewNorm, root_xy: &str, root_visib
     let y = g.node("Neg", &[&down], vec![]);
     let x = cross(g, &y, &axis);
     let row_shape = g.i64s("row_shape", vec![0, 1, 3]);
-    let rows: Vec<String> = [x, y, axis].iter().map(|r| g.node("Reshape", &[r, &row_shape], vec![])).collect();
+    let rows: Vec<String> =
+        [x, y, axis].iter().map(|r| g.node("Reshape", &[r, &row_shape], vec![])).collect();
     let frame = g.node("Concat", &[&rows[0], &rows[1], &rows[2]], vec![("axis", Attr::Int(1))]); // (N, 3, 3)
-    let identity = g.f32s("identity", &[1, 3, 3], vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+    let identity =
+        g.f32s("identity", &[1, 3, 3], vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
     let ok_shape = g.i64s("ok_shape", vec![0, 1, 1]);
     let ok3 = g.node("Reshape", &[&ok, &ok_shape], vec![]);
     g.node("Where", &[&ok3, &frame, &identity], vec![])
 }
 
 /// `xy` (N, J, 2) px and `mask` (N, J, 1) turned into each row's virtual camera (module docs).
-pub fn turn(g: &mut GraphBuilder, mode: ViewNorm, xy: &str, mask: &str, root_idx: &str, root_visible: &str) -> Turned {
+pub fn turn(
+    g: &mut GraphBuilder,
+    mode: ViewNorm,
+    xy: &str,
+    mask: &str,
+    root_idx: &str,
+    root_visible: &str,
+) -> Turned {
     let root_xy = g.node("Gather", &[xy, root_idx], vec![("axis", Attr::Int(1))]); // (N, 1, 2)
     let r_v = view_rotation(g, mode, &root_xy, root_visible);
     let n = camera_coords(g, xy); // (N, J, 2)

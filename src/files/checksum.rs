@@ -47,7 +47,10 @@ mod tests {
     #[test]
     fn known_digest_and_framing() {
         // FIPS 180-2 test vector
-        assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+        assert_eq!(
+            sha256_hex(b"abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
         let (mut a, mut b) = (Framed::default(), Framed::default());
         a.piece(b"ab").piece(b"c");
         b.piece(b"a").piece(b"bc");

@@ -27,7 +27,9 @@ thread_local! {
 /// left on device" once `succeed` of them have gone through; `None` lifts the rule.
 #[doc(hidden)]
 pub fn fail_writes(rule: Option<(&str, usize)>) {
-    RULE.with(|r| *r.borrow_mut() = rule.map(|(suffix, allowed)| Rule { suffix: suffix.to_string(), allowed }));
+    RULE.with(|r| {
+        *r.borrow_mut() = rule.map(|(suffix, allowed)| Rule { suffix: suffix.to_string(), allowed })
+    });
 }
 
 /// Called by mvlift's writers with the file about to be written (the destination, not a temporary
@@ -44,7 +46,10 @@ pub fn check(path: &Path) -> io::Result<()> {
             rule.allowed -= 1;
             return Ok(());
         }
-        Err(io::Error::new(io::ErrorKind::StorageFull, "No space left on device (injected by a test)"))
+        Err(io::Error::new(
+            io::ErrorKind::StorageFull,
+            "No space left on device (injected by a test)",
+        ))
     })
 }
 

@@ -24,12 +24,21 @@ pub struct FileLock {
 }
 
 fn open(path: &Path) -> Result<File> {
-    OpenOptions::new().read(true).write(true).create(true).truncate(false).open(path).map_err(|e| Error::io(path, e))
+    OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(path)
+        .map_err(|e| Error::io(path, e))
 }
 
 /// Records this process as the holder (best effort: the lock itself is what counts).
 fn held(mut file: File, path: &Path) -> FileLock {
-    let _ = file.set_len(0).and_then(|_| file.rewind()).and_then(|_| writeln!(file, "process {}", std::process::id()));
+    let _ = file
+        .set_len(0)
+        .and_then(|_| file.rewind())
+        .and_then(|_| writeln!(file, "process {}", std::process::id()));
     FileLock { _file: file, path: path.to_path_buf() }
 }
 
@@ -40,7 +49,9 @@ pub fn try_lock(path: &Path) -> Result<Option<FileLock>> {
     match file.try_lock() {
         Ok(()) => Ok(Some(held(file, path))),
         Err(TryLockError::WouldBlock) => Ok(None),
-        Err(TryLockError::Error(e)) if e.kind() == std::io::ErrorKind::Unsupported => Ok(Some(FileLock { _file: file, path: path.to_path_buf() })),
+        Err(TryLockError::Error(e)) if e.kind() == std::io::ErrorKind::Unsupported => {
+            Ok(Some(FileLock { _file: file, path: path.to_path_buf() }))
+        }
         Err(TryLockError::Error(e)) => Err(Error::io(path, e)),
     }
 }
@@ -68,7 +79,8 @@ pub fn holder(path: &Path) -> String {
 /// The lock file of a folder being written as a whole by one process (a dataset being generated):
 /// `<parent>/.<name>.lock`, beside it, so that it survives the folder being replaced.
 pub fn beside(dir: &Path) -> PathBuf {
-    let name = dir.file_name().map_or_else(|| "folder".into(), |n| n.to_string_lossy().into_owned());
+    let name =
+        dir.file_name().map_or_else(|| "folder".into(), |n| n.to_string_lossy().into_owned());
     dir.with_file_name(format!(".{name}.lock"))
 }
 

@@ -121,19 +121,32 @@ pub fn is_output_of(dir: &Path, command: &str, marker: &str) -> bool {
         return path.is_file();
     }
     let Ok(text) = std::fs::read_to_string(&path) else { return false };
-    serde_json::from_str::<serde_json::Value>(&text).ok().and_then(|v| v.get("command").and_then(|c| c.as_str()).map(|c| c == command)).unwrap_or(false)
+    serde_json::from_str::<serde_json::Value>(&text)
+        .ok()
+        .and_then(|v| v.get("command").and_then(|c| c.as_str()).map(|c| c == command))
+        .unwrap_or(false)
 }
 
 /// Writes [`MARKER`] for `command` into `dir`.
 pub fn write_marker(dir: &Path, command: &str) -> Result<()> {
     let path = dir.join(MARKER);
-    let text = serde_json::json!({ "command": command, "mvlift_version": env!("CARGO_PKG_VERSION") }).to_string() + "\n";
+    let text =
+        serde_json::json!({ "command": command, "mvlift_version": env!("CARGO_PKG_VERSION") })
+            .to_string()
+            + "\n";
     write_atomically(&path, |w| w.write_all(text.as_bytes()).map_err(|e| Error::io(&path, e)))
 }
 
 /// The rule for a folder output named by `flag`, written by `mvlift <command>`, whose own outputs
 /// hold the file `marker` (see the module docs).
-pub fn check_folder(flag: &str, out: &Path, force: bool, inputs: &[Input], command: &str, marker: &str) -> Result<Folder> {
+pub fn check_folder(
+    flag: &str,
+    out: &Path,
+    force: bool,
+    inputs: &[Input],
+    command: &str,
+    marker: &str,
+) -> Result<Folder> {
     if out.exists() && !out.is_dir() {
         return Err(refuse(out, flag, "is a file, not a folder; give a new or empty folder"));
     }
@@ -175,7 +188,11 @@ fn listing(names: &[String]) -> String {
 pub fn empty_folder(dir: &Path) -> Result<()> {
     for name in entries(dir)? {
         let p: PathBuf = dir.join(name);
-        let r = if p.is_dir() && !p.is_symlink() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
+        let r = if p.is_dir() && !p.is_symlink() {
+            std::fs::remove_dir_all(&p)
+        } else {
+            std::fs::remove_file(&p)
+        };
         r.map_err(|e| Error::io(&p, e))?;
     }
     Ok(())
@@ -214,8 +231,14 @@ mod tests {
         let e = check_file("--onnx", &fresh, false, &input).unwrap_err().to_string();
         assert!(e.contains("new.onnx") && e.contains("--force"), "{e}");
         assert!(check_file("--onnx", &fresh, true, &input).is_ok());
-        assert!(check_file("--onnx", &d, true, &input).unwrap_err().to_string().contains("is a folder"));
-        assert!(check_file("--onnx", &d.join("no/such.onnx"), true, &input).unwrap_err().to_string().contains("does not exist"));
+        assert!(check_file("--onnx", &d, true, &input)
+            .unwrap_err()
+            .to_string()
+            .contains("is a folder"));
+        assert!(check_file("--onnx", &d.join("no/such.onnx"), true, &input)
+            .unwrap_err()
+            .to_string()
+            .contains("does not exist"));
         let _ = std::fs::remove_dir_all(&d);
     }
 
@@ -223,24 +246,40 @@ mod tests {
     fn a_folder_output_is_replaced_only_when_it_is_this_commands_output() {
         let d = scratch("folder");
         let out = d.join("out");
-        assert_eq!(check_folder("--out", &out, false, &[], "triangulate", MARKER).unwrap(), Folder::Fresh);
+        assert_eq!(
+            check_folder("--out", &out, false, &[], "triangulate", MARKER).unwrap(),
+            Folder::Fresh
+        );
         std::fs::create_dir_all(&out).unwrap();
         std::fs::write(out.join("notes.txt"), b"mine").unwrap();
         for force in [false, true] {
-            let e = check_folder("--out", &out, force, &[], "triangulate", MARKER).unwrap_err().to_string();
+            let e = check_folder("--out", &out, force, &[], "triangulate", MARKER)
+                .unwrap_err()
+                .to_string();
             assert!(e.contains("notes.txt"), "{e}");
         }
         write_marker(&out, "compare").unwrap();
-        assert!(check_folder("--out", &out, true, &[], "triangulate", MARKER).is_err(), "another command's output");
+        assert!(
+            check_folder("--out", &out, true, &[], "triangulate", MARKER).is_err(),
+            "another command's output"
+        );
         write_marker(&out, "triangulate").unwrap();
-        assert!(check_folder("--out", &out, false, &[], "triangulate", MARKER).unwrap_err().to_string().contains("--force"));
-        assert_eq!(check_folder("--out", &out, true, &[], "triangulate", MARKER).unwrap(), Folder::Replace);
+        assert!(check_folder("--out", &out, false, &[], "triangulate", MARKER)
+            .unwrap_err()
+            .to_string()
+            .contains("--force"));
+        assert_eq!(
+            check_folder("--out", &out, true, &[], "triangulate", MARKER).unwrap(),
+            Folder::Replace
+        );
         // never a folder holding an input, nor the input itself
         let data = out.join("data");
         std::fs::create_dir_all(&data).unwrap();
         let input = [Input { flag: "--data", path: &data }];
         for o in [&out, &data] {
-            let e = check_folder("--out", o, true, &input, "triangulate", MARKER).unwrap_err().to_string();
+            let e = check_folder("--out", o, true, &input, "triangulate", MARKER)
+                .unwrap_err()
+                .to_string();
             assert!(e.contains("--data") && e.contains("even with --force"), "{e}");
         }
         let _ = std::fs::remove_dir_all(&d);

@@ -58,7 +58,8 @@ impl Staging {
         }
         let out = self.out.clone();
         let old = sibling(&out, "old");
-        let occupied = out.exists() && std::fs::read_dir(&out).map_err(|e| Error::io(&out, e))?.next().is_some();
+        let occupied = out.exists()
+            && std::fs::read_dir(&out).map_err(|e| Error::io(&out, e))?.next().is_some();
         if occupied && !replace {
             return Err(Error::data(&out, "output", "appeared while this command ran and is not empty; the new output was not put in its place"));
         }

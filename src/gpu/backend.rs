@@ -34,7 +34,12 @@ impl GpuBackend {
         let mlp = GpuMlp::new(ctx, spec, max_rows)?;
         mlp.set_params(&spec.init_params(seed))?;
         mlp.set_bn_state(&spec.init_state())?;
-        Ok(GpuBackend { mlp, losses: None, out_stats: (Vec::new(), Vec::new()), order: CallOrder::default() })
+        Ok(GpuBackend {
+            mlp,
+            losses: None,
+            out_stats: (Vec::new(), Vec::new()),
+            order: CallOrder::default(),
+        })
     }
 
     pub fn context(&self) -> &Arc<Context> {
@@ -51,7 +56,13 @@ impl GpuBackend {
     pub fn step_dispatches(&self) -> Result<Vec<&Dispatch>> {
         self.order.check_last_losses()?;
         let losses = self.losses.as_ref().expect("a training step made the losses");
-        Ok(self.mlp.forward_dispatches().iter().chain(losses.dispatches()).chain(self.mlp.backward_dispatches()).collect())
+        Ok(self
+            .mlp
+            .forward_dispatches()
+            .iter()
+            .chain(losses.dispatches())
+            .chain(self.mlp.backward_dispatches())
+            .collect())
     }
 
     /// Bytes of device memory the network holds, and the losses (0 before the first step).
@@ -61,10 +72,22 @@ impl GpuBackend {
 }
 
 /// The losses in `slot` for `batch`'s number of views, made anew for `mlp` when it changes.
-fn losses_for<'a>(slot: &'a mut Option<LossKernels>, mlp: &GpuMlp, batch: &Batch) -> Result<&'a mut LossKernels> {
+fn losses_for<'a>(
+    slot: &'a mut Option<LossKernels>,
+    mlp: &GpuMlp,
+    batch: &Batch,
+) -> Result<&'a mut LossKernels> {
     let (frames, views) = (mlp.max_rows() / batch.views.max(1), batch.views);
     if slot.as_ref().is_none_or(|l| l.capacity() != (frames, views)) {
-        *slot = Some(LossKernels::new(mlp.ctx(), mlp.kernels(), frames, views, mlp.spec().joints, mlp.output_buffer(), mlp.dout_buffer())?);
+        *slot = Some(LossKernels::new(
+            mlp.ctx(),
+            mlp.kernels(),
+            frames,
+            views,
+            mlp.spec().joints,
+            mlp.output_buffer(),
+            mlp.dout_buffer(),
+        )?);
     }
     Ok(slot.as_mut().expect("made above"))
 }
@@ -111,7 +134,14 @@ impl Backend for GpuBackend {
         Ok(())
     }
 
-    fn train_step(&mut self, batch: &Batch, loss: &LossConfig, hp: &AdamHyper, seed: u32, step: u32) -> Result<()> {
+    fn train_step(
+        &mut self,
+        batch: &Batch,
+        loss: &LossConfig,
+        hp: &AdamHyper,
+        seed: u32,
+        step: u32,
+    ) -> Result<()> {
         self.order.check_train_step()?;
         let losses = losses_for(&mut self.losses, &self.mlp, batch)?;
         losses.write_batch(self.mlp.ctx(), batch, &self.out_stats.0, &self.out_stats.1, loss)?;
@@ -143,7 +173,13 @@ impl Backend for GpuBackend {
 }
 
 impl StepParts for GpuBackend {
-    fn forward_masked(&mut self, input: &[f32], rows: usize, mode: Mode, row_mask: Option<&[f32]>) -> Result<()> {
+    fn forward_masked(
+        &mut self,
+        input: &[f32],
+        rows: usize,
+        mode: Mode,
+        row_mask: Option<&[f32]>,
+    ) -> Result<()> {
         self.mlp.prepare_forward(input, rows, mode, row_mask)?;
         self.order.ran_forward(mode);
         let mlp = &self.mlp;

@@ -9,7 +9,9 @@ pub fn storage(ctx: &Context, label: &str, len: usize) -> wgpu::Buffer {
     ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),
         size: (len.max(4) * 4) as u64,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+        usage: wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC
+            | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     })
 }
@@ -72,7 +74,9 @@ pub fn read_at(ctx: &Context, buf: &wgpu::Buffer, offset: usize, len: usize) -> 
     });
     let during = format!("reading back {len} floats");
     ctx.scoped(&during, || {
-        let mut enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+        let mut enc = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
         enc.copy_buffer_to_buffer(buf, (offset * 4) as u64, &staging, 0, bytes);
         ctx.queue.submit([enc.finish()]);
     })?;
@@ -85,7 +89,9 @@ pub fn read_at(ctx: &Context, buf: &wgpu::Buffer, offset: usize, len: usize) -> 
     rx.recv()
         .map_err(|_| Error::Gpu { during: during.clone(), msg: "map callback never ran".into() })?
         .map_err(|e| Error::Gpu { during: during.clone(), msg: e.to_string() })?;
-    let view = slice.get_mapped_range().map_err(|e| Error::Gpu { during: during.clone(), msg: e.to_string() })?;
+    let view = slice
+        .get_mapped_range()
+        .map_err(|e| Error::Gpu { during: during.clone(), msg: e.to_string() })?;
     let out = bytemuck::cast_slice::<u8, f32>(&view).to_vec();
     drop(view);
     staging.unmap();

@@ -32,13 +32,26 @@ pub struct Context {
 /// Checks that an adapter offers what mvlift's kernels need; the error names the limit.
 pub fn check_limits(adapter: &str, have: &wgpu::Limits) -> Result<()> {
     let need = [
-        ("max_storage_buffers_per_shader_stage", have.max_storage_buffers_per_shader_stage, NEEDED_STORAGE_BUFFERS),
-        ("max_compute_invocations_per_workgroup", have.max_compute_invocations_per_workgroup, NEEDED_INVOCATIONS),
+        (
+            "max_storage_buffers_per_shader_stage",
+            have.max_storage_buffers_per_shader_stage,
+            NEEDED_STORAGE_BUFFERS,
+        ),
+        (
+            "max_compute_invocations_per_workgroup",
+            have.max_compute_invocations_per_workgroup,
+            NEEDED_INVOCATIONS,
+        ),
         ("max_compute_workgroup_size_x", have.max_compute_workgroup_size_x, NEEDED_INVOCATIONS),
     ];
     for (limit, have_v, need_v) in need {
         if have_v < need_v {
-            return Err(Error::Limit { adapter: adapter.into(), limit: limit.into(), have: have_v as u64, need: need_v as u64 });
+            return Err(Error::Limit {
+                adapter: adapter.into(),
+                limit: limit.into(),
+                have: have_v as u64,
+                need: need_v as u64,
+            });
         }
     }
     Ok(())
@@ -61,7 +74,8 @@ impl Context {
     pub fn new(filter: Option<&str>) -> Result<Context> {
         let env_filter = std::env::var("MVLIFT_ADAPTER").ok().filter(|s| !s.is_empty());
         let filter = filter.map(str::to_string).or(env_filter);
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
         if adapters.is_empty() {
             return Err(Error::NoAdapter(
@@ -78,7 +92,10 @@ impl Context {
                     .into_iter()
                     .find(|a| a.get_info().name.to_lowercase().contains(&f_low))
                     .ok_or_else(|| {
-                        Error::NoAdapter(format!("no adapter name contains `{f}`; available: {}", names.join(", ")))
+                        Error::NoAdapter(format!(
+                            "no adapter name contains `{f}`; available: {}",
+                            names.join(", ")
+                        ))
                     })?
             }
             None => adapters
@@ -103,7 +120,8 @@ impl Context {
             ..wgpu::Limits::default()
         };
         // Timestamps for the benchmark.
-        let wanted = wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS;
+        let wanted =
+            wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS;
         let features = adapter.features() & wanted;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("mvlift"),
@@ -113,13 +131,23 @@ impl Context {
             memory_hints: wgpu::MemoryHints::Performance,
             trace: wgpu::Trace::Off,
         }))
-        .map_err(|e| Error::NoAdapter(format!("adapter `{}`: device request failed: {e}", info.name)))?;
+        .map_err(|e| {
+            Error::NoAdapter(format!("adapter `{}`: device request failed: {e}", info.name))
+        })?;
         let uncaptured = Arc::new(Mutex::new(Vec::new()));
         let sink = uncaptured.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
             sink.lock().unwrap_or_else(|p| p.into_inner()).push(e.to_string());
         }));
-        Ok(Context { device, queue, adapter, info, limits, uncaptured, modules: Mutex::new(HashMap::new()) })
+        Ok(Context {
+            device,
+            queue,
+            adapter,
+            info,
+            limits,
+            uncaptured,
+            modules: Mutex::new(HashMap::new()),
+        })
     }
 
     /// The compiled module of `shader`, compiled on first use.
@@ -141,12 +169,13 @@ impl Context {
     /// (`scripts/plant-shader-bugs.py`) runs the built tests on a changed shader this way, through
     /// `tests/common`, instead of rebuilding them for every change.
     pub fn replace_shader_source(&self, shader: Shader, source: &str) -> Result<()> {
-        let module = self.scoped(&format!("compiling a replacement {}", shader.file_name()), || {
-            self.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(shader.file_name()),
-                source: wgpu::ShaderSource::Wgsl(source.into()),
-            })
-        })?;
+        let module =
+            self.scoped(&format!("compiling a replacement {}", shader.file_name()), || {
+                self.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(shader.file_name()),
+                    source: wgpu::ShaderSource::Wgsl(source.into()),
+                })
+            })?;
         self.modules.lock().unwrap_or_else(|p| p.into_inner()).insert(shader, module);
         Ok(())
     }
@@ -160,7 +189,10 @@ impl Context {
     /// One line naming the adapter: name, backend, type, driver.
     pub fn describe(&self) -> String {
         let i = &self.info;
-        format!("{} ({:?}, {:?}, driver {} {})", i.name, i.backend, i.device_type, i.driver, i.driver_info)
+        format!(
+            "{} ({:?}, {:?}, driver {} {})",
+            i.name, i.backend, i.device_type, i.driver, i.driver_info
+        )
     }
 
     /// Runs `f` inside validation and out-of-memory error scopes and returns the first error

@@ -45,17 +45,21 @@ impl Kernel {
                 label: Some(&name),
                 entries: &entries,
             });
-            let pipeline_layout = ctx.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some(&name),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
+            let pipeline_layout =
+                ctx.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some(&name),
+                    bind_group_layouts: &[Some(&layout)],
+                    immediate_size: 0,
+                });
             let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(&name),
                 layout: Some(&pipeline_layout),
                 module: &module,
                 entry_point: Some(entry),
-                compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants,
+                    ..Default::default()
+                },
                 cache: None,
             });
             Kernel { name: name.clone(), pipeline, layout, slots: slots.to_vec() }
@@ -65,20 +69,44 @@ impl Kernel {
     /// A bind group over the buffers `resources`, one per binding in the order the kernel was
     /// built with. Panics on a count mismatch: that is a programming error, not a data error.
     pub fn bind(&self, ctx: &Context, resources: &[wgpu::BufferBinding<'_>]) -> wgpu::BindGroup {
-        let resources: Vec<wgpu::BindingResource> = resources.iter().map(|r| wgpu::BindingResource::Buffer(r.clone())).collect();
+        let resources: Vec<wgpu::BindingResource> =
+            resources.iter().map(|r| wgpu::BindingResource::Buffer(r.clone())).collect();
         self.bind_resources(ctx, &resources)
     }
 
     /// A bind group over binding resources, one per binding in kernel order.
-    pub fn bind_resources(&self, ctx: &Context, resources: &[wgpu::BindingResource<'_>]) -> wgpu::BindGroup {
-        assert_eq!(resources.len(), self.slots.len(), "kernel {} takes {} bindings", self.name, self.slots.len());
-        let entries: Vec<wgpu::BindGroupEntry> =
-            self.slots.iter().zip(resources).map(|(&(binding, _), r)| wgpu::BindGroupEntry { binding, resource: r.clone() }).collect();
-        ctx.device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(&self.name), layout: &self.layout, entries: &entries })
+    pub fn bind_resources(
+        &self,
+        ctx: &Context,
+        resources: &[wgpu::BindingResource<'_>],
+    ) -> wgpu::BindGroup {
+        assert_eq!(
+            resources.len(),
+            self.slots.len(),
+            "kernel {} takes {} bindings",
+            self.name,
+            self.slots.len()
+        );
+        let entries: Vec<wgpu::BindGroupEntry> = self
+            .slots
+            .iter()
+            .zip(resources)
+            .map(|(&(binding, _), r)| wgpu::BindGroupEntry { binding, resource: r.clone() })
+            .collect();
+        ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(&self.name),
+            layout: &self.layout,
+            entries: &entries,
+        })
     }
 
     /// Records one dispatch of this kernel into a compute pass.
-    pub fn dispatch(&self, pass: &mut wgpu::ComputePass<'_>, bind_group: &wgpu::BindGroup, groups: [u32; 3]) {
+    pub fn dispatch(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        bind_group: &wgpu::BindGroup,
+        groups: [u32; 3],
+    ) {
         if groups.contains(&0) {
             return;
         }
@@ -89,7 +117,8 @@ impl Kernel {
 }
 
 fn binding_type(kind: Binding) -> wgpu::BindingType {
-    let buffer = |ty| wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None };
+    let buffer =
+        |ty| wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None };
     match kind {
         Binding::Uniform => buffer(wgpu::BufferBindingType::Uniform),
         Binding::Read => buffer(wgpu::BufferBindingType::Storage { read_only: true }),

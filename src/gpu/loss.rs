@@ -14,7 +14,9 @@ use crate::gpu::context::Context;
 use crate::gpu::kernels::loss::{self, LossForwardBackward, LossParams, Packing, ReduceTerms};
 use crate::gpu::kernels::{Bind, Dispatch, Kernels};
 use crate::loss_config::{check_loss_inputs, LossConfig, LossTerms, Projection, Supervision};
-use crate::loss_counts::{consistency_count, inv_count, reprojection_count, strong_count, term_gradients};
+use crate::loss_counts::{
+    consistency_count, inv_count, reprojection_count, strong_count, term_gradients,
+};
 
 /// The losses' buffers and dispatches for batches of up to `max_frames x max_views`; only the
 /// leading part that the current batch needs is used.
@@ -41,7 +43,15 @@ impl LossKernels {
     /// The buffers for batches of up to `max_frames x max_views` of `joints` joints and the
     /// dispatches of `kernels` that read the network output `x_n` and write its gradient `dx_n`
     /// (both (S, 3J) floats for the largest batch). Errors name the size that is unusable.
-    pub fn new(ctx: &Context, kernels: &Kernels, max_frames: usize, max_views: usize, joints: usize, x_n: &wgpu::Buffer, dx_n: &wgpu::Buffer) -> Result<Self> {
+    pub fn new(
+        ctx: &Context,
+        kernels: &Kernels,
+        max_frames: usize,
+        max_views: usize,
+        joints: usize,
+        x_n: &wgpu::Buffer,
+        dx_n: &wgpu::Buffer,
+    ) -> Result<Self> {
         if max_frames == 0 || max_views == 0 || joints == 0 {
             return Err(Error::size(
                 "loss kernels",
@@ -60,13 +70,18 @@ impl LossKernels {
         let need = (max_frames * max_views * joints * 3 * 4) as u64;
         for (name, buf) in [("x_n", x_n), ("dx_n", dx_n)] {
             if buf.size() < need {
-                return Err(Error::shape(format!("loss input buffer `{name}` (bytes)"), &[need as usize], &[buf.size() as usize]));
+                return Err(Error::shape(
+                    format!("loss input buffer `{name}` (bytes)"),
+                    &[need as usize],
+                    &[buf.size() as usize],
+                ));
             }
         }
         let pairs = max_frames * max_views * joints;
         let st = |label: &str, n: usize| buffers::storage(ctx, label, n);
         let params_buf = buffers::uniform(ctx, "loss params", &LossParams::zeroed());
-        let (out_stats, view_mask) = (st("loss out_stats", 6 * joints), st("loss view_mask", max_frames * max_views));
+        let (out_stats, view_mask) =
+            (st("loss out_stats", 6 * joints), st("loss view_mask", max_frames * max_views));
         let (rig, targets) = (st("loss rig", pack.rig_len), st("loss targets", pack.targets_len));
         let (partial, terms) = (st("loss partial", 3 * pairs), st("loss terms", 4));
         let fb = LossForwardBackward {
@@ -79,9 +94,16 @@ impl LossKernels {
             dx_n: Bind::whole(dx_n),
             partial: Bind::whole(&partial),
         };
-        let reduce = ReduceTerms { params: Bind::whole(&params_buf), partial_in: Bind::whole(&partial), terms: Bind::whole(&terms) };
+        let reduce = ReduceTerms {
+            params: Bind::whole(&params_buf),
+            partial_in: Bind::whole(&partial),
+            terms: Bind::whole(&terms),
+        };
         let dispatches = ctx.scoped("binding the loss kernels", || {
-            [loss::loss_forward_backward(kernels, ctx, fb, max_frames, joints), loss::reduce_terms(kernels, ctx, reduce)]
+            [
+                loss::loss_forward_backward(kernels, ctx, fb, max_frames, joints),
+                loss::reduce_terms(kernels, ctx, reduce),
+            ]
         })?;
         Ok(LossKernels {
             max_frames,
@@ -106,20 +128,37 @@ impl LossKernels {
 
     /// Queues the writes of a batch, the normalisation statistics and the loss settings; submits
     /// nothing. Checks every size first (the same checks as the CPU twin, plus the capacity).
-    pub fn write_batch(&mut self, ctx: &Context, batch: &Batch, mu: &[f32], sigma: &[f32], cfg: &LossConfig) -> Result<()> {
+    pub fn write_batch(
+        &mut self,
+        ctx: &Context,
+        batch: &Batch,
+        mu: &[f32],
+        sigma: &[f32],
+        cfg: &LossConfig,
+    ) -> Result<()> {
         check_loss_inputs(cfg, batch, batch.samples() * 3 * batch.joints, mu, sigma)?;
-        if batch.frames > self.max_frames || batch.views > self.max_views || batch.joints != self.joints {
+        if batch.frames > self.max_frames
+            || batch.views > self.max_views
+            || batch.joints != self.joints
+        {
             return Err(Error::size(
                 "loss batch",
                 format!(
                     "F={} V={} J={} does not fit loss kernels built for F<={} V<={} J={}",
-                    batch.frames, batch.views, batch.joints, self.max_frames, self.max_views, self.joints
+                    batch.frames,
+                    batch.views,
+                    batch.joints,
+                    self.max_frames,
+                    self.max_views,
+                    self.joints
                 ),
             ));
         }
         let pack = Packing::new(batch.frames, batch.views, batch.joints);
         let pairs = batch.samples() * batch.joints;
-        let at = |buf: &wgpu::Buffer, offset: usize, data: &[f32]| buffers::upload_at(ctx, buf, offset, data);
+        let at = |buf: &wgpu::Buffer, offset: usize, data: &[f32]| {
+            buffers::upload_at(ctx, buf, offset, data)
+        };
         at(&self.out_stats, 0, mu);
         at(&self.out_stats, pack.sigma, sigma);
         at(&self.view_mask, 0, &batch.view_mask);
@@ -142,7 +181,11 @@ impl LossKernels {
         let inv = |n: f64| inv_count(n) as f32;
         let inv_n_m = inv(consistency_count(&batch.view_mask, j));
         let inv_n_r = inv(reprojection_count(&batch.view_mask, &batch.vis, j));
-        let inv_n_s = if batch.target_w.is_empty() { 0.0 } else { inv(strong_count(&batch.view_mask, &batch.target_w, j)) };
+        let inv_n_s = if batch.target_w.is_empty() {
+            0.0
+        } else {
+            inv(strong_count(&batch.view_mask, &batch.target_w, j))
+        };
         let (dl_m, dl_r, dl_s) = term_gradients(cfg.supervision, cfg.lambda);
         let offset = |v: usize| v as u32;
         self.params = LossParams {
@@ -184,7 +227,10 @@ impl LossKernels {
     /// (`dL/dX_N` into the output gradient, every element written) and the reduction of the terms.
     pub fn record(&self, kernels: &Kernels, pass: &mut wgpu::ComputePass<'_>) -> Result<()> {
         if self.params.frames == 0 {
-            return Err(Error::call_order("recording the losses", "write_batch first: there is no batch to take the loss of"));
+            return Err(Error::call_order(
+                "recording the losses",
+                "write_batch first: there is no batch to take the loss of",
+            ));
         }
         kernels.record(pass, &self.dispatches);
         Ok(())
@@ -203,6 +249,17 @@ impl LossKernels {
 
     /// Bytes of device memory the losses hold (the caller's x_n and dx_n not counted).
     pub fn bytes(&self) -> u64 {
-        [&self.params_buf, &self.out_stats, &self.view_mask, &self.rig, &self.targets, &self.partial, &self.terms].iter().map(|b| b.size()).sum()
+        [
+            &self.params_buf,
+            &self.out_stats,
+            &self.view_mask,
+            &self.rig,
+            &self.targets,
+            &self.partial,
+            &self.terms,
+        ]
+        .iter()
+        .map(|b| b.size())
+        .sum()
     }
 }

@@ -14,7 +14,8 @@ pub enum Shader {
 
 impl Shader {
     /// Every shader; the validation test walks this list and checks it covers `shaders/`.
-    pub const ALL: &'static [Shader] = &[Shader::Linear, Shader::BatchNorm, Shader::Residual, Shader::Adam, Shader::Loss];
+    pub const ALL: &'static [Shader] =
+        &[Shader::Linear, Shader::BatchNorm, Shader::Residual, Shader::Adam, Shader::Loss];
 
     /// The shader's file in `shaders/`.
     pub fn file_name(self) -> &'static str {
@@ -43,8 +44,11 @@ pub fn validate(shader: Shader) -> Result<naga::Module> {
     let name = shader.file_name();
     let module = naga::front::wgsl::parse_str(shader.source())
         .map_err(|e| Error::Shader { name: name.into(), msg: e.emit_to_string(shader.source()) })?;
-    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default())
-        .validate(&module)
-        .map_err(|e| Error::Shader { name: name.into(), msg: e.emit_to_string(shader.source()) })?;
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    )
+    .validate(&module)
+    .map_err(|e| Error::Shader { name: name.into(), msg: e.emit_to_string(shader.source()) })?;
     Ok(module)
 }

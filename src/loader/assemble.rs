@@ -35,7 +35,10 @@ pub fn assemble_sequence(
         .map(|&n| {
             let files: Vec<Option<&PathBuf>> = per_camera.iter().map(|m| m.get(&n)).collect();
             let truth_files = truth.as_ref().map(|(body_dir, hand_dir)| {
-                (body_dir.join(format!("body3DScene_{n:08}.json")), hand_dir.join(format!("handRecon3D_hd{n:08}.json")))
+                (
+                    body_dir.join(format!("body3DScene_{n:08}.json")),
+                    hand_dir.join(format!("handRecon3D_hd{n:08}.json")),
+                )
             });
             load_frame(n, &cameras, &files, truth_files.as_ref(), rule, opts)
         })
@@ -47,7 +50,11 @@ pub fn assemble_sequence(
     let mut first_set: Option<(KeypointSet, usize, u32)> = None;
     for (n, outcome) in frame_numbers.iter().zip(results) {
         match outcome {
-            Err(e) if opts.skip_bad_frames => report.skipped.push(Skipped { sequence: name.clone(), frame: *n, reason: e.to_string() }),
+            Err(e) if opts.skip_bad_frames => report.skipped.push(Skipped {
+                sequence: name.clone(),
+                frame: *n,
+                reason: e.to_string(),
+            }),
             Err(e) => return Err(e),
             Ok(f) => {
                 for (c, set) in f.sets.iter().enumerate().filter_map(|(c, s)| s.map(|s| (c, s))) {
@@ -123,7 +130,14 @@ struct FrameResult {
 
 type FrameOutcome = Result<FrameResult>;
 
-fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Option<&(PathBuf, PathBuf)>, rule: SetRule, opts: &LoadOptions) -> FrameOutcome {
+fn load_frame(
+    n: u32,
+    cameras: &[Camera],
+    files: &[Option<&PathBuf>],
+    truth: Option<&(PathBuf, PathBuf)>,
+    rule: SetRule,
+    opts: &LoadOptions,
+) -> FrameOutcome {
     let mut people: Vec<Vec<PersonKeypoints>> = Vec::with_capacity(cameras.len());
     let mut dropped = vec![DroppedKeypoints::default(); cameras.len()];
     let mut sets = vec![None; cameras.len()];
@@ -131,7 +145,14 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
         people.push(match file {
             Some(p) => {
                 let text = std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?;
-                let (people, d, s) = openpose::parse_keypoints_with(&text, p, opts.skeleton, cam, rule, opts.extras())?;
+                let (people, d, s) = openpose::parse_keypoints_with(
+                    &text,
+                    p,
+                    opts.skeleton,
+                    cam,
+                    rule,
+                    opts.extras(),
+                )?;
                 (*drop, *set) = (d, s);
                 people
             }
@@ -140,7 +161,8 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
     }
     let multi_person = people.iter().any(|p| p.len() > 1);
     let cams: Vec<&Camera> = cameras.iter().collect();
-    let (mut found, rejected, merged) = frame_people(n, &cams, &people, opts.min_views, &opts.subject);
+    let (mut found, rejected, merged) =
+        frame_people(n, &cams, &people, opts.min_views, &opts.subject);
     if let (Some((body_file, hand_file)), false) = (truth, found.is_empty()) {
         attach_truth(&mut found, body_file, hand_file, opts)?;
     }
@@ -150,16 +172,27 @@ fn load_frame(n: u32, cameras: &[Camera], files: &[Option<&PathBuf>], truth: Opt
 /// Each person's 3D truth: the body of `body_file` matched to it ([`match_truth`]), with its
 /// hands from `hand_file` (matched by `id`) for a skeleton with hands; as long as the loaded
 /// poses (the extra markers' slots missing).
-fn attach_truth(found: &mut [Found], body_file: &Path, hand_file: &Path, opts: &LoadOptions) -> Result<()> {
+fn attach_truth(
+    found: &mut [Found],
+    body_file: &Path,
+    hand_file: &Path,
+    opts: &LoadOptions,
+) -> Result<()> {
     if !body_file.is_file() {
         found.iter_mut().for_each(|f| f.truth_file = TruthFile::Missing);
         return Ok(());
     }
     let bodies = read_bodies(body_file)?;
-    let hands = if opts.skeleton.has_hands() && hand_file.is_file() { read_hands(hand_file)? } else { Vec::new() };
-    let matched = match_truth(&bodies, &found.iter().map(|f| f.body.as_slice()).collect::<Vec<_>>());
+    let hands = if opts.skeleton.has_hands() && hand_file.is_file() {
+        read_hands(hand_file)?
+    } else {
+        Vec::new()
+    };
+    let matched =
+        match_truth(&bodies, &found.iter().map(|f| f.body.as_slice()).collect::<Vec<_>>());
     for (f, m) in found.iter_mut().zip(matched) {
-        f.truth_file = if bodies.is_empty() { TruthFile::Missing } else { TruthFile::Bodies(bodies.len()) };
+        f.truth_file =
+            if bodies.is_empty() { TruthFile::Missing } else { TruthFile::Bodies(bodies.len()) };
         let Some(b) = m.map(|m| &bodies[m]) else { continue };
         let mut pose = Pose3d::missing(opts.pose_len());
         pose.joints[..BODY_JOINTS].copy_from_slice(&b.pose.joints);

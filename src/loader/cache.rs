@@ -22,15 +22,15 @@ use glam::{Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
 use crate::camera::{Camera, Lens};
-use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
-use crate::loader::{load_dataset, source_paths};
-use crate::data::formats::DataFormat;
-use crate::loader::{LoadOptions, LoadReport};
 use crate::checkpoint::write_atomically;
 use crate::data::batching::split::fnv1a;
+use crate::data::formats::DataFormat;
+use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
 use crate::error::{Error, Result};
 use crate::files::checksum::{sha256, DIGEST_BYTES};
 use crate::files::lock::lock_waiting;
+use crate::loader::{load_dataset, source_paths};
+use crate::loader::{LoadOptions, LoadReport};
 use crate::skeleton::SkeletonKind;
 use crate::triangulate::{triangulate_dataset, TriangulateOptions};
 
@@ -57,7 +57,10 @@ impl CacheStatus {
     /// The line that tells the user what happened to a damaged cache, if one was.
     pub fn damage_note(&self) -> Option<String> {
         match self {
-            CacheStatus::Rebuilt { path, why } => Some(format!("the dataset cache {} was damaged ({why}): rebuilt from the source files", path.display())),
+            CacheStatus::Rebuilt { path, why } => Some(format!(
+                "the dataset cache {} was damaged ({why}): rebuilt from the source files",
+                path.display()
+            )),
             _ => None,
         }
     }
@@ -76,7 +79,12 @@ enum Found {
 
 /// Loads the dataset under `root` (see [`load_dataset`]), triangulated with `tri` when given,
 /// through the cache in `cache_dir`.
-pub fn load_cached(root: &Path, opts: &LoadOptions, tri: Option<&TriangulateOptions>, cache_dir: &Path) -> Result<(Dataset, LoadReport, CacheStatus)> {
+pub fn load_cached(
+    root: &Path,
+    opts: &LoadOptions,
+    tri: Option<&TriangulateOptions>,
+    cache_dir: &Path,
+) -> Result<(Dataset, LoadReport, CacheStatus)> {
     let settings = format!(
         "{}|{}|{}",
         serde_json::to_string(opts).unwrap_or_default(),
@@ -89,7 +97,9 @@ pub fn load_cached(root: &Path, opts: &LoadOptions, tri: Option<&TriangulateOpti
     let key = source_key(root, opts.format)? ^ fnv1a(settings.as_bytes()).rotate_left(17);
     std::fs::create_dir_all(cache_dir).map_err(|e| Error::io(cache_dir, e))?;
     // held from the read to the write: a second process asking for this cache waits, then hits
-    let _lock = lock_waiting(&path.with_extension("lock"), |who| eprintln!("waiting for {who}, which is writing the dataset cache {}", path.display()))?;
+    let _lock = lock_waiting(&path.with_extension("lock"), |who| {
+        eprintln!("waiting for {who}, which is writing the dataset cache {}", path.display())
+    })?;
     let damage = match read(&path, key) {
         Found::Good(found) => {
             let (data, report) = *found;
@@ -146,7 +156,11 @@ fn walk(dir: &Path, out: &mut Vec<(PathBuf, u64, u128)>) -> Result<()> {
 
 /// A file's path, size and modification time (ns since the epoch; 0 where unknown).
 fn stamp(path: &Path, meta: &std::fs::Metadata) -> (PathBuf, u64, u128) {
-    let mtime = meta.modified().ok().and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok()).map_or(0, |d| d.as_nanos());
+    let mtime = meta
+        .modified()
+        .ok()
+        .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+        .map_or(0, |d| d.as_nanos());
     (path.to_path_buf(), meta.len(), mtime)
 }
 
@@ -231,12 +245,19 @@ fn read(path: &Path, key: u64) -> Found {
                 return Found::Stale;
             }
         }
-        (Some(m), ..) if m != MAGIC => return Found::Damaged("not a dataset cache: wrong magic bytes".into()),
+        (Some(m), ..) if m != MAGIC => {
+            return Found::Damaged("not a dataset cache: wrong magic bytes".into())
+        }
         _ => return Found::Damaged(format!("truncated to {} bytes", bytes.len())),
     }
-    let Some(body_len) = bytes.len().checked_sub(DIGEST_BYTES) else { return Found::Damaged(format!("truncated to {} bytes", bytes.len())) };
+    let Some(body_len) = bytes.len().checked_sub(DIGEST_BYTES) else {
+        return Found::Damaged(format!("truncated to {} bytes", bytes.len()));
+    };
     if sha256(&bytes[..body_len])[..] != bytes[body_len..] {
-        return Found::Damaged(format!("its SHA-256 does not match its content ({} bytes): flipped bytes or truncation", bytes.len()));
+        return Found::Damaged(format!(
+            "its SHA-256 does not match its content ({} bytes): flipped bytes or truncation",
+            bytes.len()
+        ));
     }
     match decode(&bytes[..body_len], r.at) {
         Some(found) => Found::Good(Box::new(found)),
@@ -266,7 +287,14 @@ fn decode(bytes: &[u8], at: usize) -> Option<(Dataset, LoadReport)> {
             let d = r.f32s(5)?;
             let res = [r.u32()?, r.u32()?];
             let rows = |m: &[f32]| [[m[0], m[1], m[2]], [m[3], m[4], m[5]], [m[6], m[7], m[8]]];
-            let cam = Camera::from_rows(cname, rows(&k), rows(&rr), [t[0], t[1], t[2]], [d[0], d[1], d[2], d[3], d[4]], res);
+            let cam = Camera::from_rows(
+                cname,
+                rows(&k),
+                rows(&rr),
+                [t[0], t[1], t[2]],
+                [d[0], d[1], d[2], d[3], d[4]],
+                res,
+            );
             cameras.push(match r.take(1)?[0] {
                 0 => cam,
                 1 => cam.with_fisheye(),
@@ -287,14 +315,19 @@ fn decode(bytes: &[u8], at: usize) -> Option<(Dataset, LoadReport)> {
             let mut views = Vec::with_capacity(n_views.min(1024));
             for _ in 0..n_views {
                 let camera = r.u32()? as usize;
-                let joints = r.f32s(2 * j)?.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])).collect();
+                let joints =
+                    r.f32s(2 * j)?.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])).collect();
                 let vis = r.f32s(j)?;
                 views.push(View { camera, joints, vis });
             }
             let mut poses = [None, None];
             for p in &mut poses {
                 if r.take(1)?[0] == 1 {
-                    let joints = r.f32s(3 * j)?.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
+                    let joints = r
+                        .f32s(3 * j)?
+                        .chunks_exact(3)
+                        .map(|c| Vec3::new(c[0], c[1], c[2]))
+                        .collect();
                     *p = Some(Pose3d { joints, weight: r.f32s(j)? });
                 }
             }

@@ -99,7 +99,11 @@ pub fn load_dataset(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadRep
     match detect(root, opts.format)? {
         RootLayout::Panoptic => {
             let (data, mut report) = panoptic::load_dataset(root, opts)?;
-            report.layout = format!("Panoptic {} ({} sequence folders with calibration_<seq>.json)", root.display(), data.sequences.len());
+            report.layout = format!(
+                "Panoptic {} ({} sequence folders with calibration_<seq>.json)",
+                root.display(),
+                data.sequences.len()
+            );
             Ok((data, report))
         }
         RootLayout::Pose2sim => pose2sim::load_project(root, opts),
@@ -123,7 +127,10 @@ mod tests {
     #[test]
     fn camera_selection_parses() {
         assert_eq!("hd".parse::<CameraSelection>().unwrap(), CameraSelection::default());
-        assert_eq!("00_01, 00_02".parse::<CameraSelection>().unwrap(), CameraSelection::Names(vec!["00_01".into(), "00_02".into()]));
+        assert_eq!(
+            "00_01, 00_02".parse::<CameraSelection>().unwrap(),
+            CameraSelection::Names(vec!["00_01".into(), "00_02".into()])
+        );
         let toml_hd: LoadOptions = serde_json::from_str(r#"{"cameras": "hd"}"#).unwrap();
         assert_eq!(toml_hd.cameras, CameraSelection::default());
         let named: LoadOptions = serde_json::from_str(r#"{"cameras": ["00_03"]}"#).unwrap();

@@ -22,7 +22,8 @@ use crate::loader::{assemble_sequence, LoadOptions, LoadReport};
 /// order. If `root` is itself a sequence folder, loads just it.
 pub fn load_dataset(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadReport)> {
     let dirs = sequence_dirs(root)?;
-    let mut data = Dataset { skeleton: opts.skeleton, markers: opts.markers, sequences: Vec::new() };
+    let mut data =
+        Dataset { skeleton: opts.skeleton, markers: opts.markers, sequences: Vec::new() };
     let mut report = LoadReport::default();
     for dir in dirs {
         let (seq, rep) = load_sequence(&dir, opts)?;
@@ -57,5 +58,12 @@ pub fn load_sequence(dir: &Path, opts: &LoadOptions) -> Result<(Sequence, LoadRe
     }
     let body_dir = dir.join("hdPose3d_stage1_coco19");
     let truth = (opts.truth && body_dir.is_dir()).then(|| (body_dir, dir.join("hdHand3d")));
-    assemble_sequence(name, cameras, &per_camera, truth, SetRule::new(opts.keypoints, Some(KeypointSet::Body25)), opts)
+    assemble_sequence(
+        name,
+        cameras,
+        &per_camera,
+        truth,
+        SetRule::new(opts.keypoints, Some(KeypointSet::Body25)),
+        opts,
+    )
 }

@@ -6,12 +6,12 @@
 
 use glam::Vec3;
 
+use crate::associate::hypothesis::SubjectOptions;
 use crate::associate::{assign_min, associate, subject_track, People, TrackOptions, Tracker};
 use crate::camera::Camera;
-use crate::data::frame::{MultiViewFrame, View};
 use crate::data::formats::openpose::PersonKeypoints;
 use crate::data::formats::panoptic::truth3d::Body3d;
-use crate::associate::hypothesis::SubjectOptions;
+use crate::data::frame::{MultiViewFrame, View};
 use crate::skeleton::BODY_JOINTS;
 
 /// A 3D truth body farther than this (median joint distance, mm) from a person is someone
@@ -43,7 +43,13 @@ pub enum TruthFile {
 
 /// The people of frame `n` seen by at least `min_views` cameras, and the detections that went
 /// to no one and the joints merged from fragments.
-pub fn frame_people(n: u32, cameras: &[&Camera], people: &[Vec<PersonKeypoints>], min_views: usize, opts: &SubjectOptions) -> (Vec<Found>, usize, usize) {
+pub fn frame_people(
+    n: u32,
+    cameras: &[&Camera],
+    people: &[Vec<PersonKeypoints>],
+    min_views: usize,
+    opts: &SubjectOptions,
+) -> (Vec<Found>, usize, usize) {
     let a = associate(cameras, people, opts);
     let found = a
         .people
@@ -51,8 +57,18 @@ pub fn frame_people(n: u32, cameras: &[&Camera], people: &[Vec<PersonKeypoints>]
         .zip(a.views)
         .filter(|(_, views)| views.len() >= min_views.max(2))
         .map(|(p, views)| {
-            let views = views.into_iter().map(|(c, d)| View { camera: c, joints: d.joints, vis: d.vis }).collect();
-            let frame = MultiViewFrame { frame: n, person: 0, views, truth: None, truth_id: None, triangulated: None };
+            let views = views
+                .into_iter()
+                .map(|(c, d)| View { camera: c, joints: d.joints, vis: d.vis })
+                .collect();
+            let frame = MultiViewFrame {
+                frame: n,
+                person: 0,
+                views,
+                truth: None,
+                truth_id: None,
+                triangulated: None,
+            };
             Found { frame, body: p.body, chosen: p.chosen, truth_file: TruthFile::NotRead }
         })
         .collect();
@@ -61,8 +77,10 @@ pub fn frame_people(n: u32, cameras: &[&Camera], people: &[Vec<PersonKeypoints>]
 
 /// Median distance over the body joints both have, mm.
 fn median_distance(body: &Body3d, person: &[Option<Vec3>]) -> Option<f32> {
-    let mut d: Vec<f32> =
-        (0..BODY_JOINTS).filter(|&j| body.pose.has(j)).filter_map(|j| person[j].map(|s| (s - body.pose.joints[j]).length())).collect();
+    let mut d: Vec<f32> = (0..BODY_JOINTS)
+        .filter(|&j| body.pose.has(j))
+        .filter_map(|j| person[j].map(|s| (s - body.pose.joints[j]).length()))
+        .collect();
     if d.is_empty() {
         return None;
     }
@@ -73,7 +91,8 @@ fn median_distance(body: &Body3d, person: &[Option<Vec3>]) -> Option<f32> {
 /// Which truth body each person is: one to one, at the least total median joint distance, no
 /// pair farther than [`TRUTH_MATCH_MM`] (Kuhn-Munkres). Returns per person the body's index.
 pub fn match_truth(bodies: &[Body3d], people: &[&[Option<Vec3>]]) -> Vec<Option<usize>> {
-    let cost: Vec<Vec<Option<f32>>> = people.iter().map(|p| bodies.iter().map(|b| median_distance(b, p)).collect()).collect();
+    let cost: Vec<Vec<Option<f32>>> =
+        people.iter().map(|p| bodies.iter().map(|b| median_distance(b, p)).collect()).collect();
     assign_min(&cost, bodies.len(), TRUTH_MATCH_MM)
 }
 
@@ -85,7 +104,8 @@ pub fn track_ids(frames: &[Vec<Found>], opts: &TrackOptions) -> (Vec<Vec<u32>>, 
         .iter()
         .map(|found| match found.first() {
             None => Vec::new(),
-            Some(first) => tracker.step(first.frame.frame, &found.iter().map(|f| f.body.clone()).collect::<Vec<_>>()),
+            Some(first) => tracker
+                .step(first.frame.frame, &found.iter().map(|f| f.body.clone()).collect::<Vec<_>>()),
         })
         .collect();
     (ids, tracker.ids())
@@ -103,17 +123,27 @@ pub struct Tracked {
 /// Gives each sample its person id (frames in increasing number, each frame's people in any
 /// order), then orders them by `(frame, person)`. With [`People::One`] only the subject is kept,
 /// as person 0. Each sample comes back with what its frame's truth file held.
-pub fn track_people(frames: Vec<Vec<Found>>, people: People, opts: &TrackOptions) -> (Vec<(MultiViewFrame, TruthFile)>, Tracked) {
+pub fn track_people(
+    frames: Vec<Vec<Found>>,
+    people: People,
+    opts: &TrackOptions,
+) -> (Vec<(MultiViewFrame, TruthFile)>, Tracked) {
     let (ids, handed_out) = track_ids(&frames, opts);
     let mut out = Vec::with_capacity(frames.len());
     for (found, ids) in frames.into_iter().zip(ids) {
-        let mut samples: Vec<_> = found.into_iter().zip(ids).map(|(f, id)| (MultiViewFrame { person: id, ..f.frame }, f.truth_file)).collect();
+        let mut samples: Vec<_> = found
+            .into_iter()
+            .zip(ids)
+            .map(|(f, id)| (MultiViewFrame { person: id, ..f.frame }, f.truth_file))
+            .collect();
         samples.sort_by_key(|(f, _)| f.person);
         out.extend(samples);
     }
     let mut tracked = Tracked { people: handed_out as usize, others_dropped: 0 };
     if people == People::One {
-        let Some(subject) = subject_track(out.iter().map(|(f, _)| f)).map(|s| s.person) else { return (out, tracked) };
+        let Some(subject) = subject_track(out.iter().map(|(f, _)| f)).map(|s| s.person) else {
+            return (out, tracked);
+        };
         let before = out.len();
         out.retain(|(f, _)| f.person == subject);
         tracked.others_dropped = before - out.len();

@@ -16,16 +16,24 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::data::formats::panoptic::calibration::CameraSelection;
-use crate::data::frame::Dataset;
-use crate::loader::{assemble_sequence, LoadOptions, LoadReport};
+use crate::data::formats::pose2sim::layout::{
+    discover, CalibrationFile, CameraDir, Discovery, Trial,
+};
 use crate::data::formats::pose2sim::toml_calib::TableCamera;
-use crate::data::formats::pose2sim::layout::{discover, CalibrationFile, CameraDir, Discovery, Trial};
+use crate::data::frame::Dataset;
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
+use crate::loader::{assemble_sequence, LoadOptions, LoadReport};
 
 /// Pairs the camera folders (in pose2sim's order) with the calibration's tables (in the file's
 /// order), one to one, and keeps the cameras `select` names (by calibration `name`).
-pub fn pair(calib: &Path, tables: Vec<TableCamera>, folders: Vec<CameraDir>, trial: &Path, select: &CameraSelection) -> Result<Vec<(TableCamera, CameraDir)>> {
+pub fn pair(
+    calib: &Path,
+    tables: Vec<TableCamera>,
+    folders: Vec<CameraDir>,
+    trial: &Path,
+    select: &CameraSelection,
+) -> Result<Vec<(TableCamera, CameraDir)>> {
     if tables.len() != folders.len() {
         let t: Vec<String> = tables.iter().map(|t| format!("[{}]", t.table)).collect();
         let f: Vec<&str> = folders.iter().map(|c| c.name.as_str()).collect();
@@ -65,7 +73,9 @@ pub fn source_paths(found: &Discovery) -> Vec<PathBuf> {
             paths.push(m.file.clone());
         }
         // a Qualisys file's binning factor comes from its session's Config.toml
-        if let (CalibrationFile::Qualisys { file, .. }, Some(session)) = (&t.calibration, t.calibration.path().parent().and_then(Path::parent)) {
+        if let (CalibrationFile::Qualisys { file, .. }, Some(session)) =
+            (&t.calibration, t.calibration.path().parent().and_then(Path::parent))
+        {
             let config = session.join(crate::data::formats::pose2sim::config::CONFIG_FILE);
             if config.is_file() && file.is_file() {
                 paths.push(config);
@@ -83,12 +93,19 @@ pub fn source_paths(found: &Discovery) -> Vec<PathBuf> {
 /// Loads a pose2sim project or batch (see the module docs).
 pub fn load_project(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadReport)> {
     let found = discover(root)?;
-    let mut data = Dataset { skeleton: opts.skeleton, markers: opts.markers, sequences: Vec::new() };
+    let mut data =
+        Dataset { skeleton: opts.skeleton, markers: opts.markers, sequences: Vec::new() };
     let mut report = LoadReport::default();
     let mut notes = found.notes.clone();
     for trial in &found.trials {
         let calib = trial.calibration.path();
-        let pairs = pair(calib, trial.calibration.read()?, trial.cameras.clone(), &trial.dir, &opts.cameras)?;
+        let pairs = pair(
+            calib,
+            trial.calibration.read()?,
+            trial.cameras.clone(),
+            &trial.dir,
+            &opts.cameras,
+        )?;
         let mut cameras = Vec::with_capacity(pairs.len());
         let mut per_camera: Vec<BTreeMap<u32, PathBuf>> = Vec::with_capacity(pairs.len());
         let mut pairing = Vec::with_capacity(pairs.len());
@@ -99,7 +116,14 @@ pub fn load_project(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadRep
         }
         let (twenty_five, note) = config_twenty_five(trial);
         notes.extend(note);
-        let (seq, mut rep) = assemble_sequence(trial.name.clone(), cameras, &per_camera, None, SetRule::new(opts.keypoints, twenty_five), opts)?;
+        let (seq, mut rep) = assemble_sequence(
+            trial.name.clone(),
+            cameras,
+            &per_camera,
+            None,
+            SetRule::new(opts.keypoints, twenty_five),
+            opts,
+        )?;
         rep.pairing = pairing;
         data.sequences.push(seq);
         report.absorb(rep);
@@ -111,12 +135,27 @@ pub fn load_project(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadRep
             calibs.push(c);
         }
     }
-    let read_from: Vec<String> = found.trials.iter().filter_map(|t| t.pose_dir.file_name()).map(|n| n.to_string_lossy().into_owned()).filter(|n| n != "pose").collect();
-    let from = if read_from.is_empty() { String::new() } else { format!("; detections from {} of them in pose-associated/ or pose-sync/", read_from.len()) };
+    let read_from: Vec<String> = found
+        .trials
+        .iter()
+        .filter_map(|t| t.pose_dir.file_name())
+        .map(|n| n.to_string_lossy().into_owned())
+        .filter(|n| n != "pose")
+        .collect();
+    let from = if read_from.is_empty() {
+        String::new()
+    } else {
+        format!("; detections from {} of them in pose-associated/ or pose-sync/", read_from.len())
+    };
     report.layout = if found.project {
         format!("pose2sim project {} (calibration {}{from})", root.display(), calibs.join(", "))
     } else {
-        format!("pose2sim batch {} ({} trials; calibration {}{from})", root.display(), found.trials.len(), calibs.join(", "))
+        format!(
+            "pose2sim batch {} ({} trials; calibration {}{from})",
+            root.display(),
+            found.trials.len(),
+            calibs.join(", ")
+        )
     };
     report.notes = notes;
     report.ignored_files = found.ignored_files;

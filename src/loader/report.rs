@@ -123,7 +123,8 @@ impl fmt::Display for LoadReport {
             sets.entry(set.label()).or_default().push(seq);
         }
         if sets.len() > 1 {
-            let per: Vec<String> = sets.iter().map(|(set, seqs)| format!("{set} ({})", seqs.join(", "))).collect();
+            let per: Vec<String> =
+                sets.iter().map(|(set, seqs)| format!("{set} ({})", seqs.join(", "))).collect();
             writeln!(f, "keypoint sets: {}", per.join("; "))?;
         } else if let Some(set) = sets.keys().next() {
             writeln!(f, "keypoint set: {set}")?;
@@ -143,7 +144,11 @@ impl fmt::Display for LoadReport {
             self.too_few_views, self.multi_person_frames, self.rejected_views, self.merged_joints
         )?;
         if self.others_dropped > 0 {
-            writeln!(f, "  people = \"one\": {} samples of people other than the subject left out", self.others_dropped)?;
+            writeln!(
+                f,
+                "  people = \"one\": {} samples of people other than the subject left out",
+                self.others_dropped
+            )?;
         }
         write!(
             f,
@@ -159,7 +164,11 @@ impl fmt::Display for LoadReport {
             .map(|(cam, d)| format!("{cam} {}/{}", d.edge_clamped, d.outside_image))
             .collect();
         if !dropped.is_empty() {
-            write!(f, "\n  keypoints read as missing (edge-clamped/outside the image), per camera: {}", dropped.join(", "))?;
+            write!(
+                f,
+                "\n  keypoints read as missing (edge-clamped/outside the image), per camera: {}",
+                dropped.join(", ")
+            )?;
         }
         if let Some(odd) = DroppedKeypoints::oddities(self.dropped_keypoints.values()) {
             write!(f, "\n  {odd}")?;

@@ -15,7 +15,10 @@ use crate::triangulate::{triangulate_joint_with, TriangulateOptions};
 
 /// The root triangulated from `(camera, undistorted pixel, confidence)` observations; `None`
 /// with fewer than two views or a point behind a camera.
-pub fn triangulate_root(observations: &[(&Camera, Vec2, f32)], opts: &TriangulateOptions) -> Option<Vec3> {
+pub fn triangulate_root(
+    observations: &[(&Camera, Vec2, f32)],
+    opts: &TriangulateOptions,
+) -> Option<Vec3> {
     triangulate_joint_with(observations, opts).map(|t| t.point)
 }
 
@@ -47,10 +50,18 @@ mod tests {
     #[test]
     fn fusion_of_consistent_views_recovers_the_world_pose() {
         // A world pose seen from two rotated cameras: each lift is R_i (W - root), exactly.
-        let world = [Vec3::new(100.0, 2000.0, 300.0), Vec3::new(150.0, 1800.0, 320.0), Vec3::new(90.0, 1500.0, 250.0)];
+        let world = [
+            Vec3::new(100.0, 2000.0, 300.0),
+            Vec3::new(150.0, 1800.0, 320.0),
+            Vec3::new(90.0, 1500.0, 250.0),
+        ];
         let root = world[0];
-        let rots = [Mat3::from_rotation_y(0.7), Mat3::from_rotation_x(-0.4) * Mat3::from_rotation_z(1.1)];
-        let lifts: Vec<Vec<f32>> = rots.iter().map(|r| world.iter().flat_map(|w| (*r * (*w - root)).to_array()).collect()).collect();
+        let rots =
+            [Mat3::from_rotation_y(0.7), Mat3::from_rotation_x(-0.4) * Mat3::from_rotation_z(1.1)];
+        let lifts: Vec<Vec<f32>> = rots
+            .iter()
+            .map(|r| world.iter().flat_map(|w| (*r * (*w - root)).to_array()).collect())
+            .collect();
         let refs: Vec<&[f32]> = lifts.iter().map(|l| l.as_slice()).collect();
         let fused = fuse(&rots, &refs, root);
         for (f, w) in fused.iter().zip(&world) {

@@ -7,12 +7,12 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use crate::camera::Camera;
-use crate::data::formats::panoptic::calibration::CameraSelection;
 use crate::data::formats::openpose::{list_frames, PersonKeypoints};
-use crate::loader::pose2sim;
+use crate::data::formats::panoptic::calibration::CameraSelection;
 use crate::data::formats::pose2sim::layout as pose2sim_layout;
 use crate::error::{Error, Result};
 use crate::keypoint_sets::KeypointSet;
+use crate::loader::pose2sim;
 use crate::skeleton::LEFT_HAND_OFFSET;
 
 /// One camera's keypoint files.
@@ -29,7 +29,9 @@ pub struct CameraFolder {
 impl CameraFolder {
     /// The name written in the output: the camera, else the folder's name.
     pub fn label(&self) -> String {
-        self.camera.clone().unwrap_or_else(|| self.dir.file_name().map_or_else(|| "view".into(), |n| n.to_string_lossy().into_owned()))
+        self.camera.clone().unwrap_or_else(|| {
+            self.dir.file_name().map_or_else(|| "view".into(), |n| n.to_string_lossy().into_owned())
+        })
     }
 }
 
@@ -46,7 +48,8 @@ pub struct OpenPoseInput {
 impl OpenPoseInput {
     /// Every frame number that some camera has, in order.
     pub fn frame_numbers(&self) -> Vec<u32> {
-        let set: BTreeSet<u32> = self.cameras.iter().flat_map(|c| c.frames.keys().copied()).collect();
+        let set: BTreeSet<u32> =
+            self.cameras.iter().flat_map(|c| c.frames.keys().copied()).collect();
         set.into_iter().collect()
     }
 
@@ -93,7 +96,11 @@ pub fn discover(dir: &Path) -> Result<OpenPoseInput> {
             "no OpenPose keypoint files (`<anything>_%012d_keypoints.json`) here nor in hd_<camera> sub-folders",
         ));
     }
-    Ok(OpenPoseInput { root: dir.to_path_buf(), single: true, cameras: vec![CameraFolder { camera: camera_of(dir), dir: dir.to_path_buf(), frames }] })
+    Ok(OpenPoseInput {
+        root: dir.to_path_buf(),
+        single: true,
+        cameras: vec![CameraFolder { camera: camera_of(dir), dir: dir.to_path_buf(), frames }],
+    })
 }
 
 /// Whether any detection has a hand keypoint (a body-and-hands skeleton's joints 18..).
@@ -104,7 +111,10 @@ pub fn has_hands(people: &[PersonKeypoints]) -> bool {
 /// The detection a camera without calibration contributes: among those the network can lift
 /// (`liftable`: a visible root, and whatever else the input convention needs), the one with the
 /// largest summed confidence (the nearest, most complete person).
-pub fn most_confident(people: &[PersonKeypoints], liftable: impl Fn(&PersonKeypoints) -> bool) -> Option<usize> {
+pub fn most_confident(
+    people: &[PersonKeypoints],
+    liftable: impl Fn(&PersonKeypoints) -> bool,
+) -> Option<usize> {
     people
         .iter()
         .enumerate()
@@ -133,24 +143,52 @@ pub fn project(dir: &Path) -> Result<Project> {
     let found = pose2sim_layout::discover(dir)?;
     let [trial] = found.trials.as_slice() else {
         let list: Vec<String> = found.trials.iter().map(|t| t.dir.display().to_string()).collect();
-        return Err(Error::data(dir, "--data", format!("a batch of {} trials: predict one trial at a time (--data {})", found.trials.len(), list.join(" or --data "))));
+        return Err(Error::data(
+            dir,
+            "--data",
+            format!(
+                "a batch of {} trials: predict one trial at a time (--data {})",
+                found.trials.len(),
+                list.join(" or --data ")
+            ),
+        ));
     };
     let calib = trial.calibration.path().to_path_buf();
-    let pairs = pose2sim::pair(&calib, trial.calibration.read()?, trial.cameras.clone(), &trial.dir, &CameraSelection::default())?;
+    let pairs = pose2sim::pair(
+        &calib,
+        trial.calibration.read()?,
+        trial.cameras.clone(),
+        &trial.dir,
+        &CameraSelection::default(),
+    )?;
     let mut folders = Vec::with_capacity(pairs.len());
     let mut cameras = Vec::with_capacity(pairs.len());
     for (t, folder) in pairs {
-        folders.push(CameraFolder { camera: Some(t.camera.name.clone()), dir: folder.dir, frames: folder.frames });
+        folders.push(CameraFolder {
+            camera: Some(t.camera.name.clone()),
+            dir: folder.dir,
+            frames: folder.frames,
+        });
         cameras.push(t.camera);
     }
     if folders.iter().all(|f| f.frames.is_empty()) {
-        return Err(Error::data(&trial.pose_dir, "<file name>", "no keypoint files in any camera folder"));
+        return Err(Error::data(
+            &trial.pose_dir,
+            "<file name>",
+            "no keypoint files in any camera folder",
+        ));
     }
     let (twenty_five, note) = pose2sim::config_twenty_five(trial);
     let mut notes = found.notes.clone();
     notes.extend(note);
     let single = folders.len() == 1;
-    Ok(Project { input: OpenPoseInput { root: trial.dir.clone(), single, cameras: folders }, cameras, calibration: calib, twenty_five, notes })
+    Ok(Project {
+        input: OpenPoseInput { root: trial.dir.clone(), single, cameras: folders },
+        cameras,
+        calibration: calib,
+        twenty_five,
+        notes,
+    })
 }
 
 /// One person of one frame to lift, identified: (frame, person id, views `(camera slot,

@@ -12,10 +12,10 @@ use std::path::{Path, PathBuf};
 use glam::{Mat3, Vec2, Vec3};
 
 use crate::backend::Backend;
-use crate::data::batching::view_norm::{rotate_poses, turn_in_camera};
-use crate::error::{Error, Result};
 use crate::backend_select::BackendArgs;
 use crate::checkpoint::trained::{self, Saved};
+use crate::data::batching::view_norm::{rotate_poses, turn_in_camera};
+use crate::error::{Error, Result};
 
 /// Rows per forward pass when lifting (a few hundred views; the CPU backend is fast at this).
 pub const LIFT_ROWS: usize = 256;
@@ -48,7 +48,12 @@ impl Lifter {
     }
 
     /// [`Lifter::open`] for a checkpoint already read from `path`.
-    pub fn from_saved(path: &Path, saved: Saved, choice: &BackendArgs, max_rows: usize) -> Result<Lifter> {
+    pub fn from_saved(
+        path: &Path,
+        saved: Saved,
+        choice: &BackendArgs,
+        max_rows: usize,
+    ) -> Result<Lifter> {
         let (backend, fallback) = trained::open_backend(&saved, choice, max_rows.max(LIFT_ROWS))?;
         let notes = saved.unverified_note(path).into_iter().chain(fallback).collect();
         Ok(Lifter { path: path.to_path_buf(), saved, backend, notes })
@@ -76,7 +81,14 @@ impl Lifter {
         let flags = self.saved.spec.visibility_input;
         let in_dim = norm.in_dim(flags);
         if in_dim != self.saved.spec.in_dim() {
-            return Err(Error::data(&self.path, "normalization_json", format!("input width {in_dim} differs from the network's {}", self.saved.spec.in_dim())));
+            return Err(Error::data(
+                &self.path,
+                "normalization_json",
+                format!(
+                    "input width {in_dim} differs from the network's {}",
+                    self.saved.spec.in_dim()
+                ),
+            ));
         }
         let rows = self.backend.max_rows().clamp(1, LIFT_ROWS);
         let mut out = vec![0.0f32; views.len() * 3 * j]; // (N, J, 3)
@@ -88,12 +100,23 @@ impl Lifter {
             input.resize(chunk.len() * in_dim, 0.0);
             for (v, x) in chunk.iter().zip(input.chunks_mut(in_dim)) {
                 if v.joints.len() != j || v.vis.len() != j {
-                    return Err(Error::shape("lift (joints, vis)", &[j, j], &[v.joints.len(), v.vis.len()]));
+                    return Err(Error::shape(
+                        "lift (joints, vis)",
+                        &[j, j],
+                        &[v.joints.len(), v.vis.len()],
+                    ));
                 }
                 let t = turn_in_camera(norm.view, v.up, &v.intrinsics, v.joints, v.vis, norm.root);
                 if !norm.usable(&t.joints, &t.vis) {
-                    let why = if v.vis[norm.root] > 0.0 { "a measurable pose size (input_norm = pose_scale)" } else { "a visible root (Neck)" };
-                    return Err(Error::size("lift", format!("a view without {why} cannot be lifted")));
+                    let why = if v.vis[norm.root] > 0.0 {
+                        "a measurable pose size (input_norm = pose_scale)"
+                    } else {
+                        "a visible root (Neck)"
+                    };
+                    return Err(Error::size(
+                        "lift",
+                        format!("a view without {why} cannot be lifted"),
+                    ));
                 }
                 norm.to_input(&t.joints, &t.vis, &v.intrinsics, flags, x)?;
                 backs.push(t.is_turned().then(|| t.rotation().transpose()));
@@ -109,7 +132,10 @@ impl Lifter {
             }
         }
         if let Some(i) = out.iter().position(|v| !v.is_finite()) {
-            return Err(Error::NonFinite { what: format!("lifted pose of view {}", i / (3 * j)), msg: format!("network output {} is not finite", out[i]) });
+            return Err(Error::NonFinite {
+                what: format!("lifted pose of view {}", i / (3 * j)),
+                msg: format!("network output {} is not finite", out[i]),
+            });
         }
         Ok(out)
     }

@@ -18,31 +18,33 @@ pub mod fuse;
 pub mod input;
 pub mod lifter;
 pub mod output;
+mod people;
 pub mod up;
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-use glam::{Mat3, Vec2, Vec3};
+use glam::{Mat3, Vec2};
 use rayon::prelude::*;
 
-use crate::camera::Camera;
-use crate::backend_select::BackendArgs;
-use crate::data::formats::openpose::{parse_keypoints_as, DroppedKeypoints, PersonKeypoints};
-use crate::data::batching::normalize::{InputNorm, Normalizer};
-use crate::associate::{associate, subject_of, view_joints, People, TrackOptions, Tracker};
-use crate::data::formats::calibration_file::read_any_calibration;
-use crate::data::formats::panoptic::calibration::CameraSelection;
-use crate::data::batching::up::UpSetting;
 use crate::associate::hypothesis::SubjectOptions;
+use crate::associate::{People, TrackOptions};
+use crate::backend_select::BackendArgs;
+use crate::camera::Camera;
+use crate::data::batching::normalize::InputNorm;
+use crate::data::batching::up::UpSetting;
+use crate::data::formats::calibration_file::read_any_calibration;
+use crate::data::formats::openpose::{parse_keypoints_as, DroppedKeypoints, PersonKeypoints};
+use crate::data::formats::panoptic::calibration::CameraSelection;
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
 use crate::skeleton::SkeletonKind;
 use crate::triangulate::TriangulateOptions;
 
-use input::{discover, has_hands, most_confident, Identified, OpenPoseInput};
+use input::{discover, has_hands, OpenPoseInput};
 use lifter::{Lifter, View2d};
 pub use output::{Counts, FramePrediction, Prediction, SkippedFrame, ViewPrediction, FORMAT};
+use people::{choose_frames, identify};
 
 /// What to lift and how.
 #[derive(Debug, Clone)]
@@ -70,7 +72,11 @@ pub struct PredictOptions {
 }
 
 impl PredictOptions {
-    pub fn new(checkpoint: impl Into<PathBuf>, openpose: impl Into<PathBuf>, calibration: Option<PathBuf>) -> Self {
+    pub fn new(
+        checkpoint: impl Into<PathBuf>,
+        openpose: impl Into<PathBuf>,
+        calibration: Option<PathBuf>,
+    ) -> Self {
         PredictOptions {
             checkpoint: checkpoint.into(),
             openpose: openpose.into(),
@@ -119,74 +125,17 @@ fn calibrated_cameras(input: &OpenPoseInput, path: &Path) -> Result<Vec<Camera>>
 
 /// One keypoint file's people in the run's skeleton, its keypoint set decided by `rule`; what
 /// reading left out or clamped is added to `counted`.
-fn read_people(path: &Path, skeleton: crate::skeleton::SkeletonKind, camera: &Camera, rule: SetRule, counted: &Mutex<DroppedKeypoints>) -> Result<Vec<PersonKeypoints>> {
+fn read_people(
+    path: &Path,
+    skeleton: crate::skeleton::SkeletonKind,
+    camera: &Camera,
+    rule: SetRule,
+    counted: &Mutex<DroppedKeypoints>,
+) -> Result<Vec<PersonKeypoints>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let (people, dropped, _) = parse_keypoints_as(&text, path, skeleton, camera, rule)?;
     counted.lock().expect("no panic while counting").add(dropped);
     Ok(people)
-}
-
-/// One person of a frame to lift: its views `(camera slot, detection)` and, when the views were
-/// matched across cameras, the body the association triangulated (for the tracker).
-struct ToLift {
-    views: Vec<(usize, PersonKeypoints)>,
-    body: Option<Vec<Option<Vec3>>>,
-}
-
-/// The people of one frame to lift; or why the frame is skipped.
-enum FrameViews {
-    People(Vec<ToLift>),
-    NoRoot,
-    NoSubject,
-}
-
-fn choose_views(people: Vec<Vec<PersonKeypoints>>, cameras: &[Camera], fuse: bool, norm: &Normalizer, opts: &SubjectOptions) -> FrameViews {
-    // a visible root, and for `pose_scale` input a measurable size
-    let with_root = |d: &PersonKeypoints| norm.usable(&d.joints, &d.vis);
-    if !people.iter().flatten().any(with_root) {
-        return FrameViews::NoRoot;
-    }
-    let with_people = people.iter().filter(|p| !p.is_empty()).count();
-    if fuse && with_people >= 2 {
-        let cams: Vec<&Camera> = cameras.iter().collect();
-        let a = associate(&cams, &people, opts);
-        if a.people.is_empty() {
-            return FrameViews::NoSubject;
-        }
-        let found: Vec<ToLift> = a
-            .people
-            .into_iter()
-            .zip(a.views)
-            .map(|(p, views)| ToLift { views: views.into_iter().filter(|(_, d)| with_root(d)).collect(), body: Some(p.body) })
-            .filter(|t| !t.views.is_empty())
-            .collect();
-        return if found.is_empty() { FrameViews::NoRoot } else { FrameViews::People(found) };
-    }
-    // One camera, or no calibration: each file's most confident person stands alone.
-    let views = people.into_iter().enumerate().filter_map(|(c, mut p)| most_confident(&p, with_root).map(|i| (c, p.swap_remove(i)))).collect();
-    FrameViews::People(vec![ToLift { views, body: None }])
-}
-
-/// Gives the people of every frame their ids (frames in order): the tracker's where the views
-/// were matched across cameras, else 0; with [`People::One`] only the subject is kept, as 0.
-fn identify(frames: Vec<(u32, Vec<ToLift>)>, people: People, opts: &TrackOptions) -> Vec<Identified> {
-    let mut tracker = Tracker::new(opts.clone());
-    let mut out = Vec::new();
-    for (n, found) in frames {
-        let bodies: Vec<Vec<Option<Vec3>>> = found.iter().filter_map(|t| t.body.clone()).collect();
-        let mut ids = if bodies.len() == found.len() { tracker.step(n, &bodies) } else { vec![0; found.len()] };
-        let mut people: Vec<(u32, Vec<(usize, PersonKeypoints)>)> = ids.drain(..).zip(found).map(|(id, t)| (id, t.views)).collect();
-        people.sort_by_key(|p| p.0);
-        out.extend(people.into_iter().map(|(id, v)| (n, id, v)));
-    }
-    if people == People::One {
-        let score = |v: &[(usize, PersonKeypoints)]| v.iter().map(|(_, d)| view_joints(&d.vis)).sum::<usize>();
-        if let Some(subject) = subject_of(out.iter().map(|(_, id, v)| (*id, score(v)))).map(|s| s.person) {
-            out.retain(|(_, id, _)| *id == subject);
-            out.iter_mut().for_each(|p| p.1 = 0);
-        }
-    }
-    out
 }
 
 /// Where the detections come from: the folders of keypoint files, the pose2sim project's cameras
@@ -204,7 +153,13 @@ fn open_source(opts: &PredictOptions) -> Result<Source> {
     Ok(match &opts.project {
         Some(dir) => {
             let p = input::project(dir)?;
-            Source { input: p.input, cameras: Some(p.cameras), calibration: Some(p.calibration), rule: SetRule::new(opts.keypoints, p.twenty_five), notes: p.notes }
+            Source {
+                input: p.input,
+                cameras: Some(p.cameras),
+                calibration: Some(p.calibration),
+                rule: SetRule::new(opts.keypoints, p.twenty_five),
+                notes: p.notes,
+            }
         }
         None => Source {
             input: discover(&opts.openpose)?,
@@ -218,7 +173,12 @@ fn open_source(opts: &PredictOptions) -> Result<Source> {
 
 /// The camera of every folder: the project's, the calibration's, or uncalibrated ones (an error
 /// for a model whose input needs intrinsics).
-fn cameras_of(opts: &PredictOptions, src: &mut Source, input_norm: InputNorm, notes: &mut Vec<String>) -> Result<Vec<Camera>> {
+fn cameras_of(
+    opts: &PredictOptions,
+    src: &mut Source,
+    input_norm: InputNorm,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Camera>> {
     Ok(match (src.cameras.take(), &src.calibration) {
         (Some(cameras), _) => cameras,
         (None, Some(path)) => calibrated_cameras(&src.input, path)?,
@@ -238,7 +198,13 @@ fn cameras_of(opts: &PredictOptions, src: &mut Source, input_norm: InputNorm, no
 
 /// Every file, frame-major: (frames) x (cameras) x people, read in parallel; what reading left
 /// out or clamped goes to `notes`.
-fn read_frames(src: &Source, numbers: &[u32], cameras: &[Camera], skeleton: SkeletonKind, notes: &mut Vec<String>) -> Result<Vec<Vec<Vec<PersonKeypoints>>>> {
+fn read_frames(
+    src: &Source,
+    numbers: &[u32],
+    cameras: &[Camera],
+    skeleton: SkeletonKind,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Vec<Vec<PersonKeypoints>>>> {
     let counted = Mutex::new(DroppedKeypoints::default());
     let read: Vec<Result<Vec<Vec<PersonKeypoints>>>> = numbers
         .par_iter()
@@ -247,24 +213,42 @@ fn read_frames(src: &Source, numbers: &[u32], cameras: &[Camera], skeleton: Skel
                 .cameras
                 .iter()
                 .zip(cameras)
-                .map(|(f, cam)| f.frames.get(n).map_or(Ok(Vec::new()), |p| read_people(p, skeleton, cam, src.rule, &counted)))
+                .map(|(f, cam)| {
+                    f.frames.get(n).map_or(Ok(Vec::new()), |p| {
+                        read_people(p, skeleton, cam, src.rule, &counted)
+                    })
+                })
                 .collect()
         })
         .collect();
     let people: Vec<Vec<Vec<PersonKeypoints>>> = read.into_iter().collect::<Result<_>>()?;
-    notes.extend(DroppedKeypoints::oddities([&counted.into_inner().expect("no panic while counting")]));
+    notes.extend(DroppedKeypoints::oddities([&counted
+        .into_inner()
+        .expect("no panic while counting")]));
     Ok(people)
 }
 
 /// Counts the files with several people (said in `notes` when they cannot be matched across
 /// views) and refuses detections with no one at all, or without hands for a model with hands.
-fn check_people(opts: &PredictOptions, root: &Path, people: &[Vec<Vec<PersonKeypoints>>], skeleton: SkeletonKind, fuse: bool, counts: &mut Counts, notes: &mut Vec<String>) -> Result<()> {
+fn check_people(
+    opts: &PredictOptions,
+    root: &Path,
+    people: &[Vec<Vec<PersonKeypoints>>],
+    skeleton: SkeletonKind,
+    fuse: bool,
+    counts: &mut Counts,
+    notes: &mut Vec<String>,
+) -> Result<()> {
     counts.multi_person_files = people.iter().flatten().filter(|p| p.len() > 1).count();
     if !fuse && counts.multi_person_files > 0 {
         notes.push(format!("{} files held several people: from each, the most confident person with a visible Neck was lifted", counts.multi_person_files));
     }
     if people.iter().flatten().all(|p| p.is_empty()) {
-        return Err(Error::data(root, "people", format!("no person detected in any of the {} keypoint files", counts.files)));
+        return Err(Error::data(
+            root,
+            "people",
+            format!("no person detected in any of the {} keypoint files", counts.files),
+        ));
     }
     if skeleton.has_hands() && !people.iter().flatten().any(|p| has_hands(p)) {
         return Err(Error::data(
@@ -280,36 +264,24 @@ fn check_people(opts: &PredictOptions, root: &Path, people: &[Vec<Vec<PersonKeyp
     Ok(())
 }
 
-/// The people to lift in every frame ([`choose_views`]), and the frames skipped with why (counted).
-fn choose_frames(numbers: &[u32], people: Vec<Vec<Vec<PersonKeypoints>>>, cameras: &[Camera], fuse: bool, norm: &Normalizer, opts: &SubjectOptions, counts: &mut Counts) -> (Vec<(u32, Vec<ToLift>)>, Vec<SkippedFrame>) {
-    let no_root_reason = match norm.input {
-        InputNorm::PoseScale => "no view has the subject's root (Neck) visible and a measurable pose size (two other joints)",
-        _ => "no view has the subject's root (Neck) visible",
-    };
-    let mut skipped = Vec::new();
-    let mut found: Vec<(u32, Vec<ToLift>)> = Vec::new();
-    for (&n, frame_people) in numbers.iter().zip(people) {
-        match choose_views(frame_people, cameras, fuse, norm, opts) {
-            FrameViews::People(p) => found.push((n, p)),
-            FrameViews::NoRoot => {
-                counts.skipped_no_root += 1;
-                skipped.push(SkippedFrame { frame: n, reason: no_root_reason.into() });
-            }
-            FrameViews::NoSubject => {
-                counts.skipped_no_subject += 1;
-                skipped.push(SkippedFrame { frame: n, reason: "no one agreed on by two calibrated views".into() });
-            }
-        }
-    }
-    (found, skipped)
-}
-
 /// One identified person of one frame, its views' lifts `poses` ((J, 3) each, camera frame):
 /// the root triangulated and the views fused in the world frame when `fuse` (counted).
 #[allow(clippy::too_many_arguments)]
-fn person_prediction(n: u32, person: u32, views: &[(usize, PersonKeypoints)], poses: &[&[f32]], cameras: &[Camera], labels: &[String], root: usize, fuse: bool, triangulate: &TriangulateOptions, counts: &mut Counts) -> FramePrediction {
+fn person_prediction(
+    n: u32,
+    person: u32,
+    views: &[(usize, PersonKeypoints)],
+    poses: &[&[f32]],
+    cameras: &[Camera],
+    labels: &[String],
+    root: usize,
+    fuse: bool,
+    triangulate: &TriangulateOptions,
+    counts: &mut Counts,
+) -> FramePrediction {
     let root_world = if fuse {
-        let obs: Vec<(&Camera, Vec2, f32)> = views.iter().map(|(c, d)| (&cameras[*c], d.joints[root], d.vis[root])).collect();
+        let obs: Vec<(&Camera, Vec2, f32)> =
+            views.iter().map(|(c, d)| (&cameras[*c], d.joints[root], d.vis[root])).collect();
         fuse::triangulate_root(&obs, triangulate)
     } else {
         None
@@ -329,7 +301,11 @@ fn person_prediction(n: u32, person: u32, views: &[(usize, PersonKeypoints)], po
         views: views
             .iter()
             .zip(poses)
-            .map(|((c, d), p)| ViewPrediction { camera: labels[*c].clone(), pose_camera: p.chunks(3).map(|x| [x[0], x[1], x[2]]).collect(), visible_joints: d.visible() })
+            .map(|((c, d), p)| ViewPrediction {
+                camera: labels[*c].clone(),
+                pose_camera: p.chunks(3).map(|x| [x[0], x[1], x[2]]).collect(),
+                visible_joints: d.visible(),
+            })
             .collect(),
         root_world: root_world.map(|r| r.to_array()),
         fused_world,
@@ -350,24 +326,53 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
     let (input, calibration) = (&src.input, &src.calibration);
     let fuse = calibration.is_some() && !input.single;
     if calibration.is_some() && input.single {
-        notes.push("one camera: its 2D was undistorted with the calibration, nothing to fuse".into());
+        notes.push(
+            "one camera: its 2D was undistorted with the calibration, nothing to fuse".into(),
+        );
     }
     let numbers = input.frame_numbers();
     let people = read_frames(&src, &numbers, &cameras, skeleton_kind, &mut notes)?;
-    let mut counts = Counts { files: input.files(), frames_seen: numbers.len(), ..Counts::default() };
+    let mut counts =
+        Counts { files: input.files(), frames_seen: numbers.len(), ..Counts::default() };
     check_people(opts, &input.root, &people, skeleton_kind, fuse, &mut counts, &mut notes)?;
-    let (found, skipped) = choose_frames(&numbers, people, &cameras, fuse, &lifter.saved.norm, &opts.subject, &mut counts);
+    let (found, skipped) = choose_frames(
+        &numbers,
+        people,
+        &cameras,
+        fuse,
+        &lifter.saved.norm,
+        &opts.subject,
+        &mut counts,
+    );
     let chosen = identify(found, opts.people, &opts.track);
-    counts.people = chosen.iter().map(|(_, id, _)| *id).collect::<std::collections::BTreeSet<_>>().len();
+    counts.people =
+        chosen.iter().map(|(_, id, _)| *id).collect::<std::collections::BTreeSet<_>>().len();
 
     // a model with view_norm turns every view upright: the world's up, from --up or the frames
     let setting = opts.up.unwrap_or(lifter.saved.config.data.up);
     let several = input.cameras.len() >= 2 && !input.single;
-    let world = up::predict_up(lifter.saved.norm.view, setting, &opts.checkpoint, calibration.is_some(), several, &chosen, &cameras, &skeleton, &opts.triangulate)?;
+    let world = up::predict_up(
+        lifter.saved.norm.view,
+        setting,
+        &opts.checkpoint,
+        calibration.is_some(),
+        several,
+        &chosen,
+        &cameras,
+        &skeleton,
+        &opts.triangulate,
+    )?;
     notes.extend(world.note);
     let views: Vec<View2d> = chosen
         .iter()
-        .flat_map(|(_, _, v)| v.iter().map(|(c, d)| View2d { joints: &d.joints, vis: &d.vis, intrinsics: cameras[*c].k, up: world.up.map(|u| cameras[*c].r * u) }))
+        .flat_map(|(_, _, v)| {
+            v.iter().map(|(c, d)| View2d {
+                joints: &d.joints,
+                vis: &d.vis,
+                intrinsics: cameras[*c].k,
+                up: world.up.map(|u| cameras[*c].r * u),
+            })
+        })
         .collect();
     let lifted = lifter.lift(&views)?; // (N, J, 3)
     let j = lifter.joints();
@@ -375,9 +380,21 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
     let mut frames = Vec::with_capacity(chosen.len());
     let mut at = 0;
     for (n, person, views) in &chosen {
-        let poses: Vec<&[f32]> = (0..views.len()).map(|k| &lifted[(at + k) * 3 * j..(at + k + 1) * 3 * j]).collect();
+        let poses: Vec<&[f32]> =
+            (0..views.len()).map(|k| &lifted[(at + k) * 3 * j..(at + k + 1) * 3 * j]).collect();
         at += views.len();
-        frames.push(person_prediction(*n, *person, views, &poses, &cameras, &labels, skeleton.root, fuse, &opts.triangulate, &mut counts));
+        frames.push(person_prediction(
+            *n,
+            *person,
+            views,
+            &poses,
+            &cameras,
+            &labels,
+            skeleton.root,
+            fuse,
+            &opts.triangulate,
+            &mut counts,
+        ));
     }
     counts.frames_written = frames.len();
     if frames.is_empty() {

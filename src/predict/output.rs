@@ -98,16 +98,23 @@ impl Prediction {
     /// Writes the prediction as JSON (compact: a frame of 31 cameras would take hundreds of
     /// lines pretty-printed), atomically (temp file, then rename).
     pub fn write(&self, path: &Path) -> Result<()> {
-        let text = serde_json::to_string(self).map_err(|e| Error::data(path, "prediction", format!("cannot serialise: {e}")))? + "\n";
+        let text = serde_json::to_string(self)
+            .map_err(|e| Error::data(path, "prediction", format!("cannot serialise: {e}")))?
+            + "\n";
         write_atomically(path, |w| w.write_all(text.as_bytes()).map_err(|e| Error::io(path, e)))
     }
 
     /// Reads a file written by [`Prediction::write`].
     pub fn read(path: &Path) -> Result<Prediction> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let p: Prediction = serde_json::from_str(&text).map_err(|e| Error::data(path, "prediction", format!("malformed: {e}")))?;
+        let p: Prediction = serde_json::from_str(&text)
+            .map_err(|e| Error::data(path, "prediction", format!("malformed: {e}")))?;
         if p.format != FORMAT {
-            return Err(Error::data(path, "format", format!("`{}`, expected `{FORMAT}`", p.format)));
+            return Err(Error::data(
+                path,
+                "format",
+                format!("`{}`, expected `{FORMAT}`", p.format),
+            ));
         }
         Ok(p)
     }

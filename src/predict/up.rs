@@ -11,9 +11,9 @@ use std::path::Path;
 use glam::{Vec2, Vec3};
 
 use crate::camera::Camera;
-use crate::data::frame::Pose3d;
 use crate::data::batching::up::{estimate_up_of, UpSetting};
 use crate::data::batching::view_norm::ViewNorm;
+use crate::data::frame::Pose3d;
 use crate::error::{Error, Result};
 use crate::skeleton::Skeleton;
 use crate::triangulate::TriangulateOptions;
@@ -62,13 +62,18 @@ pub fn predict_up(
             format!("is auto, but one camera gives no triangulated skeleton to estimate the world's up from; the model (view_norm = {}) needs it: give --up -y (Panoptic), --up +z (pose2sim, Qualisys) or --up x,y,z", view.as_str()),
         ));
     }
-    let joints: Vec<usize> = ["Neck", "RAnkle", "LAnkle"].iter().filter_map(|n| skeleton.index_of(n)).collect();
+    let joints: Vec<usize> =
+        ["Neck", "RAnkle", "LAnkle"].iter().filter_map(|n| skeleton.index_of(n)).collect();
     let poses: Vec<Pose3d> = frames
         .iter()
         .map(|(_, _, views)| {
             let mut p = Pose3d::missing(skeleton.len());
             for &j in &joints {
-                let obs: Vec<(&Camera, Vec2, f32)> = views.iter().filter(|(_, d)| d.vis[j] > 0.0).map(|(c, d)| (&cameras[*c], d.joints[j], d.vis[j])).collect();
+                let obs: Vec<(&Camera, Vec2, f32)> = views
+                    .iter()
+                    .filter(|(_, d)| d.vis[j] > 0.0)
+                    .map(|(c, d)| (&cameras[*c], d.joints[j], d.vis[j]))
+                    .collect();
                 if let Some(x) = triangulate_root(&obs, tri) {
                     p.joints[j] = x;
                     p.weight[j] = 1.0;

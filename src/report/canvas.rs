@@ -85,7 +85,10 @@ impl Default for Plotter {
 pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 
 /// A plotters error as ours, naming the file being drawn.
-pub(crate) fn plot_err<E: std::error::Error + Send + Sync>(path: &Path, e: DrawingAreaErrorKind<E>) -> Error {
+pub(crate) fn plot_err<E: std::error::Error + Send + Sync>(
+    path: &Path,
+    e: DrawingAreaErrorKind<E>,
+) -> Error {
     Error::io(path, std::io::Error::other(format!("drawing the plot failed: {e}")))
 }
 

@@ -52,7 +52,10 @@ pub fn cross_rig_markdown(labels: &[String], rows: &[CrossRigRow]) -> String {
     );
     let mut header = vec!["Rig".to_string(), "Frames".to_string()];
     for l in labels {
-        header.extend(["MPJPE", "P-MPJPE", "N-MPJPE", "PCK@150", "x in-rig", "worst / best camera"].map(|m| format!("{l} {m}")));
+        header.extend(
+            ["MPJPE", "P-MPJPE", "N-MPJPE", "PCK@150", "x in-rig", "worst / best camera"]
+                .map(|m| format!("{l} {m}")),
+        );
     }
     let body: Vec<Vec<String>> = rows
         .iter()
@@ -60,8 +63,20 @@ pub fn cross_rig_markdown(labels: &[String], rows: &[CrossRigRow]) -> String {
             let frames = r.metrics.iter().map(|m| m.frames).max().unwrap_or(0);
             let mut row = vec![r.rig.clone(), frames.to_string()];
             for (k, (m, i)) in r.metrics.iter().zip(&in_rig.metrics).enumerate() {
-                let cams = r.camera_ratio.get(k).copied().flatten().map_or_else(|| "-".to_string(), |x| format!("{x:.3}"));
-                row.extend([mm(m.mpjpe), mm(m.p_mpjpe), mm(m.n_mpjpe), pct(m.pck150), ratio(m.mpjpe, i.mpjpe), cams]);
+                let cams = r
+                    .camera_ratio
+                    .get(k)
+                    .copied()
+                    .flatten()
+                    .map_or_else(|| "-".to_string(), |x| format!("{x:.3}"));
+                row.extend([
+                    mm(m.mpjpe),
+                    mm(m.p_mpjpe),
+                    mm(m.n_mpjpe),
+                    pct(m.pck150),
+                    ratio(m.mpjpe, i.mpjpe),
+                    cams,
+                ]);
             }
             row
         })
@@ -90,13 +105,26 @@ mod tests {
             per_joint_weight: Vec::new(),
         };
         let rows = vec![
-            CrossRigRow { rig: "test split (dome)".into(), metrics: vec![m(50.0), m(40.0)], camera_ratio: vec![Some(1.25), None] },
-            CrossRigRow { rig: "studio4".into(), metrics: vec![m(65.0), m(60.0)], camera_ratio: Vec::new() },
+            CrossRigRow {
+                rig: "test split (dome)".into(),
+                metrics: vec![m(50.0), m(40.0)],
+                camera_ratio: vec![Some(1.25), None],
+            },
+            CrossRigRow {
+                rig: "studio4".into(),
+                metrics: vec![m(65.0), m(60.0)],
+                camera_ratio: Vec::new(),
+            },
         ];
         let text = cross_rig_markdown(&["Strong".into(), "Weak".into()], &rows);
         assert!(text.contains("## Cross-rig"), "{text}");
         assert!(text.contains("| test split (dome) | 5 | 50.00 | - | - | - | 1.000 | 1.250 | 40.00 | - | - | - | 1.000 | - |"), "{text}");
-        assert!(text.contains("| studio4 | 5 | 65.00 | - | - | - | 1.300 | - | 60.00 | - | - | - | 1.500 | - |"), "{text}");
+        assert!(
+            text.contains(
+                "| studio4 | 5 | 65.00 | - | - | - | 1.300 | - | 60.00 | - | - | - | 1.500 | - |"
+            ),
+            "{text}"
+        );
         assert!(cross_rig_markdown(&["Strong".into()], &[]).is_empty());
     }
 }

@@ -94,8 +94,9 @@ pub fn read_metrics_jsonl(path: impl AsRef<Path>) -> Result<Vec<MetricRecord>> {
         if line.trim().is_empty() {
             continue;
         }
-        let rec = serde_json::from_str(line)
-            .map_err(|e| Error::data(path, format!("line {}", i + 1), format!("not a metric record: {e}")))?;
+        let rec = serde_json::from_str(line).map_err(|e| {
+            Error::data(path, format!("line {}", i + 1), format!("not a metric record: {e}"))
+        })?;
         out.push(rec);
     }
     Ok(out)
@@ -107,7 +108,10 @@ pub type Point = (f64, f64);
 
 /// The training curve of one loss term: `term(record)` of each train record, at
 /// `epoch + (i + 1) / n` for the i-th of the epoch's n records. Non-finite values are left out.
-pub fn train_curve(records: &[MetricRecord], term: impl Fn(&MetricRecord) -> Option<f64>) -> Vec<Point> {
+pub fn train_curve(
+    records: &[MetricRecord],
+    term: impl Fn(&MetricRecord) -> Option<f64>,
+) -> Vec<Point> {
     let train: Vec<&MetricRecord> = records.iter().filter(|r| r.split == Split::Train).collect();
     let mut per_epoch = std::collections::BTreeMap::<usize, usize>::new();
     for r in &train {

@@ -56,7 +56,11 @@ pub struct ReportFiles {
 
 /// Writes the plots, then `results.md` linking them, into `dir` (created if needed). Every file
 /// is written atomically, and `results.md` last, so its presence means the report is complete.
-pub fn write_report(dir: impl AsRef<Path>, input: &ReportInput, plotter: &Plotter) -> Result<ReportFiles> {
+pub fn write_report(
+    dir: impl AsRef<Path>,
+    input: &ReportInput,
+    plotter: &Plotter,
+) -> Result<ReportFiles> {
     let dir = dir.as_ref();
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut plots = Vec::new();
@@ -79,10 +83,16 @@ pub fn write_report(dir: impl AsRef<Path>, input: &ReportInput, plotter: &Plotte
             .collect();
         if !keep.is_empty() {
             let joints: Vec<String> = keep.iter().map(|&i| tables[0][i].0.clone()).collect();
-            let errs: Vec<Vec<Option<f64>>> =
-                tables.iter().map(|t| keep.iter().map(|&i| t.get(i).and_then(|x| x.1)).collect()).collect();
-            let runs: Vec<(&str, &[Option<f64>])> =
-                input.runs.iter().zip(&errs).map(|(r, e)| (r.label.as_str(), e.as_slice())).collect();
+            let errs: Vec<Vec<Option<f64>>> = tables
+                .iter()
+                .map(|t| keep.iter().map(|&i| t.get(i).and_then(|x| x.1)).collect())
+                .collect();
+            let runs: Vec<(&str, &[Option<f64>])> = input
+                .runs
+                .iter()
+                .zip(&errs)
+                .map(|(r, e)| (r.label.as_str(), e.as_slice()))
+                .collect();
             let path = dir.join(PER_JOINT_PNG);
             plotter.per_joint_errors(&path, &joints, &runs)?;
             plots.push(path);

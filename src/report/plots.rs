@@ -26,11 +26,15 @@ pub fn per_joint_size(joints: usize, runs: usize) -> (u32, u32) {
 
 /// The loss terms a run may log, with their legend names.
 type Term = fn(&MetricRecord) -> Option<f64>;
-const TERMS: [(&str, Term); 4] = [("L", |r| r.l), ("L_M", |r| r.l_m), ("L_R", |r| r.l_r), ("L_S", |r| r.l_s)];
+const TERMS: [(&str, Term); 4] =
+    [("L", |r| r.l), ("L_M", |r| r.l_m), ("L_R", |r| r.l_r), ("L_S", |r| r.l_s)];
 
 /// Axis labels and descriptions when there is a font, no text at all otherwise.
-fn style_mesh<X, Y, DB>(p: &Plotter, mesh: &mut plotters::chart::MeshStyle<'_, '_, X, Y, DB>, x_desc: &str)
-where
+fn style_mesh<X, Y, DB>(
+    p: &Plotter,
+    mesh: &mut plotters::chart::MeshStyle<'_, '_, X, Y, DB>,
+    x_desc: &str,
+) where
     X: plotters::coord::ranged1d::Ranged,
     Y: plotters::coord::ranged1d::Ranged,
     DB: DrawingBackend,
@@ -64,12 +68,17 @@ fn font(p: &Plotter, size: u32) -> TextStyle<'static> {
 impl Plotter {
     /// `loss_curves.png`: top, every training loss term of every run on a log scale; bottom, the
     /// validation MPJPE per epoch. `runs` are (label, records) pairs, e.g. ("weak", ...).
-    pub fn loss_curves(&self, path: impl AsRef<Path>, runs: &[(&str, &[MetricRecord])]) -> Result<()> {
+    pub fn loss_curves(
+        &self,
+        path: impl AsRef<Path>,
+        runs: &[(&str, &[MetricRecord])],
+    ) -> Result<()> {
         let path = path.as_ref();
         let mut train: Vec<(String, Vec<Point>)> = Vec::new();
         for (label, records) in runs {
             for (term, get) in TERMS {
-                let c: Vec<Point> = train_curve(records, get).into_iter().filter(|p| p.1 > 0.0).collect();
+                let c: Vec<Point> =
+                    train_curve(records, get).into_iter().filter(|p| p.1 > 0.0).collect();
                 if !c.is_empty() {
                     train.push((format!("{label}: {term}"), c));
                 }
@@ -83,7 +92,8 @@ impl Plotter {
         if train.is_empty() && val.is_empty() {
             return Err(Error::data(path, "metrics", "no finite loss or validation value to plot"));
         }
-        let x_max = train.iter().chain(&val).flat_map(|(_, c)| c.iter().map(|p| p.0)).fold(1.0, f64::max);
+        let x_max =
+            train.iter().chain(&val).flat_map(|(_, c)| c.iter().map(|p| p.0)).fold(1.0, f64::max);
         render_png(path, LOSS_CURVES_SIZE, |root| {
             let (top, bottom) = root.split_vertically(LOSS_CURVES_SIZE.1 * 55 / 100);
             self.curve_panel(
@@ -95,7 +105,15 @@ impl Plotter {
                 true,
                 0,
             )?;
-            self.curve_panel(path, &bottom, "Validation MPJPE (mm)", &val, x_max, false, train.len())
+            self.curve_panel(
+                path,
+                &bottom,
+                "Validation MPJPE (mm)",
+                &val,
+                x_max,
+                false,
+                train.len(),
+            )
         })
     }
 
@@ -113,13 +131,12 @@ impl Plotter {
     ) -> Result<()> {
         let e = |err| plot_err(path, err);
         let ys = curves.iter().flat_map(|(_, c)| c.iter().map(|p| p.1));
-        let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| (lo.min(y), hi.max(y)));
+        let (lo, hi) =
+            ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| (lo.min(y), hi.max(y)));
         let mut b = ChartBuilder::on(area);
-        b.margin(20).x_label_area_size(if self.text { 45 } else { 10 }).y_label_area_size(if self.text {
-            80
-        } else {
-            10
-        });
+        b.margin(20)
+            .x_label_area_size(if self.text { 45 } else { 10 })
+            .y_label_area_size(if self.text { 80 } else { 10 });
         if self.text {
             b.caption(title, font(self, 24));
         }
@@ -143,10 +160,12 @@ impl Plotter {
             mesh.y_label_formatter(&|v| short_number(*v)).draw().map_err(e)?;
             for (i, (label, c)) in curves.iter().enumerate() {
                 let col = color(color_offset + i);
-                let s =
-                    chart.draw_series(LineSeries::new(c.iter().copied(), col.stroke_width(2))).map_err(e)?;
-                s.label(label.clone())
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3)));
+                let s = chart
+                    .draw_series(LineSeries::new(c.iter().copied(), col.stroke_width(2)))
+                    .map_err(e)?;
+                s.label(label.clone()).legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3))
+                });
             }
             if self.text {
                 chart
@@ -159,16 +178,19 @@ impl Plotter {
             }
         } else {
             let pad = ((hi - lo) * 0.1).max(1.0);
-            let mut chart = b.build_cartesian_2d(0.0..x_max, (lo - pad).max(0.0)..(hi + pad)).map_err(e)?;
+            let mut chart =
+                b.build_cartesian_2d(0.0..x_max, (lo - pad).max(0.0)..(hi + pad)).map_err(e)?;
             let mut mesh = chart.configure_mesh();
             style_mesh(self, &mut mesh, "epoch");
             mesh.y_label_formatter(&|v| format!("{v:.0}")).draw().map_err(e)?;
             for (i, (label, c)) in curves.iter().enumerate() {
                 let col = color(color_offset + i);
-                let s =
-                    chart.draw_series(LineSeries::new(c.iter().copied(), col.stroke_width(2))).map_err(e)?;
-                s.label(label.clone())
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3)));
+                let s = chart
+                    .draw_series(LineSeries::new(c.iter().copied(), col.stroke_width(2)))
+                    .map_err(e)?;
+                s.label(label.clone()).legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], col.stroke_width(3))
+                });
                 chart.draw_series(c.iter().map(|&p| Circle::new(p, 4, col.filled()))).map_err(e)?;
             }
             if self.text {
@@ -218,11 +240,17 @@ impl Plotter {
             // Title and legend in a strip of their own, so the legend never hides a bar.
             let (header, body) = root.split_vertically(PER_JOINT_HEADER);
             if self.text {
-                header.draw(&Text::new("Mean error per joint (mm)", (20, 12), font(self, 24))).map_err(e)?;
+                header
+                    .draw(&Text::new("Mean error per joint (mm)", (20, 12), font(self, 24)))
+                    .map_err(e)?;
                 let mut x = 380;
                 for (r, (label, _)) in runs.iter().enumerate() {
-                    header.draw(&Rectangle::new([(x, 16), (x + 18, 32)], color(r).filled())).map_err(e)?;
-                    header.draw(&Text::new(label.to_string(), (x + 24, 15), font(self, 16))).map_err(e)?;
+                    header
+                        .draw(&Rectangle::new([(x, 16), (x + 18, 32)], color(r).filled()))
+                        .map_err(e)?;
+                    header
+                        .draw(&Text::new(label.to_string(), (x + 24, 15), font(self, 16)))
+                        .map_err(e)?;
                     x += 40 + 9 * label.len() as i32;
                 }
             }
@@ -252,8 +280,12 @@ impl Plotter {
                         .map_err(e)?;
                     if self.text {
                         let at = chart.backend_coord(&(v, top - bar / 2.0));
-                        root.draw(&Text::new(format!("{v:.1}"), (at.0 + 4, at.1 - 7), font(self, 13)))
-                            .map_err(e)?;
+                        root.draw(&Text::new(
+                            format!("{v:.1}"),
+                            (at.0 + 4, at.1 - 7),
+                            font(self, 13),
+                        ))
+                        .map_err(e)?;
                     }
                 }
             }

@@ -69,17 +69,26 @@ impl Plotter {
             }
         }
         if let Some(&(a, b)) = bones.iter().find(|&&(a, b)| a >= j || b >= j) {
-            return Err(Error::size("skeleton bones", format!("bone ({a}, {b}) but frames have {j} joints")));
+            return Err(Error::size(
+                "skeleton bones",
+                format!("bone ({a}, {b}) but frames have {j} joints"),
+            ));
         }
         render_png(path, skeleton_figure_size(frames.len()), |root| {
             let e = |err| plot_err(path, err);
             let (header, body) = root.split_vertically(HEADER);
             if self.text {
                 let f = ("sans-serif", 18).into_font();
-                header.draw(&PathElement::new([(20, 20), (50, 20)], TRUTH.stroke_width(6))).map_err(e)?;
+                header
+                    .draw(&PathElement::new([(20, 20), (50, 20)], TRUTH.stroke_width(6)))
+                    .map_err(e)?;
                 header.draw(&Text::new("truth", (58, 11), f.clone())).map_err(e)?;
-                header.draw(&PathElement::new([(130, 20), (160, 20)], PRED.stroke_width(2))).map_err(e)?;
-                header.draw(&Text::new("prediction (root-relative, mm)", (168, 11), f)).map_err(e)?;
+                header
+                    .draw(&PathElement::new([(130, 20), (160, 20)], PRED.stroke_width(2)))
+                    .map_err(e)?;
+                header
+                    .draw(&Text::new("prediction (root-relative, mm)", (168, 11), f))
+                    .map_err(e)?;
             }
             let rows = body.split_evenly((frames.len(), 2));
             for (k, frame) in frames.iter().enumerate() {
@@ -88,7 +97,11 @@ impl Plotter {
                 let mut lo = [f64::INFINITY; 3];
                 let mut hi = [f64::NEG_INFINITY; 3];
                 for i in 0..j {
-                    let t = if frame.truth_w[i] > 0.0 { Some(&frame.truth[i * 3..i * 3 + 3]) } else { None };
+                    let t = if frame.truth_w[i] > 0.0 {
+                        Some(&frame.truth[i * 3..i * 3 + 3])
+                    } else {
+                        None
+                    };
                     for p in std::iter::once(&frame.pred[i * 3..i * 3 + 3]).chain(t) {
                         for c in 0..3 {
                             if p[c].is_finite() {
@@ -102,7 +115,9 @@ impl Plotter {
                 let half = (0..3).map(|c| 0.5 * (hi[c] - lo[c])).fold(100.0, f64::max) * 1.1;
                 // (horizontal axis, label): x across in the camera view, z across in the side view.
                 for (v, (axis, name)) in
-                    [(0usize, "camera view (x, -y)"), (2usize, "side view (z, -y)")].into_iter().enumerate()
+                    [(0usize, "camera view (x, -y)"), (2usize, "side view (z, -y)")]
+                        .into_iter()
+                        .enumerate()
                 {
                     let area = &rows[k * 2 + v];
                     let mut b = ChartBuilder::on(area);
@@ -122,9 +137,12 @@ impl Plotter {
                         .bold_line_style(RGBColor(235, 235, 235))
                         .draw()
                         .map_err(e)?;
-                    let at = |pose: &[f32], i: usize| (pose[i * 3 + axis] as f64, -(pose[i * 3 + 1] as f64));
-                    let truth_bones =
-                        bones.iter().filter(|&&(a, b)| frame.truth_w[a] > 0.0 && frame.truth_w[b] > 0.0);
+                    let at = |pose: &[f32], i: usize| {
+                        (pose[i * 3 + axis] as f64, -(pose[i * 3 + 1] as f64))
+                    };
+                    let truth_bones = bones
+                        .iter()
+                        .filter(|&&(a, b)| frame.truth_w[a] > 0.0 && frame.truth_w[b] > 0.0);
                     chart
                         .draw_series(truth_bones.map(|&(a, b)| {
                             PathElement::new(
@@ -135,11 +153,16 @@ impl Plotter {
                         .map_err(e)?;
                     chart
                         .draw_series(bones.iter().map(|&(a, b)| {
-                            PathElement::new([at(&frame.pred, a), at(&frame.pred, b)], PRED.stroke_width(2))
+                            PathElement::new(
+                                [at(&frame.pred, a), at(&frame.pred, b)],
+                                PRED.stroke_width(2),
+                            )
                         }))
                         .map_err(e)?;
                     chart
-                        .draw_series((0..j).map(|i| Circle::new(at(&frame.pred, i), 3, PRED.filled())))
+                        .draw_series(
+                            (0..j).map(|i| Circle::new(at(&frame.pred, i), 3, PRED.filled())),
+                        )
                         .map_err(e)?;
                 }
             }

@@ -47,7 +47,11 @@ fn row_with_best(values: &[Option<f64>]) -> Vec<String> {
         return cells;
     }
     let best = present.iter().copied().fold(f64::INFINITY, f64::min);
-    values.iter().zip(cells).map(|(v, c)| if *v == Some(best) { format!("**{c}**") } else { c }).collect()
+    values
+        .iter()
+        .zip(cells)
+        .map(|(v, c)| if *v == Some(best) { format!("**{c}**") } else { c })
+        .collect()
 }
 
 /// A Markdown table: the first `left` columns (names) left-aligned, the numbers right-aligned.
@@ -72,13 +76,20 @@ pub fn results_markdown(
     runs: &[RunResult],
     images: &[(&str, &str)],
 ) -> Result<String> {
-    let first = runs.first().ok_or_else(|| Error::size("report runs", "needs at least one evaluated run"))?;
+    let first = runs
+        .first()
+        .ok_or_else(|| Error::size("report runs", "needs at least one evaluated run"))?;
     for r in runs {
-        if r.summary.joint_names != first.summary.joint_names || r.summary.root != first.summary.root {
+        if r.summary.joint_names != first.summary.joint_names
+            || r.summary.root != first.summary.root
+        {
             return Err(Error::data(
                 "results.md",
                 format!("runs.{}", r.label),
-                format!("joints differ from run `{}`: runs in one report must share a skeleton", first.label),
+                format!(
+                    "joints differ from run `{}`: runs in one report must share a skeleton",
+                    first.label
+                ),
             ));
         }
     }
@@ -94,10 +105,19 @@ pub fn results_markdown(
     );
 
     let _ = writeln!(out, "## Overall\n");
-    let header: Vec<String> =
-        ["Run", "Supervision", "MPJPE", "P-MPJPE", "N-MPJPE", "PCK@150", "AUC", "Frames", "Best epoch (validated on)"]
-            .map(String::from)
-            .to_vec();
+    let header: Vec<String> = [
+        "Run",
+        "Supervision",
+        "MPJPE",
+        "P-MPJPE",
+        "N-MPJPE",
+        "PCK@150",
+        "AUC",
+        "Frames",
+        "Best epoch (validated on)",
+    ]
+    .map(String::from)
+    .to_vec();
     let rows: Vec<Vec<String>> = runs
         .iter()
         .map(|r| {
@@ -111,7 +131,11 @@ pub fn results_markdown(
                 pct(m.pck150),
                 pct(m.auc),
                 m.frames.to_string(),
-                format!("{} ({})", r.best_epoch.map_or_else(|| "-".to_string(), |e| e.to_string()), r.selected_on.name()),
+                format!(
+                    "{} ({})",
+                    r.best_epoch.map_or_else(|| "-".to_string(), |e| e.to_string()),
+                    r.selected_on.name()
+                ),
             ]
         })
         .collect();
@@ -124,7 +148,9 @@ pub fn results_markdown(
         .iter()
         .map(|(label, joints)| {
             let mut row = vec![label.clone()];
-            row.extend(row_with_best(&runs.iter().map(|r| r.summary.overall.group_mpjpe(joints)).collect::<Vec<_>>()));
+            row.extend(row_with_best(
+                &runs.iter().map(|r| r.summary.overall.group_mpjpe(joints)).collect::<Vec<_>>(),
+            ));
             row
         })
         .collect();
@@ -133,7 +159,8 @@ pub fn results_markdown(
     let _ = writeln!(out, "## Per joint (paper, Table 3)\n");
     let mut header = vec!["Joint".to_string()];
     header.extend(labels.iter().cloned());
-    let tables: Vec<Vec<(String, Option<f64>)>> = runs.iter().map(|r| r.summary.per_joint_table()).collect();
+    let tables: Vec<Vec<(String, Option<f64>)>> =
+        runs.iter().map(|r| r.summary.per_joint_table()).collect();
     let rows: Vec<Vec<String>> = (0..tables[0].len())
         .map(|i| {
             let mut row = vec![tables[0][i].0.clone()];
@@ -151,11 +178,16 @@ pub fn results_markdown(
     let rows: Vec<Vec<String>> = names
         .iter()
         .map(|name| {
-            let per: Vec<Option<&Metrics>> = runs.iter().map(|r| r.summary.sequences.get(*name)).collect();
+            let per: Vec<Option<&Metrics>> =
+                runs.iter().map(|r| r.summary.sequences.get(*name)).collect();
             let frames = per.iter().flatten().map(|m| m.frames).max().unwrap_or(0);
             let mut row = vec![name.to_string(), frames.to_string()];
-            row.extend(row_with_best(&per.iter().map(|m| m.and_then(|m| m.mpjpe)).collect::<Vec<_>>()));
-            row.extend(row_with_best(&per.iter().map(|m| m.and_then(|m| m.p_mpjpe)).collect::<Vec<_>>()));
+            row.extend(row_with_best(
+                &per.iter().map(|m| m.and_then(|m| m.mpjpe)).collect::<Vec<_>>(),
+            ));
+            row.extend(row_with_best(
+                &per.iter().map(|m| m.and_then(|m| m.p_mpjpe)).collect::<Vec<_>>(),
+            ));
             row
         })
         .collect();
@@ -185,7 +217,8 @@ fn per_camera(out: &mut String, runs: &[RunResult], labels: &[String]) {
     let mut rows: Vec<Vec<String>> = names
         .iter()
         .map(|name| {
-            let per: Vec<Option<&Metrics>> = runs.iter().map(|r| r.summary.cameras.get(*name)).collect();
+            let per: Vec<Option<&Metrics>> =
+                runs.iter().map(|r| r.summary.cameras.get(*name)).collect();
             let views = per.iter().flatten().map(|m| m.frames).max().unwrap_or(0);
             let mut row = vec![name.to_string(), views.to_string()];
             row.extend(per.iter().map(|m| mm(m.and_then(|m| m.mpjpe))));
@@ -193,7 +226,12 @@ fn per_camera(out: &mut String, runs: &[RunResult], labels: &[String]) {
         })
         .collect();
     let mut spread = vec!["worst / best".to_string(), String::new()];
-    spread.extend(runs.iter().map(|r| r.summary.camera_spread().map_or_else(|| "-".to_string(), |c| format!("{:.3} ({} / {})", c.ratio(), c.worst, c.best))));
+    spread.extend(runs.iter().map(|r| {
+        r.summary.camera_spread().map_or_else(
+            || "-".to_string(),
+            |c| format!("{:.3} ({} / {})", c.ratio(), c.worst, c.best),
+        )
+    }));
     rows.push(spread);
     table(out, 1, &header, &rows);
 }

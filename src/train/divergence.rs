@@ -55,8 +55,17 @@ pub fn check_validation(mpjpe: f64, epoch: usize, last_checkpoint: &Path) -> Res
 
 /// Fails when the loss `L` of this log step is over [`LOSS_GROWTH_LIMIT`] times the first
 /// training record's in `records` (the run's metrics so far).
-pub fn check_loss(records: &[MetricRecord], t: &LossTerms, at: &LogAt, last_checkpoint: &Path) -> Result<()> {
-    let Some(first) = records.iter().find(|r| r.split == Split::Train).and_then(|r| r.l).filter(|&l| l > 0.0) else { return Ok(()) };
+pub fn check_loss(
+    records: &[MetricRecord],
+    t: &LossTerms,
+    at: &LogAt,
+    last_checkpoint: &Path,
+) -> Result<()> {
+    let Some(first) =
+        records.iter().find(|r| r.split == Split::Train).and_then(|r| r.l).filter(|&l| l > 0.0)
+    else {
+        return Ok(());
+    };
     let l = t.l as f64;
     if l <= LOSS_GROWTH_LIMIT * first {
         return Ok(());

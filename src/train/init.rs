@@ -28,7 +28,14 @@ use crate::checkpoint::trained::{self, Saved};
 /// The config keys that describe the network (its parameter layout and what its input means);
 /// a run started from a checkpoint takes each from the checkpoint's saved config.
 /// `model.view_norm` too: what the input means depends on how each view was turned.
-pub const NETWORK_KEYS: &[&str] = &["model.hidden", "model.blocks", "model.visibility_input", "model.input_norm", "model.view_norm", "data.skeleton"];
+pub const NETWORK_KEYS: &[&str] = &[
+    "model.hidden",
+    "model.blocks",
+    "model.visibility_input",
+    "model.input_norm",
+    "model.view_norm",
+    "data.skeleton",
+];
 
 /// The checkpoint a run starts from, read once.
 pub struct InitFrom {
@@ -100,7 +107,9 @@ pub fn adopt_network(cfg: &mut Config, given: Option<&toml::Table>, from: &InitF
         }
         set_at(&mut ours, key, want);
     }
-    *cfg = toml::Value::Table(ours).try_into().map_err(|e: toml::de::Error| Error::Config { key: "model".into(), msg: e.to_string() })?;
+    *cfg = toml::Value::Table(ours)
+        .try_into()
+        .map_err(|e: toml::de::Error| Error::Config { key: "model".into(), msg: e.to_string() })?;
     Ok(())
 }
 
@@ -131,11 +140,18 @@ fn contradiction(key: &str, set: &toml::Value, want: &toml::Value, path: &Path) 
 /// Puts the checkpoint's parameters and batch-norm statistics into a fresh backend, with a fresh
 /// Adam state (zero moments, `t = 0`). The output statistics are set with the run's normaliser.
 pub fn apply(backend: &mut dyn Backend, from: &InitFrom) -> Result<()> {
-    let (ours, theirs) = (backend.spec().param_layout().layout.total, from.saved.spec.param_layout().layout.total);
-    if ours != theirs || backend.spec().state_layout().total != from.saved.spec.state_layout().total {
+    let (ours, theirs) =
+        (backend.spec().param_layout().layout.total, from.saved.spec.param_layout().layout.total);
+    if ours != theirs || backend.spec().state_layout().total != from.saved.spec.state_layout().total
+    {
         return Err(Error::Config {
             key: "model".into(),
-            msg: format!("the network {:?} cannot take the parameters of {} ({:?})", backend.spec(), from.path.display(), from.saved.spec),
+            msg: format!(
+                "the network {:?} cannot take the parameters of {} ({:?})",
+                backend.spec(),
+                from.path.display(),
+                from.saved.spec
+            ),
         });
     }
     trained::put_network(backend, &from.saved)?;
@@ -156,20 +172,30 @@ pub fn open_for_run(cfg: &Config, run: &RunDir, resuming: bool) -> Result<Option
 /// The normaliser a run trains with: `fitted` (its training split's) for a run without `init`;
 /// with one, [`trained::normaliser`] of the statistics it started from: those of `from` when it starts,
 /// those of its `last` checkpoint (`resumed`) when it resumes.
-pub fn run_normaliser(cfg: &Config, from: Option<&InitFrom>, resumed: Option<&Saved>, fitted: Normalizer) -> Result<Normalizer> {
+pub fn run_normaliser(
+    cfg: &Config,
+    from: Option<&InitFrom>,
+    resumed: Option<&Saved>,
+    fitted: Normalizer,
+) -> Result<Normalizer> {
     if cfg.train.init.is_none() {
         return Ok(fitted);
     }
     match from.map(|f| &f.saved.norm).or(resumed.map(|s| &s.norm)) {
         Some(start) => trained::run_normaliser(cfg, start, fitted),
-        None => Err(Error::Config { key: "train.init".into(), msg: "neither the checkpoint nor a resumed state was read".into() }),
+        None => Err(Error::Config {
+            key: "train.init".into(),
+            msg: "neither the checkpoint nor a resumed state was read".into(),
+        }),
     }
 }
 
 /// Sets the backend's batch norm for a run: frozen for a run with `init` and
 /// `init_bn_stats = "frozen"`, as in a run from scratch otherwise. A resumed run calls it too.
 pub fn set_batchnorm(cfg: &Config, backend: &mut dyn Backend) -> Result<()> {
-    backend.set_frozen_batchnorm(cfg.train.init.is_some() && cfg.train.init_bn_stats == BnStats::Frozen)
+    backend.set_frozen_batchnorm(
+        cfg.train.init.is_some() && cfg.train.init_bn_stats == BnStats::Frozen,
+    )
 }
 
 /// Writes `init.json` into the run folder.
@@ -181,7 +207,10 @@ pub fn record(run: &RunDir, from: &InitFrom, stats: InputStats) -> Result<()> {
         epochs: from.saved.progress.epochs_done,
         input_stats: stats,
     };
-    run.write_text(INIT_JSON, &(serde_json::to_string_pretty(&rec).expect("record serialises") + "\n"))
+    run.write_text(
+        INIT_JSON,
+        &(serde_json::to_string_pretty(&rec).expect("record serialises") + "\n"),
+    )
 }
 
 /// The run folder's record of the checkpoint a run started from.

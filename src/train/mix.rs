@@ -14,11 +14,11 @@ use std::path::Path;
 use crate::config::{Config, DataFormat, Source};
 use crate::data::batching::batch::Batch;
 use crate::data::batching::batcher::{Batcher, EpochBatches};
-use crate::loader::cache::load_cached;
+use crate::data::batching::normalize::Normalizer;
 use crate::data::formats::panoptic::calibration::CameraSelection;
 use crate::data::frame::Dataset;
-use crate::data::batching::normalize::Normalizer;
 use crate::error::{Error, Result};
+use crate::loader::cache::load_cached;
 use crate::triangulate::TriangulateOptions;
 
 use crate::prepare::{load_all, Prepared};
@@ -41,7 +41,8 @@ pub fn load(cfg: &Config, progress: bool) -> Result<Option<(Dataset, Vec<String>
     c.data.cameras = CameraSelection::default();
     let (data, notes) = if path.join(crate::data::synth::MANIFEST).is_file() {
         let opts = crate::prepare::load_options(&c);
-        let (data, _, _) = load_cached(path, &opts, Some(&TriangulateOptions::default()), &path.join(".cache"))?;
+        let (data, _, _) =
+            load_cached(path, &opts, Some(&TriangulateOptions::default()), &path.join(".cache"))?;
         (data, Vec::new())
     } else {
         let (data, notes, _) = load_all(&c, progress)?;
@@ -62,10 +63,24 @@ pub struct RunBatches<'a> {
 
 impl<'a> RunBatches<'a> {
     /// The training part's batcher and, with `mix` (the `[data.mix]` dataset), its batcher.
-    pub fn new(cfg: &Config, prep: &'a Prepared, mix: Option<&'a Dataset>, norm: &'a Normalizer) -> Result<RunBatches<'a>> {
+    pub fn new(
+        cfg: &Config,
+        prep: &'a Prepared,
+        mix: Option<&'a Dataset>,
+        norm: &'a Normalizer,
+    ) -> Result<RunBatches<'a>> {
         let (views, frames) = (cfg.data.views_per_frame, cfg.data.frames_per_batch);
         let vis = cfg.model.visibility_input;
-        let main = Batcher::turned(&prep.data, &prep.train, views, frames, cfg.seed, norm, vis, prep.ups.as_deref())?;
+        let main = Batcher::turned(
+            &prep.data,
+            &prep.train,
+            views,
+            frames,
+            cfg.seed,
+            norm,
+            vis,
+            prep.ups.as_deref(),
+        )?;
         let mix = match mix {
             None => None,
             Some(data) => {
@@ -75,10 +90,23 @@ impl<'a> RunBatches<'a> {
                 let mut own = cfg.clone();
                 own.data.up = crate::data::batching::up::UpSetting::Auto;
                 let ups = crate::prepare::world_ups(&own, data, &mut Vec::new())?;
-                let b = Batcher::turned(data, &data.all_frames(), views, frames, cfg.seed ^ MIX_SEED, norm, vis, ups.as_deref())?;
+                let b = Batcher::turned(
+                    data,
+                    &data.all_frames(),
+                    views,
+                    frames,
+                    cfg.seed ^ MIX_SEED,
+                    norm,
+                    vis,
+                    ups.as_deref(),
+                )?;
                 if b.is_empty() {
                     let path = cfg.data.mix.path.as_deref().unwrap_or(Path::new(""));
-                    return Err(Error::data(path, "data.mix.path", "no usable frame (each needs a triangulated root and two views)"));
+                    return Err(Error::data(
+                        path,
+                        "data.mix.path",
+                        "no usable frame (each needs a triangulated root and two views)",
+                    ));
                 }
                 Some(b)
             }
@@ -90,7 +118,9 @@ impl<'a> RunBatches<'a> {
     pub fn mixed_per_epoch(&self) -> usize {
         match &self.mix {
             None => 0,
-            Some(_) => (self.main.batches_per_epoch() as f64 * self.fraction / (1.0 - self.fraction)).round() as usize,
+            Some(_) => (self.main.batches_per_epoch() as f64 * self.fraction
+                / (1.0 - self.fraction))
+                .round() as usize,
         }
     }
 

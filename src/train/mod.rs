@@ -64,7 +64,10 @@ pub fn train(cfg: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
         return resume(opts);
     }
     cfg.validate()?;
-    let run = RunDir::create(&opts.out, &[crate::files::outputs::Input { flag: "data.path", path: &cfg.data.path }])?;
+    let run = RunDir::create(
+        &opts.out,
+        &[crate::files::outputs::Input { flag: "data.path", path: &cfg.data.path }],
+    )?;
     mark_failure(&run, train_in(cfg, opts, &run, None))
 }
 
@@ -86,23 +89,37 @@ pub fn resume(opts: &TrainOptions) -> Result<TrainOutcome> {
 /// that status cannot be written (a full disk), the error says so too.
 fn mark_failure(run: &RunDir, outcome: Result<TrainOutcome>) -> Result<TrainOutcome> {
     let Err(e) = outcome else { return outcome };
-    let status = if matches!(e, Error::Interrupted { .. }) { RunStatus::Interrupted } else { RunStatus::Failed };
+    let status = if matches!(e, Error::Interrupted { .. }) {
+        RunStatus::Interrupted
+    } else {
+        RunStatus::Failed
+    };
     match run.set_final_status(status, &e.to_string()) {
         Ok(()) => Err(e),
-        Err(w) => Err(Error::data(run.root.join(run_dir::STATUS_FILE), "state", format!("{e}; and status.json could not be updated to say so: {w}"))),
+        Err(w) => Err(Error::data(
+            run.root.join(run_dir::STATUS_FILE),
+            "state",
+            format!("{e}; and status.json could not be updated to say so: {w}"),
+        )),
     }
 }
 
 /// The steps of a run: the resolved config, the dataset, the backend, the epochs, then the test
 /// and report unless the run was asked to stop part-way.
-fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir, saved: Option<Saved>) -> Result<TrainOutcome> {
+fn train_in(
+    cfg: &Config,
+    opts: &TrainOptions,
+    run: &RunDir,
+    saved: Option<Saved>,
+) -> Result<TrainOutcome> {
     let resolved = cfg.to_toml_string();
     if opts.progress {
         eprintln!("resolved config:\n{resolved}");
     }
     run.write_text("config.toml", &resolved)?;
     // a resumed run keeps saying how far it got, whatever happens next
-    let (epochs_done, step) = saved.as_ref().map_or((0, 0), |s| (s.progress.epochs_done, s.progress.step));
+    let (epochs_done, step) =
+        saved.as_ref().map_or((0, 0), |s| (s.progress.epochs_done, s.progress.step));
     run.set_status(RunStatus::Running, "preparing the dataset", epochs_done, step)?;
     let from = init::open_for_run(cfg, run, saved.is_some())?;
     let mut prep = prepare(cfg, opts.progress)?;
@@ -116,7 +133,14 @@ fn train_in(cfg: &Config, opts: &TrainOptions, run: &RunDir, saved: Option<Saved
     }
     let spec = mlp_spec(cfg, prep.data.joints());
     let max_rows = session::backend_rows(cfg, &prep);
-    let (mut backend, fallback) = make_backend(cfg.train.backend, cfg.train.adapter.as_deref(), cfg.train.threads, &spec, max_rows, cfg.seed)?;
+    let (mut backend, fallback) = make_backend(
+        cfg.train.backend,
+        cfg.train.adapter.as_deref(),
+        cfg.train.threads,
+        &spec,
+        max_rows,
+        cfg.seed,
+    )?;
     if let Some(from) = &from {
         init::apply(backend.as_mut(), from)?;
     }
@@ -145,7 +169,13 @@ pub fn report_one(cfg: &Config, o: &TrainOutcome, dir: &std::path::Path) -> Resu
     let input = crate::report::ReportInput {
         title: format!("mvlift: {label} ({})", cfg.data.skeleton.as_str()),
         table2_rows: table2_rows(cfg),
-        runs: vec![crate::report::RunResult { label: label.into(), supervision: sup, summary: o.test.summary.clone(), best_epoch: o.best_epoch, selected_on: o.selected_on }],
+        runs: vec![crate::report::RunResult {
+            label: label.into(),
+            supervision: sup,
+            summary: o.test.summary.clone(),
+            best_epoch: o.best_epoch,
+            selected_on: o.selected_on,
+        }],
         curves: vec![(label.into(), o.records.clone())],
         frames: o.test.samples.clone(),
         bones: cfg.data.skeleton.skeleton().bones,

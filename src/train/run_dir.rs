@@ -63,16 +63,20 @@ pub struct RunDir {
 /// for anything else in the folder.
 fn fresh_or_refused(root: &Path, inputs: &[Input]) -> Result<()> {
     let is_run = || root.join(STATUS_FILE).exists() || root.join("checkpoints").exists();
-    let a_run = || Error::Config {
+    let a_run = || {
+        Error::Config {
         key: "--out".into(),
         msg: format!("{} already holds a run; choose another folder, continue it with --resume {}, or replace it with --force", root.display(), root.display()),
+    }
     };
     if is_run() {
         return Err(a_run());
     }
     // Asked again on a refusal: a run starting in the folder meanwhile (another process, between
     // the check above and the listing) has made it a run, which is what the refusal should say.
-    outputs::check_folder("--out", root, false, inputs, "train", STATUS_FILE).map(|_| ()).map_err(|e| if is_run() { a_run() } else { e })
+    outputs::check_folder("--out", root, false, inputs, "train", STATUS_FILE)
+        .map(|_| ())
+        .map_err(|e| if is_run() { a_run() } else { e })
 }
 
 /// Takes the lock of the run folder `root`, or says who holds it.
@@ -97,7 +101,8 @@ impl RunDir {
         std::fs::create_dir_all(root).map_err(|e| Error::io(root, e))?;
         let lock = lock_run(root, "--out")?;
         fresh_or_refused(root, inputs)?;
-        let dir = RunDir { root: root.to_path_buf(), _lock: Some(lock), progress: Cell::new((0, 0)) };
+        let dir =
+            RunDir { root: root.to_path_buf(), _lock: Some(lock), progress: Cell::new((0, 0)) };
         for d in [dir.checkpoints(), dir.report()] {
             std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
         }
@@ -108,11 +113,16 @@ impl RunDir {
     /// empties it when it is a run (any other non-empty folder is refused and left alone, and so
     /// is one holding one of `inputs`). A missing or empty folder is left as it is.
     pub fn replace(root: &Path, inputs: &[Input]) -> Result<()> {
-        if !root.is_dir() || outputs::check_folder("--out", root, true, inputs, "train", STATUS_FILE)? == Folder::Fresh {
+        if !root.is_dir()
+            || outputs::check_folder("--out", root, true, inputs, "train", STATUS_FILE)?
+                == Folder::Fresh
+        {
             return Ok(());
         }
         let _lock = lock_run(root, "--out")?;
-        if outputs::check_folder("--out", root, true, inputs, "train", STATUS_FILE)? == Folder::Replace {
+        if outputs::check_folder("--out", root, true, inputs, "train", STATUS_FILE)?
+            == Folder::Replace
+        {
             outputs::empty_folder(root)?;
         }
         Ok(())
@@ -121,16 +131,25 @@ impl RunDir {
     /// Opens an existing run to resume it; the status it had is what a failure reports.
     pub fn open(root: &Path) -> Result<RunDir> {
         if !root.is_dir() {
-            return Err(Error::data(root, "--resume", "is not a folder: --resume takes a run folder written by `mvlift train`"));
+            return Err(Error::data(
+                root,
+                "--resume",
+                "is not a folder: --resume takes a run folder written by `mvlift train`",
+            ));
         }
         if !root.join(STATUS_FILE).exists() {
             return Err(Error::data(root, "--resume", format!("is not a run folder (no {STATUS_FILE}): nothing to resume; --resume takes a folder written by `mvlift train`")));
         }
         let lock = lock_run(root, "--resume")?;
         let known = StatusFile::read(root).map_or((0, 0), |s| (s.epochs_done, s.step));
-        let dir = RunDir { root: root.to_path_buf(), _lock: Some(lock), progress: Cell::new(known) };
+        let dir =
+            RunDir { root: root.to_path_buf(), _lock: Some(lock), progress: Cell::new(known) };
         if !dir.last().exists() {
-            return Err(Error::data(dir.last(), "checkpoint", "no checkpoint to resume from (the run stopped before its first epoch ended)"));
+            return Err(Error::data(
+                dir.last(),
+                "checkpoint",
+                "no checkpoint to resume from (the run stopped before its first epoch ended)",
+            ));
         }
         Ok(dir)
     }
@@ -161,10 +180,19 @@ impl RunDir {
         write_atomically(&path, |w| w.write_all(text.as_bytes()).map_err(|e| Error::io(&path, e)))
     }
 
-    pub fn set_status(&self, status: RunStatus, message: &str, epochs_done: usize, step: u64) -> Result<()> {
+    pub fn set_status(
+        &self,
+        status: RunStatus,
+        message: &str,
+        epochs_done: usize,
+        step: u64,
+    ) -> Result<()> {
         self.progress.set((epochs_done, step));
         let s = StatusFile { status, message: message.into(), epochs_done, step };
-        self.write_text(STATUS_FILE, &(serde_json::to_string_pretty(&s).expect("status serialises") + "\n"))
+        self.write_text(
+            STATUS_FILE,
+            &(serde_json::to_string_pretty(&s).expect("status serialises") + "\n"),
+        )
     }
 
     /// [`RunDir::set_status`] with the epochs and steps the last status said (a run that fails
@@ -181,7 +209,10 @@ impl RunDir {
         if !path.exists() {
             return Ok(Vec::new());
         }
-        let kept: Vec<MetricRecord> = crate::report::read_metrics_jsonl(&path)?.into_iter().filter(|r| r.epoch < epochs_done).collect();
+        let kept: Vec<MetricRecord> = crate::report::read_metrics_jsonl(&path)?
+            .into_iter()
+            .filter(|r| r.epoch < epochs_done)
+            .collect();
         let text: String = kept.iter().map(|r| r.to_json_line() + "\n").collect();
         write_atomically(&path, |w| w.write_all(text.as_bytes()).map_err(|e| Error::io(&path, e)))?;
         Ok(kept)

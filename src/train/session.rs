@@ -13,14 +13,14 @@ use crate::report::{MetricRecord, Split};
 use crate::skeleton::Skeleton;
 
 use super::divergence;
-use crate::eval::evaluate::{evaluate, has_truth, max_views, Reference};
 use super::mix::RunBatches;
-use crate::prepare::Prepared;
 use super::run_dir::{RunDir, RunStatus};
 use super::settings::{adam_at, loss_at};
 use super::step_log::{self, LogAt, LogWindow};
-use crate::checkpoint::trained::{self as ckpt, Progress, Saved};
 use super::{TrainOptions, TrainOutcome};
+use crate::checkpoint::trained::{self as ckpt, Progress, Saved};
+use crate::eval::evaluate::{evaluate, has_truth, max_views, Reference};
+use crate::prepare::Prepared;
 
 /// Why the epoch loop ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,7 +71,13 @@ impl<'a> Session<'a> {
         let batches = RunBatches::new(cfg, prep, prep.mix.as_ref(), &prep.norm)?;
         let batcher = &batches.main;
         if batcher.is_empty() {
-            return Err(Error::size("training split", format!("no usable frame among {} (each needs a triangulated root and two views)", prep.train.len())));
+            return Err(Error::size(
+                "training split",
+                format!(
+                    "no usable frame among {} (each needs a triangulated root and two views)",
+                    prep.train.len()
+                ),
+            ));
         }
         notes.extend(fallback);
         for n in &notes {
@@ -87,7 +93,15 @@ impl<'a> Session<'a> {
             backend.name()
         ));
         if batches.mixed_per_epoch() > 0 {
-            say(opts, None, &format!("mixing in {} batches per epoch from the {} frames of [data.mix]", batches.mixed_per_epoch(), batches.mixed_frames()));
+            say(
+                opts,
+                None,
+                &format!(
+                    "mixing in {} batches per epoch from the {} frames of [data.mix]",
+                    batches.mixed_per_epoch(),
+                    batches.mixed_frames()
+                ),
+            );
         }
 
         let (progress, records) = match saved {
@@ -102,12 +116,31 @@ impl<'a> Session<'a> {
                     notes.push(n);
                 }
                 let records = run.truncate_metrics(saved.progress.epochs_done)?;
-                say(opts, None, &format!("resuming after epoch {} (step {})", saved.progress.epochs_done, saved.progress.step));
+                say(
+                    opts,
+                    None,
+                    &format!(
+                        "resuming after epoch {} (step {})",
+                        saved.progress.epochs_done, saved.progress.step
+                    ),
+                );
                 (saved.progress, records)
             }
         };
         let skeleton = cfg.data.skeleton.skeleton();
-        Ok(Session { cfg, opts, run, prep, skeleton, batches, backend, progress, records, notes, started: Instant::now() })
+        Ok(Session {
+            cfg,
+            opts,
+            run,
+            prep,
+            skeleton,
+            batches,
+            backend,
+            progress,
+            records,
+            notes,
+            started: Instant::now(),
+        })
     }
 
     /// The epochs from where the run stands to `train.epochs`, or fewer when it stops early.
@@ -130,7 +163,12 @@ impl<'a> Session<'a> {
         let (cfg, opts) = (self.cfg, self.opts);
         let loss = loss_at(cfg, epoch);
         let hp = adam_at(cfg, epoch);
-        self.run.set_status(RunStatus::Running, &format!("epoch {} of {}", epoch + 1, cfg.train.epochs), self.progress.epochs_done, self.progress.step)?;
+        self.run.set_status(
+            RunStatus::Running,
+            &format!("epoch {} of {}", epoch + 1, cfg.train.epochs),
+            self.progress.epochs_done,
+            self.progress.step,
+        )?;
         let n_batches = self.batches.batches_per_epoch();
         let bar = (opts.progress && opts.bars).then(|| step_log::epoch_bar(epoch, n_batches));
         let mut window = LogWindow::start();
@@ -140,8 +178,16 @@ impl<'a> Session<'a> {
             self.backend.train_step(&batch, &loss, &hp, seed, self.progress.step as u32)?;
             self.progress.step += 1;
             window.add_step(batch.samples());
-            if self.progress.step.is_multiple_of(cfg.train.log_every.max(1) as u64) || i + 1 == n_batches {
-                let at = LogAt { epoch, step: self.progress.step, hp: &hp, projection: loss.projection, elapsed_s: self.started.elapsed().as_secs_f64() };
+            if self.progress.step.is_multiple_of(cfg.train.log_every.max(1) as u64)
+                || i + 1 == n_batches
+            {
+                let at = LogAt {
+                    epoch,
+                    step: self.progress.step,
+                    hp: &hp,
+                    projection: loss.projection,
+                    elapsed_s: self.started.elapsed().as_secs_f64(),
+                };
                 let t = self.backend.last_losses()?;
                 step_log::check_finite(&t, &at, &self.run.last())?;
                 divergence::check_loss(&self.records, &t, &at, &self.run.last())?;
@@ -160,7 +206,8 @@ impl<'a> Session<'a> {
             let stop = if opts.stop_after_steps.is_some_and(|s| self.progress.step >= s) {
                 Some(Stop::Asked { step: self.progress.step })
             } else {
-                crate::interrupt::requested().then_some(Stop::Interrupted { step: self.progress.step })
+                crate::interrupt::requested()
+                    .then_some(Stop::Interrupted { step: self.progress.step })
             };
             if let Some(stop) = stop {
                 if let Some(b) = &bar {
@@ -197,18 +244,36 @@ impl<'a> Session<'a> {
         // Best first, then last: a kill between the two leaves a `last` one epoch behind, which
         // resuming simply repeats.
         if improved {
-            ckpt::save(&self.run.best(), self.backend.as_ref(), cfg, cfg.data.skeleton, &p.norm, &self.progress)?;
+            ckpt::save(
+                &self.run.best(),
+                self.backend.as_ref(),
+                cfg,
+                cfg.data.skeleton,
+                &p.norm,
+                &self.progress,
+            )?;
         }
         rec.append_to(self.run.metrics())?;
         self.records.push(rec);
-        ckpt::save(&self.run.last(), self.backend.as_ref(), cfg, cfg.data.skeleton, &p.norm, &self.progress)?;
-        say(self.opts, None, &format!(
-            "epoch {:>3} done | validation MPJPE {:>7.2} mm{} | {:.0} s",
-            epoch + 1,
-            mpjpe,
-            if improved { " (best)" } else { "" },
-            self.started.elapsed().as_secs_f64()
-        ));
+        ckpt::save(
+            &self.run.last(),
+            self.backend.as_ref(),
+            cfg,
+            cfg.data.skeleton,
+            &p.norm,
+            &self.progress,
+        )?;
+        say(
+            self.opts,
+            None,
+            &format!(
+                "epoch {:>3} done | validation MPJPE {:>7.2} mm{} | {:.0} s",
+                epoch + 1,
+                mpjpe,
+                if improved { " (best)" } else { "" },
+                self.started.elapsed().as_secs_f64()
+            ),
+        );
         Ok(())
     }
 
@@ -216,10 +281,26 @@ impl<'a> Session<'a> {
     /// error of a non-finite result.
     fn validate(&mut self, when: &str) -> Result<(f64, Option<f64>)> {
         let (cfg, p) = (self.cfg, self.prep);
-        let val = evaluate(self.backend.as_mut(), &p.data, &p.val, p.ups.as_deref(), &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 0, cfg.train.select_on)?;
-        let mpjpe = val.summary.overall.mpjpe.ok_or_else(|| Error::size("validation", "no validation joint had a reference to compare with"))?;
+        let val = evaluate(
+            self.backend.as_mut(),
+            &p.data,
+            &p.val,
+            p.ups.as_deref(),
+            &p.norm,
+            &self.skeleton,
+            cfg.model.visibility_input,
+            cfg.train.eval_batch_frames,
+            0,
+            cfg.train.select_on,
+        )?;
+        let mpjpe = val.summary.overall.mpjpe.ok_or_else(|| {
+            Error::size("validation", "no validation joint had a reference to compare with")
+        })?;
         if !mpjpe.is_finite() {
-            return Err(Error::NonFinite { what: format!("validation MPJPE {when}"), msg: format!("{mpjpe}") });
+            return Err(Error::NonFinite {
+                what: format!("validation MPJPE {when}"),
+                msg: format!("{mpjpe}"),
+            });
         }
         Ok((mpjpe, val.summary.overall.p_mpjpe))
     }
@@ -230,7 +311,14 @@ impl<'a> Session<'a> {
     pub fn validate_initial(&mut self) -> Result<()> {
         let (mpjpe, _) = self.validate("before the first epoch")?;
         self.progress.record_initial(mpjpe);
-        ckpt::save(&self.run.best(), self.backend.as_ref(), self.cfg, self.cfg.data.skeleton, &self.prep.norm, &self.progress)?;
+        ckpt::save(
+            &self.run.best(),
+            self.backend.as_ref(),
+            self.cfg,
+            self.cfg.data.skeleton,
+            &self.prep.norm,
+            &self.progress,
+        )?;
         say(self.opts, None, &format!("before training | validation MPJPE {mpjpe:>7.2} mm (the --init model: the best until an epoch beats it)"));
         Ok(())
     }
@@ -242,8 +330,22 @@ impl<'a> Session<'a> {
         let best = ckpt::load(&self.run.best())?;
         ckpt::restore(self.backend.as_mut(), &best)?;
         // Six test views are drawn as skeletons in the report.
-        let test = evaluate(self.backend.as_mut(), &p.data, &p.test, p.ups.as_deref(), &p.norm, &self.skeleton, cfg.model.visibility_input, cfg.train.eval_batch_frames, 6, Reference::Truth)?;
-        self.run.write_text("results.json", &(serde_json::to_string_pretty(&test.summary).expect("summary serialises") + "\n"))?;
+        let test = evaluate(
+            self.backend.as_mut(),
+            &p.data,
+            &p.test,
+            p.ups.as_deref(),
+            &p.norm,
+            &self.skeleton,
+            cfg.model.visibility_input,
+            cfg.train.eval_batch_frames,
+            6,
+            Reference::Truth,
+        )?;
+        self.run.write_text(
+            "results.json",
+            &(serde_json::to_string_pretty(&test.summary).expect("summary serialises") + "\n"),
+        )?;
         let outcome = TrainOutcome {
             run: self.run.root.clone(),
             backend: self.backend.name(),
@@ -255,14 +357,20 @@ impl<'a> Session<'a> {
             notes: self.notes,
         };
         super::report_one(cfg, &outcome, &self.run.report())?;
-        self.run.set_status(RunStatus::Complete, "finished", self.progress.epochs_done, self.progress.step)?;
+        self.run.set_status(
+            RunStatus::Complete,
+            "finished",
+            self.progress.epochs_done,
+            self.progress.step,
+        )?;
         Ok(outcome)
     }
 }
 
 /// The rows the backend's buffers hold: the larger of a training batch and an evaluation batch.
 pub fn backend_rows(cfg: &Config, prep: &Prepared) -> usize {
-    (cfg.data.views_per_frame * cfg.data.frames_per_batch).max(cfg.train.eval_batch_frames * max_views(&prep.data))
+    (cfg.data.views_per_frame * cfg.data.frames_per_batch)
+        .max(cfg.train.eval_batch_frames * max_views(&prep.data))
 }
 
 /// A log line on the terminal when `opts.progress` is set, above the progress bar if one is drawn.

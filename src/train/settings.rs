@@ -24,7 +24,11 @@ pub fn loss_at(cfg: &Config, epoch: usize) -> LossConfig {
     let l = &cfg.loss;
     LossConfig {
         supervision: l.supervision,
-        projection: if l.orthographic_at(epoch) { Projection::Orthographic } else { Projection::Perspective },
+        projection: if l.orthographic_at(epoch) {
+            Projection::Orthographic
+        } else {
+            Projection::Perspective
+        },
         lambda: l.lambda as f32,
         delta: l.huber_delta as f32,
         length_unit: l.length_unit,

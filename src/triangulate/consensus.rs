@@ -73,9 +73,14 @@ pub(super) fn best_inliers(obs: &[Obs], opts: &TriangulateOptions) -> Vote {
         // different inlier sets with the same support: do they give the same joint?
         let points: Vec<_> = top
             .iter()
-            .filter_map(|(_, inl)| linear(&inl.iter().map(|&k| &obs[k]).collect::<Vec<_>>(), Weights::Equal))
+            .filter_map(|(_, inl)| {
+                linear(&inl.iter().map(|&k| &obs[k]).collect::<Vec<_>>(), Weights::Equal)
+            })
             .collect();
-        let spread = points.iter().flat_map(|a| points.iter().map(move |b| (a - b).norm())).fold(0.0, f64::max);
+        let spread = points
+            .iter()
+            .flat_map(|a| points.iter().map(move |b| (a - b).norm()))
+            .fold(0.0, f64::max);
         if spread > AMBIGUOUS_MM {
             return Vote::Ambiguous;
         }

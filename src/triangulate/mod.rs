@@ -44,16 +44,16 @@ mod consensus;
 mod plausible;
 mod solve;
 pub mod trc;
-pub mod units;
 mod truth;
+pub mod units;
 
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
-use crate::data::frame::{Dataset, MultiViewFrame, Pose3d};
 use crate::data::formats::panoptic::truth3d::MIN_CONFIDENCE_3D;
+use crate::data::frame::{Dataset, MultiViewFrame, Pose3d};
 use solve::{Obs, Weights};
 
 pub use truth::{error_vs_truth, TruthError, CORRECT_VIEW_PX, FAR_MM};
@@ -81,7 +81,13 @@ impl Default for TriangulateOptions {
         // px per joint); 60 px is the top of its 90th percentiles (20-60 px), beyond which a
         // view is more likely wrong than noisy. 10 degrees: see the
         // module docs, step 3.
-        TriangulateOptions { min_views: 2, huber_px: 15.0, outlier_px: 60.0, max_iters: 30, min_ray_angle_deg: 10.0 }
+        TriangulateOptions {
+            min_views: 2,
+            huber_px: 15.0,
+            outlier_px: 60.0,
+            max_iters: 30,
+            min_ray_angle_deg: 10.0,
+        }
     }
 }
 
@@ -186,16 +192,23 @@ pub type Observation<'a> = (&'a Camera, Vec2, f32);
 /// Triangulates one joint with the default options; `None` when it is missing (module docs).
 /// Returns the point and its mean re-projection error (px).
 pub fn triangulate_joint(observations: &[Observation]) -> Option<(Vec3, f32)> {
-    triangulate_joint_with(observations, &TriangulateOptions::default()).map(|t| (t.point, t.residual))
+    triangulate_joint_with(observations, &TriangulateOptions::default())
+        .map(|t| (t.point, t.residual))
 }
 
 /// Triangulates one joint (see the module docs); `None` when it is missing.
-pub fn triangulate_joint_with(observations: &[Observation], opts: &TriangulateOptions) -> Option<Triangulated> {
+pub fn triangulate_joint_with(
+    observations: &[Observation],
+    opts: &TriangulateOptions,
+) -> Option<Triangulated> {
     triangulate_joint_why(observations, opts).ok()
 }
 
 /// Triangulates one joint, saying why it is missing when it is.
-pub fn triangulate_joint_why(observations: &[Observation], opts: &TriangulateOptions) -> Result<Triangulated, Missing> {
+pub fn triangulate_joint_why(
+    observations: &[Observation],
+    opts: &TriangulateOptions,
+) -> Result<Triangulated, Missing> {
     let min_views = opts.min_views.max(2);
     let obs: Vec<Obs> = observations
         .iter()
@@ -217,8 +230,15 @@ pub fn triangulate_joint_why(observations: &[Observation], opts: &TriangulateOpt
             return Err(Missing::NoConsensus);
         }
         let sub: Vec<&Obs> = kept.iter().map(|&k| &obs[k]).collect();
-        let fit = solve::refine(&sub, solve::linear(&sub, Weights::Equal).ok_or(Missing::NoConsensus)?, Weights::Equal, opts);
-        let now: Vec<usize> = (0..obs.len()).filter(|&k| obs[k].error(&fit).is_some_and(|e| e <= opts.outlier_px)).collect();
+        let fit = solve::refine(
+            &sub,
+            solve::linear(&sub, Weights::Equal).ok_or(Missing::NoConsensus)?,
+            Weights::Equal,
+            opts,
+        );
+        let now: Vec<usize> = (0..obs.len())
+            .filter(|&k| obs[k].error(&fit).is_some_and(|e| e <= opts.outlier_px))
+            .collect();
         if now == kept {
             break;
         }
@@ -228,7 +248,12 @@ pub fn triangulate_joint_why(observations: &[Observation], opts: &TriangulateOpt
         return Err(Missing::NoConsensus);
     }
     let sub: Vec<&Obs> = kept.iter().map(|&k| &obs[k]).collect();
-    let x = solve::refine(&sub, solve::linear(&sub, Weights::Confidence).ok_or(Missing::NoConsensus)?, Weights::Confidence, opts);
+    let x = solve::refine(
+        &sub,
+        solve::linear(&sub, Weights::Confidence).ok_or(Missing::NoConsensus)?,
+        Weights::Confidence,
+        opts,
+    );
     // the views believed were chosen above; here a low-confidence one may end farther than
     // outlier_px from the weighted point, and its error lowers the confidence (step 4)
     let errors: Vec<f64> = sub.iter().filter_map(|o| o.error(&x)).collect();
@@ -262,19 +287,31 @@ pub fn confidence(views: usize, residual_px: f64, ray_angle_deg: f64, huber_px: 
 
 /// Triangulates every joint of a frame from its views: each joint's weight is its confidence,
 /// 0 where it is missing.
-pub fn triangulate_frame(frame: &MultiViewFrame, cameras: &[Camera], joints: usize, opts: &TriangulateOptions) -> Pose3d {
+pub fn triangulate_frame(
+    frame: &MultiViewFrame,
+    cameras: &[Camera],
+    joints: usize,
+    opts: &TriangulateOptions,
+) -> Pose3d {
     triangulate_frame_counted(frame, cameras, joints, opts).0
 }
 
 /// [`triangulate_frame`], with what it did.
-pub fn triangulate_frame_counted(frame: &MultiViewFrame, cameras: &[Camera], joints: usize, opts: &TriangulateOptions) -> (Pose3d, TriangulationReport) {
+pub fn triangulate_frame_counted(
+    frame: &MultiViewFrame,
+    cameras: &[Camera],
+    joints: usize,
+    opts: &TriangulateOptions,
+) -> (Pose3d, TriangulationReport) {
     let mut pose = Pose3d::missing(joints);
     let mut report = TriangulationReport { joints, ..TriangulationReport::default() };
     let mut obs = Vec::with_capacity(frame.views.len());
     for j in 0..joints {
         obs.clear();
         for v in &frame.views {
-            if let (Some(cam), Some(&p), Some(&w)) = (cameras.get(v.camera), v.joints.get(j), v.vis.get(j)) {
+            if let (Some(cam), Some(&p), Some(&w)) =
+                (cameras.get(v.camera), v.joints.get(j), v.vis.get(j))
+            {
                 if w > 0.0 {
                     obs.push((cam, p, w));
                 }

@@ -10,8 +10,12 @@ const MIN_FRAMES_FOR_MEDIAN: usize = 5;
 
 /// [`drop_implausible`] for each person of a sequence's `frames` apart: bone lengths are a
 /// person's own, and a child's forearm beside an adult's is not an outlier.
-pub(super) fn drop_implausible_per_person(frames: &mut [MultiViewFrame], bounds: &[((usize, usize), f32)]) -> usize {
-    let mut people: std::collections::BTreeMap<u32, Vec<&mut MultiViewFrame>> = std::collections::BTreeMap::new();
+pub(super) fn drop_implausible_per_person(
+    frames: &mut [MultiViewFrame],
+    bounds: &[((usize, usize), f32)],
+) -> usize {
+    let mut people: std::collections::BTreeMap<u32, Vec<&mut MultiViewFrame>> =
+        std::collections::BTreeMap::new();
     for f in frames.iter_mut() {
         people.entry(f.person).or_default().push(f);
     }
@@ -23,7 +27,10 @@ pub(super) fn drop_implausible_per_person(frames: &mut [MultiViewFrame], bounds:
 /// `BONE_SLACK_MM`.
 /// Per frame, the joint with the most over-long bones goes first (ties: the lower weight, then
 /// the later joint), until no bone is over its limit. Returns the number of joints dropped.
-pub(super) fn drop_implausible(frames: &mut [&mut MultiViewFrame], bounds: &[((usize, usize), f32)]) -> usize {
+pub(super) fn drop_implausible(
+    frames: &mut [&mut MultiViewFrame],
+    bounds: &[((usize, usize), f32)],
+) -> usize {
     let limits: Vec<f32> = bounds
         .iter()
         .map(|&((a, b), abs_max)| {
@@ -46,14 +53,18 @@ pub(super) fn drop_implausible(frames: &mut [&mut MultiViewFrame], bounds: &[((u
         loop {
             let mut over = vec![0usize; pose.len()];
             for (&((a, b), _), &limit) in bounds.iter().zip(&limits) {
-                if pose.has(a) && pose.has(b) && (pose.joints[a] - pose.joints[b]).length() > limit {
+                if pose.has(a) && pose.has(b) && (pose.joints[a] - pose.joints[b]).length() > limit
+                {
                     over[a] += 1;
                     over[b] += 1;
                 }
             }
-            let worst = (0..pose.len())
-                .filter(|&j| over[j] > 0)
-                .max_by(|&i, &j| over[i].cmp(&over[j]).then(pose.weight[j].total_cmp(&pose.weight[i])).then(i.cmp(&j)));
+            let worst = (0..pose.len()).filter(|&j| over[j] > 0).max_by(|&i, &j| {
+                over[i]
+                    .cmp(&over[j])
+                    .then(pose.weight[j].total_cmp(&pose.weight[i]))
+                    .then(i.cmp(&j))
+            });
             let Some(j) = worst else { break };
             pose.joints[j] = glam::Vec3::ZERO;
             pose.weight[j] = 0.0;
@@ -72,7 +83,8 @@ mod tests {
 
     /// A COCO-18 pose whose every joint is 100 mm below its parent (bones of 100 mm).
     fn pose() -> Pose3d {
-        let mut p = Pose3d { joints: vec![Vec3::ZERO; BODY_JOINTS], weight: vec![0.8; BODY_JOINTS] };
+        let mut p =
+            Pose3d { joints: vec![Vec3::ZERO; BODY_JOINTS], weight: vec![0.8; BODY_JOINTS] };
         for (parent, child) in crate::skeleton::COCO18_BONES {
             p.joints[child] = p.joints[parent] + Vec3::new(0.0, 100.0, 0.0);
         }
@@ -80,7 +92,16 @@ mod tests {
     }
 
     fn frames(n: usize) -> Vec<MultiViewFrame> {
-        (0..n).map(|i| MultiViewFrame { frame: i as u32, person: 0, views: vec![], truth: None, truth_id: None, triangulated: Some(pose()) }).collect()
+        (0..n)
+            .map(|i| MultiViewFrame {
+                frame: i as u32,
+                person: 0,
+                views: vec![],
+                truth: None,
+                truth_id: None,
+                triangulated: Some(pose()),
+            })
+            .collect()
     }
 
     #[test]
@@ -91,7 +112,11 @@ mod tests {
         assert_eq!(drop_implausible(&mut f.iter_mut().collect::<Vec<_>>(), &bounds), 1);
         let p = f[3].triangulated.as_ref().unwrap();
         assert!(!p.has(0) && (1..BODY_JOINTS).all(|j| p.has(j)));
-        assert!(f.iter().enumerate().all(|(i, fr)| i == 3 || fr.triangulated.as_ref().unwrap().weight.iter().all(|&w| w > 0.0)));
+        assert!(f
+            .iter()
+            .enumerate()
+            .all(|(i, fr)| i == 3
+                || fr.triangulated.as_ref().unwrap().weight.iter().all(|&w| w > 0.0)));
     }
 
     #[test]
@@ -109,7 +134,10 @@ mod tests {
         }
         let mut pooled = f.clone();
         assert_eq!(drop_implausible_per_person(&mut f, &bounds), 0);
-        assert!(drop_implausible(&mut pooled.iter_mut().collect::<Vec<_>>(), &bounds) > 0, "the test needs the pooled median to fail");
+        assert!(
+            drop_implausible(&mut pooled.iter_mut().collect::<Vec<_>>(), &bounds) > 0,
+            "the test needs the pooled median to fail"
+        );
     }
 
     #[test]

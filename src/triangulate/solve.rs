@@ -32,7 +32,16 @@ impl Obs {
         let t = Vector3::new(cam.t.x as f64, cam.t.y as f64, cam.t.z as f64);
         let nd = cam.pixel_to_normalized(p);
         let ray = (r.transpose() * Vector3::new(nd.x, nd.y, 1.0)).normalize();
-        Obs { k, r, t, centre: -(r.transpose() * t), ray, n: [nd.x, nd.y], u: [p.x as f64, p.y as f64], w }
+        Obs {
+            k,
+            r,
+            t,
+            centre: -(r.transpose() * t),
+            ray,
+            n: [nd.x, nd.y],
+            u: [p.x as f64, p.y as f64],
+            w,
+        }
     }
 
     /// Camera coordinates of `x`.
@@ -145,7 +154,12 @@ pub(super) fn linear(obs: &[&Obs], weights: Weights) -> Option<Vector3<f64>> {
 }
 
 /// Levenberg-Marquardt with Huber IRLS weights (module docs, step 2).
-pub(super) fn refine(obs: &[&Obs], x0: Vector3<f64>, weights: Weights, opts: &TriangulateOptions) -> Vector3<f64> {
+pub(super) fn refine(
+    obs: &[&Obs],
+    x0: Vector3<f64>,
+    weights: Weights,
+    opts: &TriangulateOptions,
+) -> Vector3<f64> {
     let cost = |x: &Vector3<f64>| -> f64 {
         obs.iter()
             .map(|o| match o.error(x) {

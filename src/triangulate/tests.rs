@@ -11,7 +11,15 @@ fn looking_at(name: &str, centre: Vec3, target: Vec3) -> Camera {
     let y = z.cross(x);
     let r = glam::Mat3::from_cols(x, y, z).transpose();
     let t = -(r * centre);
-    Camera { name: name.into(), k: glam::Mat3::from_cols_array(&[1500.0, 0.0, 0.0, 0.5, 1480.0, 0.0, 960.0, 540.0, 1.0]), r, t, dist: [0.0; 5], resolution: [1920, 1080], lens: crate::camera::Lens::Standard }
+    Camera {
+        name: name.into(),
+        k: glam::Mat3::from_cols_array(&[1500.0, 0.0, 0.0, 0.5, 1480.0, 0.0, 960.0, 540.0, 1.0]),
+        r,
+        t,
+        dist: [0.0; 5],
+        resolution: [1920, 1080],
+        lens: crate::camera::Lens::Standard,
+    }
 }
 
 fn ring(n: usize) -> Vec<Camera> {
@@ -19,7 +27,11 @@ fn ring(n: usize) -> Vec<Camera> {
     (0..n)
         .map(|i| {
             let a = i as f32 / n as f32 * std::f32::consts::TAU;
-            looking_at(&format!("00_{i:02}"), Vec3::new(3000.0 * a.cos(), -500.0, 3000.0 * a.sin()), Vec3::ZERO)
+            looking_at(
+                &format!("00_{i:02}"),
+                Vec3::new(3000.0 * a.cos(), -500.0, 3000.0 * a.sin()),
+                Vec3::ZERO,
+            )
         })
         .collect()
 }
@@ -28,7 +40,9 @@ fn ring(n: usize) -> Vec<Camera> {
 /// a standing person's head.
 fn room() -> (Vec<Camera>, Vec3) {
     let nose = Vec3::new(100.0, -1600.0, -50.0);
-    let at = |deg: f32, r: f32, h: f32| Vec3::new(r * deg.to_radians().cos(), -h, r * deg.to_radians().sin());
+    let at = |deg: f32, r: f32, h: f32| {
+        Vec3::new(r * deg.to_radians().cos(), -h, r * deg.to_radians().sin())
+    };
     let cams = vec![
         looking_at("00_00", at(0.0, 3200.0, 2400.0), nose),
         looking_at("00_01", at(75.0, 3000.0, 1200.0), nose),
@@ -42,7 +56,8 @@ fn room() -> (Vec<Camera>, Vec3) {
 fn noise_free_joint_is_exact() {
     let cams = ring(5);
     let x = Vec3::new(123.0, -456.0, 78.0);
-    let obs: Vec<Observation> = cams.iter().map(|c| (c, c.project_pinhole(x).unwrap(), 0.7)).collect();
+    let obs: Vec<Observation> =
+        cams.iter().map(|c| (c, c.project_pinhole(x).unwrap(), 0.7)).collect();
     let (p, res) = triangulate_joint(&obs).unwrap();
     assert!((p - x).length() < 0.1, "{p} vs {x}");
     assert!(res < 0.01);
@@ -52,7 +67,8 @@ fn noise_free_joint_is_exact() {
 fn one_bad_view_is_dropped() {
     let cams = ring(5);
     let x = Vec3::new(-50.0, 200.0, 300.0);
-    let mut obs: Vec<Observation> = cams.iter().map(|c| (c, c.project_pinhole(x).unwrap(), 1.0)).collect();
+    let mut obs: Vec<Observation> =
+        cams.iter().map(|c| (c, c.project_pinhole(x).unwrap(), 1.0)).collect();
     obs[2].1 += Vec2::new(250.0, -180.0);
     let t = triangulate_joint_with(&obs, &TriangulateOptions::default()).unwrap();
     assert_eq!(t.views, 4);
@@ -64,7 +80,10 @@ fn needs_two_views() {
     let cams = ring(3);
     let x = Vec3::ZERO;
     let obs = [(&cams[0], cams[0].project_pinhole(x).unwrap(), 1.0), (&cams[1], Vec2::ZERO, 0.0)];
-    assert_eq!(triangulate_joint_why(&obs, &TriangulateOptions::default()), Err(Missing::TooFewViews));
+    assert_eq!(
+        triangulate_joint_why(&obs, &TriangulateOptions::default()),
+        Err(Missing::TooFewViews)
+    );
 }
 
 #[test]
@@ -82,9 +101,15 @@ fn confident_edge_clamped_view_is_outvoted_by_low_confidence_views() {
         (&cams[2], px(2) + Vec2::new(-6.0, 5.0), 0.07),
         (&cams[3], px(3) + Vec2::new(3.0, 7.0), 0.18),
     ];
-    let t = triangulate_joint_with(&obs, &TriangulateOptions::default()).expect("three views agree");
+    let t =
+        triangulate_joint_with(&obs, &TriangulateOptions::default()).expect("three views agree");
     assert_eq!(t.views, 3, "the clamped view is not believed");
-    assert!((t.point - nose).length() < 30.0, "{} is {} mm from {nose}", t.point, (t.point - nose).length());
+    assert!(
+        (t.point - nose).length() < 30.0,
+        "{} is {} mm from {nose}",
+        t.point,
+        (t.point - nose).length()
+    );
 }
 
 #[test]
@@ -97,8 +122,12 @@ fn wrong_view_alone_against_one_correct_view_is_missing() {
         assert!(got.is_err(), "{wrong}: placed at {:?}", got.map(|t| t.point));
     }
     // the same two views, both correct, are enough
-    let obs = [(&cams[0], px(0) + Vec2::new(-2.0, 3.0), 0.68), (&cams[1], px(1) + Vec2::new(4.0, -3.0), 0.58)];
-    let t = triangulate_joint_with(&obs, &TriangulateOptions::default()).expect("two correct views");
+    let obs = [
+        (&cams[0], px(0) + Vec2::new(-2.0, 3.0), 0.68),
+        (&cams[1], px(1) + Vec2::new(4.0, -3.0), 0.58),
+    ];
+    let t =
+        triangulate_joint_with(&obs, &TriangulateOptions::default()).expect("two correct views");
     assert!((t.point - nose).length() < 30.0);
 }
 
@@ -106,21 +135,37 @@ fn wrong_view_alone_against_one_correct_view_is_missing() {
 fn nearly_parallel_views_are_not_enough() {
     // two cameras 200 mm apart 3 m away: rays meet at under 4 degrees
     let x = Vec3::new(0.0, -1000.0, 0.0);
-    let cams = [looking_at("a", Vec3::new(3000.0, -1000.0, 0.0), x), looking_at("b", Vec3::new(3000.0, -1000.0, 200.0), x)];
-    let obs: Vec<Observation> = cams.iter().map(|c| (c, c.project_pinhole(x).unwrap(), 0.9)).collect();
-    assert_eq!(triangulate_joint_why(&obs, &TriangulateOptions::default()), Err(Missing::NoParallax));
+    let cams = [
+        looking_at("a", Vec3::new(3000.0, -1000.0, 0.0), x),
+        looking_at("b", Vec3::new(3000.0, -1000.0, 200.0), x),
+    ];
+    let obs: Vec<Observation> =
+        cams.iter().map(|c| (c, c.project_pinhole(x).unwrap(), 0.9)).collect();
+    assert_eq!(
+        triangulate_joint_why(&obs, &TriangulateOptions::default()),
+        Err(Missing::NoParallax)
+    );
 }
 
 #[test]
 fn confidence_grows_with_views_and_falls_with_residual() {
     let (cams, nose) = room();
-    let obs: Vec<Observation> = cams.iter().map(|c| (c, c.project_pinhole(nose).unwrap(), 0.5)).collect();
+    let obs: Vec<Observation> =
+        cams.iter().map(|c| (c, c.project_pinhole(nose).unwrap(), 0.5)).collect();
     let opts = TriangulateOptions::default();
     let four = triangulate_joint_with(&obs, &opts).unwrap();
     let two = triangulate_joint_with(&obs[..2], &opts).unwrap();
-    assert!(four.confidence > 0.8 && two.confidence <= 0.5 && two.confidence > 0.1, "{} vs {}", four.confidence, two.confidence);
+    assert!(
+        four.confidence > 0.8 && two.confidence <= 0.5 && two.confidence > 0.1,
+        "{} vs {}",
+        four.confidence,
+        two.confidence
+    );
     // the formula itself: a residual of huber_px halves it; rays at 30 degrees or more cost nothing
     assert!((confidence(4, 15.0, 40.0, 15.0) - 0.4375).abs() < 1e-6);
     assert!((confidence(2, 0.0, 90.0, 15.0) - 0.5).abs() < 1e-6);
-    assert!(confidence(2, 15.0, 10.0, 15.0) <= 0.1, "two views, high residual, little parallax: missing");
+    assert!(
+        confidence(2, 15.0, 10.0, 15.0) <= 0.1,
+        "two views, high residual, little parallax: missing"
+    );
 }

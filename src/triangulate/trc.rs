@@ -18,8 +18,8 @@ use std::fmt::Write as _;
 
 use glam::Vec3;
 
-use crate::data::frame::{Pose3d, Sequence};
 use crate::data::formats::pose2sim::markers::TrcMarkers;
+use crate::data::frame::{Pose3d, Sequence};
 
 /// mvlift's millimetres to TRC's metres.
 const MM_TO_M: f64 = 1e-3;
@@ -36,16 +36,26 @@ pub struct MarkerTrack {
 impl MarkerTrack {
     /// The markers `markers` of the triangulated poses `poses` (frame number, pose with the
     /// slots `markers` names), in frame order.
-    pub fn from_poses<'a>(markers: &TrcMarkers, poses: impl IntoIterator<Item = (u32, &'a Pose3d)>) -> Self {
-        let mut frames: Vec<(u32, Vec<Option<Vec3>>)> =
-            poses.into_iter().map(|(n, p)| (n, markers.slots.iter().map(|&s| p.has(s).then(|| p.joints[s])).collect())).collect();
+    pub fn from_poses<'a>(
+        markers: &TrcMarkers,
+        poses: impl IntoIterator<Item = (u32, &'a Pose3d)>,
+    ) -> Self {
+        let mut frames: Vec<(u32, Vec<Option<Vec3>>)> = poses
+            .into_iter()
+            .map(|(n, p)| {
+                (n, markers.slots.iter().map(|&s| p.has(s).then(|| p.joints[s])).collect())
+            })
+            .collect();
         frames.sort_by_key(|f| f.0);
         MarkerTrack { names: markers.names.clone(), frames }
     }
 
     /// The track of a sequence's one subject: its triangulated poses.
     pub fn from_sequence(seq: &Sequence, markers: &TrcMarkers) -> Self {
-        Self::from_poses(markers, seq.frames.iter().filter_map(|f| f.triangulated.as_ref().map(|p| (f.frame, p))))
+        Self::from_poses(
+            markers,
+            seq.frames.iter().filter_map(|f| f.triangulated.as_ref().map(|p| (f.frame, p))),
+        )
     }
 }
 
@@ -59,7 +69,12 @@ pub fn trc_text(track: &MarkerTrack, fps: f64, y_up: bool, file_name: &str) -> S
     let markers = &track.names;
     let mut s = format!("PathFileType\t4\t(X/Y/Z)\t{file_name}\n");
     s += "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n";
-    let _ = writeln!(s, "{fps}\t{fps}\t{rows}\t{}\tm\t{fps}\t{first}\t{}", markers.len(), first as usize + rows);
+    let _ = writeln!(
+        s,
+        "{fps}\t{fps}\t{rows}\t{}\tm\t{fps}\t{first}\t{}",
+        markers.len(),
+        first as usize + rows
+    );
     let _ = writeln!(s, "Frame#\tTime\t{}\t\t", markers.join("\t\t\t"));
     let axes: Vec<String> = (1..=markers.len()).map(|i| format!("X{i}\tY{i}\tZ{i}")).collect();
     let _ = writeln!(s, "\t\t{}", axes.join("\t"));
@@ -93,21 +108,39 @@ mod tests {
         let track = MarkerTrack {
             names: vec!["Nose".to_string(), "Neck".to_string()],
             frames: vec![
-                (4, vec![Some(Vec3::new(1000.0, 2000.0, 3000.0)), Some(Vec3::new(-500.0, 0.0, 250.0))]),
+                (
+                    4,
+                    vec![
+                        Some(Vec3::new(1000.0, 2000.0, 3000.0)),
+                        Some(Vec3::new(-500.0, 0.0, 250.0)),
+                    ],
+                ),
                 (6, vec![Some(Vec3::new(10.0, 20.0, 30.0)), None]),
             ],
         };
         let text = trc_text(&track, 50.0, false, "t.trc");
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines[0], "PathFileType\t4\t(X/Y/Z)\tt.trc");
-        assert_eq!(lines[2], "50\t50\t3\t2\tm\t50\t4\t7", "OrigDataStartFrame 4, OrigNumFrames = f_range[1] = 4 + 3");
+        assert_eq!(
+            lines[2], "50\t50\t3\t2\tm\t50\t4\t7",
+            "OrigDataStartFrame 4, OrigNumFrames = f_range[1] = 4 + 3"
+        );
         assert_eq!(lines[3], "Frame#\tTime\tNose\t\t\tNeck\t\t");
         assert_eq!(lines[4], "\t\tX1\tY1\tZ1\tX2\tY2\tZ2");
-        assert_eq!(lines[5], "1\t0.020000\t1.000000\t2.000000\t3.000000\t-0.500000\t0.000000\t0.250000", "Frame# 1 at 1 / rate");
+        assert_eq!(
+            lines[5], "1\t0.020000\t1.000000\t2.000000\t3.000000\t-0.500000\t0.000000\t0.250000",
+            "Frame# 1 at 1 / rate"
+        );
         assert_eq!(lines[6], "2\t0.040000\t\t\t\t\t\t", "frame 5 was not triangulated: empty");
-        assert_eq!(lines[7], "3\t0.060000\t0.010000\t0.020000\t0.030000\t\t\t", "missing marker: empty");
+        assert_eq!(
+            lines[7], "3\t0.060000\t0.010000\t0.020000\t0.030000\t\t\t",
+            "missing marker: empty"
+        );
         // Y up: (X, Y, Z) = (Y, Z, X) of the world, as pose2sim's zup2yup
         let up = trc_text(&track, 50.0, true, "t.trc");
-        assert!(up.lines().nth(5).unwrap().starts_with("1\t0.020000\t2.000000\t3.000000\t1.000000\t"), "{up}");
+        assert!(
+            up.lines().nth(5).unwrap().starts_with("1\t0.020000\t2.000000\t3.000000\t1.000000\t"),
+            "{up}"
+        );
     }
 }

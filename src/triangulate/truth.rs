@@ -60,7 +60,11 @@ pub fn error_vs_truth(data: &Dataset) -> Option<TruthError> {
                         .views
                         .iter()
                         .filter(|v| v.vis[k] > 0.0)
-                        .filter(|v| seq.cameras[v.camera].project_pinhole(t.joints[k]).is_some_and(|p| (p - v.joints[k]).length() <= CORRECT_VIEW_PX))
+                        .filter(|v| {
+                            seq.cameras[v.camera]
+                                .project_pinhole(t.joints[k])
+                                .is_some_and(|p| (p - v.joints[k]).length() <= CORRECT_VIEW_PX)
+                        })
                         .count();
                     far_seen += (correct >= 3) as usize;
                 }

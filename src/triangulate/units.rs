@@ -83,14 +83,23 @@ pub fn measure(seq: &Sequence, joints: usize, opts: &TriangulateOptions) -> Opti
                 bones.push((pose.joints[a] - pose.joints[b]).length() / (TYPICAL_OF_MAX * max));
             }
         }
-        let present: Vec<Vec3> = (0..pose.len()).filter(|&j| pose.has(j)).map(|j| pose.joints[j]).collect();
+        let present: Vec<Vec3> =
+            (0..pose.len()).filter(|&j| pose.has(j)).map(|j| pose.joints[j]).collect();
         if !present.is_empty() {
             let centroid = present.iter().copied().sum::<Vec3>() / present.len() as f32;
             dists.extend(centres.iter().map(|c| (*c - centroid).length()));
         }
     }
-    let pairs: Vec<f32> = centres.iter().enumerate().flat_map(|(i, a)| centres[i + 1..].iter().map(move |b| (*a - *b).length())).collect();
-    Some(RigScale { people_scale: median(bones)?, camera_to_people_mm: median(dists)?, camera_spacing_mm: median(pairs).unwrap_or(0.0) })
+    let pairs: Vec<f32> = centres
+        .iter()
+        .enumerate()
+        .flat_map(|(i, a)| centres[i + 1..].iter().map(move |b| (*a - *b).length()))
+        .collect();
+    Some(RigScale {
+        people_scale: median(bones)?,
+        camera_to_people_mm: median(dists)?,
+        camera_spacing_mm: median(pairs).unwrap_or(0.0),
+    })
 }
 
 /// The unit a translation written in `unit_mm` units looks like when the rig came out `scale`
@@ -106,12 +115,20 @@ fn looks_like(unit_mm: f32, scale: f32) -> String {
 
 /// The unit of the translations of the dataset at `root`'s layout, by name and size in mm:
 /// Panoptic's centimetres, pose2sim's metres; `None` for a layout this does not know.
-pub fn format_unit(root: &std::path::Path, format: crate::data::formats::DataFormat) -> Option<(&'static str, f32)> {
+pub fn format_unit(
+    root: &std::path::Path,
+    format: crate::data::formats::DataFormat,
+) -> Option<(&'static str, f32)> {
     use crate::data::formats::layout::{detect, RootLayout};
-    #[allow(unreachable_patterns)] // a layout added later falls back to a message without the unit's name
+    #[allow(unreachable_patterns)]
+    // a layout added later falls back to a message without the unit's name
     match detect(root, format).ok()? {
-        RootLayout::Panoptic => Some(("centimetres", crate::data::formats::panoptic::truth3d::CM_TO_MM)),
-        RootLayout::Pose2sim => Some(("metres", crate::data::formats::pose2sim::toml_calib::M_TO_MM)),
+        RootLayout::Panoptic => {
+            Some(("centimetres", crate::data::formats::panoptic::truth3d::CM_TO_MM))
+        }
+        RootLayout::Pose2sim => {
+            Some(("metres", crate::data::formats::pose2sim::toml_calib::M_TO_MM))
+        }
         _ => None,
     }
 }
@@ -119,7 +136,12 @@ pub fn format_unit(root: &std::path::Path, format: crate::data::formats::DataFor
 /// Fails for the first sequence whose calibration is in another unit than `expected` (its name
 /// and its size in mm, e.g. `("metres", 1000.0)`; `None` when the format's unit is not known
 /// here: the message then gives the factor only). `root` is the dataset, for the message.
-pub fn check_units(root: &std::path::Path, data: &Dataset, expected: Option<(&str, f32)>, opts: &TriangulateOptions) -> Result<()> {
+pub fn check_units(
+    root: &std::path::Path,
+    data: &Dataset,
+    expected: Option<(&str, f32)>,
+    opts: &TriangulateOptions,
+) -> Result<()> {
     for seq in &data.sequences {
         let Some(s) = measure(seq, data.joints(), opts) else { continue };
         if !s.wrong_unit() {
@@ -127,8 +149,15 @@ pub fn check_units(root: &std::path::Path, data: &Dataset, expected: Option<(&st
         }
         let m = |mm: f32| format!("{:.3} m", mm / 1000.0);
         let unit = match expected {
-            Some((name, mm)) => format!("the calibration's translations look like {}, where this format's are in {name}", looks_like(mm, s.people_scale)),
-            None => format!("the calibration's translations look {:.3} times too {}", s.people_scale.max(1.0 / s.people_scale), if s.people_scale > 1.0 { "large" } else { "small" }),
+            Some((name, mm)) => format!(
+                "the calibration's translations look like {}, where this format's are in {name}",
+                looks_like(mm, s.people_scale)
+            ),
+            None => format!(
+                "the calibration's translations look {:.3} times too {}",
+                s.people_scale.max(1.0 / s.people_scale),
+                if s.people_scale > 1.0 { "large" } else { "small" }
+            ),
         };
         return Err(Error::data(
             root,
@@ -159,12 +188,19 @@ mod tests {
 
     #[test]
     fn only_people_and_distances_together_say_the_unit_is_wrong() {
-        let rig = |people_scale, d| RigScale { people_scale, camera_to_people_mm: d, camera_spacing_mm: 1.0 };
+        let rig = |people_scale, d| RigScale {
+            people_scale,
+            camera_to_people_mm: d,
+            camera_spacing_mm: 1.0,
+        };
         assert!(rig(1000.0, 3.0e6).wrong_unit(), "mm read as m");
         assert!(rig(10.0, 33_000.0).wrong_unit(), "mm read as cm");
         assert!(rig(0.01, 30.0).wrong_unit(), "m read as cm");
         assert!(!rig(1.0, 3000.0).wrong_unit());
-        assert!(!rig(8.0, 1000.0).wrong_unit(), "huge bones at a human distance: a bad calibration, not a unit");
+        assert!(
+            !rig(8.0, 1000.0).wrong_unit(),
+            "huge bones at a human distance: a bad calibration, not a unit"
+        );
         assert!(!rig(0.6, 500.0).wrong_unit(), "a child close to the cameras");
     }
 }

@@ -15,8 +15,16 @@ pub fn bin() -> PathBuf {
 pub fn mvlift(args: &[&str]) -> (bool, String) {
     // in the temp folder: what a command puts in its working folder (`.mvlift-cache/`) stays out
     // of the source tree; every path the tests pass is absolute
-    let out: Output = Command::new(bin()).args(args).current_dir(std::env::temp_dir()).env("RUST_BACKTRACE", "0").output().expect("mvlift runs");
-    (out.status.success(), String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr))
+    let out: Output = Command::new(bin())
+        .args(args)
+        .current_dir(std::env::temp_dir())
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .expect("mvlift runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr),
+    )
 }
 
 /// [`mvlift`] that must succeed; returns its output.
@@ -64,10 +72,16 @@ pub fn trained_run(dir: &Path) -> PathBuf {
 /// [`trained_run`] with the input convention `input_norm`, into `dir/run-<input_norm>`.
 pub fn trained_run_as(dir: &Path, input_norm: &str) -> PathBuf {
     let config = tiny_toml(dir, &dir.join("data"), 1);
-    let text = std::fs::read_to_string(&config).unwrap().replace("input_norm = \"pixels\"", &format!("input_norm = \"{input_norm}\""));
+    let text = std::fs::read_to_string(&config)
+        .unwrap()
+        .replace("input_norm = \"pixels\"", &format!("input_norm = \"{input_norm}\""));
     let config = dir.join(format!("tiny-{input_norm}.toml"));
     std::fs::write(&config, text).unwrap();
-    let run = dir.join(if input_norm == "pixels" { "run".to_string() } else { format!("run-{input_norm}") });
+    let run = dir.join(if input_norm == "pixels" {
+        "run".to_string()
+    } else {
+        format!("run-{input_norm}")
+    });
     ok(&["train", "--config", config.to_str().unwrap(), "--out", run.to_str().unwrap(), "--quiet"]);
     run
 }
@@ -79,8 +93,16 @@ pub fn s(path: &Path) -> &str {
 
 /// The first sequence folder of the synthetic dataset that [`trained_run`] generated under `dir`.
 pub fn a_sequence(dir: &Path) -> PathBuf {
-    let synth = std::fs::read_dir(dir.join("data")).unwrap().map(|e| e.unwrap().path()).find(|p| p.join("synth_manifest.json").is_file()).unwrap();
-    let mut seqs: Vec<PathBuf> = std::fs::read_dir(&synth).unwrap().map(|e| e.unwrap().path()).filter(|p| p.join("openpose").is_dir()).collect();
+    let synth = std::fs::read_dir(dir.join("data"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.join("synth_manifest.json").is_file())
+        .unwrap();
+    let mut seqs: Vec<PathBuf> = std::fs::read_dir(&synth)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.join("openpose").is_dir())
+        .collect();
     seqs.sort();
     seqs.remove(0)
 }

@@ -60,7 +60,8 @@ fn replace_shaders(ctx: &Context) {
     for &shader in mvlift::gpu::shaders::Shader::ALL {
         let path = std::path::Path::new(&dir).join(shader.file_name());
         if let Ok(source) = std::fs::read_to_string(&path) {
-            ctx.replace_shader_source(shader, &source).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            ctx.replace_shader_source(shader, &source)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             eprintln!("mvlift tests: shader {} replaced by {}", shader.file_name(), path.display());
         }
     }
@@ -89,7 +90,9 @@ pub fn copy_dir_except(src: &std::path::Path, dst: &std::path::Path, skip: &dyn 
 }
 
 /// Every file under `root` (at any depth), by its path relative to `root`, with its bytes.
-pub fn files_under(root: &std::path::Path) -> std::collections::BTreeMap<std::path::PathBuf, Vec<u8>> {
+pub fn files_under(
+    root: &std::path::Path,
+) -> std::collections::BTreeMap<std::path::PathBuf, Vec<u8>> {
     let mut out = std::collections::BTreeMap::new();
     let mut stack = vec![root.to_path_buf()];
     while let Some(d) = stack.pop() {
@@ -115,7 +118,12 @@ pub fn scratch(name: &str) -> std::path::PathBuf {
 /// A tiny synthetic training setup generated into `data`: 10 subjects x 1 sequence x `frames`
 /// frames on `cameras` cameras (8 / 1 / 1 sequences for train / validation / test), a narrow
 /// network, every step logged.
-pub fn tiny_config(data: &std::path::Path, frames: usize, cameras: usize, hidden: usize) -> mvlift::config::Config {
+pub fn tiny_config(
+    data: &std::path::Path,
+    frames: usize,
+    cameras: usize,
+    hidden: usize,
+) -> mvlift::config::Config {
     let mut c = mvlift::config::Config::default();
     c.data.path = data.to_path_buf();
     c.data.synth.subjects = 10;
@@ -132,10 +140,19 @@ pub fn tiny_config(data: &std::path::Path, frames: usize, cameras: usize, hidden
 
 /// `tensors` and `meta` written as mvlift wrote checkpoints before they carried a checksum: the
 /// same safetensors file without the `checksum` metadata key (the only change to the format).
-pub fn save_without_checksum(path: &std::path::Path, tensors: &[mvlift::checkpoint::NamedTensor], meta: &std::collections::BTreeMap<String, String>) {
+pub fn save_without_checksum(
+    path: &std::path::Path,
+    tensors: &[mvlift::checkpoint::NamedTensor],
+    meta: &std::collections::BTreeMap<String, String>,
+) {
     use safetensors::tensor::{Dtype, TensorView};
-    let bytes: Vec<Vec<u8>> = tensors.iter().map(|t| t.data.iter().flat_map(|v| v.to_le_bytes()).collect()).collect();
-    let views: Vec<(&str, TensorView)> = tensors.iter().zip(&bytes).map(|(t, b)| (t.name.as_str(), TensorView::new(Dtype::F32, t.shape.clone(), b).unwrap())).collect();
+    let bytes: Vec<Vec<u8>> =
+        tensors.iter().map(|t| t.data.iter().flat_map(|v| v.to_le_bytes()).collect()).collect();
+    let views: Vec<(&str, TensorView)> = tensors
+        .iter()
+        .zip(&bytes)
+        .map(|(t, b)| (t.name.as_str(), TensorView::new(Dtype::F32, t.shape.clone(), b).unwrap()))
+        .collect();
     let meta: std::collections::HashMap<String, String> = meta.clone().into_iter().collect();
     std::fs::write(path, safetensors::serialize(views, &Some(meta)).unwrap()).unwrap();
 }

@@ -18,14 +18,29 @@ pub fn ring(n: usize) -> Vec<Camera> {
             let y = z.cross(x);
             let r = Mat3::from_cols(x, y, z).transpose();
             let rr = [r.row(0).to_array(), r.row(1).to_array(), r.row(2).to_array()];
-            Camera::from_rows(format!("00_{i:02}"), [[1500.0, 0.0, 960.0], [0.0, 1500.0, 540.0], [0.0, 0.0, 1.0]], rr, (-(r * c)).to_array(), [0.0; 5], [1920, 1080])
+            Camera::from_rows(
+                format!("00_{i:02}"),
+                [[1500.0, 0.0, 960.0], [0.0, 1500.0, 540.0], [0.0, 0.0, 1.0]],
+                rr,
+                (-(r * c)).to_array(),
+                [0.0; 5],
+                [1920, 1080],
+            )
         })
         .collect()
 }
 
 /// A standing figure at `(x, z)` on the floor, 18 joints, world mm.
 pub fn person(x: f32, z: f32) -> Vec<Vec3> {
-    (0..J).map(|j| Vec3::new(x + 20.0 * (j as f32 - 9.0), -1700.0 + 95.0 * j as f32, z + 7.0 * (j % 3) as f32)).collect()
+    (0..J)
+        .map(|j| {
+            Vec3::new(
+                x + 20.0 * (j as f32 - 9.0),
+                -1700.0 + 95.0 * j as f32,
+                z + 7.0 * (j % 3) as f32,
+            )
+        })
+        .collect()
 }
 
 /// The pinhole pixels of `body` in `cam` with a deterministic pseudo-noise of about `noise` px
@@ -33,6 +48,10 @@ pub fn person(x: f32, z: f32) -> Vec<Vec3> {
 pub fn pixels(cam: &Camera, body: &[Vec3], noise: f32, salt: usize) -> Vec<Vec2> {
     body.iter()
         .enumerate()
-        .map(|(j, &p)| cam.project_pinhole(p).unwrap() + noise * Vec2::new(((j * 7 + salt) as f32).sin(), ((j * 3 + salt * 5) as f32).cos()))
+        .map(|(j, &p)| {
+            cam.project_pinhole(p).unwrap()
+                + noise
+                    * Vec2::new(((j * 7 + salt) as f32).sin(), ((j * 3 + salt * 5) as f32).cos())
+        })
         .collect()
 }

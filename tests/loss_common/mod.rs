@@ -75,11 +75,16 @@ pub struct GoldenCase {
 
 impl GoldenCase {
     pub fn of(case: &serde_json::Value) -> GoldenCase {
-        let projection: Projection = serde_json::from_value(case["projection"].clone()).expect("a projection");
-        let length_unit: LengthUnit = serde_json::from_value(case["length_unit"].clone()).expect("a length_unit");
+        let projection: Projection =
+            serde_json::from_value(case["projection"].clone()).expect("a projection");
+        let length_unit: LengthUnit =
+            serde_json::from_value(case["length_unit"].clone()).expect("a length_unit");
         let detach_mean = case["detach_mean"].as_bool().expect("detach_mean");
         let delta = case["delta"].as_f64().expect("a case's delta");
-        let name = format!("{projection:?} detach_mean={detach_mean} {} delta={delta}", length_unit.name());
+        let name = format!(
+            "{projection:?} detach_mean={detach_mean} {} delta={delta}",
+            length_unit.name()
+        );
         GoldenCase { projection, detach_mean, length_unit, delta, name }
     }
 }

@@ -6,13 +6,13 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use mvlift::checkpoint::trained::{self, Progress};
 use mvlift::config::{BackendKind, Config};
 use mvlift::cpu::CpuBackend;
 use mvlift::data::batching::normalize::{InputNorm, Normalizer};
 use mvlift::eval::EvalSummary;
 use mvlift::skeleton::SkeletonKind;
 use mvlift::train::settings::mlp_spec;
-use mvlift::checkpoint::trained::{self, Progress};
 use mvlift::train::{train, TrainOptions};
 
 pub struct Trained {
@@ -55,10 +55,30 @@ pub fn trained(tag: &str) -> &'static Trained {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let config = tiny_config(&dir.join("data"));
-        let outcome = train(&config, &TrainOptions { out: dir.join("run"), resume: false, progress: false, bars: false, stop_after_steps: None }).expect("tiny training");
+        let outcome = train(
+            &config,
+            &TrainOptions {
+                out: dir.join("run"),
+                resume: false,
+                progress: false,
+                bars: false,
+                stop_after_steps: None,
+            },
+        )
+        .expect("tiny training");
         let dataset = mvlift::prepare::synth_dir(&config);
-        assert!(dataset.join("synth_manifest.json").is_file(), "{} was not generated", dataset.display());
-        Trained { checkpoint: outcome.run.join("checkpoints/best.safetensors"), dataset, config, test_summary: outcome.test.summary, dir }
+        assert!(
+            dataset.join("synth_manifest.json").is_file(),
+            "{} was not generated",
+            dataset.display()
+        );
+        Trained {
+            checkpoint: outcome.run.join("checkpoints/best.safetensors"),
+            dataset,
+            config,
+            test_summary: outcome.test.summary,
+            dir,
+        }
     })
 }
 
@@ -85,9 +105,18 @@ pub fn body_hands_checkpoint(path: &Path, data: &Path) -> PathBuf {
     let root = SkeletonKind::BodyHands.skeleton().root;
     let mut sigma_3d = vec![100.0; 3 * j];
     sigma_3d[3 * root..3 * root + 3].fill(0.0);
-    let norm = Normalizer { joints: j, root, input: InputNorm::Pixels, view: cfg.model.view_norm, mu_2d: vec![0.0; 2 * j], sigma_2d: vec![50.0; 2 * j], mu_3d: vec![0.0; 3 * j], sigma_3d };
-    let progress = Progress { epochs_done: 1, step: 1, best_val: None, best_epoch: None, stale_epochs: 0 };
+    let norm = Normalizer {
+        joints: j,
+        root,
+        input: InputNorm::Pixels,
+        view: cfg.model.view_norm,
+        mu_2d: vec![0.0; 2 * j],
+        sigma_2d: vec![50.0; 2 * j],
+        mu_3d: vec![0.0; 3 * j],
+        sigma_3d,
+    };
+    let progress =
+        Progress { epochs_done: 1, step: 1, best_val: None, best_epoch: None, stale_epochs: 0 };
     trained::save(path, &backend, &cfg, SkeletonKind::BodyHands, &norm, &progress).unwrap();
     path.to_path_buf()
 }
-

@@ -30,9 +30,9 @@ use rand::SeedableRng;
 use glam::Vec3;
 
 use crate::data::batching::batch::Batch;
-use crate::data::frame::{Dataset, FrameRef};
 use crate::data::batching::normalize::{check_ups, Normalizer};
 use crate::data::batching::view_norm::{turn_view, TurnedView};
+use crate::data::frame::{Dataset, FrameRef};
 use crate::error::{Error, Result};
 
 /// A usable frame: its position in the caller's list, its address, its usable views.
@@ -100,10 +100,23 @@ impl<'a> Batcher<'a> {
         }
         let ups = check_ups(data, norm.view, ups)?.map(<[Vec3]>::to_vec);
         let root = norm.root;
-        let mut b = Batcher { data, norm, usable: Vec::with_capacity(frames.len()), views, frames_per_batch, seed, visibility_flags, dropped: 0, ups };
+        let mut b = Batcher {
+            data,
+            norm,
+            usable: Vec::with_capacity(frames.len()),
+            views,
+            frames_per_batch,
+            seed,
+            visibility_flags,
+            dropped: 0,
+            ups,
+        };
         for (id, &at) in frames.iter().enumerate() {
             if at.seq >= data.sequences.len() || at.frame >= data.sequences[at.seq].frames.len() {
-                return Err(Error::size("batcher frames", format!("frame {at:?} is not in the dataset")));
+                return Err(Error::size(
+                    "batcher frames",
+                    format!("frame {at:?} is not in the dataset"),
+                ));
             }
             let (f, _) = data.get(at);
             let rooted = f.triangulated.as_ref().is_some_and(|t| t.has(root));
@@ -127,7 +140,14 @@ impl<'a> Batcher<'a> {
         let (frame, cameras) = self.data.get(at);
         let view = &frame.views[vi];
         let up = self.ups.as_ref().map(|u| u[at.seq]);
-        turn_view(self.norm.view, up, &cameras[view.camera], &view.joints, &view.vis, self.norm.root)
+        turn_view(
+            self.norm.view,
+            up,
+            &cameras[view.camera],
+            &view.joints,
+            &view.vis,
+            self.norm.root,
+        )
     }
 
     /// Number of usable frames.
@@ -169,27 +189,28 @@ impl<'a> Batcher<'a> {
         let f = chosen.len();
         let in_dim = self.in_dim();
         let root = self.norm.root;
-        let has_truth = chosen.iter().any(|(u, _)| self.data.get(self.usable[*u].at).0.truth.is_some());
+        let has_truth =
+            chosen.iter().any(|(u, _)| self.data.get(self.usable[*u].at).0.truth.is_some());
         let t_len = if has_truth { f * v * j } else { 0 };
         let mut b = Batch {
             frames: f,
             views: v,
             joints: j,
             in_dim,
-            input: vec![0.0; f * v * in_dim],    // (F*V, in_dim)
-            view_mask: vec![0.0; f * v],         // (F, V)
-            x2d: vec![0.0; f * v * j * 2],       // (F, V, J, 2)
-            vis: vec![0.0; f * v * j],           // (F, V, J)
-            rot: vec![0.0; f * v * 9],           // (F, V, 3, 3)
-            trans: vec![0.0; f * v * 3],         // (F, V, 3)
-            intr: vec![0.0; f * v * 9],          // (F, V, 3, 3)
-            root: vec![0.0; f * 3],              // (F, 3)
-            target3d: vec![0.0; f * v * j * 3],  // (F, V, J, 3)
-            target_w: vec![0.0; f * v * j],      // (F, V, J)
-            truth3d: vec![0.0; t_len * 3],       // (F, V, J, 3) or empty
-            truth_w: vec![0.0; t_len],           // (F, V, J) or empty
-            view_rot: vec![0.0; f * v * 9],      // (F, V, 3, 3)
-            cameras: vec![0; f * v],             // (F, V)
+            input: vec![0.0; f * v * in_dim],   // (F*V, in_dim)
+            view_mask: vec![0.0; f * v],        // (F, V)
+            x2d: vec![0.0; f * v * j * 2],      // (F, V, J, 2)
+            vis: vec![0.0; f * v * j],          // (F, V, J)
+            rot: vec![0.0; f * v * 9],          // (F, V, 3, 3)
+            trans: vec![0.0; f * v * 3],        // (F, V, 3)
+            intr: vec![0.0; f * v * 9],         // (F, V, 3, 3)
+            root: vec![0.0; f * 3],             // (F, 3)
+            target3d: vec![0.0; f * v * j * 3], // (F, V, J, 3)
+            target_w: vec![0.0; f * v * j],     // (F, V, J)
+            truth3d: vec![0.0; t_len * 3],      // (F, V, J, 3) or empty
+            truth_w: vec![0.0; t_len],          // (F, V, J) or empty
+            view_rot: vec![0.0; f * v * 9],     // (F, V, 3, 3)
+            cameras: vec![0; f * v],            // (F, V)
             frame_ids: Vec::with_capacity(f),
         };
         const IDENTITY: [f32; 9] = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
@@ -214,7 +235,13 @@ impl<'a> Batcher<'a> {
                 let view = self.turn(usable.at, vi);
                 let (r_cam, t_cam) = view.extrinsics(&cam.r, cam.t);
                 self.norm
-                    .to_input(&view.joints, &view.vis, &cam.k, self.visibility_flags, &mut b.input[n * in_dim..(n + 1) * in_dim])
+                    .to_input(
+                        &view.joints,
+                        &view.vis,
+                        &cam.k,
+                        self.visibility_flags,
+                        &mut b.input[n * in_dim..(n + 1) * in_dim],
+                    )
                     .expect("dataset checked: J joints per view");
                 b.view_mask[n] = 1.0;
                 b.cameras[n] = view_cam;
@@ -226,12 +253,14 @@ impl<'a> Batcher<'a> {
                 b.rot[9 * n..9 * n + 9].copy_from_slice(&crate::camera::rows_of(&r_cam));
                 b.trans[3 * n..3 * n + 3].copy_from_slice(&t_cam.to_array());
                 b.intr[9 * n..9 * n + 9].copy_from_slice(&cam.k_rows());
-                b.view_rot[9 * n..9 * n + 9].copy_from_slice(&crate::camera::rows_of(&view.rotation()));
+                b.view_rot[9 * n..9 * n + 9]
+                    .copy_from_slice(&crate::camera::rows_of(&view.rotation()));
                 // strong targets: triangulated, root-relative, in this (virtual) camera's frame
                 for k in 0..j {
                     if tri.has(k) {
                         let x = r_cam * (tri.joints[k] - r_world);
-                        b.target3d[3 * (n * j + k)..3 * (n * j + k) + 3].copy_from_slice(&x.to_array());
+                        b.target3d[3 * (n * j + k)..3 * (n * j + k) + 3]
+                            .copy_from_slice(&x.to_array());
                         b.target_w[n * j + k] = tri.weight[k];
                     }
                 }
@@ -239,7 +268,8 @@ impl<'a> Batcher<'a> {
                     for k in 0..j {
                         if t.has(k) {
                             let x = r_cam * (t.joints[k] - t.joints[root]);
-                            b.truth3d[3 * (n * j + k)..3 * (n * j + k) + 3].copy_from_slice(&x.to_array());
+                            b.truth3d[3 * (n * j + k)..3 * (n * j + k) + 3]
+                                .copy_from_slice(&x.to_array());
                             b.truth_w[n * j + k] = t.weight[k];
                         }
                     }
@@ -270,7 +300,8 @@ impl Iterator for EpochBatches<'_, '_> {
             .iter()
             .map(|&u| {
                 let all = &b.usable[u].views;
-                let mut pick: Vec<usize> = all.choose_multiple(&mut self.rng, b.views.min(all.len())).copied().collect();
+                let mut pick: Vec<usize> =
+                    all.choose_multiple(&mut self.rng, b.views.min(all.len())).copied().collect();
                 pick.sort_unstable();
                 (u, pick)
             })
@@ -307,7 +338,8 @@ impl Iterator for EvalBatches<'_, '_> {
             return None;
         }
         let end = (self.next + b.frames_per_batch).min(b.usable.len());
-        let chosen: Vec<(usize, Vec<usize>)> = (self.next..end).map(|u| (u, b.usable[u].views.clone())).collect();
+        let chosen: Vec<(usize, Vec<usize>)> =
+            (self.next..end).map(|u| (u, b.usable[u].views.clone())).collect();
         self.next = end;
         Some(b.build(&chosen, self.views))
     }

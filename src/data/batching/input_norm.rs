@@ -74,7 +74,11 @@ impl InputNorm {
         let visible = |i: usize| vis[i] > 0.0;
         let o = joints[root];
         match self {
-            InputNorm::Pixels => Some((0..joints.len()).map(|i| if visible(i) { joints[i] - o } else { Vec2::ZERO }).collect()),
+            InputNorm::Pixels => Some(
+                (0..joints.len())
+                    .map(|i| if visible(i) { joints[i] - o } else { Vec2::ZERO })
+                    .collect(),
+            ),
             InputNorm::Camera => {
                 let kinv = k.as_dmat3().inverse();
                 let normalised = |p: Vec2| {
@@ -82,18 +86,39 @@ impl InputNorm {
                     glam::DVec2::new(n.x / n.z, n.y / n.z)
                 };
                 let no = normalised(o);
-                Some((0..joints.len()).map(|i| if visible(i) { (normalised(joints[i]) - no).as_vec2() } else { Vec2::ZERO }).collect())
+                Some(
+                    (0..joints.len())
+                        .map(|i| {
+                            if visible(i) {
+                                (normalised(joints[i]) - no).as_vec2()
+                            } else {
+                                Vec2::ZERO
+                            }
+                        })
+                        .collect(),
+                )
             }
             InputNorm::PoseScale => {
                 let s = pose_scale(joints, vis, root)?;
-                Some((0..joints.len()).map(|i| if visible(i) { ((joints[i] - o).as_dvec2() / s).as_vec2() } else { Vec2::ZERO }).collect())
+                Some(
+                    (0..joints.len())
+                        .map(|i| {
+                            if visible(i) {
+                                ((joints[i] - o).as_dvec2() / s).as_vec2()
+                            } else {
+                                Vec2::ZERO
+                            }
+                        })
+                        .collect(),
+                )
             }
         }
     }
 
     /// Whether a view can be fed to the network under this convention (see [`InputNorm::offsets`]).
     pub fn usable(self, joints: &[Vec2], vis: &[f32], root: usize) -> bool {
-        vis.get(root).is_some_and(|&w| w > 0.0) && (self != InputNorm::PoseScale || pose_scale(joints, vis, root).is_some())
+        vis.get(root).is_some_and(|&w| w > 0.0)
+            && (self != InputNorm::PoseScale || pose_scale(joints, vis, root).is_some())
     }
 }
 
@@ -120,7 +145,14 @@ mod tests {
 
     /// A 6-joint pose around `(900, 500)` px with joint 4 missing.
     fn pose() -> (Vec<Vec2>, Vec<f32>) {
-        let joints = [(900.0, 500.0), (910.0, 430.0), (850.0, 470.0), (990.0, 520.0), (0.0, 0.0), (905.0, 650.0)];
+        let joints = [
+            (900.0, 500.0),
+            (910.0, 430.0),
+            (850.0, 470.0),
+            (990.0, 520.0),
+            (0.0, 0.0),
+            (905.0, 650.0),
+        ];
         (joints.iter().map(|&(x, y)| Vec2::new(x, y)).collect(), vec![1.0, 1.0, 0.8, 0.6, 0.0, 1.0])
     }
 
@@ -162,7 +194,9 @@ mod tests {
         assert!(max_diff(&pz, &InputNorm::Pixels.offsets(&j, &v, ROOT, &k2).unwrap()) > 10.0);
         // another principal point with the pixels shifted alike: the same input
         let shifted: Vec<Vec2> = j.iter().map(|&p| p + Vec2::new(-300.0, 200.0)).collect();
-        let ds = InputNorm::Camera.offsets(&shifted, &v, ROOT, &k(1500.0, c + Vec2::new(-300.0, 200.0))).unwrap();
+        let ds = InputNorm::Camera
+            .offsets(&shifted, &v, ROOT, &k(1500.0, c + Vec2::new(-300.0, 200.0)))
+            .unwrap();
         assert!(max_diff(&d, &ds) < 1e-6);
     }
 
@@ -182,7 +216,10 @@ mod tests {
         // the pose's shape still shows: one joint moved changes the input
         let mut moved = j.clone();
         moved[5].x += 40.0;
-        assert!(max_diff(&d, &InputNorm::PoseScale.offsets(&moved, &v, ROOT, &Mat3::IDENTITY).unwrap()) > 0.05);
+        assert!(
+            max_diff(&d, &InputNorm::PoseScale.offsets(&moved, &v, ROOT, &Mat3::IDENTITY).unwrap())
+                > 0.05
+        );
     }
 
     #[test]
@@ -195,15 +232,24 @@ mod tests {
             few[i] = 0.0;
         }
         assert_eq!(pose_scale(&j, &few, ROOT), None);
-        assert!(!InputNorm::PoseScale.usable(&j, &few, ROOT) && InputNorm::PoseScale.offsets(&j, &few, ROOT, &Mat3::IDENTITY).is_none());
-        assert!(InputNorm::Pixels.usable(&j, &few, ROOT) && InputNorm::Camera.usable(&j, &few, ROOT));
+        assert!(
+            !InputNorm::PoseScale.usable(&j, &few, ROOT)
+                && InputNorm::PoseScale.offsets(&j, &few, ROOT, &Mat3::IDENTITY).is_none()
+        );
+        assert!(
+            InputNorm::Pixels.usable(&j, &few, ROOT) && InputNorm::Camera.usable(&j, &few, ROOT)
+        );
         // every joint on the root: size 0
         let collapsed = vec![j[ROOT]; j.len()];
         assert_eq!(pose_scale(&collapsed, &v, ROOT), None);
         // no root: unusable in every convention
         v[ROOT] = 0.0;
         for input in [InputNorm::Pixels, InputNorm::Camera, InputNorm::PoseScale] {
-            assert!(!input.usable(&j, &v, ROOT) && input.offsets(&j, &v, ROOT, &Mat3::IDENTITY).is_none(), "{input:?}");
+            assert!(
+                !input.usable(&j, &v, ROOT)
+                    && input.offsets(&j, &v, ROOT, &Mat3::IDENTITY).is_none(),
+                "{input:?}"
+            );
         }
     }
 

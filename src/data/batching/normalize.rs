@@ -17,10 +17,10 @@
 use glam::{Mat3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
-use crate::data::frame::{Dataset, FrameRef, View};
 pub use crate::data::batching::input_norm::InputNorm;
-pub use crate::data::batching::view_norm::ViewNorm;
 use crate::data::batching::view_norm::turn_view;
+pub use crate::data::batching::view_norm::ViewNorm;
+use crate::data::frame::{Dataset, FrameRef, View};
 use crate::error::{Error, Result};
 
 /// Smallest standard deviation used as is; below it the scale is 1.
@@ -69,7 +69,13 @@ impl Normalizer {
     /// view in its virtual camera, the 3D in the virtual camera's frame `R_v R_i (T_j - T_root)`.
     /// `ups`: the world's up of each sequence (indexed like `data.sequences`), needed unless
     /// `view` is `none`.
-    pub fn fit_turned(data: &Dataset, frames: &[FrameRef], input: InputNorm, view: ViewNorm, ups: Option<&[Vec3]>) -> Result<Self> {
+    pub fn fit_turned(
+        data: &Dataset,
+        frames: &[FrameRef],
+        input: InputNorm,
+        view: ViewNorm,
+        ups: Option<&[Vec3]>,
+    ) -> Result<Self> {
         let ups = check_ups(data, view, ups)?;
         let j = data.joints();
         let root = data.skeleton.skeleton().root;
@@ -78,9 +84,15 @@ impl Normalizer {
         for &r in frames {
             let (frame, cameras) = data.get(r);
             let up = ups.map(|u| u[r.seq]);
-            let turned: Vec<_> = frame.views.iter().map(|v| turn_view(view, up, &cameras[v.camera], &v.joints, &v.vis, root)).collect();
+            let turned: Vec<_> = frame
+                .views
+                .iter()
+                .map(|v| turn_view(view, up, &cameras[v.camera], &v.joints, &v.vis, root))
+                .collect();
             for (v, c) in turned.iter().zip(&frame.views) {
-                let Some(d) = input.offsets(&v.joints, &v.vis, root, &cameras[c.camera].k) else { continue };
+                let Some(d) = input.offsets(&v.joints, &v.vis, root, &cameras[c.camera].k) else {
+                    continue;
+                };
                 for k in (0..j).filter(|&k| v.vis[k] > 0.0) {
                     s2.add(2 * k, d[k].x as f64);
                     s2.add(2 * k + 1, d[k].y as f64);
@@ -101,11 +113,21 @@ impl Normalizer {
             }
         }
         if s2.total() == 0 {
-            let why = if input == InputNorm::PoseScale { "a visible root (Neck) and a measurable pose size" } else { "a visible root (Neck)" };
-            return Err(Error::size("normalisation statistics", format!("no training view has {why}")));
+            let why = if input == InputNorm::PoseScale {
+                "a visible root (Neck) and a measurable pose size"
+            } else {
+                "a visible root (Neck)"
+            };
+            return Err(Error::size(
+                "normalisation statistics",
+                format!("no training view has {why}"),
+            ));
         }
         if s3.total() == 0 {
-            return Err(Error::size("normalisation statistics", "no training frame has a triangulated root; triangulate first"));
+            return Err(Error::size(
+                "normalisation statistics",
+                "no training frame has a triangulated root; triangulate first",
+            ));
         }
         // the root's 2D entries are 0 by construction: mean 0, scale 1
         let (mu_2d, sigma_2d) = s2.finish();
@@ -130,13 +152,26 @@ impl Normalizer {
     /// Writes one view's network input into `out` (`in_dim` values). `joints` (J) undistorted
     /// pixels, `vis` (J), `intrinsics` the view's `K` (read by the `camera` convention only). A
     /// missing joint, or every joint of an unusable view, gives 0.
-    pub fn to_input(&self, joints: &[Vec2], vis: &[f32], intrinsics: &Mat3, visibility_flags: bool, out: &mut [f32]) -> Result<()> {
+    pub fn to_input(
+        &self,
+        joints: &[Vec2],
+        vis: &[f32],
+        intrinsics: &Mat3,
+        visibility_flags: bool,
+        out: &mut [f32],
+    ) -> Result<()> {
         let j = self.joints;
         if joints.len() != j || vis.len() != j || out.len() != self.in_dim(visibility_flags) {
-            return Err(Error::shape("to_input (joints, vis, out)", &[j, j, self.in_dim(visibility_flags)], &[joints.len(), vis.len(), out.len()]));
+            return Err(Error::shape(
+                "to_input (joints, vis, out)",
+                &[j, j, self.in_dim(visibility_flags)],
+                &[joints.len(), vis.len(), out.len()],
+            ));
         }
         out.fill(0.0);
-        let Some(offsets) = self.input.offsets(joints, vis, self.root, intrinsics) else { return Ok(()) };
+        let Some(offsets) = self.input.offsets(joints, vis, self.root, intrinsics) else {
+            return Ok(());
+        };
         for k in 0..j {
             if vis[k] > 0.0 {
                 let d = offsets[k];
@@ -167,13 +202,22 @@ impl Normalizer {
 
 /// `ups` checked against `view` and `data`: required (one per sequence) unless `view` is `none`,
 /// and ignored then.
-pub fn check_ups<'u>(data: &Dataset, view: ViewNorm, ups: Option<&'u [Vec3]>) -> Result<Option<&'u [Vec3]>> {
+pub fn check_ups<'u>(
+    data: &Dataset,
+    view: ViewNorm,
+    ups: Option<&'u [Vec3]>,
+) -> Result<Option<&'u [Vec3]>> {
     if !view.needs_up() {
         return Ok(None);
     }
     match ups {
-        None => Err(Error::Config { key: "model.view_norm".into(), msg: format!("is `{}`: turning views needs the world's up ([data] up)", view.as_str()) }),
-        Some(u) if u.len() != data.sequences.len() => Err(Error::shape("world up per sequence", &[data.sequences.len()], &[u.len()])),
+        None => Err(Error::Config {
+            key: "model.view_norm".into(),
+            msg: format!("is `{}`: turning views needs the world's up ([data] up)", view.as_str()),
+        }),
+        Some(u) if u.len() != data.sequences.len() => {
+            Err(Error::shape("world up per sequence", &[data.sequences.len()], &[u.len()]))
+        }
         Some(u) => Ok(Some(u)),
     }
 }

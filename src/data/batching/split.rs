@@ -47,7 +47,10 @@ pub fn split_sequences(names: &[String], spec: &SplitSpec) -> Result<Split> {
     split.val.sort_unstable();
     split.test.sort_unstable();
     if split.train.is_empty() {
-        return Err(Error::Config { key: "data.split".into(), msg: format!("the training split is empty ({} sequences)", names.len()) });
+        return Err(Error::Config {
+            key: "data.split".into(),
+            msg: format!("the training split is empty ({} sequences)", names.len()),
+        });
     }
     Ok(split)
 }
@@ -55,14 +58,19 @@ pub fn split_sequences(names: &[String], spec: &SplitSpec) -> Result<Split> {
 fn by_names(names: &[String], spec: &SplitSpec) -> Result<Split> {
     let mut owner: Vec<Option<&str>> = vec![None; names.len()];
     let mut lists: [Vec<usize>; 3] = Default::default();
-    for (li, (key, list)) in [("train", &spec.train), ("val", &spec.val), ("test", &spec.test)].into_iter().enumerate() {
+    for (li, (key, list)) in
+        [("train", &spec.train), ("val", &spec.val), ("test", &spec.test)].into_iter().enumerate()
+    {
         for n in list {
             let i = names.iter().position(|s| s == n).ok_or_else(|| Error::Config {
                 key: format!("data.split.{key}"),
                 msg: format!("no sequence named `{n}` (have: {})", names.join(", ")),
             })?;
             if let Some(prev) = owner[i] {
-                return Err(Error::Config { key: format!("data.split.{key}"), msg: format!("`{n}` is already in `{prev}`") });
+                return Err(Error::Config {
+                    key: format!("data.split.{key}"),
+                    msg: format!("`{n}` is already in `{prev}`"),
+                });
             }
             owner[i] = Some(key);
             lists[li].push(i);
@@ -77,7 +85,10 @@ fn by_names(names: &[String], spec: &SplitSpec) -> Result<Split> {
 
 fn by_ratio(names: &[String], ratios: [f64; 3]) -> Result<Split> {
     if ratios.iter().any(|r| !r.is_finite() || *r < 0.0) || ratios[0] <= 0.0 {
-        return Err(Error::Config { key: "data.split.ratios".into(), msg: format!("{ratios:?}: expected non-negative fractions with train > 0") });
+        return Err(Error::Config {
+            key: "data.split.ratios".into(),
+            msg: format!("{ratios:?}: expected non-negative fractions with train > 0"),
+        });
     }
     let total: f64 = ratios.iter().sum();
     let [_, rv, rt] = ratios.map(|r| r / total);
@@ -96,7 +107,11 @@ fn by_ratio(names: &[String], ratios: [f64; 3]) -> Result<Split> {
         2 => (count(rt).min(1), 0),
         _ => (count(rt), count(rv)),
     };
-    let (n_test, n_val) = if n_test + n_val >= n { (n_test.min(n - 1), (n - 1 - n_test.min(n - 1)).min(n_val)) } else { (n_test, n_val) };
+    let (n_test, n_val) = if n_test + n_val >= n {
+        (n_test.min(n - 1), (n - 1 - n_test.min(n - 1)).min(n_val))
+    } else {
+        (n_test, n_val)
+    };
     Ok(Split {
         test: order[..n_test].to_vec(),
         val: order[n_test..n_test + n_val].to_vec(),
@@ -159,12 +174,20 @@ mod tests {
 
     #[test]
     fn by_name_with_remaining_to_train() {
-        let spec = SplitSpec { test: vec!["seq_002".into()], val: vec!["seq_000".into()], ..SplitSpec::default() };
+        let spec = SplitSpec {
+            test: vec!["seq_002".into()],
+            val: vec!["seq_000".into()],
+            ..SplitSpec::default()
+        };
         let s = split_sequences(&names(4), &spec).unwrap();
         assert_eq!(s, Split { train: vec![1, 3], val: vec![0], test: vec![2] });
         let bad = SplitSpec { test: vec!["nope".into()], ..SplitSpec::default() };
         assert!(split_sequences(&names(4), &bad).unwrap_err().to_string().contains("nope"));
-        let twice = SplitSpec { train: vec!["seq_001".into()], test: vec!["seq_001".into()], ..SplitSpec::default() };
+        let twice = SplitSpec {
+            train: vec!["seq_001".into()],
+            test: vec!["seq_001".into()],
+            ..SplitSpec::default()
+        };
         assert!(split_sequences(&names(4), &twice).is_err());
     }
 }

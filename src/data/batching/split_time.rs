@@ -28,9 +28,18 @@ pub struct TimeSplit {
 /// The frame-number ranges `[start, end)` of train, val and test for a sequence spanning
 /// `[t0, t1)`; a part of fraction 0 gets an empty range and no gap. `what` names the sequence in
 /// the error when the span is too short for a frame number per part.
-pub fn part_ranges(t0: u64, t1: u64, ratios: [f64; 3], gap_frames: u64, what: &str) -> Result<[(u64, u64); 3]> {
+pub fn part_ranges(
+    t0: u64,
+    t1: u64,
+    ratios: [f64; 3],
+    gap_frames: u64,
+    what: &str,
+) -> Result<[(u64, u64); 3]> {
     if ratios.iter().any(|r| !r.is_finite() || *r < 0.0) || ratios[0] <= 0.0 {
-        return Err(Error::Config { key: "data.split".into(), msg: format!("{ratios:?}: expected non-negative fractions with train > 0") });
+        return Err(Error::Config {
+            key: "data.split".into(),
+            msg: format!("{ratios:?}: expected non-negative fractions with train > 0"),
+        });
     }
     let total: f64 = ratios.iter().sum();
     let active = ratios.iter().filter(|&&r| r > 0.0).count() as u64;
@@ -69,7 +78,8 @@ pub fn split_in_time(data: &Dataset, ratios: [f64; 3], gap_frames: u32) -> Resul
     for (seq, s) in data.sequences.iter().enumerate() {
         let Some(t0) = s.frames.iter().map(|f| f.frame as u64).min() else { continue };
         let t1 = s.frames.iter().map(|f| f.frame as u64).max().expect("non-empty") + 1;
-        let ranges = part_ranges(t0, t1, ratios, gap_frames as u64, &format!("sequence `{}`", s.name))?;
+        let ranges =
+            part_ranges(t0, t1, ratios, gap_frames as u64, &format!("sequence `{}`", s.name))?;
         for (frame, f) in s.frames.iter().enumerate() {
             let n = f.frame as u64;
             let at = FrameRef { seq, frame };
@@ -100,7 +110,8 @@ mod tests {
 
     #[test]
     fn a_sequence_too_short_for_its_gaps_names_itself() {
-        let e = part_ranges(0, 32, [0.8, 0.1, 0.1], 15, "sequence `trial_1`").unwrap_err().to_string();
+        let e =
+            part_ranges(0, 32, [0.8, 0.1, 0.1], 15, "sequence `trial_1`").unwrap_err().to_string();
         assert!(e.contains("trial_1") && e.contains("gap_frames"), "{e}");
         assert!(part_ranges(0, 33, [0.8, 0.1, 0.1], 15, "s").is_ok());
     }

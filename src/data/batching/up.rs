@@ -16,8 +16,8 @@ use glam::{DVec3, Vec3};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::data::frame::{Dataset, Pose3d};
-use crate::skeleton::Skeleton;
 use crate::error::{Error, Result};
+use crate::skeleton::Skeleton;
 
 /// Frames whose ankles-to-neck direction is further than this from the estimate are left out of
 /// it (lying, crawling, upside down).
@@ -66,14 +66,22 @@ impl UpSetting {
         if let Some(v) = parse_vector(t) {
             return UpSetting::vector(v);
         }
-        Err(Error::Config { key: "data.up".into(), msg: format!("`{text}`: expected \"auto\", an axis (\"-y\", \"+z\", ...) or a vector [x, y, z]") })
+        Err(Error::Config {
+            key: "data.up".into(),
+            msg: format!(
+                "`{text}`: expected \"auto\", an axis (\"-y\", \"+z\", ...) or a vector [x, y, z]"
+            ),
+        })
     }
 
     /// A given vector, checked: finite, not zero.
     pub fn vector(v: [f64; 3]) -> Result<UpSetting> {
         let n = DVec3::from_array(v).length();
         if !n.is_finite() || n < 1e-9 {
-            return Err(Error::Config { key: "data.up".into(), msg: format!("{v:?} is not a direction: expected a finite, non-zero vector") });
+            return Err(Error::Config {
+                key: "data.up".into(),
+                msg: format!("{v:?} is not a direction: expected a finite, non-zero vector"),
+            });
         }
         Ok(UpSetting::Given(v))
     }
@@ -147,10 +155,12 @@ impl<'de> Deserialize<'de> for UpSetting {
             Repr::Name(n) => UpSetting::parse(&n),
             Repr::Vector(v) => UpSetting::vector(v),
         };
-        parsed.map_err(|e| serde::de::Error::custom(match e {
-            Error::Config { msg, .. } => msg,
-            other => other.to_string(),
-        }))
+        parsed.map_err(|e| {
+            serde::de::Error::custom(match e {
+                Error::Config { msg, .. } => msg,
+                other => other.to_string(),
+            })
+        })
     }
 }
 
@@ -175,8 +185,14 @@ impl UpEstimate {
     pub fn describe(&self) -> String {
         let m = self.mean;
         let what = match self.snapped {
-            Some((axis, deg)) => format!("{axis} (the ankles-to-neck mean [{:.3}, {:.3}, {:.3}] is {deg:.1} deg from it)", m.x, m.y, m.z),
-            None => format!("[{:.3}, {:.3}, {:.3}] (ankles to neck; no axis within {SNAP_DEG} deg)", m.x, m.y, m.z),
+            Some((axis, deg)) => format!(
+                "{axis} (the ankles-to-neck mean [{:.3}, {:.3}, {:.3}] is {deg:.1} deg from it)",
+                m.x, m.y, m.z
+            ),
+            None => format!(
+                "[{:.3}, {:.3}, {:.3}] (ankles to neck; no axis within {SNAP_DEG} deg)",
+                m.x, m.y, m.z
+            ),
         };
         format!(
             "world up (auto): {what}, from {} of {} triangulated frames within {GATE_DEG} deg, median spread {:.1} deg",
@@ -189,19 +205,25 @@ impl UpEstimate {
 /// with fewer than [`MIN_FRAMES`] usable frames, or when fewer than half of them end up within
 /// [`GATE_DEG`] of the estimate (no consistent up).
 pub fn estimate_up(data: &Dataset) -> Option<UpEstimate> {
-    let poses = data.sequences.iter().flat_map(|s| &s.frames).filter_map(|f| f.triangulated.as_ref());
+    let poses =
+        data.sequences.iter().flat_map(|s| &s.frames).filter_map(|f| f.triangulated.as_ref());
     estimate_up_of(&data.skeleton.skeleton(), poses)
 }
 
 /// [`estimate_up`] of any triangulated poses (world, joints in `skeleton`'s order), e.g. the
 /// frames `mvlift predict` triangulates.
-pub fn estimate_up_of<'a>(skeleton: &Skeleton, poses: impl Iterator<Item = &'a Pose3d>) -> Option<UpEstimate> {
+pub fn estimate_up_of<'a>(
+    skeleton: &Skeleton,
+    poses: impl Iterator<Item = &'a Pose3d>,
+) -> Option<UpEstimate> {
     let neck = skeleton.index_of("Neck")?;
-    let ankles: Vec<usize> = ["RAnkle", "LAnkle"].iter().filter_map(|n| skeleton.index_of(n)).collect();
+    let ankles: Vec<usize> =
+        ["RAnkle", "LAnkle"].iter().filter_map(|n| skeleton.index_of(n)).collect();
     let dirs: Vec<DVec3> = poses
         .filter_map(|t| {
             let t = Some(t).filter(|t| t.has(neck))?;
-            let seen: Vec<DVec3> = ankles.iter().filter(|&&a| t.has(a)).map(|&a| t.joints[a].as_dvec3()).collect();
+            let seen: Vec<DVec3> =
+                ankles.iter().filter(|&&a| t.has(a)).map(|&a| t.joints[a].as_dvec3()).collect();
             if seen.is_empty() {
                 return None;
             }
@@ -222,7 +244,8 @@ pub fn estimate_up_of<'a>(skeleton: &Skeleton, poses: impl Iterator<Item = &'a P
     if 2 * kept.len() < dirs.len() {
         return None;
     }
-    let mut angles: Vec<f64> = kept.iter().map(|d| d.dot(mean).clamp(-1.0, 1.0).acos().to_degrees()).collect();
+    let mut angles: Vec<f64> =
+        kept.iter().map(|d| d.dot(mean).clamp(-1.0, 1.0).acos().to_degrees()).collect();
     angles.sort_by(f64::total_cmp);
     let median_deg = angles[angles.len() / 2];
     let snapped = AXES
@@ -233,7 +256,14 @@ pub fn estimate_up_of<'a>(skeleton: &Skeleton, poses: impl Iterator<Item = &'a P
         Some((n, _)) => DVec3::from_array(AXES.iter().find(|(a, _)| *a == n).expect("an axis").1),
         None => mean,
     };
-    Some(UpEstimate { up: up.as_vec3(), mean: mean.as_vec3(), snapped, frames: dirs.len(), kept: kept.len(), median_deg })
+    Some(UpEstimate {
+        up: up.as_vec3(),
+        mean: mean.as_vec3(),
+        snapped,
+        frames: dirs.len(),
+        kept: kept.len(),
+        median_deg,
+    })
 }
 
 #[cfg(test)]

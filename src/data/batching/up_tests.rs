@@ -7,7 +7,11 @@ use glam::Mat3;
 /// `lying` frames with the body horizontal, in every heading.
 fn bodies(up: Vec3, upright: usize, lying: usize) -> Dataset {
     let sk = SkeletonKind::Body.skeleton();
-    let (neck, ra, la) = (sk.index_of("Neck").unwrap(), sk.index_of("RAnkle").unwrap(), sk.index_of("LAnkle").unwrap());
+    let (neck, ra, la) = (
+        sk.index_of("Neck").unwrap(),
+        sk.index_of("RAnkle").unwrap(),
+        sk.index_of("LAnkle").unwrap(),
+    );
     // any two directions orthogonal to up
     let side = up.any_orthonormal_vector();
     let front = up.cross(side);
@@ -15,7 +19,11 @@ fn bodies(up: Vec3, upright: usize, lying: usize) -> Dataset {
     for i in 0..upright + lying {
         let a = i as f32 * 2.399; // the golden angle: every heading
         let heading = side * a.cos() + front * a.sin();
-        let body_axis = if i < upright { (up + 0.15 * (i as f32 * 0.7).sin() * heading).normalize() } else { heading };
+        let body_axis = if i < upright {
+            (up + 0.15 * (i as f32 * 0.7).sin() * heading).normalize()
+        } else {
+            heading
+        };
         let mut p = Pose3d::missing(BODY_JOINTS);
         let foot = Vec3::new(100.0, 20.0, -300.0) + 40.0 * heading;
         p.joints[ra] = foot + 120.0 * heading.cross(body_axis);
@@ -24,9 +32,20 @@ fn bodies(up: Vec3, upright: usize, lying: usize) -> Dataset {
         for j in [neck, ra, la] {
             p.weight[j] = 0.9;
         }
-        frames.push(MultiViewFrame { frame: i as u32, person: 0, views: Vec::new(), truth: None, truth_id: None, triangulated: Some(p) });
+        frames.push(MultiViewFrame {
+            frame: i as u32,
+            person: 0,
+            views: Vec::new(),
+            truth: None,
+            truth_id: None,
+            triangulated: Some(p),
+        });
     }
-    Dataset { skeleton: SkeletonKind::Body, markers: false, sequences: vec![Sequence { name: "s".into(), cameras: Vec::new(), frames }] }
+    Dataset {
+        skeleton: SkeletonKind::Body,
+        markers: false,
+        sequences: vec![Sequence { name: "s".into(), cameras: Vec::new(), frames }],
+    }
 }
 
 fn degrees(a: Vec3, b: Vec3) -> f32 {
@@ -78,7 +97,12 @@ fn settings_parse_and_round_trip() {
     struct T {
         up: UpSetting,
     }
-    for (text, want) in [("up = \"auto\"", UpSetting::Auto), ("up = \"+z\"", UpSetting::Given([0.0, 0.0, 1.0])), ("up = [0.0, 0.5, -1.0]", UpSetting::Given([0.0, 0.5, -1.0])), ("up = [0, 0, 1]", UpSetting::Given([0.0, 0.0, 1.0]))] {
+    for (text, want) in [
+        ("up = \"auto\"", UpSetting::Auto),
+        ("up = \"+z\"", UpSetting::Given([0.0, 0.0, 1.0])),
+        ("up = [0.0, 0.5, -1.0]", UpSetting::Given([0.0, 0.5, -1.0])),
+        ("up = [0, 0, 1]", UpSetting::Given([0.0, 0.0, 1.0])),
+    ] {
         let t: T = toml::from_str(text).unwrap_or_else(|e| panic!("{text}: {e}"));
         assert_eq!(t.up, want, "{text}");
         let back: T = toml::from_str(&toml::to_string(&t).unwrap()).unwrap();

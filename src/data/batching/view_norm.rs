@@ -181,13 +181,27 @@ impl TurnedView {
 /// One view of `cam` in its virtual camera under `mode`. `up_world`: the world's up (any length
 /// above 0), `None` when the view has no world (no calibration): then, like `none` and the
 /// degenerate case, `R_v = I` and the 2D is returned as it is. `root` indexes the root joint.
-pub fn turn_view(mode: ViewNorm, up_world: Option<Vec3>, cam: &Camera, joints: &[Vec2], vis: &[f32], root: usize) -> TurnedView {
+pub fn turn_view(
+    mode: ViewNorm,
+    up_world: Option<Vec3>,
+    cam: &Camera,
+    joints: &[Vec2],
+    vis: &[f32],
+    root: usize,
+) -> TurnedView {
     turn_in_camera(mode, up_world.map(|up| cam.r * up), &cam.k, joints, vis, root)
 }
 
 /// [`turn_view`] given the world's up in the camera's own coordinates, `up_cam` (`R up_world`:
 /// all that a single view needs besides `K`; `None` for a view without a world).
-pub fn turn_in_camera(mode: ViewNorm, up_cam: Option<Vec3>, k: &Mat3, joints: &[Vec2], vis: &[f32], root: usize) -> TurnedView {
+pub fn turn_in_camera(
+    mode: ViewNorm,
+    up_cam: Option<Vec3>,
+    k: &Mat3,
+    joints: &[Vec2],
+    vis: &[f32],
+    root: usize,
+) -> TurnedView {
     let root_px = (vis[root] > 0.0).then(|| joints[root]);
     let r_v = match up_cam {
         Some(up) if mode.needs_up() => view_rotation(mode, up.as_dvec3(), k, root_px),

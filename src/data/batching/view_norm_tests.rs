@@ -28,16 +28,27 @@ fn camera(eye: DVec3, target: DVec3, roll: f64) -> Camera {
 
 /// A 6-joint pose (world mm, -Y up) around a person 1 m tall at `at`.
 fn pose(at: Vec3) -> Vec<Vec3> {
-    [(0.0, -1700.0, 0.0), (0.0, -1500.0, 0.0), (-200.0, -1450.0, 50.0), (250.0, -1100.0, -80.0), (-100.0, -900.0, 0.0), (120.0, -100.0, 60.0)]
-        .iter()
-        .map(|&(x, y, z)| at + Vec3::new(x, y, z))
-        .collect()
+    [
+        (0.0, -1700.0, 0.0),
+        (0.0, -1500.0, 0.0),
+        (-200.0, -1450.0, 50.0),
+        (250.0, -1100.0, -80.0),
+        (-100.0, -900.0, 0.0),
+        (120.0, -100.0, 60.0),
+    ]
+    .iter()
+    .map(|&(x, y, z)| at + Vec3::new(x, y, z))
+    .collect()
 }
 
 fn pixels(cam: &Camera, world: &[Vec3]) -> (Vec<Vec2>, Vec<f32>) {
     let mut vis = vec![1.0; world.len()];
     vis[4] = 0.0; // a missing joint
-    let px = world.iter().zip(&vis).map(|(x, v)| if *v > 0.0 { cam.project_pinhole(*x).unwrap() } else { Vec2::ZERO }).collect();
+    let px = world
+        .iter()
+        .zip(&vis)
+        .map(|(x, v)| if *v > 0.0 { cam.project_pinhole(*x).unwrap() } else { Vec2::ZERO })
+        .collect();
     (px, vis)
 }
 
@@ -46,7 +57,10 @@ fn max_px(a: &[Vec2], b: &[Vec2]) -> f32 {
 }
 
 fn orthonormal_error(r: &DMat3) -> f64 {
-    let e = (*r * r.transpose() - DMat3::IDENTITY).to_cols_array().iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let e = (*r * r.transpose() - DMat3::IDENTITY)
+        .to_cols_array()
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
     e.max((r.determinant() - 1.0).abs())
 }
 
@@ -86,7 +100,11 @@ fn turned_views_have_zero_roll() {
             // the virtual camera's x axis is horizontal and its y axis (image down) points down
             let (r_virtual, _) = v.extrinsics(&cam.r, cam.t);
             let rows = r_virtual.transpose();
-            assert!(rows.x_axis.dot(UP).abs() < 1e-6, "{mode:?}: x axis . up = {}", rows.x_axis.dot(UP));
+            assert!(
+                rows.x_axis.dot(UP).abs() < 1e-6,
+                "{mode:?}: x axis . up = {}",
+                rows.x_axis.dot(UP)
+            );
             assert!(rows.y_axis.dot(UP) < 0.0);
             // and so, in the warped image, a point straight above another (in the world) is straight
             // above it at the principal point's column: the vanishing point of the world's up lies
@@ -120,7 +138,11 @@ fn the_warp_is_the_virtual_cameras_projection_and_round_trips() {
             let virtual_cam = Camera { r, t, ..cam.clone() };
             for (j, x) in world.iter().enumerate().filter(|(j, _)| vis[*j] > 0.0) {
                 let p = virtual_cam.project_pinhole(*x).unwrap();
-                assert!((p - v.joints[j]).length() < 2e-3, "{mode:?} joint {j}: {p:?} vs {:?}", v.joints[j]);
+                assert!(
+                    (p - v.joints[j]).length() < 2e-3,
+                    "{mode:?} joint {j}: {p:?} vs {:?}",
+                    v.joints[j]
+                );
             }
             // a missing joint stays missing and at (0, 0)
             assert_eq!((v.joints[4], v.vis[4]), (Vec2::ZERO, 0.0));
@@ -129,12 +151,17 @@ fn the_warp_is_the_virtual_cameras_projection_and_round_trips() {
             assert!(max_px(&back, &px) < 1e-3, "{mode:?}: {}", max_px(&back, &px));
             assert_eq!(back_vis, vis);
             // and a pose turned by R_v, then R_v^T, is the pose
-            let pose_cam: Vec<f32> = world.iter().flat_map(|x| (cam.r * (*x - world[ROOT])).to_array()).collect();
+            let pose_cam: Vec<f32> =
+                world.iter().flat_map(|x| (cam.r * (*x - world[ROOT])).to_array()).collect();
             let mut turned = pose_cam.clone();
             rotate_poses(&v.rotation(), &mut turned);
             // (the first camera is level and unrolled: upright leaves it as it is)
             let turns = (v.r_v - DMat3::IDENTITY).to_cols_array().iter().any(|d| d.abs() > 1e-3);
-            assert_eq!(turned.iter().zip(&pose_cam).any(|(a, b)| (a - b).abs() > 1.0), turns, "{mode:?}");
+            assert_eq!(
+                turned.iter().zip(&pose_cam).any(|(a, b)| (a - b).abs() > 1.0),
+                turns,
+                "{mode:?}"
+            );
             rotate_poses(&v.rotation().transpose(), &mut turned);
             let err = turned.iter().zip(&pose_cam).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
             assert!(err < 1e-3, "{mode:?}: round trip off by {err} mm");
@@ -164,7 +191,9 @@ fn a_rolled_camera_gives_the_input_of_the_unrolled_one() {
         // the two virtual cameras are one camera
         let (ra, ta) = a.extrinsics(&level.r, level.t);
         let (rb, tb) = b.extrinsics(&rolled.r, rolled.t);
-        assert!((ra - rb).to_cols_array().iter().all(|d| d.abs() < 1e-6) && (ta - tb).length() < 1e-3);
+        assert!(
+            (ra - rb).to_cols_array().iter().all(|d| d.abs() < 1e-6) && (ta - tb).length() < 1e-3
+        );
     }
     // without turning, the inputs differ
     let da = InputNorm::Camera.offsets(&px_level, &vis, ROOT, &level.k).unwrap();
@@ -177,8 +206,18 @@ fn a_camera_looking_straight_down_is_left_as_it_is() {
     // optical axis = world down: no image up to turn to (camera() cannot aim straight down, its
     // x axis being Y x z, so the rows x, y, z are written out)
     let r = [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]];
-    let down = Camera::from_rows("down", k().transpose().to_cols_array_2d(), r, [0.0, 0.0, 4000.0], [0.0; 5], [1920, 1080]);
-    assert!((down.r * UP - Vec3::new(0.0, 0.0, -1.0)).length() < 1e-6, "the camera looks along -up");
+    let down = Camera::from_rows(
+        "down",
+        k().transpose().to_cols_array_2d(),
+        r,
+        [0.0, 0.0, 4000.0],
+        [0.0; 5],
+        [1920, 1080],
+    );
+    assert!(
+        (down.r * UP - Vec3::new(0.0, 0.0, -1.0)).length() < 1e-6,
+        "the camera looks along -up"
+    );
     let world = pose(Vec3::new(0.0, 0.0, 100.0));
     let (px, vis) = pixels(&down, &world);
     let v = turn_view(ViewNorm::Upright, Some(UP), &down, &px, &vis, ROOT);

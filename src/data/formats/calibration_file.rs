@@ -41,6 +41,8 @@ pub fn detect(path: &Path) -> Result<CalibrationFormat> {
 pub fn read_any_calibration(path: &Path, select: &CameraSelection) -> Result<Vec<Camera>> {
     match detect(path)? {
         CalibrationFormat::PanopticJson => read_calibration(path, select),
-        CalibrationFormat::Pose2simToml => Ok(read_toml_calibration(path)?.into_iter().map(|t| t.camera).collect()),
+        CalibrationFormat::Pose2simToml => {
+            Ok(read_toml_calibration(path)?.into_iter().map(|t| t.camera).collect())
+        }
     }
 }

@@ -13,6 +13,7 @@ pub fn require_regular(path: &Path) -> Result<()> {
     if meta.is_file() {
         return Ok(());
     }
-    let kind = if meta.is_dir() { "a folder" } else { "not a regular file (a FIFO, socket or device)" };
+    let kind =
+        if meta.is_dir() { "a folder" } else { "not a regular file (a FIFO, socket or device)" };
     Err(Error::data(path, "<file type>", format!("is {kind} but is named like a keypoint file; mvlift reads only regular files: move it away or rename it")))
 }

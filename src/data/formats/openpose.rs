@@ -73,10 +73,16 @@ impl DroppedKeypoints {
         counts.into_iter().for_each(|d| sum.add(*d));
         let mut parts = Vec::new();
         if sum.people_without_body > 0 {
-            parts.push(format!("{} people without body keypoints (empty pose_keypoints_2d) left out", sum.people_without_body));
+            parts.push(format!(
+                "{} people without body keypoints (empty pose_keypoints_2d) left out",
+                sum.people_without_body
+            ));
         }
         if sum.confidence_above_one > 0 {
-            parts.push(format!("{} keypoint confidences above 1 read as 1", sum.confidence_above_one));
+            parts.push(format!(
+                "{} keypoint confidences above 1 read as 1",
+                sum.confidence_above_one
+            ));
         }
         (!parts.is_empty()).then(|| parts.join("; "))
     }
@@ -136,37 +142,70 @@ pub fn list_frames(dir: &Path) -> Result<BTreeMap<u32, PathBuf>> {
 }
 
 /// Reads one keypoints file: every person, mapped to `skeleton` and undistorted with `camera`.
-pub fn read_keypoints(path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<Vec<PersonKeypoints>> {
+pub fn read_keypoints(
+    path: &Path,
+    skeleton: SkeletonKind,
+    camera: &Camera,
+) -> Result<Vec<PersonKeypoints>> {
     read_keypoints_counted(path, skeleton, camera).map(|(people, _)| people)
 }
 
 /// [`read_keypoints`], with the keypoints it read as missing (edge-clamped, outside the image).
-pub fn read_keypoints_counted(path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints)> {
+pub fn read_keypoints_counted(
+    path: &Path,
+    skeleton: SkeletonKind,
+    camera: &Camera,
+) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints)> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     parse_keypoints_counted(&text, path, skeleton, camera)
 }
 
 /// Parses the text of a keypoints file (see [`read_keypoints`]); `path` is for messages.
-pub fn parse_keypoints(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<Vec<PersonKeypoints>> {
+pub fn parse_keypoints(
+    text: &str,
+    path: &Path,
+    skeleton: SkeletonKind,
+    camera: &Camera,
+) -> Result<Vec<PersonKeypoints>> {
     parse_keypoints_counted(text, path, skeleton, camera).map(|(people, _)| people)
 }
 
 /// [`parse_keypoints`], with the keypoints it read as missing.
-pub fn parse_keypoints_counted(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints)> {
-    parse_keypoints_as(text, path, skeleton, camera, SetRule::OPENPOSE).map(|(people, dropped, _)| (people, dropped))
+pub fn parse_keypoints_counted(
+    text: &str,
+    path: &Path,
+    skeleton: SkeletonKind,
+    camera: &Camera,
+) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints)> {
+    parse_keypoints_as(text, path, skeleton, camera, SetRule::OPENPOSE)
+        .map(|(people, dropped, _)| (people, dropped))
 }
 
 /// [`parse_keypoints_counted`] for any keypoint set ([`crate::keypoint_sets`]), decided by
 /// `rule`; also returns the file's set (`None` when it holds no body). Every person of a file
 /// must use the same set.
-pub fn parse_keypoints_as(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera, rule: SetRule) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints, Option<KeypointSet>)> {
+pub fn parse_keypoints_as(
+    text: &str,
+    path: &Path,
+    skeleton: SkeletonKind,
+    camera: &Camera,
+    rule: SetRule,
+) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints, Option<KeypointSet>)> {
     parse_keypoints_with(text, path, skeleton, camera, rule, &[])
 }
 
 /// [`parse_keypoints_as`], each person also holding, after the skeleton's `J` joints, the
 /// keypoints `extras` (missing where the file's set has none: [`crate::data::formats::pose2sim::markers`]).
-pub fn parse_keypoints_with(text: &str, path: &Path, skeleton: SkeletonKind, camera: &Camera, rule: SetRule, extras: &[Extra]) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints, Option<KeypointSet>)> {
-    let raw: RawFile = serde_json::from_str(text).map_err(|e| crate::data::formats::json::json_error(path, text, &e, "people"))?;
+pub fn parse_keypoints_with(
+    text: &str,
+    path: &Path,
+    skeleton: SkeletonKind,
+    camera: &Camera,
+    rule: SetRule,
+    extras: &[Extra],
+) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints, Option<KeypointSet>)> {
+    let raw: RawFile = serde_json::from_str(text)
+        .map_err(|e| crate::data::formats::json::json_error(path, text, &e, "people"))?;
     let j = skeleton.joints() + extras.len();
     let mut out = Vec::with_capacity(raw.people.len());
     let mut dropped = DroppedKeypoints::default();
@@ -186,9 +225,19 @@ pub fn parse_keypoints_with(text: &str, path: &Path, skeleton: SkeletonKind, cam
             .then_some(n / 3)
             .ok_or_else(|| format!("{n} numbers is not (x, y, confidence) triples"))
             .and_then(|k| rule.resolve(k))
-            .map_err(|why| Error::data(path, field("pose_keypoints_2d"), format!("{n} numbers: {why}")))?;
+            .map_err(|why| {
+                Error::data(path, field("pose_keypoints_2d"), format!("{n} numbers: {why}"))
+            })?;
         if let Some(first) = file_set.filter(|&f| f != set) {
-            return Err(Error::data(path, field("pose_keypoints_2d"), format!("{} but people[0] is {}: one keypoint set per file", set.label(), first.label())));
+            return Err(Error::data(
+                path,
+                field("pose_keypoints_2d"),
+                format!(
+                    "{} but people[0] is {}: one keypoint set per file",
+                    set.label(),
+                    first.label()
+                ),
+            ));
         }
         file_set = Some(set);
         let body = triples(pose, path, &field("pose_keypoints_2d"))?;
@@ -214,7 +263,11 @@ pub fn parse_keypoints_with(text: &str, path: &Path, skeleton: SkeletonKind, cam
             ] {
                 let Some(hand) = raw_hand.as_ref().filter(|h| !h.is_empty()) else { continue };
                 if hand.len() != 3 * HAND_JOINTS {
-                    return Err(Error::data(path, field(name), format!("{} numbers; expected 63 (21 x 3) or none", hand.len())));
+                    return Err(Error::data(
+                        path,
+                        field(name),
+                        format!("{} numbers; expected 63 (21 x 3) or none", hand.len()),
+                    ));
                 }
                 let t = triples(hand, path, &field(name))?;
                 for (k, &tr) in t.iter().enumerate() {
@@ -247,7 +300,11 @@ fn midpoint(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 /// Splits a flat `[x, y, c, ...]` list into triples, rejecting non-finite values.
 fn triples(v: &[f64], path: &Path, field: &str) -> Result<Vec<[f64; 3]>> {
     if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(Error::data(path, field, format!("value {} at position {i} is not finite", v[i])));
+        return Err(Error::data(
+            path,
+            field,
+            format!("value {} at position {i} is not finite", v[i]),
+        ));
     }
     Ok(v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
 }
@@ -255,7 +312,13 @@ fn triples(v: &[f64], path: &Path, field: &str) -> Result<Vec<[f64; 3]>> {
 /// Stores one keypoint: missing when the confidence is not positive, when a coordinate is exactly
 /// 0 (all three 0 is OpenPose's "missing"; one 0 is its edge clamp, counted) or when it lies
 /// outside the calibrated image (counted); otherwise undistorted, confidence clamped to (0, 1].
-fn set_joint(det: &mut PersonKeypoints, k: usize, [x, y, c]: [f64; 3], camera: &Camera, dropped: &mut DroppedKeypoints) {
+fn set_joint(
+    det: &mut PersonKeypoints,
+    k: usize,
+    [x, y, c]: [f64; 3],
+    camera: &Camera,
+    dropped: &mut DroppedKeypoints,
+) {
     if c <= 0.0 || (x == 0.0 && y == 0.0) {
         return;
     }
@@ -285,7 +348,14 @@ mod tests {
     use crate::skeleton::BODY_JOINTS;
 
     fn cam() -> Camera {
-        Camera::from_rows("00_00", [[1000.0, 0.0, 960.0], [0.0, 1000.0, 540.0], [0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [0.0; 3], [0.0; 5], [1920, 1080])
+        Camera::from_rows(
+            "00_00",
+            [[1000.0, 0.0, 960.0], [0.0, 1000.0, 540.0], [0.0, 0.0, 1.0]],
+            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            [0.0; 3],
+            [0.0; 5],
+            [1920, 1080],
+        )
     }
 
     #[test]
@@ -305,7 +375,8 @@ mod tests {
             pose[3 * k + 2] = 0.5;
         }
         let text = serde_json::json!({"people": [{"pose_keypoints_2d": pose, "hand_right_keypoints_2d": []}]}).to_string();
-        let d = parse_keypoints(&text, Path::new("f.json"), SkeletonKind::BodyHands, &cam()).unwrap();
+        let d =
+            parse_keypoints(&text, Path::new("f.json"), SkeletonKind::BodyHands, &cam()).unwrap();
         assert_eq!(d.len(), 1);
         // COCO-18 RHip (8) is BODY_25 9
         assert_eq!(d[0].joints[8].x, 109.0);
@@ -316,23 +387,33 @@ mod tests {
     #[test]
     fn edge_clamped_and_outside_keypoints_are_missing_and_counted() {
         let mut pose = vec![0.0; 54];
-        let mut put = |k: usize, x: f64, y: f64| pose[3 * k..3 * k + 3].copy_from_slice(&[x, y, 0.65]);
+        let mut put =
+            |k: usize, x: f64, y: f64| pose[3 * k..3 * k + 3].copy_from_slice(&[x, y, 0.65]);
         put(0, 0.0, 412.0); // nose clamped to the left edge
         put(1, 900.0, 0.0); // neck clamped to the top edge
         put(2, 1920.0, 500.0); // one past the last column of a 1920-wide image
         put(3, -3.0, 500.0);
         put(4, 800.0, 600.0); // a good one
         let text = serde_json::json!({"people": [{"pose_keypoints_2d": pose}]}).to_string();
-        let (d, dropped) = parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &cam()).unwrap();
-        assert_eq!(dropped, DroppedKeypoints { edge_clamped: 2, outside_image: 2, ..Default::default() });
+        let (d, dropped) =
+            parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &cam())
+                .unwrap();
+        assert_eq!(
+            dropped,
+            DroppedKeypoints { edge_clamped: 2, outside_image: 2, ..Default::default() }
+        );
         assert_eq!(d[0].visible(), 1);
         assert_eq!(d[0].vis[4], 0.65);
         // an uncalibrated camera (0 x 0, `predict` without a calibration) has no bounds, but
         // a coordinate of exactly 0 is still OpenPose's clamp
         let mut free = cam();
         free.resolution = [0, 0];
-        let (d, dropped) = parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &free).unwrap();
-        assert_eq!(dropped, DroppedKeypoints { edge_clamped: 2, outside_image: 0, ..Default::default() });
+        let (d, dropped) =
+            parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &free).unwrap();
+        assert_eq!(
+            dropped,
+            DroppedKeypoints { edge_clamped: 2, outside_image: 0, ..Default::default() }
+        );
         assert_eq!(d[0].visible(), 3);
     }
 
@@ -342,21 +423,39 @@ mod tests {
         pose[3..6].copy_from_slice(&[900.0, 400.0, 1.7]); // neck, an RTMPose-like score
         pose[6..9].copy_from_slice(&[950.0, 420.0, 0.8]);
         let text = serde_json::json!({"people": [{"pose_keypoints_2d": pose}, {"pose_keypoints_2d": [], "hand_left_keypoints_2d": [1.0, 2.0, 0.5]}]}).to_string();
-        let (d, dropped) = parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &cam()).unwrap();
+        let (d, dropped) =
+            parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &cam())
+                .unwrap();
         assert_eq!((d.len(), dropped.people_without_body, dropped.confidence_above_one), (1, 1, 1));
         assert_eq!(d[0].vis[1], 1.0, "read as 1");
         let line = DroppedKeypoints::oddities([&dropped]).unwrap();
-        assert!(line.contains("1 people without body keypoints") && line.contains("1 keypoint confidences above 1"), "{line}");
+        assert!(
+            line.contains("1 people without body keypoints")
+                && line.contains("1 keypoint confidences above 1"),
+            "{line}"
+        );
         // a person with no pose_keypoints_2d at all is a malformed file, not a person to drop
         let text = r#"{"people": [{"pose_keypoints_2d": []}, {"hand_right_keypoints_2d": []}]}"#;
-        let e = parse_keypoints(text, Path::new("g.json"), SkeletonKind::Body, &cam()).unwrap_err().to_string();
-        assert!(e.contains("g.json") && e.contains("people[1].pose_keypoints_2d") && e.contains("missing"), "{e}");
+        let e = parse_keypoints(text, Path::new("g.json"), SkeletonKind::Body, &cam())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("g.json")
+                && e.contains("people[1].pose_keypoints_2d")
+                && e.contains("missing"),
+            "{e}"
+        );
     }
 
     #[test]
     fn wrong_length_names_the_field() {
         let text = r#"{"people": [{"pose_keypoints_2d": [1, 2, 3]}]}"#;
-        let e = parse_keypoints(text, Path::new("a.json"), SkeletonKind::Body, &cam()).unwrap_err().to_string();
-        assert!(e.contains("a.json") && e.contains("people[0].pose_keypoints_2d") && e.contains("54"), "{e}");
+        let e = parse_keypoints(text, Path::new("a.json"), SkeletonKind::Body, &cam())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("a.json") && e.contains("people[0].pose_keypoints_2d") && e.contains("54"),
+            "{e}"
+        );
     }
 }

@@ -36,15 +36,25 @@ use crate::error::{Error, Result};
 pub const VIDEO_MODELS: [&str; 3] = ["Miqus Video", "Miqus Video UnderWater", "none"];
 
 /// What errors call the parts of a Qualisys camera.
-const KEYS: KeyNames = KeyNames { k: "intrinsic", r: "transform r11..r33", t: "transform x, y, z", dist: "intrinsic distortion" };
+const KEYS: KeyNames = KeyNames {
+    k: "intrinsic",
+    r: "transform r11..r33",
+    t: "transform x, y, z",
+    dist: "intrinsic distortion",
+};
 
 /// Reads a Qualisys `.qca.txt` as pose2sim converts it (module docs), `binning` its binning
 /// factor. Errors name the file, the camera (by serial) and the attribute.
 pub fn read_qca(path: &Path, binning: f64) -> Result<Vec<TableCamera>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let doc = roxmltree::Document::parse(&text).map_err(|e| Error::data(path, "(XML syntax)", e.to_string()))?;
+    let doc = roxmltree::Document::parse(&text)
+        .map_err(|e| Error::data(path, "(XML syntax)", e.to_string()))?;
     if !(binning.is_finite() && binning > 0.0) {
-        return Err(Error::data(path, "binning_factor", format!("{binning}: must be a positive number")));
+        return Err(Error::data(
+            path,
+            "binning_factor",
+            format!("{binning}: must be a positive number"),
+        ));
     }
     let cameras = doc
         .root_element()
@@ -77,7 +87,11 @@ pub fn read_qca(path: &Path, binning: f64) -> Result<Vec<TableCamera>> {
     out.sort_by(|a, b| natural_cmp(&a.table, &b.table));
     for w in out.windows(2) {
         if w[0].table == w[1].table {
-            return Err(Error::data(path, "cameras/camera.serial", format!("two video cameras have the serial `{}`", w[0].table)));
+            return Err(Error::data(
+                path,
+                "cameras/camera.serial",
+                format!("two video cameras have the serial `{}`", w[0].table),
+            ));
         }
     }
     Ok(out)
@@ -86,8 +100,12 @@ pub fn read_qca(path: &Path, binning: f64) -> Result<Vec<TableCamera>> {
 /// One video camera (module docs); `i` is its position in the file, for messages.
 fn read_camera(path: &Path, i: usize, cam: &roxmltree::Node, b: f64) -> Result<TableCamera> {
     let serial = cam.attribute("serial").filter(|s| !s.trim().is_empty()).map(str::to_string);
-    let who = serial.as_ref().map_or_else(|| format!("cameras/camera[{i}]"), |s| format!("cameras/camera[serial={s}]"));
-    let Some(serial) = serial else { return Err(Error::data(path, &who, "no `serial`: pose2sim names the camera by it")) };
+    let who = serial
+        .as_ref()
+        .map_or_else(|| format!("cameras/camera[{i}]"), |s| format!("cameras/camera[serial={s}]"));
+    let Some(serial) = serial else {
+        return Err(Error::data(path, &who, "no `serial`: pose2sim names the camera by it"));
+    };
     let child = |tag: &str| {
         cam.children()
             .find(|n| n.has_tag_name(tag))
@@ -102,17 +120,34 @@ fn read_camera(path: &Path, i: usize, cam: &roxmltree::Node, b: f64) -> Result<T
         }
     };
     let fov = child("fov_video")?;
-    let (left, right, top, bottom) = (num(&fov, "fov_video", "left")?, num(&fov, "fov_video", "right")?, num(&fov, "fov_video", "top")?, num(&fov, "fov_video", "bottom")?);
+    let (left, right, top, bottom) = (
+        num(&fov, "fov_video", "left")?,
+        num(&fov, "fov_video", "right")?,
+        num(&fov, "fov_video", "top")?,
+        num(&fov, "fov_video", "bottom")?,
+    );
     let size = [(right - left + 1.0) / b, (bottom - top + 1.0) / b];
     if size.iter().any(|s| *s < 1.0 || (s - s.round()).abs() > 1e-6) {
-        return Err(Error::data(path, format!("{who}/fov_video"), format!("image size {size:?} (binning factor {b}): expected whole positive pixel counts")));
+        return Err(Error::data(
+            path,
+            format!("{who}/fov_video"),
+            format!(
+                "image size {size:?} (binning factor {b}): expected whole positive pixel counts"
+            ),
+        ));
     }
 
     let intr = child("intrinsic")?;
     let q = |key: &str| num(&intr, "intrinsic", key).map(|v| v / 64.0 / b);
     let (fu, fv) = (q("focalLengthU")?, q("focalLengthV")?);
     let (cu, cv) = (q("centerPointU")? - left, q("centerPointV")? - top);
-    let dist = [q("radialDistortion1")?, q("radialDistortion2")?, q("tangentalDistortion1")?, q("tangentalDistortion2")?, 0.0];
+    let dist = [
+        q("radialDistortion1")?,
+        q("radialDistortion2")?,
+        q("tangentalDistortion1")?,
+        q("tangentalDistortion2")?,
+        0.0,
+    ];
 
     let tr = child("transform")?;
     let mut m = [[0.0f64; 3]; 3];
@@ -121,7 +156,11 @@ fn read_camera(path: &Path, i: usize, cam: &roxmltree::Node, b: f64) -> Result<T
             *v = num(&tr, "transform", &format!("r{}{}", r + 1, c + 1))?;
         }
     }
-    let big_t = [num(&tr, "transform", "x")? / 1000.0, num(&tr, "transform", "y")? / 1000.0, num(&tr, "transform", "z")? / 1000.0];
+    let big_t = [
+        num(&tr, "transform", "x")? / 1000.0,
+        num(&tr, "transform", "y")? / 1000.0,
+        num(&tr, "transform", "z")? / 1000.0,
+    ];
     // R = Rx(pi) M: rows 2 and 3 of M change sign; t = -R T
     let flip = [1.0, -1.0, -1.0];
     let rot: [[f64; 3]; 3] = std::array::from_fn(|r| m[r].map(|v| v * flip[r]));

@@ -39,6 +39,7 @@ pub mod j {
 }
 
 /// Joint names in index order, exactly as the clip files spell them.
+#[rustfmt::skip]
 pub const NAMES: [&str; N_JOINTS] = [
     "pelvis", "chest", "neck", "head", "head_top", "right_hip", "right_knee", "right_ankle",
     "right_heel", "right_toe", "left_hip", "left_knee", "left_ankle", "left_heel", "left_toe",
@@ -46,9 +47,11 @@ pub const NAMES: [&str; N_JOINTS] = [
 ];
 
 /// Parent of each joint (`-1` for the root); parents always come first.
+#[rustfmt::skip]
 pub const PARENTS: [i32; N_JOINTS] = [-1, 0, 1, 2, 3, 0, 5, 6, 7, 7, 0, 10, 11, 12, 12, 1, 15, 16, 1, 18, 19];
 
 /// Left/right joint pairs (right, left), for mirroring.
+#[rustfmt::skip]
 pub const MIRROR_PAIRS: [(usize, usize); 8] = [
     (j::R_HIP, j::L_HIP),
     (j::R_KNEE, j::L_KNEE),
@@ -65,6 +68,7 @@ pub const MIRROR_PAIRS: [(usize, usize); 8] = [
 /// are the README's bone table; the directions follow the URDF: the spine and head go straight
 /// up, hips straight out, legs and arms straight down, shoulders up-and-out from the chest
 /// (0.366 m apart, 2 cm above the neck base), heel and toe at the sole's back and front.
+#[rustfmt::skip]
 pub const REST_OFFSETS_M: [[f32; 3]; N_JOINTS] = [
     [0.0, 0.0, 0.0],         // pelvis (root)
     [0.0, 0.2362, 0.0],      // chest

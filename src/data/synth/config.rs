@@ -41,7 +41,16 @@ fn is_zero(v: &f32) -> bool {
 
 impl Default for MotionMix {
     fn default() -> Self {
-        MotionMix { mocap: 0.6, procedural: 0.4, mirror: 0.5, speed_min: 0.8, speed_max: 1.25, shot_min_s: 2.0, shot_max_s: 6.0, rare_poses: 0.0 }
+        MotionMix {
+            mocap: 0.6,
+            procedural: 0.4,
+            mirror: 0.5,
+            speed_min: 0.8,
+            speed_max: 1.25,
+            shot_min_s: 2.0,
+            shot_max_s: 6.0,
+            rare_poses: 0.0,
+        }
     }
 }
 
@@ -104,7 +113,13 @@ impl Default for SynthConfig {
 impl SynthConfig {
     /// A handful of frames for tests: 2 subjects, 1 sequence each, 4 frames, 6 cameras.
     pub fn tiny() -> Self {
-        SynthConfig { subjects: 2, sequences_per_subject: 1, frames_per_sequence: 4, cameras: 6, ..SynthConfig::quick() }
+        SynthConfig {
+            subjects: 2,
+            sequences_per_subject: 1,
+            frames_per_sequence: 4,
+            cameras: 6,
+            ..SynthConfig::quick()
+        }
     }
 
     /// The default training set, generated on the first `mvlift train`: 10 subjects x 2
@@ -134,14 +149,20 @@ impl SynthConfig {
     /// The paper's scale (Table 1: 273 494 frames, 52 people): 50 subjects x 2 sequences x
     /// 2 700 frames = 270 000 frames on 31 cameras. Tens of GB of JSON, like the real thing.
     pub fn paper() -> Self {
-        SynthConfig { subjects: 50, sequences_per_subject: 2, frames_per_sequence: 2700, ..SynthConfig::quick() }
+        SynthConfig {
+            subjects: 50,
+            sequences_per_subject: 2,
+            frames_per_sequence: 2700,
+            ..SynthConfig::quick()
+        }
     }
 
     /// The same sizes on another rig: its camera count (the configured one for `dome` and
     /// `random`), its area radius, and no VGA extras off the dome.
     pub fn with_rig(self, rig: RigKind) -> Self {
         if rig == RigKind::Rolled4 {
-            let (cameras, area_radius_mm) = (super::placed::ROLLED4.len(), super::placed::ROLLED4_AREA_MM);
+            let (cameras, area_radius_mm) =
+                (super::placed::ROLLED4.len(), super::placed::ROLLED4_AREA_MM);
             return SynthConfig { rig, cameras, area_radius_mm, vga_cameras: 0, ..self };
         }
         match rig.ring() {
@@ -158,11 +179,18 @@ impl SynthConfig {
 
     /// A test set on a ring rig: 10 subjects x 1 sequence x 150 frames.
     pub fn test_set(rig: RigKind) -> Self {
-        SynthConfig { subjects: 10, sequences_per_subject: 1, frames_per_sequence: 150, ..SynthConfig::quick() }.with_rig(rig)
+        SynthConfig {
+            subjects: 10,
+            sequences_per_subject: 1,
+            frames_per_sequence: 150,
+            ..SynthConfig::quick()
+        }
+        .with_rig(rig)
     }
 
     /// The preset names [`SynthConfig::preset`] knows.
-    pub const PRESETS: [&'static str; 6] = ["tiny", "quick", "paper", "studio4", "webcam", "rolled4"];
+    pub const PRESETS: [&'static str; 6] =
+        ["tiny", "quick", "paper", "studio4", "webcam", "rolled4"];
 
     /// A preset by name.
     pub fn preset(name: &str) -> Result<Self> {
@@ -175,7 +203,10 @@ impl SynthConfig {
             "rolled4" => Ok(Self::test_set(RigKind::Rolled4)),
             other => Err(Error::Config {
                 key: "preset".into(),
-                msg: format!("unknown preset {other:?}; expected one of {}", Self::PRESETS.join(", ")),
+                msg: format!(
+                    "unknown preset {other:?}; expected one of {}",
+                    Self::PRESETS.join(", ")
+                ),
             }),
         }
     }
@@ -199,17 +230,29 @@ impl SynthConfig {
             return cfg("subjects", "must be at least 1".into());
         }
         if self.subjects > 9999 {
-            return cfg("subjects", format!("{} is more than the 9999 that sequence names allow", self.subjects));
+            return cfg(
+                "subjects",
+                format!("{} is more than the 9999 that sequence names allow", self.subjects),
+            );
         }
         if self.sequences_per_subject == 0 || self.sequences_per_subject > 99 {
-            return cfg("sequences_per_subject", format!("{} must be in 1..=99", self.sequences_per_subject));
+            return cfg(
+                "sequences_per_subject",
+                format!("{} must be in 1..=99", self.sequences_per_subject),
+            );
         }
         // a sequence's truth is held in memory while it streams out (~1 KB a frame)
         if self.frames_per_sequence == 0 || self.frames_per_sequence > 200_000 {
-            return cfg("frames_per_sequence", format!("{} must be in 1..=200000 (use more sequences)", self.frames_per_sequence));
+            return cfg(
+                "frames_per_sequence",
+                format!("{} must be in 1..=200000 (use more sequences)", self.frames_per_sequence),
+            );
         }
         if self.cameras == 0 || self.cameras > 31 {
-            return cfg("cameras", format!("{} HD cameras asked for; the dome has 1 to 31", self.cameras));
+            return cfg(
+                "cameras",
+                format!("{} HD cameras asked for; the dome has 1 to 31", self.cameras),
+            );
         }
         if self.vga_cameras > 20 {
             return cfg("vga_cameras", format!("{} must be at most 20", self.vga_cameras));
@@ -217,38 +260,84 @@ impl SynthConfig {
         if !(self.fps.is_finite() && self.fps >= 1.0 && self.fps <= 240.0) {
             return cfg("fps", format!("{} must be in [1, 240]", self.fps));
         }
-        if !(self.area_radius_mm.is_finite() && self.area_radius_mm >= 0.0 && self.area_radius_mm <= 2500.0) {
-            return cfg("area_radius_mm", format!("{} must be in [0, 2500] (inside the dome)", self.area_radius_mm));
+        if !(self.area_radius_mm.is_finite()
+            && self.area_radius_mm >= 0.0
+            && self.area_radius_mm <= 2500.0)
+        {
+            return cfg(
+                "area_radius_mm",
+                format!("{} must be in [0, 2500] (inside the dome)", self.area_radius_mm),
+            );
         }
         let m = &self.motion;
-        if !(m.mocap >= 0.0 && m.procedural >= 0.0 && m.mocap.is_finite() && m.procedural.is_finite()) || m.mocap + m.procedural <= 0.0 {
-            return cfg("motion", format!("weights mocap = {}, procedural = {} must be >= 0 and not both 0", m.mocap, m.procedural));
+        if !(m.mocap >= 0.0
+            && m.procedural >= 0.0
+            && m.mocap.is_finite()
+            && m.procedural.is_finite())
+            || m.mocap + m.procedural <= 0.0
+        {
+            return cfg(
+                "motion",
+                format!(
+                    "weights mocap = {}, procedural = {} must be >= 0 and not both 0",
+                    m.mocap, m.procedural
+                ),
+            );
         }
         if !(0.0..=1.0).contains(&m.rare_poses) {
-            return cfg("motion.rare_poses", format!("{} is not a fraction in [0, 1]", m.rare_poses));
+            return cfg(
+                "motion.rare_poses",
+                format!("{} is not a fraction in [0, 1]", m.rare_poses),
+            );
         }
         if !(0.0..=1.0).contains(&m.mirror) {
             return cfg("motion.mirror", format!("{} is not a probability", m.mirror));
         }
         if !(m.speed_min > 0.0 && m.speed_min <= m.speed_max && m.speed_max <= 4.0) {
-            return cfg("motion.speed_min/speed_max", format!("need 0 < {} <= {} <= 4", m.speed_min, m.speed_max));
+            return cfg(
+                "motion.speed_min/speed_max",
+                format!("need 0 < {} <= {} <= 4", m.speed_min, m.speed_max),
+            );
         }
         if !(m.shot_min_s > 0.0 && m.shot_min_s <= m.shot_max_s && m.shot_max_s.is_finite()) {
-            return cfg("motion.shot_min_s/shot_max_s", format!("need 0 < {} <= {}", m.shot_min_s, m.shot_max_s));
+            return cfg(
+                "motion.shot_min_s/shot_max_s",
+                format!("need 0 < {} <= {}", m.shot_min_s, m.shot_max_s),
+            );
         }
         let d = &self.dome;
-        let dome_values = [d.radius_mm, d.centre_height_mm, d.min_height_mm, d.max_height_mm, d.aim_height_mm, d.focal_min_px, d.focal_max_px];
+        let dome_values = [
+            d.radius_mm,
+            d.centre_height_mm,
+            d.min_height_mm,
+            d.max_height_mm,
+            d.aim_height_mm,
+            d.focal_min_px,
+            d.focal_max_px,
+        ];
         if dome_values.iter().any(|v| !v.is_finite()) {
             return cfg("dome", format!("every value must be finite: {d:?}"));
         }
-        if !(d.radius_mm > 1000.0 && d.min_height_mm <= d.max_height_mm && d.focal_min_px > 0.0 && d.focal_min_px <= d.focal_max_px) {
+        if !(d.radius_mm > 1000.0
+            && d.min_height_mm <= d.max_height_mm
+            && d.focal_min_px > 0.0
+            && d.focal_min_px <= d.focal_max_px)
+        {
             return cfg("dome", format!("{d:?} is not a usable dome"));
         }
-        if (d.max_height_mm - d.centre_height_mm).abs() > d.radius_mm || (d.min_height_mm - d.centre_height_mm).abs() > d.radius_mm {
-            return cfg("dome", "camera heights must lie on the sphere (|height - centre| <= radius)".into());
+        if (d.max_height_mm - d.centre_height_mm).abs() > d.radius_mm
+            || (d.min_height_mm - d.centre_height_mm).abs() > d.radius_mm
+        {
+            return cfg(
+                "dome",
+                "camera heights must lie on the sphere (|height - centre| <= radius)".into(),
+            );
         }
         if !(1..=MAX_PEOPLE).contains(&self.people) {
-            return cfg("people", format!("{} people per sequence; 1 to {MAX_PEOPLE} are possible", self.people));
+            return cfg(
+                "people",
+                format!("{} people per sequence; 1 to {MAX_PEOPLE} are possible", self.people),
+            );
         }
         self.crowd.validate()?;
         self.noise.validate()
@@ -284,13 +373,18 @@ mod tests {
         assert_eq!(SynthConfig::paper().total_frames(), 270_000);
         assert!(SynthConfig::preset("huge").is_err());
         let studio = SynthConfig::preset("studio4").unwrap();
-        assert_eq!((studio.rig, studio.cameras, studio.total_frames()), (RigKind::Studio4, 4, 1500));
+        assert_eq!(
+            (studio.rig, studio.cameras, studio.total_frames()),
+            (RigKind::Studio4, 4, 1500)
+        );
         // the dome is left out of the serialised config (unchanged manifests and cache keys)
         assert!(!serde_json::to_string(&SynthConfig::quick()).unwrap().contains("rig"));
         assert!(serde_json::to_string(&studio).unwrap().contains(r#""rig":"studio4""#));
-        let err = serde_json::from_str::<SynthConfig>(r#"{"subjectz": 3}"#).unwrap_err().to_string();
+        let err =
+            serde_json::from_str::<SynthConfig>(r#"{"subjectz": 3}"#).unwrap_err().to_string();
         assert!(err.contains("subjectz"), "{err}");
-        let partial: SynthConfig = serde_json::from_str(r#"{"subjects": 3, "noise": {"gross_rate": 0.1}}"#).unwrap();
+        let partial: SynthConfig =
+            serde_json::from_str(r#"{"subjects": 3, "noise": {"gross_rate": 0.1}}"#).unwrap();
         assert_eq!(partial.subjects, 3);
         assert_eq!(partial.noise.gross_rate, 0.1);
         assert_eq!(partial.noise.tail, NoiseConfig::default().tail);

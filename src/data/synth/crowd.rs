@@ -32,9 +32,9 @@ use rand::rngs::StdRng;
 use rand::{seq::SliceRandom, Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
+use super::body::BodyPose;
 use super::config::SynthConfig;
 use super::detector::{definition_bias, detect_one, DetectorStats, Person, RawDetection, LR_PAIRS};
-use super::body::BodyPose;
 use super::keypoints::Keypoints;
 use super::mocap::Clip;
 use super::occlusion::capsules;
@@ -71,7 +71,15 @@ pub struct CrowdConfig {
 
 impl Default for CrowdConfig {
     fn default() -> Self {
-        CrowdConfig { ring_mm: 900.0, orbit_deg_s: 12.0, local_mm: 400.0, taken: 0.5, poster: 0.1, reflection: 0.01, alone: false }
+        CrowdConfig {
+            ring_mm: 900.0,
+            orbit_deg_s: 12.0,
+            local_mm: 400.0,
+            taken: 0.5,
+            poster: 0.1,
+            reflection: 0.01,
+            alone: false,
+        }
     }
 }
 
@@ -83,7 +91,9 @@ impl CrowdConfig {
 
     pub fn validate(&self) -> Result<()> {
         let bad = |key: &str, msg: String| Err(Error::Config { key: format!("crowd.{key}"), msg });
-        for (key, v) in [("taken", self.taken), ("poster", self.poster), ("reflection", self.reflection)] {
+        for (key, v) in
+            [("taken", self.taken), ("poster", self.poster), ("reflection", self.reflection)]
+        {
             if !(0.0..=1.0).contains(&v) {
                 return bad(key, format!("{v} is not a probability"));
             }
@@ -125,8 +135,13 @@ pub fn build_crowd(cfg: &SynthConfig, clips: &[Clip], s: usize, m: usize) -> Seq
     };
     let mut people = Vec::with_capacity(p);
     for k in 0..p {
-        let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0xC20D, s as u64, m as u64, k as u64]));
-        let body = if k == 0 { Subject::sample(cfg.seed, s) } else { Subject::sample(cfg.seed ^ 0xC20D, (s * 100 + m) * 10 + k) };
+        let mut rng =
+            StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0xC20D, s as u64, m as u64, k as u64]));
+        let body = if k == 0 {
+            Subject::sample(cfg.seed, s)
+        } else {
+            Subject::sample(cfg.seed ^ 0xC20D, (s * 100 + m) * 10 + k)
+        };
         let (mut poses, sources, starts) = shots(&local, clips, &body, &mut rng);
         blend_cuts(&mut poses, &starts, (BLEND_S * cfg.fps).round() as usize);
         let kp = animate(&poses, &body, cfg.fps, &mut rng, |f| anchor(k, f));
@@ -202,7 +217,11 @@ pub fn crowd_detections_of(
         .iter()
         .map(|&k| {
             let (kp, scale) = keypoints_of(truth, k, f);
-            let bias = if k == 0 { definition_bias(cfg.seed, s as u64, sd) } else { definition_bias(cfg.seed, 2_000_000 + ((s * 100 + m) * 10 + k) as u64, sd) };
+            let bias = if k == 0 {
+                definition_bias(cfg.seed, s as u64, sd)
+            } else {
+                definition_bias(cfg.seed, 2_000_000 + ((s * 100 + m) * 10 + k) as u64, sd)
+            };
             Person { kp, scale, id: k as u8, bias }
         })
         .collect();
@@ -213,11 +232,30 @@ pub fn crowd_detections_of(
         .map(|(ci, cam)| {
             let mut dets = Vec::new();
             for person in &people {
-                let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0xC0DE7, s as u64, m as u64, f as u64, person.id as u64, ci as u64]));
-                let found = detect_one(cam, person, &people, &caps, &cfg.noise, cfg.crowd.taken, &mut rng, stats);
+                let mut rng = StdRng::seed_from_u64(mix_seed(&[
+                    cfg.seed,
+                    0xC0DE7,
+                    s as u64,
+                    m as u64,
+                    f as u64,
+                    person.id as u64,
+                    ci as u64,
+                ]));
+                let found = detect_one(
+                    cam,
+                    person,
+                    &people,
+                    &caps,
+                    &cfg.noise,
+                    cfg.crowd.taken,
+                    &mut rng,
+                    stats,
+                );
                 dets.extend(found.into_iter().map(|d| (d, Label::Person(person.id))));
             }
-            let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0x5B0, s as u64, m as u64, f as u64, ci as u64]));
+            let mut rng = StdRng::seed_from_u64(mix_seed(&[
+                cfg.seed, 0x5B0, s as u64, m as u64, f as u64, ci as u64,
+            ]));
             if spurious {
                 if let Some(p) = poster(cfg, cam, truth, s, m, ci, &mut rng) {
                     dets.push((p, Label::Spurious));
@@ -237,7 +275,15 @@ pub fn crowd_detections_of(
 }
 
 /// [`crowd_detections_of`] everyone.
-pub fn crowd_detections(cfg: &SynthConfig, hd: &[RigCamera], truth: &SequenceTruth, s: usize, m: usize, f: usize, stats: &mut DetectorStats) -> Vec<Vec<(RawDetection, Label)>> {
+pub fn crowd_detections(
+    cfg: &SynthConfig,
+    hd: &[RigCamera],
+    truth: &SequenceTruth,
+    s: usize,
+    m: usize,
+    f: usize,
+    stats: &mut DetectorStats,
+) -> Vec<Vec<(RawDetection, Label)>> {
     let everyone: Vec<usize> = (0..cfg.people).collect();
     crowd_detections_of(cfg, hd, truth, &everyone, s, m, f, stats)
 }
@@ -245,8 +291,17 @@ pub fn crowd_detections(cfg: &SynthConfig, hd: &[RigCamera], truth: &SequenceTru
 /// Camera `ci`'s poster in this frame, if it has one: the subject's first pose as this camera
 /// would see it, moved to another part of the image and shrunk, still, with fixed confidences,
 /// jittered by ~1.5 px a frame.
-fn poster(cfg: &SynthConfig, cam: &RigCamera, truth: &SequenceTruth, s: usize, m: usize, ci: usize, jitter: &mut StdRng) -> Option<RawDetection> {
-    let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0x9057, s as u64, m as u64, ci as u64]));
+fn poster(
+    cfg: &SynthConfig,
+    cam: &RigCamera,
+    truth: &SequenceTruth,
+    s: usize,
+    m: usize,
+    ci: usize,
+    jitter: &mut StdRng,
+) -> Option<RawDetection> {
+    let mut rng =
+        StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0x9057, s as u64, m as u64, ci as u64]));
     if rng.gen::<f32>() >= cfg.crowd.poster {
         return None;
     }
@@ -254,7 +309,10 @@ fn poster(cfg: &SynthConfig, cam: &RigCamera, truth: &SequenceTruth, s: usize, m
     let at = DVec2::new(rng.gen_range(0.15..0.85), rng.gen_range(0.3..0.7)) * size;
     let scale = rng.gen_range(0.4..0.8);
     let kp = &truth.subject_kp[0];
-    let px: Vec<Option<DVec2>> = coco19_to_coco18().iter().map(|&c| cam.project(kp.body[c].as_dvec3()).map(|(u, _)| u)).collect();
+    let px: Vec<Option<DVec2>> = coco19_to_coco18()
+        .iter()
+        .map(|&c| cam.project(kp.body[c].as_dvec3()).map(|(u, _)| u))
+        .collect();
     let seen: Vec<DVec2> = px.iter().flatten().copied().collect();
     if seen.len() < 6 {
         return None;
@@ -264,7 +322,9 @@ fn poster(cfg: &SynthConfig, cam: &RigCamera, truth: &SequenceTruth, s: usize, m
     for (k, u) in px.iter().enumerate() {
         let Some(u) = u else { continue };
         let c = rng.gen_range(0.4f32..0.9);
-        let p = at + (*u - centre) * scale + DVec2::new(jitter.gen_range(-1.5..1.5), jitter.gen_range(-1.5..1.5));
+        let p = at
+            + (*u - centre) * scale
+            + DVec2::new(jitter.gen_range(-1.5..1.5), jitter.gen_range(-1.5..1.5));
         if cam.in_image(p) {
             det.body[k] = [p.x as f32, p.y as f32, c];
         }

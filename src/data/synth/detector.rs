@@ -93,15 +93,21 @@ pub struct Person<'a> {
 pub fn definition_bias(seed: u64, person: u64, sd_mm: f32) -> [Vec3; 19] {
     use rand::SeedableRng;
     let mut shared = rand::rngs::StdRng::seed_from_u64(super::smooth::mix_seed(&[seed, 0xB1A5]));
-    let mut own = rand::rngs::StdRng::seed_from_u64(super::smooth::mix_seed(&[seed, 0xB1A5, person]));
+    let mut own =
+        rand::rngs::StdRng::seed_from_u64(super::smooth::mix_seed(&[seed, 0xB1A5, person]));
     let draw = |rng: &mut rand::rngs::StdRng, sd: f32| {
         Vec3::new(normal(rng) as f32, normal(rng) as f32, normal(rng) as f32) * sd
     };
     // (left, right) pairs of coco19 share their offset with the lateral part mirrored
     let pairs = [
-        (c19::L_SHOULDER, c19::R_SHOULDER), (c19::L_ELBOW, c19::R_ELBOW), (c19::L_WRIST, c19::R_WRIST),
-        (c19::L_HIP, c19::R_HIP), (c19::L_KNEE, c19::R_KNEE), (c19::L_ANKLE, c19::R_ANKLE),
-        (c19::L_EYE, c19::R_EYE), (c19::L_EAR, c19::R_EAR),
+        (c19::L_SHOULDER, c19::R_SHOULDER),
+        (c19::L_ELBOW, c19::R_ELBOW),
+        (c19::L_WRIST, c19::R_WRIST),
+        (c19::L_HIP, c19::R_HIP),
+        (c19::L_KNEE, c19::R_KNEE),
+        (c19::L_ANKLE, c19::R_ANKLE),
+        (c19::L_EYE, c19::R_EYE),
+        (c19::L_EAR, c19::R_EAR),
     ];
     let weight = |c: usize| match c {
         c19::L_HIP | c19::R_HIP | c19::BODY_CENTER => 1.5,
@@ -133,7 +139,8 @@ fn sigmoid(x: f32) -> f32 {
 
 /// Left/right pairs in COCO-18 (right, left): shoulders, elbows, wrists, hips, knees, ankles,
 /// eyes, ears.
-pub(super) const LR_PAIRS: [(usize, usize); 8] = [(2, 5), (3, 6), (4, 7), (8, 11), (9, 12), (10, 13), (14, 15), (16, 17)];
+pub(super) const LR_PAIRS: [(usize, usize); 8] =
+    [(2, 5), (3, 6), (4, 7), (8, 11), (9, 12), (10, 13), (14, 15), (16, 17)];
 
 /// Detections of every person in one view (the subject first; the caller shuffles), updating
 /// `stats` for the subject. Each comes with the id of the person it is of.
@@ -147,7 +154,11 @@ pub fn detect_view(
 ) -> Vec<(RawDetection, u8)> {
     let mut out = Vec::new();
     for person in people {
-        out.extend(detect_one(cam, person, people, caps, noise, 0.0, rng, stats).into_iter().map(|d| (d, person.id)));
+        out.extend(
+            detect_one(cam, person, people, caps, noise, 0.0, rng, stats)
+                .into_iter()
+                .map(|d| (d, person.id)),
+        );
     }
     out
 }
@@ -169,7 +180,16 @@ pub fn detect_one(
 ) -> Vec<RawDetection> {
     let eye = cam.centre().as_vec3();
     let taken = Taken { rate: others_taken, people };
-    let Some(det) = detect_person(cam, eye, person, caps, noise, &taken, rng, if person.id == 0 { Some(&mut *stats) } else { None }) else {
+    let Some(det) = detect_person(
+        cam,
+        eye,
+        person,
+        caps,
+        noise,
+        &taken,
+        rng,
+        if person.id == 0 { Some(&mut *stats) } else { None },
+    ) else {
         return Vec::new();
     };
     if person.id == 0 {
@@ -241,15 +261,21 @@ fn noisy_point(
         }
         let jump = if !others.is_empty() && rng.gen::<bool>() {
             // confused with another part of the body
-            others[rng.gen_range(0..others.len())] - u + DVec2::new(normal(rng), normal(rng)) * sigma
+            others[rng.gen_range(0..others.len())] - u
+                + DVec2::new(normal(rng), normal(rng)) * sigma
         } else {
             let a = rng.gen_range(0.0..std::f64::consts::TAU);
             DVec2::new(a.cos(), a.sin()) * rng.gen_range(25.0..120.0) * g
         };
-        let c = if rng.gen::<f32>() < noise.confident_gross { rng.gen_range(0.5f32..0.75) } else { rng.gen_range(0.05f32..0.55) };
+        let c = if rng.gen::<f32>() < noise.confident_gross {
+            rng.gen_range(0.5f32..0.75)
+        } else {
+            rng.gen_range(0.05f32..0.55)
+        };
         (u + jump, c)
     } else {
-        let s = (noise.tail as f64 * normal(rng)).exp() * if hidden { noise.occluded_noise as f64 } else { 1.0 };
+        let s = (noise.tail as f64 * normal(rng)).exp()
+            * if hidden { noise.occluded_noise as f64 } else { 1.0 };
         let e = DVec2::new(normal(rng), normal(rng)) * sigma * s;
         let ratio = if sigma > 0.0 { (e.length() / sigma) as f32 } else { 0.0 };
         let mut c = sigmoid(fam.c0() - 0.55 * ratio + noise.confidence_noise * normal(rng) as f32);
@@ -302,8 +328,13 @@ mod tests {
         // averaged over many people (the personal parts cancel) left and right mirror each other:
         // same forward and up offsets, opposite lateral ones
         let n = 400;
-        let mean = |c: usize| (0..n).map(|p| definition_bias(1, p, 10.0)[c]).sum::<Vec3>() / n as f32;
-        for (l, r) in [(c19::L_HIP, c19::R_HIP), (c19::L_SHOULDER, c19::R_SHOULDER), (c19::L_ANKLE, c19::R_ANKLE)] {
+        let mean =
+            |c: usize| (0..n).map(|p| definition_bias(1, p, 10.0)[c]).sum::<Vec3>() / n as f32;
+        for (l, r) in [
+            (c19::L_HIP, c19::R_HIP),
+            (c19::L_SHOULDER, c19::R_SHOULDER),
+            (c19::L_ANKLE, c19::R_ANKLE),
+        ] {
             let (ml, mr) = (mean(l), mean(r));
             // personal sd 5 mm (x 1.5 for hips) over 400 people: the mean is good to ~0.4 mm
             assert!((ml - Vec3::new(mr.x, mr.y, -mr.z)).length() < 2.0, "{ml} vs {mr}");

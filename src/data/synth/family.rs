@@ -1,9 +1,9 @@
 //! Joint families of the detector model: joints that share an error level and a confidence
 //! offset (both eyes, both shoulders, ...), with the per-family table the detector draws from.
 
-use crate::skeleton::COCO18_NAMES;
 #[cfg(test)]
 use crate::skeleton::BODY_JOINTS;
+use crate::skeleton::COCO18_NAMES;
 
 /// Joint families with their own error level.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
@@ -23,8 +23,18 @@ pub enum Family {
 }
 
 pub const FAMILIES: [Family; 12] = [
-    Family::Nose, Family::Eyes, Family::Ears, Family::Neck, Family::Shoulders, Family::Elbows,
-    Family::Wrists, Family::Hips, Family::Knees, Family::Ankles, Family::HandWrist, Family::Fingers,
+    Family::Nose,
+    Family::Eyes,
+    Family::Ears,
+    Family::Neck,
+    Family::Shoulders,
+    Family::Elbows,
+    Family::Wrists,
+    Family::Hips,
+    Family::Knees,
+    Family::Ankles,
+    Family::HandWrist,
+    Family::Fingers,
 ];
 
 impl Family {

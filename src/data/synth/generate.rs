@@ -13,8 +13,10 @@ use serde::Serialize;
 
 use super::config::SynthConfig;
 use super::crowd::{build_crowd, crowd_detections, crowd_detections_of, Label};
+use super::detector::{
+    definition_bias, detect_view, DetectorStats, Person, RawDetection, FAMILIES,
+};
 use super::keypoints::Keypoints;
-use super::detector::{definition_bias, detect_view, RawDetection, DetectorStats, Person, FAMILIES};
 use super::mocap::{load_library, Clip};
 use super::occlusion::capsules;
 use super::placed::{placed_rig, ROLLED4};
@@ -23,7 +25,10 @@ use super::rigs::{ring_rig, RigKind};
 use super::sequence::{build_sequence, sequence_name, SequenceTruth, Source};
 use super::smooth::mix_seed;
 use super::subjects::Subject;
-use super::writer::{body3d_json, body3d_people_json, calibration_json, create_dir, fps_type, hands3d_json, hands3d_people_json, openpose_json, write_file};
+use super::writer::{
+    body3d_json, body3d_people_json, calibration_json, create_dir, fps_type, hands3d_json,
+    hands3d_people_json, openpose_json, write_file,
+};
 use crate::error::{Error, Result};
 
 /// Name of the manifest at the dataset root.
@@ -119,7 +124,10 @@ pub fn generate(cfg: &SynthConfig, out_dir: &Path, progress: bool) -> Result<Syn
         if !empty {
             return Err(Error::Config {
                 key: "out".into(),
-                msg: format!("{} already exists and is not empty; remove it or choose another folder", out_dir.display()),
+                msg: format!(
+                    "{} already exists and is not empty; remove it or choose another folder",
+                    out_dir.display()
+                ),
             });
         }
     }
@@ -137,7 +145,8 @@ pub fn generate(cfg: &SynthConfig, out_dir: &Path, progress: bool) -> Result<Syn
     }
     create_dir(&tmp)?;
 
-    let bar = if progress { ProgressBar::new(cfg.total_frames() as u64) } else { ProgressBar::hidden() };
+    let bar =
+        if progress { ProgressBar::new(cfg.total_frames() as u64) } else { ProgressBar::hidden() };
     if progress {
         bar.set_draw_target(ProgressDrawTarget::stderr());
         bar.set_style(
@@ -145,8 +154,9 @@ pub fn generate(cfg: &SynthConfig, out_dir: &Path, progress: bool) -> Result<Syn
                 .expect("the template is valid"),
         );
     }
-    let jobs: Vec<(usize, usize)> =
-        (0..cfg.subjects).flat_map(|s| (0..cfg.sequences_per_subject).map(move |m| (s, m))).collect();
+    let jobs: Vec<(usize, usize)> = (0..cfg.subjects)
+        .flat_map(|s| (0..cfg.sequences_per_subject).map(move |m| (s, m)))
+        .collect();
     let result: Result<Vec<(SequenceSummary, DetectorStats)>> = jobs
         .par_iter()
         .map(|&(s, m)| write_sequence(cfg, &clips, s, m, &tmp, &bar))
@@ -197,12 +207,23 @@ pub fn generate(cfg: &SynthConfig, out_dir: &Path, progress: bool) -> Result<Syn
 /// Builds and writes the sequence folder of scene `m` of subject `s` (and, for a crowd with
 /// `crowd.alone`, one folder per person alone); returns each folder's summary and detector
 /// statistics.
-fn write_sequence(cfg: &SynthConfig, clips: &[Clip], s: usize, m: usize, root: &Path, bar: &ProgressBar) -> Result<Vec<(SequenceSummary, DetectorStats)>> {
+fn write_sequence(
+    cfg: &SynthConfig,
+    clips: &[Clip],
+    s: usize,
+    m: usize,
+    root: &Path,
+    bar: &ProgressBar,
+) -> Result<Vec<(SequenceSummary, DetectorStats)>> {
     let (hd, vga) = rig_for(cfg, s, m);
     let all_cams: Vec<RigCamera> = hd.iter().chain(vga.iter()).cloned().collect();
     let scene = Scene { cfg, hd: &hd, all_cams: &all_cams, s, m, root, bar };
     if cfg.people == 1 {
-        return Ok(vec![scene.write(&build_sequence(cfg, clips, s, m), &sequence_name(s, m), None)?]);
+        return Ok(vec![scene.write(
+            &build_sequence(cfg, clips, s, m),
+            &sequence_name(s, m),
+            None,
+        )?]);
     }
     let truth = build_crowd(cfg, clips, s, m);
     let everyone: Vec<usize> = (0..cfg.people).collect();
@@ -229,7 +250,12 @@ struct Scene<'a> {
 impl Scene<'_> {
     /// Writes folder `name` of `truth`: the lone subject's scene (`present` = `None`), or those
     /// of a crowd's people who are `present`.
-    fn write(&self, truth: &SequenceTruth, name: &str, present: Option<&[usize]>) -> Result<(SequenceSummary, DetectorStats)> {
+    fn write(
+        &self,
+        truth: &SequenceTruth,
+        name: &str,
+        present: Option<&[usize]>,
+    ) -> Result<(SequenceSummary, DetectorStats)> {
         let (cfg, hd, s, m) = (self.cfg, self.hd, self.s, self.m);
         let dir = self.root.join(name);
         let dir3d = dir.join("hdPose3d_stage1_coco19");
@@ -238,27 +264,41 @@ impl Scene<'_> {
         if cfg.hands {
             create_dir(&dirhands)?;
         }
-        let cam_dirs: Vec<PathBuf> = hd.iter().map(|c| dir.join("openpose").join(format!("hd_{}", c.name))).collect();
+        let cam_dirs: Vec<PathBuf> =
+            hd.iter().map(|c| dir.join("openpose").join(format!("hd_{}", c.name))).collect();
         for d in &cam_dirs {
             create_dir(d)?;
         }
         let source = format!("mvlift {} synth, seed {}", env!("CARGO_PKG_VERSION"), cfg.seed);
-        write_file(&dir.join(format!("calibration_{name}.json")), &calibration_json(&source, self.all_cams))?;
+        write_file(
+            &dir.join(format!("calibration_{name}.json")),
+            &calibration_json(&source, self.all_cams),
+        )?;
 
         let fps_type = fps_type(cfg.fps);
         let mut stats = DetectorStats::default();
         for f in 0..truth.subject_kp.len() {
             let people: Vec<(usize, &Keypoints)> = match present {
                 None => vec![(0, &truth.subject_kp[f])],
-                Some(ks) => ks.iter().map(|&k| (k, if k == 0 { &truth.subject_kp[f] } else { &truth.crowd[k - 1].1[f] })).collect(),
+                Some(ks) => ks
+                    .iter()
+                    .map(|&k| {
+                        (k, if k == 0 { &truth.subject_kp[f] } else { &truth.crowd[k - 1].1[f] })
+                    })
+                    .collect(),
             };
             if let Some((k, _)) = people.iter().find(|(_, kp)| !kp.is_finite()) {
-                return Err(Error::NonFinite { what: format!("{name} frame {f} person {k}"), msg: "a synthetic keypoint is not finite".into() });
+                return Err(Error::NonFinite {
+                    what: format!("{name} frame {f} person {k}"),
+                    msg: "a synthetic keypoint is not finite".into(),
+                });
             }
             let univ = 10_000.0 + f as f64 * 1000.0 / cfg.fps as f64;
             let (body, hands) = match present {
                 None => (body3d_json(people[0].1, univ, &fps_type), hands3d_json(people[0].1)),
-                Some(_) => (body3d_people_json(&people, univ, &fps_type), hands3d_people_json(&people)),
+                Some(_) => {
+                    (body3d_people_json(&people, univ, &fps_type), hands3d_people_json(&people))
+                }
             };
             write_file(&dir3d.join(format!("body3DScene_{f:08}.json")), &body)?;
             if cfg.hands {
@@ -266,10 +306,15 @@ impl Scene<'_> {
             }
             let views = match present {
                 None => frame_detections(cfg, hd, truth, s, m, f, &mut stats),
-                Some(ks) => unlabelled(crowd_detections_of(cfg, hd, truth, ks, s, m, f, &mut stats)),
+                Some(ks) => {
+                    unlabelled(crowd_detections_of(cfg, hd, truth, ks, s, m, f, &mut stats))
+                }
             };
             for (dets, cdir) in views.iter().zip(&cam_dirs) {
-                write_file(&cdir.join(format!("{name}_{f:012}_keypoints.json")), &openpose_json(dets, cfg.hands))?;
+                write_file(
+                    &cdir.join(format!("{name}_{f:012}_keypoints.json")),
+                    &openpose_json(dets, cfg.hands),
+                )?;
             }
             self.bar.inc(1);
         }
@@ -326,7 +371,12 @@ pub fn frame_detections_labelled(
     }
     let kp = &truth.subject_kp[f];
     let sd = cfg.noise.definition_bias_mm;
-    let mut people = vec![Person { kp, scale: truth.subject.scale, id: 0, bias: definition_bias(cfg.seed, s as u64, sd) }];
+    let mut people = vec![Person {
+        kp,
+        scale: truth.subject.scale,
+        id: 0,
+        bias: definition_bias(cfg.seed, s as u64, sd),
+    }];
     if let (Some(b), Some(bkp)) = (&truth.bystander, truth.bystander_kp.get(f)) {
         let bias = definition_bias(cfg.seed, 1_000_000 + (s * 100 + m) as u64, sd);
         people.push(Person { kp: bkp, scale: b.scale, id: 1, bias });
@@ -337,7 +387,10 @@ pub fn frame_detections_labelled(
     hd.iter()
         .map(|cam| {
             let mut dets: Vec<(RawDetection, Label)> =
-                detect_view(cam, &people, &caps, &cfg.noise, &mut rng, stats).into_iter().map(|(d, id)| (d, Label::Person(id))).collect();
+                detect_view(cam, &people, &caps, &cfg.noise, &mut rng, stats)
+                    .into_iter()
+                    .map(|(d, id)| (d, Label::Person(id)))
+                    .collect();
             dets.shuffle(&mut rng);
             dets
         })
@@ -371,7 +424,14 @@ pub fn stats_json(stats: &DetectorStats) -> serde_json::Value {
 
 fn manifest_json(cfg: &SynthConfig, s: &SynthSummary, clips: &[Clip]) -> String {
     let config = serde_json::to_value(cfg).expect("the config serialises");
-    let key = mix_seed(&config.to_string().bytes().map(u64::from).chain(env!("CARGO_PKG_VERSION").bytes().map(u64::from)).collect::<Vec<_>>());
+    let key = mix_seed(
+        &config
+            .to_string()
+            .bytes()
+            .map(u64::from)
+            .chain(env!("CARGO_PKG_VERSION").bytes().map(u64::from))
+            .collect::<Vec<_>>(),
+    );
     let v = serde_json::json!({
         "generator": "mvlift synth",
         "mvlift_version": env!("CARGO_PKG_VERSION"),

@@ -133,7 +133,8 @@ pub fn hand_keypoints(
 
     let mut out = [Vec3::ZERO; N_HAND];
     out[0] = wrist;
-    let at = |along: f32, thumb: f32, normal: f32| wrist + (a * along + b * thumb + n * normal) * scale;
+    let at =
+        |along: f32, thumb: f32, normal: f32| wrist + (a * along + b * thumb + n * normal) * scale;
     // thumb: CMC, then MCP, IP and tip along a direction that curls across the palm
     let base = at(THUMB_BASE[0], THUMB_BASE[1], THUMB_BASE[2]);
     out[1] = base;
@@ -174,7 +175,11 @@ mod tests {
 
     fn arm() -> (Vec3, Vec3, Vec3) {
         // right arm hanging, elbow bent 90 degrees forward (+x), body right = +z, Y up
-        (Vec3::new(0.0, 1400.0, 180.0), Vec3::new(0.0, 1125.0, 180.0), Vec3::new(260.0, 1125.0, 180.0))
+        (
+            Vec3::new(0.0, 1400.0, 180.0),
+            Vec3::new(0.0, 1125.0, 180.0),
+            Vec3::new(260.0, 1125.0, 180.0),
+        )
     }
 
     #[test]
@@ -199,7 +204,13 @@ mod tests {
     fn left_hand_is_the_mirror_image_of_the_right() {
         let (s, e, w) = arm();
         let m = |p: Vec3| Vec3::new(p.x, p.y, -p.z);
-        let st = HandState { curl: [0.4, 0.3, 0.5, 0.6, 0.2], pronation: 0.4, wrist_flex: 0.2, wrist_dev: 0.1, spread: 1.2 };
+        let st = HandState {
+            curl: [0.4, 0.3, 0.5, 0.6, 0.2],
+            pronation: 0.4,
+            wrist_flex: 0.2,
+            wrist_dev: 0.1,
+            spread: 1.2,
+        };
         let r = hand_keypoints(s, e, w, Vec3::Z, 1.0, 1.0, &st);
         let l = hand_keypoints(m(s), m(e), m(w), Vec3::Z, -1.0, 1.0, &st);
         for k in 0..N_HAND {
@@ -209,7 +220,15 @@ mod tests {
 
     #[test]
     fn straight_arm_still_gives_a_finite_hand() {
-        let k = hand_keypoints(Vec3::new(0.0, 1400.0, 0.0), Vec3::new(0.0, 1125.0, 0.0), Vec3::new(0.0, 866.0, 0.0), Vec3::Z, 1.0, 0.9, &HandState::default());
+        let k = hand_keypoints(
+            Vec3::new(0.0, 1400.0, 0.0),
+            Vec3::new(0.0, 1125.0, 0.0),
+            Vec3::new(0.0, 866.0, 0.0),
+            Vec3::Z,
+            1.0,
+            0.9,
+            &HandState::default(),
+        );
         assert!(k.iter().all(|p| p.is_finite()));
         assert!(k[12].y < 866.0 - 100.0);
     }

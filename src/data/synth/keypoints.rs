@@ -37,6 +37,7 @@ pub mod c19 {
 }
 
 /// Body joint feeding each coco19 joint that maps one to one (`None`: face or built).
+#[rustfmt::skip]
 const FROM_BODY: [Option<usize>; N_COCO19] = [
     Some(j::NECK),
     None,
@@ -61,6 +62,7 @@ const FROM_BODY: [Option<usize>; N_COCO19] = [
 
 /// Face points in the head's local frame (+x where the face looks, +y the crown, +z the
 /// subject's right), mm, for a head of scale 1 (the clips' README offsets).
+#[rustfmt::skip]
 const FACE: [(usize, [f32; 3]); 5] = [
     (c19::NOSE, [100.0, -10.0, 0.0]),
     (c19::L_EYE, [85.0, 30.0, -32.0]),
@@ -97,12 +99,33 @@ pub fn keypoints(pose: &BodyPose, subject: &Subject, hands: &[HandState; 2]) -> 
         body[k] = p[j::HEAD] + pose.head * (Vec3::from_array(off) * subject.head_scale);
     }
     let right = (p[j::R_SHOULDER] - p[j::L_SHOULDER]) + (p[j::R_HIP] - p[j::L_HIP]);
-    let left_hand = hand_keypoints(p[j::L_SHOULDER], p[j::L_ELBOW], p[j::L_WRIST], right, -1.0, subject.hand_scale, &hands[0]);
-    let right_hand = hand_keypoints(p[j::R_SHOULDER], p[j::R_ELBOW], p[j::R_WRIST], right, 1.0, subject.hand_scale, &hands[1]);
+    let left_hand = hand_keypoints(
+        p[j::L_SHOULDER],
+        p[j::L_ELBOW],
+        p[j::L_WRIST],
+        right,
+        -1.0,
+        subject.hand_scale,
+        &hands[0],
+    );
+    let right_hand = hand_keypoints(
+        p[j::R_SHOULDER],
+        p[j::R_ELBOW],
+        p[j::R_WRIST],
+        right,
+        1.0,
+        subject.hand_scale,
+        &hands[1],
+    );
     let mut out = Keypoints {
         body,
         hands: [left_hand, right_hand],
-        extra: [p[j::HEAD], p[j::HEAD_TOP], 0.5 * (p[j::L_HEEL] + p[j::L_TOE]), 0.5 * (p[j::R_HEEL] + p[j::R_TOE])],
+        extra: [
+            p[j::HEAD],
+            p[j::HEAD_TOP],
+            0.5 * (p[j::L_HEEL] + p[j::L_TOE]),
+            0.5 * (p[j::R_HEEL] + p[j::R_TOE]),
+        ],
     };
     for q in out.body.iter_mut().chain(out.hands.iter_mut().flatten()).chain(out.extra.iter_mut()) {
         *q = stage_to_world(*q);
@@ -112,7 +135,11 @@ pub fn keypoints(pose: &BodyPose, subject: &Subject, hands: &[HandState; 2]) -> 
 
 impl Keypoints {
     pub fn is_finite(&self) -> bool {
-        self.body.iter().chain(self.hands.iter().flatten()).chain(self.extra.iter()).all(|p| p.is_finite())
+        self.body
+            .iter()
+            .chain(self.hands.iter().flatten())
+            .chain(self.extra.iter())
+            .all(|p| p.is_finite())
     }
 }
 
@@ -125,12 +152,25 @@ mod tests {
     fn coco19_indices_match_the_skeleton_names() {
         use crate::skeleton::PANOPTIC_COCO19_NAMES as N;
         let pairs = [
-            (c19::NECK, "Neck"), (c19::NOSE, "Nose"), (c19::BODY_CENTER, "BodyCenter"),
-            (c19::L_SHOULDER, "lShoulder"), (c19::L_ELBOW, "lElbow"), (c19::L_WRIST, "lWrist"),
-            (c19::L_HIP, "lHip"), (c19::L_KNEE, "lKnee"), (c19::L_ANKLE, "lAnkle"),
-            (c19::R_SHOULDER, "rShoulder"), (c19::R_ELBOW, "rElbow"), (c19::R_WRIST, "rWrist"),
-            (c19::R_HIP, "rHip"), (c19::R_KNEE, "rKnee"), (c19::R_ANKLE, "rAnkle"),
-            (c19::L_EYE, "lEye"), (c19::L_EAR, "lEar"), (c19::R_EYE, "rEye"), (c19::R_EAR, "rEar"),
+            (c19::NECK, "Neck"),
+            (c19::NOSE, "Nose"),
+            (c19::BODY_CENTER, "BodyCenter"),
+            (c19::L_SHOULDER, "lShoulder"),
+            (c19::L_ELBOW, "lElbow"),
+            (c19::L_WRIST, "lWrist"),
+            (c19::L_HIP, "lHip"),
+            (c19::L_KNEE, "lKnee"),
+            (c19::L_ANKLE, "lAnkle"),
+            (c19::R_SHOULDER, "rShoulder"),
+            (c19::R_ELBOW, "rElbow"),
+            (c19::R_WRIST, "rWrist"),
+            (c19::R_HIP, "rHip"),
+            (c19::R_KNEE, "rKnee"),
+            (c19::R_ANKLE, "rAnkle"),
+            (c19::L_EYE, "lEye"),
+            (c19::L_EAR, "lEar"),
+            (c19::R_EYE, "rEye"),
+            (c19::R_EAR, "rEar"),
         ];
         for (i, name) in pairs {
             assert_eq!(N[i], name);

@@ -61,10 +61,16 @@ impl Clip {
         let looped = match raw.looping.as_str() {
             "wrap" => true,
             "none" => false,
-            other => return Err(bad("loop", format!("expected \"wrap\" or \"none\", found {other:?}"))),
+            other => {
+                return Err(bad("loop", format!("expected \"wrap\" or \"none\", found {other:?}")))
+            }
         };
-        if raw.joints.len() != N_JOINTS || raw.joints.iter().zip(NAMES.iter()).any(|(a, b)| a != b) {
-            return Err(bad("joints", format!("expected the 21 names {NAMES:?}, found {:?}", raw.joints)));
+        if raw.joints.len() != N_JOINTS || raw.joints.iter().zip(NAMES.iter()).any(|(a, b)| a != b)
+        {
+            return Err(bad(
+                "joints",
+                format!("expected the 21 names {NAMES:?}, found {:?}", raw.joints),
+            ));
         }
         if raw.parents.iter().map(|&p| p as i32).ne(PARENTS.iter().copied()) {
             return Err(bad("parents", format!("expected {PARENTS:?}, found {:?}", raw.parents)));
@@ -76,10 +82,18 @@ impl Clip {
         if raw.t.len() != n || raw.head_quat.len() != n {
             return Err(bad(
                 "t/head_quat",
-                format!("{} frames but {} times and {} head quaternions", n, raw.t.len(), raw.head_quat.len()),
+                format!(
+                    "{} frames but {} times and {} head quaternions",
+                    n,
+                    raw.t.len(),
+                    raw.head_quat.len()
+                ),
             ));
         }
-        if raw.t[0].abs() > 1e-9 || raw.t.windows(2).any(|w| w[1].partial_cmp(&w[0]).is_none_or(|o| o.is_lt())) || !raw.t[n - 1].is_finite() {
+        if raw.t[0].abs() > 1e-9
+            || raw.t.windows(2).any(|w| w[1].partial_cmp(&w[0]).is_none_or(|o| o.is_lt()))
+            || !raw.t[n - 1].is_finite()
+        {
             return Err(bad("t", "times must start at 0, be finite and never decrease".into()));
         }
         if raw.t[n - 1] <= 0.0 {
@@ -88,12 +102,18 @@ impl Clip {
         let mut frames = Vec::with_capacity(n);
         for (f, (joints, q)) in raw.frames.iter().zip(raw.head_quat.iter()).enumerate() {
             if joints.len() != N_JOINTS {
-                return Err(bad(&format!("frames[{f}]"), format!("expected 21 joints, found {}", joints.len())));
+                return Err(bad(
+                    &format!("frames[{f}]"),
+                    format!("expected 21 joints, found {}", joints.len()),
+                ));
             }
             let mut pose = [Vec3::ZERO; N_JOINTS];
             for (i, p) in joints.iter().enumerate() {
                 if !p.iter().all(|v| v.is_finite()) {
-                    return Err(bad(&format!("frames[{f}][{i}]"), format!("non-finite coordinate {p:?}")));
+                    return Err(bad(
+                        &format!("frames[{f}][{i}]"),
+                        format!("non-finite coordinate {p:?}"),
+                    ));
                 }
                 pose[i] = Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32) * 1000.0;
             }
@@ -102,7 +122,8 @@ impl Clip {
             if !norm.is_finite() || norm < 1e-3 {
                 return Err(bad(&format!("head_quat[{f}]"), format!("not a rotation: {q:?}")));
             }
-            let head = Quat::from_xyzw(q[1] as f32, q[2] as f32, q[3] as f32, q[0] as f32).normalize();
+            let head =
+                Quat::from_xyzw(q[1] as f32, q[2] as f32, q[3] as f32, q[0] as f32).normalize();
             frames.push(BodyPose { joints: pose, head });
         }
         let t: Vec<f32> = raw.t.iter().map(|&v| v as f32).collect();

@@ -115,7 +115,10 @@ impl NoiseConfig {
         ];
         for (k, v) in probs {
             if !(0.0..=1.0).contains(&v) {
-                return Err(crate::Error::Config { key: format!("noise.{k}"), msg: format!("{v} is not a probability in [0, 1]") });
+                return Err(crate::Error::Config {
+                    key: format!("noise.{k}"),
+                    msg: format!("{v} is not a probability in [0, 1]"),
+                });
             }
         }
         let scales = [
@@ -127,7 +130,10 @@ impl NoiseConfig {
         ];
         for (k, v) in scales {
             if !(v.is_finite() && (0.0..=100.0).contains(&v)) {
-                return Err(crate::Error::Config { key: format!("noise.{k}"), msg: format!("{v} must be finite and in [0, 100]") });
+                return Err(crate::Error::Config {
+                    key: format!("noise.{k}"),
+                    msg: format!("{v} must be finite and in [0, 100]"),
+                });
             }
         }
         Ok(())

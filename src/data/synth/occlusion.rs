@@ -23,7 +23,13 @@ const NONE: usize = usize::MAX;
 /// Capsules of one person. Radii scale with `scale` (the subject's overall size).
 pub fn capsules(k: &Keypoints, scale: f32, person: u8) -> Vec<Capsule> {
     let b = &k.body;
-    let cap = |a: Vec3, bb: Vec3, r: f32, o0: usize, o1: usize| Capsule { a, b: bb, radius: r * scale, owners: [o0, o1], person };
+    let cap = |a: Vec3, bb: Vec3, r: f32, o0: usize, o1: usize| Capsule {
+        a,
+        b: bb,
+        radius: r * scale,
+        owners: [o0, o1],
+        person,
+    };
     use c19::*;
     let mut out = vec![
         // trunk: left and right halves from shoulder to hip, and the spine core
@@ -53,8 +59,10 @@ pub fn capsules(k: &Keypoints, scale: f32, person: u8) -> Vec<Capsule> {
 
 /// Radius of the limb around each coco19 joint, mm at scale 1: the keypoint's visible surface is
 /// this much closer to the camera than the joint centre.
-pub const JOINT_RADIUS: [f32; 19] =
-    [60.0, 20.0, 80.0, 50.0, 40.0, 30.0, 60.0, 50.0, 40.0, 50.0, 40.0, 30.0, 60.0, 50.0, 40.0, 15.0, 20.0, 15.0, 20.0];
+pub const JOINT_RADIUS: [f32; 19] = [
+    60.0, 20.0, 80.0, 50.0, 40.0, 30.0, 60.0, 50.0, 40.0, 50.0, 40.0, 30.0, 60.0, 50.0, 40.0, 15.0,
+    20.0, 15.0, 20.0,
+];
 
 /// Closest distance between segments `p0`-`p1` and `q0`-`q1`.
 pub fn segment_distance(p0: Vec3, p1: Vec3, q0: Vec3, q1: Vec3) -> f32 {
@@ -99,12 +107,26 @@ pub fn segment_distance(p0: Vec3, p1: Vec3, q0: Vec3, q1: Vec3) -> f32 {
 /// whose front surface lies `surface` mm towards the camera, is hidden from `eye` by one of
 /// `caps`. A capsule hides the point when the sight line passes within 80 % of its radius
 /// (edges of limbs are thin, and detectors see round them).
-pub fn occluded(eye: Vec3, point: Vec3, owner: usize, person: u8, surface: f32, caps: &[Capsule]) -> bool {
+pub fn occluded(
+    eye: Vec3,
+    point: Vec3,
+    owner: usize,
+    person: u8,
+    surface: f32,
+    caps: &[Capsule],
+) -> bool {
     first_occluder(eye, point, owner, person, surface, caps).is_some()
 }
 
 /// The capsule hiding `point` (as [`occluded`]), the first in `caps` order; `None` when visible.
-pub fn first_occluder(eye: Vec3, point: Vec3, owner: usize, person: u8, surface: f32, caps: &[Capsule]) -> Option<&Capsule> {
+pub fn first_occluder(
+    eye: Vec3,
+    point: Vec3,
+    owner: usize,
+    person: u8,
+    surface: f32,
+    caps: &[Capsule],
+) -> Option<&Capsule> {
     let to = point - eye;
     let dist = to.length();
     if dist <= surface + 1.0 {
@@ -120,7 +142,14 @@ pub fn first_occluder(eye: Vec3, point: Vec3, owner: usize, person: u8, surface:
 }
 
 /// Whether `point` of `person` (as [`occluded`]) is hidden by *another* person, and by whom.
-pub fn hidden_by_other(eye: Vec3, point: Vec3, owner: usize, person: u8, surface: f32, caps: &[Capsule]) -> Option<u8> {
+pub fn hidden_by_other(
+    eye: Vec3,
+    point: Vec3,
+    owner: usize,
+    person: u8,
+    surface: f32,
+    caps: &[Capsule],
+) -> Option<u8> {
     let others: Vec<Capsule> = caps.iter().filter(|c| c.person != person).copied().collect();
     first_occluder(eye, point, owner, person, surface, &others).map(|c| c.person)
 }
@@ -131,17 +160,38 @@ mod tests {
 
     #[test]
     fn segment_distance_cases() {
-        let d = segment_distance(Vec3::ZERO, Vec3::X, Vec3::new(0.5, 1.0, -1.0), Vec3::new(0.5, 1.0, 1.0));
+        let d = segment_distance(
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::new(0.5, 1.0, -1.0),
+            Vec3::new(0.5, 1.0, 1.0),
+        );
         assert!((d - 1.0).abs() < 1e-6);
-        let d = segment_distance(Vec3::ZERO, Vec3::X, Vec3::new(2.0, 0.0, 0.0), Vec3::new(3.0, 0.0, 0.0));
+        let d = segment_distance(
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(3.0, 0.0, 0.0),
+        );
         assert!((d - 1.0).abs() < 1e-6);
-        let d = segment_distance(Vec3::ZERO, Vec3::X, Vec3::new(0.0, 2.0, 0.0), Vec3::new(1.0, 2.0, 0.0));
+        let d = segment_distance(
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::new(0.0, 2.0, 0.0),
+            Vec3::new(1.0, 2.0, 0.0),
+        );
         assert!((d - 2.0).abs() < 1e-6);
     }
 
     #[test]
     fn a_pillar_hides_what_is_behind_it_only() {
-        let caps = [Capsule { a: Vec3::new(0.0, -1000.0, 0.0), b: Vec3::new(0.0, 1000.0, 0.0), radius: 100.0, owners: [NONE, NONE], person: 0 }];
+        let caps = [Capsule {
+            a: Vec3::new(0.0, -1000.0, 0.0),
+            b: Vec3::new(0.0, 1000.0, 0.0),
+            radius: 100.0,
+            owners: [NONE, NONE],
+            person: 0,
+        }];
         let eye = Vec3::new(-3000.0, 0.0, 0.0);
         assert!(occluded(eye, Vec3::new(500.0, 0.0, 0.0), 3, 0, 40.0, &caps));
         assert!(!occluded(eye, Vec3::new(-500.0, 0.0, 0.0), 3, 0, 40.0, &caps));

@@ -40,13 +40,49 @@ pub const ROLLED4_AREA_MM: f32 = 800.0;
 /// `rolled4`: see the module docs.
 pub const ROLLED4: [Placed; 4] = [
     // far, high, portrait, rolled like the real capture's worst camera
-    Placed { azimuth_deg: 10.0, distance_mm: 4000.0, height_mm: 2300.0, aim_height_mm: 1000.0, roll_deg: 26.0, size: (1088, 1920), focal_px: 1700.0, dist: [-0.08, 0.05, 4e-4, -3e-4, 0.0] },
+    Placed {
+        azimuth_deg: 10.0,
+        distance_mm: 4000.0,
+        height_mm: 2300.0,
+        aim_height_mm: 1000.0,
+        roll_deg: 26.0,
+        size: (1088, 1920),
+        focal_px: 1700.0,
+        dist: [-0.08, 0.05, 4e-4, -3e-4, 0.0],
+    },
     // far, high in a corner, landscape, looking well down
-    Placed { azimuth_deg: 100.0, distance_mm: 4200.0, height_mm: 3000.0, aim_height_mm: 800.0, roll_deg: -18.0, size: (1920, 1080), focal_px: 1450.0, dist: [-0.12, 0.09, -2e-4, 5e-4, -0.01] },
+    Placed {
+        azimuth_deg: 100.0,
+        distance_mm: 4200.0,
+        height_mm: 3000.0,
+        aim_height_mm: 800.0,
+        roll_deg: -18.0,
+        size: (1920, 1080),
+        focal_px: 1450.0,
+        dist: [-0.12, 0.09, -2e-4, 5e-4, -0.01],
+    },
     // near, chest height, looking level, landscape, wide
-    Placed { azimuth_deg: 195.0, distance_mm: 2400.0, height_mm: 1350.0, aim_height_mm: 1300.0, roll_deg: 14.0, size: (1280, 720), focal_px: 720.0, dist: [-0.2, 0.1, 1e-3, 0.0, -0.02] },
+    Placed {
+        azimuth_deg: 195.0,
+        distance_mm: 2400.0,
+        height_mm: 1350.0,
+        aim_height_mm: 1300.0,
+        roll_deg: 14.0,
+        size: (1280, 720),
+        focal_px: 720.0,
+        dist: [-0.2, 0.1, 1e-3, 0.0, -0.02],
+    },
     // near, low, portrait, tipped the other way as far as anyone would
-    Placed { azimuth_deg: 280.0, distance_mm: 2700.0, height_mm: 1600.0, aim_height_mm: 950.0, roll_deg: -30.0, size: (1080, 1920), focal_px: 1150.0, dist: [-0.05, 0.02, 0.0, 2e-4, 0.0] },
+    Placed {
+        azimuth_deg: 280.0,
+        distance_mm: 2700.0,
+        height_mm: 1600.0,
+        aim_height_mm: 950.0,
+        roll_deg: -30.0,
+        size: (1080, 1920),
+        focal_px: 1150.0,
+        dist: [-0.05, 0.02, 0.0, 2e-4, 0.0],
+    },
 ];
 
 /// The cameras of a hand-placed rig, each jittered 2 cm in position and 1 degree in roll by `rng`.
@@ -59,12 +95,20 @@ pub fn placed_rig(cameras: &[Placed], rng: &mut impl Rng) -> Vec<RigCamera> {
             let rise = c.height_mm - c.aim_height_mm;
             let along = (c.distance_mm * c.distance_mm - rise * rise).max(0.0).sqrt();
             let az = c.azimuth_deg.to_radians();
-            let jitter = DVec3::new(rng.gen_range(-20.0..20.0), rng.gen_range(-20.0..20.0), rng.gen_range(-20.0..20.0));
+            let jitter = DVec3::new(
+                rng.gen_range(-20.0..20.0),
+                rng.gen_range(-20.0..20.0),
+                rng.gen_range(-20.0..20.0),
+            );
             let centre = DVec3::new(along * az.cos(), -c.height_mm, along * az.sin()) + jitter;
             let roll = (c.roll_deg + rng.gen_range(-1.0..1.0)).to_radians();
             let r = look_at(centre, aim, roll);
             let (w, h) = (c.size.0 as f64, c.size.1 as f64);
-            let k = [[c.focal_px, 0.0, w / 2.0 + 6.0], [0.0, c.focal_px * 1.002, h / 2.0 - 4.0], [0.0, 0.0, 1.0]];
+            let k = [
+                [c.focal_px, 0.0, w / 2.0 + 6.0],
+                [0.0, c.focal_px * 1.002, h / 2.0 - 4.0],
+                [0.0, 0.0, 1.0],
+            ];
             RigCamera::hd(i, c.size, k, r, centre, c.dist)
         })
         .collect()

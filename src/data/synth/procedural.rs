@@ -89,15 +89,19 @@ impl Dofs {
     /// True when every angle is inside its limit.
     pub fn within_limits(&self) -> bool {
         use limits::*;
-        let mut ok = within_deg(self.pelvis_pitch, PELVIS_PITCH) && within_deg(self.pelvis_roll, PELVIS_ROLL);
+        let mut ok = within_deg(self.pelvis_pitch, PELVIS_PITCH)
+            && within_deg(self.pelvis_roll, PELVIS_ROLL);
         for k in 0..3 {
             ok &= within_deg(self.spine[k], SPINE[k]) && within_deg(self.neck[k], NECK[k]);
             for s in 0..2 {
-                ok &= within_deg(self.hip[s][k], HIP[k]) && within_deg(self.shoulder[s][k], SHOULDER[k]);
+                ok &= within_deg(self.hip[s][k], HIP[k])
+                    && within_deg(self.shoulder[s][k], SHOULDER[k]);
             }
         }
         for s in 0..2 {
-            ok &= within_deg(self.knee[s], KNEE) && within_deg(self.elbow[s], ELBOW) && within_deg(self.ankle[s], ANKLE);
+            ok &= within_deg(self.knee[s], KNEE)
+                && within_deg(self.elbow[s], ELBOW)
+                && within_deg(self.ankle[s], ANKLE);
         }
         ok
     }
@@ -105,7 +109,9 @@ impl Dofs {
 
 /// Limb rotation `R_z(flex) R_x(abd) R_y(twist)`, with abduction mirrored for the left side.
 fn limb_rot(flex: f32, abd: f32, twist: f32, side: f32) -> Quat {
-    Quat::from_rotation_z(flex) * Quat::from_rotation_x(-side * abd) * Quat::from_rotation_y(side * twist)
+    Quat::from_rotation_z(flex)
+        * Quat::from_rotation_x(-side * abd)
+        * Quat::from_rotation_y(side * twist)
 }
 
 /// Forward kinematics: joint positions (stage frame, mm) of `subject` in pose `dofs`, placed on
@@ -116,11 +122,20 @@ pub fn forward_kinematics(dofs: &Dofs, subject: &Subject) -> BodyPose {
     local[j::PELVIS] = Quat::from_rotation_y(dofs.heading)
         * Quat::from_rotation_z(-dofs.pelvis_pitch)
         * Quat::from_rotation_x(dofs.pelvis_roll);
-    local[j::CHEST] = Quat::from_rotation_z(-dofs.spine[0]) * Quat::from_rotation_x(dofs.spine[1]) * Quat::from_rotation_y(dofs.spine[2]);
-    local[j::NECK] = Quat::from_rotation_z(-dofs.neck[0]) * Quat::from_rotation_x(dofs.neck[1]) * Quat::from_rotation_y(dofs.neck[2]);
+    local[j::CHEST] = Quat::from_rotation_z(-dofs.spine[0])
+        * Quat::from_rotation_x(dofs.spine[1])
+        * Quat::from_rotation_y(dofs.spine[2]);
+    local[j::NECK] = Quat::from_rotation_z(-dofs.neck[0])
+        * Quat::from_rotation_x(dofs.neck[1])
+        * Quat::from_rotation_y(dofs.neck[2]);
     for (s, &side) in SIDES.iter().enumerate() {
-        let (hip, knee, ankle) = if s == 0 { (j::R_HIP, j::R_KNEE, j::R_ANKLE) } else { (j::L_HIP, j::L_KNEE, j::L_ANKLE) };
-        let (sh, el) = if s == 0 { (j::R_SHOULDER, j::R_ELBOW) } else { (j::L_SHOULDER, j::L_ELBOW) };
+        let (hip, knee, ankle) = if s == 0 {
+            (j::R_HIP, j::R_KNEE, j::R_ANKLE)
+        } else {
+            (j::L_HIP, j::L_KNEE, j::L_ANKLE)
+        };
+        let (sh, el) =
+            if s == 0 { (j::R_SHOULDER, j::R_ELBOW) } else { (j::L_SHOULDER, j::L_ELBOW) };
         let h = dofs.hip[s];
         local[hip] = limb_rot(h[0], h[1], h[2], side);
         local[knee] = Quat::from_rotation_z(-dofs.knee[s]);
@@ -175,8 +190,14 @@ pub enum Program {
     Sit,
 }
 
-pub const PROGRAMS: [Program; 6] =
-    [Program::Walk, Program::Turn, Program::Reach, Program::Squat, Program::ArmRaise, Program::RandomSmooth];
+pub const PROGRAMS: [Program; 6] = [
+    Program::Walk,
+    Program::Turn,
+    Program::Reach,
+    Program::Squat,
+    Program::ArmRaise,
+    Program::RandomSmooth,
+];
 
 /// Poses the dome's usual mix sees rarely, drawn for a `motion.rare_poses` fraction of shots.
 pub const RARE_PROGRAMS: [Program; 3] = [Program::OneLeg, Program::ArmsOverhead, Program::Sit];
@@ -226,7 +247,12 @@ impl Motion {
     /// ([`programs`]).
     pub fn dofs(&self, n: usize, fps: f32) -> Vec<Dofs> {
         let dt = 1.0 / fps;
-        let mut root = programs::Root { pos: self.start_xz, heading: self.start_heading, waypoint: 0, phase: 0.0 };
+        let mut root = programs::Root {
+            pos: self.start_xz,
+            heading: self.start_heading,
+            waypoint: 0,
+            phase: 0.0,
+        };
         let mut out = Vec::with_capacity(n);
         for f in 0..n {
             let t = f as f32 * dt;
@@ -329,13 +355,33 @@ mod tests {
         let standing = forward_kinematics(&Dofs::default(), &s);
         for _ in 0..4 {
             // after the ease-in (frame 45 at 30 fps = 1.5 s)
-            let one = forward_kinematics(&Motion::new(Program::OneLeg, &mut rng, 500.0).dofs(60, 30.0)[45], &s);
+            let one = forward_kinematics(
+                &Motion::new(Program::OneLeg, &mut rng, 500.0).dofs(60, 30.0)[45],
+                &s,
+            );
             let (r, l) = (up(&one, j::R_ANKLE), up(&one, j::L_ANKLE));
             assert!(r.max(l) > r.min(l) + 120.0, "one leg: ankles at {r} and {l} mm");
-            let arms = forward_kinematics(&Motion::new(Program::ArmsOverhead, &mut rng, 500.0).dofs(60, 30.0)[45], &s);
-            assert!(up(&arms, j::R_WRIST).min(up(&arms, j::L_WRIST)) > up(&arms, j::HEAD_TOP), "arms overhead: wrists {} {}, head top {}, shoulder {}", up(&arms, j::R_WRIST), up(&arms, j::L_WRIST), up(&arms, j::HEAD_TOP), up(&arms, j::R_SHOULDER));
-            let sit = forward_kinematics(&Motion::new(Program::Sit, &mut rng, 500.0).dofs(60, 30.0)[45], &s);
-            assert!(up(&sit, j::PELVIS) < 0.75 * up(&standing, j::PELVIS), "sitting: pelvis at {} mm", up(&sit, j::PELVIS));
+            let arms = forward_kinematics(
+                &Motion::new(Program::ArmsOverhead, &mut rng, 500.0).dofs(60, 30.0)[45],
+                &s,
+            );
+            assert!(
+                up(&arms, j::R_WRIST).min(up(&arms, j::L_WRIST)) > up(&arms, j::HEAD_TOP),
+                "arms overhead: wrists {} {}, head top {}, shoulder {}",
+                up(&arms, j::R_WRIST),
+                up(&arms, j::L_WRIST),
+                up(&arms, j::HEAD_TOP),
+                up(&arms, j::R_SHOULDER)
+            );
+            let sit = forward_kinematics(
+                &Motion::new(Program::Sit, &mut rng, 500.0).dofs(60, 30.0)[45],
+                &s,
+            );
+            assert!(
+                up(&sit, j::PELVIS) < 0.75 * up(&standing, j::PELVIS),
+                "sitting: pelvis at {} mm",
+                up(&sit, j::PELVIS)
+            );
         }
     }
 }

@@ -72,7 +72,14 @@ impl RigCamera {
     /// HD camera `i` (named `00_<i>` like the dome's, so the loader's filters treat it alike) of
     /// a `width x height` image at `centre` with world -> camera rotation `r`, intrinsics `k`
     /// and distortion `dist`.
-    pub fn hd(i: usize, (width, height): (u32, u32), k: [[f64; 3]; 3], r: DMat3, centre: DVec3, dist: [f64; 5]) -> RigCamera {
+    pub fn hd(
+        i: usize,
+        (width, height): (u32, u32),
+        k: [[f64; 3]; 3],
+        r: DMat3,
+        centre: DVec3,
+        dist: [f64; 5],
+    ) -> RigCamera {
         RigCamera {
             name: format!("00_{i:02}"),
             kind: "hd",
@@ -165,7 +172,12 @@ impl RigCamera {
 
 /// The radius where the radial polynomial stops growing (`d(r f(r))/dr` falls to 0.2), capped at
 /// 1.6 times the normalised radius of the image corners.
-pub(super) fn one_to_one_radius(k: &[[f64; 3]; 3], dist: &[f64; 5], width: f64, height: f64) -> f64 {
+pub(super) fn one_to_one_radius(
+    k: &[[f64; 3]; 3],
+    dist: &[f64; 5],
+    width: f64,
+    height: f64,
+) -> f64 {
     let cx = k[0][2].max(width - k[0][2]) / k[0][0];
     let cy = k[1][2].max(height - k[1][2]) / k[1][1];
     let corner = (cx * cx + cy * cy).sqrt();
@@ -301,7 +313,10 @@ mod tests {
             assert!(z > 3000.0 && z < 3400.0, "{z}");
             // R is a rotation
             let r = c.rot();
-            assert!((r * r.transpose() - DMat3::IDENTITY).to_cols_array().iter().all(|v| v.abs() < 1e-12));
+            assert!((r * r.transpose() - DMat3::IDENTITY)
+                .to_cols_array()
+                .iter()
+                .all(|v| v.abs() < 1e-12));
             assert!((r.determinant() - 1.0).abs() < 1e-12);
             // image down is world down (+y): a point below the centre projects lower
             let (u2, _) = c.project(DVec3::new(0.0, -500.0, 0.0)).unwrap();

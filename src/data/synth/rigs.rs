@@ -46,7 +46,8 @@ pub enum RigKind {
 }
 
 impl RigKind {
-    pub const ALL: [RigKind; 5] = [RigKind::Dome, RigKind::Studio4, RigKind::Webcam, RigKind::Random, RigKind::Rolled4];
+    pub const ALL: [RigKind; 5] =
+        [RigKind::Dome, RigKind::Studio4, RigKind::Webcam, RigKind::Random, RigKind::Rolled4];
 
     /// The name in configs and on the command line.
     pub fn name(self) -> &'static str {
@@ -152,7 +153,16 @@ impl RingSpec {
     /// 45 degrees down, rolled up to +-30 degrees; the aim point 0.5 to 1.3 m above the floor.
     pub const RANDOM: RingSpec = RingSpec {
         cameras: None,
-        sizes: &[(640, 480), (480, 640), (1024, 768), (1280, 720), (720, 1280), (1920, 1080), (1080, 1920), (1088, 1920)],
+        sizes: &[
+            (640, 480),
+            (480, 640),
+            (1024, 768),
+            (1280, 720),
+            (720, 1280),
+            (1920, 1080),
+            (1080, 1920),
+            (1088, 1920),
+        ],
         size_per_camera: true,
         focal_px: (300.0, 3700.0),
         focal_per_side: Some((0.5, 1.9)),
@@ -179,7 +189,13 @@ pub fn ring_rig(n: usize, spec: &RingSpec, area_mm: f64, rng: &mut impl Rng) -> 
     let pick = |rng: &mut dyn rand::RngCore| spec.sizes[rng.gen_range(0..spec.sizes.len())];
     let rig_size = pick(rng);
     let az0 = rng.gen_range(0.0..std::f64::consts::TAU);
-    let span = |rng: &mut dyn rand::RngCore, (a, b): (f64, f64)| if a < b { rng.gen_range(a..=b) } else { a };
+    let span = |rng: &mut dyn rand::RngCore, (a, b): (f64, f64)| {
+        if a < b {
+            rng.gen_range(a..=b)
+        } else {
+            a
+        }
+    };
     (0..n)
         .map(|i| {
             let (w, h) = if spec.size_per_camera { pick(rng) } else { rig_size };
@@ -189,7 +205,8 @@ pub fn ring_rig(n: usize, spec: &RingSpec, area_mm: f64, rng: &mut impl Rng) -> 
             let az = az0 + std::f64::consts::TAU * (i as f64 + rng.gen_range(-0.2..0.2)) / n as f64;
             // world: -Y up, so a height h is y = -h
             let aim = DVec3::new(rng.gen_range(-50.0..50.0), -aim_h, rng.gen_range(-50.0..50.0));
-            let centre = aim + DVec3::new(d * tilt.cos() * az.cos(), -d * tilt.sin(), d * tilt.cos() * az.sin());
+            let centre = aim
+                + DVec3::new(d * tilt.cos() * az.cos(), -d * tilt.sin(), d * tilt.cos() * az.sin());
             let roll = rng.gen_range(-spec.roll_deg..=spec.roll_deg).to_radians();
             let r = look_at(centre, aim, roll);
             let f = span(rng, spec.focal_px);
@@ -214,7 +231,13 @@ pub(super) fn intrinsics(f: f64, w: u32, h: u32, rng: &mut impl Rng) -> [[f64; 3
 impl RingSpec {
     /// `[k1, k2, p1, p2, k3]` drawn from the spec's ranges.
     pub(super) fn distortion(&self, rng: &mut impl Rng) -> [f64; 5] {
-        let span = |rng: &mut dyn rand::RngCore, (a, b): (f64, f64)| if a < b { rng.gen_range(a..=b) } else { a };
+        let span = |rng: &mut dyn rand::RngCore, (a, b): (f64, f64)| {
+            if a < b {
+                rng.gen_range(a..=b)
+            } else {
+                a
+            }
+        };
         [
             span(rng, self.k1),
             span(rng, self.k2),
@@ -236,13 +259,20 @@ mod tests {
             let spec = kind.ring().unwrap();
             let mut rng = rand::rngs::StdRng::seed_from_u64(3);
             for c in ring_rig(6, &spec, spec.area_radius_mm as f64, &mut rng) {
-                let aim = DVec3::new(0.0, -0.5 * (spec.aim_height_mm.0 + spec.aim_height_mm.1), 0.0);
+                let aim =
+                    DVec3::new(0.0, -0.5 * (spec.aim_height_mm.0 + spec.aim_height_mm.1), 0.0);
                 let (u, z) = c.project(aim).expect("aim point visible");
                 assert!(c.in_image(u), "{kind:?} {} {u:?}", c.name);
-                assert!(z > spec.distance_mm.0 - 300.0 && z < spec.distance_mm.1 + 300.0, "{kind:?} depth {z}");
+                assert!(
+                    z > spec.distance_mm.0 - 300.0 && z < spec.distance_mm.1 + 300.0,
+                    "{kind:?} depth {z}"
+                );
                 // image down is world +y, so a downward tilt is a positive y of the axis
                 let down = c.axis().y.asin().to_degrees();
-                assert!(down > spec.tilt_deg.0 - 3.0 && down < spec.tilt_deg.1 + 3.0, "{kind:?} tilt {down}");
+                assert!(
+                    down > spec.tilt_deg.0 - 3.0 && down < spec.tilt_deg.1 + 3.0,
+                    "{kind:?} tilt {down}"
+                );
                 let cam = c.to_camera();
                 cam.validate(std::path::Path::new("synthetic"), "camera").unwrap();
             }
@@ -250,6 +280,9 @@ mod tests {
         assert_eq!(serde_json::to_string(&RigKind::Studio4).unwrap(), "\"studio4\"");
         assert!(wide::fitting_focal(640, 480, 2000.0, 700.0, 900.0, 0.0) < 500.0);
         // a rolled camera fits a taller box across its width: a lower focal length
-        assert!(wide::fitting_focal(1080, 1920, 4000.0, 700.0, 900.0, 0.5) < wide::fitting_focal(1080, 1920, 4000.0, 700.0, 900.0, 0.0));
+        assert!(
+            wide::fitting_focal(1080, 1920, 4000.0, 700.0, 900.0, 0.5)
+                < wide::fitting_focal(1080, 1920, 4000.0, 700.0, 900.0, 0.0)
+        );
     }
 }

@@ -33,7 +33,14 @@ const MAX_DRAWS: usize = 500;
 /// to [`FIT_TOP_MM`] and `area + FIT_SIDE_MM` to either side) fits a `width x height` image
 /// from `distance` to the aim point at height `aim_h`, rolled by `roll` (radians): the box's half
 /// extents about the aim point, turned by the roll, over the nearest depth `distance - area`.
-pub fn fitting_focal(width: u32, height: u32, distance_mm: f64, area_mm: f64, aim_h: f64, roll: f64) -> f64 {
+pub fn fitting_focal(
+    width: u32,
+    height: u32,
+    distance_mm: f64,
+    area_mm: f64,
+    aim_h: f64,
+    roll: f64,
+) -> f64 {
     let up = (FIT_TOP_MM - aim_h).max(aim_h);
     let side = area_mm + FIT_SIDE_MM;
     let near = (distance_mm - area_mm).max(1.0);
@@ -54,7 +61,13 @@ struct Placement {
 }
 
 fn draw_placement(spec: &RingSpec, area_mm: f64, rng: &mut impl Rng) -> Placement {
-    let span = |rng: &mut dyn rand::RngCore, (a, b): (f64, f64)| if a < b { rng.gen_range(a..=b) } else { a };
+    let span = |rng: &mut dyn rand::RngCore, (a, b): (f64, f64)| {
+        if a < b {
+            rng.gen_range(a..=b)
+        } else {
+            a
+        }
+    };
     let (hmin, hmax) = spec.height_mm.expect("a wide-range spec");
     let (fmin, fmax) = spec.focal_per_side.unwrap_or((0.5, 1.9));
     let mut last = None;
@@ -78,13 +91,21 @@ fn draw_placement(spec: &RingSpec, area_mm: f64, rng: &mut impl Rng) -> Placemen
 }
 
 /// Camera `i` of `n` of a wide-range ring (module docs), azimuths from `az0`.
-pub fn wide_camera(i: usize, n: usize, az0: f64, spec: &RingSpec, area_mm: f64, rng: &mut impl Rng) -> RigCamera {
+pub fn wide_camera(
+    i: usize,
+    n: usize,
+    az0: f64,
+    spec: &RingSpec,
+    area_mm: f64,
+    rng: &mut impl Rng,
+) -> RigCamera {
     let p = draw_placement(spec, area_mm, rng);
     let az = az0 + std::f64::consts::TAU * (i as f64 + rng.gen_range(-0.2..0.2)) / n as f64;
     // world: -Y up, so a height h is y = -h
     let aim = DVec3::new(rng.gen_range(-50.0..50.0), -p.aim_h, rng.gen_range(-50.0..50.0));
     let d = p.distance;
-    let centre = aim + DVec3::new(d * p.tilt.cos() * az.cos(), -d * p.tilt.sin(), d * p.tilt.cos() * az.sin());
+    let centre = aim
+        + DVec3::new(d * p.tilt.cos() * az.cos(), -d * p.tilt.sin(), d * p.tilt.cos() * az.sin());
     let r = look_at(centre, aim, p.roll);
     let k = super::intrinsics(p.focal, p.size.0, p.size.1, rng);
     RigCamera::hd(i, p.size, k, r, centre, spec.distortion(rng))

@@ -50,7 +50,12 @@ pub fn sequence_name(subject: usize, m: usize) -> String {
 
 /// Builds the truth of sequence `m` of subject `subject_id`, deterministic from the config's
 /// seed alone (each sequence has its own RNG stream, so sequences can be built in parallel).
-pub fn build_sequence(cfg: &SynthConfig, clips: &[Clip], subject_id: usize, m: usize) -> SequenceTruth {
+pub fn build_sequence(
+    cfg: &SynthConfig,
+    clips: &[Clip],
+    subject_id: usize,
+    m: usize,
+) -> SequenceTruth {
     let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0x5E9, subject_id as u64, m as u64]));
     let subject = Subject::sample(cfg.seed, subject_id);
     let (poses, sources, _) = shots(cfg, clips, &subject, &mut rng);
@@ -63,7 +68,16 @@ pub fn build_sequence(cfg: &SynthConfig, clips: &[Clip], subject_id: usize, m: u
     } else {
         (None, Vec::new())
     };
-    SequenceTruth { name: sequence_name(subject_id, m), subject, poses, sources, subject_kp, bystander, bystander_kp, crowd: Vec::new() }
+    SequenceTruth {
+        name: sequence_name(subject_id, m),
+        subject,
+        poses,
+        sources,
+        subject_kp,
+        bystander,
+        bystander_kp,
+        crowd: Vec::new(),
+    }
 }
 
 /// One person's motion over a sequence: shots of retargeted clips and procedural programs, cut to
@@ -71,7 +85,12 @@ pub fn build_sequence(cfg: &SynthConfig, clips: &[Clip], subject_id: usize, m: u
 ///
 /// # Shapes
 /// - returns (F,) poses, (F,) sources, and the first frame of every shot
-pub fn shots(cfg: &SynthConfig, clips: &[Clip], subject: &Subject, rng: &mut StdRng) -> (Vec<BodyPose>, Vec<Source>, Vec<usize>) {
+pub fn shots(
+    cfg: &SynthConfig,
+    clips: &[Clip],
+    subject: &Subject,
+    rng: &mut StdRng,
+) -> (Vec<BodyPose>, Vec<Source>, Vec<usize>) {
     let n = cfg.frames_per_sequence;
     let mut poses = Vec::with_capacity(n);
     let mut sources = Vec::with_capacity(n);
@@ -80,13 +99,17 @@ pub fn shots(cfg: &SynthConfig, clips: &[Clip], subject: &Subject, rng: &mut Std
     let p_mocap = if clips.is_empty() { 0.0 } else { mix.mocap / (mix.mocap + mix.procedural) };
     while poses.len() < n {
         let left = n - poses.len();
-        let want = ((rng.gen_range(mix.shot_min_s..=mix.shot_max_s) * cfg.fps).ceil() as usize).clamp(1, left);
+        let want = ((rng.gen_range(mix.shot_min_s..=mix.shot_max_s) * cfg.fps).ceil() as usize)
+            .clamp(1, left);
         // the draw only happens when rare poses are asked for: datasets without keep their bytes
         let rare = mix.rare_poses > 0.0 && rng.gen::<f32>() < mix.rare_poses;
         let (shot, src) = if !rare && rng.gen::<f32>() < p_mocap {
             let c = rng.gen_range(0..clips.len());
             let mirrored = rng.gen::<f32>() < mix.mirror;
-            (mocap_shot(&clips[c], subject, mirrored, want, cfg, rng), Source::Mocap { clip: c, mirrored })
+            (
+                mocap_shot(&clips[c], subject, mirrored, want, cfg, rng),
+                Source::Mocap { clip: c, mirrored },
+            )
         } else {
             let programs: &[Program] = if rare { &RARE_PROGRAMS } else { &PROGRAMS };
             let prog = programs[rng.gen_range(0..programs.len())];
@@ -101,7 +124,13 @@ pub fn shots(cfg: &SynthConfig, clips: &[Clip], subject: &Subject, rng: &mut Std
 
 /// The keypoints of `poses` with hands that move on their own (two hand motions drawn from
 /// `rng`), each frame's body moved by `shift(f)` on the floor (stage frame, mm).
-pub fn animate(poses: &[BodyPose], subject: &Subject, fps: f32, rng: &mut StdRng, shift: impl Fn(usize) -> Vec3) -> Vec<Keypoints> {
+pub fn animate(
+    poses: &[BodyPose],
+    subject: &Subject,
+    fps: f32,
+    rng: &mut StdRng,
+    shift: impl Fn(usize) -> Vec3,
+) -> Vec<Keypoints> {
     let hands = [HandMotion::new(rng), HandMotion::new(rng)];
     poses
         .iter()
@@ -117,7 +146,14 @@ pub fn animate(poses: &[BodyPose], subject: &Subject, fps: f32, rng: &mut StdRng
 
 /// A stretch of one clip: random start, speed, heading and position, optionally mirrored,
 /// retargeted onto `subject`, grounded, and cut where it would leave the area.
-fn mocap_shot(clip: &Clip, subject: &Subject, mirrored: bool, want: usize, cfg: &SynthConfig, rng: &mut impl Rng) -> Vec<BodyPose> {
+fn mocap_shot(
+    clip: &Clip,
+    subject: &Subject,
+    mirrored: bool,
+    want: usize,
+    cfg: &SynthConfig,
+    rng: &mut impl Rng,
+) -> Vec<BodyPose> {
     let speed = rng.gen_range(cfg.motion.speed_min..=cfg.motion.speed_max);
     let step = speed / cfg.fps;
     let span = step * want as f32;
@@ -161,7 +197,8 @@ fn mocap_shot(clip: &Clip, subject: &Subject, mirrored: bool, want: usize, cfg: 
 
 /// The longest run of frames whose pelvis stays within `radius` of the centre (never empty).
 fn keep_inside(shot: Vec<BodyPose>, radius: f32) -> Vec<BodyPose> {
-    let inside = |p: &BodyPose| Vec2::new(p.joints[j::PELVIS].x, p.joints[j::PELVIS].z).length() <= radius;
+    let inside =
+        |p: &BodyPose| Vec2::new(p.joints[j::PELVIS].x, p.joints[j::PELVIS].z).length() <= radius;
     let (mut best, mut cur_start) = ((0usize, 0usize), None::<usize>);
     for (i, p) in shot.iter().enumerate() {
         match (inside(p), cur_start) {
@@ -184,7 +221,8 @@ fn keep_inside(shot: Vec<BodyPose>, radius: f32) -> Vec<BodyPose> {
         // nothing inside (a very wide clip path): keep the frame nearest the centre
         let i = (0..shot.len())
             .min_by(|&a, &b| {
-                let d = |p: &BodyPose| Vec2::new(p.joints[j::PELVIS].x, p.joints[j::PELVIS].z).length();
+                let d =
+                    |p: &BodyPose| Vec2::new(p.joints[j::PELVIS].x, p.joints[j::PELVIS].z).length();
                 d(&shot[a]).total_cmp(&d(&shot[b]))
             })
             .unwrap_or(0);
@@ -193,7 +231,13 @@ fn keep_inside(shot: Vec<BodyPose>, radius: f32) -> Vec<BodyPose> {
     shot[best.0..best.1].to_vec()
 }
 
-fn procedural_shot(prog: Program, subject: &Subject, want: usize, cfg: &SynthConfig, rng: &mut impl Rng) -> Vec<BodyPose> {
+fn procedural_shot(
+    prog: Program,
+    subject: &Subject,
+    want: usize,
+    cfg: &SynthConfig,
+    rng: &mut impl Rng,
+) -> Vec<BodyPose> {
     let motion = Motion::new(prog, rng, 0.8 * cfg.area_radius_mm);
     motion.dofs(want, cfg.fps).iter().map(|d| forward_kinematics(d, subject)).collect()
 }
@@ -201,7 +245,8 @@ fn procedural_shot(prog: Program, subject: &Subject, want: usize, cfg: &SynthCon
 /// A bystander standing 3.7 to 5 m from the centre (outside the camera ring), moving on the spot;
 /// only the cameras facing that way see them.
 fn bystander_track(b: &Subject, n: usize, cfg: &SynthConfig, rng: &mut impl Rng) -> Vec<Keypoints> {
-    let prog = [Program::Reach, Program::ArmRaise, Program::RandomSmooth, Program::Turn][rng.gen_range(0..4)];
+    let prog = [Program::Reach, Program::ArmRaise, Program::RandomSmooth, Program::Turn]
+        [rng.gen_range(0..4)];
     let motion = Motion::new(prog, rng, 300.0);
     let r = rng.gen_range(3700.0f32..5000.0);
     let a = rng.gen_range(0.0..std::f32::consts::TAU);

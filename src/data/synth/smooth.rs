@@ -33,11 +33,8 @@ impl SmoothSignal {
 
     /// Value in `[-1, 1]` at time `t` seconds.
     pub fn eval(&self, t: f32) -> f32 {
-        let s: f32 = self
-            .terms
-            .iter()
-            .map(|&(a, f, p)| a * (std::f32::consts::TAU * f * t + p).sin())
-            .sum();
+        let s: f32 =
+            self.terms.iter().map(|&(a, f, p)| a * (std::f32::consts::TAU * f * t + p).sin()).sum();
         s / self.norm
     }
 

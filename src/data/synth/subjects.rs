@@ -26,15 +26,15 @@ pub struct Subject {
 /// Bone groups whose length varies together; a factor per group, shared left and right.
 /// (joints whose parent bone belongs to the group, relative spread +-)
 const GROUPS: [(&[usize], f32); 9] = [
-    (&[j::CHEST, j::NECK], 0.07),              // trunk length
-    (&[j::HEAD, j::HEAD_TOP], 0.05),           // neck and head
-    (&[j::R_HIP, j::L_HIP], 0.12),             // pelvis width
-    (&[j::R_KNEE, j::L_KNEE], 0.07),           // thigh
-    (&[j::R_ANKLE, j::L_ANKLE], 0.07),         // shank
+    (&[j::CHEST, j::NECK], 0.07),                        // trunk length
+    (&[j::HEAD, j::HEAD_TOP], 0.05),                     // neck and head
+    (&[j::R_HIP, j::L_HIP], 0.12),                       // pelvis width
+    (&[j::R_KNEE, j::L_KNEE], 0.07),                     // thigh
+    (&[j::R_ANKLE, j::L_ANKLE], 0.07),                   // shank
     (&[j::R_HEEL, j::R_TOE, j::L_HEEL, j::L_TOE], 0.07), // foot
-    (&[j::R_SHOULDER, j::L_SHOULDER], 0.09),   // shoulder width / chest
-    (&[j::R_ELBOW, j::L_ELBOW], 0.07),         // upper arm
-    (&[j::R_WRIST, j::L_WRIST], 0.07),         // forearm
+    (&[j::R_SHOULDER, j::L_SHOULDER], 0.09),             // shoulder width / chest
+    (&[j::R_ELBOW, j::L_ELBOW], 0.07),                   // upper arm
+    (&[j::R_WRIST, j::L_WRIST], 0.07),                   // forearm
 ];
 
 impl Subject {
@@ -78,8 +78,10 @@ mod tests {
             assert_eq!(s.bones[0], 0.0);
         }
         // proportions vary: thigh / forearm ratio is not constant
-        let ratios: Vec<f32> = subjects.iter().map(|s| s.bones[j::R_KNEE] / s.bones[j::R_WRIST]).collect();
-        let spread = ratios.iter().cloned().fold(0.0, f32::max) - ratios.iter().cloned().fold(9.0, f32::min);
+        let ratios: Vec<f32> =
+            subjects.iter().map(|s| s.bones[j::R_KNEE] / s.bones[j::R_WRIST]).collect();
+        let spread =
+            ratios.iter().cloned().fold(0.0, f32::max) - ratios.iter().cloned().fold(9.0, f32::min);
         assert!(spread > 0.1, "ratio spread {spread}");
         assert_eq!(Subject::sample(11, 3), subjects[3]);
     }

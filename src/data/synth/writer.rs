@@ -115,7 +115,10 @@ pub fn fps_type(fps: f32) -> String {
     if (fps - 29.97).abs() < 0.01 {
         "hd_29_97".into()
     } else {
-        format!("hd_{}", format!("{fps:.2}").trim_end_matches('0').trim_end_matches('.').replace('.', "_"))
+        format!(
+            "hd_{}",
+            format!("{fps:.2}").trim_end_matches('0').trim_end_matches('.').replace('.', "_")
+        )
     }
 }
 
@@ -142,7 +145,11 @@ pub fn hands3d_json(kp: &Keypoints) -> String {
 }
 
 /// `body3DScene` of a crowd scene: one body per person, `id` = the person's index.
-pub fn body3d_people_json(people: &[(usize, &Keypoints)], univ_time: f64, fps_type: &str) -> String {
+pub fn body3d_people_json(
+    people: &[(usize, &Keypoints)],
+    univ_time: f64,
+    fps_type: &str,
+) -> String {
     let mut s = String::with_capacity(1200 * people.len());
     s.push_str("{\"version\":0.7,\"univTime\":");
     num(&mut s, univ_time, 3);
@@ -239,7 +246,10 @@ mod tests {
 
     #[test]
     fn openpose_file_parses_with_missing_joints_as_zeros() {
-        let mut d = RawDetection { body: [[0.0; 3]; crate::skeleton::BODY_JOINTS], hands: [[[0.0; 3]; 21]; 2] };
+        let mut d = RawDetection {
+            body: [[0.0; 3]; crate::skeleton::BODY_JOINTS],
+            hands: [[[0.0; 3]; 21]; 2],
+        };
         d.body[1] = [100.25, 200.5, 0.75];
         let text = openpose_json(&[d.clone(), d], true);
         let v: serde_json::Value = serde_json::from_str(&text).unwrap();

@@ -60,8 +60,13 @@ bindings! {
     }
 }
 
-pub const STEP: KernelSpec =
-    KernelSpec { shader: Shader::Adam, entry: "adam_step", slots: Adam::SLOTS, overrides: &[("WG", WG)], tiled: false };
+pub const STEP: KernelSpec = KernelSpec {
+    shader: Shader::Adam,
+    entry: "adam_step",
+    slots: Adam::SLOTS,
+    overrides: &[("WG", WG)],
+    tiled: false,
+};
 
 /// The step over `params` (P) floats: P / 4 invocations.
 pub fn adam_step(k: &Kernels, ctx: &Context, b: Adam, params: usize) -> Dispatch {

@@ -140,35 +140,65 @@ bindings! {
     }
 }
 
-const fn spec(entry: &'static str, slots: &'static [(u32, crate::gpu::kernel::Binding)]) -> KernelSpec {
+const fn spec(
+    entry: &'static str,
+    slots: &'static [(u32, crate::gpu::kernel::Binding)],
+) -> KernelSpec {
     KernelSpec { shader: Shader::BatchNorm, entry, slots, overrides: &[("WG", WG)], tiled: false }
 }
 pub const FORWARD_TRAIN: KernelSpec = spec("batchnorm_forward_train", BatchnormTrain::SLOTS);
 pub const FORWARD_EVAL: KernelSpec = spec("batchnorm_forward_eval", BatchnormEval::SLOTS);
-pub const RESIDUAL_FORWARD_TRAIN: KernelSpec = spec("batchnorm_residual_forward_train", BatchnormResidualTrain::SLOTS);
-pub const RESIDUAL_FORWARD_EVAL: KernelSpec = spec("batchnorm_residual_forward_eval", BatchnormResidualEval::SLOTS);
+pub const RESIDUAL_FORWARD_TRAIN: KernelSpec =
+    spec("batchnorm_residual_forward_train", BatchnormResidualTrain::SLOTS);
+pub const RESIDUAL_FORWARD_EVAL: KernelSpec =
+    spec("batchnorm_residual_forward_eval", BatchnormResidualEval::SLOTS);
 pub const BACKWARD: KernelSpec = spec("batchnorm_backward", BatchnormBackward::SLOTS);
 
 fn groups(d: BatchnormDims) -> [u32; 3] {
     groups_1d(d.features as usize, WG)
 }
 
-pub fn batchnorm_forward_train(k: &Kernels, ctx: &Context, b: BatchnormTrain, d: BatchnormDims) -> Dispatch {
+pub fn batchnorm_forward_train(
+    k: &Kernels,
+    ctx: &Context,
+    b: BatchnormTrain,
+    d: BatchnormDims,
+) -> Dispatch {
     k.dispatch(ctx, KernelId::BatchnormForwardTrain, &b.resources(), groups(d))
 }
 
-pub fn batchnorm_forward_eval(k: &Kernels, ctx: &Context, b: BatchnormEval, d: BatchnormDims) -> Dispatch {
+pub fn batchnorm_forward_eval(
+    k: &Kernels,
+    ctx: &Context,
+    b: BatchnormEval,
+    d: BatchnormDims,
+) -> Dispatch {
     k.dispatch(ctx, KernelId::BatchnormForwardEval, &b.resources(), groups(d))
 }
 
-pub fn batchnorm_residual_forward_train(k: &Kernels, ctx: &Context, b: BatchnormResidualTrain, d: BatchnormDims) -> Dispatch {
+pub fn batchnorm_residual_forward_train(
+    k: &Kernels,
+    ctx: &Context,
+    b: BatchnormResidualTrain,
+    d: BatchnormDims,
+) -> Dispatch {
     k.dispatch(ctx, KernelId::BatchnormResidualForwardTrain, &b.resources(), groups(d))
 }
 
-pub fn batchnorm_residual_forward_eval(k: &Kernels, ctx: &Context, b: BatchnormResidualEval, d: BatchnormDims) -> Dispatch {
+pub fn batchnorm_residual_forward_eval(
+    k: &Kernels,
+    ctx: &Context,
+    b: BatchnormResidualEval,
+    d: BatchnormDims,
+) -> Dispatch {
     k.dispatch(ctx, KernelId::BatchnormResidualForwardEval, &b.resources(), groups(d))
 }
 
-pub fn batchnorm_backward(k: &Kernels, ctx: &Context, b: BatchnormBackward, d: BatchnormDims) -> Dispatch {
+pub fn batchnorm_backward(
+    k: &Kernels,
+    ctx: &Context,
+    b: BatchnormBackward,
+    d: BatchnormDims,
+) -> Dispatch {
     k.dispatch(ctx, KernelId::BatchnormBackward, &b.resources(), groups(d))
 }

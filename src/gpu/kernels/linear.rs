@@ -87,38 +87,95 @@ bindings! {
     }
 }
 
-const fn spec(entry: &'static str, slots: &'static [(u32, crate::gpu::kernel::Binding)], overrides: &'static [(&'static str, u32)], tiled: bool) -> KernelSpec {
+const fn spec(
+    entry: &'static str,
+    slots: &'static [(u32, crate::gpu::kernel::Binding)],
+    overrides: &'static [(&'static str, u32)],
+    tiled: bool,
+) -> KernelSpec {
     KernelSpec { shader: Shader::Linear, entry, slots, overrides, tiled }
 }
 pub const FORWARD: KernelSpec = spec("linear_forward", LinearForward::SLOTS, &[], true);
-pub const TRANSPOSE: KernelSpec = spec("linear_transpose", LinearTranspose::SLOTS, &[("TRANSPOSE_WG", TRANSPOSE_WG)], false);
-pub const BACKWARD_INPUT: KernelSpec = spec("linear_backward_input", LinearBackwardInput::SLOTS, &[], true);
-pub const BACKWARD_WEIGHT: KernelSpec = spec("linear_backward_weight", LinearBackwardWeight::SLOTS, &[], true);
-pub const BACKWARD_BIAS: KernelSpec = spec("linear_backward_bias", LinearBackwardBias::SLOTS, &[("BIAS_WG", BIAS_WG)], false);
+pub const TRANSPOSE: KernelSpec =
+    spec("linear_transpose", LinearTranspose::SLOTS, &[("TRANSPOSE_WG", TRANSPOSE_WG)], false);
+pub const BACKWARD_INPUT: KernelSpec =
+    spec("linear_backward_input", LinearBackwardInput::SLOTS, &[], true);
+pub const BACKWARD_WEIGHT: KernelSpec =
+    spec("linear_backward_weight", LinearBackwardWeight::SLOTS, &[], true);
+pub const BACKWARD_BIAS: KernelSpec =
+    spec("linear_backward_bias", LinearBackwardBias::SLOTS, &[("BIAS_WG", BIAS_WG)], false);
 
 /// One tile per invocation over Y (rows, out).
-pub fn linear_forward(k: &Kernels, ctx: &Context, b: LinearForward, d: LinearDims, tile: LinearTile) -> Dispatch {
-    k.dispatch(ctx, KernelId::LinearForward, &b.resources(), tile.groups(d.rows as usize, d.out_dim as usize))
+pub fn linear_forward(
+    k: &Kernels,
+    ctx: &Context,
+    b: LinearForward,
+    d: LinearDims,
+    tile: LinearTile,
+) -> Dispatch {
+    k.dispatch(
+        ctx,
+        KernelId::LinearForward,
+        &b.resources(),
+        tile.groups(d.rows as usize, d.out_dim as usize),
+    )
 }
 
 /// One invocation per element of W^T.
 pub fn linear_transpose(k: &Kernels, ctx: &Context, b: LinearTranspose, d: LinearDims) -> Dispatch {
-    k.dispatch(ctx, KernelId::LinearTranspose, &b.resources(), groups_1d((d.in_dim * d.out_dim) as usize, TRANSPOSE_WG))
+    k.dispatch(
+        ctx,
+        KernelId::LinearTranspose,
+        &b.resources(),
+        groups_1d((d.in_dim * d.out_dim) as usize, TRANSPOSE_WG),
+    )
 }
 
 /// One tile per invocation over dX (rows, in).
-pub fn linear_backward_input(k: &Kernels, ctx: &Context, b: LinearBackwardInput, d: LinearDims, tile: LinearTile) -> Dispatch {
-    k.dispatch(ctx, KernelId::LinearBackwardInput, &b.resources(), tile.groups(d.rows as usize, d.in_dim as usize))
+pub fn linear_backward_input(
+    k: &Kernels,
+    ctx: &Context,
+    b: LinearBackwardInput,
+    d: LinearDims,
+    tile: LinearTile,
+) -> Dispatch {
+    k.dispatch(
+        ctx,
+        KernelId::LinearBackwardInput,
+        &b.resources(),
+        tile.groups(d.rows as usize, d.in_dim as usize),
+    )
 }
 
 /// One tile per invocation over dW (out, in).
-pub fn linear_backward_weight(k: &Kernels, ctx: &Context, b: LinearBackwardWeight, d: LinearDims, tile: LinearTile) -> Dispatch {
-    k.dispatch(ctx, KernelId::LinearBackwardWeight, &b.resources(), tile.groups(d.out_dim as usize, d.in_dim as usize))
+pub fn linear_backward_weight(
+    k: &Kernels,
+    ctx: &Context,
+    b: LinearBackwardWeight,
+    d: LinearDims,
+    tile: LinearTile,
+) -> Dispatch {
+    k.dispatch(
+        ctx,
+        KernelId::LinearBackwardWeight,
+        &b.resources(),
+        tile.groups(d.out_dim as usize, d.in_dim as usize),
+    )
 }
 
 /// One invocation per output feature.
-pub fn linear_backward_bias(k: &Kernels, ctx: &Context, b: LinearBackwardBias, d: LinearDims) -> Dispatch {
-    k.dispatch(ctx, KernelId::LinearBackwardBias, &b.resources(), groups_1d(d.out_dim as usize, BIAS_WG))
+pub fn linear_backward_bias(
+    k: &Kernels,
+    ctx: &Context,
+    b: LinearBackwardBias,
+    d: LinearDims,
+) -> Dispatch {
+    k.dispatch(
+        ctx,
+        KernelId::LinearBackwardBias,
+        &b.resources(),
+        groups_1d(d.out_dim as usize, BIAS_WG),
+    )
 }
 
 /// The register tile of the linear-layer products: each invocation computes `rows` x 4 outputs,

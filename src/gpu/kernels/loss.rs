@@ -1,4 +1,4 @@
-//! `shaders/loss.wgsl`, the twin of `cpu::loss::loss_forward_backward`: the geometry and the losses
+//! `shaders/loss.wgsl`, the twin of `cpu::loss_step::loss_forward_backward`: the geometry and the losses
 //! of a training step, forward and backward down to `dL/dX_N`, in one kernel over (frame, joint)
 //! (`loss_forward_backward`), and the fixed-order sum of their terms (`reduce_terms`). The batch's
 //! tensors are packed into a few bindings ([`Packing`]) so that the kernel binds 7 storage buffers.
@@ -121,14 +121,30 @@ bindings! {
     }
 }
 
-pub const FORWARD_BACKWARD: KernelSpec =
-    KernelSpec { shader: Shader::Loss, entry: "loss_forward_backward", slots: LossForwardBackward::SLOTS, overrides: &[("WG", WG)], tiled: false };
-pub const REDUCE_TERMS: KernelSpec =
-    KernelSpec { shader: Shader::Loss, entry: "reduce_terms", slots: ReduceTerms::SLOTS, overrides: &[], tiled: false };
+pub const FORWARD_BACKWARD: KernelSpec = KernelSpec {
+    shader: Shader::Loss,
+    entry: "loss_forward_backward",
+    slots: LossForwardBackward::SLOTS,
+    overrides: &[("WG", WG)],
+    tiled: false,
+};
+pub const REDUCE_TERMS: KernelSpec = KernelSpec {
+    shader: Shader::Loss,
+    entry: "reduce_terms",
+    slots: ReduceTerms::SLOTS,
+    overrides: &[],
+    tiled: false,
+};
 
 /// One invocation per (frame, joint) of up to `frames x joints`: the capacity, so that the
 /// dispatch is made once (invocations past the batch's pairs return at once).
-pub fn loss_forward_backward(k: &Kernels, ctx: &Context, b: LossForwardBackward, frames: usize, joints: usize) -> Dispatch {
+pub fn loss_forward_backward(
+    k: &Kernels,
+    ctx: &Context,
+    b: LossForwardBackward,
+    frames: usize,
+    joints: usize,
+) -> Dispatch {
     k.dispatch(ctx, KernelId::LossForwardBackward, &b.resources(), groups_1d(frames * joints, WG))
 }
 

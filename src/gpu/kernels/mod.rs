@@ -142,13 +142,18 @@ registry! {
 impl KernelId {
     /// Storage buffers the kernel binds.
     pub fn storage_buffers(self) -> u32 {
-        self.spec().slots.iter().filter(|(_, b)| matches!(b, Binding::Read | Binding::ReadWrite)).count() as u32
+        self.spec()
+            .slots
+            .iter()
+            .filter(|(_, b)| matches!(b, Binding::Read | Binding::ReadWrite))
+            .count() as u32
     }
 
     /// Builds the kernel with `tile` for the linear products.
     pub fn build(self, ctx: &Context, tile: LinearTile) -> Result<Kernel> {
         let spec = self.spec();
-        let mut constants: Vec<(&str, f64)> = spec.overrides.iter().map(|&(name, v)| (name, v as f64)).collect();
+        let mut constants: Vec<(&str, f64)> =
+            spec.overrides.iter().map(|&(name, v)| (name, v as f64)).collect();
         if spec.tiled {
             constants.extend(tile.constants());
         }
@@ -221,12 +226,22 @@ impl Kernels {
 
     /// The dispatch of `k` over `groups`, its bind group made from `resources` (one per slot, in
     /// the order of the kernel's bindings struct).
-    pub fn dispatch(&self, ctx: &Context, k: KernelId, resources: &[wgpu::BindingResource<'_>], groups: [u32; 3]) -> Dispatch {
+    pub fn dispatch(
+        &self,
+        ctx: &Context,
+        k: KernelId,
+        resources: &[wgpu::BindingResource<'_>],
+        groups: [u32; 3],
+    ) -> Dispatch {
         Dispatch { kernel: k, bind_group: self.get(k).bind_resources(ctx, resources), groups }
     }
 
     /// Records `dispatches` in order.
-    pub fn record<'d>(&self, pass: &mut wgpu::ComputePass<'_>, dispatches: impl IntoIterator<Item = &'d Dispatch>) {
+    pub fn record<'d>(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        dispatches: impl IntoIterator<Item = &'d Dispatch>,
+    ) {
         for d in dispatches {
             self.get(d.kernel).dispatch(pass, &d.bind_group, d.groups);
         }

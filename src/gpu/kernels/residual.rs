@@ -31,8 +31,13 @@ bindings! {
     }
 }
 
-pub const BACKWARD: KernelSpec =
-    KernelSpec { shader: Shader::Residual, entry: "residual_backward", slots: Residual::SLOTS, overrides: &[("WG", WG)], tiled: false };
+pub const BACKWARD: KernelSpec = KernelSpec {
+    shader: Shader::Residual,
+    entry: "residual_backward",
+    slots: Residual::SLOTS,
+    overrides: &[("WG", WG)],
+    tiled: false,
+};
 
 pub fn residual_backward(k: &Kernels, ctx: &Context, b: Residual, p: ResidualParams) -> Dispatch {
     k.dispatch(ctx, KernelId::ResidualBackward, &b.resources(), groups_1d(p.n as usize, WG))

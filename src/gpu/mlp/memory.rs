@@ -20,7 +20,19 @@ impl GpuMlp {
         let sum = |bufs: &[&wgpu::Buffer]| bufs.iter().map(|b| b.size()).sum::<u64>();
         let all = |v: &[wgpu::Buffer]| v.iter().map(|b| b.size()).sum::<u64>();
         let activations = sum(&[&self.input, &self.dout, &self.zeros, &self.wt])
-            + [&self.z, &self.a, &self.stats, &self.hsum, &self.dz, &self.da, &self.dbranch, &self.dh].iter().map(|v| all(v)).sum::<u64>();
+            + [
+                &self.z,
+                &self.a,
+                &self.stats,
+                &self.hsum,
+                &self.dz,
+                &self.da,
+                &self.dbranch,
+                &self.dh,
+            ]
+            .iter()
+            .map(|v| all(v))
+            .sum::<u64>();
         MlpMemory {
             parameters: self.params.size(),
             gradients: self.grads.size(),

@@ -102,12 +102,22 @@ impl GpuMlp {
         let many = |name: &str, count: usize, len: usize| -> Vec<wgpu::Buffer> {
             (0..count).map(|i| buffers::storage(c, &format!("{name}{i}"), len)).collect()
         };
-        let z = pl.linears.iter().enumerate().map(|(l, lin)| buffers::storage(c, &format!("z{l}"), r * lin.out_dim)).collect();
+        let z = pl
+            .linears
+            .iter()
+            .enumerate()
+            .map(|(l, lin)| buffers::storage(c, &format!("z{l}"), r * lin.out_dim))
+            .collect();
         let adam_uniform = buffers::uniform(c, "adam", &AdamUniform::zeroed());
         let (params, grads) = (buffers::storage(c, "params", p), buffers::storage(c, "grads", p));
         let (adam_m, adam_v) = (buffers::storage(c, "adam_m", p), buffers::storage(c, "adam_v", p));
-        let adam_bindings =
-            Adam { hp: Bind::whole(&adam_uniform), params: Bind::whole(&params), grads: Bind::whole(&grads), m: Bind::whole(&adam_m), v: Bind::whole(&adam_v) };
+        let adam_bindings = Adam {
+            hp: Bind::whole(&adam_uniform),
+            params: Bind::whole(&params),
+            grads: Bind::whole(&grads),
+            m: Bind::whole(&adam_m),
+            v: Bind::whole(&adam_v),
+        };
         let adam_dispatch = adam::adam_step(&kernels, c, adam_bindings, p);
         let wt_len = pl.linears.iter().map(|l| l.in_dim * l.out_dim).max().unwrap_or(1);
         let running_layout = spec.state_layout();
@@ -221,7 +231,11 @@ impl GpuMlp {
 
     pub fn adam_state(&self) -> Result<(Vec<f32>, Vec<f32>, u32)> {
         let n = self.pl.layout.total;
-        Ok((buffers::read(&self.ctx, &self.adam_m, n)?, buffers::read(&self.ctx, &self.adam_v, n)?, self.t))
+        Ok((
+            buffers::read(&self.ctx, &self.adam_m, n)?,
+            buffers::read(&self.ctx, &self.adam_v, n)?,
+            self.t,
+        ))
     }
 
     /// The output of the last forward pass, (rows, 3J) (waits for the GPU).
@@ -232,7 +246,13 @@ impl GpuMlp {
     /// Checks a forward pass's input (and row mask), makes the plan for `rows` if it is new, and
     /// writes the input, and in training the dropout seed and step and the row mask (`None`:
     /// every row real). Nothing is written when a check fails.
-    pub fn prepare_forward(&mut self, input: &[f32], rows: usize, mode: Mode, row_mask: Option<&[f32]>) -> Result<()> {
+    pub fn prepare_forward(
+        &mut self,
+        input: &[f32],
+        rows: usize,
+        mode: Mode,
+        row_mask: Option<&[f32]>,
+    ) -> Result<()> {
         check_input(&self.spec, self.max_rows, input, rows)?;
         if let Some(m) = row_mask {
             check_row_mask(m, rows)?;
@@ -240,7 +260,11 @@ impl GpuMlp {
         self.plan_for(rows)?;
         buffers::upload(&self.ctx, &self.input, input);
         if let Mode::Train { seed, step } = mode {
-            self.ctx.queue.write_buffer(&self.step_uniform, 0, bytemuck::bytes_of(&StepUniform { seed, step, _pad: [0; 2] }));
+            self.ctx.queue.write_buffer(
+                &self.step_uniform,
+                0,
+                bytemuck::bytes_of(&StepUniform { seed, step, _pad: [0; 2] }),
+            );
             match row_mask {
                 Some(m) => buffers::upload(&self.ctx, &self.row_mask, m),
                 None => buffers::upload(&self.ctx, &self.row_mask, &vec![1.0; rows]),
@@ -294,11 +318,21 @@ impl GpuMlp {
 
     /// Records with `f` into one compute pass of one encoder and submits it; nothing is
     /// submitted when `f` fails.
-    pub fn submit(&self, during: &str, f: impl FnOnce(&mut wgpu::ComputePass<'_>) -> Result<()>) -> Result<()> {
+    pub fn submit(
+        &self,
+        during: &str,
+        f: impl FnOnce(&mut wgpu::ComputePass<'_>) -> Result<()>,
+    ) -> Result<()> {
         self.ctx.scoped(during, || {
-            let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(during) });
+            let mut enc = self
+                .ctx
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(during) });
             {
-                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(during), timestamp_writes: None });
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some(during),
+                    timestamp_writes: None,
+                });
                 f(&mut pass)?;
             }
             self.ctx.queue.submit([enc.finish()]);

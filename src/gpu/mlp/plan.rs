@@ -11,7 +11,10 @@ use crate::gpu::kernels::batchnorm::{self, BatchnormDims, DropoutUniform};
 use crate::gpu::kernels::linear::{self, LinearDims};
 use crate::gpu::kernels::residual::{self, ResidualParams};
 use crate::gpu::kernels::{Bind, Dispatch};
-use crate::model::{dropout_scale, dropout_threshold, Act, BackwardStep, ForwardStep, Grad, TensorInfo, BN_EPS, BN_MOMENTUM};
+use crate::model::{
+    dropout_scale, dropout_threshold, Act, BackwardStep, ForwardStep, Grad, TensorInfo, BN_EPS,
+    BN_MOMENTUM,
+};
 
 /// Every dispatch of the network for one batch size; the uniforms are kept alive with their
 /// bind groups.
@@ -26,7 +29,10 @@ impl GpuMlp {
     /// Builds the plan for `rows` unless it is cached.
     pub(super) fn plan_for(&mut self, rows: usize) -> Result<()> {
         if !self.plans.contains_key(&rows) {
-            let plan = self.ctx.scoped(&format!("building the dispatch plan for {rows} rows"), || build(self, rows))?;
+            let plan =
+                self.ctx.scoped(&format!("building the dispatch plan for {rows} rows"), || {
+                    build(self, rows)
+                })?;
             self.plans.insert(rows, plan);
         }
         Ok(())
@@ -36,7 +42,14 @@ impl GpuMlp {
 fn build(mlp: &GpuMlp, rows: usize) -> Plan {
     let steps = mlp.spec.forward_steps();
     let inputs = steps.iter().map(|s| s.input).collect();
-    let mut b = PlanBuilder { mlp, rows, inputs, uniforms: Vec::new(), dropout: vec![None; mlp.spec.num_batchnorm()], out: Vec::new() };
+    let mut b = PlanBuilder {
+        mlp,
+        rows,
+        inputs,
+        uniforms: Vec::new(),
+        dropout: vec![None; mlp.spec.num_batchnorm()],
+        out: Vec::new(),
+    };
     let forward = |b: &mut PlanBuilder, train: bool| {
         for step in &steps {
             b.linear_forward(step);
@@ -52,7 +65,9 @@ fn build(mlp: &GpuMlp, rows: usize) -> Plan {
         match step {
             BackwardStep::Linear { layer, dz, dx } => b.linear_backward(layer, dz, dx),
             BackwardStep::ActBatchnorm { layer, da, dz } => b.batchnorm_backward(layer, da, dz),
-            BackwardStep::Residual { dbranch, dh, dskip, .. } => b.residual_backward(dbranch, dh, dskip),
+            BackwardStep::Residual { dbranch, dh, dskip, .. } => {
+                b.residual_backward(dbranch, dh, dskip)
+            }
         }
     }
     let uniforms = b.uniforms.into_iter().chain(b.dropout.into_iter().flatten()).collect();
@@ -83,7 +98,12 @@ impl<'a> PlanBuilder<'a> {
     fn dropout(&mut self, l: usize) -> wgpu::Buffer {
         if self.dropout[l].is_none() {
             let p = self.mlp.spec.dropout;
-            let u = DropoutUniform { layer: l as u32, threshold: dropout_threshold(p), scale: dropout_scale(p), _pad: 0 };
+            let u = DropoutUniform {
+                layer: l as u32,
+                threshold: dropout_threshold(p),
+                scale: dropout_scale(p),
+                _pad: 0,
+            };
             self.dropout[l] = Some(buffers::uniform(&self.mlp.ctx, "plan dropout uniform", &u));
         }
         self.dropout[l].clone().expect("made above")
@@ -102,7 +122,12 @@ impl<'a> PlanBuilder<'a> {
 
     fn lin_dims(&self, l: usize) -> LinearDims {
         let lin = self.mlp.pl.linears[l];
-        LinearDims { rows: self.rows as u32, in_dim: lin.in_dim as u32, out_dim: lin.out_dim as u32, _pad: 0 }
+        LinearDims {
+            rows: self.rows as u32,
+            in_dim: lin.in_dim as u32,
+            out_dim: lin.out_dim as u32,
+            _pad: 0,
+        }
     }
 
     /// The uniform of batch-norm layer `l`: beta (dbeta) `beta_offset` floats after gamma
@@ -110,7 +135,15 @@ impl<'a> PlanBuilder<'a> {
     fn bn_dims(&self, l: usize) -> BatchnormDims {
         let (gamma, beta) = self.bn_tensors(l);
         let beta_offset = (beta.offset - gamma.offset) as u32;
-        BatchnormDims { rows: self.rows as u32, features: self.mlp.spec.hidden as u32, eps: BN_EPS, momentum: BN_MOMENTUM, beta_offset, frozen: self.mlp.frozen_bn as u32, _pad: [0; 2] }
+        BatchnormDims {
+            rows: self.rows as u32,
+            features: self.mlp.spec.hidden as u32,
+            eps: BN_EPS,
+            momentum: BN_MOMENTUM,
+            beta_offset,
+            frozen: self.mlp.frozen_bn as u32,
+            _pad: [0; 2],
+        }
     }
 
     /// gamma's and beta's tensors of batch-norm layer `l` in the parameter layout.
@@ -143,10 +176,20 @@ impl<'a> PlanBuilder<'a> {
         let d = self.lin_dims(l);
         let wt = Bind::first(&m.wt, lin.in_dim * lin.out_dim);
         let u = self.uniform(&d);
-        let b = linear::LinearTranspose { dims: Bind::whole(&u), lhs: self.param(&m.params, lin.weight), result: wt };
+        let b = linear::LinearTranspose {
+            dims: Bind::whole(&u),
+            lhs: self.param(&m.params, lin.weight),
+            result: wt,
+        };
         self.out.push(linear::linear_transpose(k, ctx, b, d));
         let u = self.uniform(&d);
-        let b = linear::LinearForward { dims: Bind::whole(&u), lhs: self.rows(input, lin.in_dim), rhs: wt, bias, result: self.rows(&m.z[l], lin.out_dim) };
+        let b = linear::LinearForward {
+            dims: Bind::whole(&u),
+            lhs: self.rows(input, lin.in_dim),
+            rhs: wt,
+            bias,
+            result: self.rows(&m.z[l], lin.out_dim),
+        };
         self.out.push(linear::linear_forward(k, ctx, b, d, m.tile));
     }
 
@@ -156,28 +199,62 @@ impl<'a> PlanBuilder<'a> {
         let (m, l, hd) = (self.mlp, step.layer, self.mlp.spec.hidden);
         let t = &m.running_layout.tensors[l];
         let running = Bind::range(&m.bn_running, t.offset, t.len());
-        let (z, affine, a) = (self.rows(&m.z[l], hd), self.affine(&m.params, l), self.rows(&m.a[l], hd));
+        let (z, affine, a) =
+            (self.rows(&m.z[l], hd), self.affine(&m.params, l), self.rows(&m.a[l], hd));
         let (k, ctx, d) = (&m.kernels, &*m.ctx, self.bn_dims(l));
-        let skip = step.block_end.map(|end| (self.rows(m.act(end.skip), hd), self.rows(&m.hsum[end.block], hd)));
+        let skip = step
+            .block_end
+            .map(|end| (self.rows(m.act(end.skip), hd), self.rows(&m.hsum[end.block], hd)));
         let dims = self.uniform(&d);
         let dims = Bind::whole(&dims);
         let dispatch = if train {
-            let (dropout, stats, row_mask) = (self.dropout(l), Bind::whole(&m.stats[l]), self.row_mask());
+            let (dropout, stats, row_mask) =
+                (self.dropout(l), Bind::whole(&m.stats[l]), self.row_mask());
             let (dropout, step) = (Bind::whole(&dropout), Bind::whole(&m.step_uniform));
             match skip {
                 Some((skip, hsum)) => {
-                    let b = batchnorm::BatchnormResidualTrain { dims, dropout, step, z, affine, stats, running, a, row_mask, skip, hsum };
+                    let b = batchnorm::BatchnormResidualTrain {
+                        dims,
+                        dropout,
+                        step,
+                        z,
+                        affine,
+                        stats,
+                        running,
+                        a,
+                        row_mask,
+                        skip,
+                        hsum,
+                    };
                     batchnorm::batchnorm_residual_forward_train(k, ctx, b, d)
                 }
                 None => {
-                    let b = batchnorm::BatchnormTrain { dims, dropout, step, z, affine, stats, running, a, row_mask };
+                    let b = batchnorm::BatchnormTrain {
+                        dims,
+                        dropout,
+                        step,
+                        z,
+                        affine,
+                        stats,
+                        running,
+                        a,
+                        row_mask,
+                    };
                     batchnorm::batchnorm_forward_train(k, ctx, b, d)
                 }
             }
         } else {
             match skip {
                 Some((skip, hsum)) => {
-                    let b = batchnorm::BatchnormResidualEval { dims, z, affine, a, running_in: running, skip, hsum };
+                    let b = batchnorm::BatchnormResidualEval {
+                        dims,
+                        z,
+                        affine,
+                        a,
+                        running_in: running,
+                        skip,
+                        hsum,
+                    };
                     batchnorm::batchnorm_residual_forward_eval(k, ctx, b, d)
                 }
                 None => {
@@ -194,14 +271,20 @@ impl<'a> PlanBuilder<'a> {
         let (m, hd) = (self.mlp, self.mlp.spec.hidden);
         let p = ResidualParams { n: (self.rows * hd) as u32, _pad: [0; 3] };
         let u = self.uniform(&p);
-        let b = residual::Residual { params: Bind::whole(&u), a: self.rows(m.grad(dbranch), hd), b: self.rows(m.grad(dh), hd), out: self.rows(m.grad(dskip), hd) };
+        let b = residual::Residual {
+            params: Bind::whole(&u),
+            a: self.rows(m.grad(dbranch), hd),
+            b: self.rows(m.grad(dh), hd),
+            out: self.rows(m.grad(dskip), hd),
+        };
         self.out.push(residual::residual_backward(&m.kernels, &m.ctx, b, p));
     }
 
     /// Linear layer `l`: weight and bias gradients from `dz`, and the input gradient into `dx`.
     fn linear_backward(&mut self, l: usize, dz: Grad, dx: Option<Grad>) {
         let m = self.mlp;
-        let (lin, d, dz, dx) = (m.pl.linears[l], self.lin_dims(l), m.grad(dz), dx.map(|g| m.grad(g)));
+        let (lin, d, dz, dx) =
+            (m.pl.linears[l], self.lin_dims(l), m.grad(dz), dx.map(|g| m.grad(g)));
         let (k, ctx) = (&m.kernels, &*m.ctx);
         let input = m.act(self.inputs[l]);
         let u = self.uniform(&d);
@@ -224,7 +307,11 @@ impl<'a> PlanBuilder<'a> {
         }
         if let Some(bias) = lin.bias {
             let u = self.uniform(&d);
-            let b = linear::LinearBackwardBias { dims: Bind::whole(&u), lhs: self.rows(dz, lin.out_dim), result: self.param(&m.grads, bias) };
+            let b = linear::LinearBackwardBias {
+                dims: Bind::whole(&u),
+                lhs: self.rows(dz, lin.out_dim),
+                result: self.param(&m.grads, bias),
+            };
             self.out.push(linear::linear_backward_bias(k, ctx, b, d));
         }
     }

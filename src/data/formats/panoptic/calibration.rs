@@ -69,9 +69,13 @@ impl std::str::FromStr for CameraSelection {
         if s == "hd" {
             return Ok(CameraSelection::default());
         }
-        let names: Vec<String> = s.split(',').map(|n| n.trim().to_string()).filter(|n| !n.is_empty()).collect();
+        let names: Vec<String> =
+            s.split(',').map(|n| n.trim().to_string()).filter(|n| !n.is_empty()).collect();
         if names.is_empty() {
-            return Err(Error::Config { key: "cameras".into(), msg: format!("`{s}`: expected \"hd\" or camera names like \"00_03,00_07\"") });
+            return Err(Error::Config {
+                key: "cameras".into(),
+                msg: format!("`{s}`: expected \"hd\" or camera names like \"00_03,00_07\""),
+            });
         }
         Ok(CameraSelection::Names(names))
     }
@@ -81,7 +85,8 @@ impl std::str::FromStr for CameraSelection {
 /// to mm and validates each camera.
 pub fn read_calibration(path: &Path, select: &CameraSelection) -> Result<Vec<Camera>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let root: serde_json::Value = serde_json::from_str(&text).map_err(|e| json_error(path, &text, &e, "cameras"))?;
+    let root: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| json_error(path, &text, &e, "cameras"))?;
     let list = root
         .get("cameras")
         .and_then(|c| c.as_array())
@@ -89,8 +94,14 @@ pub fn read_calibration(path: &Path, select: &CameraSelection) -> Result<Vec<Cam
     let mut cameras = Vec::new();
     for (i, c) in list.iter().enumerate() {
         let field = |f: &str| format!("cameras[{i}].{f}");
-        let name = c.get("name").and_then(|v| v.as_str()).ok_or_else(|| Error::data(path, field("name"), "missing or not a string"))?;
-        let kind = c.get("type").and_then(|v| v.as_str()).ok_or_else(|| Error::data(path, field("type"), "missing or not a string"))?;
+        let name = c
+            .get("name")
+            .and_then(|v| v.as_str())
+            .ok_or_else(|| Error::data(path, field("name"), "missing or not a string"))?;
+        let kind = c
+            .get("type")
+            .and_then(|v| v.as_str())
+            .ok_or_else(|| Error::data(path, field("type"), "missing or not a string"))?;
         let wanted = match select {
             CameraSelection::Kind(CameraKind::Hd) => kind == "hd",
             CameraSelection::Names(names) => kind == "hd" && names.iter().any(|n| n == name),
@@ -103,10 +114,17 @@ pub fn read_calibration(path: &Path, select: &CameraSelection) -> Result<Vec<Cam
         let t = numbers(c, "t", 3, path, &field("t"))?;
         let d = numbers(c, "distCoef", 0, path, &field("distCoef"))?;
         if d.len() != 5 && d.len() != 4 {
-            return Err(Error::data(path, field("distCoef"), format!("{} numbers; expected 5 (k1, k2, p1, p2, k3)", d.len())));
+            return Err(Error::data(
+                path,
+                field("distCoef"),
+                format!("{} numbers; expected 5 (k1, k2, p1, p2, k3)", d.len()),
+            ));
         }
         let res = numbers(c, "resolution", 2, path, &field("resolution"))?;
-        let rows = |m: &[f64]| [[m[0], m[1], m[2]], [m[3], m[4], m[5]], [m[6], m[7], m[8]]].map(|r| r.map(|v| v as f32));
+        let rows = |m: &[f64]| {
+            [[m[0], m[1], m[2]], [m[3], m[4], m[5]], [m[6], m[7], m[8]]]
+                .map(|r| r.map(|v| v as f32))
+        };
         let mut dist = [0.0f32; 5];
         for (o, v) in dist.iter_mut().zip(&d) {
             *o = *v as f32;
@@ -137,7 +155,13 @@ pub fn read_calibration(path: &Path, select: &CameraSelection) -> Result<Vec<Cam
 
 /// The numbers of `obj[key]`, flattening nested lists (`t` is written `[[x], [y], [z]]`);
 /// `expect` = 0 accepts any count.
-fn numbers(obj: &serde_json::Value, key: &str, expect: usize, path: &Path, field: &str) -> Result<Vec<f64>> {
+fn numbers(
+    obj: &serde_json::Value,
+    key: &str,
+    expect: usize,
+    path: &Path,
+    field: &str,
+) -> Result<Vec<f64>> {
     fn flatten(v: &serde_json::Value, out: &mut Vec<f64>) -> bool {
         match v {
             serde_json::Value::Array(a) => a.iter().all(|x| flatten(x, out)),

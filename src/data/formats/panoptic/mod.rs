@@ -35,7 +35,11 @@ pub fn sequence_dirs(root: &Path) -> Result<Vec<PathBuf>> {
     }
     dirs.sort();
     if dirs.is_empty() {
-        return Err(Error::data(root, "calibration_<seq>.json", "no sequence folder here: expected <root>/<seq>/calibration_<seq>.json"));
+        return Err(Error::data(
+            root,
+            "calibration_<seq>.json",
+            "no sequence folder here: expected <root>/<seq>/calibration_<seq>.json",
+        ));
     }
     Ok(dirs)
 }
@@ -48,4 +52,3 @@ fn is_sequence_dir(dir: &Path) -> bool {
 pub fn seq_name(dir: &Path) -> Option<String> {
     dir.file_name().and_then(|n| n.to_str()).map(str::to_string)
 }
-

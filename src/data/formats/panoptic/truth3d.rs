@@ -9,10 +9,12 @@ use glam::Vec3;
 use serde::Deserialize;
 use std::path::Path;
 
-use crate::data::frame::Pose3d;
 use crate::data::formats::json::json_error;
+use crate::data::frame::Pose3d;
 use crate::error::{Error, Result};
-use crate::skeleton::{coco19_to_coco18, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
+use crate::skeleton::{
+    coco19_to_coco18, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET,
+};
 
 /// Panoptic stores centimetres; mvlift works in millimetres.
 pub const CM_TO_MM: f32 = 10.0;
@@ -36,7 +38,6 @@ pub struct Hands3d {
     pub right: Option<Pose3d>,
 }
 
-
 #[derive(Deserialize)]
 struct RawBodies {
     bodies: Vec<RawBody>,
@@ -52,7 +53,8 @@ struct RawBody {
 /// Reads `body3DScene_%08d.json`: every body, mapped from coco19 to COCO-18, mm.
 pub fn read_bodies(path: &Path) -> Result<Vec<Body3d>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let raw: RawBodies = serde_json::from_str(&text).map_err(|e| json_error(path, &text, &e, "bodies"))?;
+    let raw: RawBodies =
+        serde_json::from_str(&text).map_err(|e| json_error(path, &text, &e, "bodies"))?;
     let map = coco19_to_coco18();
     raw.bodies
         .iter()
@@ -60,10 +62,21 @@ pub fn read_bodies(path: &Path) -> Result<Vec<Body3d>> {
         .map(|(bi, b)| {
             let field = format!("bodies[{bi}].joints19");
             if b.joints19.len() != 76 {
-                return Err(Error::data(path, &field, format!("{} numbers; expected 76 (19 joints x (x, y, z, confidence))", b.joints19.len())));
+                return Err(Error::data(
+                    path,
+                    &field,
+                    format!(
+                        "{} numbers; expected 76 (19 joints x (x, y, z, confidence))",
+                        b.joints19.len()
+                    ),
+                ));
             }
             if let Some(i) = b.joints19.iter().position(|v| !v.is_finite()) {
-                return Err(Error::data(path, &field, format!("value at position {i} is not finite")));
+                return Err(Error::data(
+                    path,
+                    &field,
+                    format!("value at position {i} is not finite"),
+                ));
             }
             let mut pose = Pose3d::missing(BODY_JOINTS);
             for (k, &src) in map.iter().enumerate() {
@@ -103,7 +116,8 @@ struct RawHand {
 /// missing.
 pub fn read_hands(path: &Path) -> Result<Vec<Hands3d>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let raw: RawHands = serde_json::from_str(&text).map_err(|e| json_error(path, &text, &e, "people"))?;
+    let raw: RawHands =
+        serde_json::from_str(&text).map_err(|e| json_error(path, &text, &e, "people"))?;
     raw.people
         .iter()
         .enumerate()
@@ -112,7 +126,11 @@ pub fn read_hands(path: &Path) -> Result<Vec<Hands3d>> {
                 let Some(h) = h else { return Ok(None) };
                 let field = format!("people[{pi}].{side}.landmarks");
                 if h.landmarks.len() != 3 * HAND_JOINTS {
-                    return Err(Error::data(path, &field, format!("{} numbers; expected 63 (21 x 3)", h.landmarks.len())));
+                    return Err(Error::data(
+                        path,
+                        &field,
+                        format!("{} numbers; expected 63 (21 x 3)", h.landmarks.len()),
+                    ));
                 }
                 if h.landmarks.iter().any(|v| !v.is_finite()) {
                     return Err(Error::data(path, &field, "non-finite value"));
@@ -120,13 +138,18 @@ pub fn read_hands(path: &Path) -> Result<Vec<Hands3d>> {
                 let mut pose = Pose3d::missing(HAND_JOINTS);
                 for (k, q) in h.landmarks.chunks_exact(3).enumerate() {
                     if q.iter().any(|&v| v != 0.0) {
-                        pose.joints[k] = Vec3::new(q[0] as f32, q[1] as f32, q[2] as f32) * CM_TO_MM;
+                        pose.joints[k] =
+                            Vec3::new(q[0] as f32, q[1] as f32, q[2] as f32) * CM_TO_MM;
                         pose.weight[k] = 1.0;
                     }
                 }
                 Ok(Some(pose))
             };
-            Ok(Hands3d { id: p.id, left: hand(&p.left_hand, "left_hand")?, right: hand(&p.right_hand, "right_hand")? })
+            Ok(Hands3d {
+                id: p.id,
+                left: hand(&p.left_hand, "left_hand")?,
+                right: hand(&p.right_hand, "right_hand")?,
+            })
         })
         .collect()
 }
@@ -155,7 +178,12 @@ pub fn write_bodies3d(path: &Path, bodies: &[(i64, &Pose3d)]) -> Result<()> {
         }
         let mut put = |q: usize, x: Vec3, w: f32| {
             let c = x / CM_TO_MM;
-            joints19[4 * q..4 * q + 4].copy_from_slice(&[c.x as f64, c.y as f64, c.z as f64, w.min(1.0) as f64]);
+            joints19[4 * q..4 * q + 4].copy_from_slice(&[
+                c.x as f64,
+                c.y as f64,
+                c.z as f64,
+                w.min(1.0) as f64,
+            ]);
         };
         for (k, &q) in map.iter().enumerate() {
             if pose.has(k) {
@@ -164,7 +192,11 @@ pub fn write_bodies3d(path: &Path, bodies: &[(i64, &Pose3d)]) -> Result<()> {
         }
         let (lhip, rhip) = (11, 8); // COCO-18
         if pose.has(lhip) && pose.has(rhip) {
-            put(2, (pose.joints[lhip] + pose.joints[rhip]) * 0.5, pose.weight[lhip].min(pose.weight[rhip]));
+            put(
+                2,
+                (pose.joints[lhip] + pose.joints[rhip]) * 0.5,
+                pose.weight[lhip].min(pose.weight[rhip]),
+            );
         }
         out.push(serde_json::json!({"id": id, "joints19": joints19}));
     }
@@ -192,7 +224,11 @@ pub fn write_people_hands3d(path: &Path, people: &[(i64, &Pose3d)]) -> Result<()
     let mut out = Vec::with_capacity(people.len());
     for &(id, pose) in people {
         if pose.len() != BODY_JOINTS + 2 * HAND_JOINTS {
-            return Err(Error::shape("body-and-hands pose", &[BODY_JOINTS + 2 * HAND_JOINTS], &[pose.len()]));
+            return Err(Error::shape(
+                "body-and-hands pose",
+                &[BODY_JOINTS + 2 * HAND_JOINTS],
+                &[pose.len()],
+            ));
         }
         let mut person = serde_json::Map::new();
         person.insert("id".into(), id.into());
@@ -206,8 +242,13 @@ pub fn write_people_hands3d(path: &Path, people: &[(i64, &Pose3d)]) -> Result<()
                     [c.x as f64, c.y as f64, c.z as f64]
                 })
                 .collect();
-            let scores: Vec<f64> = (offset..offset + HAND_JOINTS).map(|k| if pose.has(k) { pose.weight[k].min(1.0) as f64 } else { 0.0 }).collect();
-            person.insert(key.into(), serde_json::json!({ "landmarks": landmarks, "averageScore": scores }));
+            let scores: Vec<f64> = (offset..offset + HAND_JOINTS)
+                .map(|k| if pose.has(k) { pose.weight[k].min(1.0) as f64 } else { 0.0 })
+                .collect();
+            person.insert(
+                key.into(),
+                serde_json::json!({ "landmarks": landmarks, "averageScore": scores }),
+            );
         }
         out.push(serde_json::Value::Object(person));
     }
@@ -219,5 +260,7 @@ fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     }
     let text = serde_json::to_string(v).map_err(|e| Error::data(path, "<json>", e.to_string()))?;
-    crate::files::faults::check(path).and_then(|_| std::fs::write(path, text)).map_err(|e| Error::io(path, e))
+    crate::files::faults::check(path)
+        .and_then(|_| std::fs::write(path, text))
+        .map_err(|e| Error::io(path, e))
 }

@@ -10,8 +10,8 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::data::formats::pose2sim::toml_calib::{read_toml_calibration, TableCamera};
 use crate::data::formats::pose2sim::config::{binning_factor, CONFIG_FILE};
+use crate::data::formats::pose2sim::toml_calib::{read_toml_calibration, TableCamera};
 use crate::data::formats::qualisys::read_qca;
 use crate::error::{Error, Result};
 
@@ -78,11 +78,17 @@ pub(crate) fn calib_dirs(dir: &Path) -> Result<Vec<PathBuf>> {
 fn find_calibration(root: &Path, trial: &Path) -> Result<PathBuf> {
     // a trial given alone may belong to a session above it: climb from its real path
     let alone = trial == root;
-    let here = if alone { trial.canonicalize().map_err(|e| Error::io(trial, e))? } else { trial.to_path_buf() };
+    let here = if alone {
+        trial.canonicalize().map_err(|e| Error::io(trial, e))?
+    } else {
+        trial.to_path_buf()
+    };
     let inside = |d: &Path| alone || d.starts_with(root);
     // pose2sim: the session is `../..` (0.8) or `..` (0.9) when it holds a Config.toml
     for up in [2, 1] {
-        if let Some(d) = here.ancestors().nth(up).filter(|d| inside(d) && d.join(CONFIG_FILE).is_file()) {
+        if let Some(d) =
+            here.ancestors().nth(up).filter(|d| inside(d) && d.join(CONFIG_FILE).is_file())
+        {
             if !calib_dirs(d)?.is_empty() {
                 return pick_calib_dir(d);
             }
@@ -111,7 +117,13 @@ fn find_calibration(root: &Path, trial: &Path) -> Result<PathBuf> {
 fn pick_calib_dir(session: &Path) -> Result<PathBuf> {
     let mut dirs = calib_dirs(session)?;
     if dirs.len() > 1 {
-        let with_file: Vec<PathBuf> = dirs.iter().filter(|d| calibration_candidates(d).is_ok_and(|(t, q)| !t.is_empty() || !q.is_empty())).cloned().collect();
+        let with_file: Vec<PathBuf> = dirs
+            .iter()
+            .filter(|d| {
+                calibration_candidates(d).is_ok_and(|(t, q)| !t.is_empty() || !q.is_empty())
+            })
+            .cloned()
+            .collect();
         if with_file.len() != 1 {
             let names: Vec<String> = dirs.iter().map(|d| name_of(d)).collect();
             return Err(Error::data(session, "calibration folder", format!("{} folders whose name holds `calib` ({}); pose2sim would take any one of them: keep one", dirs.len(), names.join(", "))));

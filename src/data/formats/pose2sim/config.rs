@@ -40,7 +40,8 @@ pub struct TrialConfig {
 /// The folders whose Config.toml apply to `trial` under the batch's top folder `root`, from the
 /// top down.
 fn config_levels(root: &Path, trial: &Path) -> Vec<PathBuf> {
-    let mut levels: Vec<PathBuf> = trial.ancestors().take_while(|p| p.starts_with(root)).map(Path::to_path_buf).collect();
+    let mut levels: Vec<PathBuf> =
+        trial.ancestors().take_while(|p| p.starts_with(root)).map(Path::to_path_buf).collect();
     if trial == root {
         // pose2sim's trial level: `../../Config.toml` and `../Config.toml`, when both are there
         let abs = trial.canonicalize().unwrap_or_else(|_| trial.to_path_buf());
@@ -80,23 +81,48 @@ pub fn trial_config(root: &Path, trial: &Path) -> Result<TrialConfig> {
         let t = read_table(&file)?;
         match lookup(&t, &["pose", "pose_model"]) {
             None => {}
-            Some(toml::Value::String(s)) => out.pose_model = Some(FromFile { value: s.clone(), file: file.clone() }),
-            Some(v) => return Err(Error::data(&file, "[pose] pose_model", format!("`{v}` is not a string (e.g. 'BODY_25B')"))),
+            Some(toml::Value::String(s)) => {
+                out.pose_model = Some(FromFile { value: s.clone(), file: file.clone() })
+            }
+            Some(v) => {
+                return Err(Error::data(
+                    &file,
+                    "[pose] pose_model",
+                    format!("`{v}` is not a string (e.g. 'BODY_25B')"),
+                ))
+            }
         }
         match lookup(&t, &["project", "exclude_from_batch"]) {
             None => {}
             Some(toml::Value::Array(a)) => {
-                let names: Option<Vec<String>> = a.iter().map(|v| v.as_str().map(str::to_string)).collect();
-                let value = names.ok_or_else(|| Error::data(&file, "[project] exclude_from_batch", "not a list of trial paths"))?;
+                let names: Option<Vec<String>> =
+                    a.iter().map(|v| v.as_str().map(str::to_string)).collect();
+                let value = names.ok_or_else(|| {
+                    Error::data(&file, "[project] exclude_from_batch", "not a list of trial paths")
+                })?;
                 out.exclude_from_batch = Some(FromFile { value, file: file.clone() });
             }
-            Some(v) => return Err(Error::data(&file, "[project] exclude_from_batch", format!("`{v}` is not a list of trial paths"))),
+            Some(v) => {
+                return Err(Error::data(
+                    &file,
+                    "[project] exclude_from_batch",
+                    format!("`{v}` is not a list of trial paths"),
+                ))
+            }
         }
         match lookup(&t, &["project", "frame_rate"]) {
             None | Some(toml::Value::String(_)) => {}
             Some(v) => match v.as_float().or_else(|| v.as_integer().map(|i| i as f64)) {
-                Some(f) if f.is_finite() && f > 0.0 => out.frame_rate = Some(FromFile { value: f, file: file.clone() }),
-                _ => return Err(Error::data(&file, "[project] frame_rate", format!("`{v}` is not a positive frame rate"))),
+                Some(f) if f.is_finite() && f > 0.0 => {
+                    out.frame_rate = Some(FromFile { value: f, file: file.clone() })
+                }
+                _ => {
+                    return Err(Error::data(
+                        &file,
+                        "[project] frame_rate",
+                        format!("`{v}` is not a positive frame rate"),
+                    ))
+                }
             },
         }
     }
@@ -113,7 +139,10 @@ impl TrialConfig {
         let base = ex.file.parent().unwrap_or(Path::new(""));
         let rel = trial.strip_prefix(base).ok().map(Path::to_path_buf);
         let name = trial.file_name().map(PathBuf::from);
-        ex.value.iter().map(|e| PathBuf::from(e.trim_end_matches('/'))).any(|e| Some(&e) == rel.as_ref() || Some(&e) == name.as_ref())
+        ex.value
+            .iter()
+            .map(|e| PathBuf::from(e.trim_end_matches('/')))
+            .any(|e| Some(&e) == rel.as_ref() || Some(&e) == name.as_ref())
     }
 }
 
@@ -130,7 +159,11 @@ pub fn binning_factor(session: &Path) -> Result<f64> {
         None => Ok(1.0),
         Some(v) => match v.as_float().or_else(|| v.as_integer().map(|i| i as f64)) {
             Some(b) if b.is_finite() && b > 0.0 => Ok(b),
-            _ => Err(Error::data(&file, "[calibration.convert.qualisys] binning_factor", format!("`{v}` is not a positive number"))),
+            _ => Err(Error::data(
+                &file,
+                "[calibration.convert.qualisys] binning_factor",
+                format!("`{v}` is not a positive number"),
+            )),
         },
     }
 }

@@ -23,10 +23,12 @@ use std::path::Path;
 use crate::error::{Error, Result};
 
 /// The keys of a camera table that mvlift reads (`fisheye` optional).
-pub const CAMERA_KEYS: [&str; 7] = ["name", "size", "matrix", "distortions", "rotation", "translation", "fisheye"];
+pub const CAMERA_KEYS: [&str; 7] =
+    ["name", "size", "matrix", "distortions", "rotation", "translation", "fisheye"];
 
 /// Keys caliscope writes in a camera table that carry no geometry: accepted and ignored.
-pub const IGNORED_CAMERA_KEYS: [&str; 6] = ["cam_id", "rotation_count", "error", "exposure", "grid_count", "ignore"];
+pub const IGNORED_CAMERA_KEYS: [&str; 6] =
+    ["cam_id", "rotation_count", "error", "exposure", "grid_count", "ignore"];
 
 /// The table that is not a camera.
 pub const METADATA: &str = "metadata";
@@ -37,7 +39,9 @@ pub fn check_top_level(path: &Path, root: &toml::Table) -> Result<()> {
         let Some(t) = v.as_table() else {
             return Err(Error::data(path, key, format!("`{key} = {v}` at the top level: a calibration holds only camera tables ([cam_01], ...) and [metadata]")));
         };
-        let nested = !t.contains_key("name") && !t.is_empty() && t.values().all(|c| c.as_table().is_some_and(|c| c.contains_key("matrix")));
+        let nested = !t.contains_key("name")
+            && !t.is_empty()
+            && t.values().all(|c| c.as_table().is_some_and(|c| c.contains_key("matrix")));
         if nested {
             return Err(Error::data(
                 path,
@@ -55,11 +59,18 @@ pub fn check_camera_keys(path: &Path, table: &str, t: &toml::Table) -> Result<()
         if CAMERA_KEYS.contains(&key.as_str()) || IGNORED_CAMERA_KEYS.contains(&key.as_str()) {
             continue;
         }
-        let hint = CAMERA_KEYS.iter().find(|k| edit_distance(k, key) <= 2).map_or(String::new(), |k| format!(" (did you mean `{k}`?)"));
+        let hint = CAMERA_KEYS
+            .iter()
+            .find(|k| edit_distance(k, key) <= 2)
+            .map_or(String::new(), |k| format!(" (did you mean `{k}`?)"));
         return Err(Error::data(
             path,
             format!("[{table}].{key}"),
-            format!("unknown key{hint}; a camera table holds {} (and caliscope's {}, ignored)", CAMERA_KEYS.join(", "), IGNORED_CAMERA_KEYS.join(", ")),
+            format!(
+                "unknown key{hint}; a camera table holds {} (and caliscope's {}, ignored)",
+                CAMERA_KEYS.join(", "),
+                IGNORED_CAMERA_KEYS.join(", ")
+            ),
         ));
     }
     Ok(())

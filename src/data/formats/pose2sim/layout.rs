@@ -19,8 +19,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use crate::data::formats::pose2sim::calibration::{
+    calib_dirs, name_of, sub_dirs, trial_calibration,
+};
 pub use crate::data::formats::pose2sim::calibration::{is_calib_name, CalibrationFile};
-use crate::data::formats::pose2sim::calibration::{calib_dirs, name_of, sub_dirs, trial_calibration};
 use crate::data::formats::pose2sim::config::{trial_config, TrialConfig, CONFIG_FILE};
 use crate::error::{Error, Result};
 
@@ -101,7 +103,9 @@ fn find_trials(root: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
     // a Config.toml level with no trial in it and no deeper level: a trial without pose/
     let mut skipped: Vec<PathBuf> = levels_without_pose
         .iter()
-        .filter(|d| !holds_trial(d) && !levels_without_pose.iter().any(|o| o != *d && o.starts_with(d)))
+        .filter(|d| {
+            !holds_trial(d) && !levels_without_pose.iter().any(|o| o != *d && o.starts_with(d))
+        })
         .cloned()
         .collect();
     // and the trials' siblings without pose/ (none of them holding a trial)
@@ -109,7 +113,10 @@ fn find_trials(root: &Path) -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
     parents.dedup();
     for p in parents {
         for sib in sub_dirs(p)? {
-            if !is_calib_name(&name_of(&sib)) && !holds_trial(&sib) && !skipped.iter().any(|s| sib.starts_with(s) || s.starts_with(&sib)) {
+            if !is_calib_name(&name_of(&sib))
+                && !holds_trial(&sib)
+                && !skipped.iter().any(|s| sib.starts_with(s) || s.starts_with(&sib))
+            {
                 skipped.push(sib);
             }
         }
@@ -156,7 +163,12 @@ fn camera_names(trial: &Path, notes: &mut Vec<String>) -> Result<(Vec<String>, P
     if names.is_empty() {
         return Err(Error::data(&pose, "<camera folders>", "no camera folder: pose2sim reads the sub-folders whose name holds `json` (cam01_json, ...)"));
     }
-    names.sort_by(|a, b| last_number(a).unwrap_or(u64::MAX).cmp(&last_number(b).unwrap_or(u64::MAX)).then_with(|| a.cmp(b)));
+    names.sort_by(|a, b| {
+        last_number(a)
+            .unwrap_or(u64::MAX)
+            .cmp(&last_number(b).unwrap_or(u64::MAX))
+            .then_with(|| a.cmp(b))
+    });
     for candidate in &POSE_DIRS[..2] {
         let dir = trial.join(candidate);
         if !dir.is_dir() {
@@ -208,7 +220,11 @@ fn read_trial(root: &Path, dir: PathBuf, out: &mut Discovery) -> Result<Trial> {
         let cam_dir = pose_dir.join(&name);
         let (frames, skipped) = camera_frames(&cam_dir)?;
         if frames.is_empty() {
-            out.notes.push(format!("{}: camera folder {} holds no JSON frame: its camera contributes no view", dir.display(), cam_dir.display()));
+            out.notes.push(format!(
+                "{}: camera folder {} holds no JSON frame: its camera contributes no view",
+                dir.display(),
+                cam_dir.display()
+            ));
         }
         ignored.extend(skipped.into_iter().map(|f| format!("{name}/{f}")));
         cameras.push(CameraDir { name, dir: cam_dir, frames });
@@ -225,14 +241,24 @@ fn read_trial(root: &Path, dir: PathBuf, out: &mut Discovery) -> Result<Trial> {
     }
     let config = trial_config(root, &dir)?;
     // `.` or `..` given as the project: its real folder's name
-    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).or_else(|| dir.canonicalize().ok().and_then(|c| c.file_name().map(|n| n.to_string_lossy().into_owned()))).unwrap_or_else(|| "trial".into());
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .or_else(|| {
+            dir.canonicalize()
+                .ok()
+                .and_then(|c| c.file_name().map(|n| n.to_string_lossy().into_owned()))
+        })
+        .unwrap_or_else(|| "trial".into());
     Ok(Trial { name, dir, calibration, pose_dir, cameras, config })
 }
 
 /// Whether `root` holds something of a pose2sim project (a `pose/` or a calibration folder or a
 /// `Config.toml` here, or a trial below), so that [`discover`]'s error is the one to show.
 pub fn looks_like(root: &Path) -> bool {
-    let here = root.join("pose").is_dir() || root.join(CONFIG_FILE).is_file() || calib_dirs(root).is_ok_and(|d| !d.is_empty());
+    let here = root.join("pose").is_dir()
+        || root.join(CONFIG_FILE).is_file()
+        || calib_dirs(root).is_ok_and(|d| !d.is_empty());
     here || find_trials(root).is_ok_and(|(t, _)| !t.is_empty())
 }
 
@@ -250,10 +276,23 @@ pub fn discover(root: &Path) -> Result<Discovery> {
         };
         return Err(Error::data(root, "calibration/, pose/", why));
     }
-    let mut out = Discovery { root: root.to_path_buf(), project: dirs.len() == 1 && dirs[0] == root, trials: Vec::new(), notes: Vec::new(), ignored_files: 0 };
+    let mut out = Discovery {
+        root: root.to_path_buf(),
+        project: dirs.len() == 1 && dirs[0] == root,
+        trials: Vec::new(),
+        notes: Vec::new(),
+        ignored_files: 0,
+    };
     if !skipped.is_empty() {
-        let names: Vec<String> = skipped.iter().map(|d| d.strip_prefix(root).unwrap_or(d).display().to_string()).collect();
-        out.notes.push(format!("{} folders beside the trials hold no pose/ and were skipped: {}", skipped.len(), names.join(", ")));
+        let names: Vec<String> = skipped
+            .iter()
+            .map(|d| d.strip_prefix(root).unwrap_or(d).display().to_string())
+            .collect();
+        out.notes.push(format!(
+            "{} folders beside the trials hold no pose/ and were skipped: {}",
+            skipped.len(),
+            names.join(", ")
+        ));
     }
     let mut excluded = Vec::new();
     for dir in dirs {
@@ -266,17 +305,29 @@ pub fn discover(root: &Path) -> Result<Discovery> {
         out.trials.push(trial);
     }
     if !excluded.is_empty() {
-        out.notes.push(format!("{} trials left out as the Config.toml's [project] exclude_from_batch lists them: {}", excluded.len(), excluded.join(", ")));
+        out.notes.push(format!(
+            "{} trials left out as the Config.toml's [project] exclude_from_batch lists them: {}",
+            excluded.len(),
+            excluded.join(", ")
+        ));
     }
     if out.trials.is_empty() {
-        return Err(Error::data(root, "[project] exclude_from_batch", format!("every trial is excluded ({})", excluded.join(", "))));
+        return Err(Error::data(
+            root,
+            "[project] exclude_from_batch",
+            format!("every trial is excluded ({})", excluded.join(", ")),
+        ));
     }
     // two trials of one name (P01/T01, P02/T01): named by their path below the batch
     let names: Vec<String> = out.trials.iter().map(|t| t.name.clone()).collect();
     for t in &mut out.trials {
         if names.iter().filter(|n| **n == t.name).count() > 1 {
             let rel = t.dir.strip_prefix(root).unwrap_or(&t.dir);
-            t.name = rel.components().map(|c| c.as_os_str().to_string_lossy().into_owned()).collect::<Vec<_>>().join("_");
+            t.name = rel
+                .components()
+                .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                .collect::<Vec<_>>()
+                .join("_");
         }
     }
     Ok(out)
@@ -289,9 +340,16 @@ mod tests {
     #[test]
     fn camera_folders_sort_by_their_last_number() {
         let mut names = vec!["cam10_json", "cam2_json", "cam_01_json", "json"];
-        names.sort_by(|a, b| last_number(a).unwrap_or(u64::MAX).cmp(&last_number(b).unwrap_or(u64::MAX)).then_with(|| a.cmp(b)));
+        names.sort_by(|a, b| {
+            last_number(a)
+                .unwrap_or(u64::MAX)
+                .cmp(&last_number(b).unwrap_or(u64::MAX))
+                .then_with(|| a.cmp(b))
+        });
         assert_eq!(names, ["cam_01_json", "cam2_json", "cam10_json", "json"]);
-        assert!(is_calib_name("S00_Calibration") && is_calib_name("calib") && !is_calib_name("pose"));
+        assert!(
+            is_calib_name("S00_Calibration") && is_calib_name("calib") && !is_calib_name("pose")
+        );
     }
 
     #[test]

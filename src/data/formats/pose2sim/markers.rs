@@ -16,7 +16,9 @@
 //! today's `COCO_133` adds the finger joints and the face).
 
 use crate::keypoint_sets::{BodySource, KeypointSet};
-use crate::skeleton::{SkeletonKind, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET};
+use crate::skeleton::{
+    SkeletonKind, BODY_JOINTS, HAND_JOINTS, LEFT_HAND_OFFSET, RIGHT_HAND_OFFSET,
+};
 
 /// A keypoint some set has and mvlift's skeletons do not (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -43,6 +45,7 @@ pub enum Extra {
 }
 
 /// Every extra, in slot order; the last six are hand points, joints of the body-and-hands skeleton.
+#[rustfmt::skip]
 const ALL_EXTRAS: [Extra; 14] = [
     Extra::HipCentre,
     Extra::LBigToe,
@@ -94,8 +97,11 @@ impl Extra {
     /// Which keypoint of `set` this is, if the set has it: by the set's own name, or, for the
     /// hand points, by position in COCO-WholeBody's hands (OpenPose hand order).
     pub fn source(self, set: KeypointSet) -> Option<usize> {
-        let by_name = |names: &[&str]| set.body_names().iter().position(|n| names.iter().any(|m| n.eq_ignore_ascii_case(m)));
-        let hand = |left: bool, k: usize| set.hands_in_body().map(|(l, r)| if left { l } else { r } + k);
+        let by_name = |names: &[&str]| {
+            set.body_names().iter().position(|n| names.iter().any(|m| n.eq_ignore_ascii_case(m)))
+        };
+        let hand =
+            |left: bool, k: usize| set.hands_in_body().map(|(l, r)| if left { l } else { r } + k);
         match self {
             Self::HipCentre => by_name(&["MidHip", "Hip"]),
             Self::LBigToe => by_name(&["LBigToe"]),
@@ -116,6 +122,7 @@ impl Extra {
 }
 
 /// pose2sim's markers for a set: (name, keypoint id), in its skeleton's order (module docs).
+#[rustfmt::skip]
 pub fn pose2sim_markers(set: KeypointSet) -> &'static [(&'static str, usize)] {
     match set {
         KeypointSet::Body25b => &[
@@ -197,7 +204,13 @@ pub struct TrcMarkers {
 pub fn trc_markers(set: KeypointSet, skeleton: SkeletonKind) -> Result<TrcMarkers, String> {
     let mut out = TrcMarkers { names: Vec::new(), slots: Vec::new() };
     for &(name, id) in pose2sim_markers(set) {
-        let s = slot(set, skeleton, id).ok_or_else(|| format!("pose2sim's {} marker {name} (keypoint {id}) has no place in a `{}` pose", pose2sim_name(set), skeleton.as_str()))?;
+        let s = slot(set, skeleton, id).ok_or_else(|| {
+            format!(
+                "pose2sim's {} marker {name} (keypoint {id}) has no place in a `{}` pose",
+                pose2sim_name(set),
+                skeleton.as_str()
+            )
+        })?;
         out.names.push(name.to_string());
         out.slots.push(s);
     }

@@ -19,7 +19,7 @@ use glam::DVec3;
 use std::path::Path;
 
 use crate::camera::{Camera, KeyNames};
-use crate::data::formats::pose2sim::keys as keys;
+use crate::data::formats::pose2sim::keys;
 use crate::error::{Error, Result};
 
 /// pose2sim and anipose write translations in metres; mvlift works in millimetres.
@@ -38,7 +38,9 @@ pub struct TableCamera {
 /// (`[cam_02].matrix`).
 pub fn read_toml_calibration(path: &Path) -> Result<Vec<TableCamera>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let root: toml::Table = text.parse().map_err(|e: toml::de::Error| Error::data(path, "(TOML syntax)", e.to_string()))?;
+    let root: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| Error::data(path, "(TOML syntax)", e.to_string()))?;
     keys::check_top_level(path, &root)?;
     // the file's order (toml's `preserve_order`), not sorted: anipose's [cam_10] follows [cam_9]
     let tables: Vec<(&String, &toml::Table)> = root
@@ -50,12 +52,20 @@ pub fn read_toml_calibration(path: &Path) -> Result<Vec<TableCamera>> {
     for (table, t) in tables {
         let camera = read_camera(path, table, t)?;
         if let Some(other) = cameras.iter().find(|c| c.camera.name == camera.name) {
-            return Err(Error::data(path, format!("[{table}].name"), format!("`{}` is also the name of [{}]", camera.name, other.table)));
+            return Err(Error::data(
+                path,
+                format!("[{table}].name"),
+                format!("`{}` is also the name of [{}]", camera.name, other.table),
+            ));
         }
         cameras.push(TableCamera { table: table.clone(), camera });
     }
     if cameras.is_empty() {
-        return Err(Error::data(path, "(tables)", "no camera table (only [metadata] or nothing); expected [cam_01], [cam_02], ..."));
+        return Err(Error::data(
+            path,
+            "(tables)",
+            "no camera table (only [metadata] or nothing); expected [cam_01], [cam_02], ...",
+        ));
     }
     Ok(cameras)
 }
@@ -71,13 +81,19 @@ fn read_camera(path: &Path, table: &str, t: &toml::Table) -> Result<Camera> {
     };
     let size = numbers(path, table, t, "size", &[2])?;
     if size.iter().any(|&v| v < 1.0 || v.fract() != 0.0) {
-        return Err(Error::data(path, field("size"), format!("{size:?}: expected whole positive pixel counts [width, height]")));
+        return Err(Error::data(
+            path,
+            field("size"),
+            format!("{size:?}: expected whole positive pixel counts [width, height]"),
+        ));
     }
     let k = matrix3(path, table, t)?;
     let fisheye = match t.get("fisheye") {
         None => false,
         Some(toml::Value::Boolean(b)) => *b,
-        Some(v) => return Err(Error::data(path, field("fisheye"), format!("`{v}` is not true or false"))),
+        Some(v) => {
+            return Err(Error::data(path, field("fisheye"), format!("`{v}` is not true or false")))
+        }
     };
     let d = numbers(path, table, t, "distortions", if fisheye { &[4] } else { &[4, 5] })?;
     let rot = numbers(path, table, t, "rotation", &[3])?;
@@ -89,7 +105,14 @@ fn read_camera(path: &Path, table: &str, t: &toml::Table) -> Result<Camera> {
     }
     let f32s = |m: [[f64; 3]; 3]| m.map(|row| row.map(|v| v as f32));
     let translation = [tr[0], tr[1], tr[2]].map(|v| v as f32 * M_TO_MM);
-    let mut cam = Camera::from_rows(name, f32s(k), f32s(r), translation, dist, [size[0] as u32, size[1] as u32]);
+    let mut cam = Camera::from_rows(
+        name,
+        f32s(k),
+        f32s(r),
+        translation,
+        dist,
+        [size[0] as u32, size[1] as u32],
+    );
     if fisheye {
         cam = cam.with_fisheye();
     }
@@ -99,10 +122,18 @@ fn read_camera(path: &Path, table: &str, t: &toml::Table) -> Result<Camera> {
 
 /// The numbers of `t[key]`, a flat list whose length is one of `lens`; integers accepted
 /// (TOML writes `1920` and `1920.0` alike), non-finite values (`nan`, `inf` are valid TOML) not.
-fn numbers(path: &Path, table: &str, t: &toml::Table, key: &str, lens: &[usize]) -> Result<Vec<f64>> {
+fn numbers(
+    path: &Path,
+    table: &str,
+    t: &toml::Table,
+    key: &str,
+    lens: &[usize],
+) -> Result<Vec<f64>> {
     let field = format!("[{table}].{key}");
     let v = t.get(key).ok_or_else(|| Error::data(path, &field, "missing"))?;
-    let list = v.as_array().ok_or_else(|| Error::data(path, &field, format!("`{v}` is not a list of numbers")))?;
+    let list = v
+        .as_array()
+        .ok_or_else(|| Error::data(path, &field, format!("`{v}` is not a list of numbers")))?;
     let out = list
         .iter()
         .map(|x| match x {
@@ -125,8 +156,18 @@ fn numbers(path: &Path, table: &str, t: &toml::Table, key: &str, lens: &[usize])
 /// `matrix`: exactly three rows of three numbers.
 fn matrix3(path: &Path, table: &str, t: &toml::Table) -> Result<[[f64; 3]; 3]> {
     let field = format!("[{table}].matrix");
-    let shape_err = || Error::data(path, &field, "expected 3 rows of 3 numbers, [[fx, s, cx], [0, fy, cy], [0, 0, 1]]");
-    let rows = t.get("matrix").ok_or_else(|| Error::data(path, &field, "missing"))?.as_array().ok_or_else(shape_err)?;
+    let shape_err = || {
+        Error::data(
+            path,
+            &field,
+            "expected 3 rows of 3 numbers, [[fx, s, cx], [0, fy, cy], [0, 0, 1]]",
+        )
+    };
+    let rows = t
+        .get("matrix")
+        .ok_or_else(|| Error::data(path, &field, "missing"))?
+        .as_array()
+        .ok_or_else(shape_err)?;
     if rows.len() != 3 {
         return Err(shape_err());
     }
@@ -180,7 +221,9 @@ pub fn rotation_vector(r: [[f64; 3]; 3]) -> DVec3 {
     // near pi the skew part vanishes: the axis comes from the symmetric part,
     // (R + R^T) / 2 = cos I + (1 - cos) u u^T, its largest diagonal entry fixing the signs of the
     // others, and the (small) skew part the overall sign
-    let b = |i: usize, j: usize| ((r[i][j] + r[j][i]) / 2.0 - if i == j { cos } else { 0.0 }) / (1.0 - cos);
+    let b = |i: usize, j: usize| {
+        ((r[i][j] + r[j][i]) / 2.0 - if i == j { cos } else { 0.0 }) / (1.0 - cos)
+    };
     let m = (0..3).max_by(|&i, &j| b(i, i).total_cmp(&b(j, j))).unwrap_or(0);
     let um = b(m, m).max(0.0).sqrt();
     let mut u = DVec3::new(b(m, 0), b(m, 1), b(m, 2)) / um;
@@ -210,7 +253,8 @@ mod tests {
         {
             let back = rodrigues(rotation_vector(rodrigues(w)));
             let r = rodrigues(w);
-            let err = (0..9).map(|k| (back[k / 3][k % 3] - r[k / 3][k % 3]).abs()).fold(0.0, f64::max);
+            let err =
+                (0..9).map(|k| (back[k / 3][k % 3] - r[k / 3][k % 3]).abs()).fold(0.0, f64::max);
             assert!(err < 1e-9, "case {i}: {w} -> max |dR| {err}");
         }
     }

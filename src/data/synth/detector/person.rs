@@ -46,10 +46,19 @@ pub(super) fn detect_person(
     let g = 0.5 + 0.5 * cam.px_per_mm(depth) / REF_PX_PER_MM;
     // facing away: the body's forward direction along the camera's line of sight
     let away = fwd.dot((kp.body[c19::NECK] - eye).normalize_or_zero()) > 0.3;
-    let sight = Sight { cam, eye, person, caps, noise, size: DVec2::new(cam.width as f64, cam.height as f64), g };
+    let sight = Sight {
+        cam,
+        eye,
+        person,
+        caps,
+        noise,
+        size: DVec2::new(cam.width as f64, cam.height as f64),
+        g,
+    };
     let mut det = RawDetection::empty();
     sight.body(&mut det, &truth, taken, rng, &mut stats);
-    let swapped_arms = swap_sides(&mut det, noise.swap_rate * if away { 3.0 } else { 1.0 }, rng, &mut stats);
+    let swapped_arms =
+        swap_sides(&mut det, noise.swap_rate * if away { 3.0 } else { 1.0 }, rng, &mut stats);
     sight.hands(&mut det, rng, &mut stats);
     if swapped_arms {
         det.hands.swap(0, 1);
@@ -68,18 +77,28 @@ fn joint_targets(person: &Person) -> (Vec<Vec3>, Vec3) {
     let side = (b[c19::R_HIP] - b[c19::L_HIP]) + (b[c19::R_SHOULDER] - b[c19::L_SHOULDER]);
     let right = (side - up * up.dot(side)).normalize_or(up.any_orthonormal_vector());
     let fwd = up.cross(right);
-    let target: Vec<Vec3> = (0..19).map(|c| {
-        let o = person.bias[c];
-        b[c] + fwd * o.x + up * o.y + right * o.z
-    }).collect();
+    let target: Vec<Vec3> = (0..19)
+        .map(|c| {
+            let o = person.bias[c];
+            b[c] + fwd * o.x + up * o.y + right * o.z
+        })
+        .collect();
     (target, fwd)
 }
 
 impl Sight<'_> {
     /// The body keypoints: each joint in the image may be hidden behind someone (and then put
     /// on the person in front, at `taken.rate`, or missed), dropped, or placed with noise.
-    fn body(&self, det: &mut RawDetection, truth: &[Option<(DVec2, f64)>; BODY_JOINTS], taken: &Taken, rng: &mut impl Rng, stats: &mut Stats) {
-        let (cam, eye, person, caps, noise) = (self.cam, self.eye, self.person, self.caps, self.noise);
+    fn body(
+        &self,
+        det: &mut RawDetection,
+        truth: &[Option<(DVec2, f64)>; BODY_JOINTS],
+        taken: &Taken,
+        rng: &mut impl Rng,
+        stats: &mut Stats,
+    ) {
+        let (cam, eye, person, caps, noise) =
+            (self.cam, self.eye, self.person, self.caps, self.noise);
         let kp = person.kp;
         let all_px: Vec<DVec2> = truth.iter().flatten().map(|t| t.0).collect();
         let mut hidden = [false; BODY_JOINTS];
@@ -89,14 +108,27 @@ impl Sight<'_> {
             if let Some(s) = stats.as_deref_mut() {
                 s.in_image[fam.index()] += 1;
             }
-            hidden[k] = occluded(eye, kp.body[c], c, person.id, JOINT_RADIUS[c] * person.scale, caps);
+            hidden[k] =
+                occluded(eye, kp.body[c], c, person.id, JOINT_RADIUS[c] * person.scale, caps);
             if hidden[k] && taken.rate > 0.0 {
                 // behind someone else, the detector may put the joint on the person in front
-                let front = hidden_by_other(eye, kp.body[c], c, person.id, JOINT_RADIUS[c] * person.scale, caps);
-                let theirs = front.and_then(|o| taken.people.iter().find(|p| p.id == o)).and_then(|o| cam.project(o.kp.body[c].as_dvec3())).filter(|(u, _)| cam.in_image(*u));
+                let front = hidden_by_other(
+                    eye,
+                    kp.body[c],
+                    c,
+                    person.id,
+                    JOINT_RADIUS[c] * person.scale,
+                    caps,
+                );
+                let theirs = front
+                    .and_then(|o| taken.people.iter().find(|p| p.id == o))
+                    .and_then(|o| cam.project(o.kp.body[c].as_dvec3()))
+                    .filter(|(u, _)| cam.in_image(*u));
                 if let Some((u, _)) = theirs {
                     if rng.gen::<f32>() < taken.rate {
-                        det.body[k] = noisy_point(u, self.size, fam, self.g, false, 0.0, &all_px, noise, rng, &mut None);
+                        det.body[k] = noisy_point(
+                            u, self.size, fam, self.g, false, 0.0, &all_px, noise, rng, &mut None,
+                        );
                         continue;
                     }
                 }
@@ -107,7 +139,18 @@ impl Sight<'_> {
             if rng.gen::<f32>() < noise.drop_rate {
                 continue;
             }
-            det.body[k] = noisy_point(u, self.size, fam, self.g, hidden[k], noise.gross_rate, &all_px, noise, rng, stats);
+            det.body[k] = noisy_point(
+                u,
+                self.size,
+                fam,
+                self.g,
+                hidden[k],
+                noise.gross_rate,
+                &all_px,
+                noise,
+                rng,
+                stats,
+            );
         }
     }
 
@@ -125,10 +168,20 @@ impl Sight<'_> {
                 continue;
             }
             let hand = &kp.hands[h];
-            let palm_hidden = occluded(self.eye, hand[9], c19_wrist(h), person.id, 15.0 * person.scale, self.caps);
-            let miss = rng.gen::<f32>() < noise.hand_miss_rate || (palm_hidden && rng.gen::<f32>() < noise.occluded_missing);
-            let px: Vec<Option<DVec2>> =
-                hand.iter().map(|p| cam.project(p.as_dvec3()).filter(|(u, _)| cam.in_image(*u)).map(|t| t.0)).collect();
+            let palm_hidden = occluded(
+                self.eye,
+                hand[9],
+                c19_wrist(h),
+                person.id,
+                15.0 * person.scale,
+                self.caps,
+            );
+            let miss = rng.gen::<f32>() < noise.hand_miss_rate
+                || (palm_hidden && rng.gen::<f32>() < noise.occluded_missing);
+            let px: Vec<Option<DVec2>> = hand
+                .iter()
+                .map(|p| cam.project(p.as_dvec3()).filter(|(u, _)| cam.in_image(*u)).map(|t| t.0))
+                .collect();
             let all: Vec<DVec2> = px.iter().flatten().copied().collect();
             for (k, u) in px.iter().enumerate() {
                 let Some(u) = *u else { continue };
@@ -139,7 +192,18 @@ impl Sight<'_> {
                 if miss || rng.gen::<f32>() < noise.hand_drop_rate {
                     continue;
                 }
-                det.hands[h][k] = noisy_point(u, self.size, fam, self.g, palm_hidden, noise.hand_gross_rate, &all, noise, rng, stats);
+                det.hands[h][k] = noisy_point(
+                    u,
+                    self.size,
+                    fam,
+                    self.g,
+                    palm_hidden,
+                    noise.hand_gross_rate,
+                    &all,
+                    noise,
+                    rng,
+                    stats,
+                );
             }
         }
     }
@@ -156,10 +220,10 @@ fn swap_sides(det: &mut RawDetection, swap_p: f32, rng: &mut impl Rng, stats: &m
     }
     let kind = rng.gen_range(0..10);
     let pairs: &[(usize, usize)] = match kind {
-        0..=2 => &LR_PAIRS[..3], // both arms
-        3..=5 => &LR_PAIRS[3..6], // both legs
+        0..=2 => &LR_PAIRS[..3],                        // both arms
+        3..=5 => &LR_PAIRS[3..6],                       // both legs
         6 | 7 => &LR_PAIRS[rng.gen_range(0..6)..][..1], // one pair
-        _ => &LR_PAIRS[..],      // the whole body (front/back confusion)
+        _ => &LR_PAIRS[..],                             // the whole body (front/back confusion)
     };
     for &(r, l) in pairs {
         det.body.swap(r, l);
@@ -169,7 +233,13 @@ fn swap_sides(det: &mut RawDetection, swap_p: f32, rng: &mut impl Rng, stats: &m
 
 /// Statistics of the subject's final output against where the detector puts each slot (as the
 /// real detector's figures were measured against a triangulation of its detections).
-fn record(s: &mut DetectorStats, cam: &RigCamera, kp: &Keypoints, truth: &[Option<(DVec2, f64)>; BODY_JOINTS], det: &RawDetection) {
+fn record(
+    s: &mut DetectorStats,
+    cam: &RigCamera,
+    kp: &Keypoints,
+    truth: &[Option<(DVec2, f64)>; BODY_JOINTS],
+    det: &RawDetection,
+) {
     for (k, t) in truth.iter().enumerate() {
         if let (Some((u, _)), [x, y, c]) = (t, det.body[k]) {
             if c > 0.0 {

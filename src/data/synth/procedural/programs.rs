@@ -20,10 +20,22 @@ impl Motion {
     /// Light idle motion everywhere: breathing sway, head looking around; the root where it is.
     pub(super) fn idle(&self, t: f32, root: &Root) -> Dofs {
         let mut d = Dofs { root_xz: root.pos, heading: root.heading, ..Dofs::default() };
-        d.spine = [deg(4.0) * self.signals[0].eval(t), deg(3.0) * self.signals[1].eval(t), deg(6.0) * self.signals[2].eval(t)];
-        d.neck = [deg(12.0) * self.signals[3].eval(t), deg(8.0) * self.signals[4].eval(t), deg(30.0) * self.signals[5].eval(t)];
+        d.spine = [
+            deg(4.0) * self.signals[0].eval(t),
+            deg(3.0) * self.signals[1].eval(t),
+            deg(6.0) * self.signals[2].eval(t),
+        ];
+        d.neck = [
+            deg(12.0) * self.signals[3].eval(t),
+            deg(8.0) * self.signals[4].eval(t),
+            deg(30.0) * self.signals[5].eval(t),
+        ];
         for s in 0..2 {
-            d.shoulder[s] = [deg(8.0) * self.signals[6 + s].eval(t), deg(8.0) + deg(6.0) * self.signals[8 + s].eval(t), 0.0];
+            d.shoulder[s] = [
+                deg(8.0) * self.signals[6 + s].eval(t),
+                deg(8.0) + deg(6.0) * self.signals[8 + s].eval(t),
+                0.0,
+            ];
             d.elbow[s] = deg(15.0) + deg(10.0) * self.signals[10 + s].eval01(t);
             d.knee[s] = deg(3.0) + deg(4.0) * self.signals[12 + s].eval01(t);
         }
@@ -55,7 +67,8 @@ impl Motion {
 
     /// Turning on the spot by 90 to 270 degrees over 2 to 4 s, stepping.
     pub(super) fn turn(&self, d: &mut Dofs, t: f32, root: &mut Root, dt: f32) {
-        let total = (if self.params[0] < 0.5 { -1.0 } else { 1.0 }) * deg(90.0 + 180.0 * self.params[1]);
+        let total =
+            (if self.params[0] < 0.5 { -1.0 } else { 1.0 }) * deg(90.0 + 180.0 * self.params[1]);
         let dur = 2.0 + 2.0 * self.params[2];
         d.heading = self.start_heading + total * smoothstep(t / dur);
         root.phase += std::f32::consts::TAU * 1.0 * dt;
@@ -77,7 +90,12 @@ impl Motion {
             let target = |i: usize| -> [f32; 4] {
                 let u = self.signals[14 + i].eval01(1.7 * i as f32);
                 let v = self.signals[(15 + i) % 24].eval01(2.3 * i as f32);
-                [deg(20.0 + 140.0 * u), deg(60.0 * v), deg(40.0 * (u - v)), deg(5.0 + 40.0 * (1.0 - u))]
+                [
+                    deg(20.0 + 140.0 * u),
+                    deg(60.0 * v),
+                    deg(40.0 * (u - v)),
+                    deg(5.0 + 40.0 * (1.0 - u)),
+                ]
             };
             let (a, b) = (target(prev), target(i));
             let w = if active { 1.0 } else { 0.15 };
@@ -132,10 +150,18 @@ impl Motion {
         d.neck = [sig(4, NECK[0], 0.7), sig(5, NECK[1], 0.7), sig(6, NECK[2], 0.7)];
         for s in 0..2 {
             let o = 7 * s;
-            d.shoulder[s] = [sig(7 + o, SHOULDER[0], 0.9), sig(8 + o, SHOULDER[1], 0.9), sig(9 + o, SHOULDER[2], 0.8)];
+            d.shoulder[s] = [
+                sig(7 + o, SHOULDER[0], 0.9),
+                sig(8 + o, SHOULDER[1], 0.9),
+                sig(9 + o, SHOULDER[2], 0.8),
+            ];
             d.elbow[s] = sig(10 + o, ELBOW, 0.9);
             // legs move less, so the figure still stands
-            d.hip[s] = [sig(11 + o, (-15.0, 60.0), 0.8), sig(12 + o, (-5.0, 25.0), 0.8), sig(13 + o, HIP[2], 0.6)];
+            d.hip[s] = [
+                sig(11 + o, (-15.0, 60.0), 0.8),
+                sig(12 + o, (-5.0, 25.0), 0.8),
+                sig(13 + o, HIP[2], 0.6),
+            ];
             d.knee[s] = sig(24 + s, (0.0, 90.0), 0.9);
             d.ankle[s] = sig(26 + s, ANKLE, 0.6);
         }
@@ -148,13 +174,21 @@ impl Motion {
         let x = smoothstep(t / 0.6);
         let lift = if self.params[0] < 0.5 { 0 } else { 1 };
         let sway = |k: usize, a: f32| deg(a) * self.signals[k].eval(t);
-        d.hip[lift] = [x * (deg(30.0 + 60.0 * self.params[1]) + sway(14, 8.0)), x * deg(5.0 + 20.0 * self.params[2]), 0.0];
+        d.hip[lift] = [
+            x * (deg(30.0 + 60.0 * self.params[1]) + sway(14, 8.0)),
+            x * deg(5.0 + 20.0 * self.params[2]),
+            0.0,
+        ];
         d.knee[lift] = x * (deg(40.0 + 80.0 * self.params[3]) + sway(15, 10.0));
         d.ankle[lift] = x * deg(15.0);
         d.pelvis_roll = x * (if lift == 0 { -1.0 } else { 1.0 }) * deg(4.0) + sway(16, 2.0);
         d.spine[1] += sway(17, 5.0);
         for s in 0..2 {
-            d.shoulder[s] = [sway(18 + s, 15.0), x * deg(40.0 + 50.0 * self.params[4]) + sway(20 + s, 10.0), 0.0];
+            d.shoulder[s] = [
+                sway(18 + s, 15.0),
+                x * deg(40.0 + 50.0 * self.params[4]) + sway(20 + s, 10.0),
+                0.0,
+            ];
             d.elbow[s] = deg(10.0) + deg(25.0) * self.params[5];
         }
     }
@@ -175,10 +209,15 @@ impl Motion {
     pub(super) fn sit(&self, d: &mut Dofs, t: f32) {
         let x = smoothstep(t / 1.0);
         let crouch = self.params[0] >= 0.5;
-        let (hip, knee, ankle, pitch) = if crouch { (112.0, 135.0, 25.0, 40.0) } else { (95.0, 95.0, 5.0, 5.0) };
+        let (hip, knee, ankle, pitch) =
+            if crouch { (112.0, 135.0, 25.0, 40.0) } else { (95.0, 95.0, 5.0, 5.0) };
         let j = |k: usize| 1.0 + 0.06 * self.signals[14 + k].eval(t);
         for s in 0..2 {
-            d.hip[s] = [x * deg(hip) * j(s), deg(5.0) + x * deg(15.0) * self.params[1], x * deg(10.0) * self.params[2]];
+            d.hip[s] = [
+                x * deg(hip) * j(s),
+                deg(5.0) + x * deg(15.0) * self.params[1],
+                x * deg(10.0) * self.params[2],
+            ];
             d.knee[s] = x * deg(knee) * j(2 + s);
             d.ankle[s] = x * deg(ankle);
             d.shoulder[s] = [x * deg(20.0 + 40.0 * self.params[3]), d.shoulder[s][1], 0.0];

@@ -94,14 +94,16 @@ type Detections = Vec<Vec<Vec<[f32; 3]>>>;
 /// The intruder scene of issue 24: four cameras; the subject (truth id 3) is seen whole by all
 /// four with a real detector's noise and modest confidence; an intruder (id 7) is seen by all
 /// four too, exactly and at confidence 0.95, but half of their joints lie outside camera 3's
-/// image (written past its right edge; the loader reads them as missing).
-fn intruder_scene(dir: &Path) -> (Vec<Camera>, Detections) {
+/// image (written past its right edge; the loader reads them as missing). From frame `cut` on
+/// (if any) the subject stands 1.2 m away, as after a cut in the footage: a new track.
+fn intruder_scene(dir: &Path, frames: usize, cut: Option<usize>) -> (Vec<Camera>, Detections) {
     let cams = ring(4);
-    let frames = 8;
     let mut people = Vec::new();
     let mut truth = Vec::new();
     for f in 0..frames {
-        let (s, o) = (person(10.0 * f as f32, 0.0), person(900.0, -700.0 + 15.0 * f as f32));
+        let jump = if cut.is_some_and(|c| f >= c) { -1200.0 } else { 0.0 };
+        let s = person(10.0 * f as f32 + jump, 0.0);
+        let o = person(900.0, -700.0 + 15.0 * f as f32);
         let views: Vec<Vec<Vec<[f32; 3]>>> = cams
             .iter()
             .enumerate()
@@ -127,7 +129,7 @@ fn intruder_scene(dir: &Path) -> (Vec<Camera>, Detections) {
 #[test]
 fn a_confident_intruder_partly_outside_one_image_is_not_the_subject() {
     let dir = common::scratch("people-intruder").join("intruder");
-    let (cams, frame0) = intruder_scene(&dir);
+    let (cams, frame0) = intruder_scene(&dir, 8, None);
     // the scene discriminates: choosing per frame by agreement and the smaller error (mvlift's
     // rule before `people`) takes the intruder, seen by as many cameras and exactly
     let refs: Vec<&Camera> = cams.iter().collect();
@@ -176,6 +178,22 @@ fn a_confident_intruder_partly_outside_one_image_is_not_the_subject() {
     assert!(ids.values().all(|p| p.len() == 1), "{ids:?}");
     // ordered by (frame, person)
     assert!(frames.windows(2).all(|w| (w[0].frame, w[0].person) < (w[1].frame, w[1].person)));
+    std::fs::remove_dir_all(dir.parent().unwrap()).ok();
+}
+
+#[test]
+fn a_subject_cut_in_two_tracks_is_kept_whole_and_the_intruder_left_out() {
+    let dir = common::scratch("people-cut").join("cut");
+    intruder_scene(&dir, 12, Some(5));
+    let (_, report) = load_dataset(&dir, &LoadOptions::default()).unwrap();
+    assert_eq!(report.people, 3, "the cut gives the subject a second track: {report}");
+    // one subject: both of their tracks (the intruder's one track outscores either alone)
+    let one = LoadOptions { people: People::One, ..LoadOptions::default() };
+    let (data, report) = load_dataset(&dir, &one).unwrap();
+    let frames = &data.sequences[0].frames;
+    assert_eq!(frames.len(), 12, "{report}");
+    assert!(frames.iter().all(|f| f.truth_id == Some(3) && f.person == 0));
+    assert_eq!((report.people, report.others_dropped), (1, 12));
     std::fs::remove_dir_all(dir.parent().unwrap()).ok();
 }
 

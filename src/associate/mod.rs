@@ -57,7 +57,7 @@ use crate::camera::Camera;
 use crate::data::formats::openpose::PersonKeypoints;
 
 pub use assign::assign_min;
-pub use subject::{subject_of, subject_track, view_joints, SubjectScore};
+pub use subject::{subject_of, subject_track, view_joints, Subject, TrackScore};
 pub use track::{TrackOptions, Tracker};
 
 /// Which people a dataset keeps (`[data] people`, `--people`).
@@ -69,7 +69,7 @@ pub enum People {
     /// Everyone seen by at least two cameras, each with an id stable over the sequence.
     #[default]
     All,
-    /// One subject per sequence, chosen by [`subject_track`]'s rule.
+    /// One subject per sequence (one or more tracks of theirs), chosen by [`subject_track`]'s rule.
     One,
 }
 

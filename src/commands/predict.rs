@@ -44,7 +44,7 @@ pub struct Args {
     pub up: Option<UpSetting>,
     /// With a calibration: `all` lifts and fuses everyone seen by two cameras, each with an id
     /// stable over the frames; `one` only the subject (the person whose joints were seen inside
-    /// the images most often).
+    /// the images most often, who may have left and come back).
     #[arg(long, value_enum, default_value_t = People::All)]
     pub people: People,
     /// Output JSON file (written atomically): per frame, each camera's root-relative 3D (mm,

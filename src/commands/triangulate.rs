@@ -82,7 +82,8 @@ pub struct Args {
     #[arg(long, default_value_t = 2)]
     pub min_views: usize,
     /// `all`: everyone seen by two cameras, each with an id stable over the sequence; `one`: the
-    /// subject only (the person whose joints were seen inside the images most often).
+    /// subject only (the person whose joints were seen inside the images most often, who may have
+    /// left and come back).
     #[arg(long, value_enum, default_value_t = People::All)]
     pub people: People,
     /// Skip frames with bad files (each is reported) instead of failing.

@@ -110,7 +110,7 @@ pub struct DataConfig {
     pub skip_bad_frames: bool,
     /// `"all"`: everyone seen by two cameras is a sample of each frame they are in, with an id
     /// stable over the sequence; `"one"`: one subject per sequence, the person whose joints were
-    /// seen inside the images most often (`mvlift::associate::subject`).
+    /// seen inside the images most often, over every track of theirs (`mvlift::associate::subject`).
     pub people: People,
     /// V: views per frame in a batch (16 in the paper); a frame with fewer views is masked.
     pub views_per_frame: usize,

@@ -40,7 +40,8 @@ const TRAILER: &[u8; 4] = b"END!";
 // 3: each camera's lens model (u8: 0 standard, 1 fisheye) after its resolution
 // 4: the SHA-256 of the file after the trailer
 // 5: each frame's person id (u32) after its number, and its truth body's id (u8 0, or 1 and i64)
-const FORMAT_VERSION: u32 = 5;
+// 6: the same bytes; `people = "one"` keeps every track of the subject (a cache of 5 holds one)
+const FORMAT_VERSION: u32 = 6;
 
 /// Whether the dataset came from the cache.
 #[derive(Debug, Clone, PartialEq, Eq)]

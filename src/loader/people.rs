@@ -121,8 +121,8 @@ pub struct Tracked {
 }
 
 /// Gives each sample its person id (frames in increasing number, each frame's people in any
-/// order), then orders them by `(frame, person)`. With [`People::One`] only the subject is kept,
-/// as person 0. Each sample comes back with what its frame's truth file held.
+/// order), then orders them by `(frame, person)`. With [`People::One`] only the subject is kept
+/// (every track of theirs: [`crate::associate::subject`]), as person 0. Each sample comes back with what its frame's truth file held.
 pub fn track_people(
     frames: Vec<Vec<Found>>,
     people: People,
@@ -141,11 +141,11 @@ pub fn track_people(
     }
     let mut tracked = Tracked { people: handed_out as usize, others_dropped: 0 };
     if people == People::One {
-        let Some(subject) = subject_track(out.iter().map(|(f, _)| f)).map(|s| s.person) else {
+        let Some(subject) = subject_track(out.iter().map(|(f, _)| f)) else {
             return (out, tracked);
         };
         let before = out.len();
-        out.retain(|(f, _)| f.person == subject);
+        out.retain(|(f, _)| subject.has(f.person));
         tracked.others_dropped = before - out.len();
         tracked.people = 1;
         out.iter_mut().for_each(|(f, _)| f.person = 0);

@@ -92,10 +92,8 @@ pub(super) fn identify(
         let score = |v: &[(usize, PersonKeypoints)]| {
             v.iter().map(|(_, d)| view_joints(&d.vis)).sum::<usize>()
         };
-        if let Some(subject) =
-            subject_of(out.iter().map(|(_, id, v)| (*id, score(v)))).map(|s| s.person)
-        {
-            out.retain(|(_, id, _)| *id == subject);
+        if let Some(subject) = subject_of(out.iter().map(|(n, id, v)| (*id, *n, score(v)))) {
+            out.retain(|(_, id, _)| subject.has(*id));
             out.iter_mut().for_each(|p| p.1 = 0);
         }
     }

@@ -24,7 +24,10 @@ muts = [
  ("shaders/batchnorm.wgsl", "batchnorm_backward", "let k = affine[f] * invstd / n;", "let k = affine[f] * invstd * n;"),
  ("shaders/batchnorm.wgsl", "batchnorm_backward", "return select(0.0, da[i] * dropout.scale, a_in[i] > 0.0);", "return select(0.0, da[i], a_in[i] > 0.0);"),
  ("shaders/batchnorm.wgsl", "batchnorm_backward", "return select(0.0, da[i] * dropout.scale, a_in[i] > 0.0);", "return select(0.0, da[i] * dropout.scale, a_in[i] >= 0.0);"),
- ("shaders/batchnorm.wgsl", "batchnorm_backward", "if (row_mask[b] != 0.0) {\n            let xh", "if (row_mask[b] >= 0.0) {\n            let xh"),
+ ("shaders/batchnorm.wgsl", "batchnorm_backward", "if (row_mask[b] != 0.0 && dims.frozen == 0u) {\n            let xh", "if (row_mask[b] >= 0.0 && dims.frozen == 0u) {\n            let xh"),
+ ("shaders/batchnorm.wgsl", "batchnorm_backward (frozen)", " && dims.frozen == 0u) {", ") {"),
+ ("shaders/batchnorm.wgsl", "batchnorm_forward_train (frozen)", "let frozen_invstd = 1.0 / sqrt(running[h + f] + dims.eps);", "let frozen_invstd = 1.0 / sqrt(running[f] + dims.eps);"),
+ ("shaders/batchnorm.wgsl", "batchnorm_forward_train (frozen)", "stats[f] = running[f];", "stats[f] = 0.0;"),
  ("shaders/batchnorm.wgsl", "batchnorm_backward", "dz[i] = k * (n * dy_at(i));", "dz[i] = k * dy_at(i);"),
  ("shaders/batchnorm.wgsl", "batchnorm_backward", "dparams[dims.beta_offset + f] = sum_dy;", "dparams[h + f] = sum_dy;"),
  ("shaders/batchnorm.wgsl", "batchnorm_forward_train", "if (row_mask[b] != 0.0) { s += z[b * h + f]; }", "if (row_mask[b] >= 0.0) { s += z[b * h + f]; }"),
@@ -62,7 +65,7 @@ muts = [
  ("shaders/loss.wgsl", "reduce_terms", "sums[t] += sums[t + stride];", "sums[t] = sums[t + stride];"),
  ("shaders/loss.wgsl", "reduce_terms", "terms[2] = select(params.lambda * l_m + (1.0 - params.lambda) * l_r, l_s, params.supervision == 1u);", "terms[2] = select(params.lambda * l_r + (1.0 - params.lambda) * l_m, l_s, params.supervision == 1u);"),
 ]
-tests = ["mlp_ops_matches_cpu", "mlp_matches_cpu", "loss_gpu_matches_cpu", "loss_gpu_golden", "loss_gpu_contract"]
+tests = ["mlp_ops_matches_cpu", "mlp_matches_cpu", "train_step_matches_cpu", "loss_gpu_matches_cpu", "loss_gpu_golden", "loss_gpu_contract"]
 # --nocapture: the line saying that the changed shader was loaded is a passing test's output.
 cmd = "cargo test --release " + " ".join(f"--test {t}" for t in tests) + " --no-fail-fast -- --nocapture 2>&1"
 only = sys.argv[1] if len(sys.argv) > 1 else ""

@@ -125,6 +125,11 @@ fn bn_dims() -> BatchnormDims {
     }
 }
 
+/// [`bn_dims`] with the running averages normalising (`[train] init_bn_stats = "frozen"`).
+fn bn_dims_frozen() -> BatchnormDims {
+    BatchnormDims { frozen: 1, ..bn_dims() }
+}
+
 /// gamma and beta in one binding, beta `BETA_OFFSET` floats in, NaN in the gap (a read of it
 /// shows in every output).
 fn affine(gamma: &[f32], beta: &[f32]) -> Vec<f32> {
@@ -381,6 +386,71 @@ fn backward_matches_cpu(row_mask: &[f32]) {
         dparams[H..BETA_OFFSET].iter().all(|&v| v == 7.0),
         "the gap between dgamma and dbeta was written"
     );
+}
+
+#[test]
+fn frozen_batchnorm_forward_and_backward_match_cpu() {
+    // Frozen: the running averages normalise and stay as they are, on every row (padding ones
+    // included: the statistics do not depend on the batch), and the backward is the direct path.
+    let (x, gamma, beta) = (bn_input(), uniform(60, H, 0.5, 1.5), uniform(61, H, -0.5, 0.5));
+    let running = running_init();
+    let [_, (_, row_mask)] = row_masks();
+    let (mut y, mut xhat, mut stats) = (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; 2 * H]);
+    cpu::batchnorm::batchnorm_forward_frozen(
+        &x, &gamma, &beta, &running, B, H, BN_EPS, &mut y, &mut xhat, &mut stats,
+    );
+    let mut a = vec![0.0; B * H];
+    cpu::activation::relu_dropout_forward(&y, Some(&mask()), &mut a);
+    let args = vec![
+        Arg::uniform(&bn_dims_frozen()),
+        Arg::uniform(&dropout()),
+        Arg::uniform(&STEP),
+        Arg::Read(x.clone()),
+        Arg::Read(affine(&gamma, &beta)),
+        Arg::ReadWrite(vec![0.0; 2 * H]),
+        Arg::ReadWrite(running.clone()),
+        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::Read(row_mask.clone()),
+    ];
+    let Some(out) = run(KernelId::BatchnormForwardTrain, args, groups_1d(H, batchnorm::WG)) else {
+        return;
+    };
+    assert_close("frozen batchnorm_forward_train stats", out[5].data(), &stats, BN);
+    assert_eq!(out[6].data(), &running[..], "frozen batch norm moved its running averages");
+    assert_activation("frozen batchnorm_forward_train a", out[7].data(), &a);
+
+    let da = uniform(62, B * H, -1.0, 1.0);
+    let mut dy = vec![0.0; B * H];
+    cpu::activation::relu_dropout_backward(&y, &da, Some(&mask()), &mut dy);
+    let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; B * H], vec![0.0; H], vec![0.0; H]);
+    cpu::batchnorm::batchnorm_backward_frozen(
+        &dy,
+        &xhat,
+        &gamma,
+        &stats,
+        B,
+        H,
+        &mut dx,
+        &mut dgamma,
+        &mut dbeta,
+    );
+    let args = vec![
+        Arg::uniform(&bn_dims_frozen()),
+        Arg::uniform(&dropout()),
+        Arg::Read(x),
+        Arg::Read(affine(&gamma, &beta)),
+        Arg::Read(da),
+        Arg::Read(a),
+        Arg::Read(stats),
+        Arg::ReadWrite(vec![0.0; B * H]),
+        Arg::ReadWrite(vec![7.0; BETA_OFFSET + H]),
+        Arg::Read(row_mask),
+    ];
+    let out = run(KernelId::BatchnormBackward, args, groups_1d(H, batchnorm::WG)).unwrap();
+    assert_close("frozen batchnorm_backward dz", out[7].data(), &dx, BN);
+    let dparams = out[8].data();
+    assert_close("frozen batchnorm_backward dgamma", &dparams[..H], &dgamma, BN);
+    assert_close("frozen batchnorm_backward dbeta", &dparams[BETA_OFFSET..], &dbeta, BN);
 }
 
 #[test]

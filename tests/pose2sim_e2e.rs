@@ -27,17 +27,7 @@ fn config(data: &std::path::Path) -> Config {
 /// Train-split losses of a run, by step, and the run folder.
 fn train_losses(cfg: &Config, name: &str) -> (Vec<(u64, f64)>, std::path::PathBuf) {
     let out = common::scratch(name);
-    train(
-        cfg,
-        &TrainOptions {
-            out: out.clone(),
-            resume: false,
-            progress: false,
-            bars: false,
-            stop_after_steps: None,
-        },
-    )
-    .unwrap();
+    train(cfg, &TrainOptions::quiet(out.clone())).unwrap();
     let records = read_metrics_jsonl(out.join("metrics.jsonl")).unwrap();
     (
         records

@@ -183,17 +183,7 @@ fn a_one_trial_project_trains_when_cut_in_time() {
     let mut panoptic_cfg = Config::load(&cfg_path).unwrap();
     panoptic_cfg.data.split.by = SplitBy::Time;
     let other = dir.join("other-run");
-    train(
-        &panoptic_cfg,
-        &TrainOptions {
-            out: other.clone(),
-            resume: false,
-            progress: false,
-            bars: false,
-            stop_after_steps: None,
-        },
-    )
-    .unwrap();
+    train(&panoptic_cfg, &TrainOptions::quiet(other.clone())).unwrap();
     let best = other.join("checkpoints/best.safetensors");
     let eval = |extra: &[&str]| {
         cli(&[

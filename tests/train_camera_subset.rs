@@ -28,17 +28,7 @@ fn training_on_a_camera_subset_sees_only_those_cameras() {
     assert_eq!(load_options(&cfg).cameras, cfg.data.cameras);
     assert!(load_options(&cfg).skip_bad_frames);
     let out = common::scratch("camera-subset-run");
-    let o = train(
-        &cfg,
-        &TrainOptions {
-            out: out.clone(),
-            resume: false,
-            progress: false,
-            bars: false,
-            stop_after_steps: None,
-        },
-    )
-    .unwrap();
+    let o = train(&cfg, &TrainOptions::quiet(out.clone())).unwrap();
     assert!(o.backend.starts_with("cpu"), "{}", o.backend);
     assert_eq!(o.epochs_done, 1);
 

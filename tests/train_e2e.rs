@@ -57,17 +57,7 @@ fn weak_training_learns_on_both_backends_and_their_losses_agree() {
     for backend in [BackendKind::Gpu, BackendKind::Cpu] {
         let cfg = tiny(&data, backend);
         let out = common::scratch(&format!("e2e-run-{backend:?}"));
-        let o = train(
-            &cfg,
-            &TrainOptions {
-                out: out.clone(),
-                resume: false,
-                progress: false,
-                bars: false,
-                stop_after_steps: None,
-            },
-        )
-        .unwrap();
+        let o = train(&cfg, &TrainOptions::quiet(out.clone())).unwrap();
         assert!(
             o.backend.starts_with(if backend == BackendKind::Gpu { "gpu" } else { "cpu" }),
             "{}",
@@ -129,17 +119,7 @@ fn select_on_triangulated_validates_without_the_truth() {
         cfg.train.epochs = 2;
         cfg.train.select_on = select_on;
         let out = common::scratch(&format!("e2e-select-{}", select_on.name()));
-        let o = train(
-            &cfg,
-            &TrainOptions {
-                out: out.clone(),
-                resume: false,
-                progress: false,
-                bars: false,
-                stop_after_steps: None,
-            },
-        )
-        .unwrap();
+        let o = train(&cfg, &TrainOptions::quiet(out.clone())).unwrap();
         assert_eq!(o.selected_on, select_on);
         assert_eq!(
             o.test.reference,

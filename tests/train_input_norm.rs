@@ -44,17 +44,7 @@ fn every_convention_trains_keeps_its_statistics_and_predicts() {
         let mut cfg = tiny_config(&data);
         cfg.model.input_norm = input;
         let out = dir.join(format!("run-{}", input.as_str()));
-        let o = train(
-            &cfg,
-            &TrainOptions {
-                out: out.clone(),
-                resume: false,
-                progress: false,
-                bars: false,
-                stop_after_steps: None,
-            },
-        )
-        .unwrap();
+        let o = train(&cfg, &TrainOptions::quiet(out.clone())).unwrap();
         let mpjpe = o.test.summary.overall.mpjpe.unwrap();
         assert!(mpjpe.is_finite() && mpjpe < 1000.0, "{input:?}: test MPJPE {mpjpe} mm");
         let best = out.join("checkpoints/best.safetensors");
@@ -144,17 +134,7 @@ fn a_camera_model_reads_k_and_a_pre_input_norm_checkpoint_reads_as_pixels() {
     let mut cfg = tiny_config(&dir.join("data"));
     cfg.model.input_norm = InputNorm::Camera;
     let out = dir.join("run");
-    train(
-        &cfg,
-        &TrainOptions {
-            out: out.clone(),
-            resume: false,
-            progress: false,
-            bars: false,
-            stop_after_steps: None,
-        },
-    )
-    .unwrap();
+    train(&cfg, &TrainOptions::quiet(out.clone())).unwrap();
     let best = out.join("checkpoints/best.safetensors");
     let mut lifter =
         Lifter::open(&best, &mvlift::backend_select::BackendArgs::on(BackendKind::Cpu), 64)
@@ -180,17 +160,7 @@ fn a_camera_model_reads_k_and_a_pre_input_norm_checkpoint_reads_as_pixels() {
     // 3D loss terms as mm (the unit every run trained in then), whatever today's default unit
     let cfg_px = tiny_config(&dir.join("data"));
     let out_px = dir.join("run-px");
-    train(
-        &cfg_px,
-        &TrainOptions {
-            out: out_px.clone(),
-            resume: false,
-            progress: false,
-            bars: false,
-            stop_after_steps: None,
-        },
-    )
-    .unwrap();
+    train(&cfg_px, &TrainOptions::quiet(out_px.clone())).unwrap();
     let px = out_px.join("checkpoints/best.safetensors");
     let ck = checkpoint::load(&px).unwrap();
     let mut meta: BTreeMap<String, String> = ck.metadata.clone();
@@ -248,17 +218,7 @@ fn the_gpu_and_the_cpu_train_alike_on_each_convention() {
             cfg.train.log_every = 1;
             cfg.train.epochs = 3;
             let out = dir.join(format!("run-{}-{backend:?}", input.as_str()));
-            let o = train(
-                &cfg,
-                &TrainOptions {
-                    out: out.clone(),
-                    resume: false,
-                    progress: false,
-                    bars: false,
-                    stop_after_steps: None,
-                },
-            )
-            .unwrap();
+            let o = train(&cfg, &TrainOptions::quiet(out.clone())).unwrap();
             let records = mvlift::report::read_metrics_jsonl(out.join("metrics.jsonl")).unwrap();
             losses.push(
                 records

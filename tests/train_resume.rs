@@ -23,17 +23,7 @@ fn resuming_a_stopped_run_matches_an_uninterrupted_one() {
     let data = common::scratch("resume-data");
     let cfg = tiny(&data);
     let (full, cut) = (common::scratch("resume-full"), common::scratch("resume-cut"));
-    train(
-        &cfg,
-        &TrainOptions {
-            out: full.clone(),
-            resume: false,
-            progress: false,
-            bars: false,
-            stop_after_steps: None,
-        },
-    )
-    .unwrap();
+    train(&cfg, &TrainOptions::quiet(full.clone())).unwrap();
     let steps_per_epoch =
         trained::load(&full.join("checkpoints/last.safetensors")).unwrap().progress.step / 3;
     assert!(steps_per_epoch >= 2, "need several steps per epoch, got {steps_per_epoch}");
@@ -62,18 +52,9 @@ fn resuming_a_stopped_run_matches_an_uninterrupted_one() {
     );
 
     // A new run into the same folder is refused; resuming continues it.
-    let again = train(
-        &cfg,
-        &TrainOptions {
-            out: cut.clone(),
-            resume: false,
-            progress: false,
-            bars: false,
-            stop_after_steps: None,
-        },
-    )
-    .err()
-    .expect("training should have stopped with an error");
+    let again = train(&cfg, &TrainOptions::quiet(cut.clone()))
+        .err()
+        .expect("training should have stopped with an error");
     assert!(again.to_string().contains("already holds a run"), "{again}");
     train(
         &cfg,
@@ -112,18 +93,9 @@ fn a_diverging_run_stops_with_a_clear_error_and_saves_nothing_bad() {
     // Adam moves every weight by about lr per step: 1e30 overflows f32 within a step or two.
     cfg.optim.lr = 1e30;
     let out = common::scratch("diverge-run");
-    let err = train(
-        &cfg,
-        &TrainOptions {
-            out: out.clone(),
-            resume: false,
-            progress: false,
-            bars: false,
-            stop_after_steps: None,
-        },
-    )
-    .err()
-    .expect("a run with lr = 1e30 must diverge");
+    let err = train(&cfg, &TrainOptions::quiet(out.clone()))
+        .err()
+        .expect("a run with lr = 1e30 must diverge");
     let msg = err.to_string();
     assert!(msg.contains("diverged") && msg.contains("step"), "{msg}");
     let status = std::fs::read_to_string(out.join("status.json")).unwrap();

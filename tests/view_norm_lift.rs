@@ -29,17 +29,7 @@ fn trained(dir: &Path, view: ViewNorm, input: InputNorm) -> (PathBuf, Config) {
     cfg.model.view_norm = view;
     cfg.model.input_norm = input;
     let out = dir.join(format!("run-{}-{}", view.as_str(), input.as_str()));
-    train(
-        &cfg,
-        &TrainOptions {
-            out: out.clone(),
-            resume: false,
-            progress: false,
-            bars: false,
-            stop_after_steps: None,
-        },
-    )
-    .unwrap();
+    train(&cfg, &TrainOptions::quiet(out.clone())).unwrap();
     (out.join("checkpoints/best.safetensors"), cfg)
 }
 

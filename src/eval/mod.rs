@@ -288,13 +288,7 @@ impl Evaluator {
         truth: &[f32],
         weights: &[f32],
     ) -> Result<()> {
-        let acc = self.accumulate(sequence, pred, truth, weights)?;
-        let joints = self.joints();
-        self.sequences
-            .entry(sequence.to_string())
-            .or_insert_with(|| Accum::new(joints))
-            .merge(&acc);
-        Ok(())
+        self.add_to_sequence(sequence, pred, truth, weights).map(|_| ())
     }
 
     /// [`Evaluator::add`] of frames that `camera` filmed: they count for the sequence, overall and
@@ -307,14 +301,27 @@ impl Evaluator {
         truth: &[f32],
         weights: &[f32],
     ) -> Result<()> {
+        let acc = self.add_to_sequence(sequence, pred, truth, weights)?;
+        let joints = self.joints();
+        self.cameras.entry(camera.to_string()).or_insert_with(|| Accum::new(joints)).merge(&acc);
+        Ok(())
+    }
+
+    /// The frames' sums, added to the sequence's.
+    fn add_to_sequence(
+        &mut self,
+        sequence: &str,
+        pred: &[f32],
+        truth: &[f32],
+        weights: &[f32],
+    ) -> Result<Accum> {
         let acc = self.accumulate(sequence, pred, truth, weights)?;
         let joints = self.joints();
         self.sequences
             .entry(sequence.to_string())
             .or_insert_with(|| Accum::new(joints))
             .merge(&acc);
-        self.cameras.entry(camera.to_string()).or_insert_with(|| Accum::new(joints)).merge(&acc);
-        Ok(())
+        Ok(acc)
     }
 
     /// The sums of `N` frames (shapes as in [`Evaluator::add`]).

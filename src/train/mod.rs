@@ -42,6 +42,14 @@ pub struct TrainOptions {
     pub stop_after_steps: Option<u64>,
 }
 
+impl TrainOptions {
+    /// A new run into `out` that prints nothing and runs to its end (what tests and examples
+    /// mostly want).
+    pub fn quiet(out: PathBuf) -> Self {
+        TrainOptions { out, resume: false, progress: false, bars: false, stop_after_steps: None }
+    }
+}
+
 /// What a finished training produced.
 pub struct TrainOutcome {
     pub run: PathBuf,

@@ -55,17 +55,7 @@ pub fn trained(tag: &str) -> &'static Trained {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let config = tiny_config(&dir.join("data"));
-        let outcome = train(
-            &config,
-            &TrainOptions {
-                out: dir.join("run"),
-                resume: false,
-                progress: false,
-                bars: false,
-                stop_after_steps: None,
-            },
-        )
-        .expect("tiny training");
+        let outcome = train(&config, &TrainOptions::quiet(dir.join("run"))).expect("tiny training");
         let dataset = mvlift::prepare::synth_dir(&config);
         assert!(
             dataset.join("synth_manifest.json").is_file(),

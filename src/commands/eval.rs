@@ -79,10 +79,10 @@ pub fn print_overall(heading: &str, s: &EvalSummary) {
 pub fn print_evaluation(o: &EvalOutcome) {
     let s = &o.evaluation.summary;
     let heading = format!(
-        "{} split of {} ({:?} reference): {} frames, {} views, backend {}",
+        "{} split of {} against {}: {} frames, {} views, backend {}",
         o.split.as_str(),
         o.dataset.display(),
-        o.evaluation.reference,
+        o.evaluation.reference.described(),
         o.frames,
         s.overall.frames,
         o.backend

@@ -168,8 +168,8 @@ pub fn run(args: Args) -> Result<()> {
 /// The result table a user sees at the end of a run.
 pub fn print_outcome(o: &TrainOutcome) {
     let heading = format!(
-        "test split ({:?} reference), best epoch {}, backend {}",
-        o.test.reference,
+        "test split against {}, best epoch {}, backend {}",
+        o.test.reference.described(),
         o.best_epoch.map_or(0, |e| e + 1),
         o.backend
     );

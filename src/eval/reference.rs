@@ -22,6 +22,14 @@ impl Reference {
         }
     }
 
+    /// What a heading says the scores are against.
+    pub fn described(self) -> &'static str {
+        match self {
+            Reference::Truth => "the 3D truth",
+            Reference::Triangulated => "the 3D triangulated from the detections",
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Reference::Truth => "truth",

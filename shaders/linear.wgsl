@@ -1,22 +1,33 @@
-// Linear layers: Y = X W^T + b and its gradients, as one register-blocked product
+// Linear layers: Y = X W^T + b and its gradients, as one workgroup-tiled product
 //   C (M, N) = sum_k A(m, k) B(k, n)
-// whose operands are read through strides, so forward, input gradient and weight gradient share
-// one tile loop.
+// over operands read in the layout they already have, so that no transpose is ever made:
 //
-// Tiling (chosen per adapter through the override constants, see `gpu::kernels::linear::LinearTile`):
-// each invocation computes a TM x 4 block of C, TM rows by one vec4 of columns; a workgroup is a
-// single row of WG_X invocations, so all its invocations share the same TM rows of A: every load
-// of A is the same address across a workgroup, leaving one lane-varying load of B per 4 x TM
-// fused multiply-adds. (Mesa 22.3's llvmpipe does not turn those uniform loads into one scalar
-// load inside a loop, so on CPU adapters the textured kernels of `linear_tex.wgsl` run instead;
-// this is the kernel of every other adapter.) No workgroup memory and no barriers. The grid is
-// walked with grid-stride loops, so any dispatch size computes all of C (the
-// network dispatches exactly one tile per invocation). Out-of-range rows and columns are clamped
-// on load (always valid memory) and skipped on store, so no size has to be a multiple of the tile.
+//   linear_forward          Y  (B, out) = X  (B, in)  W^T     A = X  rows of k,  B^T = W  rows of k
+//   linear_backward_input   dX (B, in)  = dY (B, out) W       A = dY rows of k,  B   = W  rows of n
+//   linear_backward_weight  dW (out, in) = dY^T X             A^T = dY rows of m, B  = X  rows of n
+//
+// Tiling (the override constants; the candidates are `gpu::kernels::linear_tile::LinearTile`):
+// a workgroup computes a BM x BN block of C with WG_Y x WG_X invocations, each a TM x TN register
+// block. For each step of BK along k, the workgroup copies the BM x BK block of A and the BK x BN
+// block of B from the storage buffers into workgroup memory (one vec4 per load, in the operand's
+// own layout: a row of k, m or n four floats at a time), waits at a barrier, and every invocation
+// then reads its TM rows of A and TN columns of B from there, four floats per read, for
+// 4 TM TN multiply-adds per TM + TN reads. A row of a workgroup tile is padded by four floats so
+// that neighbouring invocations' vec4 reads fall in different banks.
+//
+// Every element of C is one chain of fused multiply-adds over k = 0, 1, ..., K-1 in order, from
+// 0, whatever the tile; out-of-range parts of a tile are read as zeros, which leave the chain
+// unchanged (fma(0, 0, c) = c), so every tile gives the same bits on a given adapter and the tile
+// is a pure speed choice. No atomics; rows and columns of any size are masked, not rounded.
+//
+// Operands are bound as vec4 arrays (their bindings are rounded up to whole vec4s); an operand
+// whose rows are not whole vec4s (a row length or stride not a multiple of 4: the first layer's
+// 2J or 3J inputs, the last layer's 3J outputs) is read one float at a time instead, chosen when
+// the pipeline is made (A_VEC4, B_VEC4): CPU adapters execute both sides of a branch, so the
+// choice cannot be a run-time one.
 //
 // Shapes (row-major):
-//   X (B, in), W (out, in), W^T (in, out), b (out), Y (B, out), dY (B, out), dX (B, in), dW (out, in),
-//   db (out)
+//   X (B, in), W (out, in), b (out), Y (B, out), dY (B, out), dX (B, in), dW (out, in), db (out)
 
 struct LinearDims {
     rows: u32,     // B
@@ -26,109 +37,258 @@ struct LinearDims {
 }
 
 @group(0) @binding(0) var<uniform> dims: LinearDims;
-@group(0) @binding(1) var<storage, read> lhs: array<f32>;
-@group(0) @binding(2) var<storage, read> rhs: array<f32>;
+@group(0) @binding(1) var<storage, read> lhs: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> rhs: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> bias: array<f32>;
 @group(0) @binding(4) var<storage, read_write> result: array<f32>;
 
-// Rows of C per invocation, 1 to MAX_TM.
-override TM: u32 = 8u;
-// Invocations per workgroup, all along the columns of C.
-override WG_X: u32 = 64u;
-const MAX_TM: u32 = 8u;
-// Workgroup sizes of the transpose and the bias gradient (`gpu::kernels::linear`).
-override TRANSPOSE_WG: u32 = 256u;
+// The tile: BM x BN of C per workgroup, BK of k per step, TM x TN of C per invocation
+// (TM, TN multiples of 4, at most MAX_T), WG_X = BN / TN and WG_Y = BM / TM invocations.
+override BM: u32 = 64u;
+override BN: u32 = 64u;
+override BK: u32 = 16u;
+override TM: u32 = 4u;
+override TN: u32 = 4u;
+override WG_X: u32 = 16u;
+override WG_Y: u32 = 16u;
+// vec4s of the workgroup tiles of A and B: (BM + 4) x (BK + 4) floats hold A in either layout
+// (BM rows of BK + 4, or BK rows of BM + 4), and the same for B with BN.
+override TILE_A_LEN: u32 = 340u;
+override TILE_B_LEN: u32 = 340u;
+// Whether A's and B's rows are read as whole vec4s.
+override A_VEC4: bool = true;
+override B_VEC4: bool = true;
+// Workgroup size of the bias gradient (`gpu::kernels::linear`).
 override BIAS_WG: u32 = 64u;
-// Columns of C per invocation: one vec4 accumulator per row.
-const TN: u32 = 4u;
+const MAX_T: u32 = 8u;
 
-// The TM x 4 block of C starting at (m0, n0); A(m, k) = lhs[m * a_sm + k * a_sk],
-// B(k, n) = rhs[k * b_sk + n * b_sn].
-fn product_tile(m0: u32, n0: u32, m: u32, n: u32, k: u32,
-                a_sm: u32, a_sk: u32, b_sk: u32, b_sn: u32) -> array<vec4<f32>, MAX_TM> {
-    var acc: array<vec4<f32>, MAX_TM>;
-    var a_base: array<u32, MAX_TM>;
-    for (var r = 0u; r < TM; r++) {
-        a_base[r] = min(m0 + r, m - 1u) * a_sm;
+var<workgroup> tile_a: array<vec4<f32>, TILE_A_LEN>;
+var<workgroup> tile_b: array<vec4<f32>, TILE_B_LEN>;
+
+// Four consecutive floats (r, c..c+4) of the row-major matrix of `rows` rows and `cols` columns,
+// row stride `ld`, held by `lhs` (zeros outside it).
+fn lhs4(r: u32, c: u32, rows: u32, cols: u32, ld: u32) -> vec4<f32> {
+    let i = r * ld + c;
+    if (A_VEC4) {
+        let inside = r < rows && c < cols;
+        return select(vec4<f32>(0.0), lhs[select(0u, i >> 2u, inside)], inside);
     }
-    let b_base = vec4<u32>(min(n0, n - 1u), min(n0 + 1u, n - 1u), min(n0 + 2u, n - 1u),
-                           min(n0 + 3u, n - 1u)) * b_sn;
-    for (var kk = 0u; kk < k; kk++) {
-        let bo = kk * b_sk;
-        let bv = vec4<f32>(rhs[bo + b_base.x], rhs[bo + b_base.y], rhs[bo + b_base.z], rhs[bo + b_base.w]);
-        let ao = kk * a_sk;
-        for (var r = 0u; r < TM; r++) {
-            acc[r] = fma(vec4<f32>(lhs[a_base[r] + ao]), bv, acc[r]);
-        }
+    var v: vec4<f32>;
+    for (var j = 0u; j < 4u; j++) {
+        let inside = r < rows && c + j < cols;
+        let e = select(0u, i + j, inside);
+        v[j] = select(0.0, lhs[e >> 2u][e & 3u], inside);
     }
-    return acc;
+    return v;
 }
 
-fn store_tile(m0: u32, n0: u32, m: u32, n: u32, acc: array<vec4<f32>, MAX_TM>, add: vec4<f32>) {
+// `lhs4` for `rhs`.
+fn rhs4(r: u32, c: u32, rows: u32, cols: u32, ld: u32) -> vec4<f32> {
+    let i = r * ld + c;
+    if (B_VEC4) {
+        let inside = r < rows && c < cols;
+        return select(vec4<f32>(0.0), rhs[select(0u, i >> 2u, inside)], inside);
+    }
+    var v: vec4<f32>;
+    for (var j = 0u; j < 4u; j++) {
+        let inside = r < rows && c + j < cols;
+        let e = select(0u, i + j, inside);
+        v[j] = select(0.0, rhs[e >> 2u][e & 3u], inside);
+    }
+    return v;
+}
+
+// A workgroup tile of `length` x `width` floats laid out as `length` rows of `width` (plus the
+// padding), copied from rows r0.. and columns c0.. of `lhs` (`from_lhs`) or `rhs`: tile row t is
+// operand row r0 + t. `width` is BK (rows of k) or BM / BN (rows of m or n).
+fn stage(from_lhs: bool, length: u32, width: u32, r0: u32, c0: u32, rows: u32, cols: u32,
+         ld: u32, lid: u32) {
+    let w4 = width / 4u;
+    let stride = w4 + 1u;
+    for (var i = lid; i < length * w4; i += WG_X * WG_Y) {
+        let t = i / w4;
+        let c4 = i % w4;
+        if (from_lhs) {
+            tile_a[t * stride + c4] = lhs4(r0 + t, c0 + 4u * c4, rows, cols, ld);
+        } else {
+            tile_b[t * stride + c4] = rhs4(r0 + t, c0 + 4u * c4, rows, cols, ld);
+        }
+    }
+}
+
+// The register block plus the outer product of a column of A (TM values, for one k) and a row
+// of B (TN values, the same k): acc[r][c] = fma(a[r], b[c], acc[r][c]).
+fn outer(acc: ptr<function, array<f32, 64>>, a: array<f32, MAX_T>, b: array<f32, MAX_T>) {
     for (var r = 0u; r < TM; r++) {
-        let row = m0 + r;
-        if (row >= m) { break; }
-        let v = acc[r] + add;
         for (var c = 0u; c < TN; c++) {
-            let col = n0 + c;
-            if (col < n) { result[row * n + col] = v[c]; }
+            (*acc)[r * MAX_T + c] = fma(a[r], b[c], (*acc)[r * MAX_T + c]);
         }
     }
 }
 
-// Y (B, out) = X (B, in) W^T + b, reading W^T (in, out) as made by `linear_transpose`, so that
-// neighbouring invocations read neighbouring columns (W itself would put them `in` floats apart).
-//   lhs = X, rhs = W^T, bias = b, result = Y
-@compute @workgroup_size(WG_X)
-fn linear_forward(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global_invocation_id) gid: vec3<u32>,
+// Component `i` of each of `count` vec4s: one k of TM rows (or TN columns) read along k. `i` is
+// a constant at every call, so that no vector is indexed at run time (a CPU adapter would keep
+// the block in memory then).
+fn lane(v: array<vec4<f32>, MAX_T>, i: u32, count: u32) -> array<f32, MAX_T> {
+    var out: array<f32, MAX_T>;
+    for (var r = 0u; r < count; r++) { out[r] = v[r][i]; }
+    return out;
+}
+
+// `count` floats held as vec4s of four consecutive elements each, as one array.
+fn unpack(v: array<vec4<f32>, 2>, count: u32) -> array<f32, MAX_T> {
+    var out: array<f32, MAX_T>;
+    for (var r = 0u; r < count; r++) { out[r] = v[r / 4u][r % 4u]; }
+    return out;
+}
+
+// An invocation's TN columns of one row of the B tile (rows of n) from vec4 `i`: every WG_X-th vec4.
+fn b_row(i: u32) -> array<vec4<f32>, 2> {
+    var out: array<vec4<f32>, 2>;
+    for (var j = 0u; j < TN / 4u; j++) { out[j] = tile_b[i + j * WG_X]; }
+    return out;
+}
+
+// Stores the register block, C(row, col) = acc[r][c], masked to M x N; the block's rows and
+// columns are laid out as `block_index` says. The rows are written out one call each: a loop
+// over them would be too long for a compiler to unroll at 8 x 8, and a block indexed at run time
+// is kept in memory instead of registers.
+fn store(acc: ptr<function, array<f32, 64>>, m0: u32, n0: u32, m: u32, n: u32, ty: u32, tx: u32,
+         rows_vec4: bool, cols_vec4: bool) {
+    store_row(acc, 0u, m0, n0, m, n, ty, tx, rows_vec4, cols_vec4);
+    store_row(acc, 1u, m0, n0, m, n, ty, tx, rows_vec4, cols_vec4);
+    store_row(acc, 2u, m0, n0, m, n, ty, tx, rows_vec4, cols_vec4);
+    store_row(acc, 3u, m0, n0, m, n, ty, tx, rows_vec4, cols_vec4);
+    store_row(acc, 4u, m0, n0, m, n, ty, tx, rows_vec4, cols_vec4);
+    store_row(acc, 5u, m0, n0, m, n, ty, tx, rows_vec4, cols_vec4);
+    store_row(acc, 6u, m0, n0, m, n, ty, tx, rows_vec4, cols_vec4);
+    store_row(acc, 7u, m0, n0, m, n, ty, tx, rows_vec4, cols_vec4);
+}
+
+// Row `r` of the register block (nothing when r >= TM).
+fn store_row(acc: ptr<function, array<f32, 64>>, r: u32, m0: u32, n0: u32, m: u32, n: u32,
+             ty: u32, tx: u32, rows_vec4: bool, cols_vec4: bool) {
+    if (r >= TM) { return; }
+    let row = m0 + block_index(ty, r, WG_Y, rows_vec4);
+    for (var c = 0u; c < TN; c++) {
+        let col = n0 + block_index(tx, c, WG_X, cols_vec4);
+        if (row < m && col < n) {
+            result[row * n + col] = (*acc)[r * MAX_T + c];
+        }
+    }
+}
+
+// Position in the workgroup tile of element `e` of invocation `id`'s register block: every
+// WG-th element (`vec4` false), or every WG-th group of four (`vec4` true).
+fn block_index(id: u32, e: u32, wg: u32, vec4_groups: bool) -> u32 {
+    if (vec4_groups) {
+        return 4u * (id + (e / 4u) * wg) + e % 4u;
+    }
+    return id + e * wg;
+}
+
+// Y (B, out) = X (B, in) W^T + b.   lhs = X, rhs = W, bias = b, result = Y
+// A(m, k) = X[m, k] and B(k, n) = W[n, k]: both tiles are rows of k, read along k.
+@compute @workgroup_size(WG_X, WG_Y)
+fn linear_forward(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>,
                   @builtin(num_workgroups) nwg: vec3<u32>) {
     let m = dims.rows;
     let n = dims.out_dim;
-    for (var m0 = wid.y * TM; m0 < m; m0 += nwg.y * TM) {
-        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {
-            let acc = product_tile(m0, n0, m, n, dims.in_dim, dims.in_dim, 1u, dims.out_dim, 1u);
-            var bv: vec4<f32>;
-            for (var c = 0u; c < TN; c++) { bv[c] = bias[min(n0 + c, n - 1u)]; }
-            store_tile(m0, n0, m, n, acc, bv);
+    let k = dims.in_dim;
+    let flat = lid.x + lid.y * WG_X;
+    let stride = BK / 4u + 1u;
+    for (var m0 = wid.y * BM; m0 < m; m0 += nwg.y * BM) {
+        for (var n0 = wid.x * BN; n0 < n; n0 += nwg.x * BN) {
+            var acc: array<f32, 64>;
+            for (var k0 = 0u; k0 < k; k0 += BK) {
+                stage(true, BM, BK, m0, k0, m, k, k, flat);
+                stage(false, BN, BK, n0, k0, n, k, k, flat);
+                workgroupBarrier();
+                for (var k4 = 0u; k4 < BK / 4u; k4++) {
+                    var a: array<vec4<f32>, MAX_T>;
+                    var b: array<vec4<f32>, MAX_T>;
+                    for (var r = 0u; r < TM; r++) { a[r] = tile_a[(lid.y + r * WG_Y) * stride + k4]; }
+                    for (var c = 0u; c < TN; c++) { b[c] = tile_b[(lid.x + c * WG_X) * stride + k4]; }
+                    outer(&acc, lane(a, 0u, TM), lane(b, 0u, TN));
+                    outer(&acc, lane(a, 1u, TM), lane(b, 1u, TN));
+                    outer(&acc, lane(a, 2u, TM), lane(b, 2u, TN));
+                    outer(&acc, lane(a, 3u, TM), lane(b, 3u, TN));
+                }
+                workgroupBarrier();
+            }
+            for (var c = 0u; c < TN; c++) {
+                let b = bias[min(n0 + lid.x + c * WG_X, n - 1u)];
+                for (var r = 0u; r < TM; r++) { acc[r * MAX_T + c] += b; }
+            }
+            store(&acc, m0, n0, m, n, lid.y, lid.x, false, false);
         }
     }
 }
 
-// W^T (in, out) from W (out, in): lhs = W, result = W^T; one invocation per element of W^T,
-// laid over a 2D grid of TRANSPOSE_WG-wide workgroups (i = gid.x + gid.y * TRANSPOSE_WG * num_workgroups.x).
-@compute @workgroup_size(TRANSPOSE_WG)
-fn linear_transpose(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = gid.x + gid.y * nwg.x * TRANSPOSE_WG;
-    if (i >= dims.in_dim * dims.out_dim) { return; }
-    let r = i / dims.out_dim;  // input feature
-    let c = i % dims.out_dim;  // output feature
-    result[i] = lhs[c * dims.in_dim + r];
-}
-
 // dX (B, in) = dY (B, out) W (out, in).   lhs = dY, rhs = W, result = dX
-@compute @workgroup_size(WG_X)
-fn linear_backward_input(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global_invocation_id) gid: vec3<u32>,
+// A(m, k) = dY[m, k]: rows of k; B(k, n) = W[k, n]: rows of n, each invocation's columns in
+// groups of four.
+@compute @workgroup_size(WG_X, WG_Y)
+fn linear_backward_input(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>,
                          @builtin(num_workgroups) nwg: vec3<u32>) {
     let m = dims.rows;
     let n = dims.in_dim;
-    for (var m0 = wid.y * TM; m0 < m; m0 += nwg.y * TM) {
-        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {
-            let acc = product_tile(m0, n0, m, n, dims.out_dim, dims.out_dim, 1u, dims.in_dim, 1u);
-            store_tile(m0, n0, m, n, acc, vec4<f32>(0.0));
+    let k = dims.out_dim;
+    let flat = lid.x + lid.y * WG_X;
+    let a_stride = BK / 4u + 1u;
+    let b_stride = BN / 4u + 1u;
+    for (var m0 = wid.y * BM; m0 < m; m0 += nwg.y * BM) {
+        for (var n0 = wid.x * BN; n0 < n; n0 += nwg.x * BN) {
+            var acc: array<f32, 64>;
+            for (var k0 = 0u; k0 < k; k0 += BK) {
+                stage(true, BM, BK, m0, k0, m, k, k, flat);
+                stage(false, BK, BN, k0, n0, k, n, n, flat);
+                workgroupBarrier();
+                for (var k4 = 0u; k4 < BK / 4u; k4++) {
+                    var a: array<vec4<f32>, MAX_T>;
+                    for (var r = 0u; r < TM; r++) { a[r] = tile_a[(lid.y + r * WG_Y) * a_stride + k4]; }
+                    let row = 4u * k4 * b_stride + lid.x;
+                    outer(&acc, lane(a, 0u, TM), unpack(b_row(row), TN));
+                    outer(&acc, lane(a, 1u, TM), unpack(b_row(row + b_stride), TN));
+                    outer(&acc, lane(a, 2u, TM), unpack(b_row(row + 2u * b_stride), TN));
+                    outer(&acc, lane(a, 3u, TM), unpack(b_row(row + 3u * b_stride), TN));
+                }
+                workgroupBarrier();
+            }
+            store(&acc, m0, n0, m, n, lid.y, lid.x, false, true);
         }
     }
 }
 
 // dW (out, in) = dY^T (out, B) X (B, in).   lhs = dY, rhs = X, result = dW
-@compute @workgroup_size(WG_X)
-fn linear_backward_weight(@builtin(workgroup_id) wid: vec3<u32>, @builtin(global_invocation_id) gid: vec3<u32>,
+// A(m, k) = dY[k, m]: rows of m; B(k, n) = X[k, n]: rows of n; each invocation's rows and
+// columns in groups of four.
+@compute @workgroup_size(WG_X, WG_Y)
+fn linear_backward_weight(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>,
                           @builtin(num_workgroups) nwg: vec3<u32>) {
     let m = dims.out_dim;
     let n = dims.in_dim;
-    for (var m0 = wid.y * TM; m0 < m; m0 += nwg.y * TM) {
-        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {
-            let acc = product_tile(m0, n0, m, n, dims.rows, 1u, dims.out_dim, dims.in_dim, 1u);
-            store_tile(m0, n0, m, n, acc, vec4<f32>(0.0));
+    let k = dims.rows;
+    let flat = lid.x + lid.y * WG_X;
+    let a_stride = BM / 4u + 1u;
+    let b_stride = BN / 4u + 1u;
+    for (var m0 = wid.y * BM; m0 < m; m0 += nwg.y * BM) {
+        for (var n0 = wid.x * BN; n0 < n; n0 += nwg.x * BN) {
+            var acc: array<f32, 64>;
+            for (var k0 = 0u; k0 < k; k0 += BK) {
+                stage(true, BK, BM, k0, m0, k, m, m, flat);
+                stage(false, BK, BN, k0, n0, k, n, n, flat);
+                workgroupBarrier();
+                for (var kk = 0u; kk < BK; kk++) {
+                    var a: array<vec4<f32>, 2>;
+                    var b: array<vec4<f32>, 2>;
+                    for (var i = 0u; i < TM / 4u; i++) { a[i] = tile_a[kk * a_stride + lid.y + i * WG_Y]; }
+                    for (var j = 0u; j < TN / 4u; j++) { b[j] = tile_b[kk * b_stride + lid.x + j * WG_X]; }
+                    outer(&acc, unpack(a, TM), unpack(b, TN));
+                }
+                workgroupBarrier();
+            }
+            store(&acc, m0, n0, m, n, lid.y, lid.x, true, true);
         }
     }
 }
@@ -140,7 +300,8 @@ fn linear_backward_bias(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (o >= dims.out_dim) { return; }
     var s = 0.0;
     for (var b = 0u; b < dims.rows; b++) {
-        s += lhs[b * dims.out_dim + o];
+        let e = b * dims.out_dim + o;
+        s += lhs[e >> 2u][e & 3u];
     }
     result[o] = s;
 }

@@ -12,7 +12,6 @@ use common::ops::{run_once, Arg};
 use loss_common::{assert_close_f32, randn, Rig, Tol};
 use loss_gpu_common::{f32s, max_abs, setup, F, J, PAIRS, V};
 use mvlift::cpu::loss_step::loss_forward_backward;
-use mvlift::gpu::kernels::linear::LinearTile;
 use mvlift::gpu::kernels::loss::LossParams;
 use mvlift::gpu::kernels::KernelId;
 use mvlift::loss_config::{LengthUnit, LossConfig, LossTerms, Projection, Supervision};
@@ -175,7 +174,7 @@ fn reduce_terms_matches_cpu() {
     };
     let partial = f32s(&randn(26, 3 * PAIRS, 1.0)).iter().map(|v| v.abs()).collect::<Vec<f32>>();
     let kernel =
-        KernelId::ReduceTerms.build(t.ctx(), LinearTile::for_adapter(&t.ctx().info)).unwrap();
+        KernelId::ReduceTerms.build(t.ctx()).unwrap();
     let mut args = vec![Arg::uniform(&p), Arg::Read(partial.clone()), Arg::ReadWrite(vec![0.0; 4])];
     run_once(t.ctx(), &kernel, &mut args, [1, 1, 1]).unwrap();
     let sum =

@@ -11,7 +11,7 @@ use mvlift::cpu::activation::DropoutMask;
 use mvlift::gpu::kernel::groups_1d;
 use mvlift::gpu::kernels::adam::{self, AdamUniform};
 use mvlift::gpu::kernels::batchnorm::{self, BatchnormDims, DropoutUniform, StepUniform};
-use mvlift::gpu::kernels::linear::{self, LinearDims, LinearTile};
+use mvlift::gpu::kernels::linear::{self, LinearDims};
 use mvlift::gpu::kernels::residual::{self, ResidualParams};
 use mvlift::gpu::kernels::KernelId;
 use mvlift::model::{dropout_scale, dropout_threshold, BN_EPS, BN_MOMENTUM};
@@ -21,9 +21,6 @@ const B: usize = 37;
 const IN: usize = 41;
 const H: usize = 67;
 
-/// Sums of up to ~70 products of O(1) values in a different order than the CPU GEMM (which also
-/// blocks and may use FMA): a few ulps of the running sum, so 1e-5 absolute + 1e-5 relative.
-const PRODUCT: Tolerance = Tolerance::new(1e-5, 1e-5);
 /// Element-wise ops with the same operation order on both sides: only FMA contraction and sqrt
 /// rounding differ, a couple of ulps.
 const ELEMENTWISE: Tolerance = Tolerance::new(1e-6, 1e-6);
@@ -33,78 +30,25 @@ const BN: Tolerance = Tolerance::new(1e-5, 1e-5);
 
 fn run(k: KernelId, mut args: Vec<Arg>, groups: [u32; 3]) -> Option<Vec<Arg>> {
     let ctx = gpu()?;
-    let kernel = k.build(&ctx, LinearTile::for_adapter(&ctx.info)).expect("kernel builds");
+    let kernel = k.build(&ctx).expect("kernel builds");
     run_once(&ctx, &kernel, &mut args, groups).expect("kernel runs");
     Some(args)
-}
-
-/// Workgroups covering a `rows x cols` output with 32 x 32 per workgroup: fewer invocations
-/// than tiles, so the products' grid-stride loops are exercised too.
-fn groups_2d(rows: usize, cols: usize) -> [u32; 3] {
-    [cols.div_ceil(32) as u32, rows.div_ceil(32) as u32, 1]
 }
 
 fn lin_dims() -> LinearDims {
     LinearDims { rows: B as u32, in_dim: IN as u32, out_dim: H as u32, _pad: 0 }
 }
 
+/// The products themselves, for every tile, are in `tests/linear_tiles.rs`.
 #[test]
-fn linear_forward_matches_cpu() {
-    let (x, w, b) =
-        (uniform(1, B * IN, -1.0, 1.0), uniform(2, H * IN, -1.0, 1.0), uniform(3, H, -1.0, 1.0));
-    let mut want = vec![0.0; B * H];
-    cpu::linear::linear_forward(&x, &w, Some(&b), B, IN, H, &mut want);
-    // The forward kernel reads W^T (IN, H), made on the GPU by linear_transpose (exact: a copy).
-    let args =
-        vec![Arg::uniform(&lin_dims()), Arg::Read(w.clone()), Arg::ReadWrite(vec![0.0; IN * H])];
-    let Some(out) = run(KernelId::LinearTranspose, args, groups_1d(IN * H, linear::TRANSPOSE_WG))
-    else {
-        return;
-    };
-    let wt = out[2].data().to_vec();
-    let want_wt: Vec<f32> = (0..IN * H).map(|k| w[(k % H) * IN + k / H]).collect();
-    assert_eq!(wt, want_wt, "linear_transpose w^t");
-    let args = vec![
-        Arg::uniform(&lin_dims()),
-        Arg::Read(x),
-        Arg::Read(wt),
-        Arg::Read(b),
-        Arg::ReadWrite(vec![0.0; B * H]),
-    ];
-    let Some(out) = run(KernelId::LinearForward, args, groups_2d(B, H)) else { return };
-    assert_close("linear_forward y", out[4].data(), &want, PRODUCT);
-}
-
-#[test]
-fn linear_backward_input_matches_cpu() {
-    let (dy, w) = (uniform(4, B * H, -1.0, 1.0), uniform(5, H * IN, -1.0, 1.0));
-    let mut want = vec![0.0; B * IN];
-    cpu::linear::linear_backward_input(&dy, &w, B, IN, H, &mut want);
-    let args = vec![
-        Arg::uniform(&lin_dims()),
-        Arg::Read(dy),
-        Arg::Read(w),
-        Arg::ReadWrite(vec![0.0; B * IN]),
-    ];
-    let Some(out) = run(KernelId::LinearBackwardInput, args, groups_2d(B, IN)) else { return };
-    assert_close("linear_backward dx", out[3].data(), &want, PRODUCT);
-}
-
-#[test]
-fn linear_backward_params_matches_cpu() {
+fn linear_backward_bias_matches_cpu() {
     let (dy, x) = (uniform(6, B * H, -1.0, 1.0), uniform(7, B * IN, -1.0, 1.0));
     let (mut dw, mut db) = (vec![0.0; H * IN], vec![0.0; H]);
     cpu::linear::linear_backward_params(&dy, &x, B, IN, H, &mut dw, Some(&mut db));
-    let args = vec![
-        Arg::uniform(&lin_dims()),
-        Arg::Read(dy.clone()),
-        Arg::Read(x),
-        Arg::ReadWrite(vec![0.0; H * IN]),
-    ];
-    let Some(out) = run(KernelId::LinearBackwardWeight, args, groups_2d(H, IN)) else { return };
-    assert_close("linear_backward dw", out[3].data(), &dw, PRODUCT);
     let args = vec![Arg::uniform(&lin_dims()), Arg::Read(dy), Arg::ReadWrite(vec![0.0; H])];
-    let out = run(KernelId::LinearBackwardBias, args, groups_1d(H, linear::BIAS_WG)).unwrap();
+    let Some(out) = run(KernelId::LinearBackwardBias, args, groups_1d(H, linear::BIAS_WG)) else {
+        return;
+    };
     // The bias sum runs in the same order on both sides.
     assert_close("linear_backward db", out[2].data(), &db, ELEMENTWISE);
 }

@@ -10,6 +10,7 @@ use crate::gpu::context::Context;
 use crate::gpu::kernels::{Dispatch, Kernels};
 use crate::gpu::loss::LossKernels;
 use crate::gpu::mlp::{GpuMlp, MlpMemory};
+use crate::gpu::tiles::{TileChoice, TileSetting};
 use crate::loss_config::{LossConfig, LossTerms};
 use crate::model::MlpSpec;
 
@@ -25,13 +26,24 @@ pub struct GpuBackend {
 
 impl GpuBackend {
     /// A backend for batches of up to `max_rows` samples, parameters from `seed` (the same
-    /// parameters as `CpuBackend::new` with that seed).
+    /// parameters as `CpuBackend::new` with that seed), the linear tiles timed (`auto`).
     pub fn new(ctx: Arc<Context>, spec: &MlpSpec, max_rows: usize, seed: u64) -> Result<Self> {
+        Self::with_tiles(ctx, spec, max_rows, seed, TileSetting::Auto)
+    }
+
+    /// [`GpuBackend::new`] with the linear tiles chosen by `tiles`.
+    pub fn with_tiles(
+        ctx: Arc<Context>,
+        spec: &MlpSpec,
+        max_rows: usize,
+        seed: u64,
+        tiles: TileSetting,
+    ) -> Result<Self> {
         spec.validate()?;
         if max_rows == 0 {
             return Err(Error::size("max_rows", "a backend needs room for at least one sample"));
         }
-        let mlp = GpuMlp::new(ctx, spec, max_rows)?;
+        let mlp = GpuMlp::new(ctx, spec, max_rows, tiles)?;
         mlp.set_params(&spec.init_params(seed))?;
         mlp.set_bn_state(&spec.init_state())?;
         Ok(GpuBackend {
@@ -44,6 +56,11 @@ impl GpuBackend {
 
     pub fn context(&self) -> &Arc<Context> {
         self.mlp.ctx()
+    }
+
+    /// How the linear tiles were chosen, and which.
+    pub fn tile_choice(&self) -> &TileChoice {
+        self.mlp.tile_choice()
     }
 
     /// The kernels every dispatch of this backend records.

@@ -3,12 +3,13 @@
 use crate::error::{Error, Result};
 use crate::gpu::context::Context;
 
-/// A storage buffer of `len` f32 (room for at least four: a binding is never empty),
-/// zero-initialised, that can be written from the host and copied out.
+/// A storage buffer of `len` f32 rounded up to whole vec4s (room for at least one: a binding is
+/// never empty, and the linear kernels read their operands as vec4s), zero-initialised, that can
+/// be written from the host and copied out.
 pub fn storage(ctx: &Context, label: &str, len: usize) -> wgpu::Buffer {
     ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),
-        size: (len.max(4) * 4) as u64,
+        size: (len.next_multiple_of(4).max(4) * 4) as u64,
         usage: wgpu::BufferUsages::STORAGE
             | wgpu::BufferUsages::COPY_SRC
             | wgpu::BufferUsages::COPY_DST,

@@ -110,13 +110,19 @@ impl Context {
         let info = adapter.get_info();
         let have = adapter.limits();
         check_limits(&info.name, &have)?;
-        // Ask for the adapter's own buffer sizes so the paper-sized model fits; everything else,
-        // the storage buffers per stage included, at the portable defaults, which every kernel
-        // fits: the same kernels run on every adapter.
+        // Ask for the adapter's own buffer sizes so the paper-sized model fits, and its own
+        // workgroup sizes and memory so that the linear tiles it can run are candidates there
+        // (`gpu::kernels::linear_tile`: each checked against these, the smallest fit WebGPU's
+        // defaults); everything else, the storage buffers per stage included, at the portable
+        // defaults, which every kernel fits: the same kernels run on every adapter.
         let limits = wgpu::Limits {
             max_storage_buffer_binding_size: have.max_storage_buffer_binding_size,
             max_buffer_size: have.max_buffer_size,
             max_compute_workgroups_per_dimension: have.max_compute_workgroups_per_dimension,
+            max_compute_workgroup_storage_size: have.max_compute_workgroup_storage_size,
+            max_compute_invocations_per_workgroup: have.max_compute_invocations_per_workgroup,
+            max_compute_workgroup_size_x: have.max_compute_workgroup_size_x,
+            max_compute_workgroup_size_y: have.max_compute_workgroup_size_y,
             ..wgpu::Limits::default()
         };
         // Timestamps for the benchmark.

@@ -8,6 +8,7 @@ pub mod kernels;
 pub mod loss;
 pub mod mlp;
 pub mod shaders;
+pub mod tiles;
 
 pub use backend::GpuBackend;
 pub use context::Context;

@@ -8,7 +8,6 @@ use std::sync::OnceLock;
 use crate::common;
 use crate::loss_common::Rig;
 use mvlift::gpu::buffers;
-use mvlift::gpu::kernels::linear::LinearTile;
 use mvlift::gpu::kernels::Kernels;
 use mvlift::gpu::loss::LossKernels;
 use mvlift::gpu::Context;
@@ -22,7 +21,7 @@ pub const PAIRS: usize = F * V * J;
 /// Every kernel of the registry, built once per test binary.
 pub fn kernels(ctx: &Context) -> &'static Kernels {
     static KERNELS: OnceLock<Kernels> = OnceLock::new();
-    KERNELS.get_or_init(|| Kernels::build(ctx, LinearTile::for_adapter(&ctx.info)).unwrap())
+    KERNELS.get_or_init(|| Kernels::build(ctx).unwrap())
 }
 
 pub fn f32s(v: &[f64]) -> Vec<f32> {

@@ -65,7 +65,7 @@ pub const STEP: KernelSpec = KernelSpec {
     entry: "adam_step",
     slots: Adam::SLOTS,
     overrides: &[("WG", WG)],
-    tiled: false,
+    product: false,
 };
 
 /// The step over `params` (P) floats: P / 4 invocations.

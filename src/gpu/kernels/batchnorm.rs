@@ -144,7 +144,7 @@ const fn spec(
     entry: &'static str,
     slots: &'static [(u32, crate::gpu::kernel::Binding)],
 ) -> KernelSpec {
-    KernelSpec { shader: Shader::BatchNorm, entry, slots, overrides: &[("WG", WG)], tiled: false }
+    KernelSpec { shader: Shader::BatchNorm, entry, slots, overrides: &[("WG", WG)], product: false }
 }
 pub const FORWARD_TRAIN: KernelSpec = spec("batchnorm_forward_train", BatchnormTrain::SLOTS);
 pub const FORWARD_EVAL: KernelSpec = spec("batchnorm_forward_eval", BatchnormEval::SLOTS);

@@ -126,14 +126,14 @@ pub const FORWARD_BACKWARD: KernelSpec = KernelSpec {
     entry: "loss_forward_backward",
     slots: LossForwardBackward::SLOTS,
     overrides: &[("WG", WG)],
-    tiled: false,
+    product: false,
 };
 pub const REDUCE_TERMS: KernelSpec = KernelSpec {
     shader: Shader::Loss,
     entry: "reduce_terms",
     slots: ReduceTerms::SLOTS,
     overrides: &[],
-    tiled: false,
+    product: false,
 };
 
 /// One invocation per (frame, joint) of up to `frames x joints`: the capacity, so that the

@@ -11,15 +11,19 @@
 pub mod adam;
 pub mod batchnorm;
 pub mod linear;
+pub mod linear_tile;
 pub mod loss;
 pub mod residual;
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
 
 use crate::error::Result;
 use crate::gpu::buffers::{range, whole};
 use crate::gpu::context::Context;
 use crate::gpu::kernel::{Binding, Kernel};
 use crate::gpu::shaders::Shader;
-use linear::LinearTile;
+use linear::ProductVariant;
 
 /// What one binding of a dispatch holds: `len` floats from float `offset` of a buffer; `len = 0`
 /// binds the whole buffer.
@@ -44,6 +48,12 @@ impl<'a> Bind<'a> {
     /// `len` floats from float `offset` (a multiple of the layout's alignment).
     pub fn range(buf: &'a wgpu::Buffer, offset: usize, len: usize) -> Self {
         Bind { buf, offset, len }
+    }
+
+    /// The same binding with its length rounded up to whole vec4s (the buffer must hold them:
+    /// `buffers::storage` rounds every buffer up, and parameter tensors sit 64 floats apart).
+    pub fn vec4s(self) -> Self {
+        Bind { len: self.len.next_multiple_of(4), ..self }
     }
 
     pub fn resource(self) -> wgpu::BindingResource<'a> {
@@ -83,8 +93,9 @@ pub struct KernelSpec {
     pub slots: &'static [(u32, Binding)],
     /// Fixed override constants, e.g. `("WG", 64)`: the workgroup size the dispatch assumes.
     pub overrides: &'static [(&'static str, u32)],
-    /// Whether it also takes the register tile's `TM` and `WG_X` (the products of `linear.wgsl`).
-    pub tiled: bool,
+    /// Whether it is a product of `linear.wgsl`, built per [`ProductVariant`] (its tile and
+    /// operand alignment as override constants) instead of once.
+    pub product: bool,
 }
 
 /// Declares the kernel registry from one list of (name, spec, family): the enum, `ALL` in the
@@ -121,7 +132,6 @@ macro_rules! registry {
 
 registry! {
     LinearForward => linear::FORWARD, LinearForward;
-    LinearTranspose => linear::TRANSPOSE, LinearForward;
     LinearBackwardInput => linear::BACKWARD_INPUT, LinearBackward;
     LinearBackwardWeight => linear::BACKWARD_WEIGHT, LinearBackward;
     LinearBackwardBias => linear::BACKWARD_BIAS, LinearBackward;
@@ -149,14 +159,23 @@ impl KernelId {
             .count() as u32
     }
 
-    /// Builds the kernel with `tile` for the linear products.
-    pub fn build(self, ctx: &Context, tile: LinearTile) -> Result<Kernel> {
+    /// Builds a kernel that is not a product (panics on a product: a programming error).
+    pub fn build(self, ctx: &Context) -> Result<Kernel> {
+        assert!(!self.spec().product, "{self:?} is built per tile: build_product");
+        self.build_with(ctx, &[])
+    }
+
+    /// Builds a product of `linear.wgsl` for one variant (panics on another kernel).
+    pub fn build_product(self, ctx: &Context, variant: ProductVariant) -> Result<Kernel> {
+        assert!(self.spec().product, "{self:?} is not a product: build");
+        self.build_with(ctx, &variant.tile.constants(variant.a_vec4, variant.b_vec4))
+    }
+
+    fn build_with(self, ctx: &Context, extra: &[(&'static str, f64)]) -> Result<Kernel> {
         let spec = self.spec();
         let mut constants: Vec<(&str, f64)> =
             spec.overrides.iter().map(|&(name, v)| (name, v as f64)).collect();
-        if spec.tiled {
-            constants.extend(tile.constants());
-        }
+        constants.extend_from_slice(extra);
         Kernel::with_slots(ctx, spec.shader, spec.entry, spec.slots, &constants)
     }
 }
@@ -198,34 +217,56 @@ impl KernelFamily {
 
 /// One recorded dispatch: kernel, bind group, workgroup counts.
 pub struct Dispatch {
-    kernel: KernelId,
+    id: KernelId,
+    kernel: Arc<Kernel>,
     bind_group: wgpu::BindGroup,
     groups: [u32; 3],
 }
 
 impl Dispatch {
     pub fn kernel(&self) -> KernelId {
-        self.kernel
+        self.id
+    }
+
+    /// Workgroups dispatched.
+    pub fn groups(&self) -> [u32; 3] {
+        self.groups
     }
 }
 
-/// Every kernel of the registry built for one linear tile, indexed by `KernelId`.
+/// Every kernel of the registry: the ones built once, indexed by `KernelId`, and the products
+/// of `linear.wgsl`, built on first use for each variant (tile and operand alignment).
 pub struct Kernels {
-    built: Vec<Kernel>,
+    built: Vec<Option<Arc<Kernel>>>,
+    products: Mutex<HashMap<(KernelId, ProductVariant), Arc<Kernel>>>,
 }
 
 impl Kernels {
-    pub fn build(ctx: &Context, tile: LinearTile) -> Result<Kernels> {
-        let built = KernelId::ALL.iter().map(|&k| k.build(ctx, tile)).collect::<Result<_>>()?;
-        Ok(Kernels { built })
+    pub fn build(ctx: &Context) -> Result<Kernels> {
+        let built = KernelId::ALL
+            .iter()
+            .map(|&k| (!k.spec().product).then(|| k.build(ctx).map(Arc::new)).transpose())
+            .collect::<Result<_>>()?;
+        Ok(Kernels { built, products: Mutex::new(HashMap::new()) })
     }
 
-    fn get(&self, k: KernelId) -> &Kernel {
-        &self.built[k as usize]
+    fn get(&self, k: KernelId) -> &Arc<Kernel> {
+        self.built[k as usize].as_ref().unwrap_or_else(|| panic!("{k:?} is built per tile"))
     }
 
-    /// The dispatch of `k` over `groups`, its bind group made from `resources` (one per slot, in
-    /// the order of the kernel's bindings struct).
+    /// The product `k` built for `variant` (built now if it is new).
+    pub fn product(&self, ctx: &Context, k: KernelId, variant: ProductVariant) -> Result<Arc<Kernel>> {
+        let mut products = self.products.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(kernel) = products.get(&(k, variant)) {
+            return Ok(kernel.clone());
+        }
+        let kernel = Arc::new(k.build_product(ctx, variant)?);
+        products.insert((k, variant), kernel.clone());
+        Ok(kernel)
+    }
+
+    /// The dispatch of `k` (not a product) over `groups`, its bind group made from `resources`
+    /// (one per slot, in the order of the kernel's bindings struct).
     pub fn dispatch(
         &self,
         ctx: &Context,
@@ -233,7 +274,21 @@ impl Kernels {
         resources: &[wgpu::BindingResource<'_>],
         groups: [u32; 3],
     ) -> Dispatch {
-        Dispatch { kernel: k, bind_group: self.get(k).bind_resources(ctx, resources), groups }
+        let kernel = self.get(k).clone();
+        Dispatch { id: k, bind_group: kernel.bind_resources(ctx, resources), kernel, groups }
+    }
+
+    /// The dispatch of product `k` built for `variant`.
+    pub fn product_dispatch(
+        &self,
+        ctx: &Context,
+        k: KernelId,
+        variant: ProductVariant,
+        resources: &[wgpu::BindingResource<'_>],
+        groups: [u32; 3],
+    ) -> Result<Dispatch> {
+        let kernel = self.product(ctx, k, variant)?;
+        Ok(Dispatch { id: k, bind_group: kernel.bind_resources(ctx, resources), kernel, groups })
     }
 
     /// Records `dispatches` in order.
@@ -243,7 +298,12 @@ impl Kernels {
         dispatches: impl IntoIterator<Item = &'d Dispatch>,
     ) {
         for d in dispatches {
-            self.get(d.kernel).dispatch(pass, &d.bind_group, d.groups);
+            Self::record_one(pass, d);
         }
+    }
+
+    /// Records one dispatch.
+    pub fn record_one(pass: &mut wgpu::ComputePass<'_>, d: &Dispatch) {
+        d.kernel.dispatch(pass, &d.bind_group, d.groups);
     }
 }

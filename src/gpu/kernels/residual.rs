@@ -36,7 +36,7 @@ pub const BACKWARD: KernelSpec = KernelSpec {
     entry: "residual_backward",
     slots: Residual::SLOTS,
     overrides: &[("WG", WG)],
-    tiled: false,
+    product: false,
 };
 
 pub fn residual_backward(k: &Kernels, ctx: &Context, b: Residual, p: ResidualParams) -> Dispatch {

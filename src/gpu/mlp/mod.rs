@@ -21,8 +21,10 @@ use crate::gpu::buffers;
 use crate::gpu::context::Context;
 use crate::gpu::kernels::adam::{self, Adam, AdamUniform};
 use crate::gpu::kernels::batchnorm::StepUniform;
-use crate::gpu::kernels::linear::LinearTile;
+use crate::gpu::kernels::linear::Product;
+use crate::gpu::kernels::linear_tile::LinearTile;
 use crate::gpu::kernels::{Bind, Dispatch, Kernels};
+use crate::gpu::tiles::{TileChoice, TileSetting};
 use crate::model::{check_len, Act, Grad, Layout, MlpSpec, ParamLayout};
 use plan::Plan;
 
@@ -34,7 +36,7 @@ use plan::Plan;
 /// per layer l with a batch norm: a[l], dz[l], da[l] (R, H), stats[l] (2, H);
 /// z[l] (R, out_l) for every linear layer (z[last] = output (R, 3J));
 /// hsum[k], dbranch[k] (R, H) per block; dh[k] (R, H) for k = 0..=blocks; dout (R, 3J);
-/// wt (in, out) of the largest layer; zeros (max(H, 3J)). R = max_rows.
+/// zeros (max(H, 3J)). R = max_rows.
 pub struct GpuMlp {
     ctx: Arc<Context>,
     spec: MlpSpec,
@@ -42,8 +44,10 @@ pub struct GpuMlp {
     /// Where each batch norm's running statistics live in `bn_running`.
     running_layout: Layout,
     max_rows: usize,
-    /// The register tile the linear kernels were built with.
-    tile: LinearTile,
+    /// The tile of each linear layer's products, indexed by layer then [`Product`].
+    tiles: Vec<[LinearTile; 3]>,
+    /// How they were chosen.
+    tile_choice: TileChoice,
     kernels: Kernels,
     params: wgpu::Buffer,
     grads: wgpu::Buffer,
@@ -62,9 +66,6 @@ pub struct GpuMlp {
     dbranch: Vec<wgpu::Buffer>,
     dh: Vec<wgpu::Buffer>,
     dout: wgpu::Buffer,
-    /// W^T of the linear layer being run forward: the forward product reads it so that
-    /// neighbouring invocations read neighbouring floats.
-    wt: wgpu::Buffer,
     /// Zeros standing in for the bias of linear layers that have none.
     zeros: wgpu::Buffer,
     step_uniform: wgpu::Buffer,
@@ -91,11 +92,18 @@ impl Drop for GpuMlp {
 }
 
 impl GpuMlp {
-    /// The network for batches of up to `max_rows`, every kernel of the registry built.
-    pub fn new(ctx: Arc<Context>, spec: &MlpSpec, max_rows: usize) -> Result<GpuMlp> {
+    /// The network for batches of up to `max_rows`, every kernel of the registry built, the
+    /// products' tiles chosen by `tiles` for batches of `max_rows` (`gpu::tiles`).
+    pub fn new(
+        ctx: Arc<Context>,
+        spec: &MlpSpec,
+        max_rows: usize,
+        tiles: TileSetting,
+    ) -> Result<GpuMlp> {
         let pl = spec.param_layout();
-        let tile = LinearTile::for_network(&ctx.info, spec.hidden);
-        let kernels = Kernels::build(&ctx, tile)?;
+        let kernels = Kernels::build(&ctx)?;
+        let tile_choice = crate::gpu::tiles::choose(&ctx, &kernels, spec, max_rows, tiles)?;
+        let tiles = tile_choice.tiles();
         let (h, r, p) = (spec.hidden, max_rows, pl.layout.total);
         let nb = spec.num_batchnorm();
         let c = &ctx;
@@ -119,7 +127,6 @@ impl GpuMlp {
             v: Bind::whole(&adam_v),
         };
         let adam_dispatch = adam::adam_step(&kernels, c, adam_bindings, p);
-        let wt_len = pl.linears.iter().map(|l| l.in_dim * l.out_dim).max().unwrap_or(1);
         let running_layout = spec.state_layout();
         let mlp = GpuMlp {
             spec: spec.clone(),
@@ -140,12 +147,12 @@ impl GpuMlp {
             dbranch: many("dbranch", spec.blocks, r * h),
             dh: many("dh", spec.blocks + 1, r * h),
             dout: buffers::storage(c, "dout", r * spec.out_dim()),
-            wt: buffers::storage(c, "wt", wt_len),
             zeros: buffers::storage(c, "zeros", h.max(spec.out_dim())),
             step_uniform: buffers::uniform(c, "step", &StepUniform::zeroed()),
             adam_uniform,
             adam_dispatch,
-            tile,
+            tiles,
+            tile_choice,
             kernels,
             plans: HashMap::new(),
             frozen_bn: false,
@@ -169,6 +176,16 @@ impl GpuMlp {
 
     pub fn max_rows(&self) -> usize {
         self.max_rows
+    }
+
+    /// How the products' tiles were chosen, and which.
+    pub fn tile_choice(&self) -> &TileChoice {
+        &self.tile_choice
+    }
+
+    /// The tile of linear layer `l`'s `product`.
+    pub fn tile(&self, l: usize, product: Product) -> LinearTile {
+        self.tiles[l][product as usize]
     }
 
     /// The kernels the network's dispatches were made with (the losses' too).

@@ -8,7 +8,7 @@ use super::GpuMlp;
 use crate::error::Result;
 use crate::gpu::buffers;
 use crate::gpu::kernels::batchnorm::{self, BatchnormDims, DropoutUniform};
-use crate::gpu::kernels::linear::{self, LinearDims};
+use crate::gpu::kernels::linear::{self, LinearDims, Product};
 use crate::gpu::kernels::residual::{self, ResidualParams};
 use crate::gpu::kernels::{Bind, Dispatch};
 use crate::model::{
@@ -32,14 +32,14 @@ impl GpuMlp {
             let plan =
                 self.ctx.scoped(&format!("building the dispatch plan for {rows} rows"), || {
                     build(self, rows)
-                })?;
+                })??;
             self.plans.insert(rows, plan);
         }
         Ok(())
     }
 }
 
-fn build(mlp: &GpuMlp, rows: usize) -> Plan {
+fn build(mlp: &GpuMlp, rows: usize) -> Result<Plan> {
     let steps = mlp.spec.forward_steps();
     let inputs = steps.iter().map(|s| s.input).collect();
     let mut b = PlanBuilder {
@@ -50,20 +50,20 @@ fn build(mlp: &GpuMlp, rows: usize) -> Plan {
         dropout: vec![None; mlp.spec.num_batchnorm()],
         out: Vec::new(),
     };
-    let forward = |b: &mut PlanBuilder, train: bool| {
+    let forward = |b: &mut PlanBuilder, train: bool| -> Result<Vec<Dispatch>> {
         for step in &steps {
-            b.linear_forward(step);
+            b.linear_forward(step)?;
             if step.batchnorm {
                 b.batchnorm_forward(step, train);
             }
         }
-        std::mem::take(&mut b.out)
+        Ok(std::mem::take(&mut b.out))
     };
-    let train_forward = forward(&mut b, true);
-    let eval_forward = forward(&mut b, false);
+    let train_forward = forward(&mut b, true)?;
+    let eval_forward = forward(&mut b, false)?;
     for step in mlp.spec.backward_steps() {
         match step {
-            BackwardStep::Linear { layer, dz, dx } => b.linear_backward(layer, dz, dx),
+            BackwardStep::Linear { layer, dz, dx } => b.linear_backward(layer, dz, dx)?,
             BackwardStep::ActBatchnorm { layer, da, dz } => b.batchnorm_backward(layer, da, dz),
             BackwardStep::Residual { dbranch, dh, dskip, .. } => {
                 b.residual_backward(dbranch, dh, dskip)
@@ -71,7 +71,7 @@ fn build(mlp: &GpuMlp, rows: usize) -> Plan {
         }
     }
     let uniforms = b.uniforms.into_iter().chain(b.dropout.into_iter().flatten()).collect();
-    Plan { train_forward, eval_forward, backward: b.out, _uniforms: uniforms }
+    Ok(Plan { train_forward, eval_forward, backward: b.out, _uniforms: uniforms })
 }
 
 struct PlanBuilder<'a> {
@@ -122,12 +122,7 @@ impl<'a> PlanBuilder<'a> {
 
     fn lin_dims(&self, l: usize) -> LinearDims {
         let lin = self.mlp.pl.linears[l];
-        LinearDims {
-            rows: self.rows as u32,
-            in_dim: lin.in_dim as u32,
-            out_dim: lin.out_dim as u32,
-            _pad: 0,
-        }
+        LinearDims::new(self.rows, lin.in_dim, lin.out_dim)
     }
 
     /// The uniform of batch-norm layer `l`: beta (dbeta) `beta_offset` floats after gamma
@@ -164,8 +159,8 @@ impl<'a> PlanBuilder<'a> {
         Bind::first(&self.mlp.row_mask, self.rows)
     }
 
-    /// Linear layer `l`: z[l] from its input, through W^T.
-    fn linear_forward(&mut self, step: &ForwardStep) {
+    /// Linear layer `l`: z[l] from its input and W.
+    fn linear_forward(&mut self, step: &ForwardStep) -> Result<()> {
         let (m, l) = (self.mlp, step.layer);
         let (lin, input) = (m.pl.linears[l], m.act(step.input));
         let bias = match lin.bias {
@@ -174,23 +169,16 @@ impl<'a> PlanBuilder<'a> {
         };
         let (k, ctx) = (&m.kernels, &*m.ctx);
         let d = self.lin_dims(l);
-        let wt = Bind::first(&m.wt, lin.in_dim * lin.out_dim);
-        let u = self.uniform(&d);
-        let b = linear::LinearTranspose {
-            dims: Bind::whole(&u),
-            lhs: self.param(&m.params, lin.weight),
-            result: wt,
-        };
-        self.out.push(linear::linear_transpose(k, ctx, b, d));
         let u = self.uniform(&d);
         let b = linear::LinearForward {
             dims: Bind::whole(&u),
             lhs: self.rows(input, lin.in_dim),
-            rhs: wt,
+            rhs: self.param(&m.params, lin.weight),
             bias,
             result: self.rows(&m.z[l], lin.out_dim),
         };
-        self.out.push(linear::linear_forward(k, ctx, b, d, m.tile));
+        self.out.push(linear::linear_forward(k, ctx, b, d, m.tile(l, Product::Forward))?);
+        Ok(())
     }
 
     /// Batch norm, ReLU and dropout of layer `l` in one pass, z[l] -> a[l]; at the end of block
@@ -281,7 +269,7 @@ impl<'a> PlanBuilder<'a> {
     }
 
     /// Linear layer `l`: weight and bias gradients from `dz`, and the input gradient into `dx`.
-    fn linear_backward(&mut self, l: usize, dz: Grad, dx: Option<Grad>) {
+    fn linear_backward(&mut self, l: usize, dz: Grad, dx: Option<Grad>) -> Result<()> {
         let m = self.mlp;
         let (lin, d, dz, dx) =
             (m.pl.linears[l], self.lin_dims(l), m.grad(dz), dx.map(|g| m.grad(g)));
@@ -294,7 +282,8 @@ impl<'a> PlanBuilder<'a> {
             rhs: self.rows(input, lin.in_dim),
             result: self.param(&m.grads, lin.weight),
         };
-        self.out.push(linear::linear_backward_weight(k, ctx, b, d, m.tile));
+        let tile = m.tile(l, Product::BackwardWeight);
+        self.out.push(linear::linear_backward_weight(k, ctx, b, d, tile)?);
         if let Some(dx) = dx {
             let u = self.uniform(&d);
             let b = linear::LinearBackwardInput {
@@ -303,7 +292,8 @@ impl<'a> PlanBuilder<'a> {
                 rhs: self.param(&m.params, lin.weight),
                 result: self.rows(dx, lin.in_dim),
             };
-            self.out.push(linear::linear_backward_input(k, ctx, b, d, m.tile));
+            let tile = m.tile(l, Product::BackwardInput);
+            self.out.push(linear::linear_backward_input(k, ctx, b, d, tile)?);
         }
         if let Some(bias) = lin.bias {
             let u = self.uniform(&d);
@@ -314,6 +304,7 @@ impl<'a> PlanBuilder<'a> {
             };
             self.out.push(linear::linear_backward_bias(k, ctx, b, d));
         }
+        Ok(())
     }
 
     /// ReLU + dropout then batch norm of layer `l`, one fused pass: from `da` to `dz` (the ReLU

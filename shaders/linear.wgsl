@@ -55,6 +55,12 @@ override WG_Y: u32 = 16u;
 // (BM rows of BK + 4, or BK rows of BM + 4), and the same for B with BN.
 override TILE_A_LEN: u32 = 340u;
 override TILE_B_LEN: u32 = 340u;
+// Whether the k-steps go through workgroup memory (the tiles above, two barriers a step), or
+// every invocation reads its rows and columns straight from the storage buffers (no workgroup
+// memory, no barrier): the same reads and sums, so the same bits. A tile parameter like the
+// others, chosen by timing: CPU adapters run each barrier as a switch between the workgroup's
+// SIMD groups, which costs more there than the loads it saves.
+override STAGED: bool = true;
 // Whether A's and B's rows are read as whole vec4s.
 override A_VEC4: bool = true;
 override B_VEC4: bool = true;
@@ -98,22 +104,52 @@ fn rhs4(r: u32, c: u32, rows: u32, cols: u32, ld: u32) -> vec4<f32> {
     return v;
 }
 
-// A workgroup tile of `length` x `width` floats laid out as `length` rows of `width` (plus the
-// padding), copied from rows r0.. and columns c0.. of `lhs` (`from_lhs`) or `rhs`: tile row t is
-// operand row r0 + t. `width` is BK (rows of k) or BM / BN (rows of m or n).
-fn stage(from_lhs: bool, length: u32, width: u32, r0: u32, c0: u32, rows: u32, cols: u32,
-         ld: u32, lid: u32) {
-    let w4 = width / 4u;
-    let stride = w4 + 1u;
-    for (var i = lid; i < length * w4; i += WG_X * WG_Y) {
-        let t = i / w4;
-        let c4 = i % w4;
-        if (from_lhs) {
-            tile_a[t * stride + c4] = lhs4(r0 + t, c0 + 4u * c4, rows, cols, ld);
-        } else {
-            tile_b[t * stride + c4] = rhs4(r0 + t, c0 + 4u * c4, rows, cols, ld);
-        }
+// One k-step's block of an operand as stored: rows r0.. and columns c0.. of a row-major matrix
+// of `rows` x `cols` with row stride `ld` (rows of k, or rows of m or n); `stride` is the padded
+// row length of its workgroup tile in vec4s.
+struct Block {
+    r0: u32,
+    c0: u32,
+    rows: u32,
+    cols: u32,
+    ld: u32,
+    stride: u32,
+}
+
+// vec4 `c4` of row `t` of A's block: from the workgroup tile, or from `lhs` itself.
+fn read_a(b: Block, t: u32, c4: u32) -> vec4<f32> {
+    if (STAGED) { return tile_a[t * b.stride + c4]; }
+    return lhs4(b.r0 + t, b.c0 + 4u * c4, b.rows, b.cols, b.ld);
+}
+
+// `read_a` for B.
+fn read_b(b: Block, t: u32, c4: u32) -> vec4<f32> {
+    if (STAGED) { return tile_b[t * b.stride + c4]; }
+    return rhs4(b.r0 + t, b.c0 + 4u * c4, b.rows, b.cols, b.ld);
+}
+
+// Copies the k-step's blocks of A (`a_len` rows of `a_width`) and B into workgroup memory, all
+// `WG_X WG_Y` invocations a vec4 at a time, and waits for them (nothing when not STAGED).
+fn stage(a: Block, a_len: u32, a_width: u32, b: Block, b_len: u32, b_width: u32, lid: u32) {
+    if (!STAGED) { return; }
+    let a4 = a_width / 4u;
+    for (var i = lid; i < a_len * a4; i += WG_X * WG_Y) {
+        let t = i / a4;
+        let c4 = i % a4;
+        tile_a[t * a.stride + c4] = lhs4(a.r0 + t, a.c0 + 4u * c4, a.rows, a.cols, a.ld);
     }
+    let b4 = b_width / 4u;
+    for (var i = lid; i < b_len * b4; i += WG_X * WG_Y) {
+        let t = i / b4;
+        let c4 = i % b4;
+        tile_b[t * b.stride + c4] = rhs4(b.r0 + t, b.c0 + 4u * c4, b.rows, b.cols, b.ld);
+    }
+    workgroupBarrier();
+}
+
+// The end of a k-step: no invocation overwrites the tiles while another still reads them.
+fn unstage() {
+    if (STAGED) { workgroupBarrier(); }
 }
 
 // The register block plus the outer product of a column of A (TM values, for one k) and a row
@@ -142,10 +178,17 @@ fn unpack(v: array<vec4<f32>, 2>, count: u32) -> array<f32, MAX_T> {
     return out;
 }
 
-// An invocation's TN columns of one row of the B tile (rows of n) from vec4 `i`: every WG_X-th vec4.
-fn b_row(i: u32) -> array<vec4<f32>, 2> {
+// An invocation's TN columns of row `t` of B's block (rows of n): every WG_X-th vec4 from `tx`.
+fn b_row(b: Block, t: u32, tx: u32) -> array<vec4<f32>, 2> {
     var out: array<vec4<f32>, 2>;
-    for (var j = 0u; j < TN / 4u; j++) { out[j] = tile_b[i + j * WG_X]; }
+    for (var j = 0u; j < TN / 4u; j++) { out[j] = read_b(b, t, tx + j * WG_X); }
+    return out;
+}
+
+// An invocation's TM rows of row `t` of A's block (rows of m): every WG_Y-th vec4 from `ty`.
+fn a_row(a: Block, t: u32, ty: u32) -> array<vec4<f32>, 2> {
+    var out: array<vec4<f32>, 2>;
+    for (var i = 0u; i < TM / 4u; i++) { out[i] = read_a(a, t, ty + i * WG_Y); }
     return out;
 }
 
@@ -178,8 +221,8 @@ fn store_row(acc: ptr<function, array<f32, 64>>, r: u32, m0: u32, n0: u32, m: u3
     }
 }
 
-// Position in the workgroup tile of element `e` of invocation `id`'s register block: every
-// WG-th element (`vec4` false), or every WG-th group of four (`vec4` true).
+// Position in the block of C of element `e` of invocation `id`'s register block: every WG-th
+// element (`vec4_groups` false), or every WG-th group of four (true).
 fn block_index(id: u32, e: u32, wg: u32, vec4_groups: bool) -> u32 {
     if (vec4_groups) {
         return 4u * (id + (e / 4u) * wg) + e % 4u;
@@ -188,7 +231,7 @@ fn block_index(id: u32, e: u32, wg: u32, vec4_groups: bool) -> u32 {
 }
 
 // Y (B, out) = X (B, in) W^T + b.   lhs = X, rhs = W, bias = b, result = Y
-// A(m, k) = X[m, k] and B(k, n) = W[n, k]: both tiles are rows of k, read along k.
+// A(m, k) = X[m, k] and B(k, n) = W[n, k]: both blocks are rows of k, read along k.
 @compute @workgroup_size(WG_X, WG_Y)
 fn linear_forward(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_id) lid: vec3<u32>,
                   @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -196,25 +239,24 @@ fn linear_forward(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocati
     let n = dims.out_dim;
     let k = dims.in_dim;
     let flat = lid.x + lid.y * WG_X;
-    let stride = BK / 4u + 1u;
     for (var m0 = wid.y * BM; m0 < m; m0 += nwg.y * BM) {
         for (var n0 = wid.x * BN; n0 < n; n0 += nwg.x * BN) {
             var acc: array<f32, 64>;
             for (var k0 = 0u; k0 < k; k0 += BK) {
-                stage(true, BM, BK, m0, k0, m, k, k, flat);
-                stage(false, BN, BK, n0, k0, n, k, k, flat);
-                workgroupBarrier();
+                let ab = Block(m0, k0, m, k, k, BK / 4u + 1u);
+                let bb = Block(n0, k0, n, k, k, BK / 4u + 1u);
+                stage(ab, BM, BK, bb, BN, BK, flat);
                 for (var k4 = 0u; k4 < BK / 4u; k4++) {
                     var a: array<vec4<f32>, MAX_T>;
                     var b: array<vec4<f32>, MAX_T>;
-                    for (var r = 0u; r < TM; r++) { a[r] = tile_a[(lid.y + r * WG_Y) * stride + k4]; }
-                    for (var c = 0u; c < TN; c++) { b[c] = tile_b[(lid.x + c * WG_X) * stride + k4]; }
+                    for (var r = 0u; r < TM; r++) { a[r] = read_a(ab, lid.y + r * WG_Y, k4); }
+                    for (var c = 0u; c < TN; c++) { b[c] = read_b(bb, lid.x + c * WG_X, k4); }
                     outer(&acc, lane(a, 0u, TM), lane(b, 0u, TN));
                     outer(&acc, lane(a, 1u, TM), lane(b, 1u, TN));
                     outer(&acc, lane(a, 2u, TM), lane(b, 2u, TN));
                     outer(&acc, lane(a, 3u, TM), lane(b, 3u, TN));
                 }
-                workgroupBarrier();
+                unstage();
             }
             for (var c = 0u; c < TN; c++) {
                 let b = bias[min(n0 + lid.x + c * WG_X, n - 1u)];
@@ -235,25 +277,22 @@ fn linear_backward_input(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_i
     let n = dims.in_dim;
     let k = dims.out_dim;
     let flat = lid.x + lid.y * WG_X;
-    let a_stride = BK / 4u + 1u;
-    let b_stride = BN / 4u + 1u;
     for (var m0 = wid.y * BM; m0 < m; m0 += nwg.y * BM) {
         for (var n0 = wid.x * BN; n0 < n; n0 += nwg.x * BN) {
             var acc: array<f32, 64>;
             for (var k0 = 0u; k0 < k; k0 += BK) {
-                stage(true, BM, BK, m0, k0, m, k, k, flat);
-                stage(false, BK, BN, k0, n0, k, n, n, flat);
-                workgroupBarrier();
+                let ab = Block(m0, k0, m, k, k, BK / 4u + 1u);
+                let bb = Block(k0, n0, k, n, n, BN / 4u + 1u);
+                stage(ab, BM, BK, bb, BK, BN, flat);
                 for (var k4 = 0u; k4 < BK / 4u; k4++) {
                     var a: array<vec4<f32>, MAX_T>;
-                    for (var r = 0u; r < TM; r++) { a[r] = tile_a[(lid.y + r * WG_Y) * a_stride + k4]; }
-                    let row = 4u * k4 * b_stride + lid.x;
-                    outer(&acc, lane(a, 0u, TM), unpack(b_row(row), TN));
-                    outer(&acc, lane(a, 1u, TM), unpack(b_row(row + b_stride), TN));
-                    outer(&acc, lane(a, 2u, TM), unpack(b_row(row + 2u * b_stride), TN));
-                    outer(&acc, lane(a, 3u, TM), unpack(b_row(row + 3u * b_stride), TN));
+                    for (var r = 0u; r < TM; r++) { a[r] = read_a(ab, lid.y + r * WG_Y, k4); }
+                    outer(&acc, lane(a, 0u, TM), unpack(b_row(bb, 4u * k4, lid.x), TN));
+                    outer(&acc, lane(a, 1u, TM), unpack(b_row(bb, 4u * k4 + 1u, lid.x), TN));
+                    outer(&acc, lane(a, 2u, TM), unpack(b_row(bb, 4u * k4 + 2u, lid.x), TN));
+                    outer(&acc, lane(a, 3u, TM), unpack(b_row(bb, 4u * k4 + 3u, lid.x), TN));
                 }
-                workgroupBarrier();
+                unstage();
             }
             store(&acc, m0, n0, m, n, lid.y, lid.x, false, true);
         }
@@ -270,23 +309,17 @@ fn linear_backward_weight(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_
     let n = dims.in_dim;
     let k = dims.rows;
     let flat = lid.x + lid.y * WG_X;
-    let a_stride = BM / 4u + 1u;
-    let b_stride = BN / 4u + 1u;
     for (var m0 = wid.y * BM; m0 < m; m0 += nwg.y * BM) {
         for (var n0 = wid.x * BN; n0 < n; n0 += nwg.x * BN) {
             var acc: array<f32, 64>;
             for (var k0 = 0u; k0 < k; k0 += BK) {
-                stage(true, BK, BM, k0, m0, k, m, m, flat);
-                stage(false, BK, BN, k0, n0, k, n, n, flat);
-                workgroupBarrier();
+                let ab = Block(k0, m0, k, m, m, BM / 4u + 1u);
+                let bb = Block(k0, n0, k, n, n, BN / 4u + 1u);
+                stage(ab, BK, BM, bb, BK, BN, flat);
                 for (var kk = 0u; kk < BK; kk++) {
-                    var a: array<vec4<f32>, 2>;
-                    var b: array<vec4<f32>, 2>;
-                    for (var i = 0u; i < TM / 4u; i++) { a[i] = tile_a[kk * a_stride + lid.y + i * WG_Y]; }
-                    for (var j = 0u; j < TN / 4u; j++) { b[j] = tile_b[kk * b_stride + lid.x + j * WG_X]; }
-                    outer(&acc, unpack(a, TM), unpack(b, TN));
+                    outer(&acc, unpack(a_row(ab, kk, lid.y), TM), unpack(b_row(bb, kk, lid.x), TN));
                 }
-                workgroupBarrier();
+                unstage();
             }
             store(&acc, m0, n0, m, n, lid.y, lid.x, true, true);
         }

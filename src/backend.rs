@@ -49,9 +49,40 @@ impl Default for AdamHyper {
 /// - parameters, gradients, Adam moments: flat, `spec().param_layout().layout.total`
 /// - batch-norm state: flat, `spec().state_layout().total`
 /// - input: (rows, in_dim); output and its gradient: (rows, 3J)
+/// How one matrix product of the network runs, as a backend reports it (the GPU's linear
+/// tiles, `gpu::tiles`): for logs and the run folder's `backend.json`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ProductKernel {
+    /// `forward`, `backward_input` or `backward_weight`.
+    pub product: String,
+    /// C (m, n) = A (m, k) B (k, n).
+    pub m: usize,
+    pub n: usize,
+    pub k: usize,
+    /// The tile's name (`64x128x16/4x8`).
+    pub tile: String,
+    /// `tuned` (timed now), `cached`, `small` (too small to time) or `forced` (named).
+    pub source: String,
+}
+
+/// What a backend says of its kernels: the tile setting, where its choices are cached, and each
+/// distinct product (empty on the CPU).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct KernelReport {
+    pub linear_tile: Option<String>,
+    pub tile_cache: Option<String>,
+    pub products: Vec<ProductKernel>,
+    /// Lines for the user (a damaged tile cache rebuilt, one that could not be written).
+    pub notes: Vec<String>,
+}
+
 pub trait Backend {
     /// A short name for logs: `cpu`, or `gpu (<adapter>)`.
     fn name(&self) -> String;
+    /// How the backend's products run (the GPU's tiles); nothing to say by default.
+    fn kernels(&self) -> KernelReport {
+        KernelReport::default()
+    }
     fn spec(&self) -> &MlpSpec;
     /// The largest batch (rows) this backend was built for.
     fn max_rows(&self) -> usize;

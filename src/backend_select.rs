@@ -10,6 +10,7 @@ use crate::backend::Backend;
 use crate::config::{BackendKind, TrainConfig};
 use crate::cpu::CpuBackend;
 use crate::error::Result;
+pub use crate::gpu::tiles::TileSetting;
 use crate::gpu::{Context, GpuBackend};
 use crate::model::MlpSpec;
 use crate::threads;
@@ -30,6 +31,10 @@ pub struct BackendArgs {
     /// train.threads). Results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// The GPU's linear-layer tile: auto (timed once per adapter, cached) or a tile's name, e.g.
+    /// 64x128x16/4x8 (default: the config's train.linear_tile). Results do not depend on it.
+    #[arg(long)]
+    pub linear_tile: Option<String>,
 }
 
 impl BackendArgs {
@@ -49,6 +54,17 @@ impl BackendArgs {
         if let Some(t) = self.threads {
             train.threads = t;
         }
+        if let Some(t) = &self.linear_tile {
+            train.linear_tile = t.clone();
+        }
+    }
+
+    /// The tile setting given by `--linear-tile`, else `fallback` (a config's or checkpoint's).
+    pub fn tiles(&self, fallback: &str) -> Result<TileSetting> {
+        match &self.linear_tile {
+            Some(t) => TileSetting::parse(t, "--linear-tile"),
+            None => TileSetting::parse(fallback, "train.linear_tile"),
+        }
     }
 }
 
@@ -58,7 +74,7 @@ pub fn auto_uses(ctx: &Context) -> bool {
 }
 
 /// The backend `kind` asks for, for batches of up to `max_rows` samples, parameters from `seed`;
-/// the CPU backend on `threads` threads (0: every core). The second value is a line for the user:
+/// the CPU backend on `threads` threads (0: every core), the GPU's linear products with `tiles`. The second value is a line for the user:
 /// with `auto`, which backend was chosen and why; with `gpu`, why it fell back to the CPU or that
 /// the adapter is a software renderer; `None` with `cpu`.
 ///
@@ -69,6 +85,7 @@ pub fn make_backend(
     kind: BackendKind,
     adapter: Option<&str>,
     threads: usize,
+    tiles: TileSetting,
     spec: &MlpSpec,
     max_rows: usize,
     seed: u64,
@@ -84,8 +101,12 @@ pub fn make_backend(
         BackendKind::Cpu => Ok((cpu()?, None)),
         BackendKind::Auto => match Context::new(adapter) {
             Ok(ctx) if auto_uses(&ctx) => {
-                let note = format!("backend auto: gpu, on the hardware adapter {}", ctx.describe());
-                Ok((Box::new(GpuBackend::new(Arc::new(ctx), spec, max_rows, seed)?), Some(note)))
+                let gpu = GpuBackend::with_tiles(Arc::new(ctx), spec, max_rows, seed, tiles)?;
+                let note = format!(
+                    "backend auto: gpu, on the hardware adapter {}",
+                    gpu.context().describe()
+                );
+                Ok((Box::new(gpu), Some(note)))
             }
             Ok(ctx) => {
                 let note = format!(
@@ -105,7 +126,7 @@ pub fn make_backend(
             Ok(ctx) => {
                 let software = ctx.is_software();
                 let ctx = Arc::new(ctx);
-                let gpu = GpuBackend::new(ctx.clone(), spec, max_rows, seed)?;
+                let gpu = GpuBackend::with_tiles(ctx.clone(), spec, max_rows, seed, tiles)?;
                 let note = software.then(|| {
                     format!("the GPU adapter `{}` is a software renderer: on this machine `--backend cpu` (or auto) is usually much faster", ctx.info.name)
                 });

@@ -3,7 +3,7 @@
 
 mod common;
 
-use mvlift::backend_select::make_backend;
+use mvlift::backend_select::{make_backend, TileSetting};
 use mvlift::config::BackendKind;
 use mvlift::model::MlpSpec;
 
@@ -13,9 +13,16 @@ fn spec() -> MlpSpec {
 
 #[test]
 fn auto_without_an_adapter_trains_on_the_cpu_and_says_why() {
-    let (b, note) =
-        make_backend(BackendKind::Auto, Some("no adapter is called this"), 1, &spec(), 8, 1)
-            .unwrap();
+    let (b, note) = make_backend(
+        BackendKind::Auto,
+        Some("no adapter is called this"),
+        1,
+        TileSetting::Auto,
+        &spec(),
+        8,
+        1,
+    )
+    .unwrap();
     assert_eq!(b.name(), "cpu");
     let note = note.expect("auto says which backend it chose");
     assert!(
@@ -28,7 +35,8 @@ fn auto_without_an_adapter_trains_on_the_cpu_and_says_why() {
 #[test]
 fn auto_leaves_a_software_adapter_for_the_cpu_and_gpu_forces_it() {
     let Some(ctx) = common::gpu() else { return };
-    let (auto, note) = make_backend(BackendKind::Auto, None, 0, &spec(), 8, 1).unwrap();
+    let (auto, note) =
+        make_backend(BackendKind::Auto, None, 0, TileSetting::Auto, &spec(), 8, 1).unwrap();
     let note = note.expect("auto says which backend it chose");
     assert!(!note.contains('\n'), "one line: {note}");
     if ctx.is_software() {
@@ -43,12 +51,14 @@ fn auto_leaves_a_software_adapter_for_the_cpu_and_gpu_forces_it() {
         assert!(auto.name().starts_with("gpu"), "{}: {note}", auto.name());
         assert!(note.starts_with("backend auto: gpu"), "{note}");
     }
-    let (gpu, _) = make_backend(BackendKind::Gpu, None, 0, &spec(), 8, 1).unwrap();
+    let (gpu, _) =
+        make_backend(BackendKind::Gpu, None, 0, TileSetting::Auto, &spec(), 8, 1).unwrap();
     assert!(
         gpu.name().starts_with("gpu"),
         "--backend gpu runs on the adapter whatever it is: {}",
         gpu.name()
     );
-    let (cpu, note) = make_backend(BackendKind::Cpu, None, 0, &spec(), 8, 1).unwrap();
+    let (cpu, note) =
+        make_backend(BackendKind::Cpu, None, 0, TileSetting::Auto, &spec(), 8, 1).unwrap();
     assert_eq!((cpu.name().as_str(), note), ("cpu", None));
 }

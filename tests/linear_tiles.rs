@@ -36,7 +36,11 @@ const SHAPES: [(usize, usize, usize); 4] = [
 ];
 
 /// What `product` computes on the CPU, and its operands in bind order (after the uniform).
-fn reference(product: Product, (rows, i, o): (usize, usize, usize), seed: u64) -> (Vec<Arg>, Vec<f32>) {
+fn reference(
+    product: Product,
+    (rows, i, o): (usize, usize, usize),
+    seed: u64,
+) -> (Vec<Arg>, Vec<f32>) {
     let r = |s: u64, n: usize| uniform(seed * 10 + s, n, -1.0, 1.0);
     match product {
         Product::Forward => {

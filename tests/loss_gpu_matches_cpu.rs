@@ -173,8 +173,7 @@ fn reduce_terms_matches_cpu() {
         ..bytemuck::Zeroable::zeroed()
     };
     let partial = f32s(&randn(26, 3 * PAIRS, 1.0)).iter().map(|v| v.abs()).collect::<Vec<f32>>();
-    let kernel =
-        KernelId::ReduceTerms.build(t.ctx()).unwrap();
+    let kernel = KernelId::ReduceTerms.build(t.ctx()).unwrap();
     let mut args = vec![Arg::uniform(&p), Arg::Read(partial.clone()), Arg::ReadWrite(vec![0.0; 4])];
     run_once(t.ctx(), &kernel, &mut args, [1, 1, 1]).unwrap();
     let sum =

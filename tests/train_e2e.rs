@@ -4,7 +4,7 @@
 
 mod common;
 
-use mvlift::backend_select::make_backend;
+use mvlift::backend_select::{make_backend, TileSetting};
 use mvlift::config::{BackendKind, Config};
 use mvlift::eval::evaluate::{evaluate, Reference};
 use mvlift::prepare::prepare;
@@ -26,9 +26,16 @@ fn untrained_val_mpjpe(cfg: &Config) -> f64 {
     let prep = prepare(cfg, false).unwrap();
     let spec = mlp_spec(cfg, prep.data.joints());
     let frames = cfg.train.eval_batch_frames;
-    let (mut b, _) =
-        make_backend(BackendKind::Cpu, None, 0, &spec, frames * cfg.data.synth.cameras, cfg.seed)
-            .unwrap();
+    let (mut b, _) = make_backend(
+        BackendKind::Cpu,
+        None,
+        0,
+        TileSetting::Auto,
+        &spec,
+        frames * cfg.data.synth.cameras,
+        cfg.seed,
+    )
+    .unwrap();
     b.set_output_stats(&prep.norm.mu_3d, &prep.norm.sigma_3d).unwrap();
     let skeleton = cfg.data.skeleton.skeleton();
     let ev = evaluate(

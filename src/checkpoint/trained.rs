@@ -275,10 +275,12 @@ pub fn open_backend(
 ) -> Result<(Box<dyn Backend>, Option<String>)> {
     let kind = choice.backend.unwrap_or(saved.config.train.backend);
     let threads = choice.threads.unwrap_or(saved.config.train.threads);
+    let tiles = choice.tiles(&saved.config.train.linear_tile)?;
     let (mut backend, note) = make_backend(
         kind,
         choice.adapter.as_deref(),
         threads,
+        tiles,
         &saved.spec,
         max_rows,
         saved.config.seed,

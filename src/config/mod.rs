@@ -241,6 +241,10 @@ pub struct TrainConfig {
     pub adapter: Option<String>,
     /// Threads of the CPU backend, data preparation and triangulation (0: every core; same results).
     pub threads: usize,
+    /// The tile of the GPU's linear-layer products: `"auto"` (timed once per adapter and shape,
+    /// cached; `src/gpu/tiles/`) or one of `LinearTile::CANDIDATES` by name (`"64x128x16/4x8"`).
+    /// Every tile gives the same bits: the choice changes speed only.
+    pub linear_tile: String,
     /// What validation scores against to stop early and pick `best` ([`Reference`]).
     pub select_on: Reference,
     /// Start from this trained checkpoint (`mvlift train --init`; src/train/init.rs): its
@@ -361,6 +365,7 @@ impl Default for TrainConfig {
             backend: BackendKind::Auto,
             adapter: None,
             threads: 0,
+            linear_tile: "auto".into(),
             select_on: Reference::Truth,
             init: None,
             init_input_stats: InputStats::Keep,

@@ -97,6 +97,7 @@ impl Config {
                 ));
             }
         }
+        crate::gpu::tiles::TileSetting::parse(&t.linear_tile, "train.linear_tile")?;
         Ok(())
     }
 

@@ -3,7 +3,9 @@
 
 use std::sync::Arc;
 
-use crate::backend::{check_output_stats, AdamHyper, Backend, CallOrder, Mode, StepParts};
+use crate::backend::{
+    check_output_stats, AdamHyper, Backend, CallOrder, KernelReport, Mode, StepParts,
+};
 use crate::data::batching::batch::Batch;
 use crate::error::{Error, Result};
 use crate::gpu::context::Context;
@@ -112,6 +114,9 @@ fn losses_for<'a>(
 impl Backend for GpuBackend {
     fn name(&self) -> String {
         format!("gpu ({})", self.mlp.ctx().info.name)
+    }
+    fn kernels(&self) -> KernelReport {
+        self.mlp.tile_choice().report()
     }
     fn spec(&self) -> &MlpSpec {
         self.mlp.spec()

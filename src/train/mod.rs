@@ -15,7 +15,7 @@ pub mod step_log;
 
 use std::path::PathBuf;
 
-use crate::backend_select::make_backend;
+use crate::backend_select::{make_backend, TileSetting};
 use crate::checkpoint::trained::{self, Saved};
 use crate::config::Config;
 use crate::error::{Error, Result};
@@ -141,10 +141,12 @@ fn train_in(
     }
     let spec = mlp_spec(cfg, prep.data.joints());
     let max_rows = session::backend_rows(cfg, &prep);
+    let tiles = TileSetting::parse(&cfg.train.linear_tile, "train.linear_tile")?;
     let (mut backend, fallback) = make_backend(
         cfg.train.backend,
         cfg.train.adapter.as_deref(),
         cfg.train.threads,
+        tiles,
         &spec,
         max_rows,
         cfg.seed,

@@ -80,6 +80,18 @@ impl<'a> Session<'a> {
             ));
         }
         notes.extend(fallback);
+        let kernels = backend.kernels();
+        notes.extend(kernels.notes.iter().cloned());
+        if let Some(setting) = &kernels.linear_tile {
+            let tiles: Vec<String> =
+                kernels.products.iter().map(|p| format!("{} {}", p.product, p.tile)).collect();
+            notes.push(format!("linear tiles {setting}: {}", tiles.join(", ")));
+        }
+        let record = serde_json::json!({ "backend": backend.name(), "kernels": kernels });
+        run.write_text(
+            "backend.json",
+            &(serde_json::to_string_pretty(&record).expect("serialises") + "\n"),
+        )?;
         for n in &notes {
             say(opts, None, n);
         }

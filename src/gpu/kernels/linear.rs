@@ -112,7 +112,8 @@ pub enum Product {
 }
 
 impl Product {
-    pub const ALL: [Product; 3] = [Product::Forward, Product::BackwardInput, Product::BackwardWeight];
+    pub const ALL: [Product; 3] =
+        [Product::Forward, Product::BackwardInput, Product::BackwardWeight];
 
     pub fn kernel(self) -> KernelId {
         match self {
@@ -183,7 +184,13 @@ pub fn product_dispatch(
     tile: LinearTile,
 ) -> Result<Dispatch> {
     let (m, n, _) = product.mnk(d);
-    k.product_dispatch(ctx, product.kernel(), product.variant(d, tile), resources, tile.groups(m, n))
+    k.product_dispatch(
+        ctx,
+        product.kernel(),
+        product.variant(d, tile),
+        resources,
+        tile.groups(m, n),
+    )
 }
 
 pub fn linear_forward(

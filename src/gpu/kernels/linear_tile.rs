@@ -10,8 +10,9 @@ use std::fmt;
 
 use crate::error::{Error, Result};
 
-/// One tile: a workgroup computes `bm x bn` of C, `bk` of k per step through workgroup memory,
-/// each invocation a `tm x tn` register block.
+/// One tile: a workgroup computes `bm x bn` of C, `bk` of k per step (through workgroup memory
+/// when `staged`, else read straight from the storage buffers), each invocation a `tm x tn`
+/// register block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct LinearTile {
     pub bm: u32,
@@ -19,16 +20,21 @@ pub struct LinearTile {
     pub bk: u32,
     pub tm: u32,
     pub tn: u32,
+    pub staged: bool,
 }
 
 const fn tile(bm: u32, bn: u32, bk: u32, tm: u32, tn: u32) -> LinearTile {
-    LinearTile { bm, bn, bk, tm, tn }
+    LinearTile { bm, bn, bk, tm, tn, staged: true }
+}
+
+const fn direct(bm: u32, bn: u32, bk: u32, tm: u32, tn: u32) -> LinearTile {
+    LinearTile { bm, bn, bk, tm, tn, staged: false }
 }
 
 impl LinearTile {
     /// Any tile of this shape, candidate or not (for experiments; training takes candidates).
-    pub const fn new(bm: u32, bn: u32, bk: u32, tm: u32, tn: u32) -> LinearTile {
-        tile(bm, bn, bk, tm, tn)
+    pub const fn new(bm: u32, bn: u32, bk: u32, tm: u32, tn: u32, staged: bool) -> LinearTile {
+        LinearTile { bm, bn, bk, tm, tn, staged }
     }
 }
 
@@ -36,15 +42,19 @@ impl LinearTile {
 pub const MAX_T: u32 = 8;
 
 impl LinearTile {
-    /// The candidates, small to large: 64 to 256 invocations, register blocks of 16 to 64
-    /// floats, workgroup tiles within WebGPU's guaranteed 16 KiB.
+    /// The candidates. Staged through workgroup memory, the usual design of a GPU product:
+    /// 64 to 256 invocations, register blocks of 16 to 64 floats, 5.6 to 16 KiB of workgroup
+    /// memory. Read straight from the storage buffers (`/direct`): no workgroup memory and no
+    /// barrier, which CPU adapters run faster (BENCHMARKS.md, issue 29). All fit WebGPU's
+    /// guaranteed limits (256 invocations, 16 KiB).
     pub const CANDIDATES: &'static [LinearTile] = &[
         tile(32, 32, 16, 4, 4),
-        tile(32, 64, 16, 4, 8),
-        tile(64, 64, 16, 4, 4),
+        tile(64, 128, 16, 4, 8),
         tile(64, 64, 16, 8, 8),
-        tile(64, 128, 8, 8, 8),
-        tile(128, 64, 8, 8, 8),
+        tile(128, 128, 8, 8, 8),
+        direct(32, 64, 16, 4, 8),
+        direct(64, 64, 16, 8, 4),
+        direct(64, 128, 16, 4, 8),
     ];
 
     /// The tile of products too small to time (`gpu::tiles::MIN_TUNED_FLOPS`): the smallest
@@ -62,8 +72,12 @@ impl LinearTile {
     }
 
     /// vec4s of the workgroup tiles of A and of B (`TILE_A_LEN`, `TILE_B_LEN`): either layout,
-    /// rows of k or rows of m / n, each row padded by four floats.
+    /// rows of k or rows of m / n, each row padded by four floats (one vec4 each, unused, when
+    /// the tile is not staged).
     pub fn tile_lens(self) -> (u32, u32) {
+        if !self.staged {
+            return (1, 1);
+        }
         let len = |side: u32| (side + 4) * (self.bk + 4) / 4;
         (len(self.bm), len(self.bn))
     }
@@ -74,10 +88,13 @@ impl LinearTile {
         (a + b) * 16
     }
 
-    /// Floating-point operations per byte read from the storage buffers: a step of `bk` reads
-    /// `(bm + bn) bk` floats for `2 bm bn bk` operations.
+    /// Floating-point operations per byte read from the storage buffers by a workgroup: a step
+    /// of `bk` reads `(bm + bn) bk` floats for `2 bm bn bk` operations when staged; unstaged,
+    /// each invocation reads its own `(tm + tn) bk` floats for `2 tm tn bk` (what the caches
+    /// then save is the adapter's).
     pub fn arithmetic_intensity(self) -> f64 {
-        (2 * self.bm * self.bn) as f64 / (4 * (self.bm + self.bn)) as f64
+        let (m, n) = if self.staged { (self.bm, self.bn) } else { (self.tm, self.tn) };
+        (2 * m * n) as f64 / (4 * (m + n)) as f64
     }
 
     /// The tile named `name` (as [`fmt::Display`] writes it, e.g. `64x64x16/8x8`); the error
@@ -140,6 +157,7 @@ impl LinearTile {
             ("WG_Y", y as f64),
             ("TILE_A_LEN", a_len as f64),
             ("TILE_B_LEN", b_len as f64),
+            ("STAGED", b(self.staged)),
             ("A_VEC4", b(a_vec4)),
             ("B_VEC4", b(b_vec4)),
         ]
@@ -157,7 +175,11 @@ impl LinearTile {
 
 impl fmt::Display for LinearTile {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}x{}x{}/{}x{}", self.bm, self.bn, self.bk, self.tm, self.tn)
+        write!(f, "{}x{}x{}/{}x{}", self.bm, self.bn, self.bk, self.tm, self.tn)?;
+        if !self.staged {
+            f.write_str("/direct")?;
+        }
+        Ok(())
     }
 }
 

@@ -255,7 +255,12 @@ impl Kernels {
     }
 
     /// The product `k` built for `variant` (built now if it is new).
-    pub fn product(&self, ctx: &Context, k: KernelId, variant: ProductVariant) -> Result<Arc<Kernel>> {
+    pub fn product(
+        &self,
+        ctx: &Context,
+        k: KernelId,
+        variant: ProductVariant,
+    ) -> Result<Arc<Kernel>> {
         let mut products = self.products.lock().unwrap_or_else(|p| p.into_inner());
         if let Some(kernel) = products.get(&(k, variant)) {
             return Ok(kernel.clone());

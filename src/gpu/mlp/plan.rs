@@ -29,8 +29,9 @@ impl GpuMlp {
     /// Builds the plan for `rows` unless it is cached.
     pub(super) fn plan_for(&mut self, rows: usize) -> Result<()> {
         if !self.plans.contains_key(&rows) {
-            let plan =
-                self.ctx.scoped(&format!("building the dispatch plan for {rows} rows"), || {
+            let plan = self
+                .ctx
+                .scoped(&format!("building the dispatch plan for {rows} rows"), || {
                     build(self, rows)
                 })??;
             self.plans.insert(rows, plan);

@@ -17,6 +17,7 @@ pub mod tune;
 use std::fmt;
 use std::path::PathBuf;
 
+use crate::backend::{KernelReport, ProductKernel};
 use crate::error::Result;
 use crate::gpu::context::Context;
 use crate::gpu::kernels::linear::{LinearDims, Product};
@@ -145,6 +146,31 @@ impl TileChoice {
             .collect()
     }
 
+    /// The choice as backends report it ([`KernelReport`]).
+    pub fn report(&self) -> KernelReport {
+        let products = self
+            .distinct()
+            .iter()
+            .map(|c| {
+                let (m, n, k) = c.mnk();
+                ProductKernel {
+                    product: c.product.name().into(),
+                    m,
+                    n,
+                    k,
+                    tile: c.tile.to_string(),
+                    source: c.source.name().into(),
+                }
+            })
+            .collect();
+        KernelReport {
+            linear_tile: Some(self.setting.to_string()),
+            tile_cache: self.cache.as_ref().map(|p| p.display().to_string()),
+            products,
+            notes: self.note.iter().cloned().collect(),
+        }
+    }
+
     /// A one-line summary: the setting and the distinct tiles in use.
     pub fn summary(&self) -> String {
         let mut tiles: Vec<String> = self.distinct().iter().map(|c| c.tile.to_string()).collect();
@@ -170,10 +196,11 @@ pub fn choose(
     rows: usize,
     setting: TileSetting,
 ) -> Result<TileChoice> {
-    choose_with_cache(ctx, kernels, spec, rows, setting, cache::default_path())
+    choose_with_cache(ctx, kernels, spec, rows, setting, cache::default_path(), MIN_TUNED_FLOPS)
 }
 
-/// [`choose`] with the cache file at `cache_path` (`None`: nothing is cached).
+/// [`choose`] with the cache file at `cache_path` (`None`: nothing is cached), timing the
+/// products of at least `min_flops` operations.
 pub fn choose_with_cache(
     ctx: &Context,
     kernels: &Kernels,
@@ -181,6 +208,7 @@ pub fn choose_with_cache(
     rows: usize,
     setting: TileSetting,
     cache_path: Option<PathBuf>,
+    min_flops: f64,
 ) -> Result<TileChoice> {
     let dims = network_dims(spec, rows);
     let fixed = |tile, source| -> Vec<[ProductChoice; 3]> {
@@ -199,29 +227,31 @@ pub fn choose_with_cache(
     match setting {
         TileSetting::Fixed(tile) => {
             tile.check_limits(&ctx.info.name, &ctx.limits)?;
-            Ok(TileChoice {
-                setting,
-                layers: fixed(tile, Source::Forced),
-                cache: None,
-                note: None,
-            })
+            Ok(TileChoice { setting, layers: fixed(tile, Source::Forced), cache: None, note: None })
         }
         TileSetting::Auto => {
             let mut layers = fixed(LinearTile::SMALL, Source::Small);
             let mut store = cache::TileCache::open(cache_path, ctx);
+            // Layers of the same shape share one choice, timed once.
+            let mut chosen: Vec<(cache::ShapeKey, LinearTile, Source, Option<f64>)> = Vec::new();
             for choice in layers.iter_mut().flatten() {
-                if choice.product.flops(choice.dims) < MIN_TUNED_FLOPS {
+                if choice.product.flops(choice.dims) < min_flops {
                     continue;
                 }
                 let key = cache::ShapeKey::new(choice.product, choice.dims);
-                if let Some(tile) = store.get(&key) {
-                    (choice.tile, choice.source) = (tile, Source::Cached);
+                if let Some(&(_, tile, source, ms)) = chosen.iter().find(|c| c.0 == key) {
+                    (choice.tile, choice.source, choice.timed_ms) = (tile, source, ms);
                     continue;
                 }
-                let timed = tune::time_candidates(ctx, kernels, choice.product, choice.dims)?;
-                let (tile, ms) = timed[0];
-                (choice.tile, choice.source, choice.timed_ms) = (tile, Source::Tuned, Some(ms));
-                store.put(key, tile, &timed);
+                if let Some(tile) = store.get(&key) {
+                    (choice.tile, choice.source) = (tile, Source::Cached);
+                } else {
+                    let timed = tune::time_candidates(ctx, kernels, choice.product, choice.dims)?;
+                    let (tile, ms) = timed[0];
+                    (choice.tile, choice.source, choice.timed_ms) = (tile, Source::Tuned, Some(ms));
+                    store.put(key.clone(), tile, &timed);
+                }
+                chosen.push((key, choice.tile, choice.source, choice.timed_ms));
             }
             let note = store.save();
             let (cache, note) = (store.path(), note.or(store.note()));

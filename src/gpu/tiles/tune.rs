@@ -64,7 +64,8 @@ impl ProductBench {
         let (k, d) = (kernels, self.dims);
         match self.product {
             Product::Forward => {
-                let b = linear::LinearForward { dims, lhs, rhs, bias: Bind::whole(&self.bias), result };
+                let b =
+                    linear::LinearForward { dims, lhs, rhs, bias: Bind::whole(&self.bias), result };
                 linear::linear_forward(k, ctx, b, d, tile)
             }
             Product::BackwardInput => {
@@ -98,7 +99,12 @@ impl ProductBench {
 
     /// Median seconds per dispatch of `tile`: one untimed run, then [`REPEATS`] timed
     /// submissions of as many dispatches as last about [`TARGET_SECONDS`].
-    pub fn median_seconds(&self, ctx: &Context, kernels: &Kernels, tile: LinearTile) -> Result<f64> {
+    pub fn median_seconds(
+        &self,
+        ctx: &Context,
+        kernels: &Kernels,
+        tile: LinearTile,
+    ) -> Result<f64> {
         let d = self.dispatch(ctx, kernels, tile)?;
         let first = self.time(ctx, &d, 1)?;
         let once = self.time(ctx, &d, 1)?.min(first).max(1e-6);

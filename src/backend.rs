@@ -80,7 +80,7 @@ pub trait Backend {
     /// A short name for logs: `cpu`, or `gpu (<adapter>)`.
     fn name(&self) -> String;
     /// How the backend's products run (the GPU's tiles); nothing to say by default.
-    fn kernels(&self) -> KernelReport {
+    fn kernel_report(&self) -> KernelReport {
         KernelReport::default()
     }
     fn spec(&self) -> &MlpSpec;

@@ -4,6 +4,7 @@
 
 mod common;
 
+use mvlift::backend_select::TileSetting;
 use mvlift::bench::{self, BenchOptions, BenchSize, Budget};
 use mvlift::config::BackendKind;
 use mvlift::model::MlpSpec;
@@ -26,6 +27,8 @@ fn options(backend: BackendKind) -> BenchOptions {
         adapter: None,
         cpu_baseline: true,
         threads: 2,
+        linear_tile: TileSetting::Auto,
+        square: Some(67),
         budget: Budget { warmup: 1, repeats: 2, max_seconds: 5.0 },
         command: "bench_json test".into(),
     }
@@ -101,6 +104,9 @@ fn bench_cpu_report_has_every_field() {
         "memory",
         "linear.gpu",
         "linear.gpu_over_cpu",
+        "linear.gpu_square",
+        "linear.network_over_square",
+        "kernels",
         "cpu_weak_step",
         "weak_gpu_over_cpu",
     ] {
@@ -138,10 +144,10 @@ fn bench_gpu_report_has_every_field() {
     for f in fam {
         assert!(f["timing"]["median_ms"].as_f64().unwrap() >= 0.0, "{f}");
     }
-    // Six forward products and their six transposes; 6 weight and 5 input gradients, 1 bias; the
-    // losses and their sum; 5 batch norms forward and backward (the two at the blocks' ends also
-    // adding the skip); 2 residual backward sums.
-    for (f, n) in fam.iter().zip([12, 12, 2, 10, 2]) {
+    // Six forward products; 6 weight and 5 input gradients, 1 bias; the losses and their sum; 5
+    // batch norms forward and backward (the two at the blocks' ends also adding the skip); 2
+    // residual backward sums.
+    for (f, n) in fam.iter().zip([6, 12, 2, 10, 2]) {
         assert_eq!(f["dispatches"].as_u64(), Some(n), "{f}");
     }
     assert_eq!(fam[5]["dispatches"].as_u64(), Some(1));
@@ -149,6 +155,19 @@ fn bench_gpu_report_has_every_field() {
     assert!(method == "gpu-timestamp-queries" || method == "timed-submissions", "{method}");
     positive(z, "linear.gpu.total_gflops");
     positive(z, "linear.gpu_over_cpu");
+    assert_eq!(get(z, "linear.gpu_square.n").as_u64(), Some(67));
+    positive(z, "linear.gpu_square.gflops");
+    positive(z, "linear.network_over_square");
+    let tile = get(z, "linear.gpu_square.tile").as_str().unwrap();
+    assert!(tile.contains('x') && tile.contains('/'), "{tile}");
+    assert_eq!(get(z, "kernels.linear_tile"), "auto");
+    let products = get(z, "kernels.products").as_array().unwrap();
+    assert!(!products.is_empty(), "the products and their tiles are listed");
+    for p in products {
+        for k in ["product", "m", "n", "k", "tile", "source"] {
+            assert!(!p[k].is_null(), "{k} of {p}");
+        }
+    }
     let spec = tiny().spec;
     let p = spec.param_layout().layout.total as f64 * 4.0;
     assert_eq!(positive(z, "memory.parameters_bytes"), p);

@@ -15,7 +15,11 @@ use crate::bench::timing::{time_samples, Budget, Timing};
 use crate::cpu::linear::{linear_backward_input, linear_backward_params, linear_forward};
 use crate::error::{Error, Result};
 use crate::gpu::context::Context;
+use crate::gpu::kernels::linear::{LinearDims, Product};
 use crate::gpu::kernels::KernelFamily;
+use crate::gpu::tiles::cache::{self, TileCache};
+use crate::gpu::tiles::tune::ProductBench;
+use crate::gpu::tiles::{self, TileSetting};
 use crate::gpu::GpuBackend;
 use crate::model::MlpSpec;
 
@@ -213,6 +217,66 @@ impl GemmSide {
     }
 }
 
+/// One large square product C (n, n) = A (n, n) B (n, n) through the GPU's forward kernel, with
+/// the tile the setting gives it (timed, or cached, for this shape under `auto`): the kernel's
+/// rate where it has the most work to hide its costs behind, which the network's products are
+/// measured against.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SquareReport {
+    pub n: usize,
+    pub tile: String,
+    /// `tuned`, `cached` or `forced`.
+    pub source: String,
+    pub ms: f64,
+    pub gflops: f64,
+}
+
+/// The side of the square product on an adapter: 1024 on a CPU adapter (2 GFLOP, about a second
+/// there), 4096 on a GPU (137 GFLOP, milliseconds).
+pub fn square_side(ctx: &Context) -> usize {
+    if ctx.is_software() {
+        1024
+    } else {
+        4096
+    }
+}
+
+/// Times the square product of side `n` with `setting`'s tile (`auto`: the tile cache's, timed
+/// now if it has none).
+pub fn square_product(
+    gpu: &GpuBackend,
+    setting: TileSetting,
+    n: usize,
+    budget: &Budget,
+) -> Result<SquareReport> {
+    let (ctx, kernels) = (gpu.context(), gpu.kernels());
+    let d = LinearDims::new(n, n, n);
+    let (tile, source) = match setting {
+        TileSetting::Fixed(t) => (t, "forced"),
+        TileSetting::Auto => {
+            let mut store = TileCache::open(cache::default_path(), ctx);
+            let (tile, source, _) = tiles::pick(ctx, kernels, &mut store, Product::Forward, d)?;
+            store.save();
+            (tile, source.name())
+        }
+    };
+    let bench = ProductBench::new(ctx, Product::Forward, d);
+    let dispatch = bench.dispatch(ctx, kernels, tile)?;
+    let mut once = || -> Result<f64> { Ok(bench.time(ctx, &dispatch, 1)? * 1e3) };
+    let start = Instant::now();
+    for _ in 0..budget.warmup.max(1) {
+        once()?;
+    }
+    let timing = time_samples(budget, start, &mut once)?;
+    Ok(SquareReport {
+        n,
+        tile: tile.to_string(),
+        source: source.into(),
+        ms: timing.median_ms,
+        gflops: Product::Forward.flops(d) / (timing.median_ms * 1e6),
+    })
+}
+
 /// GFLOP/s of the six layers' products of one step, GPU kernels against the CPU GEMM.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LinearReport {
@@ -226,6 +290,11 @@ pub struct LinearReport {
     pub gpu: Option<GemmSide>,
     /// gpu.total_gflops / cpu.total_gflops.
     pub gpu_over_cpu: Option<f64>,
+    /// The GPU kernel on one large square product; absent on the CPU backend.
+    pub gpu_square: Option<SquareReport>,
+    /// gpu.total_gflops / gpu_square.gflops: how close the network's products come to the
+    /// kernel's own rate.
+    pub network_over_square: Option<f64>,
 }
 
 /// Times the CPU GEMM on the linear layers of `spec` at `rows` and combines it with the GPU's
@@ -234,6 +303,7 @@ pub fn linear_report(
     spec: &MlpSpec,
     rows: usize,
     gpu_families: Option<&FamilyReport>,
+    gpu_square: Option<SquareReport>,
     budget: &Budget,
 ) -> Result<LinearReport> {
     let pl = spec.param_layout();
@@ -294,6 +364,10 @@ pub fn linear_report(
         ))
     });
     let gpu_over_cpu = gpu.as_ref().map(|g| g.total_gflops / cpu.total_gflops);
+    let network_over_square = match (&gpu, &gpu_square) {
+        (Some(g), Some(sq)) => Some(g.total_gflops / sq.gflops),
+        _ => None,
+    };
     Ok(LinearReport {
         shapes,
         forward_gflop: ff * 1e-9,
@@ -301,6 +375,8 @@ pub fn linear_report(
         cpu,
         gpu,
         gpu_over_cpu,
+        gpu_square,
+        network_over_square,
     })
 }
 

@@ -13,10 +13,11 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
-use crate::backend::Backend;
+use crate::backend::{Backend, KernelReport};
 use crate::config::{BackendKind, Config};
 use crate::cpu::CpuBackend;
 use crate::error::Result;
+use crate::gpu::tiles::TileSetting;
 use crate::gpu::{Context, GpuBackend};
 use crate::loss_config::Supervision;
 use crate::model::MlpSpec;
@@ -95,6 +96,11 @@ pub struct BenchOptions {
     pub cpu_baseline: bool,
     /// Threads of the CPU backend's steps and GEMMs (0: every core).
     pub threads: usize,
+    /// The GPU's linear tiles (`--linear-tile`).
+    pub linear_tile: TileSetting,
+    /// Side of the square product the GPU kernel is also timed on (`None`: by adapter,
+    /// [`kernels::square_side`]).
+    pub square: Option<usize>,
     pub budget: Budget,
     /// The command line, recorded in the report.
     pub command: String,
@@ -123,6 +129,8 @@ pub struct SizeReport {
     /// weak_step.samples_per_s / cpu_weak_step.samples_per_s.
     pub weak_gpu_over_cpu: Option<f64>,
     pub strong_gpu_over_cpu: Option<f64>,
+    /// GPU only: the linear tiles each product ran with.
+    pub kernels: Option<KernelReport>,
     /// GPU only.
     pub kernel_families: Option<FamilyReport>,
     pub linear: LinearReport,
@@ -236,12 +244,13 @@ fn run_size(
             cpu_strong_step: None,
             weak_gpu_over_cpu: None,
             strong_gpu_over_cpu: None,
+            kernels: None,
             kernel_families: None,
-            linear: kernels::linear_report(&size.spec, rows, None, budget)?,
+            linear: kernels::linear_report(&size.spec, rows, None, None, budget)?,
             memory: None,
         });
     };
-    let mut gpu = GpuBackend::new(ctx.clone(), &size.spec, rows, 1)?;
+    let mut gpu = GpuBackend::with_tiles(ctx.clone(), &size.spec, rows, 1, opts.linear_tile)?;
     gpu.set_output_stats(&mu, &sigma)?;
     let sync = |b: &GpuBackend| b.context().wait("benchmark step");
     let strong = step::time_step(&mut gpu, &sync, &batch, Supervision::Strong, budget)?;
@@ -249,8 +258,11 @@ fn run_size(
     let weak = step::time_step(&mut gpu, &sync, &batch, Supervision::Weak, budget)?;
     let families = kernels::time_families(&gpu, budget)?;
     let memory = kernels::memory_report(&gpu);
+    let side = opts.square.unwrap_or_else(|| kernels::square_side(ctx));
+    let square = kernels::square_product(&gpu, opts.linear_tile, side, budget)?;
+    let tiles = gpu.kernel_report();
     drop(gpu);
-    let linear = kernels::linear_report(&size.spec, rows, Some(&families), budget)?;
+    let linear = kernels::linear_report(&size.spec, rows, Some(&families), Some(square), budget)?;
     let (cpu_weak, cpu_strong) = if opts.cpu_baseline {
         let (w, s) = cpu_steps(size, &batch, &mu, &sigma, opts)?;
         (Some(w), Some(s))
@@ -269,6 +281,7 @@ fn run_size(
         strong_step: strong,
         cpu_weak_step: cpu_weak,
         cpu_strong_step: cpu_strong,
+        kernels: Some(tiles),
         kernel_families: Some(families),
         linear,
         memory: Some(memory),
@@ -351,6 +364,35 @@ pub fn summary(r: &BenchReport) -> String {
                 "    gpu       {:>7.2} GFLOP/s (fwd {:.2}, bwd {:.2})  gpu / cpu {:.2}",
                 g.total_gflops, g.forward_gflops, g.backward_gflops, ratio
             );
+        }
+        if let (Some(sq), Some(share)) = (&l.gpu_square, l.network_over_square) {
+            let _ = writeln!(
+                s,
+                "    gpu square {n}x{n}x{n}: {:>7.2} GFLOP/s with {} ({}); the network's products at {:.0} % of it",
+                sq.gflops,
+                sq.tile,
+                sq.source,
+                share * 100.0,
+                n = sq.n
+            );
+        }
+        if let Some(k) = &z.kernels {
+            let _ = writeln!(
+                s,
+                "  linear tiles {} (cache: {}):",
+                k.linear_tile.as_deref().unwrap_or("-"),
+                k.tile_cache.as_deref().unwrap_or("none")
+            );
+            for p in &k.products {
+                let _ = writeln!(
+                    s,
+                    "    {:<16} C {}x{}, k {}: {} ({})",
+                    p.product, p.m, p.n, p.k, p.tile, p.source
+                );
+            }
+            for n in &k.notes {
+                let _ = writeln!(s, "    {n}");
+            }
         }
         if let Some(m) = &z.memory {
             let mib = |b: u64| b as f64 / (1024.0 * 1024.0);

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 
 use crate::bench::{self, BenchOptions, BenchSize, Budget};
+use crate::backend_select::TileSetting;
 use crate::config::{BackendKind, Config};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -48,6 +49,13 @@ pub struct Args {
     /// GPU adapter whose name contains this (default: MVLIFT_ADAPTER, or the most capable).
     #[arg(long)]
     pub adapter: Option<String>,
+    /// The GPU's linear tile: auto (timed once per adapter and shape, cached) or a tile's name.
+    #[arg(long, default_value = "auto")]
+    pub linear_tile: String,
+    /// Side of the square product the GPU kernel is also timed on (default: 1024 on a software
+    /// adapter, 4096 on a GPU).
+    #[arg(long)]
+    pub square: Option<usize>,
 }
 
 /// Turns the command-line arguments into benchmark options (reading the config if one is given).
@@ -70,6 +78,10 @@ pub fn options(args: &Args) -> anyhow::Result<BenchOptions> {
     if args.max_seconds.is_nan() || args.max_seconds <= 0.0 {
         anyhow::bail!("--max-seconds must be positive, got {}", args.max_seconds);
     }
+    let linear_tile = TileSetting::parse(&args.linear_tile, "--linear-tile")?;
+    if args.square == Some(0) {
+        anyhow::bail!("--square must be at least 1");
+    }
     let sizes = args
         .sizes
         .iter()
@@ -84,6 +96,8 @@ pub fn options(args: &Args) -> anyhow::Result<BenchOptions> {
         threads: args.threads,
         adapter: args.adapter.clone(),
         cpu_baseline: !args.no_cpu_baseline,
+        linear_tile,
+        square: args.square,
         budget: Budget {
             warmup: args.warmup,
             repeats: args.repeats,

@@ -2,20 +2,58 @@
 
 use crate::error::Result;
 use crate::gpu::context::NEEDED_STORAGE_BUFFERS;
+use crate::gpu::kernels::linear_tile::LinearTile;
 use crate::gpu::kernels::KernelId;
+use crate::gpu::tiles::cache::{self, TileCache};
 use crate::gpu::Context;
 
-/// The lines `mvlift info` prints for `ctx`.
+/// The lines `mvlift info` prints for `ctx`: the adapter, the kernels, the linear tiles that fit
+/// it and those the tile cache holds for it.
 pub fn describe(ctx: &Context) -> Result<Vec<String>> {
     let have = ctx.adapter.limits().max_storage_buffers_per_shader_stage;
-    Ok(vec![
+    let mut lines = vec![
         format!("GPU adapter: {}", ctx.describe()),
         format!(
             "kernels: {} entry points, the same on every adapter, binding at most {} storage buffers per stage (this adapter offers {have})",
             KernelId::ALL.len(),
             NEEDED_STORAGE_BUFFERS
         ),
-    ])
+    ];
+    let fit: Vec<String> = LinearTile::CANDIDATES
+        .iter()
+        .filter(|t| t.check_limits(&ctx.info.name, &ctx.limits).is_ok())
+        .map(|t| t.to_string())
+        .collect();
+    lines.push(format!(
+        "linear tiles that fit this adapter: {} of {}: {}",
+        fit.len(),
+        LinearTile::CANDIDATES.len(),
+        fit.join(", ")
+    ));
+    let path = cache::default_path();
+    let store = TileCache::open(path.clone(), ctx);
+    lines.extend(store.note());
+    let choices = store.choices();
+    match &path {
+        None => lines.push("tile cache: none ($HOME and $XDG_CACHE_HOME are unset)".into()),
+        Some(p) if choices.is_empty() => lines.push(format!(
+            "tile cache {}: nothing timed on this adapter yet (training or `mvlift bench` times the network's products once)",
+            p.display()
+        )),
+        Some(p) => lines.push(format!("tile cache {}: chosen on this adapter:", p.display())),
+    }
+    for (shape, tile, ms) in choices {
+        let best = ms.get(&tile).map(|t| format!(", {t:.3} ms")).unwrap_or_default();
+        lines.push(format!(
+            "  {:<16} C {}x{}, k {}: {tile} (of {} timed{best})",
+            shape.product,
+            shape.m,
+            shape.n,
+            shape.k,
+            ms.len()
+        ));
+    }
+    Ok(lines)
 }
 
 pub fn run(adapter: Option<&str>) -> anyhow::Result<()> {

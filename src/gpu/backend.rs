@@ -115,7 +115,7 @@ impl Backend for GpuBackend {
     fn name(&self) -> String {
         format!("gpu ({})", self.mlp.ctx().info.name)
     }
-    fn kernels(&self) -> KernelReport {
+    fn kernel_report(&self) -> KernelReport {
         self.mlp.tile_choice().report()
     }
     fn spec(&self) -> &MlpSpec {

@@ -80,7 +80,7 @@ impl<'a> Session<'a> {
             ));
         }
         notes.extend(fallback);
-        let kernels = backend.kernels();
+        let kernels = backend.kernel_report();
         notes.extend(kernels.notes.iter().cloned());
         if let Some(setting) = &kernels.linear_tile {
             let tiles: Vec<String> =

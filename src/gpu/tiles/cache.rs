@@ -124,8 +124,19 @@ impl TileCache {
 
     /// The cached tile of `shape` on this adapter, if it is still a candidate.
     pub fn get(&self, shape: &ShapeKey) -> Option<LinearTile> {
-        let e = self.entries.iter().find(|e| e.adapter == self.adapter && &e.shape == shape)?;
+        let mut all = self.added.iter().chain(&self.entries);
+        let e = all.find(|e| e.adapter == self.adapter && &e.shape == shape)?;
         LinearTile::CANDIDATES.iter().copied().find(|t| t.to_string() == e.tile)
+    }
+
+    /// Every cached choice of this adapter: (shape, tile name, the candidates' ms).
+    pub fn choices(&self) -> Vec<(ShapeKey, String, BTreeMap<String, f64>)> {
+        self.entries
+            .iter()
+            .chain(&self.added)
+            .filter(|e| e.adapter == self.adapter)
+            .map(|e| (e.shape.clone(), e.tile.clone(), e.ms.clone()))
+            .collect()
     }
 
     /// Records the choice of `shape` and the times it was made on.

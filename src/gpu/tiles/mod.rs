@@ -180,6 +180,25 @@ impl TileChoice {
     }
 }
 
+/// The tile of one product on `ctx`'s adapter: `store`'s if it has one, else the fastest
+/// candidate, timed now and put into `store` (with its median ms per dispatch).
+pub fn pick(
+    ctx: &Context,
+    kernels: &Kernels,
+    store: &mut cache::TileCache,
+    product: Product,
+    dims: LinearDims,
+) -> Result<(LinearTile, Source, Option<f64>)> {
+    let key = cache::ShapeKey::new(product, dims);
+    if let Some(tile) = store.get(&key) {
+        return Ok((tile, Source::Cached, None));
+    }
+    let timed = tune::time_candidates(ctx, kernels, product, dims)?;
+    let (tile, ms) = timed[0];
+    store.put(key, tile, &timed);
+    Ok((tile, Source::Tuned, Some(ms)))
+}
+
 /// Every product of `spec`'s linear layers at `rows` rows: per layer, its dims. The first
 /// layer has no input gradient, but its shape is listed all the same (it is not dispatched).
 pub fn network_dims(spec: &MlpSpec, rows: usize) -> Vec<LinearDims> {
@@ -243,14 +262,8 @@ pub fn choose_with_cache(
                     (choice.tile, choice.source, choice.timed_ms) = (tile, source, ms);
                     continue;
                 }
-                if let Some(tile) = store.get(&key) {
-                    (choice.tile, choice.source) = (tile, Source::Cached);
-                } else {
-                    let timed = tune::time_candidates(ctx, kernels, choice.product, choice.dims)?;
-                    let (tile, ms) = timed[0];
-                    (choice.tile, choice.source, choice.timed_ms) = (tile, Source::Tuned, Some(ms));
-                    store.put(key.clone(), tile, &timed);
-                }
+                (choice.tile, choice.source, choice.timed_ms) =
+                    pick(ctx, kernels, &mut store, choice.product, choice.dims)?;
                 chosen.push((key, choice.tile, choice.source, choice.timed_ms));
             }
             let note = store.save();

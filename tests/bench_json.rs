@@ -109,6 +109,8 @@ fn bench_cpu_report_has_every_field() {
         "kernels",
         "cpu_weak_step",
         "weak_gpu_over_cpu",
+        "weak_step_batched",
+        "batched_saving",
     ] {
         assert!(get(z, k).is_null(), "`{k}` should be null on the CPU backend");
     }
@@ -126,6 +128,8 @@ fn bench_gpu_report_has_every_field() {
     assert!(get(&r, "machine.adapter").is_string());
     check_step(z, "cpu_weak_step");
     check_step(z, "cpu_strong_step");
+    check_step(z, "weak_step_batched");
+    assert!(get(z, "batched_saving").as_f64().unwrap().is_finite());
     positive(z, "weak_gpu_over_cpu");
     positive(z, "strong_gpu_over_cpu");
     let fam = get(z, "kernel_families.families").as_array().unwrap();

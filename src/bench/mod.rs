@@ -17,6 +17,7 @@ use crate::backend::{Backend, KernelReport};
 use crate::config::{BackendKind, Config};
 use crate::cpu::CpuBackend;
 use crate::error::Result;
+use crate::gpu::backend::STEPS_PER_SUBMISSION;
 use crate::gpu::tiles::TileSetting;
 use crate::gpu::{Context, GpuBackend};
 use crate::loss_config::Supervision;
@@ -129,6 +130,12 @@ pub struct SizeReport {
     /// weak_step.samples_per_s / cpu_weak_step.samples_per_s.
     pub weak_gpu_over_cpu: Option<f64>,
     pub strong_gpu_over_cpu: Option<f64>,
+    /// GPU only: the weak step when `gpu::backend::STEPS_PER_SUBMISSION` steps are recorded
+    /// into one submission, as training runs them (the steps above are one per submission).
+    pub weak_step_batched: Option<StepReport>,
+    /// 1 - weak_step_batched / weak_step (median ms per step): what submitting several steps
+    /// together saves.
+    pub batched_saving: Option<f64>,
     /// GPU only: the linear tiles each product ran with.
     pub kernels: Option<KernelReport>,
     /// GPU only.
@@ -244,6 +251,8 @@ fn run_size(
             cpu_strong_step: None,
             weak_gpu_over_cpu: None,
             strong_gpu_over_cpu: None,
+            weak_step_batched: None,
+            batched_saving: None,
             kernels: None,
             kernel_families: None,
             linear: kernels::linear_report(&size.spec, rows, None, None, budget)?,
@@ -252,7 +261,15 @@ fn run_size(
     };
     let mut gpu = GpuBackend::with_tiles(ctx.clone(), &size.spec, rows, 1, opts.linear_tile)?;
     gpu.set_output_stats(&mu, &sigma)?;
-    let sync = |b: &GpuBackend| b.context().wait("benchmark step");
+    let sync = |b: &GpuBackend| {
+        b.flush()?;
+        b.context().wait("benchmark step")
+    };
+    // Several steps to a submission, as training runs them, then one step per submission (the
+    // steps below, and the family times, replay single steps).
+    let k = STEPS_PER_SUBMISSION;
+    let weak_batched = step::time_steps(&mut gpu, &sync, &batch, Supervision::Weak, budget, k)?;
+    gpu.set_steps_per_submission(1)?;
     let strong = step::time_step(&mut gpu, &sync, &batch, Supervision::Strong, budget)?;
     // The weak step last: the family timings below replay the weak step's kernels on its data.
     let weak = step::time_step(&mut gpu, &sync, &batch, Supervision::Weak, budget)?;
@@ -269,6 +286,7 @@ fn run_size(
     } else {
         (None, None)
     };
+    let saving = 1.0 - weak_batched.timing.median_ms / weak.timing.median_ms;
     let ratio = |g: &StepReport, c: &Option<StepReport>| {
         c.as_ref().map(|c| g.samples_per_s / c.samples_per_s)
     };
@@ -281,6 +299,8 @@ fn run_size(
         strong_step: strong,
         cpu_weak_step: cpu_weak,
         cpu_strong_step: cpu_strong,
+        batched_saving: Some(saving),
+        weak_step_batched: Some(weak_batched),
         kernels: Some(tiles),
         kernel_families: Some(families),
         linear,
@@ -326,6 +346,15 @@ pub fn summary(r: &BenchReport) -> String {
             z.samples_per_batch
         );
         step_line(&mut s, "weak step", &z.weak_step);
+        if let (Some(b), Some(saving)) = (&z.weak_step_batched, z.batched_saving) {
+            step_line(&mut s, "weak x8/sub", b);
+            let _ = writeln!(
+                s,
+                "  {} steps per submission save {:.1} % of the weak step",
+                STEPS_PER_SUBMISSION,
+                saving * 100.0
+            );
+        }
         step_line(&mut s, "strong step", &z.strong_step);
         if let Some(c) = &z.cpu_weak_step {
             step_line(&mut s, "cpu weak", c);

@@ -33,14 +33,30 @@ pub fn time_step<B: Backend>(
     supervision: Supervision,
     budget: &Budget,
 ) -> Result<StepReport> {
+    time_steps(backend, sync, batch, supervision, budget, 1)
+}
+
+/// [`time_step`] over runs of `steps` steps each, `sync` once at the end of a run: the time of
+/// a step when the backend may submit several together. The report is per step.
+pub fn time_steps<B: Backend>(
+    backend: &mut B,
+    sync: &dyn Fn(&B) -> Result<()>,
+    batch: &Batch,
+    supervision: Supervision,
+    budget: &Budget,
+    steps: usize,
+) -> Result<StepReport> {
     let loss = LossConfig { supervision, ..LossConfig::paper() };
     let hp = AdamHyper::default();
     let mut step = 0u32;
-    let timing = time_runs(budget, || {
-        backend.train_step(batch, &loss, &hp, 1, step)?;
-        step += 1;
+    let mut timing = time_runs(budget, || {
+        for _ in 0..steps.max(1) {
+            backend.train_step(batch, &loss, &hp, 1, step)?;
+            step += 1;
+        }
         sync(backend)
     })?;
+    timing.scale(1.0 / steps.max(1) as f64);
     // A step that produced non-finite losses would be timing the wrong work.
     let terms = backend.last_losses()?;
     if !terms.l.is_finite() || !terms.l_s.is_finite() {

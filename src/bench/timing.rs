@@ -35,6 +35,13 @@ impl Timing {
         let median = if n % 2 == 1 { ms[n / 2] } else { 0.5 * (ms[n / 2 - 1] + ms[n / 2]) };
         Timing { runs: n, median_ms: median, min_ms: ms[0], max_ms: ms[n - 1] }
     }
+
+    /// Every time times `factor` (per step, of runs of several steps).
+    pub fn scale(&mut self, factor: f64) {
+        self.median_ms *= factor;
+        self.min_ms *= factor;
+        self.max_ms *= factor;
+    }
 }
 
 /// Runs `f` under `budget` and times each run on the wall clock; `f` must return only when its

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 
-use crate::bench::{self, BenchOptions, BenchSize, Budget};
 use crate::backend_select::TileSetting;
+use crate::bench::{self, BenchOptions, BenchSize, Budget};
 use crate::config::{BackendKind, Config};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

@@ -1,7 +1,14 @@
-//! [`Backend`] on the GPU: the network of `gpu::mlp` and the losses of `gpu::loss` driven one
-//! submission per call. Nothing is read back unless asked for (`output`, `params`, `grads`, ...).
+//! [`Backend`] on the GPU: the network of `gpu::mlp` and the losses of `gpu::loss`. Nothing is
+//! read back unless asked for (`output`, `params`, `grads`, ...).
+//!
+//! Training steps are recorded into one encoder and submitted together, up to
+//! [`STEPS_PER_SUBMISSION`] at a time: the loop reads nothing inside a step, and reads the losses
+//! only every `log_every` steps. Each step's batch, uniforms and Adam step are staged into a
+//! region of their own (`gpu::uploads`) and copied into place by commands recorded just before
+//! the step, so the steps run exactly as if submitted one by one. Any other call (a read, a
+//! forward pass, new parameters) submits the recorded steps first.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use crate::backend::{
     check_output_stats, AdamHyper, Backend, CallOrder, KernelReport, Mode, StepParts,
@@ -13,11 +20,26 @@ use crate::gpu::kernels::{Dispatch, Kernels};
 use crate::gpu::loss::LossKernels;
 use crate::gpu::mlp::{GpuMlp, MlpMemory};
 use crate::gpu::tiles::{TileChoice, TileSetting};
+use crate::gpu::uploads::{StepStaging, Uploads};
 use crate::loss_config::{LossConfig, LossTerms};
 use crate::model::MlpSpec;
 
+/// Training steps recorded into one encoder before it is submitted (`[train]`'s log steps
+/// submit sooner: reading the losses submits what is recorded).
+pub const STEPS_PER_SUBMISSION: usize = 8;
+
+/// Steps recorded and not yet submitted.
+struct Pending {
+    enc: wgpu::CommandEncoder,
+    steps: usize,
+}
+
 pub struct GpuBackend {
     mlp: GpuMlp,
+    /// How many training steps one submission holds (1: each step submitted alone).
+    steps_per_submission: usize,
+    pending: Mutex<Option<Pending>>,
+    staging: StepStaging,
     /// The losses, made on the first training step for its number of views, with room for
     /// `max_rows / views` frames.
     losses: Option<LossKernels>,
@@ -50,6 +72,9 @@ impl GpuBackend {
         mlp.set_bn_state(&spec.init_state())?;
         Ok(GpuBackend {
             mlp,
+            steps_per_submission: STEPS_PER_SUBMISSION,
+            pending: Mutex::new(None),
+            staging: StepStaging::new(),
             losses: None,
             out_stats: (Vec::new(), Vec::new()),
             order: CallOrder::default(),
@@ -58,6 +83,23 @@ impl GpuBackend {
 
     pub fn context(&self) -> &Arc<Context> {
         self.mlp.ctx()
+    }
+
+    /// How many training steps one submission holds (at least 1); submits what is recorded.
+    pub fn set_steps_per_submission(&mut self, steps: usize) -> Result<()> {
+        self.flush()?;
+        self.steps_per_submission = steps.max(1);
+        Ok(())
+    }
+
+    /// Submits the training steps recorded so far (nothing when there are none).
+    pub fn flush(&self) -> Result<()> {
+        let pending = self.pending.lock().unwrap_or_else(|p| p.into_inner()).take();
+        let Some(p) = pending else { return Ok(()) };
+        let ctx = self.mlp.ctx();
+        ctx.scoped(&format!("submitting {} training steps", p.steps), || {
+            ctx.queue.submit([p.enc.finish()]);
+        })
     }
 
     /// How the linear tiles were chosen, and which.
@@ -88,6 +130,19 @@ impl GpuBackend {
     pub fn memory(&self) -> (MlpMemory, u64) {
         (self.mlp.memory(), self.losses.as_ref().map_or(0, LossKernels::bytes))
     }
+}
+
+impl Drop for GpuBackend {
+    /// The steps recorded are submitted: what was asked for runs.
+    fn drop(&mut self) {
+        let _ = self.flush();
+    }
+}
+
+/// Whether the losses in `slot` must be made anew for `batch`'s number of views.
+fn losses_stale(slot: &Option<LossKernels>, mlp: &GpuMlp, batch: &Batch) -> bool {
+    let (frames, views) = (mlp.max_rows() / batch.views.max(1), batch.views);
+    slot.as_ref().is_none_or(|l| l.capacity() != (frames, views))
 }
 
 /// The losses in `slot` for `batch`'s number of views, made anew for `mlp` when it changes.
@@ -126,25 +181,32 @@ impl Backend for GpuBackend {
     }
 
     fn set_params(&mut self, params: &[f32]) -> Result<()> {
+        self.flush()?;
         self.mlp.set_params(params)
     }
     fn params(&self) -> Result<Vec<f32>> {
+        self.flush()?;
         self.mlp.params()
     }
     fn set_bn_state(&mut self, state: &[f32]) -> Result<()> {
+        self.flush()?;
         self.mlp.set_bn_state(state)
     }
     fn bn_state(&self) -> Result<Vec<f32>> {
+        self.flush()?;
         self.mlp.bn_state()
     }
     fn set_adam_state(&mut self, m: &[f32], v: &[f32], t: u32) -> Result<()> {
+        self.flush()?;
         self.mlp.set_adam_state(m, v, t)
     }
     fn adam_state(&self) -> Result<(Vec<f32>, Vec<f32>, u32)> {
+        self.flush()?;
         self.mlp.adam_state()
     }
 
     fn set_frozen_batchnorm(&mut self, frozen: bool) -> Result<()> {
+        self.flush()?;
         self.mlp.set_frozen_bn(frozen);
         Ok(())
     }
@@ -165,26 +227,63 @@ impl Backend for GpuBackend {
         step: u32,
     ) -> Result<()> {
         self.order.check_train_step()?;
+        if losses_stale(&self.losses, &self.mlp, batch) {
+            // The recorded steps bind the losses' buffers of their own batch shape.
+            self.flush()?;
+        }
         let losses = losses_for(&mut self.losses, &self.mlp, batch)?;
-        losses.write_batch(self.mlp.ctx(), batch, &self.out_stats.0, &self.out_stats.1, loss)?;
+        let mut up = Uploads::default();
+        losses.gather_batch(&mut up, batch, &self.out_stats.0, &self.out_stats.1, loss)?;
         let mode = Mode::Train { seed, step };
-        self.mlp.prepare_forward(&batch.input, batch.samples(), mode, Some(&batch.view_mask))?;
-        self.mlp.prepare_adam(hp);
+        let rows = batch.samples();
+        self.mlp.gather_forward(&mut up, &batch.input, rows, mode, Some(&batch.view_mask))?;
+        self.mlp.gather_adam(&mut up, hp);
         let (mlp, losses) = (&self.mlp, self.losses.as_ref().expect("made above"));
-        // Forward, losses, backward, Adam: one pass, one submission, nothing read back.
-        mlp.submit("training step", |pass| {
+        // Forward, losses, backward, Adam: one pass, nothing read back.
+        let record = |pass: &mut wgpu::ComputePass<'_>| {
             mlp.record_forward(pass, mode);
             losses.record(mlp.kernels(), pass)?;
             mlp.record_backward(pass);
             mlp.record_adam(pass);
             Ok(())
-        })?;
+        };
+        if self.steps_per_submission <= 1 {
+            up.apply(mlp.ctx());
+            mlp.submit("training step", record)?;
+        } else {
+            let ctx = mlp.ctx();
+            let mut pending = self.pending.lock().unwrap_or_else(|p| p.into_inner());
+            if pending.is_some() && !self.staging.fits(&up) {
+                let p = pending.take().expect("checked");
+                ctx.scoped("submitting training steps", || ctx.queue.submit([p.enc.finish()]))?;
+            }
+            if pending.is_none() {
+                self.staging.reset(ctx, &up, self.steps_per_submission);
+                let enc = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("training steps"),
+                });
+                *pending = Some(Pending { enc, steps: 0 });
+            }
+            let p = pending.as_mut().expect("made above");
+            self.staging.stage(ctx, &mut p.enc, up);
+            if let Err(e) = mlp.record_pass(&mut p.enc, "training step", record) {
+                *pending = None;
+                return Err(e);
+            }
+            p.steps += 1;
+            if p.steps >= self.steps_per_submission {
+                let p = pending.take().expect("recorded");
+                let during = format!("submitting {} training steps", p.steps);
+                ctx.scoped(&during, || ctx.queue.submit([p.enc.finish()]))?;
+            }
+        }
         self.order.ran_train_step();
         Ok(())
     }
 
     fn last_losses(&self) -> Result<LossTerms> {
         self.order.check_last_losses()?;
+        self.flush()?;
         self.losses.as_ref().expect("a training step made the losses").read_terms(self.mlp.ctx())
     }
 
@@ -202,6 +301,7 @@ impl StepParts for GpuBackend {
         mode: Mode,
         row_mask: Option<&[f32]>,
     ) -> Result<()> {
+        self.flush()?;
         self.mlp.prepare_forward(input, rows, mode, row_mask)?;
         self.order.ran_forward(mode);
         let mlp = &self.mlp;
@@ -213,11 +313,13 @@ impl StepParts for GpuBackend {
 
     fn output(&self) -> Result<Vec<f32>> {
         self.order.check_output()?;
+        self.flush()?;
         self.mlp.output()
     }
 
     fn backward(&mut self, dout: &[f32]) -> Result<()> {
         self.order.check_backward()?;
+        self.flush()?;
         self.mlp.prepare_backward(dout)?;
         let mlp = &self.mlp;
         mlp.submit("backward pass", |pass| {
@@ -227,10 +329,12 @@ impl StepParts for GpuBackend {
     }
 
     fn grads(&self) -> Result<Vec<f32>> {
+        self.flush()?;
         self.mlp.grads()
     }
 
     fn adam_step(&mut self, hp: &AdamHyper) -> Result<()> {
+        self.flush()?;
         self.mlp.prepare_adam(hp);
         let mlp = &self.mlp;
         mlp.submit("Adam step", |pass| {

@@ -13,6 +13,7 @@ use crate::gpu::buffers;
 use crate::gpu::context::Context;
 use crate::gpu::kernels::loss::{self, LossForwardBackward, LossParams, Packing, ReduceTerms};
 use crate::gpu::kernels::{Bind, Dispatch, Kernels};
+use crate::gpu::uploads::Uploads;
 use crate::loss_config::{check_loss_inputs, LossConfig, LossTerms, Projection, Supervision};
 use crate::loss_counts::{
     consistency_count, inv_count, reprojection_count, strong_count, term_gradients,
@@ -136,6 +137,22 @@ impl LossKernels {
         sigma: &[f32],
         cfg: &LossConfig,
     ) -> Result<()> {
+        let mut up = Uploads::default();
+        self.gather_batch(&mut up, batch, mu, sigma, cfg)?;
+        up.apply(ctx);
+        Ok(())
+    }
+
+    /// [`LossKernels::write_batch`] into `up` instead of the queue (for a step recorded among
+    /// others, `gpu::uploads`); nothing is gathered when a check fails.
+    pub fn gather_batch(
+        &mut self,
+        up: &mut Uploads,
+        batch: &Batch,
+        mu: &[f32],
+        sigma: &[f32],
+        cfg: &LossConfig,
+    ) -> Result<()> {
         check_loss_inputs(cfg, batch, batch.samples() * 3 * batch.joints, mu, sigma)?;
         if batch.frames > self.max_frames
             || batch.views > self.max_views
@@ -156,9 +173,7 @@ impl LossKernels {
         }
         let pack = Packing::new(batch.frames, batch.views, batch.joints);
         let pairs = batch.samples() * batch.joints;
-        let at = |buf: &wgpu::Buffer, offset: usize, data: &[f32]| {
-            buffers::upload_at(ctx, buf, offset, data)
-        };
+        let mut at = |buf: &wgpu::Buffer, offset: usize, data: &[f32]| up.f32s(buf, offset, data);
         at(&self.out_stats, 0, mu);
         at(&self.out_stats, pack.sigma, sigma);
         at(&self.view_mask, 0, &batch.view_mask);
@@ -219,7 +234,7 @@ impl LossKernels {
             target3d_offset: offset(pack.target3d),
             target_w_offset: offset(pack.target_w),
         };
-        ctx.queue.write_buffer(&self.params_buf, 0, bytemuck::bytes_of(&self.params));
+        up.value(&self.params_buf, &self.params);
         Ok(())
     }
 

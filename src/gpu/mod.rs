@@ -9,6 +9,7 @@ pub mod loss;
 pub mod mlp;
 pub mod shaders;
 pub mod tiles;
+pub mod uploads;
 
 pub use backend::GpuBackend;
 pub use context::Context;

@@ -25,6 +25,7 @@ use crate::gpu::kernels::linear::Product;
 use crate::gpu::kernels::linear_tile::LinearTile;
 use crate::gpu::kernels::{Bind, Dispatch, Kernels};
 use crate::gpu::tiles::{TileChoice, TileSetting};
+use crate::gpu::uploads::Uploads;
 use crate::model::{check_len, Act, Grad, Layout, MlpSpec, ParamLayout};
 use plan::Plan;
 
@@ -270,21 +271,32 @@ impl GpuMlp {
         mode: Mode,
         row_mask: Option<&[f32]>,
     ) -> Result<()> {
+        let mut up = Uploads::default();
+        self.gather_forward(&mut up, input, rows, mode, row_mask)?;
+        up.apply(&self.ctx);
+        Ok(())
+    }
+
+    /// [`GpuMlp::prepare_forward`] into `up` instead of the queue.
+    pub fn gather_forward(
+        &mut self,
+        up: &mut Uploads,
+        input: &[f32],
+        rows: usize,
+        mode: Mode,
+        row_mask: Option<&[f32]>,
+    ) -> Result<()> {
         check_input(&self.spec, self.max_rows, input, rows)?;
         if let Some(m) = row_mask {
             check_row_mask(m, rows)?;
         }
         self.plan_for(rows)?;
-        buffers::upload(&self.ctx, &self.input, input);
+        up.f32s(&self.input, 0, input);
         if let Mode::Train { seed, step } = mode {
-            self.ctx.queue.write_buffer(
-                &self.step_uniform,
-                0,
-                bytemuck::bytes_of(&StepUniform { seed, step, _pad: [0; 2] }),
-            );
+            up.value(&self.step_uniform, &StepUniform { seed, step, _pad: [0; 2] });
             match row_mask {
-                Some(m) => buffers::upload(&self.ctx, &self.row_mask, m),
-                None => buffers::upload(&self.ctx, &self.row_mask, &vec![1.0; rows]),
+                Some(m) => up.f32s(&self.row_mask, 0, m),
+                None => up.f32s(&self.row_mask, 0, &vec![1.0; rows]),
             }
         }
         self.rows = rows;
@@ -300,9 +312,15 @@ impl GpuMlp {
 
     /// Counts the Adam step and writes its hyper-parameters (step `t`, 1-based).
     pub fn prepare_adam(&mut self, hp: &AdamHyper) {
+        let mut up = Uploads::default();
+        self.gather_adam(&mut up, hp);
+        up.apply(&self.ctx);
+    }
+
+    /// [`GpuMlp::prepare_adam`] into `up` instead of the queue.
+    pub fn gather_adam(&mut self, up: &mut Uploads, hp: &AdamHyper) {
         self.t += 1;
-        let u = AdamUniform::new(hp, self.t, self.pl.layout.total);
-        self.ctx.queue.write_buffer(&self.adam_uniform, 0, bytemuck::bytes_of(&u));
+        up.value(&self.adam_uniform, &AdamUniform::new(hp, self.t, self.pl.layout.total));
     }
 
     /// Records the forward pass of the last `prepare_forward` in `mode`.
@@ -331,6 +349,20 @@ impl GpuMlp {
 
     pub fn backward_dispatches(&self) -> impl Iterator<Item = &Dispatch> {
         self.plans[&self.rows].backward.iter().chain(std::iter::once(&self.adam_dispatch))
+    }
+
+    /// Records with `f` into one compute pass of `enc`.
+    pub fn record_pass(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        during: &str,
+        f: impl FnOnce(&mut wgpu::ComputePass<'_>) -> Result<()>,
+    ) -> Result<()> {
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some(during),
+            timestamp_writes: None,
+        });
+        f(&mut pass)
     }
 
     /// Records with `f` into one compute pass of one encoder and submits it; nothing is

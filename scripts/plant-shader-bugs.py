@@ -10,13 +10,21 @@ missed, or if the unchanged shaders do not pass or are not loaded."""
 import os, re, subprocess, sys, tempfile
 # (file, the kernel it breaks, text, replacement); the text must occur exactly once.
 muts = [
- # linear.wgsl
- ("shaders/linear.wgsl", "linear_forward", "let acc = product_tile(m0, n0, m, n, dims.rows, 1u, dims.out_dim, dims.in_dim, 1u);", "let acc = product_tile(m0, n0, m, n, dims.rows - 1u, 1u, dims.out_dim, dims.in_dim, 1u);"),
- ("shaders/linear.wgsl", "linear_backward_bias", "        s += lhs[b * dims.out_dim + o];", "        s -= lhs[b * dims.out_dim + o];"),
- ("shaders/linear.wgsl", "linear_transpose", "result[i] = lhs[c * dims.in_dim + r];", "result[i] = lhs[r * dims.out_dim + c];"),
- ("shaders/linear.wgsl", "linear_backward_input", "let acc = product_tile(m0, n0, m, n, dims.in_dim, dims.in_dim, 1u, dims.out_dim, 1u);", "let acc = product_tile(m0, n0, m, n, dims.in_dim - 1u, dims.in_dim, 1u, dims.out_dim, 1u);"),
- ("shaders/linear.wgsl", "every product", "a_base[r] = min(m0 + r, m - 1u) * a_sm;", "a_base[r] = min(m0 + r + 1u, m - 1u) * a_sm;"),
- ("shaders/linear.wgsl", "linear_backward_weight", "m0 += nwg.y * TM) {\n        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {\n            let acc = product_tile(m0, n0, m, n, dims.out_dim", "m0 += 2u * nwg.y * TM) {\n        for (var n0 = gid.x * TN; n0 < n; n0 += nwg.x * WG_X * TN) {\n            let acc = product_tile(m0, n0, m, n, dims.out_dim"),
+ # linear.wgsl: the three products (staged and direct tiles alike unless named), the bias gradient
+ ("shaders/linear.wgsl", "linear_forward (bias)", "let b = bias[min(n0 + lid.x + c * WG_X, n - 1u)];", "let b = bias[min(n0 + lid.x, n - 1u)];"),
+ ("shaders/linear.wgsl", "linear_forward (staged B stride)", "let bb = Block(n0, k0, n, k, k, BK / 4u + 1u);", "let bb = Block(n0, k0, n, k, k, BK / 4u);"),
+ ("shaders/linear.wgsl", "linear_backward_input", "unpack(b_row(bb, 4u * k4 + 3u, lid.x), TN)", "unpack(b_row(bb, 4u * k4 + 2u, lid.x), TN)"),
+ ("shaders/linear.wgsl", "linear_backward_weight (staging)", "stage(ab, BK, BM, bb, BK, BN, flat);", "stage(ab, BK, BM, bb, BK, BM, flat);"),
+ ("shaders/linear.wgsl", "linear_backward_weight (rows of m)", "out[i] = read_a(a, t, ty + i * WG_Y);", "out[i] = read_a(a, t, ty + i);"),
+ ("shaders/linear.wgsl", "every product (A as vec4s)", "lhs[select(0u, i >> 2u, inside)]", "lhs[select(0u, (i >> 2u) + 1u, inside)]"),
+ ("shaders/linear.wgsl", "every product (B one float at a time)", "v[j] = select(0.0, rhs[e >> 2u][e & 3u], inside);", "v[j] = select(0.0, rhs[e >> 2u][(e + 1u) & 3u], inside);"),
+ ("shaders/linear.wgsl", "every staged product (staging B)", "tile_b[t * b.stride + c4] = rhs4(b.r0 + t, b.c0 + 4u * c4, b.rows, b.cols, b.ld);", "tile_b[t * b.stride + c4] = rhs4(b.r0 + t + 1u, b.c0 + 4u * c4, b.rows, b.cols, b.ld);"),
+ ("shaders/linear.wgsl", "every staged product (the end-of-step barrier)", "    if (STAGED) { workgroupBarrier(); }", "    if (false) { workgroupBarrier(); }"),
+ ("shaders/linear.wgsl", "every direct product (reading A)", "return lhs4(b.r0 + t, b.c0 + 4u * c4, b.rows, b.cols, b.ld);", "return lhs4(b.r0 + t, b.c0 + 4u * c4 + 4u, b.rows, b.cols, b.ld);"),
+ ("shaders/linear.wgsl", "every product (register block)", "(*acc)[r * MAX_T + c] = fma(a[r], b[c], (*acc)[r * MAX_T + c]);", "(*acc)[r * MAX_T + c] = fma(a[r], b[r], (*acc)[r * MAX_T + c]);"),
+ ("shaders/linear.wgsl", "every product (store)", "result[row * n + col] = (*acc)[r * MAX_T + c];", "result[row * n + col] = (*acc)[c * MAX_T + r];"),
+ ("shaders/linear.wgsl", "backward_input and backward_weight (columns in fours)", "return 4u * (id + (e / 4u) * wg) + e % 4u;", "return 4u * (id + (e / 4u) * wg);"),
+ ("shaders/linear.wgsl", "linear_backward_bias", "        s += lhs[e >> 2u][e & 3u];", "        s -= lhs[e >> 2u][e & 3u];"),
  # batchnorm.wgsl
  ("shaders/batchnorm.wgsl", "batchnorm_backward", "dz[i] = k * (n * dy_at(i) - sum_dy - xh * sum_dy_xhat);", "dz[i] = k * (n * dy_at(i) + sum_dy - xh * sum_dy_xhat);"),
  ("shaders/batchnorm.wgsl", "batchnorm_backward", "sum_dy_xhat += d * ((z[i] - mean) * invstd);", "sum_dy_xhat += d + ((z[i] - mean) * invstd);"),
@@ -66,8 +74,14 @@ muts = [
  ("shaders/loss.wgsl", "reduce_terms", "terms[2] = select(params.lambda * l_m + (1.0 - params.lambda) * l_r, l_s, params.supervision == 1u);", "terms[2] = select(params.lambda * l_r + (1.0 - params.lambda) * l_m, l_s, params.supervision == 1u);"),
 ]
 tests = ["mlp_ops_matches_cpu", "mlp_matches_cpu", "train_step_matches_cpu", "loss_gpu_matches_cpu", "loss_gpu_golden", "loss_gpu_contract"]
-# --nocapture: the line saying that the changed shader was loaded is a passing test's output.
-cmd = "cargo test --release " + " ".join(f"--test {t}" for t in tests) + " --no-fail-fast -- --nocapture 2>&1"
+# The products against the CPU for every tile: run for mutations of linear.wgsl only (it builds
+# every candidate, the slowest of the list).
+linear_tests = ["linear_tiles", "mlp_ops_matches_cpu", "mlp_matches_cpu", "train_step_matches_cpu"]
+
+def command(path):
+    names = linear_tests if path.endswith("linear.wgsl") else tests
+    # --nocapture: the line saying that the changed shader was loaded is a passing test's output.
+    return "cargo test --release " + " ".join(f"--test {t}" for t in names) + " --no-fail-fast -- --nocapture 2>&1"
 only = sys.argv[1] if len(sys.argv) > 1 else ""
 scratch = tempfile.mkdtemp(prefix="mvlift-planted-")
 
@@ -78,7 +92,7 @@ def run(path, text):
         os.remove(os.path.join(scratch, f))
     open(os.path.join(scratch, name), "w").write(text)
     env = {**os.environ, "CI": "true", "MVLIFT_TEST_SHADER_DIR": scratch}
-    r = subprocess.run(cmd, shell=True, capture_output=True, text=True, env=env)
+    r = subprocess.run(command(path), shell=True, capture_output=True, text=True, env=env)
     # Each test binary's closing list of failures (a test's own output can split its result line).
     failed = sorted({n for block in re.findall(r"\nfailures:\n((?:    \S+\n)+)", r.stdout) for n in block.split()})
     if f"shader {name} replaced by" not in r.stdout:

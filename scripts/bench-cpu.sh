@@ -2,10 +2,11 @@
 # Runs, on this machine's CPU and in one go, mvlift's CPU backend (`mvlift bench --backend cpu`)
 # and the PyTorch version of the same step (bench/torch_step.py --device cpu) with the same number
 # of threads, at the paper's size (width 1024, 8 x 16 samples) and at width 128 (same batch), and
-# prints both samples/s and their ratio (goals: >= 1.0 x PyTorch at width 1024, >= 1.5 x at 128).
+# prints both samples/s and their ratio (issue 29's goals at width 1024: the strong step >= 1.5 x
+# PyTorch, the weak step >= 2.2 x), and mvlift's products against its GEMM's ceiling (one large
+# product on the same threads, `mvlift bench`'s cpu_ceiling; goal >= 85 %).
 # Needs nothing from the network: a built mvlift (MVLIFT_BIN, else $CARGO_TARGET_DIR or target, /release/mvlift; otherwise
-# it builds with --offline) and a python with torch (TORCH_PYTHON, else /work/venv/bin/python if it
-# exists, else python3). CI never runs it.
+# it builds with --offline) and a python with torch (TORCH_PYTHON, else python3). CI never runs it.
 #   usage: scripts/bench-cpu.sh [THREADS] [OUT_DIR]   (default: every core; $OUT, else target/bench-cpu/)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,7 +19,6 @@ if [ ! -x "$bin" ]; then
   timeout 300 cargo build --release --offline
 fi
 py="${TORCH_PYTHON:-python3}"
-if [ -z "${TORCH_PYTHON:-}" ] && [ -x /work/venv/bin/python ]; then py=/work/venv/bin/python; fi
 { echo "date: $(date -u +%FT%TZ)"; grep -m1 "model name" /proc/cpuinfo || true; echo "cores: $(nproc), threads: $threads";
   uptime; } | tee "$out/machine.txt" >&2
 
@@ -36,10 +36,10 @@ args=(--json --backend cpu --threads "$threads" --warmup 3 --repeats 30 --max-se
 torch() {
   timeout 300 "$py" bench/torch_step.py --device cpu --threads "$threads" "$@" 2>/dev/null
 }
-timeout 200 "$bin" bench "${args[@]}" --sizes paper > "$out/mvlift-1024.json"
+timeout 300 "$bin" bench "${args[@]}" --sizes paper > "$out/mvlift-1024.json"
 torch --hidden 1024 --warmup 5 --repeats 30 > "$out/torch-1024.json"
 OMP_WAIT_POLICY=PASSIVE torch --hidden 1024 --warmup 5 --repeats 30 > "$out/torch-passive-1024.json"
-timeout 200 "$bin" bench "${args[@]}" --sizes config > "$out/mvlift-128.json"
+timeout 300 "$bin" bench "${args[@]}" --sizes config > "$out/mvlift-128.json"
 torch --hidden 128 --warmup 10 --repeats 100 > "$out/torch-128.json"
 OMP_WAIT_POLICY=PASSIVE torch --hidden 128 --warmup 10 --repeats 100 > "$out/torch-passive-128.json"
 
@@ -65,6 +65,14 @@ for width in ["1024", "128"]:
                      "mvlift_samples_per_s": a["samples_per_s"], "torch_samples_per_s": b["samples_per_s"], "ratio": r})
         print(f"width {width:>4} {sup:>6} step: mvlift {a['samples_per_s']:9.1f} samples/s ({a['timing']['median_ms']:7.2f} ms)   "
               f"pytorch {b['samples_per_s']:9.1f} samples/s ({b['median_ms']:7.2f} ms, {wait}; {other:.2f} ms the other way)   ratio {r:5.2f}")
+ceilings = []
+for width in ["1024", "128"]:
+    z = json.load(open(f"{d}/mvlift-{width}.json"))["sizes"][0]
+    c = z["cpu_ceiling"]
+    ceilings.append({"width": int(width), "products_gflops": z["linear"]["cpu"]["total_gflops"], "ceiling_gflops": c["gflops"],
+                     "ceiling_n": c["n"], "products_over_ceiling": c["products_over_ceiling"]})
+    print(f"width {width:>4} products: {z['linear']['cpu']['total_gflops']:7.1f} GFLOP/s, {100 * c['products_over_ceiling']:4.0f} % of the "
+          f"ceiling ({c['gflops']:.1f} GFLOP/s, one {c['n']} x {c['n']} x {c['n']} product on {c['threads']} threads)")
 print(f"threads: mvlift {m['threads']}, pytorch {ts['spin']['threads']}; torch {ts['spin']['torch_version']}")
-json.dump({"steps": rows}, open(f"{d}/summary.json", "w"), indent=2)
+json.dump({"steps": rows, "ceilings": ceilings}, open(f"{d}/summary.json", "w"), indent=2)
 PY

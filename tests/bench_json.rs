@@ -1,6 +1,7 @@
 //! The benchmark at a tiny size: the JSON report has every field the issue asks for, with
-//! plausible values (positive times, consistent rates, memory that adds up). No timing is
-//! asserted: only that each number exists and is self-consistent.
+//! plausible values (positive times, consistent rates, memory that adds up, the CPU ceiling and
+//! the products' share of it). No timing is asserted: only that each number exists and is
+//! self-consistent.
 
 mod common;
 
@@ -26,6 +27,8 @@ fn options(backend: BackendKind) -> BenchOptions {
         adapter: None,
         cpu_baseline: true,
         threads: 2,
+        // A small square: the field and its arithmetic are what is checked, not the machine.
+        ceiling_size: 48,
         budget: Budget { warmup: 1, repeats: 2, max_seconds: 5.0 },
         command: "bench_json test".into(),
     }
@@ -84,8 +87,24 @@ fn check_common(r: &Value) -> &Value {
     assert_eq!(get(z, "strong_step.supervision"), "strong");
     positive(z, "linear.forward_gflop");
     positive(z, "linear.backward_gflop");
-    positive(z, "linear.cpu.total_gflops");
+    let products = positive(z, "linear.cpu.total_gflops");
     assert_eq!(get(z, "linear.shapes").as_array().unwrap().len(), 6, "six linear layers");
+    // The CPU ceiling: one 48 x 48 x 48 product on the benchmark's 2 threads, and the products'
+    // share of it computed from the two rates (on both backends).
+    assert_eq!(get(z, "cpu_ceiling.n").as_u64(), Some(48));
+    assert_eq!(get(z, "cpu_ceiling.threads").as_u64(), Some(2));
+    let ms = positive(z, "cpu_ceiling.timing.median_ms");
+    let ceiling = positive(z, "cpu_ceiling.gflops");
+    let want = 2.0 * 48f64.powi(3) / (ms * 1e6);
+    assert!(
+        (ceiling - want).abs() < 1e-9 * want,
+        "ceiling {ceiling} GFLOP/s is not 2 n^3 / {ms} ms"
+    );
+    let share = positive(z, "cpu_ceiling.products_over_ceiling");
+    assert!(
+        (share - products / ceiling).abs() < 1e-9 * share,
+        "products_over_ceiling {share} != products {products} / ceiling {ceiling}"
+    );
     z
 }
 

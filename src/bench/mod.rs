@@ -1,10 +1,12 @@
 //! The benchmark behind `mvlift bench` and `cargo bench`: training steps per second (weak and
 //! strong), time per kernel family, GFLOP/s of the GPU linear kernels against the CPU GEMM on the
-//! same shapes, and the GPU memory of parameters, optimiser state and activations, at the paper's
-//! size and at a config's size. Every number is a median over timed runs after warm-up, and every
-//! comparison (GPU against CPU) comes from the same run of the same process.
+//! same shapes, the CPU GEMM's ceiling (one large product, [`ceiling`]), and the GPU memory of
+//! parameters, optimiser state and activations, at the paper's size and at a config's size. Every
+//! number is a median over timed runs after warm-up, and every comparison (GPU against CPU, the
+//! products against the ceiling) comes from the same run of the same process.
 
 pub mod batch;
+pub mod ceiling;
 pub mod kernels;
 pub mod step;
 pub mod timing;
@@ -21,6 +23,7 @@ use crate::gpu::{Context, GpuBackend};
 use crate::loss_config::Supervision;
 use crate::model::MlpSpec;
 
+pub use ceiling::{CpuCeiling, CEILING_SIZE};
 pub use kernels::{FamilyReport, LinearReport, MemoryReport};
 pub use step::StepReport;
 pub use timing::{Budget, Timing};
@@ -95,6 +98,9 @@ pub struct BenchOptions {
     pub cpu_baseline: bool,
     /// Threads of the CPU backend's steps and GEMMs (0: every core).
     pub threads: usize,
+    /// The side of the square product that measures the CPU GEMM's ceiling ([`CEILING_SIZE`];
+    /// the tests' tiny benchmark a small one).
+    pub ceiling_size: usize,
     pub budget: Budget,
     /// The command line, recorded in the report.
     pub command: String,
@@ -126,6 +132,8 @@ pub struct SizeReport {
     /// GPU only.
     pub kernel_families: Option<FamilyReport>,
     pub linear: LinearReport,
+    /// One large product through the CPU GEMM, on the same threads, right after `linear`.
+    pub cpu_ceiling: CpuCeiling,
     /// GPU only.
     pub memory: Option<MemoryReport>,
 }
@@ -227,6 +235,8 @@ fn run_size(
     let budget = &opts.budget;
     let Some(ctx) = ctx else {
         let (weak, strong) = cpu_steps(size, &batch, &mu, &sigma, opts)?;
+        let linear = kernels::linear_report(&size.spec, rows, None, budget)?;
+        let cpu_ceiling = ceiling::cpu_ceiling(opts.ceiling_size, linear.cpu.total_gflops, budget)?;
         return Ok(SizeReport {
             size: size.clone(),
             samples_per_batch: rows,
@@ -237,7 +247,8 @@ fn run_size(
             weak_gpu_over_cpu: None,
             strong_gpu_over_cpu: None,
             kernel_families: None,
-            linear: kernels::linear_report(&size.spec, rows, None, budget)?,
+            linear,
+            cpu_ceiling,
             memory: None,
         });
     };
@@ -251,6 +262,7 @@ fn run_size(
     let memory = kernels::memory_report(&gpu);
     drop(gpu);
     let linear = kernels::linear_report(&size.spec, rows, Some(&families), budget)?;
+    let cpu_ceiling = ceiling::cpu_ceiling(opts.ceiling_size, linear.cpu.total_gflops, budget)?;
     let (cpu_weak, cpu_strong) = if opts.cpu_baseline {
         let (w, s) = cpu_steps(size, &batch, &mu, &sigma, opts)?;
         (Some(w), Some(s))
@@ -271,6 +283,7 @@ fn run_size(
         cpu_strong_step: cpu_strong,
         kernel_families: Some(families),
         linear,
+        cpu_ceiling,
         memory: Some(memory),
     })
 }
@@ -344,6 +357,15 @@ pub fn summary(r: &BenchReport) -> String {
             s,
             "    cpu gemm  {:>7.2} GFLOP/s (fwd {:.2}, bwd {:.2})",
             l.cpu.total_gflops, l.cpu.forward_gflops, l.cpu.backward_gflops
+        );
+        let c = &z.cpu_ceiling;
+        let _ = writeln!(
+            s,
+            "    cpu ceiling {:>7.2} GFLOP/s ({n} x {n} x {n}, {} threads): the products at {:.0} % of it",
+            c.gflops,
+            c.threads,
+            100.0 * c.products_over_ceiling,
+            n = c.n
         );
         if let (Some(g), Some(ratio)) = (&l.gpu, l.gpu_over_cpu) {
             let _ = writeln!(

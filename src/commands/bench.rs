@@ -84,6 +84,7 @@ pub fn options(args: &Args) -> anyhow::Result<BenchOptions> {
         threads: args.threads,
         adapter: args.adapter.clone(),
         cpu_baseline: !args.no_cpu_baseline,
+        ceiling_size: bench::CEILING_SIZE,
         budget: Budget {
             warmup: args.warmup,
             repeats: args.repeats,

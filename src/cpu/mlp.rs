@@ -316,8 +316,10 @@ impl StepParts for CpuBackend {
         let hd = spec.hidden;
         let wiring = spec.forward_steps();
         let t = self.pl.layout.tensors.clone();
+        // Not cleared: every parameter's gradient is written whole, once, by the step below that
+        // makes it (nothing accumulates into it); clearing the 4.3 M of the paper's size cost
+        // about a millisecond a step.
         let mut grads = std::mem::take(&mut self.grads);
-        grads.fill(0.0);
 
         // Linear layer l: parameter gradients from dz, and (where asked) the gradient of its input.
         let linear_back = |this: &Self,

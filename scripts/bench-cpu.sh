@@ -68,7 +68,9 @@ for width in ["1024", "128"]:
 ceilings = []
 for width in ["1024", "128"]:
     z = json.load(open(f"{d}/mvlift-{width}.json"))["sizes"][0]
-    c = z["cpu_ceiling"]
+    c = z.get("cpu_ceiling")
+    if c is None:  # an mvlift from before the ceiling (MVLIFT_BIN=an older build)
+        continue
     ceilings.append({"width": int(width), "products_gflops": z["linear"]["cpu"]["total_gflops"], "ceiling_gflops": c["gflops"],
                      "ceiling_n": c["n"], "products_over_ceiling": c["products_over_ceiling"]})
     print(f"width {width:>4} products: {z['linear']['cpu']['total_gflops']:7.1f} GFLOP/s, {100 * c['products_over_ceiling']:4.0f} % of the "

@@ -46,6 +46,45 @@ struct Activations {
     hsum: Vec<Vec<f32>>,
 }
 
+impl Activations {
+    /// Every buffer, for the next step to reuse.
+    fn into_buffers(self) -> impl Iterator<Item = Vec<f32>> {
+        let lists = [self.z, self.xhat, self.y, self.a, self.stats, self.hsum];
+        let single = [Some(self.input), self.row_mask].into_iter().flatten();
+        single.chain(lists.into_iter().flatten())
+    }
+}
+
+/// The buffers of the last step, handed out again by the next one. A step at the paper's size
+/// uses some 50 of 0.5 MB: allocated afresh each step, they came back from the allocator as new
+/// pages (it had returned the freed ones to the system), about 1000 page faults a step.
+#[derive(Default)]
+struct Spare(Vec<Vec<f32>>);
+
+impl Spare {
+    /// A buffer of `len` zeros, made from a spare one large enough when there is one.
+    fn take(&mut self, len: usize) -> Vec<f32> {
+        let mut buf = match self.0.iter().position(|b| b.capacity() >= len) {
+            Some(i) => self.0.swap_remove(i),
+            None => Vec::new(),
+        };
+        buf.clear();
+        buf.resize(len, 0.0);
+        buf
+    }
+
+    /// A copy of `values` in a spare buffer.
+    fn copy(&mut self, values: &[f32]) -> Vec<f32> {
+        let mut buf = self.take(values.len());
+        buf.copy_from_slice(values);
+        buf
+    }
+
+    fn give(&mut self, bufs: impl IntoIterator<Item = Vec<f32>>) {
+        self.0.extend(bufs);
+    }
+}
+
 pub struct CpuBackend {
     spec: MlpSpec,
     pl: ParamLayout,
@@ -58,6 +97,7 @@ pub struct CpuBackend {
     v: Vec<f32>,
     t: u32,
     acts: Activations,
+    spare: Spare,
     /// Output statistics `mu_X`, `sigma_X` (3J), once set.
     out_stats: (Vec<f32>, Vec<f32>),
     last_losses: LossTerms,
@@ -101,6 +141,7 @@ impl CpuBackend {
             t: 0,
             pl,
             acts: Activations::default(),
+            spare: Spare::default(),
             out_stats: (Vec::new(), Vec::new()),
             last_losses: LossTerms::default(),
             order: CallOrder::default(),
@@ -227,6 +268,8 @@ impl StepParts for CpuBackend {
         }
         let spec = self.spec.clone();
         let hd = spec.hidden;
+        let mut spare = std::mem::take(&mut self.spare);
+        spare.give(std::mem::take(&mut self.acts).into_buffers());
         let p = &self.params;
         let t = &self.pl.layout.tensors;
         self.acts = Activations {
@@ -235,8 +278,8 @@ impl StepParts for CpuBackend {
                 Mode::Train { seed, step } => Some((seed, step)),
                 Mode::Eval => None,
             },
-            row_mask: row_mask.filter(|_| mode != Mode::Eval).map(<[f32]>::to_vec),
-            input: input.to_vec(),
+            row_mask: row_mask.filter(|_| mode != Mode::Eval).map(|m| spare.copy(m)),
+            input: spare.copy(input),
             ..Default::default()
         };
         self.order.ran_forward(mode);
@@ -244,7 +287,7 @@ impl StepParts for CpuBackend {
         for step in &wiring {
             let l = step.layer;
             let lin = self.pl.linears[l];
-            let mut z = vec![0.0; rows * lin.out_dim];
+            let mut z = spare.take(rows * lin.out_dim);
             let bias = lin.bias.map(|b| &p[t[b].range()]);
             linear_forward(
                 self.act(step.input),
@@ -263,7 +306,7 @@ impl StepParts for CpuBackend {
             let (gamma, beta) = (&p[t[bn.gamma].range()], &p[t[bn.beta].range()]);
             let running = &mut self.state[self.sl.tensors[l].range()];
             let (mut y, mut xhat, mut stats) =
-                (vec![0.0; rows * hd], vec![0.0; rows * hd], vec![0.0; 2 * hd]);
+                (spare.take(rows * hd), spare.take(rows * hd), spare.take(2 * hd));
             let (z, row_mask) = (&self.acts.z[l], self.acts.row_mask.as_deref());
             match mode {
                 Mode::Train { .. } if self.frozen_bn => batchnorm_forward_frozen(
@@ -287,7 +330,7 @@ impl StepParts for CpuBackend {
                     batchnorm_forward_eval(z, gamma, beta, running, rows, hd, BN_EPS, &mut y)
                 }
             }
-            let mut a = vec![0.0; rows * hd];
+            let mut a = spare.take(rows * hd);
             relu_dropout_forward(&y, self.mask(l).as_ref(), &mut a);
             self.acts.y.push(y);
             self.acts.xhat.push(xhat);
@@ -295,11 +338,12 @@ impl StepParts for CpuBackend {
             self.acts.a.push(a);
             if let Some(end) = step.block_end {
                 // h_{k+1} = a_l + h_k
-                let mut out = vec![0.0; rows * hd];
+                let mut out = spare.take(rows * hd);
                 residual_forward(&self.acts.a[l], self.act(end.skip), &mut out);
                 self.acts.hsum.push(out);
             }
         }
+        self.spare = spare;
         Ok(())
     }
 
@@ -320,9 +364,11 @@ impl StepParts for CpuBackend {
         // makes it (nothing accumulates into it); clearing the 4.3 M of the paper's size cost
         // about a millisecond a step.
         let mut grads = std::mem::take(&mut self.grads);
+        let mut spare = std::mem::take(&mut self.spare);
 
         // Linear layer l: parameter gradients from dz, and (where asked) the gradient of its input.
         let linear_back = |this: &Self,
+                           spare: &mut Spare,
                            grads: &mut [f32],
                            l: usize,
                            dz: &[f32],
@@ -347,7 +393,7 @@ impl StepParts for CpuBackend {
                 db,
             );
             with_dx.then(|| {
-                let mut dx = vec![0.0; rows * lin.in_dim];
+                let mut dx = spare.take(rows * lin.in_dim);
                 linear_backward_input(
                     dz,
                     &this.params[t[lin.weight].range()],
@@ -360,56 +406,61 @@ impl StepParts for CpuBackend {
             })
         };
         // ReLU + dropout, then batch norm, of layer l: from the gradient of a[l] to that of z[l].
-        let act_bn_back = |this: &Self, grads: &mut [f32], l: usize, da: &[f32]| -> Vec<f32> {
-            let mut dy = vec![0.0; rows * hd];
-            relu_dropout_backward(&this.acts.y[l], da, this.mask(l).as_ref(), &mut dy);
-            let bn = this.pl.batchnorms[l];
-            let (dgamma, dbeta) = split_two(grads, t[bn.gamma].range(), t[bn.beta].range());
-            let mut dz = vec![0.0; rows * hd];
-            let (xhat, gamma, stats) =
-                (&this.acts.xhat[l], &this.params[t[bn.gamma].range()], &this.acts.stats[l]);
-            if this.frozen_bn {
-                batchnorm_backward_frozen(
-                    &dy, xhat, gamma, stats, rows, hd, &mut dz, dgamma, dbeta,
-                );
-            } else {
-                batchnorm_backward(
-                    &dy,
-                    this.acts.row_mask.as_deref(),
-                    xhat,
-                    gamma,
-                    stats,
-                    rows,
-                    hd,
-                    &mut dz,
-                    dgamma,
-                    dbeta,
-                );
-            }
-            dz
-        };
+        let act_bn_back =
+            |this: &Self, spare: &mut Spare, grads: &mut [f32], l: usize, da: &[f32]| {
+                let mut dy = spare.take(rows * hd);
+                relu_dropout_backward(&this.acts.y[l], da, this.mask(l).as_ref(), &mut dy);
+                let bn = this.pl.batchnorms[l];
+                let (dgamma, dbeta) = split_two(grads, t[bn.gamma].range(), t[bn.beta].range());
+                let mut dz = spare.take(rows * hd);
+                let (xhat, gamma, stats) =
+                    (&this.acts.xhat[l], &this.params[t[bn.gamma].range()], &this.acts.stats[l]);
+                if this.frozen_bn {
+                    batchnorm_backward_frozen(
+                        &dy, xhat, gamma, stats, rows, hd, &mut dz, dgamma, dbeta,
+                    );
+                } else {
+                    batchnorm_backward(
+                        &dy,
+                        this.acts.row_mask.as_deref(),
+                        xhat,
+                        gamma,
+                        stats,
+                        rows,
+                        hd,
+                        &mut dz,
+                        dgamma,
+                        dbeta,
+                    );
+                }
+                spare.give([dy]);
+                dz
+            };
 
         // The gradients by their role in the wiring, each written once by the step that makes it.
-        let mut g: HashMap<Grad, Vec<f32>> = HashMap::from([(Grad::Out, dout.to_vec())]);
+        let mut g: HashMap<Grad, Vec<f32>> = HashMap::from([(Grad::Out, spare.copy(dout))]);
         for step in spec.backward_steps() {
             match step {
                 BackwardStep::Linear { layer, dz, dx } => {
-                    if let Some(d) = linear_back(self, &mut grads, layer, &g[&dz], dx.is_some()) {
+                    let d = linear_back(self, &mut spare, &mut grads, layer, &g[&dz], dx.is_some());
+                    if let Some(d) = d {
                         g.insert(dx.expect("asked for"), d);
                     }
                 }
                 BackwardStep::ActBatchnorm { layer, da, dz } => {
-                    let d = act_bn_back(self, &mut grads, layer, &g[&da]);
+                    let d = act_bn_back(self, &mut spare, &mut grads, layer, &g[&da]);
                     g.insert(dz, d);
                 }
                 BackwardStep::Residual { dbranch, dh, dskip, .. } => {
-                    let mut d = vec![0.0; rows * hd];
+                    let mut d = spare.take(rows * hd);
                     residual_backward(&g[&dbranch], &g[&dh], &mut d);
                     g.insert(dskip, d);
                 }
             }
         }
         self.grads = grads;
+        spare.give(g.into_values());
+        self.spare = spare;
         Ok(())
     }
 

@@ -98,6 +98,7 @@ pub fn options(args: &Args) -> anyhow::Result<BenchOptions> {
         cpu_baseline: !args.no_cpu_baseline,
         linear_tile,
         square: args.square,
+        ceiling_size: bench::CEILING_SIZE,
         budget: Budget {
             warmup: args.warmup,
             repeats: args.repeats,

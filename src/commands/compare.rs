@@ -213,10 +213,8 @@ pub fn run(args: Args) -> Result<()> {
     crate::interrupt::install().context("installing the Ctrl-C / SIGTERM handler")?;
     let out =
         args.out.clone().unwrap_or_else(|| crate::commands::train::default_run_dir("compare"));
-    let inputs = crate::files::outputs::inputs(&[
-        ("--config", args.config.as_deref()),
-        ("data.path", Some(&cfg.data.path)),
-    ]);
+    let mut inputs = cfg.inputs();
+    inputs.extend(crate::files::outputs::inputs(&[("--config", args.config.as_deref())]));
     let _lock = claim_folder(&out, args.force, &inputs)?;
     if let Some(only) = &args.only {
         let sup = if only == "weak" { Supervision::Weak } else { Supervision::Strong };

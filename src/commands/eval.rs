@@ -133,9 +133,16 @@ pub fn print_evaluation(o: &EvalOutcome) {
 
 pub fn run(args: Args) -> Result<()> {
     if let Some(path) = &args.json {
+        // the dataset read: --data, else the checkpoint's own (an unreadable checkpoint is the
+        // evaluation's error to report)
+        let saved = match &args.data {
+            Some(_) => None,
+            None => crate::checkpoint::trained::load(&args.checkpoint).ok(),
+        };
         let inputs = crate::files::outputs::inputs(&[
             ("--checkpoint", Some(&args.checkpoint)),
             ("--data", args.data.as_deref()),
+            ("the checkpoint's data.path", saved.as_ref().map(|s| s.config.data.path.as_path())),
         ]);
         crate::files::outputs::check_file("--json", path, args.force, &inputs)?;
     }

@@ -86,6 +86,8 @@ pub fn run(args: Args) -> Result<()> {
     let inputs = crate::files::outputs::inputs(&[
         ("--checkpoint", Some(&args.checkpoint)),
         ("--calibration", args.calibration.as_deref()),
+        ("--openpose", args.openpose.as_deref()),
+        ("--data", args.data.as_deref()),
     ]);
     crate::files::outputs::check_file("--out", &args.out, args.force, &inputs)?;
     let openpose = args.openpose.clone().unwrap_or_default();

@@ -147,10 +147,8 @@ pub fn run(args: Args) -> Result<()> {
             let out =
                 args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
             if args.force {
-                let inputs = crate::files::outputs::inputs(&[
-                    ("--config", args.config.as_deref()),
-                    ("--data", Some(&cfg.data.path)),
-                ]);
+                let mut inputs = cfg.inputs();
+                inputs.extend(crate::files::outputs::inputs(&[("--config", args.config.as_deref())]));
                 crate::train::run_dir::RunDir::replace(&out, &inputs)?;
             }
             let opts =

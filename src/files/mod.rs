@@ -1,7 +1,8 @@
 //! How mvlift treats the files it writes and the folders it works in, in one place:
 //!
 //! - [`outputs`]: the rule every command's output obeys (an existing output is refused unless
-//!   `--force`; an output that is one of the command's inputs is refused even with `--force`);
+//!   `--force`; an output that is one of the command's inputs, or lies inside one, is refused
+//!   even with `--force`); [`within`]: where a path lies, and where an input folder's links lead;
 //! - [`staging`]: a folder output is written into a temporary folder beside it and renamed into
 //!   place at the end, the temporary folder removed on every error;
 //! - [`lock`]: OS file locks (released when the process dies) on run folders and on datasets or
@@ -14,3 +15,4 @@ pub mod faults;
 pub mod lock;
 pub mod outputs;
 pub mod staging;
+pub mod within;

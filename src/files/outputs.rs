@@ -3,13 +3,18 @@
 //!
 //! 1. an output that already exists is refused with an error naming it, unless `--force` is given;
 //! 2. an output that is one of the same command's inputs (the same file by any path: after
-//!    canonicalising, through a symbolic or a hard link) is refused even with `--force`, and so is
-//!    a folder output that holds one of its inputs;
+//!    canonicalising, through a symbolic or a hard link), or that lies inside a folder the
+//!    command reads (`--data`, `--openpose`, `--init`'s and `--mix`'s, a config's paths, and the
+//!    places those folders reach through links: [`crate::files::within`]), is refused even with
+//!    `--force`, and so is a folder output that holds one of its inputs: a file written inside
+//!    an input could replace one of its files, or be read as one the next time (a `pred.json`
+//!    among a camera's frames);
 //! 3. `--force` replaces an output *file* (atomically: the old one stays whole until the new one
-//!    is complete); it replaces an output *folder* only when that folder is an output of the same
-//!    command, recognised by its marker (a run's `status.json`, a synthetic dataset's
-//!    `synth_manifest.json`, or [`MARKER`] naming the command). A folder that is not is never
-//!    deleted: mvlift says so and leaves it to the user.
+//!    is complete); it replaces an output *folder* only when that folder is provably an output
+//!    of the same command: its marker (a run's `status.json`, a synthetic dataset's
+//!    `synth_manifest.json`, or [`MARKER`]) is mvlift's JSON naming the command. A folder that is
+//!    not, a user's folder holding a file of that name included, is never deleted: mvlift says
+//!    so and leaves it to the user.
 //!
 //! Every check happens before any work is done, so a refused command has changed nothing.
 
@@ -18,6 +23,7 @@ use std::path::{Path, PathBuf};
 use crate::checkpoint::write_atomically;
 use crate::error::{Error, Result};
 use crate::files::lock::LOCK_FILE;
+use crate::files::within;
 
 /// The file that marks a folder as an output of one mvlift command (`{"command": "triangulate"}`),
 /// for the commands whose folders have no marker of their own.
@@ -51,16 +57,40 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
-/// Whether the existing `inner` is `dir` or lies somewhere below it (canonical paths).
-fn holds(dir: &Path, inner: &Path) -> bool {
-    match (dir.canonicalize(), inner.canonicalize()) {
-        (Ok(d), Ok(i)) => i.starts_with(d),
-        _ => false,
-    }
-}
-
 fn refuse(out: &Path, flag: &str, msg: impl Into<String>) -> Error {
     Error::data(out, flag, msg)
+}
+
+/// A place an input covers: the input itself, or a place its folder reaches through a link.
+struct Place {
+    /// Which input, for messages (`--data P`, or the link's target and the link).
+    what: String,
+    path: PathBuf,
+}
+
+/// Every place of `inputs`: each input, then what the links below each input folder lead to.
+fn places(inputs: &[Input]) -> Vec<Place> {
+    let mut all = Vec::new();
+    for i in inputs {
+        let named = format!("{} {}", i.flag, i.path.display());
+        for l in within::linked_from(i.path) {
+            all.push(Place {
+                what: format!(
+                    "{}, which {named} reaches through its link {}",
+                    l.target.display(),
+                    l.link.display()
+                ),
+                path: l.target,
+            });
+        }
+        all.insert(0, Place { what: named, path: i.path.to_path_buf() });
+    }
+    all
+}
+
+/// The first place of `inputs` that `out` lies inside (or is).
+fn input_around(out: &Path, inputs: &[Input]) -> Option<Place> {
+    places(inputs).into_iter().find(|p| within::lies_within(out, &p.path))
 }
 
 /// The rule for a file output named by `flag` (see the module docs). Also refuses a folder in
@@ -71,6 +101,12 @@ pub fn check_file(flag: &str, out: &Path, force: bool, inputs: &[Input]) -> Resu
             "is the same file as {} {}: writing it would destroy this command's input (refused even with --force); choose another file",
             i.flag,
             i.path.display()
+        )));
+    }
+    if let Some(p) = input_around(out, inputs) {
+        return Err(refuse(out, flag, format!(
+            "lies inside {}, which this command reads: a file written there could replace one of its files or be read as one (refused even with --force); write it outside that folder",
+            p.what
         )));
     }
     if out.is_dir() {
@@ -113,18 +149,15 @@ pub fn entries(dir: &Path) -> Result<Vec<String>> {
     Ok(names)
 }
 
-/// Whether `dir` holds the marker `marker` of an output of `command`: the file exists, and for
-/// the generic [`MARKER`] it names `command`.
+/// Whether `dir` is provably an output of `command`: its marker `marker` is a JSON object naming
+/// the command as mvlift writes it (`"command": "train"`; a synthetic dataset's manifest says
+/// `"generator": "mvlift synth"`). A file of that name with anything else in it (a web app's
+/// `status.json`, a run written before mvlift named the command) is not.
 pub fn is_output_of(dir: &Path, command: &str, marker: &str) -> bool {
-    let path = dir.join(marker);
-    if marker != MARKER {
-        return path.is_file();
-    }
-    let Ok(text) = std::fs::read_to_string(&path) else { return false };
-    serde_json::from_str::<serde_json::Value>(&text)
-        .ok()
-        .and_then(|v| v.get("command").and_then(|c| c.as_str()).map(|c| c == command))
-        .unwrap_or(false)
+    let Ok(text) = std::fs::read_to_string(dir.join(marker)) else { return false };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { return false };
+    let says = |key: &str, value: &str| v.get(key).and_then(|c| c.as_str()) == Some(value);
+    says("command", command) || says("generator", &format!("mvlift {command}"))
 }
 
 /// Writes [`MARKER`] for `command` into `dir`.
@@ -150,11 +183,16 @@ pub fn check_folder(
     if out.exists() && !out.is_dir() {
         return Err(refuse(out, flag, "is a file, not a folder; give a new or empty folder"));
     }
-    if let Some(i) = inputs.iter().find(|i| holds(out, i.path)) {
+    if let Some(p) = input_around(out, inputs) {
         return Err(refuse(out, flag, format!(
-            "holds this command's input {} {}: writing the output here could destroy it (refused even with --force); choose another folder",
-            i.flag,
-            i.path.display()
+            "lies inside {}, which this command reads: an output written there could replace its files or be read as one of them (refused even with --force); choose a folder outside it",
+            p.what
+        )));
+    }
+    if let Some(p) = places(inputs).into_iter().find(|p| within::lies_within(&p.path, out)) {
+        return Err(refuse(out, flag, format!(
+            "holds this command's input {}: writing the output here could destroy it (refused even with --force); choose another folder",
+            p.what
         )));
     }
     let names = entries(out)?;
@@ -167,9 +205,16 @@ pub fn check_folder(
         (true, true) => Ok(Folder::Replace),
         (false, true) => Err(refuse(out, flag, format!("already holds an output of `mvlift {command}` ({shown}); give --force to replace it, or choose another folder"))),
         (false, false) => Err(refuse(out, flag, format!("exists and is not empty ({shown}); give a new or empty folder"))),
-        (true, false) => Err(refuse(out, flag, format!(
-            "is not an output of `mvlift {command}` (no {marker} in it; it holds {shown}): --force replaces only those, so nothing was deleted; move it away yourself if it should go"
-        ))),
+        (true, false) => {
+            let why = if out.join(marker).exists() {
+                format!("its {marker} is not one mvlift wrote for `mvlift {command}`")
+            } else {
+                format!("no {marker} in it")
+            };
+            Err(refuse(out, flag, format!(
+                "is not an output of `mvlift {command}` ({why}; it holds {shown}): --force replaces only those, so nothing was deleted; move it away yourself if it should go"
+            )))
+        }
     }
 }
 

@@ -72,10 +72,7 @@ pub fn train(cfg: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
         return resume(opts);
     }
     cfg.validate()?;
-    let run = RunDir::create(
-        &opts.out,
-        &[crate::files::outputs::Input { flag: "data.path", path: &cfg.data.path }],
-    )?;
+    let run = RunDir::create(&opts.out, &cfg.inputs())?;
     mark_failure(&run, train_in(cfg, opts, &run, None))
 }
 

@@ -36,6 +36,10 @@ pub enum RunStatus {
 /// The content of `status.json`. The JSON key stays `state`, as in runs written before.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StatusFile {
+    /// `"train"`: what makes the folder provably a run of `mvlift train`, which `--force` may
+    /// replace (a status.json of anything else is not); empty in runs written before.
+    #[serde(default)]
+    pub command: String,
     #[serde(rename = "state")]
     pub status: RunStatus,
     pub message: String,
@@ -62,7 +66,7 @@ pub struct RunDir {
 /// `Ok` for a missing or empty folder; the error for a run (how to continue or replace it) or
 /// for anything else in the folder.
 fn fresh_or_refused(root: &Path, inputs: &[Input]) -> Result<()> {
-    let is_run = || root.join(STATUS_FILE).exists() || root.join("checkpoints").exists();
+    let is_run = || outputs::is_output_of(root, "train", STATUS_FILE);
     let a_run = || {
         Error::Config {
         key: "--out".into(),
@@ -103,6 +107,8 @@ impl RunDir {
         fresh_or_refused(root, inputs)?;
         let dir =
             RunDir { root: root.to_path_buf(), _lock: Some(lock), progress: Cell::new((0, 0)) };
+        // at once: from here on the folder is provably a run (another process is told so)
+        dir.set_status(RunStatus::Running, "starting", 0, 0)?;
         for d in [dir.checkpoints(), dir.report()] {
             std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
         }
@@ -188,7 +194,13 @@ impl RunDir {
         step: u64,
     ) -> Result<()> {
         self.progress.set((epochs_done, step));
-        let s = StatusFile { status, message: message.into(), epochs_done, step };
+        let s = StatusFile {
+            command: "train".into(),
+            status,
+            message: message.into(),
+            epochs_done,
+            step,
+        };
         self.write_text(
             STATUS_FILE,
             &(serde_json::to_string_pretty(&s).expect("status serialises") + "\n"),

@@ -312,9 +312,34 @@ pub fn world_ups(
     if !cfg.model.view_norm.needs_up() {
         return Ok(None);
     }
-    let (ups, line) = crate::data::batching::up::per_sequence(&cfg.data.up, data)?;
+    let (ups, line) = crate::data::batching::up::per_sequence(&cfg.data.up, data, cfg.data.trust_up)?;
     notes.push(line);
     Ok(Some(ups))
+}
+
+/// An error when the network lifts hands (`skeleton`, which `whose` says where it comes from)
+/// but no view of `data`, read from `path` (named by `key`), has a hand keypoint: body-only data
+/// read in the larger skeleton would train 42 of its 60 joints on nothing. `fix` says what to do.
+pub fn check_hands(
+    skeleton: crate::skeleton::SkeletonKind,
+    data: &Dataset,
+    (path, key): (&Path, &str),
+    whose: &str,
+    fix: &str,
+) -> Result<()> {
+    if !skeleton.has_hands() || data.has_hand_keypoints() {
+        return Ok(());
+    }
+    Err(Error::data(
+        path,
+        key,
+        format!(
+            "no view of this dataset has a hand keypoint (body-only detections), but {whose} is `{}`: {} of its {} joints would never be seen; {fix}",
+            skeleton.as_str(),
+            skeleton.joints() - crate::skeleton::BODY_JOINTS,
+            skeleton.joints()
+        ),
+    ))
 }
 
 /// Beside a Panoptic root, never inside it (the root may be read-only).

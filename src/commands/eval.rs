@@ -50,6 +50,10 @@ pub struct Args {
     /// (-y: Panoptic; +z: pose2sim, Qualisys) or x,y,z. Default: the checkpoint's [data] up.
     #[arg(long, value_parser = crate::commands::predict::parse_up, allow_hyphen_values = true)]
     pub up: Option<crate::data::batching::up::UpSetting>,
+    /// Take the up given (--up, or the checkpoint's [data] up) even when it is more than 30 deg
+    /// from the way the triangulated people stand, which is otherwise refused as a wrong axis.
+    #[arg(long)]
+    pub trust_up: bool,
     /// No progress messages while the dataset is prepared.
     #[arg(long)]
     pub quiet: bool,
@@ -155,6 +159,7 @@ pub fn run(args: Args) -> Result<()> {
         backend: args.backend.clone(),
         progress: !args.quiet,
         up: args.up,
+        trust_up: args.trust_up,
     };
     // The dataset preparation's threads too; the backend's come from the checkpoint otherwise.
     let threads = req.backend.threads.unwrap_or(0);

@@ -42,6 +42,10 @@ pub struct Args {
     /// Qualisys) or x,y,z. Default: the checkpoint's [data] up.
     #[arg(long, value_parser = parse_up, allow_hyphen_values = true)]
     pub up: Option<UpSetting>,
+    /// Take the up given (--up, or the checkpoint's [data] up) even when it is more than 30 deg
+    /// from the way the triangulated people stand, which is otherwise refused as a wrong axis.
+    #[arg(long)]
+    pub trust_up: bool,
     /// With a calibration: `all` lifts and fuses everyone seen by two cameras, each with an id
     /// stable over the frames; `one` only the subject (the person whose joints were seen inside
     /// the images most often, who may have left and come back).
@@ -95,6 +99,7 @@ pub fn run(args: Args) -> Result<()> {
     opts.project = args.data.clone();
     opts.keypoints = args.keypoints;
     opts.up = args.up;
+    opts.trust_up = args.trust_up;
     opts.people = args.people;
     opts.backend = args.backend.clone();
     let prediction = threads::install(opts.backend.threads.unwrap_or(0), || predict(&opts))

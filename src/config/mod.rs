@@ -106,6 +106,10 @@ pub struct DataConfig {
     /// from the triangulated skeletons and printed with its spread), an axis (`"-y"`: Panoptic and
     /// the synthetic rig; `"+z"`: most pose2sim / Qualisys calibrations) or `[x, y, z]`.
     pub up: UpSetting,
+    /// Take a given `up` even when it is more than 30 deg from the way the triangulated people
+    /// stand (their ankles-to-neck mean): for data where they do not stand along it (lying,
+    /// upside down). Without it such an up is refused, as a wrong axis would be.
+    pub trust_up: bool,
     /// Skip a frame whose files are bad (each is counted and reported) instead of failing.
     pub skip_bad_frames: bool,
     /// `"all"`: everyone seen by two cameras is a sample of each frame they are in, with an id
@@ -293,6 +297,7 @@ impl Default for DataConfig {
             skeleton: SkeletonKind::Body,
             cameras: CameraSelection::default(),
             up: UpSetting::Auto,
+            trust_up: false,
             skip_bad_frames: false,
             people: People::All,
             views_per_frame: 8,

@@ -128,6 +128,17 @@ impl Dataset {
             }
     }
 
+    /// Whether any view has a hand keypoint: a `body-hands` dataset without one is body-only
+    /// data read in the larger skeleton (three quarters of its joints never seen).
+    pub fn has_hand_keypoints(&self) -> bool {
+        let hands = crate::skeleton::LEFT_HAND_OFFSET;
+        self.sequences
+            .iter()
+            .flat_map(|s| &s.frames)
+            .flat_map(|f| &f.views)
+            .any(|v| v.vis.iter().skip(hands).any(|&w| w > 0.0))
+    }
+
     /// Total number of frames over all sequences.
     pub fn num_frames(&self) -> usize {
         self.sequences.iter().map(|s| s.frames.len()).sum()

@@ -11,12 +11,11 @@ use crate::backend_select::BackendArgs;
 use crate::checkpoint::trained;
 use crate::checkpoint::write_atomically;
 use crate::config::{Config, People, Source};
-use crate::data::frame::{Dataset, FrameRef};
+use crate::data::frame::FrameRef;
 use crate::error::Error;
 use crate::eval::evaluate::{evaluate, max_views, Evaluation, Reference};
 use crate::predict::lifter::Lifter;
 use crate::prepare::{load_all, prepare, synth_dir, world_ups};
-use crate::skeleton::LEFT_HAND_OFFSET;
 
 /// A split of the dataset.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -70,6 +69,8 @@ pub struct EvalRequest {
     pub progress: bool,
     /// `None`: the checkpoint's `[data] up` (for a model that turns views).
     pub up: Option<crate::data::batching::up::UpSetting>,
+    /// Take the up given even far from the way the people stand (`--trust-up`, `[data] trust_up`).
+    pub trust_up: bool,
 }
 
 impl EvalRequest {
@@ -83,6 +84,7 @@ impl EvalRequest {
             backend: BackendArgs::default(),
             progress: false,
             up: None,
+            trust_up: false,
         }
     }
 }
@@ -97,15 +99,6 @@ pub struct EvalOutcome {
     /// The dataset root evaluated.
     pub dataset: PathBuf,
     pub notes: Vec<String>,
-}
-
-/// Whether any view of the dataset has a hand keypoint.
-fn has_hand_keypoints(data: &Dataset) -> bool {
-    data.sequences
-        .iter()
-        .flat_map(|s| &s.frames)
-        .flat_map(|f| &f.views)
-        .any(|v| v.vis.iter().skip(LEFT_HAND_OFFSET).any(|&w| w > 0.0))
 }
 
 /// The checkpoint's config with `--data` applied: a dataset in a layout the loader knows (a
@@ -154,6 +147,8 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
     if let Some(k) = req.keypoints {
         cfg.data.keypoints = Some(k);
     }
+    // the checkpoint's trust in its own up holds for that up, not for another one given
+    cfg.data.trust_up = req.trust_up || (req.up.is_none() && cfg.data.trust_up);
     if let Some(up) = req.up {
         cfg.data.up = up;
     }
@@ -196,17 +191,13 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
         Source::Panoptic => cfg.data.path.clone(),
         Source::Synthetic => synth_dir(&cfg),
     };
-    if saved.skeleton.has_hands() && !has_hand_keypoints(&data) {
-        return Err(Error::data(
-            &dataset,
-            "skeleton",
-            format!(
-                "the dataset is skeleton `body` (no hand keypoints in any view) but the checkpoint {} was trained on `{}`",
-                req.checkpoint.display(),
-                saved.skeleton.as_str()
-            ),
-        ));
-    }
+    crate::prepare::check_hands(
+        saved.skeleton,
+        &data,
+        (&dataset, "--data"),
+        &format!("the network of the checkpoint {}", req.checkpoint.display()),
+        "evaluate it on detections with hands, or evaluate a checkpoint trained on `body`",
+    )?;
     let frames: Vec<FrameRef> = split_frames.unwrap_or_else(|| data.all_frames());
     if frames.is_empty() {
         let hint = if req.split == SplitName::All {

@@ -69,6 +69,8 @@ pub struct PredictOptions {
     pub triangulate: TriangulateOptions,
     /// The world's up for a model with `view_norm` (`--up`); `None`: the checkpoint's `[data] up`.
     pub up: Option<UpSetting>,
+    /// Take a given up even far from the way the triangulated people stand (`--trust-up`).
+    pub trust_up: bool,
 }
 
 impl PredictOptions {
@@ -89,6 +91,7 @@ impl PredictOptions {
             track: TrackOptions::default(),
             triangulate: TriangulateOptions::default(),
             up: None,
+            trust_up: false,
         }
     }
 }
@@ -350,10 +353,12 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
 
     // a model with view_norm turns every view upright: the world's up, from --up or the frames
     let setting = opts.up.unwrap_or(lifter.saved.config.data.up);
+    // the checkpoint's trust in its own up holds for that up, not for another one given
+    let trust = opts.trust_up || (opts.up.is_none() && lifter.saved.config.data.trust_up);
     let several = input.cameras.len() >= 2 && !input.single;
     let world = up::predict_up(
         lifter.saved.norm.view,
-        setting,
+        (setting, trust),
         &opts.checkpoint,
         calibration.is_some(),
         several,

@@ -11,7 +11,7 @@ use std::path::Path;
 use glam::{Vec2, Vec3};
 
 use crate::camera::Camera;
-use crate::data::batching::up::{estimate_up_of, UpSetting};
+use crate::data::batching::up::{check_given, estimate_up_of, UpSetting};
 use crate::data::batching::view_norm::ViewNorm;
 use crate::data::frame::Pose3d;
 use crate::error::{Error, Result};
@@ -29,11 +29,12 @@ pub struct PredictUp {
 
 /// The world's up for lifting `frames` (frame number, person id, (camera slot, detection) per view) seen
 /// by `cameras`; `calibrated` whether they come from a calibration, `several` whether more
-/// than one camera can be triangulated from.
+/// than one camera can be triangulated from. A given up is measured against the triangulated
+/// people ([`check_given`]; `trust`: `--trust-up`).
 #[allow(clippy::too_many_arguments)]
 pub fn predict_up(
     view: ViewNorm,
-    setting: UpSetting,
+    (setting, trust): (UpSetting, bool),
     checkpoint: &Path,
     calibrated: bool,
     several: bool,
@@ -52,10 +53,11 @@ pub fn predict_up(
         );
         return Ok(PredictUp { up: None, note: Some(note) });
     }
-    if let Some((up, line)) = setting.given() {
-        return Ok(PredictUp { up: Some(up), note: Some(line) });
-    }
     if !several {
+        if let Some((up, line)) = setting.given() {
+            let note = format!("{line}; not checked against the people (one camera triangulates no skeleton)");
+            return Ok(PredictUp { up: Some(up), note: Some(note) });
+        }
         return Err(Error::data(
             checkpoint,
             "--up",
@@ -82,7 +84,13 @@ pub fn predict_up(
             p
         })
         .collect();
-    let e = estimate_up_of(skeleton, poses.iter()).ok_or_else(|| {
+    let estimate = estimate_up_of(skeleton, poses.iter());
+    if let Some((up, line)) = setting.given() {
+        let line = check_given(up, line, estimate.as_ref(), trust, "--trust-up")
+            .map_err(|msg| Error::data(checkpoint, "--up", msg))?;
+        return Ok(PredictUp { up: Some(up), note: Some(line) });
+    }
+    let e = estimate.ok_or_else(|| {
         Error::data(checkpoint, "--up", "is auto, but too few frames have a Neck and an ankle seen by two cameras (or they disagree on which way is up): give --up -y (Panoptic), --up +z (pose2sim, Qualisys) or --up x,y,z")
     })?;
     Ok(PredictUp { up: Some(e.up), note: Some(e.describe()) })

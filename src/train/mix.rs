@@ -51,7 +51,45 @@ pub fn load(cfg: &Config, progress: bool) -> Result<Option<(Dataset, Vec<String>
     if data.num_frames() == 0 {
         return Err(Error::data(path, "data.mix.path", "holds no frame"));
     }
+    crate::prepare::check_hands(
+        cfg.data.skeleton,
+        &data,
+        (path, "data.mix.path (--mix)"),
+        "the run's skeleton",
+        "mix in data with hands, or leave --mix out",
+    )?;
     Ok(Some((data, notes)))
+}
+
+/// An error when `[data.mix] path` is the training data itself (by any path), or holds it, or lies
+/// inside it: every frame of a mixed-in dataset is trained on, so its validation and test frames
+/// would be too, and the scores would no longer be on data the model never saw.
+pub fn check_not_training_data(cfg: &Config) -> Result<()> {
+    let Some(mix) = &cfg.data.mix.path else { return Ok(()) };
+    let root = match cfg.data.source {
+        Source::Synthetic => crate::prepare::synth_dir(cfg),
+        Source::Panoptic => cfg.data.path.clone(),
+    };
+    let within = crate::files::within::lies_within;
+    if !(within(mix, &root) || within(&root, mix)) {
+        return Ok(());
+    }
+    let how = if within(&root, mix) && within(mix, &root) {
+        "is"
+    } else if within(mix, &root) {
+        "lies inside"
+    } else {
+        "holds"
+    };
+    Err(Error::data(
+        mix,
+        "data.mix.path (--mix)",
+        format!(
+            "{how} the training data {}{}: every mixed-in frame is trained on, so its validation and test frames would be too; mix in another dataset, or leave --mix out",
+            root.display(),
+            if cfg.data.source == Source::Synthetic { " (generated in data.path)" } else { " (data.path)" }
+        ),
+    ))
 }
 
 /// The batches an epoch trains on.

@@ -72,6 +72,7 @@ pub fn train(cfg: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
         return resume(opts);
     }
     cfg.validate()?;
+    mix::check_not_training_data(cfg)?;
     let run = RunDir::create(&opts.out, &cfg.inputs())?;
     mark_failure(&run, train_in(cfg, opts, &run, None))
 }
@@ -128,6 +129,23 @@ fn train_in(
     run.set_status(RunStatus::Running, "preparing the dataset", epochs_done, step)?;
     let from = init::open_for_run(cfg, run, saved.is_some())?;
     let mut prep = prepare(cfg, opts.progress)?;
+    let (whose, fix) = match &cfg.train.init {
+        Some(p) => (
+            format!("the network of the --init checkpoint {}", p.display()),
+            "start from a checkpoint trained on `body`, or train on detections with hands",
+        ),
+        None => (
+            "[data] skeleton".to_string(),
+            "set [data] skeleton = \"body\", or train on detections with hands",
+        ),
+    };
+    crate::prepare::check_hands(
+        cfg.data.skeleton,
+        &prep.data,
+        (&cfg.data.path, "data.path (--data)"),
+        &whose,
+        fix,
+    )?;
     prep.norm = init::run_normaliser(cfg, from.as_ref(), saved.as_ref(), prep.norm)?;
     if let Some((data, notes)) = mix::load(cfg, opts.progress)? {
         prep.mix = Some(data);

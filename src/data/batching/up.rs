@@ -10,7 +10,11 @@
 //! usually axis-aligned with gravity: Panoptic's is -y, a Qualisys or pose2sim calibration's
 //! usually +z), and the line printed says so.
 //!
-//! An axis (`"-y"`, `"+z"`, ...) or a vector (`[x, y, z]`, any length > 0) gives it directly.
+//! An axis (`"-y"`, `"+z"`, ...) or a vector (`[x, y, z]`, any length > 0) gives it directly. A
+//! given up is measured against the same ankles-to-neck mean when the skeletons allow an estimate,
+//! and the line printed says how far it is; past [`MAX_GIVEN_DEG`] it is refused (a wrong axis
+//! is 90 or 180 deg off: every view would be turned about a wrong up) unless the user says the
+//! people do not stand along it (`[data] trust_up`, `--trust-up`).
 
 use glam::{DVec3, Vec3};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -26,6 +30,10 @@ pub const GATE_DEG: f64 = 45.0;
 pub const SNAP_DEG: f64 = 5.0;
 /// Fewest frames an estimate needs.
 pub const MIN_FRAMES: usize = 10;
+/// A given up further than this from the skeletons' ankles-to-neck mean is refused unless trusted:
+/// a wrong axis is 90 or 180 deg from it, a calibration's world tilted against gravity rarely
+/// more than 10, and people who lean or walk a slope keep the mean within a few degrees.
+pub const MAX_GIVEN_DEG: f64 = 30.0;
 
 /// `[data] up`: the world's up direction, estimated or given.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -87,10 +95,16 @@ impl UpSetting {
     }
 
     /// The world's up of `data` as a unit vector, with the line to print; errors when `auto` finds
-    /// too few frames with a triangulated neck and ankle.
-    pub fn resolve(&self, data: &Dataset) -> Result<(Vec3, String)> {
+    /// too few frames with a triangulated neck and ankle, and when a given up is far from the
+    /// skeletons' (unless `trust`: [`check_given`]).
+    pub fn resolve(&self, data: &Dataset, trust: bool) -> Result<(Vec3, String)> {
         match self {
-            UpSetting::Given(_) => Ok(self.given().expect("a given direction")),
+            UpSetting::Given(_) => {
+                let (up, line) = self.given().expect("a given direction");
+                let line = check_given(up, line, estimate_up(data).as_ref(), trust, TRUST_IN_CONFIG)
+                    .map_err(|msg| Error::Config { key: "data.up".into(), msg })?;
+                Ok((up, line))
+            }
             UpSetting::Auto => {
                 let e = estimate_up(data).ok_or_else(|| Error::size(
                     "data.up = \"auto\"",
@@ -105,8 +119,12 @@ impl UpSetting {
 /// The world's up of every sequence of `data` (one per sequence, as the batcher and the
 /// normaliser take it: today one for the whole dataset, [`UpSetting::resolve`]) and the line to
 /// print.
-pub fn per_sequence(setting: &UpSetting, data: &Dataset) -> Result<(Vec<Vec3>, String)> {
-    let (up, line) = setting.resolve(data)?;
+pub fn per_sequence(
+    setting: &UpSetting,
+    data: &Dataset,
+    trust: bool,
+) -> Result<(Vec<Vec3>, String)> {
+    let (up, line) = setting.resolve(data, trust)?;
     Ok((vec![up; data.sequences.len()], line))
 }
 
@@ -117,6 +135,48 @@ impl UpSetting {
         let u = DVec3::from_array(*v).normalize();
         Some((u.as_vec3(), format!("world up: {} (given)", describe(u.to_array()))))
     }
+}
+
+/// How the user says that a given up is right though the skeletons disagree, in training and eval.
+pub const TRUST_IN_CONFIG: &str =
+    "[data] trust_up = true (--trust-up for eval and predict)";
+
+/// The line of the given up `up` (`line`, from [`UpSetting::given`]) with its angle from the
+/// skeletons' ankles-to-neck mean `e` (when there are enough frames to tell); an error past
+/// [`MAX_GIVEN_DEG`] unless `trust` (its message, saying how to trust it: `trust_how`).
+pub fn check_given(
+    up: Vec3,
+    line: String,
+    e: Option<&UpEstimate>,
+    trust: bool,
+    trust_how: &str,
+) -> std::result::Result<String, String> {
+    let Some(e) = e else {
+        return Ok(format!("{line}; not checked against the skeletons (fewer than {MIN_FRAMES} frames with a triangulated Neck and ankle, or no consistent direction among them)"));
+    };
+    let deg = up.as_dvec3().dot(e.mean.as_dvec3()).clamp(-1.0, 1.0).acos().to_degrees();
+    let m = e.mean;
+    let mean = format!(
+        "the people's ankles-to-neck mean [{:.3}, {:.3}, {:.3}] over {} triangulated frames",
+        m.x, m.y, m.z, e.kept
+    );
+    if deg <= MAX_GIVEN_DEG {
+        return Ok(format!("{line}; {mean} is {deg:.1} deg from it"));
+    }
+    let nearest = AXES
+        .iter()
+        .max_by(|a, b| {
+            let d = |v: [f64; 3]| DVec3::from_array(v).dot(m.as_dvec3());
+            d(a.1).total_cmp(&d(b.1))
+        })
+        .map_or("auto", |(n, _)| *n);
+    if trust {
+        return Ok(format!("{line}; {mean} is {deg:.1} deg from it, more than {MAX_GIVEN_DEG} deg: taken as given (trusted)"));
+    }
+    Err(format!(
+        "{} is {deg:.1} deg from the way the people stand ({mean}; the nearest axis is {nearest}): every view would be turned about a wrong up. Give up = \"{nearest}\" (--up {nearest}) or \"auto\"; if the people really do not stand along the given up (lying, upside down), say so with {trust_how}",
+        describe(up.as_dvec3().to_array()),
+    ))
 }
 
 /// `[x, y, z]` or `x,y,z` as three numbers.
@@ -145,22 +205,47 @@ impl Serialize for UpSetting {
 
 impl<'de> Deserialize<'de> for UpSetting {
     fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Repr {
-            Name(String),
-            Vector([f64; 3]),
+        d.deserialize_any(UpVisitor)
+    }
+}
+
+/// `"auto"`, an axis name, or a list of three numbers, each with its own message (serde's
+/// untagged enum said only "did not match any variant").
+struct UpVisitor;
+
+fn custom<E: serde::de::Error>(e: Error) -> E {
+    E::custom(match e {
+        Error::Config { msg, .. } => msg,
+        other => other.to_string(),
+    })
+}
+
+impl<'de> serde::de::Visitor<'de> for UpVisitor {
+    type Value = UpSetting;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("\"auto\", an axis (\"-y\", \"+z\", ...) or a vector [x, y, z]")
+    }
+
+    fn visit_str<E: serde::de::Error>(self, v: &str) -> std::result::Result<UpSetting, E> {
+        UpSetting::parse(v).map_err(custom)
+    }
+
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(
+        self,
+        mut seq: A,
+    ) -> std::result::Result<UpSetting, A::Error> {
+        let mut v = Vec::new();
+        while let Some(x) = seq.next_element::<f64>()? {
+            v.push(x);
         }
-        let parsed = match Repr::deserialize(d)? {
-            Repr::Name(n) => UpSetting::parse(&n),
-            Repr::Vector(v) => UpSetting::vector(v),
-        };
-        parsed.map_err(|e| {
-            serde::de::Error::custom(match e {
-                Error::Config { msg, .. } => msg,
-                other => other.to_string(),
-            })
-        })
+        let v = <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
+            serde::de::Error::custom(format!(
+                "{v:?} has {} numbers: a vector up needs three, [x, y, z] (e.g. [0.0, -1.0, 0.0]), or give an axis (\"-y\", \"+z\") or \"auto\"",
+                v.len()
+            ))
+        })?;
+        UpSetting::vector(v).map_err(custom)
     }
 }
 

@@ -80,7 +80,7 @@ fn auto_keeps_a_tilted_world_up_as_measured() {
 fn auto_refuses_without_enough_upright_frames() {
     assert!(estimate_up(&bodies(Vec3::Y, 5, 0)).is_none(), "too few frames");
     assert!(estimate_up(&bodies(Vec3::Y, 20, 200)).is_none(), "mostly lying: no consistent up");
-    let err = UpSetting::Auto.resolve(&bodies(Vec3::Y, 5, 0)).unwrap_err().to_string();
+    let err = UpSetting::Auto.resolve(&bodies(Vec3::Y, 5, 0), false).unwrap_err().to_string();
     assert!(err.contains("data.up") && err.contains("-y"), "{err}");
 }
 
@@ -110,7 +110,34 @@ fn settings_parse_and_round_trip() {
     }
     let err = toml::from_str::<T>("up = [0, 0, 0]").unwrap_err().to_string();
     assert!(err.contains("not a direction"), "{err}");
-    let (u, line) = UpSetting::Given([0.0, 0.0, 2.0]).resolve(&bodies(Vec3::Y, 0, 0)).unwrap();
+    let (u, line) =
+        UpSetting::Given([0.0, 0.0, 2.0]).resolve(&bodies(Vec3::Y, 0, 0), false).unwrap();
     assert_eq!(u, Vec3::Z);
-    assert!(line.contains("+z"), "{line}");
+    assert!(line.contains("+z") && line.contains("not checked"), "{line}");
+    // a list of two numbers named what is wrong ("did not match any variant of untagged enum")
+    let err = toml::from_str::<T>("up = [0.0, 1.0]").unwrap_err().to_string();
+    assert!(err.contains("[0.0, 1.0]") && err.contains("three") && err.contains("[x, y, z]"), "{err}");
+    let err = toml::from_str::<T>("up = 3").unwrap_err().to_string();
+    assert!(err.contains("\"auto\", an axis"), "{err}");
+}
+
+#[test]
+fn a_given_up_is_measured_against_the_skeletons_and_refused_far_from_them() {
+    let data = bodies(Vec3::new(0.0, -1.0, 0.0), 50, 0);
+    let (_, line) = UpSetting::Given([0.0, -1.0, 0.0]).resolve(&data, false).unwrap();
+    assert!(line.contains("deg from it"), "{line}");
+    // a tilted rig within the threshold: taken, with its angle
+    let tilted = [0.0, -1.0, (20f64).to_radians().tan()];
+    let (_, line) = UpSetting::Given(tilted).resolve(&data, false).unwrap();
+    assert!(line.contains("20.") || line.contains("19."), "{line}");
+    // a wrong axis: refused, naming the measured direction, the nearest axis and the way out
+    for wrong in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] {
+        let e = UpSetting::Given(wrong).resolve(&data, false).unwrap_err().to_string();
+        assert!(
+            e.contains("data.up") && e.contains("\"-y\"") && e.contains("trust_up"),
+            "{wrong:?}: {e}"
+        );
+    }
+    let (_, line) = UpSetting::Given([1.0, 0.0, 0.0]).resolve(&data, true).unwrap();
+    assert!(line.contains("90.") && line.contains("trusted"), "{line}");
 }

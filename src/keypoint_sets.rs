@@ -277,6 +277,14 @@ impl SetRule {
         given.map_or(SetRule::ByLength { twenty_five }, SetRule::Given)
     }
 
+    /// The set the user gave, if any.
+    pub fn given(self) -> Option<KeypointSet> {
+        match self {
+            SetRule::Given(s) => Some(s),
+            SetRule::ByLength { .. } => None,
+        }
+    }
+
     /// The set of a body array of `n` keypoints; the error says why none fits.
     pub fn resolve(self, n: usize) -> Result<KeypointSet, String> {
         match self {

@@ -16,6 +16,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::data::formats::panoptic::calibration::CameraSelection;
+use crate::data::formats::pose2sim::config::FromFile;
 use crate::data::formats::pose2sim::layout::{
     discover, CalibrationFile, CameraDir, Discovery, Trial,
 };
@@ -60,6 +61,35 @@ pub fn config_twenty_five(trial: &Trial) -> (Option<KeypointSet>, Option<String>
     match KeypointSet::from_name(&model.value) {
         Ok(set) => ((set.len() == 25).then_some(set), None),
         Err(_) => (None, Some(format!("{}: [pose] pose_model = '{}' is not a keypoint set mvlift reads; the files' length decides", model.file.display(), model.value))),
+    }
+}
+
+/// What a trial's Config.toml `[pose] pose_model` contradicts, one line each: the keypoint set
+/// given (`--keypoints`, `[data] keypoints`), which is the one used, or the files, whose length
+/// decided (`read`: the widest set read from them; HALPE_26 named on files of 18 keypoints).
+pub fn pose_model_notes(
+    model: Option<&FromFile<String>>,
+    given: Option<KeypointSet>,
+    read: Option<KeypointSet>,
+) -> Vec<String> {
+    let Some(model) = model else { return Vec::new() };
+    let Ok(named) = KeypointSet::from_name(&model.value) else { return Vec::new() };
+    let said = format!("{}: [pose] pose_model = '{}'", model.file.display(), model.value);
+    match (given, read) {
+        (Some(g), _) if g != named => vec![format!(
+            "{said} ({} keypoints) differs from the keypoint set given, {} ({} keypoints): the files were read as {}",
+            named.len(),
+            g.label(),
+            g.len(),
+            g.label()
+        )],
+        (None, Some(r)) if r.len() != named.len() => vec![format!(
+            "{said} names {} keypoints a person, but the files hold {}: they were read by their length, as {}; correct pose_model (or the detections) if that is wrong",
+            named.len(),
+            r.len(),
+            r.label()
+        )],
+        _ => Vec::new(),
     }
 }
 
@@ -124,6 +154,11 @@ pub fn load_project(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadRep
             SetRule::new(opts.keypoints, twenty_five),
             opts,
         )?;
+        notes.extend(pose_model_notes(
+            trial.config.pose_model.as_ref(),
+            opts.keypoints,
+            rep.keypoint_sets.get(&trial.name).copied(),
+        ));
         rep.pairing = pairing;
         data.sequences.push(seq);
         report.absorb(rep);

@@ -132,6 +132,8 @@ pub struct Project {
     pub calibration: PathBuf,
     /// The set its Config.toml names for 25-keypoint files (BODY_25 or BODY_25B).
     pub twenty_five: Option<KeypointSet>,
+    /// Its Config.toml's `[pose] pose_model`, said when the files or `--keypoints` contradict it.
+    pub pose_model: Option<crate::data::formats::pose2sim::config::FromFile<String>>,
     /// What the discovery skipped or ignored, for the user.
     pub notes: Vec<String>,
 }
@@ -187,6 +189,7 @@ pub fn project(dir: &Path) -> Result<Project> {
         cameras,
         calibration: calib,
         twenty_five,
+        pose_model: trial.config.pose_model.clone(),
         notes,
     })
 }

@@ -133,11 +133,15 @@ fn read_people(
     skeleton: crate::skeleton::SkeletonKind,
     camera: &Camera,
     rule: SetRule,
-    counted: &Mutex<DroppedKeypoints>,
+    counted: &Mutex<(DroppedKeypoints, Option<KeypointSet>)>,
 ) -> Result<Vec<PersonKeypoints>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let (people, dropped, _) = parse_keypoints_as(&text, path, skeleton, camera, rule)?;
-    counted.lock().expect("no panic while counting").add(dropped);
+    let (people, dropped, set) = parse_keypoints_as(&text, path, skeleton, camera, rule)?;
+    let mut c = counted.lock().expect("no panic while counting");
+    c.0.add(dropped);
+    if let Some(s) = set.filter(|s| c.1.is_none_or(|w| s.len() > w.len())) {
+        c.1 = Some(s);
+    }
     Ok(people)
 }
 
@@ -148,6 +152,8 @@ struct Source {
     cameras: Option<Vec<Camera>>,
     calibration: Option<PathBuf>,
     rule: SetRule,
+    /// A pose2sim project's Config.toml `[pose] pose_model`.
+    pose_model: Option<crate::data::formats::pose2sim::config::FromFile<String>>,
     notes: Vec<String>,
 }
 
@@ -161,6 +167,7 @@ fn open_source(opts: &PredictOptions) -> Result<Source> {
                 cameras: Some(p.cameras),
                 calibration: Some(p.calibration),
                 rule: SetRule::new(opts.keypoints, p.twenty_five),
+                pose_model: p.pose_model,
                 notes: p.notes,
             }
         }
@@ -169,6 +176,7 @@ fn open_source(opts: &PredictOptions) -> Result<Source> {
             cameras: None,
             calibration: opts.calibration.clone(),
             rule: SetRule::new(opts.keypoints, Some(KeypointSet::Body25)),
+            pose_model: None,
             notes: Vec::new(),
         },
     })
@@ -208,7 +216,7 @@ fn read_frames(
     skeleton: SkeletonKind,
     notes: &mut Vec<String>,
 ) -> Result<Vec<Vec<Vec<PersonKeypoints>>>> {
-    let counted = Mutex::new(DroppedKeypoints::default());
+    let counted = Mutex::new((DroppedKeypoints::default(), None));
     let read: Vec<Result<Vec<Vec<PersonKeypoints>>>> = numbers
         .par_iter()
         .map(|n| {
@@ -225,9 +233,13 @@ fn read_frames(
         })
         .collect();
     let people: Vec<Vec<Vec<PersonKeypoints>>> = read.into_iter().collect::<Result<_>>()?;
-    notes.extend(DroppedKeypoints::oddities([&counted
-        .into_inner()
-        .expect("no panic while counting")]));
+    let (dropped, widest) = counted.into_inner().expect("no panic while counting");
+    notes.extend(DroppedKeypoints::oddities([&dropped]));
+    notes.extend(crate::loader::pose2sim::pose_model_notes(
+        src.pose_model.as_ref(),
+        src.rule.given(),
+        widest,
+    ));
     Ok(people)
 }
 

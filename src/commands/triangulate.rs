@@ -175,6 +175,12 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         (_, Some(f)) if !(f.is_finite() && f > 0.0) => bail!("--fps {f}: must be a positive frame rate"),
         (_, f) => f,
     };
+    if !(args.outlier_px.is_finite() && args.outlier_px > 0.0) {
+        bail!("--outlier-px {}: must be a positive distance in pixels (default {}): a view re-projecting farther than it from a joint's consensus is not believed, so 0 or less believes no view and writes empty poses", args.outlier_px, TriangulateOptions::default().outlier_px);
+    }
+    if args.min_views < 2 {
+        bail!("--min-views {}: a joint is triangulated from 2 views at least; give 2 (the default) or more", args.min_views);
+    }
     if args.y_up && args.format != OutputFormat::Trc {
         bail!("--y-up applies to --format trc (body3DScene files are in the calibration's world frame)");
     }

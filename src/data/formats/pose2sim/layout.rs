@@ -210,6 +210,32 @@ pub fn camera_frames(dir: &Path) -> Result<(BTreeMap<u32, PathBuf>, Vec<String>)
     Ok((frames, ignored))
 }
 
+/// The error for a `pose-associated/` (or `pose-sync/`) that holds every camera folder, so is
+/// the one read, but no frame in any of them: named as the cause, with what `pose/` holds.
+fn empty_preferred(trial: &Path, read: &Path, cameras: &[CameraDir]) -> Result<Error> {
+    let mut in_pose = 0;
+    for c in cameras {
+        let dir = trial.join("pose").join(&c.name);
+        if dir.is_dir() {
+            in_pose += camera_frames(&dir)?.0.len();
+        }
+    }
+    let name = read.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let what = if in_pose == 0 {
+        "and neither do pose/'s: there are no detections yet (run pose2sim's pose estimation)"
+            .to_string()
+    } else {
+        format!("while pose/'s hold {in_pose} frames: rerun the pose2sim step that writes {name}/, or move {name}/ away to read pose/")
+    };
+    Ok(Error::data(
+        read,
+        "<camera folders>",
+        format!(
+            "holds every camera folder of pose/, so its detections are the ones read (pose2sim's order: pose-associated/, pose-sync/, pose/), but none of its camera folders holds a JSON frame, {what}"
+        ),
+    ))
+}
+
 /// One trial's calibration, camera folders and frames.
 fn read_trial(root: &Path, dir: PathBuf, out: &mut Discovery) -> Result<Trial> {
     let calibration = trial_calibration(root, &dir)?;
@@ -228,6 +254,9 @@ fn read_trial(root: &Path, dir: PathBuf, out: &mut Discovery) -> Result<Trial> {
         }
         ignored.extend(skipped.into_iter().map(|f| format!("{name}/{f}")));
         cameras.push(CameraDir { name, dir: cam_dir, frames });
+    }
+    if pose_dir != dir.join("pose") && cameras.iter().all(|c| c.frames.is_empty()) {
+        return Err(empty_preferred(&dir, &pose_dir, &cameras)?);
     }
     if !ignored.is_empty() {
         let more = if ignored.len() > SHOWN { ", ..." } else { "" };

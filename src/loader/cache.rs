@@ -41,7 +41,9 @@ const TRAILER: &[u8; 4] = b"END!";
 // 4: the SHA-256 of the file after the trailer
 // 5: each frame's person id (u32) after its number, and its truth body's id (u8 0, or 1 and i64)
 // 6: the same bytes; `people = "one"` keeps every track of the subject (a cache of 5 holds one)
-const FORMAT_VERSION: u32 = 6;
+// 7: the same bytes; the report counts negative confidences, cameras seeing no one, image sizes
+//    questioned (a cache of 6 never counted them)
+const FORMAT_VERSION: u32 = 7;
 
 /// Whether the dataset came from the cache.
 #[derive(Debug, Clone, PartialEq, Eq)]

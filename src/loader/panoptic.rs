@@ -42,6 +42,8 @@ pub fn load_sequence(dir: &Path, opts: &LoadOptions) -> Result<(Sequence, LoadRe
         return Err(Error::data(&calib_path, "cameras", "calibration file is missing"));
     }
     let cameras = read_calibration(&calib_path, &opts.cameras)?;
+    crate::triangulate::rig::check_spread(&cameras, &calib_path)?;
+    let size_notes = crate::triangulate::rig::size_notes(&cameras, &calib_path);
 
     // per camera: frame number -> keypoints file
     let mut per_camera: Vec<BTreeMap<u32, PathBuf>> = Vec::with_capacity(cameras.len());
@@ -58,12 +60,14 @@ pub fn load_sequence(dir: &Path, opts: &LoadOptions) -> Result<(Sequence, LoadRe
     }
     let body_dir = dir.join("hdPose3d_stage1_coco19");
     let truth = (opts.truth && body_dir.is_dir()).then(|| (body_dir, dir.join("hdHand3d")));
-    assemble_sequence(
+    let (seq, mut report) = assemble_sequence(
         name,
         cameras,
         &per_camera,
         truth,
         SetRule::new(opts.keypoints, Some(KeypointSet::Body25)),
         opts,
-    )
+    )?;
+    report.notes.extend(size_notes);
+    Ok((seq, report))
 }

@@ -144,6 +144,8 @@ pub fn load_project(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadRep
             per_camera.push(folder.frames);
             cameras.push(t.camera);
         }
+        crate::triangulate::rig::check_spread(&cameras, calib)?;
+        notes.extend(crate::triangulate::rig::size_notes(&cameras, calib));
         let (twenty_five, note) = config_twenty_five(trial);
         notes.extend(note);
         let (seq, mut rep) = assemble_sequence(

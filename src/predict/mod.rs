@@ -339,6 +339,10 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
     notes.append(&mut src.notes);
     let cameras = cameras_of(opts, &mut src, lifter.saved.norm.input, &mut notes)?;
     let (input, calibration) = (&src.input, &src.calibration);
+    if let Some(path) = calibration {
+        crate::triangulate::rig::check_spread(&cameras, path)?;
+        notes.extend(crate::triangulate::rig::size_notes(&cameras, path));
+    }
     let fuse = calibration.is_some() && !input.single;
     if calibration.is_some() && input.single {
         notes.push(

@@ -42,6 +42,7 @@
 
 mod consensus;
 mod plausible;
+pub mod rig;
 mod solve;
 pub mod trc;
 mod truth;

@@ -51,6 +51,10 @@ pub struct DroppedKeypoints {
     pub people_without_body: usize,
     #[serde(default)]
     pub confidence_above_one: usize,
+    /// Keypoints with a confidence below 0 (no detector writes one: a broken file or converter),
+    /// read as missing.
+    #[serde(default)]
+    pub negative_confidence: usize,
 }
 
 impl DroppedKeypoints {
@@ -59,6 +63,7 @@ impl DroppedKeypoints {
         self.outside_image += o.outside_image;
         self.people_without_body += o.people_without_body;
         self.confidence_above_one += o.confidence_above_one;
+        self.negative_confidence += o.negative_confidence;
     }
 
     /// Keypoints read as missing (edge-clamped or outside the image).
@@ -82,6 +87,12 @@ impl DroppedKeypoints {
             parts.push(format!(
                 "{} keypoint confidences above 1 read as 1",
                 sum.confidence_above_one
+            ));
+        }
+        if sum.negative_confidence > 0 {
+            parts.push(format!(
+                "{} keypoints with a negative confidence (no detector writes one: check the files' converter) read as missing",
+                sum.negative_confidence
             ));
         }
         (!parts.is_empty()).then(|| parts.join("; "))
@@ -319,7 +330,11 @@ fn set_joint(
     camera: &Camera,
     dropped: &mut DroppedKeypoints,
 ) {
-    if c <= 0.0 || (x == 0.0 && y == 0.0) {
+    if c < 0.0 {
+        dropped.negative_confidence += 1;
+        return;
+    }
+    if c == 0.0 || (x == 0.0 && y == 0.0) {
         return;
     }
     if x == 0.0 || y == 0.0 {

@@ -196,6 +196,18 @@ pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>, L
     if !report.layout.is_empty() {
         notes.push(format!("layout: {}", report.layout));
     }
+    notes.extend(report.notes.iter().cloned());
+    if data.num_frames() == 0 {
+        return Err(Error::data(
+            &root,
+            "<frames>",
+            format!(
+                "no one is seen by {} or more cameras in any frame, so there is no sample to train or evaluate on{}",
+                opts.min_views,
+                if report.notes.is_empty() { String::new() } else { format!(": {}", report.notes.join("; ")) }
+            ),
+        ));
+    }
     if !report.pairing.is_empty() {
         notes.push(format!(
             "camera folders -> calibration tables (sorted to sorted): {}",
@@ -239,10 +251,19 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
     let (data, mut notes, report) = load_all(cfg, progress)?;
     let (train, val, test) = split_frames(cfg, &data, &mut notes)?;
     if val.is_empty() || test.is_empty() {
-        let parts = match cfg.data.split.by {
+        let mut parts = match cfg.data.split.by {
             SplitBy::Sequence => format!("{} sequences", data.sequences.len()),
             SplitBy::Time => format!("cutting {} sequences in time", data.sequences.len()),
         };
+        let empty: Vec<&str> =
+            data.sequences.iter().filter(|s| s.frames.is_empty()).map(|s| s.name.as_str()).collect();
+        if !empty.is_empty() {
+            parts += &format!(
+                " ({} of them with no one seen by two cameras in any frame: {})",
+                empty.len(),
+                empty.join(", ")
+            );
+        }
         return Err(Error::Config {
             key: "data.split".into(),
             msg: format!(

@@ -46,6 +46,8 @@ pub fn assemble_sequence(
 
     let mut report = LoadReport { sequences: 1, ..LoadReport::default() };
     let mut found = Vec::new();
+    // per camera slot: the frames whose file holds someone
+    let mut seeing = vec![0usize; cameras.len()];
     // the first file's set, its camera and frame: every other file must agree with it
     let mut first_set: Option<(KeypointSet, usize, u32)> = None;
     for (n, outcome) in frame_numbers.iter().zip(results) {
@@ -75,6 +77,9 @@ pub fn assemble_sequence(
                     if *d != DroppedKeypoints::default() {
                         report.dropped_keypoints.entry(cam.name.clone()).or_default().add(*d);
                     }
+                }
+                for (c, &seen) in f.seen.iter().enumerate() {
+                    seeing[c] += seen as usize;
                 }
                 report.multi_person_frames += f.multi_person as usize;
                 report.rejected_views += f.rejected;
@@ -114,12 +119,58 @@ pub fn assemble_sequence(
         report.truth_bodies_unmatched.insert(name.clone(), unmatched);
     }
     report.frames = frames.len();
+    report.notes.extend(unseen_notes(&name, &cameras, per_camera, &seeing, &frames, opts));
     Ok((Sequence { name, cameras, frames }, report))
+}
+
+/// One line per camera of sequence `name` that gives no view to any sample (saying whether its
+/// files hold no one at all, or people no other camera agreed on), and one when the sequence
+/// gives no sample at all.
+fn unseen_notes(
+    name: &str,
+    cameras: &[Camera],
+    per_camera: &[BTreeMap<u32, PathBuf>],
+    seeing: &[usize],
+    frames: &[crate::data::frame::MultiViewFrame],
+    opts: &LoadOptions,
+) -> Vec<String> {
+    let mut notes = Vec::new();
+    if frames.is_empty() && !per_camera.iter().all(BTreeMap::is_empty) {
+        let frames_seen = per_camera.iter().map(BTreeMap::len).max().unwrap_or(0);
+        notes.push(format!(
+            "sequence {name}: no one is seen by {} or more cameras in any of its {frames_seen} frames: it gives no sample",
+            opts.min_views
+        ));
+        return notes;
+    }
+    let mut views = vec![0usize; cameras.len()];
+    for v in frames.iter().flat_map(|f| &f.views) {
+        views[v.camera] += 1;
+    }
+    for (c, cam) in cameras.iter().enumerate() {
+        let files = per_camera[c].len();
+        if views[c] > 0 || files == 0 {
+            continue;
+        }
+        let folder = per_camera[c]
+            .values()
+            .next()
+            .and_then(|p| p.parent())
+            .map_or(String::new(), |d| format!(" ({})", d.display()));
+        notes.push(if seeing[c] == 0 {
+            format!("sequence {name}: camera {}{folder} sees no one in any of its {files} files (every `people` list empty): it gives no view", cam.name)
+        } else {
+            format!("sequence {name}: camera {}{folder} detects people in {} of its {files} files, but none of them is seen by another camera where its calibration says: it gives no view (check its calibration and its folder's pairing)", cam.name, seeing[c])
+        });
+    }
+    notes
 }
 struct FrameResult {
     /// The frame's people seen by `min_views` cameras (empty: the frame is dropped).
     people: Vec<Found>,
     multi_person: bool,
+    /// Per camera slot: whether its file holds someone.
+    seen: Vec<bool>,
     rejected: usize,
     merged: usize,
     /// Per camera slot.
@@ -160,13 +211,14 @@ fn load_frame(
         });
     }
     let multi_person = people.iter().any(|p| p.len() > 1);
+    let seen = people.iter().map(|p| !p.is_empty()).collect();
     let cams: Vec<&Camera> = cameras.iter().collect();
     let (mut found, rejected, merged) =
         frame_people(n, &cams, &people, opts.min_views, &opts.subject);
     if let (Some((body_file, hand_file)), false) = (truth, found.is_empty()) {
         attach_truth(&mut found, body_file, hand_file, opts)?;
     }
-    Ok(FrameResult { people: found, multi_person, rejected, merged, dropped, sets })
+    Ok(FrameResult { people: found, multi_person, seen, rejected, merged, dropped, sets })
 }
 
 /// Each person's 3D truth: the body of `body_file` matched to it ([`match_truth`]), with its

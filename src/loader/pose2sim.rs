@@ -194,6 +194,8 @@ pub fn load_project(root: &Path, opts: &LoadOptions) -> Result<(Dataset, LoadRep
             calibs.join(", ")
         )
     };
+    // the discovery's and the calibrations' first, then each trial's own (from assembling it)
+    notes.append(&mut report.notes);
     report.notes = notes;
     report.ignored_files = found.ignored_files;
     data.check()?;

@@ -244,10 +244,11 @@ fn read_frames(
 }
 
 /// Counts the files with several people (said in `notes` when they cannot be matched across
-/// views) and refuses detections with no one at all, or without hands for a model with hands.
+/// views), names a camera whose files hold no one, and refuses detections with no one at all, or
+/// without hands for a model with hands.
 fn check_people(
     opts: &PredictOptions,
-    root: &Path,
+    input: &OpenPoseInput,
     people: &[Vec<Vec<PersonKeypoints>>],
     skeleton: SkeletonKind,
     fuse: bool,
@@ -258,12 +259,18 @@ fn check_people(
     if !fuse && counts.multi_person_files > 0 {
         notes.push(format!("{} files held several people: from each, the most confident person with a visible Neck was lifted", counts.multi_person_files));
     }
+    let root = &input.root;
     if people.iter().flatten().all(|p| p.is_empty()) {
         return Err(Error::data(
             root,
             "people",
             format!("no person detected in any of the {} keypoint files", counts.files),
         ));
+    }
+    for (c, folder) in input.cameras.iter().enumerate() {
+        if !folder.frames.is_empty() && people.iter().all(|f| f[c].is_empty()) {
+            notes.push(format!("camera {} ({}) sees no one in any of its {} files (every `people` list empty): it gives no view", folder.label(), folder.dir.display(), folder.frames.len()));
+        }
     }
     if skeleton.has_hands() && !people.iter().flatten().any(|p| has_hands(p)) {
         return Err(Error::data(
@@ -353,7 +360,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
     let people = read_frames(&src, &numbers, &cameras, skeleton_kind, &mut notes)?;
     let mut counts =
         Counts { files: input.files(), frames_seen: numbers.len(), ..Counts::default() };
-    check_people(opts, &input.root, &people, skeleton_kind, fuse, &mut counts, &mut notes)?;
+    check_people(opts, input, &people, skeleton_kind, fuse, &mut counts, &mut notes)?;
     let (found, skipped) = choose_frames(
         &numbers,
         people,

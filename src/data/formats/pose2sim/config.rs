@@ -136,14 +136,25 @@ impl TrialConfig {
     /// Config.toml that holds the list, and with its name.
     pub fn excludes(&self, trial: &Path) -> bool {
         let Some(ex) = &self.exclude_from_batch else { return false };
-        let base = ex.file.parent().unwrap_or(Path::new(""));
-        let rel = trial.strip_prefix(base).ok().map(Path::to_path_buf);
-        let name = trial.file_name().map(PathBuf::from);
-        ex.value
-            .iter()
-            .map(|e| PathBuf::from(e.trim_end_matches('/')))
-            .any(|e| Some(&e) == rel.as_ref() || Some(&e) == name.as_ref())
+        ex.value.iter().any(|e| names_trial(ex, e, trial))
     }
+}
+
+/// Whether the entry `e` of the exclude list `ex` names `trial` (see [`TrialConfig::excludes`]).
+fn names_trial(ex: &FromFile<Vec<String>>, e: &str, trial: &Path) -> bool {
+    let base = ex.file.parent().unwrap_or(Path::new(""));
+    let e = PathBuf::from(e.trim_end_matches('/'));
+    trial.strip_prefix(base).is_ok_and(|rel| rel == e) || trial.file_name() == Some(e.as_os_str())
+}
+
+/// The entries of the exclude list `ex` that name none of `trials` (a typo, a trial renamed or
+/// deleted: it leaves nothing out).
+pub fn unmatched_entries<'a>(ex: &'a FromFile<Vec<String>>, trials: &[PathBuf]) -> Vec<&'a str> {
+    ex.value
+        .iter()
+        .filter(|e| !trials.iter().any(|t| names_trial(ex, e, t)))
+        .map(String::as_str)
+        .collect()
 }
 
 /// pose2sim's Qualisys binning factor: `[calibration.convert.qualisys] binning_factor` of the

@@ -23,7 +23,9 @@ use crate::data::formats::pose2sim::calibration::{
     calib_dirs, name_of, sub_dirs, trial_calibration,
 };
 pub use crate::data::formats::pose2sim::calibration::{is_calib_name, CalibrationFile};
-use crate::data::formats::pose2sim::config::{trial_config, TrialConfig, CONFIG_FILE};
+use crate::data::formats::pose2sim::config::{
+    trial_config, unmatched_entries, FromFile, TrialConfig, CONFIG_FILE,
+};
 use crate::error::{Error, Result};
 
 /// The folders a trial's detections may be read from, in pose2sim's order of preference.
@@ -324,9 +326,14 @@ pub fn discover(root: &Path) -> Result<Discovery> {
         ));
     }
     let mut excluded = Vec::new();
-    for dir in dirs {
+    let mut lists: Vec<FromFile<Vec<String>>> = Vec::new();
+    for dir in dirs.clone() {
         // pose2sim leaves a batch's trials out when a Config.toml above lists them
-        if dir != root && trial_config(root, &dir)?.excludes(&dir) {
+        let config = trial_config(root, &dir)?;
+        if let Some(ex) = config.exclude_from_batch.as_ref().filter(|ex| !lists.contains(ex)) {
+            lists.push(ex.clone());
+        }
+        if dir != root && config.excludes(&dir) {
             excluded.push(dir.strip_prefix(root).unwrap_or(&dir).display().to_string());
             continue;
         }
@@ -339,6 +346,18 @@ pub fn discover(root: &Path) -> Result<Discovery> {
             excluded.len(),
             excluded.join(", ")
         ));
+    }
+    for ex in &lists {
+        let unmatched = unmatched_entries(ex, &dirs);
+        if !unmatched.is_empty() {
+            out.notes.push(format!(
+                "{}: [project] exclude_from_batch has {} entries naming no trial here, which leave nothing out: {} (the trials are: {})",
+                ex.file.display(),
+                unmatched.len(),
+                unmatched.join(", "),
+                dirs.iter().map(|d| d.strip_prefix(root).unwrap_or(d).display().to_string()).collect::<Vec<_>>().join(", ")
+            ));
+        }
     }
     if out.trials.is_empty() {
         return Err(Error::data(

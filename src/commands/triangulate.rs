@@ -168,6 +168,9 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         outputs::inputs(&[("--data", Some(&args.data)), ("--cache", args.cache.as_deref())]);
     let plan =
         outputs::check_folder("--out", &args.out, args.force, &inputs, "triangulate", MARKER)?;
+    if let Some(c) = args.cache.as_ref().filter(|c| c.exists() && !c.is_dir()) {
+        bail!("--cache {}: is a file, not a folder: give a folder for the parsed dataset's cache (made if missing), or leave --cache out", c.display());
+    }
     let fps = match (args.format, args.fps) {
         // a pose2sim project says it: each trial's Config.toml `[project] frame_rate`
         (OutputFormat::Trc, None) => None,

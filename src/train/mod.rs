@@ -72,6 +72,9 @@ pub fn train(cfg: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
         return resume(opts);
     }
     cfg.validate()?;
+    if cfg.data.source == crate::config::Source::Panoptic {
+        crate::data::formats::layout::check_root(&cfg.data.path, "data.path (--data)")?;
+    }
     mix::check_not_training_data(cfg)?;
     let run = RunDir::create(&opts.out, &cfg.inputs())?;
     mark_failure(&run, train_in(cfg, opts, &run, None))

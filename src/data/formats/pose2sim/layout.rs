@@ -296,9 +296,7 @@ pub fn looks_like(root: &Path) -> bool {
 /// Finds the pose2sim project or batch under `root` (module docs). An error says what is there
 /// and what is missing.
 pub fn discover(root: &Path) -> Result<Discovery> {
-    if !root.is_dir() {
-        return Err(Error::data(root, "<folder>", "not a folder"));
-    }
+    crate::data::formats::layout::check_root(root, "--data")?;
     let (dirs, skipped) = find_trials(root)?;
     if dirs.is_empty() {
         let why = match calib_dirs(root)?.first() {

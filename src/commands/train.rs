@@ -59,21 +59,28 @@ pub struct Args {
     pub quiet: bool,
 }
 
-/// The config of `args`, with the command-line overrides applied.
+/// The config of `args`, with the command-line overrides applied (`adjust`: the command's own)
+/// before it is validated.
 pub fn load_config(
     path: Option<&PathBuf>,
     supervision: Option<&str>,
     backend: &BackendArgs,
+    adjust: impl FnOnce(&mut Config),
 ) -> Result<Config> {
+    let loading = |p: &PathBuf| format!("loading config {}", p.display());
     let mut cfg = match path {
-        Some(p) => Config::load(p).with_context(|| format!("loading config {}", p.display()))?,
+        Some(p) => Config::load_unchecked(p).with_context(|| loading(p))?,
         None => Config::default(),
     };
     if let Some(s) = supervision {
         cfg.loss.supervision = if s == "strong" { Supervision::Strong } else { Supervision::Weak };
     }
     backend.apply(&mut cfg.train);
-    cfg.validate()?;
+    adjust(&mut cfg);
+    match path {
+        Some(p) => cfg.validate().map_err(|e| Config::in_file(p, e)).with_context(|| loading(p))?,
+        None => cfg.validate()?,
+    }
     Ok(cfg)
 }
 
@@ -124,24 +131,29 @@ pub fn run(args: Args) -> Result<()> {
                 .with_context(|| format!("resuming the run in {}", dir.display()))?
         }
         None => {
-            let mut cfg =
-                load_config(args.config.as_ref(), args.supervision.as_deref(), &args.backend)?;
-            if let Some(data) = &args.data {
-                cfg.data.source = Source::Panoptic;
-                cfg.data.path = data.clone();
-            }
-            if let Some(p) = args.people {
-                cfg.data.people = p;
-            }
-            if let Some(k) = args.keypoints {
-                cfg.data.keypoints = Some(k);
-            }
-            if let Some(mix) = &args.mix {
-                cfg.data.mix.path = Some(mix.clone());
-            }
-            if let Some(init) = &args.init {
-                cfg.train.init = Some(init.clone());
-            }
+            let mut cfg = load_config(
+                args.config.as_ref(),
+                args.supervision.as_deref(),
+                &args.backend,
+                |cfg| {
+                    if let Some(data) = &args.data {
+                        cfg.data.source = Source::Panoptic;
+                        cfg.data.path = data.clone();
+                    }
+                    if let Some(p) = args.people {
+                        cfg.data.people = p;
+                    }
+                    if let Some(k) = args.keypoints {
+                        cfg.data.keypoints = Some(k);
+                    }
+                    if let Some(mix) = &args.mix {
+                        cfg.data.mix.path = Some(mix.clone());
+                    }
+                    if let Some(init) = &args.init {
+                        cfg.train.init = Some(init.clone());
+                    }
+                },
+            )?;
             adopt_init_network(&mut cfg, args.config.as_deref())?;
             cfg.validate()?;
             let out =

@@ -389,13 +389,28 @@ impl Config {
     /// Reads, parses and validates a TOML config. Errors name the file and the key.
     pub fn load(path: impl AsRef<Path>) -> Result<Config> {
         let path = path.as_ref();
+        let config = Config::load_unchecked(path)?;
+        config.validate().map_err(|e| Config::in_file(path, e))?;
+        Ok(config)
+    }
+
+    /// [`Config::load`] without the validation, for a caller that applies command-line
+    /// overrides first (`train --data` makes a synthetic config's rig irrelevant) and then
+    /// validates, naming the file with [`Config::in_file`].
+    pub fn load_unchecked(path: &Path) -> Result<Config> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let config = Config::from_toml_str(&text).map_err(|e| match e {
-            // Re-attach the file: a user with several configs needs to know which one is wrong.
+        toml::from_str(&text).map_err(|e| {
+            Config::in_file(path, Error::Config { key: parse_error_key(&e, &text), msg: e.to_string() })
+        })
+    }
+
+    /// A config error re-attached to its file: a user with several configs needs to know which
+    /// one is wrong.
+    pub fn in_file(path: &Path, e: Error) -> Error {
+        match e {
             Error::Config { key, msg } => Error::data(path, key, msg),
             other => other,
-        })?;
-        Ok(config)
+        }
     }
 
     /// Parses and validates TOML text. A syntax error, an unknown key or a wrong type gives

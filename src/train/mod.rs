@@ -5,6 +5,7 @@
 //! `session.rs`, one log step in `step_log.rs`, checkpoints of a run in `checkpoint/trained.rs`, the
 //! dataset's preparation in `prepare.rs` and the evaluation of a backend in `eval/evaluate.rs`.
 
+pub mod checks;
 pub mod divergence;
 pub mod init;
 pub mod mix;
@@ -132,23 +133,7 @@ fn train_in(
     run.set_status(RunStatus::Running, "preparing the dataset", epochs_done, step)?;
     let from = init::open_for_run(cfg, run, saved.is_some())?;
     let mut prep = prepare(cfg, opts.progress)?;
-    let (whose, fix) = match &cfg.train.init {
-        Some(p) => (
-            format!("the network of the --init checkpoint {}", p.display()),
-            "start from a checkpoint trained on `body`, or train on detections with hands",
-        ),
-        None => (
-            "[data] skeleton".to_string(),
-            "set [data] skeleton = \"body\", or train on detections with hands",
-        ),
-    };
-    crate::prepare::check_hands(
-        cfg.data.skeleton,
-        &prep.data,
-        (&cfg.data.path, "data.path (--data)"),
-        &whose,
-        fix,
-    )?;
+    checks::data_fits(cfg, &prep.data)?;
     prep.norm = init::run_normaliser(cfg, from.as_ref(), saved.as_ref(), prep.norm)?;
     if let Some((data, notes)) = mix::load(cfg, opts.progress)? {
         prep.mix = Some(data);

@@ -207,8 +207,15 @@ impl RunDir {
         )
     }
 
-    /// [`RunDir::set_status`] with the epochs and steps the last status said (a run that fails
-    /// or is interrupted keeps the count of what it did).
+    /// Counts the optimiser steps taken so far (nothing is written): a status written on failure
+    /// says how many, not the count at the start of the epoch (a diverged run said step 0).
+    pub fn note_step(&self, step: u64) {
+        let (epochs_done, _) = self.progress.get();
+        self.progress.set((epochs_done, step));
+    }
+
+    /// [`RunDir::set_status`] with the epochs the last status said and the steps taken (a run
+    /// that fails or is interrupted keeps the count of what it did).
     pub fn set_final_status(&self, status: RunStatus, message: &str) -> Result<()> {
         let (epochs_done, step) = self.progress.get();
         self.set_status(status, message, epochs_done, step)

@@ -177,6 +177,7 @@ impl<'a> Session<'a> {
         for (i, batch) in self.batches.epoch(epoch as u64).enumerate() {
             self.backend.train_step(&batch, &loss, &hp, seed, self.progress.step as u32)?;
             self.progress.step += 1;
+            self.run.note_step(self.progress.step);
             window.add_step(batch.samples());
             if self.progress.step.is_multiple_of(cfg.train.log_every.max(1) as u64)
                 || i + 1 == n_batches

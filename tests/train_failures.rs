@@ -166,6 +166,16 @@ fn a_training_checkpoint_from_before_the_checksum_is_used_and_said_to_be_uncheck
         "{:?}",
         lifter.notes
     );
+    // a run started from it says so too (it said nothing)
+    cfg.train.init = Some(old.clone());
+    let adapted = common::scratch("old-ckpt-init");
+    let o = train(&cfg, &opts(&adapted, false, None)).unwrap();
+    assert!(
+        o.notes.iter().any(|n| n.contains("old.safetensors") && n.contains("no checksum")),
+        "{:?}",
+        o.notes
+    );
+    let _ = std::fs::remove_dir_all(&adapted);
     for d in [run, data] {
         let _ = std::fs::remove_dir_all(d);
     }

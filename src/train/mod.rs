@@ -134,6 +134,8 @@ fn train_in(
     let from = init::open_for_run(cfg, run, saved.is_some())?;
     let mut prep = prepare(cfg, opts.progress)?;
     checks::data_fits(cfg, &prep.data)?;
+    // as eval, predict and export say it of theirs
+    prep.notes.extend(from.as_ref().and_then(|f| f.saved.unverified_note(&f.path)));
     prep.norm = init::run_normaliser(cfg, from.as_ref(), saved.as_ref(), prep.norm)?;
     if let Some((data, notes)) = mix::load(cfg, opts.progress)? {
         prep.mix = Some(data);

@@ -331,6 +331,12 @@ pub fn world_ups(
     notes: &mut Vec<String>,
 ) -> Result<Option<Vec<Vec3>>> {
     if !cfg.model.view_norm.needs_up() {
+        if let Some((_, line)) = cfg.data.up.given() {
+            notes.push(format!(
+                "{line}, but not used: [model] view_norm = {} turns no view upright",
+                cfg.model.view_norm.as_str()
+            ));
+        }
         return Ok(None);
     }
     let (ups, line) = crate::data::batching::up::per_sequence(&cfg.data.up, data, cfg.data.trust_up)?;

@@ -171,6 +171,9 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     if let Some(c) = args.cache.as_ref().filter(|c| c.exists() && !c.is_dir()) {
         bail!("--cache {}: is a file, not a folder: give a folder for the parsed dataset's cache (made if missing), or leave --cache out", c.display());
     }
+    if let Some(c) = args.cache.as_ref().filter(|c| crate::files::within::lies_within(c, &args.data)) {
+        bail!("--cache {}: lies inside --data {}, which this command reads: the cache is written, and a folder written inside the dataset could be read as part of it; give a folder outside it", c.display(), args.data.display());
+    }
     let fps = match (args.format, args.fps) {
         // a pose2sim project says it: each trial's Config.toml `[project] frame_rate`
         (OutputFormat::Trc, None) => None,
@@ -231,8 +234,16 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
             .with_context(|| format!("loading {}", args.data.display()))?,
     };
     if data.num_frames() == 0 {
+        let most = data.sequences.iter().map(|s| s.cameras.len()).max().unwrap_or(0);
+        let why = if args.min_views > most {
+            format!(": --min-views {} is more than the {most} cameras of any sequence; lower it", args.min_views)
+        } else if report.notes.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", report.notes.join("; "))
+        };
         bail!(
-            "{}: no one is seen by {} or more views in any frame",
+            "{}: no one is seen by {} or more views in any frame{why}",
             args.data.display(),
             args.min_views
         );

@@ -146,6 +146,11 @@ impl RunDir {
         if !root.join(STATUS_FILE).exists() {
             return Err(Error::data(root, "--resume", format!("is not a run folder (no {STATUS_FILE}): nothing to resume; --resume takes a folder written by `mvlift train`")));
         }
+        // a run's status, of today or of a run written before it named the command; anything
+        // else (a web app's status.json) is not a run to write into
+        if StatusFile::read(root).is_none() {
+            return Err(Error::data(root, "--resume", format!("is not a run folder (its {STATUS_FILE} is not a run's status): nothing to resume; --resume takes a folder written by `mvlift train`")));
+        }
         let lock = lock_run(root, "--resume")?;
         let known = StatusFile::read(root).map_or((0, 0), |s| (s.epochs_done, s.step));
         let dir =

@@ -50,10 +50,12 @@ pub fn detect(root: &Path, format: DataFormat) -> Result<RootLayout> {
         DataFormat::Auto => panoptic().or_else(|_| match pose2sim() {
             Err(e) if pose2sim_layout::looks_like(root) => Err(e),
             r => r.map_err(|_| {
+                let empty = std::fs::read_dir(root).is_ok_and(|mut d| d.next().is_none());
+                let here = if empty { "is an empty folder" } else { "no known layout here" };
                 Error::data(
                     root,
                     "data.format",
-                    "no known layout here: expected a Panoptic root (<seq>/calibration_<seq>.json) or sequence folder, a pose2sim project (a calibration folder and pose/<camera>_json/) or a batch of them (trials <trial>/pose/ at any depth, a calibration folder above them)",
+                    format!("{here}: expected a Panoptic root (<seq>/calibration_<seq>.json) or sequence folder, a pose2sim project (a calibration folder and pose/<camera>_json/) or a batch of them (trials <trial>/pose/ at any depth, a calibration folder above them)"),
                 )
             }),
         }),

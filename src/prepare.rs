@@ -255,8 +255,12 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
             SplitBy::Sequence => format!("{} sequences", data.sequences.len()),
             SplitBy::Time => format!("cutting {} sequences in time", data.sequences.len()),
         };
-        let empty: Vec<&str> =
-            data.sequences.iter().filter(|s| s.frames.is_empty()).map(|s| s.name.as_str()).collect();
+        let empty: Vec<&str> = data
+            .sequences
+            .iter()
+            .filter(|s| s.frames.is_empty())
+            .map(|s| s.name.as_str())
+            .collect();
         if !empty.is_empty() {
             parts += &format!(
                 " ({} of them with no one seen by two cameras in any frame: {})",
@@ -339,7 +343,8 @@ pub fn world_ups(
         }
         return Ok(None);
     }
-    let (ups, line) = crate::data::batching::up::per_sequence(&cfg.data.up, data, cfg.data.trust_up)?;
+    let (ups, line) =
+        crate::data::batching::up::per_sequence(&cfg.data.up, data, cfg.data.trust_up)?;
     notes.push(line);
     Ok(Some(ups))
 }

@@ -81,6 +81,7 @@ fn json_summary_is_written_and_parses() {
         json: Some(path.clone()),
         force: false,
         up: None,
+        trust_up: false,
         quiet: true,
     };
     cmd::run(args).unwrap();

@@ -205,12 +205,16 @@ fn claim_folder(
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let mut cfg =
-        crate::commands::train::load_config(args.config.as_ref(), None, &args.backend, |cfg| {
+    let mut cfg = crate::commands::train::load_config_with(
+        args.config.as_ref(),
+        None,
+        &args.backend,
+        |cfg| {
             if let Some(k) = args.keypoints {
                 cfg.data.keypoints = Some(k);
             }
-        })?;
+        },
+    )?;
     crate::commands::train::adopt_init_network(&mut cfg, args.config.as_deref())?;
     crate::interrupt::install().context("installing the Ctrl-C / SIGTERM handler")?;
     let out =

@@ -59,9 +59,18 @@ pub struct Args {
     pub quiet: bool,
 }
 
-/// The config of `args`, with the command-line overrides applied (`adjust`: the command's own)
-/// before it is validated.
+/// The config of `args`, with the command-line overrides applied.
 pub fn load_config(
+    path: Option<&PathBuf>,
+    supervision: Option<&str>,
+    backend: &BackendArgs,
+) -> Result<Config> {
+    load_config_with(path, supervision, backend, |_| {})
+}
+
+/// [`load_config`] with the command's own overrides (`adjust`) applied before the config is
+/// validated: `train --data` makes the config's synthetic rig irrelevant to its checks.
+pub fn load_config_with(
     path: Option<&PathBuf>,
     supervision: Option<&str>,
     backend: &BackendArgs,
@@ -131,7 +140,7 @@ pub fn run(args: Args) -> Result<()> {
                 .with_context(|| format!("resuming the run in {}", dir.display()))?
         }
         None => {
-            let mut cfg = load_config(
+            let mut cfg = load_config_with(
                 args.config.as_ref(),
                 args.supervision.as_deref(),
                 &args.backend,
@@ -160,7 +169,8 @@ pub fn run(args: Args) -> Result<()> {
                 args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
             if args.force {
                 let mut inputs = cfg.inputs();
-                inputs.extend(crate::files::outputs::inputs(&[("--config", args.config.as_deref())]));
+                inputs
+                    .extend(crate::files::outputs::inputs(&[("--config", args.config.as_deref())]));
                 crate::train::run_dir::RunDir::replace(&out, &inputs)?;
             }
             let opts =

@@ -171,7 +171,9 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     if let Some(c) = args.cache.as_ref().filter(|c| c.exists() && !c.is_dir()) {
         bail!("--cache {}: is a file, not a folder: give a folder for the parsed dataset's cache (made if missing), or leave --cache out", c.display());
     }
-    if let Some(c) = args.cache.as_ref().filter(|c| crate::files::within::lies_within(c, &args.data)) {
+    if let Some(c) =
+        args.cache.as_ref().filter(|c| crate::files::within::lies_within(c, &args.data))
+    {
         bail!("--cache {}: lies inside --data {}, which this command reads: the cache is written, and a folder written inside the dataset could be read as part of it; give a folder outside it", c.display(), args.data.display());
     }
     let fps = match (args.format, args.fps) {
@@ -236,7 +238,10 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     if data.num_frames() == 0 {
         let most = data.sequences.iter().map(|s| s.cameras.len()).max().unwrap_or(0);
         let why = if args.min_views > most {
-            format!(": --min-views {} is more than the {most} cameras of any sequence; lower it", args.min_views)
+            format!(
+                ": --min-views {} is more than the {most} cameras of any sequence; lower it",
+                args.min_views
+            )
         } else if report.notes.is_empty() {
             String::new()
         } else {

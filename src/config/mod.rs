@@ -400,7 +400,10 @@ impl Config {
     pub fn load_unchecked(path: &Path) -> Result<Config> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         toml::from_str(&text).map_err(|e| {
-            Config::in_file(path, Error::Config { key: parse_error_key(&e, &text), msg: e.to_string() })
+            Config::in_file(
+                path,
+                Error::Config { key: parse_error_key(&e, &text), msg: e.to_string() },
+            )
         })
     }
 

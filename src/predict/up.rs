@@ -55,7 +55,9 @@ pub fn predict_up(
     }
     if !several {
         if let Some((up, line)) = setting.given() {
-            let note = format!("{line}; not checked against the people (one camera triangulates no skeleton)");
+            let note = format!(
+                "{line}; not checked against the people (one camera triangulates no skeleton)"
+            );
             return Ok(PredictUp { up: Some(up), note: Some(note) });
         }
         return Err(Error::data(

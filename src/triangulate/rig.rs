@@ -92,10 +92,16 @@ mod tests {
             camera("b", Vec3::ZERO, [1920, 1080]),
         ];
         let e = check_spread(&together, p).unwrap_err().to_string();
-        assert!(e.contains("calib.toml") && e.contains("one place") && e.contains("translation"), "{e}");
+        assert!(
+            e.contains("calib.toml") && e.contains("one place") && e.contains("translation"),
+            "{e}"
+        );
         assert!(check_spread(&together[..1], p).is_ok(), "one camera is no rig");
         let turned = [camera("c", Vec3::ZERO, [1080, 1920])];
         let notes = size_notes(&turned, p);
-        assert!(notes.len() == 1 && notes[0].contains("camera c") && notes[0].contains("swapped"), "{notes:?}");
+        assert!(
+            notes.len() == 1 && notes[0].contains("camera c") && notes[0].contains("swapped"),
+            "{notes:?}"
+        );
     }
 }

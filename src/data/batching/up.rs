@@ -101,8 +101,9 @@ impl UpSetting {
         match self {
             UpSetting::Given(_) => {
                 let (up, line) = self.given().expect("a given direction");
-                let line = check_given(up, line, estimate_up(data).as_ref(), trust, TRUST_IN_CONFIG)
-                    .map_err(|msg| Error::Config { key: "data.up".into(), msg })?;
+                let line =
+                    check_given(up, line, estimate_up(data).as_ref(), trust, TRUST_IN_CONFIG)
+                        .map_err(|msg| Error::Config { key: "data.up".into(), msg })?;
                 Ok((up, line))
             }
             UpSetting::Auto => {
@@ -138,8 +139,7 @@ impl UpSetting {
 }
 
 /// How the user says that a given up is right though the skeletons disagree, in training and eval.
-pub const TRUST_IN_CONFIG: &str =
-    "[data] trust_up = true (--trust-up for eval and predict)";
+pub const TRUST_IN_CONFIG: &str = "[data] trust_up = true (--trust-up for eval and predict)";
 
 /// The line of the given up `up` (`line`, from [`UpSetting::given`]) with its angle from the
 /// skeletons' ankles-to-neck mean `e` (when there are enough frames to tell); an error past

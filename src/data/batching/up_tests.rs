@@ -116,7 +116,10 @@ fn settings_parse_and_round_trip() {
     assert!(line.contains("+z") && line.contains("not checked"), "{line}");
     // a list of two numbers named what is wrong ("did not match any variant of untagged enum")
     let err = toml::from_str::<T>("up = [0.0, 1.0]").unwrap_err().to_string();
-    assert!(err.contains("[0.0, 1.0]") && err.contains("three") && err.contains("[x, y, z]"), "{err}");
+    assert!(
+        err.contains("[0.0, 1.0]") && err.contains("three") && err.contains("[x, y, z]"),
+        "{err}"
+    );
     let err = toml::from_str::<T>("up = 3").unwrap_err().to_string();
     assert!(err.contains("\"auto\", an axis"), "{err}");
 }

@@ -30,11 +30,17 @@ pub fn check_root(root: &Path, key: &str) -> Result<()> {
     let what = "a Panoptic root (<seq>/calibration_<seq>.json) or sequence folder, or a pose2sim project or batch (calibration/, pose/<camera>_json/)";
     let msg = if root.exists() {
         let parent = root.parent().filter(|p| !p.as_os_str().is_empty());
-        let hint = parent.map_or(String::new(), |p| format!(" (the folder holding this file is {})", p.display()));
+        let hint = parent.map_or(String::new(), |p| {
+            format!(" (the folder holding this file is {})", p.display())
+        });
         format!("is a file, not a folder: give the dataset's folder, {what}{hint}")
     } else {
-        let cwd = std::env::current_dir().map_or(String::new(), |d| format!(", from {}", d.display()));
-        format!("does not exist (no such file or folder{}): give the dataset's folder, {what}", if root.is_relative() { cwd } else { String::new() })
+        let cwd =
+            std::env::current_dir().map_or(String::new(), |d| format!(", from {}", d.display()));
+        format!(
+            "does not exist (no such file or folder{}): give the dataset's folder, {what}",
+            if root.is_relative() { cwd } else { String::new() }
+        )
     };
     Err(Error::data(root, key, msg))
 }

@@ -23,6 +23,9 @@ pub enum CalibrationFormat {
 /// Which format the file at `path` holds, from its first non-blank character (and, for TOML,
 /// whether it parses as TOML at all).
 pub fn detect(path: &Path) -> Result<CalibrationFormat> {
+    if path.is_dir() {
+        return Err(Error::data(path, "--calibration", "is a folder: give the calibration file itself (a Panoptic calibration_<seq>.json, or a pose2sim / anipose TOML); for a whole pose2sim project give --data PROJECT instead"));
+    }
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let first = text.trim_start_matches('\u{feff}').trim_start().chars().next();
     match first {

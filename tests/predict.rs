@@ -234,7 +234,8 @@ fn a_camera_missing_from_the_calibration_is_named_and_no_output_is_left() {
         keypoints: None,
         up: None,
         trust_up: false,
-        out: dir.join("nope/pred.json"),
+        // outside the --openpose folder, which no output may lie inside
+        out: dir.with_extension("elsewhere").join("nope/pred.json"),
         force: false,
         backend: BackendArgs::default(),
     };

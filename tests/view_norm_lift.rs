@@ -133,9 +133,13 @@ fn predict_turns_views_with_the_estimated_or_given_up_and_eval_reports_cameras()
         .unwrap();
     assert!(given.notes.iter().any(|n| n.contains("world up: -y (given)")), "{:?}", given.notes);
     assert_eq!(p.frames[0].views[0].pose_camera, given.frames[0].views[0].pose_camera);
-    // another up turns the views otherwise
-    let other = predict(&options(Some(calibration.clone()), Some(UpSetting::parse("+x").unwrap())))
-        .unwrap();
+    // another up, 89 deg from the way the people stand, is refused; trusted, it turns the views
+    // otherwise
+    let plus_x = options(Some(calibration.clone()), Some(UpSetting::parse("+x").unwrap()));
+    let err = predict(&plus_x).unwrap_err().to_string();
+    assert!(err.contains("--up") && err.contains("\"-y\"") && err.contains("--trust-up"), "{err}");
+    let other = predict(&PredictOptions { trust_up: true, ..plus_x }).unwrap();
+    assert!(other.notes.iter().any(|n| n.contains("trusted")), "{:?}", other.notes);
     assert_ne!(p.frames[0].views[0].pose_camera, other.frames[0].views[0].pose_camera);
     // no calibration: no world, lifted as they are, and said
     let bare = predict(&options(None, None)).unwrap();

@@ -219,7 +219,7 @@ pub fn run(args: Args) -> Result<()> {
     crate::interrupt::install().context("installing the Ctrl-C / SIGTERM handler")?;
     let out =
         args.out.clone().unwrap_or_else(|| crate::commands::train::default_run_dir("compare"));
-    let mut inputs = cfg.inputs();
+    let mut inputs = crate::train::run_dir::run_inputs(&cfg);
     inputs.extend(crate::files::outputs::inputs(&[("--config", args.config.as_deref())]));
     let _lock = claim_folder(&out, args.force, &inputs)?;
     if let Some(only) = &args.only {

@@ -168,7 +168,7 @@ pub fn run(args: Args) -> Result<()> {
             let out =
                 args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
             if args.force {
-                let mut inputs = cfg.inputs();
+                let mut inputs = crate::train::run_dir::run_inputs(&cfg);
                 inputs
                     .extend(crate::files::outputs::inputs(&[("--config", args.config.as_deref())]));
                 crate::train::run_dir::RunDir::replace(&out, &inputs)?;

@@ -375,17 +375,6 @@ impl Default for TrainConfig {
 }
 
 impl Config {
-    /// The paths a run of this config reads, each with the key that names it (and the flag that
-    /// sets it): the dataset, the mixed dataset, the checkpoint it starts from. No output may lie
-    /// inside them or hold them ([`crate::files::outputs`]).
-    pub fn inputs(&self) -> Vec<crate::files::outputs::Input<'_>> {
-        crate::files::outputs::inputs(&[
-            ("data.path (--data)", Some(self.data.path.as_path())),
-            ("data.mix.path (--mix)", self.data.mix.path.as_deref()),
-            ("train.init (--init)", self.train.init.as_deref()),
-        ])
-    }
-
     /// Reads, parses and validates a TOML config. Errors name the file and the key.
     pub fn load(path: impl AsRef<Path>) -> Result<Config> {
         let path = path.as_ref();

@@ -109,7 +109,7 @@ pub struct EvalOutcome {
 fn config_for(saved: &Config, data: Option<&Path>) -> crate::Result<Config> {
     let mut cfg = saved.clone();
     let Some(dir) = data else { return Ok(cfg) };
-    crate::data::formats::layout::check_root(dir, "--data")?;
+    crate::data::formats::frame_files::check_root(dir, "--data")?;
     cfg.data.path = dir.to_path_buf();
     if crate::data::formats::layout::detect(dir, cfg.data.format).is_ok() {
         cfg.data.source = Source::Panoptic;

@@ -1,4 +1,4 @@
-//! Where a path lies, for the output rule ([`crate::files::outputs`]): paths compared the same
+//! Where a path lies, for the output rule (`outputs.rs`): paths compared the same
 //! way whether they exist yet or not, and the places an input folder reaches through symbolic
 //! links below it (a camera folder linked in from another disk is read as part of the dataset,
 //! so an output there would write into the input as surely as one inside the folder itself).

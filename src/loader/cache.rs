@@ -94,7 +94,7 @@ pub fn load_cached(
         serde_json::to_string(&tri).unwrap_or_default(),
         env!("CARGO_PKG_VERSION")
     );
-    crate::data::formats::layout::check_root(root, "--data")?;
+    crate::data::formats::frame_files::check_root(root, "--data")?;
     if cache_dir.exists() && !cache_dir.is_dir() {
         return Err(Error::data(cache_dir, "--cache", "is a file, not a folder: give a folder for the parsed dataset's cache (made if missing), or leave --cache out"));
     }

@@ -66,7 +66,7 @@ pub fn load(cfg: &Config, progress: bool) -> Result<Option<(Dataset, Vec<String>
 /// would be too, and the scores would no longer be on data the model never saw.
 pub fn check_not_training_data(cfg: &Config) -> Result<()> {
     let Some(mix) = &cfg.data.mix.path else { return Ok(()) };
-    crate::data::formats::layout::check_root(mix, "data.mix.path (--mix)")?;
+    crate::data::formats::frame_files::check_root(mix, "data.mix.path (--mix)")?;
     let root = match cfg.data.source {
         Source::Synthetic => crate::prepare::synth_dir(cfg),
         Source::Panoptic => cfg.data.path.clone(),

@@ -74,10 +74,10 @@ pub fn train(cfg: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
     }
     cfg.validate()?;
     if cfg.data.source == crate::config::Source::Panoptic {
-        crate::data::formats::layout::check_root(&cfg.data.path, "data.path (--data)")?;
+        crate::data::formats::frame_files::check_root(&cfg.data.path, "data.path (--data)")?;
     }
     mix::check_not_training_data(cfg)?;
-    let run = RunDir::create(&opts.out, &cfg.inputs())?;
+    let run = RunDir::create(&opts.out, &run_dir::run_inputs(cfg))?;
     mark_failure(&run, train_in(cfg, opts, &run, None))
 }
 

@@ -63,6 +63,17 @@ pub struct RunDir {
     progress: Cell<(usize, u64)>,
 }
 
+/// The paths a run of `cfg` reads, each with the key that names it (and the flag that sets it):
+/// the dataset, the mixed dataset, the checkpoint it starts from. No run folder may lie inside
+/// them or hold them ([`outputs`]).
+pub fn run_inputs(cfg: &crate::config::Config) -> Vec<Input<'_>> {
+    outputs::inputs(&[
+        ("data.path (--data)", Some(cfg.data.path.as_path())),
+        ("data.mix.path (--mix)", cfg.data.mix.path.as_deref()),
+        ("train.init (--init)", cfg.train.init.as_deref()),
+    ])
+}
+
 /// `Ok` for a missing or empty folder; the error for a run (how to continue or replace it) or
 /// for anything else in the folder.
 fn fresh_or_refused(root: &Path, inputs: &[Input]) -> Result<()> {
@@ -78,17 +89,36 @@ fn fresh_or_refused(root: &Path, inputs: &[Input]) -> Result<()> {
     }
     // Asked again on a refusal: a run starting in the folder meanwhile (another process, between
     // the check above and the listing) has made it a run, which is what the refusal should say.
-    outputs::check_folder("--out", root, false, inputs, "train", STATUS_FILE)
-        .map(|_| ())
-        .map_err(|e| if is_run() { a_run() } else { e })
+    // A run that has just taken the folder's lock, and not yet renamed its first status into
+    // place, is said to be one too.
+    outputs::check_folder("--out", root, false, inputs, "train", STATUS_FILE).map(|_| ()).map_err(
+        |e| {
+            if is_run() {
+                a_run()
+            } else {
+                held_by_another(root).unwrap_or(e)
+            }
+        },
+    )
+}
+
+/// The "in use" error of `root` when another process holds its lock (nothing is created).
+fn held_by_another(root: &Path) -> Option<Error> {
+    let path = root.join(LOCK_FILE);
+    match path.is_file().then(|| lock::try_lock(&path)) {
+        Some(Ok(None)) => Some(in_use(root, "--out", &path)),
+        _ => None,
+    }
+}
+
+fn in_use(root: &Path, flag: &str, path: &Path) -> Error {
+    Error::data(root, flag, format!("is in use: {} is training in it (it holds {}); wait for it to end, or choose another folder", lock::holder(path), path.display()))
 }
 
 /// Takes the lock of the run folder `root`, or says who holds it.
 fn lock_run(root: &Path, flag: &str) -> Result<FileLock> {
     let path = root.join(LOCK_FILE);
-    lock::try_lock(&path)?.ok_or_else(|| {
-        Error::data(root, flag, format!("is in use: {} is training in it (it holds {}); wait for it to end, or choose another folder", lock::holder(&path), path.display()))
-    })
+    lock::try_lock(&path)?.ok_or_else(|| in_use(root, flag, &path))
 }
 
 impl RunDir {

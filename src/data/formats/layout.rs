@@ -21,33 +21,9 @@ pub enum RootLayout {
     Pose2sim,
 }
 
-/// An error when the dataset folder `root` (named by `key`: `--data`, `data.path`) is missing or
-/// is a file: said as such, not as "no known layout here".
-pub fn check_root(root: &Path, key: &str) -> Result<()> {
-    if root.is_dir() {
-        return Ok(());
-    }
-    let what = "a Panoptic root (<seq>/calibration_<seq>.json) or sequence folder, or a pose2sim project or batch (calibration/, pose/<camera>_json/)";
-    let msg = if root.exists() {
-        let parent = root.parent().filter(|p| !p.as_os_str().is_empty());
-        let hint = parent.map_or(String::new(), |p| {
-            format!(" (the folder holding this file is {})", p.display())
-        });
-        format!("is a file, not a folder: give the dataset's folder, {what}{hint}")
-    } else {
-        let cwd =
-            std::env::current_dir().map_or(String::new(), |d| format!(", from {}", d.display()));
-        format!(
-            "does not exist (no such file or folder{}): give the dataset's folder, {what}",
-            if root.is_relative() { cwd } else { String::new() }
-        )
-    };
-    Err(Error::data(root, key, msg))
-}
-
 /// The layout of `root` under `format`; an error says what was expected when nothing matches.
 pub fn detect(root: &Path, format: DataFormat) -> Result<RootLayout> {
-    check_root(root, "--data")?;
+    crate::data::formats::frame_files::check_root(root, "--data")?;
     let panoptic = || panoptic::sequence_dirs(root).map(|_| RootLayout::Panoptic);
     let pose2sim = || pose2sim_layout::discover(root).map(|_| RootLayout::Pose2sim);
     match format {

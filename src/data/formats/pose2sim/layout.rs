@@ -296,7 +296,7 @@ pub fn looks_like(root: &Path) -> bool {
 /// Finds the pose2sim project or batch under `root` (module docs). An error says what is there
 /// and what is missing.
 pub fn discover(root: &Path) -> Result<Discovery> {
-    crate::data::formats::layout::check_root(root, "--data")?;
+    crate::data::formats::frame_files::check_root(root, "--data")?;
     let (dirs, skipped) = find_trials(root)?;
     if dirs.is_empty() {
         let why = match calib_dirs(root)?.first() {

@@ -210,7 +210,7 @@ fn pose_model_contradictions_and_triangulate_options_out_of_range_are_said() {
 fn an_init_checkpoint_without_checksum_is_said_not_to_be_checked() {
     let dir = scratch("silent-init");
     let run = trained_run(&dir);
-    let ck = mvlift::checkpoint::load(&run.join("checkpoints/best.safetensors")).unwrap();
+    let ck = mvlift::checkpoint::load(run.join("checkpoints/best.safetensors")).unwrap();
     let old = dir.join("old.safetensors");
     common::save_without_checksum(&old, &ck.tensors, &ck.metadata);
     let config = tiny_toml(&dir, &dir.join("data"), 1);

@@ -115,7 +115,7 @@ fn a_run_whose_loss_explodes_but_stays_finite_stops_as_diverged() {
     assert_eq!(st.status, RunStatus::Failed);
     assert!(st.message.contains("diverged"), "{}", st.message);
     // the steps it took (the status said epochs_done 0, step 0 after a whole epoch of them)
-    let last = mvlift::report::read_metrics_jsonl(&run.join("metrics.jsonl")).unwrap();
+    let last = mvlift::report::read_metrics_jsonl(run.join("metrics.jsonl")).unwrap();
     let taken = last.iter().map(|r| r.step).max().unwrap();
     assert!(st.step > 0 && st.step >= taken, "{st:?}, metrics up to step {taken}");
     assert!(!run.join("report/results.md").exists());

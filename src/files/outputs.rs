@@ -184,7 +184,8 @@ pub fn check_folder(
         return Err(refuse(out, flag, "is a file, not a folder; give a new or empty folder"));
     }
     if let Some(p) = input_around(out, inputs) {
-        let how = if within::resolve(out) == within::resolve(&p.path) { "is" } else { "lies inside" };
+        let how =
+            if within::resolve(out) == within::resolve(&p.path) { "is" } else { "lies inside" };
         return Err(refuse(out, flag, format!(
             "{how} {}, which this command reads: an output written there could replace its files or be read as one of them (refused even with --force); choose a folder outside it",
             p.what

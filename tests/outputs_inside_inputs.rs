@@ -209,6 +209,19 @@ fn force_replaces_a_folder_only_when_its_marker_says_it_is_that_commands_output(
     let status = fs::read_to_string(run.join("status.json")).unwrap();
     assert!(status.contains("\"command\": \"train\""), "{status}");
     ok(&["train", "--config", s(&config), "--out", s(&run), "--force", "--quiet"]);
+    // a run written before the status named the command: resumable, but --force does not delete it
+    let status = fs::read_to_string(run.join("status.json")).unwrap();
+    fs::write(run.join("status.json"), status.replace("\"command\": \"train\",", "")).unwrap();
+    let before = common::files_under(&run);
+    for force in [false, true] {
+        let mut args = vec!["train", "--config", s(&config), "--out", s(&run), "--quiet"];
+        if force {
+            args.push("--force");
+        }
+        let e = fails(&args);
+        assert!(e.contains("before mvlift named the command") && e.contains("--resume"), "{e}");
+    }
+    assert_eq!(common::files_under(&run), before);
 
     // a folder holding a synth_manifest.json that mvlift did not write
     let fake = dir.join("fake-synth");

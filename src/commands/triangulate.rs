@@ -184,7 +184,7 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         (_, f) => f,
     };
     if !(args.outlier_px.is_finite() && args.outlier_px > 0.0) {
-        bail!("--outlier-px {}: must be a positive distance in pixels (default {}): a view re-projecting farther than it from a joint's consensus is not believed, so 0 or less believes no view and writes empty poses", args.outlier_px, TriangulateOptions::default().outlier_px);
+        bail!("--outlier-px {}: must be a finite, positive distance in pixels (default {}): a view re-projecting farther than it from a joint's consensus is not believed, so 0 or less believes no view and writes empty poses", args.outlier_px, TriangulateOptions::default().outlier_px);
     }
     if args.min_views < 2 {
         bail!("--min-views {}: a joint is triangulated from 2 views at least; give 2 (the default) or more", args.min_views);

@@ -170,19 +170,9 @@ pub fn write_marker(dir: &Path, command: &str) -> Result<()> {
     write_atomically(&path, |w| w.write_all(text.as_bytes()).map_err(|e| Error::io(&path, e)))
 }
 
-/// The rule for a folder output named by `flag`, written by `mvlift <command>`, whose own outputs
-/// hold the file `marker` (see the module docs).
-pub fn check_folder(
-    flag: &str,
-    out: &Path,
-    force: bool,
-    inputs: &[Input],
-    command: &str,
-    marker: &str,
-) -> Result<Folder> {
-    if out.exists() && !out.is_dir() {
-        return Err(refuse(out, flag, "is a file, not a folder; give a new or empty folder"));
-    }
+/// The input half of [`check_folder`]: an error when the folder output `out` is, lies inside or
+/// holds one of `inputs` (refused even with `--force`).
+pub fn check_folder_inputs(flag: &str, out: &Path, inputs: &[Input]) -> Result<()> {
     if let Some(p) = input_around(out, inputs) {
         let how =
             if within::resolve(out) == within::resolve(&p.path) { "is" } else { "lies inside" };
@@ -197,6 +187,23 @@ pub fn check_folder(
             p.what
         )));
     }
+    Ok(())
+}
+
+/// The rule for a folder output named by `flag`, written by `mvlift <command>`, whose own outputs
+/// hold the file `marker` (see the module docs).
+pub fn check_folder(
+    flag: &str,
+    out: &Path,
+    force: bool,
+    inputs: &[Input],
+    command: &str,
+    marker: &str,
+) -> Result<Folder> {
+    if out.exists() && !out.is_dir() {
+        return Err(refuse(out, flag, "is a file, not a folder; give a new or empty folder"));
+    }
+    check_folder_inputs(flag, out, inputs)?;
     let names = entries(out)?;
     if names.is_empty() {
         return Ok(Folder::Fresh);

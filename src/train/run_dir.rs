@@ -87,6 +87,9 @@ fn fresh_or_refused(root: &Path, inputs: &[Input]) -> Result<()> {
     if is_run() {
         return Err(a_run());
     }
+    if let Some(e) = legacy_run(root) {
+        return Err(e);
+    }
     // Asked again on a refusal: a run starting in the folder meanwhile (another process, between
     // the check above and the listing) has made it a run, which is what the refusal should say.
     // A run that has just taken the folder's lock, and not yet renamed its first status into
@@ -100,6 +103,14 @@ fn fresh_or_refused(root: &Path, inputs: &[Input]) -> Result<()> {
             }
         },
     )
+}
+
+/// The error for a run written before mvlift named the command in its status: mvlift's, so it
+/// resumes, but not provably enough for `--force` to delete it.
+fn legacy_run(root: &Path) -> Option<Error> {
+    StatusFile::read(root).filter(|s| s.command.is_empty()).map(|_| {
+        Error::data(root, "--out", format!("holds a run written before mvlift named the command in its {STATUS_FILE}: continue it with --resume {}, or move it away yourself (--force replaces only a folder whose marker says it is a run of `mvlift train`)", root.display()))
+    })
 }
 
 /// The "in use" error of `root` when another process holds its lock (nothing is created).
@@ -149,6 +160,10 @@ impl RunDir {
     /// empties it when it is a run (any other non-empty folder is refused and left alone, and so
     /// is one holding one of `inputs`). A missing or empty folder is left as it is.
     pub fn replace(root: &Path, inputs: &[Input]) -> Result<()> {
+        outputs::check_folder_inputs("--out", root, inputs)?;
+        if let Some(e) = legacy_run(root) {
+            return Err(e);
+        }
         if !root.is_dir()
             || outputs::check_folder("--out", root, true, inputs, "train", STATUS_FILE)?
                 == Folder::Fresh

@@ -196,6 +196,18 @@ pub fn load_all(cfg: &Config, progress: bool) -> Result<(Dataset, Vec<String>, L
     if !report.layout.is_empty() {
         notes.push(format!("layout: {}", report.layout));
     }
+    notes.extend(report.notes.iter().cloned());
+    if data.num_frames() == 0 {
+        return Err(Error::data(
+            &root,
+            "<frames>",
+            format!(
+                "no one is seen by {} or more cameras in any frame, so there is no sample to train or evaluate on{}",
+                opts.min_views,
+                if report.notes.is_empty() { String::new() } else { format!(": {}", report.notes.join("; ")) }
+            ),
+        ));
+    }
     if !report.pairing.is_empty() {
         notes.push(format!(
             "camera folders -> calibration tables (sorted to sorted): {}",
@@ -239,10 +251,23 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
     let (data, mut notes, report) = load_all(cfg, progress)?;
     let (train, val, test) = split_frames(cfg, &data, &mut notes)?;
     if val.is_empty() || test.is_empty() {
-        let parts = match cfg.data.split.by {
+        let mut parts = match cfg.data.split.by {
             SplitBy::Sequence => format!("{} sequences", data.sequences.len()),
             SplitBy::Time => format!("cutting {} sequences in time", data.sequences.len()),
         };
+        let empty: Vec<&str> = data
+            .sequences
+            .iter()
+            .filter(|s| s.frames.is_empty())
+            .map(|s| s.name.as_str())
+            .collect();
+        if !empty.is_empty() {
+            parts += &format!(
+                " ({} of them with no one seen by two cameras in any frame: {})",
+                empty.len(),
+                empty.join(", ")
+            );
+        }
         return Err(Error::Config {
             key: "data.split".into(),
             msg: format!(
@@ -310,11 +335,43 @@ pub fn world_ups(
     notes: &mut Vec<String>,
 ) -> Result<Option<Vec<Vec3>>> {
     if !cfg.model.view_norm.needs_up() {
+        if let Some((_, line)) = cfg.data.up.given() {
+            notes.push(format!(
+                "{line}, but not used: [model] view_norm = {} turns no view upright",
+                cfg.model.view_norm.as_str()
+            ));
+        }
         return Ok(None);
     }
-    let (ups, line) = crate::data::batching::up::per_sequence(&cfg.data.up, data)?;
+    let (ups, line) =
+        crate::data::batching::up::per_sequence(&cfg.data.up, data, cfg.data.trust_up)?;
     notes.push(line);
     Ok(Some(ups))
+}
+
+/// An error when the network lifts hands (`skeleton`, which `whose` says where it comes from)
+/// but no view of `data`, read from `path` (named by `key`), has a hand keypoint: body-only data
+/// read in the larger skeleton would train 42 of its 60 joints on nothing. `fix` says what to do.
+pub fn check_hands(
+    skeleton: crate::skeleton::SkeletonKind,
+    data: &Dataset,
+    (path, key): (&Path, &str),
+    whose: &str,
+    fix: &str,
+) -> Result<()> {
+    if !skeleton.has_hands() || data.has_hand_keypoints() {
+        return Ok(());
+    }
+    Err(Error::data(
+        path,
+        key,
+        format!(
+            "no view of this dataset has a hand keypoint (body-only detections), but {whose} is `{}`: {} of its {} joints would never be seen; {fix}",
+            skeleton.as_str(),
+            skeleton.joints() - crate::skeleton::BODY_JOINTS,
+            skeleton.joints()
+        ),
+    ))
 }
 
 /// Beside a Panoptic root, never inside it (the root may be read-only).

@@ -120,6 +120,7 @@ fn output_is_written_atomically_and_parses() {
         data: None,
         keypoints: None,
         up: None,
+        trust_up: false,
         out: out.clone(),
         force: false,
         backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() },
@@ -212,6 +213,7 @@ fn a_camera_missing_from_the_calibration_is_named_and_no_output_is_left() {
         data: None,
         keypoints: None,
         up: None,
+        trust_up: false,
         out: out.clone(),
         force: false,
         backend: BackendArgs { backend: Some(BackendKind::Cpu), ..Default::default() },
@@ -231,7 +233,9 @@ fn a_camera_missing_from_the_calibration_is_named_and_no_output_is_left() {
         data: None,
         keypoints: None,
         up: None,
-        out: dir.join("nope/pred.json"),
+        trust_up: false,
+        // outside the --openpose folder, which no output may lie inside
+        out: dir.with_extension("elsewhere").join("nope/pred.json"),
         force: false,
         backend: BackendArgs::default(),
     };

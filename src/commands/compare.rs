@@ -205,18 +205,22 @@ fn claim_folder(
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let mut cfg = crate::commands::train::load_config(args.config.as_ref(), None, &args.backend)?;
-    if let Some(k) = args.keypoints {
-        cfg.data.keypoints = Some(k);
-    }
+    let mut cfg = crate::commands::train::load_config_with(
+        args.config.as_ref(),
+        None,
+        &args.backend,
+        |cfg| {
+            if let Some(k) = args.keypoints {
+                cfg.data.keypoints = Some(k);
+            }
+        },
+    )?;
     crate::commands::train::adopt_init_network(&mut cfg, args.config.as_deref())?;
     crate::interrupt::install().context("installing the Ctrl-C / SIGTERM handler")?;
     let out =
         args.out.clone().unwrap_or_else(|| crate::commands::train::default_run_dir("compare"));
-    let inputs = crate::files::outputs::inputs(&[
-        ("--config", args.config.as_deref()),
-        ("data.path", Some(&cfg.data.path)),
-    ]);
+    let mut inputs = crate::train::run_dir::run_inputs(&cfg);
+    inputs.extend(crate::files::outputs::inputs(&[("--config", args.config.as_deref())]));
     let _lock = claim_folder(&out, args.force, &inputs)?;
     if let Some(only) = &args.only {
         let sup = if only == "weak" { Supervision::Weak } else { Supervision::Strong };

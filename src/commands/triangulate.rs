@@ -168,6 +168,14 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         outputs::inputs(&[("--data", Some(&args.data)), ("--cache", args.cache.as_deref())]);
     let plan =
         outputs::check_folder("--out", &args.out, args.force, &inputs, "triangulate", MARKER)?;
+    if let Some(c) = args.cache.as_ref().filter(|c| c.exists() && !c.is_dir()) {
+        bail!("--cache {}: is a file, not a folder: give a folder for the parsed dataset's cache (made if missing), or leave --cache out", c.display());
+    }
+    if let Some(c) =
+        args.cache.as_ref().filter(|c| crate::files::within::lies_within(c, &args.data))
+    {
+        bail!("--cache {}: lies inside --data {}, which this command reads: the cache is written, and a folder written inside the dataset could be read as part of it; give a folder outside it", c.display(), args.data.display());
+    }
     let fps = match (args.format, args.fps) {
         // a pose2sim project says it: each trial's Config.toml `[project] frame_rate`
         (OutputFormat::Trc, None) => None,
@@ -175,6 +183,12 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         (_, Some(f)) if !(f.is_finite() && f > 0.0) => bail!("--fps {f}: must be a positive frame rate"),
         (_, f) => f,
     };
+    if !(args.outlier_px.is_finite() && args.outlier_px > 0.0) {
+        bail!("--outlier-px {}: must be a finite, positive distance in pixels (default {}): a view re-projecting farther than it from a joint's consensus is not believed, so 0 or less believes no view and writes empty poses", args.outlier_px, TriangulateOptions::default().outlier_px);
+    }
+    if args.min_views < 2 {
+        bail!("--min-views {}: a joint is triangulated from 2 views at least; give 2 (the default) or more", args.min_views);
+    }
     if args.y_up && args.format != OutputFormat::Trc {
         bail!("--y-up applies to --format trc (body3DScene files are in the calibration's world frame)");
     }
@@ -222,8 +236,19 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
             .with_context(|| format!("loading {}", args.data.display()))?,
     };
     if data.num_frames() == 0 {
+        let most = data.sequences.iter().map(|s| s.cameras.len()).max().unwrap_or(0);
+        let why = if args.min_views > most {
+            format!(
+                ": --min-views {} is more than the {most} cameras of any sequence; lower it",
+                args.min_views
+            )
+        } else if report.notes.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", report.notes.join("; "))
+        };
         bail!(
-            "{}: no one is seen by {} or more views in any frame",
+            "{}: no one is seen by {} or more views in any frame{why}",
             args.data.display(),
             args.min_views
         );

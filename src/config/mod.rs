@@ -106,6 +106,10 @@ pub struct DataConfig {
     /// from the triangulated skeletons and printed with its spread), an axis (`"-y"`: Panoptic and
     /// the synthetic rig; `"+z"`: most pose2sim / Qualisys calibrations) or `[x, y, z]`.
     pub up: UpSetting,
+    /// Take a given `up` even when it is more than 30 deg from the way the triangulated people
+    /// stand (their ankles-to-neck mean): for data where they do not stand along it (lying,
+    /// upside down). Without it such an up is refused, as a wrong axis would be.
+    pub trust_up: bool,
     /// Skip a frame whose files are bad (each is counted and reported) instead of failing.
     pub skip_bad_frames: bool,
     /// `"all"`: everyone seen by two cameras is a sample of each frame they are in, with an id
@@ -297,6 +301,7 @@ impl Default for DataConfig {
             skeleton: SkeletonKind::Body,
             cameras: CameraSelection::default(),
             up: UpSetting::Auto,
+            trust_up: false,
             skip_bad_frames: false,
             people: People::All,
             views_per_frame: 8,
@@ -378,13 +383,31 @@ impl Config {
     /// Reads, parses and validates a TOML config. Errors name the file and the key.
     pub fn load(path: impl AsRef<Path>) -> Result<Config> {
         let path = path.as_ref();
+        let config = Config::load_unchecked(path)?;
+        config.validate().map_err(|e| Config::in_file(path, e))?;
+        Ok(config)
+    }
+
+    /// [`Config::load`] without the validation, for a caller that applies command-line
+    /// overrides first (`train --data` makes a synthetic config's rig irrelevant) and then
+    /// validates, naming the file with [`Config::in_file`].
+    pub fn load_unchecked(path: &Path) -> Result<Config> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let config = Config::from_toml_str(&text).map_err(|e| match e {
-            // Re-attach the file: a user with several configs needs to know which one is wrong.
+        toml::from_str(&text).map_err(|e| {
+            Config::in_file(
+                path,
+                Error::Config { key: parse_error_key(&e, &text), msg: e.to_string() },
+            )
+        })
+    }
+
+    /// A config error re-attached to its file: a user with several configs needs to know which
+    /// one is wrong.
+    pub fn in_file(path: &Path, e: Error) -> Error {
+        match e {
             Error::Config { key, msg } => Error::data(path, key, msg),
             other => other,
-        })?;
-        Ok(config)
+        }
     }
 
     /// Parses and validates TOML text. A syntax error, an unknown key or a wrong type gives

@@ -69,6 +69,8 @@ pub struct PredictOptions {
     pub triangulate: TriangulateOptions,
     /// The world's up for a model with `view_norm` (`--up`); `None`: the checkpoint's `[data] up`.
     pub up: Option<UpSetting>,
+    /// Take a given up even far from the way the triangulated people stand (`--trust-up`).
+    pub trust_up: bool,
 }
 
 impl PredictOptions {
@@ -89,6 +91,7 @@ impl PredictOptions {
             track: TrackOptions::default(),
             triangulate: TriangulateOptions::default(),
             up: None,
+            trust_up: false,
         }
     }
 }
@@ -130,11 +133,15 @@ fn read_people(
     skeleton: crate::skeleton::SkeletonKind,
     camera: &Camera,
     rule: SetRule,
-    counted: &Mutex<DroppedKeypoints>,
+    counted: &Mutex<(DroppedKeypoints, Option<KeypointSet>)>,
 ) -> Result<Vec<PersonKeypoints>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let (people, dropped, _) = parse_keypoints_as(&text, path, skeleton, camera, rule)?;
-    counted.lock().expect("no panic while counting").add(dropped);
+    let (people, dropped, set) = parse_keypoints_as(&text, path, skeleton, camera, rule)?;
+    let mut c = counted.lock().expect("no panic while counting");
+    c.0.add(dropped);
+    if let Some(s) = set.filter(|s| c.1.is_none_or(|w| s.len() > w.len())) {
+        c.1 = Some(s);
+    }
     Ok(people)
 }
 
@@ -145,6 +152,8 @@ struct Source {
     cameras: Option<Vec<Camera>>,
     calibration: Option<PathBuf>,
     rule: SetRule,
+    /// A pose2sim project's Config.toml `[pose] pose_model`.
+    pose_model: Option<crate::data::formats::pose2sim::config::FromFile<String>>,
     notes: Vec<String>,
 }
 
@@ -158,6 +167,7 @@ fn open_source(opts: &PredictOptions) -> Result<Source> {
                 cameras: Some(p.cameras),
                 calibration: Some(p.calibration),
                 rule: SetRule::new(opts.keypoints, p.twenty_five),
+                pose_model: p.pose_model,
                 notes: p.notes,
             }
         }
@@ -166,6 +176,7 @@ fn open_source(opts: &PredictOptions) -> Result<Source> {
             cameras: None,
             calibration: opts.calibration.clone(),
             rule: SetRule::new(opts.keypoints, Some(KeypointSet::Body25)),
+            pose_model: None,
             notes: Vec::new(),
         },
     })
@@ -205,7 +216,7 @@ fn read_frames(
     skeleton: SkeletonKind,
     notes: &mut Vec<String>,
 ) -> Result<Vec<Vec<Vec<PersonKeypoints>>>> {
-    let counted = Mutex::new(DroppedKeypoints::default());
+    let counted = Mutex::new((DroppedKeypoints::default(), None));
     let read: Vec<Result<Vec<Vec<PersonKeypoints>>>> = numbers
         .par_iter()
         .map(|n| {
@@ -222,17 +233,22 @@ fn read_frames(
         })
         .collect();
     let people: Vec<Vec<Vec<PersonKeypoints>>> = read.into_iter().collect::<Result<_>>()?;
-    notes.extend(DroppedKeypoints::oddities([&counted
-        .into_inner()
-        .expect("no panic while counting")]));
+    let (dropped, widest) = counted.into_inner().expect("no panic while counting");
+    notes.extend(DroppedKeypoints::oddities([&dropped]));
+    notes.extend(crate::loader::pose2sim::pose_model_notes(
+        src.pose_model.as_ref(),
+        src.rule.given(),
+        widest,
+    ));
     Ok(people)
 }
 
 /// Counts the files with several people (said in `notes` when they cannot be matched across
-/// views) and refuses detections with no one at all, or without hands for a model with hands.
+/// views), names a camera whose files hold no one, and refuses detections with no one at all, or
+/// without hands for a model with hands.
 fn check_people(
     opts: &PredictOptions,
-    root: &Path,
+    input: &OpenPoseInput,
     people: &[Vec<Vec<PersonKeypoints>>],
     skeleton: SkeletonKind,
     fuse: bool,
@@ -243,12 +259,18 @@ fn check_people(
     if !fuse && counts.multi_person_files > 0 {
         notes.push(format!("{} files held several people: from each, the most confident person with a visible Neck was lifted", counts.multi_person_files));
     }
+    let root = &input.root;
     if people.iter().flatten().all(|p| p.is_empty()) {
         return Err(Error::data(
             root,
             "people",
             format!("no person detected in any of the {} keypoint files", counts.files),
         ));
+    }
+    for (c, folder) in input.cameras.iter().enumerate() {
+        if !folder.frames.is_empty() && people.iter().all(|f| f[c].is_empty()) {
+            notes.push(format!("camera {} ({}) sees no one in any of its {} files (every `people` list empty): it gives no view", folder.label(), folder.dir.display(), folder.frames.len()));
+        }
     }
     if skeleton.has_hands() && !people.iter().flatten().any(|p| has_hands(p)) {
         return Err(Error::data(
@@ -324,6 +346,10 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
     notes.append(&mut src.notes);
     let cameras = cameras_of(opts, &mut src, lifter.saved.norm.input, &mut notes)?;
     let (input, calibration) = (&src.input, &src.calibration);
+    if let Some(path) = calibration {
+        crate::triangulate::rig::check_spread(&cameras, path)?;
+        notes.extend(crate::triangulate::rig::size_notes(&cameras, path));
+    }
     let fuse = calibration.is_some() && !input.single;
     if calibration.is_some() && input.single {
         notes.push(
@@ -334,7 +360,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
     let people = read_frames(&src, &numbers, &cameras, skeleton_kind, &mut notes)?;
     let mut counts =
         Counts { files: input.files(), frames_seen: numbers.len(), ..Counts::default() };
-    check_people(opts, &input.root, &people, skeleton_kind, fuse, &mut counts, &mut notes)?;
+    check_people(opts, input, &people, skeleton_kind, fuse, &mut counts, &mut notes)?;
     let (found, skipped) = choose_frames(
         &numbers,
         people,
@@ -350,10 +376,12 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
 
     // a model with view_norm turns every view upright: the world's up, from --up or the frames
     let setting = opts.up.unwrap_or(lifter.saved.config.data.up);
+    // the checkpoint's trust in its own up holds for that up, not for another one given
+    let trust = opts.trust_up || (opts.up.is_none() && lifter.saved.config.data.trust_up);
     let several = input.cameras.len() >= 2 && !input.single;
     let world = up::predict_up(
         lifter.saved.norm.view,
-        setting,
+        (setting, trust),
         &opts.checkpoint,
         calibration.is_some(),
         several,

@@ -5,6 +5,7 @@
 //! `session.rs`, one log step in `step_log.rs`, checkpoints of a run in `checkpoint/trained.rs`, the
 //! dataset's preparation in `prepare.rs` and the evaluation of a backend in `eval/evaluate.rs`.
 
+pub mod checks;
 pub mod divergence;
 pub mod init;
 pub mod mix;
@@ -72,10 +73,11 @@ pub fn train(cfg: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
         return resume(opts);
     }
     cfg.validate()?;
-    let run = RunDir::create(
-        &opts.out,
-        &[crate::files::outputs::Input { flag: "data.path", path: &cfg.data.path }],
-    )?;
+    if cfg.data.source == crate::config::Source::Panoptic {
+        crate::data::formats::frame_files::check_root(&cfg.data.path, "data.path (--data)")?;
+    }
+    mix::check_not_training_data(cfg)?;
+    let run = RunDir::create(&opts.out, &run_dir::run_inputs(cfg))?;
     mark_failure(&run, train_in(cfg, opts, &run, None))
 }
 
@@ -131,6 +133,9 @@ fn train_in(
     run.set_status(RunStatus::Running, "preparing the dataset", epochs_done, step)?;
     let from = init::open_for_run(cfg, run, saved.is_some())?;
     let mut prep = prepare(cfg, opts.progress)?;
+    checks::data_fits(cfg, &prep.data)?;
+    // as eval, predict and export say it of theirs
+    prep.notes.extend(from.as_ref().and_then(|f| f.saved.unverified_note(&f.path)));
     prep.norm = init::run_normaliser(cfg, from.as_ref(), saved.as_ref(), prep.norm)?;
     if let Some((data, notes)) = mix::load(cfg, opts.progress)? {
         prep.mix = Some(data);

@@ -36,6 +36,10 @@ pub enum RunStatus {
 /// The content of `status.json`. The JSON key stays `state`, as in runs written before.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StatusFile {
+    /// `"train"`: what makes the folder provably a run of `mvlift train`, which `--force` may
+    /// replace (a status.json of anything else is not); empty in runs written before.
+    #[serde(default)]
+    pub command: String,
     #[serde(rename = "state")]
     pub status: RunStatus,
     pub message: String,
@@ -59,10 +63,21 @@ pub struct RunDir {
     progress: Cell<(usize, u64)>,
 }
 
+/// The paths a run of `cfg` reads, each with the key that names it (and the flag that sets it):
+/// the dataset, the mixed dataset, the checkpoint it starts from. No run folder may lie inside
+/// them or hold them ([`outputs`]).
+pub fn run_inputs(cfg: &crate::config::Config) -> Vec<Input<'_>> {
+    outputs::inputs(&[
+        ("data.path (--data)", Some(cfg.data.path.as_path())),
+        ("data.mix.path (--mix)", cfg.data.mix.path.as_deref()),
+        ("train.init (--init)", cfg.train.init.as_deref()),
+    ])
+}
+
 /// `Ok` for a missing or empty folder; the error for a run (how to continue or replace it) or
 /// for anything else in the folder.
 fn fresh_or_refused(root: &Path, inputs: &[Input]) -> Result<()> {
-    let is_run = || root.join(STATUS_FILE).exists() || root.join("checkpoints").exists();
+    let is_run = || outputs::is_output_of(root, "train", STATUS_FILE);
     let a_run = || {
         Error::Config {
         key: "--out".into(),
@@ -72,19 +87,49 @@ fn fresh_or_refused(root: &Path, inputs: &[Input]) -> Result<()> {
     if is_run() {
         return Err(a_run());
     }
+    if let Some(e) = legacy_run(root) {
+        return Err(e);
+    }
     // Asked again on a refusal: a run starting in the folder meanwhile (another process, between
     // the check above and the listing) has made it a run, which is what the refusal should say.
-    outputs::check_folder("--out", root, false, inputs, "train", STATUS_FILE)
-        .map(|_| ())
-        .map_err(|e| if is_run() { a_run() } else { e })
+    // A run that has just taken the folder's lock, and not yet renamed its first status into
+    // place, is said to be one too.
+    outputs::check_folder("--out", root, false, inputs, "train", STATUS_FILE).map(|_| ()).map_err(
+        |e| {
+            if is_run() {
+                a_run()
+            } else {
+                held_by_another(root).unwrap_or(e)
+            }
+        },
+    )
+}
+
+/// The error for a run written before mvlift named the command in its status: mvlift's, so it
+/// resumes, but not provably enough for `--force` to delete it.
+fn legacy_run(root: &Path) -> Option<Error> {
+    StatusFile::read(root).filter(|s| s.command.is_empty()).map(|_| {
+        Error::data(root, "--out", format!("holds a run written before mvlift named the command in its {STATUS_FILE}: continue it with --resume {}, or move it away yourself (--force replaces only a folder whose marker says it is a run of `mvlift train`)", root.display()))
+    })
+}
+
+/// The "in use" error of `root` when another process holds its lock (nothing is created).
+fn held_by_another(root: &Path) -> Option<Error> {
+    let path = root.join(LOCK_FILE);
+    match path.is_file().then(|| lock::try_lock(&path)) {
+        Some(Ok(None)) => Some(in_use(root, "--out", &path)),
+        _ => None,
+    }
+}
+
+fn in_use(root: &Path, flag: &str, path: &Path) -> Error {
+    Error::data(root, flag, format!("is in use: {} is training in it (it holds {}); wait for it to end, or choose another folder", lock::holder(path), path.display()))
 }
 
 /// Takes the lock of the run folder `root`, or says who holds it.
 fn lock_run(root: &Path, flag: &str) -> Result<FileLock> {
     let path = root.join(LOCK_FILE);
-    lock::try_lock(&path)?.ok_or_else(|| {
-        Error::data(root, flag, format!("is in use: {} is training in it (it holds {}); wait for it to end, or choose another folder", lock::holder(&path), path.display()))
-    })
+    lock::try_lock(&path)?.ok_or_else(|| in_use(root, flag, &path))
 }
 
 impl RunDir {
@@ -103,6 +148,8 @@ impl RunDir {
         fresh_or_refused(root, inputs)?;
         let dir =
             RunDir { root: root.to_path_buf(), _lock: Some(lock), progress: Cell::new((0, 0)) };
+        // at once: from here on the folder is provably a run (another process is told so)
+        dir.set_status(RunStatus::Running, "starting", 0, 0)?;
         for d in [dir.checkpoints(), dir.report()] {
             std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
         }
@@ -113,6 +160,10 @@ impl RunDir {
     /// empties it when it is a run (any other non-empty folder is refused and left alone, and so
     /// is one holding one of `inputs`). A missing or empty folder is left as it is.
     pub fn replace(root: &Path, inputs: &[Input]) -> Result<()> {
+        outputs::check_folder_inputs("--out", root, inputs)?;
+        if let Some(e) = legacy_run(root) {
+            return Err(e);
+        }
         if !root.is_dir()
             || outputs::check_folder("--out", root, true, inputs, "train", STATUS_FILE)?
                 == Folder::Fresh
@@ -139,6 +190,11 @@ impl RunDir {
         }
         if !root.join(STATUS_FILE).exists() {
             return Err(Error::data(root, "--resume", format!("is not a run folder (no {STATUS_FILE}): nothing to resume; --resume takes a folder written by `mvlift train`")));
+        }
+        // a run's status, of today or of a run written before it named the command; anything
+        // else (a web app's status.json) is not a run to write into
+        if StatusFile::read(root).is_none() {
+            return Err(Error::data(root, "--resume", format!("is not a run folder (its {STATUS_FILE} is not a run's status): nothing to resume; --resume takes a folder written by `mvlift train`")));
         }
         let lock = lock_run(root, "--resume")?;
         let known = StatusFile::read(root).map_or((0, 0), |s| (s.epochs_done, s.step));
@@ -188,15 +244,28 @@ impl RunDir {
         step: u64,
     ) -> Result<()> {
         self.progress.set((epochs_done, step));
-        let s = StatusFile { status, message: message.into(), epochs_done, step };
+        let s = StatusFile {
+            command: "train".into(),
+            status,
+            message: message.into(),
+            epochs_done,
+            step,
+        };
         self.write_text(
             STATUS_FILE,
             &(serde_json::to_string_pretty(&s).expect("status serialises") + "\n"),
         )
     }
 
-    /// [`RunDir::set_status`] with the epochs and steps the last status said (a run that fails
-    /// or is interrupted keeps the count of what it did).
+    /// Counts the optimiser steps taken so far (nothing is written): a status written on failure
+    /// says how many, not the count at the start of the epoch (a diverged run said step 0).
+    pub fn note_step(&self, step: u64) {
+        let (epochs_done, _) = self.progress.get();
+        self.progress.set((epochs_done, step));
+    }
+
+    /// [`RunDir::set_status`] with the epochs the last status said and the steps taken (a run
+    /// that fails or is interrupted keeps the count of what it did).
     pub fn set_final_status(&self, status: RunStatus, message: &str) -> Result<()> {
         let (epochs_done, step) = self.progress.get();
         self.set_status(status, message, epochs_done, step)

@@ -23,7 +23,9 @@ use crate::data::formats::pose2sim::calibration::{
     calib_dirs, name_of, sub_dirs, trial_calibration,
 };
 pub use crate::data::formats::pose2sim::calibration::{is_calib_name, CalibrationFile};
-use crate::data::formats::pose2sim::config::{trial_config, TrialConfig, CONFIG_FILE};
+use crate::data::formats::pose2sim::config::{
+    trial_config, unmatched_entries, FromFile, TrialConfig, CONFIG_FILE,
+};
 use crate::error::{Error, Result};
 
 /// The folders a trial's detections may be read from, in pose2sim's order of preference.
@@ -210,6 +212,32 @@ pub fn camera_frames(dir: &Path) -> Result<(BTreeMap<u32, PathBuf>, Vec<String>)
     Ok((frames, ignored))
 }
 
+/// The error for a `pose-associated/` (or `pose-sync/`) that holds every camera folder, so is
+/// the one read, but no frame in any of them: named as the cause, with what `pose/` holds.
+fn empty_preferred(trial: &Path, read: &Path, cameras: &[CameraDir]) -> Result<Error> {
+    let mut in_pose = 0;
+    for c in cameras {
+        let dir = trial.join("pose").join(&c.name);
+        if dir.is_dir() {
+            in_pose += camera_frames(&dir)?.0.len();
+        }
+    }
+    let name = read.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let what = if in_pose == 0 {
+        "and neither do pose/'s: there are no detections yet (run pose2sim's pose estimation)"
+            .to_string()
+    } else {
+        format!("while pose/'s hold {in_pose} frames: rerun the pose2sim step that writes {name}/, or move {name}/ away to read pose/")
+    };
+    Ok(Error::data(
+        read,
+        "<camera folders>",
+        format!(
+            "holds every camera folder of pose/, so its detections are the ones read (pose2sim's order: pose-associated/, pose-sync/, pose/), but none of its camera folders holds a JSON frame, {what}"
+        ),
+    ))
+}
+
 /// One trial's calibration, camera folders and frames.
 fn read_trial(root: &Path, dir: PathBuf, out: &mut Discovery) -> Result<Trial> {
     let calibration = trial_calibration(root, &dir)?;
@@ -228,6 +256,9 @@ fn read_trial(root: &Path, dir: PathBuf, out: &mut Discovery) -> Result<Trial> {
         }
         ignored.extend(skipped.into_iter().map(|f| format!("{name}/{f}")));
         cameras.push(CameraDir { name, dir: cam_dir, frames });
+    }
+    if pose_dir != dir.join("pose") && cameras.iter().all(|c| c.frames.is_empty()) {
+        return Err(empty_preferred(&dir, &pose_dir, &cameras)?);
     }
     if !ignored.is_empty() {
         let more = if ignored.len() > SHOWN { ", ..." } else { "" };
@@ -265,9 +296,7 @@ pub fn looks_like(root: &Path) -> bool {
 /// Finds the pose2sim project or batch under `root` (module docs). An error says what is there
 /// and what is missing.
 pub fn discover(root: &Path) -> Result<Discovery> {
-    if !root.is_dir() {
-        return Err(Error::data(root, "<folder>", "not a folder"));
-    }
+    crate::data::formats::frame_files::check_root(root, "--data")?;
     let (dirs, skipped) = find_trials(root)?;
     if dirs.is_empty() {
         let why = match calib_dirs(root)?.first() {
@@ -295,9 +324,14 @@ pub fn discover(root: &Path) -> Result<Discovery> {
         ));
     }
     let mut excluded = Vec::new();
-    for dir in dirs {
+    let mut lists: Vec<FromFile<Vec<String>>> = Vec::new();
+    for dir in dirs.clone() {
         // pose2sim leaves a batch's trials out when a Config.toml above lists them
-        if dir != root && trial_config(root, &dir)?.excludes(&dir) {
+        let config = trial_config(root, &dir)?;
+        if let Some(ex) = config.exclude_from_batch.as_ref().filter(|ex| !lists.contains(ex)) {
+            lists.push(ex.clone());
+        }
+        if dir != root && config.excludes(&dir) {
             excluded.push(dir.strip_prefix(root).unwrap_or(&dir).display().to_string());
             continue;
         }
@@ -310,6 +344,18 @@ pub fn discover(root: &Path) -> Result<Discovery> {
             excluded.len(),
             excluded.join(", ")
         ));
+    }
+    for ex in &lists {
+        let unmatched = unmatched_entries(ex, &dirs);
+        if !unmatched.is_empty() {
+            out.notes.push(format!(
+                "{}: [project] exclude_from_batch has {} entries naming no trial here, which leave nothing out: {} (the trials are: {})",
+                ex.file.display(),
+                unmatched.len(),
+                unmatched.join(", "),
+                dirs.iter().map(|d| d.strip_prefix(root).unwrap_or(d).display().to_string()).collect::<Vec<_>>().join(", ")
+            ));
+        }
     }
     if out.trials.is_empty() {
         return Err(Error::data(

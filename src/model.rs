@@ -6,7 +6,8 @@
 //! h_blocks -> Linear(H, 3J)                                                   = X_N (B, 3J)
 //! ```
 //! With the default 2 blocks that is six linear layers and five batch norms. `in = 2J`, plus `J`
-//! visibility flags when `visibility_input` is set.
+//! visibility flags when `visibility_input` is set, per frame of the input `window`
+//! (`in = window * 2J` or `window * 3J`: a window widens the first linear layer and nothing else).
 //!
 //! # Layout
 //! Both backends hold every parameter in one flat f32 buffer with the same offsets; every tensor
@@ -35,6 +36,18 @@ pub struct MlpSpec {
     pub blocks: usize,
     /// Dropout probability `p` after every ReLU.
     pub dropout: f32,
+    /// Frames of the 2D track in the input (odd; `[model] window`). Checkpoints written before
+    /// it existed read as 1, and a window of 1 is not written, so such a spec reads as before.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub window: usize,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn is_one(w: &usize) -> bool {
+    *w == 1
 }
 
 /// One tensor of a flat buffer.
@@ -112,12 +125,18 @@ pub struct ParamLayout {
 }
 
 impl MlpSpec {
-    pub fn in_dim(&self) -> usize {
+    /// The input width of one frame: 2J, or 3J with visibility flags.
+    pub fn frame_in_dim(&self) -> usize {
         if self.visibility_input {
             3 * self.joints
         } else {
             2 * self.joints
         }
+    }
+
+    /// The network's input width: `window` frames of [`MlpSpec::frame_in_dim`].
+    pub fn in_dim(&self) -> usize {
+        self.window * self.frame_in_dim()
     }
 
     pub fn out_dim(&self) -> usize {
@@ -146,7 +165,7 @@ impl MlpSpec {
         if !(0.0..1.0).contains(&self.dropout) || !self.dropout.is_finite() {
             return bad("dropout", format!("must be in [0, 1), got {}", self.dropout));
         }
-        Ok(())
+        crate::data::batching::window::validate("model.window", self.window)
     }
 
     /// The flat parameter layout. Tensor names: `linear{l}.weight` (out, in), `bn{l}.gamma` (H),
@@ -376,8 +395,14 @@ mod tests {
 
     #[test]
     fn the_paper_network_is_wired_as_drawn() {
-        let spec =
-            MlpSpec { joints: 3, visibility_input: false, hidden: 8, blocks: 2, dropout: 0.0 };
+        let spec = MlpSpec {
+            joints: 3,
+            visibility_input: false,
+            hidden: 8,
+            blocks: 2,
+            dropout: 0.0,
+            window: 1,
+        };
         let inputs: Vec<Act> = spec.forward_steps().iter().map(|s| s.input).collect();
         assert_eq!(
             inputs,
@@ -405,8 +430,14 @@ mod tests {
 
     #[test]
     fn a_network_without_blocks_feeds_the_output_layer_from_the_first() {
-        let spec =
-            MlpSpec { joints: 1, visibility_input: false, hidden: 3, blocks: 0, dropout: 0.0 };
+        let spec = MlpSpec {
+            joints: 1,
+            visibility_input: false,
+            hidden: 3,
+            blocks: 0,
+            dropout: 0.0,
+            window: 1,
+        };
         let inputs: Vec<Act> = spec.forward_steps().iter().map(|s| s.input).collect();
         assert_eq!(inputs, [Act::Input, Act::A(0)]);
         assert_eq!(

@@ -259,7 +259,8 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
         cfg.model.input_norm,
         cfg.model.view_norm,
         ups.as_deref(),
-    )?;
+    )?
+    .with_window(cfg.model.window);
     Ok(Prepared { data, train, val, test, norm, ups, mix: None, notes, report })
 }
 

@@ -8,7 +8,7 @@ use mvlift::config::BackendKind;
 use mvlift::model::MlpSpec;
 
 fn spec() -> MlpSpec {
-    MlpSpec { joints: 4, visibility_input: false, hidden: 16, blocks: 1, dropout: 0.1 }
+    MlpSpec { joints: 4, visibility_input: false, hidden: 16, blocks: 1, dropout: 0.1, window: 1 }
 }
 
 #[test]

@@ -111,7 +111,17 @@ fn all_real_mask_is_the_unmasked_op() {
 /// depends on the row index) does not differ between the two batches.
 fn network() -> (MlpSpec, Vec<f32>) {
     let mask = (0..12).map(|b| if [2, 7, 9].contains(&b) { 0.0 } else { 1.0 }).collect();
-    (MlpSpec { joints: 4, visibility_input: false, hidden: 24, blocks: 2, dropout: 0.0 }, mask)
+    (
+        MlpSpec {
+            joints: 4,
+            visibility_input: false,
+            hidden: 24,
+            blocks: 2,
+            dropout: 0.0,
+            window: 1,
+        },
+        mask,
+    )
 }
 
 #[test]

@@ -13,7 +13,14 @@ fn tiny() -> BenchSize {
     // Sizes that are no multiple of any tile: 5 joints, width 24, 3 frames x 3 views.
     BenchSize {
         name: "tiny".into(),
-        spec: MlpSpec { joints: 5, visibility_input: true, hidden: 24, blocks: 2, dropout: 0.5 },
+        spec: MlpSpec {
+            joints: 5,
+            visibility_input: true,
+            hidden: 24,
+            blocks: 2,
+            dropout: 0.5,
+            window: 1,
+        },
         frames: 3,
         views: 3,
     }

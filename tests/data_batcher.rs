@@ -68,6 +68,7 @@ fn dataset(views: &[usize], cams: usize, truth: bool) -> Dataset {
             MultiViewFrame {
                 frame: f as u32,
                 person: 0,
+                track: 0,
                 views,
                 truth: t,
                 truth_id: None,
@@ -111,6 +112,7 @@ fn statistics_match_a_hand_computation() {
     let frame = MultiViewFrame {
         frame: 0,
         person: 0,
+        track: 0,
         views: vec![
             View { camera: 0, joints: j0, vis: vis.clone() },
             View { camera: 1, joints: j1, vis },

@@ -139,7 +139,17 @@ fn view_checkpoint(
     let mut sigma_2d: Vec<f32> =
         common::uniform(seed + 4, 2 * j, 20.0, 90.0).iter().map(|v| v * px).collect();
     sigma_2d[2 * ROOT..2 * ROOT + 2].fill(1.0);
-    let norm = Normalizer { joints: j, root: ROOT, input, view, mu_2d, sigma_2d, mu_3d, sigma_3d };
+    let norm = Normalizer {
+        joints: j,
+        root: ROOT,
+        input,
+        view,
+        mu_2d,
+        sigma_2d,
+        mu_3d,
+        sigma_3d,
+        window: 1,
+    };
     let path = dir.join(format!(
         "random-{seed}-{}-{}-{}.safetensors",
         kind.as_str(),

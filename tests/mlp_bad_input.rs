@@ -12,7 +12,7 @@ use mvlift::model::MlpSpec;
 use mvlift::Error;
 
 fn spec() -> MlpSpec {
-    MlpSpec { joints: 5, visibility_input: false, hidden: 16, blocks: 2, dropout: 0.1 }
+    MlpSpec { joints: 5, visibility_input: false, hidden: 16, blocks: 2, dropout: 0.1, window: 1 }
 }
 
 fn backends() -> Vec<Box<dyn StepParts>> {

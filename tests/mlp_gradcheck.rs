@@ -270,7 +270,14 @@ fn whole_network_backward_with_padding_views_matches_finite_differences() {
 }
 
 fn whole_network_matches_fd(row_mask: Option<&[f32]>, frozen: bool) {
-    let spec = MlpSpec { joints: 4, visibility_input: false, hidden: 16, blocks: 2, dropout: 0.25 };
+    let spec = MlpSpec {
+        joints: 4,
+        visibility_input: false,
+        hidden: 16,
+        blocks: 2,
+        dropout: 0.25,
+        window: 1,
+    };
     let rows = 24;
     let input = uniform(15, rows * spec.in_dim(), -2.0, 2.0);
     let r = uniform(16, rows * spec.out_dim(), -1.0, 1.0);

@@ -15,7 +15,7 @@ const ROWS: usize = 37;
 
 fn spec() -> MlpSpec {
     // 13 joints with visibility flags: input 39, output 39; width 67: no size is a tile multiple.
-    MlpSpec { joints: 13, visibility_input: true, hidden: 67, blocks: 2, dropout: 0.2 }
+    MlpSpec { joints: 13, visibility_input: true, hidden: 67, blocks: 2, dropout: 0.2, window: 1 }
 }
 
 fn max_abs(v: &[f32]) -> f64 {

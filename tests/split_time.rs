@@ -38,6 +38,7 @@ fn crowded() -> Dataset {
     let sample = |n: u32| MultiViewFrame {
         frame: n,
         person: 0,
+        track: 0,
         views: vec![view.clone()],
         truth: None,
         truth_id: None,

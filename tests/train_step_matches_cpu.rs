@@ -33,7 +33,14 @@ fn run_on(
     detach_mean: bool,
     frozen: bool,
 ) {
-    let spec = MlpSpec { joints: J, visibility_input: false, hidden: 40, blocks: 2, dropout: 0.1 };
+    let spec = MlpSpec {
+        joints: J,
+        visibility_input: false,
+        hidden: 40,
+        blocks: 2,
+        dropout: 0.1,
+        window: 1,
+    };
     let rig = Rig::random(17, F, V, J);
     let mut batch = rig.batch();
     // Nonzero input on the padding views too: they must stay out of the batch norms' statistics.

@@ -108,6 +108,7 @@ fn frame_from(
     MultiViewFrame {
         frame: 0,
         person: 0,
+        track: 0,
         views,
         truth: Some(Pose3d { joints: x.to_vec(), weight: vec![1.0; J] }),
         truth_id: None,

@@ -150,7 +150,15 @@ mod tests {
                 View { camera: c, joints: vec![Vec2::ZERO; BODY_JOINTS], vis }
             })
             .collect();
-        MultiViewFrame { frame: n, person, views, truth: None, truth_id: None, triangulated: None }
+        MultiViewFrame {
+            frame: n,
+            person,
+            track: person,
+            views,
+            truth: None,
+            truth_id: None,
+            triangulated: None,
+        }
     }
 
     #[test]

@@ -50,6 +50,7 @@ impl BenchSize {
                 hidden: 1024,
                 blocks: 2,
                 dropout: 0.5,
+                window: 1,
             },
             frames: 8,
             views: 16,
@@ -66,6 +67,8 @@ impl BenchSize {
                 hidden: cfg.model.hidden,
                 blocks: cfg.model.blocks,
                 dropout: cfg.model.dropout as f32,
+                // batch.rs builds single-frame inputs: a window widens only the first layer
+                window: 1,
             },
             frames: cfg.data.frames_per_batch,
             views: cfg.data.views_per_frame,

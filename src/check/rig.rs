@@ -268,6 +268,7 @@ impl Rig {
             sigma_2d,
             mu_3d: Self::f32s(&self.mu),
             sigma_3d: Self::f32s(&self.sigma),
+            window: 1,
         }
     }
 

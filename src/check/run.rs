@@ -163,6 +163,7 @@ pub fn prepare(opts: &CheckOptions) -> Result<CheckInputs> {
         hidden: opts.hidden,
         blocks: 2,
         dropout: 0.1,
+        window: 1,
     };
     spec.validate()?;
     let rig = Rig::random(opts.seed, opts.frames, opts.views, opts.joints);

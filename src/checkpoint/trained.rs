@@ -180,6 +180,15 @@ pub fn load(path: &Path) -> Result<Saved> {
             ),
         ));
     }
+    if norm.window != config.model.window || spec.window != config.model.window {
+        return Err(bad(
+            "normalization_json",
+            format!(
+                "window {} (network {}) differs from the config's model.window = {}",
+                norm.window, spec.window, config.model.window
+            ),
+        ));
+    }
     if skeleton.joints() != spec.joints || norm.joints != spec.joints {
         return Err(bad(
             "skeleton",
@@ -292,6 +301,15 @@ pub fn open_backend(
 /// `from` is the checkpoint the run started from, or, when resuming, the run's own `last`
 /// checkpoint (whose statistics are the same).
 pub fn normaliser(stats: InputStats, from: &Normalizer, fitted: &Normalizer) -> Result<Normalizer> {
+    if from.window != fitted.window {
+        return Err(Error::Config {
+            key: "model.window".into(),
+            msg: format!(
+                "the checkpoint's network reads windows of {} frames, this run's of {}",
+                from.window, fitted.window
+            ),
+        });
+    }
     if (from.joints, from.root, from.input) != (fitted.joints, fitted.root, fitted.input) {
         return Err(Error::Config {
             key: "model.input_norm".into(),

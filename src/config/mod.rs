@@ -49,6 +49,11 @@ pub struct ModelConfig {
     /// the world's up (`[data] up`). A run's saved config without the key had no turning and reads
     /// back as `none` ([`Config::from_saved_toml_str`]).
     pub view_norm: ViewNorm,
+    /// Frames of the person's 2D track in one camera that the network reads to lift the centre
+    /// one (odd; 1, the default, lifts each frame alone): the input is the `window` frames'
+    /// per-frame inputs side by side, so only the first linear layer widens
+    /// (`data::batching::window`, docs/maths.md).
+    pub window: usize,
 }
 
 /// `[model] input_norm`; one type for the config, the normaliser and checkpoints.
@@ -279,6 +284,7 @@ impl Default for ModelConfig {
             visibility_input: true,
             input_norm: InputNorm::Camera,
             view_norm: ViewNorm::LookAtRoot,
+            window: 1,
         }
     }
 }

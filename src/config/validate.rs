@@ -12,6 +12,7 @@ impl Config {
         at_least("model.hidden", m.hidden, 1)?;
         // model.blocks may be 0 (a two-layer net); the paper's six linear layers are 2 blocks.
         in_range("model.dropout", m.dropout, 0.0, false, 1.0, false)?;
+        crate::data::batching::window::validate("model.window", m.window)?;
 
         let d = &self.data;
         if d.path.as_os_str().is_empty() {

@@ -70,6 +70,12 @@ pub struct MultiViewFrame {
     /// `mvlift::associate::track`); 0 when the dataset keeps one subject (`people = "one"`).
     #[serde(default)]
     pub person: u32,
+    /// The tracker's id of the track this sample is on, unique among a frame number's samples:
+    /// `person` itself with `people = "all"`; with `people = "one"` every sample is person 0 and
+    /// this still tells the subject's tracks apart (one who left and came back, or jumped: a cut),
+    /// so that a window of frames (`data::batching::window`) never reads across two of them.
+    #[serde(default)]
+    pub track: u32,
     /// The views that have a detection of this person, in camera order.
     pub views: Vec<View>,
     /// Ground truth (world mm) when the dataset has it; evaluation only.
@@ -239,6 +245,7 @@ mod tests {
         let frame = |n| MultiViewFrame {
             frame: n,
             person: 0,
+            track: 0,
             views: vec![view.clone()],
             truth: Some(Pose3d::missing(BODY_JOINTS)),
             truth_id: None,

@@ -9,7 +9,7 @@
 //!
 //! Format (little-endian): magic `MVLDSET1`, u32 format version, u64 key, the load report as a
 //! length-prefixed JSON string, u8 skeleton, then sequences: name, cameras (name, K and R
-//! row-major, t, dist, resolution, lens model), frames (number, person id, truth body id, views
+//! row-major, t, dist, resolution, lens model), frames (number, person id, track id, truth body id, views
 //! (camera, J x 2 joints, J vis), optional truth and triangulated poses (J x 3, J weights)), the
 //! trailer `END!`, and the SHA-256 of every byte before it. A file that fails its checksum
 //! (flipped bytes, truncation) or is otherwise unreadable is rebuilt, never trusted, and the
@@ -41,7 +41,8 @@ const TRAILER: &[u8; 4] = b"END!";
 // 4: the SHA-256 of the file after the trailer
 // 5: each frame's person id (u32) after its number, and its truth body's id (u8 0, or 1 and i64)
 // 6: the same bytes; `people = "one"` keeps every track of the subject (a cache of 5 holds one)
-const FORMAT_VERSION: u32 = 6;
+// 7: each frame's track id (u32) after its person id (windows never read across two tracks)
+const FORMAT_VERSION: u32 = 7;
 
 /// Whether the dataset came from the cache.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -197,6 +198,7 @@ pub fn write(path: &Path, key: u64, data: &Dataset, report: &LoadReport) -> Resu
         for f in &s.frames {
             w.u32(f.frame);
             w.u32(f.person);
+            w.u32(f.track);
             match f.truth_id {
                 None => w.0.push(0),
                 Some(id) => {
@@ -307,6 +309,7 @@ fn decode(bytes: &[u8], at: usize) -> Option<(Dataset, LoadReport)> {
         for _ in 0..n_frames {
             let frame = r.u32()?;
             let person = r.u32()?;
+            let track = r.u32()?;
             let truth_id = match r.take(1)?[0] {
                 0 => None,
                 1 => Some(r.u64()? as i64),
@@ -333,7 +336,15 @@ fn decode(bytes: &[u8], at: usize) -> Option<(Dataset, LoadReport)> {
                 }
             }
             let [truth, triangulated] = poses;
-            frames.push(MultiViewFrame { frame, person, views, truth, truth_id, triangulated });
+            frames.push(MultiViewFrame {
+                frame,
+                person,
+                track,
+                views,
+                truth,
+                truth_id,
+                triangulated,
+            });
         }
         sequences.push(Sequence { name, cameras, frames });
     }

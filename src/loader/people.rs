@@ -64,6 +64,7 @@ pub fn frame_people(
             let frame = MultiViewFrame {
                 frame: n,
                 person: 0,
+                track: 0,
                 views,
                 truth: None,
                 truth_id: None,
@@ -122,7 +123,8 @@ pub struct Tracked {
 
 /// Gives each sample its person id (frames in increasing number, each frame's people in any
 /// order), then orders them by `(frame, person)`. With [`People::One`] only the subject is kept
-/// (every track of theirs: [`crate::associate::subject`]), as person 0. Each sample comes back with what its frame's truth file held.
+/// (every track of theirs: [`crate::associate::subject`]), as person 0, each sample keeping its
+/// track's id in `track`. Each sample comes back with what its frame's truth file held.
 pub fn track_people(
     frames: Vec<Vec<Found>>,
     people: People,
@@ -134,7 +136,7 @@ pub fn track_people(
         let mut samples: Vec<_> = found
             .into_iter()
             .zip(ids)
-            .map(|(f, id)| (MultiViewFrame { person: id, ..f.frame }, f.truth_file))
+            .map(|(f, id)| (MultiViewFrame { person: id, track: id, ..f.frame }, f.truth_file))
             .collect();
         samples.sort_by_key(|(f, _)| f.person);
         out.extend(samples);

@@ -34,6 +34,7 @@ pub const NETWORK_KEYS: &[&str] = &[
     "model.visibility_input",
     "model.input_norm",
     "model.view_norm",
+    "model.window",
     "data.skeleton",
 ];
 

@@ -15,6 +15,7 @@ pub fn mlp_spec(cfg: &Config, joints: usize) -> MlpSpec {
         hidden: cfg.model.hidden,
         blocks: cfg.model.blocks,
         dropout: cfg.model.dropout as f32,
+        window: cfg.model.window,
     }
 }
 

@@ -96,6 +96,7 @@ mod tests {
             .map(|i| MultiViewFrame {
                 frame: i as u32,
                 person: 0,
+                track: 0,
                 views: vec![],
                 truth: None,
                 truth_id: None,

@@ -104,6 +104,7 @@ pub fn body_hands_checkpoint(path: &Path, data: &Path) -> PathBuf {
         sigma_2d: vec![50.0; 2 * j],
         mu_3d: vec![0.0; 3 * j],
         sigma_3d,
+        window: 1,
     };
     let progress =
         Progress { epochs_done: 1, step: 1, best_val: None, best_epoch: None, stale_epochs: 0 };

@@ -22,16 +22,23 @@
 //! world pose `(R_v R)^T X_v = R^T R_v^T X_v` composes the two rotations, the triangulated root is
 //! a world point, and the mean pose re-projected through the virtual camera lands on the warped
 //! 2D it is compared with.
+//!
+//! With `[model] window` (the normaliser's `window`) each view's input is a window of its track
+//! in that camera around the frame (`window.rs`), the neighbours drawn from `frames` (the split)
+//! and seen by the centre frame's virtual camera; every other part of the batch (cameras, masks,
+//! targets, truth) is the centre frame's, so the losses are those of a single frame. For every
+//! view of a multi-view frame the centre is that frame.
 
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 use crate::data::batching::batch::Batch;
 use crate::data::batching::normalize::{check_ups, Normalizer};
 use crate::data::batching::view_norm::{turn_view, TurnedView};
+use crate::data::batching::window::{lacking, Context, Slot, Tracks};
 use crate::data::frame::{Dataset, FrameRef};
 use crate::error::{Error, Result};
 
@@ -60,6 +67,8 @@ pub struct Batcher<'a> {
     pub dropped: usize,
     /// The world's up of each sequence, for `norm.view` (`None` when it is `none`).
     ups: Option<Vec<Vec3>>,
+    /// Where each frame of the split sits on its track, for `norm.window` (`None` for 1).
+    tracks: Option<Tracks>,
 }
 
 impl<'a> Batcher<'a> {
@@ -110,6 +119,7 @@ impl<'a> Batcher<'a> {
             visibility_flags,
             dropped: 0,
             ups,
+            tracks: (norm.window > 1).then(|| Tracks::new(data, frames)),
         };
         for (id, &at) in frames.iter().enumerate() {
             if at.seq >= data.sequences.len() || at.frame >= data.sequences[at.seq].frames.len() {
@@ -148,6 +158,25 @@ impl<'a> Batcher<'a> {
             &view.vis,
             self.norm.root,
         )
+    }
+
+    /// The window slots of view `vi` of frame `at` (the view itself for a window of 1).
+    fn window(&self, at: FrameRef, vi: usize) -> Vec<Slot> {
+        match &self.tracks {
+            None => vec![Some((at, vi))],
+            Some(t) => t.window(self.data, at, vi, self.norm.window),
+        }
+    }
+
+    /// How much of their windows the usable views lack (every view [`Batcher::eval`] lifts).
+    pub fn context(&self) -> Context {
+        let mut c = Context::new(self.norm.window);
+        for u in &self.usable {
+            for &vi in &u.views {
+                c.add(lacking(self.data, &self.window(u.at, vi), self.norm.root));
+            }
+        }
+        c
     }
 
     /// Number of usable frames.
@@ -234,11 +263,21 @@ impl<'a> Batcher<'a> {
                 // the view in its virtual camera (the real one for view_norm = none)
                 let view = self.turn(usable.at, vi);
                 let (r_cam, t_cam) = view.extrinsics(&cam.r, cam.t);
+                let slots = self.window(usable.at, vi);
+                let frames: Vec<Option<(&[Vec2], &[f32])>> = slots
+                    .iter()
+                    .map(|s| {
+                        s.map(|(r, v)| {
+                            let v = &self.data.get(r).0.views[v];
+                            (v.joints.as_slice(), v.vis.as_slice())
+                        })
+                    })
+                    .collect();
                 self.norm
-                    .to_input(
-                        &view.joints,
-                        &view.vis,
+                    .to_window_input(
+                        &view,
                         &cam.k,
+                        &frames,
                         self.visibility_flags,
                         &mut b.input[n * in_dim..(n + 1) * in_dim],
                     )

@@ -7,6 +7,12 @@
 //! every input of an unusable view ([`InputNorm::usable`]: root missing). When the model takes
 //! visibility flags, J flags (1 where `vis > 0`, else 0) follow the 2J coordinates.
 //!
+//! Window (`[model] window`, `window.rs`): the input of a view is `window` such per-frame inputs
+//! side by side, frame by frame in time order, each frame of the view's track seen by the
+//! **centre frame's** virtual camera and made root-relative to **its own** root, in the same
+//! convention and with the same statistics as a single frame ([`Normalizer::to_window_input`]).
+//! The statistics are fitted on single frames whatever the window.
+//!
 //! Output: the network predicts `X_N` (3J) and `X = X_N * sigma_X + mu_X` is the root-relative
 //! 3D in the camera's frame, mm. `mu_X`, `sigma_X` are over the **triangulated** root-relative
 //! pose in each view's camera frame, `R_i (T_j - T_root)`, for the training split: no ground
@@ -18,8 +24,8 @@ use glam::{Mat3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
 pub use crate::data::batching::input_norm::InputNorm;
-use crate::data::batching::view_norm::turn_view;
 pub use crate::data::batching::view_norm::ViewNorm;
+use crate::data::batching::view_norm::{turn_view, TurnedView};
 use crate::data::frame::{Dataset, FrameRef, View};
 use crate::error::{Error, Result};
 
@@ -49,6 +55,18 @@ pub struct Normalizer {
     pub mu_3d: Vec<f32>,
     /// Standard deviation of the same, mm, (3J); root entries 0, others never 0.
     pub sigma_3d: Vec<f32>,
+    /// Frames per input (`[model] window`, odd); checkpoints written before it existed read as
+    /// 1, and 1 is not written.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub window: usize,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn is_one(w: &usize) -> bool {
+    *w == 1
 }
 
 /// Whether a view can be fed to the network under `input`: its root is visible (the input is
@@ -136,12 +154,22 @@ impl Normalizer {
             mu_3d[3 * root + c] = 0.0;
             sigma_3d[3 * root + c] = 0.0;
         }
-        Ok(Normalizer { joints: j, root, input, view, mu_2d, sigma_2d, mu_3d, sigma_3d })
+        Ok(Normalizer { joints: j, root, input, view, mu_2d, sigma_2d, mu_3d, sigma_3d, window: 1 })
     }
 
-    /// Network input width: 2J, plus J with visibility flags.
-    pub fn in_dim(&self, visibility_flags: bool) -> usize {
+    /// The statistics with the input a window of `window` frames (`[model] window`).
+    pub fn with_window(self, window: usize) -> Normalizer {
+        Normalizer { window, ..self }
+    }
+
+    /// Input width of one frame: 2J, plus J with visibility flags.
+    pub fn frame_in_dim(&self, visibility_flags: bool) -> usize {
         self.joints * if visibility_flags { 3 } else { 2 }
+    }
+
+    /// Network input width: `window` frames of [`Normalizer::frame_in_dim`].
+    pub fn in_dim(&self, visibility_flags: bool) -> usize {
+        self.window * self.frame_in_dim(visibility_flags)
     }
 
     /// Whether a view (`joints` (J) px, `vis` (J)) can be fed to the network (see [`usable_view`]).
@@ -149,7 +177,8 @@ impl Normalizer {
         self.input.usable(joints, vis, self.root)
     }
 
-    /// Writes one view's network input into `out` (`in_dim` values). `joints` (J) undistorted
+    /// Writes one frame's input into `out` ([`Normalizer::frame_in_dim`] values: the whole
+    /// network input for a window of 1). `joints` (J) undistorted
     /// pixels, `vis` (J), `intrinsics` the view's `K` (read by the `camera` convention only). A
     /// missing joint, or every joint of an unusable view, gives 0.
     pub fn to_input(
@@ -161,10 +190,11 @@ impl Normalizer {
         out: &mut [f32],
     ) -> Result<()> {
         let j = self.joints;
-        if joints.len() != j || vis.len() != j || out.len() != self.in_dim(visibility_flags) {
+        let width = self.frame_in_dim(visibility_flags);
+        if joints.len() != j || vis.len() != j || out.len() != width {
             return Err(Error::shape(
                 "to_input (joints, vis, out)",
-                &[j, j, self.in_dim(visibility_flags)],
+                &[j, j, width],
                 &[joints.len(), vis.len(), out.len()],
             ));
         }
@@ -180,6 +210,46 @@ impl Normalizer {
             }
             if visibility_flags {
                 out[2 * j + k] = if vis[k] > 0.0 { 1.0 } else { 0.0 };
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the network input of a window into `out` ([`Normalizer::in_dim`] values): frame
+    /// `i` of the window at `out[i * w..(i + 1) * w]` (`w` the frame width), as
+    /// [`Normalizer::to_input`] writes it after the frame is seen by the centre's virtual camera
+    /// (`centre.r_v`, [`TurnedView::see`]). `centre` is the centre frame (slot `window / 2`) in
+    /// its virtual camera; `frames` (window) the 2D of every slot in the real camera (joints,
+    /// vis: (J) each), `None` where the window lacks the frame (its input 0); the centre's own
+    /// entry is not read. `intrinsics` is the camera's `K`.
+    pub fn to_window_input(
+        &self,
+        centre: &TurnedView,
+        intrinsics: &Mat3,
+        frames: &[Option<(&[Vec2], &[f32])>],
+        visibility_flags: bool,
+        out: &mut [f32],
+    ) -> Result<()> {
+        let w = self.frame_in_dim(visibility_flags);
+        if frames.len() != self.window || out.len() != self.in_dim(visibility_flags) {
+            return Err(Error::shape(
+                "to_window_input (frames, out)",
+                &[self.window, self.in_dim(visibility_flags)],
+                &[frames.len(), out.len()],
+            ));
+        }
+        let h = self.window / 2;
+        for (i, (frame, x)) in frames.iter().zip(out.chunks_mut(w)).enumerate() {
+            if i == h {
+                self.to_input(&centre.joints, &centre.vis, intrinsics, visibility_flags, x)?;
+                continue;
+            }
+            match frame {
+                None => x.fill(0.0),
+                Some((joints, vis)) => {
+                    let (joints, vis) = centre.see(intrinsics, joints, vis);
+                    self.to_input(&joints, &vis, intrinsics, visibility_flags, x)?;
+                }
             }
         }
         Ok(())

@@ -35,6 +35,7 @@ fn bodies(up: Vec3, upright: usize, lying: usize) -> Dataset {
         frames.push(MultiViewFrame {
             frame: i as u32,
             person: 0,
+            track: 0,
             views: Vec::new(),
             truth: None,
             truth_id: None,

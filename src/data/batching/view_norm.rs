@@ -169,6 +169,16 @@ impl TurnedView {
         self.r_v.as_mat3()
     }
 
+    /// Another frame of the same camera (`joints`, `vis`: (J) each, real pixels) seen by this
+    /// virtual camera, as [`warp_points`] warps it (as it is when not turned): how a window's
+    /// neighbours are seen by its centre's virtual camera.
+    pub fn see(&self, k: &Mat3, joints: &[Vec2], vis: &[f32]) -> (Vec<Vec2>, Vec<f32>) {
+        if !self.is_turned() {
+            return (joints.to_vec(), vis.to_vec());
+        }
+        warp_points(&self.r_v, k, joints, vis)
+    }
+
     /// The virtual camera's extrinsics `(R_v R, R_v t)` for a real camera `(R, t)`.
     pub fn extrinsics(&self, r: &Mat3, t: Vec3) -> (Mat3, Vec3) {
         if !self.is_turned() {

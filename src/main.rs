@@ -34,7 +34,7 @@ enum Command {
     Synth(commands::synth::Args),
     /// Triangulate a dataset's 2D detections into Panoptic 3D files.
     Triangulate(commands::triangulate::Args),
-    /// List the GPU adapter mvlift would use.
+    /// List the GPU adapter mvlift would use, or what a checkpoint's network is (--checkpoint).
     Info(InfoArgs),
     /// Write a checkpoint as a self-contained ONNX model (2D keypoints in, root-relative 3D out).
     Export(commands::export::Args),
@@ -45,10 +45,17 @@ struct InfoArgs {
     /// Choose the adapter whose name contains this (default: MVLIFT_ADAPTER, or the most capable).
     #[arg(long)]
     adapter: Option<String>,
+    /// Describe this checkpoint's network instead (skeleton, width, window, input conventions,
+    /// epochs trained).
+    #[arg(long)]
+    checkpoint: Option<std::path::PathBuf>,
 }
 
 fn info(args: InfoArgs) -> Result<()> {
-    commands::info::run(args.adapter.as_deref())
+    match &args.checkpoint {
+        Some(path) => commands::info::run_checkpoint(path),
+        None => commands::info::run(args.adapter.as_deref()),
+    }
 }
 
 /// Turns off Mesa's Vulkan device-select layer for this process, unless the user asked for it.

@@ -200,6 +200,8 @@ fn bad_values_are_rejected_naming_the_key() {
         ("[loss]\nlambda = 1.5\n", "loss.lambda"),
         ("[model]\nhidden = 0\n", "model.hidden"),
         ("[model]\ndropout = 1.0\n", "model.dropout"),
+        ("[model]\nwindow = 26\n", "model.window"),
+        ("[model]\nwindow = 0\n", "model.window"),
         ("[optim]\nlr = -1.0\n", "optim.lr"),
         ("[optim]\ngamma = 0.0\n", "optim.gamma"),
         ("[optim]\nbeta2 = 1.0\n", "optim.beta2"),

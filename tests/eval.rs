@@ -290,3 +290,50 @@ fn missing_joints_take_no_part_in_the_alignment() {
     assert!(m.p_mpjpe.unwrap() < 1e-2, "{:?}", m.p_mpjpe);
     assert_eq!(m.per_joint[10], None);
 }
+
+/// Frame `n` of a two-joint pose (root 0 at `(100 n, 0, 0)`, joint 1 at root + `(x, y, 0)`).
+fn two(n: u32, x: f32, y: f32) -> Vec<f32> {
+    let r = 100.0 * n as f32;
+    vec![r, 0.0, 0.0, r + x, y, 0.0]
+}
+
+#[test]
+fn velocity_and_acceleration_errors_match_a_hand_computation() {
+    let mut ev = Evaluator::new(&["Neck", "Wrist"], 0).unwrap();
+    // track a, camera c0: the wrist's truth moves 10 then 20 then stays, the lift 13, 14, 0
+    // velocity errors |13 - 10| = 3, |14 - 20| = 6, then |0 - 0| = 0 at weight 0.5;
+    // accelerations: (27 - 26 + 0) - (30 - 20 + 0) = -9, then (27 - 54 + 13) - (30 - 60 + 10) = 6
+    // at weight min(0.5, 1, 1)
+    let truth = [0.0, 10.0, 30.0, 30.0];
+    let pred = [0.0, 13.0, 27.0, 27.0];
+    let w = [[1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 0.5]];
+    for n in 0..4 {
+        let (p, t) = (two(n, pred[n as usize], 0.0), two(n, truth[n as usize], 0.0));
+        ev.add_in_track("s", Some("c0"), "a", n, &p, &t, &w[n as usize]).unwrap();
+        // track b on camera c1, a perfect lift between a's frames: its own chain, no error
+        let q = two(n, 5.0 * n as f32, 1.0);
+        ev.add_in_track("s", Some("c1"), "b", n, &q, &q, &[1.0, 1.0]).unwrap();
+    }
+    // frame 5 after a gap, and frame 6 whose truth root is missing: no pairs across them
+    ev.add_in_track("s", Some("c0"), "a", 5, &two(5, 500.0, 0.0), &two(5, 0.0, 0.0), &[1.0, 1.0])
+        .unwrap();
+    ev.add_in_track("s", Some("c0"), "a", 6, &two(6, 0.0, 0.0), &two(6, 0.0, 0.0), &[0.0, 1.0])
+        .unwrap();
+    ev.add_in_track("s", Some("c0"), "a", 7, &two(7, 900.0, 0.0), &two(7, 0.0, 0.0), &[1.0, 1.0])
+        .unwrap();
+    let s = ev.summary();
+    let c0 = &s.cameras["c0"];
+    let close = |a: Option<f64>, b: f64| (a.unwrap() - b).abs() < 1e-9;
+    assert!(close(c0.velocity_error, 9.0 / 2.5), "{:?}", c0.velocity_error);
+    assert!(close(c0.acceleration_error, 12.0 / 1.5), "{:?}", c0.acceleration_error);
+    let c1 = &s.cameras["c1"];
+    assert_eq!((c1.velocity_error, c1.acceleration_error), (Some(0.0), Some(0.0)));
+    // overall: both cameras' sums pooled (b: 3 pairs and 2 triples at weight 1, error 0)
+    assert!(close(s.overall.velocity_error, 9.0 / 5.5));
+    assert!(close(s.overall.acceleration_error, 12.0 / 3.5));
+    // frames added without a track carry no motion
+    let mut plain = Evaluator::new(&["Neck", "Wrist"], 0).unwrap();
+    plain.add("s", &two(0, 1.0, 0.0), &two(0, 0.0, 0.0), &[1.0, 1.0]).unwrap();
+    plain.add("s", &two(1, 1.0, 0.0), &two(1, 0.0, 0.0), &[1.0, 1.0]).unwrap();
+    assert_eq!(plain.summary().overall.velocity_error, None);
+}

@@ -227,7 +227,16 @@ pub fn run(args: Args) -> Result<()> {
         .with_context(|| format!("training into {}", out.display()))?;
         let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
         println!();
-        println!("{}: test MPJPE {} mm", label(sup), f(outcomes[0].test.summary.overall.mpjpe));
+        let m = &outcomes[0].test.summary;
+        println!(
+            "{}: test MPJPE {} mm, velocity {} mm/frame, acceleration {} mm/frame^2; fused MPJPE {} mm, acceleration {}",
+            label(sup),
+            f(m.overall.mpjpe),
+            f(m.overall.velocity_error),
+            f(m.overall.acceleration_error),
+            f(m.fused.as_ref().and_then(|x| x.mpjpe)),
+            f(m.fused.as_ref().and_then(|x| x.acceleration_error))
+        );
         for r in &cross_rig {
             println!(
                 "  {:<24} {:>12} {:>8}",
@@ -254,12 +263,21 @@ pub fn run(args: Args) -> Result<()> {
         );
         println!("  {:<16} {:>12} {:>12} {:>10}", label, f(s), f(w), ratio(w, s));
     }
-    println!(
-        "  {:<16} {:>12} {:>12}",
-        "P-MPJPE",
-        f(strong.test.summary.overall.p_mpjpe),
-        f(weak.test.summary.overall.p_mpjpe)
-    );
+    let (s, w) = (&strong.test.summary, &weak.test.summary);
+    let fused = |m: &crate::eval::EvalSummary, get: fn(&crate::eval::Metrics) -> Option<f64>| {
+        m.fused.as_ref().and_then(get)
+    };
+    let rows: [(&str, Option<f64>, Option<f64>); 6] = [
+        ("P-MPJPE", s.overall.p_mpjpe, w.overall.p_mpjpe),
+        ("velocity /frame", s.overall.velocity_error, w.overall.velocity_error),
+        ("accel. /frame^2", s.overall.acceleration_error, w.overall.acceleration_error),
+        ("fused MPJPE", fused(s, |m| m.mpjpe), fused(w, |m| m.mpjpe)),
+        ("fused velocity", fused(s, |m| m.velocity_error), fused(w, |m| m.velocity_error)),
+        ("fused accel.", fused(s, |m| m.acceleration_error), fused(w, |m| m.acceleration_error)),
+    ];
+    for (name, sv, wv) in rows {
+        println!("  {:<16} {:>12} {:>12} {:>10}", name, f(sv), f(wv), ratio(wv, sv));
+    }
     println!("Table 3: per joint (mm)");
     for ((name, s), (_, w)) in
         strong.test.summary.per_joint_table().into_iter().zip(weak.test.summary.per_joint_table())

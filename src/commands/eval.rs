@@ -1,6 +1,7 @@
 //! `mvlift eval`: a checkpoint's metrics (MPJPE, per joint in the paper's order, P-MPJPE,
-//! N-MPJPE, PCK@150 and AUC; per sequence and overall) on one split of a dataset, against its 3D
-//! truth (or the triangulated 3D where it has none, and then says so).
+//! N-MPJPE, PCK@150 and AUC; the velocity and acceleration errors of consecutive frames; per
+//! sequence and overall; and the views of every frame fused) on one split of a dataset, against
+//! its 3D truth (or the triangulated 3D where it has none, and then says so).
 //!
 //! The checkpoint's saved config decides the dataset and the split; `--data DIR` points it
 //! elsewhere. The network's input and output statistics are always the checkpoint's. The
@@ -68,6 +69,18 @@ pub fn print_overall(heading: &str, s: &EvalSummary) {
     println!("  N-MPJPE  {:>8} mm", mm(m.n_mpjpe));
     println!("  PCK@150  {:>8} %", m.pck150.map_or("-".into(), |v| format!("{:.1}", 100.0 * v)));
     println!("  AUC      {:>8}", m.auc.map_or("-".into(), |v| format!("{v:.3}")));
+    println!(
+        "  velocity {:>8} mm/frame    (error of the motion between consecutive frames)",
+        mm(m.velocity_error)
+    );
+    println!("  accel.   {:>8} mm/frame^2", mm(m.acceleration_error));
+    if let Some(f) = &s.fused {
+        println!("fused (every frame's views turned into the world and averaged):");
+        println!("  MPJPE    {:>8} mm", mm(f.mpjpe));
+        println!("  P-MPJPE  {:>8} mm", mm(f.p_mpjpe));
+        println!("  velocity {:>8} mm/frame", mm(f.velocity_error));
+        println!("  accel.   {:>8} mm/frame^2", mm(f.acceleration_error));
+    }
     println!("per joint (mm):");
     for (name, e) in s.per_joint_table() {
         println!("  {:<12} {:>8}", name, mm(e));

@@ -39,6 +39,9 @@ pub fn run(args: Args) -> Result<()> {
         crate::export::OPSET,
         e.checkpoint_sha256
     );
+    if e.window > 1 {
+        println!("`keypoints` is (N, {}, J, 3): each row the person's track in one camera over {} frames, the frame lifted in the middle, a frame the track lacks all 0", e.window, e.window);
+    }
     if e.view_norm.needs_up() {
         println!("the model (view_norm = {}) also takes `intrinsics` (N, 3, 3), each row's camera matrix K, and `up` (N, 3), the world's up in each row's camera coordinates", e.view_norm.as_str());
     } else if e.input_norm.needs_intrinsics() {

@@ -1,5 +1,11 @@
-//! `mvlift info`: the GPU adapter mvlift would use, and whether it runs mvlift's kernels.
+//! `mvlift info`: the GPU adapter mvlift would use, and whether it runs mvlift's kernels; with
+//! `--checkpoint`, what a trained network is.
 
+use std::path::Path;
+
+use anyhow::Context as _;
+
+use crate::checkpoint::trained::Saved;
 use crate::error::Result;
 use crate::gpu::context::NEEDED_STORAGE_BUFFERS;
 use crate::gpu::kernels::KernelId;
@@ -16,6 +22,55 @@ pub fn describe(ctx: &Context) -> Result<Vec<String>> {
             NEEDED_STORAGE_BUFFERS
         ),
     ])
+}
+
+/// The lines `mvlift info --checkpoint` prints for a checkpoint read back.
+pub fn describe_checkpoint(saved: &Saved) -> Vec<String> {
+    let (spec, norm) = (&saved.spec, &saved.norm);
+    let window = match spec.window {
+        1 => "1 frame (each frame lifted alone)".to_string(),
+        w => format!(
+            "{w} frames (the centre frame lifted from {} frames of its track on each side)",
+            w / 2
+        ),
+    };
+    let flags = if spec.visibility_input { ", with visibility flags" } else { "" };
+    vec![
+        format!("skeleton: {} ({} joints)", saved.skeleton.as_str(), spec.joints),
+        format!(
+            "network: hidden width {}, {} residual blocks, dropout {}, input width {}",
+            spec.hidden,
+            spec.blocks,
+            spec.dropout,
+            spec.in_dim()
+        ),
+        format!("window: {window}"),
+        format!(
+            "input: {} (input_norm), views turned {} (view_norm){flags}",
+            norm.input.as_str(),
+            norm.view.as_str()
+        ),
+        format!(
+            "trained: {} epochs, {} steps, {} supervision; best validation MPJPE {}",
+            saved.progress.epochs_done,
+            saved.progress.step,
+            saved.config.loss.supervision.name(),
+            saved.progress.best_val.map_or("-".to_string(), |v| format!("{v:.2} mm"))
+        ),
+    ]
+}
+
+/// `mvlift info --checkpoint FILE`.
+pub fn run_checkpoint(path: &Path) -> anyhow::Result<()> {
+    let saved = crate::checkpoint::trained::load(path)
+        .with_context(|| format!("reading {}", path.display()))?;
+    if let Some(n) = saved.unverified_note(path) {
+        eprintln!("{n}");
+    }
+    for line in describe_checkpoint(&saved) {
+        println!("{line}");
+    }
+    Ok(())
 }
 
 pub fn run(adapter: Option<&str>) -> anyhow::Result<()> {

@@ -37,7 +37,7 @@ pub struct Args {
     pub keypoints: Option<KeypointSet>,
     /// Start from this trained checkpoint: its parameters, batch-norm and normalisation
     /// statistics, and its network settings ([model] hidden, blocks, visibility_input,
-    /// input_norm, view_norm, [data] skeleton; a config that sets another value is an error), with a fresh
+    /// input_norm, view_norm, window, [data] skeleton; a config that sets another value is an error), with a fresh
     /// Adam and the config's schedule. Sets [train] init.
     #[arg(long)]
     pub init: Option<PathBuf>,

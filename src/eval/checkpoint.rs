@@ -238,6 +238,8 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> crate::Result<EvalOutcome> {
         0,
         Reference::Truth,
     )?;
+    // a trial shorter than the window, or a track's ends: said in one line
+    notes.extend(evaluation.context.line("views"));
     // truth bodies matched to no one, in the sequences evaluated
     let evaluated: std::collections::BTreeSet<usize> = frames.iter().map(|f| f.seq).collect();
     evaluation.summary.unmatched_truth = evaluated

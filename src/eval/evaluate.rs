@@ -7,6 +7,12 @@
 //! reference are both turned back into the real camera's frame with `R_v^T` (`Batch::view_rot`)
 //! before they are scored, so the skeletons drawn are in the real camera's frame. (The metrics,
 //! root-relative, would be the same in either frame: one rotation applied to both.)
+//!
+//! Every view is scored as a frame of its track in its camera (`MultiViewFrame::track`), so the
+//! summary holds the velocity and acceleration errors of consecutive lifts (`eval::motion`); and
+//! every multi-view frame's views are fused (`predict::fuse`: the mean of `R_i^T X_i`, the
+//! world's root-relative pose, as `mvlift predict` fuses them) and scored against the reference
+//! turned into the world, in `summary.fused`, with its own motion errors.
 
 use glam::{Mat3, Vec3};
 
@@ -15,9 +21,11 @@ use crate::data::batching::batch::Batch;
 use crate::data::batching::batcher::Batcher;
 use crate::data::batching::normalize::Normalizer;
 use crate::data::batching::view_norm::rotate_poses;
+use crate::data::batching::window::Context;
 use crate::data::frame::{Dataset, FrameRef};
 use crate::error::Result;
 use crate::eval::{EvalSummary, Evaluator};
+use crate::predict::fuse::fuse;
 use crate::report::SkeletonFrame;
 use crate::skeleton::Skeleton;
 
@@ -28,6 +36,8 @@ pub struct Evaluation {
     pub reference: Reference,
     /// A few views drawn as skeletons for the report (prediction over reference).
     pub samples: Vec<SkeletonFrame>,
+    /// How much of their windows the lifted views lacked (`[model] window`).
+    pub context: Context,
 }
 
 /// The most views any frame of `data` has (an evaluation batch's `V`), at least 1.
@@ -65,8 +75,11 @@ pub fn evaluate(
     let mut ev = Evaluator::new(&names, skeleton.root)?;
     // the same metrics per person of the truth, keyed "<sequence> #<truth id>"
     let mut people = Evaluator::new(&names, skeleton.root)?;
+    // the views of every frame fused in the world, scored per track
+    let mut fused = Evaluator::new(&names, skeleton.root)?;
     let mut unmatched_views = 0;
     let batcher = Batcher::turned(data, frames, 1, batch_frames, 0, norm, visibility_flags, ups)?;
+    let context = batcher.context();
     let reference = want.given(has_truth(data, frames));
     let j = norm.joints;
     let mut samples = Vec::new();
@@ -96,6 +109,8 @@ pub fn evaluate(
             let sequence = &data.sequences[seq_index];
             let seq = &sequence.name;
             let sample = data.get(frames[batch.frame_ids[f]]).0;
+            let track = sample.track.to_string();
+            let mut world = (Vec::new(), Vec::new()); // the views' real R_i and lifts, for fusing
             for v in 0..batch.views {
                 let s = f * batch.views + v;
                 if batch.view_mask[s] == 0.0 {
@@ -106,7 +121,10 @@ pub fn evaluate(
                     &truth[s * 3 * j..(s + 1) * 3 * j],
                     &w[s * j..(s + 1) * j],
                 );
-                ev.add_view(seq, &sequence.cameras[batch.cameras[s]].name, p, t, ww)?;
+                let camera = &sequence.cameras[batch.cameras[s]];
+                ev.add_in_track(seq, Some(&camera.name), &track, sample.frame, p, t, ww)?;
+                world.0.push(camera.r);
+                world.1.push(p);
                 if reference == Reference::Truth {
                     match (sample.truth.is_some(), sample.truth_id) {
                         (true, Some(id)) => people.add(&format!("{seq} #{id}"), p, t, ww)?,
@@ -126,12 +144,33 @@ pub fn evaluate(
                     });
                 }
             }
+            if let Some(first) =
+                (0..batch.views).find(|&v| batch.view_mask[f * batch.views + v] > 0.0)
+            {
+                // the reference is one world pose seen by every view: the first view's, turned
+                let s = f * batch.views + first;
+                let to_world = |poses: &[&[f32]]| -> Vec<f32> {
+                    fuse(&world.0[..poses.len()], poses, Vec3::ZERO).into_iter().flatten().collect()
+                };
+                let p = to_world(&world.1);
+                let t = to_world(&[&truth[s * 3 * j..(s + 1) * 3 * j]]);
+                fused.add_in_track(
+                    seq,
+                    None,
+                    &track,
+                    sample.frame,
+                    &p,
+                    &t,
+                    &w[s * j..(s + 1) * j],
+                )?;
+            }
         }
     }
     let mut summary = ev.summary();
     summary.people = people.summary().sequences;
     summary.unmatched_views = unmatched_views;
-    Ok(Evaluation { summary, reference, samples })
+    summary.fused = Some(fused.summary().overall).filter(|m| m.frames > 0);
+    Ok(Evaluation { summary, reference, samples, context })
 }
 
 fn reference_of(batch: &Batch, reference: Reference) -> (&[f32], &[f32]) {

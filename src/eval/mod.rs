@@ -11,7 +11,10 @@
 //! - N-MPJPE: after a per-frame least-squares scale of `P_f` to `T_f`;
 //! - PCK@150: weighted fraction of joints with MPJPE error `<= 150 mm`; AUC: the mean PCK over the
 //!   31 thresholds 0, 5, ..., 150 mm;
-//! - per joint: the MPJPE of each joint.
+//! - per joint: the MPJPE of each joint;
+//! - velocity and acceleration errors (mm/frame, mm/frame^2) between consecutive lifted frames
+//!   of one track and the truth's motion, for frames added with [`Evaluator::add_in_track`]
+//!   ([`motion`]).
 //!
 //! All of it per sequence and overall, and per camera when the caller names each view's camera
 //! ([`Evaluator::add_view`]), so that a camera that lifts badly shows. The evaluator accumulates sums only, so it takes any number
@@ -21,6 +24,7 @@ pub mod align;
 pub mod checkpoint;
 pub mod evaluate;
 pub mod joints;
+pub mod motion;
 
 use std::collections::BTreeMap;
 
@@ -28,6 +32,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use motion::{Motion, MotionSums};
 
 pub mod reference;
 
@@ -58,6 +63,7 @@ struct Accum {
     /// `sum w` and `sum w e` per joint.  // (J), (J)
     joint_weight: Vec<f64>,
     joint_err: Vec<f64>,
+    motion: MotionSums,
 }
 
 impl Accum {
@@ -72,6 +78,7 @@ impl Accum {
             pck: vec![0.0; AUC_STEPS],
             joint_weight: vec![0.0; joints],
             joint_err: vec![0.0; joints],
+            motion: MotionSums::default(),
         }
     }
 
@@ -89,6 +96,7 @@ impl Accum {
             self.joint_weight[j] += o.joint_weight[j];
             self.joint_err[j] += o.joint_err[j];
         }
+        self.motion.merge(&o.motion);
     }
 
     fn metrics(&self) -> Metrics {
@@ -114,6 +122,8 @@ impl Accum {
                 })
                 .collect(),
             per_joint_weight: self.joint_weight.clone(),
+            velocity_error: self.motion.velocity_error(),
+            acceleration_error: self.motion.acceleration_error(),
         }
     }
 }
@@ -143,6 +153,14 @@ pub struct Metrics {
     /// `eval.json` written before it existed: empty there.  // (J)
     #[serde(default)]
     pub per_joint_weight: Vec<f64>,
+    /// Mean per-joint velocity error between consecutive frames of a track, mm/frame
+    /// ([`motion`]); `None` without two consecutive frames of one track (and in an `eval.json`
+    /// written before it existed).
+    #[serde(default)]
+    pub velocity_error: Option<f64>,
+    /// Mean per-joint acceleration error over three consecutive frames, mm/frame^2.
+    #[serde(default)]
+    pub acceleration_error: Option<f64>,
 }
 
 impl Metrics {
@@ -188,6 +206,10 @@ pub struct EvalSummary {
     /// Truth bodies in the evaluated frames that no predicted person was matched to.
     #[serde(default)]
     pub unmatched_truth: usize,
+    /// Every frame's views fused into one pose (the mean of the views' lifts turned into the
+    /// world, root-relative) against the world's reference, when the evaluation fused them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fused: Option<Metrics>,
 }
 
 impl EvalSummary {
@@ -243,6 +265,7 @@ pub struct Evaluator {
     root: usize,
     sequences: BTreeMap<String, Accum>,
     cameras: BTreeMap<String, Accum>,
+    motion: Motion,
 }
 
 impl Evaluator {
@@ -265,6 +288,7 @@ impl Evaluator {
             root,
             sequences: BTreeMap::new(),
             cameras: BTreeMap::new(),
+            motion: Motion::default(),
         })
     }
 
@@ -304,6 +328,39 @@ impl Evaluator {
         let acc = self.add_to_sequence(sequence, pred, truth, weights)?;
         let joints = self.joints();
         self.cameras.entry(camera.to_string()).or_insert_with(|| Accum::new(joints)).merge(&acc);
+        Ok(())
+    }
+
+    /// One frame (`pred`, `truth` (J, 3), `weights` (J) as in [`Evaluator::add`]) of the track
+    /// named `track`, frame number `frame`: added as [`Evaluator::add_view`] does (`camera`
+    /// given) or [`Evaluator::add`] (none), with its motion against the track's frames before it
+    /// ([`motion`]). The frames of one track (per camera) must come in increasing number.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_in_track(
+        &mut self,
+        sequence: &str,
+        camera: Option<&str>,
+        track: &str,
+        frame: u32,
+        pred: &[f32],
+        truth: &[f32],
+        weights: &[f32],
+    ) -> Result<()> {
+        let j = self.joints();
+        if weights.len() != j {
+            return Err(Error::shape(
+                format!("eval weights of one frame of `{sequence}`"),
+                &[j],
+                &[weights.len()],
+            ));
+        }
+        let mut acc = self.accumulate(sequence, pred, truth, weights)?;
+        let key = format!("{sequence}\u{1f}{}\u{1f}{track}", camera.unwrap_or(""));
+        acc.motion = self.motion.add(&key, frame, pred, truth, weights, self.root);
+        self.sequences.entry(sequence.to_string()).or_insert_with(|| Accum::new(j)).merge(&acc);
+        if let Some(c) = camera {
+            self.cameras.entry(c.to_string()).or_insert_with(|| Accum::new(j)).merge(&acc);
+        }
         Ok(())
     }
 
@@ -457,6 +514,7 @@ impl Evaluator {
             people: BTreeMap::new(),
             unmatched_views: 0,
             unmatched_truth: 0,
+            fused: None,
         }
     }
 }

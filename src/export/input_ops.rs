@@ -19,13 +19,16 @@ use super::proto::{Attr, GraphBuilder};
 pub const INTRINSICS: &str = "intrinsics";
 
 /// Root-relative offsets (N, J, 2) of `xy` (N, J, 2) in `input`'s convention and the mask (N, J,
-/// 1, bool) of the entries kept; `mask` already holds `visible and root visible`.
+/// 1, bool) of the entries kept; `mask` already holds `visible and root visible`. `k` names the
+/// rows' intrinsics (N, 3, 3) (the graph input [`INTRINSICS`], or its rows repeated per frame of
+/// a window).
 pub fn offsets(
     g: &mut GraphBuilder,
     input: InputNorm,
     xy: &str,
     root_idx: &str,
     mask: &str,
+    k: &str,
 ) -> (String, String) {
     let axis1 = vec![("axis", Attr::Int(1))];
     match input {
@@ -34,7 +37,7 @@ pub fn offsets(
             (g.node("Sub", &[xy, &root_xy], vec![]), mask.to_string())
         }
         InputNorm::Camera => {
-            let n = camera_coords(g, xy);
+            let n = camera_coords(g, xy, k);
             let root_n = g.node("Gather", &[&n, root_idx], axis1); // (N, 1, 2)
             (g.node("Sub", &[&n, &root_n], vec![]), mask.to_string())
         }
@@ -46,11 +49,11 @@ pub fn offsets(
     }
 }
 
-/// The first two rows of the graph input `intrinsics` as six (N, 1, 1) entries
+/// The first two rows of the intrinsics `k` (N, 3, 3) as six (N, 1, 1) entries
 /// `[k00, k01, k02, k10, k11, k12]` (the last row is (0, 0, 1)).
-pub(super) fn intrinsics_entries(g: &mut GraphBuilder) -> [String; 6] {
+pub(super) fn intrinsics_entries(g: &mut GraphBuilder, k: &str) -> [String; 6] {
     let flat_shape = g.i64s("intrinsics_flat_shape", vec![0, 9]);
-    let k = g.node("Reshape", &[INTRINSICS, &flat_shape], vec![]); // (N, 9), row-major
+    let k = g.node("Reshape", &[k, &flat_shape], vec![]); // (N, 9), row-major
     let entry_shape = g.i64s("intrinsics_entry_shape", vec![0, 1, 1]);
     let entry = |g: &mut GraphBuilder, i: i64| {
         let idx = g.i64s(&format!("k{i}_index"), vec![i]);
@@ -60,9 +63,9 @@ pub(super) fn intrinsics_entries(g: &mut GraphBuilder) -> [String; 6] {
     [0, 1, 2, 3, 4, 5].map(|i| entry(g, i))
 }
 
-/// `xy` (N, J, 2) px to normalised camera coordinates with the graph input `intrinsics`.
-pub(super) fn camera_coords(g: &mut GraphBuilder, xy: &str) -> String {
-    let [a, b, c, d, e, f] = intrinsics_entries(g);
+/// `xy` (N, J, 2) px to normalised camera coordinates with the intrinsics `k` (N, 3, 3).
+pub(super) fn camera_coords(g: &mut GraphBuilder, xy: &str, k: &str) -> String {
+    let [a, b, c, d, e, f] = intrinsics_entries(g, k);
     let (u_idx, v_idx) = (g.i64s("u_index", vec![0]), g.i64s("v_index", vec![1]));
     let u = g.node("Gather", &[xy, &u_idx], vec![("axis", Attr::Int(2))]); // (N, J, 1)
     let v = g.node("Gather", &[xy, &v_idx], vec![("axis", Attr::Int(2))]);

@@ -59,6 +59,7 @@ pub fn props(saved: &Saved, checkpoint_sha256: &str) -> Vec<StringStringEntryPro
         ("view_norm", saved.norm.view.as_str().into()),
         ("output_convention", OUTPUT_CONVENTION.into()),
         ("visibility_input", saved.spec.visibility_input.to_string()),
+        ("window", saved.spec.window.to_string()),
         ("mvlift_version", env!("CARGO_PKG_VERSION").into()),
         ("checkpoint_sha256", checkpoint_sha256.into()),
     ];

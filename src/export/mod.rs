@@ -2,7 +2,10 @@
 //! here runs in any ONNX runtime (Python, C++, a game engine, a phone).
 //!
 //! The model takes `keypoints` (N, J, 3) float32 = (x px, y px, confidence) exactly as a detector
-//! gives them in the checkpoint's keypoint set (undistorted pixels; confidence 0 = missing) and
+//! gives them in the checkpoint's keypoint set (undistorted pixels; confidence 0 = missing), or
+//! for a model with a `window` (N, window, J, 3), each row the person's track in one camera around
+//! the frame it lifts (a frame the track lacks all 0; a row of another length is refused by the
+//! graph's shape), and
 //! returns `pose3d` (N, J, 3) float32, root-relative, camera frame, mm; a model trained with
 //! `input_norm = "camera"` also takes `intrinsics` (N, 3, 3), each row's `K`; one trained with
 //! `view_norm` takes `intrinsics` and `up` (N, 3), the world's up in each row's camera
@@ -47,6 +50,8 @@ pub struct Exported {
     pub input_norm: InputNorm,
     /// The checkpoint's view_norm (other than `none` adds the graph inputs `intrinsics`, `up`).
     pub view_norm: ViewNorm,
+    /// Frames per row of `keypoints` (`[model] window`; 1: `keypoints` is (N, J, 3)).
+    pub window: usize,
     pub checkpoint_sha256: String,
     /// The checkpoint's note when it has no checksum to check (written before mvlift stored one).
     pub unverified: Option<String>,
@@ -102,6 +107,7 @@ pub fn export(checkpoint: &Path, onnx: &Path) -> Result<Exported> {
         visibility_input: saved.spec.visibility_input,
         input_norm: saved.norm.input,
         view_norm: saved.norm.view,
+        window: saved.spec.window,
         checkpoint_sha256: sha256,
         unverified: saved.unverified_note(checkpoint),
     })

@@ -60,6 +60,14 @@ fn sum(g: &mut GraphBuilder, x: &str, axis: i64) -> String {
     g.node("ReduceSum", &[x, &axes], vec![("keepdims", Attr::Int(1))])
 }
 
+/// The rows' intrinsics and up, (N, 3, 3) and (N, 3): the graph inputs
+/// [`INTRINSICS`](super::input_ops::INTRINSICS) and
+/// [`UP`], or their rows repeated for every frame of a window.
+pub struct Camera<'a> {
+    pub k: &'a str,
+    pub up: &'a str,
+}
+
 /// `R_v` (N, 3, 3) of every row (module docs); `root_xy` (N, 1, 2) px and `root_visible`
 /// (N, 1, 1) bool are read by `look_at_root` only.
 fn view_rotation(
@@ -67,11 +75,13 @@ fn view_rotation(
     mode: ViewNorm,
     root_xy: &str,
     root_visible: &str,
+    cam: &Camera,
 ) -> String {
+    let up = cam.up;
     let z = g.f32s("optical_axis", &[1, 3], vec![0.0, 0.0, 1.0]);
     let axis = match mode {
         ViewNorm::LookAtRoot => {
-            let n = camera_coords(g, root_xy); // (N, 1, 2)
+            let n = camera_coords(g, root_xy, cam.k); // (N, 1, 2)
             let flat2 = g.i64s("root_ray_shape", vec![0, 2]);
             let n = g.node("Reshape", &[&n, &flat2], vec![]); // (N, 2)
             let x0 = columns(g, &n, 1).remove(0);
@@ -93,19 +103,19 @@ fn view_rotation(
         _ => {
             // (N, 3): the optical axis in every row (broadcast against up's N)
             let zero_up = g.f32s("up_zero", &[1], vec![0.0]);
-            let zeros = g.node("Mul", &[UP, &zero_up], vec![]);
+            let zeros = g.node("Mul", &[up, &zero_up], vec![]);
             g.node("Add", &[&zeros, &z], vec![])
         }
     };
-    let prod = g.node("Mul", &[UP, &axis], vec![]);
+    let prod = g.node("Mul", &[up, &axis], vec![]);
     let dot = sum(g, &prod, 1); // (N, 1)
     let along = g.node("Mul", &[&dot, &axis], vec![]);
-    let perp = g.node("Sub", &[UP, &along], vec![]); // (N, 3)
+    let perp = g.node("Sub", &[up, &along], vec![]); // (N, 3)
     let l2 = |g: &mut GraphBuilder, x: &str| {
         g.node("ReduceL2", &[x], vec![("axes", Attr::Ints(vec![1])), ("keepdims", Attr::Int(1))])
     };
     let perp_len = l2(g, &perp);
-    let up_len = l2(g, UP);
+    let up_len = l2(g, up);
     let min = g.f32s("min_perp", &[1], vec![MIN_PERP as f32]);
     let bound = g.node("Mul", &[&up_len, &min], vec![]);
     let ok = g.node("Greater", &[&perp_len, &bound], vec![]); // (N, 1) bool
@@ -125,18 +135,20 @@ fn view_rotation(
     g.node("Where", &[&ok3, &frame, &identity], vec![])
 }
 
-/// `xy` (N, J, 2) px and `mask` (N, J, 1) turned into each row's virtual camera (module docs).
+/// `xy` (N, J, 2) px and `mask` (N, J, 1) turned into each row's virtual camera (module docs),
+/// the one of the root `root_xy` (N, 1, 2) px, seen where `root_visible` (N, 1, 1): each row's
+/// own root, or the centre frame's for every frame of a window.
 pub fn turn(
     g: &mut GraphBuilder,
     mode: ViewNorm,
     xy: &str,
     mask: &str,
-    root_idx: &str,
+    root_xy: &str,
     root_visible: &str,
+    cam: &Camera,
 ) -> Turned {
-    let root_xy = g.node("Gather", &[xy, root_idx], vec![("axis", Attr::Int(1))]); // (N, 1, 2)
-    let r_v = view_rotation(g, mode, &root_xy, root_visible);
-    let n = camera_coords(g, xy); // (N, J, 2)
+    let r_v = view_rotation(g, mode, root_xy, root_visible, cam);
+    let n = camera_coords(g, xy, cam.k); // (N, J, 2)
     let u_idx = g.i64s("ray_u_index", vec![0]);
     let u = g.node("Gather", &[&n, &u_idx], vec![("axis", Attr::Int(2))]); // (N, J, 1)
     let zero = g.f32s("rays_zero", &[1], vec![0.0]);
@@ -155,7 +167,7 @@ pub fn turn(
     let planar = g.node("Gather", &[&turned, &xy_idx], vec![("axis", Attr::Int(2))]); // (N, J, 2)
     let nv = g.node("Div", &[&planar, &safe_z], vec![]);
     // back to pixels with the same K: u = k00 x + k01 y + k02, v = k10 x + k11 y + k12
-    let [a, b, c, d, e, f] = intrinsics_entries(g);
+    let [a, b, c, d, e, f] = intrinsics_entries(g, cam.k);
     let x_idx = g.i64s("nv_x_index", vec![0]);
     let y_idx = g.i64s("nv_y_index", vec![1]);
     let x = g.node("Gather", &[&nv, &x_idx], vec![("axis", Attr::Int(2))]);

@@ -6,6 +6,10 @@
 //! `X = h_theta(x_N) * sigma_X + mu_X` (3J): the root-relative pose in that camera's frame, mm.
 //! A model with `view_norm` first turns the view into its virtual camera (`x` warped by
 //! `K R_v K^-1`, `data::batching::view_norm`) and turns its lift back, `X <- R_v^T X`.
+//! A model with a `window` reads the view's track in that camera around it
+//! ([`Lifter::lift_tracks`]: each neighbour seen by the centre's virtual camera, the frames the
+//! track lacks missing, as in training, `data::batching::window`); [`Lifter::lift`] lifts views
+//! without tracks, every neighbour missing.
 
 use std::path::{Path, PathBuf};
 
@@ -15,6 +19,7 @@ use crate::backend::Backend;
 use crate::backend_select::BackendArgs;
 use crate::checkpoint::trained::{self, Saved};
 use crate::data::batching::view_norm::{rotate_poses, turn_in_camera};
+use crate::data::batching::window::{Context, Frame2d};
 use crate::error::{Error, Result};
 
 /// Rows per forward pass when lifting (a few hundred views; the CPU backend is fast at this).
@@ -72,11 +77,32 @@ impl Lifter {
         self.saved.spec.joints
     }
 
-    /// Lifts every view; returns (N, J, 3) root-relative camera-frame poses, mm. Every view must
-    /// be usable ([`Normalizer::usable`](crate::data::batching::normalize::Normalizer::usable): root visible,
-    /// and for `pose_scale` a measurable size): the caller leaves the others out.
+    /// Frames per input, `[model] window`.
+    pub fn window(&self) -> usize {
+        self.saved.spec.window
+    }
+
+    /// Lifts every view alone (for a window model every neighbour missing); returns (N, J, 3)
+    /// root-relative camera-frame poses, mm. Every view must be usable
+    /// ([`Normalizer::usable`](crate::data::batching::normalize::Normalizer::usable): root
+    /// visible, and for `pose_scale` a measurable size): the caller leaves the others out.
     pub fn lift(&mut self, views: &[View2d]) -> Result<Vec<f32>> {
+        Ok(self.lift_tracks(views, &[])?.0)
+    }
+
+    /// [`Lifter::lift`] of views on tracks: `windows[i]` (`window` slots, the centre's not read)
+    /// the 2D of view `i`'s track in its camera around it, real pixels, `None` where the track
+    /// lacks the frame; `windows` empty or an entry empty: no track, every neighbour missing.
+    /// Also returns how much of their windows the views lacked.
+    pub fn lift_tracks(
+        &mut self,
+        views: &[View2d],
+        windows: &[Vec<Frame2d>],
+    ) -> Result<(Vec<f32>, Context)> {
         let j = self.joints();
+        let window = self.window();
+        let mut context = Context::new(window);
+        let alone: Vec<Frame2d> = vec![None; window];
         let norm = &self.saved.norm;
         let flags = self.saved.spec.visibility_input;
         let in_dim = norm.in_dim(flags);
@@ -98,7 +124,14 @@ impl Lifter {
             let mut backs: Vec<Option<Mat3>> = Vec::with_capacity(chunk.len());
             input.clear();
             input.resize(chunk.len() * in_dim, 0.0);
-            for (v, x) in chunk.iter().zip(input.chunks_mut(in_dim)) {
+            for (k, (v, x)) in chunk.iter().zip(input.chunks_mut(in_dim)).enumerate() {
+                let frames = match windows.get(chunk_i * rows + k) {
+                    Some(w) if !w.is_empty() => w.as_slice(),
+                    _ => alone.as_slice(),
+                };
+                if frames.len() != window {
+                    return Err(Error::shape("lift window", &[window], &[frames.len()]));
+                }
                 if v.joints.len() != j || v.vis.len() != j {
                     return Err(Error::shape(
                         "lift (joints, vis)",
@@ -118,7 +151,15 @@ impl Lifter {
                         format!("a view without {why} cannot be lifted"),
                     ));
                 }
-                norm.to_input(&t.joints, &t.vis, &v.intrinsics, flags, x)?;
+                norm.to_window_input(&t, &v.intrinsics, frames, flags, x)?;
+                let h = window / 2;
+                context.add(
+                    frames
+                        .iter()
+                        .enumerate()
+                        .filter(|&(i, f)| i != h && f.is_none_or(|(_, vis)| vis[norm.root] <= 0.0))
+                        .count(),
+                );
                 backs.push(t.is_turned().then(|| t.rotation().transpose()));
             }
             let pred_n = self.backend.predict(&input, chunk.len())?; // (rows, 3J)
@@ -137,6 +178,6 @@ impl Lifter {
                 msg: format!("network output {} is not finite", out[i]),
             });
         }
-        Ok(out)
+        Ok((out, context))
     }
 }

@@ -1,6 +1,8 @@
 //! Lifting OpenPose detections with a trained checkpoint (`mvlift predict`).
 //!
-//! Every view's 2D pose is lifted alone to a root-relative 3D pose in its camera's frame (mm).
+//! Every view's 2D pose is lifted to a root-relative 3D pose in its camera's frame (mm): alone,
+//! or for a model with a `window` from the person's track in that camera around it
+//! ([`windows`]; a view without a track is lifted with every neighbour missing, and said so).
 //! With a Panoptic calibration the 2D is first undistorted with each camera's lens, the people
 //! of each frame are matched across views ([`crate::associate::associate`]) and followed over
 //! the frames (ids from [`crate::associate::track`]), and for every person the root is
@@ -20,6 +22,7 @@ pub mod lifter;
 pub mod output;
 mod people;
 pub mod up;
+mod windows;
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -312,6 +315,17 @@ fn person_prediction(
     }
 }
 
+/// The line saying that a window model lifted views without a track from their own frame alone.
+fn untracked_note(
+    chosen: &[input::Identified],
+    tracks: &[Option<u32>],
+    window: usize,
+) -> Option<String> {
+    let views: usize =
+        chosen.iter().zip(tracks).filter(|(_, t)| t.is_none()).map(|(p, _)| p.2.len()).sum();
+    (window > 1 && views > 0).then(|| format!("{views} views had no track (people are followed over the frames only when their views are matched with a calibration, two cameras or more): the model, whose window is {window} frames, lifted them from their own frame alone, the other {} frames missing", window - 1))
+}
+
 /// Lifts every frame of `opts.openpose` (see the module docs): the detections read, the people
 /// of each frame chosen and identified, the world's up found, every view lifted, and each person
 /// of each frame fused.
@@ -344,7 +358,7 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
         &opts.subject,
         &mut counts,
     );
-    let chosen = identify(found, opts.people, &opts.track);
+    let (chosen, tracks) = identify(found, opts.people, &opts.track);
     counts.people =
         chosen.iter().map(|(_, id, _)| *id).collect::<std::collections::BTreeSet<_>>().len();
 
@@ -374,7 +388,11 @@ pub fn predict(opts: &PredictOptions) -> Result<Prediction> {
             })
         })
         .collect();
-    let lifted = lifter.lift(&views)?; // (N, J, 3)
+    let window = lifter.window();
+    let slots = windows::windows(&chosen, &tracks, window);
+    let (lifted, context) = lifter.lift_tracks(&views, &slots)?; // (N, J, 3)
+    notes.extend(untracked_note(&chosen, &tracks, window));
+    notes.extend(context.line("views"));
     let j = lifter.joints();
     let labels: Vec<String> = input.cameras.iter().map(|c| c.label()).collect();
     let mut frames = Vec::with_capacity(chosen.len());

@@ -69,23 +69,24 @@ fn choose_views(
 
 /// Gives the people of every frame their ids (frames in order): the tracker's where the views
 /// were matched across cameras, else 0; with [`People::One`] only the subject is kept, as 0.
+/// Beside each person, the tracker's id of its track (kept with `People::One`, which a window
+/// model reads its neighbours along), `None` for a person no tracker followed.
 pub(super) fn identify(
     frames: Vec<(u32, Vec<ToLift>)>,
     people: People,
     opts: &TrackOptions,
-) -> Vec<Identified> {
+) -> (Vec<Identified>, Vec<Option<u32>>) {
     let mut tracker = Tracker::new(opts.clone());
     let mut out = Vec::new();
+    let mut tracks = Vec::new();
     for (n, found) in frames {
         let bodies: Vec<Vec<Option<Vec3>>> = found.iter().filter_map(|t| t.body.clone()).collect();
-        let mut ids = if bodies.len() == found.len() {
-            tracker.step(n, &bodies)
-        } else {
-            vec![0; found.len()]
-        };
+        let tracked = bodies.len() == found.len();
+        let mut ids = if tracked { tracker.step(n, &bodies) } else { vec![0; found.len()] };
         let mut people: Vec<(u32, Vec<(usize, PersonKeypoints)>)> =
             ids.drain(..).zip(found).map(|(id, t)| (id, t.views)).collect();
         people.sort_by_key(|p| p.0);
+        tracks.extend(people.iter().map(|(id, _)| tracked.then_some(*id)));
         out.extend(people.into_iter().map(|(id, v)| (n, id, v)));
     }
     if people == People::One {
@@ -93,11 +94,15 @@ pub(super) fn identify(
             v.iter().map(|(_, d)| view_joints(&d.vis)).sum::<usize>()
         };
         if let Some(subject) = subject_of(out.iter().map(|(n, id, v)| (*id, *n, score(v)))) {
-            out.retain(|(_, id, _)| subject.has(*id));
+            let keep: Vec<bool> = out.iter().map(|(_, id, _)| subject.has(*id)).collect();
+            let mut k = keep.iter();
+            out.retain(|_| *k.next().expect("one flag per person"));
+            let mut k = keep.iter();
+            tracks.retain(|_| *k.next().expect("one flag per person"));
             out.iter_mut().for_each(|p| p.1 = 0);
         }
     }
-    out
+    (out, tracks)
 }
 
 /// The people to lift in every frame ([`choose_views`]), and the frames skipped with why (counted).

@@ -103,6 +103,8 @@ mod tests {
             pck_curve: Vec::new(),
             per_joint: Vec::new(),
             per_joint_weight: Vec::new(),
+            velocity_error: None,
+            acceleration_error: None,
         };
         let rows = vec![
             CrossRigRow {

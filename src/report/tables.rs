@@ -1,6 +1,8 @@
 //! `results.md`: the tables of a report, in Markdown.
 //!
 //! - overall metrics of every run (MPJPE, P-MPJPE, N-MPJPE, PCK@150, AUC);
+//! - motion and fusion: each run's velocity and acceleration errors between consecutive frames,
+//!   single view and with every frame's views fused in the world (`eval::motion`);
 //! - the paper's Table 2: mean error of each run side by side, one row for the skeleton;
 //! - the paper's Table 3: per-joint error of each run side by side, in the paper's joint order,
 //!   the root shown as "-", the best value of each row in bold;
@@ -140,6 +142,7 @@ pub fn results_markdown(
         })
         .collect();
     table(&mut out, 2, &header, &rows);
+    motion(&mut out, runs);
 
     let _ = writeln!(out, "## Mean error (paper, Table 2)\n");
     let mut header = vec![String::new()];
@@ -202,6 +205,37 @@ pub fn results_markdown(
         }
     }
     Ok(out)
+}
+
+/// The "Motion and fusion" section: per run, single view and fused.
+fn motion(out: &mut String, runs: &[RunResult]) {
+    let _ = writeln!(out, "## Motion and fusion\n");
+    let _ = writeln!(
+        out,
+        "Velocity and acceleration errors: how the lifts of consecutive frames of one track move \
+         against how the truth moves, per joint, mm/frame and mm/frame² (a jittery lift has a large \
+         acceleration error). Fused: every frame's views turned into the world and averaged.\n"
+    );
+    let header: Vec<String> =
+        ["Run", "Lift", "MPJPE", "P-MPJPE", "Velocity error", "Acceleration error"]
+            .map(String::from)
+            .to_vec();
+    let mut rows = Vec::new();
+    for r in runs {
+        let single = Some(&r.summary.overall);
+        for (lift, m) in [("single view", single), ("fused", r.summary.fused.as_ref())] {
+            let Some(m) = m else { continue };
+            rows.push(vec![
+                r.label.clone(),
+                lift.to_string(),
+                mm(m.mpjpe),
+                mm(m.p_mpjpe),
+                mm(m.velocity_error),
+                mm(m.acceleration_error),
+            ]);
+        }
+    }
+    table(out, 2, &header, &rows);
 }
 
 /// The "Per camera" section (left out when no run measured cameras).

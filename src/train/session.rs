@@ -92,6 +92,9 @@ impl<'a> Session<'a> {
             batcher.batches_per_epoch(),
             backend.name()
         ));
+        if let Some(line) = batcher.context().line("training views") {
+            say(opts, None, &line);
+        }
         if batches.mixed_per_epoch() > 0 {
             say(
                 opts,

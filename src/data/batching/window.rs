@@ -38,6 +38,10 @@ pub struct Tracks {
 /// One slot of a window: the frame and the index of its view in the centre's camera.
 pub type Slot = Option<(FrameRef, usize)>;
 
+/// One slot of a window as 2D: a view's joints and visibility weights ((J) each, real pixels),
+/// `None` where the window lacks the frame.
+pub type Frame2d<'a> = Option<(&'a [glam::Vec2], &'a [f32])>;
+
 impl Tracks {
     /// The tracks of `frames` (a split: a window never reaches a frame outside it).
     pub fn new(data: &Dataset, frames: &[FrameRef]) -> Tracks {

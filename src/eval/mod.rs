@@ -20,6 +20,7 @@
 //! ([`Evaluator::add_view`]), so that a camera that lifts badly shows. The evaluator accumulates sums only, so it takes any number
 //! of frames in any number of `add` calls.
 
+mod accum;
 pub mod align;
 pub mod checkpoint;
 pub mod evaluate;
@@ -32,7 +33,8 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use motion::{Motion, MotionSums};
+use accum::Accum;
+use motion::Motion;
 
 pub mod reference;
 
@@ -46,86 +48,6 @@ pub const AUC_STEPS: usize = 31;
 /// PCK curve thresholds, mm: `AUC_STEPS` values from 0 to `PCK_THRESHOLD_MM`.
 pub fn pck_thresholds() -> Vec<f64> {
     (0..AUC_STEPS).map(|i| PCK_THRESHOLD_MM * i as f64 / (AUC_STEPS - 1) as f64).collect()
-}
-
-/// Weighted sums of one set of frames (a sequence, or everything).
-#[derive(Debug, Clone)]
-struct Accum {
-    frames: usize,
-    frames_without_root: usize,
-    /// `sum w` over counted (frame, joint) pairs.
-    weight: f64,
-    mpjpe: f64,
-    p_mpjpe: f64,
-    n_mpjpe: f64,
-    /// `sum w [e <= threshold_k]` per PCK threshold.  // (AUC_STEPS)
-    pck: Vec<f64>,
-    /// `sum w` and `sum w e` per joint.  // (J), (J)
-    joint_weight: Vec<f64>,
-    joint_err: Vec<f64>,
-    motion: MotionSums,
-}
-
-impl Accum {
-    fn new(joints: usize) -> Self {
-        Accum {
-            frames: 0,
-            frames_without_root: 0,
-            weight: 0.0,
-            mpjpe: 0.0,
-            p_mpjpe: 0.0,
-            n_mpjpe: 0.0,
-            pck: vec![0.0; AUC_STEPS],
-            joint_weight: vec![0.0; joints],
-            joint_err: vec![0.0; joints],
-            motion: MotionSums::default(),
-        }
-    }
-
-    fn merge(&mut self, o: &Accum) {
-        self.frames += o.frames;
-        self.frames_without_root += o.frames_without_root;
-        self.weight += o.weight;
-        self.mpjpe += o.mpjpe;
-        self.p_mpjpe += o.p_mpjpe;
-        self.n_mpjpe += o.n_mpjpe;
-        for (a, b) in self.pck.iter_mut().zip(&o.pck) {
-            *a += b;
-        }
-        for j in 0..self.joint_err.len() {
-            self.joint_weight[j] += o.joint_weight[j];
-            self.joint_err[j] += o.joint_err[j];
-        }
-        self.motion.merge(&o.motion);
-    }
-
-    fn metrics(&self) -> Metrics {
-        let mean = |s: f64| if self.weight > 0.0 { Some(s / self.weight) } else { None };
-        let curve: Vec<f64> = self.pck.iter().map(|&c| mean(c).unwrap_or(0.0)).collect();
-        Metrics {
-            frames: self.frames,
-            frames_without_root: self.frames_without_root,
-            joint_weight: self.weight,
-            mpjpe: mean(self.mpjpe),
-            p_mpjpe: mean(self.p_mpjpe),
-            n_mpjpe: mean(self.n_mpjpe),
-            pck150: mean(self.pck[AUC_STEPS - 1]),
-            auc: if self.weight > 0.0 {
-                Some(curve.iter().sum::<f64>() / AUC_STEPS as f64)
-            } else {
-                None
-            },
-            pck_curve: curve,
-            per_joint: (0..self.joint_err.len())
-                .map(|j| {
-                    (self.joint_weight[j] > 0.0).then(|| self.joint_err[j] / self.joint_weight[j])
-                })
-                .collect(),
-            per_joint_weight: self.joint_weight.clone(),
-            velocity_error: self.motion.velocity_error(),
-            acceleration_error: self.motion.acceleration_error(),
-        }
-    }
 }
 
 /// Metrics of one set of frames. `None` where nothing was counted (e.g. no truth at all).

@@ -7,7 +7,7 @@
 
 use std::collections::HashMap;
 
-use crate::data::batching::window::Frame2d;
+use crate::data::batching::window::{slots, Frame2d};
 
 use super::input::Identified;
 
@@ -24,30 +24,20 @@ pub(super) fn windows<'a>(
         .enumerate()
         .filter_map(|(i, ((n, _, _), t))| t.map(|t| ((t, *n), i)))
         .collect();
-    let h = window / 2;
     let mut out = Vec::new();
     for ((n, _, views), track) in chosen.iter().zip(tracks) {
-        for (camera, _) in views {
+        for (camera, own) in views {
             let Some(track) = track.filter(|_| window > 1) else {
                 out.push(Vec::new());
                 continue;
             };
-            let mut slots: Vec<Frame2d> = vec![None; window];
-            for side in [-1i64, 1] {
-                for d in 1..=h as i64 {
-                    let Some(&p) =
-                        u32::try_from(*n as i64 + side * d).ok().and_then(|m| at.get(&(track, m)))
-                    else {
-                        break;
-                    };
-                    slots[(h as i64 + side * d) as usize] = chosen[p]
-                        .2
-                        .iter()
-                        .find(|(c, _)| c == camera)
-                        .map(|(_, k)| (k.joints.as_slice(), k.vis.as_slice()));
-                }
-            }
-            out.push(slots);
+            let centre: Frame2d = Some((own.joints.as_slice(), own.vis.as_slice()));
+            let window = slots(window, *n, centre, |m| {
+                let &p = at.get(&(track, m))?;
+                let view = chosen[p].2.iter().find(|(c, _)| c == camera);
+                Some(view.map(|(_, k)| Some((k.joints.as_slice(), k.vis.as_slice()))))
+            });
+            out.push(window.into_iter().map(Option::flatten).collect());
         }
     }
     out

@@ -33,12 +33,12 @@ use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 
 use crate::data::batching::batch::Batch;
 use crate::data::batching::normalize::{check_ups, Normalizer};
 use crate::data::batching::view_norm::{turn_view, TurnedView};
-use crate::data::batching::window::{lacking, Context, Slot, Tracks};
+use crate::data::batching::window::{lacking, Context, Frame2d, Slot, Tracks};
 use crate::data::frame::{Dataset, FrameRef};
 use crate::error::{Error, Result};
 
@@ -264,7 +264,7 @@ impl<'a> Batcher<'a> {
                 let view = self.turn(usable.at, vi);
                 let (r_cam, t_cam) = view.extrinsics(&cam.r, cam.t);
                 let slots = self.window(usable.at, vi);
-                let frames: Vec<Option<(&[Vec2], &[f32])>> = slots
+                let frames: Vec<Frame2d> = slots
                     .iter()
                     .map(|s| {
                         s.map(|(r, v)| {

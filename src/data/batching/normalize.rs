@@ -26,6 +26,7 @@ use serde::{Deserialize, Serialize};
 pub use crate::data::batching::input_norm::InputNorm;
 pub use crate::data::batching::view_norm::ViewNorm;
 use crate::data::batching::view_norm::{turn_view, TurnedView};
+use crate::data::batching::window::Frame2d;
 use crate::data::frame::{Dataset, FrameRef, View};
 use crate::error::{Error, Result};
 
@@ -226,7 +227,7 @@ impl Normalizer {
         &self,
         centre: &TurnedView,
         intrinsics: &Mat3,
-        frames: &[Option<(&[Vec2], &[f32])>],
+        frames: &[Frame2d],
         visibility_flags: bool,
         out: &mut [f32],
     ) -> Result<()> {

@@ -57,26 +57,37 @@ impl Tracks {
     /// The `window` slots around view `vi` of frame `centre` (module docs); slot `window / 2`
     /// is `(centre, vi)` itself.
     pub fn window(&self, data: &Dataset, centre: FrameRef, vi: usize, window: usize) -> Vec<Slot> {
-        let h = window / 2;
-        let mut slots = vec![None; window];
-        slots[h] = Some((centre, vi));
         let (frame, _) = data.get(centre);
         let camera = frame.views[vi].camera;
-        for side in [-1i64, 1] {
-            for d in 1..=h {
-                let n = frame.frame as i64 + side * d as i64;
-                let Some(&r) =
-                    u32::try_from(n).ok().and_then(|n| self.at.get(&(centre.seq, frame.track, n)))
-                else {
-                    break;
-                };
-                let views = &data.get(r).0.views;
-                let slot = (h as i64 + side * d as i64) as usize;
-                slots[slot] = views.iter().position(|v| v.camera == camera).map(|v| (r, v));
-            }
-        }
-        slots
+        slots(window, frame.frame, (centre, vi), |n| {
+            let &r = self.at.get(&(centre.seq, frame.track, n))?;
+            Some(data.get(r).0.views.iter().position(|v| v.camera == camera).map(|v| (r, v)))
+        })
     }
+}
+
+/// The rule of the module docs, for any track: the `window` slots around frame number `n`,
+/// whose own slot is `centre`. `on_track(m)` is `None` when the track lacks frame number `m` (the
+/// side ends there), `Some(None)` when the track has it without a view in this camera (an empty
+/// slot), `Some(Some(x))` for its view `x`.
+pub fn slots<T: Clone>(
+    window: usize,
+    n: u32,
+    centre: T,
+    mut on_track: impl FnMut(u32) -> Option<Option<T>>,
+) -> Vec<Option<T>> {
+    let h = window / 2;
+    let mut slots = vec![None; window];
+    slots[h] = Some(centre);
+    for side in [-1i64, 1] {
+        for d in 1..=h as i64 {
+            let Some(view) = u32::try_from(n as i64 + side * d).ok().and_then(&mut on_track) else {
+                break;
+            };
+            slots[(h as i64 + side * d) as usize] = view;
+        }
+    }
+    slots
 }
 
 /// How much of their windows the lifted views lacked: the line a user reads when a window model

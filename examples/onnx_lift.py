@@ -32,7 +32,14 @@ for person in json.load(open(sys.argv[2]))["people"]:
         rows.append(kp)
 if not rows:
     sys.exit(f"no person with a visible {meta['root_joint']} in {sys.argv[2]}")
-feeds = {"keypoints": np.stack(rows)}
+keypoints = np.stack(rows)  # (N, J, 3)
+window = int(meta.get("window", "1"))
+if window > 1:  # a window model reads a track in one camera: one file is its centre frame alone
+    print(f"the model reads {window} frames of a track: this file is lifted alone, the other {window - 1} frames missing", file=sys.stderr)
+    track = np.zeros((len(rows), window) + keypoints.shape[1:], np.float32)
+    track[:, window // 2] = keypoints
+    keypoints = track  # (N, window, J, 3)
+feeds = {"keypoints": keypoints}
 turns = meta.get("view_norm", "none") != "none"
 if meta.get("input_norm") == "camera" or turns:  # the model takes each row's K (N, 3, 3)
     if len(sys.argv) < 4:

@@ -24,6 +24,7 @@ fn every_config_file_loads_and_validates() {
     names.sort();
     let expected = [
         "adapt.toml",
+        "lifter.toml",
         "panoptic-body-hands.toml",
         "panoptic-body.toml",
         "quick.toml",
@@ -62,6 +63,7 @@ fn config_files_spell_out_and_comment_every_key() {
         "quick.toml",
         "synthetic-bench.toml",
         "synthetic-bench-hands.toml",
+        "lifter.toml",
         "panoptic-body.toml",
         "panoptic-body-hands.toml",
     ] {

@@ -154,3 +154,42 @@ pub fn track_people(
     }
     (out, tracked)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec2;
+
+    /// One person in frame `n` with every body joint at `x` mm (a 300 mm gate: a jump of 2 m is a
+    /// new track), seen by one camera.
+    fn found(n: u32, x: f32) -> Found {
+        let view =
+            View { camera: 0, joints: vec![Vec2::ZERO; BODY_JOINTS], vis: vec![0.9; BODY_JOINTS] };
+        let frame = MultiViewFrame {
+            frame: n,
+            person: 0,
+            track: 0,
+            views: vec![view],
+            truth: None,
+            truth_id: None,
+            triangulated: None,
+        };
+        let body = (0..BODY_JOINTS).map(|j| Some(Vec3::new(x, 100.0 * j as f32, 0.0))).collect();
+        Found { frame, body, chosen: vec![Some(0)], truth_file: TruthFile::NotRead }
+    }
+
+    #[test]
+    fn the_subject_is_person_0_on_every_track_and_keeps_its_tracks_apart() {
+        // frames 0-2 at one place, 3-5 two metres away: a cut, the subject's second track
+        let frames = || -> Vec<Vec<Found>> {
+            (0..6).map(|n| vec![found(n, if n < 3 { 0.0 } else { 2000.0 })]).collect()
+        };
+        let (all, _) = track_people(frames(), People::All, &TrackOptions::default());
+        let ids: Vec<(u32, u32)> = all.iter().map(|(f, _)| (f.person, f.track)).collect();
+        assert_eq!(ids, [(0, 0), (0, 0), (0, 0), (1, 1), (1, 1), (1, 1)]);
+        let (one, tracked) = track_people(frames(), People::One, &TrackOptions::default());
+        let ids: Vec<(u32, u32)> = one.iter().map(|(f, _)| (f.person, f.track)).collect();
+        assert_eq!(ids, [(0, 0), (0, 0), (0, 0), (0, 1), (0, 1), (0, 1)]);
+        assert_eq!(tracked.people, 1);
+    }
+}

@@ -24,6 +24,7 @@ fn every_config_file_loads_and_validates() {
     names.sort();
     let expected = [
         "adapt.toml",
+        "lifter.toml",
         "panoptic-body-hands.toml",
         "panoptic-body.toml",
         "quick.toml",
@@ -62,6 +63,7 @@ fn config_files_spell_out_and_comment_every_key() {
         "quick.toml",
         "synthetic-bench.toml",
         "synthetic-bench-hands.toml",
+        "lifter.toml",
         "panoptic-body.toml",
         "panoptic-body-hands.toml",
     ] {
@@ -200,6 +202,8 @@ fn bad_values_are_rejected_naming_the_key() {
         ("[loss]\nlambda = 1.5\n", "loss.lambda"),
         ("[model]\nhidden = 0\n", "model.hidden"),
         ("[model]\ndropout = 1.0\n", "model.dropout"),
+        ("[model]\nwindow = 26\n", "model.window"),
+        ("[model]\nwindow = 0\n", "model.window"),
         ("[optim]\nlr = -1.0\n", "optim.lr"),
         ("[optim]\ngamma = 0.0\n", "optim.gamma"),
         ("[optim]\nbeta2 = 1.0\n", "optim.beta2"),

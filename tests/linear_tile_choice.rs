@@ -16,7 +16,7 @@ use mvlift::model::MlpSpec;
 const MIN_FLOPS: f64 = 120e3;
 
 fn spec() -> MlpSpec {
-    MlpSpec { joints: 18, visibility_input: false, hidden: 64, blocks: 1, dropout: 0.5 }
+    MlpSpec { joints: 18, visibility_input: false, hidden: 64, blocks: 1, dropout: 0.5, window: 1 }
 }
 
 #[test]

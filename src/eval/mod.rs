@@ -11,16 +11,21 @@
 //! - N-MPJPE: after a per-frame least-squares scale of `P_f` to `T_f`;
 //! - PCK@150: weighted fraction of joints with MPJPE error `<= 150 mm`; AUC: the mean PCK over the
 //!   31 thresholds 0, 5, ..., 150 mm;
-//! - per joint: the MPJPE of each joint.
+//! - per joint: the MPJPE of each joint;
+//! - velocity and acceleration errors (mm/frame, mm/frame^2) between consecutive lifted frames
+//!   of one track and the truth's motion, for frames added with [`Evaluator::add_in_track`]
+//!   ([`motion`]).
 //!
 //! All of it per sequence and overall, and per camera when the caller names each view's camera
 //! ([`Evaluator::add_view`]), so that a camera that lifts badly shows. The evaluator accumulates sums only, so it takes any number
 //! of frames in any number of `add` calls.
 
+mod accum;
 pub mod align;
 pub mod checkpoint;
 pub mod evaluate;
 pub mod joints;
+pub mod motion;
 
 use std::collections::BTreeMap;
 
@@ -28,6 +33,8 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use accum::Accum;
+use motion::Motion;
 
 pub mod reference;
 
@@ -41,81 +48,6 @@ pub const AUC_STEPS: usize = 31;
 /// PCK curve thresholds, mm: `AUC_STEPS` values from 0 to `PCK_THRESHOLD_MM`.
 pub fn pck_thresholds() -> Vec<f64> {
     (0..AUC_STEPS).map(|i| PCK_THRESHOLD_MM * i as f64 / (AUC_STEPS - 1) as f64).collect()
-}
-
-/// Weighted sums of one set of frames (a sequence, or everything).
-#[derive(Debug, Clone)]
-struct Accum {
-    frames: usize,
-    frames_without_root: usize,
-    /// `sum w` over counted (frame, joint) pairs.
-    weight: f64,
-    mpjpe: f64,
-    p_mpjpe: f64,
-    n_mpjpe: f64,
-    /// `sum w [e <= threshold_k]` per PCK threshold.  // (AUC_STEPS)
-    pck: Vec<f64>,
-    /// `sum w` and `sum w e` per joint.  // (J), (J)
-    joint_weight: Vec<f64>,
-    joint_err: Vec<f64>,
-}
-
-impl Accum {
-    fn new(joints: usize) -> Self {
-        Accum {
-            frames: 0,
-            frames_without_root: 0,
-            weight: 0.0,
-            mpjpe: 0.0,
-            p_mpjpe: 0.0,
-            n_mpjpe: 0.0,
-            pck: vec![0.0; AUC_STEPS],
-            joint_weight: vec![0.0; joints],
-            joint_err: vec![0.0; joints],
-        }
-    }
-
-    fn merge(&mut self, o: &Accum) {
-        self.frames += o.frames;
-        self.frames_without_root += o.frames_without_root;
-        self.weight += o.weight;
-        self.mpjpe += o.mpjpe;
-        self.p_mpjpe += o.p_mpjpe;
-        self.n_mpjpe += o.n_mpjpe;
-        for (a, b) in self.pck.iter_mut().zip(&o.pck) {
-            *a += b;
-        }
-        for j in 0..self.joint_err.len() {
-            self.joint_weight[j] += o.joint_weight[j];
-            self.joint_err[j] += o.joint_err[j];
-        }
-    }
-
-    fn metrics(&self) -> Metrics {
-        let mean = |s: f64| if self.weight > 0.0 { Some(s / self.weight) } else { None };
-        let curve: Vec<f64> = self.pck.iter().map(|&c| mean(c).unwrap_or(0.0)).collect();
-        Metrics {
-            frames: self.frames,
-            frames_without_root: self.frames_without_root,
-            joint_weight: self.weight,
-            mpjpe: mean(self.mpjpe),
-            p_mpjpe: mean(self.p_mpjpe),
-            n_mpjpe: mean(self.n_mpjpe),
-            pck150: mean(self.pck[AUC_STEPS - 1]),
-            auc: if self.weight > 0.0 {
-                Some(curve.iter().sum::<f64>() / AUC_STEPS as f64)
-            } else {
-                None
-            },
-            pck_curve: curve,
-            per_joint: (0..self.joint_err.len())
-                .map(|j| {
-                    (self.joint_weight[j] > 0.0).then(|| self.joint_err[j] / self.joint_weight[j])
-                })
-                .collect(),
-            per_joint_weight: self.joint_weight.clone(),
-        }
-    }
 }
 
 /// Metrics of one set of frames. `None` where nothing was counted (e.g. no truth at all).
@@ -143,6 +75,14 @@ pub struct Metrics {
     /// `eval.json` written before it existed: empty there.  // (J)
     #[serde(default)]
     pub per_joint_weight: Vec<f64>,
+    /// Mean per-joint velocity error between consecutive frames of a track, mm/frame
+    /// ([`motion`]); `None` without two consecutive frames of one track (and in an `eval.json`
+    /// written before it existed).
+    #[serde(default)]
+    pub velocity_error: Option<f64>,
+    /// Mean per-joint acceleration error over three consecutive frames, mm/frame^2.
+    #[serde(default)]
+    pub acceleration_error: Option<f64>,
 }
 
 impl Metrics {
@@ -188,6 +128,10 @@ pub struct EvalSummary {
     /// Truth bodies in the evaluated frames that no predicted person was matched to.
     #[serde(default)]
     pub unmatched_truth: usize,
+    /// Every frame's views fused into one pose (the mean of the views' lifts turned into the
+    /// world, root-relative) against the world's reference, when the evaluation fused them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fused: Option<Metrics>,
 }
 
 impl EvalSummary {
@@ -243,6 +187,7 @@ pub struct Evaluator {
     root: usize,
     sequences: BTreeMap<String, Accum>,
     cameras: BTreeMap<String, Accum>,
+    motion: Motion,
 }
 
 impl Evaluator {
@@ -265,6 +210,7 @@ impl Evaluator {
             root,
             sequences: BTreeMap::new(),
             cameras: BTreeMap::new(),
+            motion: Motion::default(),
         })
     }
 
@@ -304,6 +250,39 @@ impl Evaluator {
         let acc = self.add_to_sequence(sequence, pred, truth, weights)?;
         let joints = self.joints();
         self.cameras.entry(camera.to_string()).or_insert_with(|| Accum::new(joints)).merge(&acc);
+        Ok(())
+    }
+
+    /// One frame (`pred`, `truth` (J, 3), `weights` (J) as in [`Evaluator::add`]) of the track
+    /// named `track`, frame number `frame`: added as [`Evaluator::add_view`] does (`camera`
+    /// given) or [`Evaluator::add`] (none), with its motion against the track's frames before it
+    /// ([`motion`]). The frames of one track (per camera) must come in increasing number.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_in_track(
+        &mut self,
+        sequence: &str,
+        camera: Option<&str>,
+        track: &str,
+        frame: u32,
+        pred: &[f32],
+        truth: &[f32],
+        weights: &[f32],
+    ) -> Result<()> {
+        let j = self.joints();
+        if weights.len() != j {
+            return Err(Error::shape(
+                format!("eval weights of one frame of `{sequence}`"),
+                &[j],
+                &[weights.len()],
+            ));
+        }
+        let mut acc = self.accumulate(sequence, pred, truth, weights)?;
+        let key = format!("{sequence}\u{1f}{}\u{1f}{track}", camera.unwrap_or(""));
+        acc.motion = self.motion.add(&key, frame, pred, truth, weights, self.root);
+        self.sequences.entry(sequence.to_string()).or_insert_with(|| Accum::new(j)).merge(&acc);
+        if let Some(c) = camera {
+            self.cameras.entry(c.to_string()).or_insert_with(|| Accum::new(j)).merge(&acc);
+        }
         Ok(())
     }
 
@@ -457,6 +436,7 @@ impl Evaluator {
             people: BTreeMap::new(),
             unmatched_views: 0,
             unmatched_truth: 0,
+            fused: None,
         }
     }
 }

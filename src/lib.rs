@@ -33,5 +33,6 @@ pub mod threads;
 pub mod tolerance;
 pub mod train;
 pub mod triangulate;
+pub mod view;
 
 pub use error::{Error, Result};

@@ -38,6 +38,9 @@ enum Command {
     Info(InfoArgs),
     /// Write a checkpoint as a self-contained ONNX model (2D keypoints in, root-relative 3D out).
     Export(commands::export::Args),
+    /// Write one self-contained HTML file showing a prediction, a triangulation, a run's test
+    /// split or a dataset in 3D (cameras, every person, each view's lift and error).
+    View(commands::view::Args),
 }
 
 #[derive(clap::Args, Debug)]
@@ -100,5 +103,6 @@ fn main() -> Result<()> {
         Command::Triangulate(a) => commands::triangulate::run(a),
         Command::Info(a) => info(a),
         Command::Export(a) => commands::export::run(a),
+        Command::View(a) => commands::view::run(a),
     }
 }

@@ -10,3 +10,4 @@ pub mod predict;
 pub mod synth;
 pub mod train;
 pub mod triangulate;
+pub mod view;

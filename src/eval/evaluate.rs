@@ -72,25 +72,7 @@ pub fn evaluate(
     let mut samples = Vec::new();
     let stride = (frames.len() / samples_wanted.max(1)).max(1);
     for batch in batcher.eval() {
-        let pred_n = backend.predict(&batch.input, batch.samples())?;
-        let mut pred = vec![0.0; pred_n.len()];
-        for (p, x) in pred.chunks_mut(3 * j).zip(pred_n.chunks(3 * j)) {
-            norm.unnormalize_3d(x, p);
-        }
-        let (truth, w) = reference_of(&batch, reference);
-        let mut truth = truth.to_vec();
-        for (s, back) in batch
-            .view_rot
-            .chunks(9)
-            .map(|r| Mat3::from_cols_array(r.try_into().expect("3 x 3")))
-            .enumerate()
-        {
-            // view_rot holds R_v row-major: read as columns it is R_v^T, the way back
-            if back != Mat3::IDENTITY {
-                rotate_poses(&back, &mut pred[s * 3 * j..(s + 1) * 3 * j]);
-                rotate_poses(&back, &mut truth[s * 3 * j..(s + 1) * 3 * j]);
-            }
-        }
+        let Lifted { pred, truth, w } = lift_batch(backend, &batch, norm, reference)?;
         for f in 0..batch.frames {
             let seq_index = frames[batch.frame_ids[f]].seq;
             let sequence = &data.sequences[seq_index];
@@ -132,6 +114,50 @@ pub fn evaluate(
     summary.people = people.summary().sequences;
     summary.unmatched_views = unmatched_views;
     Ok(Evaluation { summary, reference, samples })
+}
+
+/// One evaluation batch lifted, in each view's real camera frame (a turned view's lift and
+/// reference turned back with `R_v^T`), root-relative, mm.
+///
+/// # Shapes
+/// - `pred`, `truth`: (S, J, 3) the lifts and the reference they are scored against
+/// - `w`:             (S, J) the reference's weights
+pub struct Lifted {
+    pub pred: Vec<f32>,
+    pub truth: Vec<f32>,
+    pub w: Vec<f32>,
+}
+
+/// Lifts `batch` (evaluation mode) and takes its reference (the truth where `reference` is and
+/// the batch has it, else the triangulated 3D): what [`evaluate`] scores, and what the viewer of
+/// a run's test split shows.
+pub fn lift_batch(
+    backend: &mut dyn Backend,
+    batch: &Batch,
+    norm: &Normalizer,
+    reference: Reference,
+) -> Result<Lifted> {
+    let j = norm.joints;
+    let pred_n = backend.predict(&batch.input, batch.samples())?;
+    let mut pred = vec![0.0; pred_n.len()];
+    for (p, x) in pred.chunks_mut(3 * j).zip(pred_n.chunks(3 * j)) {
+        norm.unnormalize_3d(x, p);
+    }
+    let (truth, w) = reference_of(batch, reference);
+    let (mut truth, w) = (truth.to_vec(), w.to_vec());
+    for (s, back) in batch
+        .view_rot
+        .chunks(9)
+        .map(|r| Mat3::from_cols_array(r.try_into().expect("3 x 3")))
+        .enumerate()
+    {
+        // view_rot holds R_v row-major: read as columns it is R_v^T, the way back
+        if back != Mat3::IDENTITY {
+            rotate_poses(&back, &mut pred[s * 3 * j..(s + 1) * 3 * j]);
+            rotate_poses(&back, &mut truth[s * 3 * j..(s + 1) * 3 * j]);
+        }
+    }
+    Ok(Lifted { pred, truth, w })
 }
 
 fn reference_of(batch: &Batch, reference: Reference) -> (&[f32], &[f32]) {

@@ -305,6 +305,7 @@ fn person_prediction(
                 camera: labels[*c].clone(),
                 pose_camera: p.chunks(3).map(|x| [x[0], x[1], x[2]]).collect(),
                 visible_joints: d.visible(),
+                keypoints: d.joints.iter().zip(&d.vis).map(|(x, &c)| [x.x, x.y, c]).collect(),
             })
             .collect(),
         root_world: root_world.map(|r| r.to_array()),

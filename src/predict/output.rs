@@ -58,6 +58,11 @@ pub struct ViewPrediction {
     pub pose_camera: Vec<[f32; 3]>,
     /// 2D joints that were visible (the others were input as missing).
     pub visible_joints: usize,
+    /// The 2D that was lifted: undistorted pixels and confidence, (J, 3), confidence 0 for a
+    /// missing joint (`mvlift view` draws it in the camera's view). Empty in files written
+    /// before mvlift recorded it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub keypoints: Vec<[f32; 3]>,
 }
 
 /// A frame left out of `frames`, and why.

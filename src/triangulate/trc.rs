@@ -99,6 +99,76 @@ pub fn trc_text(track: &MarkerTrack, fps: f64, y_up: bool, file_name: &str) -> S
     s
 }
 
+/// A TRC file read back ([`read_trc`]): its markers' track and its `DataRate`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrcFile {
+    pub track: MarkerTrack,
+    /// Frames per second (`DataRate`).
+    pub rate: f64,
+}
+
+/// Reads a TRC file as [`trc_text`] and pose2sim write it: the header's `DataRate`, `Units` (m,
+/// cm or mm) and `OrigDataStartFrame` (the first row's frame number; 1 without it), the marker
+/// names of the fourth line, then one row per frame whose empty fields are missing markers.
+/// Blank lines are skipped; positions come out in mm, axes as the file has them.
+pub fn read_trc(path: &std::path::Path) -> crate::Result<TrcFile> {
+    use crate::error::Error;
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bad = |line: usize, msg: String| Error::data(path, &format!("line {line}"), msg);
+    let lines: Vec<(usize, &str)> =
+        text.lines().enumerate().map(|(i, l)| (i + 1, l)).filter(|(_, l)| !l.trim().is_empty()).collect();
+    if lines.len() < 5 || !lines[0].1.starts_with("PathFileType") {
+        return Err(bad(1, "not a TRC file: expected `PathFileType` and four more header lines".into()));
+    }
+    let keys: Vec<&str> = lines[1].1.split('\t').map(str::trim).collect();
+    let values: Vec<&str> = lines[2].1.split('\t').map(str::trim).collect();
+    let value = |key: &str| keys.iter().position(|k| *k == key).and_then(|i| values.get(i).copied());
+    let rate: f64 = value("DataRate")
+        .and_then(|v| v.parse().ok())
+        .filter(|r: &f64| r.is_finite() && *r > 0.0)
+        .ok_or_else(|| bad(lines[2].0, "no positive DataRate".into()))?;
+    let scale = match value("Units").unwrap_or("m") {
+        "m" => 1000.0,
+        "cm" => 10.0,
+        "mm" => 1.0,
+        u => return Err(bad(lines[2].0, format!("Units `{u}`: expected m, cm or mm"))),
+    };
+    let start: u32 = match value("OrigDataStartFrame") {
+        Some(v) => v.parse().map_err(|_| bad(lines[2].0, format!("OrigDataStartFrame `{v}` is not a frame number")))?,
+        None => 1,
+    };
+    let names: Vec<String> =
+        lines[3].1.split('\t').skip(2).map(str::trim).filter(|n| !n.is_empty()).map(String::from).collect();
+    if names.is_empty() {
+        return Err(bad(lines[3].0, "no marker names after `Frame#` and `Time`".into()));
+    }
+    let mut frames = Vec::new();
+    for &(no, line) in &lines[5..] {
+        let fields: Vec<&str> = line.split('\t').map(str::trim).collect();
+        let row: u32 = fields[0].parse().map_err(|_| bad(no, format!("`{}` is not a frame number", fields[0])))?;
+        let mut markers = Vec::with_capacity(names.len());
+        for m in 0..names.len() {
+            let xyz: Vec<&str> = (0..3).map(|k| fields.get(2 + 3 * m + k).copied().unwrap_or("")).collect();
+            if xyz.iter().all(|f| f.is_empty() || f.eq_ignore_ascii_case("nan")) {
+                markers.push(None);
+                continue;
+            }
+            let mut v = [0.0f64; 3];
+            for (k, f) in xyz.iter().enumerate() {
+                v[k] = f.parse().ok().filter(|x: &f64| x.is_finite()).ok_or_else(|| {
+                    bad(no, format!("marker `{}`: `{f}` is not a finite number", names[m]))
+                })?;
+            }
+            markers.push(Some(glam::DVec3::from_array(v).as_vec3() * scale as f32));
+        }
+        if row == 0 {
+            return Err(bad(no, "Frame# counts from 1".into()));
+        }
+        frames.push((start + row - 1, markers));
+    }
+    Ok(TrcFile { track: MarkerTrack { names, frames }, rate })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -142,5 +212,38 @@ mod tests {
             up.lines().nth(5).unwrap().starts_with("1\t0.020000\t2.000000\t3.000000\t1.000000\t"),
             "{up}"
         );
+    }
+
+    #[test]
+    fn a_written_track_reads_back() {
+        let track = MarkerTrack {
+            names: vec!["Nose".to_string(), "Neck".to_string()],
+            frames: vec![
+                (4, vec![Some(Vec3::new(1000.0, 2000.0, 3000.0)), None]),
+                (6, vec![Some(Vec3::new(10.0, 20.0, 30.0)), Some(Vec3::new(-500.0, 0.0, 250.0))]),
+            ],
+        };
+        let dir = std::env::temp_dir().join(format!("mvlift-trc-read-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.trc");
+        std::fs::write(&path, trc_text(&track, 50.0, false, "t.trc")).unwrap();
+        let back = read_trc(&path).unwrap();
+        assert_eq!(back.rate, 50.0);
+        assert_eq!(back.track.names, track.names);
+        // frame 5 is an empty row: every marker missing
+        let numbers: Vec<u32> = back.track.frames.iter().map(|f| f.0).collect();
+        assert_eq!(numbers, [4, 5, 6]);
+        assert_eq!(back.track.frames[1].1, vec![None, None]);
+        for (want, got) in [(&track.frames[0], &back.track.frames[0]), (&track.frames[1], &back.track.frames[2])] {
+            for (a, b) in want.1.iter().zip(&got.1) {
+                match (a, b) {
+                    (Some(a), Some(b)) => assert!((*a - *b).length() < 1e-3, "{a} {b}"),
+                    (a, b) => assert_eq!(a.is_some(), b.is_some()),
+                }
+            }
+        }
+        std::fs::write(&path, "hello\n").unwrap();
+        assert!(read_trc(&path).unwrap_err().to_string().contains("not a TRC file"));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

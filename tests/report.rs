@@ -264,6 +264,7 @@ fn write_report_writes_results_and_png_plots_of_the_expected_size() {
         frames: frames(3),
         bones: BONES.to_vec(),
         cross_rig: Vec::new(),
+        viewer: None,
     };
     let files = report::write_report(&dir, &input, &Plotter::new()).unwrap();
     let md = std::fs::read_to_string(files.results_md.as_ref().unwrap()).unwrap();

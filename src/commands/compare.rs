@@ -169,6 +169,7 @@ pub fn train_and_report(
         frames: outcomes.last().expect("a run").test.samples.clone(),
         bones: cfg.data.skeleton.skeleton().bones,
         cross_rig: cross_rig_rows(cfg, &outcomes.iter().collect::<Vec<_>>(), bars)?,
+        viewer: None,
     };
     write_report(out.join("report"), &input, &Plotter::new())?;
     Ok((outcomes, input.cross_rig))

@@ -45,6 +45,9 @@ pub struct ReportInput {
     /// The "Cross-rig" table (`[data] cross_rig`): the in-rig test split first, then each rig,
     /// one metrics entry per run in the order of `runs`; empty: no table.
     pub cross_rig: Vec<CrossRigRow>,
+    /// The file name of the run's 3D viewer beside the report (`mvlift view`'s page of the test
+    /// split), linked from `results.md`; `None`: no viewer.
+    pub viewer: Option<String>,
 }
 
 /// What [`write_report`] wrote.
@@ -113,6 +116,10 @@ pub fn write_report(
         // after the per-sequence table, before the plots
         let at = text.find("## Plots\n").unwrap_or(text.len());
         text.insert_str(at, &cross_rig_markdown(&labels, &input.cross_rig));
+        if let Some(file) = &input.viewer {
+            let at = text.find("## Plots\n").unwrap_or(text.len());
+            text.insert_str(at, &format!("## 3D viewer\n\n[{file}]({file}): the test split in 3D, one self-contained page to open in a browser: the cameras, every person, each camera's lift and its error against the reference, frame by frame.\n\n"));
+        }
         let path = dir.join(RESULTS_MD);
         write_atomically(&path, |w| w.write_all(text.as_bytes()).map_err(|e| Error::io(&path, e)))?;
         Some(path)

@@ -168,7 +168,12 @@ fn train_in(
 }
 
 /// Writes the report of one run (tables, loss curves, skeletons) into `dir`.
-pub fn report_one(cfg: &Config, o: &TrainOutcome, dir: &std::path::Path) -> Result<()> {
+pub fn report_one(
+    cfg: &Config,
+    o: &TrainOutcome,
+    dir: &std::path::Path,
+    viewer: Option<String>,
+) -> Result<()> {
     let sup = cfg.loss.supervision;
     let label = match sup {
         crate::loss_config::Supervision::Weak => "Weakly-supervised",
@@ -188,6 +193,7 @@ pub fn report_one(cfg: &Config, o: &TrainOutcome, dir: &std::path::Path) -> Resu
         frames: o.test.samples.clone(),
         bones: cfg.data.skeleton.skeleton().bones,
         cross_rig: Vec::new(),
+        viewer,
     };
     crate::report::write_report(dir, &input, &crate::report::Plotter::new())?;
     Ok(())

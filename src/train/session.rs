@@ -356,7 +356,15 @@ impl<'a> Session<'a> {
             records: self.records,
             notes: self.notes,
         };
-        super::report_one(cfg, &outcome, &self.run.report())?;
+        // the test split in 3D beside the tables, lifted by the same backend and checkpoint
+        let viewer = crate::view::run::write_report_viewer(
+            self.backend.as_mut(),
+            cfg,
+            &p,
+            &self.run.root,
+            &self.run.report(),
+        )?;
+        super::report_one(cfg, &outcome, &self.run.report(), Some(viewer.into()))?;
         self.run.set_status(
             RunStatus::Complete,
             "finished",

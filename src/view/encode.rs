@@ -3,9 +3,12 @@
 //! base64, that the page inflates with the browser's own `DecompressionStream`.
 //!
 //! Coordinates are quantised to int16: world points as `round((x - origin) / step)` with one
-//! origin and step per sequence (the step is the largest distance from the origin / 32 000: under
-//! 0.1 mm for a capture space of a few metres), lifts (root-relative, mm) and pixels with a step
-//! of their own. `-32768` marks a missing joint. The block's arrays, each 4-byte aligned:
+//! origin and step per sequence (1 mm, or the largest distance from the origin / 16 000 where
+//! that is larger: a space of more than 16 m), lifts (root-relative, mm; 1 mm) and pixels (half a
+//! pixel) with steps of their own. `-32768` marks a missing joint. An int16 array is stored as differences from the
+//! same person's previous entry (a view: the same person's previous view by the same camera) where
+//! both codes are there, and in byte planes (`row` codes a row, `delta`), which the page undoes
+//! in order. The block's arrays, each 4-byte aligned:
 //!
 //! ```text
 //! frame_number  u32 (F)          the frames, increasing
@@ -17,7 +20,7 @@
 //! view_start    u32 (N + 1)      views of entry e: view_start[e] .. view_start[e + 1]
 //! view_camera   u16 (V)
 //! lift          i16 (V, J, 3)    camera frame, root-relative
-//! pixels        i16 (V, J, 2); confidence u8 (V, J): 0 missing, else round(255 c), at least 1
+//! pixels        i16 (V, J, 2); confidence u8 (V, J): 0 missing, else 1 + round(14 c) (15 levels)
 //! err           u16 (V)          the lift against the reference, 0.1 mm; worst u8 (V) (255: none)
 //! ```
 
@@ -34,8 +37,15 @@ use crate::view::scene::{PoseError, Scene, SceneSequence};
 pub const FORMAT: &str = "mvlift-view/1";
 /// int16 value of a missing coordinate.
 const MISSING: i16 = i16::MIN;
-/// The largest quantised magnitude (a little under int16's, so rounding never overflows).
-const SPAN: f32 = 32_000.0;
+/// The largest quantised magnitude: half of int16's, so that the difference of two codes
+/// ([`Block::i16s`]) is an int16 too and never the missing code.
+const SPAN: f32 = 16_000.0;
+/// The finest steps: a millimetre in the world and in a lift, half a pixel in an image, which the
+/// eye cannot tell from the values themselves (the errors the page shows are computed before
+/// quantising); finer steps only make the noise of the poses cost more bytes.
+const WORLD_STEP: f32 = 1.0;
+const LIFT_STEP: f32 = 1.0;
+const PIXEL_STEP: f32 = 0.5;
 /// u16 value of "no error".
 const NO_ERROR: u16 = u16::MAX;
 /// u8 value of "no worst joint".
@@ -81,8 +91,29 @@ impl Block {
     fn u16s(&mut self, name: &str, v: &[u16]) {
         self.put(name, "u16", v.len(), v.iter().flat_map(|x| x.to_le_bytes()));
     }
-    fn i16s(&mut self, name: &str, v: &[i16]) {
-        self.put(name, "i16", v.len(), v.iter().flat_map(|x| x.to_le_bytes()));
+    /// int16 codes, each row of `row` codes stored as its difference from the row `prev` names
+    /// (the same person's previous entry, or view) where neither code is missing, then split into
+    /// byte planes (every low byte, then every high byte): small differences make long runs
+    /// that gzip packs several times tighter than the codes themselves.
+    fn i16s(&mut self, name: &str, v: &[i16], row: usize, prev: Option<&[Option<usize>]>) {
+        let mut d = v.to_vec();
+        if let Some(prev) = prev {
+            for (r, p) in prev.iter().enumerate() {
+                let Some(p) = p else { continue };
+                for k in 0..row {
+                    let (cur, before) = (v[r * row + k], v[p * row + k]);
+                    if cur != MISSING && before != MISSING {
+                        // |cur|, |before| <= SPAN = 16 000: the difference fits and is never MISSING
+                        d[r * row + k] = cur - before;
+                    }
+                }
+            }
+        }
+        let planes = d.iter().map(|x| x.to_le_bytes()[0]).chain(d.iter().map(|x| x.to_le_bytes()[1]));
+        self.put(name, "i16", v.len(), planes);
+        let a = self.arrays.get_mut(name).expect("just put");
+        a["row"] = json!(row);
+        a["delta"] = json!(prev.is_some());
     }
     fn u8s(&mut self, name: &str, v: &[u8]) {
         self.put(name, "u8", v.len(), v.iter().copied());
@@ -183,12 +214,25 @@ fn pose_codes(p: Option<&Pose3d>, j: usize, origin: Vec3, step: f32, out: &mut V
 fn sequence(q: &SceneSequence, j: usize) -> Value {
     let numbers = q.frame_numbers();
     let (origin, extent) = origin_and_extent(world_points(q));
-    let world_step = step_for(extent, 0.01);
+    let world_step = step_for(extent, WORLD_STEP);
     let views = || q.entries.iter().flat_map(|e| &e.views);
     let lift_max = views().flat_map(|v| v.lift.iter().flatten()).map(|x| x.abs().max_element()).fold(0.0, f32::max);
-    let lift_step = step_for(lift_max, 0.01);
+    let lift_step = step_for(lift_max, LIFT_STEP);
     let pixel_max = views().flat_map(|v| v.detection.iter().flat_map(|d| &d.0)).map(|x| x.abs().max_element()).fold(0.0, f32::max);
-    let pixel_step = step_for(pixel_max, 1e-3);
+    let pixel_step = step_for(pixel_max, PIXEL_STEP);
+
+    // each entry's previous entry of the same person; each view's previous view of the same
+    // person by the same camera: what its codes are stored as differences from
+    let mut last = BTreeMap::new();
+    let prev_entry: Vec<Option<usize>> = q.entries.iter().enumerate().map(|(i, e)| last.insert(e.person, i)).collect();
+    let mut last = BTreeMap::new();
+    let prev_view: Vec<Option<usize>> = q
+        .entries
+        .iter()
+        .flat_map(|e| e.views.iter().map(move |v| (e.person, v.camera)))
+        .enumerate()
+        .map(|(i, key)| last.insert(key, i))
+        .collect();
 
     let mut b = Block::default();
     b.u32s("frame_number", &numbers);
@@ -208,7 +252,7 @@ fn sequence(q: &SceneSequence, j: usize) -> Value {
             None => roots.extend([MISSING; 3]),
         }
     }
-    b.i16s("root", &roots);
+    b.i16s("root", &roots, 3, Some(&prev_entry));
     let mut layers = Vec::new();
     for (name, get) in [
         ("fused", (|e| e.fused.as_ref()) as fn(&crate::view::scene::Entry) -> Option<&Pose3d>),
@@ -222,7 +266,7 @@ fn sequence(q: &SceneSequence, j: usize) -> Value {
         for e in &q.entries {
             pose_codes(get(e), j, origin, world_step, &mut codes);
         }
-        b.i16s(name, &codes);
+        b.i16s(name, &codes, 3 * j, Some(&prev_entry));
         layers.push(name);
     }
     let (tri_err, tri_worst): (Vec<u16>, Vec<u8>) = q.entries.iter().map(|e| error_code(e.triangulated_error)).unzip();
@@ -244,7 +288,7 @@ fn sequence(q: &SceneSequence, j: usize) -> Value {
                 None => codes.extend(std::iter::repeat_n(MISSING, 3 * j)),
             }
         }
-        b.i16s("lift", &codes);
+        b.i16s("lift", &codes, 3 * j, Some(&prev_view));
     }
     let detections = views().any(|v| v.detection.is_some());
     if detections {
@@ -254,7 +298,7 @@ fn sequence(q: &SceneSequence, j: usize) -> Value {
                 Some((p, c)) => {
                     for (x, &w) in p.iter().zip(c) {
                         px.extend(if w > 0.0 { pixel_codes(*x, pixel_step) } else { [MISSING; 2] });
-                        conf.push(if w > 0.0 { (w.min(1.0) * 255.0).round().max(1.0) as u8 } else { 0 });
+                        conf.push(if w > 0.0 { 1 + (w.min(1.0) * 14.0).round() as u8 } else { 0 });
                     }
                 }
                 None => {
@@ -263,7 +307,7 @@ fn sequence(q: &SceneSequence, j: usize) -> Value {
                 }
             }
         }
-        b.i16s("pixels", &px);
+        b.i16s("pixels", &px, 2 * j, Some(&prev_view));
         b.u8s("confidence", &conf);
     }
     let (err, worst): (Vec<u16>, Vec<u8>) = views().map(|v| error_code(v.error)).unzip();
@@ -340,12 +384,13 @@ mod tests {
     }
 
     #[test]
-    fn quantising_keeps_a_tenth_of_a_millimetre_over_a_few_metres() {
-        let step = step_for(3000.0, 0.01);
+    fn quantising_keeps_a_millimetre_up_to_sixteen_metres() {
+        let step = step_for(3000.0, WORLD_STEP);
+        assert_eq!(step, 1.0);
+        assert!(step_for(32_000.0, WORLD_STEP) > 1.9, "a larger space: a coarser step");
         for x in [-2999.9f32, -0.04, 0.0, 1234.56, 2999.99] {
             assert!((quantise(x, step) as f32 * step - x).abs() <= step / 2.0 + 1e-4, "{x}");
         }
-        assert!(step < 0.1);
         assert_ne!(quantise(-1e9, step), MISSING, "clamped, never the missing code");
     }
 }

@@ -75,12 +75,24 @@ fn fill(template: &str, values: &[(&str, &str)]) -> String {
 
 /// The whole page of `scene`.
 pub fn page(scene: &Scene) -> String {
-    page_of(&encode(scene), &scene.title)
+    page_of(encode(scene), &scene.title)
 }
 
-/// The whole page of an encoded scene titled `title`.
-pub fn page_of(encoded: &serde_json::Value, title: &str) -> String {
-    let json = serde_json::to_string(encoded).expect("the scene serialises");
+/// The whole page of an encoded scene titled `title`. Each sequence's packed block (base64,
+/// which holds no `<`) goes in a `<script id="scene-data-<i>">` of its own rather than in the
+/// JSON: the page then never runs JSON.parse over tens of megabytes.
+pub fn page_of(mut encoded: serde_json::Value, title: &str) -> String {
+    let blocks: String = encoded["sequences"]
+        .as_array_mut()
+        .into_iter()
+        .flatten()
+        .enumerate()
+        .filter_map(|(i, q)| {
+            let data = q.as_object_mut()?.remove("data")?;
+            Some(format!("<script type=\"text/plain\" id=\"scene-data-{i}\">{}</script>\n", data.as_str()?))
+        })
+        .collect();
+    let json = serde_json::to_string(&encoded).expect("the scene serialises");
     let modules: String = MODULES
         .iter()
         .map(|(name, text)| {
@@ -98,6 +110,7 @@ pub fn page_of(encoded: &serde_json::Value, title: &str) -> String {
             ("STYLE", STYLE),
             ("LICENCE", &html_text(LICENCE)),
             ("SCENE", &json_in_script(&json)),
+            ("SCENE_DATA", &blocks),
             ("MODULES", &modules),
             ("BOOT", BOOT),
         ],

@@ -82,7 +82,7 @@ pub fn write(scene: &Scene, out: &Path) -> Result<Written> {
     let data_bytes = encoded["sequences"]
         .as_array()
         .map_or(0, |s| s.iter().filter_map(|q| q["data"].as_str()).map(str::len).sum());
-    let page = html::page_of(&encoded, &scene.title);
+    let page = html::page_of(encoded, &scene.title);
     write_atomically(out, |w| w.write_all(page.as_bytes()).map_err(|e| Error::io(out, e)))?;
     Ok(Written { bytes: page.len(), data_bytes })
 }

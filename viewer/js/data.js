@@ -9,6 +9,7 @@ const NO_JOINT = 255;
 const MM = 1e-3;
 
 function bytesOf(b64) {
+  if (Uint8Array.fromBase64) return Uint8Array.fromBase64(b64); // natively, 4x faster here
   const text = atob(b64);
   const out = new Uint8Array(text.length);
   for (let i = 0; i < text.length; i++) out[i] = text.charCodeAt(i);
@@ -25,7 +26,44 @@ const TYPES = { u32: Uint32Array, u16: Uint16Array, i16: Int16Array, u8: Uint8Ar
 function typed(buffer, a) {
   const T = TYPES[a.type];
   if (!T) throw new Error(`unknown array type ${a.type}`);
-  return new T(buffer, a.offset, a.length);
+  if (a.type !== 'i16') return new T(buffer, a.offset, a.length);
+  // int16 arrays come in byte planes: every low byte, then every high byte
+  const bytes = new Uint8Array(buffer, a.offset, 2 * a.length);
+  const out = new Int16Array(a.length);
+  for (let i = 0; i < a.length; i++) out[i] = bytes[i] | (bytes[a.length + i] << 8);
+  return out;
+}
+
+// Undoes the differences: row r of `codes` was stored as its difference from row prev[r]
+// (-1: none) wherever neither code is missing; rows are decoded in order, so prev[r] is whole.
+function undelta(codes, row, prev) {
+  for (let r = 0; r < prev.length; r++) {
+    const p = prev[r];
+    if (p < 0) continue;
+    for (let k = 0; k < row; k++) {
+      const c = codes[r * row + k], before = codes[p * row + k];
+      if (c !== MISSING && before !== MISSING) codes[r * row + k] = c + before;
+    }
+  }
+}
+
+// Each entry's previous entry of the same person, and each view's previous view of the same
+// person by the same camera (-1: none), as src/view/encode.rs pairs them.
+function previous(a) {
+  const n = a.person.length, v = a.view_camera.length;
+  const entry = new Int32Array(n), view = new Int32Array(v);
+  const lastEntry = new Map(), lastView = new Map();
+  for (let e = 0; e < n; e++) {
+    const id = a.person[e];
+    entry[e] = lastEntry.has(id) ? lastEntry.get(id) : -1;
+    lastEntry.set(id, e);
+    for (let k = a.view_start[e]; k < a.view_start[e + 1]; k++) {
+      const key = id * 65536 + a.view_camera[k];
+      view[k] = lastView.has(key) ? lastView.get(key) : -1;
+      lastView.set(key, k);
+    }
+  }
+  return { entry, view };
 }
 
 // One sequence: its header and arrays, with accessors by frame index f, entry e and view v.
@@ -36,6 +74,10 @@ export class Sequence {
     this.J = joints;
     this.a = {};
     for (const [name, a] of Object.entries(head.arrays)) this.a[name] = typed(buffer, a);
+    const prev = previous(this.a);
+    for (const [name, a] of Object.entries(head.arrays)) {
+      if (a.delta) undelta(this.a[name], a.row, ['lift', 'pixels'].includes(name) ? prev.view : prev.entry);
+    }
     this.frames = head.frames;
     this.origin = head.world.origin;
     this.step = head.world.step;
@@ -107,7 +149,7 @@ export class Sequence {
     let any = false;
     for (let j = 0; j < this.J; j++) {
       const c = this.a.confidence[v * this.J + j];
-      conf[j] = c / 255;
+      conf[j] = c === 0 ? 0 : (c - 1) / 14;
       xy[2 * j] = codes[2 * (v * this.J + j)] * this.head.pixel_step;
       xy[2 * j + 1] = codes[2 * (v * this.J + j) + 1] * this.head.pixel_step;
       any = any || c > 0;
@@ -135,8 +177,9 @@ export class Sequence {
 export async function decode(scene) {
   if (scene.format !== 'mvlift-view/1') throw new Error(`scene format ${scene.format}, expected mvlift-view/1`);
   const sequences = [];
-  for (const head of scene.sequences) {
-    const buffer = await inflate(head.data);
+  for (const [i, head] of scene.sequences.entries()) {
+    // the packed block sits in a script element of its own (src/view/html.rs)
+    const buffer = await inflate(head.data ?? document.getElementById(`scene-data-${i}`).textContent);
     if (buffer.byteLength !== head.bytes) {
       throw new Error(`sequence ${head.name}: ${buffer.byteLength} bytes inflated, expected ${head.bytes}`);
     }

@@ -60,6 +60,8 @@ class App {
     this.overlay = new Overlay($('view'), scene.joints.length, scene.bones);
     this.show = Object.fromEntries(LAYERS.map(([k]) => [k, true]));
     this.playing = false;
+    this.played = 0;
+    this.renders = 0;
     this.f = 0;
     this.drawn = [];
     this.detections = [];
@@ -175,7 +177,9 @@ class App {
       if (owed >= 1) {
         const step = Math.floor(owed);
         owed -= step;
+        this.played += step; // frames advanced since the page opened (scripts/bench-view.py)
         this.showFrame((this.f + step) % this.seq.frames);
+        this.world.renderNow();
       }
       requestAnimationFrame(tick);
     };
@@ -191,6 +195,7 @@ class App {
 
   // After each render: the camera view's 2D, and the probe.
   rendered(cam) {
+    this.renders++;
     const [W, H] = this.world.size();
     const ci = this.world.viewCamera;
     this.detections = ci === null ? [] : this.overlay.draw(this.seq, this.f, ci, W, H, this.show.detections);

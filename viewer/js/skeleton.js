@@ -29,21 +29,21 @@ export class Skeleton {
     this.group = new THREE.Group();
     const lineGeo = new THREE.BufferGeometry();
     lineGeo.setAttribute('position', new THREE.BufferAttribute(new Float32Array(bones.length * 6), 3));
-    this.lineMat = new THREE.LineBasicMaterial({
-      transparent: style.opacity < 1, opacity: style.opacity, depthTest: !style.onTop,
-    });
+    // on top: in the transparent queue too, which three.js draws after every opaque object,
+    // sorted by renderOrder, so nothing drawn later covers these joints
+    const transparent = style.onTop || style.opacity < 1;
+    this.lineMat = new THREE.LineBasicMaterial({ transparent, opacity: style.opacity, depthTest: !style.onTop });
     this.lines = new THREE.LineSegments(lineGeo, this.lineMat);
     const pointGeo = new THREE.BufferGeometry();
     pointGeo.setAttribute('position', new THREE.BufferAttribute(new Float32Array(joints * 3), 3));
     this.pointMat = new THREE.PointsMaterial({
-      size: style.size, sizeAttenuation: false, depthTest: !style.onTop,
-      transparent: style.opacity < 1, opacity: style.opacity,
+      size: style.size, sizeAttenuation: false, depthTest: !style.onTop, transparent, opacity: style.opacity,
     });
     this.points = new THREE.Points(pointGeo, this.pointMat);
     const worstGeo = new THREE.BufferGeometry();
     worstGeo.setAttribute('position', new THREE.BufferAttribute(new Float32Array(3), 3));
     this.worst = new THREE.Points(worstGeo, new THREE.PointsMaterial({
-      size: 18, sizeAttenuation: false, map: ring(), transparent: true, depthTest: false,
+      size: 13, sizeAttenuation: false, map: ring(), transparent: true, depthTest: false,
       color: new THREE.Color(WORST_COLOUR), alphaTest: 0.5,
     }));
     for (const o of [this.lines, this.points, this.worst]) {

@@ -153,7 +153,17 @@ export class World {
   request() {
     if (this.pending) return;
     this.pending = true;
-    requestAnimationFrame(() => { this.pending = false; this.render(); });
+    requestAnimationFrame(() => {
+      if (!this.pending) return; // drawn already by renderNow
+      this.pending = false;
+      this.render();
+    });
+  }
+
+  // Draws now (playback, inside its own animation frame), and drops a pending request.
+  renderNow() {
+    this.pending = false;
+    this.render();
   }
 
   // Screen pixels of a world point (metres) through the active camera; null when behind it or off screen.

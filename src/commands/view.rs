@@ -132,14 +132,17 @@ pub fn run(args: Args) -> Result<()> {
         limit: None,
     };
     let src = source(&args);
-    let what = args.input.as_ref().or(args.data.as_ref()).expect("one of them").display().to_string();
-    let scene = crate::threads::install(args.backend.threads.unwrap_or(0), || view::scene(&src, &opts))
-        .and_then(|r| r)
-        .with_context(|| format!("reading {what}"))?;
+    let what =
+        args.input.as_ref().or(args.data.as_ref()).expect("one of them").display().to_string();
+    let scene =
+        crate::threads::install(args.backend.threads.unwrap_or(0), || view::scene(&src, &opts))
+            .and_then(|r| r)
+            .with_context(|| format!("reading {what}"))?;
     for n in &scene.notes {
         eprintln!("{n}");
     }
-    let written = view::write(&scene, &args.out).with_context(|| format!("writing {}", args.out.display()))?;
+    let written = view::write(&scene, &args.out)
+        .with_context(|| format!("writing {}", args.out.display()))?;
     let people: std::collections::BTreeSet<(usize, u32)> = scene
         .sequences
         .iter()

@@ -1,5 +1,5 @@
 //! The one rule for everything a command writes (`predict --out`, `export --onnx`, `eval --json`,
-//! `train --out`, `compare --out`, `triangulate --out`, `synth --out`, `check --dump`):
+//! `train --out`, `compare --out`, `triangulate --out`, `synth --out`, `check --dump`, `view --out`):
 //!
 //! 1. an output that already exists is refused with an error naming it, unless `--force` is given;
 //! 2. an output that is one of the same command's inputs (the same file by any path: after

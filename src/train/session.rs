@@ -360,7 +360,7 @@ impl<'a> Session<'a> {
         let viewer = crate::view::run::write_report_viewer(
             self.backend.as_mut(),
             cfg,
-            &p,
+            p,
             &self.run.root,
             &self.run.report(),
         )?;

@@ -6,7 +6,7 @@
 //! empty. The third line's `OrigDataStartFrame` and `OrigNumFrames` are pose2sim's
 //! `f_range[0]` and `f_range[1]`: the first frame's number and one past the last's.
 //!
-//! One file is one person's [`MarkerTrack`]: [`MarkerTrack::from_sequence`] takes a sequence's
+//! [`read_trc`] reads such a file back (for `mvlift view`). One file is one person's [`MarkerTrack`]: [`MarkerTrack::from_sequence`] takes a sequence's
 //! triangulated poses (loaded with the detector's markers, [`crate::data::formats::pose2sim::markers`]), and a
 //! caller with several people builds one track, and writes one file, per person.
 //!
@@ -114,15 +114,23 @@ pub struct TrcFile {
 pub fn read_trc(path: &std::path::Path) -> crate::Result<TrcFile> {
     use crate::error::Error;
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let bad = |line: usize, msg: String| Error::data(path, &format!("line {line}"), msg);
-    let lines: Vec<(usize, &str)> =
-        text.lines().enumerate().map(|(i, l)| (i + 1, l)).filter(|(_, l)| !l.trim().is_empty()).collect();
+    let bad = |line: usize, msg: String| Error::data(path, format!("line {line}"), msg);
+    let lines: Vec<(usize, &str)> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l))
+        .filter(|(_, l)| !l.trim().is_empty())
+        .collect();
     if lines.len() < 5 || !lines[0].1.starts_with("PathFileType") {
-        return Err(bad(1, "not a TRC file: expected `PathFileType` and four more header lines".into()));
+        return Err(bad(
+            1,
+            "not a TRC file: expected `PathFileType` and four more header lines".into(),
+        ));
     }
     let keys: Vec<&str> = lines[1].1.split('\t').map(str::trim).collect();
     let values: Vec<&str> = lines[2].1.split('\t').map(str::trim).collect();
-    let value = |key: &str| keys.iter().position(|k| *k == key).and_then(|i| values.get(i).copied());
+    let value =
+        |key: &str| keys.iter().position(|k| *k == key).and_then(|i| values.get(i).copied());
     let rate: f64 = value("DataRate")
         .and_then(|v| v.parse().ok())
         .filter(|r: &f64| r.is_finite() && *r > 0.0)
@@ -134,21 +142,32 @@ pub fn read_trc(path: &std::path::Path) -> crate::Result<TrcFile> {
         u => return Err(bad(lines[2].0, format!("Units `{u}`: expected m, cm or mm"))),
     };
     let start: u32 = match value("OrigDataStartFrame") {
-        Some(v) => v.parse().map_err(|_| bad(lines[2].0, format!("OrigDataStartFrame `{v}` is not a frame number")))?,
+        Some(v) => v.parse().map_err(|_| {
+            bad(lines[2].0, format!("OrigDataStartFrame `{v}` is not a frame number"))
+        })?,
         None => 1,
     };
-    let names: Vec<String> =
-        lines[3].1.split('\t').skip(2).map(str::trim).filter(|n| !n.is_empty()).map(String::from).collect();
+    let names: Vec<String> = lines[3]
+        .1
+        .split('\t')
+        .skip(2)
+        .map(str::trim)
+        .filter(|n| !n.is_empty())
+        .map(String::from)
+        .collect();
     if names.is_empty() {
         return Err(bad(lines[3].0, "no marker names after `Frame#` and `Time`".into()));
     }
     let mut frames = Vec::new();
     for &(no, line) in &lines[5..] {
         let fields: Vec<&str> = line.split('\t').map(str::trim).collect();
-        let row: u32 = fields[0].parse().map_err(|_| bad(no, format!("`{}` is not a frame number", fields[0])))?;
+        let row: u32 = fields[0]
+            .parse()
+            .map_err(|_| bad(no, format!("`{}` is not a frame number", fields[0])))?;
         let mut markers = Vec::with_capacity(names.len());
         for m in 0..names.len() {
-            let xyz: Vec<&str> = (0..3).map(|k| fields.get(2 + 3 * m + k).copied().unwrap_or("")).collect();
+            let xyz: Vec<&str> =
+                (0..3).map(|k| fields.get(2 + 3 * m + k).copied().unwrap_or("")).collect();
             if xyz.iter().all(|f| f.is_empty() || f.eq_ignore_ascii_case("nan")) {
                 markers.push(None);
                 continue;
@@ -234,7 +253,9 @@ mod tests {
         let numbers: Vec<u32> = back.track.frames.iter().map(|f| f.0).collect();
         assert_eq!(numbers, [4, 5, 6]);
         assert_eq!(back.track.frames[1].1, vec![None, None]);
-        for (want, got) in [(&track.frames[0], &back.track.frames[0]), (&track.frames[1], &back.track.frames[2])] {
+        for (want, got) in
+            [(&track.frames[0], &back.track.frames[0]), (&track.frames[1], &back.track.frames[2])]
+        {
             for (a, b) in want.1.iter().zip(&got.1) {
                 match (a, b) {
                     (Some(a), Some(b)) => assert!((*a - *b).length() < 1e-3, "{a} {b}"),

@@ -26,7 +26,8 @@ pub fn scene(root: &Path, load: &LoadOptions, opts: &ViewOptions) -> Result<Scen
         .sequences
         .iter()
         .map(|seq| {
-            let entries = seq.frames.iter().map(|f| entry_of(f, skeleton.root, skeleton.len())).collect();
+            let entries =
+                seq.frames.iter().map(|f| entry_of(f, skeleton.root, skeleton.len())).collect();
             let fps = rate_of(&seq.name, &rates, opts, fallback.clone());
             scene_sequence(&data, seq, entries, fps, opts)
         })

@@ -78,7 +78,7 @@ struct Block {
 
 impl Block {
     fn put(&mut self, name: &str, kind: &str, len: usize, data: impl IntoIterator<Item = u8>) {
-        while self.bytes.len() % 4 != 0 {
+        while !self.bytes.len().is_multiple_of(4) {
             self.bytes.push(0);
         }
         let offset = self.bytes.len();
@@ -109,7 +109,8 @@ impl Block {
                 }
             }
         }
-        let planes = d.iter().map(|x| x.to_le_bytes()[0]).chain(d.iter().map(|x| x.to_le_bytes()[1]));
+        let planes =
+            d.iter().map(|x| x.to_le_bytes()[0]).chain(d.iter().map(|x| x.to_le_bytes()[1]));
         self.put(name, "i16", v.len(), planes);
         let a = self.arrays.get_mut(name).expect("just put");
         a["row"] = json!(row);
@@ -141,7 +142,8 @@ fn error_code(e: Option<PoseError>) -> (u16, u8) {
 /// The world points of a sequence's 3D layers and roots.
 fn world_points(q: &SceneSequence) -> impl Iterator<Item = Vec3> + '_ {
     let poses = q.entries.iter().flat_map(|e| [&e.fused, &e.triangulated, &e.truth]).flatten();
-    let joints = poses.flat_map(|p| p.joints.iter().zip(&p.weight).filter(|(_, w)| **w > 0.0).map(|(x, _)| *x));
+    let joints = poses
+        .flat_map(|p| p.joints.iter().zip(&p.weight).filter(|(_, w)| **w > 0.0).map(|(x, _)| *x));
     joints.chain(q.entries.iter().filter_map(|e| e.root))
 }
 
@@ -216,15 +218,22 @@ fn sequence(q: &SceneSequence, j: usize) -> Value {
     let (origin, extent) = origin_and_extent(world_points(q));
     let world_step = step_for(extent, WORLD_STEP);
     let views = || q.entries.iter().flat_map(|e| &e.views);
-    let lift_max = views().flat_map(|v| v.lift.iter().flatten()).map(|x| x.abs().max_element()).fold(0.0, f32::max);
+    let lift_max = views()
+        .flat_map(|v| v.lift.iter().flatten())
+        .map(|x| x.abs().max_element())
+        .fold(0.0, f32::max);
     let lift_step = step_for(lift_max, LIFT_STEP);
-    let pixel_max = views().flat_map(|v| v.detection.iter().flat_map(|d| &d.0)).map(|x| x.abs().max_element()).fold(0.0, f32::max);
+    let pixel_max = views()
+        .flat_map(|v| v.detection.iter().flat_map(|d| &d.0))
+        .map(|x| x.abs().max_element())
+        .fold(0.0, f32::max);
     let pixel_step = step_for(pixel_max, PIXEL_STEP);
 
     // each entry's previous entry of the same person; each view's previous view of the same
     // person by the same camera: what its codes are stored as differences from
     let mut last = BTreeMap::new();
-    let prev_entry: Vec<Option<usize>> = q.entries.iter().enumerate().map(|(i, e)| last.insert(e.person, i)).collect();
+    let prev_entry: Vec<Option<usize>> =
+        q.entries.iter().enumerate().map(|(i, e)| last.insert(e.person, i)).collect();
     let mut last = BTreeMap::new();
     let prev_view: Vec<Option<usize>> = q
         .entries
@@ -269,7 +278,8 @@ fn sequence(q: &SceneSequence, j: usize) -> Value {
         b.i16s(name, &codes, 3 * j, Some(&prev_entry));
         layers.push(name);
     }
-    let (tri_err, tri_worst): (Vec<u16>, Vec<u8>) = q.entries.iter().map(|e| error_code(e.triangulated_error)).unzip();
+    let (tri_err, tri_worst): (Vec<u16>, Vec<u8>) =
+        q.entries.iter().map(|e| error_code(e.triangulated_error)).unzip();
     b.u16s("tri_err", &tri_err);
     b.u8s("tri_worst", &tri_worst);
 
@@ -284,7 +294,8 @@ fn sequence(q: &SceneSequence, j: usize) -> Value {
         let mut codes = Vec::new();
         for v in views() {
             match &v.lift {
-                Some(l) => codes.extend(l.iter().flat_map(|x| x.to_array().map(|c| quantise(c, lift_step)))),
+                Some(l) => codes
+                    .extend(l.iter().flat_map(|x| x.to_array().map(|c| quantise(c, lift_step)))),
                 None => codes.extend(std::iter::repeat_n(MISSING, 3 * j)),
             }
         }
@@ -364,7 +375,9 @@ pub fn base64(bytes: &[u8]) -> String {
     const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut s = String::with_capacity(bytes.len().div_ceil(3) * 4);
     for c in bytes.chunks(3) {
-        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+        let n = (c[0] as u32) << 16
+            | (*c.get(1).unwrap_or(&0) as u32) << 8
+            | *c.get(2).unwrap_or(&0) as u32;
         for (i, shift) in [18, 12, 6, 0].into_iter().enumerate() {
             s.push(if i <= c.len() { ABC[(n >> shift & 63) as usize] as char } else { '=' });
         }
@@ -378,7 +391,15 @@ mod tests {
 
     #[test]
     fn base64_matches_rfc4648_examples() {
-        for (plain, coded) in [("", ""), ("f", "Zg=="), ("fo", "Zm8="), ("foo", "Zm9v"), ("foob", "Zm9vYg=="), ("fooba", "Zm9vYmE="), ("foobar", "Zm9vYmFy")] {
+        for (plain, coded) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
             assert_eq!(base64(plain.as_bytes()), coded, "{plain}");
         }
     }

@@ -53,12 +53,16 @@ pub fn script_safe(text: &str) -> bool {
 /// `template` with each `{{KEY}}` replaced by its value, in one pass (a value is never scanned
 /// for keys, so a name holding `{{SCENE}}` stays text).
 fn fill(template: &str, values: &[(&str, &str)]) -> String {
-    let mut out = String::with_capacity(template.len() + values.iter().map(|v| v.1.len()).sum::<usize>());
+    let mut out =
+        String::with_capacity(template.len() + values.iter().map(|v| v.1.len()).sum::<usize>());
     let mut rest = template;
     while let Some(at) = rest.find("{{") {
         out.push_str(&rest[..at]);
         let after = &rest[at + 2..];
-        match after.find("}}").and_then(|end| values.iter().find(|(k, _)| *k == &after[..end]).map(|v| (end, v.1))) {
+        match after
+            .find("}}")
+            .and_then(|end| values.iter().find(|(k, _)| *k == &after[..end]).map(|v| (end, v.1)))
+        {
             Some((end, value)) => {
                 out.push_str(value);
                 rest = &after[end + 2..];
@@ -89,7 +93,10 @@ pub fn page_of(mut encoded: serde_json::Value, title: &str) -> String {
         .enumerate()
         .filter_map(|(i, q)| {
             let data = q.as_object_mut()?.remove("data")?;
-            Some(format!("<script type=\"text/plain\" id=\"scene-data-{i}\">{}</script>\n", data.as_str()?))
+            Some(format!(
+                "<script type=\"text/plain\" id=\"scene-data-{i}\">{}</script>\n",
+                data.as_str()?
+            ))
         })
         .collect();
     let json = serde_json::to_string(&encoded).expect("the scene serialises");

@@ -104,7 +104,9 @@ fn prediction_file(path: &Path) -> Result<InputKind> {
         Ok(Head { format: Some(f) }) if f == crate::predict::FORMAT => {
             Ok(InputKind::Prediction(path.to_path_buf()))
         }
-        Ok(Head { format: Some(f) }) => Err(unknown(path, format!("is a JSON file of format `{f}`"))),
+        Ok(Head { format: Some(f) }) => {
+            Err(unknown(path, format!("is a JSON file of format `{f}`")))
+        }
         Ok(Head { format: None }) => Err(unknown(path, "is a JSON file without a `format` field")),
         Err(_) => Err(unknown(path, "is neither JSON nor a .trc file")),
     }

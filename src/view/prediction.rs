@@ -21,7 +21,11 @@ use crate::view::world::world_up;
 use crate::view::ViewOptions;
 
 /// The cameras the prediction used, its frame rate when something says it, and notes.
-fn cameras(p: &Prediction, opts: &ViewOptions, notes: &mut Vec<String>) -> Result<(Vec<Camera>, Option<FrameRate>)> {
+fn cameras(
+    p: &Prediction,
+    opts: &ViewOptions,
+    notes: &mut Vec<String>,
+) -> Result<(Vec<Camera>, Option<FrameRate>)> {
     let project = Path::new(&p.openpose);
     if opts.calibration.is_none() && project.is_dir() && looks_like(project) {
         let found = crate::predict::input::project(project)?;
@@ -46,9 +50,17 @@ fn cameras(p: &Prediction, opts: &ViewOptions, notes: &mut Vec<String>) -> Resul
 
 fn view_of(v: &crate::predict::ViewPrediction, camera: usize) -> EntryView {
     let detection = (!v.keypoints.is_empty()).then(|| {
-        (v.keypoints.iter().map(|k| Vec2::new(k[0], k[1])).collect(), v.keypoints.iter().map(|k| k[2]).collect())
+        (
+            v.keypoints.iter().map(|k| Vec2::new(k[0], k[1])).collect(),
+            v.keypoints.iter().map(|k| k[2]).collect(),
+        )
     });
-    EntryView { camera, detection, lift: Some(v.pose_camera.iter().map(|x| Vec3::from(*x)).collect()), error: None }
+    EntryView {
+        camera,
+        detection,
+        lift: Some(v.pose_camera.iter().map(|x| Vec3::from(*x)).collect()),
+        error: None,
+    }
 }
 
 fn entry_of(f: &FramePrediction, labels: &[String]) -> Entry {
@@ -56,7 +68,10 @@ fn entry_of(f: &FramePrediction, labels: &[String]) -> Entry {
         frame: f.frame,
         person: f.person,
         root: f.root_world.map(Vec3::from),
-        fused: f.fused_world.as_ref().map(|w| Pose3d { joints: w.iter().map(|x| Vec3::from(*x)).collect(), weight: vec![1.0; w.len()] }),
+        fused: f.fused_world.as_ref().map(|w| Pose3d {
+            joints: w.iter().map(|x| Vec3::from(*x)).collect(),
+            weight: vec![1.0; w.len()],
+        }),
         views: f
             .views
             .iter()
@@ -81,24 +96,35 @@ pub fn scene(path: &Path, opts: &ViewOptions) -> Result<Scene> {
         })
         .collect();
     if cameras.iter().any(|c| !c.calibrated) && !calibration.is_empty() {
-        notes.push("some cameras are not in the calibration: their lifts are not drawn in the world".into());
+        notes.push(
+            "some cameras are not in the calibration: their lifts are not drawn in the world"
+                .into(),
+        );
     }
     let mut entries: Vec<Entry> = p.frames.iter().map(|f| entry_of(f, &p.cameras)).collect();
     entries.sort_by_key(|e| (e.frame, e.person));
     if p.frames.iter().flat_map(|f| &f.views).any(|v| v.keypoints.is_empty()) {
         notes.push("this prediction does not record the 2D it lifted (written by an older mvlift): a camera's view shows the lift only".into());
     }
-    let calibrated: Vec<&Camera> = cameras.iter().filter(|c| c.calibrated).map(|c| &c.camera).collect();
-    let up = (!calibrated.is_empty()).then(|| world_up(opts.up, &skeleton, entries.iter().filter_map(|e| e.fused.as_ref()), &calibrated));
+    let calibrated: Vec<&Camera> =
+        cameras.iter().filter(|c| c.calibrated).map(|c| &c.camera).collect();
+    let up = (!calibrated.is_empty()).then(|| {
+        world_up(opts.up, &skeleton, entries.iter().filter_map(|e| e.fused.as_ref()), &calibrated)
+    });
     if calibrated.is_empty() {
         notes.push("no calibrated camera: each view's lift is drawn alone in its camera's frame, side by side".into());
     }
     let fps = match (opts.fps, rate) {
         (Some(fps), _) => FrameRate { fps, from: "--fps".into() },
         (None, Some(r)) => r,
-        (None, None) => FrameRate { fps: 30.0, from: "assumed: the prediction does not say; --fps sets it".into() },
+        (None, None) => FrameRate {
+            fps: 30.0,
+            from: "assumed: the prediction does not say; --fps sets it".into(),
+        },
     };
-    let name = Path::new(&p.openpose).file_name().map_or_else(|| p.openpose.clone(), |n| n.to_string_lossy().into_owned());
+    let name = Path::new(&p.openpose)
+        .file_name()
+        .map_or_else(|| p.openpose.clone(), |n| n.to_string_lossy().into_owned());
     Ok(Scene {
         title: path.display().to_string(),
         kind: format!("prediction of {} with {}", p.openpose, p.checkpoint),

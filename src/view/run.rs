@@ -32,7 +32,8 @@ fn rates_of(cfg: &Config, opts: &ViewOptions) -> (BTreeMap<String, FrameRate>, F
     match cfg.data.source {
         Source::Synthetic => (
             BTreeMap::new(),
-            FrameRate { fps: synth_config(cfg).fps as f64, from: "the synthetic rig".into() },
+            // f32 in the rig's config: 29.97 read back as 29.97, not 29.969999313354492
+            FrameRate { fps: synth_config(cfg).fps.to_string().parse().unwrap_or(30.0), from: "the synthetic rig".into() },
         ),
         Source::Panoptic => (
             frame_rates(&cfg.data.path, cfg.data.format, opts),
@@ -53,13 +54,32 @@ fn first(frames: &[FrameRef], limit: Option<usize>) -> (Vec<FrameRef>, Option<St
 }
 
 /// The test split of `prep` lifted by `backend`, as a scene titled `title`.
-fn test_scene(backend: &mut dyn Backend, cfg: &Config, prep: &Prepared, norm: &crate::data::batching::normalize::Normalizer, title: String, opts: &ViewOptions, mut notes: Vec<String>) -> Result<Scene> {
+fn test_scene(
+    backend: &mut dyn Backend,
+    cfg: &Config,
+    prep: &Prepared,
+    norm: &crate::data::batching::normalize::Normalizer,
+    title: String,
+    opts: &ViewOptions,
+    mut notes: Vec<String>,
+) -> Result<Scene> {
     let (frames, cut) = first(&prep.test, opts.limit);
     notes.extend(cut);
     let (rates, fallback) = rates_of(cfg, opts);
-    let net = Network { backend, norm, visibility_flags: cfg.model.visibility_input, batch_frames: cfg.train.eval_batch_frames };
-    let (sequences, reference) =
-        scene_of_split(net, &prep.data, &frames, prep.ups.as_deref(), &|name| rates.get(name).cloned().unwrap_or_else(|| fallback.clone()), opts)?;
+    let net = Network {
+        backend,
+        norm,
+        visibility_flags: cfg.model.visibility_input,
+        batch_frames: cfg.train.eval_batch_frames,
+    };
+    let (sequences, reference) = scene_of_split(
+        net,
+        &prep.data,
+        &frames,
+        prep.ups.as_deref(),
+        &|name| rates.get(name).cloned().unwrap_or_else(|| fallback.clone()),
+        opts,
+    )?;
     Ok(Scene {
         title,
         kind: "run: the best checkpoint on the test split".into(),
@@ -75,7 +95,13 @@ pub fn scene(run: &Path, opts: &ViewOptions) -> Result<Scene> {
     let best = run.join("checkpoints").join("best.safetensors");
     if !best.is_file() {
         let status = StatusFile::read(run)
-            .map(|s| format!(" (status.json: {:?}, {}, {} epochs done)", s.status, s.message, s.epochs_done).to_lowercase())
+            .map(|s| {
+                format!(
+                    " (status.json: {:?}, {}, {} epochs done)",
+                    s.status, s.message, s.epochs_done
+                )
+                .to_lowercase()
+            })
             .unwrap_or_default();
         return Err(Error::data(run, "checkpoints/best.safetensors", format!("missing: the run has no best checkpoint{status}; a run can be viewed once an epoch has finished")));
     }
@@ -83,7 +109,10 @@ pub fn scene(run: &Path, opts: &ViewOptions) -> Result<Scene> {
     let cfg = saved.config.clone();
     let prep = prepare(&cfg, false)?;
     if prep.test.is_empty() {
-        return Err(Error::size(format!("test split of {}", cfg.data.path.display()), "holds no frame"));
+        return Err(Error::size(
+            format!("test split of {}", cfg.data.path.display()),
+            "holds no frame",
+        ));
     }
     let rows = cfg.train.eval_batch_frames * max_views(&prep.data);
     let (mut backend, note) = trained::open_backend(&saved, &opts.backend, rows)?;
@@ -94,9 +123,16 @@ pub fn scene(run: &Path, opts: &ViewOptions) -> Result<Scene> {
 
 /// Writes a finished run's `report/view.html`: `backend` (holding the `best` checkpoint) on the
 /// first [`REPORT_ENTRIES`] person-frames of the test split. Returns the file's name.
-pub fn write_report_viewer(backend: &mut dyn Backend, cfg: &Config, prep: &Prepared, run: &Path, report: &Path) -> Result<&'static str> {
+pub fn write_report_viewer(
+    backend: &mut dyn Backend,
+    cfg: &Config,
+    prep: &Prepared,
+    run: &Path,
+    report: &Path,
+) -> Result<&'static str> {
     let opts = ViewOptions { limit: Some(REPORT_ENTRIES), ..ViewOptions::default() };
-    let scene = test_scene(backend, cfg, prep, &prep.norm, run.display().to_string(), &opts, Vec::new())?;
+    let scene =
+        test_scene(backend, cfg, prep, &prep.norm, run.display().to_string(), &opts, Vec::new())?;
     std::fs::create_dir_all(report).map_err(|e| Error::io(report, e))?;
     let path = report.join(REPORT_VIEWER);
     let page = crate::view::html::page(&scene);

@@ -2,8 +2,8 @@
 //! up and frame rate, and per person of every frame the 3D layers (fused, triangulated, truth)
 //! and each view's 2D detection and lift, with the view's error against the reference.
 //!
-//! Every input kind ([`crate::view::kind::InputKind`]) is turned into a [`Scene`] by its own file
-//! of this folder; [`crate::view::encode`] packs it, [`crate::view::html`] writes the page.
+//! Every input kind ([`InputKind`](super::kind::InputKind)) is turned into a [`Scene`] by its own
+//! file of this folder; [`encode`](super::encode) packs it, [`html`](super::html) writes the page.
 
 use glam::{Vec2, Vec3};
 
@@ -98,7 +98,12 @@ impl PoseError {
     /// `sum_j w_j |p_j - r_j| / sum_j w_j` over the joints with a reference weight `w_j > 0`,
     /// `skip` left out (the root, where both root-relative poses are 0 by construction), as the
     /// MPJPE of [`crate::eval`] weighs them; `None` where no joint is counted.
-    pub fn between(pred: &[Vec3], reference: &[Vec3], weight: &[f32], skip: Option<usize>) -> Option<PoseError> {
+    pub fn between(
+        pred: &[Vec3],
+        reference: &[Vec3],
+        weight: &[f32],
+        skip: Option<usize>,
+    ) -> Option<PoseError> {
         let (mut sum, mut wsum, mut worst) = (0.0f32, 0.0f32, None::<(usize, f32)>);
         for (j, ((p, r), &w)) in pred.iter().zip(reference).zip(weight).enumerate() {
             if w <= 0.0 || Some(j) == skip {

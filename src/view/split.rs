@@ -41,9 +41,11 @@ pub fn scene_of_split(
 ) -> Result<(Vec<SceneSequence>, Reference)> {
     let skeleton = data.skeleton.skeleton();
     let (j, root) = (skeleton.len(), skeleton.root);
-    let mut entries: Vec<Entry> = frames.iter().map(|&r| entry_of(data.get(r).0, root, j)).collect();
+    let mut entries: Vec<Entry> =
+        frames.iter().map(|&r| entry_of(data.get(r).0, root, j)).collect();
     let reference = Reference::Truth.given(has_truth(data, frames));
-    let batcher = Batcher::turned(data, frames, 1, net.batch_frames, 0, net.norm, net.visibility_flags, ups)?;
+    let batcher =
+        Batcher::turned(data, frames, 1, net.batch_frames, 0, net.norm, net.visibility_flags, ups)?;
     for batch in batcher.eval() {
         let Lifted { pred, truth, w } = lift_batch(net.backend, &batch, net.norm, reference)?;
         for f in 0..batch.frames {
@@ -53,9 +55,16 @@ pub fn scene_of_split(
                 if batch.view_mask[s] == 0.0 {
                     continue;
                 }
-                let points = |x: &[f32]| x.chunks(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect::<Vec<_>>();
+                let points = |x: &[f32]| {
+                    x.chunks(3).map(|p| Vec3::new(p[0], p[1], p[2])).collect::<Vec<_>>()
+                };
                 let lift = points(&pred[s * 3 * j..(s + 1) * 3 * j]);
-                let error = PoseError::between(&lift, &points(&truth[s * 3 * j..(s + 1) * 3 * j]), &w[s * j..(s + 1) * j], Some(root));
+                let error = PoseError::between(
+                    &lift,
+                    &points(&truth[s * 3 * j..(s + 1) * 3 * j]),
+                    &w[s * j..(s + 1) * j],
+                    Some(root),
+                );
                 if let Some(view) = entry.views.iter_mut().find(|x| x.camera == batch.cameras[s]) {
                     view.lift = Some(lift);
                     view.error = error;
@@ -63,10 +72,11 @@ pub fn scene_of_split(
             }
         }
     }
-    let by_seq = frames.iter().zip(entries).fold(BTreeMap::<usize, Vec<Entry>>::new(), |mut m, (r, e)| {
-        m.entry(r.seq).or_default().push(e);
-        m
-    });
+    let by_seq =
+        frames.iter().zip(entries).fold(BTreeMap::<usize, Vec<Entry>>::new(), |mut m, (r, e)| {
+            m.entry(r.seq).or_default().push(e);
+            m
+        });
     let sequences = by_seq
         .into_iter()
         .map(|(s, mut entries)| {
@@ -90,7 +100,11 @@ fn fused(e: &Entry, seq: &crate::data::frame::Sequence, j: usize) -> Option<Pose
     let lifted: Vec<(Mat3, Vec<f32>)> = e
         .views
         .iter()
-        .filter_map(|v| v.lift.as_ref().map(|l| (seq.cameras[v.camera].r, l.iter().flat_map(|x| x.to_array()).collect())))
+        .filter_map(|v| {
+            v.lift
+                .as_ref()
+                .map(|l| (seq.cameras[v.camera].r, l.iter().flat_map(|x| x.to_array()).collect()))
+        })
         .collect();
     if lifted.is_empty() {
         return None;

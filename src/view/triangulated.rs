@@ -51,9 +51,21 @@ fn cameras(opts: &ViewOptions) -> Result<Vec<SceneCamera>> {
     Ok(cams.into_iter().map(|camera| SceneCamera { camera, calibrated: true }).collect())
 }
 
-fn sequence(name: String, fps: FrameRate, cams: &[SceneCamera], skeleton: &Skeleton, entries: Vec<Entry>, opts: &ViewOptions) -> SceneSequence {
+fn sequence(
+    name: String,
+    fps: FrameRate,
+    cams: &[SceneCamera],
+    skeleton: &Skeleton,
+    entries: Vec<Entry>,
+    opts: &ViewOptions,
+) -> SceneSequence {
     let calibrated: Vec<&Camera> = cams.iter().map(|c| &c.camera).collect();
-    let up = world_up(opts.up, skeleton, entries.iter().filter_map(|e| e.triangulated.as_ref()), &calibrated);
+    let up = world_up(
+        opts.up,
+        skeleton,
+        entries.iter().filter_map(|e| e.triangulated.as_ref()),
+        &calibrated,
+    );
     let mut s = SceneSequence { name, fps, cameras: cams.to_vec(), up: Some(up), entries };
     s.sort();
     s
@@ -70,7 +82,11 @@ pub fn body3d_scene(input: &Path, dirs: &[PathBuf], opts: &ViewOptions) -> Resul
     let skeleton = SkeletonKind::Body.skeleton();
     let fps = match opts.fps {
         Some(fps) => FrameRate { fps, from: "--fps".into() },
-        None => FrameRate { fps: PANOPTIC_HD_FPS, from: "assumed: Panoptic's HD rate (body3DScene files carry none; --fps sets it)".into() },
+        None => FrameRate {
+            fps: PANOPTIC_HD_FPS,
+            from: "assumed: Panoptic's HD rate (body3DScene files carry none; --fps sets it)"
+                .into(),
+        },
     };
     let mut sequences = Vec::new();
     let mut notes = Vec::new();
@@ -100,10 +116,22 @@ pub fn body3d_scene(input: &Path, dirs: &[PathBuf], opts: &ViewOptions) -> Resul
             })
             .collect::<Result<_>>()?;
         if dir.join("hdHand3d").is_dir() {
-            notes.push(format!("{}: the hands (hdHand3d/) are not shown, only the bodies", dir.display()));
+            notes.push(format!(
+                "{}: the hands (hdHand3d/) are not shown, only the bodies",
+                dir.display()
+            ));
         }
-        let name = dir.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
-        sequences.push(sequence(name, fps.clone(), &cams, &skeleton, read.into_iter().flatten().collect(), opts));
+        let name = dir
+            .file_name()
+            .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
+        sequences.push(sequence(
+            name,
+            fps.clone(),
+            &cams,
+            &skeleton,
+            read.into_iter().flatten().collect(),
+            opts,
+        ));
     }
     Ok(Scene {
         title: input.display().to_string(),
@@ -122,7 +150,12 @@ pub fn trc_skeleton(names: &[String]) -> Skeleton {
     let body = Skeleton::coco18();
     let named = body.bones.iter().map(|&(a, b)| (body.joints[a].as_str(), body.joints[b].as_str()));
     let bones = named.chain(EXTRA_BONES).filter_map(|(a, b)| Some((at(a)?, at(b)?))).collect();
-    Skeleton { name: "trc".into(), joints: names.to_vec(), bones, root: at("Neck").or(at("Hip")).unwrap_or(0) }
+    Skeleton {
+        name: "trc".into(),
+        joints: names.to_vec(),
+        bones,
+        root: at("Neck").or(at("Hip")).unwrap_or(0),
+    }
 }
 
 /// `<seq>_P<id>.trc` -> (seq, id); `<seq>.trc` -> (seq, 0).
@@ -142,7 +175,15 @@ pub fn trc_scene(input: &Path, files: &[PathBuf], opts: &ViewOptions) -> Result<
     let read: Vec<TrcFile> = files.par_iter().map(|f| read_trc(f)).collect::<Result<_>>()?;
     let names = &read[0].track.names;
     if let Some((f, _)) = files.iter().zip(&read).find(|(_, t)| &t.track.names != names) {
-        return Err(Error::data(f, "markers", format!("differ from those of {} ({}): view the files of one keypoint set at a time", files[0].display(), names.join(", "))));
+        return Err(Error::data(
+            f,
+            "markers",
+            format!(
+                "differ from those of {} ({}): view the files of one keypoint set at a time",
+                files[0].display(),
+                names.join(", ")
+            ),
+        ));
     }
     let skeleton = trc_skeleton(names);
     let mut by_seq: BTreeMap<String, (Vec<Entry>, FrameRate)> = BTreeMap::new();
@@ -150,7 +191,10 @@ pub fn trc_scene(input: &Path, files: &[PathBuf], opts: &ViewOptions) -> Result<
         let (seq, person) = trc_person(f);
         let fps = match opts.fps {
             Some(fps) => FrameRate { fps, from: "--fps".into() },
-            None => FrameRate { fps: t.rate, from: format!("{}'s DataRate", f.file_name().unwrap_or_default().to_string_lossy()) },
+            None => FrameRate {
+                fps: t.rate,
+                from: format!("{}'s DataRate", f.file_name().unwrap_or_default().to_string_lossy()),
+            },
         };
         let slot = by_seq.entry(seq).or_insert_with(|| (Vec::new(), fps));
         for (frame, markers) in &t.track.frames {
@@ -162,10 +206,19 @@ pub fn trc_scene(input: &Path, files: &[PathBuf], opts: &ViewOptions) -> Result<
                 weight: markers.iter().map(|m| if m.is_some() { 1.0 } else { 0.0 }).collect(),
             };
             let root = pose.has(skeleton.root).then(|| pose.joints[skeleton.root]);
-            slot.0.push(Entry { frame: *frame, person, root, triangulated: Some(pose), ..Entry::default() });
+            slot.0.push(Entry {
+                frame: *frame,
+                person,
+                root,
+                triangulated: Some(pose),
+                ..Entry::default()
+            });
         }
     }
-    let sequences = by_seq.into_iter().map(|(name, (entries, fps))| sequence(name, fps, &cams, &skeleton, entries, opts)).collect();
+    let sequences = by_seq
+        .into_iter()
+        .map(|(name, (entries, fps))| sequence(name, fps, &cams, &skeleton, entries, opts))
+        .collect();
     Ok(Scene {
         title: input.display().to_string(),
         kind: "triangulated 3D (TRC)".into(),

@@ -55,7 +55,12 @@ mod tests {
         let cam = Camera { r, ..crate::predict::uncalibrated("c") };
         let (up, line) = world_up(None, &Skeleton::coco18(), std::iter::empty(), &[&cam]);
         assert!((up - Vec3::Z).length() < 1e-6, "{up} {line}");
-        let (up, _) = world_up(Some(UpSetting::Given([0.0, -2.0, 0.0])), &Skeleton::coco18(), std::iter::empty(), &[&cam]);
+        let (up, _) = world_up(
+            Some(UpSetting::Given([0.0, -2.0, 0.0])),
+            &Skeleton::coco18(),
+            std::iter::empty(),
+            &[&cam],
+        );
         assert_eq!(up, Vec3::NEG_Y);
     }
 }

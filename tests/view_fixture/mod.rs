@@ -43,8 +43,11 @@ fn first_sequence(data: &Path) -> PathBuf {
         .map(|e| e.unwrap().path())
         .find(|p| p.join("synth_manifest.json").is_file())
         .unwrap();
-    let mut seqs: Vec<PathBuf> =
-        std::fs::read_dir(&synth).unwrap().map(|e| e.unwrap().path()).filter(|p| p.join("openpose").is_dir()).collect();
+    let mut seqs: Vec<PathBuf> = std::fs::read_dir(&synth)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.join("openpose").is_dir())
+        .collect();
     seqs.sort();
     seqs.remove(0)
 }
@@ -56,7 +59,18 @@ pub fn fixture(tag: &str) -> &'static Fixture {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let project = dir.join("project");
-        ok(&["synth", "--out", s(&project), "--preset", "tiny", "--people", "2", "--frames", "12", "--quiet"]);
+        ok(&[
+            "synth",
+            "--out",
+            s(&project),
+            "--preset",
+            "tiny",
+            "--people",
+            "2",
+            "--frames",
+            "12",
+            "--quiet",
+        ]);
         let run = dir.join("run");
         ok(&["train", "--config", s(&run_toml(&dir)), "--out", s(&run), "--quiet"]);
         let sequence = first_sequence(&dir.join("data"));
@@ -76,7 +90,17 @@ pub fn fixture(tag: &str) -> &'static Fixture {
         let body3d = dir.join("body3d");
         ok(&["triangulate", "--data", s(&project), "--out", s(&body3d)]);
         let trc = dir.join("trc");
-        ok(&["triangulate", "--data", s(&project), "--out", s(&trc), "--format", "trc", "--fps", "25"]);
+        ok(&[
+            "triangulate",
+            "--data",
+            s(&project),
+            "--out",
+            s(&trc),
+            "--format",
+            "trc",
+            "--fps",
+            "25",
+        ]);
         Fixture { dir, project, run, prediction, sequence, body3d, trc }
     })
 }

@@ -1,7 +1,7 @@
 // The viewer: reads the scene the page carries, draws a frame, and keeps the slider, playback,
 // the URL (#seq=NAME&frame=N&camera=NAME), the panel and the test probe in step.
 //
-// The probe (<pre id="probe">, hidden) holds, after every render, the screen pixels of the main
+// The probe (the hidden #probe element) holds, after every render, the screen pixels of the main
 // layer's joints of each person and their colour: what tests/view_browser.rs checks against the
 // screenshot.
 

@@ -25,6 +25,9 @@ export function header(scene) {
   const ref = scene.reference_described ? `errors against ${scene.reference_described}` : 'no reference: no errors to show';
   $('kind').textContent = `${scene.kind}; ${scene.entries} person-frames; ${ref}`;
   $('notes').innerHTML = scene.notes.map(n => `<li>${esc(n)}</li>`).join('');
+  $('notes-summary').textContent = `${scene.notes.length} ${scene.notes.length === 1 ? 'note' : 'notes'} on how it was read`;
+  $('notes-box').hidden = scene.notes.length === 0;
+  $('notes-box').open = scene.notes.length <= 2;
 }
 
 // The people of a sequence: count, ids, frames seen, and the frames where each id is missing.

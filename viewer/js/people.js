@@ -1,7 +1,7 @@
 // The people of one frame, drawn: per person the 3D layers (fused, triangulated, truth) and each
 // view's lift placed at the person's root (R^T X + root), each in its id's colour. The main layer
 // (fused where there is one, else the triangulated 3D, else the truth) is drawn in the id's own
-// colour over everything, so its joints always show; a view's worst joint gets a red ring.
+// colour over everything, so its joints always show; the worst joint gets a red ring.
 
 import { Pool } from 'mvlift/skeleton.js';
 import { TRUTH, darker, liftColour, personColour } from 'mvlift/colours.js';
@@ -62,9 +62,16 @@ export class People {
     return drawn;
   }
 
+  // The worst joint is ringed on one lift: in a camera's view that camera's, else the lift
+  // farthest off (the panel lists every view's).
   drawLifts(seq, e, id, colour, drawn, only) {
     const root = seq.root(e);
     const [v0, v1] = seq.views(e);
+    let ringed = -1, worstMm = -1;
+    for (let v = v0; v < v1; v++) {
+      const err = seq.error(v);
+      if (err && err.mm > worstMm && (only === null || only === seq.viewCamera(v))) [ringed, worstMm] = [v, err.mm];
+    }
     for (let v = v0; v < v1; v++) {
       const ci = seq.viewCamera(v);
       if ((only !== null && only !== ci) || !seq.lift(v, this.lift)) continue;
@@ -78,7 +85,7 @@ export class People {
         this.pos[3 * j + 1] = w[1] + at[1];
         this.pos[3 * j + 2] = w[2] + at[2];
       }
-      const err = seq.error(v);
+      const err = v === ringed ? seq.error(v) : null;
       if (drawn) drawn.push({ id, colour, pos: this.pos.slice() });
       this.pool(drawn ? 'main' : 'lift').next().update(this.pos, drawn ? colour : liftColour(colour), err ? err.worst : null);
     }

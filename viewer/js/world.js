@@ -9,7 +9,7 @@ import { centre, frustum, isPortrait, threeCamera } from 'mvlift/cameras.js';
 export class World {
   constructor(container) {
     this.container = container;
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    this.renderer = new THREE.WebGLRenderer({ antialias: true });
     this.renderer.setPixelRatio(window.devicePixelRatio || 1);
     container.appendChild(this.renderer.domElement);
     this.scene = new THREE.Scene();
@@ -99,7 +99,7 @@ export class World {
       side.fromArray(axis).addScaledVector(up, -up.dot(new THREE.Vector3(...axis)));
     }
     side.normalize();
-    const d = 1.6 * this.radius;
+    const d = 1.25 * this.radius;
     this.orbit.position.copy(target).addScaledVector(side, d).addScaledVector(up, 0.6 * d);
     this.controls = new OrbitControls(this.orbit, this.renderer.domElement);
     this.controls.target.copy(target);

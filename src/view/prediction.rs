@@ -13,7 +13,7 @@ use crate::data::formats::calibration_file::{detect, read_any_calibration, Calib
 use crate::data::formats::panoptic::calibration::CameraSelection;
 use crate::data::formats::pose2sim::layout::{discover, looks_like};
 use crate::data::frame::Pose3d;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::predict::{FramePrediction, Prediction};
 use crate::view::frames::PANOPTIC_HD_FPS;
 use crate::view::scene::{Entry, EntryView, FrameRate, Scene, SceneCamera, SceneSequence};
@@ -63,8 +63,24 @@ fn view_of(v: &crate::predict::ViewPrediction, camera: usize) -> EntryView {
     }
 }
 
-fn entry_of(f: &FramePrediction, labels: &[String]) -> Entry {
-    Entry {
+fn entry_of(path: &Path, f: &FramePrediction, labels: &[String]) -> Result<Entry> {
+    let mut views = Vec::with_capacity(f.views.len());
+    for v in &f.views {
+        let Some(camera) = labels.iter().position(|l| *l == v.camera) else {
+            return Err(Error::data(
+                path,
+                "frames[].views[].camera",
+                format!(
+                    "frame {}: camera `{}` is not among the file's `cameras` ({})",
+                    f.frame,
+                    v.camera,
+                    labels.join(", ")
+                ),
+            ));
+        };
+        views.push(view_of(v, camera));
+    }
+    Ok(Entry {
         frame: f.frame,
         person: f.person,
         root: f.root_world.map(Vec3::from),
@@ -72,13 +88,9 @@ fn entry_of(f: &FramePrediction, labels: &[String]) -> Entry {
             joints: w.iter().map(|x| Vec3::from(*x)).collect(),
             weight: vec![1.0; w.len()],
         }),
-        views: f
-            .views
-            .iter()
-            .map(|v| view_of(v, labels.iter().position(|l| *l == v.camera).unwrap_or(0)))
-            .collect(),
+        views,
         ..Entry::default()
-    }
+    })
 }
 
 /// The scene of the prediction at `path`.
@@ -101,7 +113,8 @@ pub fn scene(path: &Path, opts: &ViewOptions) -> Result<Scene> {
                 .into(),
         );
     }
-    let mut entries: Vec<Entry> = p.frames.iter().map(|f| entry_of(f, &p.cameras)).collect();
+    let mut entries: Vec<Entry> =
+        p.frames.iter().map(|f| entry_of(path, f, &p.cameras)).collect::<Result<_>>()?;
     entries.sort_by_key(|e| (e.frame, e.person));
     if p.frames.iter().flat_map(|f| &f.views).any(|v| v.keypoints.is_empty()) {
         notes.push("this prediction does not record the 2D it lifted (written by an older mvlift): a camera's view shows the lift only".into());

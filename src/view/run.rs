@@ -33,7 +33,10 @@ fn rates_of(cfg: &Config, opts: &ViewOptions) -> (BTreeMap<String, FrameRate>, F
         Source::Synthetic => (
             BTreeMap::new(),
             // f32 in the rig's config: 29.97 read back as 29.97, not 29.969999313354492
-            FrameRate { fps: synth_config(cfg).fps.to_string().parse().unwrap_or(30.0), from: "the synthetic rig".into() },
+            FrameRate {
+                fps: synth_config(cfg).fps.to_string().parse().unwrap_or(30.0),
+                from: "the synthetic rig".into(),
+            },
         ),
         Source::Panoptic => (
             frame_rates(&cfg.data.path, cfg.data.format, opts),

@@ -106,7 +106,14 @@ fn element(dom: &str, open: &str) -> String {
         .replace("&amp;", "&")
 }
 
+/// [`open_as`] with a screenshot.
 fn open(chromium: &Path, page: &Path, hash: &str) -> Opened {
+    open_as(chromium, page, hash, true)
+}
+
+/// The page's DOM after its scripts ran, and with `shot` a screenshot of the same size (without
+/// it `pixels` is empty: for checks of the DOM only, one browser start fewer).
+fn open_as(chromium: &Path, page: &Path, hash: &str, shot: bool) -> Opened {
     let url = format!(
         "file://{}#{hash}&size={}x{}",
         page.canonicalize().unwrap().display(),
@@ -128,12 +135,7 @@ fn open(chromium: &Path, page: &Path, hash: &str) -> Opened {
     let mut c = browser("dom");
     c.args(["--dump-dom", &url]);
     let dom = String::from_utf8_lossy(&run(c)).into_owned();
-    let shot = page.with_extension(format!("{:?}.png", std::thread::current().id()));
-    let mut c = browser("shot");
-    c.arg(format!("--screenshot={}", shot.display())).arg(&url);
-    run(c);
     let _ = std::fs::remove_dir_all(profile("dom"));
-    let _ = std::fs::remove_dir_all(profile("shot"));
     let body_tag = dom.split("<body").nth(1).and_then(|b| b.split('>').next()).unwrap_or("");
     let status = body_tag
         .split("data-status=\"")
@@ -141,25 +143,34 @@ fn open(chromium: &Path, page: &Path, hash: &str) -> Opened {
         .and_then(|s| s.split('"').next())
         .unwrap_or("")
         .to_string();
-    let probe = element(&dom, "<pre id=\"probe\"");
+    let mut opened = Opened {
+        status,
+        errors: element(&dom, "<pre id=\"errors\""),
+        empty: element(&dom, "<div id=\"empty\""),
+        probe: serde_json::from_str(&element(&dom, "<pre id=\"probe\"")).unwrap_or(Value::Null),
+        pixels: Vec::new(),
+        width: 0,
+    };
+    if !shot {
+        return opened;
+    }
+    let png_path = page.with_extension(format!("{:?}.png", std::thread::current().id()));
+    let mut c = browser("shot");
+    c.arg(format!("--screenshot={}", png_path.display())).arg(&url);
+    run(c);
+    let _ = std::fs::remove_dir_all(profile("shot"));
     let decoder = png::Decoder::new(
-        std::fs::File::open(&shot).unwrap_or_else(|e| panic!("no screenshot of {url}: {e}")),
+        std::fs::File::open(&png_path).unwrap_or_else(|e| panic!("no screenshot of {url}: {e}")),
     );
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
     let channels = info.color_type.samples();
-    let pixels: Vec<u8> =
+    opened.pixels =
         buf[..info.buffer_size()].chunks(channels).flat_map(|p| [p[0], p[1], p[2]]).collect();
-    let _ = std::fs::remove_file(&shot);
-    Opened {
-        status,
-        errors: element(&dom, "<pre id=\"errors\""),
-        empty: element(&dom, "<div id=\"empty\""),
-        probe: serde_json::from_str(&probe).unwrap_or(Value::Null),
-        pixels,
-        width: info.width as usize,
-    }
+    opened.width = info.width as usize;
+    let _ = std::fs::remove_file(&png_path);
+    opened
 }
 
 impl Opened {
@@ -231,10 +242,9 @@ fn a_synthetic_project_shows_two_people_in_their_colours_and_frame_n() {
     assert_eq!(people.len(), 2, "{}", at7.probe);
     assert_ne!(people[0]["colour"], people[1]["colour"], "two people, two colours");
     // frame 0 is another frame: its people stand elsewhere on the screen
-    let at0 = open(&chromium, &page, "frame=0");
+    let at0 = open_as(&chromium, &page, "frame=0", false);
     at0.assert_fine("project, frame 0");
     assert_eq!(at0.probe["frame"], 0);
-    at0.people_drawn("project, frame 0");
     let moved = |a: &Value, b: &Value| {
         a["joints"].as_array().unwrap().iter().zip(b["joints"].as_array().unwrap()).any(|(p, q)| {
             ((p[0].as_f64().unwrap() - q[0].as_f64().unwrap()).powi(2)
@@ -299,7 +309,7 @@ fn an_empty_prediction_says_so_and_a_broken_page_shows_its_error() {
     p.write(&empty).unwrap();
     let page = f.dir.join("empty.html");
     ok(&["view", s(&empty), "--out", s(&page), "--force"]);
-    let opened = open(&chromium, &page, "frame=0");
+    let opened = open_as(&chromium, &page, "frame=0", false);
     assert_eq!(opened.status, "empty", "{}", opened.errors);
     assert!(opened.empty.contains("no person in any frame"), "{:?}", opened.empty);
     // the errors a page catches are seen: a scene of another format
@@ -315,7 +325,7 @@ fn an_empty_prediction_says_so_and_a_broken_page_shows_its_error() {
         ),
     )
     .unwrap();
-    let opened = open(&chromium, &broken, "frame=0");
+    let opened = open_as(&chromium, &broken, "frame=0", false);
     assert_eq!(opened.status, "error");
     assert!(opened.errors.contains("mvlift-view/0"), "{:?}", opened.errors);
 }

@@ -44,7 +44,11 @@ function extent(seq) {
       }
     }
   }
-  if (!pts.length) return [new THREE.Vector3(), 1.5];
+  if (!pts.length) {
+    // no world: each camera's lifts stand side by side along x (people.js), 1.2 m apart
+    const n = seq.cameras.length;
+    return [new THREE.Vector3(0.6 * (n - 1), 0, 0), Math.max(1.5, 0.7 * n)];
+  }
   const med = k => pts.map(p => p[k]).sort((a, b) => a - b)[pts.length >> 1];
   const c = new THREE.Vector3(med(0), med(1), med(2));
   const r = Math.max(1, ...pts.map(p => c.distanceTo(new THREE.Vector3(...p))));

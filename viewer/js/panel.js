@@ -57,7 +57,8 @@ export class Timeline {
     this.canvas = canvas;
     canvas.addEventListener('click', ev => {
       const r = canvas.getBoundingClientRect();
-      onSeekIndex(Math.floor(((ev.clientX - r.left) / r.width) * this.frames));
+      const f = Math.floor(((ev.clientX - r.left) / r.width) * this.frames);
+      onSeekIndex(Math.max(0, Math.min(this.frames - 1, f)));
     });
   }
 

@@ -90,8 +90,9 @@ export class World {
   frame(up, target) {
     if (this.controls) this.controls.dispose();
     this.orbit.up.copy(up);
-    // from the first camera's side, else any horizontal direction
-    let side = new THREE.Vector3(1, 0, 0);
+    // from the first camera's side, else from behind (-z: for lifts without a world, as their
+    // cameras see them), else any horizontal direction
+    let side = new THREE.Vector3(0, 0, -1);
     if (this.frusta.length) side.fromArray(this.frusta[0].geometry.attributes.position.array, 0).sub(target);
     side.addScaledVector(up, -side.dot(up));
     for (const axis of [[1, 0, 0], [0, 1, 0]]) {

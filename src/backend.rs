@@ -42,13 +42,6 @@ impl Default for AdamHyper {
     }
 }
 
-/// A compute backend for the lifting network: what the training loop, evaluation, prediction and
-/// checkpoints ask of it. The parts of one step, called one at a time, are [`StepParts`].
-///
-/// # Shapes
-/// - parameters, gradients, Adam moments: flat, `spec().param_layout().layout.total`
-/// - batch-norm state: flat, `spec().state_layout().total`
-/// - input: (rows, in_dim); output and its gradient: (rows, 3J)
 /// How one matrix product of the network runs, as a backend reports it (the GPU's linear
 /// tiles, `gpu::tiles`): for logs and the run folder's `backend.json`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -76,6 +69,13 @@ pub struct KernelReport {
     pub notes: Vec<String>,
 }
 
+/// A compute backend for the lifting network: what the training loop, evaluation, prediction and
+/// checkpoints ask of it. The parts of one step, called one at a time, are [`StepParts`].
+///
+/// # Shapes
+/// - parameters, gradients, Adam moments: flat, `spec().param_layout().layout.total`
+/// - batch-norm state: flat, `spec().state_layout().total`
+/// - input: (rows, in_dim); output and its gradient: (rows, 3J)
 pub trait Backend {
     /// A short name for logs: `cpu`, or `gpu (<adapter>)`.
     fn name(&self) -> String;

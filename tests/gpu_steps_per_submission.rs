@@ -13,7 +13,14 @@ use mvlift::model::MlpSpec;
 #[test]
 fn steps_recorded_together_give_the_same_bits_as_steps_submitted_alone() {
     let Some(ctx) = common::gpu() else { return };
-    let spec = MlpSpec { joints: 7, visibility_input: true, hidden: 37, blocks: 2, dropout: 0.5, window: 1 };
+    let spec = MlpSpec {
+        joints: 7,
+        visibility_input: true,
+        hidden: 37,
+        blocks: 2,
+        dropout: 0.5,
+        window: 1,
+    };
     let (frames, views) = (3, 5);
     // Different data every step, so that a step reading another's batch would show.
     let batches: Vec<_> =

@@ -75,7 +75,7 @@ fn every_kind_is_told_by_its_content_and_anything_else_names_the_kinds() {
         (out.as_path(), "none of these"),
         (Path::new("/no/such/file"), "does not exist"),
     ] {
-        let e = fails(&["view", s(input), "--out", s(&out.join("x.html"))]);
+        let e = fails(&["view", s(input), "--out", s(&f.dir.join("x.html"))]);
         for kind in [says, "mvlift predict", "mvlift triangulate", "run folder", "--data"] {
             assert!(e.contains(kind), "{}: `{kind}` not in {e}", input.display());
         }
@@ -302,13 +302,13 @@ fn the_output_rule_holds() {
     let e = fails(&["view", s(&f.prediction), "--out", s(&f.prediction), "--force"]);
     assert!(e.contains("INPUT") && e.contains("even with --force"), "{e}");
     assert_eq!(std::fs::read(&f.prediction).unwrap(), before);
-    // nor over a file of an input folder that is not a viewer; its own viewer may be replaced
-    let config = f.run.join("config.toml");
-    let before = std::fs::read(&config).unwrap();
-    let e = fails(&["view", s(&f.run), "--out", s(&config), "--force"]);
-    assert!(e.contains("not a page written by `mvlift view`"), "{e}");
-    assert_eq!(std::fs::read(&config).unwrap(), before);
-    ok(&["view", s(&f.run), "--out", s(&f.run.join("report/view.html")), "--force"]);
+    // nor over a file of an input folder, the run's own viewer included
+    for inside in [f.run.join("config.toml"), f.run.join("report/view.html")] {
+        let before = std::fs::read(&inside).unwrap();
+        let e = fails(&["view", s(&f.run), "--out", s(&inside), "--force"]);
+        assert!(e.contains("lies inside") && e.contains("even with --force"), "{e}");
+        assert_eq!(std::fs::read(&inside).unwrap(), before);
+    }
     let e = fails(&["view", s(&f.prediction), "--out", s(&dir.join("no/such/v.html"))]);
     assert!(e.contains("does not exist"), "{e}");
     let e = fails(&["view", s(&f.prediction), "--out", s(&dir.join("x.html")), "--fps", "0"]);

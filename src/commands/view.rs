@@ -11,7 +11,7 @@ use crate::backend_select::BackendArgs;
 use crate::data::batching::up::UpSetting;
 use crate::data::formats::panoptic::calibration::CameraSelection;
 use crate::data::formats::DataFormat;
-use crate::files::outputs::{self, Input};
+use crate::files::outputs;
 use crate::keypoint_sets::KeypointSet;
 use crate::loader::LoadOptions;
 use crate::skeleton::SkeletonKind;
@@ -70,24 +70,6 @@ pub struct Args {
     pub backend: BackendArgs,
 }
 
-/// The output rule ([`outputs::check_file`]), and more for folder inputs: an existing `--out`
-/// inside one (a run folder, a dataset) may be one of its files, so it is replaced only when it
-/// is a page `mvlift view` wrote.
-fn check_out(args: &Args, inputs: &[Input]) -> Result<()> {
-    outputs::check_file("--out", &args.out, args.force, inputs)?;
-    if !args.out.exists() {
-        return Ok(());
-    }
-    let out = args.out.canonicalize().with_context(|| format!("--out {}", args.out.display()))?;
-    for i in inputs.iter().filter(|i| i.path.is_dir()) {
-        let inside = i.path.canonicalize().is_ok_and(|d| out.starts_with(d));
-        if inside && !view::is_viewer(&args.out) {
-            bail!("--out {} lies in {} {} and is not a page written by `mvlift view`: it may be part of that input (refused even with --force); choose another file", args.out.display(), i.flag, i.path.display());
-        }
-    }
-    Ok(())
-}
-
 fn source(args: &Args) -> Source {
     match (&args.input, &args.data) {
         (Some(p), _) => Source::Input(p.clone()),
@@ -123,7 +105,7 @@ pub fn run(args: Args) -> Result<()> {
         ("--data", shown(&args.data)),
         ("--calibration", shown(&args.calibration)),
     ]);
-    check_out(&args, &inputs)?;
+    outputs::check_file("--out", &args.out, args.force, &inputs)?;
     let opts = ViewOptions {
         fps: args.fps,
         up: args.up,

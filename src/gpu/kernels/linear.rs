@@ -144,7 +144,7 @@ impl Product {
     /// Whether A's and B's rows are whole vec4s: A's rows are X's or dY's (length and stride
     /// `in` or `out`), B's are W's or X's.
     pub fn vec4_operands(self, d: LinearDims) -> (bool, bool) {
-        let (i, o) = (d.in_dim % 4 == 0, d.out_dim % 4 == 0);
+        let (i, o) = (d.in_dim.is_multiple_of(4), d.out_dim.is_multiple_of(4));
         match self {
             Product::Forward => (i, i),
             Product::BackwardInput => (o, i),

@@ -12,7 +12,7 @@ import os, re, subprocess, sys, tempfile
 muts = [
  # linear.wgsl: the three products (staged and direct tiles alike unless named), the bias gradient
  ("shaders/linear.wgsl", "linear_forward (bias)", "let b = bias[min(n0 + lid.x + c * WG_X, n - 1u)];", "let b = bias[min(n0 + lid.x, n - 1u)];"),
- ("shaders/linear.wgsl", "linear_forward (staged B stride)", "let bb = Block(n0, k0, n, k, k, BK / 4u + 1u);", "let bb = Block(n0, k0, n, k, k, BK / 4u);"),
+ ("shaders/linear.wgsl", "linear_forward (B's row stride)", "let bb = Block(n0, k0, n, k, k, BK / 4u + 1u);", "let bb = Block(n0, k0, n, k, k + 4u, BK / 4u + 1u);"),
  ("shaders/linear.wgsl", "linear_backward_input", "unpack(b_row(bb, 4u * k4 + 3u, lid.x), TN)", "unpack(b_row(bb, 4u * k4 + 2u, lid.x), TN)"),
  ("shaders/linear.wgsl", "linear_backward_weight (staging)", "stage(ab, BK, BM, bb, BK, BN, flat);", "stage(ab, BK, BM, bb, BK, BM, flat);"),
  ("shaders/linear.wgsl", "linear_backward_weight (rows of m)", "out[i] = read_a(a, t, ty + i * WG_Y);", "out[i] = read_a(a, t, ty + i);"),

@@ -16,6 +16,7 @@ use crate::cpu::batchnorm::{
 use crate::cpu::linear::{linear_backward_input, linear_backward_params, linear_forward};
 use crate::cpu::loss_step::loss_forward_backward;
 use crate::cpu::residual::{residual_backward, residual_forward};
+use crate::cpu::spare::Spare;
 use crate::data::batching::batch::Batch;
 use crate::error::{Error, Result};
 use crate::loss_config::{LossConfig, LossTerms};
@@ -52,36 +53,6 @@ impl Activations {
         let lists = [self.z, self.xhat, self.y, self.a, self.stats, self.hsum];
         let single = [Some(self.input), self.row_mask].into_iter().flatten();
         single.chain(lists.into_iter().flatten())
-    }
-}
-
-/// The buffers of the last step, handed out again by the next one. A step at the paper's size
-/// uses some 50 of 0.5 MB: allocated afresh each step, they came back from the allocator as new
-/// pages (it had returned the freed ones to the system), about 1000 page faults a step.
-#[derive(Default)]
-struct Spare(Vec<Vec<f32>>);
-
-impl Spare {
-    /// A buffer of `len` zeros, made from a spare one large enough when there is one.
-    fn take(&mut self, len: usize) -> Vec<f32> {
-        let mut buf = match self.0.iter().position(|b| b.capacity() >= len) {
-            Some(i) => self.0.swap_remove(i),
-            None => Vec::new(),
-        };
-        buf.clear();
-        buf.resize(len, 0.0);
-        buf
-    }
-
-    /// A copy of `values` in a spare buffer.
-    fn copy(&mut self, values: &[f32]) -> Vec<f32> {
-        let mut buf = self.take(values.len());
-        buf.copy_from_slice(values);
-        buf
-    }
-
-    fn give(&mut self, bufs: impl IntoIterator<Item = Vec<f32>>) {
-        self.0.extend(bufs);
     }
 }
 

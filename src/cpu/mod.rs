@@ -12,5 +12,6 @@ pub mod loss_step;
 pub mod mlp;
 pub mod par;
 pub mod residual;
+mod spare;
 
 pub use mlp::CpuBackend;

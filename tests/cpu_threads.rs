@@ -20,16 +20,21 @@ const STEPS: u32 = 4;
 /// Everything a step changes: parameters, Adam's m and v, the batch-norm state, and the losses.
 type Changed = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>);
 
-/// Everything a step changes, after `STEPS` alternating weak and strong steps on `threads`.
-fn train(threads: usize) -> Changed {
-    let spec = MlpSpec {
+/// The network both thread counts train.
+fn spec() -> MlpSpec {
+    MlpSpec {
         joints: 18,
         visibility_input: true,
         hidden: HIDDEN,
         blocks: 2,
         dropout: 0.3,
         window: 1,
-    };
+    }
+}
+
+/// Everything a step changes, after `STEPS` alternating weak and strong steps on `threads`.
+fn train(threads: usize) -> Changed {
+    let spec = spec();
     let (batch, mu, sigma) = synthetic_batch(3, FRAMES, VIEWS, spec.joints, spec.visibility_input);
     let mut cpu = CpuBackend::with_threads(&spec, FRAMES * VIEWS, 11, threads).unwrap();
     cpu.set_output_stats(&mu, &sigma).unwrap();
@@ -80,15 +85,7 @@ fn one_and_two_threads_train_the_same_parameters_bit_for_bit() {
     assert_bits_equal("batch-norm running statistics", &one.3, &two.3);
     assert_bits_equal("loss terms", &one.4, &two.4);
     // And training moved them: equal because both trained, not because neither did.
-    let init = MlpSpec {
-        joints: 18,
-        visibility_input: true,
-        hidden: HIDDEN,
-        blocks: 2,
-        dropout: 0.3,
-        window: 1,
-    }
-    .init_params(11);
+    let init = spec().init_params(11);
     assert!(
         one.0.iter().zip(&init).filter(|(a, b)| a != b).count() > one.0.len() / 2,
         "the steps changed most parameters"

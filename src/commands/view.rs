@@ -61,8 +61,7 @@ pub struct Args {
     /// The HTML file to write (atomically).
     #[arg(long)]
     pub out: PathBuf,
-    /// Replace --out if it exists (never an input, nor a file inside an input folder that is
-    /// not a viewer page).
+    /// Replace --out if it exists (never an input, nor a file inside an input folder).
     #[arg(long)]
     pub force: bool,
     /// The backend that lifts a run's test split (default: the checkpoint's train.backend).

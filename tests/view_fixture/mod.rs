@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use crate::cli::{ok, s};
+use crate::cli::{a_sequence, ok, s};
 
 pub struct Fixture {
     pub dir: PathBuf,
@@ -36,22 +36,6 @@ fn run_toml(dir: &Path) -> PathBuf {
     path
 }
 
-/// The first sequence folder of the synthetic dataset generated under `data`.
-fn first_sequence(data: &Path) -> PathBuf {
-    let synth = std::fs::read_dir(data)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .find(|p| p.join("synth_manifest.json").is_file())
-        .unwrap();
-    let mut seqs: Vec<PathBuf> = std::fs::read_dir(&synth)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.join("openpose").is_dir())
-        .collect();
-    seqs.sort();
-    seqs.remove(0)
-}
-
 pub fn fixture(tag: &str) -> &'static Fixture {
     static CELL: OnceLock<Fixture> = OnceLock::new();
     CELL.get_or_init(|| {
@@ -73,7 +57,7 @@ pub fn fixture(tag: &str) -> &'static Fixture {
         ]);
         let run = dir.join("run");
         ok(&["train", "--config", s(&run_toml(&dir)), "--out", s(&run), "--quiet"]);
-        let sequence = first_sequence(&dir.join("data"));
+        let sequence = a_sequence(&dir);
         let name = sequence.file_name().unwrap().to_str().unwrap().to_string();
         let prediction = dir.join("prediction.json");
         ok(&[

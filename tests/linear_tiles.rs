@@ -70,7 +70,7 @@ fn every_tile_matches_cpu_with_the_same_bits_on_odd_shapes() {
     let tiles: Vec<LinearTile> = LinearTile::CANDIDATES
         .iter()
         .copied()
-        .filter(|t| t.check_limits(&ctx.info.name, &ctx.limits).is_ok())
+        .filter(|t| t.check_limits(&ctx.info.name, &ctx.limits, ctx.subgroup_min_size()).is_ok())
         .collect();
     assert!(tiles.contains(&LinearTile::SMALL), "the small tile fits every adapter");
     for (s, &shape) in SHAPES.iter().enumerate() {

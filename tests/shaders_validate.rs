@@ -33,8 +33,16 @@ fn registry_sources_match_files_on_disk() {
         let on_disk = std::fs::read_to_string(dir.join(shader.file_name())).unwrap();
         assert_eq!(
             on_disk,
-            shader.source(),
+            shader.own_source(),
             "{} differs from the compiled-in copy",
+            shader.file_name()
+        );
+        let mut module: String = shader.includes().iter().map(|s| s.own_source()).collect();
+        module.push_str(shader.own_source());
+        assert_eq!(
+            module,
+            shader.source(),
+            "{}: the module is its includes, then itself",
             shader.file_name()
         );
     }
@@ -83,12 +91,18 @@ fn each_uniform_is_the_wgsl_struct_of_its_name() {
 #[test]
 fn each_kernel_binds_what_its_shader_declares() {
     use mvlift::gpu::kernel::Binding;
-    use mvlift::gpu::kernels::KernelId;
+    use mvlift::gpu::kernels::{KernelId, KernelSpec};
     for &shader in Shader::ALL {
         let module = validate(shader).unwrap_or_else(|e| panic!("{e}"));
         for e in &module.entry_points {
-            let known =
-                KernelId::ALL.iter().any(|k| k.spec().shader == shader && k.spec().entry == e.name);
+            let registered = |spec: &KernelSpec| {
+                (spec.shader == shader || shader.includes().contains(&spec.shader))
+                    && spec.entry == e.name
+            };
+            let known = KernelId::ALL
+                .iter()
+                .flat_map(|k| std::iter::once(k.spec()).chain(k.subgroup_spec()))
+                .any(registered);
             assert!(
                 known,
                 "{}: entry point {} is not in the kernel registry",
@@ -99,7 +113,11 @@ fn each_kernel_binds_what_its_shader_declares() {
     }
     for (i, &k) in KernelId::ALL.iter().enumerate() {
         assert_eq!(k as usize, i, "KernelId::ALL is in declaration order");
-        let spec = k.spec();
+    }
+    // Every kernel, and the subgroup entry point of every product.
+    let specs =
+        KernelId::ALL.iter().flat_map(|k| std::iter::once(k.spec()).chain(k.subgroup_spec()));
+    for spec in specs {
         let module = validate(spec.shader).unwrap_or_else(|e| panic!("{e}"));
         let file = spec.shader.file_name();
         let info = naga::valid::Validator::new(

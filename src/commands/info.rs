@@ -27,7 +27,7 @@ pub fn describe(ctx: &Context) -> Result<Vec<String>> {
     ];
     let fit: Vec<String> = LinearTile::CANDIDATES
         .iter()
-        .filter(|t| t.check_limits(&ctx.info.name, &ctx.limits).is_ok())
+        .filter(|t| t.check_limits(&ctx.info.name, &ctx.limits, ctx.subgroup_min_size()).is_ok())
         .map(|t| t.to_string())
         .collect();
     lines.push(format!(

@@ -125,9 +125,11 @@ impl Context {
             max_compute_workgroup_size_y: have.max_compute_workgroup_size_y,
             ..wgpu::Limits::default()
         };
-        // Timestamps for the benchmark.
-        let wanted =
-            wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS;
+        // Timestamps for the benchmark; subgroup operations for the `/subgroup` linear tiles
+        // (candidates only where the adapter has them, `gpu::kernels::linear_tile`).
+        let wanted = wgpu::Features::TIMESTAMP_QUERY
+            | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS
+            | wgpu::Features::SUBGROUP;
         let features = adapter.features() & wanted;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("mvlift"),
@@ -184,6 +186,15 @@ impl Context {
             })?;
         self.modules.lock().unwrap_or_else(|p| p.into_inner()).insert(shader, module);
         Ok(())
+    }
+
+    /// The fewest invocations a subgroup of this device has, when the device has subgroup
+    /// operations (`None` otherwise).
+    pub fn subgroup_min_size(&self) -> Option<u32> {
+        self.device
+            .features()
+            .contains(wgpu::Features::SUBGROUP)
+            .then_some(self.info.subgroup_min_size)
     }
 
     /// Whether the adapter renders in software on the CPU (lavapipe / llvmpipe, WARP, SwiftShader):

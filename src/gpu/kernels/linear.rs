@@ -97,6 +97,19 @@ pub const BACKWARD_INPUT: KernelSpec =
     spec("linear_backward_input", LinearBackwardInput::SLOTS, &[], true);
 pub const BACKWARD_WEIGHT: KernelSpec =
     spec("linear_backward_weight", LinearBackwardWeight::SLOTS, &[], true);
+/// The products of `linear_subgroup.wgsl`, for subgroup tiles: the same bindings.
+pub const FORWARD_SUBGROUP: KernelSpec =
+    KernelSpec { shader: Shader::LinearSubgroup, entry: "linear_forward_subgroup", ..FORWARD };
+pub const BACKWARD_INPUT_SUBGROUP: KernelSpec = KernelSpec {
+    shader: Shader::LinearSubgroup,
+    entry: "linear_backward_input_subgroup",
+    ..BACKWARD_INPUT
+};
+pub const BACKWARD_WEIGHT_SUBGROUP: KernelSpec = KernelSpec {
+    shader: Shader::LinearSubgroup,
+    entry: "linear_backward_weight_subgroup",
+    ..BACKWARD_WEIGHT
+};
 pub const BACKWARD_BIAS: KernelSpec =
     spec("linear_backward_bias", LinearBackwardBias::SLOTS, &[("BIAS_WG", BIAS_WG)], false);
 

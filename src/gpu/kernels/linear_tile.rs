@@ -12,7 +12,9 @@ use crate::error::{Error, Result};
 
 /// One tile: a workgroup computes `bm x bn` of C, `bk` of k per step (through workgroup memory
 /// when `staged`, else read straight from the storage buffers), each invocation a `tm x tn`
-/// register block.
+/// register block. A `subgroup` tile is the products of `linear_subgroup.wgsl`: 8 rows per
+/// workgroup (`bm = tm = 8`), A's elements handed across a subgroup by broadcast, read straight
+/// from the storage buffers; a candidate only where the device has subgroups of 8 or more.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct LinearTile {
     pub bm: u32,
@@ -21,20 +23,34 @@ pub struct LinearTile {
     pub tm: u32,
     pub tn: u32,
     pub staged: bool,
+    pub subgroup: bool,
 }
 
 const fn tile(bm: u32, bn: u32, bk: u32, tm: u32, tn: u32) -> LinearTile {
-    LinearTile { bm, bn, bk, tm, tn, staged: true }
+    LinearTile { bm, bn, bk, tm, tn, staged: true, subgroup: false }
 }
 
 const fn direct(bm: u32, bn: u32, bk: u32, tm: u32, tn: u32) -> LinearTile {
-    LinearTile { bm, bn, bk, tm, tn, staged: false }
+    LinearTile { bm, bn, bk, tm, tn, staged: false, subgroup: false }
 }
+
+/// A subgroup tile of `bn` columns per workgroup, `tn` per invocation (k is read 4 at a time).
+const fn subgroup(bn: u32, tn: u32) -> LinearTile {
+    LinearTile { bm: 8, bn, bk: 4, tm: 8, tn, staged: false, subgroup: true }
+}
+
+/// Subgroup tiles read lanes 0-7 of every subgroup (`linear_subgroup.wgsl`).
+pub const SUBGROUP_LANES: u32 = 8;
 
 impl LinearTile {
     /// Any tile of this shape, candidate or not (for experiments; training takes candidates).
     pub const fn new(bm: u32, bn: u32, bk: u32, tm: u32, tn: u32, staged: bool) -> LinearTile {
-        LinearTile { bm, bn, bk, tm, tn, staged }
+        LinearTile { bm, bn, bk, tm, tn, staged, subgroup: false }
+    }
+
+    /// Any subgroup tile (for experiments, as [`LinearTile::new`]).
+    pub const fn new_subgroup(bn: u32, tn: u32) -> LinearTile {
+        subgroup(bn, tn)
     }
 }
 
@@ -55,6 +71,9 @@ impl LinearTile {
         direct(32, 64, 16, 4, 8),
         direct(64, 64, 16, 8, 4),
         direct(64, 128, 16, 4, 8),
+        subgroup(32, 4),
+        subgroup(64, 4),
+        subgroup(128, 4),
     ];
 
     /// The tile of products too small to time (`gpu::tiles::MIN_TUNED_FLOPS`): the smallest
@@ -93,6 +112,10 @@ impl LinearTile {
     /// each invocation reads its own `(tm + tn) bk` floats for `2 tm tn bk` (what the caches
     /// then save is the adapter's).
     pub fn arithmetic_intensity(self) -> f64 {
+        if self.subgroup {
+            // each invocation reads one float of A (broadcast to the subgroup) and tn of B
+            return (2 * SUBGROUP_LANES * self.tn) as f64 / (4 * (1 + self.tn)) as f64;
+        }
         let (m, n) = if self.staged { (self.bm, self.bn) } else { (self.tm, self.tn) };
         (2 * m * n) as f64 / (4 * (m + n)) as f64
     }
@@ -112,10 +135,23 @@ impl LinearTile {
         })
     }
 
-    /// Checks the tile against an adapter's limits; the error names the tile and the limit.
-    pub fn check_limits(self, adapter: &str, limits: &wgpu::Limits) -> Result<()> {
+    /// Checks the tile against an adapter's limits and, for a subgroup tile, its subgroups
+    /// (`subgroup_min_size`: `None` without subgroup operations); the error names the tile and
+    /// the limit.
+    pub fn check_limits(
+        self,
+        adapter: &str,
+        limits: &wgpu::Limits,
+        subgroup_min_size: Option<u32>,
+    ) -> Result<()> {
         let (x, y) = self.workgroup();
+        let lanes = if self.subgroup { SUBGROUP_LANES } else { 0 };
         let need = [
+            (
+                "subgroup operations, invocations per subgroup",
+                subgroup_min_size.unwrap_or(0),
+                lanes,
+            ),
             (
                 "max_compute_workgroup_storage_size",
                 limits.max_compute_workgroup_storage_size,
@@ -176,7 +212,9 @@ impl LinearTile {
 impl fmt::Display for LinearTile {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}x{}x{}/{}x{}", self.bm, self.bn, self.bk, self.tm, self.tn)?;
-        if !self.staged {
+        if self.subgroup {
+            f.write_str("/subgroup")?;
+        } else if !self.staged {
             f.write_str("/direct")?;
         }
         Ok(())
@@ -193,7 +231,8 @@ mod tests {
         for &t in LinearTile::CANDIDATES {
             assert!(t.tm % 4 == 0 && t.tn % 4 == 0 && t.tm <= MAX_T && t.tn <= MAX_T, "{t}");
             assert!(t.bm % t.tm == 0 && t.bn % t.tn == 0 && t.bk % 4 == 0, "{t}");
-            t.check_limits("default", &limits).unwrap();
+            t.check_limits("default", &limits, Some(SUBGROUP_LANES)).unwrap();
+            assert!(!t.subgroup || (t.bm == SUBGROUP_LANES && t.tm == t.bm && !t.staged), "{t}");
             assert_eq!(LinearTile::parse(&t.to_string(), "k").unwrap(), t);
         }
         assert!(LinearTile::CANDIDATES.contains(&LinearTile::SMALL));
@@ -205,7 +244,14 @@ mod tests {
         assert!(e.contains("16x16x16/2x2") && e.contains("32x32x16/4x4"), "{e}");
         let small = wgpu::Limits { max_compute_workgroup_storage_size: 8192, ..Default::default() };
         let big = LinearTile::parse("64x64x16/8x8", "k").unwrap();
-        let e = big.check_limits("tiny", &small).unwrap_err().to_string();
+        let e = big.check_limits("tiny", &small, None).unwrap_err().to_string();
         assert!(e.contains("64x64x16/8x8") && e.contains("max_compute_workgroup_storage_size"));
+        let sg = LinearTile::parse("8x64x4/8x4/subgroup", "k").unwrap();
+        sg.check_limits("some", &wgpu::Limits::default(), Some(8)).unwrap();
+        for lanes in [None, Some(4)] {
+            let e = sg.check_limits("some", &wgpu::Limits::default(), lanes).unwrap_err();
+            let e = e.to_string();
+            assert!(e.contains("8x64x4/8x4/subgroup") && e.contains("subgroup"), "{e}");
+        }
     }
 }

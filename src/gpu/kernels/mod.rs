@@ -162,17 +162,36 @@ impl KernelId {
     /// Builds a kernel that is not a product (panics on a product: a programming error).
     pub fn build(self, ctx: &Context) -> Result<Kernel> {
         assert!(!self.spec().product, "{self:?} is built per tile: build_product");
-        self.build_with(ctx, &[])
+        Self::build_spec(ctx, self.spec(), &[])
     }
 
-    /// Builds a product of `linear.wgsl` for one variant (panics on another kernel).
+    /// The entry point of `linear_subgroup.wgsl` that computes this product for subgroup
+    /// tiles (`None` for a kernel that is not a product).
+    pub fn subgroup_spec(self) -> Option<&'static KernelSpec> {
+        match self {
+            KernelId::LinearForward => Some(&linear::FORWARD_SUBGROUP),
+            KernelId::LinearBackwardInput => Some(&linear::BACKWARD_INPUT_SUBGROUP),
+            KernelId::LinearBackwardWeight => Some(&linear::BACKWARD_WEIGHT_SUBGROUP),
+            _ => None,
+        }
+    }
+
+    /// Builds a product of `linear.wgsl` for one variant, from `linear_subgroup.wgsl` for a
+    /// subgroup tile (panics on another kernel).
     pub fn build_product(self, ctx: &Context, variant: ProductVariant) -> Result<Kernel> {
         assert!(self.spec().product, "{self:?} is not a product: build");
-        self.build_with(ctx, &variant.tile.constants(variant.a_vec4, variant.b_vec4))
+        let spec = match variant.tile.subgroup {
+            true => self.subgroup_spec().expect("every product has a subgroup entry point"),
+            false => self.spec(),
+        };
+        Self::build_spec(ctx, spec, &variant.tile.constants(variant.a_vec4, variant.b_vec4))
     }
 
-    fn build_with(self, ctx: &Context, extra: &[(&'static str, f64)]) -> Result<Kernel> {
-        let spec = self.spec();
+    fn build_spec(
+        ctx: &Context,
+        spec: &KernelSpec,
+        extra: &[(&'static str, f64)],
+    ) -> Result<Kernel> {
         let mut constants: Vec<(&str, f64)> =
             spec.overrides.iter().map(|&(name, v)| (name, v as f64)).collect();
         constants.extend_from_slice(extra);

@@ -75,18 +75,24 @@ struct File {
     entries: Vec<Entry>,
 }
 
-/// The adapter and kernel a choice holds for: the adapter's identity and driver, and a hash of
-/// the product kernel's source and of the candidate tiles.
+/// The adapter and kernel a choice holds for: the adapter's identity and driver (for a software
+/// adapter, which runs on the CPU, the CPU's model too: a home folder moved to another machine
+/// keeps the adapter's name), and a hash of the product kernels' sources and of the candidate
+/// tiles.
 pub fn adapter_key(ctx: &Context) -> String {
     let i = &ctx.info;
     let mut kernel = Framed::default();
-    kernel.piece(Shader::Linear.source().as_bytes());
+    kernel.piece(Shader::LinearSubgroup.source().as_bytes());
     for t in LinearTile::CANDIDATES {
         kernel.piece(t.to_string().as_bytes());
     }
     let kernel = kernel.hex();
+    let cpu = match ctx.is_software() {
+        true => format!(" | cpu {}", cpu_model()),
+        false => String::new(),
+    };
     format!(
-        "{} | {:04x}:{:04x} | {:?} | {} {} | kernel {}",
+        "{} | {:04x}:{:04x} | {:?} | {} {}{cpu} | kernel {}",
         i.name,
         i.vendor,
         i.device,
@@ -95,6 +101,18 @@ pub fn adapter_key(ctx: &Context) -> String {
         i.driver_info,
         &kernel[..16]
     )
+}
+
+/// The CPU's model name and thread count (`/proc/cpuinfo` on Linux; the architecture elsewhere).
+fn cpu_model() -> String {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let model = std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|info| {
+        info.lines()
+            .find(|l| l.starts_with("model name"))
+            .and_then(|l| l.split_once(':'))
+            .map(|(_, m)| m.trim().to_string())
+    });
+    format!("{}, {threads} threads", model.unwrap_or_else(|| std::env::consts::ARCH.to_string()))
 }
 
 /// The cache as read for one adapter, and the choices made since.

@@ -245,7 +245,7 @@ pub fn choose_with_cache(
     };
     match setting {
         TileSetting::Fixed(tile) => {
-            tile.check_limits(&ctx.info.name, &ctx.limits)?;
+            tile.check_limits(&ctx.info.name, &ctx.limits, ctx.subgroup_min_size())?;
             Ok(TileChoice { setting, layers: fixed(tile, Source::Forced), cache: None, note: None })
         }
         TileSetting::Auto => {

@@ -128,7 +128,7 @@ pub fn time_candidates(
     let bench = ProductBench::new(ctx, product, d);
     let mut timed = Vec::new();
     for &tile in LinearTile::CANDIDATES {
-        if tile.check_limits(&ctx.info.name, &ctx.limits).is_err() {
+        if tile.check_limits(&ctx.info.name, &ctx.limits, ctx.subgroup_min_size()).is_err() {
             continue;
         }
         timed.push((tile, bench.median_seconds(ctx, kernels, tile)? * 1e3));

@@ -25,6 +25,13 @@ muts = [
  ("shaders/linear.wgsl", "every product (store)", "result[row * n + col] = (*acc)[r * MAX_T + c];", "result[row * n + col] = (*acc)[c * MAX_T + r];"),
  ("shaders/linear.wgsl", "backward_input and backward_weight (columns in fours)", "return 4u * (id + (e / 4u) * wg) + e % 4u;", "return 4u * (id + (e / 4u) * wg);"),
  ("shaders/linear.wgsl", "linear_backward_bias", "        s += lhs[e >> 2u][e & 3u];", "        s -= lhs[e >> 2u][e & 3u];"),
+ # linear_subgroup.wgsl: the products of the subgroup tiles
+ ("shaders/linear_subgroup.wgsl", "every subgroup product (broadcast lane)", "subgroupBroadcast(v, 6u), subgroupBroadcast(v, 7u));", "subgroupBroadcast(v, 7u), subgroupBroadcast(v, 7u));"),
+ ("shaders/linear_subgroup.wgsl", "linear_forward_subgroup (the lane's row)", "let a = lhs4(m0 + row, k0, m, k, k);\n                var b", "let a = lhs4(m0 + row / 2u, k0, m, k, k);\n                var b"),
+ ("shaders/linear_subgroup.wgsl", "linear_backward_input_subgroup", "let a = lhs4(m0 + row, k0, m, k, k);\n                let bb", "let a = lhs4(m0 + row, k0 + 1u, m, k, k);\n                let bb"),
+ ("shaders/linear_subgroup.wgsl", "linear_backward_weight_subgroup (rows of m)", "lhs1(k0 + 2u, m0 + row, k, m, m)", "lhs1(k0 + 2u, m0 + row, k, m, k)"),
+ ("shaders/linear_subgroup.wgsl", "linear_backward_weight_subgroup (B's rows)", "m0 + row, k, m, m));\n                let bb = Block(k0, n0, k, n, n, 1u);", "m0 + row, k, m, m));\n                let bb = Block(k0 + 1u, n0, k, n, n, 1u);"),
+ ("shaders/linear_subgroup.wgsl", "every subgroup product (store)", "result[(m0 + r) * n + col] = (*acc)[r * MAX_T + c];", "result[(m0 + r) * n + col] = (*acc)[r * MAX_T];"),
  # batchnorm.wgsl
  ("shaders/batchnorm.wgsl", "batchnorm_backward", "dz[i] = k * (n * dy_at(i) - sum_dy - xh * sum_dy_xhat);", "dz[i] = k * (n * dy_at(i) + sum_dy - xh * sum_dy_xhat);"),
  ("shaders/batchnorm.wgsl", "batchnorm_backward", "sum_dy_xhat += d * ((z[i] - mean) * invstd);", "sum_dy_xhat += d + ((z[i] - mean) * invstd);"),
@@ -74,12 +81,12 @@ muts = [
  ("shaders/loss.wgsl", "reduce_terms", "terms[2] = select(params.lambda * l_m + (1.0 - params.lambda) * l_r, l_s, params.supervision == 1u);", "terms[2] = select(params.lambda * l_r + (1.0 - params.lambda) * l_m, l_s, params.supervision == 1u);"),
 ]
 tests = ["mlp_ops_matches_cpu", "mlp_matches_cpu", "train_step_matches_cpu", "loss_gpu_matches_cpu", "loss_gpu_golden", "loss_gpu_contract"]
-# The products against the CPU for every tile: run for mutations of linear.wgsl only (it builds
+# The products against the CPU for every tile: run for mutations of linear*.wgsl only (it builds
 # every candidate, the slowest of the list).
 linear_tests = ["linear_tiles", "mlp_ops_matches_cpu", "mlp_matches_cpu", "train_step_matches_cpu"]
 
 def command(path):
-    names = linear_tests if path.endswith("linear.wgsl") else tests
+    names = linear_tests if os.path.basename(path).startswith("linear") else tests
     # --nocapture: the line saying that the changed shader was loaded is a passing test's output.
     return "cargo test --release " + " ".join(f"--test {t}" for t in names) + " --no-fail-fast -- --nocapture 2>&1"
 only = sys.argv[1] if len(sys.argv) > 1 else ""

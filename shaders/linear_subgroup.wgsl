@@ -93,10 +93,14 @@ fn linear_backward_input_subgroup(@builtin(workgroup_id) wid: vec3<u32>,
             for (var k0 = 0u; k0 < k; k0 += 4u) {
                 let a = lhs4(m0 + row, k0, m, k, k);
                 let bb = Block(k0, n0, k, n, n, 1u);
-                outer(&acc, lanes8(a[0]), unpack(b_row(bb, 0u, lid.x), TN));
-                outer(&acc, lanes8(a[1]), unpack(b_row(bb, 1u, lid.x), TN));
-                outer(&acc, lanes8(a[2]), unpack(b_row(bb, 2u, lid.x), TN));
-                outer(&acc, lanes8(a[3]), unpack(b_row(bb, 3u, lid.x), TN));
+                let b0 = unpack(b_row(bb, 0u, lid.x), TN);
+                let b1 = unpack(b_row(bb, 1u, lid.x), TN);
+                let b2 = unpack(b_row(bb, 2u, lid.x), TN);
+                let b3 = unpack(b_row(bb, 3u, lid.x), TN);
+                outer(&acc, lanes8(a[0]), b0);
+                outer(&acc, lanes8(a[1]), b1);
+                outer(&acc, lanes8(a[2]), b2);
+                outer(&acc, lanes8(a[3]), b3);
             }
             store8(&acc, m0, n0, m, n, lid.x, true);
         }
@@ -118,11 +122,17 @@ fn linear_backward_weight_subgroup(@builtin(workgroup_id) wid: vec3<u32>,
         for (var n0 = wid.x * BN; n0 < n; n0 += nwg.x * BN) {
             var acc: array<f32, 64>;
             for (var k0 = 0u; k0 < k; k0 += 4u) {
+                let a = vec4<f32>(lhs1(k0, m0 + row, k, m, m), lhs1(k0 + 1u, m0 + row, k, m, m),
+                                  lhs1(k0 + 2u, m0 + row, k, m, m), lhs1(k0 + 3u, m0 + row, k, m, m));
                 let bb = Block(k0, n0, k, n, n, 1u);
-                outer(&acc, lanes8(lhs1(k0, m0 + row, k, m, m)), unpack(b_row(bb, 0u, lid.x), TN));
-                outer(&acc, lanes8(lhs1(k0 + 1u, m0 + row, k, m, m)), unpack(b_row(bb, 1u, lid.x), TN));
-                outer(&acc, lanes8(lhs1(k0 + 2u, m0 + row, k, m, m)), unpack(b_row(bb, 2u, lid.x), TN));
-                outer(&acc, lanes8(lhs1(k0 + 3u, m0 + row, k, m, m)), unpack(b_row(bb, 3u, lid.x), TN));
+                let b0 = unpack(b_row(bb, 0u, lid.x), TN);
+                let b1 = unpack(b_row(bb, 1u, lid.x), TN);
+                let b2 = unpack(b_row(bb, 2u, lid.x), TN);
+                let b3 = unpack(b_row(bb, 3u, lid.x), TN);
+                outer(&acc, lanes8(a[0]), b0);
+                outer(&acc, lanes8(a[1]), b1);
+                outer(&acc, lanes8(a[2]), b2);
+                outer(&acc, lanes8(a[3]), b3);
             }
             store8(&acc, m0, n0, m, n, lid.x, true);
         }

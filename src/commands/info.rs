@@ -20,9 +20,13 @@ pub fn describe(ctx: &Context) -> Result<Vec<String>> {
     let mut lines = vec![
         format!("GPU adapter: {}", ctx.describe()),
         format!(
-            "kernels: {} entry points, the same on every adapter, binding at most {} storage buffers per stage (this adapter offers {have})",
+            "kernels: {} entry points, the same on every adapter, binding at most {} storage buffers per stage (this adapter offers {have}); {}",
             KernelId::ALL.len(),
-            NEEDED_STORAGE_BUFFERS
+            NEEDED_STORAGE_BUFFERS,
+            match ctx.subgroup_min_size() {
+                Some(n) => format!("subgroups of {n} or more invocations: the `/subgroup` linear tiles are candidates here (their products are 3 more entry points)"),
+                None => "no subgroup operations: the `/subgroup` linear tiles are not candidates here".into(),
+            }
         ),
     ];
     let fit: Vec<String> = LinearTile::CANDIDATES

@@ -57,12 +57,29 @@ pub const SHADER_DIR_VAR: &str = "MVLIFT_TEST_SHADER_DIR";
 
 fn replace_shaders(ctx: &Context) {
     let Some(dir) = std::env::var_os(SHADER_DIR_VAR) else { return };
+    // A module is its includes' files, then its own (`Shader::includes`): each part from the
+    // folder where it is there, else compiled in; replaced when any part is in the folder.
     for &shader in mvlift::gpu::shaders::Shader::ALL {
-        let path = std::path::Path::new(&dir).join(shader.file_name());
-        if let Ok(source) = std::fs::read_to_string(&path) {
+        let parts = shader.includes().iter().copied().chain([shader]);
+        let (mut source, mut replaced) = (String::new(), Vec::new());
+        for part in parts {
+            let path = std::path::Path::new(&dir).join(part.file_name());
+            match std::fs::read_to_string(&path) {
+                Ok(text) => {
+                    source.push_str(&text);
+                    replaced.push(path.display().to_string());
+                }
+                Err(_) => source.push_str(part.own_source()),
+            }
+        }
+        if !replaced.is_empty() {
             ctx.replace_shader_source(shader, &source)
-                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            eprintln!("mvlift tests: shader {} replaced by {}", shader.file_name(), path.display());
+                .unwrap_or_else(|e| panic!("{}: {e}", replaced.join(", ")));
+            eprintln!(
+                "mvlift tests: shader {} replaced by {}",
+                shader.file_name(),
+                replaced.join(" + ")
+            );
         }
     }
 }

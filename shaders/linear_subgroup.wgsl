@@ -10,6 +10,9 @@
 // `linear.wgsl` reads TM + TN per TM TN: on a CPU adapter, where a read of a different address
 // per invocation is a loop over the SIMD lanes and a broadcast is one shuffle, about half the
 // reads per multiply-add. It needs subgroups of at least 8 invocations (lanes 0-7 are read).
+// Each step of four k reads all of its A and B first and then does the multiply-adds: on
+// llvmpipe a read is a loop, and reads between the multiply-adds made the backward products 3x
+// slower (BENCHMARKS.md, issue 29).
 //
 // Every element of C is the same chain of fused multiply-adds over k = 0, 1, ..., K-1 in order as
 // in `linear.wgsl` (out-of-range reads are zeros, fma(0, 0, c) = c), so these tiles give the

@@ -80,6 +80,12 @@ impl LinearTile {
     /// workgroup block, so that even a small product spreads over several workgroups.
     pub const SMALL: LinearTile = tile(32, 32, 16, 4, 4);
 
+    /// The tile of products too small to time on a CPU adapter with subgroups: there a
+    /// workgroup of 8 invocations is one pass of the 8-lane SIMD loop, and this tile ran small
+    /// products 2-3x faster than [`LinearTile::SMALL`] on lavapipe (BENCHMARKS.md, issue 29);
+    /// on a GPU it would leave most of a wave idle.
+    pub const SMALL_SUBGROUP: LinearTile = subgroup(32, 4);
+
     /// Invocations along the columns (x) and rows (y) of a workgroup.
     pub fn workgroup(self) -> (u32, u32) {
         (self.bn / self.tn, self.bm / self.tm)
@@ -236,6 +242,7 @@ mod tests {
             assert_eq!(LinearTile::parse(&t.to_string(), "k").unwrap(), t);
         }
         assert!(LinearTile::CANDIDATES.contains(&LinearTile::SMALL));
+        assert!(LinearTile::CANDIDATES.contains(&LinearTile::SMALL_SUBGROUP));
     }
 
     #[test]

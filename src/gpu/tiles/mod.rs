@@ -5,7 +5,7 @@
 //! to time ([`MIN_TUNED_FLOPS`]) is run once with each candidate that fits the adapter's limits,
 //! and the fastest is kept ([`tune`]), once per adapter, driver, kernel source and shape: the
 //! choice is stored in a checksummed cache file ([`cache`]) and read from there afterwards.
-//! Smaller products take [`LinearTile::SMALL`]. A named tile (`[train] linear_tile`, `--linear-tile`)
+//! Smaller products take [`small_tile`]. A named tile (`[train] linear_tile`, `--linear-tile`)
 //! is used for every product instead, after a check against the adapter's limits.
 //!
 //! Every tile gives the same bits (see `linear_tile`), so the choice changes speed only: a run
@@ -65,7 +65,7 @@ pub enum Source {
     Tuned,
     /// Read from the tile cache.
     Cached,
-    /// Too small to time: [`LinearTile::SMALL`].
+    /// Too small to time: [`small_tile`].
     Small,
     /// Named by the setting.
     Forced,
@@ -249,7 +249,7 @@ pub fn choose_with_cache(
             Ok(TileChoice { setting, layers: fixed(tile, Source::Forced), cache: None, note: None })
         }
         TileSetting::Auto => {
-            let mut layers = fixed(LinearTile::SMALL, Source::Small);
+            let mut layers = fixed(small_tile(ctx), Source::Small);
             let mut store = cache::TileCache::open(cache_path, ctx);
             // Layers of the same shape share one choice, timed once.
             let mut chosen: Vec<(cache::ShapeKey, LinearTile, Source, Option<f64>)> = Vec::new();
@@ -270,5 +270,17 @@ pub fn choose_with_cache(
             let (cache, note) = (store.path(), note.or(store.note()));
             Ok(TileChoice { setting, layers, cache, note })
         }
+    }
+}
+
+/// The tile of the products too small to time: [`LinearTile::SMALL_SUBGROUP`] on a software
+/// adapter whose subgroups it fits, else [`LinearTile::SMALL`].
+pub fn small_tile(ctx: &Context) -> LinearTile {
+    let sg = LinearTile::SMALL_SUBGROUP;
+    let fits = sg.check_limits(&ctx.info.name, &ctx.limits, ctx.subgroup_min_size()).is_ok();
+    if ctx.is_software() && fits {
+        sg
+    } else {
+        LinearTile::SMALL
     }
 }

@@ -1,5 +1,6 @@
-//! The rule that stops a run whose numbers explode while staying finite (a NaN or infinite loss
-//! is caught by `step_log::check_finite`). Such a run used to train to `complete` with a
+//! The rules that stop a diverging run: a NaN or infinite loss term at a log step
+//! ([`check_finite`]), and numbers that explode while staying finite (below). Such a run used to
+//! train to `complete` with a
 //! validation error of 1.5e17 mm (`lr = 1e6`); now it fails, its status saying it diverged, before
 //! any checkpoint of the exploded network is written, and the last good checkpoint stays.
 //!
@@ -37,6 +38,22 @@ pub fn last_good(last_checkpoint: &Path) -> String {
     } else {
         "none (no epoch finished)".into()
     }
+}
+
+/// Fails when a loss term is NaN or infinite: the run diverged, and no later checkpoint may hold
+/// the broken network. The message names the last good checkpoint, when there is one.
+pub fn check_finite(t: &LossTerms, at: &LogAt, last_checkpoint: &Path) -> Result<()> {
+    if t.l_m.is_finite() && t.l_r.is_finite() && t.l.is_finite() && t.l_s.is_finite() {
+        return Ok(());
+    }
+    let last = last_good(last_checkpoint);
+    Err(Error::NonFinite {
+        what: format!("training loss at epoch {}, step {}", at.epoch + 1, at.step),
+        msg: format!(
+            "L_M {} L_R {} L {} L_S {}: the run diverged (try a lower optim.lr); the last good checkpoint is {last}",
+            t.l_m, t.l_r, t.l, t.l_s
+        ),
+    })
 }
 
 /// Fails when the validation MPJPE after `epoch` (0-based) is over [`MPJPE_LIMIT_MM`].

@@ -205,7 +205,7 @@ impl<'a> Session<'a> {
                     elapsed_s: self.started.elapsed().as_secs_f64(),
                 };
                 let t = self.backend.last_losses()?;
-                step_log::check_finite(&t, &at, &self.run.last())?;
+                divergence::check_finite(&t, &at, &self.run.last())?;
                 divergence::check_loss(&self.records, &t, &at, &self.run.last())?;
                 let rec = step_log::train_record(&t, &at, &window);
                 rec.append_to(self.run.metrics())?;

@@ -1,13 +1,11 @@
 //! One log step of training: the losses read back from the backend (the only read-back inside an
-//! epoch), the divergence check, the `metrics.jsonl` record, the terminal line and the progress bar.
+//! epoch), the `metrics.jsonl` record, the terminal line and the progress bar.
 
-use std::path::Path;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::backend::AdamHyper;
-use crate::error::{Error, Result};
 use crate::loss_config::{LossTerms, Projection};
 use crate::report::{MetricRecord, Split};
 
@@ -56,22 +54,6 @@ pub struct LogAt<'a> {
     pub projection: Projection,
     /// Seconds since this process started training (a resumed run counts from its resume).
     pub elapsed_s: f64,
-}
-
-/// Fails when a loss term is NaN or infinite: the run diverged, and no later checkpoint may hold
-/// the broken network. The message names the last good checkpoint, when there is one.
-pub fn check_finite(t: &LossTerms, at: &LogAt, last_checkpoint: &Path) -> Result<()> {
-    if t.l_m.is_finite() && t.l_r.is_finite() && t.l.is_finite() && t.l_s.is_finite() {
-        return Ok(());
-    }
-    let last = super::divergence::last_good(last_checkpoint);
-    Err(Error::NonFinite {
-        what: format!("training loss at epoch {}, step {}", at.epoch + 1, at.step),
-        msg: format!(
-            "L_M {} L_R {} L {} L_S {}: the run diverged (try a lower optim.lr); the last good checkpoint is {last}",
-            t.l_m, t.l_r, t.l, t.l_s
-        ),
-    })
 }
 
 /// The `metrics.jsonl` record of a log step.

@@ -102,7 +102,7 @@ fn failed_write_leaves_the_old_file_and_no_temp_file() {
     let before = std::fs::read(&path).unwrap();
 
     // A writer that fails half-way through, as a full disk would.
-    let err = checkpoint::write_atomically(&path, |w| {
+    let err = mvlift::files::atomic::write_atomically(&path, |w| {
         w.write_all(b"half a checkpoint").map_err(|e| Error::io("test", e))?;
         Err(Error::io("test", std::io::Error::other("disk full")))
     })

@@ -9,11 +9,11 @@ use std::path::{Path, PathBuf};
 
 use crate::backend_select::BackendArgs;
 use crate::checkpoint::trained;
-use crate::checkpoint::write_atomically;
 use crate::config::{Config, People, Source};
 use crate::data::frame::FrameRef;
 use crate::error::Error;
 use crate::eval::evaluate::{evaluate, max_views, Evaluation, Reference};
+use crate::files::atomic::write_atomically;
 use crate::predict::lifter::Lifter;
 use crate::prepare::{load_all, prepare, synth_dir, world_ups};
 

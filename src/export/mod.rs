@@ -26,10 +26,10 @@ use std::path::{Path, PathBuf};
 use prost::Message as _;
 
 use crate::checkpoint::trained::{self, Saved};
-use crate::checkpoint::write_atomically;
 use crate::data::batching::input_norm::InputNorm;
 use crate::data::batching::view_norm::ViewNorm;
 use crate::error::{Error, Result};
+use crate::files::atomic::write_atomically;
 
 use proto::onnx::{ModelProto, OperatorSetIdProto};
 

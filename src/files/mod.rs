@@ -7,9 +7,12 @@
 //!   place at the end, the temporary folder removed on every error;
 //! - [`lock`]: OS file locks (released when the process dies) on run folders and on datasets or
 //!   caches being written, so two processes never write one folder at once;
+//! - [`atomic`]: one file written into a temporary file beside it and renamed over it, so that
+//!   no reader sees half of it (checkpoints, configs, reports, pages, caches);
 //! - [`checksum`]: SHA-256 of what a cache or a checkpoint holds, checked when it is read;
 //! - [`faults`]: a test-only hook that makes a chosen write fail as a full disk does.
 
+pub mod atomic;
 pub mod checksum;
 pub mod faults;
 pub mod lock;

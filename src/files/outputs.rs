@@ -20,8 +20,8 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::checkpoint::write_atomically;
 use crate::error::{Error, Result};
+use crate::files::atomic::write_atomically;
 use crate::files::lock::LOCK_FILE;
 use crate::files::within;
 

@@ -22,11 +22,11 @@ use glam::{Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
 use crate::camera::{Camera, Lens};
-use crate::checkpoint::write_atomically;
 use crate::data::batching::split::fnv1a;
 use crate::data::formats::DataFormat;
 use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
 use crate::error::{Error, Result};
+use crate::files::atomic::write_atomically;
 use crate::files::checksum::{sha256, DIGEST_BYTES};
 use crate::files::lock::lock_waiting;
 use crate::loader::{load_dataset, source_paths};

@@ -6,8 +6,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::checkpoint::write_atomically;
 use crate::error::{Error, Result};
+use crate::files::atomic::write_atomically;
 use crate::skeleton::SkeletonKind;
 
 /// The `format` field of the file.

@@ -11,8 +11,8 @@ use std::sync::OnceLock;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::checkpoint::write_atomically;
 use crate::error::{Error, Result};
+use crate::files::atomic::write_atomically;
 
 /// Where sans-serif TTFs usually live (Debian/Ubuntu, Arch, Fedora, macOS, Windows).
 const FONT_CANDIDATES: &[&str] = &[

@@ -12,8 +12,8 @@ pub mod tables;
 
 use std::path::{Path, PathBuf};
 
-use crate::checkpoint::write_atomically;
 use crate::error::{Error, Result};
+use crate::files::atomic::write_atomically;
 
 pub use canvas::Plotter;
 pub use cross_rig::{cross_rig_markdown, CrossRigRow};

@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::checkpoint::write_atomically;
 use crate::error::{Error, Result};
+use crate::files::atomic::write_atomically;
 use crate::files::lock::{self, FileLock, LOCK_FILE};
 use crate::files::outputs::{self, Folder, Input};
 use crate::report::MetricRecord;

@@ -21,9 +21,9 @@ pub mod world;
 use std::path::{Path, PathBuf};
 
 use crate::backend_select::BackendArgs;
-use crate::checkpoint::write_atomically;
 use crate::data::batching::up::UpSetting;
 use crate::error::{Error, Result};
+use crate::files::atomic::write_atomically;
 use crate::loader::LoadOptions;
 
 pub use kind::{detect_input, InputKind, KINDS};

@@ -8,11 +8,11 @@ use std::path::Path;
 
 use crate::backend::Backend;
 use crate::checkpoint::trained;
-use crate::checkpoint::write_atomically;
 use crate::config::{Config, Source};
 use crate::data::frame::FrameRef;
 use crate::error::{Error, Result};
 use crate::eval::evaluate::max_views;
+use crate::files::atomic::write_atomically;
 use crate::prepare::{prepare, synth_config, Prepared};
 use crate::train::run_dir::StatusFile;
 use crate::view::frames::{frame_rates, layout_rate};

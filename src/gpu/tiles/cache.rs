@@ -15,8 +15,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::checkpoint::write_atomically;
 use crate::error::{Error, Result};
+use crate::files::atomic::write_atomically;
 use crate::files::checksum::{sha256_hex, Framed};
 use crate::files::lock::lock_waiting;
 use crate::gpu::context::Context;

@@ -31,16 +31,7 @@ impl Config {
         at_least("data.synth.sequences", s.sequences, 1)?;
         at_least("data.synth.frames", s.frames, 1)?;
         at_least("data.synth.cameras", s.cameras, 2)?;
-        if !(1..=crate::data::synth::crowd::MAX_PEOPLE).contains(&s.people) {
-            return Err(Error::Config {
-                key: "data.synth.people".into(),
-                msg: format!(
-                    "{} people per sequence; 1 to {} are possible",
-                    s.people,
-                    crate::data::synth::crowd::MAX_PEOPLE
-                ),
-            });
-        }
+        crate::data::synth::config::check_people("data.synth.people", s.people)?;
         in_range("data.synth.mocap_fraction", s.mocap_fraction, 0.0, true, 1.0, true)?;
         in_range("data.synth.rare_poses", s.rare_poses, 0.0, true, 1.0, true)?;
         in_range("data.synth.noise_scale", s.noise_scale, 0.0, true, 100.0, true)?;

@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::crowd::{CrowdConfig, MAX_PEOPLE};
 use super::detector::NoiseConfig;
 use super::rig::DomeConfig;
 use super::rigs::RigKind;
@@ -98,6 +97,72 @@ pub struct SynthConfig {
     /// How the people of a scene crowd each other (`people > 1`); left out when default.
     #[serde(skip_serializing_if = "CrowdConfig::is_default")]
     pub crowd: CrowdConfig,
+}
+
+/// Most people a synthetic scene holds.
+pub const MAX_PEOPLE: usize = 4;
+
+/// How the people of a scene crowd each other ([`super::crowd`] describes each setting).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CrowdConfig {
+    /// Radius of the circle the people's anchors sit on, mm.
+    pub ring_mm: f32,
+    /// How fast the anchors turn about the centre, degrees per second.
+    pub orbit_deg_s: f32,
+    /// How far a person's own motion takes them from their anchor (the lone subject's
+    /// `area_radius_mm`), mm.
+    pub local_mm: f32,
+    /// Probability that a keypoint hidden behind another person is reported on that person.
+    pub taken: f32,
+    /// Probability that a camera sees a poster, per camera and sequence.
+    pub poster: f32,
+    /// Probability of a reflection, per camera and frame.
+    pub reflection: f32,
+    /// Also write every person of every scene alone (`<scene>_p<k>`, [`super::crowd`]).
+    pub alone: bool,
+}
+
+impl Default for CrowdConfig {
+    fn default() -> Self {
+        CrowdConfig {
+            ring_mm: 900.0,
+            orbit_deg_s: 12.0,
+            local_mm: 400.0,
+            taken: 0.5,
+            poster: 0.1,
+            reflection: 0.01,
+            alone: false,
+        }
+    }
+}
+
+impl CrowdConfig {
+    /// Whether every setting is the default (the config then leaves it out).
+    pub fn is_default(&self) -> bool {
+        *self == CrowdConfig::default()
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        let bad = |key: &str, msg: String| Err(Error::Config { key: format!("crowd.{key}"), msg });
+        for (key, v) in
+            [("taken", self.taken), ("poster", self.poster), ("reflection", self.reflection)]
+        {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(key, format!("{v} is not a probability"));
+            }
+        }
+        if !(self.ring_mm.is_finite() && (0.0..=2000.0).contains(&self.ring_mm)) {
+            return bad("ring_mm", format!("{} must be in [0, 2000]", self.ring_mm));
+        }
+        if !(self.local_mm.is_finite() && (0.0..=1000.0).contains(&self.local_mm)) {
+            return bad("local_mm", format!("{} must be in [0, 1000]", self.local_mm));
+        }
+        if !(self.orbit_deg_s.is_finite() && self.orbit_deg_s.abs() <= 90.0) {
+            return bad("orbit_deg_s", format!("{} must be within +-90", self.orbit_deg_s));
+        }
+        Ok(())
+    }
 }
 
 fn is_one(v: &usize) -> bool {
@@ -333,12 +398,7 @@ impl SynthConfig {
                 "camera heights must lie on the sphere (|height - centre| <= radius)".into(),
             );
         }
-        if !(1..=MAX_PEOPLE).contains(&self.people) {
-            return cfg(
-                "people",
-                format!("{} people per sequence; 1 to {MAX_PEOPLE} are possible", self.people),
-            );
-        }
+        check_people("people", self.people)?;
         self.crowd.validate()?;
         self.noise.validate()
     }
@@ -347,6 +407,18 @@ impl SynthConfig {
     pub fn resolved_mocap_dir(&self) -> PathBuf {
         resolve(&self.mocap_dir)
     }
+}
+
+/// Checks a number of people per sequence, the one rule for both configs (`key` names it in the
+/// error: `people` here, `data.synth.people` in a training config): 1 to [`MAX_PEOPLE`].
+pub fn check_people(key: &str, people: usize) -> Result<()> {
+    if (1..=MAX_PEOPLE).contains(&people) {
+        return Ok(());
+    }
+    Err(Error::Config {
+        key: key.into(),
+        msg: format!("{people} people per sequence; 1 to {MAX_PEOPLE} are possible"),
+    })
 }
 
 fn resolve(p: &Path) -> PathBuf {

@@ -30,7 +30,6 @@
 use glam::{DVec2, Vec3};
 use rand::rngs::StdRng;
 use rand::{seq::SliceRandom, Rng, SeedableRng};
-use serde::{Deserialize, Serialize};
 
 use super::body::BodyPose;
 use super::config::SynthConfig;
@@ -42,74 +41,7 @@ use super::rig::RigCamera;
 use super::sequence::{animate, sequence_name, shots, SequenceTruth};
 use super::smooth::mix_seed;
 use super::subjects::Subject;
-use crate::error::{Error, Result};
 use crate::skeleton::{coco19_to_coco18, BODY_JOINTS};
-
-/// Most people a synthetic scene holds.
-pub const MAX_PEOPLE: usize = 4;
-
-/// How the people of a scene crowd each other (module docs).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct CrowdConfig {
-    /// Radius of the circle the people's anchors sit on, mm.
-    pub ring_mm: f32,
-    /// How fast the anchors turn about the centre, degrees per second.
-    pub orbit_deg_s: f32,
-    /// How far a person's own motion takes them from their anchor (the lone subject's
-    /// `area_radius_mm`), mm.
-    pub local_mm: f32,
-    /// Probability that a keypoint hidden behind another person is reported on that person.
-    pub taken: f32,
-    /// Probability that a camera sees a poster, per camera and sequence.
-    pub poster: f32,
-    /// Probability of a reflection, per camera and frame.
-    pub reflection: f32,
-    /// Also write every person of every scene alone (module docs).
-    pub alone: bool,
-}
-
-impl Default for CrowdConfig {
-    fn default() -> Self {
-        CrowdConfig {
-            ring_mm: 900.0,
-            orbit_deg_s: 12.0,
-            local_mm: 400.0,
-            taken: 0.5,
-            poster: 0.1,
-            reflection: 0.01,
-            alone: false,
-        }
-    }
-}
-
-impl CrowdConfig {
-    /// Whether every setting is the default (the config then leaves it out).
-    pub fn is_default(&self) -> bool {
-        *self == CrowdConfig::default()
-    }
-
-    pub fn validate(&self) -> Result<()> {
-        let bad = |key: &str, msg: String| Err(Error::Config { key: format!("crowd.{key}"), msg });
-        for (key, v) in
-            [("taken", self.taken), ("poster", self.poster), ("reflection", self.reflection)]
-        {
-            if !(0.0..=1.0).contains(&v) {
-                return bad(key, format!("{v} is not a probability"));
-            }
-        }
-        if !(self.ring_mm.is_finite() && (0.0..=2000.0).contains(&self.ring_mm)) {
-            return bad("ring_mm", format!("{} must be in [0, 2000]", self.ring_mm));
-        }
-        if !(self.local_mm.is_finite() && (0.0..=1000.0).contains(&self.local_mm)) {
-            return bad("local_mm", format!("{} must be in [0, 1000]", self.local_mm));
-        }
-        if !(self.orbit_deg_s.is_finite() && self.orbit_deg_s.abs() <= 90.0) {
-            return bad("orbit_deg_s", format!("{} must be within +-90", self.orbit_deg_s));
-        }
-        Ok(())
-    }
-}
 
 /// Whom a detection is of.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -196,7 +128,7 @@ fn keypoints_of(truth: &SequenceTruth, k: usize, f: usize) -> (&Keypoints, f32) 
 }
 
 /// The detections of frame `f` of a crowd scene in every HD camera, labelled, shuffled per
-/// camera; `present` are the people filmed (all of them, or one for [`CrowdConfig::alone`],
+/// camera; `present` are the people filmed (all of them, or one for [`super::config::CrowdConfig::alone`],
 /// which also leaves the spurious people out).
 ///
 /// # Shapes

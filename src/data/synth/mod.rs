@@ -34,8 +34,8 @@ pub mod stats;
 pub mod subjects;
 pub mod writer;
 
-pub use config::{MotionMix, SynthConfig};
-pub use crowd::{CrowdConfig, Label};
+pub use config::{CrowdConfig, MotionMix, SynthConfig};
+pub use crowd::Label;
 pub use detector::{DetectorStats, Family, NoiseConfig, FAMILIES};
 pub use generate::{dome_for, generate, rig_for, SequenceSummary, SynthSummary, MANIFEST};
 pub use rig::{DomeConfig, RigCamera};

@@ -24,8 +24,9 @@ use mvlift::associate::hypothesis::SubjectOptions;
 use mvlift::associate::{assign_min, TrackOptions};
 use mvlift::data::formats::openpose::{parse_keypoints_as, PersonKeypoints};
 use mvlift::data::formats::panoptic::calibration::{read_calibration, CameraSelection};
-use mvlift::data::synth::crowd::build_crowd;
-use mvlift::data::synth::generate::{clips_for, frame_detections_labelled};
+use mvlift::data::synth::detector::frame::{frame_detections_labelled, Filming};
+use mvlift::data::synth::generate::clips_for;
+use mvlift::data::synth::motion::crowd::build_crowd;
 use mvlift::data::synth::writer::openpose_json;
 use mvlift::data::synth::{rig_for, DetectorStats, Label, SynthConfig, MANIFEST};
 use mvlift::keypoint_sets::SetRule;
@@ -136,7 +137,7 @@ fn main() {
 /// Association and tracking of one scene against its labels.
 fn scene(
     cfg: &SynthConfig,
-    clips: &[mvlift::data::synth::mocap::Clip],
+    clips: &[mvlift::data::synth::motion::mocap::Clip],
     root: &Path,
     s: usize,
     m: usize,
@@ -157,7 +158,8 @@ fn scene(
     let mut stats = DetectorStats::default();
     let mut all_people: Vec<Vec<Vec<PersonKeypoints>>> = Vec::new();
     for f in 0..cfg.frames_per_sequence {
-        let dets = frame_detections_labelled(cfg, &hd, &truth, s, m, f, &mut stats);
+        let at = Filming { cfg, hd: &hd, truth: &truth, s, m };
+        let dets = frame_detections_labelled(&at, f, &mut stats);
         let mut people: Vec<Vec<PersonKeypoints>> = Vec::new();
         let mut lab: Vec<Vec<Label>> = Vec::new();
         for (cam, dets) in cameras.iter().zip(&dets) {

@@ -13,7 +13,7 @@ use crate::data::batching::normalize::Normalizer;
 use crate::data::batching::split::{split_sequences, SplitSpec};
 use crate::data::batching::split_time::split_in_time;
 use crate::data::frame::{Dataset, FrameRef};
-use crate::data::synth::detector::NoiseConfig;
+use crate::data::synth::NoiseConfig;
 use crate::data::synth::{self, RigKind, SynthConfig};
 use crate::error::{Error, Result};
 use crate::files::lock;

@@ -7,9 +7,10 @@ use std::path::{Path, PathBuf};
 mod common;
 
 use glam::DVec3;
-use mvlift::data::synth::body::{N_JOINTS, PARENTS};
-use mvlift::data::synth::generate::{clips_for, frame_detections};
-use mvlift::data::synth::sequence::{build_sequence, Source};
+use mvlift::data::synth::body::tree::{N_JOINTS, PARENTS};
+use mvlift::data::synth::detector::frame::{frame_detections, Filming};
+use mvlift::data::synth::generate::clips_for;
+use mvlift::data::synth::motion::sequence::{build_sequence, Source};
 use mvlift::data::synth::*;
 use mvlift::loader::panoptic::load_dataset;
 use mvlift::loader::LoadOptions;
@@ -116,7 +117,11 @@ fn synth_detector_noise_matches_design_figures() {
     for s in 0..cfg.subjects {
         let truth = build_sequence(&cfg, &clips, s, 0);
         for f in 0..truth.subject_kp.len() {
-            frame_detections(&cfg, &hd, &truth, s, 0, f, &mut stats);
+            frame_detections(
+                &Filming { cfg: &cfg, hd: &hd, truth: &truth, s, m: 0 },
+                f,
+                &mut stats,
+            );
         }
     }
     // A real OpenPose capture (docs/synthetic.md, "The detector model"): medians nose 6, shoulders 9-11, elbows 10-14, wrists 10-13, hips 10, knees
@@ -417,7 +422,8 @@ fn occlusion_is_depth_ordered_the_head_hides_the_nose_from_behind() {
     for s in 0..cfg.subjects {
         let truth = build_sequence(&cfg, &clips, s, 0);
         for f in 0..truth.subject_kp.len() {
-            let dets = frame_detections(&cfg, &hd, &truth, s, 0, f, &mut stats);
+            let at = Filming { cfg: &cfg, hd: &hd, truth: &truth, s, m: 0 };
+            let dets = frame_detections(&at, f, &mut stats);
             let b = &truth.subject_kp[f].body;
             let up = (b[c19::NECK] - b[c19::BODY_CENTER]).normalize();
             let right = (b[c19::R_SHOULDER] - b[c19::L_SHOULDER]).normalize();
@@ -464,8 +470,8 @@ fn crowd_config(people: usize) -> SynthConfig {
 #[test]
 fn crowds_hold_every_person_with_an_id_in_no_order_and_alone_copies() {
     use mvlift::data::formats::panoptic::truth3d::read_bodies;
-    use mvlift::data::synth::crowd::build_crowd;
-    use mvlift::data::synth::generate::frame_detections_labelled;
+    use mvlift::data::synth::detector::frame::frame_detections_labelled;
+    use mvlift::data::synth::motion::crowd::build_crowd;
     let dir = scratch("crowd");
     let mut cfg = crowd_config(3);
     cfg.crowd.alone = true;
@@ -510,7 +516,8 @@ fn crowds_hold_every_person_with_an_id_in_no_order_and_alone_copies() {
     let mut stats = DetectorStats::default();
     let (mut first, mut posters, mut views) = (std::collections::BTreeSet::new(), 0, 0);
     for f in 0..cfg.frames_per_sequence {
-        for dets in frame_detections_labelled(&cfg, &hd, &truth, 0, 0, f, &mut stats) {
+        let at = Filming { cfg: &cfg, hd: &hd, truth: &truth, s: 0, m: 0 };
+        for dets in frame_detections_labelled(&at, f, &mut stats) {
             views += dets.iter().filter(|(_, l)| matches!(l, Label::Person(_))).count();
             posters += dets.iter().filter(|(_, l)| *l == Label::Spurious).count();
             if let Some((_, l)) = dets.first() {
@@ -526,7 +533,8 @@ fn crowds_hold_every_person_with_an_id_in_no_order_and_alone_copies() {
 
 #[test]
 fn joints_behind_another_person_are_taken_from_them_at_the_rate_asked() {
-    use mvlift::data::synth::crowd::{build_crowd, crowd_detections};
+    use mvlift::data::synth::detector::frame::crowd_detections;
+    use mvlift::data::synth::motion::crowd::build_crowd;
     // how many of person k's reported keypoints sit within 3 px of another person's exact
     // projection of the same joint (where "taken" puts them, with its noise)
     let count = |taken: f32| {
@@ -543,9 +551,8 @@ fn joints_behind_another_person_are_taken_from_them_at_the_rate_asked() {
         for f in 0..cfg.frames_per_sequence {
             let kp =
                 |k: usize| if k == 0 { &truth.subject_kp[f] } else { &truth.crowd[k - 1].1[f] };
-            for (cam, dets) in
-                hd.iter().zip(crowd_detections(&cfg, &hd, &truth, 0, 0, f, &mut stats))
-            {
+            let at = Filming { cfg: &cfg, hd: &hd, truth: &truth, s: 0, m: 0 };
+            for (cam, dets) in hd.iter().zip(crowd_detections(&at, f, &mut stats)) {
                 for (d, l) in dets {
                     let Label::Person(k) = l else { continue };
                     for (j, &c) in map.iter().enumerate() {

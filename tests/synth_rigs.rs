@@ -9,9 +9,9 @@ use std::path::PathBuf;
 mod common;
 
 use glam::DVec3;
-use mvlift::data::synth::detector::NoiseConfig;
 use mvlift::data::synth::generate::clips_for;
-use mvlift::data::synth::sequence::build_sequence;
+use mvlift::data::synth::motion::sequence::build_sequence;
+use mvlift::data::synth::NoiseConfig;
 use mvlift::data::synth::*;
 use mvlift::loader::panoptic::load_dataset;
 use mvlift::loader::LoadOptions;
@@ -305,8 +305,8 @@ fn dome_output_is_unchanged_by_the_rigs() {
 
 #[test]
 fn rare_poses_take_their_fraction_of_the_shots() {
-    use mvlift::data::synth::procedural::RARE_PROGRAMS;
-    use mvlift::data::synth::sequence::Source;
+    use mvlift::data::synth::motion::procedural::RARE_PROGRAMS;
+    use mvlift::data::synth::motion::sequence::Source;
     let clips = |cfg: &SynthConfig| clips_for(cfg).unwrap();
     let rare_frames = |cfg: &SynthConfig| -> (usize, usize) {
         let c = clips(cfg);

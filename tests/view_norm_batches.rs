@@ -20,7 +20,7 @@ use mvlift::data::batching::batch::Batch;
 use mvlift::data::batching::batcher::Batcher;
 use mvlift::data::batching::normalize::Normalizer;
 use mvlift::data::frame::Dataset;
-use mvlift::data::synth::detector::NoiseConfig;
+use mvlift::data::synth::NoiseConfig;
 use mvlift::data::synth::{generate, RigKind, SynthConfig};
 use mvlift::loader::panoptic::load_dataset;
 use mvlift::loader::LoadOptions;

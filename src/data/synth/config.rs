@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::detector::NoiseConfig;
-use super::rig::DomeConfig;
-use super::rigs::RigKind;
+use crate::data::synth::detector::noise::NoiseConfig;
+use crate::data::synth::rig::dome::DomeConfig;
+use crate::data::synth::rig::rings::RigKind;
 use crate::error::{Error, Result};
 
 /// Relative weights of the two motion sources and the augmentation of the clips.
@@ -90,8 +90,8 @@ pub struct SynthConfig {
     pub noise: NoiseConfig,
     pub dome: DomeConfig,
     /// People in every sequence, 1 to 4: the subject and `people - 1` others moving around
-    /// each other ([`super::crowd`]). Left out of the serialised config when 1, so lone-subject
-    /// datasets keep their bytes.
+    /// each other ([`super::motion::crowd`]). Left out of the serialised config when 1, so
+    /// lone-subject datasets keep their bytes.
     #[serde(skip_serializing_if = "is_one")]
     pub people: usize,
     /// How the people of a scene crowd each other (`people > 1`); left out when default.
@@ -102,7 +102,7 @@ pub struct SynthConfig {
 /// Most people a synthetic scene holds.
 pub const MAX_PEOPLE: usize = 4;
 
-/// How the people of a scene crowd each other ([`super::crowd`] describes each setting).
+/// How the people of a scene crowd each other ([`super::motion::crowd`] describes each setting).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CrowdConfig {
@@ -119,7 +119,7 @@ pub struct CrowdConfig {
     pub poster: f32,
     /// Probability of a reflection, per camera and frame.
     pub reflection: f32,
-    /// Also write every person of every scene alone (`<scene>_p<k>`, [`super::crowd`]).
+    /// Also write every person of every scene alone (`<scene>_p<k>`, [`super::motion::crowd`]).
     pub alone: bool,
 }
 
@@ -226,8 +226,10 @@ impl SynthConfig {
     /// `random`), its area radius, and no VGA extras off the dome.
     pub fn with_rig(self, rig: RigKind) -> Self {
         if rig == RigKind::Rolled4 {
-            let (cameras, area_radius_mm) =
-                (super::placed::ROLLED4.len(), super::placed::ROLLED4_AREA_MM);
+            let (cameras, area_radius_mm) = (
+                crate::data::synth::rig::placed::ROLLED4.len(),
+                crate::data::synth::rig::placed::ROLLED4_AREA_MM,
+            );
             return SynthConfig { rig, cameras, area_radius_mm, vga_cameras: 0, ..self };
         }
         match rig.ring() {

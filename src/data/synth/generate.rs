@@ -7,25 +7,26 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rand::rngs::StdRng;
-use rand::{seq::SliceRandom, SeedableRng};
+use rand::SeedableRng;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::config::SynthConfig;
-use super::crowd::{build_crowd, crowd_detections, crowd_detections_of, Label};
-use super::detector::{
-    definition_bias, detect_view, DetectorStats, Person, RawDetection, FAMILIES,
+use crate::data::synth::body::subjects::Subject;
+use crate::data::synth::config::SynthConfig;
+use crate::data::synth::detector::frame::{
+    crowd_detections_of, frame_detections, unlabelled, Filming,
 };
-use super::keypoints::Keypoints;
-use super::mocap::{load_library, Clip};
-use super::occlusion::capsules;
-use super::placed::{placed_rig, ROLLED4};
-use super::rig::{hd_dome, vga_cameras, RigCamera};
-use super::rigs::{ring_rig, RigKind};
-use super::sequence::{build_sequence, sequence_name, SequenceTruth, Source};
-use super::smooth::mix_seed;
-use super::subjects::Subject;
-use super::writer::{
+use crate::data::synth::detector::{DetectorStats, FAMILIES};
+use crate::data::synth::keypoints::Keypoints;
+use crate::data::synth::motion::crowd::build_crowd;
+use crate::data::synth::motion::mocap::{load_library, Clip};
+use crate::data::synth::motion::sequence::{build_sequence, sequence_name, SequenceTruth, Source};
+use crate::data::synth::rig::camera::RigCamera;
+use crate::data::synth::rig::dome::{hd_dome, vga_cameras};
+use crate::data::synth::rig::placed::{placed_rig, ROLLED4};
+use crate::data::synth::rig::rings::{ring_rig, RigKind};
+use crate::data::synth::smooth::mix_seed;
+use crate::data::synth::writer::{
     body3d_json, body3d_people_json, calibration_json, create_dir, fps_type, hands3d_json,
     hands3d_people_json, openpose_json, write_file,
 };
@@ -304,11 +305,10 @@ impl Scene<'_> {
             if cfg.hands {
                 write_file(&dirhands.join(format!("handRecon3D_hd{f:08}.json")), &hands)?;
             }
+            let filming = Filming { cfg, hd, truth, s, m };
             let views = match present {
-                None => frame_detections(cfg, hd, truth, s, m, f, &mut stats),
-                Some(ks) => {
-                    unlabelled(crowd_detections_of(cfg, hd, truth, ks, s, m, f, &mut stats))
-                }
+                None => frame_detections(&filming, f, &mut stats),
+                Some(ks) => unlabelled(crowd_detections_of(&filming, ks, f, &mut stats)),
             };
             for (dets, cdir) in views.iter().zip(&cam_dirs) {
                 write_file(
@@ -331,70 +331,6 @@ impl Scene<'_> {
         };
         Ok((summary, stats))
     }
-}
-
-/// The detections of frame `f` of a sequence in every HD camera (people in random order, as
-/// OpenPose lists them), updating `stats` with the subject's errors.
-///
-/// # Shapes
-/// - returns (cameras, people) detections
-pub fn frame_detections(
-    cfg: &SynthConfig,
-    hd: &[RigCamera],
-    truth: &SequenceTruth,
-    s: usize,
-    m: usize,
-    f: usize,
-    stats: &mut DetectorStats,
-) -> Vec<Vec<RawDetection>> {
-    unlabelled(frame_detections_labelled(cfg, hd, truth, s, m, f, stats))
-}
-
-/// Detections without their labels, as the files hold them.
-fn unlabelled(views: Vec<Vec<(RawDetection, Label)>>) -> Vec<Vec<RawDetection>> {
-    views.into_iter().map(|v| v.into_iter().map(|(d, _)| d).collect()).collect()
-}
-
-/// [`frame_detections`], each detection with whom it is of (what a test of the association
-/// compares with; never written to the files).
-pub fn frame_detections_labelled(
-    cfg: &SynthConfig,
-    hd: &[RigCamera],
-    truth: &SequenceTruth,
-    s: usize,
-    m: usize,
-    f: usize,
-    stats: &mut DetectorStats,
-) -> Vec<Vec<(RawDetection, Label)>> {
-    if cfg.people > 1 {
-        return crowd_detections(cfg, hd, truth, s, m, f, stats);
-    }
-    let kp = &truth.subject_kp[f];
-    let sd = cfg.noise.definition_bias_mm;
-    let mut people = vec![Person {
-        kp,
-        scale: truth.subject.scale,
-        id: 0,
-        bias: definition_bias(cfg.seed, s as u64, sd),
-    }];
-    if let (Some(b), Some(bkp)) = (&truth.bystander, truth.bystander_kp.get(f)) {
-        let bias = definition_bias(cfg.seed, 1_000_000 + (s * 100 + m) as u64, sd);
-        people.push(Person { kp: bkp, scale: b.scale, id: 1, bias });
-    }
-    let caps: Vec<_> = people.iter().flat_map(|p| capsules(p.kp, p.scale, p.id)).collect();
-    // one stream per frame: the same frame gets the same noise however the work is split
-    let mut rng = StdRng::seed_from_u64(mix_seed(&[cfg.seed, 0xDE7, s as u64, m as u64, f as u64]));
-    hd.iter()
-        .map(|cam| {
-            let mut dets: Vec<(RawDetection, Label)> =
-                detect_view(cam, &people, &caps, &cfg.noise, &mut rng, stats)
-                    .into_iter()
-                    .map(|(d, id)| (d, Label::Person(id)))
-                    .collect();
-            dets.shuffle(&mut rng);
-            dets
-        })
-        .collect()
 }
 
 /// Per-family detector statistics as JSON: median and 90th percentile error (px), median

@@ -4,13 +4,13 @@
 //! Joints that exist in the body map one to one (shoulders, elbows, wrists, hips, knees, ankles);
 //! Neck is the base of the neck, BodyCenter the pelvis (the midpoint of the hips). The face
 //! (nose, eyes, ears) is the head centre plus fixed offsets turned by the head's rotation; the
-//! hands hang from the wrists along the forearms ([`super::hands`]).
+//! hands hang from the wrists along the forearms ([`super::body::hands`]).
 
 use glam::Vec3;
 
-use super::body::{j, stage_to_world, BodyPose};
-use super::hands::{hand_keypoints, HandState, N_HAND};
-use super::subjects::Subject;
+use crate::data::synth::body::hands::{hand_keypoints, HandState, N_HAND};
+use crate::data::synth::body::subjects::Subject;
+use crate::data::synth::body::tree::{j, stage_to_world, BodyPose};
 
 /// Panoptic coco19 joint count and order.
 pub const N_COCO19: usize = 19;
@@ -146,7 +146,7 @@ impl Keypoints {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::data::synth::procedural::{forward_kinematics, Dofs};
+    use crate::data::synth::motion::procedural::{forward_kinematics, Dofs};
 
     #[test]
     fn coco19_indices_match_the_skeleton_names() {

@@ -11,7 +11,7 @@
 use glam::Vec3;
 use rand::Rng;
 
-use super::smooth::SmoothSignal;
+use crate::data::synth::smooth::SmoothSignal;
 
 /// Number of keypoints in one hand.
 pub const N_HAND: usize = 21;

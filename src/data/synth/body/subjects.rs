@@ -4,8 +4,8 @@
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-use super::body::{j, rest_bones_mm, N_JOINTS};
-use super::smooth::mix_seed;
+use crate::data::synth::body::tree::{j, rest_bones_mm, N_JOINTS};
+use crate::data::synth::smooth::mix_seed;
 
 /// Anthropometry of one synthetic person.
 ///

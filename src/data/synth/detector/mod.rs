@@ -5,7 +5,7 @@
 //!    view, so triangulated detections differ from the truth as OpenPose's do from Panoptic's;
 //! 1. **visibility**: a keypoint behind the camera, beyond the lens's one-to-one range or outside
 //!    the image is missing; one hidden behind a body part (depth-ordered capsules,
-//!    [`super::occlusion`]) is missing with probability `occluded_missing`, else reported with
+//!    [`occlusion`]) is missing with probability `occluded_missing`, else reported with
 //!    `occluded_noise` times the error and about half the confidence; any keypoint is dropped
 //!    with probability `drop_rate` (`hand_drop_rate` for hands; a whole hand with
 //!    `hand_miss_rate`, and always when its wrist is missing);
@@ -34,18 +34,23 @@ use glam::{DVec2, Vec3};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use super::hands::N_HAND;
-use super::keypoints::{c19, Keypoints};
-use super::occlusion::{hidden_by_other, occluded, Capsule, JOINT_RADIUS};
-use super::rig::RigCamera;
-use crate::skeleton::{coco19_to_coco18, BODY_JOINTS};
-
+pub mod family;
+pub mod frame;
+pub mod noise;
+pub mod occlusion;
 mod person;
+pub mod stats;
+
+use crate::data::synth::body::hands::N_HAND;
+use crate::data::synth::keypoints::{c19, Keypoints};
+use crate::data::synth::rig::camera::RigCamera;
+use crate::skeleton::{coco19_to_coco18, BODY_JOINTS};
+use occlusion::{hidden_by_other, occluded, Capsule, JOINT_RADIUS};
 use person::detect_person;
 
-pub use super::family::{Family, FAMILIES};
-pub use super::noise::NoiseConfig;
-pub use super::stats::DetectorStats;
+pub use family::{Family, FAMILIES};
+pub use noise::NoiseConfig;
+pub use stats::DetectorStats;
 
 /// Median of `|n| exp(0.6 z)` for `n ~ N(0, I_2)`, `z ~ N(0, 1)` (by simulation, 4e5 draws).
 const MEDIAN_OF_UNIT_ERROR: f32 = 1.119;
@@ -92,9 +97,11 @@ pub struct Person<'a> {
 /// - returns (19,) offsets (forward, up, right), mm
 pub fn definition_bias(seed: u64, person: u64, sd_mm: f32) -> [Vec3; 19] {
     use rand::SeedableRng;
-    let mut shared = rand::rngs::StdRng::seed_from_u64(super::smooth::mix_seed(&[seed, 0xB1A5]));
-    let mut own =
-        rand::rngs::StdRng::seed_from_u64(super::smooth::mix_seed(&[seed, 0xB1A5, person]));
+    let mut shared =
+        rand::rngs::StdRng::seed_from_u64(crate::data::synth::smooth::mix_seed(&[seed, 0xB1A5]));
+    let mut own = rand::rngs::StdRng::seed_from_u64(crate::data::synth::smooth::mix_seed(&[
+        seed, 0xB1A5, person,
+    ]));
     let draw = |rng: &mut rand::rngs::StdRng, sd: f32| {
         Vec3::new(normal(rng) as f32, normal(rng) as f32, normal(rng) as f32) * sd
     };
@@ -142,51 +149,46 @@ fn sigmoid(x: f32) -> f32 {
 pub(super) const LR_PAIRS: [(usize, usize); 8] =
     [(2, 5), (3, 6), (4, 7), (8, 11), (9, 12), (10, 13), (14, 15), (16, 17)];
 
+/// What one camera films of one frame: everyone in it, the capsules that hide them, the
+/// detector's settings.
+pub struct View<'a> {
+    pub cam: &'a RigCamera,
+    pub people: &'a [Person<'a>],
+    pub caps: &'a [Capsule],
+    pub noise: &'a NoiseConfig,
+    /// Probability that a keypoint hidden behind another of `people` is reported where that
+    /// person's same keypoint is ([`super::motion::crowd`]; 0 draws nothing, so
+    /// scenes without it keep their bytes).
+    pub others_taken: f32,
+}
+
 /// Detections of every person in one view (the subject first; the caller shuffles), updating
 /// `stats` for the subject. Each comes with the id of the person it is of.
 pub fn detect_view(
-    cam: &RigCamera,
-    people: &[Person],
-    caps: &[Capsule],
-    noise: &NoiseConfig,
+    view: &View,
     rng: &mut impl Rng,
     stats: &mut DetectorStats,
 ) -> Vec<(RawDetection, u8)> {
     let mut out = Vec::new();
-    for person in people {
-        out.extend(
-            detect_one(cam, person, people, caps, noise, 0.0, rng, stats)
-                .into_iter()
-                .map(|d| (d, person.id)),
-        );
+    for person in view.people {
+        out.extend(detect_one(view, person, rng, stats).into_iter().map(|d| (d, person.id)));
     }
     out
 }
 
-/// What the detector reports of `person` in one view: nothing, the detection, or (the subject
-/// only, `split_rate`) two fragments of it. `others_taken` is the probability that a keypoint
-/// hidden behind another of `people` is reported where that person's same keypoint is
-/// ([`super::crowd`]; 0 draws nothing, so scenes without it keep their bytes).
-#[allow(clippy::too_many_arguments)]
+/// What the detector reports of `person` (one of `view.people`) in one view: nothing, the
+/// detection, or (the subject only, `split_rate`) two fragments of it.
 pub fn detect_one(
-    cam: &RigCamera,
+    view: &View,
     person: &Person,
-    people: &[Person],
-    caps: &[Capsule],
-    noise: &NoiseConfig,
-    others_taken: f32,
     rng: &mut impl Rng,
     stats: &mut DetectorStats,
 ) -> Vec<RawDetection> {
-    let eye = cam.centre().as_vec3();
-    let taken = Taken { rate: others_taken, people };
+    let eye = view.cam.centre().as_vec3();
     let Some(det) = detect_person(
-        cam,
+        view,
         eye,
         person,
-        caps,
-        noise,
-        &taken,
         rng,
         if person.id == 0 { Some(&mut *stats) } else { None },
     ) else {
@@ -197,18 +199,12 @@ pub fn detect_one(
     } else {
         stats.bystander_views += 1;
     }
-    if person.id == 0 && rng.gen::<f32>() < noise.split_rate {
+    if person.id == 0 && rng.gen::<f32>() < view.noise.split_rate {
         stats.splits += 1;
         split(&det)
     } else {
         vec![det]
     }
-}
-
-/// Keypoints taken from the person in front ([`detect_one`]'s `others_taken`).
-struct Taken<'a> {
-    rate: f32,
-    people: &'a [Person<'a>],
 }
 
 /// Splits a detection into an upper-body part (face, neck, arms, hands) and a legs part.
@@ -237,66 +233,6 @@ fn count_hand_in_image(cam: &RigCamera, hand: &[Vec3; N_HAND], s: &mut DetectorS
             s.in_image[fam.index()] += 1;
         }
     }
-}
-
-/// One reported keypoint `[x, y, c]` for the exact pixel `u`, or missing when the noise pushes
-/// it out of the image.
-#[allow(clippy::too_many_arguments)]
-fn noisy_point(
-    u: DVec2,
-    size: DVec2,
-    fam: Family,
-    g: f64,
-    hidden: bool,
-    gross_rate: f32,
-    others: &[DVec2],
-    noise: &NoiseConfig,
-    rng: &mut impl Rng,
-    stats: &mut Option<&mut DetectorStats>,
-) -> [f32; 3] {
-    let sigma = (fam.clean_median_px() * noise.pixel_scale / MEDIAN_OF_UNIT_ERROR) as f64 * g;
-    let (p, c) = if rng.gen::<f32>() < gross_rate {
-        if let Some(s) = stats.as_deref_mut() {
-            s.gross += 1;
-        }
-        let jump = if !others.is_empty() && rng.gen::<bool>() {
-            // confused with another part of the body
-            others[rng.gen_range(0..others.len())] - u
-                + DVec2::new(normal(rng), normal(rng)) * sigma
-        } else {
-            let a = rng.gen_range(0.0..std::f64::consts::TAU);
-            DVec2::new(a.cos(), a.sin()) * rng.gen_range(25.0..120.0) * g
-        };
-        let c = if rng.gen::<f32>() < noise.confident_gross {
-            rng.gen_range(0.5f32..0.75)
-        } else {
-            rng.gen_range(0.05f32..0.55)
-        };
-        (u + jump, c)
-    } else {
-        let s = (noise.tail as f64 * normal(rng)).exp()
-            * if hidden { noise.occluded_noise as f64 } else { 1.0 };
-        let e = DVec2::new(normal(rng), normal(rng)) * sigma * s;
-        let ratio = if sigma > 0.0 { (e.length() / sigma) as f32 } else { 0.0 };
-        let mut c = sigmoid(fam.c0() - 0.55 * ratio + noise.confidence_noise * normal(rng) as f32);
-        if hidden {
-            c *= 0.55;
-        }
-        (u + e, c)
-    };
-    if !(p.x >= 0.0 && p.y >= 0.0 && p.x < size.x && p.y < size.y) {
-        return [0.0; 3];
-    }
-    if rng.gen::<f32>() < noise.edge_clamp_rate {
-        if let Some(s) = stats.as_deref_mut() {
-            s.edge_clamped += 1;
-        }
-        // OpenPose's artefact: one coordinate exactly 0, the other where it was, and a
-        // confidence a user cannot tell from a good keypoint's
-        let c = rng.gen_range(0.6f32..0.7);
-        return if rng.gen::<bool>() { [0.0, p.y as f32, c] } else { [p.x as f32, 0.0, c] };
-    }
-    [p.x as f32, p.y as f32, c.clamp(0.02, 0.98)]
 }
 
 #[cfg(test)]

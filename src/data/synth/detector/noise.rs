@@ -1,9 +1,9 @@
-//! Settings of the detector model ([`super::detector`]): every rate and scale, with the
+//! Settings of the detector model ([`detector`](super)): every rate and scale, with the
 //! defaults that match OpenPose's figures measured on a real capture (docs/synthetic.md; the
 //! edge clamps and confident gross errors: docs/triangulation.md), and `none()` for exact
 //! projections.
 
-/// Detector noise settings (the model is described in [`super::detector`]). Rates are
+/// Detector noise settings (the model is described in [`detector`](super)). Rates are
 /// probabilities in [0, 1].
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -4,7 +4,7 @@
 
 use glam::Vec3;
 
-use super::keypoints::{c19, Keypoints};
+use crate::data::synth::keypoints::{c19, Keypoints};
 
 /// A segment `a`-`b` thickened by `radius`, mm, world frame. `owners` are the coco19 joints the
 /// capsule is built on (a joint is never hidden by its own limb).

@@ -7,11 +7,9 @@ use super::*;
 
 /// What one camera sees of one person: shared by the steps of [`detect_person`].
 struct Sight<'a> {
-    cam: &'a RigCamera,
+    view: &'a View<'a>,
     eye: Vec3,
     person: &'a Person<'a>,
-    caps: &'a [Capsule],
-    noise: &'a NoiseConfig,
     /// The image's size (px).
     size: DVec2,
     /// Noise scale of the person's apparent size, `0.5 + 0.5 px_per_mm / REF_PX_PER_MM`.
@@ -20,17 +18,23 @@ struct Sight<'a> {
 
 type Stats<'s> = Option<&'s mut DetectorStats>;
 
-#[allow(clippy::too_many_arguments)]
+/// One reported keypoint's aim: its exact pixel, its joint family, whether it is hidden behind
+/// a body part, the rate of gross errors.
+struct Aim {
+    u: DVec2,
+    fam: Family,
+    hidden: bool,
+    gross_rate: f32,
+}
+
 pub(super) fn detect_person(
-    cam: &RigCamera,
+    view: &View,
     eye: Vec3,
     person: &Person,
-    caps: &[Capsule],
-    noise: &NoiseConfig,
-    taken: &Taken,
     rng: &mut impl Rng,
     mut stats: Stats,
 ) -> Option<RawDetection> {
+    let (cam, noise) = (view.cam, view.noise);
     let kp = person.kp;
     let (target, fwd) = joint_targets(person);
     // exact projections of the body keypoints (COCO-18 order)
@@ -46,17 +50,10 @@ pub(super) fn detect_person(
     let g = 0.5 + 0.5 * cam.px_per_mm(depth) / REF_PX_PER_MM;
     // facing away: the body's forward direction along the camera's line of sight
     let away = fwd.dot((kp.body[c19::NECK] - eye).normalize_or_zero()) > 0.3;
-    let sight = Sight {
-        cam,
-        eye,
-        person,
-        caps,
-        noise,
-        size: DVec2::new(cam.width as f64, cam.height as f64),
-        g,
-    };
+    let sight =
+        Sight { view, eye, person, size: DVec2::new(cam.width as f64, cam.height as f64), g };
     let mut det = RawDetection::empty();
-    sight.body(&mut det, &truth, taken, rng, &mut stats);
+    sight.body(&mut det, &truth, rng, &mut stats);
     let swapped_arms =
         swap_sides(&mut det, noise.swap_rate * if away { 3.0 } else { 1.0 }, rng, &mut stats);
     sight.hands(&mut det, rng, &mut stats);
@@ -88,17 +85,17 @@ fn joint_targets(person: &Person) -> (Vec<Vec3>, Vec3) {
 
 impl Sight<'_> {
     /// The body keypoints: each joint in the image may be hidden behind someone (and then put
-    /// on the person in front, at `taken.rate`, or missed), dropped, or placed with noise.
+    /// on the person in front, at `others_taken`, or missed), dropped, or placed with noise.
     fn body(
         &self,
         det: &mut RawDetection,
         truth: &[Option<(DVec2, f64)>; BODY_JOINTS],
-        taken: &Taken,
         rng: &mut impl Rng,
         stats: &mut Stats,
     ) {
         let (cam, eye, person, caps, noise) =
-            (self.cam, self.eye, self.person, self.caps, self.noise);
+            (self.view.cam, self.eye, self.person, self.view.caps, self.view.noise);
+        let taken = self.view.others_taken;
         let kp = person.kp;
         let all_px: Vec<DVec2> = truth.iter().flatten().map(|t| t.0).collect();
         let mut hidden = [false; BODY_JOINTS];
@@ -110,7 +107,7 @@ impl Sight<'_> {
             }
             hidden[k] =
                 occluded(eye, kp.body[c], c, person.id, JOINT_RADIUS[c] * person.scale, caps);
-            if hidden[k] && taken.rate > 0.0 {
+            if hidden[k] && taken > 0.0 {
                 // behind someone else, the detector may put the joint on the person in front
                 let front = hidden_by_other(
                     eye,
@@ -121,14 +118,13 @@ impl Sight<'_> {
                     caps,
                 );
                 let theirs = front
-                    .and_then(|o| taken.people.iter().find(|p| p.id == o))
+                    .and_then(|o| self.view.people.iter().find(|p| p.id == o))
                     .and_then(|o| cam.project(o.kp.body[c].as_dvec3()))
                     .filter(|(u, _)| cam.in_image(*u));
                 if let Some((u, _)) = theirs {
-                    if rng.gen::<f32>() < taken.rate {
-                        det.body[k] = noisy_point(
-                            u, self.size, fam, self.g, false, 0.0, &all_px, noise, rng, &mut None,
-                        );
+                    if rng.gen::<f32>() < taken {
+                        let aim = Aim { u, fam, hidden: false, gross_rate: 0.0 };
+                        det.body[k] = self.noisy_point(aim, &all_px, rng, &mut None);
                         continue;
                     }
                 }
@@ -139,25 +135,15 @@ impl Sight<'_> {
             if rng.gen::<f32>() < noise.drop_rate {
                 continue;
             }
-            det.body[k] = noisy_point(
-                u,
-                self.size,
-                fam,
-                self.g,
-                hidden[k],
-                noise.gross_rate,
-                &all_px,
-                noise,
-                rng,
-                stats,
-            );
+            let aim = Aim { u, fam, hidden: hidden[k], gross_rate: noise.gross_rate };
+            det.body[k] = self.noisy_point(aim, &all_px, rng, stats);
         }
     }
 
     /// The hands, which follow their wrists (OpenPose crops the hand from the wrist and elbow):
     /// none without its wrist; missed (more often behind someone), dropped or noisy points.
     fn hands(&self, det: &mut RawDetection, rng: &mut impl Rng, stats: &mut Stats) {
-        let (cam, person, noise) = (self.cam, self.person, self.noise);
+        let (cam, person, noise) = (self.view.cam, self.person, self.view.noise);
         let kp = person.kp;
         let wrists = [7usize, 4]; // COCO-18 LWrist, RWrist for hands [left, right]
         for h in 0..2 {
@@ -174,7 +160,7 @@ impl Sight<'_> {
                 c19_wrist(h),
                 person.id,
                 15.0 * person.scale,
-                self.caps,
+                self.view.caps,
             );
             let miss = rng.gen::<f32>() < noise.hand_miss_rate
                 || (palm_hidden && rng.gen::<f32>() < noise.occluded_missing);
@@ -192,20 +178,67 @@ impl Sight<'_> {
                 if miss || rng.gen::<f32>() < noise.hand_drop_rate {
                     continue;
                 }
-                det.hands[h][k] = noisy_point(
-                    u,
-                    self.size,
-                    fam,
-                    self.g,
-                    palm_hidden,
-                    noise.hand_gross_rate,
-                    &all,
-                    noise,
-                    rng,
-                    stats,
-                );
+                let aim = Aim { u, fam, hidden: palm_hidden, gross_rate: noise.hand_gross_rate };
+                det.hands[h][k] = self.noisy_point(aim, &all, rng, stats);
             }
         }
+    }
+
+    /// One reported keypoint `[x, y, c]` for the exact pixel `u`, or missing when the noise pushes
+    /// it out of the image.
+    fn noisy_point(
+        &self,
+        aim: Aim,
+        others: &[DVec2],
+        rng: &mut impl Rng,
+        stats: &mut Stats,
+    ) -> [f32; 3] {
+        let Aim { u, fam, hidden, gross_rate } = aim;
+        let (size, g, noise) = (self.size, self.g, self.view.noise);
+        let sigma = (fam.clean_median_px() * noise.pixel_scale / MEDIAN_OF_UNIT_ERROR) as f64 * g;
+        let (p, c) = if rng.gen::<f32>() < gross_rate {
+            if let Some(s) = stats.as_deref_mut() {
+                s.gross += 1;
+            }
+            let jump = if !others.is_empty() && rng.gen::<bool>() {
+                // confused with another part of the body
+                others[rng.gen_range(0..others.len())] - u
+                    + DVec2::new(normal(rng), normal(rng)) * sigma
+            } else {
+                let a = rng.gen_range(0.0..std::f64::consts::TAU);
+                DVec2::new(a.cos(), a.sin()) * rng.gen_range(25.0..120.0) * g
+            };
+            let c = if rng.gen::<f32>() < noise.confident_gross {
+                rng.gen_range(0.5f32..0.75)
+            } else {
+                rng.gen_range(0.05f32..0.55)
+            };
+            (u + jump, c)
+        } else {
+            let s = (noise.tail as f64 * normal(rng)).exp()
+                * if hidden { noise.occluded_noise as f64 } else { 1.0 };
+            let e = DVec2::new(normal(rng), normal(rng)) * sigma * s;
+            let ratio = if sigma > 0.0 { (e.length() / sigma) as f32 } else { 0.0 };
+            let mut c =
+                sigmoid(fam.c0() - 0.55 * ratio + noise.confidence_noise * normal(rng) as f32);
+            if hidden {
+                c *= 0.55;
+            }
+            (u + e, c)
+        };
+        if !(p.x >= 0.0 && p.y >= 0.0 && p.x < size.x && p.y < size.y) {
+            return [0.0; 3];
+        }
+        if rng.gen::<f32>() < noise.edge_clamp_rate {
+            if let Some(s) = stats.as_deref_mut() {
+                s.edge_clamped += 1;
+            }
+            // OpenPose's artefact: one coordinate exactly 0, the other where it was, and a
+            // confidence a user cannot tell from a good keypoint's
+            let c = rng.gen_range(0.6f32..0.7);
+            return if rng.gen::<bool>() { [0.0, p.y as f32, c] } else { [p.x as f32, 0.0, c] };
+        }
+        [p.x as f32, p.y as f32, c.clamp(0.02, 0.98)]
     }
 }
 

@@ -1,7 +1,7 @@
 //! Statistics of the detector's output against where it should have put each keypoint, kept as
 //! histograms so that a paper-scale dataset needs no list of every keypoint.
 
-use super::family::{Family, FAMILIES};
+use crate::data::synth::detector::family::{Family, FAMILIES};
 
 /// Error histogram per family: 0.25 px bins up to 500 px, plus confidence bins, so statistics of
 /// a paper-scale dataset need no list of every keypoint.

@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 use glam::{Quat, Vec3};
 use serde::Deserialize;
 
-use super::body::{j, BodyPose, NAMES, N_JOINTS, PARENTS};
-use super::subjects::Subject;
+use crate::data::synth::body::subjects::Subject;
+use crate::data::synth::body::tree::{j, BodyPose, NAMES, N_JOINTS, PARENTS};
 use crate::error::{Error, Result};
 
 /// One clip, converted to millimetres.
@@ -234,7 +234,7 @@ pub fn retarget(pose: &BodyPose, subject: &Subject, clip_leg_length: f32) -> Bod
 
 /// Leg length of the clips' own skeleton, mm, measured like [`Subject::leg_length`].
 pub fn clip_leg_length() -> f32 {
-    let rest = super::body::rest_bones_mm();
+    let rest = crate::data::synth::body::tree::rest_bones_mm();
     rest[j::R_KNEE] + rest[j::R_ANKLE] + 50.0
 }
 

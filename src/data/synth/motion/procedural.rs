@@ -14,9 +14,9 @@
 use glam::{Quat, Vec2, Vec3};
 use rand::Rng;
 
-use super::body::{j, BodyPose, N_JOINTS, PARENTS, REST_OFFSETS_M};
-use super::smooth::SmoothSignal;
-use super::subjects::Subject;
+use crate::data::synth::body::subjects::Subject;
+use crate::data::synth::body::tree::{j, BodyPose, N_JOINTS, PARENTS, REST_OFFSETS_M};
+use crate::data::synth::smooth::SmoothSignal;
 
 mod programs;
 
@@ -144,7 +144,7 @@ pub fn forward_kinematics(dofs: &Dofs, subject: &Subject) -> BodyPose {
         local[sh] = limb_rot(a[0], a[1], a[2], side);
         local[el] = Quat::from_rotation_z(dofs.elbow[s]);
     }
-    let rest = super::body::rest_bones_mm();
+    let rest = crate::data::synth::body::tree::rest_bones_mm();
     let mut world_rot = [Quat::IDENTITY; N_JOINTS];
     let mut joints = [Vec3::ZERO; N_JOINTS];
     for i in 0..N_JOINTS {

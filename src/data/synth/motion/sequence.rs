@@ -9,14 +9,16 @@ use glam::{Quat, Vec2, Vec3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-use super::body::{j, BodyPose};
-use super::config::SynthConfig;
-use super::hands::HandMotion;
-use super::keypoints::{keypoints, Keypoints};
-use super::mocap::{clip_leg_length, retarget, Clip};
-use super::procedural::{forward_kinematics, Motion, Program, PROGRAMS, RARE_PROGRAMS};
-use super::smooth::mix_seed;
-use super::subjects::Subject;
+use crate::data::synth::body::hands::HandMotion;
+use crate::data::synth::body::subjects::Subject;
+use crate::data::synth::body::tree::{j, BodyPose};
+use crate::data::synth::config::SynthConfig;
+use crate::data::synth::keypoints::{keypoints, Keypoints};
+use crate::data::synth::motion::mocap::{clip_leg_length, retarget, Clip};
+use crate::data::synth::motion::procedural::{
+    forward_kinematics, Motion, Program, PROGRAMS, RARE_PROGRAMS,
+};
+use crate::data::synth::smooth::mix_seed;
 
 /// Where a frame's motion came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -17,7 +17,7 @@
 use glam::DVec3;
 use rand::Rng;
 
-use super::rig::{look_at, RigCamera};
+use crate::data::synth::rig::camera::{look_at, RigCamera};
 
 /// One hand-placed camera.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -6,7 +6,7 @@
 //! - `random`: rig randomisation for training, one rig per SEQUENCE drawn from the ranges real
 //!   cameras are set up in by hand: portrait or landscape, wide to long lenses, 1.5 to 8 m away,
 //!   0.5 to 3 m high, from eye level to 45 degrees down, rolled up to +-30 degrees ([`wide`]);
-//! - `rolled4`: four hand-placed cameras, every one rolled 14 to 30 degrees (`placed.rs`), a
+//! - `rolled4`: four hand-placed cameras, every one rolled 14 to 30 degrees ([`super::placed`]), a
 //!   held-out test rig.
 //!
 //! # Geometry (world frame: -Y up, floor y = 0, mm)
@@ -21,16 +21,15 @@ use glam::DVec3;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use super::rig::{look_at, RigCamera};
+use crate::data::synth::rig::camera::{look_at, RigCamera};
 
-#[path = "rigs_wide.rs"]
 pub mod wide;
 
 /// Which rig films the subjects (`rig` in a synth config, `[data.synth] rig`, `mvlift synth --rig`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum RigKind {
-    /// The Panoptic-like dome ([`super::rig::hd_dome`], `dome` settings): one for the dataset.
+    /// The Panoptic-like dome ([`super::dome::hd_dome`], `dome` settings): one for the dataset.
     #[default]
     Dome,
     /// Four portrait cameras around a 0.5 m area: one rig for the dataset.

@@ -18,8 +18,8 @@
 use glam::DVec3;
 use rand::Rng;
 
-use super::super::rig::{look_at, RigCamera};
 use super::RingSpec;
+use crate::data::synth::rig::camera::{look_at, RigCamera};
 
 /// Top of the box a subject must fit in (a tall subject's raised hands), mm above the floor.
 const FIT_TOP_MM: f64 = 2100.0;

@@ -59,7 +59,7 @@ pub fn synth_on_rig(cfg: &Config, rig: RigKind) -> SynthConfig {
     let mut out = SynthConfig {
         seed: s.seed,
         subjects: s.subjects,
-        sequences_per_subject: s.sequences,
+        sequences_per_subject: s.sequences_per_subject,
         frames_per_sequence: s.frames,
         cameras: s.cameras,
         hands: cfg.data.skeleton.has_hands(),

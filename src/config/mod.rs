@@ -139,8 +139,9 @@ pub struct DataConfig {
 pub struct SynthSection {
     /// Number of distinct subjects (anthropometry).
     pub subjects: usize,
-    /// Sequences per subject.
-    pub sequences: usize,
+    /// Sequences per subject (`sequences` in the TOML, as users write it).
+    #[serde(rename = "sequences")]
+    pub sequences_per_subject: usize,
     /// Frames per sequence.
     pub frames: usize,
     /// Which rig films the subjects: `"dome"`, `"studio4"`, `"webcam"` or `"random"` (a new
@@ -324,7 +325,7 @@ impl Default for SynthSection {
     fn default() -> Self {
         SynthSection {
             subjects: 10,
-            sequences: 1,
+            sequences_per_subject: 1,
             frames: 150,
             rig: RigKind::Dome,
             cameras: 12,

@@ -28,7 +28,7 @@ impl Config {
         self.validate_split()?;
         let s = &d.synth;
         at_least("data.synth.subjects", s.subjects, 1)?;
-        at_least("data.synth.sequences", s.sequences, 1)?;
+        at_least("data.synth.sequences", s.sequences_per_subject, 1)?;
         at_least("data.synth.frames", s.frames, 1)?;
         at_least("data.synth.cameras", s.cameras, 2)?;
         crate::data::synth::config::check_people("data.synth.people", s.people)?;

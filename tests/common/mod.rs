@@ -127,7 +127,7 @@ pub fn tiny_config(
     let mut c = mvlift::config::Config::default();
     c.data.path = data.to_path_buf();
     c.data.synth.subjects = 10;
-    c.data.synth.sequences = 1;
+    c.data.synth.sequences_per_subject = 1;
     c.data.synth.frames = frames;
     c.data.synth.cameras = cameras;
     c.data.views_per_frame = cameras.min(6);

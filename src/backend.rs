@@ -266,7 +266,7 @@ pub fn check_row_mask(row_mask: &[f32], rows: usize) -> Result<()> {
         return Err(Error::shape("row_mask", &[rows], &[row_mask.len()]));
     }
     if let Some(b) = row_mask.iter().position(|&m| m != 0.0 && m != 1.0) {
-        return Err(Error::size(
+        return Err(Error::invalid(
             "row_mask",
             format!("row {b} has weight {}, a row is real (1) or padding (0)", row_mask[b]),
         ));

@@ -9,9 +9,37 @@ pub enum Error {
     #[error("tensor `{tensor}` has shape {got:?}, expected {expected:?}")]
     Shape { tensor: String, expected: Vec<usize>, got: Vec<usize> },
 
-    /// A size that must be positive (a batch, a width) was zero or otherwise unusable.
+    /// A size or count that must be positive or fit a capacity (a batch, a width, the values a
+    /// tensor's shape holds, the frames a split or a plot needs) was zero or too large.
     #[error("invalid size for {what}: {msg}")]
     Size { what: String, msg: String },
+
+    /// A value that is out of its range or unusable, where no config key or file names it (a
+    /// row-mask weight other than 0 or 1, a camera index past the cameras, a view lacking what
+    /// lifting needs).
+    #[error("invalid {what}: {msg}")]
+    Invalid { what: String, msg: String },
+
+    /// An invariant that mvlift itself keeps was broken: a bug in mvlift, never the user's input
+    /// (the CPU reference answering one step twice differently).
+    #[error("internal error in {what}: {msg} (a bug in mvlift)")]
+    Internal { what: String, msg: String },
+
+    /// The operating system could not give what mvlift asked of it (a pool of threads).
+    #[error("could not get {what}: {msg}")]
+    Resource { what: String, msg: String },
+
+    /// An output that mvlift will not write or replace (the rules of `files::outputs`): it
+    /// exists and `--force` was not given, it is or lies inside an input, another process is
+    /// writing it. `flag` names the option (or config key) that chose the path.
+    #[error("{path}: `{flag}`: {msg}")]
+    Refused { path: PathBuf, flag: String, msg: String },
+
+    /// A dataset too small for the split the config asks for (an empty training, validation or
+    /// test split: the config is valid, the data does not fill it); `hint` is what the command
+    /// can do instead (`eval --split all`), said after the message.
+    #[error("config: `data.split`: {msg}{}", .hint.as_ref().map(|h| format!("; {h}")).unwrap_or_default())]
+    EmptySplit { msg: String, hint: Option<String> },
 
     /// A call that needs an earlier one which has not happened (a backward pass before any
     /// training forward pass, the loss terms before a training step).
@@ -42,15 +70,18 @@ pub enum Error {
         source: std::io::Error,
     },
 
-    /// A data file that parsed but holds something unusable (a bad field, a NaN, a wrong length).
+    /// A data file (or an input folder) that parsed but holds something unusable (a bad field,
+    /// a NaN, a wrong length, not the layout asked for).
     #[error("{path}: field `{field}`: {msg}")]
     Data { path: PathBuf, field: String, msg: String },
 
-    /// A configuration value or key that is not acceptable.
+    /// A configuration value or key that is not acceptable, or that cannot be honoured for the
+    /// data at hand (`data.up = "auto"` with too few upright frames to estimate it).
     #[error("config: `{key}`: {msg}")]
     Config { key: String, msg: String },
 
-    /// A numerical failure: a NaN or infinity where a finite value was needed.
+    /// A NaN or infinity where a finite value was needed, outside training's loss (a tensor, a
+    /// keypoint, a metric).
     #[error("non-finite value in {what}: {msg}")]
     NonFinite { what: String, msg: String },
 
@@ -65,8 +96,8 @@ pub enum Error {
     )]
     Interrupted { step: u64 },
 
-    /// A training whose loss or validation error exploded while staying finite
-    /// (`train::divergence` has the rule).
+    /// A training whose loss became NaN or infinite, or whose loss or validation error exploded
+    /// while staying finite (`train::divergence` has the rules).
     #[error("training diverged: {what}: {msg}")]
     Diverged { what: String, msg: String },
 }
@@ -89,6 +120,16 @@ impl Error {
     }
     pub fn size(what: impl Into<String>, msg: impl Into<String>) -> Self {
         Error::Size { what: what.into(), msg: msg.into() }
+    }
+    pub fn invalid(what: impl Into<String>, msg: impl Into<String>) -> Self {
+        Error::Invalid { what: what.into(), msg: msg.into() }
+    }
+    pub fn refused(
+        path: impl Into<PathBuf>,
+        flag: impl Into<String>,
+        msg: impl Into<String>,
+    ) -> Self {
+        Error::Refused { path: path.into(), flag: flag.into(), msg: msg.into() }
     }
     pub fn call_order(call: impl Into<String>, needs: impl Into<String>) -> Self {
         Error::CallOrder { call: call.into(), needs: needs.into() }

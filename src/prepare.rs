@@ -268,13 +268,13 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
                 empty.join(", ")
             );
         }
-        return Err(Error::Config {
-            key: "data.split".into(),
+        return Err(Error::EmptySplit {
             msg: format!(
                 "{parts} gives {} validation and {} test frames: both must be non-empty (add sequences, change the ratios, or cut in time: by = \"time\")",
                 val.len(),
                 test.len()
             ),
+            hint: None,
         });
     }
     let ups = world_ups(cfg, &data, &mut notes)?;

@@ -24,8 +24,9 @@ pub fn pool(threads: usize) -> Result<Arc<rayon::ThreadPool>> {
         .thread_name(|i| format!("mvlift-{i}"))
         .build()
         .map(Arc::new)
-        .map_err(|e| {
-            Error::size("train.threads", format!("could not start a pool of {n} threads: {e}"))
+        .map_err(|e| Error::Resource {
+            what: format!("a pool of {n} threads (train.threads)"),
+            msg: e.to_string(),
         })
 }
 

@@ -239,10 +239,10 @@ pub fn reference_case(inputs: &CheckInputs, name: &str, loss: &LossConfig) -> Re
         &inputs.norm.sigma_3d,
     )?;
     if terms != result.losses {
-        return Err(Error::size(
-            format!("check case {name}"),
-            format!("the CPU reference is not deterministic: train_step gave {:?}, the same forward pass {terms:?}", result.losses),
-        ));
+        return Err(Error::Internal {
+            what: format!("check case {name}"),
+            msg: format!("the CPU reference is not deterministic: train_step gave {:?}, the same forward pass {terms:?}", result.losses),
+        });
     }
     Ok(CaseOutcome {
         name: name.into(),

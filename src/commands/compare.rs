@@ -190,7 +190,7 @@ fn claim_folder(
     std::fs::create_dir_all(out).map_err(|e| crate::Error::io(out, e))?;
     let path = out.join(lock::LOCK_FILE);
     let held = lock::try_lock(&path)?.ok_or_else(|| {
-        crate::Error::data(
+        crate::Error::refused(
             out,
             "--out",
             format!("is in use: {} is comparing in it", lock::holder(&path)),

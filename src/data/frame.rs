@@ -186,8 +186,8 @@ impl Dataset {
                 let what = || format!("sequence `{}` frame {}", s.name, f.frame);
                 for (vi, v) in f.views.iter().enumerate() {
                     if v.camera >= s.cameras.len() {
-                        return Err(crate::Error::size(
-                            what(),
+                        return Err(crate::Error::invalid(
+                            format!("camera index in {}", what()),
                             format!("view {vi} names camera {} of {}", v.camera, s.cameras.len()),
                         ));
                     }

@@ -133,7 +133,13 @@ fn config_for(saved: &Config, data: Option<&Path>) -> crate::Result<Config> {
 /// training split) is still evaluated whole with `--split all`: the error says so.
 fn suggest_split_all(e: Error) -> Error {
     match e {
-        Error::Config { key, msg } if key == "data.split" => Error::Config { key, msg: format!("{msg}; to evaluate every frame of this dataset, whatever the split, give --split all") },
+        Error::EmptySplit { msg, hint: None } => Error::EmptySplit {
+            msg,
+            hint: Some(
+                "to evaluate every frame of this dataset, whatever the split, give --split all"
+                    .into(),
+            ),
+        },
         other => other,
     }
 }

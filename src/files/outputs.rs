@@ -58,7 +58,7 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 fn refuse(out: &Path, flag: &str, msg: impl Into<String>) -> Error {
-    Error::data(out, flag, msg)
+    Error::refused(out, flag, msg)
 }
 
 /// A place an input covers: the input itself, or a place its folder reaches through a link.

@@ -61,7 +61,7 @@ impl Staging {
         let occupied = out.exists()
             && std::fs::read_dir(&out).map_err(|e| Error::io(&out, e))?.next().is_some();
         if occupied && !replace {
-            return Err(Error::data(&out, "output", "appeared while this command ran and is not empty; the new output was not put in its place"));
+            return Err(Error::refused(&out, "output", "appeared while this command ran and is not empty; the new output was not put in its place"));
         }
         if occupied {
             std::fs::rename(&out, &old).map_err(|e| Error::io(&out, e))?;

@@ -97,7 +97,7 @@ pub fn load_cached(
     );
     crate::data::formats::frame_files::check_root(root, "--data")?;
     if cache_dir.exists() && !cache_dir.is_dir() {
-        return Err(Error::data(cache_dir, "--cache", "is a file, not a folder: give a folder for the parsed dataset's cache (made if missing), or leave --cache out"));
+        return Err(Error::refused(cache_dir, "--cache", "is a file, not a folder: give a folder for the parsed dataset's cache (made if missing), or leave --cache out"));
     }
     let canonical = root.canonicalize().map_err(|e| Error::io(root, e))?;
     let id = fnv1a(format!("{}|{settings}", canonical.display()).as_bytes());

@@ -146,8 +146,8 @@ impl Lifter {
                     } else {
                         "a visible root (Neck)"
                     };
-                    return Err(Error::size(
-                        "lift",
+                    return Err(Error::invalid(
+                        "view to lift",
                         format!("a view without {why} cannot be lifted"),
                     ));
                 }

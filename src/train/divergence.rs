@@ -47,10 +47,10 @@ pub fn check_finite(t: &LossTerms, at: &LogAt, last_checkpoint: &Path) -> Result
         return Ok(());
     }
     let last = last_good(last_checkpoint);
-    Err(Error::NonFinite {
+    Err(Error::Diverged {
         what: format!("training loss at epoch {}, step {}", at.epoch + 1, at.step),
         msg: format!(
-            "L_M {} L_R {} L {} L_S {}: the run diverged (try a lower optim.lr); the last good checkpoint is {last}",
+            "L_M {} L_R {} L {} L_S {}: a term is not finite (try a lower optim.lr); the last good checkpoint is {last}",
             t.l_m, t.l_r, t.l, t.l_s
         ),
     })

@@ -79,10 +79,7 @@ pub fn run_inputs(cfg: &crate::config::Config) -> Vec<Input<'_>> {
 fn fresh_or_refused(root: &Path, inputs: &[Input]) -> Result<()> {
     let is_run = || outputs::is_output_of(root, "train", STATUS_FILE);
     let a_run = || {
-        Error::Config {
-        key: "--out".into(),
-        msg: format!("{} already holds a run; choose another folder, continue it with --resume {}, or replace it with --force", root.display(), root.display()),
-    }
+        Error::refused(root, "--out", format!("already holds a run; choose another folder, continue it with --resume {}, or replace it with --force", root.display()))
     };
     if is_run() {
         return Err(a_run());
@@ -109,7 +106,7 @@ fn fresh_or_refused(root: &Path, inputs: &[Input]) -> Result<()> {
 /// resumes, but not provably enough for `--force` to delete it.
 fn legacy_run(root: &Path) -> Option<Error> {
     StatusFile::read(root).filter(|s| s.command.is_empty()).map(|_| {
-        Error::data(root, "--out", format!("holds a run written before mvlift named the command in its {STATUS_FILE}: continue it with --resume {}, or move it away yourself (--force replaces only a folder whose marker says it is a run of `mvlift train`)", root.display()))
+        Error::refused(root, "--out", format!("holds a run written before mvlift named the command in its {STATUS_FILE}: continue it with --resume {}, or move it away yourself (--force replaces only a folder whose marker says it is a run of `mvlift train`)", root.display()))
     })
 }
 
@@ -123,7 +120,7 @@ fn held_by_another(root: &Path) -> Option<Error> {
 }
 
 fn in_use(root: &Path, flag: &str, path: &Path) -> Error {
-    Error::data(root, flag, format!("is in use: {} is training in it (it holds {}); wait for it to end, or choose another folder", lock::holder(path), path.display()))
+    Error::refused(root, flag, format!("is in use: {} is training in it (it holds {}); wait for it to end, or choose another folder", lock::holder(path), path.display()))
 }
 
 /// Takes the lock of the run folder `root`, or says who holds it.
@@ -138,7 +135,7 @@ impl RunDir {
     /// [`RunDir::replace`] first). `inputs` (the dataset) may not lie inside it.
     pub fn create(root: &Path, inputs: &[Input]) -> Result<RunDir> {
         if root.exists() && !root.is_dir() {
-            return Err(Error::data(root, "--out", "is a file, not a folder: the run folder must be a new or empty folder (e.g. runs/NAME)"));
+            return Err(Error::refused(root, "--out", "is a file, not a folder: the run folder must be a new or empty folder (e.g. runs/NAME)"));
         }
         // once before taking the lock, so that a refused folder is left untouched (no lock file
         // in it), and again under the lock, which settles a race with another process

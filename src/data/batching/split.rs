@@ -47,9 +47,9 @@ pub fn split_sequences(names: &[String], spec: &SplitSpec) -> Result<Split> {
     split.val.sort_unstable();
     split.test.sort_unstable();
     if split.train.is_empty() {
-        return Err(Error::Config {
-            key: "data.split".into(),
+        return Err(Error::EmptySplit {
             msg: format!("the training split is empty ({} sequences)", names.len()),
+            hint: None,
         });
     }
     Ok(split)

@@ -107,10 +107,10 @@ impl UpSetting {
                 Ok((up, line))
             }
             UpSetting::Auto => {
-                let e = estimate_up(data).ok_or_else(|| Error::size(
-                    "data.up = \"auto\"",
-                    format!("fewer than {MIN_FRAMES} frames have a triangulated Neck and ankle (or most of them are far from upright): give the world's up: [data] up = \"-y\" (Panoptic) or \"+z\" (pose2sim), or --up for eval and predict"),
-                ))?;
+                let e = estimate_up(data).ok_or_else(|| Error::Config {
+                    key: "data.up".into(),
+                    msg: format!("\"auto\": fewer than {MIN_FRAMES} frames have a triangulated Neck and ankle (or most of them are far from upright): give the world's up: [data] up = \"-y\" (Panoptic) or \"+z\" (pose2sim), or --up for eval and predict"),
+                })?;
                 Ok((e.up, e.describe()))
             }
         }

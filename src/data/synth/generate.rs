@@ -123,13 +123,11 @@ pub fn generate(cfg: &SynthConfig, out_dir: &Path, progress: bool) -> Result<Syn
     if out_dir.exists() {
         let empty = std::fs::read_dir(out_dir).map_err(|e| Error::io(out_dir, e))?.next().is_none();
         if !empty {
-            return Err(Error::Config {
-                key: "out".into(),
-                msg: format!(
-                    "{} already exists and is not empty; remove it or choose another folder",
-                    out_dir.display()
-                ),
-            });
+            return Err(Error::refused(
+                out_dir,
+                "out",
+                "already exists and is not empty; remove it or choose another folder",
+            ));
         }
     }
     let clips = clips_for(cfg)?;

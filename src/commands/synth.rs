@@ -14,7 +14,7 @@ use anyhow::{bail, Context};
 
 use crate::data::formats::pose2sim::write::write_batch;
 use crate::data::formats::DataFormat;
-use crate::data::synth::NoiseConfig;
+use crate::data::synth::detector::NoiseConfig;
 use crate::data::synth::{generate, RigKind, SynthConfig, SynthSummary, FAMILIES, MANIFEST};
 use crate::files::outputs::{self, Folder};
 use crate::keypoint_sets::KeypointSet;

@@ -13,7 +13,7 @@ use crate::data::batching::normalize::Normalizer;
 use crate::data::batching::split::{split_sequences, SplitSpec};
 use crate::data::batching::split_time::split_in_time;
 use crate::data::frame::{Dataset, FrameRef};
-use crate::data::synth::detector::NoiseConfig;
+use crate::data::synth::NoiseConfig;
 use crate::data::synth::{self, RigKind, SynthConfig};
 use crate::error::{Error, Result};
 use crate::files::lock;
@@ -59,7 +59,7 @@ pub fn synth_on_rig(cfg: &Config, rig: RigKind) -> SynthConfig {
     let mut out = SynthConfig {
         seed: s.seed,
         subjects: s.subjects,
-        sequences_per_subject: s.sequences,
+        sequences_per_subject: s.sequences_per_subject,
         frames_per_sequence: s.frames,
         cameras: s.cameras,
         hands: cfg.data.skeleton.has_hands(),
@@ -268,13 +268,13 @@ pub fn prepare(cfg: &Config, progress: bool) -> Result<Prepared> {
                 empty.join(", ")
             );
         }
-        return Err(Error::Config {
-            key: "data.split".into(),
+        return Err(Error::EmptySplit {
             msg: format!(
                 "{parts} gives {} validation and {} test frames: both must be non-empty (add sequences, change the ratios, or cut in time: by = \"time\")",
                 val.len(),
                 test.len()
             ),
+            hint: None,
         });
     }
     let ups = world_ups(cfg, &data, &mut notes)?;

@@ -22,11 +22,11 @@ use glam::{Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
 use crate::camera::{Camera, Lens};
-use crate::checkpoint::write_atomically;
 use crate::data::batching::split::fnv1a;
 use crate::data::formats::DataFormat;
 use crate::data::frame::{Dataset, MultiViewFrame, Pose3d, Sequence, View};
 use crate::error::{Error, Result};
+use crate::files::atomic::write_atomically;
 use crate::files::checksum::{sha256, DIGEST_BYTES};
 use crate::files::lock::lock_waiting;
 use crate::loader::{load_dataset, source_paths};
@@ -97,7 +97,7 @@ pub fn load_cached(
     );
     crate::data::formats::frame_files::check_root(root, "--data")?;
     if cache_dir.exists() && !cache_dir.is_dir() {
-        return Err(Error::data(cache_dir, "--cache", "is a file, not a folder: give a folder for the parsed dataset's cache (made if missing), or leave --cache out"));
+        return Err(Error::refused(cache_dir, "--cache", "is a file, not a folder: give a folder for the parsed dataset's cache (made if missing), or leave --cache out"));
     }
     let canonical = root.canonicalize().map_err(|e| Error::io(root, e))?;
     let id = fnv1a(format!("{}|{settings}", canonical.display()).as_bytes());

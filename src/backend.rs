@@ -224,8 +224,42 @@ impl CallOrder {
     }
 }
 
+/// What both backends' constructors check first: a valid spec and room for at least one sample.
+pub fn check_new(spec: &MlpSpec, max_rows: usize) -> Result<()> {
+    spec.validate()?;
+    if max_rows == 0 {
+        return Err(Error::size("max_rows", "a backend needs room for at least one sample"));
+    }
+    Ok(())
+}
+
+/// The training set's statistics of the network output, `mu_X` and `sigma_X` (3J), as both
+/// backends keep them for the losses ([`Backend::set_output_stats`]); empty until set.
+#[derive(Debug, Clone, Default)]
+pub struct OutputStats {
+    pub mu: Vec<f32>,
+    pub sigma: Vec<f32>,
+}
+
+impl OutputStats {
+    /// Checks `mu` and `sigma` against `spec` ([`check_output_stats`]), keeps them and tells
+    /// `order` that they are set.
+    pub fn set(
+        &mut self,
+        spec: &MlpSpec,
+        mu: &[f32],
+        sigma: &[f32],
+        order: &mut CallOrder,
+    ) -> Result<()> {
+        check_output_stats(spec, mu, sigma)?;
+        (self.mu, self.sigma) = (mu.to_vec(), sigma.to_vec());
+        order.set_output_stats();
+        Ok(())
+    }
+}
+
 /// Checks a pair of output statistics against the spec; the error names the tensor.
-pub fn check_output_stats(spec: &MlpSpec, mu: &[f32], sigma: &[f32]) -> Result<()> {
+fn check_output_stats(spec: &MlpSpec, mu: &[f32], sigma: &[f32]) -> Result<()> {
     let n = spec.out_dim();
     if mu.len() != n {
         return Err(Error::shape("mu_X", &[n], &[mu.len()]));

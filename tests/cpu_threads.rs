@@ -4,7 +4,7 @@
 //! seed on both counts and every parameter, Adam moment, batch-norm statistic and loss compared.
 
 use mvlift::backend::{AdamHyper, Backend};
-use mvlift::bench::batch::synthetic_batch;
+use mvlift::check::rig::Rig;
 use mvlift::cpu::par::block_count;
 use mvlift::cpu::CpuBackend;
 use mvlift::loss_config::{LossConfig, Supervision};
@@ -35,7 +35,8 @@ fn spec() -> MlpSpec {
 /// Everything a step changes, after `STEPS` alternating weak and strong steps on `threads`.
 fn train(threads: usize) -> Changed {
     let spec = spec();
-    let (batch, mu, sigma) = synthetic_batch(3, FRAMES, VIEWS, spec.joints, spec.visibility_input);
+    let (batch, mu, sigma) =
+        Rig::step_inputs(3, FRAMES, VIEWS, spec.joints, spec.visibility_input).unwrap();
     let mut cpu = CpuBackend::with_threads(&spec, FRAMES * VIEWS, 11, threads).unwrap();
     cpu.set_output_stats(&mu, &sigma).unwrap();
     let hp = AdamHyper { weight_decay: 1e-5, ..AdamHyper::default() };

@@ -5,7 +5,6 @@
 //! number is a median over timed runs after warm-up, and every comparison (GPU against CPU, the
 //! products against the ceiling) comes from the same run of the same process.
 
-pub mod batch;
 pub mod ceiling;
 pub mod kernels;
 pub mod step;
@@ -16,6 +15,7 @@ use std::sync::Arc;
 use serde::Serialize;
 
 use crate::backend::{Backend, KernelReport};
+use crate::check::rig::Rig;
 use crate::config::{BackendKind, Config};
 use crate::cpu::CpuBackend;
 use crate::error::Result;
@@ -242,13 +242,8 @@ fn run_size(
     opts: &BenchOptions,
 ) -> Result<SizeReport> {
     size.spec.validate()?;
-    let (batch, mu, sigma) = batch::synthetic_batch(
-        7,
-        size.frames,
-        size.views,
-        size.spec.joints,
-        size.spec.visibility_input,
-    );
+    let (batch, mu, sigma) =
+        Rig::step_inputs(7, size.frames, size.views, size.spec.joints, size.spec.visibility_input)?;
     let rows = size.rows();
     let budget = &opts.budget;
     let Some(ctx) = ctx else {

@@ -1,6 +1,7 @@
 //! A seeded random multi-view rig: plausible cameras, a random pose seen by every camera, noisy 2D
 //! detections and 3D targets, in f64 (the loss tests' finite differences need it), with the f32
-//! [`Batch`] of the same data. `mvlift check` and the loss and geometry tests share it.
+//! [`Batch`] of the same data. `mvlift check`, the benchmark and the loss, geometry and backend
+//! tests share it: the one seeded random batch of the crate.
 #![allow(clippy::needless_range_loop)]
 
 use glam::{Mat3, Vec2};
@@ -8,7 +9,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::cpu::geometry::{Cameras, Dims};
+use crate::cpu::geometry::{mat_vec, Cameras, Dims};
 use crate::cpu::loss_step::LossBatch;
 use crate::data::batching::batch::Batch;
 use crate::data::batching::normalize::{InputNorm, Normalizer};
@@ -57,15 +58,6 @@ pub fn rotation(yaw: f64, pitch: f64) -> [f64; 9] {
         }
     }
     r
-}
-
-/// `r v` for a row-major 3x3 `r` (the first 9 values of the slice).
-pub fn mat_vec(r: &[f64], v: [f64; 3]) -> [f64; 3] {
-    [
-        r[0] * v[0] + r[1] * v[1] + r[2] * v[2],
-        r[3] * v[0] + r[4] * v[1] + r[5] * v[2],
-        r[6] * v[0] + r[7] * v[1] + r[8] * v[2],
-    ]
 }
 
 /// Pixels of world point `p` in sample `s` of the rig (perspective, `K` with skew).
@@ -270,6 +262,23 @@ impl Rig {
             sigma_3d: Self::f32s(&self.sigma),
             window: 1,
         }
+    }
+
+    /// A training step's inputs from the rig of `seed`: the f32 `Batch` with its network input
+    /// normalised by the rig's own statistics ([`Rig::normalizer`], with or without the
+    /// visibility flags), and the output statistics `(mu_X, sigma_X)` (3J) to un-normalise the
+    /// network with. For the benchmark and the tests that need realistic data in every kernel (no
+    /// NaN short-cuts, the depth guard rarely active) and no finite differences.
+    pub fn step_inputs(
+        seed: u64,
+        frames: usize,
+        views: usize,
+        joints: usize,
+        visibility_flags: bool,
+    ) -> Result<(Batch, Vec<f32>, Vec<f32>)> {
+        let rig = Rig::random(seed, frames, views, joints);
+        let batch = rig.batch_with_input(&rig.normalizer(), visibility_flags)?;
+        Ok((batch, Self::f32s(&rig.mu), Self::f32s(&rig.sigma)))
     }
 
     /// The f32 `Batch` with its network input filled: each view's 2D detections made

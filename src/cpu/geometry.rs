@@ -77,8 +77,8 @@ fn mat_t_vec<T: Real>(r: &[T], v: [T; 3]) -> [T; 3] {
     ]
 }
 
-/// `R v` for a row-major 3x3 `r`.
-fn mat_vec<T: Real>(r: &[T], v: [T; 3]) -> [T; 3] {
+/// `R v` for a row-major 3x3 `r` (the first 9 values of the slice).
+pub fn mat_vec<T: Real>(r: &[T], v: [T; 3]) -> [T; 3] {
     [
         r[0] * v[0] + r[1] * v[1] + r[2] * v[2],
         r[3] * v[0] + r[4] * v[1] + r[5] * v[2],

@@ -5,7 +5,8 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use crate::backend::{
-    check_input, check_output_stats, check_row_mask, AdamHyper, Backend, CallOrder, Mode, StepParts,
+    check_input, check_new, check_row_mask, AdamHyper, Backend, CallOrder, Mode, OutputStats,
+    StepParts,
 };
 use crate::cpu::activation::{relu_dropout_backward, relu_dropout_forward, DropoutMask};
 use crate::cpu::adam::adam_step;
@@ -18,7 +19,7 @@ use crate::cpu::loss_step::loss_forward_backward;
 use crate::cpu::residual::{residual_backward, residual_forward};
 use crate::cpu::spare::Spare;
 use crate::data::batching::batch::Batch;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::loss_config::{LossConfig, LossTerms};
 use crate::model::{
     check_len, dropout_scale, dropout_threshold, Act, BackwardStep, Grad, Layout, MlpSpec,
@@ -69,8 +70,7 @@ pub struct CpuBackend {
     t: u32,
     acts: Activations,
     spare: Spare,
-    /// Output statistics `mu_X`, `sigma_X` (3J), once set.
-    out_stats: (Vec<f32>, Vec<f32>),
+    out_stats: OutputStats,
     last_losses: LossTerms,
     order: CallOrder,
     /// Training-mode batch norm normalises with the running statistics and keeps them
@@ -94,10 +94,7 @@ impl CpuBackend {
         seed: u64,
         threads: usize,
     ) -> Result<Self> {
-        spec.validate()?;
-        if max_rows == 0 {
-            return Err(Error::size("max_rows", "a backend needs room for at least one sample"));
-        }
+        check_new(spec, max_rows)?;
         let pl = spec.param_layout();
         let n = pl.layout.total;
         Ok(CpuBackend {
@@ -113,7 +110,7 @@ impl CpuBackend {
             pl,
             acts: Activations::default(),
             spare: Spare::default(),
-            out_stats: (Vec::new(), Vec::new()),
+            out_stats: OutputStats::default(),
             last_losses: LossTerms::default(),
             order: CallOrder::default(),
             frozen_bn: false,
@@ -193,10 +190,7 @@ impl Backend for CpuBackend {
     }
 
     fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()> {
-        check_output_stats(&self.spec, mu, sigma)?;
-        self.out_stats = (mu.to_vec(), sigma.to_vec());
-        self.order.set_output_stats();
-        Ok(())
+        self.out_stats.set(&self.spec, mu, sigma, &mut self.order)
     }
 
     fn train_step(
@@ -465,7 +459,7 @@ impl CpuBackend {
         )?;
         let x_n = self.output()?;
         let (terms, dx_n) =
-            loss_forward_backward(loss, batch, &x_n, &self.out_stats.0, &self.out_stats.1)?;
+            loss_forward_backward(loss, batch, &x_n, &self.out_stats.mu, &self.out_stats.sigma)?;
         self.backward(&dx_n)?;
         self.adam_step(hp)?;
         self.last_losses = terms;

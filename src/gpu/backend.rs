@@ -11,10 +11,10 @@
 use std::sync::{Arc, Mutex};
 
 use crate::backend::{
-    check_output_stats, AdamHyper, Backend, CallOrder, KernelReport, Mode, StepParts,
+    check_new, AdamHyper, Backend, CallOrder, KernelReport, Mode, OutputStats, StepParts,
 };
 use crate::data::batching::batch::Batch;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::gpu::context::Context;
 use crate::gpu::kernels::{Dispatch, Kernels};
 use crate::gpu::loss::LossKernels;
@@ -43,8 +43,7 @@ pub struct GpuBackend {
     /// The losses, made on the first training step for its number of views, with room for
     /// `max_rows / views` frames.
     losses: Option<LossKernels>,
-    /// Output statistics `mu_X`, `sigma_X` (3J), once set.
-    out_stats: (Vec<f32>, Vec<f32>),
+    out_stats: OutputStats,
     order: CallOrder,
 }
 
@@ -63,10 +62,7 @@ impl GpuBackend {
         seed: u64,
         tiles: TileSetting,
     ) -> Result<Self> {
-        spec.validate()?;
-        if max_rows == 0 {
-            return Err(Error::size("max_rows", "a backend needs room for at least one sample"));
-        }
+        check_new(spec, max_rows)?;
         let mlp = GpuMlp::new(ctx, spec, max_rows, tiles)?;
         mlp.set_params(&spec.init_params(seed))?;
         mlp.set_bn_state(&spec.init_state())?;
@@ -76,7 +72,7 @@ impl GpuBackend {
             pending: Mutex::new(None),
             staging: StepStaging::new(),
             losses: None,
-            out_stats: (Vec::new(), Vec::new()),
+            out_stats: OutputStats::default(),
             order: CallOrder::default(),
         })
     }
@@ -212,10 +208,7 @@ impl Backend for GpuBackend {
     }
 
     fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()> {
-        check_output_stats(self.mlp.spec(), mu, sigma)?;
-        self.out_stats = (mu.to_vec(), sigma.to_vec());
-        self.order.set_output_stats();
-        Ok(())
+        self.out_stats.set(self.mlp.spec(), mu, sigma, &mut self.order)
     }
 
     fn train_step(
@@ -233,7 +226,7 @@ impl Backend for GpuBackend {
         }
         let losses = losses_for(&mut self.losses, &self.mlp, batch)?;
         let mut up = Uploads::default();
-        losses.gather_batch(&mut up, batch, &self.out_stats.0, &self.out_stats.1, loss)?;
+        losses.gather_batch(&mut up, batch, &self.out_stats.mu, &self.out_stats.sigma, loss)?;
         let mode = Mode::Train { seed, step };
         let rows = batch.samples();
         self.mlp.gather_forward(&mut up, &batch.input, rows, mode, Some(&batch.view_mask))?;

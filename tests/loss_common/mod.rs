@@ -11,7 +11,8 @@ use rand_distr::{Distribution, StandardNormal};
 
 /// The seeded random rig lives in the library (`mvlift check` uses it too).
 #[allow(unused_imports)]
-pub use mvlift::check::rig::{mat_vec, project, rotation, Rig};
+pub use mvlift::check::rig::{project, rotation, Rig};
+pub use mvlift::cpu::geometry::mat_vec;
 
 fn normal(rng: &mut StdRng) -> f64 {
     StandardNormal.sample(rng)

@@ -43,9 +43,9 @@ muts = [
  ("shaders/batchnorm.wgsl", "batchnorm_forward_train", "if (row_mask[b] != 0.0) { n += 1.0; }", "n += 1.0;"),
  ("shaders/batchnorm.wgsl", "batchnorm_forward_train", "return vec4<f32>(mean, invstd, affine[f], affine[dims.beta_offset + f]);", "return vec4<f32>(mean, invstd, affine[f], affine[h + f]);"),
  ("shaders/batchnorm.wgsl", "batchnorm_forward_eval", "let invstd = 1.0 / sqrt(running_in[dims.features + f] + dims.eps);", "let invstd = 1.0 / sqrt(running_in[f] + dims.eps);"),
- ("shaders/batchnorm.wgsl", "batchnorm_forward_eval", "        a[i] = eval_activation(i, p);", "        a[i] = max(eval_activation(i, p), 0.01);"),
- ("shaders/batchnorm.wgsl", "batchnorm_residual_forward_train", "let v = train_activation(i, p);\n        a[i] = v;\n        hsum[i] = v + skip[i];", "let v = train_activation(i, p);\n        a[i] = v;\n        hsum[i] = v - skip[i];"),
- ("shaders/batchnorm.wgsl", "batchnorm_residual_forward_eval", "let v = eval_activation(i, p);\n        a[i] = v;\n        hsum[i] = v + skip[i];", "let v = eval_activation(i, p);\n        a[i] = v;\n        hsum[i] = v - skip[i];"),
+ ("shaders/batchnorm.wgsl", "batchnorm_forward_eval", "        store_forward(i, eval_activation(i, p));", "        store_forward(i, max(eval_activation(i, p), 0.01));"),
+ ("shaders/batchnorm.wgsl", "both forwards (residual)", "if (dims.residual != 0u) { hsum[i] = v + skip[i]; }", "if (dims.residual != 0u) { hsum[i] = v - skip[i]; }"),
+ ("shaders/batchnorm.wgsl", "both forwards (residual flag)", "if (dims.residual != 0u) { hsum[i] = v + skip[i]; }", "if (dims.residual == 0u) { hsum[i] = v + skip[i]; }"),
  # residual.wgsl, adam.wgsl
  ("shaders/residual.wgsl", "residual_backward", "    out[i] = a[i] + b[i];", "    out[i] = a[i] - b[i];"),
  ("shaders/adam.wgsl", "adam_step", "let vi = hp.beta2 * v[i] + (1.0 - hp.beta2) * g * g;", "let vi = hp.beta2 * v[i] + (1.0 - hp.beta2) * g;"),

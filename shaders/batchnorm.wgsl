@@ -29,8 +29,8 @@
 // Shapes: z, a, da, dz (B, H); row_mask (B); gamma, beta, dgamma, dbeta (H), each pair in one
 //         binding (`affine`, `dparams`: the second `beta_offset` floats after the first, as in the
 //         parameter buffer); stats (2, H) = [mean; invstd] of the last training pass;
-//         running (2, H) = [mean; var]. Every entry point binds at most 8 storage buffers, the
-//         number every adapter offers.
+//         running (2, H) = [mean; var]; skip, hsum (B, H) at the end of a residual block. Every
+//         entry point binds at most 8 storage buffers, the number every adapter offers.
 
 struct BatchnormDims {
     rows: u32,         // B
@@ -39,8 +39,8 @@ struct BatchnormDims {
     momentum: f32,
     beta_offset: u32,  // where beta starts in `affine` and dbeta in `dparams`, in floats
     frozen: u32,       // 1: training normalises with the running averages and keeps them
-    _pad1: u32,
-    _pad2: u32,
+    residual: u32,     // 1: the last layer of a residual block, also writing hsum = a + skip
+    _pad: u32,
 }
 
 // Bound in training only: evaluation applies no dropout and binds no dropout uniform.
@@ -150,6 +150,18 @@ fn train_activation(i: u32, p: vec4<f32>) -> f32 {
     return max(p.z * xh + p.w, 0.0) * keep_scale(i);
 }
 
+// The last layer of a residual block also writes the block's output h_{k+1} = a + h_k
+// (`residual_forward`, fused: `dims.residual = 1`): skip = h_k, hsum = h_{k+1}, both (B, H). Both
+// forwards bind them always (another layer binds stand-ins that it neither reads nor writes).
+@group(0) @binding(18) var<storage, read> skip: array<f32>;
+@group(0) @binding(19) var<storage, read_write> hsum: array<f32>;
+
+// Element i's activation v of the forward: a = v, and at the end of a block h_{k+1} = v + h_k.
+fn store_forward(i: u32, v: f32) {
+    a[i] = v;
+    if (dims.residual != 0u) { hsum[i] = v + skip[i]; }
+}
+
 @compute @workgroup_size(WG)
 fn batchnorm_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
     let f = gid.x;
@@ -158,14 +170,14 @@ fn batchnorm_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
     let p = train_statistics(f);
     for (var b = 0u; b < dims.rows; b++) {
         let i = b * h + f;
-        a[i] = train_activation(i, p);
+        store_forward(i, train_activation(i, p));
     }
 }
 
 // Entry points that only read what training wrote use their own binding numbers (10 and up), so
-// every binding keeps one access mode: evaluation binds 0, 3, 4, 9 and 10 (no dropout uniform:
-// it applies none); training binds 0-4, 7-9 and 20; backward binds 0, 1, 3, 4, 11, 12, 14-16
-// and 20; the residual variants add 18 and 19.
+// every binding keeps one access mode: evaluation binds 0, 3, 4, 9, 10, 18 and 19 (no dropout
+// uniform: it applies none); training binds 0-4, 7-9 and 18-20; backward binds 0, 1, 3, 4, 11,
+// 12, 14-16 and 20.
 @group(0) @binding(10) var<storage, read> running_in: array<f32>;
 
 // (mean, invstd, gamma, beta) of feature f in evaluation.
@@ -187,40 +199,7 @@ fn batchnorm_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
     let p = eval_statistics(f);
     for (var b = 0u; b < dims.rows; b++) {
         let i = b * h + f;
-        a[i] = eval_activation(i, p);
-    }
-}
-
-// The last layer of a residual block also writes the block's output h_{k+1} = a + h_k
-// (`residual_forward`, fused: `batchnorm_residual_forward_*`): skip = h_k, hsum = h_{k+1}, both (B, H).
-@group(0) @binding(18) var<storage, read> skip: array<f32>;
-@group(0) @binding(19) var<storage, read_write> hsum: array<f32>;
-
-@compute @workgroup_size(WG)
-fn batchnorm_residual_forward_train(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let f = gid.x;
-    let h = dims.features;
-    if (f >= h) { return; }
-    let p = train_statistics(f);
-    for (var b = 0u; b < dims.rows; b++) {
-        let i = b * h + f;
-        let v = train_activation(i, p);
-        a[i] = v;
-        hsum[i] = v + skip[i];
-    }
-}
-
-@compute @workgroup_size(WG)
-fn batchnorm_residual_forward_eval(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let f = gid.x;
-    let h = dims.features;
-    if (f >= h) { return; }
-    let p = eval_statistics(f);
-    for (var b = 0u; b < dims.rows; b++) {
-        let i = b * h + f;
-        let v = eval_activation(i, p);
-        a[i] = v;
-        hsum[i] = v + skip[i];
+        store_forward(i, eval_activation(i, p));
     }
 }
 

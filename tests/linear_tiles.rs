@@ -6,10 +6,10 @@
 
 mod common;
 
-use common::ops::{run_once, Arg};
+use common::ops::{run_once, Data};
 use common::{gpu, uniform};
 use mvlift::cpu;
-use mvlift::gpu::kernels::linear::{LinearDims, Product};
+use mvlift::gpu::kernels::linear::{self, LinearDims, Product};
 use mvlift::gpu::kernels::linear_tile::LinearTile;
 use mvlift::tolerance::{assert_close, Tolerance};
 
@@ -35,33 +35,76 @@ const SHAPES: [(usize, usize, usize); 4] = [
     (3, 36, 1028),
 ];
 
-/// What `product` computes on the CPU, and its operands in bind order (after the uniform).
+/// What `product` computes on the CPU, and its operands as [`bind`] takes them (the result last).
 fn reference(
     product: Product,
     (rows, i, o): (usize, usize, usize),
     seed: u64,
-) -> (Vec<Arg>, Vec<f32>) {
+) -> (Vec<Vec<f32>>, Vec<f32>) {
     let r = |s: u64, n: usize| uniform(seed * 10 + s, n, -1.0, 1.0);
     match product {
         Product::Forward => {
             let (x, w, b) = (r(1, rows * i), r(2, o * i), r(3, o));
             let mut y = vec![0.0; rows * o];
             cpu::linear::linear_forward(&x, &w, Some(&b), rows, i, o, &mut y);
-            (vec![Arg::Read(x), Arg::Read(w), Arg::Read(b), Arg::ReadWrite(vec![0.0; rows * o])], y)
+            (vec![x, w, b, vec![0.0; rows * o]], y)
         }
         Product::BackwardInput => {
             let (dy, w) = (r(4, rows * o), r(5, o * i));
             let mut dx = vec![0.0; rows * i];
             cpu::linear::linear_backward_input(&dy, &w, rows, i, o, &mut dx);
-            (vec![Arg::Read(dy), Arg::Read(w), Arg::ReadWrite(vec![0.0; rows * i])], dx)
+            (vec![dy, w, vec![0.0; rows * i]], dx)
         }
         Product::BackwardWeight => {
             let (dy, x) = (r(6, rows * o), r(7, rows * i));
             let mut dw = vec![0.0; o * i];
             cpu::linear::linear_backward_params(&dy, &x, rows, i, o, &mut dw, None);
-            (vec![Arg::Read(dy), Arg::Read(x), Arg::ReadWrite(vec![0.0; o * i])], dw)
+            (vec![dy, x, vec![0.0; o * i]], dw)
         }
     }
+}
+
+/// `product`'s bindings struct over the uniform `dims` and the operands of [`reference`].
+fn bind<'a>(product: Product, dims: &'a Data, ops: &'a [Data]) -> Vec<wgpu::BindingResource<'a>> {
+    let dims = dims.bind();
+    match product {
+        Product::Forward => linear::LinearForward {
+            dims,
+            lhs: ops[0].bind(),
+            rhs: ops[1].bind(),
+            bias: ops[2].bind(),
+            result: ops[3].bind(),
+        }
+        .resources(),
+        Product::BackwardInput => linear::LinearBackwardInput {
+            dims,
+            lhs: ops[0].bind(),
+            rhs: ops[1].bind(),
+            result: ops[2].bind(),
+        }
+        .resources(),
+        Product::BackwardWeight => linear::LinearBackwardWeight {
+            dims,
+            lhs: ops[0].bind(),
+            rhs: ops[1].bind(),
+            result: ops[2].bind(),
+        }
+        .resources(),
+    }
+}
+
+/// Runs `kernel`, a build of `product` for `d`, on `operands` over `groups`: the result.
+fn run(
+    ctx: &mvlift::gpu::Context,
+    kernel: &mvlift::gpu::kernel::Kernel,
+    (product, d): (Product, LinearDims),
+    operands: &[Vec<f32>],
+    groups: [u32; 3],
+) -> Vec<f32> {
+    let dims = Data::uniform(ctx, &d);
+    let ops: Vec<Data> = operands.iter().map(|v| Data::new(ctx, v)).collect();
+    run_once(ctx, kernel, &bind(product, &dims, &ops), groups).expect("kernel runs");
+    ops.last().expect("a result").read(ctx)
 }
 
 #[test]
@@ -81,11 +124,8 @@ fn every_tile_matches_cpu_with_the_same_bits_on_odd_shapes() {
             for &tile in &tiles {
                 let variant = product.variant(d, tile);
                 let kernel = product.kernel().build_product(&ctx, variant).expect("kernel builds");
-                let mut args = vec![Arg::uniform(&d)];
-                args.extend(operands.iter().cloned());
                 let (m, n, k) = product.mnk(d);
-                run_once(&ctx, &kernel, &mut args, tile.groups(m, n)).expect("kernel runs");
-                let got = args.last().unwrap().data().to_vec();
+                let got = run(&ctx, &kernel, (product, d), &operands, tile.groups(m, n));
                 let name = format!("{} {shape:?} tile {tile}", product.name());
                 assert_close(&name, &got, &want, product_tolerance(k));
                 match &first {
@@ -110,10 +150,8 @@ fn a_short_grid_still_covers_every_block() {
     for product in Product::ALL {
         let (operands, want) = reference(product, shape, 9);
         let kernel = product.kernel().build_product(&ctx, product.variant(d, tile)).unwrap();
-        let mut args = vec![Arg::uniform(&d)];
-        args.extend(operands);
-        run_once(&ctx, &kernel, &mut args, [1, 1, 1]).expect("kernel runs");
+        let got = run(&ctx, &kernel, (product, d), &operands, [1, 1, 1]);
         let k = product.mnk(d).2;
-        assert_close(product.name(), args.last().unwrap().data(), &want, product_tolerance(k));
+        assert_close(product.name(), &got, &want, product_tolerance(k));
     }
 }

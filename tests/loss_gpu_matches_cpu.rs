@@ -8,11 +8,11 @@ mod common;
 mod loss_common;
 mod loss_gpu_common;
 
-use common::ops::{run_once, Arg};
+use common::ops::{run_once, Data};
 use loss_common::{assert_close_f32, randn, Rig, Tol};
 use loss_gpu_common::{f32s, max_abs, setup, F, J, PAIRS, V};
 use mvlift::cpu::loss_step::loss_forward_backward;
-use mvlift::gpu::kernels::loss::LossParams;
+use mvlift::gpu::kernels::loss::{LossParams, ReduceTerms};
 use mvlift::gpu::kernels::KernelId;
 use mvlift::loss_config::{LengthUnit, LossConfig, LossTerms, Projection, Supervision};
 
@@ -174,17 +174,26 @@ fn reduce_terms_matches_cpu() {
     };
     let partial = f32s(&randn(26, 3 * PAIRS, 1.0)).iter().map(|v| v.abs()).collect::<Vec<f32>>();
     let kernel = KernelId::ReduceTerms.build(t.ctx()).unwrap();
-    let mut args = vec![Arg::uniform(&p), Arg::Read(partial.clone()), Arg::ReadWrite(vec![0.0; 4])];
-    run_once(t.ctx(), &kernel, &mut args, [1, 1, 1]).unwrap();
+    let run = |p: &LossParams| {
+        let ctx = t.ctx();
+        let (params, partial_in) = (Data::uniform(ctx, p), Data::new(ctx, &partial));
+        let terms = Data::new(ctx, &[0.0; 4]);
+        let b = ReduceTerms {
+            params: params.bind(),
+            partial_in: partial_in.bind(),
+            terms: terms.bind(),
+        };
+        run_once(ctx, &kernel, &b.resources(), [1, 1, 1]).unwrap();
+        terms.read(ctx)
+    };
+    let terms = run(&p);
     let sum =
         |row: usize| partial[row * PAIRS..(row + 1) * PAIRS].iter().map(|&v| v as f64).sum::<f64>();
     let (l_m, l_r, l_s) =
         (sum(0) * p.inv_n_m as f64, sum(1) * p.inv_n_r as f64, sum(2) * p.inv_n_s as f64);
     let l = p.lambda as f64 * l_m + (1.0 - p.lambda as f64) * l_r;
-    assert_close_f32("terms", args[2].data(), &[l_m, l_r, l, l_s].map(|v| v as f32), LOSS);
+    assert_close_f32("terms", &terms, &[l_m, l_r, l, l_s].map(|v| v as f32), LOSS);
     // The strong step's total is L_S.
     let strong = LossParams { supervision: 1, ..p };
-    let mut args = vec![Arg::uniform(&strong), Arg::Read(partial), Arg::ReadWrite(vec![0.0; 4])];
-    run_once(t.ctx(), &kernel, &mut args, [1, 1, 1]).unwrap();
-    assert_close_f32("strong total", &args[2].data()[2..3], &[l_s as f32], LOSS);
+    assert_close_f32("strong total", &run(&strong)[2..3], &[l_s as f32], LOSS);
 }

@@ -66,15 +66,9 @@ impl Kernel {
         })
     }
 
-    /// A bind group over the buffers `resources`, one per binding in the order the kernel was
-    /// built with. Panics on a count mismatch: that is a programming error, not a data error.
-    pub fn bind(&self, ctx: &Context, resources: &[wgpu::BufferBinding<'_>]) -> wgpu::BindGroup {
-        let resources: Vec<wgpu::BindingResource> =
-            resources.iter().map(|r| wgpu::BindingResource::Buffer(r.clone())).collect();
-        self.bind_resources(ctx, &resources)
-    }
-
-    /// A bind group over binding resources, one per binding in kernel order.
+    /// A bind group over binding resources, one per binding in kernel order (a bindings
+    /// struct's `resources()`, `gpu::kernels`). Panics on a count mismatch: that is a programming
+    /// error, not a data error.
     pub fn bind_resources(
         &self,
         ctx: &Context,

@@ -1,60 +1,53 @@
 //! Runs one kernel once on host data: the harness of the `<op>_<pass>_matches_cpu` tests. Slow by
-//! design (buffers made per call); training never uses it.
+//! design (buffers made per call); training never uses it. A test uploads its data ([`Data`],
+//! [`Data::uniform`]), binds it by name through the kernel's bindings struct (`gpu::kernels`),
+//! runs it ([`run_once`]) and reads back what the kernel wrote ([`Data::read`]).
 
 use mvlift::gpu::buffers;
 use mvlift::gpu::kernel::Kernel;
+use mvlift::gpu::kernels::Bind;
 use mvlift::gpu::Context;
 use mvlift::Result;
 
-/// One argument of a kernel, in bind order (the field order of its `gpu::kernels` bindings struct). `ReadWrite` data is uploaded, and after the run it
-/// holds what the kernel left there.
-#[derive(Debug, Clone)]
-pub enum Arg {
-    Uniform(Vec<u8>),
-    Read(Vec<f32>),
-    ReadWrite(Vec<f32>),
+/// One buffer of a kernel run: host data uploaded, or a uniform.
+pub struct Data {
+    buf: wgpu::Buffer,
+    len: usize,
 }
 
-impl Arg {
-    pub fn uniform<T: bytemuck::Pod>(value: &T) -> Arg {
-        Arg::Uniform(bytemuck::bytes_of(value).to_vec())
+impl Data {
+    /// A storage buffer holding `values`.
+    pub fn new(ctx: &Context, values: &[f32]) -> Data {
+        let buf = buffers::storage(ctx, "arg", values.len());
+        buffers::upload(ctx, &buf, values);
+        Data { buf, len: values.len() }
     }
-    /// The data of a `ReadWrite` argument (panics on another kind: a test's programming error).
-    pub fn data(&self) -> &[f32] {
-        match self {
-            Arg::ReadWrite(v) | Arg::Read(v) => v,
-            Arg::Uniform(_) => panic!("a uniform has no f32 data"),
-        }
+
+    /// A uniform buffer holding `value`.
+    pub fn uniform<T: bytemuck::Pod>(ctx: &Context, value: &T) -> Data {
+        Data { buf: buffers::uniform(ctx, "uniform", value), len: 0 }
+    }
+
+    /// The whole buffer, for a field of a bindings struct.
+    pub fn bind(&self) -> Bind<'_> {
+        Bind::whole(&self.buf)
+    }
+
+    /// The floats the buffer holds now (as many as were uploaded).
+    pub fn read(&self, ctx: &Context) -> Vec<f32> {
+        buffers::read(ctx, &self.buf, self.len).expect("read back")
     }
 }
 
-/// Dispatches `kernel` once over `groups` with `args` bound in order, then reads back every
-/// `ReadWrite` argument.
-pub fn run_once(ctx: &Context, kernel: &Kernel, args: &mut [Arg], groups: [u32; 3]) -> Result<()> {
-    let bufs: Vec<wgpu::Buffer> = args
-        .iter()
-        .map(|a| match a {
-            Arg::Uniform(bytes) => {
-                let mut padded = bytes.clone();
-                padded.resize(bytes.len().div_ceil(16).max(1) * 16, 0);
-                let buf = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some("uniform"),
-                    size: padded.len() as u64,
-                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                    mapped_at_creation: false,
-                });
-                ctx.queue.write_buffer(&buf, 0, &padded);
-                buf
-            }
-            Arg::Read(v) | Arg::ReadWrite(v) => {
-                let buf = buffers::storage(ctx, "arg", v.len());
-                buffers::upload(ctx, &buf, v);
-                buf
-            }
-        })
-        .collect();
-    let res: Vec<wgpu::BufferBinding> = bufs.iter().map(buffers::whole).collect();
-    let bind_group = kernel.bind(ctx, &res);
+/// Dispatches `kernel` once over `groups` with `resources` (a bindings struct's `resources()`)
+/// and waits for it.
+pub fn run_once(
+    ctx: &Context,
+    kernel: &Kernel,
+    resources: &[wgpu::BindingResource<'_>],
+    groups: [u32; 3],
+) -> Result<()> {
+    let bind_group = kernel.bind_resources(ctx, resources);
     ctx.scoped(&format!("running {}", kernel.name), || {
         let mut enc = ctx.device.create_command_encoder(&Default::default());
         {
@@ -62,11 +55,5 @@ pub fn run_once(ctx: &Context, kernel: &Kernel, args: &mut [Arg], groups: [u32; 
             kernel.dispatch(&mut pass, &bind_group, groups);
         }
         ctx.queue.submit([enc.finish()]);
-    })?;
-    for (a, buf) in args.iter_mut().zip(&bufs) {
-        if let Arg::ReadWrite(v) = a {
-            *v = buffers::read(ctx, buf, v.len())?;
-        }
-    }
-    Ok(())
+    })
 }

@@ -9,10 +9,12 @@ use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
-/// The seeded random rig lives in the library (`mvlift check` uses it too).
+/// The seeded random rig lives in the library (`mvlift check` uses it too), as does `mat_vec`.
 #[allow(unused_imports)]
-pub use mvlift::check::rig::{project, rotation, Rig};
-pub use mvlift::cpu::geometry::mat_vec;
+pub use mvlift::{
+    check::rig::{project, rotation, Rig},
+    cpu::geometry::mat_vec,
+};
 
 fn normal(rng: &mut StdRng) -> f64 {
     StandardNormal.sample(rng)

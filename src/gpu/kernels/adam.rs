@@ -51,7 +51,7 @@ impl AdamUniform {
 
 bindings! {
     /// `adam_step`.  Shapes: params, grads, m, v (P), P a multiple of 4.
-    Adam {
+    AdamStep {
         hp: 0 Uniform,
         params: 1 ReadWrite,
         grads: 2 Read,
@@ -63,12 +63,12 @@ bindings! {
 pub const STEP: KernelSpec = KernelSpec {
     shader: Shader::Adam,
     entry: "adam_step",
-    slots: Adam::SLOTS,
+    slots: AdamStep::SLOTS,
     overrides: &[("WG", WG)],
     product: false,
 };
 
 /// The step over `params` (P) floats: P / 4 invocations.
-pub fn adam_step(k: &Kernels, ctx: &Context, b: Adam, params: usize) -> Dispatch {
+pub fn adam_step(k: &Kernels, ctx: &Context, b: AdamStep, params: usize) -> Dispatch {
     k.dispatch(ctx, KernelId::AdamStep, &b.resources(), groups_1d(params / 4, WG))
 }

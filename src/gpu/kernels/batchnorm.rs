@@ -1,7 +1,7 @@
 //! `shaders/batchnorm.wgsl`, the twin of `cpu/batchnorm.rs` fused with `cpu/activation.rs`: batch
 //! norm, ReLU and inverted dropout in one pass forward (z -> a) and one backward (da -> dz), one
-//! invocation per feature; at the end of a residual block the forward also writes h_{k+1}
-//! (`cpu/residual.rs`'s `residual_forward`). gamma and beta share one binding, as do dgamma and
+//! invocation per feature; at the end of a residual block (`BatchnormDims::residual`) the same
+//! forward also writes h_{k+1} (`cpu/residual.rs`'s `residual_forward`). gamma and beta share one binding, as do dgamma and
 //! dbeta, and xhat is recomputed in the backward rather than stored, so that every entry point
 //! binds at most 8 storage buffers.
 
@@ -31,7 +31,10 @@ pub struct BatchnormDims {
     /// 1: training normalises with the running statistics and keeps them (`cpu::batchnorm`,
     /// "Frozen"); the backward then has only the direct path.
     pub frozen: u32,
-    pub _pad: [u32; 2],
+    /// 1: the last layer of a residual block; the forward also writes h_{k+1} = a + h_k
+    /// (`hsum`, from `skip`). The backward ignores it.
+    pub residual: u32,
+    pub _pad: u32,
 }
 
 /// WGSL `struct DropoutUniform`: one per dropout layer, read in training only.
@@ -57,9 +60,11 @@ pub struct StepUniform {
 }
 
 bindings! {
-    /// `batchnorm_forward_train`, the statistics over the real rows of `row_mask`.
-    /// Shapes: z, a (B, H); row_mask (B); affine (gamma, beta) (H) each; stats, running (2, H).
-    BatchnormTrain {
+    /// `batchnorm_forward_train`, the statistics over the real rows of `row_mask`; at the end of
+    /// a residual block (`dims.residual = 1`) also hsum = a + skip. Binds 8 storage buffers.
+    /// Shapes: z, a (B, H); row_mask (B); affine (gamma, beta) (H) each; stats, running (2, H);
+    /// skip, hsum (B, H).
+    BatchnormForwardTrain {
         dims: 0 Uniform,
         dropout: 1 Uniform,
         step: 2 Uniform,
@@ -73,43 +78,17 @@ bindings! {
         a: 9 ReadWrite,
         /// 1 = real row, 0 = padding view (B)
         row_mask: 20 Read,
-    }
-}
-
-bindings! {
-    /// `batchnorm_forward_eval`: with the running statistics, no dropout.
-    BatchnormEval {
-        dims: 0 Uniform,
-        z: 3 Read,
-        affine: 4 Read,
-        a: 9 ReadWrite,
-        running_in: 10 Read,
-    }
-}
-
-bindings! {
-    /// `batchnorm_residual_forward_train`: `batchnorm_forward_train`, then hsum = a + skip.
-    /// Binds 8 storage buffers.
-    BatchnormResidualTrain {
-        dims: 0 Uniform,
-        dropout: 1 Uniform,
-        step: 2 Uniform,
-        z: 3 Read,
-        affine: 4 Read,
-        stats: 7 ReadWrite,
-        running: 8 ReadWrite,
-        a: 9 ReadWrite,
-        row_mask: 20 Read,
-        /// h_k (B, H)
+        /// h_k (B, H); with `dims.residual = 0` a stand-in, never read
         skip: 18 Read,
-        /// h_{k+1} (B, H)
+        /// h_{k+1} (B, H); with `dims.residual = 0` a stand-in, never written
         hsum: 19 ReadWrite,
     }
 }
 
 bindings! {
-    /// `batchnorm_residual_forward_eval`: `batchnorm_forward_eval`, then hsum = a + skip.
-    BatchnormResidualEval {
+    /// `batchnorm_forward_eval`: with the running statistics, no dropout; skip and hsum as in
+    /// training.
+    BatchnormForwardEval {
         dims: 0 Uniform,
         z: 3 Read,
         affine: 4 Read,
@@ -146,12 +125,8 @@ const fn spec(
 ) -> KernelSpec {
     KernelSpec { shader: Shader::BatchNorm, entry, slots, overrides: &[("WG", WG)], product: false }
 }
-pub const FORWARD_TRAIN: KernelSpec = spec("batchnorm_forward_train", BatchnormTrain::SLOTS);
-pub const FORWARD_EVAL: KernelSpec = spec("batchnorm_forward_eval", BatchnormEval::SLOTS);
-pub const RESIDUAL_FORWARD_TRAIN: KernelSpec =
-    spec("batchnorm_residual_forward_train", BatchnormResidualTrain::SLOTS);
-pub const RESIDUAL_FORWARD_EVAL: KernelSpec =
-    spec("batchnorm_residual_forward_eval", BatchnormResidualEval::SLOTS);
+pub const FORWARD_TRAIN: KernelSpec = spec("batchnorm_forward_train", BatchnormForwardTrain::SLOTS);
+pub const FORWARD_EVAL: KernelSpec = spec("batchnorm_forward_eval", BatchnormForwardEval::SLOTS);
 pub const BACKWARD: KernelSpec = spec("batchnorm_backward", BatchnormBackward::SLOTS);
 
 fn groups(d: BatchnormDims) -> [u32; 3] {
@@ -161,7 +136,7 @@ fn groups(d: BatchnormDims) -> [u32; 3] {
 pub fn batchnorm_forward_train(
     k: &Kernels,
     ctx: &Context,
-    b: BatchnormTrain,
+    b: BatchnormForwardTrain,
     d: BatchnormDims,
 ) -> Dispatch {
     k.dispatch(ctx, KernelId::BatchnormForwardTrain, &b.resources(), groups(d))
@@ -170,28 +145,10 @@ pub fn batchnorm_forward_train(
 pub fn batchnorm_forward_eval(
     k: &Kernels,
     ctx: &Context,
-    b: BatchnormEval,
+    b: BatchnormForwardEval,
     d: BatchnormDims,
 ) -> Dispatch {
     k.dispatch(ctx, KernelId::BatchnormForwardEval, &b.resources(), groups(d))
-}
-
-pub fn batchnorm_residual_forward_train(
-    k: &Kernels,
-    ctx: &Context,
-    b: BatchnormResidualTrain,
-    d: BatchnormDims,
-) -> Dispatch {
-    k.dispatch(ctx, KernelId::BatchnormResidualForwardTrain, &b.resources(), groups(d))
-}
-
-pub fn batchnorm_residual_forward_eval(
-    k: &Kernels,
-    ctx: &Context,
-    b: BatchnormResidualEval,
-    d: BatchnormDims,
-) -> Dispatch {
-    k.dispatch(ctx, KernelId::BatchnormResidualForwardEval, &b.resources(), groups(d))
 }
 
 pub fn batchnorm_backward(

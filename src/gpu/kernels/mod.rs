@@ -135,13 +135,11 @@ registry! {
     LinearBackwardInput => linear::BACKWARD_INPUT, LinearBackward;
     LinearBackwardWeight => linear::BACKWARD_WEIGHT, LinearBackward;
     LinearBackwardBias => linear::BACKWARD_BIAS, LinearBackward;
-    /// Batch norm fused with ReLU and dropout (`batchnorm.wgsl`).
+    /// Batch norm fused with ReLU and dropout (`batchnorm.wgsl`); at the end of a residual block
+    /// the forwards also write h_{k+1} = a + h_k.
     BatchnormForwardTrain => batchnorm::FORWARD_TRAIN, BatchNormActivation;
     BatchnormForwardEval => batchnorm::FORWARD_EVAL, BatchNormActivation;
     BatchnormBackward => batchnorm::BACKWARD, BatchNormActivation;
-    /// The same forward at the end of a residual block, also writing h_{k+1} = a + h_k.
-    BatchnormResidualForwardTrain => batchnorm::RESIDUAL_FORWARD_TRAIN, BatchNormActivation;
-    BatchnormResidualForwardEval => batchnorm::RESIDUAL_FORWARD_EVAL, BatchNormActivation;
     ResidualBackward => residual::BACKWARD, Residual;
     AdamStep => adam::STEP, Adam;
     /// The geometry and the losses, forward and backward (`loss.wgsl`).

@@ -23,7 +23,7 @@ pub struct ResidualParams {
 
 bindings! {
     /// `residual_backward`: out = a + b, dskip = dbranch + dh.  Shapes: a, b, out (B, H).
-    Residual {
+    ResidualBackward {
         params: 0 Uniform,
         a: 1 Read,
         b: 2 Read,
@@ -34,11 +34,16 @@ bindings! {
 pub const BACKWARD: KernelSpec = KernelSpec {
     shader: Shader::Residual,
     entry: "residual_backward",
-    slots: Residual::SLOTS,
+    slots: ResidualBackward::SLOTS,
     overrides: &[("WG", WG)],
     product: false,
 };
 
-pub fn residual_backward(k: &Kernels, ctx: &Context, b: Residual, p: ResidualParams) -> Dispatch {
+pub fn residual_backward(
+    k: &Kernels,
+    ctx: &Context,
+    b: ResidualBackward,
+    p: ResidualParams,
+) -> Dispatch {
     k.dispatch(ctx, KernelId::ResidualBackward, &b.resources(), groups_1d(p.n as usize, WG))
 }

@@ -19,7 +19,7 @@ impl GpuMlp {
     pub fn memory(&self) -> MlpMemory {
         let sum = |bufs: &[&wgpu::Buffer]| bufs.iter().map(|b| b.size()).sum::<u64>();
         let all = |v: &[wgpu::Buffer]| v.iter().map(|b| b.size()).sum::<u64>();
-        let activations = sum(&[&self.input, &self.dout, &self.zeros])
+        let activations = sum(&[&self.input, &self.dout, &self.zeros, &self.hsum_stand_in])
             + [
                 &self.z,
                 &self.a,

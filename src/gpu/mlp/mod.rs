@@ -19,7 +19,7 @@ use crate::backend::{check_input, check_row_mask, AdamHyper, Mode};
 use crate::error::Result;
 use crate::gpu::buffers;
 use crate::gpu::context::Context;
-use crate::gpu::kernels::adam::{self, Adam, AdamUniform};
+use crate::gpu::kernels::adam::{self, AdamStep, AdamUniform};
 use crate::gpu::kernels::batchnorm::StepUniform;
 use crate::gpu::kernels::linear::Product;
 use crate::gpu::kernels::linear_tile::LinearTile;
@@ -37,7 +37,7 @@ use plan::Plan;
 /// per layer l with a batch norm: a[l], dz[l], da[l] (R, H), stats[l] (2, H);
 /// z[l] (R, out_l) for every linear layer (z[last] = output (R, 3J));
 /// hsum[k], dbranch[k] (R, H) per block; dh[k] (R, H) for k = 0..=blocks; dout (R, 3J);
-/// zeros (max(H, 3J)). R = max_rows.
+/// zeros (max(H, 3J)); hsum_stand_in (4). R = max_rows.
 pub struct GpuMlp {
     ctx: Arc<Context>,
     spec: MlpSpec,
@@ -67,8 +67,11 @@ pub struct GpuMlp {
     dbranch: Vec<wgpu::Buffer>,
     dh: Vec<wgpu::Buffer>,
     dout: wgpu::Buffer,
-    /// Zeros standing in for the bias of linear layers that have none.
+    /// Zeros standing in for the bias of linear layers that have none, and for the `skip` of the
+    /// batch norms that end no residual block (their uniform's `residual = 0`: never read).
     zeros: wgpu::Buffer,
+    /// Stands in for the `hsum` of those batch norms (never written).
+    hsum_stand_in: wgpu::Buffer,
     step_uniform: wgpu::Buffer,
     adam_uniform: wgpu::Buffer,
     adam_dispatch: Dispatch,
@@ -120,7 +123,7 @@ impl GpuMlp {
         let adam_uniform = buffers::uniform(c, "adam", &AdamUniform::zeroed());
         let (params, grads) = (buffers::storage(c, "params", p), buffers::storage(c, "grads", p));
         let (adam_m, adam_v) = (buffers::storage(c, "adam_m", p), buffers::storage(c, "adam_v", p));
-        let adam_bindings = Adam {
+        let adam_bindings = AdamStep {
             hp: Bind::whole(&adam_uniform),
             params: Bind::whole(&params),
             grads: Bind::whole(&grads),
@@ -149,6 +152,7 @@ impl GpuMlp {
             dh: many("dh", spec.blocks + 1, r * h),
             dout: buffers::storage(c, "dout", r * spec.out_dim()),
             zeros: buffers::storage(c, "zeros", h.max(spec.out_dim())),
+            hsum_stand_in: buffers::storage(c, "hsum stand-in", 4),
             step_uniform: buffers::uniform(c, "step", &StepUniform::zeroed()),
             adam_uniform,
             adam_dispatch,

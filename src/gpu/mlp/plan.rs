@@ -127,7 +127,7 @@ impl<'a> PlanBuilder<'a> {
     }
 
     /// The uniform of batch-norm layer `l`: beta (dbeta) `beta_offset` floats after gamma
-    /// (dgamma), as the parameter layout places them.
+    /// (dgamma), as the parameter layout places them; `residual` 0 (the forward sets it).
     fn bn_dims(&self, l: usize) -> BatchnormDims {
         let (gamma, beta) = self.bn_tensors(l);
         let beta_offset = (beta.offset - gamma.offset) as u32;
@@ -138,7 +138,8 @@ impl<'a> PlanBuilder<'a> {
             momentum: BN_MOMENTUM,
             beta_offset,
             frozen: self.mlp.frozen_bn as u32,
-            _pad: [0; 2],
+            residual: 0,
+            _pad: 0,
         }
     }
 
@@ -190,67 +191,41 @@ impl<'a> PlanBuilder<'a> {
         let running = Bind::range(&m.bn_running, t.offset, t.len());
         let (z, affine, a) =
             (self.rows(&m.z[l], hd), self.affine(&m.params, l), self.rows(&m.a[l], hd));
-        let (k, ctx, d) = (&m.kernels, &*m.ctx, self.bn_dims(l));
-        let skip = step
-            .block_end
-            .map(|end| (self.rows(m.act(end.skip), hd), self.rows(&m.hsum[end.block], hd)));
+        let (skip, hsum) = match step.block_end {
+            Some(end) => (self.rows(m.act(end.skip), hd), self.rows(&m.hsum[end.block], hd)),
+            None => (Bind::whole(&m.zeros), Bind::whole(&m.hsum_stand_in)),
+        };
+        let d = BatchnormDims { residual: step.block_end.is_some() as u32, ..self.bn_dims(l) };
+        let (k, ctx) = (&m.kernels, &*m.ctx);
         let dims = self.uniform(&d);
         let dims = Bind::whole(&dims);
         let dispatch = if train {
-            let (dropout, stats, row_mask) =
-                (self.dropout(l), Bind::whole(&m.stats[l]), self.row_mask());
-            let (dropout, step) = (Bind::whole(&dropout), Bind::whole(&m.step_uniform));
-            match skip {
-                Some((skip, hsum)) => {
-                    let b = batchnorm::BatchnormResidualTrain {
-                        dims,
-                        dropout,
-                        step,
-                        z,
-                        affine,
-                        stats,
-                        running,
-                        a,
-                        row_mask,
-                        skip,
-                        hsum,
-                    };
-                    batchnorm::batchnorm_residual_forward_train(k, ctx, b, d)
-                }
-                None => {
-                    let b = batchnorm::BatchnormTrain {
-                        dims,
-                        dropout,
-                        step,
-                        z,
-                        affine,
-                        stats,
-                        running,
-                        a,
-                        row_mask,
-                    };
-                    batchnorm::batchnorm_forward_train(k, ctx, b, d)
-                }
-            }
+            let dropout = self.dropout(l);
+            let b = batchnorm::BatchnormForwardTrain {
+                dims,
+                dropout: Bind::whole(&dropout),
+                step: Bind::whole(&m.step_uniform),
+                z,
+                affine,
+                stats: Bind::whole(&m.stats[l]),
+                running,
+                a,
+                row_mask: self.row_mask(),
+                skip,
+                hsum,
+            };
+            batchnorm::batchnorm_forward_train(k, ctx, b, d)
         } else {
-            match skip {
-                Some((skip, hsum)) => {
-                    let b = batchnorm::BatchnormResidualEval {
-                        dims,
-                        z,
-                        affine,
-                        a,
-                        running_in: running,
-                        skip,
-                        hsum,
-                    };
-                    batchnorm::batchnorm_residual_forward_eval(k, ctx, b, d)
-                }
-                None => {
-                    let b = batchnorm::BatchnormEval { dims, z, affine, a, running_in: running };
-                    batchnorm::batchnorm_forward_eval(k, ctx, b, d)
-                }
-            }
+            let b = batchnorm::BatchnormForwardEval {
+                dims,
+                z,
+                affine,
+                a,
+                running_in: running,
+                skip,
+                hsum,
+            };
+            batchnorm::batchnorm_forward_eval(k, ctx, b, d)
         };
         self.out.push(dispatch);
     }
@@ -260,7 +235,7 @@ impl<'a> PlanBuilder<'a> {
         let (m, hd) = (self.mlp, self.mlp.spec.hidden);
         let p = ResidualParams { n: (self.rows * hd) as u32, _pad: [0; 3] };
         let u = self.uniform(&p);
-        let b = residual::Residual {
+        let b = residual::ResidualBackward {
             params: Bind::whole(&u),
             a: self.rows(m.grad(dbranch), hd),
             b: self.rows(m.grad(dh), hd),

@@ -27,7 +27,16 @@ pub struct Context {
     uncaptured: Arc<Mutex<Vec<String>>>,
     /// Shader modules compiled so far, one per shader file.
     modules: Mutex<HashMap<Shader, wgpu::ShaderModule>>,
+    /// Pipelines built so far, each with its bind-group layout ([`Context::pipeline`]).
+    pipelines: Mutex<HashMap<PipelineKey, Pipeline>>,
 }
+
+/// A compute pipeline and the bind-group layout it was built with.
+pub type Pipeline = (wgpu::ComputePipeline, wgpu::BindGroupLayout);
+
+/// What tells two pipelines apart: the shader, and a key naming the entry point, its layout and
+/// its override constants (`gpu::kernel::Kernel`'s).
+type PipelineKey = (Shader, String);
 
 /// Checks that an adapter offers what mvlift's kernels need; the error names the limit.
 pub fn check_limits(adapter: &str, have: &wgpu::Limits) -> Result<()> {
@@ -153,6 +162,7 @@ impl Context {
             limits,
             uncaptured,
             modules: Mutex::new(HashMap::new()),
+            pipelines: Mutex::new(HashMap::new()),
         })
     }
 
@@ -170,8 +180,27 @@ impl Context {
             .clone()
     }
 
+    /// The pipeline of `shader` cached under `key`, built by `build` on first use: a kernel of
+    /// the registry (`gpu::kernels::KernelId`, a product also per `ProductVariant`) is built
+    /// once per context, however many networks and losses use it.
+    pub fn pipeline(
+        &self,
+        shader: Shader,
+        key: String,
+        build: impl FnOnce() -> Result<Pipeline>,
+    ) -> Result<Pipeline> {
+        let mut pipelines = self.pipelines.lock().unwrap_or_else(|p| p.into_inner());
+        let key = (shader, key);
+        if let Some(p) = pipelines.get(&key) {
+            return Ok(p.clone());
+        }
+        let built = build()?;
+        pipelines.insert(key, built.clone());
+        Ok(built)
+    }
+
     /// Compiles `source` as `shader` for every kernel this context builds from now on (kernels
-    /// built before keep the compiled-in source). The planted-bug script
+    /// built before keep the compiled-in source; the pipelines cached from it are dropped). The planted-bug script
     /// (`scripts/plant-shader-bugs.py`) runs the built tests on a changed shader this way, through
     /// `tests/common`, instead of rebuilding them for every change.
     pub fn replace_shader_source(&self, shader: Shader, source: &str) -> Result<()> {
@@ -183,6 +212,7 @@ impl Context {
                 })
             })?;
         self.modules.lock().unwrap_or_else(|p| p.into_inner()).insert(shader, module);
+        self.pipelines.lock().unwrap_or_else(|p| p.into_inner()).retain(|(s, _), _| *s != shader);
         Ok(())
     }
 

@@ -2,7 +2,7 @@
 //! groups can be built once and reused for every step.
 
 use crate::error::Result;
-use crate::gpu::context::Context;
+use crate::gpu::context::{Context, Pipeline};
 use crate::gpu::shaders::Shader;
 
 /// How an entry point uses a binding.
@@ -21,7 +21,8 @@ pub struct Kernel {
 }
 
 impl Kernel {
-    /// A kernel with explicit binding numbers and pipeline-overridable constants.
+    /// A kernel with explicit binding numbers and pipeline-overridable constants; its pipeline
+    /// is built once per context ([`Context::pipeline`]).
     pub fn with_slots(
         ctx: &Context,
         shader: Shader,
@@ -30,40 +31,13 @@ impl Kernel {
         constants: &[(&str, f64)],
     ) -> Result<Kernel> {
         let name = format!("{}::{entry}", shader.file_name());
-        ctx.scoped(&format!("building kernel {name}"), || {
-            let module = ctx.module(shader);
-            let entries: Vec<wgpu::BindGroupLayoutEntry> = slots
-                .iter()
-                .map(|&(binding, kind)| wgpu::BindGroupLayoutEntry {
-                    binding,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: binding_type(kind),
-                    count: None,
-                })
-                .collect();
-            let layout = ctx.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some(&name),
-                entries: &entries,
-            });
-            let pipeline_layout =
-                ctx.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                    label: Some(&name),
-                    bind_group_layouts: &[Some(&layout)],
-                    immediate_size: 0,
-                });
-            let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(&name),
-                layout: Some(&pipeline_layout),
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants,
-                    ..Default::default()
-                },
-                cache: None,
-            });
-            Kernel { name: name.clone(), pipeline, layout, slots: slots.to_vec() }
-        })
+        let key = format!("{entry} {slots:?} {constants:?}");
+        let (pipeline, layout) = ctx.pipeline(shader, key, || {
+            ctx.scoped(&format!("building kernel {name}"), || {
+                build_pipeline(ctx, shader, &name, entry, slots, constants)
+            })
+        })?;
+        Ok(Kernel { name, pipeline, layout, slots: slots.to_vec() })
     }
 
     /// A bind group over binding resources, one per binding in kernel order (a bindings
@@ -108,6 +82,45 @@ impl Kernel {
         pass.set_bind_group(0, bind_group, &[]);
         pass.dispatch_workgroups(groups[0], groups[1], groups[2]);
     }
+}
+
+/// The pipeline of `entry` in `shader` with an explicit bind-group layout of `slots`.
+fn build_pipeline(
+    ctx: &Context,
+    shader: Shader,
+    name: &str,
+    entry: &str,
+    slots: &[(u32, Binding)],
+    constants: &[(&str, f64)],
+) -> Pipeline {
+    let module = ctx.module(shader);
+    let entries: Vec<wgpu::BindGroupLayoutEntry> = slots
+        .iter()
+        .map(|&(binding, kind)| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: binding_type(kind),
+            count: None,
+        })
+        .collect();
+    let layout = ctx.device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(name),
+        entries: &entries,
+    });
+    let pipeline_layout = ctx.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(name),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: 0,
+    });
+    let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(name),
+        layout: Some(&pipeline_layout),
+        module: &module,
+        entry_point: Some(entry),
+        compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
+        cache: None,
+    });
+    (pipeline, layout)
 }
 
 fn binding_type(kind: Binding) -> wgpu::BindingType {

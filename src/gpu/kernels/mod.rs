@@ -15,8 +15,7 @@ pub mod linear_tile;
 pub mod loss;
 pub mod residual;
 
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use crate::error::Result;
 use crate::gpu::buffers::{range, whole};
@@ -233,10 +232,10 @@ impl Dispatch {
 }
 
 /// Every kernel of the registry: the ones built once, indexed by `KernelId`, and the products
-/// of `linear.wgsl`, built on first use for each variant (tile and operand alignment).
+/// of `linear.wgsl`, built on first use for each variant (tile and operand alignment). Their
+/// pipelines are the context's, built once per context ([`Context::pipeline`]).
 pub struct Kernels {
     built: Vec<Option<Arc<Kernel>>>,
-    products: Mutex<HashMap<(KernelId, ProductVariant), Arc<Kernel>>>,
 }
 
 impl Kernels {
@@ -245,27 +244,11 @@ impl Kernels {
             .iter()
             .map(|&k| (!k.spec().product).then(|| k.build(ctx).map(Arc::new)).transpose())
             .collect::<Result<_>>()?;
-        Ok(Kernels { built, products: Mutex::new(HashMap::new()) })
+        Ok(Kernels { built })
     }
 
     fn get(&self, k: KernelId) -> &Arc<Kernel> {
         self.built[k as usize].as_ref().unwrap_or_else(|| panic!("{k:?} is built per tile"))
-    }
-
-    /// The product `k` built for `variant` (built now if it is new).
-    pub fn product(
-        &self,
-        ctx: &Context,
-        k: KernelId,
-        variant: ProductVariant,
-    ) -> Result<Arc<Kernel>> {
-        let mut products = self.products.lock().unwrap_or_else(|p| p.into_inner());
-        if let Some(kernel) = products.get(&(k, variant)) {
-            return Ok(kernel.clone());
-        }
-        let kernel = Arc::new(k.build_product(ctx, variant)?);
-        products.insert((k, variant), kernel.clone());
-        Ok(kernel)
     }
 
     /// The dispatch of `k` (not a product) over `groups`, its bind group made from `resources`
@@ -281,7 +264,7 @@ impl Kernels {
         Dispatch { id: k, bind_group: kernel.bind_resources(ctx, resources), kernel, groups }
     }
 
-    /// The dispatch of product `k` built for `variant`.
+    /// The dispatch of product `k` built for `variant` (its pipeline built now if it is new).
     pub fn product_dispatch(
         &self,
         ctx: &Context,
@@ -290,7 +273,7 @@ impl Kernels {
         resources: &[wgpu::BindingResource<'_>],
         groups: [u32; 3],
     ) -> Result<Dispatch> {
-        let kernel = self.product(ctx, k, variant)?;
+        let kernel = Arc::new(k.build_product(ctx, variant)?);
         Ok(Dispatch { id: k, bind_group: kernel.bind_resources(ctx, resources), kernel, groups })
     }
 

@@ -99,7 +99,8 @@ pub trait Backend {
     /// evaluation does, and leaves them unchanged (gamma and beta still train): for adapting a
     /// trained network on small batches of one person, whose own statistics would differ from
     /// the population's it was trained on (`cpu::batchnorm`, "Frozen"). Off by default.
-    fn set_frozen_batchnorm(&mut self, frozen: bool) -> Result<()>;
+    /// Neither backend can fail here: the setting takes effect from the next forward pass.
+    fn set_frozen_batchnorm(&mut self, frozen: bool);
 
     /// Sets the training set's statistics of the network output, `mu_X` and `sigma_X` (3J), that
     /// un-normalise it before the losses (`X = X_N sigma_X + mu_X`).

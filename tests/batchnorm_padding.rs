@@ -7,10 +7,12 @@ mod common;
 
 use common::{gpu, uniform};
 use mvlift::backend::{Backend, Mode, StepParts};
-use mvlift::cpu::batchnorm::{batchnorm_backward, batchnorm_forward_train};
+use mvlift::cpu::batchnorm::{
+    batchnorm_backward, batchnorm_forward_train, Affine, BatchNorm, BnGrads, Normalised,
+};
 use mvlift::cpu::CpuBackend;
 use mvlift::gpu::GpuBackend;
-use mvlift::model::{MlpSpec, BN_EPS, BN_MOMENTUM};
+use mvlift::model::{MlpSpec, BN_EPS};
 use mvlift::tolerance::{assert_close, Tolerance};
 
 const H: usize = 6;
@@ -23,20 +25,11 @@ fn bn(x: &[f32], row_mask: Option<&[f32]>) -> [Vec<f32>; 4] {
     let (gamma, beta) = (uniform(2, H, 0.5, 1.5), uniform(3, H, -0.5, 0.5));
     let (mut y, mut xhat, mut stats, mut running) =
         (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; 2 * H], uniform(4, 2 * H, 0.5, 1.0));
-    batchnorm_forward_train(
-        x,
-        row_mask,
-        &gamma,
-        &beta,
-        B,
-        H,
-        BN_EPS,
-        BN_MOMENTUM,
-        &mut y,
-        &mut xhat,
-        &mut stats,
-        &mut running,
+    let (affine, out) = (
+        Affine { gamma: &gamma, beta: &beta },
+        Normalised { y: &mut y, xhat: &mut xhat, stats: &mut stats },
     );
+    batchnorm_forward_train(BatchNorm::new(B, H), x, row_mask, affine, out, &mut running);
     [y, xhat, stats, running]
 }
 
@@ -101,7 +94,8 @@ fn all_real_mask_is_the_unmasked_op() {
     let (dy, gamma) = (uniform(6, B * H, -1.0, 1.0), uniform(7, H, 0.5, 1.5));
     let back = |m: Option<&[f32]>| {
         let (mut dx, mut dg, mut db) = (vec![0.0; B * H], vec![0.0; H], vec![0.0; H]);
-        batchnorm_backward(&dy, m, &xhat, &gamma, &stats, B, H, &mut dx, &mut dg, &mut db);
+        let grads = BnGrads { dx: &mut dx, dgamma: &mut dg, dbeta: &mut db };
+        batchnorm_backward(BatchNorm::new(B, H), &dy, m, &xhat, &gamma, &stats, grads);
         [dx, dg, db]
     };
     assert_eq!(back(None), back(Some(&ones)), "backward");

@@ -10,8 +10,12 @@ use common::uniform;
 use mvlift::backend::{Backend, Mode, StepParts};
 use mvlift::cpu;
 use mvlift::cpu::activation::DropoutMask;
+use mvlift::cpu::batchnorm::{
+    batchnorm_backward, batchnorm_backward_frozen, batchnorm_forward_eval,
+    batchnorm_forward_frozen, batchnorm_forward_train, Affine, BatchNorm, BnGrads, Normalised,
+};
 use mvlift::cpu::CpuBackend;
-use mvlift::model::{dropout_scale, dropout_threshold, MlpSpec, BN_EPS, BN_MOMENTUM};
+use mvlift::model::{dropout_scale, dropout_threshold, MlpSpec};
 use mvlift::tolerance::{assert_close, Tolerance};
 
 fn dot(r: &[f32], y: &[f32]) -> f64 {
@@ -85,37 +89,16 @@ fn batchnorm_backward_matches_fd(b: usize, row_mask: Option<&[f32]>) {
     let forward = |x: &[f32], gamma: &[f32], beta: &[f32]| {
         let (mut y, mut xhat, mut stats, mut running) =
             (vec![0.0; b * h], vec![0.0; b * h], vec![0.0; 2 * h], vec![0.0; 2 * h]);
-        cpu::batchnorm::batchnorm_forward_train(
-            x,
-            row_mask,
-            gamma,
-            beta,
-            b,
-            h,
-            BN_EPS,
-            BN_MOMENTUM,
-            &mut y,
-            &mut xhat,
-            &mut stats,
-            &mut running,
-        );
+        let out = Normalised { y: &mut y, xhat: &mut xhat, stats: &mut stats };
+        let affine = Affine { gamma, beta };
+        batchnorm_forward_train(BatchNorm::new(b, h), x, row_mask, affine, out, &mut running);
         (y, xhat, stats)
     };
     let loss = |x: &[f32], g: &[f32], bt: &[f32]| dot(&r, &forward(x, g, bt).0);
     let (_, xhat, stats) = forward(&x, &gamma, &beta);
     let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; b * h], vec![0.0; h], vec![0.0; h]);
-    cpu::batchnorm::batchnorm_backward(
-        &r,
-        row_mask,
-        &xhat,
-        &gamma,
-        &stats,
-        b,
-        h,
-        &mut dx,
-        &mut dgamma,
-        &mut dbeta,
-    );
+    let grads = BnGrads { dx: &mut dx, dgamma: &mut dgamma, dbeta: &mut dbeta };
+    batchnorm_backward(BatchNorm::new(b, h), &r, row_mask, &xhat, &gamma, &stats, grads);
     // Normalisation divides by a batch std of ~1: h = 1e-2 keeps curvature error ~1e-4.
     let tol = Tolerance::new(5e-4, 2e-3);
     let what = if row_mask.is_some() { "batchnorm (padded rows)" } else { "batchnorm" };
@@ -151,15 +134,15 @@ fn frozen_batchnorm_backward_matches_finite_differences() {
         uniform(9, h, -0.5, 0.5).into_iter().chain(uniform(10, h, 0.5, 2.0)).collect();
     let forward = |x: &[f32], gamma: &[f32], beta: &[f32]| {
         let (mut y, mut xhat, mut stats) = (vec![0.0; b * h], vec![0.0; b * h], vec![0.0; 2 * h]);
-        cpu::batchnorm::batchnorm_forward_frozen(
-            x, gamma, beta, &running, b, h, BN_EPS, &mut y, &mut xhat, &mut stats,
-        );
+        let out = Normalised { y: &mut y, xhat: &mut xhat, stats: &mut stats };
+        batchnorm_forward_frozen(BatchNorm::new(b, h), x, Affine { gamma, beta }, &running, out);
         (y, xhat, stats)
     };
     // the training forward with frozen statistics is the evaluation forward (to f32 rounding:
     // evaluation multiplies in another order)
     let mut eval = vec![0.0; b * h];
-    cpu::batchnorm::batchnorm_forward_eval(&x, &gamma, &beta, &running, b, h, BN_EPS, &mut eval);
+    let affine = Affine { gamma: &gamma, beta: &beta };
+    batchnorm_forward_eval(BatchNorm::new(b, h), &x, affine, &running, &mut eval);
     assert_close(
         "frozen forward vs eval",
         &forward(&x, &gamma, &beta).0,
@@ -169,17 +152,8 @@ fn frozen_batchnorm_backward_matches_finite_differences() {
     let loss = |x: &[f32], g: &[f32], bt: &[f32]| dot(&r, &forward(x, g, bt).0);
     let (_, xhat, stats) = forward(&x, &gamma, &beta);
     let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; b * h], vec![0.0; h], vec![0.0; h]);
-    cpu::batchnorm::batchnorm_backward_frozen(
-        &r,
-        &xhat,
-        &gamma,
-        &stats,
-        b,
-        h,
-        &mut dx,
-        &mut dgamma,
-        &mut dbeta,
-    );
+    let grads = BnGrads { dx: &mut dx, dgamma: &mut dgamma, dbeta: &mut dbeta };
+    batchnorm_backward_frozen(BatchNorm::new(b, h), &r, &xhat, &gamma, &stats, grads);
     assert_close(
         "frozen batchnorm dx",
         &dx,
@@ -286,7 +260,7 @@ fn whole_network_matches_fd(row_mask: Option<&[f32]>, frozen: bool) {
     let params = net.params().unwrap();
     let running = frozen_running(&spec);
     if frozen {
-        net.set_frozen_batchnorm(true).unwrap();
+        net.set_frozen_batchnorm(true);
         net.set_bn_state(&running).unwrap();
     }
     net.forward_masked(&input, rows, mode, row_mask).unwrap();

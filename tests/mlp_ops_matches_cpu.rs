@@ -8,6 +8,10 @@ use common::{gpu, uniform};
 use mvlift::backend::AdamHyper;
 use mvlift::cpu;
 use mvlift::cpu::activation::DropoutMask;
+use mvlift::cpu::batchnorm::{
+    batchnorm_backward, batchnorm_backward_frozen, batchnorm_forward_eval,
+    batchnorm_forward_frozen, batchnorm_forward_train, Affine, BatchNorm, BnGrads, Normalised,
+};
 use mvlift::gpu::kernel::groups_1d;
 use mvlift::gpu::kernels::adam::{self, AdamUniform};
 use mvlift::gpu::kernels::batchnorm::{self, BatchnormDims, DropoutUniform, StepUniform};
@@ -21,6 +25,9 @@ use mvlift::tolerance::{assert_close, Tolerance};
 const B: usize = 37;
 const IN: usize = 41;
 const H: usize = 67;
+
+/// The CPU batch norms' size.
+const BN_SIZE: BatchNorm = BatchNorm { rows: B, h: H, eps: BN_EPS, momentum: BN_MOMENTUM };
 
 /// Element-wise ops with the same operation order on both sides: only FMA contraction and sqrt
 /// rounding differ, a couple of ulps.
@@ -143,20 +150,9 @@ fn cpu_train(x: &[f32], row_mask: &[f32], gamma: &[f32], beta: &[f32]) -> CpuTra
         running: running_init(),
         a: vec![0.0; B * H],
     };
-    cpu::batchnorm::batchnorm_forward_train(
-        x,
-        Some(row_mask),
-        gamma,
-        beta,
-        B,
-        H,
-        BN_EPS,
-        BN_MOMENTUM,
-        &mut c.y,
-        &mut c.xhat,
-        &mut c.stats,
-        &mut c.running,
-    );
+    let out = Normalised { y: &mut c.y, xhat: &mut c.xhat, stats: &mut c.stats };
+    let affine = Affine { gamma, beta };
+    batchnorm_forward_train(BN_SIZE, x, Some(row_mask), affine, out, &mut c.running);
     cpu::activation::relu_dropout_forward(&c.y, Some(&mask()), &mut c.a);
     c
 }
@@ -275,7 +271,7 @@ fn batchnorm_forward_eval_matches_cpu() {
     let (x, gamma, beta, running) =
         (bn_input(), uniform(14, H, 0.5, 1.5), uniform(15, H, -0.5, 0.5), running_init());
     let (mut y, mut a) = (vec![0.0; B * H], vec![0.0; B * H]);
-    cpu::batchnorm::batchnorm_forward_eval(&x, &gamma, &beta, &running, B, H, BN_EPS, &mut y);
+    batchnorm_forward_eval(BN_SIZE, &x, Affine { gamma: &gamma, beta: &beta }, &running, &mut y);
     cpu::activation::relu_dropout_forward(&y, None, &mut a);
     let affine = affine(&gamma, &beta);
     let layer = Layer { z: &x, affine: &affine, row_mask: &[1.0; B] };
@@ -306,7 +302,7 @@ fn batchnorm_residual_forward_matches_cpu() {
     assert_close("batchnorm_forward_train (residual) h", &out.hsum, &want_sum, BN);
 
     let (mut y, mut a, mut sum) = (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; B * H]);
-    cpu::batchnorm::batchnorm_forward_eval(&x, &gamma, &beta, &running, B, H, BN_EPS, &mut y);
+    batchnorm_forward_eval(BN_SIZE, &x, Affine { gamma: &gamma, beta: &beta }, &running, &mut y);
     cpu::activation::relu_dropout_forward(&y, None, &mut a);
     cpu::residual::residual_forward(&a, &skip, &mut sum);
     let out = gpu_forward(&ctx, false, bn_dims(), &layer, &running, Some(&skip));
@@ -365,18 +361,8 @@ fn backward_matches_cpu(ctx: &Context, row_mask: &[f32]) {
     let mut dy = vec![0.0; B * H];
     cpu::activation::relu_dropout_backward(&f.y, &da, Some(&mask()), &mut dy);
     let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; B * H], vec![0.0; H], vec![0.0; H]);
-    cpu::batchnorm::batchnorm_backward(
-        &dy,
-        Some(row_mask),
-        &f.xhat,
-        &gamma,
-        &f.stats,
-        B,
-        H,
-        &mut dx,
-        &mut dgamma,
-        &mut dbeta,
-    );
+    let grads = BnGrads { dx: &mut dx, dgamma: &mut dgamma, dbeta: &mut dbeta };
+    batchnorm_backward(BN_SIZE, &dy, Some(row_mask), &f.xhat, &gamma, &f.stats, grads);
     let affine = affine(&gamma, &beta);
     let layer = Layer { z: &x, affine: &affine, row_mask };
     let (dz, dparams) = gpu_backward(ctx, bn_dims(), &layer, &da, &f.a, &f.stats);
@@ -398,9 +384,8 @@ fn frozen_batchnorm_forward_and_backward_match_cpu() {
     let running = running_init();
     let [_, (_, row_mask)] = row_masks();
     let (mut y, mut xhat, mut stats) = (vec![0.0; B * H], vec![0.0; B * H], vec![0.0; 2 * H]);
-    cpu::batchnorm::batchnorm_forward_frozen(
-        &x, &gamma, &beta, &running, B, H, BN_EPS, &mut y, &mut xhat, &mut stats,
-    );
+    let out = Normalised { y: &mut y, xhat: &mut xhat, stats: &mut stats };
+    batchnorm_forward_frozen(BN_SIZE, &x, Affine { gamma: &gamma, beta: &beta }, &running, out);
     let mut a = vec![0.0; B * H];
     cpu::activation::relu_dropout_forward(&y, Some(&mask()), &mut a);
     let affine = affine(&gamma, &beta);
@@ -414,17 +399,8 @@ fn frozen_batchnorm_forward_and_backward_match_cpu() {
     let mut dy = vec![0.0; B * H];
     cpu::activation::relu_dropout_backward(&y, &da, Some(&mask()), &mut dy);
     let (mut dx, mut dgamma, mut dbeta) = (vec![0.0; B * H], vec![0.0; H], vec![0.0; H]);
-    cpu::batchnorm::batchnorm_backward_frozen(
-        &dy,
-        &xhat,
-        &gamma,
-        &stats,
-        B,
-        H,
-        &mut dx,
-        &mut dgamma,
-        &mut dbeta,
-    );
+    let grads = BnGrads { dx: &mut dx, dgamma: &mut dgamma, dbeta: &mut dbeta };
+    batchnorm_backward_frozen(BN_SIZE, &dy, &xhat, &gamma, &stats, grads);
     let (dz, dparams) = gpu_backward(&ctx, bn_dims_frozen(), &layer, &da, &a, &stats);
     assert_close("frozen batchnorm_backward dz", &dz, &dx, BN);
     assert_close("frozen batchnorm_backward dgamma", &dparams[..H], &dgamma, BN);

@@ -61,7 +61,7 @@ fn run_on(
     let running: Vec<f32> = uniform(11, spec.state_layout().total, 0.5, 1.5);
     if frozen {
         for b in [&mut cpu as &mut dyn Backend, &mut gpu] {
-            b.set_frozen_batchnorm(true).unwrap();
+            b.set_frozen_batchnorm(true);
             b.set_bn_state(&running).unwrap();
         }
     }

@@ -21,6 +21,46 @@
 //! stats (2, H) = [mean; invstd]; running (2, H) = [mean; var].
 
 use crate::cpu::par::{for_element_blocks, for_row_blocks, for_row_blocks_of};
+use crate::model::{BN_EPS, BN_MOMENTUM};
+
+/// One batch norm's sizes and constants: `rows` (B) of `h` (H) features, `eps`, and the
+/// running averages' `momentum` (read by the training forward only).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BatchNorm {
+    pub rows: usize,
+    pub h: usize,
+    pub eps: f32,
+    pub momentum: f32,
+}
+
+impl BatchNorm {
+    /// `rows` x `h` with the network's constants ([`BN_EPS`], [`BN_MOMENTUM`]).
+    pub fn new(rows: usize, h: usize) -> Self {
+        BatchNorm { rows, h, eps: BN_EPS, momentum: BN_MOMENTUM }
+    }
+}
+
+/// gamma and beta (H each).
+#[derive(Debug, Clone, Copy)]
+pub struct Affine<'a> {
+    pub gamma: &'a [f32],
+    pub beta: &'a [f32],
+}
+
+/// What a training forward writes for its backward: y, xhat (B, H) and stats (2, H) =
+/// [mean; invstd].
+pub struct Normalised<'a> {
+    pub y: &'a mut [f32],
+    pub xhat: &'a mut [f32],
+    pub stats: &'a mut [f32],
+}
+
+/// What a backward writes: dx (B, H), dgamma and dbeta (H).
+pub struct BnGrads<'a> {
+    pub dx: &'a mut [f32],
+    pub dgamma: &'a mut [f32],
+    pub dbeta: &'a mut [f32],
+}
 
 // Every per-feature sum runs over the rows in row order, whichever thread holds the feature, so
 // the statistics do not depend on the thread count (`cpu::par`). The loops go row by row so that
@@ -42,17 +82,14 @@ fn real_rows(row_mask: Option<&[f32]>, rows: usize) -> usize {
 /// `sum[f] = sum over the rows b that `keep` of term(p[b, f], q[b, f], c[f])` for every feature
 /// f, in row order; p, q (B, H), c (H). A term that needs fewer inputs ignores the rest (callers
 /// pass `p` again).
-#[allow(clippy::too_many_arguments)]
 fn feature_sums(
-    rows: usize,
-    h: usize,
+    bn: BatchNorm,
     keep: impl Fn(usize) -> bool + Sync,
-    p: &[f32],
-    q: &[f32],
-    c: &[f32],
+    (p, q, c): (&[f32], &[f32], &[f32]),
     sum: &mut [f32],
     term: impl Fn(f32, f32, f32) -> f32 + Sync,
 ) {
+    let BatchNorm { rows, h, .. } = bn;
     for_element_blocks(sum, 2 * rows, |first, sum| {
         sum.fill(0.0);
         let c = &c[first..][..sum.len()];
@@ -68,31 +105,26 @@ fn feature_sums(
 }
 
 /// Training forward with the statistics of the rows that `row_mask` marks real (`None`: every
-/// row); writes `y`, `xhat`, `stats` and updates `running`.
-#[allow(clippy::too_many_arguments)]
+/// row); writes `out` and updates `running`.
 pub fn batchnorm_forward_train(
+    bn: BatchNorm,
     x: &[f32],
     row_mask: Option<&[f32]>,
-    gamma: &[f32],
-    beta: &[f32],
-    rows: usize,
-    h: usize,
-    eps: f32,
-    momentum: f32,
-    y: &mut [f32],
-    xhat: &mut [f32],
-    stats: &mut [f32],
+    affine: Affine,
+    out: Normalised,
     running: &mut [f32],
 ) {
+    let BatchNorm { rows, h, eps, momentum } = bn;
+    let stats = out.stats;
     let n = real_rows(row_mask, rows);
     let real = |b| is_real(row_mask, b);
     let mut mean = vec![0.0f32; h];
-    feature_sums(rows, h, real, x, x, gamma, &mut mean, |x, _, _| x);
+    feature_sums(bn, real, (x, x, affine.gamma), &mut mean, |x, _, _| x);
     for m in &mut mean {
         *m /= n as f32;
     }
     let mut ss = vec![0.0f32; h];
-    feature_sums(rows, h, real, x, x, &mean, &mut ss, |x, _, mean| {
+    feature_sums(bn, real, (x, x, &mean), &mut ss, |x, _, mean| {
         let d = x - mean;
         d * d
     });
@@ -104,22 +136,20 @@ pub fn batchnorm_forward_train(
         running[f] = (1.0 - momentum) * running[f] + momentum * mean[f];
         running[h + f] = (1.0 - momentum) * running[h + f] + momentum * unbiased;
     }
-    normalise(x, gamma, beta, stats, rows, h, y, xhat);
+    normalise(bn, x, affine, stats, out.y, out.xhat);
 }
 
 /// `xhat = (x - mean) invstd`, `y = gamma xhat + beta` on every row, with `stats` (2, H) =
 /// [mean; invstd]: the training forwards' last pass.
-#[allow(clippy::too_many_arguments)]
 fn normalise(
+    bn: BatchNorm,
     x: &[f32],
-    gamma: &[f32],
-    beta: &[f32],
+    Affine { gamma, beta }: Affine,
     stats: &[f32],
-    rows: usize,
-    h: usize,
     y: &mut [f32],
     xhat: &mut [f32],
 ) {
+    let BatchNorm { rows, h, .. } = bn;
     for_row_blocks_of([&mut y[..rows * h], &mut xhat[..rows * h]], h, 4 * h, |first, [y, xhat]| {
         for (r, (y, xhat)) in y.chunks_exact_mut(h).zip(xhat.chunks_exact_mut(h)).enumerate() {
             let x = &x[(first + r) * h..][..h];
@@ -132,17 +162,14 @@ fn normalise(
 }
 
 /// Evaluation forward with the running averages.
-#[allow(clippy::too_many_arguments)]
 pub fn batchnorm_forward_eval(
+    bn: BatchNorm,
     x: &[f32],
-    gamma: &[f32],
-    beta: &[f32],
+    Affine { gamma, beta }: Affine,
     running: &[f32],
-    rows: usize,
-    h: usize,
-    eps: f32,
     y: &mut [f32],
 ) {
+    let BatchNorm { rows, h, eps, .. } = bn;
     let invstd: Vec<f32> = (0..h).map(|f| 1.0 / (running[h + f] + eps).sqrt()).collect();
     for_row_blocks(&mut y[..rows * h], h, 4 * h, |first, y| {
         for (r, y) in y.chunks_exact_mut(h).enumerate() {
@@ -155,44 +182,37 @@ pub fn batchnorm_forward_eval(
 }
 
 /// Frozen training forward: the running averages normalise (as in evaluation) and stay as they
-/// are; writes `y`, `xhat` and `stats` (the running mean and `1 / sqrt(rvar + eps)`), as
+/// are; writes `out` (its stats the running mean and `1 / sqrt(rvar + eps)`), as
 /// [`batchnorm_forward_train`] does, for [`batchnorm_backward_frozen`].
-#[allow(clippy::too_many_arguments)]
 pub fn batchnorm_forward_frozen(
+    bn: BatchNorm,
     x: &[f32],
-    gamma: &[f32],
-    beta: &[f32],
+    affine: Affine,
     running: &[f32],
-    rows: usize,
-    h: usize,
-    eps: f32,
-    y: &mut [f32],
-    xhat: &mut [f32],
-    stats: &mut [f32],
+    out: Normalised,
 ) {
+    let BatchNorm { h, eps, .. } = bn;
+    let stats = out.stats;
     for f in 0..h {
         stats[f] = running[f];
         stats[h + f] = 1.0 / (running[h + f] + eps).sqrt();
     }
-    normalise(x, gamma, beta, stats, rows, h, y, xhat);
+    normalise(bn, x, affine, stats, out.y, out.xhat);
 }
 
 /// Backward of [`batchnorm_forward_frozen`]: `dx = gamma invstd dy` on every row (the statistics
 /// do not depend on the batch), `dgamma = sum dy xhat`, `dbeta = sum dy`.
-#[allow(clippy::too_many_arguments)]
 pub fn batchnorm_backward_frozen(
+    bn: BatchNorm,
     dy: &[f32],
     xhat: &[f32],
     gamma: &[f32],
     stats: &[f32],
-    rows: usize,
-    h: usize,
-    dx: &mut [f32],
-    dgamma: &mut [f32],
-    dbeta: &mut [f32],
+    grads: BnGrads,
 ) {
-    feature_sums(rows, h, |_| true, dy, dy, gamma, dbeta, |dy, _, _| dy);
-    feature_sums(rows, h, |_| true, dy, xhat, gamma, dgamma, |dy, xhat, _| dy * xhat);
+    let (BatchNorm { rows, h, .. }, BnGrads { dx, dgamma, dbeta }) = (bn, grads);
+    feature_sums(bn, |_| true, (dy, dy, gamma), dbeta, |dy, _, _| dy);
+    feature_sums(bn, |_| true, (dy, xhat, gamma), dgamma, |dy, xhat, _| dy * xhat);
     let k: Vec<f32> = (0..h).map(|f| gamma[f] * stats[h + f]).collect();
     for_row_blocks(&mut dx[..rows * h], h, 2 * h, |first, dx| {
         for (r, dx) in dx.chunks_exact_mut(h).enumerate() {
@@ -205,22 +225,19 @@ pub fn batchnorm_backward_frozen(
 }
 
 /// Backward of the training forward with the same `row_mask`.
-#[allow(clippy::too_many_arguments)]
 pub fn batchnorm_backward(
+    bn: BatchNorm,
     dy: &[f32],
     row_mask: Option<&[f32]>,
     xhat: &[f32],
     gamma: &[f32],
     stats: &[f32],
-    rows: usize,
-    h: usize,
-    dx: &mut [f32],
-    dgamma: &mut [f32],
-    dbeta: &mut [f32],
+    grads: BnGrads,
 ) {
+    let (BatchNorm { rows, h, .. }, BnGrads { dx, dgamma, dbeta }) = (bn, grads);
     let n = real_rows(row_mask, rows) as f32;
-    feature_sums(rows, h, |_| true, dy, dy, gamma, dbeta, |dy, _, _| dy);
-    feature_sums(rows, h, |_| true, dy, xhat, gamma, dgamma, |dy, xhat, _| dy * xhat);
+    feature_sums(bn, |_| true, (dy, dy, gamma), dbeta, |dy, _, _| dy);
+    feature_sums(bn, |_| true, (dy, xhat, gamma), dgamma, |dy, xhat, _| dy * xhat);
     let (sum_dy, sum_dy_xhat) = (&*dbeta, &*dgamma);
     let k: Vec<f32> = (0..h).map(|f| gamma[f] * stats[h + f] / n).collect();
     for_row_blocks(&mut dx[..rows * h], h, 5 * h, |first, dx| {

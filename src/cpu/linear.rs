@@ -162,7 +162,6 @@ pub fn linear_backward_input(
 }
 
 /// dw = dy^T x,  db = sum over rows of dy  (no bias: `db = None`)
-#[allow(clippy::too_many_arguments)]
 pub fn linear_backward_params(
     dy: &[f32],
     x: &[f32],

@@ -12,7 +12,7 @@ use crate::cpu::activation::{relu_dropout_backward, relu_dropout_forward, Dropou
 use crate::cpu::adam::adam_step;
 use crate::cpu::batchnorm::{
     batchnorm_backward, batchnorm_backward_frozen, batchnorm_forward_eval,
-    batchnorm_forward_frozen, batchnorm_forward_train,
+    batchnorm_forward_frozen, batchnorm_forward_train, Affine, BatchNorm, BnGrads, Normalised,
 };
 use crate::cpu::linear::{linear_backward_input, linear_backward_params, linear_forward};
 use crate::cpu::loss_step::loss_forward_backward;
@@ -23,7 +23,7 @@ use crate::error::Result;
 use crate::loss_config::{LossConfig, LossTerms};
 use crate::model::{
     check_len, dropout_scale, dropout_threshold, Act, BackwardStep, Grad, Layout, MlpSpec,
-    ParamLayout, BN_EPS, BN_MOMENTUM,
+    ParamLayout,
 };
 use crate::threads;
 
@@ -184,9 +184,8 @@ impl Backend for CpuBackend {
         Ok((self.m.clone(), self.v.clone(), self.t))
     }
 
-    fn set_frozen_batchnorm(&mut self, frozen: bool) -> Result<()> {
+    fn set_frozen_batchnorm(&mut self, frozen: bool) {
         self.frozen_bn = frozen;
-        Ok(())
     }
 
     fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()> {
@@ -267,33 +266,23 @@ impl StepParts for CpuBackend {
             if !step.batchnorm {
                 continue;
             }
-            let bn = self.pl.batchnorms[l];
-            let (gamma, beta) = (&p[t[bn.gamma].range()], &p[t[bn.beta].range()]);
+            let t_bn = self.pl.batchnorms[l];
+            let affine =
+                Affine { gamma: &p[t[t_bn.gamma].range()], beta: &p[t[t_bn.beta].range()] };
             let running = &mut self.state[self.sl.tensors[l].range()];
             let (mut y, mut xhat, mut stats) =
                 (spare.take(rows * hd), spare.take(rows * hd), spare.take(2 * hd));
             let (z, row_mask) = (&self.acts.z[l], self.acts.row_mask.as_deref());
+            let bn = BatchNorm::new(rows, hd);
+            let out = Normalised { y: &mut y, xhat: &mut xhat, stats: &mut stats };
             match mode {
-                Mode::Train { .. } if self.frozen_bn => batchnorm_forward_frozen(
-                    z, gamma, beta, running, rows, hd, BN_EPS, &mut y, &mut xhat, &mut stats,
-                ),
-                Mode::Train { .. } => batchnorm_forward_train(
-                    z,
-                    row_mask,
-                    gamma,
-                    beta,
-                    rows,
-                    hd,
-                    BN_EPS,
-                    BN_MOMENTUM,
-                    &mut y,
-                    &mut xhat,
-                    &mut stats,
-                    running,
-                ),
-                Mode::Eval => {
-                    batchnorm_forward_eval(z, gamma, beta, running, rows, hd, BN_EPS, &mut y)
+                Mode::Train { .. } if self.frozen_bn => {
+                    batchnorm_forward_frozen(bn, z, affine, running, out)
                 }
+                Mode::Train { .. } => {
+                    batchnorm_forward_train(bn, z, row_mask, affine, out, running)
+                }
+                Mode::Eval => batchnorm_forward_eval(bn, z, affine, running, &mut y),
             }
             let mut a = spare.take(rows * hd);
             relu_dropout_forward(&y, self.mask(l).as_ref(), &mut a);
@@ -380,23 +369,12 @@ impl StepParts for CpuBackend {
                 let mut dz = spare.take(rows * hd);
                 let (xhat, gamma, stats) =
                     (&this.acts.xhat[l], &this.params[t[bn.gamma].range()], &this.acts.stats[l]);
+                let (bn, out) = (BatchNorm::new(rows, hd), BnGrads { dx: &mut dz, dgamma, dbeta });
                 if this.frozen_bn {
-                    batchnorm_backward_frozen(
-                        &dy, xhat, gamma, stats, rows, hd, &mut dz, dgamma, dbeta,
-                    );
+                    batchnorm_backward_frozen(bn, &dy, xhat, gamma, stats, out);
                 } else {
-                    batchnorm_backward(
-                        &dy,
-                        this.acts.row_mask.as_deref(),
-                        xhat,
-                        gamma,
-                        stats,
-                        rows,
-                        hd,
-                        &mut dz,
-                        dgamma,
-                        dbeta,
-                    );
+                    let row_mask = this.acts.row_mask.as_deref();
+                    batchnorm_backward(bn, &dy, row_mask, xhat, gamma, stats, out);
                 }
                 spare.give([dy]);
                 dz

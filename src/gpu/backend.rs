@@ -201,10 +201,10 @@ impl Backend for GpuBackend {
         self.mlp.adam_state()
     }
 
-    fn set_frozen_batchnorm(&mut self, frozen: bool) -> Result<()> {
-        self.flush()?;
+    /// Steps recorded and not yet submitted keep the setting they were recorded with: their
+    /// dispatches and uniforms live on in the encoder when the plans are dropped.
+    fn set_frozen_batchnorm(&mut self, frozen: bool) {
         self.mlp.set_frozen_bn(frozen);
-        Ok(())
     }
 
     fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()> {

@@ -193,10 +193,10 @@ pub fn run_normaliser(
 
 /// Sets the backend's batch norm for a run: frozen for a run with `init` and
 /// `init_bn_stats = "frozen"`, as in a run from scratch otherwise. A resumed run calls it too.
-pub fn set_batchnorm(cfg: &Config, backend: &mut dyn Backend) -> Result<()> {
+pub fn set_batchnorm(cfg: &Config, backend: &mut dyn Backend) {
     backend.set_frozen_batchnorm(
         cfg.train.init.is_some() && cfg.train.init_bn_stats == BnStats::Frozen,
-    )
+    );
 }
 
 /// Writes `init.json` into the run folder.

@@ -159,7 +159,7 @@ fn train_in(
     if let Some(from) = &from {
         init::apply(backend.as_mut(), from)?;
     }
-    init::set_batchnorm(cfg, backend.as_mut())?;
+    init::set_batchnorm(cfg, backend.as_mut());
     backend.set_output_stats(&prep.norm.mu_3d, &prep.norm.sigma_3d)?;
     let mut session = Session::open(cfg, opts, run, &prep, backend, fallback, saved)?;
     if from.is_some() {

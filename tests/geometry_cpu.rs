@@ -108,30 +108,11 @@ fn check_reproject(projection: Projection, min_depth: f64, wbar: &[f64], rig: &R
     let u = randn(8, nx, 1.0);
     let phi = |wbar: &[f64]| {
         let mut xbar = vec![0.0; nx];
-        reproject_forward(
-            wbar,
-            &rig.root,
-            &rig.cams(),
-            &rig.view_mask,
-            rig.dims,
-            projection,
-            min_depth,
-            &mut xbar,
-        );
+        reproject_forward(wbar, &rig.view(), projection, min_depth, &mut xbar);
         dot(&u, &xbar)
     };
     let mut dwbar = vec![0.0; wbar.len()];
-    reproject_backward(
-        &u,
-        wbar,
-        &rig.root,
-        &rig.cams(),
-        &rig.view_mask,
-        rig.dims,
-        projection,
-        min_depth,
-        &mut dwbar,
-    );
+    reproject_backward(&u, wbar, &rig.view(), projection, min_depth, &mut dwbar);
     assert_close(
         &format!("dWbar ({projection:?}, min depth {min_depth})"),
         &dwbar,
@@ -171,26 +152,8 @@ fn orthographic_and_perspective_agree_at_the_root() {
     let wbar = vec![0.0; rig.dims.frames * rig.dims.joints * 3];
     let nx = rig.dims.samples() * rig.dims.joints * 2;
     let (mut a, mut b) = (vec![0.0; nx], vec![0.0; nx]);
-    reproject_forward(
-        &wbar,
-        &rig.root,
-        &rig.cams(),
-        &rig.view_mask,
-        rig.dims,
-        Projection::Perspective,
-        100.0,
-        &mut a,
-    );
-    reproject_forward(
-        &wbar,
-        &rig.root,
-        &rig.cams(),
-        &rig.view_mask,
-        rig.dims,
-        Projection::Orthographic,
-        100.0,
-        &mut b,
-    );
+    reproject_forward(&wbar, &rig.view(), Projection::Perspective, 100.0, &mut a);
+    reproject_forward(&wbar, &rig.view(), Projection::Orthographic, 100.0, &mut b);
     assert_close("xbar at the root", &b, &a, Tol { atol: 1e-9, rtol: 1e-12 });
 }
 
@@ -209,30 +172,11 @@ fn depth_guard_keeps_points_at_or_behind_the_camera_finite() {
     for projection in [Projection::Perspective, Projection::Orthographic] {
         let nx = d.samples() * d.joints * 2;
         let mut xbar = vec![0.0; nx];
-        reproject_forward(
-            &wbar,
-            &rig.root,
-            &rig.cams(),
-            &rig.view_mask,
-            d,
-            projection,
-            100.0,
-            &mut xbar,
-        );
+        reproject_forward(&wbar, &rig.view(), projection, 100.0, &mut xbar);
         assert!(xbar.iter().all(|v| v.is_finite()), "{projection:?}: xbar not finite: {xbar:?}");
         let u = randn(13, nx, 1.0);
         let mut dwbar = vec![0.0; wbar.len()];
-        reproject_backward(
-            &u,
-            &wbar,
-            &rig.root,
-            &rig.cams(),
-            &rig.view_mask,
-            d,
-            projection,
-            100.0,
-            &mut dwbar,
-        );
+        reproject_backward(&u, &wbar, &rig.view(), projection, 100.0, &mut dwbar);
         assert!(dwbar.iter().all(|v| v.is_finite()), "{projection:?}: dWbar not finite: {dwbar:?}");
         // Clamped points divide by min_depth: |p| <= |Y_xy| / 100 mm, so pixels stay bounded.
         let bound = 1e5;
@@ -243,17 +187,12 @@ fn depth_guard_keeps_points_at_or_behind_the_camera_finite() {
     let (rot, trans, intr, root, mask) =
         (f(&rig.rot), f(&rig.trans), f(&rig.intr), f(&rig.root), f(&rig.view_mask));
     let cams = Cameras { rot: &rot, trans: &trans, intr: &intr };
+    // What the projection reads; the 2D and the 3D targets it does not.
+    let (x2d, vis, target3d, target_w) = (&[], &[], &[], &[]);
+    let b =
+        LossBatch { dims: d, view_mask: &mask, x2d, vis, cams, root: &root, target3d, target_w };
     let wbar32 = f(&wbar);
     let mut xbar = vec![0.0f32; d.samples() * d.joints * 2];
-    reproject_forward(
-        &wbar32,
-        &root,
-        &cams,
-        &mask,
-        d,
-        Projection::Perspective,
-        100.0f32,
-        &mut xbar,
-    );
+    reproject_forward(&wbar32, &b, Projection::Perspective, 100.0f32, &mut xbar);
     assert!(xbar.iter().all(|v| v.is_finite()), "f32 xbar not finite");
 }

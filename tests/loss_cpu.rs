@@ -9,7 +9,7 @@ use loss_common::{
     assert_close, assert_close_f32, dot, flat, golden, numeric_grad, randn, Golden, GoldenCase,
     Rig, Tol, HUBER_3D,
 };
-use mvlift::cpu::geometry::{self, Cameras, Real};
+use mvlift::cpu::geometry::{self, Cameras, LossBatch, Real};
 use mvlift::cpu::loss::*;
 use mvlift::cpu::loss_step::*;
 use mvlift::loss_config::LengthUnit;
@@ -142,20 +142,11 @@ fn consistency_backward_matches_finite_differences() {
             // detach_mean: the target is the mean of the unperturbed w, a constant.
             let phi = |wp: &[f64]| {
                 let target = if detach_mean { wbar0.clone() } else { mean(wp) };
-                dl_m * consistency_forward(wp, &target, &rig.view_mask, d, h)
+                dl_m * consistency_forward(wp, &target, &rig.view(), h)
             };
             let (mut dw, mut dwbar) = (vec![0.0; w.len()], vec![0.0; nb]);
-            consistency_backward(
-                dl_m,
-                &w,
-                &wbar0,
-                &rig.view_mask,
-                d,
-                h,
-                detach_mean,
-                &mut dw,
-                &mut dwbar,
-            );
+            let b = rig.view();
+            consistency_backward(dl_m, (&w, &wbar0), &b, h, detach_mean, &mut dw, &mut dwbar);
             geometry::mean_pose_backward(&dwbar, &rig.view_mask, d, &mut dw);
             let name = format!("dW ({h:?}, detach_mean {detach_mean})");
             assert_close(&name, &dw, &numeric_grad(&w, H, phi), fd_3d(h));
@@ -166,30 +157,24 @@ fn consistency_backward_matches_finite_differences() {
 #[test]
 fn reprojection_loss_backward_matches_finite_differences() {
     let rig = Rig::random(25, 3, 4, 6);
-    let d = rig.dims;
     let xbar: Vec<f64> =
         rig.x2d.iter().zip(randn(26, rig.x2d.len(), 2.0)).map(|(x, n)| x + n).collect();
     let dl_r = 0.3;
-    let phi = |xb: &[f64]| {
-        dl_r * reprojection_loss_forward(xb, &rig.x2d, &rig.view_mask, &rig.vis, d, 1.0)
-    };
+    let phi = |xb: &[f64]| dl_r * reprojection_loss_forward(xb, &rig.view(), 1.0);
     let mut dxbar = vec![0.0; xbar.len()];
-    reprojection_loss_backward(dl_r, &xbar, &rig.x2d, &rig.view_mask, &rig.vis, d, 1.0, &mut dxbar);
+    reprojection_loss_backward(dl_r, &xbar, &rig.view(), 1.0, &mut dxbar);
     assert_close("dxbar", &dxbar, &numeric_grad(&xbar, H, phi), FD);
 }
 
 #[test]
 fn strong_loss_backward_matches_finite_differences() {
     let rig = Rig::random(27, 3, 4, 6);
-    let d = rig.dims;
     let x: Vec<f64> =
         rig.target3d.iter().zip(randn(28, rig.target3d.len(), 2.0)).map(|(t, n)| t + n).collect();
     for h in HUBER_3D {
-        let phi = |x: &[f64]| {
-            1.3 * strong_loss_forward(x, &rig.target3d, &rig.view_mask, &rig.target_w, d, h)
-        };
+        let phi = |x: &[f64]| 1.3 * strong_loss_forward(x, &rig.view(), h);
         let mut dx = vec![0.0; x.len()];
-        strong_loss_backward(1.3, &x, &rig.target3d, &rig.view_mask, &rig.target_w, d, h, &mut dx);
+        strong_loss_backward(1.3, &x, &rig.view(), h, &mut dx);
         assert_close(&format!("dX ({h:?})"), &dx, &numeric_grad(&x, H, phi), fd_3d(h));
     }
 }
@@ -203,7 +188,7 @@ fn loss_of(cfg: &Settings<f64>, rig: &Rig, x_n: &[f64], x_n0: &[f64]) -> f64 {
         return fwd.terms.l.as_f64();
     }
     let fwd0 = losses_forward(cfg, &b, x_n0, &rig.mu, &rig.sigma);
-    let l_m = consistency_forward(&fwd.w, &fwd0.wbar, b.view_mask, b.dims, cfg.huber_3d());
+    let l_m = consistency_forward(&fwd.w, &fwd0.wbar, &b, cfg.huber_3d());
     total_forward(cfg.lambda, l_m, fwd.terms.l_r)
 }
 

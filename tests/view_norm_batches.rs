@@ -15,7 +15,8 @@ mod common;
 
 use glam::{Mat3, Vec3};
 use mvlift::config::{InputNorm, ViewNorm};
-use mvlift::cpu::loss_step::{losses_forward, LossBatch, Settings};
+use mvlift::cpu::geometry::LossBatch;
+use mvlift::cpu::loss_step::{losses_forward, Settings};
 use mvlift::data::batching::batch::Batch;
 use mvlift::data::batching::batcher::Batcher;
 use mvlift::data::batching::normalize::Normalizer;

@@ -9,8 +9,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::cpu::geometry::{mat_vec, Cameras, Dims};
-use crate::cpu::loss_step::LossBatch;
+use crate::cpu::geometry::{mat_vec, Cameras, Dims, LossBatch};
 use crate::data::batching::batch::Batch;
 use crate::data::batching::normalize::{InputNorm, Normalizer};
 use crate::error::Result;

@@ -7,6 +7,7 @@
 //! checks). Batches are `F` frames x `V` views, frame-major (`sample = f * V + v`); a masked view
 //! (`view_mask = 0`) is skipped, never read, so padding cannot leak into a loss or a gradient.
 
+use crate::data::batching::batch::Batch;
 use crate::loss_config::Projection;
 
 /// The scalar type of the CPU ops: `f32` or `f64`.
@@ -65,6 +66,35 @@ impl Dims {
     /// Network samples, `F * V`.
     pub fn samples(&self) -> usize {
         self.frames * self.views
+    }
+}
+
+/// The batch arrays the losses read, borrowed and in the scalar type of the computation.
+/// Shapes as on [`Batch`]; `target3d` and `target_w` are empty when the batch has no 3D targets.
+#[derive(Debug, Clone, Copy)]
+pub struct LossBatch<'a, T> {
+    pub dims: Dims,
+    pub view_mask: &'a [T], // (F, V)
+    pub x2d: &'a [T],       // (F, V, J, 2) px
+    pub vis: &'a [T],       // (F, V, J)
+    pub cams: Cameras<'a, T>,
+    pub root: &'a [T],     // (F, 3) world, mm
+    pub target3d: &'a [T], // (F, V, J, 3) camera frame, mm
+    pub target_w: &'a [T], // (F, V, J)
+}
+
+impl<'a> LossBatch<'a, f32> {
+    pub fn from_batch(b: &'a Batch) -> Self {
+        LossBatch {
+            dims: Dims { frames: b.frames, views: b.views, joints: b.joints },
+            view_mask: &b.view_mask,
+            x2d: &b.x2d,
+            vis: &b.vis,
+            cams: Cameras { rot: &b.rot, trans: &b.trans, intr: &b.intr },
+            root: &b.root,
+            target3d: &b.target3d,
+            target_w: &b.target_w,
+        }
     }
 }
 
@@ -243,18 +273,15 @@ fn to_camera<T: Real>(cams: &Cameras<T>, s: usize, a: [T; 3]) -> [T; 3] {
 ///
 /// # Shapes
 /// - `wbar`: (F, J, 3);  `root`: (F, 3) world, mm;  `view_mask`: (F, V);  `xbar`: (F, V, J, 2) px
-#[allow(clippy::too_many_arguments)]
 pub fn reproject_forward<T: Real>(
     wbar: &[T],
-    root: &[T],
-    cams: &Cameras<T>,
-    view_mask: &[T],
-    dims: Dims,
+    b: &LossBatch<T>,
     projection: Projection,
     min_depth: T,
     xbar: &mut [T],
 ) {
-    let Dims { frames, views, joints } = dims;
+    let (root, cams, view_mask) = (b.root, &b.cams, b.view_mask);
+    let Dims { frames, views, joints } = b.dims;
     for f in 0..frames {
         let r = vec3(&root[f * 3..]);
         for i in 0..views {
@@ -293,19 +320,16 @@ pub fn reproject_forward<T: Real>(
 ///
 /// # Shapes
 /// - `dxbar`: (F, V, J, 2);  `wbar`: (F, J, 3);  `root`: (F, 3);  `dwbar`: (F, J, 3), accumulated
-#[allow(clippy::too_many_arguments)]
 pub fn reproject_backward<T: Real>(
     dxbar: &[T],
     wbar: &[T],
-    root: &[T],
-    cams: &Cameras<T>,
-    view_mask: &[T],
-    dims: Dims,
+    b: &LossBatch<T>,
     projection: Projection,
     min_depth: T,
     dwbar: &mut [T],
 ) {
-    let Dims { frames, views, joints } = dims;
+    let (root, cams, view_mask) = (b.root, &b.cams, b.view_mask);
+    let Dims { frames, views, joints } = b.dims;
     for f in 0..frames {
         let r = vec3(&root[f * 3..]);
         for i in 0..views {

@@ -14,7 +14,7 @@
 //! A zero denominator (nothing visible) gives a loss of 0 and a zero gradient, not NaN. A term
 //! whose weight is 0 is skipped, not multiplied by 0, so a NaN in padding cannot leak.
 
-use super::geometry::{Dims, Real};
+use super::geometry::{Dims, LossBatch, Real};
 pub use crate::loss_config::{check_loss_inputs, LossConfig, LossTerms, Projection, Supervision};
 use crate::loss_counts;
 pub use crate::loss_counts::{inv_count, total_backward};
@@ -84,13 +84,8 @@ pub fn consistency_count<T: Real>(view_mask: &[T], dims: Dims) -> T {
 ///
 /// # Shapes
 /// - `w`: (F, V, J, 3);  `wbar`: (F, J, 3);  `view_mask`: (F, V)
-pub fn consistency_forward<T: Real>(
-    w: &[T],
-    wbar: &[T],
-    view_mask: &[T],
-    dims: Dims,
-    h: ScaledHuber<T>,
-) -> T {
+pub fn consistency_forward<T: Real>(w: &[T], wbar: &[T], b: &LossBatch<T>, h: ScaledHuber<T>) -> T {
+    let (view_mask, dims) = (b.view_mask, b.dims);
     let Dims { frames, views, joints } = dims;
     let mut sum = T::zero();
     for f in 0..frames {
@@ -117,19 +112,17 @@ pub fn consistency_forward<T: Real>(
 /// which gives docs/maths.md's ("Gradients") `m_i (-g_ij + (1/n) sum_k m_k g_kj)`.
 ///
 /// # Shapes
-/// - `w`, `dw`: (F, V, J, 3);  `wbar`, `dwbar`: (F, J, 3);  `view_mask`: (F, V)
-#[allow(clippy::too_many_arguments)]
+/// - `w`, `dw`: (F, V, J, 3);  `wbar`, `dwbar`: (F, J, 3)
 pub fn consistency_backward<T: Real>(
     dl_m: T,
-    w: &[T],
-    wbar: &[T],
-    view_mask: &[T],
-    dims: Dims,
+    (w, wbar): (&[T], &[T]),
+    b: &LossBatch<T>,
     h: ScaledHuber<T>,
     detach_mean: bool,
     dw: &mut [T],
     dwbar: &mut [T],
 ) {
+    let (view_mask, dims) = (b.view_mask, b.dims);
     let Dims { frames, views, joints } = dims;
     let s = dl_m * inv_count(consistency_count(view_mask, dims));
     for f in 0..frames {
@@ -163,45 +156,24 @@ pub fn reprojection_count<T: Real>(view_mask: &[T], vis: &[T], dims: Dims) -> T 
 ///
 /// # Shapes
 /// - `xbar`, `x2d`: (F, V, J, 2) px;  `view_mask`: (F, V);  `vis`: (F, V, J)
-pub fn reprojection_loss_forward<T: Real>(
-    xbar: &[T],
-    x2d: &[T],
-    view_mask: &[T],
-    vis: &[T],
-    dims: Dims,
-    delta: T,
-) -> T {
-    weighted_huber_sum(xbar, x2d, view_mask, vis, dims, 2, ScaledHuber::unscaled(delta))
-        * inv_count(reprojection_count(view_mask, vis, dims))
+pub fn reprojection_loss_forward<T: Real>(xbar: &[T], b: &LossBatch<T>, delta: T) -> T {
+    weighted_huber_sum(xbar, (b.x2d, b.vis), b, 2, ScaledHuber::unscaled(delta))
+        * inv_count(reprojection_count(b.view_mask, b.vis, b.dims))
 }
 
 /// `dxbar += (dl_r / N_R) m_i v_ij H'(xbar - x)`.
 ///
 /// # Shapes
 /// - `xbar`, `x2d`, `dxbar`: (F, V, J, 2);  `view_mask`: (F, V);  `vis`: (F, V, J)
-#[allow(clippy::too_many_arguments)]
 pub fn reprojection_loss_backward<T: Real>(
     dl_r: T,
     xbar: &[T],
-    x2d: &[T],
-    view_mask: &[T],
-    vis: &[T],
-    dims: Dims,
+    b: &LossBatch<T>,
     delta: T,
     dxbar: &mut [T],
 ) {
-    let scale = dl_r * inv_count(reprojection_count(view_mask, vis, dims));
-    weighted_huber_backward(
-        scale,
-        xbar,
-        x2d,
-        view_mask,
-        vis,
-        dims,
-        2,
-        ScaledHuber::unscaled(delta),
-        dxbar,
-    );
+    let scale = dl_r * inv_count(reprojection_count(b.view_mask, b.vis, b.dims));
+    weighted_huber_backward(scale, xbar, (b.x2d, b.vis), b, 2, ScaledHuber::unscaled(delta), dxbar);
 }
 
 /// `N_S = 3 sum m_i v3_ij` (see `loss_counts`).  Shapes: `view_mask`: (F, V);  `target_w`: (F, V, J).
@@ -214,51 +186,39 @@ pub fn strong_count<T: Real>(view_mask: &[T], target_w: &[T], dims: Dims) -> T {
 ///
 /// # Shapes
 /// - `x`, `target3d`: (F, V, J, 3) mm;  `view_mask`: (F, V);  `target_w`: (F, V, J)
-pub fn strong_loss_forward<T: Real>(
-    x: &[T],
-    target3d: &[T],
-    view_mask: &[T],
-    target_w: &[T],
-    dims: Dims,
-    h: ScaledHuber<T>,
-) -> T {
-    weighted_huber_sum(x, target3d, view_mask, target_w, dims, 3, h)
-        * inv_count(strong_count(view_mask, target_w, dims))
+pub fn strong_loss_forward<T: Real>(x: &[T], b: &LossBatch<T>, h: ScaledHuber<T>) -> T {
+    weighted_huber_sum(x, (b.target3d, b.target_w), b, 3, h)
+        * inv_count(strong_count(b.view_mask, b.target_w, b.dims))
 }
 
 /// `dX += (dl_s / N_S) m_i v3_ij d/dr h(r)` at `r = X - Xgt`.
 ///
 /// # Shapes
 /// - `x`, `target3d`, `dx`: (F, V, J, 3);  `view_mask`: (F, V);  `target_w`: (F, V, J)
-#[allow(clippy::too_many_arguments)]
 pub fn strong_loss_backward<T: Real>(
     dl_s: T,
     x: &[T],
-    target3d: &[T],
-    view_mask: &[T],
-    target_w: &[T],
-    dims: Dims,
+    b: &LossBatch<T>,
     h: ScaledHuber<T>,
     dx: &mut [T],
 ) {
-    let scale = dl_s * inv_count(strong_count(view_mask, target_w, dims));
-    weighted_huber_backward(scale, x, target3d, view_mask, target_w, dims, 3, h, dx);
+    let scale = dl_s * inv_count(strong_count(b.view_mask, b.target_w, b.dims));
+    weighted_huber_backward(scale, x, (b.target3d, b.target_w), b, 3, h, dx);
 }
 
 /// `sum_i m_i sum_j w_ij sum_c h(pred_ijc - target_ijc)` over `coords` coordinates per joint:
 /// the weighted sum behind both `L_R` (2D, weights = visibility) and `L_S` (3D, target weights).
 ///
 /// # Shapes
-/// - `pred`, `target`: (F, V, J, coords);  `view_mask`: (F, V);  `w`: (F, V, J)
+/// - `pred`, `target`: (F, V, J, coords);  `w`: (F, V, J); `b`'s view mask (F, V)
 fn weighted_huber_sum<T: Real>(
     pred: &[T],
-    target: &[T],
-    view_mask: &[T],
-    w: &[T],
-    dims: Dims,
+    (target, w): (&[T], &[T]),
+    b: &LossBatch<T>,
     coords: usize,
     h: ScaledHuber<T>,
 ) -> T {
+    let (view_mask, dims) = (b.view_mask, b.dims);
     let mut sum = T::zero();
     for s in 0..dims.samples() {
         for j in 0..dims.joints {
@@ -276,18 +236,16 @@ fn weighted_huber_sum<T: Real>(
 }
 
 /// `dpred += scale m_i w_ij h'(pred - target)`, the backward of [`weighted_huber_sum`] times `scale`.
-#[allow(clippy::too_many_arguments)]
 fn weighted_huber_backward<T: Real>(
     scale: T,
     pred: &[T],
-    target: &[T],
-    view_mask: &[T],
-    w: &[T],
-    dims: Dims,
+    (target, w): (&[T], &[T]),
+    b: &LossBatch<T>,
     coords: usize,
     h: ScaledHuber<T>,
     dpred: &mut [T],
 ) {
+    let (view_mask, dims) = (b.view_mask, b.dims);
     for s in 0..dims.samples() {
         for j in 0..dims.joints {
             let wt = view_mask[s] * w[s * dims.joints + j];

@@ -3,7 +3,7 @@
 //! backward to the network output ([`losses_backward`]) and both in one call
 //! ([`loss_forward_backward`]), the specification of the GPU's fused loss kernel.
 
-use super::geometry::{self, Cameras, Dims, Real};
+use super::geometry::{self, LossBatch, Real};
 use super::loss::*;
 use crate::data::batching::batch::Batch;
 use crate::error::Result;
@@ -11,35 +11,6 @@ use crate::error::Result;
 /// `L = lambda L_M + (1 - lambda) L_R`.
 pub fn total_forward<T: Real>(lambda: T, l_m: T, l_r: T) -> T {
     lambda * l_m + (T::one() - lambda) * l_r
-}
-
-/// The batch arrays the losses read, borrowed and in the scalar type of the computation.
-/// Shapes as on [`Batch`]; `target3d` and `target_w` are empty when the batch has no 3D targets.
-#[derive(Debug, Clone, Copy)]
-pub struct LossBatch<'a, T> {
-    pub dims: Dims,
-    pub view_mask: &'a [T], // (F, V)
-    pub x2d: &'a [T],       // (F, V, J, 2) px
-    pub vis: &'a [T],       // (F, V, J)
-    pub cams: Cameras<'a, T>,
-    pub root: &'a [T],     // (F, 3) world, mm
-    pub target3d: &'a [T], // (F, V, J, 3) camera frame, mm
-    pub target_w: &'a [T], // (F, V, J)
-}
-
-impl<'a> LossBatch<'a, f32> {
-    pub fn from_batch(b: &'a Batch) -> Self {
-        LossBatch {
-            dims: Dims { frames: b.frames, views: b.views, joints: b.joints },
-            view_mask: &b.view_mask,
-            x2d: &b.x2d,
-            vis: &b.vis,
-            cams: Cameras { rot: &b.rot, trans: &b.trans, intr: &b.intr },
-            root: &b.root,
-            target3d: &b.target3d,
-            target_w: &b.target_w,
-        }
-    }
 }
 
 /// Every intermediate of one loss evaluation, kept so a test can compare them one by one.
@@ -108,24 +79,11 @@ pub fn losses_forward<T: Real>(
     geometry::unnormalize_forward(x_n, mu, sigma, &mut x);
     geometry::rotate_to_world_forward(b.cams.rot, &x, dims.joints, &mut w);
     geometry::mean_pose_forward(&w, b.view_mask, dims, &mut wbar);
-    let l_m = consistency_forward(&w, &wbar, b.view_mask, dims, cfg.huber_3d());
-    let min_depth = cfg.min_depth;
-    geometry::reproject_forward(
-        &wbar,
-        b.root,
-        &b.cams,
-        b.view_mask,
-        dims,
-        cfg.projection,
-        min_depth,
-        &mut xbar,
-    );
-    let l_r = reprojection_loss_forward(&xbar, b.x2d, b.view_mask, b.vis, dims, delta);
-    let l_s = if b.target3d.is_empty() {
-        T::zero()
-    } else {
-        strong_loss_forward(&x, b.target3d, b.view_mask, b.target_w, dims, cfg.huber_3d())
-    };
+    let l_m = consistency_forward(&w, &wbar, b, cfg.huber_3d());
+    geometry::reproject_forward(&wbar, b, cfg.projection, cfg.min_depth, &mut xbar);
+    let l_r = reprojection_loss_forward(&xbar, b, delta);
+    let l_s =
+        if b.target3d.is_empty() { T::zero() } else { strong_loss_forward(&x, b, cfg.huber_3d()) };
     let l = match cfg.supervision {
         Supervision::Weak => total_forward(cfg.lambda, l_m, l_r),
         Supervision::Strong => l_s,
@@ -150,53 +108,16 @@ pub fn losses_backward<T: Real>(
             let mut dxbar = vec![T::zero(); dims.samples() * dims.joints * 2]; // (F, V, J, 2)
             let mut dwbar = vec![T::zero(); dims.frames * dims.joints * 3]; // (F, J, 3)
             let mut dw = vec![T::zero(); n3]; // (F, V, J, 3)
-            reprojection_loss_backward(
-                dl_r,
-                &fwd.xbar,
-                b.x2d,
-                b.view_mask,
-                b.vis,
-                dims,
-                delta,
-                &mut dxbar,
-            );
-            let min_depth = cfg.min_depth;
-            geometry::reproject_backward(
-                &dxbar,
-                &fwd.wbar,
-                b.root,
-                &b.cams,
-                b.view_mask,
-                dims,
-                cfg.projection,
-                min_depth,
-                &mut dwbar,
-            );
-            consistency_backward(
-                dl_m,
-                &fwd.w,
-                &fwd.wbar,
-                b.view_mask,
-                dims,
-                cfg.huber_3d(),
-                cfg.detach_mean,
-                &mut dw,
-                &mut dwbar,
-            );
+            reprojection_loss_backward(dl_r, &fwd.xbar, b, delta, &mut dxbar);
+            let (projection, min_depth) = (cfg.projection, cfg.min_depth);
+            geometry::reproject_backward(&dxbar, &fwd.wbar, b, projection, min_depth, &mut dwbar);
+            let (h, detach) = (cfg.huber_3d(), cfg.detach_mean);
+            consistency_backward(dl_m, (&fwd.w, &fwd.wbar), b, h, detach, &mut dw, &mut dwbar);
             geometry::mean_pose_backward(&dwbar, b.view_mask, dims, &mut dw);
             geometry::rotate_to_world_backward(b.cams.rot, &dw, dims.joints, &mut dx);
         }
         Supervision::Strong => {
-            strong_loss_backward(
-                T::one(),
-                &fwd.x,
-                b.target3d,
-                b.view_mask,
-                b.target_w,
-                dims,
-                cfg.huber_3d(),
-                &mut dx,
-            );
+            strong_loss_backward(T::one(), &fwd.x, b, cfg.huber_3d(), &mut dx);
         }
     }
     let mut dx_n = vec![T::zero(); n3]; // (F*V, 3J)

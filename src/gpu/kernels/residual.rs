@@ -1,6 +1,6 @@
 //! `shaders/residual.wgsl`, the twin of `cpu::residual::residual_backward`: the backward of a skip
 //! connection, dskip = dbranch + dh. Its forward sum is fused into the batch-norm kernel of the
-//! block's last layer (`batchnorm_residual_forward_*`).
+//! block's last layer (`batchnorm_forward_*` with `BatchnormDims::residual`).
 
 use bytemuck::{Pod, Zeroable};
 

@@ -4,7 +4,7 @@
 //! seed on both counts and every parameter, Adam moment, batch-norm statistic and loss compared.
 
 use mvlift::backend::{AdamHyper, Backend};
-use mvlift::check::rig::Rig;
+use mvlift::check::random_batch::RandomBatch;
 use mvlift::cpu::par::block_count;
 use mvlift::cpu::CpuBackend;
 use mvlift::loss_config::{LossConfig, Supervision};
@@ -36,7 +36,7 @@ fn spec() -> MlpSpec {
 fn train(threads: usize) -> Changed {
     let spec = spec();
     let (batch, mu, sigma) =
-        Rig::step_inputs(3, FRAMES, VIEWS, spec.joints, spec.visibility_input).unwrap();
+        RandomBatch::step_inputs(3, FRAMES, VIEWS, spec.joints, spec.visibility_input).unwrap();
     let mut cpu = CpuBackend::with_threads(&spec, FRAMES * VIEWS, 11, threads).unwrap();
     cpu.set_output_stats(&mu, &sigma).unwrap();
     let hp = AdamHyper { weight_decay: 1e-5, ..AdamHyper::default() };

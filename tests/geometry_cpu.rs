@@ -5,7 +5,7 @@
 
 mod loss_common;
 
-use loss_common::{assert_close, dot, numeric_grad, randn, Rig, Tol};
+use loss_common::{assert_close, dot, numeric_grad, randn, RandomBatch, Tol};
 use mvlift::cpu::geometry::*;
 use mvlift::loss_config::Projection;
 
@@ -15,8 +15,8 @@ use mvlift::loss_config::Projection;
 const FD: Tol = Tol { atol: 1e-8, rtol: 1e-6 };
 const H: f64 = 1e-4;
 
-fn rig() -> Rig {
-    Rig::random(7, 3, 4, 6)
+fn rig() -> RandomBatch {
+    RandomBatch::random(7, 3, 4, 6)
 }
 
 #[test]
@@ -103,7 +103,7 @@ fn mean_pose_ignores_masked_views() {
     assert_close("Wbar with NaN in a masked view", &after, &before, Tol { atol: 0.0, rtol: 0.0 });
 }
 
-fn check_reproject(projection: Projection, min_depth: f64, wbar: &[f64], rig: &Rig) {
+fn check_reproject(projection: Projection, min_depth: f64, wbar: &[f64], rig: &RandomBatch) {
     let nx = rig.dims.samples() * rig.dims.joints * 2;
     let u = randn(8, nx, 1.0);
     let phi = |wbar: &[f64]| {
@@ -159,7 +159,7 @@ fn orthographic_and_perspective_agree_at_the_root() {
 
 #[test]
 fn depth_guard_keeps_points_at_or_behind_the_camera_finite() {
-    let mut rig = Rig::random(11, 2, 3, 5);
+    let mut rig = RandomBatch::random(11, 2, 3, 5);
     let d = rig.dims;
     // Put the cameras of frame 0 so that the root lies exactly on the image plane of view 0,
     // 1e-6 mm in front of view 1 and 500 mm behind view 2 (t_z cancels the root's depth).
@@ -183,7 +183,7 @@ fn depth_guard_keeps_points_at_or_behind_the_camera_finite() {
         assert!(xbar.iter().all(|v| v.abs() < bound), "{projection:?}: xbar beyond {bound} px");
     }
     // And in f32, where a division by a tiny depth would overflow first.
-    let f = |v: &[f64]| Rig::f32s(v);
+    let f = |v: &[f64]| RandomBatch::f32s(v);
     let (rot, trans, intr, root, mask) =
         (f(&rig.rot), f(&rig.trans), f(&rig.intr), f(&rig.root), f(&rig.view_mask));
     let cams = Cameras { rot: &rot, trans: &trans, intr: &intr };

@@ -5,7 +5,7 @@
 mod common;
 
 use mvlift::backend::{AdamHyper, Backend};
-use mvlift::check::rig::Rig;
+use mvlift::check::random_batch::RandomBatch;
 use mvlift::gpu::GpuBackend;
 use mvlift::loss_config::{LossConfig, Supervision};
 use mvlift::model::MlpSpec;
@@ -23,8 +23,9 @@ fn steps_recorded_together_give_the_same_bits_as_steps_submitted_alone() {
     };
     let (frames, views) = (3, 5);
     // Different data every step, so that a step reading another's batch would show.
-    let batches: Vec<_> =
-        (0..11).map(|i| Rig::step_inputs(i, frames, views, spec.joints, true).unwrap()).collect();
+    let batches: Vec<_> = (0..11)
+        .map(|i| RandomBatch::step_inputs(i, frames, views, spec.joints, true).unwrap())
+        .collect();
     let run = |per_submission: usize| {
         let mut gpu = GpuBackend::new(ctx.clone(), &spec, frames * views, 3).unwrap();
         gpu.set_steps_per_submission(per_submission).unwrap();

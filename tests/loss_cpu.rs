@@ -7,7 +7,7 @@ mod loss_common;
 
 use loss_common::{
     assert_close, assert_close_f32, dot, flat, golden, numeric_grad, randn, Golden, GoldenCase,
-    Rig, Tol, HUBER_3D,
+    RandomBatch, Tol, HUBER_3D,
 };
 use mvlift::cpu::geometry::{self, Cameras, LossBatch, Real};
 use mvlift::cpu::loss::*;
@@ -126,7 +126,7 @@ fn huber_backward_matches_finite_differences() {
 
 #[test]
 fn consistency_backward_matches_finite_differences() {
-    let rig = Rig::random(23, 3, 4, 6);
+    let rig = RandomBatch::random(23, 3, 4, 6);
     let d = rig.dims;
     let w = randn(24, rig.x_n.len(), 3.0); // mm-scale disagreement: both Huber branches
     let nb = d.frames * d.joints * 3;
@@ -156,7 +156,7 @@ fn consistency_backward_matches_finite_differences() {
 
 #[test]
 fn reprojection_loss_backward_matches_finite_differences() {
-    let rig = Rig::random(25, 3, 4, 6);
+    let rig = RandomBatch::random(25, 3, 4, 6);
     let xbar: Vec<f64> =
         rig.x2d.iter().zip(randn(26, rig.x2d.len(), 2.0)).map(|(x, n)| x + n).collect();
     let dl_r = 0.3;
@@ -168,7 +168,7 @@ fn reprojection_loss_backward_matches_finite_differences() {
 
 #[test]
 fn strong_loss_backward_matches_finite_differences() {
-    let rig = Rig::random(27, 3, 4, 6);
+    let rig = RandomBatch::random(27, 3, 4, 6);
     let x: Vec<f64> =
         rig.target3d.iter().zip(randn(28, rig.target3d.len(), 2.0)).map(|(t, n)| t + n).collect();
     for h in HUBER_3D {
@@ -181,7 +181,7 @@ fn strong_loss_backward_matches_finite_differences() {
 
 /// The whole loss as a function of `x_n`, for finite differences; with `detach_mean` the
 /// consistency target is the mean of `x_n0`'s poses, held fixed.
-fn loss_of(cfg: &Settings<f64>, rig: &Rig, x_n: &[f64], x_n0: &[f64]) -> f64 {
+fn loss_of(cfg: &Settings<f64>, rig: &RandomBatch, x_n: &[f64], x_n0: &[f64]) -> f64 {
     let b = rig.view();
     let fwd = losses_forward(cfg, &b, x_n, &rig.mu, &rig.sigma);
     if cfg.supervision == Supervision::Strong || !cfg.detach_mean {
@@ -194,7 +194,7 @@ fn loss_of(cfg: &Settings<f64>, rig: &Rig, x_n: &[f64], x_n0: &[f64]) -> f64 {
 
 #[test]
 fn loss_backward_matches_finite_differences_every_setting() {
-    let rig = Rig::random(29, 3, 4, 6);
+    let rig = RandomBatch::random(29, 3, 4, 6);
     let b = rig.view();
     let units = [LengthUnit::Mm, LengthUnit::Cm];
     for (supervision, length_unit) in
@@ -224,7 +224,7 @@ fn loss_backward_matches_finite_differences_every_setting() {
 
 #[test]
 fn consistency_is_zero_when_every_view_sees_the_same_world_pose() {
-    let mut rig = Rig::random(31, 3, 4, 6);
+    let mut rig = RandomBatch::random(31, 3, 4, 6);
     let d = rig.dims;
     // Make x_n exactly R_i P_f for one world pose P_f per frame.
     let world = randn(32, d.frames * d.joints * 3, 250.0);
@@ -258,7 +258,7 @@ fn consistency_is_zero_when_every_view_sees_the_same_world_pose() {
 #[test]
 fn reprojection_is_zero_when_the_mean_pose_projects_onto_the_input() {
     for projection in [Projection::Perspective, Projection::Orthographic] {
-        let mut rig = Rig::random(33, 3, 4, 6);
+        let mut rig = RandomBatch::random(33, 3, 4, 6);
         let cfg = Settings::<f64>::from_config(&LossConfig {
             projection,
             lambda: 0.0,
@@ -284,7 +284,7 @@ fn reprojection_is_zero_when_the_mean_pose_projects_onto_the_input() {
 
 #[test]
 fn masked_views_and_invisible_joints_get_zero_gradient() {
-    let mut rig = Rig::random(35, 3, 4, 6);
+    let mut rig = RandomBatch::random(35, 3, 4, 6);
     let d = rig.dims;
     // Joint 4 of frame 0 invisible in every view (2D and 3D): with lambda = 0 only L_R drives it.
     for i in 0..d.views {
@@ -332,7 +332,7 @@ fn masked_views_and_invisible_joints_get_zero_gradient() {
 
 #[test]
 fn nan_in_masked_views_does_not_leak() {
-    let rig = Rig::random(37, 3, 4, 6);
+    let rig = RandomBatch::random(37, 3, 4, 6);
     let mut dirty = rig.clone();
     let d = rig.dims;
     let masked = rig.view_mask.iter().position(|&m| m == 0.0).unwrap();
@@ -355,7 +355,7 @@ fn nan_in_masked_views_does_not_leak() {
 
 #[test]
 fn permuting_the_views_of_a_frame_changes_nothing() {
-    let rig = Rig::random(39, 3, 4, 6);
+    let rig = RandomBatch::random(39, 3, 4, 6);
     let d = rig.dims;
     let perm = [2usize, 0, 3, 1]; // new view i holds old view perm[i]
     let mut p = rig.clone();
@@ -410,7 +410,7 @@ fn permuting_the_views_of_a_frame_changes_nothing() {
 
 #[test]
 fn nothing_visible_gives_zero_loss_and_zero_gradient() {
-    let mut rig = Rig::random(41, 2, 3, 5);
+    let mut rig = RandomBatch::random(41, 2, 3, 5);
     rig.vis.iter_mut().for_each(|v| *v = 0.0);
     rig.target_w.iter_mut().for_each(|v| *v = 0.0);
     rig.view_mask.iter_mut().for_each(|v| *v = 0.0);
@@ -425,12 +425,13 @@ fn nothing_visible_gives_zero_loss_and_zero_gradient() {
 
 #[test]
 fn behind_the_camera_the_loss_stays_finite() {
-    let mut rig = Rig::random(43, 2, 3, 5);
+    let mut rig = RandomBatch::random(43, 2, 3, 5);
     // View 0 of frame 0: move the camera so the root sits 300 mm behind it.
     let r = [rig.root[0], rig.root[1], rig.root[2]];
     rig.trans[2] = -300.0 - loss_common::mat_vec(&rig.rot, r)[2];
     let batch = rig.batch();
-    let (x_n, mu, sigma) = (Rig::f32s(&rig.x_n), Rig::f32s(&rig.mu), Rig::f32s(&rig.sigma));
+    let (x_n, mu, sigma) =
+        (RandomBatch::f32s(&rig.x_n), RandomBatch::f32s(&rig.mu), RandomBatch::f32s(&rig.sigma));
     for projection in [Projection::Perspective, Projection::Orthographic] {
         let cfg = LossConfig { projection, ..LossConfig::paper() };
         let (t, g) = loss_forward_backward(&cfg, &batch, &x_n, &mu, &sigma).unwrap();
@@ -441,14 +442,14 @@ fn behind_the_camera_the_loss_stays_finite() {
 
 #[test]
 fn f32_api_agrees_with_f64_core() {
-    let rig = Rig::random(45, 3, 4, 6);
+    let rig = RandomBatch::random(45, 3, 4, 6);
     let cfg = LossConfig::paper();
     let (t, g) = loss_forward_backward(
         &cfg,
         &rig.batch(),
-        &Rig::f32s(&rig.x_n),
-        &Rig::f32s(&rig.mu),
-        &Rig::f32s(&rig.sigma),
+        &RandomBatch::f32s(&rig.x_n),
+        &RandomBatch::f32s(&rig.mu),
+        &RandomBatch::f32s(&rig.sigma),
     )
     .unwrap();
     let settings = Settings::<f64>::from_config(&cfg);
@@ -467,16 +468,17 @@ fn f32_api_agrees_with_f64_core() {
     assert_close_f32(
         "dX_N f32 vs f64",
         &g,
-        &Rig::f32s(&g64),
+        &RandomBatch::f32s(&g64),
         Tol { atol: 1e-4 * gmax, rtol: 1e-4 },
     );
 }
 
 #[test]
 fn bad_sizes_are_errors_that_name_the_tensor() {
-    let rig = Rig::random(47, 2, 3, 5);
+    let rig = RandomBatch::random(47, 2, 3, 5);
     let mut batch = rig.batch();
-    let (x_n, mu, sigma) = (Rig::f32s(&rig.x_n), Rig::f32s(&rig.mu), Rig::f32s(&rig.sigma));
+    let (x_n, mu, sigma) =
+        (RandomBatch::f32s(&rig.x_n), RandomBatch::f32s(&rig.mu), RandomBatch::f32s(&rig.sigma));
     let cfg = LossConfig::paper();
     batch.vis.pop();
     let msg = loss_forward_backward(&cfg, &batch, &x_n, &mu, &sigma).unwrap_err().to_string();

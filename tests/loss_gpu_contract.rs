@@ -6,7 +6,7 @@ mod common;
 mod loss_common;
 mod loss_gpu_common;
 
-use loss_common::Rig;
+use loss_common::RandomBatch;
 use loss_gpu_common::{f32s, kernels, setup, Losses, J};
 use mvlift::gpu::buffers;
 use mvlift::gpu::loss::LossKernels;
@@ -24,12 +24,12 @@ fn out_of_order_oversized_and_undersized_are_errors() {
         matches!(err, Error::CallOrder { .. }) && err.to_string().contains("write_batch first"),
         "{err}"
     );
-    let rig = Rig::random(38, 3, 3, J);
+    let rig = RandomBatch::random(38, 3, 3, J);
     let err =
         l.k.write_batch(ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), &LossConfig::paper())
             .unwrap_err();
     assert!(err.to_string().contains("F=3"), "{err}");
-    let rig = Rig::random(39, 2, 3, J);
+    let rig = RandomBatch::random(39, 2, 3, J);
     l.k.write_batch(ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), &LossConfig::paper())
         .unwrap();
     let small = buffers::storage(ctx, "small", 10);

@@ -9,7 +9,7 @@ mod loss_common;
 mod loss_gpu_common;
 
 use common::ops::{run_once, Data};
-use loss_common::{assert_close_f32, randn, Rig, Tol};
+use loss_common::{assert_close_f32, randn, RandomBatch, Tol};
 use loss_gpu_common::{f32s, max_abs, setup, F, J, PAIRS, V};
 use mvlift::cpu::loss_step::loss_forward_backward;
 use mvlift::gpu::kernels::loss::{LossParams, ReduceTerms};
@@ -103,7 +103,7 @@ fn weak_batch_without_3d_targets_matches_cpu() {
 
 /// A rig whose frame-0 cameras see the root on the image plane (view 0), 1 mm in front (view 1)
 /// and 500 mm behind (view 2): the depth guard's cases.
-fn guard_rig(rig: &mut Rig) {
+fn guard_rig(rig: &mut RandomBatch) {
     for (i, offset) in [0.0, 1.0, -500.0].into_iter().enumerate() {
         let r = [rig.root[0], rig.root[1], rig.root[2]];
         rig.trans[i * 3 + 2] = offset - loss_common::mat_vec(&rig.rot[i * 9..], r)[2];

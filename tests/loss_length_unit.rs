@@ -5,7 +5,7 @@
 
 mod loss_common;
 
-use loss_common::{assert_close, Rig, Tol, HUBER_3D};
+use loss_common::{assert_close, RandomBatch, Tol, HUBER_3D};
 use mvlift::cpu::loss::*;
 use mvlift::cpu::loss_step::*;
 use mvlift::loss_config::LengthUnit;
@@ -40,7 +40,7 @@ fn scaled_huber_is_huber_of_the_residual_in_the_unit() {
 fn a_length_unit_rescales_only_the_3d_terms() {
     // H_d(s r) = s^2 H_{d/s}(r): in cm with delta 1 cm, L_M and L_S are 1/100 of mm's with delta
     // 10 mm, and so are their gradients; L_R (px) does not see the unit.
-    let rig = Rig::random(30, 3, 4, 6);
+    let rig = RandomBatch::random(30, 3, 4, 6);
     let b = rig.view();
     for supervision in [Supervision::Weak, Supervision::Strong] {
         let base = LossConfig { supervision, lambda: 1.0, ..LossConfig::paper() };

@@ -93,7 +93,7 @@ fn calls_too_early_are_call_order_errors_naming_the_call() {
         b.forward(&uniform(4, 3 * 10, -1.0, 1.0), 3, Mode::Eval).unwrap();
         assert_eq!(b.output().unwrap().len(), 45, "{}", b.name());
         order("backward", b.backward(&[0.0; 45]).unwrap_err());
-        let batch = mvlift::check::rig::Rig::random(1, 1, 3, 5).batch();
+        let batch = mvlift::check::random_batch::RandomBatch::random(1, 1, 3, 5).batch();
         let step = b.train_step(
             &batch,
             &mvlift::loss_config::LossConfig::paper(),

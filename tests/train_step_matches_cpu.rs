@@ -9,7 +9,7 @@ mod common;
 mod loss_common;
 
 use common::{gpu, uniform};
-use loss_common::Rig;
+use loss_common::RandomBatch;
 use mvlift::backend::{AdamHyper, Backend};
 use mvlift::cpu::CpuBackend;
 use mvlift::gpu::GpuBackend;
@@ -41,7 +41,7 @@ fn run_on(
         dropout: 0.1,
         window: 1,
     };
-    let rig = Rig::random(17, F, V, J);
+    let rig = RandomBatch::random(17, F, V, J);
     let mut batch = rig.batch();
     // Nonzero input on the padding views too: they must stay out of the batch norms' statistics.
     batch.input = uniform(5, F * V * spec.in_dim(), -2.0, 2.0);
@@ -49,7 +49,7 @@ fn run_on(
         batch.view_mask.contains(&0.0),
         "the rig pads a view (the last of every odd frame), so the row mask is exercised"
     );
-    let (mu, sigma) = (Rig::f32s(&rig.mu), Rig::f32s(&rig.sigma));
+    let (mu, sigma) = (RandomBatch::f32s(&rig.mu), RandomBatch::f32s(&rig.sigma));
     let loss = LossConfig { supervision, projection, detach_mean, ..LossConfig::paper() };
     let hp = AdamHyper { lr: 1e-3, weight_decay: 1e-4, ..AdamHyper::default() };
     let mut cpu = CpuBackend::new(&spec, F * V, 9).unwrap();

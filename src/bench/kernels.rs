@@ -403,13 +403,13 @@ pub fn memory_report(gpu: &GpuBackend) -> MemoryReport {
         gradients_bytes: m.gradients,
         optimiser_bytes: m.optimiser,
         activations_bytes: m.activations,
-        bn_state_bytes: m.bn_running,
+        bn_state_bytes: m.bn_state,
         loss_bytes,
         total_bytes: m.parameters
             + m.gradients
             + m.optimiser
             + m.activations
-            + m.bn_running
+            + m.bn_state
             + loss_bytes,
     }
 }

@@ -15,7 +15,7 @@ use std::sync::Arc;
 use serde::Serialize;
 
 use crate::backend::{Backend, KernelReport};
-use crate::check::rig::Rig;
+use crate::check::random_batch::RandomBatch;
 use crate::config::{BackendKind, Config};
 use crate::cpu::CpuBackend;
 use crate::error::Result;
@@ -242,8 +242,13 @@ fn run_size(
     opts: &BenchOptions,
 ) -> Result<SizeReport> {
     size.spec.validate()?;
-    let (batch, mu, sigma) =
-        Rig::step_inputs(7, size.frames, size.views, size.spec.joints, size.spec.visibility_input)?;
+    let (batch, mu, sigma) = RandomBatch::step_inputs(
+        7,
+        size.frames,
+        size.views,
+        size.spec.joints,
+        size.spec.visibility_input,
+    )?;
     let rows = size.rows();
     let budget = &opts.budget;
     let Some(ctx) = ctx else {

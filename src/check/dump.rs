@@ -61,7 +61,7 @@ pub fn inputs_file(inputs: &CheckInputs) -> DumpFile {
         tensors.push(NamedTensor::new(format!("dropout{l}"), &[s, spec.hidden], data));
     }
     let mut metadata = common_meta(inputs);
-    metadata.insert("root_joint".into(), crate::check::rig::ROOT.to_string());
+    metadata.insert("root_joint".into(), crate::check::random_batch::ROOT.to_string());
     DumpFile { file: "inputs.safetensors".into(), tensors, metadata }
 }
 
@@ -229,7 +229,7 @@ pub fn readme_text(inputs: &CheckInputs, files: &[DumpFile]) -> String {
          (sample = f * V + v), J = {} joints (root = joint {}), hidden width H = {}, {} residual blocks, dropout p = {}. \
          Every tensor is f32, row-major; each file's `__metadata__` repeats these settings (and the case's loss \
          config as TOML).\n",
-        b.frames, b.views, b.joints, crate::check::rig::ROOT, spec.hidden, spec.blocks, spec.dropout
+        b.frames, b.views, b.joints, crate::check::random_batch::ROOT, spec.hidden, spec.blocks, spec.dropout
     );
     let _ = writeln!(
         s,

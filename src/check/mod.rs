@@ -4,7 +4,8 @@
 //! each with its own tolerance. `dump` writes the step's inputs and the reference's numbers as
 //! safetensors files with a README, for checking an independent implementation of the paper.
 //!
-//! - [`rig`]: the seeded random multi-view rig (shared with the loss tests)
+//! - [`random_batch`]: the seeded random batch of the loss inputs, cameras and targets (shared with
+//!   the benchmark and the loss, geometry and backend tests)
 //! - [`run`]: preparing the inputs and running the cases on both backends
 //! - [`compare`]: the per-tensor comparison and its tolerances
 //! - [`table`]: the fixed-width report
@@ -12,7 +13,7 @@
 
 pub mod compare;
 pub mod dump;
-pub mod rig;
+pub mod random_batch;
 pub mod run;
 pub mod table;
 

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use crate::backend::{AdamHyper, Backend, Mode, StepParts};
 use crate::check::compare::{compare_step, StepResult, TensorCheck};
-use crate::check::rig::Rig;
+use crate::check::random_batch::RandomBatch;
 use crate::cpu::loss_step::loss_forward_backward;
 use crate::cpu::CpuBackend;
 use crate::data::batching::batch::Batch;
@@ -166,20 +166,20 @@ pub fn prepare(opts: &CheckOptions) -> Result<CheckInputs> {
         window: 1,
     };
     spec.validate()?;
-    let rig = Rig::random(opts.seed, opts.frames, opts.views, opts.joints);
+    let rig = RandomBatch::random(opts.seed, opts.frames, opts.views, opts.joints);
     // Input statistics from a separate "training set" rig, as training takes them from the
     // training split: with the batch's own statistics every input column has mean exactly 0, so a
     // view whose input is all 0 (root missing) lands on xhat = 0 in the first batch norm, i.e. on
     // the ReLU's kink, where rounding alone decides the gradient on either backend.
-    let train = Rig::random(
+    let train = RandomBatch::random(
         opts.seed.wrapping_add(TRAIN_SEED_OFFSET),
         opts.frames.max(8),
         opts.views,
         opts.joints,
     );
     let norm = Normalizer {
-        mu_3d: Rig::f32s(&rig.mu),
-        sigma_3d: Rig::f32s(&rig.sigma),
+        mu_3d: RandomBatch::f32s(&rig.mu),
+        sigma_3d: RandomBatch::f32s(&rig.sigma),
         ..train.normalizer()
     };
     let batch = rig.batch_with_input(&norm, spec.visibility_input)?;

@@ -58,6 +58,8 @@ pub fn has_truth(data: &Dataset, frames: &[FrameRef]) -> bool {
 /// Lifts every usable view of `frames` in evaluation mode, `batch_frames` frames per batch, and
 /// scores them against `want` (the truth only where the frames have it: [`Reference::given`]).
 /// `ups`: the world's up of each sequence, for a normaliser that turns views (`norm.view`).
+// The frames, the input conventions they are lifted with (as the batcher takes them) and the
+// scoring's settings, each a separate setting of the caller's; its callers spell each one.
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     backend: &mut dyn Backend,

@@ -257,6 +257,8 @@ impl Evaluator {
     /// named `track`, frame number `frame`: added as [`Evaluator::add_view`] does (`camera`
     /// given) or [`Evaluator::add`] (none), with its motion against the track's frames before it
     /// ([`motion`]). The frames of one track (per camera) must come in increasing number.
+    // Which frame of which track (sequence, camera, track, frame number) and its three arrays,
+    // as [`Evaluator::add_view`] takes them.
     #[allow(clippy::too_many_arguments)]
     pub fn add_in_track(
         &mut self,

@@ -291,6 +291,7 @@ fn check_people(
 
 /// One identified person of one frame, its views' lifts `poses` ((J, 3) each, camera frame):
 /// the root triangulated and the views fused in the world frame when `fuse` (counted).
+// A private step of [`predict`]'s loop over people, called once with its locals.
 #[allow(clippy::too_many_arguments)]
 fn person_prediction(
     n: u32,

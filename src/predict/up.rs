@@ -31,6 +31,8 @@ pub struct PredictUp {
 /// by `cameras`; `calibrated` whether they come from a calibration, `several` whether more
 /// than one camera can be triangulated from. A given up is measured against the triangulated
 /// people ([`check_given`]; `trust`: `--trust-up`).
+// Called once, by [`crate::predict::predict`], with its locals: a struct would only repeat
+// their names.
 #[allow(clippy::too_many_arguments)]
 pub fn predict_up(
     view: ViewNorm,

@@ -118,6 +118,8 @@ impl Plotter {
     }
 
     /// One panel of curves; `log_y` for the loss terms, whose scales differ by orders of magnitude.
+    // A private drawing step called twice above; its arguments are that panel's data and
+    // settings, none of which the two calls share.
     #[allow(clippy::too_many_arguments)]
     fn curve_panel(
         &self,

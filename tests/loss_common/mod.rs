@@ -12,7 +12,7 @@ use rand_distr::{Distribution, StandardNormal};
 /// The seeded random rig lives in the library (`mvlift check` uses it too), as does `mat_vec`.
 #[allow(unused_imports)]
 pub use mvlift::{
-    check::rig::{project, rotation, Rig},
+    check::random_batch::{project, rotation, RandomBatch},
     cpu::geometry::mat_vec,
 };
 
@@ -60,7 +60,7 @@ pub const HUBER_3D: [ScaledHuber<f64>; 3] = [
 
 /// The golden file's inputs and cases.
 pub struct Golden {
-    pub rig: Rig,
+    pub rig: RandomBatch,
     pub lambda: f64,
     pub cases: Vec<serde_json::Value>,
 }
@@ -109,7 +109,7 @@ pub fn golden() -> Golden {
     let inp = &doc["inputs"];
     let x = flat(&inp["X"]);
     let d3 = 3 * dims.joints;
-    let rig = Rig {
+    let rig = RandomBatch {
         dims,
         view_mask: flat(&inp["m"]),
         x2d: flat(&inp["x"]),

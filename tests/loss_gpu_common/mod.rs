@@ -6,7 +6,7 @@
 use std::sync::OnceLock;
 
 use crate::common;
-use crate::loss_common::Rig;
+use crate::loss_common::RandomBatch;
 use mvlift::gpu::buffers;
 use mvlift::gpu::kernels::Kernels;
 use mvlift::gpu::loss::LossKernels;
@@ -25,7 +25,7 @@ pub fn kernels(ctx: &Context) -> &'static Kernels {
 }
 
 pub fn f32s(v: &[f64]) -> Vec<f32> {
-    Rig::f32s(v)
+    RandomBatch::f32s(v)
 }
 
 pub fn max_abs(v: &[f32]) -> f32 {
@@ -64,13 +64,13 @@ impl Losses {
 
 /// A seeded rig of F x V x J with its batch written under `cfg` and its X_N uploaded.
 pub struct Setup {
-    pub rig: Rig,
+    pub rig: RandomBatch,
     pub losses: Losses,
 }
 
 pub fn setup(seed: u64, cfg: &LossConfig) -> Option<Setup> {
     let ctx = common::test_context()?;
-    let rig = Rig::random(seed, F, V, J);
+    let rig = RandomBatch::random(seed, F, V, J);
     let mut losses = Losses::new(ctx, F, V, J);
     losses.k.write_batch(ctx, &rig.batch(), &f32s(&rig.mu), &f32s(&rig.sigma), cfg).unwrap();
     buffers::upload(ctx, &losses.x_n, &f32s(&rig.x_n));

@@ -88,6 +88,8 @@ impl<'a> Batcher<'a> {
 
     /// [`Batcher::new`] with `ups`, the world's up of each sequence (indexed like
     /// `data.sequences`), which a normaliser with a `view` other than `none` needs.
+    // The data, the batch's shape and seed and the input conventions: separate settings of the
+    // caller's config, passed as [`Batcher::new`] takes them, plus `ups`.
     #[allow(clippy::too_many_arguments)]
     pub fn turned(
         data: &'a Dataset,

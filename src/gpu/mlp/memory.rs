@@ -10,7 +10,7 @@ pub struct MlpMemory {
     pub parameters: u64,
     pub gradients: u64,
     pub optimiser: u64,
-    pub bn_running: u64,
+    pub bn_state: u64,
     pub activations: u64,
 }
 
@@ -37,7 +37,7 @@ impl GpuMlp {
             parameters: self.params.size(),
             gradients: self.grads.size(),
             optimiser: self.adam_m.size() + self.adam_v.size(),
-            bn_running: self.bn_running.size(),
+            bn_state: self.bn_state.size(),
             activations,
         }
     }

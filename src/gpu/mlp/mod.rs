@@ -32,7 +32,7 @@ use plan::Plan;
 /// The network on the device.
 ///
 /// # Shapes
-/// params, grads, adam_m, adam_v (P = layout total); bn_running (S = running layout total);
+/// params, grads, adam_m, adam_v (P = layout total); bn_state (S = state layout total);
 /// input (R, in); row_mask (R) the training batch's real rows (1) and padding views (0);
 /// per layer l with a batch norm: a[l], dz[l], da[l] (R, H), stats[l] (2, H);
 /// z[l] (R, out_l) for every linear layer (z[last] = output (R, 3J));
@@ -42,8 +42,8 @@ pub struct GpuMlp {
     ctx: Arc<Context>,
     spec: MlpSpec,
     pl: ParamLayout,
-    /// Where each batch norm's running statistics live in `bn_running`.
-    running_layout: Layout,
+    /// Where each batch norm's running statistics live in `bn_state`.
+    state_layout: Layout,
     max_rows: usize,
     /// The tile of each linear layer's products, indexed by layer then [`Product`].
     tiles: Vec<[LinearTile; 3]>,
@@ -55,7 +55,7 @@ pub struct GpuMlp {
     adam_m: wgpu::Buffer,
     adam_v: wgpu::Buffer,
     /// Batch-norm running statistics, [running mean; running variance] per layer.
-    bn_running: wgpu::Buffer,
+    bn_state: wgpu::Buffer,
     input: wgpu::Buffer,
     row_mask: wgpu::Buffer,
     z: Vec<wgpu::Buffer>,
@@ -131,7 +131,7 @@ impl GpuMlp {
             v: Bind::whole(&adam_v),
         };
         let adam_dispatch = adam::adam_step(&kernels, c, adam_bindings, p);
-        let running_layout = spec.state_layout();
+        let state_layout = spec.state_layout();
         let mlp = GpuMlp {
             spec: spec.clone(),
             max_rows,
@@ -139,7 +139,7 @@ impl GpuMlp {
             grads,
             adam_m,
             adam_v,
-            bn_running: buffers::storage(c, "bn_running", running_layout.total),
+            bn_state: buffers::storage(c, "bn_state", state_layout.total),
             input: buffers::storage(c, "input", r * spec.in_dim()),
             row_mask: buffers::storage(c, "row_mask", r),
             z,
@@ -164,7 +164,7 @@ impl GpuMlp {
             rows: 0,
             t: 0,
             pl,
-            running_layout,
+            state_layout,
             ctx,
         };
         mlp.ctx.check("allocating the network's buffers")?;
@@ -232,13 +232,13 @@ impl GpuMlp {
     }
 
     pub fn set_bn_state(&self, state: &[f32]) -> Result<()> {
-        check_len("bn_state", state.len(), self.running_layout.total)?;
-        buffers::upload(&self.ctx, &self.bn_running, state);
+        check_len("bn_state", state.len(), self.state_layout.total)?;
+        buffers::upload(&self.ctx, &self.bn_state, state);
         Ok(())
     }
 
     pub fn bn_state(&self) -> Result<Vec<f32>> {
-        buffers::read(&self.ctx, &self.bn_running, self.running_layout.total)
+        buffers::read(&self.ctx, &self.bn_state, self.state_layout.total)
     }
 
     pub fn set_adam_state(&mut self, m: &[f32], v: &[f32], t: u32) -> Result<()> {

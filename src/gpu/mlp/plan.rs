@@ -187,8 +187,8 @@ impl<'a> PlanBuilder<'a> {
     /// k the same kernel also writes h_{k+1} = a[l] + h_k.
     fn batchnorm_forward(&mut self, step: &ForwardStep, train: bool) {
         let (m, l, hd) = (self.mlp, step.layer, self.mlp.spec.hidden);
-        let t = &m.running_layout.tensors[l];
-        let running = Bind::range(&m.bn_running, t.offset, t.len());
+        let t = &m.state_layout.tensors[l];
+        let running = Bind::range(&m.bn_state, t.offset, t.len());
         let (z, affine, a) =
             (self.rows(&m.z[l], hd), self.affine(&m.params, l), self.rows(&m.a[l], hd));
         let (skip, hsum) = match step.block_end {

@@ -1,6 +1,7 @@
-//! A seeded random multi-view rig: plausible cameras, a random pose seen by every camera, noisy 2D
-//! detections and 3D targets, in f64 (the loss tests' finite differences need it), with the f32
-//! [`Batch`] of the same data. `mvlift check`, the benchmark and the loss, geometry and backend
+//! A seeded random batch of the loss inputs ([`RandomBatch`]; a loss batch, not a camera rig of
+//! `data::synth`): plausible cameras, a random pose seen by every camera, noisy 2D detections and
+//! 3D targets, in f64 (the loss tests' finite differences need it), with the f32 [`Batch`] of the
+//! same data. `mvlift check`, the benchmark and the loss, geometry and backend
 //! tests share it: the one seeded random batch of the crate.
 #![allow(clippy::needless_range_loop)]
 
@@ -14,7 +15,7 @@ use crate::data::batching::batch::Batch;
 use crate::data::batching::normalize::{InputNorm, Normalizer};
 use crate::error::Result;
 
-/// The rig's root joint: joint 0 is at the origin of every relative pose.
+/// The batch's root joint: joint 0 is at the origin of every relative pose.
 pub const ROOT: usize = 0;
 
 /// A batch of the loss inputs in f64, all arrays flat, shapes as on [`Batch`], plus a noisy
@@ -25,7 +26,7 @@ pub const ROOT: usize = 0;
 /// `trans` (F, V, 3) mm; `root` (F, 3) mm; `target3d` (F, V, J, 3) mm; `target_w` (F, V, J);
 /// `x_n` (F*V, 3J); `mu`, `sigma` (3J) mm, root entries 0.
 #[derive(Debug, Clone)]
-pub struct Rig {
+pub struct RandomBatch {
     pub dims: Dims,
     pub view_mask: Vec<f64>,
     pub x2d: Vec<f64>,
@@ -60,7 +61,7 @@ pub fn rotation(yaw: f64, pitch: f64) -> [f64; 9] {
 }
 
 /// Pixels of world point `p` in sample `s` of the rig (perspective, `K` with skew).
-pub fn project(rig: &Rig, s: usize, p: [f64; 3]) -> [f64; 2] {
+pub fn project(rig: &RandomBatch, s: usize, p: [f64; 3]) -> [f64; 2] {
     let y = mat_vec(&rig.rot[s * 9..], p);
     let y = [y[0] + rig.trans[s * 3], y[1] + rig.trans[s * 3 + 1], y[2] + rig.trans[s * 3 + 2]];
     let (u, v) = (y[0] / y[2], y[1] / y[2]);
@@ -68,16 +69,16 @@ pub fn project(rig: &Rig, s: usize, p: [f64; 3]) -> [f64; 2] {
     [k[0] * u + k[1] * v + k[2], k[3] * u + k[4] * v + k[5]]
 }
 
-impl Rig {
+impl RandomBatch {
     /// A plausible rig: cameras about 3.2 m from the subject, `K` with skew (and a small
     /// `K[1][0]`), a random pose (~250 mm per joint, root at the origin) seen by each camera with
     /// ~4 mm of disagreement, 2D detections with ~1.5 px of noise, ~20 % invisible joints and some
     /// of weight 0.5, the last view of every odd frame masked, 3D targets with ~15 % missing.
-    pub fn random(seed: u64, frames: usize, views: usize, joints: usize) -> Rig {
+    pub fn random(seed: u64, frames: usize, views: usize, joints: usize) -> RandomBatch {
         let mut rng = StdRng::seed_from_u64(seed);
         let dims = Dims { frames, views, joints };
         let s_count = frames * views;
-        let mut rig = Rig {
+        let mut rig = RandomBatch {
             dims,
             view_mask: vec![1.0; s_count],
             x2d: vec![0.0; s_count * joints * 2],
@@ -264,7 +265,7 @@ impl Rig {
     }
 
     /// A training step's inputs from the rig of `seed`: the f32 `Batch` with its network input
-    /// normalised by the rig's own statistics ([`Rig::normalizer`], with or without the
+    /// normalised by the rig's own statistics ([`RandomBatch::normalizer`], with or without the
     /// visibility flags), and the output statistics `(mu_X, sigma_X)` (3J) to un-normalise the
     /// network with. For the benchmark and the tests that need realistic data in every kernel (no
     /// NaN short-cuts, the depth guard rarely active) and no finite differences.
@@ -275,7 +276,7 @@ impl Rig {
         joints: usize,
         visibility_flags: bool,
     ) -> Result<(Batch, Vec<f32>, Vec<f32>)> {
-        let rig = Rig::random(seed, frames, views, joints);
+        let rig = RandomBatch::random(seed, frames, views, joints);
         let batch = rig.batch_with_input(&rig.normalizer(), visibility_flags)?;
         Ok((batch, Self::f32s(&rig.mu), Self::f32s(&rig.sigma)))
     }

@@ -75,6 +75,15 @@ impl LengthUnit {
 
 /// The settings of the losses for one training step.
 ///
+/// They exist in four forms, each for a reason of its own (none is a copy to fold):
+/// `config::LossSection` is the config file's `[loss]`, as TOML reads it (f64, the defaults, and
+/// `ortho_epochs`: which projection each epoch uses); this type is one step's settings resolved
+/// from it for an epoch (the projection chosen, f32), what both backends take;
+/// `cpu::loss_step::Settings<T>` is the same in the CPU reference's scalar type (f64 for the golden
+/// check, which needs `lambda = 0.8` exactly) with the length unit as its scale;
+/// `gpu::kernels::loss::LossParams` is the GPU kernel's uniform, laid out as its WGSL struct, with
+/// the step's counts, term gradients and packing offsets beside the settings.
+///
 /// A training run builds them from the config's `[loss]` section (`train::settings::loss_at`);
 /// the one default of each key, `lambda = 0.8` and `length_unit = cm` included, is that section's
 /// (`config::LossSection::default`). This type has no default of its own: code that needs fixed

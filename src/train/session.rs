@@ -243,7 +243,7 @@ impl<'a> Session<'a> {
     fn end_epoch(&mut self, epoch: usize) -> Result<()> {
         let cfg = self.cfg;
         let p = self.prep;
-        let (mpjpe, p_mpjpe) = self.validate(&format!("after epoch {}", epoch + 1))?;
+        let (mpjpe, p_mpjpe) = self.run_validation_split(&format!("after epoch {}", epoch + 1))?;
         divergence::check_validation(mpjpe, epoch, &self.run.last())?;
         let improved = self.progress.record_validation(epoch, mpjpe);
         let rec = MetricRecord {
@@ -295,7 +295,7 @@ impl<'a> Session<'a> {
 
     /// Validation MPJPE and P-MPJPE of the network as it stands; `when` names the moment in the
     /// error of a non-finite result.
-    fn validate(&mut self, when: &str) -> Result<(f64, Option<f64>)> {
+    fn run_validation_split(&mut self, when: &str) -> Result<(f64, Option<f64>)> {
         let (cfg, p) = (self.cfg, self.prep);
         let val = evaluate(
             self.backend.as_mut(),
@@ -325,7 +325,7 @@ impl<'a> Session<'a> {
     /// network's validation MPJPE becomes the one to beat and the network the `best` checkpoint,
     /// so that a run whose epochs all validate worse ends with the model it started from.
     pub fn validate_initial(&mut self) -> Result<()> {
-        let (mpjpe, _) = self.validate("before the first epoch")?;
+        let (mpjpe, _) = self.run_validation_split("before the first epoch")?;
         self.progress.record_initial(mpjpe);
         ckpt::save(
             &self.run.best(),

@@ -119,7 +119,9 @@ impl CpuBackend {
     }
 
     /// Which ReLU inputs of the last forward were positive, every layer in order: the piece of
-    /// the piecewise-smooth network a finite-difference check is on.
+    /// the piecewise-smooth network a finite-difference check is on. A test hook: only with the
+    /// `test-hooks` feature.
+    #[cfg(feature = "test-hooks")]
     pub fn relu_pattern(&self) -> Vec<bool> {
         self.acts.y.iter().flat_map(|y| y.iter().map(|v| *v > 0.0)).collect()
     }

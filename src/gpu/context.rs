@@ -200,9 +200,11 @@ impl Context {
     }
 
     /// Compiles `source` as `shader` for every kernel this context builds from now on (kernels
-    /// built before keep the compiled-in source; the pipelines cached from it are dropped). The planted-bug script
-    /// (`scripts/plant-shader-bugs.py`) runs the built tests on a changed shader this way, through
-    /// `tests/common`, instead of rebuilding them for every change.
+    /// built before keep the compiled-in source; the pipelines cached from it are dropped). The
+    /// planted-bug script (`scripts/plant-shader-bugs.py`) runs the built tests on a changed
+    /// shader this way, through `tests/common`, instead of rebuilding them for every change. A
+    /// test hook: only with the `test-hooks` feature.
+    #[cfg(feature = "test-hooks")]
     pub fn replace_shader_source(&self, shader: Shader, source: &str) -> Result<()> {
         let module =
             self.scoped(&format!("compiling a replacement {}", shader.file_name()), || {

@@ -5,24 +5,25 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use crate::backend::{
-    check_input, check_output_stats, check_row_mask, AdamHyper, Backend, CallOrder, Mode, StepParts,
+    check_input, check_new, check_row_mask, AdamHyper, Backend, CallOrder, Mode, OutputStats,
+    StepParts,
 };
 use crate::cpu::activation::{relu_dropout_backward, relu_dropout_forward, DropoutMask};
 use crate::cpu::adam::adam_step;
 use crate::cpu::batchnorm::{
     batchnorm_backward, batchnorm_backward_frozen, batchnorm_forward_eval,
-    batchnorm_forward_frozen, batchnorm_forward_train,
+    batchnorm_forward_frozen, batchnorm_forward_train, Affine, BatchNorm, BnGrads, Normalised,
 };
 use crate::cpu::linear::{linear_backward_input, linear_backward_params, linear_forward};
 use crate::cpu::loss_step::loss_forward_backward;
 use crate::cpu::residual::{residual_backward, residual_forward};
 use crate::cpu::spare::Spare;
 use crate::data::batching::batch::Batch;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::loss_config::{LossConfig, LossTerms};
 use crate::model::{
     check_len, dropout_scale, dropout_threshold, Act, BackwardStep, Grad, Layout, MlpSpec,
-    ParamLayout, BN_EPS, BN_MOMENTUM,
+    ParamLayout,
 };
 use crate::threads;
 
@@ -69,8 +70,7 @@ pub struct CpuBackend {
     t: u32,
     acts: Activations,
     spare: Spare,
-    /// Output statistics `mu_X`, `sigma_X` (3J), once set.
-    out_stats: (Vec<f32>, Vec<f32>),
+    out_stats: OutputStats,
     last_losses: LossTerms,
     order: CallOrder,
     /// Training-mode batch norm normalises with the running statistics and keeps them
@@ -94,10 +94,7 @@ impl CpuBackend {
         seed: u64,
         threads: usize,
     ) -> Result<Self> {
-        spec.validate()?;
-        if max_rows == 0 {
-            return Err(Error::size("max_rows", "a backend needs room for at least one sample"));
-        }
+        check_new(spec, max_rows)?;
         let pl = spec.param_layout();
         let n = pl.layout.total;
         Ok(CpuBackend {
@@ -113,7 +110,7 @@ impl CpuBackend {
             pl,
             acts: Activations::default(),
             spare: Spare::default(),
-            out_stats: (Vec::new(), Vec::new()),
+            out_stats: OutputStats::default(),
             last_losses: LossTerms::default(),
             order: CallOrder::default(),
             frozen_bn: false,
@@ -122,7 +119,9 @@ impl CpuBackend {
     }
 
     /// Which ReLU inputs of the last forward were positive, every layer in order: the piece of
-    /// the piecewise-smooth network a finite-difference check is on.
+    /// the piecewise-smooth network a finite-difference check is on. A test hook: only with the
+    /// `test-hooks` feature.
+    #[cfg(feature = "test-hooks")]
     pub fn relu_pattern(&self) -> Vec<bool> {
         self.acts.y.iter().flat_map(|y| y.iter().map(|v| *v > 0.0)).collect()
     }
@@ -187,16 +186,12 @@ impl Backend for CpuBackend {
         Ok((self.m.clone(), self.v.clone(), self.t))
     }
 
-    fn set_frozen_batchnorm(&mut self, frozen: bool) -> Result<()> {
+    fn set_frozen_batchnorm(&mut self, frozen: bool) {
         self.frozen_bn = frozen;
-        Ok(())
     }
 
     fn set_output_stats(&mut self, mu: &[f32], sigma: &[f32]) -> Result<()> {
-        check_output_stats(&self.spec, mu, sigma)?;
-        self.out_stats = (mu.to_vec(), sigma.to_vec());
-        self.order.set_output_stats();
-        Ok(())
+        self.out_stats.set(&self.spec, mu, sigma, &mut self.order)
     }
 
     fn train_step(
@@ -273,33 +268,23 @@ impl StepParts for CpuBackend {
             if !step.batchnorm {
                 continue;
             }
-            let bn = self.pl.batchnorms[l];
-            let (gamma, beta) = (&p[t[bn.gamma].range()], &p[t[bn.beta].range()]);
+            let t_bn = self.pl.batchnorms[l];
+            let affine =
+                Affine { gamma: &p[t[t_bn.gamma].range()], beta: &p[t[t_bn.beta].range()] };
             let running = &mut self.state[self.sl.tensors[l].range()];
             let (mut y, mut xhat, mut stats) =
                 (spare.take(rows * hd), spare.take(rows * hd), spare.take(2 * hd));
             let (z, row_mask) = (&self.acts.z[l], self.acts.row_mask.as_deref());
+            let bn = BatchNorm::new(rows, hd);
+            let out = Normalised { y: &mut y, xhat: &mut xhat, stats: &mut stats };
             match mode {
-                Mode::Train { .. } if self.frozen_bn => batchnorm_forward_frozen(
-                    z, gamma, beta, running, rows, hd, BN_EPS, &mut y, &mut xhat, &mut stats,
-                ),
-                Mode::Train { .. } => batchnorm_forward_train(
-                    z,
-                    row_mask,
-                    gamma,
-                    beta,
-                    rows,
-                    hd,
-                    BN_EPS,
-                    BN_MOMENTUM,
-                    &mut y,
-                    &mut xhat,
-                    &mut stats,
-                    running,
-                ),
-                Mode::Eval => {
-                    batchnorm_forward_eval(z, gamma, beta, running, rows, hd, BN_EPS, &mut y)
+                Mode::Train { .. } if self.frozen_bn => {
+                    batchnorm_forward_frozen(bn, z, affine, running, out)
                 }
+                Mode::Train { .. } => {
+                    batchnorm_forward_train(bn, z, row_mask, affine, out, running)
+                }
+                Mode::Eval => batchnorm_forward_eval(bn, z, affine, running, &mut y),
             }
             let mut a = spare.take(rows * hd);
             relu_dropout_forward(&y, self.mask(l).as_ref(), &mut a);
@@ -386,23 +371,12 @@ impl StepParts for CpuBackend {
                 let mut dz = spare.take(rows * hd);
                 let (xhat, gamma, stats) =
                     (&this.acts.xhat[l], &this.params[t[bn.gamma].range()], &this.acts.stats[l]);
+                let (bn, out) = (BatchNorm::new(rows, hd), BnGrads { dx: &mut dz, dgamma, dbeta });
                 if this.frozen_bn {
-                    batchnorm_backward_frozen(
-                        &dy, xhat, gamma, stats, rows, hd, &mut dz, dgamma, dbeta,
-                    );
+                    batchnorm_backward_frozen(bn, &dy, xhat, gamma, stats, out);
                 } else {
-                    batchnorm_backward(
-                        &dy,
-                        this.acts.row_mask.as_deref(),
-                        xhat,
-                        gamma,
-                        stats,
-                        rows,
-                        hd,
-                        &mut dz,
-                        dgamma,
-                        dbeta,
-                    );
+                    let row_mask = this.acts.row_mask.as_deref();
+                    batchnorm_backward(bn, &dy, row_mask, xhat, gamma, stats, out);
                 }
                 spare.give([dy]);
                 dz
@@ -465,7 +439,7 @@ impl CpuBackend {
         )?;
         let x_n = self.output()?;
         let (terms, dx_n) =
-            loss_forward_backward(loss, batch, &x_n, &self.out_stats.0, &self.out_stats.1)?;
+            loss_forward_backward(loss, batch, &x_n, &self.out_stats.mu, &self.out_stats.sigma)?;
         self.backward(&dx_n)?;
         self.adam_step(hp)?;
         self.last_losses = terms;

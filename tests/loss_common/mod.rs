@@ -9,9 +9,12 @@ use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 
-/// The seeded random rig lives in the library (`mvlift check` uses it too).
+/// The seeded random rig lives in the library (`mvlift check` uses it too), as does `mat_vec`.
 #[allow(unused_imports)]
-pub use mvlift::check::rig::{mat_vec, project, rotation, Rig};
+pub use mvlift::{
+    check::random_batch::{project, rotation, RandomBatch},
+    cpu::geometry::mat_vec,
+};
 
 fn normal(rng: &mut StdRng) -> f64 {
     StandardNormal.sample(rng)
@@ -57,7 +60,7 @@ pub const HUBER_3D: [ScaledHuber<f64>; 3] = [
 
 /// The golden file's inputs and cases.
 pub struct Golden {
-    pub rig: Rig,
+    pub rig: RandomBatch,
     pub lambda: f64,
     pub cases: Vec<serde_json::Value>,
 }
@@ -106,7 +109,7 @@ pub fn golden() -> Golden {
     let inp = &doc["inputs"];
     let x = flat(&inp["X"]);
     let d3 = 3 * dims.joints;
-    let rig = Rig {
+    let rig = RandomBatch {
         dims,
         view_mask: flat(&inp["m"]),
         x2d: flat(&inp["x"]),

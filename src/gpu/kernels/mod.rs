@@ -15,8 +15,7 @@ pub mod linear_tile;
 pub mod loss;
 pub mod residual;
 
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use crate::error::Result;
 use crate::gpu::buffers::{range, whole};
@@ -135,13 +134,11 @@ registry! {
     LinearBackwardInput => linear::BACKWARD_INPUT, LinearBackward;
     LinearBackwardWeight => linear::BACKWARD_WEIGHT, LinearBackward;
     LinearBackwardBias => linear::BACKWARD_BIAS, LinearBackward;
-    /// Batch norm fused with ReLU and dropout (`batchnorm.wgsl`).
+    /// Batch norm fused with ReLU and dropout (`batchnorm.wgsl`); at the end of a residual block
+    /// the forwards also write h_{k+1} = a + h_k.
     BatchnormForwardTrain => batchnorm::FORWARD_TRAIN, BatchNormActivation;
     BatchnormForwardEval => batchnorm::FORWARD_EVAL, BatchNormActivation;
     BatchnormBackward => batchnorm::BACKWARD, BatchNormActivation;
-    /// The same forward at the end of a residual block, also writing h_{k+1} = a + h_k.
-    BatchnormResidualForwardTrain => batchnorm::RESIDUAL_FORWARD_TRAIN, BatchNormActivation;
-    BatchnormResidualForwardEval => batchnorm::RESIDUAL_FORWARD_EVAL, BatchNormActivation;
     ResidualBackward => residual::BACKWARD, Residual;
     AdamStep => adam::STEP, Adam;
     /// The geometry and the losses, forward and backward (`loss.wgsl`).
@@ -254,10 +251,10 @@ impl Dispatch {
 }
 
 /// Every kernel of the registry: the ones built once, indexed by `KernelId`, and the products
-/// of `linear.wgsl`, built on first use for each variant (tile and operand alignment).
+/// of `linear.wgsl`, built on first use for each variant (tile and operand alignment). Their
+/// pipelines are the context's, built once per context ([`Context::pipeline`]).
 pub struct Kernels {
     built: Vec<Option<Arc<Kernel>>>,
-    products: Mutex<HashMap<(KernelId, ProductVariant), Arc<Kernel>>>,
 }
 
 impl Kernels {
@@ -266,27 +263,11 @@ impl Kernels {
             .iter()
             .map(|&k| (!k.spec().product).then(|| k.build(ctx).map(Arc::new)).transpose())
             .collect::<Result<_>>()?;
-        Ok(Kernels { built, products: Mutex::new(HashMap::new()) })
+        Ok(Kernels { built })
     }
 
     fn get(&self, k: KernelId) -> &Arc<Kernel> {
         self.built[k as usize].as_ref().unwrap_or_else(|| panic!("{k:?} is built per tile"))
-    }
-
-    /// The product `k` built for `variant` (built now if it is new).
-    pub fn product(
-        &self,
-        ctx: &Context,
-        k: KernelId,
-        variant: ProductVariant,
-    ) -> Result<Arc<Kernel>> {
-        let mut products = self.products.lock().unwrap_or_else(|p| p.into_inner());
-        if let Some(kernel) = products.get(&(k, variant)) {
-            return Ok(kernel.clone());
-        }
-        let kernel = Arc::new(k.build_product(ctx, variant)?);
-        products.insert((k, variant), kernel.clone());
-        Ok(kernel)
     }
 
     /// The dispatch of `k` (not a product) over `groups`, its bind group made from `resources`
@@ -302,7 +283,7 @@ impl Kernels {
         Dispatch { id: k, bind_group: kernel.bind_resources(ctx, resources), kernel, groups }
     }
 
-    /// The dispatch of product `k` built for `variant`.
+    /// The dispatch of product `k` built for `variant` (its pipeline built now if it is new).
     pub fn product_dispatch(
         &self,
         ctx: &Context,
@@ -311,7 +292,7 @@ impl Kernels {
         resources: &[wgpu::BindingResource<'_>],
         groups: [u32; 3],
     ) -> Result<Dispatch> {
-        let kernel = self.product(ctx, k, variant)?;
+        let kernel = Arc::new(k.build_product(ctx, variant)?);
         Ok(Dispatch { id: k, bind_group: kernel.bind_resources(ctx, resources), kernel, groups })
     }
 

@@ -19,7 +19,7 @@ use crate::backend::{check_input, check_row_mask, AdamHyper, Mode};
 use crate::error::Result;
 use crate::gpu::buffers;
 use crate::gpu::context::Context;
-use crate::gpu::kernels::adam::{self, Adam, AdamUniform};
+use crate::gpu::kernels::adam::{self, AdamStep, AdamUniform};
 use crate::gpu::kernels::batchnorm::StepUniform;
 use crate::gpu::kernels::linear::Product;
 use crate::gpu::kernels::linear_tile::LinearTile;
@@ -32,18 +32,18 @@ use plan::Plan;
 /// The network on the device.
 ///
 /// # Shapes
-/// params, grads, adam_m, adam_v (P = layout total); bn_running (S = running layout total);
+/// params, grads, adam_m, adam_v (P = layout total); bn_state (S = state layout total);
 /// input (R, in); row_mask (R) the training batch's real rows (1) and padding views (0);
 /// per layer l with a batch norm: a[l], dz[l], da[l] (R, H), stats[l] (2, H);
 /// z[l] (R, out_l) for every linear layer (z[last] = output (R, 3J));
 /// hsum[k], dbranch[k] (R, H) per block; dh[k] (R, H) for k = 0..=blocks; dout (R, 3J);
-/// zeros (max(H, 3J)). R = max_rows.
+/// zeros (max(H, 3J)); hsum_stand_in (4). R = max_rows.
 pub struct GpuMlp {
     ctx: Arc<Context>,
     spec: MlpSpec,
     pl: ParamLayout,
-    /// Where each batch norm's running statistics live in `bn_running`.
-    running_layout: Layout,
+    /// Where each batch norm's running statistics live in `bn_state`.
+    state_layout: Layout,
     max_rows: usize,
     /// The tile of each linear layer's products, indexed by layer then [`Product`].
     tiles: Vec<[LinearTile; 3]>,
@@ -55,7 +55,7 @@ pub struct GpuMlp {
     adam_m: wgpu::Buffer,
     adam_v: wgpu::Buffer,
     /// Batch-norm running statistics, [running mean; running variance] per layer.
-    bn_running: wgpu::Buffer,
+    bn_state: wgpu::Buffer,
     input: wgpu::Buffer,
     row_mask: wgpu::Buffer,
     z: Vec<wgpu::Buffer>,
@@ -67,8 +67,11 @@ pub struct GpuMlp {
     dbranch: Vec<wgpu::Buffer>,
     dh: Vec<wgpu::Buffer>,
     dout: wgpu::Buffer,
-    /// Zeros standing in for the bias of linear layers that have none.
+    /// Zeros standing in for the bias of linear layers that have none, and for the `skip` of the
+    /// batch norms that end no residual block (their uniform's `residual = 0`: never read).
     zeros: wgpu::Buffer,
+    /// Stands in for the `hsum` of those batch norms (never written).
+    hsum_stand_in: wgpu::Buffer,
     step_uniform: wgpu::Buffer,
     adam_uniform: wgpu::Buffer,
     adam_dispatch: Dispatch,
@@ -120,7 +123,7 @@ impl GpuMlp {
         let adam_uniform = buffers::uniform(c, "adam", &AdamUniform::zeroed());
         let (params, grads) = (buffers::storage(c, "params", p), buffers::storage(c, "grads", p));
         let (adam_m, adam_v) = (buffers::storage(c, "adam_m", p), buffers::storage(c, "adam_v", p));
-        let adam_bindings = Adam {
+        let adam_bindings = AdamStep {
             hp: Bind::whole(&adam_uniform),
             params: Bind::whole(&params),
             grads: Bind::whole(&grads),
@@ -128,7 +131,7 @@ impl GpuMlp {
             v: Bind::whole(&adam_v),
         };
         let adam_dispatch = adam::adam_step(&kernels, c, adam_bindings, p);
-        let running_layout = spec.state_layout();
+        let state_layout = spec.state_layout();
         let mlp = GpuMlp {
             spec: spec.clone(),
             max_rows,
@@ -136,7 +139,7 @@ impl GpuMlp {
             grads,
             adam_m,
             adam_v,
-            bn_running: buffers::storage(c, "bn_running", running_layout.total),
+            bn_state: buffers::storage(c, "bn_state", state_layout.total),
             input: buffers::storage(c, "input", r * spec.in_dim()),
             row_mask: buffers::storage(c, "row_mask", r),
             z,
@@ -149,6 +152,7 @@ impl GpuMlp {
             dh: many("dh", spec.blocks + 1, r * h),
             dout: buffers::storage(c, "dout", r * spec.out_dim()),
             zeros: buffers::storage(c, "zeros", h.max(spec.out_dim())),
+            hsum_stand_in: buffers::storage(c, "hsum stand-in", 4),
             step_uniform: buffers::uniform(c, "step", &StepUniform::zeroed()),
             adam_uniform,
             adam_dispatch,
@@ -160,7 +164,7 @@ impl GpuMlp {
             rows: 0,
             t: 0,
             pl,
-            running_layout,
+            state_layout,
             ctx,
         };
         mlp.ctx.check("allocating the network's buffers")?;
@@ -228,13 +232,13 @@ impl GpuMlp {
     }
 
     pub fn set_bn_state(&self, state: &[f32]) -> Result<()> {
-        check_len("bn_state", state.len(), self.running_layout.total)?;
-        buffers::upload(&self.ctx, &self.bn_running, state);
+        check_len("bn_state", state.len(), self.state_layout.total)?;
+        buffers::upload(&self.ctx, &self.bn_state, state);
         Ok(())
     }
 
     pub fn bn_state(&self) -> Result<Vec<f32>> {
-        buffers::read(&self.ctx, &self.bn_running, self.running_layout.total)
+        buffers::read(&self.ctx, &self.bn_state, self.state_layout.total)
     }
 
     pub fn set_adam_state(&mut self, m: &[f32], v: &[f32], t: u32) -> Result<()> {

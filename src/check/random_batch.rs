@@ -1,6 +1,8 @@
-//! A seeded random multi-view rig: plausible cameras, a random pose seen by every camera, noisy 2D
-//! detections and 3D targets, in f64 (the loss tests' finite differences need it), with the f32
-//! [`Batch`] of the same data. `mvlift check` and the loss and geometry tests share it.
+//! A seeded random batch of the loss inputs ([`RandomBatch`]; a loss batch, not a camera rig of
+//! `data::synth`): plausible cameras, a random pose seen by every camera, noisy 2D detections and
+//! 3D targets, in f64 (the loss tests' finite differences need it), with the f32 [`Batch`] of the
+//! same data. `mvlift check`, the benchmark and the loss, geometry and backend
+//! tests share it: the one seeded random batch of the crate.
 #![allow(clippy::needless_range_loop)]
 
 use glam::{Mat3, Vec2};
@@ -8,13 +10,12 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::cpu::geometry::{Cameras, Dims};
-use crate::cpu::loss_step::LossBatch;
+use crate::cpu::geometry::{mat_vec, Cameras, Dims, LossBatch};
 use crate::data::batching::batch::Batch;
 use crate::data::batching::normalize::{InputNorm, Normalizer};
 use crate::error::Result;
 
-/// The rig's root joint: joint 0 is at the origin of every relative pose.
+/// The batch's root joint: joint 0 is at the origin of every relative pose.
 pub const ROOT: usize = 0;
 
 /// A batch of the loss inputs in f64, all arrays flat, shapes as on [`Batch`], plus a noisy
@@ -25,7 +26,7 @@ pub const ROOT: usize = 0;
 /// `trans` (F, V, 3) mm; `root` (F, 3) mm; `target3d` (F, V, J, 3) mm; `target_w` (F, V, J);
 /// `x_n` (F*V, 3J); `mu`, `sigma` (3J) mm, root entries 0.
 #[derive(Debug, Clone)]
-pub struct Rig {
+pub struct RandomBatch {
     pub dims: Dims,
     pub view_mask: Vec<f64>,
     pub x2d: Vec<f64>,
@@ -59,17 +60,8 @@ pub fn rotation(yaw: f64, pitch: f64) -> [f64; 9] {
     r
 }
 
-/// `r v` for a row-major 3x3 `r` (the first 9 values of the slice).
-pub fn mat_vec(r: &[f64], v: [f64; 3]) -> [f64; 3] {
-    [
-        r[0] * v[0] + r[1] * v[1] + r[2] * v[2],
-        r[3] * v[0] + r[4] * v[1] + r[5] * v[2],
-        r[6] * v[0] + r[7] * v[1] + r[8] * v[2],
-    ]
-}
-
 /// Pixels of world point `p` in sample `s` of the rig (perspective, `K` with skew).
-pub fn project(rig: &Rig, s: usize, p: [f64; 3]) -> [f64; 2] {
+pub fn project(rig: &RandomBatch, s: usize, p: [f64; 3]) -> [f64; 2] {
     let y = mat_vec(&rig.rot[s * 9..], p);
     let y = [y[0] + rig.trans[s * 3], y[1] + rig.trans[s * 3 + 1], y[2] + rig.trans[s * 3 + 2]];
     let (u, v) = (y[0] / y[2], y[1] / y[2]);
@@ -77,16 +69,16 @@ pub fn project(rig: &Rig, s: usize, p: [f64; 3]) -> [f64; 2] {
     [k[0] * u + k[1] * v + k[2], k[3] * u + k[4] * v + k[5]]
 }
 
-impl Rig {
+impl RandomBatch {
     /// A plausible rig: cameras about 3.2 m from the subject, `K` with skew (and a small
     /// `K[1][0]`), a random pose (~250 mm per joint, root at the origin) seen by each camera with
     /// ~4 mm of disagreement, 2D detections with ~1.5 px of noise, ~20 % invisible joints and some
     /// of weight 0.5, the last view of every odd frame masked, 3D targets with ~15 % missing.
-    pub fn random(seed: u64, frames: usize, views: usize, joints: usize) -> Rig {
+    pub fn random(seed: u64, frames: usize, views: usize, joints: usize) -> RandomBatch {
         let mut rng = StdRng::seed_from_u64(seed);
         let dims = Dims { frames, views, joints };
         let s_count = frames * views;
-        let mut rig = Rig {
+        let mut rig = RandomBatch {
             dims,
             view_mask: vec![1.0; s_count],
             x2d: vec![0.0; s_count * joints * 2],
@@ -270,6 +262,23 @@ impl Rig {
             sigma_3d: Self::f32s(&self.sigma),
             window: 1,
         }
+    }
+
+    /// A training step's inputs from the rig of `seed`: the f32 `Batch` with its network input
+    /// normalised by the rig's own statistics ([`RandomBatch::normalizer`], with or without the
+    /// visibility flags), and the output statistics `(mu_X, sigma_X)` (3J) to un-normalise the
+    /// network with. For the benchmark and the tests that need realistic data in every kernel (no
+    /// NaN short-cuts, the depth guard rarely active) and no finite differences.
+    pub fn step_inputs(
+        seed: u64,
+        frames: usize,
+        views: usize,
+        joints: usize,
+        visibility_flags: bool,
+    ) -> Result<(Batch, Vec<f32>, Vec<f32>)> {
+        let rig = RandomBatch::random(seed, frames, views, joints);
+        let batch = rig.batch_with_input(&rig.normalizer(), visibility_flags)?;
+        Ok((batch, Self::f32s(&rig.mu), Self::f32s(&rig.sigma)))
     }
 
     /// The f32 `Batch` with its network input filled: each view's 2D detections made

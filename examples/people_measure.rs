@@ -22,13 +22,12 @@ use std::path::{Path, PathBuf};
 
 use mvlift::associate::hypothesis::SubjectOptions;
 use mvlift::associate::{assign_min, TrackOptions};
-use mvlift::data::formats::openpose::{parse_keypoints_as, PersonKeypoints};
+use mvlift::data::formats::openpose::{parse_keypoints, PersonKeypoints, ReadOptions};
 use mvlift::data::formats::panoptic::calibration::{read_calibration, CameraSelection};
 use mvlift::data::synth::crowd::build_crowd;
 use mvlift::data::synth::generate::{clips_for, frame_detections_labelled};
 use mvlift::data::synth::writer::openpose_json;
 use mvlift::data::synth::{rig_for, DetectorStats, Label, SynthConfig, MANIFEST};
-use mvlift::keypoint_sets::SetRule;
 use mvlift::loader::load_dataset;
 use mvlift::loader::people::{frame_people, track_ids, Found};
 use mvlift::loader::LoadOptions;
@@ -180,15 +179,13 @@ fn scene(
                 // one detection at a time through the loader's parser: the same keypoints, and a
                 // person the loader would skip (no joint left) is skipped here too
                 let text = openpose_json(std::slice::from_ref(d), cfg.hands);
-                let (parsed, _, _) = parse_keypoints_as(
+                let parsed = parse_keypoints(
                     &text,
                     Path::new("synthetic"),
-                    skeleton,
-                    cam,
-                    SetRule::OPENPOSE,
+                    &ReadOptions::new(skeleton, cam),
                 )
                 .expect("a synthetic detection parses");
-                for q in parsed {
+                for q in parsed.people {
                     p.push(q);
                     l.push(*label);
                 }

@@ -15,7 +15,7 @@ use mvlift::config::{BackendKind, Config};
 use mvlift::cpu::CpuBackend;
 use mvlift::data::batching::normalize::{InputNorm, Normalizer};
 use mvlift::data::batching::view_norm::{rotate_poses, turn_in_camera};
-use mvlift::data::formats::openpose::parse_keypoints;
+use mvlift::data::formats::openpose::{parse_keypoints, ReadOptions};
 use mvlift::export::proto::onnx::ModelProto;
 use mvlift::export::{export, OPSET};
 use mvlift::predict::lifter::{Lifter, View2d};
@@ -216,7 +216,8 @@ fn reference_turned(
                 person["hand_right_keypoints_2d"] = serde_json::json!(right);
             }
             let text = serde_json::json!({ "people": [person] }).to_string();
-            parse_keypoints(&text, Path::new("row.json"), kind, &camera).unwrap().remove(0)
+            let opts = ReadOptions::new(kind, &camera);
+            parse_keypoints(&text, Path::new("row.json"), &opts).unwrap().people.remove(0)
         })
         .collect();
     let (norm, flags, in_dim) =

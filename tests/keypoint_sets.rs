@@ -4,7 +4,7 @@
 
 use glam::Vec2;
 use mvlift::camera::Camera;
-use mvlift::data::formats::openpose::parse_keypoints_as;
+use mvlift::data::formats::openpose::{parse_keypoints, ParsedKeypoints, ReadOptions};
 use mvlift::keypoint_sets::{BodySource, KeypointSet, SetRule};
 use mvlift::skeleton::SkeletonKind;
 use std::path::Path;
@@ -113,12 +113,13 @@ fn files_of_each_set_read_joint_by_joint() {
     let cam = camera();
     for set in KeypointSet::ALL {
         let text = format!("{{\"people\": [{}]}}", person(set.len()));
-        let (people, _, got) = parse_keypoints_as(
+        let ParsedKeypoints { people, set: got, .. } = parse_keypoints(
             &text,
             Path::new("f.json"),
-            SkeletonKind::BodyHands,
-            &cam,
-            SetRule::new(Some(set), None),
+            &ReadOptions {
+                rule: SetRule::new(Some(set), None),
+                ..ReadOptions::new(SkeletonKind::BodyHands, &cam)
+            },
         )
         .unwrap();
         assert_eq!(got, Some(set));
@@ -157,23 +158,26 @@ fn a_neck_from_a_missing_shoulder_is_missing_and_25_must_be_said() {
     let mut v: Vec<f64> = (0..17).flat_map(|i| [100.0 + i as f64, 200.0, 0.9]).collect();
     v[3 * 6..3 * 6 + 3].copy_from_slice(&[0.0, 0.0, 0.0]); // right shoulder missing
     let text = format!("{{\"people\": [{{\"pose_keypoints_2d\": {v:?}}}]}}");
-    let (people, _, _) = parse_keypoints_as(
+    let people = parse_keypoints(
         &text,
         Path::new("f.json"),
-        SkeletonKind::Body,
-        &cam,
-        SetRule::new(None, None),
+        &ReadOptions {
+            rule: SetRule::new(None, None),
+            ..ReadOptions::new(SkeletonKind::Body, &cam)
+        },
     )
-    .unwrap();
+    .unwrap()
+    .people;
     assert_eq!(people[0].vis[1], 0.0);
 
     let text = format!("{{\"people\": [{}]}}", person(25));
-    let e = parse_keypoints_as(
+    let e = parse_keypoints(
         &text,
         Path::new("p.json"),
-        SkeletonKind::Body,
-        &cam,
-        SetRule::new(None, None),
+        &ReadOptions {
+            rule: SetRule::new(None, None),
+            ..ReadOptions::new(SkeletonKind::Body, &cam)
+        },
     )
     .unwrap_err()
     .to_string();
@@ -183,12 +187,13 @@ fn a_neck_from_a_missing_shoulder_is_missing_and_25_must_be_said() {
     );
 
     let text = format!("{{\"people\": [{}, {}]}}", person(17), person(26));
-    let e = parse_keypoints_as(
+    let e = parse_keypoints(
         &text,
         Path::new("m.json"),
-        SkeletonKind::Body,
-        &cam,
-        SetRule::new(None, None),
+        &ReadOptions {
+            rule: SetRule::new(None, None),
+            ..ReadOptions::new(SkeletonKind::Body, &cam)
+        },
     )
     .unwrap_err()
     .to_string();

@@ -196,16 +196,14 @@ fn load_frame(
         people.push(match file {
             Some(p) => {
                 let text = std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?;
-                let (people, d, s) = openpose::parse_keypoints_with(
-                    &text,
-                    p,
-                    opts.skeleton,
-                    cam,
+                let read = openpose::ReadOptions {
                     rule,
-                    opts.extras(),
-                )?;
-                (*drop, *set) = (d, s);
-                people
+                    extras: opts.extras(),
+                    ..openpose::ReadOptions::new(opts.skeleton, cam)
+                };
+                let parsed = openpose::parse_keypoints(&text, p, &read)?;
+                (*drop, *set) = (parsed.dropped, parsed.set);
+                parsed.people
             }
             None => Vec::new(),
         });

@@ -37,7 +37,9 @@ use crate::camera::Camera;
 use crate::data::batching::normalize::InputNorm;
 use crate::data::batching::up::UpSetting;
 use crate::data::formats::calibration_file::read_any_calibration;
-use crate::data::formats::openpose::{parse_keypoints_as, DroppedKeypoints, PersonKeypoints};
+use crate::data::formats::openpose::{
+    parse_keypoints, DroppedKeypoints, ParsedKeypoints, PersonKeypoints, ReadOptions,
+};
 use crate::data::formats::panoptic::calibration::CameraSelection;
 use crate::error::{Error, Result};
 use crate::keypoint_sets::{KeypointSet, SetRule};
@@ -139,7 +141,8 @@ fn read_people(
     counted: &Mutex<(DroppedKeypoints, Option<KeypointSet>)>,
 ) -> Result<Vec<PersonKeypoints>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let (people, dropped, set) = parse_keypoints_as(&text, path, skeleton, camera, rule)?;
+    let opts = ReadOptions { rule, ..ReadOptions::new(skeleton, camera) };
+    let ParsedKeypoints { people, dropped, set } = parse_keypoints(&text, path, &opts)?;
     let mut c = counted.lock().expect("no panic while counting");
     c.0.add(dropped);
     if let Some(s) = set.filter(|s| c.1.is_none_or(|w| s.len() > w.len())) {

@@ -6,9 +6,10 @@
 //! empty. The third line's `OrigDataStartFrame` and `OrigNumFrames` are pose2sim's
 //! `f_range[0]` and `f_range[1]`: the first frame's number and one past the last's.
 //!
-//! [`read_trc`] reads such a file back (for `mvlift view`). One file is one person's [`MarkerTrack`]: [`MarkerTrack::from_sequence`] takes a sequence's
-//! triangulated poses (loaded with the detector's markers, [`crate::data::formats::pose2sim::markers`]), and a
-//! caller with several people builds one track, and writes one file, per person.
+//! [`read_trc`] reads such a file back (for `mvlift view`). One file is one person's
+//! [`MarkerTrack`]: [`MarkerTrack::from_poses`] takes that person's triangulated poses (loaded
+//! with the detector's markers, [`crate::data::formats::pose2sim::markers`]), and a caller with
+//! several people builds one track, and writes one file, per person.
 //!
 //! Axes: the calibration's world frame as it is; with `y_up`, pose2sim's `zup2yup` permutation
 //! for OpenSim (Y up): `(X, Y, Z)_trc = (Y, Z, X)_world`, a cyclic permutation, so a right-handed
@@ -19,7 +20,7 @@ use std::fmt::Write as _;
 use glam::Vec3;
 
 use crate::data::formats::pose2sim::markers::TrcMarkers;
-use crate::data::frame::{Pose3d, Sequence};
+use crate::data::frame::Pose3d;
 
 /// mvlift's millimetres to TRC's metres.
 const MM_TO_M: f64 = 1e-3;
@@ -48,14 +49,6 @@ impl MarkerTrack {
             .collect();
         frames.sort_by_key(|f| f.0);
         MarkerTrack { names: markers.names.clone(), frames }
-    }
-
-    /// The track of a sequence's one subject: its triangulated poses.
-    pub fn from_sequence(seq: &Sequence, markers: &TrcMarkers) -> Self {
-        Self::from_poses(
-            markers,
-            seq.frames.iter().filter_map(|f| f.triangulated.as_ref().map(|p| (f.frame, p))),
-        )
     }
 }
 

@@ -2,7 +2,7 @@
 //!
 //! A frame is usable when it has a triangulated root (the weak loss's anchor) and at least two
 //! usable views (root visible in 2D and, for `pose_scale` input, a measurable size: see
-//! [`usable_view`]); other frames are dropped at construction and counted in
+//! [`crate::data::batching::input_norm::InputNorm::usable`]); other frames are dropped at construction and counted in
 //! [`Batcher::dropped`].
 //!
 //! Training ([`Batcher::epoch`]): each epoch shuffles the usable frames with a generator seeded by

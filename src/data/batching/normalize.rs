@@ -27,7 +27,7 @@ pub use crate::data::batching::input_norm::InputNorm;
 pub use crate::data::batching::view_norm::ViewNorm;
 use crate::data::batching::view_norm::{turn_view, TurnedView};
 use crate::data::batching::window::Frame2d;
-use crate::data::frame::{Dataset, FrameRef, View};
+use crate::data::frame::{Dataset, FrameRef};
 use crate::error::{Error, Result};
 
 /// Smallest standard deviation used as is; below it the scale is 1.
@@ -68,12 +68,6 @@ fn one() -> usize {
 
 fn is_one(w: &usize) -> bool {
     *w == 1
-}
-
-/// Whether a view can be fed to the network under `input`: its root is visible (the input is
-/// root-relative) and, for `pose_scale`, its size is measurable.
-pub fn usable_view(view: &View, root: usize, input: InputNorm) -> bool {
-    input.usable(&view.joints, &view.vis, root)
 }
 
 impl Normalizer {
@@ -173,7 +167,7 @@ impl Normalizer {
         self.window * self.frame_in_dim(visibility_flags)
     }
 
-    /// Whether a view (`joints` (J) px, `vis` (J)) can be fed to the network (see [`usable_view`]).
+    /// Whether a view (`joints` (J) px, `vis` (J)) can be fed to the network (see [`InputNorm::usable`]).
     pub fn usable(&self, joints: &[Vec2], vis: &[f32]) -> bool {
         self.input.usable(joints, vis, self.root)
     }

@@ -26,6 +26,14 @@ pub fn json_error(path: &Path, text: &str, e: &serde_json::Error, default_field:
     Error::data(path, field, format!("malformed JSON: {e}{hint}"))
 }
 
+/// `v` rounded to `decimals` decimals as `format!("{v:.decimals$}")` rounds it (the exact value,
+/// ties to even), -0 made 0: what a writer that keeps its files short stores, and what reading
+/// the old hand-written numbers (`{v:.4}` with its zeros trimmed) gave back.
+pub fn rounded(v: f64, decimals: usize) -> f64 {
+    let text = format!("{v:.decimals$}");
+    text.parse::<f64>().expect("a formatted float parses") + 0.0
+}
+
 /// The last `"key":` in `before`.
 fn nearest_key(before: &str) -> Option<String> {
     let bytes = before.as_bytes();
@@ -58,6 +66,18 @@ mod tests {
             err.contains("b.json") && err.contains("`joints19`") && err.contains("NaN"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn rounded_numbers_are_short_and_read_back_as_written() {
+        let v = [1.5, 0.0, -0.00001, 12.25, -3.0, 1e-4, 100.0625, 2.0 / 3.0];
+        let r: Vec<f64> = v.iter().map(|&x| rounded(x, 4)).collect();
+        let text = serde_json::to_string(&r).unwrap();
+        assert_eq!(text, "[1.5,0.0,0.0,12.25,-3.0,0.0001,100.0625,0.6667]");
+        assert_eq!(rounded(100.0625, 3), 100.062, "ties to even, as format! rounds");
+        assert!(rounded(-0.00001, 4).is_sign_positive());
+        let back: Vec<f64> = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, r);
     }
 
     #[test]

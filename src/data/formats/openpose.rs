@@ -7,7 +7,7 @@
 //! told apart by the length or said by the user; each hand is 63 numbers or absent/empty
 //! (COCO-WholeBody holds its hands in the body array). A keypoint at (0, 0, 0) is missing.
 //!
-//! [`read_keypoints`] maps each person to the run's skeleton (COCO-18 body, then the hands) and
+//! [`parse_keypoints`] maps each person to the run's skeleton (COCO-18 body, then the hands) and
 //! removes lens distortion with the camera, so what comes out is pinhole pixels.
 
 use glam::Vec2;
@@ -114,6 +114,55 @@ struct RawPerson {
     hand_right_keypoints_2d: Option<Vec<f64>>,
 }
 
+/// One person of a keypoints file as written: flat `[x, y, c, ...]` lists in raw image pixels,
+/// a missing keypoint `0, 0, 0`; a hand list may be empty.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PersonOut {
+    pub pose_keypoints_2d: Vec<f64>,
+    pub hand_left_keypoints_2d: Vec<f64>,
+    pub hand_right_keypoints_2d: Vec<f64>,
+}
+
+/// A person as OpenPose 1.3 writes it: the lists it fills and the ones it leaves empty.
+#[derive(Serialize)]
+struct RawPersonOut<'a> {
+    person_id: [i64; 1],
+    pose_keypoints_2d: &'a [f64],
+    face_keypoints_2d: [f64; 0],
+    hand_left_keypoints_2d: &'a [f64],
+    hand_right_keypoints_2d: &'a [f64],
+    pose_keypoints_3d: [f64; 0],
+    face_keypoints_3d: [f64; 0],
+    hand_left_keypoints_3d: [f64; 0],
+    hand_right_keypoints_3d: [f64; 0],
+}
+
+#[derive(Serialize)]
+struct RawFileOut<'a> {
+    version: f64,
+    people: Vec<RawPersonOut<'a>>,
+}
+
+/// The text of an OpenPose 1.3 keypoints file holding `people` (`person_id` -1, no face, no 3D):
+/// the one writer of the format, read back by [`parse_keypoints`].
+pub fn keypoints_text(people: &[PersonOut]) -> String {
+    let people = people
+        .iter()
+        .map(|p| RawPersonOut {
+            person_id: [-1],
+            pose_keypoints_2d: &p.pose_keypoints_2d,
+            face_keypoints_2d: [],
+            hand_left_keypoints_2d: &p.hand_left_keypoints_2d,
+            hand_right_keypoints_2d: &p.hand_right_keypoints_2d,
+            pose_keypoints_3d: [],
+            face_keypoints_3d: [],
+            hand_left_keypoints_3d: [],
+            hand_right_keypoints_3d: [],
+        })
+        .collect();
+    serde_json::to_string(&RawFileOut { version: 1.3, people }).expect("numbers serialise") + "\n"
+}
+
 /// The name of a camera's OpenPose folder: `hd_00_03` for camera `00_03`.
 pub fn folder_name(camera: &str) -> String {
     format!("hd_{camera}")
@@ -152,69 +201,43 @@ pub fn list_frames(dir: &Path) -> Result<BTreeMap<u32, PathBuf>> {
     Ok(out)
 }
 
-/// Reads one keypoints file: every person, mapped to `skeleton` and undistorted with `camera`.
-pub fn read_keypoints(
-    path: &Path,
-    skeleton: SkeletonKind,
-    camera: &Camera,
-) -> Result<Vec<PersonKeypoints>> {
-    read_keypoints_counted(path, skeleton, camera).map(|(people, _)| people)
+/// How [`parse_keypoints`] reads a file: the run's skeleton, the camera that undistorts, which
+/// keypoint set the file holds and the extra keypoints to keep.
+#[derive(Debug, Clone, Copy)]
+pub struct ReadOptions<'a> {
+    pub skeleton: SkeletonKind,
+    pub camera: &'a Camera,
+    /// Which keypoint set ([`crate::keypoint_sets`]) the file holds ([`SetRule::OPENPOSE`]: told
+    /// by the length, 25 being BODY_25).
+    pub rule: SetRule,
+    /// Kept after the skeleton's `J` joints, missing where the file's set has none
+    /// ([`crate::data::formats::pose2sim::markers`]); none by default.
+    pub extras: &'a [Extra],
 }
 
-/// [`read_keypoints`], with the keypoints it read as missing (edge-clamped, outside the image).
-pub fn read_keypoints_counted(
-    path: &Path,
-    skeleton: SkeletonKind,
-    camera: &Camera,
-) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    parse_keypoints_counted(&text, path, skeleton, camera)
+impl<'a> ReadOptions<'a> {
+    /// OpenPose's sets told by their length, no extras.
+    pub fn new(skeleton: SkeletonKind, camera: &'a Camera) -> Self {
+        ReadOptions { skeleton, camera, rule: SetRule::OPENPOSE, extras: &[] }
+    }
 }
 
-/// Parses the text of a keypoints file (see [`read_keypoints`]); `path` is for messages.
-pub fn parse_keypoints(
-    text: &str,
-    path: &Path,
-    skeleton: SkeletonKind,
-    camera: &Camera,
-) -> Result<Vec<PersonKeypoints>> {
-    parse_keypoints_counted(text, path, skeleton, camera).map(|(people, _)| people)
+/// What [`parse_keypoints`] read from one file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParsedKeypoints {
+    /// Every person with a keypoint left, mapped to the skeleton and undistorted.
+    pub people: Vec<PersonKeypoints>,
+    /// The keypoints read as missing and the people left out.
+    pub dropped: DroppedKeypoints,
+    /// The file's keypoint set (`None` when it holds no body); every person of a file must use
+    /// the same set.
+    pub set: Option<KeypointSet>,
 }
 
-/// [`parse_keypoints`], with the keypoints it read as missing.
-pub fn parse_keypoints_counted(
-    text: &str,
-    path: &Path,
-    skeleton: SkeletonKind,
-    camera: &Camera,
-) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints)> {
-    parse_keypoints_as(text, path, skeleton, camera, SetRule::OPENPOSE)
-        .map(|(people, dropped, _)| (people, dropped))
-}
-
-/// [`parse_keypoints_counted`] for any keypoint set ([`crate::keypoint_sets`]), decided by
-/// `rule`; also returns the file's set (`None` when it holds no body). Every person of a file
-/// must use the same set.
-pub fn parse_keypoints_as(
-    text: &str,
-    path: &Path,
-    skeleton: SkeletonKind,
-    camera: &Camera,
-    rule: SetRule,
-) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints, Option<KeypointSet>)> {
-    parse_keypoints_with(text, path, skeleton, camera, rule, &[])
-}
-
-/// [`parse_keypoints_as`], each person also holding, after the skeleton's `J` joints, the
-/// keypoints `extras` (missing where the file's set has none: [`crate::data::formats::pose2sim::markers`]).
-pub fn parse_keypoints_with(
-    text: &str,
-    path: &Path,
-    skeleton: SkeletonKind,
-    camera: &Camera,
-    rule: SetRule,
-    extras: &[Extra],
-) -> Result<(Vec<PersonKeypoints>, DroppedKeypoints, Option<KeypointSet>)> {
+/// Parses the text of a keypoints file: every person, mapped to the skeleton (COCO-18 body, then
+/// the hands, then the extras) and undistorted with the camera; `path` is for messages.
+pub fn parse_keypoints(text: &str, path: &Path, opts: &ReadOptions) -> Result<ParsedKeypoints> {
+    let ReadOptions { skeleton, camera, rule, extras } = *opts;
     let raw: RawFile = serde_json::from_str(text)
         .map_err(|e| crate::data::formats::json::json_error(path, text, &e, "people"))?;
     let j = skeleton.joints() + extras.len();
@@ -295,7 +318,7 @@ pub fn parse_keypoints_with(
             out.push(det);
         }
     }
-    Ok((out, dropped, file_set))
+    Ok(ParsedKeypoints { people: out, dropped, set: file_set })
 }
 
 /// A point between two keypoints (a Neck from the shoulders), as sure as the less sure of the two:
@@ -390,8 +413,9 @@ mod tests {
             pose[3 * k + 2] = 0.5;
         }
         let text = serde_json::json!({"people": [{"pose_keypoints_2d": pose, "hand_right_keypoints_2d": []}]}).to_string();
-        let d =
-            parse_keypoints(&text, Path::new("f.json"), SkeletonKind::BodyHands, &cam()).unwrap();
+        let cam = cam();
+        let opts = ReadOptions::new(SkeletonKind::BodyHands, &cam);
+        let d = parse_keypoints(&text, Path::new("f.json"), &opts).unwrap().people;
         assert_eq!(d.len(), 1);
         // COCO-18 RHip (8) is BODY_25 9
         assert_eq!(d[0].joints[8].x, 109.0);
@@ -410,9 +434,17 @@ mod tests {
         put(3, -3.0, 500.0);
         put(4, 800.0, 600.0); // a good one
         let text = serde_json::json!({"people": [{"pose_keypoints_2d": pose}]}).to_string();
-        let (d, dropped) =
-            parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &cam())
-                .unwrap();
+        let cam = cam();
+        let read = |camera| {
+            let p = parse_keypoints(
+                &text,
+                Path::new("f.json"),
+                &ReadOptions::new(SkeletonKind::Body, camera),
+            )
+            .unwrap();
+            (p.people, p.dropped)
+        };
+        let (d, dropped) = read(&cam);
         assert_eq!(
             dropped,
             DroppedKeypoints { edge_clamped: 2, outside_image: 2, ..Default::default() }
@@ -421,10 +453,9 @@ mod tests {
         assert_eq!(d[0].vis[4], 0.65);
         // an uncalibrated camera (0 x 0, `predict` without a calibration) has no bounds, but
         // a coordinate of exactly 0 is still OpenPose's clamp
-        let mut free = cam();
+        let mut free = cam.clone();
         free.resolution = [0, 0];
-        let (d, dropped) =
-            parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &free).unwrap();
+        let (d, dropped) = read(&free);
         assert_eq!(
             dropped,
             DroppedKeypoints { edge_clamped: 2, outside_image: 0, ..Default::default() }
@@ -438,9 +469,10 @@ mod tests {
         pose[3..6].copy_from_slice(&[900.0, 400.0, 1.7]); // neck, an RTMPose-like score
         pose[6..9].copy_from_slice(&[950.0, 420.0, 0.8]);
         let text = serde_json::json!({"people": [{"pose_keypoints_2d": pose}, {"pose_keypoints_2d": [], "hand_left_keypoints_2d": [1.0, 2.0, 0.5]}]}).to_string();
-        let (d, dropped) =
-            parse_keypoints_counted(&text, Path::new("f.json"), SkeletonKind::Body, &cam())
-                .unwrap();
+        let cam = cam();
+        let opts = ReadOptions::new(SkeletonKind::Body, &cam);
+        let ParsedKeypoints { people: d, dropped, .. } =
+            parse_keypoints(&text, Path::new("f.json"), &opts).unwrap();
         assert_eq!((d.len(), dropped.people_without_body, dropped.confidence_above_one), (1, 1, 1));
         assert_eq!(d[0].vis[1], 1.0, "read as 1");
         let line = DroppedKeypoints::oddities([&dropped]).unwrap();
@@ -451,9 +483,7 @@ mod tests {
         );
         // a person with no pose_keypoints_2d at all is a malformed file, not a person to drop
         let text = r#"{"people": [{"pose_keypoints_2d": []}, {"hand_right_keypoints_2d": []}]}"#;
-        let e = parse_keypoints(text, Path::new("g.json"), SkeletonKind::Body, &cam())
-            .unwrap_err()
-            .to_string();
+        let e = parse_keypoints(text, Path::new("g.json"), &opts).unwrap_err().to_string();
         assert!(
             e.contains("g.json")
                 && e.contains("people[1].pose_keypoints_2d")
@@ -465,9 +495,11 @@ mod tests {
     #[test]
     fn wrong_length_names_the_field() {
         let text = r#"{"people": [{"pose_keypoints_2d": [1, 2, 3]}]}"#;
-        let e = parse_keypoints(text, Path::new("a.json"), SkeletonKind::Body, &cam())
-            .unwrap_err()
-            .to_string();
+        let cam = cam();
+        let e =
+            parse_keypoints(text, Path::new("a.json"), &ReadOptions::new(SkeletonKind::Body, &cam))
+                .unwrap_err()
+                .to_string();
         assert!(
             e.contains("a.json") && e.contains("people[0].pose_keypoints_2d") && e.contains("54"),
             "{e}"

@@ -1,8 +1,10 @@
-//! Writers of the Panoptic layout, hand-rolled for speed (a dataset is tens of thousands of small
-//! files). Every file is written whole by one `fs::write`; units are centimetres for 3D (four
-//! decimals, 1 um) and distorted pixels for 2D (three decimals).
+//! The synthetic dataset's files in the Panoptic layout, through the formats' own writers
+//! ([`crate::data::formats::panoptic`], [`crate::data::formats::openpose`]): this module only
+//! turns the generator's keypoints and cameras into those files' rows. Every file is written
+//! whole by one `fs::write`; units are centimetres for 3D (rounded to four decimals, 1 um) and
+//! distorted pixels for 2D (three decimals), which keeps a dataset of tens of thousands of small
+//! files short.
 
-use std::fmt::Write as _;
 use std::path::Path;
 
 use glam::Vec3;
@@ -10,6 +12,13 @@ use glam::Vec3;
 use super::detector::RawDetection;
 use super::keypoints::Keypoints;
 use super::rig::RigCamera;
+use crate::data::formats::json::rounded;
+use crate::data::formats::openpose::{keypoints_text, PersonOut};
+use crate::data::formats::panoptic::calibration::{calibration_text, CameraOut};
+pub use crate::data::formats::panoptic::truth3d::fps_type;
+use crate::data::formats::panoptic::truth3d::{
+    bodies3d_text, hands3d_text, Coco19Body, HandOut, HandsPersonOut, SceneHeader,
+};
 use crate::error::{Error, Result};
 
 pub fn write_file(path: &Path, text: &str) -> Result<()> {
@@ -20,229 +29,101 @@ pub fn create_dir(path: &Path) -> Result<()> {
     std::fs::create_dir_all(path).map_err(|e| Error::io(path, e))
 }
 
-/// Writes `v` with up to `decimals` decimals, trimming trailing zeros (`1.5`, `0`, `-12.25`).
-fn num(out: &mut String, v: f64, decimals: usize) {
-    let start = out.len();
-    let _ = write!(out, "{v:.decimals$}");
-    if out[start..].contains('.') {
-        while out.ends_with('0') {
-            out.pop();
-        }
-        if out.ends_with('.') {
-            out.pop();
-        }
-    }
-    if &out[start..] == "-0" {
-        out.truncate(start);
-        out.push('0');
-    }
-}
-
-fn list(out: &mut String, vals: impl IntoIterator<Item = f64>, decimals: usize) {
-    out.push('[');
-    for (i, v) in vals.into_iter().enumerate() {
-        if i > 0 {
-            out.push(',');
-        }
-        num(out, v, decimals);
-    }
-    out.push(']');
+fn rows<const N: usize>(m: &[[f64; N]; 3], decimals: usize) -> [[f64; N]; 3] {
+    m.map(|row| row.map(|v| rounded(v, decimals)))
 }
 
 /// `calibration_<seq>.json`: every camera with `K`, `distCoef`, `R`, and `t` in cm as a 3x1 list.
 pub fn calibration_json(source: &str, cams: &[RigCamera]) -> String {
-    let mut s = String::with_capacity(1024 * cams.len());
-    let _ = write!(s, "{{\"calibDataSource\":{},\"cameras\":[", serde_json::Value::from(source));
-    for (i, c) in cams.iter().enumerate() {
-        if i > 0 {
-            s.push(',');
-        }
-        let _ = write!(
-            s,
-            "\n{{\"name\":\"{}\",\"type\":\"{}\",\"resolution\":[{},{}],\"panel\":{},\"node\":{},\"K\":[",
-            c.name, c.kind, c.width, c.height, c.panel, c.node
-        );
-        for (r, row) in c.k.iter().enumerate() {
-            if r > 0 {
-                s.push(',');
-            }
-            list(&mut s, row.iter().copied(), 9);
-        }
-        s.push_str("],\"distCoef\":");
-        list(&mut s, c.dist.iter().copied(), 12);
-        s.push_str(",\"R\":[");
-        for (r, row) in c.r.iter().enumerate() {
-            if r > 0 {
-                s.push(',');
-            }
-            list(&mut s, row.iter().copied(), 15);
-        }
-        s.push_str("],\"t\":[");
-        for (r, v) in c.t.iter().enumerate() {
-            if r > 0 {
-                s.push(',');
-            }
-            list(&mut s, [v / 10.0], 9);
-        }
-        s.push_str("]}");
+    let cameras: Vec<CameraOut> = cams
+        .iter()
+        .map(|c| CameraOut {
+            name: c.name.clone(),
+            kind: c.kind.to_string(),
+            resolution: [c.width, c.height],
+            panel: c.panel,
+            node: c.node,
+            k: rows(&c.k, 9),
+            dist: c.dist.map(|v| rounded(v, 12)),
+            r: rows(&c.r, 15),
+            t: rows(&c.t.map(|v| [v / 10.0]), 9),
+        })
+        .collect();
+    calibration_text(source, &cameras)
+}
+
+/// World mm to cm, four decimals; `conf` after each point when given.
+fn points_cm(pts: &[Vec3], conf: Option<f64>) -> Vec<f64> {
+    let mut out = Vec::with_capacity(pts.len() * 4);
+    for p in pts {
+        out.extend([p.x, p.y, p.z].map(|v| rounded(v as f64 / 10.0, 4)));
+        out.extend(conf.map(|c| rounded(c, 3)));
     }
-    s.push_str("\n]}\n");
-    s
+    out
 }
 
-fn points_cm(out: &mut String, pts: &[Vec3], conf: Option<f64>) {
-    out.push('[');
-    for (i, p) in pts.iter().enumerate() {
-        if i > 0 {
-            out.push(',');
-        }
-        for (k, v) in [p.x, p.y, p.z].iter().enumerate() {
-            if k > 0 {
-                out.push(',');
-            }
-            num(out, *v as f64 / 10.0, 4);
-        }
-        if let Some(c) = conf {
-            out.push(',');
-            num(out, c, 3);
-        }
-    }
-    out.push(']');
-}
-
-/// Panoptic's `fpsType` for a frame rate (`hd_29_97` for its HD cameras).
-pub fn fps_type(fps: f32) -> String {
-    if (fps - 29.97).abs() < 0.01 {
-        "hd_29_97".into()
-    } else {
-        format!(
-            "hd_{}",
-            format!("{fps:.2}").trim_end_matches('0').trim_end_matches('.').replace('.', "_")
-        )
-    }
-}
-
-/// `hdPose3d_stage1_coco19/body3DScene_%08d.json`: the subject as body 0, truth confidence 1.
-pub fn body3d_json(kp: &Keypoints, univ_time: f64, fps_type: &str) -> String {
-    let mut s = String::with_capacity(1200);
-    s.push_str("{\"version\":0.7,\"univTime\":");
-    num(&mut s, univ_time, 3);
-    let _ = write!(s, ",\"fpsType\":\"{fps_type}\",\"bodies\":[{{\"id\":0,\"joints19\":");
-    points_cm(&mut s, &kp.body, Some(1.0));
-    s.push_str("}]}\n");
-    s
-}
-
-/// `hdHand3d/handRecon3D_hd%08d.json`: both hands of the subject, 21 landmarks each.
-pub fn hands3d_json(kp: &Keypoints) -> String {
-    let mut s = String::with_capacity(3000);
-    s.push_str("{\"people\":[{\"id\":0,\"left_hand\":{\"landmarks\":");
-    points_cm(&mut s, &kp.hands[0], None);
-    s.push_str("},\"right_hand\":{\"landmarks\":");
-    points_cm(&mut s, &kp.hands[1], None);
-    s.push_str("}}]}\n");
-    s
-}
-
-/// `body3DScene` of a crowd scene: one body per person, `id` = the person's index.
+/// `body3DScene` of a crowd scene: one body per person, `id` = the person's index, truth
+/// confidence 1.
 pub fn body3d_people_json(
     people: &[(usize, &Keypoints)],
     univ_time: f64,
     fps_type: &str,
 ) -> String {
-    let mut s = String::with_capacity(1200 * people.len());
-    s.push_str("{\"version\":0.7,\"univTime\":");
-    num(&mut s, univ_time, 3);
-    let _ = write!(s, ",\"fpsType\":\"{fps_type}\",\"bodies\":[");
-    for (i, (id, kp)) in people.iter().enumerate() {
-        if i > 0 {
-            s.push(',');
-        }
-        let _ = write!(s, "{{\"id\":{id},\"joints19\":");
-        points_cm(&mut s, &kp.body, Some(1.0));
-        s.push('}');
-    }
-    s.push_str("]}\n");
-    s
+    let bodies: Vec<Coco19Body> = people
+        .iter()
+        .map(|&(id, kp)| Coco19Body { id: id as i64, joints19: points_cm(&kp.body, Some(1.0)) })
+        .collect();
+    let header = SceneHeader { univ_time: rounded(univ_time, 3), fps_type, source: None };
+    bodies3d_text(&header, &bodies)
+}
+
+/// `hdPose3d_stage1_coco19/body3DScene_%08d.json`: the subject as body 0, truth confidence 1.
+pub fn body3d_json(kp: &Keypoints, univ_time: f64, fps_type: &str) -> String {
+    body3d_people_json(&[(0, kp)], univ_time, fps_type)
 }
 
 /// `handRecon3D` of a crowd scene: both hands of every person, `id` as in [`body3d_people_json`].
 pub fn hands3d_people_json(people: &[(usize, &Keypoints)]) -> String {
-    let mut s = String::with_capacity(3000 * people.len());
-    s.push_str("{\"people\":[");
-    for (i, (id, kp)) in people.iter().enumerate() {
-        if i > 0 {
-            s.push(',');
-        }
-        let _ = write!(s, "{{\"id\":{id},\"left_hand\":{{\"landmarks\":");
-        points_cm(&mut s, &kp.hands[0], None);
-        s.push_str("},\"right_hand\":{\"landmarks\":");
-        points_cm(&mut s, &kp.hands[1], None);
-        s.push_str("}}");
-    }
-    s.push_str("]}\n");
-    s
+    let hand = |pts: &[Vec3]| HandOut { landmarks: points_cm(pts, None), average_score: None };
+    let people: Vec<HandsPersonOut> = people
+        .iter()
+        .map(|&(id, kp)| HandsPersonOut {
+            id: id as i64,
+            left_hand: Some(hand(&kp.hands[0])),
+            right_hand: Some(hand(&kp.hands[1])),
+        })
+        .collect();
+    hands3d_text(&people)
 }
 
-fn triples(out: &mut String, kps: &[[f32; 3]]) {
-    out.push('[');
-    for (i, k) in kps.iter().enumerate() {
-        if i > 0 {
-            out.push(',');
-        }
-        if k[2] <= 0.0 {
-            out.push_str("0,0,0");
-            continue;
-        }
-        num(out, k[0] as f64, 3);
-        out.push(',');
-        num(out, k[1] as f64, 3);
-        out.push(',');
-        num(out, k[2] as f64, 3);
-    }
-    out.push(']');
+/// `hdHand3d/handRecon3D_hd%08d.json`: both hands of the subject, 21 landmarks each.
+pub fn hands3d_json(kp: &Keypoints) -> String {
+    hands3d_people_json(&[(0, kp)])
+}
+
+/// Flat `[x, y, c, ...]`, three decimals; a keypoint not reported (confidence 0) is `0, 0, 0`.
+fn triples(kps: &[[f32; 3]]) -> Vec<f64> {
+    kps.iter()
+        .flat_map(|k| if k[2] <= 0.0 { [0.0; 3] } else { k.map(|v| rounded(v as f64, 3)) })
+        .collect()
 }
 
 /// `openpose/hd_00_NN/<seq>_%012d_keypoints.json`: OpenPose 1.3 output for one view.
 pub fn openpose_json(people: &[RawDetection], hands: bool) -> String {
-    let mut s = String::with_capacity(200 + people.len() * 2600);
-    s.push_str("{\"version\":1.3,\"people\":[");
-    for (i, p) in people.iter().enumerate() {
-        if i > 0 {
-            s.push(',');
-        }
-        s.push_str("{\"person_id\":[-1],\"pose_keypoints_2d\":");
-        triples(&mut s, &p.body);
-        s.push_str(",\"face_keypoints_2d\":[],\"hand_left_keypoints_2d\":");
-        let empty: [[f32; 3]; 0] = [];
-        triples(&mut s, if hands { &p.hands[0][..] } else { &empty[..] });
-        s.push_str(",\"hand_right_keypoints_2d\":");
-        triples(&mut s, if hands { &p.hands[1][..] } else { &empty[..] });
-        s.push_str(",\"pose_keypoints_3d\":[],\"face_keypoints_3d\":[],\"hand_left_keypoints_3d\":[],\"hand_right_keypoints_3d\":[]}");
-    }
-    s.push_str("]}\n");
-    s
+    let people: Vec<PersonOut> = people
+        .iter()
+        .map(|p| PersonOut {
+            pose_keypoints_2d: triples(&p.body),
+            hand_left_keypoints_2d: if hands { triples(&p.hands[0]) } else { Vec::new() },
+            hand_right_keypoints_2d: if hands { triples(&p.hands[1]) } else { Vec::new() },
+        })
+        .collect();
+    keypoints_text(&people)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn fps_types_read_like_panoptic() {
-        assert_eq!(fps_type(29.97), "hd_29_97");
-        assert_eq!(fps_type(60.0), "hd_60");
-        assert_eq!(fps_type(25.5), "hd_25_5");
-    }
-
-    #[test]
-    fn numbers_are_short_and_valid_json() {
-        let mut s = String::new();
-        list(&mut s, [1.5, 0.0, -0.00001, 12.25, -3.0, 1e-4], 4);
-        assert_eq!(s, "[1.5,0,0,12.25,-3,0.0001]");
-        let v: serde_json::Value = serde_json::from_str(&s).unwrap();
-        assert_eq!(v[3], 12.25);
-    }
 
     #[test]
     fn openpose_file_parses_with_missing_joints_as_zeros() {

@@ -81,6 +81,39 @@ impl std::str::FromStr for CameraSelection {
     }
 }
 
+/// One camera of a calibration file as written (the fields [`read_calibration`] reads, and the
+/// panel and node Panoptic numbers its cameras by).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CameraOut {
+    pub name: String,
+    #[serde(rename = "type")]
+    pub kind: String,
+    pub resolution: [u32; 2],
+    pub panel: u32,
+    pub node: u32,
+    #[serde(rename = "K")]
+    pub k: [[f64; 3]; 3],
+    #[serde(rename = "distCoef")]
+    pub dist: [f64; 5],
+    #[serde(rename = "R")]
+    pub r: [[f64; 3]; 3],
+    /// cm, as a 3 x 1 list.
+    pub t: [[f64; 1]; 3],
+}
+
+#[derive(Serialize)]
+struct CalibrationOut<'a> {
+    #[serde(rename = "calibDataSource")]
+    source: &'a str,
+    cameras: &'a [CameraOut],
+}
+
+/// The text of a `calibration_<seq>.json` holding `cameras`, `source` its `calibDataSource`: the
+/// one writer of the format.
+pub fn calibration_text(source: &str, cameras: &[CameraOut]) -> String {
+    serde_json::to_string(&CalibrationOut { source, cameras }).expect("numbers serialise") + "\n"
+}
+
 /// Reads a Panoptic calibration file, keeps the selected cameras (in file order), converts `t`
 /// to mm and validates each camera.
 pub fn read_calibration(path: &Path, select: &CameraSelection) -> Result<Vec<Camera>> {

@@ -1,12 +1,13 @@
 //! Panoptic 3D files: reading the ground truth (`hdPose3d_stage1_coco19/body3DScene_%08d.json`,
-//! `hdHand3d/handRecon3D_hd%08d.json`) and writing triangulated poses in the same format.
+//! `hdHand3d/handRecon3D_hd%08d.json`) and writing them: the synthetic truth and triangulated
+//! poses, through one writer per file ([`bodies3d_text`], [`hands3d_text`]).
 //!
 //! Bodies are Panoptic coco19 (19 x (x, y, z, confidence), cm) and come out in COCO-18 order
 //! (BodyCenter dropped), mm; a joint with confidence <= 0.1 or at (0, 0, 0) is missing. Hands are
 //! 21 OpenPose-order landmarks (63 numbers, cm); an all-zero landmark is missing.
 
 use glam::Vec3;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 use crate::data::formats::json::json_error;
@@ -154,10 +155,64 @@ pub fn read_hands(path: &Path) -> Result<Vec<Hands3d>> {
         .collect()
 }
 
-/// Writes one body as Panoptic `body3DScene_%08d.json` (`id` 0): [`write_bodies3d`] of one.
-pub fn write_body3d(path: &Path, pose: &Pose3d) -> Result<()> {
-    write_bodies3d(path, &[(0, pose)])
+/// What a `body3DScene` file says besides its bodies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SceneHeader<'a> {
+    /// Panoptic's capture clock, s (-1 where there is none).
+    pub univ_time: f64,
+    /// `hd_29_97` for Panoptic's HD cameras ([`fps_type`]).
+    pub fps_type: &'a str,
+    /// Who wrote the file (`mvlift triangulate`); left out when `None`.
+    pub source: Option<&'a str>,
 }
+
+/// One body of a `body3DScene` file as written: coco19 order, 19 x (x, y, z, confidence), cm.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Coco19Body {
+    pub id: i64,
+    pub joints19: Vec<f64>,
+}
+
+#[derive(Serialize)]
+struct SceneOut<'a> {
+    version: f64,
+    #[serde(rename = "univTime")]
+    univ_time: f64,
+    #[serde(rename = "fpsType")]
+    fps_type: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    source: Option<&'a str>,
+    bodies: &'a [Coco19Body],
+}
+
+/// The text of a `body3DScene_%08d.json` holding `bodies` (Panoptic's version 0.7): the one
+/// writer of the format, for `mvlift synth`'s truth and `mvlift triangulate`'s output.
+pub fn bodies3d_text(header: &SceneHeader, bodies: &[Coco19Body]) -> String {
+    let out = SceneOut {
+        version: 0.7,
+        univ_time: header.univ_time,
+        fps_type: header.fps_type,
+        source: header.source,
+        bodies,
+    };
+    serde_json::to_string(&out).expect("numbers and strings serialise") + "\n"
+}
+
+/// Panoptic's `fpsType` for a frame rate (`hd_29_97` for its HD cameras).
+pub fn fps_type(fps: f32) -> String {
+    if (fps - 29.97).abs() < 0.01 {
+        "hd_29_97".into()
+    } else {
+        format!(
+            "hd_{}",
+            format!("{fps:.2}").trim_end_matches('0').trim_end_matches('.').replace('.', "_")
+        )
+    }
+}
+
+/// The header `mvlift triangulate` writes: no capture clock, Panoptic's HD rate.
+const TRIANGULATED: SceneHeader<'static> =
+    SceneHeader { univ_time: -1.0, fps_type: "hd_29_97", source: Some("mvlift triangulate") };
 
 /// Writes the bodies of one frame as Panoptic `body3DScene_%08d.json` (coco19 order, cm), each
 /// with its `id`: a drop-in replacement for the dataset's 3D truth. Each pose is COCO-18 first
@@ -198,22 +253,40 @@ pub fn write_bodies3d(path: &Path, bodies: &[(i64, &Pose3d)]) -> Result<()> {
                 pose.weight[lhip].min(pose.weight[rhip]),
             );
         }
-        out.push(serde_json::json!({"id": id, "joints19": joints19}));
+        out.push(Coco19Body { id, joints19 });
     }
-    let json = serde_json::json!({
-        "version": 0.7,
-        "univTime": -1.0,
-        "fpsType": "hd_29_97",
-        "source": "mvlift triangulate",
-        "bodies": out,
-    });
-    write_json(path, &json)
+    write_text(path, &bodies3d_text(&TRIANGULATED, &out))
 }
 
-/// Writes the hands of a 60-joint pose as Panoptic `handRecon3D_hd%08d.json` (`id` 0):
-/// [`write_people_hands3d`] of one.
-pub fn write_hands3d(path: &Path, pose: &Pose3d) -> Result<()> {
-    write_people_hands3d(path, &[(0, pose)])
+/// One hand of a `handRecon3D` file as written: 21 x (x, y, z), cm, OpenPose's hand order.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HandOut {
+    pub landmarks: Vec<f64>,
+    /// A score per landmark (Panoptic's files carry one); left out when `None`.
+    #[serde(rename = "averageScore", skip_serializing_if = "Option::is_none")]
+    pub average_score: Option<Vec<f64>>,
+}
+
+/// One person of a `handRecon3D` file as written; a hand that is `None` is left out.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HandsPersonOut {
+    pub id: i64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub left_hand: Option<HandOut>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub right_hand: Option<HandOut>,
+}
+
+#[derive(Serialize)]
+struct HandsOut<'a> {
+    version: f64,
+    people: &'a [HandsPersonOut],
+}
+
+/// The text of a `handRecon3D_hd%08d.json` holding `people` (Panoptic's version 0.5): the one
+/// writer of the format.
+pub fn hands3d_text(people: &[HandsPersonOut]) -> String {
+    serde_json::to_string(&HandsOut { version: 0.5, people }).expect("numbers serialise") + "\n"
 }
 
 /// Writes the hands of one frame's 60-joint poses as Panoptic `handRecon3D_hd%08d.json` (cm),
@@ -230,37 +303,49 @@ pub fn write_people_hands3d(path: &Path, people: &[(i64, &Pose3d)]) -> Result<()
                 &[pose.len()],
             ));
         }
-        let mut person = serde_json::Map::new();
-        person.insert("id".into(), id.into());
-        for (offset, key) in [(LEFT_HAND_OFFSET, "left_hand"), (RIGHT_HAND_OFFSET, "right_hand")] {
-            if !(offset..offset + HAND_JOINTS).any(|k| pose.has(k)) {
-                continue;
-            }
-            let landmarks: Vec<f64> = (offset..offset + HAND_JOINTS)
-                .flat_map(|k| {
-                    let c = if pose.has(k) { pose.joints[k] / CM_TO_MM } else { Vec3::ZERO };
-                    [c.x as f64, c.y as f64, c.z as f64]
-                })
-                .collect();
-            let scores: Vec<f64> = (offset..offset + HAND_JOINTS)
-                .map(|k| if pose.has(k) { pose.weight[k].min(1.0) as f64 } else { 0.0 })
-                .collect();
-            person.insert(
-                key.into(),
-                serde_json::json!({ "landmarks": landmarks, "averageScore": scores }),
-            );
-        }
-        out.push(serde_json::Value::Object(person));
+        let hand = |offset: usize| {
+            let joints = offset..offset + HAND_JOINTS;
+            joints.clone().any(|k| pose.has(k)).then(|| HandOut {
+                landmarks: joints
+                    .clone()
+                    .flat_map(|k| {
+                        let c = if pose.has(k) { pose.joints[k] / CM_TO_MM } else { Vec3::ZERO };
+                        [c.x as f64, c.y as f64, c.z as f64]
+                    })
+                    .collect(),
+                average_score: Some(
+                    joints
+                        .map(|k| if pose.has(k) { pose.weight[k].min(1.0) as f64 } else { 0.0 })
+                        .collect(),
+                ),
+            })
+        };
+        out.push(HandsPersonOut {
+            id,
+            left_hand: hand(LEFT_HAND_OFFSET),
+            right_hand: hand(RIGHT_HAND_OFFSET),
+        });
     }
-    write_json(path, &serde_json::json!({"version": 0.5, "people": out}))
+    write_text(path, &hands3d_text(&out))
 }
 
-fn write_json(path: &Path, v: &serde_json::Value) -> Result<()> {
+fn write_text(path: &Path, text: &str) -> Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     }
-    let text = serde_json::to_string(v).map_err(|e| Error::data(path, "<json>", e.to_string()))?;
     crate::files::faults::check(path)
         .and_then(|_| std::fs::write(path, text))
         .map_err(|e| Error::io(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fps_types_read_like_panoptic() {
+        assert_eq!(fps_type(29.97), "hd_29_97");
+        assert_eq!(fps_type(60.0), "hd_60");
+        assert_eq!(fps_type(25.5), "hd_25_5");
+    }
 }

@@ -130,7 +130,7 @@ fn convert_file(text: &str, path: &Path, set: KeypointSet) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::data::formats::openpose::{parse_keypoints_as, parse_keypoints_counted};
+    use crate::data::formats::openpose::{parse_keypoints, ReadOptions};
     use crate::data::formats::pose2sim::toml_calib::read_toml_calibration;
     use crate::skeleton::SkeletonKind;
 
@@ -182,19 +182,12 @@ mod tests {
         let text = serde_json::json!({"people": [{"pose_keypoints_2d": body, "hand_left_keypoints_2d": hand(0.0), "hand_right_keypoints_2d": hand(100.0)}]}).to_string();
         let cam = camera();
         let path = Path::new("f.json");
-        let original = parse_keypoints_counted(&text, path, SkeletonKind::BodyHands, &cam)
-            .unwrap()
-            .0
-            .remove(0);
+        let opts = ReadOptions::new(SkeletonKind::BodyHands, &cam);
+        let original = parse_keypoints(&text, path, &opts).unwrap().people.remove(0);
         let converted = convert_file(&text, path, KeypointSet::Wholebody133).unwrap();
-        let (people, _, set) = parse_keypoints_as(
-            &converted,
-            path,
-            SkeletonKind::BodyHands,
-            &cam,
-            SetRule::new(None, None),
-        )
-        .unwrap();
+        let any_set = ReadOptions { rule: SetRule::new(None, None), ..opts };
+        let parsed = parse_keypoints(&converted, path, &any_set).unwrap();
+        let (people, set) = (parsed.people, parsed.set);
         assert_eq!(set, Some(KeypointSet::Wholebody133));
         let back = &people[0];
         for k in (0..60).filter(|&k| k != 1) {

@@ -10,13 +10,16 @@ use serde::{Deserialize, Serialize};
 use crate::data::batching::batch::Batch;
 use crate::error::{Error, Result};
 
-/// Which loss the network is trained with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// Which loss the network is trained with (also `--supervision` and `compare --only`, whose help
+/// lists the names alone: `help = None` keeps these docs out of it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Supervision {
     /// The paper's method: `L = lambda L_M + (1 - lambda) L_R`, no 3D targets.
+    #[value(help = None::<&str>)]
     Weak,
     /// The baseline: `L_S` against (triangulated) 3D targets in each camera's frame.
+    #[value(help = None::<&str>)]
     Strong,
 }
 

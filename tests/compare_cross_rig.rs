@@ -3,10 +3,10 @@
 
 mod common;
 
-use mvlift::commands::compare::compare;
 use mvlift::config::{BackendKind, RigKind};
 use mvlift::eval::checkpoint::{evaluate_checkpoint, EvalRequest, SplitName};
 use mvlift::prepare::{cross_rig_config, cross_rig_dir, synth_config};
+use mvlift::train::compare::compare;
 
 #[test]
 fn compare_with_cross_rig_writes_the_table() {

@@ -6,7 +6,7 @@ mod common;
 
 use mvlift::checkpoint::trained;
 use mvlift::config::{BackendKind, Config};
-use mvlift::train::{train, TrainOptions};
+use mvlift::train::{resume, train, TrainOptions};
 
 fn tiny(data: &std::path::Path) -> Config {
     let mut c = common::tiny_config(data, 16, 5, 24);
@@ -34,7 +34,6 @@ fn resuming_a_stopped_run_matches_an_uninterrupted_one() {
         &cfg,
         &TrainOptions {
             out: cut.clone(),
-            resume: false,
             progress: false,
             bars: false,
             stop_after_steps: Some(stop),
@@ -56,17 +55,7 @@ fn resuming_a_stopped_run_matches_an_uninterrupted_one() {
         .err()
         .expect("training should have stopped with an error");
     assert!(again.to_string().contains("already holds a run"), "{again}");
-    train(
-        &cfg,
-        &TrainOptions {
-            out: cut.clone(),
-            resume: true,
-            progress: false,
-            bars: false,
-            stop_after_steps: None,
-        },
-    )
-    .unwrap();
+    resume(&TrainOptions::quiet(cut.clone())).unwrap();
 
     let a = trained::load(&full.join("checkpoints/last.safetensors")).unwrap();
     let b = trained::load(&cut.join("checkpoints/last.safetensors")).unwrap();

@@ -14,6 +14,14 @@ use crate::check::table;
 use crate::gpu::Context;
 use crate::loss_config::Projection;
 
+/// The weak steps `--projection` asks for.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Projections {
+    Orthographic,
+    Perspective,
+    Both,
+}
+
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Seeds the random batch, the initial parameters and the dropout masks.
@@ -32,8 +40,8 @@ pub struct Args {
     #[arg(long, default_value_t = crate::skeleton::BODY_JOINTS)]
     pub joints: usize,
     /// Projection of the weak case(s).
-    #[arg(long, value_parser = ["orthographic", "perspective", "both"], default_value = "both")]
-    pub projection: String,
+    #[arg(long, value_enum, default_value = "both")]
+    pub projection: Projections,
     /// Use the GPU adapter whose name contains this.
     #[arg(long)]
     pub adapter: Option<String>,
@@ -47,28 +55,25 @@ pub struct Args {
 }
 
 impl Args {
-    pub fn options(&self) -> Result<CheckOptions> {
-        let projections = match self.projection.as_str() {
-            "orthographic" => vec![Projection::Orthographic],
-            "perspective" => vec![Projection::Perspective],
-            "both" => vec![Projection::Orthographic, Projection::Perspective],
-            other => {
-                bail!("--projection: expected orthographic, perspective or both, got `{other}`")
-            }
+    pub fn options(&self) -> CheckOptions {
+        let projections = match self.projection {
+            Projections::Orthographic => vec![Projection::Orthographic],
+            Projections::Perspective => vec![Projection::Perspective],
+            Projections::Both => vec![Projection::Orthographic, Projection::Perspective],
         };
-        Ok(CheckOptions {
+        CheckOptions {
             seed: self.seed,
             frames: self.frames,
             views: self.views,
             hidden: self.hidden,
             joints: self.joints,
             projections,
-        })
+        }
     }
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let opts = args.options()?;
+    let opts = args.options();
     let (inputs, cases) = reference(&opts).context("computing the CPU reference step")?;
     if let Some(dir) = &args.dump {
         let files = write_dump_as(dir, &inputs, &cases, args.force)

@@ -13,7 +13,9 @@ use anyhow::{Context as _, Result};
 
 use crate::backend_select::BackendArgs;
 use crate::config::People;
-use crate::eval::checkpoint::{evaluate_checkpoint, write_summary, EvalOutcome, EvalRequest};
+use crate::eval::checkpoint::{
+    evaluate_checkpoint, write_summary, EvalOutcome, EvalRequest, SplitName,
+};
 use crate::eval::EvalSummary;
 use crate::threads;
 
@@ -23,8 +25,8 @@ pub struct Args {
     #[arg(long)]
     pub checkpoint: PathBuf,
     /// Which split of the checkpoint's dataset to evaluate (`all`: every frame, no split).
-    #[arg(long, default_value = "test", value_parser = ["train", "val", "test", "all"])]
-    pub split: String,
+    #[arg(long, value_enum, default_value = "test")]
+    pub split: SplitName,
     /// Dataset to evaluate on instead of the checkpoint's data.path: a Panoptic root (or one
     /// written by `mvlift synth`), or a pose2sim project or batch; the split follows the
     /// checkpoint's data.split. Without 3D truth the triangulated 3D is the reference.
@@ -165,7 +167,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let req = EvalRequest {
         checkpoint: args.checkpoint.clone(),
-        split: args.split.parse()?,
+        split: args.split,
         data: args.data.clone(),
         people: args.people,
         keypoints: args.keypoints,

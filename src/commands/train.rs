@@ -9,6 +9,7 @@ use crate::config::{Config, People, Source};
 use crate::keypoint_sets::KeypointSet;
 use crate::loss_config::Supervision;
 use crate::threads;
+use crate::train::run_dir::RunDir;
 use crate::train::{train, TrainOptions, TrainOutcome};
 
 #[derive(clap::Args, Debug)]
@@ -17,8 +18,8 @@ pub struct Args {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Override the config's loss.supervision.
-    #[arg(long, value_parser = ["weak", "strong"])]
-    pub supervision: Option<String>,
+    #[arg(long, value_enum)]
+    pub supervision: Option<Supervision>,
     /// Overrides of the config's train.backend, adapter and threads (not with --resume: a run
     /// continues with the settings it was started with).
     #[command(flatten)]
@@ -62,7 +63,7 @@ pub struct Args {
 /// The config of `args`, with the command-line overrides applied.
 pub fn load_config(
     path: Option<&PathBuf>,
-    supervision: Option<&str>,
+    supervision: Option<Supervision>,
     backend: &BackendArgs,
 ) -> Result<Config> {
     load_config_with(path, supervision, backend, |_| {})
@@ -72,7 +73,7 @@ pub fn load_config(
 /// validated: `train --data` makes the config's synthetic rig irrelevant to its checks.
 pub fn load_config_with(
     path: Option<&PathBuf>,
-    supervision: Option<&str>,
+    supervision: Option<Supervision>,
     backend: &BackendArgs,
     adjust: impl FnOnce(&mut Config),
 ) -> Result<Config> {
@@ -82,7 +83,7 @@ pub fn load_config_with(
         None => Config::default(),
     };
     if let Some(s) = supervision {
-        cfg.loss.supervision = if s == "strong" { Supervision::Strong } else { Supervision::Weak };
+        cfg.loss.supervision = s;
     }
     backend.apply(&mut cfg.train);
     adjust(&mut cfg);
@@ -93,58 +94,20 @@ pub fn load_config_with(
     Ok(cfg)
 }
 
-/// For a run with `[train] init`: the checkpoint's network settings put into `cfg`; a key that
-/// the config file (`path`) sets to another value is an error naming it.
-pub fn adopt_init_network(cfg: &mut Config, path: Option<&Path>) -> Result<()> {
-    let Some(init) = cfg.train.init.clone() else { return Ok(()) };
-    let from = crate::train::init::load(&init)
-        .with_context(|| format!("reading the --init checkpoint {}", init.display()))?;
-    let given = match path {
-        Some(p) => Some(
-            std::fs::read_to_string(p)?
-                .parse::<toml::Table>()
-                .with_context(|| format!("parsing {}", p.display()))?,
-        ),
-        None => None,
-    };
-    crate::train::init::adopt_network(cfg, given.as_ref(), &from).with_context(|| match path {
-        Some(p) => format!("the config {} contradicts the --init checkpoint", p.display()),
-        None => "the --init checkpoint".to_string(),
-    })?;
-    Ok(())
-}
-
-/// A fresh run folder name under `runs/`.
-pub fn default_run_dir(tag: &str) -> PathBuf {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs())
-        .unwrap_or(0);
-    PathBuf::from("runs").join(format!("{tag}-{secs}"))
-}
-
 pub fn run(args: Args) -> Result<()> {
     crate::interrupt::install().context("installing the Ctrl-C / SIGTERM handler")?;
     let bars = !args.quiet;
     let outcome = match &args.resume {
         // The run's own config, read from its checkpoint (once, by `resume`), drives it.
         Some(dir) => {
-            let opts = TrainOptions {
-                out: dir.clone(),
-                resume: true,
-                progress: true,
-                bars,
-                stop_after_steps: None,
-            };
+            let opts =
+                TrainOptions { out: dir.clone(), progress: true, bars, stop_after_steps: None };
             crate::train::resume(&opts)
                 .with_context(|| format!("resuming the run in {}", dir.display()))?
         }
         None => {
-            let mut cfg = load_config_with(
-                args.config.as_ref(),
-                args.supervision.as_deref(),
-                &args.backend,
-                |cfg| {
+            let mut cfg =
+                load_config_with(args.config.as_ref(), args.supervision, &args.backend, |cfg| {
                     if let Some(data) = &args.data {
                         cfg.data.source = Source::Panoptic;
                         cfg.data.path = data.clone();
@@ -161,20 +124,20 @@ pub fn run(args: Args) -> Result<()> {
                     if let Some(init) = &args.init {
                         cfg.train.init = Some(init.clone());
                     }
-                },
-            )?;
-            adopt_init_network(&mut cfg, args.config.as_deref())?;
+                })?;
+            adopt_init(&mut cfg, args.config.as_deref())?;
             cfg.validate()?;
-            let out =
-                args.out.clone().unwrap_or_else(|| default_run_dir(cfg.loss.supervision.name()));
+            let out = args
+                .out
+                .clone()
+                .unwrap_or_else(|| RunDir::default_path(cfg.loss.supervision.name()));
             if args.force {
                 let mut inputs = crate::train::run_dir::run_inputs(&cfg);
                 inputs
                     .extend(crate::files::outputs::inputs(&[("--config", args.config.as_deref())]));
-                crate::train::run_dir::RunDir::replace(&out, &inputs)?;
+                RunDir::replace(&out, &inputs)?;
             }
-            let opts =
-                TrainOptions { out, resume: false, progress: true, bars, stop_after_steps: None };
+            let opts = TrainOptions { out, progress: true, bars, stop_after_steps: None };
             // Dataset preparation uses rayon too: on the same number of threads as the backend.
             threads::install(cfg.train.threads, || train(&cfg, &opts))
                 .and_then(|r| r)
@@ -183,6 +146,15 @@ pub fn run(args: Args) -> Result<()> {
     };
     print_outcome(&outcome);
     Ok(())
+}
+
+/// [`crate::train::init::adopt_init_network`], the error saying which checkpoint.
+pub fn adopt_init(cfg: &mut Config, config_file: Option<&Path>) -> Result<()> {
+    let init = cfg.train.init.clone();
+    crate::train::init::adopt_init_network(cfg, config_file).with_context(|| {
+        let init = init.as_deref().unwrap_or(Path::new("?"));
+        format!("taking the network settings of the --init checkpoint {}", init.display())
+    })
 }
 
 /// The result table a user sees at the end of a run.

@@ -17,13 +17,14 @@ use crate::eval::evaluate::{evaluate, max_views, Evaluation, Reference};
 use crate::predict::lifter::Lifter;
 use crate::prepare::{load_all, prepare, synth_dir, world_ups};
 
-/// A split of the dataset.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// A split of the dataset (also `mvlift eval --split`, whose help lists the names alone).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SplitName {
     Train,
     Val,
     Test,
     /// Every frame of the dataset (a held-out test set such as a cross-rig one: no split).
+    #[value(help = None::<&str>)]
     All,
 }
 

@@ -227,6 +227,39 @@ pub fn check_folder(
     }
 }
 
+/// Takes the folder output `out` of `mvlift <command>`, written in place (not staged), under the
+/// rule of [`check_folder`] with [`MARKER`]: new or empty, or an earlier output that `force`
+/// replaces. It is locked while the returned lock lives, emptied under the lock when replaced,
+/// and marked at once, so that `--force` can replace even an output that stopped part-way.
+pub fn claim_folder(
+    flag: &str,
+    out: &Path,
+    force: bool,
+    inputs: &[Input],
+    command: &str,
+) -> Result<crate::files::lock::FileLock> {
+    use crate::files::lock;
+    // checked once before anything is created in `out`, and again under its lock
+    check_folder(flag, out, force, inputs, command, MARKER)?;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let path = out.join(LOCK_FILE);
+    let held = lock::try_lock(&path)?.ok_or_else(|| {
+        Error::data(
+            out,
+            flag,
+            format!(
+                "is in use: {} is writing `mvlift {command}`'s output in it",
+                lock::holder(&path)
+            ),
+        )
+    })?;
+    if check_folder(flag, out, force, inputs, command, MARKER)? == Folder::Replace {
+        empty_folder(out)?;
+    }
+    write_marker(out, command)?;
+    Ok(held)
+}
+
 /// A few names of a folder's entries, for messages.
 fn listing(names: &[String]) -> String {
     const SHOWN: usize = 4;

@@ -114,6 +114,28 @@ pub fn adopt_network(cfg: &mut Config, given: Option<&toml::Table>, from: &InitF
     Ok(())
 }
 
+/// For a run with `[train] init` (a no-op without): the checkpoint's network settings put into
+/// `cfg` ([`adopt_network`]); `config_file`, the user's config, may set none to another value
+/// (the error names the file and the key).
+pub fn adopt_init_network(cfg: &mut Config, config_file: Option<&Path>) -> Result<()> {
+    let Some(init) = cfg.train.init.clone() else { return Ok(()) };
+    let from = load(&init)?;
+    let given = match config_file {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?;
+            let table = text.parse::<toml::Table>().map_err(|e| {
+                Config::in_file(p, Error::Config { key: "<toml>".into(), msg: e.to_string() })
+            })?;
+            Some(table)
+        }
+        None => None,
+    };
+    adopt_network(cfg, given.as_ref(), &from).map_err(|e| match config_file {
+        Some(p) => Config::in_file(p, e),
+        None => e,
+    })
+}
+
 /// Every network setting of `cfg` must be the checkpoint's.
 pub fn check_network(cfg: &Config, from: &InitFrom) -> Result<()> {
     let (theirs, ours) = (as_table(&from.saved.config), as_table(cfg));

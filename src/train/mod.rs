@@ -6,6 +6,7 @@
 //! dataset's preparation in `prepare.rs` and the evaluation of a backend in `eval/evaluate.rs`.
 
 pub mod checks;
+pub mod compare;
 pub mod divergence;
 pub mod init;
 pub mod mix;
@@ -31,9 +32,8 @@ use settings::mlp_spec;
 /// How to run a training (what the config does not say).
 #[derive(Debug, Clone)]
 pub struct TrainOptions {
-    /// The run folder (new), or the run to continue when `resume` is set.
+    /// The run folder: a new one for [`train`], the run to continue for [`resume`].
     pub out: PathBuf,
-    pub resume: bool,
     /// Print log lines (config, one line per log step and epoch) on the terminal.
     pub progress: bool,
     /// Also draw a progress bar per epoch.
@@ -44,10 +44,10 @@ pub struct TrainOptions {
 }
 
 impl TrainOptions {
-    /// A new run into `out` that prints nothing and runs to its end (what tests and examples
+    /// A run into `out` (new, or to resume) that prints nothing and runs to its end (what tests and examples
     /// mostly want).
     pub fn quiet(out: PathBuf) -> Self {
-        TrainOptions { out, resume: false, progress: false, bars: false, stop_after_steps: None }
+        TrainOptions { out, progress: false, bars: false, stop_after_steps: None }
     }
 }
 
@@ -65,13 +65,9 @@ pub struct TrainOutcome {
     pub notes: Vec<String>,
 }
 
-/// Trains a network as `cfg` says, into the run folder of `opts`. With `opts.resume` the run
-/// continues from its `last` checkpoint with the config saved there, and `cfg` is not read (see
-/// [`resume`]).
+/// Trains a new network as `cfg` says, into the new run folder `opts.out`; [`resume`] continues
+/// a run instead, with the config saved in it.
 pub fn train(cfg: &Config, opts: &TrainOptions) -> Result<TrainOutcome> {
-    if opts.resume {
-        return resume(opts);
-    }
     cfg.validate()?;
     if cfg.data.source == crate::config::Source::Panoptic {
         crate::data::formats::frame_files::check_root(&cfg.data.path, "data.path (--data)")?;

@@ -179,6 +179,15 @@ impl RunDir {
         Ok(())
     }
 
+    /// A fresh run folder's path when none is given: `runs/<tag>-<seconds since 1970>`.
+    pub fn default_path(tag: &str) -> PathBuf {
+        let secs = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        PathBuf::from("runs").join(format!("{tag}-{secs}"))
+    }
+
     /// Opens an existing run to resume it; the status it had is what a failure reports.
     pub fn open(root: &Path) -> Result<RunDir> {
         if !root.is_dir() {

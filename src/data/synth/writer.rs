@@ -137,7 +137,7 @@ mod tests {
         let pose = v["people"][1]["pose_keypoints_2d"].as_array().unwrap();
         assert_eq!(pose.len(), 54);
         assert_eq!(pose[3], 100.25);
-        assert_eq!(pose[0], 0);
+        assert_eq!(pose[0], 0.0);
         assert_eq!(v["people"][0]["hand_left_keypoints_2d"].as_array().unwrap().len(), 63);
         let no_hands: serde_json::Value = serde_json::from_str(&openpose_json(&[], false)).unwrap();
         assert_eq!(no_hands["people"].as_array().unwrap().len(), 0);

@@ -243,7 +243,8 @@ fn keypoint_sets_must_agree_and_25_must_be_said() {
 
 #[test]
 fn triangulate_writes_trc_per_sequence_from_a_project() {
-    use mvlift::commands::triangulate::{execute, Args, OutputFormat};
+    use mvlift::commands::triangulate::{execute, Args};
+    use mvlift::triangulate::output::OutputFormat;
     let out = scratch("trc").join("out");
     let mut args = Args {
         data: project(),

@@ -70,7 +70,7 @@ fn json_summary_is_written_and_parses() {
     let path = t.dir.join("eval.json");
     let args = cmd::Args {
         checkpoint: t.checkpoint.clone(),
-        split: "train".into(),
+        split: mvlift::eval::checkpoint::SplitName::Train,
         data: None,
         people: None,
         keypoints: None,

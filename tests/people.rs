@@ -263,7 +263,8 @@ fn trc_files(dir: &Path) -> BTreeSet<String> {
 
 #[test]
 fn triangulate_writes_a_body_per_person_and_a_trc_per_person() {
-    use mvlift::commands::triangulate::{execute, Args, OutputFormat};
+    use mvlift::commands::triangulate::{execute, Args};
+    use mvlift::triangulate::output::OutputFormat;
     let cfg = crowd(2, false);
     let dir = generated("people-tri", &cfg);
     let out = dir.parent().unwrap().join("out");

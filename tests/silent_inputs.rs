@@ -4,12 +4,13 @@
 
 mod common;
 
-use mvlift::commands::triangulate::{execute, Args, OutputFormat};
+use mvlift::commands::triangulate::{execute, Args};
 use mvlift::data::formats::panoptic::calibration::CameraSelection;
 use mvlift::data::formats::DataFormat;
 use mvlift::loader::load_dataset;
 use mvlift::loader::LoadOptions;
 use mvlift::skeleton::SkeletonKind;
+use mvlift::triangulate::output::OutputFormat;
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::time::Duration;

@@ -9,7 +9,7 @@ use mvlift::checkpoint::trained;
 use mvlift::config::{BackendKind, Config};
 use mvlift::files::faults::fail_writes;
 use mvlift::train::run_dir::{RunStatus, StatusFile};
-use mvlift::train::{train, TrainOptions};
+use mvlift::train::{resume, train, TrainOptions};
 use std::path::Path;
 
 fn tiny(data: &Path) -> Config {
@@ -23,8 +23,8 @@ fn tiny(data: &Path) -> Config {
     c
 }
 
-fn opts(out: &Path, resume: bool, stop_after_steps: Option<u64>) -> TrainOptions {
-    TrainOptions { out: out.to_path_buf(), resume, progress: false, bars: false, stop_after_steps }
+fn opts(out: &Path, stop_after_steps: Option<u64>) -> TrainOptions {
+    TrainOptions { stop_after_steps, ..TrainOptions::quiet(out.to_path_buf()) }
 }
 
 fn status(run: &Path) -> StatusFile {
@@ -35,7 +35,7 @@ fn status(run: &Path) -> StatusFile {
 fn steps_per_epoch(cfg: &Config, run: &Path) -> u64 {
     let mut one = cfg.clone();
     one.train.epochs = 1;
-    train(&one, &opts(run, false, None)).unwrap();
+    train(&one, &opts(run, None)).unwrap();
     trained::load(&run.join("checkpoints/last.safetensors")).unwrap().progress.step
 }
 
@@ -46,7 +46,7 @@ fn a_failed_resume_keeps_the_epochs_done_and_a_damaged_checkpoint_is_an_error() 
     let spe = steps_per_epoch(&cfg, &common::scratch("fail-resume-probe"));
     let run = common::scratch("fail-resume");
     // stopped in the middle of the second epoch: one epoch done
-    assert!(train(&cfg, &opts(&run, false, Some(spe + spe / 2))).is_err());
+    assert!(train(&cfg, &opts(&run, Some(spe + spe / 2))).is_err());
     assert_eq!(status(&run).epochs_done, 1);
     // flip one byte of a weight in `last`: the file still parses, its values are finite
     let last = run.join("checkpoints/last.safetensors");
@@ -56,7 +56,7 @@ fn a_failed_resume_keeps_the_epochs_done_and_a_damaged_checkpoint_is_an_error() 
     std::fs::write(&last, &bytes).unwrap();
     let e = trained::load(&last).err().expect("a damaged checkpoint must not load").to_string();
     assert!(e.contains("checksum") && e.contains("last.safetensors"), "{e}");
-    let e = train(&cfg, &opts(&run, true, None))
+    let e = resume(&opts(&run, None))
         .err()
         .expect("resuming from a damaged checkpoint fails")
         .to_string();
@@ -80,8 +80,7 @@ fn a_full_disk_after_one_epoch_keeps_the_epochs_done_and_the_last_good_checkpoin
     let run = common::scratch("full-disk");
     // the disk fills up while the second epoch's `last` checkpoint is written
     fail_writes(Some(("last.safetensors", 1)));
-    let e =
-        train(&cfg, &opts(&run, false, None)).err().expect("a full disk stops the run").to_string();
+    let e = train(&cfg, &opts(&run, None)).err().expect("a full disk stops the run").to_string();
     fail_writes(None);
     assert!(e.contains("No space left on device") && e.contains("last.safetensors"), "{e}");
     let st = status(&run);
@@ -95,7 +94,7 @@ fn a_full_disk_after_one_epoch_keeps_the_epochs_done_and_the_last_good_checkpoin
         .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
     // and the run resumes once there is room again
-    train(&cfg, &opts(&run, true, None)).unwrap();
+    resume(&opts(&run, None)).unwrap();
     assert_eq!(status(&run).epochs_done, 3);
     for d in [run, data] {
         let _ = std::fs::remove_dir_all(d);
@@ -109,7 +108,7 @@ fn a_run_whose_loss_explodes_but_stays_finite_stops_as_diverged() {
     // lr = 1e6 trained to `complete` with a validation error of 1.5e17 mm; 1e30 overflows to NaN
     cfg.optim.lr = 1e6;
     let run = common::scratch("explode");
-    let e = train(&cfg, &opts(&run, false, None)).err().expect("lr = 1e6 must diverge").to_string();
+    let e = train(&cfg, &opts(&run, None)).err().expect("lr = 1e6 must diverge").to_string();
     assert!(e.contains("diverged"), "{e}");
     let st = status(&run);
     assert_eq!(st.status, RunStatus::Failed);
@@ -143,7 +142,7 @@ fn a_training_checkpoint_from_before_the_checksum_is_used_and_said_to_be_uncheck
     let mut cfg = tiny(&data);
     cfg.train.epochs = 1;
     let run = common::scratch("old-ckpt");
-    train(&cfg, &opts(&run, false, None)).unwrap();
+    train(&cfg, &opts(&run, None)).unwrap();
     let best = run.join("checkpoints/best.safetensors");
     let ck = mvlift::checkpoint::load(&best).unwrap();
     let old = run.join("old.safetensors");
@@ -169,7 +168,7 @@ fn a_training_checkpoint_from_before_the_checksum_is_used_and_said_to_be_uncheck
     // a run started from it says so too (it said nothing)
     cfg.train.init = Some(old.clone());
     let adapted = common::scratch("old-ckpt-init");
-    let o = train(&cfg, &opts(&adapted, false, None)).unwrap();
+    let o = train(&cfg, &opts(&adapted, None)).unwrap();
     assert!(
         o.notes.iter().any(|n| n.contains("old.safetensors") && n.contains("no checksum")),
         "{:?}",

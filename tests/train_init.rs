@@ -12,7 +12,7 @@ use mvlift::config::{BackendKind, BnStats, Config, InputStats};
 use mvlift::export::metadata::sha256_hex;
 use mvlift::prepare::prepare;
 use mvlift::train::init::{self, InitRecord};
-use mvlift::train::{train, TrainOptions, TrainOutcome};
+use mvlift::train::{resume, train, TrainOptions, TrainOutcome};
 
 fn tiny(data: &Path) -> Config {
     let mut c = common::tiny_config(data, 16, 5, 24);
@@ -24,18 +24,12 @@ fn tiny(data: &Path) -> Config {
     c
 }
 
-fn opts(out: &Path, stop: Option<u64>, resume: bool) -> TrainOptions {
-    TrainOptions {
-        out: out.to_path_buf(),
-        resume,
-        progress: false,
-        bars: false,
-        stop_after_steps: stop,
-    }
+fn opts(out: &Path, stop: Option<u64>) -> TrainOptions {
+    TrainOptions { stop_after_steps: stop, ..TrainOptions::quiet(out.to_path_buf()) }
 }
 
 fn run(cfg: &Config, out: &Path) -> TrainOutcome {
-    train(cfg, &opts(out, None, false)).unwrap()
+    train(cfg, &opts(out, None)).unwrap()
 }
 
 fn load(run: &Path, which: &str) -> Saved {
@@ -176,10 +170,8 @@ fn network_settings_come_from_the_checkpoint_and_a_contradiction_names_the_key()
     bad.model.blocks = 1;
     bad.train.init = Some(ckpt.clone());
     let out = common::scratch("init-keys-run");
-    let e = train(&bad, &opts(&out, None, false))
-        .err()
-        .expect("a contradicting run must fail")
-        .to_string();
+    let e =
+        train(&bad, &opts(&out, None)).err().expect("a contradicting run must fail").to_string();
     assert!(e.contains("`model.blocks`"), "{e}");
     for d in [out, data, ckpt.parent().unwrap().parent().unwrap().to_path_buf()] {
         let _ = std::fs::remove_dir_all(d);
@@ -196,11 +188,11 @@ fn resuming_an_init_run_matches_an_uninterrupted_one() {
     let steps_per_epoch = load(&full, "last").progress.step / 2;
     assert!(steps_per_epoch >= 2, "need several steps per epoch, got {steps_per_epoch}");
     let stop = steps_per_epoch + steps_per_epoch / 2;
-    assert!(train(&cfg, &opts(&cut, Some(stop), false)).is_err(), "the run should have stopped");
+    assert!(train(&cfg, &opts(&cut, Some(stop))).is_err(), "the run should have stopped");
     // the checkpoint moves away: resuming needs only the run folder
     let moved = ckpt.with_extension("moved");
     std::fs::rename(&ckpt, &moved).unwrap();
-    train(&cfg, &opts(&cut, None, true)).unwrap();
+    resume(&opts(&cut, None)).unwrap();
     let (a, b) = (load(&full, "last"), load(&cut, "last"));
     assert_eq!(a.progress, b.progress);
     assert!(a.params == b.params && a.bn_state == b.bn_state, "parameters differ after resuming");
@@ -235,7 +227,7 @@ fn mixing_spreads_another_datasets_batches_among_the_training_ones() {
     assert!(mixed.params != alone.params);
     // a mix path that holds no dataset is an error naming the key
     cfg.data.mix.path = Some(data.join("no-such-dataset"));
-    let e = train(&cfg, &opts(&common::scratch("init-mix-bad"), None, false))
+    let e = train(&cfg, &opts(&common::scratch("init-mix-bad"), None))
         .err()
         .expect("a bad mix path must fail")
         .to_string();

@@ -223,7 +223,7 @@ fn command_writes_a_drop_in_panoptic_ground_truth() {
         data: fixture.clone(),
         data_format: mvlift::data::formats::DataFormat::Auto,
         keypoints: None,
-        format: mvlift::commands::triangulate::OutputFormat::Body3d,
+        format: mvlift::triangulate::output::OutputFormat::Body3d,
         fps: None,
         y_up: false,
         out: out.clone(),

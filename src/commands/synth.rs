@@ -17,6 +17,7 @@ use crate::data::formats::DataFormat;
 use crate::data::synth::detector::NoiseConfig;
 use crate::data::synth::{generate, RigKind, SynthConfig, SynthSummary, FAMILIES, MANIFEST};
 use crate::files::outputs::{self, Folder};
+use crate::files::staging::Staging;
 use crate::keypoint_sets::KeypointSet;
 
 #[derive(clap::Args, Debug, Clone)]
@@ -146,12 +147,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ("--config", args.config.as_deref()),
         ("--mocap-dir", args.mocap_dir.as_deref()),
     ]);
-    if outputs::check_folder("--out", &args.out, args.force, &inputs, "synth", MANIFEST)?
-        == Folder::Replace
-    {
-        std::fs::remove_dir_all(&args.out)
-            .with_context(|| format!("removing {}", args.out.display()))?;
-    }
+    let replace =
+        outputs::check_folder("--out", &args.out, args.force, &inputs, "synth", MANIFEST)?
+            == Folder::Replace;
     eprintln!("{}", toml::to_string(&cfg).context("printing the config")?);
     eprintln!(
         "synth: {} subjects x {} sequences x {} frames = {} frames on {} HD cameras ({}) -> {}",
@@ -163,41 +161,43 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         cfg.rig.name(),
         args.out.display()
     );
+    if args.layout == DataFormat::Auto {
+        bail!("--layout auto: say panoptic or pose2sim");
+    }
+    if args.layout == DataFormat::Panoptic && args.keypoints.is_some() {
+        bail!("--keypoints applies to --layout pose2sim (the Panoptic layout is OpenPose COCO-18)");
+    }
+    // written into a staging folder renamed into place at the end (a dataset that --force
+    // replaces stays until then); a pose2sim batch is generated in the Panoptic layout into a
+    // second one, then rewritten: one generator, and no half-written batch
+    let staging = Staging::create(&args.out)?;
     let summary = match args.layout {
-        DataFormat::Auto => bail!("--layout auto: say panoptic or pose2sim"),
-        DataFormat::Panoptic if args.keypoints.is_some() => bail!(
-            "--keypoints applies to --layout pose2sim (the Panoptic layout is OpenPose COCO-18)"
-        ),
-        DataFormat::Panoptic => generate(&cfg, &args.out, !args.quiet)
-            .with_context(|| format!("generating {}", args.out.display()))?,
         DataFormat::Pose2sim => {
-            // generated in the Panoptic layout beside the output, then rewritten into a staging
-            // folder renamed into place at the end: one generator, and no half-written batch
-            let panoptic = args.out.with_extension(format!("panoptic-tmp{}", std::process::id()));
-            let staging = args.out.with_extension(format!("pose2sim-tmp{}", std::process::id()));
-            let summary = generate(&cfg, &panoptic, !args.quiet)
-                .with_context(|| format!("generating {}", panoptic.display()))?;
+            let panoptic = Staging::create(&args.out.with_extension("panoptic"))?;
+            let summary = generate(&cfg, panoptic.path(), !args.quiet)
+                .with_context(|| format!("generating {}", panoptic.path().display()))?;
             let set = args.keypoints.unwrap_or(KeypointSet::Coco18);
-            let written = write_batch(&panoptic, &staging, set)
+            let files = write_batch(panoptic.path(), staging.path(), set)
                 .map_err(anyhow::Error::from)
                 .and_then(|files| {
-                    std::fs::copy(panoptic.join(MANIFEST), staging.join(MANIFEST))?;
-                    let _ = std::fs::remove_dir(&args.out); // an empty folder may stand in the way
-                    std::fs::rename(&staging, &args.out)?;
+                    std::fs::copy(panoptic.path().join(MANIFEST), staging.path().join(MANIFEST))?;
                     Ok(files)
-                });
-            let _ = std::fs::remove_dir_all(&panoptic);
-            let _ = std::fs::remove_dir_all(&staging);
-            let files = written
+                })
                 .with_context(|| format!("writing the pose2sim batch {}", args.out.display()))?;
             eprintln!(
                 "rewrote it as a pose2sim batch ({} keypoints, {files} files) in {}",
                 set.label(),
                 args.out.display()
             );
-            SynthSummary { out_dir: args.out.clone(), ..summary }
+            summary
         }
+        _ => generate(&cfg, staging.path(), !args.quiet)
+            .with_context(|| format!("generating {}", args.out.display()))?,
     };
+    staging
+        .commit(None, replace)
+        .with_context(|| format!("moving it to {}", args.out.display()))?;
+    let summary = SynthSummary { out_dir: args.out.clone(), ..summary };
     print!("{}", summary_table(&summary));
     Ok(())
 }

@@ -13,26 +13,23 @@
 //! one (a full disk) leaves nothing behind. An existing `<out>` follows [`crate::files::outputs`].
 
 use anyhow::{bail, Context};
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::associate::People;
 use crate::data::formats::layout::{detect, RootLayout};
 use crate::data::formats::panoptic::calibration::CameraSelection;
-use crate::data::formats::panoptic::truth3d::{write_bodies3d, write_people_hands3d};
 use crate::data::formats::pose2sim::layout::discover;
 use crate::data::formats::pose2sim::markers::trc_markers;
 use crate::data::formats::DataFormat;
-use crate::data::frame::{Pose3d, Sequence};
 use crate::files::outputs::{self, Folder, MARKER};
 use crate::files::staging::Staging;
 use crate::keypoint_sets::KeypointSet;
-use crate::loader::cache::{load_cached, CacheStatus};
-use crate::loader::load_dataset;
+use crate::loader::cache::load_maybe_cached;
 use crate::loader::{LoadOptions, LoadReport};
 use crate::skeleton::SkeletonKind;
-use crate::triangulate::trc::{trc_text, MarkerTrack};
+use crate::triangulate::output::{write_body3d, write_trc, OutputFormat, Written};
 use crate::triangulate::{
     error_vs_truth, triangulate_dataset, TriangulateOptions, TriangulationReport, TruthError,
     CORRECT_VIEW_PX, FAR_MM,
@@ -98,13 +95,6 @@ pub struct Args {
     /// Threads for parsing and triangulating (0 = every core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
-}
-
-/// What `mvlift triangulate` writes.
-#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum OutputFormat {
-    Body3d,
-    Trc,
 }
 
 /// What a run did.
@@ -214,27 +204,9 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
         outlier_px: args.outlier_px,
         ..TriangulateOptions::default()
     };
-    let (mut data, report) = match &args.cache {
-        // the cache holds the network's joints only, not the detector's extra markers
-        Some(_) if trc => {
-            eprintln!("--format trc reads the detections themselves (the cache does not keep the detector's extra markers)");
-            load_dataset(&args.data, &opts)
-                .with_context(|| format!("loading {}", args.data.display()))?
-        }
-        // the cache stores the parsed dataset only: triangulation is what this command measures
-        Some(dir) => {
-            let (d, r, status) = load_cached(&args.data, &opts, None, dir)?;
-            if let Some(n) = status.damage_note() {
-                eprintln!("{n}");
-            }
-            if let CacheStatus::Hit(p) = status {
-                eprintln!("read the parsed dataset from the cache {}", p.display());
-            }
-            (d, r)
-        }
-        None => load_dataset(&args.data, &opts)
-            .with_context(|| format!("loading {}", args.data.display()))?,
-    };
+    let (mut data, report, notes) = load_maybe_cached(&args.data, &opts, args.cache.as_deref())
+        .with_context(|| format!("loading {}", args.data.display()))?;
+    notes.iter().for_each(|n| eprintln!("{n}"));
     if data.num_frames() == 0 {
         let most = data.sequences.iter().map(|s| s.cameras.len()).max().unwrap_or(0);
         let why = if args.min_views > most {
@@ -266,85 +238,38 @@ pub fn execute(args: &Args) -> anyhow::Result<Summary> {
     // removed on every early return below: nothing half-written stays on the disk
     let staging = Staging::create(&args.out)?;
     let tmp = staging.path().to_path_buf();
-    let (mut frames_written, mut done, mut total) = (0, 0, 0);
+    let mut written = Written::default();
     for seq in &data.sequences {
-        let dir = tmp.join(&seq.name);
-        if trc {
-            let set = report.keypoint_sets.get(&seq.name).copied().with_context(|| {
-                format!(
-                    "{}: no keypoint file with a body, so no keypoint set to name the markers by",
-                    seq.name
-                )
-            })?;
-            let markers = trc_markers(set, data.skeleton).map_err(anyhow::Error::msg)?;
-            let rate = fps
-                .or_else(|| config_rates.get(&seq.name).copied())
-                .with_context(|| format!("{}: no frame rate", seq.name))?;
-            let people = people_of(seq);
-            for &person in &people {
-                // as pose2sim names them: `<trial>.trc` for one person, `_P<n>` for several
-                let file = match (args.people, people.len()) {
-                    (People::One, _) | (People::All, 1) => format!("{}.trc", seq.name),
-                    (People::All, _) => format!("{}_P{person}.trc", seq.name),
-                };
-                let poses = seq
-                    .frames
-                    .iter()
-                    .filter(|f| f.person == person)
-                    .filter_map(|f| f.triangulated.as_ref().map(|p| (f.frame, p)));
-                let track = MarkerTrack::from_poses(&markers, poses);
-                std::fs::write(tmp.join(&file), trc_text(&track, rate, args.y_up, &file))
-                    .with_context(|| format!("writing {file}"))?;
-                // counted over the TRC's markers (the extras a set lacks are no markers of it)
-                done += track.frames.iter().map(|(_, m)| m.iter().flatten().count()).sum::<usize>();
-                total += track.frames.len() * track.names.len();
-                frames_written += track.frames.len();
-            }
+        if !trc {
+            write_body3d(&tmp.join(&seq.name), seq, data.skeleton.has_hands(), &mut written)?;
             continue;
         }
-        for f in &seq.frames {
-            let pose = f.triangulated.as_ref().expect("triangulated above");
-            done += pose.weight.iter().filter(|&&w| w > 0.0).count();
-            total += pose.len();
-            frames_written += 1;
-        }
-        // the frames are in (frame, person) order: one file per frame number, a body per person
-        for same in seq.frames.chunk_by(|a, b| a.frame == b.frame) {
-            let n = same[0].frame;
-            let bodies: Vec<(i64, &Pose3d)> = same
-                .iter()
-                .map(|f| (f.person as i64, f.triangulated.as_ref().expect("triangulated above")))
-                .collect();
-            write_bodies3d(
-                &dir.join("hdPose3d_stage1_coco19").join(format!("body3DScene_{n:08}.json")),
-                &bodies,
-            )?;
-            if data.skeleton.has_hands() {
-                write_people_hands3d(
-                    &dir.join("hdHand3d").join(format!("handRecon3D_hd{n:08}.json")),
-                    &bodies,
-                )?;
-            }
-        }
+        let set = report.keypoint_sets.get(&seq.name).copied().with_context(|| {
+            format!(
+                "{}: no keypoint file with a body, so no keypoint set to name the markers by",
+                seq.name
+            )
+        })?;
+        let markers = trc_markers(set, data.skeleton).map_err(anyhow::Error::msg)?;
+        let rate = fps
+            .or_else(|| config_rates.get(&seq.name).copied())
+            .with_context(|| format!("{}: no frame rate", seq.name))?;
+        let subject_only = args.people == People::One;
+        write_trc(&tmp, seq, &markers, rate, args.y_up, subject_only, &mut written)?;
     }
     staging
         .commit(Some("triangulate"), plan == Folder::Replace)
         .with_context(|| format!("moving {} to {}", tmp.display(), args.out.display()))?;
     Ok(Summary {
         report,
-        frames_written,
-        joints_triangulated: done,
-        joints_total: total,
+        frames_written: written.frames,
+        joints_triangulated: written.triangulated,
+        joints_total: written.total,
         triangulation,
         seconds_triangulating: seconds,
         error: error_vs_truth(&data),
         joint_names: data.skeleton.skeleton().joints,
     })
-}
-
-/// The people of `seq`, by id (one TRC file each).
-fn people_of(seq: &Sequence) -> BTreeSet<u32> {
-    seq.frames.iter().map(|f| f.person).collect()
 }
 
 /// Each trial's frame rate from its Config.toml (`[project] frame_rate`), for a TRC without

@@ -57,6 +57,34 @@ pub enum CacheStatus {
     Rebuilt { path: PathBuf, why: String },
 }
 
+/// Loads `root` through the cache in `cache_dir` when one is given (the parsed dataset only, not
+/// triangulated: the caller triangulates) and it can hold what `opts` asks for, else directly;
+/// also returns the lines that tell the user what the cache did. The cache keeps the network's
+/// joints only, so a load with the detector's extra markers (`opts.markers`) reads the
+/// detections themselves.
+pub fn load_maybe_cached(
+    root: &Path,
+    opts: &LoadOptions,
+    cache_dir: Option<&Path>,
+) -> Result<(Dataset, LoadReport, Vec<String>)> {
+    match cache_dir {
+        Some(_) if opts.markers => {
+            let (data, report) = crate::loader::load_dataset(root, opts)?;
+            let note = "read the detections themselves: the cache does not keep the detector's extra markers";
+            Ok((data, report, vec![note.to_string()]))
+        }
+        Some(dir) => {
+            let (data, report, status) = load_cached(root, opts, None, dir)?;
+            let mut notes: Vec<String> = status.damage_note().into_iter().collect();
+            if let CacheStatus::Hit(p) = status {
+                notes.push(format!("read the parsed dataset from the cache {}", p.display()));
+            }
+            Ok((data, report, notes))
+        }
+        None => crate::loader::load_dataset(root, opts).map(|(d, r)| (d, r, Vec::new())),
+    }
+}
+
 impl CacheStatus {
     /// The line that tells the user what happened to a damaged cache, if one was.
     pub fn damage_note(&self) -> Option<String> {

@@ -41,6 +41,7 @@
 //!    with the most such bones (ties: the lower confidence) is dropped and counted, until none is left.
 
 mod consensus;
+pub mod output;
 mod plausible;
 pub mod rig;
 mod solve;

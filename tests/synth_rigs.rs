@@ -293,13 +293,15 @@ fn tree_hash(root: &std::path::Path) -> (u64, usize) {
 }
 
 /// The dome's output is byte for byte what it was before there were other rigs: the hash was
-/// taken of `mvlift synth --preset tiny` built from the commit before the rigs. A deliberate
-/// change of the dome's output updates it (and says so in its commit).
+/// taken of `mvlift synth --preset tiny` built from the commit before the rigs, and taken again
+/// when the files came to be written by the formats' serde writers (issue 33: the same numbers,
+/// read back identically, spelt as serde_json spells them). A deliberate change of the dome's
+/// output updates it (and says so in its commit).
 #[test]
 fn dome_output_is_unchanged_by_the_rigs() {
     let dir = scratch("dome");
     generate(&SynthConfig::tiny(), &dir.join("d"), false).unwrap();
-    assert_eq!(tree_hash(&dir.join("d")), (0x4b84_f9d0_4c74_b159, 67));
+    assert_eq!(tree_hash(&dir.join("d")), (0x8426_085c_0cf8_4699, 67));
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -127,10 +127,9 @@ pub struct PersonOut {
 #[derive(Serialize)]
 struct RawPersonOut<'a> {
     person_id: [i64; 1],
-    pose_keypoints_2d: &'a [f64],
+    #[serde(flatten)]
+    person: &'a PersonOut,
     face_keypoints_2d: [f64; 0],
-    hand_left_keypoints_2d: &'a [f64],
-    hand_right_keypoints_2d: &'a [f64],
     pose_keypoints_3d: [f64; 0],
     face_keypoints_3d: [f64; 0],
     hand_left_keypoints_3d: [f64; 0],
@@ -146,14 +145,12 @@ struct RawFileOut<'a> {
 /// The text of an OpenPose 1.3 keypoints file holding `people` (`person_id` -1, no face, no 3D):
 /// the one writer of the format, read back by [`parse_keypoints`].
 pub fn keypoints_text(people: &[PersonOut]) -> String {
-    let people = people
+    let people: Vec<RawPersonOut> = people
         .iter()
-        .map(|p| RawPersonOut {
+        .map(|person| RawPersonOut {
             person_id: [-1],
-            pose_keypoints_2d: &p.pose_keypoints_2d,
+            person,
             face_keypoints_2d: [],
-            hand_left_keypoints_2d: &p.hand_left_keypoints_2d,
-            hand_right_keypoints_2d: &p.hand_right_keypoints_2d,
             pose_keypoints_3d: [],
             face_keypoints_3d: [],
             hand_left_keypoints_3d: [],
@@ -207,11 +204,9 @@ pub fn list_frames(dir: &Path) -> Result<BTreeMap<u32, PathBuf>> {
 pub struct ReadOptions<'a> {
     pub skeleton: SkeletonKind,
     pub camera: &'a Camera,
-    /// Which keypoint set ([`crate::keypoint_sets`]) the file holds ([`SetRule::OPENPOSE`]: told
-    /// by the length, 25 being BODY_25).
+    /// Which keypoint set the file holds ([`SetRule::OPENPOSE`]: told by the length).
     pub rule: SetRule,
-    /// Kept after the skeleton's `J` joints, missing where the file's set has none
-    /// ([`crate::data::formats::pose2sim::markers`]); none by default.
+    /// Kept after the skeleton's joints ([`crate::data::formats::pose2sim::markers`]).
     pub extras: &'a [Extra],
 }
 
@@ -229,8 +224,7 @@ pub struct ParsedKeypoints {
     pub people: Vec<PersonKeypoints>,
     /// The keypoints read as missing and the people left out.
     pub dropped: DroppedKeypoints,
-    /// The file's keypoint set (`None` when it holds no body); every person of a file must use
-    /// the same set.
+    /// The file's keypoint set, one for all its people (`None`: it holds no body).
     pub set: Option<KeypointSet>,
 }
 
@@ -396,6 +390,11 @@ mod tests {
         )
     }
 
+    /// `f.json` read as OpenPose's sets, no extras.
+    fn read(text: &str, skeleton: SkeletonKind, camera: &Camera) -> Result<ParsedKeypoints> {
+        parse_keypoints(text, Path::new("f.json"), &ReadOptions::new(skeleton, camera))
+    }
+
     #[test]
     fn frame_numbers_from_names() {
         assert_eq!(frame_number("171204_pose1_000000001234_keypoints.json"), Some(1234));
@@ -413,9 +412,7 @@ mod tests {
             pose[3 * k + 2] = 0.5;
         }
         let text = serde_json::json!({"people": [{"pose_keypoints_2d": pose, "hand_right_keypoints_2d": []}]}).to_string();
-        let cam = cam();
-        let opts = ReadOptions::new(SkeletonKind::BodyHands, &cam);
-        let d = parse_keypoints(&text, Path::new("f.json"), &opts).unwrap().people;
+        let d = read(&text, SkeletonKind::BodyHands, &cam()).unwrap().people;
         assert_eq!(d.len(), 1);
         // COCO-18 RHip (8) is BODY_25 9
         assert_eq!(d[0].joints[8].x, 109.0);
@@ -435,16 +432,8 @@ mod tests {
         put(4, 800.0, 600.0); // a good one
         let text = serde_json::json!({"people": [{"pose_keypoints_2d": pose}]}).to_string();
         let cam = cam();
-        let read = |camera| {
-            let p = parse_keypoints(
-                &text,
-                Path::new("f.json"),
-                &ReadOptions::new(SkeletonKind::Body, camera),
-            )
-            .unwrap();
-            (p.people, p.dropped)
-        };
-        let (d, dropped) = read(&cam);
+        let ParsedKeypoints { people: d, dropped, .. } =
+            read(&text, SkeletonKind::Body, &cam).unwrap();
         assert_eq!(
             dropped,
             DroppedKeypoints { edge_clamped: 2, outside_image: 2, ..Default::default() }
@@ -455,7 +444,8 @@ mod tests {
         // a coordinate of exactly 0 is still OpenPose's clamp
         let mut free = cam.clone();
         free.resolution = [0, 0];
-        let (d, dropped) = read(&free);
+        let ParsedKeypoints { people: d, dropped, .. } =
+            read(&text, SkeletonKind::Body, &free).unwrap();
         assert_eq!(
             dropped,
             DroppedKeypoints { edge_clamped: 2, outside_image: 0, ..Default::default() }
@@ -469,10 +459,8 @@ mod tests {
         pose[3..6].copy_from_slice(&[900.0, 400.0, 1.7]); // neck, an RTMPose-like score
         pose[6..9].copy_from_slice(&[950.0, 420.0, 0.8]);
         let text = serde_json::json!({"people": [{"pose_keypoints_2d": pose}, {"pose_keypoints_2d": [], "hand_left_keypoints_2d": [1.0, 2.0, 0.5]}]}).to_string();
-        let cam = cam();
-        let opts = ReadOptions::new(SkeletonKind::Body, &cam);
         let ParsedKeypoints { people: d, dropped, .. } =
-            parse_keypoints(&text, Path::new("f.json"), &opts).unwrap();
+            read(&text, SkeletonKind::Body, &cam()).unwrap();
         assert_eq!((d.len(), dropped.people_without_body, dropped.confidence_above_one), (1, 1, 1));
         assert_eq!(d[0].vis[1], 1.0, "read as 1");
         let line = DroppedKeypoints::oddities([&dropped]).unwrap();
@@ -483,9 +471,9 @@ mod tests {
         );
         // a person with no pose_keypoints_2d at all is a malformed file, not a person to drop
         let text = r#"{"people": [{"pose_keypoints_2d": []}, {"hand_right_keypoints_2d": []}]}"#;
-        let e = parse_keypoints(text, Path::new("g.json"), &opts).unwrap_err().to_string();
+        let e = read(text, SkeletonKind::Body, &cam()).unwrap_err().to_string();
         assert!(
-            e.contains("g.json")
+            e.contains("f.json")
                 && e.contains("people[1].pose_keypoints_2d")
                 && e.contains("missing"),
             "{e}"
@@ -495,13 +483,9 @@ mod tests {
     #[test]
     fn wrong_length_names_the_field() {
         let text = r#"{"people": [{"pose_keypoints_2d": [1, 2, 3]}]}"#;
-        let cam = cam();
-        let e =
-            parse_keypoints(text, Path::new("a.json"), &ReadOptions::new(SkeletonKind::Body, &cam))
-                .unwrap_err()
-                .to_string();
+        let e = read(text, SkeletonKind::Body, &cam()).unwrap_err().to_string();
         assert!(
-            e.contains("a.json") && e.contains("people[0].pose_keypoints_2d") && e.contains("54"),
+            e.contains("f.json") && e.contains("people[0].pose_keypoints_2d") && e.contains("54"),
             "{e}"
         );
     }

@@ -1,7 +1,8 @@
 // The losses that replace 3D ground truth, forward and backward, in one kernel, and the
-// deterministic reduction of their terms. The CPU twin is `cpu::loss::loss_forward_backward`, the
-// ops of src/cpu/geometry.rs and src/cpu/loss.rs composed; the comments below name the op of each
-// part. For one frame f with views i (m_fi = view_mask, n_f = sum_i m_fi) and joint j:
+// deterministic reduction of their terms. The CPU twin is
+// `cpu::loss_step::loss_forward_backward`, the ops of src/cpu/geometry.rs and src/cpu/loss.rs
+// composed; the comments below name the op of each part. For one frame f with views i (m_fi =
+// view_mask, n_f = sum_i m_fi) and joint j:
 //   X = X_N sigma + mu                          (unnormalize, camera frame, mm)
 //   W_i = R_i^T X_i                             (rotate_to_world)
 //   Wbar = (1/n_f) sum_i m_fi W_i               (mean_pose, 0 for a frame without views)

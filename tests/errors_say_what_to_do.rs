@@ -1,5 +1,6 @@
-//! Messages that used to be vague now say what is wrong and what to do (the "vague"
-//! cases), through the binary a user runs.
+//! Error messages say what is wrong and what to do, through the binary a user runs: the flags
+//! that exist, the split a one-project eval needs, a negative number, a missing or misnamed data
+//! folder, a rig at one place, views per frame the data cannot fill, a short up vector.
 
 mod cli;
 mod common;

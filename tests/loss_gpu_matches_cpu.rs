@@ -1,8 +1,8 @@
 //! The loss kernels on the GPU (`loss_forward_backward`, then `reduce_terms`) against their CPU
-//! twin `cpu::loss::loss_forward_backward`: the terms and dL/dX_N in every setting (supervision,
-//! projection, `detach_mean`, length unit), without 3D targets, with NaN in padding views and
-//! points on or behind a camera; and `reduce_terms` alone against an f64 sum. GPU tests need an
-//! adapter (`common::test_context`; with CI=true a missing one is a failure).
+//! twin `cpu::loss_step::loss_forward_backward`: the terms and dL/dX_N in every setting
+//! (supervision, projection, `detach_mean`, length unit), without 3D targets, with NaN in padding
+//! views and points on or behind a camera; and `reduce_terms` alone against an f64 sum. GPU tests
+//! need an adapter (`common::test_context`; with CI=true a missing one is a failure).
 
 mod common;
 mod loss_common;

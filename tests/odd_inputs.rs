@@ -1,6 +1,7 @@
-//! Inputs that used to pass without a word now give an error or a counted line: a calibration
-//! in the wrong unit, a FIFO named like a keypoint file (it hung the loader), confidences above 1
-//! and people without a body; and a full disk leaves no temporary folder behind.
+//! Odd inputs give an error or a counted line, never pass without a word, through the library: a
+//! calibration in the wrong unit, a FIFO named like a keypoint file (it once hung the loader),
+//! confidences above 1 and people without a body; and a full disk leaves no temporary folder
+//! behind. The same through the binary: `odd_inputs_cli.rs`.
 
 mod common;
 

@@ -1,9 +1,9 @@
-//! Issue 30's silent acceptances, through the binary a user runs: each is now refused with an
-//! error naming the flag or key, the value and what to do, or taken with a line that says what
-//! was odd (a hands network on body-only data, a wrong world up, the training data mixed into
-//! itself, a pose2sim `pose_model` the files contradict, triangulate options out of range, an
-//! `--init` checkpoint without checksum, a camera or trial that sees no one, negative
-//! confidences, an `exclude_from_batch` entry naming no trial, a turned image size).
+//! Odd inputs through the binary a user runs: each is refused with an error naming the flag or
+//! key, the value and what to do, or taken with a line that says what was odd (a hands network
+//! on body-only data, a wrong world up, the training data mixed into itself, a pose2sim
+//! `pose_model` the files contradict, triangulate options out of range, an `--init` checkpoint
+//! without checksum, a camera or trial that sees no one, negative confidences, an
+//! `exclude_from_batch` entry naming no trial, a turned image size).
 
 mod cli;
 mod common;

@@ -26,11 +26,12 @@ pub struct Args {
     #[arg(long)]
     pub out: PathBuf,
     /// Preset: tiny (tests), quick (default training set), paper (270 000 frames) on the dome;
-    /// studio4, webcam (test sets of 10 x 1 x 150 frames on those rigs).
+    /// studio4, webcam, rolled4 (test sets of 10 x 1 x 150 frames on those rigs).
     #[arg(long, default_value = "quick", value_parser = SynthConfig::PRESETS)]
     pub preset: String,
-    /// Film with this rig instead (dome, studio4, webcam, random: a new rig per sequence), keeping
-    /// the preset's or config's sizes; sets the rig's camera count unless --cameras says one.
+    /// Film with this rig instead (dome, studio4, webcam, random: a new rig per sequence, rolled4),
+    /// keeping the preset's or config's sizes; sets the rig's camera count unless --cameras says
+    /// one.
     #[arg(long, value_enum)]
     pub rig: Option<RigKind>,
     /// A TOML file holding a SynthConfig (unknown keys rejected); replaces the preset.

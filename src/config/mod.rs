@@ -129,7 +129,8 @@ pub struct DataConfig {
     pub mix: MixSection,
     pub synth: SynthSection,
     /// Synthetic rigs whose held-out test sets `mvlift compare` evaluates every trained model on
-    /// (all views), beside the test split: `"dome"`, `"studio4"`, `"webcam"`, `"random"`.
+    /// (all views), beside the test split: `"dome"`, `"studio4"`, `"webcam"`, `"random"`,
+    /// `"rolled4"`.
     pub cross_rig: Vec<RigKind>,
 }
 
@@ -143,8 +144,9 @@ pub struct SynthSection {
     pub sequences: usize,
     /// Frames per sequence.
     pub frames: usize,
-    /// Which rig films the subjects: `"dome"`, `"studio4"`, `"webcam"` or `"random"` (a new
-    /// rig per sequence; see docs/synthetic.md).
+    /// Which rig films the subjects: `"dome"`, `"studio4"`, `"webcam"`, `"random"` (a new rig
+    /// per sequence) or `"rolled4"` (four hand-placed, strongly rolled cameras); see
+    /// docs/synthetic.md.
     pub rig: RigKind,
     /// Cameras of the rig (the dome: up to 31, Panoptic has 31).
     pub cameras: usize,

@@ -13,6 +13,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::camera::{rows_of, Camera};
+use crate::data::formats::openpose::{keypoints_text, PersonOut};
 use crate::data::formats::panoptic::calibration::{read_calibration, CameraSelection};
 use crate::data::formats::panoptic::sequence_dirs;
 use crate::data::formats::pose2sim::toml_calib::{rotation_vector, M_TO_MM};
@@ -80,51 +81,57 @@ pub fn calibration_toml(cameras: &[Camera]) -> String {
     s + "[metadata]\nadjusted = false\nerror = 0.0\n"
 }
 
-/// One OpenPose file rewritten in keypoint set `set`.
+/// One OpenPose file rewritten in keypoint set `set`, through the format's one writer
+/// ([`keypoints_text`]).
 fn convert_file(text: &str, path: &Path, set: KeypointSet) -> Result<String> {
-    let mut doc: serde_json::Value = serde_json::from_str(text)
+    let doc: serde_json::Value = serde_json::from_str(text)
         .map_err(|e| crate::data::formats::json::json_error(path, text, &e, "people"))?;
-    let Some(people) = doc.get_mut("people").and_then(|p| p.as_array_mut()) else {
+    let Some(people) = doc.get("people").and_then(|p| p.as_array()) else {
         return Err(Error::data(path, "people", "missing or not a list"));
     };
-    for (pi, person) in people.iter_mut().enumerate() {
-        let nums = |key: &str, p: &serde_json::Value| -> Vec<f64> {
-            p.get(key)
-                .and_then(|v| v.as_array())
-                .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
-                .unwrap_or_default()
-        };
-        let body = nums("pose_keypoints_2d", person);
-        if body.is_empty() {
-            continue;
-        }
-        let source = SetRule::OPENPOSE
-            .resolve(body.len() / 3)
-            .map_err(|why| Error::data(path, format!("people[{pi}].pose_keypoints_2d"), why))?;
-        let src_names = source.body_names();
-        let mut out = vec![0.0f64; 3 * set.len()];
-        for (i, name) in set.body_names().iter().enumerate() {
-            if let Some(j) = src_names.iter().position(|n| n.eq_ignore_ascii_case(name)) {
-                out[3 * i..3 * i + 3].copy_from_slice(&body[3 * j..3 * j + 3]);
-            }
-        }
-        let obj = person.as_object_mut().expect("a person with a body array is an object");
-        if let Some((left, right)) = set.hands_in_body() {
-            for (offset, key) in
-                [(left, "hand_left_keypoints_2d"), (right, "hand_right_keypoints_2d")]
-            {
-                let hand = obj
-                    .remove(key)
-                    .map(|v| nums("h", &serde_json::json!({ "h": v })))
-                    .unwrap_or_default();
-                if hand.len() == 3 * HAND_JOINTS {
-                    out[3 * offset..3 * (offset + HAND_JOINTS)].copy_from_slice(&hand);
+    let nums = |p: &serde_json::Value, key: &str| -> Vec<f64> {
+        p.get(key)
+            .and_then(|v| v.as_array())
+            .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
+            .unwrap_or_default()
+    };
+    let mut written = Vec::with_capacity(people.len());
+    for (pi, person) in people.iter().enumerate() {
+        let body = nums(person, "pose_keypoints_2d");
+        let mut hands =
+            [nums(person, "hand_left_keypoints_2d"), nums(person, "hand_right_keypoints_2d")];
+        let pose_keypoints_2d = if body.is_empty() {
+            body
+        } else {
+            let source = SetRule::OPENPOSE
+                .resolve(body.len() / 3)
+                .map_err(|why| Error::data(path, format!("people[{pi}].pose_keypoints_2d"), why))?;
+            let src_names = source.body_names();
+            let mut out = vec![0.0f64; 3 * set.len()];
+            for (i, name) in set.body_names().iter().enumerate() {
+                if let Some(j) = src_names.iter().position(|n| n.eq_ignore_ascii_case(name)) {
+                    out[3 * i..3 * i + 3].copy_from_slice(&body[3 * j..3 * j + 3]);
                 }
             }
-        }
-        obj.insert("pose_keypoints_2d".into(), serde_json::json!(out));
+            // a set with its hands in the body array (COCO-WholeBody) has no hand arrays
+            if let Some((left, right)) = set.hands_in_body() {
+                for (offset, hand) in [left, right].into_iter().zip(&mut hands) {
+                    if hand.len() == 3 * HAND_JOINTS {
+                        out[3 * offset..3 * (offset + HAND_JOINTS)].copy_from_slice(hand);
+                    }
+                    hand.clear();
+                }
+            }
+            out
+        };
+        let [hand_left_keypoints_2d, hand_right_keypoints_2d] = hands;
+        written.push(PersonOut {
+            pose_keypoints_2d,
+            hand_left_keypoints_2d,
+            hand_right_keypoints_2d,
+        });
     }
-    Ok(doc.to_string())
+    Ok(keypoints_text(&written))
 }
 
 #[cfg(test)]

@@ -1,15 +1,17 @@
-//! Inputs that used to pass without a word now give an error or a counted line: a calibration
-//! in the wrong unit, a FIFO named like a keypoint file (it hung the loader), confidences above 1
-//! and people without a body; and a full disk leaves no temporary folder behind.
+//! Odd inputs give an error or a counted line, never pass without a word, through the library: a
+//! calibration in the wrong unit, a FIFO named like a keypoint file (it once hung the loader),
+//! confidences above 1 and people without a body; and a full disk leaves no temporary folder
+//! behind. The same through the binary: `odd_inputs_cli.rs`.
 
 mod common;
 
-use mvlift::commands::triangulate::{execute, Args, OutputFormat};
+use mvlift::commands::triangulate::{execute, Args};
 use mvlift::data::formats::panoptic::calibration::CameraSelection;
 use mvlift::data::formats::DataFormat;
 use mvlift::loader::load_dataset;
 use mvlift::loader::LoadOptions;
 use mvlift::skeleton::SkeletonKind;
+use mvlift::triangulate::output::OutputFormat;
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::time::Duration;

@@ -86,7 +86,9 @@ pub enum Error {
     NonFinite { what: String, msg: String },
 
     /// A training run that stopped part-way because it was asked to (`TrainOptions::stop_after_steps`,
-    /// for tests of resuming): its folder holds the checkpoints of the epochs it finished.
+    /// for tests of resuming; the `test-hooks` feature): its folder holds the checkpoints of the
+    /// epochs it finished.
+    #[cfg(feature = "test-hooks")]
     #[error("training stopped after step {step} as asked (stop_after_steps); resume the run folder to continue")]
     Stopped { step: u64 },
 

@@ -100,8 +100,7 @@ pub fn run(args: Args) -> Result<()> {
     let outcome = match &args.resume {
         // The run's own config, read from its checkpoint (once, by `resume`), drives it.
         Some(dir) => {
-            let opts =
-                TrainOptions { out: dir.clone(), progress: true, bars, stop_after_steps: None };
+            let opts = TrainOptions::new(dir.clone(), true, bars);
             crate::train::resume(&opts)
                 .with_context(|| format!("resuming the run in {}", dir.display()))?
         }
@@ -137,7 +136,7 @@ pub fn run(args: Args) -> Result<()> {
                     .extend(crate::files::outputs::inputs(&[("--config", args.config.as_deref())]));
                 RunDir::replace(&out, &inputs)?;
             }
-            let opts = TrainOptions { out, progress: true, bars, stop_after_steps: None };
+            let opts = TrainOptions::new(out, true, bars);
             // Dataset preparation uses rayon too: on the same number of threads as the backend.
             threads::install(cfg.train.threads, || train(&cfg, &opts))
                 .and_then(|r| r)

@@ -99,12 +99,7 @@ pub fn train_and_report(
     for sup in [Supervision::Weak, Supervision::Strong].into_iter().filter(|s| sups.contains(s)) {
         let mut c = cfg.clone();
         c.loss.supervision = sup;
-        let opts = TrainOptions {
-            out: out.join(sup.name()),
-            progress: true,
-            bars,
-            stop_after_steps: None,
-        };
+        let opts = TrainOptions::new(out.join(sup.name()), true, bars);
         trained.push((sup, train(&c, &opts)?));
     }
     let outcomes: Vec<TrainOutcome> = sups

@@ -38,16 +38,28 @@ pub struct TrainOptions {
     pub progress: bool,
     /// Also draw a progress bar per epoch.
     pub bars: bool,
-    /// For tests of resuming: stop (as if killed) after this many optimiser steps in total;
-    /// [`train`] then returns [`Error::Stopped`] and the run folder says `failed`.
+    /// For tests of resuming (the `test-hooks` feature, which only the tests enable): stop (as if
+    /// killed) after this many optimiser steps in total; [`train`] then returns
+    /// [`Error::Stopped`] and the run folder says `failed`.
+    #[cfg(feature = "test-hooks")]
     pub stop_after_steps: Option<u64>,
 }
 
 impl TrainOptions {
-    /// A run into `out` (new, or to resume) that prints nothing and runs to its end (what tests and examples
-    /// mostly want).
+    /// A run into `out` (new, or to resume) that runs to its end.
+    pub fn new(out: PathBuf, progress: bool, bars: bool) -> Self {
+        TrainOptions {
+            out,
+            progress,
+            bars,
+            #[cfg(feature = "test-hooks")]
+            stop_after_steps: None,
+        }
+    }
+
+    /// [`TrainOptions::new`] printing nothing (what tests and examples mostly want).
     pub fn quiet(out: PathBuf) -> Self {
-        TrainOptions { out, progress: false, bars: false, stop_after_steps: None }
+        TrainOptions::new(out, false, false)
     }
 }
 
@@ -165,6 +177,7 @@ fn train_in(
     }
     match session.run_epochs()? {
         Stop::AllEpochs | Stop::Patience => session.finish(),
+        #[cfg(feature = "test-hooks")]
         Stop::Asked { step } => Err(Error::Stopped { step }),
         Stop::Interrupted { step } => Err(Error::Interrupted { step }),
     }

@@ -30,7 +30,8 @@ pub enum Stop {
     /// `train.patience` epochs in a row brought no better validation MPJPE.
     Patience,
     /// `TrainOptions::stop_after_steps` was reached: the run ends as if killed at `step`, with
-    /// no test and no report (tests of resuming use it).
+    /// no test and no report (tests of resuming use it; the `test-hooks` feature).
+    #[cfg(feature = "test-hooks")]
     Asked { step: u64 },
     /// Ctrl-C or SIGTERM ([`crate::interrupt`]) after `step`: the run ends resumable, marked
     /// `interrupted`.
@@ -219,12 +220,15 @@ impl<'a> Session<'a> {
             if let Some(b) = &bar {
                 b.inc(1);
             }
-            let stop = if opts.stop_after_steps.is_some_and(|s| self.progress.step >= s) {
-                Some(Stop::Asked { step: self.progress.step })
-            } else {
-                crate::interrupt::requested()
-                    .then_some(Stop::Interrupted { step: self.progress.step })
-            };
+            #[cfg(feature = "test-hooks")]
+            if opts.stop_after_steps.is_some_and(|s| self.progress.step >= s) {
+                if let Some(b) = &bar {
+                    b.abandon();
+                }
+                return Ok(Some(Stop::Asked { step: self.progress.step }));
+            }
+            let stop = crate::interrupt::requested()
+                .then_some(Stop::Interrupted { step: self.progress.step });
             if let Some(stop) = stop {
                 if let Some(b) = &bar {
                     b.abandon();

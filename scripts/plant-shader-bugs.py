@@ -28,9 +28,9 @@ muts = [
  # linear_subgroup.wgsl: the products of the subgroup tiles
  ("shaders/linear_subgroup.wgsl", "every subgroup product (broadcast lane)", "subgroupBroadcast(v, 6u), subgroupBroadcast(v, 7u));", "subgroupBroadcast(v, 7u), subgroupBroadcast(v, 7u));"),
  ("shaders/linear_subgroup.wgsl", "linear_forward_subgroup (the lane's row)", "let a = lhs4(m0 + row, k0, m, k, k);\n                var b", "let a = lhs4(m0 + row / 2u, k0, m, k, k);\n                var b"),
- ("shaders/linear_subgroup.wgsl", "linear_backward_input_subgroup", "let a = lhs4(m0 + row, k0, m, k, k);\n                let bb", "let a = lhs4(m0 + row, k0 + 1u, m, k, k);\n                let bb"),
+ ("shaders/linear_subgroup.wgsl", "linear_backward_input_subgroup", "let a = lhs4(m0 + row, k0, m, k, k);\n                multiply_rows_of_n", "let a = lhs4(m0 + row, k0 + 1u, m, k, k);\n                multiply_rows_of_n"),
  ("shaders/linear_subgroup.wgsl", "linear_backward_weight_subgroup (rows of m)", "lhs1(k0 + 2u, m0 + row, k, m, m)", "lhs1(k0 + 2u, m0 + row, k, m, k)"),
- ("shaders/linear_subgroup.wgsl", "linear_backward_weight_subgroup (B's rows)", "m0 + row, k, m, m));\n                let bb = Block(k0, n0, k, n, n, 1u);", "m0 + row, k, m, m));\n                let bb = Block(k0 + 1u, n0, k, n, n, 1u);"),
+ ("shaders/linear_subgroup.wgsl", "backward_input and backward_weight subgroup (B's rows of n)", "let b3 = unpack(b_row(bb, 3u, tx), TN);", "let b3 = unpack(b_row(bb, 2u, tx), TN);"),
  ("shaders/linear_subgroup.wgsl", "every subgroup product (store)", "result[(m0 + r) * n + col] = (*acc)[r * MAX_T + c];", "result[(m0 + r) * n + col] = (*acc)[r * MAX_T];"),
  # batchnorm.wgsl
  ("shaders/batchnorm.wgsl", "batchnorm_backward", "dz[i] = k * (n * dy_at(i) - sum_dy - xh * sum_dy_xhat);", "dz[i] = k * (n * dy_at(i) + sum_dy - xh * sum_dy_xhat);"),

@@ -48,6 +48,20 @@ fn store8(acc: ptr<function, array<f32, 64>>, m0: u32, n0: u32, m: u32, n: u32, 
     }
 }
 
+// One step of four k with B in rows of n (each invocation's TN columns in groups of four, from
+// `tx`): B's four rows read, then the outer products of them and A's four k (`a`, this lane's
+// row of A, broadcast) added to the block, k in order.
+fn multiply_rows_of_n(acc: ptr<function, array<f32, 64>>, a: vec4<f32>, bb: Block, tx: u32) {
+    let b0 = unpack(b_row(bb, 0u, tx), TN);
+    let b1 = unpack(b_row(bb, 1u, tx), TN);
+    let b2 = unpack(b_row(bb, 2u, tx), TN);
+    let b3 = unpack(b_row(bb, 3u, tx), TN);
+    outer(acc, lanes8(a[0]), b0);
+    outer(acc, lanes8(a[1]), b1);
+    outer(acc, lanes8(a[2]), b2);
+    outer(acc, lanes8(a[3]), b3);
+}
+
 // Y (B, out) = X (B, in) W^T + b, as `linear_forward`.   lhs = X, rhs = W, bias = b, result = Y
 @compute @workgroup_size(WG_X, WG_Y)
 fn linear_forward_subgroup(@builtin(workgroup_id) wid: vec3<u32>,
@@ -95,15 +109,7 @@ fn linear_backward_input_subgroup(@builtin(workgroup_id) wid: vec3<u32>,
             var acc: array<f32, 64>;
             for (var k0 = 0u; k0 < k; k0 += 4u) {
                 let a = lhs4(m0 + row, k0, m, k, k);
-                let bb = Block(k0, n0, k, n, n, 1u);
-                let b0 = unpack(b_row(bb, 0u, lid.x), TN);
-                let b1 = unpack(b_row(bb, 1u, lid.x), TN);
-                let b2 = unpack(b_row(bb, 2u, lid.x), TN);
-                let b3 = unpack(b_row(bb, 3u, lid.x), TN);
-                outer(&acc, lanes8(a[0]), b0);
-                outer(&acc, lanes8(a[1]), b1);
-                outer(&acc, lanes8(a[2]), b2);
-                outer(&acc, lanes8(a[3]), b3);
+                multiply_rows_of_n(&acc, a, Block(k0, n0, k, n, n, 1u), lid.x);
             }
             store8(&acc, m0, n0, m, n, lid.x, true);
         }
@@ -127,15 +133,7 @@ fn linear_backward_weight_subgroup(@builtin(workgroup_id) wid: vec3<u32>,
             for (var k0 = 0u; k0 < k; k0 += 4u) {
                 let a = vec4<f32>(lhs1(k0, m0 + row, k, m, m), lhs1(k0 + 1u, m0 + row, k, m, m),
                                   lhs1(k0 + 2u, m0 + row, k, m, m), lhs1(k0 + 3u, m0 + row, k, m, m));
-                let bb = Block(k0, n0, k, n, n, 1u);
-                let b0 = unpack(b_row(bb, 0u, lid.x), TN);
-                let b1 = unpack(b_row(bb, 1u, lid.x), TN);
-                let b2 = unpack(b_row(bb, 2u, lid.x), TN);
-                let b3 = unpack(b_row(bb, 3u, lid.x), TN);
-                outer(&acc, lanes8(a[0]), b0);
-                outer(&acc, lanes8(a[1]), b1);
-                outer(&acc, lanes8(a[2]), b2);
-                outer(&acc, lanes8(a[3]), b3);
+                multiply_rows_of_n(&acc, a, Block(k0, n0, k, n, n, 1u), lid.x);
             }
             store8(&acc, m0, n0, m, n, lid.x, true);
         }

@@ -15,7 +15,9 @@ use anyhow::{bail, Context};
 use crate::data::formats::pose2sim::write::write_batch;
 use crate::data::formats::DataFormat;
 use crate::data::synth::detector::NoiseConfig;
-use crate::data::synth::{generate, RigKind, SynthConfig, SynthSummary, FAMILIES, MANIFEST};
+use crate::data::synth::{
+    generate, Preset, RigKind, SynthConfig, SynthSummary, FAMILIES, MANIFEST,
+};
 use crate::files::outputs::{self, Folder};
 use crate::files::staging::Staging;
 use crate::keypoint_sets::KeypointSet;
@@ -27,8 +29,8 @@ pub struct Args {
     pub out: PathBuf,
     /// Preset: tiny (tests), quick (default training set), paper (270 000 frames) on the dome;
     /// studio4, webcam, rolled4 (test sets of 10 x 1 x 150 frames on those rigs).
-    #[arg(long, default_value = "quick", value_parser = SynthConfig::PRESETS)]
-    pub preset: String,
+    #[arg(long, value_enum, default_value = "quick")]
+    pub preset: Preset,
     /// Film with this rig instead (dome, studio4, webcam, random: a new rig per sequence, rolled4),
     /// keeping the preset's or config's sizes; sets the rig's camera count unless --cameras says
     /// one.
@@ -97,7 +99,7 @@ pub fn config_from_args(args: &Args) -> anyhow::Result<SynthConfig> {
             toml::from_str::<SynthConfig>(&text)
                 .with_context(|| format!("{}: not a synth config", path.display()))?
         }
-        None => SynthConfig::preset(&args.preset)?,
+        None => SynthConfig::preset(args.preset),
     };
     if let Some(rig) = args.rig {
         cfg = cfg.with_rig(rig);

@@ -175,6 +175,21 @@ impl Default for SynthConfig {
     }
 }
 
+/// The presets of `mvlift synth --preset` ([`SynthConfig::preset`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Preset {
+    // tests' size
+    Tiny,
+    // the default training set
+    Quick,
+    // the paper's size, 270 000 frames on the dome
+    Paper,
+    // test sets of 10 x 1 x 150 frames on these rigs
+    Studio4,
+    Webcam,
+    Rolled4,
+}
+
 impl SynthConfig {
     /// A handful of frames for tests: 2 subjects, 1 sequence each, 4 frames, 6 cameras.
     pub fn tiny() -> Self {
@@ -255,26 +270,15 @@ impl SynthConfig {
         .with_rig(rig)
     }
 
-    /// The preset names [`SynthConfig::preset`] knows.
-    pub const PRESETS: [&'static str; 6] =
-        ["tiny", "quick", "paper", "studio4", "webcam", "rolled4"];
-
-    /// A preset by name.
-    pub fn preset(name: &str) -> Result<Self> {
-        match name {
-            "tiny" => Ok(Self::tiny()),
-            "quick" => Ok(Self::quick()),
-            "paper" => Ok(Self::paper()),
-            "studio4" => Ok(Self::test_set(RigKind::Studio4)),
-            "webcam" => Ok(Self::test_set(RigKind::Webcam)),
-            "rolled4" => Ok(Self::test_set(RigKind::Rolled4)),
-            other => Err(Error::Config {
-                key: "preset".into(),
-                msg: format!(
-                    "unknown preset {other:?}; expected one of {}",
-                    Self::PRESETS.join(", ")
-                ),
-            }),
+    /// A preset (`mvlift synth --preset`).
+    pub fn preset(preset: Preset) -> Self {
+        match preset {
+            Preset::Tiny => Self::tiny(),
+            Preset::Quick => Self::quick(),
+            Preset::Paper => Self::paper(),
+            Preset::Studio4 => Self::test_set(RigKind::Studio4),
+            Preset::Webcam => Self::test_set(RigKind::Webcam),
+            Preset::Rolled4 => Self::test_set(RigKind::Rolled4),
         }
     }
 
@@ -441,12 +445,12 @@ mod tests {
 
     #[test]
     fn presets_validate_and_unknown_keys_are_rejected() {
-        for name in SynthConfig::PRESETS {
-            SynthConfig::preset(name).unwrap().validate().unwrap();
+        use clap::ValueEnum;
+        for &preset in Preset::value_variants() {
+            SynthConfig::preset(preset).validate().unwrap();
         }
         assert_eq!(SynthConfig::paper().total_frames(), 270_000);
-        assert!(SynthConfig::preset("huge").is_err());
-        let studio = SynthConfig::preset("studio4").unwrap();
+        let studio = SynthConfig::preset(Preset::Studio4);
         assert_eq!(
             (studio.rig, studio.cameras, studio.total_frames()),
             (RigKind::Studio4, 4, 1500)

@@ -28,7 +28,7 @@ pub mod rig;
 pub mod smooth;
 pub mod writer;
 
-pub use config::{CrowdConfig, MotionMix, SynthConfig};
+pub use config::{CrowdConfig, MotionMix, Preset, SynthConfig};
 pub use detector::frame::Label;
 pub use detector::{DetectorStats, Family, NoiseConfig, FAMILIES};
 pub use generate::{dome_for, generate, rig_for, SequenceSummary, SynthSummary, MANIFEST};
